@@ -1,0 +1,99 @@
+#include "cli.h"
+
+#include <errno.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+
+static const char *g_prog = "avface";
+
+void cli_init(const char *prog) { g_prog = prog; }
+const char *cli_prog(void) { return g_prog; }
+
+static void vmsg(const char *fmt, va_list ap)
+{
+    fprintf(stderr, "%s: ", g_prog);
+    vfprintf(stderr, fmt, ap);
+    fputc('\n', stderr);
+}
+
+void cli_die(int code, const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    vmsg(fmt, ap);
+    va_end(ap);
+    exit(code);
+}
+
+void cli_warn(const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    vmsg(fmt, ap);
+    va_end(ap);
+}
+
+void cli_usage_error(const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    fprintf(stderr, "%s: ", g_prog);
+    vfprintf(stderr, fmt, ap);
+    fprintf(stderr, " (try '%s --help')\n", g_prog);
+    va_end(ap);
+    exit(EXIT_USAGE);
+}
+
+double cli_parse_double(const char *opt, const char *val, double lo, double hi)
+{
+    char *end;
+    errno = 0;
+    double v = strtod(val, &end);
+    if (errno || end == val || *end || !isfinite(v))
+        cli_usage_error("%s wants a number, got '%s'", opt, val);
+    if (v < lo || v > hi)
+        cli_usage_error("%s %s is out of range [%g, %g]", opt, val, lo, hi);
+    return v;
+}
+
+long cli_parse_long(const char *opt, const char *val, long lo, long hi)
+{
+    char *end;
+    errno = 0;
+    long v = strtol(val, &end, 10);
+    if (errno || end == val || *end)
+        cli_usage_error("%s wants an integer, got '%s'", opt, val);
+    if (v < lo || v > hi)
+        cli_usage_error("%s %s is out of range [%ld, %ld]", opt, val, lo, hi);
+    return v;
+}
+
+void cli_check_write(frame_writer_t *w, int rc, const char *what)
+{
+    if (rc == FRAME_OK)
+        return;
+    if (rc == FRAME_EPIPE)
+        exit(EXIT_OK);
+    cli_die(EXIT_RUNTIME, "cannot write %s: %s", what, frame_writer_error(w));
+}
+
+void cli_flush(frame_writer_t *w) { cli_check_write(w, frame_writer_flush(w), "output"); }
+
+void cli_close_writer(frame_writer_t *w)
+{
+    int rc = frame_writer_flush(w);
+    cli_check_write(w, rc, "output");
+    frame_writer_close(w);
+}
+
+int cli_read(frame_reader_t *r, frame_t *f)
+{
+    int rc = frame_read(r, f);
+    if (rc == FRAME_OK)
+        return 1;
+    if (rc == FRAME_EOF)
+        return 0;
+    cli_die(EXIT_RUNTIME, "%s", frame_reader_error(r));
+}

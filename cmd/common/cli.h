@@ -1,0 +1,37 @@
+/* Helpers every program shares: the one-line error convention and the frame loop plumbing.
+ * Errors are one line "PROG: message" on stderr; exit 0 ok, 1 runtime/data error, 2 usage. */
+#ifndef AVFACE_CLI_H
+#define AVFACE_CLI_H
+
+#include <stdint.h>
+
+#include "frame/frame.h"
+
+enum { EXIT_OK = 0, EXIT_RUNTIME = 1, EXIT_USAGE = 2 };
+
+/* Set once at the top of main (the program name used in every message). */
+void cli_init(const char *prog);
+const char *cli_prog(void);
+
+/* Print "PROG: message" and exit with code. */
+_Noreturn void cli_die(int code, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+/* Print "PROG: message" to stderr and carry on (warnings). */
+void cli_warn(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
+/* Usage error: message, then "Try 'PROG --help'." and exit 2. */
+_Noreturn void cli_usage_error(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
+
+/* Parse numbers from option values; on failure a usage error naming the option. */
+double cli_parse_double(const char *opt, const char *val, double lo, double hi);
+long cli_parse_long(const char *opt, const char *val, long lo, long hi);
+
+/* Writer helpers: on FRAME_EPIPE exit 0 quietly (downstream is done, like `head`); on any
+ * other failure report and exit 1. */
+void cli_check_write(frame_writer_t *w, int rc, const char *what);
+void cli_flush(frame_writer_t *w);
+void cli_close_writer(frame_writer_t *w);
+
+/* Read the next frame; returns 1 for a frame, 0 at a clean end, and exits 1 with the reader's
+ * message (byte offset included) on a truncated or corrupt stream. */
+int cli_read(frame_reader_t *r, frame_t *f);
+
+#endif

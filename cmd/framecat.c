@@ -1,0 +1,193 @@
+/* framecat: show, validate or count a frame stream. */
+#include <fcntl.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include "common/cli.h"
+#include "frame_schema.h"
+
+static const char usage[] =
+    "framecat: show, validate or count the frames of an avface stream.\n"
+    "Usage: framecat [--json | --validate | --count] [FILE|-]\n"
+    "  --json       one JSON object per frame per line (default): type, seq, t_us and the\n"
+    "               payload fields of schemas/; images summarised as {n,min,max,mean}\n"
+    "  --validate   read the whole stream; exit 1 with the reason at the first bad frame\n"
+    "               (framing, CRC, payload not matching its schema, non-finite numbers,\n"
+    "               sequence gaps, frames after END); prints a one-line summary when good\n"
+    "  --count      print 'TYPE count' per frame type, in type order\n"
+    "  -h, --help   this text\n"
+    "Reads stdin when FILE is absent or '-'. Streams: output follows input frame by frame.\n";
+
+typedef enum { MODE_JSON, MODE_VALIDATE, MODE_COUNT } mode_t_;
+
+typedef struct {
+    mode_t_ mode;
+    const char *path;
+} options;
+
+static options parse_cmdline(int argc, char **argv)
+{
+    options o = {MODE_JSON, "-"};
+    int npaths = 0;
+    for (int i = 1; i < argc; i++) {
+        const char *a = argv[i];
+        if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
+            fputs(usage, stdout);
+            exit(EXIT_OK);
+        } else if (!strcmp(a, "--json")) {
+            o.mode = MODE_JSON;
+        } else if (!strcmp(a, "--validate")) {
+            o.mode = MODE_VALIDATE;
+        } else if (!strcmp(a, "--count")) {
+            o.mode = MODE_COUNT;
+        } else if (a[0] == '-' && a[1]) {
+            cli_usage_error("unknown option '%s'", a);
+        } else {
+            if (npaths++)
+                cli_usage_error("one input at most, got '%s' after '%s'", a, o.path);
+            o.path = a;
+        }
+    }
+    return o;
+}
+
+/* Every float field of a decoded payload must be finite: NaN or Inf on a pipe is a bug
+ * upstream, and validation is where it should be caught. Returns the field name or NULL. */
+static const char *first_nonfinite(const schema_type_t *s, const void *obj)
+{
+    const uint8_t *base = obj;
+    uint64_t vals[32] = {0};
+    for (int i = 0; i < s->n_fields && i < 32; i++) {
+        const schema_field_t *f = &s->fields[i];
+        uint64_t n = 1;
+        if (f->shape == 1)
+            n = f->fixed_count;
+        else if (f->shape == 2) {
+            n = f->const_factor;
+            for (int j = 0; j < f->n_factor_fields; j++)
+                n *= vals[f->factor_fields[j]];
+        }
+        const uint8_t *p = base + f->offset;
+        if (f->shape == 2)
+            memcpy(&p, base + f->offset, sizeof p);
+        if (f->shape == 0) {
+            switch (f->kind) {
+            case SK_U8: vals[i] = *(const uint8_t *)p; break;
+            case SK_U16: vals[i] = *(const uint16_t *)p; break;
+            case SK_U32: vals[i] = *(const uint32_t *)p; break;
+            case SK_U64: vals[i] = *(const uint64_t *)p; break;
+            default: break;
+            }
+        }
+        for (uint64_t e = 0; e < n; e++) {
+            if (f->kind == SK_F32) {
+                float v;
+                memcpy(&v, p + 4 * e, 4);
+                if (!isfinite(v))
+                    return f->name;
+            } else if (f->kind == SK_F64) {
+                double v;
+                memcpy(&v, p + 8 * e, 8);
+                if (!isfinite(v))
+                    return f->name;
+            }
+        }
+    }
+    return NULL;
+}
+
+int main(int argc, char **argv)
+{
+    cli_init("framecat");
+    options o = parse_cmdline(argc, argv);
+    int fd = 0;
+    if (strcmp(o.path, "-")) {
+        fd = open(o.path, O_RDONLY);
+        if (fd < 0)
+            cli_die(EXIT_RUNTIME, "cannot open '%s': %m", o.path);
+    }
+    frame_reader_t *r = frame_reader_open(fd, strcmp(o.path, "-") ? o.path : "stdin");
+    if (!r)
+        cli_die(EXIT_RUNTIME, "out of memory");
+    frame_t f;
+    frame_init(&f);
+    uint64_t counts[65536 / 64 * 64] = {0};
+    uint64_t total = 0, unknown = 0;
+    int seen_end = 0;
+    char err[256];
+    for (;;) {
+        uint64_t at = frame_reader_offset(r);
+        if (!cli_read(r, &f))
+            break;
+        const schema_type_t *s = schema_by_type(f.type);
+        counts[f.type]++;
+        if (o.mode == MODE_JSON) {
+            if (s) {
+                printf("{\"type\":\"%s\",\"seq\":%llu,\"t_us\":%lld,", s->name,
+                       (unsigned long long)f.seq, (long long)f.t_us);
+                if (schema_print_json(s, f.payload, f.len, stdout, err, sizeof err)) {
+                    fflush(stdout);
+                    cli_die(EXIT_RUNTIME, "frame %llu at byte %llu: %s",
+                            (unsigned long long)total, (unsigned long long)at, err);
+                }
+                fputs("}\n", stdout);
+            } else {
+                printf("{\"type\":\"unknown-%u\",\"seq\":%llu,\"t_us\":%lld,\"len\":%u}\n", f.type,
+                       (unsigned long long)f.seq, (long long)f.t_us, f.len);
+            }
+            if (fflush(stdout) == EOF)
+                return EXIT_OK; /* reader of our stdout has gone */
+        } else if (o.mode == MODE_VALIDATE) {
+            if (seen_end)
+                cli_die(EXIT_RUNTIME, "frame %llu at byte %llu: %s after END",
+                        (unsigned long long)total, (unsigned long long)at,
+                        s ? s->name : "frame");
+            if (f.seq != total)
+                cli_die(EXIT_RUNTIME,
+                        "frame %llu at byte %llu: sequence number %llu, want %llu (a frame was "
+                        "dropped or the stream spliced)",
+                        (unsigned long long)total, (unsigned long long)at,
+                        (unsigned long long)f.seq, (unsigned long long)total);
+            if (!s) {
+                unknown++;
+            } else {
+                /* Decode into a buffer large enough for any generated struct. */
+                _Alignas(16) uint8_t obj[1024];
+                if (s->struct_size > sizeof obj)
+                    cli_die(EXIT_RUNTIME, "internal: %s struct too large", s->name);
+                if (schema_decode(s, f.payload, f.len, obj, err, sizeof err))
+                    cli_die(EXIT_RUNTIME, "frame %llu at byte %llu: %s", (unsigned long long)total,
+                            (unsigned long long)at, err);
+                const char *bad = first_nonfinite(s, obj);
+                schema_release(s, obj);
+                if (bad)
+                    cli_die(EXIT_RUNTIME, "frame %llu at byte %llu: %s field %s is NaN or infinite",
+                            (unsigned long long)total, (unsigned long long)at, s->name, bad);
+                if (f.type == FRAME_END)
+                    seen_end = 1;
+            }
+        }
+        total++;
+    }
+    if (o.mode == MODE_VALIDATE) {
+        printf("valid: %llu frames, %llu bytes%s\n", (unsigned long long)total,
+               (unsigned long long)frame_reader_offset(r),
+               unknown ? " (some of unknown types, passed through unchecked)" : "");
+    } else if (o.mode == MODE_COUNT) {
+        for (size_t t = 0; t < sizeof counts / sizeof counts[0]; t++) {
+            if (!counts[t])
+                continue;
+            const schema_type_t *s = schema_by_type((uint16_t)t);
+            if (s)
+                printf("%s %llu\n", s->name, (unsigned long long)counts[t]);
+            else
+                printf("unknown-%zu %llu\n", t, (unsigned long long)counts[t]);
+        }
+    }
+    frame_free(&f);
+    frame_reader_close(r);
+    return EXIT_OK;
+}

@@ -1,0 +1,91 @@
+/* Frame stream: length-prefixed binary frames over pipes (schemas/README.md has the layout).
+ *
+ * A reader pulls whole frames from a file descriptor, coping with short reads, and validates
+ * magic, version, payload length (bounded before allocating) and CRC. A writer assembles a
+ * header, numbers frames 0, 1, 2 … in its own stream, and writes complete frames; it buffers
+ * until frame_writer_flush(), which every program calls once it has emitted the results of one
+ * input frame, so downstream stages see them at once (real time) without a syscall per frame.
+ *
+ * lib/ never prints or exits: functions return FRAME_OK (0) or a negative FRAME_E* code and the
+ * reader/writer keeps a message (frame_reader_error / frame_writer_error) for the caller. */
+#ifndef AVFACE_FRAME_H
+#define AVFACE_FRAME_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#define FRAME_MAGIC "AVFR"
+#define FRAME_VERSION 1
+#define FRAME_HEADER_SIZE 32
+#define FRAME_MAX_PAYLOAD (64u << 20) /* 64 MiB: a 4K RGB image fits, garbage lengths do not */
+
+enum {
+    FRAME_OK = 0,
+    FRAME_EOF = 1,        /* frame_read: clean end of stream between frames */
+    FRAME_EIO = -1,       /* read()/write() failed (errno kept in the message) */
+    FRAME_ETRUNC = -2,    /* stream ended inside a frame */
+    FRAME_EMAGIC = -3,    /* bad magic or unsupported version */
+    FRAME_ETOOBIG = -4,   /* payload length over FRAME_MAX_PAYLOAD */
+    FRAME_ECRC = -5,      /* payload CRC mismatch */
+    FRAME_ENOMEM = -6,
+    FRAME_EPIPE = -7,     /* downstream closed the pipe: exit quietly */
+    FRAME_ESCHEMA = -8,   /* payload does not match its type's schema */
+};
+
+/* One frame. The payload buffer is owned by the frame and reused across frame_read() calls;
+ * frame_free() releases it. */
+typedef struct {
+    uint16_t type;
+    uint64_t seq;
+    int64_t t_us;
+    uint32_t len;
+    uint8_t *payload;
+    size_t cap;
+} frame_t;
+
+void frame_init(frame_t *f);
+void frame_free(frame_t *f);
+/* Make room for len payload bytes (contents kept up to the old length). 0 or FRAME_ENOMEM. */
+int frame_reserve(frame_t *f, size_t len);
+
+uint32_t frame_crc32(const void *data, size_t len);
+
+typedef struct frame_reader frame_reader_t;
+
+/* Reader on fd (not closed by frame_reader_close). name is used in messages ("stdin").
+ * Returns NULL only on allocation failure. */
+frame_reader_t *frame_reader_open(int fd, const char *name);
+void frame_reader_close(frame_reader_t *r);
+/* Read the next frame into f (its payload buffer is grown as needed).
+ * Returns FRAME_OK, FRAME_EOF at a clean end, or a negative code; the message then says what
+ * and at which byte offset of the stream. */
+int frame_read(frame_reader_t *r, frame_t *f);
+const char *frame_reader_error(const frame_reader_t *r);
+/* Byte offset of the next unread byte of the stream. */
+uint64_t frame_reader_offset(const frame_reader_t *r);
+/* Frames successfully read so far. */
+uint64_t frame_reader_count(const frame_reader_t *r);
+
+typedef struct frame_writer frame_writer_t;
+
+/* Writer on fd (not closed by frame_writer_close). Ignores SIGPIPE process-wide so that a
+ * closed pipe surfaces as FRAME_EPIPE. Returns NULL only on allocation failure. */
+frame_writer_t *frame_writer_open(int fd);
+/* Flushes, then frees. Returns the flush result. */
+int frame_writer_close(frame_writer_t *w);
+/* Append one frame with the next sequence number. Returns FRAME_OK, FRAME_EPIPE, FRAME_EIO,
+ * FRAME_ETOOBIG. The frame is either written whole or not at all as far as the caller sees:
+ * the buffer is only handed to write() in whole frames. */
+int frame_write(frame_writer_t *w, uint16_t type, int64_t t_us, const void *payload, uint32_t len);
+/* Two-step write for encoders that build the payload in place: begin returns room for len
+ * payload bytes inside the writer's buffer (NULL on failure: see frame_writer_error), commit
+ * stamps the header. Nothing reaches the fd between the two calls. */
+uint8_t *frame_write_begin(frame_writer_t *w, uint32_t len);
+int frame_write_commit(frame_writer_t *w, uint16_t type, int64_t t_us, uint32_t len);
+/* Pass a frame through unchanged but for its sequence number. */
+int frame_write_frame(frame_writer_t *w, const frame_t *f);
+int frame_writer_flush(frame_writer_t *w);
+const char *frame_writer_error(const frame_writer_t *w);
+uint64_t frame_writer_count(const frame_writer_t *w);
+
+#endif
