@@ -1,0 +1,35 @@
+# Shared helpers for program tests (sourced by tests/cmd/*.sh). Each check prints
+# "PASS name" or "FAIL name: why"; $BIN holds the programs, $TESTDATA the canned inputs.
+set -u
+T=$(mktemp -d)
+trap 'rm -rf "$T"' EXIT
+
+pass() { echo "PASS $1"; }
+fail() { echo "FAIL $1: $2"; }
+
+# expect_error NAME EXIT_CODE STDERR_REGEX -- command...
+# The command must exit with EXIT_CODE, print one line matching STDERR_REGEX on stderr that
+# starts with "PROG: ", and write nothing to stdout.
+expect_error() {
+    local name=$1 code=$2 re=$3; shift 4
+    "$@" >"$T/out" 2>"$T/err"
+    local rc=$?
+    local lines; lines=$(wc -l <"$T/err")
+    if [ "$rc" -ne "$code" ]; then fail "$name" "exit $rc, want $code ($(head -c 200 "$T/err"))"
+    elif [ -s "$T/out" ]; then fail "$name" "wrote $(stat -c %s "$T/out") bytes to stdout"
+    elif [ "$lines" -ne 1 ]; then fail "$name" "stderr has $lines lines, want 1: $(head -c 300 "$T/err")"
+    elif ! grep -Eq "^[a-z0-9-]+: .*$re" "$T/err"; then fail "$name" "stderr '$(cat "$T/err")' does not match '$re'"
+    else pass "$name"; fi
+}
+
+# expect_ok NAME -- command...   (exit 0)
+expect_ok() {
+    local name=$1; shift 2
+    if "$@" >"$T/out" 2>"$T/err"; then pass "$name"; else fail "$name" "exit $?: $(head -c 300 "$T/err")"; fi
+}
+
+# check NAME CONDITION-COMMAND...
+check() {
+    local name=$1; shift
+    if "$@"; then pass "$name"; else fail "$name" "condition failed: $*"; fi
+}
