@@ -10,6 +10,15 @@ CC    ?= gcc
 CXX   ?= g++
 OPT   ?= -O2
 SAN   ?=
+V     ?= 0
+# Quiet build lines ("CC file") unless V=1.
+ifeq ($(V),1)
+Q :=
+say = @true
+else
+Q := @
+say = @echo "  $(1) $(2)"
+endif
 
 CPPFLAGS += -Ilib -I$(BUILD)/gen -D_GNU_SOURCE $(shell pkg-config --cflags opencv4 OpenEXR 2>/dev/null)
 CFLAGS   += -std=c11 $(OPT) -g -Wall -Wextra -Werror -fno-strict-aliasing $(SAN)
@@ -47,27 +56,33 @@ all: $(PROG_BINS)
 
 $(BUILD)/tools/schemagen: tools/schemagen.c
 	@mkdir -p $(dir $@)
-	$(CC) -std=c11 -O1 -Wall -Wextra -Werror -o $@ $<
+	$(call say,CC,$@)
+	$(Q)$(CC) -std=c11 -O1 -Wall -Wextra -Werror -o $@ $<
 
 $(GEN_H) $(GEN_C) &: $(BUILD)/tools/schemagen $(SCHEMAS)
 	@mkdir -p $(BUILD)/gen
-	$(BUILD)/tools/schemagen $(GEN_H) $(GEN_C) $(SCHEMAS)
+	$(call say,GEN,$(GEN_H))
+	$(Q)$(BUILD)/tools/schemagen $(GEN_H) $(GEN_C) $(SCHEMAS)
 
 $(BUILD)/obj/gen/frame_schema.o: $(GEN_C) $(GEN_H)
 	@mkdir -p $(dir $@)
-	$(CC) $(CPPFLAGS) $(CFLAGS) -MMD -MP -c -o $@ $<
+	$(call say,CC,$<)
+	$(Q)$(CC) $(CPPFLAGS) $(CFLAGS) -MMD -MP -c -o $@ $<
 
 $(BUILD)/obj/%.o: %.c $(GEN_H)
 	@mkdir -p $(dir $@)
-	$(CC) $(CPPFLAGS) $(CFLAGS) -MMD -MP -c -o $@ $<
+	$(call say,CC,$<)
+	$(Q)$(CC) $(CPPFLAGS) $(CFLAGS) -MMD -MP -c -o $@ $<
 
 $(BUILD)/obj/%.o: %.cpp $(GEN_H)
 	@mkdir -p $(dir $@)
-	$(CXX) $(CPPFLAGS) $(CXXFLAGS) -MMD -MP -c -o $@ $<
+	$(call say,CXX,$<)
+	$(Q)$(CXX) $(CPPFLAGS) $(CXXFLAGS) -MMD -MP -c -o $@ $<
 
 $(LIBA): $(LIB_OBJ)
 	@rm -f $@
-	ar rcs $@ $^
+	$(call say,AR,$@)
+	$(Q)ar rcs $@ $^
 
 # The objects of program $(1): cmd/$(1).c or every cmd/$(1)/*.c.
 cmd_objs = $(patsubst %.c,$(BUILD)/obj/%.o,$(wildcard cmd/$(1).c cmd/$(1)/*.c))
@@ -75,11 +90,13 @@ cmd_objs = $(patsubst %.c,$(BUILD)/obj/%.o,$(wildcard cmd/$(1).c cmd/$(1)/*.c))
 .SECONDEXPANSION:
 $(BIN)/%: $$(call cmd_objs,$$*) $(CMD_COMMON_OBJ) $(LIBA)
 	@mkdir -p $(dir $@)
-	$(CXX) $(LDFLAGS) -o $@ $^ $(LDLIBS)
+	$(call say,LD,$@)
+	$(Q)$(CXX) $(LDFLAGS) -o $@ $^ $(LDLIBS)
 
 $(BUILD)/tests/%: $(BUILD)/obj/tests/unit/%.o $(LIBA)
 	@mkdir -p $(dir $@)
-	$(CXX) $(LDFLAGS) -o $@ $^ $(LDLIBS)
+	$(call say,LD,$@)
+	$(Q)$(CXX) $(LDFLAGS) -o $@ $^ $(LDLIBS)
 
 test: all $(UNIT_BINS)
 	@BIN=$(abspath $(BIN)) UNIT_DIR=$(abspath $(BUILD)/tests) tests/run

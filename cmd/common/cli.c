@@ -5,6 +5,7 @@
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include <time.h>
 
 static const char *g_prog = "avface";
 
@@ -96,4 +97,18 @@ int cli_read(frame_reader_t *r, frame_t *f)
     if (rc == FRAME_EOF)
         return 0;
     cli_die(EXIT_RUNTIME, "%s", frame_reader_error(r));
+}
+
+void cli_pace_until(long long offset_us)
+{
+    static struct timespec t0;
+    static int started;
+    if (!started) {
+        clock_gettime(CLOCK_MONOTONIC, &t0);
+        started = 1;
+    }
+    long long target_ns = (long long)t0.tv_sec * 1000000000LL + t0.tv_nsec + offset_us * 1000LL;
+    struct timespec ts = {(time_t)(target_ns / 1000000000LL), (long)(target_ns % 1000000000LL)};
+    while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, NULL) == EINTR)
+        ;
 }

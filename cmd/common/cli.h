@@ -34,4 +34,8 @@ void cli_close_writer(frame_writer_t *w);
  * message (byte offset included) on a truncated or corrupt stream. */
 int cli_read(frame_reader_t *r, frame_t *f);
 
+/* Sleep until `offset_us` after the first call (a monotonic clock): --realtime pacing of
+ * sources that replay recordings at capture speed. */
+void cli_pace_until(long long offset_us);
+
 #endif

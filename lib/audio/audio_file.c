@@ -1,0 +1,221 @@
+#include "audio_file.h"
+
+#include <math.h>
+#include <sndfile.h>
+#include <soxr.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#define SRC_BLOCK 4096 /* source frames per libsndfile read */
+
+struct audio_file {
+    SNDFILE *sf;
+    SF_INFO info;
+    int channel;
+    soxr_t soxr;               /* NULL when the source is already 16 kHz */
+    float *interleaved;        /* SRC_BLOCK * channels */
+    float *mono;               /* SRC_BLOCK mono source samples */
+    size_t mono_len, mono_pos; /* unconsumed mono samples */
+    uint64_t src_index;        /* source frames read so far (for messages) */
+    int src_done, drained;
+    /* in-memory files */
+    const unsigned char *mem;
+    sf_count_t mem_len, mem_pos;
+};
+
+static void seterr(char *err, size_t errsz, const char *fmt, ...)
+{
+    if (!err || !errsz)
+        return;
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(err, errsz, fmt, ap);
+    va_end(ap);
+}
+
+static sf_count_t vio_len(void *u) { return ((audio_file_t *)u)->mem_len; }
+static sf_count_t vio_seek(sf_count_t off, int whence, void *u)
+{
+    audio_file_t *a = u;
+    sf_count_t base = whence == SEEK_SET ? 0 : whence == SEEK_CUR ? a->mem_pos : a->mem_len;
+    sf_count_t p = base + off;
+    if (p < 0 || p > a->mem_len)
+        return -1;
+    return a->mem_pos = p;
+}
+static sf_count_t vio_read(void *ptr, sf_count_t n, void *u)
+{
+    audio_file_t *a = u;
+    if (n > a->mem_len - a->mem_pos)
+        n = a->mem_len - a->mem_pos;
+    if (n > 0)
+        memcpy(ptr, a->mem + a->mem_pos, (size_t)n);
+    a->mem_pos += n;
+    return n;
+}
+static sf_count_t vio_write(const void *p, sf_count_t n, void *u) { (void)p; (void)n; (void)u; return 0; }
+static sf_count_t vio_tell(void *u) { return ((audio_file_t *)u)->mem_pos; }
+
+static audio_file_t *finish_open(audio_file_t *a, const char *name, const audio_file_opts_t *o,
+                                 char *err, size_t errsz)
+{
+    if (!a->sf) {
+        seterr(err, errsz, "cannot read '%s': %s (want a WAV, FLAC or other libsndfile format)",
+               name, sf_strerror(NULL));
+        free(a);
+        return NULL;
+    }
+    int ch = a->info.channels;
+    if (ch < 1 || ch > 256 || a->info.samplerate < 1000 || a->info.samplerate > 768000) {
+        seterr(err, errsz, "'%s' has %d channels at %d Hz; want 1-256 channels, 1-768 kHz", name,
+               ch, a->info.samplerate);
+        goto fail;
+    }
+    a->channel = o ? o->channel : -1;
+    if (a->channel >= ch) {
+        seterr(err, errsz, "--channel %d but '%s' has %d channel%s (0-based)", a->channel, name, ch,
+               ch == 1 ? "" : "s");
+        goto fail;
+    }
+    a->interleaved = malloc(sizeof(float) * SRC_BLOCK * (size_t)ch);
+    a->mono = malloc(sizeof(float) * SRC_BLOCK);
+    if (!a->interleaved || !a->mono) {
+        seterr(err, errsz, "out of memory");
+        goto fail;
+    }
+    if (a->info.samplerate != AUDIO_PIPE_RATE) {
+        soxr_error_t e;
+        soxr_io_spec_t io = soxr_io_spec(SOXR_FLOAT32_I, SOXR_FLOAT32_I);
+        soxr_quality_spec_t q = soxr_quality_spec(SOXR_HQ, 0);
+        a->soxr = soxr_create(a->info.samplerate, AUDIO_PIPE_RATE, 1, &e, &io, &q, NULL);
+        if (!a->soxr) {
+            seterr(err, errsz, "cannot resample %d Hz to 16 kHz: %s", a->info.samplerate, e);
+            goto fail;
+        }
+    }
+    return a;
+fail:
+    audio_file_close(a);
+    return NULL;
+}
+
+audio_file_t *audio_file_open(const char *path, const audio_file_opts_t *o, char *err, size_t errsz)
+{
+    audio_file_t *a = calloc(1, sizeof *a);
+    if (!a) {
+        seterr(err, errsz, "out of memory");
+        return NULL;
+    }
+    if (!strcmp(path, "-"))
+        a->sf = sf_open_fd(STDIN_FILENO, SFM_READ, &a->info, 0);
+    else
+        a->sf = sf_open(path, SFM_READ, &a->info);
+    return finish_open(a, strcmp(path, "-") ? path : "stdin", o, err, errsz);
+}
+
+audio_file_t *audio_file_open_memory(const void *data, size_t len, const audio_file_opts_t *o,
+                                     char *err, size_t errsz)
+{
+    audio_file_t *a = calloc(1, sizeof *a);
+    if (!a) {
+        seterr(err, errsz, "out of memory");
+        return NULL;
+    }
+    static SF_VIRTUAL_IO vio = {vio_len, vio_seek, vio_read, vio_write, vio_tell};
+    a->mem = data;
+    a->mem_len = (sf_count_t)len;
+    a->sf = sf_open_virtual(&vio, SFM_READ, &a->info, a);
+    return finish_open(a, "memory", o, err, errsz);
+}
+
+void audio_file_close(audio_file_t *a)
+{
+    if (!a)
+        return;
+    if (a->sf)
+        sf_close(a->sf);
+    if (a->soxr)
+        soxr_delete(a->soxr);
+    free(a->interleaved);
+    free(a->mono);
+    free(a);
+}
+
+int audio_file_rate(const audio_file_t *a) { return a->info.samplerate; }
+int audio_file_channels(const audio_file_t *a) { return a->info.channels; }
+
+/* Refill a->mono from the file. Returns frames read (0 at end) or -1. */
+static long refill(audio_file_t *a, char *err, size_t errsz)
+{
+    int ch = a->info.channels;
+    sf_count_t n = sf_readf_float(a->sf, a->interleaved, SRC_BLOCK);
+    if (n < 0 || (n == 0 && sf_error(a->sf) != SF_ERR_NO_ERROR)) {
+        seterr(err, errsz, "read error at sample %llu: %s", (unsigned long long)a->src_index,
+               sf_strerror(a->sf));
+        return -1;
+    }
+    for (sf_count_t i = 0; i < n; i++) {
+        const float *fr = a->interleaved + (size_t)i * (size_t)ch;
+        float v;
+        if (a->channel >= 0) {
+            v = fr[a->channel];
+        } else {
+            double s = 0;
+            for (int c = 0; c < ch; c++)
+                s += fr[c];
+            v = (float)(s / ch);
+        }
+        if (!isfinite(v)) {
+            seterr(err, errsz, "sample %llu is NaN or infinite; the file is corrupt",
+                   (unsigned long long)(a->src_index + (uint64_t)i));
+            return -1;
+        }
+        a->mono[i] = v;
+    }
+    a->src_index += (uint64_t)n;
+    a->mono_len = (size_t)n;
+    a->mono_pos = 0;
+    return (long)n;
+}
+
+long audio_file_read(audio_file_t *a, float *out, size_t max, char *err, size_t errsz)
+{
+    size_t got = 0;
+    while (got < max) {
+        if (a->mono_pos == a->mono_len && !a->src_done) {
+            long n = refill(a, err, errsz);
+            if (n < 0)
+                return -1;
+            if (n == 0)
+                a->src_done = 1;
+        }
+        size_t avail = a->mono_len - a->mono_pos;
+        if (!a->soxr) {
+            if (avail == 0)
+                break; /* source done */
+            size_t take = avail < max - got ? avail : max - got;
+            memcpy(out + got, a->mono + a->mono_pos, take * sizeof(float));
+            a->mono_pos += take;
+            got += take;
+            continue;
+        }
+        if (a->drained)
+            break;
+        size_t idone = 0, odone = 0;
+        /* A NULL input tells soxr the source has ended: it then flushes its tail. */
+        soxr_error_t e = soxr_process(a->soxr, avail || !a->src_done ? a->mono + a->mono_pos : NULL,
+                                      avail, &idone, out + got, max - got, &odone);
+        if (e) {
+            seterr(err, errsz, "resampler failed: %s", e);
+            return -1;
+        }
+        a->mono_pos += idone;
+        got += odone;
+        if (a->src_done && avail == 0 && odone == 0)
+            a->drained = 1;
+    }
+    return (long)got;
+}

@@ -1,0 +1,343 @@
+/* Frame library: round trips, short reads from pipes, truncation, bad CRC, oversized lengths,
+ * unknown types, schema decode checks, EPIPE. */
+#include <fcntl.h>
+#include <signal.h>
+#include <string.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include "check.h"
+#include "frame_schema.h"
+
+/* Write frames with a writer into a pipe-less memory file (a temp fd) and return the fd
+ * rewound to the start. */
+static int tmpfd(void)
+{
+    char path[] = "/tmp/avface-test-XXXXXX";
+    int fd = mkstemp(path);
+    unlink(path);
+    return fd;
+}
+
+static size_t fd_size(int fd) { return (size_t)lseek(fd, 0, SEEK_END); }
+
+static void test_round_trip_all_types(void)
+{
+    int fd = tmpfd();
+    frame_writer_t *w = frame_writer_open(fd);
+    char err[256];
+    float samples[5] = {0.0f, 0.5f, -0.25f, 1.0f, -1.0f};
+    frame_audio_t a = {16000, 5, samples};
+    CHECK(frame_audio_write(w, 1234, &a, err, sizeof err) == 0);
+    float c[13];
+    for (int i = 0; i < 13; i++)
+        c[i] = (float)i * 0.5f - 3.0f;
+    frame_plp_t p = {1, 13, c};
+    CHECK(frame_plp_write(w, -50, &p, err, sizeof err) == 0);
+    char name[] = "aa";
+    frame_label_t l = {10000, 2, 2, name};
+    CHECK(frame_label_write(w, 7, &l, err, sizeof err) == 0);
+    frame_face_t f = {{1, 0, 0, 0}, {0.5f, -1.0f, 60.0f}, 0, NULL};
+    CHECK(frame_face_write(w, 99, &f, err, sizeof err) == 0);
+    frame_end_t e = {4};
+    CHECK(frame_end_write(w, 100, &e, err, sizeof err) == 0);
+    CHECK(frame_writer_close(w) == 0);
+
+    lseek(fd, 0, SEEK_SET);
+    frame_reader_t *r = frame_reader_open(fd, "test");
+    frame_t fr;
+    frame_init(&fr);
+    CHECK(frame_read(r, &fr) == FRAME_OK);
+    CHECK(fr.type == FRAME_AUDIO && fr.seq == 0 && fr.t_us == 1234);
+    frame_audio_t a2;
+    CHECK(frame_audio_decode(&fr, &a2, err, sizeof err) == 0);
+    CHECK(a2.sample_rate == 16000 && a2.n_samples == 5);
+    CHECK(memcmp(a2.samples, samples, sizeof samples) == 0);
+    frame_audio_release(&a2);
+    CHECK(a2.samples == NULL);
+
+    CHECK(frame_read(r, &fr) == FRAME_OK);
+    CHECK(fr.type == FRAME_PLP && fr.seq == 1 && fr.t_us == -50);
+    frame_plp_t p2;
+    CHECK(frame_plp_decode(&fr, &p2, err, sizeof err) == 0);
+    CHECK(p2.normalised == 1 && p2.n_coeffs == 13 && memcmp(p2.coeffs, c, sizeof c) == 0);
+    frame_plp_release(&p2);
+
+    CHECK(frame_read(r, &fr) == FRAME_OK);
+    frame_label_t l2;
+    CHECK(frame_label_decode(&fr, &l2, err, sizeof err) == 0);
+    CHECK(l2.duration_us == 10000 && l2.state == 2 && !strcmp(l2.name, "aa"));
+    frame_label_release(&l2);
+
+    CHECK(frame_read(r, &fr) == FRAME_OK);
+    frame_face_t f2;
+    CHECK(frame_face_decode(&fr, &f2, err, sizeof err) == 0);
+    CHECK(f2.rotation[0] == 1.0f && f2.translation[2] == 60.0f && f2.n_exp == 0);
+    frame_face_release(&f2);
+
+    CHECK(frame_read(r, &fr) == FRAME_OK);
+    CHECK(fr.type == FRAME_END && fr.seq == 4);
+    CHECK(frame_read(r, &fr) == FRAME_EOF);
+    CHECK(frame_reader_count(r) == 5);
+    frame_free(&fr);
+    frame_reader_close(r);
+    close(fd);
+}
+
+/* A writer child trickles a stream into a pipe one byte at a time; the reader must still see
+ * whole frames. */
+static void test_short_reads_from_pipe(void)
+{
+    int fd = tmpfd();
+    frame_writer_t *w = frame_writer_open(fd);
+    uint8_t payload[300];
+    for (int i = 0; i < 300; i++)
+        payload[i] = (uint8_t)(i * 7);
+    for (int k = 0; k < 3; k++)
+        CHECK(frame_write(w, 999, k, payload, (uint32_t)(100 * k)) == 0);
+    CHECK(frame_writer_close(w) == 0);
+    size_t n = fd_size(fd);
+    uint8_t *bytes = malloc(n);
+    CHECK(pread(fd, bytes, n, 0) == (ssize_t)n);
+    close(fd);
+
+    int pfd[2];
+    CHECK(pipe(pfd) == 0);
+    pid_t pid = fork();
+    if (pid == 0) {
+        close(pfd[0]);
+        for (size_t i = 0; i < n; i++) {
+            if (write(pfd[1], bytes + i, 1) != 1)
+                _exit(1);
+            if (i % 37 == 0)
+                usleep(100);
+        }
+        _exit(0);
+    }
+    close(pfd[1]);
+    frame_reader_t *r = frame_reader_open(pfd[0], "pipe");
+    frame_t fr;
+    frame_init(&fr);
+    for (int k = 0; k < 3; k++) {
+        CHECK(frame_read(r, &fr) == FRAME_OK);
+        CHECK(fr.type == 999 && fr.len == (uint32_t)(100 * k) && fr.t_us == k);
+        CHECK(fr.len == 0 || memcmp(fr.payload, payload, fr.len) == 0);
+    }
+    CHECK(frame_read(r, &fr) == FRAME_EOF);
+    int status;
+    waitpid(pid, &status, 0);
+    frame_free(&fr);
+    frame_reader_close(r);
+    close(pfd[0]);
+    free(bytes);
+}
+
+/* Build one valid 10-byte-payload frame in memory. */
+static size_t one_frame(uint8_t *buf)
+{
+    int fd = tmpfd();
+    frame_writer_t *w = frame_writer_open(fd);
+    frame_write(w, 3, 42, "0123456789", 10);
+    frame_writer_close(w);
+    size_t n = fd_size(fd);
+    if (pread(fd, buf, n, 0) != (ssize_t)n)
+        n = 0;
+    close(fd);
+    return n;
+}
+
+/* Feed bytes through a reader and return its first result (message in msg). */
+static int read_bytes(const uint8_t *b, size_t n, char *msg, size_t msgsz)
+{
+    int fd = tmpfd();
+    if (write(fd, b, n) != (ssize_t)n)
+        return -100;
+    lseek(fd, 0, SEEK_SET);
+    frame_reader_t *r = frame_reader_open(fd, "bytes");
+    frame_t fr;
+    frame_init(&fr);
+    int rc = frame_read(r, &fr);
+    snprintf(msg, msgsz, "%s", frame_reader_error(r));
+    frame_free(&fr);
+    frame_reader_close(r);
+    close(fd);
+    return rc;
+}
+
+static void test_truncation_reports_offset(void)
+{
+    uint8_t b[128];
+    size_t n = one_frame(b);
+    CHECK(n == FRAME_HEADER_SIZE + 10);
+    char msg[256];
+    /* two frames, the second cut inside its payload: offset of the second frame is n */
+    uint8_t two[256];
+    memcpy(two, b, n);
+    memcpy(two + n, b, n);
+    int fd = tmpfd();
+    CHECK(write(fd, two, 2 * n - 3) == (ssize_t)(2 * n - 3));
+    lseek(fd, 0, SEEK_SET);
+    frame_reader_t *r = frame_reader_open(fd, "cut");
+    frame_t fr;
+    frame_init(&fr);
+    CHECK(frame_read(r, &fr) == FRAME_OK);
+    CHECK(frame_read(r, &fr) == FRAME_ETRUNC);
+    snprintf(msg, sizeof msg, "%s", frame_reader_error(r));
+    CHECK(strstr(msg, "byte 42:") != NULL); /* 32-byte header + 10 */
+    CHECK(strstr(msg, "truncated") != NULL);
+    frame_free(&fr);
+    frame_reader_close(r);
+    close(fd);
+    /* cut inside the header */
+    CHECK(read_bytes(b, 20, msg, sizeof msg) == FRAME_ETRUNC);
+    CHECK(strstr(msg, "header") != NULL);
+    /* every prefix is either EOF (empty) or an error, never a frame */
+    for (size_t k = 1; k < n; k++)
+        CHECK(read_bytes(b, k, msg, sizeof msg) == FRAME_ETRUNC);
+}
+
+static void test_bad_crc_magic_version_length(void)
+{
+    uint8_t b[128];
+    size_t n = one_frame(b);
+    char msg[256];
+    uint8_t c[128];
+    memcpy(c, b, n);
+    c[FRAME_HEADER_SIZE + 4] ^= 1; /* flip a payload bit */
+    CHECK(read_bytes(c, n, msg, sizeof msg) == FRAME_ECRC);
+    CHECK(strstr(msg, "CRC") != NULL);
+    memcpy(c, b, n);
+    c[0] = 'X';
+    CHECK(read_bytes(c, n, msg, sizeof msg) == FRAME_EMAGIC);
+    memcpy(c, b, n);
+    c[4] = 9; /* version */
+    CHECK(read_bytes(c, n, msg, sizeof msg) == FRAME_EMAGIC);
+    CHECK(strstr(msg, "version 9") != NULL);
+    memcpy(c, b, n);
+    c[8] = 0xff, c[9] = 0xff, c[10] = 0xff, c[11] = 0x7f; /* 2 GiB payload */
+    CHECK(read_bytes(c, n, msg, sizeof msg) == FRAME_ETOOBIG);
+    CHECK(strstr(msg, "2147483647") != NULL);
+}
+
+static void test_unknown_type_passes_through(void)
+{
+    int fd = tmpfd();
+    frame_writer_t *w = frame_writer_open(fd);
+    CHECK(frame_write(w, 4242, 5, "xyz", 3) == 0);
+    frame_writer_close(w);
+    lseek(fd, 0, SEEK_SET);
+    frame_reader_t *r = frame_reader_open(fd, "t");
+    frame_t fr;
+    frame_init(&fr);
+    CHECK(frame_read(r, &fr) == FRAME_OK);
+    CHECK(schema_by_type(fr.type) == NULL);
+    /* re-emit: same type, time and payload; new sequence number */
+    int fd2 = tmpfd();
+    frame_writer_t *w2 = frame_writer_open(fd2);
+    frame_write(w2, 1, 0, "", 0);
+    CHECK(frame_write_frame(w2, &fr) == 0);
+    frame_writer_close(w2);
+    lseek(fd2, 0, SEEK_SET);
+    frame_reader_t *r2 = frame_reader_open(fd2, "t2");
+    frame_t g;
+    frame_init(&g);
+    CHECK(frame_read(r2, &g) == FRAME_OK);
+    CHECK(frame_read(r2, &g) == FRAME_OK);
+    CHECK(g.type == 4242 && g.seq == 1 && g.t_us == 5 && g.len == 3 && !memcmp(g.payload, "xyz", 3));
+    frame_free(&fr);
+    frame_free(&g);
+    frame_reader_close(r);
+    frame_reader_close(r2);
+    close(fd);
+    close(fd2);
+}
+
+static void test_schema_rejects_bad_lengths(void)
+{
+    char err[256];
+    /* AUDIO claiming 1000 samples with 8 bytes of samples */
+    uint8_t p[16] = {0x80, 0x3e, 0, 0, 0xe8, 0x03, 0, 0};
+    frame_t f = {FRAME_AUDIO, 0, 0, 16, p, 16};
+    frame_audio_t a;
+    CHECK(frame_audio_decode(&f, &a, err, sizeof err) == FRAME_ESCHEMA);
+    CHECK(strstr(err, "samples") != NULL);
+    CHECK(a.samples == NULL);
+    /* exact size but trailing bytes */
+    p[4] = 1, p[5] = 0; /* 1 sample = 4 bytes; payload 16 = 8 + 4 + 4 extra */
+    CHECK(frame_audio_decode(&f, &a, err, sizeof err) == FRAME_ESCHEMA);
+    CHECK(strstr(err, "16 bytes") != NULL);
+    /* huge count products do not overflow into a small allocation */
+    uint8_t q[8 * 4 + 8] = {0};
+    memset(q, 0xff, 8); /* width = height = 0xffffffff */
+    frame_t g = {FRAME_COLOR, 0, 0, sizeof q, q, sizeof q};
+    frame_color_t c;
+    CHECK(frame_color_decode(&g, &c, err, sizeof err) == FRAME_ESCHEMA);
+    /* JSON printing refuses the same payloads and prints nothing */
+    char *buf = NULL;
+    size_t len = 0;
+    FILE *m = open_memstream(&buf, &len);
+    CHECK(schema_print_json(&schema_audio, p, 16, m, err, sizeof err) == FRAME_ESCHEMA);
+    fclose(m);
+    CHECK(len == 0);
+    free(buf);
+}
+
+static void test_json_output(void)
+{
+    char err[256];
+    uint8_t buf[256];
+    float s[2] = {0.25f, NAN};
+    frame_audio_t a = {16000, 2, s};
+    size_t n = schema_encode(&schema_audio, &a, buf, sizeof buf, err, sizeof err);
+    CHECK(n == 16);
+    char *out = NULL;
+    size_t len = 0;
+    FILE *m = open_memstream(&out, &len);
+    CHECK(schema_print_json(&schema_audio, buf, n, m, err, sizeof err) == 0);
+    fclose(m);
+    CHECK(!strcmp(out, "\"sample_rate\":16000,\"n_samples\":2,\"samples\":[0.25,null]"));
+    free(out);
+    /* images are summarised */
+    uint8_t rgb[2 * 1 * 3] = {0, 10, 20, 30, 40, 50};
+    frame_color_t c = {2, 1, 525, 525, 1, 0.5f, rgb};
+    n = schema_encode(&schema_color, &c, buf, sizeof buf, err, sizeof err);
+    out = NULL;
+    m = open_memstream(&out, &len);
+    CHECK(schema_print_json(&schema_color, buf, n, m, err, sizeof err) == 0);
+    fclose(m);
+    CHECK(strstr(out, "\"rgb\":{\"n\":6,\"min\":0,\"max\":50,\"mean\":25}") != NULL);
+    free(out);
+}
+
+static void test_epipe_is_reported_not_fatal(void)
+{
+    int pfd[2];
+    CHECK(pipe(pfd) == 0);
+    close(pfd[0]);
+    frame_writer_t *w = frame_writer_open(pfd[1]);
+    CHECK(frame_write(w, 1, 0, "abc", 3) == 0);
+    CHECK(frame_writer_flush(w) == FRAME_EPIPE); /* SIGPIPE ignored: we are still alive */
+    CHECK(frame_write(w, 1, 0, "abc", 3) == FRAME_EPIPE);
+    frame_writer_close(w);
+    close(pfd[1]);
+}
+
+static void test_crc32_known_value(void)
+{
+    /* The standard CRC-32 check value. */
+    CHECK(frame_crc32("123456789", 9) == 0xCBF43926u);
+}
+
+int main(void)
+{
+    RUN(test_crc32_known_value);
+    RUN(test_round_trip_all_types);
+    RUN(test_short_reads_from_pipe);
+    RUN(test_truncation_reports_offset);
+    RUN(test_bad_crc_magic_version_length);
+    RUN(test_unknown_type_passes_through);
+    RUN(test_schema_rejects_bad_lengths);
+    RUN(test_json_output);
+    RUN(test_epipe_is_reported_not_fatal);
+    CHECK_EXIT();
+}
