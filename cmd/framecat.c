@@ -118,6 +118,11 @@ int main(int argc, char **argv)
     uint64_t total = 0, unknown = 0;
     int seen_end = 0;
     char err[256];
+    char *line_buf = NULL;
+    size_t line_len = 0;
+    FILE *line = open_memstream(&line_buf, &line_len);
+    if (!line)
+        cli_die(EXIT_RUNTIME, "out of memory");
     for (;;) {
         uint64_t at = frame_reader_offset(r);
         if (!cli_read(r, &f))
@@ -126,14 +131,16 @@ int main(int argc, char **argv)
         counts[f.type]++;
         if (o.mode == MODE_JSON) {
             if (s) {
-                printf("{\"type\":\"%s\",\"seq\":%llu,\"t_us\":%lld,", s->name,
-                       (unsigned long long)f.seq, (long long)f.t_us);
-                if (schema_print_json(s, f.payload, f.len, stdout, err, sizeof err)) {
-                    fflush(stdout);
+                /* Build the line in memory so a bad payload prints nothing at all. */
+                rewind(line);
+                fprintf(line, "{\"type\":\"%s\",\"seq\":%llu,\"t_us\":%lld,", s->name,
+                        (unsigned long long)f.seq, (long long)f.t_us);
+                if (schema_print_json(s, f.payload, f.len, line, err, sizeof err))
                     cli_die(EXIT_RUNTIME, "frame %llu at byte %llu: %s",
                             (unsigned long long)total, (unsigned long long)at, err);
-                }
-                fputs("}\n", stdout);
+                fputs("}\n", line);
+                fflush(line);
+                fwrite(line_buf, 1, (size_t)ftell(line), stdout);
             } else {
                 printf("{\"type\":\"unknown-%u\",\"seq\":%llu,\"t_us\":%lld,\"len\":%u}\n", f.type,
                        (unsigned long long)f.seq, (long long)f.t_us, f.len);
@@ -187,6 +194,8 @@ int main(int argc, char **argv)
                 printf("unknown-%zu %llu\n", t, (unsigned long long)counts[t]);
         }
     }
+    fclose(line);
+    free(line_buf);
     frame_free(&f);
     frame_reader_close(r);
     return EXIT_OK;

@@ -143,6 +143,12 @@ int frame_read(frame_reader_t *r, frame_t *f)
         return FRAME_EIO;
     if (got == 0)
         return FRAME_EOF;
+    /* Judge the magic first: a short non-frame file is "not frames", not "truncated". */
+    if (got >= 4 && memcmp(h, FRAME_MAGIC, 4) != 0)
+        return rfail(r, FRAME_EMAGIC, start,
+                     "not an avface frame (magic %02x%02x%02x%02x, want \"AVFR\"); is this raw "
+                     "audio? convert it with wav2frames",
+                     h[0], h[1], h[2], h[3]);
     if (got < (long)sizeof h)
         return rfail(r, FRAME_ETRUNC, start,
                      "truncated frame header (%ld of %d bytes); the stream was cut short", got,

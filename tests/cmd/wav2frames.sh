@@ -1,0 +1,61 @@
+# Program tests for wav2frames: formats, rates, channels, timestamps, errors.
+. "$(dirname "$0")/lib.sh"
+W="$BIN/wav2frames"
+
+expect_ok help -- "$W" --help
+check help_usage grep -q '^Usage: wav2frames' "$T/out"
+expect_error no_input 2 "no input file" -- "$W"
+expect_error bad_chunk 2 "--chunk 0 is out of range" -- "$W" --chunk 0 x.wav
+expect_error bad_option 2 "unknown option '--frobnicate'" -- "$W" --frobnicate x.wav
+expect_error missing_file 1 "cannot read '/nonexistent.wav'" -- "$W" /nonexistent.wav
+head -c 5000 /dev/urandom >"$T/garbage.wav"
+expect_error garbage_file 1 "cannot read '.*garbage.wav'" -- "$W" "$T/garbage.wav"
+
+# 1.5 s of 44.1 kHz stereo -> 16 kHz mono: 24000 samples in 150 frames of 160, 10 ms apart.
+sox -n -r 44100 -c 2 "$T/st.wav" synth 1.5 sine 440 sine 660
+"$W" "$T/st.wav" >"$T/st.frames" 2>"$T/err"
+"$BIN/framecat" --count "$T/st.frames" >"$T/count"
+check resample_frame_count grep -qx 'AUDIO 150' "$T/count"
+check ends_with_end grep -qx 'END 1' "$T/count"
+"$BIN/framecat" --json "$T/st.frames" >"$T/st.json"
+check timestamps_10ms bash -c "grep '\"AUDIO\"' '$T/st.json' | sed -n '1p;2p;150p' | grep -o '\"t_us\":[0-9]*' | tr '\n' ' ' | grep -qx '\"t_us\":0 \"t_us\":10000 \"t_us\":1490000 '"
+check end_time bash -c "grep -q '\"type\":\"END\",\"seq\":150,\"t_us\":1500000,\"frames\":150' '$T/st.json'"
+check valid_stream "$BIN/framecat" --validate "$T/st.frames"
+
+# Downmix: left = +x, right = -x cancels; --channel 1 keeps the right channel.
+sox -n -r 16000 -c 1 "$T/l.wav" synth 0.5 sine 300
+sox "$T/l.wav" "$T/r.wav" vol -1
+sox -M "$T/l.wav" "$T/r.wav" "$T/lr.wav"
+"$W" --chunk 8000 "$T/lr.wav" | "$BIN/framecat" --json | grep '"AUDIO"' >"$T/lr.json"
+check downmix_cancels bash -c "head -1 '$T/lr.json' | grep -o '\"samples\":\[.*\]' | tr -d '[]\"a-z:' | tr ',' '\n' | awk '{ if (\$1 > 1e-6 || \$1 < -1e-6) bad=1 } END { exit bad }'"
+"$W" --chunk 8000 --channel 1 "$T/lr.wav" | "$BIN/framecat" --json | grep '"AUDIO"' | head -1 >"$T/ch1.json"
+"$W" --chunk 8000 "$T/r.wav" | "$BIN/framecat" --json | grep '"AUDIO"' | head -1 >"$T/r.json"
+check channel_select cmp -s "$T/ch1.json" "$T/r.json"
+expect_error channel_out_of_range 1 "--channel 2 but .* has 2 channels" -- "$W" --channel 2 "$T/lr.wav"
+
+# FLAC and 8 kHz input; chunking changes framing, not samples.
+sox -n -r 8000 -c 1 "$T/n8.flac" synth 0.25 whitenoise
+"$W" --chunk 1000 "$T/n8.flac" | "$BIN/framecat" --count >"$T/c8"
+check flac_8k_upsampled grep -qx 'AUDIO 4' "$T/c8"
+"$W" --chunk 7 "$T/l.wav" | "$BIN/framecat" --json | grep '"AUDIO"' | sed 's/.*"samples":\[//; s/\]}//' | tr ',' '\n' >"$T/s7"
+"$W" --chunk 8000 "$T/l.wav" | "$BIN/framecat" --json | grep '"AUDIO"' | sed 's/.*"samples":\[//; s/\]}//' | tr ',' '\n' >"$T/s8000"
+check chunking_same_samples cmp -s "$T/s7" "$T/s8000"
+check sample_count_kept bash -c "[ \$(wc -l <'$T/s7') -eq 8000 ]"
+
+# A float WAV holding a NaN is refused with the sample index, after the good frames only.
+python3 - "$T/nan.wav" <<'PY'
+import struct, sys
+n = 400
+data = b''.join(struct.pack('<f', 0.1) for _ in range(300)) + struct.pack('<I', 0x7fc00000) + b''.join(struct.pack('<f', 0.1) for _ in range(n - 301))
+hdr = b'RIFF' + struct.pack('<I', 36 + len(data)) + b'WAVE' + b'fmt ' + struct.pack('<IHHIIHH', 16, 3, 1, 16000, 64000, 4, 32) + b'data' + struct.pack('<I', len(data))
+open(sys.argv[1], 'wb').write(hdr + data)
+PY
+"$W" --chunk 100 "$T/nan.wav" >"$T/nan.frames" 2>"$T/nan.err"; rc=$?
+check nan_exit_1 test "$rc" -eq 1
+check nan_message grep -q '^wav2frames: .*sample 300 is NaN' "$T/nan.err"
+check nan_no_partial_frames "$BIN/framecat" --validate "$T/nan.frames"
+
+# Downstream closing the pipe is not an error.
+sox -n -r 16000 -c 1 "$T/long.wav" synth 30 sine 200
+( "$W" "$T/long.wav"; echo $? >"$T/rc" ) | head -c 100 >/dev/null
+check epipe_quiet_exit_0 grep -qx 0 "$T/rc"
