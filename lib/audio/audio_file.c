@@ -168,9 +168,12 @@ static long refill(audio_file_t *a, char *err, size_t errsz)
                 s += fr[c];
             v = (float)(s / ch);
         }
-        if (!isfinite(v)) {
-            seterr(err, errsz, "sample %llu is NaN or infinite; the file is corrupt",
-                   (unsigned long long)(a->src_index + (uint64_t)i));
+        /* Float files can legitimately exceed full scale a little; a thousand times over is
+         * a corrupt file, and would overflow the resampler into infinities. */
+        if (!isfinite(v) || fabsf(v) > AUDIO_MAX_ABS_SAMPLE) {
+            seterr(err, errsz, "sample %llu is %s; the file is corrupt",
+                   (unsigned long long)(a->src_index + (uint64_t)i),
+                   isfinite(v) ? "over 1000x full scale" : "NaN or infinite");
             return -1;
         }
         a->mono[i] = v;
@@ -212,6 +215,12 @@ long audio_file_read(audio_file_t *a, float *out, size_t max, char *err, size_t 
             seterr(err, errsz, "resampler failed: %s", e);
             return -1;
         }
+        for (size_t i = 0; i < odone; i++)
+            if (!isfinite(out[got + i])) {
+                seterr(err, errsz, "resampler produced a non-finite sample near source sample %llu",
+                       (unsigned long long)a->src_index);
+                return -1;
+            }
         a->mono_pos += idone;
         got += odone;
         if (a->src_done && avail == 0 && odone == 0)

@@ -9,6 +9,7 @@
 #include <stdint.h>
 
 #define AUDIO_PIPE_RATE 16000
+#define AUDIO_MAX_ABS_SAMPLE 1000.0f /* larger |sample| = corrupt file */
 
 typedef struct audio_file audio_file_t;
 
@@ -29,8 +30,8 @@ int audio_file_rate(const audio_file_t *a);
 int audio_file_channels(const audio_file_t *a);
 
 /* Read up to max 16 kHz mono samples into out. Returns the number read (0 at the end, after
- * the resampler has been drained), or -1 with the reason in err: a read error, or a NaN or
- * infinite sample in the source (reported with its source sample index). */
+ * the resampler has been drained), or -1 with the reason in err: a read error, or a NaN, infinite
+ * or absurdly large (> AUDIO_MAX_ABS_SAMPLE) sample in the source (reported with its source sample index). */
 long audio_file_read(audio_file_t *a, float *out, size_t max, char *err, size_t errsz);
 
 #endif
