@@ -1,0 +1,96 @@
+/* Streaming PLP front end (Hermansky 1990, "Perceptual linear predictive (PLP) analysis of
+ * speech", JASA 87(4)), as the acoustic feature of the paper's Sec. 4.1: 13 static cepstra
+ * c0..c12 per 25 ms window every 10 ms, then an optional causal rolling-window mean-variance
+ * normalisation.
+ *
+ * Analysis of window k (samples [160 k, 160 k + 400) of the stream, 16 kHz):
+ *   pre-emphasis y[n] = x[n] - 0.97 x[n-1] (x[-1] = 0; state carried across pushes)
+ *   -> Hamming window (0.54 - 0.46 cos(2 pi n / 399)) -> 512-point FFT power spectrum
+ *   + a floor of PLP_POWER_FLOOR per bin (so digital silence stays finite; no dither)
+ *   -> 21 critical bands 0..19.7 Bark (Bark(f) = 6 asinh(f / 600)), weighted by Hermansky's
+ *      critical-band masking curve -> equal-loudness weighting E(w) at each band centre
+ *   -> cube-root compression (exponent 0.33) -> first and last band copied from neighbours
+ *   -> inverse DFT of the even-extended 40-point auditory spectrum: autocorrelation r0..r12
+ *   -> order-12 all-pole model 1 / A(z), A(z) = 1 + a1 z^-1 + ... + a12 z^-12 (Levinson-Durbin)
+ *   -> cepstrum: c0 = ln E12 (natural log of the model gain G^2, the final prediction-error
+ *      power); c1..c12 the cepstrum of ln(1 / A(z)) by the LPC recursion; no liftering.
+ * Scaling the input by g adds 0.66 ln g to c0 and leaves c1..c12 unchanged (while the signal is
+ * well above the floor).
+ *
+ * Normalisation (paper Sec. 4.1, "rolling-window mean-variance normalization", made causal):
+ * frame t is (c_t - mean) / sqrt(max(var, PLP_VAR_FLOOR)) per coefficient, mean and population
+ * variance over frames max(0, t - W + 1) .. t, the current frame included, nothing ahead.
+ *
+ * Everything is deterministic per sample, so the output is bit-identical however the input is
+ * split into pushes. Memory is fixed at plp_open (about 8 * 13 * W bytes plus 20 KB). The
+ * library never prints or exits. */
+#ifndef AVFACE_PLP_H
+#define AVFACE_PLP_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#define PLP_SAMPLE_RATE 16000
+#define PLP_WINDOW 400  /* 25 ms */
+#define PLP_HOP 160     /* 10 ms */
+#define PLP_ORDER 12
+#define PLP_NCEPS 13    /* c0..c12 */
+#define PLP_DEFAULT_NORM_WINDOW 300 /* frames: 3 s */
+#define PLP_MAX_NORM_WINDOW 100000  /* frames: 1000 s; bounds the ring buffer */
+#define PLP_POWER_FLOOR 1e-12       /* per FFT bin, full scale = 1.0 sample amplitude */
+#define PLP_VAR_FLOOR 1e-4          /* normalisation: variance never below (std 0.01) */
+
+enum {
+    PLP_OK = 0,
+    PLP_EINVAL = -1,     /* bad configuration or argument */
+    PLP_ENOMEM = -2,
+    PLP_ENONFINITE = -3, /* a pushed sample is NaN or infinite */
+};
+
+typedef struct {
+    /* Rolling normalisation window in frames (1 .. PLP_MAX_NORM_WINDOW); 0 = no normalisation,
+     * raw cepstra. */
+    int norm_window;
+} plp_config_t;
+
+/* One completed analysis window. */
+typedef struct {
+    int64_t index;     /* k: the window covers samples [160 k, 160 k + 400) since open/reset */
+    int normalised;    /* 1 if coeffs are normalised, 0 if raw */
+    float coeffs[PLP_NCEPS];
+} plp_frame_t;
+
+typedef struct plp plp_t;
+
+/* Default configuration: normalised over PLP_DEFAULT_NORM_WINDOW frames. */
+plp_config_t plp_default_config(void);
+
+/* Create an extractor. Stores it in *out and returns PLP_OK, or returns PLP_EINVAL (norm_window
+ * out of range; *out set to NULL) or PLP_ENOMEM. The caller owns the handle: plp_close it. */
+int plp_open(plp_t **out, const plp_config_t *cfg);
+
+/* Free the extractor (NULL is fine). */
+void plp_close(plp_t *p);
+
+/* Forget all samples and normalisation history, as if just opened (a new stream starts). */
+void plp_reset(plp_t *p);
+
+/* Feed up to n samples (full scale +-1.0; the caller keeps ownership of x). Samples are taken
+ * until all n are consumed or a window becomes complete; that window is then pending and no
+ * more samples are taken until plp_pull has returned it. *consumed (required) gets the number
+ * taken. So a caller loops: push the rest, pull while a frame comes, until all are consumed.
+ * Returns PLP_OK, or PLP_ENONFINITE when x[*consumed] is NaN or infinite (nothing from it on is
+ * taken; the extractor is still consistent), or PLP_EINVAL for NULL arguments. */
+int plp_push(plp_t *p, const float *x, size_t n, size_t *consumed);
+
+/* Take the pending frame, if any, into *out (caller-owned). Returns 1 when a frame was
+ * written, 0 when none is pending (more samples needed). */
+int plp_pull(plp_t *p, plp_frame_t *out);
+
+/* Samples consumed since open/reset. */
+uint64_t plp_samples(const plp_t *p);
+
+/* Static text for a PLP_E* code. */
+const char *plp_strerror(int rc);
+
+#endif

@@ -1,0 +1,474 @@
+/* PLP extractor: agreement with the independent NumPy reference (tests/ref/plp_ref.py), gain
+ * invariance of c1..c12, bit-identical output under any chunking, silence and clipping, and the
+ * causal rolling normalisation. */
+#include <stdint.h>
+#include <string.h>
+
+#include "check.h"
+#include "plp/plp.h"
+
+/* Reference agreement: both sides compute in double, so the differences are the float32
+ * output rounding plus FFT/solver rounding amplified by the all-pole fit. Measured worst case
+ * about 2e-6; the tolerance leaves room for other compilers and libms. */
+#define REF_TOL 1e-4 /* absolute, and relative to |ref| when |ref| > 1 */
+
+typedef struct {
+    float *x;
+    size_t n;
+    double *ref; /* nframes * 13 */
+    size_t nframes;
+} ref_t;
+
+static const char *data_dir(void)
+{
+    const char *d = getenv("TESTDATA");
+    return d ? d : "tests/data";
+}
+
+static int load_ref(const char *name, ref_t *r)
+{
+    char path[512];
+    snprintf(path, sizeof path, "%s/plp_ref_%s.txt", data_dir(), name);
+    FILE *f = fopen(path, "r");
+    if (!f) {
+        printf("  cannot open %s\n", path);
+        return -1;
+    }
+    char line[4096];
+    if (!fgets(line, sizeof line, f) || line[0] != '#' || fscanf(f, "samples %zu", &r->n) != 1)
+        goto bad;
+    r->x = malloc(sizeof(float) * r->n);
+    for (size_t i = 0; i < r->n; i++)
+        if (fscanf(f, "%f", &r->x[i]) != 1)
+            goto bad;
+    int nc;
+    if (fscanf(f, " frames %zu %d", &r->nframes, &nc) != 2 || nc != PLP_NCEPS)
+        goto bad;
+    r->ref = malloc(sizeof(double) * PLP_NCEPS * r->nframes);
+    for (size_t i = 0; i < PLP_NCEPS * r->nframes; i++)
+        if (fscanf(f, "%lf", &r->ref[i]) != 1)
+            goto bad;
+    fclose(f);
+    return 0;
+bad:
+    printf("  %s: malformed\n", path);
+    fclose(f);
+    return -1;
+}
+
+static void free_ref(ref_t *r)
+{
+    free(r->x);
+    free(r->ref);
+}
+
+/* Run x through a fresh extractor in chunks of `chunk` samples (0 = all at once); frames go
+ * to out (capacity cap). Returns the frame count, or -1 on an error. */
+static long run(const plp_config_t *cfg, const float *x, size_t n, size_t chunk, plp_frame_t *out,
+                size_t cap)
+{
+    plp_t *p;
+    if (plp_open(&p, cfg))
+        return -1;
+    long nf = 0;
+    if (!chunk)
+        chunk = n ? n : 1;
+    for (size_t off = 0; off < n; off += chunk) {
+        size_t len = n - off < chunk ? n - off : chunk, done = 0;
+        while (done < len) {
+            size_t used;
+            if (plp_push(p, x + off + done, len - done, &used)) {
+                plp_close(p);
+                return -1;
+            }
+            done += used;
+            plp_frame_t fr;
+            while (plp_pull(p, &fr)) {
+                if ((size_t)nf < cap)
+                    out[nf] = fr;
+                nf++;
+            }
+        }
+    }
+    plp_close(p);
+    return nf;
+}
+
+static size_t expected_frames(size_t n) { return n < PLP_WINDOW ? 0 : 1 + (n - PLP_WINDOW) / PLP_HOP; }
+
+static const plp_config_t no_norm = {0};
+
+static int all_finite(const plp_frame_t *f, long n)
+{
+    for (long i = 0; i < n; i++)
+        for (int j = 0; j < PLP_NCEPS; j++)
+            if (!isfinite(f[i].coeffs[j]))
+                return 0;
+    return 1;
+}
+
+static void check_reference(const char *name)
+{
+    ref_t r;
+    CHECK(load_ref(name, &r) == 0);
+    plp_frame_t *fr = calloc(r.nframes + 1, sizeof *fr);
+    long nf = run(&no_norm, r.x, r.n, 0, fr, r.nframes + 1);
+    int ok = nf == (long)r.nframes && (size_t)nf == expected_frames(r.n);
+    double worst = 0;
+    int worst_f = 0, worst_j = 0;
+    for (long i = 0; ok && i < nf; i++) {
+        CHECK(fr[i].index == i && fr[i].normalised == 0);
+        for (int j = 0; j < PLP_NCEPS; j++) {
+            double want = r.ref[i * PLP_NCEPS + j];
+            double err = fabs(fr[i].coeffs[j] - want) / (fabs(want) > 1 ? fabs(want) : 1);
+            if (!(err <= worst)) {
+                worst = err;
+                worst_f = (int)i;
+                worst_j = j;
+            }
+        }
+    }
+    printf("  %s: %ld frames, worst scaled error %.3g (frame %d c%d)\n", name, nf, worst, worst_f,
+           worst_j);
+    free(fr);
+    free_ref(&r);
+    CHECK(ok);
+    CHECK(worst <= REF_TOL);
+}
+
+static void test_reference_sweep(void) { check_reference("sweep"); }
+static void test_reference_vowel(void) { check_reference("vowel"); }
+static void test_reference_noise(void) { check_reference("noise"); }
+
+/* Gain g multiplies the power spectrum by g^2, the auditory spectrum and r by g^0.66, so the
+ * all-pole shape (c1..c12) is unchanged and c0 = ln E shifts by 0.66 ln g. */
+static void check_gain(const char *name, float g)
+{
+    ref_t r;
+    CHECK(load_ref(name, &r) == 0);
+    float *y = malloc(sizeof(float) * r.n);
+    for (size_t i = 0; i < r.n; i++)
+        y[i] = r.x[i] * g;
+    size_t cap = r.nframes;
+    plp_frame_t *a = calloc(cap, sizeof *a), *b = calloc(cap, sizeof *b);
+    long na = run(&no_norm, r.x, r.n, 0, a, cap), nb = run(&no_norm, y, r.n, 0, b, cap);
+    double worst = 0, worst_c0 = 0;
+    for (long i = 0; i < na && na == nb; i++) {
+        for (int j = 1; j < PLP_NCEPS; j++)
+            worst = fmax(worst, fabs(a[i].coeffs[j] - b[i].coeffs[j]));
+        worst_c0 = fmax(worst_c0, fabs(b[i].coeffs[0] - a[i].coeffs[0] - 0.66 * log(g)));
+    }
+    printf("  %s x%g: max |dc1..12| %.3g, max c0 shift error %.3g\n", name, g, worst, worst_c0);
+    free(y);
+    free(a);
+    free(b);
+    free_ref(&r);
+    CHECK(na == nb && na > 0);
+    CHECK(worst < 1e-3);
+    CHECK(worst_c0 < 1e-3);
+}
+
+static void test_gain_invariance(void)
+{
+    const char *names[] = {"sweep", "vowel", "noise"};
+    for (int i = 0; i < 3; i++) {
+        check_gain(names[i], 0.1f);
+        if (check_case_failed)
+            return;
+        check_gain(names[i], 10.0f);
+        if (check_case_failed)
+            return;
+    }
+}
+
+/* A deterministic speech-like test signal: segments of voiced sound (harmonics of a gliding f0
+ * through moving resonances), noise bursts and quiet pauses, at varying levels. */
+static float *speechlike(size_t n, uint32_t seed)
+{
+    float *x = malloc(sizeof(float) * n);
+    uint32_t s = seed;
+#define RND() (s = s * 1664525u + 1013904223u, (double)(s >> 8) / 16777216.0)
+    size_t i = 0;
+    double phase = 0;
+    while (i < n) {
+        size_t len = 800 + (size_t)(RND() * 1600); /* 50-150 ms, phone-like */
+        int kind = (int)(RND() * 3);
+        double level = 0.02 + 0.5 * RND(), f0 = 90 + 150 * RND(), fr = 300 + 2500 * RND();
+        for (size_t k = 0; k < len && i < n; k++, i++) {
+            double v = 0;
+            if (kind == 0) {
+                double f = f0 * (1 + 0.2 * (double)k / (double)len);
+                phase += 2 * M_PI * f / PLP_SAMPLE_RATE;
+                for (int h = 1; h * f < 7000; h++)
+                    v += sin(h * phase) / (1 + pow((h * f - fr) / 200, 2));
+            } else {
+                v = (kind == 1 ? 1.0 : 0.01) * (2 * RND() - 1); /* burst, or room noise */
+            }
+            x[i] = (float)(level * v);
+        }
+    }
+#undef RND
+    return x;
+}
+
+static int same_frames(const plp_frame_t *a, const plp_frame_t *b, long n)
+{
+    for (long i = 0; i < n; i++)
+        if (a[i].index != b[i].index || a[i].normalised != b[i].normalised ||
+            memcmp(a[i].coeffs, b[i].coeffs, sizeof a[i].coeffs))
+            return 0;
+    return 1;
+}
+
+static void check_chunking(const plp_config_t *cfg)
+{
+    const size_t n = 3 * PLP_SAMPLE_RATE + 123;
+    float *x = speechlike(n, 7);
+    size_t cap = expected_frames(n);
+    plp_frame_t *whole = calloc(cap, sizeof *whole), *other = calloc(cap, sizeof *other);
+    long nw = run(cfg, x, n, 0, whole, cap);
+    CHECK(nw == (long)cap);
+    const size_t chunks[] = {1, 7, 160, 399, 400, 401, 1000};
+    for (size_t c = 0; c < sizeof chunks / sizeof chunks[0]; c++) {
+        long no = run(cfg, x, n, chunks[c], other, cap);
+        if (no != nw || !same_frames(whole, other, nw))
+            printf("  chunk %zu differs from whole\n", chunks[c]);
+        CHECK(no == nw && same_frames(whole, other, nw));
+    }
+    /* Irregular chunk sizes, as a real capture device gives. */
+    plp_t *p;
+    CHECK(plp_open(&p, cfg) == 0);
+    uint32_t s = 99;
+    long nf = 0;
+    for (size_t off = 0; off < n;) {
+        s = s * 1664525u + 1013904223u;
+        size_t len = (s >> 16) % 700, used;
+        if (len > n - off)
+            len = n - off;
+        size_t done = 0;
+        do {
+            CHECK(plp_push(p, x + off + done, len - done, &used) == 0);
+            done += used;
+            while (nf < (long)cap && plp_pull(p, &other[nf]))
+                nf++;
+        } while (done < len);
+        off += len;
+    }
+    plp_close(p);
+    CHECK(nf == nw && same_frames(whole, other, nw));
+    free(x);
+    free(whole);
+    free(other);
+}
+
+static void test_chunking_invariance_raw(void) { check_chunking(&no_norm); }
+static void test_chunking_invariance_normalised(void)
+{
+    plp_config_t c = plp_default_config();
+    check_chunking(&c);
+}
+
+static void test_frame_count_and_index(void)
+{
+    plp_frame_t fr[8];
+    float x[2000] = {0};
+    CHECK(run(&no_norm, x, 399, 1, fr, 8) == 0);
+    CHECK(run(&no_norm, x, 400, 1, fr, 8) == 1);
+    CHECK(run(&no_norm, x, 559, 1, fr, 8) == 1);
+    CHECK(run(&no_norm, x, 560, 1, fr, 8) == 2);
+    CHECK(run(&no_norm, x, 1520, 0, fr, 8) == 8);
+    for (int i = 0; i < 8; i++)
+        CHECK(fr[i].index == i);
+}
+
+static void test_silence_finite(void)
+{
+    const size_t n = PLP_SAMPLE_RATE;
+    float *x = calloc(n, sizeof *x);
+    size_t cap = expected_frames(n);
+    plp_frame_t *fr = calloc(cap, sizeof *fr);
+    long nf = run(&no_norm, x, n, 0, fr, cap);
+    CHECK(nf == (long)cap);
+    CHECK(all_finite(fr, nf));
+    /* Every window of silence is the same window. */
+    CHECK(!memcmp(fr[0].coeffs, fr[nf - 1].coeffs, sizeof fr[0].coeffs));
+    plp_config_t c = plp_default_config();
+    nf = run(&c, x, n, 0, fr, cap);
+    CHECK(all_finite(fr, nf));
+    /* Silence after sound: the normalised stream stays finite too. */
+    float *y = speechlike(n, 3);
+    memset(y + n / 2, 0, sizeof(float) * (n - n / 2));
+    nf = run(&c, y, n, 0, fr, cap);
+    CHECK(all_finite(fr, nf));
+    free(x);
+    free(y);
+    free(fr);
+}
+
+static void test_clipping_finite(void)
+{
+    const size_t n = PLP_SAMPLE_RATE;
+    float *x = speechlike(n, 11);
+    for (size_t i = 0; i < n; i++) {
+        float v = x[i] * 50.0f;
+        x[i] = v > 1.0f ? 1.0f : v < -1.0f ? -1.0f : v;
+    }
+    /* Full-scale square wave and full-scale DC: the worst a clipped input can be. */
+    for (size_t i = n / 2; i < 3 * n / 4; i++)
+        x[i] = (i / 40) % 2 ? 1.0f : -1.0f;
+    for (size_t i = 3 * n / 4; i < n; i++)
+        x[i] = 1.0f;
+    size_t cap = expected_frames(n);
+    plp_frame_t *fr = calloc(cap, sizeof *fr);
+    CHECK(run(&no_norm, x, n, 0, fr, cap) == (long)cap);
+    CHECK(all_finite(fr, (long)cap));
+    plp_config_t c = plp_default_config();
+    CHECK(run(&c, x, n, 0, fr, cap) == (long)cap);
+    CHECK(all_finite(fr, (long)cap));
+    /* The largest finite floats do not overflow either. */
+    for (size_t i = 0; i < n; i++)
+        x[i] = (i % 3) ? 3.4e38f : -3.4e38f;
+    CHECK(run(&c, x, n, 0, fr, cap) == (long)cap);
+    CHECK(all_finite(fr, (long)cap));
+    free(x);
+    free(fr);
+}
+
+/* Appending future audio must not change any earlier frame: no lookahead. */
+static void test_normalisation_causal(void)
+{
+    const size_t n1 = 2 * PLP_SAMPLE_RATE, n2 = 5 * PLP_SAMPLE_RATE;
+    float *x = speechlike(n2, 5);
+    plp_config_t c = {100};
+    size_t cap1 = expected_frames(n1), cap2 = expected_frames(n2);
+    plp_frame_t *a = calloc(cap1, sizeof *a), *b = calloc(cap2, sizeof *b);
+    CHECK(run(&c, x, n1, 0, a, cap1) == (long)cap1);
+    CHECK(run(&c, x, n2, 0, b, cap2) == (long)cap2);
+    CHECK(same_frames(a, b, (long)cap1));
+    for (size_t i = 0; i < cap1; i++)
+        CHECK(a[i].normalised == 1);
+    /* The first frame has nothing to compare with: zero after normalisation. */
+    for (int j = 0; j < PLP_NCEPS; j++)
+        CHECK(a[0].coeffs[j] == 0.0f);
+    free(x);
+    free(a);
+    free(b);
+}
+
+/* Over a long stretch, the normalised coefficients have about zero mean and unit variance. */
+static void test_normalisation_converges(void)
+{
+    const size_t n = 60 * PLP_SAMPLE_RATE;
+    float *x = speechlike(n, 17);
+    plp_config_t c = plp_default_config();
+    size_t cap = expected_frames(n);
+    plp_frame_t *fr = calloc(cap, sizeof *fr);
+    CHECK(run(&c, x, n, 1000, fr, cap) == (long)cap);
+    double worst_mean = 0, lo_var = 1e9, hi_var = 0;
+    for (int j = 0; j < PLP_NCEPS; j++) {
+        double s = 0, ss = 0;
+        size_t m = 0;
+        for (size_t i = (size_t)c.norm_window; i < cap; i++, m++) {
+            s += fr[i].coeffs[j];
+            ss += (double)fr[i].coeffs[j] * fr[i].coeffs[j];
+        }
+        double mean = s / m, var = ss / m - mean * mean;
+        worst_mean = fmax(worst_mean, fabs(mean));
+        lo_var = fmin(lo_var, var);
+        hi_var = fmax(hi_var, var);
+    }
+    printf("  over %zu frames: max |mean| %.3f, variance %.3f .. %.3f\n",
+           cap - (size_t)c.norm_window, worst_mean, lo_var, hi_var);
+    CHECK(worst_mean < 0.15);
+    CHECK(lo_var > 0.75 && hi_var < 1.25);
+    free(x);
+    free(fr);
+}
+
+static void test_nonfinite_rejected(void)
+{
+    plp_t *p;
+    CHECK(plp_open(&p, NULL) == 0);
+    float x[500];
+    for (int i = 0; i < 500; i++)
+        x[i] = 0.1f * (float)sin(i);
+    x[450] = NAN;
+    size_t used;
+    CHECK(plp_push(p, x, 500, &used) == 0 && used == 400); /* window complete: pending */
+    plp_frame_t fr;
+    CHECK(plp_pull(p, &fr) == 1 && !plp_pull(p, &fr));
+    CHECK(plp_push(p, x + 400, 100, &used) == PLP_ENONFINITE && used == 50);
+    CHECK(plp_samples(p) == 450);
+    x[450] = INFINITY;
+    CHECK(plp_push(p, x + 450, 50, &used) == PLP_ENONFINITE && used == 0);
+    plp_close(p);
+}
+
+static void test_open_errors(void)
+{
+    plp_t *p = (plp_t *)&p;
+    plp_config_t bad = {-1};
+    CHECK(plp_open(&p, &bad) == PLP_EINVAL && p == NULL);
+    bad.norm_window = PLP_MAX_NORM_WINDOW + 1;
+    CHECK(plp_open(&p, &bad) == PLP_EINVAL);
+    CHECK(plp_open(NULL, NULL) == PLP_EINVAL);
+    CHECK(plp_open(&p, NULL) == 0);
+    size_t used;
+    CHECK(plp_push(p, NULL, 5, &used) == PLP_EINVAL);
+    CHECK(plp_push(p, NULL, 0, &used) == PLP_OK && used == 0);
+    plp_close(p);
+    plp_close(NULL);
+    CHECK(strcmp(plp_strerror(PLP_ENONFINITE), "unknown error"));
+}
+
+static void test_reset_restarts(void)
+{
+    const size_t n = PLP_SAMPLE_RATE / 2;
+    float *x = speechlike(n, 23);
+    size_t cap = expected_frames(n);
+    plp_frame_t *a = calloc(cap, sizeof *a), *b = calloc(cap, sizeof *b);
+    plp_config_t c = {50};
+    CHECK(run(&c, x, n, 0, a, cap) == (long)cap);
+    plp_t *p;
+    CHECK(plp_open(&p, &c) == 0);
+    size_t used, off = 0;
+    while (off < n) { /* a first stream, then reset, then the same audio again */
+        CHECK(plp_push(p, x + off, n - off, &used) == 0);
+        off += used;
+        plp_frame_t fr;
+        while (plp_pull(p, &fr))
+            ;
+    }
+    plp_reset(p);
+    long nf = 0;
+    for (off = 0; off < n;) {
+        CHECK(plp_push(p, x + off, n - off, &used) == 0);
+        off += used;
+        while (nf < (long)cap && plp_pull(p, &b[nf]))
+            nf++;
+    }
+    plp_close(p);
+    CHECK(nf == (long)cap && same_frames(a, b, nf));
+    free(x);
+    free(a);
+    free(b);
+}
+
+int main(void)
+{
+    RUN(test_reference_sweep);
+    RUN(test_reference_vowel);
+    RUN(test_reference_noise);
+    RUN(test_gain_invariance);
+    RUN(test_chunking_invariance_raw);
+    RUN(test_chunking_invariance_normalised);
+    RUN(test_frame_count_and_index);
+    RUN(test_silence_finite);
+    RUN(test_clipping_finite);
+    RUN(test_normalisation_causal);
+    RUN(test_normalisation_converges);
+    RUN(test_nonfinite_rejected);
+    RUN(test_open_errors);
+    RUN(test_reset_restarts);
+    CHECK_EXIT();
+}
