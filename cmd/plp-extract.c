@@ -1,0 +1,154 @@
+/* plp-extract: AUDIO frames -> PLP frames (paper Sec. 4.1), everything else passed through. */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "common/cli.h"
+#include "frame_schema.h"
+#include "plp/plp.h"
+
+static const char usage[] =
+    "plp-extract: turn AUDIO frames into 13 PLP cepstra c0..c12 per 10 ms (Hermansky 1990).\n"
+    "Usage: plp-extract [options]\n"
+    "  --window-frames N  rolling mean-variance normalisation over the current frame and the\n"
+    "                     N-1 before it (default 300 = 3 s; 1..100000)\n"
+    "  --no-norm          write the raw cepstra (PLP field normalised = 0)\n"
+    "  -h, --help         this text\n"
+    "Reads frames on stdin, writes frames on stdout. AUDIO must be 16 kHz mono (wav2frames\n"
+    "makes it); any chunk size, the output does not depend on it. Each 25 ms window, every\n"
+    "10 ms: pre-emphasis 0.97, Hamming, 512-point power spectrum, 21 Bark critical bands,\n"
+    "equal loudness, cube root, order-12 all-pole model; c0 = ln of the model gain, no\n"
+    "liftering. PLP t_us is the window centre, counted in samples from the first AUDIO frame.\n"
+    "Causal: no lookahead beyond the 25 ms window, and the normalisation uses only the current\n"
+    "and past frames. A PLP frame is written as soon as its window's last sample has arrived,\n"
+    "right after that AUDIO frame; output is flushed after every input frame.\n"
+    "AUDIO frames are consumed; every other frame passes through unchanged, in order. END\n"
+    "passes after the last PLP frame (a trailing part-window is dropped) and starts a new\n"
+    "stream.\n";
+
+typedef struct {
+    int norm_window; /* 0: --no-norm */
+} options;
+
+static options parse_cmdline(int argc, char **argv)
+{
+    options o = {PLP_DEFAULT_NORM_WINDOW};
+    int no_norm = 0;
+    for (int i = 1; i < argc; i++) {
+        const char *a = argv[i];
+        if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
+            fputs(usage, stdout);
+            exit(EXIT_OK);
+        } else if (!strcmp(a, "--window-frames")) {
+            if (i + 1 >= argc)
+                cli_usage_error("--window-frames needs a value");
+            o.norm_window =
+                (int)cli_parse_long("--window-frames", argv[++i], 1, PLP_MAX_NORM_WINDOW);
+        } else if (!strcmp(a, "--no-norm")) {
+            no_norm = 1;
+        } else if (a[0] == '-') {
+            cli_usage_error("unknown option '%s'", a);
+        } else {
+            cli_usage_error("unexpected argument '%s' (plp-extract reads frames on stdin)", a);
+        }
+    }
+    if (no_norm)
+        o.norm_window = 0;
+    return o;
+}
+
+/* Per-stream state: the extractor and the time origin of its sample count. */
+typedef struct {
+    plp_t *plp;
+    int started;
+    int64_t t0_us;
+} stream_t;
+
+static void write_plp(frame_writer_t *w, const stream_t *s, const plp_frame_t *fr)
+{
+    /* Window k starts at sample 160 k, i.e. 10 ms * k after the first sample (exact in us). */
+    int64_t t_us = s->t0_us + fr->index * (1000000LL * PLP_HOP / PLP_SAMPLE_RATE) +
+                   1000000LL * PLP_WINDOW / PLP_SAMPLE_RATE / 2;
+    float coeffs[PLP_NCEPS];
+    memcpy(coeffs, fr->coeffs, sizeof coeffs);
+    frame_plp_t out = {(uint32_t)fr->normalised, PLP_NCEPS, coeffs};
+    char err[256] = "";
+    int rc = frame_plp_write(w, t_us, &out, err, sizeof err);
+    if (rc == FRAME_ESCHEMA)
+        cli_die(EXIT_RUNTIME, "internal: cannot encode PLP frame: %s", err);
+    cli_check_write(w, rc, "PLP frame");
+}
+
+static void consume_audio(frame_writer_t *w, stream_t *s, const frame_t *f)
+{
+    frame_audio_t a;
+    char err[256];
+    if (frame_audio_decode(f, &a, err, sizeof err))
+        cli_die(EXIT_RUNTIME, "AUDIO frame at t_us=%lld: %s", (long long)f->t_us, err);
+    if (a.sample_rate != PLP_SAMPLE_RATE)
+        cli_die(EXIT_RUNTIME,
+                "AUDIO frame at t_us=%lld has sample rate %u Hz, want %d (resample with "
+                "wav2frames)",
+                (long long)f->t_us, a.sample_rate, PLP_SAMPLE_RATE);
+    /* Check the whole chunk first, so a bad sample stops us before any of its results. */
+    for (uint32_t i = 0; i < a.n_samples; i++)
+        if (!isfinite(a.samples[i]))
+            cli_die(EXIT_RUNTIME,
+                    "AUDIO frame at t_us=%lld: sample %u of %u is NaN or infinite (fix the "
+                    "source)",
+                    (long long)f->t_us, i, a.n_samples);
+    if (!s->started) {
+        s->started = 1;
+        s->t0_us = f->t_us;
+    }
+    size_t done = 0;
+    while (done < a.n_samples) {
+        size_t used;
+        int rc = plp_push(s->plp, a.samples + done, a.n_samples - done, &used);
+        if (rc)
+            cli_die(EXIT_RUNTIME, "AUDIO frame at t_us=%lld: %s", (long long)f->t_us,
+                    plp_strerror(rc));
+        done += used;
+        plp_frame_t fr;
+        while (plp_pull(s->plp, &fr))
+            write_plp(w, s, &fr);
+    }
+    frame_audio_release(&a);
+}
+
+int main(int argc, char **argv)
+{
+    cli_init("plp-extract");
+    options o = parse_cmdline(argc, argv);
+    plp_config_t cfg = {o.norm_window};
+    stream_t s = {NULL, 0, 0};
+    int rc = plp_open(&s.plp, &cfg);
+    if (rc)
+        cli_die(EXIT_RUNTIME, "cannot start the PLP extractor: %s", plp_strerror(rc));
+    frame_reader_t *r = frame_reader_open(0, "stdin");
+    frame_writer_t *w = frame_writer_open(1);
+    if (!r || !w)
+        cli_die(EXIT_RUNTIME, "out of memory");
+    frame_t f;
+    frame_init(&f);
+    while (cli_read(r, &f)) {
+        if (f.type == FRAME_AUDIO) {
+            consume_audio(w, &s, &f);
+        } else {
+            cli_check_write(w, frame_write_frame(w, &f), "frame");
+            if (f.type == FRAME_END) {
+                /* A following AUDIO frame belongs to a new source: new time origin, new
+                 * normalisation history. */
+                plp_reset(s.plp);
+                s.started = 0;
+            }
+        }
+        cli_flush(w);
+    }
+    cli_close_writer(w);
+    frame_free(&f);
+    frame_reader_close(r);
+    plp_close(s.plp);
+    return EXIT_OK;
+}
