@@ -1,0 +1,35 @@
+/* Phone -> mouth targets (visemes) in ARKit blendshape space, and Cohen–Massaro coarticulation
+ * (Cohen & Massaro 1993, "Modeling coarticulation in synthetic visual speech"): each phone
+ * segment s pulls the mouth towards its target T_s with a dominance
+ *     D_s(t) = alpha_s * exp(-theta_s * |t - c_s|^c)
+ * centred on the segment, and the mouth at time t is sum_s D_s T_s / sum_s D_s. Bilabials and
+ * labiodentals dominate strongly (lips must close / touch), vowels moderately, /h/ and
+ * silence weakly, so neighbouring vowels colour them. */
+#ifndef AVFACE_VISEME_H
+#define AVFACE_VISEME_H
+
+#include <stddef.h>
+
+#include "tts/tts.h"
+
+/* The ARKit mouth/jaw channels visemes drive. */
+enum {
+    VIS_JAW_OPEN, VIS_MOUTH_CLOSE, VIS_FUNNEL, VIS_PUCKER, VIS_PRESS, VIS_ROLL_LOWER,
+    VIS_ROLL_UPPER, VIS_STRETCH, VIS_SMILE, VIS_UPPER_UP, VIS_LOWER_DOWN, VIS_SHRUG_UPPER,
+    VIS_CHANNELS
+};
+
+/* ARKit base name of channel c ("jawOpen"; sided channels name both sides with _L/_R). */
+const char *viseme_channel_name(int c);
+/* 1 if the channel is sided (the model has NAME_L and NAME_R). */
+int viseme_channel_sided(int c);
+
+/* Target (VIS_CHANNELS weights in [0,1]) and dominance parameters of phone id. */
+void viseme_target(int phone, float target[VIS_CHANNELS], double *alpha, double *theta);
+
+/* Coarticulated mouth channels at time t (seconds) over the phone timeline. articulation
+ * scales every target (speaker style, ~0.8–1.2). */
+void viseme_blend(const tts_phone_t *phones, size_t n, double t, double articulation,
+                  float out[VIS_CHANNELS]);
+
+#endif
