@@ -1,0 +1,380 @@
+/* OBJ reader/writer; see mesh.h for the contract. */
+#include "mesh.h"
+
+#include <errno.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+#include <zlib.h>
+
+#define LINE_MAX_BYTES (64 * 1024)
+
+static int fail(char *err, size_t errsz, int code, const char *fmt, ...)
+    __attribute__((format(printf, 4, 5)));
+static int fail(char *err, size_t errsz, int code, const char *fmt, ...)
+{
+    if (err && errsz) {
+        va_list ap;
+        va_start(ap, fmt);
+        vsnprintf(err, errsz, fmt, ap);
+        va_end(ap);
+    }
+    return code;
+}
+
+/* Growable arrays of 32-bit elements (floats and indices share the element size). */
+typedef struct {
+    void *p;
+    size_t n, cap; /* in elements of 4 bytes */
+} vec4_t;
+
+static int vec_push(vec4_t *a, const void *src, size_t k)
+{
+    if (a->n + k > a->cap) {
+        size_t cap = a->cap ? a->cap : 1024;
+        while (cap < a->n + k)
+            cap *= 2;
+        void *p = realloc(a->p, cap * 4);
+        if (!p)
+            return -1;
+        a->p = p;
+        a->cap = cap;
+    }
+    memcpy((char *)a->p + a->n * 4, src, k * 4);
+    a->n += k;
+    return 0;
+}
+
+static int parse_floats(const char *s, float *out, int want, int *got)
+{
+    int n = 0;
+    for (;;) {
+        while (*s == ' ' || *s == '\t')
+            s++;
+        if (!*s || *s == '\n' || *s == '\r' || *s == '#')
+            break;
+        char *end;
+        errno = 0;
+        float f = strtof(s, &end);
+        if (end == s || (*end && *end != ' ' && *end != '\t' && *end != '\n' && *end != '\r'))
+            return -1;
+        if (!isfinite(f))
+            return -1;
+        if (n < want)
+            out[n] = f;
+        n++;
+        s = end;
+    }
+    *got = n;
+    return 0;
+}
+
+/* One face corner "v", "v/vt", "v/vt/vn", "v//vn": resolve to 0-based; unresolved positive
+ * indices are checked against the final counts after the whole file is read. */
+static int parse_index(const char **ps, long count, long *out)
+{
+    const char *s = *ps;
+    char *end;
+    errno = 0;
+    long i = strtol(s, &end, 10);
+    if (end == s || errno)
+        return -1;
+    if (i == 0)
+        return -1;
+    if (i < 0) {
+        i = count + i; /* relative to the elements defined so far */
+        if (i < 0)
+            return -1;
+    } else {
+        i -= 1;
+    }
+    *out = i;
+    *ps = end;
+    return 0;
+}
+
+void mesh_free(mesh_t *m)
+{
+    if (!m)
+        return;
+    free(m->v);
+    free(m->vt);
+    free(m->f_start);
+    free(m->c_v);
+    free(m->c_vt);
+    memset(m, 0, sizeof *m);
+}
+
+int mesh_read_obj(const char *path, unsigned flags, mesh_t *out, char *err, size_t errsz)
+{
+    memset(out, 0, sizeof *out);
+    gzFile gz = gzopen(path, "rb");
+    if (!gz)
+        return fail(err, errsz, MESH_EIO, "cannot open '%s': %s", path,
+                    errno ? strerror(errno) : "out of memory");
+    gzbuffer(gz, 256 * 1024);
+    char *line = malloc(LINE_MAX_BYTES);
+    vec4_t v = {0}, vt = {0}, fs = {0}, cv = {0}, cvt = {0};
+    int rc = MESH_OK;
+    long lineno = 0;
+    if (!line) {
+        rc = fail(err, errsz, MESH_ENOMEM, "out of memory reading '%s'", path);
+        goto done;
+    }
+    uint32_t zero = 0;
+    if (vec_push(&fs, &zero, 1)) {
+        rc = fail(err, errsz, MESH_ENOMEM, "out of memory reading '%s'", path);
+        goto done;
+    }
+    while (gzgets(gz, line, LINE_MAX_BYTES)) {
+        lineno++;
+        size_t len = strlen(line);
+        if (len == LINE_MAX_BYTES - 1 && line[len - 1] != '\n' && !gzeof(gz)) {
+            rc = fail(err, errsz, MESH_EFORMAT, "%s:%ld: line longer than %d bytes", path, lineno,
+                      LINE_MAX_BYTES - 2);
+            goto done;
+        }
+        const char *s = line;
+        while (*s == ' ' || *s == '\t')
+            s++;
+        if (s[0] == 'v' && (s[1] == ' ' || s[1] == '\t')) {
+            float xyz[3];
+            int got;
+            if (parse_floats(s + 2, xyz, 3, &got) || got < 3 || got > 7) {
+                rc = fail(err, errsz, MESH_EFORMAT, "%s:%ld: bad vertex, want 'v x y z'", path,
+                          lineno);
+                goto done;
+            }
+            if (v.n / 3 >= MESH_MAX_ELEMS) {
+                rc = fail(err, errsz, MESH_EFORMAT, "%s:%ld: more than %u vertices", path, lineno,
+                          MESH_MAX_ELEMS);
+                goto done;
+            }
+            if (vec_push(&v, xyz, 3)) {
+                rc = fail(err, errsz, MESH_ENOMEM, "out of memory reading '%s'", path);
+                goto done;
+            }
+        } else if (flags & MESH_POSITIONS_ONLY) {
+            continue;
+        } else if (s[0] == 'v' && s[1] == 't' && (s[2] == ' ' || s[2] == '\t')) {
+            float uv[3];
+            int got;
+            if (parse_floats(s + 3, uv, 3, &got) || got < 2 || got > 3) {
+                rc = fail(err, errsz, MESH_EFORMAT, "%s:%ld: bad texture coordinate, want 'vt u v'",
+                          path, lineno);
+                goto done;
+            }
+            if (vt.n / 2 >= MESH_MAX_ELEMS) {
+                rc = fail(err, errsz, MESH_EFORMAT, "%s:%ld: more than %u texture coordinates",
+                          path, lineno, MESH_MAX_ELEMS);
+                goto done;
+            }
+            if (vec_push(&vt, uv, 2)) {
+                rc = fail(err, errsz, MESH_ENOMEM, "out of memory reading '%s'", path);
+                goto done;
+            }
+        } else if (s[0] == 'f' && (s[1] == ' ' || s[1] == '\t')) {
+            const char *p = s + 2;
+            uint32_t corners = 0;
+            for (;;) {
+                while (*p == ' ' || *p == '\t')
+                    p++;
+                if (!*p || *p == '\n' || *p == '\r' || *p == '#')
+                    break;
+                long iv, ivt = -1, ivn;
+                if (parse_index(&p, (long)(v.n / 3), &iv))
+                    goto bad_face;
+                if (*p == '/') {
+                    p++;
+                    if (*p != '/') {
+                        if (parse_index(&p, (long)(vt.n / 2), &ivt))
+                            goto bad_face;
+                    }
+                    if (*p == '/') {
+                        p++;
+                        if (parse_index(&p, 1L << 30, &ivn)) /* normals are not kept */
+                            goto bad_face;
+                    }
+                }
+                if (*p && *p != ' ' && *p != '\t' && *p != '\n' && *p != '\r')
+                    goto bad_face;
+                if (iv >= (long)MESH_MAX_ELEMS || ivt >= (long)MESH_MAX_ELEMS)
+                    goto bad_face;
+                uint32_t a = (uint32_t)iv, b = ivt < 0 ? MESH_NO_UV : (uint32_t)ivt;
+                if (cv.n >= MESH_MAX_ELEMS) {
+                    rc = fail(err, errsz, MESH_EFORMAT, "%s:%ld: more than %u face corners", path,
+                              lineno, MESH_MAX_ELEMS);
+                    goto done;
+                }
+                if (vec_push(&cv, &a, 1) || vec_push(&cvt, &b, 1)) {
+                    rc = fail(err, errsz, MESH_ENOMEM, "out of memory reading '%s'", path);
+                    goto done;
+                }
+                corners++;
+            }
+            if (corners < 3) {
+                rc = fail(err, errsz, MESH_EFORMAT, "%s:%ld: face with %u corners, want >= 3",
+                          path, lineno, corners);
+                goto done;
+            }
+            uint32_t end = (uint32_t)cv.n;
+            if (vec_push(&fs, &end, 1)) {
+                rc = fail(err, errsz, MESH_ENOMEM, "out of memory reading '%s'", path);
+                goto done;
+            }
+            continue;
+        bad_face:
+            rc = fail(err, errsz, MESH_EFORMAT,
+                      "%s:%ld: bad face corner, want 'f v/vt ...' with indices in range", path,
+                      lineno);
+            goto done;
+        }
+    }
+    if (!gzeof(gz)) {
+        int zerr;
+        const char *msg = gzerror(gz, &zerr);
+        rc = fail(err, errsz, MESH_EIO, "cannot read '%s' after line %ld: %s", path, lineno,
+                  zerr == Z_ERRNO ? strerror(errno) : msg);
+        goto done;
+    }
+    {
+        uint32_t nv = (uint32_t)(v.n / 3), nvt = (uint32_t)(vt.n / 2);
+        const uint32_t *a = cv.p, *b = cvt.p;
+        for (size_t c = 0; c < cv.n; c++) {
+            if (a[c] >= nv || (b[c] != MESH_NO_UV && b[c] >= nvt)) {
+                const uint32_t *st = fs.p;
+                size_t face = 0;
+                while (face + 1 < fs.n && st[face + 1] <= c)
+                    face++;
+                rc = fail(err, errsz, MESH_EFORMAT,
+                          "%s: face %zu uses %s %u of %u", path, face + 1,
+                          a[c] >= nv ? "vertex" : "texture coordinate",
+                          (a[c] >= nv ? a[c] : b[c]) + 1, a[c] >= nv ? nv : nvt);
+                goto done;
+            }
+        }
+        out->n_v = nv;
+        out->v = v.p;
+        out->n_vt = nvt;
+        out->vt = vt.p;
+        out->n_f = (uint32_t)(fs.n - 1);
+        out->f_start = fs.p;
+        out->n_corners = (uint32_t)cv.n;
+        out->c_v = cv.p;
+        out->c_vt = cvt.p;
+        v.p = vt.p = fs.p = cv.p = cvt.p = NULL;
+    }
+done:
+    free(v.p);
+    free(vt.p);
+    free(fs.p);
+    free(cv.p);
+    free(cvt.p);
+    free(line);
+    gzclose(gz);
+    return rc;
+}
+
+int mesh_triangulate(const mesh_t *m, uint32_t **tri_v, uint32_t **tri_vt, uint32_t *n_tri,
+                     char *err, size_t errsz)
+{
+    *tri_v = *tri_vt = NULL;
+    *n_tri = 0;
+    uint64_t nt = 0;
+    int all_uv = m->n_corners > 0;
+    for (uint32_t f = 0; f < m->n_f; f++)
+        nt += m->f_start[f + 1] - m->f_start[f] - 2;
+    for (uint32_t c = 0; c < m->n_corners; c++)
+        if (m->c_vt[c] == MESH_NO_UV)
+            all_uv = 0;
+    if (nt > MESH_MAX_ELEMS)
+        return fail(err, errsz, MESH_EFORMAT, "%llu triangles, more than %u",
+                    (unsigned long long)nt, MESH_MAX_ELEMS);
+    uint32_t *tv = malloc(3 * nt * sizeof *tv + 4);
+    uint32_t *tt = all_uv ? malloc(3 * nt * sizeof *tt + 4) : NULL;
+    if (!tv || (all_uv && !tt)) {
+        free(tv);
+        free(tt);
+        return fail(err, errsz, MESH_ENOMEM, "out of memory triangulating %llu triangles",
+                    (unsigned long long)nt);
+    }
+    size_t k = 0;
+    for (uint32_t f = 0; f < m->n_f; f++) {
+        uint32_t s = m->f_start[f], e = m->f_start[f + 1];
+        for (uint32_t c = s + 1; c + 1 < e; c++) {
+            tv[k] = m->c_v[s];
+            tv[k + 1] = m->c_v[c];
+            tv[k + 2] = m->c_v[c + 1];
+            if (tt) {
+                tt[k] = m->c_vt[s];
+                tt[k + 1] = m->c_vt[c];
+                tt[k + 2] = m->c_vt[c + 1];
+            }
+            k += 3;
+        }
+    }
+    *tri_v = tv;
+    *tri_vt = tt;
+    *n_tri = (uint32_t)nt;
+    return MESH_OK;
+}
+
+int mesh_write_obj(const char *path, const float *v, uint32_t n_v, const float *vt,
+                   uint32_t n_vt, const uint32_t *tri_v, const uint32_t *tri_vt, uint32_t n_tri,
+                   const char *comment, char *err, size_t errsz)
+{
+    size_t pl = strlen(path);
+    int compress = pl > 3 && !strcmp(path + pl - 3, ".gz");
+    const char *mode = compress ? "wb6" : "wbT";
+    gzFile gz;
+    if (!strcmp(path, "-")) {
+        int fd = dup(1);
+        gz = fd < 0 ? NULL : gzdopen(fd, mode);
+        if (!gz && fd >= 0)
+            close(fd);
+    } else {
+        gz = gzopen(path, mode);
+    }
+    if (!gz)
+        return fail(err, errsz, MESH_EIO, "cannot create '%s': %s", path,
+                    errno ? strerror(errno) : "out of memory");
+    gzbuffer(gz, 256 * 1024);
+    int ok = 1;
+    if (comment) {
+        const char *c = comment;
+        while (*c && ok) {
+            const char *nl = strchr(c, '\n');
+            int n = nl ? (int)(nl - c) : (int)strlen(c);
+            ok = gzprintf(gz, "# %.*s\n", n, c) > 0;
+            c += n + (nl ? 1 : 0);
+        }
+    }
+    for (uint32_t i = 0; i < n_v && ok; i++)
+        ok = gzprintf(gz, "v %.6f %.6f %.6f\n", v[3 * i], v[3 * i + 1], v[3 * i + 2]) > 0;
+    if (vt && tri_vt)
+        for (uint32_t i = 0; i < n_vt && ok; i++)
+            ok = gzprintf(gz, "vt %.6f %.6f\n", vt[2 * i], vt[2 * i + 1]) > 0;
+    for (uint32_t t = 0; t < n_tri && ok; t++) {
+        const uint32_t *a = tri_v + 3 * t;
+        if (vt && tri_vt) {
+            const uint32_t *b = tri_vt + 3 * t;
+            ok = gzprintf(gz, "f %u/%u %u/%u %u/%u\n", a[0] + 1, b[0] + 1, a[1] + 1, b[1] + 1,
+                          a[2] + 1, b[2] + 1) > 0;
+        } else {
+            ok = gzprintf(gz, "f %u %u %u\n", a[0] + 1, a[1] + 1, a[2] + 1) > 0;
+        }
+    }
+    int zerr = 0;
+    const char *msg = ok ? NULL : gzerror(gz, &zerr);
+    char why[160] = "";
+    if (!ok)
+        snprintf(why, sizeof why, "%s", zerr == Z_ERRNO ? strerror(errno) : msg);
+    int crc = gzclose(gz);
+    if (!ok || crc != Z_OK)
+        return fail(err, errsz, MESH_EIO, "cannot write '%s': %s", path,
+                    ok ? strerror(errno) : why);
+    return MESH_OK;
+}

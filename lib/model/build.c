@@ -1,0 +1,1070 @@
+/* Building the face model from meshes (mlbuild): the ICT FaceKit layout (additive model) and
+ * the FaceWarehouse layout (Tucker/HOSVD core of Cao et al. 2014). See model.h for the
+ * contracts and schemas/facemodel.md for what ends up in the file. */
+#include <dirent.h>
+#include <errno.h>
+#include <lapacke.h>
+#include <cblas.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+
+#include "internal.h"
+#include "json.h"
+#include "mesh/mesh.h"
+
+/* Expression deltas smaller than this (cm, max over x/y/z) are dropped from the sparse
+ * expression basis: 100x below the 1e-3 cm reproduction tolerance, and the ICT shape files
+ * repeat the neutral coordinates exactly where an expression does not act. */
+#define SPARSE_EPS_CM 1e-5f
+
+/* ICT FaceKit region table (its README), source vertex ranges. Lacrimal fluid, eye blend,
+ * eye occlusion and eyelashes are thin helper shells that neither tracking nor our renderer
+ * needs: dropped. */
+static const ml_region_def_t ict_regions[] = {
+    {"face", 0, 9408, 1},
+    {"face_narrow", 0, 6705, 1},
+    {"head_neck", 9409, 11247, 1},
+    {"mouth_socket", 11248, 13293, 1},
+    {"eye_socket_L", 13294, 13677, 1},
+    {"eye_socket_R", 13678, 14061, 1},
+    {"gums_tongue", 14062, 17038, 1},
+    {"teeth", 17039, 21450, 1},
+    {"eyeball_L", 21451, 23020, 1},
+    {"eyeball_R", 23021, 24590, 1},
+    {"eye_extras", 24591, 26718, 0},
+};
+/* ICT's substitute jawline vertices for landmarks 0-7 (right) and 9-16 (left). */
+static const uint32_t ict_contour_right[] = {1278, 1272, 12, 1834, 243, 781, 2199, 1447};
+static const uint32_t ict_contour_left[] = {3661, 4390, 3022, 2484, 4036, 2253, 3490, 3496};
+
+void ml_build_opts_default(ml_build_opts_t *o)
+{
+    memset(o, 0, sizeof *o);
+    o->id_modes = 50;
+    o->scale = 1.0f;
+    o->regions = ict_regions;
+    o->n_regions = sizeof ict_regions / sizeof ict_regions[0];
+    o->contour_right = ict_contour_right;
+    o->n_contour_right = 8;
+    o->contour_left = ict_contour_left;
+    o->n_contour_left = 8;
+}
+
+static void progress(const ml_build_opts_t *o, const char *stage, unsigned done, unsigned total)
+{
+    if (o->progress)
+        o->progress(o->progress_ctx, stage, done, total);
+}
+
+static char *join(const char *dir, const char *name, const char *ext)
+{
+    size_t n = strlen(dir) + strlen(name) + strlen(ext) + 2;
+    char *p = malloc(n);
+    if (p)
+        snprintf(p, n, "%s/%s%s", dir, name, ext);
+    return p;
+}
+
+static int is_file(const char *p)
+{
+    struct stat st;
+    return !stat(p, &st) && S_ISREG(st.st_mode);
+}
+
+static int is_dir(const char *p)
+{
+    struct stat st;
+    return !stat(p, &st) && S_ISDIR(st.st_mode);
+}
+
+/* dir/stem.obj.gz or dir/stem.obj (malloc'd), or NULL when neither exists. */
+static char *find_mesh(const char *dir, const char *stem)
+{
+    static const char *exts[] = {".obj.gz", ".obj"};
+    for (int i = 0; i < 2; i++) {
+        char *p = join(dir, stem, exts[i]);
+        if (p && is_file(p))
+            return p;
+        free(p);
+    }
+    return NULL;
+}
+
+static int read_text(const char *path, char **text, size_t *len, char *err, size_t errsz)
+{
+    FILE *f = fopen(path, "rb");
+    if (!f)
+        return ml_fail(err, errsz, ML_EIO, "cannot open '%s': %s", path, strerror(errno));
+    size_t cap = 1 << 16, n = 0;
+    char *buf = malloc(cap);
+    for (;;) {
+        if (!buf) {
+            fclose(f);
+            return ml_fail(err, errsz, ML_ENOMEM, "out of memory reading '%s'", path);
+        }
+        n += fread(buf + n, 1, cap - n, f);
+        if (n < cap)
+            break;
+        if (cap >= (64u << 20)) {
+            free(buf);
+            fclose(f);
+            return ml_fail(err, errsz, ML_EFORMAT, "'%s' is larger than 64 MiB", path);
+        }
+        cap *= 2;
+        char *nb = realloc(buf, cap);
+        if (!nb)
+            free(buf);
+        buf = nb;
+    }
+    int bad = ferror(f);
+    fclose(f);
+    if (bad) {
+        free(buf);
+        return ml_fail(err, errsz, ML_EIO, "cannot read '%s'", path);
+    }
+    *text = buf;
+    *len = n;
+    return ML_OK;
+}
+
+static char *xstrdup(const char *s)
+{
+    size_t n = strlen(s) + 1;
+    char *p = malloc(n);
+    if (p)
+        memcpy(p, s, n);
+    return p;
+}
+
+/* ---- mouth vertices (Sec. 3) and mouth region (Sec. 5.4) --------------------------------- */
+
+static uint32_t nearest(const float *pos, uint32_t V, const uint8_t *cand, const float *q)
+{
+    uint32_t best = 0;
+    float bd = INFINITY;
+    for (uint32_t v = 0; v < V; v++) {
+        if (cand && !cand[v])
+            continue;
+        float dx = pos[3 * v] - q[0], dy = pos[3 * v + 1] - q[1], dz = pos[3 * v + 2] - q[2];
+        float d = dx * dx + dy * dy + dz * dz;
+        if (d < bd) {
+            bd = d;
+            best = v;
+        }
+    }
+    return best;
+}
+
+static void push_unique(uint32_t *set, uint32_t *n, uint32_t v)
+{
+    for (uint32_t i = 0; i < *n; i++)
+        if (set[i] == v)
+            return;
+    set[(*n)++] = v;
+}
+
+/* The lip performance vertices, chosen on the neutral mesh from the 68 landmarks (iBUG order:
+ * 48-59 outer lip loop, 60-67 inner lip loop): the 20 lip landmark vertices; the face vertex
+ * nearest the midpoint of each pair of neighbours on both loops (12 + 8); and a ring of 12 face
+ * vertices nearest the outer landmarks pushed out 40% from the outer loop's centroid, which
+ * samples the skin around the lips (philtrum, lip corners, chin fold). Up to 52 vertices, in
+ * that order, duplicates dropped. face marks the candidate vertices (NULL = all). */
+static uint32_t choose_mouth(const float *pos, uint32_t V, const uint8_t *face,
+                             const uint32_t *lmk, uint32_t *out)
+{
+    uint32_t n = 0;
+    float c[3] = {0, 0, 0};
+    for (int i = 48; i < 60; i++)
+        for (int k = 0; k < 3; k++)
+            c[k] += pos[3 * lmk[i] + k] / 12.0f;
+    for (int i = 48; i < 68; i++)
+        push_unique(out, &n, lmk[i]);
+    for (int loop = 0; loop < 2; loop++) {
+        int first = loop ? 60 : 48, count = loop ? 8 : 12;
+        for (int i = 0; i < count; i++) {
+            const float *a = pos + 3 * lmk[first + i];
+            const float *b = pos + 3 * lmk[first + (i + 1) % count];
+            float q[3] = {(a[0] + b[0]) / 2, (a[1] + b[1]) / 2, (a[2] + b[2]) / 2};
+            push_unique(out, &n, nearest(pos, V, face, q));
+        }
+    }
+    for (int i = 48; i < 60; i++) {
+        const float *a = pos + 3 * lmk[i];
+        float q[3];
+        for (int k = 0; k < 3; k++)
+            q[k] = c[k] + 1.4f * (a[k] - c[k]);
+        push_unique(out, &n, nearest(pos, V, face, q));
+    }
+    return n;
+}
+
+/* The mouth region (diagonal matrix M of Sec. 5.4): face vertices inside an ellipse around the
+ * lips on the front of the face: centred on the outer lip loop, half-width 0.8 x the mouth
+ * width (corner to corner, landmarks 48-54), reaching up 85% of the way to the nose base
+ * (landmark 33) and down to the chin (landmark 8), in front of the lip centroid's depth minus
+ * 3 cm; plus every vertex of the inner-mouth regions (inner, may be NULL). */
+static void mouth_region(const float *pos, uint32_t V, const uint8_t *face, const uint8_t *inner,
+                         const uint32_t *lmk, uint8_t *in_mouth)
+{
+    float c[3] = {0, 0, 0};
+    for (int i = 48; i < 60; i++)
+        for (int k = 0; k < 3; k++)
+            c[k] += pos[3 * lmk[i] + k] / 12.0f;
+    float width = fabsf(pos[3 * lmk[54]] - pos[3 * lmk[48]]);
+    float ax = 0.8f * width;
+    float ay_up = 0.85f * (pos[3 * lmk[33] + 1] - c[1]);
+    float ay_down = c[1] - pos[3 * lmk[8] + 1];
+    if (ax <= 0 || ay_up <= 0 || ay_down <= 0) { /* degenerate landmarks: nothing geometric */
+        for (uint32_t v = 0; v < V; v++)
+            in_mouth[v] = inner && inner[v];
+        return;
+    }
+    for (uint32_t v = 0; v < V; v++) {
+        float dx = (pos[3 * v] - c[0]) / ax;
+        float dyr = pos[3 * v + 1] - c[1];
+        float dy = dyr / (dyr > 0 ? ay_up : ay_down);
+        int geo = (!face || face[v]) && dx * dx + dy * dy <= 1.0f && pos[3 * v + 2] > c[2] - 3.0f;
+        in_mouth[v] = (uint8_t)(geo || (inner && inner[v]));
+    }
+}
+
+/* ---- shared topology step ---------------------------------------------------------------- */
+
+/* Triangulate mesh, keep triangles whose vertices are all kept (new index remap[v] != -1),
+ * keep only the UVs they use; fills spec triangles / tri_uv / uvs. */
+static int topology(const mesh_t *mesh, const int32_t *remap, ml_spec_t *s, char *err,
+                    size_t errsz)
+{
+    uint32_t *tv = NULL, *tt = NULL, nt = 0;
+    if (mesh_triangulate(mesh, &tv, &tt, &nt, err, errsz))
+        return ML_ENOMEM;
+    int32_t *uvmap = NULL;
+    if (tt) {
+        uvmap = malloc((mesh->n_vt + 1) * sizeof *uvmap);
+        if (!uvmap) {
+            free(tv);
+            free(tt);
+            return ml_fail(err, errsz, ML_ENOMEM, "out of memory");
+        }
+        for (uint32_t i = 0; i < mesh->n_vt; i++)
+            uvmap[i] = -1;
+    }
+    uint32_t kept = 0, nuv = 0;
+    for (uint32_t t = 0; t < nt; t++) {
+        uint32_t *a = tv + 3 * t;
+        if (remap[a[0]] < 0 || remap[a[1]] < 0 || remap[a[2]] < 0)
+            continue;
+        for (int k = 0; k < 3; k++) {
+            tv[3 * kept + k] = (uint32_t)remap[a[k]];
+            if (tt) {
+                uint32_t u = tt[3 * t + k];
+                if (uvmap[u] < 0)
+                    uvmap[u] = (int32_t)nuv++;
+                tt[3 * kept + k] = (uint32_t)uvmap[u];
+            }
+        }
+        kept++;
+    }
+    s->n_triangles = kept;
+    s->triangles = tv;
+    if (tt && kept) {
+        s->n_uvs = nuv;
+        s->tri_uv = tt;
+        s->uvs = malloc((2 * (size_t)nuv + 1) * sizeof *s->uvs);
+        if (!s->uvs) {
+            free(uvmap);
+            return ml_fail(err, errsz, ML_ENOMEM, "out of memory");
+        }
+        for (uint32_t i = 0; i < mesh->n_vt; i++)
+            if (uvmap[i] >= 0) {
+                s->uvs[2 * uvmap[i]] = mesh->vt[2 * i];
+                s->uvs[2 * uvmap[i] + 1] = mesh->vt[2 * i + 1];
+            }
+    } else {
+        free(tt);
+    }
+    free(uvmap);
+    return ML_OK;
+}
+
+/* Landmark-derived sets: mouth vertices and the mouth region bit (region index r_mouth). */
+static int lip_sets(ml_spec_t *s, const float *pos, int r_face, const int *r_inner, int n_inner,
+                    uint32_t r_mouth, char *err, size_t errsz)
+{
+    uint32_t V = s->n_vertices;
+    uint8_t *face = malloc(V), *inner = malloc(V), *mouth = malloc(V);
+    s->mouth = malloc(64 * sizeof *s->mouth);
+    if (!face || !inner || !mouth || !s->mouth) {
+        free(face);
+        free(inner);
+        free(mouth);
+        return ml_fail(err, errsz, ML_ENOMEM, "out of memory");
+    }
+    for (uint32_t v = 0; v < V; v++) {
+        face[v] = r_face < 0 || ((s->region_mask[v] >> r_face) & 1u);
+        inner[v] = 0;
+        for (int i = 0; i < n_inner; i++)
+            if (r_inner[i] >= 0 && ((s->region_mask[v] >> r_inner[i]) & 1u))
+                inner[v] = 1;
+    }
+    s->n_mouth = choose_mouth(pos, V, face, s->landmarks, s->mouth);
+    mouth_region(pos, V, face, inner, s->landmarks, mouth);
+    for (uint32_t v = 0; v < V; v++)
+        if (mouth[v])
+            s->region_mask[v] |= 1u << r_mouth;
+    free(face);
+    free(inner);
+    free(mouth);
+    return ML_OK;
+}
+
+/* ---- ICT --------------------------------------------------------------------------------- */
+
+int ml_build_ict(const char *dir, const ml_build_opts_t *o, ml_spec_t *s, char *err,
+                 size_t errsz)
+{
+    memset(s, 0, sizeof *s);
+    int rc = ML_OK;
+    char *json = NULL, *path = NULL;
+    size_t json_len = 0;
+    char **names = NULL;
+    size_t n_names = 0;
+    int64_t *lmk = NULL, *rigid = NULL;
+    size_t n_lmk = 0, n_rigid = 0;
+    mesh_t neutral = {0}, shape = {0};
+    int32_t *remap = NULL;
+    float *dense = NULL;
+    char why[512];
+    int found;
+
+    if (!is_dir(dir))
+        return ml_fail(err, errsz, ML_EIO, "'%s' is not a directory", dir);
+    path = join(dir, "vertex_indices", ".json");
+    if (!path)
+        return ml_fail(err, errsz, ML_ENOMEM, "out of memory");
+    if ((rc = read_text(path, &json, &json_len, err, errsz)))
+        goto done;
+    if ((rc = mljson_string_array(json, json_len, "expressions", &found, &names, &n_names, why,
+                                  sizeof why))) {
+        rc = ml_fail(err, errsz, ML_EFORMAT, "'%s': %s", path, why);
+        goto done;
+    }
+    if (!found || n_names == 0) {
+        rc = ml_fail(err, errsz, ML_EFORMAT, "'%s' has no \"expressions\" list", path);
+        goto done;
+    }
+    rc = mljson_int_array(json, json_len, "idx_to_landmark_verts", &found, &lmk, &n_lmk, why,
+                          sizeof why);
+    if (rc || !found) {
+        if (!rc)
+            snprintf(why, sizeof why, "no \"idx_to_landmark_verts\" list");
+        rc = ml_fail(err, errsz, ML_EFORMAT, "'%s': %s", path, why);
+        goto done;
+    }
+    if (n_lmk != 68) {
+        rc = ml_fail(err, errsz, ML_EFORMAT, "'%s': %zu landmark vertices, want 68", path, n_lmk);
+        goto done;
+    }
+    if ((rc = mljson_int_array(json, json_len, "idx_to_rigid_verts", &found, &rigid, &n_rigid,
+                               why, sizeof why))) {
+        rc = ml_fail(err, errsz, ML_EFORMAT, "'%s': %s", path, why);
+        goto done;
+    }
+    free(path);
+    path = find_mesh(dir, "generic_neutral_mesh");
+    if (!path) {
+        rc = ml_fail(err, errsz, ML_EIO, "no generic_neutral_mesh.obj[.gz] in '%s'", dir);
+        goto done;
+    }
+    progress(o, "neutral", 0, 1);
+    if ((rc = mesh_read_obj(path, 0, &neutral, err, errsz))) {
+        rc = rc == MESH_ENOMEM ? ML_ENOMEM : rc == MESH_EIO ? ML_EIO : ML_EFORMAT;
+        goto done;
+    }
+    uint32_t NS = neutral.n_v;
+
+    /* Regions and cropping: a vertex is kept when a kept region holds it. */
+    uint32_t max_last = 0;
+    for (unsigned r = 0; r < o->n_regions; r++)
+        if (o->regions[r].last > max_last)
+            max_last = o->regions[r].last;
+    if (o->n_regions == 0 || max_last + 1 != NS) {
+        rc = ml_fail(err, errsz, ML_EFORMAT,
+                     "'%s' has %u vertices but the region table covers %u: not the ICT FaceKit "
+                     "topology", path, NS, o->n_regions ? max_last + 1 : 0);
+        goto done;
+    }
+    unsigned n_keep_regions = 0;
+    for (unsigned r = 0; r < o->n_regions; r++)
+        n_keep_regions += o->regions[r].keep != 0;
+    if (n_keep_regions + 1 > 32) {
+        rc = ml_fail(err, errsz, ML_EARG, "more than 31 kept regions");
+        goto done;
+    }
+    remap = malloc(NS * sizeof *remap);
+    if (!remap) {
+        rc = ml_fail(err, errsz, ML_ENOMEM, "out of memory");
+        goto done;
+    }
+    uint32_t V = 0;
+    for (uint32_t v = 0; v < NS; v++) {
+        int keep = 0;
+        for (unsigned r = 0; r < o->n_regions; r++)
+            if (o->regions[r].keep && v >= o->regions[r].first && v <= o->regions[r].last)
+                keep = 1;
+        remap[v] = keep ? (int32_t)V++ : -1;
+    }
+    s->kind = ML_KIND_ADDITIVE;
+    s->n_vertices = V;
+    s->n_source = NS;
+    memcpy(s->units, "cm", 3);
+    s->n_regions = n_keep_regions + 1;
+    s->region_names = calloc(s->n_regions, sizeof *s->region_names);
+    s->region_mask = calloc(V + 1, sizeof *s->region_mask);
+    s->source_index = malloc((V + 1) * sizeof *s->source_index);
+    s->neutral = malloc((3 * (size_t)V + 1) * sizeof *s->neutral);
+    if (!s->region_names || !s->region_mask || !s->source_index || !s->neutral) {
+        rc = ml_fail(err, errsz, ML_ENOMEM, "out of memory");
+        goto done;
+    }
+    {
+        unsigned k = 0;
+        for (unsigned r = 0; r < o->n_regions; r++) {
+            if (!o->regions[r].keep)
+                continue;
+            if (!(s->region_names[k] = xstrdup(o->regions[r].name))) {
+                rc = ml_fail(err, errsz, ML_ENOMEM, "out of memory");
+                goto done;
+            }
+            for (uint32_t v = o->regions[r].first; v <= o->regions[r].last && v < NS; v++)
+                if (remap[v] >= 0)
+                    s->region_mask[remap[v]] |= 1u << k;
+            k++;
+        }
+        if (!(s->region_names[k] = xstrdup(ML_REGION_MOUTH))) {
+            rc = ml_fail(err, errsz, ML_ENOMEM, "out of memory");
+            goto done;
+        }
+    }
+    for (uint32_t v = 0; v < NS; v++)
+        if (remap[v] >= 0) {
+            uint32_t nv = (uint32_t)remap[v];
+            s->source_index[nv] = v;
+            for (int k = 0; k < 3; k++)
+                s->neutral[3 * nv + k] = o->scale * neutral.v[3 * v + k];
+        }
+
+    /* Identity modes: identity000 ... in order; mode i = identity_i - neutral (Sec. 3's
+     * identity factor; ICT scaled them so that w_id ~ N(0,1)). */
+    unsigned avail = 0;
+    for (;; avail++) {
+        char stem[32];
+        snprintf(stem, sizeof stem, "identity%03u", avail);
+        char *p = find_mesh(dir, stem);
+        if (!p)
+            break;
+        free(p);
+    }
+    unsigned n_id = o->id_modes ? o->id_modes : avail;
+    if (n_id > avail) {
+        rc = ml_fail(err, errsz, ML_EARG, "%u identity modes asked for, '%s' has %u", n_id, dir,
+                     avail);
+        goto done;
+    }
+    if (n_id > 1024) {
+        rc = ml_fail(err, errsz, ML_EARG, "%u identity modes, at most 1024", n_id);
+        goto done;
+    }
+    s->n_id = s->core_id = n_id;
+    s->id_basis = malloc((3 * (size_t)V * n_id + 1) * sizeof *s->id_basis);
+    if (!s->id_basis) {
+        rc = ml_fail(err, errsz, ML_ENOMEM, "out of memory for %u identity modes", n_id);
+        goto done;
+    }
+    for (unsigned i = 0; i < n_id; i++) {
+        char stem[32];
+        snprintf(stem, sizeof stem, "identity%03u", i);
+        free(path);
+        path = find_mesh(dir, stem);
+        progress(o, "identity", i, n_id);
+        if (!path || (rc = mesh_read_obj(path, MESH_POSITIONS_ONLY, &shape, err, errsz))) {
+            rc = path ? (rc == MESH_ENOMEM ? ML_ENOMEM : ML_EFORMAT)
+                      : ml_fail(err, errsz, ML_EIO, "'%s/%s.obj' vanished", dir, stem);
+            goto done;
+        }
+        if (shape.n_v != NS) {
+            rc = ml_fail(err, errsz, ML_EFORMAT, "'%s' has %u vertices, the neutral mesh %u",
+                         path, shape.n_v, NS);
+            goto done;
+        }
+        for (uint32_t v = 0; v < NS; v++)
+            if (remap[v] >= 0)
+                for (int k = 0; k < 3; k++)
+                    s->id_basis[(3 * (size_t)remap[v] + k) * n_id + i] =
+                        o->scale * (shape.v[3 * v + k] - neutral.v[3 * v + k]);
+        mesh_free(&shape);
+    }
+    progress(o, "identity", n_id, n_id);
+
+    /* Expression deltas (dense while building, sparse by vertex in the file). */
+    if (n_names > 1024) {
+        rc = ml_fail(err, errsz, ML_EFORMAT, "%zu expressions, at most 1024", n_names);
+        goto done;
+    }
+    uint32_t E = (uint32_t)n_names;
+    s->n_exp = E;
+    s->exp_names = calloc(E, sizeof *s->exp_names);
+    dense = malloc((3 * (size_t)V * E + 1) * sizeof *dense);
+    if (!s->exp_names || !dense) {
+        rc = ml_fail(err, errsz, ML_ENOMEM, "out of memory for %u expressions", E);
+        goto done;
+    }
+    for (uint32_t j = 0; j < E; j++) {
+        if (!names[j][0] || strlen(names[j]) > ML_NAME_MAX || strchr(names[j], '/') ||
+            strspn(names[j], "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_-.") !=
+                strlen(names[j])) {
+            rc = ml_fail(err, errsz, ML_EFORMAT, "expression name '%.80s' is not usable",
+                         names[j]);
+            goto done;
+        }
+        s->exp_names[j] = xstrdup(names[j]);
+        free(path);
+        path = find_mesh(dir, names[j]);
+        progress(o, "expression", j, E);
+        if (!s->exp_names[j]) {
+            rc = ml_fail(err, errsz, ML_ENOMEM, "out of memory");
+            goto done;
+        }
+        if (!path) {
+            rc = ml_fail(err, errsz, ML_EIO, "no %s.obj[.gz] in '%s' (listed in "
+                         "vertex_indices.json)", names[j], dir);
+            goto done;
+        }
+        if ((rc = mesh_read_obj(path, MESH_POSITIONS_ONLY, &shape, err, errsz))) {
+            rc = rc == MESH_ENOMEM ? ML_ENOMEM : rc == MESH_EIO ? ML_EIO : ML_EFORMAT;
+            goto done;
+        }
+        if (shape.n_v != NS) {
+            rc = ml_fail(err, errsz, ML_EFORMAT, "'%s' has %u vertices, the neutral mesh %u",
+                         path, shape.n_v, NS);
+            goto done;
+        }
+        for (uint32_t v = 0; v < NS; v++)
+            if (remap[v] >= 0)
+                for (int k = 0; k < 3; k++)
+                    dense[(3 * (size_t)j * V) + 3 * (size_t)remap[v] + k] =
+                        o->scale * (shape.v[3 * v + k] - neutral.v[3 * v + k]);
+        mesh_free(&shape);
+    }
+    progress(o, "expression", E, E);
+    {
+        size_t nnz = 0;
+        for (uint32_t v = 0; v < V; v++)
+            for (uint32_t j = 0; j < E; j++) {
+                const float *d = dense + 3 * (size_t)j * V + 3 * (size_t)v;
+                if (fabsf(d[0]) > SPARSE_EPS_CM || fabsf(d[1]) > SPARSE_EPS_CM ||
+                    fabsf(d[2]) > SPARSE_EPS_CM)
+                    nnz++;
+            }
+        if (nnz > UINT32_MAX - 1) {
+            rc = ml_fail(err, errsz, ML_EFORMAT, "too many expression entries");
+            goto done;
+        }
+        s->exp_nnz = (uint32_t)nnz;
+        s->exp_rowptr = malloc((V + 1) * sizeof *s->exp_rowptr);
+        s->exp_col = malloc((nnz + 1) * sizeof *s->exp_col);
+        s->exp_val = malloc((3 * nnz + 1) * sizeof *s->exp_val);
+        if (!s->exp_rowptr || !s->exp_col || !s->exp_val) {
+            rc = ml_fail(err, errsz, ML_ENOMEM, "out of memory");
+            goto done;
+        }
+        size_t p = 0;
+        for (uint32_t v = 0; v < V; v++) {
+            s->exp_rowptr[v] = (uint32_t)p;
+            for (uint32_t j = 0; j < E; j++) {
+                const float *d = dense + 3 * (size_t)j * V + 3 * (size_t)v;
+                if (fabsf(d[0]) > SPARSE_EPS_CM || fabsf(d[1]) > SPARSE_EPS_CM ||
+                    fabsf(d[2]) > SPARSE_EPS_CM) {
+                    s->exp_col[p] = (uint16_t)j;
+                    memcpy(s->exp_val + 3 * p, d, 3 * sizeof *d);
+                    p++;
+                }
+            }
+        }
+        s->exp_rowptr[V] = (uint32_t)p;
+    }
+
+    /* Topology, vertex sets. */
+    if ((rc = topology(&neutral, remap, s, err, errsz)))
+        goto done;
+    s->n_landmarks = 68;
+    s->landmarks = malloc(68 * sizeof *s->landmarks);
+    s->n_contour_right = o->n_contour_right;
+    s->n_contour_left = o->n_contour_left;
+    s->contour = malloc((o->n_contour_right + o->n_contour_left + 1) * sizeof *s->contour);
+    s->rigid = malloc((n_rigid + 1) * sizeof *s->rigid);
+    if (!s->landmarks || !s->contour || !s->rigid) {
+        rc = ml_fail(err, errsz, ML_ENOMEM, "out of memory");
+        goto done;
+    }
+    for (int i = 0; i < 68; i++) {
+        if (lmk[i] < 0 || lmk[i] >= NS || remap[lmk[i]] < 0) {
+            rc = ml_fail(err, errsz, ML_EFORMAT, "landmark %d is vertex %lld, %s", i,
+                         (long long)lmk[i], lmk[i] < 0 || lmk[i] >= NS ? "out of range"
+                                                                          : "in a dropped region");
+            goto done;
+        }
+        s->landmarks[i] = (uint32_t)remap[lmk[i]];
+    }
+    for (unsigned i = 0; i < o->n_contour_right + o->n_contour_left; i++) {
+        uint32_t src = i < o->n_contour_right ? o->contour_right[i]
+                                              : o->contour_left[i - o->n_contour_right];
+        if (src >= NS || remap[src] < 0) {
+            rc = ml_fail(err, errsz, ML_EFORMAT, "jaw contour vertex %u is not a kept vertex",
+                         src);
+            goto done;
+        }
+        s->contour[i] = (uint32_t)remap[src];
+    }
+    for (size_t i = 0; i < n_rigid; i++) {
+        if (rigid[i] < 0 || rigid[i] >= NS) {
+            rc = ml_fail(err, errsz, ML_EFORMAT, "rigid vertex %lld out of range",
+                         (long long)rigid[i]);
+            goto done;
+        }
+        if (remap[rigid[i]] >= 0)
+            s->rigid[s->n_rigid++] = (uint32_t)remap[rigid[i]];
+    }
+    {
+        int inner[3] = {-1, -1, -1}, r_face = -1;
+        for (uint32_t r = 0; r + 1 < s->n_regions; r++) {
+            const char *nm = s->region_names[r];
+            if (!strcmp(nm, "face"))
+                r_face = (int)r;
+            else if (!strcmp(nm, "mouth_socket"))
+                inner[0] = (int)r;
+            else if (!strcmp(nm, "gums_tongue"))
+                inner[1] = (int)r;
+            else if (!strcmp(nm, "teeth"))
+                inner[2] = (int)r;
+        }
+        rc = lip_sets(s, s->neutral, r_face, inner, 3, s->n_regions - 1, err, errsz);
+    }
+done:
+    if (rc)
+        ml_spec_free(s);
+    free(json);
+    free(path);
+    mljson_free_strings(names, n_names);
+    free(lmk);
+    free(rigid);
+    mesh_free(&neutral);
+    mesh_free(&shape);
+    free(remap);
+    free(dense);
+    return rc;
+}
+
+/* ---- FaceWarehouse ----------------------------------------------------------------------- */
+
+/* Natural order: digit runs compare as numbers (Tester_2 < Tester_10). */
+static int natcmp(const void *pa, const void *pb)
+{
+    const char *a = *(char *const *)pa, *b = *(char *const *)pb;
+    while (*a && *b) {
+        if (*a >= '0' && *a <= '9' && *b >= '0' && *b <= '9') {
+            const char *sa = a, *sb = b;
+            while (*sa == '0')
+                sa++;
+            while (*sb == '0')
+                sb++;
+            const char *ea = sa, *eb = sb;
+            while (*ea >= '0' && *ea <= '9')
+                ea++;
+            while (*eb >= '0' && *eb <= '9')
+                eb++;
+            if (ea - sa != eb - sb)
+                return (ea - sa) < (eb - sb) ? -1 : 1;
+            int c = strncmp(sa, sb, (size_t)(ea - sa));
+            if (c)
+                return c;
+            a = ea;
+            b = eb;
+            continue;
+        }
+        if (*a != *b)
+            return (unsigned char)*a < (unsigned char)*b ? -1 : 1;
+        a++;
+        b++;
+    }
+    return *a ? 1 : *b ? -1 : 0;
+}
+
+/* Leading eigenvectors of a symmetric PSD Gram matrix G (n x n, row-major, float) via LAPACKE
+ * SVD in double (for a symmetric PSD matrix the left singular vectors are its eigenvectors,
+ * sorted by decreasing singular value). U gets n x r, row-major. */
+static int leading_vectors(const float *G, int n, int r, float *U, char *err, size_t errsz)
+{
+    double *A = malloc((size_t)n * n * sizeof *A), *S = malloc((size_t)n * sizeof *S);
+    double *Ud = malloc((size_t)n * n * sizeof *Ud), *VT = malloc((size_t)n * n * sizeof *VT);
+    double *sup = malloc((size_t)n * sizeof *sup);
+    int rc = ML_OK;
+    if (!A || !S || !Ud || !VT || !sup) {
+        rc = ml_fail(err, errsz, ML_ENOMEM, "out of memory");
+        goto out;
+    }
+    for (int i = 0; i < n; i++)
+        for (int j = 0; j < n; j++) /* ssyrk filled the upper triangle only */
+            A[i * n + j] = i <= j ? G[i * n + j] : G[j * n + i];
+    lapack_int info = LAPACKE_dgesvd(LAPACK_ROW_MAJOR, 'A', 'N', n, n, A, n, S, Ud, n, VT, n, sup);
+    if (info != 0) {
+        rc = ml_fail(err, errsz, ML_EFORMAT, "SVD failed (LAPACKE_dgesvd info %d)", (int)info);
+        goto out;
+    }
+    for (int i = 0; i < n; i++)
+        for (int k = 0; k < r; k++)
+            U[i * r + k] = (float)Ud[i * n + k];
+out:
+    free(A);
+    free(S);
+    free(Ud);
+    free(VT);
+    free(sup);
+    return rc;
+}
+
+static int read_landmarks(const char *path, uint32_t V, uint32_t *out, char *err, size_t errsz)
+{
+    char *text;
+    size_t len;
+    int rc = read_text(path, &text, &len, err, errsz);
+    if (rc)
+        return rc;
+    size_t n = 0, i = 0;
+    while (i < len) {
+        while (i < len && (text[i] == ' ' || text[i] == '\n' || text[i] == '\r' ||
+                           text[i] == '\t' || text[i] == ','))
+            i++;
+        if (i >= len)
+            break;
+        if (text[i] == '#') {
+            while (i < len && text[i] != '\n')
+                i++;
+            continue;
+        }
+        unsigned long v = 0;
+        size_t st = i;
+        while (i < len && text[i] >= '0' && text[i] <= '9' && v < (1ul << 32))
+            v = v * 10 + (unsigned long)(text[i++] - '0');
+        if (i == st || v >= V || n >= 68) {
+            free(text);
+            return ml_fail(err, errsz, ML_EFORMAT, "'%s': landmark %zu is not a vertex index "
+                           "below %u (want 68 0-based indices)", path, n, V);
+        }
+        out[n++] = (uint32_t)v;
+    }
+    free(text);
+    if (n != 68)
+        return ml_fail(err, errsz, ML_EFORMAT, "'%s': %zu landmark indices, want 68", path, n);
+    return ML_OK;
+}
+
+int ml_build_facewarehouse(const char *dir, const ml_build_opts_t *o, ml_spec_t *s, char *err,
+                           size_t errsz)
+{
+    memset(s, 0, sizeof *s);
+    int rc = ML_OK;
+    char **subs = NULL, **shape_dirs = NULL, *path = NULL;
+    size_t n_sub = 0, cap = 0;
+    mesh_t first = {0}, shape = {0};
+    float *T = NULL, *G = NULL, *Uid = NULL, *Uexp = NULL, *Y = NULL, *Z = NULL;
+    int32_t *remap = NULL;
+
+    DIR *d = opendir(dir);
+    if (!d)
+        return ml_fail(err, errsz, ML_EIO, "cannot open directory '%s': %s", dir, strerror(errno));
+    struct dirent *de;
+    while ((de = readdir(d))) {
+        if (de->d_name[0] == '.')
+            continue;
+        char *p = join(dir, de->d_name, "");
+        if (!p || !is_dir(p)) {
+            free(p);
+            continue;
+        }
+        free(p);
+        if (n_sub == cap) {
+            cap = cap ? 2 * cap : 64;
+            char **ns = realloc(subs, cap * sizeof *ns);
+            if (!ns) {
+                closedir(d);
+                rc = ml_fail(err, errsz, ML_ENOMEM, "out of memory");
+                goto done;
+            }
+            subs = ns;
+        }
+        if (!(subs[n_sub] = xstrdup(de->d_name))) {
+            closedir(d);
+            rc = ml_fail(err, errsz, ML_ENOMEM, "out of memory");
+            goto done;
+        }
+        n_sub++;
+    }
+    closedir(d);
+    qsort(subs, n_sub, sizeof *subs, natcmp);
+    shape_dirs = calloc(n_sub + 1, sizeof *shape_dirs);
+    if (!shape_dirs) {
+        rc = ml_fail(err, errsz, ML_ENOMEM, "out of memory");
+        goto done;
+    }
+    size_t n_ids = 0;
+    for (size_t i = 0; i < n_sub; i++) {
+        char *base = join(dir, subs[i], "");
+        char *bs = base ? join(base, "Blendshape", "") : NULL;
+        if (!base || !bs) {
+            free(base);
+            free(bs);
+            rc = ml_fail(err, errsz, ML_ENOMEM, "out of memory");
+            goto done;
+        }
+        char *sd = is_dir(bs) ? bs : base;
+        char *p0 = find_mesh(sd, "shape_0");
+        if (p0) {
+            shape_dirs[n_ids++] = sd;
+            free(sd == bs ? base : bs);
+        } else {
+            free(base);
+            free(bs);
+        }
+        free(p0);
+    }
+    if (n_ids == 0) {
+        rc = ml_fail(err, errsz, ML_EIO, "no identity directories with shape_0.obj in '%s' "
+                     "(want DIR/NAME/shape_K.obj or DIR/NAME/Blendshape/shape_K.obj)", dir);
+        goto done;
+    }
+    unsigned n_shapes = 0;
+    for (;; n_shapes++) {
+        char stem[32];
+        snprintf(stem, sizeof stem, "shape_%u", n_shapes);
+        char *p = find_mesh(shape_dirs[0], stem);
+        if (!p)
+            break;
+        free(p);
+    }
+    if (n_shapes < 2 || n_shapes > 1025) {
+        rc = ml_fail(err, errsz, ML_EFORMAT, "'%s' has %u expression shapes, want 2 to 1025",
+                     shape_dirs[0], n_shapes);
+        goto done;
+    }
+    if (n_ids > 1024) {
+        rc = ml_fail(err, errsz, ML_EFORMAT, "%zu identities, at most 1024", n_ids);
+        goto done;
+    }
+    path = find_mesh(shape_dirs[0], "shape_0");
+    if ((rc = mesh_read_obj(path, 0, &first, err, errsz))) {
+        rc = rc == MESH_ENOMEM ? ML_ENOMEM : rc == MESH_EIO ? ML_EIO : ML_EFORMAT;
+        goto done;
+    }
+    uint32_t V = first.n_v;
+    int NI = (int)n_ids, NE = (int)n_shapes;
+    int RI = o->id_rank ? (int)o->id_rank : NI, RE = o->exp_rank ? (int)o->exp_rank : NE;
+    if (RI > NI || RE > NE) {
+        rc = ml_fail(err, errsz, ML_EARG, "ranks %d x %d asked for, the data has %d identities "
+                     "x %d expressions", RI, RE, NI, NE);
+        goto done;
+    }
+    size_t rowlen = 3 * (size_t)V; /* one mesh */
+    double bytes = 4.0 * rowlen * NI * NE;
+    T = malloc((size_t)(bytes + 4));
+    if (!T) {
+        rc = ml_fail(err, errsz, ML_ENOMEM, "out of memory for the %.0f MB data tensor",
+                     bytes / 1e6);
+        goto done;
+    }
+    for (int i = 0; i < NI; i++) {
+        progress(o, "identity", (unsigned)i, (unsigned)NI);
+        for (int e = 0; e < NE; e++) {
+            char stem[32];
+            snprintf(stem, sizeof stem, "shape_%d", e);
+            free(path);
+            path = find_mesh(shape_dirs[i], stem);
+            if (!path) {
+                rc = ml_fail(err, errsz, ML_EIO, "no %s.obj in '%s'", stem, shape_dirs[i]);
+                goto done;
+            }
+            if ((rc = mesh_read_obj(path, MESH_POSITIONS_ONLY, &shape, err, errsz))) {
+                rc = rc == MESH_ENOMEM ? ML_ENOMEM : rc == MESH_EIO ? ML_EIO : ML_EFORMAT;
+                goto done;
+            }
+            if (shape.n_v != V) {
+                rc = ml_fail(err, errsz, ML_EFORMAT, "'%s' has %u vertices, want %u", path,
+                             shape.n_v, V);
+                goto done;
+            }
+            float *dst = T + ((size_t)i * NE + e) * rowlen;
+            for (size_t k = 0; k < rowlen; k++)
+                dst[k] = o->scale * shape.v[k];
+            mesh_free(&shape);
+        }
+    }
+    progress(o, "identity", (unsigned)NI, (unsigned)NI);
+    /* HOSVD (Cao et al. 2014, FaceWarehouse): factor matrices from the mode-2 (identity) and
+     * mode-3 (expression) unfoldings, via their Gram matrices; core C_r = T x2 U_id^T x3
+     * U_exp^T, truncated to the kept ranks. */
+    progress(o, "hosvd", 0, 3);
+    int GN = NI > NE ? NI : NE;
+    G = calloc((size_t)GN * GN, sizeof *G);
+    Uid = malloc((size_t)NI * RI * sizeof *Uid);
+    Uexp = malloc((size_t)NE * RE * sizeof *Uexp);
+    if (!G || !Uid || !Uexp) {
+        rc = ml_fail(err, errsz, ML_ENOMEM, "out of memory");
+        goto done;
+    }
+    cblas_ssyrk(CblasRowMajor, CblasUpper, CblasNoTrans, NI, (int)(NE * rowlen), 1.0f, T,
+                (int)(NE * rowlen), 0.0f, G, NI);
+    if ((rc = leading_vectors(G, NI, RI, Uid, err, errsz)))
+        goto done;
+    memset(G, 0, (size_t)GN * GN * sizeof *G);
+    for (int i = 0; i < NI; i++)
+        cblas_ssyrk(CblasRowMajor, CblasUpper, CblasNoTrans, NE, (int)rowlen, 1.0f,
+                    T + (size_t)i * NE * rowlen, (int)rowlen, 1.0f, G, NE);
+    if ((rc = leading_vectors(G, NE, RE, Uexp, err, errsz)))
+        goto done;
+    progress(o, "hosvd", 1, 3);
+    Y = malloc((size_t)RE * rowlen * sizeof *Y);
+    Z = calloc((size_t)RI * RE * rowlen, sizeof *Z);
+    if (!Y || !Z) {
+        rc = ml_fail(err, errsz, ML_ENOMEM, "out of memory for the %.0f MB core",
+                     4.0 * RI * RE * rowlen / 1e6);
+        goto done;
+    }
+    for (int i = 0; i < NI; i++) {
+        /* Y = U_exp^T X_i (RE x 3V); Z[r] += U_id[i][r] Y. */
+        cblas_sgemm(CblasRowMajor, CblasTrans, CblasNoTrans, RE, (int)rowlen, NE, 1.0f, Uexp, RE,
+                    T + (size_t)i * NE * rowlen, (int)rowlen, 0.0f, Y, (int)rowlen);
+        cblas_sger(CblasRowMajor, RI, (int)(RE * rowlen), 1.0f, Uid + (size_t)i * RI, 1, Y, 1, Z,
+                   (int)(RE * rowlen));
+    }
+    progress(o, "hosvd", 2, 3);
+    free(T);
+    T = NULL;
+    s->kind = ML_KIND_TUCKER;
+    s->n_vertices = V;
+    s->n_source = V;
+    memcpy(s->units, "cm", 3);
+    s->n_id = s->core_id = (uint32_t)RI;
+    s->core_exp = (uint32_t)RE;
+    s->n_exp = (uint32_t)(NE - 1);
+    s->core = malloc((size_t)RI * RE * rowlen * sizeof *s->core);
+    s->id_mean_scale = malloc(2 * (size_t)RI * sizeof *s->id_mean_scale);
+    s->exp_coord = malloc((size_t)NE * RE * sizeof *s->exp_coord);
+    s->n_train_id = (uint32_t)NI;
+    s->id_train = malloc((size_t)NI * RI * sizeof *s->id_train);
+    s->exp_names = calloc((size_t)NE, sizeof *s->exp_names);
+    s->source_index = malloc((V + 1) * sizeof *s->source_index);
+    s->region_mask = calloc(V + 1, sizeof *s->region_mask);
+    s->region_names = calloc(2, sizeof *s->region_names);
+    if (!s->core || !s->id_mean_scale || !s->exp_coord || !s->id_train || !s->exp_names ||
+        !s->source_index || !s->region_mask || !s->region_names) {
+        rc = ml_fail(err, errsz, ML_ENOMEM, "out of memory");
+        goto done;
+    }
+    for (size_t c = 0; c < rowlen; c++)
+        for (int r = 0; r < RI; r++)
+            for (int k = 0; k < RE; k++)
+                s->core[(c * RI + r) * RE + k] = Z[((size_t)r * RE + k) * rowlen + c];
+    /* Identity coordinates: u = mean + s .* w_id, so the training subjects have w_id of zero
+     * mean and unit variance per mode. */
+    for (int r = 0; r < RI; r++) {
+        double mean = 0, var = 0;
+        for (int i = 0; i < NI; i++)
+            mean += Uid[i * RI + r];
+        mean /= NI;
+        for (int i = 0; i < NI; i++)
+            var += (Uid[i * RI + r] - mean) * (Uid[i * RI + r] - mean);
+        double sd = sqrt(var / NI);
+        if (!(sd > 1e-12))
+            sd = 1.0;
+        s->id_mean_scale[r] = (float)mean;
+        s->id_mean_scale[RI + r] = (float)sd;
+        for (int i = 0; i < NI; i++)
+            s->id_train[i * RI + r] = (float)((Uid[i * RI + r] - mean) / sd);
+    }
+    memcpy(s->exp_coord, Uexp, (size_t)NE * RE * sizeof *Uexp);
+    for (int e = 1; e < NE; e++) {
+        char nm[32];
+        snprintf(nm, sizeof nm, "shape_%d", e);
+        if (!(s->exp_names[e - 1] = xstrdup(nm))) {
+            rc = ml_fail(err, errsz, ML_ENOMEM, "out of memory");
+            goto done;
+        }
+    }
+    for (uint32_t v = 0; v < V; v++) {
+        s->source_index[v] = v;
+        s->region_mask[v] = 1u; /* "face": the whole FaceWarehouse mesh */
+    }
+    s->n_regions = 2;
+    s->region_names[0] = xstrdup("face");
+    s->region_names[1] = xstrdup(ML_REGION_MOUTH);
+    if (!s->region_names[0] || !s->region_names[1]) {
+        rc = ml_fail(err, errsz, ML_ENOMEM, "out of memory");
+        goto done;
+    }
+    remap = malloc((V + 1) * sizeof *remap);
+    if (!remap) {
+        rc = ml_fail(err, errsz, ML_ENOMEM, "out of memory");
+        goto done;
+    }
+    for (uint32_t v = 0; v < V; v++)
+        remap[v] = (int32_t)v;
+    if ((rc = topology(&first, remap, s, err, errsz)))
+        goto done;
+    if (o->landmarks_path) {
+        s->landmarks = malloc(68 * sizeof *s->landmarks);
+        if (!s->landmarks) {
+            rc = ml_fail(err, errsz, ML_ENOMEM, "out of memory");
+            goto done;
+        }
+        if ((rc = read_landmarks(o->landmarks_path, V, s->landmarks, err, errsz)))
+            goto done;
+        s->n_landmarks = 68;
+        /* The mean-identity neutral mesh positions the lip sets. */
+        float *neu = malloc(rowlen * sizeof *neu);
+        ml_model_t tmp = {.s = *s};
+        if (!neu) {
+            rc = ml_fail(err, errsz, ML_ENOMEM, "out of memory");
+            goto done;
+        }
+        ml_eval(&tmp, NULL, NULL, neu);
+        rc = lip_sets(s, neu, 0, NULL, 0, 1, err, errsz);
+        free(neu);
+        if (rc)
+            goto done;
+    }
+    progress(o, "hosvd", 3, 3);
+done:
+    if (rc)
+        ml_spec_free(s);
+    if (subs)
+        for (size_t i = 0; i < n_sub; i++)
+            free(subs[i]);
+    free(subs);
+    if (shape_dirs)
+        for (size_t i = 0; i < n_sub; i++)
+            free(shape_dirs[i]);
+    free(shape_dirs);
+    free(path);
+    mesh_free(&first);
+    mesh_free(&shape);
+    free(T);
+    free(G);
+    free(Uid);
+    free(Uexp);
+    free(Y);
+    free(Z);
+    free(remap);
+    return rc;
+}
