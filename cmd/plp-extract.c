@@ -80,32 +80,36 @@ static void write_plp(frame_writer_t *w, const stream_t *s, const plp_frame_t *f
     cli_check_write(w, rc, "PLP frame");
 }
 
+/* The AUDIO frame being consumed. File scope, so that its samples stay reachable when an
+ * error or a closed pipe exits from inside the loop (no false leak under LeakSanitizer). */
+static frame_audio_t g_audio;
+
 static void consume_audio(frame_writer_t *w, stream_t *s, const frame_t *f)
 {
-    frame_audio_t a;
+    frame_audio_t *a = &g_audio;
     char err[256];
-    if (frame_audio_decode(f, &a, err, sizeof err))
+    if (frame_audio_decode(f, a, err, sizeof err))
         cli_die(EXIT_RUNTIME, "AUDIO frame at t_us=%lld: %s", (long long)f->t_us, err);
-    if (a.sample_rate != PLP_SAMPLE_RATE)
+    if (a->sample_rate != PLP_SAMPLE_RATE)
         cli_die(EXIT_RUNTIME,
                 "AUDIO frame at t_us=%lld has sample rate %u Hz, want %d (resample with "
                 "wav2frames)",
-                (long long)f->t_us, a.sample_rate, PLP_SAMPLE_RATE);
+                (long long)f->t_us, a->sample_rate, PLP_SAMPLE_RATE);
     /* Check the whole chunk first, so a bad sample stops us before any of its results. */
-    for (uint32_t i = 0; i < a.n_samples; i++)
-        if (!isfinite(a.samples[i]))
+    for (uint32_t i = 0; i < a->n_samples; i++)
+        if (!isfinite(a->samples[i]))
             cli_die(EXIT_RUNTIME,
                     "AUDIO frame at t_us=%lld: sample %u of %u is NaN or infinite (fix the "
                     "source)",
-                    (long long)f->t_us, i, a.n_samples);
+                    (long long)f->t_us, i, a->n_samples);
     if (!s->started) {
         s->started = 1;
         s->t0_us = f->t_us;
     }
     size_t done = 0;
-    while (done < a.n_samples) {
+    while (done < a->n_samples) {
         size_t used;
-        int rc = plp_push(s->plp, a.samples + done, a.n_samples - done, &used);
+        int rc = plp_push(s->plp, a->samples + done, a->n_samples - done, &used);
         if (rc)
             cli_die(EXIT_RUNTIME, "AUDIO frame at t_us=%lld: %s", (long long)f->t_us,
                     plp_strerror(rc));
@@ -114,7 +118,7 @@ static void consume_audio(frame_writer_t *w, stream_t *s, const frame_t *f)
         while (plp_pull(s->plp, &fr))
             write_plp(w, s, &fr);
     }
-    frame_audio_release(&a);
+    frame_audio_release(a);
 }
 
 int main(int argc, char **argv)

@@ -38,7 +38,8 @@
 #define PLP_DEFAULT_NORM_WINDOW 300 /* frames: 3 s */
 #define PLP_MAX_NORM_WINDOW 100000  /* frames: 1000 s; bounds the ring buffer */
 #define PLP_POWER_FLOOR 1e-12       /* per FFT bin, full scale = 1.0 sample amplitude */
-#define PLP_VAR_FLOOR 1e-4          /* normalisation: variance never below (std 0.01) */
+#define PLP_VAR_FLOOR 1e-6          /* normalisation: variance never below (std 0.001, well under
+                                       * the ~0.02 std of c12 in speech) */
 
 enum {
     PLP_OK = 0,
