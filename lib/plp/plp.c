@@ -274,8 +274,10 @@ static void analyse(const plp_t *p, double c[PLP_NCEPS])
 
     /* Critical-band integration (Hermansky 1990 Eq. 3), with the silence floor added to every
      * bin so that each band, and hence r0 and the prediction error, is strictly positive. */
+    /* The 0 Bark and Nyquist samples are unreliable (the masking curve is cut off there, and
+     * E(0) = 0): Hermansky replaces them by their neighbours, so they are not computed. */
     double phi[NBANDS];
-    for (int i = 0; i < NBANDS; i++) {
+    for (int i = 1; i < NBANDS - 1; i++) {
         const band_t *b = &p->band[i];
         const double *w = p->weights + b->off;
         const double *pk = P + b->lo;
@@ -288,8 +290,6 @@ static void analyse(const plp_t *p, double c[PLP_NCEPS])
         /* Equal-loudness pre-emphasis (Eq. 5) and cube-root compression (Eq. 6). */
         phi[i] = pow(p->loudness[i] * acc, LOUDNESS_EXP);
     }
-    /* The 0 Bark and Nyquist samples are unreliable (the masking curve is cut off there, and
-     * E(0) = 0): Hermansky copies their neighbours. */
     phi[0] = phi[1];
     phi[NBANDS - 1] = phi[NBANDS - 2];
 

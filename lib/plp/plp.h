@@ -22,7 +22,7 @@
  * variance over frames max(0, t - W + 1) .. t, the current frame included, nothing ahead.
  *
  * Everything is deterministic per sample, so the output is bit-identical however the input is
- * split into pushes. Memory is fixed at plp_open (about 8 * 13 * W bytes plus 20 KB). The
+ * split into pushes. Memory is fixed at plp_open (8 * 13 * W bytes plus about 25 KB). The
  * library never prints or exits. */
 #ifndef AVFACE_PLP_H
 #define AVFACE_PLP_H

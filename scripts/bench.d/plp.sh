@@ -23,34 +23,60 @@ sox "$tmp/long.wav" "$tmp/short.wav" trim 0 60
 pin=()
 command -v taskset >/dev/null && pin=(taskset -c 0)
 
-# Debian's python3 (install-deps has it) times the child and reads its peak RSS from
-# getrusage, so no `time` package is needed.
+# Debian's python3 (install-deps has it) times the runs. Peak RSS: GNU time's %M when it is
+# installed (exact); otherwise the child's VmHWM polled from /proc every millisecond (the
+# high-water mark only grows, so the last poll before exit is all but exact). getrusage from a
+# Python parent would not do: a fork child's peak includes the interpreter's own pages from
+# before the exec.
 /usr/bin/python3 - "$bin/plp-extract" "$tmp/long.frames" "$(soxi -s "$tmp/long.wav")" \
     "$tmp/short.frames" "$(soxi -s "$tmp/short.wav")" "${pin[@]}" <<'EOF'
-import json, subprocess, sys
+import json, os, subprocess, sys, tempfile, time
 
 prog, long_in, long_n, short_in, short_n = sys.argv[1:6]
 pin = sys.argv[6:]
+gnu_time = "/usr/bin/time" if os.access("/usr/bin/time", os.X_OK) else None
+
+
+def vmhwm(pid):
+    try:
+        with open("/proc/%d/status" % pid) as f:
+            for line in f:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1])
+    except OSError:
+        pass
+    return 0
+
 
 def run(path):
-    """Wall time and peak RSS (kB) of one run on `path`, in a fresh child process."""
-    code = ("import resource, subprocess, sys, time\n"
-            "t = time.perf_counter()\n"
-            "with open(sys.argv[1], 'rb') as i, open('/dev/null', 'wb') as o:\n"
-            "    subprocess.run(sys.argv[2:], stdin=i, stdout=o, check=True)\n"
-            "print(time.perf_counter() - t, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)\n")
-    out = subprocess.run([sys.executable, "-c", code, path] + pin + [prog],
-                         capture_output=True, text=True, check=True).stdout.split()
-    return float(out[0]), int(out[1])
+    """Wall time (s) and peak RSS (kB) of one run of plp-extract on `path`."""
+    with open(path, "rb") as i, open(os.devnull, "wb") as o, \
+            tempfile.NamedTemporaryFile("r") as m:
+        pre = [gnu_time, "-f", "%M", "-o", m.name] if gnu_time else []
+        t = time.perf_counter()
+        child = subprocess.Popen(pre + pin + [prog], stdin=i, stdout=o)
+        peak = 0
+        while child.poll() is None:
+            if not gnu_time:
+                peak = max(peak, vmhwm(child.pid))
+            time.sleep(0.001)
+        wall = time.perf_counter() - t
+        if child.returncode:
+            sys.exit("plp-extract failed with exit %d" % child.returncode)
+        if gnu_time:
+            peak = int(m.read().split()[-1])
+    return wall, peak
+
 
 runs = [run(long_in) for _ in range(3)]
 wall = min(r[0] for r in runs)
 rss = max(r[1] for r in runs)
-rss_short = run(short_in)[1]
+rss_short = max(run(short_in)[1] for _ in range(2))
 audio_s = int(long_n) / 16000.0
 print(json.dumps({"name": "plp-extract", "audio_s": audio_s, "wall_s": round(wall, 4),
                   "realtime_factor": round(audio_s / wall, 1), "peak_rss_kb": rss,
                   "peak_rss_kb_1min": rss_short, "audio_s_1min": int(short_n) / 16000.0,
-                  "chunk_samples": 160, "cpu": "taskset -c 0" if pin else "unpinned"},
+                  "chunk_samples": 160, "cpu": "taskset -c 0" if pin else "unpinned",
+                  "rss_from": "GNU time" if gnu_time else "/proc VmHWM"},
                  separators=(",", ":")))
 EOF
