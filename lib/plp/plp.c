@@ -10,7 +10,7 @@
 #define NBINS (FFT_HALF + 1) /* power spectrum bins 0 .. Nyquist */
 #define NBANDS 21            /* critical bands 0 .. Bark(8 kHz) = 19.7, about 1 Bark apart */
 #define PREEMPH 0.97
-#define LOUDNESS_EXP 0.33    /* Hermansky 1990 Eq. 6: intensity-loudness power law */
+#define LOUDNESS_EXP 0.33    /* Hermansky 1990: intensity-loudness power law */
 
 typedef struct {
     int lo, n; /* first bin, bin count (offset into weights at off) */
@@ -65,9 +65,9 @@ const char *plp_strerror(int rc)
 static double hz_to_bark(double f) { return 6.0 * asinh(f / 600.0); }
 static double bark_to_hz(double z) { return 600.0 * sinh(z / 6.0); }
 
-/* Hermansky 1990 Eq. 4: the critical-band masking curve Psi(dz), the spread of a masker to a
- * frequency dz Bark away from it (after Schroeder 1977): rising 25 dB/Bark below the masker, a
- * 1 Bark flat top, falling 10 dB/Bark above, zero outside [-1.3, 2.5]. */
+/* Hermansky 1990, critical-band analysis: the masking curve Psi(dz), the spread of a masker to
+ * a frequency dz Bark away from it (after Schroeder 1977): rising 25 dB/Bark below the masker,
+ * a 1 Bark flat top, falling 10 dB/Bark above, zero outside [-1.3, 2.5]. */
 static double masking_curve(double dz)
 {
     if (dz < -1.3 || dz > 2.5)
@@ -79,8 +79,9 @@ static double masking_curve(double dz)
     return pow(10.0, -1.0 * (dz - 0.5));
 }
 
-/* Hermansky 1990 Eq. 5 with its high-frequency term for Nyquist rates above 5 kHz: the equal-
- * loudness curve (hearing's sensitivity at about 40 dB), w in rad/s. The last factor is written
+/* Hermansky 1990, equal-loudness pre-emphasis: the equal-loudness curve (hearing's sensitivity
+ * at about 40 dB), w in rad/s, with the extra term Hermansky gives for Nyquist frequencies
+ * above 5 kHz (a steep fall of sensitivity beyond 5 kHz). That last factor is written
  * 9.58e26 / (w^6 + 9.58e26) rather than 1 / (w^6 + 9.58e26), so that it is 1 at low frequency:
  * this only shifts c0 by a constant and keeps it in a readable range. */
 static double equal_loudness(double f)
@@ -124,7 +125,7 @@ static int build_tables(plp_t *p)
         int lo = -1, hi = -1;
         for (int k = 0; k < NBINS; k++) {
             double z = hz_to_bark((double)k * PLP_SAMPLE_RATE / FFT_N);
-            /* Eq. 3 is the convolution Theta(zc) = sum_z P(z) Psi(zc - z): a band gathers
+            /* Hermansky convolves, Theta(zc) = sum_z P(z) Psi(zc - z): a band gathers
              * bins up to 2.5 Bark below its centre (upward spread) and 1.3 Bark above. */
             tmp[i][k] = masking_curve(zc - z);
             if (tmp[i][k] > 0) {
@@ -147,8 +148,8 @@ static int build_tables(plp_t *p)
             p->weights[p->band[i].off + j] = tmp[i][p->band[i].lo + j];
 
     /* Inverse DFT of the auditory spectrum even-extended to 2 (NBANDS - 1) = 40 points: the
-     * autocorrelation of the all-pole model's input (Hermansky 1990 Sec. I.E). Interior bands
-     * appear twice in the extension, the two ends once. */
+     * autocorrelation of the all-pole model (Hermansky 1990, autoregressive modelling).
+     * Interior bands appear twice in the extension, the two ends once. */
     const int m_ext = 2 * (NBANDS - 1);
     for (int m = 0; m <= PLP_ORDER; m++)
         for (int i = 0; i < NBANDS; i++) {
@@ -272,7 +273,7 @@ static void analyse(const plp_t *p, double c[PLP_NCEPS])
     double P[NBINS];
     power_spectrum(p, x, P);
 
-    /* Critical-band integration (Hermansky 1990 Eq. 3), with the silence floor added to every
+    /* Critical-band integration (Hermansky 1990), with the silence floor added to every
      * bin so that each band, and hence r0 and the prediction error, is strictly positive. */
     /* The 0 Bark and Nyquist samples are unreliable (the masking curve is cut off there, and
      * E(0) = 0): Hermansky replaces them by their neighbours, so they are not computed. */
@@ -287,7 +288,7 @@ static void analyse(const plp_t *p, double c[PLP_NCEPS])
             wsum += w[j];
         }
         acc += wsum * PLP_POWER_FLOOR;
-        /* Equal-loudness pre-emphasis (Eq. 5) and cube-root compression (Eq. 6). */
+        /* Equal-loudness pre-emphasis, then cube-root intensity-loudness compression. */
         phi[i] = pow(p->loudness[i] * acc, LOUDNESS_EXP);
     }
     phi[0] = phi[1];

@@ -32,7 +32,7 @@ def bark(f):
 
 
 def masking(dz):
-    """Hermansky's critical-band masking curve Psi (Eq. 4)."""
+    """Hermansky's critical-band masking curve Psi."""
     dz = np.asarray(dz, dtype=np.float64)
     out = np.zeros_like(dz)
     lo = (dz >= -1.3) & (dz < -0.5)
@@ -45,7 +45,7 @@ def masking(dz):
 
 
 def equal_loudness(f):
-    """Hermansky Eq. 5 with the >5 kHz term, normalised to 1 at low frequency."""
+    """Hermansky equal-loudness curve with the >5 kHz term, normalised to 1 at low frequency."""
     w2 = (2 * np.pi * f) ** 2
     return ((w2 + 56.8e6) * w2 ** 2 / ((w2 + 6.3e6) ** 2 * (w2 + 0.38e9))
             * 9.58e26 / (w2 ** 3 + 9.58e26))

@@ -9,7 +9,8 @@
 
 /* Reference agreement: both sides compute in double, so the differences are the float32
  * output rounding plus FFT/solver rounding amplified by the all-pole fit. Measured worst case
- * about 2e-6; the tolerance leaves room for other compilers and libms. */
+ * 6e-8 (gcc 12, x86-64); the tolerance leaves room for other compilers, libms and -ffast-math
+ * style reorderings, and is still far below any difference that matters for recognition. */
 #define REF_TOL 1e-4 /* absolute, and relative to |ref| when |ref| > 1 */
 
 typedef struct {
@@ -94,7 +95,10 @@ static long run(const plp_config_t *cfg, const float *x, size_t n, size_t chunk,
     return nf;
 }
 
-static size_t expected_frames(size_t n) { return n < PLP_WINDOW ? 0 : 1 + (n - PLP_WINDOW) / PLP_HOP; }
+static size_t expected_frames(size_t n)
+{
+    return n < PLP_WINDOW ? 0 : 1 + (n - PLP_WINDOW) / PLP_HOP;
+}
 
 static const plp_config_t no_norm = {0};
 
