@@ -1,0 +1,323 @@
+/* avsynth: the synthetic speaking actor (issue 3): prompts -> speech with phone timings ->
+ * coarticulated visemes + blinks, brows, idle expression, head motion -> ground-truth
+ * expression weights and pose at 100 Hz, and from them everything a real capture session
+ * gives: audio.wav, markers.c3d (paper Sec. 4.2's marker capture), the neutral scan, and on
+ * request rendered RGB-D video at 30 fps with occluders, lighting change and depth noise. */
+#include <errno.h>
+#include <math.h>
+#include <sndfile.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+
+#include "actor/actor.h"
+#include "avsynth.h"
+#include "common/cli.h"
+#include "frame_schema.h"
+#include "model/model.h"
+#include "phone/phone.h"
+#include "util/rng.h"
+
+static const char usage[] =
+    "avsynth: a synthetic speaking actor with ground truth: speech, markers, RGB-D video.\n"
+    "Usage: avsynth --out DIR [options]\n"
+    "Speech:\n"
+    "  --prompts FILE     festival-format prompts ( id \"text\" ) (default data/prompts.data)\n"
+    "  --first N          skip the first N prompts (default 0)\n"
+    "  --count N          prompts to speak (default 3)\n"
+    "  --voice V          flite voice: kal kal16 awb rms slt (default slt)\n"
+    "  --pause MIN:MAX    pause between utterances in s (default 0.3:1.5); pauses over 0.8 s\n"
+    "                     carry non-speech mouth motion (--no-silent-motion turns it off)\n"
+    "  --audio F --phones A   a recorded utterance and its alignment (\"start end phone\")\n"
+    "Actor:\n"
+    "  --model FILE       face model (default data/face.model)\n"
+    "  --seed S           motion, noise and identity seed (default 1)\n"
+    "  --identity-seed S  identity only (default: --seed); weights ~ N(0, 0.7^2)\n"
+    "  --yaw D --pitch D --roll D   head rotation amplitude in degrees (default 15 8 4)\n"
+    "  --distance CM      head distance from the camera (default 70)\n"
+    "Markers:\n"
+    "  --markers N        markers around the mouth and cheeks (95..110, default 100)\n"
+    "  --marker-noise MM  Gaussian noise per coordinate (default 0.3)\n"
+    "Video (only with --render):\n"
+    "  --render           write color/*.png and depth/*.exr at --fps (default 30)\n"
+    "  --size WxH         image size (default 640x480; Kinect-like intrinsics)\n"
+    "  --occlude T0:T1[,T0:T1...]  a hand passes over the mouth in these time ranges (s)\n"
+    "  --occluder hand|box          shape of the occluder (default hand)\n"
+    "  --light-change T0:T1         the light swings and dims over this range\n"
+    "  --depth-noise MM   depth noise sigma at 1 m, growing with distance^2 (default 1.5)\n"
+    "  --depth-holes P    fraction of depth pixels dropped at random (default 0.01)\n"
+    "  -q, --quiet        no progress on stderr\n"
+    "  -h, --help         this text\n"
+    "Writes DIR/: audio.wav (16 kHz), truth.frames (FACE at 100 Hz + LABEL phones + END),\n"
+    "markers.c3d, marker_map.txt, neutral.obj, identity.txt, camera.txt, video.txt,\n"
+    "recording.txt (schemas/recording.md). Deterministic for a given seed. Offline: it\n"
+    "plans the whole performance before writing.\n";
+
+#define MAX_RANGES 32
+
+typedef struct {
+    speech_opts_t speech;
+    const char *out, *model;
+    uint64_t seed, identity_seed;
+    int identity_seed_set;
+    double yaw, pitch, roll, distance;
+    int silent_motion;
+    int markers;
+    double marker_noise_mm;
+    int render, width, height;
+    double fps;
+    double occ[MAX_RANGES][2];
+    int n_occ;
+    int occluder_box;
+    double light[2];
+    int light_set;
+    double depth_noise_mm, depth_holes;
+} options;
+
+static void parse_ranges(const char *opt, const char *v, double r[][2], int *n, int max)
+{
+    char *copy = strdup(v), *save = NULL;
+    for (char *tok = strtok_r(copy, ",", &save); tok; tok = strtok_r(NULL, ",", &save)) {
+        double a, b;
+        char extra;
+        if (sscanf(tok, "%lf:%lf%c", &a, &b, &extra) != 2 || !(b > a) || a < 0)
+            cli_usage_error("%s wants T0:T1 ranges in seconds with T1 > T0 >= 0, got '%s'", opt, tok);
+        if (*n == max)
+            cli_usage_error("%s: at most %d ranges", opt, max);
+        r[*n][0] = a, r[*n][1] = b;
+        (*n)++;
+    }
+    free(copy);
+}
+
+static options parse_cmdline(int argc, char **argv)
+{
+    options o = {0};
+    o.speech = (speech_opts_t){"data/prompts.data", 0, 3, "slt", 0.3, 1.5, NULL, NULL, 1, 1};
+    o.model = "data/face.model";
+    o.seed = 1;
+    o.yaw = 15, o.pitch = 8, o.roll = 4, o.distance = 70;
+    o.silent_motion = 1;
+    o.markers = 100;
+    o.marker_noise_mm = 0.3;
+    o.width = 640, o.height = 480, o.fps = 30;
+    o.depth_noise_mm = 1.5, o.depth_holes = 0.01;
+    for (int i = 1; i < argc; i++) {
+        const char *a = argv[i];
+        const char *v = i + 1 < argc ? argv[i + 1] : NULL;
+#define OPT(name) (!strcmp(a, name) && v && ++i)
+        if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
+            fputs(usage, stdout);
+            exit(EXIT_OK);
+        } else if (OPT("--out")) o.out = v;
+        else if (OPT("--prompts")) o.speech.prompts_path = v;
+        else if (OPT("--first")) o.speech.first = cli_parse_long(a, v, 0, 1000000);
+        else if (OPT("--count")) o.speech.count = cli_parse_long(a, v, 1, 100000);
+        else if (OPT("--voice")) o.speech.voice = v;
+        else if (OPT("--pause")) {
+            double r[1][2]; int n = 0;
+            parse_ranges(a, v, r, &n, 1);
+            o.speech.pause_min_s = r[0][0], o.speech.pause_max_s = r[0][1];
+        }
+        else if (OPT("--audio")) o.speech.audio_path = v;
+        else if (OPT("--phones")) o.speech.phones_path = v;
+        else if (OPT("--model")) o.model = v;
+        else if (OPT("--seed")) o.seed = (uint64_t)cli_parse_long(a, v, 0, 1L << 62);
+        else if (OPT("--identity-seed")) o.identity_seed = (uint64_t)cli_parse_long(a, v, 0, 1L << 62), o.identity_seed_set = 1;
+        else if (OPT("--yaw")) o.yaw = cli_parse_double(a, v, 0, 90);
+        else if (OPT("--pitch")) o.pitch = cli_parse_double(a, v, 0, 60);
+        else if (OPT("--roll")) o.roll = cli_parse_double(a, v, 0, 45);
+        else if (OPT("--distance")) o.distance = cli_parse_double(a, v, 40, 300);
+        else if (!strcmp(a, "--no-silent-motion")) o.silent_motion = 0;
+        else if (OPT("--markers")) o.markers = (int)cli_parse_long(a, v, 95, 110);
+        else if (OPT("--marker-noise")) o.marker_noise_mm = cli_parse_double(a, v, 0, 10);
+        else if (!strcmp(a, "--render")) o.render = 1;
+        else if (OPT("--size")) {
+            if (sscanf(v, "%dx%d", &o.width, &o.height) != 2 || o.width < 16 || o.height < 16 ||
+                o.width > 4096 || o.height > 4096)
+                cli_usage_error("--size wants WxH between 16x16 and 4096x4096, got '%s'", v);
+        }
+        else if (OPT("--fps")) o.fps = cli_parse_double(a, v, 1, 120);
+        else if (OPT("--occlude")) parse_ranges(a, v, o.occ, &o.n_occ, MAX_RANGES);
+        else if (OPT("--occluder")) {
+            if (!strcmp(v, "box")) o.occluder_box = 1;
+            else if (strcmp(v, "hand")) cli_usage_error("--occluder wants hand or box, got '%s'", v);
+        }
+        else if (OPT("--light-change")) {
+            double r[1][2]; int n = 0;
+            parse_ranges(a, v, r, &n, 1);
+            o.light[0] = r[0][0], o.light[1] = r[0][1], o.light_set = 1;
+        }
+        else if (OPT("--depth-noise")) o.depth_noise_mm = cli_parse_double(a, v, 0, 50);
+        else if (OPT("--depth-holes")) o.depth_holes = cli_parse_double(a, v, 0, 0.9);
+        else if (!strcmp(a, "-q") || !strcmp(a, "--quiet")) o.speech.verbose = 0;
+        else if (a[0] == '-')
+            cli_usage_error(v || strncmp(a, "--", 2) ? "unknown option '%s'" : "option '%s' needs a value", a);
+        else
+            cli_usage_error("unexpected argument '%s'", a);
+#undef OPT
+    }
+    if (!o.out)
+        cli_usage_error("--out DIR is required");
+    if (!!o.speech.audio_path != !!o.speech.phones_path)
+        cli_usage_error("--audio and --phones go together");
+    if (!o.identity_seed_set)
+        o.identity_seed = o.seed;
+    o.speech.seed = o.seed;
+    return o;
+}
+
+static void write_wav(const char *path, const float *x, size_t n)
+{
+    SF_INFO info = {.samplerate = 16000, .channels = 1, .format = SF_FORMAT_WAV | SF_FORMAT_PCM_16};
+    SNDFILE *sf = sf_open(path, SFM_WRITE, &info);
+    if (!sf)
+        cli_die(EXIT_RUNTIME, "cannot write '%s': %s", path, sf_strerror(NULL));
+    if (sf_writef_float(sf, x, (sf_count_t)n) != (sf_count_t)n)
+        cli_die(EXIT_RUNTIME, "cannot write '%s': %s", path, sf_strerror(sf));
+    sf_close(sf);
+}
+
+static FILE *open_out(const char *dir, const char *name, char *path, size_t pathsz)
+{
+    snprintf(path, pathsz, "%s/%s", dir, name);
+    FILE *f = fopen(path, "w");
+    if (!f)
+        cli_die(EXIT_RUNTIME, "cannot write '%s': %s", path, strerror(errno));
+    return f;
+}
+
+int main(int argc, char **argv)
+{
+    cli_init("avsynth");
+    options o = parse_cmdline(argc, argv);
+    char err[512], path[4096];
+    if (mkdir(o.out, 0777) && errno != EEXIST)
+        cli_die(EXIT_RUNTIME, "cannot create '%s': %s", o.out, strerror(errno));
+
+    ml_model_t *m;
+    if (ml_load(o.model, &m, err, sizeof err))
+        cli_die(EXIT_RUNTIME, "%s (build it with: make data/face.model)", err);
+    uint32_t n_exp = ml_n_exp(m), n_id = ml_n_id(m), nv = ml_n_vertices(m);
+
+    /* The identity: seeded normal weights, a little narrower than the model's spread so that
+     * synthetic people stay plausible. */
+    float *w_id = calloc(n_id ? n_id : 1, sizeof *w_id);
+    rng_t idr;
+    rng_seed(&idr, o.identity_seed * 7919 + 17);
+    for (uint32_t i = 0; i < n_id; i++)
+        w_id[i] = (float)(0.7 * rng_normal(&idr));
+    float *neutral = malloc(sizeof(float) * 3 * nv);
+    if (!w_id || !neutral || ml_eval(m, w_id, NULL, neutral))
+        cli_die(EXIT_RUNTIME, "out of memory evaluating the model");
+
+    performance_t perf;
+    if (speech_build(&o.speech, &perf, err, sizeof err))
+        cli_die(EXIT_RUNTIME, "%s", err);
+    snprintf(path, sizeof path, "%s/audio.wav", o.out);
+    write_wav(path, perf.audio, perf.n_audio);
+
+    /* Pivot: the centre of the rigid (skull) vertices, so the head turns about itself. */
+    actor_opts_t ao;
+    actor_default_opts(&ao);
+    ao.seed = o.seed;
+    ao.yaw_deg = o.yaw, ao.pitch_deg = o.pitch, ao.roll_deg = o.roll;
+    ao.distance_cm = o.distance;
+    ao.silent_motion = o.silent_motion;
+    uint32_t nr;
+    const uint32_t *rigid = ml_rigid_vertices(m, &nr);
+    for (uint32_t i = 0; i < nr; i++)
+        for (int k = 0; k < 3; k++)
+            ao.pivot[k] += neutral[3 * rigid[i] + k] / (float)nr;
+    const char **names = malloc(sizeof(char *) * n_exp);
+    for (uint32_t i = 0; i < n_exp; i++)
+        names[i] = ml_expr_name(m, i);
+    actor_t *actor = actor_new(names, (int)n_exp, &ao);
+
+    /* Ground truth at 100 Hz. */
+    size_t n_frames = (size_t)floor(perf.duration_s * 100.0);
+    truth_t truth = {n_frames, n_exp, malloc(sizeof(float) * 4 * n_frames),
+                     malloc(sizeof(float) * 3 * n_frames), malloc(sizeof(float) * n_exp * n_frames)};
+    if (!actor || !names || !truth.rot || !truth.trans || !truth.w)
+        cli_die(EXIT_RUNTIME, "out of memory for %zu frames", n_frames);
+    for (size_t k = 0; k < n_frames; k++)
+        actor_step(actor, perf.phones, perf.n_phones, (double)k / 100.0, truth.rot + 4 * k,
+                   truth.trans + 3 * k, truth.w + (size_t)n_exp * k);
+
+    /* truth.frames: FACE every 10 ms, LABEL per phone at its start, END. */
+    snprintf(path, sizeof path, "%s/truth.frames", o.out);
+    FILE *tf = fopen(path, "w");
+    if (!tf)
+        cli_die(EXIT_RUNTIME, "cannot write '%s': %s", path, strerror(errno));
+    frame_writer_t *w = frame_writer_open(fileno(tf));
+    size_t next_phone = 0;
+    for (size_t k = 0; k < n_frames; k++) {
+        int64_t t_us = (int64_t)k * 10000;
+        while (next_phone < perf.n_phones &&
+               (int64_t)llround(perf.phones[next_phone].start_s * 1e6) <= t_us) {
+            const tts_phone_t *p = &perf.phones[next_phone++];
+            const char *pn = phoneset_name(p->phone);
+            frame_label_t l = {(uint32_t)llround((p->end_s - p->start_s) * 1e6), 0,
+                               (uint32_t)strlen(pn), (char *)pn};
+            cli_check_write(w, frame_label_write(w, llround(p->start_s * 1e6), &l, err, sizeof err), path);
+        }
+        frame_face_t f = {{0}, {0}, n_exp, truth.w + (size_t)n_exp * k};
+        memcpy(f.rotation, truth.rot + 4 * k, sizeof f.rotation);
+        memcpy(f.translation, truth.trans + 3 * k, sizeof f.translation);
+        cli_check_write(w, frame_face_write(w, t_us, &f, err, sizeof err), path);
+    }
+    frame_end_t end = {frame_writer_count(w)};
+    cli_check_write(w, frame_end_write(w, (int64_t)n_frames * 10000, &end, err, sizeof err), path);
+    if (frame_writer_close(w) || fclose(tf))
+        cli_die(EXIT_RUNTIME, "cannot write '%s'", path);
+
+    /* Identity and neutral scan. */
+    FILE *f = open_out(o.out, "identity.txt", path, sizeof path);
+    fprintf(f, "# identity weights w_id (%u), identity seed %llu\n", n_id,
+            (unsigned long long)o.identity_seed);
+    for (uint32_t i = 0; i < n_id; i++)
+        fprintf(f, "%.9g\n", (double)w_id[i]);
+    fclose(f);
+    snprintf(path, sizeof path, "%s/neutral.obj", o.out);
+    if (write_neutral_obj(m, neutral, path, err, sizeof err))
+        cli_die(EXIT_RUNTIME, "%s", err);
+
+    /* Markers. */
+    if (write_markers(m, w_id, neutral, &truth, o.markers, o.marker_noise_mm, o.seed, o.out, err,
+                      sizeof err))
+        cli_die(EXIT_RUNTIME, "%s", err);
+
+    /* Video. */
+    video_opts_t vo = {o.render, o.width, o.height, o.fps, o.n_occ, o.occluder_box, o.light_set,
+                       {o.light[0], o.light[1]}, o.depth_noise_mm, o.depth_holes, o.seed,
+                       o.speech.verbose, {{0}}};
+    memcpy(vo.occ, o.occ, sizeof vo.occ);
+    if (write_video(m, w_id, neutral, &truth, &vo, o.out, err, sizeof err))
+        cli_die(EXIT_RUNTIME, "%s", err);
+
+    f = open_out(o.out, "recording.txt", path, sizeof path);
+    fprintf(f, "# avsynth recording (schemas/recording.md)\nseed %llu\nidentity_seed %llu\n"
+               "voice %s\nprompts %s\nfirst %ld\ncount %ld\nduration_s %.3f\nframes_100hz %zu\n"
+               "model %s\nyaw_deg %g\npitch_deg %g\nroll_deg %g\ndistance_cm %g\nmarkers %d\n"
+               "rendered %d\n",
+            (unsigned long long)o.seed, (unsigned long long)o.identity_seed,
+            o.speech.audio_path ? "recorded" : o.speech.voice,
+            o.speech.audio_path ? o.speech.audio_path : o.speech.prompts_path, o.speech.first,
+            o.speech.count, perf.duration_s, n_frames, o.model, o.yaw, o.pitch, o.roll,
+            o.distance, o.markers, o.render);
+    for (int i = 0; i < o.n_occ; i++)
+        fprintf(f, "occlude %.3f %.3f %s\n", o.occ[i][0], o.occ[i][1], o.occluder_box ? "box" : "hand");
+    if (o.light_set)
+        fprintf(f, "light_change %.3f %.3f\n", o.light[0], o.light[1]);
+    fclose(f);
+
+    free(truth.rot), free(truth.trans), free(truth.w);
+    actor_free(actor);
+    free(names);
+    performance_free(&perf);
+    free(neutral);
+    free(w_id);
+    ml_free(m);
+    return EXIT_OK;
+}

@@ -1,0 +1,249 @@
+/* avsynth speech: prompts -> flite speech with its phone timings, or a recorded utterance with
+ * its alignment; utterances joined by pauses of random length (silent stretches in which the
+ * actor makes non-speech mouth motion). */
+#include <ctype.h>
+#include <soxr.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "audio/audio_file.h"
+#include "avsynth.h"
+#include "phone/phone.h"
+#include "util/rng.h"
+
+static void seterr(char *err, size_t errsz, const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(err, errsz, fmt, ap);
+    va_end(ap);
+}
+
+/* Growable arrays for the performance. */
+static int push_audio(performance_t *p, size_t *cap, const float *x, size_t n)
+{
+    if (p->n_audio + n > *cap) {
+        size_t c = *cap ? *cap : 16000;
+        while (c < p->n_audio + n)
+            c *= 2;
+        float *a = realloc(p->audio, c * sizeof *a);
+        if (!a)
+            return -1;
+        p->audio = a;
+        *cap = c;
+    }
+    if (x)
+        memcpy(p->audio + p->n_audio, x, n * sizeof *x);
+    else
+        memset(p->audio + p->n_audio, 0, n * sizeof *x);
+    p->n_audio += n;
+    return 0;
+}
+
+static int push_phone(performance_t *p, size_t *cap, int phone, double s, double e)
+{
+    /* merge adjacent silences: one pause is one sil segment */
+    if (p->n_phones && phone == PHONE_SIL && p->phones[p->n_phones - 1].phone == PHONE_SIL) {
+        p->phones[p->n_phones - 1].end_s = e;
+        return 0;
+    }
+    if (p->n_phones == *cap) {
+        size_t c = *cap ? *cap * 2 : 256;
+        tts_phone_t *a = realloc(p->phones, c * sizeof *a);
+        if (!a)
+            return -1;
+        p->phones = a;
+        *cap = c;
+    }
+    p->phones[p->n_phones++] = (tts_phone_t){phone, s, e};
+    return 0;
+}
+
+/* Next prompt of a festival-format file: ( id "text" ). Returns 1, 0 at end. */
+static int next_prompt(FILE *f, char *id, size_t idsz, char *text, size_t textsz)
+{
+    char line[4096];
+    while (fgets(line, sizeof line, f)) {
+        char *q1 = strchr(line, '"'), *q2 = q1 ? strrchr(q1 + 1, '"') : NULL;
+        char *paren = strchr(line, '(');
+        if (!q1 || !q2 || !paren || paren > q1)
+            continue;
+        char *s = paren + 1;
+        while (isspace((unsigned char)*s))
+            s++;
+        size_t n = strcspn(s, " \t\"");
+        snprintf(id, idsz, "%.*s", (int)n, s);
+        snprintf(text, textsz, "%.*s", (int)(q2 - q1 - 1), q1 + 1);
+        return 1;
+    }
+    return 0;
+}
+
+/* Resample a whole utterance to 16 kHz (soxr one-shot). */
+static float *to_16k(const float *x, size_t n, int rate, size_t *out_n)
+{
+    if (rate == AUDIO_PIPE_RATE) {
+        float *y = malloc(n * sizeof *y);
+        if (y)
+            memcpy(y, x, n * sizeof *y);
+        *out_n = n;
+        return y;
+    }
+    size_t cap = (size_t)((double)n * AUDIO_PIPE_RATE / rate) + 64;
+    float *y = malloc(cap * sizeof *y);
+    if (!y)
+        return NULL;
+    size_t odone = 0;
+    soxr_io_spec_t io = soxr_io_spec(SOXR_FLOAT32_I, SOXR_FLOAT32_I);
+    soxr_quality_spec_t q = soxr_quality_spec(SOXR_HQ, 0);
+    if (soxr_oneshot(rate, AUDIO_PIPE_RATE, 1, x, n, NULL, y, cap, &odone, &io, &q, NULL)) {
+        free(y);
+        return NULL;
+    }
+    *out_n = odone;
+    return y;
+}
+
+static int speech_recorded(const speech_opts_t *o, performance_t *p, char *err, size_t errsz)
+{
+    audio_file_opts_t ao = {-1};
+    audio_file_t *a = audio_file_open(o->audio_path, &ao, err, errsz);
+    if (!a)
+        return -1;
+    size_t cap = 0, pcap = 0;
+    float buf[4096];
+    long n;
+    while ((n = audio_file_read(a, buf, 4096, err, errsz)) > 0)
+        if (push_audio(p, &cap, buf, (size_t)n)) {
+            audio_file_close(a);
+            seterr(err, errsz, "out of memory");
+            return -1;
+        }
+    audio_file_close(a);
+    if (n < 0)
+        return -1;
+    p->duration_s = (double)p->n_audio / AUDIO_PIPE_RATE;
+    FILE *f = fopen(o->phones_path, "r");
+    if (!f) {
+        seterr(err, errsz, "cannot open alignment '%s' (want lines \"start_s end_s phone\")",
+               o->phones_path);
+        return -1;
+    }
+    char line[256], ph[64];
+    double s, e, last = 0;
+    int ln = 0;
+    while (fgets(line, sizeof line, f)) {
+        ln++;
+        if (line[0] == '#' || strspn(line, " \t\r\n") == strlen(line))
+            continue;
+        if (sscanf(line, "%lf %lf %63s", &s, &e, ph) != 3 || e < s || s < last - 1e-6) {
+            fclose(f);
+            seterr(err, errsz, "%s:%d: want \"start_s end_s phone\" in time order", o->phones_path, ln);
+            return -1;
+        }
+        int id = phoneset_id(ph);
+        if (id < 0)
+            id = phoneset_from_flite(ph);
+        if (id < 0) {
+            fclose(f);
+            seterr(err, errsz, "%s:%d: phone '%s' is not in the phone set (schemas/phones.md)",
+                   o->phones_path, ln, ph);
+            return -1;
+        }
+        if (s > last)
+            push_phone(p, &pcap, PHONE_SIL, last, s);
+        push_phone(p, &pcap, id, s, e);
+        last = e;
+    }
+    fclose(f);
+    if (last < p->duration_s)
+        push_phone(p, &pcap, PHONE_SIL, last, p->duration_s);
+    return 0;
+}
+
+int speech_build(const speech_opts_t *o, performance_t *p, char *err, size_t errsz)
+{
+    memset(p, 0, sizeof *p);
+    if (o->audio_path)
+        return speech_recorded(o, p, err, errsz);
+    FILE *f = fopen(o->prompts_path, "r");
+    if (!f) {
+        seterr(err, errsz, "cannot open prompts '%s'", o->prompts_path);
+        return -1;
+    }
+    rng_t rng;
+    rng_seed(&rng, o->seed ^ 0x5eec4ULL);
+    size_t cap = 0, pcap = 0;
+    char id[128], text[4096];
+    long index = 0, used = 0;
+    double t = 0;
+    /* lead-in silence: the neutral frames mlfit uses for identity fitting (Sec. 5.1) */
+    double lead = 1.0;
+    if (push_audio(p, &cap, NULL, (size_t)(lead * AUDIO_PIPE_RATE)) ||
+        push_phone(p, &pcap, PHONE_SIL, 0, lead))
+        goto oom;
+    t = lead;
+    while (used < o->count && next_prompt(f, id, sizeof id, text, sizeof text)) {
+        if (index++ < o->first)
+            continue;
+        tts_utt_t u;
+        if (tts_flite_synth(o->voice, text, &u, err, errsz)) {
+            fclose(f);
+            return -1;
+        }
+        size_t n16;
+        float *y = to_16k(u.samples, u.n_samples, u.rate, &n16);
+        if (!y || push_audio(p, &cap, y, n16)) {
+            free(y);
+            tts_utt_free(&u);
+            goto oom;
+        }
+        free(y);
+        double len = (double)n16 / AUDIO_PIPE_RATE;
+        for (size_t i = 0; i < u.n_phones; i++)
+            if (push_phone(p, &pcap, u.phones[i].phone, t + u.phones[i].start_s,
+                           t + u.phones[i].end_s)) {
+                tts_utt_free(&u);
+                goto oom;
+            }
+        double end = t + (u.n_phones ? u.phones[u.n_phones - 1].end_s : 0);
+        if (end < t + len && push_phone(p, &pcap, PHONE_SIL, end, t + len)) {
+            tts_utt_free(&u);
+            goto oom;
+        }
+        tts_utt_free(&u);
+        t += len;
+        double pause = rng_range(&rng, o->pause_min_s, o->pause_max_s);
+        if (push_audio(p, &cap, NULL, (size_t)(pause * AUDIO_PIPE_RATE)) ||
+            push_phone(p, &pcap, PHONE_SIL, t, t + pause))
+            goto oom;
+        t = (double)p->n_audio / AUDIO_PIPE_RATE;
+        p->phones[p->n_phones - 1].end_s = t;
+        used++;
+        if (o->verbose)
+            fprintf(stderr, "avsynth: speech %ld/%ld %s (%.1f s)\r", used, o->count, id, t);
+    }
+    fclose(f);
+    if (o->verbose)
+        fputc('\n', stderr);
+    if (used == 0) {
+        seterr(err, errsz, "no prompts read from '%s' (first %ld); want ( id \"text\" ) lines",
+               o->prompts_path, o->first);
+        return -1;
+    }
+    p->duration_s = t;
+    return 0;
+oom:
+    fclose(f);
+    seterr(err, errsz, "out of memory");
+    return -1;
+}
+
+void performance_free(performance_t *p)
+{
+    free(p->audio);
+    free(p->phones);
+    memset(p, 0, sizeof *p);
+}

@@ -1,0 +1,227 @@
+/* avsynth video: the RGB-D camera's view of the actor at --fps, as a Kinect would record it
+ * (registered colour and depth, noise growing with distance², holes at random and at depth
+ * edges), with a hand or box passing over the mouth and the light changing on request. */
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+
+#include "actor/appearance.h"
+#include "avsynth.h"
+#include "image/image.h"
+#include "render/render.h"
+#include "util/rng.h"
+
+static void nlerp(const float a[4], const float b[4], float u, float o[4])
+{
+    float d = a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3];
+    float s = d < 0 ? -1.0f : 1.0f, n = 0;
+    for (int i = 0; i < 4; i++) {
+        o[i] = (1 - u) * a[i] + u * s * b[i];
+        n += o[i] * o[i];
+    }
+    n = sqrtf(n);
+    for (int i = 0; i < 4; i++)
+        o[i] /= n;
+}
+
+void truth_at(const truth_t *t, double time, float rot[4], float trans[3], float *w)
+{
+    double x = time * 100.0;
+    size_t k = x <= 0 ? 0 : (size_t)x;
+    if (k + 1 >= t->n_frames) {
+        k = t->n_frames ? t->n_frames - 1 : 0;
+        memcpy(rot, t->rot + 4 * k, 4 * sizeof(float));
+        memcpy(trans, t->trans + 3 * k, 3 * sizeof(float));
+        memcpy(w, t->w + (size_t)t->n_exp * k, t->n_exp * sizeof(float));
+        return;
+    }
+    float u = (float)(x - (double)k);
+    nlerp(t->rot + 4 * k, t->rot + 4 * (k + 1), u, rot);
+    for (int i = 0; i < 3; i++)
+        trans[i] = (1 - u) * t->trans[3 * k + i] + u * t->trans[3 * (k + 1) + i];
+    const float *a = t->w + (size_t)t->n_exp * k, *b = a + t->n_exp;
+    for (uint32_t i = 0; i < t->n_exp; i++)
+        w[i] = (1 - u) * a[i] + u * b[i];
+}
+
+static void rotate(const float q[4], const float v[3], float o[3])
+{
+    float w = q[0], ux = q[1], uy = q[2], uz = q[3];
+    float tx = 2 * (uy * v[2] - uz * v[1]), ty = 2 * (uz * v[0] - ux * v[2]),
+          tz = 2 * (ux * v[1] - uy * v[0]);
+    o[0] = v[0] + w * tx + (uy * tz - uz * ty);
+    o[1] = v[1] + w * ty + (uz * tx - ux * tz);
+    o[2] = v[2] + w * tz + (ux * ty - uy * tx);
+}
+
+static double smooth01(double x) { return x <= 0 ? 0 : x >= 1 ? 1 : x * x * (3 - 2 * x); }
+
+/* Occluder centre offset from the mouth (camera cm) at progress u of its pass: in from the
+ * lower right, over the mouth, out to the lower left. NULL-like: returns 0 outside. */
+static int occluder_offset(const video_opts_t *o, double t, float off[3])
+{
+    for (int i = 0; i < o->n_occ; i++) {
+        double t0 = o->occ[i][0], t1 = o->occ[i][1];
+        if (t < t0 || t > t1)
+            continue;
+        double u = (t - t0) / (t1 - t0);
+        double in = smooth01(u / 0.3), out = smooth01((u - 0.7) / 0.3);
+        float start[3] = {16, -14, 7}, mid[3] = {1.5f, -0.5f, 5}, end[3] = {-16, -14, 7};
+        for (int k = 0; k < 3; k++)
+            off[k] = (float)(out > 0 ? mid[k] + out * (end[k] - mid[k]) : start[k] + in * (mid[k] - start[k]));
+        return 1;
+    }
+    return 0;
+}
+
+static render_light_t light_at(const video_opts_t *o, double t)
+{
+    render_light_t l = render_light_default();
+    if (!o->light_set || t < o->light[0] || t > o->light[1])
+        return l;
+    double u = sin(M_PI * (t - o->light[0]) / (o->light[1] - o->light[0]));
+    l.direction[0] = (float)(0.3 - 1.1 * u);
+    l.direction[1] = (float)(0.4 - 0.2 * u);
+    l.diffuse = (float)(0.7 - 0.35 * u);
+    l.ambient = (float)(0.35 - 0.15 * u);
+    l.color[2] = (float)(1.0 - 0.25 * u); /* warmer, dimmer light */
+    return l;
+}
+
+/* Kinect-like depth degradation in place. */
+static void degrade_depth(uint16_t *d, int w, int h, const video_opts_t *o, rng_t *rng)
+{
+    uint16_t *src = malloc(sizeof *src * (size_t)w * (size_t)h);
+    if (!src)
+        return;
+    memcpy(src, d, sizeof *src * (size_t)w * (size_t)h);
+    for (int y = 0; y < h; y++)
+        for (int x = 0; x < w; x++) {
+            size_t i = (size_t)y * (size_t)w + (size_t)x;
+            if (!src[i])
+                continue;
+            /* holes where depth jumps (the IR shadow and edge dropouts of structured light) */
+            int edge = 0;
+            if (x + 1 < w && src[i + 1] && abs((int)src[i + 1] - (int)src[i]) > 30) edge = 1;
+            if (y + 1 < h && src[i + (size_t)w] && abs((int)src[i + (size_t)w] - (int)src[i]) > 30) edge = 1;
+            if ((edge && rng_uniform(rng) < 0.5) || rng_uniform(rng) < o->depth_holes) {
+                d[i] = 0;
+                continue;
+            }
+            double z_m = src[i] / 1000.0;
+            double v = src[i] + o->depth_noise_mm * z_m * z_m * rng_normal(rng);
+            d[i] = (uint16_t)(v < 1 ? 1 : v > 65535 ? 65535 : lround(v));
+        }
+    free(src);
+}
+
+int write_video(const ml_model_t *m, const float *w_id, const float *neutral, const truth_t *t,
+                const video_opts_t *o, const char *dir, char *err, size_t errsz)
+{
+    render_camera_t cam = render_camera_kinect(o->width, o->height);
+    char path[4096];
+    image_intrinsics_t intr = {cam.width, cam.height, cam.fx, cam.fy, cam.cx, cam.cy};
+    snprintf(path, sizeof path, "%s/camera.json", dir);
+    if (image_intrinsics_write(path, &intr, err, errsz))
+        return -1;
+    double duration = (double)t->n_frames / 100.0;
+    long n_video = (long)floor(duration * o->fps);
+    snprintf(path, sizeof path, "%s/video.txt", dir);
+    FILE *vf = fopen(path, "w");
+    if (!vf) {
+        snprintf(err, errsz, "cannot write '%s': %s", path, strerror(errno));
+        return -1;
+    }
+    fprintf(vf, "# index t_us color depth (exposure times on the audio's clock)\n");
+    for (long k = 0; k < n_video; k++)
+        fprintf(vf, "%ld %lld color/%06ld.png depth/%06ld.exr\n", k,
+                (long long)llround(k * 1e6 / o->fps), k, k);
+    fclose(vf);
+    if (!o->render)
+        return 0;
+
+    char sub[4096];
+    snprintf(sub, sizeof sub, "%s/color", dir);
+    mkdir(sub, 0777);
+    snprintf(sub, sizeof sub, "%s/depth", dir);
+    mkdir(sub, 0777);
+    uint32_t nv = ml_n_vertices(m), nt;
+    const uint32_t *tri = ml_triangles(m, &nt);
+    uint8_t *mat = malloc(nv);
+    float *verts = malloc(sizeof(float) * 3 * nv), *w = malloc(sizeof(float) * t->n_exp);
+    uint16_t *depth = malloc(sizeof(uint16_t) * (size_t)cam.width * (size_t)cam.height);
+    render_t *r = render_create(&cam, err, errsz);
+    int rc = -1;
+    if (!mat || !verts || !w || !depth || !r) {
+        if (!r)
+            goto done;
+        snprintf(err, errsz, "out of memory");
+        goto done;
+    }
+    if (actor_vertex_materials(m, neutral, mat)) {
+        snprintf(err, errsz, "the face model has no landmarks to place lips and brows");
+        goto done;
+    }
+    render_background_t bg = render_background_default();
+    rng_t rng;
+    rng_seed(&rng, o->seed * 131 + 7);
+    uint32_t nl;
+    const uint32_t *lm = ml_landmarks(m, &nl);
+    for (long k = 0; k < n_video; k++) {
+        double time = k / o->fps;
+        render_pose_t pose;
+        truth_at(t, time, pose.rotation, pose.translation, w);
+        if (ml_eval(m, w_id, w, verts)) {
+            snprintf(err, errsz, "out of memory evaluating the model");
+            goto done;
+        }
+        render_light_t light = light_at(o, time);
+        render_set_light(r, &light);
+        render_clear(r, &bg);
+        render_mesh_t mesh = {(int)nv, verts, (int)nt, (const int32_t *)tri, NULL, NULL, mat,
+                              NULL, RENDER_MAT_SKIN, 0};
+        if (render_draw_mesh(r, &mesh, &pose, err, errsz))
+            goto done;
+        float off[3];
+        if (occluder_offset(o, time, off)) {
+            /* mouth centre: mean of the inner lip landmarks 60-67, posed */
+            float mc[3] = {0}, cm[3];
+            for (int i = 60; i < 68; i++)
+                for (int d = 0; d < 3; d++)
+                    mc[d] += verts[3 * lm[i] + d] / 8;
+            rotate(pose.rotation, mc, cm);
+            render_pose_t hp = {{1, 0, 0, 0}, {0}};
+            for (int d = 0; d < 3; d++)
+                hp.translation[d] = cm[d] + pose.translation[d] + off[d];
+            if (o->occluder_box) {
+                const float half[3] = {5, 3.5f, 1.5f};
+                render_draw_box(r, &hp, half, RENDER_MAT_OBJECT);
+            } else {
+                /* fingers pointing across the face (towards -x), as a hand over the mouth */
+                float ang = 1.45f;
+                hp.rotation[0] = cosf(ang / 2), hp.rotation[3] = sinf(ang / 2);
+                render_draw_hand(r, &hp, 1.0f, RENDER_MAT_HAND);
+            }
+        }
+        render_depth_mm(r, depth);
+        degrade_depth(depth, cam.width, cam.height, o, &rng);
+        snprintf(path, sizeof path, "%s/color/%06ld.png", dir, k);
+        if (image_png_write_rgb(path, cam.width, cam.height, render_rgb(r), err, errsz))
+            goto done;
+        snprintf(path, sizeof path, "%s/depth/%06ld.exr", dir, k);
+        if (image_exr_write_depth_mm(path, cam.width, cam.height, depth, &intr, err, errsz))
+            goto done;
+        if (o->verbose && (k % 30 == 0 || k + 1 == n_video))
+            fprintf(stderr, "avsynth: video frame %ld/%ld\r", k + 1, n_video);
+    }
+    if (o->verbose)
+        fputc('\n', stderr);
+    rc = 0;
+done:
+    render_destroy(r);
+    free(mat), free(verts), free(w), free(depth);
+    return rc;
+}
