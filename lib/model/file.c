@@ -310,7 +310,9 @@ static uint32_t header_crc(const uint8_t *buf, uint32_t nsec)
     wr32(h + H_DATA_CRC, 0);
     uLong c = crc32(0L, Z_NULL, 0);
     c = crc32(c, h, HEADER_BYTES);
-    c = crc32(c, buf + HEADER_BYTES, nsec * ENTRY_BYTES);
+    /* The section table and the padding up to the first section. */
+    c = crc32(c, buf + HEADER_BYTES,
+              (uInt)(align_up(HEADER_BYTES + nsec * ENTRY_BYTES) - HEADER_BYTES));
     return (uint32_t)c;
 }
 
