@@ -20,7 +20,7 @@ Q := @
 say = @echo "  $(1) $(2)"
 endif
 
-CPPFLAGS += -Ilib -Icmd -I$(BUILD)/gen -D_GNU_SOURCE $(shell pkg-config --cflags opencv4 OpenEXR 2>/dev/null)
+CPPFLAGS += -Ilib -Icmd -I$(BUILD)/gen -D_GNU_SOURCE $(shell pkg-config --cflags opencv4 OpenEXR libfreenect 2>/dev/null)
 CFLAGS   += -std=c11 $(OPT) -g -Wall -Wextra -Werror -fno-strict-aliasing $(SAN)
 CXXFLAGS += -std=c++17 $(OPT) -g -Wall -Wextra -Werror $(SAN)
 LDFLAGS  += $(SAN) -Wl,--as-needed

@@ -1,0 +1,201 @@
+/* kinect-grab: the capture source — COLOR, DEPTH and AUDIO frames from a recording directory
+ * (or, later, a live Kinect) in timestamp order. */
+#include <errno.h>
+#include <libfreenect.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "audio/audio_file.h"
+#include "common/cli.h"
+#include "frame_schema.h"
+#include "image/image.h"
+
+static const char usage[] =
+    "kinect-grab: the capture source: COLOR, DEPTH and AUDIO frames in timestamp order.\n"
+    "Usage: kinect-grab --replay DIR [options]\n"
+    "  --replay DIR    replay a recording directory (schemas/recording.md: camera.json,\n"
+    "                  video.txt, color/*.png, depth/*.exr, audio.wav), e.g. from avsynth\n"
+    "  --realtime      pace frames at capture speed (default: as fast as the pipe takes them)\n"
+    "  --audio-chunk N samples per AUDIO frame (default 160 = 10 ms)\n"
+    "  --no-audio / --no-video   leave a stream out\n"
+    "  -h, --help      this text\n"
+    "Frames are merged by timestamp (audio first on ties); ends with END. Video frames carry\n"
+    "their exposure time, audio frames their first sample's time, on one clock. Memory is flat:\n"
+    "one image is read at a time. Without --replay it looks for a Kinect (libfreenect).\n";
+
+typedef struct {
+    const char *replay;
+    int realtime, no_audio, no_video;
+    long chunk;
+} options;
+
+static options parse_cmdline(int argc, char **argv)
+{
+    options o = {NULL, 0, 0, 0, 160};
+    for (int i = 1; i < argc; i++) {
+        const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
+        if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
+            fputs(usage, stdout);
+            exit(EXIT_OK);
+        } else if (!strcmp(a, "--replay") && v) {
+            o.replay = argv[++i];
+        } else if (!strcmp(a, "--realtime")) {
+            o.realtime = 1;
+        } else if (!strcmp(a, "--no-audio")) {
+            o.no_audio = 1;
+        } else if (!strcmp(a, "--no-video")) {
+            o.no_video = 1;
+        } else if (!strcmp(a, "--audio-chunk") && v) {
+            o.chunk = cli_parse_long(a, argv[++i], 1, 16000);
+        } else if (a[0] == '-') {
+            cli_usage_error(v || strncmp(a, "--", 2) ? "unknown option '%s'" : "option '%s' needs a value", a);
+        } else {
+            cli_usage_error("unexpected argument '%s' (a recording goes after --replay)", a);
+        }
+    }
+    return o;
+}
+
+/* No recording given: say whether a device is there. Live capture is not built yet. */
+static void live(void)
+{
+    freenect_context *ctx;
+    if (freenect_init(&ctx, NULL) < 0)
+        cli_die(EXIT_RUNTIME, "cannot initialise libfreenect (USB access?); use --replay DIR");
+    freenect_set_log_level(ctx, FREENECT_LOG_FATAL);
+    int n = freenect_num_devices(ctx);
+    freenect_shutdown(ctx);
+    if (n <= 0)
+        cli_die(EXIT_RUNTIME, "no Kinect found (is it plugged in and powered?); replay a "
+                              "recording with --replay DIR");
+    cli_die(EXIT_RUNTIME, "found %d Kinect device%s, but live capture is not implemented yet; "
+                          "use --replay DIR", n, n == 1 ? "" : "s");
+}
+
+typedef struct {
+    FILE *list;
+    char dir[4096];
+    long index;
+    long long t_us;
+    char color[1024], depth[1024];
+    int have;
+    int line;
+} video_list_t;
+
+/* Next line of video.txt: "index t_us color_path depth_path". */
+static int next_video(video_list_t *v)
+{
+    char line[2600];
+    v->have = 0;
+    while (fgets(line, sizeof line, v->list)) {
+        v->line++;
+        if (line[0] == '#' || line[0] == '\n')
+            continue;
+        if (sscanf(line, "%ld %lld %1023s %1023s", &v->index, &v->t_us, v->color, v->depth) != 4)
+            cli_die(EXIT_RUNTIME, "%s/video.txt:%d: want \"index t_us color depth\"", v->dir, v->line);
+        v->have = 1;
+        return 1;
+    }
+    return 0;
+}
+
+static void emit_video(frame_writer_t *w, const video_list_t *v, const image_intrinsics_t *in)
+{
+    char path[6000], err[512];
+    int wd, ht;
+    uint8_t *rgb;
+    snprintf(path, sizeof path, "%s/%s", v->dir, v->color);
+    if (image_png_read_rgb(path, &wd, &ht, &rgb, err, sizeof err))
+        cli_die(EXIT_RUNTIME, "%s (recording incomplete? was it rendered with avsynth --render?)", err);
+    if (wd != in->width || ht != in->height)
+        cli_die(EXIT_RUNTIME, "%s is %dx%d but camera.json says %dx%d", path, wd, ht, in->width, in->height);
+    frame_color_t c = {(uint32_t)wd, (uint32_t)ht, in->fx, in->fy, in->cx, in->cy, rgb};
+    cli_check_write(w, frame_color_write(w, v->t_us, &c, err, sizeof err), "COLOR frame");
+    free(rgb);
+    uint16_t *mm;
+    snprintf(path, sizeof path, "%s/%s", v->dir, v->depth);
+    if (image_exr_read_depth_mm(path, &wd, &ht, &mm, NULL, err, sizeof err))
+        cli_die(EXIT_RUNTIME, "%s", err);
+    if (wd != in->width || ht != in->height)
+        cli_die(EXIT_RUNTIME, "%s is %dx%d but camera.json says %dx%d", path, wd, ht, in->width, in->height);
+    frame_depth_t d = {(uint32_t)wd, (uint32_t)ht, in->fx, in->fy, in->cx, in->cy, mm};
+    cli_check_write(w, frame_depth_write(w, v->t_us, &d, err, sizeof err), "DEPTH frame");
+    free(mm);
+}
+
+int main(int argc, char **argv)
+{
+    cli_init("kinect-grab");
+    options o = parse_cmdline(argc, argv);
+    if (!o.replay)
+        live();
+    char path[4200], err[512];
+    image_intrinsics_t intr = {0};
+    video_list_t v = {0};
+    snprintf(v.dir, sizeof v.dir, "%s", o.replay);
+    if (!o.no_video) {
+        snprintf(path, sizeof path, "%s/camera.json", o.replay);
+        if (image_intrinsics_read(path, &intr, err, sizeof err))
+            cli_die(EXIT_RUNTIME, "%s (is '%s' a recording directory?)", err, o.replay);
+        snprintf(path, sizeof path, "%s/video.txt", o.replay);
+        v.list = fopen(path, "r");
+        if (!v.list)
+            cli_die(EXIT_RUNTIME, "cannot open '%s': %s (is '%s' a recording directory?)", path,
+                    strerror(errno), o.replay);
+        next_video(&v);
+    }
+    audio_file_t *a = NULL;
+    if (!o.no_audio) {
+        snprintf(path, sizeof path, "%s/audio.wav", o.replay);
+        audio_file_opts_t ao = {-1};
+        a = audio_file_open(path, &ao, err, sizeof err);
+        if (!a)
+            cli_die(EXIT_RUNTIME, "%s", err);
+    }
+    frame_writer_t *w = frame_writer_open(1);
+    float *buf = malloc(sizeof(float) * (size_t)o.chunk);
+    if (!w || !buf)
+        cli_die(EXIT_RUNTIME, "out of memory");
+    unsigned long long idx = 0;
+    long n_audio = 0;
+    long long t_audio = 0, t_last = 0;
+    if (a) {
+        n_audio = audio_file_read(a, buf, (size_t)o.chunk, err, sizeof err);
+        if (n_audio < 0)
+            cli_die(EXIT_RUNTIME, "%s/audio.wav: %s", o.replay, err);
+    }
+    for (;;) {
+        int audio_ready = a && n_audio > 0;
+        if (!audio_ready && !v.have)
+            break;
+        t_audio = (long long)(idx * 125ULL / 2ULL);
+        if (audio_ready && (!v.have || t_audio <= v.t_us)) {
+            if (o.realtime)
+                cli_pace_until(t_audio);
+            frame_audio_t fa = {AUDIO_PIPE_RATE, (uint32_t)n_audio, buf};
+            cli_check_write(w, frame_audio_write(w, t_audio, &fa, err, sizeof err), "AUDIO frame");
+            idx += (unsigned long long)n_audio;
+            t_last = (long long)(idx * 125ULL / 2ULL);
+            n_audio = audio_file_read(a, buf, (size_t)o.chunk, err, sizeof err);
+            if (n_audio < 0)
+                cli_die(EXIT_RUNTIME, "%s/audio.wav: %s", o.replay, err);
+        } else {
+            if (o.realtime)
+                cli_pace_until(v.t_us);
+            emit_video(w, &v, &intr);
+            if (v.t_us + 1 > t_last)
+                t_last = v.t_us + 1;
+            next_video(&v);
+        }
+        cli_flush(w);
+    }
+    frame_end_t end = {frame_writer_count(w)};
+    cli_check_write(w, frame_end_write(w, t_last, &end, err, sizeof err), "END frame");
+    cli_close_writer(w);
+    if (v.list)
+        fclose(v.list);
+    audio_file_close(a);
+    free(buf);
+    return EXIT_OK;
+}
