@@ -1,0 +1,75 @@
+/* Image files: 8-bit RGB and 16-bit grey PNG through OpenCV (lib/image/cv_image.cpp, the only
+ * C++ here), depth EXR through OpenEXR's C API, and the camera intrinsics that go with them.
+ *
+ * Depth EXR layout (what image_exr_write_depth writes and image_exr_read_depth expects): one
+ * scanline part, a single channel "Z" of 32-bit FLOAT holding the distance along the optical
+ * axis in METRES, 0 where there is no reading, ZIP compression, and float attributes fx, fy, cx,
+ * cy (pixels) when intrinsics are given. The reader also accepts HALF or UINT "Z" channels (and
+ * a lone "Y" or "R" channel if there is no "Z").
+ *
+ * lib/ convention: functions return IMAGE_OK (0) or a negative IMAGE_E* code with a one-line
+ * message in err (errsz bytes); nothing is printed. Pixel buffers returned by readers are
+ * malloc'd and owned by the caller (free()). */
+#ifndef AVFACE_IMAGE_H
+#define AVFACE_IMAGE_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+enum { IMAGE_OK = 0, IMAGE_EIO = -1, IMAGE_EFORMAT = -2, IMAGE_ENOMEM = -3, IMAGE_EARG = -4 };
+
+/* Pinhole intrinsics in pixels (schemas/README.md image coordinates). */
+typedef struct {
+    int width, height;
+    float fx, fy, cx, cy;
+} image_intrinsics_t;
+
+/* Write width*height RGB triples (rows top to bottom) as an 8-bit PNG. IMAGE_OK, IMAGE_EARG
+ * (sizes) or IMAGE_EIO. */
+int image_png_write_rgb(const char *path, int width, int height, const uint8_t *rgb,
+                        char *err, size_t errsz);
+/* Read a PNG (or any image OpenCV reads) as 8-bit RGB: *rgb (caller frees) of
+ * (*width)*(*height)*3 bytes. Grey and 16-bit images are converted. IMAGE_OK, IMAGE_EIO
+ * (missing/unreadable), IMAGE_ENOMEM. */
+int image_png_read_rgb(const char *path, int *width, int *height, uint8_t **rgb, char *err,
+                       size_t errsz);
+/* 16-bit single-channel PNG (e.g. depth in mm), written and read exactly. The reader rejects
+ * images that are not 16-bit single-channel with IMAGE_EFORMAT. */
+int image_png_write_u16(const char *path, int width, int height, const uint16_t *v, char *err,
+                        size_t errsz);
+int image_png_read_u16(const char *path, int *width, int *height, uint16_t **v, char *err,
+                       size_t errsz);
+
+/* Write a depth EXR (layout above) from metres (0 = no reading). intr may be NULL; its width
+ * and height are ignored. IMAGE_OK, IMAGE_EARG, IMAGE_EIO. */
+int image_exr_write_depth(const char *path, int width, int height, const float *depth_m,
+                          const image_intrinsics_t *intr, char *err, size_t errsz);
+/* Read a depth EXR: *depth_m (caller frees), width*height metres. When intr is not NULL it gets
+ * the size and the fx/fy/cx/cy attributes (0 where absent). IMAGE_OK, IMAGE_EIO, IMAGE_EFORMAT
+ * (no usable channel, tiled or deep file), IMAGE_ENOMEM. */
+int image_exr_read_depth(const char *path, int *width, int *height, float **depth_m,
+                         image_intrinsics_t *intr, char *err, size_t errsz);
+/* The same from/to Kinect-like millimetres (uint16, 0 = no reading): metres = mm / 1000 on
+ * writing; on reading round(1000 m), with non-finite, negative or zero values giving 0 and
+ * values over 65.535 m giving 65535. mm -> EXR -> mm is exact. */
+int image_exr_write_depth_mm(const char *path, int width, int height, const uint16_t *mm,
+                             const image_intrinsics_t *intr, char *err, size_t errsz);
+int image_exr_read_depth_mm(const char *path, int *width, int *height, uint16_t **mm,
+                            image_intrinsics_t *intr, char *err, size_t errsz);
+
+/* Intrinsics as a one-line JSON object {"width":..,"height":..,"fx":..,"fy":..,"cx":..,"cy":..}
+ * (the camera file of a recording directory). The reader takes those keys in any order, with
+ * any whitespace, and fails with IMAGE_EFORMAT naming the first missing or bad key. */
+int image_intrinsics_write(const char *path, const image_intrinsics_t *intr, char *err,
+                           size_t errsz);
+int image_intrinsics_read(const char *path, image_intrinsics_t *intr, char *err, size_t errsz);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif
