@@ -21,6 +21,18 @@ int write_neutral_obj(const ml_model_t *m, const float *neutral, const char *pat
                           errsz) ? -1 : 0;
 }
 
+/* Point-in-polygon in the xy plane (even-odd rule). */
+static int inside_xy(const float *poly, int n, float x, float y)
+{
+    int in = 0;
+    for (int i = 0, j = n - 1; i < n; j = i++) {
+        float xi = poly[2 * i], yi = poly[2 * i + 1], xj = poly[2 * j], yj = poly[2 * j + 1];
+        if ((yi > y) != (yj > y) && x < (xj - xi) * (y - yi) / (yj - yi) + xi)
+            in = !in;
+    }
+    return in;
+}
+
 /* Marker sites: face-region vertices within a box around the mouth and cheeks of the neutral
  * mesh, spread evenly by farthest-point sampling (a studio places markers ~1 cm apart), the
  * first site being the one nearest the mouth centre. Returns the count chosen. */
@@ -46,15 +58,50 @@ static int choose_sites(const ml_model_t *m, const float *nv, int n, uint32_t *s
         free(cand), free(dist);
         return 0;
     }
+    /* Markers go on the outer skin and lips, never inside the mouth: skip vertices within the
+     * inner lip contour (landmarks 60-67) or behind the lip ring. */
+    float inner[16];
+    for (int i = 0; i < 8; i++)
+        inner[2 * i] = nv[3 * lm[60 + i]], inner[2 * i + 1] = nv[3 * lm[60 + i] + 1];
+    /* ...and only where the skin faces the camera (vertex normal z > 0.4 on the neutral), as
+     * a marker camera rig above and below the actor would still not see inside the nostrils
+     * or under the chin. */
+    float *nz = calloc(nvtx, sizeof *nz);
+    uint32_t ntri;
+    const uint32_t *tri = ml_triangles(m, &ntri);
+    float *nrm = calloc((size_t)nvtx * 3, sizeof *nrm);
+    if (!nz || !nrm) {
+        free(nz), free(nrm), free(cand), free(dist);
+        return 0;
+    }
+    for (uint32_t t = 0; t < ntri; t++) {
+        const float *a = nv + 3 * tri[3 * t], *b = nv + 3 * tri[3 * t + 1], *cc = nv + 3 * tri[3 * t + 2];
+        float e1[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]}, e2[3] = {cc[0] - a[0], cc[1] - a[1], cc[2] - a[2]};
+        float n3[3] = {e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]};
+        for (int k = 0; k < 3; k++)
+            for (int d = 0; d < 3; d++)
+                nrm[3 * tri[3 * t + k] + d] += n3[d];
+    }
+    for (uint32_t v = 0; v < nvtx; v++) {
+        float l = sqrtf(nrm[3 * v] * nrm[3 * v] + nrm[3 * v + 1] * nrm[3 * v + 1] + nrm[3 * v + 2] * nrm[3 * v + 2]);
+        nz[v] = l > 0 ? nrm[3 * v + 2] / l : 0;
+    }
+    free(nrm);
     int nc = 0;
     for (uint32_t v = 0; v < nvtx; v++) {
+        if (nz[v] < 0.4f)
+            continue;
         if (face_r >= 0 && !(masks[v] >> face_r & 1))
             continue;
         const float *p = nv + 3 * v;
         if (fabsf(p[0] - c[0]) > half_w || p[1] > top || p[1] < bottom || p[2] < c[2] - 4.0f)
             continue;
+        if (inside_xy(inner, 8, p[0], p[1]) || (fabsf(p[0] - c[0]) < 2.5f &&
+                                                 fabsf(p[1] - c[1]) < 1.2f && p[2] < c[2] - 0.4f))
+            continue;
         cand[nc++] = v;
     }
+    free(nz);
     int best = 0;
     float bd = 1e30f;
     for (int i = 0; i < nc; i++) {
