@@ -5,6 +5,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #include "audio/audio_file.h"
 #include "common/cli.h"
@@ -49,7 +50,7 @@ static options parse_cmdline(int argc, char **argv)
         } else if (!strcmp(a, "--audio-chunk") && v) {
             o.chunk = cli_parse_long(a, argv[++i], 1, 16000);
         } else if (a[0] == '-') {
-            cli_usage_error(v || strncmp(a, "--", 2) ? "unknown option '%s'" : "option '%s' needs a value", a);
+            cli_bad_option(a, "--replay --audio-chunk");
         } else {
             cli_usage_error("unexpected argument '%s' (a recording goes after --replay)", a);
         }
@@ -143,7 +144,15 @@ int main(int argc, char **argv)
         if (!v.list)
             cli_die(EXIT_RUNTIME, "cannot open '%s': %s (is '%s' a recording directory?)", path,
                     strerror(errno), o.replay);
-        next_video(&v);
+        /* Check the first images now, so an unrendered recording fails before any output. */
+        if (next_video(&v)) {
+            char c[6000], d[6000];
+            snprintf(c, sizeof c, "%s/%s", v.dir, v.color);
+            snprintf(d, sizeof d, "%s/%s", v.dir, v.depth);
+            if (access(c, R_OK) || access(d, R_OK))
+                cli_die(EXIT_RUNTIME, "cannot read '%s' (recording incomplete? was it rendered "
+                                      "with avsynth --render?)", access(c, R_OK) ? c : d);
+        }
     }
     audio_file_t *a = NULL;
     if (!o.no_audio) {

@@ -46,8 +46,7 @@ static options parse_cmdline(int argc, char **argv)
         } else if (!strcmp(a, "--realtime")) {
             o.realtime = 1;
         } else if (a[0] == '-' && a[1]) {
-            cli_usage_error(next || strncmp(a, "--", 2) ? "unknown option '%s'"
-                                                        : "option '%s' needs a value", a);
+            cli_bad_option(a, "--chunk --channel --start-us");
         } else if (o.path) {
             cli_usage_error("one input file, got '%s' after '%s'", a, o.path);
         } else {

@@ -153,7 +153,10 @@ static options parse_cmdline(int argc, char **argv)
         else if (OPT("--depth-holes")) o.depth_holes = cli_parse_double(a, v, 0, 0.9);
         else if (!strcmp(a, "-q") || !strcmp(a, "--quiet")) o.speech.verbose = 0;
         else if (a[0] == '-')
-            cli_usage_error(v || strncmp(a, "--", 2) ? "unknown option '%s'" : "option '%s' needs a value", a);
+            cli_bad_option(a, "--out --prompts --first --count --voice --pause --audio --phones "
+                              "--model --seed --identity-seed --yaw --pitch --roll --distance "
+                              "--markers --marker-noise --size --fps --occlude --occluder "
+                              "--light-change --depth-noise --depth-holes");
         else
             cli_usage_error("unexpected argument '%s'", a);
 #undef OPT

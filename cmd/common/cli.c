@@ -5,6 +5,7 @@
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include <string.h>
 #include <time.h>
 
 static const char *g_prog = "avface";
@@ -45,6 +46,15 @@ void cli_usage_error(const char *fmt, ...)
     fprintf(stderr, " (try '%s --help')\n", g_prog);
     va_end(ap);
     exit(EXIT_USAGE);
+}
+
+void cli_bad_option(const char *arg, const char *value_opts)
+{
+    size_t n = strlen(arg);
+    for (const char *p = value_opts; p && (p = strstr(p, arg)); p += n)
+        if ((p == value_opts || p[-1] == ' ') && (p[n] == ' ' || p[n] == 0))
+            cli_usage_error("option '%s' needs a value", arg);
+    cli_usage_error("unknown option '%s'", arg);
 }
 
 double cli_parse_double(const char *opt, const char *val, double lo, double hi)

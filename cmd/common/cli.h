@@ -20,6 +20,10 @@ void cli_warn(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
 /* Usage error: message, then "Try 'PROG --help'." and exit 2. */
 _Noreturn void cli_usage_error(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
 
+/* An argument starting with '-' that no option matched: "option 'X' needs a value" when X is
+ * one of value_opts (space-separated option names that take a value), else "unknown option". */
+_Noreturn void cli_bad_option(const char *arg, const char *value_opts);
+
 /* Parse numbers from option values; on failure a usage error naming the option. */
 double cli_parse_double(const char *opt, const char *val, double lo, double hi);
 long cli_parse_long(const char *opt, const char *val, long lo, long hi);

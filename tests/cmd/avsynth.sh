@@ -1,0 +1,33 @@
+# Program tests for avsynth and kinect-grab: usage, errors, the recording they exchange.
+. "$(dirname "$0")/lib.sh"
+A="$BIN/avsynth" K="$BIN/kinect-grab"
+cd "$AVFACE_ROOT"
+
+expect_ok avsynth_help -- "$A" --help
+check avsynth_usage grep -q '^Usage: avsynth --out DIR' "$T/out"
+expect_error avsynth_no_out 2 "--out DIR is required" -- "$A"
+expect_error avsynth_bad_option 2 "unknown option '--bogus'" -- "$A" --out "$T/x" --bogus
+expect_error avsynth_bad_markers 2 "--markers 20 is out of range" -- "$A" --out "$T/x" --markers 20
+expect_error avsynth_bad_range 2 "--occlude wants T0:T1" -- "$A" --out "$T/x" --occlude 3:1
+expect_error avsynth_bad_voice 1 "unknown flite voice 'nobody'" -- "$A" -q --out "$T/x" --voice nobody
+expect_error avsynth_missing_model 1 "cannot open.*/nonexistent.model" -- "$A" -q --out "$T/x" --model /nonexistent.model
+printf 'not prompts\n' >"$T/p.data"
+expect_error avsynth_no_prompts 1 "no prompts read from" -- "$A" -q --out "$T/x" --prompts "$T/p.data"
+
+# A recorded utterance with its alignment instead of TTS.
+sox -n -r 16000 -c 1 "$T/u.wav" synth 1.2 sine 220
+printf '0.10 0.30 m\n0.30 0.60 aa\n0.60 0.80 pau\n' >"$T/u.phones"
+expect_ok avsynth_recorded -- "$A" -q --out "$T/rec" --audio "$T/u.wav" --phones "$T/u.phones"
+"$BIN/framecat" --json "$T/rec/truth.frames" | grep '"LABEL"' | grep -o '"name":"[a-z]*"' | tr '\n' ' ' >"$T/labels"
+check recorded_labels grep -q '"name":"sil" "name":"m" "name":"aa" "name":"sil"' "$T/labels"
+printf '0.5 0.2 aa\n' >"$T/bad.phones"
+expect_error avsynth_bad_alignment 1 "bad.phones:1: want" -- "$A" -q --out "$T/rec2" --audio "$T/u.wav" --phones "$T/bad.phones"
+
+expect_ok kinect_help -- "$K" --help
+expect_error kinect_bad_option 2 "unknown option '--bogus'" -- "$K" --bogus
+expect_error kinect_not_a_recording 1 "is '/nonexistent' a recording directory" -- "$K" --replay /nonexistent
+expect_error kinect_no_device 1 "no Kinect found" -- "$K"
+# Without --render there are no images: replay says so in one line, after no partial frame.
+expect_error kinect_unrendered 1 "recording incomplete" -- "$K" --replay "$T/rec"
+"$K" --replay "$T/rec" --no-video | "$BIN/framecat" --count >"$T/c"
+check kinect_audio_only bash -c "grep -q '^AUDIO 120$' '$T/c' && ! grep -q COLOR '$T/c'"
