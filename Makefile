@@ -114,7 +114,12 @@ bench: all
 clean:
 	rm -rf build bin
 
-.PHONY: all test check-asan fuzz bench clean
+# The default face model (committed; data/README.md): `make face-model` rebuilds it.
+ICT_DIR ?= ../shared/ict-face-model
+face-model: $(BIN)/mlbuild
+	$(BIN)/mlbuild --ict $(ICT_DIR) -o data/face.model
+
+.PHONY: all test check-asan fuzz bench clean face-model
 .SECONDARY:
 
 -include $(shell find $(BUILD)/obj -name '*.d' 2>/dev/null)

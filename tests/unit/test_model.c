@@ -668,6 +668,14 @@ int main(int argc, char **argv)
     RUN(test_build_fw_tiny);
     RUN(test_roundtrip_and_corrupt);
     RUN(test_default_model_reproduces_ict);
+    const char *seeds = getenv("AVFACE_FUZZ_SEED_DIR"); /* refresh tests/fuzz/corpus/model */
+    if (seeds) {
+        char cmd[1200];
+        snprintf(cmd, sizeof cmd, "cp '%s/tiny.model' '%s/fw2.model' '%s/'", tmpdir, tmpdir,
+                 seeds);
+        if (system(cmd) != 0)
+            printf("  could not copy the seed models to %s\n", seeds);
+    }
     char cmd[300];
     snprintf(cmd, sizeof cmd, "rm -rf '%s'", tmpdir);
     if (system(cmd) != 0)
