@@ -384,7 +384,7 @@ int c3d_read_mem(const void *buf, size_t len, c3d_t *out, char *err, size_t errs
     /* Labels continue in LABELS2, LABELS3 ... when there are more than 255 points. */
     uint32_t li = 0;
     for (int k = 1; li < c.n_points && k < 100; k++) {
-        char pname[16];
+        char pname[24]; /* "LABELS" + any int: no truncation */
         if (k == 1)
             snprintf(pname, sizeof pname, "LABELS");
         else
