@@ -2,6 +2,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #include "common/cli.h"
 #include "model/model.h"
@@ -80,6 +81,8 @@ static options parse_cmdline(int argc, char **argv)
 static void show_progress(void *ctx, const char *stage, unsigned done, unsigned total)
 {
     (void)ctx;
+    if (done != total && !isatty(2)) /* logs get one line per stage, terminals a counter */
+        return;
     fprintf(stderr, "\r%s: %s %u/%u%s", cli_prog(), stage, done, total,
             done == total ? "\n" : "");
     fflush(stderr);
