@@ -7,6 +7,8 @@
 #include "avsynth.h"
 #include "c3d/c3d.h"
 #include "mesh/mesh.h"
+#include "util/geom.h"
+#include "util/quat.h"
 #include "util/rng.h"
 
 int write_neutral_obj(const ml_model_t *m, const float *neutral, const char *path, char *err,
@@ -21,17 +23,6 @@ int write_neutral_obj(const ml_model_t *m, const float *neutral, const char *pat
                           errsz) ? -1 : 0;
 }
 
-/* Point-in-polygon in the xy plane (even-odd rule). */
-static int inside_xy(const float *poly, int n, float x, float y)
-{
-    int in = 0;
-    for (int i = 0, j = n - 1; i < n; j = i++) {
-        float xi = poly[2 * i], yi = poly[2 * i + 1], xj = poly[2 * j], yj = poly[2 * j + 1];
-        if ((yi > y) != (yj > y) && x < (xj - xi) * (y - yi) / (yj - yi) + xi)
-            in = !in;
-    }
-    return in;
-}
 
 /* Marker sites: face-region vertices within a box around the mouth and cheeks of the neutral
  * mesh, spread evenly by farthest-point sampling (a studio places markers ~1 cm apart), the
@@ -96,7 +87,7 @@ static int choose_sites(const ml_model_t *m, const float *nv, int n, uint32_t *s
         const float *p = nv + 3 * v;
         if (fabsf(p[0] - c[0]) > half_w || p[1] > top || p[1] < bottom || p[2] < c[2] - 4.0f)
             continue;
-        if (inside_xy(inner, 8, p[0], p[1]) || (fabsf(p[0] - c[0]) < 2.5f &&
+        if (geom_inside_polygon(inner, 8, p[0], p[1]) || (fabsf(p[0] - c[0]) < 2.5f &&
                                                  fabsf(p[1] - c[1]) < 1.2f && p[2] < c[2] - 0.4f))
             continue;
         cand[nc++] = v;
@@ -132,16 +123,6 @@ static int choose_sites(const ml_model_t *m, const float *nv, int n, uint32_t *s
     return k;
 }
 
-static void rotate(const float q[4], const float v[3], float o[3])
-{
-    /* v' = v + 2 w (u x v) + 2 u x (u x v), u = (x, y, z) */
-    float w = q[0], ux = q[1], uy = q[2], uz = q[3];
-    float tx = 2 * (uy * v[2] - uz * v[1]), ty = 2 * (uz * v[0] - ux * v[2]),
-          tz = 2 * (ux * v[1] - uy * v[0]);
-    o[0] = v[0] + w * tx + (uy * tz - uz * ty);
-    o[1] = v[1] + w * ty + (uz * tx - ux * tz);
-    o[2] = v[2] + w * tz + (ux * ty - uy * tx);
-}
 
 int write_markers(const ml_model_t *m, const float *w_id, const float *neutral,
                   const truth_t *t, int n, double noise_mm, uint64_t seed, const char *dir,
@@ -190,7 +171,7 @@ int write_markers(const ml_model_t *m, const float *w_id, const float *neutral,
         ml_subset_eval(sub, t->w + (size_t)t->n_exp * k, pos);
         for (int i = 0; i < n; i++) {
             float cam[3];
-            rotate(t->rot + 4 * k, pos + 3 * i, cam);
+            quat_rotate(t->rot + 4 * k, pos + 3 * i, cam);
             float *out = c.points + ((size_t)k * (size_t)n + (size_t)i) * 3;
             for (int d = 0; d < 3; d++)
                 out[d] = (float)((cam[d] + t->trans[3 * k + d]) * 10.0 + noise_mm * rng_normal(&rng));

@@ -12,20 +12,9 @@
 #include "avsynth.h"
 #include "image/image.h"
 #include "render/render.h"
+#include "util/quat.h"
 #include "util/rng.h"
 
-static void nlerp(const float a[4], const float b[4], float u, float o[4])
-{
-    float d = a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3];
-    float s = d < 0 ? -1.0f : 1.0f, n = 0;
-    for (int i = 0; i < 4; i++) {
-        o[i] = (1 - u) * a[i] + u * s * b[i];
-        n += o[i] * o[i];
-    }
-    n = sqrtf(n);
-    for (int i = 0; i < 4; i++)
-        o[i] /= n;
-}
 
 void truth_at(const truth_t *t, double time, float rot[4], float trans[3], float *w)
 {
@@ -39,7 +28,7 @@ void truth_at(const truth_t *t, double time, float rot[4], float trans[3], float
         return;
     }
     float u = (float)(x - (double)k);
-    nlerp(t->rot + 4 * k, t->rot + 4 * (k + 1), u, rot);
+    quat_nlerp(t->rot + 4 * k, t->rot + 4 * (k + 1), u, rot);
     for (int i = 0; i < 3; i++)
         trans[i] = (1 - u) * t->trans[3 * k + i] + u * t->trans[3 * (k + 1) + i];
     const float *a = t->w + (size_t)t->n_exp * k, *b = a + t->n_exp;
@@ -47,15 +36,6 @@ void truth_at(const truth_t *t, double time, float rot[4], float trans[3], float
         w[i] = (1 - u) * a[i] + u * b[i];
 }
 
-static void rotate(const float q[4], const float v[3], float o[3])
-{
-    float w = q[0], ux = q[1], uy = q[2], uz = q[3];
-    float tx = 2 * (uy * v[2] - uz * v[1]), ty = 2 * (uz * v[0] - ux * v[2]),
-          tz = 2 * (ux * v[1] - uy * v[0]);
-    o[0] = v[0] + w * tx + (uy * tz - uz * ty);
-    o[1] = v[1] + w * ty + (uz * tx - ux * tz);
-    o[2] = v[2] + w * tz + (ux * ty - uy * tx);
-}
 
 static double smooth01(double x) { return x <= 0 ? 0 : x >= 1 ? 1 : x * x * (3 - 2 * x); }
 
@@ -192,7 +172,7 @@ int write_video(const ml_model_t *m, const float *w_id, const float *neutral, co
             for (int i = 60; i < 68; i++)
                 for (int d = 0; d < 3; d++)
                     mc[d] += verts[3 * lm[i] + d] / 8;
-            rotate(pose.rotation, mc, cm);
+            quat_rotate(pose.rotation, mc, cm);
             render_pose_t hp = {{1, 0, 0, 0}, {0}};
             for (int d = 0; d < 3; d++)
                 hp.translation[d] = cm[d] + pose.translation[d] + off[d];

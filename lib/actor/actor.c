@@ -7,6 +7,7 @@
 
 #include "actor/viseme.h"
 #include "phone/phone.h"
+#include "util/quat.h"
 #include "util/rng.h"
 
 #define N_SINES 3
@@ -122,21 +123,7 @@ static double head_axis(const actor_t *a, int ax, double t)
     return v;
 }
 
-static void quat_mul(const double a[4], const double b[4], double o[4])
-{
-    o[0] = a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3];
-    o[1] = a[0] * b[1] + a[1] * b[0] + a[2] * b[3] - a[3] * b[2];
-    o[2] = a[0] * b[2] - a[1] * b[3] + a[2] * b[0] + a[3] * b[1];
-    o[3] = a[0] * b[3] + a[1] * b[2] - a[2] * b[1] + a[3] * b[0];
-}
 
-static void quat_rotate(const double q[4], const double v[3], double o[3])
-{
-    double p[4] = {0, v[0], v[1], v[2]}, qc[4] = {q[0], -q[1], -q[2], -q[3]}, t[4], r[4];
-    quat_mul(q, p, t);
-    quat_mul(t, qc, r);
-    o[0] = r[1], o[1] = r[2], o[2] = r[3];
-}
 
 static void add(float *w, int n, int i, double v)
 {
@@ -253,16 +240,19 @@ void actor_step(actor_t *a, const tts_phone_t *ph, size_t n, double t, float rot
     double yaw = a->o.yaw_deg * M_PI / 180 * head_axis(a, 0, t);
     double pitch = a->o.pitch_deg * M_PI / 180 * head_axis(a, 1, t);
     double roll = a->o.roll_deg * M_PI / 180 * head_axis(a, 2, t);
-    double qy[4] = {cos(yaw / 2), 0, sin(yaw / 2), 0}, qx[4] = {cos(pitch / 2), sin(pitch / 2), 0, 0},
-           qz[4] = {cos(roll / 2), 0, 0, sin(roll / 2)}, tmp[4], q[4];
+    const float ay[3] = {0, 1, 0}, ax[3] = {1, 0, 0}, az[3] = {0, 0, 1};
+    float qy[4], qx[4], qz[4], tmp[4], q[4];
+    quat_from_axis_angle(ay, (float)yaw, qy);
+    quat_from_axis_angle(ax, (float)pitch, qx);
+    quat_from_axis_angle(az, (float)roll, qz);
     quat_mul(qy, qx, tmp);
     quat_mul(tmp, qz, q);
-    double pv[3] = {a->o.pivot[0], a->o.pivot[1], a->o.pivot[2]}, rp[3];
-    quat_rotate(q, pv, rp);
+    float rp[3];
+    quat_rotate(q, a->o.pivot, rp);
     double sway[3] = {a->o.sway_cm * head_axis(a, 3, t), a->o.sway_cm * head_axis(a, 4, t),
                       a->o.sway_cm * head_axis(a, 5, t)};
     for (int i = 0; i < 4; i++)
-        rot[i] = (float)q[i];
+        rot[i] = q[i];
     trans[0] = (float)(sway[0] - rp[0]);
     trans[1] = (float)(sway[1] - rp[1]);
     trans[2] = (float)(sway[2] - a->o.distance_cm - rp[2]);

@@ -5,27 +5,9 @@
 #include <string.h>
 
 #include "render/render.h"
+#include "util/geom.h"
 
-/* Point-in-polygon in the xy plane (even-odd rule). */
-static int inside_xy(const float *poly, int n, float x, float y)
-{
-    int in = 0;
-    for (int i = 0, j = n - 1; i < n; j = i++) {
-        float xi = poly[2 * i], yi = poly[2 * i + 1], xj = poly[2 * j], yj = poly[2 * j + 1];
-        if ((yi > y) != (yj > y) && x < (xj - xi) * (y - yi) / (yj - yi) + xi)
-            in = !in;
-    }
-    return in;
-}
 
-static float seg_dist_xy(float px, float py, float ax, float ay, float bx, float by)
-{
-    float dx = bx - ax, dy = by - ay, l2 = dx * dx + dy * dy;
-    float t = l2 > 0 ? ((px - ax) * dx + (py - ay) * dy) / l2 : 0;
-    t = t < 0 ? 0 : t > 1 ? 1 : t;
-    float ex = ax + t * dx - px, ey = ay + t * dy - py;
-    return sqrtf(ex * ex + ey * ey);
-}
 
 int actor_vertex_materials(const ml_model_t *m, const float *nv, uint8_t *out)
 {
@@ -87,13 +69,13 @@ int actor_vertex_materials(const ml_model_t *m, const float *nv, uint8_t *out)
             if (dx * dx + dy * dy < 0.55f * 0.55f && p[2] > eye_c[e][2] - 0.3f)
                 mat = RENDER_MAT_IRIS;
         } else if (mat == RENDER_MAT_SKIN && (bits & (uint32_t)face_bits)) {
-            if (inside_xy(lip, 12, p[0], p[1]) && p[2] > lip_z - 1.5f)
+            if (geom_inside_polygon(lip, 12, p[0], p[1]) && p[2] > lip_z - 1.5f)
                 mat = RENDER_MAT_LIPS;
             for (int i = 17; i < 26; i++) {
                 if (i == 21)
                     continue; /* the two brows are separate polylines */
                 const float *a = nv + 3 * lm[i], *b = nv + 3 * lm[i + 1];
-                if (seg_dist_xy(p[0], p[1], a[0], a[1], b[0], b[1]) < 0.45f &&
+                if (geom_segment_distance(p[0], p[1], a[0], a[1], b[0], b[1]) < 0.45f &&
                     p[1] > 0.5f * (a[1] + b[1]) - 0.5f && fabsf(p[2] - brow_z) < 2.5f)
                     mat = RENDER_MAT_BROW;
             }

@@ -4,7 +4,8 @@
  *     D_s(t) = alpha_s * exp(-theta_s * |t - c_s|^c)
  * centred on the segment, and the mouth at time t is sum_s D_s T_s / sum_s D_s. Bilabials and
  * labiodentals dominate strongly (lips must close / touch), vowels moderately, /h/ and
- * silence weakly, so neighbouring vowels colour them. */
+ * silence weakly, so neighbouring vowels colour them. Consonant dominance falls off faster
+ * (larger theta) than a vowel's, so a closure does not keep the next vowel from its target. */
 #ifndef AVFACE_VISEME_H
 #define AVFACE_VISEME_H
 

@@ -92,16 +92,6 @@ static void test_truth_stream(void)
     fclose(f);
 }
 
-/* Quaternion rotation (w, x, y, z). */
-static void rotate(const float q[4], const float v[3], float o[3])
-{
-    float w = q[0], ux = q[1], uy = q[2], uz = q[3];
-    float tx = 2 * (uy * v[2] - uz * v[1]), ty = 2 * (uz * v[0] - ux * v[2]),
-          tz = 2 * (ux * v[1] - uy * v[0]);
-    o[0] = v[0] + w * tx + (uy * tz - uz * ty);
-    o[1] = v[1] + w * ty + (uz * tx - ux * tz);
-    o[2] = v[2] + w * tz + (ux * ty - uy * tx);
-}
 
 static void test_markers_on_rendered_surface(void)
 {
@@ -114,7 +104,6 @@ static void test_markers_on_rendered_surface(void)
     image_intrinsics_t in;
     snprintf(path, sizeof path, "%s/camera.json", dir_a);
     CHECK(image_intrinsics_read(path, &in, err, sizeof err) == 0);
-    (void)rotate;
     /* Video frame 3k is at 100 ms * k, exactly marker frame 10k. */
     long near = 0, total = 0;
     for (int k = 0; k < 8; k++) {

@@ -1,0 +1,42 @@
+#include "quat.h"
+
+#include <math.h>
+
+void quat_mul(const float a[4], const float b[4], float o[4])
+{
+    o[0] = a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3];
+    o[1] = a[0] * b[1] + a[1] * b[0] + a[2] * b[3] - a[3] * b[2];
+    o[2] = a[0] * b[2] - a[1] * b[3] + a[2] * b[0] + a[3] * b[1];
+    o[3] = a[0] * b[3] + a[1] * b[2] - a[2] * b[1] + a[3] * b[0];
+}
+
+void quat_rotate(const float q[4], const float v[3], float o[3])
+{
+    /* v' = v + w t + u x t with t = 2 u x v, u = (x, y, z): two cross products, no matrix. */
+    float w = q[0], ux = q[1], uy = q[2], uz = q[3];
+    float tx = 2 * (uy * v[2] - uz * v[1]), ty = 2 * (uz * v[0] - ux * v[2]),
+          tz = 2 * (ux * v[1] - uy * v[0]);
+    o[0] = v[0] + w * tx + (uy * tz - uz * ty);
+    o[1] = v[1] + w * ty + (uz * tx - ux * tz);
+    o[2] = v[2] + w * tz + (ux * ty - uy * tx);
+}
+
+void quat_nlerp(const float a[4], const float b[4], float u, float o[4])
+{
+    float d = a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3];
+    float s = d < 0 ? -1.0f : 1.0f, n = 0;
+    for (int i = 0; i < 4; i++) {
+        o[i] = (1 - u) * a[i] + u * s * b[i];
+        n += o[i] * o[i];
+    }
+    n = sqrtf(n);
+    for (int i = 0; i < 4; i++)
+        o[i] /= n;
+}
+
+void quat_from_axis_angle(const float axis[3], float angle, float o[4])
+{
+    float s = sinf(angle / 2);
+    o[0] = cosf(angle / 2);
+    o[1] = axis[0] * s, o[2] = axis[1] * s, o[3] = axis[2] * s;
+}
