@@ -1,0 +1,374 @@
+/* facemark: COLOR -> LANDMARKS (paper Sec. 5.1, the sparse feature points of Fig. 3c).
+ * The real detector (MediaPipe face mesh through lib/tflite, point set 1) is not built yet;
+ * --simulate is a benchmark/isolation mode for synthetic recordings that projects the ground
+ * truth's landmark vertices, so that mlfit can be measured without detector error. */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "common/cli.h"
+#include "fit/fit.h"
+#include "frame_schema.h"
+#include "model/model.h"
+#include "util/rng.h"
+
+static const char usage[] =
+    "facemark: 2D facial landmarks of each COLOR frame.\n"
+    "Usage: facemark --simulate DIR [options] < FRAMES > FRAMES\n"
+    "  --simulate DIR     BENCHMARK / ISOLATION MODE, never for real input: DIR is an\n"
+    "                     avsynth recording (truth.frames, identity.txt); the 68 iBUG\n"
+    "                     landmark vertices of its ground truth, interpolated to each COLOR\n"
+    "                     frame's time, are projected with the frame's intrinsics, with\n"
+    "                     Gaussian pixel noise; jaw points 0-16 slide to the model's contour\n"
+    "                     substitutes as the head turns; points hidden in the DEPTH frame of\n"
+    "                     the same time (surface nearer than the vertex by more than\n"
+    "                     --occlusion-cm: occluders, the face itself) get confidence 0\n"
+    "  -m, --model FILE   face model (default $AVFACE_ROOT/data/face.model); must be the one\n"
+    "                     the recording was made with\n"
+    "  --noise-px S       Gaussian noise sigma per coordinate, px (default 1.0)\n"
+    "  --occlusion-cm D   depth margin for hidden points (default 1.0)\n"
+    "  --min-visible N    fewer visible points than this = no face (default 10)\n"
+    "  --seed N           noise seed (default 1)\n"
+    "  -h, --help         this text\n"
+    "Without --simulate facemark needs the real detector, which is not built yet: it exits 1.\n"
+    "Every input frame passes through. Each COLOR frame is followed by one LANDMARKS frame\n"
+    "with its timestamp (point_set 0 = iBUG 68, schemas/landmarks.frame): score 1 with 68\n"
+    "points, or score 0 and no points when the face is out of view. Lookahead: when a DEPTH\n"
+    "frame of the same time follows the COLOR frame it is read (and passed on) first.\n";
+
+typedef struct {
+    const char *simulate, *model;
+    double noise_px, occlusion_cm;
+    long min_visible, seed;
+} options;
+
+static const char *need_arg(int argc, char **argv, int *i)
+{
+    if (*i + 1 >= argc)
+        cli_usage_error("option '%s' needs a value", argv[*i]);
+    return argv[++*i];
+}
+
+static options parse_cmdline(int argc, char **argv)
+{
+    options o = {0};
+    o.noise_px = 1.0;
+    o.occlusion_cm = 1.0;
+    o.min_visible = 10;
+    o.seed = 1;
+    for (int i = 1; i < argc; i++) {
+        const char *a = argv[i];
+        if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
+            fputs(usage, stdout);
+            exit(EXIT_OK);
+        } else if (!strcmp(a, "--simulate")) {
+            o.simulate = need_arg(argc, argv, &i);
+        } else if (!strcmp(a, "-m") || !strcmp(a, "--model")) {
+            o.model = need_arg(argc, argv, &i);
+        } else if (!strcmp(a, "--noise-px")) {
+            o.noise_px = cli_parse_double(a, need_arg(argc, argv, &i), 0, 100);
+        } else if (!strcmp(a, "--occlusion-cm")) {
+            o.occlusion_cm = cli_parse_double(a, need_arg(argc, argv, &i), 0, 1000);
+        } else if (!strcmp(a, "--min-visible")) {
+            o.min_visible = cli_parse_long(a, need_arg(argc, argv, &i), 1, 68);
+        } else if (!strcmp(a, "--seed")) {
+            o.seed = cli_parse_long(a, need_arg(argc, argv, &i), 0, 1L << 62);
+        } else {
+            cli_bad_option(a, "--simulate -m --model --noise-px --occlusion-cm --min-visible --seed");
+        }
+    }
+    if (!o.simulate)
+        cli_die(EXIT_RUNTIME, "the real landmark detector is not built yet (lib/tflite in "
+                              "progress); only --simulate DIR on avsynth recordings works");
+    return o;
+}
+
+static const char *default_model_path(void)
+{
+    static char p[4096];
+    const char *root = getenv("AVFACE_ROOT");
+    if (root && *root) {
+        snprintf(p, sizeof p, "%s/data/face.model", root);
+        return p;
+    }
+    return "data/face.model";
+}
+
+/* ---- the simulated detector ---------------------------------------------------------------- */
+
+typedef struct {
+    size_t n;
+    uint32_t n_exp;
+    int64_t *t_us;
+    float *rot, *trans, *w;
+} truth_t;
+
+static void read_truth(const char *dir, uint32_t n_exp, truth_t *t)
+{
+    char path[4096], err[256];
+    snprintf(path, sizeof path, "%s/truth.frames", dir);
+    FILE *fp = fopen(path, "rb");
+    if (!fp)
+        cli_die(EXIT_RUNTIME, "cannot open '%s' (is --simulate an avsynth recording?)", path);
+    frame_reader_t *r = frame_reader_open(fileno(fp), path);
+    if (!r)
+        cli_die(EXIT_RUNTIME, "out of memory");
+    frame_t f;
+    frame_init(&f);
+    size_t cap = 0;
+    memset(t, 0, sizeof *t);
+    t->n_exp = n_exp;
+    while (cli_read(r, &f)) {
+        if (f.type != FRAME_FACE)
+            continue;
+        frame_face_t fc;
+        if (frame_face_decode(&f, &fc, err, sizeof err))
+            cli_die(EXIT_RUNTIME, "'%s': bad FACE frame: %s", path, err);
+        if (fc.n_exp != n_exp)
+            cli_die(EXIT_RUNTIME, "'%s' has %u expression weights, the model %u (pass the "
+                    "recording's model with -m)", path, fc.n_exp, n_exp);
+        if (t->n == cap) {
+            cap = cap ? 2 * cap : 1024;
+            t->t_us = realloc(t->t_us, cap * sizeof *t->t_us);
+            t->rot = realloc(t->rot, cap * 4 * sizeof *t->rot);
+            t->trans = realloc(t->trans, cap * 3 * sizeof *t->trans);
+            t->w = realloc(t->w, cap * n_exp * sizeof *t->w);
+            if (!t->t_us || !t->rot || !t->trans || !t->w)
+                cli_die(EXIT_RUNTIME, "out of memory reading '%s'", path);
+        }
+        t->t_us[t->n] = f.t_us;
+        memcpy(t->rot + 4 * t->n, fc.rotation, 4 * sizeof(float));
+        memcpy(t->trans + 3 * t->n, fc.translation, 3 * sizeof(float));
+        memcpy(t->w + n_exp * t->n, fc.w_exp, n_exp * sizeof(float));
+        t->n++;
+        frame_face_release(&fc);
+    }
+    frame_free(&f);
+    frame_reader_close(r);
+    fclose(fp);
+    if (!t->n)
+        cli_die(EXIT_RUNTIME, "'%s' has no FACE frames", path);
+}
+
+/* Pose and weights at t_us: linear (nlerp) between the bracketing truth frames. */
+static void truth_at(const truth_t *t, int64_t t_us, float rot[4], float trans[3], float *w)
+{
+    size_t lo = 0, hi = t->n - 1;
+    if (t_us <= t->t_us[0] || t_us >= t->t_us[hi]) {
+        size_t k = t_us <= t->t_us[0] ? 0 : hi;
+        memcpy(rot, t->rot + 4 * k, 4 * sizeof(float));
+        memcpy(trans, t->trans + 3 * k, 3 * sizeof(float));
+        memcpy(w, t->w + t->n_exp * k, t->n_exp * sizeof(float));
+        return;
+    }
+    while (hi - lo > 1) {
+        size_t mid = (lo + hi) / 2;
+        if (t->t_us[mid] <= t_us)
+            lo = mid;
+        else
+            hi = mid;
+    }
+    float u = (float)((double)(t_us - t->t_us[lo]) / (double)(t->t_us[hi] - t->t_us[lo]));
+    fit_quat_nlerp(t->rot + 4 * lo, t->rot + 4 * hi, u, rot);
+    for (int i = 0; i < 3; i++)
+        trans[i] = (1 - u) * t->trans[3 * lo + i] + u * t->trans[3 * hi + i];
+    for (uint32_t i = 0; i < t->n_exp; i++)
+        w[i] = (1 - u) * t->w[t->n_exp * lo + i] + u * t->w[t->n_exp * hi + i];
+}
+
+static void read_identity(const char *dir, float *w, uint32_t n)
+{
+    char path[4096], line[256];
+    snprintf(path, sizeof path, "%s/identity.txt", dir);
+    FILE *fp = fopen(path, "r");
+    if (!fp)
+        cli_die(EXIT_RUNTIME, "cannot open '%s' (is --simulate an avsynth recording?)", path);
+    uint32_t k = 0;
+    while (fgets(line, sizeof line, fp)) {
+        if (line[0] == '#' || line[0] == '\n')
+            continue;
+        if (k >= n)
+            cli_die(EXIT_RUNTIME, "'%s' has more than the model's %u identity weights", path, n);
+        char *end;
+        w[k++] = strtof(line, &end);
+        if (end == line)
+            cli_die(EXIT_RUNTIME, "'%s': not a number: %.40s", path, line);
+    }
+    fclose(fp);
+    if (k != n)
+        cli_die(EXIT_RUNTIME, "'%s' has %u identity weights, the model %u", path, k, n);
+}
+
+typedef struct {
+    const options *o;
+    truth_t truth;
+    ml_subset_t *sub; /* landmarks (68), then the contour substitutes */
+    uint32_t n_right, n_left, n_sub;
+    float *w, *verts, *cam;
+    rng_t rng;
+} sim_t;
+
+/* One LANDMARKS frame for a COLOR frame at t_us (depth: the DEPTH frame of that time, or
+ * NULL). Writes into pts (136) and conf (68); returns the number of visible points. */
+static int simulate(sim_t *s, int64_t t_us, const fit_camera_t *cam, const fit_depth_t *depth,
+                    float *pts, float *conf, float box[4])
+{
+    float rot[4], trans[3];
+    truth_at(&s->truth, t_us, rot, trans, s->w);
+    ml_subset_eval(s->sub, s->w, s->verts);
+    for (uint32_t i = 0; i < s->n_sub; i++) {
+        fit_quat_rotate(rot, s->verts + 3 * i, s->cam + 3 * i);
+        for (int k = 0; k < 3; k++)
+            s->cam[3 * i + k] += trans[k];
+    }
+    uint8_t use[17];
+    fit_jaw_choose(cam, s->cam, s->cam + 3 * 68, s->n_right, s->n_left, use);
+    int visible = 0;
+    float x0 = 1e30f, y0 = 1e30f, x1 = -1e30f, y1 = -1e30f;
+    for (int i = 0; i < 68; i++) {
+        const float *p = s->cam + 3 * i;
+        if (i < 17 && use[i])
+            p = s->cam + 3 * (68 + (i < 8 ? i : (int)s->n_right + i - 9));
+        float uv[2] = {0, 0};
+        /* Noise is drawn for every point so that the stream does not depend on visibility. */
+        float nu = (float)(s->o->noise_px * rng_normal(&s->rng));
+        float nv = (float)(s->o->noise_px * rng_normal(&s->rng));
+        int ok = fit_project(cam, p, uv);
+        ok = ok && uv[0] >= 0 && uv[1] >= 0 && uv[0] < cam->width && uv[1] < cam->height;
+        if (ok && depth) {
+            float d;
+            /* radius 0: the pixel the vertex falls in, as a z-buffer would decide. */
+            if (fit_depth_at(depth, cam, uv[0], uv[1], 0, &d) &&
+                d < -p[2] - (float)s->o->occlusion_cm)
+                ok = 0;
+        }
+        pts[2 * i] = uv[0] + nu;
+        pts[2 * i + 1] = uv[1] + nv;
+        conf[i] = ok ? 1.0f : 0.0f;
+        if (ok) {
+            visible++;
+            x0 = fminf(x0, pts[2 * i]), x1 = fmaxf(x1, pts[2 * i]);
+            y0 = fminf(y0, pts[2 * i + 1]), y1 = fmaxf(y1, pts[2 * i + 1]);
+        }
+    }
+    if (visible) {
+        box[0] = x0, box[1] = y0, box[2] = x1 - x0, box[3] = y1 - y0;
+    } else {
+        memset(box, 0, 4 * sizeof *box);
+    }
+    return visible;
+}
+
+static void emit(frame_writer_t *wr, sim_t *s, int64_t t_us, const frame_color_t *c,
+                 const frame_depth_t *d)
+{
+    char err[256];
+    fit_camera_t cam = {(int)c->width, (int)c->height, c->fx, c->fy, c->cx, c->cy};
+    fit_depth_t dep;
+    if (d) {
+        dep.cam = (fit_camera_t){(int)d->width, (int)d->height, d->fx, d->fy, d->cx, d->cy};
+        dep.mm = d->depth_mm;
+    }
+    float pts[136], conf[68];
+    frame_landmarks_t lm = {0};
+    lm.point_set = 0;
+    if (c->fx > 0 && c->fy > 0) {
+        int vis = simulate(s, t_us, &cam, d && d->fx > 0 ? &dep : NULL, pts, conf, lm.box);
+        if (vis >= s->o->min_visible) {
+            lm.score = 1;
+            lm.n_points = 68;
+            lm.points = pts;
+            lm.confidence = conf;
+        } else {
+            memset(lm.box, 0, sizeof lm.box);
+        }
+    }
+    cli_check_write(wr, frame_landmarks_write(wr, t_us, &lm, err, sizeof err), "LANDMARKS");
+}
+
+int main(int argc, char **argv)
+{
+    cli_init("facemark");
+    options o = parse_cmdline(argc, argv);
+    char err[512];
+    const char *mpath = o.model ? o.model : default_model_path();
+    ml_model_t *m;
+    if (ml_load(mpath, &m, err, sizeof err))
+        cli_die(EXIT_RUNTIME, "%s (pass the model with -m)", err);
+    uint32_t n_lm, NI = ml_n_id(m), NE = ml_n_exp(m);
+    sim_t s = {0};
+    s.o = &o;
+    const uint32_t *lmv = ml_landmarks(m, &n_lm);
+    const uint32_t *ctr = ml_contour(m, &s.n_right, &s.n_left);
+    if (n_lm != 68)
+        cli_die(EXIT_RUNTIME, "the face model '%s' has %u landmarks, not the 68 iBUG ones",
+                mpath, n_lm);
+    s.n_sub = 68 + s.n_right + s.n_left;
+    uint32_t *idx = malloc(s.n_sub * sizeof *idx);
+    float *w_id = calloc(NI + 1, sizeof *w_id);
+    s.w = calloc(NE + 1, sizeof *s.w);
+    s.verts = malloc(3 * s.n_sub * sizeof *s.verts);
+    s.cam = malloc(3 * s.n_sub * sizeof *s.cam);
+    if (!idx || !w_id || !s.w || !s.verts || !s.cam)
+        cli_die(EXIT_RUNTIME, "out of memory");
+    memcpy(idx, lmv, 68 * sizeof *idx);
+    memcpy(idx + 68, ctr, (s.n_right + s.n_left) * sizeof *idx);
+    read_identity(o.simulate, w_id, NI);
+    read_truth(o.simulate, NE, &s.truth);
+    s.sub = ml_subset_new(m, idx, s.n_sub, w_id, err, sizeof err);
+    if (!s.sub)
+        cli_die(EXIT_RUNTIME, "%s", err);
+    rng_seed(&s.rng, (uint64_t)o.seed);
+
+    frame_reader_t *rd = frame_reader_open(0, "stdin");
+    frame_writer_t *wr = frame_writer_open(1);
+    if (!rd || !wr)
+        cli_die(EXIT_RUNTIME, "out of memory");
+    frame_t f;
+    frame_init(&f);
+    frame_color_t colour = {0};
+    int pending = 0; /* a COLOR frame waits for a DEPTH frame of its time */
+    int64_t pending_t = 0;
+    long n_in = 0;
+    while (cli_read(rd, &f)) {
+        n_in++;
+        if (pending && f.type == FRAME_DEPTH && f.t_us == pending_t) {
+            cli_check_write(wr, frame_write_frame(wr, &f), "frame");
+            frame_depth_t d;
+            if (frame_depth_decode(&f, &d, err, sizeof err))
+                cli_die(EXIT_RUNTIME, "input frame %ld: bad DEPTH frame: %s", n_in - 1, err);
+            emit(wr, &s, pending_t, &colour, &d);
+            frame_depth_release(&d);
+            frame_color_release(&colour);
+            pending = 0;
+            cli_flush(wr);
+            continue;
+        }
+        if (pending) {
+            emit(wr, &s, pending_t, &colour, NULL);
+            frame_color_release(&colour);
+            pending = 0;
+        }
+        cli_check_write(wr, frame_write_frame(wr, &f), "frame");
+        if (f.type == FRAME_COLOR) {
+            if (frame_color_decode(&f, &colour, err, sizeof err))
+                cli_die(EXIT_RUNTIME, "input frame %ld: bad COLOR frame: %s", n_in - 1, err);
+            pending = 1;
+            pending_t = f.t_us;
+        }
+        cli_flush(wr);
+    }
+    if (pending) {
+        emit(wr, &s, pending_t, &colour, NULL);
+        frame_color_release(&colour);
+    }
+    cli_close_writer(wr);
+    frame_reader_close(rd);
+    frame_free(&f);
+    ml_subset_free(s.sub);
+    ml_free(m);
+    free(idx), free(w_id), free(s.w), free(s.verts), free(s.cam);
+    free(s.truth.t_us), free(s.truth.rot), free(s.truth.trans), free(s.truth.w);
+    return EXIT_OK;
+}

@@ -1,0 +1,136 @@
+/* Visual tracking (paper Sec. 5.1): the multilinear face model fitted to sparse 2D landmarks
+ * lifted to 3D through a registered depth image, after an identity fit to the depth of the
+ * first neutral frame; the lip performance vector v_t (Sec. 3) and the visual confidence c^v_t
+ * of Eq. 2 (Sec. 5.3). Also the camera/depth geometry the simulated landmark detector shares.
+ *
+ * Conventions (schemas/README.md): camera coordinates in cm, +x right, +y up, +z towards the
+ * viewer (the camera looks down -z); a camera point (x, y, z) projects to
+ * u = cx + fx x / -z, v = cy - fy y / -z (pixels, origin at the top-left corner of the
+ * top-left pixel, so pixel (i, j) covers [i, i+1) x [j, j+1)). Poses map model to camera
+ * coordinates: p = R(q) m + T, q = (w, x, y, z).
+ *
+ * lib/ convention: nothing is printed; functions return 0 or a negative FIT_E* code with a
+ * message in the caller's err buffer. */
+#ifndef AVFACE_FIT_H
+#define AVFACE_FIT_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "model/model.h"
+
+enum {
+    FIT_OK = 0,
+    FIT_EARG = -1,   /* bad argument (sizes, intrinsics, point set) */
+    FIT_ENOMEM = -2,
+    FIT_EMODEL = -3, /* the face model lacks a vertex set the fit needs */
+};
+
+/* ---- geometry ---------------------------------------------------------------------------- */
+
+/* Pinhole intrinsics of an image (colour or depth), pixels. */
+typedef struct {
+    int width, height;
+    float fx, fy, cx, cy;
+} fit_camera_t;
+
+/* A depth image registered to the colour camera (borrowed: mm is not copied): distance along
+ * the optical axis in mm, 0 = no reading, row-major, its own intrinsics (it may differ in size
+ * from the colour image; registration means both share the viewpoint). */
+typedef struct {
+    fit_camera_t cam;
+    const uint16_t *mm;
+} fit_depth_t;
+
+/* out = R(q) v for a unit quaternion q = (w, x, y, z). out may alias v. */
+void fit_quat_rotate(const float q[4], const float v[3], float out[3]);
+/* out = a * b (apply b, then a). */
+void fit_quat_mul(const float a[4], const float b[4], float out[4]);
+/* Angle in degrees of the rotation between unit quaternions a and b (0..180). */
+double fit_quat_angle_deg(const float a[4], const float b[4]);
+/* Normalised linear interpolation from a (u = 0) to b (u = 1), shortest way round. */
+void fit_quat_nlerp(const float a[4], const float b[4], float u, float out[4]);
+
+/* Project camera point p: uv gets the pixel position. Returns 1 if p is in front of the
+ * camera (z < 0), else 0 (uv is then left unchanged). */
+int fit_project(const fit_camera_t *c, const float p[3], float uv[2]);
+
+/* Depth (cm, positive distance along the axis) seen at colour pixel position (u, v) in camera
+ * colour: the median of the non-zero readings in the (2 radius + 1)^2 window of depth pixels
+ * around it (robust to holes and single outliers). Returns 1 with *dist_cm set, or 0 when the
+ * window has no reading or lies outside the depth image. */
+int fit_depth_at(const fit_depth_t *d, const fit_camera_t *colour, float u, float v, int radius,
+                 float *dist_cm);
+
+/* The camera point of colour pixel (u, v) at distance dist_cm (the inverse of fit_project). */
+void fit_backproject(const fit_camera_t *colour, float u, float v, float dist_cm, float p[3]);
+
+/* Jawline landmarks 0-16 follow the visible contour as the head turns: for each jaw landmark
+ * i (except the chin, 8) pick, from the landmark vertex and its contour substitute
+ * (ml_contour: 0-7 then 9-16), the one projecting farther from the nose bridge (landmark 27)
+ * horizontally in the image — the silhouette a detector sees. lm_cam holds the 68 landmark
+ * vertices and contour_cam the n_right + n_left substitutes, camera coordinates. use[i] gets
+ * 1 where the substitute wins (use[] has 17 entries; entries without a substitute get 0). */
+void fit_jaw_choose(const fit_camera_t *c, const float *lm_cam, const float *contour_cam,
+                    uint32_t n_right, uint32_t n_left, uint8_t use[17]);
+
+/* ---- the tracker -------------------------------------------------------------------------- */
+
+typedef struct {
+    int use_depth;        /* 1: lift landmarks and fit depth when a depth image is given */
+    int id_iterations;    /* alternations pose <-> identity in the identity fit (Sec. 5.1) */
+    int iterations;       /* alternations pose <-> expression per frame */
+    float id_reg;         /* Tikhonov weight on ||w_id||^2 (cm^2 per unit weight^2) */
+    float exp_reg;        /* Tikhonov weight on ||w_exp||^2 */
+    float smooth;         /* temporal weight on ||w_exp - w_exp(t-1)||^2 */
+    float reject_cm;      /* landmark depth vs model prediction disagreement that drops the
+                             3D term (colour/depth misregistration, occluders) */
+    float color_sigma_cm; /* colour-only c^v: per-vertex depth uncertainty added to Eq. 2 */
+    float min_score;      /* LANDMARKS score below this = face lost */
+} fit_opts_t;
+
+void fit_opts_default(fit_opts_t *o);
+
+/* One frame's detector output (borrowed). point_set 0 (iBUG 68) is the one supported. */
+typedef struct {
+    uint32_t point_set;
+    float score; /* 0 = no face */
+    uint32_t n_points;
+    const float *points;     /* n_points x (u, v), colour pixels */
+    const float *confidence; /* n_points, 0 = not seen */
+} fit_landmarks_t;
+
+typedef struct {
+    int tracked;          /* 1 fitted this frame, 0 lost (pose and weights are the last ones) */
+    int identity_fitted;  /* 1 on the frame whose depth fixed w_id */
+    float rotation[4], translation[3];
+    float c_visual;       /* Eq. 2 */
+    float fit_error;      /* RMS landmark residual, cm */
+    const float *w_id;    /* ml_n_id floats; the tracker owns it, valid until the next call */
+    const float *w_exp;   /* ml_n_exp floats in [0, 1] */
+    const float *lip;     /* n_lip x 3: v_t, mouth vertices of w_exp on the neutral identity */
+    uint32_t n_lip;
+} fit_result_t;
+
+typedef struct fit_tracker fit_tracker_t;
+
+/* A tracker for model m (borrowed: it must outlive the tracker). NULL on failure with err
+ * set (the model lacks landmarks / mouth vertices, out of memory). */
+fit_tracker_t *fit_tracker_new(const ml_model_t *m, const fit_opts_t *o, char *err, size_t errsz);
+void fit_tracker_free(fit_tracker_t *t);
+
+/* Fit one video frame: landmarks lm on the colour image with intrinsics colour, and the
+ * registered depth (NULL: colour-only, fit to the 2D landmarks under perspective with lower
+ * c^v). The first frame with a face fits the identity (it must be neutral); later frames fit
+ * pose and expression. A lost face (score below min_score, or too few points) gives
+ * tracked 0, c_visual 0 and the last pose; the next detection re-initialises the pose.
+ * Returns 0, FIT_EARG (point set or sizes not supported) or FIT_ENOMEM; *res points into the
+ * tracker. */
+int fit_tracker_frame(fit_tracker_t *t, const fit_camera_t *colour, const fit_landmarks_t *lm,
+                      const fit_depth_t *depth, fit_result_t *res, char *err, size_t errsz);
+
+/* Identity weights to use instead of fitting them (e.g. a known user): the next frames skip
+ * the identity fit. w has ml_n_id floats. Returns 0 or FIT_ENOMEM. */
+int fit_tracker_set_identity(fit_tracker_t *t, const float *w);
+
+#endif

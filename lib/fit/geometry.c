@@ -1,0 +1,126 @@
+/* Camera and depth geometry shared by the tracker and the simulated landmark detector. */
+#include <math.h>
+#include <string.h>
+
+#include "fit.h"
+
+void fit_quat_rotate(const float q[4], const float v[3], float out[3])
+{
+    float w = q[0], x = q[1], y = q[2], z = q[3];
+    float tx = 2 * (y * v[2] - z * v[1]), ty = 2 * (z * v[0] - x * v[2]),
+          tz = 2 * (x * v[1] - y * v[0]);
+    float o0 = v[0] + w * tx + (y * tz - z * ty);
+    float o1 = v[1] + w * ty + (z * tx - x * tz);
+    float o2 = v[2] + w * tz + (x * ty - y * tx);
+    out[0] = o0, out[1] = o1, out[2] = o2;
+}
+
+void fit_quat_mul(const float a[4], const float b[4], float out[4])
+{
+    float w = a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3];
+    float x = a[0] * b[1] + a[1] * b[0] + a[2] * b[3] - a[3] * b[2];
+    float y = a[0] * b[2] - a[1] * b[3] + a[2] * b[0] + a[3] * b[1];
+    float z = a[0] * b[3] + a[1] * b[2] - a[2] * b[1] + a[3] * b[0];
+    out[0] = w, out[1] = x, out[2] = y, out[3] = z;
+}
+
+double fit_quat_angle_deg(const float a[4], const float b[4])
+{
+    double d = fabs((double)a[0] * b[0] + (double)a[1] * b[1] + (double)a[2] * b[2] +
+                    (double)a[3] * b[3]);
+    if (d > 1)
+        d = 1;
+    return 2 * acos(d) * 180 / M_PI;
+}
+
+void fit_quat_nlerp(const float a[4], const float b[4], float u, float out[4])
+{
+    float d = a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3];
+    float s = d < 0 ? -1.0f : 1.0f, n = 0, o[4];
+    for (int i = 0; i < 4; i++) {
+        o[i] = (1 - u) * a[i] + u * s * b[i];
+        n += o[i] * o[i];
+    }
+    n = sqrtf(n);
+    for (int i = 0; i < 4; i++)
+        out[i] = n > 0 ? o[i] / n : (i == 0);
+}
+
+int fit_project(const fit_camera_t *c, const float p[3], float uv[2])
+{
+    if (!(p[2] < -1e-3f))
+        return 0;
+    float w = -p[2];
+    uv[0] = c->cx + c->fx * p[0] / w;
+    uv[1] = c->cy - c->fy * p[1] / w;
+    return 1;
+}
+
+void fit_backproject(const fit_camera_t *c, float u, float v, float dist_cm, float p[3])
+{
+    p[0] = (u - c->cx) * dist_cm / c->fx;
+    p[1] = -(v - c->cy) * dist_cm / c->fy;
+    p[2] = -dist_cm;
+}
+
+int fit_depth_at(const fit_depth_t *d, const fit_camera_t *colour, float u, float v, int radius,
+                 float *dist_cm)
+{
+    if (!d || !d->mm)
+        return 0;
+    /* Registered: the same ray through both cameras' pinholes. */
+    float du = d->cam.cx + (u - colour->cx) * d->cam.fx / colour->fx;
+    float dv = d->cam.cy + (v - colour->cy) * d->cam.fy / colour->fy;
+    if (!(du >= 0 && dv >= 0 && du < d->cam.width && dv < d->cam.height))
+        return 0;
+    int i0 = (int)du, j0 = (int)dv, n = 0;
+    uint16_t vals[81];
+    if (radius > 4)
+        radius = 4;
+    for (int j = j0 - radius; j <= j0 + radius; j++) {
+        if (j < 0 || j >= d->cam.height)
+            continue;
+        const uint16_t *row = d->mm + (size_t)j * d->cam.width;
+        for (int i = i0 - radius; i <= i0 + radius; i++)
+            if (i >= 0 && i < d->cam.width && row[i])
+                vals[n++] = row[i];
+    }
+    if (!n)
+        return 0;
+    /* Insertion sort: at most 81 values. */
+    for (int a = 1; a < n; a++) {
+        uint16_t x = vals[a];
+        int b = a - 1;
+        while (b >= 0 && vals[b] > x) {
+            vals[b + 1] = vals[b];
+            b--;
+        }
+        vals[b + 1] = x;
+    }
+    float med = n & 1 ? vals[n / 2] : 0.5f * ((float)vals[n / 2 - 1] + vals[n / 2]);
+    *dist_cm = med / 10.0f;
+    return 1;
+}
+
+void fit_jaw_choose(const fit_camera_t *c, const float *lm_cam, const float *contour_cam,
+                    uint32_t n_right, uint32_t n_left, uint8_t use[17])
+{
+    memset(use, 0, 17);
+    float nose[2];
+    if (!fit_project(c, lm_cam + 3 * 27, nose))
+        return;
+    for (int i = 0; i < 17; i++) {
+        int k = i < 8 ? i : i - 9; /* substitute index within its side */
+        const float *sub = NULL;
+        if (i < 8 && (uint32_t)k < n_right)
+            sub = contour_cam + 3 * k;
+        else if (i > 8 && (uint32_t)k < n_left)
+            sub = contour_cam + 3 * (n_right + (uint32_t)k);
+        if (!sub)
+            continue;
+        float a[2], b[2];
+        if (!fit_project(c, lm_cam + 3 * i, a) || !fit_project(c, sub, b))
+            continue;
+        use[i] = fabsf(b[0] - nose[0]) > fabsf(a[0] - nose[0]);
+    }
+}
