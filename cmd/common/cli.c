@@ -1,5 +1,6 @@
 #include "cli.h"
 
+#include <cblas.h>
 #include <errno.h>
 #include <math.h>
 #include <stdarg.h>
@@ -10,7 +11,14 @@
 
 static const char *g_prog = "avface";
 
-void cli_init(const char *prog) { g_prog = prog; }
+void cli_init(const char *prog)
+{
+    g_prog = prog;
+    /* One BLAS thread per program: a pipeline already runs its stages in parallel processes,
+     * and OpenBLAS's worker threads spin (sched_yield) on small products, which cost avsynth
+     * a fifth of its time. A program that wants more (training) raises it after cli_init. */
+    openblas_set_num_threads(1);
+}
 const char *cli_prog(void) { return g_prog; }
 
 static void vmsg(const char *fmt, va_list ap)

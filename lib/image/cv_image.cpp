@@ -46,7 +46,8 @@ bool readable(const char *path, char *err, size_t errsz)
 int write_mat(const char *path, const cv::Mat &m, char *err, size_t errsz)
 {
     try {
-        std::vector<int> params = {cv::IMWRITE_PNG_COMPRESSION, 3};
+        // Level 1: about as small as 3 on rendered frames and much faster to write.
+        std::vector<int> params = {cv::IMWRITE_PNG_COMPRESSION, 1};
         if (!cv::imwrite(path, m, params))
             return fail(err, errsz, IMAGE_EIO, "cannot write PNG '%s'%s", path, "");
     } catch (const cv::Exception &e) {
