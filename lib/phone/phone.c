@@ -1,5 +1,6 @@
 #include "phone.h"
 
+#include <stdio.h>
 #include <string.h>
 
 static const char *const names[PHONE_COUNT] = {
@@ -37,4 +38,62 @@ int phoneset_is_vowel(int id)
         if (!strcmp(v[i], n))
             return 1;
     return 0;
+}
+
+/* espeak-ng English mnemonics -> one or two ARPAbet phones (space-separated), chosen to match
+ * what the CMU lexicon (flite) says for the same words, so both engines label alike. */
+static const struct {
+    const char *sym, *phones;
+} espeak_map[] = {
+    /* pauses and liaison */
+    {"_", "sil"}, {"_:", "sil"}, {"_!", "sil"}, {"_|", "sil"}, {";", "y"},
+    /* consonants */
+    {"p", "p"}, {"b", "b"}, {"t", "t"}, {"d", "d"}, {"k", "k"}, {"g", "g"}, {"f", "f"},
+    {"v", "v"}, {"T", "th"}, {"D", "dh"}, {"s", "s"}, {"z", "z"}, {"S", "sh"}, {"Z", "zh"},
+    {"h", "hh"}, {"tS", "ch"}, {"dZ", "jh"}, {"m", "m"}, {"n", "n"}, {"N", "ng"}, {"l", "l"},
+    {"r", "r"}, {"w", "w"}, {"j", "y"}, {"x", "k"}, {"?", "t"}, {"t#", "t"}, {"t2", "t"},
+    {"t[", "t"}, {"d[", "d"}, {"r-", "r"}, {"w#", "w"}, {"l/", "l"}, {"z#", "z"},
+    {"n-", "ah n"}, {"@L", "ah l"}, {"m-", "ah m"},
+    /* vowels (American values: lot = aa, bath = ae, nurse/letter = er) */
+    {"a", "ae"}, {"aa", "ae"}, {"a#", "ah"}, {"A:", "aa"}, {"0", "aa"}, {"O2", "aa"},
+    {"O:", "ao"}, {"O", "ao"}, {"V", "ah"}, {"@", "ah"}, {"@2", "ah"}, {"@5", "ah"},
+    {"@-", "ah"}, {"3", "er"}, {"3:", "er"}, {"IR", "er"}, {"VR", "er"}, {"E", "eh"},
+    {"e", "eh"}, {"eI", "ey"}, {"I", "ih"}, {"I#", "ih"}, {"I2", "ih"}, {"i", "iy"},
+    {"i:", "iy"}, {"U", "uh"}, {"u:", "uw"}, {"aI", "ay"}, {"aI2", "ay"}, {"aU", "aw"},
+    {"oU", "ow"}, {"o", "ow"}, {"OI", "oy"},
+    /* r-coloured vowels and centring diphthongs */
+    {"A@", "aa r"}, {"e@", "eh r"}, {"i@", "ih r"}, {"i@3", "ih r"}, {"U@", "uh r"},
+    {"O@", "ao r"}, {"o@", "ao r"}, {"aI@", "ay er"}, {"aI3", "ay er"}, {"aU@", "aw er"},
+};
+
+static int espeak_lookup(const char *sym, int ids[2])
+{
+    for (size_t i = 0; i < sizeof espeak_map / sizeof espeak_map[0]; i++) {
+        if (strcmp(espeak_map[i].sym, sym))
+            continue;
+        char buf[16];
+        snprintf(buf, sizeof buf, "%s", espeak_map[i].phones);
+        char *sp = strchr(buf, ' ');
+        if (sp)
+            *sp = 0;
+        ids[0] = phoneset_id(buf);
+        if (!sp)
+            return 1;
+        ids[1] = phoneset_id(sp + 1);
+        return 2;
+    }
+    return -1;
+}
+
+int phoneset_from_espeak(const char *sym, int ids[2])
+{
+    int n = espeak_lookup(sym, ids);
+    if (n > 0)
+        return n;
+    char base[16];
+    snprintf(base, sizeof base, "%s", sym);
+    size_t len = strlen(base);
+    while (len > 1 && strchr("#235-/[;", base[len - 1]))
+        base[--len] = 0;
+    return strcmp(base, sym) ? espeak_lookup(base, ids) : -1;
 }

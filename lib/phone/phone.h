@@ -14,6 +14,13 @@ int phoneset_id(const char *name);
 /* Map a flite (CMU lexicon) phone symbol to an avface phone id; -1 if unknown.
  * pau -> sil, ax -> ah; everything else is already ARPAbet. */
 int phoneset_from_flite(const char *sym);
+/* Map an espeak-ng phoneme mnemonic (its ASCII names, as espeakEVENT_PHONEME reports them for
+ * the English voices) to one or two avface phone ids in ids[0..1]. Returns how many (1 or 2;
+ * an r-coloured vowel like "A@" is aa + r, a syllabic consonant like "@L" is ah + l), or -1 if
+ * the symbol is unknown. Pauses (_ _: _! _|) map to sil. A symbol not in the table is retried
+ * without trailing modifier marks (# 2 3 5 - / [ ;), e.g. "t#" -> t, so nearby variants map to
+ * their base phone; only a base that is unknown too gives -1. Table: schemas/phones.md. */
+int phoneset_from_espeak(const char *sym, int ids[2]);
 /* 1 for vowels and diphthongs. */
 int phoneset_is_vowel(int id);
 

@@ -27,6 +27,18 @@ extern const char *const tts_flite_voices[];
  * synthesis failure, a phone outside the phone set). *out is owned by the caller: free it with
  * tts_utt_free. Not thread-safe (flite's voices are global). */
 int tts_flite_synth(const char *voice, const char *text, tts_utt_t *out, char *err, size_t errsz);
+/* Synthesise text with espeak-ng voice `voice`: a voice name or language ("en-us", "en-gb",
+ * "en-us-nyc") optionally with a variant ("en-us+f3"). Phone boundaries come from its
+ * espeakEVENT_PHONEME events (audio_position, 1 ms resolution); each mnemonic maps to the
+ * phone set by phoneset_from_espeak (an r-coloured vowel's span is split evenly between its two
+ * phones); the stretches before the first and after the last phone are sil, adjacent sils are
+ * merged and zero-length phones dropped, so the phones tile [0, n_samples/rate) exactly.
+ * rate is espeak's own (22050 Hz). Returns 0, or -1 with err set (espeak-ng data missing,
+ * unknown voice, a phoneme the table cannot map). *out is owned by the caller (tts_utt_free).
+ * Not thread-safe (espeak-ng keeps global state). */
+int tts_espeak_synth(const char *voice, const char *text, tts_utt_t *out, char *err, size_t errsz);
+
+/* Release what a synth call allocated; safe on a zeroed or already-freed utterance. */
 void tts_utt_free(tts_utt_t *u);
 
 #endif

@@ -1,0 +1,444 @@
+/* tts-label: prompts -> synthetic speech as AUDIO frames with exact phone LABEL frames, the
+ * labelled training data of the acoustic model (paper Sec. 4.1), optionally augmented. */
+#include <ctype.h>
+#include <soxr.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "audio/audio_file.h"
+#include "augment/augment.h"
+#include "common/cli.h"
+#include "frame_schema.h"
+#include "phone/phone.h"
+#include "tts/tts.h"
+#include "util/rng.h"
+
+static const char usage[] =
+    "tts-label: synthesise prompts into AUDIO frames (16 kHz mono) with a LABEL frame per phone.\n"
+    "Usage: tts-label [options] [PROMPTS|-]\n"
+    "  --engine E        flite (default) or espeak\n"
+    "  --voice V         flite: kal kal16 awb rms slt (default slt); espeak: en-us (default),\n"
+    "                    en-gb, en-us-nyc, en-gb-scotland, en-029, ... with variants (en-us+f3)\n"
+    "  --text-lines      PROMPTS holds one utterance per line, not festival ( id \"text\" ) lines\n"
+    "  --count N         stop after N prompts (default all)\n"
+    "  --chunk N         samples per AUDIO frame (default 160 = 10 ms; 1..160000)\n"
+    "  --gap S           seconds of silence (labelled sil) between utterances (default 0.3)\n"
+    "Augmentation (applied per utterance in this order; see lib/augment/augment.h):\n"
+    "  --speed F         play F times faster (resampling: duration / F, pitch * F; 0.5..2)\n"
+    "  --pitch ST        shift pitch and formants by ST semitones, duration kept (-12..12)\n"
+    "  --vtlp A          vocal tract length perturbation: warp the spectral envelope by A,\n"
+    "                    F0 and duration kept (0.7..1.4; > 1 = shorter tract)\n"
+    "  --reverb          convolve with a synthetic exponentially decaying room response\n"
+    "  --rt60 S          its reverberation time (default 0.4 s; 0.05..2; implies --reverb)\n"
+    "  --noise-snr DB    add noise at DB dB SNR over the utterance (-10..60)\n"
+    "  --noise-color C   white (default) or pink\n"
+    "  --gain DB         scale by DB dB (-40..20)\n"
+    "  --augment-random  draw every setting not given above per utterance: speed 0.9..1.1,\n"
+    "                    pitch -2..2, vtlp 0.9..1.1, reverb (rt60 0.15..0.6) on 40 %,\n"
+    "                    noise (5..30 dB, white or pink) on 70 %, gain -10..3 dB\n"
+    "  --seed N          seed for noise, reverb and --augment-random (default 1)\n"
+    "  -v, --verbose     one line per utterance on stderr (id, length, settings)\n"
+    "  -h, --help        this text\n"
+    "Utterances follow each other on one clock from t = 0: LABEL frames (state 0, at the phone's\n"
+    "start) tile the audio exactly, each before the AUDIO frames it starts in; the stream ends\n"
+    "with END. Each utterance is written as soon as it is synthesised (lookahead: one\n"
+    "utterance). Phone set and engine mappings: schemas/phones.md.\n";
+
+typedef struct {
+    int espeak;
+    const char *voice;
+    int text_lines;
+    long count;
+    long chunk;
+    double gap;
+    double speed, pitch, vtlp, rt60, snr, gain;
+    int set_speed, set_pitch, set_vtlp, set_reverb, set_snr, set_gain, set_color;
+    int pink;
+    int random;
+    unsigned long long seed;
+    int verbose;
+    const char *path;
+} options;
+
+static options parse_cmdline(int argc, char **argv)
+{
+    options o = {0};
+    o.count = -1;
+    o.chunk = 160;
+    o.gap = 0.3;
+    o.speed = o.vtlp = 1;
+    o.rt60 = 0.4;
+    o.seed = 1;
+    const char *engine = "flite";
+    for (int i = 1; i < argc; i++) {
+        const char *a = argv[i];
+        const char *next = i + 1 < argc ? argv[i + 1] : NULL;
+        if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
+            fputs(usage, stdout);
+            exit(EXIT_OK);
+        } else if (!strcmp(a, "--engine") && next) {
+            engine = argv[++i];
+        } else if (!strcmp(a, "--voice") && next) {
+            o.voice = argv[++i];
+        } else if (!strcmp(a, "--text-lines")) {
+            o.text_lines = 1;
+        } else if (!strcmp(a, "--count") && next) {
+            o.count = cli_parse_long(a, argv[++i], 1, 1L << 40);
+        } else if (!strcmp(a, "--chunk") && next) {
+            o.chunk = cli_parse_long(a, argv[++i], 1, 160000);
+        } else if (!strcmp(a, "--gap") && next) {
+            o.gap = cli_parse_double(a, argv[++i], 0, 60);
+        } else if (!strcmp(a, "--speed") && next) {
+            o.speed = cli_parse_double(a, argv[++i], 0.5, 2);
+            o.set_speed = 1;
+        } else if (!strcmp(a, "--pitch") && next) {
+            o.pitch = cli_parse_double(a, argv[++i], -12, 12);
+            o.set_pitch = 1;
+        } else if (!strcmp(a, "--vtlp") && next) {
+            o.vtlp = cli_parse_double(a, argv[++i], 0.7, 1.4);
+            o.set_vtlp = 1;
+        } else if (!strcmp(a, "--reverb")) {
+            o.set_reverb = 1;
+        } else if (!strcmp(a, "--rt60") && next) {
+            o.rt60 = cli_parse_double(a, argv[++i], 0.05, 2);
+            o.set_reverb = 1;
+        } else if (!strcmp(a, "--noise-snr") && next) {
+            o.snr = cli_parse_double(a, argv[++i], -10, 60);
+            o.set_snr = 1;
+        } else if (!strcmp(a, "--noise-color") && next) {
+            const char *c = argv[++i];
+            if (strcmp(c, "white") && strcmp(c, "pink"))
+                cli_usage_error("--noise-color wants white or pink, got '%s'", c);
+            o.pink = !strcmp(c, "pink");
+            o.set_color = 1;
+        } else if (!strcmp(a, "--gain") && next) {
+            o.gain = cli_parse_double(a, argv[++i], -40, 20);
+            o.set_gain = 1;
+        } else if (!strcmp(a, "--augment-random")) {
+            o.random = 1;
+        } else if (!strcmp(a, "--seed") && next) {
+            o.seed = (unsigned long long)cli_parse_long(a, argv[++i], 0, 0x7fffffffffffffffL);
+        } else if (!strcmp(a, "-v") || !strcmp(a, "--verbose")) {
+            o.verbose = 1;
+        } else if (a[0] == '-' && a[1]) {
+            cli_bad_option(a, "--engine --voice --count --chunk --gap --speed --pitch --vtlp "
+                              "--rt60 --noise-snr --noise-color --gain --seed");
+        } else if (o.path) {
+            cli_usage_error("one prompts file, got '%s' after '%s'", a, o.path);
+        } else {
+            o.path = a;
+        }
+    }
+    if (!strcmp(engine, "espeak"))
+        o.espeak = 1;
+    else if (strcmp(engine, "flite"))
+        cli_usage_error("--engine wants flite or espeak, got '%s'", engine);
+    if (!o.voice)
+        o.voice = o.espeak ? "en-us" : "slt";
+    if (!o.path)
+        o.path = "-";
+    return o;
+}
+
+/* ---- prompts ---- */
+
+typedef struct {
+    FILE *f;
+    const char *path;
+    int text_lines;
+    long line;
+} prompts_t;
+
+static char *trim(char *s)
+{
+    while (isspace((unsigned char)*s))
+        s++;
+    size_t n = strlen(s);
+    while (n && isspace((unsigned char)s[n - 1]))
+        s[--n] = 0;
+    return s;
+}
+
+/* Next prompt into id/text. 1 = got one, 0 = end; a malformed festival line is fatal. */
+static int next_prompt(prompts_t *p, char *id, size_t idsz, char *text, size_t textsz)
+{
+    char buf[8192];
+    while (fgets(buf, sizeof buf, p->f)) {
+        p->line++;
+        char *s = trim(buf);
+        if (!*s)
+            continue;
+        if (p->text_lines) {
+            snprintf(id, idsz, "line%ld", p->line);
+            snprintf(text, textsz, "%s", s);
+            return 1;
+        }
+        char *q1 = strchr(s, '"'), *q2 = q1 ? strrchr(q1 + 1, '"') : NULL;
+        if (s[0] != '(' || !q1 || !q2)
+            cli_die(EXIT_RUNTIME, "%s:%ld: want a festival prompt ( id \"text\" ), got '%.40s' "
+                                  "(plain text? use --text-lines)",
+                    p->path, p->line, s);
+        char *i0 = trim(s + 1);
+        size_t n = strcspn(i0, " \t\"");
+        snprintf(id, idsz, "%.*s", (int)n, i0);
+        snprintf(text, textsz, "%.*s", (int)(q2 - q1 - 1), q1 + 1);
+        return 1;
+    }
+    if (ferror(p->f))
+        cli_die(EXIT_RUNTIME, "%s: read error", p->path);
+    return 0;
+}
+
+/* ---- one utterance on the 16 kHz clock ---- */
+
+typedef struct {
+    int phone;
+    size_t end; /* sample index (exclusive) within the utterance */
+} seg_t;
+
+typedef struct {
+    float *x;
+    size_t n;
+    seg_t *seg;
+    size_t n_seg;
+} utt16_t;
+
+typedef struct {
+    double speed, pitch, vtlp, rt60, snr, gain;
+    int reverb, noise, pink;
+} settings_t;
+
+static float *to_16k(const float *x, size_t n, int rate, size_t *out_n)
+{
+    size_t cap = (size_t)((double)n * AUDIO_PIPE_RATE / rate) + 64;
+    float *y = malloc(cap * sizeof *y);
+    if (!y)
+        return NULL;
+    if (rate == AUDIO_PIPE_RATE) {
+        memcpy(y, x, n * sizeof *y);
+        *out_n = n;
+        return y;
+    }
+    size_t odone = 0;
+    soxr_io_spec_t io = soxr_io_spec(SOXR_FLOAT32_I, SOXR_FLOAT32_I);
+    soxr_quality_spec_t q = soxr_quality_spec(SOXR_HQ, 0);
+    if (soxr_oneshot(rate, AUDIO_PIPE_RATE, 1, x, n, NULL, y, cap, &odone, &io, &q, NULL)) {
+        free(y);
+        return NULL;
+    }
+    *out_n = odone;
+    return y;
+}
+
+static settings_t draw_settings(const options *o, rng_t *rng)
+{
+    settings_t s = {o->speed, o->pitch, o->vtlp, o->rt60, o->snr, o->gain,
+                    o->set_reverb, o->set_snr, o->pink};
+    if (!o->random)
+        return s;
+    /* always draw every value, so one option given does not shift the others' stream */
+    double speed = rng_range(rng, 0.9, 1.1), pitch = rng_range(rng, -2, 2),
+           vtlp = rng_range(rng, 0.9, 1.1), rev = rng_uniform(rng),
+           rt60 = rng_range(rng, 0.15, 0.6), noise = rng_uniform(rng),
+           snr = rng_range(rng, 5, 30), pink = rng_uniform(rng), gain = rng_range(rng, -10, 3);
+    if (!o->set_speed)
+        s.speed = speed;
+    if (!o->set_pitch)
+        s.pitch = pitch;
+    if (!o->set_vtlp)
+        s.vtlp = vtlp;
+    if (!o->set_reverb) {
+        s.reverb = rev < 0.4;
+        s.rt60 = rt60;
+    }
+    if (!o->set_snr) {
+        s.noise = noise < 0.7;
+        s.snr = snr;
+    }
+    if (!o->set_color)
+        s.pink = pink < 0.5;
+    if (!o->set_gain)
+        s.gain = gain;
+    return s;
+}
+
+static void push_seg(utt16_t *u, int phone, size_t end)
+{
+    size_t start = u->n_seg ? u->seg[u->n_seg - 1].end : 0;
+    if (end <= start)
+        return;
+    if (u->n_seg && phone == PHONE_SIL && u->seg[u->n_seg - 1].phone == PHONE_SIL) {
+        u->seg[u->n_seg - 1].end = end;
+        return;
+    }
+    u->seg[u->n_seg++] = (seg_t){phone, end};
+}
+
+static void augment_check(int rc, const char *what, const char *id)
+{
+    if (rc)
+        cli_die(EXIT_RUNTIME, "prompt %s: %s failed (%s)", id, what,
+                rc == AUGMENT_ENOMEM ? "out of memory" : "invalid input");
+}
+
+/* Synthesise, move to 16 kHz, augment; gap_s of silence appended (before reverb and noise,
+ * so the room and the noise carry on through the pause as they would in a recording). */
+static void make_utterance(const options *o, const settings_t *s, rng_t *rng, const char *id,
+                           const char *text, double gap_s, utt16_t *out)
+{
+    char err[512];
+    tts_utt_t t;
+    int rc = o->espeak ? tts_espeak_synth(o->voice, text, &t, err, sizeof err)
+                       : tts_flite_synth(o->voice, text, &t, err, sizeof err);
+    if (rc)
+        cli_die(EXIT_RUNTIME, "%s", err);
+    size_t n16;
+    float *x = to_16k(t.samples, t.n_samples, t.rate, &n16);
+    if (!x || n16 == 0)
+        cli_die(EXIT_RUNTIME, "prompt %s: resampling to 16 kHz failed", id);
+    double dur_native = (double)t.n_samples / t.rate;
+    if (s->speed != 1) {
+        float *y;
+        size_t ny;
+        augment_check(augment_speed(x, n16, s->speed, &y, &ny), "--speed", id);
+        free(x);
+        x = y;
+        n16 = ny;
+    }
+    if (s->pitch != 0)
+        augment_check(augment_pitch(x, n16, AUDIO_PIPE_RATE, s->pitch), "--pitch", id);
+    if (s->vtlp != 1)
+        augment_check(augment_vtlp(x, n16, AUDIO_PIPE_RATE, s->vtlp), "--vtlp", id);
+    size_t n_gap = (size_t)(gap_s * AUDIO_PIPE_RATE + 0.5);
+    float *xg = realloc(x, (n16 + n_gap) * sizeof *x);
+    out->seg = malloc((t.n_phones + 2) * sizeof *out->seg);
+    if (!xg || !out->seg)
+        cli_die(EXIT_RUNTIME, "out of memory");
+    x = xg;
+    memset(x + n16, 0, n_gap * sizeof *x);
+    /* phone ends scaled from the engine's clock to the samples actually produced */
+    out->n_seg = 0;
+    out->x = x;
+    out->n = n16 + n_gap;
+    double scale = (double)n16 / dur_native;
+    for (size_t i = 0; i < t.n_phones; i++) {
+        size_t e = i + 1 == t.n_phones ? n16 : (size_t)(t.phones[i].end_s * scale + 0.5);
+        if (e > n16)
+            e = n16;
+        push_seg(out, t.phones[i].phone, e);
+    }
+    push_seg(out, PHONE_SIL, n16); /* if the engine's phones stopped short */
+    push_seg(out, PHONE_SIL, out->n);
+    tts_utt_free(&t);
+    if (s->reverb)
+        augment_check(augment_reverb(x, out->n, AUDIO_PIPE_RATE, s->rt60, 0.5, rng), "--reverb",
+                      id);
+    if (s->noise)
+        augment_check(augment_noise(x, out->n, n16, s->snr, s->pink, rng), "--noise-snr", id);
+    if (s->gain != 0)
+        augment_gain(x, out->n, s->gain);
+}
+
+/* Sample index -> µs on the pipe clock, exactly (62.5 µs per sample). */
+static long long sample_time_us(unsigned long long idx) { return (long long)(idx * 125ULL / 2ULL); }
+
+static void write_utterance(frame_writer_t *w, const options *o, const utt16_t *u,
+                            unsigned long long base)
+{
+    char err[512];
+    size_t next_seg = 0, seg_start = 0;
+    for (size_t off = 0; off < u->n; off += (size_t)o->chunk) {
+        size_t n = u->n - off < (size_t)o->chunk ? u->n - off : (size_t)o->chunk;
+        long long t = sample_time_us(base + off);
+        /* labels that start at or before this chunk's first sample go first; a label starting
+         * inside the chunk follows it (timestamp order) */
+        while (next_seg < u->n_seg && sample_time_us(base + seg_start) <= t) {
+            const seg_t *s = &u->seg[next_seg];
+            long long t0 = sample_time_us(base + seg_start);
+            long long t1 = sample_time_us(base + s->end);
+            const char *name = phoneset_name(s->phone);
+            frame_label_t fl = {(uint32_t)(t1 - t0), 0, (uint32_t)strlen(name), (char *)name};
+            cli_check_write(w, frame_label_write(w, t0, &fl, err, sizeof err), "LABEL frame");
+            seg_start = s->end;
+            next_seg++;
+        }
+        frame_audio_t fa = {AUDIO_PIPE_RATE, (uint32_t)n, u->x + off};
+        cli_check_write(w, frame_audio_write(w, t, &fa, err, sizeof err), "AUDIO frame");
+        /* labels starting inside this chunk */
+        while (next_seg < u->n_seg && seg_start < off + n) {
+            const seg_t *s = &u->seg[next_seg];
+            long long t0 = sample_time_us(base + seg_start);
+            long long t1 = sample_time_us(base + s->end);
+            const char *name = phoneset_name(s->phone);
+            frame_label_t fl = {(uint32_t)(t1 - t0), 0, (uint32_t)strlen(name), (char *)name};
+            cli_check_write(w, frame_label_write(w, t0, &fl, err, sizeof err), "LABEL frame");
+            seg_start = s->end;
+            next_seg++;
+        }
+    }
+    cli_flush(w);
+}
+
+int main(int argc, char **argv)
+{
+    cli_init("tts-label");
+    options o = parse_cmdline(argc, argv);
+    if (!o.espeak) {
+        int known = 0;
+        for (int i = 0; tts_flite_voices[i]; i++)
+            known |= !strcmp(tts_flite_voices[i], o.voice);
+        if (!known)
+            cli_die(EXIT_RUNTIME, "unknown flite voice '%s' (have kal, kal16, awb, rms, slt; "
+                                  "or --engine espeak)",
+                    o.voice);
+    }
+    prompts_t p = {NULL, o.path, o.text_lines, 0};
+    p.f = strcmp(o.path, "-") ? fopen(o.path, "r") : stdin;
+    if (!p.f)
+        cli_die(EXIT_RUNTIME, "cannot open prompts '%s'", o.path);
+    frame_writer_t *w = frame_writer_open(1);
+    if (!w)
+        cli_die(EXIT_RUNTIME, "out of memory");
+    rng_t rng;
+    rng_seed(&rng, o.seed);
+    char id[2][256], text[2][8192];
+    int cur = 0;
+    int have = next_prompt(&p, id[cur], sizeof id[cur], text[cur], sizeof text[cur]);
+    if (!have)
+        cli_die(EXIT_RUNTIME, "no prompts in '%s' (want %s)", o.path,
+                o.text_lines ? "non-empty lines" : "( id \"text\" ) lines");
+    unsigned long long clock = 0;
+    long done = 0;
+    while (have) {
+        int more = (o.count < 0 || done + 1 < o.count) &&
+                   next_prompt(&p, id[!cur], sizeof id[!cur], text[!cur], sizeof text[!cur]);
+        settings_t s = draw_settings(&o, &rng);
+        rng_t urng; /* each utterance's own noise and room, from one draw of the master */
+        rng_seed(&urng, rng_u64(&rng));
+        utt16_t u;
+        make_utterance(&o, &s, &urng, id[cur], text[cur], more ? o.gap : 0, &u);
+        write_utterance(w, &o, &u, clock);
+        if (o.verbose)
+            fprintf(stderr,
+                    "tts-label: %s %.2f s at %.2f s: speed %.3f pitch %+.2f vtlp %.3f "
+                    "reverb %s noise %s %.1f dB gain %+.1f dB\n",
+                    id[cur], (double)u.n / AUDIO_PIPE_RATE, (double)clock / AUDIO_PIPE_RATE,
+                    s.speed, s.pitch, s.vtlp, s.reverb ? "on" : "off",
+                    s.noise ? (s.pink ? "pink" : "white") : "off", s.snr, s.gain);
+        clock += u.n;
+        free(u.x);
+        free(u.seg);
+        done++;
+        have = more;
+        cur = !cur;
+    }
+    frame_end_t end = {frame_writer_count(w)};
+    char err[512];
+    cli_check_write(w, frame_end_write(w, sample_time_us(clock), &end, err, sizeof err),
+                    "END frame");
+    cli_close_writer(w);
+    if (p.f != stdin)
+        fclose(p.f);
+    return EXIT_OK;
+}
