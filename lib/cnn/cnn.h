@@ -1,0 +1,74 @@
+/* CNN inference: a TFLite model (lib/tflite) run by XNNPACK's subgraph API, single-threaded.
+ *
+ * cnn_create() turns the model's main subgraph into one XNNPACK subgraph: fp16 constants
+ * (DEQUANTIZE of FLOAT16 weights) are expanded to fp32 once, here; CONV_2D filters stay OHWI
+ * and DEPTHWISE_CONV_2D filters [1,H,W,C*M], which is also what XNNPACK takes; activations are
+ * NHWC in both; SAME padding is turned into explicit top/left/bottom/right amounts (TFLite's
+ * rule: total max((out-1)*stride + (k-1)*dilation + 1 - in, 0), the odd one at the
+ * bottom/right); fused activations become the node's clamp range; PAD takes its constant
+ * paddings tensor; PRELU slopes become 1-D [C].
+ *
+ * Debian's XNNPACK (2022) has no concatenation node, so CONCATENATION operators — and the
+ * RESHAPEs whose results only feed them or leave the model — run here in C after XNNPACK: the
+ * tensors feeding them are made external outputs of the XNNPACK runtime. A model whose
+ * XNNPACK part would consume such a result is rejected.
+ *
+ * Ownership: the net copies every constant it uses, so the tfl_model_t may be freed once
+ * cnn_create() returns. Input and output buffers belong to the net.
+ *
+ * lib/ convention: functions return CNN_OK (0) or a negative CNN_E* code with a one-line reason
+ * in err (errsz bytes, may be NULL/0); nothing is printed. */
+#ifndef AVFACE_CNN_H
+#define AVFACE_CNN_H
+
+#include <stddef.h>
+
+#include "tflite/tflite.h"
+
+enum {
+    CNN_OK = 0,
+    CNN_EARG = -1,         /* bad argument (index out of range, NULL) */
+    CNN_EUNSUPPORTED = -2, /* an operator, type or shape this runner cannot handle */
+    CNN_EXNN = -3,         /* XNNPACK refused (its status is in the message) */
+    CNN_ENOMEM = -4,
+};
+
+typedef struct cnn_net cnn_net_t;
+
+typedef struct {
+    const char *name;          /* the TFLite tensor name (owned by the net) */
+    int n_dims;
+    int dims[TFL_MAX_DIMS];
+    size_t count;              /* elements */
+} cnn_shape_t;
+
+/* Build the XNNPACK runtime for model m (tfl_check_supported is called first; its message is
+ * passed on). Every model input and output must be FLOAT32 with a fully known shape.
+ * On success *out is a new net (cnn_destroy); returns CNN_OK, CNN_EUNSUPPORTED naming the
+ * operator index and what is wrong, CNN_EXNN with the failing XNNPACK call, or CNN_ENOMEM;
+ * on failure *out is NULL. */
+int cnn_create(const tfl_model_t *m, cnn_net_t **out, char *err, size_t errsz);
+
+/* Release everything the net owns; NULL is a no-op. */
+void cnn_destroy(cnn_net_t *net);
+
+int cnn_n_inputs(const cnn_net_t *net);
+int cnn_n_outputs(const cnn_net_t *net);
+/* Shape of model input/output i (0 <= i < count); a zero shape for a bad index. */
+cnn_shape_t cnn_input_shape(const cnn_net_t *net, int i);
+cnn_shape_t cnn_output_shape(const cnn_net_t *net, int i);
+
+/* The net's buffer for input i (NHWC, shape as cnn_input_shape), to fill before cnn_run;
+ * NULL for a bad index. It stays valid for the net's life. */
+float *cnn_input(cnn_net_t *net, int i);
+/* The net's buffer holding output i after cnn_run (row-major in the TFLite shape); NULL for
+ * a bad index. Overwritten by the next cnn_run. */
+const float *cnn_output(const cnn_net_t *net, int i);
+
+/* Run the model on the current input buffers. CNN_OK or CNN_EXNN. */
+int cnn_run(cnn_net_t *net, char *err, size_t errsz);
+
+/* IEEE 754 binary16 bit pattern to float (all values, subnormals, inf, NaN). */
+float cnn_half_to_float(unsigned short h);
+
+#endif
