@@ -1,0 +1,208 @@
+/* mlfit: COLOR, DEPTH, LANDMARKS -> FIT (paper Sec. 5.1 visual tracking; c^v of Eq. 2). */
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "common/cli.h"
+#include "fit/fit.h"
+#include "frame_schema.h"
+#include "model/model.h"
+
+static const char usage[] =
+    "mlfit: fit the multilinear face model to each video frame's landmarks and depth.\n"
+    "Usage: mlfit [options] < FRAMES > FRAMES\n"
+    "  -m, --model FILE   face model (default $AVFACE_ROOT/data/face.model)\n"
+    "  --no-depth         colour-only: ignore DEPTH frames, fit the 2D landmarks under\n"
+    "                     perspective (lower c^v); also the mode when no DEPTH arrives\n"
+    "  --w-id a,b,...     known identity weights (the first ones, the rest 0): no identity fit\n"
+    "  --iterations N     pose/expression alternations per frame (default 4)\n"
+    "  --id-reg L         Tikhonov weight on the identity weights (default 2)\n"
+    "  --exp-reg L        Tikhonov weight on the expression weights (default 0.02)\n"
+    "  --smooth L         temporal weight on the change of expression weights (default 0.05)\n"
+    "  --drop-input       do not pass the COLOR, DEPTH and LANDMARKS frames on\n"
+    "  -h, --help         this text\n"
+    "The first frame with a face must be neutral: it fixes the identity by ICP against its\n"
+    "depth (Sec. 5.1). Each LANDMARKS frame (point set 0, iBUG 68) with the COLOR frame of\n"
+    "its time gives one FIT frame after it, with the DEPTH frame of that time when there is\n"
+    "one: pose, w_id, w_exp in [0, 1], the lip vector v_t (mouth vertices on the neutral\n"
+    "identity) and c^v = exp(-sum ||v_fit - v_depth||^2) (Eq. 2, cm) over the lip vertices.\n"
+    "A lost face (score 0) gives tracked 0, c^v 0 and the last pose. Every other frame passes\n"
+    "through. No lookahead: a FIT follows its LANDMARKS frame at once.\n";
+
+typedef struct {
+    const char *model, *w_id;
+    int no_depth, drop, iterations;
+    double id_reg, exp_reg, smooth;
+} options;
+
+static const char *need_arg(int argc, char **argv, int *i)
+{
+    if (*i + 1 >= argc)
+        cli_usage_error("option '%s' needs a value", argv[*i]);
+    return argv[++*i];
+}
+
+static options parse_cmdline(int argc, char **argv)
+{
+    options o = {0};
+    fit_opts_t d;
+    fit_opts_default(&d);
+    o.iterations = d.iterations;
+    o.id_reg = d.id_reg, o.exp_reg = d.exp_reg, o.smooth = d.smooth;
+    for (int i = 1; i < argc; i++) {
+        const char *a = argv[i];
+        if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
+            fputs(usage, stdout);
+            exit(EXIT_OK);
+        } else if (!strcmp(a, "-m") || !strcmp(a, "--model")) {
+            o.model = need_arg(argc, argv, &i);
+        } else if (!strcmp(a, "--no-depth")) {
+            o.no_depth = 1;
+        } else if (!strcmp(a, "--drop-input")) {
+            o.drop = 1;
+        } else if (!strcmp(a, "--w-id")) {
+            o.w_id = need_arg(argc, argv, &i);
+        } else if (!strcmp(a, "--iterations")) {
+            o.iterations = (int)cli_parse_long(a, need_arg(argc, argv, &i), 1, 100);
+        } else if (!strcmp(a, "--id-reg")) {
+            o.id_reg = cli_parse_double(a, need_arg(argc, argv, &i), 0, 1e6);
+        } else if (!strcmp(a, "--exp-reg")) {
+            o.exp_reg = cli_parse_double(a, need_arg(argc, argv, &i), 0, 1e6);
+        } else if (!strcmp(a, "--smooth")) {
+            o.smooth = cli_parse_double(a, need_arg(argc, argv, &i), 0, 1e6);
+        } else {
+            cli_bad_option(a, "-m --model --w-id --iterations --id-reg --exp-reg --smooth");
+        }
+    }
+    return o;
+}
+
+static const char *default_model_path(void)
+{
+    static char p[4096];
+    const char *root = getenv("AVFACE_ROOT");
+    if (root && *root) {
+        snprintf(p, sizeof p, "%s/data/face.model", root);
+        return p;
+    }
+    return "data/face.model";
+}
+
+static void parse_weights(const char *list, float *w, uint32_t n)
+{
+    char *copy = strdup(list), *save = NULL;
+    if (!copy)
+        cli_die(EXIT_RUNTIME, "out of memory");
+    uint32_t k = 0;
+    for (char *tok = strtok_r(copy, ",", &save); tok; tok = strtok_r(NULL, ",", &save)) {
+        if (k >= n)
+            cli_usage_error("--w-id has more than the model's %u identity weights", n);
+        w[k++] = (float)cli_parse_double("--w-id", tok, -100, 100);
+    }
+    free(copy);
+}
+
+int main(int argc, char **argv)
+{
+    cli_init("mlfit");
+    options o = parse_cmdline(argc, argv);
+    char err[512];
+    const char *mpath = o.model ? o.model : default_model_path();
+    ml_model_t *m;
+    if (ml_load(mpath, &m, err, sizeof err))
+        cli_die(EXIT_RUNTIME, "%s (pass the model with -m)", err);
+    fit_opts_t fo;
+    fit_opts_default(&fo);
+    fo.use_depth = !o.no_depth;
+    fo.iterations = o.iterations;
+    fo.id_reg = (float)o.id_reg, fo.exp_reg = (float)o.exp_reg, fo.smooth = (float)o.smooth;
+    fit_tracker_t *tr = fit_tracker_new(m, &fo, err, sizeof err);
+    if (!tr)
+        cli_die(EXIT_RUNTIME, "%s", err);
+    if (o.w_id) {
+        float *w = calloc(ml_n_id(m) + 1, sizeof *w);
+        if (!w)
+            cli_die(EXIT_RUNTIME, "out of memory");
+        parse_weights(o.w_id, w, ml_n_id(m));
+        if (fit_tracker_set_identity(tr, w))
+            cli_die(EXIT_RUNTIME, "out of memory");
+        free(w);
+    }
+
+    frame_reader_t *rd = frame_reader_open(0, "stdin");
+    frame_writer_t *wr = frame_writer_open(1);
+    if (!rd || !wr)
+        cli_die(EXIT_RUNTIME, "out of memory");
+    frame_t f;
+    frame_init(&f);
+    frame_depth_t depth = {0};
+    int have_colour = 0, have_depth = 0, warned = 0;
+    int64_t colour_t = 0, depth_t = 0;
+    fit_camera_t cam = {0};
+    long n_in = 0;
+    while (cli_read(rd, &f)) {
+        n_in++;
+        int consumed = f.type == FRAME_COLOR || f.type == FRAME_DEPTH || f.type == FRAME_LANDMARKS;
+        if (!(consumed && o.drop))
+            cli_check_write(wr, frame_write_frame(wr, &f), "frame");
+        if (f.type == FRAME_COLOR) {
+            frame_color_t c;
+            if (frame_color_decode(&f, &c, err, sizeof err))
+                cli_die(EXIT_RUNTIME, "input frame %ld: bad COLOR frame: %s", n_in - 1, err);
+            cam = (fit_camera_t){(int)c.width, (int)c.height, c.fx, c.fy, c.cx, c.cy};
+            frame_color_release(&c);
+            if (!(cam.fx > 0 && cam.fy > 0))
+                cli_die(EXIT_RUNTIME, "input frame %ld: COLOR frame without intrinsics (fx, fy "
+                        "= 0): mlfit needs a calibrated camera", n_in - 1);
+            have_colour = 1;
+            colour_t = f.t_us;
+        } else if (f.type == FRAME_DEPTH && !o.no_depth) {
+            if (have_depth)
+                frame_depth_release(&depth);
+            if (frame_depth_decode(&f, &depth, err, sizeof err))
+                cli_die(EXIT_RUNTIME, "input frame %ld: bad DEPTH frame: %s", n_in - 1, err);
+            have_depth = 1;
+            depth_t = f.t_us;
+        } else if (f.type == FRAME_LANDMARKS) {
+            frame_landmarks_t lm;
+            if (frame_landmarks_decode(&f, &lm, err, sizeof err))
+                cli_die(EXIT_RUNTIME, "input frame %ld: bad LANDMARKS frame: %s", n_in - 1, err);
+            if (!have_colour || colour_t != f.t_us) {
+                if (!warned)
+                    cli_warn("LANDMARKS at %lld us has no COLOR frame of its time: skipped "
+                             "(warned once)", (long long)f.t_us);
+                warned = 1;
+                frame_landmarks_release(&lm);
+                continue;
+            }
+            fit_landmarks_t in = {lm.point_set, lm.score, lm.n_points, lm.points, lm.confidence};
+            fit_depth_t dep = {{(int)depth.width, (int)depth.height, depth.fx, depth.fy,
+                                depth.cx, depth.cy}, depth.depth_mm};
+            fit_result_t r;
+            if (fit_tracker_frame(tr, &cam, &in, have_depth && depth_t == f.t_us ? &dep : NULL,
+                                  &r, err, sizeof err))
+                cli_die(EXIT_RUNTIME, "input frame %ld: %s", n_in - 1, err);
+            frame_fit_t out = {0};
+            out.tracked = (uint32_t)r.tracked;
+            memcpy(out.rotation, r.rotation, sizeof out.rotation);
+            memcpy(out.translation, r.translation, sizeof out.translation);
+            out.c_visual = r.c_visual;
+            out.fit_error = r.fit_error;
+            out.n_id = ml_n_id(m), out.w_id = (float *)r.w_id;
+            out.n_exp = ml_n_exp(m), out.w_exp = (float *)r.w_exp;
+            out.n_lip = r.n_lip, out.lip = (float *)r.lip;
+            cli_check_write(wr, frame_fit_write(wr, f.t_us, &out, err, sizeof err), "FIT");
+            frame_landmarks_release(&lm);
+            have_colour = 0; /* one FIT per COLOR/LANDMARKS pair */
+        }
+        cli_flush(wr);
+    }
+    cli_close_writer(wr);
+    frame_reader_close(rd);
+    frame_free(&f);
+    if (have_depth)
+        frame_depth_release(&depth);
+    fit_tracker_free(tr);
+    ml_free(m);
+    return EXIT_OK;
+}

@@ -1,0 +1,824 @@
+/* The visual tracker of paper Sec. 5.1 (identity by ICP on the first neutral frame, then pose
+ * and expression per frame from landmarks lifted through the depth) and the visual confidence
+ * c^v_t of Eq. 2 (Sec. 5.3).
+ *
+ * Every term is a scalar residual r(X) of one model vertex X in camera coordinates, in cm,
+ * with its gradient g = dr/dX, so one linearisation serves the pose (dX = w x (X - T) + dT),
+ * the expression weights (dX = R B_v dw, the identity-baked basis of ml_subset) and the
+ * identity weights (dX = R U_v dw_id):
+ *  - landmark i, 2D: the reprojection error in px times w/f (cm at the vertex's distance w);
+ *  - landmark i, depth: the vertex distance minus the depth read at the landmark (median of a
+ *    5x5 window, robust to holes), dropped when they disagree by more than reject_cm
+ *    (misregistration, occluders). The 2D pair and the depth term together are the distance
+ *    to the landmark lifted to 3D through the depth image, the correspondence of Sec. 5.1;
+ *  - depth sample j, point-to-plane: n . (X - p) with p the depth point at X's projection
+ *    (projective association, ICP [Besl and McKay 1992]) and n the depth surface normal.
+ * The pose step is Gauss-Newton (6x6, lightly damped), the expression step a box-constrained
+ * [0, 1] quadratic solved by projected Gauss-Seidel with Tikhonov and temporal terms, the
+ * identity step a Tikhonov-regularised linear solve; they alternate. */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+#include <stdio.h>
+
+#include "fit.h"
+
+enum { N_LM = 68, N_JAW = 17 };
+
+typedef struct {
+    uint32_t v; /* vertex index in the active vertex set */
+    float g[3]; /* dr/dX (camera) */
+    float r;    /* residual, cm */
+    float wt;   /* weight */
+    uint8_t kind; /* 0 landmark 2D, 1 landmark depth, 2 depth sample */
+} resid_t;
+
+/* A vertex set laid out as [68 landmarks][contour substitutes][depth samples]. */
+typedef struct {
+    uint32_t n, ds0; /* total, first depth sample */
+    const float *P;  /* model coordinates, 3n */
+    float *X;        /* camera coordinates, 3n (scratch) */
+} vset_t;
+
+struct fit_tracker {
+    const ml_model_t *m;
+    fit_opts_t o;
+    uint32_t NI, NE, n_right, n_left, n_ctr, n_mouth;
+    /* Per-frame set: [lm][contour][mouth vertices][face depth samples], identity-baked. */
+    uint32_t nS, off_mouth;
+    uint32_t *idxS;
+    ml_subset_t *S, *lip_neutral;
+    float *PS, *XS;
+    /* Identity-fit set: [lm][contour][face samples]. */
+    uint32_t nI;
+    uint32_t *idxI;
+    float *id_base, *id_U, *PI, *XI;
+    /* State. */
+    int have_id, need_init, frames;
+    float *w_id, *w_exp, *w_prev, *lip;
+    float q[4], T[3];
+    float lift[N_LM]; /* depth at each landmark, cm (0 = none) */
+    /* Scratch. */
+    resid_t *res;
+    size_t n_res, cap_res;
+    double *H, *b, *a, *wd;
+};
+
+void fit_opts_default(fit_opts_t *o)
+{
+    o->use_depth = 1;
+    o->id_iterations = 8;
+    o->iterations = 4;
+    o->id_reg = 2.0f;
+    o->exp_reg = 0.02f;
+    o->smooth = 0.05f;
+    o->reject_cm = 2.0f;
+    o->color_sigma_cm = 0.1f;
+    o->min_score = 0.1f;
+}
+
+/* ---- small dense algebra ------------------------------------------------------------------ */
+
+/* Solve the symmetric positive definite n x n system H x = b in place (Cholesky); returns 0,
+ * or -1 when H is not positive definite (x untouched). H is destroyed. */
+static int chol_solve(double *H, double *b, int n)
+{
+    for (int j = 0; j < n; j++) {
+        double d = H[j * n + j];
+        for (int k = 0; k < j; k++)
+            d -= H[j * n + k] * H[j * n + k];
+        if (!(d > 1e-12))
+            return -1;
+        d = sqrt(d);
+        H[j * n + j] = d;
+        for (int i = j + 1; i < n; i++) {
+            double s = H[i * n + j];
+            for (int k = 0; k < j; k++)
+                s -= H[i * n + k] * H[j * n + k];
+            H[i * n + j] = s / d;
+        }
+    }
+    for (int i = 0; i < n; i++) {
+        double s = b[i];
+        for (int k = 0; k < i; k++)
+            s -= H[i * n + k] * b[k];
+        b[i] = s / H[i * n + i];
+    }
+    for (int i = n - 1; i >= 0; i--) {
+        double s = b[i];
+        for (int k = i + 1; k < n; k++)
+            s -= H[k * n + i] * b[k];
+        b[i] = s / H[i * n + i];
+    }
+    return 0;
+}
+
+static void quat_from_rotvec(const double w[3], float q[4])
+{
+    double th = sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2]);
+    double s = th > 1e-12 ? sin(th / 2) / th : 0.5;
+    q[0] = (float)cos(th / 2);
+    q[1] = (float)(w[0] * s), q[2] = (float)(w[1] * s), q[3] = (float)(w[2] * s);
+}
+
+static void quat_normalise(float q[4])
+{
+    float n = sqrtf(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
+    for (int i = 0; i < 4; i++)
+        q[i] = n > 0 ? q[i] / n : (i == 0);
+}
+
+static void cross(const float a[3], const float b[3], float o[3])
+{
+    o[0] = a[1] * b[2] - a[2] * b[1];
+    o[1] = a[2] * b[0] - a[0] * b[2];
+    o[2] = a[0] * b[1] - a[1] * b[0];
+}
+
+/* ---- construction -------------------------------------------------------------------------- */
+
+static int fail(char *err, size_t errsz, int code, const char *msg)
+{
+    if (err && errsz)
+        snprintf(err, errsz, "%s", msg);
+    return code;
+}
+
+/* Up to max vertices of mask-selected vertices (every k-th), optionally within radius of c. */
+static uint32_t pick_vertices(const float *neutral, uint32_t NV, const uint32_t *masks,
+                              uint32_t bit, const float *c, float radius, uint32_t max,
+                              uint32_t *out)
+{
+    uint32_t cand = 0;
+    for (uint32_t v = 0; v < NV; v++) {
+        if (masks && !(masks[v] & bit))
+            continue;
+        if (c) {
+            float dx = neutral[3 * v] - c[0], dy = neutral[3 * v + 1] - c[1],
+                  dz = neutral[3 * v + 2] - c[2];
+            if (dx * dx + dy * dy + dz * dz > radius * radius)
+                continue;
+        }
+        cand++;
+    }
+    if (!cand)
+        return 0;
+    uint32_t stride = (cand + max - 1) / max, k = 0, n = 0;
+    for (uint32_t v = 0; v < NV && n < max; v++) {
+        if (masks && !(masks[v] & bit))
+            continue;
+        if (c) {
+            float dx = neutral[3 * v] - c[0], dy = neutral[3 * v + 1] - c[1],
+                  dz = neutral[3 * v + 2] - c[2];
+            if (dx * dx + dy * dy + dz * dz > radius * radius)
+                continue;
+        }
+        if (k++ % stride == 0)
+            out[n++] = v;
+    }
+    return n;
+}
+
+fit_tracker_t *fit_tracker_new(const ml_model_t *m, const fit_opts_t *o, char *err, size_t errsz)
+{
+    uint32_t n_lm, n_mouth, nr, nl;
+    const uint32_t *lm = ml_landmarks(m, &n_lm), *mouth = ml_mouth_vertices(m, &n_mouth);
+    const uint32_t *ctr = ml_contour(m, &nr, &nl);
+    if (n_lm != N_LM || !n_mouth) {
+        fail(err, errsz, FIT_EMODEL, "the face model needs the 68 iBUG landmarks and mouth vertices");
+        return NULL;
+    }
+    if (nr > 8 || nl > 8) {
+        fail(err, errsz, FIT_EMODEL, "the face model has more than 8 contour substitutes a side");
+        return NULL;
+    }
+    fit_tracker_t *t = calloc(1, sizeof *t);
+    if (!t)
+        goto nomem;
+    t->m = m;
+    if (o)
+        t->o = *o;
+    else
+        fit_opts_default(&t->o);
+    t->NI = ml_n_id(m), t->NE = ml_n_exp(m);
+    t->n_right = nr, t->n_left = nl, t->n_ctr = nr + nl, t->n_mouth = n_mouth;
+    uint32_t NV = ml_n_vertices(m);
+    float *neutral = malloc(3 * (size_t)NV * sizeof *neutral);
+    const uint32_t MAX_DS = 48, MAX_ID = 600;
+    t->idxS = malloc((N_LM + t->n_ctr + n_mouth + 2 * MAX_DS) * sizeof *t->idxS);
+    t->idxI = malloc((N_LM + t->n_ctr + MAX_ID) * sizeof *t->idxI);
+    if (!neutral || !t->idxS || !t->idxI || ml_eval(m, NULL, NULL, neutral)) {
+        free(neutral);
+        goto nomem;
+    }
+    int r_face = ml_region_index(m, "face_narrow");
+    if (r_face < 0)
+        r_face = ml_region_index(m, "face");
+    const uint32_t *masks = r_face >= 0 ? ml_region_masks(m) : NULL;
+    uint32_t bit = r_face >= 0 ? 1u << r_face : 0;
+
+    /* Per-frame set: depth samples around the mouth (its shape) and elsewhere on the face
+     * (pose). */
+    uint32_t n = 0;
+    memcpy(t->idxS, lm, N_LM * sizeof *lm), n += N_LM;
+    memcpy(t->idxS + n, ctr, t->n_ctr * sizeof *ctr), n += t->n_ctr;
+    t->off_mouth = n;
+    memcpy(t->idxS + n, mouth, n_mouth * sizeof *mouth), n += n_mouth;
+    float mc[3] = {0, 0, 0};
+    for (uint32_t i = 0; i < n_mouth; i++)
+        for (int k = 0; k < 3; k++)
+            mc[k] += neutral[3 * mouth[i] + k] / (float)n_mouth;
+    n += pick_vertices(neutral, NV, masks, bit, mc, 5.0f, MAX_DS, t->idxS + n);
+    n += pick_vertices(neutral, NV, masks, bit, NULL, 0, MAX_DS, t->idxS + n);
+    t->nS = n;
+    /* Identity set. */
+    n = 0;
+    memcpy(t->idxI, lm, N_LM * sizeof *lm), n += N_LM;
+    memcpy(t->idxI + n, ctr, t->n_ctr * sizeof *ctr), n += t->n_ctr;
+    n += pick_vertices(neutral, NV, masks, bit, NULL, 0, MAX_ID, t->idxI + n);
+    t->nI = n;
+    free(neutral);
+
+    t->w_id = calloc(t->NI + 1, sizeof *t->w_id);
+    t->w_exp = calloc(t->NE + 1, sizeof *t->w_exp);
+    t->w_prev = calloc(t->NE + 1, sizeof *t->w_prev);
+    t->lip = calloc(3 * (size_t)n_mouth, sizeof *t->lip);
+    t->PS = malloc(3 * (size_t)t->nS * sizeof *t->PS);
+    t->XS = malloc(3 * (size_t)t->nS * sizeof *t->XS);
+    t->PI = malloc(3 * (size_t)t->nI * sizeof *t->PI);
+    t->XI = malloc(3 * (size_t)t->nI * sizeof *t->XI);
+    uint32_t K = (t->NI > t->NE ? t->NI : t->NE) + 6;
+    t->H = malloc((size_t)K * K * sizeof *t->H);
+    t->b = malloc(K * sizeof *t->b);
+    t->a = malloc(K * sizeof *t->a);
+    t->wd = malloc(K * sizeof *t->wd);
+    if (!t->w_id || !t->w_exp || !t->w_prev || !t->lip || !t->PS || !t->XS || !t->PI ||
+        !t->XI || !t->H || !t->b || !t->a || !t->wd)
+        goto nomem;
+    t->S = ml_subset_new(m, t->idxS, t->nS, t->w_id, err, errsz);
+    t->lip_neutral = t->S ? ml_subset_new(m, mouth, n_mouth, NULL, err, errsz) : NULL;
+    if (!t->S || !t->lip_neutral) {
+        fit_tracker_free(t);
+        return NULL;
+    }
+    t->q[0] = 1;
+    t->need_init = 1;
+    ml_subset_eval(t->lip_neutral, t->w_exp, t->lip);
+    return t;
+nomem:
+    fit_tracker_free(t);
+    fail(err, errsz, FIT_ENOMEM, "out of memory for the tracker");
+    return NULL;
+}
+
+void fit_tracker_free(fit_tracker_t *t)
+{
+    if (!t)
+        return;
+    ml_subset_free(t->S);
+    ml_subset_free(t->lip_neutral);
+    free(t->idxS), free(t->idxI), free(t->id_base), free(t->id_U);
+    free(t->PS), free(t->XS), free(t->PI), free(t->XI);
+    free(t->w_id), free(t->w_exp), free(t->w_prev), free(t->lip);
+    free(t->res), free(t->H), free(t->b), free(t->a), free(t->wd);
+    free(t);
+}
+
+int fit_tracker_set_identity(fit_tracker_t *t, const float *w)
+{
+    memcpy(t->w_id, w, t->NI * sizeof *w);
+    if (ml_subset_set_identity(t->S, t->w_id))
+        return FIT_ENOMEM;
+    t->have_id = 1;
+    return FIT_OK;
+}
+
+/* ---- residuals ------------------------------------------------------------------------------ */
+
+static int push(fit_tracker_t *t, uint32_t v, const float g[3], float r, float wt, uint8_t kind)
+{
+    if (t->n_res == t->cap_res) {
+        size_t cap = t->cap_res ? 2 * t->cap_res : 1024;
+        resid_t *n = realloc(t->res, cap * sizeof *n);
+        if (!n)
+            return -1;
+        t->res = n, t->cap_res = cap;
+    }
+    resid_t *e = &t->res[t->n_res++];
+    e->v = v, e->g[0] = g[0], e->g[1] = g[1], e->g[2] = g[2], e->r = r, e->wt = wt;
+    e->kind = kind;
+    return 0;
+}
+
+static void to_camera(const fit_tracker_t *t, vset_t *s)
+{
+    for (uint32_t i = 0; i < s->n; i++) {
+        fit_quat_rotate(t->q, s->P + 3 * i, s->X + 3 * i);
+        for (int k = 0; k < 3; k++)
+            s->X[3 * i + k] += t->T[k];
+    }
+}
+
+/* Depth point and surface normal (towards the camera) at colour pixel (u, v). */
+static int depth_plane(const fit_depth_t *d, const fit_camera_t *c, float u, float v, float p[3],
+                       float nrm[3])
+{
+    float dist, a, b, e, f;
+    if (!fit_depth_at(d, c, u, v, 1, &dist))
+        return 0;
+    /* Two pixels either way (colour pixels; ~0.5 cm at 70 cm for 320x240). */
+    const float h = 2.0f;
+    if (!fit_depth_at(d, c, u - h, v, 1, &a) || !fit_depth_at(d, c, u + h, v, 1, &b) ||
+        !fit_depth_at(d, c, u, v - h, 1, &e) || !fit_depth_at(d, c, u, v + h, 1, &f))
+        return 0;
+    /* Reject steps (silhouettes, occluder edges): neighbours within 1.5 cm. */
+    if (fabsf(a - dist) > 1.5f || fabsf(b - dist) > 1.5f || fabsf(e - dist) > 1.5f ||
+        fabsf(f - dist) > 1.5f)
+        return 0;
+    float pa[3], pb[3], pe[3], pf[3], du[3], dv[3];
+    fit_backproject(c, u, v, dist, p);
+    fit_backproject(c, u - h, v, a, pa), fit_backproject(c, u + h, v, b, pb);
+    fit_backproject(c, u, v - h, e, pe), fit_backproject(c, u, v + h, f, pf);
+    for (int k = 0; k < 3; k++)
+        du[k] = pb[k] - pa[k], dv[k] = pf[k] - pe[k];
+    cross(du, dv, nrm);
+    float n = sqrtf(nrm[0] * nrm[0] + nrm[1] * nrm[1] + nrm[2] * nrm[2]);
+    if (!(n > 0))
+        return 0;
+    if (nrm[0] * p[0] + nrm[1] * p[1] + nrm[2] * p[2] > 0)
+        n = -n;
+    for (int k = 0; k < 3; k++)
+        nrm[k] /= n;
+    return 1;
+}
+
+/* Build the residuals of the current pose for vertex set s (camera coordinates in s->X). */
+static int build(fit_tracker_t *t, const vset_t *s, const fit_camera_t *c,
+                 const fit_landmarks_t *lm, const fit_depth_t *depth, float depth_wt)
+{
+    t->n_res = 0;
+    uint8_t use[N_JAW];
+    fit_jaw_choose(c, s->X, s->X + 3 * N_LM, t->n_right, t->n_left, use);
+    for (uint32_t i = 0; i < N_LM; i++) {
+        if (!(lm->confidence[i] > 0))
+            continue;
+        uint32_t v = i;
+        if (i < N_JAW && use[i])
+            v = N_LM + (i < 8 ? i : t->n_right + i - 9);
+        const float *X = s->X + 3 * v;
+        float w = -X[2];
+        if (!(w > 1))
+            continue;
+        float uv[2];
+        fit_project(c, X, uv);
+        float wt = (i < N_JAW ? 0.3f : 1.0f) * lm->confidence[i];
+        float gu[3] = {1, 0, X[0] / w}, gv[3] = {0, -1, -X[1] / w};
+        if (push(t, v, gu, (uv[0] - lm->points[2 * i]) * w / c->fx, wt, 0) ||
+            push(t, v, gv, (uv[1] - lm->points[2 * i + 1]) * w / c->fy, wt, 0))
+            return -1;
+        /* The jaw's depth is the silhouette's: not a correspondence. */
+        if (depth && i >= N_JAW && t->lift[i] > 0 && fabsf(t->lift[i] - w) < t->o.reject_cm) {
+            float gz[3] = {0, 0, -1};
+            if (push(t, v, gz, w - t->lift[i], wt, 1))
+                return -1;
+        }
+    }
+    if (depth && depth_wt > 0) {
+        for (uint32_t j = s->ds0; j < s->n; j++) {
+            const float *X = s->X + 3 * j;
+            float uv[2], p[3], nrm[3];
+            if (!fit_project(c, X, uv) || !depth_plane(depth, c, uv[0], uv[1], p, nrm))
+                continue;
+            if (fabsf(p[2] - X[2]) > t->o.reject_cm)
+                continue;
+            float r = nrm[0] * (X[0] - p[0]) + nrm[1] * (X[1] - p[1]) + nrm[2] * (X[2] - p[2]);
+            if (push(t, j, nrm, r, depth_wt, 2))
+                return -1;
+        }
+    }
+    return 0;
+}
+
+/* Gauss-Newton step on the 6 pose parameters. */
+static void pose_step(fit_tracker_t *t, const vset_t *s)
+{
+    double H[36] = {0}, b[6] = {0};
+    for (size_t k = 0; k < t->n_res; k++) {
+        const resid_t *e = &t->res[k];
+        float Y[3], J[6];
+        for (int i = 0; i < 3; i++)
+            Y[i] = s->X[3 * e->v + i] - t->T[i];
+        J[0] = e->g[0], J[1] = e->g[1], J[2] = e->g[2];
+        cross(Y, e->g, J + 3);
+        for (int i = 0; i < 6; i++) {
+            b[i] -= e->wt * J[i] * e->r;
+            for (int j = 0; j <= i; j++)
+                H[i * 6 + j] += e->wt * J[i] * J[j];
+        }
+    }
+    for (int i = 0; i < 6; i++) {
+        for (int j = 0; j < i; j++)
+            H[j * 6 + i] = H[i * 6 + j];
+        H[i * 6 + i] += 1e-3 * (1 + H[i * 6 + i]); /* Levenberg-Marquardt damping */
+    }
+    if (chol_solve(H, b, 6))
+        return;
+    double w[3] = {b[3], b[4], b[5]};
+    float dq[4];
+    quat_from_rotvec(w, dq);
+    fit_quat_mul(dq, t->q, t->q);
+    quat_normalise(t->q);
+    for (int i = 0; i < 3; i++)
+        t->T[i] += (float)b[i];
+}
+
+/* Normal equations of the residuals in weights x of a linear basis (3n rows x K, row-major):
+ * H = sum wt a a^T, b = sum wt a (a . x0 - r). */
+static void normal_equations(fit_tracker_t *t, const float *basis, uint32_t K, const float *x0)
+{
+    double *H = t->H, *b = t->b, *a = t->a;
+    memset(H, 0, (size_t)K * K * sizeof *H);
+    memset(b, 0, K * sizeof *b);
+    for (size_t k = 0; k < t->n_res; k++) {
+        const resid_t *e = &t->res[k];
+        float h[3];
+        float qi[4] = {t->q[0], -t->q[1], -t->q[2], -t->q[3]};
+        fit_quat_rotate(qi, e->g, h); /* R^T g */
+        const float *B0 = basis + (size_t)3 * e->v * K;
+        double ax = 0;
+        for (uint32_t j = 0; j < K; j++) {
+            a[j] = h[0] * B0[j] + h[1] * B0[K + j] + h[2] * B0[2 * K + j];
+            ax += a[j] * x0[j];
+        }
+        double rhs = e->wt * (ax - e->r);
+        for (uint32_t i = 0; i < K; i++) {
+            if (a[i] == 0)
+                continue;
+            double wa = e->wt * a[i];
+            b[i] += a[i] * rhs;
+            double *Hi = H + (size_t)i * K;
+            for (uint32_t j = 0; j <= i; j++)
+                Hi[j] += wa * a[j];
+        }
+    }
+    for (uint32_t i = 0; i < K; i++)
+        for (uint32_t j = 0; j < i; j++)
+            H[(size_t)j * K + i] = H[(size_t)i * K + j];
+}
+
+/* Box-constrained [0, 1] expression step: minimise 0.5 w'(H + (l + mu) I) w - (b + mu w_prev)'w
+ * by projected Gauss-Seidel, warm-started at the current weights. */
+static void expression_step(fit_tracker_t *t, int first)
+{
+    uint32_t K = t->NE;
+    normal_equations(t, ml_subset_basis(t->S), K, t->w_exp);
+    float mu = first ? 0 : t->o.smooth;
+    for (uint32_t i = 0; i < K; i++) {
+        t->H[(size_t)i * K + i] += t->o.exp_reg + mu;
+        t->b[i] += mu * t->w_prev[i];
+    }
+    double *w = t->wd;
+    for (uint32_t i = 0; i < K; i++)
+        w[i] = t->w_exp[i];
+    for (int sweep = 0; sweep < 30; sweep++) {
+        double change = 0;
+        for (uint32_t i = 0; i < K; i++) {
+            const double *Hi = t->H + (size_t)i * K;
+            double s = t->b[i];
+            for (uint32_t j = 0; j < K; j++)
+                s -= Hi[j] * w[j];
+            double nw = w[i] + s / Hi[i];
+            nw = nw < 0 ? 0 : nw > 1 ? 1 : nw;
+            change += fabs(nw - w[i]);
+            w[i] = nw;
+        }
+        if (change < 1e-5)
+            break;
+    }
+    for (uint32_t i = 0; i < K; i++)
+        t->w_exp[i] = (float)w[i];
+}
+
+/* ---- pose initialisation -------------------------------------------------------------------- */
+
+/* Rigid alignment (Horn's quaternion method) of model points P to camera points Q, weights. */
+static int align_rigid(const float *P, const float *Q, const float *wt, int n, float q[4],
+                       float T[3])
+{
+    double sw = 0, cp[3] = {0}, cq[3] = {0};
+    for (int i = 0; i < n; i++) {
+        sw += wt[i];
+        for (int k = 0; k < 3; k++)
+            cp[k] += wt[i] * P[3 * i + k], cq[k] += wt[i] * Q[3 * i + k];
+    }
+    if (sw <= 0)
+        return -1;
+    for (int k = 0; k < 3; k++)
+        cp[k] /= sw, cq[k] /= sw;
+    double S[3][3] = {{0}};
+    for (int i = 0; i < n; i++)
+        for (int a = 0; a < 3; a++)
+            for (int b = 0; b < 3; b++)
+                S[a][b] += wt[i] * (P[3 * i + a] - cp[a]) * (Q[3 * i + b] - cq[b]);
+    double N[4][4] = {
+        {S[0][0] + S[1][1] + S[2][2], S[1][2] - S[2][1], S[2][0] - S[0][2], S[0][1] - S[1][0]},
+        {S[1][2] - S[2][1], S[0][0] - S[1][1] - S[2][2], S[0][1] + S[1][0], S[2][0] + S[0][2]},
+        {S[2][0] - S[0][2], S[0][1] + S[1][0], -S[0][0] + S[1][1] - S[2][2], S[1][2] + S[2][1]},
+        {S[0][1] - S[1][0], S[2][0] + S[0][2], S[1][2] + S[2][1], -S[0][0] - S[1][1] + S[2][2]}};
+    /* Largest eigenvector by power iteration on N + c I (c makes it positive definite). */
+    double c = 0;
+    for (int i = 0; i < 4; i++)
+        for (int j = 0; j < 4; j++)
+            c += fabs(N[i][j]);
+    double v[4] = {1, 0, 0, 0};
+    for (int it = 0; it < 200; it++) {
+        double nv[4] = {0}, nn = 0;
+        for (int i = 0; i < 4; i++) {
+            for (int j = 0; j < 4; j++)
+                nv[i] += N[i][j] * v[j];
+            nv[i] += c * v[i];
+            nn += nv[i] * nv[i];
+        }
+        nn = sqrt(nn);
+        if (!(nn > 0))
+            return -1;
+        for (int i = 0; i < 4; i++)
+            v[i] = nv[i] / nn;
+    }
+    for (int i = 0; i < 4; i++)
+        q[i] = (float)v[i];
+    quat_normalise(q);
+    float cpf[3] = {(float)cp[0], (float)cp[1], (float)cp[2]}, rc[3];
+    fit_quat_rotate(q, cpf, rc);
+    for (int k = 0; k < 3; k++)
+        T[k] = (float)cq[k] - rc[k];
+    return 0;
+}
+
+/* Initial pose from the landmarks: rigid alignment to the lifted points when the depth gives
+ * enough of them, else a frontal guess scaled by the eye distance and refined in 2D. */
+static void init_pose(fit_tracker_t *t, vset_t *s, const fit_camera_t *c,
+                      const fit_landmarks_t *lm, const fit_depth_t *depth)
+{
+    float P[3 * N_LM], Q[3 * N_LM], wt[N_LM];
+    int n = 0;
+    if (depth) {
+        for (int i = N_JAW; i < N_LM; i++) {
+            if (!(lm->confidence[i] > 0) || !(t->lift[i] > 0))
+                continue;
+            memcpy(P + 3 * n, s->P + 3 * i, 3 * sizeof *P);
+            fit_backproject(c, lm->points[2 * i], lm->points[2 * i + 1], t->lift[i], Q + 3 * n);
+            wt[n++] = 1;
+        }
+    }
+    if (n >= 6 && !align_rigid(P, Q, wt, n, t->q, t->T)) {
+        /* Once more without the points the first alignment explains worst (occluders,
+         * misregistration). */
+        for (int i = 0; i < n; i++) {
+            float x[3];
+            fit_quat_rotate(t->q, P + 3 * i, x);
+            float d = 0;
+            for (int k = 0; k < 3; k++)
+                d += (x[k] + t->T[k] - Q[3 * i + k]) * (x[k] + t->T[k] - Q[3 * i + k]);
+            wt[i] = d < t->o.reject_cm * t->o.reject_cm ? 1.0f : 0.0f;
+        }
+        align_rigid(P, Q, wt, n, t->q, t->T);
+    } else {
+        /* Frontal: model faces +z, the camera looks down -z. */
+        t->q[0] = 1, t->q[1] = t->q[2] = t->q[3] = 0;
+        double su = 0, sv = 0, sm[3] = {0};
+        int k = 0;
+        for (int i = N_JAW; i < N_LM; i++) {
+            if (!(lm->confidence[i] > 0))
+                continue;
+            su += lm->points[2 * i], sv += lm->points[2 * i + 1];
+            for (int j = 0; j < 3; j++)
+                sm[j] += s->P[3 * i + j];
+            k++;
+        }
+        if (!k)
+            return;
+        /* Scale from the spread of the points about their centroid. */
+        double cu = su / k, cv = sv / k, spread_px = 0, spread_cm = 0;
+        for (int i = N_JAW; i < N_LM; i++) {
+            if (!(lm->confidence[i] > 0))
+                continue;
+            spread_px += hypot((lm->points[2 * i] - cu) / c->fx, (lm->points[2 * i + 1] - cv) / c->fy);
+            spread_cm += hypot(s->P[3 * i] - sm[0] / k, s->P[3 * i + 1] - sm[1] / k);
+        }
+        double dist = spread_px > 0 ? spread_cm / spread_px : 70;
+        float at[3];
+        fit_backproject(c, (float)cu, (float)cv, (float)(dist - sm[2] / k), at);
+        for (int j = 0; j < 3; j++)
+            t->T[j] = at[j] - (float)(sm[j] / k);
+    }
+    for (int it = 0; it < 8; it++) {
+        to_camera(t, s);
+        if (build(t, s, c, lm, depth, 0))
+            return;
+        pose_step(t, s);
+    }
+}
+
+/* ---- identity fit (Sec. 5.1) ---------------------------------------------------------------- */
+
+static int fit_identity(fit_tracker_t *t, const fit_camera_t *c, const fit_landmarks_t *lm,
+                        const fit_depth_t *depth)
+{
+    uint32_t NI = t->NI, n = t->nI;
+    if (!t->id_base) {
+        /* The identity basis of the sample vertices at the neutral expression, column by
+         * column (exact for both model kinds, which are linear in w_id at fixed w_exp). */
+        t->id_base = malloc(3 * (size_t)n * sizeof *t->id_base);
+        t->id_U = malloc(3 * (size_t)n * NI * sizeof *t->id_U);
+        float *e = calloc(NI, sizeof *e), *col = malloc(3 * (size_t)n * sizeof *col);
+        if (!t->id_base || !t->id_U || !e || !col) {
+            free(e), free(col);
+            return FIT_ENOMEM;
+        }
+        if (ml_eval_subset(t->m, NULL, NULL, t->idxI, n, t->id_base)) {
+            free(e), free(col);
+            return FIT_ENOMEM;
+        }
+        for (uint32_t j = 0; j < NI; j++) {
+            e[j] = 1;
+            if (ml_eval_subset(t->m, e, NULL, t->idxI, n, col)) {
+                free(e), free(col);
+                return FIT_ENOMEM;
+            }
+            e[j] = 0;
+            for (size_t r = 0; r < 3 * (size_t)n; r++)
+                t->id_U[r * NI + j] = col[r] - t->id_base[r];
+        }
+        free(e), free(col);
+    }
+    vset_t s = {n, N_LM + t->n_ctr, t->PI, t->XI};
+    /* Without depth the face's size trades against its distance: lean on the prior. */
+    float reg = depth ? t->o.id_reg : 20 * t->o.id_reg;
+    for (int it = 0; it < t->o.id_iterations; it++) {
+        for (size_t r = 0; r < 3 * (size_t)n; r++) {
+            double v = t->id_base[r];
+            const float *U = t->id_U + r * NI;
+            for (uint32_t j = 0; j < NI; j++)
+                v += U[j] * t->w_id[j];
+            t->PI[r] = (float)v;
+        }
+        if (it == 0)
+            init_pose(t, &s, c, lm, depth);
+        for (int k = 0; k < 2; k++) {
+            to_camera(t, &s);
+            if (build(t, &s, c, lm, depth, 0.5f))
+                return FIT_ENOMEM;
+            pose_step(t, &s);
+        }
+        to_camera(t, &s);
+        if (build(t, &s, c, lm, depth, 0.5f))
+            return FIT_ENOMEM;
+        normal_equations(t, t->id_U, NI, t->w_id);
+        for (uint32_t j = 0; j < NI; j++)
+            t->H[(size_t)j * NI + j] += reg;
+        if (chol_solve(t->H, t->b, (int)NI) == 0)
+            for (uint32_t j = 0; j < NI; j++)
+                t->w_id[j] = (float)t->b[j];
+    }
+    if (ml_subset_set_identity(t->S, t->w_id))
+        return FIT_ENOMEM;
+    t->have_id = 1;
+    return FIT_OK;
+}
+
+/* ---- per frame ------------------------------------------------------------------------------- */
+
+/* Eq. 2: c^v = exp(-sum_i ||v_fit_i - v_depth_i||^2) over the n lip vertices: v_fit the lip
+ * vertices of the fitted mesh (the user's identity, pose and expression, camera cm) and
+ * v_depth the depth surface where each projects (median of 3x3 readings, back-projected).
+ * A vertex without a reading, or off by more than 1 cm, counts 1 cm^2, so an occluder in
+ * front of the mouth drives c^v to ~0. Colour-only: the lip landmarks' 2D residuals (cm at
+ * the vertex distance, scaled to n vertices) plus color_sigma_cm^2 per vertex for the depth
+ * that was not observed. */
+static float visual_confidence(fit_tracker_t *t, const vset_t *s, const fit_camera_t *c,
+                               const fit_landmarks_t *lm, const fit_depth_t *depth)
+{
+    double sum = 0;
+    if (depth) {
+        for (uint32_t i = 0; i < t->n_mouth; i++) {
+            const float *X = s->X + 3 * (t->off_mouth + i);
+            float uv[2], d, p[3];
+            double e = 1;
+            if (fit_project(c, X, uv) && fit_depth_at(depth, c, uv[0], uv[1], 1, &d)) {
+                fit_backproject(c, uv[0], uv[1], d, p);
+                e = 0;
+                for (int k = 0; k < 3; k++)
+                    e += (X[k] - p[k]) * (X[k] - p[k]);
+                if (e > 1)
+                    e = 1;
+            }
+            sum += e;
+        }
+    } else {
+        double s2 = 0;
+        for (int i = 48; i < N_LM; i++) {
+            const float *X = s->X + 3 * i;
+            float uv[2];
+            double e = 1;
+            if (lm->confidence[i] > 0 && fit_project(c, X, uv)) {
+                double w = -X[2], du = (uv[0] - lm->points[2 * i]) * w / c->fx,
+                       dv = (uv[1] - lm->points[2 * i + 1]) * w / c->fy;
+                e = du * du + dv * dv;
+                if (e > 1)
+                    e = 1;
+            }
+            s2 += e;
+        }
+        sum = s2 * t->n_mouth / 20.0 +
+              t->n_mouth * (double)t->o.color_sigma_cm * t->o.color_sigma_cm;
+    }
+    return (float)exp(-sum);
+}
+
+static void fill_result(fit_tracker_t *t, fit_result_t *res)
+{
+    memset(res, 0, sizeof *res);
+    memcpy(res->rotation, t->q, sizeof t->q);
+    memcpy(res->translation, t->T, sizeof t->T);
+    res->w_id = t->w_id, res->w_exp = t->w_exp, res->lip = t->lip, res->n_lip = t->n_mouth;
+}
+
+int fit_tracker_frame(fit_tracker_t *t, const fit_camera_t *c, const fit_landmarks_t *lm,
+                      const fit_depth_t *depth, fit_result_t *res, char *err, size_t errsz)
+{
+    fill_result(t, res);
+    if (!(c->fx > 0 && c->fy > 0))
+        return fail(err, errsz, FIT_EARG, "the colour frame has no intrinsics (fx, fy = 0)");
+    if (lm->score > 0 && lm->n_points && lm->point_set != 0)
+        return fail(err, errsz, FIT_EARG, "only landmark point set 0 (iBUG 68) is supported");
+    if (lm->score > 0 && lm->n_points && lm->n_points != N_LM)
+        return fail(err, errsz, FIT_EARG, "point set 0 needs 68 landmarks");
+    if (!t->o.use_depth || (depth && !(depth->cam.fx > 0 && depth->mm)))
+        depth = NULL;
+    int n_seen = 0;
+    if (lm->score >= t->o.min_score && lm->n_points == N_LM)
+        for (int i = N_JAW; i < N_LM; i++)
+            n_seen += lm->confidence[i] > 0;
+    if (n_seen < 8) {
+        /* Lost: the last pose and weights, no confidence; re-initialise on return. */
+        t->need_init = 1;
+        return FIT_OK;
+    }
+    for (int i = 0; i < N_LM; i++) {
+        float d;
+        t->lift[i] = depth && lm->confidence[i] > 0 &&
+                             fit_depth_at(depth, c, lm->points[2 * i], lm->points[2 * i + 1], 2, &d)
+                         ? d
+                         : 0;
+    }
+    int identity_now = 0;
+    if (!t->have_id) {
+        int rc = fit_identity(t, c, lm, depth);
+        if (rc)
+            return fail(err, errsz, rc, "out of memory in the identity fit");
+        identity_now = 1;
+        t->need_init = 0;
+        memset(t->w_exp, 0, t->NE * sizeof *t->w_exp);
+    }
+    vset_t s = {t->nS, t->off_mouth, t->PS, t->XS};
+    ml_subset_eval(t->S, t->w_exp, t->PS);
+    int first = identity_now || t->need_init;
+    if (t->need_init) {
+        memset(t->w_exp, 0, t->NE * sizeof *t->w_exp);
+        ml_subset_eval(t->S, t->w_exp, t->PS);
+        init_pose(t, &s, c, lm, depth);
+        t->need_init = 0;
+    }
+    memcpy(t->w_prev, t->w_exp, t->NE * sizeof *t->w_exp);
+    for (int it = 0; it < t->o.iterations; it++) {
+        to_camera(t, &s);
+        if (build(t, &s, c, lm, depth, 0.5f))
+            return fail(err, errsz, FIT_ENOMEM, "out of memory");
+        pose_step(t, &s);
+        to_camera(t, &s);
+        if (build(t, &s, c, lm, depth, 0.5f))
+            return fail(err, errsz, FIT_ENOMEM, "out of memory");
+        expression_step(t, first);
+        ml_subset_eval(t->S, t->w_exp, t->PS);
+    }
+    to_camera(t, &s);
+    if (build(t, &s, c, lm, depth, 0))
+        return fail(err, errsz, FIT_ENOMEM, "out of memory");
+    double ss = 0;
+    size_t nl = 0;
+    for (size_t k = 0; k < t->n_res; k++)
+        if (t->res[k].kind <= 1)
+            ss += (double)t->res[k].r * t->res[k].r, nl++;
+    ml_subset_eval(t->lip_neutral, t->w_exp, t->lip);
+    t->frames++;
+    fill_result(t, res);
+    res->tracked = 1;
+    res->identity_fitted = identity_now;
+    res->fit_error = nl ? (float)sqrt(ss / (double)nl * 3) : 0; /* per landmark, 3 coords */
+    res->c_visual = visual_confidence(t, &s, c, lm, depth);
+    /* A fit this far off is not tracking: start over from the landmarks next frame. */
+    if (res->fit_error > 3 * t->o.reject_cm)
+        t->need_init = 1;
+    return FIT_OK;
+}

@@ -1,0 +1,420 @@
+/* mlfit + facemark --simulate end to end on an avsynth recording (320x240, one prompt, a hand
+ * over the mouth for 1.0-1.8 s, identity seed 5, not the default actor): pose, mouth-vertex
+ * (Avd) and landmark reprojection errors against the ground truth; c^v falls under the
+ * occlusion; the fit recovers after the landmarks are lost; colour-only mode tracks with lower
+ * c^v. Runs bin/avsynth, kinect-grab, facemark, mlfit (BIN in the environment).
+ *
+ * `test_fit --eval DIR FIT_FRAMES` prints the figures of a fit of recording DIR as one JSON
+ * line (scripts/bench.d/fit.sh). */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include "check.h"
+#include "fit/fit.h"
+#include "frame_schema.h"
+#include "model/model.h"
+
+static const char *bin;
+static char dir[128], tmp[128];
+static ml_model_t *model;
+
+typedef struct {
+    size_t n;
+    int64_t *t;
+    float *rot, *trans, *w;
+} truth_t;
+
+static int read_truth(const char *d, truth_t *t, float *w_id, uint32_t NI, uint32_t NE)
+{
+    char path[256];
+    memset(t, 0, sizeof *t);
+    snprintf(path, sizeof path, "%s/truth.frames", d);
+    FILE *fp = fopen(path, "rb");
+    if (!fp)
+        return -1;
+    frame_reader_t *r = frame_reader_open(fileno(fp), path);
+    frame_t f;
+    frame_init(&f);
+    size_t cap = 4096;
+    t->t = malloc(cap * sizeof *t->t);
+    t->rot = malloc(cap * 4 * sizeof(float));
+    t->trans = malloc(cap * 3 * sizeof(float));
+    t->w = malloc(cap * NE * sizeof(float));
+    char err[128];
+    while (frame_read(r, &f) == FRAME_OK && t->n < cap) {
+        frame_face_t fc;
+        if (f.type != FRAME_FACE || frame_face_decode(&f, &fc, err, sizeof err))
+            continue;
+        t->t[t->n] = f.t_us;
+        memcpy(t->rot + 4 * t->n, fc.rotation, 16);
+        memcpy(t->trans + 3 * t->n, fc.translation, 12);
+        memcpy(t->w + NE * t->n, fc.w_exp, NE * sizeof(float));
+        t->n++;
+        frame_face_release(&fc);
+    }
+    frame_free(&f);
+    frame_reader_close(r);
+    fclose(fp);
+    snprintf(path, sizeof path, "%s/identity.txt", d);
+    fp = fopen(path, "r");
+    if (!fp)
+        return -1;
+    char line[128];
+    uint32_t k = 0;
+    while (fgets(line, sizeof line, fp) && k < NI)
+        if (line[0] != '#')
+            w_id[k++] = strtof(line, NULL);
+    fclose(fp);
+    return t->n && k == NI ? 0 : -1;
+}
+
+static void truth_at(const truth_t *t, int64_t us, uint32_t NE, float q[4], float T[3], float *w)
+{
+    size_t k = 0;
+    while (k + 1 < t->n && t->t[k + 1] <= us)
+        k++;
+    size_t k1 = k + 1 < t->n ? k + 1 : k;
+    float u = k1 == k ? 0 : (float)(us - t->t[k]) / (float)(t->t[k1] - t->t[k]);
+    fit_quat_nlerp(t->rot + 4 * k, t->rot + 4 * k1, u, q);
+    for (int i = 0; i < 3; i++)
+        T[i] = (1 - u) * t->trans[3 * k + i] + u * t->trans[3 * k1 + i];
+    for (uint32_t i = 0; i < NE; i++)
+        w[i] = (1 - u) * t->w[NE * k + i] + u * t->w[NE * k1 + i];
+}
+
+/* Figures of one fit; "clear" = outside [occ0, occ1] and tracked. */
+typedef struct {
+    long n_fit, n_tracked, n_clear;
+    double rot_deg, trans_cm, avd_cm, reproj_px; /* means over clear frames */
+    double avd_max;
+    double c_clear, c_occ;                       /* mean c^v outside / inside the occlusion */
+    long n_occ;
+    double c_lost;                               /* max c^v over untracked frames */
+    long n_lost;
+} figures_t;
+
+/* Landmark and contour vertices of a mesh (w_id, w_exp) posed (q, T) projected with the jaw
+ * rule of the detector; uv gets 68 x 2. */
+static void project_landmarks(const ml_model_t *m, const float *w_id, const float *w_exp,
+                              const float q[4], const float T[3], const fit_camera_t *c,
+                              float *uv)
+{
+    uint32_t n_lm, nr, nl;
+    const uint32_t *lm = ml_landmarks(m, &n_lm), *ct = ml_contour(m, &nr, &nl);
+    uint32_t idx[84];
+    memcpy(idx, lm, 68 * 4);
+    memcpy(idx + 68, ct, (nr + nl) * 4);
+    float X[84 * 3];
+    ml_eval_subset(m, w_id, w_exp, idx, 68 + nr + nl, X);
+    for (uint32_t i = 0; i < 68 + nr + nl; i++) {
+        fit_quat_rotate(q, X + 3 * i, X + 3 * i);
+        for (int k = 0; k < 3; k++)
+            X[3 * i + k] += T[k];
+    }
+    uint8_t use[17];
+    fit_jaw_choose(c, X, X + 3 * 68, nr, nl, use);
+    for (int i = 0; i < 68; i++) {
+        const float *p = X + 3 * i;
+        if (i < 17 && use[i])
+            p = X + 3 * (68 + (i < 8 ? i : (int)nr + i - 9));
+        uv[2 * i] = uv[2 * i + 1] = 0;
+        fit_project(c, p, uv + 2 * i);
+    }
+}
+
+static int evaluate(const char *d, const char *fit_path, double occ0, double occ1,
+                    const fit_camera_t *cam, figures_t *fg)
+{
+    uint32_t NI = ml_n_id(model), NE = ml_n_exp(model), n_mouth;
+    const uint32_t *mouth = ml_mouth_vertices(model, &n_mouth);
+    float *w_id = calloc(NI, sizeof *w_id), *w = calloc(NE, sizeof *w);
+    float *lip = malloc(3 * n_mouth * sizeof *lip);
+    truth_t tr;
+    memset(fg, 0, sizeof *fg);
+    if (read_truth(d, &tr, w_id, NI, NE))
+        return -1;
+    ml_subset_t *lips = ml_subset_new(model, mouth, n_mouth, NULL, NULL, 0);
+    FILE *fp = fopen(fit_path, "rb");
+    if (!fp || !lips)
+        return -1;
+    frame_reader_t *r = frame_reader_open(fileno(fp), fit_path);
+    frame_t f;
+    frame_init(&f);
+    char err[128];
+    while (frame_read(r, &f) == FRAME_OK) {
+        frame_fit_t ft;
+        if (f.type != FRAME_FIT || frame_fit_decode(&f, &ft, err, sizeof err))
+            continue;
+        fg->n_fit++;
+        double t = f.t_us / 1e6;
+        int occluded = t >= occ0 && t <= occ1;
+        if (!ft.tracked) {
+            fg->n_lost++;
+            if (ft.c_visual > fg->c_lost)
+                fg->c_lost = ft.c_visual;
+            frame_fit_release(&ft);
+            continue;
+        }
+        fg->n_tracked++;
+        if (occluded) {
+            fg->c_occ += ft.c_visual;
+            fg->n_occ++;
+            frame_fit_release(&ft);
+            continue;
+        }
+        float q[4], T[3];
+        truth_at(&tr, f.t_us, NE, q, T, w);
+        fg->n_clear++;
+        fg->c_clear += ft.c_visual;
+        fg->rot_deg += fit_quat_angle_deg(q, ft.rotation);
+        fg->trans_cm += sqrt(pow(T[0] - ft.translation[0], 2) + pow(T[1] - ft.translation[1], 2) +
+                             pow(T[2] - ft.translation[2], 2));
+        ml_subset_eval(lips, w, lip);
+        double avd = 0;
+        for (uint32_t i = 0; i < n_mouth; i++)
+            avd += sqrt(pow(lip[3 * i] - ft.lip[3 * i], 2) + pow(lip[3 * i + 1] - ft.lip[3 * i + 1], 2) +
+                        pow(lip[3 * i + 2] - ft.lip[3 * i + 2], 2));
+        avd /= n_mouth;
+        fg->avd_cm += avd;
+        if (avd > fg->avd_max)
+            fg->avd_max = avd;
+        float a[136], b[136];
+        project_landmarks(model, w_id, w, q, T, cam, a);
+        project_landmarks(model, ft.w_id, ft.w_exp, ft.rotation, ft.translation, cam, b);
+        double e = 0;
+        for (int i = 0; i < 68; i++)
+            e += hypot(a[2 * i] - b[2 * i], a[2 * i + 1] - b[2 * i + 1]);
+        fg->reproj_px += e / 68;
+        frame_fit_release(&ft);
+    }
+    frame_free(&f);
+    frame_reader_close(r);
+    fclose(fp);
+    if (fg->n_clear) {
+        fg->rot_deg /= fg->n_clear, fg->trans_cm /= fg->n_clear, fg->avd_cm /= fg->n_clear;
+        fg->reproj_px /= fg->n_clear, fg->c_clear /= fg->n_clear;
+    }
+    if (fg->n_occ)
+        fg->c_occ /= fg->n_occ;
+    ml_subset_free(lips);
+    free(w_id), free(w), free(lip), free(tr.t), free(tr.rot), free(tr.trans), free(tr.w);
+    return 0;
+}
+
+static void print_figures(const char *name, const figures_t *g)
+{
+    printf("  %s: %ld FIT, %ld tracked, %ld lost; clear frames: rotation %.2f deg, translation "
+           "%.2f cm, Avd %.3f cm (max %.3f), reprojection %.2f px, c^v %.3f; occluded c^v %.3f "
+           "(%ld frames)\n", name, g->n_fit, g->n_tracked, g->n_lost, g->rot_deg, g->trans_cm,
+           g->avd_cm, g->avd_max, g->reproj_px, g->c_clear, g->c_occ, g->n_occ);
+}
+
+/* Run "BIN/mlfit OPTS < TMP/IN > TMP/OUT". */
+static int mlfit(const char *opts, const char *in, const char *out)
+{
+    char cmd[2048];
+    snprintf(cmd, sizeof cmd, "%s/mlfit %s < %s/%s > %s/%s", bin, opts, tmp, in, tmp, out);
+    return system(cmd);
+}
+
+static fit_camera_t camera320(void) { return (fit_camera_t){320, 240, 262.5f, 262.5f, 160, 120}; }
+
+static void test_simulated_detector(void)
+{
+    char cmd[1024];
+    snprintf(cmd, sizeof cmd, "%s/framecat --count %s/lm.frames > %s/lm.count", bin, tmp, tmp);
+    CHECK(system(cmd) == 0);
+    snprintf(cmd, sizeof cmd, "grep -q '^COLOR 159' %s/lm.count && grep -q '^LANDMARKS 159' "
+             "%s/lm.count && grep -q '^DEPTH 159' %s/lm.count && grep -q '^AUDIO' %s/lm.count",
+             tmp, tmp, tmp, tmp);
+    CHECK(system(cmd) == 0);
+    /* The hand hides points: fewer confident points in the occlusion than outside. */
+    snprintf(cmd, sizeof cmd, "%s/lm.frames", tmp);
+    FILE *fp = fopen(cmd, "rb");
+    CHECK(fp);
+    frame_reader_t *r = frame_reader_open(fileno(fp), cmd);
+    frame_t f;
+    frame_init(&f);
+    double vis_occ = 0, vis_clear = 0;
+    long n_occ = 0, n_clear = 0;
+    char err[128];
+    while (frame_read(r, &f) == FRAME_OK) {
+        frame_landmarks_t lm;
+        if (f.type != FRAME_LANDMARKS || frame_landmarks_decode(&f, &lm, err, sizeof err))
+            continue;
+        double v = 0;
+        for (uint32_t i = 0; i < lm.n_points; i++)
+            v += lm.confidence[i];
+        double t = f.t_us / 1e6;
+        if (t > 1.25 && t < 1.55)
+            vis_occ += v, n_occ++;
+        else if (t < 0.9 || t > 1.9)
+            vis_clear += v, n_clear++;
+        frame_landmarks_release(&lm);
+    }
+    frame_free(&f);
+    frame_reader_close(r);
+    fclose(fp);
+    printf("  visible landmarks: %.1f clear, %.1f under the hand\n", vis_clear / n_clear,
+           vis_occ / n_occ);
+    CHECK(n_occ > 5 && n_clear > 100);
+    CHECK(vis_clear / n_clear > 60);
+    CHECK(vis_occ / n_occ < vis_clear / n_clear - 10);
+}
+
+static void test_fit_accuracy(void)
+{
+    CHECK(mlfit("", "lm.frames", "fit.frames") == 0);
+    char path[256];
+    snprintf(path, sizeof path, "%s/fit.frames", tmp);
+    fit_camera_t cam = camera320();
+    figures_t g;
+    CHECK(evaluate(dir, path, 1.0, 1.8, &cam, &g) == 0);
+    print_figures("rgb-d", &g);
+    CHECK(g.n_fit == 159 && g.n_tracked == 159);
+    CHECK(g.rot_deg < 3.0);
+    CHECK(g.trans_cm < 1.5);
+    CHECK(g.avd_cm < 0.35);
+    CHECK(g.reproj_px < 2.0);
+    /* Eq. 2 under the hand. */
+    CHECK(g.c_occ < 0.5 * g.c_clear);
+}
+
+static void test_colour_only(void)
+{
+    CHECK(mlfit("--no-depth", "lm.frames", "fit_rgb.frames") == 0);
+    char path[256];
+    snprintf(path, sizeof path, "%s/fit_rgb.frames", tmp);
+    fit_camera_t cam = camera320();
+    figures_t g, gd;
+    CHECK(evaluate(dir, path, 1.0, 1.8, &cam, &g) == 0);
+    print_figures("colour-only", &g);
+    snprintf(path, sizeof path, "%s/fit.frames", tmp);
+    CHECK(evaluate(dir, path, 1.0, 1.8, &cam, &gd) == 0);
+    CHECK(g.n_tracked == 159);
+    CHECK(g.reproj_px < 3.0);
+    CHECK(g.rot_deg < 6.0);
+    CHECK(g.c_clear < gd.c_clear);
+}
+
+/* Test-only filter: LANDMARKS between 2.0 and 2.6 s become 'no face'. */
+static int drop_landmarks(const char *in, const char *out)
+{
+    FILE *fi = fopen(in, "rb"), *fo = fopen(out, "wb");
+    if (!fi || !fo)
+        return -1;
+    frame_reader_t *r = frame_reader_open(fileno(fi), in);
+    frame_writer_t *w = frame_writer_open(fileno(fo));
+    frame_t f;
+    frame_init(&f);
+    char err[128];
+    int rc = 0;
+    while (frame_read(r, &f) == FRAME_OK) {
+        if (f.type == FRAME_LANDMARKS && f.t_us >= 2000000 && f.t_us <= 2600000) {
+            frame_landmarks_t lm = {0};
+            rc |= frame_landmarks_write(w, f.t_us, &lm, err, sizeof err);
+        } else {
+            rc |= frame_write_frame(w, &f);
+        }
+    }
+    rc |= frame_writer_close(w);
+    frame_free(&f);
+    frame_reader_close(r);
+    fclose(fi);
+    fclose(fo);
+    return rc;
+}
+
+static void test_lost_face_recovery(void)
+{
+    char a[256], b[256];
+    snprintf(a, sizeof a, "%s/lm.frames", tmp);
+    snprintf(b, sizeof b, "%s/lm_lost.frames", tmp);
+    CHECK(drop_landmarks(a, b) == 0);
+    CHECK(mlfit("", "lm_lost.frames", "fit_lost.frames") == 0);
+    snprintf(b, sizeof b, "%s/fit_lost.frames", tmp);
+    fit_camera_t cam = camera320();
+    figures_t g;
+    CHECK(evaluate(dir, b, 1.0, 1.8, &cam, &g) == 0);
+    print_figures("lost 2.0-2.6 s", &g);
+    CHECK(g.n_fit == 159);
+    CHECK(g.n_lost >= 17 && g.n_lost <= 19);
+    CHECK(g.c_lost == 0);
+    /* After the loss it tracks as well as before. */
+    CHECK(g.rot_deg < 3.0 && g.reproj_px < 2.0 && g.avd_cm < 0.35);
+}
+
+static void test_eval_mode(const char *d, const char *fit, const char *occ)
+{
+    char err[256];
+    char path[256];
+    snprintf(path, sizeof path, "%s/camera.json", d);
+    FILE *fp = fopen(path, "r");
+    fit_camera_t cam = camera320();
+    if (fp) {
+        if (fscanf(fp, "{\"width\":%d,\"height\":%d,\"fx\":%f,\"fy\":%f,\"cx\":%f,\"cy\":%f", &cam.width,
+                   &cam.height, &cam.fx, &cam.fy, &cam.cx, &cam.cy) != 6)
+            fprintf(stderr, "camera.json not understood\n");
+        fclose(fp);
+    }
+    double o0 = 1e9, o1 = -1e9;
+    if (occ && sscanf(occ, "%lf:%lf", &o0, &o1) != 2)
+        o0 = 1e9, o1 = -1e9;
+    figures_t g;
+    if (evaluate(d, fit, o0, o1, &cam, &g)) {
+        snprintf(err, sizeof err, "cannot evaluate %s against %s", fit, d);
+        fprintf(stderr, "%s\n", err);
+        exit(1);
+    }
+    printf("{\"frames\":%ld,\"tracked\":%ld,\"clear_frames\":%ld,\"rotation_deg\":%.3f,"
+           "\"translation_cm\":%.3f,\"avd_cm\":%.4f,\"avd_max_cm\":%.4f,\"reprojection_px\":%.3f,"
+           "\"c_visual_clear\":%.3f,\"c_visual_occluded\":%.3f}\n", g.n_fit, g.n_tracked,
+           g.n_clear, g.rot_deg, g.trans_cm, g.avd_cm, g.avd_max, g.reproj_px, g.c_clear, g.c_occ);
+}
+
+int main(int argc, char **argv)
+{
+    bin = getenv("BIN");
+    if (!bin)
+        bin = "bin";
+    const char *root = getenv("AVFACE_ROOT");
+    char mpath[512];
+    snprintf(mpath, sizeof mpath, "%s/data/face.model", root ? root : ".");
+    char err[256];
+    if (ml_load(mpath, &model, err, sizeof err)) {
+        printf("PASS skipped_no_model (%s)\n", err);
+        return 0;
+    }
+    if (argc >= 4 && !strcmp(argv[1], "--eval")) {
+        test_eval_mode(argv[2], argv[3], argc > 4 ? argv[4] : NULL);
+        ml_free(model);
+        return 0;
+    }
+    char tmpl[] = "/tmp/fit-test-XXXXXX";
+    char *base = mkdtemp(tmpl);
+    if (!base)
+        return 1;
+    snprintf(tmp, sizeof tmp, "%s", base);
+    snprintf(dir, sizeof dir, "%s/rec", base);
+    char cmd[2048];
+    snprintf(cmd, sizeof cmd,
+             "%s/avsynth -q --out %s --count 1 --render --size 320x240 --identity-seed 5 "
+             "--occlude 1.0:1.8 && %s/kinect-grab --replay %s | %s/facemark --simulate %s "
+             "> %s/lm.frames", bin, dir, bin, dir, bin, dir, tmp);
+    if (system(cmd)) {
+        printf("FAIL setup: %s\n", cmd);
+        return 1;
+    }
+    RUN(test_simulated_detector);
+    RUN(test_fit_accuracy);
+    RUN(test_colour_only);
+    RUN(test_lost_face_recovery);
+    snprintf(cmd, sizeof cmd, "rm -rf %s", base);
+    if (system(cmd))
+        return 1;
+    ml_free(model);
+    CHECK_EXIT();
+}
