@@ -1,0 +1,92 @@
+# Program tests for mlfit: --help, usage errors, missing inputs, frame plumbing (one FIT after
+# each COLOR/LANDMARKS pair, pass-through, --drop-input, lost face) on a tiny avsynth
+# recording through facemark --simulate. Accuracy is tests/unit/test_fit.c's.
+. "$(dirname "$0")/lib.sh"
+
+expect_ok help -- "$BIN/mlfit" --help
+check help_usage grep -q '^Usage: mlfit' "$T/out"
+expect_error bad_option 2 "unknown option '--bogus'" -- "$BIN/mlfit" --bogus
+expect_error needs_value 2 "needs a value" -- "$BIN/mlfit" --smooth
+expect_error bad_iterations 2 "iterations" -- "$BIN/mlfit" --iterations 0
+expect_error missing_model 1 "/nonexistent.model" -- "$BIN/mlfit" -m /nonexistent.model
+
+model="$AVFACE_ROOT/data/face.model"
+if [ ! -f "$model" ]; then echo "PASS skipped_no_model"; exit 0; fi
+expect_error too_many_w_id 2 "more than the model" -- "$BIN/mlfit" --w-id "$(seq -s, 1 60)"
+"$BIN/avsynth" -q --out "$T/rec" --count 1 --first 2 --render --size 160x120 --pause 0.3:0.4 \
+    --identity-seed 3 >/dev/null 2>&1
+"$BIN/kinect-grab" --replay "$T/rec" | "$BIN/facemark" --simulate "$T/rec" >"$T/lm"
+"$BIN/mlfit" <"$T/lm" >"$T/o1" 2>"$T/err"
+check exit_ok test $? -eq 0
+check quiet test ! -s "$T/err"
+"$BIN/framecat" --count "$T/o1" >"$T/cnt"
+nc=$(awk '$1 == "COLOR" {print $2}' "$T/cnt"); nf=$(awk '$1 == "FIT" {print $2}' "$T/cnt")
+check one_fit_per_colour test -n "$nc" -a "$nc" = "$nf"
+check passes_through bash -c "grep -q '^AUDIO' '$T/cnt' && grep -q '^DEPTH $nc' '$T/cnt' && grep -q '^LANDMARKS $nc' '$T/cnt' && grep -q '^END 1' '$T/cnt'"
+"$BIN/framecat" --validate "$T/o1" >/dev/null
+check valid_stream test $? -eq 0
+check fit_fields python3 -c "
+import json, sys
+prev = None
+for l in open(sys.argv[1]):
+    o = json.loads(l)
+    if o['type'] == 'FIT':
+        assert prev == ('LANDMARKS', o['t_us']), prev
+        assert o['tracked'] == 1 and o['n_id'] == 50 and o['n_exp'] == 53 and o['n_lip'] > 0
+        assert all(0 <= w <= 1 for w in o['w_exp'])
+        assert 0 < o['c_visual'] <= 1 and -80 < o['translation'][2] < -60
+    prev = (o['type'], o['t_us'])
+" <("$BIN/framecat" --json "$T/o1")
+"$BIN/mlfit" --drop-input <"$T/lm" >"$T/o2"
+"$BIN/framecat" --count "$T/o2" >"$T/cnt2"
+check drop_input bash -c "! grep -q '^COLOR\|^DEPTH\|^LANDMARKS' '$T/cnt2' && grep -q '^FIT $nc' '$T/cnt2' && grep -q '^AUDIO' '$T/cnt2'"
+"$BIN/mlfit" <"$T/lm" >"$T/o3"
+check deterministic cmp -s "$T/o1" "$T/o3"
+# colour-only: no DEPTH frames at all
+"$BIN/kinect-grab" --replay "$T/rec" | python3 -c "
+import sys, struct
+sys.path.insert(0, '$AVFACE_ROOT/tests')
+data = sys.stdin.buffer.read()
+out, i = b'', 0
+while i < len(data):
+    n = struct.unpack_from('<I', data, i + 8)[0]
+    t = struct.unpack_from('<H', data, i + 6)[0]
+    if t != 5:
+        out += data[i:i + 32 + n]
+    i += 32 + n
+sys.stdout.buffer.write(out)" | "$BIN/facemark" --simulate "$T/rec" 2>/dev/null | "$BIN/mlfit" >"$T/o4" 2>"$T/err4"
+check colour_only_runs test -s "$T/o4"
+check colour_only_tracks python3 -c "
+import json, sys
+n = 0
+for l in open(sys.argv[1]):
+    o = json.loads(l)
+    if o['type'] == 'FIT':
+        assert o['tracked'] == 1 and o['c_visual'] < 0.9, o['c_visual']
+        n += 1
+assert n > 10
+" <("$BIN/framecat" --json "$T/o4" 2>/dev/null)
+# a lost face: score 0, no points -> tracked 0, c^v 0, the last pose
+PYTHONPATH="$AVFACE_ROOT/tests" python3 -c "
+import sys, struct
+from frames import *
+color = struct.pack('<II4f', 16, 12, 13.1, 13.1, 8, 6) + bytes(16 * 12 * 3)
+lost = struct.pack('<If4fI', 0, 0, 0, 0, 0, 0, 0)
+sys.stdout.buffer.write(frame('COLOR', 0, 0, color) + frame('LANDMARKS', 1, 0, lost) + frame('LANDMARKS', 2, 5, lost) + frame('END', 3, 5, end(3)))" >"$T/lost"
+"$BIN/mlfit" <"$T/lost" >"$T/o5" 2>"$T/err5"
+check lost_exit test $? -eq 0
+check lost_warns_unpaired grep -q 'no COLOR frame of its time' "$T/err5"
+"$BIN/framecat" --json "$T/o5" >"$T/o5.json"
+check lost_fit grep -q '"type":"FIT","seq":2,"t_us":0,"tracked":0,"rotation":\[1,0,0,0\],.*"c_visual":0,' "$T/o5.json"
+check lost_one_fit bash -c "[ \$(grep -c '\"type\":\"FIT\"' '$T/o5.json') -eq 1 ]"
+# unsupported point set
+PYTHONPATH="$AVFACE_ROOT/tests" python3 -c "
+import sys, struct
+from frames import *
+color = struct.pack('<II4f', 16, 12, 13.1, 13.1, 8, 6) + bytes(16 * 12 * 3)
+lm = struct.pack('<If4fI', 1, 1, 0, 0, 1, 1, 1) + struct.pack('<3f', 1, 1, 1)
+sys.stdout.buffer.write(frame('COLOR', 0, 0, color) + frame('LANDMARKS', 1, 0, lm))" >"$T/ps1"
+"$BIN/mlfit" <"$T/ps1" >"$T/o6" 2>"$T/err6"
+rc=$?
+check point_set_exit test $rc -eq 1
+check point_set_error grep -q '^mlfit: .*only landmark point set 0' "$T/err6"
