@@ -1,0 +1,411 @@
+/* BlazeFace detection, face mesh and tracking (facedet.h). */
+#include "facedet/facedet.h"
+
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "cnn/cnn.h"
+#include "tflite/tflite.h"
+
+#define DET_SIZE 128
+#define DET_ANCHORS 896
+#define DET_COORDS 16
+#define MESH_SIZE 192
+#define MIN_DET_SCORE 0.5f
+#define NMS_IOU 0.3f
+#define ROI_SCALE 1.5f
+
+struct facedet {
+    cnn_net_t *det, *mesh;
+    int det_boxes_out, det_scores_out; /* output indices of the detector */
+    int mesh_pts_out, mesh_score_out;
+    float anchors[DET_ANCHORS][2];     /* centres in [0,1] of the 128x128 input */
+    float *cand;                       /* DET_ANCHORS x (1 + DET_COORDS) scratch */
+};
+
+static int fail(char *err, size_t errsz, int code, const char *fmt, ...)
+    __attribute__((format(printf, 4, 5)));
+static int fail(char *err, size_t errsz, int code, const char *fmt, ...)
+{
+    if (err && errsz) {
+        va_list ap;
+        va_start(ap, fmt);
+        vsnprintf(err, errsz, fmt, ap);
+        va_end(ap);
+    }
+    return code;
+}
+
+static double now_ms(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
+}
+
+static float sigmoid(float x)
+{
+    if (x > 100) x = 100;
+    if (x < -100) x = -100;
+    return 1.0f / (1.0f + expf(-x));
+}
+
+/* SSD anchors of the short-range detector: layers of equal stride share one feature map, each
+ * layer adding 2 anchors a cell (its scale and the interpolated one); with fixed anchor size
+ * only the centres matter. */
+static void make_anchors(float (*a)[2])
+{
+    static const int strides[] = {8, 16, 16, 16};
+    int n = 0, nl = 4;
+    for (int l = 0; l < nl;) {
+        int per_cell = 0, l2 = l;
+        while (l2 < nl && strides[l2] == strides[l]) {
+            per_cell += 2;
+            l2++;
+        }
+        int fm = (DET_SIZE + strides[l] - 1) / strides[l];
+        for (int y = 0; y < fm; y++)
+            for (int x = 0; x < fm; x++)
+                for (int k = 0; k < per_cell; k++) {
+                    a[n][0] = (x + 0.5f) / fm;
+                    a[n][1] = (y + 0.5f) / fm;
+                    n++;
+                }
+        l = l2;
+    }
+}
+
+static int map_rc(int rc)
+{
+    return rc == CNN_EUNSUPPORTED ? FACEDET_EUNSUPPORTED
+           : rc == CNN_ENOMEM     ? FACEDET_ENOMEM
+           : rc == CNN_EARG       ? FACEDET_EARG
+                                  : FACEDET_ERUN;
+}
+
+static int load_net(const char *path, cnn_net_t **net, char *err, size_t errsz)
+{
+    tfl_model_t m;
+    tfl_init(&m);
+    char why[400];
+    int rc = tfl_load(path, &m, why, sizeof why);
+    if (rc)
+        return fail(err, errsz, rc == TFL_EIO ? FACEDET_EIO
+                                : rc == TFL_ENOMEM ? FACEDET_ENOMEM : FACEDET_EFORMAT,
+                    "%s: %s", path, why);
+    rc = cnn_create(&m, net, why, sizeof why);
+    tfl_free(&m);
+    if (rc)
+        return fail(err, errsz, map_rc(rc), "%s: %s", path, why);
+    return FACEDET_OK;
+}
+
+static int find_output(const cnn_net_t *net, size_t count)
+{
+    for (int i = 0; i < cnn_n_outputs(net); i++)
+        if (cnn_output_shape(net, i).count == count)
+            return i;
+    return -1;
+}
+
+int facedet_open(const char *detector_path, const char *mesh_path, facedet_t **out, char *err,
+                 size_t errsz)
+{
+    if (!out || !detector_path || !mesh_path)
+        return fail(err, errsz, FACEDET_EARG, "facedet_open: missing argument");
+    *out = NULL;
+    facedet_t *fd = calloc(1, sizeof *fd);
+    if (!fd || !(fd->cand = malloc(sizeof(float) * DET_ANCHORS * (1 + DET_COORDS)))) {
+        free(fd);
+        return fail(err, errsz, FACEDET_ENOMEM, "out of memory");
+    }
+    int rc = load_net(detector_path, &fd->det, err, errsz);
+    if (!rc)
+        rc = load_net(mesh_path, &fd->mesh, err, errsz);
+    if (!rc) {
+        fd->det_boxes_out = find_output(fd->det, DET_ANCHORS * DET_COORDS);
+        fd->det_scores_out = find_output(fd->det, DET_ANCHORS);
+        fd->mesh_pts_out = find_output(fd->mesh, FACEDET_N_MESH * 3);
+        fd->mesh_score_out = find_output(fd->mesh, 1);
+        if (cnn_n_inputs(fd->det) != 1 ||
+            cnn_input_shape(fd->det, 0).count != DET_SIZE * DET_SIZE * 3 ||
+            fd->det_boxes_out < 0 || fd->det_scores_out < 0)
+            rc = fail(err, errsz, FACEDET_EFORMAT,
+                      "%s: not the face detector (want input 1x128x128x3, outputs 896x16 and "
+                      "896)", detector_path);
+        else if (cnn_n_inputs(fd->mesh) != 1 ||
+                 cnn_input_shape(fd->mesh, 0).count != MESH_SIZE * MESH_SIZE * 3 ||
+                 fd->mesh_pts_out < 0 || fd->mesh_score_out < 0)
+            rc = fail(err, errsz, FACEDET_EFORMAT,
+                      "%s: not the face mesh (want input 1x192x192x3, outputs 1404 and 1)",
+                      mesh_path);
+    }
+    if (rc) {
+        facedet_close(fd);
+        return rc;
+    }
+    make_anchors(fd->anchors);
+    *out = fd;
+    return FACEDET_OK;
+}
+
+void facedet_close(facedet_t *fd)
+{
+    if (!fd)
+        return;
+    cnn_destroy(fd->det);
+    cnn_destroy(fd->mesh);
+    free(fd->cand);
+    free(fd);
+}
+
+/* Resample the image into an n x n float RGB tensor: output pixel (i,j)'s centre is the image
+ * point o + (j+0.5) ex + (i+0.5) ey; bilinear; values pixel/255*gain + bias. Outside the
+ * image: black when zero_border, else the nearest border pixel. */
+static void sample(const uint8_t *rgb, int w, int h, float *dst, int n, const float o[2],
+                   const float ex[2], const float ey[2], float gain, float bias, int zero_border)
+{
+    float k = gain / 255.0f;
+    for (int i = 0; i < n; i++)
+        for (int j = 0; j < n; j++) {
+            float px = o[0] + (j + 0.5f) * ex[0] + (i + 0.5f) * ey[0] - 0.5f;
+            float py = o[1] + (j + 0.5f) * ex[1] + (i + 0.5f) * ey[1] - 0.5f;
+            float *d = dst + ((size_t)i * n + j) * 3;
+            if (zero_border && (px < -0.5f || py < -0.5f || px > w - 0.5f || py > h - 0.5f)) {
+                d[0] = d[1] = d[2] = bias;
+                continue;
+            }
+            if (px < 0) px = 0;
+            if (py < 0) py = 0;
+            if (px > w - 1) px = (float)(w - 1);
+            if (py > h - 1) py = (float)(h - 1);
+            int x0 = (int)px, y0 = (int)py;
+            int x1 = x0 + 1 < w ? x0 + 1 : x0, y1 = y0 + 1 < h ? y0 + 1 : y0;
+            float fx = px - x0, fy = py - y0;
+            const uint8_t *a = rgb + ((size_t)y0 * w + x0) * 3, *b = rgb + ((size_t)y0 * w + x1) * 3;
+            const uint8_t *c = rgb + ((size_t)y1 * w + x0) * 3, *e = rgb + ((size_t)y1 * w + x1) * 3;
+            for (int ch = 0; ch < 3; ch++) {
+                float top = a[ch] + (b[ch] - a[ch]) * fx, bot = c[ch] + (e[ch] - c[ch]) * fx;
+                d[ch] = (top + (bot - top) * fy) * k + bias;
+            }
+        }
+}
+
+static float iou(const float *a, const float *b) /* boxes as x0,y0,x1,y1 */
+{
+    float iw = fminf(a[2], b[2]) - fmaxf(a[0], b[0]), ih = fminf(a[3], b[3]) - fmaxf(a[1], b[1]);
+    if (iw <= 0 || ih <= 0)
+        return 0;
+    float inter = iw * ih;
+    float u = (a[2] - a[0]) * (a[3] - a[1]) + (b[2] - b[0]) * (b[3] - b[1]) - inter;
+    return u > 0 ? inter / u : 0;
+}
+
+int facedet_detect(facedet_t *fd, const uint8_t *rgb, int width, int height,
+                   facedet_box_t *best, char *err, size_t errsz)
+{
+    if (!fd || !rgb || !best || width <= 0 || height <= 0)
+        return fail(err, errsz, FACEDET_EARG, "facedet_detect: bad arguments");
+    /* Letterbox: scale s, content centred with bars of (128 - size*s)/2. */
+    float s = fminf((float)DET_SIZE / width, (float)DET_SIZE / height);
+    float ox = (DET_SIZE - width * s) / 2, oy = (DET_SIZE - height * s) / 2;
+    float o[2] = {-ox / s, -oy / s}, ex[2] = {1 / s, 0}, ey[2] = {0, 1 / s};
+    sample(rgb, width, height, cnn_input(fd->det, 0), DET_SIZE, o, ex, ey, 2.0f, -1.0f, 1);
+    char why[256];
+    if (cnn_run(fd->det, why, sizeof why))
+        return fail(err, errsz, FACEDET_ERUN, "face detector: %s", why);
+    const float *reg = cnn_output(fd->det, fd->det_boxes_out);
+    const float *cls = cnn_output(fd->det, fd->det_scores_out);
+
+    /* Candidates: score, then box x0,y0,x1,y1 and keypoints in [0,1] letterbox units. */
+    int nc = 0;
+    const int stride = 1 + 4 + 2 * FACEDET_N_KEYPOINTS;
+    for (int i = 0; i < DET_ANCHORS; i++) {
+        float sc = sigmoid(cls[i]);
+        if (sc < MIN_DET_SCORE)
+            continue;
+        const float *r = reg + (size_t)i * DET_COORDS;
+        float *c = fd->cand + (size_t)nc * stride;
+        float cx = r[0] / DET_SIZE + fd->anchors[i][0], cy = r[1] / DET_SIZE + fd->anchors[i][1];
+        float bw = r[2] / DET_SIZE, bh = r[3] / DET_SIZE;
+        c[0] = sc;
+        c[1] = cx - bw / 2;
+        c[2] = cy - bh / 2;
+        c[3] = cx + bw / 2;
+        c[4] = cy + bh / 2;
+        for (int k = 0; k < FACEDET_N_KEYPOINTS; k++) {
+            c[5 + 2 * k] = r[4 + 2 * k] / DET_SIZE + fd->anchors[i][0];
+            c[6 + 2 * k] = r[5 + 2 * k] / DET_SIZE + fd->anchors[i][1];
+        }
+        nc++;
+    }
+    if (!nc)
+        return 0;
+    /* Weighted NMS, first cluster only: the top candidate and everything overlapping it
+     * (IoU > 0.3), averaged with score weights; the cluster keeps the top score. */
+    int top = 0;
+    for (int i = 1; i < nc; i++)
+        if (fd->cand[(size_t)i * stride] > fd->cand[(size_t)top * stride])
+            top = i;
+    const float *t = fd->cand + (size_t)top * stride;
+    double acc[16] = {0}, wsum = 0;
+    for (int i = 0; i < nc; i++) {
+        const float *c = fd->cand + (size_t)i * stride;
+        if (i != top && iou(c + 1, t + 1) <= NMS_IOU)
+            continue;
+        for (int k = 1; k < stride; k++)
+            acc[k - 1] += c[0] * c[k];
+        wsum += c[0];
+    }
+    float v[16];
+    for (int k = 0; k < stride - 1; k++)
+        v[k] = (float)(acc[k] / wsum);
+    /* Back from letterbox units to image pixels. */
+#define TO_X(u) (((u) * DET_SIZE - ox) / s)
+#define TO_Y(u) (((u) * DET_SIZE - oy) / s)
+    best->score = t[0];
+    best->x0 = TO_X(v[0]);
+    best->y0 = TO_Y(v[1]);
+    best->x1 = TO_X(v[2]);
+    best->y1 = TO_Y(v[3]);
+    for (int k = 0; k < FACEDET_N_KEYPOINTS; k++) {
+        best->kp[k][0] = TO_X(v[4 + 2 * k]);
+        best->kp[k][1] = TO_Y(v[5 + 2 * k]);
+    }
+#undef TO_X
+#undef TO_Y
+    return 1;
+}
+
+void facedet_roi_from_box(const facedet_box_t *box, facedet_roi_t *roi)
+{
+    roi->cx = (box->x0 + box->x1) / 2;
+    roi->cy = (box->y0 + box->y1) / 2;
+    roi->size = fmaxf(box->x1 - box->x0, box->y1 - box->y0) * ROI_SCALE;
+    /* Keypoint 0 is the subject's right eye (image left), 1 the left eye. */
+    roi->angle = atan2f(box->kp[1][1] - box->kp[0][1], box->kp[1][0] - box->kp[0][0]);
+}
+
+void facedet_roi_from_mesh(const facedet_mesh_t *mesh, facedet_roi_t *roi)
+{
+    const float *r = mesh->pts[FACEDET_MESH_RIGHT_EYE_OUTER], *l = mesh->pts[FACEDET_MESH_LEFT_EYE_OUTER];
+    float a = atan2f(l[1] - r[1], l[0] - r[0]), ca = cosf(a), sa = sinf(a);
+    float umin = INFINITY, umax = -INFINITY, vmin = INFINITY, vmax = -INFINITY;
+    for (int i = 0; i < FACEDET_N_MESH; i++) {
+        float x = mesh->pts[i][0], y = mesh->pts[i][1];
+        float u = x * ca + y * sa, v = -x * sa + y * ca;
+        umin = fminf(umin, u);
+        umax = fmaxf(umax, u);
+        vmin = fminf(vmin, v);
+        vmax = fmaxf(vmax, v);
+    }
+    float uc = (umin + umax) / 2, vc = (vmin + vmax) / 2;
+    roi->cx = uc * ca - vc * sa;
+    roi->cy = uc * sa + vc * ca;
+    roi->size = fmaxf(umax - umin, vmax - vmin) * ROI_SCALE;
+    roi->angle = a;
+}
+
+void facedet_box_from_mesh(const facedet_mesh_t *mesh, facedet_box_t *box)
+{
+    box->x0 = box->y0 = INFINITY;
+    box->x1 = box->y1 = -INFINITY;
+    for (int i = 0; i < FACEDET_N_MESH; i++) {
+        box->x0 = fminf(box->x0, mesh->pts[i][0]);
+        box->x1 = fmaxf(box->x1, mesh->pts[i][0]);
+        box->y0 = fminf(box->y0, mesh->pts[i][1]);
+        box->y1 = fmaxf(box->y1, mesh->pts[i][1]);
+    }
+    box->score = mesh->presence;
+    /* The detector's keypoints from the mesh: eye centres, nose tip, mouth centre; the ear
+     * tragions have no mesh point, the face's side extremes (234, 454) stand in. */
+    static const int pairs[FACEDET_N_KEYPOINTS][2] = {
+        {FACEDET_MESH_RIGHT_EYE_OUTER, FACEDET_MESH_RIGHT_EYE_INNER},
+        {FACEDET_MESH_LEFT_EYE_OUTER, FACEDET_MESH_LEFT_EYE_INNER},
+        {FACEDET_MESH_NOSE_TIP, FACEDET_MESH_NOSE_TIP},
+        {FACEDET_MESH_UPPER_LIP, FACEDET_MESH_LOWER_LIP},
+        {234, 234},
+        {454, 454},
+    };
+    for (int k = 0; k < FACEDET_N_KEYPOINTS; k++)
+        for (int c = 0; c < 2; c++)
+            box->kp[k][c] = (mesh->pts[pairs[k][0]][c] + mesh->pts[pairs[k][1]][c]) / 2;
+}
+
+int facedet_mesh(facedet_t *fd, const uint8_t *rgb, int width, int height,
+                 const facedet_roi_t *roi, facedet_mesh_t *mesh, char *err, size_t errsz)
+{
+    if (!fd || !rgb || !roi || !mesh || width <= 0 || height <= 0 || !(roi->size > 0) ||
+        !isfinite(roi->cx) || !isfinite(roi->cy) || !isfinite(roi->angle))
+        return fail(err, errsz, FACEDET_EARG, "facedet_mesh: bad arguments");
+    float ca = cosf(roi->angle), sa = sinf(roi->angle), half = roi->size / 2;
+    float step = roi->size / MESH_SIZE;
+    float o[2] = {roi->cx - half * ca + half * sa, roi->cy - half * sa - half * ca};
+    float ex[2] = {ca * step, sa * step}, ey[2] = {-sa * step, ca * step};
+    sample(rgb, width, height, cnn_input(fd->mesh, 0), MESH_SIZE, o, ex, ey, 1.0f, 0.0f, 0);
+    char why[256];
+    if (cnn_run(fd->mesh, why, sizeof why))
+        return fail(err, errsz, FACEDET_ERUN, "face mesh: %s", why);
+    const float *p = cnn_output(fd->mesh, fd->mesh_pts_out);
+    for (int i = 0; i < FACEDET_N_MESH; i++) {
+        float u = p[3 * i], v = p[3 * i + 1];
+        mesh->pts[i][0] = o[0] + u * ex[0] + v * ey[0];
+        mesh->pts[i][1] = o[1] + u * ex[1] + v * ey[1];
+        mesh->pts[i][2] = p[3 * i + 2] * step;
+    }
+    mesh->presence = sigmoid(cnn_output(fd->mesh, fd->mesh_score_out)[0]);
+    mesh->roi = *roi;
+    return FACEDET_OK;
+}
+
+void facedet_track_reset(facedet_track_t *t)
+{
+    memset(t, 0, sizeof *t);
+}
+
+int facedet_track(facedet_t *fd, facedet_track_t *t, const uint8_t *rgb, int width, int height,
+                  facedet_result_t *res, char *err, size_t errsz)
+{
+    if (!fd || !t || !res)
+        return fail(err, errsz, FACEDET_EARG, "facedet_track: bad arguments");
+    memset(res, 0, sizeof *res);
+    int rc;
+    double t0;
+    if (t->tracking) {
+        t0 = now_ms();
+        rc = facedet_mesh(fd, rgb, width, height, &t->roi, &res->mesh, err, errsz);
+        res->mesh_ms += now_ms() - t0;
+        if (rc)
+            return rc;
+        if (res->mesh.presence >= FACEDET_MIN_PRESENCE) {
+            res->found = 1;
+            facedet_box_from_mesh(&res->mesh, &res->box);
+        }
+    }
+    if (!res->found) {
+        t->tracking = 0;
+        res->detected = 1;
+        t0 = now_ms();
+        rc = facedet_detect(fd, rgb, width, height, &res->box, err, errsz);
+        res->detect_ms = now_ms() - t0;
+        if (rc <= 0)
+            return rc;
+        facedet_roi_t roi;
+        facedet_roi_from_box(&res->box, &roi);
+        t0 = now_ms();
+        rc = facedet_mesh(fd, rgb, width, height, &roi, &res->mesh, err, errsz);
+        res->mesh_ms += now_ms() - t0;
+        if (rc)
+            return rc;
+        res->found = res->mesh.presence >= FACEDET_MIN_PRESENCE;
+    }
+    if (res->found) {
+        facedet_roi_from_mesh(&res->mesh, &t->roi);
+        t->tracking = 1;
+    }
+    return res->found;
+}

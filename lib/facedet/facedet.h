@@ -1,0 +1,124 @@
+/* Face detection and the 468-point face mesh on RGB images: MediaPipe's BlazeFace short-range
+ * detector (face_detection_short_range.tflite) and face mesh (face_landmark.tflite), run by
+ * lib/cnn on XNNPACK.
+ *
+ * Coordinates are image pixels: x right, y down, (0,0) the top-left corner of the top-left
+ * pixel (so pixel (i,j) covers [j,j+1) x [i,i+1)). Images are 8-bit RGB, rows top to bottom,
+ * width*3 bytes a row, in caller-owned buffers.
+ *
+ * Detector: the image is letterboxed into 128x128 (aspect kept, black bars), scaled to
+ * [-1,1]; the 896 SSD anchors (strides 8,16,16,16; 2 anchors a cell at stride 8, 6 at 16) give
+ * a sigmoid score, a box and 6 keypoints each (offsets from the anchor centre in 128-pixel
+ * units); candidates scoring >= 0.5 are merged by weighted non-maximum suppression
+ * (IoU > 0.3) and the best cluster is the face.
+ *
+ * Mesh: a square region of interest (ROI) — for a detection the box enlarged 1.5x around its
+ * centre and turned so the eyes are level; when tracking, the same from the previous
+ * landmarks — is resampled to 192x192 in [0,1] and the mesh network gives 468 points (x, y
+ * in the ROI, z relative depth in the same scale) and a face-presence logit.
+ *
+ * Mesh point indices (MediaPipe's canonical face mesh, "right" = the subject's right, which
+ * appears on the image's left): 33/133 right eye outer/inner corner, 263/362 left eye
+ * outer/inner corner, 1 nose tip, 13/14 inner upper/lower lip, 61/291 mouth corners,
+ * 10 forehead top, 152 chin.
+ *
+ * lib/ convention: functions return FACEDET_OK (0) / counts, or a negative FACEDET_E* code
+ * with a one-line reason in err (errsz bytes, may be NULL/0); nothing is printed. */
+#ifndef AVFACE_FACEDET_H
+#define AVFACE_FACEDET_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+enum {
+    FACEDET_OK = 0,
+    FACEDET_EIO = -1,          /* a model file cannot be read */
+    FACEDET_EFORMAT = -2,      /* a model is not the expected network (shapes) or not TFLite */
+    FACEDET_EUNSUPPORTED = -3, /* an operator the CNN runner lacks */
+    FACEDET_ENOMEM = -4,
+    FACEDET_EARG = -5,
+    FACEDET_ERUN = -6,         /* XNNPACK failed while running */
+};
+
+#define FACEDET_N_MESH 468
+#define FACEDET_N_KEYPOINTS 6 /* right eye, left eye, nose tip, mouth, right ear, left ear */
+#define FACEDET_MIN_PRESENCE 0.5f
+
+enum {
+    FACEDET_MESH_RIGHT_EYE_OUTER = 33, FACEDET_MESH_RIGHT_EYE_INNER = 133,
+    FACEDET_MESH_LEFT_EYE_OUTER = 263, FACEDET_MESH_LEFT_EYE_INNER = 362,
+    FACEDET_MESH_NOSE_TIP = 1, FACEDET_MESH_UPPER_LIP = 13, FACEDET_MESH_LOWER_LIP = 14,
+    FACEDET_MESH_MOUTH_RIGHT = 61, FACEDET_MESH_MOUTH_LEFT = 291, FACEDET_MESH_FOREHEAD = 10,
+    FACEDET_MESH_CHIN = 152,
+};
+
+typedef struct {
+    float x0, y0, x1, y1;                 /* box, image pixels */
+    float score;                          /* detector confidence in [0,1] */
+    float kp[FACEDET_N_KEYPOINTS][2];     /* keypoints, image pixels */
+} facedet_box_t;
+
+/* A square crop: centre, side (pixels) and the direction of its x axis in the image,
+ * (cos angle, sin angle) with y down. */
+typedef struct {
+    float cx, cy, size, angle;
+} facedet_roi_t;
+
+typedef struct {
+    float pts[FACEDET_N_MESH][3]; /* x, y image pixels; z relative depth in pixels (smaller =
+                                     nearer the camera), 0 near the face's centre plane */
+    float presence;               /* sigmoid of the face-presence output, [0,1] */
+    facedet_roi_t roi;            /* the crop these came from */
+} facedet_mesh_t;
+
+typedef struct facedet facedet_t;
+
+/* Load both models and build their XNNPACK runtimes (single-threaded). The shapes are checked:
+ * detector 1x128x128x3 -> 1x896x16 regressors + 1x896x1 scores; mesh 1x192x192x3 -> 1404
+ * landmark values + 1 score. *out is a new handle (facedet_close) or NULL on failure.
+ * Returns FACEDET_OK or FACEDET_EIO / EFORMAT / EUNSUPPORTED / ENOMEM. */
+int facedet_open(const char *detector_path, const char *mesh_path, facedet_t **out, char *err,
+                 size_t errsz);
+void facedet_close(facedet_t *fd);
+
+/* Detect the most confident face in the image. Returns 1 with *best filled, 0 when no anchor
+ * scores >= 0.5, or FACEDET_EARG / FACEDET_ERUN. */
+int facedet_detect(facedet_t *fd, const uint8_t *rgb, int width, int height,
+                   facedet_box_t *best, char *err, size_t errsz);
+
+/* The mesh ROI for a detection (box centre, 1.5x the longer side, eyes level). */
+void facedet_roi_from_box(const facedet_box_t *box, facedet_roi_t *roi);
+/* The next frame's ROI from landmarks: axes from the eye corners 33 -> 263, centre and side
+ * (1.5x) from the points' extent along those axes. */
+void facedet_roi_from_mesh(const facedet_mesh_t *mesh, facedet_roi_t *roi);
+/* Axis-aligned bounding box of the mesh points (score = presence, keypoints from the mesh). */
+void facedet_box_from_mesh(const facedet_mesh_t *mesh, facedet_box_t *box);
+
+/* Run the face mesh on the crop roi of the image (pixels outside the image repeat the border).
+ * Fills *mesh (points mapped back to image pixels, presence). FACEDET_OK, EARG or ERUN. */
+int facedet_mesh(facedet_t *fd, const uint8_t *rgb, int width, int height,
+                 const facedet_roi_t *roi, facedet_mesh_t *mesh, char *err, size_t errsz);
+
+/* Frame-to-frame tracking state; zero it (or facedet_track_reset) before the first frame. */
+typedef struct {
+    int tracking;        /* 1 when roi comes from the previous frame's landmarks */
+    facedet_roi_t roi;
+} facedet_track_t;
+
+typedef struct {
+    int found;           /* 1 when a face with presence >= 0.5 is in mesh/box */
+    int detected;        /* 1 when the detector ran on this frame */
+    facedet_box_t box;   /* the detection, or the mesh's bounding box when tracked */
+    facedet_mesh_t mesh;
+    double detect_ms, mesh_ms; /* wall time spent in each network (0 when it did not run) */
+} facedet_result_t;
+
+void facedet_track_reset(facedet_track_t *t);
+
+/* One frame of tracking: the mesh on the previous frame's ROI; when there is none, or the
+ * presence falls below 0.5, the detector and then the mesh on its ROI. Updates *t (the next
+ * ROI, or not tracking when no face). Returns 1 found, 0 not, or FACEDET_EARG / ERUN. */
+int facedet_track(facedet_t *fd, facedet_track_t *t, const uint8_t *rgb, int width, int height,
+                  facedet_result_t *res, char *err, size_t errsz);
+
+#endif
