@@ -1,0 +1,665 @@
+/* dnn-train: PLP + LABEL frame streams -> acoustic model file (paper Sec. 4.1). Offline. */
+#include <cblas.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <time.h>
+#include <fcntl.h>
+#include <unistd.h>
+
+#include "common/cli.h"
+#include "dnn/dnn.h"
+#include "frame_schema.h"
+#include "phone/phone.h"
+#include "util/rng.h"
+
+void openblas_set_num_threads(int n);
+
+static const char usage[] =
+    "dnn-train: train the DNN acoustic model (PLP context -> phone-state posteriors, paper\n"
+    "Sec. 4.1) from labelled PLP streams. An offline program: it reads all its input first.\n"
+    "Usage: dnn-train [options] -o MODEL [FILE...]\n"
+    "  -o, --output FILE    model file to write (schemas/acoustic-model.md); required\n"
+    "  --hidden LIST        hidden layer widths, comma separated (default 384,384,384)\n"
+    "  --activation A       relu (default) or sigmoid\n"
+    "  --context C          causal: current + 10 previous frames, no lookahead (default; 143\n"
+    "                       inputs); two-sided: +-5 frames (the comparison model, 5 frames\n"
+    "                       = 50 ms lookahead)\n"
+    "  --epochs N           most data sweeps (default 12; 1..1000)\n"
+    "  --epoch-frames N     frames per sweep, a fresh random subset each time (default all)\n"
+    "  --lr X               initial learning rate (default 0.02), halved whenever the\n"
+    "                       validation accuracy does not improve\n"
+    "  --momentum X         (default 0.9)\n"
+    "  --l2 X               weight decay (default 1e-5)\n"
+    "  --batch N            minibatch frames (default 256)\n"
+    "  --val-frac X         fraction of utterances held out for validation (default 0.05)\n"
+    "  --patience N         stop after N sweeps without a better validation accuracy (default 3)\n"
+    "  --seed N             initial weights, validation split and shuffling (default 1)\n"
+    "  --checkpoint FILE    after every sweep write FILE (current weights), FILE.best and\n"
+    "                       FILE.state (momentum, learning rate, sweep)\n"
+    "  --resume             continue from --checkpoint FILE (same options)\n"
+    "  -h, --help           this text\n"
+    "Input: frame files given as arguments, or stdin. Each END frame or file ends an\n"
+    "utterance. A PLP frame's class is the phone of the LABEL span holding its t_us and the\n"
+    "state given by the LABEL (1..3), or for a whole-phone LABEL (state 0) the third of the\n"
+    "span it falls in; PLP frames outside every span are context only. Classes: the 40 phones\n"
+    "of schemas/phones.md x 3 states, named PHONE_STATE (sil_1 .. zh_3). Validation holds out\n"
+    "whole utterances; the best sweep by validation frame accuracy is written. Deterministic\n"
+    "for a seed (OpenBLAS runs on one thread). Progress on stderr: a bar with frames/s and\n"
+    "ETA on a terminal, one line per sweep otherwise.\n";
+
+typedef struct {
+    const char *output;
+    int hidden[DNN_MAX_LAYERS];
+    int n_hidden;
+    int activation;
+    int two_sided;
+    int epochs;
+    long epoch_frames;
+    double lr, momentum, l2, val_frac;
+    int batch, patience;
+    long seed;
+    const char *checkpoint;
+    int resume;
+    char **files;
+    int n_files;
+} options;
+
+static void parse_hidden(options *o, const char *v)
+{
+    o->n_hidden = 0;
+    const char *p = v;
+    while (*p) {
+        char *end;
+        long n = strtol(p, &end, 10);
+        if (end == p || n < 1 || n > DNN_MAX_DIM || (*end && *end != ','))
+            cli_usage_error("--hidden wants widths like 512,512,512 (1..%d each), got '%s'",
+                            DNN_MAX_DIM, v);
+        if (o->n_hidden == DNN_MAX_LAYERS - 1)
+            cli_usage_error("--hidden: at most %d layers", DNN_MAX_LAYERS - 1);
+        o->hidden[o->n_hidden++] = (int)n;
+        p = *end ? end + 1 : end;
+    }
+    if (!o->n_hidden)
+        cli_usage_error("--hidden needs at least one width");
+}
+
+static options parse_cmdline(int argc, char **argv)
+{
+    options o = {0};
+    o.hidden[0] = o.hidden[1] = o.hidden[2] = 384;
+    o.n_hidden = 3;
+    o.epochs = 12;
+    o.lr = 0.02;
+    o.momentum = 0.9;
+    o.l2 = 1e-5;
+    o.val_frac = 0.05;
+    o.batch = 256;
+    o.patience = 3;
+    o.seed = 1;
+    o.files = calloc((size_t)argc, sizeof *o.files);
+    const char *value_opts = "-o --output --hidden --activation --context --epochs "
+                             "--epoch-frames --lr --momentum --l2 --batch --val-frac "
+                             "--patience --seed --checkpoint";
+    for (int i = 1; i < argc; i++) {
+        const char *a = argv[i];
+        if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
+            fputs(usage, stdout);
+            exit(EXIT_OK);
+        }
+        if (!strcmp(a, "--resume")) {
+            o.resume = 1;
+            continue;
+        }
+        if (a[0] != '-' || !strcmp(a, "-")) {
+            o.files[o.n_files++] = argv[i];
+            continue;
+        }
+        if (strstr(value_opts, a) == NULL || i + 1 >= argc || a[1] == 0)
+            cli_bad_option(a, value_opts);
+        const char *v = argv[++i];
+        if (!strcmp(a, "-o") || !strcmp(a, "--output"))
+            o.output = v;
+        else if (!strcmp(a, "--hidden"))
+            parse_hidden(&o, v);
+        else if (!strcmp(a, "--activation")) {
+            if (!strcmp(v, "relu"))
+                o.activation = DNN_RELU;
+            else if (!strcmp(v, "sigmoid"))
+                o.activation = DNN_SIGMOID;
+            else
+                cli_usage_error("--activation wants relu or sigmoid, got '%s'", v);
+        } else if (!strcmp(a, "--context")) {
+            if (!strcmp(v, "causal"))
+                o.two_sided = 0;
+            else if (!strcmp(v, "two-sided"))
+                o.two_sided = 1;
+            else
+                cli_usage_error("--context wants causal or two-sided, got '%s'", v);
+        } else if (!strcmp(a, "--epochs"))
+            o.epochs = (int)cli_parse_long(a, v, 1, 1000);
+        else if (!strcmp(a, "--epoch-frames"))
+            o.epoch_frames = cli_parse_long(a, v, 1, 1L << 40);
+        else if (!strcmp(a, "--lr"))
+            o.lr = cli_parse_double(a, v, 1e-7, 10);
+        else if (!strcmp(a, "--momentum"))
+            o.momentum = cli_parse_double(a, v, 0, 0.999);
+        else if (!strcmp(a, "--l2"))
+            o.l2 = cli_parse_double(a, v, 0, 1);
+        else if (!strcmp(a, "--batch"))
+            o.batch = (int)cli_parse_long(a, v, 1, 8192);
+        else if (!strcmp(a, "--val-frac"))
+            o.val_frac = cli_parse_double(a, v, 0, 0.5);
+        else if (!strcmp(a, "--patience"))
+            o.patience = (int)cli_parse_long(a, v, 1, 1000);
+        else if (!strcmp(a, "--seed"))
+            o.seed = cli_parse_long(a, v, 0, 1L << 62);
+        else if (!strcmp(a, "--checkpoint"))
+            o.checkpoint = v;
+        else
+            cli_bad_option(a, value_opts);
+    }
+    if (!o.output)
+        cli_usage_error("no output file: give -o MODEL");
+    if (o.resume && !o.checkpoint)
+        cli_usage_error("--resume needs --checkpoint FILE");
+    return o;
+}
+
+/* ---- the labelled corpus ---- */
+
+typedef struct {
+    int64_t t_us;
+    uint32_t dur, state;
+    int phone;
+} label_t;
+
+typedef struct {
+    float *feats; /* n x 13 */
+    int *cls;     /* n: class or -1 */
+    size_t n, cap, cls_cap;
+    size_t *seg_start; /* utterance u spans frames seg_start[u] .. seg_start[u + 1] */
+    size_t n_seg, seg_cap;
+    int64_t *t_us; /* of the current utterance's frames */
+    size_t t_cap;
+    label_t *labels; /* of the current utterance */
+    size_t n_lab, lab_cap;
+} corpus_t;
+
+static void *grow(void *p, size_t *cap, size_t need, size_t elem)
+{
+    if (need <= *cap)
+        return p;
+    size_t c = *cap ? *cap : 1024;
+    while (c < need)
+        c *= 2;
+    void *q = realloc(p, c * elem);
+    if (!q)
+        cli_die(EXIT_RUNTIME, "out of memory reading the training data (%zu items)", need);
+    *cap = c;
+    return q;
+}
+
+static int cmp_label(const void *a, const void *b)
+{
+    const label_t *x = a, *y = b;
+    return x->t_us < y->t_us ? -1 : x->t_us > y->t_us;
+}
+
+/* Close the current utterance: give each of its frames its class. */
+static void end_utterance(corpus_t *c)
+{
+    size_t first = c->seg_start[c->n_seg];
+    if (c->n == first) {
+        c->n_lab = 0;
+        return;
+    }
+    qsort(c->labels, c->n_lab, sizeof *c->labels, cmp_label);
+    for (size_t i = first; i < c->n; i++) {
+        int64_t t = c->t_us[i - first];
+        /* The last label starting at or before t. */
+        size_t lo = 0, hi = c->n_lab;
+        while (lo < hi) {
+            size_t mid = (lo + hi) / 2;
+            if (c->labels[mid].t_us <= t)
+                lo = mid + 1;
+            else
+                hi = mid;
+        }
+        c->cls[i] = -1;
+        if (lo == 0)
+            continue;
+        const label_t *l = &c->labels[lo - 1];
+        if (t >= l->t_us + (int64_t)l->dur)
+            continue;
+        int state = (int)l->state;
+        if (state == 0) {
+            state = 1 + (int)((t - l->t_us) * 3 / (int64_t)l->dur);
+            state = state > 3 ? 3 : state;
+        }
+        c->cls[i] = l->phone * 3 + state - 1;
+    }
+    c->n_lab = 0;
+    c->seg_start = grow(c->seg_start, &c->seg_cap, c->n_seg + 2, sizeof(size_t));
+    c->n_seg++;
+    c->seg_start[c->n_seg] = c->n;
+}
+
+static frame_plp_t g_plp;
+static frame_label_t g_label;
+
+static void read_stream(corpus_t *c, int fd, const char *name)
+{
+    frame_reader_t *r = frame_reader_open(fd, name);
+    if (!r)
+        cli_die(EXIT_RUNTIME, "out of memory");
+    frame_t f;
+    frame_init(&f);
+    char err[256];
+    while (cli_read(r, &f)) {
+        if (f.type == FRAME_PLP) {
+            if (frame_plp_decode(&f, &g_plp, err, sizeof err))
+                cli_die(EXIT_RUNTIME, "%s: PLP frame at t_us=%lld: %s", name,
+                        (long long)f.t_us, err);
+            if (g_plp.n_coeffs != 13)
+                cli_die(EXIT_RUNTIME, "%s: PLP frame at t_us=%lld has %u coefficients, want 13",
+                        name, (long long)f.t_us, g_plp.n_coeffs);
+            c->feats = grow(c->feats, &c->cap, c->n + 1, 13 * sizeof(float));
+            c->cls = grow(c->cls, &c->cls_cap, c->n + 1, sizeof(int));
+            memcpy(c->feats + c->n * 13, g_plp.coeffs, 13 * sizeof(float));
+            size_t k = c->n - c->seg_start[c->n_seg];
+            c->t_us = grow(c->t_us, &c->t_cap, k + 1, sizeof(int64_t));
+            c->t_us[k] = f.t_us;
+            c->n++;
+            frame_plp_release(&g_plp);
+        } else if (f.type == FRAME_LABEL) {
+            if (frame_label_decode(&f, &g_label, err, sizeof err))
+                cli_die(EXIT_RUNTIME, "%s: LABEL frame at t_us=%lld: %s", name,
+                        (long long)f.t_us, err);
+            char nm[64];
+            snprintf(nm, sizeof nm, "%.*s", (int)g_label.name_len, g_label.name);
+            int ph = phoneset_id(nm);
+            if (ph < 0)
+                cli_die(EXIT_RUNTIME,
+                        "%s: LABEL at t_us=%lld names phone '%s', not in schemas/phones.md",
+                        name, (long long)f.t_us, nm);
+            if (g_label.state > 3)
+                cli_die(EXIT_RUNTIME, "%s: LABEL at t_us=%lld has state %u, want 0..3", name,
+                        (long long)f.t_us, g_label.state);
+            c->labels = grow(c->labels, &c->lab_cap, c->n_lab + 1, sizeof(label_t));
+            c->labels[c->n_lab++] =
+                (label_t){f.t_us, g_label.duration_us, g_label.state, ph};
+            frame_label_release(&g_label);
+        } else if (f.type == FRAME_END) {
+            end_utterance(c);
+        }
+    }
+    end_utterance(c);
+    frame_free(&f);
+    frame_reader_close(r);
+}
+
+static void read_all(corpus_t *c, const options *o)
+{
+    c->seg_start = grow(NULL, &c->seg_cap, 2, sizeof(size_t));
+    c->seg_start[0] = 0;
+    if (o->n_files == 0) {
+        read_stream(c, 0, "stdin");
+        return;
+    }
+    for (int i = 0; i < o->n_files; i++) {
+        const char *p = o->files[i];
+        int fd = strcmp(p, "-") ? open(p, O_RDONLY) : 0;
+        if (fd < 0)
+            cli_die(EXIT_RUNTIME, "cannot open '%s': %m", p);
+        read_stream(c, fd, p);
+        if (fd)
+            close(fd);
+    }
+}
+
+/* ---- progress ---- */
+
+static double now_s(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return ts.tv_sec + ts.tv_nsec * 1e-9;
+}
+
+static void fmt_time(char *b, size_t n, double s)
+{
+    long t = (long)(s + 0.5);
+    if (t >= 3600)
+        snprintf(b, n, "%ld:%02ld:%02ld", t / 3600, t / 60 % 60, t % 60);
+    else
+        snprintf(b, n, "%ld:%02ld", t / 60, t % 60);
+}
+
+static void progress_bar(int epoch, int epochs, size_t done, size_t total, double rate,
+                         double eta)
+{
+    char bar[31];
+    int fill = total ? (int)(30.0 * done / total) : 30;
+    for (int i = 0; i < 30; i++)
+        bar[i] = i < fill ? '#' : '.';
+    bar[30] = 0;
+    char e[32];
+    fmt_time(e, sizeof e, eta);
+    fprintf(stderr, "\rdnn-train: sweep %d/%d [%s] %3d%% %7.0f frames/s ETA %s ", epoch, epochs,
+            bar, total ? (int)(100.0 * done / total) : 100, rate, e);
+    fflush(stderr);
+}
+
+/* ---- checkpoints ---- */
+
+#define CKPT_MAGIC "AVDNNCKP"
+typedef struct {
+    char magic[8];
+    uint32_t epochs_done, bad;
+    double lr, best_acc;
+    uint64_t n_state;
+} ckpt_head_t;
+
+static void save_checkpoint(const options *o, const dnn_t *net, const dnn_t *best,
+                            dnn_trainer_t *tr, const ckpt_head_t *h)
+{
+    char path[4096], err[512];
+    if (dnn_save(net, o->checkpoint, err, sizeof err))
+        cli_die(EXIT_RUNTIME, "checkpoint: %s", err);
+    snprintf(path, sizeof path, "%s.best", o->checkpoint);
+    if (dnn_save(best, path, err, sizeof err))
+        cli_die(EXIT_RUNTIME, "checkpoint: %s", err);
+    snprintf(path, sizeof path, "%s.state", o->checkpoint);
+    FILE *f = fopen(path, "wb");
+    if (!f)
+        cli_die(EXIT_RUNTIME, "cannot create checkpoint '%s': %m", path);
+    size_t n = dnn_trainer_state_size(tr);
+    int ok = fwrite(h, sizeof *h, 1, f) == 1 &&
+             fwrite(dnn_trainer_state(tr), sizeof(float), n, f) == n;
+    if (fclose(f) || !ok)
+        cli_die(EXIT_RUNTIME, "cannot write checkpoint '%s': %m", path);
+}
+
+static void check_same_shape(const dnn_t *a, const dnn_t *b, const char *what)
+{
+    int same = a->n_layers == b->n_layers && a->ctx_back == b->ctx_back &&
+               a->ctx_fwd == b->ctx_fwd && a->activation == b->activation;
+    for (int l = 0; same && l <= a->n_layers; l++)
+        same = a->dims[l] == b->dims[l];
+    if (!same)
+        cli_die(EXIT_RUNTIME,
+                "%s does not match the options' network (same --hidden, --context, "
+                "--activation as the run that wrote it)",
+                what);
+}
+
+static void load_checkpoint(const options *o, dnn_t *net, dnn_t *best, dnn_trainer_t *tr,
+                            ckpt_head_t *h)
+{
+    char path[4096], err[512];
+    dnn_t *tmp;
+    if (dnn_load(o->checkpoint, &tmp, err, sizeof err))
+        cli_die(EXIT_RUNTIME, "--resume: %s", err);
+    check_same_shape(net, tmp, o->checkpoint);
+    dnn_copy_weights(net, tmp);
+    dnn_free(tmp);
+    snprintf(path, sizeof path, "%s.best", o->checkpoint);
+    if (dnn_load(path, &tmp, err, sizeof err))
+        cli_die(EXIT_RUNTIME, "--resume: %s", err);
+    check_same_shape(best, tmp, path);
+    dnn_copy_weights(best, tmp);
+    dnn_free(tmp);
+    snprintf(path, sizeof path, "%s.state", o->checkpoint);
+    FILE *f = fopen(path, "rb");
+    if (!f)
+        cli_die(EXIT_RUNTIME, "--resume: cannot open '%s': %m", path);
+    size_t n = dnn_trainer_state_size(tr);
+    int ok = fread(h, sizeof *h, 1, f) == 1 && !memcmp(h->magic, CKPT_MAGIC, 8) &&
+             h->n_state == n && fread(dnn_trainer_state(tr), sizeof(float), n, f) == n;
+    fclose(f);
+    if (!ok)
+        cli_die(EXIT_RUNTIME, "--resume: '%s' is not a checkpoint of this network", path);
+}
+
+/* ---- training ---- */
+
+static void fill_batch(const dnn_t *net, const corpus_t *c, const size_t *seg_of,
+                       const size_t *idx, int n, float *x, int *y)
+{
+    int d = dnn_inputs(net);
+    for (int r = 0; r < n; r++) {
+        size_t i = idx[r];
+        size_t u = seg_of[i];
+        size_t s0 = c->seg_start[u];
+        int len = (int)(c->seg_start[u + 1] - s0);
+        dnn_stack(net, c->feats + s0 * 13, len, (int)(i - s0), x + (size_t)r * d);
+        y[r] = c->cls[i];
+    }
+}
+
+/* Frame accuracy over idx: states, and phones (states merged). */
+static void evaluate(const dnn_t *net, dnn_work_t *w, const corpus_t *c, const size_t *seg_of,
+                     const size_t *idx, size_t n, int batch, float *x, int *y, float *post,
+                     double *state_acc, double *phone_acc)
+{
+    size_t hit = 0, phit = 0;
+    int K = dnn_classes(net);
+    for (size_t b = 0; b < n; b += (size_t)batch) {
+        int m = (int)(n - b < (size_t)batch ? n - b : (size_t)batch);
+        fill_batch(net, c, seg_of, idx + b, m, x, y);
+        dnn_forward(net, w, x, m, post);
+        for (int r = 0; r < m; r++) {
+            const float *p = post + (size_t)r * K;
+            int best = 0;
+            for (int i = 1; i < K; i++)
+                best = p[i] > p[best] ? i : best;
+            /* Phone decision: the phone with the largest summed state posterior. */
+            int bp = 0;
+            double bs = -1;
+            for (int ph = 0; ph < K / 3; ph++) {
+                double s = p[3 * ph] + p[3 * ph + 1] + p[3 * ph + 2];
+                if (s > bs)
+                    bs = s, bp = ph;
+            }
+            hit += best == y[r];
+            phit += bp == y[r] / 3;
+        }
+    }
+    *state_acc = n ? (double)hit / n : 0;
+    *phone_acc = n ? (double)phit / n : 0;
+}
+
+int main(int argc, char **argv)
+{
+    cli_init("dnn-train");
+    options o = parse_cmdline(argc, argv);
+    openblas_set_num_threads(1);
+    double t_start = now_s();
+
+    corpus_t c = {0};
+    read_all(&c, &o);
+    if (c.n_seg == 0)
+        cli_die(EXIT_RUNTIME, "no PLP frames in the input (pipe speech through plp-extract)");
+
+    int back = o.two_sided ? 5 : 10, fwd = o.two_sided ? 5 : 0;
+    int dims[DNN_MAX_LAYERS + 1];
+    dims[0] = 13 * (back + 1 + fwd);
+    for (int i = 0; i < o.n_hidden; i++)
+        dims[i + 1] = o.hidden[i];
+    dims[o.n_hidden + 1] = PHONE_COUNT * 3;
+    int L = o.n_hidden + 1;
+    dnn_t *net, *best;
+    if (dnn_create(&net, L, dims, o.activation, 13, back, fwd) ||
+        dnn_create(&best, L, dims, o.activation, 13, back, fwd))
+        cli_die(EXIT_RUNTIME, "cannot create the network (out of memory?)");
+    for (int ph = 0; ph < PHONE_COUNT; ph++)
+        for (int s = 1; s <= 3; s++) {
+            char nm[DNN_MAX_NAME + 1];
+            snprintf(nm, sizeof nm, "%s_%d", phoneset_name(ph), s);
+            dnn_set_name(net, ph * 3 + s - 1, nm);
+            dnn_set_name(best, ph * 3 + s - 1, nm);
+        }
+    dnn_init_random(net, (uint64_t)o.seed);
+
+    /* Validation split by utterance. */
+    rng_t rng;
+    rng_seed(&rng, (uint64_t)o.seed ^ 0x5eedULL);
+    size_t *seg_of = malloc(sizeof(size_t) * (c.n ? c.n : 1));
+    size_t *tr_idx = malloc(sizeof(size_t) * (c.n ? c.n : 1));
+    size_t *va_idx = malloc(sizeof(size_t) * (c.n ? c.n : 1));
+    if (!seg_of || !tr_idx || !va_idx)
+        cli_die(EXIT_RUNTIME, "out of memory");
+    size_t n_tr = 0, n_va = 0, seg_va = 0;
+    for (size_t u = 0; u < c.n_seg; u++) {
+        int val = c.n_seg > 1 && rng_uniform(&rng) < o.val_frac;
+        if (o.val_frac > 0 && c.n_seg > 1 && u == c.n_seg - 1 && seg_va == 0)
+            val = 1; /* at least one validation utterance */
+        seg_va += val;
+        for (size_t i = c.seg_start[u]; i < c.seg_start[u + 1]; i++) {
+            seg_of[i] = u;
+            if (c.cls[i] < 0)
+                continue;
+            if (val)
+                va_idx[n_va++] = i;
+            else
+                tr_idx[n_tr++] = i;
+        }
+    }
+    if (n_tr == 0)
+        cli_die(EXIT_RUNTIME,
+                "no labelled PLP frames to train on (%zu frames, none inside a LABEL span)",
+                c.n);
+
+    /* Input normalisation from the training frames (per coefficient, for every context slot). */
+    double mean[13] = {0}, var[13] = {0};
+    for (size_t k = 0; k < n_tr; k++)
+        for (int j = 0; j < 13; j++)
+            mean[j] += c.feats[tr_idx[k] * 13 + j];
+    for (int j = 0; j < 13; j++)
+        mean[j] /= (double)n_tr;
+    for (size_t k = 0; k < n_tr; k++)
+        for (int j = 0; j < 13; j++) {
+            double d = c.feats[tr_idx[k] * 13 + j] - mean[j];
+            var[j] += d * d;
+        }
+    for (int i = 0; i < dims[0]; i++) {
+        int j = i % 13;
+        net->in_mean[i] = (float)mean[j];
+        net->in_istd[i] = (float)(1.0 / sqrt(var[j] / (double)n_tr + 1e-6));
+    }
+    dnn_copy_weights(best, net);
+
+    dnn_trainer_t *tr = dnn_trainer_new(net, o.batch);
+    dnn_work_t *work = dnn_work_new(net, o.batch);
+    float *x = malloc(sizeof(float) * (size_t)o.batch * dims[0]);
+    int *y = malloc(sizeof(int) * (size_t)o.batch);
+    float *post = malloc(sizeof(float) * (size_t)o.batch * dims[L]);
+    if (!tr || !work || !x || !y || !post)
+        cli_die(EXIT_RUNTIME, "out of memory for the trainer");
+
+    ckpt_head_t h = {CKPT_MAGIC, 0, 0, o.lr, -1, dnn_trainer_state_size(tr)};
+    if (o.resume)
+        load_checkpoint(&o, net, best, tr, &h);
+    fprintf(stderr,
+            "dnn-train: %zu utterances, %zu frames (%zu labelled for training, %zu validation "
+            "in %zu utterances); network %d",
+            c.n_seg, c.n, n_tr, n_va, seg_va, dims[0]);
+    for (int l = 1; l <= L; l++)
+        fprintf(stderr, "-%d", dims[l]);
+    fprintf(stderr, ", %s context%s\n", o.two_sided ? "two-sided" : "causal",
+            o.resume ? ", resumed" : "");
+
+    int tty = isatty(2);
+    size_t per_epoch = o.epoch_frames && (size_t)o.epoch_frames < n_tr ? (size_t)o.epoch_frames
+                                                                        : n_tr;
+    double train_time = 0;
+    size_t train_frames = 0;
+    for (int e = (int)h.epochs_done; e < o.epochs && (int)h.bad < o.patience; e++) {
+        /* A fresh shuffle per sweep, from (seed, sweep) alone so resuming repeats it. */
+        rng_t sr;
+        rng_seed(&sr, (uint64_t)o.seed * 1000003ULL + (uint64_t)e);
+        for (size_t i = n_tr - 1; i > 0; i--) {
+            size_t j = (size_t)(rng_u64(&sr) % (i + 1));
+            size_t t = tr_idx[i];
+            tr_idx[i] = tr_idx[j];
+            tr_idx[j] = t;
+        }
+        double t0 = now_s(), last = 0, loss_sum = 0;
+        size_t hits = 0, done = 0;
+        for (size_t b = 0; b < per_epoch; b += (size_t)o.batch) {
+            int m = (int)(per_epoch - b < (size_t)o.batch ? per_epoch - b : (size_t)o.batch);
+            fill_batch(net, &c, seg_of, tr_idx + b, m, x, y);
+            double loss;
+            int correct;
+            dnn_train_step(net, tr, x, y, m, (float)h.lr, (float)o.momentum, (float)o.l2, &loss,
+                           &correct);
+            if (!isfinite(loss))
+                cli_die(EXIT_RUNTIME, "training diverged (loss %g): try a smaller --lr than %g",
+                        loss, h.lr);
+            loss_sum += loss * m;
+            hits += (size_t)correct;
+            done += (size_t)m;
+            double t = now_s() - t0;
+            if (tty && t - last > 0.5) {
+                last = t;
+                double rate = done / t;
+                progress_bar(e + 1, o.epochs, done, per_epoch, rate, (per_epoch - done) / rate);
+            }
+        }
+        double dt = now_s() - t0;
+        train_time += dt;
+        train_frames += done;
+        double sacc = 0, pacc = 0;
+        if (n_va)
+            evaluate(net, work, &c, seg_of, va_idx, n_va, o.batch, x, y, post, &sacc, &pacc);
+        else
+            sacc = (double)hits / done;
+        int better = sacc > h.best_acc;
+        if (better) {
+            h.best_acc = sacc;
+            h.bad = 0;
+            dnn_copy_weights(best, net);
+        } else {
+            h.bad++;
+            h.lr *= 0.5;
+        }
+        h.epochs_done = (uint32_t)(e + 1);
+        if (tty)
+            fputc('\r', stderr);
+        fprintf(stderr,
+                "dnn-train: sweep %d/%d loss %.3f train state acc %.1f%%; validation state "
+                "%.1f%% phone %.1f%%%s; %.0f frames/s, %.0f s\n",
+                e + 1, o.epochs, loss_sum / done, 100.0 * hits / done, 100 * sacc, 100 * pacc,
+                better ? " (best)" : "", done / dt, dt);
+        if (o.checkpoint)
+            save_checkpoint(&o, net, best, tr, &h);
+    }
+    char err[512];
+    if (dnn_save(best, o.output, err, sizeof err))
+        cli_die(EXIT_RUNTIME, "%s", err);
+    fprintf(stderr,
+            "dnn-train: wrote %s (validation state accuracy %.1f%%); training %.0f frames/s, "
+            "%.0f s in all\n",
+            o.output, 100 * h.best_acc, train_time > 0 ? train_frames / train_time : 0,
+            now_s() - t_start);
+    free(x);
+    free(y);
+    free(post);
+    free(seg_of);
+    free(tr_idx);
+    free(va_idx);
+    dnn_work_free(work);
+    dnn_trainer_free(tr);
+    dnn_free(net);
+    dnn_free(best);
+    free(c.feats);
+    free(c.cls);
+    free(c.seg_start);
+    free(c.t_us);
+    free(c.labels);
+    free(o.files);
+    return EXIT_OK;
+}

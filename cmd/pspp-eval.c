@@ -1,0 +1,345 @@
+/* pspp-eval: PSPP + LABEL streams -> frame-level phone accuracy (paper Sec. 6.1.1, Table 2). */
+#include <fcntl.h>
+#include <limits.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include "common/cli.h"
+#include "dnn/dnn.h"
+#include "frame_schema.h"
+#include "phone/phone.h"
+
+static const char usage[] =
+    "pspp-eval: score PSPP frames against LABEL frames: frame-level phone accuracy (states\n"
+    "merged to phones, silence included), as in the paper's Table 2.\n"
+    "Usage: pspp-eval [options] [FILE...]\n"
+    "  --model FILE   the acoustic model that wrote the PSPP, for its class names (default:\n"
+    "                 data/acoustic.model as dnn-pspp finds it; without one, 120 classes are\n"
+    "                 taken as the phones of schemas/phones.md x 3 states, in that order)\n"
+    "  --confusion    after each input's line, its phone confusion matrix: one row per true\n"
+    "                 phone (frames), one column per decided phone, tab separated\n"
+    "  --name NAME    the name printed for stdin (default stdin)\n"
+    "  -h, --help     this text\n"
+    "Reads each FILE (or stdin) as a frame stream holding PSPP frames (dnn-pspp) and the\n"
+    "LABEL frames of the same speech (tts-label, dnn-align; plp-extract and dnn-pspp pass\n"
+    "them through). A PSPP frame is scored against the LABEL span holding its t_us; frames\n"
+    "outside every span are not counted. The decided phone is the one with the largest\n"
+    "summed state posterior. Also scores speech/silence detection as lipregress uses it:\n"
+    "speech when the PSPP silence element is below 0.4. Prints one JSON line per input on\n"
+    "stdout: {\"input\", \"frames\", \"phone_accuracy\", \"state_accuracy\" (the arg-max class\n"
+    "against the state the labels give, or the third of a whole-phone span, as dnn-train\n"
+    "labels it), \"silence_detection\"}; then a line for all inputs together when\n"
+    "there are several. Exit 1 on a stream without any scored frame.\n";
+
+typedef struct {
+    const char *model;
+    int confusion;
+    const char *name;
+    char **files;
+    int n_files;
+} options;
+
+static options parse_cmdline(int argc, char **argv)
+{
+    options o = {NULL, 0, "stdin", calloc((size_t)argc, sizeof(char *)), 0};
+    for (int i = 1; i < argc; i++) {
+        const char *a = argv[i];
+        if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
+            fputs(usage, stdout);
+            exit(EXIT_OK);
+        } else if (!strcmp(a, "--model") && i + 1 < argc) {
+            o.model = argv[++i];
+        } else if (!strcmp(a, "--name") && i + 1 < argc) {
+            o.name = argv[++i];
+        } else if (!strcmp(a, "--confusion")) {
+            o.confusion = 1;
+        } else if (a[0] == '-' && a[1]) {
+            cli_bad_option(a, "--model --name");
+        } else {
+            o.files[o.n_files++] = argv[i];
+        }
+    }
+    return o;
+}
+
+typedef struct {
+    int64_t t_us;
+    uint32_t dur, state;
+    int phone;
+} span_t;
+
+typedef struct {
+    int64_t t_us;
+    int phone, cls;
+    int speech; /* silence element < 0.4 */
+} decision_t;
+
+typedef struct {
+    long frames, phone_hit, state_frames, state_hit, sil_hit;
+    long conf[PHONE_COUNT][PHONE_COUNT];
+} score_t;
+
+typedef struct {
+    int n_classes;
+    int *phone_of; /* class -> phone id */
+    int *state_of; /* class -> 1..3, 0 when the class is a whole phone */
+    span_t *spans;
+    size_t n_spans, cap_spans;
+    decision_t *dec;
+    size_t n_dec, cap_dec;
+} eval_t;
+
+static void *grow(void *p, size_t *cap, size_t need, size_t elem)
+{
+    if (need <= *cap)
+        return p;
+    size_t c = *cap ? *cap * 2 : 1024;
+    while (c < need)
+        c *= 2;
+    void *q = realloc(p, c * elem);
+    if (!q)
+        cli_die(EXIT_RUNTIME, "out of memory");
+    *cap = c;
+    return q;
+}
+
+static int cmp_span(const void *a, const void *b)
+{
+    const span_t *x = a, *y = b;
+    return x->t_us < y->t_us ? -1 : x->t_us > y->t_us;
+}
+
+/* Score the decisions of one utterance against its spans. */
+static void flush_utt(eval_t *e, score_t *s)
+{
+    qsort(e->spans, e->n_spans, sizeof *e->spans, cmp_span);
+    for (size_t i = 0; i < e->n_dec; i++) {
+        const decision_t *d = &e->dec[i];
+        size_t lo = 0, hi = e->n_spans;
+        while (lo < hi) {
+            size_t mid = (lo + hi) / 2;
+            if (e->spans[mid].t_us <= d->t_us)
+                lo = mid + 1;
+            else
+                hi = mid;
+        }
+        if (lo == 0)
+            continue;
+        const span_t *sp = &e->spans[lo - 1];
+        if (d->t_us >= sp->t_us + (int64_t)sp->dur)
+            continue;
+        s->frames++;
+        s->phone_hit += d->phone == sp->phone;
+        s->sil_hit += d->speech == (sp->phone != PHONE_SIL);
+        s->conf[sp->phone][d->phone]++;
+        /* The state as dnn-train labels it: given, or the third of the phone's span. */
+        int st = (int)sp->state;
+        if (!st && sp->dur) {
+            st = 1 + (int)((d->t_us - sp->t_us) * 3 / (int64_t)sp->dur);
+            st = st > 3 ? 3 : st;
+        }
+        if (e->state_of[d->cls]) {
+            s->state_frames++;
+            s->state_hit += e->phone_of[d->cls] == sp->phone && e->state_of[d->cls] == st;
+        }
+    }
+    e->n_spans = e->n_dec = 0;
+}
+
+static frame_pspp_t g_pspp;
+static frame_label_t g_label;
+
+static void eval_stream(eval_t *e, int fd, const char *name, score_t *s)
+{
+    frame_reader_t *r = frame_reader_open(fd, name);
+    if (!r)
+        cli_die(EXIT_RUNTIME, "out of memory");
+    frame_t f;
+    frame_init(&f);
+    char err[256];
+    while (cli_read(r, &f)) {
+        if (f.type == FRAME_PSPP) {
+            if (frame_pspp_decode(&f, &g_pspp, err, sizeof err))
+                cli_die(EXIT_RUNTIME, "%s: PSPP frame at t_us=%lld: %s", name,
+                        (long long)f.t_us, err);
+            if ((int)g_pspp.n_classes != e->n_classes)
+                cli_die(EXIT_RUNTIME,
+                        "%s: PSPP frame at t_us=%lld has %u classes, the model %d (give the "
+                        "--model that wrote it)",
+                        name, (long long)f.t_us, g_pspp.n_classes, e->n_classes);
+            double ph[PHONE_COUNT] = {0};
+            int best = 0;
+            for (int i = 0; i < e->n_classes; i++) {
+                ph[e->phone_of[i]] += g_pspp.posteriors[i];
+                best = g_pspp.posteriors[i] > g_pspp.posteriors[best] ? i : best;
+            }
+            int bp = 0;
+            for (int p = 1; p < PHONE_COUNT; p++)
+                bp = ph[p] > ph[bp] ? p : bp;
+            e->dec = grow(e->dec, &e->cap_dec, e->n_dec + 1, sizeof *e->dec);
+            e->dec[e->n_dec++] = (decision_t){f.t_us, bp, best, g_pspp.silence < 0.4f};
+            frame_pspp_release(&g_pspp);
+        } else if (f.type == FRAME_LABEL) {
+            if (frame_label_decode(&f, &g_label, err, sizeof err))
+                cli_die(EXIT_RUNTIME, "%s: LABEL frame at t_us=%lld: %s", name,
+                        (long long)f.t_us, err);
+            char nm[64];
+            snprintf(nm, sizeof nm, "%.*s", (int)g_label.name_len, g_label.name);
+            int p = phoneset_id(nm);
+            if (p < 0)
+                cli_die(EXIT_RUNTIME, "%s: LABEL at t_us=%lld names '%s', not a phone of "
+                        "schemas/phones.md", name, (long long)f.t_us, nm);
+            e->spans = grow(e->spans, &e->cap_spans, e->n_spans + 1, sizeof *e->spans);
+            e->spans[e->n_spans++] = (span_t){f.t_us, g_label.duration_us, g_label.state, p};
+            frame_label_release(&g_label);
+        } else if (f.type == FRAME_END) {
+            flush_utt(e, s);
+        }
+    }
+    flush_utt(e, s);
+    frame_free(&f);
+    frame_reader_close(r);
+}
+
+static void json_string(const char *s)
+{
+    putchar('"');
+    for (; *s; s++) {
+        if (*s == '"' || *s == '\\')
+            putchar('\\');
+        if ((unsigned char)*s >= 0x20)
+            putchar(*s);
+    }
+    putchar('"');
+}
+
+static void report(const char *name, const score_t *s, int confusion)
+{
+    printf("{\"input\":");
+    json_string(name);
+    printf(",\"frames\":%ld,\"phone_accuracy\":%.4f,\"state_accuracy\":", s->frames,
+           s->frames ? (double)s->phone_hit / s->frames : 0.0);
+    if (s->state_frames)
+        printf("%.4f", (double)s->state_hit / s->state_frames);
+    else
+        printf("null");
+    printf(",\"silence_detection\":%.4f}\n", s->frames ? (double)s->sil_hit / s->frames : 0.0);
+    if (confusion) {
+        printf("truth\\decided");
+        for (int p = 0; p < PHONE_COUNT; p++)
+            printf("\t%s", phoneset_name(p));
+        printf("\n");
+        for (int t = 0; t < PHONE_COUNT; t++) {
+            printf("%s", phoneset_name(t));
+            for (int p = 0; p < PHONE_COUNT; p++)
+                printf("\t%ld", s->conf[t][p]);
+            printf("\n");
+        }
+    }
+    fflush(stdout);
+}
+
+/* data/acoustic.model in the cwd, else beside the executable (as dnn-pspp looks). */
+static const char *default_model(char *buf, size_t n)
+{
+    const char *rel = "data/acoustic.model";
+    if (access(rel, F_OK) == 0)
+        return rel;
+    char exe[PATH_MAX];
+    ssize_t k = readlink("/proc/self/exe", exe, sizeof exe - 1);
+    if (k > 0) {
+        exe[k] = 0;
+        char *slash = strrchr(exe, '/');
+        if (slash) {
+            *slash = 0;
+            snprintf(buf, n, "%s/../%s", exe, rel);
+            if (access(buf, F_OK) == 0)
+                return buf;
+        }
+    }
+    return NULL;
+}
+
+static void class_table(eval_t *e, const options *o)
+{
+    char buf[PATH_MAX + 32], err[PATH_MAX + 256];
+    const char *path = o->model ? o->model : default_model(buf, sizeof buf);
+    dnn_t *net = NULL;
+    if (path && dnn_load(path, &net, err, sizeof err))
+        cli_die(EXIT_RUNTIME, "%s", err);
+    e->n_classes = net ? dnn_classes(net) : PHONE_COUNT * 3;
+    e->phone_of = malloc(sizeof(int) * (size_t)e->n_classes);
+    e->state_of = malloc(sizeof(int) * (size_t)e->n_classes);
+    if (!e->phone_of || !e->state_of)
+        cli_die(EXIT_RUNTIME, "out of memory");
+    for (int i = 0; i < e->n_classes; i++) {
+        if (!net) {
+            e->phone_of[i] = i / 3;
+            e->state_of[i] = i % 3 + 1;
+            continue;
+        }
+        char nm[DNN_MAX_NAME + 1];
+        snprintf(nm, sizeof nm, "%s", net->names[i]);
+        char *us = strrchr(nm, '_');
+        e->state_of[i] = 0;
+        if (us && us[1] >= '1' && us[1] <= '3' && !us[2]) {
+            e->state_of[i] = us[1] - '0';
+            *us = 0;
+        }
+        e->phone_of[i] = phoneset_id(nm);
+        if (e->phone_of[i] < 0)
+            cli_die(EXIT_RUNTIME, "%s: class '%s' is not PHONE or PHONE_STATE of "
+                    "schemas/phones.md", path, net->names[i]);
+    }
+    dnn_free(net);
+}
+
+int main(int argc, char **argv)
+{
+    cli_init("pspp-eval");
+    options o = parse_cmdline(argc, argv);
+    eval_t e = {0};
+    class_table(&e, &o);
+    score_t *total = calloc(1, sizeof *total), *s = calloc(1, sizeof *s);
+    if (!total || !s)
+        cli_die(EXIT_RUNTIME, "out of memory");
+    int n = o.n_files ? o.n_files : 1, status = EXIT_OK;
+    for (int i = 0; i < n; i++) {
+        const char *path = o.n_files ? o.files[i] : "-";
+        const char *name = strcmp(path, "-") ? path : o.name;
+        int fd = strcmp(path, "-") ? open(path, O_RDONLY) : 0;
+        if (fd < 0)
+            cli_die(EXIT_RUNTIME, "cannot open '%s': %m", path);
+        memset(s, 0, sizeof *s);
+        eval_stream(&e, fd, name, s);
+        if (fd)
+            close(fd);
+        if (!s->frames) {
+            cli_warn("%s: no PSPP frame inside a LABEL span (pipe LABEL frames along with "
+                     "the speech)", name);
+            status = EXIT_RUNTIME;
+            continue;
+        }
+        report(name, s, o.confusion);
+        total->frames += s->frames;
+        total->phone_hit += s->phone_hit;
+        total->state_frames += s->state_frames;
+        total->state_hit += s->state_hit;
+        total->sil_hit += s->sil_hit;
+        for (int t = 0; t < PHONE_COUNT; t++)
+            for (int p = 0; p < PHONE_COUNT; p++)
+                total->conf[t][p] += s->conf[t][p];
+    }
+    if (n > 1 && total->frames)
+        report("all", total, o.confusion);
+    free(total);
+    free(s);
+    free(e.phone_of);
+    free(e.state_of);
+    free(e.spans);
+    free(e.dec);
+    free(o.files);
+    return status;
+}

@@ -1,0 +1,128 @@
+/* Fully connected acoustic model (paper Sec. 4.1): stacked PLP frames -> hidden layers (ReLU or
+ * sigmoid) -> softmax over phone-state classes (the PSPP vector a_t of Sec. 5.2). The real-time
+ * model stacks the current frame and the 10 before it (13 x 11 = 143 inputs, no lookahead);
+ * the comparison model of Sec. 6.1.1 / Table 2 stacks +-5 frames.
+ *
+ * File format: schemas/acoustic-model.md; dnn_load validates every size before allocating.
+ * Forward passes use OpenBLAS (cblas_sgemv for one frame, cblas_sgemm for a batch); training is
+ * minibatch SGD with momentum on softmax cross-entropy, deterministic for a seed.
+ * Errors: 0 or a negative DNN_E* code; functions taking err/errsz leave a message there.
+ * Nothing here prints or exits. */
+#ifndef AVFACE_DNN_H
+#define AVFACE_DNN_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+enum {
+    DNN_OK = 0,
+    DNN_ENOMEM = -1,
+    DNN_EINVAL = -2,  /* bad argument (sizes out of range, ...) */
+    DNN_EIO = -3,     /* cannot open/read/write the file (errno in the message) */
+    DNN_EFORMAT = -4, /* not a model file, unsupported version, bad sizes, truncated, CRC */
+};
+
+enum { DNN_RELU = 0, DNN_SIGMOID = 1 };
+
+#define DNN_MAX_LAYERS 16      /* weight layers (hidden + output) */
+#define DNN_MAX_DIM 16384      /* any layer width */
+#define DNN_MAX_CONTEXT 50     /* frames back or forward */
+#define DNN_MAX_FEAT 64        /* coefficients per input frame */
+#define DNN_MAX_NAME 31        /* bytes of a class name */
+
+/* A network. Owned by whoever created or loaded it; release with dnn_free. Weight layer l maps
+ * dims[l] inputs to dims[l+1] outputs: W[l] is row-major dims[l+1] x dims[l], b[l] dims[l+1]. */
+typedef struct {
+    int n_layers;     /* weight layers: hidden layers + 1 */
+    int dims[DNN_MAX_LAYERS + 1];
+    int activation;   /* DNN_RELU or DNN_SIGMOID, for every hidden layer */
+    int n_feat;       /* coefficients per frame (13 PLP) */
+    int ctx_back;     /* frames before the current one (10 causal, 5 two-sided) */
+    int ctx_fwd;      /* frames after it: the lookahead (0 causal, 5 two-sided) */
+    float *in_mean;   /* dims[0]: input normalisation x' = (x - mean) * istd */
+    float *in_istd;
+    float *W[DNN_MAX_LAYERS];
+    float *b[DNN_MAX_LAYERS];
+    char (*names)[DNN_MAX_NAME + 1]; /* dims[n_layers] class names, e.g. "aa_1" */
+} dnn_t;
+
+/* A network with the given widths (dims[0] must be n_feat * (ctx_back + 1 + ctx_fwd)), zero
+ * weights, identity normalisation and class names "c0", "c1", ... *out is the caller's (dnn_free).
+ * DNN_EINVAL when a size is out of the DNN_MAX_* limits, DNN_ENOMEM. */
+int dnn_create(dnn_t **out, int n_layers, const int *dims, int activation, int n_feat,
+               int ctx_back, int ctx_fwd);
+void dnn_free(dnn_t *net);
+/* Set class name i (truncated to DNN_MAX_NAME bytes). */
+void dnn_set_name(dnn_t *net, int i, const char *name);
+/* Random initial weights for ReLU (He) or sigmoid (Glorot) layers, zero biases; deterministic
+ * for a seed. */
+void dnn_init_random(dnn_t *net, uint64_t seed);
+/* Number of classes (output width) and of input values. */
+int dnn_classes(const dnn_t *net);
+int dnn_inputs(const dnn_t *net);
+
+/* Serialise to path (schemas/acoustic-model.md). DNN_EIO with the message in err. */
+int dnn_save(const dnn_t *net, const char *path, char *err, size_t errsz);
+/* Load a model with one call; validates magic, version, sizes (against the limits and the
+ * file length, before allocating) and the CRC. *out is the caller's. DNN_EIO / DNN_EFORMAT /
+ * DNN_ENOMEM with the message in err. */
+int dnn_load(const char *path, dnn_t **out, char *err, size_t errsz);
+/* The same from a buffer (the file's bytes); buf stays the caller's. */
+int dnn_load_mem(const void *buf, size_t len, dnn_t **out, char *err, size_t errsz);
+
+/* Scratch for forward passes of up to max_batch frames (one per thread). */
+typedef struct dnn_work dnn_work_t;
+dnn_work_t *dnn_work_new(const dnn_t *net, int max_batch);
+void dnn_work_free(dnn_work_t *w);
+
+/* Posteriors of n (<= max_batch) stacked raw input vectors x (n x dims[0], row-major; the
+ * normalisation is applied here) into post (n x classes, each row sums to 1). n == 1 takes the
+ * matrix-vector path. Returns 0 or DNN_EINVAL (n out of range). */
+int dnn_forward(const dnn_t *net, dnn_work_t *w, const float *x, int n, float *post);
+
+/* Stack the context of frame t of an utterance of n_frames frames (feats: n_frames x n_feat):
+ * frames t - ctx_back .. t + ctx_fwd, oldest first, indices clamped to [0, n_frames - 1] (the
+ * first and last frames repeat at the edges). out holds dims[0] values. */
+void dnn_stack(const dnn_t *net, const float *feats, int n_frames, int t, float *out);
+
+/* Streaming stacker: push frames one at a time; once a frame's context is complete (at once for
+ * a causal model, ctx_fwd frames later for a two-sided one) its stacked input is ready. At the
+ * start of a stream the first frame repeats backwards; dnn_ctx_flush repeats the last frame
+ * forwards for the lookahead at the end. Results equal dnn_stack's. */
+typedef struct dnn_ctx dnn_ctx_t;
+dnn_ctx_t *dnn_ctx_new(const dnn_t *net);
+void dnn_ctx_free(dnn_ctx_t *c);
+/* Forget the stream (next push starts a new one). */
+void dnn_ctx_reset(dnn_ctx_t *c);
+/* Push one frame (n_feat values). Returns 1 and fills out (dims[0]) when the stacked input of
+ * frame (pushed - 1 - ctx_fwd) is ready, else 0. */
+int dnn_ctx_push(dnn_ctx_t *c, const float *frame, float *out);
+/* At the end of a stream: returns 1 and fills out with the next frame still waiting for its
+ * lookahead (the last frame repeated), 0 when none is left. Causal models never have one. */
+int dnn_ctx_flush(dnn_ctx_t *c, float *out);
+
+/* Minibatch SGD with momentum on softmax cross-entropy. */
+typedef struct dnn_trainer dnn_trainer_t;
+dnn_trainer_t *dnn_trainer_new(const dnn_t *net, int max_batch);
+void dnn_trainer_free(dnn_trainer_t *t);
+/* Mean cross-entropy of the batch (x: n raw stacked inputs, y: n class indices) and its
+ * gradient with respect to every weight and bias, kept in the trainer (dnn_trainer_grad).
+ * *correct (may be NULL) gets how many rows have the true class as arg max. Returns 0 or
+ * DNN_EINVAL (n out of range, a label outside the classes). */
+int dnn_loss_grad(const dnn_t *net, dnn_trainer_t *t, const float *x, const int *y, int n,
+                  double *loss, int *correct);
+/* The gradients from the last dnn_loss_grad: of W[l] (like W[l]) and of b[l]. */
+const float *dnn_trainer_grad_w(const dnn_trainer_t *t, int l);
+const float *dnn_trainer_grad_b(const dnn_trainer_t *t, int l);
+/* One step: dnn_loss_grad, then v = momentum v - lr (g + l2 W); W += v. */
+int dnn_train_step(dnn_t *net, dnn_trainer_t *t, const float *x, const int *y, int n, float lr,
+                   float momentum, float l2, double *loss, int *correct);
+/* The trainer's momentum buffers (for checkpoints): total floats, and a view of them. */
+size_t dnn_trainer_state_size(const dnn_trainer_t *t);
+float *dnn_trainer_state(dnn_trainer_t *t);
+
+/* Copy the weights, biases and normalisation of src into dst of the same shape (DNN_EINVAL
+ * otherwise). */
+int dnn_copy_weights(dnn_t *dst, const dnn_t *src);
+
+#endif
