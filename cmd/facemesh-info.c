@@ -21,6 +21,7 @@ static const char usage[] =
     "  --video FILE      track through every frame of a video (mesh from the previous frame's\n"
     "                    landmarks, re-detection when lost) and print the found rate and the\n"
     "                    mean time per frame\n"
+    "  --no-track        with --video: detect afresh on every frame (the detector's own rate)\n"
     "  --repeat N        run the networks N times on an image and report the mean time (1)\n"
     "  --models DIR      where face_detection_short_range.tflite and face_landmark.tflite are\n"
     "                    (default $AVFACE_MODELS or build/models; scripts/fetch-face-models)\n"
@@ -33,11 +34,12 @@ static const char usage[] =
 typedef struct {
     const char *image, *video, *out, *models;
     int repeat;
+    int no_track;
 } options;
 
 static options parse_cmdline(int argc, char **argv)
 {
-    options o = {NULL, NULL, NULL, NULL, 1};
+    options o = {NULL, NULL, NULL, NULL, 1, 0};
     const char *value_opts = "--out --video --repeat --models";
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
@@ -48,6 +50,8 @@ static options parse_cmdline(int argc, char **argv)
             o.out = argv[++i];
         } else if (!strcmp(a, "--video") && i + 1 < argc) {
             o.video = argv[++i];
+        } else if (!strcmp(a, "--no-track")) {
+            o.no_track = 1;
         } else if (!strcmp(a, "--models") && i + 1 < argc) {
             o.models = argv[++i];
         } else if (!strcmp(a, "--repeat") && i + 1 < argc) {
@@ -198,6 +202,8 @@ static int run_video(const options *o, facedet_t *fd)
     int rc;
     while ((rc = image_video_next_rgb(v, rgb, err, sizeof err)) == 1) {
         facedet_result_t res;
+        if (o->no_track)
+            facedet_track_reset(&tr);
         double t0 = now_ms();
         int f = facedet_track(fd, &tr, rgb, w, h, &res, err, sizeof err);
         total_ms += now_ms() - t0;

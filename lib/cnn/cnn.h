@@ -13,6 +13,10 @@
  * tensors feeding them are made external outputs of the XNNPACK runtime. A model whose
  * XNNPACK part would consume such a result is rejected.
  *
+ * XNNPACK is initialised by the first cnn_create() and stays so for the life of the process.
+ * A net runs on the calling thread only (no thread pool); one net must not run on two threads
+ * at once.
+ *
  * Ownership: the net copies every constant it uses, so the tfl_model_t may be freed once
  * cnn_create() returns. Input and output buffers belong to the net.
  *
