@@ -1,0 +1,652 @@
+/* dnn-align: PSPP frames + transcript -> phone-state LABEL frames by forced alignment (paper
+ * Sec. 4.1: the DNN's training labels come from forced alignment). Offline per utterance. */
+#include <dirent.h>
+#include <errno.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+#include <fcntl.h>
+
+#include "align/align.h"
+#include "common/cli.h"
+#include "frame_schema.h"
+#include "phone/phone.h"
+
+static const char usage[] =
+    "dnn-align: forced-align transcripts on PSPP posteriors into phone-state LABEL frames.\n"
+    "Usage: dnn-align [options] (--text TEXT | --text-file FILE | --transcripts DIR)\n"
+    "  --text TEXT          the transcript of the (one) utterance\n"
+    "  --text-file FILE     one transcript per line; the k-th non-empty line for the k-th\n"
+    "                       utterance of the stream\n"
+    "  --transcripts DIR    DIR/ID.txt files (../shared/speech/cathy): with --utt ID that one,\n"
+    "                       else the k-th .txt file in name order for the k-th utterance\n"
+    "  --utt ID             the utterance's id for --transcripts\n"
+    "  --phones             whole-phone labels (state 0) instead of state labels (1..3)\n"
+    "  --classes FILE       class names in PSPP order, one per line as PHONE_STATE or PHONE\n"
+    "                       (bin/dnn-pspp --classes > FILE); default: 120 classes are the 40\n"
+    "                       phones of schemas/phones.md x 3 states in order, 40 are the phones\n"
+    "  --priors P           uniform (default), mean (the utterance's mean posterior per\n"
+    "                       class), or a FILE of one prior per class, one per line; frame\n"
+    "                       scores are log posterior - log prior\n"
+    "  --self-loop P        probability of staying in an HMM state (default 0.6; 0.01..0.99)\n"
+    "  --sil-prob P         probability of an optional silence being taken (default 0.3)\n"
+    "  --sil-between M      silence between words: optional (default), none, required\n"
+    "  --sil-ends M         silence at both ends: optional (default), none, required\n"
+    "  --acoustic-scale X   weight of the frame scores against the transitions (default 1)\n"
+    "  --beam B             prune paths more than B below the frame's best (default 0: none)\n"
+    "  --keep-pspp          pass the PSPP frames through too (default: consumed)\n"
+    "  --merge FILE         a second frame stream (e.g. the utterances' PLP frames) merged\n"
+    "                       into the output by t_us, utterance by utterance (its END frames\n"
+    "                       are dropped): with it the output trains bin/dnn-train\n"
+    "  --show-phones        print the transcript's phones (one word per line) and exit\n"
+    "  -v, --verbose        one line per utterance on stderr: frames, phones, score/frame\n"
+    "  -h, --help           this text\n"
+    "Reads frames on stdin, writes frames on stdout (paper Sec. 4.1). An utterance is the frames up to an END\n"
+    "frame (or the end of input). Offline: nothing of an utterance is written before its END\n"
+    "has arrived, as the best path is only known then (lookahead: one whole utterance).\n"
+    "The transcript becomes phones by flite's lexicon and letter-to-sound rules; each phone is\n"
+    "a left-to-right HMM of 3 states, at least one frame each, with optional silence between\n"
+    "words and at the ends; Viterbi finds the best path. LABEL frames tile the PSPP frames'\n"
+    "span exactly: PSPP frame i covers the midpoints between its t_us and its neighbours'\n"
+    "(half a frame step before the first and after the last). They are written in time order,\n"
+    "each before the first passed-through frame at or after its t_us, and END last.\n"
+    "Every frame other than PSPP passes through unchanged, in order.\n"
+    "Errors (exit 1): a transcript too long for the audio (fewer frames than 3 per phone),\n"
+    "a phone the classes lack, PSPP frames not in time order, class counts that change.\n";
+
+typedef struct {
+    const char *text, *text_file, *transcripts, *utt, *classes, *priors, *merge;
+    int phones, keep_pspp, verbose, show_phones;
+    align_sil_t sil_between, sil_ends;
+    align_config_t cfg;
+} options;
+
+static align_sil_t parse_sil(const char *opt, const char *v)
+{
+    if (!strcmp(v, "optional"))
+        return ALIGN_SIL_OPTIONAL;
+    if (!strcmp(v, "none"))
+        return ALIGN_SIL_NONE;
+    if (!strcmp(v, "required"))
+        return ALIGN_SIL_REQUIRED;
+    cli_usage_error("%s wants optional, none or required, got '%s'", opt, v);
+}
+
+static options parse_cmdline(int argc, char **argv)
+{
+    options o = {0};
+    o.priors = "uniform";
+    o.sil_between = o.sil_ends = ALIGN_SIL_OPTIONAL;
+    align_config_default(&o.cfg);
+    const char *value_opts = "--text --text-file --transcripts --utt --classes --priors "
+                             "--self-loop --sil-prob --sil-between --sil-ends "
+                             "--acoustic-scale --beam --merge";
+    for (int i = 1; i < argc; i++) {
+        const char *a = argv[i];
+        const char *v = i + 1 < argc ? argv[i + 1] : NULL;
+        if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
+            fputs(usage, stdout);
+            exit(EXIT_OK);
+        } else if (!strcmp(a, "--phones")) {
+            o.phones = 1;
+        } else if (!strcmp(a, "--show-phones")) {
+            o.show_phones = 1;
+        } else if (!strcmp(a, "--keep-pspp")) {
+            o.keep_pspp = 1;
+        } else if (!strcmp(a, "-v") || !strcmp(a, "--verbose")) {
+            o.verbose = 1;
+        } else if (a[0] == '-' && !v) {
+            cli_bad_option(a, value_opts);
+        } else if (!strcmp(a, "--text")) {
+            o.text = argv[++i];
+        } else if (!strcmp(a, "--text-file")) {
+            o.text_file = argv[++i];
+        } else if (!strcmp(a, "--transcripts")) {
+            o.transcripts = argv[++i];
+        } else if (!strcmp(a, "--utt")) {
+            o.utt = argv[++i];
+        } else if (!strcmp(a, "--classes")) {
+            o.classes = argv[++i];
+        } else if (!strcmp(a, "--priors")) {
+            o.priors = argv[++i];
+        } else if (!strcmp(a, "--merge")) {
+            o.merge = argv[++i];
+        } else if (!strcmp(a, "--self-loop")) {
+            o.cfg.self_loop = cli_parse_double(a, argv[++i], 0.01, 0.99);
+        } else if (!strcmp(a, "--sil-prob")) {
+            o.cfg.sil_prob = cli_parse_double(a, argv[++i], 0.001, 0.999);
+        } else if (!strcmp(a, "--acoustic-scale")) {
+            o.cfg.acoustic_scale = cli_parse_double(a, argv[++i], 0.001, 100);
+        } else if (!strcmp(a, "--beam")) {
+            o.cfg.beam = cli_parse_double(a, argv[++i], 0, 1e6);
+        } else if (!strcmp(a, "--sil-between")) {
+            o.sil_between = parse_sil(a, argv[++i]);
+        } else if (!strcmp(a, "--sil-ends")) {
+            o.sil_ends = parse_sil(a, argv[++i]);
+        } else if (a[0] == '-') {
+            cli_bad_option(a, value_opts);
+        } else {
+            cli_usage_error("unexpected argument '%s' (dnn-align reads frames on stdin)", a);
+        }
+    }
+    int n_src = !!o.text + !!o.text_file + !!o.transcripts;
+    if (n_src == 0)
+        cli_usage_error("no transcript: give --text, --text-file or --transcripts");
+    if (n_src > 1)
+        cli_usage_error("give only one of --text, --text-file and --transcripts");
+    if (o.utt && !o.transcripts)
+        cli_usage_error("--utt %s needs --transcripts DIR", o.utt);
+    return o;
+}
+
+/* ---- transcripts ---- */
+
+static char *read_file(const char *path, const char *what)
+{
+    FILE *f = fopen(path, "rb");
+    if (!f)
+        cli_die(EXIT_RUNTIME, "cannot open %s '%s': %s", what, path, strerror(errno));
+    size_t n = 0, cap = 4096;
+    char *s = malloc(cap);
+    size_t got;
+    while (s && (got = fread(s + n, 1, cap - n - 1, f)) > 0) {
+        n += got;
+        if (n + 1 == cap) {
+            char *t = realloc(s, cap *= 2);
+            if (!t)
+                free(s);
+            s = t;
+        }
+    }
+    if (!s)
+        cli_die(EXIT_RUNTIME, "out of memory reading '%s'", path);
+    int bad = ferror(f);
+    fclose(f);
+    if (bad)
+        cli_die(EXIT_RUNTIME, "cannot read %s '%s'", what, path);
+    s[n] = 0;
+    return s;
+}
+
+typedef struct {
+    char **items; /* transcripts (--text, --text-file) or file paths (--transcripts) */
+    size_t n;
+    int are_paths;
+} transcripts_t;
+
+static void add_item(transcripts_t *t, char *s)
+{
+    char **p = realloc(t->items, (t->n + 1) * sizeof *p);
+    if (!p)
+        cli_die(EXIT_RUNTIME, "out of memory");
+    t->items = p;
+    t->items[t->n++] = s;
+}
+
+static int cmp_str(const void *a, const void *b)
+{
+    return strcmp(*(char *const *)a, *(char *const *)b);
+}
+
+static transcripts_t load_transcripts(const options *o)
+{
+    transcripts_t t = {0};
+    if (o->text) {
+        add_item(&t, strdup(o->text));
+    } else if (o->text_file) {
+        char *s = read_file(o->text_file, "transcript file");
+        for (char *line = strtok(s, "\n"); line; line = strtok(NULL, "\n")) {
+            size_t k = strspn(line, " \t\r");
+            if (line[k])
+                add_item(&t, strdup(line));
+        }
+        free(s);
+        if (!t.n)
+            cli_die(EXIT_RUNTIME, "transcript file '%s' has no lines", o->text_file);
+    } else {
+        t.are_paths = 1;
+        char path[4096];
+        if (o->utt) {
+            snprintf(path, sizeof path, "%s/%s.txt", o->transcripts, o->utt);
+            if (access(path, R_OK))
+                cli_die(EXIT_RUNTIME, "no transcript '%s' for --utt %s: %s", path, o->utt,
+                        strerror(errno));
+            add_item(&t, strdup(path));
+        } else {
+            DIR *d = opendir(o->transcripts);
+            if (!d)
+                cli_die(EXIT_RUNTIME, "cannot open transcript directory '%s': %s",
+                        o->transcripts, strerror(errno));
+            for (struct dirent *e; (e = readdir(d));) {
+                size_t n = strlen(e->d_name);
+                if (n > 4 && !strcmp(e->d_name + n - 4, ".txt")) {
+                    snprintf(path, sizeof path, "%s/%s", o->transcripts, e->d_name);
+                    add_item(&t, strdup(path));
+                }
+            }
+            closedir(d);
+            if (!t.n)
+                cli_die(EXIT_RUNTIME, "no .txt transcripts in '%s'", o->transcripts);
+            qsort(t.items, t.n, sizeof *t.items, cmp_str);
+        }
+    }
+    for (size_t i = 0; i < t.n; i++)
+        if (!t.items[i])
+            cli_die(EXIT_RUNTIME, "out of memory");
+    return t;
+}
+
+/* The transcript text of utterance k (caller frees). */
+static char *transcript_of(const transcripts_t *t, const options *o, size_t k)
+{
+    if (k >= t->n) {
+        if (o->text || o->utt)
+            cli_die(EXIT_RUNTIME,
+                    "the stream has a second utterance but %s gives one transcript (use "
+                    "--text-file or --transcripts DIR without --utt)",
+                    o->text ? "--text" : "--utt");
+        cli_die(EXIT_RUNTIME, "utterance %zu has no transcript: '%s' has only %zu", k + 1,
+                o->text_file ? o->text_file : o->transcripts, t->n);
+    }
+    if (!t->are_paths) {
+        char *s = strdup(t->items[k]);
+        if (!s)
+            cli_die(EXIT_RUNTIME, "out of memory");
+        return s;
+    }
+    return read_file(t->items[k], "transcript");
+}
+
+/* --show-phones: each transcript's words as phones, one word per line, a blank line after
+ * each transcript. */
+static void show_phones(const transcripts_t *tr, const options *o)
+{
+    enum { MAX_PHONES = 4096, MAX_WORDS = 1024 };
+    static int phones[MAX_PHONES], word_len[MAX_WORDS];
+    char err[512];
+    for (size_t k = 0; k < tr->n; k++) {
+        char *text = transcript_of(tr, o, k);
+        text[strcspn(text, "\r\n")] = 0;
+        size_t n_ph, n_w;
+        if (align_text_words(text, phones, MAX_PHONES, &n_ph, word_len, MAX_WORDS, &n_w, err,
+                             sizeof err))
+            cli_die(EXIT_RUNTIME, "transcript \"%.60s\": %s", text, err);
+        for (size_t w = 0, p = 0; w < n_w; w++)
+            for (int i = 0; i < word_len[w]; i++, p++)
+                printf("%s%c", phoneset_name(phones[p]), i + 1 < word_len[w] ? ' ' : '\n');
+        if (tr->n > 1)
+            putchar('\n');
+        free(text);
+    }
+    exit(EXIT_OK);
+}
+
+/* ---- classes and priors ---- */
+
+/* class_of[phone * 3 + state - 1] for n classes, from names or the default order. */
+static void class_map(const options *o, uint32_t n, int *class_of)
+{
+    for (int i = 0; i < PHONE_COUNT * ALIGN_STATES; i++)
+        class_of[i] = -1;
+    if (!o->classes) {
+        if (n == PHONE_COUNT * ALIGN_STATES) {
+            for (int i = 0; i < PHONE_COUNT * ALIGN_STATES; i++)
+                class_of[i] = i;
+        } else if (n == PHONE_COUNT) {
+            for (int i = 0; i < PHONE_COUNT * ALIGN_STATES; i++)
+                class_of[i] = i / ALIGN_STATES;
+        } else {
+            cli_die(EXIT_RUNTIME,
+                    "PSPP frames have %u classes, not %d or %d: give their names with "
+                    "--classes FILE (bin/dnn-pspp --classes > FILE)",
+                    n, PHONE_COUNT * ALIGN_STATES, PHONE_COUNT);
+        }
+        return;
+    }
+    char *s = read_file(o->classes, "class file");
+    uint32_t c = 0;
+    for (char *line = strtok(s, "\n"); line; line = strtok(NULL, "\n")) {
+        line[strcspn(line, " \t\r")] = 0;
+        if (!*line)
+            continue;
+        char name[64];
+        snprintf(name, sizeof name, "%s", line);
+        int state = 0;
+        char *us = strrchr(name, '_');
+        if (us && us[1] >= '1' && us[1] <= '0' + ALIGN_STATES && !us[2]) {
+            state = us[1] - '0';
+            *us = 0;
+        }
+        int ph = phoneset_id(name);
+        if (ph < 0)
+            cli_die(EXIT_RUNTIME, "class file '%s' line %u: '%s' is not PHONE or PHONE_STATE "
+                    "of schemas/phones.md", o->classes, c + 1, line);
+        for (int k = 0; k < ALIGN_STATES; k++)
+            if (!state || state == k + 1)
+                class_of[ph * ALIGN_STATES + k] = (int)c;
+        c++;
+    }
+    free(s);
+    if (c != n)
+        cli_die(EXIT_RUNTIME, "class file '%s' names %u classes but the PSPP frames have %u",
+                o->classes, c, n);
+}
+
+static float *load_priors(const char *path, uint32_t n)
+{
+    char *s = read_file(path, "prior file");
+    float *p = malloc(n * sizeof *p);
+    if (!p)
+        cli_die(EXIT_RUNTIME, "out of memory");
+    uint32_t c = 0;
+    char *q = s;
+    for (;;) {
+        char *end;
+        double v = strtod(q, &end);
+        if (end == q)
+            break;
+        if (c < n)
+            p[c] = (float)v;
+        c++;
+        q = end;
+    }
+    q += strspn(q, " \t\r\n");
+    if (*q)
+        cli_die(EXIT_RUNTIME, "prior file '%s': '%.20s' after value %u is not a number", path,
+                q, c);
+    free(s);
+    if (c != n)
+        cli_die(EXIT_RUNTIME, "prior file '%s' has %u values but the PSPP frames have %u "
+                "classes", path, c, n);
+    return p;
+}
+
+/* ---- one utterance ---- */
+
+typedef struct {
+    frame_t *f;
+    size_t n, cap;
+} frames_t;
+
+static void frames_push(frames_t *b, const frame_t *f)
+{
+    if (b->n == b->cap) {
+        size_t c = b->cap ? 2 * b->cap : 256;
+        frame_t *p = realloc(b->f, c * sizeof *p);
+        if (!p)
+            cli_die(EXIT_RUNTIME, "out of memory buffering the utterance");
+        b->f = p, b->cap = c;
+    }
+    frame_t *g = &b->f[b->n];
+    frame_init(g);
+    if (frame_reserve(g, f->len ? f->len : 1))
+        cli_die(EXIT_RUNTIME, "out of memory buffering the utterance");
+    memcpy(g->payload, f->payload, f->len);
+    g->type = f->type, g->seq = f->seq, g->t_us = f->t_us, g->len = f->len;
+    b->n++;
+}
+
+static void frames_clear(frames_t *b)
+{
+    for (size_t i = 0; i < b->n; i++)
+        frame_free(&b->f[i]);
+    b->n = 0;
+}
+
+typedef struct {
+    int64_t t_us;
+    uint32_t dur, state;
+    int phone;
+} label_t;
+
+typedef struct {
+    frames_t pass;  /* frames of the utterance to pass through, input order */
+    frames_t extra; /* its --merge frames */
+    float *post;    /* n_pspp x n_classes */
+    int64_t *t_us;  /* of the PSPP frames */
+    size_t n_pspp, cap_pspp;
+    uint32_t n_classes; /* 0 until the first PSPP frame */
+    size_t index;       /* utterance number, from 0 */
+    int64_t first_t_us; /* of the utterance's first frame, for messages */
+    int have_first;
+} utt_t;
+
+static frame_pspp_t g_pspp;
+
+static void add_pspp(utt_t *u, const frame_t *f)
+{
+    char err[256];
+    if (frame_pspp_decode(f, &g_pspp, err, sizeof err))
+        cli_die(EXIT_RUNTIME, "PSPP frame at t_us=%lld: %s", (long long)f->t_us, err);
+    if (g_pspp.n_classes == 0)
+        cli_die(EXIT_RUNTIME, "PSPP frame at t_us=%lld has no classes", (long long)f->t_us);
+    if (u->n_classes && g_pspp.n_classes != u->n_classes)
+        cli_die(EXIT_RUNTIME, "PSPP frame at t_us=%lld has %u classes, earlier ones %u",
+                (long long)f->t_us, g_pspp.n_classes, u->n_classes);
+    if (u->n_pspp && f->t_us <= u->t_us[u->n_pspp - 1])
+        cli_die(EXIT_RUNTIME,
+                "PSPP frame at t_us=%lld does not follow the previous one (t_us=%lld): "
+                "frames must be in time order",
+                (long long)f->t_us, (long long)u->t_us[u->n_pspp - 1]);
+    u->n_classes = g_pspp.n_classes;
+    if (u->n_pspp == u->cap_pspp) {
+        size_t c = u->cap_pspp ? 2 * u->cap_pspp : 1024;
+        float *p = realloc(u->post, c * u->n_classes * sizeof *p);
+        if (p)
+            u->post = p;
+        int64_t *t = realloc(u->t_us, c * sizeof *t);
+        if (t)
+            u->t_us = t;
+        if (!p || !t)
+            cli_die(EXIT_RUNTIME, "out of memory buffering the utterance (%zu frames)", c);
+        u->cap_pspp = c;
+    }
+    memcpy(u->post + u->n_pspp * u->n_classes, g_pspp.posteriors,
+           u->n_classes * sizeof(float));
+    u->t_us[u->n_pspp++] = f->t_us;
+    frame_pspp_release(&g_pspp);
+}
+
+/* Boundary i (0..n) between PSPP frames i-1 and i: the midpoint of their times, half a step
+ * outside the first and last frames. */
+static int64_t boundary(const utt_t *u, size_t i)
+{
+    const int64_t *t = u->t_us;
+    size_t n = u->n_pspp;
+    if (n == 1)
+        return i == 0 ? t[0] - 5000 : t[0] + 5000; /* one frame: assume the 10 ms PLP step */
+    if (i == 0)
+        return t[0] - (t[1] - t[0]) / 2;
+    if (i == n)
+        return t[n - 1] + (t[n - 1] - t[n - 2] + 1) / 2;
+    return t[i - 1] + (t[i] - t[i - 1]) / 2;
+}
+
+static void write_label(frame_writer_t *w, const label_t *l)
+{
+    const char *name = phoneset_name(l->phone);
+    frame_label_t fl = {l->dur, l->state, (uint32_t)strlen(name), (char *)name};
+    char err[256] = "";
+    int rc = frame_label_write(w, l->t_us, &fl, err, sizeof err);
+    if (rc == FRAME_ESCHEMA)
+        cli_die(EXIT_RUNTIME, "internal: cannot encode LABEL frame: %s", err);
+    cli_check_write(w, rc, "LABEL frame");
+}
+
+/* Align the utterance; fills *labels (caller frees) in time order. */
+static size_t align_utterance(const options *o, const transcripts_t *tr, utt_t *u,
+                              label_t **labels)
+{
+    char err[512];
+    static int class_of[PHONE_COUNT * ALIGN_STATES];
+    static uint32_t mapped_for;
+    if (mapped_for != u->n_classes) {
+        class_map(o, u->n_classes, class_of);
+        mapped_for = u->n_classes;
+    }
+    char *text = transcript_of(tr, o, u->index);
+    enum { MAX_PHONES = 4096, MAX_WORDS = 1024 };
+    static int phones[MAX_PHONES], word_len[MAX_WORDS];
+    static align_unit_t units[2 * MAX_PHONES + 2];
+    size_t n_ph, n_w, n_units;
+    text[strcspn(text, "\r\n")] = 0;
+    if (align_text_words(text, phones, MAX_PHONES, &n_ph, word_len, MAX_WORDS, &n_w, err,
+                         sizeof err))
+        cli_die(EXIT_RUNTIME, "utterance %zu: transcript \"%.60s\": %s", u->index + 1, text,
+                err);
+    if (align_units_build(phones, word_len, n_w, o->sil_ends, o->sil_between, units,
+                          sizeof units / sizeof *units, &n_units, err, sizeof err))
+        cli_die(EXIT_RUNTIME, "utterance %zu: %s", u->index + 1, err);
+    size_t T = u->n_pspp, C = u->n_classes;
+    float *scores = malloc(T * C * sizeof *scores);
+    align_seg_t *segs = malloc(T * sizeof *segs);
+    label_t *lab = malloc(T * sizeof *lab);
+    if (!scores || !segs || !lab)
+        cli_die(EXIT_RUNTIME, "out of memory (%zu frames)", T);
+    float *prior = NULL;
+    align_prior_t pm = ALIGN_PRIOR_UNIFORM;
+    if (!strcmp(o->priors, "mean"))
+        pm = ALIGN_PRIOR_MEAN;
+    else if (strcmp(o->priors, "uniform"))
+        pm = ALIGN_PRIOR_GIVEN, prior = load_priors(o->priors, u->n_classes);
+    if (align_scores(u->post, T, C, pm, prior, 1e-10, scores, err, sizeof err))
+        cli_die(EXIT_RUNTIME, "utterance %zu: %s", u->index + 1, err);
+    size_t n_segs;
+    double lp;
+    int rc = align_viterbi(scores, T, C, class_of, units, n_units, &o->cfg, segs, T, &n_segs,
+                           &lp, err, sizeof err);
+    if (rc)
+        cli_die(EXIT_RUNTIME, "utterance %zu (t_us=%lld, \"%.40s\"): %s%s", u->index + 1,
+                (long long)u->t_us[0], text, err,
+                rc == ALIGN_ETOOSHORT ? " (wrong transcript for this audio?)" : "");
+    size_t n = 0;
+    for (size_t i = 0; i < n_segs; i++) {
+        const align_seg_t *s = &segs[i];
+        /* Whole phones: merge the unit's states into one span. */
+        if (o->phones && n > 0 && i > 0 && segs[i - 1].unit == s->unit) {
+            lab[n - 1].dur = (uint32_t)(boundary(u, (size_t)(s->start + s->n_frames)) -
+                                        lab[n - 1].t_us);
+            continue;
+        }
+        int64_t a = boundary(u, (size_t)s->start), b = boundary(u, (size_t)(s->start + s->n_frames));
+        lab[n++] = (label_t){a, (uint32_t)(b - a), o->phones ? 0u : (uint32_t)s->state, s->phone};
+    }
+    if (o->verbose)
+        fprintf(stderr, "dnn-align: utterance %zu: %zu frames, %zu words, %zu phones, %zu "
+                "labels, log score/frame %.3f\n", u->index + 1, T, n_w, n_ph, n, lp / (double)T);
+    free(prior);
+    free(scores);
+    free(segs);
+    free(text);
+    *labels = lab;
+    return n;
+}
+
+/* Write the utterance: passed-through and merged frames in their order, merged by t_us, each
+ * LABEL before the first of them at or after its time; then END (if any). */
+static void flush_utterance(frame_writer_t *w, const options *o, const transcripts_t *tr,
+                            utt_t *u, const frame_t *end)
+{
+    label_t *lab = NULL;
+    size_t n_lab = 0;
+    if (u->n_pspp)
+        n_lab = align_utterance(o, tr, u, &lab);
+    size_t i = 0, j = 0, k = 0;
+    while (i < u->pass.n || j < u->extra.n) {
+        const frame_t *f;
+        if (j >= u->extra.n || (i < u->pass.n && u->pass.f[i].t_us <= u->extra.f[j].t_us))
+            f = &u->pass.f[i++];
+        else
+            f = &u->extra.f[j++];
+        while (k < n_lab && lab[k].t_us <= f->t_us)
+            write_label(w, &lab[k++]);
+        cli_check_write(w, frame_write_frame(w, f), "frame");
+    }
+    while (k < n_lab)
+        write_label(w, &lab[k++]);
+    if (end)
+        cli_check_write(w, frame_write_frame(w, end), "END frame");
+    cli_flush(w);
+    free(lab);
+    frames_clear(&u->pass);
+    frames_clear(&u->extra);
+    if (u->n_pspp)
+        u->index++;
+    u->n_pspp = 0;
+}
+
+/* The --merge stream's frames up to its next END (dropped) or its end. */
+static void read_merge(frame_reader_t *m, frame_t *f, utt_t *u)
+{
+    if (!m)
+        return;
+    while (cli_read(m, f)) {
+        if (f->type == FRAME_END)
+            return;
+        frames_push(&u->extra, f);
+    }
+}
+
+int main(int argc, char **argv)
+{
+    cli_init("dnn-align");
+    options o = parse_cmdline(argc, argv);
+    transcripts_t tr = load_transcripts(&o);
+    if (o.show_phones)
+        show_phones(&tr, &o);
+    frame_reader_t *m = NULL;
+    int mfd = -1;
+    if (o.merge) {
+        mfd = open(o.merge, O_RDONLY);
+        if (mfd < 0)
+            cli_die(EXIT_RUNTIME, "cannot open --merge stream '%s': %s", o.merge,
+                    strerror(errno));
+        m = frame_reader_open(mfd, o.merge);
+    }
+    frame_reader_t *r = frame_reader_open(0, "stdin");
+    frame_writer_t *w = frame_writer_open(1);
+    if (!r || !w || (o.merge && !m))
+        cli_die(EXIT_RUNTIME, "out of memory");
+    frame_t f, mf;
+    frame_init(&f);
+    frame_init(&mf);
+    utt_t u = {0};
+    int pending = 0; /* frames of the current utterance have been read */
+    while (cli_read(r, &f)) {
+        if (f.type == FRAME_END) {
+            read_merge(m, &mf, &u);
+            flush_utterance(w, &o, &tr, &u, &f);
+            pending = 0;
+            continue;
+        }
+        pending = 1;
+        if (f.type == FRAME_PSPP) {
+            add_pspp(&u, &f);
+            if (o.keep_pspp)
+                frames_push(&u.pass, &f);
+        } else {
+            frames_push(&u.pass, &f);
+        }
+    }
+    if (pending) {
+        read_merge(m, &mf, &u);
+        flush_utterance(w, &o, &tr, &u, NULL);
+    }
+    cli_close_writer(w);
+    frame_free(&f);
+    frame_free(&mf);
+    frame_reader_close(r);
+    if (m)
+        frame_reader_close(m);
+    if (mfd >= 0)
+        close(mfd);
+    for (size_t i = 0; i < tr.n; i++)
+        free(tr.items[i]);
+    free(tr.items);
+    free(u.pass.f);
+    free(u.extra.f);
+    free(u.post);
+    free(u.t_us);
+    return EXIT_OK;
+}

@@ -1,0 +1,121 @@
+/* Forced alignment of a known transcript on acoustic-model posteriors (paper Sec. 4.1: the
+ * DNN's frame labels come from forced alignment, there by a GMM-HMM; here by the DNN itself,
+ * iterated train -> align -> retrain).
+ *
+ * The transcript becomes a sequence of units (phones), each a left-to-right HMM of
+ * ALIGN_STATES emitting states with a self-loop and a next transition and a minimum duration of
+ * one frame per state. Silence units may be optional: the best path either passes through them
+ * or skips them (between words, and at the utterance's ends). Viterbi runs in the log domain
+ * over frame scores log posterior - log prior (a hybrid model's scaled likelihoods), with
+ * optional beam pruning, and returns the best path as per-state segments.
+ *
+ * Memory: align_viterbi keeps one byte of back-pointer per (frame, state), i.e. T x 3 x units
+ * bytes (10 s of speech at 100 frames/s with 120 phones: 360 kB), plus two score rows; it
+ * refuses more than ALIGN_MAX_CELLS cells. Nothing is kept between calls.
+ *
+ * Everything here but align_text_words (lib/align/align_text.c, flite) is pure: no globals,
+ * no I/O. Functions return 0 or a negative ALIGN_E* code and write a message into err. */
+#ifndef AVFACE_ALIGN_H
+#define AVFACE_ALIGN_H
+
+#include <stddef.h>
+
+#define ALIGN_STATES 3
+#define ALIGN_MAX_CELLS (1u << 28) /* back-pointer bytes per utterance: 256 MiB */
+
+enum {
+    ALIGN_OK = 0,
+    ALIGN_EARG = -1,      /* bad argument (sizes, probabilities, class map) */
+    ALIGN_ENOMEM = -2,
+    ALIGN_ETOOSHORT = -3, /* fewer frames than the transcript's minimum duration */
+    ALIGN_EBEAM = -4,     /* the beam pruned every path to the end */
+    ALIGN_ETEXT = -5,     /* transcript has no words, or a phone outside the phone set */
+    ALIGN_ETOOBIG = -6,   /* T x states over ALIGN_MAX_CELLS */
+};
+
+/* How silence enters the unit sequence. */
+typedef enum {
+    ALIGN_SIL_NONE = 0,     /* no silence unit */
+    ALIGN_SIL_OPTIONAL = 1, /* a silence unit the path may skip */
+    ALIGN_SIL_REQUIRED = 2, /* a silence unit of at least ALIGN_STATES frames */
+} align_sil_t;
+
+typedef struct {
+    int phone;    /* avface phone id (lib/phone) */
+    int optional; /* 1: the path may skip this unit (only silence units are built so) */
+    int word;     /* index of the word it belongs to, -1 for silence */
+} align_unit_t;
+
+typedef struct {
+    double self_loop; /* P(stay in a state), (0, 1); next = 1 - self_loop (default 0.6) */
+    double sil_prob;  /* P(enter an optional silence) where one may be skipped (default 0.3) */
+    double acoustic_scale; /* frame scores are multiplied by this (default 1) */
+    double beam;      /* prune states scoring below the frame's best - beam; 0 = no pruning */
+} align_config_t;
+
+/* One state segment of the best path: frames [start, start + n_frames). */
+typedef struct {
+    int unit;  /* index into the unit sequence */
+    int phone; /* avface phone id */
+    int state; /* 1 .. ALIGN_STATES */
+    int start;
+    int n_frames;
+} align_seg_t;
+
+/* Prior source for align_scores. */
+typedef enum {
+    ALIGN_PRIOR_UNIFORM = 0, /* score = log posterior (+ constant) */
+    ALIGN_PRIOR_GIVEN = 1,   /* prior[c] supplied by the caller */
+    ALIGN_PRIOR_MEAN = 2,    /* the utterance's mean posterior per class */
+} align_prior_t;
+
+/* The defaults above. */
+void align_config_default(align_config_t *cfg);
+
+/* Words of a transcript as phones (paper Sec. 4.1: transcript -> phones by flite's lexicon
+ * and letter-to-sound rules, after its text normalisation and post-lexical rules, so the
+ * phones are the ones flite's own voices say). Writes every word's phones in order to
+ * phones[0 .. *n_phones) and the number of phones of each word to word_len[0 .. *n_words);
+ * flite's pauses are dropped (silence is the aligner's to place). Returns 0, ALIGN_ETEXT
+ * (no words; a phone outside the phone set), or ALIGN_ETOOBIG when more than cap_phones
+ * phones or cap_words words. Not thread-safe (flite keeps global state). */
+int align_text_words(const char *text, int *phones, size_t cap_phones, size_t *n_phones,
+                     int *word_len, size_t cap_words, size_t *n_words, char *err,
+                     size_t errsz);
+
+/* Build the unit sequence: an edge silence (mode `ends`), the words' phones with a silence
+ * of mode `between` between consecutive words, an edge silence. Writes up to cap units to
+ * units[0 .. *n_units). Returns 0, ALIGN_EARG (no words, a zero-length word, cap too small). */
+int align_units_build(const int *phones, const int *word_len, size_t n_words, align_sil_t ends,
+                      align_sil_t between, align_unit_t *units, size_t cap, size_t *n_units,
+                      char *err, size_t errsz);
+
+/* Minimum frames a path through units needs: ALIGN_STATES per unit that is not optional. */
+size_t align_min_frames(const align_unit_t *units, size_t n_units);
+
+/* Frame scores from posteriors post[t * n_classes + c] (t < n_frames): scores[t * n_classes +
+ * c] = log(max(post, floor)) - log(max(prior[c], floor)). prior is read only for
+ * ALIGN_PRIOR_GIVEN; ALIGN_PRIOR_MEAN estimates it from post itself. floor > 0 keeps logs
+ * finite (1e-10 is a good choice). scores is caller-owned, n_frames x n_classes. Returns 0 or
+ * ALIGN_EARG (sizes zero, floor not positive, missing prior, a non-finite posterior). */
+int align_scores(const float *post, size_t n_frames, size_t n_classes, align_prior_t mode,
+                 const float *prior, double floor, float *scores, char *err, size_t errsz);
+
+/* Viterbi forced alignment. scores: n_frames x n_classes (align_scores). class_of[phone *
+ * ALIGN_STATES + state - 1] is the class whose score the state emits (several states may share
+ * one class, e.g. whole-phone models), for every phone id the units use. Writes the best
+ * path's state segments in time order to segs[0 .. *n_segs) (cap >= n_frames always
+ * suffices); they tile [0, n_frames) exactly, every state of every unit on the path has at
+ * least one frame, skipped optional units have none. *logprob (may be NULL) receives the
+ * path's log score. Returns 0, ALIGN_EARG, ALIGN_ETOOSHORT (n_frames <
+ * align_min_frames: the message says both), ALIGN_EBEAM, ALIGN_ETOOBIG, ALIGN_ENOMEM.
+ * Time O(n_frames x states), memory as in the header comment; all of it freed on return. */
+int align_viterbi(const float *scores, size_t n_frames, size_t n_classes, const int *class_of,
+                  const align_unit_t *units, size_t n_units, const align_config_t *cfg,
+                  align_seg_t *segs, size_t cap, size_t *n_segs, double *logprob, char *err,
+                  size_t errsz);
+
+/* Short text for an ALIGN_E* code. */
+const char *align_strerror(int code);
+
+#endif

@@ -1,0 +1,105 @@
+/* Transcript -> words -> phones through flite's English front end (paper Sec. 4.1 aligns
+ * transcripts; flite's lexicon and letter-to-sound rules stand in for a pronouncing
+ * dictionary). The front end of a registered voice is run up to its post-lexical rules, not
+ * its waveform synthesis, so the phones are the ones flite's voices would say. */
+#include "align.h"
+
+#include <flite/flite.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "phone/phone.h"
+
+/* No flite header declares the voice registration functions. */
+cst_voice *register_cmu_us_kal16(const char *voxdir);
+
+static cst_voice *front_end_voice(void)
+{
+    static cst_voice *v;
+    if (!v) {
+        flite_init();
+        v = register_cmu_us_kal16(NULL);
+    }
+    return v;
+}
+
+/* Text processing only: flite's module chain stops before prosody and waveform. */
+static const cst_synth_module text_modules[] = {
+    {"tokenizer_func", default_tokenization},
+    {"textanalysis_func", default_textanalysis},
+    {"pos_tagger_func", default_pos_tagger},
+    {"phrasing_func", default_phrasing},
+    {"lexical_insertion_func", default_lexical_insertion},
+    {"pause_insertion_func", default_pause_insertion},
+    {"postlex_func", NULL},
+    {NULL, NULL},
+};
+
+static int fail(int code, char *err, size_t errsz, const char *fmt, ...)
+    __attribute__((format(printf, 4, 5)));
+static int fail(int code, char *err, size_t errsz, const char *fmt, ...)
+{
+    if (err && errsz) {
+        va_list ap;
+        va_start(ap, fmt);
+        vsnprintf(err, errsz, fmt, ap);
+        va_end(ap);
+    }
+    return code;
+}
+
+int align_text_words(const char *text, int *phones, size_t cap_phones, size_t *n_phones,
+                     int *word_len, size_t cap_words, size_t *n_words, char *err,
+                     size_t errsz)
+{
+    *n_phones = *n_words = 0;
+    cst_voice *v = front_end_voice();
+    if (!v)
+        return fail(ALIGN_ETEXT, err, errsz, "flite voice kal16 is not available");
+    cst_utterance *u = new_utterance();
+    utt_set_input_text(u, text);
+    utt_init(u, v);
+    if (!apply_synth_method(u, text_modules)) {
+        /* apply_synth_method deletes nothing on failure; the utterance is still ours. */
+        delete_utterance(u);
+        return fail(ALIGN_ETEXT, err, errsz, "flite could not analyse \"%.60s\"", text);
+    }
+    int rc = 0;
+    const cst_item *word = NULL;
+    for (cst_item *s = relation_head(utt_relation(u, "Segment")); s; s = item_next(s)) {
+        const char *sym = item_feat_string(s, "name");
+        int id = phoneset_from_flite(sym);
+        if (id < 0) {
+            rc = fail(ALIGN_ETEXT, err, errsz,
+                      "flite phone '%s' is not in the phone set (lib/phone)", sym);
+            break;
+        }
+        if (id == PHONE_SIL)
+            continue; /* flite's pauses: silence is the aligner's to place */
+        const cst_item *w = path_to_item(s, "R:SylStructure.parent.parent");
+        /* A clitic flite tokenises apart ("it's" -> it + 's) stays in its host word: no
+         * pause goes inside a written word. */
+        int clitic = w && *n_words > 0 && item_feat_string(w, "name")[0] == '\'';
+        if (!clitic && (!w || *n_words == 0 || !item_equal(w, word))) {
+            if (*n_words >= cap_words) {
+                rc = fail(ALIGN_ETOOBIG, err, errsz, "more than %zu words", cap_words);
+                break;
+            }
+            word_len[(*n_words)++] = 0;
+        }
+        word = w;
+        if (*n_phones >= cap_phones) {
+            rc = fail(ALIGN_ETOOBIG, err, errsz, "more than %zu phones", cap_phones);
+            break;
+        }
+        phones[(*n_phones)++] = id;
+        word_len[*n_words - 1]++;
+    }
+    delete_utterance(u);
+    if (!rc && *n_words == 0)
+        rc = fail(ALIGN_ETEXT, err, errsz, "no words to align in \"%.60s\"", text);
+    if (rc)
+        *n_phones = *n_words = 0;
+    return rc;
+}
