@@ -1,39 +1,52 @@
-/* kinect-grab: the capture source — COLOR, DEPTH and AUDIO frames from a recording directory
- * (or, later, a live Kinect) in timestamp order. */
+/* kinect-grab: the capture source — COLOR, DEPTH and AUDIO frames from a recording directory,
+ * COLOR and AUDIO frames from a video file with sound (or, later, a live Kinect), in timestamp
+ * order. */
 #include <errno.h>
 #include <libfreenect.h>
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include "audio/audio_file.h"
 #include "common/cli.h"
 #include "frame_schema.h"
 #include "image/image.h"
+#include "media/media.h"
 
 static const char usage[] =
     "kinect-grab: the capture source: COLOR, DEPTH and AUDIO frames in timestamp order.\n"
-    "Usage: kinect-grab --replay DIR [options]\n"
+    "Usage: kinect-grab --replay DIR|FILE [options]\n"
     "  --replay DIR    replay a recording directory (schemas/recording.md: camera.json,\n"
     "                  video.txt, color/*.png, depth/*.exr, audio.wav), e.g. from avsynth\n"
+    "  --replay FILE   replay a video file with sound (anything FFmpeg reads, e.g. the GRID\n"
+    "                  .mpg clips): COLOR and AUDIO frames only, no DEPTH; the clock starts\n"
+    "                  at the earlier stream's first frame/sample, the file's offset between\n"
+    "                  the streams is kept\n"
+    "  --fov DEG       FILE only: horizontal field of view of the unknown camera, giving the\n"
+    "                  COLOR intrinsics fx = fy = (w/2)/tan(DEG/2), cx = w/2, cy = h/2\n"
+    "                  (default 60, a typical webcam); --fov 0 writes fx = fy = 0 (unknown)\n"
     "  --realtime      pace frames at capture speed (default: as fast as the pipe takes them)\n"
     "  --audio-chunk N samples per AUDIO frame (default 160 = 10 ms)\n"
     "  --no-audio / --no-video   leave a stream out\n"
     "  -h, --help      this text\n"
     "Frames are merged by timestamp (audio first on ties); ends with END. Video frames carry\n"
     "their exposure time, audio frames their first sample's time, on one clock. Memory is flat:\n"
-    "one image is read at a time. Without --replay it looks for a Kinect (libfreenect).\n";
+    "one image is read at a time (a FILE: one decoded frame and a bounded packet queue).\n"
+    "Without --replay it looks for a Kinect (libfreenect).\n";
 
 typedef struct {
     const char *replay;
     int realtime, no_audio, no_video;
     long chunk;
+    double fov_deg;
 } options;
 
 static options parse_cmdline(int argc, char **argv)
 {
-    options o = {NULL, 0, 0, 0, 160};
+    options o = {NULL, 0, 0, 0, 160, 60.0};
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
         if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
@@ -49,8 +62,10 @@ static options parse_cmdline(int argc, char **argv)
             o.no_video = 1;
         } else if (!strcmp(a, "--audio-chunk") && v) {
             o.chunk = cli_parse_long(a, argv[++i], 1, 16000);
+        } else if (!strcmp(a, "--fov") && v) {
+            o.fov_deg = cli_parse_double(a, argv[++i], 0.0, 170.0);
         } else if (a[0] == '-') {
-            cli_bad_option(a, "--replay --audio-chunk");
+            cli_bad_option(a, "--replay --audio-chunk --fov");
         } else {
             cli_usage_error("unexpected argument '%s' (a recording goes after --replay)", a);
         }
@@ -125,12 +140,81 @@ static void emit_video(frame_writer_t *w, const video_list_t *v, const image_int
     free(mm);
 }
 
+/* Replay a video file: COLOR and AUDIO frames merged by timestamp, audio first on ties. */
+static void replay_file(const options *o)
+{
+    char err[1200];
+    media_opts_t mo = {!o->no_video, !o->no_audio};
+    media_t *m = media_open(o->replay, &mo, err, sizeof err);
+    if (!m)
+        cli_die(EXIT_RUNTIME, "%s", err);
+    frame_writer_t *w = frame_writer_open(1);
+    float *buf = malloc(sizeof(float) * (size_t)o->chunk);
+    if (!w || !buf)
+        cli_die(EXIT_RUNTIME, "out of memory");
+    media_video_t vf = {0};
+    int have_v = 0;
+    long n_audio = 0;
+    int64_t t_audio = 0, t_last = 0;
+    if (!o->no_video && (have_v = media_video_next(m, &vf, err, sizeof err)) < 0)
+        cli_die(EXIT_RUNTIME, "%s", err);
+    if (!o->no_audio && (n_audio = media_audio_next(m, buf, (size_t)o->chunk, &t_audio, err,
+                                                    sizeof err)) < 0)
+        cli_die(EXIT_RUNTIME, "%s", err);
+    double tan_half = tan(o->fov_deg * M_PI / 360.0);
+    while (n_audio > 0 || have_v) {
+        if (n_audio > 0 && (!have_v || t_audio <= vf.t_us)) {
+            if (o->realtime)
+                cli_pace_until(t_audio);
+            frame_audio_t fa = {AUDIO_PIPE_RATE, (uint32_t)n_audio, buf};
+            cli_check_write(w, frame_audio_write(w, t_audio, &fa, err, sizeof err), "AUDIO frame");
+            int64_t t_end = t_audio + (int64_t)n_audio * 1000000 / AUDIO_PIPE_RATE;
+            if (t_end > t_last)
+                t_last = t_end;
+            n_audio = media_audio_next(m, buf, (size_t)o->chunk, &t_audio, err, sizeof err);
+            if (n_audio < 0)
+                cli_die(EXIT_RUNTIME, "%s", err);
+        } else {
+            if (o->realtime)
+                cli_pace_until(vf.t_us);
+            float f = o->fov_deg > 0 ? (float)(0.5 * vf.width / tan_half) : 0.0f;
+            frame_color_t c = {(uint32_t)vf.width, (uint32_t)vf.height, f, f,
+                               0.5f * (float)vf.width, 0.5f * (float)vf.height,
+                               (uint8_t *)vf.rgb};
+            cli_check_write(w, frame_color_write(w, vf.t_us, &c, err, sizeof err), "COLOR frame");
+            if (vf.t_us + 1 > t_last)
+                t_last = vf.t_us + 1;
+            if ((have_v = media_video_next(m, &vf, err, sizeof err)) < 0)
+                cli_die(EXIT_RUNTIME, "%s", err);
+        }
+        cli_flush(w);
+    }
+    frame_end_t end = {frame_writer_count(w)};
+    cli_check_write(w, frame_end_write(w, t_last, &end, err, sizeof err), "END frame");
+    cli_close_writer(w);
+    long dropped = media_dropped_frames(m);
+    if (dropped)
+        cli_warn("%s: skipped %ld corrupt video frame%s", o->replay, dropped,
+                 dropped == 1 ? "" : "s");
+    media_close(m);
+    free(buf);
+}
+
 int main(int argc, char **argv)
 {
     cli_init("kinect-grab");
     options o = parse_cmdline(argc, argv);
     if (!o.replay)
         live();
+    if (o.no_audio && o.no_video)
+        cli_usage_error("--no-audio and --no-video together leave nothing to replay");
+    /* A directory is a recording; anything else that exists is a media file. A missing path
+     * falls through to the directory reader, whose message asks whether it is one. */
+    struct stat sb;
+    if (!stat(o.replay, &sb) && !S_ISDIR(sb.st_mode)) {
+        replay_file(&o);
+        return EXIT_OK;
+    }
     char path[4200], err[512];
     image_intrinsics_t intr = {0};
     video_list_t v = {0};

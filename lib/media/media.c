@@ -1,0 +1,538 @@
+/* Media file source on FFmpeg (libavformat demux, libavcodec decode, libswscale to RGB24,
+ * libswresample to 16 kHz mono float). See media.h for the contract. */
+#include "media/media.h"
+
+#include <libavcodec/avcodec.h>
+#include <libavformat/avformat.h>
+#include <libavutil/channel_layout.h>
+#include <libavutil/opt.h>
+#include <libavutil/pixdesc.h>
+#include <libswresample/swresample.h>
+#include <libswscale/swscale.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* FIFO of undecoded packets of one stream, met while demuxing for the other one. */
+typedef struct {
+    AVPacket **p;
+    int head, n, cap;
+} pkt_queue_t;
+
+typedef struct {
+    int index; /* stream index in the container, -1 when the stream is not used */
+    AVStream *st;
+    AVCodecContext *dec;
+    pkt_queue_t q;
+    int flushed; /* the decoder was sent its end-of-stream packet */
+} stream_t;
+
+struct media {
+    char path[1024];
+    AVFormatContext *fmt;
+    AVPacket *pkt;
+    AVFrame *frame;
+    stream_t v, a;
+    int demux_eof;
+    int64_t origin_us;
+    /* video */
+    struct SwsContext *sws;
+    uint8_t *rgb;
+    size_t rgb_cap;
+    int64_t last_v_us, v_period_us;
+    int have_last_v;
+    long dropped;
+    /* audio: resampled samples not yet delivered */
+    SwrContext *swr;
+    float *fifo;
+    size_t fifo_cap, fifo_head, fifo_n;
+    int a_started, a_done;
+    int64_t a_t0_us, a_delivered;
+};
+
+static void set_err(char *err, size_t errsz, const char *fmt, ...)
+    __attribute__((format(printf, 3, 4)));
+static void set_err(char *err, size_t errsz, const char *fmt, ...)
+{
+    if (!err || !errsz)
+        return;
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(err, errsz, fmt, ap);
+    va_end(ap);
+}
+
+static const char *av_reason(int rc, char *buf, size_t n)
+{
+    if (av_strerror(rc, buf, n) < 0)
+        snprintf(buf, n, "FFmpeg error %d", rc);
+    return buf;
+}
+
+static int queue_push(pkt_queue_t *q, AVPacket *src)
+{
+    if (q->n == q->cap) {
+        if (q->cap >= MEDIA_MAX_QUEUED)
+            return MEDIA_EINTERLEAVE;
+        int cap = q->cap ? q->cap * 2 : 16;
+        AVPacket **p = malloc(sizeof *p * (size_t)cap);
+        if (!p)
+            return MEDIA_ENOMEM;
+        for (int i = 0; i < q->n; i++)
+            p[i] = q->p[(q->head + i) % q->cap];
+        free(q->p);
+        q->p = p;
+        q->head = 0;
+        q->cap = cap;
+    }
+    AVPacket *pk = av_packet_alloc();
+    if (!pk)
+        return MEDIA_ENOMEM;
+    av_packet_move_ref(pk, src);
+    q->p[(q->head + q->n) % q->cap] = pk;
+    q->n++;
+    return 0;
+}
+
+static AVPacket *queue_pop(pkt_queue_t *q)
+{
+    if (!q->n)
+        return NULL;
+    AVPacket *pk = q->p[q->head];
+    q->head = (q->head + 1) % q->cap;
+    q->n--;
+    return pk;
+}
+
+static void queue_free(pkt_queue_t *q)
+{
+    AVPacket *pk;
+    while ((pk = queue_pop(q)))
+        av_packet_free(&pk);
+    free(q->p);
+    q->p = NULL;
+    q->cap = 0;
+}
+
+/* Read one packet and queue it on its stream. 1 = read one, 0 = end of file, < 0 = error. */
+static int demux_one(media_t *m, char *err, size_t errsz)
+{
+    int rc = av_read_frame(m->fmt, m->pkt);
+    if (rc == AVERROR_EOF || (rc < 0 && m->fmt->pb && avio_feof(m->fmt->pb))) {
+        m->demux_eof = 1;
+        return 0;
+    }
+    if (rc < 0) {
+        char why[128];
+        set_err(err, errsz, "%s: read error: %s", m->path, av_reason(rc, why, sizeof why));
+        return MEDIA_EIO;
+    }
+    stream_t *s = m->pkt->stream_index == m->v.index   ? &m->v
+                  : m->pkt->stream_index == m->a.index ? &m->a
+                                                       : NULL;
+    if (!s) {
+        av_packet_unref(m->pkt);
+        return 1;
+    }
+    rc = queue_push(&s->q, m->pkt);
+    av_packet_unref(m->pkt);
+    if (rc == MEDIA_EINTERLEAVE)
+        set_err(err, errsz, "%s: more than %d %s packets before the next %s one: streams are "
+                "too badly interleaved to read in step (try --no-%s)", m->path, MEDIA_MAX_QUEUED,
+                s == &m->v ? "video" : "audio", s == &m->v ? "audio" : "video",
+                s == &m->v ? "video" : "audio");
+    else if (rc)
+        set_err(err, errsz, "%s: out of memory queueing packets", m->path);
+    return rc ? rc : 1;
+}
+
+/* Next decoded frame of stream s into m->frame: 1 = frame, 0 = stream ended, < 0 = error. */
+static int decode_next(media_t *m, stream_t *s, const char *kind, char *err, size_t errsz)
+{
+    char why[128];
+    for (;;) {
+        int rc = avcodec_receive_frame(s->dec, m->frame);
+        if (rc == 0)
+            return 1;
+        if (rc == AVERROR_EOF)
+            return 0;
+        if (rc != AVERROR(EAGAIN)) {
+            set_err(err, errsz, "%s: corrupt %s data (truncated file?): %s", m->path, kind,
+                    av_reason(rc, why, sizeof why));
+            return MEDIA_EDECODE;
+        }
+        if (!s->q.n && !m->demux_eof) {
+            rc = demux_one(m, err, errsz);
+            if (rc < 0)
+                return rc;
+            continue;
+        }
+        AVPacket *pk = queue_pop(&s->q);
+        if (!pk && s->flushed)
+            return 0;
+        rc = avcodec_send_packet(s->dec, pk);
+        if (pk) {
+            double t = pk->pts == AV_NOPTS_VALUE ? -1.0
+                       : av_q2d(s->st->time_base) * (double)pk->pts -
+                             (double)m->origin_us * 1e-6;
+            av_packet_free(&pk);
+            if (rc < 0 && rc != AVERROR(EAGAIN)) {
+                set_err(err, errsz, "%s: corrupt %s packet at %.3f s (truncated file?): %s",
+                        m->path, kind, t, av_reason(rc, why, sizeof why));
+                return MEDIA_EDECODE;
+            }
+        } else {
+            s->flushed = 1;
+        }
+    }
+}
+
+static int open_stream(media_t *m, stream_t *s, enum AVMediaType type, const char *kind,
+                       char *err, size_t errsz)
+{
+    const AVCodec *codec = NULL;
+    int idx = av_find_best_stream(m->fmt, type, -1, -1, &codec, 0);
+    if (idx == AVERROR_STREAM_NOT_FOUND) {
+        set_err(err, errsz, "%s has no %s stream%s", m->path, kind,
+                type == AVMEDIA_TYPE_AUDIO ? " (use --no-audio for a silent video)"
+                                           : " (is it a video file?)");
+        return MEDIA_EFORMAT;
+    }
+    if (idx < 0 || !codec) {
+        /* av_find_best_stream names no stream when no decoder exists; find it ourselves. */
+        const char *name = "?";
+        for (unsigned i = 0; i < m->fmt->nb_streams; i++)
+            if (m->fmt->streams[i]->codecpar->codec_type == type) {
+                name = avcodec_get_name(m->fmt->streams[i]->codecpar->codec_id);
+                break;
+            }
+        set_err(err, errsz, "%s: no decoder for %s codec '%s' in this FFmpeg build", m->path,
+                kind, name);
+        return MEDIA_ECODEC;
+    }
+    s->index = idx;
+    s->st = m->fmt->streams[idx];
+    s->dec = avcodec_alloc_context3(codec);
+    if (!s->dec) {
+        set_err(err, errsz, "%s: out of memory", m->path);
+        return MEDIA_ENOMEM;
+    }
+    char why[128];
+    int rc = avcodec_parameters_to_context(s->dec, s->st->codecpar);
+    if (rc >= 0) {
+        s->dec->pkt_timebase = s->st->time_base;
+        s->dec->thread_count = 1; /* the pipe runs one process per core */
+        rc = avcodec_open2(s->dec, codec, NULL);
+    }
+    if (rc < 0) {
+        set_err(err, errsz, "%s: cannot open the %s decoder '%s': %s", m->path, kind,
+                codec->name, av_reason(rc, why, sizeof why));
+        return MEDIA_ECODEC;
+    }
+    return 0;
+}
+
+media_t *media_open(const char *path, const media_opts_t *opts, char *err, size_t errsz)
+{
+    media_opts_t o = opts ? *opts : (media_opts_t){1, 1};
+    av_log_set_level(AV_LOG_QUIET);
+    media_t *m = calloc(1, sizeof *m);
+    if (!m) {
+        set_err(err, errsz, "%s: out of memory", path);
+        return NULL;
+    }
+    snprintf(m->path, sizeof m->path, "%s", path);
+    m->v.index = m->a.index = -1;
+    char why[128];
+    int rc = avformat_open_input(&m->fmt, path, NULL, NULL);
+    if (rc < 0) {
+        if (rc == AVERROR_INVALIDDATA)
+            set_err(err, errsz, "%s is not a media file FFmpeg can read", path);
+        else
+            set_err(err, errsz, "cannot open '%s': %s", path, av_reason(rc, why, sizeof why));
+        goto fail;
+    }
+    /* FFmpeg's tty demuxer takes any .txt/.nfo/... file as "video" of rendered text. */
+    if (!strcmp(m->fmt->iformat->name, "tty")) {
+        set_err(err, errsz, "%s is a text file, not a media file", path);
+        goto fail;
+    }
+    rc = avformat_find_stream_info(m->fmt, NULL);
+    if (rc < 0) {
+        set_err(err, errsz, "%s: cannot read stream information: %s", path,
+                av_reason(rc, why, sizeof why));
+        goto fail;
+    }
+    if (o.want_video && open_stream(m, &m->v, AVMEDIA_TYPE_VIDEO, "video", err, errsz))
+        goto fail;
+    if (o.want_audio && open_stream(m, &m->a, AVMEDIA_TYPE_AUDIO, "audio", err, errsz))
+        goto fail;
+    if (m->v.index < 0 && m->a.index < 0) {
+        set_err(err, errsz, "%s: neither video nor audio asked for", path);
+        goto fail;
+    }
+    m->pkt = av_packet_alloc();
+    m->frame = av_frame_alloc();
+    if (!m->pkt || !m->frame) {
+        set_err(err, errsz, "%s: out of memory", path);
+        goto fail;
+    }
+    /* The clock's origin: the earlier start of the streams in use, on the container's clock. */
+    int64_t origin = INT64_MAX;
+    stream_t *ss[2] = {&m->v, &m->a};
+    for (int i = 0; i < 2; i++)
+        if (ss[i]->index >= 0 && ss[i]->st->start_time != AV_NOPTS_VALUE) {
+            int64_t t = av_rescale_q(ss[i]->st->start_time, ss[i]->st->time_base, AV_TIME_BASE_Q);
+            if (t < origin)
+                origin = t;
+        }
+    if (origin == INT64_MAX)
+        origin = m->fmt->start_time != AV_NOPTS_VALUE ? m->fmt->start_time : 0;
+    m->origin_us = origin;
+    m->v_period_us = 40000;
+    if (m->v.index >= 0) {
+        AVRational fr = m->v.st->avg_frame_rate.num ? m->v.st->avg_frame_rate
+                                                   : m->v.st->r_frame_rate;
+        if (fr.num > 0 && fr.den > 0)
+            m->v_period_us = av_rescale(1000000, fr.den, fr.num);
+    }
+    return m;
+fail:
+    media_close(m);
+    return NULL;
+}
+
+void media_close(media_t *m)
+{
+    if (!m)
+        return;
+    stream_t *ss[2] = {&m->v, &m->a};
+    for (int i = 0; i < 2; i++) {
+        queue_free(&ss[i]->q);
+        avcodec_free_context(&ss[i]->dec);
+    }
+    avformat_close_input(&m->fmt);
+    av_packet_free(&m->pkt);
+    av_frame_free(&m->frame);
+    sws_freeContext(m->sws);
+    swr_free(&m->swr);
+    free(m->rgb);
+    free(m->fifo);
+    free(m);
+}
+
+static void copy_name(char *dst, size_t n, const char *src)
+{
+    snprintf(dst, n, "%s", src ? src : "");
+}
+
+void media_get_info(const media_t *m, media_info_t *info)
+{
+    memset(info, 0, sizeof *info);
+    copy_name(info->container, sizeof info->container, m->fmt->iformat->name);
+    info->duration_us = m->fmt->duration != AV_NOPTS_VALUE ? m->fmt->duration : -1;
+    if (m->v.index >= 0) {
+        const AVCodecParameters *p = m->v.st->codecpar;
+        info->has_video = 1;
+        info->width = p->width;
+        info->height = p->height;
+        info->fps = 1e6 / (double)m->v_period_us;
+        copy_name(info->video_codec, sizeof info->video_codec, avcodec_get_name(p->codec_id));
+    }
+    if (m->a.index >= 0) {
+        const AVCodecParameters *p = m->a.st->codecpar;
+        info->has_audio = 1;
+        info->src_rate = p->sample_rate;
+        info->src_channels = p->ch_layout.nb_channels;
+        copy_name(info->audio_codec, sizeof info->audio_codec, avcodec_get_name(p->codec_id));
+    }
+}
+
+long media_dropped_frames(const media_t *m)
+{
+    return m->dropped;
+}
+
+static int64_t frame_time_us(const media_t *m, const stream_t *s, const AVFrame *f)
+{
+    int64_t ts = f->best_effort_timestamp;
+    if (ts == AV_NOPTS_VALUE)
+        ts = f->pts;
+    if (ts == AV_NOPTS_VALUE)
+        return INT64_MIN;
+    return av_rescale_q(ts, s->st->time_base, AV_TIME_BASE_Q) - m->origin_us;
+}
+
+int media_video_next(media_t *m, media_video_t *out, char *err, size_t errsz)
+{
+    if (m->v.index < 0) {
+        set_err(err, errsz, "%s: video was not opened", m->path);
+        return MEDIA_EFORMAT;
+    }
+    for (;;) {
+        int rc = decode_next(m, &m->v, "video", err, errsz);
+        if (rc <= 0)
+            return rc;
+        AVFrame *f = m->frame;
+        int64_t t = frame_time_us(m, &m->v, f);
+        if (t == INT64_MIN)
+            t = m->have_last_v ? m->last_v_us + m->v_period_us : 0;
+        if ((f->flags & AV_FRAME_FLAG_CORRUPT) || f->decode_error_flags || f->width <= 0 ||
+            f->height <= 0) {
+            m->dropped++;
+            av_frame_unref(f);
+            continue;
+        }
+        size_t need = (size_t)f->width * (size_t)f->height * 3;
+        if (need + 64 > m->rgb_cap) {
+            uint8_t *p = realloc(m->rgb, need + 64); /* slack for SIMD row writes */
+            if (!p) {
+                av_frame_unref(f);
+                set_err(err, errsz, "%s: out of memory for a %dx%d image", m->path, f->width,
+                        f->height);
+                return MEDIA_ENOMEM;
+            }
+            m->rgb = p;
+            m->rgb_cap = need + 64;
+        }
+        m->sws = sws_getCachedContext(m->sws, f->width, f->height, f->format, f->width,
+                                      f->height, AV_PIX_FMT_RGB24,
+                                      SWS_BILINEAR | SWS_ACCURATE_RND, NULL, NULL, NULL);
+        if (!m->sws) {
+            set_err(err, errsz, "%s: cannot convert pixel format '%s' to RGB", m->path,
+                    av_get_pix_fmt_name(f->format) ? av_get_pix_fmt_name(f->format) : "?");
+            av_frame_unref(f);
+            return MEDIA_ECODEC;
+        }
+        uint8_t *dst[4] = {m->rgb, NULL, NULL, NULL};
+        int dst_stride[4] = {f->width * 3, 0, 0, 0};
+        sws_scale(m->sws, (const uint8_t *const *)f->data, f->linesize, 0, f->height, dst,
+                  dst_stride);
+        out->width = f->width;
+        out->height = f->height;
+        out->t_us = t;
+        out->rgb = m->rgb;
+        m->last_v_us = t;
+        m->have_last_v = 1;
+        av_frame_unref(f);
+        return 1;
+    }
+}
+
+static int fifo_reserve(media_t *m, size_t extra)
+{
+    if (m->fifo_head) {
+        memmove(m->fifo, m->fifo + m->fifo_head, m->fifo_n * sizeof *m->fifo);
+        m->fifo_head = 0;
+    }
+    if (m->fifo_n + extra <= m->fifo_cap)
+        return 0;
+    size_t cap = m->fifo_n + extra;
+    float *p = realloc(m->fifo, cap * sizeof *p);
+    if (!p)
+        return MEDIA_ENOMEM;
+    m->fifo = p;
+    m->fifo_cap = cap;
+    return 0;
+}
+
+static int setup_resampler(media_t *m, const AVFrame *f, char *err, size_t errsz)
+{
+    AVChannelLayout in = {0}, mono = AV_CHANNEL_LAYOUT_MONO;
+    int nch = f->ch_layout.nb_channels;
+    if (nch <= 0) {
+        set_err(err, errsz, "%s: audio frame without channels", m->path);
+        return MEDIA_EDECODE;
+    }
+    if (f->ch_layout.order == AV_CHANNEL_ORDER_UNSPEC)
+        av_channel_layout_default(&in, nch);
+    else if (av_channel_layout_copy(&in, &f->ch_layout) < 0)
+        return MEDIA_ENOMEM;
+    int rc = swr_alloc_set_opts2(&m->swr, &mono, AV_SAMPLE_FMT_FLT, MEDIA_AUDIO_RATE, &in,
+                                 f->format, f->sample_rate, 0, NULL);
+    /* Downmix = the plain average of the channels, as lib/audio does for sound files. */
+    double *mix = rc >= 0 ? malloc(sizeof *mix * (size_t)nch) : NULL;
+    if (mix) {
+        for (int i = 0; i < nch; i++)
+            mix[i] = 1.0 / nch;
+        rc = swr_set_matrix(m->swr, mix, nch);
+        free(mix);
+    } else if (rc >= 0) {
+        rc = AVERROR(ENOMEM);
+    }
+    if (rc >= 0)
+        rc = swr_init(m->swr);
+    av_channel_layout_uninit(&in);
+    if (rc < 0) {
+        char why[128];
+        set_err(err, errsz, "%s: cannot resample %d Hz %d-channel audio to 16 kHz mono: %s",
+                m->path, f->sample_rate, nch, av_reason(rc, why, sizeof why));
+        return MEDIA_ECODEC;
+    }
+    return 0;
+}
+
+/* Resample frame f (NULL = drain the resampler) onto the FIFO's tail. */
+static int resample_into_fifo(media_t *m, const AVFrame *f, char *err, size_t errsz)
+{
+    int room = swr_get_out_samples(m->swr, f ? f->nb_samples : 0);
+    if (room < 0)
+        room = 0;
+    room += 32;
+    if (fifo_reserve(m, (size_t)room)) {
+        set_err(err, errsz, "%s: out of memory resampling audio", m->path);
+        return MEDIA_ENOMEM;
+    }
+    uint8_t *dst = (uint8_t *)(m->fifo + m->fifo_n);
+    int n = swr_convert(m->swr, &dst, room, f ? (const uint8_t **)f->extended_data : NULL,
+                        f ? f->nb_samples : 0);
+    if (n < 0) {
+        char why[128];
+        set_err(err, errsz, "%s: resampling failed: %s", m->path, av_reason(n, why, sizeof why));
+        return MEDIA_EDECODE;
+    }
+    m->fifo_n += (size_t)n;
+    return 0;
+}
+
+long media_audio_next(media_t *m, float *out, size_t max, int64_t *t_us, char *err,
+                      size_t errsz)
+{
+    if (m->a.index < 0) {
+        set_err(err, errsz, "%s: audio was not opened", m->path);
+        return MEDIA_EFORMAT;
+    }
+    while (m->fifo_n < max && !m->a_done) {
+        int rc = decode_next(m, &m->a, "audio", err, errsz);
+        if (rc < 0)
+            return rc;
+        if (rc == 0) {
+            if (m->swr && (rc = resample_into_fifo(m, NULL, err, errsz)) < 0)
+                return rc;
+            m->a_done = 1;
+            break;
+        }
+        AVFrame *f = m->frame;
+        if (!m->swr && (rc = setup_resampler(m, f, err, errsz)) < 0) {
+            av_frame_unref(f);
+            return rc;
+        }
+        if (!m->a_started) {
+            int64_t t = frame_time_us(m, &m->a, f);
+            m->a_t0_us = t == INT64_MIN ? 0 : t;
+            m->a_started = 1;
+        }
+        rc = resample_into_fifo(m, f, err, errsz);
+        av_frame_unref(f);
+        if (rc < 0)
+            return rc;
+    }
+    size_t n = m->fifo_n < max ? m->fifo_n : max;
+    memcpy(out, m->fifo + m->fifo_head, n * sizeof *out);
+    m->fifo_head += n;
+    m->fifo_n -= n;
+    *t_us = m->a_t0_us + av_rescale(m->a_delivered, 1000000, MEDIA_AUDIO_RATE);
+    m->a_delivered += (int64_t)n;
+    return (long)n;
+}
