@@ -39,6 +39,8 @@ static const char usage[] =
     "  --merge FILE         a second frame stream (e.g. the utterances' PLP frames) merged\n"
     "                       into the output by t_us, utterance by utterance (its END frames\n"
     "                       are dropped): with it the output trains bin/dnn-train\n"
+    "  --default-classes    print the default 120 class names in order (as --classes reads\n"
+    "                       them) and exit\n"
     "  --show-phones        print the transcript's phones (one word per line) and exit\n"
     "  -v, --verbose        one line per utterance on stderr: frames, phones, score/frame\n"
     "  -h, --help           this text\n"
@@ -90,6 +92,10 @@ static options parse_cmdline(int argc, char **argv)
             exit(EXIT_OK);
         } else if (!strcmp(a, "--phones")) {
             o.phones = 1;
+        } else if (!strcmp(a, "--default-classes")) {
+            for (int c = 0; c < PHONE_COUNT * ALIGN_STATES; c++)
+                printf("%s_%d\n", phoneset_name(c / ALIGN_STATES), c % ALIGN_STATES + 1);
+            exit(EXIT_OK);
         } else if (!strcmp(a, "--show-phones")) {
             o.show_phones = 1;
         } else if (!strcmp(a, "--keep-pspp")) {
