@@ -2,6 +2,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 #include "common/cli.h"
 #include "fit/fit.h"
@@ -15,14 +16,17 @@ static const char usage[] =
     "  --no-depth         colour-only: ignore DEPTH frames, fit the 2D landmarks under\n"
     "                     perspective (lower c^v); also the mode when no DEPTH arrives\n"
     "  --w-id a,b,...     known identity weights (the first ones, the rest 0): no identity fit\n"
+    "  --id-frames N      neutral frames at the start for the identity fit (default 3)\n"
     "  --iterations N     pose/expression alternations per frame (default 4)\n"
-    "  --id-reg L         Tikhonov weight on the identity weights (default 2)\n"
+    "  --id-reg L         Tikhonov weight on the identity weights (default 0.2)\n"
     "  --exp-reg L        Tikhonov weight on the expression weights (default 0.02)\n"
-    "  --smooth L         temporal weight on the change of expression weights (default 0.05)\n"
+    "  --smooth L         temporal weight on the change of expression weights (default 1)\n"
     "  --drop-input       do not pass the COLOR, DEPTH and LANDMARKS frames on\n"
+    "  --stats            at the end, one line on stderr: frames, tracked, and the fit's\n"
+    "                     CPU ms per frame (after the first; frame I/O excluded)\n"
     "  -h, --help         this text\n"
-    "The first frame with a face must be neutral: it fixes the identity by ICP against its\n"
-    "depth (Sec. 5.1). Each LANDMARKS frame (point set 0, iBUG 68) with the COLOR frame of\n"
+    "The first --id-frames frames with a face must be neutral: they fix the identity by ICP against\n"
+    "their depth (Sec. 5.1), averaged. Each LANDMARKS frame (point set 0, iBUG 68) with the COLOR frame of\n"
     "its time gives one FIT frame after it, with the DEPTH frame of that time when there is\n"
     "one: pose, w_id, w_exp in [0, 1], the lip vector v_t (mouth vertices on the neutral\n"
     "identity) and c^v = exp(-sum ||v_fit - v_depth||^2) (Eq. 2, cm) over the lip vertices.\n"
@@ -31,7 +35,7 @@ static const char usage[] =
 
 typedef struct {
     const char *model, *w_id;
-    int no_depth, drop, iterations;
+    int no_depth, drop, iterations, stats, id_frames;
     double id_reg, exp_reg, smooth;
 } options;
 
@@ -48,6 +52,7 @@ static options parse_cmdline(int argc, char **argv)
     fit_opts_t d;
     fit_opts_default(&d);
     o.iterations = d.iterations;
+    o.id_frames = d.id_frames;
     o.id_reg = d.id_reg, o.exp_reg = d.exp_reg, o.smooth = d.smooth;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
@@ -58,10 +63,14 @@ static options parse_cmdline(int argc, char **argv)
             o.model = need_arg(argc, argv, &i);
         } else if (!strcmp(a, "--no-depth")) {
             o.no_depth = 1;
+        } else if (!strcmp(a, "--stats")) {
+            o.stats = 1;
         } else if (!strcmp(a, "--drop-input")) {
             o.drop = 1;
         } else if (!strcmp(a, "--w-id")) {
             o.w_id = need_arg(argc, argv, &i);
+        } else if (!strcmp(a, "--id-frames")) {
+            o.id_frames = (int)cli_parse_long(a, need_arg(argc, argv, &i), 1, 1000);
         } else if (!strcmp(a, "--iterations")) {
             o.iterations = (int)cli_parse_long(a, need_arg(argc, argv, &i), 1, 100);
         } else if (!strcmp(a, "--id-reg")) {
@@ -71,7 +80,7 @@ static options parse_cmdline(int argc, char **argv)
         } else if (!strcmp(a, "--smooth")) {
             o.smooth = cli_parse_double(a, need_arg(argc, argv, &i), 0, 1e6);
         } else {
-            cli_bad_option(a, "-m --model --w-id --iterations --id-reg --exp-reg --smooth");
+            cli_bad_option(a, "-m --model --w-id --id-frames --iterations --id-reg --exp-reg --smooth");
         }
     }
     return o;
@@ -115,6 +124,7 @@ int main(int argc, char **argv)
     fit_opts_default(&fo);
     fo.use_depth = !o.no_depth;
     fo.iterations = o.iterations;
+    fo.id_frames = o.id_frames;
     fo.id_reg = (float)o.id_reg, fo.exp_reg = (float)o.exp_reg, fo.smooth = (float)o.smooth;
     fit_tracker_t *tr = fit_tracker_new(m, &fo, err, sizeof err);
     if (!tr)
@@ -139,7 +149,8 @@ int main(int argc, char **argv)
     int have_colour = 0, have_depth = 0, warned = 0;
     int64_t colour_t = 0, depth_t = 0;
     fit_camera_t cam = {0};
-    long n_in = 0;
+    long n_in = 0, n_fit = 0, n_tracked = 0;
+    double cpu_ms = 0;
     while (cli_read(rd, &f)) {
         n_in++;
         int consumed = f.type == FRAME_COLOR || f.type == FRAME_DEPTH || f.type == FRAME_LANDMARKS;
@@ -179,9 +190,15 @@ int main(int argc, char **argv)
             fit_depth_t dep = {{(int)depth.width, (int)depth.height, depth.fx, depth.fy,
                                 depth.cx, depth.cy}, depth.depth_mm};
             fit_result_t r;
+            struct timespec t0, t1;
+            clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t0);
             if (fit_tracker_frame(tr, &cam, &in, have_depth && depth_t == f.t_us ? &dep : NULL,
                                   &r, err, sizeof err))
                 cli_die(EXIT_RUNTIME, "input frame %ld: %s", n_in - 1, err);
+            clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t1);
+            if (n_fit++)
+                cpu_ms += (t1.tv_sec - t0.tv_sec) * 1e3 + (t1.tv_nsec - t0.tv_nsec) / 1e6;
+            n_tracked += r.tracked;
             frame_fit_t out = {0};
             out.tracked = (uint32_t)r.tracked;
             memcpy(out.rotation, r.rotation, sizeof out.rotation);
@@ -198,6 +215,9 @@ int main(int argc, char **argv)
         cli_flush(wr);
     }
     cli_close_writer(wr);
+    if (o.stats)
+        fprintf(stderr, "mlfit: %ld FIT frames, %ld tracked, fit %.3f ms per frame\n", n_fit,
+                n_tracked, n_fit > 1 ? cpu_ms / (double)(n_fit - 1) : 0.0);
     frame_reader_close(rd);
     frame_free(&f);
     if (have_depth)

@@ -78,6 +78,7 @@ void fit_jaw_choose(const fit_camera_t *c, const float *lm_cam, const float *con
 
 typedef struct {
     int use_depth;        /* 1: lift landmarks and fit depth when a depth image is given */
+    int id_frames;        /* first neutral frames whose identity estimates are averaged */
     int id_iterations;    /* alternations pose <-> identity in the identity fit (Sec. 5.1) */
     int iterations;       /* alternations pose <-> expression per frame */
     float id_reg;         /* Tikhonov weight on ||w_id||^2 (cm^2 per unit weight^2) */
@@ -121,9 +122,10 @@ void fit_tracker_free(fit_tracker_t *t);
 
 /* Fit one video frame: landmarks lm on the colour image with intrinsics colour, and the
  * registered depth (NULL: colour-only, fit to the 2D landmarks under perspective with lower
- * c^v). The first frame with a face fits the identity (it must be neutral); later frames fit
- * pose and expression. A lost face (score below min_score, or too few points) gives
+ * c^v). Later frames fit pose and expression. A lost face (score below min_score, or too few points) gives
  * tracked 0, c_visual 0 and the last pose; the next detection re-initialises the pose.
+ * The first opts.id_frames frames with a face fit the identity (their estimates averaged),
+ * so the user must hold a neutral expression for them (0.1 s at 30 fps by default).
  * Returns 0, FIT_EARG (point set or sizes not supported) or FIT_ENOMEM; *res points into the
  * tracker. */
 int fit_tracker_frame(fit_tracker_t *t, const fit_camera_t *colour, const fit_landmarks_t *lm,

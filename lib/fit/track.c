@@ -24,6 +24,11 @@
 #include "fit.h"
 
 enum { N_LM = 68, N_JAW = 17 };
+/* Depth samples on the lip vertices count this much more than elsewhere on the face: the lip
+ * vector is the output that matters downstream (Sec. 5.3). */
+#ifndef MOUTH_WT
+#define MOUTH_WT 4.0f
+#endif
 
 typedef struct {
     uint32_t v; /* vertex index in the active vertex set */
@@ -54,7 +59,8 @@ struct fit_tracker {
     uint32_t *idxI;
     float *id_base, *id_U, *PI, *XI;
     /* State. */
-    int have_id, need_init, frames;
+    int id_done, need_init, frames; /* id_done: frames that went into w_id */
+    double *id_sum;                  /* sum of the per-frame identity estimates */
     float *w_id, *w_exp, *w_prev, *lip;
     float q[4], T[3];
     float lift[N_LM]; /* depth at each landmark, cm (0 = none) */
@@ -67,13 +73,14 @@ struct fit_tracker {
 void fit_opts_default(fit_opts_t *o)
 {
     o->use_depth = 1;
+    o->id_frames = 3;
     o->id_iterations = 8;
     o->iterations = 4;
-    o->id_reg = 2.0f;
+    o->id_reg = 0.2f;
     o->exp_reg = 0.02f;
-    o->smooth = 0.05f;
+    o->smooth = 1.0f;
     o->reject_cm = 2.0f;
-    o->color_sigma_cm = 0.1f;
+    o->color_sigma_cm = 0.15f;
     o->min_score = 0.1f;
 }
 
@@ -240,6 +247,7 @@ fit_tracker_t *fit_tracker_new(const ml_model_t *m, const fit_opts_t *o, char *e
     free(neutral);
 
     t->w_id = calloc(t->NI + 1, sizeof *t->w_id);
+    t->id_sum = calloc(t->NI + 1, sizeof *t->id_sum);
     t->w_exp = calloc(t->NE + 1, sizeof *t->w_exp);
     t->w_prev = calloc(t->NE + 1, sizeof *t->w_prev);
     t->lip = calloc(3 * (size_t)n_mouth, sizeof *t->lip);
@@ -252,7 +260,7 @@ fit_tracker_t *fit_tracker_new(const ml_model_t *m, const fit_opts_t *o, char *e
     t->b = malloc(K * sizeof *t->b);
     t->a = malloc(K * sizeof *t->a);
     t->wd = malloc(K * sizeof *t->wd);
-    if (!t->w_id || !t->w_exp || !t->w_prev || !t->lip || !t->PS || !t->XS || !t->PI ||
+    if (!t->w_id || !t->id_sum || !t->w_exp || !t->w_prev || !t->lip || !t->PS || !t->XS || !t->PI ||
         !t->XI || !t->H || !t->b || !t->a || !t->wd)
         goto nomem;
     t->S = ml_subset_new(m, t->idxS, t->nS, t->w_id, err, errsz);
@@ -279,7 +287,7 @@ void fit_tracker_free(fit_tracker_t *t)
     ml_subset_free(t->lip_neutral);
     free(t->idxS), free(t->idxI), free(t->id_base), free(t->id_U);
     free(t->PS), free(t->XS), free(t->PI), free(t->XI);
-    free(t->w_id), free(t->w_exp), free(t->w_prev), free(t->lip);
+    free(t->w_id), free(t->id_sum), free(t->w_exp), free(t->w_prev), free(t->lip);
     free(t->res), free(t->H), free(t->b), free(t->a), free(t->wd);
     free(t);
 }
@@ -289,7 +297,7 @@ int fit_tracker_set_identity(fit_tracker_t *t, const float *w)
     memcpy(t->w_id, w, t->NI * sizeof *w);
     if (ml_subset_set_identity(t->S, t->w_id))
         return FIT_ENOMEM;
-    t->have_id = 1;
+    t->id_done = t->o.id_frames > 0 ? t->o.id_frames : 1;
     return FIT_OK;
 }
 
@@ -392,7 +400,8 @@ static int build(fit_tracker_t *t, const vset_t *s, const fit_camera_t *c,
             if (fabsf(p[2] - X[2]) > t->o.reject_cm)
                 continue;
             float r = nrm[0] * (X[0] - p[0]) + nrm[1] * (X[1] - p[1]) + nrm[2] * (X[2] - p[2]);
-            if (push(t, j, nrm, r, depth_wt, 2))
+            float wj = depth_wt * (j < s->ds0 + t->n_mouth && s->ds0 == t->off_mouth ? MOUTH_WT : 1.0f);
+            if (push(t, j, nrm, r, wj, 2))
                 return -1;
         }
     }
@@ -622,8 +631,11 @@ static void init_pose(fit_tracker_t *t, vset_t *s, const fit_camera_t *c,
 
 /* ---- identity fit (Sec. 5.1) ---------------------------------------------------------------- */
 
+/* One neutral frame's identity estimate (pose and w_id alternating, warm-started from the
+ * current w_id); w_id becomes the mean of the estimates of the identity frames so far, which
+ * averages out the depth and landmark noise of single frames. */
 static int fit_identity(fit_tracker_t *t, const fit_camera_t *c, const fit_landmarks_t *lm,
-                        const fit_depth_t *depth)
+                        const fit_depth_t *depth, int init)
 {
     uint32_t NI = t->NI, n = t->nI;
     if (!t->id_base) {
@@ -663,7 +675,7 @@ static int fit_identity(fit_tracker_t *t, const fit_camera_t *c, const fit_landm
                 v += U[j] * t->w_id[j];
             t->PI[r] = (float)v;
         }
-        if (it == 0)
+        if (it == 0 && init)
             init_pose(t, &s, c, lm, depth);
         for (int k = 0; k < 2; k++) {
             to_camera(t, &s);
@@ -681,9 +693,13 @@ static int fit_identity(fit_tracker_t *t, const fit_camera_t *c, const fit_landm
             for (uint32_t j = 0; j < NI; j++)
                 t->w_id[j] = (float)t->b[j];
     }
+    t->id_done++;
+    for (uint32_t j = 0; j < NI; j++) {
+        t->id_sum[j] += t->w_id[j];
+        t->w_id[j] = (float)(t->id_sum[j] / t->id_done);
+    }
     if (ml_subset_set_identity(t->S, t->w_id))
         return FIT_ENOMEM;
-    t->have_id = 1;
     return FIT_OK;
 }
 
@@ -703,15 +719,26 @@ static float visual_confidence(fit_tracker_t *t, const vset_t *s, const fit_came
     if (depth) {
         for (uint32_t i = 0; i < t->n_mouth; i++) {
             const float *X = s->X + 3 * (t->off_mouth + i);
-            float uv[2], d, p[3];
+            float uv[2];
             double e = 1;
-            if (fit_project(c, X, uv) && fit_depth_at(depth, c, uv[0], uv[1], 1, &d)) {
-                fit_backproject(c, uv[0], uv[1], d, p);
-                e = 0;
-                for (int k = 0; k < 3; k++)
-                    e += (X[k] - p[k]) * (X[k] - p[k]);
-                if (e > 1)
-                    e = 1;
+            if (fit_project(c, X, uv)) {
+                /* v_depth: the depth point nearest to the vertex within ~0.5 cm of its
+                 * projection (the ICP correspondence), so that lip edges against the open
+                 * mouth do not count as misfits. */
+                int r = (int)ceilf(0.5f * c->fx / -X[2]);
+                r = r < 1 ? 1 : r > 4 ? 4 : r;
+                for (int dv = -r; dv <= r; dv++)
+                    for (int du = -r; du <= r; du++) {
+                        float d, p[3], pu = uv[0] + (float)du, pv = uv[1] + (float)dv;
+                        if (!fit_depth_at(depth, c, pu, pv, 0, &d))
+                            continue;
+                        fit_backproject(c, pu, pv, d, p);
+                        double q = 0;
+                        for (int k = 0; k < 3; k++)
+                            q += (X[k] - p[k]) * (X[k] - p[k]);
+                        if (q < e)
+                            e = q;
+                    }
             }
             sum += e;
         }
@@ -773,8 +800,8 @@ int fit_tracker_frame(fit_tracker_t *t, const fit_camera_t *c, const fit_landmar
                          : 0;
     }
     int identity_now = 0;
-    if (!t->have_id) {
-        int rc = fit_identity(t, c, lm, depth);
+    if (t->id_done < (t->o.id_frames > 0 ? t->o.id_frames : 1)) {
+        int rc = fit_identity(t, c, lm, depth, t->id_done == 0 || t->need_init);
         if (rc)
             return fail(err, errsz, rc, "out of memory in the identity fit");
         identity_now = 1;
