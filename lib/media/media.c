@@ -278,15 +278,19 @@ media_t *media_open(const char *path, const media_opts_t *opts, char *err, size_
         set_err(err, errsz, "%s: out of memory", path);
         goto fail;
     }
-    /* The clock's origin: the earlier start of the streams in use, on the container's clock. */
+    /* The clock's origin: the earlier start of the file's video and audio streams (whether in
+     * use or not, so leaving one out does not move the other on the clock). */
     int64_t origin = INT64_MAX;
-    stream_t *ss[2] = {&m->v, &m->a};
-    for (int i = 0; i < 2; i++)
-        if (ss[i]->index >= 0 && ss[i]->st->start_time != AV_NOPTS_VALUE) {
-            int64_t t = av_rescale_q(ss[i]->st->start_time, ss[i]->st->time_base, AV_TIME_BASE_Q);
+    enum AVMediaType types[2] = {AVMEDIA_TYPE_VIDEO, AVMEDIA_TYPE_AUDIO};
+    for (int i = 0; i < 2; i++) {
+        int idx = av_find_best_stream(m->fmt, types[i], -1, -1, NULL, 0);
+        const AVStream *st = idx >= 0 ? m->fmt->streams[idx] : NULL;
+        if (st && st->start_time != AV_NOPTS_VALUE) {
+            int64_t t = av_rescale_q(st->start_time, st->time_base, AV_TIME_BASE_Q);
             if (t < origin)
                 origin = t;
         }
+    }
     if (origin == INT64_MAX)
         origin = m->fmt->start_time != AV_NOPTS_VALUE ? m->fmt->start_time : 0;
     m->origin_us = origin;

@@ -5,7 +5,7 @@
  *
  * One clock: both streams' container timestamps are made relative to the earlier stream's
  * start, so the first frame or sample of whichever stream starts first is at t = 0 and the
- * offset between the streams that the file records is kept.
+ * offset between the streams that the file records is kept (also when only one is opened).
  *
  * Streaming: the two streams are read independently (media_video_next, media_audio_next); a
  * packet of the other stream met while demuxing is queued undecoded. Memory is flat: one

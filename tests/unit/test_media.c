@@ -1,0 +1,409 @@
+/* lib/media against files whose content and timing we know: the test writes them itself with
+ * FFmpeg's encoders and muxer (NUT container; rawvideo RGB24 and PCM s16, so pixels and
+ * sample positions survive exactly), with the streams starting at different container times.
+ * Then the GRID clips of ../shared/av-real (AVFACE_ROOT/../shared/av-real) when present, a
+ * truncated copy, and the error cases. Tolerances are stated at each check. */
+#include <libavcodec/avcodec.h>
+#include <libavformat/avformat.h>
+#include <libavutil/channel_layout.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include "check.h"
+#include "media/media.h"
+
+#define W 64
+#define H 48
+#define NFRAMES 30        /* 1.2 s at 25 fps */
+#define SRC_RATE 44100
+#define V_START_S 0.4     /* container time of the first video frame (a whole frame period) */
+#define A_START_S 0.7     /* ... and of the first audio sample */
+#define A_SECONDS 1.0
+#define CLICK_S 1.5       /* container time of a one-sample click in the left channel */
+
+static char dir[64], synth_path[128];
+
+static uint8_t pixel(int frame, int x, int y, int c)
+{
+    return (uint8_t)(c == 0 ? 8 * frame : c == 1 ? 4 * x : 5 * y);
+}
+
+/* Encode one frame (NULL = flush) and mux its packets. 0 or negative AVERROR. */
+static int encode(AVFormatContext *oc, AVCodecContext *enc, AVStream *st, AVFrame *f)
+{
+    int rc = avcodec_send_frame(enc, f);
+    if (rc < 0)
+        return rc;
+    AVPacket *pkt = av_packet_alloc();
+    while ((rc = avcodec_receive_packet(enc, pkt)) == 0) {
+        av_packet_rescale_ts(pkt, enc->time_base, st->time_base);
+        pkt->stream_index = st->index;
+        if ((rc = av_interleaved_write_frame(oc, pkt)) < 0)
+            break;
+    }
+    av_packet_free(&pkt);
+    return rc == AVERROR(EAGAIN) || rc == AVERROR_EOF ? 0 : rc;
+}
+
+static AVCodecContext *open_encoder(enum AVCodecID id, AVFormatContext *oc, AVStream **st,
+                                    int audio)
+{
+    const AVCodec *c = avcodec_find_encoder(id);
+    if (!c)
+        return NULL;
+    AVCodecContext *e = avcodec_alloc_context3(c);
+    if (audio) {
+        e->sample_fmt = AV_SAMPLE_FMT_S16;
+        e->sample_rate = SRC_RATE;
+        AVChannelLayout st2 = AV_CHANNEL_LAYOUT_STEREO;
+        av_channel_layout_copy(&e->ch_layout, &st2);
+        e->time_base = (AVRational){1, SRC_RATE};
+    } else {
+        e->pix_fmt = AV_PIX_FMT_RGB24;
+        e->width = W;
+        e->height = H;
+        e->time_base = (AVRational){1, 25};
+        e->framerate = (AVRational){25, 1};
+    }
+    if (avcodec_open2(e, c, NULL) < 0)
+        return NULL;
+    *st = avformat_new_stream(oc, NULL);
+    avcodec_parameters_from_context((*st)->codecpar, e);
+    (*st)->time_base = e->time_base;
+    return e;
+}
+
+/* A NUT file: video frames whose pixels are pixel(), from V_START_S; stereo PCM from A_START_S:
+ * left = 0.5 sin(440 Hz) + a 0.9 click at CLICK_S, right = right_gain * the same tone.
+ * with_video = 0 writes audio only. 0 on success. */
+static int write_synthetic_at(const char *path, int with_video, float right_gain,
+                              double v_start, double a_start)
+{
+    AVFormatContext *oc = NULL;
+    if (avformat_alloc_output_context2(&oc, NULL, "nut", path) < 0)
+        return -1;
+    AVStream *vs = NULL, *as = NULL;
+    AVCodecContext *ve = with_video ? open_encoder(AV_CODEC_ID_RAWVIDEO, oc, &vs, 0) : NULL;
+    AVCodecContext *ae = open_encoder(AV_CODEC_ID_PCM_S16LE, oc, &as, 1);
+    if ((with_video && !ve) || !ae || avio_open(&oc->pb, path, AVIO_FLAG_WRITE) < 0 ||
+        avformat_write_header(oc, NULL) < 0)
+        return -1;
+    AVFrame *f = av_frame_alloc();
+    long n_audio = (long)(A_SECONDS * SRC_RATE), a_done = 0;
+    long click = (long)lround((CLICK_S - a_start) * SRC_RATE);
+    int v_done = with_video ? 0 : NFRAMES;
+    int rc = 0;
+    while (!rc && (v_done < NFRAMES || a_done < n_audio)) {
+        double tv = v_start + v_done / 25.0, ta = a_start + (double)a_done / SRC_RATE;
+        av_frame_unref(f);
+        if (v_done < NFRAMES && (a_done >= n_audio || tv <= ta)) {
+            f->format = AV_PIX_FMT_RGB24;
+            f->width = W;
+            f->height = H;
+            av_frame_get_buffer(f, 0);
+            for (int y = 0; y < H; y++)
+                for (int x = 0; x < W; x++)
+                    for (int c = 0; c < 3; c++)
+                        f->data[0][y * f->linesize[0] + 3 * x + c] = pixel(v_done, x, y, c);
+            f->pts = lround(v_start * 25) + v_done;
+            rc = encode(oc, ve, vs, f);
+            v_done++;
+        } else {
+            int n = n_audio - a_done < 1024 ? (int)(n_audio - a_done) : 1024;
+            f->format = AV_SAMPLE_FMT_S16;
+            f->sample_rate = SRC_RATE;
+            AVChannelLayout st2 = AV_CHANNEL_LAYOUT_STEREO;
+            av_channel_layout_copy(&f->ch_layout, &st2);
+            f->nb_samples = n;
+            av_frame_get_buffer(f, 0);
+            int16_t *s = (int16_t *)f->data[0];
+            for (int i = 0; i < n; i++) {
+                long k = a_done + i;
+                double tone = 0.5 * sin(2 * M_PI * 440.0 * (double)k / SRC_RATE);
+                double left = tone + (k == click ? 0.45 : 0.0);
+                s[2 * i] = (int16_t)lrint(32767.0 * left);
+                s[2 * i + 1] = (int16_t)lrint(32767.0 * right_gain * tone);
+            }
+            f->pts = lround(a_start * SRC_RATE) + a_done;
+            rc = encode(oc, ae, as, f);
+            a_done += n;
+        }
+    }
+    if (!rc && ve)
+        rc = encode(oc, ve, vs, NULL);
+    if (!rc)
+        rc = encode(oc, ae, as, NULL);
+    if (!rc)
+        rc = av_write_trailer(oc);
+    av_frame_free(&f);
+    avcodec_free_context(&ve);
+    avcodec_free_context(&ae);
+    avio_closep(&oc->pb);
+    avformat_free_context(oc);
+    return rc < 0 ? -1 : 0;
+}
+
+static int write_synthetic(const char *path, int with_video, float right_gain)
+{
+    return write_synthetic_at(path, with_video, right_gain, V_START_S, A_START_S);
+}
+
+/* Pixels exact (rawvideo RGB24 in and out), frame times 40 ms apart from 0: the video starts
+ * first, so it defines the origin. */
+static void test_video_pixels_and_times(void)
+{
+    char err[512];
+    media_t *m = media_open(synth_path, NULL, err, sizeof err);
+    if (!m)
+        printf("  %s\n", err);
+    CHECK(m);
+    media_info_t info;
+    media_get_info(m, &info);
+    CHECK(info.has_video && info.has_audio && info.width == W && info.height == H);
+    CHECK(info.src_rate == SRC_RATE && info.src_channels == 2);
+    CHECK_NEAR(info.fps, 25.0, 1e-9);
+    media_video_t v;
+    int n = 0, rc, bad = 0;
+    while ((rc = media_video_next(m, &v, err, sizeof err)) == 1) {
+        CHECK(v.width == W && v.height == H);
+        CHECK(v.t_us == (int64_t)n * 40000);
+        for (int y = 0; y < H; y++)
+            for (int x = 0; x < W; x++)
+                for (int c = 0; c < 3; c++)
+                    bad += v.rgb[(y * W + x) * 3 + c] != pixel(n, x, y, c);
+        n++;
+    }
+    CHECK(rc == 0);
+    CHECK(n == NFRAMES);
+    CHECK(bad == 0);
+    CHECK(media_dropped_frames(m) == 0);
+    media_close(m);
+}
+
+/* Audio: first sample at A_START_S - V_START_S = 300 ms on the relative clock; chunks full and
+ * contiguous; the click lands at its sample position within 1 sample (62.5 us) after the
+ * 44.1 -> 16 kHz resampler; the count of samples is A_SECONDS * 16000 within 2 samples. */
+static void test_audio_start_click_and_count(void)
+{
+    char err[512];
+    media_opts_t o = {0, 1};
+    media_t *m = media_open(synth_path, &o, err, sizeof err);
+    CHECK(m);
+    media_video_t v;
+    CHECK(media_video_next(m, &v, err, sizeof err) == MEDIA_EFORMAT);
+    float buf[333], peak = 0;
+    int64_t t, t_first = -1, t_next = -1, peak_t = -1;
+    long total = 0, n;
+    int short_chunks = 0;
+    while ((n = media_audio_next(m, buf, 333, &t, err, sizeof err)) > 0) {
+        if (t_first < 0)
+            t_first = t;
+        if (t_next >= 0)
+            CHECK(llabs((long long)(t - t_next)) <= 1);
+        short_chunks += n < 333;
+        for (long i = 0; i < n; i++) {
+            /* the tone is averaged with its copy on the right: 0.5 amplitude; the click adds 0.225 */
+            float tone = (float)(0.5 * sin(2 * M_PI * 440.0 * ((double)(t - t_first) / 1e6 + i / 16000.0)));
+            if (fabsf(buf[i] - tone) > peak) {
+                peak = fabsf(buf[i] - tone);
+                peak_t = t + i * 1000000 / 16000;
+            }
+        }
+        total += n;
+        t_next = t + n * 1000000 / 16000;
+    }
+    CHECK(n == 0);
+    CHECK(short_chunks <= 1);
+    if (t_first != (int64_t)lround((A_START_S - V_START_S) * 1e6))
+        printf("  t_first %lld peak_t %lld total %ld\n", (long long)t_first, (long long)peak_t, total);
+    CHECK(t_first == (int64_t)lround((A_START_S - V_START_S) * 1e6));
+    CHECK_NEAR((double)total, A_SECONDS * 16000, 2);
+    CHECK_NEAR((double)peak_t, (CLICK_S - V_START_S) * 1e6, 62.5);
+    media_close(m);
+}
+
+/* Downmix is the average: right = -left tone cancels it, leaving the click (halved). */
+static void test_downmix_average(void)
+{
+    char err[512], path[160];
+    snprintf(path, sizeof path, "%s/cancel.nut", dir);
+    CHECK(write_synthetic(path, 0, -1.0f) == 0);
+    media_opts_t o = {0, 1};
+    media_t *m = media_open(path, &o, err, sizeof err);
+    CHECK(m);
+    float buf[160];
+    int64_t t;
+    long n;
+    double rest = 0, peak = 0;
+    while ((n = media_audio_next(m, buf, 160, &t, err, sizeof err)) > 0)
+        for (long i = 0; i < n; i++) {
+            double a = fabs(buf[i]);
+            int64_t ts = t + i * 1000000 / 16000;
+            if (llabs((long long)(ts - (int64_t)((CLICK_S - A_START_S) * 1e6))) < 2000)
+                peak = a > peak ? a : peak;
+            else
+                rest = a > rest ? a : rest;
+        }
+    /* s16 rounding of the two channels: residue 1/32767; the resampler's ringing of the click
+       is confined to +-2 ms. The band-limited click keeps roughly 16/44.1 of 0.225. */
+    CHECK(rest < 2e-4);
+    CHECK(peak > 0.05);
+    media_close(m);
+}
+
+/* Audio before video in the container: the audio defines the origin, the video keeps its
+ * offset, with both streams opened or only one. */
+static void test_audio_first(void)
+{
+    char err[512], path[160];
+    snprintf(path, sizeof path, "%s/late_video.nut", dir);
+    CHECK(write_synthetic_at(path, 1, 1.0f, 0.8, 0.2) == 0);
+    for (int only = 0; only < 3; only++) {
+        media_opts_t o = {only != 2, only != 1};
+        media_t *m = media_open(path, &o, err, sizeof err);
+        CHECK(m);
+        media_video_t v;
+        float buf[100];
+        int64_t t = -1;
+        if (o.want_video) {
+            CHECK(media_video_next(m, &v, err, sizeof err) == 1);
+            CHECK(v.t_us == 600000);
+        }
+        if (o.want_audio) {
+            CHECK(media_audio_next(m, buf, 100, &t, err, sizeof err) == 100);
+            CHECK(t == 0);
+        }
+        media_close(m);
+    }
+}
+
+static void test_errors(void)
+{
+    char err[512], path[160];
+    media_opts_t both = {1, 1};
+    CHECK(!media_open("/nonexistent/x.mpg", &both, err, sizeof err));
+    CHECK(strstr(err, "cannot open '/nonexistent/x.mpg'"));
+    snprintf(path, sizeof path, "%s/audio.nut", dir);
+    CHECK(write_synthetic(path, 0, 1.0f) == 0);
+    CHECK(!media_open(path, &both, err, sizeof err));
+    CHECK(strstr(err, "has no video stream"));
+    snprintf(path, sizeof path, "%s/noise.bin", dir);
+    FILE *f = fopen(path, "wb");
+    CHECK(f);
+    unsigned s = 12345;
+    for (int i = 0; i < 20000; i++) {
+        s = s * 1103515245u + 12345u;
+        fputc((int)(s >> 24), f);
+    }
+    fclose(f);
+    CHECK(!media_open(path, &both, err, sizeof err));
+    CHECK(strstr(err, "not a media file"));
+    snprintf(path, sizeof path, "%s/notes.txt", dir);
+    f = fopen(path, "w");
+    CHECK(f);
+    fputs("not a video\n", f);
+    fclose(f);
+    CHECK(!media_open(path, &both, err, sizeof err));
+    CHECK(strstr(err, "not a media file"));
+}
+
+/* Cut the synthetic file mid-stream: whole frames up to the cut, then the end or an error;
+ * never a frame with garbage. */
+static void test_truncated(void)
+{
+    char err[512], path[160], cmd[400];
+    snprintf(path, sizeof path, "%s/cut.nut", dir);
+    snprintf(cmd, sizeof cmd, "head -c 150000 %s > %s", synth_path, path);
+    CHECK(system(cmd) == 0);
+    media_t *m = media_open(path, NULL, err, sizeof err);
+    CHECK(m);
+    media_video_t v;
+    int n = 0, rc, bad = 0;
+    while ((rc = media_video_next(m, &v, err, sizeof err)) == 1) {
+        for (int i = 0; i < W * H * 3; i++)
+            bad += v.rgb[i] != pixel(n, (i / 3) % W, i / 3 / W, i % 3);
+        n++;
+    }
+    CHECK(rc == 0 || (rc < 0 && strstr(err, "cut.nut")));
+    CHECK(n > 5 && n < NFRAMES);
+    CHECK(bad == 0);
+    float buf[160];
+    int64_t t;
+    long k;
+    while ((k = media_audio_next(m, buf, 160, &t, err, sizeof err)) > 0)
+        ;
+    CHECK(k == 0 || strstr(err, "cut.nut"));
+    media_close(m);
+}
+
+/* The GRID clips: 75 frames 360x288, 40 ms apart; 2.978 s of audio (114 MP2 frames of 1152
+ * samples at 44.1 kHz) within 10 ms; both start at 0. */
+static void test_grid_clips(void)
+{
+    const char *root = getenv("AVFACE_ROOT");
+    const char *clips[] = {"bbaf2n", "brbk7n", "id2_vcd_swwp2s"};
+    char path[1024], err[1200];
+    snprintf(path, sizeof path, "%s/../shared/av-real/bbaf2n.mpg", root ? root : ".");
+    if (access(path, R_OK)) {
+        printf("  skipped: no %s\n", path);
+        return;
+    }
+    for (int c = 0; c < 3; c++) {
+        snprintf(path, sizeof path, "%s/../shared/av-real/%s.mpg", root ? root : ".", clips[c]);
+        media_t *m = media_open(path, NULL, err, sizeof err);
+        CHECK(m);
+        media_info_t info;
+        media_get_info(m, &info);
+        CHECK(!strcmp(info.video_codec, "mpeg1video") && !strcmp(info.audio_codec, "mp2"));
+        media_video_t v;
+        int n = 0, rc;
+        double mean = 0;
+        while ((rc = media_video_next(m, &v, err, sizeof err)) == 1) {
+            CHECK(v.width == 360 && v.height == 288 && v.t_us == (int64_t)n * 40000);
+            for (int i = 0; i < 360 * 288 * 3; i += 97)
+                mean += v.rgb[i];
+            n++;
+        }
+        CHECK(rc == 0 && n == 75);
+        mean /= 75.0 * (360 * 288 * 3 / 97 + 1);
+        CHECK(mean > 40 && mean < 220); /* a lit face, not a blank or garbage image */
+        float buf[160];
+        int64_t t, t0 = -1;
+        long k, total = 0;
+        while ((k = media_audio_next(m, buf, 160, &t, err, sizeof err)) > 0) {
+            if (t0 < 0)
+                t0 = t;
+            total += k;
+        }
+        CHECK(k == 0 && t0 == 0);
+        CHECK_NEAR(total / 16000.0, 2.978, 0.010);
+        media_close(m);
+    }
+}
+
+int main(void)
+{
+    snprintf(dir, sizeof dir, "/tmp/test_media.XXXXXX");
+    if (!mkdtemp(dir))
+        return 1;
+    snprintf(synth_path, sizeof synth_path, "%s/synth.nut", dir);
+    if (write_synthetic(synth_path, 1, 1.0f)) {
+        printf("FAIL write_synthetic: cannot write %s with FFmpeg's encoders\n", synth_path);
+        return 1;
+    }
+    RUN(test_video_pixels_and_times);
+    RUN(test_audio_start_click_and_count);
+    RUN(test_downmix_average);
+    RUN(test_audio_first);
+    RUN(test_errors);
+    RUN(test_truncated);
+    RUN(test_grid_clips);
+    char cmd[128];
+    snprintf(cmd, sizeof cmd, "rm -rf %s", dir);
+    if (system(cmd))
+        return 1;
+    CHECK_EXIT();
+}
