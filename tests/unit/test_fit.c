@@ -1,8 +1,8 @@
 /* mlfit + facemark --simulate end to end on an avsynth recording (320x240, one prompt, a hand
  * over the mouth for 1.0-1.8 s, identity seed 5, not the default actor): pose, mouth-vertex
  * (Avd) and landmark reprojection errors against the ground truth; c^v falls under the
- * occlusion; the fit recovers after the landmarks are lost; colour-only mode tracks with lower
- * c^v. Runs bin/avsynth, kinect-grab, facemark, mlfit (BIN in the environment).
+ * occlusion and as the head turns far (a second recording, yaw amplitude 45 deg); the fit
+ * recovers after the landmarks are lost; colour-only mode tracks with lower c^v. Runs bin/avsynth, kinect-grab, facemark, mlfit (BIN in the environment).
  *
  * `test_fit --eval DIR FIT_FRAMES` prints the figures of a fit of recording DIR as one JSON
  * line (scripts/bench.d/fit.sh). */
@@ -347,6 +347,57 @@ static void test_lost_face_recovery(void)
     CHECK(g.rot_deg < 3.0 && g.reproj_px < 2.0 && g.avd_cm < 0.35);
 }
 
+/* c^v falls as the head turns far: mean c^v for |yaw| > 25 deg below that for |yaw| < 10. */
+static void test_extreme_pose(void)
+{
+    char cmd[2048], path[256];
+    snprintf(cmd, sizeof cmd,
+             "%s/avsynth -q --out %s/yaw --count 1 --render --size 320x240 --identity-seed 7 "
+             "--yaw 45 && %s/kinect-grab --replay %s/yaw | %s/facemark --simulate %s/yaw | "
+             "%s/mlfit --drop-input > %s/fit_yaw.frames", bin, tmp, bin, tmp, bin, tmp, bin, tmp);
+    CHECK(system(cmd) == 0);
+    uint32_t NI = ml_n_id(model), NE = ml_n_exp(model);
+    float *w_id = calloc(NI, sizeof *w_id), *w = calloc(NE, sizeof *w);
+    truth_t tr;
+    snprintf(path, sizeof path, "%s/yaw", tmp);
+    CHECK(read_truth(path, &tr, w_id, NI, NE) == 0);
+    snprintf(path, sizeof path, "%s/fit_yaw.frames", tmp);
+    FILE *fp = fopen(path, "rb");
+    CHECK(fp);
+    frame_reader_t *r = frame_reader_open(fileno(fp), path);
+    frame_t f;
+    frame_init(&f);
+    char err[128];
+    double c_far = 0, c_front = 0, rot_err = 0;
+    long n_far = 0, n_front = 0, n = 0, tracked = 0;
+    while (frame_read(r, &f) == FRAME_OK) {
+        frame_fit_t ft;
+        if (f.type != FRAME_FIT || frame_fit_decode(&f, &ft, err, sizeof err))
+            continue;
+        float q[4], T[3];
+        truth_at(&tr, f.t_us, NE, q, T, w);
+        double yaw = fabs(2 * asin(q[2]) * 180 / M_PI);
+        if (yaw > 25)
+            c_far += ft.c_visual, n_far++;
+        else if (yaw < 10)
+            c_front += ft.c_visual, n_front++;
+        rot_err += fit_quat_angle_deg(q, ft.rotation);
+        n++;
+        tracked += ft.tracked;
+        frame_fit_release(&ft);
+    }
+    frame_free(&f);
+    frame_reader_close(r);
+    fclose(fp);
+    free(w_id), free(w), free(tr.t), free(tr.rot), free(tr.trans), free(tr.w);
+    printf("  yaw 45: %ld of %ld tracked, rotation error %.2f deg; c^v %.3f at |yaw| < 10 "
+           "(%ld frames), %.3f beyond 25 (%ld)\n", tracked, n, rot_err / n, c_front / n_front,
+           n_front, c_far / n_far, n_far);
+    CHECK(n > 100 && tracked == n && n_far >= 5 && n_front >= 10);
+    CHECK(rot_err / n < 3.0);
+    CHECK(c_far / n_far < 0.6 * (c_front / n_front));
+}
+
 static void test_eval_mode(const char *d, const char *fit, const char *occ)
 {
     char err[256];
@@ -412,6 +463,7 @@ int main(int argc, char **argv)
     RUN(test_fit_accuracy);
     RUN(test_colour_only);
     RUN(test_lost_face_recovery);
+    RUN(test_extreme_pose);
     snprintf(cmd, sizeof cmd, "rm -rf %s", base);
     if (system(cmd))
         return 1;
