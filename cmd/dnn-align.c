@@ -42,6 +42,10 @@ static const char usage[] =
     "  --default-classes    print the default 120 class names in order (as --classes reads\n"
     "                       them) and exit\n"
     "  --show-phones        print the transcript's phones (one word per line) and exit\n"
+    "  --drop-labels        drop the LABEL frames of the input and of --merge (re-aligning a\n"
+    "                       labelled stream)\n"
+    "  --skip-failures      an utterance that cannot be aligned is written without labels\n"
+    "                       (a warning on stderr) instead of ending the run (exit 1)\n"
     "  -v, --verbose        one line per utterance on stderr: frames, phones, score/frame\n"
     "  -h, --help           this text\n"
     "Reads frames on stdin, writes frames on stdout (paper Sec. 4.1). An utterance is the frames up to an END\n"
@@ -59,7 +63,7 @@ static const char usage[] =
 
 typedef struct {
     const char *text, *text_file, *transcripts, *utt, *classes, *priors, *merge;
-    int phones, keep_pspp, verbose, show_phones;
+    int phones, keep_pspp, verbose, show_phones, skip_failures, drop_labels;
     align_sil_t sil_between, sil_ends;
     align_config_t cfg;
 } options;
@@ -98,6 +102,10 @@ static options parse_cmdline(int argc, char **argv)
             exit(EXIT_OK);
         } else if (!strcmp(a, "--show-phones")) {
             o.show_phones = 1;
+        } else if (!strcmp(a, "--drop-labels")) {
+            o.drop_labels = 1;
+        } else if (!strcmp(a, "--skip-failures")) {
+            o.skip_failures = 1;
         } else if (!strcmp(a, "--keep-pspp")) {
             o.keep_pspp = 1;
         } else if (!strcmp(a, "-v") || !strcmp(a, "--verbose")) {
@@ -498,9 +506,16 @@ static size_t align_utterance(const options *o, const transcripts_t *tr, utt_t *
     size_t n_ph, n_w, n_units;
     text[strcspn(text, "\r\n")] = 0;
     if (align_text_words(text, phones, MAX_PHONES, &n_ph, word_len, MAX_WORDS, &n_w, err,
-                         sizeof err))
-        cli_die(EXIT_RUNTIME, "utterance %zu: transcript \"%.60s\": %s", u->index + 1, text,
-                err);
+                         sizeof err)) {
+        if (!o->skip_failures)
+            cli_die(EXIT_RUNTIME, "utterance %zu: transcript \"%.60s\": %s", u->index + 1,
+                    text, err);
+        cli_warn("utterance %zu left unlabelled: transcript \"%.60s\": %s", u->index + 1,
+                 text, err);
+        free(text);
+        *labels = NULL;
+        return 0;
+    }
     if (align_units_build(phones, word_len, n_w, o->sil_ends, o->sil_between, units,
                           sizeof units / sizeof *units, &n_units, err, sizeof err))
         cli_die(EXIT_RUNTIME, "utterance %zu: %s", u->index + 1, err);
@@ -522,10 +537,14 @@ static size_t align_utterance(const options *o, const transcripts_t *tr, utt_t *
     double lp;
     int rc = align_viterbi(scores, T, C, class_of, units, n_units, &o->cfg, segs, T, &n_segs,
                            &lp, err, sizeof err);
-    if (rc)
+    if (rc && !o->skip_failures)
         cli_die(EXIT_RUNTIME, "utterance %zu (t_us=%lld, \"%.40s\"): %s%s", u->index + 1,
                 (long long)u->t_us[0], text, err,
                 rc == ALIGN_ETOOSHORT ? " (wrong transcript for this audio?)" : "");
+    if (rc) {
+        cli_warn("utterance %zu left unlabelled (\"%.40s\"): %s", u->index + 1, text, err);
+        n_segs = 0;
+    }
     size_t n = 0;
     for (size_t i = 0; i < n_segs; i++) {
         const align_seg_t *s = &segs[i];
@@ -538,7 +557,7 @@ static size_t align_utterance(const options *o, const transcripts_t *tr, utt_t *
         int64_t a = boundary(u, (size_t)s->start), b = boundary(u, (size_t)(s->start + s->n_frames));
         lab[n++] = (label_t){a, (uint32_t)(b - a), o->phones ? 0u : (uint32_t)s->state, s->phone};
     }
-    if (o->verbose)
+    if (o->verbose && !rc)
         fprintf(stderr, "dnn-align: utterance %zu: %zu frames, %zu words, %zu phones, %zu "
                 "labels, log score/frame %.3f\n", u->index + 1, T, n_w, n_ph, n, lp / (double)T);
     free(prior);
@@ -583,14 +602,15 @@ static void flush_utterance(frame_writer_t *w, const options *o, const transcrip
 }
 
 /* The --merge stream's frames up to its next END (dropped) or its end. */
-static void read_merge(frame_reader_t *m, frame_t *f, utt_t *u)
+static void read_merge(frame_reader_t *m, frame_t *f, utt_t *u, int drop_labels)
 {
     if (!m)
         return;
     while (cli_read(m, f)) {
         if (f->type == FRAME_END)
             return;
-        frames_push(&u->extra, f);
+        if (!(drop_labels && f->type == FRAME_LABEL))
+            frames_push(&u->extra, f);
     }
 }
 
@@ -621,7 +641,7 @@ int main(int argc, char **argv)
     int pending = 0; /* frames of the current utterance have been read */
     while (cli_read(r, &f)) {
         if (f.type == FRAME_END) {
-            read_merge(m, &mf, &u);
+            read_merge(m, &mf, &u, o.drop_labels);
             flush_utterance(w, &o, &tr, &u, &f);
             pending = 0;
             continue;
@@ -631,12 +651,12 @@ int main(int argc, char **argv)
             add_pspp(&u, &f);
             if (o.keep_pspp)
                 frames_push(&u.pass, &f);
-        } else {
+        } else if (!(o.drop_labels && f.type == FRAME_LABEL)) {
             frames_push(&u.pass, &f);
         }
     }
     if (pending) {
-        read_merge(m, &mf, &u);
+        read_merge(m, &mf, &u, o.drop_labels);
         flush_utterance(w, &o, &tr, &u, NULL);
     }
     cli_close_writer(w);

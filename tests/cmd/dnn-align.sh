@@ -186,3 +186,7 @@ expect_error truncated 1 "stdin: byte [0-9]+: truncated frame" -- "$P" --text "$
 : >"$T/empty"
 expect_ok empty_input -- "$P" --text "$text" <"$T/empty"
 check empty_no_output test ! -s "$T/out"
+"$P" --text "$text Good day and a long tail of words." --skip-failures <"$T/c.pspp" >"$T/skip.out" 2>"$T/err"
+rc=$?
+J "$T/skip.out" >"$T/skip.json"
+check skip_failures bash -c "[ $rc -eq 0 ] && grep -q '^dnn-align: utterance 1 left unlabelled' '$T/err' && ! grep -q LABEL '$T/skip.json' && tail -1 '$T/skip.json' | grep -q END"
