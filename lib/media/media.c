@@ -26,7 +26,15 @@ typedef struct {
     AVCodecContext *dec;
     pkt_queue_t q;
     int flushed; /* the decoder was sent its end-of-stream packet */
+    int64_t next_dts_us; /* predicted dts of the next packet, relative clock; INT64_MIN = none */
 } stream_t;
+
+#define MEDIA_DISCONT_BACK_US 100000LL     /* a dts this far behind its prediction: a jump */
+#define MEDIA_DISCONT_FWD_US 10000000LL    /* ... or this far ahead (as ffmpeg's CLI does) */
+#define MEDIA_AUDIO_SLACK_US 20000LL       /* audio timestamp error tolerated before filling
+                                              a gap with silence or dropping an overlap */
+#define MEDIA_MAX_CHANNELS 64
+#define MEDIA_SILENCE_CHUNK 4096
 
 struct media {
     char path[1024];
@@ -36,6 +44,9 @@ struct media {
     stream_t v, a;
     int demux_eof;
     int64_t origin_us;
+    int ts_discont;       /* the format may jump timestamps (MPEG-PS/TS): re-stitch them */
+    int64_t ts_offset_us; /* added to every packet after a jump */
+    long discontinuities;
     /* video */
     struct SwsContext *sws;
     uint8_t *rgb;
@@ -44,6 +55,13 @@ struct media {
     int have_last_v;
     long dropped;
     /* audio: resampled samples not yet delivered */
+    AVFrame *aframe;    /* a decoded audio frame waiting to be resampled (a_pending) */
+    int a_pending, a_skip;
+    int64_t a_silence;  /* input samples of silence still to feed for a gap */
+    int64_t a_in_samples; /* input samples fed since a_t0_us (silence included) */
+    int a_rate, a_channels, a_format;
+    uint8_t **silence;  /* MEDIA_SILENCE_CHUNK silent input samples */
+    long gaps_filled, overlaps_dropped;
     SwrContext *swr;
     float *fifo;
     size_t fifo_cap, fifo_head, fifo_n;
@@ -115,6 +133,34 @@ static void queue_free(pkt_queue_t *q)
     q->cap = 0;
 }
 
+/* Formats that allow timestamp jumps (concatenated program streams, broadcast captures): a
+ * packet whose dts is far from its stream's prediction moves the whole file's offset so the
+ * clock runs on; the other stream's packets after the joint then fit their predictions. */
+static void stitch_timestamps(media_t *m, stream_t *s, AVPacket *pk)
+{
+    AVRational tb = s->st->time_base;
+    int64_t ts = pk->dts != AV_NOPTS_VALUE ? pk->dts : pk->pts;
+    if (ts == AV_NOPTS_VALUE)
+        return;
+    int64_t t = av_rescale_q(ts, tb, AV_TIME_BASE_Q) + m->ts_offset_us;
+    if (m->ts_discont && s->next_dts_us != INT64_MIN) {
+        int64_t delta = t - s->next_dts_us;
+        if (delta < -MEDIA_DISCONT_BACK_US || delta > MEDIA_DISCONT_FWD_US) {
+            m->ts_offset_us -= delta;
+            t -= delta;
+            m->discontinuities++;
+        }
+    }
+    s->next_dts_us = t + (pk->duration > 0 ? av_rescale_q(pk->duration, tb, AV_TIME_BASE_Q) : 0);
+    if (m->ts_offset_us) {
+        int64_t shift = av_rescale_q(m->ts_offset_us, AV_TIME_BASE_Q, tb);
+        if (pk->pts != AV_NOPTS_VALUE)
+            pk->pts += shift;
+        if (pk->dts != AV_NOPTS_VALUE)
+            pk->dts += shift;
+    }
+}
+
 /* Read one packet and queue it on its stream. 1 = read one, 0 = end of file, < 0 = error. */
 static int demux_one(media_t *m, char *err, size_t errsz)
 {
@@ -135,6 +181,7 @@ static int demux_one(media_t *m, char *err, size_t errsz)
         av_packet_unref(m->pkt);
         return 1;
     }
+    stitch_timestamps(m, s, m->pkt);
     rc = queue_push(&s->q, m->pkt);
     av_packet_unref(m->pkt);
     if (rc == MEDIA_EINTERLEAVE)
@@ -147,12 +194,13 @@ static int demux_one(media_t *m, char *err, size_t errsz)
     return rc ? rc : 1;
 }
 
-/* Next decoded frame of stream s into m->frame: 1 = frame, 0 = stream ended, < 0 = error. */
-static int decode_next(media_t *m, stream_t *s, const char *kind, char *err, size_t errsz)
+/* Next decoded frame of stream s into frame: 1 = frame, 0 = stream ended, < 0 = error. */
+static int decode_next(media_t *m, stream_t *s, AVFrame *frame, const char *kind, char *err,
+                       size_t errsz)
 {
     char why[128];
     for (;;) {
-        int rc = avcodec_receive_frame(s->dec, m->frame);
+        int rc = avcodec_receive_frame(s->dec, frame);
         if (rc == 0)
             return 1;
         if (rc == AVERROR_EOF)
@@ -244,6 +292,7 @@ media_t *media_open(const char *path, const media_opts_t *opts, char *err, size_
     }
     snprintf(m->path, sizeof m->path, "%s", path);
     m->v.index = m->a.index = -1;
+    m->v.next_dts_us = m->a.next_dts_us = INT64_MIN;
     char why[128];
     int rc = avformat_open_input(&m->fmt, path, NULL, NULL);
     if (rc < 0) {
@@ -272,9 +321,11 @@ media_t *media_open(const char *path, const media_opts_t *opts, char *err, size_
         set_err(err, errsz, "%s: neither video nor audio asked for", path);
         goto fail;
     }
+    m->ts_discont = (m->fmt->iformat->flags & AVFMT_TS_DISCONT) != 0;
     m->pkt = av_packet_alloc();
     m->frame = av_frame_alloc();
-    if (!m->pkt || !m->frame) {
+    m->aframe = av_frame_alloc();
+    if (!m->pkt || !m->frame || !m->aframe) {
         set_err(err, errsz, "%s: out of memory", path);
         goto fail;
     }
@@ -319,6 +370,10 @@ void media_close(media_t *m)
     avformat_close_input(&m->fmt);
     av_packet_free(&m->pkt);
     av_frame_free(&m->frame);
+    av_frame_free(&m->aframe);
+    if (m->silence)
+        av_freep(&m->silence[0]);
+    av_freep(&m->silence);
     sws_freeContext(m->sws);
     swr_free(&m->swr);
     free(m->rgb);
@@ -375,7 +430,7 @@ int media_video_next(media_t *m, media_video_t *out, char *err, size_t errsz)
         return MEDIA_EFORMAT;
     }
     for (;;) {
-        int rc = decode_next(m, &m->v, "video", err, errsz);
+        int rc = decode_next(m, &m->v, m->frame, "video", err, errsz);
         if (rc <= 0)
             return rc;
         AVFrame *f = m->frame;
@@ -445,9 +500,10 @@ static int setup_resampler(media_t *m, const AVFrame *f, char *err, size_t errsz
 {
     AVChannelLayout in = {0}, mono = AV_CHANNEL_LAYOUT_MONO;
     int nch = f->ch_layout.nb_channels;
-    if (nch <= 0) {
-        set_err(err, errsz, "%s: audio frame without channels", m->path);
-        return MEDIA_EDECODE;
+    if (nch <= 0 || nch > MEDIA_MAX_CHANNELS || f->sample_rate <= 0) {
+        set_err(err, errsz, "%s: audio with %d channels at %d Hz is not supported (1..%d "
+                "channels)", m->path, nch, f->sample_rate, MEDIA_MAX_CHANNELS);
+        return MEDIA_ECODEC;
     }
     if (f->ch_layout.order == AV_CHANNEL_ORDER_UNSPEC)
         av_channel_layout_default(&in, nch);
@@ -467,6 +523,11 @@ static int setup_resampler(media_t *m, const AVFrame *f, char *err, size_t errsz
     }
     if (rc >= 0)
         rc = swr_init(m->swr);
+    if (rc >= 0 && av_samples_alloc_array_and_samples(&m->silence, NULL, nch, MEDIA_SILENCE_CHUNK,
+                                                      f->format, 0) < 0)
+        rc = AVERROR(ENOMEM);
+    if (rc >= 0)
+        av_samples_set_silence(m->silence, 0, MEDIA_SILENCE_CHUNK, nch, f->format);
     av_channel_layout_uninit(&in);
     if (rc < 0) {
         char why[128];
@@ -474,13 +535,16 @@ static int setup_resampler(media_t *m, const AVFrame *f, char *err, size_t errsz
                 m->path, f->sample_rate, nch, av_reason(rc, why, sizeof why));
         return MEDIA_ECODEC;
     }
+    m->a_rate = f->sample_rate;
+    m->a_channels = nch;
+    m->a_format = f->format;
     return 0;
 }
 
-/* Resample frame f (NULL = drain the resampler) onto the FIFO's tail. */
-static int resample_into_fifo(media_t *m, const AVFrame *f, char *err, size_t errsz)
+/* Resample n input samples (in = NULL: drain the resampler) onto the FIFO's tail. */
+static int resample_into_fifo(media_t *m, const uint8_t **in, int n, char *err, size_t errsz)
 {
-    int room = swr_get_out_samples(m->swr, f ? f->nb_samples : 0);
+    int room = swr_get_out_samples(m->swr, in ? n : 0);
     if (room < 0)
         room = 0;
     room += 32;
@@ -489,15 +553,75 @@ static int resample_into_fifo(media_t *m, const AVFrame *f, char *err, size_t er
         return MEDIA_ENOMEM;
     }
     uint8_t *dst = (uint8_t *)(m->fifo + m->fifo_n);
-    int n = swr_convert(m->swr, &dst, room, f ? (const uint8_t **)f->extended_data : NULL,
-                        f ? f->nb_samples : 0);
-    if (n < 0) {
+    int got = swr_convert(m->swr, &dst, room, in, in ? n : 0);
+    if (got < 0) {
         char why[128];
-        set_err(err, errsz, "%s: resampling failed: %s", m->path, av_reason(n, why, sizeof why));
+        set_err(err, errsz, "%s: resampling failed: %s", m->path, av_reason(got, why, sizeof why));
         return MEDIA_EDECODE;
     }
-    m->fifo_n += (size_t)n;
+    m->fifo_n += (size_t)got;
     return 0;
+}
+
+/* A decoded audio frame arrived: check it matches the resampler, and compare its timestamp
+ * with where the samples fed so far end; a gap beyond the slack becomes silence to feed
+ * first, an overlap beyond it samples to skip (keeping audio on the video's clock). */
+static int accept_audio_frame(media_t *m, AVFrame *f, char *err, size_t errsz)
+{
+    int rc;
+    if (!m->swr && (rc = setup_resampler(m, f, err, errsz)) < 0)
+        return rc;
+    if (f->sample_rate != m->a_rate || f->ch_layout.nb_channels != m->a_channels ||
+        f->format != m->a_format) {
+        set_err(err, errsz, "%s: the audio changes format mid-stream (%d Hz %d ch -> %d Hz %d "
+                "ch), which is not supported", m->path, m->a_rate, m->a_channels,
+                f->sample_rate, f->ch_layout.nb_channels);
+        return MEDIA_ECODEC;
+    }
+    int64_t t = frame_time_us(m, &m->a, f);
+    m->a_skip = 0;
+    if (!m->a_started) {
+        m->a_t0_us = t == INT64_MIN ? 0 : t;
+        m->a_started = 1;
+    } else if (t != INT64_MIN) {
+        int64_t fed_end = m->a_t0_us + av_rescale(m->a_in_samples, 1000000, m->a_rate);
+        int64_t gap = t - fed_end;
+        if (gap > MEDIA_AUDIO_SLACK_US) {
+            m->a_silence = av_rescale(gap, m->a_rate, 1000000);
+            m->gaps_filled++;
+        } else if (gap < -MEDIA_AUDIO_SLACK_US) {
+            int64_t k = av_rescale(-gap, m->a_rate, 1000000);
+            m->a_skip = k < f->nb_samples ? (int)k : f->nb_samples;
+            m->overlaps_dropped++;
+        }
+    }
+    m->a_pending = 1;
+    return 0;
+}
+
+/* Feed the pending silence, or else the pending frame (minus its skipped head). */
+static int feed_pending(media_t *m, char *err, size_t errsz)
+{
+    if (m->a_silence > 0) {
+        int k = m->a_silence < MEDIA_SILENCE_CHUNK ? (int)m->a_silence : MEDIA_SILENCE_CHUNK;
+        int rc = resample_into_fifo(m, (const uint8_t **)m->silence, k, err, errsz);
+        m->a_silence -= k;
+        m->a_in_samples += k;
+        return rc;
+    }
+    AVFrame *f = m->aframe;
+    const uint8_t *in[MEDIA_MAX_CHANNELS];
+    int bps = av_get_bytes_per_sample(f->format);
+    int planar = av_sample_fmt_is_planar(f->format);
+    int n = f->nb_samples - m->a_skip;
+    for (int c = 0; c < (planar ? m->a_channels : 1); c++)
+        in[c] = f->extended_data[c] + (size_t)m->a_skip * (size_t)bps *
+                                          (size_t)(planar ? 1 : m->a_channels);
+    int rc = n > 0 ? resample_into_fifo(m, in, n, err, errsz) : 0;
+    m->a_in_samples += n > 0 ? n : 0;
+    m->a_pending = 0;
+    av_frame_unref(f);
+    return rc;
 }
 
 long media_audio_next(media_t *m, float *out, size_t max, int64_t *t_us, char *err,
@@ -508,29 +632,25 @@ long media_audio_next(media_t *m, float *out, size_t max, int64_t *t_us, char *e
         return MEDIA_EFORMAT;
     }
     while (m->fifo_n < max && !m->a_done) {
-        int rc = decode_next(m, &m->a, "audio", err, errsz);
+        int rc;
+        if (m->a_pending) {
+            if ((rc = feed_pending(m, err, errsz)) < 0)
+                return rc;
+            continue;
+        }
+        rc = decode_next(m, &m->a, m->aframe, "audio", err, errsz);
         if (rc < 0)
             return rc;
         if (rc == 0) {
-            if (m->swr && (rc = resample_into_fifo(m, NULL, err, errsz)) < 0)
+            if (m->swr && (rc = resample_into_fifo(m, NULL, 0, err, errsz)) < 0)
                 return rc;
             m->a_done = 1;
             break;
         }
-        AVFrame *f = m->frame;
-        if (!m->swr && (rc = setup_resampler(m, f, err, errsz)) < 0) {
-            av_frame_unref(f);
+        if ((rc = accept_audio_frame(m, m->aframe, err, errsz)) < 0) {
+            av_frame_unref(m->aframe);
             return rc;
         }
-        if (!m->a_started) {
-            int64_t t = frame_time_us(m, &m->a, f);
-            m->a_t0_us = t == INT64_MIN ? 0 : t;
-            m->a_started = 1;
-        }
-        rc = resample_into_fifo(m, f, err, errsz);
-        av_frame_unref(f);
-        if (rc < 0)
-            return rc;
     }
     size_t n = m->fifo_n < max ? m->fifo_n : max;
     memcpy(out, m->fifo + m->fifo_head, n * sizeof *out);
@@ -539,4 +659,12 @@ long media_audio_next(media_t *m, float *out, size_t max, int64_t *t_us, char *e
     *t_us = m->a_t0_us + av_rescale(m->a_delivered, 1000000, MEDIA_AUDIO_RATE);
     m->a_delivered += (int64_t)n;
     return (long)n;
+}
+
+void media_get_stats(const media_t *m, media_stats_t *st)
+{
+    st->dropped_frames = m->dropped;
+    st->discontinuities = m->discontinuities;
+    st->audio_gaps_filled = m->gaps_filled;
+    st->audio_overlaps_dropped = m->overlaps_dropped;
 }

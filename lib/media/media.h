@@ -75,11 +75,25 @@ int media_video_next(media_t *m, media_video_t *out, char *err, size_t errsz);
 /* Read up to max 16 kHz mono samples into out (caller-owned) and their first sample's time
  * into *t_us. Returns the count (< max only at the end of the stream), 0 at the end, or a
  * negative MEDIA_E* code. Sample times follow the count of samples delivered from the first
- * decoded audio frame's timestamp: gaps in the container's audio are not filled. */
+ * decoded audio frame's timestamp; where a later frame's timestamp is more than 20 ms after
+ * the samples so far end, the gap is filled with silence, and where it is more than 20 ms
+ * before, the overlap is dropped, so audio stays on the clock the video frames use. */
 long media_audio_next(media_t *m, float *out, size_t max, int64_t *t_us, char *err,
                       size_t errsz);
 
 /* Video frames skipped because the decoder flagged them corrupt, so far. */
 long media_dropped_frames(const media_t *m);
+
+typedef struct {
+    long dropped_frames;         /* as media_dropped_frames */
+    long discontinuities;        /* timestamp jumps re-stitched (formats that allow them:
+                                    MPEG-PS/TS; a dts > 100 ms behind or 10 s ahead of its
+                                    stream's prediction) */
+    long audio_gaps_filled;      /* gaps filled with silence (media_audio_next) */
+    long audio_overlaps_dropped; /* overlaps dropped */
+} media_stats_t;
+
+/* Counts of the repairs made so far, for a caller that wants to report them. */
+void media_get_stats(const media_t *m, media_stats_t *st);
 
 #endif

@@ -91,6 +91,22 @@ check kgv_no_video test "$(field "$T/sa" color)" = 0 -a "$(field "$T/sa" audio)"
 check kgv_no_video_same_audio test "$(field "$T/sa" audio_s)" = "$(field "$T/id2_vcd_swwp2s.sum" audio_s)"
 expect_error kgv_nothing 2 "leave nothing to replay" -- "$K" --replay "$clip" --no-audio --no-video
 
+# Concatenated program streams restart their timestamps at each joint: the clock runs on
+# (COLOR 40 ms apart throughout, audio silence-filled at the joints to stay on it), and memory
+# stays flat (peak RSS of 10 clips within 8 MB of one clip's).
+cat "$clip" "$clip" "$clip" >"$T/three.mpg"
+"$K" --replay "$T/three.mpg" | "$FC" --json | summarise >"$T/s3"
+check kgv_concat_color test "$(field "$T/s3" color)" = 225 -a "$(field "$T/s3" dt)" = 40000
+check kgv_concat_order test "$(field "$T/s3" order)" = 1 -a "$(field "$T/s3" contiguous)" = 1
+check kgv_concat_audio python3 -c "import sys; sys.exit(not 8.95 <= $(field "$T/s3" audio_s) <= 9.05)"
+if [ -x /usr/bin/time ]; then
+    for i in 1 2 3 4 5 6 7 8 9 10; do cat "$clip"; done >"$T/ten.mpg"
+    /usr/bin/time -f %M -o "$T/rss1" "$K" --replay "$clip" >/dev/null
+    /usr/bin/time -f %M -o "$T/rss10" "$K" --replay "$T/ten.mpg" >/dev/null
+    echo "# peak RSS KB: 1 clip $(cat "$T/rss1"), 10 clips $(cat "$T/rss10")"
+    check kgv_memory_flat test $(($(cat "$T/rss10") - $(cat "$T/rss1"))) -lt 8192
+fi
+
 # Truncated copies: whole frames and a clean END, or a one-line error; never a crash.
 size=$(stat -c %s "$clip")
 for cut in 1000 40000 $((size / 3)) $((size / 2 + 777)) $((size - 5000)); do

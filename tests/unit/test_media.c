@@ -25,6 +25,9 @@
 #define CLICK_S 1.5       /* container time of a one-sample click in the left channel */
 
 static char dir[64], synth_path[128];
+/* When nonzero, the audio timestamps jump by this much 0.3 s into the audio (the samples run
+ * on): a gap (> 0) or an overlap (< 0) in the container's audio. */
+static double audio_jump_s;
 
 static uint8_t pixel(int frame, int x, int y, int c)
 {
@@ -127,7 +130,8 @@ static int write_synthetic_at(const char *path, int with_video, float right_gain
                 s[2 * i] = (int16_t)lrint(32767.0 * left);
                 s[2 * i + 1] = (int16_t)lrint(32767.0 * right_gain * tone);
             }
-            f->pts = lround(a_start * SRC_RATE) + a_done;
+            f->pts = lround(a_start * SRC_RATE) + a_done +
+                     (a_done >= 0.3 * SRC_RATE ? lround(audio_jump_s * SRC_RATE) : 0);
             rc = encode(oc, ae, as, f);
             a_done += n;
         }
@@ -280,6 +284,45 @@ static void test_audio_first(void)
     }
 }
 
+/* A gap in the container's audio becomes silence: the click keeps its container time within
+ * 1 output sample, and the count of samples follows the timeline. (Overlaps, dropped by the
+ * same code, cannot be written: muxers refuse non-increasing timestamps.) */
+static void test_audio_gap_filled(void)
+{
+    double jump = 0.25;
+    char err[512], path[160];
+    snprintf(path, sizeof path, "%s/jump.nut", dir);
+    audio_jump_s = jump;
+    int wrc = write_synthetic_at(path, 0, -1.0f, V_START_S, A_START_S);
+    audio_jump_s = 0;
+    CHECK(wrc == 0);
+    media_opts_t o = {0, 1};
+    media_t *m = media_open(path, &o, err, sizeof err);
+    CHECK(m);
+    float buf[160], peak = 0;
+    int64_t t, peak_t = -1, t_next = -1;
+    long n, total = 0;
+    while ((n = media_audio_next(m, buf, 160, &t, err, sizeof err)) > 0) {
+        if (t_next >= 0)
+            CHECK(llabs((long long)(t - t_next)) <= 1);
+        for (long i = 0; i < n; i++)
+            if (fabsf(buf[i]) > peak) {
+                peak = fabsf(buf[i]);
+                peak_t = t + i * 1000000 / 16000;
+            }
+        total += n;
+        t_next = t + n * 1000000 / 16000;
+    }
+    media_stats_t st;
+    media_get_stats(m, &st);
+    media_close(m);
+    CHECK(n == 0);
+    CHECK(st.audio_gaps_filled == 1 && st.audio_overlaps_dropped == 0);
+    /* no video in this file: the clock starts at the audio */
+    CHECK_NEAR((double)total, (A_SECONDS + jump) * 16000, 2);
+    CHECK_NEAR((double)peak_t, (CLICK_S + jump - A_START_S) * 1e6, 62.5);
+}
+
 static void test_errors(void)
 {
     char err[512], path[160];
@@ -398,6 +441,7 @@ int main(void)
     RUN(test_audio_start_click_and_count);
     RUN(test_downmix_average);
     RUN(test_audio_first);
+    RUN(test_audio_gap_filled);
     RUN(test_errors);
     RUN(test_truncated);
     RUN(test_grid_clips);
