@@ -525,12 +525,15 @@ static size_t align_utterance(const options *o, const transcripts_t *tr, utt_t *
     label_t *lab = malloc(T * sizeof *lab);
     if (!scores || !segs || !lab)
         cli_die(EXIT_RUNTIME, "out of memory (%zu frames)", T);
-    float *prior = NULL;
+    static float *prior; /* --priors FILE, read at the first utterance */
     align_prior_t pm = ALIGN_PRIOR_UNIFORM;
-    if (!strcmp(o->priors, "mean"))
+    if (!strcmp(o->priors, "mean")) {
         pm = ALIGN_PRIOR_MEAN;
-    else if (strcmp(o->priors, "uniform"))
-        pm = ALIGN_PRIOR_GIVEN, prior = load_priors(o->priors, u->n_classes);
+    } else if (strcmp(o->priors, "uniform")) {
+        pm = ALIGN_PRIOR_GIVEN;
+        if (!prior)
+            prior = load_priors(o->priors, u->n_classes);
+    }
     if (align_scores(u->post, T, C, pm, prior, 1e-10, scores, err, sizeof err))
         cli_die(EXIT_RUNTIME, "utterance %zu: %s", u->index + 1, err);
     size_t n_segs;
@@ -560,7 +563,6 @@ static size_t align_utterance(const options *o, const transcripts_t *tr, utt_t *
     if (o->verbose && !rc)
         fprintf(stderr, "dnn-align: utterance %zu: %zu frames, %zu words, %zu phones, %zu "
                 "labels, log score/frame %.3f\n", u->index + 1, T, n_w, n_ph, n, lp / (double)T);
-    free(prior);
     free(scores);
     free(segs);
     free(text);
