@@ -18,7 +18,7 @@ static const char usage[] =
     "  --w-id a,b,...     known identity weights (the first ones, the rest 0): no identity fit\n"
     "  --id-frames N      neutral frames at the start for the identity fit (default 3)\n"
     "  --iterations N     pose/expression alternations per frame (default 4)\n"
-    "  --id-reg L         Tikhonov weight on the identity weights (default 0.2)\n"
+    "  --id-reg L         Tikhonov weight on the identity weights (default 0.1; half that without depth)\n"
     "  --exp-reg L        Tikhonov weight on the expression weights (default 0.02)\n"
     "  --smooth L         temporal weight on the change of expression weights (default 1)\n"
     "  --drop-input       do not pass the COLOR, DEPTH and LANDMARKS frames on\n"

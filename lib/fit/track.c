@@ -26,6 +26,9 @@
 enum { N_LM = 68, N_JAW = 17 };
 /* Depth samples on the lip vertices count this much more than elsewhere on the face: the lip
  * vector is the output that matters downstream (Sec. 5.3). */
+#ifndef COLOUR_ID_REG
+#define COLOUR_ID_REG 0.5f
+#endif
 #ifndef MOUTH_WT
 #define MOUTH_WT 4.0f
 #endif
@@ -76,7 +79,7 @@ void fit_opts_default(fit_opts_t *o)
     o->id_frames = 3;
     o->id_iterations = 8;
     o->iterations = 4;
-    o->id_reg = 0.2f;
+    o->id_reg = 0.1f;
     o->exp_reg = 0.02f;
     o->smooth = 1.0f;
     o->reject_cm = 2.0f;
@@ -665,8 +668,7 @@ static int fit_identity(fit_tracker_t *t, const fit_camera_t *c, const fit_landm
         free(e), free(col);
     }
     vset_t s = {n, N_LM + t->n_ctr, t->PI, t->XI};
-    /* Without depth the face's size trades against its distance: lean on the prior. */
-    float reg = depth ? t->o.id_reg : 20 * t->o.id_reg;
+    float reg = depth ? t->o.id_reg : COLOUR_ID_REG * t->o.id_reg;
     for (int it = 0; it < t->o.id_iterations; it++) {
         for (size_t r = 0; r < 3 * (size_t)n; r++) {
             double v = t->id_base[r];
