@@ -24,13 +24,14 @@ prompts=../shared/speech/cmuarctic.data
 [ -f "$prompts" ] || prompts=/work/shared/speech/cmuarctic.data
 sed -n 's/^( arctic_b0\(4[4-9][0-9]\|5[0-3][0-9]\) "\(.*\)" )$/\2/p' "$prompts" | head -n "$N_PROMPTS" >"$tmp/text"
 
+"$bin/dnn-pspp" --model "$MODEL" --classes >"$tmp/classes"
 t0=$(date +%s.%N)
 for v in awb slt; do
     while IFS= read -r line; do
         printf '%s\n' "$line" >"$tmp/one"
         "$bin/tts-label" --voice "$v" --text-lines "$tmp/one"
     done <"$tmp/text" | "$bin/plp-extract" | "$bin/dnn-pspp" --model "$MODEL" |
-        "$bin/dnn-align" --text-file "$tmp/text" ${ALIGN_OPTS:-} | "$bin/framecat" --json |
+        "$bin/dnn-align" --classes "$tmp/classes" --text-file "$tmp/text" ${ALIGN_OPTS:-} | "$bin/framecat" --json |
         grep -E '"(LABEL|END)"' >"$tmp/$v.json"
 done
 t1=$(date +%s.%N)
