@@ -24,7 +24,8 @@ static const char usage[] =
     "  --replay FILE   replay a video file with sound (anything FFmpeg reads, e.g. the GRID\n"
     "                  .mpg clips): COLOR and AUDIO frames only, no DEPTH; the clock starts\n"
     "                  at the earlier stream's first frame/sample, the file's offset between\n"
-    "                  the streams is kept\n"
+    "                  the streams is kept; FILE '-' reads stdin (streamable formats such\n"
+    "                  as MPEG-PS/TS; not MP4, whose index may sit at the end)\n"
     "  --fov DEG       FILE only: horizontal field of view of the unknown camera, giving the\n"
     "                  COLOR intrinsics fx = fy = (w/2)/tan(DEG/2), cx = w/2, cy = h/2\n"
     "                  (default 60, a typical webcam); --fov 0 writes fx = fy = 0 (unknown)\n"
@@ -145,7 +146,8 @@ static void replay_file(const options *o)
 {
     char err[1200];
     media_opts_t mo = {!o->no_video, !o->no_audio};
-    media_t *m = media_open(o->replay, &mo, err, sizeof err);
+    /* FFmpeg's name for standard input; only streamable formats (MPEG-PS/TS, ...) read there. */
+    media_t *m = media_open(strcmp(o->replay, "-") ? o->replay : "pipe:0", &mo, err, sizeof err);
     if (!m)
         cli_die(EXIT_RUNTIME, "%s", err);
     frame_writer_t *w = frame_writer_open(1);
@@ -206,12 +208,12 @@ int main(int argc, char **argv)
     options o = parse_cmdline(argc, argv);
     if (!o.replay)
         live();
-    if (o.no_audio && o.no_video)
-        cli_usage_error("--no-audio and --no-video together leave nothing to replay");
-    /* A directory is a recording; anything else that exists is a media file. A missing path
-     * falls through to the directory reader, whose message asks whether it is one. */
+    /* A directory is a recording; anything else that exists (or "-") is a media file. A
+     * missing path falls through to the directory reader, whose message asks whether it is. */
     struct stat sb;
-    if (!stat(o.replay, &sb) && !S_ISDIR(sb.st_mode)) {
+    if (!strcmp(o.replay, "-") || (!stat(o.replay, &sb) && !S_ISDIR(sb.st_mode))) {
+        if (o.no_audio && o.no_video)
+            cli_usage_error("--no-audio and --no-video together leave nothing to replay");
         replay_file(&o);
         return EXIT_OK;
     }

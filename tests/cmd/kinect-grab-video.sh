@@ -89,6 +89,8 @@ check kgv_fov0_unknown test "$(field "$T/s0" fx)" = 0
 "$K" --replay "$clip" --no-video --audio-chunk 320 | "$FC" --json | summarise >"$T/sa"
 check kgv_no_video test "$(field "$T/sa" color)" = 0 -a "$(field "$T/sa" audio)" -ge 145
 check kgv_no_video_same_audio test "$(field "$T/sa" audio_s)" = "$(field "$T/id2_vcd_swwp2s.sum" audio_s)"
+"$K" --replay - <"$clip" | "$FC" --json | summarise >"$T/sin"
+check kgv_stdin test "$(sed 's/fx=[^ ]*//' "$T/sin")" = "$(sed 's/fx=[^ ]*//' "$T/id2_vcd_swwp2s.sum")"
 expect_error kgv_nothing 2 "leave nothing to replay" -- "$K" --replay "$clip" --no-audio --no-video
 
 # Concatenated program streams restart their timestamps at each joint: the clock runs on
@@ -99,7 +101,8 @@ cat "$clip" "$clip" "$clip" >"$T/three.mpg"
 check kgv_concat_color test "$(field "$T/s3" color)" = 225 -a "$(field "$T/s3" dt)" = 40000
 check kgv_concat_order test "$(field "$T/s3" order)" = 1 -a "$(field "$T/s3" contiguous)" = 1
 check kgv_concat_audio python3 -c "import sys; sys.exit(not 8.95 <= $(field "$T/s3" audio_s) <= 9.05)"
-if [ -x /usr/bin/time ]; then
+# (Not under AddressSanitizer, whose quarantine holds freed memory on purpose.)
+if [ -x /usr/bin/time ] && ! ldd "$K" 2>/dev/null | grep -q libasan; then
     for i in 1 2 3 4 5 6 7 8 9 10; do cat "$clip"; done >"$T/ten.mpg"
     /usr/bin/time -f %M -o "$T/rss1" "$K" --replay "$clip" >/dev/null
     /usr/bin/time -f %M -o "$T/rss10" "$K" --replay "$T/ten.mpg" >/dev/null
