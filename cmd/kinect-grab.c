@@ -141,15 +141,36 @@ static void emit_video(frame_writer_t *w, const video_list_t *v, const image_int
     free(mm);
 }
 
+/* A read error from lib/media, with the option that avoids it where there is one. */
+static _Noreturn void die_media(int rc, const char *err)
+{
+    if (rc == MEDIA_EINTERLEAVE)
+        cli_die(EXIT_RUNTIME, "%s (--no-audio or --no-video reads one stream alone)", err);
+    cli_die(EXIT_RUNTIME, "%s", err);
+}
+
 /* Replay a video file: COLOR and AUDIO frames merged by timestamp, audio first on ties. */
 static void replay_file(const options *o)
 {
     char err[1200];
     media_opts_t mo = {!o->no_video, !o->no_audio};
     /* FFmpeg's name for standard input; only streamable formats (MPEG-PS/TS, ...) read there. */
-    media_t *m = media_open(strcmp(o->replay, "-") ? o->replay : "pipe:0", &mo, err, sizeof err);
-    if (!m)
+    const char *path = strcmp(o->replay, "-") ? o->replay : "pipe:0";
+    media_t *m = media_open(path, &mo, err, sizeof err);
+    if (!m) {
+        /* Would one stream alone do? Then say which option gets it (a seekable file only). */
+        char e2[1200];
+        media_opts_t one[2] = {{1, 0}, {0, 1}};
+        for (int i = 0; i < 2 && mo.want_audio && mo.want_video && strcmp(o->replay, "-"); i++) {
+            media_t *m1 = media_open(path, &one[i], e2, sizeof e2);
+            if (m1) {
+                media_close(m1);
+                cli_die(EXIT_RUNTIME, "%s; use %s to replay the %s alone", err,
+                        i ? "--no-video" : "--no-audio", i ? "sound" : "pictures");
+            }
+        }
         cli_die(EXIT_RUNTIME, "%s", err);
+    }
     frame_writer_t *w = frame_writer_open(1);
     float *buf = malloc(sizeof(float) * (size_t)o->chunk);
     if (!w || !buf)
@@ -159,10 +180,10 @@ static void replay_file(const options *o)
     long n_audio = 0;
     int64_t t_audio = 0, t_last = 0;
     if (!o->no_video && (have_v = media_video_next(m, &vf, err, sizeof err)) < 0)
-        cli_die(EXIT_RUNTIME, "%s", err);
+        die_media(have_v, err);
     if (!o->no_audio && (n_audio = media_audio_next(m, buf, (size_t)o->chunk, &t_audio, err,
                                                     sizeof err)) < 0)
-        cli_die(EXIT_RUNTIME, "%s", err);
+        die_media((int)n_audio, err);
     double tan_half = tan(o->fov_deg * M_PI / 360.0);
     while (n_audio > 0 || have_v) {
         if (n_audio > 0 && (!have_v || t_audio <= vf.t_us)) {
@@ -175,7 +196,7 @@ static void replay_file(const options *o)
                 t_last = t_end;
             n_audio = media_audio_next(m, buf, (size_t)o->chunk, &t_audio, err, sizeof err);
             if (n_audio < 0)
-                cli_die(EXIT_RUNTIME, "%s", err);
+                die_media((int)n_audio, err);
         } else {
             if (o->realtime)
                 cli_pace_until(vf.t_us);
@@ -187,7 +208,7 @@ static void replay_file(const options *o)
             if (vf.t_us + 1 > t_last)
                 t_last = vf.t_us + 1;
             if ((have_v = media_video_next(m, &vf, err, sizeof err)) < 0)
-                cli_die(EXIT_RUNTIME, "%s", err);
+                die_media(have_v, err);
         }
         cli_flush(w);
     }

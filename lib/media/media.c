@@ -18,6 +18,7 @@
 typedef struct {
     AVPacket **p;
     int head, n, cap;
+    size_t bytes;
 } pkt_queue_t;
 
 typedef struct {
@@ -90,6 +91,8 @@ static const char *av_reason(int rc, char *buf, size_t n)
 
 static int queue_push(pkt_queue_t *q, AVPacket *src)
 {
+    if (q->bytes + (size_t)src->size > MEDIA_MAX_QUEUED_BYTES)
+        return MEDIA_EINTERLEAVE;
     if (q->n == q->cap) {
         if (q->cap >= MEDIA_MAX_QUEUED)
             return MEDIA_EINTERLEAVE;
@@ -110,6 +113,7 @@ static int queue_push(pkt_queue_t *q, AVPacket *src)
     av_packet_move_ref(pk, src);
     q->p[(q->head + q->n) % q->cap] = pk;
     q->n++;
+    q->bytes += (size_t)pk->size;
     return 0;
 }
 
@@ -120,6 +124,7 @@ static AVPacket *queue_pop(pkt_queue_t *q)
     AVPacket *pk = q->p[q->head];
     q->head = (q->head + 1) % q->cap;
     q->n--;
+    q->bytes -= (size_t)pk->size;
     return pk;
 }
 
@@ -185,10 +190,10 @@ static int demux_one(media_t *m, char *err, size_t errsz)
     rc = queue_push(&s->q, m->pkt);
     av_packet_unref(m->pkt);
     if (rc == MEDIA_EINTERLEAVE)
-        set_err(err, errsz, "%s: more than %d %s packets before the next %s one: streams are "
-                "too badly interleaved to read in step (try --no-%s)", m->path, MEDIA_MAX_QUEUED,
-                s == &m->v ? "video" : "audio", s == &m->v ? "audio" : "video",
-                s == &m->v ? "video" : "audio");
+        set_err(err, errsz, "%s: over %d %s packets or %d MiB before the next %s packet: the "
+                "streams are too badly interleaved to read in step", m->path, MEDIA_MAX_QUEUED,
+                s == &m->v ? "video" : "audio", MEDIA_MAX_QUEUED_BYTES >> 20,
+                s == &m->v ? "audio" : "video");
     else if (rc)
         set_err(err, errsz, "%s: out of memory queueing packets", m->path);
     return rc ? rc : 1;
@@ -243,8 +248,7 @@ static int open_stream(media_t *m, stream_t *s, enum AVMediaType type, const cha
     int idx = av_find_best_stream(m->fmt, type, -1, -1, &codec, 0);
     if (idx == AVERROR_STREAM_NOT_FOUND) {
         set_err(err, errsz, "%s has no %s stream%s", m->path, kind,
-                type == AVMEDIA_TYPE_AUDIO ? " (use --no-audio for a silent video)"
-                                           : " (is it a video file?)");
+                type == AVMEDIA_TYPE_AUDIO ? " (a silent video?)" : " (is it a video file?)");
         return MEDIA_EFORMAT;
     }
     if (idx < 0 || !codec) {

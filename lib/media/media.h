@@ -10,7 +10,8 @@
  * Streaming: the two streams are read independently (media_video_next, media_audio_next); a
  * packet of the other stream met while demuxing is queued undecoded. Memory is flat: one
  * decoded image, audio samples for one chunk, and packet queues bounded by MEDIA_MAX_QUEUED
- * (a file whose streams are interleaved worse than that is reported, not buffered).
+ * and MEDIA_MAX_QUEUED_BYTES (a file whose streams are interleaved worse than that is
+ * reported with MEDIA_EINTERLEAVE, not buffered; reading one stream only avoids it).
  *
  * The library never prints: FFmpeg's own log is silenced (av_log level quiet, process-wide)
  * when the first file is opened. Functions return 0/1 or a negative MEDIA_E* code and leave a
@@ -22,7 +23,8 @@
 #include <stdint.h>
 
 #define MEDIA_AUDIO_RATE 16000
-#define MEDIA_MAX_QUEUED 4096 /* packets of one stream held while reading the other */
+#define MEDIA_MAX_QUEUED 4096 /* packets of one stream held while reading the other ... */
+#define MEDIA_MAX_QUEUED_BYTES (64 << 20) /* ... and their bytes */
 
 enum {
     MEDIA_EIO = -1,       /* cannot open or read the file */
