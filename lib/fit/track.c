@@ -24,14 +24,13 @@
 #include "fit.h"
 
 enum { N_LM = 68, N_JAW = 17 };
+/* Colour-only identity fits have only the landmarks' 2D residuals, no depth samples: this
+ * times id_reg keeps the prior's weight per residual about the same (measured on avsynth
+ * actors: stronger priors bias the lip vector more than they steady it). */
+static const float COLOUR_ID_REG = 0.5f;
 /* Depth samples on the lip vertices count this much more than elsewhere on the face: the lip
  * vector is the output that matters downstream (Sec. 5.3). */
-#ifndef COLOUR_ID_REG
-#define COLOUR_ID_REG 0.5f
-#endif
-#ifndef MOUTH_WT
-#define MOUTH_WT 4.0f
-#endif
+static const float MOUTH_WT = 4.0f;
 
 typedef struct {
     uint32_t v; /* vertex index in the active vertex set */

@@ -275,10 +275,10 @@ static void test_fit_accuracy(void)
     CHECK(evaluate(dir, path, 1.0, 1.8, &cam, &g) == 0);
     print_figures("rgb-d", &g);
     CHECK(g.n_fit == 159 && g.n_tracked == 159);
-    CHECK(g.rot_deg < 3.0);
-    CHECK(g.trans_cm < 1.5);
-    CHECK(g.avd_cm < 0.35);
-    CHECK(g.reproj_px < 2.0);
+    CHECK(g.rot_deg < 2.0);
+    CHECK(g.trans_cm < 0.5);
+    CHECK(g.avd_cm < 0.25);
+    CHECK(g.reproj_px < 1.0);
     /* Eq. 2 under the hand. */
     CHECK(g.c_occ < 0.5 * g.c_clear);
 }
@@ -295,9 +295,10 @@ static void test_colour_only(void)
     snprintf(path, sizeof path, "%s/fit.frames", tmp);
     CHECK(evaluate(dir, path, 1.0, 1.8, &cam, &gd) == 0);
     CHECK(g.n_tracked == 159);
-    CHECK(g.reproj_px < 3.0);
-    CHECK(g.rot_deg < 6.0);
-    CHECK(g.c_clear < gd.c_clear);
+    CHECK(g.reproj_px < 1.5);
+    CHECK(g.rot_deg < 3.0);
+    CHECK(g.avd_cm < 0.5);
+    CHECK(g.c_clear < 0.5 * gd.c_clear);
 }
 
 /* Test-only filter: LANDMARKS between 2.0 and 2.6 s become 'no face'. */
@@ -328,6 +329,58 @@ static int drop_landmarks(const char *in, const char *out)
     return rc;
 }
 
+/* Test-only filter: DEPTH images shifted by dx pixels (colour/depth misregistration). */
+static int shift_depth(const char *in, const char *out, int dx)
+{
+    FILE *fi = fopen(in, "rb"), *fo = fopen(out, "wb");
+    if (!fi || !fo)
+        return -1;
+    frame_reader_t *r = frame_reader_open(fileno(fi), in);
+    frame_writer_t *w = frame_writer_open(fileno(fo));
+    frame_t f;
+    frame_init(&f);
+    char err[128];
+    int rc = 0;
+    while (frame_read(r, &f) == FRAME_OK) {
+        frame_depth_t d;
+        if (f.type == FRAME_DEPTH && frame_depth_decode(&f, &d, err, sizeof err) == 0) {
+            for (uint32_t y = 0; y < d.height; y++) {
+                uint16_t *row = d.depth_mm + (size_t)y * d.width;
+                memmove(row + dx, row, (d.width - (uint32_t)dx) * sizeof *row);
+                memset(row, 0, (size_t)dx * sizeof *row);
+            }
+            rc |= frame_depth_write(w, f.t_us, &d, err, sizeof err);
+            frame_depth_release(&d);
+        } else {
+            rc |= frame_write_frame(w, &f);
+        }
+    }
+    rc |= frame_writer_close(w);
+    frame_free(&f);
+    frame_reader_close(r);
+    fclose(fi);
+    fclose(fo);
+    return rc;
+}
+
+/* Depth 2 px (~0.5 cm at the face) off the colour image: still tracked, the lip vector close
+ * to the registered fit's; the pose absorbs part of the shift as yaw (measured 3.6 deg). */
+static void test_misregistered_depth(void)
+{
+    char a[256], b[256];
+    snprintf(a, sizeof a, "%s/lm.frames", tmp);
+    snprintf(b, sizeof b, "%s/lm_shift.frames", tmp);
+    CHECK(shift_depth(a, b, 2) == 0);
+    CHECK(mlfit("--drop-input", "lm_shift.frames", "fit_shift.frames") == 0);
+    snprintf(b, sizeof b, "%s/fit_shift.frames", tmp);
+    fit_camera_t cam = camera320();
+    figures_t g;
+    CHECK(evaluate(dir, b, 1.0, 1.8, &cam, &g) == 0);
+    print_figures("depth 2 px off", &g);
+    CHECK(g.n_tracked == 159);
+    CHECK(g.rot_deg < 4.5 && g.trans_cm < 1.0 && g.reproj_px < 1.2 && g.avd_cm < 0.3);
+}
+
 static void test_lost_face_recovery(void)
 {
     char a[256], b[256];
@@ -344,7 +397,7 @@ static void test_lost_face_recovery(void)
     CHECK(g.n_lost >= 17 && g.n_lost <= 19);
     CHECK(g.c_lost == 0);
     /* After the loss it tracks as well as before. */
-    CHECK(g.rot_deg < 3.0 && g.reproj_px < 2.0 && g.avd_cm < 0.35);
+    CHECK(g.rot_deg < 2.0 && g.reproj_px < 1.0 && g.avd_cm < 0.25);
 }
 
 /* c^v falls as the head turns far: mean c^v for |yaw| > 25 deg below that for |yaw| < 10. */
@@ -463,6 +516,7 @@ int main(int argc, char **argv)
     RUN(test_fit_accuracy);
     RUN(test_colour_only);
     RUN(test_lost_face_recovery);
+    RUN(test_misregistered_depth);
     RUN(test_extreme_pose);
     snprintf(cmd, sizeof cmd, "rm -rf %s", base);
     if (system(cmd))
