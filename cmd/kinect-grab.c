@@ -215,10 +215,19 @@ static void replay_file(const options *o)
     frame_end_t end = {frame_writer_count(w)};
     cli_check_write(w, frame_end_write(w, t_last, &end, err, sizeof err), "END frame");
     cli_close_writer(w);
-    long dropped = media_dropped_frames(m);
-    if (dropped)
-        cli_warn("%s: skipped %ld corrupt video frame%s", o->replay, dropped,
-                 dropped == 1 ? "" : "s");
+    media_stats_t st;
+    media_get_stats(m, &st);
+    if (st.dropped_frames || st.corrupt_packets) {
+        char what[200] = "", pk[120] = "";
+        if (st.dropped_frames)
+            snprintf(what, sizeof what, "%ld corrupt video frame%s", st.dropped_frames,
+                     st.dropped_frames == 1 ? "" : "s");
+        if (st.corrupt_packets)
+            snprintf(pk, sizeof pk, "%s%ld undecodable packet%s (the first at %.3f s)",
+                     st.dropped_frames ? " and " : "", st.corrupt_packets,
+                     st.corrupt_packets == 1 ? "" : "s", st.first_corrupt_s);
+        cli_warn("%s: skipped %s%s; the file is damaged or truncated", o->replay, what, pk);
+    }
     media_close(m);
     free(buf);
 }

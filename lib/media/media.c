@@ -48,6 +48,8 @@ struct media {
     int ts_discont;       /* the format may jump timestamps (MPEG-PS/TS): re-stitch them */
     int64_t ts_offset_us; /* added to every packet after a jump */
     long discontinuities;
+    long corrupt_packets;
+    double first_corrupt_s;
     /* video */
     struct SwsContext *sws;
     uint8_t *rgb;
@@ -230,10 +232,11 @@ static int decode_next(media_t *m, stream_t *s, AVFrame *frame, const char *kind
                        : av_q2d(s->st->time_base) * (double)pk->pts -
                              (double)m->origin_us * 1e-6;
             av_packet_free(&pk);
+            /* A packet the decoder rejects is skipped: video loses that frame, audio gets
+             * the gap filled with silence (media_audio_next), and the count is kept. */
             if (rc < 0 && rc != AVERROR(EAGAIN)) {
-                set_err(err, errsz, "%s: corrupt %s packet at %.3f s (truncated file?): %s",
-                        m->path, kind, t, av_reason(rc, why, sizeof why));
-                return MEDIA_EDECODE;
+                if (!m->corrupt_packets++)
+                    m->first_corrupt_s = t;
             }
         } else {
             s->flushed = 1;
@@ -668,6 +671,8 @@ long media_audio_next(media_t *m, float *out, size_t max, int64_t *t_us, char *e
 void media_get_stats(const media_t *m, media_stats_t *st)
 {
     st->dropped_frames = m->dropped;
+    st->corrupt_packets = m->corrupt_packets;
+    st->first_corrupt_s = m->first_corrupt_s;
     st->discontinuities = m->discontinuities;
     st->audio_gaps_filled = m->gaps_filled;
     st->audio_overlaps_dropped = m->overlaps_dropped;

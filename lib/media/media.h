@@ -69,8 +69,8 @@ void media_get_info(const media_t *m, media_info_t *info);
 
 /* Decode the next video frame into *out (see media_video_t for ownership). Returns 1 with a
  * frame, 0 at the end of the video stream (decoder drained), or a negative MEDIA_E* code.
- * Frames the decoder flags as corrupt (typically the last one of a truncated file) are
- * skipped and counted, never returned half-filled. Timestamps are the decoder's best-effort
+ * Frames the decoder flags as corrupt (typically the last one of a truncated file) and
+ * packets it rejects are skipped and counted (media_get_stats), never returned half-filled. Timestamps are the decoder's best-effort
  * presentation times; a frame without one is placed one frame period after the last. */
 int media_video_next(media_t *m, media_video_t *out, char *err, size_t errsz);
 
@@ -88,6 +88,8 @@ long media_dropped_frames(const media_t *m);
 
 typedef struct {
     long dropped_frames;         /* as media_dropped_frames */
+    long corrupt_packets;        /* packets the decoder rejected, skipped */
+    double first_corrupt_s;      /* the first one's time on the relative clock (-1 unknown) */
     long discontinuities;        /* timestamp jumps re-stitched (formats that allow them:
                                     MPEG-PS/TS; a dts > 100 ms behind or 10 s ahead of its
                                     stream's prediction) */

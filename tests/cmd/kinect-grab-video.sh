@@ -126,6 +126,26 @@ for cut in 1000 40000 $((size / 3)) $((size / 2 + 777)) $((size - 5000)); do
     else pass "kgv_truncated_$cut"; echo "# cut $cut: exit $rc $(cat "$T/cut.err") $("$FC" --count "$T/cut.frames" | tr '\n' ' ')"; fi
 done
 
+# Damaged copies (random bytes overwritten after the headers): skipped frames and packets,
+# one warning line, whole frames, the audio still contiguous on the clock.
+for seed in 3 8; do
+    python3 -c "
+import random
+d = bytearray(open('$clip', 'rb').read()); r = random.Random($seed)
+for i in range(20 * $seed):
+    d[r.randrange(2048, len(d))] = r.randrange(256)
+open('$T/bad.mpg', 'wb').write(d)"
+    "$K" --replay "$T/bad.mpg" >"$T/bad.frames" 2>"$T/bad.err"
+    rc=$?
+    "$FC" --json "$T/bad.frames" 2>/dev/null | summarise >"$T/sbad"
+    if [ "$rc" -gt 1 ]; then fail "kgv_damaged_$seed" "exit $rc"
+    elif [ "$(wc -l <"$T/bad.err")" -gt 1 ]; then fail "kgv_damaged_$seed" "stderr: $(head -c 300 "$T/bad.err")"
+    elif ! "$FC" --validate "$T/bad.frames" >/dev/null 2>&1; then fail "kgv_damaged_$seed" "invalid output"
+    elif [ "$(field "$T/sbad" order)" != 1 ] || [ "$(field "$T/sbad" contiguous)" != 1 ]; then
+        fail "kgv_damaged_$seed" "$(cat "$T/sbad")"
+    else pass "kgv_damaged_$seed"; echo "# damaged $seed: exit $rc $(cat "$T/bad.err") $(cat "$T/sbad")"; fi
+done
+
 # Not media: one line, exit 1, no output.
 head -c 20000 /dev/urandom >"$T/noise.mpg"
 expect_error kgv_not_media 1 "not a media file" -- "$K" --replay "$T/noise.mpg"
