@@ -261,30 +261,49 @@ static int simulate(sim_t *s, int64_t t_us, const fit_camera_t *cam, const fit_d
     return visible;
 }
 
-static void emit(frame_writer_t *wr, sim_t *s, int64_t t_us, const frame_color_t *c,
-                 const frame_depth_t *d)
+/* The detector interface: one COLOR frame (and the DEPTH frame of its time, or NULL) to one
+ * LANDMARKS payload, whose points/confidence arrays the detector owns until its next call;
+ * score 0 and no points when there is no face. The simulated detector is the only one so far;
+ * the real one (MediaPipe face mesh via lib/tflite, point set 1, tracking from the previous
+ * frame's points) plugs in here. */
+typedef struct detector {
+    void (*detect)(struct detector *d, int64_t t_us, const frame_color_t *c,
+                   const frame_depth_t *depth, frame_landmarks_t *lm);
+    void *ctx;
+} detector_t;
+
+static void simulated_detect(detector_t *det, int64_t t_us, const frame_color_t *c,
+                             const frame_depth_t *d, frame_landmarks_t *lm)
 {
-    char err[256];
+    sim_t *s = det->ctx;
+    static float pts[136], conf[68];
     fit_camera_t cam = {(int)c->width, (int)c->height, c->fx, c->fy, c->cx, c->cy};
     fit_depth_t dep;
     if (d) {
         dep.cam = (fit_camera_t){(int)d->width, (int)d->height, d->fx, d->fy, d->cx, d->cy};
         dep.mm = d->depth_mm;
     }
-    float pts[136], conf[68];
-    frame_landmarks_t lm = {0};
-    lm.point_set = 0;
-    if (c->fx > 0 && c->fy > 0) {
-        int vis = simulate(s, t_us, &cam, d && d->fx > 0 ? &dep : NULL, pts, conf, lm.box);
-        if (vis >= s->o->min_visible) {
-            lm.score = 1;
-            lm.n_points = 68;
-            lm.points = pts;
-            lm.confidence = conf;
-        } else {
-            memset(lm.box, 0, sizeof lm.box);
-        }
+    memset(lm, 0, sizeof *lm);
+    lm->point_set = 0;
+    if (!(c->fx > 0 && c->fy > 0))
+        return; /* an uncalibrated camera: nothing to project with */
+    int vis = simulate(s, t_us, &cam, d && d->fx > 0 ? &dep : NULL, pts, conf, lm->box);
+    if (vis >= s->o->min_visible) {
+        lm->score = 1;
+        lm->n_points = 68;
+        lm->points = pts;
+        lm->confidence = conf;
+    } else {
+        memset(lm->box, 0, sizeof lm->box);
     }
+}
+
+static void emit(frame_writer_t *wr, detector_t *det, int64_t t_us, const frame_color_t *c,
+                 const frame_depth_t *d)
+{
+    char err[256];
+    frame_landmarks_t lm;
+    det->detect(det, t_us, c, d, &lm);
     cli_check_write(wr, frame_landmarks_write(wr, t_us, &lm, err, sizeof err), "LANDMARKS");
 }
 
@@ -321,6 +340,7 @@ int main(int argc, char **argv)
     if (!s.sub)
         cli_die(EXIT_RUNTIME, "%s", err);
     rng_seed(&s.rng, (uint64_t)o.seed);
+    detector_t det = {simulated_detect, &s};
 
     frame_reader_t *rd = frame_reader_open(0, "stdin");
     frame_writer_t *wr = frame_writer_open(1);
@@ -339,7 +359,7 @@ int main(int argc, char **argv)
             frame_depth_t d;
             if (frame_depth_decode(&f, &d, err, sizeof err))
                 cli_die(EXIT_RUNTIME, "input frame %ld: bad DEPTH frame: %s", n_in - 1, err);
-            emit(wr, &s, pending_t, &colour, &d);
+            emit(wr, &det, pending_t, &colour, &d);
             frame_depth_release(&d);
             frame_color_release(&colour);
             pending = 0;
@@ -347,7 +367,7 @@ int main(int argc, char **argv)
             continue;
         }
         if (pending) {
-            emit(wr, &s, pending_t, &colour, NULL);
+            emit(wr, &det, pending_t, &colour, NULL);
             frame_color_release(&colour);
             pending = 0;
         }
@@ -361,7 +381,7 @@ int main(int argc, char **argv)
         cli_flush(wr);
     }
     if (pending) {
-        emit(wr, &s, pending_t, &colour, NULL);
+        emit(wr, &det, pending_t, &colour, NULL);
         frame_color_release(&colour);
     }
     cli_close_writer(wr);
