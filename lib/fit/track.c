@@ -706,13 +706,18 @@ static int fit_identity(fit_tracker_t *t, const fit_camera_t *c, const fit_landm
 
 /* ---- per frame ------------------------------------------------------------------------------- */
 
-/* Eq. 2: c^v = exp(-sum_i ||v_fit_i - v_depth_i||^2) over the n lip vertices: v_fit the lip
- * vertices of the fitted mesh (the user's identity, pose and expression, camera cm) and
- * v_depth the depth surface where each projects (median of 3x3 readings, back-projected).
- * A vertex without a reading, or off by more than 1 cm, counts 1 cm^2, so an occluder in
- * front of the mouth drives c^v to ~0. Colour-only: the lip landmarks' 2D residuals (cm at
- * the vertex distance, scaled to n vertices) plus color_sigma_cm^2 per vertex for the depth
- * that was not observed. */
+/* Eq. 2 (Sec. 5.3), as read here: c^v = exp(-sum_i ||v_fit_i - v_depth_i||^2), the sum over
+ * the n lip-vector vertices, in cm (the model's and the FIT frame's unit; the paper does not
+ * state one). v_fit_i is lip vertex i of the fitted mesh (the user's identity, pose and
+ * expression, camera coordinates): the lip vector before it is moved to the neutral identity.
+ * v_depth_i is "the lip vector defined on the input depth": the back-projected depth pixel
+ * nearest to v_fit_i within ~0.5 cm of its projection (the ICP correspondence; the nearest
+ * rather than the one straight behind so that a lip edge against the open mouth is not
+ * counted as a misfit). A vertex without a reading, or off by more than 1 cm, counts 1 cm^2,
+ * so an occluder in front of the mouth (several cm nearer) drives c^v to ~0.
+ * Colour-only there is no v_depth: the lip landmarks' 2D residuals (cm at the vertex
+ * distance, scaled from the 20 lip landmarks to the n vertices) plus color_sigma_cm^2 per
+ * vertex for the depth that was not observed, so c^v is lower than with depth. */
 static float visual_confidence(fit_tracker_t *t, const vset_t *s, const fit_camera_t *c,
                                const fit_landmarks_t *lm, const fit_depth_t *depth)
 {
