@@ -18,20 +18,23 @@ static const char usage[] =
     "  --w-id a,b,...     known identity weights (the first ones, the rest 0): no identity fit\n"
     "  --id-frames N      neutral frames at the start for the identity fit (default 3)\n"
     "  --iterations N     pose/expression alternations per frame (default 4)\n"
-    "  --id-reg L         Tikhonov weight on the identity weights (default 0.1; half that without depth)\n"
+    "  --id-reg L         Tikhonov weight on the identity weights (default 0.1; half of it\n"
+    "                     without depth)\n"
     "  --exp-reg L        Tikhonov weight on the expression weights (default 0.02)\n"
     "  --smooth L         temporal weight on the change of expression weights (default 1)\n"
     "  --drop-input       do not pass the COLOR, DEPTH and LANDMARKS frames on\n"
     "  --stats            at the end, one line on stderr: frames, tracked, and the fit's\n"
     "                     CPU ms per frame (after the first; frame I/O excluded)\n"
     "  -h, --help         this text\n"
-    "The first --id-frames frames with a face must be neutral: they fix the identity by ICP against\n"
-    "their depth (Sec. 5.1), averaged. Each LANDMARKS frame (point set 0, iBUG 68) with the COLOR frame of\n"
-    "its time gives one FIT frame after it, with the DEPTH frame of that time when there is\n"
-    "one: pose, w_id, w_exp in [0, 1], the lip vector v_t (mouth vertices on the neutral\n"
-    "identity) and c^v = exp(-sum ||v_fit - v_depth||^2) (Eq. 2, cm) over the lip vertices.\n"
-    "A lost face (score 0) gives tracked 0, c^v 0 and the last pose. Every other frame passes\n"
-    "through. No lookahead: a FIT follows its LANDMARKS frame at once.\n";
+    "The first --id-frames frames with a face must be neutral: they fix the identity by ICP\n"
+    "against their depth (Sec. 5.1), averaged. Each LANDMARKS frame (point set 0, iBUG 68)\n"
+    "with the COLOR frame of its time gives one FIT frame after it, using the DEPTH frame of\n"
+    "that time when there is one: pose, w_id, w_exp in [0, 1], the lip vector v_t (mouth\n"
+    "vertices on the neutral identity) and c^v = exp(-sum ||v_fit - v_depth||^2) over the lip\n"
+    "vertices (Eq. 2, cm; v_fit on the fitted mesh, v_depth the nearest depth point). A lost\n"
+    "face (score 0) gives tracked 0, c^v 0 and the last pose; the next face re-initialises.\n"
+    "Every input frame passes through (see --drop-input). No lookahead: a FIT follows its\n"
+    "LANDMARKS frame at once.\n";
 
 typedef struct {
     const char *model, *w_id;
