@@ -5,7 +5,6 @@
 #include <libavcodec/avcodec.h>
 #include <libavformat/avformat.h>
 #include <libavutil/channel_layout.h>
-#include <libavutil/opt.h>
 #include <libavutil/pixdesc.h>
 #include <libswresample/swresample.h>
 #include <libswscale/swscale.h>
@@ -254,6 +253,11 @@ static int open_stream(media_t *m, stream_t *s, enum AVMediaType type, const cha
                 type == AVMEDIA_TYPE_AUDIO ? " (a silent video?)" : " (is it a video file?)");
         return MEDIA_EFORMAT;
     }
+    if (idx >= 0 && (m->fmt->streams[idx]->disposition & AV_DISPOSITION_ATTACHED_PIC)) {
+        set_err(err, errsz, "%s has no video stream, only a cover picture (is it a video "
+                "file?)", m->path);
+        return MEDIA_EFORMAT;
+    }
     if (idx < 0 || !codec) {
         /* av_find_best_stream names no stream when no decoder exists; find it ourselves. */
         const char *name = "?";
@@ -444,6 +448,8 @@ int media_video_next(media_t *m, media_video_t *out, char *err, size_t errsz)
         int64_t t = frame_time_us(m, &m->v, f);
         if (t == INT64_MIN)
             t = m->have_last_v ? m->last_v_us + m->v_period_us : 0;
+        else if (m->have_last_v && t <= m->last_v_us)
+            t = m->last_v_us + 1; /* broken timestamps must not reorder the pipe */
         if ((f->flags & AV_FRAME_FLAG_CORRUPT) || f->decode_error_flags || f->width <= 0 ||
             f->height <= 0) {
             m->dropped++;

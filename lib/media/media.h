@@ -71,7 +71,8 @@ void media_get_info(const media_t *m, media_info_t *info);
  * frame, 0 at the end of the video stream (decoder drained), or a negative MEDIA_E* code.
  * Frames the decoder flags as corrupt (typically the last one of a truncated file) and
  * packets it rejects are skipped and counted (media_get_stats), never returned half-filled. Timestamps are the decoder's best-effort
- * presentation times; a frame without one is placed one frame period after the last. */
+ * presentation times; a frame without one is placed one frame period after the last, and
+ * one not after the last is moved 1 us after it (times strictly increase). */
 int media_video_next(media_t *m, media_video_t *out, char *err, size_t errsz);
 
 /* Read up to max 16 kHz mono samples into out (caller-owned) and their first sample's time
