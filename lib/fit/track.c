@@ -838,17 +838,21 @@ int fit_tracker_frame(fit_tracker_t *t, const fit_camera_t *c, const fit_landmar
     to_camera(t, &s);
     if (build(t, &s, c, lm, depth, 0))
         return fail(err, errsz, FIT_ENOMEM, "out of memory");
+    /* RMS distance to the landmarks: 2D residuals (cm at the vertex) and depth terms. */
     double ss = 0;
     size_t nl = 0;
     for (size_t k = 0; k < t->n_res; k++)
-        if (t->res[k].kind <= 1)
-            ss += (double)t->res[k].r * t->res[k].r, nl++;
+        if (t->res[k].kind <= 1) {
+            ss += (double)t->res[k].r * t->res[k].r;
+            nl += t->res[k].kind == 0; /* two per landmark */
+        }
+    nl /= 2;
     ml_subset_eval(t->lip_neutral, t->w_exp, t->lip);
     t->frames++;
     fill_result(t, res);
     res->tracked = 1;
     res->identity_fitted = identity_now;
-    res->fit_error = nl ? (float)sqrt(ss / (double)nl * 3) : 0; /* per landmark, 3 coords */
+    res->fit_error = nl ? (float)sqrt(ss / (double)nl) : 0;
     res->c_visual = visual_confidence(t, &s, c, lm, depth);
     /* A fit this far off is not tracking: start over from the landmarks next frame. */
     if (res->fit_error > 3 * t->o.reject_cm)
