@@ -119,6 +119,9 @@ clean:
 ICT_DIR ?= ../shared/ict-face-model
 face-model: $(BIN)/mlbuild
 	$(BIN)/mlbuild --ict $(ICT_DIR) -o data/face.model
+face-mediapipe-map: $(BIN)/mlcorrespond
+	$(BIN)/mlcorrespond --model data/face.model -o data/face-mediapipe.map
+.PHONY: face-mediapipe-map
 
 .PHONY: all test check-asan fuzz bench clean face-model
 .SECONDARY:

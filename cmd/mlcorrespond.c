@@ -187,9 +187,42 @@ static float quantile(float *x, size_t n, double q)
 }
 
 typedef struct {
-    int identity, expression;
+    int identity, expression, found;
     float yaw, pitch;
+    float q[4], t[3]; /* the pose it was rendered with */
 } view_t;
+
+/* One lift of a point in one view: the surface point (model triangle, barycentrics) and its
+ * position on the mean neutral mesh. */
+typedef struct {
+    int view;
+    uint32_t tri;
+    float bary[3];
+    float pos[3];
+} sample_t;
+
+static float dist3(const float *a, const float *b)
+{
+    return sqrtf((a[0] - b[0]) * (a[0] - b[0]) + (a[1] - b[1]) * (a[1] - b[1]) +
+                 (a[2] - b[2]) * (a[2] - b[2]));
+}
+
+/* Pixel distance between surface point s, posed as in view vw on its mesh vv, and the
+ * detection xy; *w (if not NULL) gets the point's distance along the optical axis. */
+static float reproj_error(const sample_t *s, const view_t *vw, const float *vv,
+                          const uint32_t *tri, const render_camera_t *cam, const float xy[2],
+                          float *w)
+{
+    const uint32_t *tv = tri + 3 * (size_t)s->tri;
+    float p[3], uv[2];
+    for (int d = 0; d < 3; d++)
+        p[d] = s->bary[0] * vv[3 * tv[0] + d] + s->bary[1] * vv[3 * tv[1] + d] +
+               s->bary[2] * vv[3 * tv[2] + d];
+    float ww = corr_project(vw->q, vw->t, cam->fx, cam->fy, cam->cx, cam->cy, p, uv);
+    if (w)
+        *w = ww;
+    return hypotf(uv[0] - xy[0], uv[1] - xy[1]);
+}
 
 static const char *const expr_label[] = {"neutral", "jawOpen 0.3", "mouthSmile 0.4"};
 static const float pose_table[][2] = {{0, 0}, {20, 0}, {-20, 0}, {0, 10}, {0, -10}};
@@ -283,10 +316,12 @@ int main(int argc, char **argv)
     int n_expr = 3, n_pose = (int)(sizeof pose_table / sizeof pose_table[0]);
     int n_views = o.identities * n_expr * n_pose;
     view_t *views = xmalloc((size_t)n_views * sizeof *views);
-    /* Per view and point: the detection (x, y) and whether the point was lifted there. */
+    /* Per view: the posed mesh (model coordinates), its depth, and the detection; per point
+     * the lifts (surface point on the view's mesh, carried to the mean neutral mesh). */
+    float *view_verts = xmalloc((size_t)n_views * 3 * NV * sizeof(float));
+    uint16_t *view_depth = xmalloc((size_t)n_views * npx * sizeof(uint16_t));
     float *det_xy = xmalloc((size_t)n_views * CORR_N_POINTS * 2 * sizeof(float));
-    uint8_t *lifted = xmalloc((size_t)n_views * CORR_N_POINTS);
-    float *samples = xmalloc((size_t)n_views * CORR_N_POINTS * 3 * sizeof(float));
+    sample_t *samples = xmalloc((size_t)n_views * CORR_N_POINTS * sizeof(sample_t));
     int *n_samples = calloc(CORR_N_POINTS, sizeof(int));
     if (!n_samples)
         cli_die(EXIT_RUNTIME, "out of memory");
@@ -317,11 +352,13 @@ int main(int argc, char **argv)
             face_tris_update(&ft, tri, verts);
             for (int p = 0; p < n_pose; p++, v_i++) {
                 view_t *vw = &views[v_i];
-                vw->identity = id, vw->expression = e;
+                vw->identity = id, vw->expression = e, vw->found = 0;
                 vw->yaw = pose_table[p][0], vw->pitch = pose_table[p][1];
+                memcpy(view_verts + (size_t)v_i * 3 * NV, verts, 3 * NV * sizeof(float));
                 render_pose_t pose;
-                corr_head_pose(pivot, vw->yaw, vw->pitch, 0, (float)o.distance, pose.rotation,
-                               pose.translation);
+                corr_head_pose(pivot, vw->yaw, vw->pitch, 0, (float)o.distance, vw->q, vw->t);
+                memcpy(pose.rotation, vw->q, sizeof vw->q);
+                memcpy(pose.translation, vw->t, sizeof vw->t);
                 render_clear(r, &bg);
                 render_mesh_t rm = {(int)NV, verts, (int)NT, (const int32_t *)tri, NULL, NULL,
                                     mat, NULL, RENDER_MAT_SKIN, 0};
@@ -329,6 +366,7 @@ int main(int argc, char **argv)
                     cli_die(EXIT_RUNTIME, "%s", err);
                 memcpy(rgb, render_rgb(r), 3 * npx);
                 render_depth_cm(r, depth);
+                render_depth_mm(r, view_depth + (size_t)v_i * npx);
                 /* Detect, then run the mesh once more from its own ROI, as facemark does while
                  * tracking: these are the points a tracked face gets. */
                 facedet_track_t tr;
@@ -339,16 +377,14 @@ int main(int argc, char **argv)
                     f = facedet_track(fd, &tr, rgb, o.width, o.height, &res, err, sizeof err);
                 if (f < 0)
                     cli_die(EXIT_RUNTIME, "view %d: %s", v_i, err);
-                uint8_t *lf = lifted + (size_t)v_i * CORR_N_POINTS;
-                memset(lf, 0, CORR_N_POINTS);
                 if (f != 1) {
                     cli_warn("view %d (identity %d, %s, yaw %g pitch %g): no face found", v_i,
                              id, expr_label[e], (double)vw->yaw, (double)vw->pitch);
                     continue;
                 }
+                vw->found = 1;
                 found_views++;
-                float qinv[4] = {pose.rotation[0], -pose.rotation[1], -pose.rotation[2],
-                                 -pose.rotation[3]};
+                float qinv[4] = {vw->q[0], -vw->q[1], -vw->q[2], -vw->q[3]};
                 for (int k = 0; k < CORR_N_POINTS; k++) {
                     float x = res.mesh.pts[k][0], y = res.mesh.pts[k][1];
                     det_xy[((size_t)v_i * CORR_N_POINTS + k) * 2] = x;
@@ -378,8 +414,7 @@ int main(int argc, char **argv)
                         continue;
                     }
                     float c[3] = {(x - cam.cx) * w0 / cam.fx, -(y - cam.cy) * w0 / cam.fy, -w0};
-                    float dcam[3] = {c[0] - pose.translation[0], c[1] - pose.translation[1],
-                                     c[2] - pose.translation[2]}, pm[3];
+                    float dcam[3] = {c[0] - vw->t[0], c[1] - vw->t[1], c[2] - vw->t[2]}, pm[3];
                     quat_rotate(qinv, dcam, pm);
                     uint32_t t;
                     float b[3];
@@ -399,7 +434,7 @@ int main(int argc, char **argv)
                     nm[0] = e1[1] * e2[2] - e1[2] * e2[1];
                     nm[1] = e1[2] * e2[0] - e1[0] * e2[2];
                     nm[2] = e1[0] * e2[1] - e1[1] * e2[0];
-                    quat_rotate(pose.rotation, nm, nc);
+                    quat_rotate(vw->q, nm, nc);
                     float cosv = -(nc[0] * c[0] + nc[1] * c[1] + nc[2] * c[2]) /
                                  (sqrtf(nc[0] * nc[0] + nc[1] * nc[1] + nc[2] * nc[2]) *
                                       sqrtf(c[0] * c[0] + c[1] * c[1] + c[2] * c[2]) + 1e-20f);
@@ -407,12 +442,13 @@ int main(int argc, char **argv)
                         skip_graze++;
                         continue;
                     }
-                    float *s = samples + ((size_t)k * n_views + (size_t)n_samples[k]) * 3;
+                    sample_t *s = &samples[(size_t)k * n_views + (size_t)n_samples[k]++];
+                    s->view = v_i;
+                    s->tri = t;
+                    memcpy(s->bary, b, sizeof b);
                     for (int d = 0; d < 3; d++)
-                        s[d] = b[0] * canon[3 * tv[0] + d] + b[1] * canon[3 * tv[1] + d] +
-                               b[2] * canon[3 * tv[2] + d];
-                    n_samples[k]++;
-                    lf[k] = 1;
+                        s->pos[d] = b[0] * canon[3 * tv[0] + d] + b[1] * canon[3 * tv[1] + d] +
+                                    b[2] * canon[3 * tv[2] + d];
                 }
             }
         }
@@ -421,15 +457,16 @@ int main(int argc, char **argv)
         cli_die(EXIT_RUNTIME, "the detector found the face in only %d of %d renders: the renders "
                 "are not face-like enough for this model", found_views, n_views);
 
-    /* Per point: component-wise median of the lifts on the mean neutral mesh, snapped to its
-     * face surface. */
     static corr_map_t map;
     map.model_vertices = NV;
     map.model_triangles = NT;
     map.topology_crc = corr_topology_crc(tri, NT);
     face_tris_update(&ft, tri, canon);
-    float *tmp = xmalloc((size_t)n_views * sizeof(float));
+    float *tmp = xmalloc((size_t)(n_views + 1) * sizeof(float));
     float *spreads = xmalloc(CORR_N_POINTS * sizeof(float));
+    float *errs_in = xmalloc((size_t)n_views * CORR_N_POINTS * sizeof(float));
+    float *errs_vis = xmalloc((size_t)n_views * CORR_N_POINTS * sizeof(float));
+    size_t n_in = 0, n_vis = 0;
     int min_views = n_views, unseen = 0;
     for (int k = 0; k < CORR_N_POINTS; k++) {
         int n = n_samples[k];
@@ -437,136 +474,159 @@ int main(int argc, char **argv)
             unseen++;
             continue;
         }
-        /* The medoid first (the lift nearest all others: when views disagree in clusters it
-         * sits in the largest), then the component-wise median of the lifts near it. */
-        const float *s = samples + (size_t)k * n_views * 3;
+        sample_t *s = samples + (size_t)k * n_views;
+        /* Candidates: every lift, and the component-wise median of the lifts near their medoid
+         * (the lift nearest all others, which sits in the largest cluster when views
+         * disagree) snapped to the face. The winner reprojects best onto the detections of the
+         * views that lifted the point (mean squared error, each view capped at 4 px). */
         int medoid = 0;
         double best_sum = INFINITY;
         for (int a = 0; a < n; a++) {
             double sum = 0;
             for (int b = 0; b < n; b++)
-                sum += sqrt(pow(s[3 * a] - s[3 * b], 2) + pow(s[3 * a + 1] - s[3 * b + 1], 2) +
-                            pow(s[3 * a + 2] - s[3 * b + 2], 2));
+                sum += dist3(s[a].pos, s[b].pos);
             if (sum < best_sum)
                 best_sum = sum, medoid = a;
         }
         for (int j = 0; j < n; j++)
-            tmp[j] = sqrtf(powf(s[3 * j] - s[3 * medoid], 2) +
-                           powf(s[3 * j + 1] - s[3 * medoid + 1], 2) +
-                           powf(s[3 * j + 2] - s[3 * medoid + 2], 2));
+            tmp[j] = dist3(s[j].pos, s[medoid].pos);
         float radius = 3 * quantile(tmp, (size_t)n, 0.5);
         radius = radius < 0.3f ? 0.3f : radius;
         float med[3];
         for (int d = 0; d < 3; d++) {
             int m_in = 0;
             for (int j = 0; j < n; j++)
-                if (sqrtf(powf(s[3 * j] - s[3 * medoid], 2) +
-                          powf(s[3 * j + 1] - s[3 * medoid + 1], 2) +
-                          powf(s[3 * j + 2] - s[3 * medoid + 2], 2)) <= radius)
-                    tmp[m_in++] = s[3 * j + d];
+                if (dist3(s[j].pos, s[medoid].pos) <= radius)
+                    tmp[m_in++] = s[j].pos[d];
             med[d] = quantile(tmp, (size_t)m_in, 0.5);
         }
+        sample_t cand_med;
+        face_nearest(&ft, tri, canon, med, &cand_med.tri, cand_med.bary);
+        double best_score = INFINITY;
+        const sample_t *best = &cand_med;
+        for (int c = -1; c < n; c++) {
+            const sample_t *cs = c < 0 ? &cand_med : &s[c];
+            double score = 0;
+            for (int j = 0; j < n; j++) {
+                float e = reproj_error(cs, &views[s[j].view], view_verts + (size_t)s[j].view * 3 * NV,
+                                       tri, &cam, det_xy + ((size_t)s[j].view * CORR_N_POINTS + k) * 2, NULL);
+                e = e < 4 ? e : 4;
+                score += (double)e * e;
+            }
+            if (score < best_score)
+                best_score = score, best = cs;
+        }
         corr_point_t *cp = &map.point[k];
-        face_nearest(&ft, tri, canon, med, &cp->triangle, cp->bary);
-        float sp[3] = {0, 0, 0};
+        cp->triangle = best->tri;
+        memcpy(cp->bary, best->bary, sizeof cp->bary);
+        float sp[3];
         const uint32_t *tv = tri + 3 * (size_t)cp->triangle;
         for (int d = 0; d < 3; d++)
             sp[d] = cp->bary[0] * canon[3 * tv[0] + d] + cp->bary[1] * canon[3 * tv[1] + d] +
                     cp->bary[2] * canon[3 * tv[2] + d];
         float bestv = INFINITY;
-        for (uint32_t v = 0; v < NV; v++) {
-            if (!in_face[v])
-                continue;
-            float dd = 0;
-            for (int d = 0; d < 3; d++)
-                dd += (canon[3 * v + d] - sp[d]) * (canon[3 * v + d] - sp[d]);
-            if (dd < bestv)
-                bestv = dd, cp->vertex = v;
-        }
-        for (int j = 0; j < n; j++) {
-            float dd = 0;
-            for (int d = 0; d < 3; d++)
-                dd += (s[3 * j + d] - sp[d]) * (s[3 * j + d] - sp[d]);
-            tmp[j] = sqrtf(dd);
-        }
+        for (uint32_t v = 0; v < NV; v++)
+            if (in_face[v]) {
+                float dd = dist3(canon + 3 * v, sp);
+                if (dd < bestv)
+                    bestv = dd, cp->vertex = v;
+            }
+        for (int j = 0; j < n; j++)
+            tmp[j] = dist3(s[j].pos, sp);
         cp->spread_cm = quantile(tmp, (size_t)n, 0.5);
         cp->views = (uint32_t)n;
         spreads[k] = cp->spread_cm;
         min_views = n < min_views ? n : min_views;
+        /* Reprojection: in the views that lifted the point, and in every view where the mapped
+         * point is visible (the detector may slide a point there, e.g. along the silhouette). */
+        for (int j = 0; j < n; j++)
+            errs_in[n_in++] = reproj_error(best, &views[s[j].view],
+                                           view_verts + (size_t)s[j].view * 3 * NV, tri, &cam,
+                                           det_xy + ((size_t)s[j].view * CORR_N_POINTS + k) * 2,
+                                           NULL);
+        int nk = 0;
+        for (int vi = 0; vi < n_views; vi++) {
+            if (!views[vi].found)
+                continue;
+            float w;
+            float e = reproj_error(best, &views[vi], view_verts + (size_t)vi * 3 * NV, tri, &cam,
+                                   det_xy + ((size_t)vi * CORR_N_POINTS + k) * 2, &w);
+            float uv[2];
+            const float *vv = view_verts + (size_t)vi * 3 * NV;
+            float pp[3];
+            for (int d = 0; d < 3; d++)
+                pp[d] = cp->bary[0] * vv[3 * tv[0] + d] + cp->bary[1] * vv[3 * tv[1] + d] +
+                        cp->bary[2] * vv[3 * tv[2] + d];
+            corr_project(views[vi].q, views[vi].t, cam.fx, cam.fy, cam.cx, cam.cy, pp, uv);
+            int i = (int)floorf(uv[1]), jj = (int)floorf(uv[0]);
+            if (i < 0 || jj < 0 || i >= o.height || jj >= o.width)
+                continue;
+            uint16_t dmm = view_depth[(size_t)vi * npx + (size_t)i * o.width + jj];
+            if (!dmm || fabsf(dmm / 10.0f - w) > 0.5f)
+                continue;
+            errs_vis[n_vis++] = e;
+            tmp[nk++] = e;
+        }
+        cp->err_px = nk ? quantile(tmp, (size_t)nk, 0.9) : 0;
     }
     if (unseen)
         cli_die(EXIT_RUNTIME, "%d of the %d points were never lifted onto the face in %d views "
                 "(more poses or identities may help)", unseen, CORR_N_POINTS, found_views);
 
-    /* iBUG-68: for each landmark vertex, the nearest mapped point on the mean neutral mesh. */
+    /* iBUG-68: each landmark vertex gets its own mapped point, nearest first (greedy over all
+     * pairs). Distances are summed over the mean neutral mesh and the same with the jaw open,
+     * which tells the upper inner lip from the lower one (they touch when the mouth is closed). */
     float *mapped = xmalloc(CORR_N_POINTS * 3 * sizeof(float));
+    float *mapped_open = xmalloc(CORR_N_POINTS * 3 * sizeof(float));
+    float *cost = xmalloc((size_t)CORR_N_IBUG * CORR_N_POINTS * sizeof(float));
     corr_eval(&map, canon, tri, mapped);
-    for (int l = 0; l < CORR_N_IBUG; l++) {
-        const float *q = canon + 3 * (size_t)lm[l];
-        float best = INFINITY;
-        for (int k = 0; k < CORR_N_POINTS; k++) {
-            float dd = 0;
-            for (int d = 0; d < 3; d++)
-                dd += (mapped[3 * k + d] - q[d]) * (mapped[3 * k + d] - q[d]);
-            if (dd < best)
-                best = dd, map.ibug[l] = (uint32_t)k;
-        }
-        map.ibug_dist_cm[l] = sqrtf(best);
+    set_expression(m, 1, w_exp);
+    if (ml_eval(m, NULL, w_exp, verts))
+        cli_die(EXIT_RUNTIME, "out of memory evaluating the model");
+    corr_eval(&map, verts, tri, mapped_open);
+    for (int l = 0; l < CORR_N_IBUG; l++)
+        for (int k = 0; k < CORR_N_POINTS; k++)
+            cost[l * CORR_N_POINTS + k] = dist3(mapped + 3 * k, canon + 3 * (size_t)lm[l]) +
+                                          dist3(mapped_open + 3 * k, verts + 3 * (size_t)lm[l]);
+    uint8_t l_done[CORR_N_IBUG] = {0}, k_used[CORR_N_POINTS] = {0};
+    for (int round = 0; round < CORR_N_IBUG; round++) {
+        int bl = -1, bk = -1;
+        float bc = INFINITY;
+        for (int l = 0; l < CORR_N_IBUG; l++)
+            for (int k = 0; k < CORR_N_POINTS && !l_done[l]; k++)
+                if (!k_used[k] && cost[l * CORR_N_POINTS + k] < bc)
+                    bc = cost[l * CORR_N_POINTS + k], bl = l, bk = k;
+        l_done[bl] = 1, k_used[bk] = 1;
+        map.ibug[bl] = (uint32_t)bk;
+        map.ibug_dist_cm[bl] = dist3(mapped + 3 * bk, canon + 3 * (size_t)lm[bl]);
     }
+    free(mapped_open), free(cost);
     if (corr_write(&map, o.out, err, sizeof err))
         cli_die(EXIT_RUNTIME, "%s", err);
 
-    /* Reprojection of the map in the views it came from (lifted points only). */
-    float *errs = xmalloc((size_t)n_views * CORR_N_POINTS * sizeof(float));
-    size_t n_err = 0;
-    float *pts = xmalloc(CORR_N_POINTS * 3 * sizeof(float));
-    for (int vi = 0; vi < n_views; vi++) {
-        const view_t *vw = &views[vi];
-        const uint8_t *lf = lifted + (size_t)vi * CORR_N_POINTS;
-        int any = 0;
-        for (int k = 0; k < CORR_N_POINTS; k++)
-            any |= lf[k];
-        if (!any && !o.png_dir)
-            continue;
-        const float *w_id = w_ids + (size_t)vw->identity * NI;
-        set_expression(m, vw->expression, w_exp);
-        if (ml_eval(m, w_id, NULL, neutral) || ml_eval(m, w_id, w_exp, verts))
-            cli_die(EXIT_RUNTIME, "out of memory evaluating the model");
-        float pivot[3] = {0, 0, 0};
-        uint32_t nf = 0;
-        for (uint32_t k = 0; k < NV; k++)
-            if (in_face[k]) {
-                for (int d = 0; d < 3; d++)
-                    pivot[d] += neutral[3 * k + d];
-                nf++;
-            }
-        for (int d = 0; d < 3; d++)
-            pivot[d] /= (float)nf;
-        float q[4], t[3];
-        corr_head_pose(pivot, vw->yaw, vw->pitch, 0, (float)o.distance, q, t);
-        corr_eval(&map, verts, tri, pts);
-        const float *dxy = det_xy + (size_t)vi * CORR_N_POINTS * 2;
-        for (int k = 0; k < CORR_N_POINTS; k++) {
-            if (!lf[k])
-                continue;
-            float uv[2];
-            corr_project(q, t, cam.fx, cam.fy, cam.cx, cam.cy, pts + 3 * k, uv);
-            errs[n_err++] = hypotf(uv[0] - dxy[2 * k], uv[1] - dxy[2 * k + 1]);
-        }
-        if (o.png_dir) {
-            if (ml_eval(m, w_id, NULL, neutral) || actor_vertex_materials(m, neutral, mat))
-                cli_die(EXIT_RUNTIME, "cannot derive materials");
-            render_pose_t pose = {{q[0], q[1], q[2], q[3]}, {t[0], t[1], t[2]}};
+    if (o.png_dir) {
+        float *pts = xmalloc(CORR_N_POINTS * 3 * sizeof(float));
+        for (int vi = 0; vi < n_views; vi++) {
+            const view_t *vw = &views[vi];
+            const float *vv = view_verts + (size_t)vi * 3 * NV;
+            if (ml_eval(m, w_ids + (size_t)vw->identity * NI, NULL, neutral) ||
+                actor_vertex_materials(m, neutral, mat))
+                cli_die(EXIT_RUNTIME, "cannot derive the materials");
+            render_pose_t pose = {{vw->q[0], vw->q[1], vw->q[2], vw->q[3]},
+                                  {vw->t[0], vw->t[1], vw->t[2]}};
             render_clear(r, &bg);
-            render_mesh_t rm = {(int)NV, verts, (int)NT, (const int32_t *)tri, NULL, NULL, mat,
+            render_mesh_t rm = {(int)NV, vv, (int)NT, (const int32_t *)tri, NULL, NULL, mat,
                                 NULL, RENDER_MAT_SKIN, 0};
             if (render_draw_mesh(r, &rm, &pose, err, sizeof err))
                 cli_die(EXIT_RUNTIME, "%s", err);
             memcpy(rgb, render_rgb(r), 3 * npx);
+            corr_eval(&map, vv, tri, pts);
+            const float *dxy = det_xy + (size_t)vi * CORR_N_POINTS * 2;
             for (int k = 0; k < CORR_N_POINTS; k++) {
                 float uv[2];
-                corr_project(q, t, cam.fx, cam.fy, cam.cx, cam.cy, pts + 3 * k, uv);
-                dot(rgb, o.width, o.height, dxy[2 * k], dxy[2 * k + 1], 0, 255, 0);
+                corr_project(vw->q, vw->t, cam.fx, cam.fy, cam.cx, cam.cy, pts + 3 * k, uv);
+                if (vw->found)
+                    dot(rgb, o.width, o.height, dxy[2 * k], dxy[2 * k + 1], 0, 255, 0);
                 dot(rgb, o.width, o.height, uv[0], uv[1], 255, 0, 0);
             }
             char path[4096];
@@ -574,23 +634,27 @@ int main(int argc, char **argv)
             if (image_png_write_rgb(path, o.width, o.height, rgb, err, sizeof err))
                 cli_die(EXIT_RUNTIME, "%s", err);
         }
+        free(pts);
     }
     if (!o.quiet) {
         float sp50 = quantile(spreads, CORR_N_POINTS, 0.5), sp90 = quantile(spreads, CORR_N_POINTS, 0.9);
         float spmax = spreads[CORR_N_POINTS - 1];
-        float e50 = quantile(errs, n_err, 0.5), e90 = quantile(errs, n_err, 0.9);
         float ib_max = 0;
         for (int l = 0; l < CORR_N_IBUG; l++)
             ib_max = map.ibug_dist_cm[l] > ib_max ? map.ibug_dist_cm[l] : ib_max;
         fprintf(stderr, "mlcorrespond: views %d, face found in %d; points 468, views per point "
                 "min %d\n", n_views, found_views, min_views);
         fprintf(stderr, "mlcorrespond: lifts skipped: %ld outside image, %ld background, %ld depth "
-                "edge, %ld grazing, %ld off the face region\n", skip_out, skip_bg, skip_edge, skip_graze,
-                skip_far);
+                "edge, %ld grazing, %ld off the face region\n", skip_out, skip_bg, skip_edge,
+                skip_graze, skip_far);
         fprintf(stderr, "mlcorrespond: spread (cm, per point): median %.3f, p90 %.3f, max %.3f\n",
                 (double)sp50, (double)sp90, (double)spmax);
-        fprintf(stderr, "mlcorrespond: reprojection in the building views (px, %zu points): "
-                "median %.2f, p90 %.2f\n", n_err, (double)e50, (double)e90);
+        fprintf(stderr, "mlcorrespond: reprojection (px) in the views that lifted each point "
+                "(%zu): median %.2f, p90 %.2f\n", n_in, (double)quantile(errs_in, n_in, 0.5),
+                (double)quantile(errs_in, n_in, 0.9));
+        fprintf(stderr, "mlcorrespond: reprojection (px) wherever the mapped point is visible "
+                "(%zu): median %.2f, p90 %.2f\n", n_vis, (double)quantile(errs_vis, n_vis, 0.5),
+                (double)quantile(errs_vis, n_vis, 0.9));
         fprintf(stderr, "mlcorrespond: iBUG-68 from mapped points: max distance %.3f cm\n",
                 (double)ib_max);
         fprintf(stderr, "mlcorrespond: wrote %s\n", o.out);
@@ -600,7 +664,7 @@ int main(int argc, char **argv)
     ml_free(m);
     free(in_face), free(ft.tri), free(ft.sphere), free(canon), free(verts), free(neutral);
     free(w_exp), free(w_ids), free(mat), free(depth), free(rgb), free(views), free(det_xy);
-    free(lifted), free(samples), free(n_samples), free(tmp), free(spreads), free(mapped);
-    free(errs), free(pts);
+    free(view_verts), free(view_depth), free(samples), free(n_samples), free(tmp);
+    free(spreads), free(mapped), free(errs_in), free(errs_vis);
     return EXIT_OK;
 }

@@ -147,6 +147,9 @@ static int check_values(const corr_map_t *m, char *err, size_t errsz)
         if (!(p->spread_cm >= 0 && p->spread_cm < 100))
             return fail(err, errsz, CORR_EFORMAT, "point %d: spread %g cm", i,
                         (double)p->spread_cm);
+        if (!(p->err_px >= 0 && p->err_px < 1e5))
+            return fail(err, errsz, CORR_EFORMAT, "point %d: error %g px", i,
+                        (double)p->err_px);
     }
     for (int i = 0; i < CORR_N_IBUG; i++) {
         if (m->ibug[i] >= CORR_N_POINTS)
@@ -220,8 +223,9 @@ int corr_parse(const void *buf, size_t len, corr_map_t *out, char *err, size_t e
         if (strncmp(line, "p ", 2) || parse_u32(&s, &idx) || idx != i ||
             parse_u32(&s, &p->triangle) || parse_f(&s, &p->bary[0]) ||
             parse_f(&s, &p->bary[1]) || parse_f(&s, &p->bary[2]) || parse_u32(&s, &p->vertex) ||
-            parse_f(&s, &p->spread_cm) || parse_u32(&s, &p->views) || *s)
-            BAD("line %d: want 'p %u TRIANGLE B0 B1 B2 VERTEX SPREAD VIEWS', got '%.60s'",
+            parse_f(&s, &p->spread_cm) || parse_f(&s, &p->err_px) ||
+            parse_u32(&s, &p->views) || *s)
+            BAD("line %d: want 'p %u TRIANGLE B0 B1 B2 VERTEX SPREAD ERR VIEWS', got '%.60s'",
                 c.line, i, line);
     }
     NEXT("ibug");
@@ -309,11 +313,12 @@ int corr_write(const corr_map_t *map, const char *path, char *err, size_t errsz)
     PUT("# MediaPipe face mesh (468 points) -> face model surface; schemas/facemodel-mediapipe.md\n");
     PUT("model_vertices %u\nmodel_triangles %u\ntopology_crc %08x\n", map->model_vertices,
         map->model_triangles, map->topology_crc);
-    PUT("points %d\n# p POINT TRIANGLE B0 B1 B2 VERTEX SPREAD_CM VIEWS\n", CORR_N_POINTS);
+    PUT("points %d\n# p POINT TRIANGLE B0 B1 B2 VERTEX SPREAD_CM ERR_PX VIEWS\n", CORR_N_POINTS);
     for (int i = 0; i < CORR_N_POINTS; i++) {
         const corr_point_t *p = &map->point[i];
-        PUT("p %d %u %.6f %.6f %.6f %u %.4f %u\n", i, p->triangle, (double)p->bary[0],
-            (double)p->bary[1], (double)p->bary[2], p->vertex, (double)p->spread_cm, p->views);
+        PUT("p %d %u %.6f %.6f %.6f %u %.4f %.2f %u\n", i, p->triangle, (double)p->bary[0],
+            (double)p->bary[1], (double)p->bary[2], p->vertex, (double)p->spread_cm,
+            (double)p->err_px, p->views);
     }
     PUT("ibug %d\n# l LANDMARK POINT DIST_CM\n", CORR_N_IBUG);
     for (int i = 0; i < CORR_N_IBUG; i++)

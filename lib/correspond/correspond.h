@@ -39,6 +39,9 @@ typedef struct {
     uint32_t vertex;   /* model vertex nearest the surface point */
     float spread_cm;   /* median distance of the per-view lifts from the stored point,
                           on the mean neutral mesh (how consistently the detector puts it) */
+    float err_px;      /* 90th percentile of its reprojection error against the detector over
+                          the building renders where it is visible (640x480): large for points
+                          the detector slides along the silhouette (the face oval) */
     uint32_t views;    /* renders that contributed */
 } corr_point_t;
 
