@@ -174,7 +174,7 @@ int corr_parse(const void *buf, size_t len, corr_map_t *out, char *err, size_t e
     int too_long, r;
     corr_map_t *m = calloc(1, sizeof *m);
     if (!m)
-        return fail(err, errsz, CORR_EFORMAT, "out of memory");
+        return fail(err, errsz, CORR_ENOMEM, "out of memory");
     int rc = CORR_EFORMAT;
 #define NEXT(what)                                                                           \
     do {                                                                                     \
@@ -268,7 +268,7 @@ int corr_load(const char *path, corr_map_t *out, char *err, size_t errsz)
     char *buf = malloc(CORR_MAX_FILE + 1);
     if (!buf) {
         fclose(f);
-        return fail(err, errsz, CORR_EIO, "out of memory reading '%s'", path);
+        return fail(err, errsz, CORR_ENOMEM, "out of memory reading '%s'", path);
     }
     size_t n = fread(buf, 1, CORR_MAX_FILE + 1, f);
     int rerr = ferror(f);
@@ -299,7 +299,7 @@ int corr_write(const corr_map_t *map, const char *path, char *err, size_t errsz)
     size_t cap = 128 * 1024, len = 0;
     char *buf = malloc(cap);
     if (!buf)
-        return fail(err, errsz, CORR_EIO, "out of memory");
+        return fail(err, errsz, CORR_ENOMEM, "out of memory");
 #define PUT(...)                                                                             \
     do {                                                                                     \
         int k_ = snprintf(buf + len, cap - len, __VA_ARGS__);                                \
@@ -330,7 +330,7 @@ int corr_write(const corr_map_t *map, const char *path, char *err, size_t errsz)
     corr_map_t *back = malloc(sizeof *back);
     if (!back) {
         free(buf);
-        return fail(err, errsz, CORR_EIO, "out of memory");
+        return fail(err, errsz, CORR_ENOMEM, "out of memory");
     }
     rc = corr_parse(buf, len, back, err, errsz);
     free(back);

@@ -25,6 +25,7 @@ enum {
     CORR_EFORMAT = -2, /* not a map file, truncated, CRC mismatch, bad value */
     CORR_EMODEL = -3,  /* the map was built for a model with another topology */
     CORR_EARG = -4,
+    CORR_ENOMEM = -5,
 };
 
 #define CORR_MAGIC "AVFMPMAP"
@@ -57,18 +58,21 @@ typedef struct {
  * topology fingerprint stored in the header. */
 uint32_t corr_topology_crc(const uint32_t *tri, uint32_t n_tri);
 
-/* Parse a map file held in buf (len bytes, need not be NUL-terminated): magic and version,
- * header counts, every line in order, the final CRC line over all bytes before it. Indices are
- * checked against the header's model counts, barycentrics for range, point and landmark
- * counts for exactness. *out is filled only on success. CORR_OK or CORR_EFORMAT. */
+/* Parse a map file held in buf (len bytes, need not be NUL-terminated; the caller keeps it):
+ * magic and version, header counts, every line in order, the final CRC line over all bytes
+ * before it. Indices are checked against the header's model counts, barycentrics for range,
+ * point and landmark counts for exactness. *out (caller-owned) is written only on success.
+ * CORR_OK, CORR_EFORMAT, CORR_ENOMEM or CORR_EARG (NULL buf or out). */
 int corr_parse(const void *buf, size_t len, corr_map_t *out, char *err, size_t errsz);
 
-/* corr_parse on the file at path (at most CORR_MAX_FILE bytes). CORR_OK, CORR_EIO or
- * CORR_EFORMAT. */
+/* corr_parse on the file at path (at most CORR_MAX_FILE bytes); err names the file. CORR_OK,
+ * CORR_EIO (cannot open or read), CORR_EFORMAT, CORR_ENOMEM or CORR_EARG. */
 int corr_load(const char *path, corr_map_t *out, char *err, size_t errsz);
 
-/* Write map to path in the format corr_parse reads (comment lines included). The map's values
- * are checked first (as corr_parse would). CORR_OK, CORR_EFORMAT or CORR_EIO. */
+/* Write map to path in the format corr_parse reads (comment lines included), replacing the
+ * file. The map's values are checked first, and the text is parsed back before anything is
+ * written, so a written map always loads. CORR_OK, CORR_EFORMAT (a value out of range: nothing
+ * written), CORR_EIO, CORR_ENOMEM or CORR_EARG. */
 int corr_write(const corr_map_t *map, const char *path, char *err, size_t errsz);
 
 /* Check that map was built for a model with this topology (vertex count, triangle count, and
@@ -77,8 +81,10 @@ int corr_check_model(const corr_map_t *map, uint32_t n_vertices, const uint32_t 
                      uint32_t n_tri, char *err, size_t errsz);
 
 /* The 468 mapped surface points on a mesh of this topology: out[3 i..3 i+2] = the barycentric
- * combination of point i's triangle corners in verts (3 floats per vertex). tri is the model's
- * triangle list; the caller has checked the map with corr_check_model. */
+ * combination of point i's triangle corners in verts (3 floats per vertex, e.g. from ml_eval
+ * for any identity and expression). tri is the model's triangle list; out is caller-owned,
+ * 3 * CORR_N_POINTS floats. The caller has checked the map with corr_check_model (indices are
+ * not re-checked here). */
 void corr_eval(const corr_map_t *map, const float *verts, const uint32_t *tri, float *out);
 
 /* Closest point to p on triangle (a, b, c): its barycentric coordinates into bary and the

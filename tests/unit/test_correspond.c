@@ -2,7 +2,10 @@
  * covers the 468 points with valid triangles and vertices; damaged maps are refused; and on a
  * fresh render (an identity, expression and pose that bin/mlcorrespond did not use) the mapped
  * points reproject onto the detector's points: median < 2 px and 90th percentile < 4.5 px at
- * 640x480 over the points visible in the render (measured when written: 1.2 and 2.8 px).
+ * 640x480 over the points visible in the render, and < 8 px at most for the points the map
+ * does not flag as outline points (err_px <= 10). Measured when written: median 1.41 px,
+ * 90th percentile 2.49 px over 448 visible points, 5.95 px at most over the 437 unflagged ones;
+ * the 11 outline points, which the detector slides along the silhouette, reach 36 px.
  * The render test skips (PASS ... skipped) when the face models are absent (offline). */
 #include <math.h>
 #include <string.h>
@@ -115,7 +118,24 @@ static void test_map_loads_and_fits_model(void)
             printf("  MediaPipe %d is %.2f cm from iBUG %d\n", pairs[k][0], (double)d, pairs[k][1]);
         CHECK(d <= 1.0f);
     }
-    free(v), free(face);
+    /* With the jaw open the inner lips part: iBUG 62 / 66 (upper / lower inner lip centre)
+     * must come from MediaPipe's 13 / 14, not from one point between them. */
+    float *wexp = calloc(ml_n_exp(m), sizeof(float));
+    CHECK(wexp);
+    wexp[ml_expr_index(m, "jawOpen")] = 0.3f;
+    CHECK(ml_eval(m, NULL, wexp, v) == 0);
+    corr_eval(&map, v, tri, pts);
+    const int lips[][2] = {{13, 62}, {14, 66}};
+    for (size_t k = 0; k < 2; k++) {
+        const float *a = pts + 3 * lips[k][0], *b = v + 3 * lm[lips[k][1]];
+        float d = sqrtf(powf(a[0] - b[0], 2) + powf(a[1] - b[1], 2) + powf(a[2] - b[2], 2));
+        if (d > 0.5f)
+            printf("  jaw open: MediaPipe %d is %.2f cm from iBUG %d\n", lips[k][0], (double)d,
+                   lips[k][1]);
+        CHECK(d <= 0.5f);
+        CHECK(map.ibug[lips[k][1]] == (uint32_t)lips[k][0]);
+    }
+    free(wexp), free(v), free(face);
     ml_free(m);
 }
 
@@ -234,9 +254,9 @@ static void test_reprojection_on_fresh_render(void)
     facedet_track_reset(&tr);
     CHECK(facedet_track(fd, &tr, render_rgb(r), 640, 480, &res, err, sizeof err) == 1);
     CHECK(facedet_track(fd, &tr, render_rgb(r), 640, 480, &res, err, sizeof err) == 1);
-    float pts[CORR_N_POINTS * 3], e_vis[CORR_N_POINTS], e_all[CORR_N_POINTS];
+    float pts[CORR_N_POINTS * 3], e_vis[CORR_N_POINTS], e_all[CORR_N_POINTS], e_max_inner = 0;
     corr_eval(&map, v, tri, pts);
-    int n_vis = 0;
+    int n_vis = 0, n_outline = 0;
     for (int k = 0; k < CORR_N_POINTS; k++) {
         float uv[2];
         float w = corr_project(pose.rotation, pose.translation, cam.fx, cam.fy, cam.cx, cam.cy,
@@ -245,8 +265,14 @@ static void test_reprojection_on_fresh_render(void)
         e_all[k] = e;
         int i = (int)floorf(uv[1]), j = (int)floorf(uv[0]);
         /* visible: the render's depth at the projection is this point's (not in front of it) */
-        if (i >= 0 && j >= 0 && i < 480 && j < 640 && fabsf(depth[i * 640 + j] - w) < 0.5f)
+        if (i >= 0 && j >= 0 && i < 480 && j < 640 && fabsf(depth[i * 640 + j] - w) < 0.5f) {
             e_vis[n_vis++] = e;
+            /* points the map does not flag as outline points (err_px <= 10) stay close */
+            if (map.point[k].err_px <= 10)
+                e_max_inner = e > e_max_inner ? e : e_max_inner;
+            else
+                n_outline++;
+        }
     }
     qsort(e_vis, (size_t)n_vis, sizeof(float), cmp_float);
     qsort(e_all, CORR_N_POINTS, sizeof(float), cmp_float);
@@ -255,7 +281,10 @@ static void test_reprojection_on_fresh_render(void)
            "max %.2f px (all 468: median %.2f, p90 %.2f)\n", n_vis, (double)med, (double)p90,
            (double)e_vis[n_vis - 1], (double)e_all[CORR_N_POINTS / 2],
            (double)e_all[(int)(0.9 * (CORR_N_POINTS - 1) + 0.5)]);
+    printf("  fresh render: max %.2f px over the %d visible points with err_px <= 10 (%d outline "
+           "points visible)\n", (double)e_max_inner, n_vis - n_outline, n_outline);
     CHECK(n_vis >= 400);
+    CHECK(e_max_inner < 8);
     CHECK(med < 2.0f);
     CHECK(p90 < 4.5f);
     free(depth), free(w_id), free(w_exp), free(neutral), free(v), free(mat), free(face);
