@@ -5,7 +5,7 @@
 . "$(dirname "$0")/lib.sh"
 K="$BIN/kinect-grab" FC="$BIN/framecat"
 cd "$AVFACE_ROOT"
-AV=${AV_REAL:-../shared/av-real}
+AV=${AV_REAL:-$AVFACE_SHARED/av-real}
 
 expect_ok kgv_help -- "$K" --help
 check kgv_help_file grep -q -- '--replay FILE' "$T/out"
