@@ -18,8 +18,7 @@
 #include "util/rng.h"
 
 static const char usage[] =
-    "mlcorrespond: map MediaPipe's 468 face-mesh points onto the face model's surface by\n"
-    "rendering the model and running the face detector on the renders.\n"
+    "mlcorrespond: map MediaPipe's 468 face-mesh points onto the face model via its renders.\n"
     "Usage: mlcorrespond [options] -o FILE.map\n"
     "  -o, --out FILE      the map to write (schemas/facemodel-mediapipe.md), e.g.\n"
     "                      data/face-mediapipe.map\n"
@@ -35,11 +34,14 @@ static const char usage[] =
     "  -q, --quiet         no summary on stderr\n"
     "  -h, --help          this text\n"
     "Views: every identity x {neutral, jawOpen 0.3, mouthSmile 0.4} x {frontal, yaw +-20,\n"
-    "pitch +-10 degrees}. A point is lifted in a view unless it falls on the background or a\n"
-    "depth edge, or lands more than 1 cm from the model's face region; its position is the\n"
-    "median over views, carried to the mean neutral mesh through the triangle it landed on.\n"
-    "The summary gives the views used, the per-point spread and the reprojection error (px) of\n"
-    "the mapped points against the detector in those views.\n";
+    "pitch +-10 degrees}. A point is lifted through the rendered depth onto the model's face\n"
+    "region in a view unless it falls on the background, a depth edge or a grazing surface, or\n"
+    "lands more than 1 cm from the face region; each lift is carried to the mean neutral mesh\n"
+    "through the triangle it landed on, and the point's entry is the lift (or the robust median\n"
+    "of the lifts) that reprojects best onto the detections. The summary (stderr) gives the\n"
+    "views used, the per-point spread and the reprojection error (px) against the detector.\n"
+    "Deterministic: the same model and detector give the same file. Exit 0, 1 on a data error\n"
+    "(model or detector missing, face not found in most renders), 2 on a usage error.\n";
 
 typedef struct {
     const char *out, *model, *models, *png_dir;
