@@ -4,7 +4,8 @@
 # b0440-b0539 (N_PROMPTS of them, default all 100); voices awb (never trained on) and slt (a
 # training voice). A boundary is every start and end of a non-silence phone (the phone
 # sequences match one to one, both coming from flite's front end); utterances whose
-# sequences differ are counted, not scored. Prints one line:
+# sequences differ are counted, not scored. Pauses: flite's silences between words, found
+# when an aligned silence overlaps one; spurious aligned silences overlap none. Prints one line:
 # {"name":"dnn-align", mean absolute boundary error in ms, % within 20 ms, per voice, ...}
 # or {"name":"dnn-align","skipped":"no acoustic model"} without data/acoustic.model.
 set -euo pipefail
@@ -22,7 +23,9 @@ trap 'rm -rf "$tmp"' EXIT
 export OPENBLAS_NUM_THREADS=1
 prompts=../shared/speech/cmuarctic.data
 [ -f "$prompts" ] || prompts=/work/shared/speech/cmuarctic.data
-sed -n 's/^( arctic_b0\(4[4-9][0-9]\|5[0-3][0-9]\) "\(.*\)" )$/\2/p' "$prompts" | head -n "$N_PROMPTS" >"$tmp/text"
+# (no `| head`: under pipefail its early exit would fail sed with SIGPIPE)
+sed -n 's/^( arctic_b0\(4[4-9][0-9]\|5[0-3][0-9]\) "\(.*\)" )$/\2/p' "$prompts" >"$tmp/all"
+head -n "$N_PROMPTS" "$tmp/all" >"$tmp/text"
 
 "$bin/dnn-pspp" --model "$MODEL" --classes >"$tmp/classes"
 t0=$(date +%s.%N)
@@ -41,6 +44,12 @@ import json, sys
 tmp, t0, t1 = sys.argv[1], float(sys.argv[2]), float(sys.argv[3])
 out = {'name': 'dnn-align', 'prompts': 'arctic_b0440+ (held out)', 'model': sys.argv[4]}
 all_err, all_signed, n_utt, n_mismatch = [], [], 0, 0
+pauses = {'truth': 0, 'found': 0, 'spurious': 0}
+
+
+def inner_sils(seq):
+    """Spans of the silences between two speech phones."""
+    return [p for i, p in enumerate(seq) if p[0] == 'sil' and 0 < i < len(seq) - 1]
 for v in ('awb', 'slt'):
     utts, truth, ali = [], [], []
     for line in open('%s/%s.json' % (tmp, v)):
@@ -62,6 +71,12 @@ for v in ('awb', 'slt'):
         if [p[0] for p in t] != [p[0] for p in a]:
             n_mismatch += 1
             continue
+        # Pauses inside the utterance: a truth pause is found when an aligned one overlaps it.
+        ts, as_ = inner_sils(truth), inner_sils(ali)
+        hit = [any(a[1] < t[2] and t[1] < a[2] for a in as_) for t in ts]
+        pauses['truth'] += len(ts)
+        pauses['found'] += sum(hit)
+        pauses['spurious'] += sum(not any(a[1] < t[2] and t[1] < a[2] for t in ts) for a in as_)
         seen = set()
         for (_, ts, te), (_, as_, ae) in zip(t, a):
             for tb, ab in ((ts, as_), (te, ae)):
@@ -79,6 +94,9 @@ srt = sorted(all_err)
 out['median_error_ms'] = round(srt[len(srt) // 2], 1) if srt else None
 out['mean_signed_error_ms'] = round(sum(all_signed) / max(len(all_signed), 1), 1)
 out['boundaries'] = len(all_err)
+out['pauses_truth'] = pauses['truth']
+out['pauses_found'] = pauses['found']
+out['pauses_spurious'] = pauses['spurious']
 out['utterances'] = n_utt
 out['phone_sequence_mismatches'] = n_mismatch
 out['seconds'] = round(t1 - t0, 1)
