@@ -42,10 +42,11 @@ static const char usage[] =
     "  --resume             continue from --checkpoint FILE (same options)\n"
     "  -h, --help           this text\n"
     "Input: frame files given as arguments, or stdin. Each END frame or file ends an\n"
-    "utterance. A PLP frame's class is the phone of the LABEL span holding its t_us and the\n"
-    "state given by the LABEL (1..3), or for a whole-phone LABEL (state 0) the third of the\n"
-    "span it falls in; PLP frames outside every span are context only. Classes: the 40 phones\n"
-    "of schemas/phones.md x 3 states, named PHONE_STATE (sil_1 .. zh_3). Validation holds out\n"
+    "utterance, and so does the middle of a sil span of 250 ms or more. A PLP frame's class\n"
+    "is the phone of the LABEL span holding its t_us and the state given by the LABEL\n"
+    "(1..3), or for a whole-phone LABEL (state 0) the third of the span it falls in; PLP\n"
+    "frames outside every span are context only. Classes: the 40 phones of\n"
+    "schemas/phones.md x 3 states, named PHONE_STATE (sil_1 .. zh_3). Validation holds out\n"
     "whole utterances; the best sweep by validation frame accuracy is written. Deterministic\n"
     "for a seed (OpenBLAS runs on one thread). Progress on stderr: a bar with frames/s and\n"
     "ETA on a terminal, one line per sweep otherwise.\n";
@@ -208,7 +209,19 @@ static int cmp_label(const void *a, const void *b)
     return x->t_us < y->t_us ? -1 : x->t_us > y->t_us;
 }
 
-/* Close the current utterance: give each of its frames its class. */
+/* The centre of sil spans at least this long splits a stream into utterances for the
+ * validation split (tts-label writes utterances on one clock with 0.3 s sil gaps). */
+#define SPLIT_SIL_US 250000
+
+static void cut_segment(corpus_t *c, size_t at)
+{
+    c->seg_start = grow(c->seg_start, &c->seg_cap, c->n_seg + 2, sizeof(size_t));
+    c->n_seg++;
+    c->seg_start[c->n_seg] = at;
+}
+
+/* Close the current stream segment: give each of its frames its class, and split it into
+ * utterances at END (the caller) and in the middle of long silences. */
 static void end_utterance(corpus_t *c)
 {
     size_t first = c->seg_start[c->n_seg];
@@ -217,6 +230,7 @@ static void end_utterance(corpus_t *c)
         return;
     }
     qsort(c->labels, c->n_lab, sizeof *c->labels, cmp_label);
+    const label_t *prev = NULL;
     for (size_t i = first; i < c->n; i++) {
         int64_t t = c->t_us[i - first];
         /* The last label starting at or before t. */
@@ -240,11 +254,16 @@ static void end_utterance(corpus_t *c)
             state = state > 3 ? 3 : state;
         }
         c->cls[i] = l->phone * 3 + state - 1;
+        /* First frame past the centre of a long silence inside the stream: a new utterance. */
+        if (l->phone == PHONE_SIL && l->dur >= SPLIT_SIL_US && l != prev &&
+            t >= l->t_us + (int64_t)l->dur / 2 && i > c->seg_start[c->n_seg] &&
+            l->t_us > c->t_us[0] && l->t_us + (int64_t)l->dur < c->t_us[c->n - 1 - first]) {
+            cut_segment(c, i);
+            prev = l;
+        }
     }
     c->n_lab = 0;
-    c->seg_start = grow(c->seg_start, &c->seg_cap, c->n_seg + 2, sizeof(size_t));
-    c->n_seg++;
-    c->seg_start[c->n_seg] = c->n;
+    cut_segment(c, c->n);
 }
 
 static frame_plp_t g_plp;

@@ -1,0 +1,93 @@
+# Acoustic model (paper Sec. 4.1, 6.1.1 Table 2): frame phone accuracy of the causal default
+# model and the two-sided comparison model on speech never trained on (flite awb and espeak-ng
+# en-us+f3 are held-out voices; every set uses the held-out prompts b0440-b0539; kal16 is a
+# training voice on those unseen prompts), clean and at 10 dB SNR white noise; dnn-pspp time
+# per 10 ms frame on one core for the default model and, in the same run, for a random network
+# of the paper's size (143 -> 7 x 2048 -> 9304); training frames/s of dnn-train.
+# Prints {"name":"acoustic-accuracy",...} per test set, {"name":"dnn-pspp-speed",...} and
+# {"name":"dnn-train-speed",...}.
+set -euo pipefail
+root=${AVFACE_ROOT:-$(cd "$(dirname "$0")/../.." && pwd)}
+bin=${BIN:-$root/bin}
+cd "$root"
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+export OPENBLAS_NUM_THREADS=1
+pin=()
+command -v taskset >/dev/null && pin=(taskset -c 0)
+causal=data/acoustic.model
+two=data/acoustic-two-sided.model
+
+WORK="$tmp" STAGE=testdata scripts/train-acoustic >/dev/null 2>&1
+
+acc() { # model file set -> phone accuracy, silence detection
+    "$bin/dnn-pspp" --model "$1" <"$2" | "$bin/pspp-eval" --model "$1" |
+        python3 -c 'import json,sys; d=json.loads(sys.stdin.readline()); print(d["phone_accuracy"], d["silence_detection"], d["frames"])'
+}
+for set in awb es-en-us+f3 kal16; do
+    for cond in clean 10db; do
+        f="$tmp/test-$set-$cond.frames"
+        read -r a s n < <(acc "$causal" "$f")
+        line="{\"name\":\"acoustic-accuracy\",\"voice\":\"${set#es-}\",\"held_out_voice\":$([ "$set" = kal16 ] && echo false || echo true),\"condition\":\"$cond\",\"frames\":$n,\"causal_phone_accuracy\":$a,\"causal_silence_detection\":$s"
+        if [ -f "$two" ]; then
+            read -r a2 s2 _ < <(acc "$two" "$f")
+            line="$line,\"two_sided_phone_accuracy\":$a2,\"two_sided_silence_detection\":$s2"
+        fi
+        echo "$line}"
+    done
+done
+
+# Real voices never heard (no labels needed): the cathy test split (b0440-b0539, read speech,
+# silence trimmed, so mostly speech) should come out as speech (silence element < 0.4), and
+# 3 s of faint room noise (white, -60 dBFS) as silence.
+cathy=../shared/speech/cathy
+[ -d "$cathy" ] || cathy=/work/shared/speech/cathy
+if [ -d "$cathy" ]; then
+    for u in $(seq 440 539); do "$bin/wav2frames" "$cathy/arctic_b0$u.flac"; done >"$tmp/cathy.audio"
+    sox -n -r 16000 -c 1 "$tmp/quiet.wav" synth 3 whitenoise vol 0.001
+    "$bin/wav2frames" "$tmp/quiet.wav" >"$tmp/quiet.audio"
+    speechfrac() { "$bin/plp-extract" <"$1" | "$bin/dnn-pspp" --model "$2" | "$bin/framecat" --json |
+        python3 -c 'import json,sys; v=[json.loads(l)["silence"] < 0.4 for l in sys.stdin if "\"PSPP\"" in l]; print(round(sum(v)/len(v),4), len(v))'; }
+    read -r sc nc < <(speechfrac "$tmp/cathy.audio" "$causal")
+    read -r sq nq < <(speechfrac "$tmp/quiet.audio" "$causal")
+    echo "{\"name\":\"acoustic-real-voice\",\"set\":\"cathy b0440-b0539\",\"frames\":$nc,\"causal_speech_fraction\":$sc,\"quiet_noise_frames\":$nq,\"causal_quiet_noise_silence_fraction\":$(python3 -c "print(round(1-$sq,4))")}"
+fi
+
+# Speed: forward pass per frame inside dnn-pspp (--stats), and wall time per frame of the
+# whole program on a held-out set (frame decoding and encoding included).
+f="$tmp/test-awb-clean.frames"
+t0=$(date +%s.%N)
+"${pin[@]}" "$bin/dnn-pspp" --model "$causal" --stats <"$f" 2>"$tmp/stats" >/dev/null
+t1=$(date +%s.%N)
+ms=$(sed -n 's/.* \([0-9.]*\) ms per frame.*/\1/p' "$tmp/stats")
+n=$(sed -n 's/^dnn-pspp: \([0-9]*\) frames.*/\1/p' "$tmp/stats")
+# The paper-size network on the first 300 PLP frames (about 4 s at 15 ms per frame).
+python3 - "$f" "$tmp/head.frames" <<'EOF'
+import struct, sys
+src, dst = sys.argv[1:3]
+data = open(src, 'rb').read()
+out, off, plp = bytearray(), 0, 0
+while off + 32 <= len(data) and plp < 300:
+    ftype, length = struct.unpack_from('<H', data, off + 6)[0], struct.unpack_from('<I', data, off + 8)[0]
+    out += data[off:off + 32 + length]
+    plp += ftype == 2
+    off += 32 + length
+open(dst, 'wb').write(out)
+EOF
+"${pin[@]}" "$bin/dnn-pspp" --random-net 2048x7,9304 --stats <"$tmp/head.frames" 2>"$tmp/stats2" >/dev/null
+ms2=$(sed -n 's/.* \([0-9.]*\) ms per frame.*/\1/p' "$tmp/stats2")
+layers=$(sed -n 's/.*network \([0-9-]*\)).*/\1/p' "$tmp/stats")
+python3 -c "
+import json, sys
+ms, ms2, n, wall = float('$ms'), float('$ms2'), int('$n'), float('$t1') - float('$t0')
+print(json.dumps({'name': 'dnn-pspp-speed', 'network': '$layers', 'ms_per_frame': round(ms, 4),
+    'program_ms_per_frame': round(1e3 * wall / n, 4), 'frames': n,
+    'paper_size_network': '143-7x2048-9304', 'paper_size_ms_per_frame': round(ms2, 3),
+    'speedup_vs_paper_size': round(ms2 / ms, 1),
+    'cpu': '${pin[*]:-unpinned}', 'threads': 1}, separators=(',', ':')))"
+
+# Training speed: one sweep of the default network over the kal16 and awb test sets.
+"$bin/dnn-train" --epochs 1 --val-frac 0.05 -o "$tmp/speed.model" "$tmp/test-kal16-clean.frames" \
+    "$tmp/test-awb-clean.frames" 2>"$tmp/train.err"
+fps=$(sed -n 's/.*training \([0-9]*\) frames\/s.*/\1/p' "$tmp/train.err")
+echo "{\"name\":\"dnn-train-speed\",\"network\":\"$layers\",\"batch\":256,\"frames_per_s\":$fps,\"threads\":1}"

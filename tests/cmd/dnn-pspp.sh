@@ -1,0 +1,88 @@
+# Program tests for dnn-pspp (and dnn-train, pspp-eval on a tiny model trained here): help,
+# classes, one PSPP per PLP frame with its t_us, pass-through, posteriors summing to 1, the
+# silence element, two-sided lookahead, errors.
+. "$(dirname "$0")/lib.sh"
+P="$BIN/dnn-pspp"
+J() { "$BIN/framecat" --json "$@"; }
+mk() { PYTHONPATH="$AVFACE_ROOT/tests" python3 -c "from frames import *; import sys, struct; sys.stdout.buffer.write($1)" >"$2"; }
+
+expect_ok help -- "$P" --help
+check help_usage grep -q '^Usage: dnn-pspp \[options\]' "$T/out"
+check help_purpose bash -c "head -1 '$T/out' | grep -q '^dnn-pspp: '"
+check help_no_lookahead grep -q 'has no lookahead' "$T/out"
+check help_two_sided_lookahead grep -q '5 frames (50 ms) of lookahead' "$T/out"
+expect_error bad_option 2 "unknown option '--bogus'" -- "$P" --bogus
+expect_error model_needs_value 2 "option '--model' needs a value" -- "$P" --model
+expect_error missing_model 1 "cannot open acoustic model '/nonexistent.model'" -- "$P" --model /nonexistent.model
+printf 'not a model' >"$T/bad.model"
+expect_error corrupt_model 1 "not an avface acoustic model" -- "$P" --model "$T/bad.model"
+expect_ok train_help -- "$BIN/dnn-train" --help
+check train_help_offline grep -q 'An offline program' "$T/out"
+expect_error train_needs_output 2 "no output file" -- "$BIN/dnn-train" in.frames
+
+# 1.5 s: silence, a vowel-like tone, silence; LABEL frames sil / aa / sil (whole phones).
+sox -n -r 16000 -c 1 "$T/s.wav" trim 0 0.5
+sox -n -r 16000 -c 1 "$T/v.wav" synth 0.5 sawtooth 140 vol 0.5 lowpass 3000
+sox "$T/s.wav" "$T/v.wav" "$T/s.wav" "$T/a.wav"
+lab() { echo "frame('LABEL',0,$1,struct.pack('<III',$2,0,len(b'$3'))+b'$3')"; }
+mk "$(lab 0 500000 sil)+$(lab 500000 500000 aa)+$(lab 1000000 500000 sil)+frame(777,3,5,b'opaque')" "$T/lab"
+"$BIN/wav2frames" "$T/a.wav" | "$BIN/plp-extract" >"$T/plp"
+cat "$T/lab" "$T/plp" >"$T/in"
+"$BIN/dnn-train" --hidden 8 --epochs 2 --val-frac 0 -o "$T/m.model" "$T/in" 2>"$T/train.err"
+check train_ok test -s "$T/m.model"
+check train_progress grep -q 'frames/s' "$T/train.err"
+"$BIN/dnn-train" --hidden 8 --epochs 1 --val-frac 0 --context two-sided -o "$T/m2.model" <"$T/in" 2>/dev/null
+check train_two_sided_ok test -s "$T/m2.model"
+
+"$P" --model "$T/m.model" --classes >"$T/classes"
+check classes_120 bash -c "[ \$(wc -l <'$T/classes') -eq 120 ]"
+check classes_names bash -c "[ \"\$(sed -n '1p;3p;4p;120p' '$T/classes' | tr '\n' ' ')\" = 'sil_1 sil_3 aa_1 zh_3 ' ]"
+check classes_unique bash -c "[ \$(sort -u '$T/classes' | wc -l) -eq 120 ]"
+
+"$P" --model "$T/m.model" <"$T/in" >"$T/out.frames" 2>"$T/err"
+check exit_clean test ! -s "$T/err"
+"$BIN/framecat" --count "$T/out.frames" >"$T/cnt"
+nplp=$("$BIN/framecat" --count "$T/plp" | awk '$1 == "PLP" { print $2 }')
+check one_pspp_per_plp bash -c "grep -qx 'PSPP $nplp' '$T/cnt'"
+check plp_consumed bash -c "! grep -q '^PLP' '$T/cnt'"
+check labels_pass bash -c "grep -qx 'LABEL 3' '$T/cnt'"
+check unknown_passes bash -c "grep -qx 'unknown-777 1' '$T/cnt'"
+check end_passes bash -c "grep -qx 'END 1' '$T/cnt'"
+J "$T/out.frames" >"$T/out.json"
+J "$T/plp" | grep '"PLP"' | sed 's/.*"t_us":\([0-9-]*\),.*/\1/' >"$T/t_plp"
+grep '"PSPP"' "$T/out.json" | sed 's/.*"t_us":\([0-9-]*\),.*/\1/' >"$T/t_pspp"
+check same_t_us cmp -s "$T/t_plp" "$T/t_pspp"
+check end_is_last bash -c "tail -1 '$T/out.json' | grep -q '\"type\":\"END\"'"
+sums() {
+    python3 -c '
+import json, sys
+bad = 0
+for line in open(sys.argv[1]):
+    f = json.loads(line)
+    if f["type"] != "PSPP":
+        continue
+    p = f["posteriors"]
+    if len(p) != f["n_classes"] or abs(sum(p) - 1) > 1e-4 or abs(sum(p[:3]) - f["silence"]) > 1e-5:
+        bad = 1
+sys.exit(bad)' "$1"
+}
+check sums_to_one sums "$T/out.json"
+
+# Two-sided: 5 frames late, but still one PSPP per PLP frame with the PLP frame's t_us.
+"$P" --model "$T/m2.model" <"$T/in" | J >"$T/two.json"
+grep '"PSPP"' "$T/two.json" | sed 's/.*"t_us":\([0-9-]*\),.*/\1/' >"$T/t_two"
+check two_sided_same_t_us cmp -s "$T/t_plp" "$T/t_two"
+check two_sided_sums sums "$T/two.json"
+
+# Raw PLP is refused; bad streams are reported with the reader's message.
+"$BIN/wav2frames" "$T/a.wav" | "$BIN/plp-extract" --no-norm >"$T/raw"
+expect_error raw_plp 1 "not normalised" -- "$P" --model "$T/m.model" <"$T/raw"
+head -c 50 "$T/plp" >"$T/trunc"
+expect_error truncated_stream 1 "truncated" -- "$P" --model "$T/m.model" <"$T/trunc"
+
+# pspp-eval scores the output against the labels it carries.
+"$BIN/pspp-eval" --model "$T/m.model" --name tiny <"$T/out.frames" >"$T/eval" 2>"$T/err"
+check eval_json grep -q '^{"input":"tiny","frames":[0-9][0-9]*,"phone_accuracy":' "$T/eval"
+"$BIN/pspp-eval" --model "$T/m.model" --confusion "$T/out.frames" >"$T/conf"
+check eval_confusion bash -c "[ \$(wc -l <'$T/conf') -eq 42 ]"
+expect_error eval_no_labels 1 "no PSPP frame inside a LABEL span" -- "$BIN/pspp-eval" --model "$T/m.model" "$T/plp"
