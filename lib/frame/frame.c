@@ -109,6 +109,21 @@ static long read_exact(frame_reader_t *r, uint8_t *dst, size_t n)
 {
     size_t got = 0;
     while (got < n) {
+        if (r->pos == r->end && dst && n - got >= READ_BUF) {
+            /* Large payloads (images) go straight from the pipe into dst: one copy fewer. */
+            ssize_t k = read(r->fd, dst + got, n - got);
+            if (k < 0) {
+                if (errno == EINTR)
+                    continue;
+                rfail(r, FRAME_EIO, r->offset, "read failed: %s", strerror(errno));
+                return -1;
+            }
+            if (k == 0)
+                break;
+            got += (size_t)k;
+            r->offset += (uint64_t)k;
+            continue;
+        }
         if (r->pos == r->end) {
             ssize_t k = read(r->fd, r->buf, READ_BUF);
             if (k < 0) {
@@ -181,6 +196,8 @@ int frame_read(frame_reader_t *r, frame_t *f)
                      actual, crc);
     f->type = get_u16(h + 6);
     f->len = len;
+    f->crc = crc;
+    f->crc_valid = 1;
     f->seq = get_u64(h + 16);
     f->t_us = (int64_t)get_u64(h + 24);
     r->count++;
@@ -283,14 +300,16 @@ uint8_t *frame_write_begin(frame_writer_t *w, uint32_t len)
     return w->buf + w->len + FRAME_HEADER_SIZE;
 }
 
-int frame_write_commit(frame_writer_t *w, uint16_t type, int64_t t_us, uint32_t len)
+/* Stamp the header of the frame whose payload sits after the buffered bytes. */
+static int commit_with_crc(frame_writer_t *w, uint16_t type, int64_t t_us, uint32_t len,
+                           uint32_t crc)
 {
     uint8_t *h = w->buf + w->len;
     memcpy(h, FRAME_MAGIC, 4);
     put_u16(h + 4, FRAME_VERSION);
     put_u16(h + 6, type);
     put_u32(h + 8, len);
-    put_u32(h + 12, frame_crc32(h + FRAME_HEADER_SIZE, len));
+    put_u32(h + 12, crc);
     put_u64(h + 16, w->seq);
     put_u64(h + 24, (uint64_t)t_us);
     w->len += FRAME_HEADER_SIZE + len;
@@ -300,7 +319,19 @@ int frame_write_commit(frame_writer_t *w, uint16_t type, int64_t t_us, uint32_t 
     return FRAME_OK;
 }
 
+int frame_write_commit(frame_writer_t *w, uint16_t type, int64_t t_us, uint32_t len)
+{
+    return commit_with_crc(w, type, t_us, len,
+                           frame_crc32(w->buf + w->len + FRAME_HEADER_SIZE, len));
+}
+
 int frame_write_frame(frame_writer_t *w, const frame_t *f)
 {
-    return frame_write(w, f->type, f->t_us, f->payload, f->len);
+    uint8_t *dst = frame_write_begin(w, f->len);
+    if (!dst)
+        return w->failed ? w->failed : FRAME_ENOMEM;
+    if (f->len)
+        memcpy(dst, f->payload, f->len);
+    return commit_with_crc(w, f->type, f->t_us, f->len,
+                           f->crc_valid ? f->crc : frame_crc32(f->payload, f->len));
 }

@@ -39,6 +39,8 @@ typedef struct {
     uint64_t seq;
     int64_t t_us;
     uint32_t len;
+    uint32_t crc;   /* payload CRC as frame_read verified it ... */
+    int crc_valid;  /* ... when set (only frame_read sets it; frame_init clears it) */
     uint8_t *payload;
     size_t cap;
 } frame_t;
@@ -82,7 +84,9 @@ int frame_write(frame_writer_t *w, uint16_t type, int64_t t_us, const void *payl
  * stamps the header. Nothing reaches the fd between the two calls. */
 uint8_t *frame_write_begin(frame_writer_t *w, uint32_t len);
 int frame_write_commit(frame_writer_t *w, uint16_t type, int64_t t_us, uint32_t len);
-/* Pass a frame through unchanged but for its sequence number. */
+/* Pass a frame through unchanged but for its sequence number. When f came from frame_read
+ * (crc_valid) its verified CRC is reused, so passing images on costs a copy, not a checksum:
+ * the payload must not have been changed since (write a changed payload with frame_write). */
 int frame_write_frame(frame_writer_t *w, const frame_t *f);
 int frame_writer_flush(frame_writer_t *w);
 const char *frame_writer_error(const frame_writer_t *w);

@@ -20,6 +20,14 @@ size_t schema_kind_size(schema_kind_t k)
     return 0;
 }
 
+/* The payload is little-endian; on a little-endian host an array's bytes are its native
+ * layout and decode/encode are plain copies. */
+#if defined(__BYTE_ORDER__) && __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__
+#define HOST_LITTLE_ENDIAN 1
+#else
+#define HOST_LITTLE_ENDIAN 0
+#endif
+
 static int efail(char *err, size_t errsz, const char *fmt, ...)
 {
     if (err && errsz) {
@@ -147,8 +155,11 @@ int schema_decode(const schema_type_t *s, const uint8_t *payload, size_t len, vo
                 memcpy(dst, &arr, sizeof arr);
                 dst = arr;
             }
-            for (uint64_t e = 0; e < n; e++)
-                unpack_elem(f->kind, payload + pos + e * es, dst + e * es);
+            if (HOST_LITTLE_ENDIAN)
+                memcpy(dst, payload + pos, (size_t)(n * es)); /* images: one copy, not per pixel */
+            else
+                for (uint64_t e = 0; e < n; e++)
+                    unpack_elem(f->kind, payload + pos + e * es, dst + e * es);
         }
         pos += (size_t)(n * es);
     }
@@ -230,8 +241,11 @@ size_t schema_encode(const schema_type_t *s, const void *obj, uint8_t *buf, size
             vals[i] = native_uint(f->kind, src);
         if (f->shape == 2)
             memcpy(&src, base + f->offset, sizeof src);
-        for (uint64_t e = 0; e < n; e++)
-            pack_elem(f->kind, src + e * es, buf + pos + e * es);
+        if (HOST_LITTLE_ENDIAN && n > 0)
+            memcpy(buf + pos, src, (size_t)(n * es));
+        else
+            for (uint64_t e = 0; e < n; e++)
+                pack_elem(f->kind, src + e * es, buf + pos + e * es);
         pos += (size_t)(n * es);
     }
     return pos;

@@ -252,12 +252,37 @@ static void test_unknown_type_passes_through(void)
     close(fd2);
 }
 
+/* A frame built by hand (not read) and passed on gets a fresh, correct CRC. */
+static void test_pass_through_of_built_frame(void)
+{
+    uint8_t payload[5] = {1, 2, 3, 4, 5};
+    frame_t f;
+    frame_init(&f);
+    CHECK(frame_reserve(&f, 5) == 0);
+    memcpy(f.payload, payload, 5);
+    f.type = 900, f.len = 5, f.t_us = 3;
+    int fd = tmpfd();
+    frame_writer_t *w = frame_writer_open(fd);
+    CHECK(frame_write_frame(w, &f) == 0);
+    frame_writer_close(w);
+    lseek(fd, 0, SEEK_SET);
+    frame_reader_t *r = frame_reader_open(fd, "t");
+    frame_t g;
+    frame_init(&g);
+    CHECK(frame_read(r, &g) == FRAME_OK); /* CRC checked on the way in */
+    CHECK(g.crc_valid && g.crc == frame_crc32(payload, 5));
+    frame_free(&f);
+    frame_free(&g);
+    frame_reader_close(r);
+    close(fd);
+}
+
 static void test_schema_rejects_bad_lengths(void)
 {
     char err[256];
     /* AUDIO claiming 1000 samples with 8 bytes of samples */
     uint8_t p[16] = {0x80, 0x3e, 0, 0, 0xe8, 0x03, 0, 0};
-    frame_t f = {FRAME_AUDIO, 0, 0, 16, p, 16};
+    frame_t f = {.type = FRAME_AUDIO, .len = 16, .payload = p, .cap = 16};
     frame_audio_t a;
     CHECK(frame_audio_decode(&f, &a, err, sizeof err) == FRAME_ESCHEMA);
     CHECK(strstr(err, "samples") != NULL);
@@ -269,7 +294,7 @@ static void test_schema_rejects_bad_lengths(void)
     /* huge count products do not overflow into a small allocation */
     uint8_t q[8 * 4 + 8] = {0};
     memset(q, 0xff, 8); /* width = height = 0xffffffff */
-    frame_t g = {FRAME_COLOR, 0, 0, sizeof q, q, sizeof q};
+    frame_t g = {.type = FRAME_COLOR, .len = sizeof q, .payload = q, .cap = sizeof q};
     frame_color_t c;
     CHECK(frame_color_decode(&g, &c, err, sizeof err) == FRAME_ESCHEMA);
     /* JSON printing refuses the same payloads and prints nothing */
@@ -336,6 +361,7 @@ int main(void)
     RUN(test_truncation_reports_offset);
     RUN(test_bad_crc_magic_version_length);
     RUN(test_unknown_type_passes_through);
+    RUN(test_pass_through_of_built_frame);
     RUN(test_schema_rejects_bad_lengths);
     RUN(test_json_output);
     RUN(test_epipe_is_reported_not_fatal);
