@@ -1,5 +1,11 @@
 /* facemark: COLOR -> LANDMARKS (paper Sec. 5.1, the sparse feature points of Fig. 3c).
- * The real detector (MediaPipe face mesh through lib/tflite, point set 1) is not built yet;
+ * The default detector is the real one: MediaPipe's face detector and 468-point face mesh
+ * (lib/facedet), tracked from the previous frame's landmarks and re-detected when lost; the
+ * iBUG 68 points are picked from the mesh through data/face-mediapipe.map (lib/correspond), or
+ * all 468 are passed on (--points 468, point set 1). The networks give no per-point
+ * confidence, so it is the face presence score, lowered for the outline points the detector
+ * slides along the silhouette, and 0 where a DEPTH frame of the same time shows something much
+ * nearer than the face (an occluder), so mlfit's c^v falls under occlusion.
  * --simulate is a benchmark/isolation mode for synthetic recordings that projects the ground
  * truth's landmark vertices, so that mlfit can be measured without detector error. */
 #include <math.h>
@@ -8,6 +14,8 @@
 #include <string.h>
 
 #include "common/cli.h"
+#include "correspond/correspond.h"
+#include "facedet/facedet.h"
 #include "fit/fit.h"
 #include "frame_schema.h"
 #include "model/model.h"
@@ -15,7 +23,25 @@
 
 static const char usage[] =
     "facemark: 2D facial landmarks of each COLOR frame.\n"
-    "Usage: facemark --simulate DIR [options] < FRAMES > FRAMES\n"
+    "Usage: facemark [options] < FRAMES > FRAMES\n"
+    "       facemark --simulate DIR [options] < FRAMES > FRAMES\n"
+    "Default: the real detector, MediaPipe's face detector and 468-point face mesh (XNNPACK,\n"
+    "one thread), tracked from the previous frame's points, re-detected when lost.\n"
+    "  --points N         68 (default): point set 0, the iBUG 68 landmarks, each the mesh\n"
+    "                     point the map names for it; 468: point set 1, the whole mesh\n"
+    "  --models DIR       face_detection_short_range.tflite and face_landmark.tflite (default\n"
+    "                     $AVFACE_MODELS, else $AVFACE_ROOT/build/models, else build/models;\n"
+    "                     scripts/fetch-face-models)\n"
+    "  --map FILE         MediaPipe -> face model map (default\n"
+    "                     $AVFACE_ROOT/data/face-mediapipe.map)\n"
+    "  --outline-conf F   confidence factor of the outline points (map err_px > 10: the\n"
+    "                     detector slides them along the silhouette), default 0.3\n"
+    "  --occluder-cm D    with a DEPTH frame of the same time: a point whose depth is nearer\n"
+    "                     than the median over the face's points by more than D gets\n"
+    "                     confidence 0 (an occluder; default 4)\n"
+    "  Confidence of the other points = the face presence score (the networks give none per\n"
+    "  point). score = presence; box = the points' bounding box.\n"
+    "Benchmark mode:\n"
     "  --simulate DIR     BENCHMARK / ISOLATION MODE, never for real input: DIR is an\n"
     "                     avsynth recording (truth.frames, identity.txt); the 68 iBUG\n"
     "                     landmark vertices of its ground truth, interpolated to each COLOR\n"
@@ -32,16 +58,16 @@ static const char usage[] =
     "  --min-visible N    fewer visible points than this = no face (default 10)\n"
     "  --seed N           noise seed (default 1)\n"
     "  -h, --help         this text\n"
-    "Without --simulate facemark needs the real detector, which is not built yet: it exits 1.\n"
     "Every input frame passes through. Each COLOR frame is followed by one LANDMARKS frame\n"
-    "with its timestamp (point_set 0 = iBUG 68, schemas/landmarks.frame): score 1 with 68\n"
-    "points, or score 0 and no points when the face is out of view. Lookahead: when a DEPTH\n"
-    "frame of the same time follows the COLOR frame it is read (and passed on) first.\n";
+    "with its timestamp (schemas/landmarks.frame; point_set 0 = iBUG 68, 1 = MediaPipe 468;\n"
+    "--simulate: always 0 with score 1): score > 0 with the points, or score 0 and no points\n"
+    "when no face was found. Lookahead: when a DEPTH frame of the same time follows the COLOR\n"
+    "frame it is read (and passed on) first. Exit 1 when the models are missing.\n";
 
 typedef struct {
-    const char *simulate, *model;
-    double noise_px, occlusion_cm;
-    long min_visible, seed;
+    const char *simulate, *model, *models, *map;
+    double noise_px, occlusion_cm, outline_conf, occluder_cm;
+    long min_visible, seed, points;
 } options;
 
 static const char *need_arg(int argc, char **argv, int *i)
@@ -58,6 +84,9 @@ static options parse_cmdline(int argc, char **argv)
     o.occlusion_cm = 1.0;
     o.min_visible = 10;
     o.seed = 1;
+    o.points = 68;
+    o.outline_conf = 0.3;
+    o.occluder_cm = 4.0;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
@@ -73,27 +102,46 @@ static options parse_cmdline(int argc, char **argv)
             o.occlusion_cm = cli_parse_double(a, need_arg(argc, argv, &i), 0, 1000);
         } else if (!strcmp(a, "--min-visible")) {
             o.min_visible = cli_parse_long(a, need_arg(argc, argv, &i), 1, 68);
+        } else if (!strcmp(a, "--points")) {
+            o.points = cli_parse_long(a, need_arg(argc, argv, &i), 68, 468);
+            if (o.points != 68 && o.points != 468)
+                cli_usage_error("--points must be 68 or 468, not %ld", o.points);
+        } else if (!strcmp(a, "--models")) {
+            o.models = need_arg(argc, argv, &i);
+        } else if (!strcmp(a, "--map")) {
+            o.map = need_arg(argc, argv, &i);
+        } else if (!strcmp(a, "--outline-conf")) {
+            o.outline_conf = cli_parse_double(a, need_arg(argc, argv, &i), 0, 1);
+        } else if (!strcmp(a, "--occluder-cm")) {
+            o.occluder_cm = cli_parse_double(a, need_arg(argc, argv, &i), 0, 1000);
         } else if (!strcmp(a, "--seed")) {
             o.seed = cli_parse_long(a, need_arg(argc, argv, &i), 0, 1L << 62);
         } else {
-            cli_bad_option(a, "--simulate -m --model --noise-px --occlusion-cm --min-visible --seed");
+            cli_bad_option(a, "--points --models --map --outline-conf --occluder-cm --simulate "
+                              "-m --model --noise-px --occlusion-cm --min-visible --seed");
         }
     }
-    if (!o.simulate)
-        cli_die(EXIT_RUNTIME, "the real landmark detector is not built yet (lib/tflite in "
-                              "progress); only --simulate DIR on avsynth recordings works");
+    if (o.simulate && o.points != 68)
+        cli_usage_error("--simulate gives the 68 iBUG points only, not --points %ld", o.points);
     return o;
+}
+
+/* $AVFACE_ROOT/rel when AVFACE_ROOT is set, else rel (relative to the working directory). */
+static const char *root_path(const char *rel)
+{
+    static char p[3][4096];
+    static int k;
+    const char *root = getenv("AVFACE_ROOT");
+    if (!(root && *root))
+        return rel;
+    k = (k + 1) % 3;
+    snprintf(p[k], sizeof p[k], "%s/%s", root, rel);
+    return p[k];
 }
 
 static const char *default_model_path(void)
 {
-    static char p[4096];
-    const char *root = getenv("AVFACE_ROOT");
-    if (root && *root) {
-        snprintf(p, sizeof p, "%s/data/face.model", root);
-        return p;
-    }
-    return "data/face.model";
+    return root_path("data/face.model");
 }
 
 /* ---- the simulated detector ---------------------------------------------------------------- */
@@ -263,9 +311,8 @@ static int simulate(sim_t *s, int64_t t_us, const fit_camera_t *cam, const fit_d
 
 /* The detector interface: one COLOR frame (and the DEPTH frame of its time, or NULL) to one
  * LANDMARKS payload, whose points/confidence arrays the detector owns until its next call;
- * score 0 and no points when there is no face. The simulated detector is the only one so far;
- * the real one (MediaPipe face mesh via lib/tflite, point set 1, tracking from the previous
- * frame's points) plugs in here. */
+ * score 0 and no points when there is no face. Two implementations: the real detector
+ * (real_detect, the default) and the simulated one (--simulate). */
 typedef struct detector {
     void (*detect)(struct detector *d, int64_t t_us, const frame_color_t *c,
                    const frame_depth_t *depth, frame_landmarks_t *lm);
@@ -298,6 +345,117 @@ static void simulated_detect(detector_t *det, int64_t t_us, const frame_color_t 
     }
 }
 
+/* ---- the real detector ----------------------------------------------------------------------- */
+
+/* Outline points: the map's reprojection error says the detector slides them along the
+ * silhouette (schemas/facemodel-mediapipe.md: above 10 px for exactly those). */
+#define OUTLINE_ERR_PX 10.0f
+
+typedef struct {
+    const options *o;
+    facedet_t *fd;
+    facedet_track_t track;
+    corr_map_t map;
+    float pts[2 * CORR_N_POINTS], conf[2 * CORR_N_POINTS], all_conf[CORR_N_POINTS];
+    float all[2 * CORR_N_POINTS], depth[CORR_N_POINTS], sorted[CORR_N_POINTS];
+} real_t;
+
+static int cmp_float(const void *a, const void *b)
+{
+    float x = *(const float *)a, y = *(const float *)b;
+    return (x > y) - (x < y);
+}
+
+/* Confidence 0 for the points whose depth is much nearer than the median over the face's
+ * (non-outline) points: something in front of the face. */
+static void mark_occluded(real_t *r, const fit_camera_t *cam, const fit_depth_t *dep)
+{
+    int n = 0;
+    for (int i = 0; i < CORR_N_POINTS; i++) {
+        float d;
+        r->depth[i] = fit_depth_at(dep, cam, r->all[2 * i], r->all[2 * i + 1], 1, &d) ? d : 0;
+        if (r->depth[i] > 0 && r->map.point[i].err_px <= OUTLINE_ERR_PX)
+            r->sorted[n++] = r->depth[i];
+    }
+    if (n < 10)
+        return; /* too little depth on the face to judge */
+    qsort(r->sorted, (size_t)n, sizeof *r->sorted, cmp_float);
+    float median = r->sorted[n / 2];
+    for (int i = 0; i < CORR_N_POINTS; i++)
+        if (r->depth[i] > 0 && r->depth[i] < median - (float)r->o->occluder_cm)
+            r->all_conf[i] = 0;
+}
+
+static void real_detect(detector_t *det, int64_t t_us, const frame_color_t *c,
+                        const frame_depth_t *d, frame_landmarks_t *lm)
+{
+    real_t *r = det->ctx;
+    char err[512];
+    facedet_result_t res;
+    memset(lm, 0, sizeof *lm);
+    lm->point_set = r->o->points == 468 ? 1 : 0;
+    int found = facedet_track(r->fd, &r->track, c->rgb, (int)c->width, (int)c->height, &res, err,
+                              sizeof err);
+    if (found < 0)
+        cli_die(EXIT_RUNTIME, "frame at %lld us: %s", (long long)t_us, err);
+    if (!found)
+        return;
+    float presence = res.mesh.presence;
+    for (int i = 0; i < CORR_N_POINTS; i++) {
+        r->all[2 * i] = res.mesh.pts[i][0];
+        r->all[2 * i + 1] = res.mesh.pts[i][1];
+        r->all_conf[i] = presence * (r->map.point[i].err_px > OUTLINE_ERR_PX
+                                         ? (float)r->o->outline_conf : 1.0f);
+    }
+    if (d && d->fx > 0 && c->fx > 0) {
+        fit_camera_t cam = {(int)c->width, (int)c->height, c->fx, c->fy, c->cx, c->cy};
+        fit_depth_t dep = {{(int)d->width, (int)d->height, d->fx, d->fy, d->cx, d->cy},
+                           d->depth_mm};
+        mark_occluded(r, &cam, &dep);
+    }
+    if (lm->point_set == 1) {
+        memcpy(r->pts, r->all, sizeof r->all);
+        memcpy(r->conf, r->all_conf, sizeof r->all_conf);
+        lm->n_points = CORR_N_POINTS;
+    } else {
+        for (int k = 0; k < CORR_N_IBUG; k++) {
+            uint32_t i = r->map.ibug[k];
+            r->pts[2 * k] = r->all[2 * i];
+            r->pts[2 * k + 1] = r->all[2 * i + 1];
+            r->conf[k] = r->all_conf[i];
+        }
+        lm->n_points = CORR_N_IBUG;
+    }
+    lm->score = presence;
+    lm->box[0] = res.box.x0, lm->box[1] = res.box.y0;
+    lm->box[2] = res.box.x1 - res.box.x0, lm->box[3] = res.box.y1 - res.box.y0;
+    lm->points = r->pts;
+    lm->confidence = r->conf;
+}
+
+static void real_open(const options *o, real_t *r)
+{
+    char det[4096], mesh[4096], err[1024];
+    const char *dir = o->models;
+    if (!dir) {
+        dir = getenv("AVFACE_MODELS");
+        if (!dir || !*dir)
+            dir = root_path("build/models");
+    }
+    snprintf(det, sizeof det, "%s/face_detection_short_range.tflite", dir);
+    snprintf(mesh, sizeof mesh, "%s/face_landmark.tflite", dir);
+    int rc = facedet_open(det, mesh, &r->fd, err, sizeof err);
+    if (rc)
+        cli_die(EXIT_RUNTIME, "%s%s", err,
+                rc == FACEDET_EIO ? " (run scripts/fetch-face-models, or give --models DIR)" : "");
+    const char *map = o->map ? o->map : root_path("data/face-mediapipe.map");
+    if (corr_load(map, &r->map, err, sizeof err))
+        cli_die(EXIT_RUNTIME, "%s (give the map with --map; make face-mediapipe-map rebuilds it)",
+                err);
+    facedet_track_reset(&r->track);
+    r->o = o;
+}
+
 static void emit(frame_writer_t *wr, detector_t *det, int64_t t_us, const frame_color_t *c,
                  const frame_depth_t *d)
 {
@@ -307,18 +465,18 @@ static void emit(frame_writer_t *wr, detector_t *det, int64_t t_us, const frame_
     cli_check_write(wr, frame_landmarks_write(wr, t_us, &lm, err, sizeof err), "LANDMARKS");
 }
 
-int main(int argc, char **argv)
+/* Load the model and the recording's truth for --simulate; returns the model. */
+static ml_model_t *sim_open(const options *op, sim_t *sp, uint32_t **idxp, float **w_idp)
 {
-    cli_init("facemark");
-    options o = parse_cmdline(argc, argv);
+    const options o = *op;
+    sim_t s = {0};
     char err[512];
     const char *mpath = o.model ? o.model : default_model_path();
     ml_model_t *m;
     if (ml_load(mpath, &m, err, sizeof err))
         cli_die(EXIT_RUNTIME, "%s (pass the model with -m)", err);
     uint32_t n_lm, NI = ml_n_id(m), NE = ml_n_exp(m);
-    sim_t s = {0};
-    s.o = &o;
+    s.o = op;
     const uint32_t *lmv = ml_landmarks(m, &n_lm);
     const uint32_t *ctr = ml_contour(m, &s.n_right, &s.n_left);
     if (n_lm != 68)
@@ -340,7 +498,30 @@ int main(int argc, char **argv)
     if (!s.sub)
         cli_die(EXIT_RUNTIME, "%s", err);
     rng_seed(&s.rng, (uint64_t)o.seed);
-    detector_t det = {simulated_detect, &s};
+    *sp = s;
+    *idxp = idx;
+    *w_idp = w_id;
+    return m;
+}
+
+int main(int argc, char **argv)
+{
+    cli_init("facemark");
+    options o = parse_cmdline(argc, argv);
+    char err[512];
+    sim_t s = {0};
+    ml_model_t *m = NULL;
+    uint32_t *idx = NULL;
+    float *w_id = NULL;
+    static real_t real;
+    detector_t det;
+    if (o.simulate) {
+        m = sim_open(&o, &s, &idx, &w_id);
+        det = (detector_t){simulated_detect, &s};
+    } else {
+        real_open(&o, &real);
+        det = (detector_t){real_detect, &real};
+    }
 
     frame_reader_t *rd = frame_reader_open(0, "stdin");
     frame_writer_t *wr = frame_writer_open(1);
@@ -387,6 +568,8 @@ int main(int argc, char **argv)
     cli_close_writer(wr);
     frame_reader_close(rd);
     frame_free(&f);
+    if (real.fd)
+        facedet_close(real.fd);
     ml_subset_free(s.sub);
     ml_free(m);
     free(idx), free(w_id), free(s.w), free(s.verts), free(s.cam);

@@ -1,4 +1,5 @@
-/* mlfit: COLOR, DEPTH, LANDMARKS -> FIT (paper Sec. 5.1 visual tracking; c^v of Eq. 2). */
+/* mlfit: COLOR, DEPTH, LANDMARKS -> FIT (paper Sec. 5.1 visual tracking; c^v of Eq. 2).
+ * Landmarks of point set 0 (iBUG 68) or 1 (MediaPipe 468, through data/face-mediapipe.map). */
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -13,6 +14,8 @@ static const char usage[] =
     "mlfit: fit the multilinear face model to each video frame's landmarks and depth.\n"
     "Usage: mlfit [options] < FRAMES > FRAMES\n"
     "  -m, --model FILE   face model (default $AVFACE_ROOT/data/face.model)\n"
+    "  --map FILE         MediaPipe -> face model map for point set 1 (default\n"
+    "                     $AVFACE_ROOT/data/face-mediapipe.map; read at the first such frame)\n"
     "  --no-depth         colour-only: ignore DEPTH frames, fit the 2D landmarks under\n"
     "                     perspective (lower c^v); also the mode when no DEPTH arrives\n"
     "  --w-id a,b,...     known identity weights (the first ones, the rest 0): no identity fit\n"
@@ -27,7 +30,8 @@ static const char usage[] =
     "                     CPU ms per frame (after the first; frame I/O excluded)\n"
     "  -h, --help         this text\n"
     "The first --id-frames frames with a face must be neutral: they fix the identity by ICP\n"
-    "against their depth (Sec. 5.1), averaged. Each LANDMARKS frame (point set 0, iBUG 68)\n"
+    "against their depth (Sec. 5.1), averaged. Each LANDMARKS frame (point set 0, iBUG 68, or\n"
+    "1, MediaPipe 468: points on the model's triangles, the 11 outline points left out)\n"
     "with the COLOR frame of its time gives one FIT frame after it, using the DEPTH frame of\n"
     "that time when there is one: pose, w_id, w_exp in [0, 1], the lip vector v_t (mouth\n"
     "vertices on the neutral identity) and c^v = exp(-sum ||v_fit - v_depth||^2) over the lip\n"
@@ -37,7 +41,7 @@ static const char usage[] =
     "LANDMARKS frame at once.\n";
 
 typedef struct {
-    const char *model, *w_id;
+    const char *model, *w_id, *map;
     int no_depth, drop, iterations, stats, id_frames;
     double id_reg, exp_reg, smooth;
 } options;
@@ -64,6 +68,8 @@ static options parse_cmdline(int argc, char **argv)
             exit(EXIT_OK);
         } else if (!strcmp(a, "-m") || !strcmp(a, "--model")) {
             o.model = need_arg(argc, argv, &i);
+        } else if (!strcmp(a, "--map")) {
+            o.map = need_arg(argc, argv, &i);
         } else if (!strcmp(a, "--no-depth")) {
             o.no_depth = 1;
         } else if (!strcmp(a, "--stats")) {
@@ -83,21 +89,27 @@ static options parse_cmdline(int argc, char **argv)
         } else if (!strcmp(a, "--smooth")) {
             o.smooth = cli_parse_double(a, need_arg(argc, argv, &i), 0, 1e6);
         } else {
-            cli_bad_option(a, "-m --model --w-id --id-frames --iterations --id-reg --exp-reg --smooth");
+            cli_bad_option(a, "-m --model --map --w-id --id-frames --iterations --id-reg --exp-reg --smooth");
         }
     }
     return o;
 }
 
+/* $AVFACE_ROOT/data/name, or data/name without AVFACE_ROOT. */
+static const char *data_path(const char *name)
+{
+    static char p[2][4096];
+    static int k;
+    const char *root = getenv("AVFACE_ROOT");
+    k = !k;
+    snprintf(p[k], sizeof p[k], "%s%sdata/%s", root && *root ? root : "", root && *root ? "/" : "",
+             name);
+    return p[k];
+}
+
 static const char *default_model_path(void)
 {
-    static char p[4096];
-    const char *root = getenv("AVFACE_ROOT");
-    if (root && *root) {
-        snprintf(p, sizeof p, "%s/data/face.model", root);
-        return p;
-    }
-    return "data/face.model";
+    return data_path("face.model");
 }
 
 static void parse_weights(const char *list, float *w, uint32_t n)
@@ -149,7 +161,7 @@ int main(int argc, char **argv)
     frame_t f;
     frame_init(&f);
     frame_depth_t depth = {0};
-    int have_colour = 0, have_depth = 0, warned = 0;
+    int have_colour = 0, have_depth = 0, warned = 0, map_set = 0;
     int64_t colour_t = 0, depth_t = 0;
     fit_camera_t cam = {0};
     long n_in = 0, n_fit = 0, n_tracked = 0;
@@ -188,6 +200,16 @@ int main(int argc, char **argv)
                 warned = 1;
                 frame_landmarks_release(&lm);
                 continue;
+            }
+            if (lm.point_set == 1 && lm.n_points && !map_set) {
+                static corr_map_t map;
+                const char *mp = o.map ? o.map : data_path("face-mediapipe.map");
+                if (corr_load(mp, &map, err, sizeof err))
+                    cli_die(EXIT_RUNTIME, "%s (point set 1 needs the map: --map FILE; make "
+                            "face-mediapipe-map rebuilds it)", err);
+                if (fit_tracker_set_mesh_map(tr, &map, err, sizeof err))
+                    cli_die(EXIT_RUNTIME, "'%s': %s", mp, err);
+                map_set = 1;
             }
             fit_landmarks_t in = {lm.point_set, lm.score, lm.n_points, lm.points, lm.confidence};
             fit_depth_t dep = {{(int)depth.width, (int)depth.height, depth.fx, depth.fy,

@@ -17,6 +17,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "correspond/correspond.h"
 #include "model/model.h"
 
 enum {
@@ -92,7 +93,10 @@ typedef struct {
 
 void fit_opts_default(fit_opts_t *o);
 
-/* One frame's detector output (borrowed). point_set 0 (iBUG 68) is the one supported. */
+/* One frame's detector output (borrowed). point_set 0: the iBUG 68 landmarks (the model's
+ * landmark vertices, jaw 0-16 sliding to the contour substitutes); point_set 1: MediaPipe's
+ * 468 face-mesh points, each a barycentric point on a model triangle through the mesh map
+ * (fit_tracker_set_mesh_map), the outline points (map err_px > 10) left out. */
 typedef struct {
     uint32_t point_set;
     float score; /* 0 = no face */
@@ -126,10 +130,17 @@ void fit_tracker_free(fit_tracker_t *t);
  * tracked 0, c_visual 0 and the last pose; the next detection re-initialises the pose.
  * The first opts.id_frames frames with a face fit the identity (their estimates averaged),
  * so the user must hold a neutral expression for them (0.1 s at 30 fps by default).
- * Returns 0, FIT_EARG (point set or sizes not supported) or FIT_ENOMEM; *res points into the
+ * Returns 0, FIT_EARG (point set or sizes not supported, point set 1 without a mesh map) or
+ * FIT_ENOMEM; *res points into the
  * tracker. */
 int fit_tracker_frame(fit_tracker_t *t, const fit_camera_t *colour, const fit_landmarks_t *lm,
                       const fit_depth_t *depth, fit_result_t *res, char *err, size_t errsz);
+
+/* Use point set 1 (MediaPipe 468) through map (copied), which corr_check_model must accept for
+ * the tracker's model; call before the first frame. The triangles' corner vertices join the
+ * tracker's vertex sets. Returns 0, FIT_EMODEL (map for another topology, err says what
+ * differs), FIT_EARG (frames already fitted) or FIT_ENOMEM. */
+int fit_tracker_set_mesh_map(fit_tracker_t *t, const corr_map_t *map, char *err, size_t errsz);
 
 /* Identity weights to use instead of fitting them (e.g. a known user): the next frames skip
  * the identity fit. w has ml_n_id floats. Returns 0 or FIT_ENOMEM. */

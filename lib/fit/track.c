@@ -21,9 +21,13 @@
 #include <string.h>
 #include <stdio.h>
 
+#include "correspond/correspond.h"
 #include "fit.h"
 
-enum { N_LM = 68, N_JAW = 17 };
+enum { N_LM = 68, N_JAW = 17, N_MESH = CORR_N_POINTS };
+/* Map points whose reprojection error against the detector exceeds this are the outline
+ * points it slides along the silhouette (schemas/facemodel-mediapipe.md): not fitted. */
+static const float OUTLINE_ERR_PX = 10.0f;
 /* Colour-only identity fits have only the landmarks' 2D residuals, no depth samples: this
  * times id_reg keeps the prior's weight per residual about the same (measured on avsynth
  * actors: stronger priors bias the lip vector more than they steady it). */
@@ -34,13 +38,17 @@ static const float MOUTH_WT = 4.0f;
 
 typedef struct {
     uint32_t v; /* vertex index in the active vertex set */
+    uint32_t v3[3]; /* nv == 3: a surface point, bw-weighted corners (v unused) */
+    float bw[3];
+    uint8_t nv;     /* 1 or 3 */
     float g[3]; /* dr/dX (camera) */
     float r;    /* residual, cm */
     float wt;   /* weight */
     uint8_t kind; /* 0 landmark 2D, 1 landmark depth, 2 depth sample */
 } resid_t;
 
-/* A vertex set laid out as [68 landmarks][contour substitutes][depth samples]. */
+/* A vertex set laid out as [68 landmarks][contour substitutes][mesh-map triangle corners]
+ * [depth samples]. */
 typedef struct {
     uint32_t n, ds0; /* total, first depth sample */
     const float *P;  /* model coordinates, 3n */
@@ -51,7 +59,16 @@ struct fit_tracker {
     const ml_model_t *m;
     fit_opts_t o;
     uint32_t NI, NE, n_right, n_left, n_ctr, n_mouth;
-    /* Per-frame set: [lm][contour][mouth vertices][face depth samples], identity-baked. */
+    /* Point set 1: per MediaPipe point its triangle's corners as indices into the vertex
+     * sets (N_LM + n_ctr + k, the k-th distinct corner), barycentrics, outline flags. */
+    uint32_t n_corner, *corner_v; /* distinct corner vertices (model indices) */
+    uint32_t pt_c[3 * N_MESH];
+    float pt_b[3 * N_MESH];
+    uint8_t pt_outline[N_MESH];
+    uint32_t pt_ibug[N_LM];
+    int have_map;
+    /* Per-frame set: [lm][contour][corners][mouth vertices][face depth samples],
+     * identity-baked. */
     uint32_t nS, off_mouth;
     uint32_t *idxS;
     ml_subset_t *S, *lip_neutral;
@@ -65,7 +82,8 @@ struct fit_tracker {
     double *id_sum;                  /* sum of the per-frame identity estimates */
     float *w_id, *w_exp, *w_prev, *lip;
     float q[4], T[3];
-    float lift[N_LM]; /* depth at each landmark, cm (0 = none) */
+    float lift[N_MESH]; /* depth at each landmark, cm (0 = none) */
+    float init_P[3 * N_MESH], init_Q[3 * N_MESH], init_wt[N_MESH]; /* init_pose scratch */
     /* Scratch. */
     resid_t *res;
     size_t n_res, cap_res;
@@ -188,11 +206,78 @@ static uint32_t pick_vertices(const float *neutral, uint32_t NV, const uint32_t 
     return n;
 }
 
-fit_tracker_t *fit_tracker_new(const ml_model_t *m, const fit_opts_t *o, char *err, size_t errsz)
+/* (Re)build the per-frame and identity vertex sets, their buffers and the per-frame subset,
+ * with t->corner_v (the point-set-1 triangle corners, possibly none) after the contour. */
+static int make_sets(fit_tracker_t *t, char *err, size_t errsz)
 {
+    const ml_model_t *m = t->m;
     uint32_t n_lm, n_mouth, nr, nl;
     const uint32_t *lm = ml_landmarks(m, &n_lm), *mouth = ml_mouth_vertices(m, &n_mouth);
     const uint32_t *ctr = ml_contour(m, &nr, &nl);
+    uint32_t NV = ml_n_vertices(m), nc = t->n_corner;
+    ml_subset_free(t->S), ml_subset_free(t->lip_neutral);
+    t->S = t->lip_neutral = NULL;
+    free(t->idxS), free(t->idxI), free(t->PS), free(t->XS), free(t->PI), free(t->XI);
+    free(t->id_base), free(t->id_U);
+    t->id_base = t->id_U = NULL;
+    float *neutral = malloc(3 * (size_t)NV * sizeof *neutral);
+    const uint32_t MAX_DS = 48, MAX_ID = 600;
+    t->idxS = malloc((N_LM + t->n_ctr + nc + n_mouth + 2 * MAX_DS) * sizeof *t->idxS);
+    t->idxI = malloc((N_LM + t->n_ctr + nc + MAX_ID) * sizeof *t->idxI);
+    if (!neutral || !t->idxS || !t->idxI || ml_eval(m, NULL, NULL, neutral)) {
+        free(neutral);
+        return fail(err, errsz, FIT_ENOMEM, "out of memory for the tracker");
+    }
+    int r_face = ml_region_index(m, "face_narrow");
+    if (r_face < 0)
+        r_face = ml_region_index(m, "face");
+    const uint32_t *masks = r_face >= 0 ? ml_region_masks(m) : NULL;
+    uint32_t bit = r_face >= 0 ? 1u << r_face : 0;
+
+    /* Per-frame set: depth samples around the mouth (its shape) and elsewhere on the face
+     * (pose). */
+    uint32_t n = 0;
+    memcpy(t->idxS, lm, N_LM * sizeof *lm), n += N_LM;
+    memcpy(t->idxS + n, ctr, t->n_ctr * sizeof *ctr), n += t->n_ctr;
+    if (nc)
+        memcpy(t->idxS + n, t->corner_v, nc * sizeof *t->corner_v), n += nc;
+    t->off_mouth = n;
+    memcpy(t->idxS + n, mouth, n_mouth * sizeof *mouth), n += n_mouth;
+    float mc[3] = {0, 0, 0};
+    for (uint32_t i = 0; i < n_mouth; i++)
+        for (int k = 0; k < 3; k++)
+            mc[k] += neutral[3 * mouth[i] + k] / (float)n_mouth;
+    n += pick_vertices(neutral, NV, masks, bit, mc, 5.0f, MAX_DS, t->idxS + n);
+    n += pick_vertices(neutral, NV, masks, bit, NULL, 0, MAX_DS, t->idxS + n);
+    t->nS = n;
+    /* Identity set. */
+    n = 0;
+    memcpy(t->idxI, lm, N_LM * sizeof *lm), n += N_LM;
+    memcpy(t->idxI + n, ctr, t->n_ctr * sizeof *ctr), n += t->n_ctr;
+    if (nc)
+        memcpy(t->idxI + n, t->corner_v, nc * sizeof *t->corner_v), n += nc;
+    n += pick_vertices(neutral, NV, masks, bit, NULL, 0, MAX_ID, t->idxI + n);
+    t->nI = n;
+    free(neutral);
+    t->PS = malloc(3 * (size_t)t->nS * sizeof *t->PS);
+    t->XS = malloc(3 * (size_t)t->nS * sizeof *t->XS);
+    t->PI = malloc(3 * (size_t)t->nI * sizeof *t->PI);
+    t->XI = malloc(3 * (size_t)t->nI * sizeof *t->XI);
+    if (!t->PS || !t->XS || !t->PI || !t->XI)
+        return fail(err, errsz, FIT_ENOMEM, "out of memory for the tracker");
+    t->S = ml_subset_new(m, t->idxS, t->nS, t->w_id, err, errsz);
+    t->lip_neutral = t->S ? ml_subset_new(m, mouth, n_mouth, NULL, err, errsz) : NULL;
+    if (!t->S || !t->lip_neutral)
+        return FIT_ENOMEM;
+    ml_subset_eval(t->lip_neutral, t->w_exp, t->lip);
+    return FIT_OK;
+}
+
+fit_tracker_t *fit_tracker_new(const ml_model_t *m, const fit_opts_t *o, char *err, size_t errsz)
+{
+    uint32_t n_lm, n_mouth, nr, nl;
+    ml_landmarks(m, &n_lm), ml_mouth_vertices(m, &n_mouth);
+    ml_contour(m, &nr, &nl);
     if (n_lm != N_LM || !n_mouth) {
         fail(err, errsz, FIT_EMODEL, "the face model needs the 68 iBUG landmarks and mouth vertices");
         return NULL;
@@ -211,69 +296,25 @@ fit_tracker_t *fit_tracker_new(const ml_model_t *m, const fit_opts_t *o, char *e
         fit_opts_default(&t->o);
     t->NI = ml_n_id(m), t->NE = ml_n_exp(m);
     t->n_right = nr, t->n_left = nl, t->n_ctr = nr + nl, t->n_mouth = n_mouth;
-    uint32_t NV = ml_n_vertices(m);
-    float *neutral = malloc(3 * (size_t)NV * sizeof *neutral);
-    const uint32_t MAX_DS = 48, MAX_ID = 600;
-    t->idxS = malloc((N_LM + t->n_ctr + n_mouth + 2 * MAX_DS) * sizeof *t->idxS);
-    t->idxI = malloc((N_LM + t->n_ctr + MAX_ID) * sizeof *t->idxI);
-    if (!neutral || !t->idxS || !t->idxI || ml_eval(m, NULL, NULL, neutral)) {
-        free(neutral);
-        goto nomem;
-    }
-    int r_face = ml_region_index(m, "face_narrow");
-    if (r_face < 0)
-        r_face = ml_region_index(m, "face");
-    const uint32_t *masks = r_face >= 0 ? ml_region_masks(m) : NULL;
-    uint32_t bit = r_face >= 0 ? 1u << r_face : 0;
-
-    /* Per-frame set: depth samples around the mouth (its shape) and elsewhere on the face
-     * (pose). */
-    uint32_t n = 0;
-    memcpy(t->idxS, lm, N_LM * sizeof *lm), n += N_LM;
-    memcpy(t->idxS + n, ctr, t->n_ctr * sizeof *ctr), n += t->n_ctr;
-    t->off_mouth = n;
-    memcpy(t->idxS + n, mouth, n_mouth * sizeof *mouth), n += n_mouth;
-    float mc[3] = {0, 0, 0};
-    for (uint32_t i = 0; i < n_mouth; i++)
-        for (int k = 0; k < 3; k++)
-            mc[k] += neutral[3 * mouth[i] + k] / (float)n_mouth;
-    n += pick_vertices(neutral, NV, masks, bit, mc, 5.0f, MAX_DS, t->idxS + n);
-    n += pick_vertices(neutral, NV, masks, bit, NULL, 0, MAX_DS, t->idxS + n);
-    t->nS = n;
-    /* Identity set. */
-    n = 0;
-    memcpy(t->idxI, lm, N_LM * sizeof *lm), n += N_LM;
-    memcpy(t->idxI + n, ctr, t->n_ctr * sizeof *ctr), n += t->n_ctr;
-    n += pick_vertices(neutral, NV, masks, bit, NULL, 0, MAX_ID, t->idxI + n);
-    t->nI = n;
-    free(neutral);
-
     t->w_id = calloc(t->NI + 1, sizeof *t->w_id);
     t->id_sum = calloc(t->NI + 1, sizeof *t->id_sum);
     t->w_exp = calloc(t->NE + 1, sizeof *t->w_exp);
     t->w_prev = calloc(t->NE + 1, sizeof *t->w_prev);
     t->lip = calloc(3 * (size_t)n_mouth, sizeof *t->lip);
-    t->PS = malloc(3 * (size_t)t->nS * sizeof *t->PS);
-    t->XS = malloc(3 * (size_t)t->nS * sizeof *t->XS);
-    t->PI = malloc(3 * (size_t)t->nI * sizeof *t->PI);
-    t->XI = malloc(3 * (size_t)t->nI * sizeof *t->XI);
     uint32_t K = (t->NI > t->NE ? t->NI : t->NE) + 6;
     t->H = malloc((size_t)K * K * sizeof *t->H);
     t->b = malloc(K * sizeof *t->b);
     t->a = malloc(K * sizeof *t->a);
     t->wd = malloc(K * sizeof *t->wd);
-    if (!t->w_id || !t->id_sum || !t->w_exp || !t->w_prev || !t->lip || !t->PS || !t->XS || !t->PI ||
-        !t->XI || !t->H || !t->b || !t->a || !t->wd)
+    if (!t->w_id || !t->id_sum || !t->w_exp || !t->w_prev || !t->lip || !t->H || !t->b || !t->a ||
+        !t->wd)
         goto nomem;
-    t->S = ml_subset_new(m, t->idxS, t->nS, t->w_id, err, errsz);
-    t->lip_neutral = t->S ? ml_subset_new(m, mouth, n_mouth, NULL, err, errsz) : NULL;
-    if (!t->S || !t->lip_neutral) {
+    if (make_sets(t, err, errsz)) {
         fit_tracker_free(t);
         return NULL;
     }
     t->q[0] = 1;
     t->need_init = 1;
-    ml_subset_eval(t->lip_neutral, t->w_exp, t->lip);
     return t;
 nomem:
     fit_tracker_free(t);
@@ -290,7 +331,7 @@ void fit_tracker_free(fit_tracker_t *t)
     free(t->idxS), free(t->idxI), free(t->id_base), free(t->id_U);
     free(t->PS), free(t->XS), free(t->PI), free(t->XI);
     free(t->w_id), free(t->id_sum), free(t->w_exp), free(t->w_prev), free(t->lip);
-    free(t->res), free(t->H), free(t->b), free(t->a), free(t->wd);
+    free(t->res), free(t->H), free(t->b), free(t->a), free(t->wd), free(t->corner_v);
     free(t);
 }
 
@@ -300,6 +341,41 @@ int fit_tracker_set_identity(fit_tracker_t *t, const float *w)
     if (ml_subset_set_identity(t->S, t->w_id))
         return FIT_ENOMEM;
     t->id_done = t->o.id_frames > 0 ? t->o.id_frames : 1;
+    return FIT_OK;
+}
+
+int fit_tracker_set_mesh_map(fit_tracker_t *t, const corr_map_t *map, char *err, size_t errsz)
+{
+    uint32_t n_tri;
+    const uint32_t *tri = ml_triangles(t->m, &n_tri);
+    if (corr_check_model(map, ml_n_vertices(t->m), tri, n_tri, err, errsz))
+        return FIT_EMODEL;
+    if (t->frames)
+        return fail(err, errsz, FIT_EARG, "the mesh map must be set before the first frame");
+    uint32_t *cv = malloc(3 * N_MESH * sizeof *cv);
+    if (!cv)
+        return fail(err, errsz, FIT_ENOMEM, "out of memory for the mesh map");
+    uint32_t nc = 0;
+    for (int i = 0; i < N_MESH; i++) {
+        const corr_point_t *p = &map->point[i];
+        t->pt_outline[i] = p->err_px > OUTLINE_ERR_PX;
+        for (int k = 0; k < 3; k++) {
+            uint32_t v = tri[3 * p->triangle + k], j = 0;
+            while (j < nc && cv[j] != v)
+                j++;
+            if (j == nc)
+                cv[nc++] = v;
+            t->pt_c[3 * i + k] = N_LM + t->n_ctr + j;
+            t->pt_b[3 * i + k] = p->bary[k];
+        }
+    }
+    memcpy(t->pt_ibug, map->ibug, sizeof t->pt_ibug);
+    free(t->corner_v);
+    t->corner_v = cv, t->n_corner = nc;
+    int rc = make_sets(t, err, errsz); /* the subset takes the current w_id */
+    if (rc)
+        return rc;
+    t->have_map = 1;
     return FIT_OK;
 }
 
@@ -317,7 +393,53 @@ static int push(fit_tracker_t *t, uint32_t v, const float g[3], float r, float w
     resid_t *e = &t->res[t->n_res++];
     e->v = v, e->g[0] = g[0], e->g[1] = g[1], e->g[2] = g[2], e->r = r, e->wt = wt;
     e->kind = kind;
+    e->nv = 1;
     return 0;
+}
+
+/* A residual of MediaPipe point p (point set 1): its triangle's corners, barycentric. */
+static int push_point(fit_tracker_t *t, uint32_t p, const float g[3], float r, float wt,
+                      uint8_t kind)
+{
+    if (push(t, 0, g, r, wt, kind))
+        return -1;
+    resid_t *e = &t->res[t->n_res - 1];
+    e->nv = 3;
+    for (int k = 0; k < 3; k++)
+        e->v3[k] = t->pt_c[3 * p + k], e->bw[k] = t->pt_b[3 * p + k];
+    return 0;
+}
+
+/* Position of MediaPipe point p on a vertex set's coordinates (model P or camera X): the
+ * barycentric combination of its triangle's corners, as corr_eval computes it on a full mesh. */
+static void point_at(const fit_tracker_t *t, const float *V, uint32_t p, float out[3])
+{
+    for (int k = 0; k < 3; k++)
+        out[k] = 0;
+    for (int j = 0; j < 3; j++) {
+        const float *c = V + 3 * t->pt_c[3 * p + j];
+        float b = t->pt_b[3 * p + j];
+        for (int k = 0; k < 3; k++)
+            out[k] += b * c[k];
+    }
+}
+
+/* Landmark i of lm (either point set) on vertex-set coordinates V (only the 68 iBUG vertices
+ * themselves for point set 0: no contour sliding). */
+static void landmark_at(const fit_tracker_t *t, const fit_landmarks_t *lm, const float *V,
+                        uint32_t i, float out[3])
+{
+    if (lm->point_set == 1)
+        point_at(t, V, i, out);
+    else
+        memcpy(out, V + 3 * i, 3 * sizeof *out);
+}
+
+/* Whether landmark i is one the pose initialisation and the point count use: not the jaw
+ * (iBUG 0-16) or the outline points, whose positions follow the silhouette. */
+static int landmark_inner(const fit_tracker_t *t, const fit_landmarks_t *lm, uint32_t i)
+{
+    return lm->point_set == 1 ? !t->pt_outline[i] : i >= N_JAW;
 }
 
 static void to_camera(const fit_tracker_t *t, vset_t *s)
@@ -367,6 +489,36 @@ static int build(fit_tracker_t *t, const vset_t *s, const fit_camera_t *c,
                  const fit_landmarks_t *lm, const fit_depth_t *depth, float depth_wt)
 {
     t->n_res = 0;
+    if (lm->point_set == 1) {
+        /* Each point weighs 68 / (points used), so that the landmarks together weigh as the
+         * 68 iBUG ones do against the depth samples and the priors. */
+        uint32_t used = 0;
+        for (uint32_t i = 0; i < N_MESH; i++)
+            used += !t->pt_outline[i] && lm->confidence[i] > 0;
+        float scale = used ? (float)N_LM / (float)used : 0;
+        for (uint32_t i = 0; i < N_MESH; i++) {
+            if (t->pt_outline[i] || !(lm->confidence[i] > 0))
+                continue;
+            float X[3];
+            point_at(t, s->X, i, X);
+            float w = -X[2];
+            if (!(w > 1))
+                continue;
+            float uv[2];
+            fit_project(c, X, uv);
+            float wt = scale * lm->confidence[i];
+            float gu[3] = {1, 0, X[0] / w}, gv[3] = {0, -1, -X[1] / w};
+            if (push_point(t, i, gu, (uv[0] - lm->points[2 * i]) * w / c->fx, wt, 0) ||
+                push_point(t, i, gv, (uv[1] - lm->points[2 * i + 1]) * w / c->fy, wt, 0))
+                return -1;
+            if (depth && t->lift[i] > 0 && fabsf(t->lift[i] - w) < t->o.reject_cm) {
+                float gz[3] = {0, 0, -1};
+                if (push_point(t, i, gz, w - t->lift[i], wt, 1))
+                    return -1;
+            }
+        }
+        goto samples;
+    }
     uint8_t use[N_JAW];
     fit_jaw_choose(c, s->X, s->X + 3 * N_LM, t->n_right, t->n_left, use);
     for (uint32_t i = 0; i < N_LM; i++) {
@@ -393,6 +545,7 @@ static int build(fit_tracker_t *t, const vset_t *s, const fit_camera_t *c,
                 return -1;
         }
     }
+samples:
     if (depth && depth_wt > 0) {
         for (uint32_t j = s->ds0; j < s->n; j++) {
             const float *X = s->X + 3 * j;
@@ -417,8 +570,14 @@ static void pose_step(fit_tracker_t *t, const vset_t *s)
     for (size_t k = 0; k < t->n_res; k++) {
         const resid_t *e = &t->res[k];
         float Y[3], J[6];
-        for (int i = 0; i < 3; i++)
-            Y[i] = s->X[3 * e->v + i] - t->T[i];
+        if (e->nv == 3) {
+            for (int i = 0; i < 3; i++)
+                Y[i] = e->bw[0] * s->X[3 * e->v3[0] + i] + e->bw[1] * s->X[3 * e->v3[1] + i] +
+                       e->bw[2] * s->X[3 * e->v3[2] + i] - t->T[i];
+        } else {
+            for (int i = 0; i < 3; i++)
+                Y[i] = s->X[3 * e->v + i] - t->T[i];
+        }
         J[0] = e->g[0], J[1] = e->g[1], J[2] = e->g[2];
         cross(Y, e->g, J + 3);
         for (int i = 0; i < 6; i++) {
@@ -455,11 +614,26 @@ static void normal_equations(fit_tracker_t *t, const float *basis, uint32_t K, c
         float h[3];
         float qi[4] = {t->q[0], -t->q[1], -t->q[2], -t->q[3]};
         fit_quat_rotate(qi, e->g, h); /* R^T g */
-        const float *B0 = basis + (size_t)3 * e->v * K;
         double ax = 0;
-        for (uint32_t j = 0; j < K; j++) {
-            a[j] = h[0] * B0[j] + h[1] * B0[K + j] + h[2] * B0[2 * K + j];
-            ax += a[j] * x0[j];
+        if (e->nv == 3) {
+            const float *B0 = basis + (size_t)3 * e->v3[0] * K,
+                        *B1 = basis + (size_t)3 * e->v3[1] * K,
+                        *B2 = basis + (size_t)3 * e->v3[2] * K;
+            float h0[3], h1[3], h2[3];
+            for (int k = 0; k < 3; k++)
+                h0[k] = e->bw[0] * h[k], h1[k] = e->bw[1] * h[k], h2[k] = e->bw[2] * h[k];
+            for (uint32_t j = 0; j < K; j++) {
+                a[j] = h0[0] * B0[j] + h0[1] * B0[K + j] + h0[2] * B0[2 * K + j] +
+                       h1[0] * B1[j] + h1[1] * B1[K + j] + h1[2] * B1[2 * K + j] +
+                       h2[0] * B2[j] + h2[1] * B2[K + j] + h2[2] * B2[2 * K + j];
+                ax += a[j] * x0[j];
+            }
+        } else {
+            const float *B0 = basis + (size_t)3 * e->v * K;
+            for (uint32_t j = 0; j < K; j++) {
+                a[j] = h[0] * B0[j] + h[1] * B0[K + j] + h[2] * B0[2 * K + j];
+                ax += a[j] * x0[j];
+            }
         }
         double rhs = e->wt * (ax - e->r);
         for (uint32_t i = 0; i < K; i++) {
@@ -571,13 +745,14 @@ static int align_rigid(const float *P, const float *Q, const float *wt, int n, f
 static void init_pose(fit_tracker_t *t, vset_t *s, const fit_camera_t *c,
                       const fit_landmarks_t *lm, const fit_depth_t *depth)
 {
-    float P[3 * N_LM], Q[3 * N_LM], wt[N_LM];
+    float *P = t->init_P, *Q = t->init_Q, *wt = t->init_wt;
     int n = 0;
+    uint32_t n_lm = lm->n_points;
     if (depth) {
-        for (int i = N_JAW; i < N_LM; i++) {
-            if (!(lm->confidence[i] > 0) || !(t->lift[i] > 0))
+        for (uint32_t i = 0; i < n_lm; i++) {
+            if (!landmark_inner(t, lm, i) || !(lm->confidence[i] > 0) || !(t->lift[i] > 0))
                 continue;
-            memcpy(P + 3 * n, s->P + 3 * i, 3 * sizeof *P);
+            landmark_at(t, lm, s->P, i, P + 3 * n);
             fit_backproject(c, lm->points[2 * i], lm->points[2 * i + 1], t->lift[i], Q + 3 * n);
             wt[n++] = 1;
         }
@@ -599,23 +774,27 @@ static void init_pose(fit_tracker_t *t, vset_t *s, const fit_camera_t *c,
         t->q[0] = 1, t->q[1] = t->q[2] = t->q[3] = 0;
         double su = 0, sv = 0, sm[3] = {0};
         int k = 0;
-        for (int i = N_JAW; i < N_LM; i++) {
-            if (!(lm->confidence[i] > 0))
+        for (uint32_t i = 0; i < n_lm; i++) {
+            if (!landmark_inner(t, lm, i) || !(lm->confidence[i] > 0))
                 continue;
+            float Pi[3];
+            landmark_at(t, lm, s->P, i, Pi);
             su += lm->points[2 * i], sv += lm->points[2 * i + 1];
             for (int j = 0; j < 3; j++)
-                sm[j] += s->P[3 * i + j];
+                sm[j] += Pi[j];
             k++;
         }
         if (!k)
             return;
         /* Scale from the spread of the points about their centroid. */
         double cu = su / k, cv = sv / k, spread_px = 0, spread_cm = 0;
-        for (int i = N_JAW; i < N_LM; i++) {
-            if (!(lm->confidence[i] > 0))
+        for (uint32_t i = 0; i < n_lm; i++) {
+            if (!landmark_inner(t, lm, i) || !(lm->confidence[i] > 0))
                 continue;
+            float Pi[3];
+            landmark_at(t, lm, s->P, i, Pi);
             spread_px += hypot((lm->points[2 * i] - cu) / c->fx, (lm->points[2 * i + 1] - cv) / c->fy);
-            spread_cm += hypot(s->P[3 * i] - sm[0] / k, s->P[3 * i + 1] - sm[1] / k);
+            spread_cm += hypot(Pi[0] - sm[0] / k, Pi[1] - sm[1] / k);
         }
         double dist = spread_px > 0 ? spread_cm / spread_px : 70;
         float at[3];
@@ -666,7 +845,7 @@ static int fit_identity(fit_tracker_t *t, const fit_camera_t *c, const fit_landm
         }
         free(e), free(col);
     }
-    vset_t s = {n, N_LM + t->n_ctr, t->PI, t->XI};
+    vset_t s = {n, N_LM + t->n_ctr + t->n_corner, t->PI, t->XI};
     float reg = depth ? t->o.id_reg : COLOUR_ID_REG * t->o.id_reg;
     for (int it = 0; it < t->o.id_iterations; it++) {
         for (size_t r = 0; r < 3 * (size_t)n; r++) {
@@ -750,8 +929,11 @@ static float visual_confidence(fit_tracker_t *t, const vset_t *s, const fit_came
         }
     } else {
         double s2 = 0;
-        for (int i = 48; i < N_LM; i++) {
-            const float *X = s->X + 3 * i;
+        for (uint32_t l = 48; l < N_LM; l++) {
+            /* point set 1: the mesh points standing in for iBUG 48-67 */
+            uint32_t i = lm->point_set == 1 ? t->pt_ibug[l] : l;
+            float X[3];
+            landmark_at(t, lm, s->X, i, X);
             float uv[2];
             double e = 1;
             if (lm->confidence[i] > 0 && fit_project(c, X, uv)) {
@@ -783,22 +965,29 @@ int fit_tracker_frame(fit_tracker_t *t, const fit_camera_t *c, const fit_landmar
     fill_result(t, res);
     if (!(c->fx > 0 && c->fy > 0))
         return fail(err, errsz, FIT_EARG, "the colour frame has no intrinsics (fx, fy = 0)");
-    if (lm->score > 0 && lm->n_points && lm->point_set != 0)
-        return fail(err, errsz, FIT_EARG, "only landmark point set 0 (iBUG 68) is supported");
-    if (lm->score > 0 && lm->n_points && lm->n_points != N_LM)
+    int has = lm->score > 0 && lm->n_points;
+    if (has && lm->point_set > 1)
+        return fail(err, errsz, FIT_EARG, "landmark point set not 0 (iBUG 68) or 1 (MediaPipe 468)");
+    if (has && lm->point_set == 0 && lm->n_points != N_LM)
         return fail(err, errsz, FIT_EARG, "point set 0 needs 68 landmarks");
+    if (has && lm->point_set == 1 && lm->n_points != N_MESH)
+        return fail(err, errsz, FIT_EARG, "point set 1 needs 468 landmarks");
+    if (has && lm->point_set == 1 && !t->have_map)
+        return fail(err, errsz, FIT_EARG, "point set 1 needs the mesh map (fit_tracker_set_mesh_map)");
     if (!t->o.use_depth || (depth && !(depth->cam.fx > 0 && depth->mm)))
         depth = NULL;
     int n_seen = 0;
-    if (lm->score >= t->o.min_score && lm->n_points == N_LM)
-        for (int i = N_JAW; i < N_LM; i++)
-            n_seen += lm->confidence[i] > 0;
-    if (n_seen < 8) {
+    uint32_t n_lm = lm->point_set == 1 ? N_MESH : N_LM;
+    if (lm->score >= t->o.min_score && lm->n_points == n_lm)
+        for (uint32_t i = 0; i < n_lm; i++)
+            n_seen += landmark_inner(t, lm, i) && lm->confidence[i] > 0;
+    /* 8 of the 51 inner iBUG points; as large a share of the 457 inner mesh points */
+    if (n_seen < (lm->point_set == 1 ? 72 : 8)) {
         /* Lost: the last pose and weights, no confidence; re-initialise on return. */
         t->need_init = 1;
         return FIT_OK;
     }
-    for (int i = 0; i < N_LM; i++) {
+    for (uint32_t i = 0; i < n_lm; i++) {
         float d;
         t->lift[i] = depth && lm->confidence[i] > 0 &&
                              fit_depth_at(depth, c, lm->points[2 * i], lm->points[2 * i + 1], 2, &d)

@@ -1,16 +1,67 @@
-# Program tests for facemark: --help, the real-detector placeholder, usage errors, missing
-# inputs; --simulate on a tiny avsynth recording (the accuracy is tests/unit/test_fit.c's).
+# Program tests for facemark: --help, usage errors, missing inputs and models; the real
+# detector on a GRID clip (found and tracked, 68 or 468 points) and on an avsynth render;
+# --simulate on a tiny avsynth recording (the accuracy is tests/unit/test_fit.c's).
 . "$(dirname "$0")/lib.sh"
 
 expect_ok help -- "$BIN/facemark" --help
 check help_usage grep -q '^Usage: facemark' "$T/out"
 check help_benchmark_mode grep -q 'BENCHMARK / ISOLATION MODE' "$T/out"
-expect_error no_real_detector 1 "real landmark detector is not built yet" -- "$BIN/facemark"
+AVFACE_MODELS=/nonexistent expect_error models_missing 1 "run scripts/fetch-face-models" -- \
+    "$BIN/facemark"
+expect_error bad_points 2 "points must be 68 or 468" -- "$BIN/facemark" --points 100
+expect_error missing_map 1 "/nonexistent.map" -- "$BIN/facemark" --map /nonexistent.map
 expect_error bad_option 2 "unknown option '--bogus'" -- "$BIN/facemark" --bogus
 expect_error needs_value 2 "needs a value" -- "$BIN/facemark" --simulate
 expect_error bad_noise 2 "noise-px" -- "$BIN/facemark" --simulate "$T" --noise-px -1
 expect_error missing_truth 1 "(truth.frames|identity.txt)" -- "$BIN/facemark" --simulate /nonexistent/rec
 expect_error missing_model 1 "/nonexistent.model" -- "$BIN/facemark" --simulate "$T" -m /nonexistent.model
+
+# The real detector on a real face: one LANDMARKS per COLOR, >= 98 % found, 68 (or 468) points.
+MODELS=${AVFACE_MODELS:-$AVFACE_ROOT/build/models}
+clip=${AV_REAL:-$AVFACE_SHARED/av-real}/bbaf2n.mpg
+have_models=0
+[ -f "$MODELS/face_landmark.tflite" ] && [ -f "$MODELS/face_detection_short_range.tflite" ] &&
+    have_models=1
+# found_rate FILE POINTS: one LANDMARKS per COLOR, each with score > 0 having POINTS points and
+# confidences in [0, 1]; prints the found fraction
+found_rate() {
+    "$BIN/framecat" --json "$1" | python3 -c "
+import json, sys
+n_colour = n = found = 0
+for l in sys.stdin:
+    o = json.loads(l)
+    if o['type'] == 'COLOR': n_colour += 1
+    if o['type'] != 'LANDMARKS': continue
+    n += 1
+    if o['score'] > 0:
+        found += 1
+        assert o['n_points'] == $2 and o['point_set'] == (1 if $2 == 468 else 0), o['n_points']
+        assert all(0 <= c <= 1 for c in o['confidence'])
+        assert o['box'][2] > 10 and o['box'][3] > 10
+    else:
+        assert o['n_points'] == 0
+assert n == n_colour > 0, (n, n_colour)
+print(found / n)"
+}
+if [ $have_models = 0 ] || [ ! -f "$clip" ]; then
+    pass "real_detector skipped: no models in $MODELS (scripts/fetch-face-models) or no GRID clip"
+else
+    "$BIN/kinect-grab" --replay "$clip" 2>/dev/null | "$BIN/facemark" >"$T/g68" 2>"$T/err"
+    check real_exit_ok test $? -eq 0 -a ! -s "$T/err"
+    r=$(found_rate "$T/g68" 68)
+    check real_grid_found_68 python3 -c "assert $r >= 0.98, $r"
+    "$BIN/kinect-grab" --replay "$clip" 2>/dev/null | "$BIN/facemark" --points 468 >"$T/g468"
+    r=$(found_rate "$T/g468" 468)
+    check real_grid_found_468 python3 -c "assert $r >= 0.98, $r"
+    "$BIN/mlfit" --no-depth --drop-input <"$T/g468" >"$T/gfit" 2>"$T/err"
+    check mlfit_point_set_1 python3 -c "
+import json, sys
+fits = [json.loads(l) for l in sys.stdin if '\"FIT\"' in l]
+assert len(fits) == 75, len(fits)
+tracked = sum(f['tracked'] for f in fits)
+assert tracked >= 0.98 * len(fits), tracked
+" < <("$BIN/framecat" --json "$T/gfit")
+fi
 
 model="$AVFACE_ROOT/data/face.model"
 if [ ! -f "$model" ]; then echo "PASS skipped_no_model"; exit 0; fi
@@ -51,3 +102,14 @@ check off_view_exit test $? -eq 0
 check off_view_order bash -c "[ \"\$(grep -o '\"type\":\"[A-Z]*\"' '$T/o4.json' | tr '\n' ' ')\" = '\"type\":\"COLOR\" \"type\":\"LANDMARKS\" \"type\":\"COLOR\" \"type\":\"LANDMARKS\" \"type\":\"END\" ' ]"
 check off_view_no_face grep -q '"type":"LANDMARKS","seq":1,"t_us":0,"point_set":0,"score":0,.*"n_points":0' "$T/o4.json"
 check in_view_face grep -q '"type":"LANDMARKS","seq":3,"t_us":33333,"point_set":0,"score":1,.*"n_points":68' "$T/o4.json"
+
+# The real detector finds the face avsynth renders (320x240, with depth: occluder check runs).
+if [ $have_models = 1 ]; then
+    "$BIN/avsynth" -q --out "$T/rr" --count 1 --first 1 --render --size 320x240 \
+        --identity-seed 3 >/dev/null 2>&1
+    "$BIN/kinect-grab" --replay "$T/rr" | "$BIN/facemark" >"$T/r68"
+    r=$(found_rate "$T/r68" 68)
+    check real_avsynth_found python3 -c "assert $r >= 0.98, $r"
+else
+    pass "real_avsynth skipped: no models"
+fi

@@ -79,14 +79,22 @@ check lost_warns_unpaired grep -q 'no COLOR frame of its time' "$T/err5"
 "$BIN/framecat" --json "$T/o5" >"$T/o5.json"
 check lost_fit grep -q '"type":"FIT","seq":2,"t_us":0,"tracked":0,"rotation":\[1,0,0,0\],.*"c_visual":0,' "$T/o5.json"
 check lost_one_fit bash -c "[ \$(grep -c '\"type\":\"FIT\"' '$T/o5.json') -eq 1 ]"
-# unsupported point set
-PYTHONPATH="$AVFACE_ROOT/tests" python3 -c "
+# unsupported point set (2), and point set 1 with the wrong number of points
+for ps in 2 1; do
+    PYTHONPATH="$AVFACE_ROOT/tests" python3 -c "
 import sys, struct
 from frames import *
 color = struct.pack('<II4f', 16, 12, 13.1, 13.1, 8, 6) + bytes(16 * 12 * 3)
-lm = struct.pack('<If4fI', 1, 1, 0, 0, 1, 1, 1) + struct.pack('<3f', 1, 1, 1)
-sys.stdout.buffer.write(frame('COLOR', 0, 0, color) + frame('LANDMARKS', 1, 0, lm))" >"$T/ps1"
-"$BIN/mlfit" <"$T/ps1" >"$T/o6" 2>"$T/err6"
+lm = struct.pack('<If4fI', $ps, 1, 0, 0, 1, 1, 1) + struct.pack('<3f', 1, 1, 1)
+sys.stdout.buffer.write(frame('COLOR', 0, 0, color) + frame('LANDMARKS', 1, 0, lm))" >"$T/ps$ps"
+done
+"$BIN/mlfit" <"$T/ps2" >"$T/o6" 2>"$T/err6"
 rc=$?
 check point_set_exit test $rc -eq 1
-check point_set_error grep -q '^mlfit: .*only landmark point set 0' "$T/err6"
+check point_set_error grep -q '^mlfit: .*point set not 0 (iBUG 68) or 1 (MediaPipe 468)' "$T/err6"
+"$BIN/mlfit" <"$T/ps1" >"$T/o7" 2>"$T/err7"
+rc=$?
+check point_set_1_count_exit test $rc -eq 1
+check point_set_1_count_error grep -q '^mlfit: .*point set 1 needs 468 landmarks' "$T/err7"
+"$BIN/mlfit" --map /nonexistent.map <"$T/ps1" >"$T/o8" 2>"$T/err8"
+check point_set_1_map_missing grep -q "^mlfit: .*/nonexistent.map.*--map FILE" "$T/err8"
