@@ -190,3 +190,13 @@ check empty_no_output test ! -s "$T/out"
 rc=$?
 J "$T/skip.out" >"$T/skip.json"
 check skip_failures bash -c "[ $rc -eq 0 ] && grep -q '^dnn-align: utterance 1 left unlabelled' '$T/err' && ! grep -q LABEL '$T/skip.json' && tail -1 '$T/skip.json' | grep -q END"
+
+# A wide beam keeps the best path; equal priors from a file are the uniform ones.
+"$P" --text "$text" --beam 1000 <"$T/a.pspp" | cmp -s - "$T/a.out"
+check wide_beam_same test "${PIPESTATUS[1]}" -eq 0
+for i in $(seq 120); do echo 0.00833; done >"$T/priors"
+"$P" --text "$text" --priors "$T/priors" <"$T/a.pspp" | cmp -s - "$T/a.out"
+check equal_priors_file_same test "${PIPESTATUS[1]}" -eq 0
+head -50 "$T/priors" >"$T/priors50"
+expect_error priors_count 1 "prior file '.*' has 50 values but the PSPP frames have 120 classes" -- "$P" --text "$text" --priors "$T/priors50" <"$T/a.pspp"
+expect_ok priors_mean -- "$P" --text "$text" --priors mean <"$T/a.pspp"
