@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # Visual tracking (paper Sec. 5.1) on an avsynth test actor (identity seed 11, not the default
 # actor 1) at 640x480, 3 prompts, a hand over the mouth 2.0-3.0 s, with the simulated detector
-# (facemark --simulate: ground-truth landmarks + 1 px noise; the real detector is not built
-# yet). Figures: landmark reprojection error (px, all 68 points, fitted vs true mesh, clear
+# (facemark --simulate: ground-truth landmarks + 1 px noise; the real detector's lines are
+# scripts/bench.d/facemark.sh's). Figures: landmark reprojection error (px, all 68 points, fitted vs true mesh, clear
 # frames), mouth-vertex Avd (cm, mean over the lip vertices of |v_fit - v_true| on the neutral
 # identity, clear frames), pose errors, mean c^v clear vs occluded, and ms per frame on one
 # core (taskset -c 0) of mlfit and facemark --simulate: wall time, (time for all frames - time

@@ -2,7 +2,9 @@
  * over the mouth for 1.0-1.8 s, identity seed 5, not the default actor): pose, mouth-vertex
  * (Avd) and landmark reprojection errors against the ground truth; c^v falls under the
  * occlusion and as the head turns far (a second recording, yaw amplitude 45 deg); the fit
- * recovers after the landmarks are lost; colour-only mode tracks with lower c^v. Runs bin/avsynth, kinect-grab, facemark, mlfit (BIN in the environment).
+ * recovers after the landmarks are lost; colour-only mode tracks with lower c^v; the same with
+ * the real detector (facemark's default, point sets 0 and 1; skipped without build/models).
+ * Runs bin/avsynth, kinect-grab, facemark, mlfit (BIN in the environment).
  *
  * `test_fit --eval DIR FIT_FRAMES` prints the figures of a fit of recording DIR as one JSON
  * line (scripts/bench.d/fit.sh). */
@@ -451,6 +453,43 @@ static void test_extreme_pose(void)
     CHECK(c_far / n_far < 0.6 * (c_front / n_front));
 }
 
+/* The real detector (MediaPipe through facemark) on the same recording: point set 0 (iBUG 68
+ * through the map) and 1 (all 468 points on the model's triangles), with depth. */
+static void test_real_detector(void)
+{
+    const char *root = getenv("AVFACE_ROOT"), *models = getenv("AVFACE_MODELS");
+    char path[512], cmd[2048];
+    if (models && *models)
+        snprintf(path, sizeof path, "%s/face_landmark.tflite", models);
+    else
+        snprintf(path, sizeof path, "%s/build/models/face_landmark.tflite", root ? root : ".");
+    if (access(path, R_OK)) {
+        printf("  skipped: no face models (%s; scripts/fetch-face-models)\n", path);
+        return;
+    }
+    static const char *const pts[2] = {"68", "468"};
+    for (int k = 0; k < 2; k++) {
+        snprintf(cmd, sizeof cmd, "%s/kinect-grab --replay %s | %s/facemark --points %s > "
+                 "%s/real%s.frames", bin, dir, bin, pts[k], tmp, pts[k]);
+        CHECK(system(cmd) == 0);
+        char in[64], out[64];
+        snprintf(in, sizeof in, "real%s.frames", pts[k]);
+        snprintf(out, sizeof out, "realfit%s.frames", pts[k]);
+        CHECK(mlfit("", in, out) == 0);
+        snprintf(path, sizeof path, "%s/%s", tmp, out);
+        fit_camera_t cam = camera320();
+        figures_t g;
+        CHECK(evaluate(dir, path, 1.0, 1.8, &cam, &g) == 0);
+        print_figures(k ? "real detector, 468 points" : "real detector, iBUG 68", &g);
+        CHECK(g.n_fit == 159 && g.n_tracked >= 155);
+        CHECK(g.rot_deg < 3.0);
+        CHECK(g.trans_cm < 0.6);
+        CHECK(g.reproj_px < (k ? 1.0 : 1.2)); /* 320x240: half the 640x480 pixels */
+        CHECK(g.avd_cm < (k ? 0.25 : 0.35));
+        CHECK(g.c_occ < 0.5 * g.c_clear);
+    }
+}
+
 static void test_eval_mode(const char *d, const char *fit, const char *occ)
 {
     char err[256];
@@ -518,6 +557,7 @@ int main(int argc, char **argv)
     RUN(test_lost_face_recovery);
     RUN(test_misregistered_depth);
     RUN(test_extreme_pose);
+    RUN(test_real_detector);
     snprintf(cmd, sizeof cmd, "rm -rf %s", base);
     if (system(cmd))
         return 1;

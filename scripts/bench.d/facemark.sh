@@ -1,0 +1,107 @@
+#!/usr/bin/env bash
+# The real landmark detector (facemark's default: MediaPipe face detector + 468-point face mesh,
+# tracked) feeding mlfit (paper Sec. 5.1), issue 5's benchmark lines:
+#  - on the avsynth test actor of scripts/bench.d/fit.sh (identity seed 11, 640x480, 3 prompts,
+#    a hand over the mouth 2.0-3.0 s), for --points 68 (point set 0, iBUG through the map) and
+#    --points 468 (point set 1), mlfit with depth and colour-only: found rate on the render,
+#    landmark reprojection error (px, the 68 landmark vertices of the fitted vs the true mesh,
+#    clear frames), mouth-vertex Avd (cm, clear frames), pose errors, c^v clear vs occluded
+#    (build/tests/test_fit --eval, the same figures as fit.sh's simulated-detector lines);
+#    facemark ms per frame on one core (taskset -c 0): wall time (all frames - the first
+#    frame) / (frames - 1), so model loading is excluded, decoding/passing frames is not;
+#  - on each real GRID clip (../shared/av-real, no depth) through
+#    `kinect-grab --replay clip.mpg | facemark | mlfit --no-depth`: found-and-tracked rate
+#    (LANDMARKS with score > 0 per COLOR frame), fraction of FIT frames tracked, facemark ms.
+# Targets (issue 5): reprojection <= 3 px, Avd <= 0.25 cm, facemark <= 15 ms per frame, found
+# >= 98 % of the real clips' frames. Skips (one JSON line saying so) without the models.
+set -euo pipefail
+cd "${AVFACE_ROOT:-$(cd "$(dirname "$0")/../.." && pwd)}"
+export AVFACE_ROOT=$PWD
+B=${BIN:-bin}
+models=${AVFACE_MODELS:-build/models}
+if [ ! -f "$models/face_landmark.tflite" ]; then
+    echo '{"name":"facemark-real","skipped":"no face models (scripts/fetch-face-models)"}'
+    exit 0
+fi
+make -s build/tests/test_fit >&2 || [ -x build/tests/test_fit ]
+tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
+ms() { local s e; s=$(date +%s%N); taskset -c 0 "$@" >/dev/null; e=$(date +%s%N); echo $(((e - s) / 1000)); }
+# first_video IN OUT: the stream up to (not including) its second COLOR frame
+first_video() {
+    python3 - "$1" "$2" <<'PY'
+import struct, sys
+data = open(sys.argv[1], 'rb').read()
+i, seen = 0, 0
+while i < len(data):
+    n = struct.unpack_from('<I', data, i + 8)[0]
+    if struct.unpack_from('<H', data, i + 6)[0] == 4:
+        seen += 1
+        if seen == 2:
+            break
+    i += 32 + n
+open(sys.argv[2], 'wb').write(data[:i])
+PY
+}
+# found FRAMES: "colour_frames found_frames" (LANDMARKS with score > 0)
+found() {
+    "$B/framecat" --json "$1" | python3 -c "
+import json, sys
+c = f = 0
+for l in sys.stdin:
+    o = json.loads(l)
+    c += o['type'] == 'COLOR'
+    f += o['type'] == 'LANDMARKS' and o['score'] > 0
+print(c, f)"
+}
+# tracked FRAMES: "fit_frames tracked_frames"
+tracked() {
+    "$B/framecat" --json "$1" | python3 -c "
+import json, sys
+n = t = 0
+for l in sys.stdin:
+    o = json.loads(l)
+    if o['type'] == 'FIT':
+        n += 1; t += o['tracked']
+print(n, t)"
+}
+
+rec=$tmp/rec
+taskset -c 0 "$B/avsynth" -q --out "$rec" --count 3 --render --identity-seed 11 --occlude 2.0:3.0
+"$B/kinect-grab" --replay "$rec" >"$tmp/in"
+first_video "$tmp/in" "$tmp/in1"
+for pts in 68 468; do
+    all=$(ms "$B/facemark" --points $pts <"$tmp/in")
+    one=$(ms "$B/facemark" --points $pts <"$tmp/in1")
+    "$B/facemark" --points $pts <"$tmp/in" >"$tmp/lm"
+    read -r nc nfound < <(found "$tmp/lm")
+    for mode in rgbd colour; do
+        opt=""; [ $mode = colour ] && opt="--no-depth"
+        "$B/mlfit" $opt --stats <"$tmp/lm" >"$tmp/fit" 2>"$tmp/stats"
+        cpu=$(sed -n 's/.*fit \([0-9.]*\) ms per frame.*/\1/p' "$tmp/stats")
+        fig=$(build/tests/test_fit --eval "$rec" "$tmp/fit" 2.0:3.0)
+        awk -v p=$pts -v m=$mode -v f="$fig" -v a="$all" -v o="$one" -v n="$nc" -v k="$nfound" -v cpu="$cpu" 'BEGIN {
+            sub(/^\{/, "", f);
+            printf "{\"name\":\"fit-real-detector-640x480-%s-%s\",\"detector\":\"facemark --points %s\",\"found_rate\":%.4f,\"facemark_ms_per_frame\":%.3f,\"mlfit_fit_cpu_ms_per_frame\":%.3f,%s\n",
+                   p, m, p, k / n, (a - o) / (n - 1) / 1000, cpu, f }'
+    done
+done
+
+AV=${AV_REAL:-${AVFACE_SHARED:-../shared}/av-real}
+[ -d "$AV" ] || AV=/work/shared/av-real
+for clip in "$AV"/*.mpg; do
+    [ -f "$clip" ] || { echo '{"name":"facemark-real-grid","skipped":"no GRID clips"}'; break; }
+    name=$(basename "$clip" .mpg)
+    "$B/kinect-grab" --replay "$clip" 2>/dev/null >"$tmp/g"
+    first_video "$tmp/g" "$tmp/g1"
+    all=$(ms "$B/facemark" <"$tmp/g")
+    one=$(ms "$B/facemark" <"$tmp/g1")
+    "$B/facemark" <"$tmp/g" >"$tmp/glm"
+    read -r nc nfound < <(found "$tmp/glm")
+    "$B/mlfit" --no-depth <"$tmp/glm" >"$tmp/gfit"
+    read -r nf nt < <(tracked "$tmp/gfit")
+    "$B/facemark" --points 468 <"$tmp/g" | "$B/mlfit" --no-depth >"$tmp/gfit468"
+    read -r nf4 nt4 < <(tracked "$tmp/gfit468")
+    awk -v c="$name" -v n="$nc" -v k="$nfound" -v nf="$nf" -v nt="$nt" -v nf4="$nf4" -v nt4="$nt4" -v a="$all" -v o="$one" 'BEGIN {
+        printf "{\"name\":\"facemark-real-grid-%s\",\"colour_frames\":%d,\"found_rate\":%.4f,\"mlfit_colour_tracked_rate_68\":%.4f,\"mlfit_colour_tracked_rate_468\":%.4f,\"facemark_ms_per_frame_360x288\":%.3f}\n",
+               c, n, k / n, nt / nf, nt4 / nf4, (a - o) / (n - 1) / 1000 }'
+done
