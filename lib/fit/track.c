@@ -16,6 +16,7 @@
  * The pose step is Gauss-Newton (6x6, lightly damped), the expression step a box-constrained
  * [0, 1] quadratic solved by projected Gauss-Seidel with Tikhonov and temporal terms, the
  * identity step a Tikhonov-regularised linear solve; they alternate. */
+#include <cblas.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -88,6 +89,8 @@ struct fit_tracker {
     resid_t *res;
     size_t n_res, cap_res;
     double *H, *b, *a, *wd;
+    double *A, *y; /* normal_equations rows sqrt(wt) a and right sides, cap_A / cap_y doubles */
+    size_t cap_A, cap_y;
 };
 
 void fit_opts_default(fit_opts_t *o)
@@ -332,6 +335,7 @@ void fit_tracker_free(fit_tracker_t *t)
     free(t->PS), free(t->XS), free(t->PI), free(t->XI);
     free(t->w_id), free(t->id_sum), free(t->w_exp), free(t->w_prev), free(t->lip);
     free(t->res), free(t->H), free(t->b), free(t->a), free(t->wd), free(t->corner_v);
+    free(t->A), free(t->y);
     free(t);
 }
 
@@ -603,25 +607,41 @@ static void pose_step(fit_tracker_t *t, const vset_t *s)
 }
 
 /* Normal equations of the residuals in weights x of a linear basis (3n rows x K, row-major):
- * H = sum wt a a^T, b = sum wt a (a . x0 - r). */
-static void normal_equations(fit_tracker_t *t, const float *basis, uint32_t K, const float *x0)
+ * H = sum wt a a^T, b = sum wt a (a . x0 - r), formed as A^T A and A^T y from the rows
+ * sqrt(wt) a (BLAS: with the 468 mesh points there are ~1400 residuals a frame). Returns 0 or
+ * -1 (out of memory for the rows). */
+static int normal_equations(fit_tracker_t *t, const float *basis, uint32_t K, const float *x0)
 {
-    double *H = t->H, *b = t->b, *a = t->a;
-    memset(H, 0, (size_t)K * K * sizeof *H);
-    memset(b, 0, K * sizeof *b);
-    for (size_t k = 0; k < t->n_res; k++) {
+    size_t n = t->n_res;
+    if (n * K > t->cap_A) {
+        double *A = realloc(t->A, 2 * n * K * sizeof *A);
+        if (!A)
+            return -1;
+        t->A = A, t->cap_A = 2 * n * K;
+    }
+    if (n > t->cap_y) {
+        double *y = realloc(t->y, 2 * n * sizeof *y);
+        if (!y)
+            return -1;
+        t->y = y, t->cap_y = 2 * n;
+    }
+    float qi[4] = {t->q[0], -t->q[1], -t->q[2], -t->q[3]};
+    for (size_t k = 0; k < n; k++) {
         const resid_t *e = &t->res[k];
+        double *a = t->A + k * K;
         float h[3];
-        float qi[4] = {t->q[0], -t->q[1], -t->q[2], -t->q[3]};
         fit_quat_rotate(qi, e->g, h); /* R^T g */
+        double sw = sqrt(e->wt > 0 ? e->wt : 0);
+        for (int i = 0; i < 3; i++)
+            h[i] *= (float)sw;
         double ax = 0;
         if (e->nv == 3) {
             const float *B0 = basis + (size_t)3 * e->v3[0] * K,
                         *B1 = basis + (size_t)3 * e->v3[1] * K,
                         *B2 = basis + (size_t)3 * e->v3[2] * K;
             float h0[3], h1[3], h2[3];
-            for (int k = 0; k < 3; k++)
-                h0[k] = e->bw[0] * h[k], h1[k] = e->bw[1] * h[k], h2[k] = e->bw[2] * h[k];
+            for (int i = 0; i < 3; i++)
+                h0[i] = e->bw[0] * h[i], h1[i] = e->bw[1] * h[i], h2[i] = e->bw[2] * h[i];
             for (uint32_t j = 0; j < K; j++) {
                 a[j] = h0[0] * B0[j] + h0[1] * B0[K + j] + h0[2] * B0[2 * K + j] +
                        h1[0] * B1[j] + h1[1] * B1[K + j] + h1[2] * B1[2 * K + j] +
@@ -635,28 +655,31 @@ static void normal_equations(fit_tracker_t *t, const float *basis, uint32_t K, c
                 ax += a[j] * x0[j];
             }
         }
-        double rhs = e->wt * (ax - e->r);
-        for (uint32_t i = 0; i < K; i++) {
-            if (a[i] == 0)
-                continue;
-            double wa = e->wt * a[i];
-            b[i] += a[i] * rhs;
-            double *Hi = H + (size_t)i * K;
-            for (uint32_t j = 0; j <= i; j++)
-                Hi[j] += wa * a[j];
-        }
+        t->y[k] = ax - sw * e->r;
+    }
+    double *H = t->H;
+    if (n) {
+        cblas_dsyrk(CblasRowMajor, CblasLower, CblasTrans, (int)K, (int)n, 1.0, t->A, (int)K,
+                    0.0, H, (int)K);
+        cblas_dgemv(CblasRowMajor, CblasTrans, (int)n, (int)K, 1.0, t->A, (int)K, t->y, 1, 0.0,
+                    t->b, 1);
+    } else {
+        memset(H, 0, (size_t)K * K * sizeof *H);
+        memset(t->b, 0, K * sizeof *t->b);
     }
     for (uint32_t i = 0; i < K; i++)
         for (uint32_t j = 0; j < i; j++)
             H[(size_t)j * K + i] = H[(size_t)i * K + j];
+    return 0;
 }
 
 /* Box-constrained [0, 1] expression step: minimise 0.5 w'(H + (l + mu) I) w - (b + mu w_prev)'w
- * by projected Gauss-Seidel, warm-started at the current weights. */
-static void expression_step(fit_tracker_t *t, int first)
+ * by projected Gauss-Seidel, warm-started at the current weights. 0, or -1 out of memory. */
+static int expression_step(fit_tracker_t *t, int first)
 {
     uint32_t K = t->NE;
-    normal_equations(t, ml_subset_basis(t->S), K, t->w_exp);
+    if (normal_equations(t, ml_subset_basis(t->S), K, t->w_exp))
+        return -1;
     float mu = first ? 0 : t->o.smooth;
     for (uint32_t i = 0; i < K; i++) {
         t->H[(size_t)i * K + i] += t->o.exp_reg + mu;
@@ -682,6 +705,7 @@ static void expression_step(fit_tracker_t *t, int first)
     }
     for (uint32_t i = 0; i < K; i++)
         t->w_exp[i] = (float)w[i];
+    return 0;
 }
 
 /* ---- pose initialisation -------------------------------------------------------------------- */
@@ -866,7 +890,8 @@ static int fit_identity(fit_tracker_t *t, const fit_camera_t *c, const fit_landm
         to_camera(t, &s);
         if (build(t, &s, c, lm, depth, 0.5f))
             return FIT_ENOMEM;
-        normal_equations(t, t->id_U, NI, t->w_id);
+        if (normal_equations(t, t->id_U, NI, t->w_id))
+            return FIT_ENOMEM;
         for (uint32_t j = 0; j < NI; j++)
             t->H[(size_t)j * NI + j] += reg;
         if (chol_solve(t->H, t->b, (int)NI) == 0)
@@ -1021,7 +1046,8 @@ int fit_tracker_frame(fit_tracker_t *t, const fit_camera_t *c, const fit_landmar
         to_camera(t, &s);
         if (build(t, &s, c, lm, depth, 0.5f))
             return fail(err, errsz, FIT_ENOMEM, "out of memory");
-        expression_step(t, first);
+        if (expression_step(t, first))
+            return fail(err, errsz, FIT_ENOMEM, "out of memory");
         ml_subset_eval(t->S, t->w_exp, t->PS);
     }
     to_camera(t, &s);

@@ -2,8 +2,8 @@
 # Visual tracking (paper Sec. 5.1) on an avsynth test actor (identity seed 11, not the default
 # actor 1) at 640x480, 3 prompts, a hand over the mouth 2.0-3.0 s, with the simulated detector
 # (facemark --simulate: ground-truth landmarks + 1 px noise; the real detector's lines are
-# scripts/bench.d/facemark.sh's). Figures: landmark reprojection error (px, all 68 points, fitted vs true mesh, clear
-# frames), mouth-vertex Avd (cm, mean over the lip vertices of |v_fit - v_true| on the neutral
+# scripts/bench.d/facemark.sh's). Figures: landmark reprojection error (px, all 68 points,
+# fitted vs true mesh, clear frames), mouth-vertex Avd (cm, mean over the lip vertices of |v_fit - v_true| on the neutral
 # identity, clear frames), pose errors, mean c^v clear vs occluded, and ms per frame on one
 # core (taskset -c 0) of mlfit and facemark --simulate: wall time, (time for all frames - time
 # for the first frame) / (frames - 1), so start-up (model load) is excluded but decoding and
