@@ -3,12 +3,13 @@
 # actor 1) at 640x480, 3 prompts, a hand over the mouth 2.0-3.0 s, with the simulated detector
 # (facemark --simulate: ground-truth landmarks + 1 px noise; the real detector's lines are
 # scripts/bench.d/facemark.sh's). Figures: landmark reprojection error (px, all 68 points,
-# fitted vs true mesh, clear frames), mouth-vertex Avd (cm, mean over the lip vertices of |v_fit - v_true| on the neutral
-# identity, clear frames), pose errors, mean c^v clear vs occluded, and ms per frame on one
-# core (taskset -c 0) of mlfit and facemark --simulate: wall time, (time for all frames - time
-# for the first frame) / (frames - 1), so start-up (model load) is excluded but decoding and
-# passing on the 640x480 COLOR and DEPTH frames is not; and mlfit's own CPU time in the fit
-# (mlfit --stats: fit_tracker_frame only, the identity frames included after the first).
+# fitted vs true mesh, clear frames), mouth-vertex Avd (cm, mean over the lip vertices of
+# |v_fit - v_true| on the neutral identity, clear frames), pose errors, mean c^v clear vs
+# occluded, and ms per frame on one core (taskset -c 0) of mlfit and facemark --simulate: wall
+# time, (time for all frames - time for the first frame) / (frames - 1), so start-up (model
+# load) is excluded but decoding and passing on the 640x480 COLOR and DEPTH frames is not;
+# and mlfit's own CPU time in the fit (mlfit --stats: fit_tracker_frame only, the identity
+# frames included after the first).
 # Targets (issue 5): reprojection <= 3 px, Avd <= 0.25 cm, mlfit <= 2 ms per frame.
 set -euo pipefail
 cd "${AVFACE_ROOT:-$(cd "$(dirname "$0")/../.." && pwd)}"
