@@ -35,12 +35,13 @@ static const char usage[] =
     "  --map FILE         MediaPipe -> face model map (default\n"
     "                     $AVFACE_ROOT/data/face-mediapipe.map)\n"
     "  --outline-conf F   confidence factor of the outline points (map err_px > 10: the\n"
-    "                     detector slides them along the silhouette), default 0.3\n"
+    "                     detector slides them along the silhouette) and of iBUG landmarks\n"
+    "                     whose stand-in point is over 1 cm from them (default 0.3)\n"
     "  --occluder-cm D    with a DEPTH frame of the same time: a point whose depth is nearer\n"
     "                     than the median over the face's points by more than D gets\n"
     "                     confidence 0 (an occluder; default 4)\n"
     "  Confidence of the other points = the face presence score (the networks give none per\n"
-    "  point). score = presence; box = the points' bounding box.\n"
+    "  point). score = presence; box = the bounding box of the 468 mesh points.\n"
     "Benchmark mode:\n"
     "  --simulate DIR     BENCHMARK / ISOLATION MODE, never for real input: DIR is an\n"
     "                     avsynth recording (truth.frames, identity.txt); the 68 iBUG\n"
@@ -350,6 +351,9 @@ static void simulated_detect(detector_t *det, int64_t t_us, const frame_color_t 
 /* Outline points: the map's reprojection error says the detector slides them along the
  * silhouette (schemas/facemodel-mediapipe.md: above 10 px for exactly those). */
 #define OUTLINE_ERR_PX 10.0f
+/* An iBUG landmark whose stand-in mesh point is farther than this from it on the mean face
+ * (the high jaw points 1 and 2, 3.3 and 1.1 cm) is trusted as little as an outline point. */
+#define IBUG_FAR_CM 1.0f
 
 typedef struct {
     const options *o;
@@ -423,12 +427,16 @@ static void real_detect(detector_t *det, int64_t t_us, const frame_color_t *c,
             r->pts[2 * k] = r->all[2 * i];
             r->pts[2 * k + 1] = r->all[2 * i + 1];
             r->conf[k] = r->all_conf[i];
+            if (r->map.ibug_dist_cm[k] > IBUG_FAR_CM)
+                r->conf[k] *= (float)r->o->outline_conf;
         }
         lm->n_points = CORR_N_IBUG;
     }
     lm->score = presence;
-    lm->box[0] = res.box.x0, lm->box[1] = res.box.y0;
-    lm->box[2] = res.box.x1 - res.box.x0, lm->box[3] = res.box.y1 - res.box.y0;
+    facedet_box_t box; /* the mesh's extent, whether detected or tracked this frame */
+    facedet_box_from_mesh(&res.mesh, &box);
+    lm->box[0] = box.x0, lm->box[1] = box.y0;
+    lm->box[2] = box.x1 - box.x0, lm->box[3] = box.y1 - box.y0;
     lm->points = r->pts;
     lm->confidence = r->conf;
 }
