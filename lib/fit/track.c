@@ -39,7 +39,7 @@ static const float MOUTH_WT = 4.0f;
 
 typedef struct {
     uint32_t v; /* vertex index in the active vertex set */
-    uint32_t v3[3]; /* nv == 3: a surface point, bw-weighted corners (v unused) */
+    uint32_t v3[3]; /* nv == 3: a surface point, bw-weighted corners (v: its point index) */
     float bw[3];
     uint8_t nv;     /* 1 or 3 */
     float g[3]; /* dr/dX (camera) */
@@ -90,6 +90,9 @@ struct fit_tracker {
     size_t n_res, cap_res;
     double *H, *b, *a, *wd;
     double *A, *y; /* normal_equations rows sqrt(wt) a and right sides, cap_A / cap_y doubles */
+    float *pt_basis; /* point set 1: each point's rows of the per-frame expression basis (3 x NE),
+                        the barycentric mix of its corners' rows; valid while pt_basis_ok */
+    int pt_basis_ok;
     size_t cap_A, cap_y;
 };
 
@@ -335,13 +338,14 @@ void fit_tracker_free(fit_tracker_t *t)
     free(t->PS), free(t->XS), free(t->PI), free(t->XI);
     free(t->w_id), free(t->id_sum), free(t->w_exp), free(t->w_prev), free(t->lip);
     free(t->res), free(t->H), free(t->b), free(t->a), free(t->wd), free(t->corner_v);
-    free(t->A), free(t->y);
+    free(t->A), free(t->y), free(t->pt_basis);
     free(t);
 }
 
 int fit_tracker_set_identity(fit_tracker_t *t, const float *w)
 {
     memcpy(t->w_id, w, t->NI * sizeof *w);
+    t->pt_basis_ok = 0;
     if (ml_subset_set_identity(t->S, t->w_id))
         return FIT_ENOMEM;
     t->id_done = t->o.id_frames > 0 ? t->o.id_frames : 1;
@@ -376,6 +380,7 @@ int fit_tracker_set_mesh_map(fit_tracker_t *t, const corr_map_t *map, char *err,
     memcpy(t->pt_ibug, map->ibug, sizeof t->pt_ibug);
     free(t->corner_v);
     t->corner_v = cv, t->n_corner = nc;
+    t->pt_basis_ok = 0;
     int rc = make_sets(t, err, errsz); /* the subset takes the current w_id */
     if (rc)
         return rc;
@@ -409,6 +414,7 @@ static int push_point(fit_tracker_t *t, uint32_t p, const float g[3], float r, f
         return -1;
     resid_t *e = &t->res[t->n_res - 1];
     e->nv = 3;
+    e->v = p; /* the row of pt_basis */
     for (int k = 0; k < 3; k++)
         e->v3[k] = t->pt_c[3 * p + k], e->bw[k] = t->pt_b[3 * p + k];
     return 0;
@@ -610,7 +616,8 @@ static void pose_step(fit_tracker_t *t, const vset_t *s)
  * H = sum wt a a^T, b = sum wt a (a . x0 - r), formed as A^T A and A^T y from the rows
  * sqrt(wt) a (BLAS: with the 468 mesh points there are ~1400 residuals a frame). Returns 0 or
  * -1 (out of memory for the rows). */
-static int normal_equations(fit_tracker_t *t, const float *basis, uint32_t K, const float *x0)
+static int normal_equations(fit_tracker_t *t, const float *basis, const float *pt_basis,
+                            uint32_t K, const float *x0)
 {
     size_t n = t->n_res;
     if (n * K > t->cap_A) {
@@ -635,7 +642,13 @@ static int normal_equations(fit_tracker_t *t, const float *basis, uint32_t K, co
         for (int i = 0; i < 3; i++)
             h[i] *= (float)sw;
         double ax = 0;
-        if (e->nv == 3) {
+        if (e->nv == 3 && pt_basis) {
+            const float *B0 = pt_basis + (size_t)3 * e->v * K;
+            for (uint32_t j = 0; j < K; j++) {
+                a[j] = h[0] * B0[j] + h[1] * B0[K + j] + h[2] * B0[2 * K + j];
+                ax += a[j] * x0[j];
+            }
+        } else if (e->nv == 3) {
             const float *B0 = basis + (size_t)3 * e->v3[0] * K,
                         *B1 = basis + (size_t)3 * e->v3[1] * K,
                         *B2 = basis + (size_t)3 * e->v3[2] * K;
@@ -678,7 +691,20 @@ static int normal_equations(fit_tracker_t *t, const float *basis, uint32_t K, co
 static int expression_step(fit_tracker_t *t, int first)
 {
     uint32_t K = t->NE;
-    if (normal_equations(t, ml_subset_basis(t->S), K, t->w_exp))
+    const float *basis = ml_subset_basis(t->S);
+    if (t->have_map && !t->pt_basis_ok) {
+        if (!t->pt_basis && !(t->pt_basis = malloc((size_t)3 * N_MESH * K * sizeof *t->pt_basis)))
+            return -1;
+        for (uint32_t p = 0; p < N_MESH; p++)
+            for (size_t r = 0; r < 3 * (size_t)K; r++) {
+                float v = 0;
+                for (int c = 0; c < 3; c++)
+                    v += t->pt_b[3 * p + c] * basis[(size_t)3 * t->pt_c[3 * p + c] * K + r];
+                t->pt_basis[(size_t)3 * p * K + r] = v;
+            }
+        t->pt_basis_ok = 1;
+    }
+    if (normal_equations(t, basis, t->have_map ? t->pt_basis : NULL, K, t->w_exp))
         return -1;
     float mu = first ? 0 : t->o.smooth;
     for (uint32_t i = 0; i < K; i++) {
@@ -890,7 +916,7 @@ static int fit_identity(fit_tracker_t *t, const fit_camera_t *c, const fit_landm
         to_camera(t, &s);
         if (build(t, &s, c, lm, depth, 0.5f))
             return FIT_ENOMEM;
-        if (normal_equations(t, t->id_U, NI, t->w_id))
+        if (normal_equations(t, t->id_U, NULL, NI, t->w_id))
             return FIT_ENOMEM;
         for (uint32_t j = 0; j < NI; j++)
             t->H[(size_t)j * NI + j] += reg;
@@ -903,6 +929,7 @@ static int fit_identity(fit_tracker_t *t, const fit_camera_t *c, const fit_landm
         t->id_sum[j] += t->w_id[j];
         t->w_id[j] = (float)(t->id_sum[j] / t->id_done);
     }
+    t->pt_basis_ok = 0;
     if (ml_subset_set_identity(t->S, t->w_id))
         return FIT_ENOMEM;
     return FIT_OK;
