@@ -5,7 +5,10 @@
  * Every term is a scalar residual r(X) of one model vertex X in camera coordinates, in cm,
  * with its gradient g = dr/dX, so one linearisation serves the pose (dX = w x (X - T) + dT),
  * the expression weights (dX = R B_v dw, the identity-baked basis of ml_subset) and the
- * identity weights (dX = R U_v dw_id):
+ * identity weights (dX = R U_v dw_id). With point set 1 (MediaPipe 468) X is instead a point
+ * on a model triangle, the barycentric mix of its three corners (data/face-mediapipe.map), and
+ * its basis rows the same mix of theirs; the 11 outline points are left out, and each point
+ * weighs 68 / (points used) so that the landmarks together weigh as the iBUG 68 do:
  *  - landmark i, 2D: the reprojection error in px times w/f (cm at the vertex's distance w);
  *  - landmark i, depth: the vertex distance minus the depth read at the landmark (median of a
  *    5x5 window, robust to holes), dropped when they disagree by more than reject_cm
