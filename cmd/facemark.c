@@ -444,6 +444,10 @@ static void real_detect(detector_t *det, int64_t t_us, const frame_color_t *c,
 static void real_open(const options *o, real_t *r)
 {
     char det[4096], mesh[4096], err[1024];
+    const char *map = o->map ? o->map : root_path("data/face-mediapipe.map");
+    if (corr_load(map, &r->map, err, sizeof err))
+        cli_die(EXIT_RUNTIME, "%s (give the map with --map; make face-mediapipe-map rebuilds it)",
+                err);
     const char *dir = o->models;
     if (!dir) {
         dir = getenv("AVFACE_MODELS");
@@ -456,10 +460,6 @@ static void real_open(const options *o, real_t *r)
     if (rc)
         cli_die(EXIT_RUNTIME, "%s%s", err,
                 rc == FACEDET_EIO ? " (run scripts/fetch-face-models, or give --models DIR)" : "");
-    const char *map = o->map ? o->map : root_path("data/face-mediapipe.map");
-    if (corr_load(map, &r->map, err, sizeof err))
-        cli_die(EXIT_RUNTIME, "%s (give the map with --map; make face-mediapipe-map rebuilds it)",
-                err);
     facedet_track_reset(&r->track);
     r->o = o;
 }
