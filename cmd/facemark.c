@@ -1,8 +1,8 @@
 /* facemark: COLOR -> LANDMARKS (paper Sec. 5.1, the sparse feature points of Fig. 3c).
  * The default detector is the real one: MediaPipe's face detector and 468-point face mesh
- * (lib/facedet), tracked from the previous frame's landmarks and re-detected when lost; the
- * iBUG 68 points are picked from the mesh through data/face-mediapipe.map (lib/correspond), or
- * all 468 are passed on (--points 468, point set 1). The networks give no per-point
+ * (lib/facedet), tracked from the previous frame's landmarks and re-detected when lost; all
+ * 468 points are passed on (point set 1; mlfit maps them onto the model through
+ * data/face-mediapipe.map), or the iBUG 68 picked from them through that map (--points 68). The networks give no per-point
  * confidence, so it is the face presence score, lowered for the outline points the detector
  * slides along the silhouette, and 0 where a DEPTH frame of the same time shows something much
  * nearer than the face (an occluder), so mlfit's c^v falls under occlusion.
@@ -27,8 +27,10 @@ static const char usage[] =
     "       facemark --simulate DIR [options] < FRAMES > FRAMES\n"
     "Default: the real detector, MediaPipe's face detector and 468-point face mesh (XNNPACK,\n"
     "one thread), tracked from the previous frame's points, re-detected when lost.\n"
-    "  --points N         68 (default): point set 0, the iBUG 68 landmarks, each the mesh\n"
-    "                     point the map names for it; 468: point set 1, the whole mesh\n"
+    "  --points N         468 (default): point set 1, the whole mesh (mlfit places each point\n"
+    "                     on the model through the map: the more accurate fit); 68: point\n"
+    "                     set 0, the iBUG 68 landmarks, each the mesh point the map names\n"
+    "                     for it (the only set --simulate gives)\n"
     "  --models DIR       face_detection_short_range.tflite and face_landmark.tflite (default\n"
     "                     $AVFACE_MODELS, else $AVFACE_ROOT/build/models, else build/models;\n"
     "                     scripts/fetch-face-models)\n"
@@ -85,7 +87,7 @@ static options parse_cmdline(int argc, char **argv)
     o.occlusion_cm = 1.0;
     o.min_visible = 10;
     o.seed = 1;
-    o.points = 68;
+    o.points = 0; /* unset: 468 for the real detector, 68 for --simulate */
     o.outline_conf = 0.3;
     o.occluder_cm = 4.0;
     for (int i = 1; i < argc; i++) {
@@ -122,6 +124,10 @@ static options parse_cmdline(int argc, char **argv)
                               "-m --model --noise-px --occlusion-cm --min-visible --seed");
         }
     }
+    /* The 468-point default: mouth-vertex Avd 0.165 cm against 0.25 cm with the 68
+     * (scripts/bench.d/facemark.sh). --simulate projects the 68 landmark vertices. */
+    if (!o.points)
+        o.points = o.simulate ? 68 : 468;
     if (o.simulate && o.points != 68)
         cli_usage_error("--simulate gives the 68 iBUG points only, not --points %ld", o.points);
     return o;

@@ -93,9 +93,9 @@ for clip in "$AV"/*.mpg; do
     name=$(basename "$clip" .mpg)
     "$B/kinect-grab" --replay "$clip" 2>/dev/null >"$tmp/g"
     first_video "$tmp/g" "$tmp/g1"
-    all=$(ms "$B/facemark" <"$tmp/g")
-    one=$(ms "$B/facemark" <"$tmp/g1")
-    "$B/facemark" <"$tmp/g" >"$tmp/glm"
+    all=$(ms "$B/facemark" --points 68 <"$tmp/g")
+    one=$(ms "$B/facemark" --points 68 <"$tmp/g1")
+    "$B/facemark" --points 68 <"$tmp/g" >"$tmp/glm"
     read -r nc nfound < <(found "$tmp/glm")
     "$B/mlfit" --no-depth <"$tmp/glm" >"$tmp/gfit"
     read -r nf nt < <(tracked "$tmp/gfit")

@@ -46,7 +46,7 @@ print(found / n)"
 if [ $have_models = 0 ] || [ ! -f "$clip" ]; then
     pass "real_detector skipped: no models in $MODELS (scripts/fetch-face-models) or no GRID clip"
 else
-    "$BIN/kinect-grab" --replay "$clip" 2>/dev/null | "$BIN/facemark" >"$T/g68" 2>"$T/err"
+    "$BIN/kinect-grab" --replay "$clip" 2>/dev/null | "$BIN/facemark" --points 68 >"$T/g68" 2>"$T/err"
     check real_exit_ok test $? -eq 0 -a ! -s "$T/err"
     r=$(found_rate "$T/g68" 68)
     check real_grid_found_68 python3 -c "assert $r >= 0.98, $r"
@@ -107,8 +107,8 @@ check in_view_face grep -q '"type":"LANDMARKS","seq":3,"t_us":33333,"point_set":
 if [ $have_models = 1 ]; then
     "$BIN/avsynth" -q --out "$T/rr" --count 1 --first 1 --render --size 320x240 \
         --identity-seed 3 >/dev/null 2>&1
-    "$BIN/kinect-grab" --replay "$T/rr" | "$BIN/facemark" >"$T/r68"
-    r=$(found_rate "$T/r68" 68)
+    "$BIN/kinect-grab" --replay "$T/rr" | "$BIN/facemark" >"$T/r468"  # default: 468 points
+    r=$(found_rate "$T/r468" 468)
     check real_avsynth_found python3 -c "assert $r >= 0.98, $r"
 else
     pass "real_avsynth skipped: no models"
