@@ -31,6 +31,7 @@ static const char usage[] =
     "  --epoch-frames N     frames per sweep, a fresh random subset each time (default all)\n"
     "  --lr X               initial learning rate (default 0.02), halved whenever the\n"
     "                       validation accuracy does not improve\n"
+    "  --lr-decay X         multiply the learning rate by X after every sweep (default 1)\n"
     "  --momentum X         (default 0.9)\n"
     "  --l2 X               weight decay (default 1e-5)\n"
     "  --batch N            minibatch frames (default 256)\n"
@@ -59,7 +60,7 @@ typedef struct {
     int two_sided;
     int epochs;
     long epoch_frames;
-    double lr, momentum, l2, val_frac;
+    double lr, lr_decay, momentum, l2, val_frac;
     int batch, patience;
     long seed;
     const char *checkpoint;
@@ -94,6 +95,7 @@ static options parse_cmdline(int argc, char **argv)
     o.n_hidden = 3;
     o.epochs = 12;
     o.lr = 0.02;
+    o.lr_decay = 1;
     o.momentum = 0.9;
     o.l2 = 1e-5;
     o.val_frac = 0.05;
@@ -102,7 +104,7 @@ static options parse_cmdline(int argc, char **argv)
     o.seed = 1;
     o.files = calloc((size_t)argc, sizeof *o.files);
     const char *value_opts = "-o --output --hidden --activation --context --epochs "
-                             "--epoch-frames --lr --momentum --l2 --batch --val-frac "
+                             "--epoch-frames --lr --lr-decay --momentum --l2 --batch --val-frac "
                              "--patience --seed --checkpoint";
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
@@ -145,6 +147,8 @@ static options parse_cmdline(int argc, char **argv)
             o.epoch_frames = cli_parse_long(a, v, 1, 1L << 40);
         else if (!strcmp(a, "--lr"))
             o.lr = cli_parse_double(a, v, 1e-7, 10);
+        else if (!strcmp(a, "--lr-decay"))
+            o.lr_decay = cli_parse_double(a, v, 0.01, 1);
         else if (!strcmp(a, "--momentum"))
             o.momentum = cli_parse_double(a, v, 0, 0.999);
         else if (!strcmp(a, "--l2"))
@@ -645,6 +649,7 @@ int main(int argc, char **argv)
             h.bad++;
             h.lr *= 0.5;
         }
+        h.lr *= o.lr_decay;
         h.epochs_done = (uint32_t)(e + 1);
         if (tty)
             fputc('\r', stderr);
