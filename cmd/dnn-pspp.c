@@ -163,6 +163,11 @@ static void emit(frame_writer_t *w, pspp_t *s)
 }
 
 static frame_plp_t g_plp;
+/* File scope, so that what they hold stays reachable when an error exits from inside the
+ * loop (no false leak under LeakSanitizer). */
+frame_reader_t *g_reader; /* not static: an unread static may be optimised away */
+frame_writer_t *g_writer;
+static pspp_t g_s;
 
 static void consume_plp(frame_writer_t *w, pspp_t *s, const frame_t *f)
 {
@@ -189,75 +194,74 @@ int main(int argc, char **argv)
     cli_init("dnn-pspp");
     options o = parse_cmdline(argc, argv);
     openblas_set_num_threads(1);
-    pspp_t s = {0};
     if (o.random_net) {
-        s.net = random_net(o.random_net);
+        g_s.net = random_net(o.random_net);
     } else {
         char buf[PATH_MAX + 32], err[PATH_MAX + 256];
         const char *path = o.model ? o.model : default_model(buf, sizeof buf);
-        if (dnn_load(path, &s.net, err, sizeof err))
+        if (dnn_load(path, &g_s.net, err, sizeof err))
             cli_die(EXIT_RUNTIME, "%s%s", err,
                     o.model ? "" : " (train one with scripts/train-acoustic or give --model)");
     }
-    int K = dnn_classes(s.net);
+    int K = dnn_classes(g_s.net);
     if (o.classes) {
         for (int i = 0; i < K; i++)
-            printf("%s\n", s.net->names[i]);
-        dnn_free(s.net);
+            printf("%s\n", g_s.net->names[i]);
+        dnn_free(g_s.net);
         return EXIT_OK;
     }
-    s.work = dnn_work_new(s.net, 1);
-    s.ctx = dnn_ctx_new(s.net);
-    s.x = malloc(sizeof(float) * (size_t)dnn_inputs(s.net));
-    s.post = malloc(sizeof(float) * (size_t)K);
-    s.sil = malloc(sizeof(int) * (size_t)K);
-    s.t_ring = malloc(sizeof(int64_t) * (size_t)(s.net->ctx_fwd + 1));
-    if (!s.work || !s.ctx || !s.x || !s.post || !s.sil || !s.t_ring)
+    g_s.work = dnn_work_new(g_s.net, 1);
+    g_s.ctx = dnn_ctx_new(g_s.net);
+    g_s.x = malloc(sizeof(float) * (size_t)dnn_inputs(g_s.net));
+    g_s.post = malloc(sizeof(float) * (size_t)K);
+    g_s.sil = malloc(sizeof(int) * (size_t)K);
+    g_s.t_ring = malloc(sizeof(int64_t) * (size_t)(g_s.net->ctx_fwd + 1));
+    if (!g_s.work || !g_s.ctx || !g_s.x || !g_s.post || !g_s.sil || !g_s.t_ring)
         cli_die(EXIT_RUNTIME, "out of memory");
     for (int i = 0; i < K; i++)
-        if (!strcmp(s.net->names[i], "sil") || !strncmp(s.net->names[i], "sil_", 4))
-            s.sil[s.n_sil++] = i;
+        if (!strcmp(g_s.net->names[i], "sil") || !strncmp(g_s.net->names[i], "sil_", 4))
+            g_s.sil[g_s.n_sil++] = i;
 
-    frame_reader_t *r = frame_reader_open(0, "stdin");
-    frame_writer_t *w = frame_writer_open(1);
+    frame_reader_t *r = g_reader = frame_reader_open(0, "stdin");
+    frame_writer_t *w = g_writer = frame_writer_open(1);
     if (!r || !w)
         cli_die(EXIT_RUNTIME, "out of memory");
     frame_t f;
     frame_init(&f);
     while (cli_read(r, &f)) {
         if (f.type == FRAME_PLP) {
-            consume_plp(w, &s, &f);
+            consume_plp(w, &g_s, &f);
         } else {
             if (f.type == FRAME_END) {
                 /* The lookahead of the stream's last frames: repeat the last frame. */
-                while (dnn_ctx_flush(s.ctx, s.x))
-                    emit(w, &s);
-                dnn_ctx_reset(s.ctx);
-                s.pushed = s.emitted = 0;
+                while (dnn_ctx_flush(g_s.ctx, g_s.x))
+                    emit(w, &g_s);
+                dnn_ctx_reset(g_s.ctx);
+                g_s.pushed = g_s.emitted = 0;
             }
             cli_check_write(w, frame_write_frame(w, &f), "frame");
         }
         cli_flush(w);
     }
-    while (dnn_ctx_flush(s.ctx, s.x))
-        emit(w, &s);
+    while (dnn_ctx_flush(g_s.ctx, g_s.x))
+        emit(w, &g_s);
     cli_close_writer(w);
     if (o.stats)
         fprintf(stderr, "dnn-pspp: %ld frames, %.4f ms per frame (forward pass, network %d",
-                s.n_fwd, s.n_fwd ? 1e3 * s.fwd_s / s.n_fwd : 0.0, s.net->dims[0]);
+                g_s.n_fwd, g_s.n_fwd ? 1e3 * g_s.fwd_s / g_s.n_fwd : 0.0, g_s.net->dims[0]);
     if (o.stats) {
-        for (int l = 1; l <= s.net->n_layers; l++)
-            fprintf(stderr, "-%d", s.net->dims[l]);
+        for (int l = 1; l <= g_s.net->n_layers; l++)
+            fprintf(stderr, "-%d", g_s.net->dims[l]);
         fprintf(stderr, ")\n");
     }
     frame_free(&f);
     frame_reader_close(r);
-    free(s.x);
-    free(s.post);
-    free(s.sil);
-    free(s.t_ring);
-    dnn_ctx_free(s.ctx);
-    dnn_work_free(s.work);
-    dnn_free(s.net);
+    free(g_s.x);
+    free(g_s.post);
+    free(g_s.sil);
+    free(g_s.t_ring);
+    dnn_ctx_free(g_s.ctx);
+    dnn_work_free(g_s.work);
+    dnn_free(g_s.net);
     return EXIT_OK;
 }

@@ -233,7 +233,8 @@ static void end_utterance(corpus_t *c)
         c->n_lab = 0;
         return;
     }
-    qsort(c->labels, c->n_lab, sizeof *c->labels, cmp_label);
+    if (c->n_lab)
+        qsort(c->labels, c->n_lab, sizeof *c->labels, cmp_label);
     const label_t *prev = NULL;
     for (size_t i = first; i < c->n; i++) {
         int64_t t = c->t_us[i - first];

@@ -114,7 +114,8 @@ static int cmp_span(const void *a, const void *b)
 /* Score the decisions of one utterance against its spans. */
 static void flush_utt(eval_t *e, score_t *s)
 {
-    qsort(e->spans, e->n_spans, sizeof *e->spans, cmp_span);
+    if (e->n_spans)
+        qsort(e->spans, e->n_spans, sizeof *e->spans, cmp_span);
     for (size_t i = 0; i < e->n_dec; i++) {
         const decision_t *d = &e->dec[i];
         size_t lo = 0, hi = e->n_spans;

@@ -95,3 +95,12 @@ fi
 mkdir -p "$T/bin" "$T/cwd"
 cp "$P" "$T/bin/dnn-pspp"
 expect_error default_model_missing 1 "cannot open acoustic model 'data/acoustic.model'.*scripts/train-acoustic" -- bash -c "cd '$T/cwd' && '$T/bin/dnn-pspp' --classes"
+
+# dnn-train's data errors.
+expect_error train_no_labels 1 "no labelled PLP frames to train on" -- "$BIN/dnn-train" -o "$T/x.model" "$T/plp"
+expect_error train_missing_file 1 "cannot open '/nonexistent.frames'" -- "$BIN/dnn-train" -o "$T/x.model" /nonexistent.frames
+expect_error train_truncated 1 "truncated" -- "$BIN/dnn-train" -o "$T/x.model" "$T/trunc"
+mk "$(lab 0 500000 qq)" "$T/badlab"
+cat "$T/badlab" "$T/plp" >"$T/badin"
+expect_error train_unknown_phone 1 "names phone 'qq', not in schemas/phones.md" -- "$BIN/dnn-train" -o "$T/x.model" "$T/badin"
+expect_error train_bad_hidden 2 "--hidden wants widths like 512,512,512" -- "$BIN/dnn-train" -o "$T/x.model" --hidden 5,,x
