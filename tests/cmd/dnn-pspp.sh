@@ -104,3 +104,13 @@ mk "$(lab 0 500000 qq)" "$T/badlab"
 cat "$T/badlab" "$T/plp" >"$T/badin"
 expect_error train_unknown_phone 1 "names phone 'qq', not in schemas/phones.md" -- "$BIN/dnn-train" -o "$T/x.model" "$T/badin"
 expect_error train_bad_hidden 2 "--hidden wants widths like 512,512,512" -- "$BIN/dnn-train" -o "$T/x.model" --hidden 5,,x
+
+# Deterministic for a seed, and a checkpointed run resumed equals an uninterrupted one.
+"$BIN/dnn-train" --hidden 8 --epochs 3 --val-frac 0 --seed 4 -o "$T/r3.model" "$T/in" 2>/dev/null
+"$BIN/dnn-train" --hidden 8 --epochs 3 --val-frac 0 --seed 4 -o "$T/r3b.model" "$T/in" 2>/dev/null
+check train_deterministic cmp -s "$T/r3.model" "$T/r3b.model"
+"$BIN/dnn-train" --hidden 8 --epochs 1 --val-frac 0 --seed 4 --checkpoint "$T/ck" -o "$T/r1.model" "$T/in" 2>/dev/null
+"$BIN/dnn-train" --hidden 8 --epochs 3 --val-frac 0 --seed 4 --checkpoint "$T/ck" --resume -o "$T/rr.model" "$T/in" 2>"$T/resume.err"
+check resume_says_so grep -q 'resumed' "$T/resume.err"
+check resume_equals_straight cmp -s "$T/r3.model" "$T/rr.model"
+expect_error resume_other_shape 1 "does not match" -- "$BIN/dnn-train" --hidden 9 --epochs 3 --checkpoint "$T/ck" --resume -o "$T/x.model" "$T/in"
