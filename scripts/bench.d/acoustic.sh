@@ -50,6 +50,20 @@ if [ -d "$cathy" ]; then
         python3 -c 'import json,sys; v=[json.loads(l)["silence"] < 0.4 for l in sys.stdin if "\"PSPP\"" in l]; print(round(sum(v)/len(v),4), len(v))'; }
     read -r sc nc < <(speechfrac "$tmp/cathy.audio" "$causal")
     read -r sq nq < <(speechfrac "$tmp/quiet.audio" "$causal")
+    # Frame phone accuracy on the cathy test split against labels from forced alignment
+    # (bin/dnn-align on the two-sided model's posteriors, transcripts through flite's front
+    # end): indicative only, the reference is itself a model's alignment, not hand labels.
+    for u in $(seq 440 539); do
+        id=arctic_b0$u
+        "$bin/wav2frames" "$cathy/$id.flac" | "$bin/plp-extract" >"$tmp/u.plp"
+        "$bin/dnn-pspp" --model "$causal" <"$tmp/u.plp" >"$tmp/u.causal"
+        "$bin/dnn-pspp" --model "$two" <"$tmp/u.plp" >"$tmp/u.two"
+        "$bin/dnn-align" --transcripts "$cathy" --utt $id --phones --skip-failures \
+            --merge "$tmp/u.causal" <"$tmp/u.two" 2>/dev/null
+    done >"$tmp/cathy-test.frames"
+    ca=$("$bin/pspp-eval" --model "$causal" "$tmp/cathy-test.frames" |
+        python3 -c 'import json,sys; d=json.loads(sys.stdin.readline()); print(d["phone_accuracy"])')
+    echo "{\"name\":\"acoustic-accuracy\",\"voice\":\"cathy\",\"held_out_voice\":false,\"condition\":\"test split b0440-b0539, labels by dnn-align on the two-sided model\",\"causal_phone_accuracy\":$ca}"
     echo "{\"name\":\"acoustic-real-voice\",\"set\":\"cathy b0440-b0539\",\"frames\":$nc,\"causal_speech_fraction\":$sc,\"quiet_noise_frames\":$nq,\"causal_quiet_noise_silence_fraction\":$(python3 -c "print(round(1-$sq,4))")}"
 fi
 
