@@ -632,10 +632,10 @@ int main(int argc, char **argv)
         if (mfd < 0)
             cli_die(EXIT_RUNTIME, "cannot open --merge stream '%s': %s", o.merge,
                     strerror(errno));
-        m = frame_reader_open(mfd, o.merge);
+        m = cli_reader_open(mfd, o.merge);
     }
-    frame_reader_t *r = frame_reader_open(0, "stdin");
-    frame_writer_t *w = frame_writer_open(1);
+    frame_reader_t *r = cli_reader_open(0, "stdin");
+    frame_writer_t *w = cli_writer_open(1);
     if (!r || !w || (o.merge && !m))
         cli_die(EXIT_RUNTIME, "out of memory");
     frame_t f, mf;

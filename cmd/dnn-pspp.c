@@ -222,8 +222,8 @@ int main(int argc, char **argv)
         if (!strcmp(g_s.net->names[i], "sil") || !strncmp(g_s.net->names[i], "sil_", 4))
             g_s.sil[g_s.n_sil++] = i;
 
-    frame_reader_t *r = g_reader = frame_reader_open(0, "stdin");
-    frame_writer_t *w = g_writer = frame_writer_open(1);
+    frame_reader_t *r = g_reader = cli_reader_open(0, "stdin");
+    frame_writer_t *w = g_writer = cli_writer_open(1);
     if (!r || !w)
         cli_die(EXIT_RUNTIME, "out of memory");
     frame_t f;

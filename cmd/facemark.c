@@ -167,7 +167,7 @@ static void read_truth(const char *dir, uint32_t n_exp, truth_t *t)
     FILE *fp = fopen(path, "rb");
     if (!fp)
         cli_die(EXIT_RUNTIME, "cannot open '%s' (is --simulate an avsynth recording?)", path);
-    frame_reader_t *r = frame_reader_open(fileno(fp), path);
+    frame_reader_t *r = cli_reader_open(fileno(fp), path);
     if (!r)
         cli_die(EXIT_RUNTIME, "out of memory");
     frame_t f;
@@ -537,8 +537,8 @@ int main(int argc, char **argv)
         det = (detector_t){real_detect, &real};
     }
 
-    frame_reader_t *rd = frame_reader_open(0, "stdin");
-    frame_writer_t *wr = frame_writer_open(1);
+    frame_reader_t *rd = cli_reader_open(0, "stdin");
+    frame_writer_t *wr = cli_writer_open(1);
     if (!rd || !wr)
         cli_die(EXIT_RUNTIME, "out of memory");
     frame_t f;

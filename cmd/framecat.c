@@ -109,7 +109,7 @@ int main(int argc, char **argv)
         if (fd < 0)
             cli_die(EXIT_RUNTIME, "cannot open '%s': %m", o.path);
     }
-    frame_reader_t *r = frame_reader_open(fd, strcmp(o.path, "-") ? o.path : "stdin");
+    frame_reader_t *r = cli_reader_open(fd, strcmp(o.path, "-") ? o.path : "stdin");
     if (!r)
         cli_die(EXIT_RUNTIME, "out of memory");
     frame_t f;

@@ -171,7 +171,7 @@ static void replay_file(const options *o)
         }
         cli_die(EXIT_RUNTIME, "%s", err);
     }
-    frame_writer_t *w = frame_writer_open(1);
+    frame_writer_t *w = cli_writer_open(1);
     float *buf = malloc(sizeof(float) * (size_t)o->chunk);
     if (!w || !buf)
         cli_die(EXIT_RUNTIME, "out of memory");
@@ -278,7 +278,7 @@ int main(int argc, char **argv)
         if (!a)
             cli_die(EXIT_RUNTIME, "%s", err);
     }
-    frame_writer_t *w = frame_writer_open(1);
+    frame_writer_t *w = cli_writer_open(1);
     float *buf = malloc(sizeof(float) * (size_t)o.chunk);
     if (!w || !buf)
         cli_die(EXIT_RUNTIME, "out of memory");

@@ -154,8 +154,8 @@ int main(int argc, char **argv)
         free(w);
     }
 
-    frame_reader_t *rd = frame_reader_open(0, "stdin");
-    frame_writer_t *wr = frame_writer_open(1);
+    frame_reader_t *rd = cli_reader_open(0, "stdin");
+    frame_writer_t *wr = cli_writer_open(1);
     if (!rd || !wr)
         cli_die(EXIT_RUNTIME, "out of memory");
     frame_t f;

@@ -319,7 +319,7 @@ int main(int argc, char **argv)
     } else {
         if (mkdir(o.out_dir, 0755) && errno != EEXIST)
             cli_die(EXIT_RUNTIME, "cannot create directory '%s': %m", o.out_dir);
-        frame_reader_t *r = frame_reader_open(0, "stdin");
+        frame_reader_t *r = cli_reader_open(0, "stdin");
         if (!r)
             cli_die(EXIT_RUNTIME, "out of memory");
         frame_t f;

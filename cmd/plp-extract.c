@@ -130,8 +130,8 @@ int main(int argc, char **argv)
     int rc = plp_open(&s.plp, &cfg);
     if (rc)
         cli_die(EXIT_RUNTIME, "cannot start the PLP extractor: %s", plp_strerror(rc));
-    frame_reader_t *r = frame_reader_open(0, "stdin");
-    frame_writer_t *w = frame_writer_open(1);
+    frame_reader_t *r = cli_reader_open(0, "stdin");
+    frame_writer_t *w = cli_writer_open(1);
     if (!r || !w)
         cli_die(EXIT_RUNTIME, "out of memory");
     frame_t f;

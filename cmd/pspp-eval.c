@@ -154,7 +154,7 @@ static frame_label_t g_label;
 
 static void eval_stream(eval_t *e, int fd, const char *name, score_t *s)
 {
-    frame_reader_t *r = frame_reader_open(fd, name);
+    frame_reader_t *r = cli_reader_open(fd, name);
     if (!r)
         cli_die(EXIT_RUNTIME, "out of memory");
     frame_t f;

@@ -397,7 +397,7 @@ int main(int argc, char **argv)
     p.f = strcmp(o.path, "-") ? fopen(o.path, "r") : stdin;
     if (!p.f)
         cli_die(EXIT_RUNTIME, "cannot open prompts '%s'", o.path);
-    frame_writer_t *w = frame_writer_open(1);
+    frame_writer_t *w = cli_writer_open(1);
     if (!w)
         cli_die(EXIT_RUNTIME, "out of memory");
     rng_t rng;

@@ -73,7 +73,7 @@ int main(int argc, char **argv)
     audio_file_t *a = audio_file_open(o.path, &ao, err, sizeof err);
     if (!a)
         cli_die(EXIT_RUNTIME, "%s", err);
-    frame_writer_t *w = frame_writer_open(1);
+    frame_writer_t *w = cli_writer_open(1);
     float *buf = malloc(sizeof(float) * (size_t)o.chunk);
     if (!w || !buf)
         cli_die(EXIT_RUNTIME, "out of memory");

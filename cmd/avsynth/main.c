@@ -253,7 +253,7 @@ int main(int argc, char **argv)
     FILE *tf = fopen(path, "w");
     if (!tf)
         cli_die(EXIT_RUNTIME, "cannot write '%s': %s", path, strerror(errno));
-    frame_writer_t *w = frame_writer_open(fileno(tf));
+    frame_writer_t *w = cli_writer_open(fileno(tf));
     size_t next_phone = 0;
     for (size_t k = 0; k < n_frames; k++) {
         int64_t t_us = (int64_t)k * 10000;

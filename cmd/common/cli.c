@@ -130,3 +130,32 @@ void cli_pace_until(long long offset_us)
     while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, NULL) == EINTR)
         ;
 }
+
+/* Handles stay reachable until exit (see cli.h). */
+#define CLI_MAX_HANDLES 16
+static void *g_handles[CLI_MAX_HANDLES];
+static int g_n_handles;
+
+static void keep(void *p)
+{
+    if (g_n_handles < CLI_MAX_HANDLES)
+        g_handles[g_n_handles++] = p;
+}
+
+frame_reader_t *cli_reader_open(int fd, const char *name)
+{
+    frame_reader_t *r = frame_reader_open(fd, name);
+    if (!r)
+        cli_die(EXIT_RUNTIME, "out of memory");
+    keep(r);
+    return r;
+}
+
+frame_writer_t *cli_writer_open(int fd)
+{
+    frame_writer_t *w = frame_writer_open(fd);
+    if (!w)
+        cli_die(EXIT_RUNTIME, "out of memory");
+    keep(w);
+    return w;
+}

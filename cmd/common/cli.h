@@ -34,6 +34,12 @@ void cli_check_write(frame_writer_t *w, int rc, const char *what);
 void cli_flush(frame_writer_t *w);
 void cli_close_writer(frame_writer_t *w);
 
+/* frame_reader_open / frame_writer_open for programs: exit 1 on allocation failure, and keep
+ * the handle reachable from a static table, so that an error exit (cli_die) mid-stream is not
+ * reported by LeakSanitizer as a leak of a handle the process was still using. */
+frame_reader_t *cli_reader_open(int fd, const char *name);
+frame_writer_t *cli_writer_open(int fd);
+
 /* Read the next frame; returns 1 for a frame, 0 at a clean end, and exits 1 with the reader's
  * message (byte offset included) on a truncated or corrupt stream. */
 int cli_read(frame_reader_t *r, frame_t *f);
