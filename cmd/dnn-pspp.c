@@ -68,26 +68,6 @@ static options parse_cmdline(int argc, char **argv)
     return o;
 }
 
-/* data/acoustic.model in the cwd, else beside the executable: BIN/../data/. */
-static const char *default_model(char *buf, size_t n)
-{
-    const char *rel = "data/acoustic.model";
-    if (access(rel, F_OK) == 0)
-        return rel;
-    char exe[PATH_MAX];
-    ssize_t k = readlink("/proc/self/exe", exe, sizeof exe - 1);
-    if (k > 0) {
-        exe[k] = 0;
-        char *slash = strrchr(exe, '/');
-        if (slash) {
-            *slash = 0;
-            snprintf(buf, n, "%s/../%s", exe, rel);
-            if (access(buf, F_OK) == 0)
-                return buf;
-        }
-    }
-    return rel;
-}
 
 static dnn_t *random_net(const char *spec)
 {
@@ -197,8 +177,8 @@ int main(int argc, char **argv)
     if (o.random_net) {
         g_s.net = random_net(o.random_net);
     } else {
-        char buf[PATH_MAX + 32], err[PATH_MAX + 256];
-        const char *path = o.model ? o.model : default_model(buf, sizeof buf);
+        char err[PATH_MAX + 256];
+        const char *path = o.model ? o.model : cli_root_path("data/acoustic.model");
         if (dnn_load(path, &g_s.net, err, sizeof err))
             cli_die(EXIT_RUNTIME, "%s%s", err,
                     o.model ? "" : " (train one with scripts/train-acoustic or give --model)");

@@ -73,12 +73,6 @@ typedef struct {
     long min_visible, seed, points;
 } options;
 
-static const char *need_arg(int argc, char **argv, int *i)
-{
-    if (*i + 1 >= argc)
-        cli_usage_error("option '%s' needs a value", argv[*i]);
-    return argv[++*i];
-}
 
 static options parse_cmdline(int argc, char **argv)
 {
@@ -96,29 +90,29 @@ static options parse_cmdline(int argc, char **argv)
             fputs(usage, stdout);
             exit(EXIT_OK);
         } else if (!strcmp(a, "--simulate")) {
-            o.simulate = need_arg(argc, argv, &i);
+            o.simulate = cli_need_arg(argc, argv, &i);
         } else if (!strcmp(a, "-m") || !strcmp(a, "--model")) {
-            o.model = need_arg(argc, argv, &i);
+            o.model = cli_need_arg(argc, argv, &i);
         } else if (!strcmp(a, "--noise-px")) {
-            o.noise_px = cli_parse_double(a, need_arg(argc, argv, &i), 0, 100);
+            o.noise_px = cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 100);
         } else if (!strcmp(a, "--occlusion-cm")) {
-            o.occlusion_cm = cli_parse_double(a, need_arg(argc, argv, &i), 0, 1000);
+            o.occlusion_cm = cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1000);
         } else if (!strcmp(a, "--min-visible")) {
-            o.min_visible = cli_parse_long(a, need_arg(argc, argv, &i), 1, 68);
+            o.min_visible = cli_parse_long(a, cli_need_arg(argc, argv, &i), 1, 68);
         } else if (!strcmp(a, "--points")) {
-            o.points = cli_parse_long(a, need_arg(argc, argv, &i), 68, 468);
+            o.points = cli_parse_long(a, cli_need_arg(argc, argv, &i), 68, 468);
             if (o.points != 68 && o.points != 468)
                 cli_usage_error("--points must be 68 or 468, not %ld", o.points);
         } else if (!strcmp(a, "--models")) {
-            o.models = need_arg(argc, argv, &i);
+            o.models = cli_need_arg(argc, argv, &i);
         } else if (!strcmp(a, "--map")) {
-            o.map = need_arg(argc, argv, &i);
+            o.map = cli_need_arg(argc, argv, &i);
         } else if (!strcmp(a, "--outline-conf")) {
-            o.outline_conf = cli_parse_double(a, need_arg(argc, argv, &i), 0, 1);
+            o.outline_conf = cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1);
         } else if (!strcmp(a, "--occluder-cm")) {
-            o.occluder_cm = cli_parse_double(a, need_arg(argc, argv, &i), 0, 1000);
+            o.occluder_cm = cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1000);
         } else if (!strcmp(a, "--seed")) {
-            o.seed = cli_parse_long(a, need_arg(argc, argv, &i), 0, 1L << 62);
+            o.seed = cli_parse_long(a, cli_need_arg(argc, argv, &i), 0, 1L << 62);
         } else {
             cli_bad_option(a, "--points --models --map --outline-conf --occluder-cm --simulate "
                               "-m --model --noise-px --occlusion-cm --min-visible --seed");
@@ -133,22 +127,10 @@ static options parse_cmdline(int argc, char **argv)
     return o;
 }
 
-/* $AVFACE_ROOT/rel when AVFACE_ROOT is set, else rel (relative to the working directory). */
-static const char *root_path(const char *rel)
-{
-    static char p[3][4096];
-    static int k;
-    const char *root = getenv("AVFACE_ROOT");
-    if (!(root && *root))
-        return rel;
-    k = (k + 1) % 3;
-    snprintf(p[k], sizeof p[k], "%s/%s", root, rel);
-    return p[k];
-}
 
 static const char *default_model_path(void)
 {
-    return root_path("data/face.model");
+    return cli_root_path("data/face.model");
 }
 
 /* ---- the simulated detector ---------------------------------------------------------------- */
@@ -450,7 +432,7 @@ static void real_detect(detector_t *det, int64_t t_us, const frame_color_t *c,
 static void real_open(const options *o, real_t *r)
 {
     char det[4096], mesh[4096], err[1024];
-    const char *map = o->map ? o->map : root_path("data/face-mediapipe.map");
+    const char *map = o->map ? o->map : cli_root_path("data/face-mediapipe.map");
     if (corr_load(map, &r->map, err, sizeof err))
         cli_die(EXIT_RUNTIME, "%s (give the map with --map; make face-mediapipe-map rebuilds it)",
                 err);
@@ -458,7 +440,7 @@ static void real_open(const options *o, real_t *r)
     if (!dir) {
         dir = getenv("AVFACE_MODELS");
         if (!dir || !*dir)
-            dir = root_path("build/models");
+            dir = cli_root_path("build/models");
     }
     snprintf(det, sizeof det, "%s/face_detection_short_range.tflite", dir);
     snprintf(mesh, sizeof mesh, "%s/face_landmark.tflite", dir);

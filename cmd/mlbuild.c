@@ -34,12 +34,6 @@ typedef struct {
     int quiet;
 } options;
 
-static const char *need_arg(int argc, char **argv, int *i)
-{
-    if (*i + 1 >= argc)
-        cli_usage_error("option '%s' needs a value", argv[*i]);
-    return argv[++*i];
-}
 
 static options parse_cmdline(int argc, char **argv)
 {
@@ -50,21 +44,21 @@ static options parse_cmdline(int argc, char **argv)
             fputs(usage, stdout);
             exit(EXIT_OK);
         } else if (!strcmp(a, "--ict")) {
-            o.ict = need_arg(argc, argv, &i);
+            o.ict = cli_need_arg(argc, argv, &i);
         } else if (!strcmp(a, "--facewarehouse")) {
-            o.fw = need_arg(argc, argv, &i);
+            o.fw = cli_need_arg(argc, argv, &i);
         } else if (!strcmp(a, "-o") || !strcmp(a, "--output")) {
-            o.out = need_arg(argc, argv, &i);
+            o.out = cli_need_arg(argc, argv, &i);
         } else if (!strcmp(a, "--id-modes")) {
-            o.id_modes = cli_parse_long(a, need_arg(argc, argv, &i), 0, 1024);
+            o.id_modes = cli_parse_long(a, cli_need_arg(argc, argv, &i), 0, 1024);
         } else if (!strcmp(a, "--id-rank")) {
-            o.id_rank = cli_parse_long(a, need_arg(argc, argv, &i), 1, 1024);
+            o.id_rank = cli_parse_long(a, cli_need_arg(argc, argv, &i), 1, 1024);
         } else if (!strcmp(a, "--exp-rank")) {
-            o.exp_rank = cli_parse_long(a, need_arg(argc, argv, &i), 1, 1025);
+            o.exp_rank = cli_parse_long(a, cli_need_arg(argc, argv, &i), 1, 1025);
         } else if (!strcmp(a, "--landmarks")) {
-            o.landmarks = need_arg(argc, argv, &i);
+            o.landmarks = cli_need_arg(argc, argv, &i);
         } else if (!strcmp(a, "--scale")) {
-            o.scale = cli_parse_double(a, need_arg(argc, argv, &i), 1e-6, 1e6);
+            o.scale = cli_parse_double(a, cli_need_arg(argc, argv, &i), 1e-6, 1e6);
         } else if (!strcmp(a, "-q") || !strcmp(a, "--quiet")) {
             o.quiet = 1;
         } else {

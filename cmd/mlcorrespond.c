@@ -107,16 +107,7 @@ static options parse_cmdline(int argc, char **argv)
     return o;
 }
 
-static const char *default_model_path(void)
-{
-    static char p[4096];
-    const char *root = getenv("AVFACE_ROOT");
-    if (root && *root) {
-        snprintf(p, sizeof p, "%s/data/face.model", root);
-        return p;
-    }
-    return "data/face.model";
-}
+static const char *default_model_path(void) { return cli_root_path("data/face.model"); }
 
 static void *xmalloc(size_t n)
 {

@@ -46,12 +46,6 @@ typedef struct {
     double id_reg, exp_reg, smooth;
 } options;
 
-static const char *need_arg(int argc, char **argv, int *i)
-{
-    if (*i + 1 >= argc)
-        cli_usage_error("option '%s' needs a value", argv[*i]);
-    return argv[++*i];
-}
 
 static options parse_cmdline(int argc, char **argv)
 {
@@ -67,9 +61,9 @@ static options parse_cmdline(int argc, char **argv)
             fputs(usage, stdout);
             exit(EXIT_OK);
         } else if (!strcmp(a, "-m") || !strcmp(a, "--model")) {
-            o.model = need_arg(argc, argv, &i);
+            o.model = cli_need_arg(argc, argv, &i);
         } else if (!strcmp(a, "--map")) {
-            o.map = need_arg(argc, argv, &i);
+            o.map = cli_need_arg(argc, argv, &i);
         } else if (!strcmp(a, "--no-depth")) {
             o.no_depth = 1;
         } else if (!strcmp(a, "--stats")) {
@@ -77,17 +71,17 @@ static options parse_cmdline(int argc, char **argv)
         } else if (!strcmp(a, "--drop-input")) {
             o.drop = 1;
         } else if (!strcmp(a, "--w-id")) {
-            o.w_id = need_arg(argc, argv, &i);
+            o.w_id = cli_need_arg(argc, argv, &i);
         } else if (!strcmp(a, "--id-frames")) {
-            o.id_frames = (int)cli_parse_long(a, need_arg(argc, argv, &i), 1, 1000);
+            o.id_frames = (int)cli_parse_long(a, cli_need_arg(argc, argv, &i), 1, 1000);
         } else if (!strcmp(a, "--iterations")) {
-            o.iterations = (int)cli_parse_long(a, need_arg(argc, argv, &i), 1, 100);
+            o.iterations = (int)cli_parse_long(a, cli_need_arg(argc, argv, &i), 1, 100);
         } else if (!strcmp(a, "--id-reg")) {
-            o.id_reg = cli_parse_double(a, need_arg(argc, argv, &i), 0, 1e6);
+            o.id_reg = cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1e6);
         } else if (!strcmp(a, "--exp-reg")) {
-            o.exp_reg = cli_parse_double(a, need_arg(argc, argv, &i), 0, 1e6);
+            o.exp_reg = cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1e6);
         } else if (!strcmp(a, "--smooth")) {
-            o.smooth = cli_parse_double(a, need_arg(argc, argv, &i), 0, 1e6);
+            o.smooth = cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1e6);
         } else {
             cli_bad_option(a, "-m --model --map --w-id --id-frames --iterations --id-reg --exp-reg --smooth");
         }
@@ -95,21 +89,10 @@ static options parse_cmdline(int argc, char **argv)
     return o;
 }
 
-/* $AVFACE_ROOT/data/name, or data/name without AVFACE_ROOT. */
-static const char *data_path(const char *name)
-{
-    static char p[2][4096];
-    static int k;
-    const char *root = getenv("AVFACE_ROOT");
-    k = !k;
-    snprintf(p[k], sizeof p[k], "%s%sdata/%s", root && *root ? root : "", root && *root ? "/" : "",
-             name);
-    return p[k];
-}
 
 static const char *default_model_path(void)
 {
-    return data_path("face.model");
+    return cli_root_path("data/face.model");
 }
 
 static void parse_weights(const char *list, float *w, uint32_t n)
@@ -203,7 +186,7 @@ int main(int argc, char **argv)
             }
             if (lm.point_set == 1 && lm.n_points && !map_set) {
                 static corr_map_t map;
-                const char *mp = o.map ? o.map : data_path("face-mediapipe.map");
+                const char *mp = o.map ? o.map : cli_root_path("data/face-mediapipe.map");
                 if (corr_load(mp, &map, err, sizeof err))
                     cli_die(EXIT_RUNTIME, "%s (point set 1 needs the map: --map FILE; make "
                             "face-mediapipe-map rebuilds it)", err);

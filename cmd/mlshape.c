@@ -43,12 +43,6 @@ typedef struct {
     int pose, no_uv, list;
 } options;
 
-static const char *need_arg(int argc, char **argv, int *i)
-{
-    if (*i + 1 >= argc)
-        cli_usage_error("option '%s' needs a value", argv[*i]);
-    return argv[++*i];
-}
 
 static options parse_cmdline(int argc, char **argv)
 {
@@ -61,23 +55,23 @@ static options parse_cmdline(int argc, char **argv)
             fputs(usage, stdout);
             exit(EXIT_OK);
         } else if (!strcmp(a, "-m") || !strcmp(a, "--model")) {
-            o.model = need_arg(argc, argv, &i);
+            o.model = cli_need_arg(argc, argv, &i);
         } else if (!strcmp(a, "-o") || !strcmp(a, "--output")) {
-            o.out = need_arg(argc, argv, &i);
+            o.out = cli_need_arg(argc, argv, &i);
         } else if (!strcmp(a, "--out-dir")) {
-            o.out_dir = need_arg(argc, argv, &i);
+            o.out_dir = cli_need_arg(argc, argv, &i);
         } else if (!strcmp(a, "--id-seed")) {
-            o.id_seed = cli_parse_long(a, need_arg(argc, argv, &i), 0, 2147483647L);
+            o.id_seed = cli_parse_long(a, cli_need_arg(argc, argv, &i), 0, 2147483647L);
         } else if (!strcmp(a, "--id-sigma")) {
-            o.id_sigma = cli_parse_double(a, need_arg(argc, argv, &i), 0, 10);
+            o.id_sigma = cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 10);
         } else if (!strcmp(a, "--w-id")) {
-            o.w_id = need_arg(argc, argv, &i);
+            o.w_id = cli_need_arg(argc, argv, &i);
         } else if (!strcmp(a, "--exp")) {
-            o.exp = need_arg(argc, argv, &i);
+            o.exp = cli_need_arg(argc, argv, &i);
         } else if (!strcmp(a, "--w-exp")) {
-            o.w_exp = need_arg(argc, argv, &i);
+            o.w_exp = cli_need_arg(argc, argv, &i);
         } else if (!strcmp(a, "--region")) {
-            o.regions = need_arg(argc, argv, &i);
+            o.regions = cli_need_arg(argc, argv, &i);
         } else if (!strcmp(a, "--pose")) {
             o.pose = 1;
         } else if (!strcmp(a, "--no-uv")) {

@@ -242,31 +242,14 @@ static void report(const char *name, const score_t *s, int confusion)
     fflush(stdout);
 }
 
-/* data/acoustic.model in the cwd, else beside the executable (as dnn-pspp looks). */
-static const char *default_model(char *buf, size_t n)
-{
-    const char *rel = "data/acoustic.model";
-    if (access(rel, F_OK) == 0)
-        return rel;
-    char exe[PATH_MAX];
-    ssize_t k = readlink("/proc/self/exe", exe, sizeof exe - 1);
-    if (k > 0) {
-        exe[k] = 0;
-        char *slash = strrchr(exe, '/');
-        if (slash) {
-            *slash = 0;
-            snprintf(buf, n, "%s/../%s", exe, rel);
-            if (access(buf, F_OK) == 0)
-                return buf;
-        }
-    }
-    return NULL;
-}
 
 static void class_table(eval_t *e, const options *o)
 {
-    char buf[PATH_MAX + 32], err[PATH_MAX + 256];
-    const char *path = o->model ? o->model : default_model(buf, sizeof buf);
+    char err[PATH_MAX + 256];
+    /* Without a model file anywhere, the default 40 phones x 3 states order is assumed. */
+    const char *path = o->model ? o->model : cli_root_path("data/acoustic.model");
+    if (!o->model && access(path, F_OK) != 0)
+        path = NULL;
     dnn_t *net = NULL;
     if (path && dnn_load(path, &net, err, sizeof err))
         cli_die(EXIT_RUNTIME, "%s", err);

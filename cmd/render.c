@@ -39,12 +39,6 @@ typedef struct {
     double fx, fy, cx, cy, wall_cm;
 } options;
 
-static const char *need_arg(int argc, char **argv, int *i)
-{
-    if (*i + 1 >= argc)
-        cli_usage_error("option '%s' needs a value", argv[*i]);
-    return argv[++*i];
-}
 
 static options parse_cmdline(int argc, char **argv)
 {
@@ -60,27 +54,27 @@ static options parse_cmdline(int argc, char **argv)
             fputs(usage, stdout);
             exit(EXIT_OK);
         } else if (!strcmp(a, "-m") || !strcmp(a, "--model")) {
-            o.model = need_arg(argc, argv, &i);
+            o.model = cli_need_arg(argc, argv, &i);
         } else if (!strcmp(a, "--width")) {
-            o.width = (int)cli_parse_long(a, need_arg(argc, argv, &i), 1, 16384);
+            o.width = (int)cli_parse_long(a, cli_need_arg(argc, argv, &i), 1, 16384);
         } else if (!strcmp(a, "--height")) {
-            o.height = (int)cli_parse_long(a, need_arg(argc, argv, &i), 1, 16384);
+            o.height = (int)cli_parse_long(a, cli_need_arg(argc, argv, &i), 1, 16384);
         } else if (!strcmp(a, "--fx")) {
-            o.fx = cli_parse_double(a, need_arg(argc, argv, &i), 1e-3, 1e6);
+            o.fx = cli_parse_double(a, cli_need_arg(argc, argv, &i), 1e-3, 1e6);
         } else if (!strcmp(a, "--fy")) {
-            o.fy = cli_parse_double(a, need_arg(argc, argv, &i), 1e-3, 1e6);
+            o.fy = cli_parse_double(a, cli_need_arg(argc, argv, &i), 1e-3, 1e6);
         } else if (!strcmp(a, "--cx")) {
-            o.cx = cli_parse_double(a, need_arg(argc, argv, &i), -1e6, 1e6);
+            o.cx = cli_parse_double(a, cli_need_arg(argc, argv, &i), -1e6, 1e6);
         } else if (!strcmp(a, "--cy")) {
-            o.cy = cli_parse_double(a, need_arg(argc, argv, &i), -1e6, 1e6);
+            o.cy = cli_parse_double(a, cli_need_arg(argc, argv, &i), -1e6, 1e6);
         } else if (!strcmp(a, "--w-id")) {
-            o.w_id = need_arg(argc, argv, &i);
+            o.w_id = cli_need_arg(argc, argv, &i);
         } else if (!strcmp(a, "--wall-cm")) {
-            o.wall_cm = cli_parse_double(a, need_arg(argc, argv, &i), 0, 1e5);
+            o.wall_cm = cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1e5);
         } else if (!strcmp(a, "--png-dir")) {
-            o.png_dir = need_arg(argc, argv, &i);
+            o.png_dir = cli_need_arg(argc, argv, &i);
         } else if (!strcmp(a, "--exr-dir")) {
-            o.exr_dir = need_arg(argc, argv, &i);
+            o.exr_dir = cli_need_arg(argc, argv, &i);
         } else if (!strcmp(a, "--frames")) {
             o.frames = 1;
         } else {

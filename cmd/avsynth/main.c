@@ -94,8 +94,9 @@ static void parse_ranges(const char *opt, const char *v, double r[][2], int *n, 
 static options parse_cmdline(int argc, char **argv)
 {
     options o = {0};
-    o.speech = (speech_opts_t){"data/prompts.data", 0, 3, "slt", 0.3, 1.5, NULL, NULL, 1, 1};
-    o.model = "data/face.model";
+    o.speech = (speech_opts_t){cli_root_path("data/prompts.data"), 0, 3, "slt", 0.3, 1.5, NULL,
+                               NULL, 1, 1};
+    o.model = cli_root_path("data/face.model");
     o.seed = 1;
     o.yaw = 15, o.pitch = 8, o.roll = 4, o.distance = 70;
     o.silent_motion = 1;

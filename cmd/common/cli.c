@@ -8,6 +8,8 @@
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
+#include <limits.h>
+#include <unistd.h>
 
 static const char *g_prog = "avface";
 
@@ -158,4 +160,38 @@ frame_writer_t *cli_writer_open(int fd)
         cli_die(EXIT_RUNTIME, "out of memory");
     keep(w);
     return w;
+}
+
+const char *cli_need_arg(int argc, char **argv, int *i)
+{
+    if (*i + 1 >= argc)
+        cli_usage_error("option '%s' needs a value", argv[*i]);
+    return argv[++*i];
+}
+
+const char *cli_root_path(const char *rel)
+{
+    static char bufs[4][PATH_MAX + 64];
+    static int k;
+    char *p = bufs[k = (k + 1) % 4];
+    const char *root = getenv("AVFACE_ROOT");
+    if (root && *root) {
+        snprintf(p, sizeof bufs[0], "%s/%s", root, rel);
+        return p;
+    }
+    if (access(rel, F_OK) == 0)
+        return rel;
+    char exe[PATH_MAX];
+    ssize_t n = readlink("/proc/self/exe", exe, sizeof exe - 1);
+    if (n > 0) {
+        exe[n] = 0;
+        char *slash = strrchr(exe, '/');
+        if (slash) {
+            *slash = 0;
+            snprintf(p, sizeof bufs[0], "%s/../%s", exe, rel);
+            if (access(p, F_OK) == 0)
+                return p;
+        }
+    }
+    return rel;
 }

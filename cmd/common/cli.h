@@ -24,6 +24,16 @@ _Noreturn void cli_usage_error(const char *fmt, ...) __attribute__((format(print
  * one of value_opts (space-separated option names that take a value), else "unknown option". */
 _Noreturn void cli_bad_option(const char *arg, const char *value_opts);
 
+/* The value of option argv[*i] (advancing *i), or a usage error when it is the last argument. */
+const char *cli_need_arg(int argc, char **argv, int *i);
+
+/* Where a data file named relative to the project root (e.g. "data/face.model") is found:
+ * $AVFACE_ROOT/rel when AVFACE_ROOT is set; else rel when it exists relative to the working
+ * directory; else beside the program (its directory/../rel) when that exists; else rel, so the
+ * caller's "cannot open" message names the path it was told to use. The string lives in one
+ * of 4 rotating static buffers. */
+const char *cli_root_path(const char *rel);
+
 /* Parse numbers from option values; on failure a usage error naming the option. */
 double cli_parse_double(const char *opt, const char *val, double lo, double hi);
 long cli_parse_long(const char *opt, const char *val, long lo, long hi);

@@ -87,14 +87,16 @@ check eval_json grep -q '^{"input":"tiny","frames":[0-9][0-9]*,"phone_accuracy":
 check eval_confusion bash -c "[ \$(wc -l <'$T/conf') -eq 42 ]"
 expect_error eval_no_labels 1 "no PSPP frame inside a LABEL span" -- "$BIN/pspp-eval" --model "$T/m.model" "$T/plp"
 
-# The default model: data/acoustic.model in the cwd, else beside the program (BIN/../data).
+# The default model: $AVFACE_ROOT/data/acoustic.model, else data/acoustic.model in the cwd,
+# else beside the program (BIN/../data) — cli_root_path. The checks below run without
+# AVFACE_ROOT so the cwd and binary-relative lookups are what is tested.
 if [ -f "$AVFACE_ROOT/data/acoustic.model" ] && [ "$(cd "$BIN/.." && pwd)" = "$(cd "$AVFACE_ROOT" && pwd)" ]; then
-    (cd "$T" && "$P" --classes) >"$T/dclasses"
+    (cd "$T" && env -u AVFACE_ROOT "$P" --classes) >"$T/dclasses"
     check default_model_beside_binary bash -c "[ \$(wc -l <'$T/dclasses') -eq 120 ]"
 fi
 mkdir -p "$T/bin" "$T/cwd"
 cp "$P" "$T/bin/dnn-pspp"
-expect_error default_model_missing 1 "cannot open acoustic model 'data/acoustic.model'.*scripts/train-acoustic" -- bash -c "cd '$T/cwd' && '$T/bin/dnn-pspp' --classes"
+expect_error default_model_missing 1 "cannot open acoustic model 'data/acoustic.model'.*scripts/train-acoustic" -- bash -c "cd '$T/cwd' && env -u AVFACE_ROOT '$T/bin/dnn-pspp' --classes"
 
 # dnn-train's data errors.
 expect_error train_no_labels 1 "no labelled PLP frames to train on" -- "$BIN/dnn-train" -o "$T/x.model" "$T/plp"
