@@ -95,19 +95,6 @@ static const char *default_model_path(void)
     return cli_root_path("data/face.model");
 }
 
-static void parse_weights(const char *list, float *w, uint32_t n)
-{
-    char *copy = strdup(list), *save = NULL;
-    if (!copy)
-        cli_die(EXIT_RUNTIME, "out of memory");
-    uint32_t k = 0;
-    for (char *tok = strtok_r(copy, ",", &save); tok; tok = strtok_r(NULL, ",", &save)) {
-        if (k >= n)
-            cli_usage_error("--w-id has more than the model's %u identity weights", n);
-        w[k++] = (float)cli_parse_double("--w-id", tok, -100, 100);
-    }
-    free(copy);
-}
 
 int main(int argc, char **argv)
 {
@@ -131,7 +118,7 @@ int main(int argc, char **argv)
         float *w = calloc(ml_n_id(m) + 1, sizeof *w);
         if (!w)
             cli_die(EXIT_RUNTIME, "out of memory");
-        parse_weights(o.w_id, w, ml_n_id(m));
+        cli_parse_float_list("--w-id", o.w_id, w, ml_n_id(m), -100, 100);
         if (fit_tracker_set_identity(tr, w))
             cli_die(EXIT_RUNTIME, "out of memory");
         free(w);

@@ -92,23 +92,6 @@ static options parse_cmdline(int argc, char **argv)
     return o;
 }
 
-/* "a,b,c" into w[0..n): at most n values, each finite. */
-static void parse_list(const char *opt, const char *s, float *w, uint32_t n)
-{
-    uint32_t k = 0;
-    const char *p = s;
-    while (*p) {
-        char *end;
-        errno = 0;
-        double v = strtod(p, &end);
-        if (end == p || errno || !isfinite(v) || (*end && *end != ','))
-            cli_usage_error("%s wants numbers separated by commas, got '%s'", opt, s);
-        if (k >= n)
-            cli_usage_error("%s has more than the model's %u weights", opt, n);
-        w[k++] = (float)v;
-        p = *end ? end + 1 : end;
-    }
-}
 
 /* "name=v,name=v" into w by expression name. */
 static void parse_named(const ml_model_t *m, const char *s, float *w)
@@ -295,11 +278,11 @@ int main(int argc, char **argv)
         cli_die(EXIT_RUNTIME, "out of memory");
     int id_given = o.w_id || o.id_seed >= 0;
     if (o.w_id)
-        parse_list("--w-id", o.w_id, wid, NI);
+        cli_parse_float_list("--w-id", o.w_id, wid, NI, -1e30, 1e30);
     if (o.id_seed >= 0)
         draw_identity(o.id_seed, o.id_sigma, wid, NI);
     if (o.w_exp)
-        parse_list("--w-exp", o.w_exp, wexp, NE);
+        cli_parse_float_list("--w-exp", o.w_exp, wexp, NE, -1e30, 1e30);
     if (o.exp)
         parse_named(m, o.exp, wexp);
     tris_t t = select_triangles(m, o.regions, o.no_uv);

@@ -101,19 +101,6 @@ static const char *default_model_path(void)
     return "data/face.model";
 }
 
-static void parse_weights(const char *list, float *w, uint32_t n)
-{
-    char *copy = strdup(list), *save = NULL;
-    if (!copy)
-        cli_die(EXIT_RUNTIME, "out of memory");
-    uint32_t k = 0;
-    for (char *tok = strtok_r(copy, ",", &save); tok; tok = strtok_r(NULL, ",", &save)) {
-        if (k >= n)
-            cli_usage_error("--w-id has more than the model's %u identity weights", n);
-        w[k++] = (float)cli_parse_double("--w-id", tok, -100, 100);
-    }
-    free(copy);
-}
 
 static void check_dir(const char *dir, const char *opt)
 {
@@ -140,7 +127,7 @@ int main(int argc, char **argv)
     if (!w_id || !verts || !mat)
         cli_die(EXIT_RUNTIME, "out of memory");
     if (o.w_id)
-        parse_weights(o.w_id, w_id, NI);
+        cli_parse_float_list("--w-id", o.w_id, w_id, NI, -100, 100);
 
     render_camera_t cam = render_camera_kinect(o.width, o.height);
     cam.fx = (float)o.fx;

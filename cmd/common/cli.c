@@ -91,6 +91,29 @@ long cli_parse_long(const char *opt, const char *val, long lo, long hi)
     return v;
 }
 
+uint32_t cli_parse_float_list(const char *opt, const char *list, float *w, uint32_t n, double lo,
+                              double hi)
+{
+    char *copy = strdup(list), *save = NULL;
+    if (!copy)
+        cli_die(EXIT_RUNTIME, "out of memory");
+    uint32_t k = 0;
+    for (char *tok = strtok_r(copy, ",", &save); tok; tok = strtok_r(NULL, ",", &save)) {
+        if (k >= n)
+            cli_usage_error("%s has more than the model's %u values", opt, n);
+        char *end;
+        errno = 0;
+        double v = strtod(tok, &end);
+        if (end == tok || *end || errno || !isfinite(v))
+            cli_usage_error("%s wants numbers separated by commas, got '%s'", opt, list);
+        if (v < lo || v > hi)
+            cli_usage_error("%s value %s is out of range [%g, %g]", opt, tok, lo, hi);
+        w[k++] = (float)v;
+    }
+    free(copy);
+    return k;
+}
+
 void cli_check_write(frame_writer_t *w, int rc, const char *what)
 {
     if (rc == FRAME_OK)

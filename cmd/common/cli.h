@@ -38,6 +38,11 @@ const char *cli_root_path(const char *rel);
 double cli_parse_double(const char *opt, const char *val, double lo, double hi);
 long cli_parse_long(const char *opt, const char *val, long lo, long hi);
 
+/* A comma-separated list "a,b,c" of option opt into w[0..n): each value a number in [lo, hi],
+ * at most n of them (usage error otherwise). Returns how many were given; w[k..n) is kept. */
+uint32_t cli_parse_float_list(const char *opt, const char *list, float *w, uint32_t n, double lo,
+                              double hi);
+
 /* Writer helpers: on FRAME_EPIPE exit 0 quietly (downstream is done, like `head`); on any
  * other failure report and exit 1. */
 void cli_check_write(frame_writer_t *w, int rc, const char *what);
