@@ -208,7 +208,7 @@ static void truth_at(const truth_t *t, int64_t t_us, float rot[4], float trans[3
             hi = mid;
     }
     float u = (float)((double)(t_us - t->t_us[lo]) / (double)(t->t_us[hi] - t->t_us[lo]));
-    fit_quat_nlerp(t->rot + 4 * lo, t->rot + 4 * hi, u, rot);
+    quat_nlerp(t->rot + 4 * lo, t->rot + 4 * hi, u, rot);
     for (int i = 0; i < 3; i++)
         trans[i] = (1 - u) * t->trans[3 * lo + i] + u * t->trans[3 * hi + i];
     for (uint32_t i = 0; i < t->n_exp; i++)
@@ -256,7 +256,7 @@ static int simulate(sim_t *s, int64_t t_us, const fit_camera_t *cam, const fit_d
     truth_at(&s->truth, t_us, rot, trans, s->w);
     ml_subset_eval(s->sub, s->w, s->verts);
     for (uint32_t i = 0; i < s->n_sub; i++) {
-        fit_quat_rotate(rot, s->verts + 3 * i, s->cam + 3 * i);
+        quat_rotate(rot, s->verts + 3 * i, s->cam + 3 * i);
         for (int k = 0; k < 3; k++)
             s->cam[3 * i + k] += trans[k];
     }

@@ -17,6 +17,8 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "util/quat.h" /* quat_rotate, quat_mul: the pose algebra fit uses */
+
 #include "correspond/correspond.h"
 #include "model/model.h"
 
@@ -43,14 +45,8 @@ typedef struct {
     const uint16_t *mm;
 } fit_depth_t;
 
-/* out = R(q) v for a unit quaternion q = (w, x, y, z). out may alias v. */
-void fit_quat_rotate(const float q[4], const float v[3], float out[3]);
-/* out = a * b (apply b, then a). */
-void fit_quat_mul(const float a[4], const float b[4], float out[4]);
 /* Angle in degrees of the rotation between unit quaternions a and b (0..180). */
 double fit_quat_angle_deg(const float a[4], const float b[4]);
-/* Normalised linear interpolation from a (u = 0) to b (u = 1), shortest way round. */
-void fit_quat_nlerp(const float a[4], const float b[4], float u, float out[4]);
 
 /* Project camera point p: uv gets the pixel position. Returns 1 if p is in front of the
  * camera (z < 0), else 0 (uv is then left unchanged). */

@@ -4,26 +4,6 @@
 
 #include "fit.h"
 
-void fit_quat_rotate(const float q[4], const float v[3], float out[3])
-{
-    float w = q[0], x = q[1], y = q[2], z = q[3];
-    float tx = 2 * (y * v[2] - z * v[1]), ty = 2 * (z * v[0] - x * v[2]),
-          tz = 2 * (x * v[1] - y * v[0]);
-    float o0 = v[0] + w * tx + (y * tz - z * ty);
-    float o1 = v[1] + w * ty + (z * tx - x * tz);
-    float o2 = v[2] + w * tz + (x * ty - y * tx);
-    out[0] = o0, out[1] = o1, out[2] = o2;
-}
-
-void fit_quat_mul(const float a[4], const float b[4], float out[4])
-{
-    float w = a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3];
-    float x = a[0] * b[1] + a[1] * b[0] + a[2] * b[3] - a[3] * b[2];
-    float y = a[0] * b[2] - a[1] * b[3] + a[2] * b[0] + a[3] * b[1];
-    float z = a[0] * b[3] + a[1] * b[2] - a[2] * b[1] + a[3] * b[0];
-    out[0] = w, out[1] = x, out[2] = y, out[3] = z;
-}
-
 double fit_quat_angle_deg(const float a[4], const float b[4])
 {
     double d = fabs((double)a[0] * b[0] + (double)a[1] * b[1] + (double)a[2] * b[2] +
@@ -31,19 +11,6 @@ double fit_quat_angle_deg(const float a[4], const float b[4])
     if (d > 1)
         d = 1;
     return 2 * acos(d) * 180 / M_PI;
-}
-
-void fit_quat_nlerp(const float a[4], const float b[4], float u, float out[4])
-{
-    float d = a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3];
-    float s = d < 0 ? -1.0f : 1.0f, n = 0, o[4];
-    for (int i = 0; i < 4; i++) {
-        o[i] = (1 - u) * a[i] + u * s * b[i];
-        n += o[i] * o[i];
-    }
-    n = sqrtf(n);
-    for (int i = 0; i < 4; i++)
-        out[i] = n > 0 ? o[i] / n : (i == 0);
 }
 
 int fit_project(const fit_camera_t *c, const float p[3], float uv[2])

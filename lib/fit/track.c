@@ -458,7 +458,7 @@ static int landmark_inner(const fit_tracker_t *t, const fit_landmarks_t *lm, uin
 static void to_camera(const fit_tracker_t *t, vset_t *s)
 {
     for (uint32_t i = 0; i < s->n; i++) {
-        fit_quat_rotate(t->q, s->P + 3 * i, s->X + 3 * i);
+        quat_rotate(t->q, s->P + 3 * i, s->X + 3 * i);
         for (int k = 0; k < 3; k++)
             s->X[3 * i + k] += t->T[k];
     }
@@ -609,7 +609,7 @@ static void pose_step(fit_tracker_t *t, const vset_t *s)
     double w[3] = {b[3], b[4], b[5]};
     float dq[4];
     quat_from_rotvec(w, dq);
-    fit_quat_mul(dq, t->q, t->q);
+    quat_mul(dq, t->q, t->q);
     quat_normalise(t->q);
     for (int i = 0; i < 3; i++)
         t->T[i] += (float)b[i];
@@ -640,7 +640,7 @@ static int normal_equations(fit_tracker_t *t, const float *basis, const float *p
         const resid_t *e = &t->res[k];
         double *a = t->A + k * K;
         float h[3];
-        fit_quat_rotate(qi, e->g, h); /* R^T g */
+        quat_rotate(qi, e->g, h); /* R^T g */
         double sw = sqrt(e->wt > 0 ? e->wt : 0);
         for (int i = 0; i < 3; i++)
             h[i] *= (float)sw;
@@ -787,7 +787,7 @@ static int align_rigid(const float *P, const float *Q, const float *wt, int n, f
         q[i] = (float)v[i];
     quat_normalise(q);
     float cpf[3] = {(float)cp[0], (float)cp[1], (float)cp[2]}, rc[3];
-    fit_quat_rotate(q, cpf, rc);
+    quat_rotate(q, cpf, rc);
     for (int k = 0; k < 3; k++)
         T[k] = (float)cq[k] - rc[k];
     return 0;
@@ -815,7 +815,7 @@ static void init_pose(fit_tracker_t *t, vset_t *s, const fit_camera_t *c,
          * misregistration). */
         for (int i = 0; i < n; i++) {
             float x[3];
-            fit_quat_rotate(t->q, P + 3 * i, x);
+            quat_rotate(t->q, P + 3 * i, x);
             float d = 0;
             for (int k = 0; k < 3; k++)
                 d += (x[k] + t->T[k] - Q[3 * i + k]) * (x[k] + t->T[k] - Q[3 * i + k]);

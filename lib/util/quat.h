@@ -2,9 +2,9 @@
 #ifndef AVFACE_QUAT_H
 #define AVFACE_QUAT_H
 
-/* o = a * b (apply b, then a). o may not alias a or b. */
+/* o = a * b (apply b, then a). o may alias a or b. */
 void quat_mul(const float a[4], const float b[4], float o[4]);
-/* o = R(q) v for a unit q. o may not alias v. */
+/* o = R(q) v for a unit q. o may alias v. */
 void quat_rotate(const float q[4], const float v[3], float o[3]);
 /* Normalised linear interpolation from a (u = 0) to b (u = 1) along the shorter arc. */
 void quat_nlerp(const float a[4], const float b[4], float u, float o[4]);

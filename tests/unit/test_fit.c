@@ -80,7 +80,7 @@ static void truth_at(const truth_t *t, int64_t us, uint32_t NE, float q[4], floa
         k++;
     size_t k1 = k + 1 < t->n ? k + 1 : k;
     float u = k1 == k ? 0 : (float)(us - t->t[k]) / (float)(t->t[k1] - t->t[k]);
-    fit_quat_nlerp(t->rot + 4 * k, t->rot + 4 * k1, u, q);
+    quat_nlerp(t->rot + 4 * k, t->rot + 4 * k1, u, q);
     for (int i = 0; i < 3; i++)
         T[i] = (1 - u) * t->trans[3 * k + i] + u * t->trans[3 * k1 + i];
     for (uint32_t i = 0; i < NE; i++)
@@ -112,7 +112,7 @@ static void project_landmarks(const ml_model_t *m, const float *w_id, const floa
     float X[84 * 3];
     ml_eval_subset(m, w_id, w_exp, idx, 68 + nr + nl, X);
     for (uint32_t i = 0; i < 68 + nr + nl; i++) {
-        fit_quat_rotate(q, X + 3 * i, X + 3 * i);
+        quat_rotate(q, X + 3 * i, X + 3 * i);
         for (int k = 0; k < 3; k++)
             X[3 * i + k] += T[k];
     }
