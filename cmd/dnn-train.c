@@ -41,6 +41,9 @@ static const char usage[] =
     "  --checkpoint FILE    after every sweep write FILE (current weights), FILE.best and\n"
     "                       FILE.state (momentum, learning rate, sweep)\n"
     "  --resume             continue from --checkpoint FILE (same options)\n"
+    "  --init MODEL         start from MODEL's weights and input normalisation instead of\n"
+    "                       random ones (fine-tuning, a further align -> retrain round); it\n"
+    "                       must have the options' --hidden, --context and --activation\n"
     "  -h, --help           this text\n"
     "Input: frame files given as arguments, or stdin. Each END frame or file ends an\n"
     "utterance, and so does the middle of a sil span of 250 ms or more. A PLP frame's class\n"
@@ -64,6 +67,7 @@ typedef struct {
     int batch, patience;
     long seed;
     const char *checkpoint;
+    const char *init;
     int resume;
     char **files;
     int n_files;
@@ -105,7 +109,7 @@ static options parse_cmdline(int argc, char **argv)
     o.files = calloc((size_t)argc, sizeof *o.files);
     const char *value_opts = "-o --output --hidden --activation --context --epochs "
                              "--epoch-frames --lr --lr-decay --momentum --l2 --batch --val-frac "
-                             "--patience --seed --checkpoint";
+                             "--patience --seed --checkpoint --init";
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
@@ -163,6 +167,8 @@ static options parse_cmdline(int argc, char **argv)
             o.seed = cli_parse_long(a, v, 0, 1L << 62);
         else if (!strcmp(a, "--checkpoint"))
             o.checkpoint = v;
+        else if (!strcmp(a, "--init"))
+            o.init = v;
         else
             cli_bad_option(a, value_opts);
     }
@@ -574,6 +580,17 @@ int main(int argc, char **argv)
         net->in_mean[i] = (float)mean[j];
         net->in_istd[i] = (float)(1.0 / sqrt(var[j] / (double)n_tr + 1e-6));
     }
+    if (o.init) {
+        /* Fine-tuning keeps the model's own input normalisation: its first layer was
+         * trained on inputs scaled that way. */
+        char err[512];
+        dnn_t *init;
+        if (dnn_load(o.init, &init, err, sizeof err))
+            cli_die(EXIT_RUNTIME, "--init: %s", err);
+        check_same_shape(net, init, o.init);
+        dnn_copy_weights(net, init);
+        dnn_free(init);
+    }
     dnn_copy_weights(best, net);
 
     dnn_trainer_t *tr = dnn_trainer_new(net, o.batch);
@@ -593,8 +610,8 @@ int main(int argc, char **argv)
             c.n_seg, c.n, n_tr, n_va, seg_va, dims[0]);
     for (int l = 1; l <= L; l++)
         fprintf(stderr, "-%d", dims[l]);
-    fprintf(stderr, ", %s context%s\n", o.two_sided ? "two-sided" : "causal",
-            o.resume ? ", resumed" : "");
+    fprintf(stderr, ", %s context%s%s%s\n", o.two_sided ? "two-sided" : "causal",
+            o.resume ? ", resumed" : "", o.init ? ", from " : "", o.init ? o.init : "");
 
     int tty = isatty(2);
     size_t per_epoch = o.epoch_frames && (size_t)o.epoch_frames < n_tr ? (size_t)o.epoch_frames

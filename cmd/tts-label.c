@@ -7,7 +7,7 @@
 #include <string.h>
 
 #include "audio/audio_file.h"
-#include "augment/augment.h"
+#include "common/augment_opts.h"
 #include "common/cli.h"
 #include "frame_schema.h"
 #include "phone/phone.h"
@@ -25,19 +25,7 @@ static const char usage[] =
     "  --chunk N         samples per AUDIO frame (default 160 = 10 ms; 1..160000)\n"
     "  --gap S           seconds of silence (labelled sil) between utterances (default 0.3)\n"
     "Augmentation (applied per utterance in this order; see lib/augment/augment.h):\n"
-    "  --speed F         play F times faster (resampling: duration / F, pitch * F; 0.5..2)\n"
-    "  --pitch ST        shift pitch and formants by ST semitones, duration kept (-12..12)\n"
-    "  --vtlp A          vocal tract length perturbation: warp the spectral envelope by A,\n"
-    "                    F0 and duration kept (0.7..1.4; > 1 = shorter tract)\n"
-    "  --reverb          convolve with a synthetic exponentially decaying room response\n"
-    "  --rt60 S          its reverberation time (default 0.4 s; 0.05..2; implies --reverb)\n"
-    "  --noise-snr DB    add noise at DB dB SNR over the utterance (-10..60)\n"
-    "  --noise-color C   white (default) or pink\n"
-    "  --gain DB         scale by DB dB (-40..20)\n"
-    "  --augment-random  draw every setting not given above per utterance: speed 0.9..1.1,\n"
-    "                    pitch -2..2, vtlp 0.9..1.1, reverb (rt60 0.15..0.6) on 40 %,\n"
-    "                    noise (5..30 dB, white or pink) on 70 %, gain -10..3 dB\n"
-    "  --seed N          seed for noise, reverb and --augment-random (default 1)\n"
+    AUGMENT_OPTS_USAGE
     "  -v, --verbose     one line per utterance on stderr (id, length, settings)\n"
     "  -h, --help        this text\n"
     "Utterances follow each other on one clock from t = 0: LABEL frames (state 0, at the phone's\n"
@@ -52,11 +40,7 @@ typedef struct {
     long count;
     long chunk;
     double gap;
-    double speed, pitch, vtlp, rt60, snr, gain;
-    int set_speed, set_pitch, set_vtlp, set_reverb, set_snr, set_gain, set_color;
-    int pink;
-    int random;
-    unsigned long long seed;
+    augment_opts_t aug;
     int verbose;
     const char *path;
 } options;
@@ -67,9 +51,7 @@ static options parse_cmdline(int argc, char **argv)
     o.count = -1;
     o.chunk = 160;
     o.gap = 0.3;
-    o.speed = o.vtlp = 1;
-    o.rt60 = 0.4;
-    o.seed = 1;
+    augment_opts_init(&o.aug);
     const char *engine = "flite";
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
@@ -89,41 +71,13 @@ static options parse_cmdline(int argc, char **argv)
             o.chunk = cli_parse_long(a, argv[++i], 1, 160000);
         } else if (!strcmp(a, "--gap") && next) {
             o.gap = cli_parse_double(a, argv[++i], 0, 60);
-        } else if (!strcmp(a, "--speed") && next) {
-            o.speed = cli_parse_double(a, argv[++i], 0.5, 2);
-            o.set_speed = 1;
-        } else if (!strcmp(a, "--pitch") && next) {
-            o.pitch = cli_parse_double(a, argv[++i], -12, 12);
-            o.set_pitch = 1;
-        } else if (!strcmp(a, "--vtlp") && next) {
-            o.vtlp = cli_parse_double(a, argv[++i], 0.7, 1.4);
-            o.set_vtlp = 1;
-        } else if (!strcmp(a, "--reverb")) {
-            o.set_reverb = 1;
-        } else if (!strcmp(a, "--rt60") && next) {
-            o.rt60 = cli_parse_double(a, argv[++i], 0.05, 2);
-            o.set_reverb = 1;
-        } else if (!strcmp(a, "--noise-snr") && next) {
-            o.snr = cli_parse_double(a, argv[++i], -10, 60);
-            o.set_snr = 1;
-        } else if (!strcmp(a, "--noise-color") && next) {
-            const char *c = argv[++i];
-            if (strcmp(c, "white") && strcmp(c, "pink"))
-                cli_usage_error("--noise-color wants white or pink, got '%s'", c);
-            o.pink = !strcmp(c, "pink");
-            o.set_color = 1;
-        } else if (!strcmp(a, "--gain") && next) {
-            o.gain = cli_parse_double(a, argv[++i], -40, 20);
-            o.set_gain = 1;
-        } else if (!strcmp(a, "--augment-random")) {
-            o.random = 1;
-        } else if (!strcmp(a, "--seed") && next) {
-            o.seed = (unsigned long long)cli_parse_long(a, argv[++i], 0, 0x7fffffffffffffffL);
+        } else if (augment_opts_parse(&o.aug, argc, argv, &i)) {
+            continue;
         } else if (!strcmp(a, "-v") || !strcmp(a, "--verbose")) {
             o.verbose = 1;
         } else if (a[0] == '-' && a[1]) {
-            cli_bad_option(a, "--engine --voice --count --chunk --gap --speed --pitch --vtlp "
-                              "--rt60 --noise-snr --noise-color --gain --seed");
+            cli_bad_option(a, "--engine --voice --text-lines --count --chunk --gap "
+                              AUGMENT_OPTS_NAMES " --verbose");
         } else if (o.path) {
             cli_usage_error("one prompts file, got '%s' after '%s'", a, o.path);
         } else {
@@ -204,11 +158,6 @@ typedef struct {
     size_t n_seg;
 } utt16_t;
 
-typedef struct {
-    double speed, pitch, vtlp, rt60, snr, gain;
-    int reverb, noise, pink;
-} settings_t;
-
 static float *to_16k(const float *x, size_t n, int rate, size_t *out_n)
 {
     size_t cap = (size_t)((double)n * AUDIO_PIPE_RATE / rate) + 64;
@@ -229,38 +178,6 @@ static float *to_16k(const float *x, size_t n, int rate, size_t *out_n)
     }
     *out_n = odone;
     return y;
-}
-
-static settings_t draw_settings(const options *o, rng_t *rng)
-{
-    settings_t s = {o->speed, o->pitch, o->vtlp, o->rt60, o->snr, o->gain,
-                    o->set_reverb, o->set_snr, o->pink};
-    if (!o->random)
-        return s;
-    /* always draw every value, so one option given does not shift the others' stream */
-    double speed = rng_range(rng, 0.9, 1.1), pitch = rng_range(rng, -2, 2),
-           vtlp = rng_range(rng, 0.9, 1.1), rev = rng_uniform(rng),
-           rt60 = rng_range(rng, 0.15, 0.6), noise = rng_uniform(rng),
-           snr = rng_range(rng, 5, 30), pink = rng_uniform(rng), gain = rng_range(rng, -10, 3);
-    if (!o->set_speed)
-        s.speed = speed;
-    if (!o->set_pitch)
-        s.pitch = pitch;
-    if (!o->set_vtlp)
-        s.vtlp = vtlp;
-    if (!o->set_reverb) {
-        s.reverb = rev < 0.4;
-        s.rt60 = rt60;
-    }
-    if (!o->set_snr) {
-        s.noise = noise < 0.7;
-        s.snr = snr;
-    }
-    if (!o->set_color)
-        s.pink = pink < 0.5;
-    if (!o->set_gain)
-        s.gain = gain;
-    return s;
 }
 
 static void push_seg(utt16_t *u, int phone, size_t end)
@@ -284,7 +201,7 @@ static void augment_check(int rc, const char *what, const char *id)
 
 /* Synthesise, move to 16 kHz, augment; gap_s of silence appended (before reverb and noise,
  * so the room and the noise carry on through the pause as they would in a recording). */
-static void make_utterance(const options *o, const settings_t *s, rng_t *rng, const char *id,
+static void make_utterance(const options *o, const augment_settings_t *s, rng_t *rng, const char *id,
                            const char *text, double gap_s, utt16_t *out)
 {
     char err[512];
@@ -298,18 +215,8 @@ static void make_utterance(const options *o, const settings_t *s, rng_t *rng, co
     if (!x || n16 == 0)
         cli_die(EXIT_RUNTIME, "prompt %s: resampling to 16 kHz failed", id);
     double dur_native = (double)t.n_samples / t.rate;
-    if (s->speed != 1) {
-        float *y;
-        size_t ny;
-        augment_check(augment_speed(x, n16, s->speed, &y, &ny), "--speed", id);
-        free(x);
-        x = y;
-        n16 = ny;
-    }
-    if (s->pitch != 0)
-        augment_check(augment_pitch(x, n16, AUDIO_PIPE_RATE, s->pitch), "--pitch", id);
-    if (s->vtlp != 1)
-        augment_check(augment_vtlp(x, n16, AUDIO_PIPE_RATE, s->vtlp), "--vtlp", id);
+    const char *what = "";
+    augment_check(augment_apply_voice(s, &x, &n16, &what), what, id);
     size_t n_gap = (size_t)(gap_s * AUDIO_PIPE_RATE + 0.5);
     float *xg = realloc(x, (n16 + n_gap) * sizeof *x);
     out->seg = malloc((t.n_phones + 2) * sizeof *out->seg);
@@ -331,13 +238,7 @@ static void make_utterance(const options *o, const settings_t *s, rng_t *rng, co
     push_seg(out, PHONE_SIL, n16); /* if the engine's phones stopped short */
     push_seg(out, PHONE_SIL, out->n);
     tts_utt_free(&t);
-    if (s->reverb)
-        augment_check(augment_reverb(x, out->n, AUDIO_PIPE_RATE, s->rt60, 0.5, rng), "--reverb",
-                      id);
-    if (s->noise)
-        augment_check(augment_noise(x, out->n, n16, s->snr, s->pink, rng), "--noise-snr", id);
-    if (s->gain != 0)
-        augment_gain(x, out->n, s->gain);
+    augment_check(augment_apply_room(s, x, out->n, n16, rng, &what), what, id);
 }
 
 /* Sample index -> µs on the pipe clock, exactly (62.5 µs per sample). */
@@ -401,7 +302,7 @@ int main(int argc, char **argv)
     if (!w)
         cli_die(EXIT_RUNTIME, "out of memory");
     rng_t rng;
-    rng_seed(&rng, o.seed);
+    rng_seed(&rng, o.aug.seed);
     char id[2][256], text[2][8192];
     int cur = 0;
     int have = next_prompt(&p, id[cur], sizeof id[cur], text[cur], sizeof text[cur]);
@@ -413,7 +314,7 @@ int main(int argc, char **argv)
     while (have) {
         int more = (o.count < 0 || done + 1 < o.count) &&
                    next_prompt(&p, id[!cur], sizeof id[!cur], text[!cur], sizeof text[!cur]);
-        settings_t s = draw_settings(&o, &rng);
+        augment_settings_t s = augment_opts_draw(&o.aug, &rng);
         rng_t urng; /* each utterance's own noise and room, from one draw of the master */
         rng_seed(&urng, rng_u64(&rng));
         utt16_t u;

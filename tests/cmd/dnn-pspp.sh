@@ -116,3 +116,23 @@ check train_deterministic cmp -s "$T/r3.model" "$T/r3b.model"
 check resume_says_so grep -q 'resumed' "$T/resume.err"
 check resume_equals_straight cmp -s "$T/r3.model" "$T/rr.model"
 expect_error resume_other_shape 1 "does not match" -- "$BIN/dnn-train" --hidden 9 --epochs 3 --checkpoint "$T/ck" --resume -o "$T/x.model" "$T/in"
+
+# --init: training starts from a model's weights. With a vanishing learning rate the result is
+# that model again (posteriors within 1e-4), unlike a random start; shapes must match.
+"$BIN/dnn-train" --hidden 8 --epochs 1 --val-frac 0 --seed 4 --init "$T/r3.model" --lr 1e-7 --l2 0 --momentum 0 -o "$T/init.model" "$T/in" 2>"$T/init.err"
+"$BIN/dnn-train" --hidden 8 --epochs 1 --val-frac 0 --seed 9 --lr 1e-7 --l2 0 --momentum 0 -o "$T/fresh.model" "$T/in" 2>/dev/null
+check init_says_so grep -q "from $T/r3.model" "$T/init.err"
+maxdiff() { # model-a model-b -> max |posterior difference| over $T/plp
+    "$P" --model "$1" <"$T/plp" | "$BIN/framecat" --json >"$T/pa.json"
+    "$P" --model "$2" <"$T/plp" | "$BIN/framecat" --json >"$T/pb.json"
+    python3 -c "
+import json
+a = [json.loads(l) for l in open('$T/pa.json') if '\"PSPP\"' in l]
+b = [json.loads(l) for l in open('$T/pb.json') if '\"PSPP\"' in l]
+assert len(a) == len(b) > 0
+print(max(abs(x - y) for fa, fb in zip(a, b) for x, y in zip(fa['posteriors'], fb['posteriors'])))"
+}
+check init_keeps_weights python3 -c "import sys; sys.exit(not float('$(maxdiff "$T/r3.model" "$T/init.model")') < 1e-4)"
+check fresh_differs python3 -c "import sys; sys.exit(not float('$(maxdiff "$T/r3.model" "$T/fresh.model")') > 1e-2)"
+expect_error init_other_shape 1 "does not match" -- "$BIN/dnn-train" --hidden 9 --epochs 1 --init "$T/r3.model" -o "$T/x.model" "$T/in"
+expect_error init_missing 1 "--init: cannot open" -- "$BIN/dnn-train" --hidden 8 --epochs 1 --init /nonexistent.model -o "$T/x.model" "$T/in"

@@ -1,0 +1,63 @@
+/* The speech augmentation options shared by tts-label (synthetic speech) and speech-augment
+ * (recorded speech): parsing, per-utterance random draws, and applying them in one order.
+ * The signal processing itself is lib/augment. */
+#ifndef AVFACE_AUGMENT_OPTS_H
+#define AVFACE_AUGMENT_OPTS_H
+
+#include <stddef.h>
+
+#include "util/rng.h"
+
+#define AUGMENT_OPTS_USAGE                                                                    \
+    "  --speed F         play F times faster (resampling: duration / F, pitch * F; 0.5..2)\n" \
+    "  --pitch ST        shift pitch and formants by ST semitones, duration kept (-12..12)\n" \
+    "  --vtlp A          vocal tract length perturbation: warp the spectral envelope by A,\n" \
+    "                    F0 and duration kept (0.7..1.4; > 1 = shorter tract)\n"              \
+    "  --reverb          convolve with a synthetic exponentially decaying room response\n"    \
+    "  --rt60 S          its reverberation time (default 0.4 s; 0.05..2; implies --reverb)\n" \
+    "  --noise-snr DB    add noise at DB dB SNR over the utterance (-10..60)\n"               \
+    "  --noise-color C   white (default) or pink\n"                                           \
+    "  --gain DB         scale by DB dB (-40..20)\n"                                          \
+    "  --augment-random  draw every setting not given above per utterance: speed 0.9..1.1,\n" \
+    "                    pitch -2..2, vtlp 0.9..1.1, reverb (rt60 0.15..0.6) on 40 %,\n"      \
+    "                    noise (5..30 dB, white or pink) on 70 %, gain -10..3 dB\n"           \
+    "  --seed N          seed for noise, reverb and --augment-random (default 1)\n"
+
+#define AUGMENT_OPTS_NAMES "--speed --pitch --vtlp --reverb --rt60 --noise-snr --noise-color --gain " \
+                           "--augment-random --seed"
+
+/* What the command line fixed (set_*) and the fixed values. */
+typedef struct {
+    double speed, pitch, vtlp, rt60, snr, gain;
+    int set_speed, set_pitch, set_vtlp, set_reverb, set_snr, set_gain, set_color;
+    int pink;
+    int random;
+    unsigned long long seed;
+} augment_opts_t;
+
+/* One utterance's settings. */
+typedef struct {
+    double speed, pitch, vtlp, rt60, snr, gain;
+    int reverb, noise, pink;
+} augment_settings_t;
+
+/* Defaults: no augmentation, seed 1. */
+void augment_opts_init(augment_opts_t *o);
+
+/* If argv[*i] is one of the options above, consume it (and its value: *i advances) and
+ * return 1; else return 0. A bad value is a usage error (exit 2). */
+int augment_opts_parse(augment_opts_t *o, int argc, char **argv, int *i);
+
+/* The settings of the next utterance: the fixed ones, the rest drawn from rng under
+ * --augment-random (every value is always drawn, so fixing one does not shift the others). */
+augment_settings_t augment_opts_draw(const augment_opts_t *o, rng_t *rng);
+
+/* The voice stage, before any silence is appended: speed (replaces *x, *n), pitch, VTLP.
+ * Returns 0, or a negative AUGMENT_E* code with `what` set to the option that failed. */
+int augment_apply_voice(const augment_settings_t *s, float **x, size_t *n, const char **what);
+
+/* The room stage over the whole n samples: reverb, noise at the SNR of x[0..n_ref), gain. */
+int augment_apply_room(const augment_settings_t *s, float *x, size_t n, size_t n_ref, rng_t *rng,
+                       const char **what);
+
+#endif
