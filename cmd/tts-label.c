@@ -7,6 +7,7 @@
 #include <string.h>
 
 #include "audio/audio_file.h"
+#include "augment/augment.h"
 #include "common/augment_opts.h"
 #include "common/cli.h"
 #include "frame_schema.h"
