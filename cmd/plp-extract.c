@@ -13,6 +13,9 @@ static const char usage[] =
     "Usage: plp-extract [options]\n"
     "  --window-frames N  rolling mean-variance normalisation over the current frame and the\n"
     "                     N-1 before it (default 300 = 3 s; 1..100000)\n"
+    "  --warmup-frames N  warm start of the normalisation: at a stream's start a prior (typical\n"
+    "                     speech statistics, lib/plp/plp.h) worth N frames is pooled with the\n"
+    "                     frames so far, fading out as the window fills (default 100; 0 = none)\n"
     "  --no-norm          write the raw cepstra (PLP field normalised = 0)\n"
     "  -h, --help         this text\n"
     "Reads frames on stdin, writes frames on stdout. AUDIO must be 16 kHz mono (wav2frames\n"
@@ -29,11 +32,12 @@ static const char usage[] =
 
 typedef struct {
     int norm_window; /* 0: --no-norm */
+    int warmup_frames;
 } options;
 
 static options parse_cmdline(int argc, char **argv)
 {
-    options o = {PLP_DEFAULT_NORM_WINDOW};
+    options o = {PLP_DEFAULT_NORM_WINDOW, PLP_DEFAULT_WARMUP};
     int no_norm = 0;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
@@ -45,6 +49,11 @@ static options parse_cmdline(int argc, char **argv)
                 cli_usage_error("--window-frames needs a value");
             o.norm_window =
                 (int)cli_parse_long("--window-frames", argv[++i], 1, PLP_MAX_NORM_WINDOW);
+        } else if (!strcmp(a, "--warmup-frames")) {
+            if (i + 1 >= argc)
+                cli_usage_error("--warmup-frames needs a value");
+            o.warmup_frames =
+                (int)cli_parse_long("--warmup-frames", argv[++i], 0, PLP_MAX_NORM_WINDOW);
         } else if (!strcmp(a, "--no-norm")) {
             no_norm = 1;
         } else if (a[0] == '-') {
@@ -125,7 +134,7 @@ int main(int argc, char **argv)
 {
     cli_init("plp-extract");
     options o = parse_cmdline(argc, argv);
-    plp_config_t cfg = {o.norm_window};
+    plp_config_t cfg = {o.norm_window, o.warmup_frames};
     stream_t s = {NULL, 0, 0};
     int rc = plp_open(&s.plp, &cfg);
     if (rc)

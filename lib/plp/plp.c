@@ -43,11 +43,25 @@ struct plp {
     double *ring;    /* norm_window * PLP_NCEPS */
     int ring_pos, ring_count, since_resum;
     double sum[PLP_NCEPS], sumsq[PLP_NCEPS];
+    int warmup; /* P of the warm start (plp.h) */
 };
+
+/* Printed by scripts/plp-prior (8 flite/espeak-ng voices x 150 ARCTIC training prompts and 150
+ * of cathy's training utterances, raw cepstra, 3 s windows). c0: mean unused; its variance is
+ * set to 1.0 rather than measured, between read speech without pauses (0.55) and synthetic
+ * speech with digitally silent gaps (4-8); the warm start is insensitive to it (cathy test
+ * split phone accuracy within 0.3 points for 0.5..2). */
+const double plp_prior_mean[PLP_NCEPS] = {
+    0,           -0.476911,   -0.186347,    -0.00694033, -0.25308,
+    -0.0884405,  -0.0890774,  -0.0344216,   -0.00859625, -0.0120348,
+    -0.00646652, -0.00723849, 0.0124593};
+const double plp_prior_var[PLP_NCEPS] = {
+    1.0,        0.10707,    0.0362124,  0.0215019,   0.0166397,   0.0107593,  0.00438473,
+    0.00487711, 0.00296376, 0.00162915, 0.00101237,  0.000682294, 0.000460699};
 
 plp_config_t plp_default_config(void)
 {
-    plp_config_t c = {PLP_DEFAULT_NORM_WINDOW};
+    plp_config_t c = {PLP_DEFAULT_NORM_WINDOW, PLP_DEFAULT_WARMUP};
     return c;
 }
 
@@ -165,12 +179,14 @@ int plp_open(plp_t **out, const plp_config_t *cfg)
         return PLP_EINVAL;
     *out = NULL;
     plp_config_t c = cfg ? *cfg : plp_default_config();
-    if (c.norm_window < 0 || c.norm_window > PLP_MAX_NORM_WINDOW)
+    if (c.norm_window < 0 || c.norm_window > PLP_MAX_NORM_WINDOW || c.warmup_frames < 0 ||
+        c.warmup_frames > PLP_MAX_NORM_WINDOW)
         return PLP_EINVAL;
     plp_t *p = calloc(1, sizeof *p);
     if (!p)
         return PLP_ENOMEM;
     p->norm_window = c.norm_window;
+    p->warmup = c.warmup_frames;
     if (build_tables(p)) {
         plp_close(p);
         return PLP_ENOMEM;
@@ -366,10 +382,14 @@ static void normalise(plp_t *p, double c[PLP_NCEPS])
             }
         }
     }
-    double inv_n = 1.0 / p->ring_count;
+    double n = p->ring_count;
+    /* Warm start (plp.h): a prior worth w frames, fading out as the window fills. */
+    double w = p->ring_count < W ? p->warmup * (double)(W - p->ring_count) / W : 0;
+    double inv_n = 1.0 / (n + w);
     for (int j = 0; j < PLP_NCEPS; j++) {
-        double mean = p->sum[j] * inv_n;
-        double var = p->sumsq[j] * inv_n - mean * mean;
+        double mu0 = j == 0 ? p->sum[0] / n : plp_prior_mean[j];
+        double mean = (p->sum[j] + w * mu0) * inv_n;
+        double var = (p->sumsq[j] + w * (plp_prior_var[j] + mu0 * mu0)) * inv_n - mean * mean;
         if (!(var >= PLP_VAR_FLOOR))
             var = PLP_VAR_FLOOR;
         c[j] = (c[j] - mean) / sqrt(var);

@@ -20,6 +20,13 @@
  * Normalisation (paper Sec. 4.1, "rolling-window mean-variance normalization", made causal):
  * frame t is (c_t - mean) / sqrt(max(var, PLP_VAR_FLOOR)) per coefficient, mean and population
  * variance over frames max(0, t - W + 1) .. t, the current frame included, nothing ahead.
+ * Warm start: until the window has filled (n = t + 1 < W frames seen), a prior worth
+ * w = P (W - n) / W frames (P = warmup_frames) is pooled with those n frames:
+ *   mean = (sum + w mu0) / (n + w),  var = (sumsq + w (var0 + mu0^2)) / (n + w) - mean^2
+ * with mu0, var0 = plp_prior_mean/var[j], except that c0's mu0 is the n frames' own mean
+ * (c0 moves with the input gain; only its variance has a prior). Without it the first frames
+ * of every stream are degenerate (frame 0 is all zeros, frame 1 all +-1) and the first second
+ * is normalised by a few phones' statistics; from frame W on it makes no difference.
  *
  * Everything is deterministic per sample, so the output is bit-identical however the input is
  * split into pushes. Memory is fixed at plp_open (8 * 13 * W bytes plus about 25 KB). The
@@ -38,6 +45,7 @@
 #define PLP_DEFAULT_NORM_WINDOW 300 /* frames: 3 s */
 #define PLP_MAX_NORM_WINDOW 100000  /* frames: 1000 s; bounds the ring buffer */
 #define PLP_POWER_FLOOR 1e-12       /* per FFT bin, full scale = 1.0 sample amplitude */
+#define PLP_DEFAULT_WARMUP 100     /* frames of prior at a stream's start (1 s), see above */
 #define PLP_VAR_FLOOR 1e-6          /* normalisation: variance never below (std 0.001, well under
                                        * the ~0.02 std of c12 in speech) */
 
@@ -52,7 +60,15 @@ typedef struct {
     /* Rolling normalisation window in frames (1 .. PLP_MAX_NORM_WINDOW); 0 = no normalisation,
      * raw cepstra. */
     int norm_window;
+    /* Weight of the normalisation prior at a stream's start, in frames (0 .. PLP_MAX_NORM_WINDOW;
+     * 0 = plain window from the first frame); fades to 0 as the window fills. */
+    int warmup_frames;
 } plp_config_t;
+
+/* The prior of the warm start: steady-state 3 s-window mean and variance of raw c0..c12 over
+ * eight synthetic voices and cathy's training split (scripts/plp-prior prints them). c0's mean
+ * is not used (see above). */
+extern const double plp_prior_mean[PLP_NCEPS], plp_prior_var[PLP_NCEPS];
 
 /* One completed analysis window. */
 typedef struct {
@@ -63,11 +79,12 @@ typedef struct {
 
 typedef struct plp plp_t;
 
-/* Default configuration: normalised over PLP_DEFAULT_NORM_WINDOW frames. */
+/* Default configuration: normalised over PLP_DEFAULT_NORM_WINDOW frames, warm start of
+ * PLP_DEFAULT_WARMUP frames. */
 plp_config_t plp_default_config(void);
 
 /* Create an extractor. Stores it in *out and returns PLP_OK, or returns PLP_EINVAL (norm_window
- * out of range; *out set to NULL) or PLP_ENOMEM. The caller owns the handle: plp_close it. */
+ * or warmup_frames out of range; *out set to NULL) or PLP_ENOMEM. The caller owns the handle: plp_close it. */
 int plp_open(plp_t **out, const plp_config_t *cfg);
 
 /* Free the extractor (NULL is fine). */

@@ -48,7 +48,17 @@ for c in 1 7 1000 32000; do
 done
 "$P" --window-frames 50 <"$T/a.frames" | J | grep '"PLP"' >"$T/w50.json"
 check window_option_changes_output bash -c "! cmp -s '$T/w50.json' <(grep '\"PLP\"' '$T/a.json')"
-check window_option_same_start bash -c "cmp -s <(head -50 '$T/w50.json') <(head -50 '$T/a.json')"
+# Without the warm start, the first 50 frames of a 50- and a 300-frame window are the same
+# statistics; with it they differ (the prior fades over the window's length).
+"$P" --window-frames 50 --warmup-frames 0 <"$T/a.frames" | J | grep '"PLP"' >"$T/w50p.json"
+"$P" --warmup-frames 0 <"$T/a.frames" | J | grep '"PLP"' >"$T/w300p.json"
+check window_option_same_start bash -c "cmp -s <(head -50 '$T/w50p.json') <(head -50 '$T/w300p.json')"
+check warmup_changes_start bash -c "! cmp -s <(head -50 '$T/w300p.json') <(head -50 '$T/a.json')"
+# Plain window: the first frame normalises to all zeros; the warm start leaves only c0 at zero.
+check no_warmup_first_frame_zero bash -c "head -1 '$T/w300p.json' | grep -q '\"coeffs\":\[0,0,0,0,0,0,0,0,0,0,0,0,0\]'"
+check warmup_first_frame_not_zero bash -c "head -1 '$T/a.json' | grep '\"PLP\"' | grep -q '\"coeffs\":\[0,' && ! grep -m1 '\"PLP\"' '$T/a.json' | grep -q '\"coeffs\":\[0,0,0,0,0,0,0,0,0,0,0,0,0\]'"
+expect_error warmup_range 2 "--warmup-frames -1 is out of range" -- "$P" --warmup-frames -1
+expect_error warmup_missing 2 "--warmup-frames needs a value" -- "$P" --warmup-frames
 
 # Real speech (the bundled CC0 utterance): finite, valid, 100 frames/s.
 speech="$AVFACE_ROOT/data/speech/arctic_a0001.flac"

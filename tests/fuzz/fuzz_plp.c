@@ -14,7 +14,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         return 0;
     /* Byte 0: configuration (no-norm or a small window, so the ring wraps and re-sums).
      * Byte 1: seed of the chunk sizes. The rest: samples. */
-    plp_config_t cfg = {data[0] % 8 == 0 ? 0 : 1 + data[0] % 37};
+    plp_config_t cfg = {data[0] % 8 == 0 ? 0 : 1 + data[0] % 37, data[0] % 3 == 0 ? 0 : data[0] % 41};
     uint32_t s = data[1] * 2654435761u + 1;
     data += 2;
     size -= 2;

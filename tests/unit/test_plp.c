@@ -100,7 +100,7 @@ static size_t expected_frames(size_t n)
     return n < PLP_WINDOW ? 0 : 1 + (n - PLP_WINDOW) / PLP_HOP;
 }
 
-static const plp_config_t no_norm = {0};
+static const plp_config_t no_norm = {0, 0};
 
 static int all_finite(const plp_frame_t *f, long n)
 {
@@ -343,7 +343,7 @@ static void test_normalisation_causal(void)
 {
     const size_t n1 = 2 * PLP_SAMPLE_RATE, n2 = 5 * PLP_SAMPLE_RATE;
     float *x = speechlike(n2, 5);
-    plp_config_t c = {100};
+    plp_config_t c = {100, 0}; /* plain window: frame 0 has nothing to compare with */
     size_t cap1 = expected_frames(n1), cap2 = expected_frames(n2);
     plp_frame_t *a = calloc(cap1, sizeof *a), *b = calloc(cap2, sizeof *b);
     CHECK(run(&c, x, n1, 0, a, cap1) == (long)cap1);
@@ -357,6 +357,50 @@ static void test_normalisation_causal(void)
     free(x);
     free(a);
     free(b);
+}
+
+/* The warm start (plp.h): every frame is the documented pooled formula applied to the raw
+ * cepstra, and from frame W on it is exactly the plain rolling window. */
+static void test_warm_start(void)
+{
+    const size_t n = 5 * PLP_SAMPLE_RATE;
+    float *x = speechlike(n, 23);
+    size_t cap = expected_frames(n);
+    plp_frame_t *raw = calloc(cap, sizeof *raw), *warm = calloc(cap, sizeof *warm),
+                *plain = calloc(cap, sizeof *plain);
+    const int W = 300, P = 100;
+    plp_config_t cw = {W, P}, cp = {W, 0};
+    CHECK(run(&no_norm, x, n, 0, raw, cap) == (long)cap);
+    CHECK(run(&cw, x, n, 0, warm, cap) == (long)cap);
+    CHECK(run(&cp, x, n, 0, plain, cap) == (long)cap);
+    double worst = 0;
+    for (size_t t = 0; t < cap; t++) {
+        size_t lo = t + 1 > (size_t)W ? t + 1 - W : 0;
+        double m = (double)(t + 1 - lo);
+        double w = m < W ? P * (W - m) / W : 0;
+        for (int j = 0; j < PLP_NCEPS; j++) {
+            double s = 0, ss = 0;
+            for (size_t k = lo; k <= t; k++) {
+                s += raw[k].coeffs[j];
+                ss += (double)raw[k].coeffs[j] * raw[k].coeffs[j];
+            }
+            double mu0 = j == 0 ? s / m : plp_prior_mean[j];
+            double mean = (s + w * mu0) / (m + w);
+            double var = (ss + w * (plp_prior_var[j] + mu0 * mu0)) / (m + w) - mean * mean;
+            double want = (raw[t].coeffs[j] - mean) / sqrt(var > PLP_VAR_FLOOR ? var : PLP_VAR_FLOOR);
+            worst = fmax(worst, fabs(want - warm[t].coeffs[j]));
+        }
+    }
+    printf("  warm start vs the formula on raw cepstra: max diff %.3g\n", worst);
+    CHECK(worst < 2e-3);
+    CHECK(warm[0].coeffs[0] == 0.0f && warm[0].coeffs[1] != 0.0f);
+    CHECK(!same_frames(warm, plain, W - 1));
+    CHECK(same_frames(warm + W, plain + W, (long)cap - W));
+    CHECK(plp_default_config().warmup_frames == PLP_DEFAULT_WARMUP);
+    free(x);
+    free(raw);
+    free(warm);
+    free(plain);
 }
 
 /* Over a long stretch, the normalised coefficients have about zero mean and unit variance. */
@@ -411,10 +455,12 @@ static void test_nonfinite_rejected(void)
 static void test_open_errors(void)
 {
     plp_t *p = (plp_t *)&p;
-    plp_config_t bad = {-1};
+    plp_config_t bad = {-1, 0};
     CHECK(plp_open(&p, &bad) == PLP_EINVAL && p == NULL);
     bad.norm_window = PLP_MAX_NORM_WINDOW + 1;
     CHECK(plp_open(&p, &bad) == PLP_EINVAL);
+    plp_config_t bad_warm = {300, -1};
+    CHECK(plp_open(&p, &bad_warm) == PLP_EINVAL);
     CHECK(plp_open(NULL, NULL) == PLP_EINVAL);
     CHECK(plp_open(&p, NULL) == 0);
     size_t used;
@@ -431,7 +477,7 @@ static void test_reset_restarts(void)
     float *x = speechlike(n, 23);
     size_t cap = expected_frames(n);
     plp_frame_t *a = calloc(cap, sizeof *a), *b = calloc(cap, sizeof *b);
-    plp_config_t c = {50};
+    plp_config_t c = {50, 20};
     CHECK(run(&c, x, n, 0, a, cap) == (long)cap);
     plp_t *p;
     CHECK(plp_open(&p, &c) == 0);
@@ -471,6 +517,7 @@ int main(void)
     RUN(test_clipping_finite);
     RUN(test_normalisation_causal);
     RUN(test_normalisation_converges);
+    RUN(test_warm_start);
     RUN(test_nonfinite_rejected);
     RUN(test_open_errors);
     RUN(test_reset_restarts);
