@@ -3,26 +3,13 @@
 #include "align.h"
 
 #include <math.h>
-#include <stdarg.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "phone/phone.h"
-
-static int fail(int code, char *err, size_t errsz, const char *fmt, ...)
-    __attribute__((format(printf, 4, 5)));
-static int fail(int code, char *err, size_t errsz, const char *fmt, ...)
-{
-    if (err && errsz) {
-        va_list ap;
-        va_start(ap, fmt);
-        vsnprintf(err, errsz, fmt, ap);
-        va_end(ap);
-    }
-    return code;
-}
+#include "util/err.h"
 
 void align_config_default(align_config_t *cfg)
 {
@@ -61,14 +48,14 @@ int align_units_build(const int *phones, const int *word_len, size_t n_words, al
 {
     *n_units = 0;
     if (n_words == 0)
-        return fail(ALIGN_EARG, err, errsz, "the transcript has no words");
+        return err_fail(err, errsz, ALIGN_EARG, "the transcript has no words");
     size_t n = 0, p = 0;
     int full = 0;
     if (ends != ALIGN_SIL_NONE)
         full |= push_unit(units, cap, &n, PHONE_SIL, ends == ALIGN_SIL_OPTIONAL, -1);
     for (size_t w = 0; w < n_words; w++) {
         if (word_len[w] <= 0)
-            return fail(ALIGN_EARG, err, errsz, "word %zu has no phones", w);
+            return err_fail(err, errsz, ALIGN_EARG, "word %zu has no phones", w);
         if (w > 0 && between != ALIGN_SIL_NONE)
             full |= push_unit(units, cap, &n, PHONE_SIL, between == ALIGN_SIL_OPTIONAL, -1);
         for (int k = 0; k < word_len[w]; k++, p++)
@@ -77,7 +64,7 @@ int align_units_build(const int *phones, const int *word_len, size_t n_words, al
     if (ends != ALIGN_SIL_NONE)
         full |= push_unit(units, cap, &n, PHONE_SIL, ends == ALIGN_SIL_OPTIONAL, -1);
     if (full)
-        return fail(ALIGN_EARG, err, errsz, "more than %zu units", cap);
+        return err_fail(err, errsz, ALIGN_EARG, "more than %zu units", cap);
     *n_units = n;
     return 0;
 }
@@ -95,19 +82,19 @@ int align_scores(const float *post, size_t n_frames, size_t n_classes, align_pri
                  const float *prior, double floor, float *scores, char *err, size_t errsz)
 {
     if (!n_frames || !n_classes)
-        return fail(ALIGN_EARG, err, errsz, "no frames or no classes");
+        return err_fail(err, errsz, ALIGN_EARG, "no frames or no classes");
     if (!(floor > 0))
-        return fail(ALIGN_EARG, err, errsz, "posterior floor %g is not positive", floor);
+        return err_fail(err, errsz, ALIGN_EARG, "posterior floor %g is not positive", floor);
     if (mode == ALIGN_PRIOR_GIVEN && !prior)
-        return fail(ALIGN_EARG, err, errsz, "no prior given");
+        return err_fail(err, errsz, ALIGN_EARG, "no prior given");
     for (size_t i = 0; i < n_frames * n_classes; i++)
         if (!isfinite(post[i]))
-            return fail(ALIGN_EARG, err, errsz, "posterior %zu of frame %zu is not finite",
-                        i % n_classes, i / n_classes);
+            return err_fail(err, errsz, ALIGN_EARG, "posterior %zu of frame %zu is not finite",
+                            i % n_classes, i / n_classes);
     /* Log priors first (all zero for uniform: a constant shift changes no path). */
     double *lp = calloc(n_classes, sizeof *lp);
     if (!lp)
-        return fail(ALIGN_ENOMEM, err, errsz, "out of memory (%zu classes)", n_classes);
+        return err_fail(err, errsz, ALIGN_ENOMEM, "out of memory (%zu classes)", n_classes);
     if (mode == ALIGN_PRIOR_MEAN) {
         for (size_t t = 0; t < n_frames; t++)
             for (size_t c = 0; c < n_classes; c++)
@@ -118,8 +105,8 @@ int align_scores(const float *post, size_t n_frames, size_t n_classes, align_pri
         for (size_t c = 0; c < n_classes; c++) {
             if (!isfinite(prior[c]) || prior[c] < 0) {
                 free(lp);
-                return fail(ALIGN_EARG, err, errsz, "prior of class %zu is %g", c,
-                            (double)prior[c]);
+                return err_fail(err, errsz, ALIGN_EARG, "prior of class %zu is %g", c,
+                                (double)prior[c]);
             }
             lp[c] = log(fmax(prior[c], floor));
         }
@@ -143,52 +130,52 @@ int align_viterbi(const float *scores, size_t n_frames, size_t n_classes, const 
 {
     *n_segs = 0;
     if (!n_units || !n_frames || !n_classes)
-        return fail(ALIGN_EARG, err, errsz, "no units, frames or classes");
+        return err_fail(err, errsz, ALIGN_EARG, "no units, frames or classes");
     if (!(cfg->self_loop > 0 && cfg->self_loop < 1))
-        return fail(ALIGN_EARG, err, errsz, "self-loop probability %g is not in (0, 1)",
-                    cfg->self_loop);
+        return err_fail(err, errsz, ALIGN_EARG, "self-loop probability %g is not in (0, 1)",
+                        cfg->self_loop);
     if (!(cfg->sil_prob > 0 && cfg->sil_prob < 1))
-        return fail(ALIGN_EARG, err, errsz, "silence probability %g is not in (0, 1)",
-                    cfg->sil_prob);
+        return err_fail(err, errsz, ALIGN_EARG, "silence probability %g is not in (0, 1)",
+                        cfg->sil_prob);
     if (!(cfg->acoustic_scale > 0) || !(cfg->beam >= 0))
-        return fail(ALIGN_EARG, err, errsz, "acoustic scale %g or beam %g out of range",
-                    cfg->acoustic_scale, cfg->beam);
+        return err_fail(err, errsz, ALIGN_EARG, "acoustic scale %g or beam %g out of range",
+                        cfg->acoustic_scale, cfg->beam);
     for (size_t u = 0; u < n_units; u++) {
         if (units[u].phone < 0 || units[u].phone >= PHONE_COUNT)
-            return fail(ALIGN_EARG, err, errsz, "unit %zu has phone id %d", u, units[u].phone);
+            return err_fail(err, errsz, ALIGN_EARG, "unit %zu has phone id %d", u, units[u].phone);
         /* Skipping works across one optional unit at a time, and a path must exist. */
         if (units[u].optional && u > 0 && units[u - 1].optional)
-            return fail(ALIGN_EARG, err, errsz, "units %zu and %zu are both optional", u - 1,
-                        u);
+            return err_fail(err, errsz, ALIGN_EARG, "units %zu and %zu are both optional", u - 1,
+                            u);
         for (int k = 0; k < ALIGN_STATES; k++) {
             int c = class_of[units[u].phone * ALIGN_STATES + k];
             if (c < 0 || (size_t)c >= n_classes)
-                return fail(ALIGN_EARG, err, errsz,
-                            "phone %s state %d has no class among the %zu (class %d)",
-                            phoneset_name(units[u].phone), k + 1, n_classes, c);
+                return err_fail(err, errsz, ALIGN_EARG,
+                                "phone %s state %d has no class among the %zu (class %d)",
+                                phoneset_name(units[u].phone), k + 1, n_classes, c);
         }
     }
     if (n_units == 1 && units[0].optional)
-        return fail(ALIGN_EARG, err, errsz, "the only unit is optional");
+        return err_fail(err, errsz, ALIGN_EARG, "the only unit is optional");
     size_t need = align_min_frames(units, n_units);
     if (n_frames < need)
-        return fail(ALIGN_ETOOSHORT, err, errsz,
-                    "the transcript needs at least %zu frames (%zu phones x %d states, one "
-                    "frame each) but the utterance has %zu",
-                    need, need / ALIGN_STATES, ALIGN_STATES, n_frames);
+        return err_fail(err, errsz, ALIGN_ETOOSHORT,
+                        "the transcript needs at least %zu frames (%zu phones x %d states, one "
+                        "frame each) but the utterance has %zu",
+                        need, need / ALIGN_STATES, ALIGN_STATES, n_frames);
     size_t S = n_units * ALIGN_STATES;
     if (S > ALIGN_MAX_CELLS / n_frames)
-        return fail(ALIGN_ETOOBIG, err, errsz,
-                    "%zu frames x %zu states is over the %u back-pointer limit", n_frames, S,
-                    ALIGN_MAX_CELLS);
+        return err_fail(err, errsz, ALIGN_ETOOBIG,
+                        "%zu frames x %zu states is over the %u back-pointer limit", n_frames, S,
+                        ALIGN_MAX_CELLS);
     uint8_t *bp = malloc(n_frames * S);
     double *prev = malloc(S * sizeof *prev), *cur = malloc(S * sizeof *cur);
     int *emit = malloc(S * sizeof *emit);
     int *path = malloc(n_frames * sizeof *path);
     if (!bp || !prev || !cur || !emit || !path) {
         free(bp), free(prev), free(cur), free(emit), free(path);
-        return fail(ALIGN_ENOMEM, err, errsz, "out of memory (%zu frames x %zu states)",
-                    n_frames, S);
+        return err_fail(err, errsz, ALIGN_ENOMEM, "out of memory (%zu frames x %zu states)",
+                        n_frames, S);
     }
     for (size_t s = 0; s < S; s++)
         emit[s] = class_of[units[s / ALIGN_STATES].phone * ALIGN_STATES + s % ALIGN_STATES];
@@ -239,8 +226,8 @@ int align_viterbi(const float *scores, size_t n_frames, size_t n_classes, const 
                 best = v;
         }
         if (best == NEG) {
-            rc = fail(ALIGN_EBEAM, err, errsz,
-                      "no path survives frame %zu (widen or drop the beam)", t);
+            rc = err_fail(err, errsz, ALIGN_EBEAM,
+                          "no path survives frame %zu (widen or drop the beam)", t);
             goto out;
         }
         if (cfg->beam > 0)
@@ -257,8 +244,8 @@ int align_viterbi(const float *scores, size_t n_frames, size_t n_classes, const 
     if (units[n_units - 1].optional && prev[S - 1 - ALIGN_STATES] > prev[end])
         end = S - 1 - ALIGN_STATES;
     if (prev[end] == NEG) {
-        rc = fail(ALIGN_EBEAM, err, errsz,
-                  "no path reaches the transcript's end (widen or drop the beam)");
+        rc = err_fail(err, errsz, ALIGN_EBEAM,
+                      "no path reaches the transcript's end (widen or drop the beam)");
         goto out;
     }
     if (logprob)
@@ -281,7 +268,7 @@ int align_viterbi(const float *scores, size_t n_frames, size_t n_classes, const 
             continue;
         }
         if (n >= cap) {
-            rc = fail(ALIGN_EARG, err, errsz, "more than %zu segments", cap);
+            rc = err_fail(err, errsz, ALIGN_EARG, "more than %zu segments", cap);
             goto out;
         }
         int u = path[t] / ALIGN_STATES;

@@ -5,11 +5,11 @@
 #include "align.h"
 
 #include <flite/flite.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <string.h>
 
 #include "phone/phone.h"
+#include "util/err.h"
 
 /* No flite header declares the voice registration functions. */
 cst_voice *register_cmu_us_kal16(const char *voxdir);
@@ -36,19 +36,6 @@ static const cst_synth_module text_modules[] = {
     {NULL, NULL},
 };
 
-static int fail(int code, char *err, size_t errsz, const char *fmt, ...)
-    __attribute__((format(printf, 4, 5)));
-static int fail(int code, char *err, size_t errsz, const char *fmt, ...)
-{
-    if (err && errsz) {
-        va_list ap;
-        va_start(ap, fmt);
-        vsnprintf(err, errsz, fmt, ap);
-        va_end(ap);
-    }
-    return code;
-}
-
 int align_text_words(const char *text, int *phones, size_t cap_phones, size_t *n_phones,
                      int *word_len, size_t cap_words, size_t *n_words, char *err,
                      size_t errsz)
@@ -56,14 +43,14 @@ int align_text_words(const char *text, int *phones, size_t cap_phones, size_t *n
     *n_phones = *n_words = 0;
     cst_voice *v = front_end_voice();
     if (!v)
-        return fail(ALIGN_ETEXT, err, errsz, "flite voice kal16 is not available");
+        return err_fail(err, errsz, ALIGN_ETEXT, "flite voice kal16 is not available");
     cst_utterance *u = new_utterance();
     utt_set_input_text(u, text);
     utt_init(u, v);
     if (!apply_synth_method(u, text_modules)) {
         /* apply_synth_method deletes nothing on failure; the utterance is still ours. */
         delete_utterance(u);
-        return fail(ALIGN_ETEXT, err, errsz, "flite could not analyse \"%.60s\"", text);
+        return err_fail(err, errsz, ALIGN_ETEXT, "flite could not analyse \"%.60s\"", text);
     }
     int rc = 0;
     const cst_item *word = NULL;
@@ -71,8 +58,8 @@ int align_text_words(const char *text, int *phones, size_t cap_phones, size_t *n
         const char *sym = item_feat_string(s, "name");
         int id = phoneset_from_flite(sym);
         if (id < 0) {
-            rc = fail(ALIGN_ETEXT, err, errsz,
-                      "flite phone '%s' is not in the phone set (lib/phone)", sym);
+            rc = err_fail(err, errsz, ALIGN_ETEXT,
+                          "flite phone '%s' is not in the phone set (lib/phone)", sym);
             break;
         }
         if (id == PHONE_SIL)
@@ -83,14 +70,14 @@ int align_text_words(const char *text, int *phones, size_t cap_phones, size_t *n
         int clitic = w && *n_words > 0 && item_feat_string(w, "name")[0] == '\'';
         if (!clitic && (!w || *n_words == 0 || !item_equal(w, word))) {
             if (*n_words >= cap_words) {
-                rc = fail(ALIGN_ETOOBIG, err, errsz, "more than %zu words", cap_words);
+                rc = err_fail(err, errsz, ALIGN_ETOOBIG, "more than %zu words", cap_words);
                 break;
             }
             word_len[(*n_words)++] = 0;
         }
         word = w;
         if (*n_phones >= cap_phones) {
-            rc = fail(ALIGN_ETOOBIG, err, errsz, "more than %zu phones", cap_phones);
+            rc = err_fail(err, errsz, ALIGN_ETOOBIG, "more than %zu phones", cap_phones);
             break;
         }
         phones[(*n_phones)++] = id;
@@ -98,7 +85,7 @@ int align_text_words(const char *text, int *phones, size_t cap_phones, size_t *n
     }
     delete_utterance(u);
     if (!rc && *n_words == 0)
-        rc = fail(ALIGN_ETEXT, err, errsz, "no words to align in \"%.60s\"", text);
+        rc = err_fail(err, errsz, ALIGN_ETEXT, "no words to align in \"%.60s\"", text);
     if (rc)
         *n_phones = *n_words = 0;
     return rc;

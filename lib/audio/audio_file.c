@@ -3,11 +3,12 @@
 #include <math.h>
 #include <sndfile.h>
 #include <soxr.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <unistd.h>
+
+#include "util/err.h"
 
 #define SRC_BLOCK 4096 /* source frames per libsndfile read */
 
@@ -25,16 +26,6 @@ struct audio_file {
     const unsigned char *mem;
     sf_count_t mem_len, mem_pos;
 };
-
-static void seterr(char *err, size_t errsz, const char *fmt, ...)
-{
-    if (!err || !errsz)
-        return;
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(err, errsz, fmt, ap);
-    va_end(ap);
-}
 
 static sf_count_t vio_len(void *u) { return ((audio_file_t *)u)->mem_len; }
 static sf_count_t vio_seek(sf_count_t off, int whence, void *u)
@@ -63,27 +54,27 @@ static audio_file_t *finish_open(audio_file_t *a, const char *name, const audio_
                                  char *err, size_t errsz)
 {
     if (!a->sf) {
-        seterr(err, errsz, "cannot read '%s': %s (want a WAV, FLAC or other libsndfile format)",
-               name, sf_strerror(NULL));
+        err_set(err, errsz, "cannot read '%s': %s (want a WAV, FLAC or other libsndfile format)",
+                name, sf_strerror(NULL));
         free(a);
         return NULL;
     }
     int ch = a->info.channels;
     if (ch < 1 || ch > 256 || a->info.samplerate < 1000 || a->info.samplerate > 768000) {
-        seterr(err, errsz, "'%s' has %d channels at %d Hz; want 1-256 channels, 1-768 kHz", name,
-               ch, a->info.samplerate);
+        err_set(err, errsz, "'%s' has %d channels at %d Hz; want 1-256 channels, 1-768 kHz", name,
+                ch, a->info.samplerate);
         goto fail;
     }
     a->channel = o ? o->channel : -1;
     if (a->channel >= ch) {
-        seterr(err, errsz, "--channel %d but '%s' has %d channel%s (0-based)", a->channel, name, ch,
-               ch == 1 ? "" : "s");
+        err_set(err, errsz, "--channel %d but '%s' has %d channel%s (0-based)", a->channel, name,
+                ch, ch == 1 ? "" : "s");
         goto fail;
     }
     a->interleaved = malloc(sizeof(float) * SRC_BLOCK * (size_t)ch);
     a->mono = malloc(sizeof(float) * SRC_BLOCK);
     if (!a->interleaved || !a->mono) {
-        seterr(err, errsz, "out of memory");
+        err_set(err, errsz, "out of memory");
         goto fail;
     }
     if (a->info.samplerate != AUDIO_PIPE_RATE) {
@@ -92,7 +83,7 @@ static audio_file_t *finish_open(audio_file_t *a, const char *name, const audio_
         soxr_quality_spec_t q = soxr_quality_spec(SOXR_HQ, 0);
         a->soxr = soxr_create(a->info.samplerate, AUDIO_PIPE_RATE, 1, &e, &io, &q, NULL);
         if (!a->soxr) {
-            seterr(err, errsz, "cannot resample %d Hz to 16 kHz: %s", a->info.samplerate, e);
+            err_set(err, errsz, "cannot resample %d Hz to 16 kHz: %s", a->info.samplerate, e);
             goto fail;
         }
     }
@@ -106,7 +97,7 @@ audio_file_t *audio_file_open(const char *path, const audio_file_opts_t *o, char
 {
     audio_file_t *a = calloc(1, sizeof *a);
     if (!a) {
-        seterr(err, errsz, "out of memory");
+        err_set(err, errsz, "out of memory");
         return NULL;
     }
     if (!strcmp(path, "-"))
@@ -121,7 +112,7 @@ audio_file_t *audio_file_open_memory(const void *data, size_t len, const audio_f
 {
     audio_file_t *a = calloc(1, sizeof *a);
     if (!a) {
-        seterr(err, errsz, "out of memory");
+        err_set(err, errsz, "out of memory");
         return NULL;
     }
     static SF_VIRTUAL_IO vio = {vio_len, vio_seek, vio_read, vio_write, vio_tell};
@@ -153,8 +144,8 @@ static long refill(audio_file_t *a, char *err, size_t errsz)
     int ch = a->info.channels;
     sf_count_t n = sf_readf_float(a->sf, a->interleaved, SRC_BLOCK);
     if (n < 0 || (n == 0 && sf_error(a->sf) != SF_ERR_NO_ERROR)) {
-        seterr(err, errsz, "read error at sample %llu: %s", (unsigned long long)a->src_index,
-               sf_strerror(a->sf));
+        err_set(err, errsz, "read error at sample %llu: %s", (unsigned long long)a->src_index,
+                sf_strerror(a->sf));
         return -1;
     }
     for (sf_count_t i = 0; i < n; i++) {
@@ -171,9 +162,9 @@ static long refill(audio_file_t *a, char *err, size_t errsz)
         /* Float files can legitimately exceed full scale a little; a thousand times over is
          * a corrupt file, and would overflow the resampler into infinities. */
         if (!isfinite(v) || fabsf(v) > AUDIO_MAX_ABS_SAMPLE) {
-            seterr(err, errsz, "sample %llu is %s; the file is corrupt",
-                   (unsigned long long)(a->src_index + (uint64_t)i),
-                   isfinite(v) ? "over 1000x full scale" : "NaN or infinite");
+            err_set(err, errsz, "sample %llu is %s; the file is corrupt",
+                    (unsigned long long)(a->src_index + (uint64_t)i),
+                    isfinite(v) ? "over 1000x full scale" : "NaN or infinite");
             return -1;
         }
         a->mono[i] = v;
@@ -212,13 +203,14 @@ long audio_file_read(audio_file_t *a, float *out, size_t max, char *err, size_t 
         soxr_error_t e = soxr_process(a->soxr, avail || !a->src_done ? a->mono + a->mono_pos : NULL,
                                       avail, &idone, out + got, max - got, &odone);
         if (e) {
-            seterr(err, errsz, "resampler failed: %s", e);
+            err_set(err, errsz, "resampler failed: %s", e);
             return -1;
         }
         for (size_t i = 0; i < odone; i++)
             if (!isfinite(out[got + i])) {
-                seterr(err, errsz, "resampler produced a non-finite sample near source sample %llu",
-                       (unsigned long long)a->src_index);
+                err_set(err, errsz,
+                        "resampler produced a non-finite sample near source sample %llu",
+                        (unsigned long long)a->src_index);
                 return -1;
             }
         a->mono_pos += idone;

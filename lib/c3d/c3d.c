@@ -4,27 +4,15 @@
 
 #include <errno.h>
 #include <math.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
+#include "util/err.h"
+
 #define BLOCK 512
 #define KEY_POINTS 0x50          /* second header byte: 3D points + analog */
 #define MAX_FILE (1ull << 31)    /* refuse to slurp more than 2 GiB */
-
-static int fail(char *err, size_t errsz, int code, const char *fmt, ...)
-    __attribute__((format(printf, 4, 5)));
-static int fail(char *err, size_t errsz, int code, const char *fmt, ...)
-{
-    if (err && errsz) {
-        va_list ap;
-        va_start(ap, fmt);
-        vsnprintf(err, errsz, fmt, ap);
-        va_end(ap);
-    }
-    return code;
-}
 
 void c3d_init(c3d_t *c) { memset(c, 0, sizeof *c); }
 
@@ -188,32 +176,33 @@ static int parse_params(const src_t *s, size_t start, size_t end, c3d_t *c, char
         if (nlen == 0 || id == 0)
             break; /* end marker used by some writers */
         if (id == -128)
-            return fail(err, errsz, C3D_EFORMAT, "group id -128 at byte %zu (want -1..-127)", pos);
+            return err_fail(err, errsz, C3D_EFORMAT, "group id -128 at byte %zu (want -1..-127)",
+                            pos);
         size_t name_at = pos + 2, off_at = name_at + (size_t)nlen;
         if (off_at + 2 > end)
-            return fail(err, errsz, C3D_EFORMAT, "parameter record at byte %zu runs past the "
-                        "parameter section", pos);
+            return err_fail(err, errsz, C3D_EFORMAT, "parameter record at byte %zu runs past the "
+                            "parameter section", pos);
         int16_t next = get_i16(s, off_at);
         size_t body = off_at + 2;
         size_t next_pos = next == 0 ? end : off_at + (size_t)(int64_t)next;
         if (next != 0 && (next < 0 || next_pos <= pos || next_pos > end))
-            return fail(err, errsz, C3D_EFORMAT, "parameter record at byte %zu points to byte "
-                        "offset %d outside the parameter section", pos, next);
+            return err_fail(err, errsz, C3D_EFORMAT, "parameter record at byte %zu points to byte "
+                            "offset %d outside the parameter section", pos, next);
         if (id < 0) {
             memcpy(groups[-id], s->b + name_at, (size_t)nlen);
             groups[-id][nlen] = '\0';
             have_group[-id] = 1;
         } else {
             if (body + 2 > end)
-                return fail(err, errsz, C3D_EFORMAT, "parameter at byte %zu truncated", pos);
+                return err_fail(err, errsz, C3D_EFORMAT, "parameter at byte %zu truncated", pos);
             int type = (int8_t)s->b[body];
             int nd = s->b[body + 1];
             if ((type != -1 && type != 1 && type != 2 && type != 4) || nd > 7)
-                return fail(err, errsz, C3D_EFORMAT, "parameter at byte %zu has type %d and %d "
-                            "dimensions (want -1/1/2/4 and 0..7)", pos, type, nd);
+                return err_fail(err, errsz, C3D_EFORMAT, "parameter at byte %zu has type %d and %d "
+                                "dimensions (want -1/1/2/4 and 0..7)", pos, type, nd);
             size_t dat = body + 2 + (size_t)nd;
             if (dat > end)
-                return fail(err, errsz, C3D_EFORMAT, "parameter at byte %zu truncated", pos);
+                return err_fail(err, errsz, C3D_EFORMAT, "parameter at byte %zu truncated", pos);
             uint64_t n = 1;
             c3d_param_t p;
             memset(&p, 0, sizeof p);
@@ -223,8 +212,8 @@ static int parse_params(const src_t *s, size_t start, size_t end, c3d_t *c, char
             }
             size_t esz = type == -1 ? 1 : (size_t)type;
             if (dat + n * esz > end)
-                return fail(err, errsz, C3D_EFORMAT, "parameter at byte %zu: %llu values run "
-                            "past the parameter section", pos, (unsigned long long)n);
+                return err_fail(err, errsz, C3D_EFORMAT, "parameter at byte %zu: %llu values run "
+                                "past the parameter section", pos, (unsigned long long)n);
             memcpy(p.name, s->b + name_at, (size_t)nlen);
             p.name[nlen] = '\0';
             p.type = type;
@@ -234,7 +223,7 @@ static int parse_params(const src_t *s, size_t start, size_t end, c3d_t *c, char
             p.group[0] = (char)id;
             p.data = malloc(n * esz + 1);
             if (!p.data)
-                return fail(err, errsz, C3D_ENOMEM, "out of memory reading parameters");
+                return err_fail(err, errsz, C3D_ENOMEM, "out of memory reading parameters");
             for (uint64_t k = 0; k < n; k++) {
                 size_t at = dat + k * esz;
                 if (type == 2)
@@ -249,7 +238,7 @@ static int parse_params(const src_t *s, size_t start, size_t end, c3d_t *c, char
                 c3d_param_t *np = realloc(c->params, (size_t)ncap * sizeof *np);
                 if (!np) {
                     free(p.data);
-                    return fail(err, errsz, C3D_ENOMEM, "out of memory reading parameters");
+                    return err_fail(err, errsz, C3D_ENOMEM, "out of memory reading parameters");
                 }
                 c->params = np;
                 cap = ncap;
@@ -275,22 +264,23 @@ int c3d_read_mem(const void *buf, size_t len, c3d_t *out, char *err, size_t errs
     c3d_free(out);
     const uint8_t *b = buf;
     if (len < BLOCK)
-        return fail(err, errsz, C3D_EFORMAT, "file of %zu bytes is shorter than the 512-byte "
-                    "C3D header", len);
+        return err_fail(err, errsz, C3D_EFORMAT, "file of %zu bytes is shorter than the 512-byte "
+                        "C3D header", len);
     if (b[1] != KEY_POINTS)
-        return fail(err, errsz, C3D_EFORMAT, "header byte 2 is 0x%02x, not 0x50: not a C3D "
-                    "file", b[1]);
+        return err_fail(err, errsz, C3D_EFORMAT, "header byte 2 is 0x%02x, not 0x50: not a C3D "
+                        "file", b[1]);
     size_t pblock = b[0];
     if (pblock < 2)
-        return fail(err, errsz, C3D_EFORMAT, "parameter section pointer %zu (want >= 2)", pblock);
+        return err_fail(err, errsz, C3D_EFORMAT, "parameter section pointer %zu (want >= 2)",
+                        pblock);
     size_t pstart = (pblock - 1) * BLOCK;
     if (pstart + 4 > len)
-        return fail(err, errsz, C3D_EFORMAT, "parameter section at block %zu is past the end "
-                    "of the file (truncated?)", pblock);
+        return err_fail(err, errsz, C3D_EFORMAT, "parameter section at block %zu is past the end "
+                        "of the file (truncated?)", pblock);
     src_t s = {b, len, b[pstart + 3]};
     if (s.proc != C3D_PROC_INTEL && s.proc != C3D_PROC_DEC && s.proc != C3D_PROC_MIPS)
-        return fail(err, errsz, C3D_EFORMAT, "processor type %d in the parameter header "
-                    "(want 84 Intel, 85 DEC or 86 MIPS)", s.proc);
+        return err_fail(err, errsz, C3D_EFORMAT, "processor type %d in the parameter header "
+                        "(want 84 Intel, 85 DEC or 86 MIPS)", s.proc);
     size_t nblocks = b[pstart + 2];
     size_t pend = pstart + (nblocks ? nblocks : 1) * BLOCK;
     if (pend > len)
@@ -320,13 +310,13 @@ int c3d_read_mem(const void *buf, size_t len, c3d_t *out, char *err, size_t errs
         scale = hscale;
         if (!isfinite(scale) || scale == 0) {
             c3d_free(&c);
-            return fail(err, errsz, C3D_EFORMAT, "POINT:SCALE is %g (must be finite, non-zero)",
-                        scale);
+            return err_fail(err, errsz, C3D_EFORMAT, "POINT:SCALE is %g (must be finite, non-zero)",
+                            scale);
         }
     }
     if (!isfinite(n_frames) || n_frames < 0 || n_frames > 4294967295.0) {
         c3d_free(&c);
-        return fail(err, errsz, C3D_EFORMAT, "frame count %g out of range", n_frames);
+        return err_fail(err, errsz, C3D_EFORMAT, "frame count %g out of range", n_frames);
     }
     double n_analog = param_count(c3d_find_param(&c, "ANALOG", "USED"), 0);
     double analog_rate = param_num(c3d_find_param(&c, "ANALOG", "RATE"), 0, 0);
@@ -341,8 +331,8 @@ int c3d_read_mem(const void *buf, size_t len, c3d_t *out, char *err, size_t errs
             per = htotal / (uint32_t)n_analog;
         if (per < 1 || per > 65535) {
             c3d_free(&c);
-            return fail(err, errsz, C3D_EFORMAT, "cannot tell analog samples per frame for %g "
-                        "channels (header says %u of %u)", n_analog, hper, htotal);
+            return err_fail(err, errsz, C3D_EFORMAT, "cannot tell analog samples per frame for %g "
+                            "channels (header says %u of %u)", n_analog, hper, htotal);
         }
     }
     int is_float = scale < 0;
@@ -351,13 +341,13 @@ int c3d_read_mem(const void *buf, size_t len, c3d_t *out, char *err, size_t errs
     size_t data_off = data_start >= 1 ? ((size_t)data_start - 1) * BLOCK : 0;
     if (data_start < 2 || data_off < pstart + 4) {
         c3d_free(&c);
-        return fail(err, errsz, C3D_EFORMAT, "data section at block %g overlaps the header or "
-                    "parameters (starting at block %zu)", data_start, pblock);
+        return err_fail(err, errsz, C3D_EFORMAT, "data section at block %g overlaps the header or "
+                        "parameters (starting at block %zu)", data_start, pblock);
     }
     if (data_off > len || (per_frame && (double)n_frames > (double)((len - data_off) / per_frame))) {
         c3d_free(&c);
-        return fail(err, errsz, C3D_EFORMAT, "file of %zu bytes is truncated: %g frames of %zu "
-                    "bytes from byte %zu need more", len, n_frames, per_frame, data_off);
+        return err_fail(err, errsz, C3D_EFORMAT, "file of %zu bytes is truncated: %g frames of %zu "
+                        "bytes from byte %zu need more", len, n_frames, per_frame, data_off);
     }
     if (per_frame == 0)
         n_frames = 0; /* nothing stored per frame: a count alone allocates nothing */
@@ -372,8 +362,8 @@ int c3d_read_mem(const void *buf, size_t len, c3d_t *out, char *err, size_t errs
     c.params = params;
     if (rc) {
         c3d_free(&c);
-        return fail(err, errsz, C3D_ENOMEM, "out of memory for %g frames of %g points", n_frames,
-                    n_points);
+        return err_fail(err, errsz, C3D_ENOMEM, "out of memory for %g frames of %g points",
+                        n_frames, n_points);
     }
     c.processor = s.proc;
     c.scale = (float)scale;
@@ -459,7 +449,7 @@ int c3d_read(const char *path, c3d_t *out, char *err, size_t errsz)
     c3d_free(out);
     FILE *fp = fopen(path, "rb");
     if (!fp)
-        return fail(err, errsz, C3D_EIO, "cannot open '%s': %s", path, strerror(errno));
+        return err_fail(err, errsz, C3D_EIO, "cannot open '%s': %s", path, strerror(errno));
     uint8_t *buf = NULL;
     size_t len = 0, cap = 0;
     for (;;) {
@@ -467,14 +457,15 @@ int c3d_read(const char *path, c3d_t *out, char *err, size_t errsz)
             if (cap >= MAX_FILE) {
                 free(buf);
                 fclose(fp);
-                return fail(err, errsz, C3D_EFORMAT, "'%s' is over 2 GiB: not a C3D file", path);
+                return err_fail(err, errsz, C3D_EFORMAT, "'%s' is over 2 GiB: not a C3D file",
+                                path);
             }
             size_t ncap = cap ? 2 * cap : 1 << 16;
             uint8_t *nb = realloc(buf, ncap);
             if (!nb) {
                 free(buf);
                 fclose(fp);
-                return fail(err, errsz, C3D_ENOMEM, "out of memory reading '%s'", path);
+                return err_fail(err, errsz, C3D_ENOMEM, "out of memory reading '%s'", path);
             }
             buf = nb;
             cap = ncap;
@@ -488,13 +479,13 @@ int c3d_read(const char *path, c3d_t *out, char *err, size_t errsz)
     fclose(fp);
     if (bad) {
         free(buf);
-        return fail(err, errsz, C3D_EIO, "read error on '%s'", path);
+        return err_fail(err, errsz, C3D_EIO, "read error on '%s'", path);
     }
     char msg[256];
     int rc = c3d_read_mem(buf, len, out, msg, sizeof msg);
     free(buf);
     if (rc)
-        return fail(err, errsz, rc, "%s: %s", path, msg);
+        return err_fail(err, errsz, rc, "%s: %s", path, msg);
     return C3D_OK;
 }
 
@@ -748,25 +739,26 @@ int c3d_write_mem(const c3d_t *c, uint8_t **bufp, size_t *lenp, char *err, size_
     *lenp = 0;
     if (c->n_points > 65535 || c->n_analog > 65535 || c->analog_per_frame > 65535 ||
         (c->n_analog && !c->analog_per_frame))
-        return fail(err, errsz, C3D_EARG, "counts out of C3D range (%u points, %u analog "
-                    "channels x %u samples; at most 65535 each)", c->n_points, c->n_analog,
-                    c->analog_per_frame);
+        return err_fail(err, errsz, C3D_EARG, "counts out of C3D range (%u points, %u analog "
+                        "channels x %u samples; at most 65535 each)", c->n_points, c->n_analog,
+                        c->analog_per_frame);
     if ((uint64_t)c->n_analog * c->analog_per_frame > 65535)
-        return fail(err, errsz, C3D_EARG, "%u analog channels x %u samples per frame exceeds "
-                    "the header's 65535", c->n_analog, c->analog_per_frame);
+        return err_fail(err, errsz, C3D_EARG, "%u analog channels x %u samples per frame exceeds "
+                        "the header's 65535", c->n_analog, c->analog_per_frame);
     size_t np = (size_t)c->n_frames * c->n_points;
     size_t na = (size_t)c->n_frames * c->n_analog * c->analog_per_frame;
     if ((np && !c->points) || (na && !c->analog))
-        return fail(err, errsz, C3D_EARG, "points or analog array is NULL");
+        return err_fail(err, errsz, C3D_EARG, "points or analog array is NULL");
     if (!(isfinite(c->rate) && c->rate > 0))
-        return fail(err, errsz, C3D_EARG, "rate %g must be positive", c->rate);
+        return err_fail(err, errsz, C3D_EARG, "rate %g must be positive", c->rate);
     if (!isfinite(c->scale))
-        return fail(err, errsz, C3D_EARG, "scale %g is not finite", c->scale);
+        return err_fail(err, errsz, C3D_EARG, "scale %g is not finite", c->scale);
     double maxc = 0;
     for (size_t k = 0; k < np * 3; k++) {
         if (!isfinite(c->points[k]))
-            return fail(err, errsz, C3D_EARG, "point value %zu of frame %zu is not finite",
-                        (k / 3) % (c->n_points ? c->n_points : 1), k / 3 / (c->n_points ? c->n_points : 1));
+            return err_fail(err, errsz, C3D_EARG, "point value %zu of frame %zu is not finite",
+                            (k / 3) % (c->n_points ? c->n_points : 1),
+                            k / 3 / (c->n_points ? c->n_points : 1));
         if (c->residuals && c->residuals[k / 3] < 0)
             continue;
         double a = fabs(c->points[k]);
@@ -775,21 +767,21 @@ int c3d_write_mem(const c3d_t *c, uint8_t **bufp, size_t *lenp, char *err, size_
     }
     for (size_t k = 0; k < na; k++)
         if (!isfinite(c->analog[k]))
-            return fail(err, errsz, C3D_EARG, "analog value %zu is not finite", k);
+            return err_fail(err, errsz, C3D_EARG, "analog value %zu is not finite", k);
     float scale = c->scale;
     if (scale == 0)
         scale = maxc > 0 ? (float)-(maxc / 32000.0) : -1.0f;
     int is_float = scale < 0;
     double ascl = fabs(scale);
     if (!is_float && maxc / scale > 32767.0)
-        return fail(err, errsz, C3D_EARG, "a coordinate of %g does not fit int16 storage at "
-                    "scale %g (use a negative scale for float storage)", maxc, scale);
+        return err_fail(err, errsz, C3D_EARG, "a coordinate of %g does not fit int16 storage at "
+                        "scale %g (use a negative scale for float storage)", maxc, scale);
 
     /* Analog storage: floats as given in float files; int16 with a per-channel scale chosen
      * from the channel's range in integer files. */
     float *achscale = calloc(c->n_analog + 1, sizeof(float));
     if (!achscale)
-        return fail(err, errsz, C3D_ENOMEM, "out of memory");
+        return err_fail(err, errsz, C3D_ENOMEM, "out of memory");
     for (uint32_t ch = 0; ch < c->n_analog; ch++) {
         double m = 0;
         for (size_t k = ch; k < na; k += c->n_analog)
@@ -879,9 +871,10 @@ int c3d_write_mem(const c3d_t *c, uint8_t **bufp, size_t *lenp, char *err, size_
     pad_to_block(&o);
     size_t pblocks = (o.len - pstart) / BLOCK;
     if (rc == C3D_OK && pblocks > 255)
-        rc = fail(err, errsz, C3D_EARG, "parameter section needs %zu blocks (max 255)", pblocks);
+        rc =
+            err_fail(err, errsz, C3D_EARG, "parameter section needs %zu blocks (max 255)", pblocks);
     else if (rc == C3D_ENOMEM)
-        fail(err, errsz, rc, "out of memory");
+        err_fail(err, errsz, rc, "out of memory");
     if (rc) {
         free(o.b);
         free(achscale);
@@ -891,7 +884,7 @@ int c3d_write_mem(const c3d_t *c, uint8_t **bufp, size_t *lenp, char *err, size_
     if (data_block > 65535) {
         free(o.b);
         free(achscale);
-        return fail(err, errsz, C3D_EARG, "data start block %zu out of range", data_block);
+        return err_fail(err, errsz, C3D_EARG, "data start block %zu out of range", data_block);
     }
     if (!o.oom) {
         o.b[pstart + 2] = (uint8_t)pblocks;
@@ -941,7 +934,7 @@ int c3d_write_mem(const c3d_t *c, uint8_t **bufp, size_t *lenp, char *err, size_
     free(achscale);
     if (o.oom) {
         free(o.b);
-        return fail(err, errsz, C3D_ENOMEM, "out of memory building the C3D file");
+        return err_fail(err, errsz, C3D_ENOMEM, "out of memory building the C3D file");
     }
     *bufp = o.b;
     *lenp = o.len;
@@ -958,7 +951,7 @@ int c3d_write(const char *path, const c3d_t *c, char *err, size_t errsz)
     FILE *fp = fopen(path, "wb");
     if (!fp) {
         free(buf);
-        return fail(err, errsz, C3D_EIO, "cannot create '%s': %s", path, strerror(errno));
+        return err_fail(err, errsz, C3D_EIO, "cannot create '%s': %s", path, strerror(errno));
     }
     size_t n = fwrite(buf, 1, len, fp);
     free(buf);
@@ -966,6 +959,6 @@ int c3d_write(const char *path, const c3d_t *c, char *err, size_t errsz)
     if (fclose(fp) != 0)
         bad = 1;
     if (bad)
-        return fail(err, errsz, C3D_EIO, "write error on '%s': %s", path, strerror(errno));
+        return err_fail(err, errsz, C3D_EIO, "write error on '%s': %s", path, strerror(errno));
     return C3D_OK;
 }

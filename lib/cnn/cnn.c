@@ -3,13 +3,14 @@
 #include "cnn/cnn.h"
 
 #include <math.h>
-#include <stdarg.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include <xnnpack.h>
+
+#include "util/err.h"
 
 struct cnn_net {
     int n_tensors;
@@ -29,19 +30,6 @@ struct cnn_net {
     xnn_subgraph_t subgraph;
     xnn_runtime_t runtime;
 };
-
-static int fail(char *err, size_t errsz, int code, const char *fmt, ...)
-    __attribute__((format(printf, 4, 5)));
-static int fail(char *err, size_t errsz, int code, const char *fmt, ...)
-{
-    if (err && errsz) {
-        va_list ap;
-        va_start(ap, fmt);
-        vsnprintf(err, errsz, fmt, ap);
-        va_end(ap);
-    }
-    return code;
-}
 
 float cnn_half_to_float(unsigned short h)
 {
@@ -182,16 +170,17 @@ static int load_constant(build_t *b, int t, const tfl_tensor_t *src)
     const tfl_tensor_t *dst = &b->m->tensors[t];
     int64_t n = tfl_tensor_elements(src);
     if (n < 0 || n != tfl_tensor_elements(dst))
-        return fail(b->err, b->errsz, CNN_EUNSUPPORTED, "constant tensor %d '%s': bad shape", t,
-                    dst->name);
+        return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED, "constant tensor %d '%s': bad shape", t,
+                        dst->name);
     size_t esz = src->type == TFL_FLOAT16 ? 2 : src->type == TFL_FLOAT32 ? 4 : 0;
     if (!esz || !src->data || src->data_len != (size_t)n * esz)
-        return fail(b->err, b->errsz, CNN_EUNSUPPORTED,
-                    "constant tensor %d '%s': %s data of %zu bytes is not %lld fp16/fp32 values",
-                    t, dst->name, tfl_type_name(src->type), src->data_len, (long long)n);
+        return err_fail(
+            b->err, b->errsz, CNN_EUNSUPPORTED,
+            "constant tensor %d '%s': %s data of %zu bytes is not %lld fp16/fp32 values", t,
+            dst->name, tfl_type_name(src->type), src->data_len, (long long)n);
     float *v = malloc((size_t)(n ? n : 1) * sizeof *v);
     if (!v)
-        return fail(b->err, b->errsz, CNN_ENOMEM, "out of memory for constant %d", t);
+        return err_fail(b->err, b->errsz, CNN_ENOMEM, "out of memory for constant %d", t);
     for (int64_t i = 0; i < n; i++)
         v[i] = esz == 2 ? cnn_half_to_float((unsigned short)(src->data[2 * i] |
                                                              src->data[2 * i + 1] << 8))
@@ -225,8 +214,8 @@ static int value(build_t *b, int t, size_t flat_c)
     enum xnn_status st = xnn_define_tensor_value(b->net->subgraph, xnn_datatype_fp32, nd, dims,
                                                  constant_of(b, t), (uint32_t)t, flags, &id);
     if (st != xnn_status_success)
-        return fail(b->err, b->errsz, CNN_EXNN, "xnn_define_tensor_value(tensor %d '%s'): %s",
-                    t, b->m->tensors[t].name, xnn_status_name(st));
+        return err_fail(b->err, b->errsz, CNN_EXNN, "xnn_define_tensor_value(tensor %d '%s'): %s",
+                        t, b->m->tensors[t].name, xnn_status_name(st));
     b->defined[t] = 1;
     return CNN_OK;
 }
@@ -268,14 +257,14 @@ static int define_op(build_t *b, int oi)
     int rc;
 
     if (act_range(op->opt.activation, &lo, &hi))
-        return fail(b->err, b->errsz, CNN_EUNSUPPORTED, "operator %d %s: fused activation %s",
-                    oi, name, tfl_activation_name(op->opt.activation));
+        return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED, "operator %d %s: fused activation %s",
+                        oi, name, tfl_activation_name(op->opt.activation));
     for (int k = 0; k < op->n_inputs; k++)
         if (op->inputs[k] >= 0 && net->buf[op->inputs[k]] && !b->is_input[op->inputs[k]] &&
             !b->ext_out[op->inputs[k]])
-            return fail(b->err, b->errsz, CNN_EUNSUPPORTED,
-                        "operator %d %s: its input %d comes from an operator run outside "
-                        "XNNPACK (CONCATENATION inside the network)", oi, name, op->inputs[k]);
+            return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
+                            "operator %d %s: its input %d comes from an operator run outside "
+                            "XNNPACK (CONCATENATION inside the network)", oi, name, op->inputs[k]);
 
     switch (op->opcode) {
     case TFL_OP_CONV_2D:
@@ -284,26 +273,26 @@ static int define_op(build_t *b, int oi)
         int f = op->inputs[1], bias = op->n_inputs > 2 ? op->inputs[2] : -1;
         const cnn_shape_t *sf = &net->shapes[f];
         if (!is_4d(si) || !is_4d(sf) || !is_4d(so) || !constant_of(b, f))
-            return fail(b->err, b->errsz, CNN_EUNSUPPORTED,
-                        "operator %d %s: needs 4-D input/output and a constant 4-D filter", oi,
-                        name);
+            return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
+                            "operator %d %s: needs 4-D input/output and a constant 4-D filter", oi,
+                            name);
         int kh = sf->dims[1], kw = sf->dims[2], cin = si->dims[3], cout = so->dims[3];
         if (dw ? (sf->dims[0] != 1 || sf->dims[3] != cout || cout % cin)
                : (sf->dims[0] != cout || sf->dims[3] != cin))
-            return fail(b->err, b->errsz, CNN_EUNSUPPORTED,
-                        "operator %d %s: filter %dx%dx%dx%d does not fit %d -> %d channels", oi,
-                        name, sf->dims[0], kh, kw, sf->dims[3], cin, cout);
+            return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
+                            "operator %d %s: filter %dx%dx%dx%d does not fit %d -> %d channels", oi,
+                            name, sf->dims[0], kh, kw, sf->dims[3], cin, cout);
         uint32_t pt, pb, pl, pr;
         if (axis_pad(op->opt.padding, si->dims[1], kh, op->opt.stride_h, op->opt.dilation_h,
                      so->dims[1], &pt, &pb) ||
             axis_pad(op->opt.padding, si->dims[2], kw, op->opt.stride_w, op->opt.dilation_w,
                      so->dims[2], &pl, &pr))
-            return fail(b->err, b->errsz, CNN_EUNSUPPORTED,
-                        "operator %d %s: output %dx%d does not follow from input %dx%d", oi,
-                        name, so->dims[1], so->dims[2], si->dims[1], si->dims[2]);
+            return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
+                            "operator %d %s: output %dx%d does not follow from input %dx%d", oi,
+                            name, so->dims[1], so->dims[2], si->dims[1], si->dims[2]);
         if (bias < 0 || !constant_of(b, bias) || net->shapes[bias].count != (size_t)cout)
-            return fail(b->err, b->errsz, CNN_EUNSUPPORTED,
-                        "operator %d %s: bias must be %d constant values", oi, name, cout);
+            return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
+                            "operator %d %s: bias must be %d constant values", oi, name, cout);
         if ((rc = value(b, in0, 0)) || (rc = value(b, f, 0)) || (rc = value(b, bias, 0)) ||
             (rc = value(b, o, 0)))
             return rc;
@@ -331,8 +320,9 @@ static int define_op(build_t *b, int oi)
                      so->dims[1], &pt, &pb) ||
             axis_pad(op->opt.padding, si->dims[2], op->opt.filter_w, op->opt.stride_w, 1,
                      so->dims[2], &pl, &pr))
-            return fail(b->err, b->errsz, CNN_EUNSUPPORTED,
-                        "operator %d %s: output shape does not follow from the input", oi, name);
+            return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
+                            "operator %d %s: output shape does not follow from the input", oi,
+                            name);
         if ((rc = value(b, in0, 0)) || (rc = value(b, o, 0)))
             return rc;
         call = "xnn_define_max_pooling_2d";
@@ -360,9 +350,9 @@ static int define_op(build_t *b, int oi)
         int sl = op->inputs[1];
         if (!is_4d(si) || !constant_of(b, sl) ||
             net->shapes[sl].count != (size_t)si->dims[3])
-            return fail(b->err, b->errsz, CNN_EUNSUPPORTED,
-                        "operator %d %s: needs a 4-D input and %d constant per-channel slopes",
-                        oi, name, si->n_dims == 4 ? si->dims[3] : 0);
+            return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
+                            "operator %d %s: needs a 4-D input and %d constant per-channel slopes",
+                            oi, name, si->n_dims == 4 ? si->dims[3] : 0);
         if ((rc = value(b, in0, 0)) || (rc = value(b, sl, (size_t)si->dims[3])) ||
             (rc = value(b, o, 0)))
             return rc;
@@ -375,15 +365,15 @@ static int define_op(build_t *b, int oi)
         size_t pre[TFL_MAX_DIMS], post[TFL_MAX_DIMS];
         if (pt->type != TFL_INT32 || !pt->data || pt->n_dims != 2 || pt->dims[0] != si->n_dims ||
             pt->dims[1] != 2 || pt->data_len != (size_t)si->n_dims * 8)
-            return fail(b->err, b->errsz, CNN_EUNSUPPORTED,
-                        "operator %d %s: paddings must be a constant INT32 [%d,2] tensor", oi,
-                        name, si->n_dims);
+            return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
+                            "operator %d %s: paddings must be a constant INT32 [%d,2] tensor", oi,
+                            name, si->n_dims);
         for (int d = 0; d < si->n_dims; d++) {
             int32_t a = rd_i32(pt->data + 8 * d), z = rd_i32(pt->data + 8 * d + 4);
             if (a < 0 || z < 0 || si->dims[d] + a + z != so->dims[d])
-                return fail(b->err, b->errsz, CNN_EUNSUPPORTED,
-                            "operator %d %s: paddings %d,%d of axis %d do not give the output",
-                            oi, name, a, z, d);
+                return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
+                                "operator %d %s: paddings %d,%d of axis %d do not give the output",
+                                oi, name, a, z, d);
             pre[d] = (size_t)a;
             post[d] = (size_t)z;
         }
@@ -396,9 +386,9 @@ static int define_op(build_t *b, int oi)
     case TFL_OP_RESHAPE: {
         size_t dims[TFL_MAX_DIMS];
         if (si->count != so->count)
-            return fail(b->err, b->errsz, CNN_EUNSUPPORTED,
-                        "operator %d %s: %zu elements cannot become %zu", oi, name, si->count,
-                        so->count);
+            return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
+                            "operator %d %s: %zu elements cannot become %zu", oi, name, si->count,
+                            so->count);
         for (int d = 0; d < so->n_dims; d++)
             dims[d] = (size_t)so->dims[d];
         if ((rc = value(b, in0, 0)) || (rc = value(b, o, 0)))
@@ -409,12 +399,12 @@ static int define_op(build_t *b, int oi)
         break;
     }
     default:
-        return fail(b->err, b->errsz, CNN_EUNSUPPORTED,
-                    "operator %d: %s (%d) cannot run under XNNPACK here", oi, name, op->opcode);
+        return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
+                        "operator %d: %s (%d) cannot run under XNNPACK here", oi, name, op->opcode);
     }
     if (st != xnn_status_success)
-        return fail(b->err, b->errsz, CNN_EXNN, "operator %d %s: %s: %s", oi, name, call,
-                    xnn_status_name(st));
+        return err_fail(b->err, b->errsz, CNN_EXNN, "operator %d %s: %s: %s", oi, name, call,
+                        xnn_status_name(st));
     return CNN_OK;
 }
 
@@ -425,7 +415,7 @@ static int alloc_buf(build_t *b, int t)
     size_t n = b->net->shapes[t].count;
     /* XNNPACK may read a few bytes past the end of an external tensor (XNN_EXTRA_BYTES). */
     b->net->buf[t] = calloc(n + 16, sizeof(float));
-    return b->net->buf[t] ? CNN_OK : fail(b->err, b->errsz, CNN_ENOMEM, "out of memory");
+    return b->net->buf[t] ? CNN_OK : err_fail(b->err, b->errsz, CNN_ENOMEM, "out of memory");
 }
 
 static int build(build_t *b)
@@ -451,9 +441,9 @@ static int build(build_t *b)
         int t = i < m->n_inputs ? m->inputs[i] : m->outputs[i - m->n_inputs];
         const tfl_tensor_t *tt = &m->tensors[t];
         if (tt->type != TFL_FLOAT32 || tt->n_dims < 1 || !net->shapes[t].count || tt->data)
-            return fail(b->err, b->errsz, CNN_EUNSUPPORTED,
-                        "model %s '%s' must be a FLOAT32 tensor of known shape",
-                        i < m->n_inputs ? "input" : "output", tt->name);
+            return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
+                            "model %s '%s' must be a FLOAT32 tensor of known shape",
+                            i < m->n_inputs ? "input" : "output", tt->name);
         if (i < m->n_inputs)
             b->is_input[t] = 1;
     }
@@ -463,7 +453,7 @@ static int build(build_t *b)
     int no = m->n_operators;
     uint8_t *host = calloc((size_t)no + 1, 1);
     if (!host)
-        return fail(b->err, b->errsz, CNN_ENOMEM, "out of memory");
+        return err_fail(b->err, b->errsz, CNN_ENOMEM, "out of memory");
     for (int oi = no - 1; oi >= 0; oi--) {
         const tfl_operator_t *op = &m->operators[oi];
         if (op->opcode == TFL_OP_CONCATENATION) {
@@ -483,11 +473,11 @@ static int build(build_t *b)
     net->host = calloc((size_t)nh + 1, sizeof *net->host);
     if (!net->host) {
         free(host);
-        return fail(b->err, b->errsz, CNN_ENOMEM, "out of memory");
+        return err_fail(b->err, b->errsz, CNN_ENOMEM, "out of memory");
     }
     /* Host operators' inputs that they do not produce themselves come out of XNNPACK. */
     uint8_t *host_made = calloc((size_t)nt, 1);
-    rc = host_made ? CNN_OK : fail(b->err, b->errsz, CNN_ENOMEM, "out of memory");
+    rc = host_made ? CNN_OK : err_fail(b->err, b->errsz, CNN_ENOMEM, "out of memory");
     for (int oi = 0; oi < no && !rc; oi++) {
         const tfl_operator_t *op = &m->operators[oi];
         if (!host[oi])
@@ -500,20 +490,20 @@ static int build(build_t *b)
         h->n_inputs = op->opcode == TFL_OP_RESHAPE ? 1 : op->n_inputs;
         h->inputs = calloc((size_t)h->n_inputs + 1, sizeof *h->inputs);
         if (!h->inputs) {
-            rc = fail(b->err, b->errsz, CNN_ENOMEM, "out of memory");
+            rc = err_fail(b->err, b->errsz, CNN_ENOMEM, "out of memory");
             break;
         }
         float lo, hi;
         if (act_range(h->activation, &lo, &hi)) {
-            rc = fail(b->err, b->errsz, CNN_EUNSUPPORTED, "operator %d %s: fused activation %s",
-                      oi, tfl_op_name(op->opcode), tfl_activation_name(h->activation));
+            rc = err_fail(b->err, b->errsz, CNN_EUNSUPPORTED, "operator %d %s: fused activation %s",
+                          oi, tfl_op_name(op->opcode), tfl_activation_name(h->activation));
             break;
         }
         for (int k = 0; k < h->n_inputs; k++) {
             int t = op->inputs[k];
             h->inputs[k] = t;
             if (t < 0) {
-                rc = fail(b->err, b->errsz, CNN_EUNSUPPORTED, "operator %d: missing input", oi);
+                rc = err_fail(b->err, b->errsz, CNN_EUNSUPPORTED, "operator %d: missing input", oi);
                 break;
             }
             if (!host_made[t] && !net->constf[t] && !b->is_input[t])
@@ -533,20 +523,20 @@ static int build(build_t *b)
                 for (int d = 0; ok && d < so->n_dims; d++)
                     ok = d == ax || s->dims[d] == so->dims[d];
                 if (!ok) {
-                    rc = fail(b->err, b->errsz, CNN_EUNSUPPORTED,
-                              "operator %d CONCATENATION: input %d does not fit axis %d", oi,
-                              h->inputs[k], h->axis);
+                    rc = err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
+                                  "operator %d CONCATENATION: input %d does not fit axis %d", oi,
+                                  h->inputs[k], h->axis);
                     break;
                 }
                 sum += (size_t)s->dims[ax];
             }
             if (!rc && sum != (size_t)so->dims[ax])
-                rc = fail(b->err, b->errsz, CNN_EUNSUPPORTED,
-                          "operator %d CONCATENATION: inputs do not add up", oi);
+                rc = err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
+                              "operator %d CONCATENATION: inputs do not add up", oi);
             h->axis = ax;
         } else if (net->shapes[h->inputs[0]].count != net->shapes[h->output].count) {
-            rc = fail(b->err, b->errsz, CNN_EUNSUPPORTED, "operator %d RESHAPE: sizes differ",
-                      oi);
+            rc = err_fail(b->err, b->errsz, CNN_EUNSUPPORTED, "operator %d RESHAPE: sizes differ",
+                          oi);
         }
         if (!rc) {
             host_made[h->output] = 1;
@@ -568,8 +558,8 @@ static int build(build_t *b)
         if (op->opcode == TFL_OP_DEQUANTIZE) {
             const tfl_tensor_t *src = &m->tensors[op->inputs[0]];
             if (!src->data)
-                rc = fail(b->err, b->errsz, CNN_EUNSUPPORTED,
-                          "operator %d DEQUANTIZE: only of constant weights", oi);
+                rc = err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
+                              "operator %d DEQUANTIZE: only of constant weights", oi);
             else
                 rc = load_constant(b, op->outputs[0], src);
             continue;
@@ -582,19 +572,19 @@ static int build(build_t *b)
 
     enum xnn_status st = xnn_create_runtime_v2(net->subgraph, NULL, 0, &net->runtime);
     if (st != xnn_status_success)
-        return fail(b->err, b->errsz, CNN_EXNN, "xnn_create_runtime_v2: %s",
-                    xnn_status_name(st));
+        return err_fail(b->err, b->errsz, CNN_EXNN, "xnn_create_runtime_v2: %s",
+                        xnn_status_name(st));
     struct xnn_external_value *ev = calloc((size_t)nt + 1, sizeof *ev);
     if (!ev)
-        return fail(b->err, b->errsz, CNN_ENOMEM, "out of memory");
+        return err_fail(b->err, b->errsz, CNN_ENOMEM, "out of memory");
     size_t nev = 0;
     for (int t = 0; t < nt; t++)
         if ((b->is_input[t] && b->defined[t]) || b->ext_out[t]) {
             if (!b->defined[t]) {
                 free(ev);
-                return fail(b->err, b->errsz, CNN_EUNSUPPORTED,
-                            "tensor %d '%s' is needed but no operator makes it", t,
-                            m->tensors[t].name);
+                return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
+                                "tensor %d '%s' is needed but no operator makes it", t,
+                                m->tensors[t].name);
             }
             ev[nev].id = (uint32_t)t;
             ev[nev].data = net->buf[t];
@@ -603,29 +593,29 @@ static int build(build_t *b)
     st = xnn_setup_runtime(net->runtime, nev, ev);
     free(ev);
     if (st != xnn_status_success)
-        return fail(b->err, b->errsz, CNN_EXNN, "xnn_setup_runtime: %s", xnn_status_name(st));
+        return err_fail(b->err, b->errsz, CNN_EXNN, "xnn_setup_runtime: %s", xnn_status_name(st));
     return CNN_OK;
 }
 
 int cnn_create(const tfl_model_t *m, cnn_net_t **out, char *err, size_t errsz)
 {
     if (!out)
-        return fail(err, errsz, CNN_EARG, "cnn_create: no output handle");
+        return err_fail(err, errsz, CNN_EARG, "cnn_create: no output handle");
     *out = NULL;
     if (!m || m->n_tensors <= 0)
-        return fail(err, errsz, CNN_EARG, "cnn_create: empty model");
+        return err_fail(err, errsz, CNN_EARG, "cnn_create: empty model");
     char why[256];
     if (tfl_check_supported(m, why, sizeof why) != TFL_OK)
-        return fail(err, errsz, CNN_EUNSUPPORTED, "%s", why);
+        return err_fail(err, errsz, CNN_EUNSUPPORTED, "%s", why);
     enum xnn_status st = xnn_initialize(NULL);
     if (st != xnn_status_success)
-        return fail(err, errsz, CNN_EXNN, "xnn_initialize: %s", xnn_status_name(st));
+        return err_fail(err, errsz, CNN_EXNN, "xnn_initialize: %s", xnn_status_name(st));
 
     cnn_net_t *net = calloc(1, sizeof *net);
     build_t b = {m, net, NULL, NULL, NULL, err, errsz};
     int nt = m->n_tensors, rc = CNN_ENOMEM;
     if (!net)
-        return fail(err, errsz, CNN_ENOMEM, "out of memory");
+        return err_fail(err, errsz, CNN_ENOMEM, "out of memory");
     net->n_tensors = nt;
     net->shapes = calloc((size_t)nt, sizeof *net->shapes);
     net->constf = calloc((size_t)nt, sizeof *net->constf);
@@ -638,12 +628,12 @@ int cnn_create(const tfl_model_t *m, cnn_net_t **out, char *err, size_t errsz)
     b.is_input = calloc((size_t)nt, 1);
     if (!net->shapes || !net->constf || !net->buf || !net->names || !net->in_t || !net->out_t ||
         !b.defined || !b.ext_out || !b.is_input) {
-        fail(err, errsz, CNN_ENOMEM, "out of memory");
+        err_fail(err, errsz, CNN_ENOMEM, "out of memory");
         goto done;
     }
     st = xnn_create_subgraph((uint32_t)nt, 0, &net->subgraph);
     if (st != xnn_status_success) {
-        rc = fail(err, errsz, CNN_EXNN, "xnn_create_subgraph: %s", xnn_status_name(st));
+        rc = err_fail(err, errsz, CNN_EXNN, "xnn_create_subgraph: %s", xnn_status_name(st));
         goto done;
     }
     rc = build(&b);
@@ -653,7 +643,7 @@ int cnn_create(const tfl_model_t *m, cnn_net_t **out, char *err, size_t errsz)
     for (int t = 0; t < nt; t++) {
         net->names[t] = strdup(net->shapes[t].name ? net->shapes[t].name : "");
         if (!net->names[t]) {
-            rc = fail(err, errsz, CNN_ENOMEM, "out of memory");
+            rc = err_fail(err, errsz, CNN_ENOMEM, "out of memory");
             goto done;
         }
         net->shapes[t].name = net->names[t];
@@ -686,10 +676,10 @@ static const float *tensor_data(const cnn_net_t *net, int t)
 int cnn_run(cnn_net_t *net, char *err, size_t errsz)
 {
     if (!net)
-        return fail(err, errsz, CNN_EARG, "cnn_run: no net");
+        return err_fail(err, errsz, CNN_EARG, "cnn_run: no net");
     enum xnn_status st = xnn_invoke_runtime(net->runtime);
     if (st != xnn_status_success)
-        return fail(err, errsz, CNN_EXNN, "xnn_invoke_runtime: %s", xnn_status_name(st));
+        return err_fail(err, errsz, CNN_EXNN, "xnn_invoke_runtime: %s", xnn_status_name(st));
     for (int k = 0; k < net->n_host; k++) {
         const struct host_op *h = &net->host[k];
         float *dst = net->buf[h->output];

@@ -4,22 +4,12 @@
 
 #include <cblas.h>
 #include <math.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "util/rng.h"
-
-static void seterr(char *err, size_t errsz, const char *fmt, ...)
-{
-    if (!err || !errsz)
-        return;
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(err, errsz, fmt, ap);
-    va_end(ap);
-}
+#include "util/err.h"
 
 static int check_shape(int n_layers, const int *dims, int activation, int n_feat, int back,
                        int fwd)
@@ -195,7 +185,7 @@ int dnn_save(const dnn_t *net, const char *path, char *err, size_t errsz)
 {
     FILE *f = fopen(path, "wb");
     if (!f) {
-        seterr(err, errsz, "cannot create '%s': %m", path);
+        err_set(err, errsz, "cannot create '%s': %m", path);
         return DNN_EIO;
     }
     wr_t w = {f, 0, 0};
@@ -225,7 +215,7 @@ int dnn_save(const dnn_t *net, const char *path, char *err, size_t errsz)
     if (fclose(f))
         bad = 1;
     if (bad) {
-        seterr(err, errsz, "cannot write '%s': %m", path);
+        err_set(err, errsz, "cannot write '%s': %m", path);
         return DNN_EIO;
     }
     return DNN_OK;
@@ -250,24 +240,24 @@ int dnn_load_mem(const void *buf, size_t len, dnn_t **out, char *err, size_t err
     *out = NULL;
     size_t fixed = 8 + 4 * 7;
     if (len < fixed || memcmp(p, MAGIC, 8)) {
-        seterr(err, errsz, "not an avface acoustic model (magic %s missing)", MAGIC);
+        err_set(err, errsz, "not an avface acoustic model (magic %s missing)", MAGIC);
         return DNN_EFORMAT;
     }
     uint32_t version = get_u32(p + 8);
     if (version != VERSION) {
-        seterr(err, errsz, "acoustic model version %u, this build reads %u", version, VERSION);
+        err_set(err, errsz, "acoustic model version %u, this build reads %u", version, VERSION);
         return DNN_EFORMAT;
     }
     uint32_t n_feat = get_u32(p + 12), back = get_u32(p + 16), fwd = get_u32(p + 20);
     uint32_t act = get_u32(p + 24), n_layers = get_u32(p + 28);
     if (n_layers < 1 || n_layers > DNN_MAX_LAYERS) {
-        seterr(err, errsz, "acoustic model has %u weight layers (1..%d)", n_layers,
-               DNN_MAX_LAYERS);
+        err_set(err, errsz, "acoustic model has %u weight layers (1..%d)", n_layers,
+                DNN_MAX_LAYERS);
         return DNN_EFORMAT;
     }
     size_t off = 32;
     if (len < off + 4 * (n_layers + 1)) {
-        seterr(err, errsz, "acoustic model truncated in its header (%zu bytes)", len);
+        err_set(err, errsz, "acoustic model truncated in its header (%zu bytes)", len);
         return DNN_EFORMAT;
     }
     int dims[DNN_MAX_LAYERS + 1];
@@ -278,10 +268,10 @@ int dnn_load_mem(const void *buf, size_t len, dnn_t **out, char *err, size_t err
     off += 4 * (n_layers + 1);
     if (n_feat > DNN_MAX_FEAT || back > DNN_MAX_CONTEXT || fwd > DNN_MAX_CONTEXT ||
         !check_shape((int)n_layers, dims, (int)act, (int)n_feat, (int)back, (int)fwd)) {
-        seterr(err, errsz,
-               "acoustic model header is inconsistent (features %u, context -%u..+%u, "
-               "activation %u, inputs %d)",
-               n_feat, back, fwd, act, dims[0]);
+        err_set(err, errsz,
+                "acoustic model header is inconsistent (features %u, context -%u..+%u, "
+                "activation %u, inputs %d)",
+                n_feat, back, fwd, act, dims[0]);
         return DNN_EFORMAT;
     }
     /* Every size is bounded now; the exact length follows from them. */
@@ -291,25 +281,25 @@ int dnn_load_mem(const void *buf, size_t len, dnn_t **out, char *err, size_t err
         floats += (size_t)dims[l] * dims[l + 1] + (size_t)dims[l + 1];
     size_t want = off + classes * (DNN_MAX_NAME + 1) + 4 * floats + 4;
     if (len != want) {
-        seterr(err, errsz, "acoustic model is %zu bytes, its header implies %zu (%s)", len, want,
-               len < want ? "truncated" : "trailing bytes");
+        err_set(err, errsz, "acoustic model is %zu bytes, its header implies %zu (%s)", len, want,
+                len < want ? "truncated" : "trailing bytes");
         return DNN_EFORMAT;
     }
     uint32_t crc = get_u32(p + len - 4);
     if (crc32_update(0, p, len - 4) != crc) {
-        seterr(err, errsz, "acoustic model CRC mismatch (corrupt file)");
+        err_set(err, errsz, "acoustic model CRC mismatch (corrupt file)");
         return DNN_EFORMAT;
     }
     dnn_t *net;
     int rc = dnn_create(&net, (int)n_layers, dims, (int)act, (int)n_feat, (int)back, (int)fwd);
     if (rc) {
-        seterr(err, errsz, "out of memory loading the acoustic model");
+        err_set(err, errsz, "out of memory loading the acoustic model");
         return rc;
     }
     for (size_t i = 0; i < classes; i++) {
         const uint8_t *nm = p + off + i * (DNN_MAX_NAME + 1);
         if (nm[DNN_MAX_NAME] != 0 || nm[0] == 0) {
-            seterr(err, errsz, "acoustic model class %zu has an empty or unterminated name", i);
+            err_set(err, errsz, "acoustic model class %zu has an empty or unterminated name", i);
             dnn_free(net);
             return DNN_EFORMAT;
         }
@@ -336,35 +326,35 @@ int dnn_load(const char *path, dnn_t **out, char *err, size_t errsz)
     *out = NULL;
     FILE *f = fopen(path, "rb");
     if (!f) {
-        seterr(err, errsz, "cannot open acoustic model '%s': %m", path);
+        err_set(err, errsz, "cannot open acoustic model '%s': %m", path);
         return DNN_EIO;
     }
     long n = -1;
     if (fseek(f, 0, SEEK_END) == 0)
         n = ftell(f);
     if (n < 0 || fseek(f, 0, SEEK_SET)) {
-        seterr(err, errsz, "cannot read acoustic model '%s': %m", path);
+        err_set(err, errsz, "cannot read acoustic model '%s': %m", path);
         fclose(f);
         return DNN_EIO;
     }
     uint8_t *buf = malloc(n ? (size_t)n : 1);
     if (!buf) {
         fclose(f);
-        seterr(err, errsz, "out of memory reading '%s' (%ld bytes)", path, n);
+        err_set(err, errsz, "out of memory reading '%s' (%ld bytes)", path, n);
         return DNN_ENOMEM;
     }
     size_t got = fread(buf, 1, (size_t)n, f);
     fclose(f);
     if (got != (size_t)n) {
         free(buf);
-        seterr(err, errsz, "cannot read acoustic model '%s'", path);
+        err_set(err, errsz, "cannot read acoustic model '%s'", path);
         return DNN_EIO;
     }
     char e2[200] = "";
     int rc = dnn_load_mem(buf, (size_t)n, out, e2, sizeof e2);
     free(buf);
     if (rc)
-        seterr(err, errsz, "%s: %s", path, e2);
+        err_set(err, errsz, "%s: %s", path, e2);
     return rc;
 }
 

@@ -2,7 +2,6 @@
 #include "facedet/facedet.h"
 
 #include <math.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -10,6 +9,7 @@
 
 #include "cnn/cnn.h"
 #include "tflite/tflite.h"
+#include "util/err.h"
 
 #define DET_SIZE 128
 #define DET_ANCHORS 896
@@ -26,19 +26,6 @@ struct facedet {
     float anchors[DET_ANCHORS][2];     /* centres in [0,1] of the 128x128 input */
     float *cand;                       /* DET_ANCHORS x (1 + DET_COORDS) scratch */
 };
-
-static int fail(char *err, size_t errsz, int code, const char *fmt, ...)
-    __attribute__((format(printf, 4, 5)));
-static int fail(char *err, size_t errsz, int code, const char *fmt, ...)
-{
-    if (err && errsz) {
-        va_list ap;
-        va_start(ap, fmt);
-        vsnprintf(err, errsz, fmt, ap);
-        va_end(ap);
-    }
-    return code;
-}
 
 static double now_ms(void)
 {
@@ -94,13 +81,13 @@ static int load_net(const char *path, cnn_net_t **net, char *err, size_t errsz)
     char why[400];
     int rc = tfl_load(path, &m, why, sizeof why);
     if (rc)
-        return fail(err, errsz, rc == TFL_EIO ? FACEDET_EIO
-                                : rc == TFL_ENOMEM ? FACEDET_ENOMEM : FACEDET_EFORMAT,
-                    "%s: %s", path, why);
+        return err_fail(err, errsz, rc == TFL_EIO ? FACEDET_EIO
+                                    : rc == TFL_ENOMEM ? FACEDET_ENOMEM : FACEDET_EFORMAT,
+                        "%s: %s", path, why);
     rc = cnn_create(&m, net, why, sizeof why);
     tfl_free(&m);
     if (rc)
-        return fail(err, errsz, map_rc(rc), "%s: %s", path, why);
+        return err_fail(err, errsz, map_rc(rc), "%s: %s", path, why);
     return FACEDET_OK;
 }
 
@@ -116,12 +103,12 @@ int facedet_open(const char *detector_path, const char *mesh_path, facedet_t **o
                  size_t errsz)
 {
     if (!out || !detector_path || !mesh_path)
-        return fail(err, errsz, FACEDET_EARG, "facedet_open: missing argument");
+        return err_fail(err, errsz, FACEDET_EARG, "facedet_open: missing argument");
     *out = NULL;
     facedet_t *fd = calloc(1, sizeof *fd);
     if (!fd || !(fd->cand = malloc(sizeof(float) * DET_ANCHORS * (1 + DET_COORDS)))) {
         free(fd);
-        return fail(err, errsz, FACEDET_ENOMEM, "out of memory");
+        return err_fail(err, errsz, FACEDET_ENOMEM, "out of memory");
     }
     int rc = load_net(detector_path, &fd->det, err, errsz);
     if (!rc)
@@ -134,15 +121,15 @@ int facedet_open(const char *detector_path, const char *mesh_path, facedet_t **o
         if (cnn_n_inputs(fd->det) != 1 ||
             cnn_input_shape(fd->det, 0).count != DET_SIZE * DET_SIZE * 3 ||
             fd->det_boxes_out < 0 || fd->det_scores_out < 0)
-            rc = fail(err, errsz, FACEDET_EFORMAT,
-                      "%s: not the face detector (want input 1x128x128x3, outputs 896x16 and "
-                      "896)", detector_path);
+            rc = err_fail(err, errsz, FACEDET_EFORMAT,
+                          "%s: not the face detector (want input 1x128x128x3, outputs 896x16 and "
+                          "896)", detector_path);
         else if (cnn_n_inputs(fd->mesh) != 1 ||
                  cnn_input_shape(fd->mesh, 0).count != MESH_SIZE * MESH_SIZE * 3 ||
                  fd->mesh_pts_out < 0 || fd->mesh_score_out < 0)
-            rc = fail(err, errsz, FACEDET_EFORMAT,
-                      "%s: not the face mesh (want input 1x192x192x3, outputs 1404 and 1)",
-                      mesh_path);
+            rc = err_fail(err, errsz, FACEDET_EFORMAT,
+                          "%s: not the face mesh (want input 1x192x192x3, outputs 1404 and 1)",
+                          mesh_path);
     }
     if (rc) {
         facedet_close(fd);
@@ -209,7 +196,7 @@ int facedet_detect(facedet_t *fd, const uint8_t *rgb, int width, int height,
                    facedet_box_t *best, char *err, size_t errsz)
 {
     if (!fd || !rgb || !best || width <= 0 || height <= 0)
-        return fail(err, errsz, FACEDET_EARG, "facedet_detect: bad arguments");
+        return err_fail(err, errsz, FACEDET_EARG, "facedet_detect: bad arguments");
     /* Letterbox: scale s, content centred with bars of (128 - size*s)/2. */
     float s = fminf((float)DET_SIZE / width, (float)DET_SIZE / height);
     float ox = (DET_SIZE - width * s) / 2, oy = (DET_SIZE - height * s) / 2;
@@ -217,7 +204,7 @@ int facedet_detect(facedet_t *fd, const uint8_t *rgb, int width, int height,
     sample(rgb, width, height, cnn_input(fd->det, 0), DET_SIZE, o, ex, ey, 2.0f, -1.0f, 1);
     char why[256];
     if (cnn_run(fd->det, why, sizeof why))
-        return fail(err, errsz, FACEDET_ERUN, "face detector: %s", why);
+        return err_fail(err, errsz, FACEDET_ERUN, "face detector: %s", why);
     const float *reg = cnn_output(fd->det, fd->det_boxes_out);
     const float *cls = cnn_output(fd->det, fd->det_scores_out);
 
@@ -341,7 +328,7 @@ int facedet_mesh(facedet_t *fd, const uint8_t *rgb, int width, int height,
 {
     if (!fd || !rgb || !roi || !mesh || width <= 0 || height <= 0 || !(roi->size > 0) ||
         !isfinite(roi->cx) || !isfinite(roi->cy) || !isfinite(roi->angle))
-        return fail(err, errsz, FACEDET_EARG, "facedet_mesh: bad arguments");
+        return err_fail(err, errsz, FACEDET_EARG, "facedet_mesh: bad arguments");
     float ca = cosf(roi->angle), sa = sinf(roi->angle), half = roi->size / 2;
     float step = roi->size / MESH_SIZE;
     float o[2] = {roi->cx - half * ca + half * sa, roi->cy - half * sa - half * ca};
@@ -349,7 +336,7 @@ int facedet_mesh(facedet_t *fd, const uint8_t *rgb, int width, int height,
     sample(rgb, width, height, cnn_input(fd->mesh, 0), MESH_SIZE, o, ex, ey, 1.0f, 0.0f, 0);
     char why[256];
     if (cnn_run(fd->mesh, why, sizeof why))
-        return fail(err, errsz, FACEDET_ERUN, "face mesh: %s", why);
+        return err_fail(err, errsz, FACEDET_ERUN, "face mesh: %s", why);
     const float *p = cnn_output(fd->mesh, fd->mesh_pts_out);
     for (int i = 0; i < FACEDET_N_MESH; i++) {
         float u = p[3 * i], v = p[3 * i + 1];
@@ -371,7 +358,7 @@ int facedet_track(facedet_t *fd, facedet_track_t *t, const uint8_t *rgb, int wid
                   facedet_result_t *res, char *err, size_t errsz)
 {
     if (!fd || !t || !res)
-        return fail(err, errsz, FACEDET_EARG, "facedet_track: bad arguments");
+        return err_fail(err, errsz, FACEDET_EARG, "facedet_track: bad arguments");
     memset(res, 0, sizeof *res);
     int rc;
     double t0;

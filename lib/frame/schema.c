@@ -5,9 +5,10 @@
 #include "frame.h"
 
 #include <math.h>
-#include <stdarg.h>
 #include <stdlib.h>
 #include <string.h>
+
+#include "util/err.h"
 
 size_t schema_kind_size(schema_kind_t k)
 {
@@ -27,17 +28,6 @@ size_t schema_kind_size(schema_kind_t k)
 #else
 #define HOST_LITTLE_ENDIAN 0
 #endif
-
-static int efail(char *err, size_t errsz, const char *fmt, ...)
-{
-    if (err && errsz) {
-        va_list ap;
-        va_start(ap, fmt);
-        vsnprintf(err, errsz, fmt, ap);
-        va_end(ap);
-    }
-    return FRAME_ESCHEMA;
-}
 
 static uint64_t load_le(const uint8_t *p, size_t n)
 {
@@ -136,9 +126,9 @@ int schema_decode(const schema_type_t *s, const uint8_t *payload, size_t len, vo
         uint64_t n = field_count(f, vals, &overflow);
         if (overflow || n * es > len - pos) {
             schema_release(s, out);
-            return efail(err, errsz,
-                         "%s payload too short for field %s (%llu elements at byte %zu of %zu)",
-                         s->name, f->name, (unsigned long long)n, pos, len);
+            return err_fail(err, errsz, FRAME_ESCHEMA,
+                            "%s payload too short for field %s (%llu elements at byte %zu of %zu)",
+                            s->name, f->name, (unsigned long long)n, pos, len);
         }
         if (f->shape == 0) {
             unpack_elem(f->kind, payload + pos, base + f->offset);
@@ -165,8 +155,8 @@ int schema_decode(const schema_type_t *s, const uint8_t *payload, size_t len, vo
     }
     if (pos != len) {
         schema_release(s, out);
-        return efail(err, errsz, "%s payload has %zu bytes, its fields take %zu", s->name, len,
-                     pos);
+        return err_fail(err, errsz, FRAME_ESCHEMA, "%s payload has %zu bytes, its fields take %zu",
+                        s->name, len, pos);
     }
     return 0;
 }
@@ -200,15 +190,15 @@ size_t schema_encoded_size(const schema_type_t *s, const void *obj, char *err, s
             void *p;
             memcpy(&p, base + f->offset, sizeof p);
             if (!p) {
-                efail(err, errsz, "%s field %s: %llu elements but no array", s->name, f->name,
-                      (unsigned long long)n);
+                err_fail(err, errsz, FRAME_ESCHEMA, "%s field %s: %llu elements but no array",
+                         s->name, f->name, (unsigned long long)n);
                 return 0;
             }
         }
         total += n * schema_kind_size(f->kind);
         if (overflow || total > FRAME_MAX_PAYLOAD) {
-            efail(err, errsz, "%s payload over %u bytes at field %s", s->name, FRAME_MAX_PAYLOAD,
-                  f->name);
+            err_fail(err, errsz, FRAME_ESCHEMA, "%s payload over %u bytes at field %s", s->name,
+                     FRAME_MAX_PAYLOAD, f->name);
             return 0;
         }
     }
@@ -225,7 +215,8 @@ size_t schema_encode(const schema_type_t *s, const void *obj, uint8_t *buf, size
         return 0;
     }
     if (need > cap) {
-        efail(err, errsz, "%s payload needs %zu bytes, buffer has %zu", s->name, need, cap);
+        err_fail(err, errsz, FRAME_ESCHEMA, "%s payload needs %zu bytes, buffer has %zu", s->name,
+                 need, cap);
         return 0;
     }
     uint64_t vals[MAX_FIELDS] = {0};
@@ -324,7 +315,8 @@ int schema_print_json(const schema_type_t *s, const uint8_t *payload, size_t len
             int overflow = 0;
             uint64_t n = field_count(f, vals, &overflow);
             if (overflow || n * es > len - pos)
-                return efail(err, errsz, "%s payload too short for field %s", s->name, f->name);
+                return err_fail(err, errsz, FRAME_ESCHEMA, "%s payload too short for field %s",
+                                s->name, f->name);
             const uint8_t *p = payload + pos;
             if (f->shape == 0) {
                 uint64_t v = load_le(p, es);
@@ -360,8 +352,8 @@ int schema_print_json(const schema_type_t *s, const uint8_t *payload, size_t len
             pos += (size_t)(n * es);
         }
         if (pos != len)
-            return efail(err, errsz, "%s payload has %zu bytes, its fields take %zu", s->name,
-                         len, pos);
+            return err_fail(err, errsz, FRAME_ESCHEMA,
+                            "%s payload has %zu bytes, its fields take %zu", s->name, len, pos);
     }
     return 0;
 }
@@ -374,7 +366,7 @@ int schema_write(frame_writer_t *w, const schema_type_t *s, int64_t t_us, const 
         return FRAME_ESCHEMA;
     uint8_t *dst = frame_write_begin(w, (uint32_t)len);
     if (!dst) {
-        efail(err, errsz, "%s", frame_writer_error(w));
+        err_fail(err, errsz, FRAME_ESCHEMA, "%s", frame_writer_error(w));
         int rc = frame_writer_flush(w);
         return rc ? rc : FRAME_ENOMEM;
     }

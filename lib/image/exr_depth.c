@@ -3,12 +3,13 @@
 
 #include <errno.h>
 #include <math.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include <openexr.h>
+
+#include "util/err.h"
 
 /* OpenEXR's default error handler prints to stderr; this one keeps the last message instead. */
 static _Thread_local char exr_msg[256];
@@ -17,19 +18,6 @@ static void keep_error(exr_const_context_t ctxt, exr_result_t code, const char *
 {
     (void)ctxt;
     snprintf(exr_msg, sizeof exr_msg, "%s (%s)", msg ? msg : "", exr_get_error_code_as_string(code));
-}
-
-static int fail(char *err, size_t errsz, int code, const char *fmt, ...)
-    __attribute__((format(printf, 4, 5)));
-static int fail(char *err, size_t errsz, int code, const char *fmt, ...)
-{
-    if (err && errsz) {
-        va_list ap;
-        va_start(ap, fmt);
-        vsnprintf(err, errsz, fmt, ap);
-        va_end(ap);
-    }
-    return code;
 }
 
 static const char *why(exr_result_t rc)
@@ -41,15 +29,15 @@ int image_exr_write_depth(const char *path, int width, int height, const float *
                           const image_intrinsics_t *intr, char *err, size_t errsz)
 {
     if (width < 1 || height < 1 || !depth_m)
-        return fail(err, errsz, IMAGE_EARG, "bad depth image size %dx%d for '%s'", width,
-                    height, path);
+        return err_fail(err, errsz, IMAGE_EARG, "bad depth image size %dx%d for '%s'", width,
+                        height, path);
     exr_msg[0] = '\0';
     exr_context_initializer_t init = EXR_DEFAULT_CONTEXT_INITIALIZER;
     init.error_handler_fn = keep_error;
     exr_context_t ctx = NULL;
     exr_result_t rc = exr_start_write(&ctx, path, EXR_WRITE_FILE_DIRECTLY, &init);
     if (rc != EXR_ERR_SUCCESS)
-        return fail(err, errsz, IMAGE_EIO, "cannot create '%s': %s", path, why(rc));
+        return err_fail(err, errsz, IMAGE_EIO, "cannot create '%s': %s", path, why(rc));
     int part = 0;
     rc = exr_add_part(ctx, "depth", EXR_STORAGE_SCANLINE, &part);
     if (!rc)
@@ -98,7 +86,7 @@ int image_exr_write_depth(const char *path, int width, int height, const float *
     if (!rc)
         rc = frc;
     if (rc)
-        return fail(err, errsz, IMAGE_EIO, "cannot write depth EXR '%s': %s", path, why(rc));
+        return err_fail(err, errsz, IMAGE_EIO, "cannot write depth EXR '%s': %s", path, why(rc));
     return IMAGE_OK;
 }
 
@@ -108,7 +96,7 @@ int image_exr_read_depth(const char *path, int *width, int *height, float **dept
     *depth_m = NULL;
     FILE *fp = fopen(path, "rb");
     if (!fp)
-        return fail(err, errsz, IMAGE_EIO, "cannot open '%s': %s", path, strerror(errno));
+        return err_fail(err, errsz, IMAGE_EIO, "cannot open '%s': %s", path, strerror(errno));
     fclose(fp);
     exr_msg[0] = '\0';
     exr_context_initializer_t init = EXR_DEFAULT_CONTEXT_INITIALIZER;
@@ -117,7 +105,7 @@ int image_exr_read_depth(const char *path, int *width, int *height, float **dept
     exr_result_t rc = exr_start_read(&ctx, path, &init);
     if (rc != EXR_ERR_SUCCESS) {
         exr_finish(&ctx);
-        return fail(err, errsz, IMAGE_EFORMAT, "'%s' is not a readable EXR: %s", path, why(rc));
+        return err_fail(err, errsz, IMAGE_EFORMAT, "'%s' is not a readable EXR: %s", path, why(rc));
     }
     int code = IMAGE_OK;
     exr_storage_t st;
@@ -126,18 +114,19 @@ int image_exr_read_depth(const char *path, int *width, int *height, float **dept
     int32_t lines = 1;
     if (exr_get_storage(ctx, 0, &st) || st != EXR_STORAGE_SCANLINE) {
         exr_finish(&ctx);
-        return fail(err, errsz, IMAGE_EFORMAT, "'%s' is not a scanline EXR (tiled or deep)", path);
+        return err_fail(err, errsz, IMAGE_EFORMAT, "'%s' is not a scanline EXR (tiled or deep)",
+                        path);
     }
     if (exr_get_data_window(ctx, 0, &dw) || exr_get_channels(ctx, 0, &chl) ||
         exr_get_scanlines_per_chunk(ctx, 0, &lines) || !chl) {
         exr_finish(&ctx);
-        return fail(err, errsz, IMAGE_EFORMAT, "'%s': bad EXR header: %s", path, why(rc));
+        return err_fail(err, errsz, IMAGE_EFORMAT, "'%s': bad EXR header: %s", path, why(rc));
     }
     int64_t w = (int64_t)dw.max.x - dw.min.x + 1, h = (int64_t)dw.max.y - dw.min.y + 1;
     if (w < 1 || h < 1 || w > 16384 || h > 16384) {
         exr_finish(&ctx);
-        return fail(err, errsz, IMAGE_EFORMAT, "'%s': data window %lldx%lld out of range",
-                    path, (long long)w, (long long)h);
+        return err_fail(err, errsz, IMAGE_EFORMAT, "'%s': data window %lldx%lld out of range",
+                        path, (long long)w, (long long)h);
     }
     const char *want = NULL;
     static const char *const names[] = {"Z", "Y", "R"};
@@ -148,13 +137,13 @@ int image_exr_read_depth(const char *path, int *width, int *height, float **dept
                 want = names[k];
     if (!want) {
         exr_finish(&ctx);
-        return fail(err, errsz, IMAGE_EFORMAT, "'%s' has no full-resolution Z channel", path);
+        return err_fail(err, errsz, IMAGE_EFORMAT, "'%s' has no full-resolution Z channel", path);
     }
     float *buf = calloc((size_t)(w * h), sizeof(float));
     if (!buf) {
         exr_finish(&ctx);
-        return fail(err, errsz, IMAGE_ENOMEM, "out of memory for a %lldx%lld depth image",
-                    (long long)w, (long long)h);
+        return err_fail(err, errsz, IMAGE_ENOMEM, "out of memory for a %lldx%lld depth image",
+                        (long long)w, (long long)h);
     }
     exr_decode_pipeline_t dec;
     memset(&dec, 0, sizeof dec);
@@ -198,7 +187,8 @@ int image_exr_read_depth(const char *path, int *width, int *height, float **dept
     if (have_dec)
         exr_decoding_destroy(ctx, &dec);
     if (rc) {
-        code = fail(err, errsz, IMAGE_EFORMAT, "cannot decode depth EXR '%s': %s", path, why(rc));
+        code =
+            err_fail(err, errsz, IMAGE_EFORMAT, "cannot decode depth EXR '%s': %s", path, why(rc));
         free(buf);
         buf = NULL;
     } else if (intr) {
@@ -224,12 +214,12 @@ int image_exr_write_depth_mm(const char *path, int width, int height, const uint
                              const image_intrinsics_t *intr, char *err, size_t errsz)
 {
     if (width < 1 || height < 1 || !mm)
-        return fail(err, errsz, IMAGE_EARG, "bad depth image size %dx%d for '%s'", width,
-                    height, path);
+        return err_fail(err, errsz, IMAGE_EARG, "bad depth image size %dx%d for '%s'", width,
+                        height, path);
     size_t n = (size_t)width * height;
     float *m = malloc(n * sizeof *m);
     if (!m)
-        return fail(err, errsz, IMAGE_ENOMEM, "out of memory");
+        return err_fail(err, errsz, IMAGE_ENOMEM, "out of memory");
     for (size_t i = 0; i < n; i++)
         m[i] = (float)mm[i] / 1000.0f;
     int rc = image_exr_write_depth(path, width, height, m, intr, err, errsz);
@@ -249,7 +239,7 @@ int image_exr_read_depth_mm(const char *path, int *width, int *height, uint16_t 
     uint16_t *o = malloc(n * sizeof *o + 1);
     if (!o) {
         free(m);
-        return fail(err, errsz, IMAGE_ENOMEM, "out of memory");
+        return err_fail(err, errsz, IMAGE_ENOMEM, "out of memory");
     }
     for (size_t i = 0; i < n; i++) {
         float v = m[i] * 1000.0f;

@@ -3,35 +3,23 @@
 
 #include <errno.h>
 #include <math.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
-static int fail(char *err, size_t errsz, int code, const char *fmt, ...)
-    __attribute__((format(printf, 4, 5)));
-static int fail(char *err, size_t errsz, int code, const char *fmt, ...)
-{
-    if (err && errsz) {
-        va_list ap;
-        va_start(ap, fmt);
-        vsnprintf(err, errsz, fmt, ap);
-        va_end(ap);
-    }
-    return code;
-}
+#include "util/err.h"
 
 int image_intrinsics_write(const char *path, const image_intrinsics_t *in, char *err,
                            size_t errsz)
 {
     FILE *fp = fopen(path, "w");
     if (!fp)
-        return fail(err, errsz, IMAGE_EIO, "cannot create '%s': %s", path, strerror(errno));
+        return err_fail(err, errsz, IMAGE_EIO, "cannot create '%s': %s", path, strerror(errno));
     /* %.9g keeps every float exactly */
     fprintf(fp, "{\"width\":%d,\"height\":%d,\"fx\":%.9g,\"fy\":%.9g,\"cx\":%.9g,\"cy\":%.9g}\n",
             in->width, in->height, in->fx, in->fy, in->cx, in->cy);
     if (fclose(fp) != 0)
-        return fail(err, errsz, IMAGE_EIO, "write error on '%s': %s", path, strerror(errno));
+        return err_fail(err, errsz, IMAGE_EIO, "write error on '%s': %s", path, strerror(errno));
     return IMAGE_OK;
 }
 
@@ -57,7 +45,7 @@ int image_intrinsics_read(const char *path, image_intrinsics_t *out, char *err, 
 {
     FILE *fp = fopen(path, "r");
     if (!fp)
-        return fail(err, errsz, IMAGE_EIO, "cannot open '%s': %s", path, strerror(errno));
+        return err_fail(err, errsz, IMAGE_EIO, "cannot open '%s': %s", path, strerror(errno));
     char text[4096];
     size_t n = fread(text, 1, sizeof text - 1, fp);
     fclose(fp);
@@ -72,8 +60,8 @@ int image_intrinsics_read(const char *path, image_intrinsics_t *out, char *err, 
         else if (k < 4)
             ok = ok && v[k] > 0;
         if (!ok)
-            return fail(err, errsz, IMAGE_EFORMAT, "'%s': missing or bad \"%s\" (want a JSON "
-                        "object with width, height, fx, fy, cx, cy)", path, keys[k]);
+            return err_fail(err, errsz, IMAGE_EFORMAT, "'%s': missing or bad \"%s\" (want a JSON "
+                            "object with width, height, fx, fy, cx, cy)", path, keys[k]);
     }
     out->width = (int)v[0];
     out->height = (int)v[1];

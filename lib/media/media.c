@@ -8,10 +8,11 @@
 #include <libavutil/pixdesc.h>
 #include <libswresample/swresample.h>
 #include <libswscale/swscale.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+
+#include "util/err.h"
 
 /* FIFO of undecoded packets of one stream, met while demuxing for the other one. */
 typedef struct {
@@ -70,18 +71,6 @@ struct media {
     int a_started, a_done;
     int64_t a_t0_us, a_delivered;
 };
-
-static void set_err(char *err, size_t errsz, const char *fmt, ...)
-    __attribute__((format(printf, 3, 4)));
-static void set_err(char *err, size_t errsz, const char *fmt, ...)
-{
-    if (!err || !errsz)
-        return;
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(err, errsz, fmt, ap);
-    va_end(ap);
-}
 
 static const char *av_reason(int rc, char *buf, size_t n)
 {
@@ -177,7 +166,7 @@ static int demux_one(media_t *m, char *err, size_t errsz)
     }
     if (rc < 0) {
         char why[128];
-        set_err(err, errsz, "%s: read error: %s", m->path, av_reason(rc, why, sizeof why));
+        err_set(err, errsz, "%s: read error: %s", m->path, av_reason(rc, why, sizeof why));
         return MEDIA_EIO;
     }
     stream_t *s = m->pkt->stream_index == m->v.index   ? &m->v
@@ -191,12 +180,12 @@ static int demux_one(media_t *m, char *err, size_t errsz)
     rc = queue_push(&s->q, m->pkt);
     av_packet_unref(m->pkt);
     if (rc == MEDIA_EINTERLEAVE)
-        set_err(err, errsz, "%s: over %d %s packets or %d MiB before the next %s packet: the "
+        err_set(err, errsz, "%s: over %d %s packets or %d MiB before the next %s packet: the "
                 "streams are too badly interleaved to read in step", m->path, MEDIA_MAX_QUEUED,
                 s == &m->v ? "video" : "audio", MEDIA_MAX_QUEUED_BYTES >> 20,
                 s == &m->v ? "audio" : "video");
     else if (rc)
-        set_err(err, errsz, "%s: out of memory queueing packets", m->path);
+        err_set(err, errsz, "%s: out of memory queueing packets", m->path);
     return rc ? rc : 1;
 }
 
@@ -212,7 +201,7 @@ static int decode_next(media_t *m, stream_t *s, AVFrame *frame, const char *kind
         if (rc == AVERROR_EOF)
             return 0;
         if (rc != AVERROR(EAGAIN)) {
-            set_err(err, errsz, "%s: corrupt %s data (truncated file?): %s", m->path, kind,
+            err_set(err, errsz, "%s: corrupt %s data (truncated file?): %s", m->path, kind,
                     av_reason(rc, why, sizeof why));
             return MEDIA_EDECODE;
         }
@@ -249,12 +238,12 @@ static int open_stream(media_t *m, stream_t *s, enum AVMediaType type, const cha
     const AVCodec *codec = NULL;
     int idx = av_find_best_stream(m->fmt, type, -1, -1, &codec, 0);
     if (idx == AVERROR_STREAM_NOT_FOUND) {
-        set_err(err, errsz, "%s has no %s stream%s", m->path, kind,
+        err_set(err, errsz, "%s has no %s stream%s", m->path, kind,
                 type == AVMEDIA_TYPE_AUDIO ? " (a silent video?)" : " (is it a video file?)");
         return MEDIA_EFORMAT;
     }
     if (idx >= 0 && (m->fmt->streams[idx]->disposition & AV_DISPOSITION_ATTACHED_PIC)) {
-        set_err(err, errsz, "%s has no video stream, only a cover picture (is it a video "
+        err_set(err, errsz, "%s has no video stream, only a cover picture (is it a video "
                 "file?)", m->path);
         return MEDIA_EFORMAT;
     }
@@ -266,7 +255,7 @@ static int open_stream(media_t *m, stream_t *s, enum AVMediaType type, const cha
                 name = avcodec_get_name(m->fmt->streams[i]->codecpar->codec_id);
                 break;
             }
-        set_err(err, errsz, "%s: no decoder for %s codec '%s' in this FFmpeg build", m->path,
+        err_set(err, errsz, "%s: no decoder for %s codec '%s' in this FFmpeg build", m->path,
                 kind, name);
         return MEDIA_ECODEC;
     }
@@ -274,7 +263,7 @@ static int open_stream(media_t *m, stream_t *s, enum AVMediaType type, const cha
     s->st = m->fmt->streams[idx];
     s->dec = avcodec_alloc_context3(codec);
     if (!s->dec) {
-        set_err(err, errsz, "%s: out of memory", m->path);
+        err_set(err, errsz, "%s: out of memory", m->path);
         return MEDIA_ENOMEM;
     }
     char why[128];
@@ -285,7 +274,7 @@ static int open_stream(media_t *m, stream_t *s, enum AVMediaType type, const cha
         rc = avcodec_open2(s->dec, codec, NULL);
     }
     if (rc < 0) {
-        set_err(err, errsz, "%s: cannot open the %s decoder '%s': %s", m->path, kind,
+        err_set(err, errsz, "%s: cannot open the %s decoder '%s': %s", m->path, kind,
                 codec->name, av_reason(rc, why, sizeof why));
         return MEDIA_ECODEC;
     }
@@ -298,7 +287,7 @@ media_t *media_open(const char *path, const media_opts_t *opts, char *err, size_
     av_log_set_level(AV_LOG_QUIET);
     media_t *m = calloc(1, sizeof *m);
     if (!m) {
-        set_err(err, errsz, "%s: out of memory", path);
+        err_set(err, errsz, "%s: out of memory", path);
         return NULL;
     }
     snprintf(m->path, sizeof m->path, "%s", path);
@@ -308,19 +297,19 @@ media_t *media_open(const char *path, const media_opts_t *opts, char *err, size_
     int rc = avformat_open_input(&m->fmt, path, NULL, NULL);
     if (rc < 0) {
         if (rc == AVERROR_INVALIDDATA)
-            set_err(err, errsz, "%s is not a media file FFmpeg can read", path);
+            err_set(err, errsz, "%s is not a media file FFmpeg can read", path);
         else
-            set_err(err, errsz, "cannot open '%s': %s", path, av_reason(rc, why, sizeof why));
+            err_set(err, errsz, "cannot open '%s': %s", path, av_reason(rc, why, sizeof why));
         goto fail;
     }
     /* FFmpeg's tty demuxer takes any .txt/.nfo/... file as "video" of rendered text. */
     if (!strcmp(m->fmt->iformat->name, "tty")) {
-        set_err(err, errsz, "%s is a text file, not a media file", path);
+        err_set(err, errsz, "%s is a text file, not a media file", path);
         goto fail;
     }
     rc = avformat_find_stream_info(m->fmt, NULL);
     if (rc < 0) {
-        set_err(err, errsz, "%s: cannot read stream information: %s", path,
+        err_set(err, errsz, "%s: cannot read stream information: %s", path,
                 av_reason(rc, why, sizeof why));
         goto fail;
     }
@@ -329,7 +318,7 @@ media_t *media_open(const char *path, const media_opts_t *opts, char *err, size_
     if (o.want_audio && open_stream(m, &m->a, AVMEDIA_TYPE_AUDIO, "audio", err, errsz))
         goto fail;
     if (m->v.index < 0 && m->a.index < 0) {
-        set_err(err, errsz, "%s: neither video nor audio asked for", path);
+        err_set(err, errsz, "%s: neither video nor audio asked for", path);
         goto fail;
     }
     m->ts_discont = (m->fmt->iformat->flags & AVFMT_TS_DISCONT) != 0;
@@ -337,7 +326,7 @@ media_t *media_open(const char *path, const media_opts_t *opts, char *err, size_
     m->frame = av_frame_alloc();
     m->aframe = av_frame_alloc();
     if (!m->pkt || !m->frame || !m->aframe) {
-        set_err(err, errsz, "%s: out of memory", path);
+        err_set(err, errsz, "%s: out of memory", path);
         goto fail;
     }
     /* The clock's origin: the earlier start of the file's video and audio streams (whether in
@@ -437,7 +426,7 @@ static int64_t frame_time_us(const media_t *m, const stream_t *s, const AVFrame 
 int media_video_next(media_t *m, media_video_t *out, char *err, size_t errsz)
 {
     if (m->v.index < 0) {
-        set_err(err, errsz, "%s: video was not opened", m->path);
+        err_set(err, errsz, "%s: video was not opened", m->path);
         return MEDIA_EFORMAT;
     }
     for (;;) {
@@ -461,7 +450,7 @@ int media_video_next(media_t *m, media_video_t *out, char *err, size_t errsz)
             uint8_t *p = realloc(m->rgb, need + 64); /* slack for SIMD row writes */
             if (!p) {
                 av_frame_unref(f);
-                set_err(err, errsz, "%s: out of memory for a %dx%d image", m->path, f->width,
+                err_set(err, errsz, "%s: out of memory for a %dx%d image", m->path, f->width,
                         f->height);
                 return MEDIA_ENOMEM;
             }
@@ -472,7 +461,7 @@ int media_video_next(media_t *m, media_video_t *out, char *err, size_t errsz)
                                       f->height, AV_PIX_FMT_RGB24,
                                       SWS_BILINEAR | SWS_ACCURATE_RND, NULL, NULL, NULL);
         if (!m->sws) {
-            set_err(err, errsz, "%s: cannot convert pixel format '%s' to RGB", m->path,
+            err_set(err, errsz, "%s: cannot convert pixel format '%s' to RGB", m->path,
                     av_get_pix_fmt_name(f->format) ? av_get_pix_fmt_name(f->format) : "?");
             av_frame_unref(f);
             return MEDIA_ECODEC;
@@ -514,7 +503,7 @@ static int setup_resampler(media_t *m, const AVFrame *f, char *err, size_t errsz
     AVChannelLayout in = {0}, mono = AV_CHANNEL_LAYOUT_MONO;
     int nch = f->ch_layout.nb_channels;
     if (nch <= 0 || nch > MEDIA_MAX_CHANNELS || f->sample_rate <= 0) {
-        set_err(err, errsz, "%s: audio with %d channels at %d Hz is not supported (1..%d "
+        err_set(err, errsz, "%s: audio with %d channels at %d Hz is not supported (1..%d "
                 "channels)", m->path, nch, f->sample_rate, MEDIA_MAX_CHANNELS);
         return MEDIA_ECODEC;
     }
@@ -544,7 +533,7 @@ static int setup_resampler(media_t *m, const AVFrame *f, char *err, size_t errsz
     av_channel_layout_uninit(&in);
     if (rc < 0) {
         char why[128];
-        set_err(err, errsz, "%s: cannot resample %d Hz %d-channel audio to 16 kHz mono: %s",
+        err_set(err, errsz, "%s: cannot resample %d Hz %d-channel audio to 16 kHz mono: %s",
                 m->path, f->sample_rate, nch, av_reason(rc, why, sizeof why));
         return MEDIA_ECODEC;
     }
@@ -562,14 +551,14 @@ static int resample_into_fifo(media_t *m, const uint8_t **in, int n, char *err, 
         room = 0;
     room += 32;
     if (fifo_reserve(m, (size_t)room)) {
-        set_err(err, errsz, "%s: out of memory resampling audio", m->path);
+        err_set(err, errsz, "%s: out of memory resampling audio", m->path);
         return MEDIA_ENOMEM;
     }
     uint8_t *dst = (uint8_t *)(m->fifo + m->fifo_n);
     int got = swr_convert(m->swr, &dst, room, in, in ? n : 0);
     if (got < 0) {
         char why[128];
-        set_err(err, errsz, "%s: resampling failed: %s", m->path, av_reason(got, why, sizeof why));
+        err_set(err, errsz, "%s: resampling failed: %s", m->path, av_reason(got, why, sizeof why));
         return MEDIA_EDECODE;
     }
     m->fifo_n += (size_t)got;
@@ -586,7 +575,7 @@ static int accept_audio_frame(media_t *m, AVFrame *f, char *err, size_t errsz)
         return rc;
     if (f->sample_rate != m->a_rate || f->ch_layout.nb_channels != m->a_channels ||
         f->format != m->a_format) {
-        set_err(err, errsz, "%s: the audio changes format mid-stream (%d Hz %d ch -> %d Hz %d "
+        err_set(err, errsz, "%s: the audio changes format mid-stream (%d Hz %d ch -> %d Hz %d "
                 "ch), which is not supported", m->path, m->a_rate, m->a_channels,
                 f->sample_rate, f->ch_layout.nb_channels);
         return MEDIA_ECODEC;
@@ -641,7 +630,7 @@ long media_audio_next(media_t *m, float *out, size_t max, int64_t *t_us, char *e
                       size_t errsz)
 {
     if (m->a.index < 0) {
-        set_err(err, errsz, "%s: audio was not opened", m->path);
+        err_set(err, errsz, "%s: audio was not opened", m->path);
         return MEDIA_EFORMAT;
     }
     while (m->fifo_n < max && !m->a_done) {

@@ -289,8 +289,8 @@ ml_subset_t *ml_subset_new(const ml_model_t *m, const uint32_t *idx, size_t n,
 {
     for (size_t i = 0; i < n; i++)
         if (idx[i] >= m->s.n_vertices) {
-            ml_fail(err, errsz, ML_EARG, "subset vertex %u out of range (model has %u)", idx[i],
-                    m->s.n_vertices);
+            err_fail(err, errsz, ML_EARG, "subset vertex %u out of range (model has %u)", idx[i],
+                     m->s.n_vertices);
             return NULL;
         }
     ml_subset_t *s = calloc(1, sizeof *s);
@@ -303,14 +303,14 @@ ml_subset_t *ml_subset_new(const ml_model_t *m, const uint32_t *idx, size_t n,
     }
     if (!s || !s->idx || !s->base || !s->B) {
         ml_subset_free(s);
-        ml_fail(err, errsz, ML_ENOMEM, "out of memory for a %zu-vertex subset", n);
+        err_fail(err, errsz, ML_ENOMEM, "out of memory for a %zu-vertex subset", n);
         return NULL;
     }
     if (n)
         memcpy(s->idx, idx, n * sizeof *idx);
     if (ml_subset_set_identity(s, w_id)) {
         ml_subset_free(s);
-        ml_fail(err, errsz, ML_ENOMEM, "out of memory for a %zu-vertex subset", n);
+        err_fail(err, errsz, ML_ENOMEM, "out of memory for a %zu-vertex subset", n);
         return NULL;
     }
     return s;

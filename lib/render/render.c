@@ -2,10 +2,11 @@
 #include "render/render.h"
 
 #include <math.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+
+#include "util/err.h"
 
 #define SUB_BITS 8
 #define SUB (1 << SUB_BITS)
@@ -110,33 +111,21 @@ int render_material_default(int id, float rgb[3])
     return RENDER_OK;
 }
 
-static void fmt_err(char *err, size_t errsz, const char *fmt, ...)
-    __attribute__((format(printf, 3, 4)));
-static void fmt_err(char *err, size_t errsz, const char *fmt, ...)
-{
-    if (!err || !errsz)
-        return;
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(err, errsz, fmt, ap);
-    va_end(ap);
-}
-
 render_t *render_create(const render_camera_t *cam, char *err, size_t errsz)
 {
     if (cam->width < 1 || cam->height < 1 || cam->width > 16384 || cam->height > 16384) {
-        fmt_err(err, errsz, "image size %dx%d out of range (1..16384)", cam->width, cam->height);
+        err_set(err, errsz, "image size %dx%d out of range (1..16384)", cam->width, cam->height);
         return NULL;
     }
     if (!(cam->fx > 0 && cam->fy > 0 && isfinite(cam->fx) && isfinite(cam->fy) &&
           isfinite(cam->cx) && isfinite(cam->cy))) {
-        fmt_err(err, errsz, "intrinsics fx=%g fy=%g cx=%g cy=%g: focal lengths must be "
+        err_set(err, errsz, "intrinsics fx=%g fy=%g cx=%g cy=%g: focal lengths must be "
                 "positive and all finite", cam->fx, cam->fy, cam->cx, cam->cy);
         return NULL;
     }
     render_t *r = calloc(1, sizeof *r);
     if (!r) {
-        fmt_err(err, errsz, "out of memory");
+        err_set(err, errsz, "out of memory");
         return NULL;
     }
     r->cam = *cam;
@@ -147,7 +136,7 @@ render_t *render_create(const render_camera_t *cam, char *err, size_t errsz)
     r->zinv = calloc(n, sizeof(float));
     if (!r->rgb || !r->zinv) {
         render_destroy(r);
-        fmt_err(err, errsz, "out of memory for a %dx%d image", cam->width, cam->height);
+        err_set(err, errsz, "out of memory for a %dx%d image", cam->width, cam->height);
         return NULL;
     }
     for (int i = 0; i <= LUT_N; i++) {
@@ -529,35 +518,36 @@ int render_draw_mesh(render_t *r, const render_mesh_t *m, const render_pose_t *p
 {
     int nv = m->n_vertices, nt = m->n_triangles;
     if (nv < 0 || nt < 0 || (nv && !m->vertices) || (nt && !m->triangles)) {
-        fmt_err(err, errsz, "mesh with %d vertices, %d triangles and missing arrays", nv, nt);
+        err_set(err, errsz, "mesh with %d vertices, %d triangles and missing arrays", nv, nt);
         return RENDER_EARG;
     }
     for (int t = 0; t < 3 * nt; t++)
         if (m->triangles[t] < 0 || m->triangles[t] >= nv) {
-            fmt_err(err, errsz, "triangle %d uses vertex %d of %d", t / 3, (int)m->triangles[t], nv);
+            err_set(err, errsz, "triangle %d uses vertex %d of %d", t / 3, (int)m->triangles[t],
+                    nv);
             return RENDER_EARG;
         }
     if (!m->tri_material && !m->vertex_material &&
         (m->material < 0 || m->material >= RENDER_N_MATERIALS)) {
-        fmt_err(err, errsz, "material id %d (0..%d)", m->material, RENDER_N_MATERIALS - 1);
+        err_set(err, errsz, "material id %d (0..%d)", m->material, RENDER_N_MATERIALS - 1);
         return RENDER_EARG;
     }
     if (m->tri_material)
         for (int t = 0; t < nt; t++)
             if (m->tri_material[t] >= RENDER_N_MATERIALS) {
-                fmt_err(err, errsz, "triangle %d has material id %d (0..%d)", t,
+                err_set(err, errsz, "triangle %d has material id %d (0..%d)", t,
                         m->tri_material[t], RENDER_N_MATERIALS - 1);
                 return RENDER_EARG;
             }
     if (m->vertex_material)
         for (int v = 0; v < nv; v++)
             if (m->vertex_material[v] >= RENDER_N_MATERIALS) {
-                fmt_err(err, errsz, "vertex %d has material id %d (0..%d)", v,
+                err_set(err, errsz, "vertex %d has material id %d (0..%d)", v,
                         m->vertex_material[v], RENDER_N_MATERIALS - 1);
                 return RENDER_EARG;
             }
     if (grow(r, nv)) {
-        fmt_err(err, errsz, "out of memory for %d vertices", nv);
+        err_set(err, errsz, "out of memory for %d vertices", nv);
         return RENDER_ENOMEM;
     }
     /* Normals in model coordinates: given, or area-weighted face sums. */

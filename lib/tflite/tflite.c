@@ -13,6 +13,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "util/err.h"
+
 /* schema.fbs field ids */
 enum { MODEL_VERSION = 0, MODEL_OPCODES = 1, MODEL_SUBGRAPHS = 2, MODEL_DESCRIPTION = 3,
        MODEL_BUFFERS = 4 };
@@ -48,18 +50,6 @@ static int fail(rd_t *r, const char *fmt, ...)
         va_end(ap);
     }
     return TFL_EFORMAT;
-}
-
-static void set_err(char *err, size_t errsz, const char *fmt, ...)
-    __attribute__((format(printf, 3, 4)));
-static void set_err(char *err, size_t errsz, const char *fmt, ...)
-{
-    if (err && errsz) {
-        va_list ap;
-        va_start(ap, fmt);
-        vsnprintf(err, errsz, fmt, ap);
-        va_end(ap);
-    }
 }
 
 /* Little-endian loads; callers have checked the bytes are in the buffer. */
@@ -389,7 +379,7 @@ static int parse(rd_t *r, tfl_model_t *m)
     m->tensors = calloc(n_t ? n_t : 1, sizeof *m->tensors);
     m->operators = calloc(n_op ? n_op : 1, sizeof *m->operators);
     if (!m->tensors || !m->operators) {
-        set_err(r->err, r->errsz, "out of memory for %u tensors and %u operators", n_t, n_op);
+        err_set(r->err, r->errsz, "out of memory for %u tensors and %u operators", n_t, n_op);
         return TFL_ENOMEM;
     }
 
@@ -503,7 +493,7 @@ int tfl_load(const char *path, tfl_model_t *m, char *err, size_t errsz)
     tfl_init(m);
     FILE *f = fopen(path, "rb");
     if (!f) {
-        set_err(err, errsz, "cannot open '%s': %s", path, strerror(errno));
+        err_set(err, errsz, "cannot open '%s': %s", path, strerror(errno));
         return TFL_EIO;
     }
     size_t cap = 1 << 20, len = 0;
@@ -511,7 +501,7 @@ int tfl_load(const char *path, tfl_model_t *m, char *err, size_t errsz)
     for (;;) {
         if (!b) {
             fclose(f);
-            set_err(err, errsz, "out of memory reading '%s'", path);
+            err_set(err, errsz, "out of memory reading '%s'", path);
             return TFL_ENOMEM;
         }
         len += fread(b + len, 1, cap - len, f);
@@ -527,7 +517,7 @@ int tfl_load(const char *path, tfl_model_t *m, char *err, size_t errsz)
     fclose(f);
     if (bad) {
         free(b);
-        set_err(err, errsz, "cannot read '%s'", path);
+        err_set(err, errsz, "cannot read '%s'", path);
         return TFL_EIO;
     }
     int rc = tfl_parse(b, len, m, err, errsz);
@@ -536,7 +526,7 @@ int tfl_load(const char *path, tfl_model_t *m, char *err, size_t errsz)
         if (err && errsz) { /* prefix the path: "'x.tflite': reason" */
             char tmp[512];
             snprintf(tmp, sizeof tmp, "%s", err);
-            set_err(err, errsz, "'%s': %s", path, tmp);
+            err_set(err, errsz, "'%s': %s", path, tmp);
         }
         return rc;
     }
@@ -662,13 +652,13 @@ int tfl_check_supported(const tfl_model_t *m, char *err, size_t errsz)
         const char *name = tfl_op_name(op->opcode);
         if (!rule) {
             if (op->opcode == TFL_OP_CUSTOM)
-                set_err(err, errsz, "operator %d is the custom operator '%s', not in the "
+                err_set(err, errsz, "operator %d is the custom operator '%s', not in the "
                         "supported set (%s)", i, op->custom_code, supported_list);
             else if (strcmp(name, "?"))
-                set_err(err, errsz, "operator %d is %s (builtin %d), not in the supported set "
+                err_set(err, errsz, "operator %d is %s (builtin %d), not in the supported set "
                         "(%s)", i, name, op->opcode, supported_list);
             else
-                set_err(err, errsz, "operator %d is builtin %d, not in the supported set (%s)",
+                err_set(err, errsz, "operator %d is builtin %d, not in the supported set (%s)",
                         i, op->opcode, supported_list);
             return TFL_EUNSUPPORTED;
         }
@@ -699,7 +689,7 @@ int tfl_check_supported(const tfl_model_t *m, char *err, size_t errsz)
                 why = "the depth multiplier is negative";
         }
         if (why) {
-            set_err(err, errsz, "operator %d (%s): %s", i, name, why);
+            err_set(err, errsz, "operator %d (%s): %s", i, name, why);
             return TFL_EUNSUPPORTED;
         }
     }
@@ -710,7 +700,7 @@ int tfl_check_supported(const tfl_model_t *m, char *err, size_t errsz)
         int64_t n = tfl_tensor_elements(t);
         size_t es = tfl_type_size(t->type);
         if (n < 0 || !es || (uint64_t)n > SIZE_MAX / es || (size_t)n * es != t->data_len) {
-            set_err(err, errsz, "constant tensor %d '%s' (%s, %lld elements) holds %zu bytes", i,
+            err_set(err, errsz, "constant tensor %d '%s' (%s, %lld elements) holds %zu bytes", i,
                     t->name, tfl_type_name(t->type), (long long)n, t->data_len);
             return TFL_EUNSUPPORTED;
         }

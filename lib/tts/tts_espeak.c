@@ -4,20 +4,12 @@
 #include "tts.h"
 
 #include <espeak-ng/speak_lib.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "phone/phone.h"
-
-static void seterr(char *err, size_t errsz, const char *fmt, ...)
-{
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(err, errsz, fmt, ap);
-    va_end(ap);
-}
+#include "util/err.h"
 
 typedef struct {
     char sym[9];
@@ -90,7 +82,7 @@ static int espeak_setup(const char *voice, char *err, size_t errsz)
             espeak_rate = -1;
     }
     if (espeak_rate < 0) {
-        seterr(err, errsz, "espeak-ng failed to initialise (is espeak-ng-data installed?)");
+        err_set(err, errsz, "espeak-ng failed to initialise (is espeak-ng-data installed?)");
         return -1;
     }
     if (strcmp(espeak_voice, voice)) {
@@ -100,10 +92,10 @@ static int espeak_setup(const char *voice, char *err, size_t errsz)
             spec.languages = voice;
             if (strchr(voice, '+') || espeak_SetVoiceByProperties(&spec) != EE_OK) {
                 espeak_voice[0] = 0;
-                seterr(err, errsz,
-                       "unknown espeak-ng voice '%s' (try en-us, en-gb, en-us-nyc, "
-                       "en-gb-scotland, en-029, en-us+f3; list: espeak-ng --voices=en)",
-                       voice);
+                err_set(err, errsz,
+                        "unknown espeak-ng voice '%s' (try en-us, en-gb, en-us-nyc, "
+                        "en-gb-scotland, en-029, en-us+f3; list: espeak-ng --voices=en)",
+                        voice);
                 return -1;
             }
         }
@@ -135,8 +127,8 @@ int tts_espeak_synth(const char *voice, const char *text, tts_utt_t *out, char *
     if (rc == EE_OK)
         rc = espeak_Synchronize();
     if (rc != EE_OK || c.oom || c.n == 0) {
-        seterr(err, errsz, c.oom ? "out of memory" : "espeak-ng produced no audio for \"%.60s\"",
-               text);
+        err_set(err, errsz, c.oom ? "out of memory" : "espeak-ng produced no audio for \"%.60s\"",
+                text);
         free(c.pcm);
         free(c.marks);
         return -1;
@@ -150,7 +142,7 @@ int tts_espeak_synth(const char *voice, const char *text, tts_utt_t *out, char *
         free(c.pcm);
         free(c.marks);
         tts_utt_free(out);
-        seterr(err, errsz, "out of memory");
+        err_set(err, errsz, "out of memory");
         return -1;
     }
     for (size_t i = 0; i < c.n; i++)
@@ -161,10 +153,10 @@ int tts_espeak_synth(const char *voice, const char *text, tts_utt_t *out, char *
         int ids[2];
         int k = phoneset_from_espeak(c.marks[i].sym, ids);
         if (k < 0) {
-            seterr(err, errsz,
-                   "espeak-ng phoneme '%s' (voice %s) is not in the mapping table "
-                   "(lib/phone/phone.c, schemas/phones.md)",
-                   c.marks[i].sym, voice);
+            err_set(err, errsz,
+                    "espeak-ng phoneme '%s' (voice %s) is not in the mapping table "
+                    "(lib/phone/phone.c, schemas/phones.md)",
+                    c.marks[i].sym, voice);
             free(c.marks);
             tts_utt_free(out);
             return -1;

@@ -1,12 +1,12 @@
 #include "tts.h"
 
 #include <flite/flite.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "phone/phone.h"
+#include "util/err.h"
 
 /* flite's voice registration functions (no header declares them). */
 cst_voice *register_cmu_us_kal(const char *voxdir);
@@ -16,14 +16,6 @@ cst_voice *register_cmu_us_rms(const char *voxdir);
 cst_voice *register_cmu_us_slt(const char *voxdir);
 
 const char *const tts_flite_voices[] = {"kal", "kal16", "awb", "rms", "slt", NULL};
-
-static void seterr(char *err, size_t errsz, const char *fmt, ...)
-{
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(err, errsz, fmt, ap);
-    va_end(ap);
-}
 
 static cst_voice *get_voice(const char *name)
 {
@@ -50,13 +42,13 @@ int tts_flite_synth(const char *voice, const char *text, tts_utt_t *out, char *e
     memset(out, 0, sizeof *out);
     cst_voice *v = get_voice(voice);
     if (!v) {
-        seterr(err, errsz, "unknown flite voice '%s' (have kal, kal16, awb, rms, slt)", voice);
+        err_set(err, errsz, "unknown flite voice '%s' (have kal, kal16, awb, rms, slt)", voice);
         return -1;
     }
     cst_utterance *u = flite_synth_text(text, v);
     cst_wave *w = u ? utt_wave(u) : NULL;
     if (!w || w->num_samples <= 0) {
-        seterr(err, errsz, "flite produced no audio for \"%.60s\"", text);
+        err_set(err, errsz, "flite produced no audio for \"%.60s\"", text);
         if (u)
             delete_utterance(u);
         return -1;
@@ -69,7 +61,7 @@ int tts_flite_synth(const char *voice, const char *text, tts_utt_t *out, char *e
         nseg++;
     out->phones = calloc(nseg ? nseg : 1, sizeof *out->phones);
     if (!out->samples || !out->phones) {
-        seterr(err, errsz, "out of memory");
+        err_set(err, errsz, "out of memory");
         delete_utterance(u);
         tts_utt_free(out);
         return -1;
@@ -83,7 +75,7 @@ int tts_flite_synth(const char *voice, const char *text, tts_utt_t *out, char *e
         const char *sym = item_feat_string(s, "name");
         int id = phoneset_from_flite(sym);
         if (id < 0) {
-            seterr(err, errsz, "flite phone '%s' is not in the phone set (lib/phone)", sym);
+            err_set(err, errsz, "flite phone '%s' is not in the phone set (lib/phone)", sym);
             delete_utterance(u);
             tts_utt_free(out);
             return -1;
