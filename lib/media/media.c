@@ -296,10 +296,17 @@ media_t *media_open(const char *path, const media_opts_t *opts, char *err, size_
     char why[128];
     int rc = avformat_open_input(&m->fmt, path, NULL, NULL);
     if (rc < 0) {
-        if (rc == AVERROR_INVALIDDATA)
+        /* File-system errors say what to fix; anything else means the bytes are no media
+         * (a probe that half-matched a container on garbage fails with EINVAL, not
+         * AVERROR_INVALIDDATA). */
+        if (rc == AVERROR(ENOENT) || rc == AVERROR(EACCES) || rc == AVERROR(EISDIR) ||
+            rc == AVERROR(ENOMEM))
+            err_set(err, errsz, "cannot open '%s': %s", path, av_reason(rc, why, sizeof why));
+        else if (rc == AVERROR_INVALIDDATA)
             err_set(err, errsz, "%s is not a media file FFmpeg can read", path);
         else
-            err_set(err, errsz, "cannot open '%s': %s", path, av_reason(rc, why, sizeof why));
+            err_set(err, errsz, "%s is not a media file FFmpeg can read (%s)", path,
+                    av_reason(rc, why, sizeof why));
         goto fail;
     }
     /* FFmpeg's tty demuxer takes any .txt/.nfo/... file as "video" of rendered text. */

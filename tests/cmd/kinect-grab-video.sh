@@ -146,9 +146,13 @@ open('$T/bad.mpg', 'wb').write(d)"
     else pass "kgv_damaged_$seed"; echo "# damaged $seed: exit $rc $(cat "$T/bad.err") $(cat "$T/sbad")"; fi
 done
 
-# Not media: one line, exit 1, no output.
-head -c 20000 /dev/urandom >"$T/noise.mpg"
-expect_error kgv_not_media 1 "not a media file" -- "$K" --replay "$T/noise.mpg"
+# Not media: one line, exit 1, no output — for any garbage, including bytes on which one of
+# FFmpeg's probes half-matches a container (seeds 72-74 do: once reported as
+# "cannot open ...: Invalid argument").
+for seed in $(seq 61 85); do
+    python3 -c "import random, sys; sys.stdout.buffer.write(random.Random($seed).randbytes(20000))" >"$T/noise.mpg"
+    expect_error "kgv_not_media_$seed" 1 "noise.mpg is not a media file" -- "$K" --replay "$T/noise.mpg"
+done
 cp README.md "$T/notes.txt"
 expect_error kgv_text_file 1 "text file, not a media file" -- "$K" --replay "$T/notes.txt"
 : >"$T/empty.mp4"
