@@ -204,6 +204,12 @@ static int by_time(const void *a, const void *b)
     return x->order < y->order ? -1 : x->order > y->order;
 }
 
+static void sort_held(utt_t *u)
+{
+    if (u->n_held > 1) /* (qsort must not see a NULL array, even of 0 elements) */
+        qsort(u->held, u->n_held, sizeof *u->held, by_time);
+}
+
 int main(int argc, char **argv)
 {
     cli_init("speech-augment");
@@ -221,7 +227,7 @@ int main(int argc, char **argv)
     char err[512];
     while (cli_read(r, &f)) {
         if (f.type == FRAME_END) {
-            qsort(u.held, u.n_held, sizeof *u.held, by_time);
+            sort_held(&u);
             flush_utterance(w, &o, &rng, &u, f.t_us, index++);
             pending = 0;
             continue;
@@ -256,7 +262,7 @@ int main(int argc, char **argv)
         frame_audio_release(&a);
     }
     if (pending) {
-        qsort(u.held, u.n_held, sizeof *u.held, by_time);
+        sort_held(&u);
         flush_utterance(w, &o, &rng, &u, u.t0 == INT64_MIN ? 0 : u.t0, index++);
     }
     cli_close_writer(w);

@@ -51,19 +51,30 @@ if [ -d "$cathy" ]; then
     read -r sc nc < <(speechfrac "$tmp/cathy.audio" "$causal")
     read -r sq nq < <(speechfrac "$tmp/quiet.audio" "$causal")
     # Frame phone accuracy on the cathy test split against labels from forced alignment
-    # (bin/dnn-align on the two-sided model's posteriors, transcripts through flite's front
-    # end): indicative only, the reference is itself a model's alignment, not hand labels.
+    # (bin/dnn-align on the two-sided model's posteriors of the clean speech, transcripts
+    # through flite's front end): indicative only, the reference is itself a model's
+    # alignment, not hand labels. Clean, and with white noise at 10 dB SNR per utterance
+    # (bin/speech-augment; the labels of the clean speech).
     for u in $(seq 440 539); do
         id=arctic_b0$u
-        "$bin/wav2frames" "$cathy/$id.flac" | "$bin/plp-extract" >"$tmp/u.plp"
-        "$bin/dnn-pspp" --model "$causal" <"$tmp/u.plp" >"$tmp/u.causal"
+        "$bin/wav2frames" "$cathy/$id.flac" >"$tmp/u.audio"
+        "$bin/plp-extract" <"$tmp/u.audio" >"$tmp/u.plp"
+        "$bin/speech-augment" --noise-snr 10 --seed 7 <"$tmp/u.audio" | "$bin/plp-extract" >"$tmp/u10.plp"
         "$bin/dnn-pspp" --model "$two" <"$tmp/u.plp" >"$tmp/u.two"
         "$bin/dnn-align" --transcripts "$cathy" --utt $id --phones --skip-failures \
-            --merge "$tmp/u.causal" <"$tmp/u.two" 2>/dev/null
-    done >"$tmp/cathy-test.frames"
-    ca=$("$bin/pspp-eval" --model "$causal" "$tmp/cathy-test.frames" |
-        python3 -c 'import json,sys; d=json.loads(sys.stdin.readline()); print(d["phone_accuracy"])')
-    echo "{\"name\":\"acoustic-accuracy\",\"voice\":\"cathy\",\"held_out_voice\":false,\"condition\":\"test split b0440-b0539, labels by dnn-align on the two-sided model\",\"causal_phone_accuracy\":$ca}"
+            --merge "$tmp/u.plp" <"$tmp/u.two" 2>/dev/null >>"$tmp/cathy-test.frames"
+        "$bin/dnn-align" --transcripts "$cathy" --utt $id --phones --skip-failures \
+            --merge "$tmp/u10.plp" <"$tmp/u.two" 2>/dev/null >>"$tmp/cathy-test-10db.frames"
+    done
+    pacc() { "$bin/dnn-pspp" --model "$1" <"$2" | "$bin/pspp-eval" --model "$1" |
+        python3 -c 'import json,sys; d=json.loads(sys.stdin.readline()); print(d["phone_accuracy"], d["silence_detection"], d["frames"])'; }
+    for cond in clean 10db; do
+        f=$tmp/cathy-test.frames
+        [ $cond = 10db ] && f=$tmp/cathy-test-10db.frames
+        read -r a s n < <(pacc "$causal" "$f")
+        read -r a2 s2 _ < <(pacc "$two" "$f")
+        echo "{\"name\":\"acoustic-accuracy\",\"voice\":\"cathy\",\"held_out_voice\":false,\"condition\":\"$cond\",\"set\":\"test split b0440-b0539, labels by dnn-align on the two-sided model\",\"frames\":$n,\"causal_phone_accuracy\":$a,\"causal_silence_detection\":$s,\"two_sided_phone_accuracy\":$a2,\"two_sided_silence_detection\":$s2}"
+    done
     echo "{\"name\":\"acoustic-real-voice\",\"set\":\"cathy b0440-b0539\",\"frames\":$nc,\"causal_speech_fraction\":$sc,\"quiet_noise_frames\":$nq,\"causal_quiet_noise_silence_fraction\":$(python3 -c "print(round(1-$sq,4))")}"
 fi
 
