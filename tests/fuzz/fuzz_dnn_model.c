@@ -1,7 +1,7 @@
 /* libFuzzer target: the acoustic model loader (schemas/acoustic-model.md) on arbitrary bytes.
  * The trailing CRC is fixed up first so that mutated inputs reach the structural checks behind
  * it. Whatever the loader accepts must run safely: the streaming stacker and a forward pass. */
-// fuzz-link: lib/dnn/*.c lib/util/*.c -lopenblas
+// fuzz-link: lib/dnn/*.c lib/util/rng.c lib/util/quat.c lib/util/geom.c -lopenblas
 #include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
