@@ -44,7 +44,7 @@ cathy=../shared/speech/cathy
 [ -d "$cathy" ] || cathy=/work/shared/speech/cathy
 if [ -d "$cathy" ]; then
     for u in $(seq 440 539); do "$bin/wav2frames" "$cathy/arctic_b0$u.flac"; done >"$tmp/cathy.audio"
-    sox -n -r 16000 -c 1 "$tmp/quiet.wav" synth 3 whitenoise vol 0.001
+    sox -R -n -r 16000 -c 1 "$tmp/quiet.wav" synth 3 whitenoise vol 0.001 # -R: the same noise every run
     "$bin/wav2frames" "$tmp/quiet.wav" >"$tmp/quiet.audio"
     speechfrac() { "$bin/plp-extract" <"$1" | "$bin/dnn-pspp" --model "$2" | "$bin/framecat" --json |
         python3 -c 'import json,sys; v=[json.loads(l)["silence"] < 0.4 for l in sys.stdin if "\"PSPP\"" in l]; print(round(sum(v)/len(v),4), len(v))'; }
@@ -76,6 +76,34 @@ if [ -d "$cathy" ]; then
         echo "{\"name\":\"acoustic-accuracy\",\"voice\":\"cathy\",\"held_out_voice\":false,\"condition\":\"$cond\",\"set\":\"test split b0440-b0539, labels by dnn-align on the two-sided model\",\"frames\":$n,\"causal_phone_accuracy\":$a,\"causal_silence_detection\":$s,\"two_sided_phone_accuracy\":$a2,\"two_sided_silence_detection\":$s2}"
     done
     echo "{\"name\":\"acoustic-real-voice\",\"set\":\"cathy b0440-b0539\",\"frames\":$nc,\"causal_speech_fraction\":$sc,\"quiet_noise_frames\":$nq,\"causal_quiet_noise_silence_fraction\":$(python3 -c "print(round(1-$sq,4))")}"
+fi
+
+# A real voice never heard, with an independent reference: the GRID clip's speech (MP2 at 44.1
+# kHz through kinect-grab) against its word alignment, per PSPP frame: silence-labelled frames
+# with silence >= 0.4, word frames below it.
+grid=../shared/av-real
+[ -d "$grid" ] || grid=/work/shared/av-real
+if [ -f "$grid/id2_vcd_swwp2s.mpg" ] && [ -f "$grid/swwp2s.align" ]; then
+    "$bin/kinect-grab" --replay "$grid/id2_vcd_swwp2s.mpg" 2>/dev/null | "$bin/plp-extract" |
+        "$bin/dnn-pspp" --model "$causal" | "$bin/framecat" --json |
+        python3 -c '
+import json, sys
+spans = [(int(a) * 40, int(b) * 40, w) for a, b, w in (l.split() for l in open(sys.argv[1]) if l.strip())]
+n = {"sil": 0, "word": 0}; ok = {"sil": 0, "word": 0}
+for line in sys.stdin:
+    d = json.loads(line)
+    if d["type"] != "PSPP":
+        continue
+    lab = [w for a, b, w in spans if a <= d["t_us"] < b]
+    if not lab:
+        continue
+    k = "sil" if lab[0] == "sil" else "word"
+    n[k] += 1
+    ok[k] += (d["silence"] >= 0.4) == (k == "sil")
+print(json.dumps({"name": "acoustic-real-voice", "set": "GRID id2_vcd_swwp2s (unseen speaker), reference = its word alignment",
+    "speech_frames": n["word"], "speech_as_speech": round(ok["word"] / n["word"], 4),
+    "silence_frames": n["sil"], "silence_as_silence": round(ok["sil"] / n["sil"], 4)}, separators=(",", ":")))
+' "$grid/swwp2s.align"
 fi
 
 # Speed: forward pass per frame inside dnn-pspp (--stats), and wall time per frame of the
