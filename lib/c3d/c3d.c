@@ -178,6 +178,9 @@ static int parse_params(const src_t *s, size_t start, size_t end, c3d_t *c, char
         if (id == -128)
             return err_fail(err, errsz, C3D_EFORMAT, "group id -128 at byte %zu (want -1..-127)",
                             pos);
+        if (nlen > 127) /* the sign is the "locked" flag: -128 is no length */
+            return err_fail(err, errsz, C3D_EFORMAT, "name length -128 at byte %zu (want 1..127)",
+                            pos);
         size_t name_at = pos + 2, off_at = name_at + (size_t)nlen;
         if (off_at + 2 > end)
             return err_fail(err, errsz, C3D_EFORMAT, "parameter record at byte %zu runs past the "
@@ -319,6 +322,13 @@ int c3d_read_mem(const void *buf, size_t len, c3d_t *out, char *err, size_t errs
         return err_fail(err, errsz, C3D_EFORMAT, "frame count %g out of range", n_frames);
     }
     double n_analog = param_count(c3d_find_param(&c, "ANALOG", "USED"), 0);
+    /* Counts from float parameters may hold anything: bound them before any integer use. */
+    if (!(n_points >= 0 && n_points <= 65535) || !(n_analog >= 0 && n_analog <= 65535) ||
+        n_points != floor(n_points) || n_analog != floor(n_analog)) {
+        c3d_free(&c);
+        return err_fail(err, errsz, C3D_EFORMAT, "point count %g or analog channel count %g is "
+                        "not a whole number in 0..65535", n_points, n_analog);
+    }
     double analog_rate = param_num(c3d_find_param(&c, "ANALOG", "RATE"), 0, 0);
     uint32_t hper = get_u16(&s, 18), htotal = get_u16(&s, 4);
     double per = 0;
@@ -338,8 +348,16 @@ int c3d_read_mem(const void *buf, size_t len, c3d_t *out, char *err, size_t errs
     int is_float = scale < 0;
     size_t wsz = is_float ? 4 : 2;
     size_t per_frame = ((size_t)n_points * 4 + (size_t)n_analog * (size_t)per) * wsz;
-    size_t data_off = data_start >= 1 ? ((size_t)data_start - 1) * BLOCK : 0;
-    if (data_start < 2 || data_off < pstart + 4) {
+    /* data_start is a file value (a float parameter may hold anything): bound it by the file
+     * before converting, so a huge one is a format error, not an out-of-range conversion. */
+    int start_ok = data_start >= 2 && data_start <= (double)(len / BLOCK) + 1;
+    size_t data_off = start_ok ? ((size_t)data_start - 1) * BLOCK : 0;
+    if (!start_ok && data_start >= 2 && isfinite(data_start)) {
+        c3d_free(&c);
+        return err_fail(err, errsz, C3D_EFORMAT, "data section at block %g is past the end of "
+                        "the %zu-byte file", data_start, len);
+    }
+    if (!start_ok || data_off < pstart + 4) {
         c3d_free(&c);
         return err_fail(err, errsz, C3D_EFORMAT, "data section at block %g overlaps the header or "
                         "parameters (starting at block %zu)", data_start, pblock);
