@@ -199,20 +199,6 @@ typedef struct {
     size_t n_lab, lab_cap;
 } corpus_t;
 
-static void *grow(void *p, size_t *cap, size_t need, size_t elem)
-{
-    if (need <= *cap)
-        return p;
-    size_t c = *cap ? *cap : 1024;
-    while (c < need)
-        c *= 2;
-    void *q = realloc(p, c * elem);
-    if (!q)
-        cli_die(EXIT_RUNTIME, "out of memory reading the training data (%zu items)", need);
-    *cap = c;
-    return q;
-}
-
 static int cmp_label(const void *a, const void *b)
 {
     const label_t *x = a, *y = b;
@@ -225,7 +211,8 @@ static int cmp_label(const void *a, const void *b)
 
 static void cut_segment(corpus_t *c, size_t at)
 {
-    c->seg_start = grow(c->seg_start, &c->seg_cap, c->n_seg + 2, sizeof(size_t));
+    c->seg_start = cli_grow(c->seg_start, &c->seg_cap, c->n_seg + 2, sizeof(size_t),
+            "reading the training data");
     c->n_seg++;
     c->seg_start[c->n_seg] = at;
 }
@@ -296,11 +283,14 @@ static void read_stream(corpus_t *c, int fd, const char *name)
             if (g_plp.n_coeffs != 13)
                 cli_die(EXIT_RUNTIME, "%s: PLP frame at t_us=%lld has %u coefficients, want 13",
                         name, (long long)f.t_us, g_plp.n_coeffs);
-            c->feats = grow(c->feats, &c->cap, c->n + 1, 13 * sizeof(float));
-            c->cls = grow(c->cls, &c->cls_cap, c->n + 1, sizeof(int));
+            c->feats = cli_grow(c->feats, &c->cap, c->n + 1, 13 * sizeof(float),
+                    "reading the training data");
+            c->cls = cli_grow(c->cls, &c->cls_cap, c->n + 1, sizeof(int),
+                    "reading the training data");
             memcpy(c->feats + c->n * 13, g_plp.coeffs, 13 * sizeof(float));
             size_t k = c->n - c->seg_start[c->n_seg];
-            c->t_us = grow(c->t_us, &c->t_cap, k + 1, sizeof(int64_t));
+            c->t_us = cli_grow(c->t_us, &c->t_cap, k + 1, sizeof(int64_t),
+                    "reading the training data");
             c->t_us[k] = f.t_us;
             c->n++;
             frame_plp_release(&g_plp);
@@ -318,7 +308,8 @@ static void read_stream(corpus_t *c, int fd, const char *name)
             if (g_label.state > 3)
                 cli_die(EXIT_RUNTIME, "%s: LABEL at t_us=%lld has state %u, want 0..3", name,
                         (long long)f.t_us, g_label.state);
-            c->labels = grow(c->labels, &c->lab_cap, c->n_lab + 1, sizeof(label_t));
+            c->labels = cli_grow(c->labels, &c->lab_cap, c->n_lab + 1, sizeof(label_t),
+                    "reading the training data");
             c->labels[c->n_lab++] =
                 (label_t){f.t_us, g_label.duration_us, g_label.state, ph};
             frame_label_release(&g_label);
@@ -333,7 +324,7 @@ static void read_stream(corpus_t *c, int fd, const char *name)
 
 static void read_all(corpus_t *c, const options *o)
 {
-    c->seg_start = grow(NULL, &c->seg_cap, 2, sizeof(size_t));
+    c->seg_start = cli_grow(NULL, &c->seg_cap, 2, sizeof(size_t), "reading the training data");
     c->seg_start[0] = 0;
     if (o->n_files == 0) {
         read_stream(c, 0, "stdin");

@@ -91,20 +91,6 @@ typedef struct {
     size_t n_dec, cap_dec;
 } eval_t;
 
-static void *grow(void *p, size_t *cap, size_t need, size_t elem)
-{
-    if (need <= *cap)
-        return p;
-    size_t c = *cap ? *cap * 2 : 1024;
-    while (c < need)
-        c *= 2;
-    void *q = realloc(p, c * elem);
-    if (!q)
-        cli_die(EXIT_RUNTIME, "out of memory");
-    *cap = c;
-    return q;
-}
-
 static int cmp_span(const void *a, const void *b)
 {
     const span_t *x = a, *y = b;
@@ -179,7 +165,8 @@ static void eval_stream(eval_t *e, int fd, const char *name, score_t *s)
             int bp = 0;
             for (int p = 1; p < PHONE_COUNT; p++)
                 bp = ph[p] > ph[bp] ? p : bp;
-            e->dec = grow(e->dec, &e->cap_dec, e->n_dec + 1, sizeof *e->dec);
+            e->dec = cli_grow(e->dec, &e->cap_dec, e->n_dec + 1, sizeof *e->dec,
+                    "reading the streams");
             e->dec[e->n_dec++] = (decision_t){f.t_us, bp, best, g_pspp.silence < 0.4f};
             frame_pspp_release(&g_pspp);
         } else if (f.type == FRAME_LABEL) {
@@ -192,7 +179,8 @@ static void eval_stream(eval_t *e, int fd, const char *name, score_t *s)
             if (p < 0)
                 cli_die(EXIT_RUNTIME, "%s: LABEL at t_us=%lld names '%s', not a phone of "
                         "schemas/phones.md", name, (long long)f.t_us, nm);
-            e->spans = grow(e->spans, &e->cap_spans, e->n_spans + 1, sizeof *e->spans);
+            e->spans = cli_grow(e->spans, &e->cap_spans, e->n_spans + 1, sizeof *e->spans,
+                    "reading the streams");
             e->spans[e->n_spans++] = (span_t){f.t_us, g_label.duration_us, g_label.state, p};
             frame_label_release(&g_label);
         } else if (f.type == FRAME_END) {

@@ -79,23 +79,10 @@ typedef struct {
     size_t n_held, held_cap;
 } utt_t;
 
-static void *grow(void *p, size_t *cap, size_t need, size_t elem)
-{
-    if (need <= *cap)
-        return p;
-    size_t c = *cap ? *cap : 256;
-    while (c < need)
-        c *= 2;
-    void *q = realloc(p, c * elem);
-    if (!q)
-        cli_die(EXIT_RUNTIME, "out of memory holding an utterance");
-    *cap = c;
-    return q;
-}
-
 static void hold(utt_t *u, const frame_t *f)
 {
-    u->held = grow(u->held, &u->held_cap, u->n_held + 1, sizeof *u->held);
+    u->held = cli_grow(u->held, &u->held_cap, u->n_held + 1, sizeof *u->held,
+            "holding an utterance");
     held_t *h = &u->held[u->n_held++];
     frame_init(&h->f);
     if (frame_reserve(&h->f, f->len))
@@ -256,7 +243,7 @@ int main(int argc, char **argv)
                     index, o.max_seconds);
         if (u.t0 == INT64_MIN)
             u.t0 = f.t_us;
-        u.x = grow(u.x, &u.cap, u.n + a.n_samples, sizeof *u.x);
+        u.x = cli_grow(u.x, &u.cap, u.n + a.n_samples, sizeof *u.x, "holding an utterance");
         memcpy(u.x + u.n, a.samples, sizeof(float) * a.n_samples);
         u.n += a.n_samples;
         frame_audio_release(&a);

@@ -218,3 +218,17 @@ const char *cli_root_path(const char *rel)
     }
     return rel;
 }
+
+void *cli_grow(void *p, size_t *cap, size_t need, size_t elem, const char *what)
+{
+    if (need <= *cap)
+        return p;
+    size_t c = *cap ? *cap : 1024;
+    while (c < need && c <= SIZE_MAX / 2)
+        c *= 2;
+    void *q = c >= need && c <= SIZE_MAX / elem ? realloc(p, c * elem) : NULL;
+    if (!q)
+        cli_die(EXIT_RUNTIME, "out of memory %s (%zu items)", what, need);
+    *cap = c;
+    return q;
+}

@@ -63,4 +63,9 @@ int cli_read(frame_reader_t *r, frame_t *f);
  * sources that replay recordings at capture speed. */
 void cli_pace_until(long long offset_us);
 
+/* Grow a malloc'd array p of *cap elements of elem bytes to hold at least need (doubling,
+ * from 1024): returns the (possibly moved) array and updates *cap; exits 1 with "out of
+ * memory WHAT (N items)" when it cannot. */
+void *cli_grow(void *p, size_t *cap, size_t need, size_t elem, const char *what);
+
 #endif
