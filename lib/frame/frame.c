@@ -109,23 +109,10 @@ static long read_exact(frame_reader_t *r, uint8_t *dst, size_t n)
 {
     size_t got = 0;
     while (got < n) {
-        if (r->pos == r->end && dst && n - got >= READ_BUF) {
-            /* Large payloads (images) go straight from the pipe into dst: one copy fewer. */
-            ssize_t k = read(r->fd, dst + got, n - got);
-            if (k < 0) {
-                if (errno == EINTR)
-                    continue;
-                rfail(r, FRAME_EIO, r->offset, "read failed: %s", strerror(errno));
-                return -1;
-            }
-            if (k == 0)
-                break;
-            got += (size_t)k;
-            r->offset += (uint64_t)k;
-            continue;
-        }
         if (r->pos == r->end) {
-            ssize_t k = read(r->fd, r->buf, READ_BUF);
+            /* Large payloads (images) go straight from the pipe into dst: one copy fewer. */
+            int direct = dst && n - got >= READ_BUF;
+            ssize_t k = direct ? read(r->fd, dst + got, n - got) : read(r->fd, r->buf, READ_BUF);
             if (k < 0) {
                 if (errno == EINTR)
                     continue;
@@ -134,6 +121,11 @@ static long read_exact(frame_reader_t *r, uint8_t *dst, size_t n)
             }
             if (k == 0)
                 break;
+            if (direct) {
+                got += (size_t)k;
+                r->offset += (uint64_t)k;
+                continue;
+            }
             r->pos = 0;
             r->end = (size_t)k;
         }
