@@ -1,0 +1,108 @@
+/* The audio-visual database of paper Sec. 4.2: D = {d_i = (a_i, v_i, w_i), i = 1..N} at 100 Hz,
+ * with sentence boundaries, the build parameters, and two prebuilt FLANN KD-tree indices
+ * (one over the PSPP vectors a_i, one over the lip vectors v_i) used by the lip motion
+ * regressor of Sec. 5.3 to pick its 2K candidates. File format: schemas/avdb.md.
+ *
+ * Per frame i:
+ *   a_i  PSPP posteriors (dim_a floats, = dnn-pspp's n_classes) and silence_i (the summed
+ *        silence posterior, dnn-pspp's `silence` field; c^a = silence <= 0.4 ? 1 : 0)
+ *   v_i  the lip performance vector: the model's mouth vertices (ml_mouth_vertices) for w_i on
+ *        the neutral identity, cm, dim_v = 3 n_lip floats
+ *   w_i  the mouth coefficient vector: expression weights in [0, 1], n_exp floats, named as
+ *        the face model's expressions (the names are stored; lipregress checks them)
+ * Frames are grouped in sentences (contiguous ranges); a candidate subsequence k-f..k+f never
+ * crosses a sentence boundary (the caller clamps with avdb_sentence_of).
+ *
+ * lib/ convention: functions return AVDB_OK (0) or a negative AVDB_E* code with a one-line
+ * message in the caller's err buffer; nothing is printed. A loaded database is immutable
+ * and may be read from several threads; the KD-tree search handles are per-thread. */
+#ifndef AVFACE_AVDB_H
+#define AVFACE_AVDB_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+enum {
+    AVDB_OK = 0,
+    AVDB_EIO = -1,     /* cannot open / read / write */
+    AVDB_EFORMAT = -2, /* not a database, truncated, CRC mismatch, inconsistent sizes */
+    AVDB_ENOMEM = -3,
+    AVDB_EARG = -4,    /* bad argument (dimension mismatch between shards, index range) */
+};
+
+#define AVDB_MAGIC "AVFAVDB1"
+#define AVDB_VERSION 1
+#define AVDB_NAME_MAX 63
+
+typedef struct avdb avdb_t;
+
+/* ---- building (avdb-build) --------------------------------------------------------------- */
+
+/* A database under construction, in memory. dims fixed at creation; exp_names (n_exp names,
+ * copied) must match the face model's expression names. NULL on failure with err set. */
+typedef struct avdb_builder avdb_builder_t;
+avdb_builder_t *avdb_builder_new(uint32_t dim_a, uint32_t dim_v, uint32_t n_exp,
+                                 const char *const *exp_names, char *err, size_t errsz);
+void avdb_builder_free(avdb_builder_t *b);
+/* Start a new sentence (name, e.g. "kal16/arctic_a0001", copied, <= AVDB_NAME_MAX chars).
+ * Frames appended before the first call form an unnamed sentence. */
+int avdb_builder_sentence(avdb_builder_t *b, const char *name, char *err, size_t errsz);
+/* Append one frame (a: dim_a, v: dim_v, w: n_exp floats; every value finite, else AVDB_EARG).
+ * t_us is the frame's time in its session (kept for inspection). */
+int avdb_builder_add(avdb_builder_t *b, int64_t t_us, const float *a, float silence,
+                     const float *v, const float *w, char *err, size_t errsz);
+/* Append every frame and sentence of a loaded database (the merge step: shards -> one
+ * database). Dimensions and expression names must match (AVDB_EARG says which differs). */
+int avdb_builder_add_db(avdb_builder_t *b, const avdb_t *db, char *err, size_t errsz);
+/* Free-form build parameters ("key value" lines: DNN model, face model, f, sessions...),
+ * stored in the file verbatim; appended to what is there. */
+int avdb_builder_note(avdb_builder_t *b, const char *text, char *err, size_t errsz);
+uint64_t avdb_builder_frames(const avdb_builder_t *b);
+/* Write the database to path (atomically: a temporary file renamed into place). When
+ * with_index is set, the two FLANN KD-tree indices are built and stored (a shard written
+ * only to be merged can skip them). 0 or AVDB_EIO / AVDB_ENOMEM. */
+int avdb_builder_write(const avdb_builder_t *b, const char *path, int with_index, char *err,
+                       size_t errsz);
+
+/* ---- reading (lipregress, avdb-build --merge, tests) -------------------------------------- */
+
+/* Map path read-only, validate header, sizes (before anything is allocated), section CRCs and
+ * finiteness; load the stored KD-tree indices when present. 0 or AVDB_E*; *out NULL on failure. */
+int avdb_load(const char *path, avdb_t **out, char *err, size_t errsz);
+void avdb_free(avdb_t *db);
+
+uint64_t avdb_n_frames(const avdb_t *db);
+uint32_t avdb_dim_a(const avdb_t *db);
+uint32_t avdb_dim_v(const avdb_t *db);
+uint32_t avdb_n_exp(const avdb_t *db);
+const char *avdb_exp_name(const avdb_t *db, uint32_t j);
+uint32_t avdb_n_sentences(const avdb_t *db);
+/* Sentence s: its first frame and frame count; its name ("" if none). */
+void avdb_sentence(const avdb_t *db, uint32_t s, uint64_t *first, uint64_t *count);
+const char *avdb_sentence_name(const avdb_t *db, uint32_t s);
+/* The sentence holding frame i (binary search), and its [first, end) range. */
+uint32_t avdb_sentence_of(const avdb_t *db, uint64_t i, uint64_t *first, uint64_t *end);
+const char *avdb_notes(const avdb_t *db);
+int avdb_has_index(const avdb_t *db);
+
+/* Row pointers into the mapped file (valid as long as db): frame i's a (dim_a floats),
+ * v (dim_v), w (n_exp), silence, time. Rows are contiguous: avdb_a(db, 0) + i * dim_a. */
+const float *avdb_a(const avdb_t *db, uint64_t i);
+const float *avdb_v(const avdb_t *db, uint64_t i);
+const float *avdb_w(const avdb_t *db, uint64_t i);
+float avdb_silence(const avdb_t *db, uint64_t i);
+int64_t avdb_t_us(const avdb_t *db, uint64_t i);
+
+/* ---- nearest neighbours (Sec. 5.3: two KD-trees, K nearest for a_t and for v_t) --------- */
+
+enum { AVDB_KEY_A = 0, AVDB_KEY_V = 1 };
+
+/* K nearest database frames of query q (dim_a floats for AVDB_KEY_A, dim_v for AVDB_KEY_V)
+ * by squared Euclidean distance: idx[0..k) and dist2[0..k) nearest first. checks is FLANN's
+ * search effort (leaves visited; <= 0 = exact linear scan over all N, the --full-search
+ * reference). Returns the number found (<= k) or a negative AVDB_E* (no index stored and
+ * checks > 0 gives AVDB_EARG). Thread-safe for concurrent calls on one db. */
+int avdb_knn(const avdb_t *db, int key, const float *q, int k, int checks, uint64_t *idx,
+             float *dist2, char *err, size_t errsz);
+
+#endif

@@ -1,0 +1,64 @@
+/* Marker-driven reconstruction of the database actor's mouth motion (paper Sec. 4.2): the
+ * markers of a neutral frame rigidly aligned to the actor's neutral scan; per frame the head
+ * pose removed, the scan deformed by Laplacian mesh editing (Botsch & Sorkine 2008) with the
+ * markers as soft positional constraints, the sparse normal equations factored once with
+ * SuiteSparse CHOLMOD and back-substituted per frame; the multilinear model then fitted to
+ * the deformed mesh -> the mouth coefficient vector w_i (expression weights in [0, 1]) and the
+ * lip vector v_i (the mouth vertices of w_i on the neutral identity).
+ *
+ * Inputs are in the face model's topology (the scan is an OBJ with the model's vertices) and
+ * in cm; marker positions are camera/capture coordinates in cm (lib/c3d gives units). Each
+ * marker sits on one model vertex (marker_map.txt).
+ *
+ * lib/ convention: 0 or a negative MOCAP_E* code, message in the caller's err buffer. */
+#ifndef AVFACE_MOCAP_H
+#define AVFACE_MOCAP_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "model/model.h"
+
+enum {
+    MOCAP_OK = 0,
+    MOCAP_EARG = -1,    /* sizes, indices, too few markers */
+    MOCAP_ENOMEM = -2,
+    MOCAP_ESOLVE = -3,  /* CHOLMOD failed (not positive definite) */
+};
+
+typedef struct {
+    float constraint_weight; /* lambda: soft marker constraints vs Laplacian (default 10) */
+    float region_radius_cm;  /* deform only scan vertices within this distance of a marker
+                                (default 3); the rest stay as the scan (fixed boundary) */
+    float exp_reg;           /* Tikhonov weight on ||w||^2 in the expression fit */
+    int pose_iterations;     /* pose <-> expression alternations per frame (default 3) */
+    float outlier_cm;        /* a marker farther than this from its predicted position after
+                                the pose is down-weighted (swapped labels, jumps) */
+} mocap_opts_t;
+
+void mocap_opts_default(mocap_opts_t *o);
+
+typedef struct mocap mocap_t;
+
+/* Set up for one actor: model m (borrowed, must outlive the solver), the neutral scan scan_v
+ * (3 * ml_n_vertices floats, cm, copied), n_markers markers on vertices marker_vertex[]
+ * (copied). Builds the Laplacian of the region around the markers and factors it once.
+ * NULL on failure with err set. */
+mocap_t *mocap_new(const ml_model_t *m, const float *scan_v, uint32_t n_markers,
+                   const uint32_t *marker_vertex, const mocap_opts_t *o, char *err, size_t errsz);
+void mocap_free(mocap_t *s);
+
+/* Rigid alignment of a neutral frame's markers (3 * n_markers floats, cm; valid[i] 0 = not
+ * seen) to the scan: the capture-to-model transform used as the starting pose. */
+int mocap_align_neutral(mocap_t *s, const float *markers, const uint8_t *valid, char *err,
+                        size_t errsz);
+
+/* One frame: markers (3 * n_markers floats, cm, capture coordinates) with valid[] flags.
+ * Out: w (ml_n_exp floats in [0, 1]), v (3 * n_lip floats: ml_mouth_vertices of w on the
+ * neutral identity), and when not NULL the deformed mesh (3 * ml_n_vertices, model
+ * coordinates) and the RMS marker residual after the fit (cm). Invalid markers are dropped
+ * from the constraints. Returns 0, MOCAP_EARG (fewer than 6 valid markers), MOCAP_ESOLVE. */
+int mocap_frame(mocap_t *s, const float *markers, const uint8_t *valid, float *w, float *v,
+                float *deformed, float *rms_cm, char *err, size_t errsz);
+
+#endif
