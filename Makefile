@@ -122,6 +122,12 @@ face-model: $(BIN)/mlbuild
 face-mediapipe-map: $(BIN)/mlcorrespond
 	$(BIN)/mlcorrespond --model data/face.model -o data/face-mediapipe.map
 .PHONY: face-mediapipe-map
+# The default audio-visual database (paper Sec. 4.2; not committed: ~250 MB): built from
+# avsynth marker sessions and cathy's aligned speech by scripts/build-avdb (a few minutes).
+avdb: build/avdb/default.avdb
+build/avdb/default.avdb:
+	scripts/build-avdb
+.PHONY: face-mediapipe-map avdb
 
 .PHONY: all test check-asan fuzz bench clean face-model
 .SECONDARY:
