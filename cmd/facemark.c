@@ -17,6 +17,7 @@
 #include "correspond/correspond.h"
 #include "facedet/facedet.h"
 #include "fit/fit.h"
+#include "frame/sync.h"
 #include "frame_schema.h"
 #include "model/model.h"
 #include "util/rng.h"
@@ -65,7 +66,8 @@ static const char usage[] =
     "with its timestamp (schemas/landmarks.frame; point_set 0 = iBUG 68, 1 = MediaPipe 468;\n"
     "--simulate: always 0 with score 1): score > 0 with the points, or score 0 and no points\n"
     "when no face was found. Lookahead: when a DEPTH frame of the same time follows the COLOR\n"
-    "frame it is read (and passed on) first. Exit 1 when the models are missing.\n";
+    "frame it is read (and passed on) first; one of the same time just before it is used too\n"
+    "(lib/frame/sync's exact-time match). Exit 1 when the models are missing.\n";
 
 typedef struct {
     const char *simulate, *model, *models, *map;
@@ -461,6 +463,26 @@ static void emit(frame_writer_t *wr, detector_t *det, int64_t t_us, const frame_
     cli_check_write(wr, frame_landmarks_write(wr, t_us, &lm, err, sizeof err), "LANDMARKS");
 }
 
+/* The LANDMARKS frame of the COLOR frame at t_us, with the DEPTH frame of exactly that time
+ * when sync holds one; releases the colour image. */
+static void emit_matched(frame_writer_t *wr, detector_t *det, const frame_sync_t *sync,
+                         int64_t t_us, frame_color_t *colour)
+{
+    char err[256];
+    const frame_t *df = frame_sync_at(sync, FRAME_DEPTH, t_us, 0);
+    if (df && df->t_us == t_us) {
+        frame_depth_t d;
+        if (frame_depth_decode(df, &d, err, sizeof err))
+            cli_die(EXIT_RUNTIME, "DEPTH frame at %lld us: bad DEPTH frame: %s",
+                    (long long)t_us, err);
+        emit(wr, det, t_us, colour, &d);
+        frame_depth_release(&d);
+    } else {
+        emit(wr, det, t_us, colour, NULL);
+    }
+    frame_color_release(colour);
+}
+
 /* Load the model and the recording's truth for --simulate; returns the model. */
 static ml_model_t *sim_open(const options *op, sim_t *sp, uint32_t **idxp, float **w_idp)
 {
@@ -526,26 +548,26 @@ int main(int argc, char **argv)
     frame_t f;
     frame_init(&f);
     frame_color_t colour = {0};
+    /* The DEPTH frame of a COLOR frame's time, matched by lib/frame/sync (exact time). */
+    frame_sync_t *sync = frame_sync_new(0);
+    if (!sync || frame_sync_track(sync, FRAME_DEPTH, 1))
+        cli_die(EXIT_RUNTIME, "out of memory");
     int pending = 0; /* a COLOR frame waits for a DEPTH frame of its time */
     int64_t pending_t = 0;
     long n_in = 0;
     while (cli_read(rd, &f)) {
         n_in++;
+        if (frame_sync_push(sync, &f) == FRAME_ENOMEM)
+            cli_die(EXIT_RUNTIME, "out of memory");
         if (pending && f.type == FRAME_DEPTH && f.t_us == pending_t) {
             cli_check_write(wr, frame_write_frame(wr, &f), "frame");
-            frame_depth_t d;
-            if (frame_depth_decode(&f, &d, err, sizeof err))
-                cli_die(EXIT_RUNTIME, "input frame %ld: bad DEPTH frame: %s", n_in - 1, err);
-            emit(wr, &det, pending_t, &colour, &d);
-            frame_depth_release(&d);
-            frame_color_release(&colour);
+            emit_matched(wr, &det, sync, pending_t, &colour);
             pending = 0;
             cli_flush(wr);
             continue;
         }
         if (pending) {
-            emit(wr, &det, pending_t, &colour, NULL);
-            frame_color_release(&colour);
+            emit_matched(wr, &det, sync, pending_t, &colour);
             pending = 0;
         }
         cli_check_write(wr, frame_write_frame(wr, &f), "frame");
@@ -557,10 +579,9 @@ int main(int argc, char **argv)
         }
         cli_flush(wr);
     }
-    if (pending) {
-        emit(wr, &det, pending_t, &colour, NULL);
-        frame_color_release(&colour);
-    }
+    if (pending)
+        emit_matched(wr, &det, sync, pending_t, &colour);
+    frame_sync_free(sync);
     cli_close_writer(wr);
     frame_reader_close(rd);
     frame_free(&f);

@@ -7,6 +7,7 @@
 
 #include "common/cli.h"
 #include "fit/fit.h"
+#include "frame/sync.h"
 #include "frame_schema.h"
 #include "model/model.h"
 
@@ -130,9 +131,13 @@ int main(int argc, char **argv)
         cli_die(EXIT_RUNTIME, "out of memory");
     frame_t f;
     frame_init(&f);
-    frame_depth_t depth = {0};
-    int have_colour = 0, have_depth = 0, warned = 0, map_set = 0;
-    int64_t colour_t = 0, depth_t = 0;
+    /* The COLOR and DEPTH of a LANDMARKS frame's time, matched by lib/frame/sync (exact
+     * time: facemark stamps LANDMARKS with its COLOR frame's time). */
+    frame_sync_t *sync = frame_sync_new(0);
+    if (!sync || frame_sync_track(sync, FRAME_COLOR, 1) || frame_sync_track(sync, FRAME_DEPTH, 1))
+        cli_die(EXIT_RUNTIME, "out of memory");
+    int warned = 0, warned_order = 0, map_set = 0;
+    uint64_t used_colour_seq = UINT64_MAX; /* one FIT per COLOR/LANDMARKS pair */
     fit_camera_t cam = {0};
     long n_in = 0, n_fit = 0, n_tracked = 0;
     double cpu_ms = 0;
@@ -141,29 +146,42 @@ int main(int argc, char **argv)
         int consumed = f.type == FRAME_COLOR || f.type == FRAME_DEPTH || f.type == FRAME_LANDMARKS;
         if (!(consumed && o.drop))
             cli_check_write(wr, frame_write_frame(wr, &f), "frame");
-        if (f.type == FRAME_COLOR) {
-            frame_color_t c;
-            if (frame_color_decode(&f, &c, err, sizeof err))
-                cli_die(EXIT_RUNTIME, "input frame %ld: bad COLOR frame: %s", n_in - 1, err);
-            cam = (fit_camera_t){(int)c.width, (int)c.height, c.fx, c.fy, c.cx, c.cy};
-            frame_color_release(&c);
-            if (!(cam.fx > 0 && cam.fy > 0))
-                cli_die(EXIT_RUNTIME, "input frame %ld: COLOR frame without intrinsics (fx, fy "
-                        "= 0): mlfit needs a calibrated camera", n_in - 1);
-            have_colour = 1;
-            colour_t = f.t_us;
-        } else if (f.type == FRAME_DEPTH && !o.no_depth) {
-            if (have_depth)
-                frame_depth_release(&depth);
-            if (frame_depth_decode(&f, &depth, err, sizeof err))
-                cli_die(EXIT_RUNTIME, "input frame %ld: bad DEPTH frame: %s", n_in - 1, err);
-            have_depth = 1;
-            depth_t = f.t_us;
+        if (f.type == FRAME_COLOR || (f.type == FRAME_DEPTH && !o.no_depth)) {
+            /* Validate at arrival, so that a bad frame is reported where it is. */
+            fit_camera_t c_cam = cam;
+            if (f.type == FRAME_COLOR) {
+                frame_color_t c;
+                if (frame_color_decode(&f, &c, err, sizeof err))
+                    cli_die(EXIT_RUNTIME, "input frame %ld: bad COLOR frame: %s", n_in - 1, err);
+                c_cam = (fit_camera_t){(int)c.width, (int)c.height, c.fx, c.fy, c.cx, c.cy};
+                frame_color_release(&c);
+                if (!(c_cam.fx > 0 && c_cam.fy > 0))
+                    cli_die(EXIT_RUNTIME, "input frame %ld: COLOR frame without intrinsics (fx, "
+                            "fy = 0): mlfit needs a calibrated camera", n_in - 1);
+            } else {
+                frame_depth_t d;
+                if (frame_depth_decode(&f, &d, err, sizeof err))
+                    cli_die(EXIT_RUNTIME, "input frame %ld: bad DEPTH frame: %s", n_in - 1, err);
+                frame_depth_release(&d);
+            }
+            int rc = frame_sync_push(sync, &f);
+            if (rc == FRAME_ESCHEMA) {
+                if (!warned_order)
+                    cli_warn("%s frame at %lld us is older than the previous one: ignored "
+                             "(warned once)", f.type == FRAME_COLOR ? "COLOR" : "DEPTH",
+                             (long long)f.t_us);
+                warned_order = 1;
+            } else if (rc) {
+                cli_die(EXIT_RUNTIME, "out of memory");
+            } else if (f.type == FRAME_COLOR) {
+                cam = c_cam; /* the intrinsics of the newest COLOR, the one sync keeps */
+            }
         } else if (f.type == FRAME_LANDMARKS) {
             frame_landmarks_t lm;
             if (frame_landmarks_decode(&f, &lm, err, sizeof err))
                 cli_die(EXIT_RUNTIME, "input frame %ld: bad LANDMARKS frame: %s", n_in - 1, err);
-            if (!have_colour || colour_t != f.t_us) {
+            const frame_t *cf = frame_sync_at(sync, FRAME_COLOR, f.t_us, 0);
+            if (!cf || cf->t_us != f.t_us || cf->seq == used_colour_seq) {
                 if (!warned)
                     cli_warn("LANDMARKS at %lld us has no COLOR frame of its time: skipped "
                              "(warned once)", (long long)f.t_us);
@@ -171,6 +189,7 @@ int main(int argc, char **argv)
                 frame_landmarks_release(&lm);
                 continue;
             }
+            used_colour_seq = cf->seq;
             if (lm.point_set == 1 && lm.n_points && !map_set) {
                 static corr_map_t map;
                 const char *mp = o.map ? o.map : cli_root_path("data/face-mediapipe.map");
@@ -182,12 +201,17 @@ int main(int argc, char **argv)
                 map_set = 1;
             }
             fit_landmarks_t in = {lm.point_set, lm.score, lm.n_points, lm.points, lm.confidence};
+            const frame_t *df = o.no_depth ? NULL : frame_sync_at(sync, FRAME_DEPTH, f.t_us, 0);
+            frame_depth_t depth = {0};
+            int have_depth = df && df->t_us == f.t_us;
+            if (have_depth && frame_depth_decode(df, &depth, err, sizeof err))
+                cli_die(EXIT_RUNTIME, "DEPTH frame at %lld us: %s", (long long)df->t_us, err);
             fit_depth_t dep = {{(int)depth.width, (int)depth.height, depth.fx, depth.fy,
                                 depth.cx, depth.cy}, depth.depth_mm};
             fit_result_t r;
             struct timespec t0, t1;
             clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t0);
-            if (fit_tracker_frame(tr, &cam, &in, have_depth && depth_t == f.t_us ? &dep : NULL,
+            if (fit_tracker_frame(tr, &cam, &in, have_depth ? &dep : NULL,
                                   &r, err, sizeof err))
                 cli_die(EXIT_RUNTIME, "input frame %ld: %s", n_in - 1, err);
             clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t1);
@@ -205,7 +229,8 @@ int main(int argc, char **argv)
             out.n_lip = r.n_lip, out.lip = (float *)r.lip;
             cli_check_write(wr, frame_fit_write(wr, f.t_us, &out, err, sizeof err), "FIT");
             frame_landmarks_release(&lm);
-            have_colour = 0; /* one FIT per COLOR/LANDMARKS pair */
+            if (have_depth)
+                frame_depth_release(&depth);
         }
         cli_flush(wr);
     }
@@ -215,8 +240,7 @@ int main(int argc, char **argv)
                 n_tracked, n_fit > 1 ? cpu_ms / (double)(n_fit - 1) : 0.0);
     frame_reader_close(rd);
     frame_free(&f);
-    if (have_depth)
-        frame_depth_release(&depth);
+    frame_sync_free(sync);
     fit_tracker_free(tr);
     ml_free(m);
     return EXIT_OK;
