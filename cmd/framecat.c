@@ -11,26 +11,58 @@
 
 static const char usage[] =
     "framecat: show, validate or count the frames of an avface stream.\n"
-    "Usage: framecat [--json | --validate | --count] [FILE|-]\n"
+    "Usage: framecat [--json | --validate | --count] [--only T,.. | --drop T,..] [FILE|-]\n"
     "  --json       one JSON object per frame per line (default): type, seq, t_us and the\n"
     "               payload fields of schemas/; images summarised as {n,min,max,mean}\n"
     "  --validate   read the whole stream; exit 1 with the reason at the first bad frame\n"
     "               (framing, CRC, payload not matching its schema, non-finite numbers,\n"
     "               sequence gaps, frames after END); prints a one-line summary when good\n"
     "  --count      print 'TYPE count' per frame type, in type order\n"
+    "  --only T,..  keep only frames of these types (names as in --count, e.g. FACE,END);\n"
+    "               alone it writes the kept frames as a stream (renumbered), with --json\n"
+    "               or --count it shows only them\n"
+    "  --drop T,..  the same, keeping every type but these\n"
     "  -h, --help   this text\n"
     "Reads stdin when FILE is absent or '-'. Streams: output follows input frame by frame.\n";
 
-typedef enum { MODE_JSON, MODE_VALIDATE, MODE_COUNT } mode_t_;
+typedef enum { MODE_JSON, MODE_VALIDATE, MODE_COUNT, MODE_FRAMES } mode_t_;
 
 typedef struct {
     mode_t_ mode;
+    int mode_set;
     const char *path;
+    int filter;          /* --only / --drop given */
+    uint8_t keep[65536]; /* per frame type: 1 = shown / written */
 } options;
+
+/* --only / --drop LIST: set keep[] for the named types (a usage error names an unknown one). */
+static void parse_type_list(options *o, const char *opt, const char *list, int only)
+{
+    if (o->filter)
+        cli_usage_error("one of --only / --drop, once");
+    o->filter = 1;
+    memset(o->keep, only ? 0 : 1, sizeof o->keep);
+    char *copy = strdup(list), *save = NULL;
+    if (!copy)
+        cli_die(EXIT_RUNTIME, "out of memory");
+    int n = 0;
+    for (char *t = strtok_r(copy, ",", &save); t; t = strtok_r(NULL, ",", &save)) {
+        const schema_type_t *s = schema_by_name(t);
+        if (!s)
+            cli_usage_error("%s: unknown frame type '%s' (names as framecat --count prints them, "
+                            "e.g. FACE,END)", opt, t);
+        o->keep[s->type] = (uint8_t)only;
+        n++;
+    }
+    free(copy);
+    if (!n)
+        cli_usage_error("%s needs a comma-separated list of frame types", opt);
+}
 
 static options parse_cmdline(int argc, char **argv)
 {
-    options o = {MODE_JSON, "-"};
+    static options o;
+    o.mode = MODE_JSON, o.path = "-";
     int npaths = 0;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
@@ -38,11 +70,13 @@ static options parse_cmdline(int argc, char **argv)
             fputs(usage, stdout);
             exit(EXIT_OK);
         } else if (!strcmp(a, "--json")) {
-            o.mode = MODE_JSON;
+            o.mode = MODE_JSON, o.mode_set = 1;
         } else if (!strcmp(a, "--validate")) {
-            o.mode = MODE_VALIDATE;
+            o.mode = MODE_VALIDATE, o.mode_set = 1;
         } else if (!strcmp(a, "--count")) {
-            o.mode = MODE_COUNT;
+            o.mode = MODE_COUNT, o.mode_set = 1;
+        } else if (!strcmp(a, "--only") || !strcmp(a, "--drop")) {
+            parse_type_list(&o, a, cli_need_arg(argc, argv, &i), !strcmp(a, "--only"));
         } else if (a[0] == '-' && a[1]) {
             cli_usage_error("unknown option '%s'", a);
         } else {
@@ -51,6 +85,10 @@ static options parse_cmdline(int argc, char **argv)
             o.path = a;
         }
     }
+    if (o.filter && o.mode == MODE_VALIDATE)
+        cli_usage_error("--validate checks the whole stream: it does not take --only / --drop");
+    if (o.filter && !o.mode_set)
+        o.mode = MODE_FRAMES;
     return o;
 }
 
@@ -110,8 +148,7 @@ int main(int argc, char **argv)
             cli_die(EXIT_RUNTIME, "cannot open '%s': %m", o.path);
     }
     frame_reader_t *r = cli_reader_open(fd, strcmp(o.path, "-") ? o.path : "stdin");
-    if (!r)
-        cli_die(EXIT_RUNTIME, "out of memory");
+    frame_writer_t *w = o.mode == MODE_FRAMES ? cli_writer_open(1) : NULL;
     frame_t f;
     frame_init(&f);
     uint64_t counts[65536 / 64 * 64] = {0};
@@ -128,8 +165,15 @@ int main(int argc, char **argv)
         if (!cli_read(r, &f))
             break;
         const schema_type_t *s = schema_by_type(f.type);
+        if (o.filter && !o.keep[f.type]) {
+            total++;
+            continue;
+        }
         counts[f.type]++;
-        if (o.mode == MODE_JSON) {
+        if (o.mode == MODE_FRAMES) {
+            cli_check_write(w, frame_write_frame(w, &f), "frame");
+            cli_flush(w);
+        } else if (o.mode == MODE_JSON) {
             if (s) {
                 /* Build the line in memory so a bad payload prints nothing at all. */
                 rewind(line);
@@ -194,6 +238,8 @@ int main(int argc, char **argv)
                 printf("unknown-%zu %llu\n", t, (unsigned long long)counts[t]);
         }
     }
+    if (w)
+        cli_close_writer(w);
     fclose(line);
     free(line_buf);
     frame_free(&f);
