@@ -1,0 +1,604 @@
+/* Unit tests for lib/avdb (the Sec. 4.2 database file): write -> load round trip of every
+ * value, corrupt / truncated / wrong magic, version, CRC, NaN, sizes -> AVDB_EFORMAT with a
+ * message, merging shards (sentence boundaries kept; mismatched dims or names refused), and
+ * the KD-tree search against a brute-force reference computed here in double precision.
+ * `test_avdb --bench N` instead prints load / build / query times and recall@20 for N frames
+ * of dim_a 120, dim_v 147 (the figures in the avdb report). */
+#include <math.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <time.h>
+#include <unistd.h>
+#include <zlib.h>
+
+#include "avdb/avdb.h"
+#include "check.h"
+
+static char tmpdir[256];
+
+static const char *tpath(const char *name)
+{
+    static char buf[8][512];
+    static int k;
+    k = (k + 1) % 8;
+    snprintf(buf[k], sizeof buf[k], "%s/%s", tmpdir, name);
+    return buf[k];
+}
+
+static int read_all(const char *path, uint8_t **buf, size_t *len)
+{
+    FILE *f = fopen(path, "rb");
+    if (!f)
+        return -1;
+    fseek(f, 0, SEEK_END);
+    long n = ftell(f);
+    fseek(f, 0, SEEK_SET);
+    *buf = malloc(n > 0 ? (size_t)n : 1);
+    *len = fread(*buf, 1, (size_t)n, f);
+    fclose(f);
+    return *len == (size_t)n ? 0 : -1;
+}
+
+static int write_bytes(const char *path, const uint8_t *b, size_t n)
+{
+    FILE *f = fopen(path, "wb");
+    if (!f)
+        return -1;
+    size_t w = fwrite(b, 1, n, f);
+    fclose(f);
+    return w == n ? 0 : -1;
+}
+
+/* Layout facts from schemas/avdb.md (written independently of lib/avdb). */
+enum { HDR = 256, TABLE = 256, ENTRY = 32, DATA_START = 576 };
+static uint64_t rd64(const uint8_t *p)
+{
+    uint64_t v;
+    memcpy(&v, p, 8);
+    return v;
+}
+static void wr32(uint8_t *p, uint32_t v) { memcpy(p, &v, 4); }
+static uint64_t sec_off(const uint8_t *b, int id) { return rd64(b + TABLE + (id - 1) * ENTRY + 8); }
+static uint64_t sec_size(const uint8_t *b, int id) { return rd64(b + TABLE + (id - 1) * ENTRY + 16); }
+static void fix_sec_crc(uint8_t *b, int id)
+{
+    wr32(b + TABLE + (id - 1) * ENTRY + 24,
+         (uint32_t)crc32(0, b + sec_off(b, id), (uInt)sec_size(b, id)));
+}
+static void fix_hdr_crc(uint8_t *b)
+{
+    wr32(b + 20, 0);
+    wr32(b + 20, (uint32_t)crc32(0, b, DATA_START));
+}
+/* A section's CRC sits in the table, itself under the header CRC: fix both. */
+static void fix_crcs(uint8_t *b, int id)
+{
+    fix_sec_crc(b, id);
+    fix_hdr_crc(b);
+}
+
+static const char *const names3[] = {"jawOpen", "mouthClose", "mouthSmile_L"};
+
+static uint32_t rng = 12345;
+static float frand(void) /* uniform [0, 1) */
+{
+    rng = rng * 1664525u + 1013904223u;
+    return (float)((rng >> 8) / 16777216.0);
+}
+static float grand(void)
+{
+    float u = frand() + 1e-7f, v = frand();
+    return sqrtf(-2 * logf(u)) * cosf(6.2831853f * v);
+}
+
+/* A database of n frames in sentences of 7 frames: known values from frame index i. */
+static float val_a(uint64_t i, uint32_t j) { return (float)i * 0.5f + (float)j * 0.125f; }
+static float val_v(uint64_t i, uint32_t j) { return -(float)i + (float)j * 0.25f; }
+static float val_w(uint64_t i, uint32_t j) { return (float)((i + j) % 11) / 10.0f; }
+
+static avdb_builder_t *make_builder(uint32_t da, uint32_t dv, uint64_t n, const char *prefix)
+{
+    char err[256];
+    avdb_builder_t *b = avdb_builder_new(da, dv, 3, names3, err, sizeof err);
+    if (!b)
+        return NULL;
+    float a[64], v[64], w[3];
+    for (uint64_t i = 0; i < n; i++) {
+        if (i % 7 == 0) {
+            char nm[64];
+            snprintf(nm, sizeof nm, "%s/%03llu", prefix, (unsigned long long)(i / 7));
+            if (avdb_builder_sentence(b, nm, err, sizeof err)) {
+                avdb_builder_free(b);
+                return NULL;
+            }
+        }
+        for (uint32_t j = 0; j < da; j++)
+            a[j] = val_a(i, j);
+        for (uint32_t j = 0; j < dv; j++)
+            v[j] = val_v(i, j);
+        for (uint32_t j = 0; j < 3; j++)
+            w[j] = val_w(i, j);
+        if (avdb_builder_add(b, (int64_t)i * 10000, a, (float)(i % 5) / 4, v, w, err,
+                             sizeof err)) {
+            avdb_builder_free(b);
+            return NULL;
+        }
+    }
+    return b;
+}
+
+static void test_round_trip(void)
+{
+    char err[256];
+    avdb_builder_t *b = make_builder(5, 6, 30, "s1");
+    CHECK(b);
+    CHECK(avdb_builder_frames(b) == 30);
+    CHECK(avdb_builder_note(b, "face_model data/face.model\n", err, sizeof err) == 0);
+    CHECK(avdb_builder_note(b, "session s1\n", err, sizeof err) == 0);
+    int rc = avdb_builder_write(b, tpath("rt.avdb"), 1, err, sizeof err);
+    avdb_builder_free(b);
+    CHECK(rc == 0);
+    avdb_t *db;
+    rc = avdb_load(tpath("rt.avdb"), &db, err, sizeof err);
+    if (rc)
+        printf("  %s\n", err);
+    CHECK(rc == 0);
+    CHECK(avdb_n_frames(db) == 30 && avdb_dim_a(db) == 5 && avdb_dim_v(db) == 6 &&
+          avdb_n_exp(db) == 3);
+    CHECK(!strcmp(avdb_exp_name(db, 2), "mouthSmile_L"));
+    CHECK(!strcmp(avdb_notes(db), "face_model data/face.model\nsession s1\n"));
+    CHECK(avdb_has_index(db));
+    CHECK(avdb_n_sentences(db) == 5); /* 7+7+7+7+2 */
+    uint64_t first, count, end;
+    avdb_sentence(db, 4, &first, &count);
+    CHECK(first == 28 && count == 2);
+    CHECK(!strcmp(avdb_sentence_name(db, 1), "s1/001"));
+    CHECK(avdb_sentence_of(db, 13, &first, &end) == 1 && first == 7 && end == 14);
+    CHECK(avdb_sentence_of(db, 14, &first, &end) == 2 && first == 14 && end == 21);
+    CHECK(avdb_sentence_of(db, 29, &first, &end) == 4 && first == 28 && end == 30);
+    CHECK(avdb_sentence_of(db, 0, &first, &end) == 0 && first == 0 && end == 7);
+    for (uint64_t i = 0; i < 30; i++) {
+        CHECK(avdb_t_us(db, i) == (int64_t)i * 10000);
+        CHECK(avdb_silence(db, i) == (float)(i % 5) / 4);
+        for (uint32_t j = 0; j < 5; j++)
+            CHECK(avdb_a(db, i)[j] == val_a(i, j));
+        for (uint32_t j = 0; j < 6; j++)
+            CHECK(avdb_v(db, i)[j] == val_v(i, j));
+        for (uint32_t j = 0; j < 3; j++)
+            CHECK(avdb_w(db, i)[j] == val_w(i, j));
+    }
+    CHECK(avdb_a(db, 0) + 7 * 5 == avdb_a(db, 7)); /* rows contiguous */
+    avdb_free(db);
+    /* without index */
+    b = make_builder(5, 6, 3, "x");
+    CHECK(b && avdb_builder_write(b, tpath("noidx.avdb"), 0, err, sizeof err) == 0);
+    avdb_builder_free(b);
+    CHECK(avdb_load(tpath("noidx.avdb"), &db, err, sizeof err) == 0);
+    CHECK(!avdb_has_index(db));
+    uint64_t idx[2];
+    float d2[2];
+    float q[6] = {0};
+    CHECK(avdb_knn(db, AVDB_KEY_A, q, 2, 32, idx, d2, err, sizeof err) == AVDB_EARG);
+    CHECK(avdb_knn(db, AVDB_KEY_A, q, 2, 0, idx, d2, err, sizeof err) == 2);
+    CHECK(idx[0] == 0 && idx[1] == 1);
+    CHECK(avdb_build_index(db, err, sizeof err) == 0 && avdb_has_index(db));
+    CHECK(avdb_knn(db, AVDB_KEY_V, q, 5, 32, idx, d2, err, sizeof err) == 3); /* k > N */
+    avdb_free(db);
+    CHECK(access(tpath("noidx.avdb.tmp"), F_OK) != 0);
+}
+
+static void test_builder_rejects(void)
+{
+    char err[256] = "";
+    CHECK(!avdb_builder_new(0, 3, 3, names3, err, sizeof err) && err[0]);
+    CHECK(!avdb_builder_new(5000, 3, 3, names3, err, sizeof err));
+    const char *dup[] = {"a", "b", "a"};
+    CHECK(!avdb_builder_new(2, 3, 3, dup, err, sizeof err) && strstr(err, "twice"));
+    avdb_builder_t *b = avdb_builder_new(2, 2, 3, names3, err, sizeof err);
+    CHECK(b);
+    float a[2] = {1, NAN}, v[2] = {0, 0}, w[3] = {0, 0, 0};
+    CHECK(avdb_builder_add(b, 0, a, 0, v, w, err, sizeof err) == AVDB_EARG);
+    a[1] = 0;
+    CHECK(avdb_builder_add(b, 0, a, INFINITY, v, w, err, sizeof err) == AVDB_EARG);
+    CHECK(avdb_builder_frames(b) == 0);
+    char longname[80];
+    memset(longname, 'x', 70);
+    longname[70] = 0;
+    CHECK(avdb_builder_sentence(b, longname, err, sizeof err) == AVDB_EARG);
+    CHECK(avdb_builder_write(b, "/nonexistent-dir/x.avdb", 1, err, sizeof err) == AVDB_EIO);
+    CHECK(strstr(err, "/nonexistent-dir/x.avdb"));
+    avdb_builder_free(b);
+}
+
+/* Load the mutated bytes; expect AVDB_EFORMAT and a message containing want. */
+static int load_fails(const uint8_t *b, size_t n, const char *want)
+{
+    char err[256] = "";
+    if (write_bytes(tpath("bad.avdb"), b, n))
+        return 0;
+    avdb_t *db = (avdb_t *)1;
+    int rc = avdb_load(tpath("bad.avdb"), &db, err, sizeof err);
+    if (rc != AVDB_EFORMAT || db != NULL || !strstr(err, want)) {
+        printf("  rc %d, err '%s', want '%s'\n", rc, err, want);
+        if (rc == 0)
+            avdb_free(db);
+        return 0;
+    }
+    return 1;
+}
+
+static void test_corrupt(void)
+{
+    char err[256];
+    avdb_builder_t *b = make_builder(4, 3, 20, "c");
+    CHECK(b && avdb_builder_write(b, tpath("good.avdb"), 1, err, sizeof err) == 0);
+    avdb_builder_free(b);
+    uint8_t *g, *m;
+    size_t n;
+    CHECK(read_all(tpath("good.avdb"), &g, &n) == 0);
+    m = malloc(n + 64);
+    CHECK(m);
+#define RESET() memcpy(m, g, n)
+    RESET();
+    memcpy(m, "AVFMODEL", 8);
+    CHECK(load_fails(m, n, "magic"));
+    RESET();
+    wr32(m + 8, 2);
+    CHECK(load_fails(m, n, "version 2"));
+    CHECK(load_fails(g, n - 1, "truncated"));
+    CHECK(load_fails(g, 100, "too short"));
+    CHECK(load_fails(g, 0, "too short"));
+    RESET();
+    m[DATA_START - 1] ^= 1; /* inside the header area, covered by the header CRC */
+    CHECK(load_fails(m, n, "header CRC"));
+    /* a value of section a flipped */
+    RESET();
+    m[sec_off(m, 6) + 5] ^= 0x10;
+    CHECK(load_fails(m, n, "section a CRC"));
+    /* a NaN with the CRC fixed: caught by the finiteness check */
+    RESET();
+    float nan = NAN;
+    memcpy(m + sec_off(m, 7) + 4 * 7, &nan, 4);
+    fix_crcs(m, 7);
+    CHECK(load_fails(m, n, "v of frame 2 has a NaN"));
+    /* sizes inconsistent with the header (CRC fixed so the size check is what fires) */
+    RESET();
+    uint64_t big = 5000000;
+    memcpy(m + 32, &big, 8);
+    fix_hdr_crc(m);
+    CHECK(load_fails(m, n, "out of range"));
+    RESET();
+    uint64_t n19 = 19;
+    memcpy(m + 32, &n19, 8);
+    fix_hdr_crc(m);
+    CHECK(load_fails(m, n, "bytes, the header sizes need"));
+    RESET();
+    wr32(m + 44, 4096 * 2);
+    fix_hdr_crc(m);
+    CHECK(load_fails(m, n, "out of range"));
+    /* a section pointing outside the file */
+    RESET();
+    uint64_t off = n + 64 * 100;
+    memcpy(m + TABLE + 5 * ENTRY + 8, &off, 8);
+    fix_hdr_crc(m);
+    CHECK(load_fails(m, n, "outside"));
+    /* sentence records that do not tile the frames */
+    RESET();
+    uint64_t cnt = 8;
+    memcpy(m + sec_off(m, 2) + 8, &cnt, 8);
+    fix_crcs(m, 2);
+    CHECK(load_fails(m, n, "sentence 1"));
+    /* the index blob: flipped byte -> CRC; a wrong row count with the CRC fixed -> refused
+     * before FLANN sees it */
+    RESET();
+    CHECK(sec_size(m, 9) > 80);
+    m[sec_off(m, 9) + sec_size(m, 9) / 2] ^= 0xff;
+    CHECK(load_fails(m, n, "index_a CRC"));
+    RESET();
+    m[sec_off(m, 10) + 48] = 21;
+    fix_crcs(m, 10);
+    CHECK(load_fails(m, n, "the v index covers 21 x 3"));
+    RESET();
+    memset(m + sec_off(m, 9), 'x', 16);
+    fix_crcs(m, 9);
+    CHECK(load_fails(m, n, "not a FLANN"));
+    /* notes not NUL-terminated */
+    RESET();
+    m[sec_off(m, 3) + sec_size(m, 3) - 1] = 'x';
+    fix_crcs(m, 3);
+    CHECK(load_fails(m, n, "notes"));
+    /* every truncation length fails cleanly */
+    for (size_t k = 0; k < n; k += n / 37 + 1)
+        CHECK(load_fails(g, k, k < DATA_START ? "too short" : "truncated"));
+    /* single-byte flips anywhere (CRC-protected everywhere) */
+    for (size_t k = 0; k < n; k += n / 53 + 1) {
+        RESET();
+        m[k] ^= 0x5a;
+        char e2[256];
+        avdb_t *db;
+        CHECK(write_bytes(tpath("bad.avdb"), m, n) == 0);
+        int rc = avdb_load(tpath("bad.avdb"), &db, e2, sizeof e2);
+        if (rc == 0) { /* only padding between sections is not covered */
+            avdb_free(db);
+            continue;
+        }
+        CHECK(rc == AVDB_EFORMAT && e2[0]);
+    }
+    char e3[256];
+    avdb_t *db;
+    CHECK(avdb_load(tpath("missing.avdb"), &db, e3, sizeof e3) == AVDB_EIO && strstr(e3, "missing"));
+    free(g);
+    free(m);
+}
+
+static void test_merge(void)
+{
+    char err[256];
+    avdb_builder_t *b1 = make_builder(4, 3, 10, "A"), *b2 = make_builder(4, 3, 9, "B");
+    CHECK(b1 && b2);
+    CHECK(avdb_builder_note(b1, "session A\n", err, sizeof err) == 0);
+    CHECK(avdb_builder_write(b1, tpath("A.avdb"), 0, err, sizeof err) == 0);
+    CHECK(avdb_builder_write(b2, tpath("B.avdb"), 0, err, sizeof err) == 0);
+    avdb_builder_free(b1);
+    avdb_builder_free(b2);
+    avdb_t *da, *db;
+    CHECK(avdb_load(tpath("A.avdb"), &da, err, sizeof err) == 0);
+    CHECK(avdb_load(tpath("B.avdb"), &db, err, sizeof err) == 0);
+    avdb_builder_t *m = avdb_builder_new(4, 3, 3, names3, err, sizeof err);
+    CHECK(m);
+    CHECK(avdb_builder_add_db(m, da, err, sizeof err) == 0);
+    CHECK(avdb_builder_add_db(m, db, err, sizeof err) == 0);
+    CHECK(avdb_builder_frames(m) == 19);
+    CHECK(avdb_builder_write(m, tpath("AB.avdb"), 1, err, sizeof err) == 0);
+    avdb_builder_free(m);
+    avdb_t *ab;
+    CHECK(avdb_load(tpath("AB.avdb"), &ab, err, sizeof err) == 0);
+    /* A: 7 + 3, B: 7 + 2; a boundary between the shards even though A's last was short */
+    CHECK(avdb_n_sentences(ab) == 4);
+    uint64_t f, c;
+    avdb_sentence(ab, 1, &f, &c);
+    CHECK(f == 7 && c == 3 && !strcmp(avdb_sentence_name(ab, 1), "A/001"));
+    avdb_sentence(ab, 2, &f, &c);
+    CHECK(f == 10 && c == 7 && !strcmp(avdb_sentence_name(ab, 2), "B/000"));
+    CHECK(avdb_a(ab, 10)[1] == val_a(0, 1) && avdb_w(ab, 18)[2] == val_w(8, 2));
+    CHECK(avdb_t_us(ab, 11) == 10000);
+    CHECK(avdb_has_index(ab));
+    avdb_free(ab);
+    /* mismatched dims / names */
+    avdb_builder_t *x = avdb_builder_new(5, 3, 3, names3, err, sizeof err);
+    CHECK(x && avdb_builder_add_db(x, da, err, sizeof err) == AVDB_EARG && strstr(err, "dim_a"));
+    avdb_builder_free(x);
+    const char *other[] = {"jawOpen", "mouthClose", "mouthSmile_R"};
+    x = avdb_builder_new(4, 3, 3, other, err, sizeof err);
+    CHECK(x && avdb_builder_add_db(x, da, err, sizeof err) == AVDB_EARG &&
+          strstr(err, "mouthSmile_R"));
+    CHECK(avdb_builder_frames(x) == 0);
+    avdb_builder_free(x);
+    avdb_free(da);
+    avdb_free(db);
+}
+
+/* brute-force k nearest in double precision */
+static void ref_knn(const float *x, uint64_t n, uint32_t dim, const float *q, int k, uint64_t *out)
+{
+    double *best = malloc((size_t)k * sizeof *best);
+    for (int j = 0; j < k; j++)
+        best[j] = INFINITY;
+    for (uint64_t i = 0; i < n; i++) {
+        double s = 0;
+        for (uint32_t c = 0; c < dim; c++)
+            s += ((double)x[i * dim + c] - q[c]) * ((double)x[i * dim + c] - q[c]);
+        int j = k - 1;
+        if (s >= best[j])
+            continue;
+        while (j > 0 && best[j - 1] > s) {
+            best[j] = best[j - 1];
+            out[j] = out[j - 1];
+            j--;
+        }
+        best[j] = s;
+        out[j] = i;
+    }
+    free(best);
+}
+
+static void test_knn(void)
+{
+    char err[256];
+    enum { N = 3000, DA = 16, DV = 12, K = 20, Q = 40 };
+    const char *nm[] = {"e0", "e1"};
+    avdb_builder_t *b = avdb_builder_new(DA, DV, 2, nm, err, sizeof err);
+    CHECK(b);
+    /* clustered, as speech frames are (runs of one phone state): 100 centres, small spread */
+    float a[DA], v[DV], w[2] = {0.5f, 0.25f}, ca[DA], cv[DV];
+    for (int i = 0; i < N; i++) {
+        if (i % 30 == 0) {
+            for (int j = 0; j < DA; j++)
+                ca[j] = 4 * grand();
+            for (int j = 0; j < DV; j++)
+                cv[j] = 4 * grand();
+        }
+        for (int j = 0; j < DA; j++)
+            a[j] = ca[j] + grand();
+        for (int j = 0; j < DV; j++)
+            v[j] = cv[j] + grand() * (1 + j % 3);
+        CHECK(avdb_builder_add(b, i * 10000, a, 0, v, w, err, sizeof err) == 0);
+    }
+    CHECK(avdb_builder_write(b, tpath("knn.avdb"), 1, err, sizeof err) == 0);
+    avdb_builder_free(b);
+    avdb_t *db;
+    CHECK(avdb_load(tpath("knn.avdb"), &db, err, sizeof err) == 0);
+    uint64_t idx[K], ref[K];
+    float d2[K];
+    int hits = 0, total = 0;
+    for (int key = 0; key < 2; key++) {
+        uint32_t dim = key ? DV : DA;
+        for (int t = 0; t < Q; t++) {
+            float q[DA];
+            const float *near = key ? avdb_v(db, (uint64_t)t * 71) : avdb_a(db, (uint64_t)t * 71);
+            for (uint32_t j = 0; j < dim; j++)
+                q[j] = near[j] + grand();
+            ref_knn(key ? avdb_v(db, 0) : avdb_a(db, 0), N, dim, q, K, ref);
+            /* exact scan: the same set in the same order, distances right */
+            CHECK(avdb_knn(db, key, q, K, 0, idx, d2, err, sizeof err) == K);
+            for (int j = 0; j < K; j++) {
+                CHECK(idx[j] == ref[j]);
+                const float *x = key ? avdb_v(db, idx[j]) : avdb_a(db, idx[j]);
+                double s = 0;
+                for (uint32_t c = 0; c < dim; c++)
+                    s += ((double)x[c] - q[c]) * ((double)x[c] - q[c]);
+                CHECK_NEAR(d2[j], s, 1e-4 * s + 1e-6);
+                if (j)
+                    CHECK(d2[j] >= d2[j - 1]);
+            }
+            /* KD-tree */
+            int got = avdb_knn(db, key, q, K, 256, idx, d2, err, sizeof err);
+            CHECK(got == K);
+            for (int j = 0; j < K; j++)
+                for (int r = 0; r < K; r++)
+                    if (idx[j] == ref[r]) {
+                        hits++;
+                        break;
+                    }
+            total += K;
+        }
+    }
+    double recall = (double)hits / total;
+    printf("  recall@20 at checks 256: %.3f\n", recall);
+    CHECK(recall >= 0.9);
+    CHECK(avdb_knn(db, 7, avdb_a(db, 0), K, 0, idx, d2, err, sizeof err) == AVDB_EARG);
+    /* a database point is its own nearest neighbour */
+    CHECK(avdb_knn(db, AVDB_KEY_V, avdb_v(db, 1234), 1, 64, idx, d2, err, sizeof err) == 1);
+    CHECK(idx[0] == 1234 && d2[0] == 0);
+    avdb_free(db);
+}
+
+static double now_s(void)
+{
+    struct timespec t;
+    clock_gettime(CLOCK_MONOTONIC, &t);
+    return t.tv_sec + t.tv_nsec * 1e-9;
+}
+
+/* Timing of the stored vs rebuilt index for n frames of dim_a 120, dim_v 147 (clustered data:
+ * runs of similar frames, as speech gives). Prints one line per figure. */
+static int bench(uint64_t n)
+{
+    char err[256];
+    enum { DA = 120, DV = 147, K = 20, Q = 200 };
+    const char *nm[] = {"jawOpen"};
+    avdb_builder_t *b = avdb_builder_new(DA, DV, 1, nm, err, sizeof err);
+    float a[DA], v[DV], ca[DA], cv[DV], w[1] = {0};
+    for (uint64_t i = 0; i < n; i++) {
+        if (i % 10 == 0) { /* a new "phone": centre of a cluster */
+            for (int j = 0; j < DA; j++)
+                ca[j] = frand() < 0.05f ? frand() : 0;
+            for (int j = 0; j < DV; j++)
+                cv[j] = grand();
+        }
+        for (int j = 0; j < DA; j++)
+            a[j] = ca[j] + 0.02f * grand();
+        for (int j = 0; j < DV; j++)
+            v[j] = cv[j] + 0.1f * grand();
+        if (avdb_builder_add(b, (int64_t)i * 10000, a, 0, v, w, err, sizeof err)) {
+            fprintf(stderr, "%s\n", err);
+            return 1;
+        }
+    }
+    double t0 = now_s();
+    if (avdb_builder_write(b, tpath("bench.avdb"), 1, err, sizeof err) ||
+        avdb_builder_write(b, tpath("bench-noidx.avdb"), 0, err, sizeof err)) {
+        fprintf(stderr, "%s\n", err);
+        return 1;
+    }
+    double t1 = now_s();
+    avdb_builder_free(b);
+    struct stat st1, st2;
+    stat(tpath("bench.avdb"), &st1);
+    stat(tpath("bench-noidx.avdb"), &st2);
+    avdb_t *db, *db2;
+    double t2 = now_s();
+    if (avdb_load(tpath("bench.avdb"), &db, err, sizeof err))
+        return fprintf(stderr, "%s\n", err), 1;
+    double t3 = now_s();
+    if (avdb_load(tpath("bench-noidx.avdb"), &db2, err, sizeof err))
+        return fprintf(stderr, "%s\n", err), 1;
+    double t4 = now_s();
+    avdb_build_index(db2, err, sizeof err);
+    double t5 = now_s();
+    printf("N %llu dim_a %d dim_v %d: file %.1f MB with index, %.1f MB without\n",
+           (unsigned long long)n, DA, DV, st1.st_size / 1e6, st2.st_size / 1e6);
+    printf("write with index + write without (includes building the trees): %.2f s\n", t1 - t0);
+    printf("load with stored index: %.2f s; load without: %.2f s; build trees at load: %.2f s\n",
+           t3 - t2, t4 - t3, t5 - t4);
+    uint64_t idx[K];
+    float d2[K];
+    double te = now_s();
+    for (int key = 0; key < 2; key++)
+        for (int t = 0; t < Q; t++)
+            avdb_knn(db, key, key ? avdb_v(db, (uint64_t)t * 97) : avdb_a(db, (uint64_t)t * 97), K,
+                     0, idx, d2, err, sizeof err);
+    printf("exact scan: %.2f ms/query\n", (now_s() - te) / (2 * Q) * 1e3);
+    /* the same noisy queries (near database frames) for every setting */
+    int checks_list[] = {32, 64, 128, 256};
+    for (int c = 0; c < 4; c++) {
+        for (int which = 0; which < 2; which++) {
+            avdb_t *d = which ? db2 : db;
+            int hits = 0;
+            double tsum = 0;
+            rng = 777;
+            for (int key = 0; key < 2; key++)
+                for (int t = 0; t < Q; t++) {
+                    const float *src = key ? avdb_v(d, (uint64_t)(frand() * n)) : avdb_a(d, (uint64_t)(frand() * n));
+                    float q[DV];
+                    for (int j = 0; j < (key ? DV : DA); j++)
+                        q[j] = src[j] + (key ? 0.1f : 0.02f) * grand();
+                    uint64_t ex[K];
+                    double t6 = now_s();
+                    int got = avdb_knn(d, key, q, K, checks_list[c], idx, d2, err, sizeof err);
+                    tsum += now_s() - t6;
+                    avdb_knn(d, key, q, K, 0, ex, d2, err, sizeof err);
+                    for (int j = 0; j < got; j++)
+                        for (int r = 0; r < K; r++)
+                            if (idx[j] == ex[r]) {
+                                hits++;
+                                break;
+                            }
+                }
+            printf("checks %3d (%s index): %.3f ms/query, recall@20 %.3f\n", checks_list[c],
+                   which ? "rebuilt" : "stored", tsum / (2 * Q) * 1e3,
+                   (double)hits / (2 * Q * K));
+        }
+    }
+    avdb_free(db);
+    avdb_free(db2);
+    return 0;
+}
+
+int main(int argc, char **argv)
+{
+    snprintf(tmpdir, sizeof tmpdir, "/tmp/test_avdb.XXXXXX");
+    if (!mkdtemp(tmpdir))
+        return 1;
+    if (argc == 3 && !strcmp(argv[1], "--bench")) {
+        int rc = bench((uint64_t)atoll(argv[2]));
+        unlink(tpath("bench.avdb"));
+        unlink(tpath("bench-noidx.avdb"));
+        rmdir(tmpdir);
+        return rc;
+    }
+    RUN(test_round_trip);
+    RUN(test_builder_rejects);
+    RUN(test_corrupt);
+    RUN(test_merge);
+    RUN(test_knn);
+    const char *files[] = {"rt.avdb", "noidx.avdb", "good.avdb", "bad.avdb", "A.avdb",
+                           "B.avdb", "AB.avdb", "knn.avdb"};
+    for (size_t i = 0; i < sizeof files / sizeof *files; i++)
+        unlink(tpath(files[i]));
+    rmdir(tmpdir);
+    CHECK_EXIT();
+}
