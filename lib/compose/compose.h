@@ -1,0 +1,50 @@
+/* Composition of the visual expression and the regressed mouth (paper Sec. 5.4):
+ *
+ *   w_t = B+ M B w^M_t + B+ (I - M) B w^exp_t
+ *
+ * B is the face model's expression basis (3V x n_exp, ml_expr_basis for one identity), M the
+ * diagonal 0/1 mask of a region's vertex coordinates (the mouth region), B+ = (B^T B)+ B^T the
+ * pseudo-inverse. Both n_exp x n_exp products P_M = B+ M B and P_R = B+ (I - M) B are formed
+ * once at compose_new (B^T B and B^T M B with OpenBLAS, the pseudo-inverse solve with LAPACKE),
+ * so that each frame costs two small matrix-vector products. The result is clamped to [0, 1].
+ *
+ * lib/ convention: 0 or a negative COMPOSE_E* code with a message in the caller's err buffer;
+ * nothing is printed. A compose_t is immutable after compose_new (apply may run on threads). */
+#ifndef AVFACE_COMPOSE_H
+#define AVFACE_COMPOSE_H
+
+#include <stddef.h>
+
+#include "model/model.h"
+
+enum {
+    COMPOSE_OK = 0,
+    COMPOSE_EARG = -1,   /* unknown region, empty region, bad size */
+    COMPOSE_ENOMEM = -2,
+    COMPOSE_ESOLVE = -3, /* the LAPACKE solve failed */
+};
+
+typedef struct compose compose_t;
+
+/* Precompute P_M and P_R for model m, identity w_id (ml_n_id floats; NULL = neutral; for the
+ * ICT additive model B does not depend on it) and the region named region (e.g.
+ * ML_REGION_MOUTH). NULL on failure with err set ("no region 'x' in the model (regions: ...)",
+ * out of memory, solve failure). The model may be freed after this call. */
+compose_t *compose_new(const ml_model_t *m, const float *w_id, const char *region, char *err,
+                       size_t errsz);
+void compose_free(compose_t *c);
+
+/* Number of expression weights (the length of every vector below). */
+size_t compose_n_exp(const compose_t *c);
+/* Vertices in the region used for M. */
+size_t compose_region_vertices(const compose_t *c);
+
+/* out = clamp(P_M w_mouth + P_R w_exp, 0, 1), n_exp floats each; w_mouth NULL (no MOUTH for
+ * this frame) gives out = clamp(w_exp). out may alias neither input. */
+void compose_apply(const compose_t *c, const float *w_mouth, const float *w_exp, float *out);
+
+/* The precomputed n_exp x n_exp row-major matrices (for tests and inspection). */
+const double *compose_pm(const compose_t *c);
+const double *compose_pr(const compose_t *c);
+
+#endif
