@@ -1,0 +1,529 @@
+/* Lip motion regression, paper Sec. 5.3 (contract and equations in lipreg.h). */
+#include "lipreg/lipreg.h"
+
+#include <float.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "util/err.h"
+
+/* A candidate sequence: centre frame k of the database, the range [first, end) of its sentence
+ * that the subsequence k-f..k+f is clamped into, and its Eq. 1 distance to the input frame. */
+typedef struct {
+    uint64_t k, first, end;
+    float d;
+} cand_t;
+
+/* One frame kept for dynamic programming. */
+typedef struct {
+    float c_audio, c_visual, beta;
+    int delta;
+    int n;      /* candidates */
+    int choice; /* after solve */
+    cand_t *cand;
+    double *C;  /* Viterbi cost of the best path ending in each candidate (edges so far) */
+    int *back;  /* its predecessor in the previous frame */
+} dp_frame_t;
+
+/* What one input frame resolves to before the search. */
+typedef struct {
+    const float *a[LIPREG_MAX_F + 1]; /* a_{t-j}, every entry set when audio is used */
+    const float *v;                   /* NULL when the visual term and v-tree are dropped */
+    float c_audio, c_visual, beta;
+    int neutral;
+    int delta;
+} frame_info_t;
+
+struct lipreg {
+    const avdb_t *db;
+    lipreg_opts_t o;
+    uint32_t da, dv, ne;
+    uint64_t N;
+    double n_lip; /* vertices in a v row (dim_v / 3) */
+    float *v0, *w0;
+    uint64_t *idx;
+    float *dist2;
+    cand_t *cand; /* the current frame's candidates (up to 2K) */
+    int n_cand;
+    /* greedy state */
+    int have_prev;
+    cand_t prev;
+    /* energy: closed segments, and the open one (its first d, its edges, its frames) */
+    double energy_closed, seg_first_d, seg_edges;
+    uint64_t frames_closed, seg_frames;
+    /* dynamic programming */
+    dp_frame_t *dp;
+    size_t dp_n, dp_cap;
+    int dp_solved;
+};
+
+void lipreg_opts_default(lipreg_opts_t *o)
+{
+    *o = (lipreg_opts_t){
+        .K = 20,
+        .f = 2,
+        .alpha = 5.0f,
+        .beta_scale = 2.7f,
+        .silence_threshold = 0.4f,
+        .cv_threshold = 0.5f,
+        .checks = 128,
+        .full_search = 0,
+        .mode = LIPREG_FUSED,
+    };
+}
+
+float lipreg_beta(float scale, float c_audio, float c_visual)
+{
+    if (!(c_visual > 0))
+        return 0.0f;
+    return scale * expf(-c_audio / c_visual);
+}
+
+lipreg_t *lipreg_new(const avdb_t *db, const float *v_neutral, const lipreg_opts_t *o,
+                     char *err, size_t errsz)
+{
+    if (!db || !v_neutral || !o) {
+        err_set(err, errsz, "lipreg_new: NULL database, neutral lip vector or options");
+        return NULL;
+    }
+    if (o->K < 1 || o->K > LIPREG_MAX_K) {
+        err_set(err, errsz, "K = %d out of range 1..%d", o->K, LIPREG_MAX_K);
+        return NULL;
+    }
+    if (o->f < 0 || o->f > LIPREG_MAX_F) {
+        err_set(err, errsz, "f = %d out of range 0..%d", o->f, LIPREG_MAX_F);
+        return NULL;
+    }
+    if (!(o->alpha >= 0) || !isfinite(o->alpha) || !(o->beta_scale >= 0) ||
+        !isfinite(o->beta_scale) || !isfinite(o->silence_threshold) ||
+        !isfinite(o->cv_threshold)) {
+        err_set(err, errsz, "alpha and beta scale must be finite and >= 0, thresholds finite");
+        return NULL;
+    }
+    if (o->mode != LIPREG_FUSED && o->mode != LIPREG_AUDIO_ONLY &&
+        o->mode != LIPREG_VISUAL_KNN) {
+        err_set(err, errsz, "unknown regression mode %d", (int)o->mode);
+        return NULL;
+    }
+    if (avdb_n_frames(db) < 1) {
+        err_set(err, errsz, "the database has no frames");
+        return NULL;
+    }
+    if (!o->full_search && o->checks > 0 && !avdb_has_index(db)) {
+        err_set(err, errsz,
+                "the database has no KD-tree indices (rebuild it with them, or search "
+                "exactly with --checks 0 or --full-search)");
+        return NULL;
+    }
+    lipreg_t *r = calloc(1, sizeof *r);
+    if (!r) {
+        err_set(err, errsz, "out of memory");
+        return NULL;
+    }
+    r->db = db;
+    r->o = *o;
+    r->da = avdb_dim_a(db);
+    r->dv = avdb_dim_v(db);
+    r->ne = avdb_n_exp(db);
+    r->N = avdb_n_frames(db);
+    r->n_lip = r->dv >= 3 ? r->dv / 3.0 : 1.0;
+    r->v0 = malloc(sizeof(float) * (r->dv ? r->dv : 1));
+    r->w0 = calloc(r->ne ? r->ne : 1, sizeof(float));
+    r->idx = malloc(sizeof(uint64_t) * (size_t)o->K);
+    r->dist2 = malloc(sizeof(float) * (size_t)o->K);
+    r->cand = malloc(sizeof(cand_t) * (size_t)(2 * o->K + 1));
+    if (!r->v0 || !r->w0 || !r->idx || !r->dist2 || !r->cand) {
+        lipreg_free(r);
+        err_set(err, errsz, "out of memory");
+        return NULL;
+    }
+    memcpy(r->v0, v_neutral, sizeof(float) * r->dv);
+    return r;
+}
+
+static void dp_clear(lipreg_t *r)
+{
+    for (size_t t = 0; t < r->dp_n; t++)
+        free(r->dp[t].cand); /* one block holds cand, C and back */
+    r->dp_n = 0;
+    r->dp_solved = 0;
+}
+
+void lipreg_free(lipreg_t *r)
+{
+    if (!r)
+        return;
+    dp_clear(r);
+    free(r->dp);
+    free(r->v0);
+    free(r->w0);
+    free(r->idx);
+    free(r->dist2);
+    free(r->cand);
+    free(r);
+}
+
+static void close_segment(lipreg_t *r)
+{
+    if (r->seg_frames)
+        r->energy_closed += r->seg_frames == 1 ? r->seg_first_d : r->seg_edges;
+    r->frames_closed += r->seg_frames;
+    r->seg_frames = 0;
+    r->seg_first_d = r->seg_edges = 0;
+}
+
+void lipreg_reset(lipreg_t *r)
+{
+    close_segment(r);
+    r->have_prev = 0;
+    dp_clear(r);
+}
+
+double lipreg_energy(const lipreg_t *r)
+{
+    double e = r->energy_closed;
+    if (r->seg_frames)
+        e += r->seg_frames == 1 ? r->seg_first_d : r->seg_edges;
+    return e;
+}
+
+uint64_t lipreg_energy_frames(const lipreg_t *r)
+{
+    return r->frames_closed + r->seg_frames;
+}
+
+int lipreg_blend(float c_audio, const float *w_audio, float c_visual, const float *w_visual,
+                 uint32_t n, float *out)
+{
+    float s = c_audio + c_visual;
+    if (!(s > 0)) {
+        memset(out, 0, sizeof(float) * n);
+        return 1;
+    }
+    for (uint32_t i = 0; i < n; i++)
+        out[i] = (c_audio * w_audio[i] + c_visual * w_visual[i]) / s;
+    return 0;
+}
+
+/* ---- Eq. 1 ------------------------------------------------------------------------------ */
+
+static inline float sqdist(const float *x, const float *y, uint32_t n)
+{
+    float s = 0;
+    for (uint32_t i = 0; i < n; i++) {
+        float e = x[i] - y[i];
+        s += e * e;
+    }
+    return s;
+}
+
+/* Row j (j in -f..f, or a continuation beyond) of candidate c's subsequence: frame k + j
+ * clamped into its sentence. */
+static inline uint64_t seq_frame(const cand_t *c, int64_t j)
+{
+    int64_t i = (int64_t)c->k + j;
+    if (i < (int64_t)c->first)
+        i = (int64_t)c->first;
+    if (i >= (int64_t)c->end)
+        i = (int64_t)c->end - 1;
+    return (uint64_t)i;
+}
+
+static inline const float *seq_v(const lipreg_t *r, const cand_t *c, int64_t j)
+{
+    return c->k == LIPREG_NEUTRAL ? r->v0 : avdb_v(r->db, seq_frame(c, j));
+}
+
+/* Eq. 1: d(t,k) = sum_{j=-f..0} ||a_{t+j} - a_{k+j}||^2 + beta ||v_t - v_k||^2, the database's
+ * a_{k+j} clamped into k's sentence. */
+static float eq1(const lipreg_t *r, const frame_info_t *in, const cand_t *c)
+{
+    float d = 0;
+    if (in->a[0])
+        for (int j = 0; j <= r->o.f; j++)
+            d += sqdist(in->a[j], avdb_a(r->db, seq_frame(c, -j)), r->da);
+    if (in->v && in->beta > 0)
+        d += in->beta * sqdist(in->v, avdb_v(r->db, c->k), r->dv);
+    return d;
+}
+
+/* dis of Eq. 3, generalised to consecutive outputs delta database frames apart. The previous
+ * choice's sequence p, shifted by delta, is compared with the new one q on the frames they
+ * share, as the mean squared vertex distance:
+ *
+ *   delta <= 2f:  dis = 1 / ((2f+1-delta) n) sum_{j=-f}^{f-delta} sum_{i=1}^{n}
+ *                       ||v_i(w^{p+j+delta}) - v_i(w^{q+j})||^2
+ *   delta >  2f:  dis = 1 / n sum_i ||v_i(w^{p+delta}) - v_i(w^q)||^2   (no overlap: the
+ *                       previous sequence's continuation frame p+delta, within its sentence,
+ *                       against the new centre)
+ *
+ * With delta = 1 this is the paper's dis exactly: j = -f..f-1, 1/(2fn), p+j+1 against q+j.
+ * v_i(w^m) is row m of the database's v (the lip vector of w_m on the neutral identity);
+ * indices are clamped into each candidate's sentence; the neutral sequence is v(0) throughout. */
+static double dis(const lipreg_t *r, const cand_t *p, const cand_t *q, int delta)
+{
+    int f = r->o.f;
+    if (delta < 0)
+        delta = 0;
+    if (delta <= 2 * f) {
+        double s = 0;
+        for (int j = -f; j <= f - delta; j++)
+            s += sqdist(seq_v(r, p, j + delta), seq_v(r, q, j), r->dv);
+        return s / ((double)(2 * f + 1 - delta) * r->n_lip);
+    }
+    return sqdist(seq_v(r, p, delta), seq_v(r, q, 0), r->dv) / r->n_lip;
+}
+
+/* ---- candidates ------------------------------------------------------------------------- */
+
+static int resolve(const lipreg_t *r, const lipreg_frame_t *in, frame_info_t *fi, char *err,
+                   size_t errsz)
+{
+    memset(fi, 0, sizeof *fi);
+    int use_a = in->a[0] != NULL && r->o.mode != LIPREG_VISUAL_KNN;
+    int use_v = in->v != NULL && r->o.mode != LIPREG_AUDIO_ONLY;
+    if (use_a) {
+        fi->a[0] = in->a[0];
+        for (int j = 1; j <= r->o.f; j++)
+            fi->a[j] = in->a[j] ? in->a[j] : fi->a[j - 1];
+        if (!isfinite(in->silence))
+            return err_fail(err, errsz, LIPREG_EARG, "silence element is not finite");
+    }
+    fi->v = use_v ? in->v : NULL;
+    /* c^a: the silence detector on the PSPP frame (Sec. 5.3); no audio counts as silence. */
+    fi->c_audio = use_a && !(in->silence > r->o.silence_threshold) ? 1.0f : 0.0f;
+    fi->c_visual = use_v && in->c_visual > 0 ? in->c_visual : 0.0f;
+    fi->beta = lipreg_beta(r->o.beta_scale, fi->c_audio, fi->c_visual);
+    fi->neutral = fi->c_audio == 0 && fi->c_visual < r->o.cv_threshold;
+    fi->delta = in->delta < 0 ? 0 : in->delta;
+    return LIPREG_OK;
+}
+
+static void add_cand(lipreg_t *r, uint64_t k)
+{
+    for (int i = 0; i < r->n_cand; i++)
+        if (r->cand[i].k == k)
+            return;
+    cand_t *c = &r->cand[r->n_cand++];
+    c->k = k;
+    avdb_sentence_of(r->db, k, &c->first, &c->end);
+}
+
+static int knn(lipreg_t *r, int key, const float *q, char *err, size_t errsz)
+{
+    int n = avdb_knn(r->db, key, q, r->o.K, r->o.checks, r->idx, r->dist2, err, errsz);
+    if (n < 0)
+        return LIPREG_EDB;
+    for (int i = 0; i < n; i++)
+        if (r->idx[i] < r->N)
+            add_cand(r, r->idx[i]);
+    return LIPREG_OK;
+}
+
+/* Fig. 4's reference: exact Eq. 1 over every database frame, keeping the 2K smallest. */
+static void full_search(lipreg_t *r, const frame_info_t *fi)
+{
+    int cap = 2 * r->o.K;
+    int worst = 0;
+    r->n_cand = 0;
+    uint32_t ns = avdb_n_sentences(r->db);
+    for (uint32_t s = 0; s < ns; s++) {
+        uint64_t first, count;
+        avdb_sentence(r->db, s, &first, &count);
+        for (uint64_t k = first; k < first + count; k++) {
+            cand_t c = {k, first, first + count, 0};
+            c.d = eq1(r, fi, &c);
+            if (r->n_cand < cap) {
+                r->cand[r->n_cand++] = c;
+                if (r->n_cand == cap)
+                    for (int i = 0; i < cap; i++)
+                        if (r->cand[i].d > r->cand[worst].d)
+                            worst = i;
+            } else if (c.d < r->cand[worst].d) {
+                r->cand[worst] = c;
+                for (int i = 0; i < cap; i++)
+                    if (r->cand[i].d > r->cand[worst].d)
+                        worst = i;
+            }
+        }
+    }
+}
+
+/* Fill r->cand for frame fi: the neutral sequence alone, the full search, or the two trees. */
+static int candidates(lipreg_t *r, const frame_info_t *fi, char *err, size_t errsz)
+{
+    r->n_cand = 0;
+    if (fi->neutral) {
+        r->cand[0] = (cand_t){LIPREG_NEUTRAL, 0, 0, 0.0f};
+        r->n_cand = 1;
+        return LIPREG_OK;
+    }
+    if (r->o.full_search) {
+        full_search(r, fi);
+        return LIPREG_OK;
+    }
+    int rc;
+    if (fi->a[0] && (rc = knn(r, AVDB_KEY_A, fi->a[0], err, errsz)))
+        return rc;
+    if (fi->v && (rc = knn(r, AVDB_KEY_V, fi->v, err, errsz)))
+        return rc;
+    for (int i = 0; i < r->n_cand; i++)
+        r->cand[i].d = eq1(r, fi, &r->cand[i]);
+    if (!r->n_cand)
+        return err_fail(err, errsz, LIPREG_EDB, "the KD-tree search found no candidate");
+    return LIPREG_OK;
+}
+
+static void fill_out(const lipreg_t *r, const frame_info_t *fi, const cand_t *c, double D,
+                     int n_cand, lipreg_out_t *out)
+{
+    out->c_audio = fi->c_audio;
+    out->c_visual = fi->c_visual;
+    out->beta = fi->beta;
+    out->source = c->k == LIPREG_NEUTRAL ? 1 : 0;
+    out->k = c->k;
+    out->d = c->d;
+    out->D = D;
+    out->n_cand = n_cand;
+    out->w = c->k == LIPREG_NEUTRAL ? r->w0 : avdb_w(r->db, c->k);
+}
+
+/* ---- greedy search ---------------------------------------------------------------------- */
+
+int lipreg_push(lipreg_t *r, const lipreg_frame_t *in, lipreg_out_t *out, char *err,
+                size_t errsz)
+{
+    frame_info_t fi;
+    int rc = resolve(r, in, &fi, err, errsz);
+    if (!rc)
+        rc = candidates(r, &fi, err, errsz);
+    if (rc)
+        return rc;
+    int best = 0;
+    double bestD;
+    if (!r->have_prev) {
+        /* First frame: the candidate of minimum Eq. 1. */
+        for (int i = 1; i < r->n_cand; i++)
+            if (r->cand[i].d < r->cand[best].d)
+                best = i;
+        bestD = r->cand[best].d;
+        r->seg_first_d = bestD;
+    } else {
+        /* Eq. 3 with p fixed to the previous choice. */
+        bestD = DBL_MAX;
+        for (int i = 0; i < r->n_cand; i++) {
+            double D = (double)r->prev.d + r->cand[i].d +
+                       r->o.alpha * dis(r, &r->prev, &r->cand[i], fi.delta);
+            if (D < bestD)
+                bestD = D, best = i;
+        }
+        r->seg_edges += bestD;
+    }
+    r->seg_frames++;
+    r->prev = r->cand[best];
+    r->have_prev = 1;
+    fill_out(r, &fi, &r->cand[best], bestD, r->n_cand, out);
+    return LIPREG_OK;
+}
+
+/* ---- dynamic programming ---------------------------------------------------------------- */
+
+int lipreg_dp_push(lipreg_t *r, const lipreg_frame_t *in, char *err, size_t errsz)
+{
+    if (r->dp_solved)
+        return err_fail(err, errsz, LIPREG_EARG, "lipreg_dp_push after solve without reset");
+    frame_info_t fi;
+    int rc = resolve(r, in, &fi, err, errsz);
+    if (!rc)
+        rc = candidates(r, &fi, err, errsz);
+    if (rc)
+        return rc;
+    if (r->dp_n == r->dp_cap) {
+        size_t cap = r->dp_cap ? 2 * r->dp_cap : 1024;
+        dp_frame_t *p = realloc(r->dp, cap * sizeof *p);
+        if (!p)
+            return err_fail(err, errsz, LIPREG_ENOMEM, "out of memory (%zu DP frames)", cap);
+        r->dp = p;
+        r->dp_cap = cap;
+    }
+    int n = r->n_cand;
+    char *block = malloc((size_t)n * (sizeof(cand_t) + sizeof(double) + sizeof(int)));
+    if (!block)
+        return err_fail(err, errsz, LIPREG_ENOMEM, "out of memory (DP frame %zu)", r->dp_n);
+    dp_frame_t *fr = &r->dp[r->dp_n];
+    *fr = (dp_frame_t){fi.c_audio, fi.c_visual, fi.beta, fi.delta, n, 0, (cand_t *)block,
+                       (double *)(block + (size_t)n * sizeof(cand_t)),
+                       (int *)(block + (size_t)n * (sizeof(cand_t) + sizeof(double)))};
+    memcpy(fr->cand, r->cand, (size_t)n * sizeof(cand_t));
+    if (r->dp_n == 0) {
+        for (int q = 0; q < n; q++)
+            fr->C[q] = 0, fr->back[q] = -1;
+    } else {
+        /* Viterbi step: C_t(q) = min_p C_{t-1}(p) + D(N_{t-1,p}, N_{t,q}) (Eq. 3). */
+        const dp_frame_t *pf = &r->dp[r->dp_n - 1];
+        for (int q = 0; q < n; q++) {
+            double best = DBL_MAX;
+            int arg = 0;
+            for (int p = 0; p < pf->n; p++) {
+                double c = pf->C[p] + pf->cand[p].d + fr->cand[q].d +
+                           r->o.alpha * dis(r, &pf->cand[p], &fr->cand[q], fi.delta);
+                if (c < best)
+                    best = c, arg = p;
+            }
+            fr->C[q] = best;
+            fr->back[q] = arg;
+        }
+    }
+    r->dp_n++;
+    return LIPREG_OK;
+}
+
+size_t lipreg_dp_frames(const lipreg_t *r)
+{
+    return r->dp_n;
+}
+
+int lipreg_dp_solve(lipreg_t *r, char *err, size_t errsz)
+{
+    (void)err, (void)errsz;
+    if (r->dp_solved || r->dp_n == 0)
+        return LIPREG_OK;
+    dp_frame_t *last = &r->dp[r->dp_n - 1];
+    int q = 0;
+    double E;
+    if (r->dp_n == 1) {
+        for (int i = 1; i < last->n; i++)
+            if (last->cand[i].d < last->cand[q].d)
+                q = i;
+        E = last->cand[q].d;
+        r->seg_first_d = E;
+    } else {
+        for (int i = 1; i < last->n; i++)
+            if (last->C[i] < last->C[q])
+                q = i;
+        E = last->C[q];
+        r->seg_edges = E;
+    }
+    for (size_t t = r->dp_n; t-- > 0;) {
+        r->dp[t].choice = q;
+        q = r->dp[t].back[q];
+    }
+    r->seg_frames = r->dp_n;
+    r->dp_solved = 1;
+    return LIPREG_OK;
+}
+
+void lipreg_dp_result(const lipreg_t *r, size_t t, lipreg_out_t *out)
+{
+    const dp_frame_t *fr = &r->dp[t];
+    const cand_t *c = &fr->cand[fr->choice];
+    frame_info_t fi = {.c_audio = fr->c_audio, .c_visual = fr->c_visual, .beta = fr->beta};
+    double D = c->d;
+    if (t > 0) {
+        const dp_frame_t *pf = &r->dp[t - 1];
+        const cand_t *p = &pf->cand[pf->choice];
+        D = (double)p->d + c->d + r->o.alpha * dis(r, p, c, fr->delta);
+    }
+    fill_out(r, &fi, c, D, fr->n, out);
+}

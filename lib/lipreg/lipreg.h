@@ -1,0 +1,132 @@
+/* Lip motion regression of paper Sec. 5.3: for each input frame t (PSPP a_t with its f backward
+ * neighbours, lip performance vector v_t, confidences c^a_t, c^v_t) pick one candidate
+ * subsequence of the audio-visual database (lib/avdb, Sec. 4.2) and output the middle frame's
+ * mouth coefficient vector w^M_t.
+ *
+ *   Eq. 1  d(t,k) = sum_{j=-f..0} ||a_{t+j} - a_{k+j}||^2 + beta ||v_t - v_k||^2,
+ *          beta = beta_scale exp(-c^a / c^v)   (c^v = 0 -> beta = 0)
+ *   Eq. 3  D(N_{t,p}, N_{t+1,q}) = d(t,p) + d(t+1,q) + alpha dis(w~_t^p, w~_{t+1}^q)
+ *
+ * Candidates: the K nearest database frames of a_t (KD-tree over a) and the K nearest of v_t
+ * (KD-tree over v), deduplicated; or, with full_search, the 2K frames of smallest exact Eq. 1
+ * over the whole database (Fig. 4's reference). Each candidate k stands for the subsequence
+ * k-f..k+f, indices clamped into k's sentence. When c^a = 0 and c^v < cv_threshold the neutral
+ * sequence (w = 0, v = v(0)) is the only candidate (source 1).
+ *
+ * Greedy search (lipreg_push, streaming): the first frame of a segment takes the candidate of
+ * minimum Eq. 1; every later frame the q minimising Eq. 3 with p fixed to the previous choice.
+ * Dynamic programming (lipreg_dp_*, offline): the path minimising the sum of Eq. 3 over a
+ * whole segment (Viterbi; memory grows with the segment).
+ *
+ * Path energy (Table 1's AvE = energy / frames): the sum of Eq. 3 over the consecutive pairs
+ * of a segment's chosen path; a segment of one frame counts its d(t,k). The neutral candidate
+ * has d = 0 (it is then the only candidate, so its d decides nothing).
+ *
+ * lib/ convention: 0 or a negative LIPREG_E* code with a one-line message in err; nothing is
+ * printed. A lipreg_t borrows the database (which must outlive it) and is not thread-safe. */
+#ifndef AVFACE_LIPREG_H
+#define AVFACE_LIPREG_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "avdb/avdb.h"
+
+enum {
+    LIPREG_OK = 0,
+    LIPREG_EARG = -1,   /* bad option or input (dimension, NULL row) */
+    LIPREG_ENOMEM = -2,
+    LIPREG_EDB = -3,    /* the database's KD-tree search failed (message from lib/avdb) */
+};
+
+#define LIPREG_MAX_F 16  /* largest f (backward neighbours / half sequence length) */
+#define LIPREG_MAX_K 512 /* largest K per tree */
+#define LIPREG_NEUTRAL UINT64_MAX /* lipreg_out_t.k of the neutral candidate */
+
+typedef enum {
+    LIPREG_FUSED = 0,      /* the paper's audio-visual regression */
+    LIPREG_AUDIO_ONLY = 1, /* beta = 0, c^v treated as 0, candidates from the a-tree only */
+    LIPREG_VISUAL_KNN = 2, /* audio term dropped, c^a treated as 0, candidates from the v-tree */
+} lipreg_mode_t;
+
+typedef struct {
+    int K;                   /* nearest neighbours per tree (20) */
+    int f;                   /* backward PSPP neighbours and half sequence length (2) */
+    float alpha;             /* smoothness weight of Eq. 3 (5) */
+    float beta_scale;        /* the 2.7 of beta = 2.7 exp(-c^a/c^v) */
+    float silence_threshold; /* c^a = 0 when the PSPP silence element > this (0.4) */
+    float cv_threshold;      /* neutral fallback when c^a = 0 and c^v < this (0.5) */
+    int checks;              /* FLANN search effort (leaves visited); <= 0 exact scan */
+    int full_search;         /* exact Eq. 1 over all N frames instead of the two KD-trees */
+    lipreg_mode_t mode;
+} lipreg_opts_t;
+
+/* The paper's values: K 20, f 2, alpha 5, beta_scale 2.7, silence 0.4, c^v 0.5; checks 128. */
+void lipreg_opts_default(lipreg_opts_t *o);
+
+/* One input frame. Rows are borrowed for the duration of the call. */
+typedef struct {
+    /* a[0] = a_t (dim_a floats, NULL = no audio for this frame: c^a = 0, audio term and a-tree
+     * dropped); a[j] = a_{t-j}, j = 1..f, the PSPP frames before a_t (NULL = not there, e.g.
+     * at the start of a stream: the oldest one given stands in). */
+    const float *a[LIPREG_MAX_F + 1];
+    float silence;  /* the PSPP frame's silence element (c^a = silence > threshold ? 0 : 1) */
+    const float *v; /* v_t (dim_v floats), NULL = no visual input (c^v = 0, v-tree dropped) */
+    float c_visual; /* c^v_t (the caller passes 0 for an untracked frame) */
+    int delta;      /* database frames (10 ms) since the previous input frame of the segment:
+                     * 1 at 100 Hz, about 3 at 30 Hz; ignored for a segment's first frame */
+} lipreg_frame_t;
+
+typedef struct {
+    float c_audio, c_visual, beta; /* as used by Eq. 1 for this frame (after the mode) */
+    uint32_t source;               /* 0 database regression, 1 neutral fallback */
+    uint64_t k;                    /* chosen centre frame, LIPREG_NEUTRAL for the neutral one */
+    float d;                       /* Eq. 1 of the choice */
+    double D;                      /* Eq. 3 of the edge into this frame (its d for a first one) */
+    int n_cand;                    /* candidates considered */
+    const float *w;                /* w^M_t (n_exp floats; valid while the lipreg_t lives) */
+} lipreg_out_t;
+
+typedef struct lipreg lipreg_t;
+
+/* A regressor on db (borrowed). v_neutral (dim_v floats, copied) is v(0), the lip vector of
+ * w = 0 on the neutral identity (the neutral candidate's v). Checks the options' ranges and,
+ * unless full_search or checks <= 0, that db has its KD-tree indices. NULL on failure with
+ * err set. */
+lipreg_t *lipreg_new(const avdb_t *db, const float *v_neutral, const lipreg_opts_t *o,
+                     char *err, size_t errsz);
+void lipreg_free(lipreg_t *r);
+
+/* Start a new segment (an END in the stream): the next frame is a first frame again, and the
+ * DP frames are discarded. Energy and frame counters are kept. */
+void lipreg_reset(lipreg_t *r);
+
+/* beta of Eq. 1: scale exp(-c_a / c_v), 0 when c_v <= 0. */
+float lipreg_beta(float scale, float c_audio, float c_visual);
+
+/* Greedy search: regress one frame and fill *out. 0 or LIPREG_EARG / LIPREG_EDB. */
+int lipreg_push(lipreg_t *r, const lipreg_frame_t *in, lipreg_out_t *out, char *err,
+                size_t errsz);
+
+/* Dynamic programming: add one frame of the segment (its candidates and the Viterbi step).
+ * 0 or LIPREG_E*. */
+int lipreg_dp_push(lipreg_t *r, const lipreg_frame_t *in, char *err, size_t errsz);
+/* Frames added since the last reset. */
+size_t lipreg_dp_frames(const lipreg_t *r);
+/* Backtrack the minimum-energy path of the frames added; then lipreg_dp_result(r, t) gives
+ * frame t's output (0 <= t < lipreg_dp_frames). 0 or LIPREG_ENOMEM. */
+int lipreg_dp_solve(lipreg_t *r, char *err, size_t errsz);
+void lipreg_dp_result(const lipreg_t *r, size_t t, lipreg_out_t *out);
+
+/* The path energy summed over every segment so far (greedy: the frames pushed; DP: the
+ * segments solved), and the frames it covers. */
+double lipreg_energy(const lipreg_t *r);
+uint64_t lipreg_energy_frames(const lipreg_t *r);
+
+/* The comparison baseline of Sec. 6.1.2 (naive confidence blending, not the paper's method):
+ * out = (c_a w_audio + c_v w_visual) / (c_a + c_v), zeros (neutral) when both are 0. out may
+ * alias either input. Returns 1 when the result is the neutral one, else 0. */
+int lipreg_blend(float c_audio, const float *w_audio, float c_visual, const float *w_visual,
+                 uint32_t n, float *out);
+
+#endif
