@@ -483,26 +483,46 @@ static double now_s(void)
     return t.tv_sec + t.tv_nsec * 1e-9;
 }
 
-/* Timing of the stored vs rebuilt index for n frames of dim_a 120, dim_v 147 (clustered data:
- * runs of similar frames, as speech gives). Prints one line per figure. */
+/* Timing of the stored vs rebuilt index for n frames of dim_a 120, dim_v 147, data shaped like
+ * the real thing: a = phone-state posteriors (segments of 5-15 frames dominated by one of the
+ * 120 classes, the rest of the mass on two others, drifting within the segment); v = lip
+ * vertices on a low-dimensional manifold (8 smooth random-walk coefficients through a fixed
+ * random basis) plus 0.01 cm noise. Queries: database frames plus a little noise. */
 static int bench(uint64_t n)
 {
     char err[256];
-    enum { DA = 120, DV = 147, K = 20, Q = 200 };
+    enum { DA = 120, DV = 147, K = 20, Q = 200, NB = 8 };
     const char *nm[] = {"jawOpen"};
     avdb_builder_t *b = avdb_builder_new(DA, DV, 1, nm, err, sizeof err);
-    float a[DA], v[DV], ca[DA], cv[DV], w[1] = {0};
+    static float basis[DV][NB];
+    for (int j = 0; j < DV; j++)
+        for (int c = 0; c < NB; c++)
+            basis[j][c] = grand();
+    float a[DA], v[DV], w[1] = {0}, coef[NB] = {0};
+    int seg_left = 0, c0 = 0, c1 = 1, c2 = 2, seg_len = 1;
     for (uint64_t i = 0; i < n; i++) {
-        if (i % 10 == 0) { /* a new "phone": centre of a cluster */
-            for (int j = 0; j < DA; j++)
-                ca[j] = frand() < 0.05f ? frand() : 0;
-            for (int j = 0; j < DV; j++)
-                cv[j] = grand();
+        if (seg_left == 0) {
+            seg_len = seg_left = 5 + (int)(frand() * 11);
+            c0 = (int)(frand() * DA);
+            c1 = (int)(frand() * DA);
+            c2 = (int)(frand() * DA);
         }
-        for (int j = 0; j < DA; j++)
-            a[j] = ca[j] + 0.02f * grand();
-        for (int j = 0; j < DV; j++)
-            v[j] = cv[j] + 0.1f * grand();
+        float u = (float)(seg_len - seg_left) / (float)seg_len; /* 0..1 across the segment */
+        seg_left--;
+        memset(a, 0, sizeof a);
+        float e = 0.05f + 0.3f * frand();
+        a[c0] += 1 - e;
+        a[c1] += e * (1 - u);
+        a[c2] += e * u;
+        for (int c = 0; c < NB; c++) {
+            coef[c] = 0.98f * coef[c] + 0.2f * grand();
+        }
+        for (int j = 0; j < DV; j++) {
+            float s = 0;
+            for (int c = 0; c < NB; c++)
+                s += basis[j][c] * coef[c];
+            v[j] = 0.1f * s + 0.01f * grand();
+        }
         if (avdb_builder_add(b, (int64_t)i * 10000, a, 0, v, w, err, sizeof err)) {
             fprintf(stderr, "%s\n", err);
             return 1;
@@ -555,7 +575,7 @@ static int bench(uint64_t n)
                     const float *src = key ? avdb_v(d, (uint64_t)(frand() * n)) : avdb_a(d, (uint64_t)(frand() * n));
                     float q[DV];
                     for (int j = 0; j < (key ? DV : DA); j++)
-                        q[j] = src[j] + (key ? 0.1f : 0.02f) * grand();
+                        q[j] = src[j] + (key ? 0.01f : 0.005f) * grand();
                     uint64_t ex[K];
                     double t6 = now_s();
                     int got = avdb_knn(d, key, q, K, checks_list[c], idx, d2, err, sizeof err);
