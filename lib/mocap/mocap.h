@@ -33,9 +33,18 @@ typedef struct {
     float exp_reg;           /* Tikhonov weight on ||w||^2 in the expression fit */
     int pose_iterations;     /* pose <-> expression alternations per frame (default 3) */
     float outlier_cm;        /* a marker farther than this from its predicted position after
-                                the pose is down-weighted (swapped labels, jumps) */
+                                the pose is down-weighted by (outlier_cm / e)^2, and dropped
+                                beyond 3 outlier_cm (swapped labels, jumps; default 1) */
+    float fit_radius_cm;     /* the expression fit uses deformed vertices within 2 x this of a
+                                marker, weighted exp(-dist^2 / (2 fit_radius^2)) (default 0.2) */
+    int laplacian;           /* MOCAP_LAPLACIAN_COTANGENT (default) or _UNIFORM weights */
 } mocap_opts_t;
 
+enum { MOCAP_LAPLACIAN_UNIFORM = 0, MOCAP_LAPLACIAN_COTANGENT = 1 };
+
+/* Defaults: constraint_weight 10, region_radius_cm 3, exp_reg 1e-4 (the fit's data term is
+ * the weighted mean squared vertex distance in cm^2), pose_iterations 3, outlier_cm 1,
+ * fit_radius_cm 0.2, cotangent weights. */
 void mocap_opts_default(mocap_opts_t *o);
 
 typedef struct mocap mocap_t;
@@ -43,7 +52,9 @@ typedef struct mocap mocap_t;
 /* Set up for one actor: model m (borrowed, must outlive the solver), the neutral scan scan_v
  * (3 * ml_n_vertices floats, cm, copied), n_markers markers on vertices marker_vertex[]
  * (copied). Builds the Laplacian of the region around the markers and factors it once.
- * NULL on failure with err set. */
+ * Only ML_KIND_ADDITIVE models (their expression basis does not depend on identity); a Tucker
+ * model, fewer than 6 markers, a vertex out of range or bad options fail. NULL on failure with
+ * err set. */
 mocap_t *mocap_new(const ml_model_t *m, const float *scan_v, uint32_t n_markers,
                    const uint32_t *marker_vertex, const mocap_opts_t *o, char *err, size_t errsz);
 void mocap_free(mocap_t *s);
@@ -60,5 +71,10 @@ int mocap_align_neutral(mocap_t *s, const float *markers, const uint8_t *valid, 
  * from the constraints. Returns 0, MOCAP_EARG (fewer than 6 valid markers), MOCAP_ESOLVE. */
 int mocap_frame(mocap_t *s, const float *markers, const uint8_t *valid, float *w, float *v,
                 float *deformed, float *rms_cm, char *err, size_t errsz);
+
+/* Head pose of the last mocap_frame (or of mocap_align_neutral before any frame): model to
+ * capture, p_capture = R(q) p_model + t (q = w, x, y, z; t in cm). 0, or MOCAP_EARG when no
+ * pose has been estimated yet. */
+int mocap_pose(const mocap_t *s, float q[4], float t[3]);
 
 #endif
