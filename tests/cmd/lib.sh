@@ -1,11 +1,27 @@
 # Shared helpers for program tests (sourced by tests/cmd/*.sh). Each check prints
-# "PASS name" or "FAIL name: why"; $BIN holds the programs, $TESTDATA the canned inputs.
+# "PASS name", "FAIL name: why" or "SKIP name: reason" (tests/run counts the three apart);
+# $BIN holds the programs, $TESTDATA the canned inputs, $AVFACE_SHARED the team's shared data.
 set -u
 T=$(mktemp -d)
 trap 'rm -rf "$T"' EXIT
 
 pass() { echo "PASS $1"; }
 fail() { echo "FAIL $1: $2"; }
+# skip NAME REASON: a check that cannot run here (never a PASS).
+skip() { echo "SKIP $1: $2"; }
+
+# shared_path REL: the path of REL under the shared data directory ($AVFACE_SHARED, which
+# tests/run exports; else ../shared beside the checkout, else /work/shared) on stdout, exit 0
+# when it exists; exit 1 (and print the path looked at) when not. The one data lookup:
+#   clip=$(shared_path av-real/bbaf2n.mpg) || skip real_clip "no $clip"
+shared_path() {
+    local d=${AVFACE_SHARED:-}
+    if [ -z "$d" ]; then
+        for d in "${AVFACE_ROOT:-.}/../shared" /work/shared; do [ -d "$d" ] && break; done
+    fi
+    echo "$d/$1"
+    [ -e "$d/$1" ]
+}
 
 # expect_error NAME EXIT_CODE STDERR_REGEX -- command...
 # The command must exit with EXIT_CODE, print one line matching STDERR_REGEX on stderr that

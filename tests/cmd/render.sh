@@ -9,7 +9,7 @@ expect_error missing_model 1 "/nonexistent.model" -- "$BIN/render" -m /nonexiste
 expect_error bad_png_dir 1 "not a directory" -- "$BIN/render" --png-dir /nonexistent/dir
 
 model="$AVFACE_ROOT/data/face.model"
-if [ ! -f "$model" ]; then echo "PASS skipped_no_model"; exit 0; fi
+if [ ! -f "$model" ]; then skip render_with_model "no face model $model (make face-model)"; exit 0; fi
 ne=$("$BIN/mlshape" --list -m "$model" | awk '$1 == "exp" && NF == 2 {print $2; exit}')
 [ -n "$ne" ] || ne=53
 # FACE frames (pose + weights) around an unrelated frame type, written by the Python writer.

@@ -1,5 +1,8 @@
 /* Minimal unit-test harness: each test binary runs its cases and prints one line per case,
- * "PASS name" or "FAIL name: why", which tests/run counts. A failed CHECK ends its case. */
+ * "PASS name", "FAIL name" (after the failed checks' lines) or "SKIP name: reason", which
+ * tests/run counts apart. A failed CHECK ends its case; SKIP(reason) ends it as a skip (a
+ * model or shared directory that is not here: never a pass). check_shared_path is the one
+ * lookup of the team's shared data. */
 #ifndef AVFACE_CHECK_H
 #define AVFACE_CHECK_H
 
@@ -7,8 +10,37 @@
 #include <stdio.h>
 #include <stdlib.h>
 
+#include <string.h>
+#include <unistd.h>
+
 static int check_failed_cases;
 static int check_case_failed;
+static char check_skip_reason[4200];
+
+/* End the current case as a skip: printf-style reason. */
+#define SKIP(...)                                                                            \
+    do {                                                                                     \
+        snprintf(check_skip_reason, sizeof check_skip_reason, __VA_ARGS__);                  \
+        return;                                                                              \
+    } while (0)
+
+/* The path of rel under the shared data directory ($AVFACE_SHARED, exported by tests/run;
+ * else $AVFACE_ROOT/../shared, else /work/shared) in buf; returns buf when it exists, NULL
+ * when not (buf then names the path looked at, for the skip reason). */
+static inline const char *check_shared_path(const char *rel, char *buf, size_t n)
+{
+    const char *d = getenv("AVFACE_SHARED");
+    if (d && *d) {
+        snprintf(buf, n, "%s/%s", d, rel);
+        return access(buf, F_OK) == 0 ? buf : NULL;
+    }
+    const char *root = getenv("AVFACE_ROOT");
+    snprintf(buf, n, "%s/../shared/%s", root ? root : ".", rel);
+    if (access(buf, F_OK) == 0)
+        return buf;
+    snprintf(buf, n, "/work/shared/%s", rel);
+    return access(buf, F_OK) == 0 ? buf : NULL;
+}
 
 #define CHECK(cond)                                                                          \
     do {                                                                                     \
@@ -33,8 +65,12 @@ static int check_case_failed;
 #define RUN(fn)                                                                              \
     do {                                                                                     \
         check_case_failed = 0;                                                               \
+        check_skip_reason[0] = 0;                                                            \
         fn();                                                                                \
-        printf("%s %s\n", check_case_failed ? "FAIL" : "PASS", #fn);                         \
+        if (!check_case_failed && check_skip_reason[0])                                      \
+            printf("SKIP %s: %s\n", #fn, check_skip_reason);                                 \
+        else                                                                                 \
+            printf("%s %s\n", check_case_failed ? "FAIL" : "PASS", #fn);                     \
         fflush(stdout);                                                                      \
         check_failed_cases += check_case_failed;                                             \
     } while (0)

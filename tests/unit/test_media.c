@@ -386,16 +386,16 @@ static void test_truncated(void)
  * samples at 44.1 kHz) within 10 ms; both start at 0. */
 static void test_grid_clips(void)
 {
-    const char *root = getenv("AVFACE_ROOT");
     const char *clips[] = {"bbaf2n", "brbk7n", "id2_vcd_swwp2s"};
-    char path[1024], err[1200];
-    snprintf(path, sizeof path, "%s/../shared/av-real/bbaf2n.mpg", root ? root : ".");
-    if (access(path, R_OK)) {
-        printf("  skipped: no %s\n", path);
-        return;
+    char path[1024], err[1200], rel[64];
+    for (int c = 0; c < 3; c++) {
+        snprintf(rel, sizeof rel, "av-real/%s.mpg", clips[c]);
+        if (!check_shared_path(rel, path, sizeof path))
+            SKIP("no GRID clip %s (the shared data directory, $AVFACE_SHARED)", path);
     }
     for (int c = 0; c < 3; c++) {
-        snprintf(path, sizeof path, "%s/../shared/av-real/%s.mpg", root ? root : ".", clips[c]);
+        snprintf(rel, sizeof rel, "av-real/%s.mpg", clips[c]);
+        check_shared_path(rel, path, sizeof path);
         media_t *m = media_open(path, NULL, err, sizeof err);
         CHECK(m);
         media_info_t info;

@@ -514,11 +514,7 @@ static void test_roundtrip_and_corrupt(void)
 static const char *ict_dir(void)
 {
     static char p[1024];
-    const char *root = getenv("AVFACE_ROOT");
-    snprintf(p, sizeof p, "%s/../shared/ict-face-model", root ? root : ".");
-    if (access(p, R_OK))
-        snprintf(p, sizeof p, "/work/shared/ict-face-model");
-    return p;
+    return check_shared_path("ict-face-model", p, sizeof p);
 }
 
 static const char *default_model(void)
@@ -532,6 +528,8 @@ static const char *default_model(void)
 static void test_default_model_reproduces_ict(void)
 {
     char err[512];
+    if (!ict_dir())
+        SKIP("no ICT FaceKit data in the shared data directory ($AVFACE_SHARED/ict-face-model)");
     ml_model_t *m;
     int rc = ml_load(default_model(), &m, err, sizeof err);
     if (rc)

@@ -1,0 +1,119 @@
+# Known-answer tests for dnn-train's training rule (paper Sec. 4.1): a small separable problem
+# (two phones told apart by c0), trained from a known start (--init a model written by the
+# independent reference tests/ref/dnn_sgd.py), compared weight by weight with that reference
+# after a few sweeps: the update v = momentum v - lr (g + l2 W), the learning-rate halving and
+# --lr-decay, --patience, --batch. Each knob is also shown to have an effect of its own.
+. "$(dirname "$0")/lib.sh"
+P="$BIN/dnn-train"
+REF="$AVFACE_ROOT/tests/ref/dnn_sgd.py"
+ref() { PYTHONPATH="$AVFACE_ROOT/tests" python3 "$REF" "$@"; }
+
+# mk.py SEP ALIKE SEED: 40 PLP frames 10 ms apart in one utterance; blocks of 10 frames
+# labelled aa_1 / iy_1 / aa_1 / iy_1, c0 = +1 for aa and -1 for iy plus noise (ALIKE=1: all 40
+# frames the same aa frame: the ALIKE file). END at the end.
+cat >"$T/mk.py" <<'PY'
+import random, struct, sys
+from frames import frame, end
+def write(out, seed, alike):
+    rnd = random.Random(seed)
+    b, seq = b'', 0
+    same = [1.0] + [rnd.gauss(0, 0.5) for _ in range(12)]
+    for blk in range(4):
+        name = b'aa' if alike or blk % 2 == 0 else b'iy'
+        b += frame('LABEL', seq, 100000 * blk, struct.pack('<III', 100000, 1, len(name)) + name)
+        seq += 1
+    for i in range(40):
+        aa = alike or (i // 10) % 2 == 0
+        c = same if alike else [(1.0 if aa else -1.0) + rnd.gauss(0, 0.3)] + [rnd.gauss(0, 0.5) for _ in range(12)]
+        b += frame('PLP', seq, 10000 * i + 5000, struct.pack('<II13f', 1, 13, *c))
+        seq += 1
+    b += frame('END', seq, 400000, end(seq))
+    open(out, 'wb').write(b)
+write(sys.argv[1], int(sys.argv[3]), False)
+write(sys.argv[2], int(sys.argv[3]), True)
+PY
+PYTHONPATH="$AVFACE_ROOT/tests" python3 "$T/mk.py" "$T/sep.frames" "$T/alike.frames" 3
+ref init "$T/init.model" 7 3
+
+# run NAME OPTS...: dnn-train from init.model, the training accuracy as the "validation" one
+# (--val-frac 0), a checkpoint (current weights and state) after every sweep.
+run() {
+    local name=$1; shift
+    "$P" --init "$T/init.model" --hidden 3 --val-frac 0 --checkpoint "$T/$name.ck" \
+        -o "$T/$name.model" "$@" 2>"$T/$name.err"
+    echo "$?" >"$T/$name.rc"
+}
+# One full batch per sweep (--batch 64 > 40 frames): no shuffling effect.
+base='--lr 1 --momentum 0.9 --l2 0.05 --lr-decay 0.8 --epochs 6 --patience 3 --batch 64'
+run base $base "$T/sep.frames"
+run no_l2 $base --l2 0 "$T/sep.frames"
+run no_momentum $base --momentum 0 "$T/sep.frames"
+run no_decay $base --lr-decay 1 "$T/sep.frames"
+run mom --lr 0.2 --momentum 0.5 --l2 0 --lr-decay 1 --epochs 3 --patience 3 --batch 64 "$T/sep.frames"
+run pat1 $base --patience 1 --epochs 10 "$T/sep.frames"
+run pat2 $base --patience 2 --epochs 10 "$T/sep.frames"
+# --batch 7 on 40 frames that are all alike: 6 steps a sweep (the last of 5 frames), whatever
+# the shuffle.
+run b7 --lr 0.05 --momentum 0.5 --l2 0.01 --epochs 2 --batch 7 "$T/alike.frames"
+
+# The reference, and every comparison, in one Python run (each check prints PASS/FAIL).
+PYTHONPATH="$AVFACE_ROOT/tests/ref" python3 - "$T" <<'PY'
+import struct, sys
+import dnn_sgd as R
+T = sys.argv[1]
+def ok(name, cond, why=''):
+    print('PASS %s' % name if cond else 'FAIL %s: %s' % (name, why))
+def rc(name):
+    return open('%s/%s.rc' % (T, name)).read().strip()
+def model(name):
+    return R.read_model('%s/%s' % (T, name))
+def state(name): # magic[8], u32 epochs_done, u32 bad, f64 lr, f64 best_acc, u64 n_state
+    return struct.unpack_from('<IIdd', open('%s/%s.ck.state' % (T, name), 'rb').read(), 8)
+def sweeps(name):
+    return sum(l.startswith('dnn-train: sweep ') for l in open('%s/%s.err' % (T, name)))
+base = {'lr': 1, 'momentum': 0.9, 'l2': 0.05, 'lr_decay': 0.8, 'epochs': 6, 'patience': 3}
+TOL = 2e-4
+ok('runs_ok', all(rc(n) == '0' for n in
+   ('base', 'no_l2', 'no_momentum', 'no_decay', 'mom', 'pat1', 'pat2', 'b7')), 'a dnn-train run failed')
+
+cur, best, S = R.train(T + '/init.model', T + '/sep.frames', base)
+print('  reference: %s' % S)
+d = R.max_diff(model('base.ck'), cur)
+print('  max |C - reference| after 6 sweeps: %.3g' % d)
+ok('weights_match_reference', d < TOL, 'max difference %g' % d)
+ok('best_sweep_written', R.max_diff(model('base.model'), best) < TOL, 'the written model is not the best sweep')
+ok('learns_separable', S['best_acc'] >= 0.8 and S['accs'][0] < 0.5 and
+   ('validation state accuracy %.1f%%' % (100 * S['best_acc'])) in open(T + '/base.err').read(),
+   'accuracy %s' % S['accs'])
+e, bad, lr, acc = state('base')
+ok('halving_happens', S['bad'] >= 1, 'the problem never plateaus: the halving is not tested')
+ok('state_sweeps_bad', e == 6 and bad == S['bad'], 'state %d sweeps %d bad, want 6 and %d' % (e, bad, S['bad']))
+ok('state_lr_halved_and_decayed', abs(lr - S['lr']) < 1e-6 * S['lr'], 'lr %g, want %g' % (lr, S['lr']))
+
+# Each knob changes the result by far more than the tolerance; L2 shrinks the weights.
+for n in ('no_l2', 'no_momentum', 'no_decay'):
+    ok('effect_of_' + n[3:], R.max_diff(model('base.ck'), model(n + '.ck')) > 1e-2, 'no effect')
+norm = lambda m: sum(v * v for W in m['W'] for r in W for v in r)
+ok('l2_shrinks', norm(model('base.ck')) < norm(model('no_l2.ck')), 'L2 does not shrink the weights')
+for n, o in (('no_l2', dict(base, l2=0)), ('no_momentum', dict(base, momentum=0))):
+    c, _, _ = R.train(T + '/init.model', T + '/sep.frames', o)
+    ok(n + '_matches_reference', R.max_diff(model(n + '.ck'), c) < TOL, 'differs')
+c, _, _ = R.train(T + '/init.model', T + '/sep.frames',
+                  {'lr': 0.2, 'momentum': 0.5, 'l2': 0, 'lr_decay': 1, 'epochs': 3, 'patience': 3})
+ok('momentum_matches_reference', R.max_diff(model('mom.ck'), c) < TOL, 'differs')
+
+# --patience: the sweeps run (stderr lines and the checkpoint's count) as the reference's.
+_, _, S1 = R.train(T + '/init.model', T + '/sep.frames', dict(base, epochs=10, patience=1))
+_, _, S2 = R.train(T + '/init.model', T + '/sep.frames', dict(base, epochs=10, patience=2))
+ok('patience_1_stops', S1['sweeps'] < 10 and sweeps('pat1') == S1['sweeps'] == state('pat1')[0],
+   '%d sweeps, want %d' % (sweeps('pat1'), S1['sweeps']))
+ok('patience_2_longer', S2['sweeps'] > S1['sweeps'] and sweeps('pat2') == S2['sweeps'],
+   '%d sweeps, want %d' % (sweeps('pat2'), S2['sweeps']))
+
+# --batch: 6 steps of 7 (5) alike frames a sweep, unlike one batch of 40.
+o = {'lr': 0.05, 'momentum': 0.5, 'l2': 0.01, 'lr_decay': 1, 'epochs': 2, 'patience': 3}
+c7, _, _ = R.train(T + '/init.model', T + '/alike.frames', dict(o, batch=7))
+c40, _, _ = R.train(T + '/init.model', T + '/alike.frames', dict(o, batch=40))
+ok('batch_matches_reference', R.max_diff(model('b7.ck'), c7) < TOL, 'differs')
+ok('batch_has_effect', R.max_diff(c7, c40) > 1e-2, 'no effect')
+PY
