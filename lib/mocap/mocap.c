@@ -78,6 +78,7 @@ struct mocap {
     int have_pose;
     double R[9], t[3]; /* model -> capture */
     double *w;         /* ne: previous frame's weights */
+    double *wcur;      /* ne: this frame's, committed to w on success */
     /* scratch */
     double *s, *z, *b, *mw, *qm, *res, *work;
     uint32_t *iset;
@@ -108,7 +109,7 @@ void mocap_free(mocap_t *s)
     free(s->G), free(s->P), free(s->H), free(s->Q), free(s->Bm), free(s->w);
     free(s->s), free(s->z), free(s->b), free(s->mw), free(s->qm), free(s->res), free(s->work);
     free(s->iset), free(s->Bgram), free(s->gq), free(s->gb), free(s->gx), free(s->glo);
-    free(s->ghi);
+    free(s->ghi), free(s->wcur);
     free(s);
 }
 
@@ -464,6 +465,7 @@ mocap_t *mocap_new(const ml_model_t *m, const float *scan_v, uint32_t n_markers,
     float *mindist = malloc(sizeof *mindist * nv);
     size_t nm = n_markers, ne = s->ne;
     s->w = calloc(ne, sizeof *s->w);
+    s->wcur = calloc(ne, sizeof *s->wcur);
     s->s = malloc(sizeof(double) * 3 * nm);
     s->z = malloc(sizeof(double) * 3 * nm);
     s->b = malloc(sizeof(double) * ne);
@@ -484,7 +486,7 @@ mocap_t *mocap_new(const ml_model_t *m, const float *scan_v, uint32_t n_markers,
     adj_t adj = {0};
     if (!s->mvert || !s->scan || !mindist || !s->w || !s->s || !s->z || !s->b || !s->mw ||
         !s->qm || !s->res || !s->work || !s->iset || !s->Bgram || !s->gq || !s->gb || !s->gx ||
-        !s->glo || !s->ghi) {
+        !s->glo || !s->ghi || !s->wcur) {
         err_set(err, errsz, "out of memory");
         goto fail;
     }
@@ -936,7 +938,8 @@ int mocap_frame(mocap_t *s, const float *markers, const uint8_t *valid, float *w
     for (uint32_t j = 0; j < nm; j++)
         ok[j] = valid[j] && isfinite(markers[3 * j]) && isfinite(markers[3 * j + 1]) &&
                 isfinite(markers[3 * j + 2]);
-    double *wk = s->w; /* warm start: the previous frame */
+    double *wk = s->wcur; /* warm start: the previous frame; s->w changes only on success */
+    memcpy(wk, s->w, sizeof *wk * ne);
     double R[9], t[3];
     marker_targets(s, wk, s->qm);
     /* Weights from the previous pose's prediction (the head moves little in 10 ms); all valid
@@ -972,6 +975,7 @@ int mocap_frame(mocap_t *s, const float *markers, const uint8_t *valid, float *w
         marker_targets(s, wk, s->qm);
     }
     memcpy(s->R, R, sizeof R), memcpy(s->t, t, sizeof t);
+    memcpy(s->w, wk, sizeof *wk * ne);
     s->have_pose = 1;
     for (uint32_t e = 0; e < ne; e++)
         w[e] = (float)wk[e];

@@ -158,6 +158,7 @@ static double max_abs_diff(const float *a, const float *b, uint32_t n)
 }
 
 static const float T0[3] = {1.5f, -2.0f, 70.0f};
+static float *deformed_out; /* when set, run_frame asks mocap_frame for the deformed mesh */
 
 /* Run a neutral alignment then one frame on solver s. Returns mocap_frame's code. */
 static int run_frame(mocap_t *s, const float *w_true, const float q[4], const float *t,
@@ -177,7 +178,7 @@ static int run_frame(mocap_t *s, const float *w_true, const float q[4], const fl
         if (override_mk)
             for (int c = 0; c < 3; c++)
                 mk[3 * moved + c] = override_mk[c];
-        rc = mocap_frame(s, mk, valid ? valid : all, w, v, NULL, rms, err, sizeof err);
+        rc = mocap_frame(s, mk, valid ? valid : all, w, v, deformed_out, rms, err, sizeof err);
         if (rc)
             printf("  mocap_frame: %s\n", err);
     } else
@@ -199,6 +200,15 @@ static void test_exact_markers(void)
     CHECK(a < 0.03);
     CHECK(max_abs_diff(w, wt, NE) < 0.08);
     CHECK(rms < 0.03);
+    float qe[4], te[3];
+    CHECK(mocap_pose(solver, qe, te) == 0);
+    double dot = fabs(q[0] * qe[0] + q[1] * qe[1] + q[2] * qe[2] + q[3] * qe[3]);
+    double ang = 2 * acos(fmin(1.0, dot)) * 180 / M_PI;
+    printf("  exact markers: pose error %.4f deg, %.4f cm\n", ang,
+           sqrt((t[0] - te[0]) * (t[0] - te[0]) + (t[1] - te[1]) * (t[1] - te[1]) +
+                (t[2] - te[2]) * (t[2] - te[2])));
+    CHECK(ang < 0.1); /* exp_reg biases w slightly, and the pose with it */
+    CHECK(fabs(t[0] - te[0]) < 0.01 && fabs(t[1] - te[1]) < 0.01 && fabs(t[2] - te[2]) < 0.01);
     /* v is the mouth of w on the neutral identity */
     float v2[3 * 256];
     uint32_t n;
@@ -281,6 +291,102 @@ static void test_outlier_marker(void)
     printf("  one marker 5 cm off: Avd %.4f cm (%.4f cm without down-weighting)\n", a, a2);
     CHECK(a < 0.05);
     CHECK(a2 > 2 * a);
+}
+
+/* The deformed mesh: at the marker vertices it follows the (pose-free) markers, far from them
+ * it is the scan, untouched. */
+static void test_deformed_mesh(void)
+{
+    float wt[64], w[64], v[3 * 256], q[4], rms;
+    test_weights(wt, 1);
+    pose_of(10, 3, q);
+    float t[3] = {0.5f, 0, 70};
+    float *def = malloc(sizeof *def * 3 * NV), *truth = malloc(sizeof *truth * 3 * NV);
+    deformed_out = def;
+    int rc = run_frame(solver, wt, q, t, 0, NULL, NULL, 0, w, v, &rms);
+    deformed_out = NULL;
+    ml_eval(model, w_id, wt, truth);
+    double at_markers = 0, far_moved = 0;
+    for (uint32_t j = 0; j < n_sites; j++)
+        for (int c = 0; c < 3; c++)
+            at_markers = fmax(at_markers, fabs(def[3 * sites[j] + c] - truth[3 * sites[j] + c]));
+    /* vertices 6 cm or more from every marker (forehead, ears) */
+    uint32_t n_far = 0;
+    for (uint32_t i = 0; i < NV; i++) {
+        float dmin = 1e30f;
+        for (uint32_t j = 0; j < n_sites; j++) {
+            const float *a = scan + 3 * i, *b = scan + 3 * sites[j];
+            float d = sqrtf((a[0] - b[0]) * (a[0] - b[0]) + (a[1] - b[1]) * (a[1] - b[1]) +
+                            (a[2] - b[2]) * (a[2] - b[2]));
+            dmin = fminf(dmin, d);
+        }
+        if (dmin < 6)
+            continue;
+        n_far++;
+        for (int c = 0; c < 3; c++)
+            far_moved = fmax(far_moved, fabs(def[3 * i + c] - scan[3 * i + c]));
+    }
+    free(def), free(truth);
+    printf("  deformed mesh: max %.4f cm from the true marker vertices, far vertices (%u) moved "
+           "%.3g cm\n", at_markers, n_far, far_moved);
+    CHECK(rc == 0);
+    CHECK(at_markers < 0.02);
+    CHECK(n_far > 100);
+    CHECK(far_moved == 0);
+}
+
+/* 40 frames of a moving head and mouth, each frame warm-started from the previous; a frame
+ * with too few markers fails without disturbing the next. */
+static void test_sequence(void)
+{
+    float wt[64], w[64], v[3 * 256], q[4];
+    float *mk = malloc(sizeof *mk * 3 * n_sites);
+    uint8_t all[128], few[128] = {0};
+    memset(all, 1, sizeof all);
+    for (int j = 0; j < 4; j++)
+        few[j] = 1;
+    char err[256];
+    pose_of(0, 0, q);
+    make_markers(NULL, q, T0, 0.03, 40, mk);
+    CHECK(mocap_align_neutral(solver, mk, all, err, sizeof err) == 0);
+    double sum = 0, worst = 0;
+    for (int k = 0; k < 40; k++) {
+        double ph = k / 40.0 * 2 * M_PI;
+        test_weights(wt, (float)(0.5 + 0.5 * sin(ph)));
+        pose_of((float)(20 * sin(ph)), (float)(8 * cos(ph)), q);
+        float t[3] = {T0[0] + (float)sin(ph), T0[1], T0[2] + 2 * (float)cos(ph)};
+        make_markers(wt, q, t, 0.03, 100 + (uint64_t)k, mk);
+        if (k == 20)
+            CHECK(mocap_frame(solver, mk, few, w, v, NULL, NULL, err, sizeof err) == MOCAP_EARG);
+        CHECK(mocap_frame(solver, mk, all, w, v, NULL, NULL, err, sizeof err) == 0);
+        double a = avd(w, wt);
+        sum += a, worst = fmax(worst, a);
+    }
+    free(mk);
+    printf("  40-frame sequence: mean Avd %.4f cm, worst %.4f cm\n", sum / 40, worst);
+    CHECK(sum / 40 < 0.04);
+    CHECK(worst < 0.08);
+}
+
+/* Uniform Laplacian weights work too (the comparison figure of the cotangent choice). */
+static void test_uniform_weights(void)
+{
+    mocap_opts_t o;
+    mocap_opts_default(&o);
+    o.laplacian = MOCAP_LAPLACIAN_UNIFORM;
+    char err[256];
+    mocap_t *u = mocap_new(model, scan, n_sites, sites, &o, err, sizeof err);
+    CHECK(u);
+    float wt[64], w[64], v[3 * 256], q[4], rms;
+    test_weights(wt, 1);
+    pose_of(18, -6, q);
+    float t[3] = {2.0f, -1.0f, 68.0f};
+    int rc = run_frame(u, wt, q, t, 0, NULL, NULL, 0, w, v, &rms);
+    mocap_free(u);
+    CHECK(rc == 0);
+    double a = avd(w, wt);
+    printf("  uniform weights, exact markers: Avd %.4f cm\n", a);
+    CHECK(a < 0.03);
 }
 
 /* The per-frame linear response (+ Woodbury for dropped / down-weighted markers) equals
@@ -552,6 +658,9 @@ int main(int argc, char **argv)
     RUN(test_pose_recovered);
     RUN(test_missing_markers);
     RUN(test_outlier_marker);
+    RUN(test_deformed_mesh);
+    RUN(test_sequence);
+    RUN(test_uniform_weights);
     RUN(test_response_equals_cholmod);
     RUN(test_too_few_markers);
     mocap_free(solver);
