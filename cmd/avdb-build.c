@@ -1,0 +1,840 @@
+/* avdb-build: one recorded session -> an audio-visual database shard (paper Sec. 4.2), and
+ * shards -> the database (--merge), and a summary of a database file (--info). */
+#include <errno.h>
+#include <limits.h>
+#include <stdarg.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <time.h>
+#include <unistd.h>
+#include <zlib.h>
+
+#include "avdb/avdb.h"
+#include "c3d/c3d.h"
+#include "common/cli.h"
+#include "frame/sync.h"
+#include "frame_schema.h"
+#include "mesh/mesh.h"
+#include "mocap/mocap.h"
+#include "mocap/tracks.h"
+#include "model/model.h"
+
+static const char usage[] =
+    "avdb-build: build the audio-visual database of paper Sec. 4.2 from recorded sessions.\n"
+    "Usage: wav2frames DIR/audio.wav | plp-extract | dnn-pspp | avdb-build --session DIR -o OUT\n"
+    "       avdb-build --merge A.avdb B.avdb ... -o ALL.avdb\n"
+    "       avdb-build --info FILE\n"
+    "Build (one session per process; run sessions in parallel, e.g. with xargs -P):\n"
+    "  --session DIR      the recording (schemas/recording.md): markers.c3d, marker_map.txt,\n"
+    "                     neutral.obj; PSPP frames (100 Hz, dnn-pspp) come on stdin\n"
+    "  -o FILE            the database shard to write (atomically: nothing on failure)\n"
+    "  -m, --model FILE   face model (default data/face.model)\n"
+    "  --acoustic-model FILE  the model dnn-pspp used, recorded in the notes by size and CRC\n"
+    "                     (default data/acoustic.model when it exists; not checked against\n"
+    "                     the stream)\n"
+    "  --neutral-frame K  marker frame whose markers are the neutral face, aligned to\n"
+    "                     neutral.obj (default 0, the session's first frame)\n"
+    "  --sentences FILE   sentence ranges, lines \"start_s end_s name\" (sorted, disjoint);\n"
+    "                     frames outside every range are dropped. Default: split at pauses\n"
+    "  --pause-silence P  a pause is a run of frames with PSPP silence > P (default 0.4) ...\n"
+    "  --pause-min S      ... lasting at least S seconds (default 0.5); sentences are named\n"
+    "                     SESSION/NNN (SESSION = the directory's last component)\n"
+    "  --max-gap N        fill marker gaps up to N frames (default 10); longer stay invalid\n"
+    "  --max-speed V      a marker faster than V cm/s is a jump, invalidated (default 300)\n"
+    "  --no-index         skip the KD-tree indices (a shard to be merged)\n"
+    "  --note TEXT        a line for the database's notes (repeatable)\n"
+    "  -q, --quiet        no progress on stderr (marker repairs are still reported)\n"
+    "Merge:\n"
+    "  --merge FILE...    join shards (same dims and expression names) in the order given,\n"
+    "                     keeping every sentence, and build the KD-tree indices\n"
+    "                     (--no-index skips them); with -o FILE\n"
+    "Inspect:\n"
+    "  --info FILE        print N, dimensions, sentences, notes and whether indices are stored\n"
+    "  -h, --help         this text\n"
+    "Per PSPP frame at time t the marker frame at or before t is used (lib/frame/sync's rule);\n"
+    "frames before the first or more than 1.5 marker periods after the last marker frame,\n"
+    "and marker frames with fewer than 6 valid markers after the track repairs, are skipped\n"
+    "and counted. The marker tracks are checked first (lib/mocap/tracks: NaN, unseen, jumps,\n"
+    "swapped labels, gaps): every repair is one line on stderr. Reconstruction: lib/mocap\n"
+    "(neutral alignment, Laplacian deformation, model fit) gives w (expression weights) and\n"
+    "v (mouth vertices). Writes no frames; stdout is unused.\n";
+
+#define MAX_MERGE 4096
+#define MAX_NOTES 64
+
+typedef struct {
+    const char *session, *out, *model, *acoustic, *sentences, *info;
+    const char *merge[MAX_MERGE];
+    int n_merge;
+    const char *notes[MAX_NOTES];
+    int n_notes;
+    long neutral_frame;
+    double pause_silence, pause_min_s;
+    long max_gap;
+    double max_speed;
+    int no_index, quiet;
+} options;
+
+static options parse_cmdline(int argc, char **argv)
+{
+    options o = {0};
+    o.pause_silence = 0.4;
+    o.pause_min_s = 0.5;
+    o.max_gap = 10;
+    o.max_speed = 300;
+    int merging = 0;
+    for (int i = 1; i < argc; i++) {
+        const char *a = argv[i];
+        if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
+            fputs(usage, stdout);
+            exit(EXIT_OK);
+        } else if (!strcmp(a, "--session")) {
+            o.session = cli_need_arg(argc, argv, &i);
+        } else if (!strcmp(a, "-o")) {
+            o.out = cli_need_arg(argc, argv, &i);
+        } else if (!strcmp(a, "-m") || !strcmp(a, "--model")) {
+            o.model = cli_need_arg(argc, argv, &i);
+        } else if (!strcmp(a, "--acoustic-model")) {
+            o.acoustic = cli_need_arg(argc, argv, &i);
+        } else if (!strcmp(a, "--neutral-frame")) {
+            o.neutral_frame = cli_parse_long(a, cli_need_arg(argc, argv, &i), 0, LONG_MAX);
+        } else if (!strcmp(a, "--sentences")) {
+            o.sentences = cli_need_arg(argc, argv, &i);
+        } else if (!strcmp(a, "--pause-silence")) {
+            o.pause_silence = cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1);
+        } else if (!strcmp(a, "--pause-min")) {
+            o.pause_min_s = cli_parse_double(a, cli_need_arg(argc, argv, &i), 0.01, 3600);
+        } else if (!strcmp(a, "--max-gap")) {
+            o.max_gap = cli_parse_long(a, cli_need_arg(argc, argv, &i), 0, 1000);
+        } else if (!strcmp(a, "--max-speed")) {
+            o.max_speed = cli_parse_double(a, cli_need_arg(argc, argv, &i), 1, 1e6);
+        } else if (!strcmp(a, "--no-index")) {
+            o.no_index = 1;
+        } else if (!strcmp(a, "--note")) {
+            if (o.n_notes == MAX_NOTES)
+                cli_usage_error("more than %d --note options", MAX_NOTES);
+            o.notes[o.n_notes++] = cli_need_arg(argc, argv, &i);
+        } else if (!strcmp(a, "-q") || !strcmp(a, "--quiet")) {
+            o.quiet = 1;
+        } else if (!strcmp(a, "--info")) {
+            o.info = cli_need_arg(argc, argv, &i);
+        } else if (!strcmp(a, "--merge")) {
+            merging = 1;
+        } else if (a[0] == '-' && a[1]) {
+            cli_bad_option(a, "--session -o -m --model --acoustic-model --neutral-frame "
+                              "--sentences --pause-silence --pause-min --max-gap --max-speed "
+                              "--note --info");
+        } else if (merging) {
+            if (o.n_merge == MAX_MERGE)
+                cli_usage_error("more than %d databases to merge", MAX_MERGE);
+            o.merge[o.n_merge++] = a;
+        } else {
+            cli_usage_error("unexpected argument '%s' (shards to join follow --merge)", a);
+        }
+    }
+    int modes = !!o.session + merging + !!o.info;
+    if (modes == 0)
+        cli_usage_error("nothing to do: give --session DIR, --merge FILE... or --info FILE");
+    if (modes > 1)
+        cli_usage_error("give only one of --session, --merge and --info");
+    if (merging && o.n_merge == 0)
+        cli_usage_error("--merge needs the database files to join");
+    if (!o.info && !o.out)
+        cli_usage_error("no output file: add -o FILE (e.g. -o shard.avdb)");
+    if (o.out && !o.out[0])
+        cli_usage_error("-o needs a file name");
+    return o;
+}
+
+static double now_s(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return ts.tv_sec + ts.tv_nsec * 1e-9;
+}
+
+/* Size and CRC-32 of a file, for the notes. 0, or -1 when it cannot be read. */
+static int file_crc(const char *path, long long *size, uint32_t *crc)
+{
+    FILE *f = fopen(path, "rb");
+    if (!f)
+        return -1;
+    static unsigned char buf[1 << 16];
+    uLong c = crc32(0, NULL, 0);
+    long long n = 0;
+    size_t r;
+    while ((r = fread(buf, 1, sizeof buf, f)) > 0) {
+        c = crc32(c, buf, (uInt)r);
+        n += (long long)r;
+    }
+    int bad = ferror(f);
+    fclose(f);
+    if (bad)
+        return -1;
+    *size = n;
+    *crc = (uint32_t)c;
+    return 0;
+}
+
+static void note(avdb_builder_t *b, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+static void note(avdb_builder_t *b, const char *fmt, ...)
+{
+    char line[8192], err[256];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(line, sizeof line, fmt, ap);
+    va_end(ap);
+    if (avdb_builder_note(b, line, err, sizeof err))
+        cli_die(EXIT_RUNTIME, "notes: %s", err);
+}
+
+static void note_file(avdb_builder_t *b, const char *key, const char *path, const char *extra)
+{
+    long long size;
+    uint32_t crc;
+    if (file_crc(path, &size, &crc) == 0)
+        note(b, "%s %s size %lld crc32 %08x%s\n", key, path, size, crc, extra);
+    else
+        note(b, "%s %s (unreadable)%s\n", key, path, extra);
+}
+
+/* ---- --info ------------------------------------------------------------------------------- */
+
+static int do_info(const options *o)
+{
+    char err[PATH_MAX + 256];
+    avdb_t *db;
+    if (avdb_load(o->info, &db, err, sizeof err))
+        cli_die(EXIT_RUNTIME, "%s", err);
+    uint64_t n = avdb_n_frames(db);
+    printf("file %s\n", o->info);
+    printf("frames %llu (%.1f s at 100 Hz)\n", (unsigned long long)n, n / 100.0);
+    printf("dim_a %u\ndim_v %u\nn_exp %u\n", avdb_dim_a(db), avdb_dim_v(db), avdb_n_exp(db));
+    printf("index %s\n", avdb_has_index(db) ? "yes (KD-trees over a and v)" : "no");
+    printf("expressions");
+    for (uint32_t j = 0; j < avdb_n_exp(db); j++)
+        printf(" %s", avdb_exp_name(db, j));
+    printf("\nsentences %u\n", avdb_n_sentences(db));
+    for (uint32_t s = 0; s < avdb_n_sentences(db); s++) {
+        uint64_t first, count;
+        avdb_sentence(db, s, &first, &count);
+        printf("  %s frames %llu..%llu (%.2f s)\n",
+               avdb_sentence_name(db, s)[0] ? avdb_sentence_name(db, s) : "(unnamed)",
+               (unsigned long long)first, (unsigned long long)(first + count - 1), count / 100.0);
+    }
+    printf("notes:\n%s", avdb_notes(db));
+    size_t nl = strlen(avdb_notes(db));
+    if (nl && avdb_notes(db)[nl - 1] != '\n')
+        putchar('\n');
+    avdb_free(db);
+    if (fflush(stdout) || ferror(stdout))
+        cli_die(EXIT_RUNTIME, "cannot write the summary: %s", strerror(errno));
+    return EXIT_OK;
+}
+
+/* ---- --merge ------------------------------------------------------------------------------ */
+
+static int do_merge(const options *o)
+{
+    char err[PATH_MAX + 256];
+    avdb_builder_t *b = NULL;
+    double t0 = now_s();
+    for (int k = 0; k < o->n_merge; k++) {
+        avdb_t *db;
+        if (avdb_load(o->merge[k], &db, err, sizeof err))
+            cli_die(EXIT_RUNTIME, "%s", err);
+        if (!b) {
+            const char **names = malloc(avdb_n_exp(db) * sizeof *names);
+            if (!names)
+                cli_die(EXIT_RUNTIME, "out of memory");
+            for (uint32_t j = 0; j < avdb_n_exp(db); j++)
+                names[j] = avdb_exp_name(db, j);
+            b = avdb_builder_new(avdb_dim_a(db), avdb_dim_v(db), avdb_n_exp(db), names, err,
+                                 sizeof err);
+            free(names);
+            if (!b)
+                cli_die(EXIT_RUNTIME, "%s: %s", o->merge[k], err);
+            note(b, "program avdb-build --merge\n");
+        }
+        if (avdb_builder_add_db(b, db, err, sizeof err))
+            cli_die(EXIT_RUNTIME, "%s does not fit %s: %s", o->merge[k], o->merge[0], err);
+        note(b, "shard %s frames %llu sentences %u\n", o->merge[k],
+             (unsigned long long)avdb_n_frames(db), avdb_n_sentences(db));
+        /* the shard's own build parameters, indented under its name */
+        const char *p = avdb_notes(db);
+        while (*p) {
+            const char *e = strchr(p, '\n');
+            size_t l = e ? (size_t)(e - p) : strlen(p);
+            note(b, "  %.*s\n", (int)l, p);
+            p += l + (e ? 1 : 0);
+        }
+        avdb_free(db);
+    }
+    for (int k = 0; k < o->n_notes; k++)
+        note(b, "note %s\n", o->notes[k]);
+    note(b, "index %s\n", o->no_index ? "none" : "flann kdtree trees 4 seed 1");
+    if (!o->quiet)
+        fprintf(stderr, "avdb-build: %llu frames from %d shards; writing %s%s\n",
+                (unsigned long long)avdb_builder_frames(b), o->n_merge, o->out,
+                o->no_index ? "" : " (building the KD-tree indices)");
+    int rc = avdb_builder_write(b, o->out, !o->no_index, err, sizeof err);
+    avdb_builder_free(b);
+    if (rc)
+        cli_die(EXIT_RUNTIME, "%s", err);
+    if (!o->quiet)
+        fprintf(stderr, "avdb-build: wrote %s in %.1f s\n", o->out, now_s() - t0);
+    return EXIT_OK;
+}
+
+/* ---- one session -------------------------------------------------------------------------- */
+
+typedef struct {
+    const char *const *labels; /* per track */
+    float rate;
+    long shown, limit;
+} report_ctx;
+
+static void show_repair(const tracks_repair_t *r, void *user)
+{
+    report_ctx *c = user;
+    if (c->shown++ >= c->limit) {
+        if (c->shown == c->limit + 1)
+            cli_warn("further marker repairs not shown (the summary counts them)");
+        return;
+    }
+    double t0 = r->first / c->rate, t1 = (r->first + r->count) / c->rate;
+    if (r->kind == TRACKS_SKIPPED)
+        cli_warn("marker frames %u..%u (%.2f-%.2f s): %s", r->first, r->first + r->count - 1,
+                 t0, t1, tracks_kind_name(r->kind));
+    else if (r->kind == TRACKS_SWAP)
+        cli_warn("markers %s and %s, frames %u..%u (%.2f-%.2f s): %s", c->labels[r->marker],
+                 c->labels[r->other], r->first, r->first + r->count - 1, t0, t1,
+                 tracks_kind_name(r->kind));
+    else
+        cli_warn("marker %s, frames %u..%u (%.2f-%.2f s): %s", c->labels[r->marker], r->first,
+                 r->first + r->count - 1, t0, t1, tracks_kind_name(r->kind));
+}
+
+/* marker_map.txt: "LABEL vertex" lines, '#' comments. Fills vertex_of[i] for every C3D point
+ * i (UINT32_MAX when the map does not name it). Returns the number of points mapped. */
+static uint32_t read_marker_map(const char *path, const c3d_t *c, uint32_t n_vertices,
+                                uint32_t *vertex_of)
+{
+    FILE *f = fopen(path, "r");
+    if (!f)
+        cli_die(EXIT_RUNTIME, "cannot open %s: %s (the session needs its marker_map.txt)", path,
+                strerror(errno));
+    for (uint32_t i = 0; i < c->n_points; i++)
+        vertex_of[i] = UINT32_MAX;
+    char line[512];
+    long ln = 0;
+    uint32_t mapped = 0;
+    while (fgets(line, sizeof line, f)) {
+        ln++;
+        char *p = line;
+        while (*p == ' ' || *p == '\t')
+            p++;
+        if (*p == '#' || *p == '\n' || !*p)
+            continue;
+        char label[C3D_LABEL_STRIDE + 8];
+        long long v;
+        char extra;
+        if (sscanf(p, "%40s %lld %c", label, &v, &extra) != 2 || v < 0 ||
+            v >= (long long)n_vertices) {
+            fclose(f);
+            cli_die(EXIT_RUNTIME, "%s:%ld: want \"LABEL vertex\" with a vertex below %u, got "
+                    "'%.60s'", path, ln, n_vertices, strtok(p, "\n"));
+        }
+        int i = c3d_find_label(c, label);
+        if (i < 0) {
+            cli_warn("%s:%ld: marker %s is not in markers.c3d; ignored", path, ln, label);
+            continue;
+        }
+        if (vertex_of[i] != UINT32_MAX) {
+            fclose(f);
+            cli_die(EXIT_RUNTIME, "%s:%ld: marker %s mapped twice", path, ln, label);
+        }
+        vertex_of[i] = (uint32_t)v;
+        mapped++;
+    }
+    fclose(f);
+    return mapped;
+}
+
+/* --sentences FILE: "start_s end_s name" lines. */
+typedef struct {
+    double start, end;
+    char name[AVDB_NAME_MAX + 1];
+} range_t;
+
+static range_t *read_sentences(const char *path, size_t *n_out)
+{
+    FILE *f = fopen(path, "r");
+    if (!f)
+        cli_die(EXIT_RUNTIME, "cannot open --sentences file %s: %s", path, strerror(errno));
+    range_t *r = NULL;
+    size_t n = 0, cap = 0;
+    char line[1024];
+    long ln = 0;
+    while (fgets(line, sizeof line, f)) {
+        ln++;
+        char *p = line;
+        while (*p == ' ' || *p == '\t')
+            p++;
+        if (*p == '#' || *p == '\n' || !*p)
+            continue;
+        range_t x;
+        char name[256];
+        if (sscanf(p, "%lf %lf %255s", &x.start, &x.end, name) != 3 || !isfinite(x.start) ||
+            !isfinite(x.end) || x.end <= x.start || x.start < 0) {
+            fclose(f);
+            cli_die(EXIT_RUNTIME, "%s:%ld: want \"start_s end_s name\" with start < end, got "
+                    "'%.60s'", path, ln, strtok(p, "\n"));
+        }
+        if (strlen(name) > AVDB_NAME_MAX) {
+            fclose(f);
+            cli_die(EXIT_RUNTIME, "%s:%ld: sentence name '%s' is longer than %d characters",
+                    path, ln, name, AVDB_NAME_MAX);
+        }
+        if (n && x.start < r[n - 1].end) {
+            fclose(f);
+            cli_die(EXIT_RUNTIME, "%s:%ld: sentence '%s' starts at %g s, before the previous "
+                    "one ends (%g s): sort the lines and remove overlaps", path, ln, name,
+                    x.start, r[n - 1].end);
+        }
+        snprintf(x.name, sizeof x.name, "%s", name);
+        r = cli_grow(r, &cap, n + 1, sizeof *r, "sentences");
+        r[n++] = x;
+    }
+    fclose(f);
+    if (!n)
+        cli_die(EXIT_RUNTIME, "%s lists no sentences", path);
+    *n_out = n;
+    return r;
+}
+
+/* The frames reconstructed, kept until the end: sentences by pauses need the whole session. */
+typedef struct {
+    size_t n, cap;
+    int64_t *t;
+    float *sil, *a, *v, *w;
+} frames_t;
+
+static void frames_add(frames_t *F, uint32_t da, uint32_t dv, uint32_t ne, int64_t t, float sil,
+                       const float *a, const float *v, const float *w)
+{
+    size_t cap = F->cap;
+    F->t = cli_grow(F->t, &cap, F->n + 1, sizeof *F->t, "frames");
+    cap = F->cap;
+    F->sil = cli_grow(F->sil, &cap, F->n + 1, sizeof *F->sil, "frames");
+    cap = F->cap;
+    F->a = cli_grow(F->a, &cap, F->n + 1, da * sizeof *F->a, "frames");
+    cap = F->cap;
+    F->v = cli_grow(F->v, &cap, F->n + 1, dv * sizeof *F->v, "frames");
+    cap = F->cap;
+    F->w = cli_grow(F->w, &cap, F->n + 1, ne * sizeof *F->w, "frames");
+    F->cap = cap;
+    F->t[F->n] = t;
+    F->sil[F->n] = sil;
+    memcpy(F->a + F->n * da, a, da * sizeof *a);
+    memcpy(F->v + F->n * dv, v, dv * sizeof *v);
+    memcpy(F->w + F->n * ne, w, ne * sizeof *w);
+    F->n++;
+}
+
+static const char *base_name(const char *dir)
+{
+    static char buf[AVDB_NAME_MAX - 3];
+    size_t l = strlen(dir);
+    while (l > 1 && dir[l - 1] == '/')
+        l--;
+    size_t s = l;
+    while (s > 0 && dir[s - 1] != '/')
+        s--;
+    size_t n = l - s;
+    if (n >= sizeof buf)
+        n = sizeof buf - 1;
+    memcpy(buf, dir + s, n);
+    buf[n] = 0;
+    for (size_t i = 0; i < n; i++)
+        if ((unsigned char)buf[i] < 0x20 || (unsigned char)buf[i] > 0x7e)
+            buf[i] = '_';
+    return n ? buf : "session";
+}
+
+static void progress(const options *o, size_t done, size_t total, double t0, int last)
+{
+    static double next;
+    double t = now_s();
+    if (o->quiet || (!last && t < next))
+        return;
+    next = t + (isatty(2) ? 0.5 : 5.0);
+    double rate = done / (t - t0 + 1e-9);
+    double eta = total > done && rate > 0 ? (total - done) / rate : 0;
+    fprintf(stderr, "%savdb-build: %zu/%zu frames (%3d%%), %.0f frames/s, ETA %.0f s%s",
+            isatty(2) ? "\r" : "", done, total, total ? (int)(100.0 * done / total) : 100, rate,
+            eta, isatty(2) && !last ? " " : "\n");
+    fflush(stderr);
+}
+
+static frame_pspp_t g_pspp;
+frame_reader_t *g_reader; /* file scope: reachable on an error exit (LeakSanitizer) */
+
+static int do_session(const options *o)
+{
+    char err[PATH_MAX + 512], path[PATH_MAX];
+    struct stat st;
+    if (stat(o->session, &st) || !S_ISDIR(st.st_mode))
+        cli_die(EXIT_RUNTIME, "--session %s is not a directory (want a recording made by "
+                "avsynth or kinect-grab --record)", o->session);
+    /* every input is opened and checked before the first frame is read */
+    const char *model_path = o->model ? o->model : cli_root_path("data/face.model");
+    ml_model_t *m;
+    if (ml_load(model_path, &m, err, sizeof err))
+        cli_die(EXIT_RUNTIME, "%s%s", err, o->model ? "" : " (build it with make face-model or "
+                "give -m)");
+    c3d_t c;
+    c3d_init(&c);
+    snprintf(path, sizeof path, "%s/markers.c3d", o->session);
+    if (c3d_read(path, &c, err, sizeof err))
+        cli_die(EXIT_RUNTIME, "%s", err);
+    double to_cm = c3d_units_to_cm(&c);
+    if (to_cm <= 0)
+        cli_die(EXIT_RUNTIME, "%s: unknown POINT:UNITS '%s' (want mm, cm or m)", path, c.units);
+    if (!(c.rate > 0) || c.n_frames == 0 || c.n_points == 0)
+        cli_die(EXIT_RUNTIME, "%s: no marker data (%u points, %u frames, rate %g)", path,
+                c.n_points, c.n_frames, (double)c.rate);
+    uint32_t nv = ml_n_vertices(m);
+    uint32_t *vertex_of = malloc(c.n_points * sizeof *vertex_of);
+    if (!vertex_of)
+        cli_die(EXIT_RUNTIME, "out of memory");
+    snprintf(path, sizeof path, "%s/marker_map.txt", o->session);
+    uint32_t M = read_marker_map(path, &c, nv, vertex_of);
+    if (M < 6)
+        cli_die(EXIT_RUNTIME, "%s maps %u markers of markers.c3d, want at least 6", path, M);
+    mesh_t scan;
+    snprintf(path, sizeof path, "%s/neutral.obj", o->session);
+    if (mesh_read_obj(path, MESH_POSITIONS_ONLY, &scan, err, sizeof err))
+        cli_die(EXIT_RUNTIME, "%s (the session needs its neutral scan)", err);
+    if (scan.n_v != nv)
+        cli_die(EXIT_RUNTIME, "%s has %u vertices, the face model %s has %u (the scan must be "
+                "in the model's topology)", path, scan.n_v, model_path, nv);
+    if ((uint64_t)o->neutral_frame >= c.n_frames)
+        cli_die(EXIT_USAGE, "--neutral-frame %ld is past the session's last marker frame %u",
+                o->neutral_frame, c.n_frames - 1);
+    size_t n_sent_ranges = 0;
+    range_t *ranges = o->sentences ? read_sentences(o->sentences, &n_sent_ranges) : NULL;
+
+    /* the mapped markers as tracks in cm, then the checks and repairs */
+    const uint32_t F = c.n_frames;
+    float *pos = malloc((size_t)F * M * 3 * sizeof *pos), *res = malloc((size_t)F * M * sizeof *res);
+    uint8_t *valid = malloc((size_t)F * M), *frame_ok = malloc(F);
+    uint32_t *vert = malloc(M * sizeof *vert);
+    const char **labels = malloc(M * sizeof *labels);
+    if (!pos || !res || !valid || !frame_ok || !vert || !labels)
+        cli_die(EXIT_RUNTIME, "out of memory for %u x %u marker samples", F, M);
+    for (uint32_t i = 0, k = 0; i < c.n_points; i++) {
+        if (vertex_of[i] == UINT32_MAX)
+            continue;
+        vert[k] = vertex_of[i];
+        labels[k] = c3d_label(&c, i);
+        for (uint32_t f = 0; f < F; f++) {
+            const float *p = c3d_point(&c, f, i);
+            for (int d = 0; d < 3; d++)
+                pos[((size_t)f * M + k) * 3 + d] = (float)(p[d] * to_cm);
+            res[(size_t)f * M + k] = c3d_residual(&c, f, i);
+        }
+        k++;
+    }
+    tracks_opts_t to;
+    tracks_opts_default(&to);
+    to.max_gap_frames = (uint32_t)o->max_gap;
+    to.max_speed_cm_s = (float)o->max_speed;
+    tracks_stats_t ts;
+    report_ctx rc_ctx = {labels, c.rate, 0, 200};
+    if (tracks_repair(pos, valid, res, F, M, c.rate, &to, show_repair, &rc_ctx, frame_ok, &ts,
+                      err, sizeof err))
+        cli_die(EXIT_RUNTIME, "marker tracks: %s", err);
+    if (rc_ctx.shown || !o->quiet)
+        cli_warn("markers: %u tracks x %u frames; %u non-finite, %u jumps, %u swaps, %u gaps "
+                 "filled, %u gaps kept, %u frames skipped (< %u valid markers)", M, F,
+                 ts.nonfinite, ts.jumps, ts.swaps, ts.filled, ts.gaps_kept, ts.frames_skipped,
+                 to.min_valid);
+    free(res);
+
+    mocap_opts_t mo;
+    mocap_opts_default(&mo);
+    float *scan_v = scan.v;
+    mocap_t *mc = mocap_new(m, scan_v, M, vert, &mo, err, sizeof err);
+    if (!mc)
+        cli_die(EXIT_RUNTIME, "cannot set up the marker reconstruction: %s", err);
+    size_t nf = (size_t)o->neutral_frame;
+    if (!frame_ok[nf])
+        cli_die(EXIT_RUNTIME, "marker frame %zu (--neutral-frame) has too few valid markers; "
+                "pick another with --neutral-frame", nf);
+    if (mocap_align_neutral(mc, pos + nf * M * 3, valid + nf * M, err, sizeof err))
+        cli_die(EXIT_RUNTIME, "neutral alignment on marker frame %zu: %s", nf, err);
+
+    uint32_t n_exp = ml_n_exp(m), n_mouth;
+    ml_mouth_vertices(m, &n_mouth);
+    const uint32_t dim_v = 3 * n_mouth;
+    float *w = malloc(n_exp * sizeof *w), *v = malloc(dim_v * sizeof *v);
+    if (!w || !v)
+        cli_die(EXIT_RUNTIME, "out of memory");
+
+    /* the marker frames as MARKERS events for the shared at-or-before rule (seq = frame index;
+     * history 2: the match and the frame after it, pushed so that the match is final) */
+    frame_sync_t *sync = frame_sync_new(0);
+    if (!sync || frame_sync_track(sync, FRAME_MARKERS, 2))
+        cli_die(EXIT_RUNTIME, "out of memory");
+    const double period_us = 1e6 / c.rate;
+    uint32_t next_marker = 0;
+
+    frames_t FR = {0};
+    uint32_t dim_a = 0;
+    size_t n_pspp = 0, skip_before = 0, skip_after = 0, skip_markers = 0, skip_fit = 0;
+    size_t expect = (size_t)(F * 100.0 / c.rate);
+    long cached_k = -1;
+    double t_start = now_s(), fit_s = 0, rms_sum = 0;
+    frame_reader_t *r = g_reader = cli_reader_open(0, "stdin");
+    frame_t fr;
+    frame_init(&fr);
+    while (cli_read(r, &fr)) {
+        if (fr.type == FRAME_END)
+            break;
+        if (fr.type != FRAME_PSPP)
+            continue;
+        if (frame_pspp_decode(&fr, &g_pspp, err, sizeof err))
+            cli_die(EXIT_RUNTIME, "PSPP frame at t_us=%lld: %s", (long long)fr.t_us, err);
+        if (!dim_a) {
+            dim_a = g_pspp.n_classes;
+            if (!dim_a)
+                cli_die(EXIT_RUNTIME, "PSPP frame at t_us=%lld has no classes",
+                        (long long)fr.t_us);
+        } else if (g_pspp.n_classes != dim_a) {
+            cli_die(EXIT_RUNTIME, "PSPP frame at t_us=%lld has %u classes, the first had %u",
+                    (long long)fr.t_us, g_pspp.n_classes, dim_a);
+        }
+        n_pspp++;
+        int64_t t = fr.t_us;
+        /* offer the marker frames up to t and one beyond (so the match is final) */
+        while (next_marker < F) {
+            int64_t tm = (int64_t)llround(next_marker * period_us);
+            frame_t mf;
+            frame_init(&mf);
+            mf.type = FRAME_MARKERS;
+            mf.t_us = tm;
+            mf.seq = next_marker;
+            if (frame_sync_push(sync, &mf))
+                cli_die(EXIT_RUNTIME, "internal: marker frames out of order");
+            next_marker++;
+            if (tm > t)
+                break;
+        }
+        const frame_t *mk = frame_sync_at(sync, FRAME_MARKERS, t, 0);
+        if (!mk) {
+            skip_before++;
+        } else if ((double)(t - mk->t_us) > 1.5 * period_us) {
+            skip_after++;
+        } else if (!frame_ok[mk->seq]) {
+            skip_markers++;
+        } else {
+            long k = (long)mk->seq;
+            int ok = 1;
+            if (k != cached_k) {
+                double t0 = now_s();
+                float rms;
+                int mrc = mocap_frame(mc, pos + (size_t)k * M * 3, valid + (size_t)k * M, w, v,
+                                      NULL, &rms, err, sizeof err);
+                fit_s += now_s() - t0;
+                if (mrc == MOCAP_ESOLVE)
+                    cli_die(EXIT_RUNTIME, "marker frame %ld: %s", k, err);
+                ok = mrc == 0;
+                if (ok) {
+                    cached_k = k;
+                    rms_sum += rms;
+                } else {
+                    cached_k = -1;
+                }
+            }
+            if (!ok) {
+                skip_fit++;
+            } else {
+                for (uint32_t j = 0; j < dim_a; j++)
+                    if (!isfinite(g_pspp.posteriors[j]))
+                        cli_die(EXIT_RUNTIME, "PSPP frame at t_us=%lld has a non-finite "
+                                "posterior", (long long)t);
+                if (!isfinite(g_pspp.silence))
+                    cli_die(EXIT_RUNTIME, "PSPP frame at t_us=%lld has a non-finite silence",
+                            (long long)t);
+                frames_add(&FR, dim_a, dim_v, n_exp, t, g_pspp.silence, g_pspp.posteriors, v, w);
+            }
+        }
+        frame_pspp_release(&g_pspp);
+        progress(o, n_pspp, expect > n_pspp ? expect : n_pspp, t_start, 0);
+    }
+    double elapsed = now_s() - t_start;
+    frame_free(&fr);
+    frame_reader_close(r);
+    g_reader = NULL;
+    if (!n_pspp)
+        cli_die(EXIT_RUNTIME, "no PSPP frames on stdin (pipe wav2frames | plp-extract | dnn-pspp "
+                "into it)");
+    progress(o, n_pspp, n_pspp, t_start, 1);
+    size_t skipped = skip_before + skip_after + skip_markers + skip_fit;
+    if (skipped)
+        cli_warn("%zu of %zu PSPP frames skipped: %zu before the first marker frame, %zu after "
+                 "the last, %zu on marker frames with too few valid markers, %zu where the "
+                 "reconstruction refused the markers", skipped, n_pspp, skip_before, skip_after,
+                 skip_markers, skip_fit);
+    if (!FR.n)
+        cli_die(EXIT_RUNTIME, "no frame could be reconstructed (see the messages above)");
+
+    /* sentences: the given ranges, or split at pauses */
+    const char **names = malloc(n_exp * sizeof *names);
+    if (!names)
+        cli_die(EXIT_RUNTIME, "out of memory");
+    for (uint32_t j = 0; j < n_exp; j++)
+        names[j] = ml_expr_name(m, j);
+    avdb_builder_t *b = avdb_builder_new(dim_a, dim_v, n_exp, names, err, sizeof err);
+    free(names);
+    if (!b)
+        cli_die(EXIT_RUNTIME, "%s", err);
+    const char *sess = base_name(o->session);
+    size_t dropped = 0, n_sent = 0;
+    if (ranges) {
+        size_t s = 0;
+        long cur = -1;
+        for (size_t i = 0; i < FR.n; i++) {
+            double ts_s = FR.t[i] / 1e6;
+            while (s < n_sent_ranges && ts_s >= ranges[s].end)
+                s++;
+            if (s == n_sent_ranges || ts_s < ranges[s].start) {
+                dropped++;
+                continue;
+            }
+            if ((long)s != cur) {
+                if (avdb_builder_sentence(b, ranges[s].name, err, sizeof err))
+                    cli_die(EXIT_RUNTIME, "%s", err);
+                cur = (long)s;
+                n_sent++;
+            }
+            if (avdb_builder_add(b, FR.t[i], FR.a + i * dim_a, FR.sil[i], FR.v + i * dim_v,
+                                 FR.w + i * n_exp, err, sizeof err))
+                cli_die(EXIT_RUNTIME, "%s", err);
+        }
+        if (dropped)
+            cli_warn("%zu frames outside every --sentences range dropped", dropped);
+        if (!avdb_builder_frames(b))
+            cli_die(EXIT_RUNTIME, "no frame falls in a --sentences range of %s", o->sentences);
+    } else {
+        /* a pause = a run of silence > P lasting >= S; the sentences split in its middle
+         * (a pause at the very start or end of the session splits nothing) */
+        size_t *cut = NULL, n_cut = 0, cap_cut = 0;
+        for (size_t j = 0; j < FR.n;) {
+            if (!(FR.sil[j] > o->pause_silence)) {
+                j++;
+                continue;
+            }
+            size_t e = j;
+            while (e < FR.n && FR.sil[e] > o->pause_silence)
+                e++;
+            double dur = (double)(FR.t[e - 1] - FR.t[j]) / 1e6 + 0.01;
+            if (dur >= o->pause_min_s && j > 0 && e < FR.n) {
+                cut = cli_grow(cut, &cap_cut, n_cut + 1, sizeof *cut, "sentences");
+                cut[n_cut++] = j + (e - j) / 2;
+            }
+            j = e;
+        }
+        char nm[AVDB_NAME_MAX + 1];
+        for (size_t s = 0; s <= n_cut; s++) {
+            size_t first = s ? cut[s - 1] : 0, end = s < n_cut ? cut[s] : FR.n;
+            snprintf(nm, sizeof nm, "%s/%03zu", sess, s);
+            if (avdb_builder_sentence(b, nm, err, sizeof err))
+                cli_die(EXIT_RUNTIME, "%s", err);
+            n_sent++;
+            for (size_t k = first; k < end; k++)
+                if (avdb_builder_add(b, FR.t[k], FR.a + k * dim_a, FR.sil[k], FR.v + k * dim_v,
+                                     FR.w + k * n_exp, err, sizeof err))
+                    cli_die(EXIT_RUNTIME, "%s", err);
+        }
+        free(cut);
+    }
+
+    /* build parameters */
+    note(b, "program avdb-build\n");
+    note(b, "session %s\n", o->session);
+    note_file(b, "face_model", model_path, "");
+    if (o->acoustic)
+        note_file(b, "acoustic_model", o->acoustic, " (as given; not checked against the PSPP)");
+    else if (access(cli_root_path("data/acoustic.model"), R_OK) == 0)
+        note_file(b, "acoustic_model", cli_root_path("data/acoustic.model"),
+                  " (default, assumed; not checked against the PSPP)");
+    snprintf(path, sizeof path, "%s/markers.c3d", o->session);
+    note_file(b, "markers", path, "");
+    snprintf(path, sizeof path, "%s/neutral.obj", o->session);
+    note_file(b, "neutral_scan", path, "");
+    note(b, "markers_used %u of %u rate %g units %s\n", M, c.n_points, (double)c.rate, c.units);
+    note(b, "neutral_frame %zu\n", nf);
+    note(b, "tracks max_gap %u max_speed_cm_s %g swap_min_cm %g min_valid %u cubic %d\n",
+         to.max_gap_frames, (double)to.max_speed_cm_s, (double)to.swap_min_cm, to.min_valid,
+         to.cubic);
+    note(b, "repairs nonfinite %u jumps %u swaps %u filled %u gaps_kept %u marker_frames_skipped "
+         "%u\n", ts.nonfinite, ts.jumps, ts.swaps, ts.filled, ts.gaps_kept, ts.frames_skipped);
+    note(b, "mocap constraint_weight %g region_radius_cm %g exp_reg %g pose_iterations %d "
+         "outlier_cm %g\n", (double)mo.constraint_weight, (double)mo.region_radius_cm,
+         (double)mo.exp_reg, mo.pose_iterations, (double)mo.outlier_cm);
+    if (o->sentences)
+        note(b, "sentences from %s (%zu ranges, %zu frames outside dropped)\n", o->sentences,
+             n_sent_ranges, dropped);
+    else
+        note(b, "sentences pauses silence > %g for >= %g s (%zu sentences)\n", o->pause_silence,
+             o->pause_min_s, n_sent);
+    note(b, "frames pspp %zu kept %llu skipped %zu mean_marker_rms_cm %.4f\n", n_pspp,
+         (unsigned long long)avdb_builder_frames(b), skipped, FR.n ? rms_sum / FR.n : 0.0);
+    note(b, "index %s\n", o->no_index ? "none" : "flann kdtree trees 4 seed 1");
+    for (int k = 0; k < o->n_notes; k++)
+        note(b, "note %s\n", o->notes[k]);
+
+    if (avdb_builder_write(b, o->out, !o->no_index, err, sizeof err))
+        cli_die(EXIT_RUNTIME, "%s", err);
+    if (!o->quiet)
+        fprintf(stderr, "avdb-build: wrote %s: %llu frames, %zu sentences; %.1f frames/s "
+                "(%.2f ms per marker fit)\n", o->out, (unsigned long long)avdb_builder_frames(b),
+                n_sent, n_pspp / (elapsed + 1e-9), FR.n ? 1e3 * fit_s / FR.n : 0.0);
+    avdb_builder_free(b);
+    frame_sync_free(sync);
+    mocap_free(mc);
+    free(FR.t);
+    free(FR.sil);
+    free(FR.a);
+    free(FR.v);
+    free(FR.w);
+    free(w);
+    free(v);
+    free(ranges);
+    free(pos);
+    free(valid);
+    free(frame_ok);
+    free(vert);
+    free(labels);
+    free(vertex_of);
+    mesh_free(&scan);
+    c3d_free(&c);
+    ml_free(m);
+    return EXIT_OK;
+}
+
+int main(int argc, char **argv)
+{
+    cli_init("avdb-build");
+    options o = parse_cmdline(argc, argv);
+    if (o.info)
+        return do_info(&o);
+    if (o.n_merge)
+        return do_merge(&o);
+    return do_session(&o);
+}

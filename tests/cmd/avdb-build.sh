@@ -1,0 +1,142 @@
+# Program tests for avdb-build (Sec. 4.2 database): --help, usage errors, missing session files
+# (one-line error, exit 1, no output file left), then a tiny real session from avsynth built
+# through wav2frames | plp-extract | dnn-pspp into a shard whose w matches truth.frames (read
+# here from the file by an independent Python reader of schemas/avdb.md), --sentences, --info,
+# --merge of shards (sentences kept, indices built), and bad databases. File-format details
+# and KD-tree recall: tests/unit/test_avdb.c; marker repairs: tests/unit/test_tracks.c.
+. "$(dirname "$0")/lib.sh"
+
+P="$BIN/avdb-build"
+expect_ok help -- "$P" --help
+check help_usage grep -q '^Usage: wav2frames' "$T/out"
+expect_error no_mode 2 "nothing to do" -- "$P"
+expect_error bad_option 2 "unknown option '--bogus'" -- "$P" --bogus
+expect_error needs_value 2 "needs a value" -- "$P" --session
+expect_error no_output 2 "no output file" -- "$P" --session "$T"
+expect_error two_modes 2 "only one of" -- "$P" --session "$T" --info x.avdb -o x
+expect_error merge_nothing 2 "needs the database files" -- "$P" --merge -o "$T/x.avdb"
+expect_error bad_pause 2 "pause-silence" -- "$P" --session "$T" -o "$T/x.avdb" --pause-silence 2
+expect_error stray_arg 2 "unexpected argument 'foo'" -- "$P" foo --session "$T" -o "$T/x.avdb"
+expect_error no_session_dir 1 "$T/nope is not a directory" -- "$P" --session "$T/nope" -o "$T/x.avdb"
+check no_session_dir_file test ! -e "$T/x.avdb"
+expect_error info_missing 1 "cannot open $T/none.avdb" -- "$P" --info "$T/none.avdb"
+head -c 1000 /dev/zero >"$T/zero.avdb"
+expect_error info_garbage 1 "not an AV database" -- "$P" --info "$T/zero.avdb"
+
+model="$AVFACE_ROOT/data/face.model"
+acoustic="$AVFACE_ROOT/data/acoustic.model"
+if [ ! -f "$model" ] || [ ! -f "$acoustic" ]; then skip session "no $model or $acoustic"; exit 0; fi
+
+# a tiny real session: one utterance, ~5 s
+S="$T/sess"
+if ! "$BIN/avsynth" --out "$S" --count 1 --seed 3 -q >"$T/avsynth.log" 2>&1; then
+    fail avsynth "$(head -c 300 "$T/avsynth.log")"; exit 0
+fi
+"$BIN/wav2frames" "$S/audio.wav" | "$BIN/plp-extract" | "$BIN/dnn-pspp" >"$T/pspp.frames"
+
+# missing session files: one line naming the file, exit 1, no shard left behind
+for f in markers.c3d marker_map.txt neutral.obj; do
+    rm -rf "$T/broken"; cp -r "$S" "$T/broken"; rm "$T/broken/$f"
+    expect_error "missing_$f" 1 "$f" -- "$P" --session "$T/broken" -o "$T/broken.avdb" -q \
+        <"$T/pspp.frames"
+    check "missing_${f}_no_output" test ! -e "$T/broken.avdb"
+done
+rm -rf "$T/broken"; cp -r "$S" "$T/broken"; echo "M001 99999999" >"$T/broken/marker_map.txt"
+expect_error bad_marker_map 1 "marker_map.txt:1: .*vertex below" -- \
+    "$P" --session "$T/broken" -o "$T/broken.avdb" -q <"$T/pspp.frames"
+expect_error missing_model 1 "/nonexistent.model" -- \
+    "$P" --session "$S" -m /nonexistent.model -o "$T/x.avdb" -q <"$T/pspp.frames"
+expect_error no_pspp 1 "no PSPP frames" -- "$P" --session "$S" -o "$T/x.avdb" -q </dev/null
+check no_pspp_no_output test ! -e "$T/x.avdb"
+expect_error bad_neutral 2 "neutral-frame 100000" -- \
+    "$P" --session "$S" -o "$T/x.avdb" --neutral-frame 100000 -q <"$T/pspp.frames"
+
+# the shard
+if "$P" --session "$S" -o "$T/s.avdb" --note "test run" <"$T/pspp.frames" >"$T/out" 2>"$T/err"
+then pass build; else fail build "$(head -c 400 "$T/err")"; fi
+check build_no_stdout test ! -s "$T/out"
+check build_progress grep -q 'frames/s' "$T/err"
+check build_repairs_summary grep -q 'markers: 100 tracks' "$T/err"
+"$P" --session "$S" -o "$T/q.avdb" -q --no-index <"$T/pspp.frames" 2>"$T/qerr"
+check quiet_silent test ! -s "$T/qerr"
+
+# w against the ground truth, through an independent reader of the file format
+cat >"$T/cmp.py" <<'PY'
+import bisect, math, struct, sys
+db = open(sys.argv[1], 'rb').read()
+truth = open(sys.argv[2], 'rb').read()
+assert db[:8] == b'AVFAVDB1', 'magic'
+N, = struct.unpack_from('<Q', db, 32)
+ne, = struct.unpack_from('<I', db, 48)
+def sec(i):
+    return struct.unpack_from('<QQ', db, 256 + (i - 1) * 32 + 8)
+o, s = sec(1)
+names = [x.decode() for x in db[o:o + s].split(b'\0')[:ne]]
+t = struct.unpack_from('<%dq' % N, db, sec(4)[0])
+w = struct.unpack_from('<%df' % (N * ne), db, sec(8)[0])
+tt, tw, p = [], [], 0
+while p + 32 <= len(truth):   # frames: 32-byte header (schemas/README.md), FACE = type 9
+    ty, ln = struct.unpack_from('<HI', truth, p + 6)
+    if ty == 9:
+        n, = struct.unpack_from('<I', truth, p + 32 + 28)
+        tt.append(struct.unpack_from('<q', truth, p + 24)[0])
+        tw.append(struct.unpack_from('<%df' % n, truth, p + 32 + 32))
+    p += 32 + ln
+mouth = [j for j, nm in enumerate(names) if nm.startswith(('jaw', 'mouth'))]
+jaw = names.index('jawOpen')
+err, cnt, xs, ys = 0.0, 0, [], []
+for i in range(N):
+    k = bisect.bisect_right(tt, t[i]) - 1   # truth at or before the frame's time
+    for j in mouth:
+        err += abs(w[i * ne + j] - tw[k][j]); cnt += 1
+    xs.append(w[i * ne + jaw]); ys.append(tw[k][jaw])
+mx, my = sum(xs) / N, sum(ys) / N
+corr = sum((a - mx) * (b - my) for a, b in zip(xs, ys)) / math.sqrt(
+    sum((a - mx) ** 2 for a in xs) * sum((b - my) ** 2 for b in ys) + 1e-12)
+print('%d %.4f %.3f %.3f' % (N, err / cnt, corr, max(ys)))
+PY
+read -r n mae corr jawmax < <(python3 "$T/cmp.py" "$T/s.avdb" "$S/truth.frames")
+frames100=$(awk '$1 == "frames_100hz" {print $2}' "$S/recording.txt")
+check frames_count test "$n" -ge $((frames100 - 5)) -a "$n" -le "$frames100"
+check truth_has_motion awk -v x="$jawmax" 'BEGIN { exit !(x > 0.1) }'
+check w_matches_truth awk -v e="$mae" 'BEGIN { exit !(e < 0.05) }'
+check jaw_follows_truth awk -v c="$corr" 'BEGIN { exit !(c > 0.9) }'
+
+# --info
+expect_ok info -- "$P" --info "$T/s.avdb"
+check info_frames grep -q "^frames $n " "$T/out"
+check info_dims grep -q "^dim_v 147" "$T/out"
+check info_index grep -q "^index yes" "$T/out"
+check info_sentence grep -q "^  sess/000 frames 0\.\." "$T/out"
+check info_notes grep -q "^face_model .*size [0-9]* crc32 [0-9a-f]*" "$T/out"
+check info_note_given grep -q "^note test run" "$T/out"
+expect_ok info_noindex -- "$P" --info "$T/q.avdb"
+check info_noindex_says grep -q "^index no" "$T/out"
+
+# --sentences: two named ranges, frames outside dropped
+printf '# start end name\n0.5 2.0 first\n2.5 4.0 second\n' >"$T/sent.txt"
+expect_ok sentences -- "$P" --session "$S" -o "$T/sent.avdb" --sentences "$T/sent.txt" -q \
+    --no-index <"$T/pspp.frames"
+"$P" --info "$T/sent.avdb" >"$T/info"
+check sentences_two grep -q "^sentences 2" "$T/info"
+check sentences_named grep -q "^  second frames 150\.\.299 " "$T/info"
+check sentences_frames grep -q "^frames 300 " "$T/info"
+printf '2.0 3.0 a\n1.0 2.5 b\n' >"$T/overlap.txt"
+expect_error sentences_overlap 1 "overlap.txt:2: .*before the previous one ends" -- \
+    "$P" --session "$S" -o "$T/x.avdb" --sentences "$T/overlap.txt" -q <"$T/pspp.frames"
+
+# --merge: shard + shard with its two sentences -> one database, boundaries kept, indexed
+expect_ok merge -- "$P" --merge "$T/q.avdb" "$T/sent.avdb" -o "$T/all.avdb" -q
+"$P" --info "$T/all.avdb" >"$T/info"
+check merge_frames grep -q "^frames $((n + 300)) " "$T/info"
+check merge_sentences grep -q "^sentences 3" "$T/info"
+check merge_boundary grep -q "^  first frames $n\.\.$((n + 149)) " "$T/info"
+check merge_index grep -q "^index yes" "$T/info"
+check merge_notes grep -q "^shard $T/sent.avdb frames 300 sentences 2" "$T/info"
+expect_error merge_garbage 1 "zero.avdb: not an AV database" -- \
+    "$P" --merge "$T/q.avdb" "$T/zero.avdb" -o "$T/bad.avdb"
+check merge_garbage_no_output test ! -e "$T/bad.avdb"
+# a truncated shard
+head -c 5000 "$T/q.avdb" >"$T/trunc.avdb"
+expect_error merge_truncated 1 "trunc.avdb: truncated" -- \
+    "$P" --merge "$T/q.avdb" "$T/trunc.avdb" -o "$T/bad.avdb"
