@@ -2,7 +2,9 @@
  * compose.h). B+ = (B^T B)+ B^T, so P_M = G+ H and P_R = G+ (G - H) with G = B^T B and
  * H = B^T M B = (MB)^T (MB) (M is a 0/1 diagonal, so M = M^T M). G+ comes from the symmetric
  * eigendecomposition (LAPACKE_dsyevd), dropping eigenvalues below 1e-12 of the largest, which is
- * the pseudo-inverse also when some expression leaves the mesh unchanged. */
+ * the pseudo-inverse also when some expression leaves the mesh unchanged. With a domain region D
+ * the rows of B are those of D's vertices only (B_D+ (M B)_D ...): the least squares then
+ * ignores geometry outside D (ICT's teeth, gums and mouth socket, which dominate B^T B). */
 #include "compose/compose.h"
 
 #include <cblas.h>
@@ -40,19 +42,20 @@ static void region_list(const ml_model_t *m, char *buf, size_t cap)
     }
 }
 
-compose_t *compose_new(const ml_model_t *m, const float *w_id, const char *region, char *err,
-                       size_t errsz)
+compose_t *compose_new(const ml_model_t *m, const float *w_id, const char *region,
+                       const char *domain, char *err, size_t errsz)
 {
-    int ri = ml_region_index(m, region);
-    if (ri < 0) {
+    int ri = ml_region_index(m, region), di = domain ? ml_region_index(m, domain) : -1;
+    if (ri < 0 || (domain && di < 0)) {
         char names[512];
         region_list(m, names, sizeof names);
-        err_set(err, errsz, "no region '%s' in the face model (regions: %s)", region, names);
+        err_set(err, errsz, "no region '%s' in the face model (regions: %s)",
+                ri < 0 ? region : domain, names);
         return NULL;
     }
     const size_t V = ml_n_vertices(m), n = ml_n_exp(m), R = 3 * V;
     compose_t *c = calloc(1, sizeof *c);
-    uint8_t *mask = malloc(V);
+    uint8_t *mask = malloc(V), *dmask = malloc(V);
     float *base = malloc(R * sizeof *base), *B = malloc(R * n * sizeof *B);
     double *Bd = malloc(R * n * sizeof *Bd);
     double *G = malloc(n * n * sizeof *G), *H = malloc(n * n * sizeof *H);
@@ -63,36 +66,45 @@ compose_t *compose_new(const ml_model_t *m, const float *w_id, const char *regio
         c->pr = malloc(n * n * sizeof *c->pr);
     }
     compose_t *ret = NULL;
-    if (!c || !mask || !base || !B || !Bd || !G || !H || !Q || !lam || !Gp || !T || !c->pm ||
+    if (!c || !mask || !dmask || !base || !B || !Bd || !G || !H || !Q || !lam || !Gp || !T || !c->pm ||
         !c->pr || n == 0) {
         err_set(err, errsz, n ? "out of memory for the %zu x %zu expression basis"
                               : "the face model has no expressions (%zu x %zu basis)", R, n);
         goto out;
     }
     ml_region_mask(m, (uint32_t)ri, mask);
+    if (domain)
+        ml_region_mask(m, (uint32_t)di, dmask);
+    else
+        memset(dmask, 1, V);
     if (ml_expr_basis(m, w_id, base, B)) {
         err_set(err, errsz, "out of memory evaluating the expression basis");
         goto out;
     }
     /* MB: the masked rows gathered at the top of Bd (their order does not matter for H). */
-    size_t nm = 0;
+    size_t nm = 0, nd = 0;
     for (size_t v = 0; v < V; v++)
-        if (mask[v]) {
+        if (mask[v] && dmask[v]) {
             for (size_t k = 0; k < 3 * n; k++)
                 Bd[nm * 3 * n + k] = B[v * 3 * n + k];
             nm++;
         }
     c->region_vertices = nm;
     if (!nm) {
-        err_set(err, errsz, "region '%s' of the face model has no vertices", region);
+        err_set(err, errsz, "region '%s' of the face model has no vertices%s%s", region,
+                domain ? " inside " : "", domain ? domain : "");
         goto out;
     }
     cblas_dgemm(CblasRowMajor, CblasTrans, CblasNoTrans, (int)n, (int)n, (int)(3 * nm), 1.0, Bd,
                 (int)n, Bd, (int)n, 0.0, H, (int)n);
-    for (size_t k = 0; k < R * n; k++)
-        Bd[k] = B[k];
-    cblas_dgemm(CblasRowMajor, CblasTrans, CblasNoTrans, (int)n, (int)n, (int)R, 1.0, Bd, (int)n,
-                Bd, (int)n, 0.0, G, (int)n);
+    for (size_t v = 0; v < V; v++)
+        if (dmask[v]) {
+            for (size_t k = 0; k < 3 * n; k++)
+                Bd[nd * 3 * n + k] = B[v * 3 * n + k];
+            nd++;
+        }
+    cblas_dgemm(CblasRowMajor, CblasTrans, CblasNoTrans, (int)n, (int)n, (int)(3 * nd), 1.0, Bd,
+                (int)n, Bd, (int)n, 0.0, G, (int)n);
     /* G+ = Q diag(1/lambda) Q^T over the eigenvalues that are not numerically zero. */
     memcpy(Q, G, n * n * sizeof *Q);
     lapack_int info = LAPACKE_dsyevd(LAPACK_ROW_MAJOR, 'V', 'U', (lapack_int)n, Q, (lapack_int)n,
@@ -119,7 +131,7 @@ compose_t *compose_new(const ml_model_t *m, const float *w_id, const char *regio
     c = NULL;
 out:
     compose_free(c);
-    free(mask), free(base), free(B), free(Bd), free(G), free(H), free(Q), free(lam), free(Gp),
+    free(mask), free(dmask), free(base), free(B), free(Bd), free(G), free(H), free(Q), free(lam), free(Gp),
         free(T);
     return ret;
 }

@@ -28,10 +28,12 @@ typedef struct compose compose_t;
 
 /* Precompute P_M and P_R for model m, identity w_id (ml_n_id floats; NULL = neutral; for the
  * ICT additive model B does not depend on it) and the region named region (e.g.
- * ML_REGION_MOUTH). NULL on failure with err set ("no region 'x' in the model (regions: ...)",
- * out of memory, solve failure). The model may be freed after this call. */
-compose_t *compose_new(const ml_model_t *m, const float *w_id, const char *region, char *err,
-                       size_t errsz);
+ * ML_REGION_MOUTH). domain NULL: every vertex is a row of B (the paper's formula); else only
+ * the vertices of that region (e.g. "face", the skin) enter the least squares. NULL on failure
+ * with err set ("no region 'x' in the model (regions: ...)", out of memory, solve failure).
+ * The model may be freed after this call. */
+compose_t *compose_new(const ml_model_t *m, const float *w_id, const char *region,
+                       const char *domain, char *err, size_t errsz);
 void compose_free(compose_t *c);
 
 /* Number of expression weights (the length of every vector below). */

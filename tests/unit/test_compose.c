@@ -137,7 +137,7 @@ static void test_normal_equations(void)
 static void test_bad_region(void)
 {
     char err[256] = "";
-    CHECK(compose_new(model, NULL, "elbow", err, sizeof err) == NULL);
+    CHECK(compose_new(model, NULL, "elbow", NULL, err, sizeof err) == NULL);
     CHECK(strstr(err, "elbow") && strstr(err, "mouth"));
 }
 
@@ -150,7 +150,7 @@ int main(void)
         printf("PASS skipped_no_model (%s)\n", err);
         return 0;
     }
-    comp = compose_new(model, NULL, ML_REGION_MOUTH, err, sizeof err);
+    comp = compose_new(model, NULL, ML_REGION_MOUTH, NULL, err, sizeof err);
     if (!comp) {
         printf("FAIL compose_new: %s\n", err);
         return 1;

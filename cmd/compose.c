@@ -1,0 +1,262 @@
+/* compose: FIT + MOUTH -> FACE (paper Sec. 5.4): the mouth region from the regressed mouth
+ * vector w^M, the rest of the face from the visual fit's w^exp, w = B+ M B w^M + B+ (I-M) B w^exp
+ * (lib/compose); the MOUTH of each FIT matched by time through lib/frame/sync. */
+#include <limits.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "common/cli.h"
+#include "compose/compose.h"
+#include "frame/sync.h"
+#include "frame_schema.h"
+#include "model/model.h"
+
+static const char usage[] =
+    "compose: combine the visual fit and the regressed mouth into the final face (Sec. 5.4).\n"
+    "Usage: compose [options] < FRAMES > FRAMES\n"
+    "  -m, --model FILE      face model (default $AVFACE_ROOT/data/face.model)\n"
+    "  --mouth-region NAME   the model region whose vertices come from the mouth vector\n"
+    "                        (the mask M; default mouth)\n"
+    "  --domain NAME         fit the weights on this region's vertices only (default: all\n"
+    "                        vertices, the paper's B+). ICT's mouth region holds the teeth,\n"
+    "                        gums and mouth socket, which dominate B^T B: with all vertices\n"
+    "                        jawOpen comes from w^M but leaks ~0.2 into browInnerUp; with\n"
+    "                        --domain face (skin only) nothing leaks but jawOpen comes from\n"
+    "                        w^exp (the chin is outside the mouth region)\n"
+    "  --max-wait-ms MS      how long (stream time) a FIT waits for its MOUTH (default 200)\n"
+    "  --drop-input          do not pass the FIT and MOUTH frames on\n"
+    "  --stats               at the end, one line on stderr: FIT, FACE, with and without MOUTH\n"
+    "  -h, --help            this text\n"
+    "Each FIT frame gives one FACE frame at its time with its pose and w = clamp(B+ M B w^M +\n"
+    "B+ (I - M) B w^exp, 0, 1): B the model's expression basis (neutral identity), M the\n"
+    "region's 0/1 vertex mask, B+ its pseudo-inverse; both 53 x 53 products are formed once at\n"
+    "start. w^M is the MOUTH frame matched by lib/frame/sync: the newest at or before the FIT's\n"
+    "time and after the previous FIT's (lipregress writes one per FIT with its t_us, a few\n"
+    "frames later in the stream). A FIT without such a MOUTH (a stream without audio or\n"
+    "lipregress) gives w = w^exp (counted in --stats). Lookahead: a FIT waits until its MOUTH\n"
+    "(a MOUTH of its time, or a later one), an END, or a FIT more than --max-wait-ms later has\n"
+    "arrived; its FACE then follows. Every other frame passes through at once, in order; END\n"
+    "after the last FACE frames.\n";
+
+typedef struct {
+    const char *model, *region, *domain;
+    double max_wait_ms;
+    int drop, stats;
+} options;
+
+static options parse_cmdline(int argc, char **argv)
+{
+    options o = {0};
+    o.region = ML_REGION_MOUTH;
+    o.max_wait_ms = 200;
+    for (int i = 1; i < argc; i++) {
+        const char *a = argv[i];
+        if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
+            fputs(usage, stdout);
+            exit(EXIT_OK);
+        } else if (!strcmp(a, "-m") || !strcmp(a, "--model")) {
+            o.model = cli_need_arg(argc, argv, &i);
+        } else if (!strcmp(a, "--mouth-region")) {
+            o.region = cli_need_arg(argc, argv, &i);
+        } else if (!strcmp(a, "--domain")) {
+            o.domain = cli_need_arg(argc, argv, &i);
+        } else if (!strcmp(a, "--max-wait-ms")) {
+            o.max_wait_ms = cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1e6);
+        } else if (!strcmp(a, "--drop-input")) {
+            o.drop = 1;
+        } else if (!strcmp(a, "--stats")) {
+            o.stats = 1;
+        } else if (a[0] == '-') {
+            cli_bad_option(a, "-m --model --mouth-region --domain --max-wait-ms");
+        } else {
+            cli_usage_error("unexpected argument '%s' (compose reads frames on stdin)", a);
+        }
+    }
+    return o;
+}
+
+/* FIT frames waiting for their MOUTH, oldest first (copies of the stream's frames). */
+typedef struct {
+    frame_t *q;
+    size_t head, n, cap;
+} fit_queue_t;
+
+static void queue_push(fit_queue_t *fq, const frame_t *f)
+{
+    if (fq->head + fq->n == fq->cap) {
+        if (fq->head) { /* slide the live frames down, keeping every slot's buffer */
+            for (size_t k = 0; k < fq->n; k++) {
+                frame_t t = fq->q[k];
+                fq->q[k] = fq->q[fq->head + k];
+                fq->q[fq->head + k] = t;
+            }
+            fq->head = 0;
+        } else {
+            size_t old = fq->cap;
+            fq->q = cli_grow(fq->q, &fq->cap, fq->cap + 1, sizeof *fq->q, "FIT queue");
+            for (size_t k = old; k < fq->cap; k++)
+                frame_init(&fq->q[k]);
+        }
+    }
+    frame_t *s = &fq->q[fq->head + fq->n];
+    if (frame_reserve(s, f->len))
+        cli_die(EXIT_RUNTIME, "out of memory");
+    memcpy(s->payload, f->payload, f->len);
+    s->type = f->type, s->t_us = f->t_us, s->len = f->len;
+    fq->n++;
+}
+
+typedef struct {
+    const options *o;
+    const compose_t *comp;
+    frame_sync_t *sync;
+    frame_writer_t *wr;
+    fit_queue_t fits;
+    int64_t prev_fit_t; /* the last FIT given a FACE (a MOUTH must be newer than it) */
+    int have_prev;
+    float *w;
+    long n_fit, n_face, n_mouth, n_no_mouth;
+} state_t;
+
+/* Emit the FACE of every queued FIT whose MOUTH match is final (all of them when force). */
+static void drain(state_t *s, int force)
+{
+    char err[256];
+    while (s->fits.n) {
+        const frame_t *ff = &s->fits.q[s->fits.head];
+        const frame_t *mf = frame_sync_at(s->sync, FRAME_MOUTH, ff->t_us, 0);
+        int exact = mf && mf->t_us == ff->t_us;
+        if (!force && !exact && !frame_sync_ready(s->sync, FRAME_MOUTH, ff->t_us))
+            return;
+        if (mf && s->have_prev && mf->t_us <= s->prev_fit_t)
+            mf = NULL; /* the previous FIT's MOUTH, not this one's */
+        frame_fit_t fit;
+        if (frame_fit_decode(ff, &fit, err, sizeof err))
+            cli_die(EXIT_RUNTIME, "FIT at %lld us: %s", (long long)ff->t_us, err);
+        frame_mouth_t mouth = {0};
+        if (mf && frame_mouth_decode(mf, &mouth, err, sizeof err))
+            cli_die(EXIT_RUNTIME, "MOUTH at %lld us: %s", (long long)mf->t_us, err);
+        compose_apply(s->comp, mf ? mouth.w_mouth : NULL, fit.w_exp, s->w);
+        frame_face_t face = {{0}, {0}, (uint32_t)compose_n_exp(s->comp), s->w};
+        memcpy(face.rotation, fit.rotation, sizeof face.rotation);
+        memcpy(face.translation, fit.translation, sizeof face.translation);
+        cli_check_write(s->wr, frame_face_write(s->wr, ff->t_us, &face, err, sizeof err), "FACE");
+        s->n_face++;
+        if (mf)
+            s->n_mouth++;
+        else
+            s->n_no_mouth++;
+        s->prev_fit_t = ff->t_us, s->have_prev = 1;
+        frame_fit_release(&fit);
+        if (mf)
+            frame_mouth_release(&mouth);
+        s->fits.head++, s->fits.n--;
+        if (!s->fits.n)
+            s->fits.head = 0;
+    }
+}
+
+/* Check an input FIT or MOUTH against the model at arrival, so a bad frame is reported at its
+ * place in the stream. */
+static void validate(const frame_t *f, long index, uint32_t n_exp, const char *mpath)
+{
+    char err[256];
+    uint32_t n;
+    if (f->type == FRAME_FIT) {
+        frame_fit_t x;
+        if (frame_fit_decode(f, &x, err, sizeof err))
+            cli_die(EXIT_RUNTIME, "input frame %ld: bad FIT frame: %s", index, err);
+        n = x.n_exp;
+        frame_fit_release(&x);
+    } else {
+        frame_mouth_t x;
+        if (frame_mouth_decode(f, &x, err, sizeof err))
+            cli_die(EXIT_RUNTIME, "input frame %ld: bad MOUTH frame: %s", index, err);
+        n = x.n_exp;
+        frame_mouth_release(&x);
+    }
+    if (n != n_exp)
+        cli_die(EXIT_RUNTIME, "input frame %ld: %s frame has %u expression weights, the face "
+                "model '%s' %u (give the model it was made with: -m)", index,
+                f->type == FRAME_FIT ? "FIT" : "MOUTH", n, mpath, n_exp);
+}
+
+int main(int argc, char **argv)
+{
+    cli_init("compose");
+    options o = parse_cmdline(argc, argv);
+    char err[512];
+    const char *mpath = o.model ? o.model : cli_root_path("data/face.model");
+    ml_model_t *m;
+    if (ml_load(mpath, &m, err, sizeof err))
+        cli_die(EXIT_RUNTIME, "%s (pass the model with -m)", err);
+    /* w_id = 0: the ICT additive model's expression basis does not depend on the identity. */
+    compose_t *comp = compose_new(m, NULL, o.region, o.domain, err, sizeof err);
+    if (!comp)
+        cli_die(ml_region_index(m, o.region) < 0 || (o.domain && ml_region_index(m, o.domain) < 0)
+                    ? EXIT_USAGE : EXIT_RUNTIME,
+                "%s: %s", ml_region_index(m, o.region) < 0 ? "--mouth-region" : "--domain", err);
+    uint32_t n_exp = ml_n_exp(m);
+    ml_free(m);
+
+    state_t s = {0};
+    s.o = &o;
+    s.comp = comp;
+    s.sync = frame_sync_new((int64_t)(o.max_wait_ms * 1000.0));
+    s.w = calloc(n_exp, sizeof *s.w);
+    if (!s.sync || !s.w || frame_sync_track(s.sync, FRAME_MOUTH, 64))
+        cli_die(EXIT_RUNTIME, "out of memory");
+    frame_reader_t *rd = cli_reader_open(0, "stdin");
+    s.wr = cli_writer_open(1);
+    frame_t f;
+    frame_init(&f);
+    long n_in = 0;
+    int64_t last_fit_t = INT64_MIN;
+    while (cli_read(rd, &f)) {
+        n_in++;
+        int ours = f.type == FRAME_FIT || f.type == FRAME_MOUTH;
+        if (ours) {
+            validate(&f, n_in - 1, n_exp, mpath);
+            if (f.type == FRAME_FIT) {
+                if (f.t_us < last_fit_t)
+                    cli_die(EXIT_RUNTIME, "input frame %ld: FIT at %lld us is older than the "
+                            "previous FIT (%lld us): FIT frames must be in time order",
+                            n_in - 1, (long long)f.t_us, (long long)last_fit_t);
+                last_fit_t = f.t_us;
+                s.n_fit++;
+                queue_push(&s.fits, &f);
+                frame_sync_note_event(s.sync, f.t_us);
+            }
+        }
+        int rc = frame_sync_push(s.sync, &f);
+        if (rc == FRAME_ESCHEMA)
+            cli_die(EXIT_RUNTIME, "input frame %ld: MOUTH at %lld us is older than the previous "
+                    "MOUTH: MOUTH frames must be in time order", n_in - 1, (long long)f.t_us);
+        if (rc)
+            cli_die(EXIT_RUNTIME, "out of memory");
+        if (f.type == FRAME_END) {
+            drain(&s, 1); /* the FACE frames belong before the end of the stream */
+            cli_check_write(s.wr, frame_write_frame(s.wr, &f), "frame");
+        } else {
+            if (!(ours && o.drop))
+                cli_check_write(s.wr, frame_write_frame(s.wr, &f), "frame");
+            drain(&s, 0);
+        }
+        cli_flush(s.wr);
+    }
+    drain(&s, 1);
+    cli_close_writer(s.wr);
+    if (o.stats)
+        fprintf(stderr, "compose: %ld FIT frames, %ld FACE frames, %ld with MOUTH, %ld without "
+                "(w = w^exp)\n", s.n_fit, s.n_face, s.n_mouth, s.n_no_mouth);
+    frame_reader_close(rd);
+    frame_free(&f);
+    for (size_t k = 0; k < s.fits.cap; k++)
+        frame_free(&s.fits.q[k]);
+    free(s.fits.q);
+    free(s.w);
+    frame_sync_free(s.sync);
+    compose_free(comp);
+    return EXIT_OK;
+}
