@@ -27,9 +27,9 @@ model="$AVFACE_ROOT/data/face.model"
 acoustic="$AVFACE_ROOT/data/acoustic.model"
 if [ ! -f "$model" ] || [ ! -f "$acoustic" ]; then skip session "no $model or $acoustic"; exit 0; fi
 
-# a tiny real session: one utterance, ~5 s
+# a tiny real session: two utterances (~10 s) with a pause of 1-1.2 s between them
 S="$T/sess"
-if ! "$BIN/avsynth" --out "$S" --count 1 --seed 3 -q >"$T/avsynth.log" 2>&1; then
+if ! "$BIN/avsynth" --out "$S" --count 2 --pause 1:1.2 --seed 3 -q >"$T/avsynth.log" 2>&1; then
     fail avsynth "$(head -c 300 "$T/avsynth.log")"; exit 0
 fi
 "$BIN/wav2frames" "$S/audio.wav" | "$BIN/plp-extract" | "$BIN/dnn-pspp" >"$T/pspp.frames"
@@ -52,13 +52,12 @@ expect_error bad_neutral 2 "neutral-frame 100000" -- \
     "$P" --session "$S" -o "$T/x.avdb" --neutral-frame 100000 -q <"$T/pspp.frames"
 
 # the shard
-if "$P" --session "$S" -o "$T/s.avdb" --note "test run" <"$T/pspp.frames" >"$T/out" 2>"$T/err"
+if "$P" --session "$S" -o "$T/s.avdb" --no-index --note "test run" <"$T/pspp.frames" \
+    >"$T/out" 2>"$T/err"
 then pass build; else fail build "$(head -c 400 "$T/err")"; fi
 check build_no_stdout test ! -s "$T/out"
 check build_progress grep -q 'frames/s' "$T/err"
 check build_repairs_summary grep -q 'markers: 100 tracks' "$T/err"
-"$P" --session "$S" -o "$T/q.avdb" -q --no-index <"$T/pspp.frames" 2>"$T/qerr"
-check quiet_silent test ! -s "$T/qerr"
 
 # w against the ground truth, through an independent reader of the file format
 cat >"$T/cmp.py" <<'PY'
@@ -73,6 +72,9 @@ def sec(i):
 o, s = sec(1)
 names = [x.decode() for x in db[o:o + s].split(b'\0')[:ne]]
 t = struct.unpack_from('<%dq' % N, db, sec(4)[0])
+sil = struct.unpack_from('<%df' % N, db, sec(5)[0])
+ns, = struct.unpack_from('<I', db, 52)
+firsts = [struct.unpack_from('<Q', db, sec(2)[0] + 80 * k)[0] for k in range(ns)]
 w = struct.unpack_from('<%df' % (N * ne), db, sec(8)[0])
 tt, tw, p = [], [], 0
 while p + 32 <= len(truth):   # frames: 32-byte header (schemas/README.md), FACE = type 9
@@ -93,25 +95,28 @@ for i in range(N):
 mx, my = sum(xs) / N, sum(ys) / N
 corr = sum((a - mx) * (b - my) for a, b in zip(xs, ys)) / math.sqrt(
     sum((a - mx) ** 2 for a in xs) * sum((b - my) ** 2 for b in ys) + 1e-12)
-print('%d %.4f %.3f %.3f' % (N, err / cnt, corr, max(ys)))
+# sentence boundaries must fall inside pauses: silence on both sides of each cut
+cut_ok = all(sil[f - 1] > 0.4 and sil[f] > 0.4 for f in firsts[1:])
+print('%d %.4f %.3f %.3f %d %d' % (N, err / cnt, corr, max(ys), ns, cut_ok))
 PY
-read -r n mae corr jawmax < <(python3 "$T/cmp.py" "$T/s.avdb" "$S/truth.frames")
+read -r n mae corr jawmax nsent cut_ok < <(python3 "$T/cmp.py" "$T/s.avdb" "$S/truth.frames")
 frames100=$(awk '$1 == "frames_100hz" {print $2}' "$S/recording.txt")
 check frames_count test "$n" -ge $((frames100 - 5)) -a "$n" -le "$frames100"
 check truth_has_motion awk -v x="$jawmax" 'BEGIN { exit !(x > 0.1) }'
 check w_matches_truth awk -v e="$mae" 'BEGIN { exit !(e < 0.05) }'
 check jaw_follows_truth awk -v c="$corr" 'BEGIN { exit !(c > 0.9) }'
+check pause_splits_sentences test "$nsent" -eq 2
+check cut_inside_pause test "$cut_ok" -eq 1
 
 # --info
 expect_ok info -- "$P" --info "$T/s.avdb"
 check info_frames grep -q "^frames $n " "$T/out"
 check info_dims grep -q "^dim_v 147" "$T/out"
-check info_index grep -q "^index yes" "$T/out"
+check info_noindex grep -q "^index no" "$T/out"
 check info_sentence grep -q "^  sess/000 frames 0\.\." "$T/out"
+check info_sentence2 grep -q "^  sess/001 frames " "$T/out"
 check info_notes grep -q "^face_model .*size [0-9]* crc32 [0-9a-f]*" "$T/out"
 check info_note_given grep -q "^note test run" "$T/out"
-expect_ok info_noindex -- "$P" --info "$T/q.avdb"
-check info_noindex_says grep -q "^index no" "$T/out"
 
 # --sentences: two named ranges, frames outside dropped
 printf '# start end name\n0.5 2.0 first\n2.5 4.0 second\n' >"$T/sent.txt"
@@ -126,17 +131,18 @@ expect_error sentences_overlap 1 "overlap.txt:2: .*before the previous one ends"
     "$P" --session "$S" -o "$T/x.avdb" --sentences "$T/overlap.txt" -q <"$T/pspp.frames"
 
 # --merge: shard + shard with its two sentences -> one database, boundaries kept, indexed
-expect_ok merge -- "$P" --merge "$T/q.avdb" "$T/sent.avdb" -o "$T/all.avdb" -q
+expect_ok merge -- "$P" --merge "$T/s.avdb" "$T/sent.avdb" -o "$T/all.avdb" -q
+check merge_quiet test ! -s "$T/err"
 "$P" --info "$T/all.avdb" >"$T/info"
 check merge_frames grep -q "^frames $((n + 300)) " "$T/info"
-check merge_sentences grep -q "^sentences 3" "$T/info"
+check merge_sentences grep -q "^sentences 4" "$T/info"
 check merge_boundary grep -q "^  first frames $n\.\.$((n + 149)) " "$T/info"
 check merge_index grep -q "^index yes" "$T/info"
 check merge_notes grep -q "^shard $T/sent.avdb frames 300 sentences 2" "$T/info"
 expect_error merge_garbage 1 "zero.avdb: not an AV database" -- \
-    "$P" --merge "$T/q.avdb" "$T/zero.avdb" -o "$T/bad.avdb"
+    "$P" --merge "$T/s.avdb" "$T/zero.avdb" -o "$T/bad.avdb"
 check merge_garbage_no_output test ! -e "$T/bad.avdb"
 # a truncated shard
-head -c 5000 "$T/q.avdb" >"$T/trunc.avdb"
+head -c 5000 "$T/s.avdb" >"$T/trunc.avdb"
 expect_error merge_truncated 1 "trunc.avdb: truncated" -- \
-    "$P" --merge "$T/q.avdb" "$T/trunc.avdb" -o "$T/bad.avdb"
+    "$P" --merge "$T/s.avdb" "$T/trunc.avdb" -o "$T/bad.avdb"
