@@ -11,10 +11,12 @@
  * A = L_FF^T L_FF + lambda C^T C (C picks the marker vertices) is the same for x, y and z; it is
  * built as a cholmod_sparse and factored once (cholmod_analyze + cholmod_factorize).
  *
- * Linear response. d = A^-1 C^T s with s_j = lambda r_j, so the solve is linear in the marker
+ * Linear response. A per-frame cholmod_solve of the three right-hand sides takes 1.2-2 ms of
+ * CPU on avsynth's ~5 900-vertex region (scripts/bench.d/mocap.sh), well over the 0.3 ms a
+ * frame may spend. But d = A^-1 C^T s with s_j = lambda r_j is linear in the marker
  * displacements: G = A^-1 C^T (one back-substitution per marker, all in one cholmod_solve at
- * set-up) gives d = G s exactly (the same numbers as a per-frame cholmod_solve of the three
- * right-hand sides, up to rounding; test_mocap checks it). A marker that is missing or
+ * set-up) gives d = G s exactly (the same numbers as the per-frame cholmod_solve up to
+ * rounding, by linearity; test_mocap checks it to 1e-9 cm). A marker that is missing or
  * down-weighted as an outlier changes lambda_j to lambda w_j; that is a low-rank change of A,
  * handled by the Woodbury identity on the response instead of refactoring: with I the markers
  * whose w_j < 1, D = diag(lambda (1 - w_j)), P = C G (marker-to-marker response),
@@ -29,11 +31,27 @@
  * surface's Laplace-Beltrami operator. Normalising each row keeps (L d)_i in cm like the
  * constraint term, so lambda means the same as with uniform weights; clamping keeps every row
  * diagonally dominant, so L_FF (each component touching the boundary or a marker) and A are
- * nonsingular. MOCAP_LAPLACIAN_UNIFORM is kept for comparison.
+ * nonsingular. MOCAP_LAPLACIAN_UNIFORM is kept for comparison: on test_mocap's exact markers
+ * the mouth Avd is 0.004 cm with cotangent and 0.010 cm with uniform weights (less bias); on
+ * avsynth takes with 0.3 mm marker noise the noise dominates and the two differ by ~3 %
+ * (0.031 vs 0.030 cm on seed 5).
+ *
+ * Pose (per frame). A robust weighted Procrustes (Kabsch) of the valid markers against scan +
+ * previous expression at their vertices starts the pose; then pose_iterations Gauss-Newton
+ * steps of the joint marker fit over rotation, translation and w (pose_expression_step), each
+ * followed by the robust weights from its residuals (1 within outlier_cm, (outlier_cm / e)^2
+ * beyond, 0 past 3 outlier_cm). Pure alternation (Procrustes for the pose, then the
+ * expression fit, repeated) was tried first: the head's rotation and the jaw/lip shapes trade
+ * off, so it zig-zags and was still 1.5 deg off after 20 rounds on test_mocap's case; the joint
+ * step converges in two. The weights then drive the Laplacian deformation (down-weighted and
+ * missing markers through the Woodbury form) and its expression fit gives w.
  *
  * Expression fit. For the ICT additive model the expression basis B does not depend on the
- * identity, so d ~ B w over the fit vertices (those of F within ~2 fit_radius_cm of a marker,
- * weighted by exp(-dist^2 / (2 fit_radius^2)), where the interpolation is trustworthy):
+ * identity, so d ~ B w over the fit vertices (those of F within 2 fit_radius_cm of a marker,
+ * weighted by exp(-dist^2 / (2 fit_radius^2))). Only near the markers is the deformed mesh
+ * measured: between them the Laplacian interpolates smoothly where the model's shapes do not
+ * (the lip gap opens), and fitting those vertices biases w — on test_mocap's exact markers the
+ * mouth Avd is 0.004 cm with fit_radius 0.2 cm, 0.04 cm with 0.5 and 0.08 cm with 1:
  *     min_w  sum_i W_i ||B_i w - d_i||^2 / sum_i W_i + exp_reg ||w||^2,  0 <= w <= 1.
  * B^T W d = B^T W G z = sum_c H_c z_c with H_c = B_c^T W G precomputed, so a frame costs
  * O(n_exp x n_markers), not O(region); the box-constrained problem is solved exactly by a primal
@@ -855,21 +873,17 @@ static void pose_expression_step(mocap_t *s, const double *p, double R[9], doubl
             }
         if (!(om > 0))
             continue;
-        double d[3] = {p[3 * j] - t[0], p[3 * j + 1] - t[1], p[3 * j + 2] - t[2]}, pm[3], q[3];
+        double d[3] = {p[3 * j] - t[0], p[3 * j + 1] - t[1], p[3 * j + 2] - t[2]}, pm[3];
         for (int a = 0; a < 3; a++)
             pm[a] = R[a] * d[0] + R[3 + a] * d[1] + R[6 + a] * d[2];
-        const double *qq = s->qm + 3 * (size_t)j; /* scan + B w at the current w */
-        for (int a = 0; a < 3; a++)
-            q[a] = qq[a];
         /* R <- R exp([dth]), t <- t + R dt: pm <- pm + pm x dth - dt, so the residual
-         * e = q(w_new) - pm is c - [pm]_x dth + dt + B w_new with c = q(w_cur) - B w_cur - pm */
+         * e = scan + B w_new - pm is c - [pm]_x dth + dt + B w_new with c = scan - pm (w is
+         * linear: the current w only warm-starts the solver) */
         double J[3][6] = {{0, pm[2], -pm[1], 1, 0, 0}, {-pm[2], 0, pm[0], 0, 1, 0},
                           {pm[1], -pm[0], 0, 0, 0, 1}};
         for (int a = 0; a < 3; a++) {
             const double *row = s->Bm + (3 * (size_t)j + (size_t)a) * ne;
-            double c = q[a] - pm[a];
-            for (uint32_t e = 0; e < ne; e++)
-                c -= row[e] * w[e];
+            double c = s->scan[3 * (size_t)s->mvert[j] + (size_t)a] - pm[a];
             for (int u = 0; u < 6; u++) {
                 b[u] -= om * J[a][u] * c;
                 for (int v = 0; v < 6; v++)
@@ -965,6 +979,10 @@ int mocap_frame(mocap_t *s, const float *markers, const uint8_t *valid, float *w
                           3 * s->o.outlier_cm);
             goto done;
         }
+        /* intermediate Laplacian fits would only warm-start the next joint step, which
+         * re-solves w anyway (the same figures on avsynth takes, 40 % more time) */
+        if (it + 1 < s->o.pose_iterations)
+            continue;
         /* expression: Laplacian deformation of the scan to the pose-free markers, w fitted */
         model_displacements(s, p, R, t, s->mw, r);
         if (deform_z(s, r, s->mw, s->z)) {

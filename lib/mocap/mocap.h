@@ -31,7 +31,9 @@ typedef struct {
     float region_radius_cm;  /* deform only scan vertices within this distance of a marker
                                 (default 3); the rest stay as the scan (fixed boundary) */
     float exp_reg;           /* Tikhonov weight on ||w||^2 in the expression fit */
-    int pose_iterations;     /* pose <-> expression alternations per frame (default 3) */
+    int pose_iterations;     /* joint pose + expression Gauss-Newton steps per frame, each
+                                re-weighting the markers (default 3; lib/mocap/mocap.c says why
+                                joint rather than alternating) */
     float outlier_cm;        /* a marker farther than this from its predicted position after
                                 the pose is down-weighted by (outlier_cm / e)^2, and dropped
                                 beyond 3 outlier_cm (swapped labels, jumps; default 1) */
