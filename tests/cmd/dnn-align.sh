@@ -135,10 +135,12 @@ EOF
 "$P" --text "$text" --phones <"$T/a40.pspp" | J >"$T/p40.json"
 labels "$T/p40.json" >"$T/p40.lab"
 check forty_classes_default bash -c "[ \$(wc -l <'$T/p40.lab') -eq 14 ]"
-"$P" --text "$text" --phones --classes "$T/classes40" <"$T/a40.pspp" | J | cmp -s - "$T/p40.json"
-check forty_classes_named test "${PIPESTATUS[2]}" -eq 0
-"$P" --text "$text" --classes "$T/classes" <"$T/a.pspp" | J | cmp -s - "$T/a.json"
-check class_file_default_order test "${PIPESTATUS[2]}" -eq 0
+# (each output to a file first: no PIPESTATUS index to get wrong)
+"$P" --text "$text" --phones --classes "$T/classes40" <"$T/a40.pspp" >"$T/n40.out"
+J "$T/n40.out" >"$T/n40.json"
+check forty_classes_named bash -c "grep -q LABEL '$T/p40.json' && cmp -s '$T/n40.json' '$T/p40.json'"
+"$P" --text "$text" --classes "$T/classes" <"$T/a.pspp" >"$T/cf.out"
+check class_file_default_order cmp -s "$T/cf.out" "$T/a.out"
 head -100 "$T/classes" >"$T/classes100"
 expect_error class_count 1 "class file '.*' names 100 classes but the PSPP frames have 120" -- "$P" --text "$text" --classes "$T/classes100" <"$T/a.pspp"
 
@@ -154,8 +156,8 @@ check second_utterance_clock bash -c "sed '1,/\"END\"/d' '$T/ab.json' | grep -m1
 mkdir -p "$T/tr"
 echo "$text" >"$T/tr/x0001.txt"
 echo "Good day." >"$T/tr/x0002.txt"
-"$P" --transcripts "$T/tr" <"$T/ab.pspp" | J | cmp -s - "$T/ab.json"
-check transcripts_dir_in_order test "${PIPESTATUS[1]}" -eq 0
+"$P" --transcripts "$T/tr" <"$T/ab.pspp" | J >"$T/trd.json"
+check transcripts_dir_in_order bash -c "grep -q LABEL '$T/ab.json' && cmp -s '$T/trd.json' '$T/ab.json'"
 "$P" --transcripts "$T/tr" --utt x0002 <"$T/b.pspp" | J >"$T/b.json"
 check transcripts_utt bash -c "[ \$(grep -c '\"LABEL\"' '$T/b.json') -eq \$(( (3 + 2 + 2) * 3 )) ]"
 # (the first utterance is out before the second shows up)
@@ -192,11 +194,32 @@ J "$T/skip.out" >"$T/skip.json"
 check skip_failures bash -c "[ $rc -eq 0 ] && grep -q '^dnn-align: utterance 1 left unlabelled' '$T/err' && ! grep -q LABEL '$T/skip.json' && tail -1 '$T/skip.json' | grep -q END"
 
 # A wide beam keeps the best path; equal priors from a file are the uniform ones.
-"$P" --text "$text" --beam 1000 <"$T/a.pspp" | cmp -s - "$T/a.out"
-check wide_beam_same test "${PIPESTATUS[1]}" -eq 0
+"$P" --text "$text" --beam 1000 <"$T/a.pspp" >"$T/beam.out"
+check wide_beam_same cmp -s "$T/beam.out" "$T/a.out"
 for i in $(seq 120); do echo 0.00833; done >"$T/priors"
-"$P" --text "$text" --priors "$T/priors" <"$T/a.pspp" | cmp -s - "$T/a.out"
-check equal_priors_file_same test "${PIPESTATUS[1]}" -eq 0
+"$P" --text "$text" --priors "$T/priors" <"$T/a.pspp" >"$T/pri.out"
+check equal_priors_file_same cmp -s "$T/pri.out" "$T/a.out"
 head -50 "$T/priors" >"$T/priors50"
 expect_error priors_count 1 "prior file '.*' has 50 values but the PSPP frames have 120 classes" -- "$P" --text "$text" --priors "$T/priors50" <"$T/a.pspp"
 expect_ok priors_mean -- "$P" --text "$text" --priors mean <"$T/a.pspp"
+
+# Flat posteriors (every class 1/120, 24 frames): only the transitions decide. "Good day." is
+# g uh d | d ey: 5 phones (15 states), plus three optional silences (ends, between) = 24
+# states. By hand: visiting one more state turns a self-loop into a move, log(1 - p) - log(p);
+# a silence is 3 more states and costs log(sil-prob) - log(1 - sil-prob) to enter.
+#   --self-loop 0.2: +3 ln 4 = +4.16 per silence against ln(.3/.7) = -0.85: all three taken,
+#     one frame per state (24 labels of 10 ms, 9 of them sil).
+#   --self-loop 0.9: -3 ln 9 = -6.6 per silence: none taken (15 labels, no sil).
+#   --self-loop 0.2 --sil-prob 0.001: ln(.001/.999) = -6.9 < -4.16: none taken.
+PYTHONPATH="$AVFACE_ROOT/tests" python3 -c "
+from frames import *; import struct, sys
+p = struct.pack('<fI', 0.025, 120) + struct.pack('<120f', *([1 / 120] * 120))
+sys.stdout.buffer.write(b''.join(frame('PSPP', i, 5000 + 10000 * i, p) for i in range(24)) + frame('END', 24, 245000, end(24)))" >"$T/flat.pspp"
+flat() { "$P" --text "Good day." "$@" <"$T/flat.pspp" | J | labels /dev/stdin; }
+flat --self-loop 0.2 >"$T/f1.lab"
+check flat_advance_takes_silences bash -c "[ \$(wc -l <'$T/f1.lab') -eq 24 ] && [ \$(grep -c ' sil\$' '$T/f1.lab') -eq 9 ] && ! grep -qv ' 10000 ' '$T/f1.lab'"
+check flat_advance_order bash -c "[ \"\$(awk '\$3 == 1 { print \$4 }' '$T/f1.lab' | tr '\n' ' ')\" = 'sil g uh d sil d ey sil ' ]"
+flat --self-loop 0.9 >"$T/f2.lab"
+check flat_self_loop_skips_silences bash -c "[ \$(wc -l <'$T/f2.lab') -eq 15 ] && ! grep -q ' sil\$' '$T/f2.lab'"
+flat --self-loop 0.2 --sil-prob 0.001 >"$T/f3.lab"
+check flat_rare_silence_skipped bash -c "[ \$(wc -l <'$T/f3.lab') -eq 15 ] && ! grep -q ' sil\$' '$T/f3.lab'"

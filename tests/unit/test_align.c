@@ -158,6 +158,148 @@ static void optional_silence_only_where_posteriors_say(void)
     CHECK(ns == 13 * ALIGN_STATES);
 }
 
+/* ---- transitions decide: an independent exhaustive search, and hand-derived answers ---- */
+
+/* Every path of the HMM described in align.h, enumerated: states s = unit * 3 + k; from s the
+ * path stays (log self_loop), moves to s + 1 (log(1 - self_loop), times sil_prob when s + 1
+ * enters an optional unit) or, from a unit's last state, jumps over an optional next unit to
+ * the first state of the one after (log(1 - self_loop) + log(1 - sil_prob)). It starts in
+ * unit 0 (log sil_prob if that is optional) or past an optional unit 0 (log(1 - sil_prob)),
+ * and ends in the last unit's last state or, past an optional last unit, the state before. */
+typedef struct {
+    const float *sc;
+    const align_unit_t *u;
+    int n_units, T;
+    double ls, ln, lsil, lnosil;
+    double best;
+    int path[64], best_path[64];
+} brute_t;
+
+static void brute_from(brute_t *b, int t, int s, double v)
+{
+    int S = b->n_units * ALIGN_STATES;
+    b->path[t] = s;
+    v += b->sc[(size_t)t * NC + b->u[s / ALIGN_STATES].phone * ALIGN_STATES + s % ALIGN_STATES];
+    if (t == b->T - 1) {
+        int end_ok = s == S - 1 || (b->u[b->n_units - 1].optional && s == S - 1 - ALIGN_STATES);
+        if (end_ok && v > b->best) {
+            b->best = v;
+            memcpy(b->best_path, b->path, sizeof b->path);
+        }
+        return;
+    }
+    brute_from(b, t + 1, s, v + b->ls);
+    if (s + 1 < S) {
+        int u1 = (s + 1) / ALIGN_STATES;
+        brute_from(b, t + 1, s + 1,
+                   v + b->ln + ((s + 1) % ALIGN_STATES == 0 && b->u[u1].optional ? b->lsil : 0));
+    }
+    if (s % ALIGN_STATES == ALIGN_STATES - 1 && s + 1 + ALIGN_STATES < S &&
+        b->u[(s + 1) / ALIGN_STATES].optional)
+        brute_from(b, t + 1, s + 1 + ALIGN_STATES, v + b->ln + b->lnosil);
+}
+
+static double brute_best(const float *sc, int T, const align_unit_t *u, int n_units,
+                         double self_loop, double sil_prob, int *best_path)
+{
+    brute_t b = {sc, u, n_units, T, log(self_loop), log(1 - self_loop), log(sil_prob),
+                 log(1 - sil_prob), -INFINITY, {0}, {0}};
+    if (u[0].optional) {
+        brute_from(&b, 0, 0, b.lsil);
+        brute_from(&b, 0, ALIGN_STATES, b.lnosil);
+    } else {
+        brute_from(&b, 0, 0, 0);
+    }
+    memcpy(best_path, b.best_path, sizeof b.best_path);
+    return b.best;
+}
+
+/* Broad, unpeaked posteriors (every class 0.2..1 before normalising): the transitions and the
+ * silence probability matter. The aligner's log score and path equal the exhaustive search's
+ * for several self-loop / silence probabilities, and those probabilities change the path. */
+static void viterbi_equals_exhaustive_search(void)
+{
+    identity_map();
+    int a = phoneset_id("aa"), b = phoneset_id("b"), sil = PHONE_SIL;
+    align_unit_t units[] = {{sil, 1, -1}, {a, 0, 0}, {sil, 1, -1}, {b, 0, 1}, {sil, 1, -1}};
+    const int T = 12;
+    for (int t = 0; t < T; t++) {
+        double sum = 0;
+        for (int c = 0; c < NC; c++)
+            sum += post[t * NC + c] = (float)(0.2 + 0.8 * urand());
+        for (int c = 0; c < NC; c++)
+            post[t * NC + c] /= (float)sum;
+    }
+    char err[256];
+    CHECK(align_scores(post, T, NC, ALIGN_PRIOR_UNIFORM, NULL, 1e-10, scores, err, sizeof err) == 0);
+    const double cfgs[][2] = {{0.6, 0.3}, {0.2, 0.3}, {0.9, 0.3}, {0.2, 0.05}, {0.2, 0.9}, {0.5, 0.5}};
+    int distinct = 0, first[64] = {0};
+    for (size_t i = 0; i < sizeof cfgs / sizeof cfgs[0]; i++) {
+        align_config_t cfg;
+        align_config_default(&cfg);
+        cfg.self_loop = cfgs[i][0];
+        cfg.sil_prob = cfgs[i][1];
+        int want[64];
+        double best = brute_best(scores, T, units, 5, cfg.self_loop, cfg.sil_prob, want);
+        size_t n;
+        double lp;
+        CHECK(align_viterbi(scores, T, NC, class_of, units, 5, &cfg, segs, 4000, &n, &lp, err,
+                            sizeof err) == 0);
+        CHECK_NEAR(lp, best, 1e-4);
+        int got[64], t = 0;
+        for (size_t k = 0; k < n; k++)
+            for (int f = 0; f < segs[k].n_frames; f++)
+                got[t++] = segs[k].unit * ALIGN_STATES + segs[k].state - 1;
+        CHECK(t == T && !memcmp(got, want, sizeof(int) * T));
+        if (i == 0)
+            memcpy(first, got, sizeof first);
+        else
+            distinct += memcmp(first, got, sizeof(int) * T) != 0;
+    }
+    CHECK(distinct >= 2); /* the probabilities decide the path, not the posteriors alone */
+}
+
+/* Flat posteriors: only transitions count. Units aa, optional sil, b over 9 frames. Skipping
+ * the silence visits 6 states: 5 moves (one a skip, times 1 - sil_prob) and 3 self-loops;
+ * taking it visits 9: 8 moves (one times sil_prob), no self-loop. By hand (natural logs):
+ *   self 0.2, sil 0.3:  skip 5 ln .8 + ln .7 + 3 ln .2 = -6.30   take 8 ln .8 + ln .3 = -2.99
+ *   self 0.6, sil 0.3:  skip 5 ln .4 + ln .7 + 3 ln .6 = -6.47   take 8 ln .4 + ln .3 = -8.53
+ *   self 0.2, sil 0.01: skip 5 ln .8 + ln .99 + 3 ln .2 = -5.95  take 8 ln .8 + ln .01 = -6.39 */
+static void flat_posteriors_transitions_decide(void)
+{
+    identity_map();
+    int a = phoneset_id("aa"), b = phoneset_id("b");
+    align_unit_t units[] = {{a, 0, 0}, {PHONE_SIL, 1, -1}, {b, 0, 1}};
+    const int T = 9;
+    for (int i = 0; i < T * NC; i++)
+        post[i] = 1.0f / NC;
+    char err[256];
+    CHECK(align_scores(post, T, NC, ALIGN_PRIOR_UNIFORM, NULL, 1e-10, scores, err, sizeof err) == 0);
+    struct { double self, sil, want; int sil_taken; } c[] = {
+        {0.2, 0.3, 8 * log(0.8) + log(0.3), 1},
+        {0.6, 0.3, 5 * log(0.4) + log(0.7) + 3 * log(0.6), 0},
+        {0.2, 0.01, 5 * log(0.8) + log(0.99) + 3 * log(0.2), 0},
+    };
+    for (int i = 0; i < 3; i++) {
+        align_config_t cfg;
+        align_config_default(&cfg);
+        cfg.self_loop = c[i].self;
+        cfg.sil_prob = c[i].sil;
+        size_t n;
+        double lp;
+        CHECK(align_viterbi(scores, T, NC, class_of, units, 3, &cfg, segs, 4000, &n, &lp, err,
+                            sizeof err) == 0);
+        /* uniform scores are log(1/120) per frame (the prior is uniform too: a constant) */
+        double frame = scores[0];
+        CHECK_NEAR(lp - T * frame, c[i].want, 1e-4);
+        int took = 0;
+        for (size_t k = 0; k < n; k++)
+            took |= segs[k].unit == 1;
+        CHECK(took == c[i].sil_taken);
+        CHECK(n == (c[i].sil_taken ? 9u : 6u));
+    }
+}
+
 static void whole_phone_classes(void)
 {
     /* 40 classes, one per phone: all three states score the same class. */
@@ -341,6 +483,8 @@ int main(void)
 {
     RUN(viterbi_recovers_boundaries);
     RUN(optional_silence_only_where_posteriors_say);
+    RUN(viterbi_equals_exhaustive_search);
+    RUN(flat_posteriors_transitions_decide);
     RUN(whole_phone_classes);
     RUN(transcript_longer_than_audio_fails);
     RUN(bad_arguments);
