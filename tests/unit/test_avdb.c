@@ -178,8 +178,8 @@ static void test_round_trip(void)
     avdb_builder_free(b);
     CHECK(avdb_load(tpath("noidx.avdb"), &db, err, sizeof err) == 0);
     CHECK(!avdb_has_index(db));
-    uint64_t idx[2];
-    float d2[2];
+    uint64_t idx[5];
+    float d2[5];
     float q[6] = {0};
     CHECK(avdb_knn(db, AVDB_KEY_A, q, 2, 32, idx, d2, err, sizeof err) == AVDB_EARG);
     CHECK(avdb_knn(db, AVDB_KEY_A, q, 2, 0, idx, d2, err, sizeof err) == 2);
@@ -476,10 +476,12 @@ static void test_knn(void)
     avdb_free(db);
 }
 
+/* CPU time of this process: the machine is shared, so wall-clock figures would mostly
+ * measure the neighbours. */
 static double now_s(void)
 {
     struct timespec t;
-    clock_gettime(CLOCK_MONOTONIC, &t);
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
     return t.tv_sec + t.tv_nsec * 1e-9;
 }
 
@@ -549,7 +551,7 @@ static int bench(uint64_t n)
     double t4 = now_s();
     avdb_build_index(db2, err, sizeof err);
     double t5 = now_s();
-    printf("N %llu dim_a %d dim_v %d: file %.1f MB with index, %.1f MB without\n",
+    printf("(CPU seconds of this process)\nN %llu dim_a %d dim_v %d: file %.1f MB with index, %.1f MB without\n",
            (unsigned long long)n, DA, DV, st1.st_size / 1e6, st2.st_size / 1e6);
     printf("write with index + write without (includes building the trees): %.2f s\n", t1 - t0);
     printf("load with stored index: %.2f s; load without: %.2f s; build trees at load: %.2f s\n",
@@ -563,8 +565,8 @@ static int bench(uint64_t n)
                      0, idx, d2, err, sizeof err);
     printf("exact scan: %.2f ms/query\n", (now_s() - te) / (2 * Q) * 1e3);
     /* the same noisy queries (near database frames) for every setting */
-    int checks_list[] = {32, 64, 128, 256};
-    for (int c = 0; c < 4; c++) {
+    int checks_list[] = {32, 64, 128, 256, 512, 1024};
+    for (int c = 0; c < 6; c++) {
         for (int which = 0; which < 2; which++) {
             avdb_t *d = which ? db2 : db;
             int hits = 0;
