@@ -6,7 +6,8 @@
 # distance in cm over the model's mouth vertices between v(w) and v(w_truth), both on the
 # neutral identity), its per-session maximum, the correlation of jawOpen, head pose errors, and
 # mocap_frame CPU time per frame on one core (OpenBLAS single-threaded), beside one per-frame
-# cholmod_solve of the 3 right-hand sides (what the precomputed linear response replaces).
+# cholmod_solve of the 3 right-hand sides (what the precomputed linear response replaces); and
+# seed 17 again with 10 % of the markers hidden at random in every frame.
 # c3d frame i is at (first_frame - 1 + i) / POINT:RATE s and truth.frames' FACE frame k at
 # t_us = 10000 k; test_mocap --eval matches them by time (unmatched_frames counts misses).
 # Target: Avd well under the fusion's 0.20 cm (aim < 0.05 cm).
@@ -24,9 +25,13 @@ for seed in 17 29; do
     OPENBLAS_NUM_THREADS=1 AVFACE_ROOT=$PWD "${pin[@]}" "$BUILD/tests/test_mocap" --eval "$tmp/s$seed" \
         >>"$tmp/lines"
 done
-python3 - "$tmp/lines" <<'PY'
+# occlusion: 10 % of the markers hidden at random in every frame (seed 17's take)
+MOCAP_DROP=0.1 OPENBLAS_NUM_THREADS=1 AVFACE_ROOT=$PWD "${pin[@]}" "$BUILD/tests/test_mocap" \
+    --eval "$tmp/s17" >"$tmp/drop"
+python3 - "$tmp/lines" "$tmp/drop" <<'PY'
 import json, sys
 runs = [json.loads(l) for l in open(sys.argv[1])]
+drop = json.loads(open(sys.argv[2]).read())
 keys = ["avd_cm", "avd_max_cm", "jaw_open_corr", "rotation_err_deg", "translation_err_cm",
         "ms_per_frame", "cholmod_solve_ms"]
 out = {"name": "mocap-markers", "sessions": len(runs), "frames": sum(r["frames"] for r in runs),
@@ -34,6 +39,8 @@ out = {"name": "mocap-markers", "sessions": len(runs), "frames": sum(r["frames"]
 for k in keys:
     v = [r[k] for r in runs]
     out[k] = round(max(v) if k == "avd_max_cm" else sum(v) / len(v), 5)
+out["avd_cm_10pct_hidden_seed17"] = drop["avd_cm"]
+out["ms_per_frame_10pct_hidden_seed17"] = drop["ms_per_frame"]
 out["per_session"] = [{"seed": s, **{k: r[k] for k in keys}} for s, r in zip((17, 29), runs)]
 print(json.dumps(out, separators=(",", ":")))
 PY

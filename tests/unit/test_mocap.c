@@ -534,6 +534,10 @@ static int eval_mode(const char *d)
     int jaw = ml_expr_index(model, "jawOpen");
     /* c3d frame i is at (first_frame - 1 + i) / rate s from the first audio sample
      * (schemas/recording.md); truth FACE frames carry their time in t_us. */
+    /* MOCAP_DROP=F: hide a fraction F of the markers at random in every frame (occlusion) */
+    double drop = getenv("MOCAP_DROP") ? strtod(getenv("MOCAP_DROP"), NULL) : 0;
+    rng_t dr;
+    rng_seed(&dr, 99);
     double sum_avd = 0, max_avd = 0, t_frames = 0, rot_err = 0, tr_err = 0;
     double sj = 0, sjt = 0, sjj = 0, sjtjt = 0, sjjt = 0, first_w0 = 0;
     long n = 0, unmatched = 0;
@@ -548,7 +552,7 @@ static int eval_mode(const char *d)
         }
         for (uint32_t j = 0; j < nm; j++) {
             const float *p = c3d_point(&c, i, col[j]);
-            valid[j] = c3d_residual(&c, i, col[j]) >= 0;
+            valid[j] = c3d_residual(&c, i, col[j]) >= 0 && !(n > 0 && rng_uniform(&dr) < drop);
             for (int a = 0; a < 3; a++)
                 mk[3 * j + a] = (float)(p[a] * u);
         }
@@ -599,9 +603,9 @@ static int eval_mode(const char *d)
            "\"markers\":%u,\"region_vertices\":%u,\"avd_cm\":%.5f,\"avd_max_cm\":%.5f,"
            "\"jaw_open_corr\":%.5f,\"rotation_err_deg\":%.4f,\"translation_err_cm\":%.4f,"
            "\"ms_per_frame\":%.4f,\"cholmod_solve_ms\":%.4f,\"setup_ms\":%.1f,"
-           "\"neutral_frame_max_w\":%.3f}\n",
+           "\"neutral_frame_max_w\":%.3f,\"dropped_fraction\":%.3f}\n",
            d, n, unmatched, nm, mocap_region_size(s), sum_avd / n, max_avd, corr, rot_err / n,
-           tr_err / n, 1e3 * t_frames / n, 1e3 * t_solve, 1e3 * t_setup, first_w0);
+           tr_err / n, 1e3 * t_frames / n, 1e3 * t_solve, 1e3 * t_setup, first_w0, drop);
     free(r), free(mw), free(dd), free(mk), free(valid), free(mv), free(col);
     free(tt), free(tw), free(tq), free(ttr);
     mocap_free(s);
