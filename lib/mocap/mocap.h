@@ -1,10 +1,13 @@
 /* Marker-driven reconstruction of the database actor's mouth motion (paper Sec. 4.2): the
  * markers of a neutral frame rigidly aligned to the actor's neutral scan; per frame the head
- * pose removed, the scan deformed by Laplacian mesh editing (Botsch & Sorkine 2008) with the
- * markers as soft positional constraints, the sparse normal equations factored once with
- * SuiteSparse CHOLMOD and back-substituted per frame; the multilinear model then fitted to
- * the deformed mesh -> the mouth coefficient vector w_i (expression weights in [0, 1]) and the
- * lip vector v_i (the mouth vertices of w_i on the neutral identity).
+ * pose removed (robust Procrustes start, then joint pose + expression Gauss-Newton steps with
+ * outlier down-weighting), the scan deformed by Laplacian mesh editing (Botsch & Sorkine 2008,
+ * cotangent weights) with the markers as soft positional constraints, the sparse normal
+ * equations factored once with SuiteSparse CHOLMOD and applied per frame through their
+ * precomputed linear response (missing markers by the Woodbury identity, no refactoring); the
+ * additive model then fitted to the deformed mesh near the markers -> the mouth coefficient
+ * vector w_i (expression weights in [0, 1]) and the lip vector v_i (the mouth vertices of w_i on
+ * the neutral identity). lib/mocap/mocap.c gives the derivations and the measured reasons.
  *
  * Inputs are in the face model's topology (the scan is an OBJ with the model's vertices) and
  * in cm; marker positions are camera/capture coordinates in cm (lib/c3d gives units). Each
@@ -62,7 +65,9 @@ mocap_t *mocap_new(const ml_model_t *m, const float *scan_v, uint32_t n_markers,
 void mocap_free(mocap_t *s);
 
 /* Rigid alignment of a neutral frame's markers (3 * n_markers floats, cm; valid[i] 0 = not
- * seen) to the scan: the capture-to-model transform used as the starting pose. */
+ * seen) to the scan (robust weighted Kabsch, expression zero): the model-to-capture pose
+ * (mocap_pose) the next frame starts from; the expression warm start is reset to neutral.
+ * 0, or MOCAP_EARG (NULL arguments, fewer than 6 valid markers, degenerate positions). */
 int mocap_align_neutral(mocap_t *s, const float *markers, const uint8_t *valid, char *err,
                         size_t errsz);
 
@@ -70,7 +75,11 @@ int mocap_align_neutral(mocap_t *s, const float *markers, const uint8_t *valid, 
  * Out: w (ml_n_exp floats in [0, 1]), v (3 * n_lip floats: ml_mouth_vertices of w on the
  * neutral identity), and when not NULL the deformed mesh (3 * ml_n_vertices, model
  * coordinates) and the RMS marker residual after the fit (cm). Invalid markers are dropped
- * from the constraints. Returns 0, MOCAP_EARG (fewer than 6 valid markers), MOCAP_ESOLVE. */
+ * from the pose and the constraints, and so are markers farther than 3 outlier_cm from the
+ * fitted face. Frames are warm-started from the previous successful one (or the neutral
+ * alignment); a failed frame changes nothing. Not thread-safe on one solver (scratch lives in
+ * s). Returns 0, MOCAP_EARG (fewer than 6 valid markers, or fewer than 6 left within
+ * 3 outlier_cm of the fit, or NULL arguments), MOCAP_ENOMEM, MOCAP_ESOLVE. */
 int mocap_frame(mocap_t *s, const float *markers, const uint8_t *valid, float *w, float *v,
                 float *deformed, float *rms_cm, char *err, size_t errsz);
 
