@@ -136,3 +136,16 @@ check init_keeps_weights python3 -c "import sys; sys.exit(not float('$(maxdiff "
 check fresh_differs python3 -c "import sys; sys.exit(not float('$(maxdiff "$T/r3.model" "$T/fresh.model")') > 1e-2)"
 expect_error init_other_shape 1 "does not match" -- "$BIN/dnn-train" --hidden 9 --epochs 1 --init "$T/r3.model" -o "$T/x.model" "$T/in"
 expect_error init_missing 1 "--init: cannot open" -- "$BIN/dnn-train" --hidden 8 --epochs 1 --init /nonexistent.model -o "$T/x.model" "$T/in"
+
+# END restarts the context: an utterance after another (and its END) gives exactly the PSPP
+# frames it gives alone -- for the causal model (10 frames back) and the two-sided one (its
+# lookahead flushed at the first END, then 5 back / 5 ahead afresh).
+sox "$T/v.wav" "$T/s.wav" "$T/b.wav"
+"$BIN/wav2frames" "$T/b.wav" | "$BIN/plp-extract" >"$T/plp_b"
+check plp_has_end bash -c "'$BIN/framecat' --count '$T/plp' | grep -qx 'END 1'"
+cat "$T/plp" "$T/plp_b" >"$T/plp_ab"
+for m in m m2; do
+    "$P" --model "$T/$m.model" <"$T/plp_ab" | J | sed '1,/"END"/d' | grep '"PSPP"' | sed 's/"seq":[0-9]*,//' >"$T/after_end.json"
+    "$P" --model "$T/$m.model" <"$T/plp_b" | J | grep '"PSPP"' | sed 's/"seq":[0-9]*,//' >"$T/alone.json"
+    check "end_resets_context_$m" bash -c "[ \$(wc -l <'$T/alone.json') -gt 20 ] && cmp -s '$T/after_end.json' '$T/alone.json'"
+done

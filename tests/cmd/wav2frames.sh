@@ -32,6 +32,22 @@ check downmix_cancels bash -c "head -1 '$T/lr.json' | grep -o '\"samples\":\[.*\
 "$W" --chunk 8000 "$T/r.wav" | "$BIN/framecat" --json | grep '"AUDIO"' | head -1 >"$T/r.json"
 check channel_select cmp -s "$T/ch1.json" "$T/r.json"
 expect_error channel_out_of_range 1 "--channel 2 but .* has 2 channels" -- "$W" --channel 2 "$T/lr.wav"
+# The downmix by absolute values: 16 kHz stereo s16 with left = 16384 (0.5), right = 8192
+# (0.25) averages to exactly 0.375 (a sum would be 0.75); three channels 0.5, 0.25, -0.15
+# (16384, 8192, -4915) to (16384 + 8192 - 4915) / 3 / 32768 = 0.2000020.
+python3 - "$T" <<'PY'
+import struct, sys, wave
+for name, vals in (('dc2', (16384, 8192)), ('dc3', (16384, 8192, -4915))):
+    w = wave.open('%s/%s.wav' % (sys.argv[1], name), 'wb')
+    w.setnchannels(len(vals)); w.setsampwidth(2); w.setframerate(16000)
+    w.writeframes(struct.pack('<%dh' % len(vals), *vals) * 1600)
+    w.close()
+PY
+samples() { "$W" --chunk 1600 "$1" | "$BIN/framecat" --json | grep '"AUDIO"' | head -1 | sed 's/.*"samples":\[//; s/\].*//' | tr ',' '\n'; }
+samples "$T/dc2.wav" >"$T/dc2.txt"
+check downmix_average_value bash -c "[ \$(wc -l <'$T/dc2.txt') -eq 1600 ] && awk '{ d = \$1 - 0.375; if (d > 1e-6 || d < -1e-6) bad = 1 } END { exit bad }' '$T/dc2.txt'"
+samples "$T/dc3.wav" >"$T/dc3.txt"
+check downmix_three_channels bash -c "[ \$(wc -l <'$T/dc3.txt') -eq 1600 ] && awk '{ d = \$1 - 0.2000020; if (d > 1e-6 || d < -1e-6) bad = 1 } END { exit bad }' '$T/dc3.txt'"
 
 # FLAC and 8 kHz input; chunking changes framing, not samples.
 sox -n -r 8000 -c 1 "$T/n8.flac" synth 0.25 whitenoise

@@ -219,6 +219,55 @@ static void test_bad_crc_magic_version_length(void)
     CHECK(strstr(msg, "2147483647") != NULL);
 }
 
+/* The payload limit pinned at its boundary, by its documented value (64 MiB = 67108864 bytes,
+ * not the macro): a header announcing exactly 64 MiB is accepted (then truncated: the bytes
+ * are not there), one byte more is refused as too big. */
+static void test_payload_limit_boundary(void)
+{
+    uint8_t b[128];
+    size_t n = one_frame(b);
+    char msg[256];
+    uint32_t at = 67108864u, over = 67108865u;
+    b[8] = (uint8_t)at, b[9] = (uint8_t)(at >> 8), b[10] = (uint8_t)(at >> 16), b[11] = (uint8_t)(at >> 24);
+    CHECK(read_bytes(b, n, msg, sizeof msg) == FRAME_ETRUNC);
+    CHECK(strstr(msg, "payload has 10 of 67108864 bytes") != NULL);
+    b[8] = (uint8_t)over, b[9] = (uint8_t)(over >> 8), b[10] = (uint8_t)(over >> 16), b[11] = (uint8_t)(over >> 24);
+    CHECK(read_bytes(b, n, msg, sizeof msg) == FRAME_ETOOBIG);
+    CHECK(strstr(msg, "byte 0: payload length 67108865 over the 67108864-byte limit") != NULL);
+}
+
+/* Payloads larger than the reader's buffer are read straight into the frame (the direct
+ * path): the stream offset still advances by every byte, so the next frame's error names its
+ * true byte offset and frame_reader_offset is exact. Two frames of 200000 and 300001 bytes,
+ * then garbage. */
+static void test_offset_after_large_payloads(void)
+{
+    int fd = tmpfd();
+    frame_writer_t *w = frame_writer_open(fd);
+    static uint8_t big[300001];
+    for (size_t i = 0; i < sizeof big; i++)
+        big[i] = (uint8_t)(i * 7 + 3);
+    CHECK(frame_write(w, 4, 1, big, 200000) == 0);
+    CHECK(frame_write(w, 4, 2, big, 300001) == 0);
+    CHECK(frame_writer_close(w) == 0);
+    CHECK(write(fd, "garbage-not-a-frame-header-at-all", 33) == 33);
+    lseek(fd, 0, SEEK_SET);
+    frame_reader_t *r = frame_reader_open(fd, "big");
+    frame_t fr;
+    frame_init(&fr);
+    CHECK(frame_read(r, &fr) == FRAME_OK);
+    CHECK(fr.len == 200000 && !memcmp(fr.payload, big, 200000));
+    CHECK(frame_reader_offset(r) == 200032);
+    CHECK(frame_read(r, &fr) == FRAME_OK);
+    CHECK(fr.len == 300001 && !memcmp(fr.payload, big, 300001) && fr.t_us == 2);
+    CHECK(frame_reader_offset(r) == 200032 + 300033);
+    CHECK(frame_read(r, &fr) == FRAME_EMAGIC);
+    CHECK(strstr(frame_reader_error(r), "big: byte 500065: not an avface frame") != NULL);
+    frame_free(&fr);
+    frame_reader_close(r);
+    close(fd);
+}
+
 static void test_unknown_type_passes_through(void)
 {
     int fd = tmpfd();
@@ -360,6 +409,8 @@ int main(void)
     RUN(test_short_reads_from_pipe);
     RUN(test_truncation_reports_offset);
     RUN(test_bad_crc_magic_version_length);
+    RUN(test_payload_limit_boundary);
+    RUN(test_offset_after_large_payloads);
     RUN(test_unknown_type_passes_through);
     RUN(test_pass_through_of_built_frame);
     RUN(test_schema_rejects_bad_lengths);

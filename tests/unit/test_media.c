@@ -258,6 +258,35 @@ static void test_downmix_average(void)
     media_close(m);
 }
 
+/* The downmix by absolute values (a cancelling pair cannot tell an average from a sum): left
+ * = 0.5 sin(440 Hz), right = 0.25 sin(440 Hz) average to 0.375 sin(440 Hz) (a sum would be
+ * 0.75). 440 Hz is far inside the resampler's passband: amplitude = sqrt(2) RMS over whole
+ * periods away from the click and the edges. */
+static void test_downmix_absolute_level(void)
+{
+    char err[512], path[160];
+    snprintf(path, sizeof path, "%s/half.nut", dir);
+    CHECK(write_synthetic(path, 0, 0.5f) == 0);
+    media_opts_t o = {0, 1};
+    media_t *m = media_open(path, &o, err, sizeof err);
+    CHECK(m);
+    float buf[160];
+    int64_t t;
+    long n;
+    double ss = 0;
+    long cnt = 0;
+    /* 0.1 .. 0.7 s after the audio's start: 264 periods of 440 Hz, the click (0.8 s) outside */
+    while ((n = media_audio_next(m, buf, 160, &t, err, sizeof err)) > 0)
+        for (long i = 0; i < n; i++) {
+            double ts = (double)(t + i * 1000000 / 16000) / 1e6;
+            if (ts >= 0.1 && ts < 0.1 + 264 / 440.0)
+                ss += (double)buf[i] * buf[i], cnt++;
+        }
+    CHECK(n == 0 && cnt > 9000);
+    CHECK_NEAR(sqrt(2 * ss / cnt), 0.375, 0.005);
+    media_close(m);
+}
+
 /* Audio before video in the container: the audio defines the origin, the video keeps its
  * offset, with both streams opened or only one. */
 static void test_audio_first(void)
@@ -440,6 +469,7 @@ int main(void)
     RUN(test_video_pixels_and_times);
     RUN(test_audio_start_click_and_count);
     RUN(test_downmix_average);
+    RUN(test_downmix_absolute_level);
     RUN(test_audio_first);
     RUN(test_audio_gap_filled);
     RUN(test_errors);
