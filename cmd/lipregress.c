@@ -1,0 +1,628 @@
+/* lipregress: PSPP + FIT -> MOUTH, the lip motion regression of paper Sec. 5.3 (lib/lipreg)
+ * on the audio-visual database of Sec. 4.2 (lib/avdb). */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "avdb/avdb.h"
+#include "common/cli.h"
+#include "frame/sync.h"
+#include "frame_schema.h"
+#include "lipreg/lipreg.h"
+#include "model/model.h"
+
+static const char usage[] =
+    "lipregress: regress the mouth shape w^M from speech and lip tracking (paper Sec. 5.3).\n"
+    "Usage: lipregress [options] < FRAMES > FRAMES\n"
+    "  --db FILE          audio-visual database (default build/avdb/default.avdb; make avdb\n"
+    "                     builds it)\n"
+    "  -m, --model FILE   face model, for the neutral lip vector v(0) of the neutral\n"
+    "                     candidate (default data/face.model)\n"
+    "  -K N               nearest neighbours per KD-tree (default 20: 2K candidates)\n"
+    "  -f N               backward PSPP neighbours in Eq. 1 and half length of a candidate\n"
+    "                     sequence k-f..k+f (default 2)\n"
+    "  --alpha A          smoothness weight of Eq. 3 (default 5)\n"
+    "  --beta-scale S     beta = S exp(-c^a / c^v) in Eq. 1 (default 2.7; c^v = 0: beta 0)\n"
+    "  --silence-threshold X  c^a = 0 when the PSPP silence element > X (default 0.4)\n"
+    "  --cv-threshold X   c^a = 0 and c^v < X: the neutral sequence is the only candidate,\n"
+    "                     source 1 (default 0.5)\n"
+    "  --checks N         FLANN search effort, leaves visited (default 128; 0 = exact scan)\n"
+    "  --full-search      exact Eq. 1 over all N database frames, the 2K best (Fig. 4's\n"
+    "                     reference; slow) instead of the two KD-trees\n"
+    "  --dp               offline: dynamic programming (Viterbi) over each whole segment\n"
+    "                     (up to END) minimising the sum of Eq. 3; its MOUTH frames come\n"
+    "                     when the segment ends, memory grows with it (default: greedy)\n"
+    "  --audio-only       beta = 0, candidates from the a-tree only; needs no video (works\n"
+    "                     on a PSPP-only stream; silence gives the neutral mouth)\n"
+    "  --visual-only      the visual tracking baseline (Sec. 6.1.2): w^M = the FIT's w_exp\n"
+    "  --visual-knn       database regression with the audio term dropped, candidates from\n"
+    "                     the v-tree (c^a counts as 0)\n"
+    "  --blend            comparison baseline, not the paper's method: naive confidence\n"
+    "                     blending (c^a w_audio + c^v w_visual) / (c^a + c^v) of the\n"
+    "                     --audio-only regression and the FIT's w_exp, neutral when both 0\n"
+    "  --max-wait-ms MS   a FIT waits at most this much stream time for its PSPP match\n"
+    "                     (default 100)\n"
+    "  --no-video-ms MS   a PSPP frame with no FIT within MS of it gets its own MOUTH\n"
+    "                     (default 100)\n"
+    "  --stats            at the end, one line on stderr: frames, CPU ms per frame of the\n"
+    "                     regression, AvE (average per-frame energy of the chosen path,\n"
+    "                     Table 1)\n"
+    "  --random-db N[:DIM_A]  benchmark aid: instead of --db, a synthetic random database of\n"
+    "                     N frames (sentences of 250; w random, v from the face model;\n"
+    "                     DIM_A posteriors, default 120), with its KD-trees\n"
+    "  -h, --help         this text\n"
+    "Every input frame passes through unchanged. A MOUTH frame (c^a, c^v, beta, source, w^M)\n"
+    "is added for each FIT frame, at the FIT's t_us, none dropped: Eq. 1 uses the FIT's lip\n"
+    "vector v_t and c^v (0 when tracked = 0) and the PSPP frame at or before its time with\n"
+    "the f PSPP frames before that one (the first one stands in for missing history; no\n"
+    "PSPP at all: c^a = 0, no audio term). Without video, a PSPP frame with no FIT within\n"
+    "--no-video-ms of it gets its own MOUTH at its t_us (100 Hz): an audio-only stream gives\n"
+    "one MOUTH per PSPP frame. Consecutive outputs Delta = round(dt / 10 ms) apart compare\n"
+    "their candidate sequences shifted by Delta in Eq. 3 (Delta = 1 at 100 Hz: the paper's).\n"
+    "Lookahead (greedy): a FIT's MOUTH is written once a PSPP later than the FIT has arrived\n"
+    "(normally at once), at END, or once a FIT more than --max-wait-ms (100 ms) later has\n"
+    "arrived; an audio-only MOUTH once a PSPP --no-video-ms (100 ms) later has arrived or a\n"
+    "FIT near it shows there is video. END ends a segment: pending MOUTHs are written before\n"
+    "it and the search starts afresh. Database, face model, FIT and PSPP must agree: n_exp,\n"
+    "expression names, dim_v = 3 n_lip, dim_a = PSPP n_classes.\n";
+
+typedef enum { M_FUSED, M_AUDIO_ONLY, M_VISUAL_ONLY, M_VISUAL_KNN, M_BLEND } mode_e;
+
+typedef struct {
+    const char *db, *model;
+    lipreg_opts_t lr;
+    mode_e mode;
+    int n_modes, dp, stats;
+    long max_wait_ms, no_video_ms;
+    long random_n, random_da;
+} options;
+
+static void set_mode(options *o, mode_e m)
+{
+    o->mode = m;
+    o->n_modes++;
+}
+
+static options parse_cmdline(int argc, char **argv)
+{
+    options o = {0};
+    lipreg_opts_default(&o.lr);
+    o.max_wait_ms = 100;
+    o.no_video_ms = 100;
+    for (int i = 1; i < argc; i++) {
+        const char *a = argv[i];
+        if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
+            fputs(usage, stdout);
+            exit(EXIT_OK);
+        } else if (!strcmp(a, "--db")) {
+            o.db = cli_need_arg(argc, argv, &i);
+        } else if (!strcmp(a, "-m") || !strcmp(a, "--model")) {
+            o.model = cli_need_arg(argc, argv, &i);
+        } else if (!strcmp(a, "-K")) {
+            o.lr.K = (int)cli_parse_long(a, cli_need_arg(argc, argv, &i), 1, LIPREG_MAX_K);
+        } else if (!strcmp(a, "-f")) {
+            o.lr.f = (int)cli_parse_long(a, cli_need_arg(argc, argv, &i), 0, LIPREG_MAX_F);
+        } else if (!strcmp(a, "--alpha")) {
+            o.lr.alpha = (float)cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1e9);
+        } else if (!strcmp(a, "--beta-scale")) {
+            o.lr.beta_scale = (float)cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1e9);
+        } else if (!strcmp(a, "--silence-threshold")) {
+            o.lr.silence_threshold =
+                (float)cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1);
+        } else if (!strcmp(a, "--cv-threshold")) {
+            o.lr.cv_threshold = (float)cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1);
+        } else if (!strcmp(a, "--checks")) {
+            o.lr.checks = (int)cli_parse_long(a, cli_need_arg(argc, argv, &i), 0, 1000000);
+        } else if (!strcmp(a, "--max-wait-ms")) {
+            o.max_wait_ms = cli_parse_long(a, cli_need_arg(argc, argv, &i), 0, 60000);
+        } else if (!strcmp(a, "--no-video-ms")) {
+            o.no_video_ms = cli_parse_long(a, cli_need_arg(argc, argv, &i), 0, 60000);
+        } else if (!strcmp(a, "--random-db")) {
+            const char *v = cli_need_arg(argc, argv, &i);
+            char *end;
+            o.random_n = strtol(v, &end, 10);
+            o.random_da = 120;
+            if (*end == ':')
+                o.random_da = strtol(end + 1, &end, 10);
+            if (*end || o.random_n < 1 || o.random_n > 100000000 || o.random_da < 1 ||
+                o.random_da > 100000)
+                cli_usage_error("--random-db wants N or N:DIM_A (e.g. 200000:120), got '%s'", v);
+        } else if (!strcmp(a, "--full-search")) {
+            o.lr.full_search = 1;
+        } else if (!strcmp(a, "--dp")) {
+            o.dp = 1;
+        } else if (!strcmp(a, "--audio-only")) {
+            set_mode(&o, M_AUDIO_ONLY);
+        } else if (!strcmp(a, "--visual-only")) {
+            set_mode(&o, M_VISUAL_ONLY);
+        } else if (!strcmp(a, "--visual-knn")) {
+            set_mode(&o, M_VISUAL_KNN);
+        } else if (!strcmp(a, "--blend")) {
+            set_mode(&o, M_BLEND);
+        } else if (!strcmp(a, "--stats")) {
+            o.stats = 1;
+        } else if (a[0] == '-') {
+            cli_bad_option(a, "--db -m --model -K -f --alpha --beta-scale --silence-threshold "
+                              "--cv-threshold --checks --max-wait-ms --no-video-ms --random-db");
+        } else {
+            cli_usage_error("unexpected argument '%s' (lipregress reads frames on stdin)", a);
+        }
+    }
+    if (o.n_modes > 1)
+        cli_usage_error("--audio-only, --visual-only, --visual-knn and --blend exclude each "
+                        "other: give one");
+    if (o.dp && (o.mode == M_VISUAL_ONLY || o.mode == M_BLEND))
+        cli_usage_error("--dp searches the database: not with --visual-only or --blend");
+    if (o.db && o.random_n)
+        cli_usage_error("--db and --random-db exclude each other");
+    o.lr.mode = o.mode == M_AUDIO_ONLY || o.mode == M_BLEND ? LIPREG_AUDIO_ONLY
+                : o.mode == M_VISUAL_KNN                    ? LIPREG_VISUAL_KNN
+                                                            : LIPREG_FUSED;
+    return o;
+}
+
+/* ---- the synthetic database of --random-db ---------------------------------------------- */
+
+static uint64_t rng_state = 0x9e3779b97f4a7c15ull;
+static double urand(void)
+{
+    rng_state ^= rng_state << 13, rng_state ^= rng_state >> 7, rng_state ^= rng_state << 17;
+    return (rng_state >> 11) * (1.0 / 9007199254740992.0);
+}
+
+/* Phone-state-like posteriors (a state held 3-10 frames, most mass on it) and smoothly
+ * wandering expression weights, v from the face model on the neutral identity. */
+static avdb_t *random_db(long n, long da, const ml_model_t *m)
+{
+    uint32_t ne = ml_n_exp(m), nl;
+    const uint32_t *mouth = ml_mouth_vertices(m, &nl);
+    const char **names = malloc(sizeof(char *) * ne);
+    float *a = malloc(sizeof(float) * (size_t)da), *w = calloc(ne, sizeof(float)),
+          *goal = calloc(ne, sizeof(float)), *v = malloc(sizeof(float) * 3 * nl),
+          *w_id = calloc(ml_n_id(m) + 1, sizeof(float));
+    char err[512];
+    if (!names || !a || !w || !goal || !v || !w_id)
+        cli_die(EXIT_RUNTIME, "out of memory (--random-db)");
+    for (uint32_t j = 0; j < ne; j++)
+        names[j] = ml_expr_name(m, j);
+    ml_subset_t *sub = ml_subset_new(m, mouth, nl, w_id, err, sizeof err);
+    avdb_builder_t *b = sub ? avdb_builder_new((uint32_t)da, 3 * nl, ne, names, err, sizeof err)
+                            : NULL;
+    if (!b)
+        cli_die(EXIT_RUNTIME, "--random-db: %s", err);
+    long state = 0, hold = 0;
+    for (long i = 0; i < n; i++) {
+        if (i % 250 == 0) {
+            char name[32];
+            snprintf(name, sizeof name, "random/%ld", i / 250);
+            if (avdb_builder_sentence(b, name, err, sizeof err))
+                cli_die(EXIT_RUNTIME, "--random-db: %s", err);
+        }
+        if (hold-- <= 0) {
+            state = (long)(urand() * da) % da;
+            hold = 3 + (long)(urand() * 8);
+            for (uint32_t j = 0; j < ne; j++)
+                goal[j] = urand() < 0.15 ? (float)urand() : 0.0f;
+        }
+        float s = 0;
+        for (long c = 0; c < da; c++)
+            s += a[c] = (float)(0.02 * urand());
+        a[state] += 1.0f - s > 0.3f ? 1.0f - s : 0.3f;
+        s = 0;
+        for (long c = 0; c < da; c++)
+            s += a[c];
+        for (long c = 0; c < da; c++)
+            a[c] /= s;
+        for (uint32_t j = 0; j < ne; j++)
+            w[j] += 0.3f * (goal[j] - w[j]);
+        ml_subset_eval(sub, w, v);
+        if (avdb_builder_add(b, i * 10000, a, state < da / 20 ? a[state] : 0.0f, v, w, err,
+                             sizeof err))
+            cli_die(EXIT_RUNTIME, "--random-db: %s", err);
+    }
+    const char *tmp = getenv("TMPDIR");
+    char path[512];
+    snprintf(path, sizeof path, "%s/lipregress-random-%ld.avdb", tmp && *tmp ? tmp : "/tmp",
+             (long)getpid());
+    avdb_t *db;
+    if (avdb_builder_write(b, path, 1, err, sizeof err) || avdb_load(path, &db, err, sizeof err)) {
+        unlink(path);
+        cli_die(EXIT_RUNTIME, "--random-db: %s", err);
+    }
+    unlink(path); /* the mapping stays valid */
+    avdb_builder_free(b);
+    ml_subset_free(sub);
+    free(names), free(a), free(w), free(goal), free(v), free(w_id);
+    return db;
+}
+
+/* ---- setup ------------------------------------------------------------------------------- */
+
+static avdb_t *open_db(const options *o, const char **path_out)
+{
+    const char *path = o->db ? o->db : cli_root_path("build/avdb/default.avdb");
+    *path_out = path;
+    if (access(path, R_OK))
+        cli_die(EXIT_RUNTIME, "cannot read the database '%s': make avdb builds the default one "
+                "(or pass --db FILE)", path);
+    char err[1024];
+    avdb_t *db;
+    if (avdb_load(path, &db, err, sizeof err))
+        cli_die(EXIT_RUNTIME, "%s (make avdb rebuilds the default database)", err);
+    return db;
+}
+
+/* v(0): the mouth vertices of w = 0 on the neutral identity; checks the model against db. */
+static float *neutral_lips(const ml_model_t *m, const char *mpath, const avdb_t *db,
+                           const char *dbpath)
+{
+    uint32_t nl;
+    const uint32_t *mouth = ml_mouth_vertices(m, &nl);
+    if (ml_n_exp(m) != avdb_n_exp(db))
+        cli_die(EXIT_RUNTIME, "face model '%s' has n_exp = %u, the database '%s' n_exp = %u: "
+                "pass the face model the database was built with (-m)", mpath, ml_n_exp(m),
+                dbpath, avdb_n_exp(db));
+    for (uint32_t j = 0; j < ml_n_exp(m); j++)
+        if (strcmp(ml_expr_name(m, j), avdb_exp_name(db, j)))
+            cli_die(EXIT_RUNTIME, "expression %u is '%s' in face model '%s' but '%s' in the "
+                    "database '%s': pass the face model the database was built with (-m)", j,
+                    ml_expr_name(m, j), mpath, avdb_exp_name(db, j), dbpath);
+    if (3 * nl != avdb_dim_v(db))
+        cli_die(EXIT_RUNTIME, "face model '%s' has %u lip vertices (dim_v %u), the database "
+                "'%s' dim_v = %u: pass the face model the database was built with (-m)", mpath,
+                nl, 3 * nl, dbpath, avdb_dim_v(db));
+    float *v0 = malloc(sizeof(float) * 3 * nl + 1);
+    float *w_id = calloc(ml_n_id(m) + 1, sizeof(float));
+    float *w = calloc(ml_n_exp(m) + 1, sizeof(float));
+    if (!v0 || !w_id || !w || ml_eval_subset(m, w_id, w, mouth, nl, v0))
+        cli_die(EXIT_RUNTIME, "out of memory");
+    free(w_id), free(w);
+    return v0;
+}
+
+/* ---- events -------------------------------------------------------------------------------- */
+
+enum { EV_FIT, EV_PSPP };
+
+/* A FIT waiting for its PSPP match, or a PSPP frame that may need its own (audio-only) MOUTH. */
+typedef struct {
+    int kind;
+    int64_t t;
+    uint32_t tracked;
+    float c_visual;
+    float *v, *w_exp; /* FIT only, owned */
+} event_t;
+
+typedef struct {
+    options o;
+    avdb_t *db;
+    const char *dbpath;
+    uint32_t da, dv, ne; /* expected dimensions (from db; visual-only: from the first FIT) */
+    lipreg_t *lr;
+    frame_sync_t *sync;
+    frame_writer_t *w;
+    event_t *ev;
+    size_t n_ev, cap_ev;
+    int ended;
+    int have_pspp;
+    int64_t newest_pspp;
+    int have_last, have_fit_done;
+    int64_t last_t, last_fit_done;
+    /* DP: the segment's event times */
+    int64_t *dp_t;
+    size_t dp_cap;
+    /* stats */
+    uint64_t n_out;
+    double cpu_s;
+    float *wbuf;
+} state_t;
+
+static state_t g; /* file scope: reachable on an error exit (no false leak report) */
+frame_reader_t *g_reader;
+
+static double cpu_now(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+    return ts.tv_sec + ts.tv_nsec * 1e-9;
+}
+
+static void new_sync(state_t *s)
+{
+    frame_sync_free(s->sync);
+    s->sync = frame_sync_new(s->o.max_wait_ms * 1000);
+    /* a PSPP frame waits for one --no-video-ms later; 1 s more covers audio running ahead
+     * of the video in the stream */
+    unsigned hist = (unsigned)(s->o.no_video_ms / 10 + s->o.lr.f + 100);
+    if (!s->sync || frame_sync_track(s->sync, FRAME_PSPP, hist))
+        cli_die(EXIT_RUNTIME, "out of memory");
+}
+
+static void write_mouth(state_t *s, int64_t t, float ca, float cv, float beta, uint32_t source,
+                        const float *w)
+{
+    frame_mouth_t m = {ca, cv, beta, source, s->ne, (float *)w};
+    char err[256] = "";
+    int rc = frame_mouth_write(s->w, t, &m, err, sizeof err);
+    if (rc == FRAME_ESCHEMA)
+        cli_die(EXIT_RUNTIME, "internal: cannot encode MOUTH frame: %s", err);
+    cli_check_write(s->w, rc, "MOUTH frame");
+    s->n_out++;
+}
+
+static void check_pspp(const state_t *s, const frame_pspp_t *p, int64_t t)
+{
+    if (s->db && p->n_classes != s->da)
+        cli_die(EXIT_RUNTIME, "PSPP frame at t_us=%lld has n_classes = %u, the database '%s' "
+                "dim_a = %u: use a database built with the acoustic model dnn-pspp runs "
+                "(make avdb rebuilds the default)", (long long)t, p->n_classes, s->dbpath,
+                s->da);
+}
+
+/* Process one event: the regression (or baseline) and its MOUTH frame. */
+static void process(state_t *s, const event_t *e)
+{
+    int f = s->o.lr.f;
+    frame_pspp_t p[LIPREG_MAX_F + 1];
+    int np = 0;
+    char err[512];
+    for (; np <= f; np++) {
+        const frame_t *pf = frame_sync_at(s->sync, FRAME_PSPP, e->t, (unsigned)np);
+        if (!pf)
+            break;
+        if (frame_pspp_decode(pf, &p[np], err, sizeof err))
+            cli_die(EXIT_RUNTIME, "PSPP frame at t_us=%lld: %s", (long long)pf->t_us, err);
+    }
+    lipreg_frame_t in = {0};
+    for (int j = 0; j < np; j++)
+        in.a[j] = p[j].posteriors;
+    in.silence = np ? p[0].silence : 1.0f;
+    int fit = e->kind == EV_FIT;
+    in.v = fit ? e->v : NULL;
+    in.c_visual = fit && e->tracked ? e->c_visual : 0.0f;
+    in.delta = s->have_last ? (int)lrint((double)(e->t - s->last_t) / 10000.0) : 1;
+    s->have_last = 1;
+    s->last_t = e->t;
+
+    if (s->o.mode == M_VISUAL_ONLY) {
+        float ca = np && !(in.silence > s->o.lr.silence_threshold) ? 1.0f : 0.0f;
+        if (fit)
+            write_mouth(s, e->t, ca, in.c_visual, 0.0f, 0, e->w_exp);
+        else
+            write_mouth(s, e->t, ca, 0.0f, 0.0f, 1, s->wbuf); /* no video: neutral */
+    } else if (s->o.dp) {
+        double t0 = cpu_now();
+        if (lipreg_dp_push(s->lr, &in, err, sizeof err))
+            cli_die(EXIT_RUNTIME, "frame at t_us=%lld: %s", (long long)e->t, err);
+        s->cpu_s += cpu_now() - t0;
+        size_t n = lipreg_dp_frames(s->lr);
+        s->dp_t = cli_grow(s->dp_t, &s->dp_cap, n, sizeof *s->dp_t, "DP frames");
+        s->dp_t[n - 1] = e->t;
+    } else {
+        lipreg_out_t out;
+        double t0 = cpu_now();
+        if (lipreg_push(s->lr, &in, &out, err, sizeof err))
+            cli_die(EXIT_RUNTIME, "frame at t_us=%lld: %s", (long long)e->t, err);
+        if (s->o.mode == M_BLEND) {
+            /* Naive blending baseline: the audio-only result with the visual w_exp. */
+            float cv = fit && e->tracked ? e->c_visual : 0.0f;
+            int neutral = lipreg_blend(out.c_audio, out.w, cv, fit ? e->w_exp : out.w, s->ne,
+                                       s->wbuf);
+            s->cpu_s += cpu_now() - t0;
+            write_mouth(s, e->t, out.c_audio, cv, 0.0f, neutral ? 1 : 0, s->wbuf);
+        } else {
+            s->cpu_s += cpu_now() - t0;
+            write_mouth(s, e->t, out.c_audio, out.c_visual, out.beta, out.source, out.w);
+        }
+    }
+    for (int j = 0; j < np; j++)
+        frame_pspp_release(&p[j]);
+}
+
+/* A FIT known within --no-video-ms of t: video is there, t needs no MOUTH of its own. */
+static int fit_near(const state_t *s, int64_t t)
+{
+    int64_t N = s->o.no_video_ms * 1000;
+    if (s->have_fit_done && s->last_fit_done >= t - N)
+        return 1;
+    for (size_t i = 0; i < s->n_ev; i++)
+        if (s->ev[i].kind == EV_FIT)
+            return s->ev[i].t <= t + N && s->ev[i].t >= t - N;
+    return 0;
+}
+
+static void pop_event(state_t *s)
+{
+    free(s->ev[0].v);
+    free(s->ev[0].w_exp);
+    memmove(s->ev, s->ev + 1, (s->n_ev - 1) * sizeof *s->ev);
+    s->n_ev--;
+}
+
+/* Process the pending events whose matches are final, in time order (schemas/README.md,
+ * "Matching frames by time"). */
+static void drain(state_t *s)
+{
+    int64_t N = s->o.no_video_ms * 1000;
+    while (s->n_ev) {
+        event_t *e = &s->ev[0];
+        if (e->kind == EV_FIT) {
+            if (!s->ended && !frame_sync_ready(s->sync, FRAME_PSPP, e->t))
+                return;
+            process(s, e);
+            s->have_fit_done = 1;
+            s->last_fit_done = e->t;
+        } else if (!fit_near(s, e->t)) {
+            if (!s->ended && !(s->have_pspp && s->newest_pspp >= e->t + N))
+                return;
+            process(s, e);
+        }
+        pop_event(s);
+    }
+}
+
+static void add_event(state_t *s, const event_t *e)
+{
+    s->ev = cli_grow(s->ev, &s->cap_ev, s->n_ev + 1, sizeof *s->ev, "pending frames");
+    size_t i = s->n_ev;
+    while (i > 0 && s->ev[i - 1].t > e->t)
+        i--;
+    memmove(s->ev + i + 1, s->ev + i, (s->n_ev - i) * sizeof *s->ev);
+    s->ev[i] = *e;
+    s->n_ev++;
+}
+
+static void end_segment(state_t *s)
+{
+    s->ended = 1;
+    drain(s);
+    if (s->o.dp && s->lr) {
+        char err[256];
+        double t0 = cpu_now();
+        if (lipreg_dp_solve(s->lr, err, sizeof err))
+            cli_die(EXIT_RUNTIME, "%s", err);
+        s->cpu_s += cpu_now() - t0;
+        size_t n = lipreg_dp_frames(s->lr);
+        for (size_t t = 0; t < n; t++) {
+            lipreg_out_t out;
+            lipreg_dp_result(s->lr, t, &out);
+            write_mouth(s, s->dp_t[t], out.c_audio, out.c_visual, out.beta, out.source, out.w);
+        }
+    }
+    if (s->lr)
+        lipreg_reset(s->lr);
+    new_sync(s);
+    s->ended = 0;
+    s->have_pspp = s->have_last = s->have_fit_done = 0;
+}
+
+static void on_fit(state_t *s, const frame_t *f)
+{
+    frame_fit_t fit;
+    char err[512];
+    if (frame_fit_decode(f, &fit, err, sizeof err))
+        cli_die(EXIT_RUNTIME, "FIT frame at t_us=%lld: %s", (long long)f->t_us, err);
+    if (!s->db && !s->ne)
+        s->ne = fit.n_exp, s->dv = 3 * fit.n_lip;
+    if (fit.n_exp != s->ne)
+        cli_die(EXIT_RUNTIME, "FIT frame at t_us=%lld has n_exp = %u, %s n_exp = %u: use a "
+                "database built with the face model mlfit uses (make avdb rebuilds the "
+                "default)", (long long)f->t_us, fit.n_exp,
+                s->db ? "the database has" : "earlier FIT frames have", s->ne);
+    if (3 * fit.n_lip != s->dv)
+        cli_die(EXIT_RUNTIME, "FIT frame at t_us=%lld has n_lip = %u (dim_v %u), %s dim_v = "
+                "%u: use a database built with the face model mlfit uses (make avdb "
+                "rebuilds the default)", (long long)f->t_us, fit.n_lip, 3 * fit.n_lip,
+                s->db ? "the database has" : "earlier FIT frames have", s->dv);
+    for (uint32_t i = 0; i < 3 * fit.n_lip; i++)
+        if (!isfinite(fit.lip[i]))
+            cli_die(EXIT_RUNTIME, "FIT frame at t_us=%lld: lip vector element %u is not "
+                    "finite", (long long)f->t_us, i);
+    event_t e = {EV_FIT, f->t_us, fit.tracked, isfinite(fit.c_visual) ? fit.c_visual : 0.0f,
+                 malloc(sizeof(float) * (s->dv + 1)), malloc(sizeof(float) * (s->ne + 1))};
+    if (!e.v || !e.w_exp)
+        cli_die(EXIT_RUNTIME, "out of memory");
+    memcpy(e.v, fit.lip, sizeof(float) * s->dv);
+    memcpy(e.w_exp, fit.w_exp, sizeof(float) * s->ne);
+    frame_fit_release(&fit);
+    frame_sync_note_event(s->sync, f->t_us);
+    add_event(s, &e);
+}
+
+static void on_pspp(state_t *s, const frame_t *f)
+{
+    frame_pspp_t p;
+    char err[512];
+    if (frame_pspp_decode(f, &p, err, sizeof err))
+        cli_die(EXIT_RUNTIME, "PSPP frame at t_us=%lld: %s", (long long)f->t_us, err);
+    check_pspp(s, &p, f->t_us);
+    for (uint32_t i = 0; i < p.n_classes; i++)
+        if (!isfinite(p.posteriors[i]))
+            cli_die(EXIT_RUNTIME, "PSPP frame at t_us=%lld: posterior %u is not finite",
+                    (long long)f->t_us, i);
+    frame_pspp_release(&p);
+    if (frame_sync_push(s->sync, f) == FRAME_ESCHEMA)
+        cli_die(EXIT_RUNTIME, "PSPP frame at t_us=%lld is older than the one before it "
+                "(t_us=%lld): frames of one type must be in time order", (long long)f->t_us,
+                (long long)s->newest_pspp);
+    s->have_pspp = 1;
+    s->newest_pspp = f->t_us;
+    event_t e = {EV_PSPP, f->t_us, 0, 0, NULL, NULL};
+    add_event(s, &e);
+}
+
+int main(int argc, char **argv)
+{
+    cli_init("lipregress");
+    state_t *s = &g;
+    s->o = parse_cmdline(argc, argv);
+    const options *o = &s->o;
+    char err[1024];
+    ml_model_t *model = NULL;
+    float *v0 = NULL;
+    if (o->mode != M_VISUAL_ONLY) {
+        const char *mpath = o->model ? o->model : cli_root_path("data/face.model");
+        if (o->random_n) {
+            if (ml_load(mpath, &model, err, sizeof err))
+                cli_die(EXIT_RUNTIME, "%s (pass the face model with -m)", err);
+            s->db = random_db(o->random_n, o->random_da, model);
+            s->dbpath = "--random-db";
+        } else {
+            s->db = open_db(o, &s->dbpath);
+            if (ml_load(mpath, &model, err, sizeof err))
+                cli_die(EXIT_RUNTIME, "%s (pass the face model with -m: it gives the neutral "
+                        "lip vector v(0))", err);
+        }
+        v0 = neutral_lips(model, mpath, s->db, s->dbpath);
+        ml_free(model);
+        s->da = avdb_dim_a(s->db), s->dv = avdb_dim_v(s->db), s->ne = avdb_n_exp(s->db);
+        s->lr = lipreg_new(s->db, v0, &o->lr, err, sizeof err);
+        if (!s->lr)
+            cli_die(EXIT_RUNTIME, "%s (database '%s')", err, s->dbpath);
+    }
+    s->wbuf = calloc(s->ne + 4096, sizeof(float));
+    if (!s->wbuf)
+        cli_die(EXIT_RUNTIME, "out of memory");
+    new_sync(s);
+
+    frame_reader_t *r = g_reader = cli_reader_open(0, "stdin");
+    s->w = cli_writer_open(1);
+    frame_t f;
+    frame_init(&f);
+    while (cli_read(r, &f)) {
+        if (f.type == FRAME_END) {
+            end_segment(s);
+        } else {
+            if (f.type == FRAME_FIT)
+                on_fit(s, &f);
+            else if (f.type == FRAME_PSPP)
+                on_pspp(s, &f);
+        }
+        cli_check_write(s->w, frame_write_frame(s->w, &f), "frame");
+        drain(s);
+        cli_flush(s->w);
+    }
+    end_segment(s);
+    cli_close_writer(s->w);
+    if (o->stats) {
+        uint64_t ne = s->lr ? lipreg_energy_frames(s->lr) : 0;
+        fprintf(stderr, "lipregress: %llu frames, %.4f ms per frame (regression CPU), AvE %.4f "
+                "(%s, N = %llu)\n", (unsigned long long)s->n_out,
+                s->n_out ? 1e3 * s->cpu_s / (double)s->n_out : 0.0,
+                ne ? lipreg_energy(s->lr) / (double)ne : 0.0, o->dp ? "dp" : "greedy",
+                (unsigned long long)(s->db ? avdb_n_frames(s->db) : 0));
+    }
+    frame_free(&f);
+    frame_reader_close(r);
+    lipreg_free(s->lr);
+    avdb_free(s->db);
+    frame_sync_free(s->sync);
+    free(v0);
+    free(s->wbuf);
+    free(s->ev);
+    free(s->dp_t);
+    return EXIT_OK;
+}

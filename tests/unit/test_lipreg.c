@@ -1,0 +1,589 @@
+/* lib/lipreg (paper Sec. 5.3) on small databases built here (avdb_builder -> temp file ->
+ * avdb_load) with known structure: sentences of one-hot phone states whose w follow a known
+ * trajectory and whose v = base + B w. An input equal to a database sentence is reproduced at
+ * 100 Hz and at the video rate; silence + low c^v gives the neutral sequence; beta follows
+ * 2.7 exp(-c^a/c^v); --audio-only ignores v and --visual-knn ignores a; greedy with Delta = 1
+ * equals a brute-force Eq. 3 written here from the paper; DP's energy <= greedy's and equals an
+ * exhaustive search on a tiny instance; full search finds the exact Eq. 1 minimum that the
+ * two KD-trees miss. */
+#include <float.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include "avdb/avdb.h"
+#include "check.h"
+#include "lipreg/lipreg.h"
+
+#define DA 6
+#define NL 4
+#define DV (3 * NL)
+#define NE 5
+
+typedef struct {
+    int N;
+    float A[512][DA], V[512][DV], W[512][NE], sil[512];
+    int first[512], end[512];
+    avdb_t *db;
+} tdb_t;
+
+static float base[DV], B[DV][NE];
+static uint64_t rs = 88172645463325252ull;
+static double ur(void)
+{
+    rs ^= rs << 13, rs ^= rs >> 7, rs ^= rs << 17;
+    return (rs >> 11) * (1.0 / 9007199254740992.0);
+}
+static double gauss(void)
+{
+    double u = ur() + 1e-12, v = ur();
+    return sqrt(-2 * log(u)) * cos(6.283185307179586 * v);
+}
+
+static void v_of_w(const float *w, float *v)
+{
+    for (int i = 0; i < DV; i++) {
+        double s = base[i];
+        for (int e = 0; e < NE; e++)
+            s += B[i][e] * w[e];
+        v[i] = (float)s;
+    }
+}
+
+/* Sentences of len[s] frames: one-hot phone states held 2-5 frames, w a smooth trajectory of
+ * the global frame index, v = base + B w. Written with its KD-trees and loaded. */
+static int build(tdb_t *D, int nsent, const int *len)
+{
+    static int n_db;
+    char path[256], err[256];
+    const char *names[NE] = {"jawOpen", "mouthClose", "mouthFunnel", "mouthPucker", "mouthSmile"};
+    avdb_builder_t *b = avdb_builder_new(DA, DV, NE, names, err, sizeof err);
+    if (!b)
+        return printf("  builder: %s\n", err), -1;
+    int i = 0;
+    for (int s = 0; s < nsent; s++) {
+        char name[32];
+        snprintf(name, sizeof name, "s%d", s);
+        if (avdb_builder_sentence(b, name, err, sizeof err))
+            return printf("  sentence: %s\n", err), -1;
+        int state = 0, hold = 0, first = i;
+        for (int j = 0; j < len[s]; j++, i++) {
+            if (hold-- <= 0)
+                state = (int)(ur() * DA) % DA, hold = 1 + (int)(ur() * 4);
+            memset(D->A[i], 0, sizeof D->A[i]);
+            D->A[i][state] = 1;
+            D->sil[i] = state == 0 ? 1.0f : 0.0f;
+            for (int e = 0; e < NE; e++)
+                D->W[i][e] = (float)(0.5 + 0.5 * sin(0.11 * i * (e + 1) + e));
+            v_of_w(D->W[i], D->V[i]);
+            if (avdb_builder_add(b, j * 10000, D->A[i], D->sil[i], D->V[i], D->W[i], err,
+                                 sizeof err))
+                return printf("  add: %s\n", err), -1;
+        }
+        for (int j = first; j < i; j++)
+            D->first[j] = first, D->end[j] = i;
+    }
+    D->N = i;
+    snprintf(path, sizeof path, "/tmp/test_lipreg_%d_%d.avdb", (int)getpid(), n_db++);
+    int rc = avdb_builder_write(b, path, 1, err, sizeof err);
+    avdb_builder_free(b);
+    if (rc)
+        return printf("  write: %s\n", err), -1;
+    rc = avdb_load(path, &D->db, err, sizeof err);
+    unlink(path);
+    if (rc)
+        return printf("  load: %s\n", err), -1;
+    return 0;
+}
+
+static tdb_t g_db, g_tiny;
+
+static lipreg_t *make(const tdb_t *D, int K, int checks, int full, lipreg_mode_t mode)
+{
+    lipreg_opts_t o;
+    lipreg_opts_default(&o);
+    o.K = K, o.checks = checks, o.full_search = full, o.mode = mode;
+    char err[256];
+    lipreg_t *r = lipreg_new(D->db, base, &o, err, sizeof err);
+    if (!r)
+        printf("  lipreg_new: %s\n", err);
+    return r;
+}
+
+/* Input frame t of a sequence whose 100 Hz PSPP rows are a[0..], lips v (NULL = none). */
+static lipreg_frame_t frame_at(float (*a)[DA], int t, const float *v, float silence, float cv,
+                               int delta)
+{
+    lipreg_frame_t in = {0};
+    for (int j = 0; j <= 2; j++)
+        in.a[j] = t - j >= 0 ? a[t - j] : NULL;
+    in.silence = silence, in.v = v, in.c_visual = cv, in.delta = delta;
+    return in;
+}
+
+/* ---- the reference Eq. 1 / Eq. 3, written from the paper (f = 2, Delta = 1) ------------- */
+
+static int clampi(int i, int lo, int hi_excl)
+{
+    return i < lo ? lo : i >= hi_excl ? hi_excl - 1 : i;
+}
+
+static double sq(const float *x, const float *y, int n)
+{
+    double s = 0;
+    for (int i = 0; i < n; i++)
+        s += (double)(x[i] - y[i]) * (x[i] - y[i]);
+    return s;
+}
+
+/* d(t,k) = sum_{j=-2..0} ||a_{t+j} - a_{k+j}||^2 + beta ||v_t - v_k||^2; the input's missing
+ * history repeats its first frame, the database's a_{k+j} stays within k's sentence. */
+static double ref_d(const tdb_t *D, float (*a)[DA], int t, const float *v, double beta, int k)
+{
+    double d = 0;
+    for (int j = -2; j <= 0; j++) {
+        int ti = t + j < 0 ? 0 : t + j;
+        d += sq(a[ti], D->A[clampi(k + j, D->first[k], D->end[k])], DA);
+    }
+    return d + beta * sq(v, D->V[k], DV);
+}
+
+/* dis = 1/(2fn) sum_{j=-f}^{f-1} sum_i ||v_i(w^{p+j+1}) - v_i(w^{q+j})||^2. */
+static double ref_dis(const tdb_t *D, int p, int q)
+{
+    double s = 0;
+    for (int j = -2; j <= 1; j++)
+        s += sq(D->V[clampi(p + j + 1, D->first[p], D->end[p])],
+                D->V[clampi(q + j, D->first[q], D->end[q])], DV);
+    return s / (2.0 * 2 * NL);
+}
+
+/* ---- cases ------------------------------------------------------------------------------ */
+
+static void reproduces_sentence_at(int delta, int checks)
+{
+    lipreg_t *r = make(&g_db, 20, checks, 0, LIPREG_FUSED);
+    CHECK(r);
+    int s0 = g_db.first[100], len = g_db.end[100] - s0; /* the sentence holding frame 100 */
+    float(*a)[DA] = &g_db.A[s0];
+    int n = 0;
+    for (int t = 0; t < len; t += delta, n++) {
+        lipreg_frame_t in = frame_at(a, t, g_db.V[s0 + t], 0.0f, 0.9f, delta);
+        lipreg_out_t out;
+        char err[256];
+        CHECK(lipreg_push(r, &in, &out, err, sizeof err) == 0);
+        if (out.k != (uint64_t)(s0 + t))
+            printf("  delta %d frame %d: k %llu, want %d (d %g)\n", delta, t,
+                   (unsigned long long)out.k, s0 + t, out.d);
+        CHECK(out.k == (uint64_t)(s0 + t));
+        CHECK(out.source == 0);
+        for (int e = 0; e < NE; e++)
+            CHECK_NEAR(out.w[e], g_db.W[s0 + t][e], 0);
+        CHECK_NEAR(out.d, 0, 1e-6);
+    }
+    CHECK(n >= 10);
+    CHECK_NEAR(lipreg_energy(r), 0, 1e-5);
+    lipreg_free(r);
+}
+
+static void reproduces_sentence_100hz(void) { reproduces_sentence_at(1, 0); }
+static void reproduces_sentence_100hz_kdtree(void) { reproduces_sentence_at(1, 128); }
+static void reproduces_sentence_video_rate(void) { reproduces_sentence_at(3, 0); }
+static void reproduces_sentence_delta_over_2f(void) { reproduces_sentence_at(5, 0); }
+
+static void neutral_fallback(void)
+{
+    lipreg_t *r = make(&g_db, 20, 0, 0, LIPREG_FUSED);
+    CHECK(r);
+    lipreg_out_t out;
+    char err[256];
+    /* silence (0.9 > 0.4) and c^v 0.3 < 0.5: the neutral sequence, source 1, w = 0 */
+    lipreg_frame_t in = frame_at(g_db.A, 5, g_db.V[5], 0.9f, 0.3f, 1);
+    CHECK(lipreg_push(r, &in, &out, err, sizeof err) == 0);
+    CHECK(out.source == 1 && out.k == LIPREG_NEUTRAL && out.n_cand == 1);
+    CHECK(out.c_audio == 0);
+    for (int e = 0; e < NE; e++)
+        CHECK(out.w[e] == 0);
+    /* the next frame after a neutral one is regressed again (dis against v(0) = base) */
+    in = frame_at(g_db.A, 6, g_db.V[6], 0.1f, 0.9f, 1);
+    CHECK(lipreg_push(r, &in, &out, err, sizeof err) == 0);
+    CHECK(out.source == 0 && out.n_cand > 1 && out.k != LIPREG_NEUTRAL);
+    /* silence with good c^v 0.6: regression, not the fallback */
+    in = frame_at(g_db.A, 7, g_db.V[7], 0.9f, 0.6f, 1);
+    CHECK(lipreg_push(r, &in, &out, err, sizeof err) == 0);
+    CHECK(out.source == 0 && out.n_cand > 1);
+    /* speech with no visual confidence: regression */
+    in = frame_at(g_db.A, 8, g_db.V[8], 0.2f, 0.0f, 1);
+    CHECK(lipreg_push(r, &in, &out, err, sizeof err) == 0);
+    CHECK(out.source == 0);
+    /* silence exactly at the threshold is still speech (c^a = 0 only above 0.4) */
+    in = frame_at(g_db.A, 9, g_db.V[9], 0.4f, 0.1f, 1);
+    CHECK(lipreg_push(r, &in, &out, err, sizeof err) == 0);
+    CHECK(out.source == 0 && out.c_audio == 1);
+    lipreg_free(r);
+}
+
+static void beta_formula(void)
+{
+    CHECK_NEAR(lipreg_beta(2.7f, 1, 0.8f), 2.7 * exp(-1 / 0.8), 1e-5);
+    CHECK_NEAR(lipreg_beta(2.7f, 0, 0.8f), 2.7, 1e-6);
+    CHECK_NEAR(lipreg_beta(2.7f, 1, 0), 0, 0);
+    CHECK_NEAR(lipreg_beta(1.5f, 1, 0.25f), 1.5 * exp(-4.0), 1e-6);
+    /* and as the regression uses it: c^a from the silence element, c^v from the input */
+    lipreg_t *r = make(&g_db, 20, 0, 0, LIPREG_FUSED);
+    CHECK(r);
+    struct { float sil, cv; double beta; } cases[] = {
+        {0.1f, 0.9f, 2.7 * exp(-1 / 0.9)},
+        {0.1f, 0.5f, 2.7 * exp(-2.0)},
+        {0.8f, 0.7f, 2.7},
+        {0.1f, 0.0f, 0.0},
+    };
+    for (int i = 0; i < 4; i++) {
+        lipreg_frame_t in = frame_at(g_db.A, 20 + i, g_db.V[20 + i], cases[i].sil, cases[i].cv,
+                                     1);
+        lipreg_out_t out;
+        char err[256];
+        CHECK(lipreg_push(r, &in, &out, err, sizeof err) == 0);
+        CHECK_NEAR(out.beta, cases[i].beta, 1e-5);
+    }
+    lipreg_free(r);
+}
+
+/* A noisy rendition of the sentence holding frame 100: a and v perturbed. */
+static float noisy_a[200][DA], noisy_v[200][DV], other_a[200][DA], other_v[200][DV];
+static int noisy_s0, noisy_len;
+
+static void make_noisy(void)
+{
+    noisy_s0 = g_db.first[100];
+    noisy_len = g_db.end[100] - noisy_s0;
+    for (int t = 0; t < noisy_len; t++) {
+        for (int c = 0; c < DA; c++) {
+            noisy_a[t][c] = g_db.A[noisy_s0 + t][c] + (float)(0.25 * gauss());
+            other_a[t][c] = (float)ur();
+        }
+        for (int i = 0; i < DV; i++) {
+            noisy_v[t][i] = g_db.V[noisy_s0 + t][i] + (float)(0.3 * gauss());
+            other_v[t][i] = (float)(3 * gauss());
+        }
+    }
+}
+
+static void run_seq(lipreg_t *r, float (*a)[DA], float (*v)[DV], float sil, int n, uint64_t *k)
+{
+    char err[256];
+    for (int t = 0; t < n; t++) {
+        lipreg_frame_t in = frame_at(a, t, v[t], sil, 0.8f, 1);
+        lipreg_out_t out;
+        if (lipreg_push(r, &in, &out, err, sizeof err))
+            printf("  push: %s\n", err);
+        k[t] = out.k;
+    }
+}
+
+static void audio_only_ignores_v(void)
+{
+    uint64_t k1[200], k2[200];
+    lipreg_t *r = make(&g_db, 20, 0, 0, LIPREG_AUDIO_ONLY);
+    CHECK(r);
+    run_seq(r, noisy_a, noisy_v, 0.1f, noisy_len, k1);
+    lipreg_reset(r);
+    run_seq(r, noisy_a, other_v, 0.1f, noisy_len, k2);
+    lipreg_free(r);
+    CHECK(memcmp(k1, k2, sizeof(uint64_t) * noisy_len) == 0);
+    /* the fused regression does see the change (the test can tell v matters) */
+    r = make(&g_db, 20, 0, 0, LIPREG_FUSED);
+    CHECK(r);
+    run_seq(r, noisy_a, noisy_v, 0.1f, noisy_len, k1);
+    lipreg_reset(r);
+    run_seq(r, noisy_a, other_v, 0.1f, noisy_len, k2);
+    lipreg_free(r);
+    CHECK(memcmp(k1, k2, sizeof(uint64_t) * noisy_len) != 0);
+}
+
+static void visual_knn_ignores_a(void)
+{
+    uint64_t k1[200], k2[200];
+    lipreg_t *r = make(&g_db, 20, 0, 0, LIPREG_VISUAL_KNN);
+    CHECK(r);
+    run_seq(r, noisy_a, noisy_v, 0.1f, noisy_len, k1);
+    lipreg_reset(r);
+    run_seq(r, other_a, noisy_v, 0.9f, noisy_len, k2);
+    lipreg_free(r);
+    CHECK(memcmp(k1, k2, sizeof(uint64_t) * noisy_len) == 0);
+    r = make(&g_db, 20, 0, 0, LIPREG_FUSED);
+    CHECK(r);
+    run_seq(r, noisy_a, noisy_v, 0.1f, noisy_len, k1);
+    lipreg_reset(r);
+    run_seq(r, other_a, noisy_v, 0.1f, noisy_len, k2);
+    lipreg_free(r);
+    CHECK(memcmp(k1, k2, sizeof(uint64_t) * noisy_len) != 0);
+}
+
+/* Greedy with every database frame a candidate (K = N, exact search) against Eq. 3 minimised
+ * over all frames by brute force. */
+static void greedy_equals_bruteforce_eq3(void)
+{
+    const tdb_t *D = &g_tiny;
+    lipreg_t *r = make(D, D->N, 0, 0, LIPREG_FUSED);
+    CHECK(r);
+    float a[40][DA], v[40][DV];
+    int n = 30;
+    for (int t = 0; t < n; t++) {
+        int src = (t * 7 / 3) % D->N;
+        for (int c = 0; c < DA; c++)
+            a[t][c] = D->A[src][c] + (float)(0.3 * gauss());
+        for (int i = 0; i < DV; i++)
+            v[t][i] = D->V[src][i] + (float)(0.5 * gauss());
+    }
+    double beta = 2.7 * exp(-1 / 0.8), E = 0;
+    int p = -1, changed = 0;
+    for (int t = 0; t < n; t++) {
+        lipreg_frame_t in = frame_at(a, t, v[t], 0.1f, 0.8f, 1);
+        lipreg_out_t out;
+        char err[256];
+        CHECK(lipreg_push(r, &in, &out, err, sizeof err) == 0);
+        CHECK(out.n_cand == D->N);
+        int best = -1;
+        double bestD = DBL_MAX;
+        for (int q = 0; q < D->N; q++) {
+            double Dq = t == 0 ? ref_d(D, a, t, v[t], beta, q)
+                               : ref_d(D, a, t - 1, v[t - 1], beta, p) +
+                                     ref_d(D, a, t, v[t], beta, q) + 5.0 * ref_dis(D, p, q);
+            if (Dq < bestD)
+                bestD = Dq, best = q;
+        }
+        if (out.k != (uint64_t)best)
+            printf("  frame %d: k %llu, brute force %d\n", t, (unsigned long long)out.k, best);
+        CHECK(out.k == (uint64_t)best);
+        CHECK_NEAR(out.D, bestD, 1e-4 * (1 + bestD));
+        int nearest = 0; /* the frame of minimum Eq. 1 alone: smoothness must change some */
+        for (int q = 1; q < D->N; q++)
+            if (ref_d(D, a, t, v[t], beta, q) < ref_d(D, a, t, v[t], beta, nearest))
+                nearest = q;
+        changed += nearest != best;
+        if (t)
+            E += bestD;
+        p = best;
+    }
+    CHECK(changed > 0);
+    CHECK_NEAR(lipreg_energy(r), E, 1e-4 * E);
+    lipreg_free(r);
+}
+
+/* DP on a tiny instance against every path (N^T of them), and DP <= greedy. */
+static void dp_is_optimal_and_beats_greedy(void)
+{
+    const tdb_t *D = &g_tiny;
+    enum { T = 4 };
+    float a[T][DA], v[T][DV];
+    for (int t = 0; t < T; t++) {
+        for (int c = 0; c < DA; c++)
+            a[t][c] = (float)ur();
+        for (int i = 0; i < DV; i++)
+            v[t][i] = D->V[(t * 5) % D->N][i] + (float)gauss();
+    }
+    double beta = 2.7 * exp(-1 / 0.8), d[T][64];
+    for (int t = 0; t < T; t++)
+        for (int k = 0; k < D->N; k++)
+            d[t][k] = ref_d(D, a, t, v[t], beta, k);
+    double best = DBL_MAX;
+    int path[T];
+    for (long code = 0; code < (long)pow(D->N, T); code++) {
+        long c = code;
+        for (int t = 0; t < T; t++)
+            path[t] = (int)(c % D->N), c /= D->N;
+        double E = 0;
+        for (int t = 1; t < T && E < best; t++)
+            E += d[t - 1][path[t - 1]] + d[t][path[t]] + 5.0 * ref_dis(D, path[t - 1], path[t]);
+        if (E < best)
+            best = E;
+    }
+    lipreg_t *dp = make(D, D->N, 0, 0, LIPREG_FUSED), *gr = make(D, D->N, 0, 0, LIPREG_FUSED);
+    CHECK(dp && gr);
+    char err[256];
+    for (int t = 0; t < T; t++) {
+        lipreg_frame_t in = frame_at(a, t, v[t], 0.1f, 0.8f, 1);
+        lipreg_out_t out;
+        CHECK(lipreg_dp_push(dp, &in, err, sizeof err) == 0);
+        CHECK(lipreg_push(gr, &in, &out, err, sizeof err) == 0);
+    }
+    CHECK(lipreg_dp_solve(dp, err, sizeof err) == 0);
+    CHECK(lipreg_dp_frames(dp) == T);
+    double Edp = lipreg_energy(dp), Egr = lipreg_energy(gr);
+    CHECK_NEAR(Edp, best, 1e-4 * best);
+    CHECK(Edp <= Egr + 1e-6 * Egr);
+    /* the DP path's own Eq. 3 sum is its energy */
+    double E = 0;
+    lipreg_out_t o1, o0;
+    for (int t = 1; t < T; t++) {
+        lipreg_dp_result(dp, t - 1, &o0);
+        lipreg_dp_result(dp, t, &o1);
+        E += d[t - 1][o0.k] + d[t][o1.k] + 5.0 * ref_dis(D, (int)o0.k, (int)o1.k);
+    }
+    CHECK_NEAR(E, Edp, 1e-4 * Edp);
+    lipreg_free(dp);
+    lipreg_free(gr);
+
+    /* a longer noisy sentence on the larger database, KD-tree candidates, video rate */
+    dp = make(&g_db, 20, 128, 0, LIPREG_FUSED), gr = make(&g_db, 20, 128, 0, LIPREG_FUSED);
+    CHECK(dp && gr);
+    for (int t = 0; t < noisy_len; t += 3) {
+        lipreg_frame_t in = frame_at(noisy_a, t, noisy_v[t], 0.1f, 0.6f, 3);
+        lipreg_out_t out;
+        CHECK(lipreg_dp_push(dp, &in, err, sizeof err) == 0);
+        CHECK(lipreg_push(gr, &in, &out, err, sizeof err) == 0);
+    }
+    CHECK(lipreg_dp_solve(dp, err, sizeof err) == 0);
+    Edp = lipreg_energy(dp), Egr = lipreg_energy(gr);
+    CHECK(Edp > 0);
+    CHECK(Edp <= Egr + 1e-6 * Egr);
+    CHECK(lipreg_energy_frames(dp) == lipreg_energy_frames(gr));
+    lipreg_free(dp);
+    lipreg_free(gr);
+}
+
+/* Frame X matches a exactly but v badly, Y v exactly but a badly, Z both a little: with K = 1
+ * the trees give X and Y, the full search Z, the true minimum of Eq. 1. */
+static void full_search_finds_eq1_minimum(void)
+{
+    tdb_t *D = calloc(1, sizeof *D);
+    CHECK(D);
+    int len[1] = {24};
+    if (build(D, 1, len)) {
+        free(D);
+        CHECK(0);
+    }
+    /* the query: frame 12's history and lips, moved off every frame */
+    float a[13][DA], v[DV];
+    for (int t = 0; t <= 12; t++)
+        for (int c = 0; c < DA; c++)
+            a[t][c] = D->A[t][c] + 0.05f * (float)gauss();
+    for (int i = 0; i < DV; i++)
+        v[i] = D->V[12][i] + 0.05f * (float)gauss();
+    double beta = 2.7 * exp(-1 / 1.0);
+    int best = 0;
+    for (int k = 1; k < D->N; k++)
+        if (ref_d(D, a, 12, v, beta, k) < ref_d(D, a, 12, v, beta, best))
+            best = k;
+    lipreg_t *full = make(D, 1, 0, 1, LIPREG_FUSED);
+    CHECK(full);
+    lipreg_frame_t in = frame_at(a, 12, v, 0.0f, 1.0f, 1);
+    lipreg_out_t out;
+    char err[256];
+    CHECK(lipreg_push(full, &in, &out, err, sizeof err) == 0);
+    CHECK(out.n_cand == 2);
+    CHECK(out.k == (uint64_t)best);
+    CHECK_NEAR(out.d, ref_d(D, a, 12, v, beta, best), 1e-5);
+    lipreg_free(full);
+    avdb_free(D->db);
+    free(D);
+}
+
+static void full_search_beats_the_two_trees(void)
+{
+    /* one sentence built by hand: X = a-neighbour with far lips, Y = v-neighbour with far a,
+     * Z = near in both; all frames far apart otherwise */
+    char err[256];
+    const char *names[NE] = {"a", "b", "c", "d", "e"};
+    avdb_builder_t *b = avdb_builder_new(DA, DV, NE, names, err, sizeof err);
+    CHECK(b);
+    float q_a[DA] = {1, 0, 0, 0, 0, 0}, q_v[DV] = {0};
+    float w[NE] = {0};
+    float rows_a[4][DA] = {{1, 0, 0, 0, 0, 0}, {0, 0, 0, 0, 0, 1}, {0.8f, 0.2f, 0, 0, 0, 0},
+                           {0, 0, 0, 1, 0, 0}};
+    float rows_v[4][DV];
+    for (int r = 0; r < 4; r++)
+        for (int i = 0; i < DV; i++)
+            rows_v[r][i] = r == 0 ? 3.0f : r == 1 ? 0.0f : r == 2 ? 0.25f : -5.0f;
+    for (int r = 0; r < 4; r++) {
+        CHECK(avdb_builder_sentence(b, names[r], err, sizeof err) == 0); /* one frame each */
+        CHECK(avdb_builder_add(b, 0, rows_a[r], 0, rows_v[r], w, err, sizeof err) == 0);
+    }
+    char path[128];
+    snprintf(path, sizeof path, "/tmp/test_lipreg_%d_x.avdb", (int)getpid());
+    CHECK(avdb_builder_write(b, path, 1, err, sizeof err) == 0);
+    avdb_builder_free(b);
+    avdb_t *db;
+    CHECK(avdb_load(path, &db, err, sizeof err) == 0);
+    unlink(path);
+    lipreg_opts_t o;
+    lipreg_opts_default(&o);
+    o.K = 1, o.checks = 0;
+    lipreg_t *trees = lipreg_new(db, base, &o, err, sizeof err);
+    o.full_search = 1;
+    lipreg_t *full = lipreg_new(db, base, &o, err, sizeof err);
+    CHECK(trees && full);
+    /* beta = 2.7 e^-1 ~ 0.993: X: 0 + 3*0.993*9*12; Y: 3*2 + 0; Z: 3*0.08 + 0.993*12*0.0625 */
+    lipreg_frame_t in = {{q_a}, 0.0f, q_v, 1.0f, 1};
+    lipreg_out_t out;
+    CHECK(lipreg_push(trees, &in, &out, err, sizeof err) == 0);
+    CHECK(out.k == 1 && out.n_cand == 2); /* Y, the better of X and Y */
+    CHECK(lipreg_push(full, &in, &out, err, sizeof err) == 0);
+    CHECK(out.k == 2);
+    CHECK_NEAR(out.d, 3 * 0.08 + 2.7 * exp(-1.0) * DV * 0.0625, 1e-4);
+    lipreg_free(trees);
+    lipreg_free(full);
+    avdb_free(db);
+}
+
+static void blend_baseline(void)
+{
+    float wa[3] = {1, 0, 0.5f}, wv[3] = {0, 1, 0.5f}, out[3];
+    CHECK(lipreg_blend(1, wa, 0.25f, wv, 3, out) == 0);
+    CHECK_NEAR(out[0], 0.8, 1e-6);
+    CHECK_NEAR(out[1], 0.2, 1e-6);
+    CHECK_NEAR(out[2], 0.5, 1e-6);
+    CHECK(lipreg_blend(0, wa, 0, wv, 3, out) == 1);
+    CHECK(out[0] == 0 && out[1] == 0 && out[2] == 0);
+}
+
+static void bad_options(void)
+{
+    lipreg_opts_t o;
+    lipreg_opts_default(&o);
+    CHECK(o.K == 20 && o.f == 2 && o.alpha == 5.0f && o.beta_scale == 2.7f);
+    CHECK(o.silence_threshold == 0.4f && o.cv_threshold == 0.5f);
+    char err[256] = "";
+    o.K = 0;
+    CHECK(!lipreg_new(g_db.db, base, &o, err, sizeof err));
+    CHECK(strstr(err, "K = 0"));
+    lipreg_opts_default(&o);
+    o.f = LIPREG_MAX_F + 1;
+    CHECK(!lipreg_new(g_db.db, base, &o, err, sizeof err));
+    CHECK(strstr(err, "f = 17"));
+}
+
+int main(void)
+{
+    for (int i = 0; i < DV; i++) {
+        base[i] = (float)(2 * gauss());
+        for (int e = 0; e < NE; e++)
+            B[i][e] = (float)gauss();
+    }
+    int len[4] = {40, 60, 50, 45}, tiny[2] = {5, 5};
+    if (build(&g_db, 4, len) || build(&g_tiny, 2, tiny)) {
+        printf("FAIL build_database\n");
+        return 1;
+    }
+    make_noisy();
+    RUN(reproduces_sentence_100hz);
+    RUN(reproduces_sentence_100hz_kdtree);
+    RUN(reproduces_sentence_video_rate);
+    RUN(reproduces_sentence_delta_over_2f);
+    RUN(neutral_fallback);
+    RUN(beta_formula);
+    RUN(audio_only_ignores_v);
+    RUN(visual_knn_ignores_a);
+    RUN(greedy_equals_bruteforce_eq3);
+    RUN(dp_is_optimal_and_beats_greedy);
+    RUN(full_search_finds_eq1_minimum);
+    RUN(full_search_beats_the_two_trees);
+    RUN(blend_baseline);
+    RUN(bad_options);
+    avdb_free(g_db.db);
+    avdb_free(g_tiny.db);
+    CHECK_EXIT();
+}
