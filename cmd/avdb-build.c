@@ -275,7 +275,7 @@ static int do_merge(const options *o)
     }
     for (int k = 0; k < o->n_notes; k++)
         note(b, "note %s\n", o->notes[k]);
-    note(b, "index %s\n", o->no_index ? "none" : "flann kdtree trees 4 seed 1");
+    note(b, "index %s\n", o->no_index ? "none" : "flann kdtree trees 4");
     if (!o->quiet)
         fprintf(stderr, "avdb-build: %llu frames from %d shards; writing %s%s\n",
                 (unsigned long long)avdb_builder_frames(b), o->n_merge, o->out,
@@ -795,7 +795,7 @@ static int do_session(const options *o)
              o->pause_min_s, n_sent);
     note(b, "frames pspp %zu kept %llu skipped %zu mean_marker_rms_cm %.4f\n", n_pspp,
          (unsigned long long)avdb_builder_frames(b), skipped, FR.n ? rms_sum / FR.n : 0.0);
-    note(b, "index %s\n", o->no_index ? "none" : "flann kdtree trees 4 seed 1");
+    note(b, "index %s\n", o->no_index ? "none" : "flann kdtree trees 4");
     for (int k = 0; k < o->n_notes; k++)
         note(b, "note %s\n", o->notes[k]);
 

@@ -118,6 +118,7 @@ static int write_all(int fd, const void *p, size_t n)
     return 0;
 }
 
+/* checks < 0: parameters for building the trees; else for a search with that effort. */
 static struct FLANNParameters kd_params(int checks)
 {
     struct FLANNParameters p = DEFAULT_FLANN_PARAMETERS;
@@ -127,7 +128,11 @@ static struct FLANNParameters kd_params(int checks)
     p.cores = 1; /* one query per call; callers parallelise across queries */
     p.sorted = 1;
     p.log_level = FLANN_LOG_NONE;
-    p.random_seed = 1; /* the same trees for the same data */
+    /* FLANN's C API reseeds the process's rand() whenever a call's random_seed is > 0: no
+     * call gets one, so the caller's rand() sequence is left alone. A seed would not make
+     * the trees reproducible anyway: FLANN 1.9.2 shuffles each tree's points with
+     * std::random_device. */
+    p.random_seed = -1;
     return p;
 }
 
@@ -386,7 +391,7 @@ static int index_blob(const float *x, uint64_t n, uint32_t dim, uint8_t **out, s
 {
     *out = NULL;
     *len = 0;
-    struct FLANNParameters p = kd_params(32);
+    struct FLANNParameters p = kd_params(-1);
     float speedup;
     flann_log_verbosity(FLANN_LOG_NONE);
     flann_index_t idx = flann_build_index((float *)x, (int)n, (int)dim, &speedup, &p);
@@ -878,7 +883,7 @@ int avdb_build_index(avdb_t *db, char *err, size_t errsz)
 {
     if (avdb_has_index(db) || db->n == 0)
         return AVDB_OK;
-    struct FLANNParameters p = kd_params(32);
+    struct FLANNParameters p = kd_params(-1);
     float speedup;
     flann_log_verbosity(FLANN_LOG_NONE);
     for (int k = 0; k < 2; k++) {

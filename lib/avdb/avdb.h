@@ -85,8 +85,9 @@ uint32_t avdb_sentence_of(const avdb_t *db, uint64_t i, uint64_t *first, uint64_
 const char *avdb_notes(const avdb_t *db);
 int avdb_has_index(const avdb_t *db);
 /* Build both KD-tree indices in memory when the file stored none (the same parameters as
- * avdb_builder_write: 4 randomized trees, fixed seed). Call it before db is shared between
- * threads. 0 (also when an index is already there or N = 0) or AVDB_ENOMEM. */
+ * avdb_builder_write: 4 randomized trees; FLANN draws from the process's rand() while
+ * building, as avdb_builder_write with_index does). Call it before db is shared between threads.
+ * 0 (also when an index is already there or N = 0) or AVDB_ENOMEM. */
 int avdb_build_index(avdb_t *db, char *err, size_t errsz);
 
 /* Row pointers into the mapped file (valid as long as db): frame i's a (dim_a floats),

@@ -470,6 +470,12 @@ static void test_knn(void)
     printf("  recall@20 at checks 256: %.3f\n", recall);
     CHECK(recall >= 0.9);
     CHECK(avdb_knn(db, 7, avdb_a(db, 0), K, 0, idx, d2, err, sizeof err) == AVDB_EARG);
+    /* a search or a build leaves the process's rand() alone (FLANN reseeds it when asked to) */
+    srand(42);
+    int r1 = rand();
+    srand(42);
+    CHECK(avdb_knn(db, AVDB_KEY_A, avdb_a(db, 7), K, 64, idx, d2, err, sizeof err) == K);
+    CHECK(rand() == r1);
     /* a database point is its own nearest neighbour */
     CHECK(avdb_knn(db, AVDB_KEY_V, avdb_v(db, 1234), 1, 64, idx, d2, err, sizeof err) == 1);
     CHECK(idx[0] == 1234 && d2[0] == 0);
