@@ -5,6 +5,7 @@
 #include <string.h>
 
 #include "check.h"
+#include "audio/audio_file.h"
 #include "plp/plp.h"
 
 /* Reference agreement: both sides compute in double, so the differences are the float32
@@ -433,6 +434,73 @@ static void test_normalisation_converges(void)
     free(fr);
 }
 
+/* The warm-start prior's constants against an independent recomputation: the steady-state
+ * 3 s window mean and variance of raw c1..c12 measured here on ten real utterances of the
+ * shared speech (cathy b0530..b0539, joined; the prior used cathy's a-set), not the constants
+ * themselves. This voice differs from the nine-stream average the prior holds by under a
+ * factor 2 in every variance (worst measured ratio 1.87) and under a standard deviation in
+ * every mean (worst 0.81 sd); a prior off by x10 (or /10) is far outside [1/3, 3] and 1 sd.
+ * c0: only its variance is a prior, and it is of the order of the measured one. */
+static void test_warm_start_prior_vs_real_speech(void)
+{
+    char dir[1024], path[1200], err[512];
+    if (!check_shared_path("speech/cathy/arctic_b0539.flac", dir, sizeof dir))
+        SKIP("no %s (the shared data directory, $AVFACE_SHARED)", dir);
+    check_shared_path("speech/cathy", dir, sizeof dir);
+    size_t cap = 16000 * 60, n = 0;
+    float *x = malloc(cap * sizeof *x);
+    CHECK(x);
+    for (int k = 530; k <= 539; k++) {
+        snprintf(path, sizeof path, "%s/arctic_b0%03d.flac", dir, k);
+        audio_file_t *a = audio_file_open(path, NULL, err, sizeof err);
+        if (!a) {
+            free(x);
+            printf("  %s\n", err);
+            CHECK(a);
+        }
+        long got;
+        while ((got = audio_file_read(a, x + n, cap - n, err, sizeof err)) > 0)
+            n += (size_t)got;
+        audio_file_close(a);
+        CHECK(got == 0 && n < cap);
+    }
+    plp_config_t raw = {0, 0};
+    size_t fcap = n / PLP_HOP + 1;
+    plp_frame_t *f = calloc(fcap, sizeof *f);
+    long nf = run(&raw, x, n, 0, f, fcap);
+    free(x);
+    CHECK(nf > 2000 && (size_t)nf <= fcap);
+    const int W = PLP_DEFAULT_NORM_WINDOW;
+    double ms[PLP_NCEPS] = {0}, vs[PLP_NCEPS] = {0};
+    int cnt = 0;
+    for (long t = W - 1; t < nf; t += 10, cnt++)
+        for (int j = 0; j < PLP_NCEPS; j++) {
+            double m = 0, v = 0;
+            for (long u = t - W + 1; u <= t; u++)
+                m += f[u].coeffs[j];
+            m /= W;
+            for (long u = t - W + 1; u <= t; u++)
+                v += (f[u].coeffs[j] - m) * (f[u].coeffs[j] - m);
+            ms[j] += m;
+            vs[j] += v / W;
+        }
+    free(f);
+    double worst_ratio = 1, worst_d = 0;
+    for (int j = 0; j < PLP_NCEPS; j++) {
+        double m = ms[j] / cnt, v = vs[j] / cnt;
+        double ratio = plp_prior_var[j] / v, d = fabs(plp_prior_mean[j] - m) / sqrt(v);
+        if (fabs(log(ratio)) > fabs(log(worst_ratio)))
+            worst_ratio = ratio;
+        CHECK(ratio > 1.0 / 3 && ratio < 3);
+        if (j > 0) {
+            worst_d = fmax(worst_d, d);
+            CHECK(d < 1.0);
+        }
+    }
+    printf("  prior vs cathy b0530..b0539: worst variance ratio %.2f, worst mean offset %.2f sd\n",
+           worst_ratio, worst_d);
+}
+
 static void test_nonfinite_rejected(void)
 {
     plp_t *p;
@@ -518,6 +586,7 @@ int main(void)
     RUN(test_normalisation_causal);
     RUN(test_normalisation_converges);
     RUN(test_warm_start);
+    RUN(test_warm_start_prior_vs_real_speech);
     RUN(test_nonfinite_rejected);
     RUN(test_open_errors);
     RUN(test_reset_restarts);
