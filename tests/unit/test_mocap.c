@@ -14,6 +14,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <time.h>
 
 #include "c3d/c3d.h"
@@ -445,6 +446,54 @@ static void test_too_few_markers(void)
     CHECK(strstr(err, "vertex"));
 }
 
+/* A FaceWarehouse-style (Tucker) model is refused with a message naming the kind: its
+ * expression basis depends on identity, which the additive fit assumes it does not. */
+static void test_tucker_refused(void)
+{
+    char tmpl[] = "/tmp/mocap-test-XXXXXX";
+    char *dir = mkdtemp(tmpl);
+    CHECK(dir);
+    char d[600], p[700];
+    for (int i = 0; i < 3; i++) {
+        snprintf(d, sizeof d, "%s/Tester_%d", dir, i + 1);
+        mkdir(d, 0755);
+        for (int e = 0; e < 3; e++) {
+            snprintf(p, sizeof p, "%s/shape_%d.obj", d, e);
+            FILE *f = fopen(p, "w");
+            for (int v = 0; v < 12; v++)
+                fprintf(f, "v %d %d %.3f\n", v % 4, v / 4, 0.1 * i + 0.05 * e * (v % 3));
+            fprintf(f, "f 1 2 6 5\nf 2 3 7 6\nf 5 6 10 9\n");
+            fclose(f);
+        }
+    }
+    ml_build_opts_t o;
+    ml_build_opts_default(&o);
+    ml_spec_t spec;
+    char err[512];
+    int rc = ml_build_facewarehouse(dir, &o, &spec, err, sizeof err);
+    snprintf(p, sizeof p, "%s/fw.model", dir);
+    if (rc == 0) {
+        rc = ml_write(&spec, p, err, sizeof err);
+        ml_spec_free(&spec);
+    }
+    ml_model_t *fw = NULL;
+    if (rc == 0)
+        rc = ml_load(p, &fw, err, sizeof err);
+    snprintf(p, sizeof p, "rm -rf %s", dir);
+    if (system(p))
+        printf("  could not remove %s\n", dir);
+    if (rc)
+        printf("  %s\n", err);
+    CHECK(rc == 0 && ml_kind(fw) == ML_KIND_TUCKER);
+    float sc[36] = {0};
+    uint32_t mv[6] = {0, 1, 2, 3, 4, 5};
+    err[0] = 0;
+    mocap_t *s = mocap_new(fw, sc, 6, mv, NULL, err, sizeof err);
+    ml_free(fw);
+    CHECK(s == NULL);
+    CHECK(strstr(err, "Tucker"));
+}
+
 /* ---- --eval DIR ------------------------------------------------------------------------- */
 
 static double now_s(void)
@@ -667,6 +716,7 @@ int main(int argc, char **argv)
     RUN(test_uniform_weights);
     RUN(test_response_equals_cholmod);
     RUN(test_too_few_markers);
+    RUN(test_tucker_refused);
     mocap_free(solver);
     free(w_id), free(scan);
     ml_free(model);
