@@ -156,6 +156,13 @@ static double now_s(void)
     return ts.tv_sec + ts.tv_nsec * 1e-9;
 }
 
+static double cpu_s(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+    return ts.tv_sec + ts.tv_nsec * 1e-9;
+}
+
 /* Size and CRC-32 of a file, for the notes. 0, or -1 when it cannot be read. */
 static int file_crc(const char *path, long long *size, uint32_t *crc)
 {
@@ -598,7 +605,7 @@ static int do_session(const options *o)
     size_t n_pspp = 0, skip_before = 0, skip_after = 0, skip_markers = 0, skip_fit = 0;
     size_t expect = (size_t)(F * 100.0 / c.rate);
     long cached_k = -1;
-    double t_start = now_s(), fit_s = 0, rms_sum = 0;
+    double t_start = now_s(), cpu_start = cpu_s(), fit_s = 0, rms_sum = 0;
     frame_reader_t *r = g_reader = cli_reader_open(0, "stdin");
     frame_t fr;
     frame_init(&fr);
@@ -645,11 +652,11 @@ static int do_session(const options *o)
             long k = (long)mk->seq;
             int ok = 1;
             if (k != cached_k) {
-                double t0 = now_s();
+                double t0 = cpu_s();
                 float rms;
                 int mrc = mocap_frame(mc, pos + (size_t)k * M * 3, valid + (size_t)k * M, w, v,
                                       NULL, &rms, err, sizeof err);
-                fit_s += now_s() - t0;
+                fit_s += cpu_s() - t0;
                 if (mrc == MOCAP_ESOLVE)
                     cli_die(EXIT_RUNTIME, "marker frame %ld: %s", k, err);
                 ok = mrc == 0;
@@ -676,7 +683,7 @@ static int do_session(const options *o)
         frame_pspp_release(&g_pspp);
         progress(o, n_pspp, expect > n_pspp ? expect : n_pspp, t_start, 0);
     }
-    double elapsed = now_s() - t_start;
+    double elapsed = now_s() - t_start, cpu_elapsed = cpu_s() - cpu_start;
     frame_free(&fr);
     frame_reader_close(r);
     g_reader = NULL;
@@ -802,9 +809,10 @@ static int do_session(const options *o)
     if (avdb_builder_write(b, o->out, !o->no_index, err, sizeof err))
         cli_die(EXIT_RUNTIME, "%s", err);
     if (!o->quiet)
-        fprintf(stderr, "avdb-build: wrote %s: %llu frames, %zu sentences; %.1f frames/s "
-                "(%.2f ms per marker fit)\n", o->out, (unsigned long long)avdb_builder_frames(b),
-                n_sent, n_pspp / (elapsed + 1e-9), FR.n ? 1e3 * fit_s / FR.n : 0.0);
+        fprintf(stderr, "avdb-build: wrote %s: %llu frames, %zu sentences; %.0f frames/s "
+                "(%.0f per CPU second; %.2f CPU ms per marker fit)\n", o->out,
+                (unsigned long long)avdb_builder_frames(b), n_sent, n_pspp / (elapsed + 1e-9),
+                n_pspp / (cpu_elapsed + 1e-9), FR.n ? 1e3 * fit_s / FR.n : 0.0);
     avdb_builder_free(b);
     frame_sync_free(sync);
     mocap_free(mc);

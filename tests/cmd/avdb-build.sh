@@ -51,13 +51,41 @@ check no_pspp_no_output test ! -e "$T/x.avdb"
 expect_error bad_neutral 2 "neutral-frame 100000" -- \
     "$P" --session "$S" -o "$T/x.avdb" --neutral-frame 100000 -q <"$T/pspp.frames"
 
+# planted marker faults, written into the C3D's float point data by an editor that follows the
+# C3D spec (header word 2 = points, words 7-8 = scale < 0 for floats, word 9 = data block):
+# a gap (M006, frames 100-104 not seen), a 6 cm jump (M008, frame 200), swapped labels (M011
+# and M012, frames 300-339), planted into the session before the build below: each repair is
+# one line on stderr, and w still matches the truth.
+cat >"$T/plant.py" <<'PY'
+import struct, sys
+b = bytearray(open(sys.argv[1], 'rb').read())
+npts, = struct.unpack_from('<H', b, 2)
+scale, = struct.unpack_from('<f', b, 12)
+ds, = struct.unpack_from('<H', b, 16)
+assert scale < 0, 'float storage expected'
+base = (ds - 1) * 512
+def at(f, i, k): return base + ((f * npts + i) * 4 + k) * 4
+def get(f, i, k): return struct.unpack_from('<f', b, at(f, i, k))[0]
+def put(f, i, k, v): struct.pack_into('<f', b, at(f, i, k), v)
+for f in range(100, 105): put(f, 5, 3, -1.0)        # residual < 0: not seen
+put(200, 7, 0, get(200, 7, 0) + 60.0)               # mm
+for f in range(300, 340):
+    for k in range(3):
+        x, y = get(f, 10, k), get(f, 11, k); put(f, 10, k, y); put(f, 11, k, x)
+open(sys.argv[2], 'wb').write(b)
+PY
+python3 "$T/plant.py" "$S/markers.c3d" "$T/faulty.c3d" && mv "$T/faulty.c3d" "$S/markers.c3d"
+
 # the shard
 if "$P" --session "$S" -o "$T/s.avdb" --no-index --note "test run" <"$T/pspp.frames" \
     >"$T/out" 2>"$T/err"
 then pass build; else fail build "$(head -c 400 "$T/err")"; fi
 check build_no_stdout test ! -s "$T/out"
 check build_progress grep -q 'frames/s' "$T/err"
-check build_repairs_summary grep -q 'markers: 100 tracks' "$T/err"
+check build_repairs_summary grep -q 'markers: 100 tracks x [0-9]* frames; 0 non-finite, 1 jumps, 1 swaps, 2 gaps filled, 0 gaps kept' "$T/err"
+check repair_swap grep -q "^avdb-build: markers M011 and M012, frames 300\.\.339 .*swapped back" "$T/err"
+check repair_gap grep -q "^avdb-build: marker M006, frames 100\.\.104 .*gap interpolated" "$T/err"
+check repair_jump grep -q "^avdb-build: marker M008, frames 200\.\.200 .*jump over the speed" "$T/err"
 
 # w against the ground truth, through an independent reader of the file format
 cat >"$T/cmp.py" <<'PY'
