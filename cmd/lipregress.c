@@ -252,6 +252,10 @@ static avdb_t *open_db(const options *o, const char **path_out)
     avdb_t *db;
     if (avdb_load(path, &db, err, sizeof err))
         cli_die(EXIT_RUNTIME, "%s (make avdb rebuilds the default database)", err);
+    /* a shard written without its KD-trees: build them here rather than refuse it */
+    if (!avdb_has_index(db) && o->lr.checks > 0 && !o->lr.full_search &&
+        avdb_build_index(db, err, sizeof err))
+        cli_die(EXIT_RUNTIME, "database '%s': %s", path, err);
     return db;
 }
 

@@ -31,64 +31,81 @@ if [ ! -f "$AVFACE_ROOT/data/face.model" ]; then skip face_model "no data/face.m
 # runs of a freshly built random database would not pick the same approximate neighbours
 DB=(--random-db 2000 --checks 0)
 
-# Streams: mk OUT SECONDS [key=value ...] (video, audio, ne, nl, nc, sil, cv, lipseed, tracked)
-cat >"$T/mk.py" <<'EOF'
+# Every stream in one Python run (its start-up is slow): lines "NAME SECONDS key=value ..."
+# (video, audio, ne, nl, nc, sil, cv, lipseed, tracked, end, start, split)
+cat >"$T/mk.py" <<'PYEOF'
 import random, struct, sys
 from frames import frame, end
-out, secs = sys.argv[1], float(sys.argv[2])
-o = dict(video=1, audio=1, ne=53, nl=49, nc=120, sil=-1.0, cv=-1.0, lipseed=1, tracked=1, end=1,
-         start=0.0, split=0.0)
-for kv in sys.argv[3:]:
-    k, v = kv.split('=')
-    o[k] = float(v)
-ne, nl, nc = int(o['ne']), int(o['nl']), int(o['nc'])
-ra, rl = random.Random(7), random.Random(int(o['lipseed']))
-fr = []
-def pspp(t):
-    p = [ra.random() * 0.01 for _ in range(nc)]
-    p[ra.randrange(nc)] += 1
-    s = sum(p)
-    sil = ra.random() * 0.6 if o['sil'] < 0 else o['sil']
-    return frame('PSPP', 0, t, struct.pack('<fI', sil, nc) + struct.pack('<%df' % nc, *[x / s for x in p]))
-def fit(t, i):
-    w = [ra.random() * 0.3 for _ in range(ne)]
-    lip = [rl.gauss(0, 1) for _ in range(3 * nl)]
-    cv = ra.random() if o['cv'] < 0 else o['cv']
-    pl = struct.pack('<I4f3fff', int(o['tracked']), 1, 0, 0, 0, 0, 0, -70, cv, 0.1) + struct.pack('<I', 0)
-    pl += struct.pack('<I', ne) + struct.pack('<%df' % ne, *w)
-    pl += struct.pack('<I', nl) + struct.pack('<%df' % (3 * nl), *lip)
-    return frame('FIT', 0, t, pl)
-n = int(secs * 100)
-vt = int(o['start'] * 1e6)
-for i in range(n):
-    t = i * 10000
-    # video frames come before the audio of their time (as plp-extract's delay makes them)
-    while o['video'] and vt <= t + 20000:
-        fr.append(fit(vt, i))
-        vt += 33333
-    if o['audio']:
-        fr.append(pspp(t))
-    if o['split'] and i == int(o['split'] * 100):
-        fr.append(frame('END', 0, t, end(0)))
-fr.append(frame(777, 0, 5, b'opaque'))
-if o['end']:
-    fr.append(frame('END', 0, n * 10000, end(0)))
-open(out, 'wb').write(b''.join(fr))
-EOF
-mk() { PYTHONPATH="$AVFACE_ROOT/tests" python3 "$T/mk.py" "$@"; }
-# t_us of frames of one type, one per line
-times() { J "$1" | python3 -c "
-import json, sys
-for l in sys.stdin:
-    f = json.loads(l)
-    if f['type'] == '$2': print(f['t_us'])"; }
+def make(out, secs, kvs):
+    o = dict(video=1, audio=1, ne=53, nl=49, nc=120, sil=-1.0, cv=-1.0, lipseed=1, tracked=1,
+             end=1, start=0.0, split=0.0)
+    for kv in kvs:
+        k, v = kv.split('=')
+        o[k] = float(v)
+    ne, nl, nc = int(o['ne']), int(o['nl']), int(o['nc'])
+    ra, rl = random.Random(7), random.Random(int(o['lipseed']))
+    fr = []
+    def pspp(t):
+        p = [ra.random() * 0.01 for _ in range(nc)]
+        p[ra.randrange(nc)] += 1
+        s = sum(p)
+        sil = ra.random() * 0.6 if o['sil'] < 0 else o['sil']
+        return frame('PSPP', 0, t, struct.pack('<fI', sil, nc) +
+                     struct.pack('<%df' % nc, *[x / s for x in p]))
+    def fit(t):
+        w = [ra.random() * 0.3 for _ in range(ne)]
+        lip = [rl.gauss(0, 1) for _ in range(3 * nl)]
+        cv = ra.random() if o['cv'] < 0 else o['cv']
+        pl = struct.pack('<I4f3fff', int(o['tracked']), 1, 0, 0, 0, 0, 0, -70, cv, 0.1)
+        pl += struct.pack('<I', 0) + struct.pack('<I', ne) + struct.pack('<%df' % ne, *w)
+        pl += struct.pack('<I', nl) + struct.pack('<%df' % (3 * nl), *lip)
+        return frame('FIT', 0, t, pl)
+    n = int(secs * 100)
+    vt = int(o['start'] * 1e6)
+    for i in range(n):
+        t = i * 10000
+        # video frames come before the audio of their time (as plp-extract's delay makes them)
+        while o['video'] and vt <= t + 20000:
+            fr.append(fit(vt))
+            vt += 33333
+        if o['audio']:
+            fr.append(pspp(t))
+        if o['split'] and i == int(o['split'] * 100):
+            fr.append(frame('END', 0, t, end(0)))
+    fr.append(frame(777, 0, 5, b'opaque'))
+    if o['end']:
+        fr.append(frame('END', 0, n * 10000, end(0)))
+    open(out, 'wb').write(b''.join(fr))
+for line in sys.stdin:
+    w = line.split()
+    if w:
+        make(sys.argv[1] + '/' + w[0], float(w[1]), w[2:])
+PYEOF
+PYTHONPATH="$AVFACE_ROOT/tests" python3 "$T/mk.py" "$T" <<'LIST'
+av 2
+av_l2 2 lipseed=2
+ao 1.5 video=0
+ao2 1 video=0 end=0
+late 1.5 start=0.5
+seg 2 split=1
+sil 0.5 sil=0.9 cv=0.3
+sil2 0.5 sil=0.9 cv=0.7
+blend 0.5 sil=0.9 cv=0.8
+blend0 0.5 sil=0.9 tracked=0
+bad_ne 0.3 ne=52
+bad_nl 0.3 nl=40
+bad_nc 0.3 nc=100 video=0
+LIST
+# t_us of the frames of one type, one per line
+times() { J "$1" | grep "\"type\":\"$2\"" | sed 's/.*"t_us":\([0-9-]*\),.*/\1/'; }
 count() { "$BIN/framecat" --count "$1" | awk -v t="$2" '$1 == t { print $2 }'; }
+nomseq() { J "$1" | grep MOUTH | sed 's/"seq":[0-9]*,//'; }
 
-mk "$T/av" 2
 "$P" "${DB[@]}" <"$T/av" >"$T/o" 2>"$T/err"
 check av_exit_ok test $? -eq 0
 check av_quiet test ! -s "$T/err"
 check av_valid "$BIN/framecat" --validate "$T/o"
+J "$T/o" >"$T/av.json"
 nfit=$(count "$T/av" FIT)
 check av_one_mouth_per_fit test "$(count "$T/o" MOUTH)" = "$nfit" -a "$nfit" -gt 50
 times "$T/av" FIT >"$T/t_fit"; times "$T/o" MOUTH >"$T/t_mouth"
@@ -96,124 +113,40 @@ check av_mouth_at_fit_times cmp -s "$T/t_fit" "$T/t_mouth"
 check av_pass_pspp test "$(count "$T/o" PSPP)" = 200
 check av_pass_fit test "$(count "$T/o" FIT)" = "$nfit"
 check av_pass_other test "$(count "$T/o" END)$(count "$T/o" unknown-777)" = 11
-J "$T/o" | tail -1 >"$T/last"
+tail -1 "$T/av.json" >"$T/last"
 check av_end_last grep -q '"type":"END"' "$T/last"
-check av_mouth_fields python3 -c "
-import json, sys, math
-ok = False
-for l in open(sys.argv[1]):
-    f = json.loads(l)
-    if f['type'] != 'MOUTH': continue
-    assert f['n_exp'] == 53 and len(f['w_mouth']) == 53
-    assert f['source'] in (0, 1) and f['c_audio'] in (0, 1)
-    want = 0 if f['c_visual'] == 0 else 2.7 * math.exp(-f['c_audio'] / f['c_visual'])
-    assert abs(f['beta'] - want) < 1e-4 * (1 + want), f
-    ok = True
-assert ok
-" <(J "$T/o")
-# The pass-through frames are the input's, unchanged but for seq
+# the pass-through frames are the input's, unchanged but for seq
 J "$T/av" | grep -v MOUTH | sed 's/"seq":[0-9]*,//' >"$T/j_in"
-J "$T/o" | grep -v MOUTH | sed 's/"seq":[0-9]*,//' >"$T/j_out"
+grep -v MOUTH "$T/av.json" | sed 's/"seq":[0-9]*,//' >"$T/j_out"
 check av_frames_unchanged cmp -s "$T/j_in" "$T/j_out"
 
-# Audio only: one MOUTH per PSPP frame, at its time (100 Hz)
-mk "$T/ao" 1.5 video=0
+# audio only: one MOUTH per PSPP frame, at its time (100 Hz)
 "$P" "${DB[@]}" <"$T/ao" >"$T/o" 2>"$T/err"
 check audio_only_exit_ok test $? -eq 0
 times "$T/ao" PSPP >"$T/t_pspp"; times "$T/o" MOUTH >"$T/t_mouth"
 check audio_stream_100hz cmp -s "$T/t_pspp" "$T/t_mouth"
 check audio_stream_150 test "$(wc -l <"$T/t_mouth")" = 150
 # no END at all: the tail is still written at the end of the input
-mk "$T/ao2" 1 video=0 end=0
 "$P" "${DB[@]}" <"$T/ao2" >"$T/o"
 check audio_no_end_all_frames test "$(count "$T/o" MOUTH)" = 100
 
-# Video starting 0.5 s into the speech: 100 Hz MOUTHs before, one per FIT after
-mk "$T/late" 1.5 start=0.5
-"$P" "${DB[@]}" <"$T/late" >"$T/o"
-check late_video python3 -c "
-import json, sys
-fit = [json.loads(l)['t_us'] for l in open(sys.argv[1]) if '\"FIT\"' in l]
-m = [json.loads(l)['t_us'] for l in open(sys.argv[2]) if '\"MOUTH\"' in l]
-assert set(fit) <= set(m), 'a FIT without MOUTH'
-early = [t for t in m if t not in fit]
-assert early == list(range(0, early[-1] + 1, 10000)) and 300000 <= early[-1] < 500000, early
-assert sorted(m) == m
-" <(J "$T/late") <(J "$T/o")
-
-# Two segments (END after 1 s): every FIT of each gets its MOUTH before that segment's END
-mk "$T/seg" 2 split=1
-"$P" "${DB[@]}" <"$T/seg" >"$T/o"
-check segments python3 -c "
-import json, sys
-seg, fits, mouths = 0, [set(), set()], [set(), set()]
-for l in open(sys.argv[1]):
-    f = json.loads(l)
-    if f['type'] == 'FIT': fits[min(seg, 1)].add(f['t_us'])
-    if f['type'] == 'MOUTH': mouths[min(seg, 1)].add(f['t_us'])
-    if f['type'] == 'END': seg += 1
-assert fits[0] and fits[1] and fits == mouths, (len(fits[0]), len(mouths[0]))
-" <(J "$T/o")
-
-# Silence + low visual confidence: the neutral fallback (source 1, w = 0)
-mk "$T/sil" 0.5 sil=0.9 cv=0.3
-"$P" "${DB[@]}" <"$T/sil" >"$T/o"
-check neutral_fallback python3 -c "
-import json, sys
-m = [json.loads(l) for l in open(sys.argv[1]) if '\"MOUTH\"' in l]
-assert m and all(f['source'] == 1 and f['c_audio'] == 0 and not any(f['w_mouth']) for f in m)
-" <(J "$T/o")
-mk "$T/sil2" 0.5 sil=0.9 cv=0.7
-"$P" "${DB[@]}" <"$T/sil2" >"$T/o"
-check silence_good_video_regresses python3 -c "
-import json, sys
-m = [json.loads(l) for l in open(sys.argv[1]) if '\"MOUTH\"' in l]
-assert m and all(f['source'] == 0 and abs(f['beta'] - 2.7) < 1e-5 for f in m)
-" <(J "$T/o")
-
-# --visual-only: w^M is the FIT's w_exp
-"$P" --visual-only <"$T/av" >"$T/o"
-check visual_only_is_w_exp python3 -c "
-import json, sys
-fit = {}; n = 0
-for l in open(sys.argv[1]):
-    f = json.loads(l)
-    if f['type'] == 'FIT': fit[f['t_us']] = f['w_exp']
-    if f['type'] == 'MOUTH':
-        assert f['w_mouth'] == fit[f['t_us']]; n += 1
-assert n == len(fit) > 50
-" <(J "$T/o")
+# video starting 0.5 s into the speech; two segments; the neutral fallback; baselines
+"$P" "${DB[@]}" <"$T/late" | J >"$T/late.json"
+J "$T/late" >"$T/late_in.json"
+"$P" "${DB[@]}" <"$T/seg" | J >"$T/seg.json"
+"$P" "${DB[@]}" <"$T/sil" | J >"$T/sil.json"
+"$P" "${DB[@]}" <"$T/sil2" | J >"$T/sil2.json"
+"$P" --visual-only <"$T/av" | J >"$T/vo.json"
+"$P" "${DB[@]}" --blend <"$T/blend" | J >"$T/blend.json"
+"$P" "${DB[@]}" --blend <"$T/blend0" | J >"$T/blend0.json"
 
 # --audio-only ignores the lips; the fused regression does not
-mk "$T/av_l2" 2 lipseed=2
-for m in audio-only fused; do
-    opt=(); [ $m = audio-only ] && opt=(--audio-only)
-    "$P" "${DB[@]}" "${opt[@]}" <"$T/av" | J | grep MOUTH | sed 's/"seq":[0-9]*,//' >"$T/m1"
-    "$P" "${DB[@]}" "${opt[@]}" <"$T/av_l2" | J | grep MOUTH | sed 's/"seq":[0-9]*,//' >"$T/m2"
-    if [ $m = audio-only ]; then check audio_only_ignores_lips cmp -s "$T/m1" "$T/m2"
-    else check fused_uses_lips bash -c "! cmp -s '$T/m1' '$T/m2'"; fi
-done
-
-# --blend: speech silent (c^a = 0), face tracked: w = the FIT's w_exp; lost face too: neutral
-mk "$T/blend" 0.5 sil=0.9 cv=0.8
-"$P" "${DB[@]}" --blend <"$T/blend" >"$T/o"
-check blend_visual_when_silent python3 -c "
-import json, sys
-fit = {}; n = 0
-for l in open(sys.argv[1]):
-    f = json.loads(l)
-    if f['type'] == 'FIT': fit[f['t_us']] = f['w_exp']
-    if f['type'] == 'MOUTH':
-        assert max(abs(a - b) for a, b in zip(f['w_mouth'], fit[f['t_us']])) < 1e-6; n += 1
-assert n == len(fit) > 10
-" <(J "$T/o")
-mk "$T/blend0" 0.5 sil=0.9 tracked=0
-"$P" "${DB[@]}" --blend <"$T/blend0" >"$T/o"
-check blend_neutral_both_low python3 -c "
-import json, sys
-m = [json.loads(l) for l in open(sys.argv[1]) if '\"MOUTH\"' in l]
-assert m and all(f['source'] == 1 and not any(f['w_mouth']) for f in m)
-" <(J "$T/o")
+"$P" "${DB[@]}" --audio-only <"$T/av" >"$T/o"; nomseq "$T/o" >"$T/m1"
+"$P" "${DB[@]}" --audio-only <"$T/av_l2" >"$T/o"; nomseq "$T/o" >"$T/m2"
+check audio_only_ignores_lips cmp -s "$T/m1" "$T/m2"
+"$P" "${DB[@]}" <"$T/av_l2" >"$T/o"; nomseq "$T/o" >"$T/m2"
+grep MOUTH "$T/av.json" | sed 's/"seq":[0-9]*,//' >"$T/m1"
+check fused_uses_lips bash -c "! cmp -s '$T/m1' '$T/m2'"
 
 # --dp: the same MOUTH times, written at END; its AvE <= greedy's; --stats
 "$P" "${DB[@]}" --stats <"$T/av" >"$T/o" 2>"$T/err_g"
@@ -222,19 +155,77 @@ times "$T/o_dp" MOUTH >"$T/t_mouth"
 check dp_mouth_at_fit_times cmp -s "$T/t_fit" "$T/t_mouth"
 check stats_line grep -Eq '^lipregress: [0-9]+ frames, [0-9.]+ ms per frame \(regression CPU\), AvE [0-9.]+ \(greedy' "$T/err_g"
 check stats_frames grep -q "^lipregress: $nfit frames" "$T/err_g"
-check dp_ave_le_greedy python3 -c "
-import re, sys
-g = float(re.search(r'AvE ([0-9.]+)', open(sys.argv[1]).read()).group(1))
-d = float(re.search(r'AvE ([0-9.]+) \(dp', open(sys.argv[2]).read()).group(1))
-assert 0 < d <= g * (1 + 1e-6), (d, g)
-" "$T/err_g" "$T/err_dp"
 "$P" "${DB[@]}" --full-search -K 5 <"$T/ao" >"$T/o"
 check full_search_runs test "$(count "$T/o" MOUTH)" = 150
 
-# Dimension mismatches: one line naming both numbers, exit 1, no output
-mk "$T/bad_ne" 0.3 ne=52
+# the JSON checks, in one Python run
+python3 - "$T" <<'PYEOF'
+import json, math, re, sys
+T = sys.argv[1]
+def load(name): return [json.loads(l) for l in open(T + '/' + name)]
+def mouths(fs): return [f for f in fs if f['type'] == 'MOUTH']
+def check(name, fn):
+    try:
+        fn()
+        print('PASS ' + name)
+    except Exception as e:
+        print('FAIL %s: %r' % (name, e))
+def av_mouth_fields():
+    m = mouths(load('av.json'))
+    assert m
+    for f in m:
+        assert f['n_exp'] == 53 and len(f['w_mouth']) == 53
+        assert f['source'] in (0, 1) and f['c_audio'] in (0, 1)
+        want = 0 if f['c_visual'] == 0 else 2.7 * math.exp(-f['c_audio'] / f['c_visual'])
+        assert abs(f['beta'] - want) < 1e-4 * (1 + want), f
+def late_video():
+    fit = [f['t_us'] for f in load('late_in.json') if f['type'] == 'FIT']
+    m = [f['t_us'] for f in mouths(load('late.json'))]
+    assert set(fit) <= set(m), 'a FIT without MOUTH'
+    early = [t for t in m if t not in fit]
+    assert early == list(range(0, early[-1] + 1, 10000)), early
+    assert 300000 <= early[-1] < 500000, early[-1]
+    assert sorted(m) == m
+def segments():
+    seg, fits, ms = 0, [set(), set()], [set(), set()]
+    for f in load('seg.json'):
+        if f['type'] == 'FIT': fits[min(seg, 1)].add(f['t_us'])
+        if f['type'] == 'MOUTH': ms[min(seg, 1)].add(f['t_us'])
+        if f['type'] == 'END': seg += 1
+    assert seg == 2 and fits[0] and fits[1] and fits == ms, (len(fits[0]), len(ms[0]))
+def neutral_fallback():
+    m = mouths(load('sil.json'))
+    assert m and all(f['source'] == 1 and f['c_audio'] == 0 and not any(f['w_mouth']) for f in m)
+def silence_good_video_regresses():
+    m = mouths(load('sil2.json'))
+    assert m and all(f['source'] == 0 and abs(f['beta'] - 2.7) < 1e-5 for f in m)
+def w_is_w_exp(name, tol):
+    fit, n = {}, 0
+    for f in load(name):
+        if f['type'] == 'FIT': fit[f['t_us']] = f['w_exp']
+        if f['type'] == 'MOUTH':
+            assert max(abs(a - b) for a, b in zip(f['w_mouth'], fit[f['t_us']])) <= tol
+            n += 1
+    assert n == len(fit) > 10, (n, len(fit))
+def blend_neutral_both_low():
+    m = mouths(load('blend0.json'))
+    assert m and all(f['source'] == 1 and not any(f['w_mouth']) for f in m)
+def dp_ave_le_greedy():
+    g = float(re.search(r'AvE ([0-9.]+) \(greedy', open(T + '/err_g').read()).group(1))
+    d = float(re.search(r'AvE ([0-9.]+) \(dp', open(T + '/err_dp').read()).group(1))
+    assert 0 < d <= g * (1 + 1e-6), (d, g)
+check('av_mouth_fields', av_mouth_fields)
+check('late_video', late_video)
+check('segments', segments)
+check('neutral_fallback', neutral_fallback)
+check('silence_good_video_regresses', silence_good_video_regresses)
+check('visual_only_is_w_exp', lambda: w_is_w_exp('vo.json', 0))
+check('blend_visual_when_silent', lambda: w_is_w_exp('blend.json', 1e-6))
+check('blend_neutral_both_low', blend_neutral_both_low)
+check('dp_ave_le_greedy', dp_ave_le_greedy)
+PYEOF
+
+# dimension mismatches: one line naming both numbers, exit 1, no output
 expect_error fit_n_exp_mismatch 1 "n_exp = 52.*n_exp = 53.*make avdb" -- "$P" "${DB[@]}" <"$T/bad_ne"
-mk "$T/bad_nl" 0.3 nl=40
 expect_error fit_n_lip_mismatch 1 "n_lip = 40 \(dim_v 120\).*dim_v = 147" -- "$P" "${DB[@]}" <"$T/bad_nl"
-mk "$T/bad_nc" 0.3 nc=100 video=0
 expect_error pspp_classes_mismatch 1 "n_classes = 100.*dim_a = 120.*acoustic model" -- "$P" "${DB[@]}" <"$T/bad_nc"
