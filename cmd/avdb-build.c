@@ -412,7 +412,7 @@ static range_t *read_sentences(const char *path, size_t *n_out)
                     "one ends (%g s): sort the lines and remove overlaps", path, ln, name,
                     x.start, r[n - 1].end);
         }
-        snprintf(x.name, sizeof x.name, "%s", name);
+        memcpy(x.name, name, strlen(name) + 1); /* <= AVDB_NAME_MAX, checked above */
         r = cli_grow(r, &cap, n + 1, sizeof *r, "sentences");
         r[n++] = x;
     }
