@@ -229,3 +229,37 @@ PYEOF
 expect_error fit_n_exp_mismatch 1 "n_exp = 52.*n_exp = 53.*make avdb" -- "$P" "${DB[@]}" <"$T/bad_ne"
 expect_error fit_n_lip_mismatch 1 "n_lip = 40 \(dim_v 120\).*dim_v = 147" -- "$P" "${DB[@]}" <"$T/bad_nl"
 expect_error pspp_classes_mismatch 1 "n_classes = 100.*dim_a = 120.*acoustic model" -- "$P" "${DB[@]}" <"$T/bad_nc"
+
+# A real database: one avsynth session through wav2frames | plp-extract | dnn-pspp and
+# avdb-build. The same speech, regressed audio-only, gives back the session's mouth: against
+# avsynth's ground truth (truth.frames, FACE w_exp at 100 Hz) the jaw and mouth weights of the
+# speech frames are within 0.03 on average (the database's own reconstruction is ~0.02; the
+# truth 200 ms off is ~0.04).
+acoustic="$AVFACE_ROOT/data/acoustic.model"
+if [ ! -f "$acoustic" ] || [ ! -x "$BIN/avdb-build" ]; then skip real_db "no $acoustic or avdb-build"; exit 0; fi
+S="$T/sess"
+if ! "$BIN/avsynth" --out "$S" --count 1 --seed 3 -q >"$T/avsynth.log" 2>&1; then
+    fail avsynth "$(head -c 300 "$T/avsynth.log")"; exit 0
+fi
+"$BIN/wav2frames" "$S/audio.wav" | "$BIN/plp-extract" | "$BIN/dnn-pspp" >"$T/pspp.frames"
+"$BIN/avdb-build" --session "$S" -o "$T/s.avdb" -q <"$T/pspp.frames" 2>"$T/err"
+check real_db_built test -s "$T/s.avdb"
+"$P" --db "$T/s.avdb" --checks 0 --audio-only <"$T/pspp.frames" | J | grep MOUTH >"$T/real.json"
+J "$S/truth.frames" | grep '"FACE"' >"$T/truth.json"
+check real_db_reproduces python3 - "$T/real.json" "$T/truth.json" <<'PYEOF'
+import bisect, json, sys
+m = [json.loads(l) for l in open(sys.argv[1])]
+tr = [json.loads(l) for l in open(sys.argv[2])]
+tt = [f['t_us'] for f in tr]
+# the jaw and mouth expressions: jawForward .. mouthUpperUp_R in the ICT order
+errs = []
+for f in m:
+    if f['source'] != 0:
+        continue
+    w = tr[min(bisect.bisect_left(tt, f['t_us']), len(tt) - 1)]['w_exp']
+    errs.append(sum(abs(a - b) for a, b in zip(f['w_mouth'][24:51], w[24:51])) / 27)
+assert len(errs) > 100 and len(errs) < len(m), (len(errs), len(m))
+mae = sum(errs) / len(errs)
+print("real_db MAE %.4f over %d speech frames" % (mae, len(errs)), file=sys.stderr)
+assert mae < 0.03, mae
+PYEOF
