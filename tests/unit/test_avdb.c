@@ -2,8 +2,8 @@
  * value, corrupt / truncated / wrong magic, version, CRC, NaN, sizes -> AVDB_EFORMAT with a
  * message, merging shards (sentence boundaries kept; mismatched dims or names refused), and
  * the KD-tree search against a brute-force reference computed here in double precision.
- * `test_avdb --bench N` instead prints load / build / query times and recall@20 for N frames
- * of dim_a 120, dim_v 147 (the figures in the avdb report). */
+ * `test_avdb --bench N` instead prints one JSON line (scripts/bench.d/avdb.sh): load / build /
+ * query CPU times and recall@20 against the exact scan for N frames of dim_a 120, dim_v 147. */
 #include <math.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -557,50 +557,52 @@ static int bench(uint64_t n)
     double t4 = now_s();
     avdb_build_index(db2, err, sizeof err);
     double t5 = now_s();
-    printf("(CPU seconds of this process)\nN %llu dim_a %d dim_v %d: file %.1f MB with index, %.1f MB without\n",
-           (unsigned long long)n, DA, DV, st1.st_size / 1e6, st2.st_size / 1e6);
-    printf("write with index + write without (includes building the trees): %.2f s\n", t1 - t0);
-    printf("load with stored index: %.2f s; load without: %.2f s; build trees at load: %.2f s\n",
-           t3 - t2, t4 - t3, t5 - t4);
+    /* Q noisy queries near database frames per key, and their exact answers (computed once) */
+    static float qs[2][Q][DV];
+    static uint64_t ex[2][Q][K];
     uint64_t idx[K];
     float d2[K];
+    rng = 777;
     double te = now_s();
     for (int key = 0; key < 2; key++)
-        for (int t = 0; t < Q; t++)
-            avdb_knn(db, key, key ? avdb_v(db, (uint64_t)t * 97) : avdb_a(db, (uint64_t)t * 97), K,
-                     0, idx, d2, err, sizeof err);
-    printf("exact scan: %.2f ms/query\n", (now_s() - te) / (2 * Q) * 1e3);
-    /* the same noisy queries (near database frames) for every setting */
+        for (int t = 0; t < Q; t++) {
+            uint64_t i = (uint64_t)(frand() * n);
+            const float *src = key ? avdb_v(db, i) : avdb_a(db, i);
+            for (int j = 0; j < (key ? DV : DA); j++)
+                qs[key][t][j] = src[j] + (key ? 0.01f : 0.005f) * grand();
+            avdb_knn(db, key, qs[key][t], K, 0, ex[key][t], d2, err, sizeof err);
+        }
+    double exact_ms = (now_s() - te) / (2 * Q) * 1e3;
+    printf("{\"name\":\"avdb-knn\",\"cpu_seconds\":true,\"n\":%llu,\"dim_a\":%d,\"dim_v\":%d,"
+           "\"trees\":4,\"k\":%d,\"queries_per_key\":%d,\"file_mb\":%.1f,\"file_mb_no_index\":%.1f,"
+           "\"write_both_s\":%.2f,\"load_stored_index_s\":%.2f,\"load_no_index_s\":%.2f,"
+           "\"build_trees_at_load_s\":%.2f,\"exact_ms\":%.2f",
+           (unsigned long long)n, DA, DV, K, Q, st1.st_size / 1e6, st2.st_size / 1e6, t1 - t0,
+           t3 - t2, t4 - t3, t5 - t4, exact_ms);
     int checks_list[] = {32, 64, 128, 256, 512, 1024};
-    for (int c = 0; c < 6; c++) {
+    for (int c = 0; c < 6; c++)
         for (int which = 0; which < 2; which++) {
             avdb_t *d = which ? db2 : db;
-            int hits = 0;
+            int hits[2] = {0, 0};
             double tsum = 0;
-            rng = 777;
             for (int key = 0; key < 2; key++)
                 for (int t = 0; t < Q; t++) {
-                    const float *src = key ? avdb_v(d, (uint64_t)(frand() * n)) : avdb_a(d, (uint64_t)(frand() * n));
-                    float q[DV];
-                    for (int j = 0; j < (key ? DV : DA); j++)
-                        q[j] = src[j] + (key ? 0.01f : 0.005f) * grand();
-                    uint64_t ex[K];
                     double t6 = now_s();
-                    int got = avdb_knn(d, key, q, K, checks_list[c], idx, d2, err, sizeof err);
+                    int got = avdb_knn(d, key, qs[key][t], K, checks_list[c], idx, d2, err,
+                                       sizeof err);
                     tsum += now_s() - t6;
-                    avdb_knn(d, key, q, K, 0, ex, d2, err, sizeof err);
                     for (int j = 0; j < got; j++)
                         for (int r = 0; r < K; r++)
-                            if (idx[j] == ex[r]) {
-                                hits++;
+                            if (idx[j] == ex[key][t][r]) {
+                                hits[key]++;
                                 break;
                             }
                 }
-            printf("checks %3d (%s index): %.3f ms/query, recall@20 %.3f\n", checks_list[c],
-                   which ? "rebuilt" : "stored", tsum / (2 * Q) * 1e3,
-                   (double)hits / (2 * Q * K));
+            printf(",\"%s_checks%d\":{\"ms\":%.3f,\"recall_a\":%.3f,\"recall_v\":%.3f}",
+                   which ? "rebuilt" : "stored", checks_list[c], tsum / (2 * Q) * 1e3,
+                   (double)hits[0] / (Q * K), (double)hits[1] / (Q * K));
         }
-    }
+    printf("}\n");
     avdb_free(db);
     avdb_free(db2);
     return 0;
