@@ -36,7 +36,9 @@ static const char usage[] =
     "                     (default data/acoustic.model when it exists; not checked against\n"
     "                     the stream)\n"
     "  --neutral-frame K  marker frame whose markers are the neutral face, aligned to\n"
-    "                     neutral.obj (default 0, the session's first frame)\n"
+    "                     neutral.obj; 'auto' (default): the frame whose marker layout is\n"
+    "                     most like the scan's (mean |pairwise distance difference|, which\n"
+    "                     needs no alignment), among frames with every marker valid\n"
     "  --sentences FILE   sentence ranges, lines \"start_s end_s name\" (sorted, disjoint);\n"
     "                     frames outside every range are dropped. Default: split at pauses\n"
     "  --pause-silence P  a pause is a run of frames with PSPP silence > P (default 0.4) ...\n"
@@ -81,6 +83,7 @@ typedef struct {
 static options parse_cmdline(int argc, char **argv)
 {
     options o = {0};
+    o.neutral_frame = -1; /* auto */
     o.pause_silence = 0.4;
     o.pause_min_s = 0.5;
     o.max_gap = 10;
@@ -100,7 +103,8 @@ static options parse_cmdline(int argc, char **argv)
         } else if (!strcmp(a, "--acoustic-model")) {
             o.acoustic = cli_need_arg(argc, argv, &i);
         } else if (!strcmp(a, "--neutral-frame")) {
-            o.neutral_frame = cli_parse_long(a, cli_need_arg(argc, argv, &i), 0, LONG_MAX);
+            const char *v = cli_need_arg(argc, argv, &i);
+            o.neutral_frame = strcmp(v, "auto") ? cli_parse_long(a, v, 0, LONG_MAX) : -1;
         } else if (!strcmp(a, "--sentences")) {
             o.sentences = cli_need_arg(argc, argv, &i);
         } else if (!strcmp(a, "--pause-silence")) {
@@ -487,6 +491,50 @@ static void progress(const options *o, size_t done, size_t total, double t0, int
     fflush(stderr);
 }
 
+/* The most neutral-looking marker frame: the one whose markers' pairwise distances differ
+ * least, on average, from those of their vertices on the neutral scan (rigid motion leaves
+ * distances unchanged, so no alignment is needed). Only frames with every marker valid (no
+ * filled gap either way: valid after the repairs) compete; SIZE_MAX when there is none. */
+static size_t pick_neutral(const float *pos, const uint8_t *valid, uint32_t F, uint32_t M,
+                           const float *scan_v, const uint32_t *vert, float *score)
+{
+    float *ds = malloc((size_t)M * M * sizeof *ds);
+    if (!ds)
+        cli_die(EXIT_RUNTIME, "out of memory");
+    for (uint32_t i = 0; i < M; i++)
+        for (uint32_t j = i + 1; j < M; j++) {
+            const float *a = scan_v + 3 * (size_t)vert[i], *b = scan_v + 3 * (size_t)vert[j];
+            ds[(size_t)i * M + j] = sqrtf((a[0] - b[0]) * (a[0] - b[0]) +
+                                          (a[1] - b[1]) * (a[1] - b[1]) +
+                                          (a[2] - b[2]) * (a[2] - b[2]));
+        }
+    size_t best = SIZE_MAX;
+    double best_e = INFINITY;
+    for (uint32_t f = 0; f < F; f++) {
+        uint32_t nv = 0;
+        for (uint32_t i = 0; i < M; i++)
+            nv += valid[(size_t)f * M + i];
+        if (nv < M)
+            continue;
+        const float *p = pos + (size_t)f * M * 3;
+        double e = 0;
+        for (uint32_t i = 0; i < M; i++)
+            for (uint32_t j = i + 1; j < M; j++) {
+                const float *a = p + 3 * i, *b = p + 3 * j;
+                float d = sqrtf((a[0] - b[0]) * (a[0] - b[0]) + (a[1] - b[1]) * (a[1] - b[1]) +
+                                (a[2] - b[2]) * (a[2] - b[2]));
+                e += fabsf(d - ds[(size_t)i * M + j]);
+            }
+        if (e < best_e) {
+            best_e = e;
+            best = f;
+        }
+    }
+    free(ds);
+    *score = best == SIZE_MAX ? -1 : (float)(best_e / (0.5 * M * (M - 1)));
+    return best;
+}
+
 static frame_pspp_t g_pspp;
 frame_reader_t *g_reader; /* file scope: reachable on an error exit (LeakSanitizer) */
 
@@ -529,7 +577,7 @@ static int do_session(const options *o)
     if (scan.n_v != nv)
         cli_die(EXIT_RUNTIME, "%s has %u vertices, the face model %s has %u (the scan must be "
                 "in the model's topology)", path, scan.n_v, model_path, nv);
-    if ((uint64_t)o->neutral_frame >= c.n_frames)
+    if (o->neutral_frame >= 0 && (uint64_t)o->neutral_frame >= c.n_frames)
         cli_die(EXIT_USAGE, "--neutral-frame %ld is past the session's last marker frame %u",
                 o->neutral_frame, c.n_frames - 1);
     size_t n_sent_ranges = 0;
@@ -578,7 +626,15 @@ static int do_session(const options *o)
     mocap_t *mc = mocap_new(m, scan_v, M, vert, &mo, err, sizeof err);
     if (!mc)
         cli_die(EXIT_RUNTIME, "cannot set up the marker reconstruction: %s", err);
-    size_t nf = (size_t)o->neutral_frame;
+    float neutral_score = -1;
+    size_t nf = o->neutral_frame >= 0 ? (size_t)o->neutral_frame
+                                      : pick_neutral(pos, valid, F, M, scan_v, vert, &neutral_score);
+    if (nf == SIZE_MAX)
+        cli_die(EXIT_RUNTIME, "no marker frame has every marker valid, so none can be picked as "
+                "the neutral one: give --neutral-frame K");
+    if (neutral_score >= 0 && !o->quiet)
+        cli_warn("neutral frame %zu (%.2f s): markers' pairwise distances within %.3f cm of the "
+                 "scan's on average", nf, nf / c.rate, (double)neutral_score);
     if (!frame_ok[nf])
         cli_die(EXIT_RUNTIME, "marker frame %zu (--neutral-frame) has too few valid markers; "
                 "pick another with --neutral-frame", nf);
@@ -785,7 +841,11 @@ static int do_session(const options *o)
     snprintf(path, sizeof path, "%s/neutral.obj", o->session);
     note_file(b, "neutral_scan", path, "");
     note(b, "markers_used %u of %u rate %g units %s\n", M, c.n_points, (double)c.rate, c.units);
-    note(b, "neutral_frame %zu\n", nf);
+    if (neutral_score >= 0)
+        note(b, "neutral_frame %zu auto pairwise_distance_diff_cm %.4f\n", nf,
+             (double)neutral_score);
+    else
+        note(b, "neutral_frame %zu\n", nf);
     note(b, "tracks max_gap %u max_speed_cm_s %g swap_min_cm %g min_valid %u cubic %d\n",
          to.max_gap_frames, (double)to.max_speed_cm_s, (double)to.swap_min_cm, to.min_valid,
          to.cubic);

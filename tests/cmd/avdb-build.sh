@@ -48,6 +48,8 @@ expect_error missing_model 1 "/nonexistent.model" -- \
     "$P" --session "$S" -m /nonexistent.model -o "$T/x.avdb" -q <"$T/pspp.frames"
 expect_error no_pspp 1 "no PSPP frames" -- "$P" --session "$S" -o "$T/x.avdb" -q </dev/null
 check no_pspp_no_output test ! -e "$T/x.avdb"
+expect_error bad_neutral_value 2 "neutral-frame" -- "$P" --session "$S" -o "$T/x.avdb" \
+    --neutral-frame first
 expect_error bad_neutral 2 "neutral-frame 100000" -- \
     "$P" --session "$S" -o "$T/x.avdb" --neutral-frame 100000 -q <"$T/pspp.frames"
 
@@ -82,6 +84,7 @@ if "$P" --session "$S" -o "$T/s.avdb" --no-index --note "test run" <"$T/pspp.fra
 then pass build; else fail build "$(head -c 400 "$T/err")"; fi
 check build_no_stdout test ! -s "$T/out"
 check build_progress grep -q 'frames/s' "$T/err"
+check build_neutral_auto grep -q '^avdb-build: neutral frame [0-9]* .*within 0\.0[0-9]* cm of the scan' "$T/err"
 check build_repairs_summary grep -q 'markers: 100 tracks x [0-9]* frames; 0 non-finite, 1 jumps, 1 swaps, 2 gaps filled, 0 gaps kept' "$T/err"
 check repair_swap grep -q "^avdb-build: markers M011 and M012, frames 300\.\.339 .*swapped back" "$T/err"
 check repair_gap grep -q "^avdb-build: marker M006, frames 100\.\.104 .*gap interpolated" "$T/err"
