@@ -119,3 +119,11 @@ expect_error garbage 1 "not an avface frame" -- "$P" <"$T/garbage"
 # Downstream closing the pipe is not an error.
 "$W" "$T/a.wav" | "$P" | head -c 100 >/dev/null
 check epipe_quiet test "${PIPESTATUS[1]}" -eq 0
+
+# END restarts the extractor (normalisation history, time origin): a recording after another
+# one and its END gives exactly the PLP frames it gives alone.
+sox -n -r 16000 -c 1 "$T/b.wav" synth 1 square 220 vol 0.3 lowpass 2500
+"$W" "$T/b.wav" >"$T/b.frames"
+cat "$T/a.frames" "$T/b.frames" | "$P" | J | sed '1,/"END"/d' | sed 's/"seq":[0-9]*,//' >"$T/after.json"
+"$P" <"$T/b.frames" | J | sed 's/"seq":[0-9]*,//' >"$T/alone.json"
+check end_resets_extractor bash -c "[ \$(grep -c '\"PLP\"' '$T/alone.json') -eq 98 ] && cmp -s '$T/after.json' '$T/alone.json'"
