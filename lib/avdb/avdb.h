@@ -44,15 +44,18 @@ typedef struct avdb_builder avdb_builder_t;
 avdb_builder_t *avdb_builder_new(uint32_t dim_a, uint32_t dim_v, uint32_t n_exp,
                                  const char *const *exp_names, char *err, size_t errsz);
 void avdb_builder_free(avdb_builder_t *b);
-/* Start a new sentence (name, e.g. "kal16/arctic_a0001", copied, <= AVDB_NAME_MAX chars).
- * Frames appended before the first call form an unnamed sentence. */
+/* Start a new sentence (name, e.g. "kal16/arctic_a0001", copied, <= AVDB_NAME_MAX printable
+ * ASCII chars, else AVDB_EARG). Frames appended before the first call form an unnamed
+ * sentence. A sentence that gets no frames is not stored (a second call renames it). */
 int avdb_builder_sentence(avdb_builder_t *b, const char *name, char *err, size_t errsz);
 /* Append one frame (a: dim_a, v: dim_v, w: n_exp floats; every value finite, else AVDB_EARG).
  * t_us is the frame's time in its session (kept for inspection). */
 int avdb_builder_add(avdb_builder_t *b, int64_t t_us, const float *a, float silence,
                      const float *v, const float *w, char *err, size_t errsz);
 /* Append every frame and sentence of a loaded database (the merge step: shards -> one
- * database). Dimensions and expression names must match (AVDB_EARG says which differs). */
+ * database), names and boundaries kept; frames added after it start an unnamed sentence of
+ * their own. Dimensions and expression names must match (AVDB_EARG says which differs; then
+ * nothing is appended). */
 int avdb_builder_add_db(avdb_builder_t *b, const avdb_t *db, char *err, size_t errsz);
 /* Free-form build parameters ("key value" lines: DNN model, face model, f, sessions...),
  * stored in the file verbatim; appended to what is there. */

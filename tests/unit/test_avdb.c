@@ -352,13 +352,26 @@ static void test_merge(void)
     CHECK(avdb_builder_add_db(m, da, err, sizeof err) == 0);
     CHECK(avdb_builder_add_db(m, db, err, sizeof err) == 0);
     CHECK(avdb_builder_frames(m) == 19);
+    /* a frame added after a merged shard starts a sentence of its own; an empty sentence is
+     * renamed by the next call, not stored */
+    float a4[4] = {9, 9, 9, 9}, v3[3] = {1, 2, 3}, w3[3] = {0, 0, 1};
+    CHECK(avdb_builder_add(m, 5, a4, 0.5f, v3, w3, err, sizeof err) == 0);
+    CHECK(avdb_builder_sentence(m, "empty", err, sizeof err) == 0);
+    CHECK(avdb_builder_sentence(m, "tail", err, sizeof err) == 0);
+    CHECK(avdb_builder_add(m, 6, a4, 0.5f, v3, w3, err, sizeof err) == 0);
     CHECK(avdb_builder_write(m, tpath("AB.avdb"), 1, err, sizeof err) == 0);
     avdb_builder_free(m);
     avdb_t *ab;
-    CHECK(avdb_load(tpath("AB.avdb"), &ab, err, sizeof err) == 0);
-    /* A: 7 + 3, B: 7 + 2; a boundary between the shards even though A's last was short */
-    CHECK(avdb_n_sentences(ab) == 4);
     uint64_t f, c;
+    CHECK(avdb_load(tpath("AB.avdb"), &ab, err, sizeof err) == 0);
+    /* A: 7 + 3, B: 7 + 2; a boundary between the shards even though A's last was short; then
+     * the unnamed one-frame sentence and "tail" */
+    CHECK(avdb_n_sentences(ab) == 6);
+    avdb_sentence(ab, 4, &f, &c);
+    CHECK(f == 19 && c == 1 && !strcmp(avdb_sentence_name(ab, 4), ""));
+    avdb_sentence(ab, 5, &f, &c);
+    CHECK(f == 20 && c == 1 && !strcmp(avdb_sentence_name(ab, 5), "tail"));
+    CHECK(avdb_a(ab, 20)[3] == 9);
     avdb_sentence(ab, 1, &f, &c);
     CHECK(f == 7 && c == 3 && !strcmp(avdb_sentence_name(ab, 1), "A/001"));
     avdb_sentence(ab, 2, &f, &c);
