@@ -324,6 +324,10 @@ typedef struct {
     float *wbuf;
 } state_t;
 
+/* Decoded payloads at file scope, so that an error exit with one decoded is no leak report. */
+static frame_fit_t g_fit;
+static frame_pspp_t g_pspp, g_hist[LIPREG_MAX_F + 1];
+
 static state_t g; /* file scope: reachable on an error exit (no false leak report) */
 frame_reader_t *g_reader;
 
@@ -370,7 +374,7 @@ static void check_pspp(const state_t *s, const frame_pspp_t *p, int64_t t)
 static void process(state_t *s, const event_t *e)
 {
     int f = s->o.lr.f;
-    frame_pspp_t p[LIPREG_MAX_F + 1];
+    frame_pspp_t *p = g_hist;
     int np = 0;
     char err[512];
     for (; np <= f; np++) {
@@ -507,8 +511,9 @@ static void on_fit(state_t *s, const frame_t *f)
 {
     frame_fit_t fit;
     char err[512];
-    if (frame_fit_decode(f, &fit, err, sizeof err))
+    if (frame_fit_decode(f, &g_fit, err, sizeof err))
         cli_die(EXIT_RUNTIME, "FIT frame at t_us=%lld: %s", (long long)f->t_us, err);
+    fit = g_fit;
     if (!s->db && !s->ne)
         s->ne = fit.n_exp, s->dv = 3 * fit.n_lip;
     if (fit.n_exp != s->ne)
@@ -531,23 +536,23 @@ static void on_fit(state_t *s, const frame_t *f)
         cli_die(EXIT_RUNTIME, "out of memory");
     memcpy(e.v, fit.lip, sizeof(float) * s->dv);
     memcpy(e.w_exp, fit.w_exp, sizeof(float) * s->ne);
-    frame_fit_release(&fit);
+    frame_fit_release(&g_fit);
     frame_sync_note_event(s->sync, f->t_us);
     add_event(s, &e);
 }
 
 static void on_pspp(state_t *s, const frame_t *f)
 {
-    frame_pspp_t p;
     char err[512];
-    if (frame_pspp_decode(f, &p, err, sizeof err))
+    if (frame_pspp_decode(f, &g_pspp, err, sizeof err))
         cli_die(EXIT_RUNTIME, "PSPP frame at t_us=%lld: %s", (long long)f->t_us, err);
+    frame_pspp_t p = g_pspp;
     check_pspp(s, &p, f->t_us);
     for (uint32_t i = 0; i < p.n_classes; i++)
         if (!isfinite(p.posteriors[i]))
             cli_die(EXIT_RUNTIME, "PSPP frame at t_us=%lld: posterior %u is not finite",
                     (long long)f->t_us, i);
-    frame_pspp_release(&p);
+    frame_pspp_release(&g_pspp);
     if (frame_sync_push(s->sync, f) == FRAME_ESCHEMA)
         cli_die(EXIT_RUNTIME, "PSPP frame at t_us=%lld is older than the one before it "
                 "(t_us=%lld): frames of one type must be in time order", (long long)f->t_us,
