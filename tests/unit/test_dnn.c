@@ -70,6 +70,65 @@ static void test_forward_hand_computed(void)
     dnn_free(n);
 }
 
+/* Softmax of large logits (biases 1000 and 999, zero weights): the posteriors are those of
+ * logits 1 and 0, e / (1 + e) = 0.7310586 and 0.2689414, finite -- on both forward paths. */
+static void test_softmax_large_logits(void)
+{
+    int dims[2] = {1, 3};
+    dnn_t *n;
+    CHECK(dnn_create(&n, 1, dims, DNN_RELU, 1, 0, 0) == 0);
+    n->b[0][0] = 1000, n->b[0][1] = 999, n->b[0][2] = -1000;
+    dnn_work_t *w = dnn_work_new(n, 2);
+    float x[2] = {0.5f, -2.0f}, post[6];
+    CHECK(dnn_forward(n, w, x, 2, post) == 0);
+    for (int r = 0; r < 2; r++) {
+        CHECK_NEAR(post[3 * r], 0.7310586, 1e-6);
+        CHECK_NEAR(post[3 * r + 1], 0.2689414, 1e-6);
+        CHECK(post[3 * r + 2] >= 0 && post[3 * r + 2] < 1e-30);
+    }
+    CHECK(dnn_forward(n, w, x, 1, post) == 0);
+    CHECK_NEAR(post[0], 0.7310586, 1e-6);
+    dnn_work_free(w);
+    dnn_free(n);
+}
+
+/* Two SGD steps of a one-layer softmax regression worked out by hand (lib/dnn/dnn.h: v =
+ * momentum v - lr (g + l2 W), W += v; biases without decay). W = (0.5, -0.5), b = 0, x = 2,
+ * y = 0: z = (1, -1), p0 = 1 / (1 + e^-2), g_z = (p0 - 1, 1 - p0), g_W = 2 g_z, g_b = g_z. */
+static void test_train_step_by_hand(void)
+{
+    int dims[2] = {1, 2};
+    dnn_t *n;
+    CHECK(dnn_create(&n, 1, dims, DNN_RELU, 1, 0, 0) == 0);
+    n->W[0][0] = 0.5f, n->W[0][1] = -0.5f;
+    dnn_trainer_t *t = dnn_trainer_new(n, 1);
+    CHECK(t);
+    const double lr = 0.1, mom = 0.9, l2 = 0.01;
+    double W[2] = {0.5, -0.5}, b[2] = {0, 0}, vW[2] = {0, 0}, vb[2] = {0, 0};
+    float x = 2.0f;
+    int y = 0;
+    for (int step = 0; step < 2; step++) {
+        double z0 = W[0] * 2 + b[0], z1 = W[1] * 2 + b[1];
+        double p0 = 1 / (1 + exp(z1 - z0));
+        double gz[2] = {p0 - 1, 1 - p0};
+        double loss;
+        CHECK(dnn_train_step(n, t, &x, &y, 1, (float)lr, (float)mom, (float)l2, &loss, NULL) == 0);
+        CHECK_NEAR(loss, -log(p0), 1e-6);
+        for (int k = 0; k < 2; k++) {
+            vW[k] = mom * vW[k] - lr * (2 * gz[k] + l2 * W[k]);
+            W[k] += vW[k];
+            vb[k] = mom * vb[k] - lr * gz[k];
+            b[k] += vb[k];
+            CHECK_NEAR(n->W[0][k], W[k], 1e-6);
+            CHECK_NEAR(n->b[0][k], b[k], 1e-6);
+        }
+    }
+    /* the first step alone, by hand: W0 = 0.5 - 0.1 (2 (p0 - 1) + 0.005) = 0.5233406 */
+    CHECK_NEAR(0.5 - 0.1 * (2 * (1 / (1 + exp(-2.0)) - 1) + 0.005), 0.5233406, 1e-7);
+    dnn_trainer_free(t);
+    dnn_free(n);
+}
+
 static double loss_of(dnn_t *n, dnn_trainer_t *t, const float *x, const int *y, int m)
 {
     double l;
@@ -379,6 +438,8 @@ int main(void)
     if (!mkdtemp(tmpdir))
         return 1;
     RUN(test_forward_hand_computed);
+    RUN(test_softmax_large_logits);
+    RUN(test_train_step_by_hand);
     RUN(test_gradient_relu);
     RUN(test_gradient_sigmoid);
     RUN(test_train_separable);
