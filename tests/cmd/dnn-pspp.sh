@@ -93,6 +93,8 @@ expect_error eval_no_labels 1 "no PSPP frame inside a LABEL span" -- "$BIN/pspp-
 if [ -f "$AVFACE_ROOT/data/acoustic.model" ] && [ "$(cd "$BIN/.." && pwd)" = "$(cd "$AVFACE_ROOT" && pwd)" ]; then
     (cd "$T" && env -u AVFACE_ROOT "$P" --classes) >"$T/dclasses"
     check default_model_beside_binary bash -c "[ \$(wc -l <'$T/dclasses') -eq 120 ]"
+else
+    skip default_model_beside_binary "BIN ($BIN) is not AVFACE_ROOT/bin, or no data/acoustic.model"
 fi
 mkdir -p "$T/bin" "$T/cwd"
 cp "$P" "$T/bin/dnn-pspp"

@@ -65,6 +65,8 @@ speech="$AVFACE_ROOT/data/speech/arctic_a0001.flac"
 if [ -f "$speech" ]; then
     "$W" "$speech" | "$P" >"$T/sp.plp"
     check speech_valid valid "$T/sp.plp"
+else
+    fail speech_valid "no bundled utterance $speech (committed in data/speech)"
 fi
 
 # Pass-through and order: PLP frames come right after the AUDIO frame completing their
