@@ -83,8 +83,31 @@ typedef struct {
     float smooth;         /* temporal weight on ||w_exp - w_exp(t-1)||^2 */
     float reject_cm;      /* landmark depth vs model prediction disagreement that drops the
                              3D term (colour/depth misregistration, occluders) */
-    float color_sigma_cm; /* colour-only c^v: per-vertex depth uncertainty added to Eq. 2 */
     float min_score;      /* LANDMARKS score below this = face lost */
+    /* c^v (Eq. 2, see visual_confidence in track.c for the scale): */
+    float depth_sigma_cm; /* depth noise sigma at 1 m, growing as distance^2 (Kinect-like;
+                             avsynth's default 1.5 mm) */
+    float cv_tol_cm;      /* RMS lip misfit beyond the noise at which c^v = 1/e (RGB-D) */
+    float lm_sigma_px;    /* colour-only: landmark noise sigma per coordinate, px */
+    float cv_tol_2d_cm;   /* colour-only: RMS lip-landmark misfit beyond the noise at which
+                             c^v = 1/e */
+    /* Mouth occlusion (issue 14): */
+    float front_cm;       /* depth nearer than the model by more = an occluder: no weight */
+    float occ_trust;      /* fraction of the mouth seen (not behind an occluder, landmark
+                             confident) below which the mouth expression is held */
+    float hold_decay;     /* per frame, the held mouth expression relaxes towards the rest
+                             expression: w = hold_decay w + (1 - hold_decay) rest (0.95 = about
+                             0.7 s at 30 fps) */
+    float hold_mean;      /* the rest expression: hold_mean times the user's running mean of
+                             confident expressions (time constant 50 confident frames; 0 =
+                             neutral) */
+    float conf_cv;        /* c^v at or above which a frame's expression is "confident" and
+                             becomes the one held under occlusion */
+    float max_step;       /* largest change of an expression weight per frame (0 = none) */
+    /* Priors of the expression solve (issue 10 item 1), weights per unit weight^2: */
+    float sym_reg;        /* (w_X_L - w_X_R)^2 for every left/right pair */
+    float pair_reg;       /* w_a w_b for opposing pairs (mouthLeft/Right, jawLeft/Right,
+                             mouthSmile_X/mouthFrown_X): not both active */
 } fit_opts_t;
 
 void fit_opts_default(fit_opts_t *o);
@@ -106,6 +129,10 @@ typedef struct {
     int identity_fitted;  /* 1 on the frame whose depth fixed w_id */
     float rotation[4], translation[3];
     float c_visual;       /* Eq. 2 */
+    int mouth_held;       /* 1: too little of the mouth was trustworthy (an occluder), the
+                             expression of the mouth is the last confident one relaxing towards
+                             neutral, not fitted */
+    float mouth_seen;     /* fraction of the mouth seen (1 clear, 0 all behind an occluder) */
     float fit_error;      /* RMS landmark residual, cm */
     const float *w_id;    /* ml_n_id floats; the tracker owns it, valid until the next call */
     const float *w_exp;   /* ml_n_exp floats in [0, 1] */

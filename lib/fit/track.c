@@ -93,6 +93,16 @@ struct fit_tracker {
     size_t n_res, cap_res;
     double *H, *b, *a, *wd;
     double *A, *y; /* normal_equations rows sqrt(wt) a and right sides, cap_A / cap_y doubles */
+    /* Mouth occlusion and priors (issues 10, 14). */
+    uint8_t *exp_mouth;     /* per expression: 1 if it moves the lip vertices */
+    uint32_t n_sym, n_pair, *sym, *pair; /* index pairs (2 per entry) */
+    uint8_t pt_mouth[N_MESH];            /* point set 1: the point lies on the mouth */
+    float *w_conf;          /* the last confident expression (held under occlusion) */
+    float *w_mean;          /* running mean of the confident expressions (hold_mean) */
+    double *bnd;            /* expression_step: per weight lower, upper bound (2 NE) */
+    int mouth_occ;          /* this frame: mouth landmarks get no weight */
+    int held;               /* frames the mouth has been held */
+    float seen;             /* this frame's fraction of the mouth seen */
     float *pt_basis; /* point set 1: each point's rows of the per-frame expression basis (3 x NE),
                         the barycentric mix of its corners' rows; valid while pt_basis_ok */
     int pt_basis_ok;
@@ -106,11 +116,22 @@ void fit_opts_default(fit_opts_t *o)
     o->id_iterations = 8;
     o->iterations = 4;
     o->id_reg = 0.1f;
-    o->exp_reg = 0.02f;
+    o->exp_reg = 5.0f;
     o->smooth = 1.0f;
     o->reject_cm = 2.0f;
-    o->color_sigma_cm = 0.15f;
     o->min_score = 0.1f;
+    o->depth_sigma_cm = 0.15f;
+    o->cv_tol_cm = 0.12f;
+    o->lm_sigma_px = 0.8f;
+    o->cv_tol_2d_cm = 0.1f;
+    o->front_cm = 1.0f;
+    o->occ_trust = 0.75f;
+    o->hold_decay = 0.95f;
+    o->hold_mean = 1.0f;
+    o->conf_cv = 0.5f;
+    o->max_step = 0.3f;
+    o->sym_reg = 10.0f;
+    o->pair_reg = 2.0f;
 }
 
 /* ---- small dense algebra ------------------------------------------------------------------ */
@@ -309,6 +330,12 @@ fit_tracker_t *fit_tracker_new(const ml_model_t *m, const fit_opts_t *o, char *e
     t->id_sum = calloc(t->NI + 1, sizeof *t->id_sum);
     t->w_exp = calloc(t->NE + 1, sizeof *t->w_exp);
     t->w_prev = calloc(t->NE + 1, sizeof *t->w_prev);
+    t->w_conf = calloc(t->NE + 1, sizeof *t->w_conf);
+    t->w_mean = calloc(t->NE + 1, sizeof *t->w_mean);
+    t->bnd = malloc(2 * (t->NE + 1) * sizeof *t->bnd);
+    t->exp_mouth = calloc(t->NE + 1, 1);
+    t->sym = malloc(2 * (t->NE + 1) * sizeof *t->sym);
+    t->pair = malloc(2 * (t->NE + 1) * sizeof *t->pair);
     t->lip = calloc(3 * (size_t)n_mouth, sizeof *t->lip);
     uint32_t K = (t->NI > t->NE ? t->NI : t->NE) + 6;
     t->H = malloc((size_t)K * K * sizeof *t->H);
@@ -316,11 +343,41 @@ fit_tracker_t *fit_tracker_new(const ml_model_t *m, const fit_opts_t *o, char *e
     t->a = malloc(K * sizeof *t->a);
     t->wd = malloc(K * sizeof *t->wd);
     if (!t->w_id || !t->id_sum || !t->w_exp || !t->w_prev || !t->lip || !t->H || !t->b || !t->a ||
-        !t->wd)
+        !t->wd || !t->w_conf || !t->w_mean || !t->bnd || !t->exp_mouth || !t->sym || !t->pair)
         goto nomem;
     if (make_sets(t, err, errsz)) {
         fit_tracker_free(t);
         return NULL;
+    }
+    /* The expressions that move the lip vector (more than 0.5 mm at some lip vertex): the
+     * ones held under a mouth occluder. */
+    const float *LB = ml_subset_basis(t->lip_neutral);
+    for (uint32_t v = 0; v < 3 * n_mouth; v++)
+        for (uint32_t j = 0; j < t->NE; j++)
+            if (fabsf(LB[(size_t)v * t->NE + j]) > 0.05f)
+                t->exp_mouth[j] = 1;
+    /* Left/right pairs by name (X_L, X_R) and the opposing pairs. */
+    for (uint32_t j = 0; j < t->NE; j++) {
+        const char *nm = ml_expr_name(m, j);
+        size_t len = nm ? strlen(nm) : 0;
+        if (len < 3 || len > ML_NAME_MAX || strcmp(nm + len - 2, "_L"))
+            continue;
+        char other[ML_NAME_MAX + 1];
+        memcpy(other, nm, len + 1);
+        other[len - 1] = 'R';
+        int k = ml_expr_index(m, other);
+        if (k >= 0)
+            t->sym[2 * t->n_sym] = j, t->sym[2 * t->n_sym + 1] = (uint32_t)k, t->n_sym++;
+    }
+    static const char *const opposing[][2] = {{"mouthLeft", "mouthRight"},
+                                              {"jawLeft", "jawRight"},
+                                              {"mouthSmile_L", "mouthFrown_L"},
+                                              {"mouthSmile_R", "mouthFrown_R"}};
+    for (size_t k = 0; k < sizeof opposing / sizeof *opposing && t->n_pair <= t->NE; k++) {
+        int a = ml_expr_index(m, opposing[k][0]), b = ml_expr_index(m, opposing[k][1]);
+        if (a >= 0 && b >= 0)
+            t->pair[2 * t->n_pair] = (uint32_t)a, t->pair[2 * t->n_pair + 1] = (uint32_t)b,
+            t->n_pair++;
     }
     t->q[0] = 1;
     t->need_init = 1;
@@ -340,6 +397,7 @@ void fit_tracker_free(fit_tracker_t *t)
     free(t->idxS), free(t->idxI), free(t->id_base), free(t->id_U);
     free(t->PS), free(t->XS), free(t->PI), free(t->XI);
     free(t->w_id), free(t->id_sum), free(t->w_exp), free(t->w_prev), free(t->lip);
+    free(t->w_conf), free(t->w_mean), free(t->bnd), free(t->exp_mouth), free(t->sym), free(t->pair);
     free(t->res), free(t->H), free(t->b), free(t->a), free(t->wd), free(t->corner_v);
     free(t->A), free(t->y), free(t->pt_basis);
     free(t);
@@ -381,6 +439,30 @@ int fit_tracker_set_mesh_map(fit_tracker_t *t, const corr_map_t *map, char *err,
         }
     }
     memcpy(t->pt_ibug, map->ibug, sizeof t->pt_ibug);
+    /* Mouth points: on the neutral mesh within 1 cm of a lip-vector vertex. */
+    {
+        uint32_t NV = ml_n_vertices(t->m), n_mouth;
+        const uint32_t *mouth = ml_mouth_vertices(t->m, &n_mouth);
+        float *nv = malloc(3 * (size_t)NV * sizeof *nv);
+        if (!nv || ml_eval(t->m, NULL, NULL, nv)) {
+            free(nv), free(cv);
+            return fail(err, errsz, FIT_ENOMEM, "out of memory for the mesh map");
+        }
+        for (int i = 0; i < N_MESH; i++) {
+            float X[3] = {0, 0, 0};
+            for (int k = 0; k < 3; k++)
+                for (int c = 0; c < 3; c++)
+                    X[c] += map->point[i].bary[k] * nv[3 * tri[3 * map->point[i].triangle + k] + c];
+            t->pt_mouth[i] = 0;
+            for (uint32_t j = 0; j < n_mouth && !t->pt_mouth[i]; j++) {
+                const float *M = nv + 3 * mouth[j];
+                float d2 = (X[0] - M[0]) * (X[0] - M[0]) + (X[1] - M[1]) * (X[1] - M[1]) +
+                           (X[2] - M[2]) * (X[2] - M[2]);
+                t->pt_mouth[i] = d2 < 1.0f;
+            }
+        }
+        free(nv);
+    }
     free(t->corner_v);
     t->corner_v = cv, t->n_corner = nc;
     t->pt_basis_ok = 0;
@@ -455,6 +537,12 @@ static int landmark_inner(const fit_tracker_t *t, const fit_landmarks_t *lm, uin
     return lm->point_set == 1 ? !t->pt_outline[i] : i >= N_JAW;
 }
 
+/* Whether landmark i lies on the mouth (iBUG 48-67; mesh points within 1 cm of the lips). */
+static int landmark_mouth(const fit_tracker_t *t, const fit_landmarks_t *lm, uint32_t i)
+{
+    return lm->point_set == 1 ? t->pt_mouth[i] : i >= 48;
+}
+
 static void to_camera(const fit_tracker_t *t, vset_t *s)
 {
     for (uint32_t i = 0; i < s->n; i++) {
@@ -510,7 +598,8 @@ static int build(fit_tracker_t *t, const vset_t *s, const fit_camera_t *c,
             used += !t->pt_outline[i] && lm->confidence[i] > 0;
         float scale = used ? (float)N_LM / (float)used : 0;
         for (uint32_t i = 0; i < N_MESH; i++) {
-            if (t->pt_outline[i] || !(lm->confidence[i] > 0))
+            if (t->pt_outline[i] || !(lm->confidence[i] > 0) ||
+                (t->mouth_occ && t->pt_mouth[i]))
                 continue;
             float X[3];
             point_at(t, s->X, i, X);
@@ -524,7 +613,8 @@ static int build(fit_tracker_t *t, const vset_t *s, const fit_camera_t *c,
             if (push_point(t, i, gu, (uv[0] - lm->points[2 * i]) * w / c->fx, wt, 0) ||
                 push_point(t, i, gv, (uv[1] - lm->points[2 * i + 1]) * w / c->fy, wt, 0))
                 return -1;
-            if (depth && t->lift[i] > 0 && fabsf(t->lift[i] - w) < t->o.reject_cm) {
+            if (depth && t->lift[i] > 0 && fabsf(t->lift[i] - w) < t->o.reject_cm &&
+                w - t->lift[i] < t->o.front_cm) {
                 float gz[3] = {0, 0, -1};
                 if (push_point(t, i, gz, w - t->lift[i], wt, 1))
                     return -1;
@@ -535,7 +625,7 @@ static int build(fit_tracker_t *t, const vset_t *s, const fit_camera_t *c,
     uint8_t use[N_JAW];
     fit_jaw_choose(c, s->X, s->X + 3 * N_LM, t->n_right, t->n_left, use);
     for (uint32_t i = 0; i < N_LM; i++) {
-        if (!(lm->confidence[i] > 0))
+        if (!(lm->confidence[i] > 0) || (t->mouth_occ && i >= 48))
             continue;
         uint32_t v = i;
         if (i < N_JAW && use[i])
@@ -552,7 +642,8 @@ static int build(fit_tracker_t *t, const vset_t *s, const fit_camera_t *c,
             push(t, v, gv, (uv[1] - lm->points[2 * i + 1]) * w / c->fy, wt, 0))
             return -1;
         /* The jaw's depth is the silhouette's: not a correspondence. */
-        if (depth && i >= N_JAW && t->lift[i] > 0 && fabsf(t->lift[i] - w) < t->o.reject_cm) {
+        if (depth && i >= N_JAW && t->lift[i] > 0 && fabsf(t->lift[i] - w) < t->o.reject_cm &&
+            w - t->lift[i] < t->o.front_cm) {
             float gz[3] = {0, 0, -1};
             if (push(t, v, gz, w - t->lift[i], wt, 1))
                 return -1;
@@ -565,7 +656,9 @@ samples:
             float uv[2], p[3], nrm[3];
             if (!fit_project(c, X, uv) || !depth_plane(depth, c, uv[0], uv[1], p, nrm))
                 continue;
-            if (fabsf(p[2] - X[2]) > t->o.reject_cm)
+            /* Farther off than reject_cm, or nearer than the model by front_cm (an occluder in
+             * front of the face): no correspondence. */
+            if (fabsf(p[2] - X[2]) > t->o.reject_cm || p[2] - X[2] > t->o.front_cm)
                 continue;
             float r = nrm[0] * (X[0] - p[0]) + nrm[1] * (X[1] - p[1]) + nrm[2] * (X[2] - p[2]);
             float wj = depth_wt * (j < s->ds0 + t->n_mouth && s->ds0 == t->off_mouth ? MOUTH_WT : 1.0f);
@@ -689,8 +782,11 @@ static int normal_equations(fit_tracker_t *t, const float *basis, const float *p
     return 0;
 }
 
-/* Box-constrained [0, 1] expression step: minimise 0.5 w'(H + (l + mu) I) w - (b + mu w_prev)'w
- * by projected Gauss-Seidel, warm-started at the current weights. 0, or -1 out of memory. */
+/* Box-constrained [0, 1] expression step: minimise 0.5 w'(H + (l + mu) I + P) w -
+ * (b + mu w_prev)'w by projected Gauss-Seidel, warm-started at the current weights. P holds the
+ * priors: sym_reg (w_L - w_R)^2 per left/right pair and pair_reg w_a w_b per opposing pair. After
+ * the first frame each weight stays within max_step of the previous frame's; with the mouth held
+ * (t->held) the mouth expressions are fixed at t->w_conf. 0, or -1 out of memory. */
 static int expression_step(fit_tracker_t *t, int first)
 {
     uint32_t K = t->NE;
@@ -714,18 +810,38 @@ static int expression_step(fit_tracker_t *t, int first)
         t->H[(size_t)i * K + i] += t->o.exp_reg + mu;
         t->b[i] += mu * t->w_prev[i];
     }
-    double *w = t->wd;
-    for (uint32_t i = 0; i < K; i++)
-        w[i] = t->w_exp[i];
+    for (uint32_t k = 0; k < t->n_sym; k++) {
+        size_t a = t->sym[2 * k], c = t->sym[2 * k + 1];
+        t->H[a * K + a] += t->o.sym_reg, t->H[c * K + c] += t->o.sym_reg;
+        t->H[a * K + c] -= t->o.sym_reg, t->H[c * K + a] -= t->o.sym_reg;
+    }
+    for (uint32_t k = 0; k < t->n_pair; k++) {
+        size_t a = t->pair[2 * k], c = t->pair[2 * k + 1];
+        t->H[a * K + c] += 0.5 * t->o.pair_reg, t->H[c * K + a] += 0.5 * t->o.pair_reg;
+    }
+    double *w = t->wd, *lo = t->bnd, *hi = t->bnd + K;
+    float step = first ? 0 : t->o.max_step;
+    for (uint32_t i = 0; i < K; i++) {
+        lo[i] = 0, hi[i] = 1;
+        if (step > 0) {
+            lo[i] = fmax(0, t->w_prev[i] - step);
+            hi[i] = fmin(1, t->w_prev[i] + step);
+        }
+        if (t->held && t->exp_mouth[i])
+            lo[i] = hi[i] = t->w_conf[i];
+        w[i] = fmin(hi[i], fmax(lo[i], t->w_exp[i]));
+    }
     for (int sweep = 0; sweep < 30; sweep++) {
         double change = 0;
         for (uint32_t i = 0; i < K; i++) {
+            if (lo[i] == hi[i])
+                continue;
             const double *Hi = t->H + (size_t)i * K;
             double s = t->b[i];
             for (uint32_t j = 0; j < K; j++)
                 s -= Hi[j] * w[j];
             double nw = w[i] + s / Hi[i];
-            nw = nw < 0 ? 0 : nw > 1 ? 1 : nw;
+            nw = nw < lo[i] ? lo[i] : nw > hi[i] ? hi[i] : nw;
             change += fabs(nw - w[i]);
             w[i] = nw;
         }
@@ -940,31 +1056,35 @@ static int fit_identity(fit_tracker_t *t, const fit_camera_t *c, const fit_landm
 
 /* ---- per frame ------------------------------------------------------------------------------- */
 
-/* Eq. 2 (Sec. 5.3), as read here: c^v = exp(-sum_i ||v_fit_i - v_depth_i||^2), the sum over
- * the n lip-vector vertices, in cm (the model's and the FIT frame's unit; the paper does not
- * state one). v_fit_i is lip vertex i of the fitted mesh (the user's identity, pose and
- * expression, camera coordinates): the lip vector before it is moved to the neutral identity.
- * v_depth_i is "the lip vector defined on the input depth": the back-projected depth pixel
- * nearest to v_fit_i within ~0.5 cm of its projection (the ICP correspondence; the nearest
- * rather than the one straight behind so that a lip edge against the open mouth is not
- * counted as a misfit). A vertex without a reading, or off by more than 1 cm, counts 1 cm^2,
- * so an occluder in front of the mouth (several cm nearer) drives c^v to ~0.
- * Colour-only there is no v_depth: the lip landmarks' 2D residuals (cm at the vertex
- * distance, scaled from the 20 lip landmarks to the n vertices) plus color_sigma_cm^2 per
- * vertex for the depth that was not observed, so c^v is lower than with depth. */
+/* Eq. 2 (Sec. 5.3): c^v = exp(-sum_i ||v_fit_i - v_depth_i||^2) over the n lip-vector
+ * vertices. The paper gives no unit or scale; here the scale is explicit, from the depth noise
+ * model, so that c^v reads as the probability that the mouth fit is right:
+ *     c^v = exp(-max(0, sum_i (||v_fit_i - v_depth_i||^2 - 2 sigma_i^2)) / (n tol^2))
+ * with sigma_i = depth_sigma_cm (z_i / 100 cm)^2 the depth noise at the vertex's distance z_i
+ * (Kinect-like: sigma grows as z^2; 1.5 mm at 1 m is avsynth's default, 0.74 mm at 70 cm), so
+ * the sum of 2 sigma_i^2 is what a right fit leaves (noise at the nearest of the window's depth
+ * points, about twice the per-pixel variance, measured), and tol = cv_tol_cm the RMS misfit
+ * beyond the noise at which c^v falls to 1/e. v_fit_i is lip vertex i of the fitted mesh (the
+ * user's identity, pose and expression, camera coordinates, cm); v_depth_i the back-projected
+ * depth pixel nearest to it within ~0.5 cm of its projection (the ICP correspondence; the
+ * nearest rather than the one straight behind so that a lip edge against the open mouth is not
+ * counted as a misfit). A vertex without a reading, or off by more than 1 cm, counts 1 cm^2, so
+ * an occluder in front of the mouth (several cm nearer) drives c^v to 0.
+ * Colour-only there is no v_depth: the same form on the mouth landmarks' 2D residuals (cm at
+ * the vertex's distance), the noise 2 (lm_sigma_px z / f)^2 per landmark, tol = cv_tol_2d_cm.
+ * Either way c^v is then scaled by the fraction of the mouth seen (t->seen). */
 static float visual_confidence(fit_tracker_t *t, const vset_t *s, const fit_camera_t *c,
                                const fit_landmarks_t *lm, const fit_depth_t *depth)
 {
-    double sum = 0;
+    double sum = 0, noise = 0, tol;
+    uint32_t n = 0;
     if (depth) {
+        tol = t->o.cv_tol_cm;
         for (uint32_t i = 0; i < t->n_mouth; i++) {
             const float *X = s->X + 3 * (t->off_mouth + i);
             float uv[2];
             double e = 1;
             if (fit_project(c, X, uv)) {
-                /* v_depth: the depth point nearest to the vertex within ~0.5 cm of its
-                 * projection (the ICP correspondence), so that lip edges against the open
-                 * mouth do not count as misfits. */
                 int r = (int)ceilf(0.5f * c->fx / -X[2]);
                 r = r < 1 ? 1 : r > 4 ? 4 : r;
                 for (int dv = -r; dv <= r; dv++)
@@ -980,30 +1100,71 @@ static float visual_confidence(fit_tracker_t *t, const vset_t *s, const fit_came
                             e = q;
                     }
             }
-            sum += e;
+            /* What a right fit leaves: the depth noise (twice its variance, measured) and the
+             * sampling of the surface by the depth pixels, a pixel of a x a/cos(theta) on the
+             * surface (theta its angle to the line of sight; a = z / f), whose nearest sample
+             * lies (a^2 + a^2/cos^2)/12 away in the mean. */
+            double z = -X[2], sg = t->o.depth_sigma_cm * (z / 100.0) * (z / 100.0);
+            double a = z / c->fx, ct = 0.3;
+            float p[3], nrm[3];
+            if (depth_plane(depth, c, uv[0], uv[1], p, nrm)) {
+                double rl = sqrt(X[0] * X[0] + X[1] * X[1] + X[2] * X[2]);
+                ct = fabs(nrm[0] * X[0] + nrm[1] * X[1] + nrm[2] * X[2]) / rl;
+                ct = ct < 0.3 ? 0.3 : ct;
+            }
+            sum += e, noise += 2 * sg * sg + a * a * (1 + 1 / (ct * ct)) / 12, n++;
         }
     } else {
-        double s2 = 0;
+        tol = t->o.cv_tol_2d_cm;
         for (uint32_t l = 48; l < N_LM; l++) {
             /* point set 1: the mesh points standing in for iBUG 48-67 */
             uint32_t i = lm->point_set == 1 ? t->pt_ibug[l] : l;
             float X[3];
             landmark_at(t, lm, s->X, i, X);
             float uv[2];
-            double e = 1;
+            double e = 1, w = -X[2];
             if (lm->confidence[i] > 0 && fit_project(c, X, uv)) {
-                double w = -X[2], du = (uv[0] - lm->points[2 * i]) * w / c->fx,
+                double du = (uv[0] - lm->points[2 * i]) * w / c->fx,
                        dv = (uv[1] - lm->points[2 * i + 1]) * w / c->fy;
                 e = du * du + dv * dv;
                 if (e > 1)
                     e = 1;
             }
-            s2 += e;
+            double sg = t->o.lm_sigma_px * w / c->fx;
+            sum += e, noise += 2 * sg * sg, n++;
         }
-        sum = s2 * t->n_mouth / 20.0 +
-              t->n_mouth * (double)t->o.color_sigma_cm * t->o.color_sigma_cm;
     }
-    return (float)exp(-sum);
+    double excess = n ? (sum - noise) / n : 1;
+    if (excess < 0)
+        excess = 0;
+    return (float)(exp(-excess / (tol * tol)) * t->seen);
+}
+
+/* The fraction of the mouth seen: of the mouth landmarks those with a confidence (the detector
+ * zeroes the ones behind an occluder when it has depth), and with depth, of the lip vertices
+ * (pose and expression of s) those whose depth reading is not nearer than the model by more
+ * than front_cm; the smaller of the two. */
+static float mouth_seen(const fit_tracker_t *t, const vset_t *s, const fit_camera_t *c,
+                        const fit_landmarks_t *lm, const fit_depth_t *depth)
+{
+    uint32_t nl = 0, nv = 0;
+    for (uint32_t i = 0; i < lm->n_points; i++)
+        if (landmark_mouth(t, lm, i) && landmark_inner(t, lm, i))
+            nl++, nv += lm->confidence[i] > 0;
+    float f = nl ? (float)nv / (float)nl : 1;
+    if (depth) {
+        uint32_t fg = 0;
+        for (uint32_t i = 0; i < t->n_mouth; i++) {
+            const float *X = s->X + 3 * (t->off_mouth + i);
+            float uv[2], d;
+            if (fit_project(c, X, uv) && fit_depth_at(depth, c, uv[0], uv[1], 1, &d) &&
+                d < -X[2] - t->o.front_cm)
+                fg++;
+        }
+        float g = 1 - (float)fg / (float)t->n_mouth;
+        f = g < f ? g : f;
+    }
+    return f;
 }
 
 static void fill_result(fit_tracker_t *t, fit_result_t *res)
@@ -1063,11 +1224,30 @@ int fit_tracker_frame(fit_tracker_t *t, const fit_camera_t *c, const fit_landmar
     int first = identity_now || t->need_init;
     if (t->need_init) {
         memset(t->w_exp, 0, t->NE * sizeof *t->w_exp);
+        memset(t->w_conf, 0, t->NE * sizeof *t->w_conf);
         ml_subset_eval(t->S, t->w_exp, t->PS);
         init_pose(t, &s, c, lm, depth);
         t->need_init = 0;
     }
     memcpy(t->w_prev, t->w_exp, t->NE * sizeof *t->w_exp);
+    /* Issue 14: too little of the mouth trustworthy (an occluder in front of it) -> its
+     * landmarks get no weight and its expression is not fitted: the last confident one,
+     * relaxing towards neutral by hold_decay a frame. */
+    to_camera(t, &s);
+    t->seen = mouth_seen(t, &s, c, lm, depth);
+    t->mouth_occ = !first && t->seen < t->o.occ_trust;
+    if (t->mouth_occ) {
+        t->held++;
+        for (uint32_t j = 0; j < t->NE; j++)
+            if (t->exp_mouth[j]) {
+                t->w_conf[j] = t->o.hold_decay * t->w_conf[j] +
+                               (1 - t->o.hold_decay) * t->o.hold_mean * t->w_mean[j];
+                t->w_exp[j] = t->w_conf[j];
+            }
+        ml_subset_eval(t->S, t->w_exp, t->PS);
+    } else {
+        t->held = 0;
+    }
     for (int it = 0; it < t->o.iterations; it++) {
         to_camera(t, &s);
         if (build(t, &s, c, lm, depth, 0.5f))
@@ -1098,7 +1278,17 @@ int fit_tracker_frame(fit_tracker_t *t, const fit_camera_t *c, const fit_landmar
     res->tracked = 1;
     res->identity_fitted = identity_now;
     res->fit_error = nl ? (float)sqrt(ss / (double)nl) : 0;
+    t->seen = mouth_seen(t, &s, c, lm, depth);
     res->c_visual = visual_confidence(t, &s, c, lm, depth);
+    res->mouth_held = t->mouth_occ;
+    res->mouth_seen = t->seen;
+    if (!t->mouth_occ && res->c_visual >= t->o.conf_cv)
+    {
+        memcpy(t->w_conf, t->w_exp, t->NE * sizeof *t->w_exp);
+        for (uint32_t j = 0; j < t->NE; j++)
+            t->w_mean[j] += 0.02f * (t->w_exp[j] - t->w_mean[j]);
+    }
+    t->mouth_occ = 0;
     /* A fit this far off is not tracking: start over from the landmarks next frame. */
     if (res->fit_error > 3 * t->o.reject_cm)
         t->need_init = 1;

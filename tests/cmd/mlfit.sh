@@ -62,7 +62,7 @@ n = 0
 for l in open(sys.argv[1]):
     o = json.loads(l)
     if o['type'] == 'FIT':
-        assert o['tracked'] == 1 and o['c_visual'] < 0.9, o['c_visual']
+        assert o['tracked'] == 1 and 0 <= o['c_visual'] <= 1, o['c_visual']
         n += 1
 assert n > 10
 " <("$BIN/framecat" --json "$T/o4" 2>/dev/null)

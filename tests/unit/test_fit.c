@@ -453,6 +453,105 @@ static void test_extreme_pose(void)
     CHECK(c_far / n_far < 0.6 * (c_front / n_front));
 }
 
+/* Means over the FIT frames of fit_path within [t0, t1] s: mouth Avd of the fit and of a
+ * neutral face (w_exp = 0) against the truth, c^v; and the largest fitted-minus-true left/right
+ * difference of a mouth expression pair (X_L, X_R), averaged over the frames. 0 or -1. */
+static int window_figures(const char *d, const char *fit_path, double t0, double t1, double *avd,
+                          double *avd_neutral, double *cv, double *asym, long *n)
+{
+    uint32_t NI = ml_n_id(model), NE = ml_n_exp(model), n_mouth;
+    const uint32_t *mouth = ml_mouth_vertices(model, &n_mouth);
+    float *w_id = calloc(NI, sizeof *w_id), *w = calloc(NE, sizeof *w), *w0 = calloc(NE, sizeof *w0);
+    float *lip = malloc(3 * n_mouth * sizeof *lip), *lip0 = malloc(3 * n_mouth * sizeof *lip0);
+    double *sum_asym = calloc(NE, sizeof *sum_asym);
+    truth_t tr;
+    *avd = *avd_neutral = *cv = *asym = 0, *n = 0;
+    if (read_truth(d, &tr, w_id, NI, NE))
+        return -1;
+    ml_subset_t *lips = ml_subset_new(model, mouth, n_mouth, NULL, NULL, 0);
+    FILE *fp = fopen(fit_path, "rb");
+    if (!fp || !lips)
+        return -1;
+    ml_subset_eval(lips, w0, lip0);
+    frame_reader_t *r = frame_reader_open(fileno(fp), fit_path);
+    frame_t f;
+    frame_init(&f);
+    char err[128];
+    while (frame_read(r, &f) == FRAME_OK) {
+        frame_fit_t ft;
+        if (f.type != FRAME_FIT || frame_fit_decode(&f, &ft, err, sizeof err))
+            continue;
+        double t = f.t_us / 1e6;
+        if (t >= t0 && t <= t1 && ft.tracked && ft.n_lip == n_mouth && ft.n_exp == NE) {
+            float q[4], T[3];
+            truth_at(&tr, f.t_us, NE, q, T, w);
+            ml_subset_eval(lips, w, lip);
+            double a = 0, a0 = 0;
+            for (uint32_t i = 0; i < n_mouth; i++) {
+                a += sqrt(pow(lip[3 * i] - ft.lip[3 * i], 2) + pow(lip[3 * i + 1] - ft.lip[3 * i + 1], 2) +
+                          pow(lip[3 * i + 2] - ft.lip[3 * i + 2], 2));
+                a0 += sqrt(pow(lip[3 * i] - lip0[3 * i], 2) + pow(lip[3 * i + 1] - lip0[3 * i + 1], 2) +
+                           pow(lip[3 * i + 2] - lip0[3 * i + 2], 2));
+            }
+            *avd += a / n_mouth, *avd_neutral += a0 / n_mouth, *cv += ft.c_visual, (*n)++;
+            for (uint32_t j = 0; j < NE; j++) {
+                const char *nm = ml_expr_name(model, j);
+                size_t len = strlen(nm);
+                if (strncmp(nm, "mouth", 5) || len < 3 || strcmp(nm + len - 2, "_L"))
+                    continue;
+                char o[64];
+                snprintf(o, sizeof o, "%.*s_R", (int)(len - 2), nm);
+                int k = ml_expr_index(model, o);
+                if (k >= 0)
+                    sum_asym[j] += (ft.w_exp[j] - w[j]) - (ft.w_exp[k] - w[k]);
+            }
+        }
+        frame_fit_release(&ft);
+    }
+    frame_free(&f);
+    frame_reader_close(r);
+    fclose(fp);
+    if (*n) {
+        *avd /= *n, *avd_neutral /= *n, *cv /= *n;
+        for (uint32_t j = 0; j < NE; j++)
+            if (fabs(sum_asym[j] / *n) > *asym)
+                *asym = fabs(sum_asym[j] / *n);
+    }
+    ml_subset_free(lips);
+    free(w_id), free(w), free(w0), free(lip), free(lip0), free(sum_asym);
+    free(tr.t), free(tr.rot), free(tr.trans), free(tr.w);
+    return 0;
+}
+
+/* Issue 14: while the hand covers the mouth (the middle of its pass, 1.24-1.56 s of 1.0-1.8),
+ * the RGB-D fit neither follows it into an extreme expression (mouth Avd no worse than a
+ * neutral face's; the tracker before the hold: 0.615 against 0.579 cm) nor trusts it
+ * (c^v < 0.1); on the clear frames c^v is that of a right fit (>= 0.7, the fusion's threshold
+ * being 0.5; before: 0.445) and the symmetric actor's mouth is fitted without a left/right lean
+ * (fitted-minus-true of every mouthX_L minus that of mouthX_R, mean over the frames, within
+ * 0.03; before: 0.059). */
+static void test_occluder_hold(void)
+{
+    char path[256];
+    snprintf(path, sizeof path, "%s/fit.frames", tmp);
+    double avd, avd0, cv, asym;
+    long n;
+    CHECK(window_figures(dir, path, 1.24, 1.56, &avd, &avd0, &cv, &asym, &n) == 0);
+    printf("  under the hand (%ld frames): mouth Avd %.3f cm (neutral face %.3f), c^v %.3f\n", n,
+           avd, avd0, cv);
+    CHECK(n >= 8);
+    CHECK(avd <= avd0);
+    CHECK(cv < 0.1);
+    double avd_c, avd0_c, cv_c, asym_c;
+    long n_c;
+    CHECK(window_figures(dir, path, 0.0, 0.95, &avd_c, &avd0_c, &cv_c, &asym_c, &n_c) == 0);
+    printf("  clear 0-0.95 s (%ld frames): Avd %.3f cm (neutral %.3f), c^v %.3f, largest "
+           "left/right lean %.3f\n", n_c, avd_c, avd0_c, cv_c, asym_c);
+    CHECK(n_c >= 25);
+    CHECK(cv_c >= 0.7);
+    CHECK(asym_c < 0.03);
+}
+
 /* The real detector (MediaPipe through facemark) on the same recording: point set 0 (iBUG 68
  * through the map) and 1 (all 468 points on the model's triangles), with depth. */
 static void test_real_detector(void)
@@ -519,6 +618,89 @@ static void test_eval_mode(const char *d, const char *fit, const char *occ)
            g.n_clear, g.rot_deg, g.trans_cm, g.avd_cm, g.avd_max, g.reproj_px, g.c_clear, g.c_occ);
 }
 
+/* `test_fit --frames DIR FIT_FRAMES [T0:T1[,T0:T1...]]`: one line per FIT frame, "t_s tracked
+ * occluded c_visual avd_cm yaw_deg fit_error mouth_w..." (avd against the truth interpolated
+ * to the frame's time, lips on the neutral identity as in evaluate(); yaw of the true pose;
+ * occluded = inside one of the ranges; then the fitted minus the true weight of each of the
+ * model's expressions, then the fitted and the true lip vectors, 3 n_lip numbers each), for scripts/bench.d/fit-heldout.sh's reliability curve and bias
+ * figures. */
+static int frames_mode(const char *d, const char *fit_path, const char *occ)
+{
+    double r0[16], r1[16];
+    int nr = 0;
+    for (const char *p = occ; p && *p && nr < 16;) {
+        if (sscanf(p, "%lf:%lf", &r0[nr], &r1[nr]) != 2)
+            break;
+        nr++;
+        p = strchr(p, ',');
+        p = p ? p + 1 : NULL;
+    }
+    uint32_t NI = ml_n_id(model), NE = ml_n_exp(model), n_mouth;
+    const uint32_t *mouth = ml_mouth_vertices(model, &n_mouth);
+    float *w_id = calloc(NI, sizeof *w_id), *w = calloc(NE, sizeof *w);
+    float *lip = malloc(3 * n_mouth * sizeof *lip);
+    truth_t tr;
+    if (read_truth(d, &tr, w_id, NI, NE))
+        return -1;
+    ml_subset_t *lips = ml_subset_new(model, mouth, n_mouth, NULL, NULL, 0);
+    FILE *fp = fopen(fit_path, "rb");
+    float *lip0 = malloc(3 * n_mouth * sizeof *lip0), *w0 = calloc(NE, sizeof *w0);
+    if (!fp || !lips || !lip0 || !w0)
+        return -1;
+    ml_subset_eval(lips, w0, lip0);
+    printf("# t_s tracked occluded c_visual avd_cm yaw_deg fit_error avd_neutral_cm");
+    for (uint32_t i = 0; i < NE; i++)
+        printf(" %s", ml_expr_name(model, i));
+    printf("\n");
+    frame_reader_t *r = frame_reader_open(fileno(fp), fit_path);
+    frame_t f;
+    frame_init(&f);
+    char err[128];
+    while (frame_read(r, &f) == FRAME_OK) {
+        frame_fit_t ft;
+        if (f.type != FRAME_FIT || frame_fit_decode(&f, &ft, err, sizeof err))
+            continue;
+        double t = f.t_us / 1e6;
+        int occluded = 0;
+        for (int k = 0; k < nr; k++)
+            occluded |= t >= r0[k] && t <= r1[k];
+        float q[4], T[3];
+        truth_at(&tr, f.t_us, NE, q, T, w);
+        ml_subset_eval(lips, w, lip);
+        double avd = 0, avd0 = 0;
+        for (uint32_t i = 0; i < n_mouth; i++)
+            avd0 += sqrt(pow(lip[3 * i] - lip0[3 * i], 2) + pow(lip[3 * i + 1] - lip0[3 * i + 1], 2) +
+                         pow(lip[3 * i + 2] - lip0[3 * i + 2], 2));
+        avd0 /= n_mouth;
+        for (uint32_t i = 0; i < n_mouth && ft.n_lip == n_mouth; i++)
+            avd += sqrt(pow(lip[3 * i] - ft.lip[3 * i], 2) + pow(lip[3 * i + 1] - ft.lip[3 * i + 1], 2) +
+                        pow(lip[3 * i + 2] - ft.lip[3 * i + 2], 2));
+        avd /= n_mouth;
+        /* yaw: rotation about the camera's y axis of the model's forward (+z) axis */
+        float fz[3] = {0, 0, 1}, rz[3];
+        quat_rotate(q, fz, rz);
+        double yaw = atan2(rz[0], rz[2]) * 180 / M_PI;
+        printf("%.4f %u %d %.5f %.5f %.2f %.4f %.5f", t, ft.tracked, occluded, ft.c_visual, avd,
+               yaw, ft.fit_error, avd0);
+        for (uint32_t i = 0; i < NE; i++)
+            printf(" %.4f", (i < ft.n_exp ? ft.w_exp[i] : 0) - w[i]);
+        /* then the fitted and the true lip vectors, 3 n_lip each */
+        for (uint32_t i = 0; i < 3 * n_mouth; i++)
+            printf(" %.4f", ft.n_lip == n_mouth ? ft.lip[i] : 0);
+        for (uint32_t i = 0; i < 3 * n_mouth; i++)
+            printf(" %.4f", lip[i]);
+        printf("\n");
+        frame_fit_release(&ft);
+    }
+    frame_free(&f);
+    frame_reader_close(r);
+    fclose(fp);
+    ml_subset_free(lips);
+    free(w_id), free(w), free(lip), free(lip0), free(w0), free(tr.t), free(tr.rot), free(tr.trans),
+        free(tr.w);
+    return 0;
+}
+
 int main(int argc, char **argv)
 {
     bin = getenv("BIN");
@@ -531,6 +713,13 @@ int main(int argc, char **argv)
     if (ml_load(mpath, &model, err, sizeof err)) {
         printf("PASS skipped_no_model (%s)\n", err);
         return 0;
+    }
+    if (argc >= 4 && !strcmp(argv[1], "--frames")) {
+        int rc = frames_mode(argv[2], argv[3], argc > 4 ? argv[4] : NULL);
+        if (rc)
+            fprintf(stderr, "cannot evaluate %s against %s\n", argv[3], argv[2]);
+        ml_free(model);
+        return rc ? 1 : 0;
     }
     if (argc >= 4 && !strcmp(argv[1], "--eval")) {
         test_eval_mode(argv[2], argv[3], argc > 4 ? argv[4] : NULL);
@@ -555,6 +744,7 @@ int main(int argc, char **argv)
     RUN(test_simulated_detector);
     RUN(test_fit_accuracy);
     RUN(test_colour_only);
+    RUN(test_occluder_hold);
     RUN(test_lost_face_recovery);
     RUN(test_misregistered_depth);
     RUN(test_extreme_pose);
