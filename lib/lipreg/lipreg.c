@@ -42,6 +42,8 @@ struct lipreg {
     uint64_t N;
     double n_lip; /* vertices in a v row (dim_v / 3) */
     float *v0, *w0;
+    float *wavg;  /* the averaged output (o.average > 1) */
+    double *Dbuf; /* Eq. 3 per candidate of the current frame */
     uint64_t *idx;
     float *dist2;
     cand_t *cand; /* the current frame's candidates (up to 2K) */
@@ -70,6 +72,7 @@ void lipreg_opts_default(lipreg_opts_t *o)
         .checks = 128,
         .full_search = 0,
         .mode = LIPREG_FUSED,
+        .average = 1,
     };
 }
 
@@ -116,6 +119,10 @@ lipreg_t *lipreg_new(const avdb_t *db, const float *v_neutral, const lipreg_opts
                 "exactly with --checks 0 or --full-search)");
         return NULL;
     }
+    if (o->average < 1 || o->average > 2 * LIPREG_MAX_K) {
+        err_set(err, errsz, "average = %d out of range 1..%d", o->average, 2 * LIPREG_MAX_K);
+        return NULL;
+    }
     lipreg_t *r = calloc(1, sizeof *r);
     if (!r) {
         err_set(err, errsz, "out of memory");
@@ -133,7 +140,9 @@ lipreg_t *lipreg_new(const avdb_t *db, const float *v_neutral, const lipreg_opts
     r->idx = malloc(sizeof(uint64_t) * (size_t)o->K);
     r->dist2 = malloc(sizeof(float) * (size_t)o->K);
     r->cand = malloc(sizeof(cand_t) * (size_t)(2 * o->K + 1));
-    if (!r->v0 || !r->w0 || !r->idx || !r->dist2 || !r->cand) {
+    r->wavg = calloc(r->ne ? r->ne : 1, sizeof(float));
+    r->Dbuf = malloc(sizeof(double) * (size_t)(2 * o->K + 1));
+    if (!r->v0 || !r->w0 || !r->idx || !r->dist2 || !r->cand || !r->wavg || !r->Dbuf) {
         lipreg_free(r);
         err_set(err, errsz, "out of memory");
         return NULL;
@@ -161,6 +170,8 @@ void lipreg_free(lipreg_t *r)
     free(r->idx);
     free(r->dist2);
     free(r->cand);
+    free(r->wavg);
+    free(r->Dbuf);
     free(r);
 }
 
@@ -389,6 +400,26 @@ static void fill_out(const lipreg_t *r, const frame_info_t *fi, const cand_t *c,
     out->w = c->k == LIPREG_NEUTRAL ? r->w0 : avdb_w(r->db, c->k);
 }
 
+/* The mean w of the centre frames of the o.average candidates of smallest Dbuf (a KNN mean
+ * on top of the greedy choice: less jitter between near-equal candidates). */
+static const float *average_best(lipreg_t *r)
+{
+    int m = r->o.average < r->n_cand ? r->o.average : r->n_cand;
+    memset(r->wavg, 0, sizeof(float) * r->ne);
+    uint8_t used[2 * LIPREG_MAX_K + 1] = {0};
+    for (int n = 0; n < m; n++) {
+        int b = -1;
+        for (int i = 0; i < r->n_cand; i++)
+            if (!used[i] && (b < 0 || r->Dbuf[i] < r->Dbuf[b]))
+                b = i;
+        used[b] = 1;
+        const float *w = r->cand[b].k == LIPREG_NEUTRAL ? r->w0 : avdb_w(r->db, r->cand[b].k);
+        for (uint32_t j = 0; j < r->ne; j++)
+            r->wavg[j] += w[j] / (float)m;
+    }
+    return r->wavg;
+}
+
 /* ---- greedy search ---------------------------------------------------------------------- */
 
 int lipreg_push(lipreg_t *r, const lipreg_frame_t *in, lipreg_out_t *out, char *err,
@@ -409,12 +440,15 @@ int lipreg_push(lipreg_t *r, const lipreg_frame_t *in, lipreg_out_t *out, char *
                 best = i;
         bestD = r->cand[best].d;
         r->seg_first_d = bestD;
+        for (int i = 0; i < r->n_cand; i++)
+            r->Dbuf[i] = r->cand[i].d;
     } else {
         /* Eq. 3 with p fixed to the previous choice. */
         bestD = DBL_MAX;
         for (int i = 0; i < r->n_cand; i++) {
             double D = (double)r->prev.d + r->cand[i].d +
                        r->o.alpha * dis(r, &r->prev, &r->cand[i], fi.delta);
+            r->Dbuf[i] = D;
             if (D < bestD)
                 bestD = D, best = i;
         }
@@ -424,6 +458,8 @@ int lipreg_push(lipreg_t *r, const lipreg_frame_t *in, lipreg_out_t *out, char *
     r->prev = r->cand[best];
     r->have_prev = 1;
     fill_out(r, &fi, &r->cand[best], bestD, r->n_cand, out);
+    if (r->o.average > 1 && r->n_cand > 1)
+        out->w = average_best(r);
     return LIPREG_OK;
 }
 

@@ -59,6 +59,9 @@ typedef struct {
     int checks;              /* FLANN search effort (leaves visited); <= 0 exact scan */
     int full_search;         /* exact Eq. 1 over all N frames instead of the two KD-trees */
     lipreg_mode_t mode;
+    int average;             /* greedy output: the mean of the centre frames' w of the
+                                `average` candidates of smallest Eq. 3 (1 = the paper: the
+                                chosen one alone); the path still follows the best one */
 } lipreg_opts_t;
 
 /* The paper's values: K 20, f 2, alpha 5, beta_scale 2.7, silence 0.4, c^v 0.5; checks 128. */
