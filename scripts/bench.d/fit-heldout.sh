@@ -1,0 +1,112 @@
+#!/usr/bin/env bash
+# Visual tracking on a held-out avsynth actor (issues 10 and 14; seed 5101, a seed the lib/fit
+# defaults were not tuned on: they were tuned on seeds 4711 and 4712), with the real detector
+# (facemark's default, 468 points): 12 s of the awb voice reading CMU ARCTIC prompts 1081-1083,
+# head yaw up to +-35 deg, a hand passing over the mouth 4.0-6.0 s (over it fully 4.6-5.4 s,
+# "covered"), 640x480.
+#  - RGB-D: `kinect-grab --replay DIR | facemark | mlfit`;
+#  - colour-only as a webcam delivers it: color/*.png to H.264 (crf 28, 30 fps), replayed with
+#    the camera's field of view, `| facemark | mlfit --no-depth`.
+# Per mode one JSON line ($BUILD/tests/test_fit --frames gives the per-frame figures against the
+# truth, lips on the neutral identity): clear-frame mouth Avd (cm, mean over the 49 lip
+# vertices) and Cor (Pearson correlation over time of each lip coordinate, mean), the fraction
+# of clear frames whose Avd is below 0.25 cm ("right"), mean c^v on clear frames (all, |yaw| <
+# 15 deg, |yaw| >= 15), over the occlusion range and the covered part, the AUC of c^v separating
+# clear frames from covered ones and from the whole range, mouth Avd over the range and the
+# covered part with a neutral face's for comparison, the largest mean left/right lean of a mouth
+# pair (fitted minus true of X_L minus that of X_R), and the reliability curve of c^v: per bin
+# of width 0.1, [bin start, frames, fraction with Avd < 0.25 cm] (Eq. 2's meaning: c^v = the
+# probability that the mouth fit is right). Also mlfit's CPU ms per frame (--stats).
+# Targets: issue 14 (RGB-D): clear Avd <= 0.18 cm, Cor >= 0.65, c^v >= 0.7 clear and <= 0.3
+# occluded, AUC >= 0.97, covered Avd no worse than a neutral face's (<= 0.40 cm), <= 2.5 ms;
+# issue 10 (colour-only): clear Avd <= 0.20 cm, Cor >= 0.6, c^v >= 0.7 clear, <= 0.3
+# occluded, AUC >= 0.95. Skips (one JSON line) without the face models or ffmpeg.
+set -euo pipefail
+cd "${AVFACE_ROOT:-$(cd "$(dirname "$0")/../.." && pwd)}"
+export AVFACE_ROOT=$PWD
+B=${BIN:-bin}
+models=${AVFACE_MODELS:-build/models}
+if [ ! -f "$models/face_landmark.tflite" ] || ! command -v ffmpeg >/dev/null; then
+    echo '{"name":"fit-heldout","skipped":"no face models (scripts/fetch-face-models) or no ffmpeg"}'
+    exit 0
+fi
+prompts=${AVFACE_SHARED:-../shared}/speech/cmuarctic.data
+[ -f "$prompts" ] || prompts=/work/shared/speech/cmuarctic.data
+if [ ! -f "$prompts" ]; then
+    echo '{"name":"fit-heldout","skipped":"no CMU ARCTIC prompts (shared/speech/cmuarctic.data)"}'
+    exit 0
+fi
+BD=${BUILD:-build}
+make -s BUILD="$BD" "$BD/tests/test_fit" >&2 || [ -x "$BD/tests/test_fit" ]
+tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
+rec=$tmp/rec
+"$B/avsynth" -q --out "$rec" --count 3 --seed 5101 --render --yaw 35 --occlude 4:6 --voice awb \
+    --prompts "$prompts" --first 1080
+fov=$(python3 -c "import json, math; c = json.load(open('$rec/camera.json')); print(2 * math.degrees(math.atan(c['width'] / 2 / c['fx'])))")
+ffmpeg -loglevel error -y -framerate 30 -i "$rec/color/%06d.png" -i "$rec/audio.wav" \
+    -c:v libx264 -crf 28 -pix_fmt yuv420p "$tmp/take.mp4"
+for mode in rgbd colour; do
+    if [ $mode = rgbd ]; then
+        "$B/kinect-grab" --replay "$rec" | "$B/facemark" >"$tmp/lm"
+        opt=""
+    else
+        "$B/kinect-grab" --replay "$tmp/take.mp4" --fov "$fov" 2>/dev/null | "$B/facemark" >"$tmp/lm"
+        opt="--no-depth"
+    fi
+    "$B/mlfit" $opt --drop-input --stats <"$tmp/lm" >"$tmp/fit" 2>"$tmp/stats"
+    cpu=$(sed -n 's/.*fit \([0-9.]*\) ms per frame.*/\1/p' "$tmp/stats")
+    "$BD/tests/test_fit" --frames "$rec" "$tmp/fit" 4:6 >"$tmp/pf"
+    python3 - "$tmp/pf" "$mode" "${cpu:-0}" <<'PY'
+import json, sys
+lines = open(sys.argv[1]).read().splitlines()
+names = lines[0].split()[9:]
+NE = len(names)
+rows = [list(map(float, l.split())) for l in lines[1:] if l.strip()]
+def mean(a): return sum(a) / len(a) if a else float('nan')
+T, TR, OCC, CV, AVD, YAW, AVD0 = 0, 1, 2, 3, 4, 5, 7
+clear = [r for r in rows if r[TR] > 0 and r[OCC] == 0]
+occ = [r for r in rows if r[TR] > 0 and r[OCC] == 1]
+cov = [r for r in occ if 4.6 <= r[T] <= 5.4]
+def auc(pos, neg):
+    if not pos or not neg: return None
+    s = sum(1 if p > n else 0.5 if p == n else 0 for p in pos for n in neg)
+    return round(s / len(pos) / len(neg), 3)
+def cor(rs):
+    m = (len(rs[0]) - 8 - NE) // 2
+    cs = []
+    for k in range(m):
+        a = [r[8 + NE + k] for r in rs]; b = [r[8 + NE + m + k] for r in rs]
+        ma, mb = mean(a), mean(b)
+        sab = sum((x - ma) * (y - mb) for x, y in zip(a, b))
+        saa = sum((x - ma) ** 2 for x in a); sbb = sum((y - mb) ** 2 for y in b)
+        if saa > 0 and sbb > 0: cs.append(sab / (saa * sbb) ** .5)
+    return mean(cs)
+tracked = [r for r in rows if r[TR] > 0]
+rel = []
+for k in range(10):
+    b = [r for r in tracked if k / 10 <= r[CV] < (k + 1) / 10 or (k == 9 and r[CV] >= 1)]
+    if b: rel.append([k / 10, len(b), round(mean([r[AVD] < .25 for r in b]), 3)])
+lean = 0
+for i, n in enumerate(names):
+    if n.startswith('mouth') and n.endswith('_L') and n[:-2] + '_R' in names:
+        j = names.index(n[:-2] + '_R')
+        lean = max(lean, abs(mean([r[8 + i] - r[8 + j] for r in clear])))
+r3 = lambda x: round(x, 3)
+print(json.dumps({
+    'name': 'fit-heldout-640x480-' + sys.argv[2], 'detector': 'facemark (468 points)',
+    'frames': len(rows), 'tracked': len(tracked),
+    'avd_clear_cm': r3(mean([r[AVD] for r in clear])), 'cor_clear': r3(cor(clear)),
+    'right_fraction_clear': r3(mean([r[AVD] < .25 for r in clear])),
+    'c_visual_clear': r3(mean([r[CV] for r in clear])),
+    'c_visual_frontal': r3(mean([r[CV] for r in clear if abs(r[YAW]) < 15])),
+    'c_visual_turned': r3(mean([r[CV] for r in clear if abs(r[YAW]) >= 15])),
+    'c_visual_occluded': r3(mean([r[CV] for r in occ])), 'c_visual_covered': r3(mean([r[CV] for r in cov])),
+    'auc_occluded': auc([r[CV] for r in clear], [r[CV] for r in occ]),
+    'auc_covered': auc([r[CV] for r in clear], [r[CV] for r in cov]),
+    'avd_occluded_cm': r3(mean([r[AVD] for r in occ])), 'avd_covered_cm': r3(mean([r[AVD] for r in cov])),
+    'avd_neutral_face_covered_cm': r3(mean([r[AVD0] for r in cov])),
+    'max_left_right_lean': r3(lean),
+    'reliability_avd_below_0.25cm': rel,
+    'mlfit_fit_cpu_ms_per_frame': float(sys.argv[3])}))
+PY
+done
