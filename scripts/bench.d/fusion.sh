@@ -39,9 +39,15 @@ front() {
     "${src[@]}" | "$B/plp-extract" | "$B/dnn-pspp" --model "$model" | "$B/facemark" |
         "$B/mlfit" "${fit[@]}" --drop-input
 }
-modes=(greedy dp audio-only visual-only visual-knn blend full-search)
+# greedy/dp/full-search: the paper's Sec. 5.3 exactly; greedy-avg10: the greedy path with the
+# output averaged over the 10 best candidates of Eq. 3 (lipregress --average 10, chosen on the
+# `tune` take, not on these).
+modes=(greedy greedy-avg10 dp audio-only audio-only-avg10 visual-only visual-knn blend full-search)
 mode_opts() {
-    case $1 in greedy) ;; dp) echo --dp ;; full-search) echo --full-search ;; *) echo "--$1" ;; esac
+    case $1 in
+    greedy) ;; greedy-avg10) echo --average 10 ;; audio-only-avg10) echo --audio-only --average 10 ;;
+    dp) echo --dp ;; full-search) echo --full-search ;; *) echo "--$1" ;;
+    esac
 }
 for t in "${takes[@]}"; do
     for cam in rgbd colour; do
@@ -91,7 +97,7 @@ fi
 python3 - "$W" "${takes[@]}" <<'EOF'
 import json, re, sys
 W, takes = sys.argv[1], sys.argv[2:]
-modes = ["greedy", "dp", "audio-only", "visual-only", "visual-knn", "blend", "full-search"]
+modes = ["greedy", "greedy-avg10", "dp", "audio-only", "audio-only-avg10", "visual-only", "visual-knn", "blend", "full-search"]
 def load(path):
     out = {}
     try:
@@ -130,7 +136,7 @@ for cam in ("rgbd", "colour"):
                           "segments": p, "lipregress_ms_per_frame": round(max(ms), 3) if ms else None,
                           "AvE": round(sum(ave) / len(ave), 4) if ave else None}))
     for t in takes:
-        for m in ("greedy", "visual-only"):
+        for m in ("greedy", "greedy-avg10", "visual-only", "audio-only"):
             print(json.dumps({"name": "fusion-take", "take": t, "camera": cam, "mode": m,
                               "segments": load(f"{W}/{t}-{cam}-{m}.json")}))
 print(json.dumps({"name": "fusion-acoustic", "camera": "rgbd",
