@@ -150,7 +150,9 @@ void fit_tracker_free(fit_tracker_t *t);
 /* Fit one video frame: landmarks lm on the colour image with intrinsics colour, and the
  * registered depth (NULL: colour-only, fit to the 2D landmarks under perspective with lower
  * c^v). Later frames fit pose and expression. A lost face (score below min_score, or too few points) gives
- * tracked 0, c_visual 0 and the last pose; the next detection re-initialises the pose.
+ * tracked 0, c_visual 0 and the last pose; the next detection re-initialises the pose. When
+ * an occluder hides the mouth (RGB-D: depth nearer than the face, or landmarks the detector
+ * zeroed) the mouth expression is held (mouth_held 1) and c^v falls with the mouth seen.
  * The first opts.id_frames frames with a face fit the identity (their estimates averaged),
  * so the user must hold a neutral expression for them (0.1 s at 30 fps by default).
  * Returns 0, FIT_EARG (point set or sizes not supported, point set 1 without a mesh map) or

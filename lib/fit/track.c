@@ -18,7 +18,16 @@
  *    (projective association, ICP [Besl and McKay 1992]) and n the depth surface normal.
  * The pose step is Gauss-Newton (6x6, lightly damped), the expression step a box-constrained
  * [0, 1] quadratic solved by projected Gauss-Seidel with Tikhonov and temporal terms, the
- * identity step a Tikhonov-regularised linear solve; they alternate. */
+ * identity step a Tikhonov-regularised linear solve; they alternate.
+ * The expression priors (issue 10; measured on held-out avsynth actors, RGB-D and H.264
+ * colour-only): a strong Tikhonov term (exp_reg 5: mouth Avd 0.19 -> 0.14 cm RGB-D, 0.26 ->
+ * 0.19 colour-only on the tuning takes, Cor up too), left/right symmetry (sym_reg) and
+ * opposing pairs (pair_reg), each a small further gain.
+ * Mouth occlusion (issue 14): depth nearer than the model by front_cm is an occluder, never a
+ * correspondence; when less than occ_trust of the mouth is seen (lip vertices not behind an
+ * occluder in the depth, mouth landmarks the detector kept) the mouth landmarks get no weight
+ * and the mouth expressions are held: the last confident expression (c^v >= conf_cv) relaxing
+ * by hold_decay a frame towards the running mean of the confident ones (hold_mean). */
 #include <cblas.h>
 #include <math.h>
 #include <stdlib.h>
@@ -1282,8 +1291,7 @@ int fit_tracker_frame(fit_tracker_t *t, const fit_camera_t *c, const fit_landmar
     res->c_visual = visual_confidence(t, &s, c, lm, depth);
     res->mouth_held = t->mouth_occ;
     res->mouth_seen = t->seen;
-    if (!t->mouth_occ && res->c_visual >= t->o.conf_cv)
-    {
+    if (!t->mouth_occ && res->c_visual >= t->o.conf_cv) {
         memcpy(t->w_conf, t->w_exp, t->NE * sizeof *t->w_exp);
         for (uint32_t j = 0; j < t->NE; j++)
             t->w_mean[j] += 0.02f * (t->w_exp[j] - t->w_mean[j]);
