@@ -438,6 +438,23 @@ static void golden_scene(render_t *r)
     render_draw_hand(r, &hp, 1.0f, RENDER_MAT_HAND);
 }
 
+/* render_camera_kinect by its documented values (render.h): fx = fy = 525 * width / 640,
+ * principal point at the image centre, near 1 cm, depth 400..8000 mm. */
+static void kinect_camera_values(void)
+{
+    render_camera_t a = render_camera_kinect(640, 480), b = render_camera_kinect(64, 48);
+    CHECK(a.width == 640 && a.height == 480);
+    CHECK_NEAR(a.fx, 525, 1e-4);
+    CHECK_NEAR(a.fy, 525, 1e-4);
+    CHECK_NEAR(a.cx, 320, 1e-6);
+    CHECK_NEAR(a.cy, 240, 1e-6);
+    CHECK_NEAR(b.fx, 52.5, 1e-5);
+    CHECK_NEAR(b.cx, 32, 1e-6);
+    CHECK_NEAR(b.cy, 24, 1e-6);
+    CHECK_NEAR(a.near_cm, 1, 1e-6);
+    CHECK(a.depth_min_mm == 400 && a.depth_max_mm == 8000);
+}
+
 static void determinism(void)
 {
     build_sphere(3);
@@ -686,6 +703,7 @@ int main(int argc, char **argv)
     RUN(occlusion_order);
     RUN(wall_and_limits);
     RUN(near_clipping);
+    RUN(kinect_camera_values);
     RUN(determinism);
     RUN(golden_image);
     RUN(png_roundtrip);

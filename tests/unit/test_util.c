@@ -1,0 +1,127 @@
+/* lib/util by known answers: quaternion products and rotations of the basis (i j = k, j k = i,
+ * k i = j; 90 degrees about z takes x to y), point-segment distances on both sides of a
+ * segment and past either end, point-in-polygon, and the moments of the random generators. */
+#include <math.h>
+#include <stdint.h>
+
+#include "check.h"
+#include "util/geom.h"
+#include "util/quat.h"
+#include "util/rng.h"
+
+static void quat_basis_products(void)
+{
+    const float one[4] = {1, 0, 0, 0}, i[4] = {0, 1, 0, 0}, j[4] = {0, 0, 1, 0}, k[4] = {0, 0, 0, 1};
+    const float *want[][3] = {{i, j, k}, {j, k, i}, {k, i, j}};
+    float o[4];
+    for (int n = 0; n < 3; n++) {
+        quat_mul(want[n][0], want[n][1], o); /* a b = c */
+        for (int c = 0; c < 4; c++)
+            CHECK_NEAR(o[c], want[n][2][c], 1e-7);
+        quat_mul(want[n][1], want[n][0], o); /* b a = -c */
+        for (int c = 0; c < 4; c++)
+            CHECK_NEAR(o[c], -want[n][2][c], 1e-7);
+    }
+    quat_mul(i, i, o); /* i^2 = -1 */
+    CHECK_NEAR(o[0], -1, 1e-7);
+    quat_mul(one, j, o);
+    CHECK_NEAR(o[2], 1, 1e-7);
+    /* a general pair, by hand: (1 2 3 4)(5 6 7 8) = (-60 12 30 24) */
+    const float a[4] = {1, 2, 3, 4}, b[4] = {5, 6, 7, 8}, ab[4] = {-60, 12, 30, 24};
+    quat_mul(a, b, o);
+    for (int c = 0; c < 4; c++)
+        CHECK_NEAR(o[c], ab[c], 1e-5);
+}
+
+static void quat_rotations(void)
+{
+    const float z[3] = {0, 0, 1}, x[3] = {1, 0, 0}, v[3] = {1, 2, 3};
+    float q[4], o[3];
+    quat_from_axis_angle(z, (float)(M_PI / 2), q);
+    CHECK_NEAR(q[0], sqrt(0.5), 1e-6);
+    CHECK_NEAR(q[3], sqrt(0.5), 1e-6);
+    quat_rotate(q, x, o); /* x -> y */
+    CHECK_NEAR(o[0], 0, 1e-6);
+    CHECK_NEAR(o[1], 1, 1e-6);
+    CHECK_NEAR(o[2], 0, 1e-6);
+    quat_rotate(q, v, o); /* (1 2 3) -> (-2 1 3) */
+    CHECK_NEAR(o[0], -2, 1e-5);
+    CHECK_NEAR(o[1], 1, 1e-5);
+    CHECK_NEAR(o[2], 3, 1e-5);
+    /* two quarter turns about x compose to a half turn: (1 2 3) -> (1 -2 -3) */
+    float qx[4], qq[4];
+    quat_from_axis_angle(x, (float)(M_PI / 2), qx);
+    quat_mul(qx, qx, qq);
+    quat_rotate(qq, v, o);
+    CHECK_NEAR(o[0], 1, 1e-5);
+    CHECK_NEAR(o[1], -2, 1e-5);
+    CHECK_NEAR(o[2], -3, 1e-5);
+    /* halfway from identity to the quarter turn about z: 45 degrees */
+    const float id[4] = {1, 0, 0, 0};
+    float h[4];
+    quat_nlerp(id, q, 0.5f, h);
+    quat_rotate(h, x, o);
+    CHECK_NEAR(o[0], sqrt(0.5), 1e-5);
+    CHECK_NEAR(o[1], sqrt(0.5), 1e-5);
+}
+
+static void segment_distance(void)
+{
+    /* segment (0,0)-(4,0) */
+    CHECK_NEAR(geom_segment_distance(2, 3, 0, 0, 4, 0), 3, 1e-6);   /* above the middle */
+    CHECK_NEAR(geom_segment_distance(2, -1, 0, 0, 4, 0), 1, 1e-6);  /* below */
+    CHECK_NEAR(geom_segment_distance(7, 4, 0, 0, 4, 0), 5, 1e-6);   /* past the far end: 3-4-5 */
+    CHECK_NEAR(geom_segment_distance(-3, -4, 0, 0, 4, 0), 5, 1e-6); /* before the start */
+    CHECK_NEAR(geom_segment_distance(1, 1, 2, 2, 2, 2), sqrt(2), 1e-6); /* a point segment */
+}
+
+static void inside_polygon(void)
+{
+    const float sq[8] = {0, 0, 4, 0, 4, 4, 0, 4};
+    CHECK(geom_inside_polygon(sq, 4, 2, 2) == 1);
+    CHECK(geom_inside_polygon(sq, 4, 5, 2) == 0);
+    CHECK(geom_inside_polygon(sq, 4, 2, -0.5f) == 0);
+    /* a concave "U": the notch is outside */
+    const float u[16] = {0, 0, 6, 0, 6, 6, 4, 6, 4, 2, 2, 2, 2, 6, 0, 6};
+    CHECK(geom_inside_polygon(u, 8, 3, 4) == 0);
+    CHECK(geom_inside_polygon(u, 8, 1, 4) == 1);
+    CHECK(geom_inside_polygon(u, 8, 3, 1) == 1);
+}
+
+/* Moments over 200000 draws: uniform mean 1/2, variance 1/12; normal mean 0, variance 1 (the
+ * standard errors are ~0.0006 and ~0.003); a seed repeats its sequence. */
+static void rng_moments(void)
+{
+    rng_t r, r2;
+    rng_seed(&r, 12345);
+    const int N = 200000;
+    double s = 0, ss = 0, ns = 0, nss = 0, n4 = 0, lo = 1, hi = 0;
+    for (int i = 0; i < N; i++) {
+        double u = rng_uniform(&r), g = rng_normal(&r);
+        s += u, ss += u * u;
+        lo = fmin(lo, u), hi = fmax(hi, u);
+        ns += g, nss += g * g, n4 += g * g * g * g;
+    }
+    CHECK(lo >= 0 && hi < 1);
+    CHECK_NEAR(s / N, 0.5, 0.003);
+    CHECK_NEAR(ss / N - (s / N) * (s / N), 1.0 / 12, 0.002);
+    CHECK_NEAR(ns / N, 0, 0.01);
+    CHECK_NEAR(nss / N, 1, 0.015);
+    CHECK_NEAR(n4 / N, 3, 0.1); /* normal kurtosis */
+    double x = rng_range(&r, -2, 6);
+    CHECK(x >= -2 && x < 6);
+    rng_seed(&r, 7);
+    rng_seed(&r2, 7);
+    for (int i = 0; i < 100; i++)
+        CHECK(rng_u64(&r) == rng_u64(&r2));
+}
+
+int main(void)
+{
+    RUN(quat_basis_products);
+    RUN(quat_rotations);
+    RUN(segment_distance);
+    RUN(inside_polygon);
+    RUN(rng_moments);
+    CHECK_EXIT();
+}
