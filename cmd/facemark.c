@@ -5,7 +5,9 @@
  * data/face-mediapipe.map), or the iBUG 68 picked from them through that map (--points 68). The networks give no per-point
  * confidence, so it is the face presence score, lowered for the outline points the detector
  * slides along the silhouette, and 0 where a DEPTH frame of the same time shows something much
- * nearer than the face (an occluder), so mlfit's c^v falls under occlusion.
+ * nearer than the face (an occluder), so mlfit's c^v falls under occlusion. Without a DEPTH
+ * frame (a webcam) the mouth points' confidence is lowered instead by lib/facedet/occlusion's
+ * colour cue (an online appearance model of the lip ring; issue 10 items 2-3).
  * --simulate is a benchmark/isolation mode for synthetic recordings that projects the ground
  * truth's landmark vertices, so that mlfit can be measured without detector error. */
 #include <math.h>
@@ -16,6 +18,7 @@
 #include "common/cli.h"
 #include "correspond/correspond.h"
 #include "facedet/facedet.h"
+#include "facedet/occlusion.h"
 #include "fit/fit.h"
 #include "frame/sync.h"
 #include "frame_schema.h"
@@ -43,6 +46,19 @@ static const char usage[] =
     "  --occluder-cm D    with a DEPTH frame of the same time: a point whose depth is nearer\n"
     "                     than the median over the face's points by more than D gets\n"
     "                     confidence 0 (an occluder; default 4)\n"
+    "  --no-occlusion     without a DEPTH frame, keep the mouth points' confidence (no colour\n"
+    "                     occlusion cue). The cue (default on, colour-only frames only): the lip\n"
+    "                     ring's colour and the skin just outside it, normalised by the nose\n"
+    "                     bridge's, against a model learned on the first --occlusion-learn tracked\n"
+    "                     frames of the session (keep the mouth clear then) and adapted slowly on\n"
+    "                     clear frames; mouth points where the ring departs from it get a lower\n"
+    "                     confidence, 0 when far off (an occluder of any colour, skin included)\n"
+    "  --occlusion-learn N  frames learned before the cue scores (default 20)\n"
+    "  --occlusion-z A:B  ring z-score where the mouth confidence starts to fall / reaches 0\n"
+    "                     (default 2:3.2)\n"
+    "  --occlusion-trace FILE  one line per LANDMARKS frame without depth: t_us, scored (0 =\n"
+    "                     learning, off or no face), mean ring z, occluded fraction of the ring,\n"
+    "                     mean confidence factor of the 20 outer-lip points\n"
     "  Confidence of the other points = the face presence score (the networks give none per\n"
     "  point). score = presence; box = the bounding box of the 468 mesh points.\n"
     "Benchmark mode:\n"
@@ -70,9 +86,10 @@ static const char usage[] =
     "(lib/frame/sync's exact-time match). Exit 1 when the models are missing.\n";
 
 typedef struct {
-    const char *simulate, *model, *models, *map;
-    double noise_px, occlusion_cm, outline_conf, occluder_cm;
-    long min_visible, seed, points;
+    const char *simulate, *model, *models, *map, *occ_trace;
+    double noise_px, occlusion_cm, outline_conf, occluder_cm, occ_z_on, occ_z_off;
+    long min_visible, seed, points, occ_learn;
+    int no_occlusion;
 } options;
 
 
@@ -86,6 +103,9 @@ static options parse_cmdline(int argc, char **argv)
     o.points = 0; /* unset: 468 for the real detector, 68 for --simulate */
     o.outline_conf = 0.3;
     o.occluder_cm = 4.0;
+    o.occ_learn = 20;
+    o.occ_z_on = 2;
+    o.occ_z_off = 3.2;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
@@ -113,10 +133,27 @@ static options parse_cmdline(int argc, char **argv)
             o.outline_conf = cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1);
         } else if (!strcmp(a, "--occluder-cm")) {
             o.occluder_cm = cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1000);
+        } else if (!strcmp(a, "--no-occlusion")) {
+            o.no_occlusion = 1;
+        } else if (!strcmp(a, "--occlusion-learn")) {
+            o.occ_learn = cli_parse_long(a, cli_need_arg(argc, argv, &i), 1, 100000);
+        } else if (!strcmp(a, "--occlusion-trace")) {
+            o.occ_trace = cli_need_arg(argc, argv, &i);
+        } else if (!strcmp(a, "--occlusion-z")) {
+            const char *v = cli_need_arg(argc, argv, &i);
+            char *e1, *e2 = NULL;
+            o.occ_z_on = strtod(v, &e1);
+            if (*e1 == ':')
+                o.occ_z_off = strtod(e1 + 1, &e2);
+            if (*e1 != ':' || !e2 || e2 == e1 + 1 || *e2 || !(o.occ_z_on > 0) ||
+                !(o.occ_z_off > o.occ_z_on) || o.occ_z_off > 1000)
+                cli_usage_error("--occlusion-z wants A:B with 0 < A < B <= 1000 (e.g. 2:3.2), "
+                                "not '%s'", v);
         } else if (!strcmp(a, "--seed")) {
             o.seed = cli_parse_long(a, cli_need_arg(argc, argv, &i), 0, 1L << 62);
         } else {
-            cli_bad_option(a, "--points --models --map --outline-conf --occluder-cm --simulate "
+            cli_bad_option(a, "--points --models --map --outline-conf --occluder-cm --no-occlusion "
+                              "--occlusion-learn --occlusion-z --occlusion-trace --simulate "
                               "-m --model --noise-px --occlusion-cm --min-visible --seed");
         }
     }
@@ -352,7 +389,14 @@ typedef struct {
     corr_map_t map;
     float pts[2 * CORR_N_POINTS], conf[2 * CORR_N_POINTS], all_conf[CORR_N_POINTS];
     float all[2 * CORR_N_POINTS], depth[CORR_N_POINTS], sorted[CORR_N_POINTS];
+    occl_t occ;                      /* the colour occlusion cue's model */
+    float occ_factor[CORR_N_POINTS];
+    FILE *trace;                     /* --occlusion-trace */
 } real_t;
+
+/* The 20 outer-lip mesh points (the cue's ring), for the trace's mean factor. */
+static const int outer_lip[20] = {61,  185, 40,  39,  37,  0,   267, 269, 270, 409,
+                                  291, 375, 321, 405, 314, 17,  84,  181, 91,  146};
 
 static int cmp_float(const void *a, const void *b)
 {
@@ -392,8 +436,11 @@ static void real_detect(detector_t *det, int64_t t_us, const frame_color_t *c,
                               sizeof err);
     if (found < 0)
         cli_die(EXIT_RUNTIME, "frame at %lld us: %s", (long long)t_us, err);
-    if (!found)
+    if (!found) {
+        if (r->trace && !(d && d->fx > 0))
+            fprintf(r->trace, "%lld 0 0 0 1\n", (long long)t_us);
         return;
+    }
     float presence = res.mesh.presence;
     for (int i = 0; i < CORR_N_POINTS; i++) {
         r->all[2 * i] = res.mesh.pts[i][0];
@@ -406,6 +453,22 @@ static void real_detect(detector_t *det, int64_t t_us, const frame_color_t *c,
         fit_depth_t dep = {{(int)d->width, (int)d->height, d->fx, d->fy, d->cx, d->cy},
                            d->depth_mm};
         mark_occluded(r, &cam, &dep);
+    } else if (!r->o->no_occlusion) {
+        /* Colour only: the lip-ring appearance cue (lib/facedet/occlusion.h). */
+        occl_result_t occ;
+        if (occl_frame(&r->occ, c->rgb, (int)c->width, (int)c->height,
+                       (const float(*)[3])res.mesh.pts, r->occ_factor, &occ) == OCCL_OK)
+            for (int i = 0; i < CORR_N_POINTS; i++)
+                r->all_conf[i] *= r->occ_factor[i];
+        if (r->trace) {
+            double sum = 0;
+            for (int k = 0; k < 20; k++)
+                sum += r->occ_factor[outer_lip[k]];
+            fprintf(r->trace, "%lld %d %.3f %.3f %.3f\n", (long long)t_us, occ.scored,
+                    occ.score, occ.occluded_fraction, sum / 20);
+        }
+    } else if (r->trace) {
+        fprintf(r->trace, "%lld 0 0 0 1\n", (long long)t_us);
     }
     if (lm->point_set == 1) {
         memcpy(r->pts, r->all, sizeof r->all);
@@ -452,6 +515,14 @@ static void real_open(const options *o, real_t *r)
                 rc == FACEDET_EIO ? " (run scripts/fetch-face-models, or give --models DIR)" : "");
     facedet_track_reset(&r->track);
     r->o = o;
+    occl_params_t op;
+    occl_default_params(&op);
+    op.init_frames = (int)o->occ_learn;
+    op.z_on = (float)o->occ_z_on, op.z_off = (float)o->occ_z_off;
+    occl_init(&r->occ, &op);
+    if (o->occ_trace && !(r->trace = fopen(o->occ_trace, "w")))
+        cli_die(EXIT_RUNTIME, "cannot write the --occlusion-trace file '%s' (check the path)",
+                o->occ_trace);
 }
 
 static void emit(frame_writer_t *wr, detector_t *det, int64_t t_us, const frame_color_t *c,
@@ -587,6 +658,8 @@ int main(int argc, char **argv)
     frame_free(&f);
     if (real.fd)
         facedet_close(real.fd);
+    if (real.trace)
+        fclose(real.trace);
     ml_subset_free(s.sub);
     ml_free(m);
     free(idx), free(w_id), free(s.w), free(s.verts), free(s.cam);

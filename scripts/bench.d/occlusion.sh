@@ -1,0 +1,137 @@
+#!/usr/bin/env bash
+# The colour-only mouth occlusion cue (issue 10 items 2-3; lib/facedet/occlusion.h, facemark's
+# default without depth) on the held-out takes of scripts/make-take (awb-hand: hand, yaw to
+# +-35 deg; cathy-box: a box, the light dims and swings at 10-13 s; awb-far: 100 cm, a smaller
+# face), as a webcam delivers them: `kinect-grab --replay DIR/take.mp4 --fov | facemark |
+# mlfit --no-depth`. The cue's parameters were tuned on the take `tune` and on avsynth takes
+# of seeds 777 and 778, never on these. One JSON line per take: the mean confidence of the 40
+# lip points (outer and inner contours) in LANDMARKS and mlfit's c^v on clear frames and on
+# occluded ones (recording.txt's `occlude` ranges; the "covered" part is the middle 60 % of
+# each range), the AUC of each separating clear from occluded / covered frames, the same with
+# the cue off (facemark --no-occlusion) for comparison, and the light-change range's mean c^v
+# (cathy-box). Then one line per real GRID clip (clear faces, no truth): mean lip-point
+# confidence, mean c^v and the fraction of frames with c^v >= 0.7. Also the CPU time per
+# frame of facemark (its own process, user + sys, the networks included) and of mlfit's fit
+# (--stats). TAKES="name ..." or TAKE_DIRS="dir ..." choose other takes;
+# OCC_OPTS passes facemark options. Skips (one JSON line) without the face models or ffmpeg.
+set -euo pipefail
+cd "${AVFACE_ROOT:-$(cd "$(dirname "$0")/../.." && pwd)}"
+export AVFACE_ROOT=$PWD
+B=${BIN:-bin}
+models=${AVFACE_MODELS:-build/models}
+if [ ! -f "$models/face_landmark.tflite" ] || ! command -v ffmpeg >/dev/null; then
+    echo '{"name":"occlusion","skipped":"no face models (scripts/fetch-face-models) or no ffmpeg"}'
+    exit 0
+fi
+export OPENBLAS_NUM_THREADS=1
+tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
+dirs=()
+if [ -n "${TAKE_DIRS:-}" ]; then
+    dirs=($TAKE_DIRS)
+else
+    for n in ${TAKES:-awb-hand cathy-box awb-far}; do
+        d=${TAKE_ROOT:-build/bench/takes}/$n
+        [ -s "$d/take.mp4" ] || scripts/make-take "$n" "$d" >&2
+        dirs+=("$d")
+    done
+fi
+
+# run IN FOV OUT [facemark options]: LANDMARKS and FIT streams, CPU seconds of facemark, mlfit
+run() {
+    local in=$1 fov=$2 out=$3; shift 3
+    local fovopt=()
+    [ -n "$fov" ] && fovopt=(--fov "$fov")
+    "$B/kinect-grab" --replay "$in" "${fovopt[@]}" 2>/dev/null >"$tmp/col"
+    /usr/bin/time -f "%U %S" -o "$out.fmtime" "$B/facemark" ${OCC_OPTS:-} "$@" <"$tmp/col" >"$out.lm"
+    "$B/mlfit" --no-depth --drop-input --stats <"$out.lm" >"$out.fit" 2>"$out.stats"
+    "$B/framecat" --json "$out.lm" >"$out.lmj"
+    "$B/framecat" --json "$out.fit" >"$out.fitj"
+}
+
+# stats NAME OUT OFF RANGES LIGHT: the JSON line
+stats() {
+    python3 - "$@" <<'PY'
+import json, sys
+name, out, off, ranges, light = sys.argv[1:6]
+LIPS = [61, 185, 40, 39, 37, 0, 267, 269, 270, 409, 291, 375, 321, 405, 314, 17, 84, 181, 91, 146,
+        78, 191, 80, 81, 82, 13, 312, 311, 310, 415, 308, 324, 318, 402, 317, 14, 87, 178, 88, 95]
+def parse(r):
+    return [tuple(map(float, x.split(':'))) for x in r.split(',') if ':' in x]
+occ, lig = parse(ranges), parse(light)
+def load(o):
+    conf, cv = {}, {}
+    for l in open(o + '.lmj'):
+        j = json.loads(l)
+        if j['type'] == 'LANDMARKS':
+            c = j['confidence']
+            conf[j['t_us']] = sum(c[i] for i in LIPS) / len(LIPS) if len(c) == 468 else 0.0
+    for l in open(o + '.fitj'):
+        j = json.loads(l)
+        if j['type'] == 'FIT':
+            cv[j['t_us']] = j['c_visual']
+    return conf, cv
+def mean(a): return round(sum(a) / len(a), 3) if a else None
+def auc(pos, neg):
+    if not pos or not neg: return None
+    s = sum(1 if p > n else 0.5 if p == n else 0 for p in pos for n in neg)
+    return round(s / len(pos) / len(neg), 3)
+def cls(t):
+    s = t / 1e6
+    for a, b in occ:
+        if a <= s <= b:
+            m = 0.2 * (b - a)
+            return 2 if a + m <= s <= b - m else 1
+    return 0
+def figures(o, tag):
+    conf, cv = load(o)
+    d = {}
+    for key, vals in (('conf', conf), ('cv', cv)):
+        c = [v for t, v in vals.items() if cls(t) == 0]
+        oc = [v for t, v in vals.items() if cls(t) >= 1]
+        cov = [v for t, v in vals.items() if cls(t) == 2]
+        p = key + tag
+        d[p + '_clear'] = mean(c); d[p + '_occluded'] = mean(oc); d[p + '_covered'] = mean(cov)
+        d[p + '_auc_occluded'] = auc(c, oc); d[p + '_auc_covered'] = auc(c, cov)
+        if not occ:
+            d[p + '_ge_0.7'] = mean([v >= 0.7 for v in c])
+        if lig:
+            d[p + '_light_change'] = mean([v for t, v in vals.items()
+                                           if any(a <= t / 1e6 <= b for a, b in lig) and cls(t) == 0])
+    d['frames' + tag] = len(cv)
+    return d
+res = {'name': 'occlusion-' + name}
+res.update(figures(out, ''))
+if off != '-':
+    res.update(figures(off, '_cue_off'))
+def cpu(o):
+    u, s = open(o + '.fmtime').read().split()
+    return (float(u) + float(s)) * 1000 / max(1, len(load(o)[1]))
+res['facemark_cpu_ms_per_frame'] = round(cpu(out), 2)
+st = open(out + '.stats').read()
+import re
+m = re.search(r'fit ([0-9.]+) ms per frame', st)
+res['mlfit_cpu_ms_per_frame'] = float(m.group(1)) if m else None
+res['occluded_ranges'] = ranges
+print(json.dumps(res))
+PY
+}
+
+for d in "${dirs[@]}"; do
+    name=$(basename "$d")
+    ranges=$(awk '$1 == "occlude" {printf "%s%s:%s", s, $2, $3; s = ","}' "$d/recording.txt")
+    light=$(awk '$1 == "light_change" {printf "%s%s:%s", s, $2, $3; s = ","}' "$d/recording.txt")
+    run "$d/take.mp4" "$(cat "$d/fov.txt")" "$tmp/on"
+    off=-
+    if [ "${OCC_BASELINE:-1}" = 1 ]; then
+        run "$d/take.mp4" "$(cat "$d/fov.txt")" "$tmp/off" --no-occlusion
+        off=$tmp/off
+    fi
+    stats "$name" "$tmp/on" "$off" "$ranges" "$light"
+done
+if [ "${OCC_GRID:-1}" = 1 ]; then
+    for clip in "${AV_REAL:-${AVFACE_SHARED:-/work/shared}/av-real}"/*.mpg; do
+        [ -f "$clip" ] || continue
+        run "$clip" "" "$tmp/on"
+        stats "grid-$(basename "$clip" .mpg)" "$tmp/on" - "" ""
+    done
+fi
