@@ -36,8 +36,8 @@ front() {
         src=("$B/kinect-grab" --replay "$dir/take.mp4" --fov "$(cat "$dir/fov.txt")")
         fit=(--no-depth)
     fi
-    "${src[@]}" | "$B/plp-extract" | "$B/dnn-pspp" --model "$model" | "$B/facemark" |
-        "$B/mlfit" "${fit[@]}" --drop-input
+    "${src[@]}" | "$B/facemark" | "$B/mlfit" "${fit[@]}" --drop-input | "$B/plp-extract" |
+        "$B/dnn-pspp" --model "$model"
 }
 # greedy/dp/full-search: the paper's Sec. 5.3 exactly; greedy-avg10: the greedy path with the
 # output averaged over the 10 best candidates of Eq. 3 (lipregress --average 10, chosen on the
@@ -67,14 +67,24 @@ for t in "${takes[@]}"; do
             --json >"$W/$t-rgbd-twosided.json"
 done
 
-# The whole pipeline's speed on one colour take (facemark included), start-up included.
+# The whole pipeline's speed on one colour take (facemark included), start-up included: the
+# README's order (video stages first, mlfit dropping the images) and the paper's Fig. 2 order.
 t=awb-hand dir=build/bench/takes/awb-hand
+fov=$(cat "$dir/fov.txt")
 s0=$(date +%s.%N)
-"$B/kinect-grab" --replay "$dir/take.mp4" --fov "$(cat "$dir/fov.txt")" | "$B/plp-extract" |
-    "$B/dnn-pspp" | "$B/facemark" | "$B/mlfit" --no-depth | "$B/lipregress" | "$B/compose" |
-    "$B/framecat" --count >"$W/pipeline.count"
+"$B/kinect-grab" --replay "$dir/take.mp4" --fov "$fov" | "$B/facemark" | "$B/mlfit" --no-depth --drop-input |
+    "$B/plp-extract" | "$B/dnn-pspp" | "$B/lipregress" | "$B/compose" | "$B/framecat" --count >"$W/pipeline.count"
 s1=$(date +%s.%N)
-echo "$s0 $s1" >"$W/pipeline.time"
+"$B/kinect-grab" --replay "$dir/take.mp4" --fov "$fov" | "$B/plp-extract" | "$B/dnn-pspp" | "$B/facemark" |
+    "$B/mlfit" --no-depth | "$B/lipregress" | "$B/compose" | "$B/framecat" --count >/dev/null
+s2=$(date +%s.%N)
+# start-up alone: the same programs on a stream with no frames but END
+"$B/kinect-grab" --replay "$dir/take.mp4" --fov "$fov" | "$B/framecat" --only END >"$W/end.frames"
+s3=$(date +%s.%N)
+"$B/facemark" <"$W/end.frames" | "$B/mlfit" --no-depth | "$B/plp-extract" | "$B/dnn-pspp" | "$B/lipregress" |
+    "$B/compose" >/dev/null
+s4=$(date +%s.%N)
+echo "$s0 $s1 $s2 $s3 $s4" >"$W/pipeline.time"
 
 # Real GRID clips (no 3D truth): audio-only vs visual-only lip opening.
 shared=""
@@ -142,11 +152,14 @@ for cam in ("rgbd", "colour"):
 print(json.dumps({"name": "fusion-acoustic", "camera": "rgbd",
                   "causal": pool([load(f"{W}/{t}-rgbd-greedy.json") for t in takes]).get("all"),
                   "two_sided": pool([load(f"{W}/{t}-rgbd-twosided.json") for t in takes]).get("all")}))
-s0, s1 = map(float, open(f"{W}/pipeline.time").read().split())
+s0, s1, s2, s3, s4 = map(float, open(f"{W}/pipeline.time").read().split())
 counts = dict(l.split() for l in open(f"{W}/pipeline.count") if l.strip())
 faces = int(counts.get("FACE", 0))
 print(json.dumps({"name": "fusion-speed", "pipeline_frames": faces,
                   "pipeline_frames_per_s": round(faces / (s1 - s0), 1),
+                  "pipeline_frames_per_s_fig2_order": round(faces / (s2 - s1), 1),
+                  "startup_s": round(s4 - s3, 2),
+                  "pipeline_frames_per_s_after_startup": round(faces / max(1e-3, (s1 - s0) - (s4 - s3)), 1),
                   "lipregress_ms_greedy": stats(f"{W}/awb-hand-colour-greedy.stats")[0],
                   "lipregress_ms_full_search": stats(f"{W}/awb-hand-colour-full-search.stats")[0]}))
 for c in (l.strip() for l in open(f"{W}/grid.list")):
