@@ -24,7 +24,7 @@ static const char usage[] =
     "  --iterations N     pose/expression alternations per frame (default 4)\n"
     "  --id-reg L         Tikhonov weight on the identity weights (default 0.1; half of it\n"
     "                     without depth)\n"
-    "  --exp-reg L        Tikhonov weight on the expression weights (default 0.02)\n"
+    "  --exp-reg L        Tikhonov weight on the expression weights (default 5)\n"
     "  --smooth L         temporal weight on the change of expression weights (default 1)\n"
     "  --drop-input       do not pass the COLOR, DEPTH and LANDMARKS frames on\n"
     "  --stats            at the end, one line on stderr: frames, tracked, and the fit's\n"
