@@ -55,7 +55,7 @@ static const char usage[] =
     "                     confidence, 0 when far off (an occluder of any colour, skin included)\n"
     "  --occlusion-learn N  frames learned before the cue scores (default 20)\n"
     "  --occlusion-z A:B  ring z-score where the mouth confidence starts to fall / reaches 0\n"
-    "                     (default 2:3.2)\n"
+    "                     (default 3:4.5)\n"
     "  --occlusion-trace FILE  one line per LANDMARKS frame without depth: t_us, scored (0 =\n"
     "                     learning, off or no face), mean ring z, occluded fraction of the ring,\n"
     "                     mean confidence factor of the 20 outer-lip points\n"
@@ -104,8 +104,8 @@ static options parse_cmdline(int argc, char **argv)
     o.outline_conf = 0.3;
     o.occluder_cm = 4.0;
     o.occ_learn = 20;
-    o.occ_z_on = 2;
-    o.occ_z_off = 3.2;
+    o.occ_z_on = 3;
+    o.occ_z_off = 4.5;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
@@ -147,7 +147,7 @@ static options parse_cmdline(int argc, char **argv)
                 o.occ_z_off = strtod(e1 + 1, &e2);
             if (*e1 != ':' || !e2 || e2 == e1 + 1 || *e2 || !(o.occ_z_on > 0) ||
                 !(o.occ_z_off > o.occ_z_on) || o.occ_z_off > 1000)
-                cli_usage_error("--occlusion-z wants A:B with 0 < A < B <= 1000 (e.g. 2:3.2), "
+                cli_usage_error("--occlusion-z wants A:B with 0 < A < B <= 1000 (e.g. 3:4.5), "
                                 "not '%s'", v);
         } else if (!strcmp(a, "--seed")) {
             o.seed = cli_parse_long(a, cli_need_arg(argc, argv, &i), 0, 1L << 62);

@@ -15,8 +15,8 @@ void occl_default_params(occl_params_t *p)
 {
     p->init_frames = 20;
     p->alpha = 0.01f;
-    p->z_on = 2.0f;
-    p->z_off = 3.2f;
+    p->z_on = 3.0f;
+    p->z_off = 4.5f;
     p->floor_chroma = 0.01f;
     p->floor_bright = 0.1f;
     p->near_frac = 0.35f;
@@ -97,17 +97,21 @@ int occl_features(const uint8_t *rgb, int width, int height, const float pts[][3
     return OCCL_OK;
 }
 
-/* RMS z of one sample's features against the model. */
+/* The z of one sample's features against the model: the larger of their RMS z (a change of
+ * colour or of the contrast's direction) and the one-sided z of the loss of contrast along the
+ * learned mean's direction (the contrast collapsing to 0, as under an occluder of the skin's
+ * own colour), both in the units of the (floored) standard deviations. */
 static float sample_z(const occl_t *o, int j, const float f[OCCL_N_FEAT])
 {
-    double s = 0;
+    double dd = 0, dm = 0, mm = 0;
     for (int k = 0; k < OCCL_N_FEAT; k++) {
         double fl = k == 2 ? o->p.floor_bright : o->p.floor_chroma;
-        double var = o->m2[j][k] / o->n_learned + fl * fl;
-        double d = f[k] - o->mean[j][k];
-        s += d * d / var;
+        double sd = sqrt(o->m2[j][k] / o->n_learned + fl * fl);
+        double d = (f[k] - o->mean[j][k]) / sd, m = o->mean[j][k] / sd;
+        dd += d * d, dm += d * m, mm += m * m;
     }
-    return (float)sqrt(s / OCCL_N_FEAT);
+    double rms = sqrt(dd / OCCL_N_FEAT), loss = mm > 0 ? -dm / sqrt(mm) : 0;
+    return (float)(loss > rms ? loss : rms);
 }
 
 static void learn(occl_t *o, float feat[OCCL_N_SAMPLES][OCCL_N_FEAT])

@@ -45,7 +45,7 @@ enum { OCCL_OK = 0, OCCL_EARG = -1 };
 typedef struct {
     int init_frames;     /* frames learned before scoring (default 20) */
     float alpha;         /* adaptation rate on clear frames (default 0.01) */
-    float z_on, z_off;   /* RMS z where the factor starts to fall / reaches 0 (default 2, 3.2) */
+    float z_on, z_off;   /* RMS z where the factor starts to fall / reaches 0 (default 3, 4.5) */
     float floor_chroma;  /* std floor of a chromaticity log ratio (default 0.01) */
     float floor_bright;  /* std floor of the brightness log ratio (default 0.1) */
     float near_frac;     /* points within this many mouth widths of the outer lip are the

@@ -113,3 +113,54 @@ if [ $have_models = 1 ]; then
 else
     pass "real_avsynth skipped: no models"
 fi
+
+# The colour-only occlusion cue (lib/facedet/occlusion; issue 10): options, and the real
+# detector on an avsynth render whose mouth a hand covers at 1.6-2.6 s, its DEPTH frames
+# dropped (a webcam): the lip points keep the presence score on the clear frames after the
+# learning ones and fall to 0 on the covered ones; --no-occlusion keeps them; the real GRID
+# face keeps them.
+expect_error occlusion_z_bad 2 "occlusion-z wants A:B" -- "$BIN/facemark" --occlusion-z 3
+expect_error occlusion_z_order 2 "occlusion-z wants A:B.*not '5:2'" -- "$BIN/facemark" --occlusion-z 5:2
+expect_error occlusion_learn_bad 2 "occlusion-learn" -- "$BIN/facemark" --occlusion-learn 0
+expect_error occlusion_trace_unwritable 1 "/nonexistent/dir/trace" -- \
+    "$BIN/facemark" --occlusion-trace /nonexistent/dir/trace
+# lip_conf FILE [T0:T1]: mean confidence of the 40 lip points over the LANDMARKS frames with
+# a face (inside T0..T1 s when given; all when not)
+lip_conf() {
+    "$BIN/framecat" --json "$1" | python3 -c "
+import json, sys
+L = [61,185,40,39,37,0,267,269,270,409,291,375,321,405,314,17,84,181,91,146,
+     78,191,80,81,82,13,312,311,310,415,308,324,318,402,317,14,87,178,88,95]
+r = sys.argv[1].split(':') if len(sys.argv) > 1 else None
+v = []
+for l in sys.stdin:
+    o = json.loads(l)
+    if o['type'] != 'LANDMARKS' or not o['score'] > 0: continue
+    t = o['t_us'] / 1e6
+    if r and not float(r[0]) <= t <= float(r[1]): continue
+    v.append(sum(o['confidence'][i] for i in L) / len(L))
+assert v
+print(sum(v) / len(v))" ${2:-}
+}
+if [ $have_models = 1 ]; then
+    "$BIN/avsynth" -q --out "$T/occ" --count 1 --first 3 --render --size 320x240 \
+        --identity-seed 4 --occlude 1.6:2.6 >/dev/null 2>&1
+    "$BIN/kinect-grab" --replay "$T/occ" | "$BIN/framecat" --drop DEPTH >"$T/occ.in"
+    "$BIN/facemark" --occlusion-trace "$T/occ.tr" <"$T/occ.in" >"$T/occ.lm" 2>"$T/err"
+    check occlusion_exit_ok test $? -eq 0 -a ! -s "$T/err"
+    check occlusion_trace_lines test "$(wc -l <"$T/occ.tr")" = \
+        "$("$BIN/framecat" --count "$T/occ.lm" | awk '$1 == "LANDMARKS" {print $2}')"
+    c_clear=$(lip_conf "$T/occ.lm" 0.8:1.3)
+    c_cov=$(lip_conf "$T/occ.lm" 1.9:2.3)
+    check occlusion_clear_kept python3 -c "assert $c_clear > 0.85, $c_clear"
+    check occlusion_covered_zero python3 -c "assert $c_cov < 0.15, $c_cov"
+    "$BIN/facemark" --no-occlusion <"$T/occ.in" >"$T/occ.off"
+    c_off=$(lip_conf "$T/occ.off" 1.9:2.3)
+    check occlusion_off_keeps python3 -c "assert $c_off > 0.85, $c_off"
+    if [ -f "$clip" ]; then
+        c_grid=$(lip_conf "$T/g468")
+        check occlusion_grid_kept python3 -c "assert $c_grid > 0.9, $c_grid"
+    fi
+else
+    pass "occlusion_real skipped: no models"
+fi
