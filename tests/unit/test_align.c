@@ -300,6 +300,23 @@ static void flat_posteriors_transitions_decide(void)
     }
 }
 
+/* The phone set the aligner's units use, against schemas/phones.md's table (ids 0..39 in this
+ * order); names outside it and ids out of range are refused. */
+static void phone_set_matches_schema(void)
+{
+    static const char *doc[40] = {
+        "sil", "aa", "ae", "ah", "ao", "aw", "ay", "b", "ch", "d", "dh", "eh", "er", "ey",
+        "f", "g", "hh", "ih", "iy", "jh", "k", "l", "m", "n", "ng", "ow", "oy", "p", "r",
+        "s", "sh", "t", "th", "uh", "uw", "v", "w", "y", "z", "zh"};
+    CHECK(PHONE_COUNT == 40 && PHONE_SIL == 0);
+    for (int i = 0; i < 40; i++) {
+        CHECK(phoneset_name(i) && !strcmp(phoneset_name(i), doc[i]));
+        CHECK(phoneset_id(doc[i]) == i);
+    }
+    CHECK(phoneset_name(40) == NULL && phoneset_name(-1) == NULL);
+    CHECK(phoneset_id("qq") < 0 && phoneset_id("") < 0 && phoneset_id("AA") < 0);
+}
+
 static void whole_phone_classes(void)
 {
     /* 40 classes, one per phone: all three states score the same class. */
@@ -485,6 +502,7 @@ int main(void)
     RUN(optional_silence_only_where_posteriors_say);
     RUN(viterbi_equals_exhaustive_search);
     RUN(flat_posteriors_transitions_decide);
+    RUN(phone_set_matches_schema);
     RUN(whole_phone_classes);
     RUN(transcript_longer_than_audio_fails);
     RUN(bad_arguments);

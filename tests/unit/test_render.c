@@ -644,7 +644,7 @@ static void intrinsics_file(void)
     fputs("{ \"cy\": 1, \"cx\" : 2,\n \"fy\":3, \"fx\":4, \"height\": 5, \"width\": 6 }", fp);
     fclose(fp);
     CHECK(image_intrinsics_read(p, &out, err, sizeof err) == IMAGE_OK);
-    CHECK(out.width == 6 && out.height == 5 && out.fx == 4 && out.cy == 1);
+    CHECK(out.width == 6 && out.height == 5 && out.fx == 4 && out.fy == 3 && out.cx == 2 && out.cy == 1);
     fp = fopen(p, "w");
     fputs("{\"width\":6,\"height\":5,\"fx\":-4}", fp);
     fclose(fp);
