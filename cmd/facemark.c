@@ -14,6 +14,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 #include "common/cli.h"
 #include "correspond/correspond.h"
@@ -47,18 +48,21 @@ static const char usage[] =
     "                     than the median over the face's points by more than D gets\n"
     "                     confidence 0 (an occluder; default 4)\n"
     "  --no-occlusion     without a DEPTH frame, keep the mouth points' confidence (no colour\n"
-    "                     occlusion cue). The cue (default on, colour-only frames only): the lip\n"
-    "                     ring's colour and the skin just outside it, normalised by the nose\n"
-    "                     bridge's, against a model learned on the first --occlusion-learn tracked\n"
-    "                     frames of the session (keep the mouth clear then) and adapted slowly on\n"
-    "                     clear frames; mouth points where the ring departs from it get a lower\n"
-    "                     confidence, 0 when far off (an occluder of any colour, skin included)\n"
+    "                     occlusion cue). The cue (default on, colour-only frames only): the\n"
+    "                     colour contrast between the lips and the skin just outside them at\n"
+    "                     20 places round the mouth (a log ratio per channel, so a change of\n"
+    "                     light cancels), against a model learned on the first\n"
+    "                     --occlusion-learn tracked frames of the session (keep the mouth\n"
+    "                     clear then) and adapted slowly on clear frames; mouth points where\n"
+    "                     the contrast departs from it get a lower confidence, 0 when far off\n"
+    "                     (an occluder of any colour, skin included)\n"
     "  --occlusion-learn N  frames learned before the cue scores (default 20)\n"
     "  --occlusion-z A:B  ring z-score where the mouth confidence starts to fall / reaches 0\n"
     "                     (default 3:4.5)\n"
     "  --occlusion-trace FILE  one line per LANDMARKS frame without depth: t_us, scored (0 =\n"
     "                     learning, off or no face), mean ring z, occluded fraction of the ring,\n"
-    "                     mean confidence factor of the 20 outer-lip points\n"
+    "                     mean confidence factor of the 20 outer-lip points, the cue's\n"
+    "                     CPU time (us)\n"
     "  Confidence of the other points = the face presence score (the networks give none per\n"
     "  point). score = presence; box = the bounding box of the 468 mesh points.\n"
     "Benchmark mode:\n"
@@ -438,7 +442,7 @@ static void real_detect(detector_t *det, int64_t t_us, const frame_color_t *c,
         cli_die(EXIT_RUNTIME, "frame at %lld us: %s", (long long)t_us, err);
     if (!found) {
         if (r->trace && !(d && d->fx > 0))
-            fprintf(r->trace, "%lld 0 0 0 1\n", (long long)t_us);
+            fprintf(r->trace, "%lld 0 0 0 1 0\n", (long long)t_us);
         return;
     }
     float presence = res.mesh.presence;
@@ -456,19 +460,23 @@ static void real_detect(detector_t *det, int64_t t_us, const frame_color_t *c,
     } else if (!r->o->no_occlusion) {
         /* Colour only: the lip-ring appearance cue (lib/facedet/occlusion.h). */
         occl_result_t occ;
+        struct timespec c0, c1;
+        clock_gettime(CLOCK_THREAD_CPUTIME_ID, &c0);
         if (occl_frame(&r->occ, c->rgb, (int)c->width, (int)c->height,
                        (const float(*)[3])res.mesh.pts, r->occ_factor, &occ) == OCCL_OK)
             for (int i = 0; i < CORR_N_POINTS; i++)
                 r->all_conf[i] *= r->occ_factor[i];
+        clock_gettime(CLOCK_THREAD_CPUTIME_ID, &c1);
         if (r->trace) {
             double sum = 0;
             for (int k = 0; k < 20; k++)
                 sum += r->occ_factor[outer_lip[k]];
-            fprintf(r->trace, "%lld %d %.3f %.3f %.3f\n", (long long)t_us, occ.scored,
-                    occ.score, occ.occluded_fraction, sum / 20);
+            fprintf(r->trace, "%lld %d %.3f %.3f %.3f %.1f\n", (long long)t_us, occ.scored,
+                    occ.score, occ.occluded_fraction, sum / 20,
+                    1e6 * (double)(c1.tv_sec - c0.tv_sec) + 1e-3 * (double)(c1.tv_nsec - c0.tv_nsec));
         }
     } else if (r->trace) {
-        fprintf(r->trace, "%lld 0 0 0 1\n", (long long)t_us);
+        fprintf(r->trace, "%lld 0 0 0 1 0\n", (long long)t_us);
     }
     if (lm->point_set == 1) {
         memcpy(r->pts, r->all, sizeof r->all);

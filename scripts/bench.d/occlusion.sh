@@ -7,7 +7,10 @@
 # of seeds 777 and 778, never on these. One JSON line per take: the mean confidence of the 40
 # lip points (outer and inner contours) in LANDMARKS and mlfit's c^v on clear frames and on
 # occluded ones (recording.txt's `occlude` ranges; the "covered" part is the middle 60 % of
-# each range), the AUC of each separating clear from occluded / covered frames, the same with
+# each range; "hidden" the frames where the RGB-D pipeline's depth test -- facemark with the
+# take's DEPTH frames, a direct measurement of the occluder in front of the lips -- zeroes at
+# least half of the 40 lip points), the AUC of each separating clear from occluded / covered /
+# hidden frames, the same with
 # the cue off (facemark --no-occlusion) for comparison, and the light-change range's mean c^v
 # (cathy-box). Then one line per real GRID clip (clear faces, no truth): mean lip-point
 # confidence, mean c^v and the fraction of frames with c^v >= 0.7. Also the CPU time per
@@ -42,17 +45,25 @@ run() {
     local fovopt=()
     [ -n "$fov" ] && fovopt=(--fov "$fov")
     "$B/kinect-grab" --replay "$in" "${fovopt[@]}" 2>/dev/null >"$tmp/col"
-    /usr/bin/time -f "%U %S" -o "$out.fmtime" "$B/facemark" ${OCC_OPTS:-} "$@" <"$tmp/col" >"$out.lm"
+    /usr/bin/time -f "%U %S" -o "$out.fmtime" "$B/facemark" ${OCC_OPTS:-} "$@" \
+        --occlusion-trace "$out.tr" <"$tmp/col" >"$out.lm"
     "$B/mlfit" --no-depth --drop-input --stats <"$out.lm" >"$out.fit" 2>"$out.stats"
     "$B/framecat" --json "$out.lm" >"$out.lmj"
     "$B/framecat" --json "$out.fit" >"$out.fitj"
 }
 
-# stats NAME OUT OFF RANGES LIGHT: the JSON line
+# depth_ref DIR OUT: the RGB-D LANDMARKS of the take (the depth test marks the hidden points)
+depth_ref() {
+    "$B/kinect-grab" --replay "$1" 2>/dev/null | "$B/facemark" | "$B/framecat" --json \
+        --only LANDMARKS >"$2"
+}
+
+# stats NAME OUT OFF RANGES LIGHT [DEPTHREF]: the JSON line
 stats() {
     python3 - "$@" <<'PY'
 import json, sys
 name, out, off, ranges, light = sys.argv[1:6]
+dref = sys.argv[6] if len(sys.argv) > 6 else None
 LIPS = [61, 185, 40, 39, 37, 0, 267, 269, 270, 409, 291, 375, 321, 405, 314, 17, 84, 181, 91, 146,
         78, 191, 80, 81, 82, 13, 312, 311, 310, 415, 308, 324, 318, 402, 317, 14, 87, 178, 88, 95]
 def parse(r):
@@ -75,6 +86,13 @@ def auc(pos, neg):
     if not pos or not neg: return None
     s = sum(1 if p > n else 0.5 if p == n else 0 for p in pos for n in neg)
     return round(s / len(pos) / len(neg), 3)
+hidden = set()
+if dref:
+    for l in open(dref):
+        j = json.loads(l)
+        c = j['confidence']
+        if j['type'] == 'LANDMARKS' and len(c) == 468 and sum(c[i] == 0 for i in LIPS) >= 20:
+            hidden.add(j['t_us'])
 def cls(t):
     s = t / 1e6
     for a, b in occ:
@@ -89,15 +107,20 @@ def figures(o, tag):
         c = [v for t, v in vals.items() if cls(t) == 0]
         oc = [v for t, v in vals.items() if cls(t) >= 1]
         cov = [v for t, v in vals.items() if cls(t) == 2]
+        hid = [v for t, v in vals.items() if t in hidden]
         p = key + tag
         d[p + '_clear'] = mean(c); d[p + '_occluded'] = mean(oc); d[p + '_covered'] = mean(cov)
         d[p + '_auc_occluded'] = auc(c, oc); d[p + '_auc_covered'] = auc(c, cov)
+        if dref:
+            d[p + '_hidden'] = mean(hid); d[p + '_auc_hidden'] = auc(c, hid)
         if not occ:
             d[p + '_ge_0.7'] = mean([v >= 0.7 for v in c])
         if lig:
             d[p + '_light_change'] = mean([v for t, v in vals.items()
                                            if any(a <= t / 1e6 <= b for a, b in lig) and cls(t) == 0])
     d['frames' + tag] = len(cv)
+    if dref and not tag:
+        d['frames_hidden'] = len([t for t in cv if t in hidden])
     return d
 res = {'name': 'occlusion-' + name}
 res.update(figures(out, ''))
@@ -107,6 +130,9 @@ def cpu(o):
     u, s = open(o + '.fmtime').read().split()
     return (float(u) + float(s)) * 1000 / max(1, len(load(o)[1]))
 res['facemark_cpu_ms_per_frame'] = round(cpu(out), 2)
+tr = [l.split() for l in open(out + '.tr')]
+cue = [float(x[5]) for x in tr if len(x) > 5 and x[1] == '1']
+res['cue_cpu_us_per_frame'] = round(sum(cue) / len(cue), 1) if cue else None
 st = open(out + '.stats').read()
 import re
 m = re.search(r'fit ([0-9.]+) ms per frame', st)
@@ -126,7 +152,12 @@ for d in "${dirs[@]}"; do
         run "$d/take.mp4" "$(cat "$d/fov.txt")" "$tmp/off" --no-occlusion
         off=$tmp/off
     fi
-    stats "$name" "$tmp/on" "$off" "$ranges" "$light"
+    dref=()
+    if [ -d "$d/depth" ]; then
+        depth_ref "$d" "$tmp/dref"
+        dref=("$tmp/dref")
+    fi
+    stats "$name" "$tmp/on" "$off" "$ranges" "$light" "${dref[@]}"
 done
 if [ "${OCC_GRID:-1}" = 1 ]; then
     for clip in "${AV_REAL:-${AVFACE_SHARED:-/work/shared}/av-real}"/*.mpg; do
