@@ -4,7 +4,9 @@
  * other 428 far above, on the forehead). The model learns on clear frames; then: talking and
  * noise keep the lip points' factors near 1 (none under 0.5); a global light change (dimming, a colour cast) keeps them 1; a
  * box over the mouth (skin-coloured or blue) takes the lip points to 0 and leaves the far
- * points at 1; half a box takes the covered side's points lower than the open side's; the
+ * points at 1; half a box takes the covered side's points to 0 and leaves the other corner's
+ * at 1; pale lips under a skin-coloured box still go to 0 (the one-sided loss of contrast);
+ * a box over most of the ring takes out the seen part too; the
  * model does not learn the occluder; a mouth under 6 px is refused with factors 1. (Talking
  * may lower a corner point a little, never to 0: the factor ramps down from z_on.) */
 #include <math.h>
@@ -38,10 +40,11 @@ static uint8_t clamp8(double v)
 
 /* A face with the mouth centred at (100, 120), half-width a, outer half-height b, opening
  * open (inner half-height, px), colours scaled by gain[3]. */
+static double lip[3] = {190, 70, 80};
 static void draw(double a, double b, double open, const double gain[3])
 {
     const double cx = 100, cy = 120, ai = 0.8 * a;
-    const double skin[3] = {220, 170, 140}, lip[3] = {190, 70, 80}, dark[3] = {40, 20, 25};
+    const double skin[3] = {220, 170, 140}, dark[3] = {40, 20, 25};
     for (int y = 0; y < H; y++)
         for (int x = 0; x < W; x++) {
             double u = (x + 0.5 - cx) / a, v = (y + 0.5 - cy) / b;
@@ -211,6 +214,46 @@ static void test_blue_box(void)
     covered(blue);
 }
 
+static void test_pale_lips(void)
+{
+    /* Lips barely redder than the skin (214,152,134 on 220,170,140: a contrast of about 6
+     * floored standard deviations), under a box of the skin's own colour: the contrast
+     * collapses to 0 along its learned direction -- one-sided z ~6, over z_off, while the
+     * RMS over the 3 features alone would be ~3.4 -- so the lip points go to 0. */
+    const double pale[3] = {214, 152, 134}, red[3] = {190, 70, 80}, skin[3] = {220, 170, 140};
+    memcpy(lip, pale, sizeof lip);
+    occl_t o;
+    rng_state = 41;
+    learn(&o);
+    occl_result_t res;
+    for (int f = 0; f < 5; f++) {
+        draw(30, 12, 3, unit);
+        box(55, 95, 145, 150, skin);
+        CHECK(occl_frame(&o, img, W, H, (const float(*)[3])pts, factor, &res) == OCCL_OK);
+    }
+    memcpy(lip, red, sizeof lip);
+    CHECK(lip_mean() == 0.0f);
+}
+
+static void test_mostly_covered(void)
+{
+    /* A box over 60 % of the ring: the ring's majority is occluded, so the points of the
+     * part still seen are taken out too (their mesh positions are no longer trusted). */
+    occl_t o;
+    rng_state = 51;
+    learn(&o);
+    occl_result_t res;
+    const double blue[3] = {60, 90, 170};
+    for (int f = 0; f < 5; f++) {
+        draw(30, 12, 3, unit);
+        box(50, 95, 112, 150, blue);
+        CHECK(occl_frame(&o, img, W, H, (const float(*)[3])pts, factor, &res) == OCCL_OK);
+    }
+    CHECK(res.occluded_fraction > 0.5f && res.occluded_fraction < 0.9f);
+    CHECK(lip_mean() == 0.0f);
+    CHECK(factor[291] == 0.0f); /* the uncovered corner */
+}
+
 static void test_half_covered(void)
 {
     /* A box over the image-left half of the mouth (the subject's right corner, samples 0-3
@@ -262,6 +305,8 @@ int main(void)
     RUN(test_skin_box);
     RUN(test_blue_box);
     RUN(test_half_covered);
+    RUN(test_pale_lips);
+    RUN(test_mostly_covered);
     RUN(test_bad_input);
     CHECK_EXIT();
 }
