@@ -1,14 +1,17 @@
 /* lib/facedet/occlusion: the colour-only mouth occlusion cue on synthetic faces. A 200x200
  * image of skin with red lips (an outer ellipse, a dark inner mouth that opens and closes
  * between frames, pixel noise), and a "mesh" whose 40 lip points lie on the two contours (the
- * other 428 far above, on the forehead). The model learns on clear frames; then: talking and
- * noise keep the lip points' factors near 1 (none under 0.5); a global light change (dimming, a colour cast) keeps them 1; a
- * box over the mouth (skin-coloured or blue) takes the lip points to 0 and leaves the far
- * points at 1; half a box takes the covered side's points to 0 and leaves the other corner's
- * at 1; pale lips under a skin-coloured box still go to 0 (the one-sided loss of contrast);
- * a box over most of the ring takes out the seen part too; the
- * model does not learn the occluder; a mouth under 6 px is refused with factors 1. (Talking
- * may lower a corner point a little, never to 0: the factor ramps down from z_on.) */
+ * other 428 far above, on the forehead). The model learns on clear frames; then:
+ *  - talking and noise keep the lip points' factors near 1 (none under 0.5: the factor ramps
+ *    down from z_on, a corner may dip a little) and a global light change (dimming, a colour
+ *    cast) keeps them 1;
+ *  - a box over the mouth (skin-coloured or blue) takes the lip points to 0 and leaves the far
+ *    points at 1; the model does not learn the occluder (still 0 after 100 frames, 1 again
+ *    once it is gone);
+ *  - half a box takes the covered side's points to 0 and leaves the other corner's at 1; a box
+ *    over most of the ring takes out the part still seen too;
+ *  - pale lips under a skin-coloured box still go to 0 (the one-sided loss of contrast);
+ *  - a mouth under 6 px or a sample outside the image is refused with factors 1. */
 #include <math.h>
 #include <string.h>
 
