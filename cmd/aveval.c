@@ -10,6 +10,7 @@
 #include <unistd.h>
 
 #include "common/cli.h"
+#include "common/face_model.h"
 #include "eval/eval.h"
 #include "frame_schema.h"
 #include "image/image.h"
@@ -317,10 +318,8 @@ int main(int argc, char **argv)
     cli_init("aveval");
     options o = parse_cmdline(argc, argv);
     char err[512];
-    const char *mpath = o.model ? o.model : cli_root_path("data/face.model");
-    ml_model_t *m;
-    if (ml_load(mpath, &m, err, sizeof err))
-        cli_die(EXIT_RUNTIME, "%s (pass the model with -m)", err);
+    const char *mpath;
+    ml_model_t *m = cli_face_model(o.model, &mpath);
     const uint32_t NE = ml_n_exp(m);
     uint32_t n_mouth, lip_u, lip_l;
     const uint32_t *mouth = ml_mouth_vertices(m, &n_mouth);

@@ -7,6 +7,7 @@
 #include <string.h>
 
 #include "common/cli.h"
+#include "common/face_model.h"
 #include "compose/compose.h"
 #include "frame/sync.h"
 #include "frame_schema.h"
@@ -187,10 +188,8 @@ int main(int argc, char **argv)
     cli_init("compose");
     options o = parse_cmdline(argc, argv);
     char err[512];
-    const char *mpath = o.model ? o.model : cli_root_path("data/face.model");
-    ml_model_t *m;
-    if (ml_load(mpath, &m, err, sizeof err))
-        cli_die(EXIT_RUNTIME, "%s (pass the model with -m)", err);
+    const char *mpath;
+    ml_model_t *m = cli_face_model(o.model, &mpath);
     /* w_id = 0: the ICT additive model's expression basis does not depend on the identity. */
     compose_t *comp = compose_new(m, NULL, o.region, o.domain, err, sizeof err);
     if (!comp)

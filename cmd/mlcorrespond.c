@@ -9,6 +9,7 @@
 
 #include "actor/appearance.h"
 #include "common/cli.h"
+#include "common/face_model.h"
 #include "correspond/correspond.h"
 #include "facedet/facedet.h"
 #include "image/image.h"
@@ -107,7 +108,6 @@ static options parse_cmdline(int argc, char **argv)
     return o;
 }
 
-static const char *default_model_path(void) { return cli_root_path("data/face.model"); }
 
 static void *xmalloc(size_t n)
 {
@@ -257,10 +257,8 @@ int main(int argc, char **argv)
             cli_die(EXIT_RUNTIME, "--png-dir '%s' is not a directory (create it first)",
                     o.png_dir);
     }
-    const char *mpath = o.model ? o.model : default_model_path();
-    ml_model_t *m;
-    if (ml_load(mpath, &m, err, sizeof err))
-        cli_die(EXIT_RUNTIME, "%s (pass the model with -m)", err);
+    const char *mpath;
+    ml_model_t *m = cli_face_model(o.model, &mpath);
     char det[2048], mesh_path[2048];
     snprintf(det, sizeof det, "%s/face_detection_short_range.tflite", o.models);
     snprintf(mesh_path, sizeof mesh_path, "%s/face_landmark.tflite", o.models);

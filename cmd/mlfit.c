@@ -6,6 +6,7 @@
 #include <time.h>
 
 #include "common/cli.h"
+#include "common/face_model.h"
 #include "fit/fit.h"
 #include "frame/sync.h"
 #include "frame_schema.h"
@@ -91,21 +92,14 @@ static options parse_cmdline(int argc, char **argv)
 }
 
 
-static const char *default_model_path(void)
-{
-    return cli_root_path("data/face.model");
-}
-
 
 int main(int argc, char **argv)
 {
     cli_init("mlfit");
     options o = parse_cmdline(argc, argv);
     char err[512];
-    const char *mpath = o.model ? o.model : default_model_path();
-    ml_model_t *m;
-    if (ml_load(mpath, &m, err, sizeof err))
-        cli_die(EXIT_RUNTIME, "%s (pass the model with -m)", err);
+    const char *mpath;
+    ml_model_t *m = cli_face_model(o.model, &mpath);
     fit_opts_t fo;
     fit_opts_default(&fo);
     fo.use_depth = !o.no_depth;

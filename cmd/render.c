@@ -7,6 +7,7 @@
 
 #include "actor/appearance.h"
 #include "common/cli.h"
+#include "common/face_model.h"
 #include "frame_schema.h"
 #include "image/image.h"
 #include "model/model.h"
@@ -90,18 +91,6 @@ static options parse_cmdline(int argc, char **argv)
     return o;
 }
 
-static const char *default_model_path(void)
-{
-    static char p[4096];
-    const char *root = getenv("AVFACE_ROOT");
-    if (root && *root) {
-        snprintf(p, sizeof p, "%s/data/face.model", root);
-        return p;
-    }
-    return "data/face.model";
-}
-
-
 static void check_dir(const char *dir, const char *opt)
 {
     struct stat st;
@@ -116,10 +105,8 @@ int main(int argc, char **argv)
     check_dir(o.png_dir, "--png-dir");
     check_dir(o.exr_dir, "--exr-dir");
     char err[512];
-    const char *mpath = o.model ? o.model : default_model_path();
-    ml_model_t *m;
-    if (ml_load(mpath, &m, err, sizeof err))
-        cli_die(EXIT_RUNTIME, "%s (pass the model with -m)", err);
+    const char *mpath;
+    ml_model_t *m = cli_face_model(o.model, &mpath);
     uint32_t NV = ml_n_vertices(m), NI = ml_n_id(m), NE = ml_n_exp(m), NT;
     const uint32_t *tri = ml_triangles(m, &NT);
     float *w_id = calloc(NI + 1, sizeof *w_id), *verts = malloc((3 * (size_t)NV + 1) * sizeof *verts);

@@ -1,0 +1,21 @@
+#include <stdio.h>
+
+#include "common/face_model.h"
+
+#include "common/cli.h"
+
+ml_model_t *cli_face_model(const char *path, const char **used)
+{
+    static char chosen[4096];
+    const char *p = path ? path : cli_root_path("data/face.model");
+    char err[512];
+    ml_model_t *m;
+    if (ml_load(p, &m, err, sizeof err))
+        cli_die(EXIT_RUNTIME, "%s (pass the model with -m%s)", err,
+                path ? "" : "; make face-model rebuilds the default");
+    /* cli_root_path's buffers rotate: keep our own copy of the path */
+    snprintf(chosen, sizeof chosen, "%s", p);
+    if (used)
+        *used = chosen;
+    return m;
+}
