@@ -13,7 +13,11 @@
 # hidden frames, the same with
 # the cue off (facemark --no-occlusion) for comparison, and the light-change range's mean c^v
 # (cathy-box). Then one line per real GRID clip (clear faces, no truth): mean lip-point
-# confidence, mean c^v and the fraction of frames with c^v >= 0.7. Also the CPU time per
+# confidence, mean c^v and the fraction of frames with c^v >= 0.7; and the same clip with an
+# occluder composited over the mouth at 1.2-2.2 s (a rectangle 1.7 mouth widths wide, shaded
+# and noisy, placed from the clear run's lip points: the face's own cheek colour, dark grey
+# as a microphone, white as a cup; shapes and colours the cue was never tuned on) with the
+# figures of the takes (occluded = 1.2-2.2 s, covered its middle 60 %). Also the CPU time per
 # frame of facemark (its own process, user + sys, the networks included) and of mlfit's fit
 # (--stats). TAKES="name ..." or TAKE_DIRS="dir ..." choose other takes;
 # OCC_OPTS passes facemark options. Skips (one JSON line) without the face models or ffmpeg.
@@ -44,7 +48,10 @@ run() {
     local in=$1 fov=$2 out=$3; shift 3
     local fovopt=()
     [ -n "$fov" ] && fovopt=(--fov "$fov")
-    "$B/kinect-grab" --replay "$in" "${fovopt[@]}" 2>/dev/null >"$tmp/col"
+    case $in in
+    *.frames) cp "$in" "$tmp/col" ;;
+    *) "$B/kinect-grab" --replay "$in" "${fovopt[@]}" 2>/dev/null >"$tmp/col" ;;
+    esac
     /usr/bin/time -f "%U %S" -o "$out.fmtime" "$B/facemark" ${OCC_OPTS:-} "$@" \
         --occlusion-trace "$out.tr" <"$tmp/col" >"$out.lm"
     "$B/mlfit" --no-depth --drop-input --stats <"$out.lm" >"$out.fit" 2>"$out.stats"
@@ -159,10 +166,69 @@ for d in "${dirs[@]}"; do
     fi
     stats "$name" "$tmp/on" "$off" "$ranges" "$light" "${dref[@]}"
 done
+# composite IN LANDMARKS_JSON T0:T1 COLOUR > OUT: the occluder painted into the COLOR frames
+composite() {
+    python3 - "$@" <<'PY'
+import json, random, struct, sys, zlib
+src, lmj, rng, colour = sys.argv[1:5]
+t0, t1 = map(float, rng.split(':'))
+L = [61, 185, 40, 39, 37, 0, 267, 269, 270, 409, 291, 375, 321, 405, 314, 17, 84, 181, 91, 146]
+box = {}
+for l in open(lmj):
+    j = json.loads(l)
+    if j['type'] == 'LANDMARKS' and j['n_points'] == 468:
+        p = j['points']
+        xs, ys = [p[2 * i] for i in L], [p[2 * i + 1] for i in L]
+        box[j['t_us']] = (min(xs), min(ys), max(xs), max(ys), [(p[2 * k], p[2 * k + 1]) for k in (50, 280)])
+data = open(src, 'rb').read()
+out = sys.stdout.buffer
+rnd = random.Random(5)
+off = 0
+while off < len(data):
+    magic, ver, typ, ln, crc, seq, t = struct.unpack_from('<4sHHIIQq', data, off)
+    hdr, pay = data[off:off + 32], bytearray(data[off + 32:off + 32 + ln])
+    off += 32 + ln
+    if typ == 4 and t0 <= t / 1e6 <= t1 and t in box:   # COLOR: u32 w, h, f32 fx fy cx cy, rgb
+        w, h = struct.unpack_from('<II', pay, 0)
+        x0, y0, x1, y1, cheeks = box[t]
+        mw, mh, cx, cy = x1 - x0, y1 - y0, (x0 + x1) / 2, (y0 + y1) / 2
+        bx0, bx1 = int(cx - 0.85 * mw), int(cx + 0.85 * mw)
+        by0, by1 = int(cy - 0.5 * mh - 0.35 * mw), int(cy + 0.5 * mh + 0.35 * mw)
+        if colour == 'skin':
+            col = [0.0, 0.0, 0.0]
+            for px, py in cheeks:
+                for dy in range(-2, 3):
+                    for dx in range(-2, 3):
+                        q = 24 + 3 * ((int(py) + dy) * w + int(px) + dx)
+                        for k in range(3):
+                            col[k] += pay[q + k] / 50
+        else:
+            col = {'grey': (70, 70, 75), 'white': (235, 232, 225)}[colour]
+        for y in range(max(0, by0), min(h, by1)):
+            g = 1.08 - 0.16 * (y - by0) / max(1, by1 - by0)   # shaded top to bottom
+            for x in range(max(0, bx0), min(w, bx1)):
+                q = 24 + 3 * (y * w + x)
+                for k in range(3):
+                    pay[q + k] = max(0, min(255, int(col[k] * g + rnd.randint(-4, 4))))
+        hdr = struct.pack('<4sHHIIQq', magic, ver, typ, ln, zlib.crc32(bytes(pay)) & 0xffffffff,
+                          seq, t)
+    out.write(hdr)
+    out.write(bytes(pay))
+PY
+}
+
 if [ "${OCC_GRID:-1}" = 1 ]; then
     for clip in "${AV_REAL:-${AVFACE_SHARED:-/work/shared}/av-real}"/*.mpg; do
         [ -f "$clip" ] || continue
+        g=grid-$(basename "$clip" .mpg)
         run "$clip" "" "$tmp/on"
-        stats "grid-$(basename "$clip" .mpg)" "$tmp/on" - "" ""
+        stats "$g" "$tmp/on" - "" ""
+        "$B/kinect-grab" --replay "$clip" 2>/dev/null >"$tmp/clip.frames"
+        "$B/framecat" --json --only LANDMARKS "$tmp/on.lm" >"$tmp/clip.lm.json"
+        for colour in skin grey white; do
+            composite "$tmp/clip.frames" "$tmp/clip.lm.json" 1.2:2.2 $colour >"$tmp/comp.frames"
+            run "$tmp/comp.frames" "" "$tmp/on"
+            stats "$g-$colour-occluder" "$tmp/on" - "1.2:2.2" ""
+        done
     done
 fi
