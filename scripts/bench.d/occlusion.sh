@@ -10,7 +10,9 @@
 # each range; "hidden" the frames where the RGB-D pipeline's depth test -- facemark with the
 # take's DEPTH frames, a direct measurement of the occluder in front of the lips -- zeroes at
 # least half of the 40 lip points), the AUC of each separating clear from occluded / covered /
-# hidden frames, the same with
+# hidden frames; per lip point over the occlusion ranges, the share of the points the depth
+# test hides that the cue takes under 0.5 and of the points it sees that the cue takes under
+# 0.5 (partial occlusion: item 3's per-point confidences), the same with
 # the cue off (facemark --no-occlusion) for comparison, and the light-change range's mean c^v
 # (cathy-box). Then one line per real GRID clip (clear faces, no truth): mean lip-point
 # confidence, mean c^v and the fraction of frames with c^v >= 0.7; and the same clip with an
@@ -93,13 +95,15 @@ def auc(pos, neg):
     if not pos or not neg: return None
     s = sum(1 if p > n else 0.5 if p == n else 0 for p in pos for n in neg)
     return round(s / len(pos) / len(neg), 3)
-hidden = set()
+hidden, hid_pts = set(), {}
 if dref:
     for l in open(dref):
         j = json.loads(l)
         c = j['confidence']
-        if j['type'] == 'LANDMARKS' and len(c) == 468 and sum(c[i] == 0 for i in LIPS) >= 20:
-            hidden.add(j['t_us'])
+        if j['type'] == 'LANDMARKS' and len(c) == 468:
+            hid_pts[j['t_us']] = [c[i] == 0 for i in LIPS]
+            if sum(hid_pts[j['t_us']]) >= 20:
+                hidden.add(j['t_us'])
 def cls(t):
     s = t / 1e6
     for a, b in occ:
@@ -136,6 +140,23 @@ if off != '-':
 def cpu(o):
     u, s = open(o + '.fmtime').read().split()
     return (float(u) + float(s)) * 1000 / max(1, len(load(o)[1]))
+if dref:
+    # per lip point, inside the occlusion ranges: the depth test's hidden points that the cue
+    # takes under 0.5, and the points the depth sees that it takes under 0.5
+    hit = nh = fa = nv = 0
+    for l in open(out + '.lmj'):
+        j = json.loads(l)
+        t = j['t_us']
+        if j['type'] != 'LANDMARKS' or len(j['confidence']) != 468 or t not in hid_pts or not cls(t):
+            continue
+        for h, i in zip(hid_pts[t], LIPS):
+            low = j['confidence'][i] < 0.5
+            if h:
+                nh += 1; hit += low
+            else:
+                nv += 1; fa += low
+    res['points_hidden_lowered'] = round(hit / nh, 3) if nh else None
+    res['points_seen_lowered'] = round(fa / nv, 3) if nv else None
 res['facemark_cpu_ms_per_frame'] = round(cpu(out), 2)
 tr = [l.split() for l in open(out + '.tr')]
 cue = [float(x[5]) for x in tr if len(x) > 5 and x[1] == '1']
