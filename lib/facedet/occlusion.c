@@ -20,6 +20,7 @@ void occl_default_params(occl_params_t *p)
     p->floor_chroma = 0.01f;
     p->floor_bright = 0.1f;
     p->near_frac = 0.35f;
+    p->relearn_frames = 60;
 }
 
 void occl_init(occl_t *o, const occl_params_t *p)
@@ -199,5 +200,25 @@ int occl_frame(occl_t *o, const uint8_t *rgb, int width, int height, const float
     }
     if (res->score <= o->p.z_on && !n_off)
         learn(o, feat);
+    /* A model learned on an occluder (the session began with the mouth covered): the ring
+     * stays "occluded" while showing a far stronger contrast than the model's, which an
+     * occluder does not make (it removes contrast). After relearn_frames such frames in a row
+     * the model starts again. */
+    double e_now = 0, e_model = 0;
+    for (int j = 0; j < OCCL_N_SAMPLES; j++) {
+        double a = 0, b = 0;
+        for (int k = 0; k < OCCL_N_FEAT; k++) {
+            double fl = k == 2 ? o->p.floor_bright : o->p.floor_chroma;
+            double var = o->m2[j][k] / o->n_learned + fl * fl;
+            a += feat[j][k] * feat[j][k] / var, b += o->mean[j][k] * o->mean[j][k] / var;
+        }
+        e_now += sqrt(a) / OCCL_N_SAMPLES, e_model += sqrt(b) / OCCL_N_SAMPLES;
+    }
+    o->n_stronger = all_off && e_now > 2 * e_model + 3 ? o->n_stronger + 1 : 0;
+    if (o->p.relearn_frames > 0 && o->n_stronger >= o->p.relearn_frames) {
+        occl_params_t p = o->p;
+        occl_init(o, &p);
+        res->relearned = 1;
+    }
     return OCCL_OK;
 }

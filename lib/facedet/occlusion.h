@@ -26,6 +26,10 @@
  *    the outer lip contour) takes the factor of its nearest sample:
  *        f = clamp((z_off - z) / (z_off - z_on), 0, 1)
  *    and when more than half the ring scores above z_off every near point gets 0.
+ *  - The model assumes the mouth is clear while it learns. When it was not (an occluder at
+ *    the start of the session), the clear mouth later shows a contrast far stronger than
+ *    the learned one, which an occluder does not produce: after relearn_frames such frames
+ *    in a row it learns again.
  * Cost: ~40 box means of ~25 pixels and 468 nearest-sample look-ups per frame (tens of us).
  *
  * lib/ convention: nothing printed; functions return 0 or a negative OCCL_E* code. */
@@ -50,6 +54,9 @@ typedef struct {
     float floor_bright;  /* std floor of the brightness log ratio (default 0.1) */
     float near_frac;     /* points within this many mouth widths of the outer lip are the
                             mouth's (default 0.35) */
+    int relearn_frames;  /* start learning again after this many frames in a row judged
+                            occluded whose contrast is over 2x the model's + 3 sd (a model
+                            learned on an occluder); 0 = never (default 60) */
 } occl_params_t;
 
 typedef struct {
@@ -59,12 +66,14 @@ typedef struct {
     double m2[OCCL_N_SAMPLES][OCCL_N_FEAT];     /* Welford sums, then variance * n_learned */
     float z_smooth[OCCL_N_SAMPLES];
     int have_smooth;
+    int n_stronger;                             /* frames in a row for relearn_frames */
 } occl_t;
 
 typedef struct {
     int scored;                     /* 0 while learning (factors all 1) or when not measurable */
     float score;                    /* mean ring z, the whole mouth */
     float occluded_fraction;        /* share of the ring whose z > z_off */
+    int relearned;                  /* 1 when this frame restarted the model */
     float z[OCCL_N_SAMPLES];        /* per sample, ring-smoothed */
 } occl_result_t;
 

@@ -11,6 +11,8 @@
  *  - half a box takes the covered side's points to 0 and leaves the other corner's at 1; a box
  *    over most of the ring takes out the part still seen too;
  *  - pale lips under a skin-coloured box still go to 0 (the one-sided loss of contrast);
+ *  - a model learned on an occluder (the session began covered) learns again once the clear
+ *    mouth has shown far more contrast than it for relearn_frames frames;
  *  - a mouth under 6 px or a sample outside the image is refused with factors 1. */
 #include <math.h>
 #include <string.h>
@@ -197,6 +199,7 @@ static void covered(const double c[3])
         CHECK(occl_frame(&o, img, W, H, (const float(*)[3])pts, factor, &res) == OCCL_OK);
     }
     CHECK(lip_mean() == 0.0f);
+    CHECK(o.n_stronger == 0 && o.n_learned == o.p.init_frames);
     for (int f = 0; f < 6; f++) {
         draw(30, 12, 4 + 4 * sin(f * 0.9), unit);
         CHECK(occl_frame(&o, img, W, H, (const float(*)[3])pts, factor, &res) == OCCL_OK);
@@ -282,6 +285,45 @@ static void test_half_covered(void)
     CHECK(res.occluded_fraction > 0.2f && res.occluded_fraction < 0.8f);
 }
 
+static void test_learned_on_occluder(void)
+{
+    /* The session starts with a skin-coloured box over the mouth: the model learns it. The
+     * clear mouth then scores occluded, but with far more contrast than the model has; after
+     * relearn_frames such frames the model starts again and, once learned, the mouth is clear.
+     * A model learned on the clear mouth never relearns under the box (test_skin_box). */
+    const double hand[3] = {228, 178, 150};
+    occl_t o;
+    occl_init(&o, NULL);
+    rng_state = 61;
+    occl_result_t res;
+    for (int f = 0; f < o.p.init_frames; f++) {
+        draw(30, 12, 3, unit);
+        box(55, 95, 145, 150, hand);
+        CHECK(occl_frame(&o, img, W, H, (const float(*)[3])pts, factor, &res) == OCCL_OK);
+    }
+    int relearned_at = -1;
+    for (int f = 0; f < o.p.relearn_frames + 5 && relearned_at < 0; f++) {
+        draw(30, 12, 4 + 4 * sin(f * 0.9), unit);
+        CHECK(occl_frame(&o, img, W, H, (const float(*)[3])pts, factor, &res) == OCCL_OK);
+        if (f == 3)
+            CHECK(lip_mean() == 0.0f); /* at first the clear mouth looks "occluded" */
+        if (res.relearned)
+            relearned_at = f;
+    }
+    CHECK(relearned_at >= o.p.relearn_frames - 3 && relearned_at <= o.p.relearn_frames);
+    for (int f = 0; f < o.p.init_frames + 10; f++) {
+        draw(30, 12, 4 + 4 * sin(f * 0.9), unit);
+        CHECK(occl_frame(&o, img, W, H, (const float(*)[3])pts, factor, &res) == OCCL_OK);
+    }
+    CHECK(res.scored == 1);
+    CHECK(lip_mean() > 0.95f);
+    draw(30, 12, 3, unit);
+    box(55, 95, 145, 150, hand);
+    for (int f = 0; f < 3; f++)
+        CHECK(occl_frame(&o, img, W, H, (const float(*)[3])pts, factor, &res) == OCCL_OK);
+    CHECK(lip_mean() == 0.0f);
+}
+
 static void test_bad_input(void)
 {
     occl_t o;
@@ -310,6 +352,7 @@ int main(void)
     RUN(test_half_covered);
     RUN(test_pale_lips);
     RUN(test_mostly_covered);
+    RUN(test_learned_on_occluder);
     RUN(test_bad_input);
     CHECK_EXIT();
 }
