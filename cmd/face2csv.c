@@ -1,0 +1,158 @@
+/* face2csv: FACE frames -> a CSV table (or JSON lines) of the expression weights under ARKit
+ * blendshape names and the head pose, one row per FACE frame (issue 11 item 3), for
+ * spreadsheets, plotting and animation tools that import per-frame blendshape curves. */
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "avatar/avatar.h"
+#include "common/cli.h"
+#include "common/face_model.h"
+#include "frame_schema.h"
+#include "model/model.h"
+
+static const char usage[] =
+    "face2csv: write FACE frames' expression weights and head pose as CSV (or JSON lines).\n"
+    "Usage: face2csv [options] < FRAMES > TABLE\n"
+    "  -m, --model FILE   face model whose expressions the FACE weights are (default\n"
+    "                     $AVFACE_ROOT/data/face.model)\n"
+    "  --json             one JSON object per FACE frame instead of CSV\n"
+    "  --model-names      the model's own names (eyeBlink_L) instead of ARKit's (eyeBlinkLeft)\n"
+    "  --map FILE         rename or leave out shapes, as vmc-send --map: lines 'model_name\n"
+    "                     target_name' or 'model_name -'\n"
+    "  -h, --help         this text\n"
+    "CSV: a header t,<names...>,qw,qx,qy,qz,tx,ty,tz, then one row per FACE frame: t in seconds\n"
+    "(the frame's timestamp), the weights, the rotation quaternion (model to camera) and the\n"
+    "translation in cm, in the stream's own camera frame (schemas/README.md: +x right, +y up,\n"
+    "+z towards the viewer). JSON: {\"t\":..., \"<name>\":..., ..., \"qw\":..., ..., \"tz\":...}\n"
+    "with the same keys. Names: ARKit's (the model's _L/_R as Left/Right; browInnerUp and\n"
+    "cheekPuff the mean of the model's two halves; ARKit's tongueOut is not in the model, so no\n"
+    "column). Other frame types are ignored. Values are printed with 7 significant digits.\n";
+
+typedef struct {
+    const char *model, *map;
+    int json, model_names;
+} options;
+
+static options parse_cmdline(int argc, char **argv)
+{
+    options o = {0};
+    for (int i = 1; i < argc; i++) {
+        const char *a = argv[i];
+        if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
+            fputs(usage, stdout);
+            exit(EXIT_OK);
+        } else if (!strcmp(a, "-m") || !strcmp(a, "--model")) {
+            o.model = cli_need_arg(argc, argv, &i);
+        } else if (!strcmp(a, "--map")) {
+            o.map = cli_need_arg(argc, argv, &i);
+        } else if (!strcmp(a, "--json")) {
+            o.json = 1;
+        } else if (!strcmp(a, "--model-names")) {
+            o.model_names = 1;
+        } else if (a[0] == '-') {
+            cli_bad_option(a, "-m --model --map");
+        } else {
+            cli_usage_error("unexpected argument '%s' (face2csv reads frames on stdin)", a);
+        }
+    }
+    return o;
+}
+
+static const char *const pose_cols[7] = {"qw", "qx", "qy", "qz", "tx", "ty", "tz"};
+
+static void write_or_die(FILE *out)
+{
+    if (ferror(out) || fflush(out))
+        cli_die(EXIT_RUNTIME, "cannot write to stdout");
+}
+
+int main(int argc, char **argv)
+{
+    cli_init("face2csv");
+    options o = parse_cmdline(argc, argv);
+    char err[512];
+    const char *mpath;
+    ml_model_t *m = cli_face_model(o.model, &mpath);
+    uint32_t n_exp = ml_n_exp(m);
+    const char **names = calloc(n_exp + 1, sizeof *names);
+    if (!names)
+        cli_die(EXIT_RUNTIME, "out of memory");
+    for (uint32_t i = 0; i < n_exp; i++)
+        names[i] = ml_expr_name(m, i);
+    av_map_t *map = av_map_new(names, n_exp, !o.model_names, err, sizeof err);
+    free(names);
+    ml_free(m);
+    if (!map)
+        cli_die(EXIT_RUNTIME, "face model '%s': %s", mpath, err);
+    if (o.map) {
+        int rc = av_map_load(map, o.map, err, sizeof err);
+        if (rc) {
+            av_map_free(map);
+            cli_die(rc == AV_EFORMAT ? EXIT_USAGE : EXIT_RUNTIME, "--map: %s", err);
+        }
+    }
+    uint32_t n_tgt = av_map_n_targets(map);
+    float *values = calloc(n_tgt + 1, sizeof *values);
+    if (!values)
+        cli_die(EXIT_RUNTIME, "out of memory");
+
+    FILE *out = stdout;
+    frame_reader_t *rd = cli_reader_open(0, "stdin");
+    frame_t f;
+    frame_init(&f);
+    long n_in = 0;
+    int header_done = 0;
+    while (cli_read(rd, &f)) {
+        n_in++;
+        if (f.type != FRAME_FACE)
+            continue;
+        frame_face_t face;
+        if (frame_face_decode(&f, &face, err, sizeof err))
+            cli_die(EXIT_RUNTIME, "input frame %ld: bad FACE frame: %s", n_in - 1, err);
+        if (face.n_exp != n_exp) {
+            uint32_t got = face.n_exp;
+            frame_face_release(&face);
+            cli_die(EXIT_RUNTIME, "input frame %ld: FACE frame has %u expression weights, the "
+                    "face model '%s' %u (give the model it was made with: -m)", n_in - 1, got,
+                    mpath, n_exp);
+        }
+        if (!o.json && !header_done) {
+            /* The header only once a FACE frame checks out, so a bad stream writes nothing. */
+            fputs("t", out);
+            for (uint32_t k = 0; k < n_tgt; k++)
+                fprintf(out, ",%s", av_map_target(map, k));
+            for (int k = 0; k < 7; k++)
+                fprintf(out, ",%s", pose_cols[k]);
+            fputc('\n', out);
+            header_done = 1;
+        }
+        av_map_apply(map, face.w_exp, values);
+        float pose[7];
+        memcpy(pose, face.rotation, sizeof face.rotation);
+        memcpy(pose + 4, face.translation, sizeof face.translation);
+        const double t = (double)f.t_us / 1e6;
+        if (o.json) {
+            fprintf(out, "{\"t\":%.6f", t);
+            for (uint32_t k = 0; k < n_tgt; k++)
+                fprintf(out, ",\"%s\":%.7g", av_map_target(map, k), values[k]);
+            for (int k = 0; k < 7; k++)
+                fprintf(out, ",\"%s\":%.7g", pose_cols[k], pose[k]);
+            fputs("}\n", out);
+        } else {
+            fprintf(out, "%.6f", t);
+            for (uint32_t k = 0; k < n_tgt; k++)
+                fprintf(out, ",%.7g", values[k]);
+            for (int k = 0; k < 7; k++)
+                fprintf(out, ",%.7g", pose[k]);
+            fputc('\n', out);
+        }
+        write_or_die(out);
+        frame_face_release(&face);
+    }
+    frame_reader_close(rd);
+    frame_free(&f);
+    free(values);
+    av_map_free(map);
+    return EXIT_OK;
+}

@@ -1,0 +1,208 @@
+/* vmc-send: FACE frames -> an avatar app over the VMC protocol (OSC over UDP, liblo): each
+ * FACE frame's expression weights under ARKit blendshape names (or a --map file's) and its head
+ * pose (issue 11 item 3); every frame passes through unchanged so it can sit mid-pipe. */
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "avatar/avatar.h"
+#include "common/cli.h"
+#include "common/face_model.h"
+#include "frame_schema.h"
+#include "model/model.h"
+
+static const char usage[] =
+    "vmc-send: send each FACE frame to an avatar app over the VMC protocol (OSC over UDP).\n"
+    "Usage: vmc-send [options] < FRAMES > FRAMES\n"
+    "  --host H           receiver host name or address (default 127.0.0.1)\n"
+    "  --port P           receiver UDP port (default 39539, where VSeeFace, Warudo, VNyan\n"
+    "                     and the EVMC4U / VMC4UE receivers listen)\n"
+    "  -m, --model FILE   face model whose expressions the FACE weights are (default\n"
+    "                     $AVFACE_ROOT/data/face.model)\n"
+    "  --map FILE         rename or leave out shapes for other rigs: lines 'model_name\n"
+    "                     target_name' or 'model_name -' ('#' comments); unlisted shapes keep\n"
+    "                     their default name; shapes sharing a target are averaged\n"
+    "  --model-names      the model's own names (eyeBlink_L) instead of ARKit's (eyeBlinkLeft)\n"
+    "  --max-rate HZ      send at most HZ frames a second of stream time (FACE timestamps);\n"
+    "                     the others are not sent but still pass through (default: every frame)\n"
+    "  --no-bundle        one UDP datagram per OSC message instead of one bundle per frame\n"
+    "  --no-position      send the head bone's position as 0 0 0 (rotation only), for\n"
+    "                     receivers that apply bone positions\n"
+    "  --stats            at the end, one line on stderr: FACE frames, sent, skipped by\n"
+    "                     --max-rate, failed sends\n"
+    "  -h, --help         this text\n"
+    "Per FACE frame, one OSC bundle (immediate time tag) of /VMC/Ext/Blend/Val (s name, f\n"
+    "weight) for each shape, /VMC/Ext/Blend/Apply, and /VMC/Ext/Bone/Pos (s \"Head\", f px py pz\n"
+    "qx qy qz qw): the head pose in Unity's convention (left-handed, +x right, +y up, +z\n"
+    "forward, metres), written in the avatar's frame so a turn to the performer's left turns\n"
+    "the avatar to its left: position (-tx, ty, tz) / 100 and quaternion (x, -y, -z, w) of our\n"
+    "camera-frame pose (cm, +z towards the viewer). The position is the head's distance from\n"
+    "the camera, not a neck offset: use --no-position for receivers that move the bone by it.\n"
+    "Names: the model's _L/_R as ARKit's Left/Right; ARKit's single browInnerUp and cheekPuff\n"
+    "get the mean of the model's two halves; ARKit's tongueOut has no shape in the model and is\n"
+    "not sent (51 shapes for the ICT model's 53). UDP needs no connection: a receiver that is\n"
+    "not running loses the messages but never stops the pipeline (a failed send is reported\n"
+    "once on stderr and counted). Lookahead: none; each frame is passed on and flushed at once.\n"
+    "At the end of a pipe send stdout to /dev/null.\n";
+
+typedef struct {
+    const char *host, *model, *map;
+    long port;
+    double max_rate;
+    int model_names, no_bundle, no_position, stats;
+} options;
+
+static options parse_cmdline(int argc, char **argv)
+{
+    options o = {0};
+    o.host = "127.0.0.1";
+    o.port = AV_VMC_DEFAULT_PORT;
+    for (int i = 1; i < argc; i++) {
+        const char *a = argv[i];
+        if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
+            fputs(usage, stdout);
+            exit(EXIT_OK);
+        } else if (!strcmp(a, "--host")) {
+            o.host = cli_need_arg(argc, argv, &i);
+        } else if (!strcmp(a, "--port")) {
+            o.port = cli_parse_long(a, cli_need_arg(argc, argv, &i), 1, 65535);
+        } else if (!strcmp(a, "-m") || !strcmp(a, "--model")) {
+            o.model = cli_need_arg(argc, argv, &i);
+        } else if (!strcmp(a, "--map")) {
+            o.map = cli_need_arg(argc, argv, &i);
+        } else if (!strcmp(a, "--model-names")) {
+            o.model_names = 1;
+        } else if (!strcmp(a, "--max-rate")) {
+            o.max_rate = cli_parse_double(a, cli_need_arg(argc, argv, &i), 0.001, 1e6);
+        } else if (!strcmp(a, "--no-bundle")) {
+            o.no_bundle = 1;
+        } else if (!strcmp(a, "--no-position")) {
+            o.no_position = 1;
+        } else if (!strcmp(a, "--stats")) {
+            o.stats = 1;
+        } else if (a[0] == '-') {
+            cli_bad_option(a, "--host --port -m --model --map --max-rate");
+        } else {
+            cli_usage_error("unexpected argument '%s' (vmc-send reads frames on stdin)", a);
+        }
+    }
+    return o;
+}
+
+/* The names the FACE weights are sent under, from the model (and --map). Exits on error. */
+static av_map_t *load_map(const options *o, uint32_t *n_exp, const char **mpath)
+{
+    char err[512];
+    ml_model_t *m = cli_face_model(o->model, mpath);
+    *n_exp = ml_n_exp(m);
+    const char **names = calloc(*n_exp ? *n_exp : 1, sizeof *names);
+    if (!names)
+        cli_die(EXIT_RUNTIME, "out of memory");
+    for (uint32_t i = 0; i < *n_exp; i++)
+        names[i] = ml_expr_name(m, i);
+    av_map_t *map = av_map_new(names, *n_exp, !o->model_names, err, sizeof err);
+    free(names);
+    ml_free(m);
+    if (!map)
+        cli_die(EXIT_RUNTIME, "face model '%s': %s", *mpath, err);
+    if (o->map) {
+        int rc = av_map_load(map, o->map, err, sizeof err);
+        if (rc) {
+            av_map_free(map);
+            cli_die(rc == AV_EFORMAT ? EXIT_USAGE : EXIT_RUNTIME, "--map: %s", err);
+        }
+    }
+    return map;
+}
+
+int main(int argc, char **argv)
+{
+    cli_init("vmc-send");
+    options o = parse_cmdline(argc, argv);
+    char err[512];
+    av_vmc_t *vmc = NULL;
+    int rc = av_vmc_open(o.host, (int)o.port, !o.no_bundle, &vmc, err, sizeof err);
+    if (rc)
+        cli_die(rc == AV_EARG ? EXIT_USAGE : EXIT_RUNTIME, "%s (check --host)", err);
+    uint32_t n_exp;
+    const char *mpath;
+    av_map_t *map = load_map(&o, &n_exp, &mpath);
+    uint32_t n_tgt = av_map_n_targets(map);
+    const char **tnames = calloc(n_tgt + 1, sizeof *tnames);
+    float *values = calloc(n_tgt + 1, sizeof *values);
+    if (!tnames || !values)
+        cli_die(EXIT_RUNTIME, "out of memory");
+    for (uint32_t k = 0; k < n_tgt; k++)
+        tnames[k] = av_map_target(map, k);
+
+    frame_reader_t *rd = cli_reader_open(0, "stdin");
+    frame_writer_t *wr = cli_writer_open(1);
+    frame_t f;
+    frame_init(&f);
+    long n_in = 0, n_face = 0, n_sent = 0, n_skipped = 0, n_failed = 0;
+    /* --max-rate on stream time: a frame is sent once its time reaches `due`; due then
+     * advances one period, so a 60 Hz stream at --max-rate 25 sends 25 a second on average.
+     * After a gap longer than a period the schedule restarts from the frame sent. The 1 ms
+     * slack keeps a 30 Hz stream (33333 us steps) whole at --max-rate 30. */
+    const double period_us = o.max_rate > 0 ? 1e6 / o.max_rate : 0;
+    double due = 0;
+    int have_due = 0;
+    while (cli_read(rd, &f)) {
+        n_in++;
+        if (f.type == FRAME_FACE) {
+            frame_face_t face;
+            if (frame_face_decode(&f, &face, err, sizeof err))
+                cli_die(EXIT_RUNTIME, "input frame %ld: bad FACE frame: %s", n_in - 1, err);
+            if (face.n_exp != n_exp) {
+                uint32_t got = face.n_exp;
+                frame_face_release(&face);
+                cli_die(EXIT_RUNTIME, "input frame %ld: FACE frame has %u expression weights, "
+                        "the face model '%s' %u (give the model it was made with: -m)",
+                        n_in - 1, got, mpath, n_exp);
+            }
+            n_face++;
+            int send = 1;
+            if (period_us > 0) {
+                double t = (double)f.t_us;
+                if (have_due && t + 1000.0 < due) {
+                    send = 0;
+                } else {
+                    due = have_due && t - due < period_us ? due + period_us : t + period_us;
+                    have_due = 1;
+                }
+            }
+            if (send) {
+                float pos[3], quat[4];
+                av_map_apply(map, face.w_exp, values);
+                av_pose_to_vmc(face.rotation, face.translation, pos, quat);
+                if (o.no_position)
+                    pos[0] = pos[1] = pos[2] = 0;
+                if (av_vmc_send(vmc, tnames, values, n_tgt, pos, quat, err, sizeof err)) {
+                    if (!n_failed)
+                        cli_warn("%s (UDP: the frames keep flowing; is the receiver running "
+                                 "on %s port %ld?)", err, o.host, o.port);
+                    n_failed++;
+                } else {
+                    n_sent++;
+                }
+            } else {
+                n_skipped++;
+            }
+            frame_face_release(&face);
+        }
+        cli_check_write(wr, frame_write_frame(wr, &f), "frame");
+        cli_flush(wr);
+    }
+    cli_close_writer(wr);
+    if (o.stats)
+        fprintf(stderr, "vmc-send: %ld FACE frames, %ld sent to %s:%ld, %ld skipped by "
+                "--max-rate, %ld failed sends\n", n_face, n_sent, av_vmc_address(vmc), o.port,
+                n_skipped, n_failed);
+    frame_reader_close(rd);
+    frame_free(&f);
+    free(tnames);
+    free(values);
+    av_map_free(map);
+    av_vmc_free(vmc);
+    return EXIT_OK;
+}
