@@ -54,8 +54,10 @@ for t in "${takes[@]}"; do
         front "$t" "$cam" >"$W/$t-$cam.front"
         for m in "${modes[@]}"; do
             # shellcheck disable=SC2046
+            # --dp writes its MOUTH frames at END: compose then waits for them (offline)
+            cw=(); [ "$m" = dp ] && cw=(--max-wait-ms 1000000)
             "$B/lipregress" $(mode_opts "$m") --stats <"$W/$t-$cam.front" 2>"$W/$t-$cam-$m.stats" |
-                "$B/compose" |
+                "$B/compose" "${cw[@]}" |
                 "$B/aveval" --truth "build/bench/takes/$t/truth.frames" --recording "build/bench/takes/$t" \
                     --json >"$W/$t-$cam-$m.json"
         done
