@@ -17,14 +17,19 @@ static const char usage[] =
     "compose: combine the visual fit and the regressed mouth into the final face (Sec. 5.4).\n"
     "Usage: compose [options] < FRAMES > FRAMES\n"
     "  -m, --model FILE      face model (default $AVFACE_ROOT/data/face.model)\n"
-    "  --mouth-region NAME   the model region whose vertices come from the mouth vector\n"
-    "                        (the mask M; default mouth)\n"
+    "  --mouth-region NAME   the vertices (the mask M) whose shape comes from the mouth\n"
+    "                        vector: a model region, or auto (default): the model's mouth\n"
+    "                        region plus the skin the mouth and jaw shapes move most (lips,\n"
+    "                        chin). ICT's own mouth region (--mouth-region mouth) holds the\n"
+    "                        teeth, gums, socket and the lips' inner rim only: the chin then\n"
+    "                        lies outside M and jawOpen 0.8 in w^M gives mouthFrown 1.0\n"
+    "                        and mouthShrugLower 1.0\n"
+    "  --prior L             weight (relative to B^T B's mean eigenvalue) pulling w towards\n"
+    "                        the mouth/jaw shapes of w^M and the other shapes of w^exp, for\n"
+    "                        the directions the geometry barely fixes (default 0.01; 0 = the\n"
+    "                        paper's B+ exactly; lib/compose/compose.h)\n"
     "  --domain NAME         fit the weights on this region's vertices only (default: all\n"
-    "                        vertices, the paper's B+). ICT's mouth region holds the teeth,\n"
-    "                        gums and mouth socket, which dominate B^T B: with all vertices\n"
-    "                        jawOpen comes from w^M but leaks ~0.2 into browInnerUp; with\n"
-    "                        --domain face (skin only) nothing leaks but jawOpen comes from\n"
-    "                        w^exp (the chin is outside the mouth region)\n"
+    "                        vertices, the paper's B+), e.g. face (the skin)\n"
     "  --max-wait-ms MS      how long (stream time) a FIT waits for its MOUTH (default 200)\n"
     "  --drop-input          do not pass the FIT and MOUTH frames on\n"
     "  --stats               at the end, one line on stderr: FIT, FACE, with and without MOUTH\n"
@@ -42,6 +47,7 @@ static const char usage[] =
 
 typedef struct {
     const char *model, *region, *domain;
+    double prior;
     double max_wait_ms;
     int drop, stats;
 } options;
@@ -49,7 +55,8 @@ typedef struct {
 static options parse_cmdline(int argc, char **argv)
 {
     options o = {0};
-    o.region = ML_REGION_MOUTH;
+    o.region = COMPOSE_REGION_AUTO;
+    o.prior = 0.01;
     o.max_wait_ms = 200;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
@@ -60,6 +67,8 @@ static options parse_cmdline(int argc, char **argv)
             o.model = cli_need_arg(argc, argv, &i);
         } else if (!strcmp(a, "--mouth-region")) {
             o.region = cli_need_arg(argc, argv, &i);
+        } else if (!strcmp(a, "--prior")) {
+            o.prior = cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1e3);
         } else if (!strcmp(a, "--domain")) {
             o.domain = cli_need_arg(argc, argv, &i);
         } else if (!strcmp(a, "--max-wait-ms")) {
@@ -69,7 +78,7 @@ static options parse_cmdline(int argc, char **argv)
         } else if (!strcmp(a, "--stats")) {
             o.stats = 1;
         } else if (a[0] == '-') {
-            cli_bad_option(a, "-m --model --mouth-region --domain --max-wait-ms");
+            cli_bad_option(a, "-m --model --mouth-region --prior --domain --max-wait-ms");
         } else {
             cli_usage_error("unexpected argument '%s' (compose reads frames on stdin)", a);
         }
@@ -191,11 +200,12 @@ int main(int argc, char **argv)
     const char *mpath;
     ml_model_t *m = cli_face_model(o.model, &mpath);
     /* w_id = 0: the ICT additive model's expression basis does not depend on the identity. */
-    compose_t *comp = compose_new(m, NULL, o.region, o.domain, err, sizeof err);
+    compose_t *comp = compose_new(m, NULL, o.region, o.domain, o.prior, err, sizeof err);
+    int bad_region = strcmp(o.region, COMPOSE_REGION_AUTO) && ml_region_index(m, o.region) < 0;
     if (!comp)
-        cli_die(ml_region_index(m, o.region) < 0 || (o.domain && ml_region_index(m, o.domain) < 0)
-                    ? EXIT_USAGE : EXIT_RUNTIME,
-                "%s: %s", ml_region_index(m, o.region) < 0 ? "--mouth-region" : "--domain", err);
+        cli_die(bad_region || (o.domain && ml_region_index(m, o.domain) < 0) ? EXIT_USAGE
+                                                                            : EXIT_RUNTIME,
+                "%s: %s", bad_region ? "--mouth-region" : "--domain", err);
     uint32_t n_exp = ml_n_exp(m);
     ml_free(m);
 

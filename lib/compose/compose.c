@@ -42,10 +42,45 @@ static void region_list(const ml_model_t *m, char *buf, size_t cap)
     }
 }
 
-compose_t *compose_new(const ml_model_t *m, const float *w_id, const char *region,
-                       const char *domain, char *err, size_t errsz)
+/* A mouth or jaw expression: the shapes the lip motion regressor's w^M stands for. */
+static int mouth_shape(const char *name)
 {
-    int ri = ml_region_index(m, region), di = domain ? ml_region_index(m, domain) : -1;
+    return !strncmp(name, "jaw", 3) || !strncmp(name, "mouth", 5) || !strncmp(name, "cheekPuff", 9);
+}
+
+/* COMPOSE_REGION_AUTO: the model's mouth region, plus every vertex that the mouth and jaw
+ * shapes move more than all the other shapes together (sum of squared displacements): the
+ * lips' and chin's skin, which ICT's "mouth" region (teeth, gums, socket and the lips' inner
+ * rim) leaves out. Without them the chin of w^M is outside M and the least squares explains
+ * the open jaw of the inside with the other shapes (brows among them). */
+static void auto_mask(const ml_model_t *m, const float *B, uint8_t *mask)
+{
+    const size_t V = ml_n_vertices(m), n = ml_n_exp(m);
+    int ri = ml_region_index(m, ML_REGION_MOUTH);
+    if (ri >= 0)
+        ml_region_mask(m, (uint32_t)ri, mask);
+    else
+        memset(mask, 0, V);
+    for (size_t v = 0; v < V; v++) {
+        double em = 0, eo = 0;
+        for (size_t k = 0; k < 3; k++)
+            for (size_t j = 0; j < n; j++) {
+                double b = B[(3 * v + k) * n + j];
+                if (mouth_shape(ml_expr_name(m, (uint32_t)j)))
+                    em += b * b;
+                else
+                    eo += b * b;
+            }
+        if (em > eo && em > 0)
+            mask[v] = 1;
+    }
+}
+
+compose_t *compose_new(const ml_model_t *m, const float *w_id, const char *region,
+                       const char *domain, double prior, char *err, size_t errsz)
+{
+    int autoreg = !strcmp(region, COMPOSE_REGION_AUTO);
+    int ri = autoreg ? 0 : ml_region_index(m, region), di = domain ? ml_region_index(m, domain) : -1;
     if (ri < 0 || (domain && di < 0)) {
         char names[512];
         region_list(m, names, sizeof names);
@@ -72,7 +107,6 @@ compose_t *compose_new(const ml_model_t *m, const float *w_id, const char *regio
                               : "the face model has no expressions (%zu x %zu basis)", R, n);
         goto out;
     }
-    ml_region_mask(m, (uint32_t)ri, mask);
     if (domain)
         ml_region_mask(m, (uint32_t)di, dmask);
     else
@@ -81,6 +115,10 @@ compose_t *compose_new(const ml_model_t *m, const float *w_id, const char *regio
         err_set(err, errsz, "out of memory evaluating the expression basis");
         goto out;
     }
+    if (autoreg)
+        auto_mask(m, B, mask);
+    else
+        ml_region_mask(m, (uint32_t)ri, mask);
     /* MB: the masked rows gathered at the top of Bd (their order does not matter for H). */
     size_t nm = 0, nd = 0;
     for (size_t v = 0; v < V; v++)
@@ -105,8 +143,18 @@ compose_t *compose_new(const ml_model_t *m, const float *w_id, const char *regio
         }
     cblas_dgemm(CblasRowMajor, CblasTrans, CblasNoTrans, (int)n, (int)n, (int)(3 * nd), 1.0, Bd,
                 (int)n, Bd, (int)n, 0.0, G, (int)n);
+    /* The prior towards w0 (compose.h): G + l I and H + l S, G - H + l (I - S) below. */
+    double tr = 0;
+    for (size_t i = 0; i < n; i++)
+        tr += G[i * n + i];
+    const double l = prior > 0 ? prior * tr / (double)n : 0.0;
+    double *Gl = Bd; /* Bd (3 x nd x n doubles) is free now: G + l I */
+    for (size_t k = 0; k < n * n; k++)
+        Gl[k] = G[k];
+    for (size_t i = 0; i < n; i++)
+        Gl[i * n + i] += l;
     /* G+ = Q diag(1/lambda) Q^T over the eigenvalues that are not numerically zero. */
-    memcpy(Q, G, n * n * sizeof *Q);
+    memcpy(Q, Gl, n * n * sizeof *Q);
     lapack_int info = LAPACKE_dsyevd(LAPACK_ROW_MAJOR, 'V', 'U', (lapack_int)n, Q, (lapack_int)n,
                                      lam);
     if (info) {
@@ -121,10 +169,16 @@ compose_t *compose_new(const ml_model_t *m, const float *w_id, const char *regio
     cblas_dgemm(CblasRowMajor, CblasNoTrans, CblasTrans, (int)n, (int)n, (int)n, 1.0, T, (int)n, Q,
                 (int)n, 0.0, Gp, (int)n);
     c->n_exp = n;
+    for (size_t k = 0; k < n * n; k++)
+        T[k] = H[k];
+    for (size_t j = 0; j < n; j++)
+        T[j * n + j] += mouth_shape(ml_expr_name(m, (uint32_t)j)) ? l : 0.0;
     cblas_dgemm(CblasRowMajor, CblasNoTrans, CblasNoTrans, (int)n, (int)n, (int)n, 1.0, Gp,
-                (int)n, H, (int)n, 0.0, c->pm, (int)n);
+                (int)n, T, (int)n, 0.0, c->pm, (int)n);
     for (size_t k = 0; k < n * n; k++)
         T[k] = G[k] - H[k];
+    for (size_t j = 0; j < n; j++)
+        T[j * n + j] += mouth_shape(ml_expr_name(m, (uint32_t)j)) ? 0.0 : l;
     cblas_dgemm(CblasRowMajor, CblasNoTrans, CblasNoTrans, (int)n, (int)n, (int)n, 1.0, Gp,
                 (int)n, T, (int)n, 0.0, c->pr, (int)n);
     ret = c;

@@ -26,14 +26,24 @@ enum {
 
 typedef struct compose compose_t;
 
+/* Region name for compose_new: the model's mouth region plus the skin the mouth and jaw
+ * expressions move most (lips, chin): see compose.c auto_mask. */
+#define COMPOSE_REGION_AUTO "auto"
+
 /* Precompute P_M and P_R for model m, identity w_id (ml_n_id floats; NULL = neutral; for the
  * ICT additive model B does not depend on it) and the region named region (e.g.
- * ML_REGION_MOUTH). domain NULL: every vertex is a row of B (the paper's formula); else only
- * the vertices of that region (e.g. "face", the skin) enter the least squares. NULL on failure
- * with err set ("no region 'x' in the model (regions: ...)", out of memory, solve failure).
- * The model may be freed after this call. */
+ * ML_REGION_MOUTH, or COMPOSE_REGION_AUTO). domain NULL: every vertex is a row of B (the
+ * paper's formula); else only the vertices of that region (e.g. "face", the skin) enter the
+ * least squares. prior (>= 0, relative to the mean eigenvalue of B^T B; 0 = the paper's
+ * B+ exactly) adds prior ||w - w0||^2 to the least squares, w0 taking the mouth and jaw shapes
+ * from w^M and the others from w^exp: directions the geometry barely fixes (eye shapes that
+ * hardly move the skin) then stay at w0 instead of absorbing residuals:
+ *   P_M = (G + l I)^-1 (H + l S),  P_R = (G + l I)^-1 (G - H + l (I - S)),
+ * G = B^T B, H = B^T M B, S the 0/1 diagonal of mouth/jaw shapes, l = prior trace(G) / n.
+ * NULL on failure with err set ("no region 'x' in the model (regions: ...)", out of memory,
+ * solve failure). The model may be freed after this call. */
 compose_t *compose_new(const ml_model_t *m, const float *w_id, const char *region,
-                       const char *domain, char *err, size_t errsz);
+                       const char *domain, double prior, char *err, size_t errsz);
 void compose_free(compose_t *c);
 
 /* Number of expression weights (the length of every vector below). */

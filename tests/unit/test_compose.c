@@ -134,10 +134,52 @@ static void test_normal_equations(void)
         CHECK(fabs(g[j]) <= 1e-4 * (gscale[j] + 1e-9));
 }
 
+/* compose's defaults (the auto mouth region: lips' and chin's skin added to the model's mouth
+ * region; the prior 0.01 towards the shape-wise choice): a mouth vector with only one mouth
+ * shape gives that shape and moves no brow or eye shape; with ICT's own mouth region (teeth,
+ * gums, socket) and the plain B+ the chin lies outside M and other shapes take up the jaw. */
+static void test_auto_region_no_leak(void)
+{
+    char err[256];
+    compose_t *a = compose_new(model, NULL, COMPOSE_REGION_AUTO, NULL, 0.01, err, sizeof err);
+    CHECK(a != NULL);
+    if (!a)
+        return;
+    CHECK(compose_region_vertices(a) > compose_region_vertices(comp));
+    const char *shapes[] = {"jawOpen", "mouthSmile_L", "mouthFunnel"};
+    float wm[64] = {0}, we[64] = {0}, out[64], out_paper[64];
+    for (int s = 0; s < 3; s++) {
+        int k = ml_expr_index(model, shapes[s]);
+        CHECK(k >= 0);
+        memset(wm, 0, sizeof wm);
+        wm[k] = 0.8f;
+        compose_apply(a, wm, we, out);
+        compose_apply(comp, wm, we, out_paper);
+        CHECK_NEAR(out[k], 0.8, 0.03);
+        double leak = 0, leak_paper = 0; /* the largest weight of any other shape */
+        for (size_t j = 0; j < NE; j++)
+            if ((int)j != k) {
+                leak = out[j] > leak ? out[j] : leak;
+                leak_paper = out_paper[j] > leak_paper ? out_paper[j] : leak_paper;
+            }
+        printf("# %s 0.8 in w^M: largest other weight %.3f (defaults), %.3f (ICT mouth region, "
+               "plain B+)\n", shapes[s], leak, leak_paper);
+        CHECK(leak < 0.05);
+        CHECK(leak_paper > leak);
+    }
+    /* a brow raise still comes from the visual weights */
+    int brow = ml_expr_index(model, "browInnerUp_L");
+    memset(wm, 0, sizeof wm);
+    we[brow] = 0.7f;
+    compose_apply(a, wm, we, out);
+    CHECK_NEAR(out[brow], 0.7, 0.03);
+    compose_free(a);
+}
+
 static void test_bad_region(void)
 {
     char err[256] = "";
-    CHECK(compose_new(model, NULL, "elbow", NULL, err, sizeof err) == NULL);
+    CHECK(compose_new(model, NULL, "elbow", NULL, 0.0, err, sizeof err) == NULL);
     CHECK(strstr(err, "elbow") && strstr(err, "mouth"));
 }
 
@@ -150,7 +192,7 @@ int main(void)
         printf("PASS skipped_no_model (%s)\n", err);
         return 0;
     }
-    comp = compose_new(model, NULL, ML_REGION_MOUTH, NULL, err, sizeof err);
+    comp = compose_new(model, NULL, ML_REGION_MOUTH, NULL, 0.0, err, sizeof err);
     if (!comp) {
         printf("FAIL compose_new: %s\n", err);
         return 1;
@@ -166,6 +208,7 @@ int main(void)
     RUN(test_brow_only_from_w_exp);
     RUN(test_mouth_region_follows_w_mouth);
     RUN(test_normal_equations);
+    RUN(test_auto_region_no_leak);
     RUN(test_bad_region);
     compose_free(comp);
     ml_free(model);
