@@ -27,7 +27,8 @@ static const char usage[] =
     "+z towards the viewer). JSON: {\"t\":..., \"<name>\":..., ..., \"qw\":..., ..., \"tz\":...}\n"
     "with the same keys. Names: ARKit's (the model's _L/_R as Left/Right; browInnerUp and\n"
     "cheekPuff the mean of the model's two halves; ARKit's tongueOut is not in the model, so no\n"
-    "column). Other frame types are ignored. Values are printed with 7 significant digits.\n";
+    "column). Other frame types are ignored. Values are printed with 7 significant digits. The\n"
+    "header comes with the first FACE frame: a stream without one gives no output.\n";
 
 typedef struct {
     const char *model, *map;
