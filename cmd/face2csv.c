@@ -81,19 +81,19 @@ int main(int argc, char **argv)
         cli_die(EXIT_RUNTIME, "out of memory");
     for (uint32_t i = 0; i < n_exp; i++)
         names[i] = ml_expr_name(m, i);
-    av_map_t *map = av_map_new(names, n_exp, !o.model_names, err, sizeof err);
+    avatar_map_t *map = avatar_map_new(names, n_exp, !o.model_names, err, sizeof err);
     free(names);
     ml_free(m);
     if (!map)
         cli_die(EXIT_RUNTIME, "face model '%s': %s", mpath, err);
     if (o.map) {
-        int rc = av_map_load(map, o.map, err, sizeof err);
+        int rc = avatar_map_load(map, o.map, err, sizeof err);
         if (rc) {
-            av_map_free(map);
-            cli_die(rc == AV_EFORMAT ? EXIT_USAGE : EXIT_RUNTIME, "--map: %s", err);
+            avatar_map_free(map);
+            cli_die(rc == AVATAR_EFORMAT ? EXIT_USAGE : EXIT_RUNTIME, "--map: %s", err);
         }
     }
-    uint32_t n_tgt = av_map_n_targets(map);
+    uint32_t n_tgt = avatar_map_n_targets(map);
     float *values = calloc(n_tgt + 1, sizeof *values);
     if (!values)
         cli_die(EXIT_RUNTIME, "out of memory");
@@ -122,13 +122,13 @@ int main(int argc, char **argv)
             /* The header only once a FACE frame checks out, so a bad stream writes nothing. */
             fputs("t", out);
             for (uint32_t k = 0; k < n_tgt; k++)
-                fprintf(out, ",%s", av_map_target(map, k));
+                fprintf(out, ",%s", avatar_map_target(map, k));
             for (int k = 0; k < 7; k++)
                 fprintf(out, ",%s", pose_cols[k]);
             fputc('\n', out);
             header_done = 1;
         }
-        av_map_apply(map, face.w_exp, values);
+        avatar_map_apply(map, face.w_exp, values);
         float pose[7];
         memcpy(pose, face.rotation, sizeof face.rotation);
         memcpy(pose + 4, face.translation, sizeof face.translation);
@@ -136,7 +136,7 @@ int main(int argc, char **argv)
         if (o.json) {
             fprintf(out, "{\"t\":%.6f", t);
             for (uint32_t k = 0; k < n_tgt; k++)
-                fprintf(out, ",\"%s\":%.7g", av_map_target(map, k), values[k]);
+                fprintf(out, ",\"%s\":%.7g", avatar_map_target(map, k), values[k]);
             for (int k = 0; k < 7; k++)
                 fprintf(out, ",\"%s\":%.7g", pose_cols[k], pose[k]);
             fputs("}\n", out);
@@ -154,6 +154,6 @@ int main(int argc, char **argv)
     frame_reader_close(rd);
     frame_free(&f);
     free(values);
-    av_map_free(map);
+    avatar_map_free(map);
     return EXIT_OK;
 }

@@ -56,7 +56,7 @@ static options parse_cmdline(int argc, char **argv)
 {
     options o = {0};
     o.host = "127.0.0.1";
-    o.port = AV_VMC_DEFAULT_PORT;
+    o.port = AVATAR_VMC_DEFAULT_PORT;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
@@ -90,7 +90,7 @@ static options parse_cmdline(int argc, char **argv)
 }
 
 /* The names the FACE weights are sent under, from the model (and --map). Exits on error. */
-static av_map_t *load_map(const options *o, uint32_t *n_exp, const char **mpath)
+static avatar_map_t *load_map(const options *o, uint32_t *n_exp, const char **mpath)
 {
     char err[512];
     ml_model_t *m = cli_face_model(o->model, mpath);
@@ -100,16 +100,16 @@ static av_map_t *load_map(const options *o, uint32_t *n_exp, const char **mpath)
         cli_die(EXIT_RUNTIME, "out of memory");
     for (uint32_t i = 0; i < *n_exp; i++)
         names[i] = ml_expr_name(m, i);
-    av_map_t *map = av_map_new(names, *n_exp, !o->model_names, err, sizeof err);
+    avatar_map_t *map = avatar_map_new(names, *n_exp, !o->model_names, err, sizeof err);
     free(names);
     ml_free(m);
     if (!map)
         cli_die(EXIT_RUNTIME, "face model '%s': %s", *mpath, err);
     if (o->map) {
-        int rc = av_map_load(map, o->map, err, sizeof err);
+        int rc = avatar_map_load(map, o->map, err, sizeof err);
         if (rc) {
-            av_map_free(map);
-            cli_die(rc == AV_EFORMAT ? EXIT_USAGE : EXIT_RUNTIME, "--map: %s", err);
+            avatar_map_free(map);
+            cli_die(rc == AVATAR_EFORMAT ? EXIT_USAGE : EXIT_RUNTIME, "--map: %s", err);
         }
     }
     return map;
@@ -120,20 +120,20 @@ int main(int argc, char **argv)
     cli_init("vmc-send");
     options o = parse_cmdline(argc, argv);
     char err[512];
-    av_vmc_t *vmc = NULL;
-    int rc = av_vmc_open(o.host, (int)o.port, !o.no_bundle, &vmc, err, sizeof err);
+    avatar_vmc_t *vmc = NULL;
+    int rc = avatar_vmc_open(o.host, (int)o.port, !o.no_bundle, &vmc, err, sizeof err);
     if (rc)
-        cli_die(rc == AV_EARG ? EXIT_USAGE : EXIT_RUNTIME, "%s (check --host)", err);
+        cli_die(rc == AVATAR_EARG ? EXIT_USAGE : EXIT_RUNTIME, "%s (check --host)", err);
     uint32_t n_exp;
     const char *mpath;
-    av_map_t *map = load_map(&o, &n_exp, &mpath);
-    uint32_t n_tgt = av_map_n_targets(map);
+    avatar_map_t *map = load_map(&o, &n_exp, &mpath);
+    uint32_t n_tgt = avatar_map_n_targets(map);
     const char **tnames = calloc(n_tgt + 1, sizeof *tnames);
     float *values = calloc(n_tgt + 1, sizeof *values);
     if (!tnames || !values)
         cli_die(EXIT_RUNTIME, "out of memory");
     for (uint32_t k = 0; k < n_tgt; k++)
-        tnames[k] = av_map_target(map, k);
+        tnames[k] = avatar_map_target(map, k);
 
     frame_reader_t *rd = cli_reader_open(0, "stdin");
     frame_writer_t *wr = cli_writer_open(1);
@@ -173,11 +173,11 @@ int main(int argc, char **argv)
             }
             if (send) {
                 float pos[3], quat[4];
-                av_map_apply(map, face.w_exp, values);
-                av_pose_to_vmc(face.rotation, face.translation, pos, quat);
+                avatar_map_apply(map, face.w_exp, values);
+                avatar_pose_to_vmc(face.rotation, face.translation, pos, quat);
                 if (o.no_position)
                     pos[0] = pos[1] = pos[2] = 0;
-                if (av_vmc_send(vmc, tnames, values, n_tgt, pos, quat, err, sizeof err)) {
+                if (avatar_vmc_send(vmc, tnames, values, n_tgt, pos, quat, err, sizeof err)) {
                     if (!n_failed)
                         cli_warn("%s (UDP: the frames keep flowing; is the receiver running "
                                  "on %s port %ld?)", err, o.host, o.port);
@@ -196,13 +196,13 @@ int main(int argc, char **argv)
     cli_close_writer(wr);
     if (o.stats)
         fprintf(stderr, "vmc-send: %ld FACE frames, %ld sent to %s:%ld, %ld skipped by "
-                "--max-rate, %ld failed sends\n", n_face, n_sent, av_vmc_address(vmc), o.port,
+                "--max-rate, %ld failed sends\n", n_face, n_sent, avatar_vmc_address(vmc), o.port,
                 n_skipped, n_failed);
     frame_reader_close(rd);
     frame_free(&f);
     free(tnames);
     free(values);
-    av_map_free(map);
-    av_vmc_free(vmc);
+    avatar_map_free(map);
+    avatar_vmc_free(vmc);
     return EXIT_OK;
 }

@@ -26,44 +26,44 @@ static const char *const arkit52[52] = {
 /* ARKit targets that are one symmetric shape where the ICT model has two halves. */
 static const char *const arkit_merged[] = {"browInnerUp", "cheekPuff"};
 
-const char *const *av_arkit_names(uint32_t *n)
+const char *const *avatar_arkit_names(uint32_t *n)
 {
     if (n)
         *n = 52;
     return arkit52;
 }
 
-int av_arkit_name(const char *name, char *out, size_t outsz)
+int avatar_arkit_name(const char *name, char *out, size_t outsz)
 {
     size_t len = name ? strlen(name) : 0;
     if (!len || !outsz)
-        return AV_EARG;
+        return AVATAR_EARG;
     const char *side = NULL;
     if (len > 2 && name[len - 2] == '_' && (name[len - 1] == 'L' || name[len - 1] == 'R'))
         side = name[len - 1] == 'L' ? "Left" : "Right";
     int w = side ? snprintf(out, outsz, "%.*s%s", (int)(len - 2), name, side)
                  : snprintf(out, outsz, "%s", name);
     if (w < 0 || (size_t)w >= outsz)
-        return AV_EARG;
+        return AVATAR_EARG;
     if (side) { /* browInnerUp_L -> browInnerUp: ARKit has one shape for both halves */
         for (size_t k = 0; k < sizeof arkit_merged / sizeof *arkit_merged; k++)
             if (strlen(arkit_merged[k]) == len - 2 && !strncmp(name, arkit_merged[k], len - 2))
                 snprintf(out, outsz, "%s", arkit_merged[k]);
     }
-    return AV_OK;
+    return AVATAR_OK;
 }
 
-struct av_map {
+struct avatar_map {
     uint32_t n_src, n_tgt;
-    char (*src)[AV_NAME_MAX + 1];
-    char (*want)[AV_NAME_MAX + 1]; /* each source's target name, "" = left out */
-    char (*tgt)[AV_NAME_MAX + 1];  /* distinct targets in order of first source */
-    int *tgt_of;                   /* per source: target index or -1 */
-    uint32_t *count;               /* per target: number of sources */
+    char (*src)[AVATAR_NAME_MAX + 1];
+    char (*want)[AVATAR_NAME_MAX + 1]; /* each source's target name, "" = left out */
+    char (*tgt)[AVATAR_NAME_MAX + 1];  /* distinct targets in order of first source */
+    int *tgt_of;                       /* per source: target index or -1 */
+    uint32_t *count;                   /* per target: number of sources */
 };
 
 /* Number the distinct non-empty names of want[] in order of first appearance. */
-static void renumber(av_map_t *m)
+static void renumber(avatar_map_t *m)
 {
     m->n_tgt = 0;
     for (uint32_t i = 0; i < m->n_src; i++) {
@@ -83,10 +83,10 @@ static void renumber(av_map_t *m)
     }
 }
 
-av_map_t *av_map_new(const char *const *src_names, uint32_t n_src, int arkit, char *err,
-                     size_t errsz)
+avatar_map_t *avatar_map_new(const char *const *src_names, uint32_t n_src, int arkit, char *err,
+                             size_t errsz)
 {
-    av_map_t *m = calloc(1, sizeof *m);
+    avatar_map_t *m = calloc(1, sizeof *m);
     size_t n = n_src ? n_src : 1;
     if (m) {
         m->src = calloc(n, sizeof *m->src);
@@ -96,22 +96,22 @@ av_map_t *av_map_new(const char *const *src_names, uint32_t n_src, int arkit, ch
         m->count = calloc(n, sizeof *m->count);
     }
     if (!m || !m->src || !m->want || !m->tgt || !m->tgt_of || !m->count) {
-        av_map_free(m);
+        avatar_map_free(m);
         err_set(err, errsz, "out of memory for a map of %u names", n_src);
         return NULL;
     }
     m->n_src = n_src;
     for (uint32_t i = 0; i < n_src; i++) {
         const char *s = src_names[i];
-        if (!s || !*s || strlen(s) > AV_NAME_MAX) {
+        if (!s || !*s || strlen(s) > AVATAR_NAME_MAX) {
             err_set(err, errsz, "expression %u: name '%s' is empty or longer than %d bytes", i,
-                    s ? s : "", AV_NAME_MAX);
-            av_map_free(m);
+                    s ? s : "", AVATAR_NAME_MAX);
+            avatar_map_free(m);
             return NULL;
         }
         memcpy(m->src[i], s, strlen(s) + 1);
         if (arkit)
-            av_arkit_name(s, m->want[i], sizeof m->want[i]);
+            avatar_arkit_name(s, m->want[i], sizeof m->want[i]);
         else
             memcpy(m->want[i], s, strlen(s) + 1);
     }
@@ -119,7 +119,7 @@ av_map_t *av_map_new(const char *const *src_names, uint32_t n_src, int arkit, ch
     return m;
 }
 
-void av_map_free(av_map_t *m)
+void avatar_map_free(avatar_map_t *m)
 {
     if (!m)
         return;
@@ -131,20 +131,20 @@ void av_map_free(av_map_t *m)
     free(m);
 }
 
-uint32_t av_map_n_src(const av_map_t *m) { return m->n_src; }
-uint32_t av_map_n_targets(const av_map_t *m) { return m->n_tgt; }
+uint32_t avatar_map_n_src(const avatar_map_t *m) { return m->n_src; }
+uint32_t avatar_map_n_targets(const avatar_map_t *m) { return m->n_tgt; }
 
-const char *av_map_target(const av_map_t *m, uint32_t i)
+const char *avatar_map_target(const avatar_map_t *m, uint32_t i)
 {
     return i < m->n_tgt ? m->tgt[i] : NULL;
 }
 
-int av_map_target_of(const av_map_t *m, uint32_t i)
+int avatar_map_target_of(const avatar_map_t *m, uint32_t i)
 {
     return i < m->n_src ? m->tgt_of[i] : -1;
 }
 
-void av_map_apply(const av_map_t *m, const float *w, float *out)
+void avatar_map_apply(const avatar_map_t *m, const float *w, float *out)
 {
     for (uint32_t k = 0; k < m->n_tgt; k++)
         out[k] = 0;
@@ -178,25 +178,25 @@ static int split_fields(char *line, char **f, int max)
     return n;
 }
 
-int av_map_load(av_map_t *m, const char *path, char *err, size_t errsz)
+int avatar_map_load(avatar_map_t *m, const char *path, char *err, size_t errsz)
 {
     FILE *fp = fopen(path, "r");
     if (!fp) {
         err_set(err, errsz, "cannot open map file '%s': %s", path, strerror(errno));
-        return AV_EIO;
+        return AVATAR_EIO;
     }
-    char (*want)[AV_NAME_MAX + 1] = malloc(m->n_src * sizeof *want + 1);
+    char (*want)[AVATAR_NAME_MAX + 1] = malloc(m->n_src * sizeof *want + 1);
     long *seen = calloc(m->n_src + 1, sizeof *seen);
     if (!want || !seen) {
         free(want);
         free(seen);
         fclose(fp);
         err_set(err, errsz, "out of memory reading '%s'", path);
-        return AV_ENOMEM;
+        return AVATAR_ENOMEM;
     }
     memcpy(want, m->want, m->n_src * sizeof *want);
     char line[1024];
-    int rc = AV_OK;
+    int rc = AVATAR_OK;
     long lineno = 0;
     while (fgets(line, sizeof line, fp)) {
         lineno++;
@@ -204,7 +204,7 @@ int av_map_load(av_map_t *m, const char *path, char *err, size_t errsz)
         if (len == sizeof line - 1 && line[len - 1] != '\n' && !feof(fp)) {
             err_set(err, errsz, "%s:%ld: line longer than %zu bytes", path, lineno,
                     sizeof line - 2);
-            rc = AV_EFORMAT;
+            rc = AVATAR_EFORMAT;
             break;
         }
         char *hash = strchr(line, '#');
@@ -217,13 +217,13 @@ int av_map_load(av_map_t *m, const char *path, char *err, size_t errsz)
         if (nf == 1) {
             err_set(err, errsz, "%s:%ld: '%s' has no target (write 'NAME TARGET', or 'NAME -' "
                     "to leave it out)", path, lineno, f[0]);
-            rc = AV_EFORMAT;
+            rc = AVATAR_EFORMAT;
             break;
         }
         if (nf > 2) {
             err_set(err, errsz, "%s:%ld: more than two fields (write 'NAME TARGET', or "
                     "'NAME -')", path, lineno);
-            rc = AV_EFORMAT;
+            rc = AVATAR_EFORMAT;
             break;
         }
         uint32_t i = 0;
@@ -232,20 +232,20 @@ int av_map_load(av_map_t *m, const char *path, char *err, size_t errsz)
         if (i == m->n_src) {
             err_set(err, errsz, "%s:%ld: '%s' is not one of the model's %u expression names "
                     "(e.g. '%s')", path, lineno, f[0], m->n_src, m->n_src ? m->src[0] : "");
-            rc = AV_EFORMAT;
+            rc = AVATAR_EFORMAT;
             break;
         }
         if (seen[i]) {
             err_set(err, errsz, "%s:%ld: '%s' is mapped twice (line %ld too)", path, lineno,
                     f[0], seen[i]);
-            rc = AV_EFORMAT;
+            rc = AVATAR_EFORMAT;
             break;
         }
         seen[i] = lineno;
-        if (strlen(f[1]) > AV_NAME_MAX) {
+        if (strlen(f[1]) > AVATAR_NAME_MAX) {
             err_set(err, errsz, "%s:%ld: target name longer than %d bytes", path, lineno,
-                    AV_NAME_MAX);
-            rc = AV_EFORMAT;
+                    AVATAR_NAME_MAX);
+            rc = AVATAR_EFORMAT;
             break;
         }
         if (!strcmp(f[1], "-"))
@@ -253,12 +253,12 @@ int av_map_load(av_map_t *m, const char *path, char *err, size_t errsz)
         else
             memcpy(want[i], f[1], strlen(f[1]) + 1);
     }
-    if (rc == AV_OK && ferror(fp)) {
+    if (rc == AVATAR_OK && ferror(fp)) {
         err_set(err, errsz, "cannot read map file '%s': %s", path, strerror(errno));
-        rc = AV_EIO;
+        rc = AVATAR_EIO;
     }
     fclose(fp);
-    if (rc == AV_OK) {
+    if (rc == AVATAR_OK) {
         memcpy(m->want, want, m->n_src * sizeof *want);
         renumber(m);
     }
@@ -284,8 +284,8 @@ int av_map_load(av_map_t *m, const char *path, char *err, size_t errsz)
  * performer's left, +th about our +y (taking our +z towards +x), gives (cos, 0, -sin, 0):
  * -th about Unity's +y, which in Unity's left-handed sense takes +z towards -x, the
  * avatar's left. VMC's order is p.x p.y p.z q.x q.y q.z q.w. */
-void av_pose_to_vmc(const float rotation_wxyz[4], const float translation_cm[3], float pos[3],
-                    float quat_xyzw[4])
+void avatar_pose_to_vmc(const float rotation_wxyz[4], const float translation_cm[3], float pos[3],
+                        float quat_xyzw[4])
 {
     pos[0] = -translation_cm[0] / 100.0f;
     pos[1] = translation_cm[1] / 100.0f;

@@ -23,25 +23,25 @@ static ml_model_t *model; /* data/face.model, or NULL (cases that need it skip) 
 static void test_arkit_name_rule(void)
 {
     char out[64];
-    CHECK(av_arkit_name("eyeBlink_L", out, sizeof out) == 0 && !strcmp(out, "eyeBlinkLeft"));
-    CHECK(av_arkit_name("mouthSmile_R", out, sizeof out) == 0 &&
+    CHECK(avatar_arkit_name("eyeBlink_L", out, sizeof out) == 0 && !strcmp(out, "eyeBlinkLeft"));
+    CHECK(avatar_arkit_name("mouthSmile_R", out, sizeof out) == 0 &&
           !strcmp(out, "mouthSmileRight"));
-    CHECK(av_arkit_name("jawOpen", out, sizeof out) == 0 && !strcmp(out, "jawOpen"));
-    CHECK(av_arkit_name("browInnerUp_L", out, sizeof out) == 0 && !strcmp(out, "browInnerUp"));
-    CHECK(av_arkit_name("cheekPuff_R", out, sizeof out) == 0 && !strcmp(out, "cheekPuff"));
-    CHECK(av_arkit_name("cheekSquint_R", out, sizeof out) == 0 &&
+    CHECK(avatar_arkit_name("jawOpen", out, sizeof out) == 0 && !strcmp(out, "jawOpen"));
+    CHECK(avatar_arkit_name("browInnerUp_L", out, sizeof out) == 0 && !strcmp(out, "browInnerUp"));
+    CHECK(avatar_arkit_name("cheekPuff_R", out, sizeof out) == 0 && !strcmp(out, "cheekPuff"));
+    CHECK(avatar_arkit_name("cheekSquint_R", out, sizeof out) == 0 &&
           !strcmp(out, "cheekSquintRight"));
-    CHECK(av_arkit_name("foo_X", out, sizeof out) == 0 && !strcmp(out, "foo_X"));
-    CHECK(av_arkit_name("_L", out, sizeof out) == 0 && !strcmp(out, "_L"));
-    CHECK(av_arkit_name("eyeBlink_L", out, 12) == AV_EARG); /* "eyeBlinkLeft" needs 13 */
-    CHECK(av_arkit_name("eyeBlink_L", out, 13) == 0);
-    CHECK(av_arkit_name("", out, sizeof out) == AV_EARG);
+    CHECK(avatar_arkit_name("foo_X", out, sizeof out) == 0 && !strcmp(out, "foo_X"));
+    CHECK(avatar_arkit_name("_L", out, sizeof out) == 0 && !strcmp(out, "_L"));
+    CHECK(avatar_arkit_name("eyeBlink_L", out, 12) == AVATAR_EARG); /* "eyeBlinkLeft" needs 13 */
+    CHECK(avatar_arkit_name("eyeBlink_L", out, 13) == 0);
+    CHECK(avatar_arkit_name("", out, sizeof out) == AVATAR_EARG);
 }
 
 static void test_arkit_table(void)
 {
     uint32_t n;
-    const char *const *a = av_arkit_names(&n);
+    const char *const *a = avatar_arkit_names(&n);
     CHECK(n == 52);
     for (uint32_t i = 0; i < n; i++)
         for (uint32_t j = i + 1; j < n; j++)
@@ -57,21 +57,21 @@ static void test_arkit_table(void)
 static int arkit_index(const char *name)
 {
     uint32_t n;
-    const char *const *a = av_arkit_names(&n);
+    const char *const *a = avatar_arkit_names(&n);
     for (uint32_t i = 0; i < n; i++)
         if (!strcmp(a[i], name))
             return (int)i;
     return -1;
 }
 
-static av_map_t *model_map(int arkit)
+static avatar_map_t *model_map(int arkit)
 {
     uint32_t ne = ml_n_exp(model);
     const char *names[64];
     for (uint32_t i = 0; i < ne && i < 64; i++)
         names[i] = ml_expr_name(model, i);
     char err[256];
-    return av_map_new(names, ne, arkit, err, sizeof err);
+    return avatar_map_new(names, ne, arkit, err, sizeof err);
 }
 
 /* The model's 53 against ARKit's 52: 49 one to one, browInnerUp and cheekPuff from two
@@ -81,22 +81,22 @@ static void test_model_against_arkit(void)
     if (!model)
         SKIP("no data/face.model");
     CHECK(ml_n_exp(model) == 53);
-    av_map_t *m = model_map(1);
+    avatar_map_t *m = model_map(1);
     CHECK(m);
-    CHECK(av_map_n_targets(m) == 51);
+    CHECK(avatar_map_n_targets(m) == 51);
     int from[52] = {0};
     for (uint32_t i = 0; i < 53; i++) {
-        int t = av_map_target_of(m, i);
+        int t = avatar_map_target_of(m, i);
         CHECK(t >= 0);
-        int a = arkit_index(av_map_target(m, (uint32_t)t));
+        int a = arkit_index(avatar_map_target(m, (uint32_t)t));
         if (a < 0)
             printf("  %s -> %s is not an ARKit name\n", ml_expr_name(model, i),
-                   av_map_target(m, (uint32_t)t));
+                   avatar_map_target(m, (uint32_t)t));
         CHECK(a >= 0);
         from[a]++;
     }
     for (int a = 0; a < 52; a++) {
-        const char *name = av_arkit_names(NULL)[a];
+        const char *name = avatar_arkit_names(NULL)[a];
         int want = !strcmp(name, "tongueOut") ? 0
                    : (!strcmp(name, "browInnerUp") || !strcmp(name, "cheekPuff")) ? 2 : 1;
         if (from[a] != want)
@@ -104,16 +104,17 @@ static void test_model_against_arkit(void)
         CHECK(from[a] == want);
     }
     int i = ml_expr_index(model, "eyeBlink_L");
-    CHECK(i >= 0 && !strcmp(av_map_target(m, (uint32_t)av_map_target_of(m, (uint32_t)i)),
+    CHECK(i >= 0 && !strcmp(avatar_map_target(m, (uint32_t)avatar_map_target_of(m, (uint32_t)i)),
                             "eyeBlinkLeft"));
     i = ml_expr_index(model, "mouthSmile_R");
-    CHECK(i >= 0 && !strcmp(av_map_target(m, (uint32_t)av_map_target_of(m, (uint32_t)i)),
+    CHECK(i >= 0 && !strcmp(avatar_map_target(m, (uint32_t)avatar_map_target_of(m, (uint32_t)i)),
                             "mouthSmileRight"));
-    av_map_free(m);
+    avatar_map_free(m);
     /* --model-names: the 53 as they are */
     m = model_map(0);
-    CHECK(m && av_map_n_targets(m) == 53 && !strcmp(av_map_target(m, 10), ml_expr_name(model, 10)));
-    av_map_free(m);
+    CHECK(m && avatar_map_n_targets(m) == 53);
+    CHECK(!strcmp(avatar_map_target(m, 10), ml_expr_name(model, 10)));
+    avatar_map_free(m);
 }
 
 static const char *const toy[5] = {"jawOpen", "browInnerUp_L", "browInnerUp_R", "eyeBlink_L",
@@ -122,19 +123,21 @@ static const char *const toy[5] = {"jawOpen", "browInnerUp_L", "browInnerUp_R", 
 static void test_apply_averages_shared_targets(void)
 {
     char err[256];
-    av_map_t *m = av_map_new(toy, 5, 1, err, sizeof err);
-    CHECK(m && av_map_n_targets(m) == 4);
-    CHECK(!strcmp(av_map_target(m, 0), "jawOpen") && !strcmp(av_map_target(m, 1), "browInnerUp") &&
-          !strcmp(av_map_target(m, 2), "eyeBlinkLeft") && !strcmp(av_map_target(m, 3), "mouthClose"));
-    CHECK(av_map_target(m, 4) == NULL && av_map_target_of(m, 5) == -1);
+    avatar_map_t *m = avatar_map_new(toy, 5, 1, err, sizeof err);
+    CHECK(m && avatar_map_n_targets(m) == 4);
+    CHECK(!strcmp(avatar_map_target(m, 0), "jawOpen"));
+    CHECK(!strcmp(avatar_map_target(m, 1), "browInnerUp"));
+    CHECK(!strcmp(avatar_map_target(m, 2), "eyeBlinkLeft"));
+    CHECK(!strcmp(avatar_map_target(m, 3), "mouthClose"));
+    CHECK(avatar_map_target(m, 4) == NULL && avatar_map_target_of(m, 5) == -1);
     const float w[5] = {0.5f, 0.2f, 0.6f, 0.9f, 0.1f};
     float out[4];
-    av_map_apply(m, w, out);
+    avatar_map_apply(m, w, out);
     CHECK_NEAR(out[0], 0.5, 1e-7);
     CHECK_NEAR(out[1], 0.4, 1e-7);
     CHECK_NEAR(out[2], 0.9, 1e-7);
     CHECK_NEAR(out[3], 0.1, 1e-7);
-    av_map_free(m);
+    avatar_map_free(m);
 }
 
 static char tmpdir[] = "/tmp/test_avatar.XXXXXX";
@@ -154,26 +157,27 @@ static const char *write_file(const char *name, const char *text)
 static void test_map_file(void)
 {
     char err[512];
-    av_map_t *m = av_map_new(toy, 5, 1, err, sizeof err);
+    avatar_map_t *m = avatar_map_new(toy, 5, 1, err, sizeof err);
     CHECK(m);
     const char *p = write_file("ok.map", "# VRM 0.x presets\n\n"
                                          "jawOpen A   # mouth open\n"
                                          "  mouthClose\t-\n"
                                          "eyeBlink_L Blink_L\n"
                                          "browInnerUp_R A\n");
-    CHECK(p && av_map_load(m, p, err, sizeof err) == 0);
+    CHECK(p && avatar_map_load(m, p, err, sizeof err) == 0);
     /* jawOpen and browInnerUp_R share A; browInnerUp_L keeps its default; mouthClose out */
-    CHECK(av_map_n_targets(m) == 3);
-    CHECK(!strcmp(av_map_target(m, 0), "A") && !strcmp(av_map_target(m, 1), "browInnerUp") &&
-          !strcmp(av_map_target(m, 2), "Blink_L"));
-    CHECK(av_map_target_of(m, 4) == -1 && av_map_target_of(m, 2) == 0);
+    CHECK(avatar_map_n_targets(m) == 3);
+    CHECK(!strcmp(avatar_map_target(m, 0), "A"));
+    CHECK(!strcmp(avatar_map_target(m, 1), "browInnerUp"));
+    CHECK(!strcmp(avatar_map_target(m, 2), "Blink_L"));
+    CHECK(avatar_map_target_of(m, 4) == -1 && avatar_map_target_of(m, 2) == 0);
     const float w[5] = {0.5f, 0.2f, 0.1f, 0.9f, 0.7f};
     float out[3];
-    av_map_apply(m, w, out);
+    avatar_map_apply(m, w, out);
     CHECK_NEAR(out[0], 0.3, 1e-7); /* mean of jawOpen 0.5 and browInnerUp_R 0.1 */
     CHECK_NEAR(out[1], 0.2, 1e-7);
     CHECK_NEAR(out[2], 0.9, 1e-7);
-    av_map_free(m);
+    avatar_map_free(m);
 }
 
 /* Each bad line: the error names file:line and what, and the map is left as it was. */
@@ -191,23 +195,23 @@ static void test_map_file_errors(void)
     };
     char err[512];
     for (size_t k = 0; k < sizeof bad / sizeof *bad; k++) {
-        av_map_t *m = av_map_new(toy, 5, 1, err, sizeof err);
+        avatar_map_t *m = avatar_map_new(toy, 5, 1, err, sizeof err);
         CHECK(m);
         const char *p = write_file("bad.map", bad[k].text);
         CHECK(p);
         err[0] = 0;
-        int rc = av_map_load(m, p, err, sizeof err);
-        if (rc != AV_EFORMAT || !strstr(err, bad[k].want) || strncmp(err, p, strlen(p)))
+        int rc = avatar_map_load(m, p, err, sizeof err);
+        if (rc != AVATAR_EFORMAT || !strstr(err, bad[k].want) || strncmp(err, p, strlen(p)))
             printf("  case %zu: rc %d, err '%s', want '%s%s'\n", k, rc, err, p, bad[k].want);
-        CHECK(rc == AV_EFORMAT && strstr(err, bad[k].want) && !strncmp(err, p, strlen(p)));
-        CHECK(av_map_n_targets(m) == 4 && !strcmp(av_map_target(m, 0), "jawOpen") &&
-              av_map_target_of(m, 4) == 3);
-        av_map_free(m);
+        CHECK(rc == AVATAR_EFORMAT && strstr(err, bad[k].want) && !strncmp(err, p, strlen(p)));
+        CHECK(avatar_map_n_targets(m) == 4 && !strcmp(avatar_map_target(m, 0), "jawOpen") &&
+              avatar_map_target_of(m, 4) == 3);
+        avatar_map_free(m);
     }
-    av_map_t *m = av_map_new(toy, 5, 1, err, sizeof err);
-    CHECK(av_map_load(m, "/nonexistent/x.map", err, sizeof err) == AV_EIO);
+    avatar_map_t *m = avatar_map_new(toy, 5, 1, err, sizeof err);
+    CHECK(avatar_map_load(m, "/nonexistent/x.map", err, sizeof err) == AVATAR_EIO);
     CHECK(strstr(err, "/nonexistent/x.map"));
-    av_map_free(m);
+    avatar_map_free(m);
 }
 
 /* Rotation matrix of unit quaternion (w, x, y, z), the textbook formula (Unity uses the same
@@ -229,7 +233,7 @@ static void test_pose_translation(void)
 {
     const float q[4] = {1, 0, 0, 0}, t[3] = {10, -5, -60};
     float p[3], u[4];
-    av_pose_to_vmc(q, t, p, u);
+    avatar_pose_to_vmc(q, t, p, u);
     /* the head 10 cm towards the camera's right = the performer's left = the avatar's -x;
      * 5 cm down; 60 cm from the camera along our -z = behind the avatar's rest facing */
     CHECK_NEAR(p[0], -0.10, 1e-7);
@@ -249,7 +253,7 @@ static void test_pose_turn_left(void)
     rotate(R, f, fwd);
     CHECK_NEAR(fwd[0], 0.5, 1e-6); /* the test's premise: ours turns +z towards +x */
     float p[3], u[4];
-    av_pose_to_vmc(q, t, p, u);
+    avatar_pose_to_vmc(q, t, p, u);
     /* In Unity the avatar faces +z and its left is -x: the forward must swing to -x. */
     quat_matrix(u[3], u[0], u[1], u[2], R);
     rotate(R, f, fwd);
@@ -273,7 +277,7 @@ static void test_pose_nod_and_tilt(void)
     float q[4] = {(float)cos(a / 2), (float)sin(a / 2), 0, 0}, t[3] = {0}, p[3], u[4];
     double R[3][3], v[3];
     const double fwd[3] = {0, 0, 1}, up[3] = {0, 1, 0};
-    av_pose_to_vmc(q, t, p, u);
+    avatar_pose_to_vmc(q, t, p, u);
     quat_matrix(u[3], u[0], u[1], u[2], R);
     rotate(R, fwd, v);
     CHECK_NEAR(v[1], -sin(a), 1e-6);
@@ -282,7 +286,7 @@ static void test_pose_nod_and_tilt(void)
     quat_matrix(q[0], q[1], q[2], q[3], R);
     rotate(R, up, v);
     CHECK_NEAR(v[0], sin(a), 1e-6); /* premise: ours tilts up towards +x */
-    av_pose_to_vmc(q, t, p, u);
+    avatar_pose_to_vmc(q, t, p, u);
     quat_matrix(u[3], u[0], u[1], u[2], R);
     rotate(R, up, v);
     CHECK_NEAR(v[0], -sin(a), 1e-6);
@@ -297,7 +301,7 @@ static void test_pose_general_is_mirror_conjugate(void)
     float t[3] = {1, 2, 3}, p[3], u[4];
     double R[3][3], U[3][3];
     quat_matrix(q[0], q[1], q[2], q[3], R);
-    av_pose_to_vmc(q, t, p, u);
+    avatar_pose_to_vmc(q, t, p, u);
     quat_matrix(u[3], u[0], u[1], u[2], U);
     const double M[3] = {-1, 1, 1};
     for (int i = 0; i < 3; i++)
@@ -436,15 +440,15 @@ static void test_vmc_bundle(void)
     int port, s = udp_listener(&port);
     CHECK(s >= 0);
     char err[256];
-    av_vmc_t *v;
-    CHECK(av_vmc_open("127.0.0.1", port, 1, &v, err, sizeof err) == 0);
-    CHECK(!strcmp(av_vmc_address(v), "127.0.0.1"));
-    int rc = av_vmc_send(v, names3, vals3, 3, pos3, quat3, err, sizeof err);
+    avatar_vmc_t *v;
+    CHECK(avatar_vmc_open("127.0.0.1", port, 1, &v, err, sizeof err) == 0);
+    CHECK(!strcmp(avatar_vmc_address(v), "127.0.0.1"));
+    int rc = avatar_vmc_send(v, names3, vals3, 3, pos3, quat3, err, sizeof err);
     uint8_t buf[4096];
     long n = udp_recv(s, buf, sizeof buf);
     osc_msg_t m[8];
     int nm = n > 0 ? osc_datagram(buf, (size_t)n, m, 8) : -1;
-    av_vmc_free(v);
+    avatar_vmc_free(v);
     close(s);
     CHECK(rc == 0);
     CHECK(n > 0 && !memcmp(buf, "#bundle\0", 8));
@@ -459,9 +463,9 @@ static void test_vmc_messages(void)
     int port, s = udp_listener(&port);
     CHECK(s >= 0);
     char err[256];
-    av_vmc_t *v;
-    CHECK(av_vmc_open("localhost", port, 0, &v, err, sizeof err) == 0);
-    int rc = av_vmc_send(v, names3, vals3, 3, pos3, quat3, err, sizeof err);
+    avatar_vmc_t *v;
+    CHECK(avatar_vmc_open("localhost", port, 0, &v, err, sizeof err) == 0);
+    int rc = avatar_vmc_send(v, names3, vals3, 3, pos3, quat3, err, sizeof err);
     osc_msg_t m[8];
     int nm = 0;
     uint8_t buf[4096];
@@ -472,7 +476,7 @@ static void test_vmc_messages(void)
         nm++;
     }
     /* without a pose: no Bone/Pos */
-    int rc2 = av_vmc_send(v, names3, vals3, 3, NULL, NULL, err, sizeof err);
+    int rc2 = avatar_vmc_send(v, names3, vals3, 3, NULL, NULL, err, sizeof err);
     osc_msg_t m2[8];
     int nm2 = 0;
     for (int k = 0; k < 4; k++) {
@@ -481,7 +485,7 @@ static void test_vmc_messages(void)
             break;
         nm2++;
     }
-    av_vmc_free(v);
+    avatar_vmc_free(v);
     close(s);
     CHECK(rc == 0 && rc2 == 0);
     CHECK(check_face_messages(m, nm, 1));
@@ -491,24 +495,24 @@ static void test_vmc_messages(void)
 static void test_vmc_open_errors(void)
 {
     char err[256];
-    av_vmc_t *v = (av_vmc_t *)1;
-    CHECK(av_vmc_open("", 39539, 1, &v, err, sizeof err) == AV_EARG && v == NULL);
-    CHECK(av_vmc_open("bad host", 39539, 1, &v, err, sizeof err) == AV_EARG);
+    avatar_vmc_t *v = (avatar_vmc_t *)1;
+    CHECK(avatar_vmc_open("", 39539, 1, &v, err, sizeof err) == AVATAR_EARG && v == NULL);
+    CHECK(avatar_vmc_open("bad host", 39539, 1, &v, err, sizeof err) == AVATAR_EARG);
     CHECK(strstr(err, "'bad host'"));
-    CHECK(av_vmc_open("127.0.0.1", 0, 1, &v, err, sizeof err) == AV_EARG);
-    CHECK(av_vmc_open("127.0.0.1", 65536, 1, &v, err, sizeof err) == AV_EARG);
+    CHECK(avatar_vmc_open("127.0.0.1", 0, 1, &v, err, sizeof err) == AVATAR_EARG);
+    CHECK(avatar_vmc_open("127.0.0.1", 65536, 1, &v, err, sizeof err) == AVATAR_EARG);
     CHECK(strstr(err, "65536"));
-    CHECK(av_vmc_open("::1", 39539, 1, &v, err, sizeof err) == AV_EARG);
-    CHECK(av_vmc_open("nonexistent.invalid", 39539, 1, &v, err, sizeof err) == AV_ERESOLVE);
+    CHECK(avatar_vmc_open("::1", 39539, 1, &v, err, sizeof err) == AVATAR_EARG);
+    CHECK(avatar_vmc_open("nonexistent.invalid", 39539, 1, &v, err, sizeof err) == AVATAR_ERESOLVE);
     CHECK(strstr(err, "nonexistent.invalid"));
     /* nobody listening: UDP sends still succeed */
     int port, s = udp_listener(&port);
     CHECK(s >= 0);
     close(s);
-    CHECK(av_vmc_open("127.0.0.1", port, 1, &v, err, sizeof err) == 0);
-    int rc1 = av_vmc_send(v, names3, vals3, 3, pos3, quat3, err, sizeof err);
-    int rc2 = av_vmc_send(v, names3, vals3, 3, pos3, quat3, err, sizeof err);
-    av_vmc_free(v);
+    CHECK(avatar_vmc_open("127.0.0.1", port, 1, &v, err, sizeof err) == 0);
+    int rc1 = avatar_vmc_send(v, names3, vals3, 3, pos3, quat3, err, sizeof err);
+    int rc2 = avatar_vmc_send(v, names3, vals3, 3, pos3, quat3, err, sizeof err);
+    avatar_vmc_free(v);
     CHECK(rc1 == 0 && rc2 == 0);
 }
 
