@@ -125,6 +125,7 @@ while True:
 PY
 python3 "$T/recv.py" "$T/port" "$T/all.osc" &
 rpid=$!
+trap '[ -n "$rpid" ] && kill "$rpid" 2>/dev/null; rm -rf "$T"' EXIT
 k=0
 while [ ! -s "$T/port" ] && [ $k -lt 400 ]; do sleep 0.05; k=$((k + 1)); done
 port=$(cat "$T/port")
@@ -212,7 +213,7 @@ check no_position grep -qx 'D0 /VMC/Ext/Bone/Pos,sfffffff Head 0 0 0 0 -0.258819
 
 check no_bad_datagrams test "$(grep -c ' BAD ' "$T/all.osc")" -eq 0
 # No receiver: the receiver's port once it has stopped; the frames flow on, exit 0.
-kill "$rpid"; wait "$rpid" 2>/dev/null
+kill "$rpid"; wait "$rpid" 2>/dev/null; rpid=''
 "$BIN/vmc-send" --port "$port" --stats <"$T/long.in" >"$T/none.out" 2>"$T/none.err"
 check no_receiver_exit test $? -eq 0
 check no_receiver_passthrough cmp -s "$T/long.in" "$T/none.out"
