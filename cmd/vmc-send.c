@@ -25,6 +25,10 @@ static const char usage[] =
     "  --model-names      the model's own names (eyeBlink_L) instead of ARKit's (eyeBlinkLeft)\n"
     "  --max-rate HZ      send at most HZ frames a second of stream time (FACE timestamps);\n"
     "                     the others are not sent but still pass through (default: every frame)\n"
+    "  --realtime         replay at the stream's pace: hold each FACE frame until its time\n"
+    "                     (after the first FACE frame's) has passed on a monotonic clock, for\n"
+    "                     sending a recorded session (a file read at full speed would flood\n"
+    "                     the receiver); live input needs no pacing\n"
     "  --no-bundle        one UDP datagram per OSC message instead of one bundle per frame\n"
     "  --no-position      send the head bone's position as 0 0 0 (rotation only), for\n"
     "                     receivers that apply bone positions\n"
@@ -42,14 +46,15 @@ static const char usage[] =
     "get the mean of the model's two halves; ARKit's tongueOut has no shape in the model and is\n"
     "not sent (51 shapes for the ICT model's 53). UDP needs no connection: a receiver that is\n"
     "not running loses the messages but never stops the pipeline (a failed send is reported\n"
-    "once on stderr and counted). Lookahead: none; each frame is passed on and flushed at once.\n"
+    "once on stderr and counted). Lookahead: none; each frame is passed on and flushed at once\n"
+    "(after its send).\n"
     "At the end of a pipe send stdout to /dev/null.\n";
 
 typedef struct {
     const char *host, *model, *map;
     long port;
     double max_rate;
-    int model_names, no_bundle, no_position, stats;
+    int model_names, no_bundle, no_position, stats, realtime;
 } options;
 
 static options parse_cmdline(int argc, char **argv)
@@ -74,6 +79,8 @@ static options parse_cmdline(int argc, char **argv)
             o.model_names = 1;
         } else if (!strcmp(a, "--max-rate")) {
             o.max_rate = cli_parse_double(a, cli_need_arg(argc, argv, &i), 0.001, 1e6);
+        } else if (!strcmp(a, "--realtime")) {
+            o.realtime = 1;
         } else if (!strcmp(a, "--no-bundle")) {
             o.no_bundle = 1;
         } else if (!strcmp(a, "--no-position")) {
@@ -139,6 +146,7 @@ int main(int argc, char **argv)
     frame_writer_t *wr = cli_writer_open(1);
     frame_t f;
     frame_init(&f);
+    int64_t t_first = 0;
     long n_in = 0, n_face = 0, n_sent = 0, n_skipped = 0, n_failed = 0;
     /* --max-rate on stream time: a frame is sent once its time reaches `due`; due then
      * advances one period, so a 60 Hz stream at --max-rate 25 sends 25 a second on average.
@@ -159,6 +167,11 @@ int main(int argc, char **argv)
                 cli_die(EXIT_RUNTIME, "input frame %ld: FACE frame has %u expression weights, "
                         "the face model '%s' %u (give the model it was made with: -m)",
                         n_in - 1, got, mpath, n_exp);
+            }
+            if (o.realtime) {
+                if (!n_face)
+                    t_first = f.t_us;
+                cli_pace_until(f.t_us > t_first ? f.t_us - t_first : 0);
             }
             n_face++;
             int send = 1;

@@ -4,7 +4,7 @@
 # hand here, not by liblo): the VMC messages of a hand-made FACE stream (names, values, the
 # averaged ARKit shapes, the order, the head pose converted to Unity's convention), frames
 # passed through byte-identical, --map, --model-names, --max-rate (sends dropped, frames
-# kept), --no-bundle, --no-position, and a receiver that is not running.
+# kept), --no-bundle, --no-position, --realtime, and a receiver that is not running.
 . "$(dirname "$0")/lib.sh"
 
 expect_ok help -- "$BIN/vmc-send" --help
@@ -210,6 +210,13 @@ check no_bundle_head grep -q '^D52 /VMC/Ext/Bone/Pos,sfffffff Head ' "$T/nob.osc
 
 run_vmc nopos "$T/std.in" --no-position
 check no_position grep -qx 'D0 /VMC/Ext/Bone/Pos,sfffffff Head 0 0 0 0 -0.258819 0 0.9659258' "$T/nopos.osc"
+
+# --realtime (3 frames over 67 ms of stream time; the pace itself is not timed here): all sent,
+# all passed on.
+run_vmc rt "$T/std.in" --realtime --stats
+check realtime_sent grep -q '^vmc-send: 3 FACE frames, 3 sent ' "$T/rt.err"
+check realtime_received test "$(grep -c 'Blend/Apply' "$T/rt.osc")" -eq 3
+check realtime_passthrough cmp -s "$T/std.in" "$T/rt.out"
 
 check no_bad_datagrams test "$(grep -c ' BAD ' "$T/all.osc")" -eq 0
 # No receiver: the receiver's port once it has stopped; the frames flow on, exit 0.
