@@ -402,16 +402,19 @@ static range_t *read_sentences(const char *path, size_t *n_out)
         if (sscanf(p, "%lf %lf %255s", &x.start, &x.end, name) != 3 || !isfinite(x.start) ||
             !isfinite(x.end) || x.end <= x.start || x.start < 0) {
             fclose(f);
+            free(r);
             cli_die(EXIT_RUNTIME, "%s:%ld: want \"start_s end_s name\" with start < end, got "
                     "'%.60s'", path, ln, strtok(p, "\n"));
         }
         if (strlen(name) > AVDB_NAME_MAX) {
             fclose(f);
+            free(r);
             cli_die(EXIT_RUNTIME, "%s:%ld: sentence name '%s' is longer than %d characters",
                     path, ln, name, AVDB_NAME_MAX);
         }
         if (n && x.start < r[n - 1].end) {
             fclose(f);
+            free(r);
             cli_die(EXIT_RUNTIME, "%s:%ld: sentence '%s' starts at %g s, before the previous "
                     "one ends (%g s): sort the lines and remove overlaps", path, ln, name,
                     x.start, r[n - 1].end);
