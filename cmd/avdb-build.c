@@ -413,11 +413,12 @@ static range_t *read_sentences(const char *path, size_t *n_out)
                     path, ln, name, AVDB_NAME_MAX);
         }
         if (n && x.start < r[n - 1].end) {
+            double prev_end = r[n - 1].end;
             fclose(f);
             free(r);
             cli_die(EXIT_RUNTIME, "%s:%ld: sentence '%s' starts at %g s, before the previous "
                     "one ends (%g s): sort the lines and remove overlaps", path, ln, name,
-                    x.start, r[n - 1].end);
+                    x.start, prev_end);
         }
         memcpy(x.name, name, strlen(name) + 1); /* <= AVDB_NAME_MAX, checked above */
         r = cli_grow(r, &cap, n + 1, sizeof *r, "sentences");
