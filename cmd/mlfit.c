@@ -27,6 +27,16 @@ static const char usage[] =
     "                     without depth)\n"
     "  --exp-reg L        Tikhonov weight on the expression weights (default 5)\n"
     "  --smooth L         temporal weight on the change of expression weights (default 1)\n"
+    "  --sym-reg L        prior on left/right differences of paired shapes (default 10)\n"
+    "  --pair-reg L       prior against opposing shapes both active, e.g. mouthLeft and\n"
+    "                     mouthRight (default 2)\n"
+    "  --occ-trust F      fraction of the mouth seen below which the mouth expression is\n"
+    "                     held (default 0.75; 0 = never hold)\n"
+    "  --hold-decay F     per frame, a held mouth relaxes by this factor towards the rest\n"
+    "                     expression (default 0.95, about 0.7 s at 30 fps)\n"
+    "  --max-step W       largest change of an expression weight per frame (default 0.3;\n"
+    "                     0 = none)\n"
+    "  --depth-sigma-mm S depth noise at 1 m for c^v, growing as distance^2 (default 1.5)\n"
     "  --drop-input       do not pass the COLOR, DEPTH and LANDMARKS frames on\n"
     "  --stats            at the end, one line on stderr: frames, tracked, and the fit's\n"
     "                     CPU ms per frame (after the first; frame I/O excluded)\n"
@@ -46,6 +56,7 @@ typedef struct {
     const char *model, *w_id, *map;
     int no_depth, drop, iterations, stats, id_frames;
     double id_reg, exp_reg, smooth;
+    fit_opts_t fit; /* the options below that go straight into the tracker's */
 } options;
 
 
@@ -57,6 +68,7 @@ static options parse_cmdline(int argc, char **argv)
     o.iterations = d.iterations;
     o.id_frames = d.id_frames;
     o.id_reg = d.id_reg, o.exp_reg = d.exp_reg, o.smooth = d.smooth;
+    o.fit = d;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
@@ -82,10 +94,23 @@ static options parse_cmdline(int argc, char **argv)
             o.id_reg = cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1e6);
         } else if (!strcmp(a, "--exp-reg")) {
             o.exp_reg = cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1e6);
+        } else if (!strcmp(a, "--sym-reg")) {
+            o.fit.sym_reg = (float)cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1e6);
+        } else if (!strcmp(a, "--pair-reg")) {
+            o.fit.pair_reg = (float)cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1e6);
+        } else if (!strcmp(a, "--occ-trust")) {
+            o.fit.occ_trust = (float)cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1);
+        } else if (!strcmp(a, "--hold-decay")) {
+            o.fit.hold_decay = (float)cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1);
+        } else if (!strcmp(a, "--max-step")) {
+            o.fit.max_step = (float)cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1);
+        } else if (!strcmp(a, "--depth-sigma-mm")) {
+            o.fit.depth_sigma_cm =
+                (float)(cli_parse_double(a, cli_need_arg(argc, argv, &i), 0.01, 100) / 10.0);
         } else if (!strcmp(a, "--smooth")) {
             o.smooth = cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1e6);
         } else {
-            cli_bad_option(a, "-m --model --map --w-id --id-frames --iterations --id-reg --exp-reg --smooth");
+            cli_bad_option(a, "-m --model --map --w-id --id-frames --iterations --id-reg --exp-reg --smooth --sym-reg --pair-reg --occ-trust --hold-decay --max-step --depth-sigma-mm");
         }
     }
     return o;
@@ -100,8 +125,7 @@ int main(int argc, char **argv)
     char err[512];
     const char *mpath;
     ml_model_t *m = cli_face_model(o.model, &mpath);
-    fit_opts_t fo;
-    fit_opts_default(&fo);
+    fit_opts_t fo = o.fit;
     fo.use_depth = !o.no_depth;
     fo.iterations = o.iterations;
     fo.id_frames = o.id_frames;

@@ -98,3 +98,14 @@ check point_set_1_count_exit test $rc -eq 1
 check point_set_1_count_error grep -q '^mlfit: .*point set 1 needs 468 landmarks' "$T/err7"
 "$BIN/mlfit" --map /nonexistent.map <"$T/ps1" >"$T/o8" 2>"$T/err8"
 check point_set_1_map_missing grep -q "^mlfit: .*/nonexistent.map.*--map FILE" "$T/err8"
+
+# The fit's prior and occlusion options reach the tracker: each changes the fit, and out of
+# range values are usage errors.
+expect_error occ_trust_range 2 "occ-trust" -- "$BIN/mlfit" --occ-trust 1.5
+expect_error depth_sigma_range 2 "depth-sigma-mm" -- "$BIN/mlfit" --depth-sigma-mm 0
+"$BIN/mlfit" --drop-input <"$T/lm" | "$BIN/framecat" --only FIT >"$T/f_def"
+for opt in "--max-step 0.01" "--sym-reg 0 --pair-reg 0" "--depth-sigma-mm 20"; do
+    # shellcheck disable=SC2086
+    "$BIN/mlfit" --drop-input $opt <"$T/lm" | "$BIN/framecat" --only FIT >"$T/f_opt"
+    check "option_changes_fit ${opt%% *}" bash -c "! cmp -s '$T/f_def' '$T/f_opt'"
+done
