@@ -10,6 +10,7 @@
 #include "actor/appearance.h"
 #include "common/cli.h"
 #include "common/face_model.h"
+#include "correspond/build.h"
 #include "correspond/correspond.h"
 #include "facedet/facedet.h"
 #include "image/image.h"
@@ -117,106 +118,6 @@ static void *xmalloc(size_t n)
     return p;
 }
 
-/* The face region's triangles with a bounding sphere each, for nearest-surface queries. */
-typedef struct {
-    uint32_t n, *tri;    /* indices into the model's triangle list */
-    float *sphere;       /* centre x, y, z and radius per triangle, on the current mesh */
-} face_tris_t;
-
-static void face_tris_update(face_tris_t *ft, const uint32_t *tri, const float *v)
-{
-    for (uint32_t k = 0; k < ft->n; k++) {
-        const uint32_t *t = tri + 3 * (size_t)ft->tri[k];
-        float *s = ft->sphere + 4 * (size_t)k, r2 = 0;
-        for (int d = 0; d < 3; d++)
-            s[d] = (v[3 * t[0] + d] + v[3 * t[1] + d] + v[3 * t[2] + d]) / 3;
-        for (int c = 0; c < 3; c++) {
-            float dd = 0;
-            for (int d = 0; d < 3; d++)
-                dd += (v[3 * t[c] + d] - s[d]) * (v[3 * t[c] + d] - s[d]);
-            r2 = dd > r2 ? dd : r2;
-        }
-        s[3] = sqrtf(r2);
-    }
-}
-
-/* Nearest point on the face triangles to p: model triangle index, barycentrics; returns the
- * distance (cm). */
-static float face_nearest(const face_tris_t *ft, const uint32_t *tri, const float *v,
-                          const float p[3], uint32_t *tri_out, float bary[3])
-{
-    float best = INFINITY, b[3];
-    for (uint32_t k = 0; k < ft->n; k++) {
-        const float *s = ft->sphere + 4 * (size_t)k;
-        float dx = p[0] - s[0], dy = p[1] - s[1], dz = p[2] - s[2];
-        float lo = sqrtf(dx * dx + dy * dy + dz * dz) - s[3];
-        if (lo > 0 && lo * lo >= best)
-            continue;
-        const uint32_t *t = tri + 3 * (size_t)ft->tri[k];
-        float d2 = corr_closest_on_triangle(p, v + 3 * t[0], v + 3 * t[1], v + 3 * t[2], b);
-        if (d2 < best) {
-            best = d2;
-            *tri_out = ft->tri[k];
-            memcpy(bary, b, sizeof b);
-        }
-    }
-    return sqrtf(best);
-}
-
-static int cmp_float(const void *a, const void *b)
-{
-    float x = *(const float *)a, y = *(const float *)b;
-    return (x > y) - (x < y);
-}
-
-/* The q-quantile of n values (sorted in place). */
-static float quantile(float *x, size_t n, double q)
-{
-    if (!n)
-        return NAN;
-    qsort(x, n, sizeof *x, cmp_float);
-    size_t k = (size_t)floor(q * (double)(n - 1) + 0.5);
-    return x[k];
-}
-
-typedef struct {
-    int identity, expression, found;
-    float yaw, pitch;
-    float q[4], t[3]; /* the pose it was rendered with */
-} view_t;
-
-/* One lift of a point in one view: the surface point (model triangle, barycentrics) and its
- * position on the mean neutral mesh. */
-typedef struct {
-    int view;
-    uint32_t tri;
-    float bary[3];
-    float pos[3];
-} sample_t;
-
-static float dist3(const float *a, const float *b)
-{
-    return sqrtf((a[0] - b[0]) * (a[0] - b[0]) + (a[1] - b[1]) * (a[1] - b[1]) +
-                 (a[2] - b[2]) * (a[2] - b[2]));
-}
-
-/* Pixel distance between surface point s, posed as in view vw on its mesh vv, and the
- * detection xy; *w (if not NULL) gets the point's distance along the optical axis. */
-static float reproj_error(const sample_t *s, const view_t *vw, const float *vv,
-                          const uint32_t *tri, const render_camera_t *cam, const float xy[2],
-                          float *w)
-{
-    const uint32_t *tv = tri + 3 * (size_t)s->tri;
-    float p[3], uv[2];
-    for (int d = 0; d < 3; d++)
-        p[d] = s->bary[0] * vv[3 * tv[0] + d] + s->bary[1] * vv[3 * tv[1] + d] +
-               s->bary[2] * vv[3 * tv[2] + d];
-    float ww = corr_project(vw->q, vw->t, cam->fx, cam->fy, cam->cx, cam->cy, p, uv);
-    if (w)
-        *w = ww;
-    return hypotf(uv[0] - xy[0], uv[1] - xy[1]);
-}
-
 static const char *const expr_label[] = {"neutral", "jawOpen 0.3", "mouthSmile 0.4"};
 static const float pose_table[][2] = {{0, 0}, {20, 0}, {-20, 0}, {0, 10}, {0, -10}};
 
@@ -277,11 +178,9 @@ int main(int argc, char **argv)
                 CORR_N_IBUG);
     uint8_t *in_face = xmalloc(NV);
     ml_region_mask(m, (uint32_t)face_r, in_face);
-    face_tris_t ft = {0, xmalloc(NT * sizeof(uint32_t)), NULL};
-    for (uint32_t k = 0; k < NT; k++)
-        if (in_face[tri[3 * k]] && in_face[tri[3 * k + 1]] && in_face[tri[3 * k + 2]])
-            ft.tri[ft.n++] = k;
-    ft.sphere = xmalloc(4 * sizeof(float) * ft.n);
+    corr_face_tris_t ft;
+    if (corr_face_tris_init(&ft, tri, NT, in_face))
+        cli_die(EXIT_RUNTIME, "out of memory");
 
     float *canon = xmalloc(3 * sizeof(float) * NV), *verts = xmalloc(3 * sizeof(float) * NV);
     float *neutral = xmalloc(3 * sizeof(float) * NV), *w_exp = xmalloc((NE + 1) * sizeof(float));
@@ -296,6 +195,7 @@ int main(int argc, char **argv)
             w_ids[(size_t)i * NI + k] = i == 0 ? 0 : (float)(0.7 * rng_normal(&rng));
 
     render_camera_t cam = render_camera_kinect(o.width, o.height);
+    const corr_camera_t ccam = {cam.fx, cam.fy, cam.cx, cam.cy};
     render_t *r = render_create(&cam, err, sizeof err);
     if (!r)
         cli_die(EXIT_RUNTIME, "%s", err);
@@ -306,18 +206,18 @@ int main(int argc, char **argv)
 
     int n_expr = 3, n_pose = (int)(sizeof pose_table / sizeof pose_table[0]);
     int n_views = o.identities * n_expr * n_pose;
-    view_t *views = xmalloc((size_t)n_views * sizeof *views);
+    corr_view_t *views = xmalloc((size_t)n_views * sizeof *views);
     /* Per view: the posed mesh (model coordinates), its depth, and the detection; per point
      * the lifts (surface point on the view's mesh, carried to the mean neutral mesh). */
     float *view_verts = xmalloc((size_t)n_views * 3 * NV * sizeof(float));
     uint16_t *view_depth = xmalloc((size_t)n_views * npx * sizeof(uint16_t));
     float *det_xy = xmalloc((size_t)n_views * CORR_N_POINTS * 2 * sizeof(float));
-    sample_t *samples = xmalloc((size_t)n_views * CORR_N_POINTS * sizeof(sample_t));
+    corr_lift_t *samples = xmalloc((size_t)n_views * CORR_N_POINTS * sizeof *samples);
     int *n_samples = calloc(CORR_N_POINTS, sizeof(int));
     if (!n_samples)
         cli_die(EXIT_RUNTIME, "out of memory");
     int found_views = 0;
-    long skip_bg = 0, skip_edge = 0, skip_far = 0, skip_out = 0, skip_graze = 0;
+    long skipped[CORR_SKIP_KINDS] = {0};
     int v_i = 0;
     for (int id = 0; id < o.identities; id++) {
         const float *w_id = w_ids + (size_t)id * NI;
@@ -340,9 +240,9 @@ int main(int argc, char **argv)
             set_expression(m, e, w_exp);
             if (ml_eval(m, w_id, w_exp, verts))
                 cli_die(EXIT_RUNTIME, "out of memory evaluating the model");
-            face_tris_update(&ft, tri, verts);
+            corr_face_tris_update(&ft, tri, verts);
             for (int p = 0; p < n_pose; p++, v_i++) {
-                view_t *vw = &views[v_i];
+                corr_view_t *vw = &views[v_i];
                 vw->identity = id, vw->expression = e, vw->found = 0;
                 vw->yaw = pose_table[p][0], vw->pitch = pose_table[p][1];
                 memcpy(view_verts + (size_t)v_i * 3 * NV, verts, 3 * NV * sizeof(float));
@@ -375,71 +275,18 @@ int main(int argc, char **argv)
                 }
                 vw->found = 1;
                 found_views++;
-                float qinv[4] = {vw->q[0], -vw->q[1], -vw->q[2], -vw->q[3]};
                 for (int k = 0; k < CORR_N_POINTS; k++) {
-                    float x = res.mesh.pts[k][0], y = res.mesh.pts[k][1];
-                    det_xy[((size_t)v_i * CORR_N_POINTS + k) * 2] = x;
-                    det_xy[((size_t)v_i * CORR_N_POINTS + k) * 2 + 1] = y;
-                    int j = (int)floorf(x), i = (int)floorf(y);
-                    if (i < 2 || j < 2 || i >= o.height - 2 || j >= o.width - 2) {
-                        skip_out++;
+                    float *xy = det_xy + ((size_t)v_i * CORR_N_POINTS + k) * 2;
+                    xy[0] = res.mesh.pts[k][0], xy[1] = res.mesh.pts[k][1];
+                    corr_lift_t *s = &samples[(size_t)k * n_views + (size_t)n_samples[k]];
+                    int why = corr_lift(xy, depth, o.width, o.height, (float)o.distance + 25,
+                                        &ccam, vw, &ft, tri, verts, canon, s);
+                    if (why != CORR_LIFTED) {
+                        skipped[why]++;
                         continue;
                     }
-                    float w0 = depth[(size_t)i * o.width + j];
-                    if (w0 <= 0 || w0 > o.distance + 25) {
-                        skip_bg++;
-                        continue;
-                    }
-                    /* A depth edge within 2 px: the point may belong to either side. */
-                    float lo = w0, hi = w0;
-                    int bg_near = 0;
-                    for (int di = -2; di <= 2; di++)
-                        for (int dj = -2; dj <= 2; dj++) {
-                            float z = depth[(size_t)(i + di) * o.width + (j + dj)];
-                            if (z <= 0 || z > o.distance + 25)
-                                bg_near = 1;
-                            lo = z < lo ? z : lo, hi = z > hi ? z : hi;
-                        }
-                    if (bg_near || hi - lo > 2.5f) {
-                        skip_edge++;
-                        continue;
-                    }
-                    float c[3] = {(x - cam.cx) * w0 / cam.fx, -(y - cam.cy) * w0 / cam.fy, -w0};
-                    float dcam[3] = {c[0] - vw->t[0], c[1] - vw->t[1], c[2] - vw->t[2]}, pm[3];
-                    quat_rotate(qinv, dcam, pm);
-                    uint32_t t;
-                    float b[3];
-                    float dist = face_nearest(&ft, tri, verts, pm, &t, b);
-                    if (dist > 1.0f) {
-                        skip_far++;
-                        continue;
-                    }
-                    const uint32_t *tv = tri + 3 * (size_t)t;
-                    /* Grazing surface: the detector slides such points along the silhouette
-                     * (like the iBUG jaw contour), so their lift is not the point itself. */
-                    float e1[3], e2[3], nm[3], nc[3];
-                    for (int d = 0; d < 3; d++) {
-                        e1[d] = verts[3 * tv[1] + d] - verts[3 * tv[0] + d];
-                        e2[d] = verts[3 * tv[2] + d] - verts[3 * tv[0] + d];
-                    }
-                    nm[0] = e1[1] * e2[2] - e1[2] * e2[1];
-                    nm[1] = e1[2] * e2[0] - e1[0] * e2[2];
-                    nm[2] = e1[0] * e2[1] - e1[1] * e2[0];
-                    quat_rotate(vw->q, nm, nc);
-                    float cosv = -(nc[0] * c[0] + nc[1] * c[1] + nc[2] * c[2]) /
-                                 (sqrtf(nc[0] * nc[0] + nc[1] * nc[1] + nc[2] * nc[2]) *
-                                      sqrtf(c[0] * c[0] + c[1] * c[1] + c[2] * c[2]) + 1e-20f);
-                    if (cosv < 0.3f) {
-                        skip_graze++;
-                        continue;
-                    }
-                    sample_t *s = &samples[(size_t)k * n_views + (size_t)n_samples[k]++];
                     s->view = v_i;
-                    s->tri = t;
-                    memcpy(s->bary, b, sizeof b);
-                    for (int d = 0; d < 3; d++)
-                        s->pos[d] = b[0] * canon[3 * tv[0] + d] + b[1] * canon[3 * tv[1] + d] +
-                                    b[2] * canon[3 * tv[2] + d];
+                    n_samples[k]++;
                 }
             }
         }
@@ -452,7 +299,7 @@ int main(int argc, char **argv)
     map.model_vertices = NV;
     map.model_triangles = NT;
     map.topology_crc = corr_topology_crc(tri, NT);
-    face_tris_update(&ft, tri, canon);
+    corr_face_tris_update(&ft, tri, canon);
     float *tmp = xmalloc((size_t)(n_views + 1) * sizeof(float));
     float *spreads = xmalloc(CORR_N_POINTS * sizeof(float));
     float *errs_in = xmalloc((size_t)n_views * CORR_N_POINTS * sizeof(float));
@@ -465,74 +312,21 @@ int main(int argc, char **argv)
             unseen++;
             continue;
         }
-        sample_t *s = samples + (size_t)k * n_views;
-        /* Candidates: every lift, and the component-wise median of the lifts near their medoid
-         * (the lift nearest all others, which sits in the largest cluster when views
-         * disagree) snapped to the face. The winner reprojects best onto the detections of the
-         * views that lifted the point (mean squared error, each view capped at 4 px). */
-        int medoid = 0;
-        double best_sum = INFINITY;
-        for (int a = 0; a < n; a++) {
-            double sum = 0;
-            for (int b = 0; b < n; b++)
-                sum += dist3(s[a].pos, s[b].pos);
-            if (sum < best_sum)
-                best_sum = sum, medoid = a;
-        }
-        for (int j = 0; j < n; j++)
-            tmp[j] = dist3(s[j].pos, s[medoid].pos);
-        float radius = 3 * quantile(tmp, (size_t)n, 0.5);
-        radius = radius < 0.3f ? 0.3f : radius;
-        float med[3];
-        for (int d = 0; d < 3; d++) {
-            int m_in = 0;
-            for (int j = 0; j < n; j++)
-                if (dist3(s[j].pos, s[medoid].pos) <= radius)
-                    tmp[m_in++] = s[j].pos[d];
-            med[d] = quantile(tmp, (size_t)m_in, 0.5);
-        }
-        sample_t cand_med;
-        face_nearest(&ft, tri, canon, med, &cand_med.tri, cand_med.bary);
-        double best_score = INFINITY;
-        const sample_t *best = &cand_med;
-        for (int c = -1; c < n; c++) {
-            const sample_t *cs = c < 0 ? &cand_med : &s[c];
-            double score = 0;
-            for (int j = 0; j < n; j++) {
-                float e = reproj_error(cs, &views[s[j].view], view_verts + (size_t)s[j].view * 3 * NV,
-                                       tri, &cam, det_xy + ((size_t)s[j].view * CORR_N_POINTS + k) * 2, NULL);
-                e = e < 4 ? e : 4;
-                score += (double)e * e;
-            }
-            if (score < best_score)
-                best_score = score, best = cs;
-        }
+        const corr_lift_t *s = samples + (size_t)k * n_views;
+        corr_lift_t best;
+        if (corr_choose_point(s, n, views, view_verts, NV, tri, &ccam,
+                              det_xy + (size_t)k * 2, CORR_N_POINTS * 2, &ft, canon, &best))
+            cli_die(EXIT_RUNTIME, "out of memory");
         corr_point_t *cp = &map.point[k];
-        cp->triangle = best->tri;
-        memcpy(cp->bary, best->bary, sizeof cp->bary);
-        float sp[3];
+        corr_point_fill(cp, &best, s, n, canon, in_face, NV, tri);
         const uint32_t *tv = tri + 3 * (size_t)cp->triangle;
-        for (int d = 0; d < 3; d++)
-            sp[d] = cp->bary[0] * canon[3 * tv[0] + d] + cp->bary[1] * canon[3 * tv[1] + d] +
-                    cp->bary[2] * canon[3 * tv[2] + d];
-        float bestv = INFINITY;
-        for (uint32_t v = 0; v < NV; v++)
-            if (in_face[v]) {
-                float dd = dist3(canon + 3 * v, sp);
-                if (dd < bestv)
-                    bestv = dd, cp->vertex = v;
-            }
-        for (int j = 0; j < n; j++)
-            tmp[j] = dist3(s[j].pos, sp);
-        cp->spread_cm = quantile(tmp, (size_t)n, 0.5);
-        cp->views = (uint32_t)n;
         spreads[k] = cp->spread_cm;
         min_views = n < min_views ? n : min_views;
         /* Reprojection: in the views that lifted the point, and in every view where the mapped
          * point is visible (the detector may slide a point there, e.g. along the silhouette). */
         for (int j = 0; j < n; j++)
-            errs_in[n_in++] = reproj_error(best, &views[s[j].view],
-                                           view_verts + (size_t)s[j].view * 3 * NV, tri, &cam,
+            errs_in[n_in++] = corr_reproj_error(&best, &views[s[j].view],
+                                           view_verts + (size_t)s[j].view * 3 * NV, tri, &ccam,
                                            det_xy + ((size_t)s[j].view * CORR_N_POINTS + k) * 2,
                                            NULL);
         int nk = 0;
@@ -540,7 +334,7 @@ int main(int argc, char **argv)
             if (!views[vi].found)
                 continue;
             float w;
-            float e = reproj_error(best, &views[vi], view_verts + (size_t)vi * 3 * NV, tri, &cam,
+            float e = corr_reproj_error(&best, &views[vi], view_verts + (size_t)vi * 3 * NV, tri, &ccam,
                                    det_xy + ((size_t)vi * CORR_N_POINTS + k) * 2, &w);
             float uv[2];
             const float *vv = view_verts + (size_t)vi * 3 * NV;
@@ -558,47 +352,30 @@ int main(int argc, char **argv)
             errs_vis[n_vis++] = e;
             tmp[nk++] = e;
         }
-        cp->err_px = nk ? quantile(tmp, (size_t)nk, 0.9) : 0;
+        cp->err_px = nk ? corr_quantile(tmp, (size_t)nk, 0.9) : 0;
     }
     if (unseen)
         cli_die(EXIT_RUNTIME, "%d of the %d points were never lifted onto the face in %d views "
                 "(more poses or identities may help)", unseen, CORR_N_POINTS, found_views);
 
-    /* iBUG-68: each landmark vertex gets its own mapped point, nearest first (greedy over all
-     * pairs). Distances are summed over the mean neutral mesh and the same with the jaw open,
-     * which tells the upper inner lip from the lower one (they touch when the mouth is closed). */
+    /* iBUG-68: each landmark vertex gets its own mapped point (corr_assign_ibug). */
     float *mapped = xmalloc(CORR_N_POINTS * 3 * sizeof(float));
     float *mapped_open = xmalloc(CORR_N_POINTS * 3 * sizeof(float));
-    float *cost = xmalloc((size_t)CORR_N_IBUG * CORR_N_POINTS * sizeof(float));
     corr_eval(&map, canon, tri, mapped);
     set_expression(m, 1, w_exp);
     if (ml_eval(m, NULL, w_exp, verts))
         cli_die(EXIT_RUNTIME, "out of memory evaluating the model");
     corr_eval(&map, verts, tri, mapped_open);
-    for (int l = 0; l < CORR_N_IBUG; l++)
-        for (int k = 0; k < CORR_N_POINTS; k++)
-            cost[l * CORR_N_POINTS + k] = dist3(mapped + 3 * k, canon + 3 * (size_t)lm[l]) +
-                                          dist3(mapped_open + 3 * k, verts + 3 * (size_t)lm[l]);
-    uint8_t l_done[CORR_N_IBUG] = {0}, k_used[CORR_N_POINTS] = {0};
-    for (int round = 0; round < CORR_N_IBUG; round++) {
-        int bl = -1, bk = -1;
-        float bc = INFINITY;
-        for (int l = 0; l < CORR_N_IBUG; l++)
-            for (int k = 0; k < CORR_N_POINTS && !l_done[l]; k++)
-                if (!k_used[k] && cost[l * CORR_N_POINTS + k] < bc)
-                    bc = cost[l * CORR_N_POINTS + k], bl = l, bk = k;
-        l_done[bl] = 1, k_used[bk] = 1;
-        map.ibug[bl] = (uint32_t)bk;
-        map.ibug_dist_cm[bl] = dist3(mapped + 3 * bk, canon + 3 * (size_t)lm[bl]);
-    }
-    free(mapped_open), free(cost);
+    if (corr_assign_ibug(&map, lm, mapped, canon, mapped_open, verts))
+        cli_die(EXIT_RUNTIME, "cannot assign the iBUG landmarks: the mapped points are not finite");
+    free(mapped_open);
     if (corr_write(&map, o.out, err, sizeof err))
         cli_die(EXIT_RUNTIME, "%s", err);
 
     if (o.png_dir) {
         float *pts = xmalloc(CORR_N_POINTS * 3 * sizeof(float));
         for (int vi = 0; vi < n_views; vi++) {
-            const view_t *vw = &views[vi];
+            const corr_view_t *vw = &views[vi];
             const float *vv = view_verts + (size_t)vi * 3 * NV;
             if (ml_eval(m, w_ids + (size_t)vw->identity * NI, NULL, neutral) ||
                 actor_vertex_materials(m, neutral, mat))
@@ -628,7 +405,7 @@ int main(int argc, char **argv)
         free(pts);
     }
     if (!o.quiet) {
-        float sp50 = quantile(spreads, CORR_N_POINTS, 0.5), sp90 = quantile(spreads, CORR_N_POINTS, 0.9);
+        float sp50 = corr_quantile(spreads, CORR_N_POINTS, 0.5), sp90 = corr_quantile(spreads, CORR_N_POINTS, 0.9);
         float spmax = spreads[CORR_N_POINTS - 1];
         float ib_max = 0;
         for (int l = 0; l < CORR_N_IBUG; l++)
@@ -636,16 +413,17 @@ int main(int argc, char **argv)
         fprintf(stderr, "mlcorrespond: views %d, face found in %d; points 468, views per point "
                 "min %d\n", n_views, found_views, min_views);
         fprintf(stderr, "mlcorrespond: lifts skipped: %ld outside image, %ld background, %ld depth "
-                "edge, %ld grazing, %ld off the face region\n", skip_out, skip_bg, skip_edge,
-                skip_graze, skip_far);
+                "edge, %ld grazing, %ld off the face region\n", skipped[CORR_SKIP_OUTSIDE],
+                skipped[CORR_SKIP_BACKGROUND], skipped[CORR_SKIP_EDGE],
+                skipped[CORR_SKIP_GRAZING], skipped[CORR_SKIP_FAR]);
         fprintf(stderr, "mlcorrespond: spread (cm, per point): median %.3f, p90 %.3f, max %.3f\n",
                 (double)sp50, (double)sp90, (double)spmax);
         fprintf(stderr, "mlcorrespond: reprojection (px) in the views that lifted each point "
-                "(%zu): median %.2f, p90 %.2f\n", n_in, (double)quantile(errs_in, n_in, 0.5),
-                (double)quantile(errs_in, n_in, 0.9));
+                "(%zu): median %.2f, p90 %.2f\n", n_in, (double)corr_quantile(errs_in, n_in, 0.5),
+                (double)corr_quantile(errs_in, n_in, 0.9));
         fprintf(stderr, "mlcorrespond: reprojection (px) wherever the mapped point is visible "
-                "(%zu): median %.2f, p90 %.2f\n", n_vis, (double)quantile(errs_vis, n_vis, 0.5),
-                (double)quantile(errs_vis, n_vis, 0.9));
+                "(%zu): median %.2f, p90 %.2f\n", n_vis, (double)corr_quantile(errs_vis, n_vis, 0.5),
+                (double)corr_quantile(errs_vis, n_vis, 0.9));
         fprintf(stderr, "mlcorrespond: iBUG-68 from mapped points: max distance %.3f cm\n",
                 (double)ib_max);
         fprintf(stderr, "mlcorrespond: wrote %s\n", o.out);
@@ -653,7 +431,8 @@ int main(int argc, char **argv)
     facedet_close(fd);
     render_destroy(r);
     ml_free(m);
-    free(in_face), free(ft.tri), free(ft.sphere), free(canon), free(verts), free(neutral);
+    corr_face_tris_free(&ft);
+    free(in_face), free(canon), free(verts), free(neutral);
     free(w_exp), free(w_ids), free(mat), free(depth), free(rgb), free(views), free(det_xy);
     free(view_verts), free(view_depth), free(samples), free(n_samples), free(tmp);
     free(spreads), free(mapped), free(errs_in), free(errs_vis);
