@@ -1,6 +1,7 @@
 /* dnn-pspp: PLP frames -> PSPP frames through the DNN acoustic model (paper Sec. 4.1, 5.2). */
 #include <cblas.h>
 #include <limits.h>
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -96,6 +97,9 @@ static dnn_t *random_net(const char *spec)
     }
     if (L < 1 || dims[L] < 2)
         cli_usage_error("--random-net needs at least the class count (>= 2), got '%s'", spec);
+    if (dnn_param_count(L, dims) > DNN_MAX_PARAMS)
+        cli_usage_error("--random-net '%s' has %ld weights, at most %ld: give smaller widths",
+                        spec, dnn_param_count(L, dims), DNN_MAX_PARAMS);
     dnn_t *net;
     if (dnn_create(&net, L, dims, DNN_RELU, 13, 10, 0))
         cli_die(EXIT_RUNTIME, "cannot allocate the --random-net network '%s'", spec);
@@ -162,6 +166,12 @@ static void consume_plp(frame_writer_t *w, pspp_t *s, const frame_t *f)
                 "PLP frame at t_us=%lld is not normalised (plp-extract --no-norm?); the model "
                 "was trained on normalised PLP: drop --no-norm",
                 (long long)f->t_us);
+    for (int j = 0; j < s->net->n_feat; j++)
+        if (!isfinite(g_plp.coeffs[j]))
+            cli_die(EXIT_RUNTIME,
+                    "PLP frame at t_us=%lld: coefficient c%d is %s (plp-extract never writes "
+                    "one: a corrupt stream?)",
+                    (long long)f->t_us, j, isnan(g_plp.coeffs[j]) ? "NaN" : "infinite");
     s->t_ring[s->pushed % (s->net->ctx_fwd + 1)] = f->t_us;
     s->pushed++;
     if (dnn_ctx_push(s->ctx, g_plp.coeffs, s->x))

@@ -6,6 +6,7 @@
 #include <string.h>
 #include <sys/stat.h>
 #include <time.h>
+#include <errno.h>
 #include <fcntl.h>
 #include <unistd.h>
 
@@ -174,9 +175,39 @@ static options parse_cmdline(int argc, char **argv)
     }
     if (!o.output)
         cli_usage_error("no output file: give -o MODEL");
+    /* Both contexts stack 11 frames of 13 coefficients; checked before anything allocates. */
+    int dims[DNN_MAX_LAYERS + 1] = {13 * 11};
+    for (int l = 0; l < o.n_hidden; l++)
+        dims[l + 1] = o.hidden[l];
+    dims[o.n_hidden + 1] = PHONE_COUNT * 3;
+    if (dnn_param_count(o.n_hidden + 1, dims) > DNN_MAX_PARAMS)
+        cli_usage_error("--hidden: that network has %ld weights, at most %ld: give smaller widths",
+                        dnn_param_count(o.n_hidden + 1, dims), DNN_MAX_PARAMS);
     if (o.resume && !o.checkpoint)
         cli_usage_error("--resume needs --checkpoint FILE");
     return o;
+}
+
+/* Fail before reading and training (which can take an hour), not after, when the model
+ * could not be written: an existing file must be writable, a new one creatable (tried with
+ * O_EXCL and removed again, so nothing is left behind). */
+static void check_output_writable(const char *path)
+{
+    struct stat st;
+    if (stat(path, &st) == 0) {
+        if (S_ISDIR(st.st_mode))
+            cli_die(EXIT_RUNTIME, "-o '%s' is a directory: give a model file name", path);
+        if (access(path, W_OK))
+            cli_die(EXIT_RUNTIME, "cannot write -o '%s': %s (choose a writable path)", path,
+                    strerror(errno));
+        return;
+    }
+    int fd = open(path, O_WRONLY | O_CREAT | O_EXCL, 0644);
+    if (fd < 0)
+        cli_die(EXIT_RUNTIME, "cannot create -o '%s': %s (does its directory exist and is it "
+                "writable?)", path, strerror(errno));
+    close(fd);
+    unlink(path);
 }
 
 /* ---- the labelled corpus ---- */
@@ -283,6 +314,12 @@ static void read_stream(corpus_t *c, int fd, const char *name)
             if (g_plp.n_coeffs != 13)
                 cli_die(EXIT_RUNTIME, "%s: PLP frame at t_us=%lld has %u coefficients, want 13",
                         name, (long long)f.t_us, g_plp.n_coeffs);
+            for (int j = 0; j < 13; j++)
+                if (!isfinite(g_plp.coeffs[j]))
+                    cli_die(EXIT_RUNTIME,
+                            "%s: PLP frame at t_us=%lld: coefficient c%d is %s (plp-extract "
+                            "never writes one: a corrupt stream?)",
+                            name, (long long)f.t_us, j, isnan(g_plp.coeffs[j]) ? "NaN" : "infinite");
             c->feats = cli_grow(c->feats, &c->cap, c->n + 1, 13 * sizeof(float),
                     "reading the training data");
             c->cls = cli_grow(c->cls, &c->cls_cap, c->n + 1, sizeof(int),
@@ -497,6 +534,7 @@ int main(int argc, char **argv)
 {
     cli_init("dnn-train");
     options o = parse_cmdline(argc, argv);
+    check_output_writable(o.output);
     openblas_set_num_threads(1);
     double t_start = now_s();
 

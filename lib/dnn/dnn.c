@@ -28,7 +28,34 @@ static int check_shape(int n_layers, const int *dims, int activation, int n_feat
         return 0;
     if (dims[n_layers] < 2)
         return 0;
+    if (dnn_param_count(n_layers, dims) > DNN_MAX_PARAMS)
+        return 0;
     return 1;
+}
+
+long dnn_param_count(int n_layers, const int *dims)
+{
+    long n = 0;
+    for (int l = 0; l < n_layers; l++)
+        n += (long)dims[l] * dims[l + 1] + dims[l + 1];
+    return n;
+}
+
+/* A float array of a loaded model, named for error messages (layer -1: not per layer). */
+typedef struct {
+    const char *name;
+    int layer;
+    const float *x;
+    size_t n;
+} field_t;
+
+/* The index of the first non-finite value of x[0..n), or -1. */
+static long first_nonfinite(const float *x, size_t n)
+{
+    for (size_t i = 0; i < n; i++)
+        if (!isfinite(x[i]))
+            return (long)i;
+    return -1;
 }
 
 int dnn_create(dnn_t **out, int n_layers, const int *dims, int activation, int n_feat,
@@ -268,10 +295,14 @@ int dnn_load_mem(const void *buf, size_t len, dnn_t **out, char *err, size_t err
     off += 4 * (n_layers + 1);
     if (n_feat > DNN_MAX_FEAT || back > DNN_MAX_CONTEXT || fwd > DNN_MAX_CONTEXT ||
         !check_shape((int)n_layers, dims, (int)act, (int)n_feat, (int)back, (int)fwd)) {
-        err_set(err, errsz,
-                "acoustic model header is inconsistent (features %u, context -%u..+%u, "
-                "activation %u, inputs %d)",
-                n_feat, back, fwd, act, dims[0]);
+        if (dnn_param_count((int)n_layers, dims) > DNN_MAX_PARAMS)
+            err_set(err, errsz, "acoustic model has %ld weights, more than the %ld allowed",
+                    dnn_param_count((int)n_layers, dims), DNN_MAX_PARAMS);
+        else
+            err_set(err, errsz,
+                    "acoustic model header is inconsistent (features %u, context -%u..+%u, "
+                    "activation %u, inputs %d)",
+                    n_feat, back, fwd, act, dims[0]);
         return DNN_EFORMAT;
     }
     /* Every size is bounded now; the exact length follows from them. */
@@ -316,6 +347,28 @@ int dnn_load_mem(const void *buf, size_t len, dnn_t **out, char *err, size_t err
         off += 4 * nw;
         get_f32s(p + off, net->b[l], (size_t)dims[l + 1]);
         off += 4 * (size_t)dims[l + 1];
+    }
+    /* A CRC only proves the bytes are as written: a diverged training run writes NaN weights
+     * with a good CRC, and they would turn every posterior into NaN. */
+    field_t fields[2 + 2 * DNN_MAX_LAYERS];
+    int nf = 0;
+    fields[nf++] = (field_t){"input mean", -1, net->in_mean, (size_t)dims[0]};
+    fields[nf++] = (field_t){"input inverse std", -1, net->in_istd, (size_t)dims[0]};
+    for (uint32_t l = 0; l < n_layers; l++) {
+        fields[nf++] = (field_t){"W", (int)l, net->W[l], (size_t)dims[l] * dims[l + 1]};
+        fields[nf++] = (field_t){"b", (int)l, net->b[l], (size_t)dims[l + 1]};
+    }
+    for (int k = 0; k < nf; k++) {
+        long i = first_nonfinite(fields[k].x, fields[k].n);
+        if (i < 0)
+            continue;
+        char where[32] = "";
+        if (fields[k].layer >= 0)
+            snprintf(where, sizeof where, "[%d]", fields[k].layer);
+        err_set(err, errsz, "acoustic model %s%s element %ld is %s (a diverged training run?)",
+                fields[k].name, where, i, isnan(fields[k].x[i]) ? "NaN" : "infinite");
+        dnn_free(net);
+        return DNN_EFORMAT;
     }
     *out = net;
     return DNN_OK;

@@ -29,6 +29,9 @@ enum { DNN_RELU = 0, DNN_SIGMOID = 1 };
 #define DNN_MAX_CONTEXT 50     /* frames back or forward */
 #define DNN_MAX_FEAT 64        /* coefficients per input frame */
 #define DNN_MAX_NAME 31        /* bytes of a class name */
+#define DNN_MAX_PARAMS 100000000L /* weights + biases of a network: 400 MB of floats; the
+                                   * paper's 143-7x2048-9304 net has 44.5 M (training needs
+                                   * about 4 times the model's memory) */
 
 /* A network. Owned by whoever created or loaded it; release with dnn_free. Weight layer l maps
  * dims[l] inputs to dims[l+1] outputs: W[l] is row-major dims[l+1] x dims[l], b[l] dims[l+1]. */
@@ -46,9 +49,14 @@ typedef struct {
     char (*names)[DNN_MAX_NAME + 1]; /* dims[n_layers] class names, e.g. "aa_1" */
 } dnn_t;
 
+/* Weights + biases of a network of n_layers weight layers with widths dims[0..n_layers] (no
+ * limits checked; widths up to DNN_MAX_DIM cannot overflow). */
+long dnn_param_count(int n_layers, const int *dims);
+
 /* A network with the given widths (dims[0] must be n_feat * (ctx_back + 1 + ctx_fwd)), zero
  * weights, identity normalisation and class names "c0", "c1", ... *out is the caller's (dnn_free).
- * DNN_EINVAL when a size is out of the DNN_MAX_* limits, DNN_ENOMEM. */
+ * DNN_EINVAL when a size is out of the DNN_MAX_* limits (DNN_MAX_PARAMS included, checked
+ * before allocating), DNN_ENOMEM. */
 int dnn_create(dnn_t **out, int n_layers, const int *dims, int activation, int n_feat,
                int ctx_back, int ctx_fwd);
 void dnn_free(dnn_t *net);
@@ -64,8 +72,9 @@ int dnn_inputs(const dnn_t *net);
 /* Serialise to path (schemas/acoustic-model.md). DNN_EIO with the message in err. */
 int dnn_save(const dnn_t *net, const char *path, char *err, size_t errsz);
 /* Load a model with one call; validates magic, version, sizes (against the limits and the
- * file length, before allocating) and the CRC. *out is the caller's. DNN_EIO / DNN_EFORMAT /
- * DNN_ENOMEM with the message in err. */
+ * file length, before allocating), the CRC, and that every normalisation value, weight and bias
+ * is finite (the message names the first bad field, e.g. "W[2] element 17 is NaN"). *out is
+ * the caller's. DNN_EIO / DNN_EFORMAT / DNN_ENOMEM with the message in err. */
 int dnn_load(const char *path, dnn_t **out, char *err, size_t errsz);
 /* The same from a buffer (the file's bytes); buf stays the caller's. */
 int dnn_load_mem(const void *buf, size_t len, dnn_t **out, char *err, size_t errsz);
