@@ -8,6 +8,13 @@
  *  - on landmarks with 1 px Gaussian jitter the frame-to-frame change of the mouth weights is
  *    less than half as large with smooth = 100 as without (measured 0.0033 vs 0.0108, both runs
  *    on the same jitter; the default smooth = 1 gives 0.0105: barely any effect here).
+ * And c^v (Eq. 2, colour-only) in absolute terms: on exact landmarks the fitted pose is the
+ * one the landmarks were made with (translation to 0.3 cm in x, y, 2 cm in z; rotation to
+ * 1 degree) and c^v = 1 (the fit leaves less than the landmark noise); with 1 px jitter on the
+ * 20 mouth landmarks c^v equals the documented formula (track.c's visual_confidence:
+ * exp(-max(0, sum_i (e_i - 2 (lm_sigma_px z_i / f)^2)) / (20 tol^2)), e_i the squared 2D
+ * residual of mouth landmark i in cm at its distance, capped at 1) evaluated here from the
+ * returned pose and weights.
  * Needs data/face.model (skips without it). */
 #include <math.h>
 #include <stdlib.h>
@@ -120,6 +127,73 @@ static void test_smoothing_reduces_jitter(void)
     free(w), free(a);
 }
 
+static void test_cv_absolute_colour_only(void)
+{
+    char err[256];
+    uint32_t ni = ml_n_id(model), ne = ml_n_exp(model), nl;
+    const uint32_t *lmv = ml_landmarks(model, &nl);
+    float *w_id = calloc(ni, sizeof *w_id), *w = calloc(ne, sizeof *w);
+    CHECK(w_id && w);
+    w[ml_expr_index(model, "jawOpen")] = 0.3f;
+    fit_opts_t o;
+    fit_opts_default(&o);
+    fit_camera_t cam = {640, 480, 525, 525, 320, 240};
+    const float T[3] = {3, 2, -65};
+    float clean[2 * NLM], pts[2 * NLM], conf[NLM];
+    make_landmarks(w_id, w, &cam, T, clean);
+    for (int i = 0; i < NLM; i++)
+        conf[i] = 1;
+    for (int jitter = 0; jitter <= 1; jitter++) {
+        fit_tracker_t *t = fit_tracker_new(model, &o, err, sizeof err);
+        CHECK(t);
+        fit_tracker_set_identity(t, w_id);
+        rng_t g;
+        rng_seed(&g, 5);
+        fit_result_t res;
+        for (int f = 0; f < 10; f++) {
+            for (int k = 0; k < 2 * NLM; k++)
+                pts[k] = clean[k] + (jitter && k >= 2 * 48 ? (float)rng_normal(&g) : 0.0f);
+            fit_landmarks_t lm = {0, 1.0f, NLM, pts, conf};
+            CHECK(fit_tracker_frame(t, &cam, &lm, NULL, &res, err, sizeof err) == 0);
+            CHECK(res.tracked);
+        }
+        /* Eq. 2 as documented, from the returned fit */
+        float X[3 * 20];
+        CHECK(ml_eval_subset(model, w_id, res.w_exp, lmv + 48, 20, X) == 0);
+        double sum = 0, noise = 0;
+        for (int i = 0; i < 20; i++) {
+            float p[3], uv[2];
+            quat_rotate(res.rotation, X + 3 * i, p);
+            for (int k = 0; k < 3; k++)
+                p[k] += res.translation[k];
+            CHECK(fit_project(&cam, p, uv));
+            double z = -p[2], du = (uv[0] - pts[2 * (48 + i)]) * z / cam.fx,
+                   dv = (uv[1] - pts[2 * (48 + i) + 1]) * z / cam.fy,
+                   sg = o.lm_sigma_px * z / cam.fx;
+            sum += fmin(1.0, du * du + dv * dv), noise += 2 * sg * sg;
+        }
+        double excess = fmax(0, (sum - noise) / 20);
+        double want = exp(-excess / ((double)o.cv_tol_2d_cm * o.cv_tol_2d_cm));
+        float q0[4] = {1, 0, 0, 0};
+        double ang = fit_quat_angle_deg(res.rotation, q0);
+        printf("  %s: T (%.2f, %.2f, %.2f) cm, rotation %.2f deg, c^v %.4f, by Eq. 2 %.4f\n",
+               jitter ? "1 px mouth jitter" : "exact landmarks", res.translation[0],
+               res.translation[1], res.translation[2], ang, res.c_visual, want);
+        CHECK_NEAR(res.translation[0], T[0], 0.3);
+        CHECK_NEAR(res.translation[1], T[1], 0.3);
+        CHECK_NEAR(res.translation[2], T[2], 2.0);
+        CHECK(ang < 1.0);
+        CHECK_NEAR(res.mouth_seen, 1, 1e-6);
+        CHECK_NEAR(res.c_visual, want, 0.02);
+        if (jitter)
+            CHECK(res.c_visual > 0.02 && res.c_visual < 0.9); /* a value the formula decides */
+        else
+            CHECK(res.c_visual > 0.99);
+        fit_tracker_free(t);
+    }
+    free(w_id), free(w);
+}
+
 int main(void)
 {
     const char *root = getenv("AVFACE_ROOT");
@@ -131,6 +205,7 @@ int main(void)
     }
     RUN(test_smoothing_target_is_previous_frame);
     RUN(test_smoothing_reduces_jitter);
+    RUN(test_cv_absolute_colour_only);
     ml_free(model);
     CHECK_EXIT();
 }
