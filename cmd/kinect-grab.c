@@ -1,24 +1,37 @@
-/* kinect-grab: the capture source — COLOR, DEPTH and AUDIO frames from a recording directory,
- * COLOR and AUDIO frames from a video file with sound (or, later, a live Kinect), in timestamp
- * order. */
-#include <errno.h>
-#include <libfreenect.h>
-#include <math.h>
+/* kinect-grab: the capture source — COLOR, DEPTH and AUDIO frames from live devices (a Kinect,
+ * V4L2 cameras, ALSA microphones), a recording directory or a video file, merged in timestamp
+ * order on one capture clock (lib/capture), optionally saved as a recording (lib/recording). */
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
-#include <unistd.h>
 
 #include "audio/audio_file.h"
+#include "capture/capture.h"
 #include "common/cli.h"
 #include "frame_schema.h"
-#include "image/image.h"
-#include "media/media.h"
+#include "recording/recording.h"
 
 static const char usage[] =
     "kinect-grab: the capture source: COLOR, DEPTH and AUDIO frames in timestamp order.\n"
-    "Usage: kinect-grab --replay DIR|FILE [options]\n"
+    "Usage: kinect-grab [--device SPEC]... | --replay DIR|FILE | --list   [options]\n"
+    "  (no source)     live: the first Kinect, else the first V4L2 camera, plus the default\n"
+    "                  microphone when there is a capture card\n"
+    "  --device SPEC   a live device (repeatable; frames of all are merged by time):\n"
+    "                    kinect[:N]        Kinect for Xbox 360 (1414/1473, libfreenect):\n"
+    "                                      640x480 COLOR and DEPTH registered to it, the\n"
+    "                                      device's focal length; tilt and LED left alone\n"
+    "                    v4l2:/dev/videoN  a V4L2 camera: YUYV or MJPEG -> COLOR, a Z16\n"
+    "                                      depth node -> DEPTH\n"
+    "                    alsa:NAME         an ALSA microphone -> AUDIO (alsa:default,\n"
+    "                                      alsa:hw:1, the Kinect's array as its hw:N)\n"
+    "  --list          the devices found, one per line as SPEC  description (or how to get\n"
+    "                  one working when none is), then exit\n"
+    "  --record DIR    also save the session as a recording directory (a new DIR; the layout\n"
+    "                  --replay reads, with audio.txt keeping the chunk times) so that it\n"
+    "                  replays frame for frame; COLOR without DEPTH gets depth '-'\n"
+    "  --duration S    live: stop after S seconds of capture time (default: until killed)\n"
+    "  --size WxH      live V4L2 size wanted (default 640x480); --fps F (default 30)\n"
     "  --replay DIR    replay a recording directory (schemas/recording.md: camera.json,\n"
     "                  video.txt, color/*.png, depth/*.exr, audio.wav), e.g. from avsynth\n"
     "  --replay FILE   replay a video file with sound (anything FFmpeg reads, e.g. the GRID\n"
@@ -26,28 +39,43 @@ static const char usage[] =
     "                  at the earlier stream's first frame/sample, the file's offset between\n"
     "                  the streams is kept; FILE '-' reads stdin (streamable formats such\n"
     "                  as MPEG-PS/TS; not MP4, whose index may sit at the end)\n"
-    "  --fov DEG       FILE only: horizontal field of view of the unknown camera, giving the\n"
+    "  --fov DEG       FILE and webcams: horizontal field of view of the camera, giving the\n"
     "                  COLOR intrinsics fx = fy = (w/2)/tan(DEG/2), cx = w/2, cy = h/2\n"
     "                  (default 60, a typical webcam); --fov 0 writes fx = fy = 0 (unknown)\n"
-    "  --realtime      pace frames at capture speed (default: as fast as the pipe takes them)\n"
+    "  --realtime      replay: pace frames at capture speed (default: as fast as the pipe\n"
+    "                  takes them)\n"
     "  --audio-chunk N samples per AUDIO frame (default 160 = 10 ms)\n"
     "  --no-audio / --no-video   leave a stream out\n"
     "  -h, --help      this text\n"
     "Frames are merged by timestamp (audio first on ties); ends with END. Video frames carry\n"
-    "their exposure time, audio frames their first sample's time, on one clock. Memory is flat:\n"
-    "one image is read at a time (a FILE: one decoded frame and a bounded packet queue).\n"
-    "Without --replay it looks for a Kinect (libfreenect).\n";
+    "their exposure time, audio frames their first sample's time, on one monotonic clock; a\n"
+    "live microphone's times come from a fit of its sample clock against that clock, which\n"
+    "corrects the sound card's rate error. A device lost mid-stream ends the stream with END\n"
+    "and exit 1, after everything captured (and recorded) so far. Memory is flat: one image\n"
+    "at a time. AVFACE_FAKE_DEVICES=SCENARIO replaces the device layer with scripted fakes\n"
+    "for tests (lib/capture/capture.h: e.g. kinect,alsa or v4l2:mjpeg!disconnect@5).\n";
+
+#define MAX_SOURCES 8
 
 typedef struct {
-    const char *replay;
-    int realtime, no_audio, no_video;
+    const char *replay, *record, *devices[MAX_SOURCES];
+    int n_devices, list, realtime, no_audio, no_video, width, height;
     long chunk;
-    double fov_deg;
+    double fov_deg, fps, duration;
 } options;
+
+static void parse_size(const char *v, int *w, int *h)
+{
+    char extra;
+    if (sscanf(v, "%dx%d%c", w, h, &extra) != 2 || *w < 16 || *h < 16 || *w > 8192 ||
+        *h > 8192)
+        cli_usage_error("--size '%s': want WxH, e.g. 640x480 (16 to 8192 each)", v);
+}
 
 static options parse_cmdline(int argc, char **argv)
 {
-    options o = {NULL, 0, 0, 0, 160, 60.0};
+    options o = {0};
+    o.chunk = 160, o.fov_deg = 60.0, o.fps = 30, o.width = 640, o.height = 480;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
         if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
@@ -55,6 +83,14 @@ static options parse_cmdline(int argc, char **argv)
             exit(EXIT_OK);
         } else if (!strcmp(a, "--replay") && v) {
             o.replay = argv[++i];
+        } else if (!strcmp(a, "--device") && v) {
+            if (o.n_devices == MAX_SOURCES)
+                cli_usage_error("at most %d --device options", MAX_SOURCES);
+            o.devices[o.n_devices++] = argv[++i];
+        } else if (!strcmp(a, "--record") && v) {
+            o.record = argv[++i];
+        } else if (!strcmp(a, "--list")) {
+            o.list = 1;
         } else if (!strcmp(a, "--realtime")) {
             o.realtime = 1;
         } else if (!strcmp(a, "--no-audio")) {
@@ -65,262 +101,238 @@ static options parse_cmdline(int argc, char **argv)
             o.chunk = cli_parse_long(a, argv[++i], 1, 16000);
         } else if (!strcmp(a, "--fov") && v) {
             o.fov_deg = cli_parse_double(a, argv[++i], 0.0, 170.0);
+        } else if (!strcmp(a, "--fps") && v) {
+            o.fps = cli_parse_double(a, argv[++i], 1.0, 240.0);
+        } else if (!strcmp(a, "--duration") && v) {
+            o.duration = cli_parse_double(a, argv[++i], 0.001, 1e7);
+        } else if (!strcmp(a, "--size") && v) {
+            parse_size(argv[++i], &o.width, &o.height);
         } else if (a[0] == '-') {
-            cli_bad_option(a, "--replay --audio-chunk --fov");
+            cli_bad_option(a, "--replay --device --record --audio-chunk --fov --fps --duration "
+                              "--size");
         } else {
             cli_usage_error("unexpected argument '%s' (a recording goes after --replay)", a);
         }
     }
+    if (o.replay && o.n_devices)
+        cli_usage_error("--replay and --device together: replay a recording or capture live, "
+                        "not both");
+    if (o.no_audio && o.no_video)
+        cli_usage_error("--no-audio and --no-video together leave nothing to replay or capture");
     return o;
 }
 
-/* No recording given: say whether a device is there. Live capture is not built yet. */
-static void live(void)
+/* Replay sources for a directory or a media file. */
+static int open_replay(const options *o, const capture_clock_t *pace, capture_source_t **src)
 {
-    freenect_context *ctx;
-    if (freenect_init(&ctx, NULL) < 0)
-        cli_die(EXIT_RUNTIME, "cannot initialise libfreenect (USB access?); use --replay DIR");
-    freenect_set_log_level(ctx, FREENECT_LOG_FATAL);
-    int n = freenect_num_devices(ctx);
-    freenect_shutdown(ctx);
-    if (n <= 0)
-        cli_die(EXIT_RUNTIME, "no Kinect found (is it plugged in and powered?); replay a "
-                              "recording with --replay DIR");
-    cli_die(EXIT_RUNTIME, "found %d Kinect device%s, but live capture is not implemented yet; "
-                          "use --replay DIR", n, n == 1 ? "" : "s");
+    char err[1400];
+    struct stat sb;
+    int n;
+    /* A directory is a recording; anything else that exists (or "-") is a media file. A
+     * missing path falls through to the directory reader, whose message asks whether it is. */
+    if (!strcmp(o->replay, "-") || (!stat(o->replay, &sb) && !S_ISDIR(sb.st_mode))) {
+        capture_opts_t co = {0, 0, 0, o->fov_deg, o->chunk};
+        n = capture_open_media(o->replay, !o->no_video, !o->no_audio, &co, pace, src, err,
+                               sizeof err);
+    } else {
+        n = capture_open_recording(o->replay, !o->no_video, !o->no_audio, o->chunk, pace, src,
+                                   err, sizeof err);
+    }
+    if (n < 0)
+        cli_die(EXIT_RUNTIME, "%s", err);
+    return n;
 }
 
-typedef struct {
-    FILE *list;
-    char dir[4096];
-    long index;
-    long long t_us;
-    char color[1024], depth[1024];
-    int have;
-    int line;
-} video_list_t;
-
-/* Next line of video.txt: "index t_us color_path depth_path". */
-static int next_video(video_list_t *v)
+/* Live sources: the named devices, else the default set-up. */
+static int open_live(const options *o, const capture_env_t *env, capture_source_t **src)
 {
-    char line[2600];
-    v->have = 0;
-    while (fgets(line, sizeof line, v->list)) {
-        v->line++;
-        if (line[0] == '#' || line[0] == '\n')
+    char err[1400], specs[MAX_SOURCES][128];
+    int n_specs = 0;
+    for (int i = 0; i < o->n_devices; i++)
+        snprintf(specs[n_specs++], sizeof specs[0], "%s", o->devices[i]);
+    if (!n_specs) {
+        n_specs = capture_default_devices(env, specs, MAX_SOURCES);
+        if (!n_specs)
+            cli_die(EXIT_RUNTIME, "no Kinect found, nor any V4L2 camera (plugged in? a Kinect "
+                                  "needs its mains adapter); kinect-grab --list says how to get "
+                                  "one working; --replay DIR replays a recording");
+    }
+    capture_opts_t co = {o->width, o->height, o->fps, o->fov_deg, o->chunk};
+    int n = 0;
+    for (int i = 0; i < n_specs; i++) {
+        int is_audio = !strncmp(specs[i], "alsa:", 5);
+        if ((is_audio && o->no_audio) || (!is_audio && o->no_video))
             continue;
-        if (sscanf(line, "%ld %lld %1023s %1023s", &v->index, &v->t_us, v->color, v->depth) != 4)
-            cli_die(EXIT_RUNTIME, "%s/video.txt:%d: want \"index t_us color depth\"", v->dir, v->line);
-        v->have = 1;
-        return 1;
+        if (capture_open_device(env, specs[i], &co, &src[n], err, sizeof err) < 0) {
+            while (n > 0)
+                capture_close(src[--n]);
+            cli_die(EXIT_RUNTIME, "%s", err);
+        }
+        n++;
     }
-    return 0;
+    if (!n)
+        cli_die(EXIT_RUNTIME, "--no-audio/--no-video left none of the devices (%s...)", specs[0]);
+    return n;
 }
 
-static void emit_video(frame_writer_t *w, const video_list_t *v, const image_intrinsics_t *in)
-{
-    char path[6000], err[512];
-    int wd, ht;
+/* --record: the writer, opened at the first frame; COLOR waits for the DEPTH of its pair. */
+typedef struct {
+    recording_writer_t *w;
+    const char *dir;
+    int have_color, with_audio, camera_set, width, height;
+    int64_t t_color;
     uint8_t *rgb;
-    snprintf(path, sizeof path, "%s/%s", v->dir, v->color);
-    if (image_png_read_rgb(path, &wd, &ht, &rgb, err, sizeof err))
-        cli_die(EXIT_RUNTIME, "%s (recording incomplete? was it rendered with avsynth --render?)", err);
-    if (wd != in->width || ht != in->height)
-        cli_die(EXIT_RUNTIME, "%s is %dx%d but camera.json says %dx%d", path, wd, ht, in->width, in->height);
-    frame_color_t c = {(uint32_t)wd, (uint32_t)ht, in->fx, in->fy, in->cx, in->cy, rgb};
-    cli_check_write(w, frame_color_write(w, v->t_us, &c, err, sizeof err), "COLOR frame");
-    free(rgb);
-    uint16_t *mm;
-    snprintf(path, sizeof path, "%s/%s", v->dir, v->depth);
-    if (image_exr_read_depth_mm(path, &wd, &ht, &mm, NULL, err, sizeof err))
-        cli_die(EXIT_RUNTIME, "%s", err);
-    if (wd != in->width || ht != in->height)
-        cli_die(EXIT_RUNTIME, "%s is %dx%d but camera.json says %dx%d", path, wd, ht, in->width, in->height);
-    frame_depth_t d = {(uint32_t)wd, (uint32_t)ht, in->fx, in->fy, in->cx, in->cy, mm};
-    cli_check_write(w, frame_depth_write(w, v->t_us, &d, err, sizeof err), "DEPTH frame");
-    free(mm);
+    size_t rgb_cap;
+    long skipped_depth;
+} recorder_t;
+
+static void rec_check(recorder_t *r, int rc, const char *err)
+{
+    if (rc)
+        cli_die(EXIT_RUNTIME, "--record %s: %s", r->dir, err);
 }
 
-/* A read error from lib/media, with the option that avoids it where there is one. */
-static _Noreturn void die_media(int rc, const char *err)
+static void rec_flush_color(recorder_t *r, const uint16_t *depth)
 {
-    if (rc == MEDIA_EINTERLEAVE)
-        cli_die(EXIT_RUNTIME, "%s (--no-audio or --no-video reads one stream alone)", err);
-    cli_die(EXIT_RUNTIME, "%s", err);
+    char err[1400];
+    if (!r->have_color)
+        return;
+    r->have_color = 0;
+    rec_check(r, recording_writer_video(r->w, r->t_color, r->rgb, depth, err, sizeof err), err);
 }
 
-/* Replay a video file: COLOR and AUDIO frames merged by timestamp, audio first on ties. */
-static void replay_file(const options *o)
+static void rec_item(recorder_t *r, const capture_item_t *it)
 {
-    char err[1200];
-    media_opts_t mo = {!o->no_video, !o->no_audio};
-    /* FFmpeg's name for standard input; only streamable formats (MPEG-PS/TS, ...) read there. */
-    const char *path = strcmp(o->replay, "-") ? o->replay : "pipe:0";
-    media_t *m = media_open(path, &mo, err, sizeof err);
-    if (!m) {
-        /* Would one stream alone do? Then say which option gets it (a seekable file only). */
-        char e2[1200];
-        media_opts_t one[2] = {{1, 0}, {0, 1}};
-        for (int i = 0; i < 2 && mo.want_audio && mo.want_video && strcmp(o->replay, "-"); i++) {
-            media_t *m1 = media_open(path, &one[i], e2, sizeof e2);
-            if (m1) {
-                media_close(m1);
-                cli_die(EXIT_RUNTIME, "%s; use %s to replay the %s alone", err,
-                        i ? "--no-video" : "--no-audio", i ? "sound" : "pictures");
-            }
+    char err[1400];
+    if (!r->w) {
+        r->w = recording_writer_open(r->dir, NULL, r->with_audio, err, sizeof err);
+        if (!r->w)
+            cli_die(EXIT_RUNTIME, "--record: %s", err);
+    }
+    if (it->kind == CAPTURE_DEPTH && r->have_color && it->t_us == r->t_color) {
+        rec_flush_color(r, it->depth_mm);
+        return;
+    }
+    rec_flush_color(r, NULL);
+    if (it->kind == CAPTURE_AUDIO) {
+        rec_check(r, recording_writer_audio(r->w, it->t_us, it->samples, it->n_samples, err,
+                                            sizeof err), err);
+    } else if (it->kind == CAPTURE_COLOR) {
+        if (!r->camera_set) {
+            image_intrinsics_t in = {it->width, it->height, it->fx, it->fy, it->cx, it->cy};
+            rec_check(r, recording_writer_camera(r->w, &in, err, sizeof err), err);
+            r->camera_set = 1;
+        } else if (it->width != r->width || it->height != r->height) {
+            cli_die(EXIT_RUNTIME, "--record %s: COLOR frames of %dx%d and %dx%d (record one "
+                    "camera at a time)", r->dir, r->width, r->height, it->width, it->height);
         }
-        cli_die(EXIT_RUNTIME, "%s", err);
+        r->width = it->width, r->height = it->height;
+        size_t need = (size_t)it->width * (size_t)it->height * 3;
+        r->rgb = cli_grow(r->rgb, &r->rgb_cap, need, 1, "recorded colour frame");
+        memcpy(r->rgb, it->rgb, need);
+        r->have_color = 1, r->t_color = it->t_us;
+    } else {
+        r->skipped_depth++; /* depth without its colour frame has no video.txt line */
     }
-    frame_writer_t *w = cli_writer_open(1);
-    float *buf = malloc(sizeof(float) * (size_t)o->chunk);
-    if (!w || !buf)
-        cli_die(EXIT_RUNTIME, "out of memory");
-    media_video_t vf = {0};
-    int have_v = 0;
-    long n_audio = 0;
-    int64_t t_audio = 0, t_last = 0;
-    if (!o->no_video && (have_v = media_video_next(m, &vf, err, sizeof err)) < 0)
-        die_media(have_v, err);
-    if (!o->no_audio && (n_audio = media_audio_next(m, buf, (size_t)o->chunk, &t_audio, err,
-                                                    sizeof err)) < 0)
-        die_media((int)n_audio, err);
-    double tan_half = tan(o->fov_deg * M_PI / 360.0);
-    while (n_audio > 0 || have_v) {
-        if (n_audio > 0 && (!have_v || t_audio <= vf.t_us)) {
-            if (o->realtime)
-                cli_pace_until(t_audio);
-            frame_audio_t fa = {AUDIO_PIPE_RATE, (uint32_t)n_audio, buf};
-            cli_check_write(w, frame_audio_write(w, t_audio, &fa, err, sizeof err), "AUDIO frame");
-            int64_t t_end = t_audio + (int64_t)n_audio * 1000000 / AUDIO_PIPE_RATE;
-            if (t_end > t_last)
-                t_last = t_end;
-            n_audio = media_audio_next(m, buf, (size_t)o->chunk, &t_audio, err, sizeof err);
-            if (n_audio < 0)
-                die_media((int)n_audio, err);
-        } else {
-            if (o->realtime)
-                cli_pace_until(vf.t_us);
-            float f = o->fov_deg > 0 ? (float)(0.5 * vf.width / tan_half) : 0.0f;
-            frame_color_t c = {(uint32_t)vf.width, (uint32_t)vf.height, f, f,
-                               0.5f * (float)vf.width, 0.5f * (float)vf.height,
-                               (uint8_t *)vf.rgb};
-            cli_check_write(w, frame_color_write(w, vf.t_us, &c, err, sizeof err), "COLOR frame");
-            if (vf.t_us + 1 > t_last)
-                t_last = vf.t_us + 1;
-            if ((have_v = media_video_next(m, &vf, err, sizeof err)) < 0)
-                die_media(have_v, err);
-        }
-        cli_flush(w);
+}
+
+static void rec_close(recorder_t *r)
+{
+    char err[1400];
+    if (!r->w)
+        return;
+    rec_flush_color(r, NULL);
+    rec_check(r, recording_writer_close(r->w, err, sizeof err), err);
+    r->w = NULL;
+    if (r->skipped_depth)
+        cli_warn("--record %s: %ld DEPTH frames without a COLOR frame of the same time were "
+                 "not recorded (a recording pairs them per video.txt line)", r->dir,
+                 r->skipped_depth);
+}
+
+static void write_item(frame_writer_t *w, const capture_item_t *it)
+{
+    char err[512];
+    if (it->kind == CAPTURE_AUDIO) {
+        frame_audio_t fa = {AUDIO_PIPE_RATE, it->n_samples, (float *)it->samples};
+        cli_check_write(w, frame_audio_write(w, it->t_us, &fa, err, sizeof err), "AUDIO frame");
+    } else if (it->kind == CAPTURE_COLOR) {
+        frame_color_t c = {(uint32_t)it->width, (uint32_t)it->height, it->fx, it->fy, it->cx,
+                           it->cy, (uint8_t *)it->rgb};
+        cli_check_write(w, frame_color_write(w, it->t_us, &c, err, sizeof err), "COLOR frame");
+    } else {
+        frame_depth_t d = {(uint32_t)it->width, (uint32_t)it->height, it->fx, it->fy, it->cx,
+                           it->cy, (uint16_t *)it->depth_mm};
+        cli_check_write(w, frame_depth_write(w, it->t_us, &d, err, sizeof err), "DEPTH frame");
     }
-    frame_end_t end = {frame_writer_count(w)};
-    cli_check_write(w, frame_end_write(w, t_last, &end, err, sizeof err), "END frame");
-    cli_close_writer(w);
-    media_stats_t st;
-    media_get_stats(m, &st);
-    if (st.dropped_frames || st.corrupt_packets) {
-        char what[200] = "", pk[120] = "";
-        if (st.dropped_frames)
-            snprintf(what, sizeof what, "%ld corrupt video frame%s", st.dropped_frames,
-                     st.dropped_frames == 1 ? "" : "s");
-        if (st.corrupt_packets)
-            snprintf(pk, sizeof pk, "%s%ld undecodable packet%s (the first at %.3f s)",
-                     st.dropped_frames ? " and " : "", st.corrupt_packets,
-                     st.corrupt_packets == 1 ? "" : "s", st.first_corrupt_s);
-        cli_warn("%s: skipped %s%s; the file is damaged or truncated", o->replay, what, pk);
-    }
-    media_close(m);
-    free(buf);
 }
 
 int main(int argc, char **argv)
 {
     cli_init("kinect-grab");
     options o = parse_cmdline(argc, argv);
-    if (!o.replay)
-        live();
-    /* A directory is a recording; anything else that exists (or "-") is a media file. A
-     * missing path falls through to the directory reader, whose message asks whether it is. */
-    struct stat sb;
-    if (!strcmp(o.replay, "-") || (!stat(o.replay, &sb) && !S_ISDIR(sb.st_mode))) {
-        if (o.no_audio && o.no_video)
-            cli_usage_error("--no-audio and --no-video together leave nothing to replay");
-        replay_file(&o);
+    char err[1400];
+    capture_env_t env;
+    const char *fake = getenv("AVFACE_FAKE_DEVICES");
+    if (fake && *fake) {
+        if (capture_env_fake(fake, &env, err, sizeof err))
+            cli_die(EXIT_USAGE, "AVFACE_FAKE_DEVICES: %s", err);
+    } else {
+        env = capture_env_real();
+    }
+    if (o.list) {
+        static char buf[16384];
+        capture_list_devices(&env, buf, sizeof buf);
+        fputs(buf, stdout);
+        capture_env_free(&env);
         return EXIT_OK;
     }
-    char path[4200], err[512];
-    image_intrinsics_t intr = {0};
-    video_list_t v = {0};
-    snprintf(v.dir, sizeof v.dir, "%s", o.replay);
-    if (!o.no_video) {
-        snprintf(path, sizeof path, "%s/camera.json", o.replay);
-        if (image_intrinsics_read(path, &intr, err, sizeof err))
-            cli_die(EXIT_RUNTIME, "%s (is '%s' a recording directory?)", err, o.replay);
-        snprintf(path, sizeof path, "%s/video.txt", o.replay);
-        v.list = fopen(path, "r");
-        if (!v.list)
-            cli_die(EXIT_RUNTIME, "cannot open '%s': %s (is '%s' a recording directory?)", path,
-                    strerror(errno), o.replay);
-        /* Check the first images now, so an unrendered recording fails before any output. */
-        if (next_video(&v)) {
-            char c[6000], d[6000];
-            snprintf(c, sizeof c, "%s/%s", v.dir, v.color);
-            snprintf(d, sizeof d, "%s/%s", v.dir, v.depth);
-            if (access(c, R_OK) || access(d, R_OK))
-                cli_die(EXIT_RUNTIME, "cannot read '%s' (recording incomplete? was it rendered "
-                                      "with avsynth --render?)", access(c, R_OK) ? c : d);
-        }
-    }
-    audio_file_t *a = NULL;
-    if (!o.no_audio) {
-        snprintf(path, sizeof path, "%s/audio.wav", o.replay);
-        audio_file_opts_t ao = {-1};
-        a = audio_file_open(path, &ao, err, sizeof err);
-        if (!a)
-            cli_die(EXIT_RUNTIME, "%s", err);
-    }
+    capture_source_t *src[MAX_SOURCES];
+    int live = !o.replay;
+    int n = live ? open_live(&o, &env, src) : open_replay(&o, o.realtime ? &env.clock : NULL, src);
+    capture_merge_t *m = capture_merge_new(src, n, err, sizeof err);
+    if (!m)
+        cli_die(EXIT_RUNTIME, "%s", err);
+    recorder_t rec = {0};
+    rec.dir = o.record;
+    rec.with_audio = !o.no_audio;
     frame_writer_t *w = cli_writer_open(1);
-    float *buf = malloc(sizeof(float) * (size_t)o.chunk);
-    if (!w || !buf)
-        cli_die(EXIT_RUNTIME, "out of memory");
-    unsigned long long idx = 0;
-    long n_audio = 0;
-    long long t_audio = 0, t_last = 0;
-    if (a) {
-        n_audio = audio_file_read(a, buf, (size_t)o.chunk, err, sizeof err);
-        if (n_audio < 0)
-            cli_die(EXIT_RUNTIME, "%s/audio.wav: %s", o.replay, err);
-    }
-    for (;;) {
-        int audio_ready = a && n_audio > 0;
-        if (!audio_ready && !v.have)
+    const int64_t stop_us = o.duration > 0 ? (int64_t)(o.duration * 1e6) : INT64_MAX;
+    int64_t t_last = 0;
+    int rc;
+    capture_item_t it;
+    while ((rc = capture_merge_next(m, &it, NULL, err, sizeof err)) > 0) {
+        if (live && it.t_us >= stop_us)
             break;
-        t_audio = (long long)(idx * 125ULL / 2ULL);
-        if (audio_ready && (!v.have || t_audio <= v.t_us)) {
-            if (o.realtime)
-                cli_pace_until(t_audio);
-            frame_audio_t fa = {AUDIO_PIPE_RATE, (uint32_t)n_audio, buf};
-            cli_check_write(w, frame_audio_write(w, t_audio, &fa, err, sizeof err), "AUDIO frame");
-            idx += (unsigned long long)n_audio;
-            t_last = (long long)(idx * 125ULL / 2ULL);
-            n_audio = audio_file_read(a, buf, (size_t)o.chunk, err, sizeof err);
-            if (n_audio < 0)
-                cli_die(EXIT_RUNTIME, "%s/audio.wav: %s", o.replay, err);
-        } else {
-            if (o.realtime)
-                cli_pace_until(v.t_us);
-            emit_video(w, &v, &intr);
-            if (v.t_us + 1 > t_last)
-                t_last = v.t_us + 1;
-            next_video(&v);
-        }
+        if (o.record)
+            rec_item(&rec, &it);
+        write_item(w, &it);
+        int64_t end = it.kind == CAPTURE_AUDIO
+                          ? recording_add_sat(it.t_us, (int64_t)it.n_samples * 1000000 /
+                                                           AUDIO_PIPE_RATE)
+                          : recording_add_sat(it.t_us, 1);
+        if (end > t_last)
+            t_last = end;
         cli_flush(w);
     }
-    frame_end_t end = {frame_writer_count(w)};
-    cli_check_write(w, frame_end_write(w, t_last, &end, err, sizeof err), "END frame");
+    /* Whatever happened, what was captured is kept: the recording is closed and END written. */
+    if (o.record)
+        rec_close(&rec);
+    char warn[600];
+    int warned = rc >= 0 && capture_merge_warning(m, warn, sizeof warn);
+    /* A lost device ends the stream properly (END, exit 1); bad data cuts it (no END), so
+     * that downstream sees that it did not finish. */
+    if (rc >= 0 || rc == CAPTURE_EDISCONNECT) {
+        frame_end_t end = {frame_writer_count(w)};
+        char e2[512];
+        cli_check_write(w, frame_end_write(w, t_last, &end, e2, sizeof e2), "END frame");
+    }
     cli_close_writer(w);
-    if (v.list)
-        fclose(v.list);
-    audio_file_close(a);
-    free(buf);
+    capture_merge_close(m);
+    capture_env_free(&env);
+    if (rc < 0)
+        cli_die(EXIT_RUNTIME, "%s", err);
+    if (warned)
+        cli_warn("%s", warn);
     return EXIT_OK;
 }
