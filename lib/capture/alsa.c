@@ -159,10 +159,7 @@ int capture_list_alsa(const capture_env_t *env, char *buf, size_t bufsz, size_t 
     char ids[32][32], names[32][96];
     int n = env->alsa->list(ids, names, 32);
     for (int i = 0; i < n; i++) {
-        int k = snprintf(buf + *used, bufsz > *used ? bufsz - *used : 0, "alsa:%s  %s "
-                         "(microphone)\n", ids[i], names[i]);
-        if (k > 0 && *used + (size_t)k < bufsz)
-            *used += (size_t)k;
+        capture_list_append(buf, bufsz, used, "alsa:%s  %s (microphone)\n", ids[i], names[i]);
     }
     return n;
 }

@@ -3,6 +3,7 @@
 #include "capture/capture.h"
 
 #include <errno.h>
+#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -265,6 +266,18 @@ int capture_open_device(const capture_env_t *env, const char *spec, const captur
         return capture_open_alsa(env, spec + 5, &o, out, err, errsz);
     return err_fail(err, errsz, CAPTURE_EARG, "unknown device '%s' (want kinect[:N], "
                     "v4l2:/dev/videoN or alsa:NAME; --list shows what is attached)", spec);
+}
+
+void capture_list_append(char *buf, size_t bufsz, size_t *used, const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    int k = vsnprintf(buf + *used, bufsz > *used ? bufsz - *used : 0, fmt, ap);
+    va_end(ap);
+    if (k > 0 && *used + (size_t)k < bufsz)
+        *used += (size_t)k;
+    else if (*used < bufsz)
+        buf[*used] = 0;
 }
 
 static const char how_to[] =

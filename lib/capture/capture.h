@@ -214,6 +214,9 @@ int capture_open_alsa(const capture_env_t *env, const char *name, const capture_
                       capture_source_t **out, char *err, size_t errsz);
 int capture_open_kinect(const capture_env_t *env, int index, const capture_opts_t *o,
                         capture_source_t **out, char *err, size_t errsz);
+/* Append a printf-formatted line to a --list buffer at *used (dropped when it does not fit). */
+void capture_list_append(char *buf, size_t bufsz, size_t *used, const char *fmt, ...)
+    __attribute__((format(printf, 4, 5)));
 int capture_list_v4l2(const capture_env_t *env, char *buf, size_t bufsz, size_t *used);
 int capture_list_alsa(const capture_env_t *env, char *buf, size_t bufsz, size_t *used);
 int capture_list_kinect(const capture_env_t *env, char *buf, size_t bufsz, size_t *used);

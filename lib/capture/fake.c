@@ -78,7 +78,10 @@ static fake_dev_t *nth(int backend, int k)
     return NULL;
 }
 
-static int faulted_now(fake_dev_t *d) { return d->fault == F_DISCONNECT && d->count >= d->fault_at; }
+static int faulted_now(const fake_dev_t *d)
+{
+    return d->fault == F_DISCONNECT && d->count >= d->fault_at;
+}
 
 /* ---- V4L2 ---- */
 
@@ -371,7 +374,8 @@ static int fa_open(void **pcm, const char *name)
     char extra;
     if (!strcmp(name, "default"))
         k = 0;
-    else if (sscanf(name, "plughw:%d%c", &k, &extra) != 1 && sscanf(name, "hw:%d%c", &k, &extra) != 1)
+    else if (sscanf(name, "plughw:%d%c", &k, &extra) != 1 &&
+             sscanf(name, "hw:%d%c", &k, &extra) != 1)
         k = -1;
     fake_dev_t *d = k >= 0 ? nth(B_ALSA, k) : NULL;
     if (!d || d->fault == F_NOTFOUND)

@@ -171,13 +171,11 @@ int capture_list_kinect(const capture_env_t *env, char *buf, size_t bufsz, size_
         char serial[64] = "";
         sys->serial(ctx, i, serial, sizeof serial);
         int acc = sys->usb_access(i);
-        int k = snprintf(buf + *used, bufsz > *used ? bufsz - *used : 0,
-                         "kinect:%d  Kinect for Xbox 360%s%s%s\n", i, serial[0] ? ", serial " : "",
-                         serial, acc == -EACCES ? " (no permission: add the udev rule, see "
-                                                  "--help)"
-                                 : acc == -EBUSY ? " (busy)" : "");
-        if (k > 0 && *used + (size_t)k < bufsz)
-            *used += (size_t)k;
+        const char *note = acc == -EACCES ? " (no permission: --device kinect names the udev rule)"
+                           : acc == -EBUSY  ? " (busy)"
+                                            : "";
+        capture_list_append(buf, bufsz, used, "kinect:%d  Kinect for Xbox 360%s%s%s\n", i,
+                            serial[0] ? ", serial " : "", serial, note);
     }
     sys->shutdown(ctx);
     return n > 0 ? n : 0;

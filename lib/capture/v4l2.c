@@ -390,14 +390,12 @@ int capture_list_v4l2(const capture_env_t *env, char *buf, size_t bufsz, size_t 
             sys->close(fd);
             if (!fmt)
                 continue; /* metadata and output nodes are not cameras */
-            snprintf(desc, sizeof desc, "%.32s, %s", (const char *)cap.card,
-                     fmt == V4L2_PIX_FMT_Z16 ? "Z16 depth" : fmt == V4L2_PIX_FMT_YUYV ? "YUYV colour"
-                                                                                     : "MJPEG colour");
+            const char *kind = fmt == V4L2_PIX_FMT_Z16    ? "Z16 depth"
+                               : fmt == V4L2_PIX_FMT_YUYV ? "YUYV colour"
+                                                          : "MJPEG colour";
+            snprintf(desc, sizeof desc, "%.32s, %s", (const char *)cap.card, kind);
         }
-        int k = snprintf(buf + *used, bufsz > *used ? bufsz - *used : 0, "v4l2:%s  %s\n",
-                         paths[i], desc);
-        if (k > 0 && *used + (size_t)k < bufsz)
-            *used += (size_t)k;
+        capture_list_append(buf, bufsz, used, "v4l2:%s  %s\n", paths[i], desc);
         found++;
     }
     return found;

@@ -48,7 +48,8 @@ static _Thread_local char exr_msg[256];
 static void exr_quiet(exr_const_context_t ctx, exr_result_t code, const char *msg)
 {
     (void)ctx;
-    snprintf(exr_msg, sizeof exr_msg, "%s (%s)", msg ? msg : "", exr_get_error_code_as_string(code));
+    snprintf(exr_msg, sizeof exr_msg, "%s (%s)", msg ? msg : "",
+             exr_get_error_code_as_string(code));
 }
 
 int recording_image_size(const char *path, int *width, int *height, char *err, size_t errsz)
