@@ -205,7 +205,8 @@ static void rec_item(recorder_t *r, const capture_item_t *it)
 {
     char err[1400];
     if (!r->w) {
-        r->w = recording_writer_open(r->dir, NULL, r->with_audio, err, sizeof err);
+        r->w = recording_writer_open(r->dir, NULL, r->with_audio ? RECORDING_AUDIO : 0, err,
+                                     sizeof err);
         if (!r->w)
             cli_die(EXIT_RUNTIME, "--record: %s", err);
     }

@@ -1,16 +1,15 @@
 /* avsynth video: the RGB-D camera's view of the actor at --fps, as a Kinect would record it
  * (registered colour and depth, noise growing with distance², holes at random and at depth
  * edges), with a hand or box passing over the mouth and the light changing on request. */
-#include <errno.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/stat.h>
 
 #include "actor/appearance.h"
 #include "avsynth.h"
 #include "image/image.h"
+#include "recording/recording.h"
 #include "render/render.h"
 #include "util/quat.h"
 #include "util/rng.h"
@@ -102,32 +101,22 @@ int write_video(const ml_model_t *m, const float *w_id, const float *neutral, co
                 const video_opts_t *o, const char *dir, char *err, size_t errsz)
 {
     render_camera_t cam = render_camera_kinect(o->width, o->height);
-    char path[4096];
     image_intrinsics_t intr = {cam.width, cam.height, cam.fx, cam.fy, cam.cx, cam.cy};
-    snprintf(path, sizeof path, "%s/camera.json", dir);
-    if (image_intrinsics_write(path, &intr, err, errsz))
+    /* The recording's camera.json and video.txt (lib/recording): every frame is listed first,
+     * the images follow when rendering. */
+    recording_writer_t *rw = recording_writer_open(dir, &intr, RECORDING_REPLACE, err, errsz);
+    if (!rw)
         return -1;
     double duration = (double)t->n_frames / 100.0;
     long n_video = (long)floor(duration * o->fps);
-    snprintf(path, sizeof path, "%s/video.txt", dir);
-    FILE *vf = fopen(path, "w");
-    if (!vf) {
-        snprintf(err, errsz, "cannot write '%s': %s", path, strerror(errno));
-        return -1;
-    }
-    fprintf(vf, "# index t_us color depth (exposure times on the audio's clock)\n");
     for (long k = 0; k < n_video; k++)
-        fprintf(vf, "%ld %lld color/%06ld.png depth/%06ld.exr\n", k,
-                (long long)llround(k * 1e6 / o->fps), k, k);
-    fclose(vf);
+        if (recording_writer_list(rw, k, (int64_t)llround(k * 1e6 / o->fps), 1, err, errsz)) {
+            recording_writer_close(rw, NULL, 0);
+            return -1;
+        }
     if (!o->render)
-        return 0;
+        return recording_writer_close(rw, err, errsz) ? -1 : 0;
 
-    char sub[4096];
-    snprintf(sub, sizeof sub, "%s/color", dir);
-    mkdir(sub, 0777);
-    snprintf(sub, sizeof sub, "%s/depth", dir);
-    mkdir(sub, 0777);
     uint32_t nv = ml_n_vertices(m), nt;
     const uint32_t *tri = ml_triangles(m, &nt);
     uint8_t *mat = malloc(nv);
@@ -188,11 +177,7 @@ int write_video(const ml_model_t *m, const float *w_id, const float *neutral, co
         }
         render_depth_mm(r, depth);
         degrade_depth(depth, cam.width, cam.height, o, &rng);
-        snprintf(path, sizeof path, "%s/color/%06ld.png", dir, k);
-        if (image_png_write_rgb(path, cam.width, cam.height, render_rgb(r), err, errsz))
-            goto done;
-        snprintf(path, sizeof path, "%s/depth/%06ld.exr", dir, k);
-        if (image_exr_write_depth_mm(path, cam.width, cam.height, depth, &intr, err, errsz))
+        if (recording_writer_images(rw, k, render_rgb(r), depth, err, errsz))
             goto done;
         if (o->verbose && (k % 30 == 0 || k + 1 == n_video))
             fprintf(stderr, "avsynth: video frame %ld/%ld\r", k + 1, n_video);
@@ -201,6 +186,8 @@ int write_video(const ml_model_t *m, const float *w_id, const float *neutral, co
         fputc('\n', stderr);
     rc = 0;
 done:
+    if (recording_writer_close(rw, rc ? NULL : err, rc ? 0 : errsz))
+        rc = -1;
     render_destroy(r);
     free(mat), free(verts), free(w), free(depth);
     return rc;

@@ -483,7 +483,7 @@ long recording_next_audio(recording_t *r, float *out, size_t max, int64_t *t_us,
 struct recording_writer {
     char dir[PATH_MAX];
     image_intrinsics_t intr;
-    int video, made_color, made_depth;
+    int video, made_color, made_depth, replace;
     FILE *list, *atxt;
     SNDFILE *wav;
     long next_index;
@@ -558,8 +558,9 @@ int recording_writer_camera(recording_writer_t *w, const image_intrinsics_t *int
 }
 
 recording_writer_t *recording_writer_open(const char *dir, const image_intrinsics_t *intr,
-                                          int with_audio, char *err, size_t errsz)
+                                          unsigned flags, char *err, size_t errsz)
 {
+    int with_audio = (flags & RECORDING_AUDIO) != 0;
     recording_writer_t *w = calloc(1, sizeof *w);
     if (!w) {
         err_set(err, errsz, "out of memory");
@@ -569,6 +570,19 @@ recording_writer_t *recording_writer_open(const char *dir, const image_intrinsic
     char path[PATH_MAX + 32];
     if (make_dir(dir, err, errsz))
         goto fail;
+    w->replace = (flags & RECORDING_REPLACE) != 0;
+    if (w->replace) {
+        /* unlink removes a symlink itself, never its target */
+        static const char *const ours[] = {"video.txt", "camera.json", "audio.txt"};
+        for (size_t i = 0; i < sizeof ours / sizeof *ours; i++) {
+            snprintf(path, sizeof path, "%s/%s", dir, ours[i]);
+            unlink(path);
+        }
+        if (with_audio) {
+            snprintf(path, sizeof path, "%s/audio.wav", dir);
+            unlink(path);
+        }
+    }
     if (intr && recording_writer_camera(w, intr, err, errsz))
         goto fail;
     if (with_audio) {

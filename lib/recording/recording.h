@@ -37,7 +37,7 @@ enum {
 };
 
 /* Flags of recording_open. */
-enum { RECORDING_VIDEO = 1, RECORDING_AUDIO = 2 };
+enum { RECORDING_VIDEO = 1, RECORDING_AUDIO = 2, RECORDING_REPLACE = 4 };
 
 typedef struct recording recording_t;
 
@@ -97,12 +97,14 @@ int64_t recording_add_sat(int64_t a, int64_t b);
 
 typedef struct recording_writer recording_writer_t;
 
-/* Create (or reuse, when empty or ours) directory dir and start a recording: camera.json from
- * intr and an empty video.txt when intr is not NULL; audio.wav (16 kHz mono 16-bit) and
- * audio.txt when with_audio. Refuses a dir that already holds a video.txt or audio.wav (no
- * recording is overwritten) and a symlink at dir. NULL on failure with the reason in err. */
+/* Create (or reuse) directory dir and start a recording: camera.json from intr and an empty
+ * video.txt when intr is not NULL; audio.wav (16 kHz mono 16-bit) and audio.txt when flags has
+ * RECORDING_AUDIO. Without RECORDING_REPLACE a dir that already holds those files is refused
+ * (a recording is never overwritten by accident); with it they are removed first (avsynth
+ * regenerating a synthetic take). Files are never written through a symlink, and a symlink
+ * at dir is refused. NULL on failure with the reason in err. */
 recording_writer_t *recording_writer_open(const char *dir, const image_intrinsics_t *intr,
-                                          int with_audio, char *err, size_t errsz);
+                                          unsigned flags, char *err, size_t errsz);
 
 /* Set the camera of a writer opened without one (live capture learns it from the first
  * frame): writes camera.json and starts video.txt. RECORDING_EARG when already set. */
