@@ -16,6 +16,10 @@ static const char usage[] =
     "  --warmup-frames N  warm start of the normalisation: at a stream's start a prior (typical\n"
     "                     speech statistics, lib/plp/plp.h) worth N frames is pooled with the\n"
     "                     frames so far, fading out as the window fills (default 100; 0 = none)\n"
+    "  --c0-floor D       warm start: c0's prior mean is at least the lowest c0 of the stream\n"
+    "                     so far + D (lib/plp/plp.h), so that a stream starting with the room\n"
+    "                     alone normalises it as quieter than speech (default %g; 0 = off,\n"
+    "                     the frames' own mean; 0..20)\n"
     "  --no-norm          write the raw cepstra (PLP field normalised = 0)\n"
     "  -h, --help         this text\n"
     "Reads frames on stdin, writes frames on stdout. AUDIO must be 16 kHz mono (wav2frames\n"
@@ -33,16 +37,17 @@ static const char usage[] =
 typedef struct {
     int norm_window; /* 0: --no-norm */
     int warmup_frames;
+    double c0_floor;
 } options;
 
 static options parse_cmdline(int argc, char **argv)
 {
-    options o = {PLP_DEFAULT_NORM_WINDOW, PLP_DEFAULT_WARMUP};
+    options o = {PLP_DEFAULT_NORM_WINDOW, PLP_DEFAULT_WARMUP, PLP_DEFAULT_C0_FLOOR};
     int no_norm = 0;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
-            fputs(usage, stdout);
+            printf(usage, PLP_DEFAULT_C0_FLOOR);
             exit(EXIT_OK);
         } else if (!strcmp(a, "--window-frames")) {
             if (i + 1 >= argc)
@@ -54,6 +59,10 @@ static options parse_cmdline(int argc, char **argv)
                 cli_usage_error("--warmup-frames needs a value");
             o.warmup_frames =
                 (int)cli_parse_long("--warmup-frames", argv[++i], 0, PLP_MAX_NORM_WINDOW);
+        } else if (!strcmp(a, "--c0-floor")) {
+            if (i + 1 >= argc)
+                cli_usage_error("--c0-floor needs a value");
+            o.c0_floor = cli_parse_double("--c0-floor", argv[++i], 0, PLP_MAX_C0_FLOOR);
         } else if (!strcmp(a, "--no-norm")) {
             no_norm = 1;
         } else if (a[0] == '-') {
@@ -137,6 +146,8 @@ int main(int argc, char **argv)
     plp_config_t cfg = {o.norm_window, o.warmup_frames};
     stream_t s = {NULL, 0, 0};
     int rc = plp_open(&s.plp, &cfg);
+    if (!rc)
+        rc = plp_set_c0_floor(s.plp, o.c0_floor);
     if (rc)
         cli_die(EXIT_RUNTIME, "cannot start the PLP extractor: %s", plp_strerror(rc));
     frame_reader_t *r = cli_reader_open(0, "stdin");

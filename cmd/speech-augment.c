@@ -21,6 +21,13 @@ static const char usage[] =
     "Usage: speech-augment [options] < AUDIO+LABEL frames > AUDIO+LABEL frames\n"
     "Augmentation (applied per utterance in this order; see lib/augment/augment.h):\n"
     AUGMENT_OPTS_USAGE
+    "  --lead-in S       put S seconds of silence (0..30) before each utterance's speech,\n"
+    "                    labelled sil, before the room stage (so reverb, noise and gain reach\n"
+    "                    it; the SNR is still that of the speech): a stream's start before\n"
+    "                    anyone speaks\n"
+    "  --noise-file FILE the noise of --noise-snr (or --augment-random) is this recording\n"
+    "                    (any file wav2frames reads, at most 600 s), looped, from a random\n"
+    "                    point per utterance, instead of white or pink noise\n"
     "  --max-seconds S   longest utterance held (default 600; 1..3600)\n"
     "  -v, --verbose     one line per utterance on stderr (length, settings)\n"
     "  -h, --help        this text\n"
@@ -37,6 +44,8 @@ static const char usage[] =
 typedef struct {
     augment_opts_t aug;
     double max_seconds;
+    double lead_in;
+    const char *noise_file;
     int verbose;
 } options;
 
@@ -53,10 +62,14 @@ static options parse_cmdline(int argc, char **argv)
             continue;
         } else if (!strcmp(a, "--max-seconds")) {
             o.max_seconds = cli_parse_double(a, cli_need_arg(argc, argv, &i), 1, 3600);
+        } else if (!strcmp(a, "--lead-in")) {
+            o.lead_in = cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 30);
+        } else if (!strcmp(a, "--noise-file")) {
+            o.noise_file = cli_need_arg(argc, argv, &i);
         } else if (!strcmp(a, "-v") || !strcmp(a, "--verbose")) {
             o.verbose = 1;
         } else if (a[0] == '-' && a[1]) {
-            cli_bad_option(a, AUGMENT_OPTS_NAMES " --max-seconds --verbose");
+            cli_bad_option(a, AUGMENT_OPTS_NAMES " --lead-in --noise-file --max-seconds --verbose");
         } else {
             cli_usage_error("no file arguments: frames come on stdin, got '%s'", a);
         }
@@ -75,6 +88,7 @@ typedef struct {
     float *x;
     size_t n, cap;
     int64_t t0; /* the first AUDIO frame's t_us; INT64_MIN before one arrived */
+    int64_t lead_us; /* --lead-in: every time from t0 on moves this much later */
     held_t *held;
     size_t n_held, held_cap;
 } utt_t;
@@ -96,12 +110,78 @@ static void hold(utt_t *u, const frame_t *f)
     h->order = u->n_held - 1;
 }
 
-/* Time t of the input clock on the output clock: start kept, the rest divided by speed. */
+/* Time t of the input clock on the output clock: start kept, the rest divided by speed, and
+ * everything from the start on after the lead-in. */
 static int64_t retime(const utt_t *u, int64_t t, double speed)
 {
-    if (u->t0 == INT64_MIN || t <= u->t0)
+    if (u->t0 == INT64_MIN || t < u->t0)
         return t;
-    return u->t0 + (int64_t)llround((double)(t - u->t0) / speed);
+    return u->t0 + u->lead_us + (int64_t)llround((double)(t - u->t0) / speed);
+}
+
+/* --noise-file, read once. */
+static float *g_noise;
+static size_t g_noise_n;
+
+static void load_noise(const char *path)
+{
+    char err[512];
+    audio_file_opts_t ao = {-1};
+    audio_file_t *a = audio_file_open(path, &ao, err, sizeof err);
+    if (!a)
+        cli_die(EXIT_RUNTIME, "--noise-file: %s", err);
+    size_t cap = 0, max = 600 * (size_t)AUDIO_PIPE_RATE;
+    for (;;) {
+        g_noise = cli_grow(g_noise, &cap, g_noise_n + 16000, sizeof *g_noise, "reading --noise-file");
+        long got = audio_file_read(a, g_noise + g_noise_n, 16000, err, sizeof err);
+        if (got < 0)
+            cli_die(EXIT_RUNTIME, "--noise-file '%s': %s", path, err);
+        if (got == 0)
+            break;
+        g_noise_n += (size_t)got;
+        if (g_noise_n > max)
+            cli_die(EXIT_RUNTIME, "--noise-file '%s' is longer than 600 s: cut it", path);
+    }
+    audio_file_close(a);
+    double e = 0;
+    for (size_t i = 0; i < g_noise_n; i++)
+        e += (double)g_noise[i] * g_noise[i];
+    if (!(e > 0))
+        cli_die(EXIT_RUNTIME, "--noise-file '%s' is empty or silent: give a noise recording", path);
+}
+
+/* The room stage when a lead-in or a noise file is involved: the lead-in (lead samples of
+ * silence) is put before x[0..n) (*x grown), then reverb over the whole, noise at the SNR of the
+ * speech part, gain, as augment_apply_room does. */
+static int room_with_lead(const augment_settings_t *s, float **x, size_t *n, size_t *cap,
+                          size_t lead, rng_t *rng, const char **what)
+{
+    if (lead) {
+        *x = cli_grow(*x, cap, *n + lead, sizeof **x, "holding an utterance");
+        memmove(*x + lead, *x, sizeof **x * *n);
+        memset(*x, 0, sizeof **x * lead);
+        *n += lead;
+    }
+    augment_settings_t reverb_only = *s;
+    reverb_only.noise = 0;
+    reverb_only.gain = 0;
+    int rc = augment_apply_room(&reverb_only, *x, *n, *n, rng, what);
+    if (rc)
+        return rc;
+    if (s->noise && *n > lead) {
+        if (g_noise)
+            rc = augment_mix(*x, *n, lead, *n, g_noise, g_noise_n,
+                             (size_t)(rng_u64(rng) % g_noise_n), s->snr);
+        else
+            rc = augment_noise_ref(*x, *n, lead, *n, s->snr, s->pink, rng);
+        if (rc) {
+            *what = "--noise-snr";
+            return rc;
+        }
+    }
+    if (s->gain != 0)
+        augment_gain(*x, *n, s->gain);
+    return 0;
 }
 
 static void write_held(frame_writer_t *w, const utt_t *u, held_t *h, double speed)
@@ -138,8 +218,13 @@ static void flush_utterance(frame_writer_t *w, const options *o, rng_t *rng, utt
         rc = augment_apply_voice(&s, &u->x, &u->n, &what);
         if (u->x != before) /* --speed replaced the buffer: its capacity is its length */
             u->cap = u->n;
-        if (!rc)
+        size_t lead = (size_t)llround(o->lead_in * AUDIO_PIPE_RATE);
+        if (!rc && (lead || g_noise))
+            rc = room_with_lead(&s, &u->x, &u->n, &u->cap, lead, &urng, &what);
+        else if (!rc)
             rc = augment_apply_room(&s, u->x, u->n, u->n, &urng, &what);
+        if (!rc && lead)
+            u->lead_us = (int64_t)lead * 125 / 2;
     }
     if (rc == AUGMENT_EINVAL && !strcmp(what, "--noise-snr")) {
         /* A silent utterance has no level to set noise against: keep it noise-free. */
@@ -157,12 +242,19 @@ static void flush_utterance(frame_writer_t *w, const options *o, rng_t *rng, utt
                 "reverb %s noise %s %.1f dB gain %+.1f dB\n",
                 index, (double)n_in / AUDIO_PIPE_RATE, (double)u->n / AUDIO_PIPE_RATE, s.speed,
                 s.pitch, s.vtlp, s.reverb ? "on" : "off",
-                s.noise ? (s.pink ? "pink" : "white") : "off", s.snr, s.gain);
+                s.noise ? (g_noise ? "file" : s.pink ? "pink" : "white") : "off", s.snr, s.gain);
     /* Output: 10 ms AUDIO frames from t0, held frames merged in by (retimed) t_us, each before
      * the AUDIO frame it falls in starts after. */
     char err[512];
     size_t next = 0;
     int64_t t0 = u->t0 == INT64_MIN ? 0 : u->t0;
+    if (u->lead_us) {
+        /* The lead-in's label first (frames held from before the audio start stay ahead). */
+        while (next < u->n_held && u->held[next].t_us < u->t0)
+            write_held(w, u, &u->held[next++], s.speed);
+        frame_label_t sil = {(uint32_t)u->lead_us, 0, 3, (char *)"sil"};
+        cli_check_write(w, frame_label_write(w, t0, &sil, err, sizeof err), "LABEL frame");
+    }
     for (size_t off = 0; off < u->n; off += 160) {
         size_t n = u->n - off < 160 ? u->n - off : 160;
         int64_t t = t0 + (int64_t)(off * 125 / 2); /* 62.5 us per sample */
@@ -181,6 +273,7 @@ static void flush_utterance(frame_writer_t *w, const options *o, rng_t *rng, utt
         frame_free(&u->held[i].f);
     u->n = u->n_held = 0;
     u->t0 = INT64_MIN;
+    u->lead_us = 0;
 }
 
 static int by_time(const void *a, const void *b)
@@ -201,6 +294,8 @@ int main(int argc, char **argv)
 {
     cli_init("speech-augment");
     options o = parse_cmdline(argc, argv);
+    if (o.noise_file)
+        load_noise(o.noise_file);
     frame_reader_t *r = cli_reader_open(0, "stdin");
     frame_writer_t *w = cli_writer_open(1);
     rng_t rng;
@@ -256,5 +351,6 @@ int main(int argc, char **argv)
     frame_free(&f);
     free(u.x);
     free(u.held);
+    free(g_noise);
     return EXIT_OK;
 }

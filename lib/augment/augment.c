@@ -364,9 +364,15 @@ int augment_reverb(float *x, size_t n, int rate, double rt60, double wet, rng_t 
 /* ---- noise and gain ---- */
 int augment_noise(float *x, size_t n, size_t n_ref, double snr_db, int pink, rng_t *rng)
 {
-    if (n_ref > n || n_ref == 0 || !isfinite(snr_db))
+    return augment_noise_ref(x, n, 0, n_ref, snr_db, pink, rng);
+}
+
+int augment_noise_ref(float *x, size_t n, size_t ref_lo, size_t ref_hi, double snr_db, int pink,
+                      rng_t *rng)
+{
+    if (ref_hi > n || ref_lo >= ref_hi || !isfinite(snr_db))
         return AUGMENT_EINVAL;
-    double p_ref = rms(x, n_ref);
+    double p_ref = rms(x + ref_lo, ref_hi - ref_lo);
     p_ref *= p_ref;
     if (p_ref <= 0)
         return AUGMENT_EINVAL;
@@ -405,6 +411,27 @@ int augment_noise(float *x, size_t n, size_t n_ref, double snr_db, int pink, rng
         x[i] = (float)(x[i] + re[i] * s);
     free(re);
     free(im);
+    return 0;
+}
+
+int augment_mix(float *x, size_t n, size_t ref_lo, size_t ref_hi, const float *noise, size_t nn,
+                size_t offset, double snr_db)
+{
+    if (ref_hi > n || ref_lo >= ref_hi || !noise || nn == 0 || !isfinite(snr_db))
+        return AUGMENT_EINVAL;
+    double p_ref = rms(x + ref_lo, ref_hi - ref_lo);
+    p_ref *= p_ref;
+    if (p_ref <= 0)
+        return AUGMENT_EINVAL;
+    double p_noise = 0;
+    for (size_t i = 0, j = offset % nn; i < n; i++, j = j + 1 == nn ? 0 : j + 1)
+        p_noise += (double)noise[j] * noise[j];
+    p_noise /= (double)n;
+    if (p_noise <= 0)
+        return AUGMENT_EINVAL;
+    double g = sqrt(p_ref / pow(10.0, snr_db / 10.0) / p_noise);
+    for (size_t i = 0, j = offset % nn; i < n; i++, j = j + 1 == nn ? 0 : j + 1)
+        x[i] = (float)(x[i] + g * noise[j]);
     return 0;
 }
 

@@ -52,6 +52,18 @@ void augment_reverb_ir(float *h, size_t nh, int rate, double rt60, double wet, r
  * reference is silent. In place. */
 int augment_noise(float *x, size_t n, size_t n_ref, double snr_db, int pink, rng_t *rng);
 
+/* augment_noise with the reference power taken over x[ref_lo..ref_hi) (e.g. the speech after
+ * a lead-in of silence; ref_lo < ref_hi <= n); the same noise for the same rng. */
+int augment_noise_ref(float *x, size_t n, size_t ref_lo, size_t ref_hi, double snr_db, int pink,
+                      rng_t *rng);
+
+/* Add a recorded noise (noise[0..nn), looped, starting at noise[offset % nn]) to x[0..n) at
+ * snr_db relative to the mean power of x[ref_lo..ref_hi), scaled exactly: the added segment
+ * has power P_ref / 10^(snr/10). AUGMENT_EINVAL when the reference or the noise segment is
+ * silent or a range is empty. In place; noise stays the caller's. */
+int augment_mix(float *x, size_t n, size_t ref_lo, size_t ref_hi, const float *noise, size_t nn,
+                size_t offset, double snr_db);
+
 /* Multiply by 10^(db/20). No clipping (AUDIO frames are float). */
 void augment_gain(float *x, size_t n, double db);
 

@@ -44,6 +44,8 @@ struct plp {
     int ring_pos, ring_count, since_resum;
     double sum[PLP_NCEPS], sumsq[PLP_NCEPS];
     int warmup; /* P of the warm start (plp.h) */
+    double c0_offset; /* D of the c0 floor rule (plp.h); 0 = off */
+    double c0_floor;  /* lowest raw c0 since open/reset */
 };
 
 /* Printed by scripts/plp-prior (8 flite/espeak-ng voices x 150 ARCTIC training prompts and 150
@@ -187,6 +189,7 @@ int plp_open(plp_t **out, const plp_config_t *cfg)
         return PLP_ENOMEM;
     p->norm_window = c.norm_window;
     p->warmup = c.warmup_frames;
+    p->c0_offset = PLP_DEFAULT_C0_FLOOR;
     if (build_tables(p)) {
         plp_close(p);
         return PLP_ENOMEM;
@@ -224,6 +227,15 @@ void plp_reset(plp_t *p)
     p->ring_pos = p->ring_count = p->since_resum = 0;
     memset(p->sum, 0, sizeof p->sum);
     memset(p->sumsq, 0, sizeof p->sumsq);
+    p->c0_floor = INFINITY;
+}
+
+int plp_set_c0_floor(plp_t *p, double offset)
+{
+    if (!p || !(offset >= 0 && offset <= PLP_MAX_C0_FLOOR))
+        return PLP_EINVAL;
+    p->c0_offset = offset;
+    return PLP_OK;
 }
 
 uint64_t plp_samples(const plp_t *p) { return p ? p->samples : 0; }
@@ -386,8 +398,13 @@ static void normalise(plp_t *p, double c[PLP_NCEPS])
     /* Warm start (plp.h): a prior worth w frames, fading out as the window fills. */
     double w = p->ring_count < W ? p->warmup * (double)(W - p->ring_count) / W : 0;
     double inv_n = 1.0 / (n + w);
+    if (c[0] < p->c0_floor)
+        p->c0_floor = c[0];
+    double c0_mu0 = p->sum[0] / n;
+    if (p->c0_offset > 0 && p->c0_floor + p->c0_offset > c0_mu0)
+        c0_mu0 = p->c0_floor + p->c0_offset;
     for (int j = 0; j < PLP_NCEPS; j++) {
-        double mu0 = j == 0 ? p->sum[0] / n : plp_prior_mean[j];
+        double mu0 = j == 0 ? c0_mu0 : plp_prior_mean[j];
         double mean = (p->sum[j] + w * mu0) * inv_n;
         double var = (p->sumsq[j] + w * (plp_prior_var[j] + mu0 * mu0)) * inv_n - mean * mean;
         if (!(var >= PLP_VAR_FLOOR))

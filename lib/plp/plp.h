@@ -24,7 +24,12 @@
  * w = P (W - n) / W frames (P = warmup_frames) is pooled with those n frames:
  *   mean = (sum + w mu0) / (n + w),  var = (sumsq + w (var0 + mu0^2)) / (n + w) - mean^2
  * with mu0, var0 = plp_prior_mean/var[j], except that c0's mu0 is the n frames' own mean
- * (c0 moves with the input gain; only its variance has a prior). Without it the first frames
+ * (c0 moves with the input gain; only its variance has a prior) - or, with the c0 floor rule
+ * (plp_set_c0_floor, D > 0), max(that mean, the lowest c0 since the stream's start + D): a
+ * stream that starts with the room alone (a live microphone before anyone speaks) then
+ * normalises the room below the level speech will have, instead of at it. D is the typical
+ * distance from a speech window's mean c0 to its lowest (1.7 over cathy's training
+ * utterances). Without it the first frames
  * of every stream are degenerate (frame 0 is all zeros, frame 1 all +-1) and the first second
  * is normalised by a few phones' statistics; from frame W on it makes no difference.
  *
@@ -46,6 +51,8 @@
 #define PLP_MAX_NORM_WINDOW 100000  /* frames: 1000 s; bounds the ring buffer */
 #define PLP_POWER_FLOOR 1e-12       /* per FFT bin, full scale = 1.0 sample amplitude */
 #define PLP_DEFAULT_WARMUP 100     /* frames of prior at a stream's start (1 s), see above */
+#define PLP_DEFAULT_C0_FLOOR 1.7   /* D of the c0 floor rule (see above); 0 = off */
+#define PLP_MAX_C0_FLOOR 20.0
 #define PLP_VAR_FLOOR 1e-6          /* normalisation: variance never below (std 0.001, well under
                                        * the ~0.02 std of c12 in speech) */
 
@@ -89,6 +96,10 @@ int plp_open(plp_t **out, const plp_config_t *cfg);
 
 /* Free the extractor (NULL is fine). */
 void plp_close(plp_t *p);
+
+/* Set D of the warm start's c0 floor rule (see above; 0 .. PLP_MAX_C0_FLOOR, 0 = off, the
+ * default PLP_DEFAULT_C0_FLOOR at open). Kept across plp_reset. Returns PLP_OK or PLP_EINVAL. */
+int plp_set_c0_floor(plp_t *p, double offset);
 
 /* Forget all samples and normalisation history, as if just opened (a new stream starts). */
 void plp_reset(plp_t *p);

@@ -54,9 +54,21 @@ check window_option_changes_output bash -c "! cmp -s '$T/w50.json' <(grep '\"PLP
 "$P" --warmup-frames 0 <"$T/a.frames" | J | grep '"PLP"' >"$T/w300p.json"
 check window_option_same_start bash -c "cmp -s <(head -50 '$T/w50p.json') <(head -50 '$T/w300p.json')"
 check warmup_changes_start bash -c "! cmp -s <(head -50 '$T/w300p.json') <(head -50 '$T/a.json')"
-# Plain window: the first frame normalises to all zeros; the warm start leaves only c0 at zero.
+# Plain window: the first frame normalises to all zeros; the warm start without the c0 floor
+# rule leaves only c0 at zero (its own mean); with the rule (default) c0 starts below zero.
 check no_warmup_first_frame_zero bash -c "head -1 '$T/w300p.json' | grep -q '\"coeffs\":\[0,0,0,0,0,0,0,0,0,0,0,0,0\]'"
-check warmup_first_frame_not_zero bash -c "head -1 '$T/a.json' | grep '\"PLP\"' | grep -q '\"coeffs\":\[0,' && ! grep -m1 '\"PLP\"' '$T/a.json' | grep -q '\"coeffs\":\[0,0,0,0,0,0,0,0,0,0,0,0,0\]'"
+"$P" --c0-floor 0 <"$T/a.frames" | J | grep '"PLP"' >"$T/nofloor.json"
+check warmup_first_frame_not_zero bash -c "head -1 '$T/nofloor.json' | grep -q '\"coeffs\":\[0,' && ! head -1 '$T/nofloor.json' | grep -q '\"coeffs\":\[0,0,0,0,0,0,0,0,0,0,0,0,0\]'"
+check c0_floor_first_frame_below_zero bash -c "grep -m1 '\"PLP\"' '$T/a.json' | grep -q '\"coeffs\":\[-[0-9.]*,'"
+check c0_floor_only_c0_and_start python3 -c "
+import json
+a = [json.loads(l)['coeffs'] for l in open('$T/a.json') if '\"PLP\"' in l]
+b = [json.loads(l)['coeffs'] for l in open('$T/nofloor.json')]
+assert len(a) == len(b) > 0
+assert any(x[0] != y[0] for x, y in zip(a, b)), 'the rule changed nothing'
+assert all(x[1:] == y[1:] for x, y in zip(a, b)), 'the c0 rule changed c1..c12'"
+expect_error c0_floor_range 2 "--c0-floor -1 is out of range" -- "$P" --c0-floor -1
+expect_error c0_floor_missing 2 "--c0-floor needs a value" -- "$P" --c0-floor
 expect_error warmup_range 2 "--warmup-frames -1 is out of range" -- "$P" --warmup-frames -1
 expect_error warmup_missing 2 "--warmup-frames needs a value" -- "$P" --warmup-frames
 
@@ -107,9 +119,10 @@ check second_stream_time bash -c "grep '\"PLP\"' '$T/ab.json' | sed -n 199p | gr
 mk "frame('AUDIO',0,20000,audio([0.0]*441,rate=44100))" "$T/rate"
 expect_error wrong_rate 1 "AUDIO frame at t_us=20000 has sample rate 44100 Hz, want 16000 \(resample with wav2frames\)$" -- "$P" <"$T/rate"
 mk "frame('AUDIO',0,0,audio([0.1]*100+[float('nan')]+[0.1]*400))" "$T/nan"
-expect_error nan_sample 1 "AUDIO frame at t_us=0: sample 100 of 501 is NaN or infinite" -- "$P" <"$T/nan"
+# (The frame reader may catch it first, naming the field: "samples[100] is NaN".)
+expect_error nan_sample 1 "AUDIO frame at t_us=0: .*(sample 100 of 501 is NaN or infinite|samples\[100\] is NaN)" -- "$P" <"$T/nan"
 mk "frame('AUDIO',0,0,audio([0.1]*10+[float('inf')]))" "$T/inf"
-expect_error inf_sample 1 "sample 10 of 11 is NaN or infinite" -- "$P" <"$T/inf"
+expect_error inf_sample 1 "(sample 10 of 11 is NaN or infinite|samples\[10\] is \+Inf)" -- "$P" <"$T/inf"
 mk "frame('AUDIO',0,0,audio([0.1]*3)[:-2])" "$T/short"
 expect_error bad_payload 1 "AUDIO frame at t_us=0: .*too short" -- "$P" <"$T/short"
 # Truncated inside the third AUDIO frame (two 160-sample frames make no window yet).

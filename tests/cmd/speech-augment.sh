@@ -28,7 +28,7 @@ out = b''.join(fr.frame('AUDIO', i, i * 10000, fr.audio([0.01 * math.sin(i + k) 
 open(T + '/long', 'wb').write(out)
 PY
 expect_error wrong_rate 1 "AUDIO at 8000 Hz, want 16000 Hz .*wav2frames" -- bash -c "'$P' <'$T/8k'"
-expect_error nan_sample 1 "NaN or infinite sample" -- bash -c "'$P' <'$T/nan'"
+expect_error nan_sample 1 "(NaN or infinite sample|samples\[1\] is NaN)" -- bash -c "'$P' <'$T/nan'"
 expect_error too_long 1 "runs past 2 s without an END frame" -- bash -c "'$P' --max-seconds 2 <'$T/long'"
 expect_ok no_end_ok -- bash -c "'$P' <'$T/long' >'$T/long.out'"
 check no_end_gets_end bash -c "'$BIN/framecat' --json <'$T/long.out' | tail -1 | grep -q '\"END\"'"
@@ -105,3 +105,44 @@ check passthrough_retimed python3 -c "
 import json; u = json.load(open('$T/mixed.json'))[0]
 assert u['t0'] == 1000000 and u['other'] == [['PLP', 1025000]], u['other']
 assert abs(len(u['samples']) - 1600) <= 2"
+
+# --lead-in: silence before the speech, labelled sil, everything after it moved; with noise, the
+# SNR is the speech's, and the lead-in is noise too.
+"$P" --lead-in 0.5 <"$T/one" | sum >"$T/lead.json"
+check lead_in_prepends_silence python3 -c "
+import json; a, b = json.load(open('$T/in.json'))[0], json.load(open('$T/lead.json'))[0]
+assert b['t0'] == a['t0'] and len(b['samples']) == len(a['samples']) + 8000, len(b['samples'])
+assert all(v == 0 for v in b['samples'][:8000]) and b['samples'][8000:] == a['samples']
+assert b['labels'][0] == [a['t0'], a['t0'] + 500000, 'sil'], b['labels'][0]
+assert [l[2] for l in b['labels'][1:]] == [l[2] for l in a['labels']]
+assert all(y[0] == x[0] + 500000 and y[1] == x[1] + 500000 for x, y in zip(a['labels'], b['labels'][1:]))
+assert abs(b['end'] - (a['end'] + 500000)) <= 63, (a['end'], b['end'])"
+"$P" --lead-in 0.5 --noise-snr 10 --seed 3 <"$T/one" | sum >"$T/leadn.json"
+check lead_in_noise_snr_of_speech python3 -c "
+import json, math; a, b = json.load(open('$T/in.json'))[0], json.load(open('$T/leadn.json'))[0]
+x, y = a['samples'], b['samples']
+lead = y[:8000]; d = [q - p for p, q in zip(x, y[8000:])]
+ps = sum(v * v for v in x) / len(x)
+pn = (sum(v * v for v in lead) + sum(v * v for v in d)) / len(y)
+assert abs(10 * math.log10(ps / pn) - 10) < 0.01, 10 * math.log10(ps / pn)
+pl = sum(v * v for v in lead) / 8000
+assert abs(10 * math.log10(ps / pl) - 10) < 1, 10 * math.log10(ps / pl)"
+# --noise-file: a recorded noise (here a 440 Hz tone) mixed at the SNR: the added signal is
+# that tone (880 zero crossings a second) at exactly -10 dB.
+sox -n -r 16000 -c 1 "$T/tone.wav" synth 0.7 sine 440
+"$P" --noise-file "$T/tone.wav" --noise-snr 10 --seed 4 <"$T/one" | sum >"$T/tone.json"
+check noise_file_mixed python3 -c "
+import json, math; a, b = json.load(open('$T/in.json'))[0], json.load(open('$T/tone.json'))[0]
+x, y = a['samples'], b['samples']
+assert len(x) == len(y)
+d = [q - p for p, q in zip(x, y)]
+ps, pn = sum(v * v for v in x) / len(x), sum(v * v for v in d) / len(d)
+assert abs(10 * math.log10(ps / pn) - 10) < 0.01, 10 * math.log10(ps / pn)
+zc = sum(1 for i in range(1, len(d)) if (d[i - 1] < 0) != (d[i] < 0)) / (len(d) / 16000)
+assert abs(zc - 880) < 20, zc"
+"$P" --noise-file "$T/tone.wav" --noise-snr 10 --seed 5 <"$T/one" | sum >"$T/tone5.json"
+check noise_file_offset_per_seed bash -c "! cmp -s '$T/tone.json' '$T/tone5.json'"
+sox -n -r 16000 -c 1 "$T/zero.wav" trim 0 0.5
+expect_error noise_file_missing 1 "--noise-file: .*'$T/none.wav'" -- bash -c "'$P' --noise-file '$T/none.wav' --noise-snr 10 <'$T/one'"
+expect_error noise_file_silent 1 "--noise-file '$T/zero.wav' is empty or silent" -- bash -c "'$P' --noise-file '$T/zero.wav' --noise-snr 10 <'$T/one'"
+expect_error lead_in_range 2 "--lead-in 31 is out of range" -- "$P" --lead-in 31

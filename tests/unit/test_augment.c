@@ -83,6 +83,56 @@ static void test_noise_snr(void)
     free(y);
 }
 
+/* augment_noise_ref: the reference is the given range (a lead-in of zeros before it does not
+ * count), and with ref_lo = 0 it is augment_noise exactly. augment_mix: the added signal is
+ * the recorded noise, looped from the offset, at exactly the SNR over the whole signal. */
+static void test_noise_ref_and_mix(void)
+{
+    size_t n = 24000, lead = 8000;
+    float *x = sine(n, 300, 0.5), *y = malloc(n * sizeof *y), *z = malloc(n * sizeof *z);
+    memset(x, 0, lead * sizeof *x);
+    memcpy(y, x, n * sizeof *y);
+    rng_t r;
+    rng_seed(&r, 9);
+    CHECK(augment_noise_ref(y, n, lead, n, 10, 0, &r) == 0);
+    double pn = 0;
+    for (size_t i = 0; i < n; i++)
+        pn += ((double)y[i] - x[i]) * ((double)y[i] - x[i]);
+    pn /= (double)n;
+    CHECK_NEAR(10 * log10(power(x + lead, n - lead) / pn), 10, 1e-6);
+    memcpy(y, x + lead, (n - lead) * sizeof *y);
+    memcpy(z, x + lead, (n - lead) * sizeof *z);
+    rng_t a, b;
+    rng_seed(&a, 3);
+    rng_seed(&b, 3);
+    CHECK(augment_noise(y, n - lead, n - lead, 5, 1, &a) == 0);
+    CHECK(augment_noise_ref(z, n - lead, 0, n - lead, 5, 1, &b) == 0);
+    CHECK(memcmp(y, z, (n - lead) * sizeof *y) == 0);
+    CHECK(augment_noise_ref(y, n, 10, 10, 5, 0, &a) == AUGMENT_EINVAL); /* empty range */
+    CHECK(augment_noise_ref(x, n, 0, lead, 5, 0, &a) == AUGMENT_EINVAL); /* silent reference */
+
+    /* A 7-sample noise pattern looped from offset 3. */
+    const float pat[7] = {1, -2, 3, 0.5f, -1, 2, -0.25f};
+    memcpy(y, x, n * sizeof *y);
+    CHECK(augment_mix(y, n, lead, n, pat, 7, 3 + 7 * 100, 20) == 0);
+    double ratio = ((double)y[0] - x[0]) / pat[3];
+    double pp = 0;
+    int ok = 1;
+    for (size_t i = 0; i < n; i++) {
+        double d = (double)y[i] - x[i];
+        ok &= fabs(d - ratio * pat[(i + 3) % 7]) < 1e-5;
+        pp += d * d;
+    }
+    CHECK(ok);
+    CHECK_NEAR(10 * log10(power(x + lead, n - lead) / (pp / (double)n)), 20, 1e-4);
+    const float silent[3] = {0, 0, 0};
+    CHECK(augment_mix(y, n, lead, n, silent, 3, 0, 20) == AUGMENT_EINVAL);
+    CHECK(augment_mix(y, n, lead, n, NULL, 0, 0, 20) == AUGMENT_EINVAL);
+    free(x);
+    free(y);
+    free(z);
+}
+
 static void test_gain_exact(void)
 {
     size_t n = 1000;
@@ -277,6 +327,7 @@ int main(void)
     RUN(test_gain_exact);
     RUN(test_speed_duration);
     RUN(test_time_stretch_keeps_pitch);
+    RUN(test_noise_ref_and_mix);
     RUN(test_pitch_shift);
     RUN(test_vtlp_moves_formant_keeps_f0);
     RUN(test_reverb_tail_decays);

@@ -66,12 +66,19 @@ static void free_ref(ref_t *r)
 
 /* Run x through a fresh extractor in chunks of `chunk` samples (0 = all at once); frames go
  * to out (capacity cap). Returns the frame count, or -1 on an error. */
+/* D of the c0 floor rule for run() (plp_set_c0_floor); < 0 = the library's default. */
+static double g_c0_floor = -1;
+
 static long run(const plp_config_t *cfg, const float *x, size_t n, size_t chunk, plp_frame_t *out,
                 size_t cap)
 {
     plp_t *p;
     if (plp_open(&p, cfg))
         return -1;
+    if (g_c0_floor >= 0 && plp_set_c0_floor(p, g_c0_floor)) {
+        plp_close(p);
+        return -1;
+    }
     long nf = 0;
     if (!chunk)
         chunk = n ? n : 1;
@@ -360,25 +367,17 @@ static void test_normalisation_causal(void)
     free(b);
 }
 
-/* The warm start (plp.h): every frame is the documented pooled formula applied to the raw
- * cepstra, and from frame W on it is exactly the plain rolling window. */
-static void test_warm_start(void)
+/* Largest difference between warm-started frames and the pooled formula of plp.h applied to
+ * the raw cepstra (window W, prior P, c0 floor rule with offset D; D = 0: c0's own mean). */
+static double warm_formula_diff(const plp_frame_t *raw, const plp_frame_t *warm, size_t cap, int W,
+                                int P, double D)
 {
-    const size_t n = 5 * PLP_SAMPLE_RATE;
-    float *x = speechlike(n, 23);
-    size_t cap = expected_frames(n);
-    plp_frame_t *raw = calloc(cap, sizeof *raw), *warm = calloc(cap, sizeof *warm),
-                *plain = calloc(cap, sizeof *plain);
-    const int W = 300, P = 100;
-    plp_config_t cw = {W, P}, cp = {W, 0};
-    CHECK(run(&no_norm, x, n, 0, raw, cap) == (long)cap);
-    CHECK(run(&cw, x, n, 0, warm, cap) == (long)cap);
-    CHECK(run(&cp, x, n, 0, plain, cap) == (long)cap);
-    double worst = 0;
+    double worst = 0, floor0 = INFINITY;
     for (size_t t = 0; t < cap; t++) {
         size_t lo = t + 1 > (size_t)W ? t + 1 - W : 0;
         double m = (double)(t + 1 - lo);
         double w = m < W ? P * (W - m) / W : 0;
+        floor0 = fmin(floor0, raw[t].coeffs[0]);
         for (int j = 0; j < PLP_NCEPS; j++) {
             double s = 0, ss = 0;
             for (size_t k = lo; k <= t; k++) {
@@ -386,22 +385,99 @@ static void test_warm_start(void)
                 ss += (double)raw[k].coeffs[j] * raw[k].coeffs[j];
             }
             double mu0 = j == 0 ? s / m : plp_prior_mean[j];
+            if (j == 0 && D > 0 && floor0 + D > mu0)
+                mu0 = floor0 + D;
             double mean = (s + w * mu0) / (m + w);
             double var = (ss + w * (plp_prior_var[j] + mu0 * mu0)) / (m + w) - mean * mean;
             double want = (raw[t].coeffs[j] - mean) / sqrt(var > PLP_VAR_FLOOR ? var : PLP_VAR_FLOOR);
             worst = fmax(worst, fabs(want - warm[t].coeffs[j]));
         }
     }
-    printf("  warm start vs the formula on raw cepstra: max diff %.3g\n", worst);
+    return worst;
+}
+
+/* The warm start (plp.h): every frame is the documented pooled formula applied to the raw
+ * cepstra (with the default c0 floor rule, and without it), and from frame W on it is exactly
+ * the plain rolling window. */
+static void test_warm_start(void)
+{
+    const size_t n = 5 * PLP_SAMPLE_RATE;
+    float *x = speechlike(n, 23);
+    size_t cap = expected_frames(n);
+    plp_frame_t *raw = calloc(cap, sizeof *raw), *warm = calloc(cap, sizeof *warm),
+                *plain = calloc(cap, sizeof *plain), *own = calloc(cap, sizeof *own);
+    const int W = 300, P = 100;
+    plp_config_t cw = {W, P}, cp = {W, 0};
+    CHECK(run(&no_norm, x, n, 0, raw, cap) == (long)cap);
+    CHECK(run(&cw, x, n, 0, warm, cap) == (long)cap);
+    CHECK(run(&cp, x, n, 0, plain, cap) == (long)cap);
+    g_c0_floor = 0;
+    CHECK(run(&cw, x, n, 0, own, cap) == (long)cap);
+    g_c0_floor = -1;
+    double worst = warm_formula_diff(raw, warm, cap, W, P, PLP_DEFAULT_C0_FLOOR);
+    double worst_own = warm_formula_diff(raw, own, cap, W, P, 0);
+    printf("  warm start vs the formula on raw cepstra: max diff %.3g (c0 floor %g), %.3g (off)\n",
+           worst, PLP_DEFAULT_C0_FLOOR, worst_own);
     CHECK(worst < 2e-3);
-    CHECK(warm[0].coeffs[0] == 0.0f && warm[0].coeffs[1] != 0.0f);
+    CHECK(worst_own < 2e-3);
+    /* Without the floor rule frame 0's c0 is its own mean: exactly 0. */
+    CHECK(own[0].coeffs[0] == 0.0f && own[0].coeffs[1] != 0.0f);
     CHECK(!same_frames(warm, plain, W - 1));
     CHECK(same_frames(warm + W, plain + W, (long)cap - W));
+    CHECK(same_frames(own + W, plain + W, (long)cap - W));
     CHECK(plp_default_config().warmup_frames == PLP_DEFAULT_WARMUP);
     free(x);
     free(raw);
     free(warm);
     free(plain);
+    free(own);
+}
+
+/* The c0 floor rule's purpose: a stream that starts with 1 s of steady room noise (then
+ * speech) normalises that noise as quieter than speech. Without the rule the noise's c0 sits
+ * at its own mean (about 0); with it, D / sd below. The speech after it is not pushed down:
+ * its c0 averages above the noise's. Bad offsets are refused. */
+static void test_c0_floor_lead_in(void)
+{
+    const size_t lead = PLP_SAMPLE_RATE, n = 4 * PLP_SAMPLE_RATE;
+    float *x = speechlike(n, 31);
+    uint32_t r = 7;
+    for (size_t i = 0; i < lead; i++) {
+        r = r * 1664525u + 1013904223u;
+        x[i] = 0.003f * (float)((double)(r >> 8) / 16777216.0 - 0.5);
+    }
+    size_t cap = expected_frames(n), nl = lead / PLP_HOP - 2;
+    plp_frame_t *on = calloc(cap, sizeof *on), *off = calloc(cap, sizeof *off);
+    plp_config_t c = plp_default_config();
+    CHECK(run(&c, x, n, 0, on, cap) == (long)cap);
+    g_c0_floor = 0;
+    CHECK(run(&c, x, n, 0, off, cap) == (long)cap);
+    g_c0_floor = -1;
+    double m_on = 0, m_off = 0, sp_on = 0;
+    for (size_t t = 5; t < nl; t++) {
+        m_on += on[t].coeffs[0];
+        m_off += off[t].coeffs[0];
+    }
+    m_on /= (double)(nl - 5);
+    m_off /= (double)(nl - 5);
+    for (size_t t = nl + 10; t < nl + 110; t++)
+        sp_on += on[t].coeffs[0] / 100.0;
+    printf("  lead-in noise c0: %.2f with the floor rule, %.2f without; speech after it %.2f\n",
+           m_on, m_off, sp_on);
+    CHECK(fabs(m_off) < 0.3);
+    CHECK(m_on < -0.8);
+    CHECK(sp_on > m_on + 1.0);
+    plp_t *p;
+    CHECK(plp_open(&p, &c) == PLP_OK);
+    CHECK(plp_set_c0_floor(p, -0.1) == PLP_EINVAL);
+    CHECK(plp_set_c0_floor(p, PLP_MAX_C0_FLOOR + 1) == PLP_EINVAL);
+    CHECK(plp_set_c0_floor(p, NAN) == PLP_EINVAL);
+    CHECK(plp_set_c0_floor(NULL, 1) == PLP_EINVAL);
+    CHECK(plp_set_c0_floor(p, 0) == PLP_OK);
+    plp_close(p);
+    free(x);
+    free(on);
+    free(off);
 }
 
 /* Over a long stretch, the normalised coefficients have about zero mean and unit variance. */
@@ -586,6 +662,7 @@ int main(void)
     RUN(test_normalisation_causal);
     RUN(test_normalisation_converges);
     RUN(test_warm_start);
+    RUN(test_c0_floor_lead_in);
     RUN(test_warm_start_prior_vs_real_speech);
     RUN(test_nonfinite_rejected);
     RUN(test_open_errors);
