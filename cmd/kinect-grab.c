@@ -163,9 +163,12 @@ static int open_live(const options *o, const capture_env_t *env, capture_source_
         int is_audio = !strncmp(specs[i], "alsa:", 5);
         if ((is_audio && o->no_audio) || (!is_audio && o->no_video))
             continue;
-        if (capture_open_device(env, specs[i], &co, &src[n], err, sizeof err) < 0) {
+        int rc = capture_open_device(env, specs[i], &co, &src[n], err, sizeof err);
+        if (rc < 0) {
             while (n > 0)
                 capture_close(src[--n]);
+            if (rc == CAPTURE_EARG) /* a spec naming no backend is a usage error */
+                cli_usage_error("--device: %s", err);
             cli_die(EXIT_RUNTIME, "%s", err);
         }
         n++;

@@ -37,6 +37,8 @@ typedef struct {
     int n_map, queued_index;
     uint8_t *rgb;
     uint16_t *depth;
+    int late_rc; /* an error after the last frame was taken, reported on the next call */
+    char late_err[512];
 } v4l2_src_t;
 
 static int xioctl(const capture_v4l2_sys_t *sys, int fd, unsigned long req, void *arg)
@@ -170,6 +172,8 @@ static int mjpeg_to_rgb(const uint8_t *p, size_t len, int w, int h, uint8_t *rgb
 static int v4l2_next(void *self, capture_item_t *it, char *err, size_t errsz)
 {
     v4l2_src_t *s = self;
+    if (s->late_rc)
+        return err_fail(err, errsz, s->late_rc, "%s", s->late_err);
     if (s->fd < 0)
         return 0;
     struct pollfd pfd = {s->fd, POLLIN, 0};
@@ -222,8 +226,11 @@ static int v4l2_next(void *self, capture_item_t *it, char *err, size_t errsz)
             memcpy(s->depth, p, w * h * 2);
         it->kind = CAPTURE_DEPTH, it->depth_mm = s->depth;
     }
-    if (xioctl(s->sys, s->fd, VIDIOC_QBUF, &b) < 0 && !rc)
-        return device_error(errno, s->path, "VIDIOC_QBUF", err, errsz);
+    /* A buffer that cannot go back (unplugged just now) still holds a good frame: hand it
+     * out, the error comes with the next call. */
+    if (xioctl(s->sys, s->fd, VIDIOC_QBUF, &b) < 0 && !rc) {
+        s->late_rc = device_error(errno, s->path, "VIDIOC_QBUF", s->late_err, sizeof s->late_err);
+    }
     return rc ? rc : 1;
 }
 
