@@ -167,18 +167,36 @@ static double cpu_s(void)
     return ts.tv_sec + ts.tv_nsec * 1e-9;
 }
 
-/* Size and CRC-32 of a file, for the notes. 0, or -1 when it cannot be read. */
-static int file_crc(const char *path, long long *size, uint32_t *crc)
+/* Size and CRC-32 of a file for the notes, and the CRC-32 of all but its last 4 bytes (head):
+ * a file that ends in the CRC-32 of what precedes it (the acoustic and face models do) has the
+ * CRC-32 residue 2144df1c as its whole-file CRC whatever its content, so only head tells two
+ * such models apart. 0, or -1 when it cannot be read. */
+static int file_crc(const char *path, long long *size, uint32_t *crc, uint32_t *head)
 {
     FILE *f = fopen(path, "rb");
     if (!f)
         return -1;
     static unsigned char buf[1 << 16];
-    uLong c = crc32(0, NULL, 0);
+    uLong c = crc32(0, NULL, 0), h = c;
+    unsigned char tail[4];
     long long n = 0;
     size_t r;
     while ((r = fread(buf, 1, sizeof buf, f)) > 0) {
         c = crc32(c, buf, (uInt)r);
+        /* head: everything but the last 4 bytes seen so far (held back in tail) */
+        size_t keep = n < 4 ? (size_t)n : 4;
+        if (r >= 4) {
+            h = crc32(h, tail, (uInt)keep);
+            h = crc32(h, buf, (uInt)(r - 4));
+            memcpy(tail, buf + r - 4, 4);
+        } else {
+            unsigned char t8[8];
+            memcpy(t8, tail, keep);
+            memcpy(t8 + keep, buf, r);
+            size_t all = keep + r, out = all > 4 ? all - 4 : 0;
+            h = crc32(h, t8, (uInt)out);
+            memcpy(tail, t8 + out, all - out);
+        }
         n += (long long)r;
     }
     int bad = ferror(f);
@@ -187,6 +205,7 @@ static int file_crc(const char *path, long long *size, uint32_t *crc)
         return -1;
     *size = n;
     *crc = (uint32_t)c;
+    *head = (uint32_t)h;
     return 0;
 }
 
@@ -205,9 +224,10 @@ static void note(avdb_builder_t *b, const char *fmt, ...)
 static void note_file(avdb_builder_t *b, const char *key, const char *path, const char *extra)
 {
     long long size;
-    uint32_t crc;
-    if (file_crc(path, &size, &crc) == 0)
-        note(b, "%s %s size %lld crc32 %08x%s\n", key, path, size, crc, extra);
+    uint32_t crc, head;
+    if (file_crc(path, &size, &crc, &head) == 0)
+        note(b, "%s %s size %lld crc32 %08x head_crc32 %08x%s\n", key, path, size, crc, head,
+             extra);
     else
         note(b, "%s %s (unreadable)%s\n", key, path, extra);
 }

@@ -31,6 +31,8 @@ static const char usage[] =
     "                     source 1 (default 0.5)\n"
     "  --average M        output the mean w of the M candidates of smallest Eq. 3 (greedy;\n"
     "                     the path still follows the best one; default 1 = the paper)\n"
+    "  --smooth MS        greedy: causal exponential smoothing of w^M, time constant MS\n"
+    "                     (default 0 = none, the paper)\n"
     "  --checks N         FLANN search effort, leaves visited (default 128; 0 = exact scan)\n"
     "  --full-search      exact Eq. 1 over all N database frames, the 2K best (Fig. 4's\n"
     "                     reference; slow) instead of the two KD-trees\n"
@@ -118,6 +120,8 @@ static options parse_cmdline(int argc, char **argv)
             o.lr.cv_threshold = (float)cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1);
         } else if (!strcmp(a, "--average")) {
             o.lr.average = (int)cli_parse_long(a, cli_need_arg(argc, argv, &i), 1, 2 * LIPREG_MAX_K);
+        } else if (!strcmp(a, "--smooth")) {
+            o.lr.smooth_ms = (float)cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1e6);
         } else if (!strcmp(a, "--checks")) {
             o.lr.checks = (int)cli_parse_long(a, cli_need_arg(argc, argv, &i), 0, 1000000);
         } else if (!strcmp(a, "--max-wait-ms")) {
@@ -149,7 +153,7 @@ static options parse_cmdline(int argc, char **argv)
         } else if (!strcmp(a, "--stats")) {
             o.stats = 1;
         } else if (a[0] == '-') {
-            cli_bad_option(a, "--db -m --model -K -f --average --alpha --beta-scale --silence-threshold "
+            cli_bad_option(a, "--db -m --model -K -f --average --smooth --alpha --beta-scale --silence-threshold "
                               "--cv-threshold --checks --max-wait-ms --no-video-ms --random-db");
         } else {
             cli_usage_error("unexpected argument '%s' (lipregress reads frames on stdin)", a);

@@ -43,6 +43,8 @@ struct lipreg {
     double n_lip; /* vertices in a v row (dim_v / 3) */
     float *v0, *w0;
     float *wavg;  /* the averaged output (o.average > 1) */
+    float *wsm;   /* the smoothed output (o.smooth_ms > 0) */
+    int have_sm;  /* wsm holds the segment's previous output */
     double *Dbuf; /* Eq. 3 per candidate of the current frame */
     uint64_t *idx;
     float *dist2;
@@ -73,6 +75,7 @@ void lipreg_opts_default(lipreg_opts_t *o)
         .full_search = 0,
         .mode = LIPREG_FUSED,
         .average = 1,
+        .smooth_ms = 0.0f,
     };
 }
 
@@ -119,6 +122,10 @@ lipreg_t *lipreg_new(const avdb_t *db, const float *v_neutral, const lipreg_opts
                 "exactly with --checks 0 or --full-search)");
         return NULL;
     }
+    if (!(o->smooth_ms >= 0) || !isfinite(o->smooth_ms)) {
+        err_set(err, errsz, "smoothing time constant must be finite and >= 0");
+        return NULL;
+    }
     if (o->average < 1 || o->average > 2 * LIPREG_MAX_K) {
         err_set(err, errsz, "average = %d out of range 1..%d", o->average, 2 * LIPREG_MAX_K);
         return NULL;
@@ -142,7 +149,9 @@ lipreg_t *lipreg_new(const avdb_t *db, const float *v_neutral, const lipreg_opts
     r->cand = malloc(sizeof(cand_t) * (size_t)(2 * o->K + 1));
     r->wavg = calloc(r->ne ? r->ne : 1, sizeof(float));
     r->Dbuf = malloc(sizeof(double) * (size_t)(2 * o->K + 1));
-    if (!r->v0 || !r->w0 || !r->idx || !r->dist2 || !r->cand || !r->wavg || !r->Dbuf) {
+    r->wsm = calloc(r->ne ? r->ne : 1, sizeof(float));
+    if (!r->v0 || !r->w0 || !r->idx || !r->dist2 || !r->cand || !r->wavg || !r->Dbuf ||
+        !r->wsm) {
         lipreg_free(r);
         err_set(err, errsz, "out of memory");
         return NULL;
@@ -171,6 +180,7 @@ void lipreg_free(lipreg_t *r)
     free(r->dist2);
     free(r->cand);
     free(r->wavg);
+    free(r->wsm);
     free(r->Dbuf);
     free(r);
 }
@@ -188,6 +198,7 @@ void lipreg_reset(lipreg_t *r)
 {
     close_segment(r);
     r->have_prev = 0;
+    r->have_sm = 0;
     dp_clear(r);
 }
 
@@ -460,6 +471,14 @@ int lipreg_push(lipreg_t *r, const lipreg_frame_t *in, lipreg_out_t *out, char *
     fill_out(r, &fi, &r->cand[best], bestD, r->n_cand, out);
     if (r->o.average > 1 && r->n_cand > 1)
         out->w = average_best(r);
+    if (r->o.smooth_ms > 0) {
+        /* causal exponential smoothing over the segment's outputs, delta x 10 ms apart */
+        float keep = r->have_sm ? expf(-10.0f * (float)fi.delta / r->o.smooth_ms) : 0.0f;
+        for (uint32_t j = 0; j < r->ne; j++)
+            r->wsm[j] = keep * r->wsm[j] + (1.0f - keep) * out->w[j];
+        r->have_sm = 1;
+        out->w = r->wsm;
+    }
     return LIPREG_OK;
 }
 

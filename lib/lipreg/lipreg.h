@@ -62,9 +62,14 @@ typedef struct {
     int average;             /* greedy output: the mean of the centre frames' w of the
                                 `average` candidates of smallest Eq. 3 (1 = the paper: the
                                 chosen one alone); the path still follows the best one */
+    float smooth_ms;         /* greedy output: causal exponential smoothing of w^M with this
+                                time constant (ms; the weight of the previous output is
+                                exp(-10 delta / smooth_ms)); 0 = none (the paper); the path
+                                and its energy are unchanged */
 } lipreg_opts_t;
 
-/* The paper's values: K 20, f 2, alpha 5, beta_scale 2.7, silence 0.4, c^v 0.5; checks 128. */
+/* The paper's values: K 20, f 2, alpha 5, beta_scale 2.7, silence 0.4, c^v 0.5; checks 128;
+ * average 1, smooth_ms 0 (the additions off). */
 void lipreg_opts_default(lipreg_opts_t *o);
 
 /* One input frame. Rows are borrowed for the duration of the call. */

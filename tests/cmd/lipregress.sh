@@ -18,6 +18,7 @@ expect_error needs_value 2 "option '--alpha' needs a value" -- "$P" --alpha
 expect_error bad_K 2 "-K" -- "$P" -K 0
 expect_error two_modes 2 "exclude each other" -- "$P" --audio-only --blend
 expect_error dp_visual_only 2 "--dp" -- "$P" --dp --visual-only
+expect_error bad_smooth 2 "--smooth" -- "$P" --smooth -5
 expect_error missing_db 1 "cannot read the database '/nonexistent.avdb': make avdb builds" -- \
     "$P" --db /nonexistent.avdb
 mkdir -p "$T/empty"
@@ -147,6 +148,30 @@ check audio_only_ignores_lips cmp -s "$T/m1" "$T/m2"
 "$P" "${DB[@]}" <"$T/av_l2" >"$T/o"; nomseq "$T/o" >"$T/m2"
 grep MOUTH "$T/av.json" | sed 's/"seq":[0-9]*,//' >"$T/m1"
 check fused_uses_lips bash -c "! cmp -s '$T/m1' '$T/m2'"
+
+# --smooth MS: same frames and times, the first output unchanged, the later ones follow
+# y_t = k y_{t-1} + (1 - k) w_t with k = exp(-dt / MS) (dt = 10 ms at 100 Hz)
+"$P" "${DB[@]}" --audio-only <"$T/ao" | J >"$T/raw.json"
+"$P" "${DB[@]}" --audio-only --smooth 40 <"$T/ao" | J >"$T/sm.json"
+check smooth_is_exponential python3 - "$T/raw.json" "$T/sm.json" <<'PYEOF'
+import json, math, sys
+raw, sm = ([json.loads(l) for l in open(p) if '"MOUTH"' in l] for p in sys.argv[1:3])
+assert len(raw) == len(sm) == 150, (len(raw), len(sm))
+k, y, moved = math.exp(-10 / 40), None, 0
+for r, s in zip(raw, sm):
+    assert r["t_us"] == s["t_us"]
+    w = r["w_mouth"]
+    if y is None:
+        y = list(w)
+    else:
+        dt = (r["t_us"] - t0) / 1e4
+        k = math.exp(-10 * round(dt) / 40)
+        y = [k * a + (1 - k) * b for a, b in zip(y, w)]
+    t0 = r["t_us"]
+    assert max(abs(a - b) for a, b in zip(y, s["w_mouth"])) < 1e-4
+    moved += max(abs(a - b) for a, b in zip(w, s["w_mouth"])) > 1e-3
+assert moved > 50, moved
+PYEOF
 
 # --dp: the same MOUTH times, written at END; its AvE <= greedy's; --stats
 "$P" "${DB[@]}" --stats <"$T/av" >"$T/o" 2>"$T/err_g"

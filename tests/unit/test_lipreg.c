@@ -529,6 +529,47 @@ static void full_search_beats_the_two_trees(void)
     avdb_free(db);
 }
 
+/* smooth_ms: the output is y_t = k y_{t-1} + (1 - k) w_t, k = exp(-10 delta / smooth_ms), on
+ * top of an unchanged path (the sentence is still reproduced frame by frame, energy 0); a
+ * segment's first output is the chosen w itself, also after a reset. */
+static void smoothing_is_causal_exponential(void)
+{
+    lipreg_opts_t o;
+    lipreg_opts_default(&o);
+    CHECK(o.smooth_ms == 0 && o.average == 1);
+    o.checks = 0, o.smooth_ms = 30.0f;
+    char err[256];
+    lipreg_t *r = lipreg_new(g_db.db, base, &o, err, sizeof err);
+    CHECK(r);
+    int s0 = g_db.first[100], len = g_db.end[100] - s0;
+    for (int delta = 1; delta <= 3; delta += 2) {
+        double k = exp(-10.0 * delta / 30.0), y[NE];
+        int n = 0;
+        for (int t = 0; t < len; t += delta, n++) {
+            lipreg_frame_t in = frame_at(&g_db.A[s0], t, g_db.V[s0 + t], 0.0f, 0.9f, delta);
+            lipreg_out_t out;
+            CHECK(lipreg_push(r, &in, &out, err, sizeof err) == 0);
+            CHECK(out.k == (uint64_t)(s0 + t));
+            for (int e = 0; e < NE; e++) {
+                y[e] = n == 0 ? g_db.W[s0 + t][e] : k * y[e] + (1 - k) * g_db.W[s0 + t][e];
+                CHECK_NEAR(out.w[e], y[e], 1e-5);
+            }
+            /* the trajectory moves: smoothing must differ from the raw w somewhere */
+            if (n == 5)
+                CHECK(fabs(out.w[0] - g_db.W[s0 + t][0]) > 1e-4);
+        }
+        CHECK_NEAR(lipreg_energy(r), 0, 1e-5);
+        lipreg_reset(r);
+    }
+    lipreg_free(r);
+    lipreg_opts_default(&o);
+    o.smooth_ms = -1;
+    CHECK(!lipreg_new(g_db.db, base, &o, err, sizeof err));
+    CHECK(strstr(err, "smoothing"));
+    o.smooth_ms = NAN;
+    CHECK(!lipreg_new(g_db.db, base, &o, err, sizeof err));
+}
+
 static void blend_baseline(void)
 {
     float wa[3] = {1, 0, 0.5f}, wv[3] = {0, 1, 0.5f}, out[3];
@@ -582,6 +623,7 @@ int main(void)
     RUN(full_search_finds_eq1_minimum);
     RUN(full_search_beats_the_two_trees);
     RUN(blend_baseline);
+    RUN(smoothing_is_causal_exponential);
     RUN(bad_options);
     avdb_free(g_db.db);
     avdb_free(g_tiny.db);
