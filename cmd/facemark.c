@@ -16,6 +16,7 @@
 #include <string.h>
 #include <time.h>
 
+#include "common/camera_check.h"
 #include "common/cli.h"
 #include "correspond/correspond.h"
 #include "facedet/facedet.h"
@@ -539,6 +540,16 @@ static void emit(frame_writer_t *wr, detector_t *det, int64_t t_us, const frame_
     char err[256];
     frame_landmarks_t lm;
     det->detect(det, t_us, c, d, &lm);
+    /* Never a non-finite value in a frame (issue 12): a detector output that is not finite is
+     * no face. */
+    int ok = isfinite(lm.score);
+    for (uint32_t i = 0; ok && i < lm.n_points; i++)
+        ok = isfinite(lm.points[2 * i]) && isfinite(lm.points[2 * i + 1]) &&
+             isfinite(lm.confidence[i]);
+    for (int k = 0; ok && k < 4; k++)
+        ok = isfinite(lm.box[k]);
+    if (!ok)
+        memset(&lm, 0, sizeof lm);
     cli_check_write(wr, frame_landmarks_write(wr, t_us, &lm, err, sizeof err), "LANDMARKS");
 }
 
@@ -636,6 +647,8 @@ int main(int argc, char **argv)
     long n_in = 0;
     while (cli_read(rd, &f)) {
         n_in++;
+        if (f.type == FRAME_DEPTH)
+            cli_check_depth_frame(&f, n_in - 1); /* before it is passed on or used */
         if (frame_sync_push(sync, &f) == FRAME_ENOMEM)
             cli_die(EXIT_RUNTIME, "out of memory");
         if (pending && f.type == FRAME_DEPTH && f.t_us == pending_t) {
@@ -649,13 +662,16 @@ int main(int argc, char **argv)
             emit_matched(wr, &det, sync, pending_t, &colour);
             pending = 0;
         }
-        cli_check_write(wr, frame_write_frame(wr, &f), "frame");
+        /* A COLOR frame is checked before it is passed on (issue 12: never forward a bad
+         * one). */
         if (f.type == FRAME_COLOR) {
             if (frame_color_decode(&f, &colour, err, sizeof err))
                 cli_die(EXIT_RUNTIME, "input frame %ld: bad COLOR frame: %s", n_in - 1, err);
+            cli_check_intrinsics(n_in - 1, "COLOR", colour.fx, colour.fy, colour.cx, colour.cy, 1);
             pending = 1;
             pending_t = f.t_us;
         }
+        cli_check_write(wr, frame_write_frame(wr, &f), "frame");
         cli_flush(wr);
     }
     if (pending)

@@ -1,10 +1,12 @@
 /* mlfit: COLOR, DEPTH, LANDMARKS -> FIT (paper Sec. 5.1 visual tracking; c^v of Eq. 2).
  * Landmarks of point set 0 (iBUG 68) or 1 (MediaPipe 468, through data/face-mediapipe.map). */
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
 
+#include "common/camera_check.h"
 #include "common/cli.h"
 #include "common/face_model.h"
 #include "fit/fit.h"
@@ -30,6 +32,8 @@ static const char usage[] =
     "  --sym-reg L        prior on left/right differences of paired shapes (default 10)\n"
     "  --pair-reg L       prior against opposing shapes both active, e.g. mouthLeft and\n"
     "                     mouthRight (default 2)\n"
+    "  --free-close       let mouthClose exceed jawOpen (default: mouthClose <= jawOpen, as\n"
+    "                     on real faces: alone it pushes the lips into each other)\n"
     "  --occ-trust F      fraction of the mouth seen below which the mouth expression is\n"
     "                     held (default 0.75; 0 = never hold)\n"
     "  --hold-decay F     per frame, a held mouth relaxes by this factor towards the rest\n"
@@ -98,6 +102,8 @@ static options parse_cmdline(int argc, char **argv)
             o.fit.sym_reg = (float)cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1e6);
         } else if (!strcmp(a, "--pair-reg")) {
             o.fit.pair_reg = (float)cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1e6);
+        } else if (!strcmp(a, "--free-close")) {
+            o.fit.close_le_jaw = 0;
         } else if (!strcmp(a, "--occ-trust")) {
             o.fit.occ_trust = (float)cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1);
         } else if (!strcmp(a, "--hold-decay")) {
@@ -110,13 +116,48 @@ static options parse_cmdline(int argc, char **argv)
         } else if (!strcmp(a, "--smooth")) {
             o.smooth = cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1e6);
         } else {
-            cli_bad_option(a, "-m --model --map --w-id --id-frames --iterations --id-reg --exp-reg --smooth --sym-reg --pair-reg --occ-trust --hold-decay --max-step --depth-sigma-mm");
+            cli_bad_option(a, "-m --model --map --w-id --id-frames --iterations --id-reg --exp-reg --smooth --sym-reg --pair-reg --free-close --occ-trust --hold-decay --max-step --depth-sigma-mm");
         }
     }
     return o;
 }
 
+/* Decode and check one COLOR or DEPTH frame (exits 1 with one line on a bad one); a COLOR
+ * frame's intrinsics go to *cam. */
+static void check_image(const frame_t *f, long n, fit_camera_t *cam)
+{
+    char err[512];
+    if (f->type == FRAME_COLOR) {
+        frame_color_t c;
+        if (frame_color_decode(f, &c, err, sizeof err))
+            cli_die(EXIT_RUNTIME, "input frame %ld: bad COLOR frame: %s", n, err);
+        float fx = c.fx, fy = c.fy, cx = c.cx, cy = c.cy;
+        *cam = (fit_camera_t){(int)c.width, (int)c.height, fx, fy, cx, cy};
+        frame_color_release(&c);
+        cli_check_intrinsics(n, "COLOR", fx, fy, cx, cy, 1);
+        if (!(fx > 0 && fy > 0))
+            cli_die(EXIT_RUNTIME, "input frame %ld: COLOR frame without intrinsics (fx, "
+                    "fy = 0): mlfit needs a calibrated camera", n);
+    } else {
+        cli_check_depth_frame(f, n);
+    }
+}
 
+/* Whether every float of a FIT frame is finite (issue 12: none is ever written otherwise). */
+static int all_finite(const float *v, size_t n)
+{
+    for (size_t k = 0; k < n; k++)
+        if (!isfinite(v[k]))
+            return 0;
+    return 1;
+}
+
+static int fit_finite(const frame_fit_t *o)
+{
+    return isfinite(o->c_visual) && isfinite(o->fit_error) && all_finite(o->rotation, 4) &&
+           all_finite(o->translation, 3) && all_finite(o->w_id, o->n_id) &&
+           all_finite(o->w_exp, o->n_exp) && all_finite(o->lip, 3 * (size_t)o->n_lip);
+}
 
 int main(int argc, char **argv)
 {
@@ -162,26 +203,21 @@ int main(int argc, char **argv)
     while (cli_read(rd, &f)) {
         n_in++;
         int consumed = f.type == FRAME_COLOR || f.type == FRAME_DEPTH || f.type == FRAME_LANDMARKS;
+        /* Every frame mlfit reads is checked before it is passed on (issue 12: a bad frame is
+         * reported where it is, and never forwarded). */
+        frame_landmarks_t lm;
+        fit_camera_t c_cam = cam;
+        if (f.type == FRAME_COLOR || (f.type == FRAME_DEPTH && !o.no_depth))
+            check_image(&f, n_in - 1, &c_cam);
+        if (f.type == FRAME_LANDMARKS) {
+            if (frame_landmarks_decode(&f, &lm, err, sizeof err))
+                cli_die(EXIT_RUNTIME, "input frame %ld: bad LANDMARKS frame: %s", n_in - 1, err);
+            cli_check_landmarks(n_in - 1, lm.score, lm.box, lm.n_points, lm.points,
+                                lm.confidence);
+        }
         if (!(consumed && o.drop))
             cli_check_write(wr, frame_write_frame(wr, &f), "frame");
         if (f.type == FRAME_COLOR || (f.type == FRAME_DEPTH && !o.no_depth)) {
-            /* Validate at arrival, so that a bad frame is reported where it is. */
-            fit_camera_t c_cam = cam;
-            if (f.type == FRAME_COLOR) {
-                frame_color_t c;
-                if (frame_color_decode(&f, &c, err, sizeof err))
-                    cli_die(EXIT_RUNTIME, "input frame %ld: bad COLOR frame: %s", n_in - 1, err);
-                c_cam = (fit_camera_t){(int)c.width, (int)c.height, c.fx, c.fy, c.cx, c.cy};
-                frame_color_release(&c);
-                if (!(c_cam.fx > 0 && c_cam.fy > 0))
-                    cli_die(EXIT_RUNTIME, "input frame %ld: COLOR frame without intrinsics (fx, "
-                            "fy = 0): mlfit needs a calibrated camera", n_in - 1);
-            } else {
-                frame_depth_t d;
-                if (frame_depth_decode(&f, &d, err, sizeof err))
-                    cli_die(EXIT_RUNTIME, "input frame %ld: bad DEPTH frame: %s", n_in - 1, err);
-                frame_depth_release(&d);
-            }
             int rc = frame_sync_push(sync, &f);
             if (rc == FRAME_ESCHEMA) {
                 if (!warned_order)
@@ -195,9 +231,6 @@ int main(int argc, char **argv)
                 cam = c_cam; /* the intrinsics of the newest COLOR, the one sync keeps */
             }
         } else if (f.type == FRAME_LANDMARKS) {
-            frame_landmarks_t lm;
-            if (frame_landmarks_decode(&f, &lm, err, sizeof err))
-                cli_die(EXIT_RUNTIME, "input frame %ld: bad LANDMARKS frame: %s", n_in - 1, err);
             const frame_t *cf = frame_sync_at(sync, FRAME_COLOR, f.t_us, 0);
             if (!cf || cf->t_us != f.t_us || cf->seq == used_colour_seq) {
                 if (!warned)
@@ -245,6 +278,9 @@ int main(int argc, char **argv)
             out.n_id = ml_n_id(m), out.w_id = (float *)r.w_id;
             out.n_exp = ml_n_exp(m), out.w_exp = (float *)r.w_exp;
             out.n_lip = r.n_lip, out.lip = (float *)r.lip;
+            if (!fit_finite(&out))
+                cli_die(EXIT_RUNTIME, "input frame %ld: the fit gave a non-finite value (not "
+                        "written); check the LANDMARKS and COLOR frames before it", n_in - 1);
             cli_check_write(wr, frame_fit_write(wr, f.t_us, &out, err, sizeof err), "FIT");
             frame_landmarks_release(&lm);
             if (have_depth)

@@ -4,6 +4,7 @@
 #include <stdio.h>
 
 #include "common/cli.h"
+#include "frame_schema.h"
 
 static void bad(long frame, const char *type, const char *field, long idx, float v,
                 const char *want)
@@ -48,4 +49,15 @@ void cli_check_landmarks(long frame, float score, const float box[4], uint32_t n
     for (uint32_t i = 0; i < n_points; i++)
         if (!(confidence[i] >= 0 && confidence[i] <= 1))
             bad(frame, "LANDMARKS", "confidence", (long)i, confidence[i], "lies in [0, 1]");
+}
+
+void cli_check_depth_frame(const frame_t *f, long n)
+{
+    char err[256];
+    frame_depth_t d;
+    if (frame_depth_decode(f, &d, err, sizeof err))
+        cli_die(EXIT_RUNTIME, "input frame %ld: bad DEPTH frame: %s", n, err);
+    float fx = d.fx, fy = d.fy, cx = d.cx, cy = d.cy;
+    frame_depth_release(&d);
+    cli_check_intrinsics(n, "DEPTH", fx, fy, cx, cy, 1);
 }

@@ -6,6 +6,8 @@
 
 #include <stdint.h>
 
+#include "frame/frame.h"
+
 /* Largest focal length or principal-point coordinate accepted, px: a 64 MiB frame cannot hold
  * an image wide enough for more to mean anything. */
 #define CLI_MAX_INTRINSIC_PX 1e6
@@ -15,6 +17,10 @@
  * "no intrinsics", which the caller handles). */
 void cli_check_intrinsics(long frame, const char *type, float fx, float fy, float cx, float cy,
                           int allow_zero);
+
+/* Decode DEPTH frame f (input frame n) and check it and its intrinsics (0 allowed) as above;
+ * exits 1 with one line on a bad one. */
+void cli_check_depth_frame(const frame_t *f, long n);
 
 /* Exits 1 with "PROG: input frame N: LANDMARKS field F[i] is V (...)" unless the score, box,
  * every point coordinate and every confidence are finite, the score and confidences in [0, 1]

@@ -108,6 +108,12 @@ typedef struct {
     float sym_reg;        /* (w_X_L - w_X_R)^2 for every left/right pair */
     float pair_reg;       /* w_a w_b for opposing pairs (mouthLeft/Right, jawLeft/Right,
                              mouthSmile_X/mouthFrown_X): not both active */
+    int close_le_jaw;     /* 1: mouthClose <= jawOpen. ARKit's mouthClose closes the lips of an
+                             open jaw; alone it pushes the lips into each other (ICT: the inner
+                             lip centres 3.8 cm through each other at mouthClose 1). Real faces
+                             and every avsynth/database frame obey it; without it a real mouth
+                             that closes tighter than the model's neutral (GRID id2_vcd_swwp2s)
+                             is fitted as mouthClose/mouthRollLower at jawOpen 0 */
 } fit_opts_t;
 
 void fit_opts_default(fit_opts_t *o);

@@ -105,6 +105,7 @@ struct fit_tracker {
     /* Mouth occlusion and priors (issues 10, 14). */
     uint8_t *exp_mouth;     /* per expression: 1 if it moves the lip vertices */
     uint32_t n_sym, n_pair, *sym, *pair; /* index pairs (2 per entry) */
+    int jaw, close;         /* jawOpen, mouthClose (-1: the model has none) */
     uint8_t pt_mouth[N_MESH];            /* point set 1: the point lies on the mouth */
     float *w_conf;          /* the last confident expression (held under occlusion) */
     float *w_mean;          /* running mean of the confident expressions (hold_mean) */
@@ -141,6 +142,7 @@ void fit_opts_default(fit_opts_t *o)
     o->max_step = 0.3f;
     o->sym_reg = 10.0f;
     o->pair_reg = 2.0f;
+    o->close_le_jaw = 1;
 }
 
 /* ---- small dense algebra ------------------------------------------------------------------ */
@@ -388,6 +390,8 @@ fit_tracker_t *fit_tracker_new(const ml_model_t *m, const fit_opts_t *o, char *e
             t->pair[2 * t->n_pair] = (uint32_t)a, t->pair[2 * t->n_pair + 1] = (uint32_t)b,
             t->n_pair++;
     }
+    t->jaw = ml_expr_index(m, "jawOpen");
+    t->close = ml_expr_index(m, "mouthClose");
     t->q[0] = 1;
     t->need_init = 1;
     return t;
@@ -795,7 +799,8 @@ static int normal_equations(fit_tracker_t *t, const float *basis, const float *p
  * (b + mu w_prev)'w by projected Gauss-Seidel, warm-started at the current weights. P holds the
  * priors: sym_reg (w_L - w_R)^2 per left/right pair and pair_reg w_a w_b per opposing pair. After
  * the first frame each weight stays within max_step of the previous frame's; with the mouth held
- * (t->held) the mouth expressions are fixed at t->w_conf. 0, or -1 out of memory. */
+ * (t->held) the mouth expressions are fixed at t->w_conf. With close_le_jaw, mouthClose <= jawOpen
+ * (the sweep projects onto that half-space as well as onto the box). 0, or -1 out of memory. */
 static int expression_step(fit_tracker_t *t, int first)
 {
     uint32_t K = t->NE;
@@ -840,6 +845,7 @@ static int expression_step(fit_tracker_t *t, int first)
             lo[i] = hi[i] = t->w_conf[i];
         w[i] = fmin(hi[i], fmax(lo[i], t->w_exp[i]));
     }
+    int couple = t->o.close_le_jaw && t->jaw >= 0 && t->close >= 0;
     for (int sweep = 0; sweep < 30; sweep++) {
         double change = 0;
         for (uint32_t i = 0; i < K; i++) {
@@ -849,8 +855,12 @@ static int expression_step(fit_tracker_t *t, int first)
             double s = t->b[i];
             for (uint32_t j = 0; j < K; j++)
                 s -= Hi[j] * w[j];
-            double nw = w[i] + s / Hi[i];
-            nw = nw < lo[i] ? lo[i] : nw > hi[i] ? hi[i] : nw;
+            double nw = w[i] + s / Hi[i], l = lo[i], h = hi[i];
+            if (couple && (int)i == t->close && w[t->jaw] < h)
+                h = fmax(l, w[t->jaw]);
+            if (couple && (int)i == t->jaw && w[t->close] > l)
+                l = fmin(h, w[t->close]);
+            nw = nw < l ? l : nw > h ? h : nw;
             change += fabs(nw - w[i]);
             w[i] = nw;
         }

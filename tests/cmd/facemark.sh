@@ -164,3 +164,27 @@ if [ $have_models = 1 ]; then
 else
     pass "occlusion_real skipped: no models"
 fi
+
+# Non-finite or absurd intrinsics and an oversized COLOR payload (issue 12): one line naming
+# the frame and the field, exit 1, and the bad frame is not passed on first (no stdout).
+if [ $have_models = 1 ]; then
+    for c in "fx_nan:COLOR field fx is NaN" "cx_huge:COLOR field cx is 3e\+38" \
+             "oversized:input frame 0: bad COLOR frame" "depth_fy_inf:DEPTH field fy is \+Inf"; do
+        kind=${c%%:*}
+        PYTHONPATH="$AVFACE_ROOT/tests" python3 -c "
+import sys, struct
+from frames import *
+kind = sys.argv[1]
+cam = {'fx_nan': (float('nan'), 13.1, 8, 6), 'cx_huge': (13.1, 13.1, 3e38, 6)}.get(kind, (13.1, 13.1, 8, 6))
+rgb = bytes(16 * 12 * 3) + (bytes(999) if kind == 'oversized' else b'')
+if kind == 'depth_fy_inf':
+    depth = struct.pack('<II4f', 16, 12, 13.1, float('inf'), 8, 6) + bytes(16 * 12 * 2)
+    sys.stdout.buffer.write(frame('DEPTH', 0, 0, depth))
+else:
+    sys.stdout.buffer.write(frame('COLOR', 0, 0, struct.pack('<II4f', 16, 12, *cam) + rgb))
+sys.stdout.buffer.write(frame('END', 1, 0, end(1)))" "$kind" >"$T/bad_$kind"
+        expect_error "bad_value_$kind" 1 "${c#*:}" -- bash -c '"$1" <"$2"' _ "$BIN/facemark" "$T/bad_$kind"
+    done
+else
+    skip bad_values "no models in $MODELS (scripts/fetch-face-models)"
+fi

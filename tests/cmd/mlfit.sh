@@ -109,3 +109,65 @@ for opt in "--max-step 0.01" "--sym-reg 0 --pair-reg 0" "--depth-sigma-mm 20"; d
     "$BIN/mlfit" --drop-input $opt <"$T/lm" | "$BIN/framecat" --only FIT >"$T/f_opt"
     check "option_changes_fit ${opt%% *}" bash -c "! cmp -s '$T/f_def' '$T/f_opt'"
 done
+
+# Non-finite or absurd input values (issue 12): one line naming the frame and the field, exit
+# 1, nothing on stdout — the bad frame is not passed on first; an oversized COLOR payload too.
+# bad_stream KIND: a COLOR frame and a 68-point LANDMARKS frame, one value spoilt.
+bad_stream() {
+    PYTHONPATH="$AVFACE_ROOT/tests" python3 -c "
+import sys, struct
+from frames import *
+kind = sys.argv[1]
+nan, inf = float('nan'), float('inf')
+cam = {'fx_nan': (nan, 13.1, 8, 6), 'fx_huge': (3e38, 13.1, 8, 6), 'cy_inf': (13.1, 13.1, 8, -inf),
+       'fy_negative': (13.1, -2, 8, 6)}.get(kind, (13.1, 13.1, 8, 6))
+rgb = bytes(16 * 12 * 3) + (bytes(999) if kind == 'oversized' else b'')
+color = struct.pack('<II4f', 16, 12, *cam) + rgb
+pts = [float(i % 16) for i in range(136)]
+conf = [1.0] * 68
+score = 1.0
+if kind == 'point_nan': pts[41] = nan
+if kind == 'conf_inf': conf[60] = inf
+if kind == 'score_nan': score = nan
+lm = struct.pack('<If4fI', 0, score, 0, 0, 16, 12, 68) + struct.pack('<136f', *pts) + struct.pack('<68f', *conf)
+# a bad LANDMARKS frame alone (a good COLOR before it would rightly be passed on)
+first = b'' if kind in ('point_nan', 'conf_inf', 'score_nan') else frame('COLOR', 0, 0, color)
+sys.stdout.buffer.write(first + frame('LANDMARKS', 1, 0, lm) + frame('END', 2, 0, end(2)))" "$1"
+}
+for c in "fx_nan:COLOR field fx is NaN" "fx_huge:COLOR field fx is 3e\+38" "cy_inf:COLOR field cy is -Inf" \
+         "fy_negative:COLOR field fy is -2" "point_nan:LANDMARKS field points\[41\] is NaN" \
+         "conf_inf:LANDMARKS field confidence\[60\] is \+Inf" "score_nan:LANDMARKS field score is NaN" \
+         "oversized:input frame 0: bad COLOR frame"; do
+    kind=${c%%:*}
+    bad_stream "$kind" >"$T/bad_$kind"
+    expect_error "bad_value_$kind" 1 "${c#*:}" -- bash -c '"$1" <"$2"' _ "$BIN/mlfit" "$T/bad_$kind"
+done
+
+# mouthClose <= jawOpen (default): on a real speaker whose mouth closes tighter than the
+# model's neutral the unconstrained fit reaches for mouthClose at jawOpen 0 (lips through each
+# other); --free-close allows it again.
+MODELS=${AVFACE_MODELS:-$AVFACE_ROOT/build/models}
+if clip=$(shared_path av-real/id2_vcd_swwp2s.mpg) && [ -f "$MODELS/face_landmark.tflite" ]; then
+    "$BIN/kinect-grab" --replay "$clip" 2>/dev/null | "$BIN/facemark" >"$T/grid.lm"
+    for mode in default free; do
+        opt=""; [ $mode = free ] && opt=--free-close
+        "$BIN/mlfit" --no-depth --drop-input $opt <"$T/grid.lm" | "$BIN/framecat" --json --only FIT \
+            >"$T/grid_$mode.json"
+    done
+    # count_close FILE: frames with mouthClose above jawOpen by more than 0.02
+    names=$("$BIN/mlshape" --list | awk '$1 == "exp" && NF == 3 {print $3}' | tr '\n' ' ')
+    count_close() {
+        python3 -c "
+import json, sys
+fs = [json.loads(l) for l in open(sys.argv[1])]
+names = sys.argv[2].split()
+j, c = names.index('jawOpen'), names.index('mouthClose')
+print(len(fs), sum(f['w_exp'][c] > f['w_exp'][j] + 0.02 for f in fs))" "$1" "$2"
+    }
+    read -r n_def c_def < <(count_close "$T/grid_default.json" "$names")
+    read -r n_free c_free < <(count_close "$T/grid_free.json" "$names")
+    check close_le_jaw_default test "$n_def" -ge 70 -a "$c_def" -eq 0
+    check close_free_option test "$n_free" -ge 70 -a "$c_free" -ge 10
+else
+    skip close_le_jaw "no GRID clip ($clip) or no face models"
+fi
