@@ -52,8 +52,12 @@ static void exr_quiet(exr_const_context_t ctx, exr_result_t code, const char *ms
              exr_get_error_code_as_string(code));
 }
 
-int recording_image_size(const char *path, int *width, int *height, char *err, size_t errsz)
+int recording_image_size(const char *path, int *width, int *height, int *format, char *err,
+                         size_t errsz)
 {
+    int fmt_dummy;
+    if (!format)
+        format = &fmt_dummy;
     unsigned char h[33];
     FILE *fp = fopen(path, "rb");
     if (!fp)
@@ -68,7 +72,7 @@ int recording_image_size(const char *path, int *width, int *height, char *err, s
         if (!w || !ht || w > INT_MAX || ht > INT_MAX)
             return err_fail(err, errsz, RECORDING_EFORMAT, "'%s': PNG size %ux%u is invalid",
                             path, w, ht);
-        *width = (int)w, *height = (int)ht;
+        *width = (int)w, *height = (int)ht, *format = RECORDING_PNG;
         return RECORDING_OK;
     }
     if (n >= 4 && h[0] == 0x76 && h[1] == 0x2f && h[2] == 0x31 && h[3] == 0x01) {
@@ -88,7 +92,7 @@ int recording_image_size(const char *path, int *width, int *height, char *err, s
         if (w <= 0 || ht <= 0 || w > INT_MAX || ht > INT_MAX)
             return err_fail(err, errsz, RECORDING_EFORMAT, "'%s': EXR data window is empty or "
                             "invalid", path);
-        *width = (int)w, *height = (int)ht;
+        *width = (int)w, *height = (int)ht, *format = RECORDING_EXR;
         return RECORDING_OK;
     }
     return err_fail(err, errsz, RECORDING_EFORMAT, "'%s' is neither a PNG nor an OpenEXR image",
@@ -157,6 +161,7 @@ struct recording {
     audio_file_t *audio;
     FILE *atxt;
     int aline, a_have_next, a_eof;
+    long a_lines;         /* audio.txt data lines read */
     long chunk;
     uint64_t a_pos;       /* samples returned so far */
     int64_t a_t;          /* time of the next sample */
@@ -237,9 +242,14 @@ static int check_image(recording_t *r, const char *rel, char *path, size_t paths
         return err_fail(err, errsz, rc, "%s/video.txt:%d: %s", r->dir, r->line, e);
     if ((rc = regular_file(path, "an image of video.txt", e, sizeof e)))
         return err_fail(err, errsz, rc, "%s/video.txt:%d: %s", r->dir, r->line, e);
-    int w, h;
-    if ((rc = recording_image_size(path, &w, &h, err, errsz)))
+    int w, h, fmt;
+    if ((rc = recording_image_size(path, &w, &h, &fmt, err, errsz)))
         return rc;
+    int want = bpp == 3 ? RECORDING_PNG : RECORDING_EXR;
+    if (fmt != want)
+        return err_fail(err, errsz, RECORDING_EFORMAT, "'%s' is %s; video.txt's %s column "
+                        "takes %s images", path, fmt == RECORDING_PNG ? "a PNG" : "an EXR",
+                        bpp == 3 ? "colour" : "depth", bpp == 3 ? "PNG" : "EXR depth");
     if (!recording_size_fits(w, h, bpp))
         return err_fail(err, errsz, RECORDING_ETOOBIG, "'%s' is %dx%d, over the %u MiB frame "
                         "limit", path, w, h, FRAME_MAX_PAYLOAD >> 20);
@@ -290,9 +300,14 @@ static int read_audio_line(recording_t *r, char *err, size_t errsz)
         if (sscanf(line, "%lld %lld %c", &s, &t, &extra) != 2 || s < 0 || t < 0)
             return err_fail(err, errsz, RECORDING_EFORMAT, "%s/audio.txt:%d: want \"first_sample "
                             "t_us\" (non-negative integers)", r->dir, r->aline);
-        if ((uint64_t)s < r->a_next_start || (r->aline > 1 && t < r->a_next_t))
-            return err_fail(err, errsz, RECORDING_EORDER, "%s/audio.txt:%d: sample %lld at %lld us "
-                            "goes back in samples or time", r->dir, r->aline, s, t);
+        /* chunks start at sample 0 and each starts after the previous one, never earlier */
+        if (!r->a_lines && s != 0)
+            return err_fail(err, errsz, RECORDING_EFORMAT, "%s/audio.txt:%d: the first chunk "
+                            "starts at sample %lld, not 0", r->dir, r->aline, s);
+        if (r->a_lines && ((uint64_t)s <= r->a_next_start || t < r->a_next_t))
+            return err_fail(err, errsz, RECORDING_EORDER, "%s/audio.txt:%d: sample %lld at %lld "
+                            "us goes back in samples or time", r->dir, r->aline, s, t);
+        r->a_lines++;
         r->a_next_start = (uint64_t)s, r->a_next_t = t;
         r->a_have_next = 1;
         return 0;
@@ -356,6 +371,13 @@ recording_t *recording_open(const char *dir, unsigned flags, long audio_chunk, c
         if (open_audio(r, err, errsz))
             goto fail;
         if (r->atxt) {
+            /* all of audio.txt is checked now, as video.txt is, then read from the top */
+            do
+                if (read_audio_line(r, err, errsz))
+                    goto fail;
+            while (r->a_have_next);
+            rewind(r->atxt);
+            r->aline = 0, r->a_lines = 0, r->a_next_start = 0, r->a_next_t = 0;
             if (read_audio_line(r, err, errsz))
                 goto fail;
             r->a_t = r->a_next_t;

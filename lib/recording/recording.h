@@ -85,9 +85,14 @@ int recording_peek_audio(const recording_t *r, int64_t *t_us);
 int recording_path(const char *dir, const char *rel, char *out, size_t outsz, char *err,
                    size_t errsz);
 
-/* Width and height from an image file's header without decoding it: PNG (IHDR) or OpenEXR
- * (data window). RECORDING_EFORMAT for anything else. */
-int recording_image_size(const char *path, int *width, int *height, char *err, size_t errsz);
+/* Image file formats of a recording. */
+enum { RECORDING_PNG = 1, RECORDING_EXR = 2 };
+
+/* Width, height and format (RECORDING_PNG or RECORDING_EXR, when format is not NULL) from an
+ * image file's header without decoding it: PNG (IHDR) or OpenEXR (data window).
+ * RECORDING_EFORMAT for anything else. */
+int recording_image_size(const char *path, int *width, int *height, int *format, char *err,
+                         size_t errsz);
 
 /* Whether an image of width x height with bytes_per_pixel fits one frame (FRAME_MAX_PAYLOAD). */
 int recording_size_fits(int width, int height, int bytes_per_pixel);
