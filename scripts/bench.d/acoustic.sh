@@ -5,7 +5,8 @@
 # per 10 ms frame on one core for the default model and, in the same run, for a random network
 # of the paper's size (143 -> 7 x 2048 -> 9304); training frames/s of dnn-train.
 # Prints {"name":"acoustic-accuracy",...} per test set, {"name":"dnn-pspp-speed",...} and
-# {"name":"dnn-train-speed",...}.
+# {"name":"dnn-train-speed",...}; the GRID line also scores the lead-in before the first word
+# (the stream's first half second: the room alone).
 set -euo pipefail
 root=${AVFACE_ROOT:-$(cd "$(dirname "$0")/../.." && pwd)}
 bin=${BIN:-$root/bin}
@@ -89,7 +90,8 @@ if [ -f "$grid/id2_vcd_swwp2s.mpg" ] && [ -f "$grid/swwp2s.align" ]; then
         python3 -c '
 import json, sys
 spans = [(int(a) * 40, int(b) * 40, w) for a, b, w in (l.split() for l in open(sys.argv[1]) if l.strip())]
-n = {"sil": 0, "word": 0}; ok = {"sil": 0, "word": 0}
+n = {"sil": 0, "word": 0, "lead": 0}; ok = {"sil": 0, "word": 0, "lead": 0}
+first_word = min(a for a, b, w in spans if w != "sil")
 for line in sys.stdin:
     d = json.loads(line)
     if d["type"] != "PSPP":
@@ -100,11 +102,21 @@ for line in sys.stdin:
     k = "sil" if lab[0] == "sil" else "word"
     n[k] += 1
     ok[k] += (d["silence"] >= 0.4) == (k == "sil")
+    if d["t_us"] < first_word:
+        n["lead"] += 1
+        ok["lead"] += d["silence"] >= 0.4
 print(json.dumps({"name": "acoustic-real-voice", "set": "GRID id2_vcd_swwp2s (unseen speaker), reference = its word alignment",
     "speech_frames": n["word"], "speech_as_speech": round(ok["word"] / n["word"], 4),
-    "silence_frames": n["sil"], "silence_as_silence": round(ok["sil"] / n["sil"], 4)}, separators=(",", ":")))
+    "silence_frames": n["sil"], "silence_as_silence": round(ok["sil"] / n["sil"], 4),
+    "lead_in_frames": n["lead"], "lead_in_as_silence": round(ok["lead"] / n["lead"], 4)}, separators=(",", ":")))
 ' "$grid/swwp2s.align"
 fi
+
+# Per listening condition on the cathy test split (scripts/acoustic-conditions: noise types x
+# SNR, reverb, sample rates, level, clipping, telephone band, MP3, a lead-in of room noise
+# before the first word), both models: {"name":"acoustic-condition",...} per condition and
+# model. About 30 conditions x 2 models, several minutes.
+BIN="$bin" scripts/acoustic-conditions --work "$tmp/conditions" --models "$causal,$two"
 
 # Speed: forward pass per frame inside dnn-pspp (--stats), and wall time per frame of the
 # whole program on a held-out set (frame decoding and encoding included).
