@@ -19,6 +19,7 @@ expect_error bad_K 2 "-K" -- "$P" -K 0
 expect_error two_modes 2 "exclude each other" -- "$P" --audio-only --blend
 expect_error dp_visual_only 2 "--dp" -- "$P" --dp --visual-only
 expect_error bad_smooth 2 "--smooth" -- "$P" --smooth -5
+expect_error paper_and_average 2 "--paper sets --average 1 --smooth 0" -- "$P" --paper --average 3
 expect_error missing_db 1 "cannot read the database '/nonexistent.avdb': make avdb builds" -- \
     "$P" --db /nonexistent.avdb
 mkdir -p "$T/empty"
@@ -151,7 +152,7 @@ check fused_uses_lips bash -c "! cmp -s '$T/m1' '$T/m2'"
 
 # --smooth MS: same frames and times, the first output unchanged, the later ones follow
 # y_t = k y_{t-1} + (1 - k) w_t with k = exp(-dt / MS) (dt = 10 ms at 100 Hz)
-"$P" "${DB[@]}" --audio-only <"$T/ao" | J >"$T/raw.json"
+"$P" "${DB[@]}" --audio-only --smooth 0 <"$T/ao" | J >"$T/raw.json"
 "$P" "${DB[@]}" --audio-only --smooth 40 <"$T/ao" | J >"$T/sm.json"
 check smooth_is_exponential python3 - "$T/raw.json" "$T/sm.json" <<'PYEOF'
 import json, math, sys
@@ -172,6 +173,13 @@ for r, s in zip(raw, sm):
     moved += max(abs(a - b) for a, b in zip(w, s["w_mouth"])) > 1e-3
 assert moved > 50, moved
 PYEOF
+
+# --paper is --average 1 --smooth 0 (Sec. 5.3 alone); the defaults (KNN mean, smoothing) differ
+"$P" "${DB[@]}" --paper <"$T/av" >"$T/o"; nomseq "$T/o" >"$T/m1"
+"$P" "${DB[@]}" --average 1 --smooth 0 <"$T/av" >"$T/o"; nomseq "$T/o" >"$T/m2"
+"$P" "${DB[@]}" <"$T/av" >"$T/o"; nomseq "$T/o" >"$T/m3"
+check paper_is_plain_greedy cmp -s "$T/m1" "$T/m2"
+check defaults_are_not_paper bash -c "! cmp -s '$T/m1' '$T/m3'"
 
 # --dp: the same MOUTH times, written at END; its AvE <= greedy's; --stats
 "$P" "${DB[@]}" --stats <"$T/av" >"$T/o" 2>"$T/err_g"
