@@ -80,3 +80,12 @@ AVFACE_FAKE_DEVICES='kinect!disconnect@4' "$K" --device kinect >"$T/kd.frames" 2
 check kg_kinect_disconnect test $? -eq 1 -a "$(wc -l <"$T/kd.err")" -eq 1
 check kg_kinect_disconnect_end grep -q "COLOR=4 DEPTH=4 END=1" <(summary "$T/kd.frames")
 
+
+# The real device layer, as far as it goes without hardware (libc/V4L2, alsa-lib, libfreenect
+# and libusb are called; nothing of the kind is attached on the test machines): nodes and
+# cards that do not exist give the one-line "not found" with where to look.
+AVFACE_FAKE_DEVICES= expect_error kg_real_v4l2_missing 1 "no camera at /dev/video99" -- "$K" --device /dev/video99
+AVFACE_FAKE_DEVICES= expect_error kg_real_alsa_missing 1 "no ALSA capture device 'hw:99'" -- "$K" --device alsa:hw:99
+AVFACE_FAKE_DEVICES= expect_error kg_real_kinect_missing 1 "no Kinect( #63)? found|no Kinect #63" -- "$K" --device kinect:63
+AVFACE_FAKE_DEVICES= expect_ok kg_real_list -- "$K" --list
+check kg_real_list_lines test "$(wc -l <"$T/out")" -ge 1
