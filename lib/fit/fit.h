@@ -114,6 +114,9 @@ typedef struct {
                              and every avsynth/database frame obey it; without it a real mouth
                              that closes tighter than the model's neutral (GRID id2_vcd_swwp2s)
                              is fitted as mouthClose/mouthRollLower at jawOpen 0 */
+    int cv_recover;       /* c^v ramps from 0 to its value over this many frames after the
+                             mouth was held or the pose re-initialised after a loss (0 = no
+                             ramp): the expression is still converging then */
 } fit_opts_t;
 
 void fit_opts_default(fit_opts_t *o);

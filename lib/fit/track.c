@@ -112,6 +112,8 @@ struct fit_tracker {
     double *bnd;            /* expression_step: per weight lower, upper bound (2 NE) */
     int mouth_occ;          /* this frame: mouth landmarks get no weight */
     int held;               /* frames the mouth has been held */
+    int since_hold;         /* frames fitted since the mouth was last held or the pose
+                               re-initialised after a loss (cv_recover) */
     float seen;             /* this frame's fraction of the mouth seen */
     float *pt_basis; /* point set 1: each point's rows of the per-frame expression basis (3 x NE),
                         the barycentric mix of its corners' rows; valid while pt_basis_ok */
@@ -143,6 +145,7 @@ void fit_opts_default(fit_opts_t *o)
     o->sym_reg = 10.0f;
     o->pair_reg = 2.0f;
     o->close_le_jaw = 1;
+    o->cv_recover = 20;
 }
 
 /* ---- small dense algebra ------------------------------------------------------------------ */
@@ -394,6 +397,7 @@ fit_tracker_t *fit_tracker_new(const ml_model_t *m, const fit_opts_t *o, char *e
     t->close = ml_expr_index(m, "mouthClose");
     t->q[0] = 1;
     t->need_init = 1;
+    t->since_hold = INT32_MAX;
     return t;
 nomem:
     fit_tracker_free(t);
@@ -1255,6 +1259,10 @@ int fit_tracker_frame(fit_tracker_t *t, const fit_camera_t *c, const fit_landmar
     to_camera(t, &s);
     t->seen = mouth_seen(t, &s, c, lm, depth);
     t->mouth_occ = !first && t->seen < t->o.occ_trust;
+    if (t->mouth_occ || (first && !identity_now && t->frames > 0))
+        t->since_hold = 0;
+    else if (t->since_hold < INT32_MAX)
+        t->since_hold++;
     if (t->mouth_occ) {
         t->held++;
         for (uint32_t j = 0; j < t->NE; j++)
@@ -1299,6 +1307,12 @@ int fit_tracker_frame(fit_tracker_t *t, const fit_camera_t *c, const fit_landmar
     res->fit_error = nl ? (float)sqrt(ss / (double)nl) : 0;
     t->seen = mouth_seen(t, &s, c, lm, depth);
     res->c_visual = visual_confidence(t, &s, c, lm, depth);
+    /* Leaving a hold (or a re-initialisation) the expression converges from the held one
+     * within max_step and the smoothing: not right yet, whatever the residual says
+     * (measured on the tune take: mouth Avd 0.3 cm in the 0.3 s after the hand left while
+     * the residual gave c^v 1). */
+    if (t->o.cv_recover > 0 && t->since_hold < t->o.cv_recover)
+        res->c_visual *= (float)t->since_hold / (float)t->o.cv_recover;
     res->mouth_held = t->mouth_occ;
     res->mouth_seen = t->seen;
     if (!t->mouth_occ && res->c_visual >= t->o.conf_cv) {

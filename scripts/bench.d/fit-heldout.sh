@@ -45,18 +45,9 @@ rec=$tmp/rec
 fov=$(python3 -c "import json, math; c = json.load(open('$rec/camera.json')); print(2 * math.degrees(math.atan(c['width'] / 2 / c['fx'])))")
 ffmpeg -loglevel error -y -framerate 30 -i "$rec/color/%06d.png" -i "$rec/audio.wav" \
     -c:v libx264 -crf 28 -pix_fmt yuv420p "$tmp/take.mp4"
-for mode in rgbd colour; do
-    if [ $mode = rgbd ]; then
-        "$B/kinect-grab" --replay "$rec" | "$B/facemark" >"$tmp/lm"
-        opt=""
-    else
-        "$B/kinect-grab" --replay "$tmp/take.mp4" --fov "$fov" 2>/dev/null | "$B/facemark" >"$tmp/lm"
-        opt="--no-depth"
-    fi
-    "$B/mlfit" $opt --drop-input --stats <"$tmp/lm" >"$tmp/fit" 2>"$tmp/stats"
-    cpu=$(sed -n 's/.*fit \([0-9.]*\) ms per frame.*/\1/p' "$tmp/stats")
-    "$BD/tests/test_fit" --frames "$rec" "$tmp/fit" 4:6 >"$tmp/pf"
-    python3 - "$tmp/pf" "$mode" "${cpu:-0}" <<'PY'
+# summary PF NAME CPU_MS COVERED(T0:T1 or -): one JSON line from test_fit --frames output.
+summary() {
+    python3 - "$@" <<'PY'
 import json, sys
 lines = open(sys.argv[1]).read().splitlines()
 names = lines[0].split()[9:]
@@ -66,7 +57,8 @@ def mean(a): return sum(a) / len(a) if a else float('nan')
 T, TR, OCC, CV, AVD, YAW, AVD0 = 0, 1, 2, 3, 4, 5, 7
 clear = [r for r in rows if r[TR] > 0 and r[OCC] == 0]
 occ = [r for r in rows if r[TR] > 0 and r[OCC] == 1]
-cov = [r for r in occ if 4.6 <= r[T] <= 5.4]
+cv0, cv1 = (map(float, sys.argv[4].split(':')) if sys.argv[4] != '-' else (1e9, -1e9))
+cov = [r for r in occ if cv0 <= r[T] <= cv1]
 def auc(pos, neg):
     if not pos or not neg: return None
     s = sum(1 if p > n else 0.5 if p == n else 0 for p in pos for n in neg)
@@ -91,9 +83,9 @@ for i, n in enumerate(names):
     if n.startswith('mouth') and n.endswith('_L') and n[:-2] + '_R' in names:
         j = names.index(n[:-2] + '_R')
         lean = max(lean, abs(mean([r[8 + i] - r[8 + j] for r in clear])))
-r3 = lambda x: round(x, 3)
+r3 = lambda x: None if x != x else round(x, 3)
 print(json.dumps({
-    'name': 'fit-heldout-640x480-' + sys.argv[2], 'detector': 'facemark (468 points)',
+    'name': sys.argv[2], 'detector': 'facemark (468 points)',
     'frames': len(rows), 'tracked': len(tracked),
     'avd_clear_cm': r3(mean([r[AVD] for r in clear])), 'cor_clear': r3(cor(clear)),
     'right_fraction_clear': r3(mean([r[AVD] < .25 for r in clear])),
@@ -108,5 +100,73 @@ print(json.dumps({
     'max_left_right_lean': r3(lean),
     'reliability_avd_below_0.25cm': rel,
     'mlfit_fit_cpu_ms_per_frame': float(sys.argv[3])}))
+PY
+}
+for mode in rgbd colour; do
+    if [ $mode = rgbd ]; then
+        "$B/kinect-grab" --replay "$rec" | "$B/facemark" >"$tmp/lm"
+        opt=""
+    else
+        "$B/kinect-grab" --replay "$tmp/take.mp4" --fov "$fov" 2>/dev/null | "$B/facemark" >"$tmp/lm"
+        opt="--no-depth"
+    fi
+    "$B/mlfit" $opt --drop-input --stats <"$tmp/lm" >"$tmp/fit" 2>"$tmp/stats"
+    cpu=$(sed -n 's/.*fit \([0-9.]*\) ms per frame.*/\1/p' "$tmp/stats")
+    "$BD/tests/test_fit" --frames "$rec" "$tmp/fit" 4:6 >"$tmp/pf"
+    summary "$tmp/pf" "fit-heldout-640x480-$mode" "${cpu:-0}" 4.6:5.4
+done
+
+# The held-out fusion takes (scripts/make-take: awb-hand, cathy-box, awb-far; identities,
+# voice and prompts never tuned on), both modes, the occlusion window from recording.txt
+# (it includes the occluder's entry and exit, when the mouth is still visible).
+takes=${AVFACE_TAKES:-build/bench/takes}
+for k in awb-hand cathy-box awb-far; do
+    d=$takes/$k
+    scripts/make-take "$k" "$d" >&2 || { echo "{\"name\":\"fit-take-$k\",\"skipped\":\"make-take failed\"}"; continue; }
+    occ=$(awk '/^occlude/{printf "%s:%s", $2, $3}' "$d/recording.txt")
+    for mode in rgbd colour; do
+        if [ $mode = rgbd ]; then
+            "$B/kinect-grab" --replay "$d" | "$B/facemark" | "$B/mlfit" --drop-input >"$tmp/fit"
+        else
+            "$B/kinect-grab" --replay "$d/take.mp4" --fov "$(cat "$d/fov.txt")" 2>/dev/null |
+                "$B/facemark" | "$B/mlfit" --no-depth --drop-input >"$tmp/fit"
+        fi
+        "$BD/tests/test_fit" --frames "$d" "$tmp/fit" "$occ" >"$tmp/pf"
+        summary "$tmp/pf" "fit-take-$k-$mode" 0 -
+    done
+done
+
+# Real GRID clips (no 3D truth), colour-only: frames tracked, mean c^v, and whether the
+# fitted mouth follows the real one: Pearson r of the fitted lip opening (aveval's inner-lip
+# pair on the FIT lip vector) with the detector's inner-lip gap (MediaPipe points 13, 14, px).
+shared=${AVFACE_SHARED:-../shared}
+[ -d "$shared/av-real" ] || shared=/work/shared
+for clip in "$shared"/av-real/*.mpg; do
+    [ -f "$clip" ] || continue
+    c=$(basename "$clip" .mpg)
+    "$B/kinect-grab" --replay "$clip" 2>/dev/null | "$B/facemark" >"$tmp/glm"
+    "$B/mlfit" --no-depth --drop-input <"$tmp/glm" >"$tmp/gfit"
+    "$B/aveval" --type fit --reference "$tmp/gfit" --csv "$tmp/g.csv" <"$tmp/gfit" >/dev/null
+    cat "$tmp/glm" "$tmp/gfit" | "$B/framecat" --json --only LANDMARKS,FIT >"$tmp/g.json"
+    python3 - "$c" "$tmp/g.json" "$tmp/g.csv" <<'PY'
+import csv, json, sys
+lm, fits = {}, []
+for l in open(sys.argv[2]):
+    j = json.loads(l)
+    if j['type'] == 'LANDMARKS' and j['n_points'] == 468:
+        lm[j['t_us']] = j['points'][2 * 14 + 1] - j['points'][2 * 13 + 1]
+    elif j['type'] == 'FIT':
+        fits.append(j)
+opening = {int(r['t_us']): float(r['open_est_cm']) for r in csv.DictReader(open(sys.argv[3]))}
+pairs = [(lm[t], opening[t]) for t in opening if t in lm]
+def r(p):
+    n = len(p); mx = sum(a for a, _ in p) / n; my = sum(b for _, b in p) / n
+    sxy = sum((a - mx) * (b - my) for a, b in p)
+    sxx = sum((a - mx) ** 2 for a, _ in p); syy = sum((b - my) ** 2 for _, b in p)
+    return sxy / (sxx * syy) ** .5 if sxx > 0 and syy > 0 else None
+tr = [f for f in fits if f['tracked']]
+print(json.dumps({'name': 'fit-grid', 'clip': sys.argv[1], 'frames': len(fits), 'tracked': len(tr),
+                  'c_visual_mean': round(sum(f['c_visual'] for f in fits) / max(1, len(fits)), 3),
+                  'r_fitted_opening_vs_detector_gap': None if len(pairs) < 3 else round(r(pairs), 3)}))
 PY
 done

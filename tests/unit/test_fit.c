@@ -552,6 +552,60 @@ static void test_occluder_hold(void)
     CHECK(asym_c < 0.03);
 }
 
+/* The c^v of every FIT frame of a file, in order (up to max); the count. */
+static long read_cv(const char *path, float *cv, long max)
+{
+    FILE *fp = fopen(path, "rb");
+    if (!fp)
+        return -1;
+    frame_reader_t *r = frame_reader_open(fileno(fp), path);
+    frame_t f;
+    frame_init(&f);
+    char err[128];
+    long n = 0;
+    while (frame_read(r, &f) == FRAME_OK) {
+        frame_fit_t ft;
+        if (f.type != FRAME_FIT || frame_fit_decode(&f, &ft, err, sizeof err))
+            continue;
+        if (n < max)
+            cv[n] = ft.c_visual;
+        n++;
+        frame_fit_release(&ft);
+    }
+    frame_free(&f);
+    frame_reader_close(r);
+    fclose(fp);
+    return n;
+}
+
+/* cv_recover: after the hand (held mouth, 1.24-1.56 s) c^v ramps up instead of jumping back
+ * (the expression is still converging from the held one); it only ever lowers c^v, and once
+ * the ramp is over (20 frames) the figures are those of --cv-recover 0 exactly. */
+static void test_cv_recover(void)
+{
+    CHECK(mlfit("--cv-recover 0", "lm.frames", "fit_norecover.frames") == 0);
+    char p0[256], p1[256];
+    snprintf(p0, sizeof p0, "%s/fit_norecover.frames", tmp);
+    snprintf(p1, sizeof p1, "%s/fit.frames", tmp);
+    static float c0[400], c1[400];
+    long n0 = read_cv(p0, c0, 400), n1 = read_cv(p1, c1, 400);
+    CHECK(n0 == 159 && n1 == 159);
+    if (n0 != 159 || n1 != 159)
+        return;
+    int lower = 1, ramped = 0, same_after = 1;
+    for (long i = 0; i < n0; i++) {
+        double t = i / 30.0;
+        lower &= c1[i] <= c0[i] + 1e-6f;
+        ramped += t > 1.5 && t < 2.3 && c1[i] < 0.8f * c0[i] && c0[i] > 0.3f;
+        if (t > 2.6)
+            same_after &= fabsf(c1[i] - c0[i]) < 1e-6f;
+    }
+    printf("  c^v ramp after the hold: %d frames below 0.8 x the unramped c^v\n", ramped);
+    CHECK(lower);
+    CHECK(ramped >= 3);
+    CHECK(same_after);
+}
+
 /* The real detector (MediaPipe through facemark) on the same recording: point set 0 (iBUG 68
  * through the map) and 1 (all 468 points on the model's triangles), with depth. */
 static void test_real_detector(void)
@@ -745,6 +799,7 @@ int main(int argc, char **argv)
     RUN(test_fit_accuracy);
     RUN(test_colour_only);
     RUN(test_occluder_hold);
+    RUN(test_cv_recover);
     RUN(test_lost_face_recovery);
     RUN(test_misregistered_depth);
     RUN(test_extreme_pose);
