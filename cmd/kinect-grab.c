@@ -1,6 +1,7 @@
 /* kinect-grab: the capture source — COLOR, DEPTH and AUDIO frames from live devices (a Kinect,
  * V4L2 cameras, ALSA microphones), a recording directory or a video file, merged in timestamp
  * order on one capture clock (lib/capture), optionally saved as a recording (lib/recording). */
+#include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -30,7 +31,8 @@ static const char usage[] =
     "  --record DIR    also save the session as a recording directory (a new DIR; the layout\n"
     "                  --replay reads, with audio.txt keeping the chunk times) so that it\n"
     "                  replays frame for frame; COLOR without DEPTH gets depth '-'\n"
-    "  --duration S    live: stop after S seconds of capture time (default: until killed)\n"
+    "  --duration S    live: stop after S seconds of capture time (default: until Ctrl-C or\n"
+    "                  SIGTERM, which end the stream with END and exit 0)\n"
     "  --size WxH      live V4L2 size wanted (default 640x480); --fps F (default 30)\n"
     "  --replay DIR    replay a recording directory (schemas/recording.md: camera.json,\n"
     "                  video.txt, color/*.png, depth/*.exr, audio.wav), e.g. from avsynth\n"
@@ -56,6 +58,18 @@ static const char usage[] =
     "for tests (lib/capture/capture.h: e.g. kinect,alsa or v4l2:mjpeg!disconnect@5).\n";
 
 #define MAX_SOURCES 8
+
+/* Ctrl-C or kill ends a live session like its end: END written, recording closed, exit 0. */
+static volatile sig_atomic_t g_stop;
+static void on_stop(int sig) { (void)sig, g_stop = 1; }
+static void catch_stop(void)
+{
+    struct sigaction sa;
+    memset(&sa, 0, sizeof sa);
+    sa.sa_handler = on_stop; /* no SA_RESTART: a blocked device read returns EINTR */
+    sigaction(SIGINT, &sa, NULL);
+    sigaction(SIGTERM, &sa, NULL);
+}
 
 typedef struct {
     const char *replay, *record, *devices[MAX_SOURCES];
@@ -305,8 +319,10 @@ int main(int argc, char **argv)
     int64_t t_last = 0;
     int rc;
     capture_item_t it;
+    if (live)
+        catch_stop();
     while ((rc = capture_merge_next(m, &it, NULL, err, sizeof err)) > 0) {
-        if (live && it.t_us >= stop_us)
+        if (live && (it.t_us >= stop_us || g_stop))
             break;
         if (o.record)
             rec_item(&rec, &it);

@@ -321,10 +321,20 @@ int capture_default_devices(const capture_env_t *env, char (*specs)[128], int ma
             snprintf(specs[n++], 128, "%.*s", (int)(k < 127 ? k : 127), buf);
         }
     }
+    /* The microphone: the Kinect's own array when its card is there (the paper's set-up),
+     * else ALSA's default device (which a sound server may share), when any card exists. */
     used = 0;
     if (n && n < max && capture_list_alsa(env, buf, sizeof buf, &used) > 0) {
-        size_t k = strcspn(buf, " \n");
-        snprintf(specs[n++], 128, "%.*s", (int)(k < 127 ? k : 127), buf);
+        snprintf(specs[n], 128, "alsa:default");
+        for (const char *line = buf; *line;) {
+            size_t len = strcspn(line, "\n"), k = strcspn(line, " \n");
+            if (memmem(line, len, "Kinect", 6)) {
+                snprintf(specs[n], 128, "%.*s", (int)(k < 127 ? k : 127), line);
+                break;
+            }
+            line += len + (line[len] == '\n');
+        }
+        n++;
     }
     return n;
 }

@@ -203,8 +203,8 @@ int capture_open_device(const capture_env_t *env, const char *spec, const captur
 int capture_list_devices(const capture_env_t *env, char *buf, size_t bufsz);
 
 /* The default live set-up when no device is named: the first Kinect, else the first V4L2
- * camera; plus the default microphone when a capture card exists. Specs into specs[0..max),
- * returns the count (0: nothing found). */
+ * camera; plus a microphone when a capture card exists (a card named Kinect, else
+ * alsa:default). Specs into specs[0..max), returns the count (0: nothing found). */
 int capture_default_devices(const capture_env_t *env, char (*specs)[128], int max);
 
 /* Internal: the backends (v4l2.c, alsa.c, kinect.c), called by the dispatch above. */

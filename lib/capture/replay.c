@@ -246,15 +246,19 @@ int capture_open_media(const char *path, int want_video, int want_audio,
     }
     sh->m = m;
     snprintf(sh->path, sizeof sh->path, "%s", path);
-    int n = 0;
+    /* This function holds a reference while it builds the sources, so that a source closed on
+     * failure never frees the demuxer under it. */
+    sh->refs = 1;
+    int n = 0, ok = 1;
     long chunk = opts && opts->audio_chunk > 0 ? opts->audio_chunk : 160;
     double fov = opts ? opts->fov_deg : 60.0;
-    for (int k = 0; k < 2; k++) {
+    for (int k = 0; k < 2 && ok; k++) {
         if (!(k ? want_audio : want_video))
             continue;
         media_src_t *s = calloc(1, sizeof *s);
         if (!s || (k && !(s->buf = malloc(sizeof(float) * (size_t)chunk)))) {
             free(s);
+            ok = 0;
             break;
         }
         s->sh = sh, s->pace = realtime, s->chunk = chunk;
@@ -263,17 +267,18 @@ int capture_open_media(const char *path, int want_video, int want_audio,
         char name[4200];
         snprintf(name, sizeof name, "%s (%s)", path, k ? "audio" : "video");
         if (!(out[n] = capture_source_new(k ? &media_audio_ops : &media_video_ops, s, name)))
-            break;
-        n++;
+            ok = 0;
+        else
+            n++;
     }
-    if (n != (want_video != 0) + (want_audio != 0)) {
+    if (!ok)
         while (n > 0)
             capture_close(out[--n]);
-        if (!sh->refs) {
-            media_close(m);
-            free(sh);
-        }
-        return err_fail(err, errsz, CAPTURE_ENOMEM, "out of memory");
+    if (--sh->refs == 0) {
+        media_close(sh->m);
+        free(sh);
     }
+    if (!ok)
+        return err_fail(err, errsz, CAPTURE_ENOMEM, "out of memory");
     return n;
 }

@@ -89,3 +89,13 @@ AVFACE_FAKE_DEVICES= expect_error kg_real_alsa_missing 1 "no ALSA capture device
 AVFACE_FAKE_DEVICES= expect_error kg_real_kinect_missing 1 "no Kinect( #63)? found|no Kinect #63" -- "$K" --device kinect:63
 AVFACE_FAKE_DEVICES= expect_ok kg_real_list -- "$K" --list
 check kg_real_list_lines test "$(wc -l <"$T/out")" -ge 1
+
+# Stopped by SIGTERM (or Ctrl-C) mid-session: END, the recording closed, exit 0.
+AVFACE_FAKE_DEVICES='v4l2,alsa' "$K" --size 16x16 --record "$T/term" >"$T/term.frames" 2>"$T/term.err" &
+kpid=$!
+for i in $(seq 100); do [ -s "$T/term.frames" ] && break; sleep 0.1; done  # capturing
+kill -TERM "$kpid"
+wait "$kpid"
+check kg_sigterm_exit test $? -eq 0 -a ! -s "$T/term.err"
+check kg_sigterm_end bash -c "\"$FC\" --count \"$T/term.frames\" | grep -q '^END 1$'"
+check kg_sigterm_recording_replays bash -c "\"$K\" --replay \"$T/term\" | \"$FC\" --count | grep -q '^COLOR [1-9]'"

@@ -179,7 +179,7 @@ static void test_fake_alsa_samples_and_default(void)
     CHECK(capture_env_fake("v4l2:mjpeg,alsa", &env, err, sizeof err) == 0);
     CHECK(capture_default_devices(&env, specs, 4) == 2);
     CHECK(!strcmp(specs[0], "v4l2:/dev/video0"));
-    CHECK(!strcmp(specs[1], "alsa:hw:0"));
+    CHECK(!strcmp(specs[1], "alsa:default"));
     capture_opts_t o = {0, 0, 0, 0, 160};
     capture_source_t *s;
     CHECK(capture_open_device(&env, specs[1], &o, &s, err, sizeof err) == 0);
