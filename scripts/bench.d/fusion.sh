@@ -4,14 +4,20 @@
 # as rendered and colour-only as a webcam delivers it (H.264), scored by bin/aveval against
 # the takes' ground truth per segment (all, clear, occluded, silent, extreme pose).
 # Lines (one JSON object each):
-#   fusion-mode      per camera x mode (fused greedy, fused DP, audio-only, visual-only,
-#                    visual KNN, naive blending, full search), frame-weighted over the takes,
-#                    per segment: Avd (cm), Cor
+#   fusion-mode      per camera x mode (lipregress's defaults = greedy + KNN mean of 10 +
+#                    20 ms smoothing; the paper's greedy, DP and full search; audio-only with
+#                    both; visual-only, visual KNN, naive blending), frame-weighted over the
+#                    takes, per segment: Avd (cm), Cor
 #   fusion-take      the same per take (fused greedy and visual-only)
 #   fusion-acoustic  Table 2: fused greedy with the causal vs the two-sided acoustic model
 #   fusion-speed     lipregress ms per frame at the database's N, KD-trees vs full search;
 #                    the whole pipeline's frames/s on a 640x480 colour take
 #   fusion-grid      the real GRID clips: audio-only vs visual-only lip opening, Pearson r
+#   fusion-audio     why audio-only is weak (RGB-D takes, MOUTH frames scored directly):
+#                    the real PSPP against oracle PSPP made from the take's true phones (one-hot
+#                    phone state, each phone split in thirds), the same with the silent frames'
+#                    truth pasted in (what audio cannot see), and the lag of the best
+#                    cross-correlation of the audio-only lip opening with the true one
 # Needs build/avdb/default.avdb (made here by `make avdb` when missing, a few minutes) and the
 # MediaPipe models. About 10 minutes here on 2 cores after the takes exist (first run: +4 min).
 set -euo pipefail
@@ -20,7 +26,8 @@ cd "$root"
 export OPENBLAS_NUM_THREADS=1
 B=${BIN:-bin}
 db=build/avdb/default.avdb
-[ -s "$db" ] || make -s avdb >&2
+# (re)builds it when missing or made with another acoustic/face model; quick when up to date
+scripts/build-avdb >&2
 [ -s build/models/face_landmark.tflite ] || ls build/models/*.tflite >/dev/null 2>&1 ||
     { echo '{"name":"fusion","error":"no MediaPipe models (scripts/fetch-face-models)"}'; exit 0; }
 W=build/bench/fusion
@@ -39,14 +46,14 @@ front() {
     "${src[@]}" | "$B/facemark" | "$B/mlfit" "${fit[@]}" --drop-input | "$B/plp-extract" |
         "$B/dnn-pspp" --model "$model"
 }
-# greedy/dp/full-search: the paper's Sec. 5.3 exactly; greedy-avg10: the greedy path with the
-# output averaged over the 10 best candidates of Eq. 3 (lipregress --average 10, chosen on the
-# `tune` take, not on these).
-modes=(greedy greedy-avg10 dp audio-only audio-only-avg10 visual-only visual-knn blend full-search)
+# default: lipregress as shipped (greedy, output = mean of the 10 best candidates of Eq. 3,
+# 20 ms causal smoothing: chosen on the `tune` take, not on these); paper/dp/full-search: Sec.
+# 5.3 exactly (--paper); audio-only with the defaults and as the paper.
+modes=(default paper dp audio-only audio-only-paper visual-only visual-knn blend full-search)
 mode_opts() {
     case $1 in
-    greedy) ;; greedy-avg10) echo --average 10 ;; audio-only-avg10) echo --audio-only --average 10 ;;
-    dp) echo --dp ;; full-search) echo --full-search ;; *) echo "--$1" ;;
+    default) ;; paper) echo --paper ;; audio-only-paper) echo --audio-only --paper ;;
+    dp) echo --dp ;; full-search) echo --full-search --paper ;; *) echo "--$1" ;;
     esac
 }
 for t in "${takes[@]}"; do
@@ -64,7 +71,7 @@ for t in "${takes[@]}"; do
     done
     # Table 2: the same fused pipeline with the two-sided (+-5 frames lookahead) acoustic model.
     front "$t" rgbd data/acoustic-two-sided.model >"$W/$t-rgbd-2s.front"
-    "$B/lipregress" <"$W/$t-rgbd-2s.front" | "$B/compose" |
+    "$B/lipregress" --paper <"$W/$t-rgbd-2s.front" | "$B/compose" |
         "$B/aveval" --truth "build/bench/takes/$t/truth.frames" --recording "build/bench/takes/$t" \
             --json >"$W/$t-rgbd-twosided.json"
 done
@@ -106,10 +113,87 @@ if [ -n "$shared" ]; then
     done
 fi
 
+# Why audio-only is weak: oracle PSPP from the true phones, the silent frames' truth pasted
+# in, and the audio/mouth lag (MOUTH frames at 100 Hz from PSPP-only streams, scored directly).
+cat >"$W/audio-diag.py" <<'PYEOF'
+import bisect, json, struct, subprocess, sys
+sys.path.insert(0, "tests")
+from frames import frame, end
+def frames_json(path, only=None):
+    cmd = [sys.argv[2] + "/framecat", "--json"] + (["--only", only] if only else [])
+    out = subprocess.run(cmd, stdin=open(path, "rb"), capture_output=True, text=True).stdout
+    return [json.loads(l) for l in out.splitlines()]
+mode, bindir, truth = sys.argv[1:4]
+T = frames_json(truth)
+labels = [(j["t_us"], j["t_us"] + j["duration_us"], j["name"]) for j in T if j["type"] == "LABEL"]
+faces = [j for j in T if j["type"] == "FACE"]
+ft = [j["t_us"] for j in faces]
+def label_at(t):
+    for s, e, n in labels:
+        if s <= t < e:
+            return s, e, n
+    return None
+out = sys.stdout.buffer
+if mode == "oracle":  # oracle PSPP at the real PSPP frames' times
+    pspp, classes = sys.argv[4], [l.strip() for l in open(sys.argv[5]) if l.strip()]
+    idx = {c: i for i, c in enumerate(classes)}
+    ts = [j["t_us"] for j in frames_json(pspp, "PSPP")]
+    for seq, t in enumerate(ts):
+        lab = label_at(t)
+        name = "sil_2"
+        if lab:
+            s, e, n = lab
+            name = "%s_%d" % (n, 1 + min(2, int(3 * (t - s) / max(1, e - s))))
+        p = [0.0] * len(classes)
+        p[idx.get(name, idx["sil_2"])] = 1.0
+        sil = float(name.startswith("sil_"))
+        out.write(frame("PSPP", seq, t, struct.pack("<fI", sil, len(p)) + struct.pack("<%df" % len(p), *p)))
+    out.write(frame("END", len(ts), ts[-1], end(len(ts))))
+elif mode == "paste-silent":  # MOUTH frames with the truth's w on frames inside a sil label
+    M = frames_json(sys.argv[4], "MOUTH")
+    for seq, j in enumerate(M):
+        w = j["w_mouth"]
+        lab = label_at(j["t_us"])
+        if lab and lab[2] == "sil":
+            w = faces[max(0, bisect.bisect_right(ft, j["t_us"]) - 1)]["w_exp"]
+        out.write(frame("MOUTH", seq, j["t_us"], struct.pack("<fffII", j["c_audio"], j["c_visual"],
+                        j["beta"], j["source"], len(w)) + struct.pack("<%df" % len(w), *w)))
+    out.write(frame("END", len(M), M[-1]["t_us"], end(len(M))))
+elif mode == "lag":  # lag (10 ms frames) of the best correlation of estimated vs true opening
+    import csv, math
+    rows = list(csv.DictReader(open(sys.argv[4])))
+    a = [float(r["open_true_cm"]) for r in rows]; b = [float(r["open_est_cm"]) for r in rows]
+    def r_at(l):
+        x, y = (a[:len(a) - l], b[l:]) if l >= 0 else (a[-l:], b[:len(b) + l])
+        mx, my = sum(x) / len(x), sum(y) / len(y)
+        sxy = sum((u - mx) * (v - my) for u, v in zip(x, y))
+        sxx = sum((u - mx) ** 2 for u in x); syy = sum((v - my) ** 2 for v in y)
+        return sxy / math.sqrt(sxx * syy) if sxx > 0 and syy > 0 else 0.0
+    best = max(range(-20, 21), key=r_at)
+    print(json.dumps({"lag_frames": best, "r_at_lag": round(r_at(best), 3), "r_at_0": round(r_at(0), 3)}))
+PYEOF
+"$B/dnn-pspp" --classes >"$W/classes.txt"
+for t in "${takes[@]}"; do
+    truth=build/bench/takes/$t/truth.frames
+    "$B/framecat" --only PSPP,END <"$W/$t-rgbd.front" >"$W/$t.pspp"
+    python3 "$W/audio-diag.py" oracle "$B" "$truth" "$W/$t.pspp" "$W/classes.txt" >"$W/$t.oracle"
+    for src in pspp oracle; do
+        for cfg in paper default; do
+            o=(); [ $cfg = paper ] && o=(--paper)
+            "$B/lipregress" --audio-only "${o[@]}" <"$W/$t.$src" >"$W/$t-$src-$cfg.mouth"
+            "$B/aveval" --type mouth --truth "$truth" --json --csv "$W/$t-$src-$cfg.csv" \
+                <"$W/$t-$src-$cfg.mouth" >"$W/$t-diag-$src-$cfg.json"
+        done
+    done
+    python3 "$W/audio-diag.py" paste-silent "$B" "$truth" "$W/$t-pspp-default.mouth" |
+        "$B/aveval" --type mouth --truth "$truth" --json >"$W/$t-diag-pspp-default-silent-truth.json"
+    python3 "$W/audio-diag.py" lag "$B" "$truth" "$W/$t-pspp-default.csv" >"$W/$t-diag-lag.json"
+done
+
 python3 - "$W" "${takes[@]}" <<'EOF'
 import json, re, sys
 W, takes = sys.argv[1], sys.argv[2:]
-modes = ["greedy", "greedy-avg10", "dp", "audio-only", "audio-only-avg10", "visual-only", "visual-knn", "blend", "full-search"]
+modes = ["default", "paper", "dp", "audio-only", "audio-only-paper", "visual-only", "visual-knn", "blend", "full-search"]
 def load(path):
     out = {}
     try:
@@ -148,11 +232,11 @@ for cam in ("rgbd", "colour"):
                           "segments": p, "lipregress_ms_per_frame": round(max(ms), 3) if ms else None,
                           "AvE": round(sum(ave) / len(ave), 4) if ave else None}))
     for t in takes:
-        for m in ("greedy", "greedy-avg10", "visual-only", "audio-only"):
+        for m in ("default", "paper", "visual-only", "audio-only"):
             print(json.dumps({"name": "fusion-take", "take": t, "camera": cam, "mode": m,
                               "segments": load(f"{W}/{t}-{cam}-{m}.json")}))
 print(json.dumps({"name": "fusion-acoustic", "camera": "rgbd",
-                  "causal": pool([load(f"{W}/{t}-rgbd-greedy.json") for t in takes]).get("all"),
+                  "causal": pool([load(f"{W}/{t}-rgbd-paper.json") for t in takes]).get("all"),
                   "two_sided": pool([load(f"{W}/{t}-rgbd-twosided.json") for t in takes]).get("all")}))
 s0, s1, s2, s3, s4 = map(float, open(f"{W}/pipeline.time").read().split())
 counts = dict(l.split() for l in open(f"{W}/pipeline.count") if l.strip())
@@ -162,8 +246,16 @@ print(json.dumps({"name": "fusion-speed", "pipeline_frames": faces,
                   "pipeline_frames_per_s_fig2_order": round(faces / (s2 - s1), 1),
                   "startup_s": round(s4 - s3, 2),
                   "pipeline_frames_per_s_after_startup": round(faces / max(1e-3, (s1 - s0) - (s4 - s3)), 1),
-                  "lipregress_ms_greedy": stats(f"{W}/awb-hand-colour-greedy.stats")[0],
+                  "lipregress_ms_default": stats(f"{W}/awb-hand-colour-default.stats")[0],
+                  "lipregress_ms_paper": stats(f"{W}/awb-hand-colour-paper.stats")[0],
                   "lipregress_ms_full_search": stats(f"{W}/awb-hand-colour-full-search.stats")[0]}))
+diag = {"name": "fusion-audio", "camera": "rgbd", "note": "audio-only MOUTH at 100 Hz scored directly"}
+for src in ("pspp", "oracle"):
+    for cfg in ("paper", "default"):
+        diag[f"{src}_{cfg}"] = pool([load(f"{W}/{t}-diag-{src}-{cfg}.json") for t in takes]).get("all")
+diag["pspp_default_silent_truth"] = pool([load(f"{W}/{t}-diag-pspp-default-silent-truth.json") for t in takes]).get("all")
+diag["lag"] = {t: json.loads(open(f"{W}/{t}-diag-lag.json").read()) for t in takes}
+print(json.dumps(diag))
 for c in (l.strip() for l in open(f"{W}/grid.list")):
     print(json.dumps({"name": "fusion-grid", "clip": c, "audio_vs_visual": load(f"{W}/grid-{c}.json")}))
 EOF
