@@ -148,6 +148,21 @@ check info_sentence grep -q "^  sess/000 frames 0\.\." "$T/out"
 check info_sentence2 grep -q "^  sess/001 frames " "$T/out"
 check info_notes grep -q "^face_model .*size [0-9]* crc32 [0-9a-f]*" "$T/out"
 check info_note_given grep -q "^note test run" "$T/out"
+# head_crc32: CRC-32 of all but the last 4 bytes (models end in their own CRC-32, so their
+# whole-file CRC is the residue 2144df1c whatever the model), computed here independently
+check info_head_crc python3 - "$T/out" <<'PYEOF'
+import re, sys, zlib
+seen = 0
+for line in open(sys.argv[1]):
+    m = re.match(r"^(face|acoustic)_model (\S+) size (\d+) crc32 ([0-9a-f]{8}) head_crc32 ([0-9a-f]{8})", line)
+    if m:
+        data = open(m.group(2), "rb").read()
+        assert int(m.group(3)) == len(data)
+        assert m.group(4) == "%08x" % (zlib.crc32(data) & 0xffffffff), line
+        assert m.group(5) == "%08x" % (zlib.crc32(data[:-4]) & 0xffffffff), line
+        seen += 1
+assert seen >= 1, "no model line with head_crc32"
+PYEOF
 
 # --sentences: two named ranges, frames outside dropped
 printf '# start end name\n0.5 2.0 first\n2.5 4.0 second\n' >"$T/sent.txt"
