@@ -42,6 +42,15 @@ static inline const char *check_shared_path(const char *rel, char *buf, size_t n
     return access(buf, F_OK) == 0 ? buf : NULL;
 }
 
+/* The path of rel under the checkout ($AVFACE_ROOT, exported by tests/run; else the current
+ * directory) in buf; returns buf. For the committed data (data/face.model, build/models). */
+static inline const char *check_root_path(const char *rel, char *buf, size_t n)
+{
+    const char *root = getenv("AVFACE_ROOT");
+    snprintf(buf, n, "%s/%s", root && *root ? root : ".", rel);
+    return buf;
+}
+
 #define CHECK(cond)                                                                          \
     do {                                                                                     \
         if (!(cond)) {                                                                       \

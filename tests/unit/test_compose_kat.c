@@ -17,11 +17,9 @@ static int mouth_or_jaw(const char *name)
 
 static void test_prior_stationarity(void)
 {
-    const char *root = getenv("AVFACE_ROOT");
     char path[1024], err[256];
-    snprintf(path, sizeof path, "%s/data/face.model", root ? root : ".");
     ml_model_t *m;
-    if (ml_load(path, &m, err, sizeof err))
+    if (ml_load(check_root_path("data/face.model", path, sizeof path), &m, err, sizeof err))
         SKIP("no face model: %s", err);
     const double p = 0.05;
     compose_t *c = compose_new(m, NULL, ML_REGION_MOUTH, NULL, p, err, sizeof err);

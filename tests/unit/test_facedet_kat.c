@@ -18,24 +18,17 @@
 
 static char err[1024];
 
-static const char *in_root(const char *rel)
-{
-    static char p[4][1024];
-    static int k;
-    const char *r = getenv("AVFACE_ROOT");
-    k = (k + 1) % 4;
-    snprintf(p[k], sizeof p[k], "%s/%s", r ? r : ".", rel);
-    return p[k];
-}
+static char pdet[1024], pmesh[1024], pmodel[1024];
 
 static void test_keypoints_on_rendered_landmarks(void)
 {
-    const char *det = in_root("build/models/face_detection_short_range.tflite");
-    const char *mesh = in_root("build/models/face_landmark.tflite");
+    const char *det = check_root_path("build/models/face_detection_short_range.tflite", pdet,
+                                      sizeof pdet);
+    const char *mesh = check_root_path("build/models/face_landmark.tflite", pmesh, sizeof pmesh);
     if (access(det, R_OK) || access(mesh, R_OK))
         SKIP("no face models in build/models (scripts/fetch-face-models)");
     ml_model_t *m;
-    if (ml_load(in_root("data/face.model"), &m, err, sizeof err))
+    if (ml_load(check_root_path("data/face.model", pmodel, sizeof pmodel), &m, err, sizeof err))
         SKIP("no face model: %s", err);
     facedet_t *fd;
     CHECK(facedet_open(det, mesh, &fd, err, sizeof err) == 0);

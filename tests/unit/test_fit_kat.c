@@ -196,10 +196,8 @@ static void test_cv_absolute_colour_only(void)
 
 int main(void)
 {
-    const char *root = getenv("AVFACE_ROOT");
     char path[1024], err[256];
-    snprintf(path, sizeof path, "%s/data/face.model", root ? root : ".");
-    if (ml_load(path, &model, err, sizeof err)) {
+    if (ml_load(check_root_path("data/face.model", path, sizeof path), &model, err, sizeof err)) {
         printf("SKIP test_fit_kat: no face model (%s)\n", err);
         return 0;
     }

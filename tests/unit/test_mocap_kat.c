@@ -23,11 +23,9 @@ static void rot_x90(const double *p, double *q) /* (x, y, z) -> (x, -z, y) */
 
 static void test_deformation_rotation_equivariant(void)
 {
-    const char *root = getenv("AVFACE_ROOT");
     char path[1024], err[256];
-    snprintf(path, sizeof path, "%s/data/face.model", root ? root : ".");
     ml_model_t *m;
-    if (ml_load(path, &m, err, sizeof err))
+    if (ml_load(check_root_path("data/face.model", path, sizeof path), &m, err, sizeof err))
         SKIP("no face model: %s", err);
     uint32_t nv = ml_n_vertices(m), nl;
     const uint32_t *lm = ml_landmarks(m, &nl);
