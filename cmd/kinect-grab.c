@@ -262,6 +262,8 @@ static void rec_close(recorder_t *r)
     rec_flush_color(r, NULL);
     rec_check(r, recording_writer_close(r->w, err, sizeof err), err);
     r->w = NULL;
+    free(r->rgb);
+    r->rgb = NULL, r->rgb_cap = 0;
     if (r->skipped_depth)
         cli_warn("--record %s: %ld DEPTH frames without a COLOR frame of the same time were "
                  "not recorded (a recording pairs them per video.txt line)", r->dir,

@@ -179,7 +179,8 @@ typedef struct {
 } capture_opts_t;
 
 /* Replay a recording directory (lib/recording): a video source (COLOR and DEPTH) and an audio
- * source, either may be skipped (want_*). Writes up to 2 sources into out, returns how many
+ * source, either may be skipped (want_*); without audio.wav (a camera recorded alone) only
+ * the video source when video is wanted. Writes up to 2 sources into out, returns how many
  * (>= 0) or < 0 with err. realtime: pace items to the clock. */
 int capture_open_recording(const char *dir, int want_video, int want_audio, long audio_chunk,
                            const capture_clock_t *realtime, capture_source_t **out, char *err,

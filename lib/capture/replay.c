@@ -87,6 +87,9 @@ int capture_open_recording(const char *dir, int want_video, int want_audio, long
     int n = 0;
     if (audio_chunk <= 0)
         audio_chunk = 160;
+    /* A recording of a camera alone (no audio.wav) replays its video when video is wanted. */
+    if (want_video && want_audio && !recording_has_audio(dir))
+        want_audio = 0;
     for (int k = 0; k < 2; k++) {
         if (!(k ? want_audio : want_video))
             continue;

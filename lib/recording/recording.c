@@ -409,6 +409,14 @@ void recording_close(recording_t *r)
     free(r);
 }
 
+int recording_has_audio(const char *dir)
+{
+    char path[PATH_MAX + 32];
+    struct stat sb;
+    snprintf(path, sizeof path, "%s/audio.wav", dir);
+    return lstat(path, &sb) == 0 || errno != ENOENT;
+}
+
 const image_intrinsics_t *recording_intrinsics(const recording_t *r) { return &r->intr; }
 
 int recording_peek_video(const recording_t *r, int64_t *t_us)
@@ -505,7 +513,7 @@ long recording_next_audio(recording_t *r, float *out, size_t max, int64_t *t_us,
 struct recording_writer {
     char dir[PATH_MAX];
     image_intrinsics_t intr;
-    int video, made_color, made_depth, replace;
+    int video, made_color, made_depth, replace, with_audio;
     FILE *list, *atxt;
     SNDFILE *wav;
     long next_index;
@@ -605,30 +613,22 @@ recording_writer_t *recording_writer_open(const char *dir, const image_intrinsic
             unlink(path);
         }
     }
+    if (!w->replace) {
+        /* refused now, not at the first frame of a stream that is already being written */
+        static const char *const ours[] = {"video.txt", "camera.json", "audio.txt", "audio.wav"};
+        for (size_t i = 0; i < sizeof ours / sizeof *ours; i++) {
+            struct stat sb;
+            snprintf(path, sizeof path, "%s/%s", dir, ours[i]);
+            if (!lstat(path, &sb)) {
+                err_set(err, errsz, "'%s' exists (a recording is never overwritten: record "
+                        "into a new directory)", path);
+                goto fail;
+            }
+        }
+    }
+    w->with_audio = with_audio;
     if (intr && recording_writer_camera(w, intr, err, errsz))
         goto fail;
-    if (with_audio) {
-        if (!(w->atxt = create_new(dir, "audio.txt", "w", err, errsz)))
-            goto fail;
-        fprintf(w->atxt, "# first_sample t_us (each AUDIO chunk as captured)\n");
-        fflush(w->atxt);
-        snprintf(path, sizeof path, "%s/audio.wav", dir);
-        int fd = open(path, O_RDWR | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0666);
-        if (fd < 0) {
-            err_set(err, errsz, "cannot create '%s': %s", path, strerror(errno));
-            goto fail;
-        }
-        SF_INFO info = {0};
-        info.samplerate = AUDIO_PIPE_RATE, info.channels = 1;
-        info.format = SF_FORMAT_WAV | SF_FORMAT_PCM_16;
-        w->wav = sf_open_fd(fd, SFM_WRITE, &info, SF_TRUE);
-        if (!w->wav) {
-            close(fd);
-            err_set(err, errsz, "cannot write '%s': %s", path, sf_strerror(NULL));
-            goto fail;
-        }
-        sf_command(w->wav, SFC_SET_UPDATE_HEADER_AUTO, NULL, SF_TRUE);
-    }
     return w;
 fail:
     recording_writer_close(w, NULL, 0);
@@ -701,13 +701,45 @@ int recording_writer_video(recording_writer_t *w, int64_t t_us, const uint8_t *r
     return rc;
 }
 
+/* audio.wav and audio.txt, created at the first chunk (a session without sound has none). */
+static int start_audio(recording_writer_t *w, char *err, size_t errsz)
+{
+    const char *dir = w->dir;
+    char path[PATH_MAX + 32];
+    if (!(w->atxt = create_new(dir, "audio.txt", "w", err, errsz)))
+        return RECORDING_EIO;
+    fprintf(w->atxt, "# first_sample t_us (each AUDIO chunk as captured)\n");
+    fflush(w->atxt);
+    snprintf(path, sizeof path, "%s/audio.wav", dir);
+    int fd = open(path, O_RDWR | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0666);
+    if (fd < 0)
+        return err_fail(err, errsz, RECORDING_EIO, "cannot create '%s': %s", path,
+                        strerror(errno));
+    SF_INFO info = {0};
+    info.samplerate = AUDIO_PIPE_RATE, info.channels = 1;
+    info.format = SF_FORMAT_WAV | SF_FORMAT_PCM_16;
+    w->wav = sf_open_fd(fd, SFM_WRITE, &info, SF_TRUE);
+    if (!w->wav) {
+        close(fd);
+        return err_fail(err, errsz, RECORDING_EIO, "cannot write '%s': %s", path,
+                        sf_strerror(NULL));
+    }
+    sf_command(w->wav, SFC_SET_UPDATE_HEADER_AUTO, NULL, SF_TRUE);
+    return RECORDING_OK;
+}
+
 int recording_writer_audio(recording_writer_t *w, int64_t t_us, const float *x, size_t n,
                            char *err, size_t errsz)
 {
-    if (!w->wav)
+    if (!w->with_audio)
         return err_fail(err, errsz, RECORDING_EARG, "the recording has no audio");
     if (!n)
         return RECORDING_OK;
+    if (!w->wav) {
+        int rc = start_audio(w, err, errsz);
+        if (rc)
+            return rc;
+    }
     if (t_us < 0 || (w->a_have_prev && t_us < w->a_t_prev))
         return err_fail(err, errsz, RECORDING_EORDER, "audio chunk at %lld us is before the "
                         "previous one (%lld us) or negative", (long long)t_us,

@@ -52,13 +52,17 @@ typedef struct {
 } recording_video_t;
 
 /* Open recording directory dir for the streams in flags (RECORDING_VIDEO: camera.json and
- * video.txt, whose first entry is checked now so an unrendered recording fails before any
- * output; RECORDING_AUDIO: audio.wav, and audio.txt when present). audio_chunk: samples per
+ * video.txt, all of whose entries and image headers are checked now so that a bad or
+ * unrendered recording fails before any output; RECORDING_AUDIO: audio.wav, and audio.txt when
+ * present). audio_chunk: samples per
  * chunk without audio.txt. NULL on failure with the reason in err (naming the file and what
  * to do). */
 recording_t *recording_open(const char *dir, unsigned flags, long audio_chunk, char *err,
                             size_t errsz);
 void recording_close(recording_t *r);
+
+/* Whether dir holds a sound track (audio.wav exists; it may still be unreadable). */
+int recording_has_audio(const char *dir);
 
 /* The camera.json intrinsics (zeros when video was not opened). */
 const image_intrinsics_t *recording_intrinsics(const recording_t *r);
@@ -103,8 +107,8 @@ int64_t recording_add_sat(int64_t a, int64_t b);
 typedef struct recording_writer recording_writer_t;
 
 /* Create (or reuse) directory dir and start a recording: camera.json from intr and an empty
- * video.txt when intr is not NULL; audio.wav (16 kHz mono 16-bit) and audio.txt when flags has
- * RECORDING_AUDIO. Without RECORDING_REPLACE a dir that already holds those files is refused
+ * video.txt when intr is not NULL; with RECORDING_AUDIO in flags, audio.wav (16 kHz mono
+ * 16-bit) and audio.txt from the first audio chunk on (a session without sound has neither). Without RECORDING_REPLACE a dir that already holds those files is refused
  * (a recording is never overwritten by accident); with it they are removed first (avsynth
  * regenerating a synthetic take). Files are never written through a symlink, and a symlink
  * at dir is refused. NULL on failure with the reason in err. */

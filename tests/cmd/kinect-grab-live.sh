@@ -33,6 +33,7 @@ check kg_record_layout test -s "$T/rec/camera.json" -a -s "$T/rec/video.txt" -a 
 check kg_record_replays_exactly cmp -s "$T/live.frames" "$T/replay.frames"
 AVFACE_FAKE_DEVICES='v4l2:mjpeg' "$K" --device /dev/video0 --size 320x240 --duration 0.5 --record "$T/cam" >"$T/cam.frames"
 check kg_record_no_depth grep -q "^0 [0-9]* color/000000.png -$" "$T/cam/video.txt"
+check kg_record_no_sound test ! -e "$T/cam/audio.wav" -a ! -e "$T/cam/audio.txt"
 "$K" --replay "$T/cam" >"$T/camr.frames"
 check kg_record_webcam_exactly cmp -s "$T/cam.frames" "$T/camr.frames"
 AVFACE_FAKE_DEVICES='kinect' expect_error kg_record_no_overwrite 1 "never overwritten" -- "$K" --duration 0.2 --record "$T/rec"

@@ -66,10 +66,13 @@ chunk = struct.pack(">I", 13) + b"IHDR" + ihdr + struct.pack(">I", zlib.crc32(b"
 open(sys.argv[1], "wb").write(b"\x89PNG\r\n\x1a\n" + chunk + b"\0\0\0\0IDAT")
 PY
 fresh huge; cp "$T/huge.png" "$T/huge/color/000002.png"
+# (No address-space limit under AddressSanitizer, whose shadow memory needs terabytes of it.)
+limit="ulimit -v 2000000;"
+ldd "$K" 2>/dev/null | grep -q libasan && limit=
 expect_error kgr_huge_png 1 "000002.png' is 20000x20000, over the 64 MiB frame limit" -- \
-    bash -c "ulimit -v 2000000; exec \"$K\" --replay \"$T/huge\""
+    bash -c "$limit exec \"$K\" --replay \"$T/huge\""
 fresh hugecam; echo '{"width":20000,"height":20000,"fx":500,"fy":500,"cx":10000,"cy":10000}' >"$T/hugecam/camera.json"
-expect_error kgr_huge_camera 1 "20000x20000 is over the 64 MiB frame limit" -- "$K" --replay "$T/hugecam"
+expect_error kgr_huge_camera 1 "20000x20000.* over the.* 64 MiB frame" -- "$K" --replay "$T/hugecam"
 fresh text; echo "not an image" >"$T/text/depth/000001.exr"
 expect_error kgr_not_image 1 "is neither a PNG nor an OpenEXR image" -- "$K" --replay "$T/text"
 # An EXR where the PNG should be: the colour reader wants a PNG-sized image, header first.
