@@ -20,7 +20,11 @@
 # Targets: issue 14 (RGB-D): clear Avd <= 0.18 cm, Cor >= 0.65, c^v >= 0.7 clear and <= 0.3
 # occluded, AUC >= 0.97, covered Avd no worse than a neutral face's (<= 0.40 cm), <= 2.5 ms;
 # issue 10 (colour-only): clear Avd <= 0.20 cm, Cor >= 0.6, c^v >= 0.7 clear, <= 0.3
-# occluded, AUC >= 0.95. Skips (one JSON line) without the face models or ffmpeg.
+# occluded, AUC >= 0.95. Then the same figures (fit-take-NAME-MODE; no "covered" part) on the
+# fusion benchmarks' three held-out takes (scripts/make-take awb-hand, cathy-box, awb-far),
+# and on the real GRID clips (fit-grid: tracked frames, mean c^v, target >= 0.7, and the
+# Pearson r of the fitted lip opening with the detector's inner-lip gap: does the fitted mouth
+# follow the real one). Skips (one JSON line) without the face models or ffmpeg.
 set -euo pipefail
 cd "${AVFACE_ROOT:-$(cd "$(dirname "$0")/../.." && pwd)}"
 export AVFACE_ROOT=$PWD
