@@ -1,6 +1,7 @@
 #include "cli.h"
 
 #include <cblas.h>
+#include <stdint.h>
 #include <errno.h>
 #include <math.h>
 #include <stdarg.h>
@@ -11,11 +12,63 @@
 #include <limits.h>
 #include <unistd.h>
 
+#include "frame/schema.h"
+
 static const char *g_prog = "avface";
+
+/* The stage log (cli.h, AVFACE_STAGE_LOG): one file per process, written through a large stdio
+ * buffer and closed at exit, so a frame costs one clock_gettime and one fprintf. */
+static FILE *g_log;
+static int64_t g_log_key_t = INT64_MIN; /* t_us of the frame whose results the next flush writes */
+static const char *g_log_key_type = "-";
+static char g_log_key_num[16];
+static uint64_t g_log_written;
+
+static long long now_us(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (long long)ts.tv_sec * 1000000LL + ts.tv_nsec / 1000;
+}
+
+static void log_close(void)
+{
+    if (g_log)
+        fclose(g_log);
+    g_log = NULL;
+}
+
+static void log_open(void)
+{
+    const char *dir = getenv("AVFACE_STAGE_LOG");
+    if (!dir || !*dir)
+        return;
+    char path[PATH_MAX];
+    snprintf(path, sizeof path, "%s/%s.%ld.log", dir, g_prog, (long)getpid());
+    g_log = fopen(path, "w");
+    if (!g_log) {
+        cli_warn("cannot write the stage log '%s': %s (AVFACE_STAGE_LOG names an existing "
+                 "directory); carrying on without it", path, strerror(errno));
+        return;
+    }
+    setvbuf(g_log, NULL, _IOFBF, 1 << 20);
+    fprintf(g_log, "# %s %ld\n", g_prog, (long)getpid());
+    atexit(log_close);
+}
+
+static const char *type_name(uint16_t type)
+{
+    const schema_type_t *s = schema_by_type(type);
+    if (s)
+        return s->name;
+    snprintf(g_log_key_num, sizeof g_log_key_num, "%u", type);
+    return g_log_key_num;
+}
 
 void cli_init(const char *prog)
 {
     g_prog = prog;
+    log_open();
     /* One BLAS thread per program: a pipeline already runs its stages in parallel processes,
      * and OpenBLAS's worker threads spin (sched_yield) on small products, which cost avsynth
      * a fifth of its time. A program that wants more (training) raises it after cli_init. */
@@ -123,20 +176,43 @@ void cli_check_write(frame_writer_t *w, int rc, const char *what)
     cli_die(EXIT_RUNTIME, "cannot write %s: %s", what, frame_writer_error(w));
 }
 
-void cli_flush(frame_writer_t *w) { cli_check_write(w, frame_writer_flush(w), "output"); }
+void cli_flush(frame_writer_t *w)
+{
+    /* Stamped before the write: when the results were ready (a full pipe may block it). */
+    long long t = g_log ? now_us() : 0;
+    cli_check_write(w, frame_writer_flush(w), "output");
+    if (g_log) {
+        uint64_t n = frame_writer_count(w);
+        if (n > g_log_written)
+            fprintf(g_log, "f %s %lld %lld %llu\n", g_log_key_type, (long long)g_log_key_t, t,
+                    (unsigned long long)(n - g_log_written));
+        g_log_written = n;
+    }
+}
 
 void cli_close_writer(frame_writer_t *w)
 {
-    int rc = frame_writer_flush(w);
-    cli_check_write(w, rc, "output");
+    cli_flush(w);
     frame_writer_close(w);
 }
 
 int cli_read(frame_reader_t *r, frame_t *f)
 {
+    static int reading;
+    if (g_log && !reading) { /* set up (models loaded): scripts/live starts the source */
+        fprintf(g_log, "ready %lld\n", now_us());
+        fflush(g_log);
+    }
+    reading = 1;
     int rc = frame_read(r, f);
-    if (rc == FRAME_OK)
+    if (rc == FRAME_OK) {
+        if (g_log) {
+            g_log_key_type = type_name(f->type);
+            g_log_key_t = f->t_us;
+            fprintf(g_log, "r %s %lld %lld\n", g_log_key_type, (long long)f->t_us, now_us());
+        }
         return 1;
+    }
     if (rc == FRAME_EOF)
         return 0;
     cli_die(EXIT_RUNTIME, "%s", frame_reader_error(r));
@@ -150,8 +226,23 @@ void cli_pace_until(long long offset_us)
         clock_gettime(CLOCK_MONOTONIC, &t0);
         started = 1;
     }
-    long long target_ns = (long long)t0.tv_sec * 1000000000LL + t0.tv_nsec + offset_us * 1000LL;
-    struct timespec ts = {(time_t)(target_ns / 1000000000LL), (long)(target_ns % 1000000000LL)};
+    if (g_log) {
+        g_log_key_type = "pace";
+        g_log_key_t = offset_us;
+    }
+    if (offset_us <= 0)
+        return;
+    /* Seconds and nanoseconds apart, saturating: offset_us * 1000 overflows int64 beyond
+     * ~106 days (issue 12); a later target than time_t holds sleeps as long as it can. */
+    long long sec = offset_us / 1000000LL;
+    long nsec = (long)(offset_us % 1000000LL) * 1000L + t0.tv_nsec;
+    if (nsec >= 1000000000L) {
+        nsec -= 1000000000L;
+        sec++;
+    }
+    struct timespec ts = {t0.tv_sec, nsec};
+    ts.tv_sec = sec > (long long)INT64_MAX - (long long)t0.tv_sec ? (time_t)INT64_MAX
+                                                                  : (time_t)(t0.tv_sec + sec);
     while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, NULL) == EINTR)
         ;
 }

@@ -9,7 +9,19 @@
 
 enum { EXIT_OK = 0, EXIT_RUNTIME = 1, EXIT_USAGE = 2 };
 
-/* Set once at the top of main (the program name used in every message). */
+/* Set once at the top of main (the program name used in every message).
+ *
+ * Stage log: when the environment has AVFACE_STAGE_LOG=DIR, cli_init opens DIR/PROG.PID.log and
+ * the frame plumbing below stamps, on the CLOCK_MONOTONIC microseconds every process shares,
+ *   "r TYPE T_US WALL_US"          each frame cli_read returns (TYPE its schema name);
+ *   "f TYPE T_US WALL_US N"        each cli_flush / cli_close_writer that wrote N >= 1 frames
+ *                                  (stamped as the flush starts),
+ *                                  keyed by the last frame read (or, in a source, the last
+ *                                  cli_pace_until offset, TYPE "pace"): when the results of
+ *                                  that input left the program;
+ * after a first line "# PROG PID", and "ready WALL_US" (written at once) when the program first
+ * asks for a frame, i.e. has loaded what it needs. scripts/live reads them for the per-stage latencies. No
+ * program needs code of its own for it; a directory that cannot be written is one warning. */
 void cli_init(const char *prog);
 const char *cli_prog(void);
 
@@ -60,7 +72,8 @@ frame_writer_t *cli_writer_open(int fd);
 int cli_read(frame_reader_t *r, frame_t *f);
 
 /* Sleep until `offset_us` after the first call (a monotonic clock): --realtime pacing of
- * sources that replay recordings at capture speed. */
+ * sources that replay recordings at capture speed. Returns at once for offsets <= 0; the
+ * arithmetic cannot overflow (an offset past what time_t holds sleeps as long as it can). */
 void cli_pace_until(long long offset_us);
 
 /* Grow a malloc'd array p of *cap elements of elem bytes to hold at least need (doubling,
