@@ -401,8 +401,9 @@ static void normalise(plp_t *p, double c[PLP_NCEPS])
     if (c[0] < p->c0_floor)
         p->c0_floor = c[0];
     double c0_mu0 = p->sum[0] / n;
-    if (p->c0_offset > 0 && p->c0_floor + p->c0_offset > c0_mu0)
-        c0_mu0 = p->c0_floor + p->c0_offset;
+    double lift = p->c0_offset * (1.0 - n / PLP_C0_FLOOR_FADE);
+    if (lift > 0 && p->c0_floor + lift > c0_mu0)
+        c0_mu0 = p->c0_floor + lift;
     for (int j = 0; j < PLP_NCEPS; j++) {
         double mu0 = j == 0 ? c0_mu0 : plp_prior_mean[j];
         double mean = (p->sum[j] + w * mu0) * inv_n;

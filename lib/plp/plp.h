@@ -25,11 +25,15 @@
  *   mean = (sum + w mu0) / (n + w),  var = (sumsq + w (var0 + mu0^2)) / (n + w) - mean^2
  * with mu0, var0 = plp_prior_mean/var[j], except that c0's mu0 is the n frames' own mean
  * (c0 moves with the input gain; only its variance has a prior) - or, with the c0 floor rule
- * (plp_set_c0_floor, D > 0), max(that mean, the lowest c0 since the stream's start + D): a
- * stream that starts with the room alone (a live microphone before anyone speaks) then
- * normalises the room below the level speech will have, instead of at it. D is the typical
- * distance from a speech window's mean c0 to its lowest (1.7 over cathy's training
- * utterances). Without it the first frames
+ * (plp_set_c0_floor, D > 0), max(that mean, the lowest c0 since the stream's start
+ * + D (1 - n / F)), F = PLP_C0_FLOOR_FADE frames (n >= F: the own mean): a stream that starts
+ * with the room alone (a live microphone before anyone speaks) then normalises the room below
+ * the level speech will have, instead of at it. It cannot tell stationary noise from speech
+ * that fills the stream from its first frame in loud noise (whose c0 range is small too):
+ * that speech is then normalised as quieter for the first second. D = 2.5 and the 1 s fade
+ * were chosen on 20 cathy test utterances and the GRID clip (lead-in called silence 88 ->
+ * 99 %, GRID's 0.5 s before the first word 54 -> 96 %; at 10 dB fan noise from the first
+ * frame 1.7 points of phone accuracy lost, where D = 1.7 without a fade lost 3.5). Without it the first frames
  * of every stream are degenerate (frame 0 is all zeros, frame 1 all +-1) and the first second
  * is normalised by a few phones' statistics; from frame W on it makes no difference.
  *
@@ -51,8 +55,9 @@
 #define PLP_MAX_NORM_WINDOW 100000  /* frames: 1000 s; bounds the ring buffer */
 #define PLP_POWER_FLOOR 1e-12       /* per FFT bin, full scale = 1.0 sample amplitude */
 #define PLP_DEFAULT_WARMUP 100     /* frames of prior at a stream's start (1 s), see above */
-#define PLP_DEFAULT_C0_FLOOR 1.7   /* D of the c0 floor rule (see above); 0 = off */
+#define PLP_DEFAULT_C0_FLOOR 2.5   /* D of the c0 floor rule (see above); 0 = off */
 #define PLP_MAX_C0_FLOOR 20.0
+#define PLP_C0_FLOOR_FADE 100.0    /* frames over which the c0 floor rule's D fades to 0 */
 #define PLP_VAR_FLOOR 1e-6          /* normalisation: variance never below (std 0.001, well under
                                        * the ~0.02 std of c12 in speech) */
 

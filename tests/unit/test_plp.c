@@ -385,8 +385,9 @@ static double warm_formula_diff(const plp_frame_t *raw, const plp_frame_t *warm,
                 ss += (double)raw[k].coeffs[j] * raw[k].coeffs[j];
             }
             double mu0 = j == 0 ? s / m : plp_prior_mean[j];
-            if (j == 0 && D > 0 && floor0 + D > mu0)
-                mu0 = floor0 + D;
+            double lift = D * (1 - m / PLP_C0_FLOOR_FADE);
+            if (j == 0 && lift > 0 && floor0 + lift > mu0)
+                mu0 = floor0 + lift;
             double mean = (s + w * mu0) / (m + w);
             double var = (ss + w * (plp_prior_var[j] + mu0 * mu0)) / (m + w) - mean * mean;
             double want = (raw[t].coeffs[j] - mean) / sqrt(var > PLP_VAR_FLOOR ? var : PLP_VAR_FLOOR);
@@ -435,7 +436,8 @@ static void test_warm_start(void)
 
 /* The c0 floor rule's purpose: a stream that starts with 1 s of steady room noise (then
  * speech) normalises that noise as quieter than speech. Without the rule the noise's c0 sits
- * at its own mean (about 0); with it, D / sd below. The speech after it is not pushed down:
+ * at its own mean (about 0); with it, well below (the lift fades over the first second). The
+ * speech after it is not pushed down:
  * its c0 averages above the noise's. Bad offsets are refused. */
 static void test_c0_floor_lead_in(void)
 {
@@ -465,7 +467,7 @@ static void test_c0_floor_lead_in(void)
     printf("  lead-in noise c0: %.2f with the floor rule, %.2f without; speech after it %.2f\n",
            m_on, m_off, sp_on);
     CHECK(fabs(m_off) < 0.3);
-    CHECK(m_on < -0.8);
+    CHECK(m_on < -0.5);
     CHECK(sp_on > m_on + 1.0);
     plp_t *p;
     CHECK(plp_open(&p, &c) == PLP_OK);
