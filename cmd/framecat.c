@@ -1,6 +1,7 @@
 /* framecat: show, validate or count a frame stream. */
+#include <errno.h>
 #include <fcntl.h>
-#include <math.h>
+#include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -16,14 +17,20 @@ static const char usage[] =
     "               payload fields of schemas/; images summarised as {n,min,max,mean}\n"
     "  --validate   read the whole stream; exit 1 with the reason at the first bad frame\n"
     "               (framing, CRC, payload not matching its schema, non-finite numbers,\n"
-    "               sequence gaps, frames after END); prints a one-line summary when good\n"
+    "               sequence gaps, no END at the end); prints a one-line summary when good.\n"
+    "               Concatenated streams (one END per utterance or file) are valid: after an\n"
+    "               END the sequence numbers may go on or start again at 0\n"
+    "  --partial    with --validate: a stream cut between two frames (no END at the end, as a\n"
+    "               program leaves when its input stopped) is valid too; the summary says so\n"
     "  --count      print 'TYPE count' per frame type, in type order\n"
     "  --only T,..  keep only frames of these types (names as in --count, e.g. FACE,END);\n"
     "               alone it writes the kept frames as a stream (renumbered), with --json\n"
     "               or --count it shows only them\n"
     "  --drop T,..  the same, keeping every type but these\n"
     "  -h, --help   this text\n"
-    "Reads stdin when FILE is absent or '-'. Streams: output follows input frame by frame.\n";
+    "Reads stdin when FILE is absent or '-'. Streams: output follows input frame by frame.\n"
+    "Input that ends without END (upstream stopped?) is shown or counted up to where it\n"
+    "stops, then reported: exit 1.\n";
 
 typedef enum { MODE_JSON, MODE_VALIDATE, MODE_COUNT, MODE_FRAMES } mode_t_;
 
@@ -31,6 +38,7 @@ typedef struct {
     mode_t_ mode;
     int mode_set;
     const char *path;
+    int partial;         /* --partial */
     int filter;          /* --only / --drop given */
     uint8_t keep[65536]; /* per frame type: 1 = shown / written */
 } options;
@@ -75,6 +83,8 @@ static options parse_cmdline(int argc, char **argv)
             o.mode = MODE_VALIDATE, o.mode_set = 1;
         } else if (!strcmp(a, "--count")) {
             o.mode = MODE_COUNT, o.mode_set = 1;
+        } else if (!strcmp(a, "--partial")) {
+            o.partial = 1;
         } else if (!strcmp(a, "--only") || !strcmp(a, "--drop")) {
             parse_type_list(&o, a, cli_need_arg(argc, argv, &i), !strcmp(a, "--only"));
         } else if (a[0] == '-' && a[1]) {
@@ -87,59 +97,28 @@ static options parse_cmdline(int argc, char **argv)
     }
     if (o.filter && o.mode == MODE_VALIDATE)
         cli_usage_error("--validate checks the whole stream: it does not take --only / --drop");
+    if (o.partial && o.mode != MODE_VALIDATE)
+        cli_usage_error("--partial goes with --validate");
     if (o.filter && !o.mode_set)
         o.mode = MODE_FRAMES;
     return o;
 }
 
-/* Every float field of a decoded payload must be finite: NaN or Inf on a pipe is a bug
- * upstream, and validation is where it should be caught. Returns the field name or NULL. */
-static const char *first_nonfinite(const schema_type_t *s, const void *obj)
+/* stdout of --json/--validate/--count is text: a reader that has gone (`framecat | head`)
+ * ends the program quietly, as for frames (cli_check_write). */
+static void text_out_check(void)
 {
-    const uint8_t *base = obj;
-    uint64_t vals[32] = {0};
-    for (int i = 0; i < s->n_fields && i < 32; i++) {
-        const schema_field_t *f = &s->fields[i];
-        uint64_t n = 1;
-        if (f->shape == 1)
-            n = f->fixed_count;
-        else if (f->shape == 2) {
-            n = f->const_factor;
-            for (int j = 0; j < f->n_factor_fields; j++)
-                n *= vals[f->factor_fields[j]];
-        }
-        const uint8_t *p = base + f->offset;
-        if (f->shape == 2)
-            memcpy(&p, base + f->offset, sizeof p);
-        if (f->shape == 0) {
-            switch (f->kind) {
-            case SK_U8: vals[i] = *(const uint8_t *)p; break;
-            case SK_U16: vals[i] = *(const uint16_t *)p; break;
-            case SK_U32: vals[i] = *(const uint32_t *)p; break;
-            case SK_U64: vals[i] = *(const uint64_t *)p; break;
-            default: break;
-            }
-        }
-        for (uint64_t e = 0; e < n; e++) {
-            if (f->kind == SK_F32) {
-                float v;
-                memcpy(&v, p + 4 * e, 4);
-                if (!isfinite(v))
-                    return f->name;
-            } else if (f->kind == SK_F64) {
-                double v;
-                memcpy(&v, p + 8 * e, 8);
-                if (!isfinite(v))
-                    return f->name;
-            }
-        }
+    if (fflush(stdout) == EOF || ferror(stdout)) {
+        if (errno == EPIPE)
+            exit(EXIT_OK);
+        cli_die(EXIT_RUNTIME, "cannot write to stdout: %s", strerror(errno));
     }
-    return NULL;
 }
 
 int main(int argc, char **argv)
 {
     cli_init("framecat");
+    signal(SIGPIPE, SIG_IGN); /* a closed stdout is EPIPE, handled in text_out_check */
     options o = parse_cmdline(argc, argv);
     int fd = 0;
     if (strcmp(o.path, "-")) {
@@ -148,13 +127,16 @@ int main(int argc, char **argv)
             cli_die(EXIT_RUNTIME, "cannot open '%s': %m", o.path);
     }
     frame_reader_t *r = cli_reader_open(fd, strcmp(o.path, "-") ? o.path : "stdin");
+    /* A stream without END is still shown/counted up to its end, then reported (below). */
+    frame_reader_allow_no_end(r);
     frame_writer_t *w = o.mode == MODE_FRAMES ? cli_writer_open(1) : NULL;
     frame_t f;
     frame_init(&f);
     uint64_t counts[65536 / 64 * 64] = {0};
     uint64_t total = 0, unknown = 0;
-    int seen_end = 0;
-    char err[256];
+    uint64_t seq_base = 0; /* total at the start of the current segment (after an END) */
+    int after_end = 0;
+    char err[512];
     char *line_buf = NULL;
     size_t line_len = 0;
     FILE *line = open_memstream(&line_buf, &line_len);
@@ -189,19 +171,18 @@ int main(int argc, char **argv)
                 printf("{\"type\":\"unknown-%u\",\"seq\":%llu,\"t_us\":%lld,\"len\":%u}\n", f.type,
                        (unsigned long long)f.seq, (long long)f.t_us, f.len);
             }
-            if (fflush(stdout) == EOF)
-                return EXIT_OK; /* reader of our stdout has gone */
+            text_out_check();
         } else if (o.mode == MODE_VALIDATE) {
-            if (seen_end)
-                cli_die(EXIT_RUNTIME, "frame %llu at byte %llu: %s after END",
-                        (unsigned long long)total, (unsigned long long)at,
-                        s ? s->name : "frame");
-            if (f.seq != total)
+            /* After an END a concatenated stream's next part may number from 0 again. */
+            if (after_end && f.seq == 0)
+                seq_base = total;
+            after_end = 0;
+            if (f.seq != total - seq_base)
                 cli_die(EXIT_RUNTIME,
                         "frame %llu at byte %llu: sequence number %llu, want %llu (a frame was "
                         "dropped or the stream spliced)",
                         (unsigned long long)total, (unsigned long long)at,
-                        (unsigned long long)f.seq, (unsigned long long)total);
+                        (unsigned long long)f.seq, (unsigned long long)(total - seq_base));
             if (!s) {
                 unknown++;
             } else {
@@ -209,24 +190,23 @@ int main(int argc, char **argv)
                 _Alignas(16) uint8_t obj[1024];
                 if (s->struct_size > sizeof obj)
                     cli_die(EXIT_RUNTIME, "internal: %s struct too large", s->name);
+                /* The codec checks layout and finiteness (schemas/README.md). */
                 if (schema_decode(s, f.payload, f.len, obj, err, sizeof err))
                     cli_die(EXIT_RUNTIME, "frame %llu at byte %llu: %s", (unsigned long long)total,
                             (unsigned long long)at, err);
-                const char *bad = first_nonfinite(s, obj);
                 schema_release(s, obj);
-                if (bad)
-                    cli_die(EXIT_RUNTIME, "frame %llu at byte %llu: %s field %s is NaN or infinite",
-                            (unsigned long long)total, (unsigned long long)at, s->name, bad);
                 if (f.type == FRAME_END)
-                    seen_end = 1;
+                    after_end = 1;
             }
         }
         total++;
     }
-    if (o.mode == MODE_VALIDATE) {
-        printf("valid: %llu frames, %llu bytes%s\n", (unsigned long long)total,
+    int no_end = frame_reader_ended_without_end(r);
+    if (o.mode == MODE_VALIDATE && (!no_end || o.partial)) {
+        printf("valid: %llu frames, %llu bytes%s%s\n", (unsigned long long)total,
                (unsigned long long)frame_reader_offset(r),
-               unknown ? " (some of unknown types, passed through unchecked)" : "");
+               unknown ? " (some of unknown types, passed through unchecked)" : "",
+               no_end ? " (no END: cut between frames)" : "");
     } else if (o.mode == MODE_COUNT) {
         for (size_t t = 0; t < sizeof counts / sizeof counts[0]; t++) {
             if (!counts[t])
@@ -238,8 +218,12 @@ int main(int argc, char **argv)
                 printf("unknown-%zu %llu\n", t, (unsigned long long)counts[t]);
         }
     }
+    text_out_check();
     if (w)
         cli_close_writer(w);
+    if (no_end && !o.partial)
+        cli_die(EXIT_RUNTIME, "%s: input ended without END (upstream stopped?) after %llu frames",
+                strcmp(o.path, "-") ? o.path : "stdin", (unsigned long long)total);
     fclose(line);
     free(line_buf);
     frame_free(&f);

@@ -18,6 +18,7 @@ typedef struct {
     int nfac, fac[3];
     unsigned cfac;
     int summary;
+    int nonfinite; /* float field that may legitimately hold NaN/Inf (schema flag) */
 } field;
 
 typedef struct {
@@ -141,9 +142,20 @@ static void parse_file(const char *path)
             die(path, ln, "field %s has no unit (use - for none)", w2);
         snprintf(f->unit, sizeof f->unit, "%s", w3);
         rest += used;
-        if (!strncmp(rest, "summary ", 8) || !strcmp(rest, "summary")) {
-            f->summary = 1;
-            rest += strlen(rest) > 8 ? 8 : strlen(rest);
+        /* Flags between the unit and the doc, in any order: summary, nonfinite. */
+        for (;;) {
+            if (!strncmp(rest, "summary ", 8) || !strcmp(rest, "summary")) {
+                f->summary = 1;
+                rest += strlen(rest) > 8 ? 8 : strlen(rest);
+            } else if (!strncmp(rest, "nonfinite ", 10) || !strcmp(rest, "nonfinite")) {
+                if (strcmp(w1, "f32") && strcmp(w1, "f64"))
+                    die(path, ln, "nonfinite on %s field %s: only f32/f64 fields can hold NaN",
+                        w1, w2);
+                f->nonfinite = 1;
+                rest += strlen(rest) > 10 ? 10 : strlen(rest);
+            } else {
+                break;
+            }
         }
         snprintf(f->doc, sizeof f->doc, "%s", rest);
         char *br = strchr(w2, '[');
@@ -250,7 +262,7 @@ int main(int argc, char **argv)
                     sk_of(f->kind), f->shape, f->fixed, f->nfac, f->fac[0], f->fac[1], f->fac[2],
                     f->shape == 2 ? f->cfac : 0, t->lower, f->name);
             cstr(c, f->unit);
-            fprintf(c, ", %d, ", f->summary);
+            fprintf(c, ", %d, %d, ", f->summary, f->nonfinite);
             cstr(c, f->doc);
             fprintf(c, "},\n");
         }

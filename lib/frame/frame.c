@@ -75,6 +75,9 @@ struct frame_reader {
     size_t pos, end;     /* unread bytes are buf[pos..end) */
     uint64_t offset;     /* stream offset of buf[pos] */
     uint64_t count;
+    int last_was_end;  /* the last frame read was an END */
+    int allow_no_end;  /* frame_reader_allow_no_end */
+    int no_end;        /* end of input met without a preceding END */
     char err[256];
 };
 
@@ -89,6 +92,8 @@ frame_reader_t *frame_reader_open(int fd, const char *name)
 }
 
 void frame_reader_close(frame_reader_t *r) { free(r); }
+void frame_reader_allow_no_end(frame_reader_t *r) { r->allow_no_end = 1; }
+int frame_reader_ended_without_end(const frame_reader_t *r) { return r->no_end; }
 const char *frame_reader_error(const frame_reader_t *r) { return r->err; }
 uint64_t frame_reader_offset(const frame_reader_t *r) { return r->offset; }
 uint64_t frame_reader_count(const frame_reader_t *r) { return r->count; }
@@ -148,8 +153,19 @@ int frame_read(frame_reader_t *r, frame_t *f)
     long got = read_exact(r, h, sizeof h);
     if (got < 0)
         return FRAME_EIO;
-    if (got == 0)
-        return FRAME_EOF;
+    if (got == 0) {
+        if (r->last_was_end || r->no_end || r->allow_no_end) {
+            r->no_end |= !r->last_was_end;
+            return FRAME_EOF;
+        }
+        r->no_end = 1;
+        if (r->count == 0)
+            return rfail(r, FRAME_ENOEND, start,
+                         "input ended without END (upstream stopped?): no frames at all");
+        return rfail(r, FRAME_ENOEND, start,
+                     "input ended without END (upstream stopped?) after %llu frames",
+                     (unsigned long long)r->count);
+    }
     /* Judge the magic first: a short non-frame file is "not frames", not "truncated". */
     if (got >= 4 && memcmp(h, FRAME_MAGIC, 4) != 0)
         return rfail(r, FRAME_EMAGIC, start,
@@ -186,7 +202,12 @@ int frame_read(frame_reader_t *r, frame_t *f)
     if (crc != actual)
         return rfail(r, FRAME_ECRC, start, "payload CRC %08x does not match header %08x (corrupt frame)",
                      actual, crc);
-    f->type = get_u16(h + 6);
+    uint16_t type = get_u16(h + 6);
+    if (type == FRAME_TYPE_END && len != FRAME_END_PAYLOAD)
+        return rfail(r, FRAME_ESCHEMA, start, "END frame with a %u-byte payload, want %d", len,
+                     FRAME_END_PAYLOAD);
+    r->last_was_end = type == FRAME_TYPE_END;
+    f->type = type;
     f->len = len;
     f->crc = crc;
     f->crc_valid = 1;
@@ -218,6 +239,14 @@ frame_writer_t *frame_writer_open(int fd)
 }
 
 const char *frame_writer_error(const frame_writer_t *w) { return w->err; }
+
+void frame_writer_set_error(frame_writer_t *w, const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(w->err, sizeof w->err, fmt, ap);
+    va_end(ap);
+}
 uint64_t frame_writer_count(const frame_writer_t *w) { return w->seq; }
 
 int frame_writer_flush(frame_writer_t *w)

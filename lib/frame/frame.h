@@ -30,7 +30,14 @@ enum {
     FRAME_ENOMEM = -6,
     FRAME_EPIPE = -7,     /* downstream closed the pipe: exit quietly */
     FRAME_ESCHEMA = -8,   /* payload does not match its type's schema */
+    FRAME_ENOEND = -9,    /* frame_read: stream ended between frames, but not after an END */
 };
+
+/* The END frame's type number and payload size (schemas/end.frame: u64 frames). The reader
+ * checks END frames itself, since they decide how a stream ends; test_frame checks these
+ * against the generated FRAME_END. */
+#define FRAME_TYPE_END 12
+#define FRAME_END_PAYLOAD 8
 
 /* One frame. The payload buffer is owned by the frame and reused across frame_read() calls;
  * frame_free() releases it. */
@@ -60,8 +67,21 @@ frame_reader_t *frame_reader_open(int fd, const char *name);
 void frame_reader_close(frame_reader_t *r);
 /* Read the next frame into f (its payload buffer is grown as needed).
  * Returns FRAME_OK, FRAME_EOF at a clean end, or a negative code; the message then says what
- * and at which byte offset of the stream. */
+ * and at which byte offset of the stream.
+ *
+ * A clean end is end of input right after an END frame (several ENDs, one per concatenated
+ * utterance, are fine: only the last frame counts). End of input after any other frame, or
+ * before any frame at all, returns FRAME_ENOEND with "input ended without END (upstream
+ * stopped?)": a producer that died or was killed between two frames looks exactly like one that
+ * finished, except for the missing END. A consumer writes out what it has and exits 1; calling
+ * frame_read again then returns FRAME_EOF. An END frame whose payload is not the 8 bytes of
+ * schemas/end.frame is FRAME_ESCHEMA. */
 int frame_read(frame_reader_t *r, frame_t *f);
+/* Accept end of input without END as a clean FRAME_EOF (for inspecting saved streams that may
+ * be cut, e.g. framecat --count): frame_reader_ended_without_end then says whether it was. */
+void frame_reader_allow_no_end(frame_reader_t *r);
+/* 1 once frame_read has met end of input not preceded by an END frame, else 0. */
+int frame_reader_ended_without_end(const frame_reader_t *r);
 const char *frame_reader_error(const frame_reader_t *r);
 /* Byte offset of the next unread byte of the stream. */
 uint64_t frame_reader_offset(const frame_reader_t *r);
@@ -90,6 +110,10 @@ int frame_write_commit(frame_writer_t *w, uint16_t type, int64_t t_us, uint32_t 
 int frame_write_frame(frame_writer_t *w, const frame_t *f);
 int frame_writer_flush(frame_writer_t *w);
 const char *frame_writer_error(const frame_writer_t *w);
+/* Set the message frame_writer_error returns (for encoders on top of the writer, so the caller
+ * reports one reason whichever layer failed). Does not change the writer's state. */
+void frame_writer_set_error(frame_writer_t *w, const char *fmt, ...)
+    __attribute__((format(printf, 2, 3)));
 uint64_t frame_writer_count(const frame_writer_t *w);
 
 #endif

@@ -112,6 +112,39 @@ static uint64_t field_count(const schema_field_t *f, const uint64_t *vals, int *
 
 #define MAX_FIELDS 32
 
+/* The finiteness rule (issue 12), applied to n packed-or-native elements at p of float field f:
+ * 0 when every element is finite or the schema marks the field `nonfinite`, else FRAME_ESCHEMA
+ * with "TYPE field NAME[i] is NaN/infinite" in err. The elements are native floats in memory on
+ * both paths (decode checks after unpacking, encode before packing). */
+static int check_finite(const schema_type_t *s, const schema_field_t *f, const uint8_t *p,
+                        uint64_t n, const char *what, char *err, size_t errsz)
+{
+    if (f->nonfinite || (f->kind != SK_F32 && f->kind != SK_F64))
+        return 0;
+    for (uint64_t e = 0; e < n; e++) {
+        double v;
+        if (f->kind == SK_F32) {
+            float x;
+            memcpy(&x, p + 4 * e, 4);
+            v = x;
+        } else {
+            memcpy(&v, p + 8 * e, 8);
+        }
+        if (isfinite(v))
+            continue;
+        const char *val = isnan(v) ? "NaN" : v > 0 ? "+Inf" : "-Inf";
+        if (f->shape == 0)
+            return err_fail(err, errsz, FRAME_ESCHEMA, "%s field %s is %s (%s)", s->name,
+                            f->name, val, what);
+        return err_fail(err, errsz, FRAME_ESCHEMA, "%s field %s[%llu] is %s (%s)", s->name,
+                        f->name, (unsigned long long)e, val, what);
+    }
+    return 0;
+}
+
+#define DECODE_WHAT "numbers on a pipe must be finite; the producer upstream is at fault"
+#define ENCODE_WHAT "refusing to write it; a bad input or a numeric bug produced it"
+
 int schema_decode(const schema_type_t *s, const uint8_t *payload, size_t len, void *out,
                   char *err, size_t errsz)
 {
@@ -151,6 +184,13 @@ int schema_decode(const schema_type_t *s, const uint8_t *payload, size_t len, vo
                 for (uint64_t e = 0; e < n; e++)
                     unpack_elem(f->kind, payload + pos + e * es, dst + e * es);
         }
+        const uint8_t *got = base + f->offset;
+        if (f->shape == 2)
+            memcpy(&got, base + f->offset, sizeof got);
+        if (check_finite(s, f, got, n, DECODE_WHAT, err, errsz)) {
+            schema_release(s, out);
+            return FRAME_ESCHEMA;
+        }
         pos += (size_t)(n * es);
     }
     if (pos != len) {
@@ -186,8 +226,8 @@ size_t schema_encoded_size(const schema_type_t *s, const void *obj, char *err, s
         uint64_t n = field_count(f, vals, &overflow);
         if (f->shape == 0)
             vals[i] = native_uint(f->kind, base + f->offset);
+        const uint8_t *p = base + f->offset;
         if (f->shape == 2 && n > 0) {
-            void *p;
             memcpy(&p, base + f->offset, sizeof p);
             if (!p) {
                 err_fail(err, errsz, FRAME_ESCHEMA, "%s field %s: %llu elements but no array",
@@ -201,6 +241,10 @@ size_t schema_encoded_size(const schema_type_t *s, const void *obj, char *err, s
                      FRAME_MAX_PAYLOAD, f->name);
             return 0;
         }
+        /* Checked here, before any byte is placed in a writer's buffer: schema_encode and
+         * schema_write both size the payload first. */
+        if (check_finite(s, f, p, n, ENCODE_WHAT, err, errsz))
+            return 0;
     }
     return (size_t)total;
 }
@@ -361,9 +405,15 @@ int schema_print_json(const schema_type_t *s, const uint8_t *payload, size_t len
 int schema_write(frame_writer_t *w, const schema_type_t *s, int64_t t_us, const void *obj,
                  char *err, size_t errsz)
 {
-    size_t len = schema_encoded_size(s, obj, err, errsz);
-    if (len == 0)
+    char why[256] = "";
+    size_t len = schema_encoded_size(s, obj, why, sizeof why);
+    if (len == 0) {
+        /* Programs report frame_writer_error(w) (cli_check_write): give it the reason too, so
+         * the message is never "cannot write X frame: " with nothing after it. */
+        frame_writer_set_error(w, "%s", why);
+        err_set(err, errsz, "%s", why);
         return FRAME_ESCHEMA;
+    }
     uint8_t *dst = frame_write_begin(w, (uint32_t)len);
     if (!dst) {
         err_fail(err, errsz, FRAME_ESCHEMA, "%s", frame_writer_error(w));

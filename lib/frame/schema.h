@@ -29,6 +29,10 @@ typedef struct {
     size_t offset; /* offsetof in the generated struct */
     const char *unit;
     int summary;
+    /* Float fields only: 1 when the schema marks the field `nonfinite` (NaN/Inf are data there,
+     * e.g. a marker that was not seen). Every other float field must be finite: the decoder
+     * rejects and the encoder refuses a NaN or infinite value in it. */
+    int nonfinite;
     const char *doc;
 } schema_field_t;
 

@@ -48,7 +48,15 @@ frame() { # SEQ PAYLOAD-FILE
     printf "$(printf '\\%03o' "$1")\0\0\0\0\0\0\0"; printf '\0\0\0\0\0\0\0\0'; cat "$2"
 }
 face_payload 0 0 >"$T/p0"; face_payload 1 -50 >"$T/p1"
-{ frame 0 "$T/p0"; frame 1 "$T/p1"; } >"$T/faces.frames"
+# ... and the END frame that closes the stream, by the Python writer (tests/frames.py)
+end_frame() { PYTHONPATH="$AVFACE_ROOT/tests" python3 -c "import sys; from frames import *; sys.stdout.buffer.write(frame('END', 2, 1, end(2)))"; }
+{ frame 0 "$T/p0"; frame 1 "$T/p1"; end_frame; } >"$T/faces.frames"
+expect_ok frames_stream_valid -- "$BIN/framecat" --validate "$T/faces.frames"
+# without the END (a producer that stopped): the meshes of both frames, then exit 1
+head -c $(($(stat -c %s "$T/faces.frames") - 40)) "$T/faces.frames" >"$T/noend.frames"
+"$BIN/mlshape" -m "$M" --out-dir "$T/m3" <"$T/noend.frames" 2>"$T/noend.err"
+check frames_no_end_exit1 test $? -eq 1
+check frames_no_end_message grep -q '^mlshape: stdin: byte 552: input ended without END (upstream stopped?) after 2 frames$' "$T/noend.err"
 expect_ok frames -- sh -c "'$BIN/mlshape' -m '$M' --pose --out-dir '$T/meshes' <'$T/faces.frames'"
 check frames_written test -s "$T/meshes/frame_000000.obj" -a -s "$T/meshes/frame_000001.obj"
 same_vertices() { [ "$(grep '^v ' "$1" | md5sum)" = "$(grep '^v ' "$2" | md5sum)" ]; }

@@ -95,6 +95,7 @@ static void test_short_reads_from_pipe(void)
         payload[i] = (uint8_t)(i * 7);
     for (int k = 0; k < 3; k++)
         CHECK(frame_write(w, 999, k, payload, (uint32_t)(100 * k)) == 0);
+    CHECK(frame_write(w, FRAME_TYPE_END, 3, payload, FRAME_END_PAYLOAD) == 0);
     CHECK(frame_writer_close(w) == 0);
     size_t n = fd_size(fd);
     uint8_t *bytes = malloc(n);
@@ -123,6 +124,7 @@ static void test_short_reads_from_pipe(void)
         CHECK(fr.type == 999 && fr.len == (uint32_t)(100 * k) && fr.t_us == k);
         CHECK(fr.len == 0 || memcmp(fr.payload, payload, fr.len) == 0);
     }
+    CHECK(frame_read(r, &fr) == FRAME_OK && fr.type == FRAME_TYPE_END);
     CHECK(frame_read(r, &fr) == FRAME_EOF);
     int status;
     waitpid(pid, &status, 0);
@@ -360,10 +362,13 @@ static void test_json_output(void)
 {
     char err[256];
     uint8_t buf[256];
-    float s[2] = {0.25f, NAN};
+    float s[2] = {0.25f, 0.5f};
     frame_audio_t a = {16000, 2, s};
     size_t n = schema_encode(&schema_audio, &a, buf, sizeof buf, err, sizeof err);
     CHECK(n == 16);
+    /* The encoder refuses NaN (test_finite_rule); a hand-made payload still prints as null. */
+    float nan = NAN;
+    memcpy(buf + 12, &nan, 4);
     char *out = NULL;
     size_t len = 0;
     FILE *m = open_memstream(&out, &len);
@@ -396,6 +401,157 @@ static void test_epipe_is_reported_not_fatal(void)
     close(pfd[1]);
 }
 
+/* The finiteness rule (schemas/README.md): every float field not marked `nonfinite` must be
+ * finite, on the way in (decode, with frame, field and index in the message) and out (the
+ * encoder and schema_write refuse; the writer's own message says why). */
+static void test_finite_rule(void)
+{
+    char err[256];
+    uint8_t buf[256];
+    float w[3] = {0.1f, 0.2f, 0.3f};
+    frame_face_t face = {{1, 0, 0, 0}, {0, 0, 50}, 3, w};
+    size_t n = schema_encode(&schema_face, &face, buf, sizeof buf, err, sizeof err);
+    CHECK(n == 16 + 12 + 4 + 12);
+    frame_t f = {.type = FRAME_FACE, .len = (uint32_t)n, .payload = buf, .cap = sizeof buf};
+    frame_face_t d;
+    CHECK(frame_face_decode(&f, &d, err, sizeof err) == 0);
+    frame_face_release(&d);
+    /* each kind of non-finite value in a variable array, a fixed array and position matters */
+    const float bad[3] = {NAN, INFINITY, -INFINITY};
+    const char *want[3] = {"FACE field w_exp[2] is NaN", "FACE field w_exp[2] is +Inf",
+                           "FACE field w_exp[2] is -Inf"};
+    for (int k = 0; k < 3; k++) {
+        uint8_t p[64];
+        memcpy(p, buf, n);
+        memcpy(p + n - 4, &bad[k], 4);
+        frame_t g = {.type = FRAME_FACE, .len = (uint32_t)n, .payload = p, .cap = sizeof p};
+        err[0] = 0;
+        CHECK(frame_face_decode(&g, &d, err, sizeof err) == FRAME_ESCHEMA);
+        CHECK(strstr(err, want[k]) != NULL);
+        CHECK(d.w_exp == NULL); /* nothing left allocated */
+    }
+    uint8_t p[64];
+    memcpy(p, buf, n);
+    float inf = INFINITY;
+    memcpy(p + 4, &inf, 4); /* rotation[1] */
+    frame_t g = {.type = FRAME_FACE, .len = (uint32_t)n, .payload = p, .cap = sizeof p};
+    CHECK(frame_face_decode(&g, &d, err, sizeof err) == FRAME_ESCHEMA);
+    CHECK(strstr(err, "FACE field rotation[1] is +Inf") != NULL);
+    /* huge but finite values are numbers, not errors */
+    float big = 3e38f;
+    memcpy(p + 4, &big, 4);
+    CHECK(frame_face_decode(&g, &d, err, sizeof err) == 0);
+    frame_face_release(&d);
+
+    /* encoder: refused before a byte is buffered; the writer's message names the field */
+    w[1] = NAN;
+    CHECK(schema_encode(&schema_face, &face, buf, sizeof buf, err, sizeof err) == 0);
+    CHECK(strstr(err, "FACE field w_exp[1] is NaN") != NULL);
+    int fd = tmpfd();
+    frame_writer_t *wr = frame_writer_open(fd);
+    CHECK(frame_face_write(wr, 0, &face, err, sizeof err) == FRAME_ESCHEMA);
+    CHECK(strstr(frame_writer_error(wr), "FACE field w_exp[1] is NaN") != NULL);
+    CHECK(frame_writer_count(wr) == 0);
+    w[1] = 0.2f;
+    face.translation[2] = -INFINITY;
+    CHECK(frame_face_write(wr, 0, &face, NULL, 0) == FRAME_ESCHEMA); /* no err buffer: still */
+    CHECK(strstr(frame_writer_error(wr), "translation[2] is -Inf") != NULL);
+    face.translation[2] = 50;
+    CHECK(frame_face_write(wr, 0, &face, err, sizeof err) == FRAME_OK);
+    CHECK(frame_writer_close(wr) == FRAME_OK);
+    CHECK(fd_size(fd) == FRAME_HEADER_SIZE + n);
+    close(fd);
+
+    /* `nonfinite` fields (MARKERS positions) carry NaN both ways; their neighbours do not */
+    float pos[3] = {NAN, INFINITY, 0}, res[1] = {-1};
+    frame_markers_t mk = {1, pos, res};
+    n = schema_encode(&schema_markers, &mk, buf, sizeof buf, err, sizeof err);
+    CHECK(n == 4 + 12 + 4);
+    frame_t h = {.type = FRAME_MARKERS, .len = (uint32_t)n, .payload = buf, .cap = sizeof buf};
+    frame_markers_t md;
+    CHECK(frame_markers_decode(&h, &md, err, sizeof err) == 0);
+    CHECK(isnan(md.positions[0]) && isinf(md.positions[1]));
+    frame_markers_release(&md);
+    res[0] = NAN;
+    CHECK(schema_encode(&schema_markers, &mk, buf, sizeof buf, err, sizeof err) == 0);
+    CHECK(strstr(err, "MARKERS field residual[0] is NaN") != NULL);
+    int only_markers = 0;
+    for (int i = 0; schema_all[i]; i++)
+        for (int j = 0; j < schema_all[i]->n_fields; j++)
+            if (schema_all[i]->fields[j].nonfinite)
+                only_markers += schema_all[i]->type == FRAME_MARKERS ? 1 : 100;
+    CHECK(only_markers == 1); /* one field of one schema allows NaN today */
+}
+
+/* Write frames (type, len pairs; END gets its 8-byte payload) into a temp fd, rewound. */
+static int stream_of(const uint16_t *types, int n)
+{
+    int fd = tmpfd();
+    frame_writer_t *w = frame_writer_open(fd);
+    uint8_t zero[8] = {0};
+    for (int i = 0; i < n; i++)
+        frame_write(w, types[i], i, zero, types[i] == FRAME_TYPE_END ? 8 : 3);
+    frame_writer_close(w);
+    lseek(fd, 0, SEEK_SET);
+    return fd;
+}
+
+/* How a stream ends: END last = clean EOF (several ENDs fine); anything else, or nothing,
+ * FRAME_ENOEND once with the documented message, then EOF; allow_no_end turns it into EOF. */
+static void test_end_of_stream(void)
+{
+    CHECK(FRAME_TYPE_END == FRAME_END); /* frame.h's copy of schemas/end.frame */
+    CHECK(schema_end.n_fields == 1 && schema_kind_size(schema_end.fields[0].kind) == FRAME_END_PAYLOAD);
+    struct {
+        uint16_t types[4];
+        int n, frames, want;
+    } cases[] = {
+        {{1, 2, FRAME_TYPE_END}, 3, 3, FRAME_EOF},
+        {{1, FRAME_TYPE_END, 1, FRAME_TYPE_END}, 4, 4, FRAME_EOF},
+        {{FRAME_TYPE_END, FRAME_TYPE_END}, 2, 2, FRAME_EOF},
+        {{1, 2}, 2, 2, FRAME_ENOEND},
+        {{1, FRAME_TYPE_END, 1}, 3, 3, FRAME_ENOEND},
+        {{0}, 0, 0, FRAME_ENOEND},
+    };
+    for (size_t c = 0; c < sizeof cases / sizeof cases[0]; c++) {
+        for (int allow = 0; allow < 2; allow++) {
+            int fd = stream_of(cases[c].types, cases[c].n);
+            frame_reader_t *r = frame_reader_open(fd, "in");
+            if (allow)
+                frame_reader_allow_no_end(r);
+            frame_t f;
+            frame_init(&f);
+            int k = 0, rc;
+            while ((rc = frame_read(r, &f)) == FRAME_OK)
+                k++;
+            CHECK(k == cases[c].frames);
+            CHECK(rc == (allow ? FRAME_EOF : cases[c].want));
+            CHECK(frame_reader_ended_without_end(r) == (cases[c].want == FRAME_ENOEND));
+            if (rc == FRAME_ENOEND) {
+                CHECK(strstr(frame_reader_error(r), "input ended without END (upstream stopped?)"));
+                CHECK(frame_read(r, &f) == FRAME_EOF); /* reported once */
+            }
+            frame_free(&f);
+            frame_reader_close(r);
+            close(fd);
+        }
+    }
+    /* an END with the wrong payload size is a schema error at the reader */
+    int fd = tmpfd();
+    frame_writer_t *w = frame_writer_open(fd);
+    frame_write(w, FRAME_TYPE_END, 0, "1234", 4);
+    frame_writer_close(w);
+    lseek(fd, 0, SEEK_SET);
+    frame_reader_t *r = frame_reader_open(fd, "in");
+    frame_t f;
+    frame_init(&f);
+    CHECK(frame_read(r, &f) == FRAME_ESCHEMA);
+    CHECK(strstr(frame_reader_error(r), "in: byte 0: END frame with a 4-byte payload, want 8"));
+    frame_free(&f);
+    frame_reader_close(r);
+    close(fd);
+}
+
 static void test_crc32_known_value(void)
 {
     /* The standard CRC-32 check value. */
@@ -416,5 +572,7 @@ int main(void)
     RUN(test_schema_rejects_bad_lengths);
     RUN(test_json_output);
     RUN(test_epipe_is_reported_not_fatal);
+    RUN(test_finite_rule);
+    RUN(test_end_of_stream);
     CHECK_EXIT();
 }
