@@ -28,7 +28,7 @@ LDFLAGS  += $(SAN) -Wl,--as-needed
 # Every dependency is listed once here; --as-needed keeps each program linked only to what it
 # uses, so a program gains a library just by calling it.
 PKGS   := sndfile soxr zlib opencv4 OpenEXR libusb-1.0 libfreenect alsa openblas lapacke \
-          espeak-ng liblo libjpeg
+          espeak-ng liblo libpng libjpeg
 PKGS   += libavformat libavcodec libswscale libswresample libavutil
 LDLIBS += $(shell pkg-config --libs $(PKGS) 2>/dev/null) \
           -lflite_cmu_us_kal16 -lflite_cmu_us_kal -lflite_cmu_us_awb -lflite_cmu_us_rms \
@@ -109,6 +109,11 @@ check-asan:
 fuzz:
 	scripts/fuzz
 
+# The whole bad-input matrix (issue 12; the suite runs a sample of it): tests/badinput/.
+badinput: all
+	@BIN=$(abspath $(BIN)) TESTDATA=$(abspath tests/data) AVFACE_ROOT=$(CURDIR) \
+	  BADINPUT_SAMPLE=0 bash tests/cmd/badinput.sh
+
 bench: all
 	scripts/bench
 
@@ -129,7 +134,7 @@ build/avdb/default.avdb:
 	scripts/build-avdb
 .PHONY: face-mediapipe-map avdb
 
-.PHONY: all test check-asan fuzz bench clean face-model
+.PHONY: all test check-asan fuzz badinput bench clean face-model
 .SECONDARY:
 
 -include $(shell find $(BUILD)/obj -name '*.d' 2>/dev/null)

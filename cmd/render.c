@@ -88,6 +88,11 @@ static options parse_cmdline(int argc, char **argv)
         o.cy = o.height / 2.0;
     if (!o.png_dir && !o.exr_dir)
         o.frames = 1;
+    /* Before any allocation: the image must fit one COLOR frame (16384x16384 would take 3 GB
+     * and half a minute before the writer refused it). */
+    char err[256];
+    if (image_check_size("--width x --height", o.width, o.height, err, sizeof err))
+        cli_usage_error("%s; make them smaller", err);
     return o;
 }
 

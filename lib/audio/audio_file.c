@@ -65,6 +65,26 @@ static audio_file_t *finish_open(audio_file_t *a, const char *name, const audio_
                 ch, a->info.samplerate);
         goto fail;
     }
+    /* A header with no samples, or promising more than the file holds (a cut download or
+     * recording: libsndfile then reads what is there and notes "should be" in its log), is
+     * bad data, not a short success. */
+    if (a->info.frames == 0) {
+        err_set(err, errsz, "'%s' has no audio samples (only a header?)", name);
+        goto fail;
+    }
+    char log[2048] = "";
+    sf_command(a->sf, SFC_GET_LOG_INFO, log, sizeof log);
+    const char *cut = strstr(log, "should be");
+    if (cut && (a->info.format & SF_FORMAT_TYPEMASK) == SF_FORMAT_WAV) {
+        const char *line = cut;
+        while (line > log && line[-1] != '\n')
+            line--;
+        if (!strncmp(line, "data", 4)) {
+            err_set(err, errsz, "'%s' is truncated: its header promises more audio than the file "
+                    "holds (a cut copy or recording?)", name);
+            goto fail;
+        }
+    }
     a->channel = o ? o->channel : -1;
     if (a->channel >= ch) {
         err_set(err, errsz, "--channel %d but '%s' has %d channel%s (0-based)", a->channel, name,

@@ -1,11 +1,15 @@
 // PNG reading and writing through OpenCV: the one C++ file of lib/image, C-callable through
 // image.h. Exceptions never cross into C: every entry point catches them and reports IMAGE_E*.
 #include "image/image.h"
+#include "image/internal.h"
 
 #include <cerrno>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <iostream>
+#include <sstream>
+#include <string>
 #include <vector>
 
 #include <opencv2/core.hpp>
@@ -15,19 +19,50 @@
 
 namespace {
 
+// One line: OpenCV's exception texts and captured messages end in (or contain) newlines.
+std::string one_line(std::string s)
+{
+    for (char &c : s)
+        if (c == '\n' || c == '\r' || c == '\t')
+            c = ' ';
+    while (!s.empty() && s.back() == ' ')
+        s.pop_back();
+    return s;
+}
+
 int fail(char *err, size_t errsz, int code, const char *fmt, const char *a, const char *b = "")
 {
     if (err && errsz)
-        std::snprintf(err, errsz, fmt, a, b);
+        std::snprintf(err, errsz, fmt, a, one_line(b).c_str());
     return code;
 }
 
-// OpenCV logs warnings to stderr by default; lib/ must stay silent.
+// imread reports a header or data it cannot decode on std::cerr ("imread_('x'): can't read
+// header: ...") instead of to its caller; while one is in scope, std::cerr goes to a string,
+// which becomes the reason in our one-line message.
+struct cerr_capture {
+    std::ostringstream text;
+    std::streambuf *saved;
+    cerr_capture() : saved(std::cerr.rdbuf(text.rdbuf())) {}
+    ~cerr_capture() { std::cerr.rdbuf(saved); }
+    std::string reason() const
+    {
+        std::string s = one_line(text.str());
+        return s.empty() ? s : ": " + s;
+    }
+};
+
+// OpenCV logs warnings to stderr by default; lib/ must stay silent. Its decoders check an
+// image's header against OPENCV_IO_MAX_IMAGE_PIXELS (read once, at the first decode) before
+// allocating: give them our budget unless the user set one.
 void quiet()
 {
     static bool done = false;
     if (!done) {
         cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_SILENT);
+        char limit[32];
+        std::snprintf(limit, sizeof limit, "%u", (unsigned)IMAGE_MAX_PIXELS);
+        setenv("OPENCV_IO_MAX_IMAGE_PIXELS", limit, 0);
         done = true;
     }
 }
@@ -76,18 +111,21 @@ extern "C" int image_png_write_rgb(const char *path, int width, int height, cons
     }
 }
 
-extern "C" int image_png_read_rgb(const char *path, int *width, int *height, uint8_t **rgb,
+extern "C" int image_cv_read_rgb(const char *path, int *width, int *height, uint8_t **rgb,
                                   char *err, size_t errsz)
 {
     quiet();
     *rgb = nullptr;
     if (!readable(path, err, errsz))
         return IMAGE_EIO;
+    cerr_capture said;
     try {
         cv::Mat m = cv::imread(path, cv::IMREAD_COLOR);
         if (m.empty())
             return fail(err, errsz, IMAGE_EFORMAT, "'%s' is not an image OpenCV can read%s",
-                        path, "");
+                        path, said.reason().c_str());
+        if (image_check_size(path, m.cols, m.rows, err, errsz))
+            return IMAGE_EFORMAT;
         cv::Mat out;
         cv::cvtColor(m, out, cv::COLOR_BGR2RGB);
         size_t n = (size_t)out.rows * out.cols * 3;
@@ -121,18 +159,19 @@ extern "C" int image_png_write_u16(const char *path, int width, int height, cons
     }
 }
 
-extern "C" int image_png_read_u16(const char *path, int *width, int *height, uint16_t **v,
+extern "C" int image_cv_read_u16(const char *path, int *width, int *height, uint16_t **v,
                                   char *err, size_t errsz)
 {
     quiet();
     *v = nullptr;
     if (!readable(path, err, errsz))
         return IMAGE_EIO;
+    cerr_capture said;
     try {
         cv::Mat m = cv::imread(path, cv::IMREAD_UNCHANGED);
         if (m.empty())
             return fail(err, errsz, IMAGE_EFORMAT, "'%s' is not an image OpenCV can read%s",
-                        path, "");
+                        path, said.reason().c_str());
         if (m.type() != CV_16UC1)
             return fail(err, errsz, IMAGE_EFORMAT, "'%s' is not a 16-bit single-channel "
                         "image%s", path, "");

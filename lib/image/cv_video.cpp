@@ -11,6 +11,10 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
+extern "C" {
+#include "media/media.h"
+}
+
 struct image_video {
     cv::VideoCapture cap;
     int width = 0, height = 0;
@@ -26,6 +30,15 @@ int fail(char *err, size_t errsz, int code, const char *fmt, const char *a)
     return code;
 }
 
+// The same with FFmpeg's last error (captured by lib/media, never printed) as the reason.
+int fail_av(char *err, size_t errsz, int code, const char *what, const char *path)
+{
+    const char *why = media_log_last();
+    if (err && errsz)
+        std::snprintf(err, errsz, "'%s' %s%s%s", path, what, *why ? ": " : "", why);
+    return code;
+}
+
 } // namespace
 
 extern "C" int image_video_open(const char *path, image_video_t **v, int *width, int *height,
@@ -35,6 +48,8 @@ extern "C" int image_video_open(const char *path, image_video_t **v, int *width,
         return fail(err, errsz, IMAGE_EARG, "%s", "image_video_open: missing argument");
     *v = nullptr;
     cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_SILENT);
+    media_log_capture(); // OpenCV's FFmpeg backend logs decoder errors to stderr otherwise
+    media_log_clear();
     image_video *h = new (std::nothrow) image_video;
     if (!h)
         return fail(err, errsz, IMAGE_ENOMEM, "%s", "out of memory");
@@ -49,13 +64,18 @@ extern "C" int image_video_open(const char *path, image_video_t **v, int *width,
             std::fclose(fp);
         if (!h->cap.open(path, cv::CAP_FFMPEG) || !h->cap.isOpened()) {
             delete h;
-            return fail(err, errsz, IMAGE_EIO, "'%s' is not a video OpenCV can decode", path);
+            return fail_av(err, errsz, IMAGE_EIO, "is not a video OpenCV can decode", path);
         }
         h->width = (int)h->cap.get(cv::CAP_PROP_FRAME_WIDTH);
         h->height = (int)h->cap.get(cv::CAP_PROP_FRAME_HEIGHT);
         if (h->width <= 0 || h->height <= 0) {
             delete h;
             return fail(err, errsz, IMAGE_EIO, "'%s': no frame size", path);
+        }
+        // The caller allocates width*height*3 per frame from these: the budget first.
+        if (image_check_size(path, h->width, h->height, err, errsz)) {
+            delete h;
+            return IMAGE_EFORMAT;
         }
         if (width) *width = h->width;
         if (height) *height = h->height;

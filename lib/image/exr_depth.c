@@ -123,10 +123,10 @@ int image_exr_read_depth(const char *path, int *width, int *height, float **dept
         return err_fail(err, errsz, IMAGE_EFORMAT, "'%s': bad EXR header: %s", path, why(rc));
     }
     int64_t w = (int64_t)dw.max.x - dw.min.x + 1, h = (int64_t)dw.max.y - dw.min.y + 1;
-    if (w < 1 || h < 1 || w > 16384 || h > 16384) {
+    /* The data window is the header's claim: checked before any pixel is allocated. */
+    if (image_check_size(path, w, h, err, errsz)) {
         exr_finish(&ctx);
-        return err_fail(err, errsz, IMAGE_EFORMAT, "'%s': data window %lldx%lld out of range",
-                        path, (long long)w, (long long)h);
+        return IMAGE_EFORMAT;
     }
     const char *want = NULL;
     static const char *const names[] = {"Z", "Y", "R"};
@@ -195,11 +195,12 @@ int image_exr_read_depth(const char *path, int *width, int *height, float **dept
         memset(intr, 0, sizeof *intr);
         intr->width = (int)w;
         intr->height = (int)h;
+        /* A non-finite attribute is as good as none: 0, unknown (never NaN on a pipe). */
         float v;
-        if (!exr_attr_get_float(ctx, 0, "fx", &v)) intr->fx = v;
-        if (!exr_attr_get_float(ctx, 0, "fy", &v)) intr->fy = v;
-        if (!exr_attr_get_float(ctx, 0, "cx", &v)) intr->cx = v;
-        if (!exr_attr_get_float(ctx, 0, "cy", &v)) intr->cy = v;
+        if (!exr_attr_get_float(ctx, 0, "fx", &v) && isfinite(v)) intr->fx = v;
+        if (!exr_attr_get_float(ctx, 0, "fy", &v) && isfinite(v)) intr->fy = v;
+        if (!exr_attr_get_float(ctx, 0, "cx", &v) && isfinite(v)) intr->cx = v;
+        if (!exr_attr_get_float(ctx, 0, "cy", &v) && isfinite(v)) intr->cy = v;
     }
     exr_finish(&ctx);
     if (buf) {

@@ -22,6 +22,17 @@ extern "C" {
 
 enum { IMAGE_OK = 0, IMAGE_EIO = -1, IMAGE_EFORMAT = -2, IMAGE_ENOMEM = -3, IMAGE_EARG = -4 };
 
+/* The memory budget of one image: what fits one COLOR frame (24 header bytes + 3 per pixel in
+ * a 64 MiB payload, lib/frame FRAME_MAX_PAYLOAD; about 4729x4729), and at most IMAGE_MAX_SIDE
+ * on a side. Readers check the size in the file's header against it before allocating any
+ * pixel; writers and renderers before allocating theirs. */
+#define IMAGE_MAX_PIXELS ((uint32_t)(((64u << 20) - 24u) / 3u))
+#define IMAGE_MAX_SIDE 16384
+/* IMAGE_OK when a width x height image fits the budget, else IMAGE_EFORMAT with "'what' is
+ * WxH pixels: over the limit..." in err (what: a path or "--width x --height"). */
+int image_check_size(const char *what, long long width, long long height, char *err,
+                     size_t errsz);
+
 /* Pinhole intrinsics in pixels (schemas/README.md image coordinates). */
 typedef struct {
     int width, height;
@@ -32,9 +43,11 @@ typedef struct {
  * (sizes) or IMAGE_EIO. */
 int image_png_write_rgb(const char *path, int width, int height, const uint8_t *rgb,
                         char *err, size_t errsz);
-/* Read a PNG (or any image OpenCV reads) as 8-bit RGB: *rgb (caller frees) of
- * (*width)*(*height)*3 bytes. Grey and 16-bit images are converted. IMAGE_OK, IMAGE_EIO
- * (missing/unreadable), IMAGE_ENOMEM. */
+/* Read a PNG (libpng; any other image OpenCV reads) as 8-bit RGB: *rgb (caller frees) of
+ * (*width)*(*height)*3 bytes. Grey, palette and 16-bit images are converted, alpha dropped.
+ * The header's size is checked (image_check_size) before decoding. IMAGE_OK, IMAGE_EIO
+ * (missing/unreadable), IMAGE_EFORMAT (not an image, damaged, too large; libpng's reason in
+ * the message), IMAGE_ENOMEM. Nothing is printed, libpng's warnings included. */
 int image_png_read_rgb(const char *path, int *width, int *height, uint8_t **rgb, char *err,
                        size_t errsz);
 /* 16-bit single-channel PNG (e.g. depth in mm), written and read exactly. The reader rejects
@@ -49,8 +62,9 @@ int image_png_read_u16(const char *path, int *width, int *height, uint16_t **v, 
 int image_exr_write_depth(const char *path, int width, int height, const float *depth_m,
                           const image_intrinsics_t *intr, char *err, size_t errsz);
 /* Read a depth EXR: *depth_m (caller frees), width*height metres. When intr is not NULL it gets
- * the size and the fx/fy/cx/cy attributes (0 where absent). IMAGE_OK, IMAGE_EIO, IMAGE_EFORMAT
- * (no usable channel, tiled or deep file), IMAGE_ENOMEM. */
+ * the size and the fx/fy/cx/cy attributes (0 where absent). The data window is checked
+ * (image_check_size) before allocating. IMAGE_OK, IMAGE_EIO, IMAGE_EFORMAT (no usable
+ * channel, tiled or deep file, too large), IMAGE_ENOMEM. */
 int image_exr_read_depth(const char *path, int *width, int *height, float **depth_m,
                          image_intrinsics_t *intr, char *err, size_t errsz);
 /* The same from/to Kinect-like millimetres (uint16, 0 = no reading): metres = mm / 1000 on

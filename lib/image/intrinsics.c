@@ -54,7 +54,9 @@ int image_intrinsics_read(const char *path, image_intrinsics_t *out, char *err, 
     double v[6];
     for (int k = 0; k < 6; k++) {
         v[k] = json_number(text, keys[k]);
-        int ok = isfinite(v[k]);
+        /* |v| < 1e9: finite as a double is not enough, the fields are floats (1e39 would
+         * become Inf) and no camera has a focal length or centre beyond that in pixels. */
+        int ok = isfinite(v[k]) && fabs(v[k]) < 1e9;
         if (k < 2)
             ok = ok && v[k] >= 1 && v[k] <= 65535 && v[k] == floor(v[k]);
         else if (k < 4)
@@ -63,6 +65,9 @@ int image_intrinsics_read(const char *path, image_intrinsics_t *out, char *err, 
             return err_fail(err, errsz, IMAGE_EFORMAT, "'%s': missing or bad \"%s\" (want a JSON "
                             "object with width, height, fx, fy, cx, cy)", path, keys[k]);
     }
+    /* The size every image of the recording will be checked against: the budget first. */
+    if (image_check_size(path, (long long)v[0], (long long)v[1], err, errsz))
+        return IMAGE_EFORMAT;
     out->width = (int)v[0];
     out->height = (int)v[1];
     out->fx = (float)v[2];

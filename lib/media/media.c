@@ -8,10 +8,12 @@
 #include <libavutil/pixdesc.h>
 #include <libswresample/swresample.h>
 #include <libswscale/swscale.h>
+#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
+#include "image/image.h"
 #include "util/err.h"
 
 /* FIFO of undecoded packets of one stream, met while demuxing for the other one. */
@@ -71,6 +73,35 @@ struct media {
     int a_started, a_done;
     int64_t a_t0_us, a_delivered;
 };
+
+/* ---- FFmpeg's log (media.h) ---- */
+
+static _Thread_local char log_last[200];
+
+static void log_keep(void *avcl, int level, const char *fmt, va_list vl)
+{
+    (void)avcl;
+    if (level > AV_LOG_ERROR)
+        return;
+    char line[sizeof log_last];
+    vsnprintf(line, sizeof line, fmt, vl);
+    for (char *c = line; *c; c++)
+        if (*c == '\n' || *c == '\r' || *c == '\t')
+            *c = ' ';
+    size_t n = strlen(line);
+    while (n && line[n - 1] == ' ')
+        line[--n] = 0;
+    if (n)
+        memcpy(log_last, line, n + 1);
+}
+
+void media_log_capture(void)
+{
+    av_log_set_callback(log_keep);
+}
+
+void media_log_clear(void) { log_last[0] = 0; }
+const char *media_log_last(void) { return log_last; }
 
 static const char *av_reason(int rc, char *buf, size_t n)
 {
@@ -261,6 +292,11 @@ static int open_stream(media_t *m, stream_t *s, enum AVMediaType type, const cha
     }
     s->index = idx;
     s->st = m->fmt->streams[idx];
+    /* The container's frame size, before a decoder allocates pictures of it (the budget of
+     * one COLOR frame, lib/image); each decoded frame is checked again in media_video_next. */
+    if (type == AVMEDIA_TYPE_VIDEO && (s->st->codecpar->width || s->st->codecpar->height) &&
+        image_check_size(m->path, s->st->codecpar->width, s->st->codecpar->height, err, errsz))
+        return MEDIA_EFORMAT;
     s->dec = avcodec_alloc_context3(codec);
     if (!s->dec) {
         err_set(err, errsz, "%s: out of memory", m->path);
@@ -284,7 +320,7 @@ static int open_stream(media_t *m, stream_t *s, enum AVMediaType type, const cha
 media_t *media_open(const char *path, const media_opts_t *opts, char *err, size_t errsz)
 {
     media_opts_t o = opts ? *opts : (media_opts_t){1, 1};
-    av_log_set_level(AV_LOG_QUIET);
+    media_log_capture();
     media_t *m = calloc(1, sizeof *m);
     if (!m) {
         err_set(err, errsz, "%s: out of memory", path);
@@ -451,6 +487,10 @@ int media_video_next(media_t *m, media_video_t *out, char *err, size_t errsz)
             m->dropped++;
             av_frame_unref(f);
             continue;
+        }
+        if (image_check_size(m->path, f->width, f->height, err, errsz)) {
+            av_frame_unref(f);
+            return MEDIA_EFORMAT;
         }
         size_t need = (size_t)f->width * (size_t)f->height * 3;
         if (need + 64 > m->rgb_cap) {

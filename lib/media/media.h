@@ -58,6 +58,14 @@ typedef struct {
                             valid until the next media_video_next or media_close */
 } media_video_t;
 
+/* FFmpeg's log, captured: after media_log_capture() (media_open calls it; so does lib/image's
+ * OpenCV video reader, whose FFmpeg backend logs errors to stderr), no FFmpeg message reaches
+ * stderr; the last one at error level or worse (one line, this thread) is kept for the caller's
+ * error message: media_log_last() ("" when none since media_log_clear()). */
+void media_log_capture(void);
+void media_log_clear(void);
+const char *media_log_last(void);
+
 /* Open path and set up decoders for the streams opts asks for (NULL opts = both). Streams not
  * wanted are neither decoded nor queued. Returns NULL on failure with the reason in err:
  * a file that is not media, lacks a wanted stream, or uses a codec with no decoder here. */

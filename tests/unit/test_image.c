@@ -1,0 +1,257 @@
+/* lib/image readers on good and bad files: PNG through libpng (conversions as documented,
+ * header size checked before decoding, libpng's messages in the one-line error and never on
+ * stderr), the image budget against the frame limit, EXR data windows, camera.json. PNGs are
+ * built here byte by byte from the PNG spec (zlib + CRC), independently of libpng. */
+#include <fcntl.h>
+#include <stdint.h>
+#include <zlib.h>
+
+#include "check.h"
+#include "frame/frame.h"
+#include "image/image.h"
+
+static char dir[] = "/tmp/avface-image-XXXXXX";
+
+static const char *path_of(const char *name)
+{
+    static char buf[4][256];
+    static int k;
+    char *p = buf[k = (k + 1) % 4];
+    snprintf(p, 256, "%s/%s", dir, name);
+    return p;
+}
+
+static void put_be32(uint8_t *p, uint32_t v)
+{
+    p[0] = (uint8_t)(v >> 24), p[1] = (uint8_t)(v >> 16), p[2] = (uint8_t)(v >> 8), p[3] = (uint8_t)v;
+}
+
+/* Append one chunk (length, type, data, CRC over type+data) to buf at *n. */
+static void chunk(uint8_t *buf, size_t *n, const char *type, const uint8_t *data, uint32_t len)
+{
+    put_be32(buf + *n, len);
+    memcpy(buf + *n + 4, type, 4);
+    if (len)
+        memcpy(buf + *n + 8, data, len);
+    uLong c = crc32(0, buf + *n + 4, 4 + len);
+    put_be32(buf + *n + 8 + len, (uint32_t)c);
+    *n += 12 + len;
+}
+
+/* A whole PNG file: IHDR (w, h, depth, colour type), optional PLTE, IDAT of raw (filter bytes
+ * included), IEND. Returns its size in buf. */
+static size_t make_png(uint8_t *buf, uint32_t w, uint32_t h, int depth, int type,
+                       const uint8_t *plte, uint32_t plte_len, const uint8_t *raw, size_t raw_len)
+{
+    static const uint8_t sig[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+    size_t n = 8;
+    memcpy(buf, sig, 8);
+    uint8_t ihdr[13] = {0};
+    put_be32(ihdr, w);
+    put_be32(ihdr + 4, h);
+    ihdr[8] = (uint8_t)depth, ihdr[9] = (uint8_t)type;
+    chunk(buf, &n, "IHDR", ihdr, 13);
+    if (plte)
+        chunk(buf, &n, "PLTE", plte, plte_len);
+    uint8_t z[4096];
+    uLongf zn = sizeof z;
+    compress(z, &zn, raw, raw_len);
+    chunk(buf, &n, "IDAT", z, (uint32_t)zn);
+    chunk(buf, &n, "IEND", NULL, 0);
+    return n;
+}
+
+static void write_file(const char *path, const void *data, size_t n)
+{
+    FILE *f = fopen(path, "wb");
+    fwrite(data, 1, n, f);
+    fclose(f);
+}
+
+/* Run a read with stderr sent to a file; returns the bytes it printed there. */
+static long stderr_bytes_during(int (*fn)(const char *), const char *arg, int *rc)
+{
+    fflush(stderr);
+    int saved = dup(2);
+    int fd = open(path_of("stderr.txt"), O_WRONLY | O_CREAT | O_TRUNC, 0600);
+    dup2(fd, 2);
+    *rc = fn(arg);
+    fflush(stderr);
+    dup2(saved, 2);
+    close(saved);
+    long n = lseek(fd, 0, SEEK_END);
+    close(fd);
+    return n;
+}
+
+static char last_err[512];
+static int read_rgb(const char *path)
+{
+    int w, h;
+    uint8_t *rgb = NULL;
+    int rc = image_png_read_rgb(path, &w, &h, &rgb, last_err, sizeof last_err);
+    free(rgb);
+    return rc;
+}
+
+static void test_budget_is_one_frame(void)
+{
+    /* a COLOR payload is 24 bytes + 3 per pixel: the budget fits, one pixel more does not */
+    CHECK(24 + 3ull * IMAGE_MAX_PIXELS <= FRAME_MAX_PAYLOAD);
+    CHECK(24 + 3ull * (IMAGE_MAX_PIXELS + 1) > FRAME_MAX_PAYLOAD);
+    char err[256];
+    CHECK(image_check_size("x", 4729, 4729, err, sizeof err) == IMAGE_OK);
+    CHECK(image_check_size("x", 4730, 4730, err, sizeof err) == IMAGE_EFORMAT);
+    CHECK(strstr(err, "'x' is 4730x4730 pixels: over the limit") != NULL);
+    CHECK(image_check_size("x", 16384, 1, err, sizeof err) == IMAGE_OK);
+    CHECK(image_check_size("x", 16385, 1, err, sizeof err) == IMAGE_EFORMAT);
+    CHECK(image_check_size("x", 0, 5, err, sizeof err) == IMAGE_EFORMAT);
+    CHECK(image_check_size("x", 3, -1, err, sizeof err) == IMAGE_EFORMAT);
+}
+
+static void test_png_conversions(void)
+{
+    uint8_t buf[8192];
+    int w, h;
+    char err[256];
+    uint8_t *rgb;
+    /* RGB round trip through the writer (OpenCV) and the reader (libpng): exact */
+    uint8_t px[4 * 3 * 3];
+    for (size_t i = 0; i < sizeof px; i++)
+        px[i] = (uint8_t)(i * 11 + 3);
+    CHECK(image_png_write_rgb(path_of("rgb.png"), 4, 3, px, err, sizeof err) == IMAGE_OK);
+    CHECK(image_png_read_rgb(path_of("rgb.png"), &w, &h, &rgb, err, sizeof err) == IMAGE_OK);
+    CHECK(w == 4 && h == 3 && !memcmp(rgb, px, sizeof px));
+    free(rgb);
+    /* 8-bit grey 2x1: each value repeated into R, G, B */
+    uint8_t grey[] = {0, 10, 200};
+    size_t n = make_png(buf, 2, 1, 8, 0, NULL, 0, grey, sizeof grey);
+    write_file(path_of("grey.png"), buf, n);
+    CHECK(image_png_read_rgb(path_of("grey.png"), &w, &h, &rgb, err, sizeof err) == IMAGE_OK);
+    CHECK(w == 2 && h == 1 && rgb[0] == 10 && rgb[1] == 10 && rgb[2] == 10 && rgb[3] == 200 &&
+          rgb[5] == 200);
+    free(rgb);
+    /* palette 2x1 */
+    uint8_t plte[6] = {1, 2, 3, 250, 251, 252}, idx[] = {0, 1, 0};
+    n = make_png(buf, 2, 1, 8, 3, plte, 6, idx, sizeof idx);
+    write_file(path_of("pal.png"), buf, n);
+    CHECK(image_png_read_rgb(path_of("pal.png"), &w, &h, &rgb, err, sizeof err) == IMAGE_OK);
+    CHECK(rgb[0] == 250 && rgb[1] == 251 && rgb[2] == 252 && rgb[3] == 1 && rgb[5] == 3);
+    free(rgb);
+    /* 16-bit RGBA 1x1: high bytes, alpha dropped */
+    uint8_t rgba16[] = {0, 0x12, 0x34, 0x56, 0x78, 0x9a, 0xbc, 0xde, 0xf0};
+    n = make_png(buf, 1, 1, 16, 6, NULL, 0, rgba16, sizeof rgba16);
+    write_file(path_of("rgba16.png"), buf, n);
+    CHECK(image_png_read_rgb(path_of("rgba16.png"), &w, &h, &rgb, err, sizeof err) == IMAGE_OK);
+    CHECK(rgb[0] == 0x12 && rgb[1] == 0x56 && rgb[2] == 0x9a);
+    free(rgb);
+    /* 16-bit grey: exact with the u16 reader (PNG is big-endian), refused by it when 8-bit */
+    uint8_t g16[] = {0, 0x01, 0x02, 0xff, 0xfe};
+    n = make_png(buf, 2, 1, 16, 0, NULL, 0, g16, sizeof g16);
+    write_file(path_of("g16.png"), buf, n);
+    uint16_t *v;
+    CHECK(image_png_read_u16(path_of("g16.png"), &w, &h, &v, err, sizeof err) == IMAGE_OK);
+    CHECK(w == 2 && v[0] == 0x0102 && v[1] == 0xfffe);
+    free(v);
+    CHECK(image_png_read_u16(path_of("grey.png"), &w, &h, &v, err, sizeof err) == IMAGE_EFORMAT);
+    CHECK(strstr(err, "not a 16-bit single-channel image") && v == NULL);
+}
+
+static void test_png_bad_files(void)
+{
+    uint8_t buf[8192];
+    int rc;
+    /* a 20000x20000 header in 100 bytes: refused from the header, before decoding */
+    uint8_t row[2] = {0, 0};
+    size_t n = make_png(buf, 20000, 20000, 8, 0, NULL, 0, row, sizeof row);
+    write_file(path_of("huge.png"), buf, n);
+    CHECK(stderr_bytes_during(read_rgb, path_of("huge.png"), &rc) == 0);
+    CHECK(rc == IMAGE_EFORMAT);
+    CHECK(strstr(last_err, "is 20000x20000 pixels: over the limit of one 64 MiB frame") != NULL);
+    /* a damaged IDAT (CRC wrong): libpng's reason, one line, nothing on stderr */
+    uint8_t grey[] = {0, 10, 200};
+    n = make_png(buf, 2, 1, 8, 0, NULL, 0, grey, sizeof grey);
+    buf[n - 12 - 5] ^= 0xff; /* the last byte of IDAT's CRC */
+    write_file(path_of("crc.png"), buf, n);
+    CHECK(stderr_bytes_during(read_rgb, path_of("crc.png"), &rc) == 0);
+    CHECK(rc == IMAGE_EFORMAT);
+    CHECK(strstr(last_err, "is not a readable PNG: ") != NULL && !strchr(last_err, '\n'));
+    /* image data cut short */
+    n = make_png(buf, 2, 1, 8, 0, NULL, 0, grey, sizeof grey);
+    write_file(path_of("cut.png"), buf, 8 + 25 + 10);
+    CHECK(stderr_bytes_during(read_rgb, path_of("cut.png"), &rc) == 0);
+    CHECK(rc == IMAGE_EFORMAT && strstr(last_err, "is not a readable PNG") != NULL);
+    /* not an image at all (OpenCV's fallback): one line, nothing printed */
+    write_file(path_of("text.png"), "hello, not an image\n", 20);
+    CHECK(stderr_bytes_during(read_rgb, path_of("text.png"), &rc) == 0);
+    CHECK(rc == IMAGE_EFORMAT && strstr(last_err, "is not an image OpenCV can read") != NULL);
+    CHECK(!strchr(last_err, '\n'));
+    /* missing file */
+    CHECK(read_rgb(path_of("absent.png")) == IMAGE_EIO && strstr(last_err, "cannot open"));
+}
+
+static void test_exr_window_checked(void)
+{
+    char err[256];
+    float d[6] = {1, 1.5f, 0, 2, 2.5f, 3};
+    image_intrinsics_t in = {3, 2, 100, 100, 1.5f, 1};
+    CHECK(image_exr_write_depth(path_of("d.exr"), 3, 2, d, &in, err, sizeof err) == IMAGE_OK);
+    FILE *f = fopen(path_of("d.exr"), "rb");
+    uint8_t buf[4096];
+    size_t n = fread(buf, 1, sizeof buf, f);
+    fclose(f);
+    /* dataWindow: name, "box2i", size 16, then xmin ymin xmax ymax (int32 LE) */
+    uint8_t *p = memmem(buf, n, "dataWindow\0box2i\0", 17);
+    CHECK(p != NULL);
+    int32_t big = 19999;
+    memcpy(p + 17 + 4 + 8, &big, 4);
+    memcpy(p + 17 + 4 + 12, &big, 4);
+    write_file(path_of("big.exr"), buf, n);
+    int w, h;
+    float *m = NULL;
+    CHECK(image_exr_read_depth(path_of("big.exr"), &w, &h, &m, NULL, err, sizeof err) ==
+          IMAGE_EFORMAT);
+    CHECK(m == NULL && strstr(err, "20000x20000 pixels: over the limit") != NULL);
+    /* NaN intrinsics attributes read as 0 (unknown), never as NaN */
+    in.fx = NAN;
+    CHECK(image_exr_write_depth(path_of("nan.exr"), 3, 2, d, &in, err, sizeof err) == IMAGE_OK);
+    image_intrinsics_t got;
+    CHECK(image_exr_read_depth(path_of("nan.exr"), &w, &h, &m, &got, err, sizeof err) == IMAGE_OK);
+    CHECK(got.fx == 0 && got.fy == 100);
+    free(m);
+}
+
+static void test_camera_json(void)
+{
+    char err[256];
+    image_intrinsics_t in;
+    const char *good = "{\"width\":640,\"height\":480,\"fx\":525,\"fy\":525,\"cx\":319.5,\"cy\":239.5}";
+    write_file(path_of("cam.json"), good, strlen(good));
+    CHECK(image_intrinsics_read(path_of("cam.json"), &in, err, sizeof err) == IMAGE_OK);
+    CHECK(in.width == 640 && in.cx == 319.5f);
+    const char *huge = "{\"width\":20000,\"height\":20000,\"fx\":525,\"fy\":525,\"cx\":1,\"cy\":1}";
+    write_file(path_of("huge.json"), huge, strlen(huge));
+    CHECK(image_intrinsics_read(path_of("huge.json"), &in, err, sizeof err) == IMAGE_EFORMAT);
+    CHECK(strstr(err, "20000x20000 pixels: over the limit") != NULL);
+    /* finite as a double, infinite as the float it is stored in */
+    const char *inf = "{\"width\":64,\"height\":48,\"fx\":1e39,\"fy\":525,\"cx\":1,\"cy\":1}";
+    write_file(path_of("inf.json"), inf, strlen(inf));
+    CHECK(image_intrinsics_read(path_of("inf.json"), &in, err, sizeof err) == IMAGE_EFORMAT);
+    CHECK(strstr(err, "bad \"fx\"") != NULL);
+}
+
+int main(void)
+{
+    if (!mkdtemp(dir))
+        return 1;
+    RUN(test_budget_is_one_frame);
+    RUN(test_png_conversions);
+    RUN(test_png_bad_files);
+    RUN(test_exr_window_checked);
+    RUN(test_camera_json);
+    char cmd[300];
+    snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
+    if (system(cmd) != 0)
+        printf("  note: could not remove %s\n", dir);
+    CHECK_EXIT();
+}
