@@ -74,12 +74,15 @@ static audio_file_t *finish_open(audio_file_t *a, const char *name, const audio_
     }
     char log[2048] = "";
     sf_command(a->sf, SFC_GET_LOG_INFO, log, sizeof log);
-    const char *cut = strstr(log, "should be");
-    if (cut && (a->info.format & SF_FORMAT_TYPEMASK) == SF_FORMAT_WAV) {
+    for (const char *cut = strstr(log, "should be"); cut; cut = strstr(cut + 1, "should be")) {
         const char *line = cut;
         while (line > log && line[-1] != '\n')
             line--;
-        if (!strncmp(line, "data", 4)) {
+        /* "data : 16000 (should be 2956)": the RIFF size line alone is often wrong harmlessly,
+         * and a streamed WAV (sox ... -t wav -) says 0 or 0xffffffff: not a promise */
+        if (!strncmp(line, "data : ", 7) && strncmp(line + 7, "0 ", 2) &&
+            strncmp(line + 7, "0xffffffff", 10) &&
+            (a->info.format & SF_FORMAT_TYPEMASK) == SF_FORMAT_WAV) {
             err_set(err, errsz, "'%s' is truncated: its header promises more audio than the file "
                     "holds (a cut copy or recording?)", name);
             goto fail;
