@@ -20,16 +20,19 @@ fi
 scripts/make-take awb-hand "$take" >&2
 tmp=$(mktemp -d)
 rpid=
-trap '[ -n "$rpid" ] && kill "$rpid" 2>/dev/null; rm -rf "$tmp"' EXIT
-loop=$tmp/loop
+trap '[ -n "$rpid" ] && kill "$rpid" 2>/dev/null; rm -rf "$tmp" build/bench/live-loop' EXIT
+# Beside the take (hard links: a recording's paths must stay inside it, no symlinks out).
+loop=build/bench/live-loop
+rm -rf "$loop"
 python3 - "$take" "$loop" "$minutes" <<'PY'
-import os, sys, wave
+import os, shutil, sys, wave
 src, dst, minutes = sys.argv[1], sys.argv[2], float(sys.argv[3])
 os.makedirs(dst)
 for d in ("color", "depth"):
-    os.symlink(os.path.abspath(os.path.join(src, d)), os.path.join(dst, d))
-for f in ("camera.json",):
-    os.symlink(os.path.abspath(os.path.join(src, f)), os.path.join(dst, f))
+    os.makedirs(os.path.join(dst, d))
+    for f in os.listdir(os.path.join(src, d)):
+        os.link(os.path.join(src, d, f), os.path.join(dst, d, f))
+shutil.copy(os.path.join(src, "camera.json"), os.path.join(dst, "camera.json"))
 rows = [l.split() for l in open(os.path.join(src, "video.txt")) if l.strip() and l[0] != "#"]
 w = wave.open(os.path.join(src, "audio.wav"))
 rate, pcm = w.getframerate(), w.readframes(w.getnframes())
@@ -76,6 +79,12 @@ while [ ! -s "$tmp/port" ] && [ $k -lt 400 ]; do sleep 0.05; k=$((k + 1)); done
 port=$(cat "$tmp/port")
 BIN=$(cd "$BIN" && pwd) DISPLAY= scripts/live --replay "$loop" --no-view --port "$port" \
     --log "$tmp/log" --save "$tmp/session" >"$tmp/report" 2>"$tmp/err" || true
+if ! grep -q '^latency' "$tmp/report"; then
+    printf STOP >"/dev/udp/127.0.0.1/$port"
+    msg=$(grep -v '^live: kinect-grab' "$tmp/err" | head -1 | tr '"\\' "''")
+    echo "{\"name\":\"live\",\"error\":\"pipeline failed: $msg\"}"
+    exit 0
+fi
 printf STOP >"/dev/udp/127.0.0.1/$port"
 wait "$rpid" || true
 rpid=
