@@ -163,6 +163,35 @@ static int fit_finite(const frame_fit_t *o)
            all_finite(o->w_exp, o->n_exp) && all_finite(o->lip, 3 * (size_t)o->n_lip);
 }
 
+/* A tracker with the options' identity (--w-id) fixed when given: one per session. */
+static fit_tracker_t *new_tracker(const ml_model_t *m, const fit_opts_t *fo, const options *o)
+{
+    char err[512];
+    fit_tracker_t *tr = fit_tracker_new(m, fo, err, sizeof err);
+    if (!tr)
+        cli_die(EXIT_RUNTIME, "%s", err);
+    if (o->w_id) {
+        float *w = calloc(ml_n_id(m) + 1, sizeof *w);
+        if (!w)
+            cli_die(EXIT_RUNTIME, "out of memory");
+        cli_parse_float_list("--w-id", o->w_id, w, ml_n_id(m), -100, 100);
+        if (fit_tracker_set_identity(tr, w))
+            cli_die(EXIT_RUNTIME, "out of memory");
+        free(w);
+    }
+    return tr;
+}
+
+/* The COLOR and DEPTH matcher of one session (exact time: facemark stamps LANDMARKS with its
+ * COLOR frame's time). */
+static frame_sync_t *new_sync(void)
+{
+    frame_sync_t *sync = frame_sync_new(0);
+    if (!sync || frame_sync_track(sync, FRAME_COLOR, 1) || frame_sync_track(sync, FRAME_DEPTH, 1))
+        cli_die(EXIT_RUNTIME, "out of memory");
+    return sync;
+}
+
 int main(int argc, char **argv)
 {
     cli_init("mlfit");
@@ -175,18 +204,7 @@ int main(int argc, char **argv)
     fo.iterations = o.iterations;
     fo.id_frames = o.id_frames;
     fo.id_reg = (float)o.id_reg, fo.exp_reg = (float)o.exp_reg, fo.smooth = (float)o.smooth;
-    fit_tracker_t *tr = fit_tracker_new(m, &fo, err, sizeof err);
-    if (!tr)
-        cli_die(EXIT_RUNTIME, "%s", err);
-    if (o.w_id) {
-        float *w = calloc(ml_n_id(m) + 1, sizeof *w);
-        if (!w)
-            cli_die(EXIT_RUNTIME, "out of memory");
-        cli_parse_float_list("--w-id", o.w_id, w, ml_n_id(m), -100, 100);
-        if (fit_tracker_set_identity(tr, w))
-            cli_die(EXIT_RUNTIME, "out of memory");
-        free(w);
-    }
+    fit_tracker_t *tr = new_tracker(m, &fo, &o);
 
     frame_reader_t *rd = cli_reader_open(0, "stdin");
     frame_writer_t *wr = cli_writer_open(1);
@@ -194,11 +212,8 @@ int main(int argc, char **argv)
         cli_die(EXIT_RUNTIME, "out of memory");
     frame_t f;
     frame_init(&f);
-    /* The COLOR and DEPTH of a LANDMARKS frame's time, matched by lib/frame/sync (exact
-     * time: facemark stamps LANDMARKS with its COLOR frame's time). */
-    frame_sync_t *sync = frame_sync_new(0);
-    if (!sync || frame_sync_track(sync, FRAME_COLOR, 1) || frame_sync_track(sync, FRAME_DEPTH, 1))
-        cli_die(EXIT_RUNTIME, "out of memory");
+    /* The COLOR and DEPTH of a LANDMARKS frame's time, matched by lib/frame/sync. */
+    frame_sync_t *sync = new_sync();
     int warned = 0, warned_order = 0, map_set = 0;
     uint64_t used_colour_seq = UINT64_MAX; /* one FIT per COLOR/LANDMARKS pair */
     fit_camera_t cam = {0};
@@ -221,7 +236,16 @@ int main(int argc, char **argv)
         }
         if (!(consumed && o.drop))
             cli_check_write(wr, frame_write_frame(wr, &f), "frame");
-        if (f.type == FRAME_COLOR || (f.type == FRAME_DEPTH && !o.no_depth)) {
+        if (f.type == FRAME_END) {
+            /* A session ended (schemas/README.md: the next one restarts the clock): the next
+             * starts as if alone — new tracker (identity, smoothing, hold), matcher, camera. */
+            frame_sync_free(sync);
+            sync = new_sync();
+            fit_tracker_free(tr);
+            tr = new_tracker(m, &fo, &o);
+            used_colour_seq = UINT64_MAX, map_set = 0;
+            memset(&cam, 0, sizeof cam);
+        } else if (f.type == FRAME_COLOR || (f.type == FRAME_DEPTH && !o.no_depth)) {
             int rc = frame_sync_push(sync, &f);
             if (rc == FRAME_ESCHEMA) {
                 if (!warned_order)
