@@ -163,11 +163,12 @@ d = open(sys.argv[1], 'rb').read()
 h = struct.unpack('>25I', d[:100])
 hsize, w, hh, bpp, bpl, ncolors = h[0], h[4], h[5], h[11], h[12], h[19]
 pix = d[hsize + 12 * ncolors:]
-assert bpp == 32, bpp
+assert bpp in (24, 32), bpp
+step = bpp // 8
 skin = blue = 0
 for y in range(0, hh, 2):
     for x in range(0, w, 2):
-        b, g, r = pix[y * bpl + 4 * x: y * bpl + 4 * x + 3]  # ZPixmap, LSB first: B G R x
+        b, g, r = pix[y * bpl + step * x: y * bpl + step * x + 3]  # ZPixmap, LSB first: B G R
         skin += r > 120 and r > b + 30 and g > 60
         blue += b > 170 and r < 60 and g < 80
 # the window's two panels: the blue input and a face's worth of skin
