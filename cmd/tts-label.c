@@ -130,10 +130,19 @@ static int next_prompt(prompts_t *p, char *id, size_t idsz, char *text, size_t t
             return 1;
         }
         char *q1 = strchr(s, '"'), *q2 = q1 ? strrchr(q1 + 1, '"') : NULL;
-        if (s[0] != '(' || !q1 || !q2)
-            cli_die(EXIT_RUNTIME, "%s:%ld: want a festival prompt ( id \"text\" ), got '%.40s' "
+        if (s[0] != '(' || !q1 || !q2) {
+            /* Echo the line printably: a binary file must not put raw bytes on the terminal. */
+            char shown[200];
+            size_t k = 0;
+            for (const unsigned char *c = (const unsigned char *)s; *c && k + 5 < sizeof shown &&
+                                                                    c - (const unsigned char *)s < 40;
+                 c++)
+                k += (size_t)snprintf(shown + k, sizeof shown - k,
+                                      *c >= 0x20 && *c < 0x7f ? "%c" : "\\x%02x", *c);
+            cli_die(EXIT_RUNTIME, "%s:%ld: want a festival prompt ( id \"text\" ), got '%s' "
                                   "(plain text? use --text-lines)",
-                    p->path, p->line, s);
+                    p->path, p->line, shown);
+        }
         char *i0 = trim(s + 1);
         size_t n = strcspn(i0, " \t\"");
         snprintf(id, idsz, "%.*s", (int)n, i0);
