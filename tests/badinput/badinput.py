@@ -63,6 +63,12 @@ def load_schemas():
 SCHEMAS = load_schemas()
 
 
+def count_fields(tname):
+    """Names of the fields that size an array of type tname (n_samples, width...)."""
+    return {tok for f in SCHEMAS[tname] if f['count'] and not f['count'].isdigit()
+            for tok in f['count'].split('*') if not tok.isdigit()}
+
+
 def parse_payload(tname, payload):
     """Field values (lists for arrays) and the byte offset of each field's first element."""
     vals, offs, pos = {}, {}, 0
@@ -253,7 +259,7 @@ def cases_for(prog, argv, types, numopt, bases, rnd):
                     p = flip(frames[k][2], off + e * size, f['code'], 3e38)
                     fr = frames[:k] + [(frames[k][0], frames[k][1], p)] + frames[k + 1:]
                     yield ('huge', '%s.%s[%s]=3e38' % (t, f['name'], which), P, join(fr), {0, 1}, None)
-            elif f['count'] is None and f['kind'] in ('u32', 'u64') and f['name'].startswith('n'):
+            elif f['count'] is None and f['name'] in count_fields(t):
                 p = flip(frames[k][2], off, f['code'], (1 << (8 * size)) - 1)
                 fr = frames[:k] + [(frames[k][0], frames[k][1], p)] + frames[k + 1:]
                 counted = ({0}, None) if prog in SHOW_ONLY and argv[:1] == ['--count'] else ({1}, 'payload')
