@@ -186,7 +186,7 @@ expect_error time_order_error 1 "PSPP frame at t_us=[0-9]+ does not follow the p
 head -c 1000 "$T/a.pspp" >"$T/trunc"
 expect_error truncated 1 "stdin: byte [0-9]+: truncated frame" -- "$P" --text "$text" <"$T/trunc"
 : >"$T/empty"
-expect_ok empty_input -- "$P" --text "$text" <"$T/empty"
+expect_error empty_input 1 "input ended without END" -- "$P" --text "$text" <"$T/empty"
 check empty_no_output test ! -s "$T/out"
 "$P" --text "$text Good day and a long tail of words." --skip-failures <"$T/c.pspp" >"$T/skip.out" 2>"$T/err"
 rc=$?

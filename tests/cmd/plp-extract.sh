@@ -105,7 +105,8 @@ mk "frame(999,0,5,b'x')+frame('END',1,6,end(1))" "$T/noaudio"
 "$P" <"$T/noaudio" | J >"$T/noaudio.json"
 check no_audio_pass bash -c "[ \"\$(wc -l <'$T/noaudio.json')\" -eq 2 ]"
 : >"$T/empty"
-expect_ok empty_input -- "$P" <"$T/empty"
+# An empty input is a cut stream (no END): the frame reader's error (issue 12), no output.
+expect_error empty_input 1 "input ended without END" -- "$P" <"$T/empty"
 check empty_no_output test ! -s "$T/out"
 
 # END starts a new stream: the second source gets its own time origin and history.

@@ -80,5 +80,6 @@ cell() { awk -F'\t' -v r="$1" -v c="$2" 'NR == 2 { for (i = 2; i <= NF; i++) col
 check confusion_header bash -c "sed -n 2p '$T/conf' | grep -q '^truth\\\\decided	sil	aa	ae'"
 check confusion_cells bash -c "[ '$(cell sil sil) $(cell sil aa) $(cell aa aa) $(cell aa iy) $(cell iy iy) $(cell iy sil) $(cell aa sil)' = '2 1 6 0 6 1 0' ]"
 check confusion_total bash -c "awk -F'\t' 'NR > 2 { for (i = 2; i <= NF; i++) s += \$i } END { exit s != 16 }' '$T/conf'"
-expect_error no_scored_frames 1 "hand: no PSPP frame inside a LABEL span" -- "$P" --model "$T/m.model" --name hand </dev/null
+PYTHONPATH="$AVFACE_ROOT/tests" python3 -c "from frames import *; import sys; sys.stdout.buffer.write(frame('END', 0, 0, end(0)))" >"$T/end-only"
+expect_error no_scored_frames 1 "hand: no PSPP frame inside a LABEL span" -- "$P" --model "$T/m.model" --name hand <"$T/end-only"
 expect_error bad_option 2 "unknown option '--bogus'" -- "$P" --bogus

@@ -30,8 +30,9 @@ PY
 expect_error wrong_rate 1 "AUDIO at 8000 Hz, want 16000 Hz .*wav2frames" -- bash -c "'$P' <'$T/8k'"
 expect_error nan_sample 1 "(NaN or infinite sample|samples\[1\] is NaN)" -- bash -c "'$P' <'$T/nan'"
 expect_error too_long 1 "runs past 2 s without an END frame" -- bash -c "'$P' --max-seconds 2 <'$T/long'"
-expect_ok no_end_ok -- bash -c "'$P' <'$T/long' >'$T/long.out'"
-check no_end_gets_end bash -c "'$BIN/framecat' --json <'$T/long.out' | tail -1 | grep -q '\"END\"'"
+# A stream cut before its END is the frame reader's error (issue 12): the held utterance is
+# not written.
+expect_error no_end_is_error 1 "input ended without END" -- bash -c "'$P' <'$T/long'"
 
 # summary.py: samples, the label spans (start, end, name) and END t_us of each utterance, as JSON.
 cat >"$T/summary.py" <<'PY'
