@@ -46,7 +46,10 @@ expect_error bad_marker_map 1 "marker_map.txt:1: .*vertex below" -- \
     "$P" --session "$T/broken" -o "$T/broken.avdb" -q <"$T/pspp.frames"
 expect_error missing_model 1 "/nonexistent.model" -- \
     "$P" --session "$S" -m /nonexistent.model -o "$T/x.avdb" -q <"$T/pspp.frames"
-expect_error no_pspp 1 "no PSPP frames" -- "$P" --session "$S" -o "$T/x.avdb" -q </dev/null
+# a stream of nothing but END (an empty input is the frame reader's own error now)
+python3 -c "import sys; sys.path.insert(0, '$AVFACE_ROOT/tests'); from frames import frame, end
+sys.stdout.buffer.write(frame('END', 0, 0, end(0)))" >"$T/end_only.frames"
+expect_error no_pspp 1 "no PSPP frames" -- "$P" --session "$S" -o "$T/x.avdb" -q <"$T/end_only.frames"
 check no_pspp_no_output test ! -e "$T/x.avdb"
 expect_error bad_neutral_value 2 "neutral-frame" -- "$P" --session "$S" -o "$T/x.avdb" \
     --neutral-frame first

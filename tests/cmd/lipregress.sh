@@ -128,9 +128,11 @@ check audio_only_exit_ok test $? -eq 0
 times "$T/ao" PSPP >"$T/t_pspp"; times "$T/o" MOUTH >"$T/t_mouth"
 check audio_stream_100hz cmp -s "$T/t_pspp" "$T/t_mouth"
 check audio_stream_150 test "$(wc -l <"$T/t_mouth")" = 150
-# no END at all: the tail is still written at the end of the input
-"$P" "${DB[@]}" <"$T/ao2" >"$T/o"
-check audio_no_end_all_frames test "$(count "$T/o" MOUTH)" = 100
+# no END at all: the frame reader's error (upstream stopped), exit 1, one line
+"$P" "${DB[@]}" <"$T/ao2" >"$T/o" 2>"$T/err"
+check audio_no_end_exit_1 test $? -eq 1
+check audio_no_end_message grep -q '^lipregress: .*input ended without END' "$T/err"
+check audio_no_end_one_line test "$(wc -l <"$T/err")" -eq 1
 
 # video starting 0.5 s into the speech; two segments; the neutral fallback; baselines
 "$P" "${DB[@]}" <"$T/late" | J >"$T/late.json"
