@@ -25,6 +25,7 @@
 #include "frame/sync.h"
 #include "frame_schema.h"
 #include "model/model.h"
+#include "recording/recording.h"
 #include "util/rng.h"
 
 static const char usage[] =
@@ -186,10 +187,18 @@ typedef struct {
     float *rot, *trans, *w;
 } truth_t;
 
+/* dir/name of an avsynth recording, refused when it leaves the directory (lib/recording). */
+static void simulate_path(const char *dir, const char *name, char *path, size_t n)
+{
+    char err[512];
+    if (recording_path(dir, name, path, n, err, sizeof err))
+        cli_die(EXIT_RUNTIME, "%s (is --simulate an avsynth recording?)", err);
+}
+
 static void read_truth(const char *dir, uint32_t n_exp, truth_t *t)
 {
     char path[4096], err[256];
-    snprintf(path, sizeof path, "%s/truth.frames", dir);
+    simulate_path(dir, "truth.frames", path, sizeof path);
     FILE *fp = fopen(path, "rb");
     if (!fp)
         cli_die(EXIT_RUNTIME, "cannot open '%s' (is --simulate an avsynth recording?)", path);
@@ -262,7 +271,7 @@ static void truth_at(const truth_t *t, int64_t t_us, float rot[4], float trans[3
 static void read_identity(const char *dir, float *w, uint32_t n)
 {
     char path[4096], line[256];
-    snprintf(path, sizeof path, "%s/identity.txt", dir);
+    simulate_path(dir, "identity.txt", path, sizeof path);
     FILE *fp = fopen(path, "r");
     if (!fp)
         cli_die(EXIT_RUNTIME, "cannot open '%s' (is --simulate an avsynth recording?)", path);

@@ -14,6 +14,12 @@ expect_error bad_option 2 "unknown option '--bogus'" -- "$BIN/facemark" --bogus
 expect_error needs_value 2 "needs a value" -- "$BIN/facemark" --simulate
 expect_error bad_noise 2 "noise-px" -- "$BIN/facemark" --simulate "$T" --noise-px -1
 expect_error missing_truth 1 "(truth.frames|identity.txt)" -- "$BIN/facemark" --simulate /nonexistent/rec
+# The recording's truth files are read through lib/recording: a symlink out of it is refused.
+mkdir -p "$T/outside" "$T/linked"
+: >"$T/outside/identity.txt"
+ln -s "$T/outside/identity.txt" "$T/linked/identity.txt"
+expect_error truth_symlink_out 1 "identity.txt" -- "$BIN/facemark" --simulate "$T/linked"
+check truth_symlink_out_says_why grep -qiE "outside|leaves|inside" "$T/err"
 expect_error missing_model 1 "/nonexistent.model" -- "$BIN/facemark" --simulate "$T" -m /nonexistent.model
 
 # The real detector on a real face: one LANDMARKS per COLOR, >= 98 % found, 68 (or 468) points.
