@@ -192,6 +192,15 @@ static void validate(const frame_t *f, long index, uint32_t n_exp, const char *m
                 f->type == FRAME_FIT ? "FIT" : "MOUTH", n, mpath, n_exp);
 }
 
+/* The MOUTH matcher of one session. */
+static frame_sync_t *new_sync(const options *o)
+{
+    frame_sync_t *sync = frame_sync_new((int64_t)(o->max_wait_ms * 1000.0));
+    if (!sync || frame_sync_track(sync, FRAME_MOUTH, 64))
+        cli_die(EXIT_RUNTIME, "out of memory");
+    return sync;
+}
+
 int main(int argc, char **argv)
 {
     cli_init("compose");
@@ -212,9 +221,9 @@ int main(int argc, char **argv)
     state_t s = {0};
     s.o = &o;
     s.comp = comp;
-    s.sync = frame_sync_new((int64_t)(o.max_wait_ms * 1000.0));
+    s.sync = new_sync(&o);
     s.w = calloc(n_exp, sizeof *s.w);
-    if (!s.sync || !s.w || frame_sync_track(s.sync, FRAME_MOUTH, 64))
+    if (!s.w)
         cli_die(EXIT_RUNTIME, "out of memory");
     frame_reader_t *rd = cli_reader_open(0, "stdin");
     s.wr = cli_writer_open(1);
@@ -247,6 +256,11 @@ int main(int argc, char **argv)
         if (f.type == FRAME_END) {
             drain(&s, 1); /* the FACE frames belong before the end of the stream */
             cli_check_write(s.wr, frame_write_frame(s.wr, &f), "frame");
+            /* The next session (schemas/README.md: its clock restarts) is matched as if
+             * alone. */
+            frame_sync_free(s.sync);
+            s.sync = new_sync(&o);
+            s.have_prev = 0, last_fit_t = INT64_MIN;
         } else {
             if (!(ours && o.drop))
                 cli_check_write(s.wr, frame_write_frame(s.wr, &f), "frame");
