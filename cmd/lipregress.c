@@ -30,12 +30,14 @@ static const char usage[] =
     "  --cv-threshold X   c^a = 0 and c^v < X: the neutral sequence is the only candidate,\n"
     "                     source 1 (default 0.5)\n"
     "  --average M        greedy output: the mean w of the M candidates of smallest Eq. 3\n"
-    "                     (the path still follows the best one; default 10; 1 = the paper)\n"
+    "                     (the path still follows the best one; default 1 = the paper)\n"
     "  --smooth MS        greedy output: causal exponential smoothing of w^M, time\n"
-    "                     constant MS (default 20; 0 = none, the paper)\n"
-    "  --paper            Sec. 5.3 exactly: --average 1 --smooth 0 (the defaults 10 and 20\n"
-    "                     were chosen on the tune take and win on every held-out take:\n"
-    "                     see scripts/bench.d/fusion.sh)\n"
+    "                     constant MS (default 0 = none, the paper)\n"
+    "  --tuned            --average 10 --smooth 20: avface's measured settings, chosen on the\n"
+    "                     tune take, better than the paper's on every held-out take (what\n"
+    "                     scripts/demo and scripts/live run; scripts/bench.d/fusion.sh)\n"
+    "  --paper            Sec. 5.3 exactly: --average 1 --smooth 0 (the defaults; every\n"
+    "                     constant above defaults to the paper's value)\n"
     "  --checks N         FLANN search effort, leaves visited (default 128; 0 = exact scan)\n"
     "  --full-search      exact Eq. 1 over all N database frames, the 2K best (Fig. 4's\n"
     "                     reference; slow) instead of the two KD-trees\n"
@@ -97,10 +99,11 @@ static options parse_cmdline(int argc, char **argv)
 {
     options o = {0};
     lipreg_opts_default(&o.lr);
-    /* the program's defaults add the KNN mean and smoothing to the paper's greedy search */
-    o.lr.average = 10;
-    o.lr.smooth_ms = 20;
-    int paper = 0, tuned = 0;
+    /* Every constant defaults to the paper's value (issue 9); --tuned adds the KNN mean and
+     * smoothing measured in scripts/bench.d/fusion.sh. */
+    o.lr.average = 1;
+    o.lr.smooth_ms = 0;
+    int paper = 0, tuned = 0, preset = 0;
     o.max_wait_ms = 100;
     o.no_video_ms = 100;
     for (int i = 1; i < argc; i++) {
@@ -132,6 +135,10 @@ static options parse_cmdline(int argc, char **argv)
             o.lr.average = 1;
             o.lr.smooth_ms = 0;
             paper = 1;
+        } else if (!strcmp(a, "--tuned")) {
+            o.lr.average = 10;
+            o.lr.smooth_ms = 20;
+            preset = 1;
         } else if (!strcmp(a, "--smooth")) {
             o.lr.smooth_ms = (float)cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1e6);
             tuned = 1;
@@ -166,7 +173,7 @@ static options parse_cmdline(int argc, char **argv)
         } else if (!strcmp(a, "--stats")) {
             o.stats = 1;
         } else if (a[0] == '-') {
-            cli_bad_option(a, "--db -m --model -K -f --average --smooth --paper --alpha --beta-scale --silence-threshold "
+            cli_bad_option(a, "--db -m --model -K -f --average --smooth --paper --tuned --alpha --beta-scale --silence-threshold "
                               "--cv-threshold --checks --max-wait-ms --no-video-ms --random-db");
         } else {
             cli_usage_error("unexpected argument '%s' (lipregress reads frames on stdin)", a);
@@ -174,6 +181,9 @@ static options parse_cmdline(int argc, char **argv)
     }
     if (paper && tuned)
         cli_usage_error("--paper sets --average 1 --smooth 0: give either --paper or those");
+    if (preset && (tuned || paper))
+        cli_usage_error("--tuned sets --average 10 --smooth 20: give either --tuned or those "
+                        "(or --paper)");
     if (o.n_modes > 1)
         cli_usage_error("--audio-only, --visual-only, --visual-knn and --blend exclude each "
                         "other: give one");

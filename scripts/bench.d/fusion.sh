@@ -4,8 +4,8 @@
 # as rendered and colour-only as a webcam delivers it (H.264), scored by bin/aveval against
 # the takes' ground truth per segment (all, clear, occluded, silent, extreme pose).
 # Lines (one JSON object each):
-#   fusion-mode      per camera x mode (lipregress's defaults = greedy + KNN mean of 10 +
-#                    20 ms smoothing; the paper's greedy, DP and full search; audio-only with
+#   fusion-mode      per camera x mode (lipregress --tuned = greedy + KNN mean of 10 +
+#                    20 ms smoothing; the paper's greedy (lipregress's defaults), DP and full search; audio-only with
 #                    both; visual-only, visual KNN, naive blending), frame-weighted over the
 #                    takes, per segment: Avd (cm), Cor
 #   fusion-take      the same per take (fused greedy and visual-only)
@@ -46,14 +46,15 @@ front() {
     "${src[@]}" | "$B/facemark" | "$B/mlfit" "${fit[@]}" --drop-input | "$B/plp-extract" |
         "$B/dnn-pspp" --model "$model"
 }
-# default: lipregress as shipped (greedy, output = mean of the 10 best candidates of Eq. 3,
-# 20 ms causal smoothing: chosen on the `tune` take, not on these); paper/dp/full-search: Sec.
-# 5.3 exactly (--paper); audio-only with the defaults and as the paper.
-modes=(default paper dp audio-only audio-only-paper visual-only visual-knn blend full-search)
+# tuned: lipregress --tuned, what scripts/demo and scripts/live run (greedy, output = mean of
+# the 10 best candidates of Eq. 3, 20 ms causal smoothing: chosen on the `tune` take, not on
+# these); paper/dp/full-search: Sec. 5.3 exactly (lipregress's defaults, = --paper); audio-only
+# and the single-mode comparisons with --tuned, audio-only-paper as the paper.
+modes=(tuned paper dp audio-only audio-only-paper visual-only visual-knn blend full-search)
 mode_opts() {
     case $1 in
-    default) ;; paper) echo --paper ;; audio-only-paper) echo --audio-only --paper ;;
-    dp) echo --dp ;; full-search) echo --full-search --paper ;; *) echo "--$1" ;;
+    tuned) echo --tuned ;; paper) echo --paper ;; audio-only-paper) echo --audio-only --paper ;;
+    dp) echo --dp ;; full-search) echo --full-search --paper ;; *) echo "--$1 --tuned" ;;
     esac
 }
 for t in "${takes[@]}"; do
@@ -82,15 +83,15 @@ t=awb-hand dir=build/bench/takes/awb-hand
 fov=$(cat "$dir/fov.txt")
 s0=$(date +%s.%N)
 "$B/kinect-grab" --replay "$dir/take.mp4" --fov "$fov" | "$B/facemark" | "$B/mlfit" --no-depth --drop-input |
-    "$B/plp-extract" | "$B/dnn-pspp" | "$B/lipregress" | "$B/compose" | "$B/framecat" --count >"$W/pipeline.count"
+    "$B/plp-extract" | "$B/dnn-pspp" | "$B/lipregress" --tuned | "$B/compose" | "$B/framecat" --count >"$W/pipeline.count"
 s1=$(date +%s.%N)
 "$B/kinect-grab" --replay "$dir/take.mp4" --fov "$fov" | "$B/plp-extract" | "$B/dnn-pspp" | "$B/facemark" |
-    "$B/mlfit" --no-depth | "$B/lipregress" | "$B/compose" | "$B/framecat" --count >/dev/null
+    "$B/mlfit" --no-depth | "$B/lipregress" --tuned | "$B/compose" | "$B/framecat" --count >/dev/null
 s2=$(date +%s.%N)
 # start-up alone: the same programs on a stream with no frames but END
 "$B/kinect-grab" --replay "$dir/take.mp4" --fov "$fov" | "$B/framecat" --only END >"$W/end.frames"
 s3=$(date +%s.%N)
-"$B/facemark" <"$W/end.frames" | "$B/mlfit" --no-depth | "$B/plp-extract" | "$B/dnn-pspp" | "$B/lipregress" |
+"$B/facemark" <"$W/end.frames" | "$B/mlfit" --no-depth | "$B/plp-extract" | "$B/dnn-pspp" | "$B/lipregress" --tuned |
     "$B/compose" >/dev/null
 s4=$(date +%s.%N)
 echo "$s0 $s1 $s2 $s3 $s4" >"$W/pipeline.time"
@@ -106,8 +107,8 @@ if [ -n "$shared" ]; then
         c=$(basename "$clip" .mpg)
         "$B/kinect-grab" --replay "$clip" | "$B/plp-extract" | "$B/dnn-pspp" | "$B/facemark" |
             "$B/mlfit" --no-depth --drop-input >"$W/grid-$c.front"
-        "$B/lipregress" --visual-only <"$W/grid-$c.front" >"$W/grid-$c.visual"
-        "$B/lipregress" --audio-only <"$W/grid-$c.front" |
+        "$B/lipregress" --visual-only --tuned <"$W/grid-$c.front" >"$W/grid-$c.visual"
+        "$B/lipregress" --audio-only --tuned <"$W/grid-$c.front" |
             "$B/aveval" --type mouth --reference "$W/grid-$c.visual" --json >"$W/grid-$c.json"
         echo "$c" >>"$W/grid.list"
     done
@@ -178,22 +179,22 @@ for t in "${takes[@]}"; do
     "$B/framecat" --only PSPP,END <"$W/$t-rgbd.front" >"$W/$t.pspp"
     python3 "$W/audio-diag.py" oracle "$B" "$truth" "$W/$t.pspp" "$W/classes.txt" >"$W/$t.oracle"
     for src in pspp oracle; do
-        for cfg in paper default; do
-            o=(); [ $cfg = paper ] && o=(--paper)
+        for cfg in paper tuned; do
+            o=(--paper); [ $cfg = tuned ] && o=(--tuned)
             "$B/lipregress" --audio-only "${o[@]}" <"$W/$t.$src" >"$W/$t-$src-$cfg.mouth"
             "$B/aveval" --type mouth --truth "$truth" --json --csv "$W/$t-$src-$cfg.csv" \
                 <"$W/$t-$src-$cfg.mouth" >"$W/$t-diag-$src-$cfg.json"
         done
     done
-    python3 "$W/audio-diag.py" paste-silent "$B" "$truth" "$W/$t-pspp-default.mouth" |
-        "$B/aveval" --type mouth --truth "$truth" --json >"$W/$t-diag-pspp-default-silent-truth.json"
-    python3 "$W/audio-diag.py" lag "$B" "$truth" "$W/$t-pspp-default.csv" >"$W/$t-diag-lag.json"
+    python3 "$W/audio-diag.py" paste-silent "$B" "$truth" "$W/$t-pspp-tuned.mouth" |
+        "$B/aveval" --type mouth --truth "$truth" --json >"$W/$t-diag-pspp-tuned-silent-truth.json"
+    python3 "$W/audio-diag.py" lag "$B" "$truth" "$W/$t-pspp-tuned.csv" >"$W/$t-diag-lag.json"
 done
 
 python3 - "$W" "${takes[@]}" <<'EOF'
 import json, re, sys
 W, takes = sys.argv[1], sys.argv[2:]
-modes = ["default", "paper", "dp", "audio-only", "audio-only-paper", "visual-only", "visual-knn", "blend", "full-search"]
+modes = ["tuned", "paper", "dp", "audio-only", "audio-only-paper", "visual-only", "visual-knn", "blend", "full-search"]
 def load(path):
     out = {}
     try:
@@ -232,7 +233,7 @@ for cam in ("rgbd", "colour"):
                           "segments": p, "lipregress_ms_per_frame": round(max(ms), 3) if ms else None,
                           "AvE": round(sum(ave) / len(ave), 4) if ave else None}))
     for t in takes:
-        for m in ("default", "paper", "visual-only", "audio-only"):
+        for m in ("tuned", "paper", "visual-only", "audio-only"):
             print(json.dumps({"name": "fusion-take", "take": t, "camera": cam, "mode": m,
                               "segments": load(f"{W}/{t}-{cam}-{m}.json")}))
 print(json.dumps({"name": "fusion-acoustic", "camera": "rgbd",
@@ -246,14 +247,14 @@ print(json.dumps({"name": "fusion-speed", "pipeline_frames": faces,
                   "pipeline_frames_per_s_fig2_order": round(faces / (s2 - s1), 1),
                   "startup_s": round(s4 - s3, 2),
                   "pipeline_frames_per_s_after_startup": round(faces / max(1e-3, (s1 - s0) - (s4 - s3)), 1),
-                  "lipregress_ms_default": stats(f"{W}/awb-hand-colour-default.stats")[0],
+                  "lipregress_ms_tuned": stats(f"{W}/awb-hand-colour-tuned.stats")[0],
                   "lipregress_ms_paper": stats(f"{W}/awb-hand-colour-paper.stats")[0],
                   "lipregress_ms_full_search": stats(f"{W}/awb-hand-colour-full-search.stats")[0]}))
 diag = {"name": "fusion-audio", "camera": "rgbd", "note": "audio-only MOUTH at 100 Hz scored directly"}
 for src in ("pspp", "oracle"):
-    for cfg in ("paper", "default"):
+    for cfg in ("paper", "tuned"):
         diag[f"{src}_{cfg}"] = pool([load(f"{W}/{t}-diag-{src}-{cfg}.json") for t in takes]).get("all")
-diag["pspp_default_silent_truth"] = pool([load(f"{W}/{t}-diag-pspp-default-silent-truth.json") for t in takes]).get("all")
+diag["pspp_tuned_silent_truth"] = pool([load(f"{W}/{t}-diag-pspp-tuned-silent-truth.json") for t in takes]).get("all")
 diag["lag"] = {t: json.loads(open(f"{W}/{t}-diag-lag.json").read()) for t in takes}
 print(json.dumps(diag))
 for c in (l.strip() for l in open(f"{W}/grid.list")):

@@ -20,6 +20,7 @@ expect_error two_modes 2 "exclude each other" -- "$P" --audio-only --blend
 expect_error dp_visual_only 2 "--dp" -- "$P" --dp --visual-only
 expect_error bad_smooth 2 "--smooth" -- "$P" --smooth -5
 expect_error paper_and_average 2 "--paper sets --average 1 --smooth 0" -- "$P" --paper --average 3
+expect_error tuned_and_smooth 2 "--tuned sets --average 10 --smooth 20" -- "$P" --tuned --smooth 3
 expect_error missing_db 1 "cannot read the database '/nonexistent.avdb': make avdb builds" -- \
     "$P" --db /nonexistent.avdb
 mkdir -p "$T/empty"
@@ -176,12 +177,17 @@ for r, s in zip(raw, sm):
 assert moved > 50, moved
 PYEOF
 
-# --paper is --average 1 --smooth 0 (Sec. 5.3 alone); the defaults (KNN mean, smoothing) differ
+# --paper is --average 1 --smooth 0 (Sec. 5.3 alone) and the defaults are the paper's;
+# --tuned is --average 10 --smooth 20 and differs from them
 "$P" "${DB[@]}" --paper <"$T/av" >"$T/o"; nomseq "$T/o" >"$T/m1"
 "$P" "${DB[@]}" --average 1 --smooth 0 <"$T/av" >"$T/o"; nomseq "$T/o" >"$T/m2"
 "$P" "${DB[@]}" <"$T/av" >"$T/o"; nomseq "$T/o" >"$T/m3"
+"$P" "${DB[@]}" --tuned <"$T/av" >"$T/o"; nomseq "$T/o" >"$T/m4"
+"$P" "${DB[@]}" --average 10 --smooth 20 <"$T/av" >"$T/o"; nomseq "$T/o" >"$T/m5"
 check paper_is_plain_greedy cmp -s "$T/m1" "$T/m2"
-check defaults_are_not_paper bash -c "! cmp -s '$T/m1' '$T/m3'"
+check defaults_are_paper cmp -s "$T/m1" "$T/m3"
+check tuned_is_average10_smooth20 cmp -s "$T/m4" "$T/m5"
+check tuned_is_not_paper bash -c "! cmp -s '$T/m1' '$T/m4'"
 
 # --dp: the same MOUTH times, written at END; its AvE <= greedy's; --stats
 "$P" "${DB[@]}" --stats <"$T/av" >"$T/o" 2>"$T/err_g"
