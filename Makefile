@@ -129,8 +129,9 @@ face-mediapipe-map: $(BIN)/mlcorrespond
 .PHONY: face-mediapipe-map
 # The default audio-visual database (paper Sec. 4.2; not committed: ~250 MB): built from
 # avsynth marker sessions and cathy's aligned speech by scripts/build-avdb (a few minutes).
-avdb: build/avdb/default.avdb
-build/avdb/default.avdb:
+# Always runs the script: it rebuilds what a changed acoustic or face model makes stale and
+# exits at once when the database is up to date.
+avdb:
 	scripts/build-avdb
 .PHONY: face-mediapipe-map avdb
 
