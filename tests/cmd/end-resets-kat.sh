@@ -4,19 +4,12 @@
 # session alone gives. Two tiny avsynth recordings (different identities and prompts)
 # through facemark --simulate; then mlfit (tracker: identity, smoothing, occlusion hold,
 # frame matching) and compose (frame matching).
-# Known bugs, found by this test and reported (cmd/ is not the test owner's to change): mlfit
-# and compose keep their state across END -- mlfit fits none or a few of the second session's frames
-# (its COLOR/LANDMARKS matching refuses the restarted clock) with the first session's
-# identity; compose exits 1 ("FIT at 0 us is older than the previous FIT"). Until fixed these
-# two checks report SKIP "known bug" when they fail, and PASS by themselves once fixed.
+# Found by this test (the second session was fitted with none of its frames or the first
+# one's identity; compose exited 1 "FIT at 0 us is older than the previous FIT"); fixed in
+# mlfit (4e6c3ee) and compose (ef46ea3).
 . "$(dirname "$0")/lib.sh"
 model=$AVFACE_ROOT/data/face.model
 [ -f "$model" ] || { fail end_resets "no committed face model $model"; exit 0; }
-# known_bug NAME REASON -- command: PASS when the command succeeds, else SKIP with the reason.
-known_bug() {
-    local name=$1 why=$2; shift 3
-    if "$@"; then pass "$name"; else skip "$name" "known bug: $why"; fi
-}
 printf '( end_a "Yes, we saw the boats." )\n( end_b "Open it now." )\n' >"$T/prompts.data"
 for s in 1 2; do
     "$BIN/avsynth" -q --out "$T/rec$s" --prompts "$T/prompts.data" --count 1 --first $((s - 1)) \
@@ -62,11 +55,11 @@ print(f'  {typ}: {len(a)} frames of the second session, largest difference {wors
 sys.exit(worst > 1e-6)
 PY
 check inputs_made test -s "$T/lm1" -a -s "$T/lm2" -a -s "$T/fit2" -a -s "$T/face2"
-known_bug mlfit_second_session_as_alone "mlfit keeps tracker and frame matching across END" -- \
+check mlfit_second_session_as_alone \
     bash -c "[ \$(cat '$T/rc12') -eq 0 ] && python3 '$T/second.py' FIT '$T/fit2' '$T/fit12' '$BIN/framecat'"
-known_bug compose_second_session_as_alone "compose keeps its frame matching across END" -- \
+check compose_second_session_as_alone \
     bash -c "[ \$(cat '$T/crc12') -eq 0 ] && python3 '$T/second.py' FACE '$T/face2' '$T/face12' '$BIN/framecat'"
-# The first session is unaffected by what follows it (a check that holds today).
+# The first session is unaffected by what follows it.
 check mlfit_first_session_unchanged python3 -c "
 import json, subprocess, sys
 fc = '$BIN/framecat'
