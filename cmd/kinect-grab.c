@@ -309,10 +309,13 @@ int main(int argc, char **argv)
     }
     capture_source_t *src[MAX_SOURCES];
     int live = !o.replay;
-    int n = live ? open_live(&o, &env, src) : open_replay(&o, o.realtime ? &env.clock : NULL, src);
+    /* --realtime replay is paced by the merge, not by each source (capture_merge_set_pace) */
+    int n = live ? open_live(&o, &env, src) : open_replay(&o, NULL, src);
     capture_merge_t *m = capture_merge_new(src, n, err, sizeof err);
     if (!m)
         cli_die(EXIT_RUNTIME, "%s", err);
+    if (!live && o.realtime)
+        capture_merge_set_pace(m, &env.clock);
     recorder_t rec = {0};
     rec.dir = o.record;
     rec.with_audio = !o.no_audio;

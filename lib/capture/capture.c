@@ -66,6 +66,7 @@ typedef struct {
 struct capture_merge {
     int n;
     int last; /* the lane whose item was returned last: read again first */
+    const capture_clock_t *pace; /* NULL: no pacing */
     lane_t *lane;
 };
 
@@ -84,6 +85,11 @@ capture_merge_t *capture_merge_new(capture_source_t **src, int n, char *err, siz
     for (int i = 0; i < n; i++)
         l[i].src = src[i];
     return m;
+}
+
+void capture_merge_set_pace(capture_merge_t *m, const capture_clock_t *c)
+{
+    m->pace = c;
 }
 
 int capture_merge_next(capture_merge_t *m, capture_item_t *item, int *which, char *err,
@@ -115,6 +121,8 @@ int capture_merge_next(capture_merge_t *m, capture_item_t *item, int *which, cha
     }
     if (best < 0)
         return 0;
+    if (m->pace)
+        capture_clock_sleep_until(m->pace, m->lane[best].item.t_us);
     *item = m->lane[best].item;
     m->lane[best].state = 0;
     m->last = best;

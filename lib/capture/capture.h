@@ -71,6 +71,7 @@ void capture_close(capture_source_t *s);
 
 /* ---- the one merge-by-timestamp loop ---- */
 typedef struct capture_merge capture_merge_t;
+struct capture_clock; /* below */
 /* Merge n sources (owned by the merge from now on, closed by capture_merge_close). */
 capture_merge_t *capture_merge_new(capture_source_t **src, int n, char *err, size_t errsz);
 /* The earliest pending item over all sources (ties: AUDIO first, then the order sources were
@@ -79,11 +80,17 @@ capture_merge_t *capture_merge_new(capture_source_t **src, int n, char *err, siz
 int capture_merge_next(capture_merge_t *m, capture_item_t *item, int *which, char *err,
                        size_t errsz);
 void capture_merge_close(capture_merge_t *m);
+/* Pace the merge to clock c (replay at capture speed; NULL = as fast as read): each item is
+ * returned once the clock reaches its time, after the choice between the sources. Pacing here
+ * rather than inside each source's next keeps one source's wait for its next item (a video
+ * frame 33 ms on) from holding back the items of the others due before it (the audio chunks in
+ * between: issue 11's latency). c must outlive the merge. */
+void capture_merge_set_pace(capture_merge_t *m, const struct capture_clock *c);
 /* The first source warning (see capture_source_ops_t.warning): 1 with it in buf, else 0. */
 int capture_merge_warning(const capture_merge_t *m, char *buf, size_t bufsz);
 
 /* ---- one monotonic capture clock ---- */
-typedef struct {
+typedef struct capture_clock {
     int64_t (*now_ns)(void *user); /* a monotonic clock in ns (CLOCK_MONOTONIC for real) */
     void (*sleep_until_ns)(void *user, int64_t t_ns);
     void *user;

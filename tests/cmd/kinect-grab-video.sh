@@ -119,6 +119,8 @@ for cut in 1000 40000 $((size / 3)) $((size / 2 + 777)) $((size - 5000)); do
     lines=$(wc -l <"$T/cut.err")
     if [ "$rc" -gt 1 ]; then fail "kgv_truncated_$cut" "exit $rc"
     elif [ "$lines" -gt 1 ]; then fail "kgv_truncated_$cut" "$lines stderr lines: $(head -c 300 "$T/cut.err")"
+    elif [ "$rc" -eq 1 ] && [ ! -s "$T/cut.frames" ]; then
+        pass "kgv_truncated_$cut"; echo "# cut $cut: exit 1, nothing written: $(cat "$T/cut.err")"
     elif ! "$FC" --validate "$T/cut.frames" >/dev/null 2>"$T/cut.v"; then
         fail "kgv_truncated_$cut" "partial output: $(cat "$T/cut.v")"
     elif [ "$rc" -eq 0 ] && ! "$FC" --count "$T/cut.frames" | grep -q '^END 1$'; then

@@ -111,6 +111,41 @@ static void test_clock_sleep_overflow_safe(void)
     CHECK(capture_clock_from_ns(&c, 4000033000LL) == 33);
 }
 
+/* A virtual clock: sleeping moves it to the target at once. */
+static int64_t virt_ns;
+static int64_t virt_now(void *u) { (void)u; return virt_ns; }
+static void virt_sleep(void *u, int64_t t) { (void)u; if (t > virt_ns) virt_ns = t; }
+
+static void test_merge_paces_each_item_at_its_time(void)
+{
+    /* Video at 30 fps, audio chunks every 10 ms: paced by the merge, every item leaves when the
+     * clock reaches its own time -- the audio at 10, 20 and 30 ms is not held back until the
+     * next video frame (33.3 ms) is due, as pacing inside each source's next() did. */
+    static const int64_t tv[] = {0, 33333, 66666}, ta[] = {0, 10000, 20000, 30000, 40000, 50000};
+    static const int kv[] = {CAPTURE_COLOR, CAPTURE_COLOR, CAPTURE_COLOR};
+    static const int ka[] = {CAPTURE_AUDIO, CAPTURE_AUDIO, CAPTURE_AUDIO, CAPTURE_AUDIO,
+                             CAPTURE_AUDIO, CAPTURE_AUDIO};
+    int closed = 0;
+    script_t v = {tv, kv, 3, 0, -1, 0, &closed}, a = {ta, ka, 6, 0, -1, 0, &closed};
+    capture_source_t *src[2] = {capture_source_new(&script_ops, &v, "video"),
+                                capture_source_new(&script_ops, &a, "audio")};
+    char err[256];
+    capture_merge_t *m = capture_merge_new(src, 2, err, sizeof err);
+    CHECK(m);
+    virt_ns = 1000000000LL;
+    capture_clock_t c = {virt_now, virt_sleep, NULL, virt_ns};
+    capture_merge_set_pace(m, &c);
+    const int64_t want[] = {0, 0, 10000, 20000, 30000, 33333, 40000, 50000, 66666};
+    capture_item_t it;
+    for (int k = 0; k < 9; k++) {
+        CHECK(capture_merge_next(m, &it, NULL, err, sizeof err) == 1);
+        CHECK(it.t_us == want[k]);
+        CHECK(capture_clock_now_us(&c) == want[k]);
+    }
+    CHECK(capture_merge_next(m, &it, NULL, err, sizeof err) == 0);
+    capture_merge_close(m);
+}
+
 /* Deterministic jitter in [0, 3) ms: reads happen late by a scheduling delay. */
 static double jitter(uint32_t *s)
 {
@@ -197,6 +232,7 @@ int main(void)
 {
     RUN(test_merge_order_and_ties);
     RUN(test_merge_error_and_order_check);
+    RUN(test_merge_paces_each_item_at_its_time);
     RUN(test_clock_sleep_overflow_safe);
     RUN(test_drift_fit_against_jitter);
     RUN(test_fake_v4l2_yuyv_and_errors);
