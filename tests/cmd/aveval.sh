@@ -36,6 +36,10 @@ def faces(path):
             rot = struct.unpack_from('<4f', pl, 0); ne = struct.unpack_from('<I', pl, 28)[0]
             out.append((t, rot, list(struct.unpack_from('<%df' % ne, pl, 32))))
     return out
+def end_frame(seq, t):
+    import zlib
+    pl = struct.pack('<Q', seq)  # END's payload: the count of frames before it
+    return b'AVFR' + struct.pack('<HHIIQq', 1, 12, len(pl), zlib.crc32(pl) & 0xffffffff, seq, t) + pl
 def face_frame(seq, t, rot, w):
     import zlib
     pl = struct.pack('<4f3fI', *rot, 0, 0, -70, len(w)) + struct.pack('<%df' % len(w), *w)
@@ -83,6 +87,7 @@ for mode in ('same', 'neutral', 'offset'):
         out.append(face_frame(k, t + 3000, rot, e))
         if mode != 'same':
             dists.append(mean_dist(m.mouth_verts(e), m.mouth_verts(w)))
+    out.append(end_frame(len(out), truth[-1][0] + 3000))  # a source's END after its frames
     open('%s/%s.frames' % (sys.argv[3], mode), 'wb').write(b''.join(out))
     open('%s/%s.avd' % (sys.argv[3], mode), 'w').write('%.6f\n' % (sum(dists) / len(dists) if dists else 0))
 PY
@@ -158,9 +163,11 @@ check reference_offset python3 -c "import sys; a, b = float(sys.argv[1]), float(
 check reference_no_silent bash -c "! grep -q '\"silent\"' '$T/r2.json'"
 
 # bad inputs
-expect_error no_faces 1 "no FACE frames on stdin" -- bash -c "'$BIN/aveval' --truth '$truth' </dev/null"
+python3 -c "import sys; sys.path.insert(0, '$T'); from ref import *; sys.stdout.buffer.write(end_frame(0, 0))" >"$T/end_only"
+expect_error no_faces 1 "no FACE frames on stdin" -- bash -c "'$BIN/aveval' --truth '$truth' <'$T/end_only'"
+expect_error empty_stdin 1 "stdin.*input ended without END" -- bash -c "'$BIN/aveval' --truth '$truth' </dev/null"
 expect_error no_mouth 1 "no MOUTH frames on stdin" -- bash -c "'$BIN/aveval' --truth '$truth' --type mouth <'$truth'"
-expect_error truth_without_faces 1 "truth '$T/same.in'.*no FACE frames" -- bash -c "head -c 0 /dev/null >'$T/same.in'; '$BIN/aveval' --truth '$T/same.in' <'$truth'"
+expect_error truth_without_faces 1 "truth '$T/same.in'.*no FACE frames" -- bash -c "cp '$T/end_only' '$T/same.in'; '$BIN/aveval' --truth '$T/same.in' <'$truth'"
 PYTHONPATH="$AVFACE_ROOT/tests" python3 -c "
 import sys, struct
 from frames import *
@@ -171,4 +178,4 @@ expect_error garbage 1 "stdin" -- bash -c "'$BIN/aveval' --truth '$truth' <'$T/j
 expect_error late_stream 1 "none of the" -- bash -c "python3 -c \"
 import sys; sys.path.insert(0, '$T')
 from ref import *
-sys.stdout.buffer.write(face_frame(0, -10**9, (1, 0, 0, 0), [0.0] * 53))\" | '$BIN/aveval' --truth '$truth'"
+sys.stdout.buffer.write(face_frame(0, -10**9, (1, 0, 0, 0), [0.0] * 53) + end_frame(1, -10**9))\" | '$BIN/aveval' --truth '$truth'"

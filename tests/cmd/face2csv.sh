@@ -102,5 +102,5 @@ expect_error map_bad_line 2 "bad.map:2: 'elbow_L' is not one of the model's 53" 
 expect_error wrong_n_exp 1 "input frame 0: FACE frame has 52 expression weights, the face model .* 53" -- \
     "$BIN/face2csv" <"$T/bad52.in"
 expect_error corrupt 1 "CRC" -- "$BIN/face2csv" <"$T/corrupt.in"
-expect_ok empty -- "$BIN/face2csv" </dev/null
-check empty_no_output test ! -s "$T/out"
+# no frames at all is a stream whose producer stopped (schemas/README.md "How a stream ends")
+expect_error empty 1 "input ended without END" -- bash -c "'$BIN/face2csv' </dev/null"
