@@ -69,7 +69,9 @@ PY
 "$W" --chunk 100 "$T/nan.wav" >"$T/nan.frames" 2>"$T/nan.err"; rc=$?
 check nan_exit_1 test "$rc" -eq 1
 check nan_message grep -q '^wav2frames: .*sample 300 is NaN' "$T/nan.err"
-check nan_no_partial_frames "$BIN/framecat" --validate "$T/nan.frames"
+# whole frames up to the bad sample, then no END (the stream failed): valid as a cut stream
+check nan_no_partial_frames "$BIN/framecat" --validate --partial "$T/nan.frames"
+check nan_no_end bash -c "! '$BIN/framecat' --validate '$T/nan.frames' 2>/dev/null"
 
 # Downstream closing the pipe is not an error.
 sox -n -r 16000 -c 1 "$T/long.wav" synth 30 sine 200
