@@ -113,9 +113,20 @@ open('$T/nan_face', 'wb').write(frame('FACE', 0, 0, struct.pack('<4f3fI', float(
 "
 expect_error wrong_n_exp 1 "3 expression weights, the model $ne" -- env -u DISPLAY "$BIN/view" --out "$T/b.mp4" <"$T/bad_face"
 check bad_leaves_no_mp4 test ! -e "$T/b.mp4"
-expect_error nan_face 1 "FACE pose or weights are not finite" -- env -u DISPLAY "$BIN/view" --out "$T/b.mp4" <"$T/nan_face"
+# the codec refuses the NaN field (lib/frame: numbers on a pipe are finite), naming it
+expect_error nan_face 1 "FACE field rotation\[0\] is NaN" -- env -u DISPLAY "$BIN/view" --out "$T/b.mp4" <"$T/nan_face"
 expect_error out_dir_missing 1 "/nonexistent/dir/v.mp4" -- env -u DISPLAY "$BIN/view" --out /nonexistent/dir/v.mp4 <"$T/in"
-expect_error empty_stream 1 "no frames to draw" -- env -u DISPLAY "$BIN/view" --out "$T/e.mp4" </dev/null
+expect_error empty_stream 1 "input ended without END" -- env -u DISPLAY "$BIN/view" --out "$T/e.mp4" </dev/null
+python3 -c "
+import struct, sys
+sys.path.insert(0, '$AVFACE_ROOT/tests')
+from frames import frame, end
+open('$T/end_only', 'wb').write(frame('END', 0, 0, end(0)))
+"
+# an END alone: passed through (view is a filter), then nothing to draw is the error
+env -u DISPLAY "$BIN/view" --out "$T/e.mp4" <"$T/end_only" >"$T/eo.out" 2>"$T/eo.err"; rc=$?
+check end_only_stream bash -c "[ $rc -eq 1 ] && grep -q '^view: .*no frames to draw' '$T/eo.err' && cmp -s '$T/end_only' '$T/eo.out'"
+check empty_leaves_no_mp4 test ! -e "$T/e.mp4"
 
 # The window: a real X server (Xvfb), the stream held open, a screenshot of the screen.
 if ! command -v Xvfb >/dev/null || ! command -v xwd >/dev/null; then
