@@ -167,7 +167,7 @@ static void eval_stream(eval_t *e, int fd, const char *name, score_t *s)
                 bp = ph[p] > ph[bp] ? p : bp;
             e->dec = cli_grow(e->dec, &e->cap_dec, e->n_dec + 1, sizeof *e->dec,
                     "reading the streams");
-            e->dec[e->n_dec++] = (decision_t){f.t_us, bp, best, g_pspp.silence < 0.4f};
+            e->dec[e->n_dec++] = (decision_t){f.t_us, bp, best, g_pspp.silence < PHONE_SILENCE_THRESHOLD};
             frame_pspp_release(&g_pspp);
         } else if (f.type == FRAME_LABEL) {
             if (frame_label_decode(&f, &g_label, err, sizeof err))

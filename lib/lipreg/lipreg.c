@@ -6,6 +6,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "phone/phone.h"
 #include "util/err.h"
 
 /* A candidate sequence: centre frame k of the database, the range [first, end) of its sentence
@@ -69,7 +70,7 @@ void lipreg_opts_default(lipreg_opts_t *o)
         .f = 2,
         .alpha = 5.0f,
         .beta_scale = 2.7f,
-        .silence_threshold = 0.4f,
+        .silence_threshold = PHONE_SILENCE_THRESHOLD,
         .cv_threshold = 0.5f,
         .checks = 128,
         .full_search = 0,

@@ -6,6 +6,10 @@
 
 #define PHONE_COUNT 40
 #define PHONE_SIL 0
+/* A frame is silence when its PSPP silence element (the summed sil posteriors) is above this:
+ * the paper's Sec. 5.3 rule (c^a = 0), used by lipregress (its --silence-threshold default),
+ * dnn-pspp's and pspp-eval's speech/silence decisions. */
+#define PHONE_SILENCE_THRESHOLD 0.4f
 
 /* Name of phone id (0 .. PHONE_COUNT-1), or NULL. */
 const char *phoneset_name(int id);
