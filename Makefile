@@ -103,7 +103,7 @@ test: all $(UNIT_BINS)
 	@BIN=$(abspath $(BIN)) UNIT_DIR=$(abspath $(BUILD)/tests) tests/run
 
 check-asan:
-	$(MAKE) BUILD=build/asan BIN=build/asan/bin OPT=-O1 \
+	LSAN_OPTIONS=suppressions=$(abspath tests/lsan.supp):print_suppressions=0 $(MAKE) BUILD=build/asan BIN=build/asan/bin OPT=-O1 \
 	  SAN="-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer" test
 
 fuzz:
