@@ -702,7 +702,8 @@ long media_audio_next(media_t *m, float *out, size_t max, int64_t *t_us, char *e
         }
     }
     size_t n = m->fifo_n < max ? m->fifo_n : max;
-    memcpy(out, m->fifo + m->fifo_head, n * sizeof *out);
+    if (n) /* an empty FIFO may not be allocated yet (no audio decoded): no pointer arithmetic */
+        memcpy(out, m->fifo + m->fifo_head, n * sizeof *out);
     m->fifo_head += n;
     m->fifo_n -= n;
     *t_us = m->a_t0_us + av_rescale(m->a_delivered, 1000000, MEDIA_AUDIO_RATE);
