@@ -6,9 +6,8 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <zlib.h>
 
-#include "frame/frame.h"
+#include "util/crc32.h"
 #include "util/quat.h"
 #include "util/err.h"
 
@@ -17,16 +16,16 @@ uint32_t corr_topology_crc(const uint32_t *tri, uint32_t n_tri)
     /* Bytes in a fixed (little-endian) order so the fingerprint is the same on every host. */
     uint8_t buf[4096];
     size_t fill = 0, n = 3 * (size_t)n_tri;
-    uLong crc = crc32(0L, Z_NULL, 0);
+    uint32_t crc = 0;
     for (size_t i = 0; i < n; i++) {
         for (int k = 0; k < 4; k++)
             buf[fill++] = (uint8_t)(tri[i] >> (8 * k));
         if (fill == sizeof buf || i + 1 == n) {
-            crc = crc32(crc, buf, (uInt)fill);
+            crc = avf_crc32_update(crc, buf, fill);
             fill = 0;
         }
     }
-    return (uint32_t)crc;
+    return crc;
 }
 
 /* ---- parsing ------------------------------------------------------------------------------ */
@@ -235,7 +234,7 @@ int corr_parse(const void *buf, size_t len, corr_map_t *out, char *err, size_t e
         BAD("line %d: want 'crc32 XXXXXXXX', got '%.60s'", c.line, line);
     if (c.p != c.end)
         BAD("line %d: data after the crc32 line", c.line + 1);
-    uint32_t got = frame_crc32(buf, (size_t)(crc_start - (const char *)buf));
+    uint32_t got = avf_crc32(buf, (size_t)(crc_start - (const char *)buf));
     if (got != want)
         BAD("CRC mismatch (file says %08x, contents give %08x): corrupt", want, got);
     if ((rc = check_values(m, err, errsz)) == CORR_OK)
@@ -312,7 +311,7 @@ int corr_write(const corr_map_t *map, const char *path, char *err, size_t errsz)
     PUT("ibug %d\n# l LANDMARK POINT DIST_CM\n", CORR_N_IBUG);
     for (int i = 0; i < CORR_N_IBUG; i++)
         PUT("l %d %u %.4f\n", i, map->ibug[i], (double)map->ibug_dist_cm[i]);
-    PUT("crc32 %08x\n", frame_crc32(buf, len));
+    PUT("crc32 %08x\n", avf_crc32(buf, len));
 #undef PUT
     /* Round-trip check: what we write must be what the reader accepts (the printed barycentrics
      * are rounded, so their sum is re-checked there). */

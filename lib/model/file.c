@@ -7,9 +7,9 @@
 #include <sys/mman.h>
 #include <sys/stat.h>
 #include <unistd.h>
-#include <zlib.h>
 
 #include "internal.h"
+#include "util/crc32.h"
 
 #define HEADER_BYTES 256
 #define ENTRY_BYTES 24
@@ -308,23 +308,15 @@ static uint32_t header_crc(const uint8_t *buf, uint32_t nsec)
     memcpy(h, buf, HEADER_BYTES);
     wr32(h + H_HEADER_CRC, 0);
     wr32(h + H_DATA_CRC, 0);
-    uLong c = crc32(0L, Z_NULL, 0);
-    c = crc32(c, h, HEADER_BYTES);
+    uint32_t c = avf_crc32(h, HEADER_BYTES);
     /* The section table and the padding up to the first section. */
-    c = crc32(c, buf + HEADER_BYTES,
-              (uInt)(align_up(HEADER_BYTES + nsec * ENTRY_BYTES) - HEADER_BYTES));
-    return (uint32_t)c;
+    return avf_crc32_update(c, buf + HEADER_BYTES,
+                            (size_t)(align_up(HEADER_BYTES + nsec * ENTRY_BYTES) - HEADER_BYTES));
 }
 
 static uint32_t data_crc(const uint8_t *buf, uint64_t start, uint64_t end)
 {
-    uLong c = crc32(0L, Z_NULL, 0);
-    for (uint64_t p = start; p < end;) {
-        uint64_t n = end - p > (1u << 30) ? (1u << 30) : end - p;
-        c = crc32(c, buf + p, (uInt)n);
-        p += n;
-    }
-    return (uint32_t)c;
+    return avf_crc32(buf + start, (size_t)(end - start));
 }
 
 /* Validate buf[0..len) as a model and point s's arrays into it. names[] for expression and
