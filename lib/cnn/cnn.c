@@ -424,16 +424,29 @@ static int build(build_t *b)
     cnn_net_t *net = b->net;
     int nt = m->n_tensors, rc;
 
+    /* Sizes first (issue 12): every tensor's element count, saturating, and their sum
+     * against the budget before any buffer or constant is allocated. */
+    uint64_t total = 0;
     for (int t = 0; t < nt; t++) {
         const tfl_tensor_t *tt = &m->tensors[t];
         cnn_shape_t *s = &net->shapes[t];
         s->name = tt->name;
         s->n_dims = tt->n_dims;
-        s->count = 1;
+        uint64_t count = 1;
         for (int d = 0; d < tt->n_dims; d++) {
             s->dims[d] = tt->dims[d] > 0 ? tt->dims[d] : 0;
-            s->count *= (size_t)s->dims[d];
+            count = count > CNN_MAX_ELEMENTS ? count : count * (uint64_t)s->dims[d];
         }
+        total += count > CNN_MAX_ELEMENTS ? (uint64_t)CNN_MAX_ELEMENTS + 1 : count;
+        if (total > CNN_MAX_ELEMENTS)
+            return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
+                            "tensors up to %d '%s' hold more than %u M values (the %u MiB "
+                            "budget of a net)", t, tt->name, CNN_MAX_ELEMENTS >> 20,
+                            (CNN_MAX_ELEMENTS >> 20) * 4);
+        s->count = (size_t)count;
+    }
+    for (int t = 0; t < nt; t++) {
+        const tfl_tensor_t *tt = &m->tensors[t];
         if (tt->data && tt->type == TFL_FLOAT32 && (rc = load_constant(b, t, tt)))
             return rc;
     }

@@ -37,6 +37,11 @@ enum {
     CNN_ENOMEM = -4,
 };
 
+/* The memory budget of one net (issue 12): the elements of all its tensors (activations and
+ * constants, fp32) together, checked from the model's shapes before anything is allocated:
+ * 2^27 floats = 512 MiB. MediaPipe's face landmark model needs about 3 M. */
+#define CNN_MAX_ELEMENTS (1u << 27)
+
 typedef struct cnn_net cnn_net_t;
 
 typedef struct {
@@ -49,7 +54,7 @@ typedef struct {
 /* Build the XNNPACK runtime for model m (tfl_check_supported is called first; its message is
  * passed on). Every model input and output must be FLOAT32 with a fully known shape.
  * On success *out is a new net (cnn_destroy); returns CNN_OK, CNN_EUNSUPPORTED naming the
- * operator index and what is wrong, CNN_EXNN with the failing XNNPACK call, or CNN_ENOMEM;
+ * operator index and what is wrong (or the tensors over CNN_MAX_ELEMENTS), CNN_EXNN with the failing XNNPACK call, or CNN_ENOMEM;
  * on failure *out is NULL. */
 int cnn_create(const tfl_model_t *m, cnn_net_t **out, char *err, size_t errsz);
 

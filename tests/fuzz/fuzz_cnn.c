@@ -1,0 +1,72 @@
+/* libFuzzer target: TFLite execution through lib/cnn (issue 12): a mutated model, parsed by
+ * lib/tflite and, when the supported-set check and cnn_create accept it, run by XNNPACK on an
+ * input filled from the fuzzer's bytes. Whatever is built must stay inside the activation
+ * budget (CNN_MAX_ELEMENTS), have the shapes its model states, and run without touching
+ * memory outside its buffers (ASan); a rejected model leaves no net and says why in one line.
+ * Seeds: the hand-made one-CONV models of tests/fuzz/corpus/tflite (a real 1.2 MB face model
+ * runs for tens of ms and would starve the mutator). */
+// fuzz-link: lib/cnn/cnn.c lib/tflite/tflite.c -lXNNPACK -lpthread
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "cnn/cnn.h"
+#include "tflite/tflite.h"
+
+int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
+{
+    /* A private, exactly sized copy: ASan then catches any read past the end. */
+    uint8_t *b = malloc(size ? size : 1);
+    if (!b)
+        return 0;
+    memcpy(b, data, size);
+    char err[256];
+    tfl_model_t m;
+    if (tfl_parse(b, size, &m, err, sizeof err) != TFL_OK) {
+        free(b);
+        return 0;
+    }
+    cnn_net_t *net = (cnn_net_t *)1;
+    err[0] = 0;
+    int rc = cnn_create(&m, &net, err, sizeof err);
+    if (rc != CNN_OK) {
+        if (net || !err[0] || strchr(err, '\n'))
+            abort(); /* a refusal leaves no net and says why in one line */
+    } else {
+        size_t total = 0;
+        for (int i = 0; i < cnn_n_inputs(net); i++) {
+            cnn_shape_t s = cnn_input_shape(net, i);
+            float *in = cnn_input(net, i);
+            if (!in || !s.count)
+                abort();
+            total += s.count;
+            for (size_t k = 0; k < s.count; k++) /* the model's bytes again, as inputs */
+                in[k] = (float)b[(k * 7 + (size_t)i) % size] / 64.0f - 2.0f;
+        }
+        for (int i = 0; i < cnn_n_outputs(net); i++) {
+            cnn_shape_t s = cnn_output_shape(net, i);
+            size_t count = 1;
+            for (int d = 0; d < s.n_dims; d++)
+                count *= (size_t)s.dims[d];
+            if (!cnn_output(net, i) || count != s.count)
+                abort(); /* the buffer the caller reads is the size the shape states */
+            total += s.count;
+        }
+        if (total > (size_t)CNN_MAX_ELEMENTS)
+            abort();
+        if (cnn_run(net, err, sizeof err) == CNN_OK) {
+            volatile float sum = 0;
+            for (int i = 0; i < cnn_n_outputs(net); i++) {
+                const float *o = cnn_output(net, i);
+                cnn_shape_t s = cnn_output_shape(net, i);
+                for (size_t k = 0; k < s.count; k++)
+                    sum += isnan(o[k]) ? 0.0f : o[k]; /* every output element is readable */
+            }
+            (void)sum;
+        }
+        cnn_destroy(net);
+    }
+    tfl_free(&m);
+    free(b);
+    return 0;
+}
