@@ -56,6 +56,17 @@ static const char usage[] =
     "                     (default 100)\n"
     "  --no-video-ms MS   a PSPP frame with no FIT within MS of it gets its own MOUTH\n"
     "                     (default 100)\n"
+    "  --pspp-period-ms P PSPP frames come P ms apart (default 10, dnn-pspp's 100 Hz): a\n"
+    "                     FIT's match is final as soon as the newest PSPP is within P of its\n"
+    "                     time, without waiting for a later one (same results; a PSPP closer\n"
+    "                     than P to the previous one that would have changed a match already\n"
+    "                     written is an error); 0 = wait for a PSPP later than the FIT\n"
+    "  --audio-lag MS     low latency (live): match a FIT at t with the PSPP at or before\n"
+    "                     t - MS (default 0). A PSPP frame describes the 25 ms window centred\n"
+    "                     on its time, so the exact match waits for audio up to 12.5 ms after\n"
+    "                     the FIT plus the capture's audio chunk; MS >= that waits for none.\n"
+    "                     Results depend on time stamps only: a replay of a live session\n"
+    "                     gives the live output\n"
     "  --stats            at the end, one line on stderr: frames, CPU ms per frame of the\n"
     "                     regression, AvE (average per-frame energy of the chosen path,\n"
     "                     Table 1)\n"
@@ -71,9 +82,12 @@ static const char usage[] =
     "--no-video-ms of it gets its own MOUTH at its t_us (100 Hz): an audio-only stream gives\n"
     "one MOUTH per PSPP frame. Consecutive outputs Delta = round(dt / 10 ms) apart compare\n"
     "their candidate sequences shifted by Delta in Eq. 3 (Delta = 1 at 100 Hz: the paper's).\n"
-    "Lookahead (greedy): a FIT's MOUTH is written once a PSPP later than the FIT has arrived\n"
-    "(normally at once), at END, or once a FIT more than --max-wait-ms (100 ms) later has\n"
-    "arrived; an audio-only MOUTH once a PSPP --no-video-ms (100 ms) later has arrived or a\n"
+    "Lookahead (greedy): a FIT's MOUTH is written once its PSPP match is final: the newest\n"
+    "PSPP is less than --pspp-period-ms before the FIT's time (less --audio-lag) or later\n"
+    "than it, at END, or once a FIT more than --max-wait-ms (100 ms) later has arrived.\n"
+    "The PSPP at t needs audio up to t + 12.5 ms (dnn-pspp's causal model; its two-sided\n"
+    "model 50 ms more), so a FIT waits for about that much audio after its time; with\n"
+    "--audio-lag L it waits for L less. An audio-only MOUTH once a PSPP --no-video-ms (100 ms) later has arrived or a\n"
     "FIT near it shows there is video. END ends a segment: pending MOUTHs are written before\n"
     "it and the search starts afresh. Database, face model, FIT and PSPP must agree: n_exp,\n"
     "expression names, dim_v = 3 n_lip, dim_a = PSPP n_classes.\n";
@@ -86,6 +100,7 @@ typedef struct {
     mode_e mode;
     int n_modes, dp, stats;
     long max_wait_ms, no_video_ms;
+    double pspp_period_ms, audio_lag_ms;
     long random_n, random_da;
 } options;
 
@@ -106,6 +121,7 @@ static options parse_cmdline(int argc, char **argv)
     int paper = 0, tuned = 0, preset = 0;
     o.max_wait_ms = 100;
     o.no_video_ms = 100;
+    o.pspp_period_ms = 10;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
@@ -148,6 +164,10 @@ static options parse_cmdline(int argc, char **argv)
             o.max_wait_ms = cli_parse_long(a, cli_need_arg(argc, argv, &i), 0, 60000);
         } else if (!strcmp(a, "--no-video-ms")) {
             o.no_video_ms = cli_parse_long(a, cli_need_arg(argc, argv, &i), 0, 60000);
+        } else if (!strcmp(a, "--pspp-period-ms")) {
+            o.pspp_period_ms = cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1000);
+        } else if (!strcmp(a, "--audio-lag")) {
+            o.audio_lag_ms = cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1000);
         } else if (!strcmp(a, "--random-db")) {
             const char *v = cli_need_arg(argc, argv, &i);
             char *end;
@@ -174,7 +194,8 @@ static options parse_cmdline(int argc, char **argv)
             o.stats = 1;
         } else if (a[0] == '-') {
             cli_bad_option(a, "--db -m --model -K -f --average --smooth --paper --tuned --alpha --beta-scale --silence-threshold "
-                              "--cv-threshold --checks --max-wait-ms --no-video-ms --random-db");
+                              "--cv-threshold --checks --max-wait-ms --no-video-ms --pspp-period-ms "
+                              "--audio-lag --random-db");
         } else {
             cli_usage_error("unexpected argument '%s' (lipregress reads frames on stdin)", a);
         }
@@ -348,6 +369,10 @@ typedef struct {
     int64_t newest_pspp;
     int have_last, have_fit_done;
     int64_t last_t, last_fit_done;
+    /* the PSPP period rule: the latest matched time decided before a PSPP later than it
+     * had arrived (a PSPP at or before it arriving after that would have changed it) */
+    int have_early;
+    int64_t last_early, period_us, lag_us;
     /* DP: the segment's event times */
     int64_t *dp_t;
     size_t dp_cap;
@@ -377,7 +402,7 @@ static void new_sync(state_t *s)
     s->sync = frame_sync_new(s->o.max_wait_ms * 1000);
     /* a PSPP frame waits for one --no-video-ms later; 1 s more covers audio running ahead
      * of the video in the stream */
-    unsigned hist = (unsigned)(s->o.no_video_ms / 10 + s->o.lr.f + 100);
+    unsigned hist = (unsigned)(s->o.no_video_ms / 10 + s->o.audio_lag_ms / 10 + s->o.lr.f + 100);
     if (!s->sync || frame_sync_track(s->sync, FRAME_PSPP, hist))
         cli_die(EXIT_RUNTIME, "out of memory");
 }
@@ -403,6 +428,12 @@ static void check_pspp(const state_t *s, const frame_pspp_t *p, int64_t t)
                 s->da);
 }
 
+/* The time whose PSPP an event is matched with: a FIT's t less --audio-lag. */
+static int64_t match_time(const state_t *s, const event_t *e)
+{
+    return e->kind == EV_FIT ? e->t - s->lag_us : e->t;
+}
+
 /* Process one event: the regression (or baseline) and its MOUTH frame. */
 static void process(state_t *s, const event_t *e)
 {
@@ -411,7 +442,7 @@ static void process(state_t *s, const event_t *e)
     int np = 0;
     char err[512];
     for (; np <= f; np++) {
-        const frame_t *pf = frame_sync_at(s->sync, FRAME_PSPP, e->t, (unsigned)np);
+        const frame_t *pf = frame_sync_at(s->sync, FRAME_PSPP, match_time(s, e), (unsigned)np);
         if (!pf)
             break;
         if (frame_pspp_decode(pf, &p[np], err, sizeof err))
@@ -491,8 +522,17 @@ static void drain(state_t *s)
     while (s->n_ev) {
         event_t *e = &s->ev[0];
         if (e->kind == EV_FIT) {
-            if (!s->ended && !frame_sync_ready(s->sync, FRAME_PSPP, e->t))
-                return;
+            int64_t tm = match_time(s, e);
+            if (!s->ended && !frame_sync_ready(s->sync, FRAME_PSPP, tm)) {
+                /* PSPP frames are --pspp-period-ms apart: none later than the newest can be
+                 * at or before tm once the newest is within one period of it */
+                if (!(s->period_us > 0 && s->have_pspp && s->newest_pspp <= tm &&
+                      s->newest_pspp + s->period_us > tm))
+                    return;
+                if (!s->have_early || tm > s->last_early)
+                    s->last_early = tm;
+                s->have_early = 1;
+            }
             process(s, e);
             s->have_fit_done = 1;
             s->last_fit_done = e->t;
@@ -537,7 +577,7 @@ static void end_segment(state_t *s)
         lipreg_reset(s->lr);
     new_sync(s);
     s->ended = 0;
-    s->have_pspp = s->have_last = s->have_fit_done = 0;
+    s->have_pspp = s->have_last = s->have_fit_done = s->have_early = 0;
 }
 
 static void on_fit(state_t *s, const frame_t *f)
@@ -586,6 +626,12 @@ static void on_pspp(state_t *s, const frame_t *f)
             cli_die(EXIT_RUNTIME, "PSPP frame at t_us=%lld: posterior %u is not finite",
                     (long long)f->t_us, i);
     frame_pspp_release(&g_pspp);
+    if (s->have_early && f->t_us <= s->last_early)
+        cli_die(EXIT_RUNTIME, "PSPP frame at t_us=%lld came after the match of a FIT at "
+                "t_us=%lld was made with the PSPP at t_us=%lld, less than --pspp-period-ms "
+                "%g before it: PSPP frames closer than that period need --pspp-period-ms 0",
+                (long long)f->t_us, (long long)(s->last_early + s->lag_us),
+                (long long)s->newest_pspp, s->o.pspp_period_ms);
     if (frame_sync_push(s->sync, f) == FRAME_ESCHEMA)
         cli_die(EXIT_RUNTIME, "PSPP frame at t_us=%lld is older than the one before it "
                 "(t_us=%lld): frames of one type must be in time order", (long long)f->t_us,
@@ -628,6 +674,8 @@ int main(int argc, char **argv)
     s->wbuf = calloc(s->ne + 4096, sizeof(float));
     if (!s->wbuf)
         cli_die(EXIT_RUNTIME, "out of memory");
+    s->period_us = llround(o->pspp_period_ms * 1000);
+    s->lag_us = llround(o->audio_lag_ms * 1000);
     new_sync(s);
 
     frame_reader_t *r = g_reader = cli_reader_open(0, "stdin");

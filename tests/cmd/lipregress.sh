@@ -41,7 +41,7 @@ import random, struct, sys
 from frames import frame, end
 def make(out, secs, kvs):
     o = dict(video=1, audio=1, ne=53, nl=49, nc=120, sil=-1.0, cv=-1.0, lipseed=1, tracked=1,
-             end=1, start=0.0, split=0.0)
+             end=1, start=0.0, split=0.0, fitshift=0.0)
     for kv in kvs:
         k, v = kv.split('=')
         o[k] = float(v)
@@ -62,7 +62,8 @@ def make(out, secs, kvs):
         pl = struct.pack('<I4f3fff', int(o['tracked']), 1, 0, 0, 0, 0, 0, -70, cv, 0.1)
         pl += struct.pack('<I', 0) + struct.pack('<I', ne) + struct.pack('<%df' % ne, *w)
         pl += struct.pack('<I', nl) + struct.pack('<%df' % (3 * nl), *lip)
-        return frame('FIT', 0, t, pl)
+        # fitshift: the same FIT frames at the same places in the stream, stamped later
+        return frame('FIT', 0, t + int(o['fitshift'] * 1e6), pl)
     n = int(secs * 100)
     vt = int(o['start'] * 1e6)
     for i in range(n):
@@ -98,6 +99,7 @@ blend0 0.5 sil=0.9 tracked=0
 bad_ne 0.3 ne=52
 bad_nl 0.3 nl=40
 bad_nc 0.3 nc=100 video=0
+av_shift 2 fitshift=0.03
 LIST
 # t_us of the frames of one type, one per line
 times() { J "$1" | grep "\"type\":\"$2\"" | sed 's/.*"t_us":\([0-9-]*\),.*/\1/'; }
@@ -198,6 +200,73 @@ check stats_line grep -Eq '^lipregress: [0-9]+ frames, [0-9.]+ ms per frame \(re
 check stats_frames grep -q "^lipregress: $nfit frames" "$T/err_g"
 "$P" "${DB[@]}" --full-search -K 5 <"$T/ao" >"$T/o"
 check full_search_runs test "$(count "$T/o" MOUTH)" = 150
+
+# The PSPP period rule (latency): a FIT's MOUTH comes as soon as the PSPP within 10 ms
+# before its time has arrived, not after the next PSPP, with the same MOUTH frames as the
+# wait-for-a-later-PSPP rule (--pspp-period-ms 0); --audio-lag L matches the PSPP at or before
+# t - L: on the same stream with every FIT stamped 30 ms later, --audio-lag 30 gives the
+# same mouths (30 ms later).
+"$P" "${DB[@]}" <"$T/av" | J >"$T/period.json"
+"$P" "${DB[@]}" --pspp-period-ms 0 <"$T/av" | J >"$T/wait.json"
+"$P" "${DB[@]}" --tuned <"$T/seg" >"$T/o"; nomseq "$T/o" >"$T/m1"
+"$P" "${DB[@]}" --tuned --pspp-period-ms 0 <"$T/seg" >"$T/o"; nomseq "$T/o" >"$T/m2"
+check period_rule_same_mouths_segments cmp -s "$T/m1" "$T/m2"
+"$P" "${DB[@]}" --audio-lag 30 <"$T/av_shift" | J >"$T/lag.json"
+check period_and_lag python3 - "$T/period.json" "$T/wait.json" "$T/lag.json" "$T/av.json" <<'PYEOF'
+import json, sys
+P, W, L, A = ([json.loads(l) for l in open(p)] for p in sys.argv[1:5])
+def newest_pspp_before_mouths(fs):
+    newest, out = None, []
+    for f in fs:
+        if f['type'] == 'PSPP':
+            newest = f['t_us']
+        elif f['type'] == 'MOUTH':
+            out.append((f['t_us'], newest))
+    return out
+mp = [f for f in P if f['type'] == 'MOUTH']
+mw = [f for f in W if f['type'] == 'MOUTH']
+assert len(mp) == len(mw) > 50
+for a, b in zip(mp, mw):
+    assert a['t_us'] == b['t_us'] and a['w_mouth'] == b['w_mouth'] and a['source'] == b['source']
+# the stream places each FIT before the PSPP 20 ms before it: the period rule writes its
+# MOUTH right after the PSPP at or within 10 ms before the FIT; the other rule after a later one
+early = newest_pspp_before_mouths(P)
+assert all(n is not None and t - 10000 < n <= t for t, n in early), early[:5]
+late = newest_pspp_before_mouths(W)
+assert all(n is not None and n > t for t, n in late[:-1]), late[:5]
+ml = [f for f in L if f['type'] == 'MOUTH']
+ma = [f for f in A if f['type'] == 'MOUTH']
+assert len(ml) == len(ma)
+for a, b in zip(ml, ma):
+    assert a['t_us'] == b['t_us'] + 30000 and a['w_mouth'] == b['w_mouth'], (a['t_us'], b['t_us'])
+PYEOF
+# a PSPP closer than the period to the one before it, arriving after a match it would have
+# changed, is an error (exit 1, one line); with --pspp-period-ms 0 the stream is fine
+PYTHONPATH="$AVFACE_ROOT/tests" python3 - "$T/irregular" <<'PYEOF'
+import random, struct, sys
+from frames import frame, end
+r = random.Random(3)
+def pspp(t):
+    p = [r.random() for _ in range(120)]
+    s = sum(p)
+    return frame('PSPP', 0, t, struct.pack('<fI', 0.1, 120) + struct.pack('<120f', *[x / s for x in p]))
+def fit(t):
+    pl = struct.pack('<I4f3fff', 1, 1, 0, 0, 0, 0, 0, -70, 0.9, 0.1)
+    pl += struct.pack('<I', 0) + struct.pack('<I', 53) + struct.pack('<53f', *[0.1] * 53)
+    pl += struct.pack('<I', 49) + struct.pack('<147f', *[r.gauss(0, 1) for _ in range(147)])
+    return frame('FIT', 0, t, pl)
+fr = [pspp(0), pspp(10000), fit(15000), pspp(14000), pspp(24000), frame('END', 0, 24000, end(0))]
+open(sys.argv[1], 'wb').write(b''.join(fr))
+PYEOF
+"$P" "${DB[@]}" <"$T/irregular" >"$T/o" 2>"$T/err"
+check irregular_pspp_exit_1 test $? -eq 1
+check irregular_pspp_message grep -q "^lipregress: PSPP frame at t_us=14000 came after the match of a FIT at t_us=15000 was made with the PSPP at t_us=10000.*--pspp-period-ms 0" "$T/err"
+check irregular_pspp_one_line test "$(wc -l <"$T/err")" -eq 1
+"$P" "${DB[@]}" --pspp-period-ms 0 <"$T/irregular" >"$T/o" 2>"$T/err"
+check irregular_pspp_period_0_ok test $? -eq 0 -a "$(count "$T/o" MOUTH)" = 1
+expect_error bad_audio_lag 2 "--audio-lag" -- "$P" --audio-lag -1
+expect_error bad_pspp_period 2 "--pspp-period-ms" -- "$P" --pspp-period-ms x
+check help_audio_lag grep -q -- '--audio-lag MS' <("$P" --help)
 
 # the JSON checks, in one Python run
 python3 - "$T" <<'PYEOF'
