@@ -44,8 +44,9 @@ static const char usage[] =
     "  --fov DEG       FILE and webcams: horizontal field of view of the camera, giving the\n"
     "                  COLOR intrinsics fx = fy = (w/2)/tan(DEG/2), cx = w/2, cy = h/2\n"
     "                  (default 60, a typical webcam); --fov 0 writes fx = fy = 0 (unknown)\n"
-    "  --realtime      replay: pace frames at capture speed (default: as fast as the pipe\n"
-    "                  takes them)\n"
+    "  --realtime      replay: pace frames at capture speed, each when a device would have\n"
+    "                  delivered it: a video frame at its time, a sound chunk once its last\n"
+    "                  sample is captured (default: as fast as the pipe takes them)\n"
     "  --audio-chunk N samples per AUDIO frame (default 160 = 10 ms)\n"
     "  --no-audio / --no-video   leave a stream out\n"
     "  -h, --help      this text\n"
@@ -58,6 +59,7 @@ static const char usage[] =
     "for tests (lib/capture/capture.h: e.g. kinect,alsa or v4l2:mjpeg!disconnect@5).\n";
 
 #define MAX_SOURCES 8
+#define READ_AHEAD 4 /* items decoded ahead per replayed source */
 
 /* Ctrl-C or kill ends a live session like its end: END written, recording closed, exit 0. */
 static volatile sig_atomic_t g_stop;
@@ -151,6 +153,15 @@ static int open_replay(const options *o, const capture_clock_t *pace, capture_so
     } else {
         n = capture_open_recording(o->replay, !o->no_video, !o->no_audio, o->chunk, pace, src,
                                    err, sizeof err);
+        /* Each of a directory's two sources decodes ahead on its own thread (PNG/EXR take
+         * 10-15 ms a frame), so that the merge hands out every item when it is due. */
+        for (int i = 0; i < n; i++)
+            if (!(src[i] = capture_prefetch_new(src[i], READ_AHEAD, err, sizeof err))) {
+                for (int k = 0; k < n; k++)
+                    if (k != i)
+                        capture_close(src[k]);
+                cli_die(EXIT_RUNTIME, "%s", err);
+            }
     }
     if (n < 0)
         cli_die(EXIT_RUNTIME, "%s", err);

@@ -51,6 +51,25 @@ int write_markers(const ml_model_t *m, const float *w_id, const float *neutral,
                   const truth_t *truth, int n, double noise_mm, uint64_t seed, const char *dir,
                   char *err, size_t errsz);
 
+/* How the actor and the camera look, beyond the defaults (which set = 0 keeps exactly). */
+enum { LOOK_LAMBERT, LOOK_SPECULAR, LOOK_FLAT };
+typedef struct {
+    int set;                /* 0: the default look; every other field ignored */
+    int skin_set;
+    float skin[3];          /* skin albedo, sRGB 0..1 (the hand takes it too) */
+    double skin_texture;    /* 0..1: blotches and freckles on the skin (vertex colours) */
+    int light_dir_set;
+    float light_dir[3];     /* towards the light, camera coordinates */
+    float light_color[3];   /* multiplier, 1 1 1 = white */
+    double light_level;     /* ambient and diffuse scaled (1 = default) */
+    int shading;            /* LOOK_* */
+    double exposure_ev;     /* sensor gain in stops, in linear light */
+    double noise_sigma;     /* Gaussian noise per channel, 8-bit levels */
+    double blur_px;         /* Gaussian blur sigma in pixels (defocus, cheap optics) */
+    int wall_set;
+    float wall[3];          /* background wall colour, sRGB 0..1 */
+} look_t;
+
 #define VIDEO_MAX_RANGES 32
 typedef struct {
     int render, width, height;
@@ -61,6 +80,7 @@ typedef struct {
     uint64_t seed;
     int verbose;
     double occ[VIDEO_MAX_RANGES][2];
+    look_t look;
 } video_opts_t;
 
 /* camera.txt and video.txt always; color/ and depth/ images when o->render. */

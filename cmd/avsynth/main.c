@@ -73,7 +73,18 @@ typedef struct {
     double light[2];
     int light_set;
     double depth_noise_mm, depth_holes;
+    int coart;
+    look_t look;
 } options;
+
+/* R,G,B or X,Y,Z: exactly three numbers in [lo, hi]. */
+static void parse_triple(const char *opt, const char *v, float out[3], double lo, double hi)
+{
+    float t[3];
+    if (cli_parse_float_list(opt, v, t, 3, lo, hi) != 3)
+        cli_usage_error("%s wants three numbers a,b,c, got '%s'", opt, v);
+    memcpy(out, t, sizeof t);
+}
 
 static void parse_ranges(const char *opt, const char *v, double r[][2], int *n, int max)
 {
@@ -104,6 +115,9 @@ static options parse_cmdline(int argc, char **argv)
     o.marker_noise_mm = 0.3;
     o.width = 640, o.height = 480, o.fps = 30;
     o.depth_noise_mm = 1.5, o.depth_holes = 0.01;
+    o.coart = ACTOR_COART_COHEN_MASSARO;
+    o.look.light_color[0] = o.look.light_color[1] = o.look.light_color[2] = 1;
+    o.look.light_level = 1;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         const char *v = i + 1 < argc ? argv[i + 1] : NULL;
@@ -150,6 +164,32 @@ static options parse_cmdline(int argc, char **argv)
             parse_ranges(a, v, r, &n, 1);
             o.light[0] = r[0][0], o.light[1] = r[0][1], o.light_set = 1;
         }
+        else if (OPT("--coart")) {
+            o.coart = actor_coart_from_name(v);
+            if (o.coart < 0)
+                cli_usage_error("--coart wants cohen-massaro or gestural, got '%s'", v);
+        }
+        else if (OPT("--skin")) parse_triple(a, v, o.look.skin, 0, 1), o.look.skin_set = o.look.set = 1;
+        else if (OPT("--skin-texture")) o.look.skin_texture = cli_parse_double(a, v, 0, 1), o.look.set = 1;
+        else if (OPT("--light-dir")) {
+            parse_triple(a, v, o.look.light_dir, -100, 100);
+            if (o.look.light_dir[0] == 0 && o.look.light_dir[1] == 0 && o.look.light_dir[2] == 0)
+                cli_usage_error("--light-dir wants a non-zero direction, got '%s'", v);
+            o.look.light_dir_set = o.look.set = 1;
+        }
+        else if (OPT("--light-color")) parse_triple(a, v, o.look.light_color, 0, 3), o.look.set = 1;
+        else if (OPT("--light-level")) o.look.light_level = cli_parse_double(a, v, 0.05, 3), o.look.set = 1;
+        else if (OPT("--shading")) {
+            if (!strcmp(v, "lambert")) o.look.shading = LOOK_LAMBERT;
+            else if (!strcmp(v, "specular")) o.look.shading = LOOK_SPECULAR;
+            else if (!strcmp(v, "flat")) o.look.shading = LOOK_FLAT;
+            else cli_usage_error("--shading wants lambert, specular or flat, got '%s'", v);
+            o.look.set = 1;
+        }
+        else if (OPT("--exposure")) o.look.exposure_ev = cli_parse_double(a, v, -4, 4), o.look.set = 1;
+        else if (OPT("--camera-noise")) o.look.noise_sigma = cli_parse_double(a, v, 0, 40), o.look.set = 1;
+        else if (OPT("--blur")) o.look.blur_px = cli_parse_double(a, v, 0, 10), o.look.set = 1;
+        else if (OPT("--wall")) parse_triple(a, v, o.look.wall, 0, 1), o.look.wall_set = o.look.set = 1;
         else if (OPT("--depth-noise")) o.depth_noise_mm = cli_parse_double(a, v, 0, 50);
         else if (OPT("--depth-holes")) o.depth_holes = cli_parse_double(a, v, 0, 0.9);
         else if (!strcmp(a, "-q") || !strcmp(a, "--quiet")) o.speech.verbose = 0;
@@ -157,7 +197,9 @@ static options parse_cmdline(int argc, char **argv)
             cli_bad_option(a, "--out --prompts --first --count --voice --pause --audio --phones "
                               "--model --seed --identity-seed --yaw --pitch --roll --distance "
                               "--markers --marker-noise --size --fps --occlude --occluder "
-                              "--light-change --depth-noise --depth-holes");
+                              "--light-change --depth-noise --depth-holes --coart --skin --skin-texture "
+                              "--light-dir --light-color --light-level --shading --exposure "
+                              "--camera-noise --blur --wall");
         else
             cli_usage_error("unexpected argument '%s'", a);
 #undef OPT
@@ -229,6 +271,7 @@ int main(int argc, char **argv)
     ao.yaw_deg = o.yaw, ao.pitch_deg = o.pitch, ao.roll_deg = o.roll;
     ao.distance_cm = o.distance;
     ao.silent_motion = o.silent_motion;
+    ao.coart = o.coart;
     uint32_t nr;
     const uint32_t *rigid = ml_rigid_vertices(m, &nr);
     for (uint32_t i = 0; i < nr; i++)
@@ -295,7 +338,7 @@ int main(int argc, char **argv)
     /* Video. */
     video_opts_t vo = {o.render, o.width, o.height, o.fps, o.n_occ, o.occluder_box, o.light_set,
                        {o.light[0], o.light[1]}, o.depth_noise_mm, o.depth_holes, o.seed,
-                       o.speech.verbose, {{0}}};
+                       o.speech.verbose, {{0}}, o.look};
     memcpy(vo.occ, o.occ, sizeof vo.occ);
     if (write_video(m, w_id, neutral, &truth, &vo, o.out, err, sizeof err))
         cli_die(EXIT_RUNTIME, "%s", err);
@@ -314,6 +357,24 @@ int main(int argc, char **argv)
         fprintf(f, "occlude %.3f %.3f %s\n", o.occ[i][0], o.occ[i][1], o.occluder_box ? "box" : "hand");
     if (o.light_set)
         fprintf(f, "light_change %.3f %.3f\n", o.light[0], o.light[1]);
+    /* only what differs from the defaults, so a default recording.txt is as it always was */
+    if (o.coart != ACTOR_COART_COHEN_MASSARO)
+        fprintf(f, "coart gestural\n");
+    if (o.look.set) {
+        const look_t *k = &o.look;
+        static const char *const shading[] = {"lambert", "specular", "flat"};
+        fprintf(f, "look_shading %s\nlook_light_level %g\nlook_light_color %g %g %g\n"
+                   "look_exposure_ev %g\nlook_camera_noise %g\nlook_blur_px %g\n"
+                   "look_skin_texture %g\n",
+                shading[k->shading], k->light_level, k->light_color[0], k->light_color[1],
+                k->light_color[2], k->exposure_ev, k->noise_sigma, k->blur_px, k->skin_texture);
+        if (k->skin_set)
+            fprintf(f, "look_skin %g %g %g\n", k->skin[0], k->skin[1], k->skin[2]);
+        if (k->light_dir_set)
+            fprintf(f, "look_light_dir %g %g %g\n", k->light_dir[0], k->light_dir[1], k->light_dir[2]);
+        if (k->wall_set)
+            fprintf(f, "look_wall %g %g %g\n", k->wall[0], k->wall[1], k->wall[2]);
+    }
     fclose(f);
 
     free(truth.rot), free(truth.trans), free(truth.w);

@@ -56,8 +56,38 @@ static int occluder_offset(const video_opts_t *o, double t, float off[3])
     return 0;
 }
 
+/* The look's steady light: the default's direction unless given, its ambient and diffuse
+ * scaled by the level; flat shading puts the same total into ambient alone. */
+static render_light_t look_light(const look_t *k)
+{
+    render_light_t l = render_light_default();
+    if (k->light_dir_set)
+        memcpy(l.direction, k->light_dir, sizeof l.direction);
+    memcpy(l.color, k->light_color, sizeof l.color);
+    l.ambient = (float)(l.ambient * k->light_level);
+    l.diffuse = (float)(l.diffuse * k->light_level);
+    if (k->shading == LOOK_FLAT) {
+        l.ambient = (float)((0.35 + 0.7 * 0.6) * k->light_level);
+        l.diffuse = 0;
+    }
+    return l;
+}
+
 static render_light_t light_at(const video_opts_t *o, double t)
 {
+    if (o->look.set) {
+        /* the same swing and dimming as below, relative to the look's light */
+        render_light_t l = look_light(&o->look);
+        if (!o->light_set || t < o->light[0] || t > o->light[1])
+            return l;
+        double u = sin(M_PI * (t - o->light[0]) / (o->light[1] - o->light[0]));
+        l.direction[0] = (float)(l.direction[0] - 1.1 * u);
+        l.direction[1] = (float)(l.direction[1] - 0.2 * u);
+        l.diffuse = (float)(l.diffuse * (1 - 0.5 * u));
+        l.ambient = (float)(l.ambient * (1 - 0.43 * u));
+        l.color[2] = (float)(l.color[2] * (1.0 - 0.25 * u));
+        return l;
+    }
     render_light_t l = render_light_default();
     if (!o->light_set || t < o->light[0] || t > o->light[1])
         return l;
@@ -97,6 +127,104 @@ static void degrade_depth(uint16_t *d, int w, int h, const video_opts_t *o, rng_
     free(src);
 }
 
+/* Per-vertex colours for a textured skin: each material's albedo (the look's skin tone for
+ * skin), the skin modulated by smooth blotches (three random plane waves over the neutral
+ * mesh) and sparse darker freckles. Deterministic for the seed. */
+static void skin_colours(const look_t *k, const uint8_t *mat, const float *neutral, uint32_t nv,
+                         uint64_t seed, float *rgb)
+{
+    rng_t r;
+    rng_seed(&r, seed * 613 + 29);
+    double f[3][3], ph[3];
+    for (int i = 0; i < 3; i++) {
+        for (int d = 0; d < 3; d++)
+            f[i][d] = rng_range(&r, -1.2, 1.2); /* rad/cm: blotches a few cm across */
+        ph[i] = rng_range(&r, 0, 2 * M_PI);
+    }
+    for (uint32_t v = 0; v < nv; v++) {
+        float base[3];
+        if (mat[v] == RENDER_MAT_SKIN && k->skin_set)
+            memcpy(base, k->skin, sizeof base);
+        else
+            render_material_default(mat[v], base);
+        double mod = 1;
+        if (mat[v] == RENDER_MAT_SKIN) {
+            const float *p = neutral + 3 * v;
+            double b = 0;
+            for (int i = 0; i < 3; i++)
+                b += sin(f[i][0] * p[0] + f[i][1] * p[1] + f[i][2] * p[2] + ph[i]) / 3;
+            mod = 1 + 0.25 * k->skin_texture * b;
+            if (rng_uniform(&r) < 0.04 * k->skin_texture)
+                mod *= 1 - 0.35 * k->skin_texture; /* a freckle */
+        } else {
+            (void)rng_uniform(&r);
+        }
+        for (int d = 0; d < 3; d++) {
+            double c = base[d] * mod;
+            rgb[3 * v + d] = (float)(c < 0 ? 0 : c > 1 ? 1 : c);
+        }
+    }
+}
+
+/* The camera's own look on the colour image, in place: exposure gain in linear light, a
+ * Gaussian blur (separable), then sensor noise. */
+static void camera_effects(const look_t *k, uint8_t *img, int w, int h, rng_t *rng)
+{
+    if (k->exposure_ev == 0 && k->blur_px <= 0 && k->noise_sigma <= 0)
+        return;
+    size_t n = (size_t)w * (size_t)h * 3;
+    float *lin = malloc(sizeof(float) * n), *tmp = malloc(sizeof(float) * n);
+    if (!lin || !tmp) {
+        free(lin), free(tmp);
+        return;
+    }
+    float lut[256];
+    for (int i = 0; i < 256; i++) {
+        double s = i / 255.0;
+        lut[i] = (float)(s <= 0.04045 ? s / 12.92 : pow((s + 0.055) / 1.055, 2.4));
+    }
+    float gain = (float)pow(2.0, k->exposure_ev);
+    for (size_t i = 0; i < n; i++)
+        lin[i] = lut[img[i]] * gain;
+    if (k->blur_px > 0) {
+        int rad = (int)ceil(3 * k->blur_px);
+        if (rad > 32)
+            rad = 32;
+        float ker[65], sum = 0;
+        for (int i = -rad; i <= rad; i++)
+            sum += ker[i + rad] = (float)exp(-0.5 * i * i / (k->blur_px * k->blur_px));
+        for (int i = 0; i <= 2 * rad; i++)
+            ker[i] /= sum;
+        for (int y = 0; y < h; y++) /* rows, clamped at the border */
+            for (int x = 0; x < w; x++)
+                for (int c = 0; c < 3; c++) {
+                    float a = 0;
+                    for (int i = -rad; i <= rad; i++) {
+                        int xx = x + i < 0 ? 0 : x + i >= w ? w - 1 : x + i;
+                        a += ker[i + rad] * lin[((size_t)y * w + xx) * 3 + c];
+                    }
+                    tmp[((size_t)y * w + x) * 3 + c] = a;
+                }
+        for (int y = 0; y < h; y++) /* columns */
+            for (int x = 0; x < w; x++)
+                for (int c = 0; c < 3; c++) {
+                    float a = 0;
+                    for (int i = -rad; i <= rad; i++) {
+                        int yy = y + i < 0 ? 0 : y + i >= h ? h - 1 : y + i;
+                        a += ker[i + rad] * tmp[((size_t)yy * w + x) * 3 + c];
+                    }
+                    lin[((size_t)y * w + x) * 3 + c] = a;
+                }
+    }
+    for (size_t i = 0; i < n; i++) {
+        double l = lin[i] < 0 ? 0 : lin[i] > 1 ? 1 : lin[i];
+        double s = l <= 0.0031308 ? 12.92 * l : 1.055 * pow(l, 1 / 2.4) - 0.055;
+        double v = 255 * s + (k->noise_sigma > 0 ? k->noise_sigma * rng_normal(rng) : 0);
+        img[i] = (uint8_t)(v < 0 ? 0 : v > 255 ? 255 : lround(v));
+    }
+    free(lin), free(tmp);
+}
+
 int write_video(const ml_model_t *m, const float *w_id, const float *neutral, const truth_t *t,
                 const video_opts_t *o, const char *dir, char *err, size_t errsz)
 {
@@ -122,9 +250,11 @@ int write_video(const ml_model_t *m, const float *w_id, const float *neutral, co
     uint8_t *mat = malloc(nv);
     float *verts = malloc(sizeof(float) * 3 * nv), *w = malloc(sizeof(float) * t->n_exp);
     uint16_t *depth = malloc(sizeof(uint16_t) * (size_t)cam.width * (size_t)cam.height);
+    uint8_t *img = malloc((size_t)cam.width * (size_t)cam.height * 3);
+    float *vrgb = NULL;
     render_t *r = render_create(&cam, err, errsz);
     int rc = -1;
-    if (!mat || !verts || !w || !depth || !r) {
+    if (!mat || !verts || !w || !depth || !img || !r) {
         if (!r)
             goto done;
         snprintf(err, errsz, "out of memory");
@@ -135,8 +265,28 @@ int write_video(const ml_model_t *m, const float *w_id, const float *neutral, co
         goto done;
     }
     render_background_t bg = render_background_default();
-    rng_t rng;
+    rng_t rng, cam_rng;
     rng_seed(&rng, o->seed * 131 + 7);
+    rng_seed(&cam_rng, o->seed * 977 + 3); /* the look's sensor noise: its own stream */
+    const look_t *look = &o->look;
+    if (look->set) {
+        if (look->wall_set)
+            memcpy(bg.color, look->wall, sizeof bg.color);
+        if (look->skin_set) {
+            render_set_material(r, RENDER_MAT_SKIN, look->skin);
+            render_set_material(r, RENDER_MAT_HAND, look->skin);
+        }
+        if (look->shading == LOOK_SPECULAR)
+            render_set_specular(r, 0.35f, 24.0f);
+        if (look->skin_texture > 0) {
+            vrgb = malloc(sizeof(float) * 3 * nv);
+            if (!vrgb) {
+                snprintf(err, errsz, "out of memory");
+                goto done;
+            }
+            skin_colours(look, mat, neutral, nv, o->seed, vrgb);
+        }
+    }
     uint32_t nl;
     const uint32_t *lm = ml_landmarks(m, &nl);
     for (long k = 0; k < n_video; k++) {
@@ -151,7 +301,7 @@ int write_video(const ml_model_t *m, const float *w_id, const float *neutral, co
         render_set_light(r, &light);
         render_clear(r, &bg);
         render_mesh_t mesh = {(int)nv, verts, (int)nt, (const int32_t *)tri, NULL, NULL, mat,
-                              NULL, RENDER_MAT_SKIN, 0};
+                              vrgb, RENDER_MAT_SKIN, 0};
         if (render_draw_mesh(r, &mesh, &pose, err, errsz))
             goto done;
         float off[3];
@@ -177,7 +327,13 @@ int write_video(const ml_model_t *m, const float *w_id, const float *neutral, co
         }
         render_depth_mm(r, depth);
         degrade_depth(depth, cam.width, cam.height, o, &rng);
-        if (recording_writer_images(rw, k, render_rgb(r), depth, err, errsz))
+        const uint8_t *rgb = render_rgb(r);
+        if (look->set) {
+            memcpy(img, rgb, (size_t)cam.width * (size_t)cam.height * 3);
+            camera_effects(look, img, cam.width, cam.height, &cam_rng);
+            rgb = img;
+        }
+        if (recording_writer_images(rw, k, rgb, depth, err, errsz))
             goto done;
         if (o->verbose && (k % 30 == 0 || k + 1 == n_video))
             fprintf(stderr, "avsynth: video frame %ld/%ld\r", k + 1, n_video);
@@ -189,6 +345,6 @@ done:
     if (recording_writer_close(rw, rc ? NULL : err, rc ? 0 : errsz))
         rc = -1;
     render_destroy(r);
-    free(mat), free(verts), free(w), free(depth);
+    free(mat), free(verts), free(w), free(depth), free(img), free(vrgb);
     return rc;
 }

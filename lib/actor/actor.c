@@ -5,6 +5,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "actor/gesture.h"
 #include "actor/viseme.h"
 #include "phone/phone.h"
 #include "util/quat.h"
@@ -29,7 +30,17 @@ struct actor {
     double gesture_start, gesture_len;
     int gesture;
     int started;
+    gesture_t *gesture_model; /* ACTOR_COART_GESTURAL only */
 };
+
+int actor_coart_from_name(const char *name)
+{
+    if (!strcmp(name, "cohen-massaro"))
+        return ACTOR_COART_COHEN_MASSARO;
+    if (!strcmp(name, "gestural"))
+        return ACTOR_COART_GESTURAL;
+    return -1;
+}
 
 void actor_default_opts(actor_opts_t *o)
 {
@@ -110,10 +121,27 @@ actor_t *actor_new(const char *const *names, int n_exp, const actor_opts_t *o)
     a->next_brow = rng_range(&a->rng, 0.5, 3.0);
     a->brow_start = -10;
     a->gesture = -1;
+    if (o->coart == ACTOR_COART_GESTURAL) {
+        /* its own random stream, so the head, blinks and brows of a seed stay as they are */
+        gesture_style_t st;
+        gesture_style_from_seed(o->seed, &st);
+        if (!o->silent_motion)
+            st.breath_amp = st.inhale_open = st.p_lick = st.p_press = st.p_open = 0;
+        a->gesture_model = gesture_new(&st, o->seed);
+        if (!a->gesture_model) {
+            free(a);
+            return NULL;
+        }
+    }
     return a;
 }
 
-void actor_free(actor_t *a) { free(a); }
+void actor_free(actor_t *a)
+{
+    if (a)
+        gesture_free(a->gesture_model);
+    free(a);
+}
 
 static double head_axis(const actor_t *a, int ax, double t)
 {
@@ -150,6 +178,10 @@ static int in_long_silence(const tts_phone_t *ph, size_t n, double t, double min
     return 0;
 }
 
+static void mouth_cohen_massaro(actor_t *a, const tts_phone_t *ph, size_t n, double t, double dt,
+                                float *w);
+static void eyes_brows_head(actor_t *a, double t, float rot[4], float trans[3], float *w);
+
 void actor_step(actor_t *a, const tts_phone_t *ph, size_t n, double t, float rot[4],
                 float trans[3], float *w)
 {
@@ -160,8 +192,28 @@ void actor_step(actor_t *a, const tts_phone_t *ph, size_t n, double t, float rot
         dt = 0.01;
     a->last_t = t;
 
-    /* Mouth: coarticulated visemes; the jaw follows its target through a critically damped
-     * spring (~7 Hz), as a heavy jaw lags the lips. */
+    if (a->gesture_model) {
+        float vis[VIS_CHANNELS];
+        gesture_step(a->gesture_model, ph, n, t, vis);
+        a->started = 1;
+        for (int c = 0; c < VIS_CHANNELS; c++)
+            for (int s = 0; s < 2; s++)
+                add(w, ne, a->idx[c][s], vis[c]);
+        add(w, ne, a->smile_l, a->idle_smile);
+        add(w, ne, a->smile_r, a->idle_smile);
+    } else {
+        mouth_cohen_massaro(a, ph, n, t, dt, w);
+    }
+    eyes_brows_head(a, t, rot, trans, w);
+}
+
+/* The default mouth: Cohen–Massaro visemes, the jaw spring, the idle smile, pause gestures. */
+static void mouth_cohen_massaro(actor_t *a, const tts_phone_t *ph, size_t n, double t, double dt,
+                                float *w)
+{
+    /* Coarticulated visemes; the jaw follows its target through a critically damped spring
+     * (~7 Hz), as a heavy jaw lags the lips. */
+    int ne = a->n_exp;
     float vis[VIS_CHANNELS];
     viseme_blend(ph, n, t, a->articulation, vis);
     if (!a->started) {
@@ -204,6 +256,11 @@ void actor_step(actor_t *a, const tts_phone_t *ph, size_t n, double t, float rot
         }
     }
 
+}
+
+static void eyes_brows_head(actor_t *a, double t, float rot[4], float trans[3], float *w)
+{
+    int ne = a->n_exp;
     /* Blinks: ~150 ms, at random intervals. */
     if (t >= a->next_blink) {
         a->blink_start = t;

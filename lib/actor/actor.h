@@ -2,7 +2,8 @@
  * weights and head pose at a fixed rate. Mouth: Cohen–Massaro coarticulated visemes
  * (viseme.h) with jaw inertia; plus blinks, brow motion, an idle expression, head motion, and
  * non-speech mouth motion in silent stretches (what the paper's audio-only mode cannot see,
- * Sec. 6.1.2). Deterministic for a seed. */
+ * Sec. 6.1.2). Deterministic for a seed. A second, gestural coarticulation model with its own
+ * per-actor speaking style and pause behaviour (gesture.h) is selectable for held-out actors. */
 #ifndef AVFACE_ACTOR_H
 #define AVFACE_ACTOR_H
 
@@ -19,10 +20,22 @@ typedef struct {
     float pivot[3];                      /* model-space point the head turns about (cm) */
     double blink_interval_s;             /* mean time between blinks */
     int silent_motion;                   /* gestures (smile, press, pucker…) in long pauses */
+    int coart;                           /* ACTOR_COART_*: how phones become mouth motion */
 } actor_opts_t;
 
+enum {
+    ACTOR_COART_COHEN_MASSARO = 0, /* viseme.h: dominance blending, jaw spring (the default) */
+    ACTOR_COART_GESTURAL = 1       /* gesture.h: Öhman carrier + Löfqvist gestures, look-ahead
+                                    * rounding, hard bilabial closure, the actor's own style and
+                                    * pause motion (silent_motion then picks that, not the
+                                    * Cohen–Massaro actor's pause gestures) */
+};
+
+/* ACTOR_COART_* of a name ("cohen-massaro", "gestural"), or -1. */
+int actor_coart_from_name(const char *name);
+
 /* Defaults: ±15° yaw, ±8° pitch, ±4° roll, 1.5 cm sway, 70 cm, blinks every ~3.5 s,
- * silent motion on. pivot is (0,0,0): set it from the model. */
+ * silent motion on, Cohen–Massaro coarticulation. pivot is (0,0,0): set it from the model. */
 void actor_default_opts(actor_opts_t *o);
 
 typedef struct actor actor_t;

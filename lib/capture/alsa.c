@@ -9,7 +9,7 @@
 #include "capture/capture.h"
 #include "util/err.h"
 
-#define RATE 16000
+#define RATE CAPTURE_AUDIO_RATE
 
 typedef struct {
     const capture_alsa_sys_t *sys;

@@ -46,6 +46,8 @@ int capture_next(capture_source_t *s, capture_item_t *item, char *err, size_t er
 }
 
 const char *capture_source_name(const capture_source_t *s) { return s->name; }
+const capture_source_ops_t *capture_source_ops(const capture_source_t *s) { return s->ops; }
+void *capture_source_self(const capture_source_t *s) { return s->self; }
 
 void capture_close(capture_source_t *s)
 {
@@ -92,6 +94,15 @@ void capture_merge_set_pace(capture_merge_t *m, const capture_clock_t *c)
     m->pace = c;
 }
 
+/* When a device delivers an item: a sound chunk once its last sample is captured. */
+static int64_t item_due_us(const capture_item_t *it)
+{
+    if (it->kind != CAPTURE_AUDIO)
+        return it->t_us;
+    int64_t d = ((int64_t)it->n_samples * 1000000 + CAPTURE_AUDIO_RATE / 2) / CAPTURE_AUDIO_RATE;
+    return it->t_us > INT64_MAX - d ? INT64_MAX : it->t_us + d;
+}
+
 int capture_merge_next(capture_merge_t *m, capture_item_t *item, int *which, char *err,
                        size_t errsz)
 {
@@ -106,23 +117,21 @@ int capture_merge_next(capture_merge_t *m, capture_item_t *item, int *which, cha
         l->state = rc ? 1 : 2;
     }
     int best = -1;
+    int64_t best_due = 0;
     for (int i = 0; i < m->n; i++) {
         const lane_t *l = &m->lane[i];
         if (l->state != 1)
             continue;
-        if (best < 0)
-            best = i;
-        else {
-            const capture_item_t *a = &l->item, *b = &m->lane[best].item;
-            if (a->t_us < b->t_us ||
-                (a->t_us == b->t_us && a->kind == CAPTURE_AUDIO && b->kind != CAPTURE_AUDIO))
-                best = i;
-        }
+        int64_t due = m->pace ? item_due_us(&l->item) : l->item.t_us;
+        if (best < 0 || due < best_due ||
+            (due == best_due && l->item.kind == CAPTURE_AUDIO &&
+             m->lane[best].item.kind != CAPTURE_AUDIO))
+            best = i, best_due = due;
     }
     if (best < 0)
         return 0;
     if (m->pace)
-        capture_clock_sleep_until(m->pace, m->lane[best].item.t_us);
+        capture_clock_sleep_until(m->pace, best_due);
     *item = m->lane[best].item;
     m->lane[best].state = 0;
     m->last = best;

@@ -33,6 +33,9 @@ enum {
     CAPTURE_EORDER = -9,      /* a source's timestamps went backwards */
 };
 
+/* The rate of every AUDIO item (16 kHz mono, the pipe's). */
+#define CAPTURE_AUDIO_RATE 16000
+
 typedef enum { CAPTURE_COLOR = 1, CAPTURE_DEPTH = 2, CAPTURE_AUDIO = 3 } capture_kind_t;
 
 /* One captured item. Pixel and sample pointers belong to the source and stay valid until the
@@ -68,6 +71,20 @@ capture_source_t *capture_source_new(const capture_source_ops_t *ops, void *self
 int capture_next(capture_source_t *s, capture_item_t *item, char *err, size_t errsz);
 const char *capture_source_name(const capture_source_t *s);
 void capture_close(capture_source_t *s);
+/* The implementation behind a source (for wrappers such as the read-ahead below). */
+const capture_source_ops_t *capture_source_ops(const capture_source_t *s);
+void *capture_source_self(const capture_source_t *s);
+
+/* Read source inner ahead on a thread of its own, up to n_items (1..1024) items, each copied
+ * (pixels, samples) into the wrapper's own buffers; the returned source yields the same items,
+ * errors and end as inner, and owns inner (closed with it; close waits for a read in
+ * progress). For sources whose next does slow work (a replay decoding PNG/EXR) so that the
+ * merge loop never waits for it while another source's items fall due. The inner source must
+ * not share unlocked state with another source read at the same time (two replay sources of
+ * one recording directory are independent; the two of one media file are not). NULL with err
+ * on failure (inner is closed). */
+capture_source_t *capture_prefetch_new(capture_source_t *inner, int n_items, char *err,
+                                       size_t errsz);
 
 /* ---- the one merge-by-timestamp loop ---- */
 typedef struct capture_merge capture_merge_t;
@@ -81,10 +98,13 @@ int capture_merge_next(capture_merge_t *m, capture_item_t *item, int *which, cha
                        size_t errsz);
 void capture_merge_close(capture_merge_t *m);
 /* Pace the merge to clock c (replay at capture speed; NULL = as fast as read): each item is
- * returned once the clock reaches its time, after the choice between the sources. Pacing here
- * rather than inside each source's next keeps one source's wait for its next item (a video
- * frame 33 ms on) from holding back the items of the others due before it (the audio chunks in
- * between: issue 11's latency). c must outlive the merge. */
+ * returned when a device would have delivered it -- a video frame at its time, a sound chunk
+ * once its last sample was captured (t_us + n_samples / 16 kHz) -- choosing between the
+ * sources by that due time (ties: AUDIO first, then source order), so within a source the
+ * order is kept and across sources items leave in delivery order. Pacing here rather than
+ * inside each source's next keeps one source's wait for its next item (a video frame 33 ms on)
+ * from holding back the items of the others due before it (the audio chunks in between:
+ * issue 11's latency). c must outlive the merge. */
 void capture_merge_set_pace(capture_merge_t *m, const struct capture_clock *c);
 /* The first source warning (see capture_source_ops_t.warning): 1 with it in buf, else 0. */
 int capture_merge_warning(const capture_merge_t *m, char *buf, size_t bufsz);

@@ -48,6 +48,8 @@ struct render {
     render_camera_t cam;
     render_light_t light;
     float ldir[3];
+    float spec, shininess; /* Blinn-Phong highlight; spec 0 = Lambert only (the default) */
+    float hdir[3];         /* half vector of the light and the viewer (taken along +z) */
     float albedo[RENDER_N_MATERIALS][3]; /* linear */
     uint8_t *rgb;
     float *zinv; /* 1/w per pixel, 0 = empty */
@@ -174,6 +176,19 @@ void render_set_light(render_t *r, const render_light_t *light)
     float len = sqrtf(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
     for (int k = 0; k < 3; k++)
         r->ldir[k] = len > 0 ? d[k] / len : 0.0f;
+    float h[3] = {r->ldir[0], r->ldir[1], r->ldir[2] + 1.0f};
+    float hl = sqrtf(h[0] * h[0] + h[1] * h[1] + h[2] * h[2]);
+    for (int k = 0; k < 3; k++)
+        r->hdir[k] = hl > 0 ? h[k] / hl : 0.0f;
+}
+
+int render_set_specular(render_t *r, float strength, float shininess)
+{
+    if (!(strength >= 0 && strength <= 1) || !(shininess >= 1 && shininess <= 1000))
+        return RENDER_EARG;
+    r->spec = strength;
+    r->shininess = shininess;
+    return RENDER_OK;
 }
 
 int render_set_material(render_t *r, int id, const float rgb[3])
@@ -373,15 +388,24 @@ static void raster_tri(render_t *r, const svert_t *v0, const svert_t *v1, const 
                     }
                     float s = amb + dif * d;
                     uint8_t *o = r->rgb + 3 * i;
+                    float hi = 0.0f; /* added light of the highlight (Blinn 1977) */
+                    if (r->spec > 0 && d > 0) {
+                        const float *hd = r->hdir;
+                        float nh = ts.nsign * (nx * hd[0] + ny * hd[1] + nz * hd[2]) / sqrtf(len2);
+                        if (nh > 0)
+                            hi = r->spec * dif * powf(nh, r->shininess);
+                    }
                     if (ts.vcolor) {
                         float w = 1.0f / iw;
                         for (int k = 0; k < 3; k++) {
                             float c = (b0 * v0->c[k] + b1 * v[1]->c[k] + b2 * v[2]->c[k]) * w;
-                            o[k] = to_srgb8(r, c * s * lc[k]);
+                            o[k] = hi > 0 ? to_srgb8(r, (c * s + hi) * lc[k])
+                                          : to_srgb8(r, c * s * lc[k]);
                         }
                     } else {
                         for (int k = 0; k < 3; k++)
-                            o[k] = to_srgb8(r, ts.alb[k] * s * lc[k]);
+                            o[k] = hi > 0 ? to_srgb8(r, (ts.alb[k] * s + hi) * lc[k])
+                                          : to_srgb8(r, ts.alb[k] * s * lc[k]);
                     }
                 }
             }

@@ -8,7 +8,8 @@
  * fixed point with the top-left fill rule, so triangles sharing an edge cover every pixel
  * exactly once and the result is bit-exact from run to run (one thread, no fast-math).
  * Depth w is interpolated as 1/w (exact for planes) and normals and vertex colours
- * perspective-correctly; shading is Lambert + ambient under one directional light, per pixel,
+ * perspective-correctly; shading is Lambert + ambient under one directional light, per pixel
+ * (optionally with a Blinn-Phong highlight, render_set_specular),
  * in linear light, written as 8-bit sRGB. Depth images are Kinect-like: distance along the
  * optical axis in mm, rounded, 0 = no reading.
  *
@@ -110,6 +111,12 @@ const render_camera_t *render_camera(const render_t *r);
 
 /* Replace the light (default render_light_default()). */
 void render_set_light(render_t *r, const render_light_t *light);
+/* A Blinn-Phong highlight added to every surface drawn after this call: strength (0..1, of the
+ * diffuse factor) times (n.h)^shininess, h the half vector of the light and a viewer along +z
+ * (the camera's axis; exact enough for a face filling part of the view). strength 0, the
+ * default, is Lambert shading exactly as before. RENDER_EARG (nothing changed) outside
+ * strength 0..1 or shininess 1..1000. */
+int render_set_specular(render_t *r, float strength, float shininess);
 /* Override material id's albedo (sRGB 0..1). RENDER_OK or RENDER_EARG for a bad id. */
 int render_set_material(render_t *r, int id, const float rgb[3]);
 /* Default albedo of a material id as sRGB 0..1 into rgb; RENDER_EARG for a bad id. */
