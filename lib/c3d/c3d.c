@@ -37,11 +37,11 @@ int c3d_alloc(c3d_t *c, uint32_t n_points, uint32_t n_frames, uint32_t n_analog,
     c3d_free(c);
     if (n_points > 65535 || n_analog > 65535 || analog_per_frame > 65535 ||
         (n_analog > 0 && analog_per_frame == 0))
-        return C3D_EARG;
+        return AVF_EARG;
     size_t np = (size_t)n_points * n_frames;
     size_t na = (size_t)n_analog * analog_per_frame * n_frames;
     if (n_frames && (np / n_frames != n_points || np > SIZE_MAX / 16 || na > SIZE_MAX / 8))
-        return C3D_ENOMEM;
+        return AVF_ENOMEM;
     c->n_points = n_points;
     c->n_frames = n_frames;
     c->n_analog = n_analog;
@@ -53,9 +53,9 @@ int c3d_alloc(c3d_t *c, uint32_t n_points, uint32_t n_frames, uint32_t n_analog,
     c->analog = calloc(na + 1, sizeof(float));
     if (!c->labels || !c->points || !c->residuals || !c->cameras || !c->analog) {
         c3d_free(c);
-        return C3D_ENOMEM;
+        return AVF_ENOMEM;
     }
-    return C3D_OK;
+    return AVF_OK;
 }
 
 /* ---------- byte order ---------- */
@@ -176,20 +176,20 @@ static int parse_params(const src_t *s, size_t start, size_t end, c3d_t *c, char
         if (nlen == 0 || id == 0)
             break; /* end marker used by some writers */
         if (id == -128)
-            return err_fail(err, errsz, C3D_EFORMAT, "group id -128 at byte %zu (want -1..-127)",
+            return err_fail(err, errsz, AVF_EFORMAT, "group id -128 at byte %zu (want -1..-127)",
                             pos);
         if (nlen > 127) /* the sign is the "locked" flag: -128 is no length */
-            return err_fail(err, errsz, C3D_EFORMAT, "name length -128 at byte %zu (want 1..127)",
+            return err_fail(err, errsz, AVF_EFORMAT, "name length -128 at byte %zu (want 1..127)",
                             pos);
         size_t name_at = pos + 2, off_at = name_at + (size_t)nlen;
         if (off_at + 2 > end)
-            return err_fail(err, errsz, C3D_EFORMAT, "parameter record at byte %zu runs past the "
+            return err_fail(err, errsz, AVF_EFORMAT, "parameter record at byte %zu runs past the "
                             "parameter section", pos);
         int16_t next = get_i16(s, off_at);
         size_t body = off_at + 2;
         size_t next_pos = next == 0 ? end : off_at + (size_t)(int64_t)next;
         if (next != 0 && (next < 0 || next_pos <= pos || next_pos > end))
-            return err_fail(err, errsz, C3D_EFORMAT, "parameter record at byte %zu points to byte "
+            return err_fail(err, errsz, AVF_EFORMAT, "parameter record at byte %zu points to byte "
                             "offset %d outside the parameter section", pos, next);
         if (id < 0) {
             memcpy(groups[-id], s->b + name_at, (size_t)nlen);
@@ -197,15 +197,15 @@ static int parse_params(const src_t *s, size_t start, size_t end, c3d_t *c, char
             have_group[-id] = 1;
         } else {
             if (body + 2 > end)
-                return err_fail(err, errsz, C3D_EFORMAT, "parameter at byte %zu truncated", pos);
+                return err_fail(err, errsz, AVF_EFORMAT, "parameter at byte %zu truncated", pos);
             int type = (int8_t)s->b[body];
             int nd = s->b[body + 1];
             if ((type != -1 && type != 1 && type != 2 && type != 4) || nd > 7)
-                return err_fail(err, errsz, C3D_EFORMAT, "parameter at byte %zu has type %d and %d "
+                return err_fail(err, errsz, AVF_EFORMAT, "parameter at byte %zu has type %d and %d "
                                 "dimensions (want -1/1/2/4 and 0..7)", pos, type, nd);
             size_t dat = body + 2 + (size_t)nd;
             if (dat > end)
-                return err_fail(err, errsz, C3D_EFORMAT, "parameter at byte %zu truncated", pos);
+                return err_fail(err, errsz, AVF_EFORMAT, "parameter at byte %zu truncated", pos);
             uint64_t n = 1;
             c3d_param_t p;
             memset(&p, 0, sizeof p);
@@ -215,7 +215,7 @@ static int parse_params(const src_t *s, size_t start, size_t end, c3d_t *c, char
             }
             size_t esz = type == -1 ? 1 : (size_t)type;
             if (dat + n * esz > end)
-                return err_fail(err, errsz, C3D_EFORMAT, "parameter at byte %zu: %llu values run "
+                return err_fail(err, errsz, AVF_EFORMAT, "parameter at byte %zu: %llu values run "
                                 "past the parameter section", pos, (unsigned long long)n);
             memcpy(p.name, s->b + name_at, (size_t)nlen);
             p.name[nlen] = '\0';
@@ -226,7 +226,7 @@ static int parse_params(const src_t *s, size_t start, size_t end, c3d_t *c, char
             p.group[0] = (char)id;
             p.data = malloc(n * esz + 1);
             if (!p.data)
-                return err_fail(err, errsz, C3D_ENOMEM, "out of memory reading parameters");
+                return err_fail(err, errsz, AVF_ENOMEM, "out of memory reading parameters");
             for (uint64_t k = 0; k < n; k++) {
                 size_t at = dat + k * esz;
                 if (type == 2)
@@ -241,7 +241,7 @@ static int parse_params(const src_t *s, size_t start, size_t end, c3d_t *c, char
                 c3d_param_t *np = realloc(c->params, (size_t)ncap * sizeof *np);
                 if (!np) {
                     free(p.data);
-                    return err_fail(err, errsz, C3D_ENOMEM, "out of memory reading parameters");
+                    return err_fail(err, errsz, AVF_ENOMEM, "out of memory reading parameters");
                 }
                 c->params = np;
                 cap = ncap;
@@ -259,7 +259,7 @@ static int parse_params(const src_t *s, size_t start, size_t end, c3d_t *c, char
         else
             c->params[i].group[0] = '\0';
     }
-    return C3D_OK;
+    return AVF_OK;
 }
 
 int c3d_read_mem(const void *buf, size_t len, c3d_t *out, char *err, size_t errsz)
@@ -267,22 +267,22 @@ int c3d_read_mem(const void *buf, size_t len, c3d_t *out, char *err, size_t errs
     c3d_free(out);
     const uint8_t *b = buf;
     if (len < BLOCK)
-        return err_fail(err, errsz, C3D_EFORMAT, "file of %zu bytes is shorter than the 512-byte "
+        return err_fail(err, errsz, AVF_EFORMAT, "file of %zu bytes is shorter than the 512-byte "
                         "C3D header", len);
     if (b[1] != KEY_POINTS)
-        return err_fail(err, errsz, C3D_EFORMAT, "header byte 2 is 0x%02x, not 0x50: not a C3D "
+        return err_fail(err, errsz, AVF_EFORMAT, "header byte 2 is 0x%02x, not 0x50: not a C3D "
                         "file", b[1]);
     size_t pblock = b[0];
     if (pblock < 2)
-        return err_fail(err, errsz, C3D_EFORMAT, "parameter section pointer %zu (want >= 2)",
+        return err_fail(err, errsz, AVF_EFORMAT, "parameter section pointer %zu (want >= 2)",
                         pblock);
     size_t pstart = (pblock - 1) * BLOCK;
     if (pstart + 4 > len)
-        return err_fail(err, errsz, C3D_EFORMAT, "parameter section at block %zu is past the end "
+        return err_fail(err, errsz, AVF_EFORMAT, "parameter section at block %zu is past the end "
                         "of the file (truncated?)", pblock);
     src_t s = {b, len, b[pstart + 3]};
     if (s.proc != C3D_PROC_INTEL && s.proc != C3D_PROC_DEC && s.proc != C3D_PROC_MIPS)
-        return err_fail(err, errsz, C3D_EFORMAT, "processor type %d in the parameter header "
+        return err_fail(err, errsz, AVF_EFORMAT, "processor type %d in the parameter header "
                         "(want 84 Intel, 85 DEC or 86 MIPS)", s.proc);
     size_t nblocks = b[pstart + 2];
     size_t pend = pstart + (nblocks ? nblocks : 1) * BLOCK;
@@ -313,20 +313,20 @@ int c3d_read_mem(const void *buf, size_t len, c3d_t *out, char *err, size_t errs
         scale = hscale;
         if (!isfinite(scale) || scale == 0) {
             c3d_free(&c);
-            return err_fail(err, errsz, C3D_EFORMAT, "POINT:SCALE is %g (must be finite, non-zero)",
+            return err_fail(err, errsz, AVF_EFORMAT, "POINT:SCALE is %g (must be finite, non-zero)",
                             scale);
         }
     }
     if (!isfinite(n_frames) || n_frames < 0 || n_frames > 4294967295.0) {
         c3d_free(&c);
-        return err_fail(err, errsz, C3D_EFORMAT, "frame count %g out of range", n_frames);
+        return err_fail(err, errsz, AVF_EFORMAT, "frame count %g out of range", n_frames);
     }
     double n_analog = param_count(c3d_find_param(&c, "ANALOG", "USED"), 0);
     /* Counts from float parameters may hold anything: bound them before any integer use. */
     if (!(n_points >= 0 && n_points <= 65535) || !(n_analog >= 0 && n_analog <= 65535) ||
         n_points != floor(n_points) || n_analog != floor(n_analog)) {
         c3d_free(&c);
-        return err_fail(err, errsz, C3D_EFORMAT, "point count %g or analog channel count %g is "
+        return err_fail(err, errsz, AVF_EFORMAT, "point count %g or analog channel count %g is "
                         "not a whole number in 0..65535", n_points, n_analog);
     }
     double analog_rate = param_num(c3d_find_param(&c, "ANALOG", "RATE"), 0, 0);
@@ -341,7 +341,7 @@ int c3d_read_mem(const void *buf, size_t len, c3d_t *out, char *err, size_t errs
             per = htotal / (uint32_t)n_analog;
         if (per < 1 || per > 65535) {
             c3d_free(&c);
-            return err_fail(err, errsz, C3D_EFORMAT, "cannot tell analog samples per frame for %g "
+            return err_fail(err, errsz, AVF_EFORMAT, "cannot tell analog samples per frame for %g "
                             "channels (header says %u of %u)", n_analog, hper, htotal);
         }
     }
@@ -354,17 +354,17 @@ int c3d_read_mem(const void *buf, size_t len, c3d_t *out, char *err, size_t errs
     size_t data_off = start_ok ? ((size_t)data_start - 1) * BLOCK : 0;
     if (!start_ok && data_start >= 2 && isfinite(data_start)) {
         c3d_free(&c);
-        return err_fail(err, errsz, C3D_EFORMAT, "data section at block %g is past the end of "
+        return err_fail(err, errsz, AVF_EFORMAT, "data section at block %g is past the end of "
                         "the %zu-byte file", data_start, len);
     }
     if (!start_ok || data_off < pstart + 4) {
         c3d_free(&c);
-        return err_fail(err, errsz, C3D_EFORMAT, "data section at block %g overlaps the header or "
+        return err_fail(err, errsz, AVF_EFORMAT, "data section at block %g overlaps the header or "
                         "parameters (starting at block %zu)", data_start, pblock);
     }
     if (data_off > len || (per_frame && (double)n_frames > (double)((len - data_off) / per_frame))) {
         c3d_free(&c);
-        return err_fail(err, errsz, C3D_EFORMAT, "file of %zu bytes is truncated: %g frames of %zu "
+        return err_fail(err, errsz, AVF_EFORMAT, "file of %zu bytes is truncated: %g frames of %zu "
                         "bytes from byte %zu need more", len, n_frames, per_frame, data_off);
     }
     if (per_frame == 0)
@@ -380,7 +380,7 @@ int c3d_read_mem(const void *buf, size_t len, c3d_t *out, char *err, size_t errs
     c.params = params;
     if (rc) {
         c3d_free(&c);
-        return err_fail(err, errsz, C3D_ENOMEM, "out of memory for %g frames of %g points",
+        return err_fail(err, errsz, AVF_ENOMEM, "out of memory for %g frames of %g points",
                         n_frames, n_points);
     }
     c.processor = s.proc;
@@ -459,7 +459,7 @@ int c3d_read_mem(const void *buf, size_t len, c3d_t *out, char *err, size_t errs
             }
     }
     *out = c;
-    return C3D_OK;
+    return AVF_OK;
 }
 
 int c3d_read(const char *path, c3d_t *out, char *err, size_t errsz)
@@ -467,7 +467,7 @@ int c3d_read(const char *path, c3d_t *out, char *err, size_t errsz)
     c3d_free(out);
     FILE *fp = fopen(path, "rb");
     if (!fp)
-        return err_fail(err, errsz, C3D_EIO, "cannot open '%s': %s", path, strerror(errno));
+        return err_fail(err, errsz, AVF_EIO, "cannot open '%s': %s", path, strerror(errno));
     uint8_t *buf = NULL;
     size_t len = 0, cap = 0;
     for (;;) {
@@ -475,7 +475,7 @@ int c3d_read(const char *path, c3d_t *out, char *err, size_t errsz)
             if (cap >= MAX_FILE) {
                 free(buf);
                 fclose(fp);
-                return err_fail(err, errsz, C3D_EFORMAT, "'%s' is over 2 GiB: not a C3D file",
+                return err_fail(err, errsz, AVF_EFORMAT, "'%s' is over 2 GiB: not a C3D file",
                                 path);
             }
             size_t ncap = cap ? 2 * cap : 1 << 16;
@@ -483,7 +483,7 @@ int c3d_read(const char *path, c3d_t *out, char *err, size_t errsz)
             if (!nb) {
                 free(buf);
                 fclose(fp);
-                return err_fail(err, errsz, C3D_ENOMEM, "out of memory reading '%s'", path);
+                return err_fail(err, errsz, AVF_ENOMEM, "out of memory reading '%s'", path);
             }
             buf = nb;
             cap = ncap;
@@ -497,14 +497,14 @@ int c3d_read(const char *path, c3d_t *out, char *err, size_t errsz)
     fclose(fp);
     if (bad) {
         free(buf);
-        return err_fail(err, errsz, C3D_EIO, "read error on '%s'", path);
+        return err_fail(err, errsz, AVF_EIO, "read error on '%s'", path);
     }
     char msg[256];
     int rc = c3d_read_mem(buf, len, out, msg, sizeof msg);
     free(buf);
     if (rc)
         return err_fail(err, errsz, rc, "%s: %s", path, msg);
-    return C3D_OK;
+    return AVF_OK;
 }
 
 /* ---------- accessors ---------- */
@@ -701,7 +701,7 @@ static int put_strings(params_t *ps, int gid, const char *name, int width, int c
 {
     char *buf = malloc((size_t)width * (size_t)(count ? count : 1));
     if (!buf)
-        return C3D_ENOMEM;
+        return AVF_ENOMEM;
     memset(buf, ' ', (size_t)width * (size_t)(count ? count : 1));
     for (int i = 0; i < count; i++) {
         const char *s = get(ctx, i);
@@ -711,7 +711,7 @@ static int put_strings(params_t *ps, int gid, const char *name, int width, int c
     int dims[2] = {width, count};
     put_param(ps, gid, name, -1, 2, dims, buf, desc);
     free(buf);
-    return C3D_OK;
+    return AVF_OK;
 }
 
 typedef struct {
@@ -757,24 +757,24 @@ int c3d_write_mem(const c3d_t *c, uint8_t **bufp, size_t *lenp, char *err, size_
     *lenp = 0;
     if (c->n_points > 65535 || c->n_analog > 65535 || c->analog_per_frame > 65535 ||
         (c->n_analog && !c->analog_per_frame))
-        return err_fail(err, errsz, C3D_EARG, "counts out of C3D range (%u points, %u analog "
+        return err_fail(err, errsz, AVF_EARG, "counts out of C3D range (%u points, %u analog "
                         "channels x %u samples; at most 65535 each)", c->n_points, c->n_analog,
                         c->analog_per_frame);
     if ((uint64_t)c->n_analog * c->analog_per_frame > 65535)
-        return err_fail(err, errsz, C3D_EARG, "%u analog channels x %u samples per frame exceeds "
+        return err_fail(err, errsz, AVF_EARG, "%u analog channels x %u samples per frame exceeds "
                         "the header's 65535", c->n_analog, c->analog_per_frame);
     size_t np = (size_t)c->n_frames * c->n_points;
     size_t na = (size_t)c->n_frames * c->n_analog * c->analog_per_frame;
     if ((np && !c->points) || (na && !c->analog))
-        return err_fail(err, errsz, C3D_EARG, "points or analog array is NULL");
+        return err_fail(err, errsz, AVF_EARG, "points or analog array is NULL");
     if (!(isfinite(c->rate) && c->rate > 0))
-        return err_fail(err, errsz, C3D_EARG, "rate %g must be positive", c->rate);
+        return err_fail(err, errsz, AVF_EARG, "rate %g must be positive", c->rate);
     if (!isfinite(c->scale))
-        return err_fail(err, errsz, C3D_EARG, "scale %g is not finite", c->scale);
+        return err_fail(err, errsz, AVF_EARG, "scale %g is not finite", c->scale);
     double maxc = 0;
     for (size_t k = 0; k < np * 3; k++) {
         if (!isfinite(c->points[k]))
-            return err_fail(err, errsz, C3D_EARG, "point value %zu of frame %zu is not finite",
+            return err_fail(err, errsz, AVF_EARG, "point value %zu of frame %zu is not finite",
                             (k / 3) % (c->n_points ? c->n_points : 1),
                             k / 3 / (c->n_points ? c->n_points : 1));
         if (c->residuals && c->residuals[k / 3] < 0)
@@ -785,21 +785,21 @@ int c3d_write_mem(const c3d_t *c, uint8_t **bufp, size_t *lenp, char *err, size_
     }
     for (size_t k = 0; k < na; k++)
         if (!isfinite(c->analog[k]))
-            return err_fail(err, errsz, C3D_EARG, "analog value %zu is not finite", k);
+            return err_fail(err, errsz, AVF_EARG, "analog value %zu is not finite", k);
     float scale = c->scale;
     if (scale == 0)
         scale = maxc > 0 ? (float)-(maxc / 32000.0) : -1.0f;
     int is_float = scale < 0;
     double ascl = fabs(scale);
     if (!is_float && maxc / scale > 32767.0)
-        return err_fail(err, errsz, C3D_EARG, "a coordinate of %g does not fit int16 storage at "
+        return err_fail(err, errsz, AVF_EARG, "a coordinate of %g does not fit int16 storage at "
                         "scale %g (use a negative scale for float storage)", maxc, scale);
 
     /* Analog storage: floats as given in float files; int16 with a per-channel scale chosen
      * from the channel's range in integer files. */
     float *achscale = calloc(c->n_analog + 1, sizeof(float));
     if (!achscale)
-        return err_fail(err, errsz, C3D_ENOMEM, "out of memory");
+        return err_fail(err, errsz, AVF_ENOMEM, "out of memory");
     for (uint32_t ch = 0; ch < c->n_analog; ch++) {
         double m = 0;
         for (size_t k = ch; k < na; k += c->n_analog)
@@ -842,8 +842,8 @@ int c3d_write_mem(const c3d_t *c, uint8_t **bufp, size_t *lenp, char *err, size_
     if (c->n_frames > 65535)
         put_scalar_f32(&ps, 1, "LONG_FRAMES", (float)c->n_frames, "number of 3-D frames");
     label_ctx_t lc = {c, 0, {0}};
-    int rc = C3D_OK;
-    for (uint32_t base = 0, k = 1; rc == C3D_OK && (base < c->n_points || k == 1); k++) {
+    int rc = AVF_OK;
+    for (uint32_t base = 0, k = 1; rc == AVF_OK && (base < c->n_points || k == 1); k++) {
         uint32_t cnt = c->n_points - base > 255 ? 255 : c->n_points - base;
         char name[16], dname[20];
         snprintf(name, sizeof name, k == 1 ? "LABELS" : "LABELS%u", k);
@@ -851,7 +851,7 @@ int c3d_write_mem(const c3d_t *c, uint8_t **bufp, size_t *lenp, char *err, size_
         lc.base = base;
         rc = put_strings(&ps, 1, name, C3D_LABEL_MAX, (int)cnt, get_point_label, &lc,
                          "point labels");
-        if (rc == C3D_OK)
+        if (rc == AVF_OK)
             rc = put_strings(&ps, 1, dname, C3D_LABEL_MAX, (int)cnt, get_blank, NULL,
                              "point descriptions");
         base += cnt;
@@ -861,18 +861,18 @@ int c3d_write_mem(const c3d_t *c, uint8_t **bufp, size_t *lenp, char *err, size_
     put_scalar_i16(&ps, 2, "USED", (int)c->n_analog, "number of analog channels");
     put_scalar_f32(&ps, 2, "RATE", c->n_analog ? c->rate * (float)c->analog_per_frame : c->rate,
                    "analog sample rate in Hz");
-    if (c->n_analog && rc == C3D_OK) {
+    if (c->n_analog && rc == AVF_OK) {
         float gen = 1.0f;
         put_scalar_f32(&ps, 2, "GEN_SCALE", gen, "general analog scale");
         int d1[1] = {(int)c->n_analog};
         put_param(&ps, 2, "SCALE", 4, 1, d1, achscale, "per-channel scale");
         int16_t *zeros = calloc(c->n_analog, sizeof(int16_t));
         if (!zeros)
-            rc = C3D_ENOMEM;
+            rc = AVF_ENOMEM;
         else
             put_param(&ps, 2, "OFFSET", 2, 1, d1, zeros, "per-channel offset");
         free(zeros);
-        for (uint32_t base = 0, k = 1; rc == C3D_OK && base < c->n_analog; k++) {
+        for (uint32_t base = 0, k = 1; rc == AVF_OK && base < c->n_analog; k++) {
             uint32_t cnt = c->n_analog - base > 255 ? 255 : c->n_analog - base;
             char name[16], uname[16];
             snprintf(name, sizeof name, k == 1 ? "LABELS" : "LABELS%u", k);
@@ -880,7 +880,7 @@ int c3d_write_mem(const c3d_t *c, uint8_t **bufp, size_t *lenp, char *err, size_
             lc.base = base;
             rc = put_strings(&ps, 2, name, 4 + (base + cnt > 999 ? 2 : 0), (int)cnt,
                              get_analog_label, &lc, "analog labels");
-            if (rc == C3D_OK)
+            if (rc == AVF_OK)
                 rc = put_strings(&ps, 2, uname, 4, (int)cnt, get_analog_unit, NULL, "units");
             base += cnt;
         }
@@ -888,10 +888,10 @@ int c3d_write_mem(const c3d_t *c, uint8_t **bufp, size_t *lenp, char *err, size_
     set_i16(&o, ps.last_off_at, 0);
     pad_to_block(&o);
     size_t pblocks = (o.len - pstart) / BLOCK;
-    if (rc == C3D_OK && pblocks > 255)
+    if (rc == AVF_OK && pblocks > 255)
         rc =
-            err_fail(err, errsz, C3D_EARG, "parameter section needs %zu blocks (max 255)", pblocks);
-    else if (rc == C3D_ENOMEM)
+            err_fail(err, errsz, AVF_EARG, "parameter section needs %zu blocks (max 255)", pblocks);
+    else if (rc == AVF_ENOMEM)
         err_fail(err, errsz, rc, "out of memory");
     if (rc) {
         free(o.b);
@@ -902,7 +902,7 @@ int c3d_write_mem(const c3d_t *c, uint8_t **bufp, size_t *lenp, char *err, size_
     if (data_block > 65535) {
         free(o.b);
         free(achscale);
-        return err_fail(err, errsz, C3D_EARG, "data start block %zu out of range", data_block);
+        return err_fail(err, errsz, AVF_EARG, "data start block %zu out of range", data_block);
     }
     if (!o.oom) {
         o.b[pstart + 2] = (uint8_t)pblocks;
@@ -952,11 +952,11 @@ int c3d_write_mem(const c3d_t *c, uint8_t **bufp, size_t *lenp, char *err, size_
     free(achscale);
     if (o.oom) {
         free(o.b);
-        return err_fail(err, errsz, C3D_ENOMEM, "out of memory building the C3D file");
+        return err_fail(err, errsz, AVF_ENOMEM, "out of memory building the C3D file");
     }
     *bufp = o.b;
     *lenp = o.len;
-    return C3D_OK;
+    return AVF_OK;
 }
 
 int c3d_write(const char *path, const c3d_t *c, char *err, size_t errsz)
@@ -969,7 +969,7 @@ int c3d_write(const char *path, const c3d_t *c, char *err, size_t errsz)
     FILE *fp = fopen(path, "wb");
     if (!fp) {
         free(buf);
-        return err_fail(err, errsz, C3D_EIO, "cannot create '%s': %s", path, strerror(errno));
+        return err_fail(err, errsz, AVF_EIO, "cannot create '%s': %s", path, strerror(errno));
     }
     size_t n = fwrite(buf, 1, len, fp);
     free(buf);
@@ -977,6 +977,6 @@ int c3d_write(const char *path, const c3d_t *c, char *err, size_t errsz)
     if (fclose(fp) != 0)
         bad = 1;
     if (bad)
-        return err_fail(err, errsz, C3D_EIO, "write error on '%s': %s", path, strerror(errno));
-    return C3D_OK;
+        return err_fail(err, errsz, AVF_EIO, "write error on '%s': %s", path, strerror(errno));
+    return AVF_OK;
 }

@@ -19,13 +19,14 @@
 #include <stddef.h>
 #include <stdint.h>
 
-enum {
-    C3D_OK = 0,
-    C3D_EIO = -1,     /* open/read/write failed (errno text in the message) */
-    C3D_EFORMAT = -2, /* not C3D, truncated, or inconsistent sizes */
-    C3D_ENOMEM = -3,
-    C3D_EARG = -4,    /* caller's c3d_t is unusable for writing (counts, scale, NULL arrays) */
-};
+#include "util/err.h"
+
+/* The codes of util/err.h under this module's names (one type: they compare freely). */
+#define C3D_OK AVF_OK
+#define C3D_EIO AVF_EIO          /* open/read/write failed (errno text in the message) */
+#define C3D_EFORMAT AVF_EFORMAT  /* not C3D, truncated, or inconsistent sizes */
+#define C3D_ENOMEM AVF_ENOMEM
+#define C3D_EARG AVF_EARG        /* caller's c3d_t is unusable for writing (counts, scale, NULL arrays) */
 
 #define C3D_LABEL_MAX 32                 /* label characters kept (longer ones are cut) */
 #define C3D_LABEL_STRIDE (C3D_LABEL_MAX + 1) /* bytes per label slot, NUL included */

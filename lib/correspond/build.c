@@ -22,12 +22,12 @@ int corr_face_tris_init(corr_face_tris_t *ft, const uint32_t *tri, uint32_t n_tr
     ft->sphere = malloc(4 * sizeof(float) * (n_tri ? n_tri : 1));
     if (!ft->tri || !ft->sphere) {
         corr_face_tris_free(ft);
-        return CORR_ENOMEM;
+        return AVF_ENOMEM;
     }
     for (uint32_t k = 0; k < n_tri; k++)
         if (in_face[tri[3 * k]] && in_face[tri[3 * k + 1]] && in_face[tri[3 * k + 2]])
             ft->tri[ft->n++] = k;
-    return CORR_OK;
+    return AVF_OK;
 }
 
 void corr_face_tris_free(corr_face_tris_t *ft)
@@ -165,10 +165,10 @@ int corr_choose_point(const corr_lift_t *s, int n, const corr_view_t *views,
                       const corr_face_tris_t *ft, const float *canon, corr_lift_t *best)
 {
     if (n < 1)
-        return CORR_EARG;
+        return AVF_EARG;
     float *tmp = malloc((size_t)n * sizeof *tmp);
     if (!tmp)
-        return CORR_ENOMEM;
+        return AVF_ENOMEM;
     int medoid = 0;
     double best_sum = INFINITY;
     for (int a = 0; a < n; a++) {
@@ -210,7 +210,7 @@ int corr_choose_point(const corr_lift_t *s, int n, const corr_view_t *views,
             best_score = score, win = cs;
     }
     *best = *win;
-    return CORR_OK;
+    return AVF_OK;
 }
 
 void corr_point_fill(corr_point_t *cp, const corr_lift_t *best, const corr_lift_t *s, int n,
@@ -251,7 +251,7 @@ int corr_assign_ibug(corr_map_t *map, const uint32_t *lm, const float *mapped,
 {
     float *cost = malloc((size_t)CORR_N_IBUG * CORR_N_POINTS * sizeof *cost);
     if (!cost)
-        return CORR_ENOMEM;
+        return AVF_ENOMEM;
     for (int l = 0; l < CORR_N_IBUG; l++)
         for (int k = 0; k < CORR_N_POINTS; k++)
             cost[l * CORR_N_POINTS + k] = dist3(mapped + 3 * k, neutral + 3 * (size_t)lm[l]) +
@@ -266,12 +266,12 @@ int corr_assign_ibug(corr_map_t *map, const uint32_t *lm, const float *mapped,
                     bc = cost[l * CORR_N_POINTS + k], bl = l, bk = k;
         if (bl < 0) { /* every remaining cost non-finite: the meshes hold NaN */
             free(cost);
-            return CORR_EARG;
+            return AVF_EARG;
         }
         l_done[bl] = 1, k_used[bk] = 1;
         map->ibug[bl] = (uint32_t)bk;
         map->ibug_dist_cm[bl] = dist3(mapped + 3 * bk, neutral + 3 * (size_t)lm[bl]);
     }
     free(cost);
-    return CORR_OK;
+    return AVF_OK;
 }

@@ -113,73 +113,73 @@ static int keyed(const char *line, const char *key, int hex, uint32_t *v)
 static int check_values(const corr_map_t *m, char *err, size_t errsz)
 {
     if (m->model_vertices == 0 || m->model_triangles == 0)
-        return err_fail(err, errsz, CORR_EFORMAT, "model counts are zero");
+        return err_fail(err, errsz, AVF_EFORMAT, "model counts are zero");
     for (int i = 0; i < CORR_N_POINTS; i++) {
         const corr_point_t *p = &m->point[i];
         if (p->triangle >= m->model_triangles)
-            return err_fail(err, errsz, CORR_EFORMAT,
+            return err_fail(err, errsz, AVF_EFORMAT,
                             "point %d: triangle %u out of range (model has "
                             "%u)",
                             i, p->triangle, m->model_triangles);
         if (p->vertex >= m->model_vertices)
-            return err_fail(err, errsz, CORR_EFORMAT, "point %d: vertex %u out of range (model has "
+            return err_fail(err, errsz, AVF_EFORMAT, "point %d: vertex %u out of range (model has "
                             "%u)", i, p->vertex, m->model_vertices);
         float s = p->bary[0] + p->bary[1] + p->bary[2];
         for (int k = 0; k < 3; k++)
             if (!(p->bary[k] >= -1e-4f && p->bary[k] <= 1 + 1e-4f))
-                return err_fail(err, errsz, CORR_EFORMAT, "point %d: barycentric %g outside [0,1]",
+                return err_fail(err, errsz, AVF_EFORMAT, "point %d: barycentric %g outside [0,1]",
                                 i, (double)p->bary[k]);
         if (fabsf(s - 1) > 1e-3f)
-            return err_fail(err, errsz, CORR_EFORMAT, "point %d: barycentrics sum to %g, not 1", i,
+            return err_fail(err, errsz, AVF_EFORMAT, "point %d: barycentrics sum to %g, not 1", i,
                             (double)s);
         if (!(p->spread_cm >= 0 && p->spread_cm < 100))
-            return err_fail(err, errsz, CORR_EFORMAT, "point %d: spread %g cm", i,
+            return err_fail(err, errsz, AVF_EFORMAT, "point %d: spread %g cm", i,
                             (double)p->spread_cm);
         if (!(p->err_px >= 0 && p->err_px < 1e5))
-            return err_fail(err, errsz, CORR_EFORMAT, "point %d: error %g px", i,
+            return err_fail(err, errsz, AVF_EFORMAT, "point %d: error %g px", i,
                             (double)p->err_px);
     }
     for (int i = 0; i < CORR_N_IBUG; i++) {
         if (m->ibug[i] >= CORR_N_POINTS)
-            return err_fail(err, errsz, CORR_EFORMAT, "landmark %d: point %u out of range", i,
+            return err_fail(err, errsz, AVF_EFORMAT, "landmark %d: point %u out of range", i,
                             m->ibug[i]);
         if (!(m->ibug_dist_cm[i] >= 0 && m->ibug_dist_cm[i] < 100))
-            return err_fail(err, errsz, CORR_EFORMAT, "landmark %d: distance %g cm", i,
+            return err_fail(err, errsz, AVF_EFORMAT, "landmark %d: distance %g cm", i,
                             (double)m->ibug_dist_cm[i]);
     }
-    return CORR_OK;
+    return AVF_OK;
 }
 
 int corr_parse(const void *buf, size_t len, corr_map_t *out, char *err, size_t errsz)
 {
     if (!buf || !out)
-        return err_fail(err, errsz, CORR_EARG, "NULL argument");
+        return err_fail(err, errsz, AVF_EARG, "NULL argument");
     if (len > CORR_MAX_FILE)
-        return err_fail(err, errsz, CORR_EFORMAT, "%zu bytes: too large for a map (at most %u)",
+        return err_fail(err, errsz, AVF_EFORMAT, "%zu bytes: too large for a map (at most %u)",
                         len, CORR_MAX_FILE);
     cursor_t c = {buf, (const char *)buf + len, 0};
     char line[256];
     int too_long, r;
     corr_map_t *m = calloc(1, sizeof *m);
     if (!m)
-        return err_fail(err, errsz, CORR_ENOMEM, "out of memory");
-    int rc = CORR_EFORMAT;
+        return err_fail(err, errsz, AVF_ENOMEM, "out of memory");
+    int rc = AVF_EFORMAT;
 #define NEXT(what)                                                                           \
     do {                                                                                     \
         r = next_line(&c, line, sizeof line, &too_long);                                     \
         if (r <= 0) {                                                                        \
-            err_fail(err, errsz, CORR_EFORMAT, "truncated: ends before %s (line %d)", what,      \
+            err_fail(err, errsz, AVF_EFORMAT, "truncated: ends before %s (line %d)", what,      \
                      c.line + 1);                                                                \
             goto done;                                                                       \
         }                                                                                    \
         if (too_long) {                                                                      \
-            err_fail(err, errsz, CORR_EFORMAT, "line %d: too long", c.line);                    \
+            err_fail(err, errsz, AVF_EFORMAT, "line %d: too long", c.line);                    \
             goto done;                                                                       \
         }                                                                                    \
     } while (0)
 #define BAD(...)                                                                             \
     do {                                                                                     \
-        err_fail(err, errsz, CORR_EFORMAT, __VA_ARGS__);                                         \
+        err_fail(err, errsz, AVF_EFORMAT, __VA_ARGS__);                                         \
         goto done;                                                                           \
     } while (0)
 
@@ -237,7 +237,7 @@ int corr_parse(const void *buf, size_t len, corr_map_t *out, char *err, size_t e
     uint32_t got = avf_crc32(buf, (size_t)(crc_start - (const char *)buf));
     if (got != want)
         BAD("CRC mismatch (file says %08x, contents give %08x): corrupt", want, got);
-    if ((rc = check_values(m, err, errsz)) == CORR_OK)
+    if ((rc = check_values(m, err, errsz)) == AVF_OK)
         *out = *m;
 done:
 #undef NEXT
@@ -249,23 +249,23 @@ done:
 int corr_load(const char *path, corr_map_t *out, char *err, size_t errsz)
 {
     if (!path || !out)
-        return err_fail(err, errsz, CORR_EARG, "NULL argument");
+        return err_fail(err, errsz, AVF_EARG, "NULL argument");
     FILE *f = fopen(path, "rb");
     if (!f)
-        return err_fail(err, errsz, CORR_EIO, "cannot open '%s': %s", path, strerror(errno));
+        return err_fail(err, errsz, AVF_EIO, "cannot open '%s': %s", path, strerror(errno));
     char *buf = malloc(CORR_MAX_FILE + 1);
     if (!buf) {
         fclose(f);
-        return err_fail(err, errsz, CORR_ENOMEM, "out of memory reading '%s'", path);
+        return err_fail(err, errsz, AVF_ENOMEM, "out of memory reading '%s'", path);
     }
     size_t n = fread(buf, 1, CORR_MAX_FILE + 1, f);
     int rerr = ferror(f);
     fclose(f);
     int rc;
     if (rerr)
-        rc = err_fail(err, errsz, CORR_EIO, "cannot read '%s'", path);
+        rc = err_fail(err, errsz, AVF_EIO, "cannot read '%s'", path);
     else if (n > CORR_MAX_FILE)
-        rc = err_fail(err, errsz, CORR_EFORMAT, "'%s': larger than %u bytes, not a map", path,
+        rc = err_fail(err, errsz, AVF_EFORMAT, "'%s': larger than %u bytes, not a map", path,
                       CORR_MAX_FILE);
     else {
         char msg[256];
@@ -280,20 +280,20 @@ int corr_load(const char *path, corr_map_t *out, char *err, size_t errsz)
 int corr_write(const corr_map_t *map, const char *path, char *err, size_t errsz)
 {
     if (!map || !path)
-        return err_fail(err, errsz, CORR_EARG, "NULL argument");
+        return err_fail(err, errsz, AVF_EARG, "NULL argument");
     int rc = check_values(map, err, errsz);
     if (rc)
         return rc;
     size_t cap = 128 * 1024, len = 0;
     char *buf = malloc(cap);
     if (!buf)
-        return err_fail(err, errsz, CORR_ENOMEM, "out of memory");
+        return err_fail(err, errsz, AVF_ENOMEM, "out of memory");
 #define PUT(...)                                                                             \
     do {                                                                                     \
         int k_ = snprintf(buf + len, cap - len, __VA_ARGS__);                                \
         if (k_ < 0 || (size_t)k_ >= cap - len) {                                             \
             free(buf);                                                                       \
-            return err_fail(err, errsz, CORR_EIO, "map text too long");                         \
+            return err_fail(err, errsz, AVF_EIO, "map text too long");                         \
         }                                                                                    \
         len += (size_t)k_;                                                                   \
     } while (0)
@@ -318,7 +318,7 @@ int corr_write(const corr_map_t *map, const char *path, char *err, size_t errsz)
     corr_map_t *back = malloc(sizeof *back);
     if (!back) {
         free(buf);
-        return err_fail(err, errsz, CORR_ENOMEM, "out of memory");
+        return err_fail(err, errsz, AVF_ENOMEM, "out of memory");
     }
     rc = corr_parse(buf, len, back, err, errsz);
     free(back);
@@ -328,33 +328,33 @@ int corr_write(const corr_map_t *map, const char *path, char *err, size_t errsz)
     }
     FILE *f = fopen(path, "wb");
     if (!f) {
-        rc = err_fail(err, errsz, CORR_EIO, "cannot write '%s': %s", path, strerror(errno));
+        rc = err_fail(err, errsz, AVF_EIO, "cannot write '%s': %s", path, strerror(errno));
         free(buf);
         return rc;
     }
     size_t w = fwrite(buf, 1, len, f);
     free(buf);
     if (fclose(f) || w != len)
-        return err_fail(err, errsz, CORR_EIO, "cannot write '%s': %s", path, strerror(errno));
-    return CORR_OK;
+        return err_fail(err, errsz, AVF_EIO, "cannot write '%s': %s", path, strerror(errno));
+    return AVF_OK;
 }
 
 int corr_check_model(const corr_map_t *map, uint32_t n_vertices, const uint32_t *tri,
                      uint32_t n_tri, char *err, size_t errsz)
 {
     if (!map || !tri)
-        return err_fail(err, errsz, CORR_EARG, "NULL argument");
+        return err_fail(err, errsz, AVF_EARG, "NULL argument");
     if (map->model_vertices != n_vertices || map->model_triangles != n_tri)
-        return err_fail(err, errsz, CORR_EMODEL, "map built for a model of %u vertices and %u "
+        return err_fail(err, errsz, AVF_EMODEL, "map built for a model of %u vertices and %u "
                         "triangles, this one has %u and %u (rebuild it: make face-mediapipe-map)",
                         map->model_vertices, map->model_triangles, n_vertices, n_tri);
     uint32_t crc = corr_topology_crc(tri, n_tri);
     if (crc != map->topology_crc)
-        return err_fail(err, errsz, CORR_EMODEL,
+        return err_fail(err, errsz, AVF_EMODEL,
                         "map built for another triangle list (topology CRC "
                         "%08x, this model %08x; rebuild it: make face-mediapipe-map)",
                         map->topology_crc, crc);
-    return CORR_OK;
+    return AVF_OK;
 }
 
 void corr_eval(const corr_map_t *map, const float *verts, const uint32_t *tri, float *out)

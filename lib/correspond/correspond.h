@@ -19,14 +19,15 @@
 #include <stddef.h>
 #include <stdint.h>
 
-enum {
-    CORR_OK = 0,
-    CORR_EIO = -1,     /* cannot open / read / write the file */
-    CORR_EFORMAT = -2, /* not a map file, truncated, CRC mismatch, bad value */
-    CORR_EMODEL = -3,  /* the map was built for a model with another topology */
-    CORR_EARG = -4,
-    CORR_ENOMEM = -5,
-};
+#include "util/err.h"
+
+/* The codes of util/err.h under this module's names (one type: they compare freely). */
+#define CORR_OK AVF_OK
+#define CORR_EIO AVF_EIO         /* cannot open / read / write the file */
+#define CORR_EFORMAT AVF_EFORMAT /* not a map file, truncated, CRC mismatch, bad value */
+#define CORR_EMODEL AVF_EMODEL   /* the map was built for a model with another topology */
+#define CORR_EARG AVF_EARG
+#define CORR_ENOMEM AVF_ENOMEM
 
 #define CORR_MAGIC "AVFMPMAP"
 #define CORR_VERSION 1

@@ -15,12 +15,12 @@ int eval_lip_pair(const ml_model_t *m, uint32_t *upper, uint32_t *lower, char *e
     const uint32_t *idx = ml_mouth_vertices(m, &n);
     int jaw = ml_expr_index(m, "jawOpen");
     if (jaw < 0)
-        return err_fail(err, errsz, EVAL_EARG, "the face model has no jawOpen expression");
+        return err_fail(err, errsz, AVF_EARG, "the face model has no jawOpen expression");
     float *p0 = malloc(3 * (size_t)n * sizeof *p0), *p1 = malloc(3 * (size_t)n * sizeof *p1);
     float *w = calloc(ml_n_exp(m), sizeof *w);
     if (!p0 || !p1 || !w) {
         free(p0), free(p1), free(w);
-        return err_fail(err, errsz, EVAL_ENOMEM, "out of memory");
+        return err_fail(err, errsz, AVF_ENOMEM, "out of memory");
     }
     w[jaw] = 1;
     int rc = ml_eval_subset(m, NULL, NULL, idx, n, p0);
@@ -51,11 +51,11 @@ int eval_lip_pair(const ml_model_t *m, uint32_t *upper, uint32_t *lower, char *e
     }
     free(p0), free(p1), free(w);
     if (rc)
-        return err_fail(err, errsz, EVAL_ENOMEM, "cannot evaluate the mouth vertices");
+        return err_fail(err, errsz, AVF_ENOMEM, "cannot evaluate the mouth vertices");
     if (best < 0)
-        return err_fail(err, errsz, EVAL_EARG,
+        return err_fail(err, errsz, AVF_EARG,
                         "the face model has fewer than two mouth vertices on the midline");
-    return EVAL_OK;
+    return AVF_OK;
 }
 
 double eval_yaw_deg(const float q[4])
@@ -73,10 +73,10 @@ int eval_read_occlusions(const char *path, int64_t **t0, int64_t **t1, size_t *n
     *n = 0;
     FILE *fp = fopen(path, "r");
     if (!fp)
-        return err_fail(err, errsz, EVAL_EIO, "cannot open '%s'", path);
+        return err_fail(err, errsz, AVF_EIO, "cannot open '%s'", path);
     char line[512];
     size_t cap = 0;
-    int rc = EVAL_OK, lineno = 0;
+    int rc = AVF_OK, lineno = 0;
     while (fgets(line, sizeof line, fp)) {
         lineno++;
         if (strncmp(line, "occlude", 7) || (line[7] != ' ' && line[7] != '\t'))
@@ -85,7 +85,7 @@ int eval_read_occlusions(const char *path, int64_t **t0, int64_t **t1, size_t *n
         if (sscanf(line + 7, "%lf %lf", &a, &b) != 2 || !isfinite(a) || !isfinite(b) || b < a ||
             fabs(a) > 1e9 || fabs(b) > 1e9) {
             line[strcspn(line, "\n")] = 0;
-            rc = err_fail(err, errsz, EVAL_EFORMAT,
+            rc = err_fail(err, errsz, AVF_EFORMAT,
                           "'%s' line %d: '%s' is not 'occlude T0 T1' with T0 <= T1 in seconds",
                           path, lineno, line);
             break;
@@ -96,7 +96,7 @@ int eval_read_occlusions(const char *path, int64_t **t0, int64_t **t1, size_t *n
             if (x)
                 *t0 = x;
             if (!x || !y) {
-                rc = err_fail(err, errsz, EVAL_ENOMEM, "out of memory");
+                rc = err_fail(err, errsz, AVF_ENOMEM, "out of memory");
                 break;
             }
             *t1 = y;
@@ -247,7 +247,7 @@ int eval_plot_frame(uint8_t *rgb, int width, int height, int64_t t_lo, int64_t t
                     double v_hi, double grid_step, const eval_span_t *spans, size_t n_spans)
 {
     if (!plot_args_ok(rgb, width, height, t_lo, t_hi, v_hi))
-        return EVAL_EARG;
+        return AVF_EARG;
     memset(rgb, 255, 3 * (size_t)width * (size_t)height);
     for (size_t k = 0; k < n_spans; k++) {
         int x0 = (int)ceil(x_of(spans[k].t0, t_lo, t_hi, width));
@@ -263,7 +263,7 @@ int eval_plot_frame(uint8_t *rgb, int width, int height, int64_t t_lo, int64_t t
             for (int x = 0; x < width; x++)
                 put(rgb, width, height, x, y, grey);
         }
-    return EVAL_OK;
+    return AVF_OK;
 }
 
 int eval_plot_curve(uint8_t *rgb, int width, int height, int64_t t_lo, int64_t t_hi,
@@ -271,7 +271,7 @@ int eval_plot_curve(uint8_t *rgb, int width, int height, int64_t t_lo, int64_t t
                     const uint8_t colour[3])
 {
     if (!plot_args_ok(rgb, width, height, t_lo, t_hi, v_hi))
-        return EVAL_EARG;
+        return AVF_EARG;
     for (size_t i = 0; i + 1 < n; i++) {
         if (!isfinite(v[i]) || !isfinite(v[i + 1]))
             continue;
@@ -290,5 +290,5 @@ int eval_plot_curve(uint8_t *rgb, int width, int height, int64_t t_lo, int64_t t
     if (n == 1 && isfinite(v[0]))
         put(rgb, width, height, (int)lround(x_of(t[0], t_lo, t_hi, width)),
             (int)lround(y_of(v[0], v_hi, height)), colour);
-    return EVAL_OK;
+    return AVF_OK;
 }

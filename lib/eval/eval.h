@@ -19,8 +19,14 @@
 #include <stdint.h>
 
 #include "model/model.h"
+#include "util/err.h"
 
-enum { EVAL_OK = 0, EVAL_EARG = -1, EVAL_ENOMEM = -2, EVAL_EIO = -3, EVAL_EFORMAT = -4 };
+/* The codes of util/err.h under this module's names (one type: they compare freely). */
+#define EVAL_OK AVF_OK
+#define EVAL_EARG AVF_EARG
+#define EVAL_ENOMEM AVF_ENOMEM
+#define EVAL_EIO AVF_EIO
+#define EVAL_EFORMAT AVF_EFORMAT
 
 #define EVAL_MIN_STD_CM 1e-3
 

@@ -101,27 +101,27 @@ int mesh_read_obj(const char *path, unsigned flags, mesh_t *out, char *err, size
     memset(out, 0, sizeof *out);
     gzFile gz = gzopen(path, "rb");
     if (!gz)
-        return err_fail(err, errsz, MESH_EIO, "cannot open '%s': %s", path,
+        return err_fail(err, errsz, AVF_EIO, "cannot open '%s': %s", path,
                         errno ? strerror(errno) : "out of memory");
     gzbuffer(gz, 256 * 1024);
     char *line = malloc(LINE_MAX_BYTES);
     vec4_t v = {0}, vt = {0}, fs = {0}, cv = {0}, cvt = {0};
-    int rc = MESH_OK;
+    int rc = AVF_OK;
     long lineno = 0;
     if (!line) {
-        rc = err_fail(err, errsz, MESH_ENOMEM, "out of memory reading '%s'", path);
+        rc = err_fail(err, errsz, AVF_ENOMEM, "out of memory reading '%s'", path);
         goto done;
     }
     uint32_t zero = 0;
     if (vec_push(&fs, &zero, 1)) {
-        rc = err_fail(err, errsz, MESH_ENOMEM, "out of memory reading '%s'", path);
+        rc = err_fail(err, errsz, AVF_ENOMEM, "out of memory reading '%s'", path);
         goto done;
     }
     while (gzgets(gz, line, LINE_MAX_BYTES)) {
         lineno++;
         size_t len = strlen(line);
         if (len == LINE_MAX_BYTES - 1 && line[len - 1] != '\n' && !gzeof(gz)) {
-            rc = err_fail(err, errsz, MESH_EFORMAT, "%s:%ld: line longer than %d bytes", path,
+            rc = err_fail(err, errsz, AVF_EFORMAT, "%s:%ld: line longer than %d bytes", path,
                           lineno, LINE_MAX_BYTES - 2);
             goto done;
         }
@@ -132,17 +132,17 @@ int mesh_read_obj(const char *path, unsigned flags, mesh_t *out, char *err, size
             float xyz[3];
             int got;
             if (parse_floats(s + 2, xyz, 3, &got) || got < 3 || got > 7) {
-                rc = err_fail(err, errsz, MESH_EFORMAT, "%s:%ld: bad vertex, want 'v x y z'", path,
+                rc = err_fail(err, errsz, AVF_EFORMAT, "%s:%ld: bad vertex, want 'v x y z'", path,
                               lineno);
                 goto done;
             }
             if (v.n / 3 >= MESH_MAX_ELEMS) {
-                rc = err_fail(err, errsz, MESH_EFORMAT, "%s:%ld: more than %u vertices", path,
+                rc = err_fail(err, errsz, AVF_EFORMAT, "%s:%ld: more than %u vertices", path,
                               lineno, MESH_MAX_ELEMS);
                 goto done;
             }
             if (vec_push(&v, xyz, 3)) {
-                rc = err_fail(err, errsz, MESH_ENOMEM, "out of memory reading '%s'", path);
+                rc = err_fail(err, errsz, AVF_ENOMEM, "out of memory reading '%s'", path);
                 goto done;
             }
         } else if (flags & MESH_POSITIONS_ONLY) {
@@ -151,17 +151,17 @@ int mesh_read_obj(const char *path, unsigned flags, mesh_t *out, char *err, size
             float uv[3];
             int got;
             if (parse_floats(s + 3, uv, 3, &got) || got < 2 || got > 3) {
-                rc = err_fail(err, errsz, MESH_EFORMAT,
+                rc = err_fail(err, errsz, AVF_EFORMAT,
                               "%s:%ld: bad texture coordinate, want 'vt u v'", path, lineno);
                 goto done;
             }
             if (vt.n / 2 >= MESH_MAX_ELEMS) {
-                rc = err_fail(err, errsz, MESH_EFORMAT, "%s:%ld: more than %u texture coordinates",
+                rc = err_fail(err, errsz, AVF_EFORMAT, "%s:%ld: more than %u texture coordinates",
                               path, lineno, MESH_MAX_ELEMS);
                 goto done;
             }
             if (vec_push(&vt, uv, 2)) {
-                rc = err_fail(err, errsz, MESH_ENOMEM, "out of memory reading '%s'", path);
+                rc = err_fail(err, errsz, AVF_ENOMEM, "out of memory reading '%s'", path);
                 goto done;
             }
         } else if (s[0] == 'f' && (s[1] == ' ' || s[1] == '\t')) {
@@ -193,29 +193,29 @@ int mesh_read_obj(const char *path, unsigned flags, mesh_t *out, char *err, size
                     goto bad_face;
                 uint32_t a = (uint32_t)iv, b = ivt < 0 ? MESH_NO_UV : (uint32_t)ivt;
                 if (cv.n >= MESH_MAX_ELEMS) {
-                    rc = err_fail(err, errsz, MESH_EFORMAT, "%s:%ld: more than %u face corners",
+                    rc = err_fail(err, errsz, AVF_EFORMAT, "%s:%ld: more than %u face corners",
                                   path, lineno, MESH_MAX_ELEMS);
                     goto done;
                 }
                 if (vec_push(&cv, &a, 1) || vec_push(&cvt, &b, 1)) {
-                    rc = err_fail(err, errsz, MESH_ENOMEM, "out of memory reading '%s'", path);
+                    rc = err_fail(err, errsz, AVF_ENOMEM, "out of memory reading '%s'", path);
                     goto done;
                 }
                 corners++;
             }
             if (corners < 3) {
-                rc = err_fail(err, errsz, MESH_EFORMAT, "%s:%ld: face with %u corners, want >= 3",
+                rc = err_fail(err, errsz, AVF_EFORMAT, "%s:%ld: face with %u corners, want >= 3",
                               path, lineno, corners);
                 goto done;
             }
             uint32_t end = (uint32_t)cv.n;
             if (vec_push(&fs, &end, 1)) {
-                rc = err_fail(err, errsz, MESH_ENOMEM, "out of memory reading '%s'", path);
+                rc = err_fail(err, errsz, AVF_ENOMEM, "out of memory reading '%s'", path);
                 goto done;
             }
             continue;
         bad_face:
-            rc = err_fail(err, errsz, MESH_EFORMAT,
+            rc = err_fail(err, errsz, AVF_EFORMAT,
                           "%s:%ld: bad face corner, want 'f v/vt ...' with indices in range", path,
                           lineno);
             goto done;
@@ -224,7 +224,7 @@ int mesh_read_obj(const char *path, unsigned flags, mesh_t *out, char *err, size
     if (!gzeof(gz)) {
         int zerr;
         const char *msg = gzerror(gz, &zerr);
-        rc = err_fail(err, errsz, MESH_EIO, "cannot read '%s' after line %ld: %s", path, lineno,
+        rc = err_fail(err, errsz, AVF_EIO, "cannot read '%s' after line %ld: %s", path, lineno,
                       zerr == Z_ERRNO ? strerror(errno) : msg);
         goto done;
     }
@@ -237,7 +237,7 @@ int mesh_read_obj(const char *path, unsigned flags, mesh_t *out, char *err, size
                 size_t face = 0;
                 while (face + 1 < fs.n && st[face + 1] <= c)
                     face++;
-                rc = err_fail(err, errsz, MESH_EFORMAT,
+                rc = err_fail(err, errsz, AVF_EFORMAT,
                               "%s: face %zu uses %s %u of %u", path, face + 1,
                               a[c] >= nv ? "vertex" : "texture coordinate",
                               (a[c] >= nv ? a[c] : b[c]) + 1, a[c] >= nv ? nv : nvt);
@@ -279,14 +279,14 @@ int mesh_triangulate(const mesh_t *m, uint32_t **tri_v, uint32_t **tri_vt, uint3
         if (m->c_vt[c] == MESH_NO_UV)
             all_uv = 0;
     if (nt > MESH_MAX_ELEMS)
-        return err_fail(err, errsz, MESH_EFORMAT, "%llu triangles, more than %u",
+        return err_fail(err, errsz, AVF_EFORMAT, "%llu triangles, more than %u",
                         (unsigned long long)nt, MESH_MAX_ELEMS);
     uint32_t *tv = malloc(3 * nt * sizeof *tv + 4);
     uint32_t *tt = all_uv ? malloc(3 * nt * sizeof *tt + 4) : NULL;
     if (!tv || (all_uv && !tt)) {
         free(tv);
         free(tt);
-        return err_fail(err, errsz, MESH_ENOMEM, "out of memory triangulating %llu triangles",
+        return err_fail(err, errsz, AVF_ENOMEM, "out of memory triangulating %llu triangles",
                         (unsigned long long)nt);
     }
     size_t k = 0;
@@ -307,7 +307,7 @@ int mesh_triangulate(const mesh_t *m, uint32_t **tri_v, uint32_t **tri_vt, uint3
     *tri_v = tv;
     *tri_vt = tt;
     *n_tri = (uint32_t)nt;
-    return MESH_OK;
+    return AVF_OK;
 }
 
 int mesh_write_obj(const char *path, const float *v, uint32_t n_v, const float *vt,
@@ -327,7 +327,7 @@ int mesh_write_obj(const char *path, const float *v, uint32_t n_v, const float *
         gz = gzopen(path, mode);
     }
     if (!gz)
-        return err_fail(err, errsz, MESH_EIO, "cannot create '%s': %s", path,
+        return err_fail(err, errsz, AVF_EIO, "cannot create '%s': %s", path,
                         errno ? strerror(errno) : "out of memory");
     gzbuffer(gz, 256 * 1024);
     int ok = 1;
@@ -362,7 +362,7 @@ int mesh_write_obj(const char *path, const float *v, uint32_t n_v, const float *
         snprintf(why, sizeof why, "%s", zerr == Z_ERRNO ? strerror(errno) : msg);
     int crc = gzclose(gz);
     if (!ok || crc != Z_OK)
-        return err_fail(err, errsz, MESH_EIO, "cannot write '%s': %s", path,
+        return err_fail(err, errsz, AVF_EIO, "cannot write '%s': %s", path,
                         ok ? strerror(errno) : why);
-    return MESH_OK;
+    return AVF_OK;
 }

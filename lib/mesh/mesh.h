@@ -11,12 +11,13 @@
 #include <stddef.h>
 #include <stdint.h>
 
-enum {
-    MESH_OK = 0,
-    MESH_EIO = -1,     /* cannot open / read / write the file */
-    MESH_EFORMAT = -2, /* malformed statement or an index out of range */
-    MESH_ENOMEM = -3,
-};
+#include "util/err.h"
+
+/* The codes of util/err.h under this module's names (one type: they compare freely). */
+#define MESH_OK AVF_OK
+#define MESH_EIO AVF_EIO         /* cannot open / read / write the file */
+#define MESH_EFORMAT AVF_EFORMAT /* malformed statement or an index out of range */
+#define MESH_ENOMEM AVF_ENOMEM
 
 #define MESH_NO_UV UINT32_MAX /* corner without a texture coordinate */
 #define MESH_MAX_ELEMS (1u << 26) /* cap on v / vt / corners: bounds memory on garbage input */

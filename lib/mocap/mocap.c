@@ -330,7 +330,7 @@ static int response(mocap_t *s, char *err, size_t errsz)
 {
     cholmod_dense *E = cholmod_zeros(s->nf, s->nm, CHOLMOD_REAL, &s->cc);
     if (!E)
-        return err_fail(err, errsz, MOCAP_ENOMEM, "out of memory for the %u x %u marker response",
+        return err_fail(err, errsz, AVF_ENOMEM, "out of memory for the %u x %u marker response",
                         s->nf, s->nm);
     double *e = E->x;
     for (uint32_t j = 0; j < s->nm; j++)
@@ -338,13 +338,13 @@ static int response(mocap_t *s, char *err, size_t errsz)
     cholmod_dense *X = cholmod_solve(CHOLMOD_A, s->L, E, &s->cc);
     cholmod_free_dense(&E, &s->cc);
     if (!X)
-        return err_fail(err, errsz, MOCAP_ESOLVE, "CHOLMOD back-substitution failed (status %d)",
+        return err_fail(err, errsz, AVF_ESOLVE, "CHOLMOD back-substitution failed (status %d)",
                         s->cc.status);
     s->G = malloc(sizeof *s->G * (size_t)s->nf * s->nm);
     s->P = malloc(sizeof *s->P * (size_t)s->nm * s->nm);
     if (!s->G || !s->P) {
         cholmod_free_dense(&X, &s->cc);
-        return err_fail(err, errsz, MOCAP_ENOMEM, "out of memory");
+        return err_fail(err, errsz, AVF_ENOMEM, "out of memory");
     }
     const double *x = X->x;
     for (uint32_t j = 0; j < s->nm; j++)
@@ -366,11 +366,11 @@ static int fit_matrices(mocap_t *s, const float *mindist, char *err, size_t errs
     double *W = malloc(sizeof *W * (s->nf ? s->nf : 1));
     if (!B || !base || !fit || !W) {
         free(B), free(base), free(fit), free(W);
-        return err_fail(err, errsz, MOCAP_ENOMEM, "out of memory for the expression basis");
+        return err_fail(err, errsz, AVF_ENOMEM, "out of memory for the expression basis");
     }
     if (ml_expr_basis(s->m, NULL, base, B)) {
         free(B), free(base), free(fit), free(W);
-        return err_fail(err, errsz, MOCAP_ENOMEM, "cannot evaluate the expression basis");
+        return err_fail(err, errsz, AVF_ENOMEM, "cannot evaluate the expression basis");
     }
     free(base);
     double fr = s->o.fit_radius_cm, wsum = 0;
@@ -390,7 +390,7 @@ static int fit_matrices(mocap_t *s, const float *mindist, char *err, size_t errs
     double *Gf = malloc(sizeof *Gf * (size_t)(nfit ? nfit : 1) * s->nm); /* nfit x nm */
     if (!s->H || !s->Q || !s->Bm || !Bc || !Gf) {
         free(B), free(fit), free(W), free(Bc), free(Gf);
-        return err_fail(err, errsz, MOCAP_ENOMEM, "out of memory for the fit matrices");
+        return err_fail(err, errsz, AVF_ENOMEM, "out of memory for the fit matrices");
     }
     for (uint32_t i = 0; i < nfit; i++)
         for (uint32_t j = 0; j < s->nm; j++)
@@ -645,7 +645,7 @@ static int check_markers(const mocap_t *s, const float *markers, const uint8_t *
             p[3 * j + c] = ok ? markers[3 * j + c] : 0;
     }
     if (n < 6)
-        return err_fail(err, errsz, MOCAP_EARG, "%u valid markers of %u: need at least 6", n,
+        return err_fail(err, errsz, AVF_EARG, "%u valid markers of %u: need at least 6", n,
                         s->nm);
     return 0;
 }
@@ -654,7 +654,7 @@ int mocap_align_neutral(mocap_t *s, const float *markers, const uint8_t *valid, 
                         size_t errsz)
 {
     if (!s || !markers || !valid)
-        return err_fail(err, errsz, MOCAP_EARG, "mocap_align_neutral: NULL argument");
+        return err_fail(err, errsz, AVF_EARG, "mocap_align_neutral: NULL argument");
     double *p = s->res;
     int rc = check_markers(s, markers, valid, p, err, errsz);
     if (rc)
@@ -671,7 +671,7 @@ int mocap_align_neutral(mocap_t *s, const float *markers, const uint8_t *valid, 
     double R[9], t[3];
     for (int it = 0; it < 3; it++) {
         if (kabsch(s->qm, p, s->mw, s->nm, R, t))
-            return err_fail(err, errsz, MOCAP_EARG, "the neutral markers are degenerate");
+            return err_fail(err, errsz, AVF_EARG, "the neutral markers are degenerate");
         if (it < 2 && robust_weights(s, s->qm, p, ok, R, t, s->mw) < 6)
             for (uint32_t j = 0; j < s->nm; j++)
                 s->mw[j] = ok[j] ? 1.0 : 0.0;
@@ -684,7 +684,7 @@ int mocap_align_neutral(mocap_t *s, const float *markers, const uint8_t *valid, 
 /* ---- deformation -------------------------------------------------------------------------- */
 
 /* z (3 nm, column c = coordinate) from displacements r (3 per marker) and weights mw: the
- * Woodbury form above. Returns 0 or MOCAP_ESOLVE. */
+ * Woodbury form above. Returns 0 or AVF_ESOLVE. */
 static int deform_z(mocap_t *s, const double *r, const double *mw, double *z)
 {
     uint32_t nm = s->nm, ni = 0;
@@ -713,7 +713,7 @@ static int deform_z(mocap_t *s, const double *r, const double *mw, double *z)
         }
     }
     if (LAPACKE_dposv(LAPACK_COL_MAJOR, 'L', (int)ni, 3, M, (int)ni, y, (int)ni))
-        return MOCAP_ESOLVE;
+        return AVF_ESOLVE;
     for (uint32_t a = 0; a < ni; a++)
         for (int c = 0; c < 3; c++)
             z[(size_t)c * nm + s->iset[a]] += y[a + (size_t)ni * c];
@@ -938,13 +938,13 @@ int mocap_frame(mocap_t *s, const float *markers, const uint8_t *valid, float *w
                 float *deformed, float *rms_cm, char *err, size_t errsz)
 {
     if (!s || !markers || !valid || !w || !v)
-        return err_fail(err, errsz, MOCAP_EARG, "mocap_frame: NULL argument");
+        return err_fail(err, errsz, AVF_EARG, "mocap_frame: NULL argument");
     uint32_t nm = s->nm, ne = s->ne;
     double *p = malloc(sizeof *p * 3 * nm), *r = malloc(sizeof *r * 3 * nm);
     uint8_t *ok = calloc(nm, 1);
     if (!p || !r || !ok) {
         free(p), free(r), free(ok);
-        return err_fail(err, errsz, MOCAP_ENOMEM, "out of memory");
+        return err_fail(err, errsz, AVF_ENOMEM, "out of memory");
     }
     int rc = check_markers(s, markers, valid, p, err, errsz);
     if (rc)
@@ -966,7 +966,7 @@ int mocap_frame(mocap_t *s, const float *markers, const uint8_t *valid, float *w
             s->mw[j] = ok[j];
     /* start: robust weighted Procrustes against scan + previous expression */
     if (kabsch(s->qm, p, s->mw, nm, R, t)) {
-        rc = err_fail(err, errsz, MOCAP_EARG, "the valid markers are degenerate (collinear)");
+        rc = err_fail(err, errsz, AVF_EARG, "the valid markers are degenerate (collinear)");
         goto done;
     }
     for (int it = 0; it < s->o.pose_iterations; it++) {
@@ -974,7 +974,7 @@ int mocap_frame(mocap_t *s, const float *markers, const uint8_t *valid, float *w
         pose_expression_step(s, p, R, t, wk);
         marker_targets(s, wk, s->qm);
         if (robust_weights(s, s->qm, p, ok, R, t, s->mw) < 6) {
-            rc = err_fail(err, errsz, MOCAP_EARG,
+            rc = err_fail(err, errsz, AVF_EARG,
                           "fewer than 6 markers within %.3g cm of the fitted face",
                           3 * s->o.outlier_cm);
             goto done;
@@ -986,7 +986,7 @@ int mocap_frame(mocap_t *s, const float *markers, const uint8_t *valid, float *w
         /* expression: Laplacian deformation of the scan to the pose-free markers, w fitted */
         model_displacements(s, p, R, t, s->mw, r);
         if (deform_z(s, r, s->mw, s->z)) {
-            rc = err_fail(err, errsz, MOCAP_ESOLVE, "the reduced constraint system is singular");
+            rc = err_fail(err, errsz, AVF_ESOLVE, "the reduced constraint system is singular");
             goto done;
         }
         expression_fit(s, s->z, wk);
@@ -1032,7 +1032,7 @@ done:
 int mocap_pose(const mocap_t *s, float q[4], float t[3])
 {
     if (!s || !s->have_pose)
-        return MOCAP_EARG;
+        return AVF_EARG;
     const double *R = s->R;
     double w, x, y, z, tr = R[0] + R[4] + R[8];
     if (tr > 0) {
@@ -1070,7 +1070,7 @@ int mocap_deform(mocap_t *s, const double *r, const double *mw, int method, doub
     memset(d, 0, sizeof *d * 3 * (size_t)s->nv);
     if (method == MOCAP_DEFORM_RESPONSE) {
         if (deform_z(s, r, mw, s->z))
-            return MOCAP_ESOLVE;
+            return AVF_ESOLVE;
         for (int c = 0; c < 3; c++)
             for (uint32_t f = 0; f < nf; f++) {
                 double x = 0;
@@ -1088,7 +1088,7 @@ int mocap_deform(mocap_t *s, const double *r, const double *mw, int method, doub
         adj_t adj;
         if (!lj || build_adjacency(s, &adj)) {
             free(lj);
-            return MOCAP_ENOMEM;
+            return AVF_ENOMEM;
         }
         for (uint32_t j = 0; j < nm; j++)
             lj[j] = lam * mw[j];
@@ -1096,27 +1096,27 @@ int mocap_deform(mocap_t *s, const double *r, const double *mw, int method, doub
         adj_free(&adj);
         free(lj);
         if (!A)
-            return MOCAP_ENOMEM;
+            return AVF_ENOMEM;
         F = cholmod_analyze(A, &s->cc);
         if (!F || !cholmod_factorize(A, F, &s->cc) || s->cc.status != CHOLMOD_OK) {
             cholmod_free_factor(&F, &s->cc);
             cholmod_free_sparse(&A, &s->cc);
-            return MOCAP_ESOLVE;
+            return AVF_ESOLVE;
         }
     } else {
         for (uint32_t j = 0; j < nm; j++)
             if (mw[j] != 1.0)
-                return MOCAP_EARG; /* the set-up factor holds only for every marker at lambda */
+                return AVF_EARG; /* the set-up factor holds only for every marker at lambda */
     }
     cholmod_dense *B = cholmod_zeros(nf, 3, CHOLMOD_REAL, &s->cc), *X = NULL;
-    int rc = MOCAP_ENOMEM;
+    int rc = AVF_ENOMEM;
     if (B) {
         double *bx = B->x;
         for (uint32_t j = 0; j < nm; j++)
             for (int c = 0; c < 3; c++)
                 bx[s->mf[j] + B->d * (size_t)c] += lam * mw[j] * r[3 * j + c];
         X = cholmod_solve(CHOLMOD_A, F, B, &s->cc);
-        rc = X ? 0 : MOCAP_ESOLVE;
+        rc = X ? 0 : AVF_ESOLVE;
     }
     if (X) {
         const double *x = X->x;

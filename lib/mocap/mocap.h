@@ -21,13 +21,13 @@
 #include <stdint.h>
 
 #include "model/model.h"
+#include "util/err.h"
 
-enum {
-    MOCAP_OK = 0,
-    MOCAP_EARG = -1,    /* sizes, indices, too few markers */
-    MOCAP_ENOMEM = -2,
-    MOCAP_ESOLVE = -3,  /* CHOLMOD failed (not positive definite) */
-};
+/* The codes of util/err.h under this module's names (one type: they compare freely). */
+#define MOCAP_OK AVF_OK
+#define MOCAP_EARG AVF_EARG      /* sizes, indices, too few markers */
+#define MOCAP_ENOMEM AVF_ENOMEM
+#define MOCAP_ESOLVE AVF_ESOLVE  /* CHOLMOD failed (not positive definite) */
 
 typedef struct {
     float constraint_weight; /* lambda: soft marker constraints vs Laplacian (default 10) */

@@ -149,7 +149,7 @@ int tracks_repair(float *pos, uint8_t *valid, const float *residual, uint32_t n_
     }
     if (!pos || !valid || !n_markers || !(rate_hz > 0) || !isfinite(rate_hz) ||
         !(o->max_speed_cm_s > 0) || !(o->swap_min_cm >= 0))
-        return err_fail(err, errsz, TRACKS_EARG, "bad track arguments (%u markers, rate %g Hz, "
+        return err_fail(err, errsz, AVF_EARG, "bad track arguments (%u markers, rate %g Hz, "
                         "speed bound %g cm/s)", n_markers, (double)rate_hz,
                         (double)o->max_speed_cm_s);
     const uint32_t M = n_markers;
@@ -165,9 +165,9 @@ int tracks_repair(float *pos, uint8_t *valid, const float *residual, uint32_t n_
     float *disp = malloc((size_t)M * sizeof *disp);
     size_t n_open = 0, cap_open = 0;
     open_swap_t *open = NULL;
-    int rc = TRACKS_OK;
+    int rc = AVF_OK;
     if (!why || !last || !last_f || !cand || !disp) {
-        rc = err_fail(err, errsz, TRACKS_ENOMEM, "out of memory (%u x %u samples)", n_frames, M);
+        rc = err_fail(err, errsz, AVF_ENOMEM, "out of memory (%u x %u samples)", n_frames, M);
         goto out;
     }
 
@@ -222,7 +222,7 @@ int tracks_repair(float *pos, uint8_t *valid, const float *residual, uint32_t n_
                         size_t c = cap_open ? 2 * cap_open : 8;
                         open_swap_t *no = realloc(open, c * sizeof *no);
                         if (!no) {
-                            rc = err_fail(err, errsz, TRACKS_ENOMEM, "out of memory (swaps)");
+                            rc = err_fail(err, errsz, AVF_ENOMEM, "out of memory (swaps)");
                             goto out;
                         }
                         open = no;

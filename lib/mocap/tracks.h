@@ -16,11 +16,12 @@
 #include <stddef.h>
 #include <stdint.h>
 
-enum {
-    TRACKS_OK = 0,
-    TRACKS_EARG = -1,   /* sizes, options */
-    TRACKS_ENOMEM = -2,
-};
+#include "util/err.h"
+
+/* The codes of util/err.h under this module's names (one type: they compare freely). */
+#define TRACKS_OK AVF_OK
+#define TRACKS_EARG AVF_EARG     /* sizes, options */
+#define TRACKS_ENOMEM AVF_ENOMEM
 
 typedef struct {
     uint32_t max_gap_frames; /* fill invalid runs up to this long (default 10 = 100 ms) */

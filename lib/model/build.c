@@ -1,6 +1,7 @@
 /* Building the face model from meshes (mlbuild): the ICT FaceKit layout (additive model) and
  * the FaceWarehouse layout (Tucker/HOSVD core of Cao et al. 2014). See model.h for the
- * contracts and schemas/facemodel.md for what ends up in the file. */
+ * contracts and schemas/facemodel.md for what ends up in the file. A mesh read error passes up as
+ * it is: mesh and model share the codes of util/err.h. */
 #include <dirent.h>
 #include <errno.h>
 #include <lapacke.h>
@@ -96,13 +97,13 @@ static int read_text(const char *path, char **text, size_t *len, char *err, size
 {
     FILE *f = fopen(path, "rb");
     if (!f)
-        return err_fail(err, errsz, ML_EIO, "cannot open '%s': %s", path, strerror(errno));
+        return err_fail(err, errsz, AVF_EIO, "cannot open '%s': %s", path, strerror(errno));
     size_t cap = 1 << 16, n = 0;
     char *buf = malloc(cap);
     for (;;) {
         if (!buf) {
             fclose(f);
-            return err_fail(err, errsz, ML_ENOMEM, "out of memory reading '%s'", path);
+            return err_fail(err, errsz, AVF_ENOMEM, "out of memory reading '%s'", path);
         }
         n += fread(buf + n, 1, cap - n, f);
         if (n < cap)
@@ -110,7 +111,7 @@ static int read_text(const char *path, char **text, size_t *len, char *err, size
         if (cap >= (64u << 20)) {
             free(buf);
             fclose(f);
-            return err_fail(err, errsz, ML_EFORMAT, "'%s' is larger than 64 MiB", path);
+            return err_fail(err, errsz, AVF_EFORMAT, "'%s' is larger than 64 MiB", path);
         }
         cap *= 2;
         char *nb = realloc(buf, cap);
@@ -122,11 +123,11 @@ static int read_text(const char *path, char **text, size_t *len, char *err, size
     fclose(f);
     if (bad) {
         free(buf);
-        return err_fail(err, errsz, ML_EIO, "cannot read '%s'", path);
+        return err_fail(err, errsz, AVF_EIO, "cannot read '%s'", path);
     }
     *text = buf;
     *len = n;
-    return ML_OK;
+    return AVF_OK;
 }
 
 static char *xstrdup(const char *s)
@@ -239,14 +240,14 @@ static int topology(const mesh_t *mesh, const int32_t *remap, ml_spec_t *s, char
 {
     uint32_t *tv = NULL, *tt = NULL, nt = 0;
     if (mesh_triangulate(mesh, &tv, &tt, &nt, err, errsz))
-        return ML_ENOMEM;
+        return AVF_ENOMEM;
     int32_t *uvmap = NULL;
     if (tt) {
         uvmap = malloc((mesh->n_vt + 1) * sizeof *uvmap);
         if (!uvmap) {
             free(tv);
             free(tt);
-            return err_fail(err, errsz, ML_ENOMEM, "out of memory");
+            return err_fail(err, errsz, AVF_ENOMEM, "out of memory");
         }
         for (uint32_t i = 0; i < mesh->n_vt; i++)
             uvmap[i] = -1;
@@ -275,7 +276,7 @@ static int topology(const mesh_t *mesh, const int32_t *remap, ml_spec_t *s, char
         s->uvs = malloc((2 * (size_t)nuv + 1) * sizeof *s->uvs);
         if (!s->uvs) {
             free(uvmap);
-            return err_fail(err, errsz, ML_ENOMEM, "out of memory");
+            return err_fail(err, errsz, AVF_ENOMEM, "out of memory");
         }
         for (uint32_t i = 0; i < mesh->n_vt; i++)
             if (uvmap[i] >= 0) {
@@ -286,7 +287,7 @@ static int topology(const mesh_t *mesh, const int32_t *remap, ml_spec_t *s, char
         free(tt);
     }
     free(uvmap);
-    return ML_OK;
+    return AVF_OK;
 }
 
 /* Landmark-derived sets: mouth vertices and the mouth region bit (region index r_mouth). */
@@ -300,7 +301,7 @@ static int lip_sets(ml_spec_t *s, const float *pos, int r_face, const int *r_inn
         free(face);
         free(inner);
         free(mouth);
-        return err_fail(err, errsz, ML_ENOMEM, "out of memory");
+        return err_fail(err, errsz, AVF_ENOMEM, "out of memory");
     }
     for (uint32_t v = 0; v < V; v++) {
         face[v] = r_face < 0 || ((s->region_mask[v] >> r_face) & 1u);
@@ -317,7 +318,7 @@ static int lip_sets(ml_spec_t *s, const float *pos, int r_face, const int *r_inn
     free(face);
     free(inner);
     free(mouth);
-    return ML_OK;
+    return AVF_OK;
 }
 
 /* ---- ICT --------------------------------------------------------------------------------- */
@@ -326,7 +327,7 @@ int ml_build_ict(const char *dir, const ml_build_opts_t *o, ml_spec_t *s, char *
                  size_t errsz)
 {
     memset(s, 0, sizeof *s);
-    int rc = ML_OK;
+    int rc = AVF_OK;
     char *json = NULL, *path = NULL;
     size_t json_len = 0;
     char **names = NULL;
@@ -340,19 +341,19 @@ int ml_build_ict(const char *dir, const ml_build_opts_t *o, ml_spec_t *s, char *
     int found;
 
     if (!is_dir(dir))
-        return err_fail(err, errsz, ML_EIO, "'%s' is not a directory", dir);
+        return err_fail(err, errsz, AVF_EIO, "'%s' is not a directory", dir);
     path = join(dir, "vertex_indices", ".json");
     if (!path)
-        return err_fail(err, errsz, ML_ENOMEM, "out of memory");
+        return err_fail(err, errsz, AVF_ENOMEM, "out of memory");
     if ((rc = read_text(path, &json, &json_len, err, errsz)))
         goto done;
     if ((rc = mljson_string_array(json, json_len, "expressions", &found, &names, &n_names, why,
                                   sizeof why))) {
-        rc = err_fail(err, errsz, ML_EFORMAT, "'%s': %s", path, why);
+        rc = err_fail(err, errsz, AVF_EFORMAT, "'%s': %s", path, why);
         goto done;
     }
     if (!found || n_names == 0) {
-        rc = err_fail(err, errsz, ML_EFORMAT, "'%s' has no \"expressions\" list", path);
+        rc = err_fail(err, errsz, AVF_EFORMAT, "'%s' has no \"expressions\" list", path);
         goto done;
     }
     rc = mljson_int_array(json, json_len, "idx_to_landmark_verts", &found, &lmk, &n_lmk, why,
@@ -360,29 +361,27 @@ int ml_build_ict(const char *dir, const ml_build_opts_t *o, ml_spec_t *s, char *
     if (rc || !found) {
         if (!rc)
             snprintf(why, sizeof why, "no \"idx_to_landmark_verts\" list");
-        rc = err_fail(err, errsz, ML_EFORMAT, "'%s': %s", path, why);
+        rc = err_fail(err, errsz, AVF_EFORMAT, "'%s': %s", path, why);
         goto done;
     }
     if (n_lmk != 68) {
-        rc = err_fail(err, errsz, ML_EFORMAT, "'%s': %zu landmark vertices, want 68", path, n_lmk);
+        rc = err_fail(err, errsz, AVF_EFORMAT, "'%s': %zu landmark vertices, want 68", path, n_lmk);
         goto done;
     }
     if ((rc = mljson_int_array(json, json_len, "idx_to_rigid_verts", &found, &rigid, &n_rigid,
                                why, sizeof why))) {
-        rc = err_fail(err, errsz, ML_EFORMAT, "'%s': %s", path, why);
+        rc = err_fail(err, errsz, AVF_EFORMAT, "'%s': %s", path, why);
         goto done;
     }
     free(path);
     path = find_mesh(dir, "generic_neutral_mesh");
     if (!path) {
-        rc = err_fail(err, errsz, ML_EIO, "no generic_neutral_mesh.obj[.gz] in '%s'", dir);
+        rc = err_fail(err, errsz, AVF_EIO, "no generic_neutral_mesh.obj[.gz] in '%s'", dir);
         goto done;
     }
     progress(o, "neutral", 0, 1);
-    if ((rc = mesh_read_obj(path, 0, &neutral, err, errsz))) {
-        rc = rc == MESH_ENOMEM ? ML_ENOMEM : rc == MESH_EIO ? ML_EIO : ML_EFORMAT;
+    if ((rc = mesh_read_obj(path, 0, &neutral, err, errsz)))
         goto done;
-    }
     uint32_t NS = neutral.n_v;
 
     /* Regions and cropping: a vertex is kept when a kept region holds it. */
@@ -391,7 +390,7 @@ int ml_build_ict(const char *dir, const ml_build_opts_t *o, ml_spec_t *s, char *
         if (o->regions[r].last > max_last)
             max_last = o->regions[r].last;
     if (o->n_regions == 0 || max_last + 1 != NS) {
-        rc = err_fail(err, errsz, ML_EFORMAT,
+        rc = err_fail(err, errsz, AVF_EFORMAT,
                       "'%s' has %u vertices but the region table covers %u: not the ICT FaceKit "
                       "topology", path, NS, o->n_regions ? max_last + 1 : 0);
         goto done;
@@ -400,12 +399,12 @@ int ml_build_ict(const char *dir, const ml_build_opts_t *o, ml_spec_t *s, char *
     for (unsigned r = 0; r < o->n_regions; r++)
         n_keep_regions += o->regions[r].keep != 0;
     if (n_keep_regions + 1 > 32) {
-        rc = err_fail(err, errsz, ML_EARG, "more than 31 kept regions");
+        rc = err_fail(err, errsz, AVF_EARG, "more than 31 kept regions");
         goto done;
     }
     remap = malloc(NS * sizeof *remap);
     if (!remap) {
-        rc = err_fail(err, errsz, ML_ENOMEM, "out of memory");
+        rc = err_fail(err, errsz, AVF_ENOMEM, "out of memory");
         goto done;
     }
     uint32_t V = 0;
@@ -426,7 +425,7 @@ int ml_build_ict(const char *dir, const ml_build_opts_t *o, ml_spec_t *s, char *
     s->source_index = malloc((V + 1) * sizeof *s->source_index);
     s->neutral = malloc((3 * (size_t)V + 1) * sizeof *s->neutral);
     if (!s->region_names || !s->region_mask || !s->source_index || !s->neutral) {
-        rc = err_fail(err, errsz, ML_ENOMEM, "out of memory");
+        rc = err_fail(err, errsz, AVF_ENOMEM, "out of memory");
         goto done;
     }
     {
@@ -435,7 +434,7 @@ int ml_build_ict(const char *dir, const ml_build_opts_t *o, ml_spec_t *s, char *
             if (!o->regions[r].keep)
                 continue;
             if (!(s->region_names[k] = xstrdup(o->regions[r].name))) {
-                rc = err_fail(err, errsz, ML_ENOMEM, "out of memory");
+                rc = err_fail(err, errsz, AVF_ENOMEM, "out of memory");
                 goto done;
             }
             for (uint32_t v = o->regions[r].first; v <= o->regions[r].last && v < NS; v++)
@@ -444,7 +443,7 @@ int ml_build_ict(const char *dir, const ml_build_opts_t *o, ml_spec_t *s, char *
             k++;
         }
         if (!(s->region_names[k] = xstrdup(ML_REGION_MOUTH))) {
-            rc = err_fail(err, errsz, ML_ENOMEM, "out of memory");
+            rc = err_fail(err, errsz, AVF_ENOMEM, "out of memory");
             goto done;
         }
     }
@@ -469,18 +468,18 @@ int ml_build_ict(const char *dir, const ml_build_opts_t *o, ml_spec_t *s, char *
     }
     unsigned n_id = o->id_modes ? o->id_modes : avail;
     if (n_id > avail) {
-        rc = err_fail(err, errsz, ML_EARG, "%u identity modes asked for, '%s' has %u", n_id, dir,
+        rc = err_fail(err, errsz, AVF_EARG, "%u identity modes asked for, '%s' has %u", n_id, dir,
                       avail);
         goto done;
     }
     if (n_id > 1024) {
-        rc = err_fail(err, errsz, ML_EARG, "%u identity modes, at most 1024", n_id);
+        rc = err_fail(err, errsz, AVF_EARG, "%u identity modes, at most 1024", n_id);
         goto done;
     }
     s->n_id = s->core_id = n_id;
     s->id_basis = malloc((3 * (size_t)V * n_id + 1) * sizeof *s->id_basis);
     if (!s->id_basis) {
-        rc = err_fail(err, errsz, ML_ENOMEM, "out of memory for %u identity modes", n_id);
+        rc = err_fail(err, errsz, AVF_ENOMEM, "out of memory for %u identity modes", n_id);
         goto done;
     }
     for (unsigned i = 0; i < n_id; i++) {
@@ -489,13 +488,14 @@ int ml_build_ict(const char *dir, const ml_build_opts_t *o, ml_spec_t *s, char *
         free(path);
         path = find_mesh(dir, stem);
         progress(o, "identity", i, n_id);
-        if (!path || (rc = mesh_read_obj(path, MESH_POSITIONS_ONLY, &shape, err, errsz))) {
-            rc = path ? (rc == MESH_ENOMEM ? ML_ENOMEM : ML_EFORMAT)
-                      : err_fail(err, errsz, ML_EIO, "'%s/%s.obj' vanished", dir, stem);
+        if (!path) {
+            rc = err_fail(err, errsz, AVF_EIO, "'%s/%s.obj' vanished", dir, stem);
             goto done;
         }
+        if ((rc = mesh_read_obj(path, MESH_POSITIONS_ONLY, &shape, err, errsz)))
+            goto done;
         if (shape.n_v != NS) {
-            rc = err_fail(err, errsz, ML_EFORMAT, "'%s' has %u vertices, the neutral mesh %u",
+            rc = err_fail(err, errsz, AVF_EFORMAT, "'%s' has %u vertices, the neutral mesh %u",
                           path, shape.n_v, NS);
             goto done;
         }
@@ -510,7 +510,7 @@ int ml_build_ict(const char *dir, const ml_build_opts_t *o, ml_spec_t *s, char *
 
     /* Expression deltas (dense while building, sparse by vertex in the file). */
     if (n_names > 1024) {
-        rc = err_fail(err, errsz, ML_EFORMAT, "%zu expressions, at most 1024", n_names);
+        rc = err_fail(err, errsz, AVF_EFORMAT, "%zu expressions, at most 1024", n_names);
         goto done;
     }
     uint32_t E = (uint32_t)n_names;
@@ -518,14 +518,14 @@ int ml_build_ict(const char *dir, const ml_build_opts_t *o, ml_spec_t *s, char *
     s->exp_names = calloc(E, sizeof *s->exp_names);
     dense = malloc((3 * (size_t)V * E + 1) * sizeof *dense);
     if (!s->exp_names || !dense) {
-        rc = err_fail(err, errsz, ML_ENOMEM, "out of memory for %u expressions", E);
+        rc = err_fail(err, errsz, AVF_ENOMEM, "out of memory for %u expressions", E);
         goto done;
     }
     for (uint32_t j = 0; j < E; j++) {
         if (!names[j][0] || strlen(names[j]) > ML_NAME_MAX || strchr(names[j], '/') ||
             strspn(names[j], "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_-.") !=
                 strlen(names[j])) {
-            rc = err_fail(err, errsz, ML_EFORMAT, "expression name '%.80s' is not usable",
+            rc = err_fail(err, errsz, AVF_EFORMAT, "expression name '%.80s' is not usable",
                           names[j]);
             goto done;
         }
@@ -534,20 +534,18 @@ int ml_build_ict(const char *dir, const ml_build_opts_t *o, ml_spec_t *s, char *
         path = find_mesh(dir, names[j]);
         progress(o, "expression", j, E);
         if (!s->exp_names[j]) {
-            rc = err_fail(err, errsz, ML_ENOMEM, "out of memory");
+            rc = err_fail(err, errsz, AVF_ENOMEM, "out of memory");
             goto done;
         }
         if (!path) {
-            rc = err_fail(err, errsz, ML_EIO, "no %s.obj[.gz] in '%s' (listed in "
+            rc = err_fail(err, errsz, AVF_EIO, "no %s.obj[.gz] in '%s' (listed in "
                           "vertex_indices.json)", names[j], dir);
             goto done;
         }
-        if ((rc = mesh_read_obj(path, MESH_POSITIONS_ONLY, &shape, err, errsz))) {
-            rc = rc == MESH_ENOMEM ? ML_ENOMEM : rc == MESH_EIO ? ML_EIO : ML_EFORMAT;
+        if ((rc = mesh_read_obj(path, MESH_POSITIONS_ONLY, &shape, err, errsz)))
             goto done;
-        }
         if (shape.n_v != NS) {
-            rc = err_fail(err, errsz, ML_EFORMAT, "'%s' has %u vertices, the neutral mesh %u",
+            rc = err_fail(err, errsz, AVF_EFORMAT, "'%s' has %u vertices, the neutral mesh %u",
                           path, shape.n_v, NS);
             goto done;
         }
@@ -569,7 +567,7 @@ int ml_build_ict(const char *dir, const ml_build_opts_t *o, ml_spec_t *s, char *
                     nnz++;
             }
         if (nnz > UINT32_MAX - 1) {
-            rc = err_fail(err, errsz, ML_EFORMAT, "too many expression entries");
+            rc = err_fail(err, errsz, AVF_EFORMAT, "too many expression entries");
             goto done;
         }
         s->exp_nnz = (uint32_t)nnz;
@@ -577,7 +575,7 @@ int ml_build_ict(const char *dir, const ml_build_opts_t *o, ml_spec_t *s, char *
         s->exp_col = malloc((nnz + 1) * sizeof *s->exp_col);
         s->exp_val = malloc((3 * nnz + 1) * sizeof *s->exp_val);
         if (!s->exp_rowptr || !s->exp_col || !s->exp_val) {
-            rc = err_fail(err, errsz, ML_ENOMEM, "out of memory");
+            rc = err_fail(err, errsz, AVF_ENOMEM, "out of memory");
             goto done;
         }
         size_t p = 0;
@@ -606,12 +604,12 @@ int ml_build_ict(const char *dir, const ml_build_opts_t *o, ml_spec_t *s, char *
     s->contour = malloc((o->n_contour_right + o->n_contour_left + 1) * sizeof *s->contour);
     s->rigid = malloc((n_rigid + 1) * sizeof *s->rigid);
     if (!s->landmarks || !s->contour || !s->rigid) {
-        rc = err_fail(err, errsz, ML_ENOMEM, "out of memory");
+        rc = err_fail(err, errsz, AVF_ENOMEM, "out of memory");
         goto done;
     }
     for (int i = 0; i < 68; i++) {
         if (lmk[i] < 0 || lmk[i] >= NS || remap[lmk[i]] < 0) {
-            rc = err_fail(err, errsz, ML_EFORMAT, "landmark %d is vertex %lld, %s", i,
+            rc = err_fail(err, errsz, AVF_EFORMAT, "landmark %d is vertex %lld, %s", i,
                           (long long)lmk[i], lmk[i] < 0 || lmk[i] >= NS ? "out of range"
                                                                            : "in a dropped region");
             goto done;
@@ -622,7 +620,7 @@ int ml_build_ict(const char *dir, const ml_build_opts_t *o, ml_spec_t *s, char *
         uint32_t src = i < o->n_contour_right ? o->contour_right[i]
                                               : o->contour_left[i - o->n_contour_right];
         if (src >= NS || remap[src] < 0) {
-            rc = err_fail(err, errsz, ML_EFORMAT, "jaw contour vertex %u is not a kept vertex",
+            rc = err_fail(err, errsz, AVF_EFORMAT, "jaw contour vertex %u is not a kept vertex",
                           src);
             goto done;
         }
@@ -630,7 +628,7 @@ int ml_build_ict(const char *dir, const ml_build_opts_t *o, ml_spec_t *s, char *
     }
     for (size_t i = 0; i < n_rigid; i++) {
         if (rigid[i] < 0 || rigid[i] >= NS) {
-            rc = err_fail(err, errsz, ML_EFORMAT, "rigid vertex %lld out of range",
+            rc = err_fail(err, errsz, AVF_EFORMAT, "rigid vertex %lld out of range",
                           (long long)rigid[i]);
             goto done;
         }
@@ -710,9 +708,9 @@ static int leading_vectors(const float *G, int n, int r, float *U, char *err, si
     double *A = malloc((size_t)n * n * sizeof *A), *S = malloc((size_t)n * sizeof *S);
     double *Ud = malloc((size_t)n * n * sizeof *Ud), *VT = malloc((size_t)n * n * sizeof *VT);
     double *sup = malloc((size_t)n * sizeof *sup);
-    int rc = ML_OK;
+    int rc = AVF_OK;
     if (!A || !S || !Ud || !VT || !sup) {
-        rc = err_fail(err, errsz, ML_ENOMEM, "out of memory");
+        rc = err_fail(err, errsz, AVF_ENOMEM, "out of memory");
         goto out;
     }
     for (int i = 0; i < n; i++)
@@ -720,7 +718,7 @@ static int leading_vectors(const float *G, int n, int r, float *U, char *err, si
             A[i * n + j] = i <= j ? G[i * n + j] : G[j * n + i];
     lapack_int info = LAPACKE_dgesvd(LAPACK_ROW_MAJOR, 'A', 'N', n, n, A, n, S, Ud, n, VT, n, sup);
     if (info != 0) {
-        rc = err_fail(err, errsz, ML_EFORMAT, "SVD failed (LAPACKE_dgesvd info %d)", (int)info);
+        rc = err_fail(err, errsz, AVF_EFORMAT, "SVD failed (LAPACKE_dgesvd info %d)", (int)info);
         goto out;
     }
     for (int i = 0; i < n; i++)
@@ -760,22 +758,22 @@ static int read_landmarks(const char *path, uint32_t V, uint32_t *out, char *err
             v = v * 10 + (unsigned long)(text[i++] - '0');
         if (i == st || v >= V || n >= 68) {
             free(text);
-            return err_fail(err, errsz, ML_EFORMAT, "'%s': landmark %zu is not a vertex index "
+            return err_fail(err, errsz, AVF_EFORMAT, "'%s': landmark %zu is not a vertex index "
                             "below %u (want 68 0-based indices)", path, n, V);
         }
         out[n++] = (uint32_t)v;
     }
     free(text);
     if (n != 68)
-        return err_fail(err, errsz, ML_EFORMAT, "'%s': %zu landmark indices, want 68", path, n);
-    return ML_OK;
+        return err_fail(err, errsz, AVF_EFORMAT, "'%s': %zu landmark indices, want 68", path, n);
+    return AVF_OK;
 }
 
 int ml_build_facewarehouse(const char *dir, const ml_build_opts_t *o, ml_spec_t *s, char *err,
                            size_t errsz)
 {
     memset(s, 0, sizeof *s);
-    int rc = ML_OK;
+    int rc = AVF_OK;
     char **subs = NULL, **shape_dirs = NULL, *path = NULL;
     size_t n_sub = 0, cap = 0;
     mesh_t first = {0}, shape = {0};
@@ -784,7 +782,7 @@ int ml_build_facewarehouse(const char *dir, const ml_build_opts_t *o, ml_spec_t 
 
     DIR *d = opendir(dir);
     if (!d)
-        return err_fail(err, errsz, ML_EIO, "cannot open directory '%s': %s", dir, strerror(errno));
+        return err_fail(err, errsz, AVF_EIO, "cannot open directory '%s': %s", dir, strerror(errno));
     struct dirent *de;
     while ((de = readdir(d))) {
         if (de->d_name[0] == '.')
@@ -800,14 +798,14 @@ int ml_build_facewarehouse(const char *dir, const ml_build_opts_t *o, ml_spec_t 
             char **ns = realloc(subs, cap * sizeof *ns);
             if (!ns) {
                 closedir(d);
-                rc = err_fail(err, errsz, ML_ENOMEM, "out of memory");
+                rc = err_fail(err, errsz, AVF_ENOMEM, "out of memory");
                 goto done;
             }
             subs = ns;
         }
         if (!(subs[n_sub] = xstrdup(de->d_name))) {
             closedir(d);
-            rc = err_fail(err, errsz, ML_ENOMEM, "out of memory");
+            rc = err_fail(err, errsz, AVF_ENOMEM, "out of memory");
             goto done;
         }
         n_sub++;
@@ -816,7 +814,7 @@ int ml_build_facewarehouse(const char *dir, const ml_build_opts_t *o, ml_spec_t 
     qsort(subs, n_sub, sizeof *subs, natcmp);
     shape_dirs = calloc(n_sub + 1, sizeof *shape_dirs);
     if (!shape_dirs) {
-        rc = err_fail(err, errsz, ML_ENOMEM, "out of memory");
+        rc = err_fail(err, errsz, AVF_ENOMEM, "out of memory");
         goto done;
     }
     size_t n_ids = 0;
@@ -826,7 +824,7 @@ int ml_build_facewarehouse(const char *dir, const ml_build_opts_t *o, ml_spec_t 
         if (!base || !bs) {
             free(base);
             free(bs);
-            rc = err_fail(err, errsz, ML_ENOMEM, "out of memory");
+            rc = err_fail(err, errsz, AVF_ENOMEM, "out of memory");
             goto done;
         }
         char *sd = is_dir(bs) ? bs : base;
@@ -841,7 +839,7 @@ int ml_build_facewarehouse(const char *dir, const ml_build_opts_t *o, ml_spec_t 
         free(p0);
     }
     if (n_ids == 0) {
-        rc = err_fail(err, errsz, ML_EIO, "no identity directories with shape_0.obj in '%s' "
+        rc = err_fail(err, errsz, AVF_EIO, "no identity directories with shape_0.obj in '%s' "
                       "(want DIR/NAME/shape_K.obj or DIR/NAME/Blendshape/shape_K.obj)", dir);
         goto done;
     }
@@ -855,24 +853,22 @@ int ml_build_facewarehouse(const char *dir, const ml_build_opts_t *o, ml_spec_t 
         free(p);
     }
     if (n_shapes < 2 || n_shapes > 1025) {
-        rc = err_fail(err, errsz, ML_EFORMAT, "'%s' has %u expression shapes, want 2 to 1025",
+        rc = err_fail(err, errsz, AVF_EFORMAT, "'%s' has %u expression shapes, want 2 to 1025",
                       shape_dirs[0], n_shapes);
         goto done;
     }
     if (n_ids > 1024) {
-        rc = err_fail(err, errsz, ML_EFORMAT, "%zu identities, at most 1024", n_ids);
+        rc = err_fail(err, errsz, AVF_EFORMAT, "%zu identities, at most 1024", n_ids);
         goto done;
     }
     path = find_mesh(shape_dirs[0], "shape_0");
-    if ((rc = mesh_read_obj(path, 0, &first, err, errsz))) {
-        rc = rc == MESH_ENOMEM ? ML_ENOMEM : rc == MESH_EIO ? ML_EIO : ML_EFORMAT;
+    if ((rc = mesh_read_obj(path, 0, &first, err, errsz)))
         goto done;
-    }
     uint32_t V = first.n_v;
     int NI = (int)n_ids, NE = (int)n_shapes;
     int RI = o->id_rank ? (int)o->id_rank : NI, RE = o->exp_rank ? (int)o->exp_rank : NE;
     if (RI > NI || RE > NE) {
-        rc = err_fail(err, errsz, ML_EARG, "ranks %d x %d asked for, the data has %d identities "
+        rc = err_fail(err, errsz, AVF_EARG, "ranks %d x %d asked for, the data has %d identities "
                       "x %d expressions", RI, RE, NI, NE);
         goto done;
     }
@@ -880,7 +876,7 @@ int ml_build_facewarehouse(const char *dir, const ml_build_opts_t *o, ml_spec_t 
     double bytes = 4.0 * rowlen * NI * NE;
     T = malloc((size_t)(bytes + 4));
     if (!T) {
-        rc = err_fail(err, errsz, ML_ENOMEM, "out of memory for the %.0f MB data tensor",
+        rc = err_fail(err, errsz, AVF_ENOMEM, "out of memory for the %.0f MB data tensor",
                       bytes / 1e6);
         goto done;
     }
@@ -892,15 +888,13 @@ int ml_build_facewarehouse(const char *dir, const ml_build_opts_t *o, ml_spec_t 
             free(path);
             path = find_mesh(shape_dirs[i], stem);
             if (!path) {
-                rc = err_fail(err, errsz, ML_EIO, "no %s.obj in '%s'", stem, shape_dirs[i]);
+                rc = err_fail(err, errsz, AVF_EIO, "no %s.obj in '%s'", stem, shape_dirs[i]);
                 goto done;
             }
-            if ((rc = mesh_read_obj(path, MESH_POSITIONS_ONLY, &shape, err, errsz))) {
-                rc = rc == MESH_ENOMEM ? ML_ENOMEM : rc == MESH_EIO ? ML_EIO : ML_EFORMAT;
+            if ((rc = mesh_read_obj(path, MESH_POSITIONS_ONLY, &shape, err, errsz)))
                 goto done;
-            }
             if (shape.n_v != V) {
-                rc = err_fail(err, errsz, ML_EFORMAT, "'%s' has %u vertices, want %u", path,
+                rc = err_fail(err, errsz, AVF_EFORMAT, "'%s' has %u vertices, want %u", path,
                               shape.n_v, V);
                 goto done;
             }
@@ -920,7 +914,7 @@ int ml_build_facewarehouse(const char *dir, const ml_build_opts_t *o, ml_spec_t 
     Uid = malloc((size_t)NI * RI * sizeof *Uid);
     Uexp = malloc((size_t)NE * RE * sizeof *Uexp);
     if (!G || !Uid || !Uexp) {
-        rc = err_fail(err, errsz, ML_ENOMEM, "out of memory");
+        rc = err_fail(err, errsz, AVF_ENOMEM, "out of memory");
         goto done;
     }
     cblas_ssyrk(CblasRowMajor, CblasUpper, CblasNoTrans, NI, (int)(NE * rowlen), 1.0f, T,
@@ -937,7 +931,7 @@ int ml_build_facewarehouse(const char *dir, const ml_build_opts_t *o, ml_spec_t 
     Y = malloc((size_t)RE * rowlen * sizeof *Y);
     Z = calloc((size_t)RI * RE * rowlen, sizeof *Z);
     if (!Y || !Z) {
-        rc = err_fail(err, errsz, ML_ENOMEM, "out of memory for the %.0f MB core",
+        rc = err_fail(err, errsz, AVF_ENOMEM, "out of memory for the %.0f MB core",
                       4.0 * RI * RE * rowlen / 1e6);
         goto done;
     }
@@ -969,7 +963,7 @@ int ml_build_facewarehouse(const char *dir, const ml_build_opts_t *o, ml_spec_t 
     s->region_names = calloc(2, sizeof *s->region_names);
     if (!s->core || !s->id_mean_scale || !s->exp_coord || !s->id_train || !s->exp_names ||
         !s->source_index || !s->region_mask || !s->region_names) {
-        rc = err_fail(err, errsz, ML_ENOMEM, "out of memory");
+        rc = err_fail(err, errsz, AVF_ENOMEM, "out of memory");
         goto done;
     }
     for (size_t c = 0; c < rowlen; c++)
@@ -998,7 +992,7 @@ int ml_build_facewarehouse(const char *dir, const ml_build_opts_t *o, ml_spec_t 
         char nm[32];
         snprintf(nm, sizeof nm, "shape_%d", e);
         if (!(s->exp_names[e - 1] = xstrdup(nm))) {
-            rc = err_fail(err, errsz, ML_ENOMEM, "out of memory");
+            rc = err_fail(err, errsz, AVF_ENOMEM, "out of memory");
             goto done;
         }
     }
@@ -1010,12 +1004,12 @@ int ml_build_facewarehouse(const char *dir, const ml_build_opts_t *o, ml_spec_t 
     s->region_names[0] = xstrdup("face");
     s->region_names[1] = xstrdup(ML_REGION_MOUTH);
     if (!s->region_names[0] || !s->region_names[1]) {
-        rc = err_fail(err, errsz, ML_ENOMEM, "out of memory");
+        rc = err_fail(err, errsz, AVF_ENOMEM, "out of memory");
         goto done;
     }
     remap = malloc((V + 1) * sizeof *remap);
     if (!remap) {
-        rc = err_fail(err, errsz, ML_ENOMEM, "out of memory");
+        rc = err_fail(err, errsz, AVF_ENOMEM, "out of memory");
         goto done;
     }
     for (uint32_t v = 0; v < V; v++)
@@ -1025,7 +1019,7 @@ int ml_build_facewarehouse(const char *dir, const ml_build_opts_t *o, ml_spec_t 
     if (o->landmarks_path) {
         s->landmarks = malloc(68 * sizeof *s->landmarks);
         if (!s->landmarks) {
-            rc = err_fail(err, errsz, ML_ENOMEM, "out of memory");
+            rc = err_fail(err, errsz, AVF_ENOMEM, "out of memory");
             goto done;
         }
         if ((rc = read_landmarks(o->landmarks_path, V, s->landmarks, err, errsz)))
@@ -1035,7 +1029,7 @@ int ml_build_facewarehouse(const char *dir, const ml_build_opts_t *o, ml_spec_t 
         float *neu = malloc(rowlen * sizeof *neu);
         ml_model_t tmp = {.s = *s};
         if (!neu) {
-            rc = err_fail(err, errsz, ML_ENOMEM, "out of memory");
+            rc = err_fail(err, errsz, AVF_ENOMEM, "out of memory");
             goto done;
         }
         ml_eval(&tmp, NULL, NULL, neu);

@@ -62,10 +62,10 @@ const uint32_t *ml_region_masks(const ml_model_t *m) { return m->s.region_mask; 
 int ml_region_mask(const ml_model_t *m, uint32_t r, uint8_t *mask)
 {
     if (r >= m->s.n_regions)
-        return ML_EARG;
+        return AVF_EARG;
     for (uint32_t v = 0; v < m->s.n_vertices; v++)
         mask[v] = (uint8_t)((m->s.region_mask[v] >> r) & 1u);
-    return ML_OK;
+    return AVF_OK;
 }
 
 const uint32_t *ml_landmarks(const ml_model_t *m, uint32_t *n)
@@ -172,15 +172,15 @@ int ml_eval(const ml_model_t *m, const float *w_id, const float *w_exp, float *o
         if (w_exp)
             for (uint32_t v = 0; v < s->n_vertices; v++)
                 add_expr(s, v, w_exp, out + 3 * (size_t)v);
-        return ML_OK;
+        return AVF_OK;
     }
     float *x = tucker_kron(s, w_id, w_exp);
     if (!x)
-        return ML_ENOMEM;
+        return AVF_ENOMEM;
     int K = (int)(s->core_id * s->core_exp);
     cblas_sgemv(CblasRowMajor, CblasNoTrans, rows, K, 1.0f, s->core, K, x, 1, 0.0f, out, 1);
     free(x);
-    return ML_OK;
+    return AVF_OK;
 }
 
 int ml_eval_subset(const ml_model_t *m, const float *w_id, const float *w_exp,
@@ -189,7 +189,7 @@ int ml_eval_subset(const ml_model_t *m, const float *w_id, const float *w_exp,
     const ml_spec_t *s = &m->s;
     for (size_t i = 0; i < n; i++)
         if (idx[i] >= s->n_vertices)
-            return ML_EARG;
+            return AVF_EARG;
     if (s->kind == ML_KIND_ADDITIVE) {
         int K = (int)s->n_id;
         for (size_t i = 0; i < n; i++) {
@@ -203,17 +203,17 @@ int ml_eval_subset(const ml_model_t *m, const float *w_id, const float *w_exp,
             if (w_exp)
                 add_expr(s, (uint32_t)v, w_exp, o);
         }
-        return ML_OK;
+        return AVF_OK;
     }
     float *x = tucker_kron(s, w_id, w_exp);
     if (!x)
-        return ML_ENOMEM;
+        return AVF_ENOMEM;
     int K = (int)(s->core_id * s->core_exp);
     for (size_t i = 0; i < n; i++)
         for (int c = 0; c < 3; c++)
             out[3 * i + c] = cblas_sdot(K, s->core + (3 * (size_t)idx[i] + c) * K, 1, x, 1);
     free(x);
-    return ML_OK;
+    return AVF_OK;
 }
 
 /* Base and dense expression basis of the rows of vertices idx[0..n) (idx NULL = all), for one
@@ -242,12 +242,12 @@ static int bake(const ml_spec_t *s, const uint32_t *idx, size_t n, const float *
                     B[(3 * i + c) * E + j] = s->exp_val[3 * (size_t)p + c];
             }
         }
-        return ML_OK;
+        return AVF_OK;
     }
     uint32_t Ri = s->core_id, Re = s->core_exp;
     float *u = malloc(((size_t)Ri + (size_t)Re * (E + 1) + Re) * sizeof *u);
     if (!u)
-        return ML_ENOMEM;
+        return AVF_ENOMEM;
     float *P = u + Ri;      /* one row of C_r x2 u: Re floats */
     float *Dd = P + Re;     /* (d_{j+1} - d_0) rows: E x Re */
     tucker_u(s, w_id, u);
@@ -268,7 +268,7 @@ static int bake(const ml_spec_t *s, const uint32_t *idx, size_t n, const float *
         }
     }
     free(u);
-    return ML_OK;
+    return AVF_OK;
 }
 
 int ml_expr_basis(const ml_model_t *m, const float *w_id, float *base, float *B)
@@ -289,7 +289,7 @@ ml_subset_t *ml_subset_new(const ml_model_t *m, const uint32_t *idx, size_t n,
 {
     for (size_t i = 0; i < n; i++)
         if (idx[i] >= m->s.n_vertices) {
-            err_fail(err, errsz, ML_EARG, "subset vertex %u out of range (model has %u)", idx[i],
+            err_fail(err, errsz, AVF_EARG, "subset vertex %u out of range (model has %u)", idx[i],
                      m->s.n_vertices);
             return NULL;
         }
@@ -303,14 +303,14 @@ ml_subset_t *ml_subset_new(const ml_model_t *m, const uint32_t *idx, size_t n,
     }
     if (!s || !s->idx || !s->base || !s->B) {
         ml_subset_free(s);
-        err_fail(err, errsz, ML_ENOMEM, "out of memory for a %zu-vertex subset", n);
+        err_fail(err, errsz, AVF_ENOMEM, "out of memory for a %zu-vertex subset", n);
         return NULL;
     }
     if (n)
         memcpy(s->idx, idx, n * sizeof *idx);
     if (ml_subset_set_identity(s, w_id)) {
         ml_subset_free(s);
-        err_fail(err, errsz, ML_ENOMEM, "out of memory for a %zu-vertex subset", n);
+        err_fail(err, errsz, AVF_ENOMEM, "out of memory for a %zu-vertex subset", n);
         return NULL;
     }
     return s;

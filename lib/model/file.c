@@ -135,12 +135,12 @@ static int check_dims(const ml_spec_t *s, char *err, size_t errsz)
 {
 #define BOUND(field, max)                                                                    \
     if (s->field > (max))                                                                    \
-        return err_fail(err, errsz, ML_EFORMAT, "model header: " #field " %u over the limit %u", \
+        return err_fail(err, errsz, AVF_EFORMAT, "model header: " #field " %u over the limit %u", \
                         s->field, (unsigned)(max));
     if (s->kind != ML_KIND_ADDITIVE && s->kind != ML_KIND_TUCKER)
-        return err_fail(err, errsz, ML_EFORMAT, "model header: unknown kind %u", s->kind);
+        return err_fail(err, errsz, AVF_EFORMAT, "model header: unknown kind %u", s->kind);
     if (s->n_vertices == 0)
-        return err_fail(err, errsz, ML_EFORMAT, "model header: no vertices");
+        return err_fail(err, errsz, AVF_EFORMAT, "model header: no vertices");
     BOUND(n_vertices, MAX_VERTICES);
     BOUND(n_triangles, MAX_TRIS);
     BOUND(n_uvs, MAX_UVS);
@@ -158,21 +158,21 @@ static int check_dims(const ml_spec_t *s, char *err, size_t errsz)
     BOUND(n_source, 1u << 30);
 #undef BOUND
     if (s->n_source < s->n_vertices)
-        return err_fail(err, errsz, ML_EFORMAT, "model header: %u source vertices < %u vertices",
+        return err_fail(err, errsz, AVF_EFORMAT, "model header: %u source vertices < %u vertices",
                         s->n_source, s->n_vertices);
     if ((uint64_t)s->exp_nnz > (uint64_t)s->n_vertices * s->n_exp)
-        return err_fail(err, errsz, ML_EFORMAT, "model header: exp_nnz %u over vertices x exp",
+        return err_fail(err, errsz, AVF_EFORMAT, "model header: exp_nnz %u over vertices x exp",
                         s->exp_nnz);
     if (s->kind == ML_KIND_ADDITIVE && (s->core_id != s->n_id || s->core_exp != 0))
-        return err_fail(err, errsz, ML_EFORMAT,
+        return err_fail(err, errsz, AVF_EFORMAT,
                         "model header: additive model with core %u x %u, want %u x 0", s->core_id,
                         s->core_exp, s->n_id);
     if (s->kind == ML_KIND_TUCKER &&
         (s->core_id != s->n_id || s->core_exp == 0 || s->exp_nnz != 0))
-        return err_fail(err, errsz, ML_EFORMAT, "model header: inconsistent Tucker ranks");
+        return err_fail(err, errsz, AVF_EFORMAT, "model header: inconsistent Tucker ranks");
     if (memchr(s->units, 0, sizeof s->units) == NULL || strcmp(s->units, "cm"))
-        return err_fail(err, errsz, ML_EFORMAT, "model header: units must be \"cm\"");
-    return ML_OK;
+        return err_fail(err, errsz, AVF_EFORMAT, "model header: units must be \"cm\"");
+    return AVF_OK;
 }
 
 static int valid_name(const char *p, size_t n)
@@ -194,18 +194,18 @@ static int parse_names(const char *what, const char *bytes, uint64_t len, uint32
         const char *p = bytes + pos;
         const char *z = pos < len ? memchr(p, 0, len - pos) : NULL;
         if (!z || !valid_name(p, (size_t)(z - p)))
-            return err_fail(err, errsz, ML_EFORMAT, "model %s: name %u missing or invalid", what,
+            return err_fail(err, errsz, AVF_EFORMAT, "model %s: name %u missing or invalid", what,
                             i);
         for (uint32_t j = 0; j < i; j++)
             if (!strcmp(names[j], p))
-                return err_fail(err, errsz, ML_EFORMAT, "model %s: name '%s' repeated", what, p);
+                return err_fail(err, errsz, AVF_EFORMAT, "model %s: name '%s' repeated", what, p);
         names[i] = (char *)p;
         pos += (uint64_t)(z - p) + 1;
     }
     if (pos != len)
-        return err_fail(err, errsz, ML_EFORMAT, "model %s: %llu stray bytes after the names",
+        return err_fail(err, errsz, AVF_EFORMAT, "model %s: %llu stray bytes after the names",
                         what, (unsigned long long)(len - pos));
-    return ML_OK;
+    return AVF_OK;
 }
 
 static int check_indices(const char *what, const uint32_t *a, uint64_t n, uint32_t limit,
@@ -213,18 +213,18 @@ static int check_indices(const char *what, const uint32_t *a, uint64_t n, uint32
 {
     for (uint64_t i = 0; i < n; i++)
         if (a[i] >= limit)
-            return err_fail(err, errsz, ML_EFORMAT, "model %s[%llu] = %u, out of range (< %u)",
+            return err_fail(err, errsz, AVF_EFORMAT, "model %s[%llu] = %u, out of range (< %u)",
                             what, (unsigned long long)i, a[i], limit);
-    return ML_OK;
+    return AVF_OK;
 }
 
 static int check_finite(const char *what, const float *a, uint64_t n, char *err, size_t errsz)
 {
     for (uint64_t i = 0; i < n; i++)
         if (!isfinite(a[i]))
-            return err_fail(err, errsz, ML_EFORMAT, "model %s[%llu] is not finite", what,
+            return err_fail(err, errsz, AVF_EFORMAT, "model %s[%llu] is not finite", what,
                             (unsigned long long)i);
-    return ML_OK;
+    return AVF_OK;
 }
 
 /* Content checks shared by the loader and the writer. */
@@ -255,27 +255,27 @@ static int check_contents(const ml_spec_t *s, char *err, size_t errsz)
         return rc;
     for (uint32_t v = 1; v < V; v++)
         if (s->source_index[v] <= s->source_index[v - 1])
-            return err_fail(err, errsz, ML_EFORMAT, "model source_index not increasing at %u", v);
+            return err_fail(err, errsz, AVF_EFORMAT, "model source_index not increasing at %u", v);
     if (s->n_regions < 32)
         for (uint32_t v = 0; v < V; v++)
             if (s->region_mask[v] >> s->n_regions)
-                return err_fail(err, errsz, ML_EFORMAT,
+                return err_fail(err, errsz, AVF_EFORMAT,
                                 "model region_mask[%u] = 0x%x names regions beyond %u", v,
                                 s->region_mask[v], s->n_regions);
     if (s->kind == ML_KIND_ADDITIVE) {
         const uint32_t *rp = s->exp_rowptr;
         if (rp[0] != 0 || rp[V] != s->exp_nnz)
-            return err_fail(err, errsz, ML_EFORMAT, "model exp_rowptr does not span exp_nnz");
+            return err_fail(err, errsz, AVF_EFORMAT, "model exp_rowptr does not span exp_nnz");
         for (uint32_t v = 0; v < V; v++) {
             if (rp[v + 1] < rp[v] || rp[v + 1] - rp[v] > s->n_exp)
-                return err_fail(err, errsz, ML_EFORMAT, "model exp_rowptr bad at vertex %u", v);
+                return err_fail(err, errsz, AVF_EFORMAT, "model exp_rowptr bad at vertex %u", v);
             for (uint32_t p = rp[v]; p < rp[v + 1]; p++)
                 if (s->exp_col[p] >= s->n_exp || (p > rp[v] && s->exp_col[p] <= s->exp_col[p - 1]))
-                    return err_fail(err, errsz, ML_EFORMAT,
+                    return err_fail(err, errsz, AVF_EFORMAT,
                                     "model exp_col bad at vertex %u (entry %u)", v, p);
         }
     }
-    return ML_OK;
+    return AVF_OK;
 }
 
 /* Read the header into s (no arrays). */
@@ -324,25 +324,25 @@ static uint32_t data_crc(const uint8_t *buf, uint64_t start, uint64_t end)
 static int parse_buffer(const uint8_t *buf, uint64_t len, ml_spec_t *s, char *err, size_t errsz)
 {
     if (len < HEADER_BYTES || memcmp(buf, ML_MAGIC, 8))
-        return err_fail(err, errsz, ML_EFORMAT, "not an avface face model (bad magic%s)",
+        return err_fail(err, errsz, AVF_EFORMAT, "not an avface face model (bad magic%s)",
                         len < HEADER_BYTES ? ", file shorter than the header" : "");
     if (rd32(buf + H_VERSION) != ML_VERSION)
-        return err_fail(err, errsz, ML_EFORMAT, "model version %u, this program reads %u",
+        return err_fail(err, errsz, AVF_EFORMAT, "model version %u, this program reads %u",
                         rd32(buf + H_VERSION), ML_VERSION);
     if (rd32(buf + H_HEADER_BYTES) != HEADER_BYTES || rd32(buf + H_NSEC) != N_SECTIONS)
-        return err_fail(err, errsz, ML_EFORMAT, "model header: header size %u / %u sections, "
+        return err_fail(err, errsz, AVF_EFORMAT, "model header: header size %u / %u sections, "
                         "want %u / %u", rd32(buf + H_HEADER_BYTES), rd32(buf + H_NSEC),
                         HEADER_BYTES, N_SECTIONS);
     uint64_t fb = rd64(buf + H_FILE_BYTES);
     if (fb != len)
-        return err_fail(err, errsz, ML_EFORMAT,
+        return err_fail(err, errsz, AVF_EFORMAT,
                         "model is %llu bytes, header says %llu (truncated?)",
                         (unsigned long long)len, (unsigned long long)fb);
     uint64_t data_start = align_up(HEADER_BYTES + (uint64_t)N_SECTIONS * ENTRY_BYTES);
     if (len < data_start)
-        return err_fail(err, errsz, ML_EFORMAT, "model shorter than its section table");
+        return err_fail(err, errsz, AVF_EFORMAT, "model shorter than its section table");
     if (header_crc(buf, N_SECTIONS) != rd32(buf + H_HEADER_CRC))
-        return err_fail(err, errsz, ML_EFORMAT, "model header CRC mismatch (corrupt file)");
+        return err_fail(err, errsz, AVF_EFORMAT, "model header CRC mismatch (corrupt file)");
     read_header(buf, s);
     int rc = check_dims(s, err, errsz);
     if (rc)
@@ -354,20 +354,20 @@ static int parse_buffer(const uint8_t *buf, uint64_t len, ml_spec_t *s, char *er
         uint32_t id = rd32(e), elem = rd32(e + 4);
         uint64_t off = rd64(e + 8), cnt = rd64(e + 16);
         if (id < 1 || id >= S_END || seen[id])
-            return err_fail(err, errsz, ML_EFORMAT, "model section table: entry %u has %s id %u",
+            return err_fail(err, errsz, AVF_EFORMAT, "model section table: entry %u has %s id %u",
                             i, id >= 1 && id < S_END ? "repeated" : "unknown", id);
         seen[id] = 1;
         if ((int)elem != sec_info[id].elem)
-            return err_fail(err, errsz, ML_EFORMAT, "model section %s: element type %u, want %d",
+            return err_fail(err, errsz, AVF_EFORMAT, "model section %s: element type %u, want %d",
                             sec_info[id].name, elem, sec_info[id].elem);
         if (off % ALIGN || off < data_start || off > len)
-            return err_fail(err, errsz, ML_EFORMAT, "model section %s: bad offset %llu",
+            return err_fail(err, errsz, AVF_EFORMAT, "model section %s: bad offset %llu",
                             sec_info[id].name, (unsigned long long)off);
         if (cnt > (len - off) / elem_size(elem))
-            return err_fail(err, errsz, ML_EFORMAT, "model section %s: %llu elements run past the "
+            return err_fail(err, errsz, AVF_EFORMAT, "model section %s: %llu elements run past the "
                             "end of the file", sec_info[id].name, (unsigned long long)cnt);
         if (id != S_EXP_NAMES && id != S_REGION_NAMES && cnt != expected_count(s, id))
-            return err_fail(err, errsz, ML_EFORMAT,
+            return err_fail(err, errsz, AVF_EFORMAT,
                             "model section %s: %llu elements, the header implies %llu",
                             sec_info[id].name, (unsigned long long)cnt,
                             (unsigned long long)expected_count(s, id));
@@ -380,11 +380,11 @@ static int parse_buffer(const uint8_t *buf, uint64_t len, ml_spec_t *s, char *er
             uint64_t ea = sec_off[a] + sec_cnt[a] * elem_size(sec_info[a].elem);
             uint64_t eb = sec_off[b] + sec_cnt[b] * elem_size(sec_info[b].elem);
             if (sec_cnt[a] && sec_cnt[b] && sec_off[a] < eb && sec_off[b] < ea)
-                return err_fail(err, errsz, ML_EFORMAT, "model sections %s and %s overlap",
+                return err_fail(err, errsz, AVF_EFORMAT, "model sections %s and %s overlap",
                                 sec_info[a].name, sec_info[b].name);
         }
     if (data_crc(buf, data_start, len) != rd32(buf + H_DATA_CRC))
-        return err_fail(err, errsz, ML_EFORMAT, "model data CRC mismatch (corrupt file)");
+        return err_fail(err, errsz, AVF_EFORMAT, "model data CRC mismatch (corrupt file)");
     for (int id = 1; id < S_END; id++) {
         void **p = sec_ptr(s, id);
         if (p)
@@ -393,7 +393,7 @@ static int parse_buffer(const uint8_t *buf, uint64_t len, ml_spec_t *s, char *er
     s->exp_names = calloc(s->n_exp + 1, sizeof *s->exp_names);
     s->region_names = calloc(s->n_regions + 1, sizeof *s->region_names);
     if (!s->exp_names || !s->region_names)
-        return err_fail(err, errsz, ML_ENOMEM, "out of memory loading the model");
+        return err_fail(err, errsz, AVF_ENOMEM, "out of memory loading the model");
     if ((rc = parse_names("expression names", (const char *)buf + sec_off[S_EXP_NAMES],
                           sec_cnt[S_EXP_NAMES], s->n_exp, s->exp_names, err, errsz)) ||
         (rc = parse_names("region names", (const char *)buf + sec_off[S_REGION_NAMES],
@@ -423,18 +423,18 @@ static int serialise(const ml_spec_t *s, uint8_t **out, uint64_t *out_len, char 
         return rc;
     for (uint32_t i = 0; i < s->n_exp; i++)
         if (!s->exp_names || !s->exp_names[i] || !valid_name(s->exp_names[i], strlen(s->exp_names[i])))
-            return err_fail(err, errsz, ML_EFORMAT, "expression name %u missing or invalid", i);
+            return err_fail(err, errsz, AVF_EFORMAT, "expression name %u missing or invalid", i);
     for (uint32_t i = 0; i < s->n_regions; i++)
         if (!s->region_names || !s->region_names[i] ||
             !valid_name(s->region_names[i], strlen(s->region_names[i])))
-            return err_fail(err, errsz, ML_EFORMAT, "region name %u missing or invalid", i);
+            return err_fail(err, errsz, AVF_EFORMAT, "region name %u missing or invalid", i);
     uint64_t len = ml_file_size(s);
     if (len > SIZE_MAX / 2)
-        return err_fail(err, errsz, ML_ENOMEM, "model of %llu bytes is too large",
+        return err_fail(err, errsz, AVF_ENOMEM, "model of %llu bytes is too large",
                         (unsigned long long)len);
     uint8_t *buf = calloc(1, (size_t)len);
     if (!buf)
-        return err_fail(err, errsz, ML_ENOMEM, "out of memory for a %llu-byte model",
+        return err_fail(err, errsz, AVF_ENOMEM, "out of memory for a %llu-byte model",
                         (unsigned long long)len);
     memcpy(buf + H_MAGIC, ML_MAGIC, 8);
     wr32(buf + H_VERSION, ML_VERSION);
@@ -480,7 +480,7 @@ static int serialise(const ml_spec_t *s, uint8_t **out, uint64_t *out_len, char 
             const void *src = *sec_ptr(ms, id);
             if (cnt && !src) {
                 free(buf);
-                return err_fail(err, errsz, ML_EFORMAT, "model section %s missing (%llu elements)",
+                return err_fail(err, errsz, AVF_EFORMAT, "model section %s missing (%llu elements)",
                                 sec_info[id].name, (unsigned long long)cnt);
             }
             if (cnt)
@@ -496,7 +496,7 @@ static int serialise(const ml_spec_t *s, uint8_t **out, uint64_t *out_len, char 
     wr32(buf + H_HEADER_CRC, header_crc(buf, N_SECTIONS));
     *out = buf;
     *out_len = len;
-    return ML_OK;
+    return AVF_OK;
 }
 
 static void free_names(ml_spec_t *s)
@@ -525,20 +525,20 @@ int ml_write(const ml_spec_t *spec, const char *path, char *err, size_t errsz)
     char *tmp = malloc(pl + 16);
     if (!tmp) {
         free(buf);
-        return err_fail(err, errsz, ML_ENOMEM, "out of memory");
+        return err_fail(err, errsz, AVF_ENOMEM, "out of memory");
     }
     snprintf(tmp, pl + 16, "%s.tmp%d", path, (int)getpid());
     FILE *f = fopen(tmp, "wb");
     if (!f) {
-        rc = err_fail(err, errsz, ML_EIO, "cannot create '%s': %s", tmp, strerror(errno));
+        rc = err_fail(err, errsz, AVF_EIO, "cannot create '%s': %s", tmp, strerror(errno));
     } else {
         size_t w = fwrite(buf, 1, (size_t)len, f);
         int e1 = ferror(f), e2 = fclose(f);
         if (w != len || e1 || e2) {
-            rc = err_fail(err, errsz, ML_EIO, "cannot write '%s': %s", tmp, strerror(errno));
+            rc = err_fail(err, errsz, AVF_EIO, "cannot write '%s': %s", tmp, strerror(errno));
             unlink(tmp);
         } else if (rename(tmp, path)) {
-            rc = err_fail(err, errsz, ML_EIO, "cannot rename '%s' to '%s': %s", tmp, path,
+            rc = err_fail(err, errsz, AVF_EIO, "cannot rename '%s' to '%s': %s", tmp, path,
                           strerror(errno));
             unlink(tmp);
         }
@@ -557,7 +557,7 @@ static int finish_load(ml_model_t *m, ml_model_t **out, char *err, size_t errsz)
         return rc;
     }
     *out = m;
-    return ML_OK;
+    return AVF_OK;
 }
 
 int ml_load(const char *path, ml_model_t **out, char *err, size_t errsz)
@@ -565,25 +565,25 @@ int ml_load(const char *path, ml_model_t **out, char *err, size_t errsz)
     *out = NULL;
     int fd = open(path, O_RDONLY | O_CLOEXEC);
     if (fd < 0)
-        return err_fail(err, errsz, ML_EIO, "cannot open '%s': %s", path, strerror(errno));
+        return err_fail(err, errsz, AVF_EIO, "cannot open '%s': %s", path, strerror(errno));
     struct stat st;
     if (fstat(fd, &st) || !S_ISREG(st.st_mode)) {
         close(fd);
-        return err_fail(err, errsz, ML_EIO, "'%s' is not a regular file", path);
+        return err_fail(err, errsz, AVF_EIO, "'%s' is not a regular file", path);
     }
     if ((uint64_t)st.st_size < HEADER_BYTES) {
         close(fd);
-        return err_fail(err, errsz, ML_EFORMAT, "'%s': not an avface face model (%lld bytes)",
+        return err_fail(err, errsz, AVF_EFORMAT, "'%s': not an avface face model (%lld bytes)",
                         path, (long long)st.st_size);
     }
     void *p = mmap(NULL, (size_t)st.st_size, PROT_READ, MAP_PRIVATE, fd, 0);
     close(fd);
     if (p == MAP_FAILED)
-        return err_fail(err, errsz, ML_EIO, "cannot map '%s': %s", path, strerror(errno));
+        return err_fail(err, errsz, AVF_EIO, "cannot map '%s': %s", path, strerror(errno));
     ml_model_t *m = calloc(1, sizeof *m);
     if (!m) {
         munmap(p, (size_t)st.st_size);
-        return err_fail(err, errsz, ML_ENOMEM, "out of memory");
+        return err_fail(err, errsz, AVF_ENOMEM, "out of memory");
     }
     m->data = p;
     m->len = (size_t)st.st_size;
@@ -603,7 +603,7 @@ int ml_load_buffer(const void *buf, size_t len, ml_model_t **out, char *err, siz
     uint8_t *d = m ? aligned_alloc(ALIGN, cap) : NULL;
     if (!d) {
         free(m);
-        return err_fail(err, errsz, ML_ENOMEM, "out of memory for a %zu-byte model", len);
+        return err_fail(err, errsz, AVF_ENOMEM, "out of memory for a %zu-byte model", len);
     }
     memcpy(d, buf, len);
     m->data = d;

@@ -26,13 +26,14 @@
 #include <stddef.h>
 #include <stdint.h>
 
-enum {
-    ML_OK = 0,
-    ML_EIO = -1,     /* cannot open / read / write */
-    ML_EFORMAT = -2, /* not a model file, or inconsistent / corrupt contents */
-    ML_ENOMEM = -3,
-    ML_EARG = -4,    /* bad argument (index out of range, unknown name, wrong size) */
-};
+#include "util/err.h"
+
+/* The codes of util/err.h under this module's names (one type: they compare freely). */
+#define ML_OK AVF_OK
+#define ML_EIO AVF_EIO           /* cannot open / read / write */
+#define ML_EFORMAT AVF_EFORMAT   /* not a model file, or inconsistent / corrupt contents */
+#define ML_ENOMEM AVF_ENOMEM
+#define ML_EARG AVF_EARG         /* bad argument (index out of range, unknown name, wrong size) */
 
 enum { ML_KIND_ADDITIVE = 1, ML_KIND_TUCKER = 2 };
 

@@ -23,3 +23,27 @@ int err_fail(char *err, size_t errsz, int code, const char *fmt, ...)
     }
     return code;
 }
+
+const char *avf_strerror(int code)
+{
+    switch ((avf_err_t)code) {
+    case AVF_OK: return "ok";
+    case AVF_EIO: return "I/O error";
+    case AVF_EFORMAT: return "bad format";
+    case AVF_ENOMEM: return "out of memory";
+    case AVF_EARG: return "bad argument";
+    case AVF_EMODEL: return "wrong or incomplete model";
+    case AVF_ESOLVE: return "numerical solve failed";
+    case AVF_EUNSUPPORTED: return "unsupported";
+    case AVF_ETOOBIG: return "too big";
+    case AVF_ENONFINITE: return "non-finite value";
+    case AVF_EORDER: return "timestamps out of order";
+    case AVF_EPATH: return "path outside its directory";
+    case AVF_ENOTFOUND: return "not found";
+    case AVF_EPERM: return "permission denied";
+    case AVF_EBUSY: return "busy";
+    case AVF_EDISCONNECT: return "disconnected";
+    case AVF_EEXTERNAL: return "library failure";
+    }
+    return "unknown error";
+}

@@ -2,7 +2,7 @@
  * arbitrary bytes. The final crc32 line is fixed up first so that mutated inputs reach the
  * line and value checks behind it. Whatever the parser accepts must evaluate safely on a mesh
  * of the size its header names. */
-// fuzz-link: lib/correspond/*.c lib/util/quat.c
+// fuzz-link: lib/correspond/*.c lib/util/quat.c lib/util/crc32.c
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
