@@ -318,7 +318,7 @@ static void plan_at(const gesture_t *g, const tts_phone_t *ph, size_t n, double 
     for (int c = 0; c < VIS_CHANNELS; c++) {
         double f = g->s.amplitude;
         f *= channel_group[c] == GES_JAW ? g->s.jaw_share : 1 / g->s.jaw_share;
-        out[c] *= f;
+        out[c] *= f < 0.6 ? 0.6 : f > 1.4 ? 1.4 : f; /* within what a speaker plausibly does */
     }
     /* The bilabial closure's plan is the lips meeting over wherever the jaw is. */
     if (bilabial_w)
