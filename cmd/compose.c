@@ -30,7 +30,8 @@ static const char usage[] =
     "                        paper's B+ exactly; lib/compose/compose.h)\n"
     "  --domain NAME         fit the weights on this region's vertices only (default: all\n"
     "                        vertices, the paper's B+), e.g. face (the skin)\n"
-    "  --max-wait-ms MS      how long (stream time) a FIT waits for its MOUTH (default 200)\n"
+    "  --max-wait-ms MS      how long (stream time) a FIT waits for its MOUTH (default 100:\n"
+    "                        lipregress's own --max-wait-ms; raise both together)\n"
     "  --drop-input          do not pass the FIT and MOUTH frames on\n"
     "  --stats               at the end, one line on stderr: FIT, FACE, with and without MOUTH\n"
     "  -h, --help            this text\n"
@@ -41,9 +42,12 @@ static const char usage[] =
     "time and after the previous FIT's (lipregress writes one per FIT with its t_us, a few\n"
     "frames later in the stream). A FIT without such a MOUTH (a stream without audio or\n"
     "lipregress) gives w = w^exp (counted in --stats). Lookahead: a FIT waits until its MOUTH\n"
-    "(a MOUTH of its time, or a later one), an END, or a FIT more than --max-wait-ms later has\n"
-    "arrived; its FACE then follows. Every other frame passes through at once, in order; END\n"
-    "after the last FACE frames.\n";
+    "(a MOUTH of its time, or a later one), an END, or the frame after a FIT more than\n"
+    "--max-wait-ms later has arrived (lipregress writes a FIT's MOUTH at the latest right\n"
+    "after passing on such a FIT, so this is the least wait that never misses one); its FACE\n"
+    "then follows. A session whose first FIT found no MOUTH that way has no lipregress\n"
+    "upstream: its FITs wait no more (FACE at once) until a MOUTH arrives. Every other frame\n"
+    "passes through at once, in order; END after the last FACE frames.\n";
 
 typedef struct {
     const char *model, *region, *domain;
@@ -57,7 +61,7 @@ static options parse_cmdline(int argc, char **argv)
     options o = {0};
     o.region = COMPOSE_REGION_AUTO;
     o.prior = 0.01;
-    o.max_wait_ms = 200;
+    o.max_wait_ms = 100;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
@@ -125,6 +129,8 @@ typedef struct {
     fit_queue_t fits;
     int64_t prev_fit_t; /* the last FIT given a FACE (a MOUTH must be newer than it) */
     int have_prev;
+    int seen_mouth; /* a MOUTH arrived in this session */
+    int mouthless;  /* a FIT timed out before any MOUTH: nothing upstream makes them */
     float *w;
     long n_fit, n_face, n_mouth, n_no_mouth;
 } state_t;
@@ -137,8 +143,12 @@ static void drain(state_t *s, int force)
         const frame_t *ff = &s->fits.q[s->fits.head];
         const frame_t *mf = frame_sync_at(s->sync, FRAME_MOUTH, ff->t_us, 0);
         int exact = mf && mf->t_us == ff->t_us;
-        if (!force && !exact && !frame_sync_ready(s->sync, FRAME_MOUTH, ff->t_us))
-            return;
+        if (!force && !exact && !s->mouthless) {
+            if (!frame_sync_ready(s->sync, FRAME_MOUTH, ff->t_us))
+                return;
+            if (!s->seen_mouth)
+                s->mouthless = 1; /* waited the whole window and no MOUTH ever came */
+        }
         if (mf && s->have_prev && mf->t_us <= s->prev_fit_t)
             mf = NULL; /* the previous FIT's MOUTH, not this one's */
         frame_fit_t fit;
@@ -231,6 +241,10 @@ int main(int argc, char **argv)
     frame_init(&f);
     long n_in = 0;
     int64_t last_fit_t = INT64_MIN;
+    /* The newest FIT's time counts for the max-wait rule only from the next frame on:
+     * lipregress may write the MOUTH it triggered right after it. */
+    int64_t deferred_fit_t = 0;
+    int have_deferred = 0;
     while (cli_read(rd, &f)) {
         n_in++;
         int ours = f.type == FRAME_FIT || f.type == FRAME_MOUTH;
@@ -244,7 +258,9 @@ int main(int argc, char **argv)
                 last_fit_t = f.t_us;
                 s.n_fit++;
                 queue_push(&s.fits, &f);
-                frame_sync_note_event(s.sync, f.t_us);
+            } else if (!s.seen_mouth) {
+                s.seen_mouth = 1;
+                s.mouthless = 0;
             }
         }
         int rc = frame_sync_push(s.sync, &f);
@@ -261,9 +277,14 @@ int main(int argc, char **argv)
             frame_sync_free(s.sync);
             s.sync = new_sync(&o);
             s.have_prev = 0, last_fit_t = INT64_MIN;
+            s.seen_mouth = s.mouthless = 0, have_deferred = 0;
         } else {
             if (!(ours && o.drop))
                 cli_check_write(s.wr, frame_write_frame(s.wr, &f), "frame");
+            if (have_deferred)
+                frame_sync_note_event(s.sync, deferred_fit_t);
+            have_deferred = f.type == FRAME_FIT;
+            deferred_fit_t = f.t_us;
             drain(&s, 0);
         }
         cli_flush(s.wr);

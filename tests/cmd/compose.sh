@@ -1,7 +1,7 @@
 # Program tests for compose (Sec. 5.4): --help, usage errors, one FACE per FIT with its pose,
 # the MOUTH matched by time when it arrives a few frames after its FIT, w^M = w^exp giving
 # w^exp, mouth-only / brow-only expressions from the right input, FITs without MOUTH, the
-# bounded wait, --drop-input, --stats, bad input. The projection itself: tests/unit/test_compose.c.
+# bounded wait (lipregress's latest MOUTH still taken; no wait once a session shows no MOUTH), --drop-input, --stats, bad input. The projection itself: tests/unit/test_compose.c.
 . "$(dirname "$0")/lib.sh"
 
 expect_ok help -- "$BIN/compose" --help
@@ -23,6 +23,9 @@ expect_error bad_domain 2 "domain: no region 'knee'" -- "$BIN/compose" --domain 
 #   brow   w^exp = browInnerUp_L 0.7, w^M = 0
 #   none   no MOUTH at all
 #   gap    like same but FIT 5 has no MOUTH
+#   late   each MOUTH right after the first FIT more than 100 ms after its own (4 FITs on):
+#          the latest lipregress writes it with its --max-wait-ms 100
+#   resume no MOUTH for FITs 0-5, then each MOUTH two FITs after its FIT
 cat >"$T/gen.py" <<'PY'
 import sys, struct
 sys.path.insert(0, sys.argv[2])
@@ -60,10 +63,12 @@ for k in range(12):
     t = k * 33333
     p, w = fit(k)
     put(0, 'FIT', t, p)
+    if mode == 'late' and len(pending) == 4:
+        tm, pm = pending.pop(0); put(0, 'MOUTH', tm, pm)
     put(0, 'LABEL', t + 5, struct.pack('<III', 10000, 0, 3) + b'sil')
-    if mode != 'none' and not (mode == 'gap' and k == 5):
+    if mode != 'none' and not (mode == 'gap' and k == 5) and not (mode == 'resume' and k < 6):
         pending.append((t, mouth(w)))
-    while len(pending) > 2:
+    while len(pending) > (4 if mode == 'late' else 2):
         tm, pm = pending.pop(0); put(0, 'MOUTH', tm, pm)
 for tm, pm in pending:
     put(0, 'MOUTH', tm, pm)
@@ -71,7 +76,7 @@ put(0, 'END', 12 * 33333, end(seq))
 sys.stdout.buffer.write(b''.join(out))
 PY
 gen() { python3 "$T/gen.py" "$1" "$AVFACE_ROOT/tests" "$model" >"$T/$1.in"; }
-for mode in same jaw brow none gap; do gen $mode; done
+for mode in same jaw brow none gap late resume; do gen $mode; done
 "$BIN/compose" --stats <"$T/same.in" >"$T/same.out" 2>"$T/same.err"
 check same_exit test $? -eq 0
 check same_stats grep -q '^compose: 12 FIT frames, 12 FACE frames, 12 with MOUTH, 0 without' "$T/same.err"
@@ -132,6 +137,30 @@ assert len(faces) == 12 and all(f['w_exp'] == g['w_exp'] for f, g in zip(fits, f
 # FIT 5 without MOUTH: it must not take FIT 4's MOUTH (nor wait forever)
 "$BIN/compose" --stats <"$T/gap.in" >"$T/gap.out" 2>"$T/gap.err"
 check gap_stats grep -q '^compose: 12 FIT frames, 12 FACE frames, 11 with MOUTH, 1 without' "$T/gap.err"
+# lipregress's latest MOUTH (right after the FIT that ended its own 100 ms wait) is still
+# taken with the same 100 ms here: the wait ends only at the frame after that FIT
+for w in "" "--max-wait-ms 100"; do
+    "$BIN/compose" --stats $w <"$T/late.in" >"$T/late.out" 2>"$T/late.err"
+    check "late_mouth_taken${w:+_100}" grep -q '^compose: 12 FIT frames, 12 FACE frames, 12 with MOUTH, 0 without' "$T/late.err"
+done
+# ... and 90 ms is too short for it (the MOUTH of FIT k arrives after FIT k + 4)
+"$BIN/compose" --stats --max-wait-ms 90 <"$T/late.in" >/dev/null 2>"$T/late90.err"
+check late_mouth_missed_90 grep -q '^compose: 12 FIT frames, 12 FACE frames, [0-9] with MOUTH' "$T/late90.err"
+# No MOUTH in the stream (no lipregress upstream): only the first FIT waits its 100 ms; from
+# then on each FACE follows its FIT at once (before the next FIT is passed on).
+check none_no_wait_after_first python3 -c "
+import json, sys
+outs = [json.loads(l) for l in open(sys.argv[1])]
+pos = {(o['type'], o['t_us']): i for i, o in enumerate(outs)}
+t = [k * 33333 for k in range(12)]
+assert pos[('FACE', t[0])] > pos[('FIT', t[4])], 'the first FIT waits for a MOUTH'
+for k in range(4, 11):
+    assert pos[('FACE', t[k])] < pos[('FIT', t[k + 1])], k
+" "$T/none.json"
+# A MOUTH arriving later ends that: FITs 6-8 were answered before MOUTH 6 came, 9-11 wait
+# for theirs again.
+"$BIN/compose" --stats <"$T/resume.in" >/dev/null 2>"$T/resume.err"
+check resume_waits_again grep -q '^compose: 12 FIT frames, 12 FACE frames, 3 with MOUTH, 9 without' "$T/resume.err"
 # a wait of 0: FACEs follow at once, without MOUTHs that come later in the stream
 "$BIN/compose" --stats --max-wait-ms 0 <"$T/same.in" >"$T/w0.out" 2>"$T/w0.err"
 check wait_zero grep -q '^compose: 12 FIT frames, 12 FACE frames, 1 with MOUTH, 11 without' "$T/w0.err"
