@@ -11,6 +11,7 @@
 #include "align/align.h"
 #include "common/cli.h"
 #include "frame_schema.h"
+#include "tts/tts.h"
 #include "phone/phone.h"
 
 static const char usage[] =
@@ -280,14 +281,15 @@ static void show_phones(const transcripts_t *tr, const options *o)
 {
     enum { MAX_PHONES = 4096, MAX_WORDS = 1024 };
     static int phones[MAX_PHONES], word_len[MAX_WORDS];
-    char err[512];
+    char err[512], shown[200];
     for (size_t k = 0; k < tr->n; k++) {
         char *text = transcript_of(tr, o, k);
         text[strcspn(text, "\r\n")] = 0;
         size_t n_ph, n_w;
         if (align_text_words(text, phones, MAX_PHONES, &n_ph, word_len, MAX_WORDS, &n_w, err,
                              sizeof err))
-            cli_die(EXIT_RUNTIME, "transcript \"%.60s\": %s", text, err);
+            cli_die(EXIT_RUNTIME, "transcript \"%s\": %s",
+                    tts_text_preview(text, shown, sizeof shown), err);
         for (size_t w = 0, p = 0; w < n_w; w++)
             for (int i = 0; i < word_len[w]; i++, p++)
                 printf("%s%c", phoneset_name(phones[p]), i + 1 < word_len[w] ? ' ' : '\n');
@@ -501,7 +503,7 @@ static size_t align_utterance(const options *o, const transcripts_t *tr, utt_t *
         class_map(o, u->n_classes, class_of);
         mapped_for = u->n_classes;
     }
-    char *text = transcript_of(tr, o, u->index);
+    char *text = transcript_of(tr, o, u->index), shown[200];
     enum { MAX_PHONES = 4096, MAX_WORDS = 1024 };
     static int phones[MAX_PHONES], word_len[MAX_WORDS];
     static align_unit_t units[2 * MAX_PHONES + 2];
@@ -510,10 +512,10 @@ static size_t align_utterance(const options *o, const transcripts_t *tr, utt_t *
     if (align_text_words(text, phones, MAX_PHONES, &n_ph, word_len, MAX_WORDS, &n_w, err,
                          sizeof err)) {
         if (!o->skip_failures)
-            cli_die(EXIT_RUNTIME, "utterance %zu: transcript \"%.60s\": %s", u->index + 1,
-                    text, err);
-        cli_warn("utterance %zu left unlabelled: transcript \"%.60s\": %s", u->index + 1,
-                 text, err);
+            cli_die(EXIT_RUNTIME, "utterance %zu: transcript \"%s\": %s", u->index + 1,
+                    tts_text_preview(text, shown, sizeof shown), err);
+        cli_warn("utterance %zu left unlabelled: transcript \"%s\": %s", u->index + 1,
+                 tts_text_preview(text, shown, sizeof shown), err);
         free(text);
         *labels = NULL;
         return 0;
@@ -543,11 +545,12 @@ static size_t align_utterance(const options *o, const transcripts_t *tr, utt_t *
     int rc = align_viterbi(scores, T, C, class_of, units, n_units, &o->cfg, segs, T, &n_segs,
                            &lp, err, sizeof err);
     if (rc && !o->skip_failures)
-        cli_die(EXIT_RUNTIME, "utterance %zu (t_us=%lld, \"%.40s\"): %s%s", u->index + 1,
-                (long long)u->t_us[0], text, err,
+        cli_die(EXIT_RUNTIME, "utterance %zu (t_us=%lld, \"%s\"): %s%s", u->index + 1,
+                (long long)u->t_us[0], tts_text_preview(text, shown, sizeof shown), err,
                 rc == ALIGN_ETOOSHORT ? " (wrong transcript for this audio?)" : "");
     if (rc) {
-        cli_warn("utterance %zu left unlabelled (\"%.40s\"): %s", u->index + 1, text, err);
+        cli_warn("utterance %zu left unlabelled (\"%s\"): %s", u->index + 1,
+                 tts_text_preview(text, shown, sizeof shown), err);
         n_segs = 0;
     }
     size_t n = 0;

@@ -121,6 +121,10 @@ static int next_prompt(prompts_t *p, char *id, size_t idsz, char *text, size_t t
     char buf[8192];
     while (fgets(buf, sizeof buf, p->f)) {
         p->line++;
+        size_t len = strlen(buf);
+        if (len == sizeof buf - 1 && buf[len - 1] != '\n' && !feof(p->f))
+            cli_die(EXIT_RUNTIME, "%s:%ld: line longer than %zu bytes (one prompt a line; split "
+                    "it)", p->path, p->line, sizeof buf - 2);
         char *s = trim(buf);
         if (!*s)
             continue;

@@ -77,8 +77,11 @@ void align_config_default(align_config_t *cfg);
  * phones are the ones flite's own voices say). Writes every word's phones in order to
  * phones[0 .. *n_phones) and the number of phones of each word to word_len[0 .. *n_words);
  * flite's pauses are dropped (silence is the aligner's to place). Returns 0, ALIGN_ETEXT
- * (no words; a phone outside the phone set), or ALIGN_ETOOBIG when more than cap_phones
- * phones or cap_words words. Not thread-safe (flite keeps global state). */
+ * (no words; a phone outside the phone set; a word over TTS_MAX_WORD bytes, lib/tts), or
+ * ALIGN_ETOOBIG when more than cap_phones phones or cap_words words — or, checked before flite
+ * runs, more than ALIGN_TEXT_BYTES_PER_PHONE bytes of text per allowed phone. Not thread-safe
+ * (flite keeps global state). */
+#define ALIGN_TEXT_BYTES_PER_PHONE 8
 int align_text_words(const char *text, int *phones, size_t cap_phones, size_t *n_phones,
                      int *word_len, size_t cap_words, size_t *n_words, char *err,
                      size_t errsz);

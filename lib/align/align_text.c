@@ -9,6 +9,7 @@
 #include <string.h>
 
 #include "phone/phone.h"
+#include "tts/tts.h"
 #include "util/err.h"
 
 /* No flite header declares the voice registration functions. */
@@ -41,6 +42,17 @@ int align_text_words(const char *text, int *phones, size_t cap_phones, size_t *n
                      size_t errsz)
 {
     *n_phones = *n_words = 0;
+    /* Sizes before flite sees the text (issue 12): its time grows with a word's length faster
+     * than linearly, so long words are refused, and a transcript of more than
+     * ALIGN_TEXT_BYTES_PER_PHONE bytes per allowed phone cannot fit cap_phones anyway
+     * (English spends 1-2 letters on a phone; only runs of spaces or punctuation would). */
+    if (tts_check_text(text, err, errsz))
+        return ALIGN_ETEXT;
+    size_t len = strlen(text);
+    if (len / ALIGN_TEXT_BYTES_PER_PHONE > cap_phones)
+        return err_fail(err, errsz, ALIGN_ETOOBIG, "a transcript of %zu bytes is over the limit "
+                        "of %zu phones (%d bytes a phone)", len, cap_phones,
+                        ALIGN_TEXT_BYTES_PER_PHONE);
     cst_voice *v = front_end_voice();
     if (!v)
         return err_fail(err, errsz, ALIGN_ETEXT, "flite voice kal16 is not available");
@@ -50,7 +62,9 @@ int align_text_words(const char *text, int *phones, size_t cap_phones, size_t *n
     if (!apply_synth_method(u, text_modules)) {
         /* apply_synth_method deletes nothing on failure; the utterance is still ours. */
         delete_utterance(u);
-        return err_fail(err, errsz, ALIGN_ETEXT, "flite could not analyse \"%.60s\"", text);
+        char shown[200];
+        return err_fail(err, errsz, ALIGN_ETEXT, "flite could not analyse \"%s\"",
+                        tts_text_preview(text, shown, sizeof shown));
     }
     int rc = 0;
     const cst_item *word = NULL;
@@ -84,8 +98,10 @@ int align_text_words(const char *text, int *phones, size_t cap_phones, size_t *n
         word_len[*n_words - 1]++;
     }
     delete_utterance(u);
+    char shown[200];
     if (!rc && *n_words == 0)
-        rc = err_fail(err, errsz, ALIGN_ETEXT, "no words to align in \"%.60s\"", text);
+        rc = err_fail(err, errsz, ALIGN_ETEXT, "no words to align in \"%s\"",
+                      tts_text_preview(text, shown, sizeof shown));
     if (rc)
         *n_phones = *n_words = 0;
     return rc;

@@ -24,7 +24,7 @@ typedef struct {
 extern const char *const tts_flite_voices[];
 
 /* Synthesise text with flite voice `voice`. Returns 0, or -1 with err set (unknown voice,
- * synthesis failure, a phone outside the phone set). *out is owned by the caller: free it with
+ * a word over TTS_MAX_WORD, synthesis failure, a phone outside the phone set). *out is owned by the caller: free it with
  * tts_utt_free. Not thread-safe (flite's voices are global). */
 int tts_flite_synth(const char *voice, const char *text, tts_utt_t *out, char *err, size_t errsz);
 /* Synthesise text with espeak-ng voice `voice`: a voice name or language ("en-us", "en-gb",
@@ -37,6 +37,22 @@ int tts_flite_synth(const char *voice, const char *text, tts_utt_t *out, char *e
  * unknown voice, a phoneme the table cannot map). *out is owned by the caller (tts_utt_free).
  * Not thread-safe (espeak-ng keeps global state). */
 int tts_espeak_synth(const char *voice, const char *text, tts_utt_t *out, char *err, size_t errsz);
+
+/* The longest word (a run of bytes other than space, tab, CR, LF) given to a synthesiser or
+ * to the aligner's text front end (issue 12, pathological text): flite's text analysis and
+ * letter-to-sound take time that grows faster than linearly with one word's length (4096
+ * letters 0.15 s, 65536 letters over a minute of CPU in dnn-align), and no word of a real
+ * prompt comes near it. */
+#define TTS_MAX_WORD 256
+/* 0 when every word of text is at most TTS_MAX_WORD bytes; else -1 with "a word of N bytes at
+ * byte B of the text is over the 256-byte limit (...)" in err (the text itself is not
+ * echoed: it may hold any bytes). Both synth calls and align_text_words check it first. */
+int tts_check_text(const char *text, char *err, size_t errsz);
+
+/* The start of text for a one-line message: at most 40 bytes, bytes outside printable ASCII
+ * (control bytes, a cut UTF-8 sequence, newlines) as \xNN, "..." when cut; into out (outsz
+ * bytes; 200 is always enough). Returns out. */
+const char *tts_text_preview(const char *text, char *out, size_t outsz);
 
 /* Release what a synth call allocated; safe on a zeroed or already-freed utterance. */
 void tts_utt_free(tts_utt_t *u);

@@ -119,6 +119,8 @@ static void push_phone(tts_utt_t *u, int id, double s, double e)
 int tts_espeak_synth(const char *voice, const char *text, tts_utt_t *out, char *err, size_t errsz)
 {
     memset(out, 0, sizeof *out);
+    if (tts_check_text(text, err, errsz))
+        return -1;
     if (espeak_setup(voice, err, errsz))
         return -1;
     collect_t c = {0};
@@ -127,8 +129,9 @@ int tts_espeak_synth(const char *voice, const char *text, tts_utt_t *out, char *
     if (rc == EE_OK)
         rc = espeak_Synchronize();
     if (rc != EE_OK || c.oom || c.n == 0) {
-        err_set(err, errsz, c.oom ? "out of memory" : "espeak-ng produced no audio for \"%.60s\"",
-                text);
+        char shown[200];
+        err_set(err, errsz, c.oom ? "out of memory" : "espeak-ng produced no audio for \"%s\"",
+                tts_text_preview(text, shown, sizeof shown));
         free(c.pcm);
         free(c.marks);
         return -1;

@@ -40,6 +40,8 @@ static cst_voice *get_voice(const char *name)
 int tts_flite_synth(const char *voice, const char *text, tts_utt_t *out, char *err, size_t errsz)
 {
     memset(out, 0, sizeof *out);
+    if (tts_check_text(text, err, errsz))
+        return -1;
     cst_voice *v = get_voice(voice);
     if (!v) {
         err_set(err, errsz, "unknown flite voice '%s' (have kal, kal16, awb, rms, slt)", voice);
@@ -48,7 +50,11 @@ int tts_flite_synth(const char *voice, const char *text, tts_utt_t *out, char *e
     cst_utterance *u = flite_synth_text(text, v);
     cst_wave *w = u ? utt_wave(u) : NULL;
     if (!w || w->num_samples <= 0) {
-        err_set(err, errsz, "flite produced no audio for \"%.60s\"", text);
+        {
+            char shown[200];
+            err_set(err, errsz, "flite produced no audio for \"%s\"",
+                    tts_text_preview(text, shown, sizeof shown));
+        }
         if (u)
             delete_utterance(u);
         return -1;
