@@ -40,6 +40,9 @@ static const char usage[] =
     "                     expression (default 0.95, about 0.7 s at 30 fps)\n"
     "  --max-step W       largest change of an expression weight per frame (default 0.3;\n"
     "                     0 = none)\n"
+    "  --id-joint N       identity frames: N passes fitting the expression and the identity\n"
+    "                     with it, for a speaker who does not start neutral (default 4; 0 =\n"
+    "                     the paper's neutral-start identity fit)\n"
     "  --cv-recover N     c^v ramps up over N frames after a held mouth or a re-initialised\n"
     "                     pose, while the expression converges (default 20; 0 = off)\n"
     "  --depth-sigma-mm S depth noise at 1 m for c^v, growing as distance^2 (default 1.5)\n"
@@ -112,6 +115,8 @@ static options parse_cmdline(int argc, char **argv)
             o.fit.hold_decay = (float)cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1);
         } else if (!strcmp(a, "--max-step")) {
             o.fit.max_step = (float)cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1);
+        } else if (!strcmp(a, "--id-joint")) {
+            o.fit.id_joint = (int)cli_parse_long(a, cli_need_arg(argc, argv, &i), 0, 20);
         } else if (!strcmp(a, "--cv-recover")) {
             o.fit.cv_recover = (int)cli_parse_long(a, cli_need_arg(argc, argv, &i), 0, 1000);
         } else if (!strcmp(a, "--depth-sigma-mm")) {
@@ -120,7 +125,7 @@ static options parse_cmdline(int argc, char **argv)
         } else if (!strcmp(a, "--smooth")) {
             o.smooth = cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1e6);
         } else {
-            cli_bad_option(a, "-m --model --map --w-id --id-frames --iterations --id-reg --exp-reg --smooth --sym-reg --pair-reg --free-close --occ-trust --hold-decay --max-step --cv-recover --depth-sigma-mm");
+            cli_bad_option(a, "-m --model --map --w-id --id-frames --iterations --id-reg --exp-reg --smooth --sym-reg --pair-reg --free-close --occ-trust --hold-decay --max-step --id-joint --cv-recover --depth-sigma-mm");
         }
     }
     return o;

@@ -114,6 +114,12 @@ typedef struct {
                              and every avsynth/database frame obey it; without it a real mouth
                              that closes tighter than the model's neutral (GRID id2_vcd_swwp2s)
                              is fitted as mouthClose/mouthRollLower at jawOpen 0 */
+    int id_joint;         /* identity frames: passes that fit the expression at the identity
+                             estimate and estimate the identity again with it (0 = the
+                             paper's neutral-expression identity fit; for speakers who do not
+                             start neutral) */
+    int id_joint_keep;    /* 1: an identity frame's output expression is the joint passes'
+                             (0: neutral-start fit from 0, as without passes) */
     int cv_recover;       /* c^v ramps from 0 to its value over this many frames after the
                              mouth was held or the pose re-initialised after a loss (0 = no
                              ramp): the expression is still converging then */

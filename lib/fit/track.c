@@ -89,7 +89,7 @@ struct fit_tracker {
     /* Identity-fit set: [lm][contour][face samples]. */
     uint32_t nI;
     uint32_t *idxI;
-    float *id_base, *id_U, *PI, *XI;
+    float *id_base, *id_U, *id_off, *PI, *XI; /* id_off: the expression's displacement */
     /* State. */
     int id_done, need_init, frames; /* id_done: frames that went into w_id */
     double *id_sum;                  /* sum of the per-frame identity estimates */
@@ -146,6 +146,8 @@ void fit_opts_default(fit_opts_t *o)
     o->pair_reg = 2.0f;
     o->close_le_jaw = 1;
     o->cv_recover = 20;
+    o->id_joint = 4;
+    o->id_joint_keep = 0;
 }
 
 /* ---- small dense algebra ------------------------------------------------------------------ */
@@ -262,8 +264,8 @@ static int make_sets(fit_tracker_t *t, char *err, size_t errsz)
     ml_subset_free(t->S), ml_subset_free(t->lip_neutral);
     t->S = t->lip_neutral = NULL;
     free(t->idxS), free(t->idxI), free(t->PS), free(t->XS), free(t->PI), free(t->XI);
-    free(t->id_base), free(t->id_U);
-    t->id_base = t->id_U = NULL;
+    free(t->id_base), free(t->id_U), free(t->id_off);
+    t->id_base = t->id_U = t->id_off = NULL;
     float *neutral = malloc(3 * (size_t)NV * sizeof *neutral);
     const uint32_t MAX_DS = 48, MAX_ID = 600;
     t->idxS = malloc((N_LM + t->n_ctr + nc + n_mouth + 2 * MAX_DS) * sizeof *t->idxS);
@@ -411,7 +413,7 @@ void fit_tracker_free(fit_tracker_t *t)
         return;
     ml_subset_free(t->S);
     ml_subset_free(t->lip_neutral);
-    free(t->idxS), free(t->idxI), free(t->id_base), free(t->id_U);
+    free(t->idxS), free(t->idxI), free(t->id_base), free(t->id_U), free(t->id_off);
     free(t->PS), free(t->XS), free(t->PI), free(t->XI);
     free(t->w_id), free(t->id_sum), free(t->w_exp), free(t->w_prev), free(t->lip);
     free(t->w_conf), free(t->w_mean), free(t->bnd), free(t->exp_mouth), free(t->sym), free(t->pair);
@@ -1004,9 +1006,11 @@ static void init_pose(fit_tracker_t *t, vset_t *s, const fit_camera_t *c,
 
 /* ---- identity fit (Sec. 5.1) ---------------------------------------------------------------- */
 
-/* One neutral frame's identity estimate (pose and w_id alternating, warm-started from the
- * current w_id); w_id becomes the mean of the estimates of the identity frames so far, which
- * averages out the depth and landmark noise of single frames. */
+/* One identity frame's estimate of w_id (pose and w_id alternating, warm-started from the
+ * current w_id), with the current expression t->w_exp held as an offset of the identity set's
+ * vertices: 0 on a neutral frame (Sec. 5.1), the frame's fitted expression in the joint passes
+ * (id_joint), so that a mouth already moving is explained by the expression rather than
+ * absorbed into the identity. The caller averages the frames' estimates (identity_accumulate). */
 static int fit_identity(fit_tracker_t *t, const fit_camera_t *c, const fit_landmarks_t *lm,
                         const fit_depth_t *depth, int init)
 {
@@ -1016,8 +1020,9 @@ static int fit_identity(fit_tracker_t *t, const fit_camera_t *c, const fit_landm
          * column (exact for both model kinds, which are linear in w_id at fixed w_exp). */
         t->id_base = malloc(3 * (size_t)n * sizeof *t->id_base);
         t->id_U = malloc(3 * (size_t)n * NI * sizeof *t->id_U);
+        t->id_off = malloc(3 * (size_t)n * sizeof *t->id_off);
         float *e = calloc(NI, sizeof *e), *col = malloc(3 * (size_t)n * sizeof *col);
-        if (!t->id_base || !t->id_U || !e || !col) {
+        if (!t->id_base || !t->id_U || !t->id_off || !e || !col) {
             free(e), free(col);
             return FIT_ENOMEM;
         }
@@ -1037,11 +1042,25 @@ static int fit_identity(fit_tracker_t *t, const fit_camera_t *c, const fit_landm
         }
         free(e), free(col);
     }
+    /* The expression's displacement of the identity set at the current identity (exact for the
+     * additive kind, where it does not depend on w_id). */
+    int any = 0;
+    for (uint32_t j = 0; j < t->NE; j++)
+        any |= t->w_exp[j] != 0;
+    if (any) {
+        if (ml_eval_subset(t->m, t->w_id, t->w_exp, t->idxI, n, t->id_off) ||
+            ml_eval_subset(t->m, t->w_id, NULL, t->idxI, n, t->XI))
+            return FIT_ENOMEM;
+        for (size_t r = 0; r < 3 * (size_t)n; r++)
+            t->id_off[r] -= t->XI[r];
+    } else {
+        memset(t->id_off, 0, 3 * (size_t)n * sizeof *t->id_off);
+    }
     vset_t s = {n, N_LM + t->n_ctr + t->n_corner, t->PI, t->XI};
     float reg = depth ? t->o.id_reg : COLOUR_ID_REG * t->o.id_reg;
     for (int it = 0; it < t->o.id_iterations; it++) {
         for (size_t r = 0; r < 3 * (size_t)n; r++) {
-            double v = t->id_base[r];
+            double v = t->id_base[r] + t->id_off[r];
             const float *U = t->id_U + r * NI;
             for (uint32_t j = 0; j < NI; j++)
                 v += U[j] * t->w_id[j];
@@ -1058,6 +1077,8 @@ static int fit_identity(fit_tracker_t *t, const fit_camera_t *c, const fit_landm
         to_camera(t, &s);
         if (build(t, &s, c, lm, depth, 0.5f))
             return FIT_ENOMEM;
+        /* The residuals are linear in w_id about the current one: the solve gives the new w_id
+         * directly (the offset rides in the residual, as x0 = w_id). */
         if (normal_equations(t, t->id_U, NULL, NI, t->w_id))
             return FIT_ENOMEM;
         for (uint32_t j = 0; j < NI; j++)
@@ -1066,15 +1087,23 @@ static int fit_identity(fit_tracker_t *t, const fit_camera_t *c, const fit_landm
             for (uint32_t j = 0; j < NI; j++)
                 t->w_id[j] = (float)t->b[j];
     }
-    t->id_done++;
-    for (uint32_t j = 0; j < NI; j++) {
-        t->id_sum[j] += t->w_id[j];
-        t->w_id[j] = (float)(t->id_sum[j] / t->id_done);
-    }
     t->pt_basis_ok = 0;
     if (ml_subset_set_identity(t->S, t->w_id))
         return FIT_ENOMEM;
     return FIT_OK;
+}
+
+/* This frame's estimate (t->w_id) joins the identity frames': w_id becomes their mean, which
+ * averages out the depth and landmark noise of single frames. */
+static int identity_accumulate(fit_tracker_t *t)
+{
+    t->id_done++;
+    for (uint32_t j = 0; j < t->NI; j++) {
+        t->id_sum[j] += t->w_id[j];
+        t->w_id[j] = (float)(t->id_sum[j] / t->id_done);
+    }
+    t->pt_basis_ok = 0;
+    return ml_subset_set_identity(t->S, t->w_id) ? FIT_ENOMEM : FIT_OK;
 }
 
 /* ---- per frame ------------------------------------------------------------------------------- */
@@ -1198,10 +1227,10 @@ static void fill_result(fit_tracker_t *t, fit_result_t *res)
     res->w_id = t->w_id, res->w_exp = t->w_exp, res->lip = t->lip, res->n_lip = t->n_mouth;
 }
 
-int fit_tracker_frame(fit_tracker_t *t, const fit_camera_t *c, const fit_landmarks_t *lm,
-                      const fit_depth_t *depth, fit_result_t *res, char *err, size_t errsz)
+/* The argument checks of fit_tracker_frame: 0 or FIT_EARG with err set. */
+static int check_frame_args(const fit_tracker_t *t, const fit_camera_t *c,
+                            const fit_landmarks_t *lm, char *err, size_t errsz)
 {
-    fill_result(t, res);
     if (!(c->fx > 0 && c->fy > 0))
         return fail(err, errsz, FIT_EARG, "the colour frame has no intrinsics (fx, fy = 0)");
     int has = lm->score > 0 && lm->n_points;
@@ -1213,51 +1242,74 @@ int fit_tracker_frame(fit_tracker_t *t, const fit_camera_t *c, const fit_landmar
         return fail(err, errsz, FIT_EARG, "point set 1 needs 468 landmarks");
     if (has && lm->point_set == 1 && !t->have_map)
         return fail(err, errsz, FIT_EARG, "point set 1 needs the mesh map (fit_tracker_set_mesh_map)");
-    if (!t->o.use_depth || (depth && !(depth->cam.fx > 0 && depth->mm)))
-        depth = NULL;
+    return FIT_OK;
+}
+
+/* Whether the frame has a face to fit: a score of at least min_score and enough inner points
+ * seen (8 of the 51 inner iBUG points; as large a share of the 457 inner mesh points). */
+static int face_present(const fit_tracker_t *t, const fit_landmarks_t *lm)
+{
     int n_seen = 0;
     uint32_t n_lm = lm->point_set == 1 ? N_MESH : N_LM;
     if (lm->score >= t->o.min_score && lm->n_points == n_lm)
         for (uint32_t i = 0; i < n_lm; i++)
             n_seen += landmark_inner(t, lm, i) && lm->confidence[i] > 0;
-    /* 8 of the 51 inner iBUG points; as large a share of the 457 inner mesh points */
-    if (n_seen < (lm->point_set == 1 ? 72 : 8)) {
-        /* Lost: the last pose and weights, no confidence; re-initialise on return. */
-        t->need_init = 1;
-        return FIT_OK;
-    }
-    for (uint32_t i = 0; i < n_lm; i++) {
-        float d;
-        t->lift[i] = depth && lm->confidence[i] > 0 &&
-                             fit_depth_at(depth, c, lm->points[2 * i], lm->points[2 * i + 1], 2, &d)
-                         ? d
-                         : 0;
-    }
-    int identity_now = 0;
-    if (t->id_done < (t->o.id_frames > 0 ? t->o.id_frames : 1)) {
-        int rc = fit_identity(t, c, lm, depth, t->id_done == 0 || t->need_init);
-        if (rc)
-            return fail(err, errsz, rc, "out of memory in the identity fit");
-        identity_now = 1;
-        t->need_init = 0;
-        memset(t->w_exp, 0, t->NE * sizeof *t->w_exp);
-    }
-    vset_t s = {t->nS, t->off_mouth, t->PS, t->XS};
-    ml_subset_eval(t->S, t->w_exp, t->PS);
-    int first = identity_now || t->need_init;
-    if (t->need_init) {
-        memset(t->w_exp, 0, t->NE * sizeof *t->w_exp);
-        memset(t->w_conf, 0, t->NE * sizeof *t->w_conf);
+    return n_seen >= (lm->point_set == 1 ? 72 : 8);
+}
+
+/* Pose and expression alternations of one frame on the per-frame set s (Sec. 5.1). 0 or
+ * FIT_ENOMEM. */
+static int fit_pose_expression(fit_tracker_t *t, vset_t *s, const fit_camera_t *c,
+                               const fit_landmarks_t *lm, const fit_depth_t *depth, int first)
+{
+    for (int it = 0; it < t->o.iterations; it++) {
+        to_camera(t, s);
+        if (build(t, s, c, lm, depth, 0.5f))
+            return FIT_ENOMEM;
+        pose_step(t, s);
+        to_camera(t, s);
+        if (build(t, s, c, lm, depth, 0.5f))
+            return FIT_ENOMEM;
+        if (expression_step(t, first))
+            return FIT_ENOMEM;
         ml_subset_eval(t->S, t->w_exp, t->PS);
-        init_pose(t, &s, c, lm, depth);
-        t->need_init = 0;
     }
-    memcpy(t->w_prev, t->w_exp, t->NE * sizeof *t->w_exp);
-    /* Issue 14: too little of the mouth trustworthy (an occluder in front of it) -> its
-     * landmarks get no weight and its expression is not fitted: the last confident one,
-     * relaxing towards neutral by hold_decay a frame. */
-    to_camera(t, &s);
-    t->seen = mouth_seen(t, &s, c, lm, depth);
+    return FIT_OK;
+}
+
+/* An identity frame (Sec. 5.1): the identity estimate at the neutral expression, then
+ * id_joint passes that fit the frame's expression at that identity and estimate the identity
+ * again with the expression as an offset (a speaker who does not start neutral); the estimate
+ * joins the identity frames' mean. w_exp is left at the last pass's expression (0 without
+ * passes). 0 or FIT_ENOMEM. */
+static int identity_frame(fit_tracker_t *t, vset_t *s, const fit_camera_t *c,
+                          const fit_landmarks_t *lm, const fit_depth_t *depth)
+{
+    int init = t->id_done == 0 || t->need_init;
+    memset(t->w_exp, 0, t->NE * sizeof *t->w_exp);
+    for (int pass = 0; pass <= t->o.id_joint; pass++) {
+        if (fit_identity(t, c, lm, depth, init && pass == 0))
+            return FIT_ENOMEM;
+        if (pass == t->o.id_joint)
+            break;
+        ml_subset_eval(t->S, t->w_exp, t->PS);
+        if (fit_pose_expression(t, s, c, lm, depth, 1))
+            return FIT_ENOMEM;
+    }
+    if (!t->o.id_joint_keep)
+        memset(t->w_exp, 0, t->NE * sizeof *t->w_exp);
+    return identity_accumulate(t);
+}
+
+/* Issue 14: too little of the mouth trustworthy (an occluder in front of it) -> its landmarks
+ * get no weight (t->mouth_occ) and its expression is not fitted: the last confident one,
+ * relaxing towards the rest expression by hold_decay a frame. s holds this frame's start. */
+static void mouth_hold_update(fit_tracker_t *t, vset_t *s, const fit_camera_t *c,
+                              const fit_landmarks_t *lm, const fit_depth_t *depth, int first,
+                              int identity_now)
+{
+    to_camera(t, s);
+    t->seen = mouth_seen(t, s, c, lm, depth);
     t->mouth_occ = !first && t->seen < t->o.occ_trust;
     if (t->mouth_occ || (first && !identity_now && t->frames > 0))
         t->since_hold = 0;
@@ -1275,21 +1327,18 @@ int fit_tracker_frame(fit_tracker_t *t, const fit_camera_t *c, const fit_landmar
     } else {
         t->held = 0;
     }
-    for (int it = 0; it < t->o.iterations; it++) {
-        to_camera(t, &s);
-        if (build(t, &s, c, lm, depth, 0.5f))
-            return fail(err, errsz, FIT_ENOMEM, "out of memory");
-        pose_step(t, &s);
-        to_camera(t, &s);
-        if (build(t, &s, c, lm, depth, 0.5f))
-            return fail(err, errsz, FIT_ENOMEM, "out of memory");
-        if (expression_step(t, first))
-            return fail(err, errsz, FIT_ENOMEM, "out of memory");
-        ml_subset_eval(t->S, t->w_exp, t->PS);
-    }
-    to_camera(t, &s);
-    if (build(t, &s, c, lm, depth, 0))
-        return fail(err, errsz, FIT_ENOMEM, "out of memory");
+}
+
+/* The result of a fitted frame: RMS landmark residual, v_t, c^v (Eq. 2 with the recovery
+ * ramp), the hold state; the confident expression and its running mean follow. 0 or
+ * FIT_ENOMEM. */
+static int finish_frame(fit_tracker_t *t, vset_t *s, const fit_camera_t *c,
+                        const fit_landmarks_t *lm, const fit_depth_t *depth, int identity_now,
+                        fit_result_t *res)
+{
+    to_camera(t, s);
+    if (build(t, s, c, lm, depth, 0))
+        return FIT_ENOMEM;
     /* RMS distance to the landmarks: 2D residuals (cm at the vertex) and depth terms. */
     double ss = 0;
     size_t nl = 0;
@@ -1305,8 +1354,8 @@ int fit_tracker_frame(fit_tracker_t *t, const fit_camera_t *c, const fit_landmar
     res->tracked = 1;
     res->identity_fitted = identity_now;
     res->fit_error = nl ? (float)sqrt(ss / (double)nl) : 0;
-    t->seen = mouth_seen(t, &s, c, lm, depth);
-    res->c_visual = visual_confidence(t, &s, c, lm, depth);
+    t->seen = mouth_seen(t, s, c, lm, depth);
+    res->c_visual = visual_confidence(t, s, c, lm, depth);
     /* Leaving a hold (or a re-initialisation) the expression converges from the held one
      * within max_step and the smoothing: not right yet, whatever the residual says
      * (measured on the tune take: mouth Avd 0.3 cm in the 0.3 s after the hand left while
@@ -1324,5 +1373,52 @@ int fit_tracker_frame(fit_tracker_t *t, const fit_camera_t *c, const fit_landmar
     /* A fit this far off is not tracking: start over from the landmarks next frame. */
     if (res->fit_error > 3 * t->o.reject_cm)
         t->need_init = 1;
+    return FIT_OK;
+}
+
+int fit_tracker_frame(fit_tracker_t *t, const fit_camera_t *c, const fit_landmarks_t *lm,
+                      const fit_depth_t *depth, fit_result_t *res, char *err, size_t errsz)
+{
+    fill_result(t, res);
+    int rc = check_frame_args(t, c, lm, err, errsz);
+    if (rc)
+        return rc;
+    if (!t->o.use_depth || (depth && !(depth->cam.fx > 0 && depth->mm)))
+        depth = NULL;
+    if (!face_present(t, lm)) {
+        /* Lost: the last pose and weights, no confidence; re-initialise on return. */
+        t->need_init = 1;
+        return FIT_OK;
+    }
+    uint32_t n_lm = lm->point_set == 1 ? N_MESH : N_LM;
+    for (uint32_t i = 0; i < n_lm; i++) {
+        float d;
+        t->lift[i] = depth && lm->confidence[i] > 0 &&
+                             fit_depth_at(depth, c, lm->points[2 * i], lm->points[2 * i + 1], 2, &d)
+                         ? d
+                         : 0;
+    }
+    vset_t s = {t->nS, t->off_mouth, t->PS, t->XS};
+    int identity_now = 0;
+    if (t->id_done < (t->o.id_frames > 0 ? t->o.id_frames : 1)) {
+        if (identity_frame(t, &s, c, lm, depth))
+            return fail(err, errsz, FIT_ENOMEM, "out of memory in the identity fit");
+        identity_now = 1;
+        t->need_init = 0;
+    }
+    ml_subset_eval(t->S, t->w_exp, t->PS);
+    int first = identity_now || t->need_init;
+    if (t->need_init) {
+        memset(t->w_exp, 0, t->NE * sizeof *t->w_exp);
+        memset(t->w_conf, 0, t->NE * sizeof *t->w_conf);
+        ml_subset_eval(t->S, t->w_exp, t->PS);
+        init_pose(t, &s, c, lm, depth);
+        t->need_init = 0;
+    }
+    memcpy(t->w_prev, t->w_exp, t->NE * sizeof *t->w_exp);
+    mouth_hold_update(t, &s, c, lm, depth, first, identity_now);
+    if (fit_pose_expression(t, &s, c, lm, depth, first) ||
+        finish_frame(t, &s, c, lm, depth, identity_now, res))
+        return fail(err, errsz, FIT_ENOMEM, "out of memory");
     return FIT_OK;
 }
