@@ -13,9 +13,14 @@ on exit 1/2 exactly one stderr line "PROG: ..." (matching the class's reason whe
 stdout empty or whole valid frames (framecat --validate --partial). Prints PASS/FAIL/SKIP lines
 as tests/cmd/lib.sh does.
 
-Usage: badinput.py [--sample N] [--list] [--only PROG,...]
+Usage: badinput.py [--sample N] [--list] [--only PROG,...] [--budget FILE]
   --sample N  run N cases chosen evenly over the matrix (every class of every program stays
               represented: the suite runs a sample, `make badinput` the whole matrix)
+  --budget F  also the 'large' class (a 10 MB random input for every program, frame headers
+              claiming 4 GiB and 64 MiB payloads, 10 MB of unknown frames, huge image and model
+              headers), every case run under /usr/bin/time: its max RSS and time go to F, one
+              JSON object per program and a total (scripts/bench.d/budget.sh; issue 12's budget:
+              no input below 10 MB may cost more than 1 GB or 10 s before it is refused)
 Environment: BIN (programs), AVFACE_ROOT (checkout: schemas/, data/, tests/frames.py)."""
 import os
 import random
@@ -268,6 +273,19 @@ def cases_for(prog, argv, types, numopt, bases, rnd):
                     p = flip(frames[k][2], off, f['code'], vals[f['name']] - 1)
                     fr = frames[:k] + [(frames[k][0], frames[k][1], p)] + frames[k + 1:]
                     yield ('count', '%s.%s=n-1' % (t, f['name']), P, join(fr), counted[0], counted[1])
+    if METER['on']:  # --budget: large inputs, each below 10 MB
+        yield ('large', 'random_10mb', P, BIG['random'], {1}, None)
+        hdr = frame(frames[0][0], 0, frames[0][1], b'')
+        for name, n in (('frame_len_4g', 0xffffffff), ('frame_len_64m_cut', 64 << 20)):
+            h = bytearray(hdr)
+            struct.pack_into('<I', h, 8, n)
+            yield ('large', name, P, bytes(h) + BIG['random'][:10 << 20], {1}, None)
+        for label, extra, codes in LARGE_OPTIONS.get(prog, []):
+            yield ('large', label, P + extra, good, codes, None)
+        unknown = frame(4242, 0, frames[0][1], b'x' * 4000)
+        yield ('large', 'unknown_frames_10mb', P,
+               join([(4242, frames[0][1], b'x' * 4000)] * ((10 << 20) // len(unknown)) + frames),
+               {0, 1}, None)
     # options
     yield ('option', 'unknown_option', P + ['--no-such-option'], good, {2}, None)
     yield ('option', 'stray_argument', P + ['--'] if prog == 'framecat' else P + ['stray'], good,
@@ -333,6 +351,33 @@ def file_cases(prog, argv, stdin, good, tmp, rnd):
            stdin, {1}, None)
     yield ('file', 'directory', sub(d), stdin, {1}, None)
     yield ('file', 'missing', sub(os.path.join(d, 'no-such-file')), stdin, {1}, None)
+    if METER['on']:  # --budget: large files, each below 10 MB
+        yield ('large', 'random_file_10mb', sub(put('random10', BIG['random'])), stdin, {1}, None)
+        yield ('large', 'zeros_file_10mb', sub(put('zeros10', BIG['zeros'])), stdin, {1}, None)
+        if good and good.endswith('.model') and 'acoustic' in good:
+            body = bytearray(open(good, 'rb').read())
+            struct.pack_into('<I', body, 36, 16384)  # dims[1]: the first hidden layer
+            struct.pack_into('<I', body, len(body) - 4, zlib.crc32(bytes(body[:-4])) & 0xffffffff)
+            yield ('large', 'model_hidden_16384', sub(put('wide.model', bytes(body))), stdin, {1}, None)
+        if good and good.endswith('.tflite'):
+            body = bytearray(open(good, 'rb').read())
+            at = body.find(struct.pack('<5i', 4, 1, 4, 4, 2))  # the input's shape vector
+            if at >= 0:
+                struct.pack_into('<4i', body, at + 4, 65536, 65536, 65536, 65536)
+                yield ('large', 'tflite_dims_65536', sub(put('huge.tflite', bytes(body))), stdin, {0, 1}, None)
+        if prog == 'kinect-grab':
+            for side in (20000, 4000):  # refused by camera.json / by the PNG's own size
+                rec = os.path.join(d, 'rec%d' % side)
+                os.makedirs(os.path.join(rec, 'color'), exist_ok=True)
+                open(os.path.join(rec, 'camera.json'), 'w').write(
+                    '{"width":%d,"height":%d,"fx":500,"fy":500,"cx":0,"cy":0}\n' % (side, side))
+                open(os.path.join(rec, 'video.txt'), 'w').write('0 0 color/000000.png -\n')
+                with open(os.path.join(rec, 'color', '000000.png'), 'wb') as fh:
+                    fh.write(png_header(side, side) + BIG['random'][:1 << 20])
+                yield ('large', 'recording_png_%dx%d' % (side, side), sub(rec), stdin, {1}, None)
+        if prog == 'facemesh-info' and '--video' not in argv:
+            yield ('large', 'png_16384x16384_1mb', sub(put('big.png', png_header(16384, 16384) +
+                                                           BIG['random'][:1 << 20])), stdin, {1}, None)
     if prog == 'wav2frames':
         hdr = open(good, 'rb').read()[:44]
         yield ('file', 'header_only_wav', sub(put('hdr.wav', hdr[:40] + struct.pack('<I', 0))),
@@ -357,15 +402,56 @@ def file_cases(prog, argv, stdin, good, tmp, rnd):
 
 
 bases_cache = {}
+# --budget: options asking for huge sizes (refused from the numbers, or, near the caps,
+# accepted: what they cost is measured either way).
+LARGE_OPTIONS = {
+    'render': [('size_16384x16384', ['--width', '16384', '--height', '16384'], {2})],
+    'dnn-pspp': [('random_net_over_cap', ['--random-net', '16384,16384'], {2}),
+                 ('random_net_near_cap', ['--random-net', '9000,9000'], {0, 1})],
+    'dnn-train': [('hidden_over_cap', ['--hidden', '16384,16384'], {2}),
+                  ('hidden_near_cap', ['--hidden', '9000,9000'], {0, 1})],
+}
+# --budget's large inputs, made once: 10 MB (just below) of random bytes and of zeros.
+BIG = {}
+
+
+def png_header(w, h):
+    """A PNG signature and IHDR chunk (8-bit RGB, valid CRC) claiming w x h; no pixels."""
+    ihdr = b'IHDR' + struct.pack('>IIBBBBB', w, h, 8, 2, 0, 0, 0)
+    return (b'\x89PNG\r\n\x1a\n' + struct.pack('>I', 13) + ihdr +
+            struct.pack('>I', zlib.crc32(ihdr) & 0xffffffff))
+
+
+# --budget: (rss_kb, elapsed_s, cpu_s) of the last check()'s program run, or None.
+METER = {'on': False, 'last': None}
 
 
 def check(prog, argv, stdin, codes, want, tmp):
     prog = argv[0]
     exe = [os.path.join(BIN, argv[0])] + argv[1:]
+    tfile = os.path.join(tmp, 'time.out')
+    if METER['on']:
+        exe = ['/usr/bin/time', '-f', 'budget %M %e %U %S', '-o', tfile] + exe
+        METER['last'] = None
+    # own session, so that a timeout ends the program too, not only /usr/bin/time
+    proc = subprocess.Popen(exe, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, start_new_session=True)
     try:
-        p = subprocess.run(exe, input=stdin, capture_output=True, timeout=CASE_TIMEOUT)
+        out, errb = proc.communicate(stdin, timeout=CASE_TIMEOUT)
     except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, 9)
+        proc.communicate()
+        if METER['on']:
+            METER['last'] = (0, float(CASE_TIMEOUT), float(CASE_TIMEOUT))
         return 'timed out after %d s' % CASE_TIMEOUT
+    p = subprocess.CompletedProcess(exe, proc.returncode, out, errb)
+    if METER['on']:
+        for ln in open(tfile).read().splitlines():
+            w = ln.split()
+            if w[:1] == ['budget']:
+                METER['last'] = (int(w[1]), float(w[2]), float(w[3]) + float(w[4]))
+            elif ln.startswith('Command terminated by signal'):
+                p.returncode = 128 + int(w[-1])
     rc, err = p.returncode, p.stderr.decode('utf-8', 'replace')
     lines = err.splitlines()
     if rc < 0 or rc >= 128:
@@ -398,7 +484,7 @@ def check(prog, argv, stdin, codes, want, tmp):
 
 def main():
     args = sys.argv[1:]
-    sample, only, listing = None, None, False
+    sample, only, listing, budget_out = None, None, False, None
     while args:
         a = args.pop(0)
         if a == '--sample':
@@ -407,6 +493,13 @@ def main():
             only = set(args.pop(0).split(','))
         elif a == '--list':
             listing = True
+        elif a == '--budget':
+            budget_out = args.pop(0)
+            METER['on'] = True
+            global CASE_TIMEOUT
+            CASE_TIMEOUT = 120  # the budget is CPU time; a loaded machine stretches the wall
+            big = random.Random(10).getrandbits(8 * ((10 << 20) - 4096)).to_bytes((10 << 20) - 4096, 'little')
+            BIG.update(random=big, zeros=bytes(len(big)))
         else:
             sys.exit('badinput.py: unknown argument %s' % a)
     tmp = tempfile.mkdtemp(prefix='badinput-')
@@ -443,6 +536,7 @@ def main():
     for prog, why in skipped:
         print('SKIP badinput_%s: %s' % (prog, why))
     fails = 0
+    meters = {}
     for prog, cs in matrix:
         tag = prog.replace('-show', '') + ('_' + cs[0][2][1].lstrip('-') if prog.startswith('framecat') and len(cs[0][2]) > 1 else '')
         # The program must run cleanly on the valid base stream, else its cases test nothing.
@@ -464,7 +558,46 @@ def main():
                 print('FAIL %s: %s' % (name, why))
             else:
                 print('PASS %s' % name)
+            if METER['on'] and METER['last'] and cls != 'valid':
+                meters.setdefault(tag, []).append((label, len(stdin)) + METER['last'])
+            sys.stdout.flush()
     print('badinput: %d cases in the matrix, %d failed' % (total, fails), file=sys.stderr)
+    if budget_out:
+        write_budget(budget_out, meters)
+
+
+RSS_BUDGET_KB, TIME_BUDGET_S = 1 << 20, 10.0
+
+
+def write_budget(path, meters):
+    """One JSON line per program (its bad-input cases: max RSS, max elapsed and CPU time, the
+    worst cases, how many over the budget), then the total."""
+    import json
+    lines, allc = [], []
+    for tag in sorted(meters):
+        ms = meters[tag]
+        allc += [(tag,) + m for m in ms]
+        rss = max(ms, key=lambda m: m[2])
+        el = max(ms, key=lambda m: m[3])
+        cpu = max(ms, key=lambda m: m[4])
+        over = [m[0] for m in ms if m[2] > RSS_BUDGET_KB or m[4] > TIME_BUDGET_S]
+        lines.append({'name': 'budget', 'program': tag, 'cases': len(ms),
+                      'max_rss_mb': round(rss[2] / 1024.0, 1), 'max_rss_case': rss[0],
+                      'max_elapsed_s': el[3], 'max_elapsed_case': el[0],
+                      'max_cpu_s': round(cpu[4], 2), 'max_cpu_case': cpu[0],
+                      'over_budget': len(over), 'over_cases': over[:5]})
+    if allc:
+        rss = max(allc, key=lambda m: m[3])
+        cpu = max(allc, key=lambda m: m[5])
+        lines.append({'name': 'budget', 'program': 'ALL', 'programs': len(meters),
+                      'cases': len(allc), 'max_rss_mb': round(rss[3] / 1024.0, 1),
+                      'max_rss_case': '%s %s' % rss[:2], 'max_cpu_s': round(cpu[5], 2),
+                      'max_cpu_case': '%s %s' % cpu[:2],
+                      'over_budget': sum(l['over_budget'] for l in lines),
+                      'budget': '1 GB RSS, 10 s CPU per case'})
+    with open(path, 'w') as fh:
+        for l in lines:
+            fh.write(json.dumps(l) + '\n')
 
 
 if __name__ == '__main__':
