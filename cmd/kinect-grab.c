@@ -203,9 +203,12 @@ static int open_live(const options *o, const capture_env_t *env, capture_source_
     return n;
 }
 
-/* --record: the writer, opened at the first frame; COLOR waits for the DEPTH of its pair. */
+/* --record: the writer, opened at the first frame, on its own thread (lib/recording's queue:
+ * PNG/EXR encoding off the capture loop, bounded, nothing dropped); COLOR waits for the DEPTH
+ * of its pair. */
+#define RECORD_QUEUE_BYTES (64u << 20) /* ~40 frames of 640x480 RGB-D, 1.4 s at 30 fps */
 typedef struct {
-    recording_writer_t *w;
+    recording_queue_t *w;
     const char *dir;
     int have_color, with_audio, camera_set, width, height;
     int64_t t_color;
@@ -226,17 +229,22 @@ static void rec_flush_color(recorder_t *r, const uint16_t *depth)
     if (!r->have_color)
         return;
     r->have_color = 0;
-    rec_check(r, recording_writer_video(r->w, r->t_color, r->rgb, depth, err, sizeof err), err);
+    rec_check(r, recording_queue_video(r->w, r->t_color, r->rgb, depth, err, sizeof err), err);
 }
 
 static void rec_item(recorder_t *r, const capture_item_t *it)
 {
     char err[1400];
     if (!r->w) {
-        r->w = recording_writer_open(r->dir, NULL, r->with_audio ? RECORDING_AUDIO : 0, err,
-                                     sizeof err);
-        if (!r->w)
+        recording_writer_t *w = recording_writer_open(r->dir, NULL,
+                                                      r->with_audio ? RECORDING_AUDIO : 0, err,
+                                                      sizeof err);
+        if (!w)
             cli_die(EXIT_RUNTIME, "--record: %s", err);
+        if (!(r->w = recording_queue_new(w, RECORD_QUEUE_BYTES, err, sizeof err))) {
+            recording_writer_close(w, NULL, 0);
+            cli_die(EXIT_RUNTIME, "--record: %s", err);
+        }
     }
     if (it->kind == CAPTURE_DEPTH && r->have_color && it->t_us == r->t_color) {
         rec_flush_color(r, it->depth_mm);
@@ -244,12 +252,12 @@ static void rec_item(recorder_t *r, const capture_item_t *it)
     }
     rec_flush_color(r, NULL);
     if (it->kind == CAPTURE_AUDIO) {
-        rec_check(r, recording_writer_audio(r->w, it->t_us, it->samples, it->n_samples, err,
-                                            sizeof err), err);
+        rec_check(r, recording_queue_audio(r->w, it->t_us, it->samples, it->n_samples, err,
+                                           sizeof err), err);
     } else if (it->kind == CAPTURE_COLOR) {
         if (!r->camera_set) {
             image_intrinsics_t in = {it->width, it->height, it->fx, it->fy, it->cx, it->cy};
-            rec_check(r, recording_writer_camera(r->w, &in, err, sizeof err), err);
+            rec_check(r, recording_queue_camera(r->w, &in, err, sizeof err), err);
             r->camera_set = 1;
         } else if (it->width != r->width || it->height != r->height) {
             cli_die(EXIT_RUNTIME, "--record %s: COLOR frames of %dx%d and %dx%d (record one "
@@ -271,8 +279,17 @@ static void rec_close(recorder_t *r)
     if (!r->w)
         return;
     rec_flush_color(r, NULL);
-    rec_check(r, recording_writer_close(r->w, err, sizeof err), err);
+    recording_queue_stats_t st;
+    rec_check(r, recording_queue_close(r->w, &st, err, sizeof err), err);
     r->w = NULL;
+    /* The queue never drops: a writer slower than the camera makes the capture wait, which a
+     * live device feels as lost time. Said once, with the figures. */
+    if (st.waits)
+        cli_warn("--record %s: the writer fell behind %ld time%s (capture waited %.0f ms in "
+                 "all, %.0f ms at most, with %.0f MiB queued); nothing was lost, but a live "
+                 "device may have dropped frames meanwhile (a faster disk helps)", r->dir,
+                 st.waits, st.waits == 1 ? "" : "s", st.wait_ms, st.max_wait_ms,
+                 (double)st.max_bytes / (1 << 20));
     free(r->rgb);
     r->rgb = NULL, r->rgb_cap = 0;
     if (r->skipped_depth)

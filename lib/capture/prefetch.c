@@ -3,6 +3,7 @@
  * EXR to decode while another source's items fall due (issue 11: a replayed colour frame took
  * 10-15 ms to decode inside capture_merge_next, which held the sound chunks due meanwhile). */
 #include <pthread.h>
+#include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -170,7 +171,14 @@ capture_source_t *capture_prefetch_new(capture_source_t *inner, int n_items, cha
     p->inner = inner, p->slot = slots, p->n_slots = n_items + 1;
     pthread_mutex_init(&p->mu, NULL);
     pthread_cond_init(&p->cv, NULL);
-    if (pthread_create(&p->thread, NULL, reader, p)) {
+    /* The thread starts with every signal blocked: SIGINT/SIGTERM reach the capture loop,
+     * whose blocked device read they interrupt. */
+    sigset_t all, old;
+    sigfillset(&all);
+    pthread_sigmask(SIG_SETMASK, &all, &old);
+    int bad = pthread_create(&p->thread, NULL, reader, p);
+    pthread_sigmask(SIG_SETMASK, &old, NULL);
+    if (bad) {
         pthread_cond_destroy(&p->cv);
         pthread_mutex_destroy(&p->mu);
         free(slots), free(p);

@@ -141,4 +141,34 @@ int recording_writer_audio(recording_writer_t *w, int64_t t_us, const float *x, 
 /* Flush and close everything; 0 or < 0 with the reason (the writer is freed either way). */
 int recording_writer_close(recording_writer_t *w, char *err, size_t errsz);
 
+/* A writer on its own thread (live capture: PNG and EXR encoding off the capture loop). Each
+ * call copies its frame into a queue bounded at max_bytes and returns; when the queue is full
+ * the call waits for the writer (nothing is dropped; the waits are counted). The writer thread
+ * calls recording_writer_camera/_video/_audio in the order given; its first error is returned
+ * by the next call (and by close), after which nothing more is written: the files end at the
+ * last frame written whole. The queue owns w from now on. NULL with err on failure (w is
+ * still the caller's then). */
+typedef struct recording_queue recording_queue_t;
+typedef struct {
+    long items;         /* frames and chunks handed over */
+    long waits;         /* calls that found the queue full and waited for the writer */
+    double wait_ms;     /* the time they waited in all */
+    double max_wait_ms; /* the longest such wait */
+    size_t max_bytes;   /* the most the queue held */
+} recording_queue_stats_t;
+recording_queue_t *recording_queue_new(recording_writer_t *w, size_t max_bytes, char *err,
+                                       size_t errsz);
+/* As recording_writer_camera / _video (rgb and depth_mm of the camera's size; depth_mm may be
+ * NULL) / _audio, through the queue. */
+int recording_queue_camera(recording_queue_t *q, const image_intrinsics_t *intr, char *err,
+                           size_t errsz);
+int recording_queue_video(recording_queue_t *q, int64_t t_us, const uint8_t *rgb,
+                          const uint16_t *depth_mm, char *err, size_t errsz);
+int recording_queue_audio(recording_queue_t *q, int64_t t_us, const float *x, size_t n,
+                          char *err, size_t errsz);
+/* Write everything still queued, stop the thread and close the writer (recording_writer_close);
+ * the statistics into *st when not NULL. 0 or the first error (q is freed either way). */
+int recording_queue_close(recording_queue_t *q, recording_queue_stats_t *st, char *err,
+                          size_t errsz);
+
 #endif
