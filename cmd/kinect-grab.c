@@ -196,6 +196,17 @@ static int open_live(const options *o, const capture_env_t *env, capture_source_
                 cli_usage_error("--device: %s", err);
             cli_die(EXIT_RUNTIME, "%s", err);
         }
+        /* A real device is read on a thread of its own, so that its driver's buffers are
+         * drained while the merge waits for another device (the microphone's 40 ms buffer
+         * would overrun behind a 33 ms camera frame); the sound gets 2.5 s of room. The
+         * scripted fakes share one virtual clock and stay on this thread. */
+        if (!env->fake &&
+            !(src[n] = capture_prefetch_new(src[n], is_audio ? 256 : READ_AHEAD, err,
+                                            sizeof err))) {
+            while (n > 0)
+                capture_close(src[--n]);
+            cli_die(EXIT_RUNTIME, "%s", err);
+        }
         n++;
     }
     if (!n)

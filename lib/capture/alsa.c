@@ -140,7 +140,14 @@ int capture_open_alsa(const capture_env_t *env, const char *name, const capture_
         rc = pcm_error(rc, name, "open", err, errsz);
         goto fail;
     }
-    if ((rc = s->sys->set_params(s->pcm, RATE, 1, 100000)) < 0) {
+    /* alsa-lib's set_params makes the period a quarter of the buffer: a buffer of four chunks
+     * lets readi return each chunk as soon as it is complete (a 100 ms buffer delivered the
+     * sound in 25 ms bursts), at least 20 ms. A reader that falls behind by more than the
+     * buffer loses samples (an overrun, counted): live capture reads the card on a thread of
+     * its own (capture_prefetch_new) with a deep queue behind it. */
+    long chunk_us = s->chunk * 1000000L / RATE;
+    unsigned buffer_us = (unsigned)(4 * chunk_us < 20000 ? 20000 : 4 * chunk_us);
+    if ((rc = s->sys->set_params(s->pcm, RATE, 1, buffer_us)) < 0) {
         rc = pcm_error(rc, name, "setting 16 kHz mono S16", err, errsz);
         goto fail;
     }
