@@ -20,6 +20,8 @@
 #include <stdarg.h>
 #include <zlib.h>
 
+#include "fuzz_support.h"
+
 #define main dnn_train_main
 #include "../../cmd/dnn-train.c"
 #undef main
@@ -85,14 +87,6 @@ static void put(const char *suffix, const uint8_t *p, size_t n, int is_model)
     free(b);
 }
 
-static const uint8_t *find_sep(const uint8_t *p, const uint8_t *end)
-{
-    for (; p + 5 <= end; p++)
-        if (!memcmp(p, "\n|~|\n", 5))
-            return p;
-    return NULL;
-}
-
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
     if (!path[0]) {
@@ -104,14 +98,14 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             abort();
         snprintf(path, sizeof path, "%s/ckpt", dir);
     }
-    const uint8_t *at = data, *end = data + size;
+    const uint8_t *at = data, *part;
+    size_t n;
     static const char *const suffix[3] = {"", ".best", ".state"};
-    for (int k = 0; k < 3; k++) {
-        const uint8_t *s = at ? find_sep(at, end) : NULL;
-        size_t n = at ? (size_t)((s ? s : end) - at) : 0;
-        put(suffix[k], at ? at : data, n, k < 2);
-        at = s ? s + 5 : NULL;
-    }
+    for (int k = 0; k < 3; k++) /* an absent part is an empty file */
+        if (fuzz_next_part(&at, data + size, &part, &n))
+            put(suffix[k], part, n, k < 2);
+        else
+            put(suffix[k], data, 0, 0);
 
     static const int dims[3] = {13, 8, 6};
     dnn_t *net = NULL, *best = NULL;

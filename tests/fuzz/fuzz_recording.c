@@ -68,33 +68,22 @@ static void setup(void)
         abort();
 }
 
-static const uint8_t *find_sep(const uint8_t *p, const uint8_t *end)
-{
-    static const char sep[] = "\n|~|\n";
-    for (; p + 5 <= end; p++)
-        if (!memcmp(p, sep, 5))
-            return p;
-    return NULL;
-}
-
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
     if (!dir[0])
         setup();
     char p[PATH_MAX + 64];
-    const uint8_t *at = data, *end = data + size;
+    const uint8_t *at = data, *part;
+    size_t len;
     for (int k = 0; k < N_PARTS; k++) {
         snprintf(p, sizeof p, "%s/%s", dir, parts[k]);
         unlink(p);
-        if (!at)
+        if (!fuzz_next_part(&at, data + size, &part, &len))
             continue;
-        const uint8_t *s = find_sep(at, end);
-        size_t n = (size_t)((s ? s : end) - at);
         FILE *f = fopen(p, "wb");
-        if (!f || (n && fwrite(at, 1, n, f) != n))
+        if (!f || (len && fwrite(part, 1, len, f) != len))
             abort();
         fclose(f);
-        at = s ? s + 5 : NULL;
     }
 
     char err[2048];

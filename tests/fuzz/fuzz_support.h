@@ -1,8 +1,10 @@
-/* Shared by the fuzz targets of file readers: the input written to a temporary file, and, for
+/* Shared by the fuzz targets of file readers: the input written to a temporary file, an input
+ * cut into several files' parts, and, for
  * targets that link lib/image's C readers alone, a stub for the OpenCV fallback for files that
  * are not PNG (cv_image.cpp, C++), which refuses them. */
 #include <stdint.h>
 #include <stdlib.h>
+#include <string.h>
 #include <unistd.h>
 
 #include "image/image.h"
@@ -19,6 +21,27 @@ static inline int fuzz_temp_file(char *tmpl, const uint8_t *data, size_t size)
         abort();
     close(fd);
     return 0;
+}
+
+/* Inputs that stand for several files (a recording directory, a checkpoint's three files) are
+ * cut at each FUZZ_PART_SEP. The next part from *at (NULL once the input is used up, and then
+ * every further part is absent): 1 with its bytes in *part, *n, and *at moved past it; 0 when
+ * absent. */
+#define FUZZ_PART_SEP "\n|~|\n"
+static inline int fuzz_next_part(const uint8_t **at, const uint8_t *end, const uint8_t **part,
+                                 size_t *n)
+{
+    if (!*at)
+        return 0;
+    const size_t k = sizeof FUZZ_PART_SEP - 1;
+    const uint8_t *p = *at, *s = NULL;
+    for (const uint8_t *q = p; q + k <= end && !s; q++)
+        if (!memcmp(q, FUZZ_PART_SEP, k))
+            s = q;
+    *part = p;
+    *n = (size_t)((s ? s : end) - p);
+    *at = s ? s + k : NULL;
+    return 1;
 }
 
 int image_cv_read_rgb(const char *path, int *width, int *height, uint8_t **rgb, char *err,
