@@ -211,6 +211,51 @@ static void shading_values(void)
     render_destroy(r);
 }
 
+/* Blinn-Phong highlight (render_set_specular): on a plane facing the camera, pixel =
+ * albedo (ambient + diffuse n.l) + strength diffuse (n.h)^shininess in linear light, h the
+ * normalised sum of the light direction and +z; strength 0 is the Lambert image exactly;
+ * parameters out of range are refused and change nothing. */
+static void specular_highlight(void)
+{
+    render_camera_t c = cam64();
+    render_t *r = render_create(&c, err, sizeof err);
+    CHECK(r);
+    float quad[12] = {-500, -500, -80, 500, -500, -80, 500, 500, -80, -500, 500, -80};
+    int32_t tris[6] = {0, 1, 2, 0, 2, 3};
+    render_mesh_t m = {0};
+    m.n_vertices = 4, m.vertices = quad, m.n_triangles = 2, m.triangles = tris;
+    m.material = RENDER_MAT_WALL;
+    static uint8_t lambert[64 * 48 * 3];
+    render_light_t l = {{1, 0, 1}, 0.2f, 0.5f, {1, 1, 1}};
+    render_set_light(r, &l);
+    render_clear(r, NULL);
+    CHECK(render_draw_mesh(r, &m, NULL, err, sizeof err) == RENDER_OK);
+    memcpy(lambert, render_rgb(r), sizeof lambert);
+    CHECK(render_set_specular(r, 0, 24) == RENDER_OK);
+    render_clear(r, NULL);
+    CHECK(render_draw_mesh(r, &m, NULL, err, sizeof err) == RENDER_OK);
+    CHECK(!memcmp(lambert, render_rgb(r), sizeof lambert));
+    CHECK(render_set_specular(r, 1.5f, 24) == RENDER_EARG);
+    CHECK(render_set_specular(r, 0.5f, 0.5f) == RENDER_EARG);
+    render_clear(r, NULL);
+    CHECK(render_draw_mesh(r, &m, NULL, err, sizeof err) == RENDER_OK);
+    CHECK(!memcmp(lambert, render_rgb(r), sizeof lambert)); /* still off */
+    CHECK(render_set_specular(r, 0.6f, 24) == RENDER_OK);
+    render_clear(r, NULL);
+    CHECK(render_draw_mesh(r, &m, NULL, err, sizeof err) == RENDER_OK);
+    float alb[3];
+    CHECK(render_material_default(RENDER_MAT_WALL, alb) == RENDER_OK);
+    double nl = 1 / sqrt(2.0), hx = nl, hz = nl + 1, nh = hz / sqrt(hx * hx + hz * hz);
+    double hi = 0.6 * 0.5 * pow(nh, 24);
+    const uint8_t *px = render_rgb(r) + 3 * (20 * 64 + 30);
+    for (int k = 0; k < 3; k++) {
+        double lin = srgb_to_lin(alb[k]) * (0.2 + 0.5 * nl) + hi;
+        CHECK_NEAR(px[k], 255 * lin_to_srgb(lin > 1 ? 1 : lin), 1.0);
+        CHECK(px[k] > lambert[3 * (20 * 64 + 30) + k]);
+    }
+    render_destroy(r);
+}
+
 /* The nearer surface wins whatever the drawing order; equal depth keeps the first. */
 static void occlusion_order(void)
 {
@@ -700,6 +745,7 @@ int main(int argc, char **argv)
     RUN(backface_culling);
     RUN(plane_depth);
     RUN(shading_values);
+    RUN(specular_highlight);
     RUN(occlusion_order);
     RUN(wall_and_limits);
     RUN(near_clipping);
