@@ -7,13 +7,15 @@
 # networks over and near the 100 M parameter cap — each case under /usr/bin/time. Prints one
 # JSON object per program (cases, max RSS, max elapsed and CPU seconds, the worst case of
 # each, how many cases over 1 GB or 10 s CPU), then the total. Time is CPU (user + sys): the
-# wall clock on a shared machine measures the other users. BUDGET_ONLY=prog,prog limits it.
+# wall clock on a shared machine measures the other users. BUDGET_ONLY=prog,prog limits it
+# to some programs, BUDGET_CLASS=large,random to some classes of cases.
 set -euo pipefail
 root=${AVFACE_ROOT:-$(cd "$(dirname "$0")/../.." && pwd)}
 out=$(mktemp)
 trap 'rm -f "$out"' EXIT
 args=(--budget "$out")
 [ -n "${BUDGET_ONLY:-}" ] && args+=(--only "$BUDGET_ONLY")
+[ -n "${BUDGET_CLASS:-}" ] && args+=(--class "$BUDGET_CLASS")
 BIN=${BIN:-$root/bin} AVFACE_ROOT=$root python3 "$root/tests/badinput/badinput.py" "${args[@]}" \
     >"$out.cases" 2>"$out.summary" || true
 # the failed cases, if any, as their own lines (a budget run is also a full matrix run)

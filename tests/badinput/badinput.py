@@ -13,7 +13,8 @@ on exit 1/2 exactly one stderr line "PROG: ..." (matching the class's reason whe
 stdout empty or whole valid frames (framecat --validate --partial). Prints PASS/FAIL/SKIP lines
 as tests/cmd/lib.sh does.
 
-Usage: badinput.py [--sample N] [--list] [--only PROG,...] [--budget FILE]
+Usage: badinput.py [--sample N] [--list] [--only PROG,...] [--class CLS,...] [--budget FILE]
+  --class C   only the cases of these classes (empty, random, ..., large) of each program
   --sample N  run N cases chosen evenly over the matrix (every class of every program stays
               represented: the suite runs a sample, `make badinput` the whole matrix)
   --budget F  also the 'large' class (a 10 MB random input for every program, frame headers
@@ -484,13 +485,15 @@ def check(prog, argv, stdin, codes, want, tmp):
 
 def main():
     args = sys.argv[1:]
-    sample, only, listing, budget_out = None, None, False, None
+    sample, only, listing, budget_out, classes = None, None, False, None, None
     while args:
         a = args.pop(0)
         if a == '--sample':
             sample = int(args.pop(0))
         elif a == '--only':
             only = set(args.pop(0).split(','))
+        elif a == '--class':
+            classes = set(args.pop(0).split(','))
         elif a == '--list':
             listing = True
         elif a == '--budget':
@@ -546,6 +549,8 @@ def main():
             print('SKIP badinput_%s: does not run on a valid stream here (%s)' % (tag, why[:200]))
             continue
         pick = cs
+        if classes:
+            pick = [c for c in cs if c[0] in classes]
         if sample and total > sample:
             step = total / float(sample)
             # evenly over the whole matrix, offset per program so that each keeps every class
