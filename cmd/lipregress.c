@@ -33,11 +33,16 @@ static const char usage[] =
     "                     (the path still follows the best one; default 1 = the paper)\n"
     "  --smooth MS        greedy output: causal exponential smoothing of w^M, time\n"
     "                     constant MS (default 0 = none, the paper)\n"
-    "  --tuned            --average 10 --smooth 20: avface's measured settings, chosen on the\n"
-    "                     tune take, better than the paper's on every held-out take (what\n"
-    "                     scripts/demo and scripts/live run; scripts/bench.d/fusion.sh)\n"
-    "  --paper            Sec. 5.3 exactly: --average 1 --smooth 0 (the defaults; every\n"
-    "                     constant above defaults to the paper's value)\n"
+    "  --silence-relax MS greedy output: when the neutral sequence is chosen (silence, no\n"
+    "                     usable lips) relax from the previous output to w = 0 with time\n"
+    "                     constant MS instead of jumping (default 0 = jump, the paper)\n"
+    "  --tuned            --average 10 --smooth 20 --silence-relax 100; with --audio-only or\n"
+    "                     --blend --average 20 --smooth 40 --silence-relax 100: avface's\n"
+    "                     measured settings, chosen on the tune take, better than the paper's\n"
+    "                     on every held-out take (what scripts/demo and scripts/live run;\n"
+    "                     scripts/bench.d/fusion.sh)\n"
+    "  --paper            Sec. 5.3 exactly: --average 1 --smooth 0 --silence-relax 0 (the\n"
+    "                     defaults; every constant above defaults to the paper's value)\n"
     "  --checks N         FLANN search effort, leaves visited (default 128; 0 = exact scan)\n"
     "  --full-search      exact Eq. 1 over all N database frames, the 2K best (Fig. 4's\n"
     "                     reference; slow) instead of the two KD-trees\n"
@@ -150,13 +155,15 @@ static options parse_cmdline(int argc, char **argv)
         } else if (!strcmp(a, "--paper")) {
             o.lr.average = 1;
             o.lr.smooth_ms = 0;
+            o.lr.silence_relax_ms = 0;
             paper = 1;
         } else if (!strcmp(a, "--tuned")) {
-            o.lr.average = 10;
-            o.lr.smooth_ms = 20;
-            preset = 1;
+            preset = 1; /* its values depend on the mode: set below */
         } else if (!strcmp(a, "--smooth")) {
             o.lr.smooth_ms = (float)cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1e6);
+            tuned = 1;
+        } else if (!strcmp(a, "--silence-relax")) {
+            o.lr.silence_relax_ms = (float)cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1e6);
             tuned = 1;
         } else if (!strcmp(a, "--checks")) {
             o.lr.checks = (int)cli_parse_long(a, cli_need_arg(argc, argv, &i), 0, 1000000);
@@ -193,7 +200,7 @@ static options parse_cmdline(int argc, char **argv)
         } else if (!strcmp(a, "--stats")) {
             o.stats = 1;
         } else if (a[0] == '-') {
-            cli_bad_option(a, "--db -m --model -K -f --average --smooth --paper --tuned --alpha --beta-scale --silence-threshold "
+            cli_bad_option(a, "--db -m --model -K -f --average --smooth --silence-relax --paper --tuned --alpha --beta-scale --silence-threshold "
                               "--cv-threshold --checks --max-wait-ms --no-video-ms --pspp-period-ms "
                               "--audio-lag --random-db");
         } else {
@@ -201,10 +208,11 @@ static options parse_cmdline(int argc, char **argv)
         }
     }
     if (paper && tuned)
-        cli_usage_error("--paper sets --average 1 --smooth 0: give either --paper or those");
+        cli_usage_error("--paper sets --average 1 --smooth 0 --silence-relax 0: give either "
+                        "--paper or those");
     if (preset && (tuned || paper))
-        cli_usage_error("--tuned sets --average 10 --smooth 20: give either --tuned or those "
-                        "(or --paper)");
+        cli_usage_error("--tuned sets --average, --smooth and --silence-relax: give either "
+                        "--tuned or those (or --paper)");
     if (o.n_modes > 1)
         cli_usage_error("--audio-only, --visual-only, --visual-knn and --blend exclude each "
                         "other: give one");
@@ -215,6 +223,15 @@ static options parse_cmdline(int argc, char **argv)
     o.lr.mode = o.mode == M_AUDIO_ONLY || o.mode == M_BLEND ? LIPREG_AUDIO_ONLY
                 : o.mode == M_VISUAL_KNN                    ? LIPREG_VISUAL_KNN
                                                             : LIPREG_FUSED;
+    if (preset) {
+        /* chosen on the tune take (scripts/bench.d/fusion.sh): audio alone gains from the
+         * mean of all 20 a-tree candidates and more smoothing; with the lips (2K = 40
+         * candidates) the 10 best and 20 ms; both from relaxing into silence */
+        int audio = o.lr.mode == LIPREG_AUDIO_ONLY;
+        o.lr.average = audio ? 20 : 10;
+        o.lr.smooth_ms = audio ? 40 : 20;
+        o.lr.silence_relax_ms = 100;
+    }
     return o;
 }
 

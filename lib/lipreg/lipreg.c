@@ -46,6 +46,8 @@ struct lipreg {
     float *wavg;  /* the averaged output (o.average > 1) */
     float *wsm;   /* the smoothed output (o.smooth_ms > 0) */
     int have_sm;  /* wsm holds the segment's previous output */
+    float *wrl;   /* the previous output before smoothing (o.silence_relax_ms > 0) */
+    int have_rl;
     double *Dbuf; /* Eq. 3 per candidate of the current frame */
     uint64_t *idx;
     float *dist2;
@@ -77,6 +79,7 @@ void lipreg_opts_default(lipreg_opts_t *o)
         .mode = LIPREG_FUSED,
         .average = 1,
         .smooth_ms = 0.0f,
+        .silence_relax_ms = 0.0f,
     };
 }
 
@@ -123,8 +126,9 @@ lipreg_t *lipreg_new(const avdb_t *db, const float *v_neutral, const lipreg_opts
                 "exactly with --checks 0 or --full-search)");
         return NULL;
     }
-    if (!(o->smooth_ms >= 0) || !isfinite(o->smooth_ms)) {
-        err_set(err, errsz, "smoothing time constant must be finite and >= 0");
+    if (!(o->smooth_ms >= 0) || !isfinite(o->smooth_ms) || !(o->silence_relax_ms >= 0) ||
+        !isfinite(o->silence_relax_ms)) {
+        err_set(err, errsz, "smoothing and relaxation time constants must be finite and >= 0");
         return NULL;
     }
     if (o->average < 1 || o->average > 2 * LIPREG_MAX_K) {
@@ -151,8 +155,9 @@ lipreg_t *lipreg_new(const avdb_t *db, const float *v_neutral, const lipreg_opts
     r->wavg = calloc(r->ne ? r->ne : 1, sizeof(float));
     r->Dbuf = malloc(sizeof(double) * (size_t)(2 * o->K + 1));
     r->wsm = calloc(r->ne ? r->ne : 1, sizeof(float));
+    r->wrl = calloc(r->ne ? r->ne : 1, sizeof(float));
     if (!r->v0 || !r->w0 || !r->idx || !r->dist2 || !r->cand || !r->wavg || !r->Dbuf ||
-        !r->wsm) {
+        !r->wsm || !r->wrl) {
         lipreg_free(r);
         err_set(err, errsz, "out of memory");
         return NULL;
@@ -182,6 +187,7 @@ void lipreg_free(lipreg_t *r)
     free(r->cand);
     free(r->wavg);
     free(r->wsm);
+    free(r->wrl);
     free(r->Dbuf);
     free(r);
 }
@@ -200,6 +206,7 @@ void lipreg_reset(lipreg_t *r)
     close_segment(r);
     r->have_prev = 0;
     r->have_sm = 0;
+    r->have_rl = 0;
     dp_clear(r);
 }
 
@@ -318,7 +325,10 @@ static int resolve(const lipreg_t *r, const lipreg_frame_t *in, frame_info_t *fi
     fi->c_audio = use_a && !(in->silence > r->o.silence_threshold) ? 1.0f : 0.0f;
     fi->c_visual = use_v && in->c_visual > 0 ? in->c_visual : 0.0f;
     fi->beta = lipreg_beta(r->o.beta_scale, fi->c_audio, fi->c_visual);
-    fi->neutral = fi->c_audio == 0 && fi->c_visual < r->o.cv_threshold;
+    /* no audio and no lips to search with (e.g. a FIT before the first PSPP, audio-only):
+     * the neutral sequence whatever the threshold */
+    fi->neutral = (fi->c_audio == 0 && fi->c_visual < r->o.cv_threshold) ||
+                  (!fi->a[0] && !fi->v);
     fi->delta = in->delta < 0 ? 0 : in->delta;
     return LIPREG_OK;
 }
@@ -472,6 +482,19 @@ int lipreg_push(lipreg_t *r, const lipreg_frame_t *in, lipreg_out_t *out, char *
     fill_out(r, &fi, &r->cand[best], bestD, r->n_cand, out);
     if (r->o.average > 1 && r->n_cand > 1)
         out->w = average_best(r);
+    if (r->o.silence_relax_ms > 0) {
+        /* the mouth after speech stops closes over a few hundred ms (measured on the tune
+         * take), not at once: decay the previous output instead of the neutral jump */
+        if (out->source == 1 && r->have_rl) {
+            float keep = expf(-10.0f * (float)fi.delta / r->o.silence_relax_ms);
+            for (uint32_t j = 0; j < r->ne; j++)
+                r->wrl[j] *= keep;
+        } else {
+            memcpy(r->wrl, out->w, sizeof(float) * r->ne);
+        }
+        r->have_rl = 1;
+        out->w = r->wrl;
+    }
     if (r->o.smooth_ms > 0) {
         /* causal exponential smoothing over the segment's outputs, delta x 10 ms apart */
         float keep = r->have_sm ? expf(-10.0f * (float)fi.delta / r->o.smooth_ms) : 0.0f;

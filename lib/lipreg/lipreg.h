@@ -66,10 +66,14 @@ typedef struct {
                                 time constant (ms; the weight of the previous output is
                                 exp(-10 delta / smooth_ms)); 0 = none (the paper); the path
                                 and its energy are unchanged */
+    float silence_relax_ms;  /* greedy output: when the neutral sequence is the choice (silence
+                                and no usable lips), relax from the previous output towards
+                                w = 0 with this time constant (ms) instead of jumping to it;
+                                0 = jump (the paper) */
 } lipreg_opts_t;
 
 /* The paper's values: K 20, f 2, alpha 5, beta_scale 2.7, silence 0.4, c^v 0.5; checks 128;
- * average 1, smooth_ms 0 (the additions off). */
+ * average 1, smooth_ms 0, silence_relax_ms 0 (the additions off). */
 void lipreg_opts_default(lipreg_opts_t *o);
 
 /* One input frame. Rows are borrowed for the duration of the call. */

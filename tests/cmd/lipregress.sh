@@ -20,7 +20,9 @@ expect_error two_modes 2 "exclude each other" -- "$P" --audio-only --blend
 expect_error dp_visual_only 2 "--dp" -- "$P" --dp --visual-only
 expect_error bad_smooth 2 "--smooth" -- "$P" --smooth -5
 expect_error paper_and_average 2 "--paper sets --average 1 --smooth 0" -- "$P" --paper --average 3
-expect_error tuned_and_smooth 2 "--tuned sets --average 10 --smooth 20" -- "$P" --tuned --smooth 3
+expect_error tuned_and_smooth 2 "--tuned sets --average, --smooth and --silence-relax" -- "$P" --tuned --smooth 3
+expect_error tuned_and_relax 2 "--tuned sets" -- "$P" --tuned --silence-relax 50
+expect_error bad_relax 2 "--silence-relax" -- "$P" --silence-relax -1
 expect_error missing_db 1 "cannot read the database '/nonexistent.avdb': make avdb builds" -- \
     "$P" --db /nonexistent.avdb
 mkdir -p "$T/empty"
@@ -41,7 +43,7 @@ import random, struct, sys
 from frames import frame, end
 def make(out, secs, kvs):
     o = dict(video=1, audio=1, ne=53, nl=49, nc=120, sil=-1.0, cv=-1.0, lipseed=1, tracked=1,
-             end=1, start=0.0, split=0.0, fitshift=0.0)
+             end=1, start=0.0, split=0.0, fitshift=0.0, silfrom=-1.0)
     for kv in kvs:
         k, v = kv.split('=')
         o[k] = float(v)
@@ -53,6 +55,8 @@ def make(out, secs, kvs):
         p[ra.randrange(nc)] += 1
         s = sum(p)
         sil = ra.random() * 0.6 if o['sil'] < 0 else o['sil']
+        if 0 <= o['silfrom'] <= t / 1e6:
+            sil = 0.9
         return frame('PSPP', 0, t, struct.pack('<fI', sil, nc) +
                      struct.pack('<%df' % nc, *[x / s for x in p]))
     def fit(t):
@@ -100,6 +104,7 @@ bad_ne 0.3 ne=52
 bad_nl 0.3 nl=40
 bad_nc 0.3 nc=100 video=0
 av_shift 2 fitshift=0.03
+ao_pause 1 video=0 sil=0.1 silfrom=0.6
 LIST
 # t_us of the frames of one type, one per line
 times() { J "$1" | grep "\"type\":\"$2\"" | sed 's/.*"t_us":\([0-9-]*\),.*/\1/'; }
@@ -180,15 +185,43 @@ assert moved > 50, moved
 PYEOF
 
 # --paper is --average 1 --smooth 0 (Sec. 5.3 alone) and the defaults are the paper's;
-# --tuned is --average 10 --smooth 20 and differs from them
+# --tuned is --average 10 --smooth 20 --silence-relax 100 (audio-only: --average 20 --smooth 40
+# --silence-relax 100) and differs from them
 "$P" "${DB[@]}" --paper <"$T/av" >"$T/o"; nomseq "$T/o" >"$T/m1"
 "$P" "${DB[@]}" --average 1 --smooth 0 <"$T/av" >"$T/o"; nomseq "$T/o" >"$T/m2"
 "$P" "${DB[@]}" <"$T/av" >"$T/o"; nomseq "$T/o" >"$T/m3"
 "$P" "${DB[@]}" --tuned <"$T/av" >"$T/o"; nomseq "$T/o" >"$T/m4"
-"$P" "${DB[@]}" --average 10 --smooth 20 <"$T/av" >"$T/o"; nomseq "$T/o" >"$T/m5"
+"$P" "${DB[@]}" --average 10 --smooth 20 --silence-relax 100 <"$T/av" >"$T/o"; nomseq "$T/o" >"$T/m5"
+"$P" "${DB[@]}" --tuned --audio-only <"$T/ao_pause" >"$T/o"; nomseq "$T/o" >"$T/m6"
+"$P" "${DB[@]}" --audio-only --average 20 --smooth 40 --silence-relax 100 <"$T/ao_pause" >"$T/o"
+nomseq "$T/o" >"$T/m7"
+check tuned_audio_only_is_average20_smooth40_relax100 cmp -s "$T/m6" "$T/m7"
 check paper_is_plain_greedy cmp -s "$T/m1" "$T/m2"
 check defaults_are_paper cmp -s "$T/m1" "$T/m3"
-check tuned_is_average10_smooth20 cmp -s "$T/m4" "$T/m5"
+check tuned_is_average10_smooth20_relax100 cmp -s "$T/m4" "$T/m5"
+
+# --silence-relax MS: speech, then silence from 0.6 s (audio only: the neutral sequence);
+# without it the silent frames are w = 0 at once, with it each one is the previous output
+# times exp(-10 ms / MS), source 1 both ways
+"$P" "${DB[@]}" --audio-only <"$T/ao_pause" | J >"$T/jump.json"
+"$P" "${DB[@]}" --audio-only --silence-relax 50 <"$T/ao_pause" | J >"$T/relax.json"
+check silence_relax_decays python3 - "$T/jump.json" "$T/relax.json" <<'PYEOF'
+import json, math, sys
+jump, relax = ([json.loads(l) for l in open(p) if '"MOUTH"' in l] for p in sys.argv[1:3])
+assert len(jump) == len(relax) == 100
+k = math.exp(-10 / 50)
+prev, n_sil = None, 0
+for a, b in zip(jump, relax):
+    if a['t_us'] < 600000:
+        assert a['w_mouth'] == b['w_mouth'] and a['source'] == 0
+    else:
+        n_sil += 1
+        assert a['source'] == b['source'] == 1 and not any(a['w_mouth'])
+        want = [k * x for x in prev]
+        assert max(abs(x - y) for x, y in zip(want, b['w_mouth'])) < 1e-6, b['t_us']
+    prev = b['w_mouth']
+assert n_sil == 40 and max(prev) > 0 and max(prev) < max(relax[59]['w_mouth']) * 0.01
+PYEOF
 check tuned_is_not_paper bash -c "! cmp -s '$T/m1' '$T/m4'"
 
 # --dp: the same MOUTH times, written at END; its AvE <= greedy's; --stats

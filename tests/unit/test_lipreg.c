@@ -570,6 +570,62 @@ static void smoothing_is_causal_exponential(void)
     CHECK(!lipreg_new(g_db.db, base, &o, err, sizeof err));
 }
 
+/* silence_relax_ms: a neutral choice decays the previous output by exp(-10 delta / tau)
+ * (delta 3: video rate) instead of jumping to 0; speech frames are the chosen w as before; a
+ * reset forgets the previous output (a segment starting in silence is 0). A frame with neither
+ * PSPP nor lips is neutral whatever cv_threshold. */
+static void silence_relax_decays(void)
+{
+    lipreg_opts_t o;
+    lipreg_opts_default(&o);
+    CHECK(o.silence_relax_ms == 0);
+    o.checks = 0, o.silence_relax_ms = 80.0f;
+    char err[256];
+    lipreg_t *r = lipreg_new(g_db.db, base, &o, err, sizeof err);
+    CHECK(r);
+    int s0 = g_db.first[100];
+    lipreg_out_t out;
+    float y[NE];
+    for (int t = 0; t < 10; t += 3) {
+        lipreg_frame_t in = frame_at(&g_db.A[s0], t, g_db.V[s0 + t], 0.0f, 0.9f, 3);
+        CHECK(lipreg_push(r, &in, &out, err, sizeof err) == 0);
+        CHECK(out.source == 0);
+        for (int e = 0; e < NE; e++)
+            CHECK_NEAR(out.w[e], g_db.W[s0 + t][e], 1e-6);
+        memcpy(y, out.w, sizeof y);
+    }
+    double k = exp(-10.0 * 3 / 80.0), mx = 0;
+    for (int n = 0; n < 4; n++) {
+        lipreg_frame_t in = frame_at(&g_db.A[s0], 12 + 3 * n, g_db.V[s0], 0.9f, 0.2f, 3);
+        CHECK(lipreg_push(r, &in, &out, err, sizeof err) == 0);
+        CHECK(out.source == 1 && out.k == LIPREG_NEUTRAL);
+        for (int e = 0; e < NE; e++) {
+            y[e] = (float)(k * y[e]);
+            CHECK_NEAR(out.w[e], y[e], 1e-6);
+            mx = fmax(mx, fabs(y[e]));
+        }
+    }
+    CHECK(mx > 1e-3); /* the decay did not reach 0: the check above tested something */
+    lipreg_reset(r);
+    lipreg_frame_t in = frame_at(&g_db.A[s0], 3, g_db.V[s0], 0.9f, 0.2f, 3);
+    CHECK(lipreg_push(r, &in, &out, err, sizeof err) == 0);
+    for (int e = 0; e < NE; e++)
+        CHECK(out.w[e] == 0);
+    lipreg_free(r);
+    lipreg_opts_default(&o);
+    o.checks = 0, o.cv_threshold = 0;
+    r = lipreg_new(g_db.db, base, &o, err, sizeof err);
+    CHECK(r);
+    in = (lipreg_frame_t){.silence = 1.0f, .delta = 1};
+    CHECK(lipreg_push(r, &in, &out, err, sizeof err) == 0);
+    CHECK(out.source == 1);
+    lipreg_free(r);
+    lipreg_opts_default(&o);
+    o.silence_relax_ms = -1;
+    CHECK(!lipreg_new(g_db.db, base, &o, err, sizeof err));
+    CHECK(strstr(err, "relaxation"));
+}
+
 static void blend_baseline(void)
 {
     float wa[3] = {1, 0, 0.5f}, wv[3] = {0, 1, 0.5f}, out[3];
@@ -624,6 +680,7 @@ int main(void)
     RUN(full_search_beats_the_two_trees);
     RUN(blend_baseline);
     RUN(smoothing_is_causal_exponential);
+    RUN(silence_relax_decays);
     RUN(bad_options);
     avdb_free(g_db.db);
     avdb_free(g_tiny.db);
