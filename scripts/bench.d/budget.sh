@@ -19,7 +19,7 @@ args=(--budget "$out")
 BIN=${BIN:-$root/bin} AVFACE_ROOT=$root python3 "$root/tests/badinput/badinput.py" "${args[@]}" \
     >"$out.cases" 2>"$out.summary" || true
 # the failed cases, if any, as their own lines (a budget run is also a full matrix run)
-grep '^FAIL' "$out.cases" | head -20 | python3 -c '
+{ grep '^FAIL' "$out.cases" || true; } | head -20 | python3 -c '
 import json, sys
 for l in sys.stdin:
     print(json.dumps({"name": "budget", "failed_case": l[5:].strip()[:300]}))'
