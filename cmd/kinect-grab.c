@@ -30,7 +30,10 @@ static const char usage[] =
     "                  one working when none is), then exit\n"
     "  --record DIR    also save the session as a recording directory (a new DIR; the layout\n"
     "                  --replay reads, with audio.txt keeping the chunk times) so that it\n"
-    "                  replays frame for frame; COLOR without DEPTH gets depth '-'\n"
+    "                  replays frame for frame; COLOR without DEPTH gets depth '-', a\n"
+    "                  depth camera's own frames (a Z16 node) colour '-'; images are\n"
+    "                  encoded on a thread of their own (the capture waits, and says so at\n"
+    "                  the end, only when the disk falls 64 MiB behind)\n"
     "  --duration S    live: stop after S seconds of capture time (default: until Ctrl-C or\n"
     "                  SIGTERM, which end the stream with END and exit 0)\n"
     "  --size WxH      live V4L2 size wanted (default 640x480); --fps F (default 30)\n"
@@ -225,7 +228,6 @@ typedef struct {
     int64_t t_color;
     uint8_t *rgb;
     size_t rgb_cap;
-    long skipped_depth;
 } recorder_t;
 
 static void rec_check(recorder_t *r, int rc, const char *err)
@@ -280,7 +282,20 @@ static void rec_item(recorder_t *r, const capture_item_t *it)
         memcpy(r->rgb, it->rgb, need);
         r->have_color = 1, r->t_color = it->t_us;
     } else {
-        r->skipped_depth++; /* depth without its colour frame has no video.txt line */
+        /* A depth camera's own frame (a V4L2 Z16 node: its own times and intrinsics): a
+         * depth-only line. A depth camera alone sets the recording's camera. */
+        image_intrinsics_t in = {it->width, it->height, it->fx, it->fy, it->cx, it->cy};
+        if (!r->camera_set) {
+            rec_check(r, recording_queue_camera(r->w, &in, err, sizeof err), err);
+            r->camera_set = 1, r->width = it->width, r->height = it->height;
+        } else if (it->width != r->width || it->height != r->height) {
+            cli_die(EXIT_RUNTIME, "--record %s: DEPTH frames of %dx%d beside frames of %dx%d "
+                    "(a recording holds one size: record the depth camera alone, or ask both "
+                    "for one size with --size)", r->dir, it->width, it->height, r->width,
+                    r->height);
+        }
+        rec_check(r, recording_queue_depth(r->w, it->t_us, it->depth_mm, &in, err, sizeof err),
+                  err);
     }
 }
 
@@ -303,10 +318,6 @@ static void rec_close(recorder_t *r)
                  (double)st.max_bytes / (1 << 20));
     free(r->rgb);
     r->rgb = NULL, r->rgb_cap = 0;
-    if (r->skipped_depth)
-        cli_warn("--record %s: %ld DEPTH frames without a COLOR frame of the same time were "
-                 "not recorded (a recording pairs them per video.txt line)", r->dir,
-                 r->skipped_depth);
 }
 
 static void write_item(frame_writer_t *w, const capture_item_t *it)

@@ -49,6 +49,14 @@ static int rec_video_next(void *self, capture_item_t *it, char *err, size_t errs
         return rc < 0 ? from_recording_rc(rc) : 0;
     if (s->pace)
         capture_clock_sleep_until(s->pace, s->v.t_us);
+    if (!s->v.rgb) { /* a depth camera's own frame, with its own intrinsics when recorded */
+        const image_intrinsics_t *d = &s->v.depth_intr;
+        if (d->fx > 0)
+            it->fx = d->fx, it->fy = d->fy, it->cx = d->cx, it->cy = d->cy;
+        it->kind = CAPTURE_DEPTH, it->t_us = s->v.t_us;
+        it->width = s->v.width, it->height = s->v.height, it->depth_mm = s->v.depth_mm;
+        return 1;
+    }
     it->kind = CAPTURE_COLOR, it->t_us = s->v.t_us;
     it->width = s->v.width, it->height = s->v.height, it->rgb = s->v.rgb;
     s->depth_pending = s->v.depth_mm != NULL;

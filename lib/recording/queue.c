@@ -13,13 +13,14 @@
 #include "recording/recording.h"
 #include "util/err.h"
 
-enum { OP_CAMERA, OP_VIDEO, OP_AUDIO };
+enum { OP_CAMERA, OP_VIDEO, OP_AUDIO, OP_DEPTH };
 
 typedef struct op {
     struct op *next;
     int kind;
     int64_t t_us;
-    image_intrinsics_t intr;   /* OP_CAMERA */
+    image_intrinsics_t intr;   /* OP_CAMERA, OP_DEPTH */
+    int have_intr;             /* OP_DEPTH */
     uint8_t *rgb;              /* OP_VIDEO: into data */
     uint16_t *depth_mm;        /* OP_VIDEO: into data, or NULL */
     float *x;                  /* OP_AUDIO: into data */
@@ -67,6 +68,9 @@ static void *writer(void *arg)
         if (!failed) { /* after an error the rest is only freed: the files end where it was */
             if (o->kind == OP_CAMERA)
                 rc = recording_writer_camera(q->w, &o->intr, err, sizeof err);
+            else if (o->kind == OP_DEPTH)
+                rc = recording_writer_depth(q->w, o->t_us, o->depth_mm,
+                                            o->have_intr ? &o->intr : NULL, err, sizeof err);
             else if (o->kind == OP_VIDEO)
                 rc = recording_writer_video(q->w, o->t_us, o->rgb, o->depth_mm, err,
                                             sizeof err);
@@ -197,6 +201,23 @@ int recording_queue_video(recording_queue_t *q, int64_t t_us, const uint8_t *rgb
         o->depth_mm = (uint16_t *)(void *)(o->data + depth_at);
         memcpy(o->depth_mm, depth_mm, px * sizeof *depth_mm);
     }
+    return push(q, o, err, errsz);
+}
+
+int recording_queue_depth(recording_queue_t *q, int64_t t_us, const uint16_t *depth_mm,
+                          const image_intrinsics_t *intr, char *err, size_t errsz)
+{
+    if (!q->width)
+        return err_fail(err, errsz, RECORDING_EARG, "the recording has no camera yet");
+    size_t px = (size_t)q->width * (size_t)q->height;
+    op_t *o = new_op(OP_DEPTH, px * sizeof *depth_mm, err, errsz);
+    if (!o)
+        return RECORDING_ENOMEM;
+    o->t_us = t_us;
+    if (intr)
+        o->intr = *intr, o->have_intr = 1;
+    o->depth_mm = (uint16_t *)(void *)o->data;
+    memcpy(o->depth_mm, depth_mm, px * sizeof *depth_mm);
     return push(q, o, err, errsz);
 }
 

@@ -217,6 +217,10 @@ static int read_entry(recording_t *r, char *err, size_t errsz)
                             "before the previous frame's %lld us (timestamps must not decrease)",
                             r->dir, r->line, (long long)t, (long long)r->t_prev);
         r->have_prev = 1, r->t_prev = t;
+        if (!strcmp(f[2], "-") && !strcmp(f[3], "-"))
+            return err_fail(err, errsz, RECORDING_EFORMAT, "%s/video.txt:%d: names neither a "
+                            "colour nor a depth image (one of the two may be '-')", r->dir,
+                            r->line);
         r->next.index = (long)idx, r->next.t_us = t;
         snprintf(r->next.color, sizeof r->next.color, "%s", f[2]);
         snprintf(r->next.depth, sizeof r->next.depth, "%s", f[3]);
@@ -357,7 +361,8 @@ recording_t *recording_open(const char *dir, unsigned flags, long audio_chunk, c
             if (read_entry(r, err, errsz))
                 goto fail;
             if (r->have_next &&
-                (check_image(r, r->next.color, path, sizeof path, 3, err, errsz) ||
+                ((strcmp(r->next.color, "-") &&
+                  check_image(r, r->next.color, path, sizeof path, 3, err, errsz)) ||
                  (strcmp(r->next.depth, "-") &&
                   check_image(r, r->next.depth, path, sizeof path, 2, err, errsz))))
                 goto fail;
@@ -433,19 +438,26 @@ int recording_next_video(recording_t *r, recording_video_t *v, char *err, size_t
         return 0;
     char path[PATH_MAX + 32], e[1024];
     int w, h, rc;
-    if ((rc = check_image(r, r->next.color, path, sizeof path, 3, err, errsz)))
-        return rc;
+    int with_color = strcmp(r->next.color, "-") != 0;
     free(r->rgb), r->rgb = NULL;
-    if (image_png_read_rgb(path, &w, &h, &r->rgb, e, sizeof e))
-        return err_fail(err, errsz, RECORDING_EFORMAT, "%s", e);
-    if (w != r->intr.width || h != r->intr.height)
-        return err_fail(err, errsz, RECORDING_EFORMAT, "%s decodes to %dx%d but camera.json "
-                        "says %dx%d", path, w, h, r->intr.width, r->intr.height);
+    if (with_color) {
+        if ((rc = check_image(r, r->next.color, path, sizeof path, 3, err, errsz)))
+            return rc;
+        if (image_png_read_rgb(path, &w, &h, &r->rgb, e, sizeof e))
+            return err_fail(err, errsz, RECORDING_EFORMAT, "%s", e);
+        if (w != r->intr.width || h != r->intr.height)
+            return err_fail(err, errsz, RECORDING_EFORMAT, "%s decodes to %dx%d but camera.json "
+                            "says %dx%d", path, w, h, r->intr.width, r->intr.height);
+    }
     free(r->depth), r->depth = NULL;
+    memset(&v->depth_intr, 0, sizeof v->depth_intr);
     if (strcmp(r->next.depth, "-")) {
         if ((rc = check_image(r, r->next.depth, path, sizeof path, 2, err, errsz)))
             return rc;
-        if (image_exr_read_depth_mm(path, &w, &h, &r->depth, NULL, e, sizeof e))
+        /* a depth-only entry (a depth camera's own frame) keeps that camera's intrinsics in
+         * its EXR */
+        if (image_exr_read_depth_mm(path, &w, &h, &r->depth, with_color ? NULL : &v->depth_intr,
+                                    e, sizeof e))
             return err_fail(err, errsz, RECORDING_EFORMAT, "%s", e);
         if (w != r->intr.width || h != r->intr.height)
             return err_fail(err, errsz, RECORDING_EFORMAT, "%s decodes to %dx%d but camera.json "
@@ -645,10 +657,12 @@ int recording_writer_list(recording_writer_t *w, long index, int64_t t_us, int w
                         "previous one (%lld us) or negative", index, (long long)t_us,
                         (long long)w->t_prev);
     w->have_prev = 1, w->t_prev = t_us;
-    char depth[32] = "-";
+    char color[32] = "-", depth[32] = "-";
     if (with_depth)
         snprintf(depth, sizeof depth, "depth/%06ld.exr", index);
-    fprintf(w->list, "%ld %lld color/%06ld.png %s\n", index, (long long)t_us, index, depth);
+    if (with_depth != RECORDING_DEPTH_ONLY)
+        snprintf(color, sizeof color, "color/%06ld.png", index);
+    fprintf(w->list, "%ld %lld %s %s\n", index, (long long)t_us, color, depth);
     if (fflush(w->list) || ferror(w->list))
         return err_fail(err, errsz, RECORDING_EIO, "cannot write '%s/video.txt': %s", w->dir,
                         strerror(errno));
@@ -683,6 +697,46 @@ int recording_writer_images(recording_writer_t *w, long index, const uint8_t *rg
                                  errsz))
         return RECORDING_EIO;
     return RECORDING_OK;
+}
+
+/* The EXR of a depth-only frame (its own camera's intrinsics). */
+static int write_depth_image(recording_writer_t *w, long index, const uint16_t *depth_mm,
+                             const image_intrinsics_t *intr, char *err, size_t errsz)
+{
+    char path[PATH_MAX + 32];
+    if (!w->made_depth) {
+        snprintf(path, sizeof path, "%s/depth", w->dir);
+        if (make_dir(path, err, errsz))
+            return RECORDING_EIO;
+        w->made_depth = 1;
+    }
+    snprintf(path, sizeof path, "%s/depth/%06ld.exr", w->dir, index);
+    unlink(path);
+    if (image_exr_write_depth_mm(path, w->intr.width, w->intr.height, depth_mm, intr, err,
+                                 errsz))
+        return RECORDING_EIO;
+    return RECORDING_OK;
+}
+
+int recording_writer_depth(recording_writer_t *w, int64_t t_us, const uint16_t *depth_mm,
+                           const image_intrinsics_t *intr, char *err, size_t errsz)
+{
+    if (!w->list)
+        return err_fail(err, errsz, RECORDING_EARG, "the recording has no video");
+    if (intr && (intr->width != w->intr.width || intr->height != w->intr.height))
+        return err_fail(err, errsz, RECORDING_EFORMAT, "a %dx%d depth frame in a %dx%d "
+                        "recording (camera.json): a recording holds one size; record the "
+                        "depth camera alone or set both to one size (--size)", intr->width,
+                        intr->height, w->intr.width, w->intr.height);
+    if (w->have_prev && t_us < w->t_prev)
+        return err_fail(err, errsz, RECORDING_EORDER, "depth frame at %lld us is before the "
+                        "previous frame (%lld us)", (long long)t_us, (long long)w->t_prev);
+    int rc = write_depth_image(w, w->next_index, depth_mm, intr ? intr : &w->intr, err, errsz);
+    if (!rc)
+        rc = recording_writer_list(w, w->next_index, t_us, RECORDING_DEPTH_ONLY, err, errsz);
+    if (!rc)
+        w->next_index++;
+    return rc;
 }
 
 int recording_writer_video(recording_writer_t *w, int64_t t_us, const uint8_t *rgb,

@@ -3,7 +3,9 @@
  *
  *   camera.json   one-line intrinsics (lib/image image_intrinsics_read/_write)
  *   video.txt     "index t_us color depth" per frame, '#' comments; depth may be "-" (a colour-
- *                 only camera); t_us never decreases; paths are relative, inside the directory
+ *                 only camera), or color "-" (a depth camera's own frame at its own time, e.g.
+ *                 a V4L2 Z16 node: its EXR keeps that camera's intrinsics), not both; t_us
+ *                 never decreases; paths are relative, inside the directory
  *   color/NNNNNN.png  8-bit RGB, the size camera.json states
  *   depth/NNNNNN.exr  depth in metres (lib/image), the same size
  *   audio.wav     the sound; its first sample is t = 0 unless audio.txt says otherwise
@@ -47,8 +49,11 @@ typedef struct {
     long index;
     int64_t t_us;
     int width, height;
-    const uint8_t *rgb;
+    const uint8_t *rgb;         /* NULL for a depth-only entry (colour "-") */
     const uint16_t *depth_mm;
+    /* A depth-only entry: the depth camera's intrinsics from its EXR (zeros when it has none,
+     * and for entries with a colour image, whose depth is registered to camera.json's). */
+    image_intrinsics_t depth_intr;
 } recording_video_t;
 
 /* Open recording directory dir for the streams in flags (RECORDING_VIDEO: camera.json and
@@ -121,8 +126,10 @@ int recording_writer_camera(recording_writer_t *w, const image_intrinsics_t *int
                             size_t errsz);
 
 /* Append the video.txt line of frame index at t_us naming color/NNNNNN.png and (with_depth)
- * depth/NNNNNN.exr, without writing images (avsynth lists every frame before rendering). The
- * line is flushed. RECORDING_EORDER when t_us is before the previous line's. */
+ * depth/NNNNNN.exr, without writing images (avsynth lists every frame before rendering); with
+ * with_depth = RECORDING_DEPTH_ONLY the depth image alone (colour "-"). The line is flushed.
+ * RECORDING_EORDER when t_us is before the previous line's. */
+enum { RECORDING_DEPTH_ONLY = 2 };
 int recording_writer_list(recording_writer_t *w, long index, int64_t t_us, int with_depth,
                           char *err, size_t errsz);
 /* Write the images of frame index (rgb width*height*3 from camera.json's size; depth_mm may be
@@ -133,6 +140,12 @@ int recording_writer_images(recording_writer_t *w, long index, const uint8_t *rg
  * frames), with the next index. */
 int recording_writer_video(recording_writer_t *w, int64_t t_us, const uint8_t *rgb,
                            const uint16_t *depth_mm, char *err, size_t errsz);
+/* A depth-only frame (a depth camera's own node, at its own time: colour "-" in video.txt):
+ * depth_mm of camera.json's size, its EXR keeping intr's focal length and centre (camera.json's
+ * when intr is NULL). RECORDING_EFORMAT when intr's size is not camera.json's,
+ * RECORDING_EORDER when t_us is before the previous frame's. */
+int recording_writer_depth(recording_writer_t *w, int64_t t_us, const uint16_t *depth_mm,
+                           const image_intrinsics_t *intr, char *err, size_t errsz);
 /* Append an audio chunk captured at t_us (its first sample's time): samples to audio.wav
  * (rounded to 16 bits; the header is kept current so a killed session stays readable) and its
  * audio.txt line. */
@@ -166,6 +179,9 @@ int recording_queue_video(recording_queue_t *q, int64_t t_us, const uint8_t *rgb
                           const uint16_t *depth_mm, char *err, size_t errsz);
 int recording_queue_audio(recording_queue_t *q, int64_t t_us, const float *x, size_t n,
                           char *err, size_t errsz);
+/* As recording_writer_depth, through the queue (intr is copied; NULL = camera.json's). */
+int recording_queue_depth(recording_queue_t *q, int64_t t_us, const uint16_t *depth_mm,
+                          const image_intrinsics_t *intr, char *err, size_t errsz);
 /* Write everything still queued, stop the thread and close the writer (recording_writer_close);
  * the statistics into *st when not NULL. 0 or the first error (q is freed either way). */
 int recording_queue_close(recording_queue_t *q, recording_queue_stats_t *st, char *err,

@@ -37,6 +37,27 @@ check kg_record_no_sound test ! -e "$T/cam/audio.wav" -a ! -e "$T/cam/audio.txt"
 "$K" --replay "$T/cam" >"$T/camr.frames"
 check kg_record_webcam_exactly cmp -s "$T/cam.frames" "$T/camr.frames"
 AVFACE_FAKE_DEVICES='kinect' expect_error kg_record_no_overwrite 1 "never overwritten" -- "$K" --duration 0.2 --record "$T/rec"
+# A depth camera's Z16 node, alone (depth-only lines, colour '-', its intrinsics kept in its
+# EXR) and beside a colour node and a microphone (each DEPTH paired with the COLOR of its time,
+# else a line of its own): every frame recorded, replayed byte for byte. (Before, a DEPTH
+# without a COLOR of its time was not recorded.)
+AVFACE_FAKE_DEVICES='v4l2:z16' "$K" --device /dev/video0 --size 32x24 --duration 0.3 --no-audio \
+    --record "$T/zrec" >"$T/zlive.frames"
+check kg_record_z16_alone grep -q "^0 [0-9]* - depth/000000.exr$" "$T/zrec/video.txt"
+"$K" --replay "$T/zrec" >"$T/zreplay.frames"
+check kg_record_z16_replays_exactly cmp -s "$T/zlive.frames" "$T/zreplay.frames"
+AVFACE_FAKE_DEVICES='v4l2,v4l2:z16,alsa' "$K" --device /dev/video0 --device /dev/video1 \
+    --device alsa:default --size 32x24 --duration 0.5 --record "$T/mrec" >"$T/mlive.frames"
+check kg_record_z16_beside_colour python3 -c "
+import sys
+rows = [l.split() for l in open('$T/mrec/video.txt') if l[0] != '#']
+both = sum(r[2] != '-' and r[3] != '-' for r in rows)
+colour = sum(r[2] != '-' and r[3] == '-' for r in rows)
+depth = sum(r[2] == '-' and r[3] != '-' for r in rows)
+# the fake nodes share one clock: frames of one time pair up, every one is kept
+sys.exit(not (depth + both == 15 and colour + both == 15))"
+"$K" --replay "$T/mrec" >"$T/mreplay.frames"
+check kg_record_z16_colour_replays_exactly cmp -s "$T/mlive.frames" "$T/mreplay.frames"
 
 # Pixel formats: the fake draws R = x*255/(w-1), G = y*255/(h-1), B = 8*frame; YUYV and MJPEG
 # come back close to it (chroma subsampling, JPEG); Z16 depth exactly.

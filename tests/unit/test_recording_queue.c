@@ -1,7 +1,8 @@
 /* lib/recording's writer thread (recording_queue_*): frames handed over and changed by the
  * caller at once are recorded as they were handed over, every one of them, in order, with a
  * bound so small that the caller must wait (counted); a writer error comes back from the next
- * call or from close, and what was written before it stays readable. */
+ * call or from close, and what was written before it stays readable; depth-only frames (a depth
+ * camera's own node) with their own intrinsics. */
 #include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
@@ -134,6 +135,61 @@ static void test_queue_error_comes_back(void)
     }
 }
 
+static void test_depth_only_frames(void)
+{
+    /* a colour camera and a depth camera of one size, each at its own times: the depth
+     * frames get lines of their own (colour '-') and keep their camera's intrinsics */
+    char dir[300], err[1024];
+    snprintf(dir, sizeof dir, "%s/d", tmp);
+    recording_writer_t *w = recording_writer_open(dir, NULL, 0, err, sizeof err);
+    CHECK(w);
+    recording_queue_t *q = recording_queue_new(w, 1 << 20, err, sizeof err);
+    CHECK(q);
+    image_intrinsics_t colour = {W, H, 20.0f, 20.0f, 8.0f, 6.0f};
+    image_intrinsics_t depth_cam = {W, H, 17.5f, 17.25f, 7.5f, 5.5f};
+    image_intrinsics_t other = {W + 1, H, 17.5f, 17.25f, 7.5f, 5.5f};
+    CHECK(recording_queue_camera(q, &colour, err, sizeof err) == 0);
+    uint8_t rgb[W * H * 3];
+    uint16_t depth[W * H];
+    for (int i = 0; i < W * H * 3; i++)
+        rgb[i] = pix(1, i);
+    for (int i = 0; i < W * H; i++)
+        depth[i] = mm(2, i);
+    CHECK(recording_queue_video(q, 1000, rgb, NULL, err, sizeof err) == 0);
+    CHECK(recording_queue_depth(q, 1500, depth, &depth_cam, err, sizeof err) == 0);
+    CHECK(recording_queue_depth(q, 2500, depth, NULL, err, sizeof err) == 0);
+    CHECK(recording_queue_close(q, NULL, err, sizeof err) == 0);
+    recording_t *r = recording_open(dir, RECORDING_VIDEO, 160, err, sizeof err);
+    CHECK(r);
+    recording_video_t v;
+    CHECK(recording_next_video(r, &v, err, sizeof err) == 1);
+    CHECK(v.t_us == 1000 && v.rgb && !v.depth_mm && v.rgb[7] == pix(1, 7));
+    CHECK(recording_next_video(r, &v, err, sizeof err) == 1);
+    CHECK(v.t_us == 1500 && !v.rgb && v.depth_mm && v.depth_mm[9] == mm(2, 9));
+    CHECK(v.depth_intr.fx == 17.5f && v.depth_intr.fy == 17.25f && v.depth_intr.cy == 5.5f);
+    CHECK(recording_next_video(r, &v, err, sizeof err) == 1);
+    CHECK(v.t_us == 2500 && !v.rgb && v.depth_intr.fx == 20.0f); /* camera.json's */
+    CHECK(recording_next_video(r, &v, err, sizeof err) == 0);
+    recording_close(r);
+
+    /* a depth frame of another size is refused, by the call after the writer met it */
+    snprintf(dir, sizeof dir, "%s/d2", tmp);
+    w = recording_writer_open(dir, &colour, 0, err, sizeof err);
+    CHECK(w);
+    CHECK(recording_writer_depth(w, 0, depth, &other, err, sizeof err) == RECORDING_EFORMAT);
+    CHECK(strstr(err, "one size") != NULL);
+    /* a line naming neither image */
+    recording_writer_close(w, err, sizeof err);
+    char path[400];
+    snprintf(path, sizeof path, "%s/video.txt", dir);
+    FILE *f = fopen(path, "a");
+    CHECK(f);
+    fprintf(f, "0 0 - -\n");
+    fclose(f);
+    CHECK(!recording_open(dir, RECORDING_VIDEO, 160, err, sizeof err));
+    CHECK(strstr(err, "neither a colour nor a depth image") != NULL);
+}
+
 int main(void)
 {
     make_tmp();
@@ -143,6 +199,7 @@ int main(void)
     }
     RUN(test_queue_records_everything_in_order);
     RUN(test_queue_error_comes_back);
+    RUN(test_depth_only_frames);
     char cmd[300];
     snprintf(cmd, sizeof cmd, "rm -rf '%s'", tmp);
     if (system(cmd))
