@@ -669,37 +669,7 @@ int recording_writer_list(recording_writer_t *w, long index, int64_t t_us, int w
     return RECORDING_OK;
 }
 
-int recording_writer_images(recording_writer_t *w, long index, const uint8_t *rgb,
-                            const uint16_t *depth_mm, char *err, size_t errsz)
-{
-    char path[PATH_MAX + 32];
-    if (!w->made_color) {
-        snprintf(path, sizeof path, "%s/color", w->dir);
-        if (make_dir(path, err, errsz))
-            return RECORDING_EIO;
-        w->made_color = 1;
-    }
-    snprintf(path, sizeof path, "%s/color/%06ld.png", w->dir, index);
-    unlink(path); /* a planted symlink is replaced, never written through */
-    if (image_png_write_rgb(path, w->intr.width, w->intr.height, rgb, err, errsz))
-        return RECORDING_EIO;
-    if (!depth_mm)
-        return RECORDING_OK;
-    if (!w->made_depth) {
-        snprintf(path, sizeof path, "%s/depth", w->dir);
-        if (make_dir(path, err, errsz))
-            return RECORDING_EIO;
-        w->made_depth = 1;
-    }
-    snprintf(path, sizeof path, "%s/depth/%06ld.exr", w->dir, index);
-    unlink(path);
-    if (image_exr_write_depth_mm(path, w->intr.width, w->intr.height, depth_mm, &w->intr, err,
-                                 errsz))
-        return RECORDING_EIO;
-    return RECORDING_OK;
-}
-
-/* The EXR of a depth-only frame (its own camera's intrinsics). */
+/* Frame index's depth EXR, keeping intr's focal length and centre. */
 static int write_depth_image(recording_writer_t *w, long index, const uint16_t *depth_mm,
                              const image_intrinsics_t *intr, char *err, size_t errsz)
 {
@@ -716,6 +686,25 @@ static int write_depth_image(recording_writer_t *w, long index, const uint16_t *
                                  errsz))
         return RECORDING_EIO;
     return RECORDING_OK;
+}
+
+int recording_writer_images(recording_writer_t *w, long index, const uint8_t *rgb,
+                            const uint16_t *depth_mm, char *err, size_t errsz)
+{
+    char path[PATH_MAX + 32];
+    if (!w->made_color) {
+        snprintf(path, sizeof path, "%s/color", w->dir);
+        if (make_dir(path, err, errsz))
+            return RECORDING_EIO;
+        w->made_color = 1;
+    }
+    snprintf(path, sizeof path, "%s/color/%06ld.png", w->dir, index);
+    unlink(path); /* a planted symlink is replaced, never written through */
+    if (image_png_write_rgb(path, w->intr.width, w->intr.height, rgb, err, errsz))
+        return RECORDING_EIO;
+    if (!depth_mm)
+        return RECORDING_OK;
+    return write_depth_image(w, index, depth_mm, &w->intr, err, errsz);
 }
 
 int recording_writer_depth(recording_writer_t *w, int64_t t_us, const uint16_t *depth_mm,
