@@ -46,6 +46,12 @@ static const char usage[] =
     "  --cv-recover N     c^v ramps up over N frames after a held mouth or a re-initialised\n"
     "                     pose, while the expression converges (default 20; 0 = off)\n"
     "  --depth-sigma-mm S depth noise at 1 m for c^v, growing as distance^2 (default 1.5)\n"
+    "  --cv-model FILE    the learned c^v (default $AVFACE_ROOT/data/fit-cv.txt, made by\n"
+    "                     scripts/train-cv): a logistic model on the mouth misfit (Eq. 2),\n"
+    "                     the mouth seen, the detector's mouth confidences, pose and\n"
+    "                     recovery, so that c^v is the probability that the fitted mouth is\n"
+    "                     right; 'none': Eq. 2 times the mouth seen, ramped by --cv-recover\n"
+    "  --cue-trace FILE   one line per FIT: t_us tracked c^v and the model's cues\n"
     "  --drop-input       do not pass the COLOR, DEPTH and LANDMARKS frames on\n"
     "  --stats            at the end, one line on stderr: frames, tracked, and the fit's\n"
     "                     CPU ms per frame (after the first; frame I/O excluded)\n"
@@ -62,7 +68,7 @@ static const char usage[] =
     "LANDMARKS frame at once.\n";
 
 typedef struct {
-    const char *model, *w_id, *map;
+    const char *model, *w_id, *map, *cv_model, *cue_trace;
     int no_depth, drop, iterations, stats, id_frames;
     double id_reg, exp_reg, smooth;
     fit_opts_t fit; /* the options below that go straight into the tracker's */
@@ -85,6 +91,10 @@ static options parse_cmdline(int argc, char **argv)
             exit(EXIT_OK);
         } else if (!strcmp(a, "-m") || !strcmp(a, "--model")) {
             o.model = cli_need_arg(argc, argv, &i);
+        } else if (!strcmp(a, "--cv-model")) {
+            o.cv_model = cli_need_arg(argc, argv, &i);
+        } else if (!strcmp(a, "--cue-trace")) {
+            o.cue_trace = cli_need_arg(argc, argv, &i);
         } else if (!strcmp(a, "--map")) {
             o.map = cli_need_arg(argc, argv, &i);
         } else if (!strcmp(a, "--no-depth")) {
@@ -125,7 +135,7 @@ static options parse_cmdline(int argc, char **argv)
         } else if (!strcmp(a, "--smooth")) {
             o.smooth = cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1e6);
         } else {
-            cli_bad_option(a, "-m --model --map --w-id --id-frames --iterations --id-reg --exp-reg --smooth --sym-reg --pair-reg --free-close --occ-trust --hold-decay --max-step --id-joint --cv-recover --depth-sigma-mm");
+            cli_bad_option(a, "-m --model --map --cv-model --cue-trace --w-id --id-frames --iterations --id-reg --exp-reg --smooth --sym-reg --pair-reg --free-close --occ-trust --hold-decay --max-step --id-joint --cv-recover --depth-sigma-mm");
         }
     }
     return o;
@@ -197,6 +207,127 @@ static frame_sync_t *new_sync(void)
     return sync;
 }
 
+/* The state of the loop: the session's tracker and matcher, and the run's counters. */
+typedef struct {
+    const options *o;
+    const ml_model_t *m;
+    const fit_opts_t *fo;
+    fit_tracker_t *tr;
+    frame_sync_t *sync;
+    frame_writer_t *wr;
+    FILE *cues; /* --cue-trace */
+    fit_camera_t cam;
+    uint64_t used_colour_seq; /* one FIT per COLOR/LANDMARKS pair */
+    int warned, warned_order, map_set;
+    long n_fit, n_tracked;
+    double cpu_ms;
+} loop_t;
+
+/* A session ended (schemas/README.md: the next one restarts the clock): the next starts as if
+ * alone — new tracker (identity, smoothing, hold), matcher, camera. */
+static void new_session(loop_t *L)
+{
+    frame_sync_free(L->sync);
+    L->sync = new_sync();
+    fit_tracker_free(L->tr);
+    L->tr = new_tracker(L->m, L->fo, L->o);
+    L->used_colour_seq = UINT64_MAX, L->map_set = 0;
+    memset(&L->cam, 0, sizeof L->cam);
+}
+
+/* Point set 1 needs the mesh map: loaded at the session's first such frame. */
+static void set_map(loop_t *L)
+{
+    static corr_map_t map;
+    char err[512];
+    const char *mp = L->o->map ? L->o->map : cli_root_path("data/face-mediapipe.map");
+    if (corr_load(mp, &map, err, sizeof err))
+        cli_die(EXIT_RUNTIME, "%s (point set 1 needs the map: --map FILE; make "
+                "face-mediapipe-map rebuilds it)", err);
+    if (fit_tracker_set_mesh_map(L->tr, &map, err, sizeof err))
+        cli_die(EXIT_RUNTIME, "'%s': %s", mp, err);
+    L->map_set = 1;
+}
+
+/* Write the FIT of result r at time t_us (and its cues to --cue-trace). */
+static void write_fit(loop_t *L, int64_t t_us, const fit_result_t *r, long n)
+{
+    char err[512];
+    frame_fit_t out = {0};
+    out.tracked = (uint32_t)r->tracked;
+    memcpy(out.rotation, r->rotation, sizeof out.rotation);
+    memcpy(out.translation, r->translation, sizeof out.translation);
+    out.c_visual = r->c_visual;
+    out.fit_error = r->fit_error;
+    out.n_id = ml_n_id(L->m), out.w_id = (float *)r->w_id;
+    out.n_exp = ml_n_exp(L->m), out.w_exp = (float *)r->w_exp;
+    out.n_lip = r->n_lip, out.lip = (float *)r->lip;
+    if (!fit_finite(&out))
+        cli_die(EXIT_RUNTIME, "input frame %ld: the fit gave a non-finite value (not "
+                "written); check the LANDMARKS and COLOR frames before it", n);
+    cli_check_write(L->wr, frame_fit_write(L->wr, t_us, &out, err, sizeof err), "FIT");
+    if (L->cues) {
+        fprintf(L->cues, "%lld %d %.5f", (long long)t_us, r->tracked, r->c_visual);
+        for (int k = 0; k < FIT_N_CUES; k++)
+            fprintf(L->cues, " %.5g", r->cues[k]);
+        fputc('\n', L->cues);
+    }
+}
+
+/* One LANDMARKS frame f (decoded: lm, input frame n): fit it with the COLOR (and DEPTH) of its
+ * time and write the FIT. */
+static void fit_frame(loop_t *L, const frame_t *f, const frame_landmarks_t *lm, long n)
+{
+    char err[512];
+    const frame_t *cf = frame_sync_at(L->sync, FRAME_COLOR, f->t_us, 0);
+    if (!cf || cf->t_us != f->t_us || cf->seq == L->used_colour_seq) {
+        if (!L->warned)
+            cli_warn("LANDMARKS at %lld us has no COLOR frame of its time: skipped "
+                     "(warned once)", (long long)f->t_us);
+        L->warned = 1;
+        return;
+    }
+    L->used_colour_seq = cf->seq;
+    if (lm->point_set == 1 && lm->n_points && !L->map_set)
+        set_map(L);
+    fit_landmarks_t in = {lm->point_set, lm->score, lm->n_points, lm->points, lm->confidence};
+    const frame_t *df = L->o->no_depth ? NULL : frame_sync_at(L->sync, FRAME_DEPTH, f->t_us, 0);
+    frame_depth_t depth = {0};
+    int have_depth = df && df->t_us == f->t_us;
+    if (have_depth && frame_depth_decode(df, &depth, err, sizeof err))
+        cli_die(EXIT_RUNTIME, "DEPTH frame at %lld us: %s", (long long)df->t_us, err);
+    fit_depth_t dep = {{(int)depth.width, (int)depth.height, depth.fx, depth.fy, depth.cx,
+                        depth.cy}, depth.depth_mm};
+    fit_result_t r;
+    struct timespec t0, t1;
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t0);
+    if (fit_tracker_frame(L->tr, &L->cam, &in, have_depth ? &dep : NULL, &r, err, sizeof err))
+        cli_die(EXIT_RUNTIME, "input frame %ld: %s", n, err);
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t1);
+    if (L->n_fit++)
+        L->cpu_ms += (t1.tv_sec - t0.tv_sec) * 1e3 + (t1.tv_nsec - t0.tv_nsec) / 1e6;
+    L->n_tracked += r.tracked;
+    write_fit(L, f->t_us, &r, n);
+    if (have_depth)
+        frame_depth_release(&depth);
+}
+
+/* A COLOR or DEPTH frame into the matcher (a COLOR's intrinsics c_cam become the camera's). */
+static void push_image(loop_t *L, const frame_t *f, const fit_camera_t *c_cam)
+{
+    int rc = frame_sync_push(L->sync, f);
+    if (rc == FRAME_ESCHEMA) {
+        if (!L->warned_order)
+            cli_warn("%s frame at %lld us is older than the previous one: ignored (warned once)",
+                     f->type == FRAME_COLOR ? "COLOR" : "DEPTH", (long long)f->t_us);
+        L->warned_order = 1;
+    } else if (rc) {
+        cli_die(EXIT_RUNTIME, "out of memory");
+    } else if (f->type == FRAME_COLOR) {
+        L->cam = *c_cam; /* the intrinsics of the newest COLOR, the one sync keeps */
+    }
+}
+
 int main(int argc, char **argv)
 {
     cli_init("mlfit");
@@ -209,29 +340,36 @@ int main(int argc, char **argv)
     fo.iterations = o.iterations;
     fo.id_frames = o.id_frames;
     fo.id_reg = (float)o.id_reg, fo.exp_reg = (float)o.exp_reg, fo.smooth = (float)o.smooth;
-    fit_tracker_t *tr = new_tracker(m, &fo, &o);
-
+    static fit_cv_model_t cvm;
+    if (strcmp(o.cv_model ? o.cv_model : "", "none")) {
+        const char *cp = o.cv_model ? o.cv_model : cli_root_path("data/fit-cv.txt");
+        if (fit_cv_load(cp, &cvm, err, sizeof err))
+            cli_die(EXIT_RUNTIME, "%s (--cv-model FILE, or none for Eq. 2 alone; scripts/train-cv "
+                    "rebuilds data/fit-cv.txt)", err);
+        fo.cv_model = &cvm;
+    }
+    loop_t L;
+    memset(&L, 0, sizeof L);
+    L.o = &o, L.m = m, L.fo = &fo, L.tr = new_tracker(m, &fo, &o), L.sync = new_sync();
+    L.wr = cli_writer_open(1);
+    L.used_colour_seq = UINT64_MAX;
+    if (o.cue_trace && !(L.cues = fopen(o.cue_trace, "w")))
+        cli_die(EXIT_RUNTIME, "cannot write the cue trace '%s'", o.cue_trace);
     frame_reader_t *rd = cli_reader_open(0, "stdin");
-    frame_writer_t *wr = cli_writer_open(1);
-    if (!rd || !wr)
+    if (!rd || !L.wr)
         cli_die(EXIT_RUNTIME, "out of memory");
     frame_t f;
     frame_init(&f);
-    /* The COLOR and DEPTH of a LANDMARKS frame's time, matched by lib/frame/sync. */
-    frame_sync_t *sync = new_sync();
-    int warned = 0, warned_order = 0, map_set = 0;
-    uint64_t used_colour_seq = UINT64_MAX; /* one FIT per COLOR/LANDMARKS pair */
-    fit_camera_t cam = {0};
-    long n_in = 0, n_fit = 0, n_tracked = 0;
-    double cpu_ms = 0;
+    long n_in = 0;
     while (cli_read(rd, &f)) {
         n_in++;
         int consumed = f.type == FRAME_COLOR || f.type == FRAME_DEPTH || f.type == FRAME_LANDMARKS;
         /* Every frame mlfit reads is checked before it is passed on (issue 12: a bad frame is
          * reported where it is, and never forwarded). */
         frame_landmarks_t lm;
-        fit_camera_t c_cam = cam;
-        if (f.type == FRAME_COLOR || (f.type == FRAME_DEPTH && !o.no_depth))
+        fit_camera_t c_cam = L.cam;
+        int image = f.type == FRAME_COLOR || (f.type == FRAME_DEPTH && !o.no_depth);
+        if (image)
             check_image(&f, n_in - 1, &c_cam);
         if (f.type == FRAME_LANDMARKS) {
             if (frame_landmarks_decode(&f, &lm, err, sizeof err))
@@ -240,95 +378,27 @@ int main(int argc, char **argv)
                                 lm.confidence);
         }
         if (!(consumed && o.drop))
-            cli_check_write(wr, frame_write_frame(wr, &f), "frame");
+            cli_check_write(L.wr, frame_write_frame(L.wr, &f), "frame");
         if (f.type == FRAME_END) {
-            /* A session ended (schemas/README.md: the next one restarts the clock): the next
-             * starts as if alone — new tracker (identity, smoothing, hold), matcher, camera. */
-            frame_sync_free(sync);
-            sync = new_sync();
-            fit_tracker_free(tr);
-            tr = new_tracker(m, &fo, &o);
-            used_colour_seq = UINT64_MAX, map_set = 0;
-            memset(&cam, 0, sizeof cam);
-        } else if (f.type == FRAME_COLOR || (f.type == FRAME_DEPTH && !o.no_depth)) {
-            int rc = frame_sync_push(sync, &f);
-            if (rc == FRAME_ESCHEMA) {
-                if (!warned_order)
-                    cli_warn("%s frame at %lld us is older than the previous one: ignored "
-                             "(warned once)", f.type == FRAME_COLOR ? "COLOR" : "DEPTH",
-                             (long long)f.t_us);
-                warned_order = 1;
-            } else if (rc) {
-                cli_die(EXIT_RUNTIME, "out of memory");
-            } else if (f.type == FRAME_COLOR) {
-                cam = c_cam; /* the intrinsics of the newest COLOR, the one sync keeps */
-            }
+            new_session(&L);
+        } else if (image) {
+            push_image(&L, &f, &c_cam);
         } else if (f.type == FRAME_LANDMARKS) {
-            const frame_t *cf = frame_sync_at(sync, FRAME_COLOR, f.t_us, 0);
-            if (!cf || cf->t_us != f.t_us || cf->seq == used_colour_seq) {
-                if (!warned)
-                    cli_warn("LANDMARKS at %lld us has no COLOR frame of its time: skipped "
-                             "(warned once)", (long long)f.t_us);
-                warned = 1;
-                frame_landmarks_release(&lm);
-                continue;
-            }
-            used_colour_seq = cf->seq;
-            if (lm.point_set == 1 && lm.n_points && !map_set) {
-                static corr_map_t map;
-                const char *mp = o.map ? o.map : cli_root_path("data/face-mediapipe.map");
-                if (corr_load(mp, &map, err, sizeof err))
-                    cli_die(EXIT_RUNTIME, "%s (point set 1 needs the map: --map FILE; make "
-                            "face-mediapipe-map rebuilds it)", err);
-                if (fit_tracker_set_mesh_map(tr, &map, err, sizeof err))
-                    cli_die(EXIT_RUNTIME, "'%s': %s", mp, err);
-                map_set = 1;
-            }
-            fit_landmarks_t in = {lm.point_set, lm.score, lm.n_points, lm.points, lm.confidence};
-            const frame_t *df = o.no_depth ? NULL : frame_sync_at(sync, FRAME_DEPTH, f.t_us, 0);
-            frame_depth_t depth = {0};
-            int have_depth = df && df->t_us == f.t_us;
-            if (have_depth && frame_depth_decode(df, &depth, err, sizeof err))
-                cli_die(EXIT_RUNTIME, "DEPTH frame at %lld us: %s", (long long)df->t_us, err);
-            fit_depth_t dep = {{(int)depth.width, (int)depth.height, depth.fx, depth.fy,
-                                depth.cx, depth.cy}, depth.depth_mm};
-            fit_result_t r;
-            struct timespec t0, t1;
-            clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t0);
-            if (fit_tracker_frame(tr, &cam, &in, have_depth ? &dep : NULL,
-                                  &r, err, sizeof err))
-                cli_die(EXIT_RUNTIME, "input frame %ld: %s", n_in - 1, err);
-            clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t1);
-            if (n_fit++)
-                cpu_ms += (t1.tv_sec - t0.tv_sec) * 1e3 + (t1.tv_nsec - t0.tv_nsec) / 1e6;
-            n_tracked += r.tracked;
-            frame_fit_t out = {0};
-            out.tracked = (uint32_t)r.tracked;
-            memcpy(out.rotation, r.rotation, sizeof out.rotation);
-            memcpy(out.translation, r.translation, sizeof out.translation);
-            out.c_visual = r.c_visual;
-            out.fit_error = r.fit_error;
-            out.n_id = ml_n_id(m), out.w_id = (float *)r.w_id;
-            out.n_exp = ml_n_exp(m), out.w_exp = (float *)r.w_exp;
-            out.n_lip = r.n_lip, out.lip = (float *)r.lip;
-            if (!fit_finite(&out))
-                cli_die(EXIT_RUNTIME, "input frame %ld: the fit gave a non-finite value (not "
-                        "written); check the LANDMARKS and COLOR frames before it", n_in - 1);
-            cli_check_write(wr, frame_fit_write(wr, f.t_us, &out, err, sizeof err), "FIT");
+            fit_frame(&L, &f, &lm, n_in - 1);
             frame_landmarks_release(&lm);
-            if (have_depth)
-                frame_depth_release(&depth);
         }
-        cli_flush(wr);
+        cli_flush(L.wr);
     }
-    cli_close_writer(wr);
+    cli_close_writer(L.wr);
+    if (L.cues && fclose(L.cues))
+        cli_die(EXIT_RUNTIME, "cannot write the cue trace '%s'", o.cue_trace);
     if (o.stats)
-        fprintf(stderr, "mlfit: %ld FIT frames, %ld tracked, fit %.3f ms per frame\n", n_fit,
-                n_tracked, n_fit > 1 ? cpu_ms / (double)(n_fit - 1) : 0.0);
+        fprintf(stderr, "mlfit: %ld FIT frames, %ld tracked, fit %.3f ms per frame\n", L.n_fit,
+                L.n_tracked, L.n_fit > 1 ? L.cpu_ms / (double)(L.n_fit - 1) : 0.0);
     frame_reader_close(rd);
     frame_free(&f);
-    frame_sync_free(sync);
-    fit_tracker_free(tr);
+    frame_sync_free(L.sync);
+    fit_tracker_free(L.tr);
     ml_free(m);
     return EXIT_OK;
 }

@@ -73,6 +73,44 @@ void fit_jaw_choose(const fit_camera_t *c, const float *lm_cam, const float *con
 
 /* ---- the tracker -------------------------------------------------------------------------- */
 
+/* The per-frame cues the calibrated c^v is computed from (fit_result_t.cues; mlfit
+ * --cue-trace writes them for scripts/train-cv), in this order. */
+enum {
+    FIT_CUE_EQ2,      /* Eq. 2 on the mouth residuals (visual_confidence), before the mouth
+                         seen and the recovery ramp */
+    FIT_CUE_EXCESS,   /* -log of it, capped at 10: the mouth misfit beyond the noise, in tol^2 */
+    FIT_CUE_SEEN,     /* fraction of the mouth seen (mouth_seen) */
+    FIT_CUE_LM_CONF,  /* mean detector confidence of the mouth landmarks */
+    FIT_CUE_LM_MIN,   /* smallest of them */
+    FIT_CUE_YAW,      /* |yaw| of the fitted pose / 45 deg */
+    FIT_CUE_RECOVER,  /* frames since a hold or re-initialisation / cv_recover, capped at 1 */
+    FIT_CUE_STEP,     /* sum of |change| of the mouth expression weights since the last frame */
+    FIT_CUE_FIT_ERR,  /* RMS landmark residual, cm */
+    FIT_CUE_FRONT,    /* RGB-D: fraction of the face's depth samples nearer than the model by
+                         front_cm (an occluder near the face); 0 colour-only */
+    FIT_CUE_PREV_CONF,/* the previous frame's mean mouth-landmark confidence (an occluder
+                         arriving lowers it over several frames) */
+    FIT_CUE_HELD,     /* 1 when the mouth is held */
+    FIT_N_CUES
+};
+
+/* A logistic c^v: c^v = 1 / (1 + exp(-(bias + sum_k w[k] cue_k))), one set of weights for
+ * RGB-D frames (mode 0) and one for colour-only frames (mode 1); trained by scripts/train-cv
+ * on avsynth renders with known truth (label: mouth Avd < 0.25 cm on a frame outside the
+ * occlusion windows), so c^v reads as the probability that the mouth fit is right. */
+typedef struct {
+    float bias[2];
+    float w[2][FIT_N_CUES];
+} fit_cv_model_t;
+
+/* The cue names as the model file spells them ("eq2", "excess", ...); NULL out of range. */
+const char *fit_cue_name(int k);
+
+/* Read a c^v model (data/fit-cv.txt, its header comment): lines "mode rgbd|colour",
+ * "bias B", "CUE W" (cue names of fit_cue_name), '#' comments; cues not named weigh 0. Both
+ * modes must be given. Returns 0, or FIT_EARG with err naming the file and line. */
+int fit_cv_load(const char *path, fit_cv_model_t *m, char *err, size_t errsz);
+
 typedef struct {
     int use_depth;        /* 1: lift landmarks and fit depth when a depth image is given */
     int id_frames;        /* first neutral frames whose identity estimates are averaged */
@@ -120,6 +158,8 @@ typedef struct {
                              start neutral) */
     int id_joint_keep;    /* 1: an identity frame's output expression is the joint passes'
                              (0: neutral-start fit from 0, as without passes) */
+    const fit_cv_model_t *cv_model; /* borrowed; NULL: c^v = Eq. 2 times the mouth seen with
+                             the cv_recover ramp (the form before the learned model) */
     int cv_recover;       /* c^v ramps from 0 to its value over this many frames after the
                              mouth was held or the pose re-initialised after a loss (0 = no
                              ramp): the expression is still converging then */
@@ -149,6 +189,7 @@ typedef struct {
                              neutral, not fitted */
     float mouth_seen;     /* fraction of the mouth seen (1 clear, 0 all behind an occluder) */
     float fit_error;      /* RMS landmark residual, cm */
+    float cues[FIT_N_CUES]; /* this frame's c^v cues (0 when not tracked) */
     const float *w_id;    /* ml_n_id floats; the tracker owns it, valid until the next call */
     const float *w_exp;   /* ml_n_exp floats in [0, 1] */
     const float *lip;     /* n_lip x 3: v_t, mouth vertices of w_exp on the neutral identity */

@@ -115,6 +115,7 @@ struct fit_tracker {
     int since_hold;         /* frames fitted since the mouth was last held or the pose
                                re-initialised after a loss (cv_recover) */
     float seen;             /* this frame's fraction of the mouth seen */
+    float prev_conf;        /* the last frame's mean mouth-landmark confidence (FIT_CUE_PREV_CONF) */
     float *pt_basis; /* point set 1: each point's rows of the per-frame expression basis (3 x NE),
                         the barycentric mix of its corners' rows; valid while pt_basis_ok */
     int pt_basis_ok;
@@ -148,6 +149,7 @@ void fit_opts_default(fit_opts_t *o)
     o->cv_recover = 20;
     o->id_joint = 4;
     o->id_joint_keep = 0;
+    o->cv_model = NULL;
 }
 
 /* ---- small dense algebra ------------------------------------------------------------------ */
@@ -1124,7 +1126,8 @@ static int identity_accumulate(fit_tracker_t *t)
  * an occluder in front of the mouth (several cm nearer) drives c^v to 0.
  * Colour-only there is no v_depth: the same form on the mouth landmarks' 2D residuals (cm at
  * the vertex's distance), the noise 2 (lm_sigma_px z / f)^2 per landmark, tol = cv_tol_2d_cm.
- * Either way c^v is then scaled by the fraction of the mouth seen (t->seen). */
+ * Returns that Eq. 2 value: the cue FIT_CUE_EQ2 of the learned c^v (cv_model), or, without
+ * a model, scaled by the fraction of the mouth seen (t->seen) and the recovery ramp. */
 static float visual_confidence(fit_tracker_t *t, const vset_t *s, const fit_camera_t *c,
                                const fit_landmarks_t *lm, const fit_depth_t *depth)
 {
@@ -1189,7 +1192,7 @@ static float visual_confidence(fit_tracker_t *t, const vset_t *s, const fit_came
     double excess = n ? (sum - noise) / n : 1;
     if (excess < 0)
         excess = 0;
-    return (float)(exp(-excess / (tol * tol)) * t->seen);
+    return (float)exp(-excess / (tol * tol));
 }
 
 /* The fraction of the mouth seen: of the mouth landmarks those with a confidence (the detector
@@ -1329,6 +1332,51 @@ static void mouth_hold_update(fit_tracker_t *t, vset_t *s, const fit_camera_t *c
     }
 }
 
+/* The cues of the learned c^v (fit.h FIT_CUE_*) into res->cues; eq2 is visual_confidence's
+ * value, t->seen this frame's mouth seen, t->w_prev the last frame's expression. */
+static void frame_cues(fit_tracker_t *t, const vset_t *s, const fit_camera_t *c,
+                       const fit_landmarks_t *lm, const fit_depth_t *depth, float eq2,
+                       fit_result_t *res)
+{
+    float *q = res->cues;
+    q[FIT_CUE_EQ2] = eq2;
+    q[FIT_CUE_EXCESS] = eq2 > 4.54e-5f ? -logf(eq2) : 10.0f;
+    q[FIT_CUE_SEEN] = t->seen;
+    double sc = 0, mn = 1;
+    uint32_t n = 0;
+    for (uint32_t i = 0; i < lm->n_points; i++)
+        if (landmark_mouth(t, lm, i) && landmark_inner(t, lm, i)) {
+            float v = lm->confidence[i] > 0 ? lm->confidence[i] : 0;
+            sc += v, n++;
+            mn = v < mn ? v : mn;
+        }
+    q[FIT_CUE_LM_CONF] = n ? (float)(sc / n) : 0;
+    q[FIT_CUE_LM_MIN] = n ? (float)mn : 0;
+    float fz[3] = {0, 0, 1}, rz[3];
+    quat_rotate(t->q, fz, rz);
+    q[FIT_CUE_YAW] = (float)(fabs(atan2(rz[0], rz[2])) * 180 / M_PI / 45);
+    q[FIT_CUE_RECOVER] = t->o.cv_recover <= 0 || t->since_hold >= t->o.cv_recover
+                             ? 1.0f
+                             : (float)t->since_hold / (float)t->o.cv_recover;
+    double step = 0;
+    for (uint32_t j = 0; j < t->NE; j++)
+        if (t->exp_mouth[j])
+            step += fabs(t->w_exp[j] - t->w_prev[j]);
+    q[FIT_CUE_STEP] = (float)step;
+    q[FIT_CUE_FIT_ERR] = res->fit_error;
+    uint32_t fg = 0, nd = 0;
+    for (uint32_t j = s->ds0; depth && j < s->n; j++) {
+        const float *X = s->X + 3 * j;
+        float uv[2], d;
+        if (fit_project(c, X, uv) && fit_depth_at(depth, c, uv[0], uv[1], 1, &d))
+            nd++, fg += d < -X[2] - t->o.front_cm;
+    }
+    q[FIT_CUE_FRONT] = nd ? (float)fg / (float)nd : 0;
+    q[FIT_CUE_PREV_CONF] = t->prev_conf;
+    q[FIT_CUE_HELD] = (float)t->mouth_occ;
+    t->prev_conf = q[FIT_CUE_LM_CONF];
+}
+
 /* The result of a fitted frame: RMS landmark residual, v_t, c^v (Eq. 2 with the recovery
  * ramp), the hold state; the confident expression and its running mean follow. 0 or
  * FIT_ENOMEM. */
@@ -1355,13 +1403,24 @@ static int finish_frame(fit_tracker_t *t, vset_t *s, const fit_camera_t *c,
     res->identity_fitted = identity_now;
     res->fit_error = nl ? (float)sqrt(ss / (double)nl) : 0;
     t->seen = mouth_seen(t, s, c, lm, depth);
-    res->c_visual = visual_confidence(t, s, c, lm, depth);
-    /* Leaving a hold (or a re-initialisation) the expression converges from the held one
-     * within max_step and the smoothing: not right yet, whatever the residual says
-     * (measured on the tune take: mouth Avd 0.3 cm in the 0.3 s after the hand left while
-     * the residual gave c^v 1). */
-    if (t->o.cv_recover > 0 && t->since_hold < t->o.cv_recover)
-        res->c_visual *= (float)t->since_hold / (float)t->o.cv_recover;
+    float eq2 = visual_confidence(t, s, c, lm, depth);
+    frame_cues(t, s, c, lm, depth, eq2, res);
+    if (t->o.cv_model) {
+        const fit_cv_model_t *m = t->o.cv_model;
+        int mode = depth ? 0 : 1;
+        double z = m->bias[mode];
+        for (int k = 0; k < FIT_N_CUES; k++)
+            z += (double)m->w[mode][k] * res->cues[k];
+        res->c_visual = (float)(1 / (1 + exp(-z)));
+    } else {
+        res->c_visual = eq2 * t->seen;
+        /* Leaving a hold (or a re-initialisation) the expression converges from the held one
+         * within max_step and the smoothing: not right yet, whatever the residual says
+         * (measured on the tune take: mouth Avd 0.3 cm in the 0.3 s after the hand left while
+         * the residual gave c^v 1). */
+        if (t->o.cv_recover > 0 && t->since_hold < t->o.cv_recover)
+            res->c_visual *= (float)t->since_hold / (float)t->o.cv_recover;
+    }
     res->mouth_held = t->mouth_occ;
     res->mouth_seen = t->seen;
     if (!t->mouth_occ && res->c_visual >= t->o.conf_cv) {

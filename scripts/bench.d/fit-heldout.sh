@@ -15,8 +15,13 @@
 # clear frames from covered ones and from the whole range, mouth Avd over the range and the
 # covered part with a neutral face's for comparison, the largest mean left/right lean of a mouth
 # pair (fitted minus true of X_L minus that of X_R), and the reliability curve of c^v: per bin
-# of width 0.1, [bin start, frames, fraction with Avd < 0.25 cm] (Eq. 2's meaning: c^v = the
-# probability that the mouth fit is right). Also mlfit's CPU ms per frame (--stats).
+# of width 0.1, [bin start, frames, fraction with Avd < 0.25 cm, fraction with Avd < 0.25 cm
+# outside the occlusion windows] (Eq. 2's meaning: c^v = the probability that the mouth fit is
+# right; the last is the label the learned c^v, data/fit-cv.txt, was trained on). "hidden"
+# frames: those where the RGB-D detector's depth test zeroes at least half of the 40 lip
+# points (the occluder measured over the mouth; the window also holds its approach with the
+# mouth still in view): c^v, AUC against clear frames, Avd (and a neutral face's) there, the
+# same set for both modes. Also mlfit's CPU ms per frame (--stats).
 # Targets: issue 14 (RGB-D): clear Avd <= 0.18 cm, Cor >= 0.65, c^v >= 0.7 clear and <= 0.3
 # occluded, AUC >= 0.97, covered Avd no worse than a neutral face's (<= 0.40 cm), <= 2.5 ms;
 # issue 10 (colour-only): clear Avd <= 0.20 cm, Cor >= 0.6, c^v >= 0.7 clear, <= 0.3
@@ -63,6 +68,13 @@ clear = [r for r in rows if r[TR] > 0 and r[OCC] == 0]
 occ = [r for r in rows if r[TR] > 0 and r[OCC] == 1]
 cv0, cv1 = (map(float, sys.argv[4].split(':')) if sys.argv[4] != '-' else (1e9, -1e9))
 cov = [r for r in occ if cv0 <= r[T] <= cv1]
+# hidden: frames where the RGB-D detector's depth test zeroes at least half of the 40 lip
+# points (a direct measurement of the occluder over the mouth; the window also holds its
+# approach and exit with the mouth in view)
+hid_t = set()
+if len(sys.argv) > 5 and sys.argv[5] != '-':
+    hid_t = {round(float(x), 3) for x in open(sys.argv[5]).read().split()}
+hid = [r for r in rows if r[TR] > 0 and round(r[T], 3) in hid_t]
 def auc(pos, neg):
     if not pos or not neg: return None
     s = sum(1 if p > n else 0.5 if p == n else 0 for p in pos for n in neg)
@@ -81,7 +93,8 @@ tracked = [r for r in rows if r[TR] > 0]
 rel = []
 for k in range(10):
     b = [r for r in tracked if k / 10 <= r[CV] < (k + 1) / 10 or (k == 9 and r[CV] >= 1)]
-    if b: rel.append([k / 10, len(b), round(mean([r[AVD] < .25 for r in b]), 3)])
+    if b: rel.append([k / 10, len(b), round(mean([r[AVD] < .25 for r in b]), 3),
+                      round(mean([r[AVD] < .25 and r[OCC] == 0 for r in b]), 3)])
 lean = 0
 for i, n in enumerate(names):
     if n.startswith('mouth') and n.endswith('_L') and n[:-2] + '_R' in names:
@@ -99,16 +112,34 @@ print(json.dumps({
     'c_visual_occluded': r3(mean([r[CV] for r in occ])), 'c_visual_covered': r3(mean([r[CV] for r in cov])),
     'auc_occluded': auc([r[CV] for r in clear], [r[CV] for r in occ]),
     'auc_covered': auc([r[CV] for r in clear], [r[CV] for r in cov]),
+    'frames_hidden': len(hid), 'c_visual_hidden': r3(mean([r[CV] for r in hid])),
+    'auc_hidden': auc([r[CV] for r in clear], [r[CV] for r in hid]),
+    'avd_hidden_cm': r3(mean([r[AVD] for r in hid])),
+    'avd_neutral_face_hidden_cm': r3(mean([r[AVD0] for r in hid])),
     'avd_occluded_cm': r3(mean([r[AVD] for r in occ])), 'avd_covered_cm': r3(mean([r[AVD] for r in cov])),
     'avd_neutral_face_covered_cm': r3(mean([r[AVD0] for r in cov])),
     'max_left_right_lean': r3(lean),
-    'reliability_avd_below_0.25cm': rel,
+    'reliability_avd_below_0.25cm_and_clear': rel,
     'mlfit_fit_cpu_ms_per_frame': float(sys.argv[3])}))
 PY
+}
+# hidden_times LANDMARKS OUT: the times (s) of the frames whose RGB-D landmarks have at least
+# 20 of the 40 lip points zeroed by facemark's depth test.
+hidden_times() {
+    "$B/framecat" --json --only LANDMARKS "$1" | python3 -c '
+import json, sys
+LIPS = [61, 185, 40, 39, 37, 0, 267, 269, 270, 409, 291, 375, 321, 405, 314, 17, 84, 181, 91, 146,
+        78, 191, 80, 81, 82, 13, 312, 311, 310, 415, 308, 324, 318, 402, 317, 14, 87, 178, 88, 95]
+for l in sys.stdin:
+    j = json.loads(l)
+    c = j["confidence"]
+    if len(c) == 468 and sum(c[i] == 0 for i in LIPS) >= 20:
+        print("%.4f" % (j["t_us"] / 1e6))' >"$2"
 }
 for mode in rgbd colour; do
     if [ $mode = rgbd ]; then
         "$B/kinect-grab" --replay "$rec" | "$B/facemark" >"$tmp/lm"
+        hidden_times "$tmp/lm" "$tmp/hidden"
         opt=""
     else
         "$B/kinect-grab" --replay "$tmp/take.mp4" --fov "$fov" 2>/dev/null | "$B/facemark" >"$tmp/lm"
@@ -117,26 +148,33 @@ for mode in rgbd colour; do
     "$B/mlfit" $opt --drop-input --stats <"$tmp/lm" >"$tmp/fit" 2>"$tmp/stats"
     cpu=$(sed -n 's/.*fit \([0-9.]*\) ms per frame.*/\1/p' "$tmp/stats")
     "$BD/tests/test_fit" --frames "$rec" "$tmp/fit" 4:6 >"$tmp/pf"
-    summary "$tmp/pf" "fit-heldout-640x480-$mode" "${cpu:-0}" 4.6:5.4
+    summary "$tmp/pf" "fit-heldout-640x480-$mode" "${cpu:-0}" 4.6:5.4 "$tmp/hidden"
 done
 
 # The held-out fusion takes (scripts/make-take: awb-hand, cathy-box, awb-far; identities,
 # voice and prompts never tuned on), both modes, the occlusion window from recording.txt
 # (it includes the occluder's entry and exit, when the mouth is still visible).
-takes=${AVFACE_TAKES:-build/bench/takes}
-for k in awb-hand cathy-box awb-far; do
+# TAKES="name ..." (default the three above) picks takes under TAKE_ROOT (default
+# $AVFACE_TAKES or build/bench/takes): a take that exists there is used as it is (e.g. the
+# lead's new held-out takes, alt-*), one that does not is made by scripts/make-take.
+takes=${TAKE_ROOT:-${AVFACE_TAKES:-build/bench/takes}}
+for k in ${TAKES:-awb-hand cathy-box awb-far}; do
     d=$takes/$k
-    scripts/make-take "$k" "$d" >&2 || { echo "{\"name\":\"fit-take-$k\",\"skipped\":\"make-take failed\"}"; continue; }
-    occ=$(awk '/^occlude/{printf "%s:%s", $2, $3}' "$d/recording.txt")
+    if ! { [ -s "$d/take.mp4" ] && [ -s "$d/truth.frames" ]; }; then
+        scripts/make-take "$k" "$d" >&2 || { echo "{\"name\":\"fit-take-$k\",\"skipped\":\"make-take failed\"}"; continue; }
+    fi
+    occ=$(awk '$1 == "occlude" {printf "%s%s:%s", s, $2, $3; s = ","}' "$d/recording.txt")
     for mode in rgbd colour; do
         if [ $mode = rgbd ]; then
-            "$B/kinect-grab" --replay "$d" | "$B/facemark" | "$B/mlfit" --drop-input >"$tmp/fit"
+            "$B/kinect-grab" --replay "$d" | "$B/facemark" >"$tmp/lm"
+            hidden_times "$tmp/lm" "$tmp/hidden"
+            "$B/mlfit" --drop-input <"$tmp/lm" >"$tmp/fit"
         else
             "$B/kinect-grab" --replay "$d/take.mp4" --fov "$(cat "$d/fov.txt")" 2>/dev/null |
                 "$B/facemark" | "$B/mlfit" --no-depth --drop-input >"$tmp/fit"
         fi
         "$BD/tests/test_fit" --frames "$d" "$tmp/fit" "$occ" >"$tmp/pf"
-        summary "$tmp/pf" "fit-take-$k-$mode" 0 -
+        summary "$tmp/pf" "fit-take-$k-$mode" 0 - "$tmp/hidden"
     done
 done
 
