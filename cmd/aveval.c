@@ -10,45 +10,13 @@
 #include <unistd.h>
 
 #include "common/cli.h"
+#include "common/opts.h"
 #include "common/face_model.h"
 #include "eval/eval.h"
 #include "frame_schema.h"
 #include "image/image.h"
 #include "model/model.h"
 #include "phone/phone.h"
-
-static const char usage[] =
-    "aveval: mouth accuracy of a tracked stream against ground truth (paper Sec. 6.1).\n"
-    "Usage: aveval (--truth DIR/truth.frames | --reference STREAM2) [options] < STREAM\n"
-    "  --truth FILE       avsynth's ground truth (FACE frames at 100 Hz, LABEL phones)\n"
-    "  --recording DIR    the recording.txt with the occlusion ranges (default: the truth\n"
-    "                     file's directory)\n"
-    "  --reference FILE   instead of --truth: compare with another stream (e.g. audio-only\n"
-    "                     vs visual-only on real clips without 3D truth)\n"
-    "  --type T           frames of STREAM to evaluate: face (default), mouth or fit\n"
-    "  --ref-type T       frames of the --reference stream (default: --type)\n"
-    "  -m, --model FILE   face model (default $AVFACE_ROOT/data/face.model)\n"
-    "  --yaw-deg D        extreme pose: |true head yaw| beyond D degrees (default 25)\n"
-    "  --max-gap-ms MS    a frame is evaluated when a truth/reference frame lies at most MS\n"
-    "                     at or before it (default 50)\n"
-    "  --json             one JSON object per line per segment instead of the table\n"
-    "  --csv FILE         per frame: t_us, occluded, silent, extreme, error (cm), lip opening\n"
-    "                     true and estimated (cm), true yaw (deg)\n"
-    "  --png FILE         the error over time (blue; grid every 0.1 cm, or 0.5/1 cm for\n"
-    "                     large errors), occluded spans shaded red, silent ones grey\n"
-    "  -h, --help         this text\n"
-    "Each evaluated frame at t is compared with the truth (reference) frame nearest in time at\n"
-    "or before t. Both weight vectors give the face model's mouth vertices on the neutral\n"
-    "identity (w_id = 0, no pose). Avd: mean over frames of the mean vertex distance (cm). Cor:\n"
-    "mean over the mouth vertices and axes of the Pearson correlation of the estimated and\n"
-    "true trajectories (trajectories whose true std is below 0.001 cm are skipped and counted;\n"
-    "an estimate without variance counts r = 0; no usable trajectory gives n/a / null). Lip\n"
-    "opening: the distance between the inner upper and lower lip vertices at the mouth centre\n"
-    "(the midline pair that jawOpen opens most; ICT: model vertices 5533 and 5517), its\n"
-    "Pearson r and mean absolute error. Segments: all; clear and occluded (recording.txt\n"
-    "'occlude T0 T1' lines); silent (inside a truth LABEL of the silence phone sil); extreme\n"
-    "(|true yaw| > --yaw-deg). With --reference, silent needs truth labels and is left out;\n"
-    "extreme uses the reference pose (FACE, FIT). Exit 1 when nothing could be evaluated.\n";
 
 enum { T_FACE, T_MOUTH, T_FIT };
 enum { SEG_ALL, SEG_CLEAR, SEG_OCCLUDED, SEG_SILENT, SEG_EXTREME, N_SEG };
@@ -71,46 +39,72 @@ static int parse_type(const char *opt, const char *v)
     cli_usage_error("%s wants face, mouth or fit, got '%s'", opt, v);
 }
 
+static void type_opt(void *o, const char *opt, const char *v)
+{
+    ((options *)o)->type = parse_type(opt, v);
+}
+static void ref_type_opt(void *o, const char *opt, const char *v)
+{
+    ((options *)o)->ref_type = parse_type(opt, v);
+}
+
+#define OPT(...) CLI_OPT(options, __VA_ARGS__)
+static const cli_opt_t opt_table[] = {
+    OPT("--truth", "FILE", CLI_STR, truth, 0, 0,
+        "avsynth's ground truth (FACE frames at 100 Hz, LABEL phones)"),
+    OPT("--recording", "DIR", CLI_STR, recording, 0, 0,
+        "the recording.txt with the occlusion ranges (default: the truth\n"
+        "file's directory)"),
+    OPT("--reference", "FILE", CLI_STR, reference, 0, 0,
+        "instead of --truth: compare with another stream (e.g. audio-only\n"
+        "vs visual-only on real clips without 3D truth)"),
+    CLI_OPT_CALL("--type", "T", type_opt,
+                 "frames of STREAM to evaluate: face (default), mouth or fit"),
+    CLI_OPT_CALL("--ref-type", "T", ref_type_opt,
+                 "frames of the --reference stream (default: --type)"),
+    OPT("-m, --model", "FILE", CLI_STR, model, 0, 0,
+        "face model (default $AVFACE_ROOT/data/face.model)"),
+    OPT("--yaw-deg", "D", CLI_DOUBLE, yaw_deg, 0, 180,
+        "extreme pose: |true head yaw| beyond D degrees (default 25)"),
+    OPT("--max-gap-ms", "MS", CLI_DOUBLE, max_gap_ms, 0, 1e7,
+        "a frame is evaluated when a truth/reference frame lies at most MS\n"
+        "at or before it (default 50)"),
+    OPT("--json", NULL, CLI_FLAG, json, 0, 0,
+        "one JSON object per line per segment instead of the table"),
+    OPT("--csv", "FILE", CLI_STR, csv, 0, 0,
+        "per frame: t_us, occluded, silent, extreme, error (cm), lip opening\n"
+        "true and estimated (cm), true yaw (deg)"),
+    OPT("--png", "FILE", CLI_STR, png, 0, 0,
+        "the error over time (blue; grid every 0.1 cm, or 0.5/1 cm for\n"
+        "large errors), occluded spans shaded red, silent ones grey"),
+};
+static const cli_cmd_t cmdline = {
+    "aveval: mouth accuracy of a tracked stream against ground truth (paper Sec. 6.1).\n"
+    "Usage: aveval (--truth DIR/truth.frames | --reference STREAM2) [options] < STREAM\n",
+    opt_table, CLI_NOPTS(opt_table), 21,
+    "Each evaluated frame at t is compared with the truth (reference) frame nearest in time at\n"
+    "or before t. Both weight vectors give the face model's mouth vertices on the neutral\n"
+    "identity (w_id = 0, no pose). Avd: mean over frames of the mean vertex distance (cm). Cor:\n"
+    "mean over the mouth vertices and axes of the Pearson correlation of the estimated and\n"
+    "true trajectories (trajectories whose true std is below 0.001 cm are skipped and counted;\n"
+    "an estimate without variance counts r = 0; no usable trajectory gives n/a / null). Lip\n"
+    "opening: the distance between the inner upper and lower lip vertices at the mouth centre\n"
+    "(the midline pair that jawOpen opens most; ICT: model vertices 5533 and 5517), its\n"
+    "Pearson r and mean absolute error. Segments: all; clear and occluded (recording.txt\n"
+    "'occlude T0 T1' lines); silent (inside a truth LABEL of the silence phone sil); extreme\n"
+    "(|true yaw| > --yaw-deg). With --reference, silent needs truth labels and is left out;\n"
+    "extreme uses the reference pose (FACE, FIT). Exit 1 when nothing could be evaluated.\n"};
+
 static options parse_cmdline(int argc, char **argv)
 {
     options o = {0};
     o.yaw_deg = 25;
     o.max_gap_ms = 50;
     o.ref_type = -1;
-    for (int i = 1; i < argc; i++) {
-        const char *a = argv[i];
-        if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
-            fputs(usage, stdout);
-            exit(EXIT_OK);
-        } else if (!strcmp(a, "--truth")) {
-            o.truth = cli_need_arg(argc, argv, &i);
-        } else if (!strcmp(a, "--recording")) {
-            o.recording = cli_need_arg(argc, argv, &i);
-        } else if (!strcmp(a, "--reference")) {
-            o.reference = cli_need_arg(argc, argv, &i);
-        } else if (!strcmp(a, "--type")) {
-            o.type = parse_type(a, cli_need_arg(argc, argv, &i));
-        } else if (!strcmp(a, "--ref-type")) {
-            o.ref_type = parse_type(a, cli_need_arg(argc, argv, &i));
-        } else if (!strcmp(a, "-m") || !strcmp(a, "--model")) {
-            o.model = cli_need_arg(argc, argv, &i);
-        } else if (!strcmp(a, "--yaw-deg")) {
-            o.yaw_deg = cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 180);
-        } else if (!strcmp(a, "--max-gap-ms")) {
-            o.max_gap_ms = cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1e7);
-        } else if (!strcmp(a, "--json")) {
-            o.json = 1;
-        } else if (!strcmp(a, "--csv")) {
-            o.csv = cli_need_arg(argc, argv, &i);
-        } else if (!strcmp(a, "--png")) {
-            o.png = cli_need_arg(argc, argv, &i);
-        } else if (a[0] == '-') {
-            cli_bad_option(a, "--truth --recording --reference --type --ref-type -m --model "
-                              "--yaw-deg --max-gap-ms --csv --png");
-        } else {
-            cli_usage_error("unexpected argument '%s' (the stream to evaluate comes on stdin)", a);
-        }
-    }
+    int pos[1];
+    if (cli_opts_parse(&cmdline, argc, argv, &o, pos, 1))
+        cli_usage_error("unexpected argument '%s' (the stream to evaluate comes on stdin)",
+                        argv[pos[0]]);
     if (!o.truth == !o.reference)
         cli_usage_error("give exactly one of --truth FILE and --reference FILE");
     if (o.ref_type < 0)
@@ -135,26 +129,21 @@ typedef struct {
 /* Weights and pose of a FACE / MOUTH / FIT frame; 0, or exit 1 naming where. */
 static void take(const frame_t *f, int type, uint32_t n_exp, const char *where, track_t *tr)
 {
-    char err[256];
     uint32_t n;
     const float *w, *q = NULL;
     frame_face_t fa;
     frame_mouth_t mo;
     frame_fit_t fi;
-    int rc;
     if (type == T_FACE) {
-        rc = frame_face_decode(f, &fa, err, sizeof err);
+        CLI_DECODE(face, f, &fa, where);
         n = fa.n_exp, w = fa.w_exp, q = fa.rotation;
     } else if (type == T_MOUTH) {
-        rc = frame_mouth_decode(f, &mo, err, sizeof err);
+        CLI_DECODE(mouth, f, &mo, where);
         n = mo.n_exp, w = mo.w_mouth;
     } else {
-        rc = frame_fit_decode(f, &fi, err, sizeof err);
+        CLI_DECODE(fit, f, &fi, where);
         n = fi.n_exp, w = fi.w_exp, q = fi.rotation;
     }
-    if (rc)
-        cli_die(EXIT_RUNTIME, "%s: bad %s frame at %lld us: %s", where, type_name(type),
-                (long long)f->t_us, err);
     if (n != n_exp)
         cli_die(EXIT_RUNTIME, "%s: %s frame at %lld us has %u expression weights, the face "
                 "model %u (give the model it was made with: -m)", where, type_name(type),
@@ -213,7 +202,7 @@ static void read_stream_file(const char *path, const char *what, int type, uint3
     frame_reader_t *r = cli_reader_open(fd, path);
     frame_t f;
     frame_init(&f);
-    char err[256], where[600];
+    char where[600];
     snprintf(where, sizeof where, "%s '%s'", what, path);
     const char *sil_name = phoneset_name(PHONE_SIL);
     while (cli_read(r, &f)) {
@@ -221,9 +210,7 @@ static void read_stream_file(const char *path, const char *what, int type, uint3
             take(&f, type, n_exp, where, tr);
         } else if (f.type == FRAME_LABEL && sil) {
             frame_label_t l;
-            if (frame_label_decode(&f, &l, err, sizeof err))
-                cli_die(EXIT_RUNTIME, "%s: bad LABEL frame at %lld us: %s", where,
-                        (long long)f.t_us, err);
+            CLI_DECODE(label, &f, &l, where);
             if (!strcmp(l.name, sil_name))
                 span_add(sil, f.t_us, f.t_us + (int64_t)l.duration_us);
             frame_label_release(&l);
@@ -313,100 +300,76 @@ static void write_png(const char *path, const row_t *rows, size_t n, const spans
     free(rgb), free(t), free(v), free(sp);
 }
 
-int main(int argc, char **argv)
+/* The occlusion spans of recording.txt (--recording DIR, else beside the truth file): 1 when
+ * read, 0 when there is none to read (a warning when the truth's directory lacks one). */
+static int read_occlusion_spans(const options *o, spans_t *occ)
 {
-    cli_init("aveval");
-    options o = parse_cmdline(argc, argv);
-    char err[512];
-    const char *mpath;
-    ml_model_t *m = cli_face_model(o.model, &mpath);
-    const uint32_t NE = ml_n_exp(m);
-    uint32_t n_mouth, lip_u, lip_l;
-    const uint32_t *mouth = ml_mouth_vertices(m, &n_mouth);
-    if (eval_lip_pair(m, &lip_u, &lip_l, err, sizeof err))
-        cli_die(EXIT_RUNTIME, "face model '%s': %s", mpath, err);
-    ml_subset_t *sub = ml_subset_new(m, mouth, n_mouth, NULL, err, sizeof err);
-    if (!sub)
-        cli_die(EXIT_RUNTIME, "%s", err);
-    FILE *csv = NULL;
-    if (o.csv && !(csv = fopen(o.csv, "w")))
-        cli_die(EXIT_RUNTIME, "--csv: cannot write '%s': %s", o.csv, strerror(errno));
-
-    /* Truth or reference, and the segments' time ranges. */
-    track_t ref = {0};
-    spans_t sil = {0}, occ = {0};
-    int have_sil = 0, have_occ = 0;
-    if (o.truth) {
-        read_stream_file(o.truth, "truth", T_FACE, NE, &ref, &sil);
-        have_sil = 1;
+    char rpath[4096], err[512];
+    if (o->recording) {
+        snprintf(rpath, sizeof rpath, "%s/recording.txt", o->recording);
+    } else if (o->truth) {
+        const char *slash = strrchr(o->truth, '/');
+        int len = slash ? (int)(slash - o->truth) : 1;
+        snprintf(rpath, sizeof rpath, "%.*s/recording.txt", len, slash ? o->truth : ".");
     } else {
-        read_stream_file(o.reference, "reference", o.ref_type, NE, &ref, NULL);
+        return 0;
     }
-    char rpath[4096];
-    if (o.recording) {
-        snprintf(rpath, sizeof rpath, "%s/recording.txt", o.recording);
-    } else if (o.truth) {
-        const char *slash = strrchr(o.truth, '/');
-        int len = slash ? (int)(slash - o.truth) : 1;
-        snprintf(rpath, sizeof rpath, "%.*s/recording.txt", len, slash ? o.truth : ".");
-    } else {
-        rpath[0] = 0;
+    int rc = eval_read_occlusions(rpath, &occ->t0, &occ->t1, &occ->n, err, sizeof err);
+    if (rc == EVAL_EIO && !o->recording) {
+        cli_warn("no '%s': no occluded segment (give --recording DIR)", rpath);
+        return 0;
     }
-    if (rpath[0]) {
-        int rc = eval_read_occlusions(rpath, &occ.t0, &occ.t1, &occ.n, err, sizeof err);
-        if (rc == EVAL_EIO && !o.recording)
-            cli_warn("no '%s': no occluded segment (give --recording DIR)", rpath);
-        else if (rc)
-            cli_die(EXIT_RUNTIME, "--recording: %s", err);
-        else
-            have_occ = 1;
-    }
-    int have_pose = ref.has_pose;
+    if (rc)
+        cli_die(EXIT_RUNTIME, "--recording: %s", err);
+    return 1;
+}
 
-    /* The stream. */
-    track_t est = {0};
-    frame_reader_t *rd = cli_reader_open(0, "stdin");
-    frame_t f;
-    frame_init(&f);
-    while (cli_read(rd, &f))
-        if (f.type == type_code(o.type))
-            take(&f, o.type, NE, "stdin", &est);
-    frame_free(&f);
-    frame_reader_close(rd);
-    if (!est.n)
-        cli_die(EXIT_RUNTIME, "no %s frames on stdin (--type face|mouth|fit chooses which)",
-                type_name(o.type));
+/* What the frames are compared on: the mouth vertices of the neutral identity. */
+typedef struct {
+    ml_subset_t *sub;
+    uint32_t n_mouth, lip_u, lip_l, NE;
+    const uint32_t *mouth;
+} mouth_t;
 
-    eval_acc_t *acc[N_SEG];
-    for (int s = 0; s < N_SEG; s++)
-        if (!(acc[s] = eval_acc_new(n_mouth)))
-            cli_die(EXIT_RUNTIME, "out of memory");
-    float *pe = malloc(3 * (size_t)n_mouth * sizeof *pe), *pt = malloc(3 * (size_t)n_mouth * sizeof *pt);
-    row_t *rows = malloc(est.n * sizeof *rows);
-    if (!pe || !pt || !rows)
+/* Which segments a frame belongs to, and the ranges that decide it. */
+typedef struct {
+    spans_t sil, occ;
+    int have_sil, have_occ, have_pose;
+} segments_t;
+
+/* Compare each frame of est with the ref frame at or before it (within --max-gap-ms) into
+ * rows[] and the segments' accumulators, one --csv line each; returns the rows filled. */
+static size_t compare_tracks(const options *o, const mouth_t *mo, const track_t *est,
+                             const track_t *ref, const segments_t *sg, eval_acc_t *acc[N_SEG],
+                             row_t *rows, FILE *csv, size_t *unmatched)
+{
+    const uint32_t NE = mo->NE, n_mouth = mo->n_mouth;
+    float *pe = malloc(3 * (size_t)n_mouth * sizeof *pe);
+    float *pt = malloc(3 * (size_t)n_mouth * sizeof *pt);
+    if (!pe || !pt)
         cli_die(EXIT_RUNTIME, "out of memory");
-    size_t n_rows = 0, unmatched = 0;
-    const int64_t gap = (int64_t)(o.max_gap_ms * 1000.0);
+    size_t n_rows = 0;
+    const int64_t gap = (int64_t)(o->max_gap_ms * 1000.0);
     if (csv)
         fprintf(csv, "t_us,occluded,silent,extreme,err_cm,open_true_cm,open_est_cm,yaw_deg\n");
-    for (size_t i = 0; i < est.n; i++) {
-        long k = at_or_before(&ref, est.t[i]);
-        if (k < 0 || est.t[i] - ref.t[k] > gap) {
-            unmatched++;
+    for (size_t i = 0; i < est->n; i++) {
+        long k = at_or_before(ref, est->t[i]);
+        if (k < 0 || est->t[i] - ref->t[k] > gap) {
+            ++*unmatched;
             continue;
         }
-        ml_subset_eval(sub, est.w + i * NE, pe);
-        ml_subset_eval(sub, ref.w + (size_t)k * NE, pt);
-        double oe = eval_mean_distance(pe + 3 * lip_u, pe + 3 * lip_l, 1);
-        double ot = eval_mean_distance(pt + 3 * lip_u, pt + 3 * lip_l, 1);
-        row_t r = {est.t[i], 1u << SEG_ALL, eval_mean_distance(pe, pt, n_mouth), ot, oe, NAN};
-        int occluded = have_occ && in_spans(&occ, r.t);
+        ml_subset_eval(mo->sub, est->w + i * NE, pe);
+        ml_subset_eval(mo->sub, ref->w + (size_t)k * NE, pt);
+        double oe = eval_mean_distance(pe + 3 * mo->lip_u, pe + 3 * mo->lip_l, 1);
+        double ot = eval_mean_distance(pt + 3 * mo->lip_u, pt + 3 * mo->lip_l, 1);
+        row_t r = {est->t[i], 1u << SEG_ALL, eval_mean_distance(pe, pt, n_mouth), ot, oe, NAN};
+        int occluded = sg->have_occ && in_spans(&sg->occ, r.t);
         r.flags |= 1u << (occluded ? SEG_OCCLUDED : SEG_CLEAR);
-        if (have_sil && in_spans(&sil, r.t))
+        if (sg->have_sil && in_spans(&sg->sil, r.t))
             r.flags |= 1u << SEG_SILENT;
-        if (have_pose) {
-            r.yaw = eval_yaw_deg(ref.q + (size_t)k * 4);
-            if (fabs(r.yaw) > o.yaw_deg)
+        if (sg->have_pose) {
+            r.yaw = eval_yaw_deg(ref->q + (size_t)k * 4);
+            if (fabs(r.yaw) > o->yaw_deg)
                 r.flags |= 1u << SEG_EXTREME;
         }
         for (int s = 0; s < N_SEG; s++)
@@ -418,32 +381,32 @@ int main(int argc, char **argv)
                     !!(r.flags & (1u << SEG_OCCLUDED)), !!(r.flags & (1u << SEG_SILENT)),
                     !!(r.flags & (1u << SEG_EXTREME)), r.err, ot, oe, r.yaw);
     }
-    if (csv && fclose(csv))
-        cli_die(EXIT_RUNTIME, "--csv: cannot write '%s': %s", o.csv, strerror(errno));
-    if (!n_rows)
-        cli_die(EXIT_RUNTIME, "none of the %zu %s frames has a %s frame at most %g ms before "
-                "it (same clock? --max-gap-ms)", est.n, type_name(o.type),
-                o.truth ? "truth" : "reference", o.max_gap_ms);
-    if (o.png)
-        write_png(o.png, rows, n_rows, &occ, &sil);
+    free(pe), free(pt);
+    return n_rows;
+}
 
-    const char *against = o.truth ? "truth" : "reference";
-    if (!o.json) {
+/* The table (or --json lines) of the segments there are data for. */
+static void print_results(const options *o, const mouth_t *mo, const segments_t *sg,
+                          eval_acc_t *acc[N_SEG], size_t n_est, size_t n_ref, size_t n_rows,
+                          size_t unmatched)
+{
+    const char *against = o->truth ? "truth" : "reference";
+    if (!o->json) {
         printf("aveval: %zu %s frames against %zu %s %s frames: %zu evaluated, %zu without one "
-               "within %g ms before\n", est.n, type_name(o.type), ref.n, against,
-               type_name(o.truth ? T_FACE : o.ref_type), n_rows, unmatched, o.max_gap_ms);
+               "within %g ms before\n", n_est, type_name(o->type), n_ref, against,
+               type_name(o->truth ? T_FACE : o->ref_type), n_rows, unmatched, o->max_gap_ms);
         printf("%-9s %7s %9s %7s %11s %7s %10s\n", "segment", "frames", "Avd_cm", "Cor",
                "traj_used", "open_r", "open_mae");
     }
     for (int s = 0; s < N_SEG; s++) {
-        if ((s == SEG_SILENT && !have_sil) || (s == SEG_EXTREME && !have_pose) ||
-            ((s == SEG_OCCLUDED || s == SEG_CLEAR) && !have_occ))
+        if ((s == SEG_SILENT && !sg->have_sil) || (s == SEG_EXTREME && !sg->have_pose) ||
+            ((s == SEG_OCCLUDED || s == SEG_CLEAR) && !sg->have_occ))
             continue;
         eval_result_t r;
         eval_acc_result(acc[s], &r);
-        if (o.json) {
+        if (o->json) {
             printf("{\"segment\":\"%s\",\"type\":\"%s\",\"against\":\"%s\",\"frames\":%zu,",
-                   seg_names[s], type_name(o.type), against, r.frames);
+                   seg_names[s], type_name(o->type), against, r.frames);
             json_num("avd_cm", r.avd_cm, 0);
             json_num("cor", r.cor, 0);
             printf("\"cor_trajectories\":%zu,\"cor_skipped\":%zu,", r.cor_used, r.cor_skipped);
@@ -462,17 +425,82 @@ int main(int argc, char **argv)
             printf("\n");
         }
     }
-    if (!o.json)
+    if (!o->json)
         printf("Cor over trajectories with true std >= %g cm (the others skipped); lip opening "
-               "= model vertices %u - %u.%s%s\n", EVAL_MIN_STD_CM, mouth[lip_u], mouth[lip_l],
-               have_occ ? "" : " No occlusion ranges: clear/occluded left out.",
-               have_pose ? "" : " No pose: extreme left out.");
+               "= model vertices %u - %u.%s%s\n", EVAL_MIN_STD_CM, mo->mouth[mo->lip_u],
+               mo->mouth[mo->lip_l],
+               sg->have_occ ? "" : " No occlusion ranges: clear/occluded left out.",
+               sg->have_pose ? "" : " No pose: extreme left out.");
+}
+
+int main(int argc, char **argv)
+{
+    cli_init("aveval");
+    options o = parse_cmdline(argc, argv);
+    char err[512];
+    const char *mpath;
+    ml_model_t *m = cli_face_model(o.model, &mpath);
+    mouth_t mo = {0};
+    mo.NE = ml_n_exp(m);
+    mo.mouth = ml_mouth_vertices(m, &mo.n_mouth);
+    if (eval_lip_pair(m, &mo.lip_u, &mo.lip_l, err, sizeof err))
+        cli_die(EXIT_RUNTIME, "face model '%s': %s", mpath, err);
+    if (!(mo.sub = ml_subset_new(m, mo.mouth, mo.n_mouth, NULL, err, sizeof err)))
+        cli_die(EXIT_RUNTIME, "%s", err);
+    FILE *csv = NULL;
+    if (o.csv && !(csv = fopen(o.csv, "w")))
+        cli_die(EXIT_RUNTIME, "--csv: cannot write '%s': %s", o.csv, strerror(errno));
+
+    /* Truth or reference, and the segments' time ranges. */
+    track_t ref = {0};
+    segments_t sg = {0};
+    if (o.truth) {
+        read_stream_file(o.truth, "truth", T_FACE, mo.NE, &ref, &sg.sil);
+        sg.have_sil = 1;
+    } else {
+        read_stream_file(o.reference, "reference", o.ref_type, mo.NE, &ref, NULL);
+    }
+    sg.have_occ = read_occlusion_spans(&o, &sg.occ);
+    sg.have_pose = ref.has_pose;
+
+    /* The stream. */
+    track_t est = {0};
+    frame_reader_t *rd = cli_reader_open(0, "stdin");
+    frame_t f;
+    frame_init(&f);
+    while (cli_read(rd, &f))
+        if (f.type == type_code(o.type))
+            take(&f, o.type, mo.NE, "stdin", &est);
+    frame_free(&f);
+    frame_reader_close(rd);
+    if (!est.n)
+        cli_die(EXIT_RUNTIME, "no %s frames on stdin (--type face|mouth|fit chooses which)",
+                type_name(o.type));
+
+    eval_acc_t *acc[N_SEG];
+    for (int s = 0; s < N_SEG; s++)
+        if (!(acc[s] = eval_acc_new(mo.n_mouth)))
+            cli_die(EXIT_RUNTIME, "out of memory");
+    row_t *rows = malloc(est.n * sizeof *rows);
+    if (!rows)
+        cli_die(EXIT_RUNTIME, "out of memory");
+    size_t unmatched = 0;
+    size_t n_rows = compare_tracks(&o, &mo, &est, &ref, &sg, acc, rows, csv, &unmatched);
+    if (csv && fclose(csv))
+        cli_die(EXIT_RUNTIME, "--csv: cannot write '%s': %s", o.csv, strerror(errno));
+    if (!n_rows)
+        cli_die(EXIT_RUNTIME, "none of the %zu %s frames has a %s frame at most %g ms before "
+                "it (same clock? --max-gap-ms)", est.n, type_name(o.type),
+                o.truth ? "truth" : "reference", o.max_gap_ms);
+    if (o.png)
+        write_png(o.png, rows, n_rows, &sg.occ, &sg.sil);
+    print_results(&o, &mo, &sg, acc, est.n, ref.n, n_rows, unmatched);
     for (int s = 0; s < N_SEG; s++)
         eval_acc_free(acc[s]);
-    free(pe), free(pt), free(rows);
+    free(rows);
     free(ref.t), free(ref.w), free(ref.q), free(est.t), free(est.w), free(est.q);
-    free(sil.t0), free(sil.t1), free(occ.t0), free(occ.t1);
-    ml_subset_free(sub);
+    free(sg.sil.t0), free(sg.sil.t1), free(sg.occ.t0), free(sg.occ.t1);
+    ml_subset_free(mo.sub);
     ml_free(m);
     return EXIT_OK;
 }

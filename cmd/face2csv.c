@@ -7,20 +7,32 @@
 
 #include "avatar/avatar.h"
 #include "common/cli.h"
+#include "common/opts.h"
 #include "common/face_model.h"
 #include "frame_schema.h"
 #include "model/model.h"
 
-static const char usage[] =
+typedef struct {
+    const char *model, *map;
+    int json, model_names;
+} options;
+
+#define OPT(...) CLI_OPT(options, __VA_ARGS__)
+static const cli_opt_t opt_table[] = {
+    OPT("-m, --model", "FILE", CLI_STR, model, 0, 0,
+        "face model whose expressions the FACE weights are (default\n"
+        "$AVFACE_ROOT/data/face.model)"),
+    OPT("--json", NULL, CLI_FLAG, json, 0, 0, "one JSON object per FACE frame instead of CSV"),
+    OPT("--model-names", NULL, CLI_FLAG, model_names, 0, 0,
+        "the model's own names (eyeBlink_L) instead of ARKit's (eyeBlinkLeft)"),
+    OPT("--map", "FILE", CLI_STR, map, 0, 0,
+        "rename or leave out shapes, as vmc-send --map: lines 'model_name\n"
+        "target_name' or 'model_name -'"),
+};
+static const cli_cmd_t cmdline = {
     "face2csv: write FACE frames' expression weights and head pose as CSV (or JSON lines).\n"
-    "Usage: face2csv [options] < FRAMES > TABLE\n"
-    "  -m, --model FILE   face model whose expressions the FACE weights are (default\n"
-    "                     $AVFACE_ROOT/data/face.model)\n"
-    "  --json             one JSON object per FACE frame instead of CSV\n"
-    "  --model-names      the model's own names (eyeBlink_L) instead of ARKit's (eyeBlinkLeft)\n"
-    "  --map FILE         rename or leave out shapes, as vmc-send --map: lines 'model_name\n"
-    "                     target_name' or 'model_name -'\n"
-    "  -h, --help         this text\n"
+    "Usage: face2csv [options] < FRAMES > TABLE\n",
+    opt_table, CLI_NOPTS(opt_table), 21,
     "CSV: a header t,<names...>,qw,qx,qy,qz,tx,ty,tz, then one row per FACE frame: t in seconds\n"
     "(the frame's timestamp), the weights, the rotation quaternion (model to camera) and the\n"
     "translation in cm, in the stream's own camera frame (schemas/README.md: +x right, +y up,\n"
@@ -28,35 +40,15 @@ static const char usage[] =
     "with the same keys. Names: ARKit's (the model's _L/_R as Left/Right; browInnerUp and\n"
     "cheekPuff the mean of the model's two halves; ARKit's tongueOut is not in the model, so no\n"
     "column). Other frame types are ignored. Values are printed with 7 significant digits. The\n"
-    "header comes with the first FACE frame: a stream without one gives no output.\n";
-
-typedef struct {
-    const char *model, *map;
-    int json, model_names;
-} options;
+    "header comes with the first FACE frame: a stream without one gives no output.\n"};
 
 static options parse_cmdline(int argc, char **argv)
 {
     options o = {0};
-    for (int i = 1; i < argc; i++) {
-        const char *a = argv[i];
-        if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
-            fputs(usage, stdout);
-            exit(EXIT_OK);
-        } else if (!strcmp(a, "-m") || !strcmp(a, "--model")) {
-            o.model = cli_need_arg(argc, argv, &i);
-        } else if (!strcmp(a, "--map")) {
-            o.map = cli_need_arg(argc, argv, &i);
-        } else if (!strcmp(a, "--json")) {
-            o.json = 1;
-        } else if (!strcmp(a, "--model-names")) {
-            o.model_names = 1;
-        } else if (a[0] == '-') {
-            cli_bad_option(a, "-m --model --map");
-        } else {
-            cli_usage_error("unexpected argument '%s' (face2csv reads frames on stdin)", a);
-        }
-    }
+    int pos[1];
+    if (cli_opts_parse(&cmdline, argc, argv, &o, pos, 1))
+        cli_usage_error("unexpected argument '%s' (face2csv reads frames on stdin)",
+                        argv[pos[0]]);
     return o;
 }
 
@@ -109,8 +101,7 @@ int main(int argc, char **argv)
         if (f.type != FRAME_FACE)
             continue;
         frame_face_t face;
-        if (frame_face_decode(&f, &face, err, sizeof err))
-            cli_die(EXIT_RUNTIME, "input frame %ld: bad FACE frame: %s", n_in - 1, err);
+        CLI_DECODE(face, &f, &face, "stdin");
         if (face.n_exp != n_exp) {
             uint32_t got = face.n_exp;
             frame_face_release(&face);

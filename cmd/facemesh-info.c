@@ -7,29 +7,10 @@
 #include <time.h>
 
 #include "common/cli.h"
+#include "common/opts.h"
 #include "facedet/facedet.h"
 #include "image/image.h"
 #include "image/video.h"
-
-static const char usage[] =
-    "facemesh-info: find a face in an image with MediaPipe's face detector and 468-point face\n"
-    "mesh (XNNPACK, one thread) and print the box, the scores and the time each network took.\n"
-    "Usage: facemesh-info [options] IMAGE.png\n"
-    "       facemesh-info [options] --video CLIP.mpg\n"
-    "  --out FILE.png    write the image with the box (red), detector keypoints (blue) and mesh\n"
-    "                    points (green); with --video, the last frame that had a face\n"
-    "  --video FILE      track through every frame of a video (mesh from the previous frame's\n"
-    "                    landmarks, re-detection when lost) and print the found rate and the\n"
-    "                    mean time per frame\n"
-    "  --no-track        with --video: detect afresh on every frame (the detector's own rate)\n"
-    "  --repeat N        run the networks N times on an image and report the mean time (1)\n"
-    "  --models DIR      where face_detection_short_range.tflite and face_landmark.tflite are\n"
-    "                    (default $AVFACE_MODELS or build/models; scripts/fetch-face-models)\n"
-    "  -h, --help        this text\n"
-    "Image output lines: 'image', 'face' (box x0 y0 x1 y1, width, detector score, keypoints) or\n"
-    "'face: none', 'mesh' (presence, ROI centre/size/angle, eye/nose/mouth points), 'timing'.\n"
-    "Video output: 'video', then 'frames N found N rate R detections N', 'timing' (ms a frame,\n"
-    "detector ms a run, mesh ms a frame).\n";
 
 typedef struct {
     const char *image, *video, *out, *models;
@@ -37,33 +18,43 @@ typedef struct {
     int no_track;
 } options;
 
+#define OPT(...) CLI_OPT(options, __VA_ARGS__)
+static const cli_opt_t opt_table[] = {
+    OPT("--out", "FILE.png", CLI_STR, out, 0, 0,
+        "write the image with the box (red), detector keypoints (blue) and mesh\n"
+        "points (green); with --video, the last frame that had a face"),
+    OPT("--video", "FILE", CLI_STR, video, 0, 0,
+        "track through every frame of a video (mesh from the previous frame's\n"
+        "landmarks, re-detection when lost) and print the found rate and the\n"
+        "mean time per frame"),
+    OPT("--no-track", NULL, CLI_FLAG, no_track, 0, 0,
+        "with --video: detect afresh on every frame (the detector's own rate)"),
+    OPT("--repeat", "N", CLI_INT, repeat, 1, 100000,
+        "run the networks N times on an image and report the mean time (1)"),
+    OPT("--models", "DIR", CLI_STR, models, 0, 0,
+        "where face_detection_short_range.tflite and face_landmark.tflite are\n"
+        "(default $AVFACE_MODELS or build/models; scripts/fetch-face-models)"),
+};
+static const cli_cmd_t cmdline = {
+    "facemesh-info: find a face in an image with MediaPipe's face detector and 468-point face\n"
+    "mesh (XNNPACK, one thread) and print the box, the scores and the time each network took.\n"
+    "Usage: facemesh-info [options] IMAGE.png\n"
+    "       facemesh-info [options] --video CLIP.mpg\n",
+    opt_table, CLI_NOPTS(opt_table), 20,
+    "Image output lines: 'image', 'face' (box x0 y0 x1 y1, width, detector score, keypoints) or\n"
+    "'face: none', 'mesh' (presence, ROI centre/size/angle, eye/nose/mouth points), 'timing'.\n"
+    "Video output: 'video', then 'frames N found N rate R detections N', 'timing' (ms a frame,\n"
+    "detector ms a run, mesh ms a frame).\n"};
+
 static options parse_cmdline(int argc, char **argv)
 {
     options o = {NULL, NULL, NULL, NULL, 1, 0};
-    const char *value_opts = "--out --video --repeat --models";
-    for (int i = 1; i < argc; i++) {
-        const char *a = argv[i];
-        if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
-            fputs(usage, stdout);
-            exit(EXIT_OK);
-        } else if (!strcmp(a, "--out") && i + 1 < argc) {
-            o.out = argv[++i];
-        } else if (!strcmp(a, "--video") && i + 1 < argc) {
-            o.video = argv[++i];
-        } else if (!strcmp(a, "--no-track")) {
-            o.no_track = 1;
-        } else if (!strcmp(a, "--models") && i + 1 < argc) {
-            o.models = argv[++i];
-        } else if (!strcmp(a, "--repeat") && i + 1 < argc) {
-            o.repeat = (int)cli_parse_long("--repeat", argv[++i], 1, 100000);
-        } else if (a[0] == '-' && a[1]) {
-            cli_bad_option(a, value_opts);
-        } else {
-            if (o.image)
-                cli_usage_error("one image at most, got '%s' after '%s'", a, o.image);
-            o.image = a;
-        }
-    }
+    int pos[2];
+    int n = cli_opts_parse(&cmdline, argc, argv, &o, pos, 2);
+    if (n > 1)
+        cli_usage_error("one image at most, got '%s' after '%s'", argv[pos[1]], argv[pos[0]]);
+    if (n)
+        o.image = argv[pos[0]];
     if (!o.image == !o.video)
         cli_usage_error(o.image ? "give an image or --video, not both"
                                 : "no image given (or --video CLIP)");

@@ -8,35 +8,13 @@
 #include <unistd.h>
 
 #include "common/cli.h"
+#include "common/opts.h"
 #include "frame_schema.h"
-
-static const char usage[] =
-    "framecat: show, validate or count the frames of an avface stream.\n"
-    "Usage: framecat [--json | --validate | --count] [--only T,.. | --drop T,..] [FILE|-]\n"
-    "  --json       one JSON object per frame per line (default): type, seq, t_us and the\n"
-    "               payload fields of schemas/; images summarised as {n,min,max,mean}\n"
-    "  --validate   read the whole stream; exit 1 with the reason at the first bad frame\n"
-    "               (framing, CRC, payload not matching its schema, non-finite numbers,\n"
-    "               sequence gaps, no END at the end); prints a one-line summary when good.\n"
-    "               Concatenated streams (one END per utterance or file) are valid: after an\n"
-    "               END the sequence numbers may go on or start again at 0\n"
-    "  --partial    with --validate: a stream cut between two frames (no END at the end, as a\n"
-    "               program leaves when its input stopped) is valid too; the summary says so\n"
-    "  --count      print 'TYPE count' per frame type, in type order\n"
-    "  --only T,..  keep only frames of these types (names as in --count, e.g. FACE,END);\n"
-    "               alone it writes the kept frames as a stream (renumbered), with --json\n"
-    "               or --count it shows only them\n"
-    "  --drop T,..  the same, keeping every type but these\n"
-    "  -h, --help   this text\n"
-    "Reads stdin when FILE is absent or '-'. Streams: output follows input frame by frame.\n"
-    "Input that ends without END (upstream stopped?) is shown or counted up to where it\n"
-    "stops, then reported: exit 1.\n";
 
 typedef enum { MODE_JSON, MODE_VALIDATE, MODE_COUNT, MODE_FRAMES } mode_t_;
 
 typedef struct {
-    mode_t_ mode;
-    int mode_set;
+    int mode; /* mode_t_ */
     const char *path;
     int partial;         /* --partial */
     int filter;          /* --only / --drop given */
@@ -67,39 +45,56 @@ static void parse_type_list(options *o, const char *opt, const char *list, int o
         cli_usage_error("%s needs a comma-separated list of frame types", opt);
 }
 
+static void only_opt(void *o, const char *opt, const char *val) { parse_type_list(o, opt, val, 1); }
+static void drop_opt(void *o, const char *opt, const char *val) { parse_type_list(o, opt, val, 0); }
+
+#define OPT(...) CLI_OPT(options, __VA_ARGS__)
+static const cli_opt_t opt_table[] = {
+    OPT("--json", NULL, CLI_SET, mode, MODE_JSON, 0,
+        "one JSON object per frame per line (default): type, seq, t_us and the\n"
+        "payload fields of schemas/; images summarised as {n,min,max,mean}"),
+    OPT("--validate", NULL, CLI_SET, mode, MODE_VALIDATE, 0,
+        "read the whole stream; exit 1 with the reason at the first bad frame\n"
+        "(framing, CRC, payload not matching its schema, non-finite numbers,\n"
+        "sequence gaps, no END at the end); prints a one-line summary when good.\n"
+        "Concatenated streams (one END per utterance or file) are valid: after an\n"
+        "END the sequence numbers may go on or start again at 0"),
+    OPT("--partial", NULL, CLI_FLAG, partial, 0, 0,
+        "with --validate: a stream cut between two frames (no END at the end, as a\n"
+        "program leaves when its input stopped) is valid too; the summary says so"),
+    OPT("--count", NULL, CLI_SET, mode, MODE_COUNT, 0,
+        "print 'TYPE count' per frame type, in type order"),
+    CLI_OPT_CALL("--only", "T,..", only_opt,
+                 "keep only frames of these types (names as in --count, e.g. FACE,END);\n"
+                 "alone it writes the kept frames as a stream (renumbered), with --json\n"
+                 "or --count it shows only them"),
+    CLI_OPT_CALL("--drop", "T,..", drop_opt, "the same, keeping every type but these"),
+};
+static const cli_cmd_t cmdline = {
+    "framecat: show, validate or count the frames of an avface stream.\n"
+    "Usage: framecat [--json | --validate | --count] [--only T,.. | --drop T,..] [FILE|-]\n",
+    opt_table, CLI_NOPTS(opt_table), 15,
+    "Reads stdin when FILE is absent or '-'. Streams: output follows input frame by frame.\n"
+    "Input that ends without END (upstream stopped?) is shown or counted up to where it\n"
+    "stops, then reported: exit 1.\n"};
+
 static options parse_cmdline(int argc, char **argv)
 {
     static options o;
     o.mode = MODE_JSON, o.path = "-";
-    int npaths = 0;
-    for (int i = 1; i < argc; i++) {
-        const char *a = argv[i];
-        if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
-            fputs(usage, stdout);
-            exit(EXIT_OK);
-        } else if (!strcmp(a, "--json")) {
-            o.mode = MODE_JSON, o.mode_set = 1;
-        } else if (!strcmp(a, "--validate")) {
-            o.mode = MODE_VALIDATE, o.mode_set = 1;
-        } else if (!strcmp(a, "--count")) {
-            o.mode = MODE_COUNT, o.mode_set = 1;
-        } else if (!strcmp(a, "--partial")) {
-            o.partial = 1;
-        } else if (!strcmp(a, "--only") || !strcmp(a, "--drop")) {
-            parse_type_list(&o, a, cli_need_arg(argc, argv, &i), !strcmp(a, "--only"));
-        } else if (a[0] == '-' && a[1]) {
-            cli_usage_error("unknown option '%s'", a);
-        } else {
-            if (npaths++)
-                cli_usage_error("one input at most, got '%s' after '%s'", a, o.path);
-            o.path = a;
-        }
-    }
+    int pos[2];
+    int n = cli_opts_parse(&cmdline, argc, argv, &o, pos, 2);
+    if (n > 1)
+        cli_usage_error("one input at most, got '%s' after '%s'", argv[pos[1]], argv[pos[0]]);
+    if (n)
+        o.path = argv[pos[0]];
+    int mode_set = cli_opts_given(&cmdline, "--json") || cli_opts_given(&cmdline, "--validate") ||
+                   cli_opts_given(&cmdline, "--count");
     if (o.filter && o.mode == MODE_VALIDATE)
         cli_usage_error("--validate checks the whole stream: it does not take --only / --drop");
     if (o.partial && o.mode != MODE_VALIDATE)
         cli_usage_error("--partial goes with --validate");
-    if (o.filter && !o.mode_set)
+    if (o.filter && !mode_set)
         o.mode = MODE_FRAMES;
     return o;
 }

@@ -5,66 +5,53 @@
 #include <unistd.h>
 
 #include "common/cli.h"
+#include "common/opts.h"
 #include "model/model.h"
 
-static const char usage[] =
-    "mlbuild: build the avface face model file (schemas/facemodel.md) from meshes.\n"
-    "Usage: mlbuild (--ict DIR | --facewarehouse DIR) -o FILE [options]\n"
-    "  --ict DIR            ICT FaceKit layout: generic_neutral_mesh, identityNNN and one mesh\n"
-    "                       per vertex_indices.json \"expressions\" name (.obj or .obj.gz);\n"
-    "                       additive model, cropped to face, head/neck, mouth socket, eye\n"
-    "                       sockets, gums/tongue, teeth, eyeballs\n"
-    "  --id-modes N         ICT: identity modes kept, the first N (default 50; 0 = all)\n"
-    "  --facewarehouse DIR  FaceWarehouse layout: DIR/NAME[/Blendshape]/shape_0.obj ...\n"
-    "                       shape_K.obj per identity; Tucker/HOSVD core (Cao et al. 2014)\n"
-    "  --id-rank R          FaceWarehouse: identity rank kept (default all; the paper: 50)\n"
-    "  --exp-rank E         FaceWarehouse: expression rank kept (default all; the paper: 25)\n"
-    "  --landmarks FILE     FaceWarehouse: 68 0-based landmark vertex indices (iBUG order);\n"
-    "                       without it the model has no landmarks, lip vertices or mouth region\n"
-    "  --scale S            multiply input coordinates by S to get centimetres (default 1)\n"
-    "  -o, --output FILE    model file to write (replaced atomically)\n"
-    "  -q, --quiet          no progress on stderr\n"
-    "  -h, --help           this text\n"
-    "The default model: mlbuild --ict ../shared/ict-face-model -o data/face.model\n";
-
 typedef struct {
-    const char *ict, *fw, *out, *landmarks;
-    long id_modes, id_rank, exp_rank;
-    double scale;
+    const char *ict, *fw, *out;
     int quiet;
+    ml_build_opts_t bo; /* the builder's options, parsed straight into */
 } options;
 
 
+#define OPT(...) CLI_OPT(options, __VA_ARGS__)
+static const cli_opt_t opt_table[] = {
+    OPT("--ict", "DIR", CLI_STR, ict, 0, 0,
+        "ICT FaceKit layout: generic_neutral_mesh, identityNNN and one mesh\n"
+        "per vertex_indices.json \"expressions\" name (.obj or .obj.gz);\n"
+        "additive model, cropped to face, head/neck, mouth socket, eye\n"
+        "sockets, gums/tongue, teeth, eyeballs"),
+    OPT("--id-modes", "N", CLI_UINT, bo.id_modes, 0, 1024,
+        "ICT: identity modes kept, the first N (default 50; 0 = all)"),
+    OPT("--facewarehouse", "DIR", CLI_STR, fw, 0, 0,
+        "FaceWarehouse layout: DIR/NAME[/Blendshape]/shape_0.obj ...\n"
+        "shape_K.obj per identity; Tucker/HOSVD core (Cao et al. 2014)"),
+    OPT("--id-rank", "R", CLI_UINT, bo.id_rank, 1, 1024,
+        "FaceWarehouse: identity rank kept (default all; the paper: 50)"),
+    OPT("--exp-rank", "E", CLI_UINT, bo.exp_rank, 1, 1025,
+        "FaceWarehouse: expression rank kept (default all; the paper: 25)"),
+    OPT("--landmarks", "FILE", CLI_STR, bo.landmarks_path, 0, 0,
+        "FaceWarehouse: 68 0-based landmark vertex indices (iBUG order);\n"
+        "without it the model has no landmarks, lip vertices or mouth region"),
+    OPT("--scale", "S", CLI_FLOAT, bo.scale, 1e-6, 1e6,
+        "multiply input coordinates by S to get centimetres (default 1)"),
+    OPT("-o, --output", "FILE", CLI_STR, out, 0, 0, "model file to write (replaced atomically)"),
+    OPT("-q, --quiet", NULL, CLI_FLAG, quiet, 0, 0, "no progress on stderr"),
+};
+static const cli_cmd_t cmdline = {
+    "mlbuild: build the avface face model file (schemas/facemodel.md) from meshes.\n"
+    "Usage: mlbuild (--ict DIR | --facewarehouse DIR) -o FILE [options]\n",
+    opt_table, CLI_NOPTS(opt_table), 23,
+    "The default model: mlbuild --ict ../shared/ict-face-model -o data/face.model\n"};
+
 static options parse_cmdline(int argc, char **argv)
 {
-    options o = {NULL, NULL, NULL, NULL, 50, 0, 0, 1.0, 0};
-    for (int i = 1; i < argc; i++) {
-        const char *a = argv[i];
-        if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
-            fputs(usage, stdout);
-            exit(EXIT_OK);
-        } else if (!strcmp(a, "--ict")) {
-            o.ict = cli_need_arg(argc, argv, &i);
-        } else if (!strcmp(a, "--facewarehouse")) {
-            o.fw = cli_need_arg(argc, argv, &i);
-        } else if (!strcmp(a, "-o") || !strcmp(a, "--output")) {
-            o.out = cli_need_arg(argc, argv, &i);
-        } else if (!strcmp(a, "--id-modes")) {
-            o.id_modes = cli_parse_long(a, cli_need_arg(argc, argv, &i), 0, 1024);
-        } else if (!strcmp(a, "--id-rank")) {
-            o.id_rank = cli_parse_long(a, cli_need_arg(argc, argv, &i), 1, 1024);
-        } else if (!strcmp(a, "--exp-rank")) {
-            o.exp_rank = cli_parse_long(a, cli_need_arg(argc, argv, &i), 1, 1025);
-        } else if (!strcmp(a, "--landmarks")) {
-            o.landmarks = cli_need_arg(argc, argv, &i);
-        } else if (!strcmp(a, "--scale")) {
-            o.scale = cli_parse_double(a, cli_need_arg(argc, argv, &i), 1e-6, 1e6);
-        } else if (!strcmp(a, "-q") || !strcmp(a, "--quiet")) {
-            o.quiet = 1;
-        } else {
-            cli_usage_error("unknown option '%s'", a);
-        }
-    }
+    options o = {NULL, NULL, NULL, 0, {0}};
+    ml_build_opts_default(&o.bo);
+    int pos[1];
+    if (cli_opts_parse(&cmdline, argc, argv, &o, pos, 1))
+        cli_usage_error("unknown option '%s'", argv[pos[0]]);
     if (!o.ict == !o.fw)
         cli_usage_error("give exactly one of --ict DIR or --facewarehouse DIR");
     if (!o.out)
@@ -86,13 +73,7 @@ int main(int argc, char **argv)
 {
     cli_init("mlbuild");
     options o = parse_cmdline(argc, argv);
-    ml_build_opts_t bo;
-    ml_build_opts_default(&bo);
-    bo.id_modes = (unsigned)o.id_modes;
-    bo.id_rank = (unsigned)o.id_rank;
-    bo.exp_rank = (unsigned)o.exp_rank;
-    bo.scale = (float)o.scale;
-    bo.landmarks_path = o.landmarks;
+    ml_build_opts_t bo = o.bo;
     if (!o.quiet)
         bo.progress = show_progress;
     ml_spec_t spec;

@@ -9,6 +9,7 @@
 
 #include "actor/appearance.h"
 #include "common/cli.h"
+#include "common/opts.h"
 #include "common/face_model.h"
 #include "correspond/build.h"
 #include "correspond/correspond.h"
@@ -19,22 +20,51 @@
 #include "util/quat.h"
 #include "util/rng.h"
 
-static const char usage[] =
+typedef struct {
+    const char *out, *model, *models, *png_dir;
+    int identities, quiet, width, height;
+    long seed;
+    double distance;
+} options;
+
+static void size_opt(void *opts, const char *opt, const char *v)
+{
+    (void)opt;
+    options *o = opts;
+    int w, h;
+    char tail;
+    if (sscanf(v, "%dx%d%c", &w, &h, &tail) != 2 || w < 64 || h < 64 || w > 4096 || h > 4096)
+        cli_usage_error("--size '%s': want WxH, each 64..4096 (e.g. 640x480)", v);
+    o->width = w, o->height = h;
+}
+
+#define OPT(...) CLI_OPT(options, __VA_ARGS__)
+static const cli_opt_t opt_table[] = {
+    OPT("-o, --out", "FILE", CLI_STR, out, 0, 0,
+        "the map to write (schemas/facemodel-mediapipe.md), e.g.\n"
+        "data/face-mediapipe.map"),
+    OPT("-m, --model", "FILE", CLI_STR, model, 0, 0,
+        "face model (default $AVFACE_ROOT/data/face.model)"),
+    OPT("--models", "DIR", CLI_STR, models, 0, 0,
+        "face_detection_short_range.tflite and face_landmark.tflite\n"
+        "(default $AVFACE_MODELS or build/models; scripts/fetch-face-models)"),
+    OPT("--identities", "N", CLI_INT, identities, 1, 100,
+        "identities rendered: the mean one and N-1 seeded ones (default 4)"),
+    OPT("--seed", "S", CLI_LONG, seed, 0, (double)(1L << 40),
+        "seed of those identities (default 1; weights ~ N(0, 0.7^2))"),
+    OPT("--distance", "CM", CLI_DOUBLE, distance, 20, 300,
+        "head distance from the camera (default 55)"),
+    CLI_OPT_CALL("--size", "WxH", size_opt,
+                 "image size (default 640x480; Kinect v1 intrinsics scaled)"),
+    OPT("--png-dir", "DIR", CLI_STR, png_dir, 0, 0,
+        "also write each render with the detected points (green) and the\n"
+        "mapped points reprojected (red) as DIR/NNN.png"),
+    OPT("-q, --quiet", NULL, CLI_FLAG, quiet, 0, 0, "no summary on stderr"),
+};
+static const cli_cmd_t cmdline = {
     "mlcorrespond: map MediaPipe's 468 face-mesh points onto the face model via its renders.\n"
-    "Usage: mlcorrespond [options] -o FILE.map\n"
-    "  -o, --out FILE      the map to write (schemas/facemodel-mediapipe.md), e.g.\n"
-    "                      data/face-mediapipe.map\n"
-    "  -m, --model FILE    face model (default $AVFACE_ROOT/data/face.model)\n"
-    "  --models DIR        face_detection_short_range.tflite and face_landmark.tflite\n"
-    "                      (default $AVFACE_MODELS or build/models; scripts/fetch-face-models)\n"
-    "  --identities N      identities rendered: the mean one and N-1 seeded ones (default 4)\n"
-    "  --seed S            seed of those identities (default 1; weights ~ N(0, 0.7^2))\n"
-    "  --distance CM       head distance from the camera (default 55)\n"
-    "  --size WxH          image size (default 640x480; Kinect v1 intrinsics scaled)\n"
-    "  --png-dir DIR       also write each render with the detected points (green) and the\n"
-    "                      mapped points reprojected (red) as DIR/NNN.png\n"
-    "  -q, --quiet         no summary on stderr\n"
-    "  -h, --help          this text\n"
+    "Usage: mlcorrespond [options] -o FILE.map\n",
+    opt_table, CLI_NOPTS(opt_table), 22,
     "Views: every identity x {neutral, jawOpen 0.3, mouthSmile 0.4} x {frontal, yaw +-20,\n"
     "pitch +-10 degrees}. A point is lifted through the rendered depth onto the model's face\n"
     "region in a view unless it falls on the background, a depth edge or a grazing surface, or\n"
@@ -43,14 +73,7 @@ static const char usage[] =
     "of the lifts) that reprojects best onto the detections. The summary (stderr) gives the\n"
     "views used, the per-point spread and the reprojection error (px) against the detector.\n"
     "Deterministic: the same model and detector give the same file. Exit 0, 1 on a data error\n"
-    "(model or detector missing, face not found in most renders), 2 on a usage error.\n";
-
-typedef struct {
-    const char *out, *model, *models, *png_dir;
-    int identities, quiet, width, height;
-    long seed;
-    double distance;
-} options;
+    "(model or detector missing, face not found in most renders), 2 on a usage error.\n"};
 
 static options parse_cmdline(int argc, char **argv)
 {
@@ -60,45 +83,9 @@ static options parse_cmdline(int argc, char **argv)
     o.distance = 55;
     o.width = 640;
     o.height = 480;
-    const char *value_opts = "-o --out -m --model --models --identities --seed --distance --size "
-                             "--png-dir";
-    for (int i = 1; i < argc; i++) {
-        const char *a = argv[i];
-        const char *v = i + 1 < argc ? argv[i + 1] : NULL;
-#define OPT(name) (!strcmp(a, name) && v && ++i)
-        if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
-            fputs(usage, stdout);
-            exit(EXIT_OK);
-        } else if (!strcmp(a, "-q") || !strcmp(a, "--quiet")) {
-            o.quiet = 1;
-        } else if (OPT("-o") || OPT("--out")) {
-            o.out = v;
-        } else if (OPT("-m") || OPT("--model")) {
-            o.model = v;
-        } else if (OPT("--models")) {
-            o.models = v;
-        } else if (OPT("--png-dir")) {
-            o.png_dir = v;
-        } else if (OPT("--identities")) {
-            o.identities = (int)cli_parse_long(a, v, 1, 100);
-        } else if (OPT("--seed")) {
-            o.seed = cli_parse_long(a, v, 0, 1L << 40);
-        } else if (OPT("--distance")) {
-            o.distance = cli_parse_double(a, v, 20, 300);
-        } else if (OPT("--size")) {
-            int w, h;
-            char tail;
-            if (sscanf(v, "%dx%d%c", &w, &h, &tail) != 2 || w < 64 || h < 64 || w > 4096 ||
-                h > 4096)
-                cli_usage_error("--size '%s': want WxH, each 64..4096 (e.g. 640x480)", v);
-            o.width = w, o.height = h;
-        } else if (a[0] == '-') {
-            cli_bad_option(a, value_opts);
-        } else {
-            cli_usage_error("unexpected argument '%s' (the map goes to -o FILE)", a);
-        }
-#undef OPT
-    }
+    int pos[1];
+    if (cli_opts_parse(&cmdline, argc, argv, &o, pos, 1))
+        cli_usage_error("unexpected argument '%s' (the map goes to -o FILE)", argv[pos[0]]);
     if (!o.out)
         cli_usage_error("no output given (-o data/face-mediapipe.map)");
     if (!o.models) {
@@ -147,6 +134,361 @@ static void dot(uint8_t *rgb, int w, int h, float x, float y, uint8_t r, uint8_t
     p[0] = r, p[1] = g, p[2] = b;
 }
 
+/* Everything the stages share: the model and its face region, the detector, the renderer, and
+ * per view the posed mesh, its depth and the detection; per point the lifts (surface points on
+ * a view's mesh, carried to the mean neutral mesh). */
+typedef struct {
+    const options *o;
+    ml_model_t *m;
+    const char *mpath;
+    facedet_t *fd;
+    uint32_t NV, NI, NE, NT, NL;
+    const uint32_t *tri, *lm;
+    uint8_t *in_face, *mat;
+    corr_face_tris_t ft;
+    float *canon, *verts, *neutral, *w_exp, *w_ids;
+    render_camera_t cam;
+    corr_camera_t ccam;
+    render_t *r;
+    render_background_t bg;
+    size_t npx;
+    float *depth;
+    uint8_t *rgb;
+    int n_expr, n_pose, n_views, found_views;
+    corr_view_t *views;
+    float *view_verts, *det_xy;
+    uint16_t *view_depth;
+    corr_lift_t *samples;
+    int *n_samples;
+    long skipped[CORR_SKIP_KINDS];
+    /* point statistics for the summary */
+    float *spreads, *errs_in, *errs_vis;
+    size_t n_in, n_vis;
+    int min_views;
+} job_t;
+
+/* Model, detector, renderer, the identities' weights and the per-view buffers. */
+static void job_open(job_t *j, const options *o)
+{
+    char err[1024];
+    j->o = o;
+    j->m = cli_face_model(o->model, &j->mpath);
+    char det[2048], mesh_path[2048];
+    snprintf(det, sizeof det, "%s/face_detection_short_range.tflite", o->models);
+    snprintf(mesh_path, sizeof mesh_path, "%s/face_landmark.tflite", o->models);
+    if (facedet_open(det, mesh_path, &j->fd, err, sizeof err))
+        cli_die(EXIT_RUNTIME, "%s (--models DIR; scripts/fetch-face-models fetches them)", err);
+    ml_model_t *m = j->m;
+    j->NV = ml_n_vertices(m), j->NI = ml_n_id(m), j->NE = ml_n_exp(m);
+    j->tri = ml_triangles(m, &j->NT);
+    j->lm = ml_landmarks(m, &j->NL);
+    int face_r = ml_region_index(m, "face");
+    if (face_r < 0)
+        cli_die(EXIT_RUNTIME, "the model '%s' has no 'face' region to map onto", j->mpath);
+    if (j->NL != CORR_N_IBUG)
+        cli_die(EXIT_RUNTIME, "the model '%s' has %u landmarks, not the %d iBUG ones", j->mpath,
+                j->NL, CORR_N_IBUG);
+    const uint32_t NV = j->NV, NI = j->NI;
+    j->in_face = xmalloc(NV);
+    ml_region_mask(m, (uint32_t)face_r, j->in_face);
+    if (corr_face_tris_init(&j->ft, j->tri, j->NT, j->in_face))
+        cli_die(EXIT_RUNTIME, "out of memory");
+    j->canon = xmalloc(3 * sizeof(float) * NV), j->verts = xmalloc(3 * sizeof(float) * NV);
+    j->neutral = xmalloc(3 * sizeof(float) * NV);
+    j->w_exp = xmalloc((j->NE + 1) * sizeof(float));
+    j->w_ids = xmalloc((size_t)o->identities * (NI + 1) * sizeof(float));
+    j->mat = xmalloc(NV);
+    if (ml_eval(m, NULL, NULL, j->canon))
+        cli_die(EXIT_RUNTIME, "out of memory evaluating the model");
+    rng_t rng;
+    rng_seed(&rng, (uint64_t)o->seed * 104729u + 3);
+    for (int i = 0; i < o->identities; i++)
+        for (uint32_t k = 0; k < NI; k++)
+            j->w_ids[(size_t)i * NI + k] = i == 0 ? 0 : (float)(0.7 * rng_normal(&rng));
+    j->cam = render_camera_kinect(o->width, o->height);
+    j->ccam = (corr_camera_t){j->cam.fx, j->cam.fy, j->cam.cx, j->cam.cy};
+    if (!(j->r = render_create(&j->cam, err, sizeof err)))
+        cli_die(EXIT_RUNTIME, "%s", err);
+    j->bg = render_background_default();
+    j->npx = (size_t)o->width * (size_t)o->height;
+    j->depth = xmalloc(j->npx * sizeof *j->depth);
+    j->rgb = xmalloc(3 * j->npx);
+    j->n_expr = 3, j->n_pose = (int)(sizeof pose_table / sizeof pose_table[0]);
+    j->n_views = o->identities * j->n_expr * j->n_pose;
+    const size_t nv = (size_t)j->n_views;
+    j->views = xmalloc(nv * sizeof *j->views);
+    j->view_verts = xmalloc(nv * 3 * NV * sizeof(float));
+    j->view_depth = xmalloc(nv * j->npx * sizeof(uint16_t));
+    j->det_xy = xmalloc(nv * CORR_N_POINTS * 2 * sizeof(float));
+    j->samples = xmalloc(nv * CORR_N_POINTS * sizeof *j->samples);
+    j->n_samples = calloc(CORR_N_POINTS, sizeof(int));
+    if (!j->n_samples)
+        cli_die(EXIT_RUNTIME, "out of memory");
+    j->spreads = xmalloc(CORR_N_POINTS * sizeof(float));
+    j->errs_in = xmalloc(nv * CORR_N_POINTS * sizeof(float));
+    j->errs_vis = xmalloc(nv * CORR_N_POINTS * sizeof(float));
+}
+
+static void job_close(job_t *j)
+{
+    facedet_close(j->fd);
+    render_destroy(j->r);
+    ml_free(j->m);
+    corr_face_tris_free(&j->ft);
+    free(j->in_face), free(j->canon), free(j->verts), free(j->neutral);
+    free(j->w_exp), free(j->w_ids), free(j->mat), free(j->depth), free(j->rgb), free(j->views);
+    free(j->det_xy), free(j->view_verts), free(j->view_depth), free(j->samples);
+    free(j->n_samples), free(j->spreads), free(j->errs_in), free(j->errs_vis);
+}
+
+/* Render view v_i (the mesh in j->verts at the view's pose), detect the face as facemark does
+ * while tracking, and lift each detected point through the depth (counting the skips). */
+static void detect_and_lift(job_t *j, int v_i, int id, int e)
+{
+    const options *o = j->o;
+    const uint32_t NV = j->NV;
+    char err[1024];
+    corr_view_t *vw = &j->views[v_i];
+    memcpy(j->view_verts + (size_t)v_i * 3 * NV, j->verts, 3 * NV * sizeof(float));
+    render_pose_t pose;
+    memcpy(pose.rotation, vw->q, sizeof vw->q);
+    memcpy(pose.translation, vw->t, sizeof vw->t);
+    render_clear(j->r, &j->bg);
+    render_mesh_t rm = {(int)NV, j->verts, (int)j->NT, (const int32_t *)j->tri, NULL, NULL,
+                        j->mat, NULL, RENDER_MAT_SKIN, 0};
+    if (render_draw_mesh(j->r, &rm, &pose, err, sizeof err))
+        cli_die(EXIT_RUNTIME, "%s", err);
+    memcpy(j->rgb, render_rgb(j->r), 3 * j->npx);
+    render_depth_cm(j->r, j->depth);
+    render_depth_mm(j->r, j->view_depth + (size_t)v_i * j->npx);
+    /* Detect, then run the mesh once more from its own ROI, as facemark does while
+     * tracking: these are the points a tracked face gets. */
+    facedet_track_t tr;
+    facedet_result_t res;
+    facedet_track_reset(&tr);
+    int f = facedet_track(j->fd, &tr, j->rgb, o->width, o->height, &res, err, sizeof err);
+    if (f == 1)
+        f = facedet_track(j->fd, &tr, j->rgb, o->width, o->height, &res, err, sizeof err);
+    if (f < 0)
+        cli_die(EXIT_RUNTIME, "view %d: %s", v_i, err);
+    if (f != 1) {
+        cli_warn("view %d (identity %d, %s, yaw %g pitch %g): no face found", v_i, id,
+                 expr_label[e], (double)vw->yaw, (double)vw->pitch);
+        return;
+    }
+    vw->found = 1;
+    j->found_views++;
+    for (int k = 0; k < CORR_N_POINTS; k++) {
+        float *xy = j->det_xy + ((size_t)v_i * CORR_N_POINTS + k) * 2;
+        xy[0] = res.mesh.pts[k][0], xy[1] = res.mesh.pts[k][1];
+        corr_lift_t *s = &j->samples[(size_t)k * j->n_views + (size_t)j->n_samples[k]];
+        int why = corr_lift(xy, j->depth, o->width, o->height, (float)o->distance + 25, &j->ccam,
+                            vw, &j->ft, j->tri, j->verts, j->canon, s);
+        if (why != CORR_LIFTED) {
+            j->skipped[why]++;
+            continue;
+        }
+        s->view = v_i;
+        j->n_samples[k]++;
+    }
+}
+
+/* Every identity x expression x pose: render, detect, lift. */
+static void render_views(job_t *j)
+{
+    const uint32_t NV = j->NV, NI = j->NI;
+    int v_i = 0;
+    for (int id = 0; id < j->o->identities; id++) {
+        const float *w_id = j->w_ids + (size_t)id * NI;
+        if (ml_eval(j->m, w_id, NULL, j->neutral))
+            cli_die(EXIT_RUNTIME, "out of memory evaluating the model");
+        if (actor_vertex_materials(j->m, j->neutral, j->mat))
+            cli_die(EXIT_RUNTIME, "the model '%s' has no landmarks to place lips and brows",
+                    j->mpath);
+        /* Turn the head about the centre of its face region. */
+        float pivot[3] = {0, 0, 0};
+        uint32_t nf = 0;
+        for (uint32_t k = 0; k < NV; k++)
+            if (j->in_face[k]) {
+                for (int d = 0; d < 3; d++)
+                    pivot[d] += j->neutral[3 * k + d];
+                nf++;
+            }
+        for (int d = 0; d < 3; d++)
+            pivot[d] /= (float)nf;
+        for (int e = 0; e < j->n_expr; e++) {
+            set_expression(j->m, e, j->w_exp);
+            if (ml_eval(j->m, w_id, j->w_exp, j->verts))
+                cli_die(EXIT_RUNTIME, "out of memory evaluating the model");
+            corr_face_tris_update(&j->ft, j->tri, j->verts);
+            for (int p = 0; p < j->n_pose; p++, v_i++) {
+                corr_view_t *vw = &j->views[v_i];
+                vw->identity = id, vw->expression = e, vw->found = 0;
+                vw->yaw = pose_table[p][0], vw->pitch = pose_table[p][1];
+                corr_head_pose(pivot, vw->yaw, vw->pitch, 0, (float)j->o->distance, vw->q, vw->t);
+                detect_and_lift(j, v_i, id, e);
+            }
+        }
+    }
+    if (j->found_views < j->n_views / 2)
+        cli_die(EXIT_RUNTIME, "the detector found the face in only %d of %d renders: the renders "
+                "are not face-like enough for this model", j->found_views, j->n_views);
+}
+
+/* Point k's reprojection errors: in the views that lifted it (into errs_in), and in every view
+ * where the mapped point is visible (errs_vis; the detector may slide a point there, e.g.
+ * along the silhouette); returns their 90th percentile over the visible views. */
+static float reprojection(job_t *j, int k, const corr_lift_t *best, const corr_lift_t *s, int n,
+                          const corr_point_t *cp, float *tmp)
+{
+    const uint32_t NV = j->NV;
+    const render_camera_t *cam = &j->cam;
+    for (int v = 0; v < n; v++)
+        j->errs_in[j->n_in++] =
+            corr_reproj_error(best, &j->views[s[v].view],
+                              j->view_verts + (size_t)s[v].view * 3 * NV, j->tri, &j->ccam,
+                              j->det_xy + ((size_t)s[v].view * CORR_N_POINTS + k) * 2, NULL);
+    const uint32_t *tv = j->tri + 3 * (size_t)cp->triangle;
+    int nk = 0;
+    for (int vi = 0; vi < j->n_views; vi++) {
+        if (!j->views[vi].found)
+            continue;
+        float w;
+        const float *vv = j->view_verts + (size_t)vi * 3 * NV;
+        float e = corr_reproj_error(best, &j->views[vi], vv, j->tri, &j->ccam,
+                                    j->det_xy + ((size_t)vi * CORR_N_POINTS + k) * 2, &w);
+        float uv[2], pp[3];
+        for (int d = 0; d < 3; d++)
+            pp[d] = cp->bary[0] * vv[3 * tv[0] + d] + cp->bary[1] * vv[3 * tv[1] + d] +
+                    cp->bary[2] * vv[3 * tv[2] + d];
+        corr_project(j->views[vi].q, j->views[vi].t, cam->fx, cam->fy, cam->cx, cam->cy, pp, uv);
+        int i = (int)floorf(uv[1]), jj = (int)floorf(uv[0]);
+        if (i < 0 || jj < 0 || i >= j->o->height || jj >= j->o->width)
+            continue;
+        uint16_t dmm = j->view_depth[(size_t)vi * j->npx + (size_t)i * j->o->width + jj];
+        if (!dmm || fabsf(dmm / 10.0f - w) > 0.5f)
+            continue;
+        j->errs_vis[j->n_vis++] = e;
+        tmp[nk++] = e;
+    }
+    return nk ? corr_quantile(tmp, (size_t)nk, 0.9) : 0;
+}
+
+/* Each point's entry from its lifts (corr_choose_point), then the iBUG-68 assignment. */
+static void choose_points(job_t *j, corr_map_t *map)
+{
+    map->model_vertices = j->NV;
+    map->model_triangles = j->NT;
+    map->topology_crc = corr_topology_crc(j->tri, j->NT);
+    corr_face_tris_update(&j->ft, j->tri, j->canon);
+    float *tmp = xmalloc((size_t)(j->n_views + 1) * sizeof(float));
+    int unseen = 0;
+    j->min_views = j->n_views;
+    for (int k = 0; k < CORR_N_POINTS; k++) {
+        int n = j->n_samples[k];
+        if (n == 0) {
+            unseen++;
+            continue;
+        }
+        const corr_lift_t *s = j->samples + (size_t)k * j->n_views;
+        corr_lift_t best;
+        if (corr_choose_point(s, n, j->views, j->view_verts, j->NV, j->tri, &j->ccam,
+                              j->det_xy + (size_t)k * 2, CORR_N_POINTS * 2, &j->ft, j->canon,
+                              &best))
+            cli_die(EXIT_RUNTIME, "out of memory");
+        corr_point_t *cp = &map->point[k];
+        corr_point_fill(cp, &best, s, n, j->canon, j->in_face, j->NV, j->tri);
+        j->spreads[k] = cp->spread_cm;
+        j->min_views = n < j->min_views ? n : j->min_views;
+        cp->err_px = reprojection(j, k, &best, s, n, cp, tmp);
+    }
+    free(tmp);
+    if (unseen)
+        cli_die(EXIT_RUNTIME, "%d of the %d points were never lifted onto the face in %d views "
+                "(more poses or identities may help)", unseen, CORR_N_POINTS, j->found_views);
+
+    /* iBUG-68: each landmark vertex gets its own mapped point (corr_assign_ibug). */
+    float *mapped = xmalloc(CORR_N_POINTS * 3 * sizeof(float));
+    float *mapped_open = xmalloc(CORR_N_POINTS * 3 * sizeof(float));
+    corr_eval(map, j->canon, j->tri, mapped);
+    set_expression(j->m, 1, j->w_exp);
+    if (ml_eval(j->m, NULL, j->w_exp, j->verts))
+        cli_die(EXIT_RUNTIME, "out of memory evaluating the model");
+    corr_eval(map, j->verts, j->tri, mapped_open);
+    if (corr_assign_ibug(map, j->lm, mapped, j->canon, mapped_open, j->verts))
+        cli_die(EXIT_RUNTIME, "cannot assign the iBUG landmarks: the mapped points are not finite");
+    free(mapped_open);
+    free(mapped);
+}
+
+/* --png-dir: each render with the detected points (green) and the mapped ones (red). */
+static void write_view_pngs(job_t *j, const corr_map_t *map)
+{
+    const options *o = j->o;
+    const uint32_t NV = j->NV;
+    const render_camera_t *cam = &j->cam;
+    char err[1024];
+    float *pts = xmalloc(CORR_N_POINTS * 3 * sizeof(float));
+    for (int vi = 0; vi < j->n_views; vi++) {
+        const corr_view_t *vw = &j->views[vi];
+        const float *vv = j->view_verts + (size_t)vi * 3 * NV;
+        if (ml_eval(j->m, j->w_ids + (size_t)vw->identity * j->NI, NULL, j->neutral) ||
+            actor_vertex_materials(j->m, j->neutral, j->mat))
+            cli_die(EXIT_RUNTIME, "cannot derive the materials");
+        render_pose_t pose = {{vw->q[0], vw->q[1], vw->q[2], vw->q[3]},
+                              {vw->t[0], vw->t[1], vw->t[2]}};
+        render_clear(j->r, &j->bg);
+        render_mesh_t rm = {(int)NV, vv, (int)j->NT, (const int32_t *)j->tri, NULL, NULL, j->mat,
+                            NULL, RENDER_MAT_SKIN, 0};
+        if (render_draw_mesh(j->r, &rm, &pose, err, sizeof err))
+            cli_die(EXIT_RUNTIME, "%s", err);
+        memcpy(j->rgb, render_rgb(j->r), 3 * j->npx);
+        corr_eval(map, vv, j->tri, pts);
+        const float *dxy = j->det_xy + (size_t)vi * CORR_N_POINTS * 2;
+        for (int k = 0; k < CORR_N_POINTS; k++) {
+            float uv[2];
+            corr_project(vw->q, vw->t, cam->fx, cam->fy, cam->cx, cam->cy, pts + 3 * k, uv);
+            if (vw->found)
+                dot(j->rgb, o->width, o->height, dxy[2 * k], dxy[2 * k + 1], 0, 255, 0);
+            dot(j->rgb, o->width, o->height, uv[0], uv[1], 255, 0, 0);
+        }
+        char path[4096];
+        snprintf(path, sizeof path, "%s/%03d.png", o->png_dir, vi);
+        if (image_png_write_rgb(path, o->width, o->height, j->rgb, err, sizeof err))
+            cli_die(EXIT_RUNTIME, "%s", err);
+    }
+    free(pts);
+}
+
+static void print_summary(const job_t *j, const corr_map_t *map)
+{
+    float sp50 = corr_quantile(j->spreads, CORR_N_POINTS, 0.5);
+    float sp90 = corr_quantile(j->spreads, CORR_N_POINTS, 0.9);
+    float spmax = j->spreads[CORR_N_POINTS - 1];
+    float ib_max = 0;
+    for (int l = 0; l < CORR_N_IBUG; l++)
+        ib_max = map->ibug_dist_cm[l] > ib_max ? map->ibug_dist_cm[l] : ib_max;
+    fprintf(stderr, "mlcorrespond: views %d, face found in %d; points 468, views per point "
+            "min %d\n", j->n_views, j->found_views, j->min_views);
+    fprintf(stderr, "mlcorrespond: lifts skipped: %ld outside image, %ld background, %ld depth "
+            "edge, %ld grazing, %ld off the face region\n", j->skipped[CORR_SKIP_OUTSIDE],
+            j->skipped[CORR_SKIP_BACKGROUND], j->skipped[CORR_SKIP_EDGE],
+            j->skipped[CORR_SKIP_GRAZING], j->skipped[CORR_SKIP_FAR]);
+    fprintf(stderr, "mlcorrespond: spread (cm, per point): median %.3f, p90 %.3f, max %.3f\n",
+            (double)sp50, (double)sp90, (double)spmax);
+    fprintf(stderr, "mlcorrespond: reprojection (px) in the views that lifted each point "
+            "(%zu): median %.2f, p90 %.2f\n", j->n_in,
+            (double)corr_quantile(j->errs_in, j->n_in, 0.5),
+            (double)corr_quantile(j->errs_in, j->n_in, 0.9));
+    fprintf(stderr, "mlcorrespond: reprojection (px) wherever the mapped point is visible "
+            "(%zu): median %.2f, p90 %.2f\n", j->n_vis,
+            (double)corr_quantile(j->errs_vis, j->n_vis, 0.5),
+            (double)corr_quantile(j->errs_vis, j->n_vis, 0.9));
+    fprintf(stderr, "mlcorrespond: iBUG-68 from mapped points: max distance %.3f cm\n",
+            (double)ib_max);
+    fprintf(stderr, "mlcorrespond: wrote %s\n", j->o->out);
+}
+
 int main(int argc, char **argv)
 {
     cli_init("mlcorrespond");
@@ -158,283 +500,17 @@ int main(int argc, char **argv)
             cli_die(EXIT_RUNTIME, "--png-dir '%s' is not a directory (create it first)",
                     o.png_dir);
     }
-    const char *mpath;
-    ml_model_t *m = cli_face_model(o.model, &mpath);
-    char det[2048], mesh_path[2048];
-    snprintf(det, sizeof det, "%s/face_detection_short_range.tflite", o.models);
-    snprintf(mesh_path, sizeof mesh_path, "%s/face_landmark.tflite", o.models);
-    facedet_t *fd;
-    if (facedet_open(det, mesh_path, &fd, err, sizeof err))
-        cli_die(EXIT_RUNTIME, "%s (--models DIR; scripts/fetch-face-models fetches them)", err);
-
-    uint32_t NV = ml_n_vertices(m), NI = ml_n_id(m), NE = ml_n_exp(m), NT, NL;
-    const uint32_t *tri = ml_triangles(m, &NT);
-    const uint32_t *lm = ml_landmarks(m, &NL);
-    int face_r = ml_region_index(m, "face");
-    if (face_r < 0)
-        cli_die(EXIT_RUNTIME, "the model '%s' has no 'face' region to map onto", mpath);
-    if (NL != CORR_N_IBUG)
-        cli_die(EXIT_RUNTIME, "the model '%s' has %u landmarks, not the %d iBUG ones", mpath, NL,
-                CORR_N_IBUG);
-    uint8_t *in_face = xmalloc(NV);
-    ml_region_mask(m, (uint32_t)face_r, in_face);
-    corr_face_tris_t ft;
-    if (corr_face_tris_init(&ft, tri, NT, in_face))
-        cli_die(EXIT_RUNTIME, "out of memory");
-
-    float *canon = xmalloc(3 * sizeof(float) * NV), *verts = xmalloc(3 * sizeof(float) * NV);
-    float *neutral = xmalloc(3 * sizeof(float) * NV), *w_exp = xmalloc((NE + 1) * sizeof(float));
-    float *w_ids = xmalloc((size_t)o.identities * (NI + 1) * sizeof(float));
-    uint8_t *mat = xmalloc(NV);
-    if (ml_eval(m, NULL, NULL, canon))
-        cli_die(EXIT_RUNTIME, "out of memory evaluating the model");
-    rng_t rng;
-    rng_seed(&rng, (uint64_t)o.seed * 104729u + 3);
-    for (int i = 0; i < o.identities; i++)
-        for (uint32_t k = 0; k < NI; k++)
-            w_ids[(size_t)i * NI + k] = i == 0 ? 0 : (float)(0.7 * rng_normal(&rng));
-
-    render_camera_t cam = render_camera_kinect(o.width, o.height);
-    const corr_camera_t ccam = {cam.fx, cam.fy, cam.cx, cam.cy};
-    render_t *r = render_create(&cam, err, sizeof err);
-    if (!r)
-        cli_die(EXIT_RUNTIME, "%s", err);
-    render_background_t bg = render_background_default();
-    size_t npx = (size_t)o.width * (size_t)o.height;
-    float *depth = xmalloc(npx * sizeof *depth);
-    uint8_t *rgb = xmalloc(3 * npx);
-
-    int n_expr = 3, n_pose = (int)(sizeof pose_table / sizeof pose_table[0]);
-    int n_views = o.identities * n_expr * n_pose;
-    corr_view_t *views = xmalloc((size_t)n_views * sizeof *views);
-    /* Per view: the posed mesh (model coordinates), its depth, and the detection; per point
-     * the lifts (surface point on the view's mesh, carried to the mean neutral mesh). */
-    float *view_verts = xmalloc((size_t)n_views * 3 * NV * sizeof(float));
-    uint16_t *view_depth = xmalloc((size_t)n_views * npx * sizeof(uint16_t));
-    float *det_xy = xmalloc((size_t)n_views * CORR_N_POINTS * 2 * sizeof(float));
-    corr_lift_t *samples = xmalloc((size_t)n_views * CORR_N_POINTS * sizeof *samples);
-    int *n_samples = calloc(CORR_N_POINTS, sizeof(int));
-    if (!n_samples)
-        cli_die(EXIT_RUNTIME, "out of memory");
-    int found_views = 0;
-    long skipped[CORR_SKIP_KINDS] = {0};
-    int v_i = 0;
-    for (int id = 0; id < o.identities; id++) {
-        const float *w_id = w_ids + (size_t)id * NI;
-        if (ml_eval(m, w_id, NULL, neutral))
-            cli_die(EXIT_RUNTIME, "out of memory evaluating the model");
-        if (actor_vertex_materials(m, neutral, mat))
-            cli_die(EXIT_RUNTIME, "the model '%s' has no landmarks to place lips and brows", mpath);
-        /* Turn the head about the centre of its face region. */
-        float pivot[3] = {0, 0, 0};
-        uint32_t nf = 0;
-        for (uint32_t k = 0; k < NV; k++)
-            if (in_face[k]) {
-                for (int d = 0; d < 3; d++)
-                    pivot[d] += neutral[3 * k + d];
-                nf++;
-            }
-        for (int d = 0; d < 3; d++)
-            pivot[d] /= (float)nf;
-        for (int e = 0; e < n_expr; e++) {
-            set_expression(m, e, w_exp);
-            if (ml_eval(m, w_id, w_exp, verts))
-                cli_die(EXIT_RUNTIME, "out of memory evaluating the model");
-            corr_face_tris_update(&ft, tri, verts);
-            for (int p = 0; p < n_pose; p++, v_i++) {
-                corr_view_t *vw = &views[v_i];
-                vw->identity = id, vw->expression = e, vw->found = 0;
-                vw->yaw = pose_table[p][0], vw->pitch = pose_table[p][1];
-                memcpy(view_verts + (size_t)v_i * 3 * NV, verts, 3 * NV * sizeof(float));
-                render_pose_t pose;
-                corr_head_pose(pivot, vw->yaw, vw->pitch, 0, (float)o.distance, vw->q, vw->t);
-                memcpy(pose.rotation, vw->q, sizeof vw->q);
-                memcpy(pose.translation, vw->t, sizeof vw->t);
-                render_clear(r, &bg);
-                render_mesh_t rm = {(int)NV, verts, (int)NT, (const int32_t *)tri, NULL, NULL,
-                                    mat, NULL, RENDER_MAT_SKIN, 0};
-                if (render_draw_mesh(r, &rm, &pose, err, sizeof err))
-                    cli_die(EXIT_RUNTIME, "%s", err);
-                memcpy(rgb, render_rgb(r), 3 * npx);
-                render_depth_cm(r, depth);
-                render_depth_mm(r, view_depth + (size_t)v_i * npx);
-                /* Detect, then run the mesh once more from its own ROI, as facemark does while
-                 * tracking: these are the points a tracked face gets. */
-                facedet_track_t tr;
-                facedet_result_t res;
-                facedet_track_reset(&tr);
-                int f = facedet_track(fd, &tr, rgb, o.width, o.height, &res, err, sizeof err);
-                if (f == 1)
-                    f = facedet_track(fd, &tr, rgb, o.width, o.height, &res, err, sizeof err);
-                if (f < 0)
-                    cli_die(EXIT_RUNTIME, "view %d: %s", v_i, err);
-                if (f != 1) {
-                    cli_warn("view %d (identity %d, %s, yaw %g pitch %g): no face found", v_i,
-                             id, expr_label[e], (double)vw->yaw, (double)vw->pitch);
-                    continue;
-                }
-                vw->found = 1;
-                found_views++;
-                for (int k = 0; k < CORR_N_POINTS; k++) {
-                    float *xy = det_xy + ((size_t)v_i * CORR_N_POINTS + k) * 2;
-                    xy[0] = res.mesh.pts[k][0], xy[1] = res.mesh.pts[k][1];
-                    corr_lift_t *s = &samples[(size_t)k * n_views + (size_t)n_samples[k]];
-                    int why = corr_lift(xy, depth, o.width, o.height, (float)o.distance + 25,
-                                        &ccam, vw, &ft, tri, verts, canon, s);
-                    if (why != CORR_LIFTED) {
-                        skipped[why]++;
-                        continue;
-                    }
-                    s->view = v_i;
-                    n_samples[k]++;
-                }
-            }
-        }
-    }
-    if (found_views < n_views / 2)
-        cli_die(EXIT_RUNTIME, "the detector found the face in only %d of %d renders: the renders "
-                "are not face-like enough for this model", found_views, n_views);
-
+    static job_t j;
+    job_open(&j, &o);
+    render_views(&j);
     static corr_map_t map;
-    map.model_vertices = NV;
-    map.model_triangles = NT;
-    map.topology_crc = corr_topology_crc(tri, NT);
-    corr_face_tris_update(&ft, tri, canon);
-    float *tmp = xmalloc((size_t)(n_views + 1) * sizeof(float));
-    float *spreads = xmalloc(CORR_N_POINTS * sizeof(float));
-    float *errs_in = xmalloc((size_t)n_views * CORR_N_POINTS * sizeof(float));
-    float *errs_vis = xmalloc((size_t)n_views * CORR_N_POINTS * sizeof(float));
-    size_t n_in = 0, n_vis = 0;
-    int min_views = n_views, unseen = 0;
-    for (int k = 0; k < CORR_N_POINTS; k++) {
-        int n = n_samples[k];
-        if (n == 0) {
-            unseen++;
-            continue;
-        }
-        const corr_lift_t *s = samples + (size_t)k * n_views;
-        corr_lift_t best;
-        if (corr_choose_point(s, n, views, view_verts, NV, tri, &ccam,
-                              det_xy + (size_t)k * 2, CORR_N_POINTS * 2, &ft, canon, &best))
-            cli_die(EXIT_RUNTIME, "out of memory");
-        corr_point_t *cp = &map.point[k];
-        corr_point_fill(cp, &best, s, n, canon, in_face, NV, tri);
-        const uint32_t *tv = tri + 3 * (size_t)cp->triangle;
-        spreads[k] = cp->spread_cm;
-        min_views = n < min_views ? n : min_views;
-        /* Reprojection: in the views that lifted the point, and in every view where the mapped
-         * point is visible (the detector may slide a point there, e.g. along the silhouette). */
-        for (int j = 0; j < n; j++)
-            errs_in[n_in++] = corr_reproj_error(&best, &views[s[j].view],
-                                           view_verts + (size_t)s[j].view * 3 * NV, tri, &ccam,
-                                           det_xy + ((size_t)s[j].view * CORR_N_POINTS + k) * 2,
-                                           NULL);
-        int nk = 0;
-        for (int vi = 0; vi < n_views; vi++) {
-            if (!views[vi].found)
-                continue;
-            float w;
-            float e = corr_reproj_error(&best, &views[vi], view_verts + (size_t)vi * 3 * NV, tri, &ccam,
-                                   det_xy + ((size_t)vi * CORR_N_POINTS + k) * 2, &w);
-            float uv[2];
-            const float *vv = view_verts + (size_t)vi * 3 * NV;
-            float pp[3];
-            for (int d = 0; d < 3; d++)
-                pp[d] = cp->bary[0] * vv[3 * tv[0] + d] + cp->bary[1] * vv[3 * tv[1] + d] +
-                        cp->bary[2] * vv[3 * tv[2] + d];
-            corr_project(views[vi].q, views[vi].t, cam.fx, cam.fy, cam.cx, cam.cy, pp, uv);
-            int i = (int)floorf(uv[1]), jj = (int)floorf(uv[0]);
-            if (i < 0 || jj < 0 || i >= o.height || jj >= o.width)
-                continue;
-            uint16_t dmm = view_depth[(size_t)vi * npx + (size_t)i * o.width + jj];
-            if (!dmm || fabsf(dmm / 10.0f - w) > 0.5f)
-                continue;
-            errs_vis[n_vis++] = e;
-            tmp[nk++] = e;
-        }
-        cp->err_px = nk ? corr_quantile(tmp, (size_t)nk, 0.9) : 0;
-    }
-    if (unseen)
-        cli_die(EXIT_RUNTIME, "%d of the %d points were never lifted onto the face in %d views "
-                "(more poses or identities may help)", unseen, CORR_N_POINTS, found_views);
-
-    /* iBUG-68: each landmark vertex gets its own mapped point (corr_assign_ibug). */
-    float *mapped = xmalloc(CORR_N_POINTS * 3 * sizeof(float));
-    float *mapped_open = xmalloc(CORR_N_POINTS * 3 * sizeof(float));
-    corr_eval(&map, canon, tri, mapped);
-    set_expression(m, 1, w_exp);
-    if (ml_eval(m, NULL, w_exp, verts))
-        cli_die(EXIT_RUNTIME, "out of memory evaluating the model");
-    corr_eval(&map, verts, tri, mapped_open);
-    if (corr_assign_ibug(&map, lm, mapped, canon, mapped_open, verts))
-        cli_die(EXIT_RUNTIME, "cannot assign the iBUG landmarks: the mapped points are not finite");
-    free(mapped_open);
+    choose_points(&j, &map);
     if (corr_write(&map, o.out, err, sizeof err))
         cli_die(EXIT_RUNTIME, "%s", err);
-
-    if (o.png_dir) {
-        float *pts = xmalloc(CORR_N_POINTS * 3 * sizeof(float));
-        for (int vi = 0; vi < n_views; vi++) {
-            const corr_view_t *vw = &views[vi];
-            const float *vv = view_verts + (size_t)vi * 3 * NV;
-            if (ml_eval(m, w_ids + (size_t)vw->identity * NI, NULL, neutral) ||
-                actor_vertex_materials(m, neutral, mat))
-                cli_die(EXIT_RUNTIME, "cannot derive the materials");
-            render_pose_t pose = {{vw->q[0], vw->q[1], vw->q[2], vw->q[3]},
-                                  {vw->t[0], vw->t[1], vw->t[2]}};
-            render_clear(r, &bg);
-            render_mesh_t rm = {(int)NV, vv, (int)NT, (const int32_t *)tri, NULL, NULL, mat,
-                                NULL, RENDER_MAT_SKIN, 0};
-            if (render_draw_mesh(r, &rm, &pose, err, sizeof err))
-                cli_die(EXIT_RUNTIME, "%s", err);
-            memcpy(rgb, render_rgb(r), 3 * npx);
-            corr_eval(&map, vv, tri, pts);
-            const float *dxy = det_xy + (size_t)vi * CORR_N_POINTS * 2;
-            for (int k = 0; k < CORR_N_POINTS; k++) {
-                float uv[2];
-                corr_project(vw->q, vw->t, cam.fx, cam.fy, cam.cx, cam.cy, pts + 3 * k, uv);
-                if (vw->found)
-                    dot(rgb, o.width, o.height, dxy[2 * k], dxy[2 * k + 1], 0, 255, 0);
-                dot(rgb, o.width, o.height, uv[0], uv[1], 255, 0, 0);
-            }
-            char path[4096];
-            snprintf(path, sizeof path, "%s/%03d.png", o.png_dir, vi);
-            if (image_png_write_rgb(path, o.width, o.height, rgb, err, sizeof err))
-                cli_die(EXIT_RUNTIME, "%s", err);
-        }
-        free(pts);
-    }
-    if (!o.quiet) {
-        float sp50 = corr_quantile(spreads, CORR_N_POINTS, 0.5), sp90 = corr_quantile(spreads, CORR_N_POINTS, 0.9);
-        float spmax = spreads[CORR_N_POINTS - 1];
-        float ib_max = 0;
-        for (int l = 0; l < CORR_N_IBUG; l++)
-            ib_max = map.ibug_dist_cm[l] > ib_max ? map.ibug_dist_cm[l] : ib_max;
-        fprintf(stderr, "mlcorrespond: views %d, face found in %d; points 468, views per point "
-                "min %d\n", n_views, found_views, min_views);
-        fprintf(stderr, "mlcorrespond: lifts skipped: %ld outside image, %ld background, %ld depth "
-                "edge, %ld grazing, %ld off the face region\n", skipped[CORR_SKIP_OUTSIDE],
-                skipped[CORR_SKIP_BACKGROUND], skipped[CORR_SKIP_EDGE],
-                skipped[CORR_SKIP_GRAZING], skipped[CORR_SKIP_FAR]);
-        fprintf(stderr, "mlcorrespond: spread (cm, per point): median %.3f, p90 %.3f, max %.3f\n",
-                (double)sp50, (double)sp90, (double)spmax);
-        fprintf(stderr, "mlcorrespond: reprojection (px) in the views that lifted each point "
-                "(%zu): median %.2f, p90 %.2f\n", n_in, (double)corr_quantile(errs_in, n_in, 0.5),
-                (double)corr_quantile(errs_in, n_in, 0.9));
-        fprintf(stderr, "mlcorrespond: reprojection (px) wherever the mapped point is visible "
-                "(%zu): median %.2f, p90 %.2f\n", n_vis, (double)corr_quantile(errs_vis, n_vis, 0.5),
-                (double)corr_quantile(errs_vis, n_vis, 0.9));
-        fprintf(stderr, "mlcorrespond: iBUG-68 from mapped points: max distance %.3f cm\n",
-                (double)ib_max);
-        fprintf(stderr, "mlcorrespond: wrote %s\n", o.out);
-    }
-    facedet_close(fd);
-    render_destroy(r);
-    ml_free(m);
-    corr_face_tris_free(&ft);
-    free(in_face), free(canon), free(verts), free(neutral);
-    free(w_exp), free(w_ids), free(mat), free(depth), free(rgb), free(views), free(det_xy);
-    free(view_verts), free(view_depth), free(samples), free(n_samples), free(tmp);
-    free(spreads), free(mapped), free(errs_in), free(errs_vis);
+    if (o.png_dir)
+        write_view_pngs(&j, &map);
+    if (!o.quiet)
+        print_summary(&j, &map);
+    job_close(&j);
     return EXIT_OK;
 }

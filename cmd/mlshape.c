@@ -8,33 +8,10 @@
 #include <sys/stat.h>
 
 #include "common/cli.h"
+#include "common/opts.h"
 #include "frame_schema.h"
 #include "mesh/mesh.h"
 #include "model/model.h"
-
-static const char usage[] =
-    "mlshape: face model identity and expression weights -> OBJ meshes.\n"
-    "Usage: mlshape [options] -o FILE.obj            one mesh from the weights given\n"
-    "       mlshape [options] --out-dir DIR < FRAMES  one mesh per FIT or FACE frame\n"
-    "  -m, --model FILE     face model (default $AVFACE_ROOT/data/face.model)\n"
-    "  --id-seed N          identity weights drawn from N(0, sigma^2), seed N (deterministic)\n"
-    "  --id-sigma S         standard deviation for --id-seed (default 1)\n"
-    "  --w-id a,b,...       identity weights, the first ones (the rest 0)\n"
-    "  --exp NAME=V,...     expression weights by name, e.g. jawOpen=0.8,mouthSmile_L=0.3\n"
-    "  --w-exp a,b,...      expression weights by position (the rest 0)\n"
-    "  --region NAME,...    write only triangles whose vertices all lie in these regions\n"
-    "                       (e.g. face,mouth; --list shows the names)\n"
-    "  --no-uv              leave out texture coordinates\n"
-    "  -o, --output FILE    OBJ to write ('.gz' compresses, '-' is stdout)\n"
-    "  --out-dir DIR        frame mode: read frames on stdin, write DIR/frame_NNNNNN.obj for\n"
-    "                       the N-th FIT or FACE frame (other frames are skipped). FIT frames\n"
-    "                       give w_id and w_exp, FACE frames w_exp (identity from the options);\n"
-    "                       --w-id / --id-seed override a FIT frame's w_id\n"
-    "  --pose               frame mode: apply the frame's head pose (camera coordinates)\n"
-    "  --list               print the model's dimensions, expression and region names, exit\n"
-    "  -h, --help           this text\n"
-    "Units: centimetres, +y up, +z towards the viewer (the model's frame, or the camera's with\n"
-    "--pose).\n";
 
 typedef struct {
     const char *model, *out, *out_dir, *w_id, *exp, *w_exp, *regions;
@@ -44,44 +21,50 @@ typedef struct {
 } options;
 
 
+#define OPT(...) CLI_OPT(options, __VA_ARGS__)
+static const cli_opt_t opt_table[] = {
+    OPT("-m, --model", "FILE", CLI_STR, model, 0, 0,
+        "face model (default $AVFACE_ROOT/data/face.model)"),
+    OPT("--id-seed", "N", CLI_LONG, id_seed, 0, 2147483647.0,
+        "identity weights drawn from N(0, sigma^2), seed N (deterministic)"),
+    OPT("--id-sigma", "S", CLI_DOUBLE, id_sigma, 0, 10,
+        "standard deviation for --id-seed (default 1)"),
+    OPT("--w-id", "a,b,...", CLI_STR, w_id, 0, 0, "identity weights, the first ones (the rest 0)"),
+    OPT("--exp", "NAME=V,...", CLI_STR, exp, 0, 0,
+        "expression weights by name, e.g. jawOpen=0.8,mouthSmile_L=0.3"),
+    OPT("--w-exp", "a,b,...", CLI_STR, w_exp, 0, 0, "expression weights by position (the rest 0)"),
+    OPT("--region", "NAME,...", CLI_STR, regions, 0, 0,
+        "write only triangles whose vertices all lie in these regions\n"
+        "(e.g. face,mouth; --list shows the names)"),
+    OPT("--no-uv", NULL, CLI_FLAG, no_uv, 0, 0, "leave out texture coordinates"),
+    OPT("-o, --output", "FILE", CLI_STR, out, 0, 0,
+        "OBJ to write ('.gz' compresses, '-' is stdout)"),
+    OPT("--out-dir", "DIR", CLI_STR, out_dir, 0, 0,
+        "frame mode: read frames on stdin, write DIR/frame_NNNNNN.obj for\n"
+        "the N-th FIT or FACE frame (other frames are skipped). FIT frames\n"
+        "give w_id and w_exp, FACE frames w_exp (identity from the options);\n"
+        "--w-id / --id-seed override a FIT frame's w_id"),
+    OPT("--pose", NULL, CLI_FLAG, pose, 0, 0,
+        "frame mode: apply the frame's head pose (camera coordinates)"),
+    OPT("--list", NULL, CLI_FLAG, list, 0, 0,
+        "print the model's dimensions, expression and region names, exit"),
+};
+static const cli_cmd_t cmdline = {
+    "mlshape: face model identity and expression weights -> OBJ meshes.\n"
+    "Usage: mlshape [options] -o FILE.obj            one mesh from the weights given\n"
+    "       mlshape [options] --out-dir DIR < FRAMES  one mesh per FIT or FACE frame\n",
+    opt_table, CLI_NOPTS(opt_table), 23,
+    "Units: centimetres, +y up, +z towards the viewer (the model's frame, or the camera's with\n"
+    "--pose).\n"};
+
 static options parse_cmdline(int argc, char **argv)
 {
     options o = {0};
     o.id_seed = -1;
     o.id_sigma = 1.0;
-    for (int i = 1; i < argc; i++) {
-        const char *a = argv[i];
-        if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
-            fputs(usage, stdout);
-            exit(EXIT_OK);
-        } else if (!strcmp(a, "-m") || !strcmp(a, "--model")) {
-            o.model = cli_need_arg(argc, argv, &i);
-        } else if (!strcmp(a, "-o") || !strcmp(a, "--output")) {
-            o.out = cli_need_arg(argc, argv, &i);
-        } else if (!strcmp(a, "--out-dir")) {
-            o.out_dir = cli_need_arg(argc, argv, &i);
-        } else if (!strcmp(a, "--id-seed")) {
-            o.id_seed = cli_parse_long(a, cli_need_arg(argc, argv, &i), 0, 2147483647L);
-        } else if (!strcmp(a, "--id-sigma")) {
-            o.id_sigma = cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 10);
-        } else if (!strcmp(a, "--w-id")) {
-            o.w_id = cli_need_arg(argc, argv, &i);
-        } else if (!strcmp(a, "--exp")) {
-            o.exp = cli_need_arg(argc, argv, &i);
-        } else if (!strcmp(a, "--w-exp")) {
-            o.w_exp = cli_need_arg(argc, argv, &i);
-        } else if (!strcmp(a, "--region")) {
-            o.regions = cli_need_arg(argc, argv, &i);
-        } else if (!strcmp(a, "--pose")) {
-            o.pose = 1;
-        } else if (!strcmp(a, "--no-uv")) {
-            o.no_uv = 1;
-        } else if (!strcmp(a, "--list")) {
-            o.list = 1;
-        } else {
-            cli_usage_error("unknown option '%s'", a);
-        }
-    }
+    int pos[1];
+    if (cli_opts_parse(&cmdline, argc, argv, &o, pos, 1))
+        cli_usage_error("unknown option '%s'", argv[pos[0]]);
     if (o.w_id && o.id_seed >= 0)
         cli_usage_error("give --w-id or --id-seed, not both");
     if (!o.list && !o.out == !o.out_dir)
@@ -312,8 +295,7 @@ int main(int argc, char **argv)
             frame_face_t face;
             int is_fit = f.type == FRAME_FIT;
             if (is_fit) {
-                if (frame_fit_decode(&f, &fit, err, sizeof err))
-                    cli_die(EXIT_RUNTIME, "FIT frame %llu: %s", n, err);
+                CLI_DECODE(fit, &f, &fit, "stdin");
                 if (!id_given) {
                     if (fit.n_id > NI)
                         cli_die(EXIT_RUNTIME, "FIT frame %llu has %u identity weights, the model "
@@ -327,8 +309,7 @@ int main(int argc, char **argv)
                 rot = fit.rotation;
                 tr = fit.translation;
             } else if (f.type == FRAME_FACE) {
-                if (frame_face_decode(&f, &face, err, sizeof err))
-                    cli_die(EXIT_RUNTIME, "FACE frame %llu: %s", n, err);
+                CLI_DECODE(face, &f, &face, "stdin");
                 w_exp_f = face.w_exp;
                 n_exp = face.n_exp;
                 rot = face.rotation;

@@ -7,31 +7,10 @@
 #include <unistd.h>
 
 #include "common/cli.h"
+#include "common/opts.h"
 #include "dnn/dnn.h"
 #include "frame_schema.h"
 #include "phone/phone.h"
-
-static const char usage[] =
-    "pspp-eval: score PSPP frames against LABEL frames: frame-level phone accuracy (states\n"
-    "merged to phones, silence included), as in the paper's Table 2.\n"
-    "Usage: pspp-eval [options] [FILE...]\n"
-    "  --model FILE   the acoustic model that wrote the PSPP, for its class names (default:\n"
-    "                 data/acoustic.model as dnn-pspp finds it; without one, 120 classes are\n"
-    "                 taken as the phones of schemas/phones.md x 3 states, in that order)\n"
-    "  --confusion    after each input's line, its phone confusion matrix: one row per true\n"
-    "                 phone (frames), one column per decided phone, tab separated\n"
-    "  --name NAME    the name printed for stdin (default stdin)\n"
-    "  -h, --help     this text\n"
-    "Reads each FILE (or stdin) as a frame stream holding PSPP frames (dnn-pspp) and the\n"
-    "LABEL frames of the same speech (tts-label, dnn-align; plp-extract and dnn-pspp pass\n"
-    "them through). A PSPP frame is scored against the LABEL span holding its t_us; frames\n"
-    "outside every span are not counted. The decided phone is the one with the largest\n"
-    "summed state posterior. Also scores speech/silence detection as lipregress uses it:\n"
-    "speech when the PSPP silence element is below 0.4. Prints one JSON line per input on\n"
-    "stdout: {\"input\", \"frames\", \"phone_accuracy\", \"state_accuracy\" (the arg-max class\n"
-    "against the state the labels give, or the third of a whole-phone span, as dnn-train\n"
-    "labels it), \"silence_detection\"}; then a line for all inputs together when\n"
-    "there are several. Exit 1 on a stream without any scored frame.\n";
 
 typedef struct {
     const char *model;
@@ -41,26 +20,44 @@ typedef struct {
     int n_files;
 } options;
 
+#define OPT(...) CLI_OPT(options, __VA_ARGS__)
+static const cli_opt_t opt_table[] = {
+    OPT("--model", "FILE", CLI_STR, model, 0, 0,
+        "the acoustic model that wrote the PSPP, for its class names (default:\n"
+        "data/acoustic.model as dnn-pspp finds it; without one, 120 classes are\n"
+        "taken as the phones of schemas/phones.md x 3 states, in that order)"),
+    OPT("--confusion", NULL, CLI_FLAG, confusion, 0, 0,
+        "after each input's line, its phone confusion matrix: one row per true\n"
+        "phone (frames), one column per decided phone, tab separated"),
+    OPT("--name", "NAME", CLI_STR, name, 0, 0, "the name printed for stdin (default stdin)"),
+};
+static const cli_cmd_t cmdline = {
+    "pspp-eval: score PSPP frames against LABEL frames: frame-level phone accuracy (states\n"
+    "merged to phones, silence included), as in the paper's Table 2.\n"
+    "Usage: pspp-eval [options] [FILE...]\n",
+    opt_table, CLI_NOPTS(opt_table), 17,
+    "Reads each FILE (or stdin) as a frame stream holding PSPP frames (dnn-pspp) and the\n"
+    "LABEL frames of the same speech (tts-label, dnn-align; plp-extract and dnn-pspp pass\n"
+    "them through). A PSPP frame is scored against the LABEL span holding its t_us; frames\n"
+    "outside every span are not counted. The decided phone is the one with the largest\n"
+    "summed state posterior. Also scores speech/silence detection as lipregress uses it:\n"
+    "speech when the PSPP silence element is below 0.4. Prints one JSON line per input on\n"
+    "stdout: {\"input\", \"frames\", \"phone_accuracy\", \"state_accuracy\" (the arg-max class\n"
+    "against the state the labels give, or the third of a whole-phone span, as dnn-train\n"
+    "labels it), \"silence_detection\"}; then a line for all inputs together when\n"
+    "there are several. Exit 1 on a stream without any scored frame.\n"};
+
 static options parse_cmdline(int argc, char **argv)
 {
-    options o = {NULL, 0, "stdin", calloc((size_t)argc, sizeof(char *)), 0};
-    for (int i = 1; i < argc; i++) {
-        const char *a = argv[i];
-        if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
-            fputs(usage, stdout);
-            exit(EXIT_OK);
-        } else if (!strcmp(a, "--model") && i + 1 < argc) {
-            o.model = argv[++i];
-        } else if (!strcmp(a, "--name") && i + 1 < argc) {
-            o.name = argv[++i];
-        } else if (!strcmp(a, "--confusion")) {
-            o.confusion = 1;
-        } else if (a[0] == '-' && a[1]) {
-            cli_bad_option(a, "--model --name");
-        } else {
-            o.files[o.n_files++] = argv[i];
-        }
-    }
+    options o = {NULL, 0, "stdin", NULL, 0};
+    int *pos = calloc((size_t)argc, sizeof *pos);
+    o.files = calloc((size_t)argc, sizeof(char *));
+    if (!pos || !o.files)
+        cli_die(EXIT_RUNTIME, "out of memory");
+    o.n_files = cli_opts_parse(&cmdline, argc, argv, &o, pos, argc);
+    for (int k = 0; k < o.n_files; k++)
+        o.files[k] = argv[pos[k]];
+    free(pos);
     return o;
 }
 
@@ -145,12 +142,9 @@ static void eval_stream(eval_t *e, int fd, const char *name, score_t *s)
         cli_die(EXIT_RUNTIME, "out of memory");
     frame_t f;
     frame_init(&f);
-    char err[256];
     while (cli_read(r, &f)) {
         if (f.type == FRAME_PSPP) {
-            if (frame_pspp_decode(&f, &g_pspp, err, sizeof err))
-                cli_die(EXIT_RUNTIME, "%s: PSPP frame at t_us=%lld: %s", name,
-                        (long long)f.t_us, err);
+            CLI_DECODE(pspp, &f, &g_pspp, name);
             if ((int)g_pspp.n_classes != e->n_classes)
                 cli_die(EXIT_RUNTIME,
                         "%s: PSPP frame at t_us=%lld has %u classes, the model %d (give the "
@@ -170,9 +164,7 @@ static void eval_stream(eval_t *e, int fd, const char *name, score_t *s)
             e->dec[e->n_dec++] = (decision_t){f.t_us, bp, best, g_pspp.silence < PHONE_SILENCE_THRESHOLD};
             frame_pspp_release(&g_pspp);
         } else if (f.type == FRAME_LABEL) {
-            if (frame_label_decode(&f, &g_label, err, sizeof err))
-                cli_die(EXIT_RUNTIME, "%s: LABEL frame at t_us=%lld: %s", name,
-                        (long long)f.t_us, err);
+            CLI_DECODE(label, &f, &g_label, name);
             char nm[64];
             snprintf(nm, sizeof nm, "%.*s", (int)g_label.name_len, g_label.name);
             int p = phoneset_id(nm);

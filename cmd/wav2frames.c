@@ -6,55 +6,46 @@
 
 #include "audio/audio_file.h"
 #include "common/cli.h"
+#include "common/opts.h"
 #include "frame_schema.h"
-
-static const char usage[] =
-    "wav2frames: turn a WAV, FLAC or other audio file into AUDIO frames (16 kHz mono).\n"
-    "Usage: wav2frames [options] FILE|-\n"
-    "  --chunk N       samples per AUDIO frame (default 160 = 10 ms; 1..160000)\n"
-    "  --channel C     take channel C (0-based) instead of averaging all channels\n"
-    "  --start-us T    timestamp of the first sample in microseconds (default 0)\n"
-    "  --realtime      pace output at the audio's own speed (as a microphone would)\n"
-    "  -h, --help      this text\n"
-    "Any sample rate and channel count libsndfile reads; resampled with libsoxr (HQ).\n"
-    "Timestamps come from the sample index: frame k starts at T + k*N/16000 s. Ends with an\n"
-    "END frame. Streams: frames are written as the file is read.\n";
 
 typedef struct {
     long chunk;
     int channel;
-    long long start_us;
+    long start_us;
     int realtime;
     const char *path;
 } options;
 
+#define OPT(...) CLI_OPT(options, __VA_ARGS__)
+static const cli_opt_t opt_table[] = {
+    OPT("--chunk", "N", CLI_LONG, chunk, 1, 160000,
+        "samples per AUDIO frame (default 160 = 10 ms; 1..160000)"),
+    OPT("--channel", "C", CLI_INT, channel, 0, 255,
+        "take channel C (0-based) instead of averaging all channels"),
+    OPT("--start-us", "T", CLI_LONG, start_us, -(double)(1LL << 53), (double)(1LL << 53),
+        "timestamp of the first sample in microseconds (default 0)"),
+    OPT("--realtime", NULL, CLI_FLAG, realtime, 0, 0,
+        "pace output at the audio's own speed (as a microphone would)"),
+};
+static const cli_cmd_t cmdline = {
+    "wav2frames: turn a WAV, FLAC or other audio file into AUDIO frames (16 kHz mono).\n"
+    "Usage: wav2frames [options] FILE|-\n",
+    opt_table, CLI_NOPTS(opt_table), 18,
+    "Any sample rate and channel count libsndfile reads; resampled with libsoxr (HQ).\n"
+    "Timestamps come from the sample index: frame k starts at T + k*N/16000 s. Ends with an\n"
+    "END frame. Streams: frames are written as the file is read.\n"};
+
 static options parse_cmdline(int argc, char **argv)
 {
     options o = {160, -1, 0, 0, NULL};
-    for (int i = 1; i < argc; i++) {
-        const char *a = argv[i];
-        const char *next = i + 1 < argc ? argv[i + 1] : NULL;
-        if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
-            fputs(usage, stdout);
-            exit(EXIT_OK);
-        } else if (!strcmp(a, "--chunk") && next) {
-            o.chunk = cli_parse_long(a, argv[++i], 1, 160000);
-        } else if (!strcmp(a, "--channel") && next) {
-            o.channel = (int)cli_parse_long(a, argv[++i], 0, 255);
-        } else if (!strcmp(a, "--start-us") && next) {
-            o.start_us = cli_parse_long(a, argv[++i], -(1L << 53), 1L << 53);
-        } else if (!strcmp(a, "--realtime")) {
-            o.realtime = 1;
-        } else if (a[0] == '-' && a[1]) {
-            cli_bad_option(a, "--chunk --channel --start-us");
-        } else if (o.path) {
-            cli_usage_error("one input file, got '%s' after '%s'", a, o.path);
-        } else {
-            o.path = a;
-        }
-    }
-    if (!o.path)
+    int pos[2];
+    int n = cli_opts_parse(&cmdline, argc, argv, &o, pos, 2);
+    if (n > 1)
+        cli_usage_error("one input file, got '%s' after '%s'", argv[pos[1]], argv[pos[0]]);
+    if (!n)
         cli_usage_error("no input file (give a WAV/FLAC path, or - for stdin)");
+    o.path = argv[pos[0]];
     return o;
 }
 

@@ -218,6 +218,15 @@ int cli_read(frame_reader_t *r, frame_t *f)
     cli_die(EXIT_RUNTIME, "%s", frame_reader_error(r));
 }
 
+void cli_decode_failed(const frame_t *f, const char *where, const char *reason)
+{
+    const schema_type_t *s = schema_by_type(f->type);
+    char num[16];
+    snprintf(num, sizeof num, "%u", f->type);
+    cli_die(EXIT_RUNTIME, "%s%sbad %s frame at %lld us: %s", where ? where : "", where ? ": " : "",
+            s ? s->name : num, (long long)f->t_us, reason);
+}
+
 void cli_pace_until(long long offset_us)
 {
     static struct timespec t0;

@@ -71,6 +71,18 @@ frame_writer_t *cli_writer_open(int fd);
  * message (byte offset included) on a truncated or corrupt stream. */
 int cli_read(frame_reader_t *r, frame_t *f);
 
+/* Decode frame f's payload as KIND with the generated codec (frame_KIND_decode, from
+ * frame_schema.h) into *out, or exit 1 with the one message for a bad payload:
+ *   "PROG: WHERE: bad TYPE frame at T us: REASON"   (WHERE: the input's name; NULL leaves it out)
+ * e.g. CLI_DECODE(face, &f, &face, "stdin"); the caller releases *out (frame_KIND_release). */
+#define CLI_DECODE(KIND, f, out, where)                                                       \
+    do {                                                                                      \
+        char cli_decode_err_[512];                                                            \
+        if (frame_##KIND##_decode((f), (out), cli_decode_err_, sizeof cli_decode_err_))        \
+            cli_decode_failed((f), (where), cli_decode_err_);                                 \
+    } while (0)
+_Noreturn void cli_decode_failed(const frame_t *f, const char *where, const char *reason);
+
 /* Sleep until `offset_us` after the first call (a monotonic clock): --realtime pacing of
  * sources that replay recordings at capture speed. Returns at once for offsets <= 0; the
  * arithmetic cannot overflow (an offset past what time_t holds sleeps as long as it can). */

@@ -323,98 +323,115 @@ static int lip_sets(ml_spec_t *s, const float *pos, int r_face, const int *r_inn
 
 /* ---- ICT --------------------------------------------------------------------------------- */
 
-int ml_build_ict(const char *dir, const ml_build_opts_t *o, ml_spec_t *s, char *err,
-                 size_t errsz)
-{
-    memset(s, 0, sizeof *s);
-    int rc = AVF_OK;
-    char *json = NULL, *path = NULL;
-    size_t json_len = 0;
-    char **names = NULL;
-    size_t n_names = 0;
-    int64_t *lmk = NULL, *rigid = NULL;
-    size_t n_lmk = 0, n_rigid = 0;
-    mesh_t neutral = {0}, shape = {0};
-    int32_t *remap = NULL;
-    float *dense = NULL;
-    char why[512];
-    int found;
+/* What the ICT stages share: vertex_indices.json's lists, the neutral mesh, and which source
+ * vertex is kept as which model vertex. */
+typedef struct {
+    const char *dir;
+    const ml_build_opts_t *o;
+    char **names;
+    size_t n_names;
+    int64_t *lmk, *rigid;
+    size_t n_lmk, n_rigid;
+    mesh_t neutral;
+    uint32_t NS, V; /* source and kept vertices */
+    int32_t *remap; /* source vertex -> kept index, -1 = dropped */
+} ict_t;
 
-    if (!is_dir(dir))
-        return err_fail(err, errsz, AVF_EIO, "'%s' is not a directory", dir);
-    path = join(dir, "vertex_indices", ".json");
+static void ict_free(ict_t *c)
+{
+    mljson_free_strings(c->names, c->n_names);
+    free(c->lmk);
+    free(c->rigid);
+    mesh_free(&c->neutral);
+    free(c->remap);
+}
+
+/* vertex_indices.json (expression names, 68 landmark and the rigid vertices) and the neutral
+ * mesh. */
+static int ict_read_inputs(ict_t *c, char *err, size_t errsz)
+{
+    char *json = NULL, why[512];
+    size_t json_len = 0;
+    int found, rc;
+    char *path = join(c->dir, "vertex_indices", ".json");
     if (!path)
         return err_fail(err, errsz, AVF_ENOMEM, "out of memory");
     if ((rc = read_text(path, &json, &json_len, err, errsz)))
         goto done;
-    if ((rc = mljson_string_array(json, json_len, "expressions", &found, &names, &n_names, why,
-                                  sizeof why))) {
+    if ((rc = mljson_string_array(json, json_len, "expressions", &found, &c->names, &c->n_names,
+                                  why, sizeof why))) {
         rc = err_fail(err, errsz, AVF_EFORMAT, "'%s': %s", path, why);
         goto done;
     }
-    if (!found || n_names == 0) {
+    if (!found || c->n_names == 0) {
         rc = err_fail(err, errsz, AVF_EFORMAT, "'%s' has no \"expressions\" list", path);
         goto done;
     }
-    rc = mljson_int_array(json, json_len, "idx_to_landmark_verts", &found, &lmk, &n_lmk, why,
-                          sizeof why);
+    rc = mljson_int_array(json, json_len, "idx_to_landmark_verts", &found, &c->lmk, &c->n_lmk,
+                          why, sizeof why);
     if (rc || !found) {
         if (!rc)
             snprintf(why, sizeof why, "no \"idx_to_landmark_verts\" list");
         rc = err_fail(err, errsz, AVF_EFORMAT, "'%s': %s", path, why);
         goto done;
     }
-    if (n_lmk != 68) {
-        rc = err_fail(err, errsz, AVF_EFORMAT, "'%s': %zu landmark vertices, want 68", path, n_lmk);
+    if (c->n_lmk != 68) {
+        rc = err_fail(err, errsz, AVF_EFORMAT, "'%s': %zu landmark vertices, want 68", path,
+                      c->n_lmk);
         goto done;
     }
-    if ((rc = mljson_int_array(json, json_len, "idx_to_rigid_verts", &found, &rigid, &n_rigid,
-                               why, sizeof why))) {
+    if ((rc = mljson_int_array(json, json_len, "idx_to_rigid_verts", &found, &c->rigid,
+                               &c->n_rigid, why, sizeof why))) {
         rc = err_fail(err, errsz, AVF_EFORMAT, "'%s': %s", path, why);
         goto done;
     }
     free(path);
-    path = find_mesh(dir, "generic_neutral_mesh");
+    path = find_mesh(c->dir, "generic_neutral_mesh");
     if (!path) {
-        rc = err_fail(err, errsz, AVF_EIO, "no generic_neutral_mesh.obj[.gz] in '%s'", dir);
+        rc = err_fail(err, errsz, AVF_EIO, "no generic_neutral_mesh.obj[.gz] in '%s'", c->dir);
         goto done;
     }
-    progress(o, "neutral", 0, 1);
-    if ((rc = mesh_read_obj(path, 0, &neutral, err, errsz)))
+    progress(c->o, "neutral", 0, 1);
+    if ((rc = mesh_read_obj(path, 0, &c->neutral, err, errsz)))
         goto done;
-    uint32_t NS = neutral.n_v;
-
-    /* Regions and cropping: a vertex is kept when a kept region holds it. */
+    c->NS = c->neutral.n_v;
+    /* The region table must cover the whole mesh: another topology has other regions. */
     uint32_t max_last = 0;
-    for (unsigned r = 0; r < o->n_regions; r++)
-        if (o->regions[r].last > max_last)
-            max_last = o->regions[r].last;
-    if (o->n_regions == 0 || max_last + 1 != NS) {
+    for (unsigned r = 0; r < c->o->n_regions; r++)
+        if (c->o->regions[r].last > max_last)
+            max_last = c->o->regions[r].last;
+    if (c->o->n_regions == 0 || max_last + 1 != c->NS)
         rc = err_fail(err, errsz, AVF_EFORMAT,
                       "'%s' has %u vertices but the region table covers %u: not the ICT FaceKit "
-                      "topology", path, NS, o->n_regions ? max_last + 1 : 0);
-        goto done;
-    }
+                      "topology", path, c->NS, c->o->n_regions ? max_last + 1 : 0);
+done:
+    free(json);
+    free(path);
+    return rc;
+}
+
+/* Regions and cropping: a vertex is kept when a kept region holds it; the kept regions and
+ * the mouth region (filled by lip_sets) are the model's regions. */
+static int ict_crop(ict_t *c, ml_spec_t *s, char *err, size_t errsz)
+{
+    const ml_build_opts_t *o = c->o;
+    const uint32_t NS = c->NS;
     unsigned n_keep_regions = 0;
     for (unsigned r = 0; r < o->n_regions; r++)
         n_keep_regions += o->regions[r].keep != 0;
-    if (n_keep_regions + 1 > 32) {
-        rc = err_fail(err, errsz, AVF_EARG, "more than 31 kept regions");
-        goto done;
-    }
-    remap = malloc(NS * sizeof *remap);
-    if (!remap) {
-        rc = err_fail(err, errsz, AVF_ENOMEM, "out of memory");
-        goto done;
-    }
+    if (n_keep_regions + 1 > 32)
+        return err_fail(err, errsz, AVF_EARG, "more than 31 kept regions");
+    if (!(c->remap = malloc(NS * sizeof *c->remap)))
+        return err_fail(err, errsz, AVF_ENOMEM, "out of memory");
     uint32_t V = 0;
     for (uint32_t v = 0; v < NS; v++) {
         int keep = 0;
         for (unsigned r = 0; r < o->n_regions; r++)
             if (o->regions[r].keep && v >= o->regions[r].first && v <= o->regions[r].last)
                 keep = 1;
-        remap[v] = keep ? (int32_t)V++ : -1;
+        c->remap[v] = keep ? (int32_t)V++ : -1;
     }
+    c->V = V;
     s->kind = ML_KIND_ADDITIVE;
     s->n_vertices = V;
     s->n_source = NS;
@@ -424,244 +441,250 @@ int ml_build_ict(const char *dir, const ml_build_opts_t *o, ml_spec_t *s, char *
     s->region_mask = calloc(V + 1, sizeof *s->region_mask);
     s->source_index = malloc((V + 1) * sizeof *s->source_index);
     s->neutral = malloc((3 * (size_t)V + 1) * sizeof *s->neutral);
-    if (!s->region_names || !s->region_mask || !s->source_index || !s->neutral) {
-        rc = err_fail(err, errsz, AVF_ENOMEM, "out of memory");
-        goto done;
+    if (!s->region_names || !s->region_mask || !s->source_index || !s->neutral)
+        return err_fail(err, errsz, AVF_ENOMEM, "out of memory");
+    unsigned k = 0;
+    for (unsigned r = 0; r < o->n_regions; r++) {
+        if (!o->regions[r].keep)
+            continue;
+        if (!(s->region_names[k] = xstrdup(o->regions[r].name)))
+            return err_fail(err, errsz, AVF_ENOMEM, "out of memory");
+        for (uint32_t v = o->regions[r].first; v <= o->regions[r].last && v < NS; v++)
+            if (c->remap[v] >= 0)
+                s->region_mask[c->remap[v]] |= 1u << k;
+        k++;
     }
-    {
-        unsigned k = 0;
-        for (unsigned r = 0; r < o->n_regions; r++) {
-            if (!o->regions[r].keep)
-                continue;
-            if (!(s->region_names[k] = xstrdup(o->regions[r].name))) {
-                rc = err_fail(err, errsz, AVF_ENOMEM, "out of memory");
-                goto done;
-            }
-            for (uint32_t v = o->regions[r].first; v <= o->regions[r].last && v < NS; v++)
-                if (remap[v] >= 0)
-                    s->region_mask[remap[v]] |= 1u << k;
-            k++;
-        }
-        if (!(s->region_names[k] = xstrdup(ML_REGION_MOUTH))) {
-            rc = err_fail(err, errsz, AVF_ENOMEM, "out of memory");
-            goto done;
-        }
-    }
+    if (!(s->region_names[k] = xstrdup(ML_REGION_MOUTH)))
+        return err_fail(err, errsz, AVF_ENOMEM, "out of memory");
     for (uint32_t v = 0; v < NS; v++)
-        if (remap[v] >= 0) {
-            uint32_t nv = (uint32_t)remap[v];
+        if (c->remap[v] >= 0) {
+            uint32_t nv = (uint32_t)c->remap[v];
             s->source_index[nv] = v;
-            for (int k = 0; k < 3; k++)
-                s->neutral[3 * nv + k] = o->scale * neutral.v[3 * v + k];
+            for (int d = 0; d < 3; d++)
+                s->neutral[3 * nv + d] = o->scale * c->neutral.v[3 * v + d];
         }
+    return AVF_OK;
+}
 
-    /* Identity modes: identity000 ... in order; mode i = identity_i - neutral (Sec. 3's
-     * identity factor; ICT scaled them so that w_id ~ N(0,1)). */
+/* The mesh at path (the directory's `stem` mesh, NULL when find_mesh found none: `missing`
+ * says so) minus the neutral mesh, scaled, for the kept vertices: kept vertex v's delta goes
+ * to out[v * vstride + k * kstride] (k = x, y, z). Frees path. */
+static int ict_delta(const ict_t *c, char *path, const char *missing, float *out, size_t vstride,
+                     size_t kstride, char *err, size_t errsz)
+{
+    if (!path)
+        return err_fail(err, errsz, AVF_EIO, "%s", missing);
+    mesh_t shape = {0};
+    int rc = mesh_read_obj(path, MESH_POSITIONS_ONLY, &shape, err, errsz);
+    if (!rc && shape.n_v != c->NS)
+        rc = err_fail(err, errsz, AVF_EFORMAT, "'%s' has %u vertices, the neutral mesh %u", path,
+                      shape.n_v, c->NS);
+    if (!rc)
+        for (uint32_t v = 0; v < c->NS; v++)
+            if (c->remap[v] >= 0)
+                for (int k = 0; k < 3; k++)
+                    out[(size_t)c->remap[v] * vstride + (size_t)k * kstride] =
+                        c->o->scale * (shape.v[3 * v + k] - c->neutral.v[3 * v + k]);
+    mesh_free(&shape);
+    free(path);
+    return rc;
+}
+
+/* Identity modes: identity000 ... in order; mode i = identity_i - neutral (Sec. 3's identity
+ * factor; ICT scaled them so that w_id ~ N(0,1)). */
+static int ict_identity(const ict_t *c, ml_spec_t *s, char *err, size_t errsz)
+{
+    const ml_build_opts_t *o = c->o;
     unsigned avail = 0;
     for (;; avail++) {
         char stem[32];
         snprintf(stem, sizeof stem, "identity%03u", avail);
-        char *p = find_mesh(dir, stem);
+        char *p = find_mesh(c->dir, stem);
         if (!p)
             break;
         free(p);
     }
     unsigned n_id = o->id_modes ? o->id_modes : avail;
-    if (n_id > avail) {
-        rc = err_fail(err, errsz, AVF_EARG, "%u identity modes asked for, '%s' has %u", n_id, dir,
-                      avail);
-        goto done;
-    }
-    if (n_id > 1024) {
-        rc = err_fail(err, errsz, AVF_EARG, "%u identity modes, at most 1024", n_id);
-        goto done;
-    }
+    if (n_id > avail)
+        return err_fail(err, errsz, AVF_EARG, "%u identity modes asked for, '%s' has %u", n_id,
+                        c->dir, avail);
+    if (n_id > 1024)
+        return err_fail(err, errsz, AVF_EARG, "%u identity modes, at most 1024", n_id);
     s->n_id = s->core_id = n_id;
-    s->id_basis = malloc((3 * (size_t)V * n_id + 1) * sizeof *s->id_basis);
-    if (!s->id_basis) {
-        rc = err_fail(err, errsz, AVF_ENOMEM, "out of memory for %u identity modes", n_id);
-        goto done;
-    }
+    s->id_basis = malloc((3 * (size_t)c->V * n_id + 1) * sizeof *s->id_basis);
+    if (!s->id_basis)
+        return err_fail(err, errsz, AVF_ENOMEM, "out of memory for %u identity modes", n_id);
     for (unsigned i = 0; i < n_id; i++) {
-        char stem[32];
+        char stem[32], missing[600];
         snprintf(stem, sizeof stem, "identity%03u", i);
-        free(path);
-        path = find_mesh(dir, stem);
+        snprintf(missing, sizeof missing, "'%s/%s.obj' vanished", c->dir, stem);
+        char *path = find_mesh(c->dir, stem);
         progress(o, "identity", i, n_id);
-        if (!path) {
-            rc = err_fail(err, errsz, AVF_EIO, "'%s/%s.obj' vanished", dir, stem);
-            goto done;
-        }
-        if ((rc = mesh_read_obj(path, MESH_POSITIONS_ONLY, &shape, err, errsz)))
-            goto done;
-        if (shape.n_v != NS) {
-            rc = err_fail(err, errsz, AVF_EFORMAT, "'%s' has %u vertices, the neutral mesh %u",
-                          path, shape.n_v, NS);
-            goto done;
-        }
-        for (uint32_t v = 0; v < NS; v++)
-            if (remap[v] >= 0)
-                for (int k = 0; k < 3; k++)
-                    s->id_basis[(3 * (size_t)remap[v] + k) * n_id + i] =
-                        o->scale * (shape.v[3 * v + k] - neutral.v[3 * v + k]);
-        mesh_free(&shape);
+        int rc = ict_delta(c, path, missing, s->id_basis + i, 3 * (size_t)n_id, n_id, err,
+                           errsz);
+        if (rc)
+            return rc;
     }
     progress(o, "identity", n_id, n_id);
+    return AVF_OK;
+}
 
-    /* Expression deltas (dense while building, sparse by vertex in the file). */
-    if (n_names > 1024) {
-        rc = err_fail(err, errsz, AVF_EFORMAT, "%zu expressions, at most 1024", n_names);
-        goto done;
+/* dense[j][v][0..3) (E expressions x V vertices) -> the file's sparse rows by vertex: the
+ * entries with some coordinate over SPARSE_EPS_CM. */
+static int sparse_deltas(const float *dense, uint32_t V, uint32_t E, ml_spec_t *s, char *err,
+                         size_t errsz)
+{
+    size_t nnz = 0;
+    for (uint32_t v = 0; v < V; v++)
+        for (uint32_t j = 0; j < E; j++) {
+            const float *d = dense + 3 * (size_t)j * V + 3 * (size_t)v;
+            if (fabsf(d[0]) > SPARSE_EPS_CM || fabsf(d[1]) > SPARSE_EPS_CM ||
+                fabsf(d[2]) > SPARSE_EPS_CM)
+                nnz++;
+        }
+    if (nnz > UINT32_MAX - 1)
+        return err_fail(err, errsz, AVF_EFORMAT, "too many expression entries");
+    s->exp_nnz = (uint32_t)nnz;
+    s->exp_rowptr = malloc((V + 1) * sizeof *s->exp_rowptr);
+    s->exp_col = malloc((nnz + 1) * sizeof *s->exp_col);
+    s->exp_val = malloc((3 * nnz + 1) * sizeof *s->exp_val);
+    if (!s->exp_rowptr || !s->exp_col || !s->exp_val)
+        return err_fail(err, errsz, AVF_ENOMEM, "out of memory");
+    size_t p = 0;
+    for (uint32_t v = 0; v < V; v++) {
+        s->exp_rowptr[v] = (uint32_t)p;
+        for (uint32_t j = 0; j < E; j++) {
+            const float *d = dense + 3 * (size_t)j * V + 3 * (size_t)v;
+            if (fabsf(d[0]) > SPARSE_EPS_CM || fabsf(d[1]) > SPARSE_EPS_CM ||
+                fabsf(d[2]) > SPARSE_EPS_CM) {
+                s->exp_col[p] = (uint16_t)j;
+                memcpy(s->exp_val + 3 * p, d, 3 * sizeof *d);
+                p++;
+            }
+        }
     }
-    uint32_t E = (uint32_t)n_names;
+    s->exp_rowptr[V] = (uint32_t)p;
+    return AVF_OK;
+}
+
+/* Expression deltas (dense while building, sparse by vertex in the file). */
+static int ict_expressions(const ict_t *c, ml_spec_t *s, char *err, size_t errsz)
+{
+    if (c->n_names > 1024)
+        return err_fail(err, errsz, AVF_EFORMAT, "%zu expressions, at most 1024", c->n_names);
+    const uint32_t E = (uint32_t)c->n_names, V = c->V;
     s->n_exp = E;
     s->exp_names = calloc(E, sizeof *s->exp_names);
-    dense = malloc((3 * (size_t)V * E + 1) * sizeof *dense);
+    float *dense = malloc((3 * (size_t)V * E + 1) * sizeof *dense);
     if (!s->exp_names || !dense) {
-        rc = err_fail(err, errsz, AVF_ENOMEM, "out of memory for %u expressions", E);
-        goto done;
+        free(dense);
+        return err_fail(err, errsz, AVF_ENOMEM, "out of memory for %u expressions", E);
     }
-    for (uint32_t j = 0; j < E; j++) {
-        if (!names[j][0] || strlen(names[j]) > ML_NAME_MAX || strchr(names[j], '/') ||
-            strspn(names[j], "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_-.") !=
-                strlen(names[j])) {
-            rc = err_fail(err, errsz, AVF_EFORMAT, "expression name '%.80s' is not usable",
-                          names[j]);
-            goto done;
+    int rc = AVF_OK;
+    for (uint32_t j = 0; j < E && !rc; j++) {
+        const char *nm = c->names[j];
+        if (!nm[0] || strlen(nm) > ML_NAME_MAX || strchr(nm, '/') ||
+            strspn(nm, "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_-.") !=
+                strlen(nm)) {
+            rc = err_fail(err, errsz, AVF_EFORMAT, "expression name '%.80s' is not usable", nm);
+            break;
         }
-        s->exp_names[j] = xstrdup(names[j]);
-        free(path);
-        path = find_mesh(dir, names[j]);
-        progress(o, "expression", j, E);
+        char missing[600];
+        snprintf(missing, sizeof missing, "no %s.obj[.gz] in '%s' (listed in "
+                 "vertex_indices.json)", nm, c->dir);
+        s->exp_names[j] = xstrdup(nm);
+        char *path = find_mesh(c->dir, nm);
+        progress(c->o, "expression", j, E);
         if (!s->exp_names[j]) {
+            free(path);
             rc = err_fail(err, errsz, AVF_ENOMEM, "out of memory");
-            goto done;
+        } else {
+            rc = ict_delta(c, path, missing, dense + 3 * (size_t)j * V, 3, 1, err, errsz);
         }
-        if (!path) {
-            rc = err_fail(err, errsz, AVF_EIO, "no %s.obj[.gz] in '%s' (listed in "
-                          "vertex_indices.json)", names[j], dir);
-            goto done;
-        }
-        if ((rc = mesh_read_obj(path, MESH_POSITIONS_ONLY, &shape, err, errsz)))
-            goto done;
-        if (shape.n_v != NS) {
-            rc = err_fail(err, errsz, AVF_EFORMAT, "'%s' has %u vertices, the neutral mesh %u",
-                          path, shape.n_v, NS);
-            goto done;
-        }
-        for (uint32_t v = 0; v < NS; v++)
-            if (remap[v] >= 0)
-                for (int k = 0; k < 3; k++)
-                    dense[(3 * (size_t)j * V) + 3 * (size_t)remap[v] + k] =
-                        o->scale * (shape.v[3 * v + k] - neutral.v[3 * v + k]);
-        mesh_free(&shape);
     }
-    progress(o, "expression", E, E);
-    {
-        size_t nnz = 0;
-        for (uint32_t v = 0; v < V; v++)
-            for (uint32_t j = 0; j < E; j++) {
-                const float *d = dense + 3 * (size_t)j * V + 3 * (size_t)v;
-                if (fabsf(d[0]) > SPARSE_EPS_CM || fabsf(d[1]) > SPARSE_EPS_CM ||
-                    fabsf(d[2]) > SPARSE_EPS_CM)
-                    nnz++;
-            }
-        if (nnz > UINT32_MAX - 1) {
-            rc = err_fail(err, errsz, AVF_EFORMAT, "too many expression entries");
-            goto done;
-        }
-        s->exp_nnz = (uint32_t)nnz;
-        s->exp_rowptr = malloc((V + 1) * sizeof *s->exp_rowptr);
-        s->exp_col = malloc((nnz + 1) * sizeof *s->exp_col);
-        s->exp_val = malloc((3 * nnz + 1) * sizeof *s->exp_val);
-        if (!s->exp_rowptr || !s->exp_col || !s->exp_val) {
-            rc = err_fail(err, errsz, AVF_ENOMEM, "out of memory");
-            goto done;
-        }
-        size_t p = 0;
-        for (uint32_t v = 0; v < V; v++) {
-            s->exp_rowptr[v] = (uint32_t)p;
-            for (uint32_t j = 0; j < E; j++) {
-                const float *d = dense + 3 * (size_t)j * V + 3 * (size_t)v;
-                if (fabsf(d[0]) > SPARSE_EPS_CM || fabsf(d[1]) > SPARSE_EPS_CM ||
-                    fabsf(d[2]) > SPARSE_EPS_CM) {
-                    s->exp_col[p] = (uint16_t)j;
-                    memcpy(s->exp_val + 3 * p, d, 3 * sizeof *d);
-                    p++;
-                }
-            }
-        }
-        s->exp_rowptr[V] = (uint32_t)p;
+    if (!rc) {
+        progress(c->o, "expression", E, E);
+        rc = sparse_deltas(dense, V, E, s, err, errsz);
     }
+    free(dense);
+    return rc;
+}
 
-    /* Topology, vertex sets. */
-    if ((rc = topology(&neutral, remap, s, err, errsz)))
-        goto done;
+/* Topology and the vertex sets: landmarks, jaw contour, rigid vertices, lips and mouth. */
+static int ict_vertex_sets(const ict_t *c, ml_spec_t *s, char *err, size_t errsz)
+{
+    const ml_build_opts_t *o = c->o;
+    const int32_t *remap = c->remap;
+    const int64_t *lmk = c->lmk, *rigid = c->rigid, NS = c->NS;
+    int rc = topology(&c->neutral, remap, s, err, errsz);
+    if (rc)
+        return rc;
     s->n_landmarks = 68;
     s->landmarks = malloc(68 * sizeof *s->landmarks);
     s->n_contour_right = o->n_contour_right;
     s->n_contour_left = o->n_contour_left;
     s->contour = malloc((o->n_contour_right + o->n_contour_left + 1) * sizeof *s->contour);
-    s->rigid = malloc((n_rigid + 1) * sizeof *s->rigid);
-    if (!s->landmarks || !s->contour || !s->rigid) {
-        rc = err_fail(err, errsz, AVF_ENOMEM, "out of memory");
-        goto done;
-    }
+    s->rigid = malloc((c->n_rigid + 1) * sizeof *s->rigid);
+    if (!s->landmarks || !s->contour || !s->rigid)
+        return err_fail(err, errsz, AVF_ENOMEM, "out of memory");
     for (int i = 0; i < 68; i++) {
-        if (lmk[i] < 0 || lmk[i] >= NS || remap[lmk[i]] < 0) {
-            rc = err_fail(err, errsz, AVF_EFORMAT, "landmark %d is vertex %lld, %s", i,
-                          (long long)lmk[i], lmk[i] < 0 || lmk[i] >= NS ? "out of range"
-                                                                           : "in a dropped region");
-            goto done;
-        }
+        if (lmk[i] < 0 || lmk[i] >= NS || remap[lmk[i]] < 0)
+            return err_fail(err, errsz, AVF_EFORMAT, "landmark %d is vertex %lld, %s", i,
+                            (long long)lmk[i],
+                            lmk[i] < 0 || lmk[i] >= NS ? "out of range" : "in a dropped region");
         s->landmarks[i] = (uint32_t)remap[lmk[i]];
     }
     for (unsigned i = 0; i < o->n_contour_right + o->n_contour_left; i++) {
         uint32_t src = i < o->n_contour_right ? o->contour_right[i]
                                               : o->contour_left[i - o->n_contour_right];
-        if (src >= NS || remap[src] < 0) {
-            rc = err_fail(err, errsz, AVF_EFORMAT, "jaw contour vertex %u is not a kept vertex",
-                          src);
-            goto done;
-        }
+        if (src >= NS || remap[src] < 0)
+            return err_fail(err, errsz, AVF_EFORMAT, "jaw contour vertex %u is not a kept vertex",
+                            src);
         s->contour[i] = (uint32_t)remap[src];
     }
-    for (size_t i = 0; i < n_rigid; i++) {
-        if (rigid[i] < 0 || rigid[i] >= NS) {
-            rc = err_fail(err, errsz, AVF_EFORMAT, "rigid vertex %lld out of range",
-                          (long long)rigid[i]);
-            goto done;
-        }
+    for (size_t i = 0; i < c->n_rigid; i++) {
+        if (rigid[i] < 0 || rigid[i] >= NS)
+            return err_fail(err, errsz, AVF_EFORMAT, "rigid vertex %lld out of range",
+                            (long long)rigid[i]);
         if (remap[rigid[i]] >= 0)
             s->rigid[s->n_rigid++] = (uint32_t)remap[rigid[i]];
     }
-    {
-        int inner[3] = {-1, -1, -1}, r_face = -1;
-        for (uint32_t r = 0; r + 1 < s->n_regions; r++) {
-            const char *nm = s->region_names[r];
-            if (!strcmp(nm, "face"))
-                r_face = (int)r;
-            else if (!strcmp(nm, "mouth_socket"))
-                inner[0] = (int)r;
-            else if (!strcmp(nm, "gums_tongue"))
-                inner[1] = (int)r;
-            else if (!strcmp(nm, "teeth"))
-                inner[2] = (int)r;
-        }
-        rc = lip_sets(s, s->neutral, r_face, inner, 3, s->n_regions - 1, err, errsz);
+    int inner[3] = {-1, -1, -1}, r_face = -1;
+    for (uint32_t r = 0; r + 1 < s->n_regions; r++) {
+        const char *nm = s->region_names[r];
+        if (!strcmp(nm, "face"))
+            r_face = (int)r;
+        else if (!strcmp(nm, "mouth_socket"))
+            inner[0] = (int)r;
+        else if (!strcmp(nm, "gums_tongue"))
+            inner[1] = (int)r;
+        else if (!strcmp(nm, "teeth"))
+            inner[2] = (int)r;
     }
-done:
+    return lip_sets(s, s->neutral, r_face, inner, 3, s->n_regions - 1, err, errsz);
+}
+
+int ml_build_ict(const char *dir, const ml_build_opts_t *o, ml_spec_t *s, char *err,
+                 size_t errsz)
+{
+    memset(s, 0, sizeof *s);
+    if (!is_dir(dir))
+        return err_fail(err, errsz, AVF_EIO, "'%s' is not a directory", dir);
+    ict_t c = {0};
+    c.dir = dir;
+    c.o = o;
+    int rc = ict_read_inputs(&c, err, errsz);
+    if (!rc)
+        rc = ict_crop(&c, s, err, errsz);
+    if (!rc)
+        rc = ict_identity(&c, s, err, errsz);
+    if (!rc)
+        rc = ict_expressions(&c, s, err, errsz);
+    if (!rc)
+        rc = ict_vertex_sets(&c, s, err, errsz);
     if (rc)
         ml_spec_free(s);
-    free(json);
-    free(path);
-    mljson_free_strings(names, n_names);
-    free(lmk);
-    free(rigid);
-    mesh_free(&neutral);
-    mesh_free(&shape);
-    free(remap);
-    free(dense);
+    ict_free(&c);
     return rc;
 }
 
@@ -769,17 +792,36 @@ static int read_landmarks(const char *path, uint32_t V, uint32_t *out, char *err
     return AVF_OK;
 }
 
-int ml_build_facewarehouse(const char *dir, const ml_build_opts_t *o, ml_spec_t *s, char *err,
-                           size_t errsz)
-{
-    memset(s, 0, sizeof *s);
-    int rc = AVF_OK;
-    char **subs = NULL, **shape_dirs = NULL, *path = NULL;
-    size_t n_sub = 0, cap = 0;
-    mesh_t first = {0}, shape = {0};
-    float *T = NULL, *G = NULL, *Uid = NULL, *Uexp = NULL, *Y = NULL, *Z = NULL;
-    int32_t *remap = NULL;
+/* What the FaceWarehouse stages share: the identity directories, the first mesh (topology),
+ * the data tensor T[identity][expression][3V] and its HOSVD factors. */
+typedef struct {
+    const ml_build_opts_t *o;
+    char **shape_dirs; /* n_dirs allocated slots, the first NI used */
+    size_t n_dirs;
+    mesh_t first;
+    uint32_t V;
+    int NI, NE, RI, RE;
+    size_t rowlen; /* 3V: one mesh */
+    float *T, *Uid, *Uexp, *Z;
+} fw_t;
 
+static void fw_free(fw_t *c)
+{
+    if (c->shape_dirs)
+        for (size_t i = 0; i < c->n_dirs; i++)
+            free(c->shape_dirs[i]);
+    free(c->shape_dirs);
+    mesh_free(&c->first);
+    free(c->T);
+    free(c->Uid);
+    free(c->Uexp);
+    free(c->Z);
+}
+
+/* The subdirectories of dir in natural order (Tester_2 < Tester_10). */
+static int fw_subdirs(const char *dir, char ***subs, size_t *n_sub, char *err, size_t errsz)
+{
+    size_t cap = 0;
     DIR *d = opendir(dir);
     if (!d)
         return err_fail(err, errsz, AVF_EIO, "cannot open directory '%s': %s", dir, strerror(errno));
@@ -793,44 +835,50 @@ int ml_build_facewarehouse(const char *dir, const ml_build_opts_t *o, ml_spec_t 
             continue;
         }
         free(p);
-        if (n_sub == cap) {
+        if (*n_sub == cap) {
             cap = cap ? 2 * cap : 64;
-            char **ns = realloc(subs, cap * sizeof *ns);
+            char **ns = realloc(*subs, cap * sizeof *ns);
             if (!ns) {
                 closedir(d);
-                rc = err_fail(err, errsz, AVF_ENOMEM, "out of memory");
-                goto done;
+                return err_fail(err, errsz, AVF_ENOMEM, "out of memory");
             }
-            subs = ns;
+            *subs = ns;
         }
-        if (!(subs[n_sub] = xstrdup(de->d_name))) {
+        if (!((*subs)[*n_sub] = xstrdup(de->d_name))) {
             closedir(d);
-            rc = err_fail(err, errsz, AVF_ENOMEM, "out of memory");
-            goto done;
+            return err_fail(err, errsz, AVF_ENOMEM, "out of memory");
         }
-        n_sub++;
+        ++*n_sub;
     }
     closedir(d);
-    qsort(subs, n_sub, sizeof *subs, natcmp);
-    shape_dirs = calloc(n_sub + 1, sizeof *shape_dirs);
-    if (!shape_dirs) {
+    qsort(*subs, *n_sub, sizeof **subs, natcmp);
+    return AVF_OK;
+}
+
+/* The identity directories (DIR/NAME or DIR/NAME/Blendshape holding shape_0) and the number
+ * of expression shapes (shape_0 ... of the first one). */
+static int fw_find_identities(fw_t *c, const char *dir, char *err, size_t errsz)
+{
+    char **subs = NULL;
+    size_t n_sub = 0;
+    int rc = fw_subdirs(dir, &subs, &n_sub, err, errsz);
+    if (!rc && !(c->shape_dirs = calloc(n_sub + 1, sizeof *c->shape_dirs)))
         rc = err_fail(err, errsz, AVF_ENOMEM, "out of memory");
-        goto done;
-    }
+    c->n_dirs = n_sub;
     size_t n_ids = 0;
-    for (size_t i = 0; i < n_sub; i++) {
+    for (size_t i = 0; i < n_sub && !rc; i++) {
         char *base = join(dir, subs[i], "");
         char *bs = base ? join(base, "Blendshape", "") : NULL;
         if (!base || !bs) {
             free(base);
             free(bs);
             rc = err_fail(err, errsz, AVF_ENOMEM, "out of memory");
-            goto done;
+            break;
         }
         char *sd = is_dir(bs) ? bs : base;
         char *p0 = find_mesh(sd, "shape_0");
         if (p0) {
-            shape_dirs[n_ids++] = sd;
+            c->shape_dirs[n_ids++] = sd;
             free(sd == bs ? base : bs);
         } else {
             free(base);
@@ -838,113 +886,138 @@ int ml_build_facewarehouse(const char *dir, const ml_build_opts_t *o, ml_spec_t 
         }
         free(p0);
     }
-    if (n_ids == 0) {
-        rc = err_fail(err, errsz, AVF_EIO, "no identity directories with shape_0.obj in '%s' "
-                      "(want DIR/NAME/shape_K.obj or DIR/NAME/Blendshape/shape_K.obj)", dir);
-        goto done;
-    }
+    if (subs)
+        for (size_t i = 0; i < n_sub; i++)
+            free(subs[i]);
+    free(subs);
+    if (rc)
+        return rc;
+    if (n_ids == 0)
+        return err_fail(err, errsz, AVF_EIO, "no identity directories with shape_0.obj in '%s' "
+                        "(want DIR/NAME/shape_K.obj or DIR/NAME/Blendshape/shape_K.obj)", dir);
     unsigned n_shapes = 0;
     for (;; n_shapes++) {
         char stem[32];
         snprintf(stem, sizeof stem, "shape_%u", n_shapes);
-        char *p = find_mesh(shape_dirs[0], stem);
+        char *p = find_mesh(c->shape_dirs[0], stem);
         if (!p)
             break;
         free(p);
     }
-    if (n_shapes < 2 || n_shapes > 1025) {
-        rc = err_fail(err, errsz, AVF_EFORMAT, "'%s' has %u expression shapes, want 2 to 1025",
-                      shape_dirs[0], n_shapes);
-        goto done;
-    }
-    if (n_ids > 1024) {
-        rc = err_fail(err, errsz, AVF_EFORMAT, "%zu identities, at most 1024", n_ids);
-        goto done;
-    }
-    path = find_mesh(shape_dirs[0], "shape_0");
-    if ((rc = mesh_read_obj(path, 0, &first, err, errsz)))
-        goto done;
-    uint32_t V = first.n_v;
-    int NI = (int)n_ids, NE = (int)n_shapes;
-    int RI = o->id_rank ? (int)o->id_rank : NI, RE = o->exp_rank ? (int)o->exp_rank : NE;
-    if (RI > NI || RE > NE) {
-        rc = err_fail(err, errsz, AVF_EARG, "ranks %d x %d asked for, the data has %d identities "
-                      "x %d expressions", RI, RE, NI, NE);
-        goto done;
-    }
-    size_t rowlen = 3 * (size_t)V; /* one mesh */
+    if (n_shapes < 2 || n_shapes > 1025)
+        return err_fail(err, errsz, AVF_EFORMAT, "'%s' has %u expression shapes, want 2 to 1025",
+                        c->shape_dirs[0], n_shapes);
+    if (n_ids > 1024)
+        return err_fail(err, errsz, AVF_EFORMAT, "%zu identities, at most 1024", n_ids);
+    c->NI = (int)n_ids, c->NE = (int)n_shapes;
+    return AVF_OK;
+}
+
+/* The data tensor: every identity's every shape, scaled. */
+static int fw_read_tensor(fw_t *c, char *err, size_t errsz)
+{
+    const ml_build_opts_t *o = c->o;
+    char *path = find_mesh(c->shape_dirs[0], "shape_0");
+    int rc = mesh_read_obj(path, 0, &c->first, err, errsz);
+    free(path);
+    if (rc)
+        return rc;
+    const int NI = c->NI, NE = c->NE;
+    c->V = c->first.n_v;
+    c->RI = o->id_rank ? (int)o->id_rank : NI, c->RE = o->exp_rank ? (int)o->exp_rank : NE;
+    if (c->RI > NI || c->RE > NE)
+        return err_fail(err, errsz, AVF_EARG, "ranks %d x %d asked for, the data has %d "
+                        "identities x %d expressions", c->RI, c->RE, NI, NE);
+    const size_t rowlen = c->rowlen = 3 * (size_t)c->V;
     double bytes = 4.0 * rowlen * NI * NE;
-    T = malloc((size_t)(bytes + 4));
-    if (!T) {
-        rc = err_fail(err, errsz, AVF_ENOMEM, "out of memory for the %.0f MB data tensor",
-                      bytes / 1e6);
-        goto done;
-    }
+    if (!(c->T = malloc((size_t)(bytes + 4))))
+        return err_fail(err, errsz, AVF_ENOMEM, "out of memory for the %.0f MB data tensor",
+                        bytes / 1e6);
     for (int i = 0; i < NI; i++) {
         progress(o, "identity", (unsigned)i, (unsigned)NI);
         for (int e = 0; e < NE; e++) {
             char stem[32];
             snprintf(stem, sizeof stem, "shape_%d", e);
-            free(path);
-            path = find_mesh(shape_dirs[i], stem);
-            if (!path) {
-                rc = err_fail(err, errsz, AVF_EIO, "no %s.obj in '%s'", stem, shape_dirs[i]);
-                goto done;
-            }
-            if ((rc = mesh_read_obj(path, MESH_POSITIONS_ONLY, &shape, err, errsz)))
-                goto done;
-            if (shape.n_v != V) {
+            if (!(path = find_mesh(c->shape_dirs[i], stem)))
+                return err_fail(err, errsz, AVF_EIO, "no %s.obj in '%s'", stem, c->shape_dirs[i]);
+            mesh_t shape = {0};
+            rc = mesh_read_obj(path, MESH_POSITIONS_ONLY, &shape, err, errsz);
+            if (!rc && shape.n_v != c->V)
                 rc = err_fail(err, errsz, AVF_EFORMAT, "'%s' has %u vertices, want %u", path,
-                              shape.n_v, V);
-                goto done;
+                              shape.n_v, c->V);
+            if (!rc) {
+                float *dst = c->T + ((size_t)i * NE + e) * rowlen;
+                for (size_t k = 0; k < rowlen; k++)
+                    dst[k] = o->scale * shape.v[k];
             }
-            float *dst = T + ((size_t)i * NE + e) * rowlen;
-            for (size_t k = 0; k < rowlen; k++)
-                dst[k] = o->scale * shape.v[k];
             mesh_free(&shape);
+            free(path);
+            if (rc)
+                return rc;
         }
     }
     progress(o, "identity", (unsigned)NI, (unsigned)NI);
-    /* HOSVD (Cao et al. 2014, FaceWarehouse): factor matrices from the mode-2 (identity) and
-     * mode-3 (expression) unfoldings, via their Gram matrices; core C_r = T x2 U_id^T x3
-     * U_exp^T, truncated to the kept ranks. */
-    progress(o, "hosvd", 0, 3);
-    int GN = NI > NE ? NI : NE;
-    G = calloc((size_t)GN * GN, sizeof *G);
-    Uid = malloc((size_t)NI * RI * sizeof *Uid);
-    Uexp = malloc((size_t)NE * RE * sizeof *Uexp);
-    if (!G || !Uid || !Uexp) {
+    return AVF_OK;
+}
+
+/* HOSVD (Cao et al. 2014, FaceWarehouse): factor matrices from the mode-2 (identity) and
+ * mode-3 (expression) unfoldings, via their Gram matrices; core C_r = T x2 U_id^T x3 U_exp^T,
+ * truncated to the kept ranks (Z[r][k][3V]). Frees T. */
+static int fw_hosvd(fw_t *c, char *err, size_t errsz)
+{
+    const int NI = c->NI, NE = c->NE, RI = c->RI, RE = c->RE;
+    const size_t rowlen = c->rowlen;
+    progress(c->o, "hosvd", 0, 3);
+    int GN = NI > NE ? NI : NE, rc;
+    float *G = calloc((size_t)GN * GN, sizeof *G), *Y = NULL;
+    c->Uid = malloc((size_t)NI * RI * sizeof *c->Uid);
+    c->Uexp = malloc((size_t)NE * RE * sizeof *c->Uexp);
+    if (!G || !c->Uid || !c->Uexp) {
         rc = err_fail(err, errsz, AVF_ENOMEM, "out of memory");
         goto done;
     }
-    cblas_ssyrk(CblasRowMajor, CblasUpper, CblasNoTrans, NI, (int)(NE * rowlen), 1.0f, T,
+    cblas_ssyrk(CblasRowMajor, CblasUpper, CblasNoTrans, NI, (int)(NE * rowlen), 1.0f, c->T,
                 (int)(NE * rowlen), 0.0f, G, NI);
-    if ((rc = leading_vectors(G, NI, RI, Uid, err, errsz)))
+    if ((rc = leading_vectors(G, NI, RI, c->Uid, err, errsz)))
         goto done;
     memset(G, 0, (size_t)GN * GN * sizeof *G);
     for (int i = 0; i < NI; i++)
         cblas_ssyrk(CblasRowMajor, CblasUpper, CblasNoTrans, NE, (int)rowlen, 1.0f,
-                    T + (size_t)i * NE * rowlen, (int)rowlen, 1.0f, G, NE);
-    if ((rc = leading_vectors(G, NE, RE, Uexp, err, errsz)))
+                    c->T + (size_t)i * NE * rowlen, (int)rowlen, 1.0f, G, NE);
+    if ((rc = leading_vectors(G, NE, RE, c->Uexp, err, errsz)))
         goto done;
-    progress(o, "hosvd", 1, 3);
+    progress(c->o, "hosvd", 1, 3);
     Y = malloc((size_t)RE * rowlen * sizeof *Y);
-    Z = calloc((size_t)RI * RE * rowlen, sizeof *Z);
-    if (!Y || !Z) {
+    c->Z = calloc((size_t)RI * RE * rowlen, sizeof *c->Z);
+    if (!Y || !c->Z) {
         rc = err_fail(err, errsz, AVF_ENOMEM, "out of memory for the %.0f MB core",
                       4.0 * RI * RE * rowlen / 1e6);
         goto done;
     }
     for (int i = 0; i < NI; i++) {
         /* Y = U_exp^T X_i (RE x 3V); Z[r] += U_id[i][r] Y. */
-        cblas_sgemm(CblasRowMajor, CblasTrans, CblasNoTrans, RE, (int)rowlen, NE, 1.0f, Uexp, RE,
-                    T + (size_t)i * NE * rowlen, (int)rowlen, 0.0f, Y, (int)rowlen);
-        cblas_sger(CblasRowMajor, RI, (int)(RE * rowlen), 1.0f, Uid + (size_t)i * RI, 1, Y, 1, Z,
-                   (int)(RE * rowlen));
+        cblas_sgemm(CblasRowMajor, CblasTrans, CblasNoTrans, RE, (int)rowlen, NE, 1.0f, c->Uexp,
+                    RE, c->T + (size_t)i * NE * rowlen, (int)rowlen, 0.0f, Y, (int)rowlen);
+        cblas_sger(CblasRowMajor, RI, (int)(RE * rowlen), 1.0f, c->Uid + (size_t)i * RI, 1, Y, 1,
+                   c->Z, (int)(RE * rowlen));
     }
-    progress(o, "hosvd", 2, 3);
-    free(T);
-    T = NULL;
+    progress(c->o, "hosvd", 2, 3);
+    free(c->T);
+    c->T = NULL;
+done:
+    free(G);
+    free(Y);
+    return rc;
+}
+
+/* The Tucker model's arrays from the factors: core, identity coordinates (u = mean + s .* w_id,
+ * so the training subjects have w_id of zero mean and unit variance per mode), expression
+ * coordinates and names, the one "face" region and the mouth region. */
+static int fw_fill_spec(const fw_t *c, ml_spec_t *s, char *err, size_t errsz)
+{
+    const int NI = c->NI, NE = c->NE, RI = c->RI, RE = c->RE;
+    const uint32_t V = c->V;
+    const size_t rowlen = c->rowlen;
     s->kind = ML_KIND_TUCKER;
     s->n_vertices = V;
     s->n_source = V;
@@ -962,16 +1035,13 @@ int ml_build_facewarehouse(const char *dir, const ml_build_opts_t *o, ml_spec_t 
     s->region_mask = calloc(V + 1, sizeof *s->region_mask);
     s->region_names = calloc(2, sizeof *s->region_names);
     if (!s->core || !s->id_mean_scale || !s->exp_coord || !s->id_train || !s->exp_names ||
-        !s->source_index || !s->region_mask || !s->region_names) {
-        rc = err_fail(err, errsz, AVF_ENOMEM, "out of memory");
-        goto done;
-    }
-    for (size_t c = 0; c < rowlen; c++)
+        !s->source_index || !s->region_mask || !s->region_names)
+        return err_fail(err, errsz, AVF_ENOMEM, "out of memory");
+    for (size_t k3 = 0; k3 < rowlen; k3++)
         for (int r = 0; r < RI; r++)
             for (int k = 0; k < RE; k++)
-                s->core[(c * RI + r) * RE + k] = Z[((size_t)r * RE + k) * rowlen + c];
-    /* Identity coordinates: u = mean + s .* w_id, so the training subjects have w_id of zero
-     * mean and unit variance per mode. */
+                s->core[(k3 * RI + r) * RE + k] = c->Z[((size_t)r * RE + k) * rowlen + k3];
+    const float *Uid = c->Uid;
     for (int r = 0; r < RI; r++) {
         double mean = 0, var = 0;
         for (int i = 0; i < NI; i++)
@@ -987,14 +1057,12 @@ int ml_build_facewarehouse(const char *dir, const ml_build_opts_t *o, ml_spec_t 
         for (int i = 0; i < NI; i++)
             s->id_train[i * RI + r] = (float)((Uid[i * RI + r] - mean) / sd);
     }
-    memcpy(s->exp_coord, Uexp, (size_t)NE * RE * sizeof *Uexp);
+    memcpy(s->exp_coord, c->Uexp, (size_t)NE * RE * sizeof *c->Uexp);
     for (int e = 1; e < NE; e++) {
         char nm[32];
         snprintf(nm, sizeof nm, "shape_%d", e);
-        if (!(s->exp_names[e - 1] = xstrdup(nm))) {
-            rc = err_fail(err, errsz, AVF_ENOMEM, "out of memory");
-            goto done;
-        }
+        if (!(s->exp_names[e - 1] = xstrdup(nm)))
+            return err_fail(err, errsz, AVF_ENOMEM, "out of memory");
     }
     for (uint32_t v = 0; v < V; v++) {
         s->source_index[v] = v;
@@ -1003,62 +1071,59 @@ int ml_build_facewarehouse(const char *dir, const ml_build_opts_t *o, ml_spec_t 
     s->n_regions = 2;
     s->region_names[0] = xstrdup("face");
     s->region_names[1] = xstrdup(ML_REGION_MOUTH);
-    if (!s->region_names[0] || !s->region_names[1]) {
-        rc = err_fail(err, errsz, AVF_ENOMEM, "out of memory");
-        goto done;
-    }
-    remap = malloc((V + 1) * sizeof *remap);
-    if (!remap) {
-        rc = err_fail(err, errsz, AVF_ENOMEM, "out of memory");
-        goto done;
-    }
+    if (!s->region_names[0] || !s->region_names[1])
+        return err_fail(err, errsz, AVF_ENOMEM, "out of memory");
+    return AVF_OK;
+}
+
+/* Topology from the first mesh; with --landmarks, the 68 landmarks and the lip sets (placed
+ * on the mean-identity neutral mesh). */
+static int fw_vertex_sets(const fw_t *c, ml_spec_t *s, char *err, size_t errsz)
+{
+    const uint32_t V = c->V;
+    int32_t *remap = malloc((V + 1) * sizeof *remap);
+    if (!remap)
+        return err_fail(err, errsz, AVF_ENOMEM, "out of memory");
     for (uint32_t v = 0; v < V; v++)
         remap[v] = (int32_t)v;
-    if ((rc = topology(&first, remap, s, err, errsz)))
-        goto done;
-    if (o->landmarks_path) {
-        s->landmarks = malloc(68 * sizeof *s->landmarks);
-        if (!s->landmarks) {
-            rc = err_fail(err, errsz, AVF_ENOMEM, "out of memory");
-            goto done;
-        }
-        if ((rc = read_landmarks(o->landmarks_path, V, s->landmarks, err, errsz)))
-            goto done;
-        s->n_landmarks = 68;
-        /* The mean-identity neutral mesh positions the lip sets. */
-        float *neu = malloc(rowlen * sizeof *neu);
-        ml_model_t tmp = {.s = *s};
-        if (!neu) {
-            rc = err_fail(err, errsz, AVF_ENOMEM, "out of memory");
-            goto done;
-        }
-        ml_eval(&tmp, NULL, NULL, neu);
-        rc = lip_sets(s, neu, 0, NULL, 0, 1, err, errsz);
-        free(neu);
-        if (rc)
-            goto done;
-    }
-    progress(o, "hosvd", 3, 3);
-done:
+    int rc = topology(&c->first, remap, s, err, errsz);
+    free(remap);
+    if (rc || !c->o->landmarks_path)
+        return rc;
+    if (!(s->landmarks = malloc(68 * sizeof *s->landmarks)))
+        return err_fail(err, errsz, AVF_ENOMEM, "out of memory");
+    if ((rc = read_landmarks(c->o->landmarks_path, V, s->landmarks, err, errsz)))
+        return rc;
+    s->n_landmarks = 68;
+    float *neu = malloc(c->rowlen * sizeof *neu);
+    ml_model_t tmp = {.s = *s};
+    if (!neu)
+        return err_fail(err, errsz, AVF_ENOMEM, "out of memory");
+    ml_eval(&tmp, NULL, NULL, neu);
+    rc = lip_sets(s, neu, 0, NULL, 0, 1, err, errsz);
+    free(neu);
+    return rc;
+}
+
+int ml_build_facewarehouse(const char *dir, const ml_build_opts_t *o, ml_spec_t *s, char *err,
+                           size_t errsz)
+{
+    memset(s, 0, sizeof *s);
+    fw_t c = {0};
+    c.o = o;
+    int rc = fw_find_identities(&c, dir, err, errsz);
+    if (!rc)
+        rc = fw_read_tensor(&c, err, errsz);
+    if (!rc)
+        rc = fw_hosvd(&c, err, errsz);
+    if (!rc)
+        rc = fw_fill_spec(&c, s, err, errsz);
+    if (!rc)
+        rc = fw_vertex_sets(&c, s, err, errsz);
+    if (!rc)
+        progress(o, "hosvd", 3, 3);
     if (rc)
         ml_spec_free(s);
-    if (subs)
-        for (size_t i = 0; i < n_sub; i++)
-            free(subs[i]);
-    free(subs);
-    if (shape_dirs)
-        for (size_t i = 0; i < n_sub; i++)
-            free(shape_dirs[i]);
-    free(shape_dirs);
-    free(path);
-    mesh_free(&first);
-    mesh_free(&shape);
-    free(T);
-    free(G);
-    free(Uid);
-    free(Uexp);
-    free(Y);
-    free(Z);
-    free(remap);
+    fw_free(&c);
     return rc;
 }

@@ -1,0 +1,190 @@
+/* cmd/common/opts: an option table parses into its struct (every type, every spelling, values
+ * at the ends of their ranges), positional arguments are counted and kept in order, --help is
+ * laid out from the table (columns, continuation lines, a long name on its own line, the
+ * SHOWN form, unlisted entries), and bad command lines end in the one usage-error style: the
+ * message, exit 2, nothing on stdout. The usage errors exit, so each is run in a child. */
+#include <stdarg.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include "check.h"
+/* Unit tests link lib/ only (the Makefile's rule): the two cmd/common files come in whole. */
+#include "common/cli.c"
+#include "common/opts.c"
+
+typedef struct {
+    int flag, mode, count;
+    unsigned u;
+    long l;
+    float f;
+    double d;
+    const char *s;
+    int called;
+    char seen[32];
+} opts_t;
+
+static void record(void *o, const char *opt, const char *val)
+{
+    opts_t *p = o;
+    p->called++;
+    snprintf(p->seen, sizeof p->seen, "%s=%s", opt, val);
+}
+
+#define OPT(...) CLI_OPT(opts_t, __VA_ARGS__)
+static const cli_opt_t table[] = {
+    OPT("-f, --flag", NULL, CLI_FLAG, flag, 0, 0, "a flag"),
+    OPT("--json", NULL, CLI_SET, mode, 7, 0, "mode seven"),
+    OPT("--count", "N", CLI_INT, count, -3, 10, "an int\nsecond line"),
+    OPT("--u", "N", CLI_UINT, u, 0, 4000000000.0, "unsigned"),
+    OPT("--long", "N", CLI_LONG, l, -(double)(1LL << 53), (double)(1LL << 53), "long"),
+    OPT("--float", "X", CLI_FLOAT, f, 0.5, 2, "float"),
+    OPT("--double", "X", CLI_DOUBLE, d, -1, 1, "double"),
+    OPT("-s, --string", "TEXT", CLI_STR, s, 0, 0, "string"),
+    CLI_OPT_CALL("--call", "V", record, "callback"),
+    CLI_OPT_SHOWN(opts_t, "--a-very-long-option-name", "VALUE", CLI_INT, count, 0, 1,
+                  "--a-very-long-option-name VALUE", "long name: help on the next line"),
+    OPT("--hidden", NULL, CLI_FLAG, flag, 0, 0, NULL),
+};
+static const cli_cmd_t cmd = {"t: test.\nUsage: t [options]\n", table, CLI_NOPTS(table), 16,
+                              "Tail.\n"};
+
+static int parse(opts_t *o, int *pos, int max_pos, ...)
+{
+    char *argv[32] = {"t"};
+    int argc = 1;
+    va_list ap;
+    va_start(ap, max_pos);
+    for (char *a; (a = va_arg(ap, char *));)
+        argv[argc++] = a;
+    va_end(ap);
+    memset(o, 0, sizeof *o);
+    return cli_opts_parse(&cmd, argc, argv, o, pos, max_pos);
+}
+
+static void parses_every_type(void)
+{
+    opts_t o;
+    int pos[4];
+    int n = parse(&o, pos, 4, "in1", "-f", "--json", "--count", "-3", "--u", "4000000000",
+                  "--long", "-9007199254740992", "--float", "2", "--double", "-0.25", "-s",
+                  "hello", "-", "--call", "xyz", "in3", NULL);
+    CHECK(n == 3);
+    CHECK(pos[0] == 1 && pos[1] == 16 && pos[2] == 19);
+    CHECK(o.flag == 1 && o.mode == 7 && o.count == -3);
+    CHECK(o.u == 4000000000u);
+    CHECK(o.l == -9007199254740992L);
+    CHECK(o.f == 2.0f && o.d == -0.25);
+    CHECK(o.s && !strcmp(o.s, "hello"));
+    CHECK(o.called == 1 && !strcmp(o.seen, "--call=xyz"));
+    CHECK(cli_opts_given(&cmd, "--json") && cli_opts_given(&cmd, "-s") &&
+          cli_opts_given(&cmd, "--string"));
+    CHECK(!cli_opts_given(&cmd, "--hidden") && !cli_opts_given(&cmd, "--nope"));
+    /* More positionals than kept: counted, the first ones stored. */
+    n = parse(&o, pos, 1, "a", "b", "c", NULL);
+    CHECK(n == 3 && pos[0] == 1);
+    /* Defaults survive when an option is absent; a later value wins. */
+    o.count = 5;
+    char *argv[] = {"t", "--count", "1", "--count", "2"};
+    cli_opts_parse(&cmd, 5, argv, &o, pos, 0);
+    CHECK(o.count == 2);
+}
+
+/* Run cli_opts_parse (or --help) in a child: its exit status, stdout and stderr. */
+static int child(char **argv, int argc, char *out, size_t outsz, char *err, size_t errsz)
+{
+    int po[2], pe[2];
+    if (pipe(po) || pipe(pe))
+        return -1;
+    pid_t pid = fork();
+    if (pid == 0) {
+        dup2(po[1], 1);
+        dup2(pe[1], 2);
+        close(po[0]), close(pe[0]);
+        cli_init("t");
+        opts_t o = {0};
+        int pos[4];
+        cli_opts_parse(&cmd, argc, argv, &o, pos, 4);
+        fflush(stdout);
+        _exit(99);
+    }
+    close(po[1]), close(pe[1]);
+    ssize_t a = read(po[0], out, outsz - 1), b = 0, k;
+    while (a >= 0 && (size_t)a < outsz - 1 && (k = read(po[0], out + a, outsz - 1 - (size_t)a)) > 0)
+        a += k;
+    b = read(pe[0], err, errsz - 1);
+    out[a > 0 ? a : 0] = 0;
+    err[b > 0 ? b : 0] = 0;
+    close(po[0]), close(pe[0]);
+    int st;
+    waitpid(pid, &st, 0);
+    return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+}
+
+static void usage_errors(void)
+{
+    struct {
+        char *a, *b;
+        const char *msg;
+    } bad[] = {
+        {"--count", NULL, "t: option '--count' needs a value (try 't --help')\n"},
+        {"--count", "x", "t: --count wants an integer, got 'x' (try 't --help')\n"},
+        {"--count", "11", "t: --count 11 is out of range [-3, 10] (try 't --help')\n"},
+        {"--count", "2.5", "t: --count wants an integer, got '2.5' (try 't --help')\n"},
+        {"--u", "-1", "t: --u -1 is out of range [0, 4000000000] (try 't --help')\n"},
+        {"--float", "0.4", "t: --float 0.4 is out of range [0.5, 2] (try 't --help')\n"},
+        {"--double", "nan", "t: --double wants a number, got 'nan' (try 't --help')\n"},
+        {"--bogus", NULL, "t: unknown option '--bogus' (try 't --help')\n"},
+        {"-x", NULL, "t: unknown option '-x' (try 't --help')\n"},
+        {"--flag=1", NULL, "t: unknown option '--flag=1' (try 't --help')\n"},
+    };
+    for (size_t k = 0; k < sizeof bad / sizeof bad[0]; k++) {
+        char *argv[] = {"t", bad[k].a, bad[k].b, NULL};
+        char out[256], err[512];
+        int rc = child(argv, bad[k].b ? 3 : 2, out, sizeof out, err, sizeof err);
+        CHECK(rc == 2);
+        CHECK(out[0] == 0);
+        if (strcmp(err, bad[k].msg))
+            fprintf(stderr, "  got '%s' want '%s'\n", err, bad[k].msg);
+        CHECK(!strcmp(err, bad[k].msg));
+    }
+}
+
+static void help_layout(void)
+{
+    char *argv[] = {"t", "--count", "3", "-h", "--bogus", NULL};
+    char out[2048], err[256];
+    CHECK(child(argv, 5, out, sizeof out, err, sizeof err) == 0); /* --help before --bogus */
+    CHECK(err[0] == 0);
+    const char *want = "t: test.\n"
+                       "Usage: t [options]\n"
+                       "  -f, --flag    a flag\n"
+                       "  --json        mode seven\n"
+                       "  --count N     an int\n"
+                       "                second line\n"
+                       "  --u N         unsigned\n"
+                       "  --long N      long\n"
+                       "  --float X     float\n"
+                       "  --double X    double\n"
+                       "  -s, --string TEXT\n"
+                       "                string\n"
+                       "  --call V      callback\n"
+                       "  --a-very-long-option-name VALUE\n"
+                       "                long name: help on the next line\n"
+                       "  -h, --help    this text\n"
+                       "Tail.\n";
+    if (strcmp(out, want))
+        fprintf(stderr, "  got:\n%s", out);
+    CHECK(!strcmp(out, want));
+}
+
+int main(void)
+{
+    RUN(parses_every_type);
+    RUN(usage_errors);
+    RUN(help_layout);
+    CHECK_EXIT();
+}
