@@ -39,7 +39,7 @@ enum {
 
 /* The memory budget of one net (issue 12): the elements of all its tensors (activations and
  * constants, fp32) together, checked from the model's shapes before anything is allocated:
- * 2^27 floats = 512 MiB. MediaPipe's face landmark model needs about 3 M. */
+ * 2^27 floats = 512 MiB. MediaPipe's face landmark model holds 4.6 M, its detector 2.7 M. */
 #define CNN_MAX_ELEMENTS (1u << 27)
 
 typedef struct cnn_net cnn_net_t;
