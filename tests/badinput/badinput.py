@@ -566,6 +566,8 @@ def main():
             if METER['on'] and METER['last'] and cls != 'valid':
                 meters.setdefault(tag, []).append((label, len(stdin)) + METER['last'])
             sys.stdout.flush()
+        if budget_out:  # after every program, so that a run stopped early keeps its figures
+            write_budget(budget_out, meters)
     print('badinput: %d cases in the matrix, %d failed' % (total, fails), file=sys.stderr)
     if budget_out:
         write_budget(budget_out, meters)
