@@ -153,6 +153,51 @@ int dnn_copy_weights(dnn_t *dst, const dnn_t *src)
     return DNN_OK;
 }
 
+int dnn_mix_weights(dnn_t *dst, const dnn_t *src, double alpha, char *err, size_t errsz)
+{
+    if (!(alpha >= 0 && alpha <= 1)) {
+        snprintf(err, errsz, "mixing weight %g is outside 0..1", alpha);
+        return DNN_EINVAL;
+    }
+    int same = dst->n_layers == src->n_layers && dst->activation == src->activation &&
+               dst->n_feat == src->n_feat && dst->ctx_back == src->ctx_back &&
+               dst->ctx_fwd == src->ctx_fwd;
+    for (int l = 0; same && l <= src->n_layers; l++)
+        same = dst->dims[l] == src->dims[l];
+    if (!same) {
+        snprintf(err, errsz, "the networks differ in widths, context or activation");
+        return DNN_EINVAL;
+    }
+    size_t n0 = (size_t)src->dims[0];
+    if (memcmp(dst->in_mean, src->in_mean, sizeof(float) * n0) ||
+        memcmp(dst->in_istd, src->in_istd, sizeof(float) * n0)) {
+        snprintf(err, errsz, "the networks' input normalisations differ (mix only a model and a "
+                             "fine-tune of it: dnn-train --init)");
+        return DNN_EINVAL;
+    }
+    float a = (float)alpha, b = 1.0f - a;
+    for (int l = 0; l < src->n_layers; l++) {
+        size_t nw = (size_t)src->dims[l] * src->dims[l + 1], nb = (size_t)src->dims[l + 1];
+        for (size_t i = 0; i < nw; i++)
+            dst->W[l][i] = b * dst->W[l][i] + a * src->W[l][i];
+        for (size_t i = 0; i < nb; i++)
+            dst->b[l][i] = b * dst->b[l][i] + a * src->b[l][i];
+    }
+    return DNN_OK;
+}
+
+int dnn_shift_silence(dnn_t *net, double bias)
+{
+    int n = 0, K = dnn_classes(net);
+    float *b = net->b[net->n_layers - 1];
+    for (int i = 0; i < K; i++)
+        if (!strcmp(net->names[i], "sil") || !strncmp(net->names[i], "sil_", 4)) {
+            b[i] += (float)bias;
+            n++;
+        }
+    return n;
+}
+
 /* ---- file format (schemas/acoustic-model.md) ---- */
 
 #define MAGIC "AVDNNMDL"

@@ -134,4 +134,16 @@ float *dnn_trainer_state(dnn_trainer_t *t);
  * otherwise). */
 int dnn_copy_weights(dnn_t *dst, const dnn_t *src);
 
+/* Weight averaging of two fine-tunes of one model: every weight and bias of dst becomes
+ * (1 - alpha) dst + alpha src. The networks must have the same widths, context, activation and
+ * input normalisation (a model and a fine-tune of it started with dnn-train --init share it);
+ * alpha in [0, 1]. DNN_EINVAL otherwise, dst unchanged, with the mismatch in err. */
+int dnn_mix_weights(dnn_t *dst, const dnn_t *src, double alpha, char *err, size_t errsz);
+
+/* Add bias to the output-layer bias of every class named "sil" or "sil_N": the odds of the
+ * summed sil posterior (the PSPP silence element) are multiplied by exp(bias), each other
+ * class's posterior is scaled by one common factor (their ratios are kept). Returns how many
+ * classes were shifted (0 when none is named sil). */
+int dnn_shift_silence(dnn_t *net, double bias);
+
 #endif
