@@ -262,6 +262,161 @@ static int parse_params(const src_t *s, size_t start, size_t end, c3d_t *c, char
     return AVF_OK;
 }
 
+/* The data section's layout as the header and parameters give it, checked against the file. */
+typedef struct {
+    double n_points, n_frames, n_analog, per, scale, rate, analog_rate;
+    uint32_t first;
+    int is_float;
+    size_t per_frame, data_off;
+} layout_t;
+
+static int read_layout(const src_t *s, const c3d_t *c, size_t pstart, size_t pblock, layout_t *L,
+                       char *err, size_t errsz)
+{
+    const size_t len = s->len;
+    const c3d_param_t *p;
+    L->n_points = param_count(c3d_find_param(c, "POINT", "USED"), get_u16(s, 2));
+    float hscale = get_f32(s, 12);
+    L->scale = param_num(c3d_find_param(c, "POINT", "SCALE"), 0, hscale);
+    L->rate = param_num(c3d_find_param(c, "POINT", "RATE"), 0, get_f32(s, 20));
+    double data_start = param_count(c3d_find_param(c, "POINT", "DATA_START"), get_u16(s, 16));
+    uint32_t first = L->first = get_u16(s, 6), last = get_u16(s, 8);
+    double hframes = last >= first ? (double)last - first + 1 : 0;
+    L->n_frames = param_count(c3d_find_param(c, "POINT", "FRAMES"), hframes);
+    p = c3d_find_param(c, "POINT", "LONG_FRAMES");
+    if (p && param_num(p, 0, 0) > L->n_frames)
+        L->n_frames = param_num(p, 0, 0);
+    if (!isfinite(L->scale) || !isfinite(L->rate) || L->scale == 0) {
+        /* a zero or broken parameter scale: the header copy is the only other witness */
+        L->scale = hscale;
+        if (!isfinite(L->scale) || L->scale == 0)
+            return err_fail(err, errsz, AVF_EFORMAT, "POINT:SCALE is %g (must be finite, "
+                            "non-zero)", L->scale);
+    }
+    if (!isfinite(L->n_frames) || L->n_frames < 0 || L->n_frames > 4294967295.0)
+        return err_fail(err, errsz, AVF_EFORMAT, "frame count %g out of range", L->n_frames);
+    L->n_analog = param_count(c3d_find_param(c, "ANALOG", "USED"), 0);
+    /* Counts from float parameters may hold anything: bound them before any integer use. */
+    if (!(L->n_points >= 0 && L->n_points <= 65535) ||
+        !(L->n_analog >= 0 && L->n_analog <= 65535) ||
+        L->n_points != floor(L->n_points) || L->n_analog != floor(L->n_analog))
+        return err_fail(err, errsz, AVF_EFORMAT, "point count %g or analog channel count %g is "
+                        "not a whole number in 0..65535", L->n_points, L->n_analog);
+    L->analog_rate = param_num(c3d_find_param(c, "ANALOG", "RATE"), 0, 0);
+    uint32_t hper = get_u16(s, 18), htotal = get_u16(s, 4);
+    L->per = 0;
+    if (L->n_analog > 0) {
+        if (hper > 0 && (double)hper * L->n_analog == htotal)
+            L->per = hper;
+        else if (L->rate > 0 && L->analog_rate > 0 && isfinite(L->analog_rate))
+            L->per = floor(L->analog_rate / L->rate + 0.5);
+        else if (htotal % (uint32_t)L->n_analog == 0)
+            L->per = htotal / (uint32_t)L->n_analog;
+        if (L->per < 1 || L->per > 65535)
+            return err_fail(err, errsz, AVF_EFORMAT, "cannot tell analog samples per frame for "
+                            "%g channels (header says %u of %u)", L->n_analog, hper, htotal);
+    }
+    L->is_float = L->scale < 0;
+    size_t wsz = L->is_float ? 4 : 2;
+    L->per_frame = ((size_t)L->n_points * 4 + (size_t)L->n_analog * (size_t)L->per) * wsz;
+    /* data_start is a file value (a float parameter may hold anything): bound it by the file
+     * before converting, so a huge one is a format error, not an out-of-range conversion. */
+    int start_ok = data_start >= 2 && data_start <= (double)(len / BLOCK) + 1;
+    L->data_off = start_ok ? ((size_t)data_start - 1) * BLOCK : 0;
+    if (!start_ok && data_start >= 2 && isfinite(data_start))
+        return err_fail(err, errsz, AVF_EFORMAT, "data section at block %g is past the end of "
+                        "the %zu-byte file", data_start, len);
+    if (!start_ok || L->data_off < pstart + 4)
+        return err_fail(err, errsz, AVF_EFORMAT, "data section at block %g overlaps the header "
+                        "or parameters (starting at block %zu)", data_start, pblock);
+    if (L->data_off > len ||
+        (L->per_frame && (double)L->n_frames > (double)((len - L->data_off) / L->per_frame)))
+        return err_fail(err, errsz, AVF_EFORMAT, "file of %zu bytes is truncated: %g frames of "
+                        "%zu bytes from byte %zu need more", len, L->n_frames, L->per_frame,
+                        L->data_off);
+    if (L->per_frame == 0)
+        L->n_frames = 0; /* nothing stored per frame: a count alone allocates nothing */
+    return AVF_OK;
+}
+
+/* Labels continue in LABELS2, LABELS3 ... when there are more than 255 points. */
+static void read_labels(c3d_t *c)
+{
+    uint32_t li = 0;
+    for (int k = 1; li < c->n_points && k < 100; k++) {
+        char pname[24]; /* "LABELS" + any int: no truncation */
+        if (k == 1)
+            snprintf(pname, sizeof pname, "LABELS");
+        else
+            snprintf(pname, sizeof pname, "LABELS%d", k);
+        const c3d_param_t *p = c3d_find_param(c, "POINT", pname);
+        if (!p)
+            break;
+        uint32_t w = p->n_dims >= 1 ? (uint32_t)p->dims[0] : 1;
+        uint32_t cnt = p->n_dims >= 2 ? p->n_elems / (w ? w : 1) : 1;
+        for (uint32_t j = 0; j < cnt && li < c->n_points; j++, li++)
+            param_str(p, j, c->labels + (size_t)li * C3D_LABEL_STRIDE, C3D_LABEL_STRIDE);
+    }
+}
+
+/* The frames: points (with residual and camera mask) and analog samples, scaled. */
+static void read_samples(const src_t *s, const layout_t *L, c3d_t *c)
+{
+    /* Analog scaling, per channel (missing entries: scale 1, offset 0). */
+    const c3d_param_t *ascale = c3d_find_param(c, "ANALOG", "SCALE");
+    const c3d_param_t *aoff = c3d_find_param(c, "ANALOG", "OFFSET");
+    double gen = param_num(c3d_find_param(c, "ANALOG", "GEN_SCALE"), 0, 1);
+    char fmt[16];
+    param_str(c3d_find_param(c, "ANALOG", "FORMAT"), 0, fmt, sizeof fmt);
+    int unsigned_analog = !strcmp(fmt, "UNSIGNED");
+    const int is_float = L->is_float;
+    const double scale = L->scale, ascl = fabs(scale);
+    size_t at = L->data_off;
+    for (uint32_t f = 0; f < c->n_frames; f++) {
+        for (uint32_t i = 0; i < c->n_points; i++) {
+            size_t k = (size_t)f * c->n_points + i;
+            float *xyz = c->points + 3 * k;
+            int word; /* the residual/camera word as a 16-bit signed integer */
+            if (is_float) {
+                for (int d = 0; d < 3; d++)
+                    xyz[d] = get_f32(s, at + 4 * (size_t)d);
+                float w = get_f32(s, at + 12);
+                word = !(w >= 0) ? -1 : w >= 32768.0f ? 32767 : (int)w;
+                at += 16;
+            } else {
+                for (int d = 0; d < 3; d++)
+                    xyz[d] = (float)(get_i16(s, at + 2 * (size_t)d) * scale);
+                word = get_i16(s, at + 6);
+                at += 8;
+            }
+            if (word < 0) {
+                c->residuals[k] = -1.0f;
+                c->cameras[k] = 0;
+            } else {
+                c->residuals[k] = (float)((word & 0xff) * ascl);
+                c->cameras[k] = (uint8_t)((word >> 8) & 0x7f);
+            }
+        }
+        float *a = c->analog + (size_t)f * c->analog_per_frame * c->n_analog;
+        for (uint32_t j = 0; j < c->analog_per_frame; j++)
+            for (uint32_t ch = 0; ch < c->n_analog; ch++) {
+                double raw;
+                if (is_float) {
+                    raw = get_f32(s, at);
+                    at += 4;
+                } else {
+                    raw = unsigned_analog ? (double)get_u16(s, at) : (double)get_i16(s, at);
+                    at += 2;
+                }
+                double off = param_num(aoff, ch, 0);
+                if (unsigned_analog && aoff && aoff->type == 2)
+                    off = (uint16_t)((const int16_t *)aoff->data)[ch];
+                a[(size_t)j * c->n_analog + ch] =
+                    (float)((raw - off) * param_num(ascale, ch, 1) * gen);
+            }
+    }
+}
+
 int c3d_read_mem(const void *buf, size_t len, c3d_t *out, char *err, size_t errsz)
 {
     c3d_free(out);
@@ -291,173 +446,36 @@ int c3d_read_mem(const void *buf, size_t len, c3d_t *out, char *err, size_t errs
 
     c3d_t c;
     c3d_init(&c);
+    layout_t L = {0};
     int rc = parse_params(&s, pstart, pend, &c, err, errsz);
+    if (!rc)
+        rc = read_layout(&s, &c, pstart, pblock, &L, err, errsz);
     if (rc) {
         c3d_free(&c);
         return rc;
     }
-    const c3d_param_t *p;
-    double n_points = param_count(c3d_find_param(&c, "POINT", "USED"), get_u16(&s, 2));
-    float hscale = get_f32(&s, 12);
-    double scale = param_num(c3d_find_param(&c, "POINT", "SCALE"), 0, hscale);
-    double rate = param_num(c3d_find_param(&c, "POINT", "RATE"), 0, get_f32(&s, 20));
-    double data_start = param_count(c3d_find_param(&c, "POINT", "DATA_START"), get_u16(&s, 16));
-    uint32_t first = get_u16(&s, 6), last = get_u16(&s, 8);
-    double hframes = last >= first ? (double)last - first + 1 : 0;
-    double n_frames = param_count(c3d_find_param(&c, "POINT", "FRAMES"), hframes);
-    p = c3d_find_param(&c, "POINT", "LONG_FRAMES");
-    if (p && param_num(p, 0, 0) > n_frames)
-        n_frames = param_num(p, 0, 0);
-    if (!isfinite(scale) || !isfinite(rate) || scale == 0) {
-        /* a zero or broken parameter scale: the header copy is the only other witness */
-        scale = hscale;
-        if (!isfinite(scale) || scale == 0) {
-            c3d_free(&c);
-            return err_fail(err, errsz, AVF_EFORMAT, "POINT:SCALE is %g (must be finite, non-zero)",
-                            scale);
-        }
-    }
-    if (!isfinite(n_frames) || n_frames < 0 || n_frames > 4294967295.0) {
-        c3d_free(&c);
-        return err_fail(err, errsz, AVF_EFORMAT, "frame count %g out of range", n_frames);
-    }
-    double n_analog = param_count(c3d_find_param(&c, "ANALOG", "USED"), 0);
-    /* Counts from float parameters may hold anything: bound them before any integer use. */
-    if (!(n_points >= 0 && n_points <= 65535) || !(n_analog >= 0 && n_analog <= 65535) ||
-        n_points != floor(n_points) || n_analog != floor(n_analog)) {
-        c3d_free(&c);
-        return err_fail(err, errsz, AVF_EFORMAT, "point count %g or analog channel count %g is "
-                        "not a whole number in 0..65535", n_points, n_analog);
-    }
-    double analog_rate = param_num(c3d_find_param(&c, "ANALOG", "RATE"), 0, 0);
-    uint32_t hper = get_u16(&s, 18), htotal = get_u16(&s, 4);
-    double per = 0;
-    if (n_analog > 0) {
-        if (hper > 0 && (double)hper * n_analog == htotal)
-            per = hper;
-        else if (rate > 0 && analog_rate > 0 && isfinite(analog_rate))
-            per = floor(analog_rate / rate + 0.5);
-        else if (htotal % (uint32_t)n_analog == 0)
-            per = htotal / (uint32_t)n_analog;
-        if (per < 1 || per > 65535) {
-            c3d_free(&c);
-            return err_fail(err, errsz, AVF_EFORMAT, "cannot tell analog samples per frame for %g "
-                            "channels (header says %u of %u)", n_analog, hper, htotal);
-        }
-    }
-    int is_float = scale < 0;
-    size_t wsz = is_float ? 4 : 2;
-    size_t per_frame = ((size_t)n_points * 4 + (size_t)n_analog * (size_t)per) * wsz;
-    /* data_start is a file value (a float parameter may hold anything): bound it by the file
-     * before converting, so a huge one is a format error, not an out-of-range conversion. */
-    int start_ok = data_start >= 2 && data_start <= (double)(len / BLOCK) + 1;
-    size_t data_off = start_ok ? ((size_t)data_start - 1) * BLOCK : 0;
-    if (!start_ok && data_start >= 2 && isfinite(data_start)) {
-        c3d_free(&c);
-        return err_fail(err, errsz, AVF_EFORMAT, "data section at block %g is past the end of "
-                        "the %zu-byte file", data_start, len);
-    }
-    if (!start_ok || data_off < pstart + 4) {
-        c3d_free(&c);
-        return err_fail(err, errsz, AVF_EFORMAT, "data section at block %g overlaps the header or "
-                        "parameters (starting at block %zu)", data_start, pblock);
-    }
-    if (data_off > len || (per_frame && (double)n_frames > (double)((len - data_off) / per_frame))) {
-        c3d_free(&c);
-        return err_fail(err, errsz, AVF_EFORMAT, "file of %zu bytes is truncated: %g frames of %zu "
-                        "bytes from byte %zu need more", len, n_frames, per_frame, data_off);
-    }
-    if (per_frame == 0)
-        n_frames = 0; /* nothing stored per frame: a count alone allocates nothing */
-
     /* Move the parsed parameters aside while c3d_alloc resets the struct. */
     int np_ = c.n_params;
     c3d_param_t *params = c.params;
     c.n_params = 0;
     c.params = NULL;
-    rc = c3d_alloc(&c, (uint32_t)n_points, (uint32_t)n_frames, (uint32_t)n_analog, (uint32_t)per);
+    rc = c3d_alloc(&c, (uint32_t)L.n_points, (uint32_t)L.n_frames, (uint32_t)L.n_analog,
+                   (uint32_t)L.per);
     c.n_params = np_;
     c.params = params;
     if (rc) {
         c3d_free(&c);
         return err_fail(err, errsz, AVF_ENOMEM, "out of memory for %g frames of %g points",
-                        n_frames, n_points);
+                        L.n_frames, L.n_points);
     }
     c.processor = s.proc;
-    c.scale = (float)scale;
-    c.rate = (float)rate;
-    c.first_frame = first;
-    c.analog_rate = (float)analog_rate;
+    c.scale = (float)L.scale;
+    c.rate = (float)L.rate;
+    c.first_frame = L.first;
+    c.analog_rate = (float)L.analog_rate;
     param_str(c3d_find_param(&c, "POINT", "UNITS"), 0, c.units, sizeof c.units);
-    /* Labels continue in LABELS2, LABELS3 ... when there are more than 255 points. */
-    uint32_t li = 0;
-    for (int k = 1; li < c.n_points && k < 100; k++) {
-        char pname[24]; /* "LABELS" + any int: no truncation */
-        if (k == 1)
-            snprintf(pname, sizeof pname, "LABELS");
-        else
-            snprintf(pname, sizeof pname, "LABELS%d", k);
-        p = c3d_find_param(&c, "POINT", pname);
-        if (!p)
-            break;
-        uint32_t w = p->n_dims >= 1 ? (uint32_t)p->dims[0] : 1;
-        uint32_t cnt = p->n_dims >= 2 ? p->n_elems / (w ? w : 1) : 1;
-        for (uint32_t j = 0; j < cnt && li < c.n_points; j++, li++)
-            param_str(p, j, c.labels + (size_t)li * C3D_LABEL_STRIDE, C3D_LABEL_STRIDE);
-    }
-
-    /* Analog scaling, per channel (missing entries: scale 1, offset 0). */
-    const c3d_param_t *ascale = c3d_find_param(&c, "ANALOG", "SCALE");
-    const c3d_param_t *aoff = c3d_find_param(&c, "ANALOG", "OFFSET");
-    double gen = param_num(c3d_find_param(&c, "ANALOG", "GEN_SCALE"), 0, 1);
-    char fmt[16];
-    param_str(c3d_find_param(&c, "ANALOG", "FORMAT"), 0, fmt, sizeof fmt);
-    int unsigned_analog = !strcmp(fmt, "UNSIGNED");
-
-    double ascl = fabs(scale);
-    size_t at = data_off;
-    for (uint32_t f = 0; f < c.n_frames; f++) {
-        for (uint32_t i = 0; i < c.n_points; i++) {
-            size_t k = (size_t)f * c.n_points + i;
-            float *xyz = c.points + 3 * k;
-            int word; /* the residual/camera word as a 16-bit signed integer */
-            if (is_float) {
-                for (int d = 0; d < 3; d++)
-                    xyz[d] = get_f32(&s, at + 4 * (size_t)d);
-                float w = get_f32(&s, at + 12);
-                word = !(w >= 0) ? -1 : w >= 32768.0f ? 32767 : (int)w;
-                at += 16;
-            } else {
-                for (int d = 0; d < 3; d++)
-                    xyz[d] = (float)(get_i16(&s, at + 2 * (size_t)d) * scale);
-                word = get_i16(&s, at + 6);
-                at += 8;
-            }
-            if (word < 0) {
-                c.residuals[k] = -1.0f;
-                c.cameras[k] = 0;
-            } else {
-                c.residuals[k] = (float)((word & 0xff) * ascl);
-                c.cameras[k] = (uint8_t)((word >> 8) & 0x7f);
-            }
-        }
-        float *a = c.analog + (size_t)f * c.analog_per_frame * c.n_analog;
-        for (uint32_t j = 0; j < c.analog_per_frame; j++)
-            for (uint32_t ch = 0; ch < c.n_analog; ch++) {
-                double raw;
-                if (is_float) {
-                    raw = get_f32(&s, at);
-                    at += 4;
-                } else {
-                    raw = unsigned_analog ? (double)get_u16(&s, at) : (double)get_i16(&s, at);
-                    at += 2;
-                }
-                double off = param_num(aoff, ch, 0);
-                if (unsigned_analog && aoff && aoff->type == 2)
-                    off = (uint16_t)((const int16_t *)aoff->data)[ch];
-                a[(size_t)j * c.n_analog + ch] = (float)((raw - off) * param_num(ascale, ch, 1) * gen);
-            }
-    }
+    read_labels(&c);
+    read_samples(&s, &L, &c);
     *out = c;
     return AVF_OK;
 }

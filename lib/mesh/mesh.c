@@ -96,6 +96,151 @@ void mesh_free(mesh_t *m)
     memset(m, 0, sizeof *m);
 }
 
+/* The OBJ reader's state: where it is (for messages) and the arrays it grows. */
+typedef struct {
+    const char *path;
+    long lineno;
+    vec4_t v, vt, fs, cv, cvt; /* positions, uvs, face starts, corner vertex / uv indices */
+} obj_t;
+
+static int obj_oom(const obj_t *o, char *err, size_t errsz)
+{
+    return err_fail(err, errsz, AVF_ENOMEM, "out of memory reading '%s'", o->path);
+}
+
+/* "v x y z [w] [r g b]" (s after the "v "): the position. */
+static int obj_vertex(obj_t *o, const char *s, char *err, size_t errsz)
+{
+    float xyz[3];
+    int got;
+    if (parse_floats(s, xyz, 3, &got) || got < 3 || got > 7)
+        return err_fail(err, errsz, AVF_EFORMAT, "%s:%ld: bad vertex, want 'v x y z'", o->path,
+                        o->lineno);
+    if (o->v.n / 3 >= MESH_MAX_ELEMS)
+        return err_fail(err, errsz, AVF_EFORMAT, "%s:%ld: more than %u vertices", o->path,
+                        o->lineno, MESH_MAX_ELEMS);
+    return vec_push(&o->v, xyz, 3) ? obj_oom(o, err, errsz) : AVF_OK;
+}
+
+/* "vt u v [w]" (s after the "vt "): the texture coordinate. */
+static int obj_texcoord(obj_t *o, const char *s, char *err, size_t errsz)
+{
+    float uv[3];
+    int got;
+    if (parse_floats(s, uv, 3, &got) || got < 2 || got > 3)
+        return err_fail(err, errsz, AVF_EFORMAT, "%s:%ld: bad texture coordinate, want 'vt u v'",
+                        o->path, o->lineno);
+    if (o->vt.n / 2 >= MESH_MAX_ELEMS)
+        return err_fail(err, errsz, AVF_EFORMAT, "%s:%ld: more than %u texture coordinates",
+                        o->path, o->lineno, MESH_MAX_ELEMS);
+    return vec_push(&o->vt, uv, 2) ? obj_oom(o, err, errsz) : AVF_OK;
+}
+
+/* One corner "v", "v/vt", "v//vn" or "v/vt/vn" at *p (advanced past it): its vertex and uv
+ * (MESH_NO_UV) indices; 1 when malformed or out of range. */
+static int obj_corner(const obj_t *o, const char **p, uint32_t *a, uint32_t *b)
+{
+    long iv, ivt = -1, ivn;
+    if (parse_index(p, (long)(o->v.n / 3), &iv))
+        return 1;
+    if (**p == '/') {
+        ++*p;
+        if (**p != '/' && parse_index(p, (long)(o->vt.n / 2), &ivt))
+            return 1;
+        if (**p == '/') {
+            ++*p;
+            if (parse_index(p, 1L << 30, &ivn)) /* normals are not kept */
+                return 1;
+        }
+    }
+    if (**p && **p != ' ' && **p != '\t' && **p != '\n' && **p != '\r')
+        return 1;
+    if (iv >= (long)MESH_MAX_ELEMS || ivt >= (long)MESH_MAX_ELEMS)
+        return 1;
+    *a = (uint32_t)iv, *b = ivt < 0 ? MESH_NO_UV : (uint32_t)ivt;
+    return 0;
+}
+
+/* "f c1 c2 c3 ..." (s after the "f "): the polygon's corners. */
+static int obj_face(obj_t *o, const char *s, char *err, size_t errsz)
+{
+    const char *p = s;
+    uint32_t corners = 0;
+    for (;;) {
+        while (*p == ' ' || *p == '\t')
+            p++;
+        if (!*p || *p == '\n' || *p == '\r' || *p == '#')
+            break;
+        uint32_t a, b;
+        if (obj_corner(o, &p, &a, &b))
+            return err_fail(err, errsz, AVF_EFORMAT,
+                            "%s:%ld: bad face corner, want 'f v/vt ...' with indices in range",
+                            o->path, o->lineno);
+        if (o->cv.n >= MESH_MAX_ELEMS)
+            return err_fail(err, errsz, AVF_EFORMAT, "%s:%ld: more than %u face corners",
+                            o->path, o->lineno, MESH_MAX_ELEMS);
+        if (vec_push(&o->cv, &a, 1) || vec_push(&o->cvt, &b, 1))
+            return obj_oom(o, err, errsz);
+        corners++;
+    }
+    if (corners < 3)
+        return err_fail(err, errsz, AVF_EFORMAT, "%s:%ld: face with %u corners, want >= 3",
+                        o->path, o->lineno, corners);
+    uint32_t end = (uint32_t)o->cv.n;
+    return vec_push(&o->fs, &end, 1) ? obj_oom(o, err, errsz) : AVF_OK;
+}
+
+/* Every corner's indices against the final counts (a face may come before its vertices). */
+static int obj_check_indices(const obj_t *o, char *err, size_t errsz)
+{
+    uint32_t nv = (uint32_t)(o->v.n / 3), nvt = (uint32_t)(o->vt.n / 2);
+    const uint32_t *a = o->cv.p, *b = o->cvt.p;
+    for (size_t c = 0; c < o->cv.n; c++) {
+        if (a[c] >= nv || (b[c] != MESH_NO_UV && b[c] >= nvt)) {
+            const uint32_t *st = o->fs.p;
+            size_t face = 0;
+            while (face + 1 < o->fs.n && st[face + 1] <= c)
+                face++;
+            return err_fail(err, errsz, AVF_EFORMAT, "%s: face %zu uses %s %u of %u", o->path,
+                            face + 1, a[c] >= nv ? "vertex" : "texture coordinate",
+                            (a[c] >= nv ? a[c] : b[c]) + 1, a[c] >= nv ? nv : nvt);
+        }
+    }
+    return AVF_OK;
+}
+
+/* Read every line of gz into o; AVF_OK at the end of the file. */
+static int obj_read_lines(obj_t *o, gzFile gz, unsigned flags, char *line, char *err,
+                          size_t errsz)
+{
+    int rc = AVF_OK;
+    while (!rc && gzgets(gz, line, LINE_MAX_BYTES)) {
+        o->lineno++;
+        size_t len = strlen(line);
+        if (len == LINE_MAX_BYTES - 1 && line[len - 1] != '\n' && !gzeof(gz))
+            return err_fail(err, errsz, AVF_EFORMAT, "%s:%ld: line longer than %d bytes",
+                            o->path, o->lineno, LINE_MAX_BYTES - 2);
+        const char *s = line;
+        while (*s == ' ' || *s == '\t')
+            s++;
+        if (s[0] == 'v' && (s[1] == ' ' || s[1] == '\t'))
+            rc = obj_vertex(o, s + 2, err, errsz);
+        else if (flags & MESH_POSITIONS_ONLY)
+            continue;
+        else if (s[0] == 'v' && s[1] == 't' && (s[2] == ' ' || s[2] == '\t'))
+            rc = obj_texcoord(o, s + 3, err, errsz);
+        else if (s[0] == 'f' && (s[1] == ' ' || s[1] == '\t'))
+            rc = obj_face(o, s + 2, err, errsz);
+    }
+    if (!rc && !gzeof(gz)) {
+        int zerr;
+        const char *msg = gzerror(gz, &zerr);
+        rc = err_fail(err, errsz, AVF_EIO, "cannot read '%s' after line %ld: %s", o->path,
+                      o->lineno, zerr == Z_ERRNO ? strerror(errno) : msg);
+    }
+    return rc;
+}
+
 int mesh_read_obj(const char *path, unsigned flags, mesh_t *out, char *err, size_t errsz)
 {
     memset(out, 0, sizeof *out);
@@ -104,163 +249,32 @@ int mesh_read_obj(const char *path, unsigned flags, mesh_t *out, char *err, size
         return err_fail(err, errsz, AVF_EIO, "cannot open '%s': %s", path,
                         errno ? strerror(errno) : "out of memory");
     gzbuffer(gz, 256 * 1024);
+    obj_t o = {0};
+    o.path = path;
     char *line = malloc(LINE_MAX_BYTES);
-    vec4_t v = {0}, vt = {0}, fs = {0}, cv = {0}, cvt = {0};
-    int rc = AVF_OK;
-    long lineno = 0;
-    if (!line) {
-        rc = err_fail(err, errsz, AVF_ENOMEM, "out of memory reading '%s'", path);
-        goto done;
-    }
     uint32_t zero = 0;
-    if (vec_push(&fs, &zero, 1)) {
-        rc = err_fail(err, errsz, AVF_ENOMEM, "out of memory reading '%s'", path);
-        goto done;
+    int rc = !line || vec_push(&o.fs, &zero, 1) ? obj_oom(&o, err, errsz) : AVF_OK;
+    if (!rc)
+        rc = obj_read_lines(&o, gz, flags, line, err, errsz);
+    if (!rc)
+        rc = obj_check_indices(&o, err, errsz);
+    if (!rc) {
+        out->n_v = (uint32_t)(o.v.n / 3);
+        out->v = o.v.p;
+        out->n_vt = (uint32_t)(o.vt.n / 2);
+        out->vt = o.vt.p;
+        out->n_f = (uint32_t)(o.fs.n - 1);
+        out->f_start = o.fs.p;
+        out->n_corners = (uint32_t)o.cv.n;
+        out->c_v = o.cv.p;
+        out->c_vt = o.cvt.p;
+        o.v.p = o.vt.p = o.fs.p = o.cv.p = o.cvt.p = NULL;
     }
-    while (gzgets(gz, line, LINE_MAX_BYTES)) {
-        lineno++;
-        size_t len = strlen(line);
-        if (len == LINE_MAX_BYTES - 1 && line[len - 1] != '\n' && !gzeof(gz)) {
-            rc = err_fail(err, errsz, AVF_EFORMAT, "%s:%ld: line longer than %d bytes", path,
-                          lineno, LINE_MAX_BYTES - 2);
-            goto done;
-        }
-        const char *s = line;
-        while (*s == ' ' || *s == '\t')
-            s++;
-        if (s[0] == 'v' && (s[1] == ' ' || s[1] == '\t')) {
-            float xyz[3];
-            int got;
-            if (parse_floats(s + 2, xyz, 3, &got) || got < 3 || got > 7) {
-                rc = err_fail(err, errsz, AVF_EFORMAT, "%s:%ld: bad vertex, want 'v x y z'", path,
-                              lineno);
-                goto done;
-            }
-            if (v.n / 3 >= MESH_MAX_ELEMS) {
-                rc = err_fail(err, errsz, AVF_EFORMAT, "%s:%ld: more than %u vertices", path,
-                              lineno, MESH_MAX_ELEMS);
-                goto done;
-            }
-            if (vec_push(&v, xyz, 3)) {
-                rc = err_fail(err, errsz, AVF_ENOMEM, "out of memory reading '%s'", path);
-                goto done;
-            }
-        } else if (flags & MESH_POSITIONS_ONLY) {
-            continue;
-        } else if (s[0] == 'v' && s[1] == 't' && (s[2] == ' ' || s[2] == '\t')) {
-            float uv[3];
-            int got;
-            if (parse_floats(s + 3, uv, 3, &got) || got < 2 || got > 3) {
-                rc = err_fail(err, errsz, AVF_EFORMAT,
-                              "%s:%ld: bad texture coordinate, want 'vt u v'", path, lineno);
-                goto done;
-            }
-            if (vt.n / 2 >= MESH_MAX_ELEMS) {
-                rc = err_fail(err, errsz, AVF_EFORMAT, "%s:%ld: more than %u texture coordinates",
-                              path, lineno, MESH_MAX_ELEMS);
-                goto done;
-            }
-            if (vec_push(&vt, uv, 2)) {
-                rc = err_fail(err, errsz, AVF_ENOMEM, "out of memory reading '%s'", path);
-                goto done;
-            }
-        } else if (s[0] == 'f' && (s[1] == ' ' || s[1] == '\t')) {
-            const char *p = s + 2;
-            uint32_t corners = 0;
-            for (;;) {
-                while (*p == ' ' || *p == '\t')
-                    p++;
-                if (!*p || *p == '\n' || *p == '\r' || *p == '#')
-                    break;
-                long iv, ivt = -1, ivn;
-                if (parse_index(&p, (long)(v.n / 3), &iv))
-                    goto bad_face;
-                if (*p == '/') {
-                    p++;
-                    if (*p != '/') {
-                        if (parse_index(&p, (long)(vt.n / 2), &ivt))
-                            goto bad_face;
-                    }
-                    if (*p == '/') {
-                        p++;
-                        if (parse_index(&p, 1L << 30, &ivn)) /* normals are not kept */
-                            goto bad_face;
-                    }
-                }
-                if (*p && *p != ' ' && *p != '\t' && *p != '\n' && *p != '\r')
-                    goto bad_face;
-                if (iv >= (long)MESH_MAX_ELEMS || ivt >= (long)MESH_MAX_ELEMS)
-                    goto bad_face;
-                uint32_t a = (uint32_t)iv, b = ivt < 0 ? MESH_NO_UV : (uint32_t)ivt;
-                if (cv.n >= MESH_MAX_ELEMS) {
-                    rc = err_fail(err, errsz, AVF_EFORMAT, "%s:%ld: more than %u face corners",
-                                  path, lineno, MESH_MAX_ELEMS);
-                    goto done;
-                }
-                if (vec_push(&cv, &a, 1) || vec_push(&cvt, &b, 1)) {
-                    rc = err_fail(err, errsz, AVF_ENOMEM, "out of memory reading '%s'", path);
-                    goto done;
-                }
-                corners++;
-            }
-            if (corners < 3) {
-                rc = err_fail(err, errsz, AVF_EFORMAT, "%s:%ld: face with %u corners, want >= 3",
-                              path, lineno, corners);
-                goto done;
-            }
-            uint32_t end = (uint32_t)cv.n;
-            if (vec_push(&fs, &end, 1)) {
-                rc = err_fail(err, errsz, AVF_ENOMEM, "out of memory reading '%s'", path);
-                goto done;
-            }
-            continue;
-        bad_face:
-            rc = err_fail(err, errsz, AVF_EFORMAT,
-                          "%s:%ld: bad face corner, want 'f v/vt ...' with indices in range", path,
-                          lineno);
-            goto done;
-        }
-    }
-    if (!gzeof(gz)) {
-        int zerr;
-        const char *msg = gzerror(gz, &zerr);
-        rc = err_fail(err, errsz, AVF_EIO, "cannot read '%s' after line %ld: %s", path, lineno,
-                      zerr == Z_ERRNO ? strerror(errno) : msg);
-        goto done;
-    }
-    {
-        uint32_t nv = (uint32_t)(v.n / 3), nvt = (uint32_t)(vt.n / 2);
-        const uint32_t *a = cv.p, *b = cvt.p;
-        for (size_t c = 0; c < cv.n; c++) {
-            if (a[c] >= nv || (b[c] != MESH_NO_UV && b[c] >= nvt)) {
-                const uint32_t *st = fs.p;
-                size_t face = 0;
-                while (face + 1 < fs.n && st[face + 1] <= c)
-                    face++;
-                rc = err_fail(err, errsz, AVF_EFORMAT,
-                              "%s: face %zu uses %s %u of %u", path, face + 1,
-                              a[c] >= nv ? "vertex" : "texture coordinate",
-                              (a[c] >= nv ? a[c] : b[c]) + 1, a[c] >= nv ? nv : nvt);
-                goto done;
-            }
-        }
-        out->n_v = nv;
-        out->v = v.p;
-        out->n_vt = nvt;
-        out->vt = vt.p;
-        out->n_f = (uint32_t)(fs.n - 1);
-        out->f_start = fs.p;
-        out->n_corners = (uint32_t)cv.n;
-        out->c_v = cv.p;
-        out->c_vt = cvt.p;
-        v.p = vt.p = fs.p = cv.p = cvt.p = NULL;
-    }
-done:
-    free(v.p);
-    free(vt.p);
-    free(fs.p);
-    free(cv.p);
-    free(cvt.p);
+    free(o.v.p);
+    free(o.vt.p);
+    free(o.fs.p);
+    free(o.cv.p);
+    free(o.cvt.p);
     free(line);
     gzclose(gz);
     return rc;

@@ -137,6 +137,175 @@ typedef struct {
     uint32_t i, j, first;
 } open_swap_t;
 
+/* The state the repair stages share. */
+typedef struct {
+    float *pos;
+    uint8_t *valid, *why;
+    uint32_t n_frames, M;
+    const tracks_opts_t *o;
+    float rate_hz;
+    reporter_t rep;
+    float *last;      /* last accepted position per marker */
+    int64_t *last_f;  /* its frame, -1 = none yet */
+    uint32_t *cand;   /* markers that moved at least swap_min_cm at this frame */
+    float *disp;      /* how far */
+    open_swap_t *open; /* swaps not yet swapped back */
+    size_t n_open, cap_open;
+} repair_t;
+
+/* (1) non-finite coordinates, markers not seen */
+static void mark_unusable(repair_t *t, const float *residual)
+{
+    size_t ns = (size_t)t->n_frames * t->M;
+    for (size_t s = 0; s < ns; s++) {
+        float *p = t->pos + 3 * s;
+        if (!isfinite(p[0]) || !isfinite(p[1]) || !isfinite(p[2])) {
+            t->why[s] = WHY_NONFINITE;
+            p[0] = p[1] = p[2] = 0; /* no NaN survives, filled or not */
+        } else if (residual && !(residual[s] >= 0)) {
+            t->why[s] = WHY_UNSEEN;
+        } else {
+            t->why[s] = WHY_OK;
+        }
+        t->valid[s] = t->why[s] == WHY_OK;
+    }
+}
+
+/* (2) at frame f: two markers that each moved onto the other's last position have swapped
+ * labels from f on; swapping them back closes the range (reported then). */
+static int undo_swaps(repair_t *t, uint32_t f, char *err, size_t errsz)
+{
+    const uint32_t M = t->M;
+    const float *last = t->last;
+    uint32_t nc = 0;
+    for (uint32_t i = 0; i < M; i++) {
+        size_t s = (size_t)f * M + i;
+        if (!t->valid[s] || t->last_f[i] < 0 ||
+            f - t->last_f[i] > (int64_t)t->o->max_gap_frames + 1)
+            continue;
+        t->disp[i] = dist3(t->pos + 3 * s, last + 3 * i);
+        if (t->disp[i] >= t->o->swap_min_cm && t->disp[i] > 0)
+            t->cand[nc++] = i;
+    }
+    uint32_t *cand = t->cand;
+    for (uint32_t x = 0; x < nc; x++) {
+        uint32_t i = cand[x];
+        if (i == UINT32_MAX)
+            continue;
+        for (uint32_t y = x + 1; y < nc; y++) {
+            uint32_t j = cand[y];
+            if (j == UINT32_MAX)
+                continue;
+            const float *pi = t->pos + 3 * ((size_t)f * M + i);
+            const float *pj = t->pos + 3 * ((size_t)f * M + j);
+            if (!(dist3(pi, last + 3 * j) < t->disp[i] && dist3(pj, last + 3 * i) < t->disp[j]))
+                continue;
+            swap_suffix(t->pos, t->valid, t->why, t->n_frames, M, f, i, j);
+            size_t k = 0;
+            while (k < t->n_open && !(t->open[k].i == i && t->open[k].j == j))
+                k++;
+            if (k < t->n_open) { /* swapped back: the range is over */
+                emit(&t->rep, TRACKS_SWAP, i, j, t->open[k].first, f - t->open[k].first);
+                t->open[k] = t->open[--t->n_open];
+            } else {
+                if (t->n_open == t->cap_open) {
+                    size_t c = t->cap_open ? 2 * t->cap_open : 8;
+                    open_swap_t *no = realloc(t->open, c * sizeof *no);
+                    if (!no)
+                        return err_fail(err, errsz, AVF_ENOMEM, "out of memory (swaps)");
+                    t->open = no;
+                    t->cap_open = c;
+                }
+                t->open[t->n_open++] = (open_swap_t){i, j, f};
+            }
+            cand[x] = cand[y] = UINT32_MAX;
+            break;
+        }
+    }
+    return AVF_OK;
+}
+
+/* (3) at frame f: a sample farther from its marker's last accepted position than the speed
+ * bound allows is a jump (invalid); the others are accepted. */
+static void reject_jumps(repair_t *t, uint32_t f)
+{
+    const float step = t->o->max_speed_cm_s / t->rate_hz; /* cm per frame */
+    for (uint32_t i = 0; i < t->M; i++) {
+        size_t s = (size_t)f * t->M + i;
+        if (!t->valid[s])
+            continue;
+        if (t->last_f[i] >= 0 &&
+            dist3(t->pos + 3 * s, t->last + 3 * i) > step * (float)(f - t->last_f[i])) {
+            t->valid[s] = 0;
+            t->why[s] = WHY_JUMP;
+            continue;
+        }
+        memcpy(t->last + 3 * i, t->pos + 3 * s, 3 * sizeof *t->last);
+        t->last_f[i] = f;
+    }
+}
+
+/* Marker i: its runs of invalidated samples reported, then (4) the gaps filled (up to
+ * max_gap_frames, between two valid samples) or kept. */
+static void fill_gaps(repair_t *t, uint32_t i)
+{
+    const uint32_t M = t->M, n_frames = t->n_frames;
+    for (uint32_t f = 0; f < n_frames;) {
+        uint8_t w = t->why[(size_t)f * M + i];
+        uint32_t g = f + 1;
+        while (g < n_frames && t->why[(size_t)g * M + i] == w)
+            g++;
+        if (w == WHY_NONFINITE)
+            emit(&t->rep, TRACKS_NONFINITE, i, UINT32_MAX, f, g - f);
+        else if (w == WHY_JUMP)
+            emit(&t->rep, TRACKS_JUMP, i, UINT32_MAX, f, g - f);
+        f = g;
+    }
+    for (uint32_t f = 0; f < n_frames;) {
+        if (t->valid[(size_t)f * M + i]) {
+            f++;
+            continue;
+        }
+        uint32_t g = f + 1;
+        while (g < n_frames && !t->valid[(size_t)g * M + i])
+            g++;
+        if (f > 0 && g < n_frames && g - f <= t->o->max_gap_frames) {
+            fill_gap(t->pos, t->valid, n_frames, M, i, f, g, t->o->cubic);
+            for (uint32_t h = f; h < g; h++)
+                t->valid[(size_t)h * M + i] = 1;
+            emit(&t->rep, TRACKS_FILLED, i, UINT32_MAX, f, g - f);
+        } else {
+            emit(&t->rep, TRACKS_GAP_KEPT, i, UINT32_MAX, f, g - f);
+            t->rep.st->samples_invalid += g - f;
+        }
+        f = g;
+    }
+}
+
+/* (5) frames with too few valid markers: counted, reported per run, flagged in frame_ok. */
+static void skip_frames(repair_t *t, uint8_t *frame_ok)
+{
+    for (uint32_t f = 0; f < t->n_frames;) {
+        uint32_t g = f;
+        while (g < t->n_frames) {
+            uint32_t nv = 0;
+            for (uint32_t i = 0; i < t->M; i++)
+                nv += t->valid[(size_t)g * t->M + i];
+            int ok = nv >= t->o->min_valid;
+            if (frame_ok)
+                frame_ok[g] = (uint8_t)ok;
+            if (ok)
+                break;
+            g++;
+        }
+        if (g > f) {
+            emit(&t->rep, TRACKS_SKIPPED, UINT32_MAX, UINT32_MAX, f, g - f);
+            t->rep.st->frames_skipped += g - f;
+        }
+        f = g + 1;
+    }
+}
+
 int tracks_repair(float *pos, uint8_t *valid, const float *residual, uint32_t n_frames,
                   uint32_t n_markers, float rate_hz, const tracks_opts_t *o,
                   tracks_report_fn report, void *user, uint8_t *frame_ok,
@@ -155,162 +324,41 @@ int tracks_repair(float *pos, uint8_t *valid, const float *residual, uint32_t n_
     const uint32_t M = n_markers;
     tracks_stats_t local;
     memset(&local, 0, sizeof local);
-    reporter_t rep = {report, user, stats ? stats : &local};
-    memset(rep.st, 0, sizeof *rep.st);
+    repair_t t = {.pos = pos, .valid = valid, .n_frames = n_frames, .M = M, .o = o,
+                  .rate_hz = rate_hz, .rep = {report, user, stats ? stats : &local}};
+    memset(t.rep.st, 0, sizeof *t.rep.st);
     size_t ns = (size_t)n_frames * M;
-    uint8_t *why = malloc(ns ? ns : 1);
-    float *last = malloc(3 * (size_t)M * sizeof *last);
-    int64_t *last_f = malloc((size_t)M * sizeof *last_f);
-    uint32_t *cand = malloc((size_t)M * sizeof *cand);
-    float *disp = malloc((size_t)M * sizeof *disp);
-    size_t n_open = 0, cap_open = 0;
-    open_swap_t *open = NULL;
+    t.why = malloc(ns ? ns : 1);
+    t.last = malloc(3 * (size_t)M * sizeof *t.last);
+    t.last_f = malloc((size_t)M * sizeof *t.last_f);
+    t.cand = malloc((size_t)M * sizeof *t.cand);
+    t.disp = malloc((size_t)M * sizeof *t.disp);
     int rc = AVF_OK;
-    if (!why || !last || !last_f || !cand || !disp) {
+    if (!t.why || !t.last || !t.last_f || !t.cand || !t.disp) {
         rc = err_fail(err, errsz, AVF_ENOMEM, "out of memory (%u x %u samples)", n_frames, M);
         goto out;
     }
-
-    /* (1) non-finite coordinates, markers not seen */
-    for (size_t s = 0; s < ns; s++) {
-        float *p = pos + 3 * s;
-        if (!isfinite(p[0]) || !isfinite(p[1]) || !isfinite(p[2])) {
-            why[s] = WHY_NONFINITE;
-            p[0] = p[1] = p[2] = 0; /* no NaN survives, filled or not */
-        } else if (residual && !(residual[s] >= 0)) {
-            why[s] = WHY_UNSEEN;
-        } else {
-            why[s] = WHY_OK;
-        }
-        valid[s] = why[s] == WHY_OK;
-    }
-
+    mark_unusable(&t, residual);
     /* (2) swaps and (3) jumps, one frame at a time against the last accepted positions */
     for (uint32_t i = 0; i < M; i++)
-        last_f[i] = -1;
-    const float step = o->max_speed_cm_s / rate_hz; /* cm per frame */
+        t.last_f[i] = -1;
     for (uint32_t f = 0; f < n_frames; f++) {
-        uint32_t nc = 0;
-        for (uint32_t i = 0; i < M; i++) {
-            size_t s = (size_t)f * M + i;
-            if (!valid[s] || last_f[i] < 0 || f - last_f[i] > (int64_t)o->max_gap_frames + 1)
-                continue;
-            disp[i] = dist3(pos + 3 * s, last + 3 * i);
-            if (disp[i] >= o->swap_min_cm && disp[i] > 0)
-                cand[nc++] = i;
-        }
-        for (uint32_t x = 0; x < nc; x++) {
-            uint32_t i = cand[x];
-            if (i == UINT32_MAX)
-                continue;
-            for (uint32_t y = x + 1; y < nc; y++) {
-                uint32_t j = cand[y];
-                if (j == UINT32_MAX)
-                    continue;
-                const float *pi = pos + 3 * ((size_t)f * M + i), *pj = pos + 3 * ((size_t)f * M + j);
-                if (!(dist3(pi, last + 3 * j) < disp[i] && dist3(pj, last + 3 * i) < disp[j]))
-                    continue;
-                swap_suffix(pos, valid, why, n_frames, M, f, i, j);
-                size_t k = 0;
-                while (k < n_open && !(open[k].i == i && open[k].j == j))
-                    k++;
-                if (k < n_open) { /* swapped back: the range is over */
-                    emit(&rep, TRACKS_SWAP, i, j, open[k].first, f - open[k].first);
-                    open[k] = open[--n_open];
-                } else {
-                    if (n_open == cap_open) {
-                        size_t c = cap_open ? 2 * cap_open : 8;
-                        open_swap_t *no = realloc(open, c * sizeof *no);
-                        if (!no) {
-                            rc = err_fail(err, errsz, AVF_ENOMEM, "out of memory (swaps)");
-                            goto out;
-                        }
-                        open = no;
-                        cap_open = c;
-                    }
-                    open[n_open++] = (open_swap_t){i, j, f};
-                }
-                cand[x] = cand[y] = UINT32_MAX;
-                break;
-            }
-        }
-        for (uint32_t i = 0; i < M; i++) {
-            size_t s = (size_t)f * M + i;
-            if (!valid[s])
-                continue;
-            if (last_f[i] >= 0 &&
-                dist3(pos + 3 * s, last + 3 * i) > step * (float)(f - last_f[i])) {
-                valid[s] = 0;
-                why[s] = WHY_JUMP;
-                continue;
-            }
-            memcpy(last + 3 * i, pos + 3 * s, 3 * sizeof *last);
-            last_f[i] = f;
-        }
+        if ((rc = undo_swaps(&t, f, err, errsz)))
+            goto out;
+        reject_jumps(&t, f);
     }
-    for (size_t k = 0; k < n_open; k++)
-        emit(&rep, TRACKS_SWAP, open[k].i, open[k].j, open[k].first, n_frames - open[k].first);
-
-    /* runs of invalidated samples, then (4) the gaps */
-    for (uint32_t i = 0; i < M; i++) {
-        for (uint32_t f = 0; f < n_frames;) {
-            uint8_t w = why[(size_t)f * M + i];
-            uint32_t g = f + 1;
-            while (g < n_frames && why[(size_t)g * M + i] == w)
-                g++;
-            if (w == WHY_NONFINITE)
-                emit(&rep, TRACKS_NONFINITE, i, UINT32_MAX, f, g - f);
-            else if (w == WHY_JUMP)
-                emit(&rep, TRACKS_JUMP, i, UINT32_MAX, f, g - f);
-            f = g;
-        }
-        for (uint32_t f = 0; f < n_frames;) {
-            if (valid[(size_t)f * M + i]) {
-                f++;
-                continue;
-            }
-            uint32_t g = f + 1;
-            while (g < n_frames && !valid[(size_t)g * M + i])
-                g++;
-            if (f > 0 && g < n_frames && g - f <= o->max_gap_frames) {
-                fill_gap(pos, valid, n_frames, M, i, f, g, o->cubic);
-                for (uint32_t h = f; h < g; h++)
-                    valid[(size_t)h * M + i] = 1;
-                emit(&rep, TRACKS_FILLED, i, UINT32_MAX, f, g - f);
-            } else {
-                emit(&rep, TRACKS_GAP_KEPT, i, UINT32_MAX, f, g - f);
-                rep.st->samples_invalid += g - f;
-            }
-            f = g;
-        }
-    }
-
-    /* (5) frames with too few valid markers */
-    for (uint32_t f = 0; f < n_frames;) {
-        uint32_t g = f;
-        while (g < n_frames) {
-            uint32_t nv = 0;
-            for (uint32_t i = 0; i < M; i++)
-                nv += valid[(size_t)g * M + i];
-            int ok = nv >= o->min_valid;
-            if (frame_ok)
-                frame_ok[g] = (uint8_t)ok;
-            if (ok)
-                break;
-            g++;
-        }
-        if (g > f) {
-            emit(&rep, TRACKS_SKIPPED, UINT32_MAX, UINT32_MAX, f, g - f);
-            rep.st->frames_skipped += g - f;
-        }
-        f = g + 1;
-    }
+    for (size_t k = 0; k < t.n_open; k++)
+        emit(&t.rep, TRACKS_SWAP, t.open[k].i, t.open[k].j, t.open[k].first,
+             n_frames - t.open[k].first);
+    for (uint32_t i = 0; i < M; i++)
+        fill_gaps(&t, i);
+    skip_frames(&t, frame_ok);
 out:
-    free(why);
-    free(last);
-    free(last_f);
-    free(cand);
-    free(disp);
-    free(open);
+    free(t.why);
+    free(t.last);
+    free(t.last_f);
+    free(t.cand);
+    free(t.disp);
+    free(t.open);
     return rc;
 }

@@ -824,7 +824,8 @@ static int fw_subdirs(const char *dir, char ***subs, size_t *n_sub, char *err, s
     size_t cap = 0;
     DIR *d = opendir(dir);
     if (!d)
-        return err_fail(err, errsz, AVF_EIO, "cannot open directory '%s': %s", dir, strerror(errno));
+        return err_fail(err, errsz, AVF_EIO, "cannot open directory '%s': %s", dir,
+                        strerror(errno));
     struct dirent *de;
     while ((de = readdir(d))) {
         if (de->d_name[0] == '.')
