@@ -35,12 +35,12 @@ static const char usage[] =
     "                     constant MS (default 0 = none, the paper)\n"
     "  --silence-relax MS greedy output: when the neutral sequence is chosen (silence, no\n"
     "                     usable lips) relax from the previous output to w = 0 with time\n"
-    "                     constant MS instead of jumping (default 0 = jump, the paper)\n"
-    "  --tuned            --average 10 --smooth 20 --silence-relax 100; with --audio-only or\n"
-    "                     --blend --average 20 --smooth 40 --silence-relax 100: avface's\n"
-    "                     measured settings, chosen on the tune take, better than the paper's\n"
-    "                     on every held-out take (what scripts/demo and scripts/live run;\n"
-    "                     scripts/bench.d/fusion.sh)\n"
+    "                     constant MS instead of jumping (default 0 = jump, the paper;\n"
+    "                     100 helps on actors with the database's coarticulation model and\n"
+    "                     hurts on others: not in --tuned)\n"
+    "  --tuned            --average 10 --smooth 20: avface's measured settings, chosen on the\n"
+    "                     tune take, better than the paper's on every held-out take (what\n"
+    "                     scripts/demo and scripts/live run; scripts/bench.d/fusion.sh)\n"
     "  --paper            Sec. 5.3 exactly: --average 1 --smooth 0 --silence-relax 0 (the\n"
     "                     defaults; every constant above defaults to the paper's value)\n"
     "  --checks N         FLANN search effort, leaves visited (default 128; 0 = exact scan)\n"
@@ -158,7 +158,9 @@ static options parse_cmdline(int argc, char **argv)
             o.lr.silence_relax_ms = 0;
             paper = 1;
         } else if (!strcmp(a, "--tuned")) {
-            preset = 1; /* its values depend on the mode: set below */
+            o.lr.average = 10;
+            o.lr.smooth_ms = 20;
+            preset = 1;
         } else if (!strcmp(a, "--smooth")) {
             o.lr.smooth_ms = (float)cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1e6);
             tuned = 1;
@@ -211,8 +213,8 @@ static options parse_cmdline(int argc, char **argv)
         cli_usage_error("--paper sets --average 1 --smooth 0 --silence-relax 0: give either "
                         "--paper or those");
     if (preset && (tuned || paper))
-        cli_usage_error("--tuned sets --average, --smooth and --silence-relax: give either "
-                        "--tuned or those (or --paper)");
+        cli_usage_error("--tuned sets --average 10 --smooth 20 (and --silence-relax 0): give "
+                        "either --tuned or those (or --paper)");
     if (o.n_modes > 1)
         cli_usage_error("--audio-only, --visual-only, --visual-knn and --blend exclude each "
                         "other: give one");
@@ -223,15 +225,7 @@ static options parse_cmdline(int argc, char **argv)
     o.lr.mode = o.mode == M_AUDIO_ONLY || o.mode == M_BLEND ? LIPREG_AUDIO_ONLY
                 : o.mode == M_VISUAL_KNN                    ? LIPREG_VISUAL_KNN
                                                             : LIPREG_FUSED;
-    if (preset) {
-        /* chosen on the tune take (scripts/bench.d/fusion.sh): audio alone gains from the
-         * mean of all 20 a-tree candidates and more smoothing; with the lips (2K = 40
-         * candidates) the 10 best and 20 ms; both from relaxing into silence */
-        int audio = o.lr.mode == LIPREG_AUDIO_ONLY;
-        o.lr.average = audio ? 20 : 10;
-        o.lr.smooth_ms = audio ? 40 : 20;
-        o.lr.silence_relax_ms = 100;
-    }
+
     return o;
 }
 

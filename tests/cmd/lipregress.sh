@@ -20,7 +20,7 @@ expect_error two_modes 2 "exclude each other" -- "$P" --audio-only --blend
 expect_error dp_visual_only 2 "--dp" -- "$P" --dp --visual-only
 expect_error bad_smooth 2 "--smooth" -- "$P" --smooth -5
 expect_error paper_and_average 2 "--paper sets --average 1 --smooth 0" -- "$P" --paper --average 3
-expect_error tuned_and_smooth 2 "--tuned sets --average, --smooth and --silence-relax" -- "$P" --tuned --smooth 3
+expect_error tuned_and_smooth 2 "--tuned sets --average 10 --smooth 20" -- "$P" --tuned --smooth 3
 expect_error tuned_and_relax 2 "--tuned sets" -- "$P" --tuned --silence-relax 50
 expect_error bad_relax 2 "--silence-relax" -- "$P" --silence-relax -1
 expect_error missing_db 1 "cannot read the database '/nonexistent.avdb': make avdb builds" -- \
@@ -185,20 +185,19 @@ assert moved > 50, moved
 PYEOF
 
 # --paper is --average 1 --smooth 0 (Sec. 5.3 alone) and the defaults are the paper's;
-# --tuned is --average 10 --smooth 20 --silence-relax 100 (audio-only: --average 20 --smooth 40
-# --silence-relax 100) and differs from them
+# --tuned is --average 10 --smooth 20 (also with --audio-only) and differs from them
 "$P" "${DB[@]}" --paper <"$T/av" >"$T/o"; nomseq "$T/o" >"$T/m1"
 "$P" "${DB[@]}" --average 1 --smooth 0 <"$T/av" >"$T/o"; nomseq "$T/o" >"$T/m2"
 "$P" "${DB[@]}" <"$T/av" >"$T/o"; nomseq "$T/o" >"$T/m3"
 "$P" "${DB[@]}" --tuned <"$T/av" >"$T/o"; nomseq "$T/o" >"$T/m4"
-"$P" "${DB[@]}" --average 10 --smooth 20 --silence-relax 100 <"$T/av" >"$T/o"; nomseq "$T/o" >"$T/m5"
+"$P" "${DB[@]}" --average 10 --smooth 20 <"$T/av" >"$T/o"; nomseq "$T/o" >"$T/m5"
 "$P" "${DB[@]}" --tuned --audio-only <"$T/ao_pause" >"$T/o"; nomseq "$T/o" >"$T/m6"
-"$P" "${DB[@]}" --audio-only --average 20 --smooth 40 --silence-relax 100 <"$T/ao_pause" >"$T/o"
+"$P" "${DB[@]}" --audio-only --average 10 --smooth 20 <"$T/ao_pause" >"$T/o"
 nomseq "$T/o" >"$T/m7"
-check tuned_audio_only_is_average20_smooth40_relax100 cmp -s "$T/m6" "$T/m7"
+check tuned_audio_only_is_average10_smooth20 cmp -s "$T/m6" "$T/m7"
 check paper_is_plain_greedy cmp -s "$T/m1" "$T/m2"
 check defaults_are_paper cmp -s "$T/m1" "$T/m3"
-check tuned_is_average10_smooth20_relax100 cmp -s "$T/m4" "$T/m5"
+check tuned_is_average10_smooth20 cmp -s "$T/m4" "$T/m5"
 
 # --silence-relax MS: speech, then silence from 0.6 s (audio only: the neutral sequence);
 # without it the silent frames are w = 0 at once, with it each one is the previous output
