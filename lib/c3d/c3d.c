@@ -769,10 +769,10 @@ static const char *get_analog_unit(const void *ctx, int i)
     return "V";
 }
 
-int c3d_write_mem(const c3d_t *c, uint8_t **bufp, size_t *lenp, char *err, size_t errsz)
+/* c3d_write_mem's argument checks: counts in range, arrays present, finite values; *maxc the
+ * largest |coordinate| of a sample that is not marked invalid (it picks a zero scale). */
+static int check_writable(const c3d_t *c, double *maxc, char *err, size_t errsz)
 {
-    *bufp = NULL;
-    *lenp = 0;
     if (c->n_points > 65535 || c->n_analog > 65535 || c->analog_per_frame > 65535 ||
         (c->n_analog && !c->analog_per_frame))
         return err_fail(err, errsz, AVF_EARG, "counts out of C3D range (%u points, %u analog "
@@ -789,7 +789,7 @@ int c3d_write_mem(const c3d_t *c, uint8_t **bufp, size_t *lenp, char *err, size_
         return err_fail(err, errsz, AVF_EARG, "rate %g must be positive", c->rate);
     if (!isfinite(c->scale))
         return err_fail(err, errsz, AVF_EARG, "scale %g is not finite", c->scale);
-    double maxc = 0;
+    *maxc = 0;
     for (size_t k = 0; k < np * 3; k++) {
         if (!isfinite(c->points[k]))
             return err_fail(err, errsz, AVF_EARG, "point value %zu of frame %zu is not finite",
@@ -798,63 +798,78 @@ int c3d_write_mem(const c3d_t *c, uint8_t **bufp, size_t *lenp, char *err, size_
         if (c->residuals && c->residuals[k / 3] < 0)
             continue;
         double a = fabs(c->points[k]);
-        if (a > maxc)
-            maxc = a;
+        if (a > *maxc)
+            *maxc = a;
     }
     for (size_t k = 0; k < na; k++)
         if (!isfinite(c->analog[k]))
             return err_fail(err, errsz, AVF_EARG, "analog value %zu is not finite", k);
-    float scale = c->scale;
-    if (scale == 0)
-        scale = maxc > 0 ? (float)-(maxc / 32000.0) : -1.0f;
-    int is_float = scale < 0;
-    double ascl = fabs(scale);
-    if (!is_float && maxc / scale > 32767.0)
-        return err_fail(err, errsz, AVF_EARG, "a coordinate of %g does not fit int16 storage at "
-                        "scale %g (use a negative scale for float storage)", maxc, scale);
+    return AVF_OK;
+}
 
-    /* Analog storage: floats as given in float files; int16 with a per-channel scale chosen
-     * from the channel's range in integer files. */
-    float *achscale = calloc(c->n_analog + 1, sizeof(float));
-    if (!achscale)
-        return err_fail(err, errsz, AVF_ENOMEM, "out of memory");
-    for (uint32_t ch = 0; ch < c->n_analog; ch++) {
-        double m = 0;
-        for (size_t k = ch; k < na; k += c->n_analog)
-            if (fabs(c->analog[k]) > m)
-                m = fabs(c->analog[k]);
-        achscale[ch] = is_float || m == 0 ? 1.0f : (float)(m / 32000.0);
-    }
-
-    sink_t o = {0};
+/* The header block (the data start patched later). */
+static void put_header(sink_t *o, const c3d_t *c, float scale)
+{
     uint32_t first = c->first_frame ? c->first_frame : 1;
     uint32_t last = first + (c->n_frames ? c->n_frames - 1 : 0);
-    /* header block */
-    put_u8(&o, 2);
-    put_u8(&o, KEY_POINTS);
-    put_i16(&o, (int)c->n_points);
-    put_i16(&o, (int)(c->n_analog * c->analog_per_frame));
-    put_i16(&o, first > 65535 ? 65535 : (int)first);
-    put_i16(&o, last > 65535 ? 65535 : (int)last);
-    put_i16(&o, 10); /* max interpolation gap: informational */
-    put_f32(&o, scale);
-    put_i16(&o, 0); /* data start, patched */
-    put_i16(&o, (int)c->analog_per_frame);
-    put_f32(&o, c->rate);
-    pad_to_block(&o);
+    put_u8(o, 2);
+    put_u8(o, KEY_POINTS);
+    put_i16(o, (int)c->n_points);
+    put_i16(o, (int)(c->n_analog * c->analog_per_frame));
+    put_i16(o, first > 65535 ? 65535 : (int)first);
+    put_i16(o, last > 65535 ? 65535 : (int)last);
+    put_i16(o, 10); /* max interpolation gap: informational */
+    put_f32(o, scale);
+    put_i16(o, 0); /* data start, patched */
+    put_i16(o, (int)c->analog_per_frame);
+    put_f32(o, c->rate);
+    pad_to_block(o);
+}
 
-    /* parameter section */
-    size_t pstart = o.len;
-    put_u8(&o, 1);
-    put_u8(&o, KEY_POINTS);
-    put_u8(&o, 0); /* block count, patched */
-    put_u8(&o, C3D_PROC_INTEL);
-    params_t ps = {&o, 0};
+/* The ANALOG group's per-channel parameters: scale, offset, labels, units. */
+static int put_analog_params(params_t *ps, const c3d_t *c, const float *achscale)
+{
+    float gen = 1.0f;
+    put_scalar_f32(ps, 2, "GEN_SCALE", gen, "general analog scale");
+    int d1[1] = {(int)c->n_analog};
+    put_param(ps, 2, "SCALE", 4, 1, d1, achscale, "per-channel scale");
+    int16_t *zeros = calloc(c->n_analog, sizeof(int16_t));
+    if (!zeros)
+        return AVF_ENOMEM;
+    put_param(ps, 2, "OFFSET", 2, 1, d1, zeros, "per-channel offset");
+    free(zeros);
+    label_ctx_t lc = {c, 0, {0}};
+    int rc = AVF_OK;
+    for (uint32_t base = 0, k = 1; rc == AVF_OK && base < c->n_analog; k++) {
+        uint32_t cnt = c->n_analog - base > 255 ? 255 : c->n_analog - base;
+        char name[16], uname[16];
+        snprintf(name, sizeof name, k == 1 ? "LABELS" : "LABELS%u", k);
+        snprintf(uname, sizeof uname, k == 1 ? "UNITS" : "UNITS%u", k);
+        lc.base = base;
+        rc = put_strings(ps, 2, name, 4 + (base + cnt > 999 ? 2 : 0), (int)cnt, get_analog_label,
+                         &lc, "analog labels");
+        if (rc == AVF_OK)
+            rc = put_strings(ps, 2, uname, 4, (int)cnt, get_analog_unit, NULL, "units");
+        base += cnt;
+    }
+    return rc;
+}
+
+/* The parameter section from block 2: the POINT and ANALOG groups. *ds_at: where DATA_START's
+ * value goes (patched later). */
+static int put_parameters(sink_t *o, const c3d_t *c, float scale, const float *achscale,
+                          size_t *ds_at)
+{
+    put_u8(o, 1);
+    put_u8(o, KEY_POINTS);
+    put_u8(o, 0); /* block count, patched */
+    put_u8(o, C3D_PROC_INTEL);
+    params_t ps = {o, 0};
     put_group(&ps, "POINT", 1, "3-D point parameters");
     put_scalar_i16(&ps, 1, "USED", (int)c->n_points, "number of 3-D points per frame");
     put_scalar_f32(&ps, 1, "SCALE", scale, "3-D scale factor (negative: float storage)");
     put_scalar_f32(&ps, 1, "RATE", c->rate, "3-D frame rate in Hz");
-    size_t ds_at = put_scalar_i16(&ps, 1, "DATA_START", 0, "first block of the data section");
+    *ds_at = put_scalar_i16(&ps, 1, "DATA_START", 0, "first block of the data section");
     put_scalar_i16(&ps, 1, "FRAMES", c->n_frames > 65535 ? 65535 : (int)c->n_frames,
                    "number of 3-D frames");
     if (c->n_frames > 65535)
@@ -879,32 +894,94 @@ int c3d_write_mem(const c3d_t *c, uint8_t **bufp, size_t *lenp, char *err, size_
     put_scalar_i16(&ps, 2, "USED", (int)c->n_analog, "number of analog channels");
     put_scalar_f32(&ps, 2, "RATE", c->n_analog ? c->rate * (float)c->analog_per_frame : c->rate,
                    "analog sample rate in Hz");
-    if (c->n_analog && rc == AVF_OK) {
-        float gen = 1.0f;
-        put_scalar_f32(&ps, 2, "GEN_SCALE", gen, "general analog scale");
-        int d1[1] = {(int)c->n_analog};
-        put_param(&ps, 2, "SCALE", 4, 1, d1, achscale, "per-channel scale");
-        int16_t *zeros = calloc(c->n_analog, sizeof(int16_t));
-        if (!zeros)
-            rc = AVF_ENOMEM;
-        else
-            put_param(&ps, 2, "OFFSET", 2, 1, d1, zeros, "per-channel offset");
-        free(zeros);
-        for (uint32_t base = 0, k = 1; rc == AVF_OK && base < c->n_analog; k++) {
-            uint32_t cnt = c->n_analog - base > 255 ? 255 : c->n_analog - base;
-            char name[16], uname[16];
-            snprintf(name, sizeof name, k == 1 ? "LABELS" : "LABELS%u", k);
-            snprintf(uname, sizeof uname, k == 1 ? "UNITS" : "UNITS%u", k);
-            lc.base = base;
-            rc = put_strings(&ps, 2, name, 4 + (base + cnt > 999 ? 2 : 0), (int)cnt,
-                             get_analog_label, &lc, "analog labels");
-            if (rc == AVF_OK)
-                rc = put_strings(&ps, 2, uname, 4, (int)cnt, get_analog_unit, NULL, "units");
-            base += cnt;
+    if (c->n_analog && rc == AVF_OK)
+        rc = put_analog_params(&ps, c, achscale);
+    set_i16(o, ps.last_off_at, 0);
+    pad_to_block(o);
+    return rc;
+}
+
+/* The data section: per frame the points (int16 at scale, or float; invalid ones zero with
+ * residual word -1) and the analog samples. */
+static void put_frames(sink_t *o, const c3d_t *c, float scale, const float *achscale)
+{
+    const int is_float = scale < 0;
+    const double ascl = fabs(scale);
+    for (uint32_t f = 0; f < c->n_frames; f++) {
+        for (uint32_t i = 0; i < c->n_points; i++) {
+            size_t k = (size_t)f * c->n_points + i;
+            const float *xyz = c->points + 3 * k;
+            float r = c->residuals ? c->residuals[k] : 0.0f;
+            int word;
+            if (!(r >= 0)) {
+                word = -1;
+            } else {
+                double q = floor(r / ascl + 0.5);
+                if (q > 255)
+                    q = 255;
+                if (q < 1 && r > 0)
+                    q = 1;
+                int cam = c->cameras ? (c->cameras[k] & 0x7f) : 0;
+                word = cam << 8 | (int)q;
+            }
+            if (is_float) {
+                for (int d = 0; d < 3; d++)
+                    put_f32(o, word < 0 ? 0.0f : xyz[d]);
+                put_f32(o, (float)word);
+            } else {
+                for (int d = 0; d < 3; d++)
+                    put_i16(o, word < 0 ? 0 : (int)lrint(xyz[d] / scale));
+                put_i16(o, word);
+            }
         }
+        const float *a =
+            c->analog ? c->analog + (size_t)f * c->analog_per_frame * c->n_analog : NULL;
+        for (uint32_t j = 0; j < c->analog_per_frame; j++)
+            for (uint32_t ch = 0; ch < c->n_analog; ch++) {
+                float v = a[(size_t)j * c->n_analog + ch];
+                if (is_float)
+                    put_f32(o, v);
+                else
+                    put_i16(o, (int)lrint(v / achscale[ch]));
+            }
     }
-    set_i16(&o, ps.last_off_at, 0);
-    pad_to_block(&o);
+    pad_to_block(o);
+}
+
+int c3d_write_mem(const c3d_t *c, uint8_t **bufp, size_t *lenp, char *err, size_t errsz)
+{
+    *bufp = NULL;
+    *lenp = 0;
+    double maxc = 0;
+    int rc = check_writable(c, &maxc, err, errsz);
+    if (rc)
+        return rc;
+    float scale = c->scale;
+    if (scale == 0)
+        scale = maxc > 0 ? (float)-(maxc / 32000.0) : -1.0f;
+    int is_float = scale < 0;
+    if (!is_float && maxc / scale > 32767.0)
+        return err_fail(err, errsz, AVF_EARG, "a coordinate of %g does not fit int16 storage at "
+                        "scale %g (use a negative scale for float storage)", maxc, scale);
+
+    /* Analog storage: floats as given in float files; int16 with a per-channel scale chosen
+     * from the channel's range in integer files. */
+    size_t na = (size_t)c->n_frames * c->n_analog * c->analog_per_frame;
+    float *achscale = calloc(c->n_analog + 1, sizeof(float));
+    if (!achscale)
+        return err_fail(err, errsz, AVF_ENOMEM, "out of memory");
+    for (uint32_t ch = 0; ch < c->n_analog; ch++) {
+        double m = 0;
+        for (size_t k = ch; k < na; k += c->n_analog)
+            if (fabs(c->analog[k]) > m)
+                m = fabs(c->analog[k]);
+        achscale[ch] = is_float || m == 0 ? 1.0f : (float)(m / 32000.0);
+    }
+
+    sink_t o = {0};
+    put_header(&o, c, scale);
+    size_t pstart = o.len, ds_at = 0;
+    rc = put_parameters(&o, c, scale, achscale, &ds_at);
     size_t pblocks = (o.len - pstart) / BLOCK;
     if (rc == AVF_OK && pblocks > 255)
         rc =
@@ -927,46 +1004,7 @@ int c3d_write_mem(const c3d_t *c, uint8_t **bufp, size_t *lenp, char *err, size_
         set_i16(&o, 16, (int)data_block);
         set_i16(&o, ds_at, (int)data_block);
     }
-
-    /* data section */
-    for (uint32_t f = 0; f < c->n_frames; f++) {
-        for (uint32_t i = 0; i < c->n_points; i++) {
-            size_t k = (size_t)f * c->n_points + i;
-            const float *xyz = c->points + 3 * k;
-            float r = c->residuals ? c->residuals[k] : 0.0f;
-            int word;
-            if (!(r >= 0)) {
-                word = -1;
-            } else {
-                double q = floor(r / ascl + 0.5);
-                if (q > 255)
-                    q = 255;
-                if (q < 1 && r > 0)
-                    q = 1;
-                int cam = c->cameras ? (c->cameras[k] & 0x7f) : 0;
-                word = cam << 8 | (int)q;
-            }
-            if (is_float) {
-                for (int d = 0; d < 3; d++)
-                    put_f32(&o, word < 0 ? 0.0f : xyz[d]);
-                put_f32(&o, (float)word);
-            } else {
-                for (int d = 0; d < 3; d++)
-                    put_i16(&o, word < 0 ? 0 : (int)lrint(xyz[d] / scale));
-                put_i16(&o, word);
-            }
-        }
-        const float *a = c->analog ? c->analog + (size_t)f * c->analog_per_frame * c->n_analog : NULL;
-        for (uint32_t j = 0; j < c->analog_per_frame; j++)
-            for (uint32_t ch = 0; ch < c->n_analog; ch++) {
-                float v = a[(size_t)j * c->n_analog + ch];
-                if (is_float)
-                    put_f32(&o, v);
-                else
-                    put_i16(&o, (int)lrint(v / achscale[ch]));
-            }
-    }
-    pad_to_block(&o);
+    put_frames(&o, c, scale, achscale);
     free(achscale);
     if (o.oom) {
         free(o.b);
