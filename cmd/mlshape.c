@@ -280,8 +280,6 @@ int main(int argc, char **argv)
         if (mkdir(o.out_dir, 0755) && errno != EEXIST)
             cli_die(EXIT_RUNTIME, "cannot create directory '%s': %m", o.out_dir);
         frame_reader_t *r = cli_reader_open(0, "stdin");
-        if (!r)
-            cli_die(EXIT_RUNTIME, "out of memory");
         frame_t f;
         frame_init(&f);
         unsigned long long n = 0;

@@ -138,8 +138,6 @@ static frame_label_t g_label;
 static void eval_stream(eval_t *e, int fd, const char *name, score_t *s)
 {
     frame_reader_t *r = cli_reader_open(fd, name);
-    if (!r)
-        cli_die(EXIT_RUNTIME, "out of memory");
     frame_t f;
     frame_init(&f);
     while (cli_read(r, &f)) {

@@ -66,7 +66,7 @@ int main(int argc, char **argv)
         cli_die(EXIT_RUNTIME, "%s", err);
     frame_writer_t *w = cli_writer_open(1);
     float *buf = malloc(sizeof(float) * (size_t)o.chunk);
-    if (!w || !buf)
+    if (!buf)
         cli_die(EXIT_RUNTIME, "out of memory");
     unsigned long long idx = 0;
     frame_audio_t fa = {AUDIO_PIPE_RATE, 0, buf};

@@ -252,28 +252,54 @@ static int find_key(cur_t *c, const char *key)
     }
 }
 
+/* Find key and step into its array: 1 at the first element, 2 for an empty array ("[]"
+ * consumed), 0 when the key is absent, -1 on error (message set). */
+static int array_open(cur_t *c, const char *key, int *found)
+{
+    int r = find_key(c, key);
+    *found = r == 1;
+    if (r <= 0)
+        return r;
+    if (peek(c) != '[')
+        return jfail(c, "\"%s\" is not an array", key);
+    c->pos++;
+    ws(c);
+    if (peek(c) == ']')
+        return 2;
+    ws(c);
+    return 1;
+}
+
+/* After an element: 1 when another follows (the ',' consumed), 0 at the ']', -1 on error. */
+static int array_next(cur_t *c, const char *key)
+{
+    ws(c);
+    if (peek(c) == ',') {
+        c->pos++;
+        ws(c);
+        return 1;
+    }
+    if (peek(c) == ']')
+        return 0;
+    return jfail(c, "expected ',' or ']' in \"%s\"", key);
+}
+
 int mljson_int_array(const char *text, size_t len, const char *key, int *found, int64_t **vals,
                      size_t *n, char *err, size_t errsz)
 {
     cur_t c = {text, len, 0, 0, err, errsz};
     *vals = NULL;
     *n = 0;
-    int r = find_key(&c, key);
-    *found = r == 1;
+    int r = array_open(&c, key, found);
     if (r <= 0)
         return r;
-    if (peek(&c) != '[')
-        return jfail(&c, "\"%s\" is not an array", key);
-    c.pos++;
-    size_t cap = 0, cnt = 0;
-    int64_t *a = NULL;
-    ws(&c);
-    if (peek(&c) == ']') {
+    if (r == 2) {
         *vals = malloc(1);
         return *vals ? 0 : jfail(&c, "out of memory");
     }
-    for (;;) {
-        ws(&c);
+    size_t cap = 0, cnt = 0;
+    int64_t *a = NULL;
+    do {
         double d;
         int integral;
         if (parse_number(&c, &d, &integral))
@@ -292,16 +318,9 @@ int mljson_int_array(const char *text, size_t len, const char *key, int *found, 
             a = p;
         }
         a[cnt++] = (int64_t)d;
-        ws(&c);
-        if (peek(&c) == ',') {
-            c.pos++;
-            continue;
-        }
-        if (peek(&c) == ']')
-            break;
-        jfail(&c, "expected ',' or ']' in \"%s\"", key);
+    } while ((r = array_next(&c, key)) == 1);
+    if (r < 0)
         goto bad;
-    }
     *vals = a;
     *n = cnt;
     return 0;
@@ -325,22 +344,16 @@ int mljson_string_array(const char *text, size_t len, const char *key, int *foun
     cur_t c = {text, len, 0, 0, err, errsz};
     *strs = NULL;
     *n = 0;
-    int r = find_key(&c, key);
-    *found = r == 1;
+    int r = array_open(&c, key, found);
     if (r <= 0)
         return r;
-    if (peek(&c) != '[')
-        return jfail(&c, "\"%s\" is not an array", key);
-    c.pos++;
-    size_t cap = 0, cnt = 0;
-    char **a = NULL;
-    ws(&c);
-    if (peek(&c) == ']') {
-        *strs = malloc(sizeof *a);
+    if (r == 2) {
+        *strs = malloc(sizeof **strs);
         return *strs ? 0 : jfail(&c, "out of memory");
     }
-    for (;;) {
-        ws(&c);
+    size_t cap = 0, cnt = 0;
+    char **a = NULL;
+    do {
         if (cnt == cap) {
             cap = cap ? 2 * cap : 64;
             char **p = realloc(a, cap * sizeof *a);
@@ -353,16 +366,9 @@ int mljson_string_array(const char *text, size_t len, const char *key, int *foun
         if (parse_string(&c, &a[cnt]))
             goto bad;
         cnt++;
-        ws(&c);
-        if (peek(&c) == ',') {
-            c.pos++;
-            continue;
-        }
-        if (peek(&c) == ']')
-            break;
-        jfail(&c, "expected ',' or ']' in \"%s\"", key);
+    } while ((r = array_next(&c, key)) == 1);
+    if (r < 0)
         goto bad;
-    }
     *strs = a;
     *n = cnt;
     return 0;
