@@ -37,7 +37,7 @@ static const char usage[] =
     "                     usable lips) relax from the previous output to w = 0 with time\n"
     "                     constant MS instead of jumping (default 0 = jump, the paper;\n"
     "                     100 helps on actors with the database's coarticulation model and\n"
-    "                     hurts on others: not in --tuned)\n"
+    "                     hurts on others: not in --tuned, may be added to it)\n"
     "  --tuned            --average 10 --smooth 20: avface's measured settings, chosen on the\n"
     "                     tune take, better than the paper's on every held-out take (what\n"
     "                     scripts/demo and scripts/live run; scripts/bench.d/fusion.sh)\n"
@@ -123,7 +123,7 @@ static options parse_cmdline(int argc, char **argv)
      * smoothing measured in scripts/bench.d/fusion.sh. */
     o.lr.average = 1;
     o.lr.smooth_ms = 0;
-    int paper = 0, tuned = 0, preset = 0;
+    int paper = 0, tuned = 0, preset = 0, relax = 0;
     o.max_wait_ms = 100;
     o.no_video_ms = 100;
     o.pspp_period_ms = 10;
@@ -166,7 +166,7 @@ static options parse_cmdline(int argc, char **argv)
             tuned = 1;
         } else if (!strcmp(a, "--silence-relax")) {
             o.lr.silence_relax_ms = (float)cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1e6);
-            tuned = 1;
+            relax = 1;
         } else if (!strcmp(a, "--checks")) {
             o.lr.checks = (int)cli_parse_long(a, cli_need_arg(argc, argv, &i), 0, 1000000);
         } else if (!strcmp(a, "--max-wait-ms")) {
@@ -209,12 +209,12 @@ static options parse_cmdline(int argc, char **argv)
             cli_usage_error("unexpected argument '%s' (lipregress reads frames on stdin)", a);
         }
     }
-    if (paper && tuned)
+    if (paper && (tuned || relax))
         cli_usage_error("--paper sets --average 1 --smooth 0 --silence-relax 0: give either "
                         "--paper or those");
     if (preset && (tuned || paper))
-        cli_usage_error("--tuned sets --average 10 --smooth 20 (and --silence-relax 0): give "
-                        "either --tuned or those (or --paper)");
+        cli_usage_error("--tuned sets --average 10 --smooth 20: give either --tuned or those "
+                        "(or --paper)");
     if (o.n_modes > 1)
         cli_usage_error("--audio-only, --visual-only, --visual-knn and --blend exclude each "
                         "other: give one");

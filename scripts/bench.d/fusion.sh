@@ -10,8 +10,16 @@
 #                    takes, per segment: Avd (cm), Cor
 #   fusion-take      the same per take (fused greedy and visual-only)
 #   fusion-acoustic  Table 2: fused greedy with the causal vs the two-sided acoustic model
+#   fusion-table1    Table 1: the paper's greedy vs DP vs full search (RGB-D and colour):
+#                    Avd, Cor, AvE, greedy's Avd over DP's (target <= 1.10)
+#   fusion-lag       lipregress --tuned --audio-lag 0 vs 20 ms (the live low-latency mode):
+#                    what matching the PSPP 20 ms before the FIT costs, RGB-D, per segment
+#   fusion-relax     lipregress --tuned vs --tuned --silence-relax 100 (not in --tuned: it
+#                    helps on the database's coarticulation model, hurts on the alt- takes'
+#                    gestural one), RGB-D, fused and audio-only, per take
 #   fusion-speed     lipregress ms per frame at the database's N, KD-trees vs full search;
-#                    the whole pipeline's frames/s on a 640x480 colour take
+#                    the whole pipeline's frames/s on a 640x480 colour take; the load average
+#                    when measured (re-run alone: FUSION_PARTS=speed scripts/bench.d/fusion.sh)
 #   fusion-grid      the real GRID clips: audio-only vs visual-only lip opening, Pearson r
 #   fusion-audio     why audio-only is weak (RGB-D takes, MOUTH frames scored directly):
 #                    the real PSPP against oracle PSPP made from the take's true phones (one-hot
@@ -19,7 +27,13 @@
 #                    truth pasted in (what audio cannot see), and the lag of the best
 #                    cross-correlation of the audio-only lip opening with the true one
 # Needs build/avdb/default.avdb (made here by `make avdb` when missing, a few minutes) and the
-# MediaPipe models. About 10 minutes here on 2 cores after the takes exist (first run: +4 min).
+# MediaPipe models. About 15 minutes here on 2 cores after the takes exist (first run: +4 min).
+# Environment:
+#   TAKES="awb-hand cathy-box awb-far"   held-out takes (scripts/make-take names; never `tune`)
+#   FUSION_PARTS="modes acoustic lag speed grid audio"   which parts to run (lines printed
+#                    only for the parts run: FUSION_PARTS=speed is the speed line alone)
+#   FUSION_WORK=build/bench/fusion   work directory; KEEP_FRONTS=1 reuses its saved streams
+#                    up to lipregress (TAKE-CAMERA.front) when they exist (default: remade)
 set -euo pipefail
 root=$(cd "$(dirname "$0")/../.." && pwd)
 cd "$root"
@@ -30,10 +44,15 @@ db=build/avdb/default.avdb
 scripts/build-avdb >&2
 [ -s build/models/face_landmark.tflite ] || ls build/models/*.tflite >/dev/null 2>&1 ||
     { echo '{"name":"fusion","error":"no MediaPipe models (scripts/fetch-face-models)"}'; exit 0; }
-W=build/bench/fusion
+W=${FUSION_WORK:-build/bench/fusion}
 mkdir -p "$W"
-takes=(awb-hand cathy-box awb-far)
-for t in "${takes[@]}"; do scripts/make-take "$t" "build/bench/takes/$t" >&2; done
+read -r -a takes <<<"${TAKES:-awb-hand cathy-box awb-far}"
+read -r -a parts <<<"${FUSION_PARTS:-modes acoustic lag speed grid audio}"
+part() { local p; for p in "${parts[@]}"; do [ "$p" = "$1" ] && return 0; done; return 1; }
+for t in "${takes[@]}"; do
+    [ "$t" = tune ] && { echo '{"name":"fusion","error":"tune is the tuning take, not a held-out one"}'; exit 0; }
+    scripts/make-take "$t" "build/bench/takes/$t" >&2
+done
 
 # front TAKE CAMERA [DNN-MODEL]: the stream up to lipregress (PSPP + FIT), saved once per run.
 front() {
@@ -46,6 +65,12 @@ front() {
     "${src[@]}" | "$B/facemark" | "$B/mlfit" "${fit[@]}" --drop-input | "$B/plp-extract" |
         "$B/dnn-pspp" --model "$model"
 }
+# front_to FILE TAKE CAMERA [MODEL]: front into FILE unless KEEP_FRONTS=1 and it exists
+front_to() {
+    local out=$1; shift
+    [ "${KEEP_FRONTS:-0}" = 1 ] && [ -s "$out" ] && return 0
+    front "$@" >"$out"
+}
 # tuned: lipregress --tuned, what scripts/demo and scripts/live run (greedy, output = mean of
 # the 10 best candidates of Eq. 3, 20 ms causal smoothing: chosen on the `tune` take, not on
 # these); paper/dp/full-search: Sec. 5.3 exactly (lipregress's defaults, = --paper); audio-only
@@ -57,30 +82,64 @@ mode_opts() {
     dp) echo --dp ;; full-search) echo --full-search --paper ;; *) echo "--$1 --tuned" ;;
     esac
 }
+# aveval_json TAKE OUT: a FACE stream on stdin scored against the take's truth
+aveval_json() {
+    "$B/aveval" --truth "build/bench/takes/$1/truth.frames" --recording "build/bench/takes/$1" --json >"$2"
+}
 for t in "${takes[@]}"; do
+    if part modes || part lag || part speed; then
+        for cam in rgbd colour; do front_to "$W/$t-$cam.front" "$t" "$cam"; done
+    fi
+    part modes || continue
     for cam in rgbd colour; do
-        front "$t" "$cam" >"$W/$t-$cam.front"
         for m in "${modes[@]}"; do
             # shellcheck disable=SC2046
             # --dp writes its MOUTH frames at END: compose then waits for them (offline)
             cw=(); [ "$m" = dp ] && cw=(--max-wait-ms 1000000)
             "$B/lipregress" $(mode_opts "$m") --stats <"$W/$t-$cam.front" 2>"$W/$t-$cam-$m.stats" |
-                "$B/compose" "${cw[@]}" |
-                "$B/aveval" --truth "build/bench/takes/$t/truth.frames" --recording "build/bench/takes/$t" \
-                    --json >"$W/$t-$cam-$m.json"
+                "$B/compose" "${cw[@]}" | aveval_json "$t" "$W/$t-$cam-$m.json"
         done
     done
-    # Table 2: the same fused pipeline with the two-sided (+-5 frames lookahead) acoustic model.
-    front "$t" rgbd data/acoustic-two-sided.model >"$W/$t-rgbd-2s.front"
-    "$B/lipregress" --paper <"$W/$t-rgbd-2s.front" | "$B/compose" |
-        "$B/aveval" --truth "build/bench/takes/$t/truth.frames" --recording "build/bench/takes/$t" \
-            --json >"$W/$t-rgbd-twosided.json"
 done
+# Table 2: the same fused pipeline (the paper's greedy) with the two-sided (+-5 frames
+# lookahead) acoustic model; the causal side is the modes part's `paper` (run here if not).
+if part acoustic; then
+    for t in "${takes[@]}"; do
+        front_to "$W/$t-rgbd-2s.front" "$t" rgbd data/acoustic-two-sided.model
+        "$B/lipregress" --paper <"$W/$t-rgbd-2s.front" | "$B/compose" | aveval_json "$t" "$W/$t-rgbd-twosided.json"
+        if ! part modes; then
+            front_to "$W/$t-rgbd.front" "$t" rgbd
+            "$B/lipregress" --paper <"$W/$t-rgbd.front" | "$B/compose" | aveval_json "$t" "$W/$t-rgbd-paper.json"
+        fi
+    done
+fi
+# The live low-latency mode: the FIT at t matched with the PSPP at or before t - 20 ms.
+if part lag; then
+    for t in "${takes[@]}"; do
+        for lag in 0 20; do
+            "$B/lipregress" --tuned --audio-lag "$lag" <"$W/$t-rgbd.front" | "$B/compose" |
+                aveval_json "$t" "$W/$t-rgbd-lag$lag.json"
+        done
+        for m in "" --audio-only; do
+            "$B/lipregress" --tuned $m --silence-relax 100 <"$W/$t-rgbd.front" | "$B/compose" |
+                aveval_json "$t" "$W/$t-rgbd-relax$m.json"
+            "$B/lipregress" --tuned $m <"$W/$t-rgbd.front" | "$B/compose" |
+                aveval_json "$t" "$W/$t-rgbd-norelax$m.json"
+        done
+    done
+fi
 
 # The whole pipeline's speed on one colour take (facemark included), start-up included: the
-# README's order (video stages first, mlfit dropping the images) and the paper's Fig. 2 order.
-t=awb-hand dir=build/bench/takes/awb-hand
+# README's order (video stages first, mlfit dropping the images) and the paper's Fig. 2 order;
+# lipregress's regression CPU ms per frame (--stats) on that take's stream at the database's N.
+if part speed; then
+t=${takes[0]} dir=build/bench/takes/${takes[0]}
 fov=$(cat "$dir/fov.txt")
+cut -d' ' -f1-3 /proc/loadavg >"$W/load.before"
+for m in tuned paper dp full-search; do
+    # shellcheck disable=SC2046
+    "$B/lipregress" $(mode_opts "$m") --stats <"$W/$t-colour.front" 2>"$W/speed-$m.stats" >/dev/null
+done
 s0=$(date +%s.%N)
 "$B/kinect-grab" --replay "$dir/take.mp4" --fov "$fov" | "$B/facemark" | "$B/mlfit" --no-depth --drop-input |
     "$B/plp-extract" | "$B/dnn-pspp" | "$B/lipregress" --tuned | "$B/compose" | "$B/framecat" --count >"$W/pipeline.count"
@@ -95,6 +154,9 @@ s3=$(date +%s.%N)
     "$B/compose" >/dev/null
 s4=$(date +%s.%N)
 echo "$s0 $s1 $s2 $s3 $s4" >"$W/pipeline.time"
+cut -d' ' -f1-3 /proc/loadavg >"$W/load.after"
+nproc >"$W/nproc"
+fi
 
 # Real GRID clips (no 3D truth): audio-only vs visual-only lip opening.
 shared=""
@@ -102,7 +164,7 @@ for d in "${AVFACE_SHARED:-}" "$root/../shared" /work/shared; do
     [ -n "$d" ] && [ -d "$d/av-real" ] && { shared=$d; break; }
 done
 : >"$W/grid.list"
-if [ -n "$shared" ]; then
+if [ -n "$shared" ] && part grid; then
     for clip in "$shared"/av-real/*.mpg; do
         c=$(basename "$clip" .mpg)
         "$B/kinect-grab" --replay "$clip" | "$B/plp-extract" | "$B/dnn-pspp" | "$B/facemark" |
@@ -174,7 +236,8 @@ elif mode == "lag":  # lag (10 ms frames) of the best correlation of estimated v
     print(json.dumps({"lag_frames": best, "r_at_lag": round(r_at(best), 3), "r_at_0": round(r_at(0), 3)}))
 PYEOF
 "$B/dnn-pspp" --classes >"$W/classes.txt"
-for t in "${takes[@]}"; do
+part audio && for t in "${takes[@]}"; do
+    [ -s "$W/$t-rgbd.front" ] || front_to "$W/$t-rgbd.front" "$t" rgbd
     truth=build/bench/takes/$t/truth.frames
     "$B/framecat" --only PSPP,END <"$W/$t-rgbd.front" >"$W/$t.pspp"
     python3 "$W/audio-diag.py" oracle "$B" "$truth" "$W/$t.pspp" "$W/classes.txt" >"$W/$t.oracle"
@@ -191,9 +254,9 @@ for t in "${takes[@]}"; do
     python3 "$W/audio-diag.py" lag "$B" "$truth" "$W/$t-pspp-tuned.csv" >"$W/$t-diag-lag.json"
 done
 
-python3 - "$W" "${takes[@]}" <<'EOF'
+python3 - "$W" "${parts[*]}" "${takes[@]}" <<'EOF'
 import json, re, sys
-W, takes = sys.argv[1], sys.argv[2:]
+W, parts, takes = sys.argv[1], sys.argv[2].split(), sys.argv[3:]
 modes = ["tuned", "paper", "dp", "audio-only", "audio-only-paper", "visual-only", "visual-knn", "blend", "full-search"]
 def load(path):
     out = {}
@@ -223,7 +286,9 @@ def stats(path):
     ms = re.search(r"([0-9.]+) ms", s)
     ave = re.search(r"AvE[ =:]+([0-9.eE+-]+)", s)
     return (float(ms.group(1)) if ms else None, float(ave.group(1)) if ave else None)
-for cam in ("rgbd", "colour"):
+def ratio(a, b):
+    return round(a / b, 3) if a is not None and b else None
+for cam in ("rgbd", "colour") if "modes" in parts else ():
     for m in modes:
         p = pool([load(f"{W}/{t}-{cam}-{m}.json") for t in takes])
         st = [stats(f"{W}/{t}-{cam}-{m}.stats") for t in takes]
@@ -236,27 +301,58 @@ for cam in ("rgbd", "colour"):
         for m in ("tuned", "paper", "visual-only", "audio-only"):
             print(json.dumps({"name": "fusion-take", "take": t, "camera": cam, "mode": m,
                               "segments": load(f"{W}/{t}-{cam}-{m}.json")}))
-print(json.dumps({"name": "fusion-acoustic", "camera": "rgbd",
-                  "causal": pool([load(f"{W}/{t}-rgbd-paper.json") for t in takes]).get("all"),
-                  "two_sided": pool([load(f"{W}/{t}-rgbd-twosided.json") for t in takes]).get("all")}))
-s0, s1, s2, s3, s4 = map(float, open(f"{W}/pipeline.time").read().split())
-counts = dict(l.split() for l in open(f"{W}/pipeline.count") if l.strip())
-faces = int(counts.get("FACE", 0))
-print(json.dumps({"name": "fusion-speed", "pipeline_frames": faces,
+    t1 = {m: pool([load(f"{W}/{t}-{cam}-{m}.json") for t in takes]).get("all") or {}
+          for m in ("paper", "dp", "full-search")}
+    ave = {}
+    for m in ("paper", "dp", "full-search"):
+        v = [stats(f"{W}/{t}-{cam}-{m}.stats")[1] for t in takes]
+        ave[m] = round(sum(v) / len(v), 4) if v and None not in v else None
+    print(json.dumps({"name": "fusion-table1", "camera": cam, "takes": takes,
+                      "greedy": dict(t1["paper"], AvE=ave["paper"]),
+                      "dp": dict(t1["dp"], AvE=ave["dp"]),
+                      "full_search": dict(t1["full-search"], AvE=ave["full-search"]),
+                      "greedy_over_dp_avd": ratio(t1["paper"].get("avd_cm"), t1["dp"].get("avd_cm")),
+                      "target_greedy_over_dp_max": 1.10}))
+if "acoustic" in parts:
+    print(json.dumps({"name": "fusion-acoustic", "camera": "rgbd", "takes": takes,
+                      "causal": pool([load(f"{W}/{t}-rgbd-paper.json") for t in takes]),
+                      "two_sided": pool([load(f"{W}/{t}-rgbd-twosided.json") for t in takes])}))
+if "lag" in parts:
+    print(json.dumps({"name": "fusion-lag", "camera": "rgbd", "mode": "tuned", "takes": takes,
+                      "lag_0_ms": pool([load(f"{W}/{t}-rgbd-lag0.json") for t in takes]),
+                      "lag_20_ms": pool([load(f"{W}/{t}-rgbd-lag20.json") for t in takes])}))
+    for m in ("", "--audio-only"):
+        print(json.dumps({"name": "fusion-relax", "camera": "rgbd", "mode": "tuned " + m,
+                          "takes": {t: {"tuned": load(f"{W}/{t}-rgbd-norelax{m}.json").get("all"),
+                                        "silence_relax_100": load(f"{W}/{t}-rgbd-relax{m}.json").get("all")}
+                                    for t in takes}}))
+if "speed" in parts:
+  s0, s1, s2, s3, s4 = map(float, open(f"{W}/pipeline.time").read().split())
+  counts = dict(l.split() for l in open(f"{W}/pipeline.count") if l.strip())
+  faces = int(counts.get("FACE", 0))
+  nm = re.search(r"N = (\d+)", open(f"{W}/speed-paper.stats").read())
+  print(json.dumps({"name": "fusion-speed", "take": takes[0], "camera": "colour 640x480",
+                  "pipeline_frames": faces,
                   "pipeline_frames_per_s": round(faces / (s1 - s0), 1),
                   "pipeline_frames_per_s_fig2_order": round(faces / (s2 - s1), 1),
                   "startup_s": round(s4 - s3, 2),
                   "pipeline_frames_per_s_after_startup": round(faces / max(1e-3, (s1 - s0) - (s4 - s3)), 1),
-                  "lipregress_ms_tuned": stats(f"{W}/awb-hand-colour-tuned.stats")[0],
-                  "lipregress_ms_paper": stats(f"{W}/awb-hand-colour-paper.stats")[0],
-                  "lipregress_ms_full_search": stats(f"{W}/awb-hand-colour-full-search.stats")[0]}))
-diag = {"name": "fusion-audio", "camera": "rgbd", "note": "audio-only MOUTH at 100 Hz scored directly"}
-for src in ("pspp", "oracle"):
+                  "db_frames": int(nm.group(1)) if nm else None,
+                  "lipregress_ms_tuned": stats(f"{W}/speed-tuned.stats")[0],
+                  "lipregress_ms_paper": stats(f"{W}/speed-paper.stats")[0],
+                  "lipregress_ms_dp": stats(f"{W}/speed-dp.stats")[0],
+                  "lipregress_ms_full_search": stats(f"{W}/speed-full-search.stats")[0],
+                  "load_before": open(f"{W}/load.before").read().split(),
+                  "load_after": open(f"{W}/load.after").read().split(),
+                  "cores": int(open(f"{W}/nproc").read())}))
+if "audio" in parts:
+  diag = {"name": "fusion-audio", "camera": "rgbd", "note": "audio-only MOUTH at 100 Hz scored directly"}
+  for src in ("pspp", "oracle"):
     for cfg in ("paper", "tuned"):
         diag[f"{src}_{cfg}"] = pool([load(f"{W}/{t}-diag-{src}-{cfg}.json") for t in takes]).get("all")
-diag["pspp_tuned_silent_truth"] = pool([load(f"{W}/{t}-diag-pspp-tuned-silent-truth.json") for t in takes]).get("all")
-diag["lag"] = {t: json.loads(open(f"{W}/{t}-diag-lag.json").read()) for t in takes}
-print(json.dumps(diag))
+  diag["pspp_tuned_silent_truth"] = pool([load(f"{W}/{t}-diag-pspp-tuned-silent-truth.json") for t in takes]).get("all")
+  diag["lag"] = {t: json.loads(open(f"{W}/{t}-diag-lag.json").read()) for t in takes}
+  print(json.dumps(diag))
 for c in (l.strip() for l in open(f"{W}/grid.list")):
     print(json.dumps({"name": "fusion-grid", "clip": c, "audio_vs_visual": load(f"{W}/grid-{c}.json")}))
 EOF

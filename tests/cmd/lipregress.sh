@@ -21,7 +21,7 @@ expect_error dp_visual_only 2 "--dp" -- "$P" --dp --visual-only
 expect_error bad_smooth 2 "--smooth" -- "$P" --smooth -5
 expect_error paper_and_average 2 "--paper sets --average 1 --smooth 0" -- "$P" --paper --average 3
 expect_error tuned_and_smooth 2 "--tuned sets --average 10 --smooth 20" -- "$P" --tuned --smooth 3
-expect_error tuned_and_relax 2 "--tuned sets" -- "$P" --tuned --silence-relax 50
+expect_error paper_and_relax 2 "--paper sets" -- "$P" --paper --silence-relax 50
 expect_error bad_relax 2 "--silence-relax" -- "$P" --silence-relax -1
 expect_error missing_db 1 "cannot read the database '/nonexistent.avdb': make avdb builds" -- \
     "$P" --db /nonexistent.avdb
