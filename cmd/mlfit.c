@@ -54,7 +54,8 @@ static const char usage[] =
     "  --cue-trace FILE   one line per FIT: t_us tracked c^v and the model's cues\n"
     "  --drop-input       do not pass the COLOR, DEPTH and LANDMARKS frames on\n"
     "  --stats            at the end, one line on stderr: frames, tracked, and the fit's\n"
-    "                     CPU ms per frame (after the first; frame I/O excluded)\n"
+    "                     CPU ms per frame (after the first; frame I/O excluded), and the\n"
+    "                     same over the tracked frames after the identity frames\n"
     "  -h, --help         this text\n"
     "The first --id-frames frames with a face must be neutral: they fix the identity by ICP\n"
     "against their depth (Sec. 5.1), averaged. Each LANDMARKS frame (point set 0, iBUG 68, or\n"
@@ -219,8 +220,8 @@ typedef struct {
     fit_camera_t cam;
     uint64_t used_colour_seq; /* one FIT per COLOR/LANDMARKS pair */
     int warned, warned_order, map_set;
-    long n_fit, n_tracked;
-    double cpu_ms;
+    long n_fit, n_tracked, n_steady; /* n_steady: fitted frames after the identity frames */
+    double cpu_ms, cpu_steady_ms;
 } loop_t;
 
 /* A session ended (schemas/README.md: the next one restarts the clock): the next starts as if
@@ -304,8 +305,11 @@ static void fit_frame(loop_t *L, const frame_t *f, const frame_landmarks_t *lm, 
     if (fit_tracker_frame(L->tr, &L->cam, &in, have_depth ? &dep : NULL, &r, err, sizeof err))
         cli_die(EXIT_RUNTIME, "input frame %ld: %s", n, err);
     clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t1);
+    double ms = (t1.tv_sec - t0.tv_sec) * 1e3 + (t1.tv_nsec - t0.tv_nsec) / 1e6;
     if (L->n_fit++)
-        L->cpu_ms += (t1.tv_sec - t0.tv_sec) * 1e3 + (t1.tv_nsec - t0.tv_nsec) / 1e6;
+        L->cpu_ms += ms;
+    if (r.tracked && !r.identity_fitted)
+        L->n_steady++, L->cpu_steady_ms += ms;
     L->n_tracked += r.tracked;
     write_fit(L, f->t_us, &r, n);
     if (have_depth)
@@ -393,8 +397,10 @@ int main(int argc, char **argv)
     if (L.cues && fclose(L.cues))
         cli_die(EXIT_RUNTIME, "cannot write the cue trace '%s'", o.cue_trace);
     if (o.stats)
-        fprintf(stderr, "mlfit: %ld FIT frames, %ld tracked, fit %.3f ms per frame\n", L.n_fit,
-                L.n_tracked, L.n_fit > 1 ? L.cpu_ms / (double)(L.n_fit - 1) : 0.0);
+        fprintf(stderr, "mlfit: %ld FIT frames, %ld tracked, fit %.3f ms per frame (%.3f on the "
+                "tracked frames after the identity frames)\n", L.n_fit, L.n_tracked,
+                L.n_fit > 1 ? L.cpu_ms / (double)(L.n_fit - 1) : 0.0,
+                L.n_steady ? L.cpu_steady_ms / (double)L.n_steady : 0.0);
     frame_reader_close(rd);
     frame_free(&f);
     frame_sync_free(L.sync);
