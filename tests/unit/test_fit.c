@@ -300,6 +300,19 @@ static void test_colour_only(void)
     CHECK(g.reproj_px < 1.5);
     CHECK(g.rot_deg < 3.0);
     CHECK(g.avd_cm < 0.5);
+    /* The learned c^v (lib/fit/cv.c, the default) is a probability that the mouth fit is
+     * right in either mode: under the hand it is low, on clear frames well above that. */
+    CHECK(g.c_occ < 0.3);
+    CHECK(g.c_occ < 0.5 * g.c_clear);
+    /* Eq. 2 alone (--cv-model none): colour-only has no depth residual to be sure of, so its
+     * clear-frame confidence stays well under the RGB-D fit's. */
+    CHECK(mlfit("--cv-model none", "lm.frames", "fit_eq2.frames") == 0);
+    CHECK(mlfit("--no-depth --cv-model none", "lm.frames", "fit_rgb_eq2.frames") == 0);
+    snprintf(path, sizeof path, "%s/fit_rgb_eq2.frames", tmp);
+    CHECK(evaluate(dir, path, 1.0, 1.8, &cam, &g) == 0);
+    snprintf(path, sizeof path, "%s/fit_eq2.frames", tmp);
+    CHECK(evaluate(dir, path, 1.0, 1.8, &cam, &gd) == 0);
+    printf("  Eq. 2 alone: c^v clear %.3f colour-only vs %.3f RGB-D\n", g.c_clear, gd.c_clear);
     CHECK(g.c_clear < 0.5 * gd.c_clear);
 }
 
