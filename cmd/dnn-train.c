@@ -480,6 +480,25 @@ static void load_checkpoint(const options *o, dnn_t *net, dnn_t *best, dnn_train
     fclose(f);
     if (!ok)
         cli_die(EXIT_RUNTIME, "--resume: '%s' is not a checkpoint of this network", path);
+    /* What the header and the momentum hold must be usable, not only the right size: a NaN
+     * learning rate would end the run as "diverged", a NaN best accuracy would silently stop
+     * the choice of the best model, counters past INT_MAX would wrap (issue 12). */
+    const char *bad = NULL;
+    if (!isfinite(h->lr) || h->lr <= 0 || h->lr > 10)
+        bad = "a learning rate that is not in (0, 10]";
+    else if (!isfinite(h->best_acc) || h->best_acc < -1 || h->best_acc > 1)
+        bad = "a best accuracy outside [-1, 1]";
+    else if (h->epochs_done > INT32_MAX || h->bad > INT32_MAX)
+        bad = "an epoch counter past 2^31";
+    else {
+        const float *m = dnn_trainer_state(tr);
+        for (size_t i = 0; i < n && !bad; i++)
+            if (!isfinite(m[i]))
+                bad = "a non-finite momentum value";
+    }
+    if (bad)
+        cli_die(EXIT_RUNTIME, "--resume: '%s' holds %s; delete the checkpoint to train afresh",
+                path, bad);
 }
 
 /* ---- training ---- */

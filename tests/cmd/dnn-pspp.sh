@@ -118,6 +118,23 @@ check train_deterministic cmp -s "$T/r3.model" "$T/r3b.model"
 check resume_says_so grep -q 'resumed' "$T/resume.err"
 check resume_equals_straight cmp -s "$T/r3.model" "$T/rr.model"
 expect_error resume_other_shape 1 "does not match" -- "$BIN/dnn-train" --hidden 9 --epochs 3 --checkpoint "$T/ck" --resume -o "$T/x.model" "$T/in"
+# A checkpoint of the right size but unusable values is refused, not trained on: the state
+# header's learning rate (a double at byte 16) NaN, or one momentum value (after the 40-byte
+# header) NaN.
+for what in lr momentum; do
+    cp "$T/ck" "$T/ck_$what"; cp "$T/ck.best" "$T/ck_$what.best"; cp "$T/ck.state" "$T/ck_$what.state"
+    python3 -c "
+import struct, sys
+p, what = sys.argv[1], sys.argv[2]
+b = bytearray(open(p, 'rb').read())
+if what == 'lr':
+    b[16:24] = struct.pack('<d', float('nan'))
+else:
+    b[40 + 4 * 3:40 + 4 * 4] = struct.pack('<f', float('nan'))
+open(p, 'wb').write(bytes(b))" "$T/ck_$what.state" "$what"
+done
+expect_error resume_nan_lr 1 "holds a learning rate that is not in" -- "$BIN/dnn-train" --hidden 8 --epochs 3 --val-frac 0 --seed 4 --checkpoint "$T/ck_lr" --resume -o "$T/x.model" "$T/in"
+expect_error resume_nan_momentum 1 "holds a non-finite momentum value" -- "$BIN/dnn-train" --hidden 8 --epochs 3 --val-frac 0 --seed 4 --checkpoint "$T/ck_momentum" --resume -o "$T/x.model" "$T/in"
 
 # --init: training starts from a model's weights. With a vanishing learning rate the result is
 # that model again (posteriors within 1e-4), unlike a random start; shapes must match.

@@ -8,13 +8,13 @@
  * (the process would exit there, so what it still held is not a leak: -detect_leaks=0).
  *
  * CHECK_VALUES: whether what --resume accepts is also checked to be usable (a finite, positive
- * learning rate, a finite best accuracy, finite momentum, counters that fit an int). dnn-train
- * does not check the state header yet (reported for issue 12: a .state with lr NaN is accepted
- * and the run then dies "training diverged ... try a smaller --lr than nan"; best_acc NaN turns
- * off the choice of the best model without a word); set it to 1 when it does. */
+ * learning rate, a finite best accuracy, finite momentum, counters that fit an int): dnn-train's
+ * load_checkpoint refuses the rest since session 5 (a .state with lr NaN used to be accepted and
+ * the run died "training diverged ... than nan"; best_acc NaN silently stopped the choice of
+ * the best model). */
 // fuzz-link: lib/dnn/*.c lib/phone/*.c lib/util/rng.c lib/util/quat.c lib/util/geom.c -lopenblas
 // fuzz-flags: -detect_leaks=0
-#define CHECK_VALUES 0
+#define CHECK_VALUES 1
 
 #include <setjmp.h>
 #include <stdarg.h>
