@@ -25,6 +25,25 @@ static const char *why(exr_result_t rc)
     return exr_msg[0] ? exr_msg : exr_get_default_error_message(rc);
 }
 
+/* OpenEXR 3.1's ZIP encoder (Debian's 3.1.5) keeps zlib's output when it is exactly as long as
+ * the raw chunk, while every reader takes a chunk whose stored size equals its raw size as
+ * uncompressed, so such a chunk reads back as garbage (upstream issue 2306, fixed in 3.4).
+ * This compressor runs the library's and, in that case, stores the raw bytes as the file
+ * format says. The library's routine is passed through the pipeline's user-data pointer. */
+typedef struct {
+    exr_result_t (*compress)(exr_encode_pipeline_t *);
+} zip_guard_t;
+
+static exr_result_t zip_guarded(exr_encode_pipeline_t *enc)
+{
+    const zip_guard_t *g = enc->encoding_user_data;
+    exr_result_t rc = g->compress(enc);
+    if (rc == EXR_ERR_SUCCESS && enc->compressed_bytes == enc->packed_bytes &&
+        enc->compressed_buffer != enc->packed_buffer)
+        memcpy(enc->compressed_buffer, enc->packed_buffer, enc->packed_bytes);
+    return rc;
+}
+
 int image_exr_write_depth(const char *path, int width, int height, const float *depth_m,
                           const image_intrinsics_t *intr, char *err, size_t errsz)
 {
@@ -58,6 +77,7 @@ int image_exr_write_depth(const char *path, int width, int height, const float *
     exr_encode_pipeline_t enc;
     memset(&enc, 0, sizeof enc);
     int have_enc = 0;
+    zip_guard_t guard = {NULL};
     for (int y = 0; !rc && y < height; y += lines) {
         exr_chunk_info_t ci;
         rc = exr_write_scanline_chunk_info(ctx, part, y, &ci);
@@ -77,6 +97,11 @@ int image_exr_write_depth(const char *path, int width, int height, const float *
             rc = exr_encoding_choose_default_routines(ctx, part, &enc);
             if (rc)
                 break;
+        }
+        if (enc.compress_fn && enc.compress_fn != zip_guarded) {
+            guard.compress = enc.compress_fn;
+            enc.compress_fn = zip_guarded;
+            enc.encoding_user_data = &guard;
         }
         rc = exr_encoding_run(ctx, part, &enc);
     }

@@ -221,6 +221,39 @@ static void test_exr_window_checked(void)
     free(m);
 }
 
+/* Issue 12: the 16x12 millimetre pattern 400 + 3i + k with a zero every 7th pixel, through
+ * EXR and back, for every k of 0..63. For some k (13, 18, 20, 27, 48) zlib's output is exactly
+ * the raw chunk's size, and OpenEXR 3.1's ZIP encoder then stored the compressed bytes where
+ * its decoder (rightly) reads an uncompressed chunk: every pixel came back as garbage. The
+ * PNG path takes the same pattern as a check on the pattern itself. */
+static void test_depth_round_trip_every_offset(void)
+{
+    char err[256];
+    enum { W = 16, H = 12 };
+    for (int k = 0; k < 64; k++) {
+        uint16_t mm[W * H];
+        for (int i = 0; i < W * H; i++)
+            mm[i] = i % 7 == 0 ? 0 : (uint16_t)(400 + 3 * i + k);
+        int w = 0, h = 0;
+        uint16_t *v = NULL;
+        CHECK(image_exr_write_depth_mm(path_of("rt.exr"), W, H, mm, NULL, err, sizeof err) ==
+              IMAGE_OK);
+        CHECK(image_exr_read_depth_mm(path_of("rt.exr"), &w, &h, &v, NULL, err, sizeof err) ==
+              IMAGE_OK);
+        CHECK(w == W && h == H);
+        int same = !memcmp(v, mm, sizeof mm);
+        free(v);
+        if (!same)
+            printf("  k=%d: EXR depth read back differs\n", k);
+        CHECK(same);
+        CHECK(image_png_write_u16(path_of("rt.png"), W, H, mm, err, sizeof err) == IMAGE_OK);
+        CHECK(image_png_read_u16(path_of("rt.png"), &w, &h, &v, err, sizeof err) == IMAGE_OK);
+        same = w == W && h == H && !memcmp(v, mm, sizeof mm);
+        free(v);
+        CHECK(same);
+    }
+}
+
 static void test_camera_json(void)
 {
     char err[256];
@@ -248,6 +281,7 @@ int main(void)
     RUN(test_png_conversions);
     RUN(test_png_bad_files);
     RUN(test_exr_window_checked);
+    RUN(test_depth_round_trip_every_offset);
     RUN(test_camera_json);
     char cmd[300];
     snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
