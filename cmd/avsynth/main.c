@@ -40,6 +40,8 @@ static const char usage[] =
     "                     the default) or gestural (Ohman vowel carrier + Lofqvist consonant\n"
     "                     gestures, look-ahead rounding, hard bilabial closure, a speaking\n"
     "                     style and pause motion of the seed's own; lib/actor/gesture.h)\n"
+    "  --cm-seal          with cohen-massaro: lips sealed and pressed through p b m, lower lip\n"
+    "                     at the upper teeth through f v (lib/actor/viseme.h viseme_seal)\n"
     "Markers:\n"
     "  --markers N        markers around the mouth and cheeks (95..110, default 100)\n"
     "  --marker-noise MM  Gaussian noise per coordinate (default 0.3)\n"
@@ -88,7 +90,7 @@ typedef struct {
     double light[2];
     int light_set;
     double depth_noise_mm, depth_holes;
-    int coart;
+    int coart, cm_seal;
     look_t look;
 } options;
 
@@ -160,6 +162,7 @@ static options parse_cmdline(int argc, char **argv)
         else if (OPT("--roll")) o.roll = cli_parse_double(a, v, 0, 45);
         else if (OPT("--distance")) o.distance = cli_parse_double(a, v, 40, 300);
         else if (!strcmp(a, "--no-silent-motion")) o.silent_motion = 0;
+        else if (!strcmp(a, "--cm-seal")) o.cm_seal = 1;
         else if (OPT("--markers")) o.markers = (int)cli_parse_long(a, v, 95, 110);
         else if (OPT("--marker-noise")) o.marker_noise_mm = cli_parse_double(a, v, 0, 10);
         else if (!strcmp(a, "--render")) o.render = 1;
@@ -212,7 +215,7 @@ static options parse_cmdline(int argc, char **argv)
             cli_bad_option(a, "--out --prompts --first --count --voice --pause --audio --phones "
                               "--model --seed --identity-seed --yaw --pitch --roll --distance "
                               "--markers --marker-noise --size --fps --occlude --occluder "
-                              "--light-change --depth-noise --depth-holes --coart --skin --skin-texture "
+                              "--light-change --depth-noise --depth-holes --coart --cm-seal --skin --skin-texture "
                               "--light-dir --light-color --light-level --shading --exposure "
                               "--camera-noise --blur --wall");
         else
@@ -223,6 +226,8 @@ static options parse_cmdline(int argc, char **argv)
         cli_usage_error("--out DIR is required");
     if (!!o.speech.audio_path != !!o.speech.phones_path)
         cli_usage_error("--audio and --phones go together");
+    if (o.cm_seal && o.coart != ACTOR_COART_COHEN_MASSARO)
+        cli_usage_error("--cm-seal is for --coart cohen-massaro (gestural seals its bilabials already)");
     if (!o.identity_seed_set)
         o.identity_seed = o.seed;
     o.speech.seed = o.seed;
@@ -287,6 +292,7 @@ int main(int argc, char **argv)
     ao.distance_cm = o.distance;
     ao.silent_motion = o.silent_motion;
     ao.coart = o.coart;
+    ao.cm_seal = o.cm_seal;
     uint32_t nr;
     const uint32_t *rigid = ml_rigid_vertices(m, &nr);
     for (uint32_t i = 0; i < nr; i++)
@@ -375,6 +381,8 @@ int main(int argc, char **argv)
     /* only what differs from the defaults, so a default recording.txt is as it always was */
     if (o.coart != ACTOR_COART_COHEN_MASSARO)
         fprintf(f, "coart gestural\n");
+    if (o.cm_seal)
+        fprintf(f, "cm_seal 1\n");
     if (o.look.set) {
         const look_t *k = &o.look;
         static const char *const shading[] = {"lambert", "specular", "flat"};

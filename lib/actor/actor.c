@@ -227,6 +227,8 @@ static void mouth_cohen_massaro(actor_t *a, const tts_phone_t *ph, size_t n, dou
         a->jaw += h * a->jaw_v;
     }
     vis[VIS_JAW_OPEN] = (float)(a->jaw < 0 ? 0 : a->jaw > 1 ? 1 : a->jaw);
+    if (a->o.cm_seal)
+        viseme_seal(ph, n, t, a->articulation, vis); /* over the jaw where it now is */
     for (int c = 0; c < VIS_CHANNELS; c++)
         for (int s = 0; s < 2; s++)
             add(w, ne, a->idx[c][s], vis[c]);

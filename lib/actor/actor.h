@@ -21,6 +21,9 @@ typedef struct {
     double blink_interval_s;             /* mean time between blinks */
     int silent_motion;                   /* gestures (smile, press, pucker…) in long pauses */
     int coart;                           /* ACTOR_COART_*: how phones become mouth motion */
+    int cm_seal;                         /* Cohen–Massaro only: lips sealed through /p b m/,
+                                          * lower lip at the teeth through /f v/
+                                          * (viseme_seal); 0 = plain dominance blending */
 } actor_opts_t;
 
 enum {

@@ -104,3 +104,39 @@ void viseme_blend(const tts_phone_t *phones, size_t n, double t, double articula
         out[k] = (float)(v < 0 ? 0 : v > 1 ? 1 : v);
     }
 }
+
+/* 1 inside the segment, a raised cosine down to 0 over VISEME_SEAL_RAMP_S outside it. */
+static double contact_weight(const tts_phone_t *p, double t)
+{
+    double tau = t < p->start_s ? p->start_s - t : t > p->end_s ? t - p->end_s : 0;
+    if (tau >= VISEME_SEAL_RAMP_S)
+        return 0;
+    return 0.5 * (1 + cos(M_PI * tau / VISEME_SEAL_RAMP_S));
+}
+
+void viseme_seal(const tts_phone_t *phones, size_t n, double t, double articulation,
+                 float vis[VIS_CHANNELS])
+{
+    const int bilabial[3] = {phoneset_id("p"), phoneset_id("b"), phoneset_id("m")};
+    const int labiodental[2] = {phoneset_id("f"), phoneset_id("v")};
+    double seal = 0, teeth = 0;
+    for (size_t i = 0; i < n; i++) {
+        const tts_phone_t *p = &phones[i];
+        if (t < p->start_s - VISEME_SEAL_RAMP_S || t > p->end_s + VISEME_SEAL_RAMP_S)
+            continue;
+        double w = contact_weight(p, t);
+        if (p->phone == bilabial[0] || p->phone == bilabial[1] || p->phone == bilabial[2])
+            seal = w > seal ? w : seal;
+        else if (p->phone == labiodental[0] || p->phone == labiodental[1])
+            teeth = w > teeth ? w : teeth;
+    }
+    double close = vis[VIS_MOUTH_CLOSE] + seal * (vis[VIS_JAW_OPEN] - vis[VIS_MOUTH_CLOSE]);
+    double press = 0.2 * articulation * seal, roll = 0.35 * articulation * teeth;
+    if (close > vis[VIS_JAW_OPEN])
+        close = vis[VIS_JAW_OPEN];
+    vis[VIS_MOUTH_CLOSE] = (float)(close < 0 ? 0 : close);
+    if (vis[VIS_PRESS] < press)
+        vis[VIS_PRESS] = (float)(press > 1 ? 1 : press);
+    if (vis[VIS_ROLL_LOWER] < roll)
+        vis[VIS_ROLL_LOWER] = (float)(roll > 1 ? 1 : roll);
+}

@@ -33,4 +33,15 @@ void viseme_target(int phone, float target[VIS_CHANNELS], double *alpha, double 
 void viseme_blend(const tts_phone_t *phones, size_t n, double t, double articulation,
                   float out[VIS_CHANNELS]);
 
+/* The contacts real speakers make and dominance blending does not guarantee (blending leaves
+ * /p b m/ with the lips apart, mouthClose 0.04 over jawOpen 0.16): through a bilabial the
+ * lips are sealed (mouthClose = jawOpen, the ARKit convention for closed lips over an open
+ * jaw) and pressed (mouthPress_L/R >= 0.2 x articulation); through a labiodental the lower
+ * lip is under the upper teeth (mouthRollLower >= 0.35 x articulation). Each constraint is
+ * eased in and out over VISEME_SEAL_RAMP_S (raised cosine) around its segment; mouthClose never
+ * exceeds jawOpen. vis is the blended (and jaw-filtered) mouth at t, changed in place. */
+#define VISEME_SEAL_RAMP_S 0.04
+void viseme_seal(const tts_phone_t *phones, size_t n, double t, double articulation,
+                 float vis[VIS_CHANNELS]);
+
 #endif
