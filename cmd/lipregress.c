@@ -11,6 +11,7 @@
 #include "common/cli.h"
 #include "frame/sync.h"
 #include "frame_schema.h"
+#include "lipreg/adapt.h"
 #include "lipreg/lipreg.h"
 #include "model/model.h"
 
@@ -102,6 +103,9 @@ typedef enum { M_FUSED, M_AUDIO_ONLY, M_VISUAL_ONLY, M_VISUAL_KNN, M_BLEND } mod
 typedef struct {
     const char *db, *model;
     lipreg_opts_t lr;
+    lipreg_adapt_opts_t ad;
+    int adapt;
+    float adapt_apply_cv;
     mode_e mode;
     int n_modes, dp, stats;
     long max_wait_ms, no_video_ms;
@@ -127,6 +131,8 @@ static options parse_cmdline(int argc, char **argv)
     o.max_wait_ms = 100;
     o.no_video_ms = 100;
     o.pspp_period_ms = 10;
+    lipreg_adapt_opts_default(&o.ad);
+    o.adapt_apply_cv = 0.5f;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
@@ -199,12 +205,22 @@ static options parse_cmdline(int argc, char **argv)
             set_mode(&o, M_VISUAL_KNN);
         } else if (!strcmp(a, "--blend")) {
             set_mode(&o, M_BLEND);
+        } else if (!strcmp(a, "--adapt")) {
+            o.adapt = 1;
+        } else if (!strcmp(a, "--adapt-tau")) {
+            o.ad.tau_ms = (float)cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1e9);
+        } else if (!strcmp(a, "--adapt-prior")) {
+            o.ad.prior = (float)cli_parse_double(a, cli_need_arg(argc, argv, &i), 1e-3, 1e9);
+        } else if (!strcmp(a, "--adapt-learn-cv")) {
+            o.ad.learn_cv = (float)cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1);
+        } else if (!strcmp(a, "--adapt-apply-cv")) {
+            o.adapt_apply_cv = (float)cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1.01);
         } else if (!strcmp(a, "--stats")) {
             o.stats = 1;
         } else if (a[0] == '-') {
             cli_bad_option(a, "--db -m --model -K -f --average --smooth --silence-relax --paper --tuned --alpha --beta-scale --silence-threshold "
                               "--cv-threshold --checks --max-wait-ms --no-video-ms --pspp-period-ms "
-                              "--audio-lag --random-db");
+                              "--audio-lag --random-db --adapt-tau --adapt-prior --adapt-learn-cv --adapt-apply-cv");
         } else {
             cli_usage_error("unexpected argument '%s' (lipregress reads frames on stdin)", a);
         }
@@ -220,6 +236,9 @@ static options parse_cmdline(int argc, char **argv)
                         "other: give one");
     if (o.dp && (o.mode == M_VISUAL_ONLY || o.mode == M_BLEND))
         cli_usage_error("--dp searches the database: not with --visual-only or --blend");
+    if (o.adapt && (o.dp || o.mode == M_VISUAL_ONLY || o.mode == M_VISUAL_KNN))
+        cli_usage_error("--adapt adapts the audio half of the greedy search: not with --dp, "
+                        "--visual-only or --visual-knn");
     if (o.db && o.random_n)
         cli_usage_error("--db and --random-db exclude each other");
     o.lr.mode = o.mode == M_AUDIO_ONLY || o.mode == M_BLEND ? LIPREG_AUDIO_ONLY
@@ -371,6 +390,10 @@ typedef struct {
     const char *dbpath;
     uint32_t da, dv, ne; /* expected dimensions (from db; visual-only: from the first FIT) */
     lipreg_t *lr;
+    lipreg_t *lr_audio;  /* --adapt in the fused mode: the audio-only search beside it */
+    lipreg_adapt_t *ad;  /* --adapt: the per-user map of the audio half */
+    float *wad;          /* its output */
+    uint64_t n_learned, n_adapted;
     frame_sync_t *sync;
     frame_writer_t *w;
     event_t *ev;
@@ -445,6 +468,59 @@ static int64_t match_time(const state_t *s, const event_t *e)
     return e->kind == EV_FIT ? e->t - s->lag_us : e->t;
 }
 
+/* --adapt: learn the map from the audio half x (the audio-only search's w) to the FIT's w_exp
+ * on this frame when the video is trusted, and return x mapped (s->wad) when audio drives the
+ * result (the audio-only modes: every speech frame; the fused mode: c^v below
+ * --adapt-apply-cv), else w unchanged. Learning comes after the map is applied (causal). */
+static const float *adapt_frame(state_t *s, const event_t *e, const lipreg_frame_t *in,
+                                const lipreg_out_t *out, const float *x)
+{
+    int fit = e->kind == EV_FIT;
+    const float *w = out->w;
+    int drive = out->c_audio > 0 && out->source == 0 &&
+                (s->o.mode != M_FUSED || out->c_visual < s->o.adapt_apply_cv);
+    if (drive) {
+        lipreg_adapt_apply(s->ad, w, s->wad);
+        w = s->wad;
+        s->n_adapted++;
+    }
+    float cv = fit && e->tracked ? e->c_visual : 0.0f;
+    if (lipreg_adapt_observe(s->ad, x, fit ? e->w_exp : NULL, out->c_audio, cv, in->delta))
+        s->n_learned++;
+    return w;
+}
+
+/* The greedy search (and the blending baseline) on one event, with --adapt's map. */
+static void greedy(state_t *s, const event_t *e, const lipreg_frame_t *in)
+{
+    char err[512];
+    lipreg_out_t out, aout;
+    int fit = e->kind == EV_FIT;
+    double t0 = cpu_now();
+    if (lipreg_push(s->lr, in, &out, err, sizeof err))
+        cli_die(EXIT_RUNTIME, "frame at t_us=%lld: %s", (long long)e->t, err);
+    const float *w = out.w;
+    if (s->ad) {
+        const float *x = out.w;
+        if (s->lr_audio) {
+            if (lipreg_push(s->lr_audio, in, &aout, err, sizeof err))
+                cli_die(EXIT_RUNTIME, "frame at t_us=%lld: %s", (long long)e->t, err);
+            x = aout.w;
+        }
+        w = adapt_frame(s, e, in, &out, x);
+    }
+    if (s->o.mode == M_BLEND) {
+        /* Naive blending baseline: the audio-only result with the visual w_exp. */
+        float cv = fit && e->tracked ? e->c_visual : 0.0f;
+        int neutral = lipreg_blend(out.c_audio, w, cv, fit ? e->w_exp : w, s->ne, s->wbuf);
+        s->cpu_s += cpu_now() - t0;
+        write_mouth(s, e->t, out.c_audio, cv, 0.0f, neutral ? 1 : 0, s->wbuf);
+    } else {
+        s->cpu_s += cpu_now() - t0;
+        write_mouth(s, e->t, out.c_audio, out.c_visual, out.beta, out.source, w);
+    }
+}
+
 /* Process one event: the regression (or baseline) and its MOUTH frame. */
 static void process(state_t *s, const event_t *e)
 {
@@ -485,21 +561,7 @@ static void process(state_t *s, const event_t *e)
         s->dp_t = cli_grow(s->dp_t, &s->dp_cap, n, sizeof *s->dp_t, "DP frames");
         s->dp_t[n - 1] = e->t;
     } else {
-        lipreg_out_t out;
-        double t0 = cpu_now();
-        if (lipreg_push(s->lr, &in, &out, err, sizeof err))
-            cli_die(EXIT_RUNTIME, "frame at t_us=%lld: %s", (long long)e->t, err);
-        if (s->o.mode == M_BLEND) {
-            /* Naive blending baseline: the audio-only result with the visual w_exp. */
-            float cv = fit && e->tracked ? e->c_visual : 0.0f;
-            int neutral = lipreg_blend(out.c_audio, out.w, cv, fit ? e->w_exp : out.w, s->ne,
-                                       s->wbuf);
-            s->cpu_s += cpu_now() - t0;
-            write_mouth(s, e->t, out.c_audio, cv, 0.0f, neutral ? 1 : 0, s->wbuf);
-        } else {
-            s->cpu_s += cpu_now() - t0;
-            write_mouth(s, e->t, out.c_audio, out.c_visual, out.beta, out.source, out.w);
-        }
+        greedy(s, e, &in);
     }
     for (int j = 0; j < np; j++)
         frame_pspp_release(&p[j]);
@@ -586,6 +648,8 @@ static void end_segment(state_t *s)
     }
     if (s->lr)
         lipreg_reset(s->lr);
+    if (s->lr_audio)
+        lipreg_reset(s->lr_audio);
     new_sync(s);
     s->ended = 0;
     s->have_pspp = s->have_last = s->have_fit_done = s->have_early = 0;
@@ -653,6 +717,24 @@ static void on_pspp(state_t *s, const frame_t *f)
     add_event(s, &e);
 }
 
+/* --adapt: the map and, in the fused mode, the audio-only search whose output it learns from
+ * (same options, audio only). */
+static void open_adapt(state_t *s, const float *v0)
+{
+    char err[512];
+    s->ad = lipreg_adapt_new(s->ne, &s->o.ad, err, sizeof err);
+    s->wad = calloc(s->ne + 1, sizeof(float));
+    if (!s->ad || !s->wad)
+        cli_die(EXIT_RUNTIME, "--adapt: %s", s->ad ? "out of memory" : err);
+    if (s->o.mode == M_FUSED) {
+        lipreg_opts_t ao = s->o.lr;
+        ao.mode = LIPREG_AUDIO_ONLY;
+        s->lr_audio = lipreg_new(s->db, v0, &ao, err, sizeof err);
+        if (!s->lr_audio)
+            cli_die(EXIT_RUNTIME, "%s (database '%s')", err, s->dbpath);
+    }
+}
+
 int main(int argc, char **argv)
 {
     cli_init("lipregress");
@@ -681,6 +763,8 @@ int main(int argc, char **argv)
         s->lr = lipreg_new(s->db, v0, &o->lr, err, sizeof err);
         if (!s->lr)
             cli_die(EXIT_RUNTIME, "%s (database '%s')", err, s->dbpath);
+        if (o->adapt)
+            open_adapt(s, v0);
     }
     s->wbuf = calloc(s->ne + 4096, sizeof(float));
     if (!s->wbuf)
@@ -715,10 +799,16 @@ int main(int argc, char **argv)
                 s->n_out ? 1e3 * s->cpu_s / (double)s->n_out : 0.0,
                 ne ? lipreg_energy(s->lr) / (double)ne : 0.0, o->dp ? "dp" : "greedy",
                 (unsigned long long)(s->db ? avdb_n_frames(s->db) : 0));
+        if (s->ad)
+            fprintf(stderr, "lipregress: --adapt learned on %llu frames, applied on %llu\n",
+                    (unsigned long long)s->n_learned, (unsigned long long)s->n_adapted);
     }
     frame_free(&f);
     frame_reader_close(r);
     lipreg_free(s->lr);
+    lipreg_free(s->lr_audio);
+    lipreg_adapt_free(s->ad);
+    free(s->wad);
     avdb_free(s->db);
     frame_sync_free(s->sync);
     free(v0);
