@@ -1,5 +1,6 @@
 /* dnn-pspp: PLP frames -> PSPP frames through the DNN acoustic model (paper Sec. 4.1, 5.2). */
 #include <cblas.h>
+#include <errno.h>
 #include <limits.h>
 #include <math.h>
 #include <stdio.h>
@@ -9,23 +10,54 @@
 #include <unistd.h>
 
 #include "common/cli.h"
+#include "common/opts.h"
 #include "dnn/dnn.h"
+#include "dnn/silence.h"
+#include "phone/phone.h"
 #include "frame_schema.h"
 
 void openblas_set_num_threads(int n);
 
-static const char usage[] =
+typedef struct {
+    const char *model;
+    int classes;
+    int stats;
+    const char *random_net;
+    int silence_score;
+    const char *silence_weights, *silence_trace;
+} options;
+
+#define OPT(...) CLI_OPT(options, __VA_ARGS__)
+static const cli_opt_t opt_table[] = {
+    OPT("--model", "FILE", CLI_STR, model, 0, 0,
+        "acoustic model (default data/acoustic.model in the current\n"
+        "directory, else ../data/acoustic.model beside this program)"),
+    OPT("--classes", NULL, CLI_FLAG, classes, 0, 0,
+        "print the model's class names in output order, one per line\n"
+        "(PHONE_STATE, e.g. aa_1, sil_2), and exit"),
+    OPT("--stats", NULL, CLI_FLAG, stats, 0, 0,
+        "at the end, print frames and forward-pass ms per frame on stderr"),
+    OPT("--random-net", "LIST", CLI_STR, random_net, 0, 0,
+        "benchmark aid: instead of a model, a causal network of random\n"
+        "weights with these widths after the 143 inputs, the last being the\n"
+        "classes (e.g. 2048x7,9304: the paper's size); 'x' repeats a width"),
+    OPT("--silence-score", NULL, CLI_FLAG, silence_score, 0, 0,
+        "PSPP silence = a calibrated score instead of the summed sil\n"
+        "posterior: the posterior with the window's energy above a causal\n"
+        "noise floor and its periodicity, smoothed causally (lib/dnn/\n"
+        "silence.h); reads the AUDIO frames (plp-extract --keep-audio) and\n"
+        "consumes them"),
+    OPT("--silence-weights", "LIST", CLI_STR, silence_weights, 0, 0,
+        "tuning aid: bias,w_post,w_snr,w_per,rise_db,hold of the score\n"
+        "(default the fitted ones of lib/dnn/silence.c)"),
+    OPT("--silence-trace", "FILE", CLI_STR, silence_trace, 0, 0,
+        "tuning aid: per PSPP frame a line 't_us posterior snr_db\n"
+        "periodicity energy_db floor_db score' into FILE"),
+};
+static const cli_cmd_t cmdline = {
     "dnn-pspp: turn PLP frames into phone-state posteriors (PSPP, paper Sec. 4.1 and 5.2).\n"
-    "Usage: dnn-pspp [options]\n"
-    "  --model FILE       acoustic model (default data/acoustic.model in the current\n"
-    "                     directory, else ../data/acoustic.model beside this program)\n"
-    "  --classes          print the model's class names in output order, one per line\n"
-    "                     (PHONE_STATE, e.g. aa_1, sil_2), and exit\n"
-    "  --stats            at the end, print frames and forward-pass ms per frame on stderr\n"
-    "  --random-net LIST  benchmark aid: instead of a model, a causal network of random\n"
-    "                     weights with these widths after the 143 inputs, the last being the\n"
-    "                     classes (e.g. 2048x7,9304: the paper's size); 'x' repeats a width\n"
-    "  -h, --help         this text\n"
+    "Usage: dnn-pspp [options]\n",
+    opt_table, CLI_NOPTS(opt_table), 21,
     "Reads frames on stdin, writes frames on stdout: one PSPP frame per PLP frame, with the\n"
     "PLP frame's t_us, written and flushed as soon as its context is complete. The causal\n"
     "model (current + 10 previous frames) has no lookahead: each PSPP follows its PLP frame\n"
@@ -35,40 +67,36 @@ static const char usage[] =
     "PSPP silence = summed posterior of the sil states (audio confidence c^a: speech when\n"
     "silence < 0.4). PLP frames are consumed (they must be normalised, as plp-extract writes\n"
     "them by default); every other frame passes through unchanged, in order. END restarts\n"
-    "the context.\n";
-
-typedef struct {
-    const char *model;
-    int classes;
-    int stats;
-    const char *random_net;
-} options;
+    "the context.\n"};
 
 static options parse_cmdline(int argc, char **argv)
 {
     options o = {0};
-    for (int i = 1; i < argc; i++) {
-        const char *a = argv[i];
-        if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
-            fputs(usage, stdout);
-            exit(EXIT_OK);
-        } else if (!strcmp(a, "--model") && i + 1 < argc) {
-            o.model = argv[++i];
-        } else if (!strcmp(a, "--random-net") && i + 1 < argc) {
-            o.random_net = argv[++i];
-        } else if (!strcmp(a, "--classes")) {
-            o.classes = 1;
-        } else if (!strcmp(a, "--stats")) {
-            o.stats = 1;
-        } else if (a[0] == '-') {
-            cli_bad_option(a, "--model --random-net");
-        } else {
-            cli_usage_error("unexpected argument '%s' (dnn-pspp reads frames on stdin)", a);
-        }
-    }
+    int pos[1];
+    if (cli_opts_parse(&cmdline, argc, argv, &o, pos, 1))
+        cli_usage_error("unexpected argument '%s' (dnn-pspp reads frames on stdin)", argv[pos[0]]);
     return o;
 }
 
+static dnn_sil_config_t silence_config(const char *list)
+{
+    dnn_sil_config_t c = dnn_sil_default_config();
+    if (!list)
+        return c;
+    double v[6];
+    char tail;
+    if (sscanf(list, "%lf,%lf,%lf,%lf,%lf,%lf%c", &v[0], &v[1], &v[2], &v[3], &v[4], &v[5],
+               &tail) != 6)
+        cli_usage_error("--silence-weights wants six numbers bias,w_post,w_snr,w_per,rise_db,"
+                        "hold, got '%s'", list);
+    c.bias = v[0];
+    c.w_post = v[1];
+    c.w_snr = v[2];
+    c.w_per = v[3];
+    c.rise_db = v[4];
+    c.hold = v[5];
+    return c;
+}
 
 static dnn_t *random_net(const char *spec)
 {
@@ -125,6 +153,8 @@ typedef struct {
     long pushed, emitted;
     double fwd_s;
     long n_fwd;
+    dnn_sil_t *score; /* --silence-score, else NULL */
+    FILE *trace;      /* --silence-trace, else NULL */
 } pspp_t;
 
 static void emit(frame_writer_t *w, pspp_t *s)
@@ -137,9 +167,22 @@ static void emit(frame_writer_t *w, pspp_t *s)
     for (int i = 0; i < s->n_sil; i++)
         sil += s->post[s->sil[i]];
     int span = s->net->ctx_fwd + 1;
+    int64_t t_us = s->t_ring[s->emitted % span];
+    if (s->score) {
+        double score;
+        dnn_sil_cues_t c;
+        char e[256];
+        if (dnn_sil_next(s->score, sil, &score, &c, e, sizeof e))
+            cli_die(EXIT_RUNTIME, "PLP frame at t_us=%lld: %s: --silence-score reads the AUDIO "
+                    "frames too (plp-extract --keep-audio)", (long long)t_us, e);
+        if (s->trace)
+            fprintf(s->trace, "%lld %.5f %.3f %.4f %.3f %.3f %.5f\n", (long long)t_us, c.post,
+                    c.snr_db, c.periodicity, c.energy_db, c.floor_db, c.score);
+        sil = (float)score;
+    }
     frame_pspp_t out = {sil, (uint32_t)dnn_classes(s->net), s->post};
     char err[256] = "";
-    int rc = frame_pspp_write(w, s->t_ring[s->emitted % span], &out, err, sizeof err);
+    int rc = frame_pspp_write(w, t_us, &out, err, sizeof err);
     s->emitted++;
     if (rc == FRAME_ESCHEMA)
         cli_die(EXIT_RUNTIME, "internal: cannot encode PSPP frame: %s", err);
@@ -147,6 +190,7 @@ static void emit(frame_writer_t *w, pspp_t *s)
 }
 
 static frame_plp_t g_plp;
+static frame_audio_t g_audio;
 /* File scope, so that what they hold stays reachable when an error exits from inside the
  * loop (no false leak under LeakSanitizer). */
 frame_reader_t *g_reader; /* not static: an unread static may be optimised away */
@@ -179,6 +223,41 @@ static void consume_plp(frame_writer_t *w, pspp_t *s, const frame_t *f)
     frame_plp_release(&g_plp);
 }
 
+/* --silence-score: the samples of an AUDIO frame (16 kHz, finite) into the scorer. */
+static void consume_audio(pspp_t *s, const frame_t *f)
+{
+    char err[256];
+    if (frame_audio_decode(f, &g_audio, err, sizeof err))
+        cli_die(EXIT_RUNTIME, "AUDIO frame at t_us=%lld: %s", (long long)f->t_us, err);
+    if (g_audio.sample_rate != 16000)
+        cli_die(EXIT_RUNTIME, "AUDIO frame at t_us=%lld has sample rate %u Hz, want 16000 (as "
+                "plp-extract: resample with wav2frames)", (long long)f->t_us,
+                g_audio.sample_rate);
+    for (uint32_t i = 0; i < g_audio.n_samples; i++)
+        if (!isfinite(g_audio.samples[i]))
+            cli_die(EXIT_RUNTIME, "AUDIO frame at t_us=%lld: sample %u of %u is NaN or infinite "
+                    "(fix the source)", (long long)f->t_us, i, g_audio.n_samples);
+    if (dnn_sil_push_audio(s->score, g_audio.samples, g_audio.n_samples))
+        cli_die(EXIT_RUNTIME, "out of memory");
+    frame_audio_release(&g_audio);
+}
+
+static void open_score(pspp_t *s, const options *o)
+{
+    if (!o->silence_score) {
+        if (o->silence_weights || o->silence_trace)
+            cli_usage_error("--silence-weights and --silence-trace go with --silence-score");
+        return;
+    }
+    dnn_sil_config_t cfg = silence_config(o->silence_weights);
+    char err[256];
+    if (dnn_sil_new(&s->score, &cfg, err, sizeof err))
+        cli_usage_error("--silence-weights: %s", err);
+    if (o->silence_trace && !(s->trace = fopen(o->silence_trace, "w")))
+        cli_die(EXIT_RUNTIME, "cannot write --silence-trace '%s': %s", o->silence_trace,
+                strerror(errno));
+}
+
 int main(int argc, char **argv)
 {
     cli_init("dnn-pspp");
@@ -208,9 +287,12 @@ int main(int argc, char **argv)
     g_s.t_ring = malloc(sizeof(int64_t) * (size_t)(g_s.net->ctx_fwd + 1));
     if (!g_s.work || !g_s.ctx || !g_s.x || !g_s.post || !g_s.sil || !g_s.t_ring)
         cli_die(EXIT_RUNTIME, "out of memory");
-    for (int i = 0; i < K; i++)
-        if (!strcmp(g_s.net->names[i], "sil") || !strncmp(g_s.net->names[i], "sil_", 4))
+    for (int i = 0; i < K; i++) {
+        int ph, st;
+        if (!phoneset_parse_class(g_s.net->names[i], &ph, &st) && ph == PHONE_SIL)
             g_s.sil[g_s.n_sil++] = i;
+    }
+    open_score(&g_s, &o);
 
     frame_reader_t *r = g_reader = cli_reader_open(0, "stdin");
     frame_writer_t *w = g_writer = cli_writer_open(1);
@@ -221,12 +303,16 @@ int main(int argc, char **argv)
     while (cli_read(r, &f)) {
         if (f.type == FRAME_PLP) {
             consume_plp(w, &g_s, &f);
+        } else if (f.type == FRAME_AUDIO && g_s.score) {
+            consume_audio(&g_s, &f);
         } else {
             if (f.type == FRAME_END) {
                 /* The lookahead of the stream's last frames: repeat the last frame. */
                 while (dnn_ctx_flush(g_s.ctx, g_s.x))
                     emit(w, &g_s);
                 dnn_ctx_reset(g_s.ctx);
+                if (g_s.score)
+                    dnn_sil_reset(g_s.score);
                 g_s.pushed = g_s.emitted = 0;
             }
             cli_check_write(w, frame_write_frame(w, &f), "frame");
@@ -251,6 +337,10 @@ int main(int argc, char **argv)
     free(g_s.sil);
     free(g_s.t_ring);
     dnn_ctx_free(g_s.ctx);
+    dnn_sil_free(g_s.score);
+    if (g_s.trace && fclose(g_s.trace))
+        cli_die(EXIT_RUNTIME, "cannot write --silence-trace '%s': %s", o.silence_trace,
+                strerror(errno));
     dnn_work_free(g_s.work);
     dnn_free(g_s.net);
     return EXIT_OK;

@@ -183,6 +183,13 @@ static options parse_cmdline(int argc, char **argv)
     if (dnn_param_count(o.n_hidden + 1, dims) > DNN_MAX_PARAMS)
         cli_usage_error("--hidden: that network has %ld weights, at most %ld: give smaller widths",
                         dnn_param_count(o.n_hidden + 1, dims), DNN_MAX_PARAMS);
+    double need = dnn_train_bytes(o.n_hidden + 1, dims, o.batch, o.resume);
+    if (need > DNN_TRAIN_MAX_BYTES)
+        cli_usage_error("--hidden with --batch %d: training would allocate %.0f MB (%ld weights, "
+                        "%d copies, and the batch's activations), at most %.0f MB: give smaller "
+                        "widths or a smaller --batch", o.batch, need / (1024 * 1024),
+                        dnn_param_count(o.n_hidden + 1, dims), o.resume ? 6 : 4,
+                        DNN_TRAIN_MAX_BYTES / (1024 * 1024));
     if (o.resume && !o.checkpoint)
         cli_usage_error("--resume needs --checkpoint FILE");
     return o;

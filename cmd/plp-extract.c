@@ -21,6 +21,8 @@ static const char usage[] =
     "                     alone normalises it as quieter than speech (default %g; 0 = off,\n"
     "                     the frames' own mean; 0..20)\n"
     "  --no-norm          write the raw cepstra (PLP field normalised = 0)\n"
+    "  --keep-audio       pass AUDIO frames on too, each before the PLP frames it completes\n"
+    "                     (for dnn-pspp --silence-score, which reads both)\n"
     "  -h, --help         this text\n"
     "Reads frames on stdin, writes frames on stdout. AUDIO must be 16 kHz mono (wav2frames\n"
     "makes it); any chunk size, the output does not depend on it. Each 25 ms window, every\n"
@@ -30,19 +32,20 @@ static const char usage[] =
     "Causal: no lookahead beyond the 25 ms window, and the normalisation uses only the current\n"
     "and past frames. A PLP frame is written as soon as its window's last sample has arrived,\n"
     "right after that AUDIO frame; output is flushed after every input frame.\n"
-    "AUDIO frames are consumed; every other frame passes through unchanged, in order. END\n"
-    "passes after the last PLP frame (a trailing part-window is dropped) and starts a new\n"
-    "stream.\n";
+    "AUDIO frames are consumed (unless --keep-audio); every other frame passes through\n"
+    "unchanged, in order. END passes after the last PLP frame (a trailing part-window is\n"
+    "dropped) and starts a new stream.\n";
 
 typedef struct {
     int norm_window; /* 0: --no-norm */
     int warmup_frames;
     double c0_floor;
+    int keep_audio;
 } options;
 
 static options parse_cmdline(int argc, char **argv)
 {
-    options o = {PLP_DEFAULT_NORM_WINDOW, PLP_DEFAULT_WARMUP, PLP_DEFAULT_C0_FLOOR};
+    options o = {PLP_DEFAULT_NORM_WINDOW, PLP_DEFAULT_WARMUP, PLP_DEFAULT_C0_FLOOR, 0};
     int no_norm = 0;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
@@ -65,6 +68,8 @@ static options parse_cmdline(int argc, char **argv)
             o.c0_floor = cli_parse_double("--c0-floor", argv[++i], 0, PLP_MAX_C0_FLOOR);
         } else if (!strcmp(a, "--no-norm")) {
             no_norm = 1;
+        } else if (!strcmp(a, "--keep-audio")) {
+            o.keep_audio = 1;
         } else if (a[0] == '-') {
             cli_usage_error("unknown option '%s'", a);
         } else {
@@ -102,7 +107,7 @@ static void write_plp(frame_writer_t *w, const stream_t *s, const plp_frame_t *f
  * error or a closed pipe exits from inside the loop (no false leak under LeakSanitizer). */
 static frame_audio_t g_audio;
 
-static void consume_audio(frame_writer_t *w, stream_t *s, const frame_t *f)
+static void consume_audio(frame_writer_t *w, stream_t *s, const frame_t *f, int keep)
 {
     frame_audio_t *a = &g_audio;
     char err[256];
@@ -120,6 +125,8 @@ static void consume_audio(frame_writer_t *w, stream_t *s, const frame_t *f)
                     "AUDIO frame at t_us=%lld: sample %u of %u is NaN or infinite (fix the "
                     "source)",
                     (long long)f->t_us, i, a->n_samples);
+    if (keep)
+        cli_check_write(w, frame_write_frame(w, f), "AUDIO frame");
     if (!s->started) {
         s->started = 1;
         s->t0_us = f->t_us;
@@ -158,7 +165,7 @@ int main(int argc, char **argv)
     frame_init(&f);
     while (cli_read(r, &f)) {
         if (f.type == FRAME_AUDIO) {
-            consume_audio(w, &s, &f);
+            consume_audio(w, &s, &f, o.keep_audio);
         } else {
             cli_check_write(w, frame_write_frame(w, &f), "frame");
             if (f.type == FRAME_END) {

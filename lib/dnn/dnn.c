@@ -41,6 +41,19 @@ long dnn_param_count(int n_layers, const int *dims)
     return n;
 }
 
+double dnn_train_bytes(int n_layers, const int *dims, int batch, int resume)
+{
+    double params = (double)dnn_param_count(n_layers, dims);
+    double all = 0, wide = 0;
+    for (int l = 0; l <= n_layers; l++) {
+        all += dims[l];
+        if (dims[l] > wide)
+            wide = dims[l];
+    }
+    double floats = (resume ? 6 : 4) * params + (double)batch * (all + 4 * wide);
+    return floats * sizeof(float);
+}
+
 /* A float array of a loaded model, named for error messages (layer -1: not per layer). */
 typedef struct {
     const char *name;

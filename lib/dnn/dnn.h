@@ -53,6 +53,18 @@ typedef struct {
  * limits checked; widths up to DNN_MAX_DIM cannot overflow). */
 long dnn_param_count(int n_layers, const int *dims);
 
+/* What dnn-train allocates, at most, for such a network with minibatches of `batch` frames
+ * (issue 12: a size cap from the real allocations, not the file size): 4 copies of every
+ * weight and bias (the network, the best sweep's, the trainer's gradient and momentum), 2 more
+ * with `resume` (the checkpoint being loaded and its file bytes), the trainer's activations of
+ * every layer and two deltas of the widest, and the forward scratch (2 of the widest), per
+ * batch frame. In bytes; no limits checked (widths and layers within DNN_MAX_*, batch up to
+ * 2^20 cannot overflow). */
+double dnn_train_bytes(int n_layers, const int *dims, int batch, int resume);
+/* The cap dnn-train holds dnn_train_bytes to, so that with its input data (about 3 times a
+ * 10 MB input) it stays under 1 GB. */
+#define DNN_TRAIN_MAX_BYTES (900.0 * 1024 * 1024)
+
 /* A network with the given widths (dims[0] must be n_feat * (ctx_back + 1 + ctx_fwd)), zero
  * weights, identity normalisation and class names "c0", "c1", ... *out is the caller's (dnn_free).
  * DNN_EINVAL when a size is out of the DNN_MAX_* limits (DNN_MAX_PARAMS included, checked

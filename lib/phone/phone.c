@@ -97,3 +97,38 @@ int phoneset_from_espeak(const char *sym, int ids[2])
         base[--len] = 0;
     return strcmp(base, sym) ? espeak_lookup(base, ids) : -1;
 }
+
+int phoneset_class_name(int id, int state, char *buf, size_t n)
+{
+    if (n)
+        buf[0] = 0;
+    if (!phoneset_name(id) || state < 0 || state > PHONE_STATES)
+        return -1;
+    if (state)
+        snprintf(buf, n, "%s_%d", names[id], state);
+    else
+        snprintf(buf, n, "%s", names[id]);
+    return 0;
+}
+
+int phoneset_parse_class(const char *name, int *id, int *state)
+{
+    char base[8];
+    size_t len = strlen(name);
+    int st = 0;
+    if (len >= 3 && name[len - 2] == '_' && name[len - 1] >= '1' &&
+        name[len - 1] <= '0' + PHONE_STATES) {
+        st = name[len - 1] - '0';
+        len -= 2;
+    }
+    if (len >= sizeof base)
+        return -1;
+    memcpy(base, name, len);
+    base[len] = 0;
+    int ph = phoneset_id(base);
+    if (ph < 0)
+        return -1;
+    *id = ph;
+    *state = st;
+    return 0;
+}

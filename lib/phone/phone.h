@@ -4,6 +4,8 @@
 #ifndef AVFACE_PHONE_H
 #define AVFACE_PHONE_H
 
+#include <stddef.h>
+
 #define PHONE_COUNT 40
 #define PHONE_SIL 0
 /* A frame is silence when its PSPP silence element (the summed sil posteriors) is above this:
@@ -27,5 +29,16 @@ int phoneset_from_flite(const char *sym);
 int phoneset_from_espeak(const char *sym, int ids[2]);
 /* 1 for vowels and diphthongs. */
 int phoneset_is_vowel(int id);
+
+/* Acoustic model classes (schemas/acoustic-model.md, dnn-pspp --classes) are named PHONE_STATE
+ * ("aa_1" .. "zh_3", PHONE_STATES HMM states per phone) or, for whole-phone models, PHONE. */
+#define PHONE_STATES 3
+/* The class name of phone id and state (1 .. PHONE_STATES; 0 = the whole phone, "aa") into
+ * buf[0..n). Returns 0, or -1 for an id or state out of range (buf then ""). */
+int phoneset_class_name(int id, int state, char *buf, size_t n);
+/* Parse a class name: *id (phone id) and *state (1 .. PHONE_STATES, or 0 for a bare PHONE).
+ * Returns 0, or -1 when name is neither PHONE nor PHONE_STATE of the phone set. The one parser
+ * of class names: dnn-pspp (its sil states), dnn-align and pspp-eval (--classes / model). */
+int phoneset_parse_class(const char *name, int *id, int *state);
 
 #endif

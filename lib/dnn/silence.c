@@ -1,0 +1,194 @@
+/* Calibrated causal silence score (issue 16; paper Sec. 5.3's c^a rule). See silence.h. */
+#include "dnn/silence.h"
+
+#include <math.h>
+#include <stdlib.h>
+
+#include "util/err.h"
+
+#define WIN 400      /* samples: the PLP window, 25 ms at 16 kHz */
+#define HOP 160      /* samples: 10 ms */
+#define LAG_MIN 40   /* 2.5 ms: 400 Hz */
+#define LAG_MAX 200  /* 12.5 ms: 80 Hz */
+#define FLOOR_DB -90.0
+#define SNR_CAP 40.0
+
+typedef struct {
+    float energy_db, periodicity;
+} cue_t;
+
+struct dnn_sil {
+    dnn_sil_config_t cfg;
+    float ring[2 * WIN]; /* the last WIN samples, each stored twice: ring[pos .. pos + WIN)
+                          * is the window, oldest first */
+    size_t pos;
+    size_t n_win;     /* samples seen, up to WIN */
+    size_t since_hop; /* samples since the last completed window */
+    long completed;   /* windows completed */
+    cue_t *q;         /* cues of completed, not yet scored windows (FIFO) */
+    size_t q_head, q_len, q_cap;
+    long scored;
+    double floor_db, zs;
+};
+
+dnn_sil_config_t dnn_sil_default_config(void)
+{
+    dnn_sil_config_t c = {0.0, 1.0, 0.0, 0.0, 0.02, 0.0};
+    return c;
+}
+
+static int bad(double v, double lo, double hi)
+{
+    return !isfinite(v) || v < lo || v > hi;
+}
+
+int dnn_sil_new(dnn_sil_t **out, const dnn_sil_config_t *cfg, char *err, size_t errsz)
+{
+    *out = NULL;
+    if (bad(cfg->bias, -100, 100) || bad(cfg->w_post, -100, 100) || bad(cfg->w_snr, -100, 100) ||
+        bad(cfg->w_per, -100, 100))
+        return err_fail(err, errsz, AVF_EARG, "silence score weights must be finite, within +-100");
+    if (bad(cfg->rise_db, 0, 10))
+        return err_fail(err, errsz, AVF_EARG, "noise floor rise %g dB per frame is outside 0..10",
+                        cfg->rise_db);
+    if (bad(cfg->hold, 0, 0.999))
+        return err_fail(err, errsz, AVF_EARG, "silence hold %g is outside 0..0.999", cfg->hold);
+    dnn_sil_t *s = calloc(1, sizeof *s);
+    if (!s)
+        return err_fail(err, errsz, AVF_ENOMEM, "out of memory");
+    s->cfg = *cfg;
+    dnn_sil_reset(s);
+    *out = s;
+    return 0;
+}
+
+void dnn_sil_free(dnn_sil_t *s)
+{
+    if (!s)
+        return;
+    free(s->q);
+    free(s);
+}
+
+void dnn_sil_reset(dnn_sil_t *s)
+{
+    s->n_win = s->since_hop = s->pos = 0;
+    s->completed = s->scored = 0;
+    s->q_head = s->q_len = 0;
+    s->floor_db = NAN;
+    s->zs = NAN;
+}
+
+/* Energy (dB, mean removed) and periodicity of the window x[0..WIN). */
+static cue_t window_cues(const float *x)
+{
+    double mean = 0;
+    for (int i = 0; i < WIN; i++)
+        mean += x[i];
+    mean /= WIN;
+    float y[WIN];
+    double e = 0;
+    for (int i = 0; i < WIN; i++) {
+        y[i] = (float)(x[i] - mean);
+        e += (double)y[i] * y[i];
+    }
+    cue_t c;
+    c.energy_db = (float)fmax(10.0 * log10(e / WIN + 1e-12), FLOOR_DB);
+    /* Normalised autocorrelation r(L) / sqrt(e(0..N-L) e(L..N)), the energies of the two
+     * overlapping parts kept as running sums. */
+    double head = e, tail = e;
+    for (int i = 0; i < LAG_MIN; i++) {
+        head -= (double)y[WIN - 1 - i] * y[WIN - 1 - i];
+        tail -= (double)y[i] * y[i];
+    }
+    double best = 0;
+    for (int L = LAG_MIN; L <= LAG_MAX; L++) {
+        double r = 0;
+        for (int i = 0; i + L < WIN; i++)
+            r += (double)y[i] * y[i + L];
+        double d = head * tail;
+        if (d > 1e-20 && r > 0) {
+            double v = r / sqrt(d);
+            if (v > best)
+                best = v;
+        }
+        head -= (double)y[WIN - 1 - L] * y[WIN - 1 - L];
+        tail -= (double)y[L] * y[L];
+    }
+    c.periodicity = (float)fmin(best, 1.0);
+    return c;
+}
+
+static int queue(dnn_sil_t *s, cue_t c)
+{
+    if (s->q_len == s->q_cap) {
+        size_t cap = s->q_cap ? 2 * s->q_cap : 64;
+        cue_t *q = malloc(cap * sizeof *q);
+        if (!q)
+            return AVF_ENOMEM;
+        for (size_t i = 0; i < s->q_len; i++)
+            q[i] = s->q[(s->q_head + i) % s->q_cap];
+        free(s->q);
+        s->q = q;
+        s->q_cap = cap;
+        s->q_head = 0;
+    }
+    s->q[(s->q_head + s->q_len) % s->q_cap] = c;
+    s->q_len++;
+    return 0;
+}
+
+int dnn_sil_push_audio(dnn_sil_t *s, const float *x, size_t n)
+{
+    for (size_t i = 0; i < n; i++) {
+        s->ring[s->pos] = s->ring[s->pos + WIN] = x[i];
+        s->pos = (s->pos + 1) % WIN;
+        if (s->n_win < WIN)
+            s->n_win++;
+        s->since_hop++;
+        /* Window k ends at sample 160 k + 400: the first after WIN samples, then every HOP. */
+        if (s->n_win == WIN && (s->completed == 0 ? s->since_hop >= WIN : s->since_hop >= HOP)) {
+            s->since_hop = 0;
+            s->completed++;
+            int rc = queue(s, window_cues(s->ring + s->pos));
+            if (rc)
+                return rc;
+        }
+    }
+    return 0;
+}
+
+int dnn_sil_next(dnn_sil_t *s, double post, double *score, dnn_sil_cues_t *cues, char *err,
+                 size_t errsz)
+{
+    if (!s->q_len)
+        return err_fail(err, errsz, AVF_EORDER,
+                        "no audio for PLP window %ld (%ld windows of AUDIO so far)", s->scored,
+                        s->completed);
+    cue_t c = s->q[s->q_head];
+    s->q_head = (s->q_head + 1) % s->q_cap;
+    s->q_len--;
+    s->scored++;
+    double e = c.energy_db;
+    if (isnan(s->floor_db) || e < s->floor_db)
+        s->floor_db = e;
+    else
+        s->floor_db += s->cfg.rise_db;
+    double snr = fmin(e - s->floor_db, SNR_CAP);
+    double p = fmin(fmax(post, 1e-4), 1 - 1e-4);
+    double z = s->cfg.bias + s->cfg.w_post * log(p / (1 - p)) + s->cfg.w_snr * snr / 10 +
+               s->cfg.w_per * c.periodicity;
+    if (!isnan(s->zs) && z > s->zs)
+        z += s->cfg.hold * (s->zs - z);
+    s->zs = z;
+    *score = 1 / (1 + exp(-z));
+    if (cues) {
+        cues->post = post;
+        cues->snr_db = snr;
+        cues->periodicity = c.periodicity;
+        cues->energy_db = e;
+        cues->floor_db = s->floor_db;
+        cues->score = *score;
+    }
+    return 0;
+}
