@@ -43,6 +43,11 @@ static const char usage[] =
     "  --id-joint N       identity frames: N passes fitting the expression and the identity\n"
     "                     with it, for a speaker who does not start neutral (default 4; 0 =\n"
     "                     the paper's neutral-start identity fit)\n"
+    "  --id-joint-pairs B 1: in those passes opposing pairs (mouthLeft/Right, jawLeft/Right,\n"
+    "                     mouthSmile/Frown) count by their difference only, what both share\n"
+    "                     is left to the identity (default 0)\n"
+    "  --lip-wt-2d W      colour-only: weight of the mouth landmarks (default 1)\n"
+    "  --exp-reg-2d L     colour-only: --exp-reg instead (default: --exp-reg)\n"
     "  --cv-recover N     c^v ramps up over N frames after a held mouth or a re-initialised\n"
     "                     pose, while the expression converges (default 20; 0 = off)\n"
     "  --depth-sigma-mm S depth noise at 1 m for c^v, growing as distance^2 (default 1.5)\n"
@@ -128,6 +133,12 @@ static options parse_cmdline(int argc, char **argv)
             o.fit.max_step = (float)cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1);
         } else if (!strcmp(a, "--id-joint")) {
             o.fit.id_joint = (int)cli_parse_long(a, cli_need_arg(argc, argv, &i), 0, 20);
+        } else if (!strcmp(a, "--id-joint-pairs")) {
+            o.fit.id_joint_pairs = (int)cli_parse_long(a, cli_need_arg(argc, argv, &i), 0, 1);
+        } else if (!strcmp(a, "--lip-wt-2d")) {
+            o.fit.lip_wt_2d = (float)cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 100);
+        } else if (!strcmp(a, "--exp-reg-2d")) {
+            o.fit.exp_reg_2d = (float)cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1e6);
         } else if (!strcmp(a, "--cv-recover")) {
             o.fit.cv_recover = (int)cli_parse_long(a, cli_need_arg(argc, argv, &i), 0, 1000);
         } else if (!strcmp(a, "--depth-sigma-mm")) {

@@ -158,6 +158,11 @@ typedef struct {
                              start neutral) */
     int id_joint_keep;    /* 1: an identity frame's output expression is the joint passes'
                              (0: neutral-start fit from 0, as without passes) */
+    int id_joint_pairs;   /* joint passes: opposing pairs (pair_reg's) enter the offset by
+                             their difference only; what both share (mouthLeft + mouthRight:
+                             a wider mouth) is left to the identity */
+    float lip_wt_2d;      /* colour-only: weight of the mouth landmarks against the others */
+    float exp_reg_2d;     /* colour-only: exp_reg instead (< 0: exp_reg) */
     const fit_cv_model_t *cv_model; /* borrowed; NULL: c^v = Eq. 2 times the mouth seen with
                              the cv_recover ramp (the form before the learned model) */
     int cv_recover;       /* c^v ramps from 0 to its value over this many frames after the
