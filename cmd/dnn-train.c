@@ -556,6 +556,161 @@ static void evaluate(const dnn_t *net, dnn_work_t *w, const corpus_t *c, const s
     *phone_acc = n ? (double)phit / n : 0;
 }
 
+/* The network and its best-sweep copy, classes named PHONE_STATE (lib/phone), random
+ * weights for the seed. */
+static void new_networks(const options *o, dnn_t **net, dnn_t **best)
+{
+    int back = o->two_sided ? 5 : 10, fwd = o->two_sided ? 5 : 0;
+    int dims[DNN_MAX_LAYERS + 1];
+    dims[0] = 13 * (back + 1 + fwd);
+    for (int i = 0; i < o->n_hidden; i++)
+        dims[i + 1] = o->hidden[i];
+    dims[o->n_hidden + 1] = PHONE_COUNT * PHONE_STATES;
+    int L = o->n_hidden + 1;
+    if (dnn_create(net, L, dims, o->activation, 13, back, fwd) ||
+        dnn_create(best, L, dims, o->activation, 13, back, fwd))
+        cli_die(EXIT_RUNTIME, "cannot create the network (out of memory?)");
+    for (int ph = 0; ph < PHONE_COUNT; ph++)
+        for (int s = 1; s <= PHONE_STATES; s++) {
+            char nm[DNN_MAX_NAME + 1];
+            phoneset_class_name(ph, s, nm, sizeof nm);
+            dnn_set_name(*net, ph * PHONE_STATES + s - 1, nm);
+            dnn_set_name(*best, ph * PHONE_STATES + s - 1, nm);
+        }
+    dnn_init_random(*net, (uint64_t)o->seed);
+}
+
+/* The validation split, by utterance: the labelled frames of each side, and every frame's
+ * utterance. */
+typedef struct {
+    size_t *seg_of, *tr_idx, *va_idx;
+    size_t n_tr, n_va, seg_va;
+} split_t;
+
+static split_t split_validation(const options *o, const corpus_t *c)
+{
+    split_t sp = {0};
+    rng_t rng;
+    rng_seed(&rng, (uint64_t)o->seed ^ 0x5eedULL);
+    sp.seg_of = malloc(sizeof(size_t) * (c->n ? c->n : 1));
+    sp.tr_idx = malloc(sizeof(size_t) * (c->n ? c->n : 1));
+    sp.va_idx = malloc(sizeof(size_t) * (c->n ? c->n : 1));
+    if (!sp.seg_of || !sp.tr_idx || !sp.va_idx)
+        cli_die(EXIT_RUNTIME, "out of memory");
+    for (size_t u = 0; u < c->n_seg; u++) {
+        int val = c->n_seg > 1 && rng_uniform(&rng) < o->val_frac;
+        if (o->val_frac > 0 && c->n_seg > 1 && u == c->n_seg - 1 && sp.seg_va == 0)
+            val = 1; /* at least one validation utterance */
+        sp.seg_va += val;
+        for (size_t i = c->seg_start[u]; i < c->seg_start[u + 1]; i++) {
+            sp.seg_of[i] = u;
+            if (c->cls[i] < 0)
+                continue;
+            if (val)
+                sp.va_idx[sp.n_va++] = i;
+            else
+                sp.tr_idx[sp.n_tr++] = i;
+        }
+    }
+    if (sp.n_tr == 0)
+        cli_die(EXIT_RUNTIME,
+                "no labelled PLP frames to train on (%zu frames, none inside a LABEL span)",
+                c->n);
+    return sp;
+}
+
+/* Input normalisation from the training frames (per coefficient, for every context slot), or
+ * with --init the model's own (its first layer was trained on inputs scaled that way) and its
+ * weights. */
+static void start_weights(const options *o, dnn_t *net, const corpus_t *c, const split_t *sp)
+{
+    double mean[13] = {0}, var[13] = {0};
+    for (size_t k = 0; k < sp->n_tr; k++)
+        for (int j = 0; j < 13; j++)
+            mean[j] += c->feats[sp->tr_idx[k] * 13 + j];
+    for (int j = 0; j < 13; j++)
+        mean[j] /= (double)sp->n_tr;
+    for (size_t k = 0; k < sp->n_tr; k++)
+        for (int j = 0; j < 13; j++) {
+            double d = c->feats[sp->tr_idx[k] * 13 + j] - mean[j];
+            var[j] += d * d;
+        }
+    for (int i = 0; i < net->dims[0]; i++) {
+        int j = i % 13;
+        net->in_mean[i] = (float)mean[j];
+        net->in_istd[i] = (float)(1.0 / sqrt(var[j] / (double)sp->n_tr + 1e-6));
+    }
+    if (o->init) {
+        char err[512];
+        dnn_t *init;
+        if (dnn_load(o->init, &init, err, sizeof err))
+            cli_die(EXIT_RUNTIME, "--init: %s", err);
+        check_same_shape(net, init, o->init);
+        dnn_copy_weights(net, init);
+        dnn_free(init);
+    }
+}
+
+/* Minibatch buffers and the trainer. */
+typedef struct {
+    dnn_trainer_t *tr;
+    dnn_work_t *work;
+    float *x, *post;
+    int *y;
+} batch_t;
+
+/* One sweep over per_epoch training frames in a fresh shuffle from (seed, sweep) alone, so
+ * resuming repeats it. Returns the frames done; *loss_sum and *hits accumulate. */
+static size_t sweep(const options *o, dnn_t *net, batch_t *bt, const corpus_t *c, split_t *sp,
+                    int e, size_t per_epoch, double lr, double *loss_sum, size_t *hits)
+{
+    rng_t sr;
+    rng_seed(&sr, (uint64_t)o->seed * 1000003ULL + (uint64_t)e);
+    for (size_t i = sp->n_tr - 1; i > 0; i--) {
+        size_t j = (size_t)(rng_u64(&sr) % (i + 1));
+        size_t t = sp->tr_idx[i];
+        sp->tr_idx[i] = sp->tr_idx[j];
+        sp->tr_idx[j] = t;
+    }
+    int tty = isatty(2);
+    double t0 = now_s(), last = 0;
+    size_t done = 0;
+    for (size_t b = 0; b < per_epoch; b += (size_t)o->batch) {
+        int m = (int)(per_epoch - b < (size_t)o->batch ? per_epoch - b : (size_t)o->batch);
+        fill_batch(net, c, sp->seg_of, sp->tr_idx + b, m, bt->x, bt->y);
+        double loss;
+        int correct;
+        dnn_train_step(net, bt->tr, bt->x, bt->y, m, (float)lr, (float)o->momentum,
+                       (float)o->l2, &loss, &correct);
+        if (!isfinite(loss))
+            cli_die(EXIT_RUNTIME, "training diverged (loss %g): try a smaller --lr than %g", loss,
+                    lr);
+        *loss_sum += loss * m;
+        *hits += (size_t)correct;
+        done += (size_t)m;
+        double t = now_s() - t0;
+        if (tty && t - last > 0.5) {
+            last = t;
+            double rate = done / t;
+            progress_bar(e + 1, o->epochs, done, per_epoch, rate, (per_epoch - done) / rate);
+        }
+    }
+    return done;
+}
+
+static void report_start(const options *o, const dnn_t *net, const corpus_t *c,
+                         const split_t *sp)
+{
+    fprintf(stderr,
+            "dnn-train: %zu utterances, %zu frames (%zu labelled for training, %zu validation "
+            "in %zu utterances); network %d",
+            c->n_seg, c->n, sp->n_tr, sp->n_va, sp->seg_va, net->dims[0]);
+    for (int l = 1; l <= net->n_layers; l++)
+        fprintf(stderr, "-%d", net->dims[l]);
+    fprintf(stderr, ", %s context%s%s%s\n", o->two_sided ? "two-sided" : "causal",
+            o->resume ? ", resumed" : "", o->init ? ", from " : "", o->init ? o->init : "");
+}
+
 int main(int argc, char **argv)
 {
     cli_init("dnn-train");
@@ -568,149 +723,40 @@ int main(int argc, char **argv)
     read_all(&c, &o);
     if (c.n_seg == 0)
         cli_die(EXIT_RUNTIME, "no PLP frames in the input (pipe speech through plp-extract)");
-
-    int back = o.two_sided ? 5 : 10, fwd = o.two_sided ? 5 : 0;
-    int dims[DNN_MAX_LAYERS + 1];
-    dims[0] = 13 * (back + 1 + fwd);
-    for (int i = 0; i < o.n_hidden; i++)
-        dims[i + 1] = o.hidden[i];
-    dims[o.n_hidden + 1] = PHONE_COUNT * 3;
-    int L = o.n_hidden + 1;
     dnn_t *net, *best;
-    if (dnn_create(&net, L, dims, o.activation, 13, back, fwd) ||
-        dnn_create(&best, L, dims, o.activation, 13, back, fwd))
-        cli_die(EXIT_RUNTIME, "cannot create the network (out of memory?)");
-    for (int ph = 0; ph < PHONE_COUNT; ph++)
-        for (int s = 1; s <= 3; s++) {
-            char nm[DNN_MAX_NAME + 1];
-            snprintf(nm, sizeof nm, "%s_%d", phoneset_name(ph), s);
-            dnn_set_name(net, ph * 3 + s - 1, nm);
-            dnn_set_name(best, ph * 3 + s - 1, nm);
-        }
-    dnn_init_random(net, (uint64_t)o.seed);
-
-    /* Validation split by utterance. */
-    rng_t rng;
-    rng_seed(&rng, (uint64_t)o.seed ^ 0x5eedULL);
-    size_t *seg_of = malloc(sizeof(size_t) * (c.n ? c.n : 1));
-    size_t *tr_idx = malloc(sizeof(size_t) * (c.n ? c.n : 1));
-    size_t *va_idx = malloc(sizeof(size_t) * (c.n ? c.n : 1));
-    if (!seg_of || !tr_idx || !va_idx)
-        cli_die(EXIT_RUNTIME, "out of memory");
-    size_t n_tr = 0, n_va = 0, seg_va = 0;
-    for (size_t u = 0; u < c.n_seg; u++) {
-        int val = c.n_seg > 1 && rng_uniform(&rng) < o.val_frac;
-        if (o.val_frac > 0 && c.n_seg > 1 && u == c.n_seg - 1 && seg_va == 0)
-            val = 1; /* at least one validation utterance */
-        seg_va += val;
-        for (size_t i = c.seg_start[u]; i < c.seg_start[u + 1]; i++) {
-            seg_of[i] = u;
-            if (c.cls[i] < 0)
-                continue;
-            if (val)
-                va_idx[n_va++] = i;
-            else
-                tr_idx[n_tr++] = i;
-        }
-    }
-    if (n_tr == 0)
-        cli_die(EXIT_RUNTIME,
-                "no labelled PLP frames to train on (%zu frames, none inside a LABEL span)",
-                c.n);
-
-    /* Input normalisation from the training frames (per coefficient, for every context slot). */
-    double mean[13] = {0}, var[13] = {0};
-    for (size_t k = 0; k < n_tr; k++)
-        for (int j = 0; j < 13; j++)
-            mean[j] += c.feats[tr_idx[k] * 13 + j];
-    for (int j = 0; j < 13; j++)
-        mean[j] /= (double)n_tr;
-    for (size_t k = 0; k < n_tr; k++)
-        for (int j = 0; j < 13; j++) {
-            double d = c.feats[tr_idx[k] * 13 + j] - mean[j];
-            var[j] += d * d;
-        }
-    for (int i = 0; i < dims[0]; i++) {
-        int j = i % 13;
-        net->in_mean[i] = (float)mean[j];
-        net->in_istd[i] = (float)(1.0 / sqrt(var[j] / (double)n_tr + 1e-6));
-    }
-    if (o.init) {
-        /* Fine-tuning keeps the model's own input normalisation: its first layer was
-         * trained on inputs scaled that way. */
-        char err[512];
-        dnn_t *init;
-        if (dnn_load(o.init, &init, err, sizeof err))
-            cli_die(EXIT_RUNTIME, "--init: %s", err);
-        check_same_shape(net, init, o.init);
-        dnn_copy_weights(net, init);
-        dnn_free(init);
-    }
+    new_networks(&o, &net, &best);
+    split_t sp = split_validation(&o, &c);
+    start_weights(&o, net, &c, &sp);
     dnn_copy_weights(best, net);
 
-    dnn_trainer_t *tr = dnn_trainer_new(net, o.batch);
-    dnn_work_t *work = dnn_work_new(net, o.batch);
-    float *x = malloc(sizeof(float) * (size_t)o.batch * dims[0]);
-    int *y = malloc(sizeof(int) * (size_t)o.batch);
-    float *post = malloc(sizeof(float) * (size_t)o.batch * dims[L]);
-    if (!tr || !work || !x || !y || !post)
+    int L = net->n_layers;
+    batch_t bt = {dnn_trainer_new(net, o.batch), dnn_work_new(net, o.batch),
+                  malloc(sizeof(float) * (size_t)o.batch * net->dims[0]),
+                  malloc(sizeof(float) * (size_t)o.batch * net->dims[L]),
+                  malloc(sizeof(int) * (size_t)o.batch)};
+    if (!bt.tr || !bt.work || !bt.x || !bt.y || !bt.post)
         cli_die(EXIT_RUNTIME, "out of memory for the trainer");
 
-    ckpt_head_t h = {CKPT_MAGIC, 0, 0, o.lr, -1, dnn_trainer_state_size(tr)};
+    ckpt_head_t h = {CKPT_MAGIC, 0, 0, o.lr, -1, dnn_trainer_state_size(bt.tr)};
     if (o.resume)
-        load_checkpoint(&o, net, best, tr, &h);
-    fprintf(stderr,
-            "dnn-train: %zu utterances, %zu frames (%zu labelled for training, %zu validation "
-            "in %zu utterances); network %d",
-            c.n_seg, c.n, n_tr, n_va, seg_va, dims[0]);
-    for (int l = 1; l <= L; l++)
-        fprintf(stderr, "-%d", dims[l]);
-    fprintf(stderr, ", %s context%s%s%s\n", o.two_sided ? "two-sided" : "causal",
-            o.resume ? ", resumed" : "", o.init ? ", from " : "", o.init ? o.init : "");
+        load_checkpoint(&o, net, best, bt.tr, &h);
+    report_start(&o, net, &c, &sp);
 
-    int tty = isatty(2);
-    size_t per_epoch = o.epoch_frames && (size_t)o.epoch_frames < n_tr ? (size_t)o.epoch_frames
-                                                                        : n_tr;
+    size_t per_epoch = o.epoch_frames && (size_t)o.epoch_frames < sp.n_tr
+                           ? (size_t)o.epoch_frames : sp.n_tr;
     double train_time = 0;
     size_t train_frames = 0;
     for (int e = (int)h.epochs_done; e < o.epochs && (int)h.bad < o.patience; e++) {
-        /* A fresh shuffle per sweep, from (seed, sweep) alone so resuming repeats it. */
-        rng_t sr;
-        rng_seed(&sr, (uint64_t)o.seed * 1000003ULL + (uint64_t)e);
-        for (size_t i = n_tr - 1; i > 0; i--) {
-            size_t j = (size_t)(rng_u64(&sr) % (i + 1));
-            size_t t = tr_idx[i];
-            tr_idx[i] = tr_idx[j];
-            tr_idx[j] = t;
-        }
-        double t0 = now_s(), last = 0, loss_sum = 0;
-        size_t hits = 0, done = 0;
-        for (size_t b = 0; b < per_epoch; b += (size_t)o.batch) {
-            int m = (int)(per_epoch - b < (size_t)o.batch ? per_epoch - b : (size_t)o.batch);
-            fill_batch(net, &c, seg_of, tr_idx + b, m, x, y);
-            double loss;
-            int correct;
-            dnn_train_step(net, tr, x, y, m, (float)h.lr, (float)o.momentum, (float)o.l2, &loss,
-                           &correct);
-            if (!isfinite(loss))
-                cli_die(EXIT_RUNTIME, "training diverged (loss %g): try a smaller --lr than %g",
-                        loss, h.lr);
-            loss_sum += loss * m;
-            hits += (size_t)correct;
-            done += (size_t)m;
-            double t = now_s() - t0;
-            if (tty && t - last > 0.5) {
-                last = t;
-                double rate = done / t;
-                progress_bar(e + 1, o.epochs, done, per_epoch, rate, (per_epoch - done) / rate);
-            }
-        }
+        double t0 = now_s(), loss_sum = 0;
+        size_t hits = 0;
+        size_t done = sweep(&o, net, &bt, &c, &sp, e, per_epoch, h.lr, &loss_sum, &hits);
         double dt = now_s() - t0;
         train_time += dt;
         train_frames += done;
         double sacc = 0, pacc = 0;
-        if (n_va)
-            evaluate(net, work, &c, seg_of, va_idx, n_va, o.batch, x, y, post, &sacc, &pacc);
+        if (sp.n_va)
+            evaluate(net, bt.work, &c, sp.seg_of, sp.va_idx, sp.n_va, o.batch, bt.x, bt.y,
+                     bt.post, &sacc, &pacc);
         else
             sacc = (double)hits / done;
         int better = sacc > h.best_acc;
@@ -724,7 +770,7 @@ int main(int argc, char **argv)
         }
         h.lr *= o.lr_decay;
         h.epochs_done = (uint32_t)(e + 1);
-        if (tty)
+        if (isatty(2))
             fputc('\r', stderr);
         fprintf(stderr,
                 "dnn-train: sweep %d/%d loss %.3f train state acc %.1f%%; validation state "
@@ -732,7 +778,7 @@ int main(int argc, char **argv)
                 e + 1, o.epochs, loss_sum / done, 100.0 * hits / done, 100 * sacc, 100 * pacc,
                 better ? " (best)" : "", done / dt, dt);
         if (o.checkpoint)
-            save_checkpoint(&o, net, best, tr, &h);
+            save_checkpoint(&o, net, best, bt.tr, &h);
     }
     char err[512];
     if (dnn_save(best, o.output, err, sizeof err))
@@ -742,14 +788,14 @@ int main(int argc, char **argv)
             "%.0f s in all\n",
             o.output, 100 * h.best_acc, train_time > 0 ? train_frames / train_time : 0,
             now_s() - t_start);
-    free(x);
-    free(y);
-    free(post);
-    free(seg_of);
-    free(tr_idx);
-    free(va_idx);
-    dnn_work_free(work);
-    dnn_trainer_free(tr);
+    free(bt.x);
+    free(bt.y);
+    free(bt.post);
+    free(sp.seg_of);
+    free(sp.tr_idx);
+    free(sp.va_idx);
+    dnn_work_free(bt.work);
+    dnn_trainer_free(bt.tr);
     dnn_free(net);
     dnn_free(best);
     free(c.feats);

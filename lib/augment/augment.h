@@ -8,9 +8,11 @@
 
 #include <stddef.h>
 
+#include "util/err.h"
 #include "util/rng.h"
 
-enum { AUGMENT_ENOMEM = -1, AUGMENT_EINVAL = -2 };
+/* lib/util/err.h's codes under the module's names (issue 13: one code set). */
+enum { AUGMENT_ENOMEM = AVF_ENOMEM, AUGMENT_EINVAL = AVF_EARG };
 
 /* Speed change by resampling (libsoxr, HQ), as a tape played `factor` times faster: duration
  * divides by factor, all frequencies multiply by it. *y (malloc'd, caller frees) gets *ny

@@ -8,6 +8,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "util/crc32.h"
 #include "util/rng.h"
 #include "util/err.h"
 
@@ -216,26 +217,6 @@ int dnn_shift_silence(dnn_t *net, double bias)
 #define MAGIC "AVDNNMDL"
 #define VERSION 1u
 
-/* CRC-32 (IEEE, reflected), the same polynomial as the frame stream's. */
-static uint32_t crc32_update(uint32_t crc, const uint8_t *p, size_t n)
-{
-    static uint32_t table[256];
-    static int ready;
-    if (!ready) {
-        for (uint32_t i = 0; i < 256; i++) {
-            uint32_t c = i;
-            for (int k = 0; k < 8; k++)
-                c = c & 1 ? 0xEDB88320u ^ (c >> 1) : c >> 1;
-            table[i] = c;
-        }
-        ready = 1;
-    }
-    crc = ~crc;
-    for (size_t i = 0; i < n; i++)
-        crc = table[(crc ^ p[i]) & 0xff] ^ (crc >> 8);
-    return ~crc;
-}
-
 typedef struct {
     FILE *f;
     uint32_t crc;
@@ -248,7 +229,7 @@ static void wr(wr_t *w, const void *p, size_t n)
         return;
     if (fwrite(p, 1, n, w->f) != n)
         w->failed = 1;
-    w->crc = crc32_update(w->crc, p, n);
+    w->crc = avf_crc32_update(w->crc, p, n);
 }
 
 static void wr_u32(wr_t *w, uint32_t v)
@@ -375,7 +356,7 @@ int dnn_load_mem(const void *buf, size_t len, dnn_t **out, char *err, size_t err
         return DNN_EFORMAT;
     }
     uint32_t crc = get_u32(p + len - 4);
-    if (crc32_update(0, p, len - 4) != crc) {
+    if (avf_crc32_update(0, p, len - 4) != crc) {
         err_set(err, errsz, "acoustic model CRC mismatch (corrupt file)");
         return DNN_EFORMAT;
     }

@@ -6,7 +6,7 @@
  * File format: schemas/acoustic-model.md; dnn_load validates every size before allocating.
  * Forward passes use OpenBLAS (cblas_sgemv for one frame, cblas_sgemm for a batch); training is
  * minibatch SGD with momentum on softmax cross-entropy, deterministic for a seed.
- * Errors: 0 or a negative DNN_E* code; functions taking err/errsz leave a message there.
+ * Errors: 0 or a negative DNN_E* code (= AVF_E*, lib/util/err.h); functions taking err/errsz leave a message there.
  * Nothing here prints or exits. */
 #ifndef AVFACE_DNN_H
 #define AVFACE_DNN_H
@@ -14,12 +14,16 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "util/err.h"
+
+/* The module's names for lib/util/err.h's codes (issue 13: one code set). */
 enum {
-    DNN_OK = 0,
-    DNN_ENOMEM = -1,
-    DNN_EINVAL = -2,  /* bad argument (sizes out of range, ...) */
-    DNN_EIO = -3,     /* cannot open/read/write the file (errno in the message) */
-    DNN_EFORMAT = -4, /* not a model file, unsupported version, bad sizes, truncated, CRC */
+    DNN_OK = AVF_OK,
+    DNN_ENOMEM = AVF_ENOMEM,
+    DNN_EINVAL = AVF_EARG,      /* bad argument (sizes out of range, ...) */
+    DNN_EIO = AVF_EIO,          /* cannot open/read/write the file (errno in the message) */
+    DNN_EFORMAT = AVF_EFORMAT,  /* not a model file, unsupported version, bad sizes, truncated,
+                                 * CRC, a non-finite value */
 };
 
 enum { DNN_RELU = 0, DNN_SIGMOID = 1 };

@@ -46,6 +46,8 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "util/err.h"
+
 #define PLP_SAMPLE_RATE 16000
 #define PLP_WINDOW 400  /* 25 ms */
 #define PLP_HOP 160     /* 10 ms */
@@ -63,9 +65,9 @@
 
 enum {
     PLP_OK = 0,
-    PLP_EINVAL = -1,     /* bad configuration or argument */
-    PLP_ENOMEM = -2,
-    PLP_ENONFINITE = -3, /* a pushed sample is NaN or infinite */
+    PLP_EINVAL = AVF_EARG,          /* bad configuration or argument */
+    PLP_ENOMEM = AVF_ENOMEM,
+    PLP_ENONFINITE = AVF_ENONFINITE, /* a pushed sample is NaN or infinite */
 };
 
 typedef struct {
