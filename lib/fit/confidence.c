@@ -4,6 +4,16 @@
 
 #include "track_int.h"
 
+/* Eq. 2 with depth: the depth pixels searched for a lip vertex's nearest point, within this
+ * many cm of its projection (a radius of 1 to 4 pixels). */
+static const float ASSOC_CM = 0.5f;
+/* The surface's cosine to the line of sight, at least this (grazing lips). */
+static const double MIN_COS = 0.3;
+/* FIT_CUE_EXCESS: -log of Eq. 2, capped at EXCESS_CAP (Eq. 2 below exp(-10)). */
+static const float EXCESS_CAP = 10.0f, EQ2_FLOOR = 4.54e-5f;
+/* FIT_CUE_YAW: |yaw| in units of this many degrees. */
+static const double YAW_UNIT_DEG = 45;
+
 /* Eq. 2 (Sec. 5.3): c^v = exp(-sum_i ||v_fit_i - v_depth_i||^2) over the n lip-vector
  * vertices. The paper gives no unit or scale; here the scale is explicit, from the depth noise
  * model, so that c^v reads as the probability that the mouth fit is right:
@@ -34,7 +44,7 @@ float ft_visual_confidence(fit_tracker_t *t, const vset_t *s, const fit_camera_t
             float uv[2];
             double e = 1;
             if (fit_project(c, X, uv)) {
-                int r = (int)ceilf(0.5f * c->fx / -X[2]);
+                int r = (int)ceilf(ASSOC_CM * c->fx / -X[2]);
                 r = r < 1 ? 1 : r > 4 ? 4 : r;
                 for (int dv = -r; dv <= r; dv++)
                     for (int du = -r; du <= r; du++) {
@@ -54,12 +64,12 @@ float ft_visual_confidence(fit_tracker_t *t, const vset_t *s, const fit_camera_t
              * surface (theta its angle to the line of sight; a = z / f), whose nearest sample
              * lies (a^2 + a^2/cos^2)/12 away in the mean. */
             double z = -X[2], sg = t->o.depth_sigma_cm * (z / 100.0) * (z / 100.0);
-            double a = z / c->fx, ct = 0.3;
+            double a = z / c->fx, ct = MIN_COS;
             float p[3], nrm[3];
             if (ft_depth_plane(depth, c, uv[0], uv[1], p, nrm)) {
                 double rl = sqrt(X[0] * X[0] + X[1] * X[1] + X[2] * X[2]);
                 ct = fabs(nrm[0] * X[0] + nrm[1] * X[1] + nrm[2] * X[2]) / rl;
-                ct = ct < 0.3 ? 0.3 : ct;
+                ct = ct < MIN_COS ? MIN_COS : ct;
             }
             sum += e, noise += 2 * sg * sg + a * a * (1 + 1 / (ct * ct)) / 12, n++;
         }
@@ -124,7 +134,7 @@ void ft_frame_cues(fit_tracker_t *t, const vset_t *s, const fit_camera_t *c,
 {
     float *q = res->cues;
     q[FIT_CUE_EQ2] = eq2;
-    q[FIT_CUE_EXCESS] = eq2 > 4.54e-5f ? -logf(eq2) : 10.0f;
+    q[FIT_CUE_EXCESS] = eq2 > EQ2_FLOOR ? -logf(eq2) : EXCESS_CAP;
     q[FIT_CUE_SEEN] = t->seen;
     double sc = 0, mn = 1;
     uint32_t n = 0;
@@ -138,7 +148,7 @@ void ft_frame_cues(fit_tracker_t *t, const vset_t *s, const fit_camera_t *c,
     q[FIT_CUE_LM_MIN] = n ? (float)mn : 0;
     float fz[3] = {0, 0, 1}, rz[3];
     quat_rotate(t->q, fz, rz);
-    q[FIT_CUE_YAW] = (float)(fabs(atan2(rz[0], rz[2])) * 180 / M_PI / 45);
+    q[FIT_CUE_YAW] = (float)(fabs(atan2(rz[0], rz[2])) * 180 / M_PI / YAW_UNIT_DEG);
     q[FIT_CUE_RECOVER] = t->o.cv_recover <= 0 || t->since_hold >= t->o.cv_recover
                              ? 1.0f
                              : (float)t->since_hold / (float)t->o.cv_recover;

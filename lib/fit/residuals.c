@@ -7,6 +7,16 @@
 
 #include "track_int.h"
 
+/* depth_plane: the normal from the depth this many colour pixels either way (~0.5 cm at
+ * 70 cm for 320x240), and no plane across a step of more than DEPTH_STEP_CM to a neighbour
+ * (silhouettes, occluder edges). */
+static const float NORMAL_SPAN_PX = 2.0f;
+static const float DEPTH_STEP_CM = 1.5f;
+/* The jaw landmarks (iBUG 0-16) follow the silhouette, less reliably than the inner ones. */
+static const float JAW_LM_WT = 0.3f;
+/* iBUG 48-67 are the mouth's. */
+enum { FIRST_MOUTH_LM = 48 };
+
 /* Depth samples on the lip vertices count this much more than elsewhere on the face: the lip
  * vector is the output that matters downstream (Sec. 5.3). */
 static const float MOUTH_WT = 4.0f;
@@ -83,7 +93,7 @@ int ft_landmark_inner(const fit_tracker_t *t, const fit_landmarks_t *lm, uint32_
 /* Whether landmark i lies on the mouth (iBUG 48-67; mesh points within 1 cm of the lips). */
 int ft_landmark_mouth(const fit_tracker_t *t, const fit_landmarks_t *lm, uint32_t i)
 {
-    return lm->point_set == 1 ? t->pt_mouth[i] : i >= 48;
+    return lm->point_set == 1 ? t->pt_mouth[i] : i >= FIRST_MOUTH_LM;
 }
 
 void ft_to_camera(const fit_tracker_t *t, vset_t *s)
@@ -102,14 +112,12 @@ int ft_depth_plane(const fit_depth_t *d, const fit_camera_t *c, float u, float v
     float dist, a, b, e, f;
     if (!fit_depth_at(d, c, u, v, 1, &dist))
         return 0;
-    /* Two pixels either way (colour pixels; ~0.5 cm at 70 cm for 320x240). */
-    const float h = 2.0f;
+    const float h = NORMAL_SPAN_PX;
     if (!fit_depth_at(d, c, u - h, v, 1, &a) || !fit_depth_at(d, c, u + h, v, 1, &b) ||
         !fit_depth_at(d, c, u, v - h, 1, &e) || !fit_depth_at(d, c, u, v + h, 1, &f))
         return 0;
-    /* Reject steps (silhouettes, occluder edges): neighbours within 1.5 cm. */
-    if (fabsf(a - dist) > 1.5f || fabsf(b - dist) > 1.5f || fabsf(e - dist) > 1.5f ||
-        fabsf(f - dist) > 1.5f)
+    if (fabsf(a - dist) > DEPTH_STEP_CM || fabsf(b - dist) > DEPTH_STEP_CM || fabsf(e - dist) > DEPTH_STEP_CM ||
+        fabsf(f - dist) > DEPTH_STEP_CM)
         return 0;
     float pa[3], pb[3], pe[3], pf[3], du[3], dv[3];
     fit_backproject(c, u, v, dist, p);
@@ -168,7 +176,7 @@ int ft_build(fit_tracker_t *t, const vset_t *s, const fit_camera_t *c,
     uint8_t use[N_JAW];
     fit_jaw_choose(c, s->X, s->X + 3 * N_LM, t->n_right, t->n_left, use);
     for (uint32_t i = 0; i < N_LM; i++) {
-        if (!(lm->confidence[i] > 0) || (t->mouth_occ && i >= 48))
+        if (!(lm->confidence[i] > 0) || (t->mouth_occ && i >= FIRST_MOUTH_LM))
             continue;
         uint32_t v = i;
         if (i < N_JAW && use[i])
@@ -179,7 +187,7 @@ int ft_build(fit_tracker_t *t, const vset_t *s, const fit_camera_t *c,
             continue;
         float uv[2];
         fit_project(c, X, uv);
-        float wt = (i < N_JAW ? 0.3f : !depth && i >= 48 ? t->o.lip_wt_2d : 1.0f) * lm->confidence[i];
+        float wt = (i < N_JAW ? JAW_LM_WT : !depth && i >= FIRST_MOUTH_LM ? t->o.lip_wt_2d : 1.0f) * lm->confidence[i];
         float gu[3] = {1, 0, X[0] / w}, gv[3] = {0, -1, -X[1] / w};
         if (push(t, v, gu, (uv[0] - lm->points[2 * i]) * w / c->fx, wt, 0) ||
             push(t, v, gv, (uv[1] - lm->points[2 * i + 1]) * w / c->fy, wt, 0))

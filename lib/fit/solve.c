@@ -8,6 +8,17 @@
 
 #include "track_int.h"
 
+/* Pivots at or below this: H is not positive definite. */
+static const double PD_EPS = 1e-12;
+/* Levenberg-Marquardt damping of the pose step, relative to each diagonal entry. */
+static const double POSE_DAMPING = 1e-3;
+/* Projected Gauss-Seidel of the expression step: at most this many sweeps, stopping when the
+ * weights change by less than EXP_TOL (sum of |change|) in one. */
+enum { EXP_SWEEPS = 30 };
+static const double EXP_TOL = 1e-5;
+/* Weight of the depth samples against the landmarks in the per-frame alternations. */
+static const float FRAME_DEPTH_WT = 0.5f;
+
 /* Solve the symmetric positive definite n x n system H x = b in place (Cholesky); returns 0,
  * or -1 when H is not positive definite (x untouched). H is destroyed. */
 int ft_chol_solve(double *H, double *b, int n)
@@ -16,7 +27,7 @@ int ft_chol_solve(double *H, double *b, int n)
         double d = H[j * n + j];
         for (int k = 0; k < j; k++)
             d -= H[j * n + k] * H[j * n + k];
-        if (!(d > 1e-12))
+        if (!(d > PD_EPS))
             return -1;
         d = sqrt(d);
         H[j * n + j] = d;
@@ -83,7 +94,7 @@ void ft_pose_step(fit_tracker_t *t, const vset_t *s)
     for (int i = 0; i < 6; i++) {
         for (int j = 0; j < i; j++)
             H[j * 6 + i] = H[i * 6 + j];
-        H[i * 6 + i] += 1e-3 * (1 + H[i * 6 + i]); /* Levenberg-Marquardt damping */
+        H[i * 6 + i] += POSE_DAMPING * (1 + H[i * 6 + i]);
     }
     if (ft_chol_solve(H, b, 6))
         return;
@@ -222,7 +233,7 @@ static int expression_step(fit_tracker_t *t, int first)
         w[i] = fmin(hi[i], fmax(lo[i], t->w_exp[i]));
     }
     int couple = t->o.close_le_jaw && t->jaw >= 0 && t->close >= 0;
-    for (int sweep = 0; sweep < 30; sweep++) {
+    for (int sweep = 0; sweep < EXP_SWEEPS; sweep++) {
         double change = 0;
         for (uint32_t i = 0; i < K; i++) {
             if (lo[i] == hi[i])
@@ -240,7 +251,7 @@ static int expression_step(fit_tracker_t *t, int first)
             change += fabs(nw - w[i]);
             w[i] = nw;
         }
-        if (change < 1e-5)
+        if (change < EXP_TOL)
             break;
     }
     for (uint32_t i = 0; i < K; i++)
@@ -255,11 +266,11 @@ int ft_fit_pose_expression(fit_tracker_t *t, vset_t *s, const fit_camera_t *c,
 {
     for (int it = 0; it < t->o.iterations; it++) {
         ft_to_camera(t, s);
-        if (ft_build(t, s, c, lm, depth, 0.5f))
+        if (ft_build(t, s, c, lm, depth, FRAME_DEPTH_WT))
             return FIT_ENOMEM;
         ft_pose_step(t, s);
         ft_to_camera(t, s);
-        if (ft_build(t, s, c, lm, depth, 0.5f))
+        if (ft_build(t, s, c, lm, depth, FRAME_DEPTH_WT))
             return FIT_ENOMEM;
         if (expression_step(t, first))
             return FIT_ENOMEM;

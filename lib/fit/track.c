@@ -38,6 +38,20 @@
 /* Map points whose reprojection error against the detector exceeds this are the outline
  * points it slides along the silhouette (schemas/facemodel-mediapipe.md): not fitted. */
 static const float OUTLINE_ERR_PX = 10.0f;
+/* Half the per-frame set's depth samples lie within this of the mouth's centre (its shape),
+ * the others anywhere on the face (pose). */
+static const float MOUTH_SAMPLE_CM = 5.0f;
+/* An expression that moves some lip vertex by more than this (cm per unit weight) is a mouth
+ * expression: held under an occluder, in the step cue. */
+static const float MOUTH_MOVE_CM = 0.05f;
+/* A face to fit has at least this many inner points seen: 8 of the 51 inner iBUG points, as
+ * large a share of the 457 inner mesh points. */
+enum { MIN_IBUG_SEEN = 8, MIN_MESH_SEEN = 72 };
+/* The running mean of the confident expressions (hold_mean): rate per confident frame, a time
+ * constant of 50 of them. */
+static const float MEAN_RATE = 0.02f;
+/* An RMS landmark residual beyond this many reject_cm is not tracking: re-initialise. */
+static const float LOST_RESIDUALS = 3;
 
 void fit_opts_default(fit_opts_t *o)
 {
@@ -155,7 +169,7 @@ static int make_sets(fit_tracker_t *t, char *err, size_t errsz)
     for (uint32_t i = 0; i < n_mouth; i++)
         for (int k = 0; k < 3; k++)
             mc[k] += neutral[3 * mouth[i] + k] / (float)n_mouth;
-    n += pick_vertices(neutral, NV, masks, bit, mc, 5.0f, MAX_DS, t->idxS + n);
+    n += pick_vertices(neutral, NV, masks, bit, mc, MOUTH_SAMPLE_CM, MAX_DS, t->idxS + n);
     n += pick_vertices(neutral, NV, masks, bit, NULL, 0, MAX_DS, t->idxS + n);
     t->nS = n;
     /* Identity set. */
@@ -232,7 +246,7 @@ fit_tracker_t *fit_tracker_new(const ml_model_t *m, const fit_opts_t *o, char *e
     const float *LB = ml_subset_basis(t->lip_neutral);
     for (uint32_t v = 0; v < 3 * n_mouth; v++)
         for (uint32_t j = 0; j < t->NE; j++)
-            if (fabsf(LB[(size_t)v * t->NE + j]) > 0.05f)
+            if (fabsf(LB[(size_t)v * t->NE + j]) > MOUTH_MOVE_CM)
                 t->exp_mouth[j] = 1;
     /* Left/right pairs by name (X_L, X_R) and the opposing pairs. */
     for (uint32_t j = 0; j < t->NE; j++) {
@@ -389,7 +403,7 @@ static int face_present(const fit_tracker_t *t, const fit_landmarks_t *lm)
     if (lm->score >= t->o.min_score && lm->n_points == n_lm)
         for (uint32_t i = 0; i < n_lm; i++)
             n_seen += ft_landmark_inner(t, lm, i) && lm->confidence[i] > 0;
-    return n_seen >= (lm->point_set == 1 ? 72 : 8);
+    return n_seen >= (lm->point_set == 1 ? MIN_MESH_SEEN : MIN_IBUG_SEEN);
 }
 
 /* Issue 14: too little of the mouth trustworthy (an occluder in front of it) -> its landmarks
@@ -469,11 +483,11 @@ static int finish_frame(fit_tracker_t *t, vset_t *s, const fit_camera_t *c,
     if (!t->mouth_occ && res->c_visual >= t->o.conf_cv) {
         memcpy(t->w_conf, t->w_exp, t->NE * sizeof *t->w_exp);
         for (uint32_t j = 0; j < t->NE; j++)
-            t->w_mean[j] += 0.02f * (t->w_exp[j] - t->w_mean[j]);
+            t->w_mean[j] += MEAN_RATE * (t->w_exp[j] - t->w_mean[j]);
     }
     t->mouth_occ = 0;
     /* A fit this far off is not tracking: start over from the landmarks next frame. */
-    if (res->fit_error > 3 * t->o.reject_cm)
+    if (res->fit_error > LOST_RESIDUALS * t->o.reject_cm)
         t->need_init = 1;
     return FIT_OK;
 }
