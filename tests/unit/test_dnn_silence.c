@@ -1,0 +1,243 @@
+/* lib/dnn/silence (dnn-pspp --silence-score) and lib/phone's class names. Expected values come
+ * from the signals' own definitions (a sine's power, its period), not from the code. */
+#include <math.h>
+#include <stdlib.h>
+
+#include "check.h"
+#include "dnn/silence.h"
+#include "phone/phone.h"
+#include "util/err.h"
+#include "util/rng.h"
+
+static dnn_sil_t *scorer(double bias, double w_post, double w_snr, double w_per, double rise,
+                         double hold)
+{
+    dnn_sil_config_t c = {bias, w_post, w_snr, w_per, rise, hold};
+    dnn_sil_t *s = NULL;
+    char err[256];
+    if (dnn_sil_new(&s, &c, err, sizeof err))
+        return NULL;
+    return s;
+}
+
+static void sine(float *x, size_t n, double amp, double hz)
+{
+    for (size_t i = 0; i < n; i++)
+        x[i] = (float)(amp * sin(2 * M_PI * hz * (double)i / 16000));
+}
+
+/* Window k is samples [160 k, 160 k + 400): 400 + 160 k samples complete k + 1 windows. */
+static void test_window_count(void)
+{
+    dnn_sil_t *s = scorer(0, 1, 0, 0, 0.02, 0);
+    CHECK(s);
+    float x[400 + 160 * 4] = {0};
+    CHECK(dnn_sil_push_audio(s, x, 399) == 0);
+    double score;
+    char err[256];
+    CHECK(dnn_sil_next(s, 0.5, &score, NULL, err, sizeof err) == AVF_EORDER);
+    CHECK(dnn_sil_push_audio(s, x + 399, 1 + 160 * 4 - 1) == 0);
+    for (int k = 0; k < 4; k++)
+        CHECK(dnn_sil_next(s, 0.5, &score, NULL, err, sizeof err) == 0);
+    CHECK(dnn_sil_next(s, 0.5, &score, NULL, err, sizeof err) == AVF_EORDER);
+    CHECK(strstr(err, "no audio for PLP window 4"));
+    CHECK(dnn_sil_push_audio(s, x, 1) == 0);
+    CHECK(dnn_sil_next(s, 0.5, &score, NULL, err, sizeof err) == 0);
+    dnn_sil_free(s);
+}
+
+/* Energy of a 200 Hz sine of amplitude 0.1 (5 whole periods per window: mean 0) is A^2 / 2,
+ * -23.01 dB; its periodicity (one period = 80 samples, inside 40..200) near 1; white noise's
+ * small. With only w_post = 1 the score is the posterior itself. */
+static void test_cues(void)
+{
+    dnn_sil_t *s = scorer(0, 1, 0, 0, 0.02, 0);
+    float x[400 + 160];
+    sine(x, 560, 0.1, 200);
+    CHECK(dnn_sil_push_audio(s, x, 560) == 0);
+    double score;
+    dnn_sil_cues_t c;
+    char err[256];
+    CHECK(dnn_sil_next(s, 0.3, &score, &c, err, sizeof err) == 0);
+    CHECK_NEAR(c.energy_db, 10 * log10(0.01 / 2), 0.05);
+    CHECK(c.periodicity > 0.95);
+    CHECK_NEAR(score, 0.3, 1e-9);
+    CHECK_NEAR(c.snr_db, 0, 1e-9); /* the first window sets the floor */
+    dnn_sil_free(s);
+
+    s = scorer(0, 1, 0, 0, 0.02, 0);
+    rng_t r;
+    rng_seed(&r, 5);
+    for (int i = 0; i < 560; i++)
+        x[i] = (float)(0.1 * (rng_uniform(&r) - 0.5));
+    dnn_sil_push_audio(s, x, 560);
+    CHECK(dnn_sil_next(s, 0.9, &score, &c, err, sizeof err) == 0);
+    CHECK(c.periodicity < 0.4);
+    CHECK_NEAR(score, 0.9, 1e-9);
+    dnn_sil_free(s);
+}
+
+/* The floor: 1 s of noise at -40 dB, then a tone 30 dB louder. The floor stays at the noise
+ * (rising rise_db per frame while the tone lasts), so the tone's snr is about 30 dB less the
+ * rise; the noise after the tone is back near 0 dB once the floor has fallen to it. */
+static void test_noise_floor(void)
+{
+    double rise = 0.05;
+    dnn_sil_t *s = scorer(0, 1, 0, 0, rise, 0);
+    size_t n = 16000 * 2;
+    float *x = malloc(sizeof(float) * n);
+    rng_t r;
+    rng_seed(&r, 9);
+    for (size_t i = 0; i < n; i++) /* uniform noise: power (0.02 sqrt 3)^2 / 3 = 4e-4: -34 dB */
+        x[i] = (float)(0.02 * sqrt(3.0) * (2 * rng_uniform(&r) - 1));
+    float tone[3200];
+    sine(tone, 3200, sqrt(2.0) * 0.02 * pow(10, 30 / 20.0), 200); /* 30 dB above */
+    for (int i = 0; i < 3200; i++)
+        x[16000 + i] += tone[i];
+    dnn_sil_push_audio(s, x, n);
+    double score, snr_tone = 0, snr_after = 1e9;
+    dnn_sil_cues_t c;
+    char err[256];
+    for (int k = 0; dnn_sil_next(s, 0.5, &score, &c, err, sizeof err) == 0; k++) {
+        if (k == 110) /* windows 100..117 lie inside the tone (samples 16000..19200) */
+            snr_tone = c.snr_db;
+        if (k == 150)
+            snr_after = c.snr_db;
+    }
+    CHECK(snr_tone > 30 - 10 * rise - 3 && snr_tone < 30 + 1);
+    CHECK(snr_after < 4);
+    free(x);
+    dnn_sil_free(s);
+}
+
+/* w_snr weighs snr / 10 (capped at 40 dB): for the tone above, z = w_snr * snr / 10 exactly. And
+ * the hold: a score rising from z0 to z1 moves to z1 + hold (z0 - z1) in one frame; falling, at
+ * once. */
+static void test_weights_and_hold(void)
+{
+    dnn_sil_t *s = scorer(0, 0, -1, 0, 0.02, 0.5);
+    float x[400 + 160 * 3];
+    sine(x, 400 + 160 * 3, 0.1, 200);
+    for (int i = 0; i < 400; i++)
+        x[i] *= 0.01f; /* window 0 quiet: 40 dB below */
+    dnn_sil_push_audio(s, x, 400 + 160 * 3);
+    double score[4];
+    dnn_sil_cues_t c[4];
+    char err[256];
+    for (int k = 0; k < 4; k++)
+        CHECK(dnn_sil_next(s, 0.5, &score[k], &c[k], err, sizeof err) == 0);
+    /* window 0: snr 0 -> z 0 -> 0.5 */
+    CHECK_NEAR(score[0], 0.5, 1e-9);
+    /* window 3 is all tone: z = -snr / 10 (falling: no hold) */
+    double z3 = -fmin(c[3].snr_db, 40) / 10;
+    CHECK_NEAR(score[3], 1 / (1 + exp(-z3)), 1e-9);
+    CHECK(c[3].snr_db > 20);
+    dnn_sil_free(s);
+
+    /* Rising (a pause begins), with the posterior alone: logit(0.1) then logit(0.9) twice. */
+    s = scorer(0, 1, 0, 0, 0.02, 0.5);
+    float q[400 + 160 * 2] = {0};
+    dnn_sil_push_audio(s, q, 400 + 160 * 2);
+    double a, b, d;
+    dnn_sil_next(s, 0.1, &a, NULL, err, sizeof err);
+    dnn_sil_next(s, 0.9, &b, NULL, err, sizeof err);
+    dnn_sil_next(s, 0.9, &d, NULL, err, sizeof err);
+    double l1 = log(0.1 / 0.9), l9 = -l1;
+    double zb = l9 + 0.5 * (l1 - l9), zd = l9 + 0.5 * (zb - l9);
+    CHECK_NEAR(a, 0.1, 1e-9);
+    CHECK_NEAR(b, 1 / (1 + exp(-zb)), 1e-9);
+    CHECK_NEAR(d, 1 / (1 + exp(-zd)), 1e-9);
+    dnn_sil_free(s);
+}
+
+/* Chunking does not change anything; reset starts a new stream. */
+static void test_chunking_and_reset(void)
+{
+    size_t n = 4000;
+    float *x = malloc(sizeof(float) * n);
+    rng_t r;
+    rng_seed(&r, 3);
+    for (size_t i = 0; i < n; i++)
+        x[i] = (float)(0.3 * sin(i * 0.07) * (rng_uniform(&r) + 0.2));
+    dnn_sil_t *a = scorer(-0.5, 0.7, -1.2, 0.8, 0.03, 0.6), *b = scorer(-0.5, 0.7, -1.2, 0.8, 0.03, 0.6);
+    dnn_sil_push_audio(a, x, n);
+    for (size_t i = 0; i < n; i += 7)
+        dnn_sil_push_audio(b, x + i, n - i < 7 ? n - i : 7);
+    char err[256];
+    double sa, sb;
+    int k = 0, same = 1;
+    while (dnn_sil_next(a, 0.2 + 0.001 * k, &sa, NULL, err, sizeof err) == 0) {
+        CHECK(dnn_sil_next(b, 0.2 + 0.001 * k, &sb, NULL, err, sizeof err) == 0);
+        same &= sa == sb;
+        k++;
+    }
+    CHECK(k == (int)((n - 400) / 160 + 1));
+    CHECK(same);
+    double first;
+    dnn_sil_reset(a);
+    dnn_sil_push_audio(a, x, 400);
+    CHECK(dnn_sil_next(a, 0.2, &first, NULL, err, sizeof err) == 0);
+    dnn_sil_t *c = scorer(-0.5, 0.7, -1.2, 0.8, 0.03, 0.6);
+    dnn_sil_push_audio(c, x, 400);
+    CHECK(dnn_sil_next(c, 0.2, &sb, NULL, err, sizeof err) == 0);
+    CHECK(first == sb);
+    free(x);
+    dnn_sil_free(a);
+    dnn_sil_free(b);
+    dnn_sil_free(c);
+}
+
+static void test_config_errors(void)
+{
+    dnn_sil_config_t c = dnn_sil_default_config();
+    dnn_sil_t *s;
+    char err[256];
+    c.hold = 1;
+    CHECK(dnn_sil_new(&s, &c, err, sizeof err) == AVF_EARG && !s);
+    CHECK(strstr(err, "hold 1"));
+    c = dnn_sil_default_config();
+    c.w_snr = NAN;
+    CHECK(dnn_sil_new(&s, &c, err, sizeof err) == AVF_EARG);
+    c = dnn_sil_default_config();
+    c.rise_db = -1;
+    CHECK(dnn_sil_new(&s, &c, err, sizeof err) == AVF_EARG);
+    c = dnn_sil_default_config();
+    CHECK(dnn_sil_new(&s, &c, err, sizeof err) == 0 && s);
+    dnn_sil_free(s);
+}
+
+/* Class names: every phone x state round-trips; bare phones; what is not a class. */
+static void test_class_names(void)
+{
+    char nm[32];
+    int id, st, all = 1;
+    for (int p = 0; p < PHONE_COUNT; p++)
+        for (int s = 0; s <= PHONE_STATES; s++) {
+            all &= phoneset_class_name(p, s, nm, sizeof nm) == 0;
+            all &= phoneset_parse_class(nm, &id, &st) == 0 && id == p && st == s;
+        }
+    CHECK(all);
+    CHECK(phoneset_class_name(0, 2, nm, sizeof nm) == 0 && !strcmp(nm, "sil_2"));
+    CHECK(phoneset_parse_class("zh_3", &id, &st) == 0 && id == phoneset_id("zh") && st == 3);
+    CHECK(phoneset_parse_class("sil", &id, &st) == 0 && id == PHONE_SIL && st == 0);
+    CHECK(phoneset_parse_class("aa_4", &id, &st) == -1);
+    CHECK(phoneset_parse_class("aa_0", &id, &st) == -1);
+    CHECK(phoneset_parse_class("qq_1", &id, &st) == -1);
+    CHECK(phoneset_parse_class("_1", &id, &st) == -1);
+    CHECK(phoneset_parse_class("", &id, &st) == -1);
+    CHECK(phoneset_parse_class("silence_1", &id, &st) == -1);
+    CHECK(phoneset_class_name(PHONE_COUNT, 1, nm, sizeof nm) == -1 && !nm[0]);
+    CHECK(phoneset_class_name(1, 4, nm, sizeof nm) == -1);
+}
+
+int main(void)
+{
+    RUN(test_window_count);
+    RUN(test_cues);
+    RUN(test_noise_floor);
+    RUN(test_weights_and_hold);
+    RUN(test_chunking_and_reset);
+    RUN(test_config_errors);
+    RUN(test_class_names);
+    CHECK_EXIT();
+}
