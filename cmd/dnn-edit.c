@@ -5,62 +5,49 @@
 #include <string.h>
 
 #include "common/cli.h"
+#include "common/opts.h"
 #include "dnn/dnn.h"
-
-static const char usage[] =
-    "dnn-edit: edit an acoustic model file after training: average it with a fine-tune of\n"
-    "it, shift the prior of its silence classes.\n"
-    "Usage: dnn-edit --model FILE [--mix FILE [--alpha X]] [--silence-bias B] -o FILE\n"
-    "  --model FILE        the model to start from (schemas/acoustic-model.md)\n"
-    "  --mix FILE          a fine-tune of it (dnn-train --init FILE: the same widths,\n"
-    "                      context, activation and input normalisation): every weight and\n"
-    "                      bias becomes (1 - X) model + X mix\n"
-    "  --alpha X           the weight of --mix (default 0.5; 0..1)\n"
-    "  --silence-bias B    add B to the output biases of the sil classes, applied after\n"
-    "                      --mix: the odds of the PSPP silence element are multiplied by\n"
-    "                      exp(B), the other classes keep their ratios (-10..10; default 0)\n"
-    "  -o, --output FILE   the model file to write; required\n"
-    "  -h, --help          this text\n"
-    "Writes nothing on stdout. Example (scripts/train-acoustic, round 6):\n"
-    "  dnn-edit --model data/acoustic.model --mix fine-tuned.model --alpha 0.5 \\\n"
-    "    --silence-bias 0.27 -o mixed.model\n";
 
 typedef struct {
     const char *model, *mix, *output;
     double alpha, bias;
-    int have_alpha;
 } options;
+
+#define OPT(...) CLI_OPT(options, __VA_ARGS__)
+static const cli_opt_t opt_table[] = {
+    OPT("--model", "FILE", CLI_STR, model, 0, 0,
+        "the model to start from (schemas/acoustic-model.md)"),
+    OPT("--mix", "FILE", CLI_STR, mix, 0, 0,
+        "a fine-tune of it (dnn-train --init FILE: the same widths,\n"
+        "context, activation and input normalisation): every weight and\n"
+        "bias becomes (1 - X) model + X mix"),
+    OPT("--alpha", "X", CLI_DOUBLE, alpha, 0, 1, "the weight of --mix (default 0.5; 0..1)"),
+    OPT("--silence-bias", "B", CLI_DOUBLE, bias, -10, 10,
+        "add B to the output biases of the sil classes, applied after\n"
+        "--mix: the odds of the PSPP silence element are multiplied by\n"
+        "exp(B), the other classes keep their ratios (-10..10; default 0)"),
+    OPT("-o, --output", "FILE", CLI_STR, output, 0, 0, "the model file to write; required"),
+};
+static const cli_cmd_t cmdline = {
+    "dnn-edit: edit an acoustic model file after training: average it with a fine-tune of\n"
+    "it, shift the prior of its silence classes.\n"
+    "Usage: dnn-edit --model FILE [--mix FILE [--alpha X]] [--silence-bias B] -o FILE\n",
+    opt_table, CLI_NOPTS(opt_table), 22,
+    "Writes nothing on stdout. Example (scripts/train-acoustic, round 6):\n"
+    "  dnn-edit --model data/acoustic.model --mix fine-tuned.model --alpha 0.5 \\\n"
+    "    --silence-bias 0.27 -o mixed.model\n"};
 
 static options parse_cmdline(int argc, char **argv)
 {
     options o = {.alpha = 0.5};
-    for (int i = 1; i < argc; i++) {
-        const char *a = argv[i];
-        if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
-            fputs(usage, stdout);
-            exit(EXIT_OK);
-        } else if (!strcmp(a, "--model") && i + 1 < argc) {
-            o.model = argv[++i];
-        } else if (!strcmp(a, "--mix") && i + 1 < argc) {
-            o.mix = argv[++i];
-        } else if ((!strcmp(a, "-o") || !strcmp(a, "--output")) && i + 1 < argc) {
-            o.output = argv[++i];
-        } else if (!strcmp(a, "--alpha") && i + 1 < argc) {
-            o.alpha = cli_parse_double(a, argv[++i], 0, 1);
-            o.have_alpha = 1;
-        } else if (!strcmp(a, "--silence-bias") && i + 1 < argc) {
-            o.bias = cli_parse_double(a, argv[++i], -10, 10);
-        } else if (a[0] == '-') {
-            cli_bad_option(a, "--model --mix --alpha --silence-bias -o --output");
-        } else {
-            cli_usage_error("unexpected argument '%s' (give the model with --model)", a);
-        }
-    }
+    int pos[1];
+    if (cli_opts_parse(&cmdline, argc, argv, &o, pos, 1))
+        cli_usage_error("unexpected argument '%s' (give the model with --model)", argv[pos[0]]);
     if (!o.output)
         cli_usage_error("no output file: give -o MODEL");
     if (!o.model)
         cli_usage_error("no model: give --model FILE");
-    if (o.have_alpha && !o.mix)
+    if (cli_opts_given(&cmdline, "--alpha") && !o.mix)
         cli_usage_error("--alpha weighs the --mix model: give --mix FILE too");
     return o;
 }
