@@ -5,25 +5,43 @@
 #include <string.h>
 
 #include "common/cli.h"
+#include "common/opts.h"
 #include "frame_schema.h"
 #include "plp/plp.h"
 
-static const char usage[] =
+typedef struct {
+    int norm_window; /* 0: --no-norm */
+    int warmup_frames;
+    double c0_floor;
+    int keep_audio, no_norm;
+} options;
+
+#define STR_(x) #x
+#define STR(x) STR_(x)
+#define OPT(...) CLI_OPT(options, __VA_ARGS__)
+static const cli_opt_t opt_table[] = {
+    OPT("--window-frames", "N", CLI_INT, norm_window, 1, PLP_MAX_NORM_WINDOW,
+        "rolling mean-variance normalisation over the current frame and the\n"
+        "N-1 before it (default 300 = 3 s; 1..100000)"),
+    OPT("--warmup-frames", "N", CLI_INT, warmup_frames, 0, PLP_MAX_NORM_WINDOW,
+        "warm start of the normalisation: at a stream's start a prior (typical\n"
+        "speech statistics, lib/plp/plp.h) worth N frames is pooled with the\n"
+        "frames so far, fading out as the window fills (default 100; 0 = none)"),
+    OPT("--c0-floor", "D", CLI_DOUBLE, c0_floor, 0, PLP_MAX_C0_FLOOR,
+        "warm start: c0's prior mean is at least the lowest c0 of the stream\n"
+        "so far + D (lib/plp/plp.h), so that a stream starting with the room\n"
+        "alone normalises it as quieter than speech (default " STR(PLP_DEFAULT_C0_FLOOR)
+        "; 0 = off,\nthe frames' own mean; 0..20)"),
+    OPT("--no-norm", NULL, CLI_FLAG, no_norm, 0, 0,
+        "write the raw cepstra (PLP field normalised = 0)"),
+    OPT("--keep-audio", NULL, CLI_FLAG, keep_audio, 0, 0,
+        "pass AUDIO frames on too, each before the PLP frames it completes\n"
+        "(for dnn-pspp --silence-score, which reads both)"),
+};
+static const cli_cmd_t cmdline = {
     "plp-extract: turn AUDIO frames into 13 PLP cepstra c0..c12 per 10 ms (Hermansky 1990).\n"
-    "Usage: plp-extract [options]\n"
-    "  --window-frames N  rolling mean-variance normalisation over the current frame and the\n"
-    "                     N-1 before it (default 300 = 3 s; 1..100000)\n"
-    "  --warmup-frames N  warm start of the normalisation: at a stream's start a prior (typical\n"
-    "                     speech statistics, lib/plp/plp.h) worth N frames is pooled with the\n"
-    "                     frames so far, fading out as the window fills (default 100; 0 = none)\n"
-    "  --c0-floor D       warm start: c0's prior mean is at least the lowest c0 of the stream\n"
-    "                     so far + D (lib/plp/plp.h), so that a stream starting with the room\n"
-    "                     alone normalises it as quieter than speech (default %g; 0 = off,\n"
-    "                     the frames' own mean; 0..20)\n"
-    "  --no-norm          write the raw cepstra (PLP field normalised = 0)\n"
-    "  --keep-audio       pass AUDIO frames on too, each before the PLP frames it completes\n"
-    "                     (for dnn-pspp --silence-score, which reads both)\n"
-    "  -h, --help         this text\n"
+    "Usage: plp-extract [options]\n",
+    opt_table, CLI_NOPTS(opt_table), 21,
     "Reads frames on stdin, writes frames on stdout. AUDIO must be 16 kHz mono (wav2frames\n"
     "makes it); any chunk size, the output does not depend on it. Each 25 ms window, every\n"
     "10 ms: pre-emphasis 0.97, Hamming, 512-point power spectrum, 21 Bark critical bands,\n"
@@ -34,49 +52,20 @@ static const char usage[] =
     "right after that AUDIO frame; output is flushed after every input frame.\n"
     "AUDIO frames are consumed (unless --keep-audio); every other frame passes through\n"
     "unchanged, in order. END passes after the last PLP frame (a trailing part-window is\n"
-    "dropped) and starts a new stream.\n";
-
-typedef struct {
-    int norm_window; /* 0: --no-norm */
-    int warmup_frames;
-    double c0_floor;
-    int keep_audio;
-} options;
+    "dropped) and starts a new stream.\n"};
 
 static options parse_cmdline(int argc, char **argv)
 {
-    options o = {PLP_DEFAULT_NORM_WINDOW, PLP_DEFAULT_WARMUP, PLP_DEFAULT_C0_FLOOR, 0};
-    int no_norm = 0;
-    for (int i = 1; i < argc; i++) {
-        const char *a = argv[i];
-        if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
-            printf(usage, PLP_DEFAULT_C0_FLOOR);
-            exit(EXIT_OK);
-        } else if (!strcmp(a, "--window-frames")) {
-            if (i + 1 >= argc)
-                cli_usage_error("--window-frames needs a value");
-            o.norm_window =
-                (int)cli_parse_long("--window-frames", argv[++i], 1, PLP_MAX_NORM_WINDOW);
-        } else if (!strcmp(a, "--warmup-frames")) {
-            if (i + 1 >= argc)
-                cli_usage_error("--warmup-frames needs a value");
-            o.warmup_frames =
-                (int)cli_parse_long("--warmup-frames", argv[++i], 0, PLP_MAX_NORM_WINDOW);
-        } else if (!strcmp(a, "--c0-floor")) {
-            if (i + 1 >= argc)
-                cli_usage_error("--c0-floor needs a value");
-            o.c0_floor = cli_parse_double("--c0-floor", argv[++i], 0, PLP_MAX_C0_FLOOR);
-        } else if (!strcmp(a, "--no-norm")) {
-            no_norm = 1;
-        } else if (!strcmp(a, "--keep-audio")) {
-            o.keep_audio = 1;
-        } else if (a[0] == '-') {
-            cli_usage_error("unknown option '%s'", a);
-        } else {
-            cli_usage_error("unexpected argument '%s' (plp-extract reads frames on stdin)", a);
-        }
-    }
-    if (no_norm)
+    options o = {PLP_DEFAULT_NORM_WINDOW, PLP_DEFAULT_WARMUP, PLP_DEFAULT_C0_FLOOR, 0, 0};
+    /* This program's own wording for a value option given last (its tests and users know it). */
+    const char *last = argc > 1 ? argv[argc - 1] : "";
+    for (size_t k = 0; k < CLI_NOPTS(opt_table); k++)
+        if (opt_table[k].arg && !strcmp(last, opt_table[k].name))
+            cli_usage_error("%s needs a value", last);
+    int pos[1];
+    if (cli_opts_parse(&cmdline, argc, argv, &o, pos, 1))
+        cli_usage_error("unexpected argument '%s' (plp-extract reads frames on stdin)", argv[pos[0]]);
+    if (o.no_norm)
         o.norm_window = 0;
     return o;
 }

@@ -1,0 +1,98 @@
+# dnn-pspp --silence-score (lib/dnn/silence.h, issue 16) and plp-extract --keep-audio: the score
+# replaces only the silence element, needs the AUDIO frames and consumes them, follows the
+# audio's energy above its noise floor, is causal (a later part of the stream changes nothing
+# before it), and rejects bad options and streams without audio with one line.
+. "$(dirname "$0")/lib.sh"
+P="$BIN/dnn-pspp"
+M="$AVFACE_ROOT/data/acoustic.model"
+[ -f "$M" ] || { skip silence_score "no $M"; exit 0; }
+
+# 3 s: faint noise (-60 dBFS), 1 s of a loud 140 Hz sawtooth vowel-like tone, faint noise.
+sox -R -n -r 16000 -c 1 "$T/n.wav" synth 1 whitenoise vol 0.001
+sox -R -n -r 16000 -c 1 "$T/t.wav" synth 1 sawtooth 140 vol 0.5 lowpass 3000
+sox -m "$T/t.wav" "$T/n.wav" "$T/v.wav"
+sox "$T/n.wav" "$T/v.wav" "$T/n.wav" "$T/a.wav"
+"$BIN/wav2frames" "$T/a.wav" >"$T/a.audio"
+"$BIN/plp-extract" <"$T/a.audio" >"$T/plp"
+"$BIN/plp-extract" --keep-audio <"$T/a.audio" >"$T/plpa"
+"$BIN/framecat" --count "$T/a.audio" >"$T/cnt0"
+"$BIN/framecat" --count "$T/plpa" >"$T/cnta"
+check keep_audio_passes_audio bash -c "grep -q '^AUDIO [1-9]' '$T/cnt0' && [ \"\$(grep '^AUDIO' '$T/cnta')\" = \"\$(grep '^AUDIO' '$T/cnt0')\" ]"
+check keep_audio_plp bash -c "grep -qx 'PLP 298' '$T/cnta'"
+check keep_audio_same_plp cmp <("$BIN/framecat" --json "$T/plp" | grep '"PLP"' | sed 's/"seq":[0-9]*,//') \
+    <("$BIN/framecat" --json "$T/plpa" | grep '"PLP"' | sed 's/"seq":[0-9]*,//')
+# Each AUDIO frame comes before the PLP frames it completes.
+check keep_audio_order bash -c "'$BIN/framecat' --json '$T/plpa' | python3 -c '
+import json, sys
+got = 0; n = 0; ok = True
+for l in sys.stdin:
+    d = json.loads(l)
+    if d[\"type\"] == \"AUDIO\": got += len(d[\"samples\"])
+    elif d[\"type\"] == \"PLP\": n += 1; ok &= got >= (d[\"t_us\"] + 12500) * 16 // 1000
+sys.exit(0 if ok and n == 298 else 1)'"
+
+# Plain run vs scored run: the same posteriors, AUDIO consumed, one PSPP per PLP.
+"$P" --model "$M" <"$T/plp" >"$T/plain" 2>"$T/err"
+"$P" --model "$M" --silence-score --silence-weights 0,0,-1,0,0.02,0 --silence-trace "$T/trace" \
+    <"$T/plpa" >"$T/scored" 2>"$T/err2"
+check scored_exit_clean test ! -s "$T/err2"
+"$BIN/framecat" --count "$T/scored" >"$T/cnts"
+check scored_audio_consumed bash -c "! grep -q '^AUDIO' '$T/cnts'"
+check scored_one_pspp_per_plp bash -c "[ \"\$(grep '^PSPP' '$T/cnts' | cut -d' ' -f2)\" = \"\$(grep '^PLP' '$T/cnta' | cut -d' ' -f2)\" ]"
+check trace_line_per_pspp bash -c "[ \$(wc -l <'$T/trace') -eq \$(grep '^PSPP' '$T/cnts' | cut -d' ' -f2) ] && awk 'NF != 7 { exit 1 }' '$T/trace'"
+"$BIN/framecat" --json "$T/plain" | grep '"PSPP"' >"$T/plain.json"
+"$BIN/framecat" --json "$T/scored" | grep '"PSPP"' >"$T/scored.json"
+# With w_snr = -1 alone the score is sigmoid(-snr/10): 0.5 in the noise before the tone (the
+# floor), under 0.1 inside the tone (~50 dB above), the posteriors untouched.
+check score_follows_energy python3 - "$T/plain.json" "$T/scored.json" <<'PY'
+import json, sys
+a = [json.loads(l) for l in open(sys.argv[1])]
+b = [json.loads(l) for l in open(sys.argv[2])]
+assert len(a) == len(b) and len(a) > 290, len(a)
+assert all(x['t_us'] == y['t_us'] and x['posteriors'] == y['posteriors'] for x, y in zip(a, b))
+noise = [y['silence'] for y in b if 200000 < y['t_us'] < 900000]
+tone = [y['silence'] for y in b if 1100000 < y['t_us'] < 1900000]
+assert min(noise) > 0.35 and max(tone) < 0.1, (min(noise), max(tone))
+PY
+# Default weights: the faint noise is silence, the tone speech.
+"$P" --model "$M" --silence-score <"$T/plpa" | "$BIN/framecat" --json | grep '"PSPP"' >"$T/def.json"
+check default_score_decides python3 - "$T/def.json" <<'PY'
+import json, sys
+b = [json.loads(l) for l in open(sys.argv[1])]
+noise = [y['silence'] >= 0.4 for y in b if 200000 < y['t_us'] < 900000 or 2200000 < y['t_us'] < 2900000]
+tone = [y['silence'] < 0.4 for y in b if 1100000 < y['t_us'] < 1900000]
+assert sum(noise) / len(noise) > 0.95 and sum(tone) / len(tone) > 0.95, (sum(noise), len(noise), sum(tone), len(tone))
+PY
+# Causal: cutting the stream after 1.5 s changes none of the scores before the cut.
+PYTHONPATH="$AVFACE_ROOT/tests" python3 - "$T/plpa" "$T/cut" <<'PY'
+import struct, sys
+from frames import frame, end
+d = open(sys.argv[1], 'rb').read(); out = bytearray(); off = 0; n = 0
+while off + 32 <= len(d):
+    ln = struct.unpack_from('<I', d, off + 8)[0]; t = struct.unpack_from('<q', d, off + 24)[0]
+    if t < 1500000: out += d[off:off + 32 + ln]; n += 1
+    off += 32 + ln
+open(sys.argv[2], 'wb').write(out + frame('END', n, 1500000, end(n)))
+PY
+"$P" --model "$M" --silence-score <"$T/cut" 2>/dev/null | "$BIN/framecat" --json 2>/dev/null | grep '"PSPP"' >"$T/cut.json"
+check causal bash -c "n=\$(wc -l <'$T/cut.json'); [ \$n -gt 100 ] && head -n \$n '$T/def.json' | cmp -s - '$T/cut.json'"
+# Two-sided model: its lookahead, the same one score per frame.
+M2="$AVFACE_ROOT/data/acoustic-two-sided.model"
+if [ -f "$M2" ]; then
+    "$P" --model "$M2" --silence-score <"$T/plpa" | "$BIN/framecat" --count >"$T/cnt2"
+    check two_sided_one_pspp_per_plp bash -c "[ \"\$(grep '^PSPP' '$T/cnt2' | cut -d' ' -f2)\" = \"\$(grep '^PLP' '$T/cnta' | cut -d' ' -f2)\" ]"
+fi
+
+# Errors.
+expect_error no_audio 1 "PLP frame at t_us=12500: no audio for PLP window 0 .*plp-extract --keep-audio" -- \
+    "$P" --model "$M" --silence-score --silence-trace "$T/t2" <"$T/plp"
+expect_error weights_count 2 "--silence-weights wants six numbers .*got '1,2'" -- \
+    "$P" --model "$M" --silence-score --silence-weights 1,2
+expect_error weights_hold 2 "--silence-weights: silence hold 1 is outside 0..0.999" -- \
+    "$P" --model "$M" --silence-score --silence-weights 0,1,0,0,0.02,1
+expect_error weights_nan 2 "silence score weights must be finite" -- \
+    "$P" --model "$M" --silence-score --silence-weights nan,1,0,0,0.02,0
+expect_error trace_alone 2 "--silence-weights and --silence-trace go with --silence-score" -- \
+    "$P" --model "$M" --silence-trace "$T/t3"
+expect_error trace_unwritable 1 "cannot write --silence-trace '/nonexistent/t'" -- \
+    "$P" --model "$M" --silence-score --silence-trace /nonexistent/t
