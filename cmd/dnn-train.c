@@ -11,50 +11,13 @@
 #include <unistd.h>
 
 #include "common/cli.h"
+#include "common/opts.h"
 #include "dnn/dnn.h"
 #include "frame_schema.h"
 #include "phone/phone.h"
 #include "util/rng.h"
 
 void openblas_set_num_threads(int n);
-
-static const char usage[] =
-    "dnn-train: train the DNN acoustic model (PLP context -> phone-state posteriors, paper\n"
-    "Sec. 4.1) from labelled PLP streams. An offline program: it reads all its input first.\n"
-    "Usage: dnn-train [options] -o MODEL [FILE...]\n"
-    "  -o, --output FILE    model file to write (schemas/acoustic-model.md); required\n"
-    "  --hidden LIST        hidden layer widths, comma separated (default 384,384,384)\n"
-    "  --activation A       relu (default) or sigmoid\n"
-    "  --context C          causal: current + 10 previous frames, no lookahead (default; 143\n"
-    "                       inputs); two-sided: +-5 frames (the comparison model, 5 frames\n"
-    "                       = 50 ms lookahead)\n"
-    "  --epochs N           most data sweeps (default 12; 1..1000)\n"
-    "  --epoch-frames N     frames per sweep, a fresh random subset each time (default all)\n"
-    "  --lr X               initial learning rate (default 0.02), halved whenever the\n"
-    "                       validation accuracy does not improve\n"
-    "  --lr-decay X         multiply the learning rate by X after every sweep (default 1)\n"
-    "  --momentum X         (default 0.9)\n"
-    "  --l2 X               weight decay (default 1e-5)\n"
-    "  --batch N            minibatch frames (default 256)\n"
-    "  --val-frac X         fraction of utterances held out for validation (default 0.05)\n"
-    "  --patience N         stop after N sweeps without a better validation accuracy (default 3)\n"
-    "  --seed N             initial weights, validation split and shuffling (default 1)\n"
-    "  --checkpoint FILE    after every sweep write FILE (current weights), FILE.best and\n"
-    "                       FILE.state (momentum, learning rate, sweep)\n"
-    "  --resume             continue from --checkpoint FILE (same options)\n"
-    "  --init MODEL         start from MODEL's weights and input normalisation instead of\n"
-    "                       random ones (fine-tuning, a further align -> retrain round); it\n"
-    "                       must have the options' --hidden, --context and --activation\n"
-    "  -h, --help           this text\n"
-    "Input: frame files given as arguments, or stdin. Each END frame or file ends an\n"
-    "utterance, and so does the middle of a sil span of 250 ms or more. A PLP frame's class\n"
-    "is the phone of the LABEL span holding its t_us and the state given by the LABEL\n"
-    "(1..3), or for a whole-phone LABEL (state 0) the third of the span it falls in; PLP\n"
-    "frames outside every span are context only. Classes: the 40 phones of\n"
-    "schemas/phones.md x 3 states, named PHONE_STATE (sil_1 .. zh_3). Validation holds out\n"
-    "whole utterances; the best sweep by validation frame accuracy is written. Deterministic\n"
-    "for a seed (OpenBLAS runs on one thread). Progress on stderr: a bar with frames/s and\n"
-    "ETA on a terminal, one line per sweep otherwise.\n";
 
 typedef struct {
     const char *output;
@@ -74,8 +37,10 @@ typedef struct {
     int n_files;
 } options;
 
-static void parse_hidden(options *o, const char *v)
+static void parse_hidden(void *opts, const char *opt, const char *v)
 {
+    options *o = opts;
+    (void)opt;
     o->n_hidden = 0;
     const char *p = v;
     while (*p) {
@@ -93,6 +58,80 @@ static void parse_hidden(options *o, const char *v)
         cli_usage_error("--hidden needs at least one width");
 }
 
+static void parse_activation(void *opts, const char *opt, const char *v)
+{
+    (void)opt;
+    if (!strcmp(v, "relu"))
+        ((options *)opts)->activation = DNN_RELU;
+    else if (!strcmp(v, "sigmoid"))
+        ((options *)opts)->activation = DNN_SIGMOID;
+    else
+        cli_usage_error("--activation wants relu or sigmoid, got '%s'", v);
+}
+
+static void parse_context(void *opts, const char *opt, const char *v)
+{
+    (void)opt;
+    if (!strcmp(v, "causal"))
+        ((options *)opts)->two_sided = 0;
+    else if (!strcmp(v, "two-sided"))
+        ((options *)opts)->two_sided = 1;
+    else
+        cli_usage_error("--context wants causal or two-sided, got '%s'", v);
+}
+
+#define OPT(...) CLI_OPT(options, __VA_ARGS__)
+static const cli_opt_t opt_table[] = {
+    OPT("-o, --output", "FILE", CLI_STR, output, 0, 0,
+        "model file to write (schemas/acoustic-model.md); required"),
+    CLI_OPT_CALL("--hidden", "LIST", parse_hidden,
+                 "hidden layer widths, comma separated (default 384,384,384)"),
+    CLI_OPT_CALL("--activation", "A", parse_activation, "relu (default) or sigmoid"),
+    CLI_OPT_CALL("--context", "C", parse_context,
+                 "causal: current + 10 previous frames, no lookahead (default; 143\n"
+                 "inputs); two-sided: +-5 frames (the comparison model, 5 frames\n"
+                 "= 50 ms lookahead)"),
+    OPT("--epochs", "N", CLI_INT, epochs, 1, 1000, "most data sweeps (default 12; 1..1000)"),
+    OPT("--epoch-frames", "N", CLI_LONG, epoch_frames, 1, 1099511627776.0,
+        "frames per sweep, a fresh random subset each time (default all)"),
+    OPT("--lr", "X", CLI_DOUBLE, lr, 1e-7, 10,
+        "initial learning rate (default 0.02), halved whenever the\n"
+        "validation accuracy does not improve"),
+    OPT("--lr-decay", "X", CLI_DOUBLE, lr_decay, 0.01, 1,
+        "multiply the learning rate by X after every sweep (default 1)"),
+    OPT("--momentum", "X", CLI_DOUBLE, momentum, 0, 0.999, "(default 0.9)"),
+    OPT("--l2", "X", CLI_DOUBLE, l2, 0, 1, "weight decay (default 1e-5)"),
+    OPT("--batch", "N", CLI_INT, batch, 1, 8192, "minibatch frames (default 256)"),
+    OPT("--val-frac", "X", CLI_DOUBLE, val_frac, 0, 0.5,
+        "fraction of utterances held out for validation (default 0.05)"),
+    OPT("--patience", "N", CLI_INT, patience, 1, 1000,
+        "stop after N sweeps without a better validation accuracy (default 3)"),
+    OPT("--seed", "N", CLI_LONG, seed, 0, 4611686018427387904.0,
+        "initial weights, validation split and shuffling (default 1)"),
+    OPT("--checkpoint", "FILE", CLI_STR, checkpoint, 0, 0,
+        "after every sweep write FILE (current weights), FILE.best and\n"
+        "FILE.state (momentum, learning rate, sweep)"),
+    OPT("--resume", NULL, CLI_FLAG, resume, 0, 0, "continue from --checkpoint FILE (same options)"),
+    OPT("--init", "MODEL", CLI_STR, init, 0, 0,
+        "start from MODEL's weights and input normalisation instead of\n"
+        "random ones (fine-tuning, a further align -> retrain round); it\n"
+        "must have the options' --hidden, --context and --activation"),
+};
+static const cli_cmd_t cmdline = {
+    "dnn-train: train the DNN acoustic model (PLP context -> phone-state posteriors, paper\n"
+    "Sec. 4.1) from labelled PLP streams. An offline program: it reads all its input first.\n"
+    "Usage: dnn-train [options] -o MODEL [FILE...]\n",
+    opt_table, CLI_NOPTS(opt_table), 23,
+    "Input: frame files given as arguments, or stdin. Each END frame or file ends an\n"
+    "utterance, and so does the middle of a sil span of 250 ms or more. A PLP frame's class\n"
+    "is the phone of the LABEL span holding its t_us and the state given by the LABEL\n"
+    "(1..3), or for a whole-phone LABEL (state 0) the third of the span it falls in; PLP\n"
+    "frames outside every span are context only. Classes: the 40 phones of\n"
+    "schemas/phones.md x 3 states, named PHONE_STATE (sil_1 .. zh_3). Validation holds out\n"
+    "whole utterances; the best sweep by validation frame accuracy is written. Deterministic\n"
+    "for a seed (OpenBLAS runs on one thread). Progress on stderr: a bar with frames/s and\n"
+    "ETA on a terminal, one line per sweep otherwise.\n"};
+
 static options parse_cmdline(int argc, char **argv)
 {
     options o = {0};
@@ -107,72 +146,14 @@ static options parse_cmdline(int argc, char **argv)
     o.batch = 256;
     o.patience = 3;
     o.seed = 1;
+    int *pos = calloc((size_t)argc, sizeof *pos);
     o.files = calloc((size_t)argc, sizeof *o.files);
-    const char *value_opts = "-o --output --hidden --activation --context --epochs "
-                             "--epoch-frames --lr --lr-decay --momentum --l2 --batch --val-frac "
-                             "--patience --seed --checkpoint --init";
-    for (int i = 1; i < argc; i++) {
-        const char *a = argv[i];
-        if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
-            fputs(usage, stdout);
-            exit(EXIT_OK);
-        }
-        if (!strcmp(a, "--resume")) {
-            o.resume = 1;
-            continue;
-        }
-        if (a[0] != '-' || !strcmp(a, "-")) {
-            o.files[o.n_files++] = argv[i];
-            continue;
-        }
-        if (strstr(value_opts, a) == NULL || i + 1 >= argc || a[1] == 0)
-            cli_bad_option(a, value_opts);
-        const char *v = argv[++i];
-        if (!strcmp(a, "-o") || !strcmp(a, "--output"))
-            o.output = v;
-        else if (!strcmp(a, "--hidden"))
-            parse_hidden(&o, v);
-        else if (!strcmp(a, "--activation")) {
-            if (!strcmp(v, "relu"))
-                o.activation = DNN_RELU;
-            else if (!strcmp(v, "sigmoid"))
-                o.activation = DNN_SIGMOID;
-            else
-                cli_usage_error("--activation wants relu or sigmoid, got '%s'", v);
-        } else if (!strcmp(a, "--context")) {
-            if (!strcmp(v, "causal"))
-                o.two_sided = 0;
-            else if (!strcmp(v, "two-sided"))
-                o.two_sided = 1;
-            else
-                cli_usage_error("--context wants causal or two-sided, got '%s'", v);
-        } else if (!strcmp(a, "--epochs"))
-            o.epochs = (int)cli_parse_long(a, v, 1, 1000);
-        else if (!strcmp(a, "--epoch-frames"))
-            o.epoch_frames = cli_parse_long(a, v, 1, 1L << 40);
-        else if (!strcmp(a, "--lr"))
-            o.lr = cli_parse_double(a, v, 1e-7, 10);
-        else if (!strcmp(a, "--lr-decay"))
-            o.lr_decay = cli_parse_double(a, v, 0.01, 1);
-        else if (!strcmp(a, "--momentum"))
-            o.momentum = cli_parse_double(a, v, 0, 0.999);
-        else if (!strcmp(a, "--l2"))
-            o.l2 = cli_parse_double(a, v, 0, 1);
-        else if (!strcmp(a, "--batch"))
-            o.batch = (int)cli_parse_long(a, v, 1, 8192);
-        else if (!strcmp(a, "--val-frac"))
-            o.val_frac = cli_parse_double(a, v, 0, 0.5);
-        else if (!strcmp(a, "--patience"))
-            o.patience = (int)cli_parse_long(a, v, 1, 1000);
-        else if (!strcmp(a, "--seed"))
-            o.seed = cli_parse_long(a, v, 0, 1L << 62);
-        else if (!strcmp(a, "--checkpoint"))
-            o.checkpoint = v;
-        else if (!strcmp(a, "--init"))
-            o.init = v;
-        else
-            cli_bad_option(a, value_opts);
-    }
+    if (!pos || !o.files)
+        cli_die(EXIT_RUNTIME, "out of memory");
+    o.n_files = cli_opts_parse(&cmdline, argc, argv, &o, pos, argc);
+    for (int k = 0; k < o.n_files; k++)
+        o.files[k] = argv[pos[k]];
+    free(pos);
     if (!o.output)
         cli_usage_error("no output file: give -o MODEL");
     /* Both contexts stack 11 frames of 13 coefficients; checked before anything allocates. */
