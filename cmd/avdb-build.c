@@ -562,130 +562,223 @@ static size_t pick_neutral(const float *pos, const uint8_t *valid, uint32_t F, u
 static frame_pspp_t g_pspp;
 frame_reader_t *g_reader; /* file scope: reachable on an error exit (LeakSanitizer) */
 
-static int do_session(const options *o)
+/* One session's state, stage by stage: inputs (session_open), marker tracks (session_tracks),
+ * the reconstruction set up on the neutral frame (session_align), the frames paired with the
+ * PSPP stream (session_read), then the builder (session_sentences, session_notes). */
+typedef struct {
+    const char *model_path;
+    ml_model_t *m;
+    c3d_t c;
+    double to_cm;
+    uint32_t *vertex_of, M, F;
+    mesh_t scan;
+    range_t *ranges;
+    size_t n_ranges;
+    /* the mapped markers' tracks (cm) and their checks */
+    float *pos;
+    uint8_t *valid, *frame_ok;
+    uint32_t *vert;
+    const char **labels;
+    tracks_opts_t to;
+    tracks_stats_t ts;
+    /* the reconstruction */
+    mocap_opts_t mo;
+    mocap_t *mc;
+    size_t nf;
+    float neutral_score;
+    uint32_t n_exp, dim_v, dim_a;
+    float *w, *v;
+    /* the frames paired with the PSPP stream */
+    frames_t FR;
+    size_t n_pspp, skip_before, skip_after, skip_markers, skip_fit, skipped;
+    double fit_s, rms_sum, elapsed, cpu_elapsed;
+    /* sentences */
+    size_t dropped, n_sent;
+} session_t;
+
+/* Every input opened and checked before the first frame is read. */
+static void session_open(const options *o, session_t *S)
 {
     char err[PATH_MAX + 512], path[PATH_MAX];
     struct stat st;
     if (stat(o->session, &st) || !S_ISDIR(st.st_mode))
         cli_die(EXIT_RUNTIME, "--session %s is not a directory (want a recording made by "
                 "avsynth or kinect-grab --record)", o->session);
-    /* every input is opened and checked before the first frame is read */
-    const char *model_path = o->model ? o->model : cli_root_path("data/face.model");
-    ml_model_t *m;
-    if (ml_load(model_path, &m, err, sizeof err))
+    S->model_path = o->model ? o->model : cli_root_path("data/face.model");
+    if (ml_load(S->model_path, &S->m, err, sizeof err))
         cli_die(EXIT_RUNTIME, "%s%s", err, o->model ? "" : " (build it with make face-model or "
                 "give -m)");
-    c3d_t c;
-    c3d_init(&c);
+    c3d_t *c = &S->c;
+    c3d_init(c);
     snprintf(path, sizeof path, "%s/markers.c3d", o->session);
-    if (c3d_read(path, &c, err, sizeof err))
+    if (c3d_read(path, c, err, sizeof err))
         cli_die(EXIT_RUNTIME, "%s", err);
-    double to_cm = c3d_units_to_cm(&c);
-    if (to_cm <= 0)
-        cli_die(EXIT_RUNTIME, "%s: unknown POINT:UNITS '%s' (want mm, cm or m)", path, c.units);
-    if (!(c.rate > 0) || c.n_frames == 0 || c.n_points == 0)
+    S->to_cm = c3d_units_to_cm(c);
+    if (S->to_cm <= 0)
+        cli_die(EXIT_RUNTIME, "%s: unknown POINT:UNITS '%s' (want mm, cm or m)", path, c->units);
+    if (!(c->rate > 0) || c->n_frames == 0 || c->n_points == 0)
         cli_die(EXIT_RUNTIME, "%s: no marker data (%u points, %u frames, rate %g)", path,
-                c.n_points, c.n_frames, (double)c.rate);
-    uint32_t nv = ml_n_vertices(m);
-    uint32_t *vertex_of = malloc(c.n_points * sizeof *vertex_of);
-    if (!vertex_of)
+                c->n_points, c->n_frames, (double)c->rate);
+    uint32_t nv = ml_n_vertices(S->m);
+    S->vertex_of = malloc(c->n_points * sizeof *S->vertex_of);
+    if (!S->vertex_of)
         cli_die(EXIT_RUNTIME, "out of memory");
     snprintf(path, sizeof path, "%s/marker_map.txt", o->session);
-    uint32_t M = read_marker_map(path, &c, nv, vertex_of);
-    if (M < 6)
-        cli_die(EXIT_RUNTIME, "%s maps %u markers of markers.c3d, want at least 6", path, M);
-    mesh_t scan;
+    S->M = read_marker_map(path, c, nv, S->vertex_of);
+    if (S->M < 6)
+        cli_die(EXIT_RUNTIME, "%s maps %u markers of markers.c3d, want at least 6", path, S->M);
     snprintf(path, sizeof path, "%s/neutral.obj", o->session);
-    if (mesh_read_obj(path, MESH_POSITIONS_ONLY, &scan, err, sizeof err))
+    if (mesh_read_obj(path, MESH_POSITIONS_ONLY, &S->scan, err, sizeof err))
         cli_die(EXIT_RUNTIME, "%s (the session needs its neutral scan)", err);
-    if (scan.n_v != nv)
+    if (S->scan.n_v != nv)
         cli_die(EXIT_RUNTIME, "%s has %u vertices, the face model %s has %u (the scan must be "
-                "in the model's topology)", path, scan.n_v, model_path, nv);
-    if (o->neutral_frame >= 0 && (uint64_t)o->neutral_frame >= c.n_frames)
+                "in the model's topology)", path, S->scan.n_v, S->model_path, nv);
+    if (o->neutral_frame >= 0 && (uint64_t)o->neutral_frame >= c->n_frames)
         cli_die(EXIT_USAGE, "--neutral-frame %ld is past the session's last marker frame %u",
-                o->neutral_frame, c.n_frames - 1);
-    size_t n_sent_ranges = 0;
-    range_t *ranges = o->sentences ? read_sentences(o->sentences, &n_sent_ranges) : NULL;
+                o->neutral_frame, c->n_frames - 1);
+    S->ranges = o->sentences ? read_sentences(o->sentences, &S->n_ranges) : NULL;
+}
 
-    /* the mapped markers as tracks in cm, then the checks and repairs */
-    const uint32_t F = c.n_frames;
-    float *pos = malloc((size_t)F * M * 3 * sizeof *pos), *res = malloc((size_t)F * M * sizeof *res);
-    uint8_t *valid = malloc((size_t)F * M), *frame_ok = malloc(F);
-    uint32_t *vert = malloc(M * sizeof *vert);
-    const char **labels = malloc(M * sizeof *labels);
-    if (!pos || !res || !valid || !frame_ok || !vert || !labels)
+/* The mapped markers as tracks in cm, then the checks and repairs (lib/mocap/tracks). */
+static void session_tracks(const options *o, session_t *S)
+{
+    char err[PATH_MAX + 512];
+    const c3d_t *c = &S->c;
+    const uint32_t F = S->F = c->n_frames, M = S->M;
+    float *pos = S->pos = malloc((size_t)F * M * 3 * sizeof *pos);
+    float *res = malloc((size_t)F * M * sizeof *res);
+    S->valid = malloc((size_t)F * M), S->frame_ok = malloc(F);
+    S->vert = malloc(M * sizeof *S->vert);
+    S->labels = malloc(M * sizeof *S->labels);
+    if (!pos || !res || !S->valid || !S->frame_ok || !S->vert || !S->labels)
         cli_die(EXIT_RUNTIME, "out of memory for %u x %u marker samples", F, M);
-    for (uint32_t i = 0, k = 0; i < c.n_points; i++) {
-        if (vertex_of[i] == UINT32_MAX)
+    for (uint32_t i = 0, k = 0; i < c->n_points; i++) {
+        if (S->vertex_of[i] == UINT32_MAX)
             continue;
-        vert[k] = vertex_of[i];
-        labels[k] = c3d_label(&c, i);
+        S->vert[k] = S->vertex_of[i];
+        S->labels[k] = c3d_label(c, i);
         for (uint32_t f = 0; f < F; f++) {
-            const float *p = c3d_point(&c, f, i);
+            const float *p = c3d_point(c, f, i);
             for (int d = 0; d < 3; d++)
-                pos[((size_t)f * M + k) * 3 + d] = (float)(p[d] * to_cm);
-            res[(size_t)f * M + k] = c3d_residual(&c, f, i);
+                pos[((size_t)f * M + k) * 3 + d] = (float)(p[d] * S->to_cm);
+            res[(size_t)f * M + k] = c3d_residual(c, f, i);
         }
         k++;
     }
-    tracks_opts_t to;
-    tracks_opts_default(&to);
-    to.max_gap_frames = (uint32_t)o->max_gap;
-    to.max_speed_cm_s = (float)o->max_speed;
-    tracks_stats_t ts;
-    report_ctx rc_ctx = {labels, c.rate, 0, 200};
-    if (tracks_repair(pos, valid, res, F, M, c.rate, &to, show_repair, &rc_ctx, frame_ok, &ts,
-                      err, sizeof err))
+    tracks_opts_default(&S->to);
+    S->to.max_gap_frames = (uint32_t)o->max_gap;
+    S->to.max_speed_cm_s = (float)o->max_speed;
+    report_ctx rc_ctx = {S->labels, c->rate, 0, 200};
+    if (tracks_repair(pos, S->valid, res, F, M, c->rate, &S->to, show_repair, &rc_ctx,
+                      S->frame_ok, &S->ts, err, sizeof err))
         cli_die(EXIT_RUNTIME, "marker tracks: %s", err);
+    const tracks_stats_t *ts = &S->ts;
     if (rc_ctx.shown || !o->quiet)
         cli_warn("markers: %u tracks x %u frames; %u non-finite, %u jumps, %u swaps, %u gaps "
                  "filled, %u gaps kept, %u frames skipped (< %u valid markers)", M, F,
-                 ts.nonfinite, ts.jumps, ts.swaps, ts.filled, ts.gaps_kept, ts.frames_skipped,
-                 to.min_valid);
+                 ts->nonfinite, ts->jumps, ts->swaps, ts->filled, ts->gaps_kept,
+                 ts->frames_skipped, S->to.min_valid);
     free(res);
+}
 
-    mocap_opts_t mo;
-    mocap_opts_default(&mo);
-    float *scan_v = scan.v;
-    mocap_t *mc = mocap_new(m, scan_v, M, vert, &mo, err, sizeof err);
-    if (!mc)
+/* The reconstruction (lib/mocap) set up and rigidly aligned on the neutral marker frame. */
+static void session_align(const options *o, session_t *S)
+{
+    char err[PATH_MAX + 512];
+    const uint32_t F = S->F, M = S->M;
+    mocap_opts_default(&S->mo);
+    S->mc = mocap_new(S->m, S->scan.v, M, S->vert, &S->mo, err, sizeof err);
+    if (!S->mc)
         cli_die(EXIT_RUNTIME, "cannot set up the marker reconstruction: %s", err);
-    float neutral_score = -1;
-    size_t nf = o->neutral_frame >= 0 ? (size_t)o->neutral_frame
-                                      : pick_neutral(pos, valid, F, M, scan_v, vert, &neutral_score);
+    S->neutral_score = -1;
+    S->nf = o->neutral_frame >= 0 ? (size_t)o->neutral_frame
+                                  : pick_neutral(S->pos, S->valid, F, M, S->scan.v, S->vert,
+                                                 &S->neutral_score);
+    size_t nf = S->nf;
     if (nf == SIZE_MAX)
         cli_die(EXIT_RUNTIME, "no marker frame has every marker valid, so none can be picked as "
                 "the neutral one: give --neutral-frame K");
-    if (neutral_score >= 0 && !o->quiet)
+    if (S->neutral_score >= 0 && !o->quiet)
         cli_warn("neutral frame %zu (%.2f s): markers' pairwise distances within %.3f cm of the "
-                 "scan's on average", nf, nf / c.rate, (double)neutral_score);
-    if (!frame_ok[nf])
+                 "scan's on average", nf, nf / S->c.rate, (double)S->neutral_score);
+    if (!S->frame_ok[nf])
         cli_die(EXIT_RUNTIME, "marker frame %zu (--neutral-frame) has too few valid markers; "
                 "pick another with --neutral-frame", nf);
-    if (mocap_align_neutral(mc, pos + nf * M * 3, valid + nf * M, err, sizeof err))
+    if (mocap_align_neutral(S->mc, S->pos + nf * M * 3, S->valid + nf * M, err, sizeof err))
         cli_die(EXIT_RUNTIME, "neutral alignment on marker frame %zu: %s", nf, err);
-
-    uint32_t n_exp = ml_n_exp(m), n_mouth;
-    ml_mouth_vertices(m, &n_mouth);
-    const uint32_t dim_v = 3 * n_mouth;
-    float *w = malloc(n_exp * sizeof *w), *v = malloc(dim_v * sizeof *v);
-    if (!w || !v)
+    uint32_t n_mouth;
+    S->n_exp = ml_n_exp(S->m);
+    ml_mouth_vertices(S->m, &n_mouth);
+    S->dim_v = 3 * n_mouth;
+    S->w = malloc(S->n_exp * sizeof *S->w), S->v = malloc(S->dim_v * sizeof *S->v);
+    if (!S->w || !S->v)
         cli_die(EXIT_RUNTIME, "out of memory");
+}
 
-    /* the marker frames as MARKERS events for the shared at-or-before rule (seq = frame index;
-     * history 2: the match and the frame after it, pushed so that the match is final) */
+/* The first PSPP frame fixes dim_a; every later one must match it. */
+static void check_pspp(session_t *S, const frame_t *fr)
+{
+    if (!S->dim_a) {
+        S->dim_a = g_pspp.n_classes;
+        if (!S->dim_a)
+            cli_die(EXIT_RUNTIME, "PSPP frame at t_us=%lld has no classes", (long long)fr->t_us);
+    } else if (g_pspp.n_classes != S->dim_a) {
+        cli_die(EXIT_RUNTIME, "PSPP frame at t_us=%lld has %u classes, the first had %u",
+                (long long)fr->t_us, g_pspp.n_classes, S->dim_a);
+    }
+}
+
+/* The PSPP frame at t on marker frame k: the marker fit (cached for the PSPP frames sharing
+ * k; *cached_k = -1 after a refusal) and, when it succeeds, the database frame. */
+static void pair_frame(session_t *S, long k, long *cached_k, int64_t t)
+{
+    char err[PATH_MAX + 512];
+    int ok = 1;
+    if (k != *cached_k) {
+        double t0 = cpu_s();
+        float rms;
+        int mrc = mocap_frame(S->mc, S->pos + (size_t)k * S->M * 3, S->valid + (size_t)k * S->M,
+                              S->w, S->v, NULL, &rms, err, sizeof err);
+        S->fit_s += cpu_s() - t0;
+        if (mrc == MOCAP_ESOLVE)
+            cli_die(EXIT_RUNTIME, "marker frame %ld: %s", k, err);
+        ok = mrc == 0;
+        if (ok) {
+            *cached_k = k;
+            S->rms_sum += rms;
+        } else {
+            *cached_k = -1;
+        }
+    }
+    if (!ok) {
+        S->skip_fit++;
+        return;
+    }
+    for (uint32_t j = 0; j < S->dim_a; j++)
+        if (!isfinite(g_pspp.posteriors[j]))
+            cli_die(EXIT_RUNTIME, "PSPP frame at t_us=%lld has a non-finite posterior",
+                    (long long)t);
+    if (!isfinite(g_pspp.silence))
+        cli_die(EXIT_RUNTIME, "PSPP frame at t_us=%lld has a non-finite silence", (long long)t);
+    frames_add(&S->FR, S->dim_a, S->dim_v, S->n_exp, t, g_pspp.silence, g_pspp.posteriors, S->v,
+               S->w);
+}
+
+/* The PSPP stream on stdin, each frame paired with the marker frame at or before it (the
+ * marker frames offered as MARKERS events to lib/frame/sync: seq = frame index, history 2,
+ * the match and the frame after it pushed so that the match is final). */
+static void session_read(const options *o, session_t *S)
+{
+    char err[PATH_MAX + 512];
+    const uint32_t F = S->F;
     frame_sync_t *sync = frame_sync_new(0);
     if (!sync || frame_sync_track(sync, FRAME_MARKERS, 2))
         cli_die(EXIT_RUNTIME, "out of memory");
-    const double period_us = 1e6 / c.rate;
+    const double period_us = 1e6 / S->c.rate;
     uint32_t next_marker = 0;
-
-    frames_t FR = {0};
-    uint32_t dim_a = 0;
-    size_t n_pspp = 0, skip_before = 0, skip_after = 0, skip_markers = 0, skip_fit = 0;
-    size_t expect = (size_t)(F * 100.0 / c.rate);
+    size_t expect = (size_t)(F * 100.0 / S->c.rate);
     long cached_k = -1;
-    double t_start = now_s(), cpu_start = cpu_s(), fit_s = 0, rms_sum = 0;
+    double t_start = now_s(), cpu_start = cpu_s();
     frame_reader_t *r = g_reader = cli_reader_open(0, "stdin");
     frame_t fr;
     frame_init(&fr);
@@ -696,16 +789,8 @@ static int do_session(const options *o)
             continue;
         if (frame_pspp_decode(&fr, &g_pspp, err, sizeof err))
             cli_die(EXIT_RUNTIME, "PSPP frame at t_us=%lld: %s", (long long)fr.t_us, err);
-        if (!dim_a) {
-            dim_a = g_pspp.n_classes;
-            if (!dim_a)
-                cli_die(EXIT_RUNTIME, "PSPP frame at t_us=%lld has no classes",
-                        (long long)fr.t_us);
-        } else if (g_pspp.n_classes != dim_a) {
-            cli_die(EXIT_RUNTIME, "PSPP frame at t_us=%lld has %u classes, the first had %u",
-                    (long long)fr.t_us, g_pspp.n_classes, dim_a);
-        }
-        n_pspp++;
+        check_pspp(S, &fr);
+        S->n_pspp++;
         int64_t t = fr.t_us;
         /* offer the marker frames up to t and one beyond (so the match is final) */
         while (next_marker < F) {
@@ -722,139 +807,118 @@ static int do_session(const options *o)
                 break;
         }
         const frame_t *mk = frame_sync_at(sync, FRAME_MARKERS, t, 0);
-        if (!mk) {
-            skip_before++;
-        } else if ((double)(t - mk->t_us) > 1.5 * period_us) {
-            skip_after++;
-        } else if (!frame_ok[mk->seq]) {
-            skip_markers++;
-        } else {
-            long k = (long)mk->seq;
-            int ok = 1;
-            if (k != cached_k) {
-                double t0 = cpu_s();
-                float rms;
-                int mrc = mocap_frame(mc, pos + (size_t)k * M * 3, valid + (size_t)k * M, w, v,
-                                      NULL, &rms, err, sizeof err);
-                fit_s += cpu_s() - t0;
-                if (mrc == MOCAP_ESOLVE)
-                    cli_die(EXIT_RUNTIME, "marker frame %ld: %s", k, err);
-                ok = mrc == 0;
-                if (ok) {
-                    cached_k = k;
-                    rms_sum += rms;
-                } else {
-                    cached_k = -1;
-                }
-            }
-            if (!ok) {
-                skip_fit++;
-            } else {
-                for (uint32_t j = 0; j < dim_a; j++)
-                    if (!isfinite(g_pspp.posteriors[j]))
-                        cli_die(EXIT_RUNTIME, "PSPP frame at t_us=%lld has a non-finite "
-                                "posterior", (long long)t);
-                if (!isfinite(g_pspp.silence))
-                    cli_die(EXIT_RUNTIME, "PSPP frame at t_us=%lld has a non-finite silence",
-                            (long long)t);
-                frames_add(&FR, dim_a, dim_v, n_exp, t, g_pspp.silence, g_pspp.posteriors, v, w);
-            }
-        }
+        if (!mk)
+            S->skip_before++;
+        else if ((double)(t - mk->t_us) > 1.5 * period_us)
+            S->skip_after++;
+        else if (!S->frame_ok[mk->seq])
+            S->skip_markers++;
+        else
+            pair_frame(S, (long)mk->seq, &cached_k, t);
         frame_pspp_release(&g_pspp);
-        progress(o, n_pspp, expect > n_pspp ? expect : n_pspp, t_start, 0);
+        progress(o, S->n_pspp, expect > S->n_pspp ? expect : S->n_pspp, t_start, 0);
     }
-    double elapsed = now_s() - t_start, cpu_elapsed = cpu_s() - cpu_start;
+    S->elapsed = now_s() - t_start, S->cpu_elapsed = cpu_s() - cpu_start;
     frame_free(&fr);
     frame_reader_close(r);
     g_reader = NULL;
-    if (!n_pspp)
+    frame_sync_free(sync);
+    if (!S->n_pspp)
         cli_die(EXIT_RUNTIME, "no PSPP frames on stdin (pipe wav2frames | plp-extract | dnn-pspp "
                 "into it)");
-    progress(o, n_pspp, n_pspp, t_start, 1);
-    size_t skipped = skip_before + skip_after + skip_markers + skip_fit;
-    if (skipped)
+    progress(o, S->n_pspp, S->n_pspp, t_start, 1);
+    S->skipped = S->skip_before + S->skip_after + S->skip_markers + S->skip_fit;
+    if (S->skipped)
         cli_warn("%zu of %zu PSPP frames skipped: %zu before the first marker frame, %zu after "
                  "the last, %zu on marker frames with too few valid markers, %zu where the "
-                 "reconstruction refused the markers", skipped, n_pspp, skip_before, skip_after,
-                 skip_markers, skip_fit);
-    if (!FR.n)
+                 "reconstruction refused the markers", S->skipped, S->n_pspp, S->skip_before,
+                 S->skip_after, S->skip_markers, S->skip_fit);
+    if (!S->FR.n)
         cli_die(EXIT_RUNTIME, "no frame could be reconstructed (see the messages above)");
+}
 
-    /* sentences: the given ranges, or split at pauses */
-    const char **names = malloc(n_exp * sizeof *names);
-    if (!names)
-        cli_die(EXIT_RUNTIME, "out of memory");
-    for (uint32_t j = 0; j < n_exp; j++)
-        names[j] = ml_expr_name(m, j);
-    avdb_builder_t *b = avdb_builder_new(dim_a, dim_v, n_exp, names, err, sizeof err);
-    free(names);
-    if (!b)
+static void add_frame(avdb_builder_t *b, const session_t *S, size_t i)
+{
+    char err[PATH_MAX + 512];
+    const frames_t *FR = &S->FR;
+    if (avdb_builder_add(b, FR->t[i], FR->a + i * S->dim_a, FR->sil[i], FR->v + i * S->dim_v,
+                         FR->w + i * S->n_exp, err, sizeof err))
         cli_die(EXIT_RUNTIME, "%s", err);
-    const char *sess = base_name(o->session);
-    size_t dropped = 0, n_sent = 0;
-    if (ranges) {
-        size_t s = 0;
-        long cur = -1;
-        for (size_t i = 0; i < FR.n; i++) {
-            double ts_s = FR.t[i] / 1e6;
-            while (s < n_sent_ranges && ts_s >= ranges[s].end)
-                s++;
-            if (s == n_sent_ranges || ts_s < ranges[s].start) {
-                dropped++;
-                continue;
-            }
-            if ((long)s != cur) {
-                if (avdb_builder_sentence(b, ranges[s].name, err, sizeof err))
-                    cli_die(EXIT_RUNTIME, "%s", err);
-                cur = (long)s;
-                n_sent++;
-            }
-            if (avdb_builder_add(b, FR.t[i], FR.a + i * dim_a, FR.sil[i], FR.v + i * dim_v,
-                                 FR.w + i * n_exp, err, sizeof err))
-                cli_die(EXIT_RUNTIME, "%s", err);
-        }
-        if (dropped)
-            cli_warn("%zu frames outside every --sentences range dropped", dropped);
-        if (!avdb_builder_frames(b))
-            cli_die(EXIT_RUNTIME, "no frame falls in a --sentences range of %s", o->sentences);
-    } else {
-        /* a pause = a run of silence > P lasting >= S; the sentences split in its middle
-         * (a pause at the very start or end of the session splits nothing) */
-        size_t *cut = NULL, n_cut = 0, cap_cut = 0;
-        for (size_t j = 0; j < FR.n;) {
-            if (!(FR.sil[j] > o->pause_silence)) {
-                j++;
-                continue;
-            }
-            size_t e = j;
-            while (e < FR.n && FR.sil[e] > o->pause_silence)
-                e++;
-            double dur = (double)(FR.t[e - 1] - FR.t[j]) / 1e6 + 0.01;
-            if (dur >= o->pause_min_s && j > 0 && e < FR.n) {
-                cut = cli_grow(cut, &cap_cut, n_cut + 1, sizeof *cut, "sentences");
-                cut[n_cut++] = j + (e - j) / 2;
-            }
-            j = e;
-        }
-        char nm[AVDB_NAME_MAX + 1];
-        for (size_t s = 0; s <= n_cut; s++) {
-            size_t first = s ? cut[s - 1] : 0, end = s < n_cut ? cut[s] : FR.n;
-            snprintf(nm, sizeof nm, "%s/%03zu", sess, s);
-            if (avdb_builder_sentence(b, nm, err, sizeof err))
-                cli_die(EXIT_RUNTIME, "%s", err);
-            n_sent++;
-            for (size_t k = first; k < end; k++)
-                if (avdb_builder_add(b, FR.t[k], FR.a + k * dim_a, FR.sil[k], FR.v + k * dim_v,
-                                     FR.w + k * n_exp, err, sizeof err))
-                    cli_die(EXIT_RUNTIME, "%s", err);
-        }
-        free(cut);
-    }
+}
 
-    /* build parameters */
+static void start_sentence(avdb_builder_t *b, session_t *S, const char *name)
+{
+    char err[PATH_MAX + 512];
+    if (avdb_builder_sentence(b, name, err, sizeof err))
+        cli_die(EXIT_RUNTIME, "%s", err);
+    S->n_sent++;
+}
+
+/* --sentences: the given ranges; frames outside every range dropped and counted. */
+static void sentences_from_ranges(const options *o, session_t *S, avdb_builder_t *b)
+{
+    size_t s = 0;
+    long cur = -1;
+    for (size_t i = 0; i < S->FR.n; i++) {
+        double ts_s = S->FR.t[i] / 1e6;
+        while (s < S->n_ranges && ts_s >= S->ranges[s].end)
+            s++;
+        if (s == S->n_ranges || ts_s < S->ranges[s].start) {
+            S->dropped++;
+            continue;
+        }
+        if ((long)s != cur) {
+            start_sentence(b, S, S->ranges[s].name);
+            cur = (long)s;
+        }
+        add_frame(b, S, i);
+    }
+    if (S->dropped)
+        cli_warn("%zu frames outside every --sentences range dropped", S->dropped);
+    if (!avdb_builder_frames(b))
+        cli_die(EXIT_RUNTIME, "no frame falls in a --sentences range of %s", o->sentences);
+}
+
+/* A pause = a run of silence > P lasting >= S; the sentences split in its middle (a pause at
+ * the very start or end of the session splits nothing); named SESSION/NNN. */
+static void sentences_from_pauses(const options *o, session_t *S, avdb_builder_t *b)
+{
+    const frames_t *FR = &S->FR;
+    size_t *cut = NULL, n_cut = 0, cap_cut = 0;
+    for (size_t j = 0; j < FR->n;) {
+        if (!(FR->sil[j] > o->pause_silence)) {
+            j++;
+            continue;
+        }
+        size_t e = j;
+        while (e < FR->n && FR->sil[e] > o->pause_silence)
+            e++;
+        double dur = (double)(FR->t[e - 1] - FR->t[j]) / 1e6 + 0.01;
+        if (dur >= o->pause_min_s && j > 0 && e < FR->n) {
+            cut = cli_grow(cut, &cap_cut, n_cut + 1, sizeof *cut, "sentences");
+            cut[n_cut++] = j + (e - j) / 2;
+        }
+        j = e;
+    }
+    const char *sess = base_name(o->session);
+    char nm[AVDB_NAME_MAX + 1];
+    for (size_t s = 0; s <= n_cut; s++) {
+        size_t first = s ? cut[s - 1] : 0, end = s < n_cut ? cut[s] : FR->n;
+        snprintf(nm, sizeof nm, "%s/%03zu", sess, s);
+        start_sentence(b, S, nm);
+        for (size_t k = first; k < end; k++)
+            add_frame(b, S, k);
+    }
+    free(cut);
+}
+
+/* The build parameters, in the database's notes. */
+static void session_notes(const options *o, const session_t *S, avdb_builder_t *b)
+{
+    char path[PATH_MAX];
     note(b, "program avdb-build\n");
     note(b, "session %s\n", o->session);
-    note_file(b, "face_model", model_path, "");
+    note_file(b, "face_model", S->model_path, "");
     if (o->acoustic)
         note_file(b, "acoustic_model", o->acoustic, " (as given; not checked against the PSPP)");
     else if (access(cli_root_path("data/acoustic.model"), R_OK) == 0)
@@ -864,59 +928,96 @@ static int do_session(const options *o)
     note_file(b, "markers", path, "");
     snprintf(path, sizeof path, "%s/neutral.obj", o->session);
     note_file(b, "neutral_scan", path, "");
-    note(b, "markers_used %u of %u rate %g units %s\n", M, c.n_points, (double)c.rate, c.units);
-    if (neutral_score >= 0)
-        note(b, "neutral_frame %zu auto pairwise_distance_diff_cm %.4f\n", nf,
-             (double)neutral_score);
+    note(b, "markers_used %u of %u rate %g units %s\n", S->M, S->c.n_points, (double)S->c.rate,
+         S->c.units);
+    if (S->neutral_score >= 0)
+        note(b, "neutral_frame %zu auto pairwise_distance_diff_cm %.4f\n", S->nf,
+             (double)S->neutral_score);
     else
-        note(b, "neutral_frame %zu\n", nf);
+        note(b, "neutral_frame %zu\n", S->nf);
+    const tracks_opts_t *to = &S->to;
+    const tracks_stats_t *ts = &S->ts;
+    const mocap_opts_t *mo = &S->mo;
     note(b, "tracks max_gap %u max_speed_cm_s %g swap_min_cm %g min_valid %u cubic %d\n",
-         to.max_gap_frames, (double)to.max_speed_cm_s, (double)to.swap_min_cm, to.min_valid,
-         to.cubic);
+         to->max_gap_frames, (double)to->max_speed_cm_s, (double)to->swap_min_cm, to->min_valid,
+         to->cubic);
     note(b, "repairs nonfinite %u jumps %u swaps %u filled %u gaps_kept %u marker_frames_skipped "
-         "%u\n", ts.nonfinite, ts.jumps, ts.swaps, ts.filled, ts.gaps_kept, ts.frames_skipped);
+         "%u\n", ts->nonfinite, ts->jumps, ts->swaps, ts->filled, ts->gaps_kept,
+         ts->frames_skipped);
     note(b, "mocap constraint_weight %g region_radius_cm %g exp_reg %g pose_iterations %d "
-         "outlier_cm %g\n", (double)mo.constraint_weight, (double)mo.region_radius_cm,
-         (double)mo.exp_reg, mo.pose_iterations, (double)mo.outlier_cm);
+         "outlier_cm %g\n", (double)mo->constraint_weight, (double)mo->region_radius_cm,
+         (double)mo->exp_reg, mo->pose_iterations, (double)mo->outlier_cm);
     if (o->sentences)
         note(b, "sentences from %s (%zu ranges, %zu frames outside dropped)\n", o->sentences,
-             n_sent_ranges, dropped);
+             S->n_ranges, S->dropped);
     else
         note(b, "sentences pauses silence > %g for >= %g s (%zu sentences)\n", o->pause_silence,
-             o->pause_min_s, n_sent);
-    note(b, "frames pspp %zu kept %llu skipped %zu mean_marker_rms_cm %.4f\n", n_pspp,
-         (unsigned long long)avdb_builder_frames(b), skipped, FR.n ? rms_sum / FR.n : 0.0);
+             o->pause_min_s, S->n_sent);
+    note(b, "frames pspp %zu kept %llu skipped %zu mean_marker_rms_cm %.4f\n", S->n_pspp,
+         (unsigned long long)avdb_builder_frames(b), S->skipped,
+         S->FR.n ? S->rms_sum / S->FR.n : 0.0);
     note(b, "index %s\n", o->no_index ? "none" : "flann kdtree trees 4");
     for (int k = 0; k < o->n_notes; k++)
         note(b, "note %s\n", o->notes[k]);
+}
+
+static void session_free(session_t *S)
+{
+    mocap_free(S->mc);
+    free(S->FR.t);
+    free(S->FR.sil);
+    free(S->FR.a);
+    free(S->FR.v);
+    free(S->FR.w);
+    free(S->w);
+    free(S->v);
+    free(S->ranges);
+    free(S->pos);
+    free(S->valid);
+    free(S->frame_ok);
+    free(S->vert);
+    free(S->labels);
+    free(S->vertex_of);
+    mesh_free(&S->scan);
+    c3d_free(&S->c);
+    ml_free(S->m);
+}
+
+/* Sec. 4.2 for one session: markers -> (w_i, v_i), paired with the PSPP a_i on stdin. */
+static int do_session(const options *o)
+{
+    char err[PATH_MAX + 512];
+    session_t S = {0};
+    session_open(o, &S);
+    session_tracks(o, &S);
+    session_align(o, &S);
+    session_read(o, &S);
+
+    const char **names = malloc(S.n_exp * sizeof *names);
+    if (!names)
+        cli_die(EXIT_RUNTIME, "out of memory");
+    for (uint32_t j = 0; j < S.n_exp; j++)
+        names[j] = ml_expr_name(S.m, j);
+    avdb_builder_t *b = avdb_builder_new(S.dim_a, S.dim_v, S.n_exp, names, err, sizeof err);
+    free(names);
+    if (!b)
+        cli_die(EXIT_RUNTIME, "%s", err);
+    if (S.ranges)
+        sentences_from_ranges(o, &S, b);
+    else
+        sentences_from_pauses(o, &S, b);
+    session_notes(o, &S, b);
 
     if (avdb_builder_write(b, o->out, !o->no_index, err, sizeof err))
         cli_die(EXIT_RUNTIME, "%s", err);
     if (!o->quiet)
         fprintf(stderr, "avdb-build: wrote %s: %llu frames, %zu sentences; %.0f frames/s "
                 "(%.0f per CPU second; %.2f CPU ms per marker fit)\n", o->out,
-                (unsigned long long)avdb_builder_frames(b), n_sent, n_pspp / (elapsed + 1e-9),
-                n_pspp / (cpu_elapsed + 1e-9), FR.n ? 1e3 * fit_s / FR.n : 0.0);
+                (unsigned long long)avdb_builder_frames(b), S.n_sent,
+                S.n_pspp / (S.elapsed + 1e-9), S.n_pspp / (S.cpu_elapsed + 1e-9),
+                S.FR.n ? 1e3 * S.fit_s / S.FR.n : 0.0);
     avdb_builder_free(b);
-    frame_sync_free(sync);
-    mocap_free(mc);
-    free(FR.t);
-    free(FR.sil);
-    free(FR.a);
-    free(FR.v);
-    free(FR.w);
-    free(w);
-    free(v);
-    free(ranges);
-    free(pos);
-    free(valid);
-    free(frame_ok);
-    free(vert);
-    free(labels);
-    free(vertex_of);
-    mesh_free(&scan);
-    c3d_free(&c);
-    ml_free(m);
+    session_free(&S);
     return EXIT_OK;
 }
 

@@ -232,7 +232,9 @@ void avdb_builder_free(avdb_builder_t *b)
 static int push_sentence(avdb_builder_t *b, const char *name, char *err, size_t errsz)
 {
     if (b->n_sent && b->sent[b->n_sent - 1].count == 0) {
-        /* an empty sentence is renamed, not kept */
+        /* an empty sentence is renamed, not kept (the whole field written: the file's bytes
+         * after the name's NUL are zeros, so the same inputs give the same file) */
+        memset(b->sent[b->n_sent - 1].name, 0, sizeof b->sent[0].name);
         snprintf(b->sent[b->n_sent - 1].name, sizeof b->sent[0].name, "%s", name);
         b->sent_open = 1;
         return AVDB_OK;
@@ -250,6 +252,7 @@ static int push_sentence(avdb_builder_t *b, const char *name, char *err, size_t 
     sentence_t *s = &b->sent[b->n_sent++];
     s->first = b->n;
     s->count = 0;
+    memset(s->name, 0, sizeof s->name);
     snprintf(s->name, sizeof s->name, "%s", name);
     b->sent_open = 1;
     return AVDB_OK;

@@ -190,6 +190,54 @@ static void test_round_trip(void)
     CHECK(access(tpath("noidx.avdb.tmp"), F_OK) != 0);
 }
 
+/* The same inputs give the same file, whatever the heap held before: a database without
+ * indices (FLANN's trees are randomised) built twice, after the heap was dirtied with two
+ * different byte patterns, is byte-identical (the sentence names' padding used to carry
+ * whatever the heap held). */
+static void dirty_heap(int byte)
+{
+    void *p[16];
+    for (int i = 0; i < 16; i++) {
+        p[i] = malloc((size_t)1024 << (i % 8));
+        if (p[i])
+            memset(p[i], byte, (size_t)1024 << (i % 8));
+    }
+    for (int i = 15; i >= 0; i--)
+        free(p[i]);
+}
+
+static void test_reproducible(void)
+{
+    char err[256];
+    const char *out[2] = {tpath("rep0.avdb"), tpath("rep1.avdb")};
+    char path[2][512];
+    for (int k = 0; k < 2; k++) {
+        snprintf(path[k], sizeof path[k], "%s", out[k]);
+        dirty_heap(k ? 0x55 : 0xaa);
+        avdb_builder_t *b = make_builder(5, 6, 40, "reproducible");
+        CHECK(b && avdb_builder_write(b, path[k], 0, err, sizeof err) == 0);
+        avdb_builder_free(b);
+    }
+    FILE *f0 = fopen(path[0], "rb"), *f1 = fopen(path[1], "rb");
+    CHECK(f0 && f1);
+    long n = 0, differ = 0;
+    int c0, c1;
+    if (f0 && f1) {
+        do {
+            c0 = fgetc(f0), c1 = fgetc(f1);
+            differ += c0 != c1;
+            n++;
+        } while (c0 != EOF && c1 != EOF);
+    }
+    if (differ)
+        printf("  %ld of %ld bytes differ\n", differ, n);
+    CHECK(n > 1000 && differ == 0);
+    if (f0)
+        fclose(f0);
+    if (f1)
+        fclose(f1);
+}
+
 static void test_builder_rejects(void)
 {
     char err[256] = "";
@@ -634,6 +682,7 @@ int main(int argc, char **argv)
         return rc;
     }
     RUN(test_round_trip);
+    RUN(test_reproducible);
     RUN(test_builder_rejects);
     RUN(test_corrupt);
     RUN(test_merge);
