@@ -9,77 +9,168 @@
 
 #include "avdb/avdb.h"
 #include "common/cli.h"
+#include "common/opts.h"
 #include "frame/sync.h"
 #include "frame_schema.h"
 #include "lipreg/adapt.h"
 #include "lipreg/lipreg.h"
 #include "model/model.h"
 
-static const char usage[] =
+typedef enum { M_FUSED, M_AUDIO_ONLY, M_VISUAL_ONLY, M_VISUAL_KNN, M_BLEND } mode_e;
+
+typedef struct {
+    const char *db, *model;
+    lipreg_opts_t lr;
+    lipreg_adapt_opts_t ad;
+    int adapt;
+    float adapt_apply_cv;
+    mode_e mode;
+    int n_modes, dp, stats, paper, preset;
+    long max_wait_ms, no_video_ms;
+    double pspp_period_ms, audio_lag_ms;
+    long random_n, random_da;
+} options;
+
+static void set_mode(options *o, mode_e m)
+{
+    o->mode = m;
+    o->n_modes++;
+}
+static void opt_mode(void *op, const char *opt, const char *val)
+{
+    (void)val;
+    set_mode(op, !strcmp(opt, "--audio-only")    ? M_AUDIO_ONLY
+                 : !strcmp(opt, "--visual-only") ? M_VISUAL_ONLY
+                 : !strcmp(opt, "--visual-knn")  ? M_VISUAL_KNN
+                                                 : M_BLEND);
+}
+static void opt_random_db(void *op, const char *opt, const char *v)
+{
+    (void)opt;
+    options *o = op;
+    char *end;
+    o->random_n = strtol(v, &end, 10);
+    o->random_da = 120;
+    if (*end == ':')
+        o->random_da = strtol(end + 1, &end, 10);
+    if (*end || o->random_n < 1 || o->random_n > 100000000 || o->random_da < 1 ||
+        o->random_da > 100000)
+        cli_usage_error("--random-db wants N or N:DIM_A (e.g. 200000:120), got '%s'", v);
+}
+
+/* --tuned: avface's measured settings, chosen on the tune take and the fusion job's own
+ * gestural render (scripts/bench.d/fusion.sh); --beta-power 2 --beta-scale 3.3 keeps beta
+ * where the paper's rule puts it at an RGB-D take's clear c^v (0.85) and lowers the lips'
+ * weight faster below it (colour-only fits, c^v about 0.65) */
+#define TUNED_AVERAGE 10
+#define TUNED_SMOOTH_MS 20.0f
+#define TUNED_BETA_POWER 2.0f
+#define TUNED_BETA_SCALE 3.3f
+
+#define OPT(...) CLI_OPT(options, __VA_ARGS__)
+static const cli_opt_t opt_table[] = {
+    OPT("--db", "FILE", CLI_STR, db, 0, 0,
+        "audio-visual database (default build/avdb/default.avdb; make avdb\nbuilds it)"),
+    OPT("-m, --model", "FILE", CLI_STR, model, 0, 0,
+        "face model, for the neutral lip vector v(0) of the neutral\ncandidate (default "
+        "data/face.model)"),
+    OPT("-K", "N", CLI_INT, lr.K, 1, LIPREG_MAX_K,
+        "nearest neighbours per KD-tree (default 20: 2K candidates)"),
+    OPT("-f", "N", CLI_INT, lr.f, 0, LIPREG_MAX_F,
+        "backward PSPP neighbours in Eq. 1 and half length of a candidate\nsequence k-f..k+f "
+        "(default 2)"),
+    OPT("--alpha", "A", CLI_FLOAT, lr.alpha, 0, 1e9, "smoothness weight of Eq. 3 (default 5)"),
+    OPT("--beta-scale", "S", CLI_FLOAT, lr.beta_scale, 0, 1e9,
+        "beta = S exp(-c^a / c^v) in Eq. 1 (default 2.7; c^v = 0: beta 0)"),
+    OPT("--beta-power", "P", CLI_FLOAT, lr.beta_power, 0.01, 16,
+        "beta = S exp(-c^a / (c^v)^P) (default 1 = the paper; above 1 the\nlips' weight falls "
+        "faster with c^v)"),
+    OPT("--silence-threshold", "X", CLI_FLOAT, lr.silence_threshold, 0, 1,
+        "c^a = 0 when the PSPP silence element > X (default 0.4)"),
+    OPT("--cv-threshold", "X", CLI_FLOAT, lr.cv_threshold, 0, 1,
+        "c^a = 0 and c^v < X: the neutral sequence is the only candidate,\nsource 1 (default "
+        "0.5)"),
+    OPT("--average", "M", CLI_INT, lr.average, 1, 2 * LIPREG_MAX_K,
+        "greedy output: the mean w of the M candidates of smallest Eq. 3\n(the path still "
+        "follows the best one; default 1 = the paper)"),
+    OPT("--smooth", "MS", CLI_FLOAT, lr.smooth_ms, 0, 1e6,
+        "greedy output: causal exponential smoothing of w^M, time\nconstant MS (default 0 = "
+        "none, the paper)"),
+    OPT("--silence-relax", "MS", CLI_FLOAT, lr.silence_relax_ms, 0, 1e6,
+        "greedy output: when the neutral sequence is chosen (silence, no\nusable lips) relax "
+        "from the previous output to w = 0 with time\nconstant MS instead of jumping (default "
+        "0 = jump, the paper;\n100 helps on actors with the database's coarticulation model "
+        "and\nhurts on others: not in --tuned, may be added to it)"),
+    OPT("--tuned", NULL, CLI_FLAG, preset, 0, 0,
+        "--average 10 --smooth 20 --beta-power 2 --beta-scale 3.3 (the last\ntwo unless "
+        "given): avface's measured settings, chosen on the tune\ntake (what scripts/demo and "
+        "scripts/live run; bench.d/fusion.sh)"),
+    OPT("--paper", NULL, CLI_FLAG, paper, 0, 0,
+        "Sec. 5.3 exactly: --average 1 --smooth 0 --silence-relax 0 (the\ndefaults; every "
+        "constant above defaults to the paper's value)"),
+    OPT("--adapt", NULL, CLI_FLAG, adapt, 0, 0,
+        "per-user adaptation of the audio half (not the paper; off by\ndefault, not in "
+        "--tuned: it did not win on the tuning takes):\nwhile c^v >= --adapt-learn-cv learn "
+        "an affine map per coefficient\nfrom the audio-only search's w to the FIT's w_exp, "
+        "and apply it\nwhere audio drives the result (fused: c^v < --adapt-apply-cv;\n"
+        "--audio-only, --blend: the audio half of every speech frame)"),
+    OPT("--adapt-tau", "MS", CLI_FLOAT, ad.tau_ms, 0, 1e9,
+        "--adapt forgets with this time constant (default 0 = never)"),
+    OPT("--adapt-prior", "P", CLI_FLOAT, ad.prior, 1e-3, 1e9,
+        "--adapt's prior towards the identity map, in trusted frames\n(default 50)"),
+    OPT("--adapt-learn-cv", "X", CLI_FLOAT, ad.learn_cv, 0, 1,
+        "--adapt learns from speech frames with c^v >= X (default 0.8)"),
+    OPT("--adapt-apply-cv", "X", CLI_FLOAT, adapt_apply_cv, 0, 1.01,
+        "--adapt maps the fused result where c^v < X (default 0.5)"),
+    OPT("--checks", "N", CLI_INT, lr.checks, 0, 1000000,
+        "FLANN search effort, leaves visited (default 128; 0 = exact scan)"),
+    OPT("--full-search", NULL, CLI_FLAG, lr.full_search, 0, 0,
+        "exact Eq. 1 over all N database frames, the 2K best (Fig. 4's\nreference; slow) "
+        "instead of the two KD-trees"),
+    OPT("--dp", NULL, CLI_FLAG, dp, 0, 0,
+        "offline: dynamic programming (Viterbi) over each whole segment\n(up to END) "
+        "minimising the sum of Eq. 3; its MOUTH frames come\nwhen the segment ends, memory "
+        "grows with it (default: greedy)"),
+    CLI_OPT_CALL("--audio-only", NULL, opt_mode,
+                 "beta = 0, candidates from the a-tree only; needs no video (works\non a "
+                 "PSPP-only stream; silence gives the neutral mouth)"),
+    CLI_OPT_CALL("--visual-only", NULL, opt_mode,
+                 "the visual tracking baseline (Sec. 6.1.2): w^M = the FIT's w_exp"),
+    CLI_OPT_CALL("--visual-knn", NULL, opt_mode,
+                 "database regression with the audio term dropped, candidates from\nthe "
+                 "v-tree (c^a counts as 0)"),
+    CLI_OPT_CALL("--blend", NULL, opt_mode,
+                 "comparison baseline, not the paper's method: naive confidence\nblending "
+                 "(c^a w_audio + c^v w_visual) / (c^a + c^v) of the\n--audio-only regression "
+                 "and the FIT's w_exp, neutral when both 0"),
+    OPT("--max-wait-ms", "MS", CLI_LONG, max_wait_ms, 0, 60000,
+        "a FIT waits at most this much stream time for its PSPP match\n(default 100)"),
+    OPT("--no-video-ms", "MS", CLI_LONG, no_video_ms, 0, 60000,
+        "a PSPP frame with no FIT within MS of it gets its own MOUTH\n(default 100)"),
+    OPT("--pspp-period-ms", "P", CLI_DOUBLE, pspp_period_ms, 0, 1000,
+        "PSPP frames come P ms apart (default 10, dnn-pspp's 100 Hz): a\nFIT's match is final "
+        "as soon as the newest PSPP is within P of its\ntime, without waiting for a later one "
+        "(same results; a PSPP closer\nthan P to the previous one that would have changed a "
+        "match already\nwritten is an error); 0 = wait for a PSPP later than the FIT"),
+    OPT("--audio-lag", "MS", CLI_DOUBLE, audio_lag_ms, 0, 1000,
+        "low latency (live): match a FIT at t with the PSPP at or before\nt - MS (default 0). "
+        "A PSPP frame describes the 25 ms window centred\non its time, so the exact match "
+        "waits for audio up to 12.5 ms after\nthe FIT plus the capture's audio chunk; MS >= "
+        "that waits for none.\nResults depend on time stamps only: a replay of a live "
+        "session\ngives the live output"),
+    OPT("--stats", NULL, CLI_FLAG, stats, 0, 0,
+        "at the end, one line on stderr: frames, CPU ms per frame of the\nregression, AvE "
+        "(average per-frame energy of the chosen path,\nTable 1); with --adapt a second line: "
+        "frames learned and mapped"),
+    CLI_OPT_CALL("--random-db", "N[:DIM_A]", opt_random_db,
+                 "benchmark aid: instead of --db, a synthetic random database of\nN frames "
+                 "(sentences of 250; w random, v from the face model;\nDIM_A posteriors, "
+                 "default 120), with its KD-trees"),
+};
+static const cli_cmd_t cmdline = {
     "lipregress: regress the mouth shape w^M from speech and lip tracking (paper Sec. 5.3).\n"
-    "Usage: lipregress [options] < FRAMES > FRAMES\n"
-    "  --db FILE          audio-visual database (default build/avdb/default.avdb; make avdb\n"
-    "                     builds it)\n"
-    "  -m, --model FILE   face model, for the neutral lip vector v(0) of the neutral\n"
-    "                     candidate (default data/face.model)\n"
-    "  -K N               nearest neighbours per KD-tree (default 20: 2K candidates)\n"
-    "  -f N               backward PSPP neighbours in Eq. 1 and half length of a candidate\n"
-    "                     sequence k-f..k+f (default 2)\n"
-    "  --alpha A          smoothness weight of Eq. 3 (default 5)\n"
-    "  --beta-scale S     beta = S exp(-c^a / c^v) in Eq. 1 (default 2.7; c^v = 0: beta 0)\n"
-    "  --silence-threshold X  c^a = 0 when the PSPP silence element > X (default 0.4)\n"
-    "  --cv-threshold X   c^a = 0 and c^v < X: the neutral sequence is the only candidate,\n"
-    "                     source 1 (default 0.5)\n"
-    "  --average M        greedy output: the mean w of the M candidates of smallest Eq. 3\n"
-    "                     (the path still follows the best one; default 1 = the paper)\n"
-    "  --smooth MS        greedy output: causal exponential smoothing of w^M, time\n"
-    "                     constant MS (default 0 = none, the paper)\n"
-    "  --silence-relax MS greedy output: when the neutral sequence is chosen (silence, no\n"
-    "                     usable lips) relax from the previous output to w = 0 with time\n"
-    "                     constant MS instead of jumping (default 0 = jump, the paper;\n"
-    "                     100 helps on actors with the database's coarticulation model and\n"
-    "                     hurts on others: not in --tuned, may be added to it)\n"
-    "  --tuned            --average 10 --smooth 20: avface's measured settings, chosen on the\n"
-    "                     tune take, better than the paper's on every held-out take (what\n"
-    "                     scripts/demo and scripts/live run; scripts/bench.d/fusion.sh)\n"
-    "  --paper            Sec. 5.3 exactly: --average 1 --smooth 0 --silence-relax 0 (the\n"
-    "                     defaults; every constant above defaults to the paper's value)\n"
-    "  --checks N         FLANN search effort, leaves visited (default 128; 0 = exact scan)\n"
-    "  --full-search      exact Eq. 1 over all N database frames, the 2K best (Fig. 4's\n"
-    "                     reference; slow) instead of the two KD-trees\n"
-    "  --dp               offline: dynamic programming (Viterbi) over each whole segment\n"
-    "                     (up to END) minimising the sum of Eq. 3; its MOUTH frames come\n"
-    "                     when the segment ends, memory grows with it (default: greedy)\n"
-    "  --audio-only       beta = 0, candidates from the a-tree only; needs no video (works\n"
-    "                     on a PSPP-only stream; silence gives the neutral mouth)\n"
-    "  --visual-only      the visual tracking baseline (Sec. 6.1.2): w^M = the FIT's w_exp\n"
-    "  --visual-knn       database regression with the audio term dropped, candidates from\n"
-    "                     the v-tree (c^a counts as 0)\n"
-    "  --blend            comparison baseline, not the paper's method: naive confidence\n"
-    "                     blending (c^a w_audio + c^v w_visual) / (c^a + c^v) of the\n"
-    "                     --audio-only regression and the FIT's w_exp, neutral when both 0\n"
-    "  --max-wait-ms MS   a FIT waits at most this much stream time for its PSPP match\n"
-    "                     (default 100)\n"
-    "  --no-video-ms MS   a PSPP frame with no FIT within MS of it gets its own MOUTH\n"
-    "                     (default 100)\n"
-    "  --pspp-period-ms P PSPP frames come P ms apart (default 10, dnn-pspp's 100 Hz): a\n"
-    "                     FIT's match is final as soon as the newest PSPP is within P of its\n"
-    "                     time, without waiting for a later one (same results; a PSPP closer\n"
-    "                     than P to the previous one that would have changed a match already\n"
-    "                     written is an error); 0 = wait for a PSPP later than the FIT\n"
-    "  --audio-lag MS     low latency (live): match a FIT at t with the PSPP at or before\n"
-    "                     t - MS (default 0). A PSPP frame describes the 25 ms window centred\n"
-    "                     on its time, so the exact match waits for audio up to 12.5 ms after\n"
-    "                     the FIT plus the capture's audio chunk; MS >= that waits for none.\n"
-    "                     Results depend on time stamps only: a replay of a live session\n"
-    "                     gives the live output\n"
-    "  --stats            at the end, one line on stderr: frames, CPU ms per frame of the\n"
-    "                     regression, AvE (average per-frame energy of the chosen path,\n"
-    "                     Table 1)\n"
-    "  --random-db N[:DIM_A]  benchmark aid: instead of --db, a synthetic random database of\n"
-    "                     N frames (sentences of 250; w random, v from the face model;\n"
-    "                     DIM_A posteriors, default 120), with its KD-trees\n"
-    "  -h, --help         this text\n"
+    "Usage: lipregress [options] < FRAMES > FRAMES\n",
+    opt_table, CLI_NOPTS(opt_table), 21,
     "Every input frame passes through unchanged. A MOUTH frame (c^a, c^v, beta, source, w^M)\n"
     "is added for each FIT frame, at the FIT's t_us, none dropped: Eq. 1 uses the FIT's lip\n"
     "vector v_t and c^v (0 when tracked = 0) and the PSPP frame at or before its time with\n"
@@ -93,158 +184,62 @@ static const char usage[] =
     "than it, at END, or once a FIT more than --max-wait-ms (100 ms) later has arrived.\n"
     "The PSPP at t needs audio up to t + 12.5 ms (dnn-pspp's causal model; its two-sided\n"
     "model 50 ms more), so a FIT waits for about that much audio after its time; with\n"
-    "--audio-lag L it waits for L less. An audio-only MOUTH once a PSPP --no-video-ms (100 ms) later has arrived or a\n"
-    "FIT near it shows there is video. END ends a segment: pending MOUTHs are written before\n"
-    "it and the search starts afresh. Database, face model, FIT and PSPP must agree: n_exp,\n"
-    "expression names, dim_v = 3 n_lip, dim_a = PSPP n_classes.\n";
+    "--audio-lag L it waits for L less. An audio-only MOUTH once a PSPP --no-video-ms (100 "
+    "ms) later has arrived or a\nFIT near it shows there is video. END ends a segment: "
+    "pending MOUTHs are written before\nit and the search starts afresh. --adapt's map is "
+    "kept across segments (one speaker).\nDatabase, face model, FIT and PSPP must agree: "
+    "n_exp, expression names, dim_v = 3 n_lip,\ndim_a = PSPP n_classes.\n"};
 
-typedef enum { M_FUSED, M_AUDIO_ONLY, M_VISUAL_ONLY, M_VISUAL_KNN, M_BLEND } mode_e;
-
-typedef struct {
-    const char *db, *model;
-    lipreg_opts_t lr;
-    lipreg_adapt_opts_t ad;
-    int adapt;
-    float adapt_apply_cv;
-    mode_e mode;
-    int n_modes, dp, stats;
-    long max_wait_ms, no_video_ms;
-    double pspp_period_ms, audio_lag_ms;
-    long random_n, random_da;
-} options;
-
-static void set_mode(options *o, mode_e m)
+/* The cross-option rules, after the table has filled o. */
+static void check_options(options *o)
 {
-    o->mode = m;
-    o->n_modes++;
+    int tuned = cli_opts_given(&cmdline, "--average") || cli_opts_given(&cmdline, "--smooth");
+    int relax = cli_opts_given(&cmdline, "--silence-relax");
+    if (o->paper && (tuned || relax))
+        cli_usage_error("--paper sets --average 1 --smooth 0 --silence-relax 0: give either "
+                        "--paper or those");
+    if (o->preset && (tuned || o->paper))
+        cli_usage_error("--tuned sets --average 10 --smooth 20: give either --tuned or those "
+                        "(or --paper)");
+    if (o->preset) {
+        o->lr.average = TUNED_AVERAGE;
+        o->lr.smooth_ms = TUNED_SMOOTH_MS;
+        if (!cli_opts_given(&cmdline, "--beta-power"))
+            o->lr.beta_power = TUNED_BETA_POWER;
+        if (!cli_opts_given(&cmdline, "--beta-scale"))
+            o->lr.beta_scale = TUNED_BETA_SCALE;
+    }
+    if (o->n_modes > 1)
+        cli_usage_error("--audio-only, --visual-only, --visual-knn and --blend exclude each "
+                        "other: give one");
+    if (o->dp && (o->mode == M_VISUAL_ONLY || o->mode == M_BLEND))
+        cli_usage_error("--dp searches the database: not with --visual-only or --blend");
+    if (o->adapt && (o->dp || o->mode == M_VISUAL_ONLY || o->mode == M_VISUAL_KNN))
+        cli_usage_error("--adapt adapts the audio half of the greedy search: not with --dp, "
+                        "--visual-only or --visual-knn");
+    if (o->db && o->random_n)
+        cli_usage_error("--db and --random-db exclude each other");
 }
 
 static options parse_cmdline(int argc, char **argv)
 {
     options o = {0};
+    /* Every constant defaults to the paper's value (issue 9); --tuned adds the KNN mean,
+     * smoothing and the beta rule measured in scripts/bench.d/fusion.sh. */
     lipreg_opts_default(&o.lr);
-    /* Every constant defaults to the paper's value (issue 9); --tuned adds the KNN mean and
-     * smoothing measured in scripts/bench.d/fusion.sh. */
-    o.lr.average = 1;
-    o.lr.smooth_ms = 0;
-    int paper = 0, tuned = 0, preset = 0, relax = 0;
+    lipreg_adapt_opts_default(&o.ad);
+    o.adapt_apply_cv = 0.5f;
     o.max_wait_ms = 100;
     o.no_video_ms = 100;
     o.pspp_period_ms = 10;
-    lipreg_adapt_opts_default(&o.ad);
-    o.adapt_apply_cv = 0.5f;
-    for (int i = 1; i < argc; i++) {
-        const char *a = argv[i];
-        if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
-            fputs(usage, stdout);
-            exit(EXIT_OK);
-        } else if (!strcmp(a, "--db")) {
-            o.db = cli_need_arg(argc, argv, &i);
-        } else if (!strcmp(a, "-m") || !strcmp(a, "--model")) {
-            o.model = cli_need_arg(argc, argv, &i);
-        } else if (!strcmp(a, "-K")) {
-            o.lr.K = (int)cli_parse_long(a, cli_need_arg(argc, argv, &i), 1, LIPREG_MAX_K);
-        } else if (!strcmp(a, "-f")) {
-            o.lr.f = (int)cli_parse_long(a, cli_need_arg(argc, argv, &i), 0, LIPREG_MAX_F);
-        } else if (!strcmp(a, "--alpha")) {
-            o.lr.alpha = (float)cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1e9);
-        } else if (!strcmp(a, "--beta-scale")) {
-            o.lr.beta_scale = (float)cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1e9);
-        } else if (!strcmp(a, "--silence-threshold")) {
-            o.lr.silence_threshold =
-                (float)cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1);
-        } else if (!strcmp(a, "--cv-threshold")) {
-            o.lr.cv_threshold = (float)cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1);
-        } else if (!strcmp(a, "--average")) {
-            o.lr.average = (int)cli_parse_long(a, cli_need_arg(argc, argv, &i), 1, 2 * LIPREG_MAX_K);
-            tuned = 1;
-        } else if (!strcmp(a, "--paper")) {
-            o.lr.average = 1;
-            o.lr.smooth_ms = 0;
-            o.lr.silence_relax_ms = 0;
-            paper = 1;
-        } else if (!strcmp(a, "--tuned")) {
-            o.lr.average = 10;
-            o.lr.smooth_ms = 20;
-            preset = 1;
-        } else if (!strcmp(a, "--smooth")) {
-            o.lr.smooth_ms = (float)cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1e6);
-            tuned = 1;
-        } else if (!strcmp(a, "--silence-relax")) {
-            o.lr.silence_relax_ms = (float)cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1e6);
-            relax = 1;
-        } else if (!strcmp(a, "--checks")) {
-            o.lr.checks = (int)cli_parse_long(a, cli_need_arg(argc, argv, &i), 0, 1000000);
-        } else if (!strcmp(a, "--max-wait-ms")) {
-            o.max_wait_ms = cli_parse_long(a, cli_need_arg(argc, argv, &i), 0, 60000);
-        } else if (!strcmp(a, "--no-video-ms")) {
-            o.no_video_ms = cli_parse_long(a, cli_need_arg(argc, argv, &i), 0, 60000);
-        } else if (!strcmp(a, "--pspp-period-ms")) {
-            o.pspp_period_ms = cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1000);
-        } else if (!strcmp(a, "--audio-lag")) {
-            o.audio_lag_ms = cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1000);
-        } else if (!strcmp(a, "--random-db")) {
-            const char *v = cli_need_arg(argc, argv, &i);
-            char *end;
-            o.random_n = strtol(v, &end, 10);
-            o.random_da = 120;
-            if (*end == ':')
-                o.random_da = strtol(end + 1, &end, 10);
-            if (*end || o.random_n < 1 || o.random_n > 100000000 || o.random_da < 1 ||
-                o.random_da > 100000)
-                cli_usage_error("--random-db wants N or N:DIM_A (e.g. 200000:120), got '%s'", v);
-        } else if (!strcmp(a, "--full-search")) {
-            o.lr.full_search = 1;
-        } else if (!strcmp(a, "--dp")) {
-            o.dp = 1;
-        } else if (!strcmp(a, "--audio-only")) {
-            set_mode(&o, M_AUDIO_ONLY);
-        } else if (!strcmp(a, "--visual-only")) {
-            set_mode(&o, M_VISUAL_ONLY);
-        } else if (!strcmp(a, "--visual-knn")) {
-            set_mode(&o, M_VISUAL_KNN);
-        } else if (!strcmp(a, "--blend")) {
-            set_mode(&o, M_BLEND);
-        } else if (!strcmp(a, "--adapt")) {
-            o.adapt = 1;
-        } else if (!strcmp(a, "--adapt-tau")) {
-            o.ad.tau_ms = (float)cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1e9);
-        } else if (!strcmp(a, "--adapt-prior")) {
-            o.ad.prior = (float)cli_parse_double(a, cli_need_arg(argc, argv, &i), 1e-3, 1e9);
-        } else if (!strcmp(a, "--adapt-learn-cv")) {
-            o.ad.learn_cv = (float)cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1);
-        } else if (!strcmp(a, "--adapt-apply-cv")) {
-            o.adapt_apply_cv = (float)cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1.01);
-        } else if (!strcmp(a, "--stats")) {
-            o.stats = 1;
-        } else if (a[0] == '-') {
-            cli_bad_option(a, "--db -m --model -K -f --average --smooth --silence-relax --paper --tuned --alpha --beta-scale --silence-threshold "
-                              "--cv-threshold --checks --max-wait-ms --no-video-ms --pspp-period-ms "
-                              "--audio-lag --random-db --adapt-tau --adapt-prior --adapt-learn-cv --adapt-apply-cv");
-        } else {
-            cli_usage_error("unexpected argument '%s' (lipregress reads frames on stdin)", a);
-        }
-    }
-    if (paper && (tuned || relax))
-        cli_usage_error("--paper sets --average 1 --smooth 0 --silence-relax 0: give either "
-                        "--paper or those");
-    if (preset && (tuned || paper))
-        cli_usage_error("--tuned sets --average 10 --smooth 20: give either --tuned or those "
-                        "(or --paper)");
-    if (o.n_modes > 1)
-        cli_usage_error("--audio-only, --visual-only, --visual-knn and --blend exclude each "
-                        "other: give one");
-    if (o.dp && (o.mode == M_VISUAL_ONLY || o.mode == M_BLEND))
-        cli_usage_error("--dp searches the database: not with --visual-only or --blend");
-    if (o.adapt && (o.dp || o.mode == M_VISUAL_ONLY || o.mode == M_VISUAL_KNN))
-        cli_usage_error("--adapt adapts the audio half of the greedy search: not with --dp, "
-                        "--visual-only or --visual-knn");
-    if (o.db && o.random_n)
-        cli_usage_error("--db and --random-db exclude each other");
+    int pos[1];
+    if (cli_opts_parse(&cmdline, argc, argv, &o, pos, 1))
+        cli_usage_error("unexpected argument '%s' (lipregress reads frames on stdin)",
+                        argv[pos[0]]);
+    check_options(&o);
     o.lr.mode = o.mode == M_AUDIO_ONLY || o.mode == M_BLEND ? LIPREG_AUDIO_ONLY
                 : o.mode == M_VISUAL_KNN                    ? LIPREG_VISUAL_KNN
                                                             : LIPREG_FUSED;
-
     return o;
 }
 

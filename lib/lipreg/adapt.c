@@ -8,7 +8,7 @@
 
 /* A tiny absolute ridge on the gain (relative to the frames' weight) keeps the 2x2 system
  * regular for a coefficient the audio half never moves (x = 0 throughout). */
-#define GAIN_RIDGE 1e-4
+#define GAIN_RIDGE 1e-6
 
 typedef struct {
     double s1, sx, sy, sxx, sxy;
@@ -23,7 +23,7 @@ struct lipreg_adapt {
 
 void lipreg_adapt_opts_default(lipreg_adapt_opts_t *o)
 {
-    *o = (lipreg_adapt_opts_t){.tau_ms = 0.0f, .prior = 50.0f, .learn_cv = 0.7f};
+    *o = (lipreg_adapt_opts_t){.tau_ms = 0.0f, .prior = 50.0f, .learn_cv = 0.8f};
 }
 
 lipreg_adapt_t *lipreg_adapt_new(uint32_t n, const lipreg_adapt_opts_t *o, char *err,

@@ -29,7 +29,7 @@ typedef struct {
     float learn_cv; /* learn from a frame when c^v >= this and c^a > 0 */
 } lipreg_adapt_opts_t;
 
-/* avface's defaults: tau 0 (never forget), P 50, learn at c^v >= 0.7. */
+/* avface's defaults: tau 0 (never forget), P 50, learn at c^v >= 0.8 (chosen on the tune take). */
 void lipreg_adapt_opts_default(lipreg_adapt_opts_t *o);
 
 typedef struct lipreg_adapt lipreg_adapt_t;

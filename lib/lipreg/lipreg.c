@@ -80,6 +80,7 @@ void lipreg_opts_default(lipreg_opts_t *o)
         .average = 1,
         .smooth_ms = 0.0f,
         .silence_relax_ms = 0.0f,
+        .beta_power = 1.0f,
     };
 }
 
@@ -124,6 +125,10 @@ lipreg_t *lipreg_new(const avdb_t *db, const float *v_neutral, const lipreg_opts
         err_set(err, errsz,
                 "the database has no KD-tree indices (rebuild it with them, or search "
                 "exactly with --checks 0 or --full-search)");
+        return NULL;
+    }
+    if (!(o->beta_power > 0) || !(o->beta_power <= 16)) {
+        err_set(err, errsz, "beta power = %g out of range (0, 16]", (double)o->beta_power);
         return NULL;
     }
     if (!(o->smooth_ms >= 0) || !isfinite(o->smooth_ms) || !(o->silence_relax_ms >= 0) ||
@@ -324,7 +329,9 @@ static int resolve(const lipreg_t *r, const lipreg_frame_t *in, frame_info_t *fi
     /* c^a: the silence detector on the PSPP frame (Sec. 5.3); no audio counts as silence. */
     fi->c_audio = use_a && !(in->silence > r->o.silence_threshold) ? 1.0f : 0.0f;
     fi->c_visual = use_v && in->c_visual > 0 ? in->c_visual : 0.0f;
-    fi->beta = lipreg_beta(r->o.beta_scale, fi->c_audio, fi->c_visual);
+    fi->beta = lipreg_beta(r->o.beta_scale, fi->c_audio,
+                           r->o.beta_power == 1.0f ? fi->c_visual
+                                                   : powf(fi->c_visual, r->o.beta_power));
     /* no audio and no lips to search with (e.g. a FIT before the first PSPP, audio-only):
      * the neutral sequence whatever the threshold */
     fi->neutral = (fi->c_audio == 0 && fi->c_visual < r->o.cv_threshold) ||

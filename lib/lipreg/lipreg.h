@@ -66,6 +66,9 @@ typedef struct {
                                 time constant (ms; the weight of the previous output is
                                 exp(-10 delta / smooth_ms)); 0 = none (the paper); the path
                                 and its energy are unchanged */
+    float beta_power;        /* beta = beta_scale exp(-c^a / (c^v)^beta_power): 1 = the paper;
+                                above 1 lowers the lips' weight faster as c^v falls (an
+                                avface addition, issue 9) */
     float silence_relax_ms;  /* greedy output: when the neutral sequence is the choice (silence
                                 and no usable lips), relax from the previous output towards
                                 w = 0 with this time constant (ms) instead of jumping to it;
@@ -73,7 +76,7 @@ typedef struct {
 } lipreg_opts_t;
 
 /* The paper's values: K 20, f 2, alpha 5, beta_scale 2.7, silence 0.4, c^v 0.5; checks 128;
- * average 1, smooth_ms 0, silence_relax_ms 0 (the additions off). */
+ * average 1, smooth_ms 0, silence_relax_ms 0, beta_power 1 (the additions off). */
 void lipreg_opts_default(lipreg_opts_t *o);
 
 /* One input frame. Rows are borrowed for the duration of the call. */

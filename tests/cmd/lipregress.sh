@@ -23,6 +23,13 @@ expect_error paper_and_average 2 "--paper sets --average 1 --smooth 0" -- "$P" -
 expect_error tuned_and_smooth 2 "--tuned sets --average 10 --smooth 20" -- "$P" --tuned --smooth 3
 expect_error paper_and_relax 2 "--paper sets" -- "$P" --paper --silence-relax 50
 expect_error bad_relax 2 "--silence-relax" -- "$P" --silence-relax -1
+expect_error adapt_dp 2 "--adapt adapts the audio half of the greedy search" -- "$P" --adapt --dp
+expect_error adapt_visual_only 2 "not with --dp, --visual-only" -- "$P" --adapt --visual-only
+expect_error bad_adapt_prior 2 "--adapt-prior 0 is out of range" -- "$P" --adapt --adapt-prior 0
+expect_error bad_adapt_cv 2 "--adapt-learn-cv 2 is out of range" -- "$P" --adapt-learn-cv 2
+expect_error bad_beta_power 2 "--beta-power 0 is out of range" -- "$P" --beta-power 0
+expect_error positional 2 "unexpected argument 'x.frames' \(lipregress reads frames on stdin\)" -- \
+    "$P" x.frames
 expect_error missing_db 1 "cannot read the database '/nonexistent.avdb': make avdb builds" -- \
     "$P" --db /nonexistent.avdb
 mkdir -p "$T/empty"
@@ -185,19 +192,24 @@ assert moved > 50, moved
 PYEOF
 
 # --paper is --average 1 --smooth 0 (Sec. 5.3 alone) and the defaults are the paper's;
-# --tuned is --average 10 --smooth 20 (also with --audio-only) and differs from them
+# --tuned is --average 10 --smooth 20 --beta-power 2 --beta-scale 3.3 (also with --audio-only,
+# where beta is 0 anyway) and differs from them
 "$P" "${DB[@]}" --paper <"$T/av" >"$T/o"; nomseq "$T/o" >"$T/m1"
 "$P" "${DB[@]}" --average 1 --smooth 0 <"$T/av" >"$T/o"; nomseq "$T/o" >"$T/m2"
 "$P" "${DB[@]}" <"$T/av" >"$T/o"; nomseq "$T/o" >"$T/m3"
 "$P" "${DB[@]}" --tuned <"$T/av" >"$T/o"; nomseq "$T/o" >"$T/m4"
-"$P" "${DB[@]}" --average 10 --smooth 20 <"$T/av" >"$T/o"; nomseq "$T/o" >"$T/m5"
+"$P" "${DB[@]}" --average 10 --smooth 20 --beta-power 2 --beta-scale 3.3 <"$T/av" >"$T/o"
+nomseq "$T/o" >"$T/m5"
+"$P" "${DB[@]}" --average 10 --smooth 20 <"$T/av" >"$T/o"; nomseq "$T/o" >"$T/m8"
 "$P" "${DB[@]}" --tuned --audio-only <"$T/ao_pause" >"$T/o"; nomseq "$T/o" >"$T/m6"
 "$P" "${DB[@]}" --audio-only --average 10 --smooth 20 <"$T/ao_pause" >"$T/o"
 nomseq "$T/o" >"$T/m7"
 check tuned_audio_only_is_average10_smooth20 cmp -s "$T/m6" "$T/m7"
 check paper_is_plain_greedy cmp -s "$T/m1" "$T/m2"
 check defaults_are_paper cmp -s "$T/m1" "$T/m3"
-check tuned_is_average10_smooth20 cmp -s "$T/m4" "$T/m5"
+check tuned_is_average10_smooth20_beta_power2 cmp -s "$T/m4" "$T/m5"
+# the beta rule changes the fused result on this stream (else the check above proves little)
+check tuned_beta_rule_matters sh -c '! cmp -s "$1" "$2"' _ "$T/m4" "$T/m8"
 
 # --silence-relax MS: speech, then silence from 0.6 s (audio only: the neutral sequence);
 # without it the silent frames are w = 0 at once, with it each one is the previous output
@@ -371,6 +383,29 @@ PYEOF
 expect_error fit_n_exp_mismatch 1 "n_exp = 52.*n_exp = 53.*make avdb" -- "$P" "${DB[@]}" <"$T/bad_ne"
 expect_error fit_n_lip_mismatch 1 "n_lip = 40 \(dim_v 120\).*dim_v = 147" -- "$P" "${DB[@]}" <"$T/bad_nl"
 expect_error pspp_classes_mismatch 1 "n_classes = 100.*dim_a = 120.*acoustic model" -- "$P" "${DB[@]}" <"$T/bad_nc"
+
+# --adapt: the audio-only search beside the fused one leaves the fused path alone (the map never
+# applied: --adapt-apply-cv 0 gives the plain output); audio-only with the map learned from
+# every FIT: the test FITs' w_exp are uniform in [0, 0.3] whatever the audio, so the least-
+# squares map from the audio half to them tends to their mean 0.15 (gain 0): the adapted
+# output ends nearer 0.15 than the plain one, and --stats counts the frames learned
+"$P" "${DB[@]}" <"$T/av" >"$T/o"; nomseq "$T/o" >"$T/a0"
+"$P" "${DB[@]}" --adapt --adapt-apply-cv 0 <"$T/av" >"$T/o"; nomseq "$T/o" >"$T/a1"
+check adapt_unapplied_is_plain cmp -s "$T/a0" "$T/a1"
+"$P" "${DB[@]}" --audio-only <"$T/av" | J >"$T/ao_plain.json"
+"$P" "${DB[@]}" --audio-only --adapt --adapt-learn-cv 0 --adapt-prior 1 --stats <"$T/av" 2>"$T/ad.err" |
+    J >"$T/ao_adapt.json"
+check adapt_stats grep -Eq '^lipregress: --adapt learned on [1-9][0-9]* frames, applied on [1-9]' "$T/ad.err"
+check adapt_learns_the_speaker python3 - "$T/ao_plain.json" "$T/ao_adapt.json" <<'PYEOF'
+import json, sys
+plain, adapt = ([json.loads(l) for l in open(p) if '"MOUTH"' in l] for p in sys.argv[1:3])
+assert len(plain) == len(adapt) and len(plain) > 40, len(plain)
+def dev(rows):
+    rows = [r for r in rows[-20:] if r["c_audio"] > 0]
+    assert rows
+    return sum(abs(w - 0.15) for r in rows for w in r["w_mouth"]) / sum(len(r["w_mouth"]) for r in rows)
+assert dev(adapt) < 0.5 * dev(plain), (dev(adapt), dev(plain))
+PYEOF
 
 # A real database: one avsynth session through wav2frames | plp-extract | dnn-pspp and
 # avdb-build. The same speech, regressed audio-only, gives back the session's mouth: against

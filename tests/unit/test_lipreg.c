@@ -249,6 +249,31 @@ static void beta_formula(void)
         CHECK_NEAR(out.beta, cases[i].beta, 1e-5);
     }
     lipreg_free(r);
+    /* beta_power P (an avface addition): beta = S exp(-c^a / (c^v)^P); P = 1 is the above */
+    lipreg_opts_t o;
+    lipreg_opts_default(&o);
+    CHECK_NEAR(o.beta_power, 1, 0);
+    o.K = 20, o.checks = 0, o.beta_power = 2, o.beta_scale = 3.3f;
+    char err[256];
+    r = lipreg_new(g_db.db, base, &o, err, sizeof err);
+    CHECK(r);
+    struct { float sil, cv; double beta; } pcases[] = {
+        {0.1f, 0.85f, 3.3 * exp(-1 / (0.85 * 0.85))},
+        {0.1f, 0.6f, 3.3 * exp(-1 / 0.36)},
+        {0.8f, 0.6f, 3.3},
+        {0.1f, 0.0f, 0.0},
+    };
+    for (int i = 0; i < 4; i++) {
+        lipreg_frame_t in = frame_at(g_db.A, 30 + i, g_db.V[30 + i], pcases[i].sil,
+                                     pcases[i].cv, 1);
+        lipreg_out_t out;
+        CHECK(lipreg_push(r, &in, &out, err, sizeof err) == 0);
+        CHECK_NEAR(out.beta, pcases[i].beta, 1e-5);
+    }
+    lipreg_free(r);
+    o.beta_power = 0;
+    CHECK(!lipreg_new(g_db.db, base, &o, err, sizeof err));
+    CHECK(strstr(err, "beta power"));
 }
 
 /* A noisy rendition of the sentence holding frame 100: a and v perturbed. */
