@@ -10,7 +10,6 @@
 #include <sys/stat.h>
 #include <time.h>
 #include <unistd.h>
-#include <zlib.h>
 
 #include "avdb/avdb.h"
 #include "c3d/c3d.h"
@@ -21,6 +20,7 @@
 #include "mocap/mocap.h"
 #include "mocap/tracks.h"
 #include "model/model.h"
+#include "util/crc32.h"
 
 static const char usage[] =
     "avdb-build: build the audio-visual database of paper Sec. 4.2 from recorded sessions.\n"
@@ -177,24 +177,24 @@ static int file_crc(const char *path, long long *size, uint32_t *crc, uint32_t *
     if (!f)
         return -1;
     static unsigned char buf[1 << 16];
-    uLong c = crc32(0, NULL, 0), h = c;
+    uint32_t c = 0, h = 0; /* the CRC of nothing */
     unsigned char tail[4];
     long long n = 0;
     size_t r;
     while ((r = fread(buf, 1, sizeof buf, f)) > 0) {
-        c = crc32(c, buf, (uInt)r);
+        c = avf_crc32_update(c, buf, r);
         /* head: everything but the last 4 bytes seen so far (held back in tail) */
         size_t keep = n < 4 ? (size_t)n : 4;
         if (r >= 4) {
-            h = crc32(h, tail, (uInt)keep);
-            h = crc32(h, buf, (uInt)(r - 4));
+            h = avf_crc32_update(h, tail, keep);
+            h = avf_crc32_update(h, buf, r - 4);
             memcpy(tail, buf + r - 4, 4);
         } else {
             unsigned char t8[8];
             memcpy(t8, tail, keep);
             memcpy(t8 + keep, buf, r);
             size_t all = keep + r, out = all > 4 ? all - 4 : 0;
-            h = crc32(h, t8, (uInt)out);
+            h = avf_crc32_update(h, t8, out);
             memcpy(tail, t8 + out, all - out);
         }
         n += (long long)r;
@@ -204,8 +204,8 @@ static int file_crc(const char *path, long long *size, uint32_t *crc, uint32_t *
     if (bad)
         return -1;
     *size = n;
-    *crc = (uint32_t)c;
-    *head = (uint32_t)h;
+    *crc = c;
+    *head = h;
     return 0;
 }
 

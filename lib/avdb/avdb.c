@@ -19,10 +19,10 @@
 #include <sys/mman.h>
 #include <sys/stat.h>
 #include <unistd.h>
-#include <zlib.h>
 
 #include <flann/flann.h>
 
+#include "util/crc32.h"
 #include "util/err.h"
 
 /* ---- file layout (schemas/avdb.md) ------------------------------------------------------- */
@@ -71,19 +71,6 @@ static uint64_t get_u64(const uint8_t *p)
     uint64_t v;
     memcpy(&v, p, 8);
     return v;
-}
-
-/* zlib's crc32 takes a 32-bit length: feed large sections in pieces. */
-static uint32_t crc_bytes(uint32_t crc, const void *p, size_t n)
-{
-    const uint8_t *b = p;
-    while (n) {
-        size_t c = n > (1u << 30) ? (1u << 30) : n;
-        crc = (uint32_t)crc32(crc, b, (uInt)c);
-        b += c;
-        n -= c;
-    }
-    return crc;
 }
 
 /* A file descriptor for scratch bytes that never reach a directory: a memfd, or an unlinked
@@ -501,7 +488,7 @@ int avdb_builder_write(const avdb_builder_t *b, const char *path, int with_index
         put_u32(e, (uint32_t)s);
         put_u64(e + 8, off);
         put_u64(e + 16, size[s]);
-        put_u32(e + 24, data[s] ? crc_bytes(0, data[s], size[s]) : (uint32_t)crc32(0, NULL, 0));
+        put_u32(e + 24, data[s] ? avf_crc32_update(0, data[s], size[s]) : avf_crc32(NULL, 0));
         off = (off + size[s] + 63) / 64 * 64;
     }
     uint64_t file_bytes = offset[N_SECTIONS] + size[N_SECTIONS];
@@ -515,7 +502,7 @@ int avdb_builder_write(const avdb_builder_t *b, const char *path, int with_index
     put_u32(hdr + 44, b->dim_v);
     put_u32(hdr + 48, b->n_exp);
     put_u32(hdr + 52, n_sent);
-    put_u32(hdr + 20, crc_bytes(0, hdr, DATA_START));
+    put_u32(hdr + 20, avf_crc32_update(0, hdr, DATA_START));
 
     /* A temporary file beside the target, renamed into place once complete. */
     size_t pl = strlen(path);
@@ -641,7 +628,9 @@ static int mul_ok(uint64_t a, uint64_t b, uint64_t *out)
     return 1;
 }
 
-static int validate(avdb_t *db, const char *path, char *err, size_t errsz)
+/* The fixed header: magic, version, sizes, file length, header CRC, dimensions in range,
+ * reserved bytes zero. Fills db->n, dim_a, dim_v, n_exp, n_sent. */
+static int validate_header(avdb_t *db, const char *path, char *err, size_t errsz)
 {
     const uint8_t *m = db->map;
     size_t len = db->map_len;
@@ -662,7 +651,7 @@ static int validate(avdb_t *db, const char *path, char *err, size_t errsz)
     uint8_t hdr[DATA_START];
     memcpy(hdr, m, DATA_START);
     put_u32(hdr + 20, 0);
-    if (crc_bytes(0, hdr, DATA_START) != get_u32(m + 20))
+    if (avf_crc32_update(0, hdr, DATA_START) != get_u32(m + 20))
         return err_fail(err, errsz, AVDB_EFORMAT, "%s: header CRC mismatch (corrupt file)", path);
     db->n = get_u64(m + 32);
     db->dim_a = get_u32(m + 40);
@@ -680,6 +669,16 @@ static int validate(avdb_t *db, const char *path, char *err, size_t errsz)
         if (m[i])
             return err_fail(err, errsz, AVDB_EFORMAT, "%s: reserved header byte %zu is not zero",
                             path, i);
+    return AVDB_OK;
+}
+
+/* The section table: each section in order, 64-aligned, inside the file, of the size the
+ * header implies where it is fixed, its CRC right. sec[s] and size[s] for s = 1..N_SECTIONS. */
+static int validate_sections(avdb_t *db, const char *path, const uint8_t **sec, uint64_t *size,
+                             char *err, size_t errsz)
+{
+    const uint8_t *m = db->map;
+    size_t len = db->map_len;
     uint64_t want[N_SECTIONS + 1] = {0};
     want[SEC_SENTENCES] = (uint64_t)db->n_sent * SENT_REC;
     want[SEC_T_US] = db->n * 8;
@@ -687,8 +686,6 @@ static int validate(avdb_t *db, const char *path, char *err, size_t errsz)
     if (!mul_ok(db->n * 4, db->dim_a, &want[SEC_A]) || !mul_ok(db->n * 4, db->dim_v, &want[SEC_V]) ||
         !mul_ok(db->n * 4, db->n_exp, &want[SEC_W]))
         return err_fail(err, errsz, AVDB_EFORMAT, "%s: sizes overflow", path);
-    const uint8_t *sec[N_SECTIONS + 1];
-    uint64_t size[N_SECTIONS + 1];
     uint64_t prev_end = DATA_START;
     for (int s = 1; s <= N_SECTIONS; s++) {
         const uint8_t *e = m + HDR_BYTES + (s - 1) * SEC_ENTRY;
@@ -709,19 +706,25 @@ static int validate(avdb_t *db, const char *path, char *err, size_t errsz)
         sec[s] = m + off;
         size[s] = sz;
         prev_end = off + sz;
-        if (crc_bytes(0, sec[s], sz) != get_u32(e + 24))
+        if (avf_crc32_update(0, sec[s], sz) != get_u32(e + 24))
             return err_fail(err, errsz, AVDB_EFORMAT, "%s: section %s CRC mismatch (corrupt file)",
                             path, sec_names[s]);
     }
-    /* expression names: n_exp NUL-terminated printable names, unique */
+    return AVDB_OK;
+}
+
+/* Expression names: n_exp NUL-terminated printable names, unique, filling the section. */
+static int validate_exp_names(avdb_t *db, const char *path, const uint8_t *sec, uint64_t size,
+                              char *err, size_t errsz)
+{
     db->exp_names = calloc(db->n_exp, sizeof *db->exp_names);
     if (!db->exp_names)
         return err_fail(err, errsz, AVDB_ENOMEM, "out of memory");
     uint64_t o = 0;
     for (uint32_t j = 0; j < db->n_exp; j++) {
-        const char *nm = (const char *)sec[SEC_EXP_NAMES] + o;
-        const void *nul = o < size[SEC_EXP_NAMES]
-                              ? memchr(nm, 0, size[SEC_EXP_NAMES] - o)
+        const char *nm = (const char *)sec + o;
+        const void *nul = o < size
+                              ? memchr(nm, 0, size - o)
                               : NULL;
         if (!nul || check_name(nm, AVDB_NAME_MAX, 0))
             return err_fail(err, errsz, AVDB_EFORMAT, "%s: expression name %u is missing, empty, "
@@ -733,11 +736,17 @@ static int validate(avdb_t *db, const char *path, char *err, size_t errsz)
         db->exp_names[j] = nm;
         o += strlen(nm) + 1;
     }
-    if (o != size[SEC_EXP_NAMES])
+    if (o != size)
         return err_fail(err, errsz, AVDB_EFORMAT, "%s: %llu stray bytes after the expression "
-                        "names", path, (unsigned long long)(size[SEC_EXP_NAMES] - o));
-    /* sentences: contiguous, non-empty, covering 0..N */
-    db->sent = sec[SEC_SENTENCES];
+                        "names", path, (unsigned long long)(size - o));
+    return AVDB_OK;
+}
+
+/* Sentences: contiguous, non-empty, covering 0..N, printable names. Fills db->sent_first. */
+static int validate_sentences(avdb_t *db, const char *path, const uint8_t *sec, char *err,
+                              size_t errsz)
+{
+    db->sent = sec;
     db->sent_first = malloc(((size_t)db->n_sent + 1) * sizeof *db->sent_first);
     if (!db->sent_first)
         return err_fail(err, errsz, AVDB_ENOMEM, "out of memory");
@@ -760,6 +769,20 @@ static int validate(avdb_t *db, const char *path, char *err, size_t errsz)
     if (next != db->n)
         return err_fail(err, errsz, AVDB_EFORMAT, "%s: the sentences cover %llu of %llu frames",
                         path, (unsigned long long)next, (unsigned long long)db->n);
+    return AVDB_OK;
+}
+
+static int validate(avdb_t *db, const char *path, char *err, size_t errsz)
+{
+    const uint8_t *sec[N_SECTIONS + 1];
+    uint64_t size[N_SECTIONS + 1];
+    int rc;
+    if ((rc = validate_header(db, path, err, errsz)) ||
+        (rc = validate_sections(db, path, sec, size, err, errsz)) ||
+        (rc = validate_exp_names(db, path, sec[SEC_EXP_NAMES], size[SEC_EXP_NAMES], err,
+                                 errsz)) ||
+        (rc = validate_sentences(db, path, sec[SEC_SENTENCES], err, errsz)))
+        return rc;
     /* notes: one NUL-terminated text */
     const char *notes = (const char *)sec[SEC_NOTES];
     if (!size[SEC_NOTES] || memchr(notes, 0, size[SEC_NOTES]) != notes + size[SEC_NOTES] - 1)
@@ -771,7 +794,6 @@ static int validate(avdb_t *db, const char *path, char *err, size_t errsz)
     db->a = (const float *)sec[SEC_A];
     db->v = (const float *)sec[SEC_V];
     db->w = (const float *)sec[SEC_W];
-    int rc;
     if ((rc = check_floats(db->silence, db->n, path, "silence", 1, err, errsz)) ||
         (rc = check_floats(db->a, db->n * db->dim_a, path, "a", db->dim_a, err, errsz)) ||
         (rc = check_floats(db->v, db->n * db->dim_v, path, "v", db->dim_v, err, errsz)) ||
