@@ -33,7 +33,12 @@ struct dnn_sil {
 
 dnn_sil_config_t dnn_sil_default_config(void)
 {
-    dnn_sil_config_t c = {0.0, 1.0, 0.0, 0.0, 0.02, 0.0};
+    /* scripts/acoustic-silence-fit on the dev set (cathy's training split, training noises):
+     * the largest gain in reference silences found and lead-in called silence over clean, 10 dB
+     * babble, fan, street and two lead-ins, with clear speech called silence no higher than the
+     * posterior alone gives in any of them (+0.2 points) and in-word silence at most 3 points
+     * up; the hold did not pay (0). */
+    dnn_sil_config_t c = {2.0, 1.0, -0.5, -1.5, 0.02, 0.0};
     return c;
 }
 

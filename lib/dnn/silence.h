@@ -16,7 +16,9 @@
  *   sigmoid(zs_k), in [0, 1] like a posterior; silence when >= PHONE_SILENCE_THRESHOLD.
  *
  * No lookahead: window k's score uses samples up to 160 k + 400 and the past. The weights in
- * dnn_sil_default_config were fitted on cathy's training split (scripts/acoustic-silence-fit).
+ * dnn_sil_default_config (bias 2, w_post 1, w_snr -0.5, w_per -1.5, rise 0.02 dB, hold 0) were
+ * chosen on cathy's training split through the training noises (scripts/acoustic-silence-fit),
+ * never on the cathy test split or GRID.
  * lib/ convention: 0 or a negative AVF_E* code; nothing is printed. */
 #ifndef AVFACE_DNN_SILENCE_H
 #define AVFACE_DNN_SILENCE_H
