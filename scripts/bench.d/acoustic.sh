@@ -85,10 +85,15 @@ fi
 grid=../shared/av-real
 [ -d "$grid" ] || grid=/work/shared/av-real
 if [ -f "$grid/id2_vcd_swwp2s.mpg" ] && [ -f "$grid/swwp2s.align" ]; then
-    "$bin/kinect-grab" --replay "$grid/id2_vcd_swwp2s.mpg" 2>/dev/null | "$bin/plp-extract" |
-        "$bin/dnn-pspp" --model "$causal" | "$bin/framecat" --json |
-        python3 -c '
-import json, sys
+    "$bin/kinect-grab" --replay "$grid/id2_vcd_swwp2s.mpg" 2>/dev/null >"$tmp/grid.frames"
+    # The plain posterior, and dnn-pspp --silence-score (issue 16: the calibrated silence).
+    for score in "" --silence-score; do
+        keep=()
+        [ -n "$score" ] && keep=(--keep-audio)
+        "$bin/plp-extract" "${keep[@]}" <"$tmp/grid.frames" |
+            "$bin/dnn-pspp" --model "$causal" $score | "$bin/framecat" --json |
+            SCORE="${score:-posterior}" python3 -c '
+import json, os, sys
 spans = [(int(a) * 40, int(b) * 40, w) for a, b, w in (l.split() for l in open(sys.argv[1]) if l.strip())]
 n = {"sil": 0, "word": 0, "lead": 0}; ok = {"sil": 0, "word": 0, "lead": 0}
 first_word = min(a for a, b, w in spans if w != "sil")
@@ -106,10 +111,12 @@ for line in sys.stdin:
         n["lead"] += 1
         ok["lead"] += d["silence"] >= 0.4
 print(json.dumps({"name": "acoustic-real-voice", "set": "GRID id2_vcd_swwp2s (unseen speaker), reference = its word alignment",
+    "silence": os.environ["SCORE"],
     "speech_frames": n["word"], "speech_as_speech": round(ok["word"] / n["word"], 4),
     "silence_frames": n["sil"], "silence_as_silence": round(ok["sil"] / n["sil"], 4),
     "lead_in_frames": n["lead"], "lead_in_as_silence": round(ok["lead"] / n["lead"], 4)}, separators=(",", ":")))
 ' "$grid/swwp2s.align"
+    done
 fi
 
 # Per listening condition on the cathy test split (scripts/acoustic-conditions: noise types x
@@ -117,6 +124,10 @@ fi
 # before the first word), both models: {"name":"acoustic-condition",...} per condition and
 # model. About 30 conditions x 2 models, several minutes.
 BIN="$bin" scripts/acoustic-conditions --work "$tmp/conditions" --models "$causal,$two"
+# The same with dnn-pspp --silence-score (lib/dnn/silence.h; the lines carry
+# "dnn_pspp_options":"--silence-score"), causal model, for the silence targets' conditions.
+BIN="$bin" PSPP_OPTS=--silence-score scripts/acoustic-conditions --work "$tmp/conditions" \
+    --models "$causal" --conditions clean,babble-10db,fan-10db,street-10db,hum-10db,white-10db,lead-in-room,lead-in-silent,lead-in-babble-10db,lead-in-fan-10db
 
 # Speed: forward pass per frame inside dnn-pspp (--stats), and wall time per frame of the
 # whole program on a held-out set (frame decoding and encoding included).
@@ -126,6 +137,20 @@ t0=$(date +%s.%N)
 t1=$(date +%s.%N)
 ms=$(sed -n 's/.* \([0-9.]*\) ms per frame.*/\1/p' "$tmp/stats")
 n=$(sed -n 's/^dnn-pspp: \([0-9]*\) frames.*/\1/p' "$tmp/stats")
+# --silence-score's own cost: the whole program on the cathy test audio with and without it.
+if [ -f "$tmp/cathy.audio" ]; then
+    "$bin/plp-extract" <"$tmp/cathy.audio" >"$tmp/cathy.plp"
+    "$bin/plp-extract" --keep-audio <"$tmp/cathy.audio" >"$tmp/cathy.plpa"
+    s0=$(date +%s.%N); "${pin[@]}" "$bin/dnn-pspp" --model "$causal" <"$tmp/cathy.plp" >/dev/null; s1=$(date +%s.%N)
+    "${pin[@]}" "$bin/dnn-pspp" --model "$causal" --silence-score <"$tmp/cathy.plpa" >/dev/null; s2=$(date +%s.%N)
+    nf=$("$bin/framecat" --count "$tmp/cathy.plp" | awk '$1 == "PLP" { print $2 }')
+    python3 -c "
+import json
+a, b, c, n = float('$s0'), float('$s1'), float('$s2'), int('$nf')
+print(json.dumps({'name': 'dnn-pspp-silence-score-speed', 'frames': n,
+    'program_ms_per_frame': round(1e3 * (b - a) / n, 4),
+    'program_ms_per_frame_silence_score': round(1e3 * (c - b) / n, 4)}, separators=(',', ':')))"
+fi
 # The paper-size network on the first 300 PLP frames (about 4 s at 15 ms per frame).
 python3 - "$f" "$tmp/head.frames" <<'EOF'
 import struct, sys
