@@ -16,7 +16,8 @@
  * lambda = exp(-10 ms / tau) per database frame (10 ms) of age. Five running sums per
  * coefficient: O(n) memory and time per frame, deterministic, no allocation after _new.
  *
- * lib/ convention: nothing printed; errors as a negative LIPREG_E* code with a message. */
+ * lib/ convention: nothing printed; lipreg_adapt_new's failures (AVF_EARG, AVF_ENOMEM of
+ * lib/util/err.h) are a NULL return with the message in err. */
 #ifndef AVFACE_LIPREG_ADAPT_H
 #define AVFACE_LIPREG_ADAPT_H
 

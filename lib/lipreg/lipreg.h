@@ -22,8 +22,9 @@
  * of a segment's chosen path; a segment of one frame counts its d(t,k). The neutral candidate
  * has d = 0 (it is then the only candidate, so its d decides nothing).
  *
- * lib/ convention: 0 or a negative LIPREG_E* code with a one-line message in err; nothing is
- * printed. A lipreg_t borrows the database (which must outlive it) and is not thread-safe. */
+ * lib/ convention: 0 or a negative LIPREG_E* code (= AVF_E..., lib/util/err.h) with a one-line
+ * message in err; nothing is printed. A lipreg_t borrows the database (which must outlive it)
+ * and is not thread-safe. */
 #ifndef AVFACE_LIPREG_H
 #define AVFACE_LIPREG_H
 
@@ -31,12 +32,15 @@
 #include <stdint.h>
 
 #include "avdb/avdb.h"
+#include "util/err.h"
 
+/* The module's names for the AVF_E... codes of lib/util/err.h (issue 13: one error set). */
 enum {
-    LIPREG_OK = 0,
-    LIPREG_EARG = -1,   /* bad option or input (dimension, NULL row) */
-    LIPREG_ENOMEM = -2,
-    LIPREG_EDB = -3,    /* the database's KD-tree search failed (message from lib/avdb) */
+    LIPREG_OK = AVF_OK,
+    LIPREG_EARG = AVF_EARG,       /* bad option or input (dimension, NULL row) */
+    LIPREG_ENOMEM = AVF_ENOMEM,
+    LIPREG_EDB = AVF_EEXTERNAL,   /* the database's KD-tree search failed (message from
+                                     lib/avdb, FLANN) */
 };
 
 #define LIPREG_MAX_F 16  /* largest f (backward neighbours / half sequence length) */

@@ -5,7 +5,7 @@
 # the takes' ground truth per segment (all, clear, occluded, silent, extreme pose).
 # Lines (one JSON object each):
 #   fusion-mode      per camera x mode (lipregress --tuned = greedy + KNN mean of 10 +
-#                    20 ms smoothing; the paper's greedy (lipregress's defaults), DP and full search; audio-only with
+#                    20 ms smoothing + the beta rule --beta-power 2 --beta-scale 3.3; the paper's greedy (lipregress's defaults), DP and full search; audio-only with
 #                    both; visual-only, visual KNN, naive blending), frame-weighted over the
 #                    takes, per segment: Avd (cm), Cor
 #   fusion-take      the same per take (fused greedy and visual-only)
@@ -20,7 +20,11 @@
 #   fusion-speed     lipregress ms per frame at the database's N, KD-trees vs full search;
 #                    the whole pipeline's frames/s on a 640x480 colour take; the load average
 #                    when measured (re-run alone: FUSION_PARTS=speed scripts/bench.d/fusion.sh)
+#   fusion-adapt     per camera: --tuned with and without --adapt (all, clear, occluded, silent
+#                    Avd/Cor; occluded ratio to visual-only, target <= 0.5), audio-only with and
+#                    without, blending, and per take (adaptation must win on every take)
 #   fusion-grid      the real GRID clips: audio-only vs visual-only lip opening, Pearson r
+#                    (open_r; open_r_adapt with --adapt)
 #   fusion-audio     why audio-only is weak (RGB-D takes, MOUTH frames scored directly):
 #                    the real PSPP against oracle PSPP made from the take's true phones (one-hot
 #                    phone state, each phone split in thirds), the same with the silent frames'
@@ -75,11 +79,16 @@ front_to() {
 # the 10 best candidates of Eq. 3, 20 ms causal smoothing: chosen on the `tune` take, not on
 # these); paper/dp/full-search: Sec. 5.3 exactly (lipregress's defaults, = --paper); audio-only
 # and the single-mode comparisons with --tuned, audio-only-paper as the paper.
-modes=(tuned paper dp audio-only audio-only-paper visual-only visual-knn blend full-search)
+# tuned-adapt, audio-only-adapt, blend-adapt: the same with --adapt (the per-user map of the
+# audio half; off by default and not in --tuned).
+modes=(tuned paper dp audio-only audio-only-paper visual-only visual-knn blend full-search
+       tuned-adapt audio-only-adapt blend-adapt)
 mode_opts() {
     case $1 in
     tuned) echo --tuned ;; paper) echo --paper ;; audio-only-paper) echo --audio-only --paper ;;
-    dp) echo --dp ;; full-search) echo --full-search --paper ;; *) echo "--$1 --tuned" ;;
+    dp) echo --dp ;; full-search) echo --full-search --paper ;;
+    tuned-adapt) echo --tuned --adapt ;; *-adapt) echo "--${1%-adapt} --tuned --adapt" ;;
+    *) echo "--$1 --tuned" ;;
     esac
 }
 # aveval_json TAKE OUT: a FACE stream on stdin scored against the take's truth
@@ -172,6 +181,8 @@ if [ -n "$shared" ] && part grid; then
         "$B/lipregress" --visual-only --tuned <"$W/grid-$c.front" >"$W/grid-$c.visual"
         "$B/lipregress" --audio-only --tuned <"$W/grid-$c.front" |
             "$B/aveval" --type mouth --reference "$W/grid-$c.visual" --json >"$W/grid-$c.json"
+        "$B/lipregress" --audio-only --tuned --adapt <"$W/grid-$c.front" |
+            "$B/aveval" --type mouth --reference "$W/grid-$c.visual" --json >"$W/grid-$c-adapt.json"
         echo "$c" >>"$W/grid.list"
     done
 fi
@@ -257,7 +268,8 @@ done
 python3 - "$W" "${parts[*]}" "${takes[@]}" <<'EOF'
 import json, re, sys
 W, parts, takes = sys.argv[1], sys.argv[2].split(), sys.argv[3:]
-modes = ["tuned", "paper", "dp", "audio-only", "audio-only-paper", "visual-only", "visual-knn", "blend", "full-search"]
+modes = ["tuned", "paper", "dp", "audio-only", "audio-only-paper", "visual-only", "visual-knn", "blend", "full-search",
+         "tuned-adapt", "audio-only-adapt", "blend-adapt"]
 def load(path):
     out = {}
     try:
@@ -313,6 +325,25 @@ for cam in ("rgbd", "colour") if "modes" in parts else ():
                       "full_search": dict(t1["full-search"], AvE=ave["full-search"]),
                       "greedy_over_dp_avd": ratio(t1["paper"].get("avd_cm"), t1["dp"].get("avd_cm")),
                       "target_greedy_over_dp_max": 1.10}))
+def seg(p, s, k="avd_cm"):
+    return (p.get(s) or {}).get(k)
+# The issue's targets with and without --adapt, per camera: the fused (--tuned) result over
+# all, clear and occluded frames, the occluded ratio to visual-only (target <= 0.5), and the
+# naive blending it must match in colour; per take so that "wins on every take" can be read.
+for cam in ("rgbd", "colour") if "modes" in parts else ():
+    vis = pool([load(f"{W}/{t}-{cam}-visual-only.json") for t in takes])
+    blend = pool([load(f"{W}/{t}-{cam}-blend.json") for t in takes])
+    line = {"name": "fusion-adapt", "camera": cam, "takes": takes,
+            "visual_only_occluded": seg(vis, "occluded"), "blend_all": seg(blend, "all"),
+            "target_occluded_ratio_max": 0.5}
+    for m, key in (("tuned", "without"), ("tuned-adapt", "with"),
+                   ("audio-only", "audio_only_without"), ("audio-only-adapt", "audio_only_with")):
+        p = pool([load(f"{W}/{t}-{cam}-{m}.json") for t in takes])
+        line[key] = {s: [seg(p, s), seg(p, s, "cor")] for s in ("all", "clear", "occluded", "silent")}
+        line[key]["occluded_ratio"] = ratio(seg(p, "occluded"), seg(vis, "occluded"))
+    line["per_take_all"] = {t: {m: (load(f"{W}/{t}-{cam}-{m}.json").get("all") or {}).get("avd_cm")
+                                for m in ("tuned", "tuned-adapt", "blend", "visual-only")} for t in takes}
+    print(json.dumps(line))
 if "acoustic" in parts:
     print(json.dumps({"name": "fusion-acoustic", "camera": "rgbd", "takes": takes,
                       "causal": pool([load(f"{W}/{t}-rgbd-paper.json") for t in takes]),
@@ -354,5 +385,7 @@ if "audio" in parts:
   diag["lag"] = {t: json.loads(open(f"{W}/{t}-diag-lag.json").read()) for t in takes}
   print(json.dumps(diag))
 for c in (l.strip() for l in open(f"{W}/grid.list")):
-    print(json.dumps({"name": "fusion-grid", "clip": c, "audio_vs_visual": load(f"{W}/grid-{c}.json")}))
+    g, ga = load(f"{W}/grid-{c}.json"), load(f"{W}/grid-{c}-adapt.json")
+    print(json.dumps({"name": "fusion-grid", "clip": c, "open_r": seg(g, "all", "open_cor"),
+                      "open_r_adapt": seg(ga, "all", "open_cor"), "audio_vs_visual": g}))
 EOF
