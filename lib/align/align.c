@@ -19,20 +19,6 @@ void align_config_default(align_config_t *cfg)
     cfg->beam = 0;
 }
 
-const char *align_strerror(int code)
-{
-    switch (code) {
-    case ALIGN_OK: return "ok";
-    case ALIGN_EARG: return "bad argument";
-    case ALIGN_ENOMEM: return "out of memory";
-    case ALIGN_ETOOSHORT: return "utterance too short for its transcript";
-    case ALIGN_EBEAM: return "beam pruned every path";
-    case ALIGN_ETEXT: return "transcript has no usable words";
-    case ALIGN_ETOOBIG: return "utterance too long";
-    default: return "unknown error";
-    }
-}
-
 static int push_unit(align_unit_t *units, size_t cap, size_t *n, int phone, int optional,
                      int word)
 {
@@ -123,12 +109,12 @@ int align_scores(const float *post, size_t n_frames, size_t n_classes, align_pri
 /* Back-pointer codes: how the path reached (t, s). */
 enum { BP_SELF = 0, BP_NEXT = 1, BP_SKIP = 2, BP_START = 3 };
 
-int align_viterbi(const float *scores, size_t n_frames, size_t n_classes, const int *class_of,
-                  const align_unit_t *units, size_t n_units, const align_config_t *cfg,
-                  align_seg_t *segs, size_t cap, size_t *n_segs, double *logprob, char *err,
-                  size_t errsz)
+/* align_viterbi's arguments: sizes, probabilities, the units and their classes, and the
+ * trellis within the frames and the back-pointer limit. 0 or ALIGN_EARG / ETOOSHORT / ETOOBIG. */
+static int check_viterbi_args(size_t n_frames, size_t n_classes, const int *class_of,
+                              const align_unit_t *units, size_t n_units,
+                              const align_config_t *cfg, char *err, size_t errsz)
 {
-    *n_segs = 0;
     if (!n_units || !n_frames || !n_classes)
         return err_fail(err, errsz, ALIGN_EARG, "no units, frames or classes");
     if (!(cfg->self_loop > 0 && cfg->self_loop < 1))
@@ -168,38 +154,48 @@ int align_viterbi(const float *scores, size_t n_frames, size_t n_classes, const 
         return err_fail(err, errsz, ALIGN_ETOOBIG,
                         "%zu frames x %zu states is over the %u back-pointer limit", n_frames, S,
                         ALIGN_MAX_CELLS);
-    uint8_t *bp = malloc(n_frames * S);
-    double *prev = malloc(S * sizeof *prev), *cur = malloc(S * sizeof *cur);
-    int *emit = malloc(S * sizeof *emit);
-    int *path = malloc(n_frames * sizeof *path);
-    if (!bp || !prev || !cur || !emit || !path) {
-        free(bp), free(prev), free(cur), free(emit), free(path);
-        return err_fail(err, errsz, ALIGN_ENOMEM, "out of memory (%zu frames x %zu states)",
-                        n_frames, S);
-    }
-    for (size_t s = 0; s < S; s++)
-        emit[s] = class_of[units[s / ALIGN_STATES].phone * ALIGN_STATES + s % ALIGN_STATES];
+    return 0;
+}
+
+/* The Viterbi trellis over S = units x ALIGN_STATES states: a back-pointer per (frame, state),
+ * the previous and current frames' log scores, and each state's class. */
+typedef struct {
+    size_t S;
+    uint8_t *bp;
+    double *prev, *cur;
+    int *emit;
+} trellis_t;
+
+/* The forward pass: prev holds the last frame's scores at the end. 0 or ALIGN_EBEAM. */
+static int viterbi_forward(trellis_t *tr, const float *scores, size_t n_frames, size_t n_classes,
+                           const align_unit_t *units, const align_config_t *cfg, char *err,
+                           size_t errsz)
+{
+    const size_t S = tr->S;
+    uint8_t *bp = tr->bp;
+    const int *emit = tr->emit;
     const double lself = log(cfg->self_loop), lnext = log1p(-cfg->self_loop);
     const double lsil = log(cfg->sil_prob), lnosil = log1p(-cfg->sil_prob);
     const double ac = cfg->acoustic_scale;
     const double NEG = -INFINITY;
-    int rc = 0;
 
     /* t = 0: the path starts in the first unit, or past it when that one is optional. */
     for (size_t s = 0; s < S; s++)
-        prev[s] = NEG;
-    prev[0] = units[0].optional ? lsil : 0;
+        tr->prev[s] = NEG;
+    tr->prev[0] = units[0].optional ? lsil : 0;
     bp[0] = BP_START;
     if (units[0].optional) {
-        prev[ALIGN_STATES] = lnosil;
+        tr->prev[ALIGN_STATES] = lnosil;
         bp[ALIGN_STATES] = BP_START;
     }
     for (size_t s = 0; s < S; s++)
-        if (prev[s] > NEG)
-            prev[s] += ac * scores[emit[s]];
+        if (tr->prev[s] > NEG)
+            tr->prev[s] += ac * scores[emit[s]];
 
     for (size_t t = 1; t < n_frames; t++) {
         const float *row = scores + t * n_classes;
+        const double *prev = tr->prev;
+        double *cur = tr->cur;
         uint8_t *b = bp + t * S;
         double best = NEG;
         for (size_t s = 0; s < S; s++) {
@@ -225,35 +221,40 @@ int align_viterbi(const float *scores, size_t n_frames, size_t n_classes, const 
             if (v > best)
                 best = v;
         }
-        if (best == NEG) {
-            rc = err_fail(err, errsz, ALIGN_EBEAM,
-                          "no path survives frame %zu (widen or drop the beam)", t);
-            goto out;
-        }
+        if (best == NEG)
+            return err_fail(err, errsz, ALIGN_EBEAM,
+                            "no path survives frame %zu (widen or drop the beam)", t);
         if (cfg->beam > 0)
             for (size_t s = 0; s < S; s++)
                 if (cur[s] < best - cfg->beam)
                     cur[s] = NEG;
-        double *tmp = prev;
-        prev = cur;
-        cur = tmp;
+        tr->cur = tr->prev;
+        tr->prev = cur;
     }
+    return 0;
+}
 
+/* The best path back from its end into path[0..n_frames), then as state segments into
+ * segs[0..*n_segs). 0, ALIGN_EBEAM (no path reaches the end) or ALIGN_EARG (over cap). */
+static int viterbi_backtrace(const trellis_t *tr, size_t n_frames, const align_unit_t *units,
+                             size_t n_units, int *path, align_seg_t *segs, size_t cap,
+                             size_t *n_segs, double *logprob, char *err, size_t errsz)
+{
+    const size_t S = tr->S;
+    const double *prev = tr->prev;
     /* The path ends in the last unit, or before it when that one is optional. */
     size_t end = S - 1;
     if (units[n_units - 1].optional && prev[S - 1 - ALIGN_STATES] > prev[end])
         end = S - 1 - ALIGN_STATES;
-    if (prev[end] == NEG) {
-        rc = err_fail(err, errsz, ALIGN_EBEAM,
-                      "no path reaches the transcript's end (widen or drop the beam)");
-        goto out;
-    }
+    if (prev[end] == -INFINITY)
+        return err_fail(err, errsz, ALIGN_EBEAM,
+                        "no path reaches the transcript's end (widen or drop the beam)");
     if (logprob)
         *logprob = prev[end];
     size_t s = end;
     for (size_t t = n_frames; t-- > 0;) {
         path[t] = (int)s;
-        uint8_t how = bp[t * S + s];
+        uint8_t how = tr->bp[t * S + s];
         if (t == 0)
             break;
         if (how == BP_NEXT)
@@ -267,15 +268,40 @@ int align_viterbi(const float *scores, size_t n_frames, size_t n_classes, const 
             segs[n - 1].n_frames++;
             continue;
         }
-        if (n >= cap) {
-            rc = err_fail(err, errsz, ALIGN_EARG, "more than %zu segments", cap);
-            goto out;
-        }
+        if (n >= cap)
+            return err_fail(err, errsz, ALIGN_EARG, "more than %zu segments", cap);
         int u = path[t] / ALIGN_STATES;
         segs[n++] = (align_seg_t){u, units[u].phone, path[t] % ALIGN_STATES + 1, (int)t, 1};
     }
     *n_segs = n;
-out:
-    free(bp), free(prev), free(cur), free(emit), free(path);
+    return 0;
+}
+
+int align_viterbi(const float *scores, size_t n_frames, size_t n_classes, const int *class_of,
+                  const align_unit_t *units, size_t n_units, const align_config_t *cfg,
+                  align_seg_t *segs, size_t cap, size_t *n_segs, double *logprob, char *err,
+                  size_t errsz)
+{
+    *n_segs = 0;
+    int rc = check_viterbi_args(n_frames, n_classes, class_of, units, n_units, cfg, err, errsz);
+    if (rc)
+        return rc;
+    const size_t S = n_units * ALIGN_STATES;
+    trellis_t tr = {S, malloc(n_frames * S), malloc(S * sizeof *tr.prev),
+                    malloc(S * sizeof *tr.cur), malloc(S * sizeof *tr.emit)};
+    int *path = malloc(n_frames * sizeof *path);
+    if (!tr.bp || !tr.prev || !tr.cur || !tr.emit || !path)
+        rc = err_fail(err, errsz, ALIGN_ENOMEM, "out of memory (%zu frames x %zu states)",
+                      n_frames, S);
+    if (!rc) {
+        for (size_t s = 0; s < S; s++)
+            tr.emit[s] =
+                class_of[units[s / ALIGN_STATES].phone * ALIGN_STATES + s % ALIGN_STATES];
+        rc = viterbi_forward(&tr, scores, n_frames, n_classes, units, cfg, err, errsz);
+    }
+    if (!rc)
+        rc = viterbi_backtrace(&tr, n_frames, units, n_units, path, segs, cap, n_segs, logprob,
+                               err, errsz);
+    free(tr.bp), free(tr.prev), free(tr.cur), free(tr.emit), free(path);
     return rc;
 }

@@ -20,18 +20,21 @@
 
 #include <stddef.h>
 
+#include "util/err.h"
+
 #define ALIGN_STATES 3
 #define ALIGN_MAX_CELLS (1u << 28) /* back-pointer bytes per utterance: 256 MiB */
 
-enum {
-    ALIGN_OK = 0,
-    ALIGN_EARG = -1,      /* bad argument (sizes, probabilities, class map) */
-    ALIGN_ENOMEM = -2,
-    ALIGN_ETOOSHORT = -3, /* fewer frames than the transcript's minimum duration */
-    ALIGN_EBEAM = -4,     /* the beam pruned every path to the end */
-    ALIGN_ETEXT = -5,     /* transcript has no words, or a phone outside the phone set */
-    ALIGN_ETOOBIG = -6,   /* T x states over ALIGN_MAX_CELLS */
-};
+/* lib/util/err.h's codes under this module's names. A too-short utterance and an unusable
+ * transcript are both input that does not fit (AVF_EFORMAT); they come from different calls
+ * (align_viterbi, align_text_*), so a caller still tells them apart. */
+#define ALIGN_OK AVF_OK
+#define ALIGN_EARG AVF_EARG           /* bad argument (sizes, probabilities, class map) */
+#define ALIGN_ENOMEM AVF_ENOMEM
+#define ALIGN_ETOOSHORT AVF_EFORMAT   /* fewer frames than the transcript's minimum duration */
+#define ALIGN_EBEAM AVF_ESOLVE        /* the beam pruned every path to the end */
+#define ALIGN_ETEXT AVF_EFORMAT       /* transcript has no words, or a phone outside the phone set */
+#define ALIGN_ETOOBIG AVF_ETOOBIG     /* T x states over ALIGN_MAX_CELLS */
 
 /* How silence enters the unit sequence. */
 typedef enum {
@@ -118,7 +121,5 @@ int align_viterbi(const float *scores, size_t n_frames, size_t n_classes, const 
                   align_seg_t *segs, size_t cap, size_t *n_segs, double *logprob, char *err,
                   size_t errsz);
 
-/* Short text for an ALIGN_E* code. */
-const char *align_strerror(int code);
 
 #endif

@@ -20,18 +20,19 @@
 #include <stddef.h>
 #include <stdint.h>
 
-enum {
-    CAPTURE_OK = 0,
-    CAPTURE_ENOTFOUND = -1,   /* no such device */
-    CAPTURE_EPERM = -2,       /* no permission (message names the udev rule) */
-    CAPTURE_EBUSY = -3,       /* another program has it */
-    CAPTURE_EDISCONNECT = -4, /* unplugged or stopped sending mid-stream */
-    CAPTURE_EFORMAT = -5,     /* bad data (a recording, a frame) or no usable format */
-    CAPTURE_EIO = -6,
-    CAPTURE_ENOMEM = -7,
-    CAPTURE_EARG = -8,
-    CAPTURE_EORDER = -9,      /* a source's timestamps went backwards */
-};
+#include "util/err.h"
+
+/* lib/util/err.h's codes under this module's names. */
+#define CAPTURE_OK AVF_OK
+#define CAPTURE_ENOTFOUND AVF_ENOTFOUND     /* no such device */
+#define CAPTURE_EPERM AVF_EPERM             /* no permission (message names the udev rule) */
+#define CAPTURE_EBUSY AVF_EBUSY             /* another program has it */
+#define CAPTURE_EDISCONNECT AVF_EDISCONNECT /* unplugged or stopped sending mid-stream */
+#define CAPTURE_EFORMAT AVF_EFORMAT         /* bad data (a recording, a frame) or no usable format */
+#define CAPTURE_EIO AVF_EIO
+#define CAPTURE_ENOMEM AVF_ENOMEM
+#define CAPTURE_EARG AVF_EARG
+#define CAPTURE_EORDER AVF_EORDER           /* a source's timestamps went backwards */
 
 /* The rate of every AUDIO item (16 kHz mono, the pipe's). */
 #define CAPTURE_AUDIO_RATE 16000

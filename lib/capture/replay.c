@@ -11,16 +11,6 @@
 #include "recording/recording.h"
 #include "util/err.h"
 
-static int from_recording_rc(int rc)
-{
-    switch (rc) {
-    case RECORDING_EIO: return CAPTURE_EIO;
-    case RECORDING_ENOMEM: return CAPTURE_ENOMEM;
-    case RECORDING_EORDER: return CAPTURE_EORDER;
-    default: return CAPTURE_EFORMAT;
-    }
-}
-
 /* ---- recording directory ---- */
 
 typedef struct {
@@ -46,7 +36,7 @@ static int rec_video_next(void *self, capture_item_t *it, char *err, size_t errs
     }
     int rc = recording_next_video(s->rec, &s->v, err, errsz);
     if (rc <= 0)
-        return rc < 0 ? from_recording_rc(rc) : 0;
+        return rc < 0 ? rc : 0; /* lib/recording's codes are capture's (lib/util/err.h) */
     if (s->pace)
         capture_clock_sleep_until(s->pace, s->v.t_us);
     if (!s->v.rgb) { /* a depth camera's own frame, with its own intrinsics when recorded */
@@ -69,7 +59,7 @@ static int rec_audio_next(void *self, capture_item_t *it, char *err, size_t errs
     int64_t t;
     long n = recording_next_audio(s->rec, s->buf, (size_t)s->chunk * 64, &t, err, errsz);
     if (n <= 0)
-        return n < 0 ? from_recording_rc((int)n) : 0;
+        return n < 0 ? (int)n : 0;
     if (s->pace)
         capture_clock_sleep_until(s->pace, t);
     memset(it, 0, sizeof *it);

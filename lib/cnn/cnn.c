@@ -242,169 +242,227 @@ static int axis_pad(int padding, int in, int k, int stride, int dil, int out_mod
 
 static int is_4d(const cnn_shape_t *s) { return s->n_dims == 4; }
 
+/* One operator being defined as XNNPACK nodes: what every define_* below reads, and the
+ * XNNPACK call it made with that call's status (checked once, in define_op). */
+typedef struct {
+    build_t *b;
+    int oi;
+    const tfl_operator_t *op;
+    const char *name;        /* the operator's TFLite name, for messages */
+    int in0, o;              /* first input (-1: none) and output tensor */
+    const cnn_shape_t *si, *so;
+    float lo, hi;            /* the fused activation's clamp range */
+    const char *call;        /* the XNNPACK function called ... */
+    enum xnn_status st;      /* ... and what it returned */
+} op_def_t;
+
+static int define_conv(op_def_t *d)
+{
+    build_t *b = d->b;
+    const tfl_operator_t *op = d->op;
+    const cnn_shape_t *si = d->si, *so = d->so;
+    int oi = d->oi, in0 = d->in0, o = d->o, rc;
+    const char *name = d->name;
+    int dw = op->opcode == TFL_OP_DEPTHWISE_CONV_2D;
+    int f = op->inputs[1], bias = op->n_inputs > 2 ? op->inputs[2] : -1;
+    const cnn_shape_t *sf = &b->net->shapes[f];
+    if (!is_4d(si) || !is_4d(sf) || !is_4d(so) || !constant_of(b, f))
+        return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
+                        "operator %d %s: needs 4-D input/output and a constant 4-D filter", oi,
+                        name);
+    int kh = sf->dims[1], kw = sf->dims[2], cin = si->dims[3], cout = so->dims[3];
+    /* cin < 1 before cout % cin: a 0-channel input divided by zero (SIGFPE) */
+    if (dw ? (cin < 1 || sf->dims[0] != 1 || sf->dims[3] != cout || cout % cin)
+           : (sf->dims[0] != cout || sf->dims[3] != cin))
+        return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
+                        "operator %d %s: filter %dx%dx%dx%d does not fit %d -> %d channels", oi,
+                        name, sf->dims[0], kh, kw, sf->dims[3], cin, cout);
+    uint32_t pt, pb, pl, pr;
+    if (axis_pad(op->opt.padding, si->dims[1], kh, op->opt.stride_h, op->opt.dilation_h,
+                 so->dims[1], &pt, &pb) ||
+        axis_pad(op->opt.padding, si->dims[2], kw, op->opt.stride_w, op->opt.dilation_w,
+                 so->dims[2], &pl, &pr))
+        return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
+                        "operator %d %s: output %dx%d does not follow from input %dx%d", oi,
+                        name, so->dims[1], so->dims[2], si->dims[1], si->dims[2]);
+    if (bias < 0 || !constant_of(b, bias) || b->net->shapes[bias].count != (size_t)cout)
+        return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
+                        "operator %d %s: bias must be %d constant values", oi, name, cout);
+    if ((rc = value(b, in0, 0)) || (rc = value(b, f, 0)) || (rc = value(b, bias, 0)) ||
+        (rc = value(b, o, 0)))
+        return rc;
+    xnn_subgraph_t sg = b->net->subgraph;
+    if (dw) {
+        d->call = "xnn_define_depthwise_convolution_2d";
+        d->st = xnn_define_depthwise_convolution_2d(
+            sg, pt, pr, pb, pl, (uint32_t)kh, (uint32_t)kw, (uint32_t)op->opt.stride_h,
+            (uint32_t)op->opt.stride_w, (uint32_t)op->opt.dilation_h,
+            (uint32_t)op->opt.dilation_w, (uint32_t)(cout / cin), (size_t)cin, d->lo, d->hi,
+            (uint32_t)in0, (uint32_t)f, (uint32_t)bias, (uint32_t)o, 0);
+    } else {
+        d->call = "xnn_define_convolution_2d";
+        d->st = xnn_define_convolution_2d(
+            sg, pt, pr, pb, pl, (uint32_t)kh, (uint32_t)kw, (uint32_t)op->opt.stride_h,
+            (uint32_t)op->opt.stride_w, (uint32_t)op->opt.dilation_h,
+            (uint32_t)op->opt.dilation_w, 1, (size_t)cin, (size_t)cout, d->lo, d->hi,
+            (uint32_t)in0, (uint32_t)f, (uint32_t)bias, (uint32_t)o, 0);
+    }
+    return CNN_OK;
+}
+
+static int define_max_pool(op_def_t *d)
+{
+    build_t *b = d->b;
+    const tfl_operator_t *op = d->op;
+    const cnn_shape_t *si = d->si, *so = d->so;
+    int rc;
+    uint32_t pt, pb, pl, pr;
+    if (!is_4d(si) || !is_4d(so) ||
+        axis_pad(op->opt.padding, si->dims[1], op->opt.filter_h, op->opt.stride_h, 1,
+                 so->dims[1], &pt, &pb) ||
+        axis_pad(op->opt.padding, si->dims[2], op->opt.filter_w, op->opt.stride_w, 1,
+                 so->dims[2], &pl, &pr))
+        return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
+                        "operator %d %s: output shape does not follow from the input", d->oi,
+                        d->name);
+    if ((rc = value(b, d->in0, 0)) || (rc = value(b, d->o, 0)))
+        return rc;
+    d->call = "xnn_define_max_pooling_2d";
+    d->st = xnn_define_max_pooling_2d(b->net->subgraph, pt, pr, pb, pl,
+                                      (uint32_t)op->opt.filter_h, (uint32_t)op->opt.filter_w,
+                                      (uint32_t)op->opt.stride_h, (uint32_t)op->opt.stride_w, 1,
+                                      1, d->lo, d->hi, (uint32_t)d->in0, (uint32_t)d->o, 0);
+    return CNN_OK;
+}
+
+static int define_prelu(op_def_t *d)
+{
+    build_t *b = d->b;
+    const cnn_shape_t *si = d->si;
+    int sl = d->op->inputs[1], rc;
+    if (!is_4d(si) || !constant_of(b, sl) || b->net->shapes[sl].count != (size_t)si->dims[3])
+        return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
+                        "operator %d %s: needs a 4-D input and %d constant per-channel slopes",
+                        d->oi, d->name, si->n_dims == 4 ? si->dims[3] : 0);
+    if ((rc = value(b, d->in0, 0)) || (rc = value(b, sl, (size_t)si->dims[3])) ||
+        (rc = value(b, d->o, 0)))
+        return rc;
+    d->call = "xnn_define_prelu";
+    d->st = xnn_define_prelu(b->net->subgraph, (uint32_t)d->in0, (uint32_t)sl, (uint32_t)d->o, 0);
+    return CNN_OK;
+}
+
+static int define_pad(op_def_t *d)
+{
+    build_t *b = d->b;
+    const cnn_shape_t *si = d->si, *so = d->so;
+    const tfl_tensor_t *pt = &b->m->tensors[d->op->inputs[1]];
+    size_t pre[TFL_MAX_DIMS], post[TFL_MAX_DIMS];
+    int rc;
+    if (pt->type != TFL_INT32 || !pt->data || pt->n_dims != 2 || pt->dims[0] != si->n_dims ||
+        pt->dims[1] != 2 || pt->data_len != (size_t)si->n_dims * 8)
+        return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
+                        "operator %d %s: paddings must be a constant INT32 [%d,2] tensor", d->oi,
+                        d->name, si->n_dims);
+    for (int k = 0; k < si->n_dims; k++) {
+        int32_t a = rd_i32(pt->data + 8 * k), z = rd_i32(pt->data + 8 * k + 4);
+        if (a < 0 || z < 0 || si->dims[k] + a + z != so->dims[k])
+            return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
+                            "operator %d %s: paddings %d,%d of axis %d do not give the output",
+                            d->oi, d->name, a, z, k);
+        pre[k] = (size_t)a;
+        post[k] = (size_t)z;
+    }
+    if ((rc = value(b, d->in0, 0)) || (rc = value(b, d->o, 0)))
+        return rc;
+    d->call = "xnn_define_static_constant_pad";
+    d->st = xnn_define_static_constant_pad(b->net->subgraph, pre, post, 0.0f, (uint32_t)d->in0,
+                                           (uint32_t)d->o, 0);
+    return CNN_OK;
+}
+
+static int define_reshape(op_def_t *d)
+{
+    build_t *b = d->b;
+    const cnn_shape_t *si = d->si, *so = d->so;
+    size_t dims[TFL_MAX_DIMS];
+    int rc;
+    if (si->count != so->count)
+        return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
+                        "operator %d %s: %zu elements cannot become %zu", d->oi, d->name,
+                        si->count, so->count);
+    for (int k = 0; k < so->n_dims; k++)
+        dims[k] = (size_t)so->dims[k];
+    if ((rc = value(b, d->in0, 0)) || (rc = value(b, d->o, 0)))
+        return rc;
+    d->call = "xnn_define_static_reshape";
+    d->st = xnn_define_static_reshape(b->net->subgraph, (size_t)so->n_dims, dims,
+                                      (uint32_t)d->in0, (uint32_t)d->o, 0);
+    return CNN_OK;
+}
+
+/* ADD and RELU: their operands as values, then the node. */
+static int define_elementwise(op_def_t *d)
+{
+    build_t *b = d->b;
+    int rc;
+    if (d->op->opcode == TFL_OP_ADD) {
+        int in1 = d->op->inputs[1];
+        if ((rc = value(b, d->in0, 0)) || (rc = value(b, in1, 0)) || (rc = value(b, d->o, 0)))
+            return rc;
+        d->call = "xnn_define_add2";
+        d->st = xnn_define_add2(b->net->subgraph, d->lo, d->hi, (uint32_t)d->in0, (uint32_t)in1,
+                                (uint32_t)d->o, 0);
+        return CNN_OK;
+    }
+    if ((rc = value(b, d->in0, 0)) || (rc = value(b, d->o, 0)))
+        return rc;
+    d->call = "xnn_define_clamp";
+    d->st = xnn_define_clamp(b->net->subgraph, 0.0f, INFINITY, (uint32_t)d->in0, (uint32_t)d->o, 0);
+    return CNN_OK;
+}
+
+/* Operator oi as XNNPACK nodes: its fused activation and inputs checked, then the node of its
+ * kind; CNN_EUNSUPPORTED for what XNNPACK cannot run here, CNN_EXNN when XNNPACK refuses. */
 static int define_op(build_t *b, int oi)
 {
     const tfl_operator_t *op = &b->m->operators[oi];
     cnn_net_t *net = b->net;
-    xnn_subgraph_t sg = net->subgraph;
-    float lo, hi;
-    enum xnn_status st = xnn_status_success;
-    const char *call = "";
-    const char *name = tfl_op_name(op->opcode);
-    int in0 = op->n_inputs > 0 ? op->inputs[0] : -1;
-    int o = op->outputs[0];
-    const cnn_shape_t *si = in0 >= 0 ? &net->shapes[in0] : NULL, *so = &net->shapes[o];
-    int rc;
+    op_def_t d = {b, oi, op, tfl_op_name(op->opcode), op->n_inputs > 0 ? op->inputs[0] : -1,
+                  op->outputs[0], NULL, NULL, 0, 0, "", xnn_status_success};
+    d.si = d.in0 >= 0 ? &net->shapes[d.in0] : NULL;
+    d.so = &net->shapes[d.o];
 
-    if (act_range(op->opt.activation, &lo, &hi))
+    if (act_range(op->opt.activation, &d.lo, &d.hi))
         return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED, "operator %d %s: fused activation %s",
-                        oi, name, tfl_activation_name(op->opt.activation));
+                        oi, d.name, tfl_activation_name(op->opt.activation));
     for (int k = 0; k < op->n_inputs; k++)
         if (op->inputs[k] >= 0 && net->buf[op->inputs[k]] && !b->is_input[op->inputs[k]] &&
             !b->ext_out[op->inputs[k]])
             return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
                             "operator %d %s: its input %d comes from an operator run outside "
-                            "XNNPACK (CONCATENATION inside the network)", oi, name, op->inputs[k]);
-
+                            "XNNPACK (CONCATENATION inside the network)", oi, d.name,
+                            op->inputs[k]);
+    int rc;
     switch (op->opcode) {
     case TFL_OP_CONV_2D:
-    case TFL_OP_DEPTHWISE_CONV_2D: {
-        int dw = op->opcode == TFL_OP_DEPTHWISE_CONV_2D;
-        int f = op->inputs[1], bias = op->n_inputs > 2 ? op->inputs[2] : -1;
-        const cnn_shape_t *sf = &net->shapes[f];
-        if (!is_4d(si) || !is_4d(sf) || !is_4d(so) || !constant_of(b, f))
-            return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
-                            "operator %d %s: needs 4-D input/output and a constant 4-D filter", oi,
-                            name);
-        int kh = sf->dims[1], kw = sf->dims[2], cin = si->dims[3], cout = so->dims[3];
-        if (dw ? (sf->dims[0] != 1 || sf->dims[3] != cout || cout % cin)
-               : (sf->dims[0] != cout || sf->dims[3] != cin))
-            return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
-                            "operator %d %s: filter %dx%dx%dx%d does not fit %d -> %d channels", oi,
-                            name, sf->dims[0], kh, kw, sf->dims[3], cin, cout);
-        uint32_t pt, pb, pl, pr;
-        if (axis_pad(op->opt.padding, si->dims[1], kh, op->opt.stride_h, op->opt.dilation_h,
-                     so->dims[1], &pt, &pb) ||
-            axis_pad(op->opt.padding, si->dims[2], kw, op->opt.stride_w, op->opt.dilation_w,
-                     so->dims[2], &pl, &pr))
-            return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
-                            "operator %d %s: output %dx%d does not follow from input %dx%d", oi,
-                            name, so->dims[1], so->dims[2], si->dims[1], si->dims[2]);
-        if (bias < 0 || !constant_of(b, bias) || net->shapes[bias].count != (size_t)cout)
-            return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
-                            "operator %d %s: bias must be %d constant values", oi, name, cout);
-        if ((rc = value(b, in0, 0)) || (rc = value(b, f, 0)) || (rc = value(b, bias, 0)) ||
-            (rc = value(b, o, 0)))
-            return rc;
-        if (dw) {
-            call = "xnn_define_depthwise_convolution_2d";
-            st = xnn_define_depthwise_convolution_2d(
-                sg, pt, pr, pb, pl, (uint32_t)kh, (uint32_t)kw, (uint32_t)op->opt.stride_h,
-                (uint32_t)op->opt.stride_w, (uint32_t)op->opt.dilation_h,
-                (uint32_t)op->opt.dilation_w, (uint32_t)(cout / cin), (size_t)cin, lo, hi,
-                (uint32_t)in0, (uint32_t)f, (uint32_t)bias, (uint32_t)o, 0);
-        } else {
-            call = "xnn_define_convolution_2d";
-            st = xnn_define_convolution_2d(
-                sg, pt, pr, pb, pl, (uint32_t)kh, (uint32_t)kw, (uint32_t)op->opt.stride_h,
-                (uint32_t)op->opt.stride_w, (uint32_t)op->opt.dilation_h,
-                (uint32_t)op->opt.dilation_w, 1, (size_t)cin, (size_t)cout, lo, hi,
-                (uint32_t)in0, (uint32_t)f, (uint32_t)bias, (uint32_t)o, 0);
-        }
-        break;
-    }
-    case TFL_OP_MAX_POOL_2D: {
-        uint32_t pt, pb, pl, pr;
-        if (!is_4d(si) || !is_4d(so) ||
-            axis_pad(op->opt.padding, si->dims[1], op->opt.filter_h, op->opt.stride_h, 1,
-                     so->dims[1], &pt, &pb) ||
-            axis_pad(op->opt.padding, si->dims[2], op->opt.filter_w, op->opt.stride_w, 1,
-                     so->dims[2], &pl, &pr))
-            return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
-                            "operator %d %s: output shape does not follow from the input", oi,
-                            name);
-        if ((rc = value(b, in0, 0)) || (rc = value(b, o, 0)))
-            return rc;
-        call = "xnn_define_max_pooling_2d";
-        st = xnn_define_max_pooling_2d(sg, pt, pr, pb, pl, (uint32_t)op->opt.filter_h,
-                                       (uint32_t)op->opt.filter_w, (uint32_t)op->opt.stride_h,
-                                       (uint32_t)op->opt.stride_w, 1, 1, lo, hi, (uint32_t)in0,
-                                       (uint32_t)o, 0);
-        break;
-    }
-    case TFL_OP_ADD: {
-        int in1 = op->inputs[1];
-        if ((rc = value(b, in0, 0)) || (rc = value(b, in1, 0)) || (rc = value(b, o, 0)))
-            return rc;
-        call = "xnn_define_add2";
-        st = xnn_define_add2(sg, lo, hi, (uint32_t)in0, (uint32_t)in1, (uint32_t)o, 0);
-        break;
-    }
-    case TFL_OP_RELU:
-        if ((rc = value(b, in0, 0)) || (rc = value(b, o, 0)))
-            return rc;
-        call = "xnn_define_clamp";
-        st = xnn_define_clamp(sg, 0.0f, INFINITY, (uint32_t)in0, (uint32_t)o, 0);
-        break;
-    case TFL_OP_PRELU: {
-        int sl = op->inputs[1];
-        if (!is_4d(si) || !constant_of(b, sl) ||
-            net->shapes[sl].count != (size_t)si->dims[3])
-            return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
-                            "operator %d %s: needs a 4-D input and %d constant per-channel slopes",
-                            oi, name, si->n_dims == 4 ? si->dims[3] : 0);
-        if ((rc = value(b, in0, 0)) || (rc = value(b, sl, (size_t)si->dims[3])) ||
-            (rc = value(b, o, 0)))
-            return rc;
-        call = "xnn_define_prelu";
-        st = xnn_define_prelu(sg, (uint32_t)in0, (uint32_t)sl, (uint32_t)o, 0);
-        break;
-    }
-    case TFL_OP_PAD: {
-        const tfl_tensor_t *pt = &b->m->tensors[op->inputs[1]];
-        size_t pre[TFL_MAX_DIMS], post[TFL_MAX_DIMS];
-        if (pt->type != TFL_INT32 || !pt->data || pt->n_dims != 2 || pt->dims[0] != si->n_dims ||
-            pt->dims[1] != 2 || pt->data_len != (size_t)si->n_dims * 8)
-            return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
-                            "operator %d %s: paddings must be a constant INT32 [%d,2] tensor", oi,
-                            name, si->n_dims);
-        for (int d = 0; d < si->n_dims; d++) {
-            int32_t a = rd_i32(pt->data + 8 * d), z = rd_i32(pt->data + 8 * d + 4);
-            if (a < 0 || z < 0 || si->dims[d] + a + z != so->dims[d])
-                return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
-                                "operator %d %s: paddings %d,%d of axis %d do not give the output",
-                                oi, name, a, z, d);
-            pre[d] = (size_t)a;
-            post[d] = (size_t)z;
-        }
-        if ((rc = value(b, in0, 0)) || (rc = value(b, o, 0)))
-            return rc;
-        call = "xnn_define_static_constant_pad";
-        st = xnn_define_static_constant_pad(sg, pre, post, 0.0f, (uint32_t)in0, (uint32_t)o, 0);
-        break;
-    }
-    case TFL_OP_RESHAPE: {
-        size_t dims[TFL_MAX_DIMS];
-        if (si->count != so->count)
-            return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
-                            "operator %d %s: %zu elements cannot become %zu", oi, name, si->count,
-                            so->count);
-        for (int d = 0; d < so->n_dims; d++)
-            dims[d] = (size_t)so->dims[d];
-        if ((rc = value(b, in0, 0)) || (rc = value(b, o, 0)))
-            return rc;
-        call = "xnn_define_static_reshape";
-        st = xnn_define_static_reshape(sg, (size_t)so->n_dims, dims, (uint32_t)in0, (uint32_t)o,
-                                       0);
-        break;
-    }
+    case TFL_OP_DEPTHWISE_CONV_2D: rc = define_conv(&d); break;
+    case TFL_OP_MAX_POOL_2D: rc = define_max_pool(&d); break;
+    case TFL_OP_ADD:
+    case TFL_OP_RELU: rc = define_elementwise(&d); break;
+    case TFL_OP_PRELU: rc = define_prelu(&d); break;
+    case TFL_OP_PAD: rc = define_pad(&d); break;
+    case TFL_OP_RESHAPE: rc = define_reshape(&d); break;
     default:
         return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
-                        "operator %d: %s (%d) cannot run under XNNPACK here", oi, name, op->opcode);
+                        "operator %d: %s (%d) cannot run under XNNPACK here", oi, d.name,
+                        op->opcode);
     }
-    if (st != xnn_status_success)
-        return err_fail(b->err, b->errsz, CNN_EXNN, "operator %d %s: %s: %s", oi, name, call,
-                        xnn_status_name(st));
+    if (rc)
+        return rc;
+    if (d.st != xnn_status_success)
+        return err_fail(b->err, b->errsz, CNN_EXNN, "operator %d %s: %s: %s", oi, d.name, d.call,
+                        xnn_status_name(d.st));
     return CNN_OK;
 }
 
@@ -418,18 +476,15 @@ static int alloc_buf(build_t *b, int t)
     return b->net->buf[t] ? CNN_OK : err_fail(b->err, b->errsz, CNN_ENOMEM, "out of memory");
 }
 
-static int build(build_t *b)
+/* Sizes first (issue 12): every tensor's element count, saturating, and their sum against the
+ * budget before any buffer or constant is allocated. */
+static int size_tensors(build_t *b)
 {
     const tfl_model_t *m = b->m;
-    cnn_net_t *net = b->net;
-    int nt = m->n_tensors, rc;
-
-    /* Sizes first (issue 12): every tensor's element count, saturating, and their sum
-     * against the budget before any buffer or constant is allocated. */
     uint64_t total = 0;
-    for (int t = 0; t < nt; t++) {
+    for (int t = 0; t < m->n_tensors; t++) {
         const tfl_tensor_t *tt = &m->tensors[t];
-        cnn_shape_t *s = &net->shapes[t];
+        cnn_shape_t *s = &b->net->shapes[t];
         s->name = tt->name;
         s->n_dims = tt->n_dims;
         uint64_t count = 1;
@@ -445,7 +500,15 @@ static int build(build_t *b)
                             (CNN_MAX_ELEMENTS >> 20) * 4);
         s->count = (size_t)count;
     }
-    for (int t = 0; t < nt; t++) {
+    return CNN_OK;
+}
+
+/* The FLOAT32 constants converted, and the model's inputs and outputs checked and marked. */
+static int load_constants_and_io(build_t *b)
+{
+    const tfl_model_t *m = b->m;
+    int rc;
+    for (int t = 0; t < m->n_tensors; t++) {
         const tfl_tensor_t *tt = &m->tensors[t];
         if (tt->data && tt->type == TFL_FLOAT32 && (rc = load_constant(b, t, tt)))
             return rc;
@@ -453,20 +516,22 @@ static int build(build_t *b)
     for (int i = 0; i < m->n_inputs + m->n_outputs; i++) {
         int t = i < m->n_inputs ? m->inputs[i] : m->outputs[i - m->n_inputs];
         const tfl_tensor_t *tt = &m->tensors[t];
-        if (tt->type != TFL_FLOAT32 || tt->n_dims < 1 || !net->shapes[t].count || tt->data)
+        if (tt->type != TFL_FLOAT32 || tt->n_dims < 1 || !b->net->shapes[t].count || tt->data)
             return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
                             "model %s '%s' must be a FLOAT32 tensor of known shape",
                             i < m->n_inputs ? "input" : "output", tt->name);
         if (i < m->n_inputs)
             b->is_input[t] = 1;
     }
+    return CNN_OK;
+}
 
-    /* Which operators run in C: CONCATENATION, and RESHAPEs feeding only those or nothing
-     * (walking backwards, every consumer of an operator's output is already classified). */
+/* Which operators run in C: CONCATENATION, and RESHAPEs feeding only those or nothing
+ * (walking backwards, every consumer of an operator's output is already classified).
+ * host[oi] set for those; host has n_operators + 1 bytes. */
+static void mark_host_ops(const tfl_model_t *m, uint8_t *host)
+{
     int no = m->n_operators;
-    uint8_t *host = calloc((size_t)no + 1, 1);
-    if (!host)
-        return err_fail(b->err, b->errsz, CNN_ENOMEM, "out of memory");
     for (int oi = no - 1; oi >= 0; oi--) {
         const tfl_operator_t *op = &m->operators[oi];
         if (op->opcode == TFL_OP_CONCATENATION) {
@@ -480,91 +545,109 @@ static int build(build_t *b)
             host[oi] = (uint8_t)all_host;
         }
     }
-    int nh = 0;
+}
+
+/* A host CONCATENATION's inputs against its output along its axis (h->axis made >= 0), or a
+ * host RESHAPE's element counts. */
+static int check_host_op(build_t *b, int oi, struct host_op *h)
+{
+    const cnn_net_t *net = b->net;
+    if (h->opcode != TFL_OP_CONCATENATION) {
+        if (net->shapes[h->inputs[0]].count != net->shapes[h->output].count)
+            return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
+                            "operator %d RESHAPE: sizes differ", oi);
+        return CNN_OK;
+    }
+    const cnn_shape_t *so = &net->shapes[h->output];
+    int ax = h->axis < 0 ? h->axis + so->n_dims : h->axis, rc = CNN_OK;
+    size_t sum = 0;
+    for (int k = 0; k < h->n_inputs; k++) {
+        const cnn_shape_t *s = &net->shapes[h->inputs[k]];
+        int ok = s->n_dims == so->n_dims && ax >= 0 && ax < so->n_dims;
+        for (int d = 0; ok && d < so->n_dims; d++)
+            ok = d == ax || s->dims[d] == so->dims[d];
+        if (!ok) {
+            rc = err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
+                          "operator %d CONCATENATION: input %d does not fit axis %d", oi,
+                          h->inputs[k], h->axis);
+            break;
+        }
+        sum += (size_t)s->dims[ax];
+    }
+    if (!rc && sum != (size_t)so->dims[ax])
+        rc = err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
+                      "operator %d CONCATENATION: inputs do not add up", oi);
+    h->axis = ax;
+    return rc;
+}
+
+/* Host operator oi into the net's list: its inputs (buffers; those it does not make itself
+ * come out of XNNPACK, per host_made), checked, and its output's buffer. */
+static int plan_host_op(build_t *b, int oi, uint8_t *host_made)
+{
+    const tfl_operator_t *op = &b->m->operators[oi];
+    cnn_net_t *net = b->net;
+    int rc = CNN_OK;
+    struct host_op *h = &net->host[net->n_host++];
+    h->opcode = op->opcode;
+    h->axis = op->opt.axis;
+    h->activation = op->opcode == TFL_OP_CONCATENATION ? op->opt.activation : TFL_ACT_NONE;
+    h->output = op->outputs[0];
+    h->n_inputs = op->opcode == TFL_OP_RESHAPE ? 1 : op->n_inputs;
+    h->inputs = calloc((size_t)h->n_inputs + 1, sizeof *h->inputs);
+    if (!h->inputs)
+        return err_fail(b->err, b->errsz, CNN_ENOMEM, "out of memory");
+    float lo, hi;
+    if (act_range(h->activation, &lo, &hi))
+        return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED, "operator %d %s: fused activation %s",
+                        oi, tfl_op_name(op->opcode), tfl_activation_name(h->activation));
+    for (int k = 0; k < h->n_inputs; k++) {
+        int t = op->inputs[k];
+        h->inputs[k] = t;
+        if (t < 0)
+            return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED, "operator %d: missing input", oi);
+        if (!host_made[t] && !net->constf[t] && !b->is_input[t])
+            b->ext_out[t] = 1;
+        if (!net->constf[t] && (rc = alloc_buf(b, t)))
+            return rc;
+    }
+    if ((rc = check_host_op(b, oi, h)))
+        return rc;
+    host_made[h->output] = 1;
+    return alloc_buf(b, h->output);
+}
+
+/* The host operators' list (net->host), in order. */
+static int plan_host_ops(build_t *b, const uint8_t *host)
+{
+    int no = b->m->n_operators, nh = 0, rc;
     for (int oi = 0; oi < no; oi++)
         nh += host[oi];
-    net->host = calloc((size_t)nh + 1, sizeof *net->host);
-    if (!net->host) {
-        free(host);
+    b->net->host = calloc((size_t)nh + 1, sizeof *b->net->host);
+    if (!b->net->host)
         return err_fail(b->err, b->errsz, CNN_ENOMEM, "out of memory");
-    }
-    /* Host operators' inputs that they do not produce themselves come out of XNNPACK. */
-    uint8_t *host_made = calloc((size_t)nt, 1);
+    uint8_t *host_made = calloc((size_t)b->m->n_tensors, 1);
     rc = host_made ? CNN_OK : err_fail(b->err, b->errsz, CNN_ENOMEM, "out of memory");
-    for (int oi = 0; oi < no && !rc; oi++) {
-        const tfl_operator_t *op = &m->operators[oi];
-        if (!host[oi])
-            continue;
-        struct host_op *h = &net->host[net->n_host++];
-        h->opcode = op->opcode;
-        h->axis = op->opt.axis;
-        h->activation = op->opcode == TFL_OP_CONCATENATION ? op->opt.activation : TFL_ACT_NONE;
-        h->output = op->outputs[0];
-        h->n_inputs = op->opcode == TFL_OP_RESHAPE ? 1 : op->n_inputs;
-        h->inputs = calloc((size_t)h->n_inputs + 1, sizeof *h->inputs);
-        if (!h->inputs) {
-            rc = err_fail(b->err, b->errsz, CNN_ENOMEM, "out of memory");
-            break;
-        }
-        float lo, hi;
-        if (act_range(h->activation, &lo, &hi)) {
-            rc = err_fail(b->err, b->errsz, CNN_EUNSUPPORTED, "operator %d %s: fused activation %s",
-                          oi, tfl_op_name(op->opcode), tfl_activation_name(h->activation));
-            break;
-        }
-        for (int k = 0; k < h->n_inputs; k++) {
-            int t = op->inputs[k];
-            h->inputs[k] = t;
-            if (t < 0) {
-                rc = err_fail(b->err, b->errsz, CNN_EUNSUPPORTED, "operator %d: missing input", oi);
-                break;
-            }
-            if (!host_made[t] && !net->constf[t] && !b->is_input[t])
-                b->ext_out[t] = 1;
-            if (!net->constf[t] && (rc = alloc_buf(b, t)))
-                break;
-        }
-        if (rc)
-            break;
-        if (op->opcode == TFL_OP_CONCATENATION) {
-            const cnn_shape_t *so = &net->shapes[h->output];
-            int ax = h->axis < 0 ? h->axis + so->n_dims : h->axis;
-            size_t sum = 0;
-            for (int k = 0; k < h->n_inputs; k++) {
-                const cnn_shape_t *s = &net->shapes[h->inputs[k]];
-                int ok = s->n_dims == so->n_dims && ax >= 0 && ax < so->n_dims;
-                for (int d = 0; ok && d < so->n_dims; d++)
-                    ok = d == ax || s->dims[d] == so->dims[d];
-                if (!ok) {
-                    rc = err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
-                                  "operator %d CONCATENATION: input %d does not fit axis %d", oi,
-                                  h->inputs[k], h->axis);
-                    break;
-                }
-                sum += (size_t)s->dims[ax];
-            }
-            if (!rc && sum != (size_t)so->dims[ax])
-                rc = err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
-                              "operator %d CONCATENATION: inputs do not add up", oi);
-            h->axis = ax;
-        } else if (net->shapes[h->inputs[0]].count != net->shapes[h->output].count) {
-            rc = err_fail(b->err, b->errsz, CNN_EUNSUPPORTED, "operator %d RESHAPE: sizes differ",
-                          oi);
-        }
-        if (!rc) {
-            host_made[h->output] = 1;
-            rc = alloc_buf(b, h->output);
-        }
-    }
+    for (int oi = 0; oi < no && !rc; oi++)
+        if (host[oi])
+            rc = plan_host_op(b, oi, host_made);
     free(host_made);
+    return rc;
+}
+
+/* The model's inputs' and outputs' buffers, DEQUANTIZE outputs as fp32 constants, and every
+ * other non-host operator as XNNPACK nodes. */
+static int define_nodes(build_t *b, const uint8_t *host)
+{
+    const tfl_model_t *m = b->m;
+    int rc = CNN_OK;
     for (int i = 0; i < m->n_inputs + m->n_outputs && !rc; i++) {
         int t = i < m->n_inputs ? m->inputs[i] : m->outputs[i - m->n_inputs];
-        if (i >= m->n_inputs && !net->buf[t])
+        if (i >= m->n_inputs && !b->net->buf[t])
             b->ext_out[t] = 1;
         rc = alloc_buf(b, t);
     }
-    /* DEQUANTIZE outputs become fp32 constants, then the rest defines XNNPACK nodes. */
-    for (int oi = 0; oi < no && !rc; oi++) {
+    for (int oi = 0; oi < m->n_operators && !rc; oi++) {
         const tfl_operator_t *op = &m->operators[oi];
         if (host[oi])
             continue;
@@ -579,10 +662,15 @@ static int build(build_t *b)
         }
         rc = define_op(b, oi);
     }
-    free(host);
-    if (rc)
-        return rc;
+    return rc;
+}
 
+/* The XNNPACK runtime of the defined subgraph, with the external tensors bound to the net's
+ * buffers. */
+static int start_runtime(build_t *b)
+{
+    cnn_net_t *net = b->net;
+    int nt = b->m->n_tensors;
     enum xnn_status st = xnn_create_runtime_v2(net->subgraph, NULL, 0, &net->runtime);
     if (st != xnn_status_success)
         return err_fail(b->err, b->errsz, CNN_EXNN, "xnn_create_runtime_v2: %s",
@@ -597,7 +685,7 @@ static int build(build_t *b)
                 free(ev);
                 return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
                                 "tensor %d '%s' is needed but no operator makes it", t,
-                                m->tensors[t].name);
+                                b->m->tensors[t].name);
             }
             ev[nev].id = (uint32_t)t;
             ev[nev].data = net->buf[t];
@@ -608,6 +696,24 @@ static int build(build_t *b)
     if (st != xnn_status_success)
         return err_fail(b->err, b->errsz, CNN_EXNN, "xnn_setup_runtime: %s", xnn_status_name(st));
     return CNN_OK;
+}
+
+/* The net from the model, stage by stage: sizes, constants and I/O, the operators run in C,
+ * the XNNPACK nodes, the runtime. */
+static int build(build_t *b)
+{
+    int rc;
+    if ((rc = size_tensors(b)) || (rc = load_constants_and_io(b)))
+        return rc;
+    uint8_t *host = calloc((size_t)b->m->n_operators + 1, 1);
+    if (!host)
+        return err_fail(b->err, b->errsz, CNN_ENOMEM, "out of memory");
+    mark_host_ops(b->m, host);
+    rc = plan_host_ops(b, host);
+    if (!rc)
+        rc = define_nodes(b, host);
+    free(host);
+    return rc ? rc : start_runtime(b);
 }
 
 int cnn_create(const tfl_model_t *m, cnn_net_t **out, char *err, size_t errsz)

@@ -28,14 +28,14 @@
 #include <stddef.h>
 
 #include "tflite/tflite.h"
+#include "util/err.h"
 
-enum {
-    CNN_OK = 0,
-    CNN_EARG = -1,         /* bad argument (index out of range, NULL) */
-    CNN_EUNSUPPORTED = -2, /* an operator, type or shape this runner cannot handle */
-    CNN_EXNN = -3,         /* XNNPACK refused (its status is in the message) */
-    CNN_ENOMEM = -4,
-};
+/* lib/util/err.h's codes under this module's names. */
+#define CNN_OK AVF_OK
+#define CNN_EARG AVF_EARG                 /* bad argument (index out of range, NULL) */
+#define CNN_EUNSUPPORTED AVF_EUNSUPPORTED /* an operator, type or shape this runner cannot handle */
+#define CNN_EXNN AVF_EEXTERNAL            /* XNNPACK refused (its status is in the message) */
+#define CNN_ENOMEM AVF_ENOMEM
 
 /* The memory budget of one net (issue 12): the elements of all its tensors (activations and
  * constants, fp32) together, checked from the model's shapes before anything is allocated:

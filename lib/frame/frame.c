@@ -8,7 +8,8 @@
 #include <stdlib.h>
 #include <string.h>
 #include <unistd.h>
-#include <zlib.h>
+
+#include "util/crc32.h"
 
 void frame_init(frame_t *f) { memset(f, 0, sizeof *f); }
 
@@ -31,19 +32,6 @@ int frame_reserve(frame_t *f, size_t len)
     f->payload = p;
     f->cap = cap;
     return FRAME_OK;
-}
-
-uint32_t frame_crc32(const void *data, size_t len)
-{
-    uLong c = crc32(0L, Z_NULL, 0);
-    const Bytef *p = data;
-    while (len > 0) { /* zlib takes uInt lengths */
-        uInt n = len > (1u << 30) ? (1u << 30) : (uInt)len;
-        c = crc32(c, p, n);
-        p += n;
-        len -= n;
-    }
-    return (uint32_t)c;
 }
 
 static void put_u16(uint8_t *p, uint16_t v) { p[0] = (uint8_t)v; p[1] = (uint8_t)(v >> 8); }
@@ -198,7 +186,7 @@ int frame_read(frame_reader_t *r, frame_t *f)
         return rfail(r, FRAME_ETRUNC, start, "truncated frame: payload has %ld of %u bytes", got,
                      len);
     uint32_t crc = get_u32(h + 12);
-    uint32_t actual = frame_crc32(f->payload, len);
+    uint32_t actual = avf_crc32(f->payload, len);
     if (crc != actual)
         return rfail(r, FRAME_ECRC, start, "payload CRC %08x does not match header %08x (corrupt frame)",
                      actual, crc);
@@ -343,7 +331,7 @@ static int commit_with_crc(frame_writer_t *w, uint16_t type, int64_t t_us, uint3
 int frame_write_commit(frame_writer_t *w, uint16_t type, int64_t t_us, uint32_t len)
 {
     return commit_with_crc(w, type, t_us, len,
-                           frame_crc32(w->buf + w->len + FRAME_HEADER_SIZE, len));
+                           avf_crc32(w->buf + w->len + FRAME_HEADER_SIZE, len));
 }
 
 int frame_write_frame(frame_writer_t *w, const frame_t *f)
@@ -354,5 +342,5 @@ int frame_write_frame(frame_writer_t *w, const frame_t *f)
     if (f->len)
         memcpy(dst, f->payload, f->len);
     return commit_with_crc(w, f->type, f->t_us, f->len,
-                           f->crc_valid ? f->crc : frame_crc32(f->payload, f->len));
+                           f->crc_valid ? f->crc : avf_crc32(f->payload, f->len));
 }

@@ -7,30 +7,36 @@
  * input frame, so downstream stages see them at once (real time) without a syscall per frame.
  *
  * lib/ never prints or exits: functions return FRAME_OK (0) or a negative FRAME_E* code and the
- * reader/writer keeps a message (frame_reader_error / frame_writer_error) for the caller. */
+ * reader/writer keeps a message (frame_reader_error / frame_writer_error) for the caller. The
+ * error codes are lib/util/err.h's AVF_E... (truncation, bad magic, CRC and schema mismatches
+ * are all AVF_EFORMAT: the message says which); FRAME_EOF, FRAME_EPIPE and FRAME_ENOEND are
+ * the stream's own statuses, which steer how a program ends, outside that set. */
 #ifndef AVFACE_FRAME_H
 #define AVFACE_FRAME_H
 
 #include <stddef.h>
 #include <stdint.h>
 
+#include "util/err.h"
+
 #define FRAME_MAGIC "AVFR"
 #define FRAME_VERSION 1
 #define FRAME_HEADER_SIZE 32
 #define FRAME_MAX_PAYLOAD (64u << 20) /* 64 MiB: a 4K RGB image fits, garbage lengths do not */
 
+#define FRAME_OK AVF_OK
+#define FRAME_EIO AVF_EIO          /* read()/write() failed (errno kept in the message) */
+#define FRAME_ETRUNC AVF_EFORMAT   /* stream ended inside a frame */
+#define FRAME_EMAGIC AVF_EFORMAT   /* bad magic or unsupported version */
+#define FRAME_ETOOBIG AVF_ETOOBIG  /* payload length over FRAME_MAX_PAYLOAD */
+#define FRAME_ECRC AVF_EFORMAT     /* payload CRC mismatch */
+#define FRAME_ENOMEM AVF_ENOMEM
+#define FRAME_ESCHEMA AVF_EFORMAT  /* payload does not match its type's schema; frame_sync: out of order */
+/* The stream's statuses (not in err.h's set, and never equal to one of its codes). */
 enum {
-    FRAME_OK = 0,
     FRAME_EOF = 1,        /* frame_read: clean end of stream between frames */
-    FRAME_EIO = -1,       /* read()/write() failed (errno kept in the message) */
-    FRAME_ETRUNC = -2,    /* stream ended inside a frame */
-    FRAME_EMAGIC = -3,    /* bad magic or unsupported version */
-    FRAME_ETOOBIG = -4,   /* payload length over FRAME_MAX_PAYLOAD */
-    FRAME_ECRC = -5,      /* payload CRC mismatch */
-    FRAME_ENOMEM = -6,
-    FRAME_EPIPE = -7,     /* downstream closed the pipe: exit quietly */
-    FRAME_ESCHEMA = -8,   /* payload does not match its type's schema */
-    FRAME_ENOEND = -9,    /* frame_read: stream ended between frames, but not after an END */
+    FRAME_EPIPE = -100,   /* downstream closed the pipe: exit quietly */
+    FRAME_ENOEND = -101,  /* frame_read: stream ended between frames, but not after an END */
 };
 
 /* The END frame's type number and payload size (schemas/end.frame: u64 frames). The reader
@@ -56,8 +62,6 @@ void frame_init(frame_t *f);
 void frame_free(frame_t *f);
 /* Make room for len payload bytes (contents kept up to the old length). 0 or FRAME_ENOMEM. */
 int frame_reserve(frame_t *f, size_t len);
-
-uint32_t frame_crc32(const void *data, size_t len);
 
 typedef struct frame_reader frame_reader_t;
 

@@ -7,7 +7,8 @@
  * cy (pixels) when intrinsics are given. The reader also accepts HALF or UINT "Z" channels (and
  * a lone "Y" or "R" channel if there is no "Z").
  *
- * lib/ convention: functions return IMAGE_OK (0) or a negative IMAGE_E* code with a one-line
+ * lib/ convention: functions return IMAGE_OK (0) or a negative IMAGE_E* code (lib/util/err.h's
+ * AVF_E... values) with a one-line
  * message in err (errsz bytes); nothing is printed. Pixel buffers returned by readers are
  * malloc'd and owned by the caller (free()). */
 #ifndef AVFACE_IMAGE_H
@@ -16,11 +17,17 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "util/err.h"
+
 #ifdef __cplusplus
 extern "C" {
 #endif
 
-enum { IMAGE_OK = 0, IMAGE_EIO = -1, IMAGE_EFORMAT = -2, IMAGE_ENOMEM = -3, IMAGE_EARG = -4 };
+#define IMAGE_OK AVF_OK
+#define IMAGE_EIO AVF_EIO
+#define IMAGE_EFORMAT AVF_EFORMAT
+#define IMAGE_ENOMEM AVF_ENOMEM
+#define IMAGE_EARG AVF_EARG
 
 /* The memory budget of one image: what fits one COLOR frame (24 header bytes + 3 per pixel in
  * a 64 MiB payload, lib/frame FRAME_MAX_PAYLOAD; about 4729x4729), and at most IMAGE_MAX_SIDE

@@ -451,11 +451,6 @@ void media_get_info(const media_t *m, media_info_t *info)
     }
 }
 
-long media_dropped_frames(const media_t *m)
-{
-    return m->dropped;
-}
-
 static int64_t frame_time_us(const media_t *m, const stream_t *s, const AVFrame *f)
 {
     int64_t ts = f->best_effort_timestamp;

@@ -22,18 +22,19 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "util/err.h"
+
 #define MEDIA_AUDIO_RATE 16000
 #define MEDIA_MAX_QUEUED 4096 /* packets of one stream held while reading the other ... */
 #define MEDIA_MAX_QUEUED_BYTES (64 << 20) /* ... and their bytes */
 
-enum {
-    MEDIA_EIO = -1,       /* cannot open or read the file */
-    MEDIA_EFORMAT = -2,   /* not a media file, or a stream we need is missing */
-    MEDIA_ECODEC = -3,    /* no decoder for the stream's codec in this FFmpeg build */
-    MEDIA_EDECODE = -4,   /* corrupt data the decoder rejects */
-    MEDIA_ENOMEM = -5,
-    MEDIA_EINTERLEAVE = -6 /* queue bound exceeded: streams too far apart in the file */
-};
+/* lib/util/err.h's codes under this module's names. */
+#define MEDIA_EIO AVF_EIO                 /* cannot open or read the file */
+#define MEDIA_EFORMAT AVF_EFORMAT         /* not a media file, or a stream we need is missing */
+#define MEDIA_ECODEC AVF_EUNSUPPORTED     /* no decoder for the stream's codec in this FFmpeg build */
+#define MEDIA_EDECODE AVF_EFORMAT         /* corrupt data the decoder rejects */
+#define MEDIA_ENOMEM AVF_ENOMEM
+#define MEDIA_EINTERLEAVE AVF_ETOOBIG     /* queue bound exceeded: streams too far apart in the file */
 
 typedef struct media media_t;
 
@@ -92,11 +93,8 @@ int media_video_next(media_t *m, media_video_t *out, char *err, size_t errsz);
 long media_audio_next(media_t *m, float *out, size_t max, int64_t *t_us, char *err,
                       size_t errsz);
 
-/* Video frames skipped because the decoder flagged them corrupt, so far. */
-long media_dropped_frames(const media_t *m);
-
 typedef struct {
-    long dropped_frames;         /* as media_dropped_frames */
+    long dropped_frames;         /* video frames skipped, flagged corrupt by the decoder */
     long corrupt_packets;        /* packets the decoder rejected, skipped */
     double first_corrupt_s;      /* the first one's time on the relative clock (-1 unknown) */
     long discontinuities;        /* timestamp jumps re-stitched (formats that allow them:

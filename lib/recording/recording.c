@@ -471,14 +471,6 @@ int recording_next_video(recording_t *r, recording_video_t *v, char *err, size_t
     return 1;
 }
 
-int recording_peek_audio(const recording_t *r, int64_t *t_us)
-{
-    if (!r->audio || r->a_eof)
-        return 0;
-    *t_us = r->a_t;
-    return 1;
-}
-
 long recording_next_audio(recording_t *r, float *out, size_t max, int64_t *t_us, char *err,
                           size_t errsz)
 {

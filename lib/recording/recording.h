@@ -26,17 +26,17 @@
 #include <stdint.h>
 
 #include "image/image.h"
+#include "util/err.h"
 
-enum {
-    RECORDING_OK = 0,
-    RECORDING_EIO = -1,      /* missing or unreadable file */
-    RECORDING_EFORMAT = -2,  /* a malformed line or image */
-    RECORDING_ENOMEM = -3,
-    RECORDING_ETOOBIG = -4,  /* an image over the frame limit */
-    RECORDING_EPATH = -5,    /* a path leaving the directory */
-    RECORDING_EORDER = -6,   /* timestamps decreasing */
-    RECORDING_EARG = -7,
-};
+/* lib/util/err.h's codes under this module's names. */
+#define RECORDING_OK AVF_OK
+#define RECORDING_EIO AVF_EIO         /* missing or unreadable file */
+#define RECORDING_EFORMAT AVF_EFORMAT /* a malformed line or image */
+#define RECORDING_ENOMEM AVF_ENOMEM
+#define RECORDING_ETOOBIG AVF_ETOOBIG /* an image over the frame limit */
+#define RECORDING_EPATH AVF_EPATH     /* a path leaving the directory */
+#define RECORDING_EORDER AVF_EORDER   /* timestamps decreasing */
+#define RECORDING_EARG AVF_EARG
 
 /* Flags of recording_open. */
 enum { RECORDING_VIDEO = 1, RECORDING_AUDIO = 2, RECORDING_REPLACE = 4 };
@@ -84,8 +84,6 @@ int recording_next_video(recording_t *r, recording_video_t *v, char *err, size_t
  * *t_us. Returns the count, 0 at the end, < 0 on a read error or a bad audio.txt. */
 long recording_next_audio(recording_t *r, float *out, size_t max, int64_t *t_us, char *err,
                           size_t errsz);
-/* Timestamp of the next audio chunk: 1 and *t_us, 0 at the end or without audio. */
-int recording_peek_audio(const recording_t *r, int64_t *t_us);
 
 /* dir/rel into out when rel is a relative path whose target stays inside dir after resolving
  * symlinks and `..` (the target must exist). RECORDING_EPATH or RECORDING_EIO otherwise. For

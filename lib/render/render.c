@@ -53,7 +53,6 @@ struct render {
     float albedo[RENDER_N_MATERIALS][3]; /* linear */
     uint8_t *rgb;
     float *zinv; /* 1/w per pixel, 0 = empty */
-    long drawn;
     /* scratch, grown as needed */
     int cap_v;
     cvert_t *cv;
@@ -240,7 +239,6 @@ void render_clear(render_t *r, const render_background_t *bg)
 {
     int W = r->cam.width, H = r->cam.height;
     size_t n = (size_t)W * H;
-    r->drawn = 0;
     if (!bg) {
         memset(r->rgb, 0, n * 3);
         memset(r->zinv, 0, n * sizeof(float));
@@ -345,7 +343,6 @@ static void raster_tri(render_t *r, const svert_t *v0, const svert_t *v1, const 
     if (py1 > H - 1) py1 = H - 1;
     if (px0 > px1 || py0 > py1)
         return;
-    r->drawn++;
     /* Edge k is opposite vertex k: from v[k+1] to v[k+2]. E = (b-a) x (p-a). */
     int64_t ex[3], ey[3], bias[3], e_row[3];
     for (int k = 0; k < 3; k++) {
@@ -827,5 +824,3 @@ void render_depth_cm(const render_t *r, float *out)
     for (size_t i = 0; i < n; i++)
         out[i] = r->zinv[i] > 0 ? 1.0f / r->zinv[i] : 0.0f;
 }
-
-long render_triangles_drawn(const render_t *r) { return r->drawn; }

@@ -25,7 +25,11 @@
 #include <stddef.h>
 #include <stdint.h>
 
-enum { RENDER_OK = 0, RENDER_EARG = -1, RENDER_ENOMEM = -2 };
+#include "util/err.h"
+
+#define RENDER_OK AVF_OK
+#define RENDER_EARG AVF_EARG
+#define RENDER_ENOMEM AVF_ENOMEM
 
 /* Material ids: a triangle's id picks its albedo (render_set_material overrides one). */
 enum {
@@ -150,8 +154,5 @@ const uint8_t *render_rgb(const render_t *r);
 void render_depth_mm(const render_t *r, uint16_t *out);
 /* Depth in cm (distance along the optical axis) into out (width*height); 0 where empty. */
 void render_depth_cm(const render_t *r, float *out);
-
-/* Triangles rasterised (after culling and clipping) since the last clear. */
-long render_triangles_drawn(const render_t *r);
 
 #endif

@@ -328,7 +328,15 @@ static int check_indices(rd_t *r, const int32_t *v, int n, int lo, int n_tensors
     return 0;
 }
 
-static int parse(rd_t *r, tfl_model_t *m)
+/* Where the model's vectors are, as parse_model and parse_subgraph find them. */
+typedef struct {
+    uint32_t n_opc, n_buf;
+    size_t opc_v, buf_v;     /* operator_codes, buffers */
+    size_t t_v, op_v;        /* subgraph 0's tensors and operators */
+} layout_t;
+
+/* The model table: file identifier, version, description, and its three vectors. */
+static int parse_model(rd_t *r, tfl_model_t *m, layout_t *l, size_t *sg_v)
 {
     if (r->len < 8)
         return fail(r, "%zu bytes is too short for a TFLite model", r->len);
@@ -346,25 +354,28 @@ static int parse(rd_t *r, tfl_model_t *m)
     m->version = (uint32_t)version;
     if ((rc = get_string(r, &model, MODEL_DESCRIPTION, &m->description, "description")))
         return rc;
-
-    uint32_t n_opc, n_sg, n_buf;
-    size_t opc_v, sg_v, buf_v;
-    if ((rc = get_vector(r, &model, MODEL_OPCODES, 4, &n_opc, &opc_v, "operator_codes")) ||
-        (rc = get_vector(r, &model, MODEL_SUBGRAPHS, 4, &n_sg, &sg_v, "subgraphs")) ||
-        (rc = get_vector(r, &model, MODEL_BUFFERS, 4, &n_buf, &buf_v, "buffers")))
+    uint32_t n_sg;
+    if ((rc = get_vector(r, &model, MODEL_OPCODES, 4, &l->n_opc, &l->opc_v, "operator_codes")) ||
+        (rc = get_vector(r, &model, MODEL_SUBGRAPHS, 4, &n_sg, sg_v, "subgraphs")) ||
+        (rc = get_vector(r, &model, MODEL_BUFFERS, 4, &l->n_buf, &l->buf_v, "buffers")))
         return rc;
     if (n_sg == 0)
         return fail(r, "the model has no subgraph");
     m->n_subgraphs = (int)n_sg;
-    m->n_buffers = (int)n_buf;
+    m->n_buffers = (int)l->n_buf;
+    return 0;
+}
 
+/* Subgraph 0: its vectors and input/output indices, and room for its tensors and operators. */
+static int parse_subgraph(rd_t *r, tfl_model_t *m, size_t sg_v, layout_t *l)
+{
     table_t sg;
+    int rc;
     if ((rc = vector_table(r, sg_v, 0, &sg, "subgraph")))
         return rc;
     uint32_t n_t, n_op;
-    size_t t_v, op_v;
-    if ((rc = get_vector(r, &sg, SG_TENSORS, 4, &n_t, &t_v, "tensors")) ||
-        (rc = get_vector(r, &sg, SG_OPERATORS, 4, &n_op, &op_v, "operators")) ||
+    if ((rc = get_vector(r, &sg, SG_TENSORS, 4, &n_t, &l->t_v, "tensors")) ||
+        (rc = get_vector(r, &sg, SG_OPERATORS, 4, &n_op, &l->op_v, "operators")) ||
         (rc = get_i32_vector(r, &sg, SG_INPUTS, &m->n_inputs, &m->inputs, "subgraph inputs")) ||
         (rc = get_i32_vector(r, &sg, SG_OUTPUTS, &m->n_outputs, &m->outputs,
                              "subgraph outputs")))
@@ -374,7 +385,6 @@ static int parse(rd_t *r, tfl_model_t *m)
     if ((rc = check_indices(r, m->inputs, m->n_inputs, 0, m->n_tensors, "subgraph input", 0)) ||
         (rc = check_indices(r, m->outputs, m->n_outputs, 0, m->n_tensors, "subgraph output", 0)))
         return rc;
-
     /* Counts are bounded by the file size (4 bytes per entry), so these are too. */
     m->tensors = calloc(n_t ? n_t : 1, sizeof *m->tensors);
     m->operators = calloc(n_op ? n_op : 1, sizeof *m->operators);
@@ -382,97 +392,121 @@ static int parse(rd_t *r, tfl_model_t *m)
         err_set(r->err, r->errsz, "out of memory for %u tensors and %u operators", n_t, n_op);
         return TFL_ENOMEM;
     }
+    return 0;
+}
 
-    for (uint32_t i = 0; i < n_t; i++) {
-        tfl_tensor_t *tt = &m->tensors[i];
-        table_t t;
-        int n_dims;
-        const int32_t *dims;
-        int32_t buffer;
-        if ((rc = vector_table(r, t_v, i, &t, "tensor")) ||
-            (rc = get_i32_vector(r, &t, TENSOR_SHAPE, &n_dims, &dims, "tensor shape")) ||
-            (rc = get_i8(r, &t, TENSOR_TYPE, TFL_FLOAT32, &tt->type)) ||
-            (rc = get_i32(r, &t, TENSOR_BUFFER, 0, &buffer)) ||
-            (rc = get_string(r, &t, TENSOR_NAME, &tt->name, "tensor name")) ||
-            (rc = get_u8(r, &t, TENSOR_IS_VARIABLE, 0, &tt->is_variable)))
-            return rc;
-        if (n_dims > TFL_MAX_DIMS)
-            return fail(r, "tensor %u '%s' has %d dimensions (at most %d)", i, tt->name, n_dims,
-                        TFL_MAX_DIMS);
-        tt->n_dims = n_dims;
-        if (n_dims)
-            memcpy(tt->dims, dims, (size_t)n_dims * 4);
-        tt->buffer = (uint32_t)buffer;
-        if (tt->buffer >= n_buf && !(tt->buffer == 0 && n_buf == 0))
-            return fail(r, "tensor %u '%s': buffer %u of %u", i, tt->name, tt->buffer, n_buf);
-        if (tt->buffer == 0)
-            continue;
-        table_t bt;
-        uint32_t n;
-        size_t data;
-        uint64_t off, size;
-        if ((rc = vector_table(r, buf_v, tt->buffer, &bt, "buffer")) ||
-            (rc = get_vector(r, &bt, BUF_DATA, 1, &n, &data, "buffer data")) ||
-            (rc = get_u64(r, &bt, BUF_OFFSET, &off)) || (rc = get_u64(r, &bt, BUF_SIZE, &size)))
-            return rc;
-        if (data && n) {
-            tt->data = r->b + data;
-            tt->data_len = n;
-        } else if (off > 1) { /* data kept after the flatbuffer (models over 2 GB) */
-            if (off > r->len || size > r->len - off)
-                return fail(r, "tensor %u '%s': buffer %u at bytes %llu+%llu is outside the "
-                               "%zu-byte file", i, tt->name, tt->buffer,
-                            (unsigned long long)off, (unsigned long long)size, r->len);
-            tt->data = size ? r->b + off : NULL;
-            tt->data_len = (size_t)size;
-        }
+/* Tensor i: shape, type, name, and its constant data (in the flatbuffer or after it). */
+static int parse_tensor(rd_t *r, tfl_model_t *m, const layout_t *l, uint32_t i)
+{
+    tfl_tensor_t *tt = &m->tensors[i];
+    table_t t;
+    int n_dims, rc;
+    const int32_t *dims;
+    int32_t buffer;
+    if ((rc = vector_table(r, l->t_v, i, &t, "tensor")) ||
+        (rc = get_i32_vector(r, &t, TENSOR_SHAPE, &n_dims, &dims, "tensor shape")) ||
+        (rc = get_i8(r, &t, TENSOR_TYPE, TFL_FLOAT32, &tt->type)) ||
+        (rc = get_i32(r, &t, TENSOR_BUFFER, 0, &buffer)) ||
+        (rc = get_string(r, &t, TENSOR_NAME, &tt->name, "tensor name")) ||
+        (rc = get_u8(r, &t, TENSOR_IS_VARIABLE, 0, &tt->is_variable)))
+        return rc;
+    if (n_dims > TFL_MAX_DIMS)
+        return fail(r, "tensor %u '%s' has %d dimensions (at most %d)", i, tt->name, n_dims,
+                    TFL_MAX_DIMS);
+    tt->n_dims = n_dims;
+    if (n_dims)
+        memcpy(tt->dims, dims, (size_t)n_dims * 4);
+    tt->buffer = (uint32_t)buffer;
+    if (tt->buffer >= l->n_buf && !(tt->buffer == 0 && l->n_buf == 0))
+        return fail(r, "tensor %u '%s': buffer %u of %u", i, tt->name, tt->buffer, l->n_buf);
+    if (tt->buffer == 0)
+        return 0;
+    table_t bt;
+    uint32_t n;
+    size_t data;
+    uint64_t off, size;
+    if ((rc = vector_table(r, l->buf_v, tt->buffer, &bt, "buffer")) ||
+        (rc = get_vector(r, &bt, BUF_DATA, 1, &n, &data, "buffer data")) ||
+        (rc = get_u64(r, &bt, BUF_OFFSET, &off)) || (rc = get_u64(r, &bt, BUF_SIZE, &size)))
+        return rc;
+    if (data && n) {
+        tt->data = r->b + data;
+        tt->data_len = n;
+    } else if (off > 1) { /* data kept after the flatbuffer (models over 2 GB) */
+        if (off > r->len || size > r->len - off)
+            return fail(r, "tensor %u '%s': buffer %u at bytes %llu+%llu is outside the "
+                           "%zu-byte file", i, tt->name, tt->buffer,
+                        (unsigned long long)off, (unsigned long long)size, r->len);
+        tt->data = size ? r->b + off : NULL;
+        tt->data_len = (size_t)size;
     }
+    return 0;
+}
 
-    for (uint32_t i = 0; i < n_op; i++) {
-        tfl_operator_t *op = &m->operators[i];
-        table_t t;
-        int32_t opc_index;
-        default_options(&op->opt);
-        if ((rc = vector_table(r, op_v, i, &t, "operator")) ||
-            (rc = get_i32(r, &t, OP_OPCODE_INDEX, 0, &opc_index)) ||
-            (rc = get_i32_vector(r, &t, OP_INPUTS, &op->n_inputs, &op->inputs,
-                                 "operator inputs")) ||
-            (rc = get_i32_vector(r, &t, OP_OUTPUTS, &op->n_outputs, &op->outputs,
-                                 "operator outputs")) ||
-            (rc = get_u8(r, &t, OP_OPTIONS_TYPE, TFL_OPT_NONE, &op->options_type)))
+/* Operator i: its tensor indices, its operator code (builtin code, version, custom name) and
+ * its builtin options. */
+static int parse_operator(rd_t *r, tfl_model_t *m, const layout_t *l, uint32_t i)
+{
+    tfl_operator_t *op = &m->operators[i];
+    table_t t;
+    int32_t opc_index;
+    int rc;
+    default_options(&op->opt);
+    if ((rc = vector_table(r, l->op_v, i, &t, "operator")) ||
+        (rc = get_i32(r, &t, OP_OPCODE_INDEX, 0, &opc_index)) ||
+        (rc = get_i32_vector(r, &t, OP_INPUTS, &op->n_inputs, &op->inputs,
+                             "operator inputs")) ||
+        (rc = get_i32_vector(r, &t, OP_OUTPUTS, &op->n_outputs, &op->outputs,
+                             "operator outputs")) ||
+        (rc = get_u8(r, &t, OP_OPTIONS_TYPE, TFL_OPT_NONE, &op->options_type)))
+        return rc;
+    if ((rc = check_indices(r, op->inputs, op->n_inputs, -1, m->n_tensors,
+                            "input of operator", (int)i)) ||
+        (rc = check_indices(r, op->outputs, op->n_outputs, 0, m->n_tensors,
+                            "output of operator", (int)i)))
+        return rc;
+    if (opc_index < 0 || (uint32_t)opc_index >= l->n_opc)
+        return fail(r, "operator %u: opcode index %d of %u operator codes", i,
+                    (int)opc_index, l->n_opc);
+    table_t oc;
+    int deprecated;
+    int32_t code, ver;
+    if ((rc = vector_table(r, l->opc_v, (uint32_t)opc_index, &oc, "operator code")) ||
+        (rc = get_i8(r, &oc, OPC_DEPRECATED_CODE, 0, &deprecated)) ||
+        (rc = get_string(r, &oc, OPC_CUSTOM, &op->custom_code, "custom code")) ||
+        (rc = get_i32(r, &oc, OPC_VERSION, 1, &ver)) ||
+        (rc = get_i32(r, &oc, OPC_CODE, 0, &code)))
+        return rc;
+    /* Old files fill only the byte field, new ones both (the byte saturating at 127). */
+    op->opcode = code > deprecated ? code : deprecated;
+    op->opcode_version = ver;
+    if (op->opcode < 0)
+        return fail(r, "operator %u: negative builtin code %d", i, op->opcode);
+    size_t opt_at;
+    if ((rc = get_ref(r, &t, OP_OPTIONS, &opt_at)))
+        return rc;
+    if (opt_at && op->options_type != TFL_OPT_NONE) {
+        table_t ot;
+        if ((rc = table_at(r, opt_at, &ot, "operator options")) ||
+            (rc = read_options(r, &ot, op->options_type, &op->opt)))
             return rc;
-        if ((rc = check_indices(r, op->inputs, op->n_inputs, -1, m->n_tensors,
-                                "input of operator", (int)i)) ||
-            (rc = check_indices(r, op->outputs, op->n_outputs, 0, m->n_tensors,
-                                "output of operator", (int)i)))
-            return rc;
-        if (opc_index < 0 || (uint32_t)opc_index >= n_opc)
-            return fail(r, "operator %u: opcode index %d of %u operator codes", i,
-                        (int)opc_index, n_opc);
-        table_t oc;
-        int deprecated;
-        int32_t code, ver;
-        if ((rc = vector_table(r, opc_v, (uint32_t)opc_index, &oc, "operator code")) ||
-            (rc = get_i8(r, &oc, OPC_DEPRECATED_CODE, 0, &deprecated)) ||
-            (rc = get_string(r, &oc, OPC_CUSTOM, &op->custom_code, "custom code")) ||
-            (rc = get_i32(r, &oc, OPC_VERSION, 1, &ver)) ||
-            (rc = get_i32(r, &oc, OPC_CODE, 0, &code)))
-            return rc;
-        /* Old files fill only the byte field, new ones both (the byte saturating at 127). */
-        op->opcode = code > deprecated ? code : deprecated;
-        op->opcode_version = ver;
-        if (op->opcode < 0)
-            return fail(r, "operator %u: negative builtin code %d", i, op->opcode);
-        size_t opt_at;
-        if ((rc = get_ref(r, &t, OP_OPTIONS, &opt_at)))
-            return rc;
-        if (opt_at && op->options_type != TFL_OPT_NONE) {
-            table_t ot;
-            if ((rc = table_at(r, opt_at, &ot, "operator options")) ||
-                (rc = read_options(r, &ot, op->options_type, &op->opt)))
-                return rc;
-        }
     }
+    return 0;
+}
+
+static int parse(rd_t *r, tfl_model_t *m)
+{
+    layout_t l;
+    size_t sg_v;
+    int rc;
+    if ((rc = parse_model(r, m, &l, &sg_v)) || (rc = parse_subgraph(r, m, sg_v, &l)))
+        return rc;
+    for (uint32_t i = 0; i < (uint32_t)m->n_tensors; i++)
+        if ((rc = parse_tensor(r, m, &l, i)))
+            return rc;
+    for (uint32_t i = 0; i < (uint32_t)m->n_operators; i++)
+        if ((rc = parse_operator(r, m, &l, i)))
+            return rc;
     return 0;
 }
 

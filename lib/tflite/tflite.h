@@ -24,13 +24,14 @@
 #include <stddef.h>
 #include <stdint.h>
 
-enum {
-    TFL_OK = 0,
-    TFL_EIO = -1,          /* open/read failed (errno text in the message) */
-    TFL_EFORMAT = -2,      /* not a TFLite flatbuffer, truncated, or inconsistent */
-    TFL_ENOMEM = -3,
-    TFL_EUNSUPPORTED = -4, /* valid model that avface cannot run (tfl_check_supported) */
-};
+#include "util/err.h"
+
+/* lib/util/err.h's codes under this module's names. */
+#define TFL_OK AVF_OK
+#define TFL_EIO AVF_EIO                   /* open/read failed (errno text in the message) */
+#define TFL_EFORMAT AVF_EFORMAT           /* not a TFLite flatbuffer, truncated, or inconsistent */
+#define TFL_ENOMEM AVF_ENOMEM
+#define TFL_EUNSUPPORTED AVF_EUNSUPPORTED /* valid model that avface cannot run (tfl_check_supported) */
 
 /* TensorType of schema.fbs (values as stored). */
 enum {

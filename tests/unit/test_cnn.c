@@ -285,11 +285,45 @@ static void test_unsupported_operator(void)
     tfl_free(&m);
 }
 
+/* A depthwise convolution whose input has 0 channels (a bad shape from a RELU, which checks
+ * none) is refused; it used to divide by zero (cout % cin) and kill the process (SIGFPE,
+ * found by mutating the detector). */
+static void test_zero_channel_depthwise_refused(void)
+{
+    char p[512];
+    if (!model_path(p, sizeof p, "face_detection_short_range.tflite"))
+        SKIP("no %s", p);
+    tfl_model_t m;
+    tfl_init(&m);
+    CHECK(tfl_load(p, &m, err, sizeof err) == TFL_OK);
+    int hit = -1;
+    for (int oi = 1; oi < m.n_operators && hit < 0; oi++) {
+        if (m.operators[oi].opcode != TFL_OP_DEPTHWISE_CONV_2D)
+            continue;
+        int in = m.operators[oi].inputs[0];
+        for (int pi = 0; pi < oi; pi++)
+            if (m.operators[pi].opcode == TFL_OP_RELU && m.operators[pi].outputs[0] == in)
+                hit = oi;
+    }
+    CHECK(hit >= 0);
+    tfl_tensor_t *t = &m.tensors[m.operators[hit].inputs[0]];
+    CHECK(t->n_dims == 4);
+    t->dims[3] = 0;
+    cnn_net_t *net = (cnn_net_t *)&m;
+    int rc = cnn_create(&m, &net, err, sizeof err);
+    if (rc != CNN_EUNSUPPORTED)
+        printf("  cnn_create: %d %s\n", rc, err);
+    CHECK(rc == CNN_EUNSUPPORTED && net == NULL);
+    CHECK(strstr(err, "DEPTHWISE_CONV_2D") != NULL && strstr(err, "channels") != NULL);
+    tfl_free(&m);
+}
+
 int main(void)
 {
     RUN(test_half);
     RUN(test_landmark_vs_reference);
     RUN(test_detector_vs_reference);
     RUN(test_unsupported_operator);
+    RUN(test_zero_channel_depthwise_refused);
     CHECK_EXIT();
 }

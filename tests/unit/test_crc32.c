@@ -1,12 +1,11 @@
 /* lib/util/crc32 against the definition: the published check value of CRC-32/IEEE
  * ("123456789" -> 0xCBF43926), the empty input, a bit-by-bit reference written from the
- * polynomial (no table), chaining in pieces of every split, and equality with the frame
- * stream's checksum (the files and the stream must agree on one CRC). */
+ * polynomial (no table), and chaining in pieces of every split. The frame stream uses this
+ * CRC itself (test_frame checks a frame's stored CRC against avf_crc32). */
 #include <stdint.h>
 #include <string.h>
 
 #include "check.h"
-#include "frame/frame.h"
 #include "util/crc32.h"
 
 /* The reflected CRC-32 one bit at a time: no table, so it cannot share a table's mistake. */
@@ -42,7 +41,6 @@ static void matches_definition(void)
     uint32_t whole = avf_crc32(buf, sizeof buf);
     for (size_t cut = 0; cut <= sizeof buf; cut += 211)
         CHECK(avf_crc32_update(avf_crc32(buf, cut), buf + cut, sizeof buf - cut) == whole);
-    CHECK(frame_crc32(buf, sizeof buf) == whole);
     buf[1500] ^= 1; /* one flipped bit changes it */
     CHECK(avf_crc32(buf, sizeof buf) != whole);
 }

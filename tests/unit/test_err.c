@@ -1,10 +1,20 @@
 /* lib/util/err: the one code set. Codes from different modules mean the same thing (a mesh
- * read error passes up through the model builder unchanged, so MESH_EIO must be ML_EIO), every
+ * read error passes up through the model builder unchanged, so MESH_EIO must be ML_EIO; an
+ * image's through the recording reader and capture, so IMAGE_EIO must be CAPTURE_EIO), every
  * code has its own name, and the buffer formatter truncates and terminates. */
 #include <string.h>
 
+#include "align/align.h"
+#include "capture/capture.h"
 #include "check.h"
 #include "c3d/c3d.h"
+#include "cnn/cnn.h"
+#include "frame/frame.h"
+#include "image/image.h"
+#include "media/media.h"
+#include "recording/recording.h"
+#include "render/render.h"
+#include "tflite/tflite.h"
 #include "correspond/correspond.h"
 #include "eval/eval.h"
 #include "mesh/mesh.h"
@@ -23,6 +33,36 @@ static void modules_share_codes(void)
     CHECK(ML_EARG == MOCAP_EARG && MOCAP_EARG == TRACKS_EARG && TRACKS_EARG == CORR_EARG &&
           CORR_EARG == EVAL_EARG && EVAL_EARG == C3D_EARG);
     CHECK(CORR_EMODEL == AVF_EMODEL && MOCAP_ESOLVE == AVF_ESOLVE);
+}
+
+/* Issue 13: the capture path's modules (frame, image, media, recording, capture, tflite, cnn,
+ * align, render) on the same set: a recording's or an image's code passes up through replay
+ * and capture unchanged, and each name is the class its comment gives. */
+static void capture_path_shares_codes(void)
+{
+    CHECK(IMAGE_EIO == AVF_EIO && RECORDING_EIO == AVF_EIO && CAPTURE_EIO == AVF_EIO &&
+          MEDIA_EIO == AVF_EIO && TFL_EIO == AVF_EIO && FRAME_EIO == AVF_EIO);
+    CHECK(IMAGE_EFORMAT == AVF_EFORMAT && RECORDING_EFORMAT == AVF_EFORMAT &&
+          CAPTURE_EFORMAT == AVF_EFORMAT && MEDIA_EFORMAT == AVF_EFORMAT &&
+          TFL_EFORMAT == AVF_EFORMAT && MEDIA_EDECODE == AVF_EFORMAT);
+    CHECK(IMAGE_ENOMEM == AVF_ENOMEM && RECORDING_ENOMEM == AVF_ENOMEM &&
+          CAPTURE_ENOMEM == AVF_ENOMEM && MEDIA_ENOMEM == AVF_ENOMEM && TFL_ENOMEM == AVF_ENOMEM &&
+          CNN_ENOMEM == AVF_ENOMEM && ALIGN_ENOMEM == AVF_ENOMEM && RENDER_ENOMEM == AVF_ENOMEM &&
+          FRAME_ENOMEM == AVF_ENOMEM);
+    CHECK(IMAGE_EARG == AVF_EARG && RECORDING_EARG == AVF_EARG && CAPTURE_EARG == AVF_EARG &&
+          CNN_EARG == AVF_EARG && ALIGN_EARG == AVF_EARG && RENDER_EARG == AVF_EARG);
+    CHECK(RECORDING_ETOOBIG == AVF_ETOOBIG && ALIGN_ETOOBIG == AVF_ETOOBIG &&
+          MEDIA_EINTERLEAVE == AVF_ETOOBIG && FRAME_ETOOBIG == AVF_ETOOBIG);
+    CHECK(RECORDING_EORDER == AVF_EORDER && CAPTURE_EORDER == AVF_EORDER);
+    CHECK(RECORDING_EPATH == AVF_EPATH);
+    CHECK(TFL_EUNSUPPORTED == AVF_EUNSUPPORTED && CNN_EUNSUPPORTED == AVF_EUNSUPPORTED &&
+          MEDIA_ECODEC == AVF_EUNSUPPORTED);
+    CHECK(CNN_EXNN == AVF_EEXTERNAL && ALIGN_EBEAM == AVF_ESOLVE);
+    CHECK(CAPTURE_ENOTFOUND == AVF_ENOTFOUND && CAPTURE_EPERM == AVF_EPERM &&
+          CAPTURE_EBUSY == AVF_EBUSY && CAPTURE_EDISCONNECT == AVF_EDISCONNECT);
+    /* align_viterbi's codes stay distinct from one another (dnn-align tells ETOOSHORT apart) */
+    CHECK(ALIGN_ETOOSHORT != ALIGN_EARG && ALIGN_ETOOSHORT != ALIGN_EBEAM &&
+          ALIGN_ETOOSHORT != ALIGN_ETOOBIG && ALIGN_ETOOSHORT != ALIGN_ENOMEM);
 }
 
 static void names_distinct(void)
@@ -54,6 +94,7 @@ static void formatter(void)
 int main(void)
 {
     RUN(modules_share_codes);
+    RUN(capture_path_shares_codes);
     RUN(names_distinct);
     RUN(formatter);
     CHECK_EXIT();

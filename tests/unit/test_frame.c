@@ -7,6 +7,7 @@
 #include <unistd.h>
 
 #include "check.h"
+#include "util/crc32.h"
 #include "frame_schema.h"
 
 /* Write frames with a writer into a pipe-less memory file (a temp fd) and return the fd
@@ -207,10 +208,12 @@ static void test_bad_crc_magic_version_length(void)
     memcpy(c, b, n);
     c[FRAME_HEADER_SIZE + 4] ^= 1; /* flip a payload bit */
     CHECK(read_bytes(c, n, msg, sizeof msg) == FRAME_ECRC);
-    CHECK(strstr(msg, "CRC") != NULL);
+    CHECK(strstr(msg, "CRC") != NULL && strstr(msg, "truncated") == NULL);
     memcpy(c, b, n);
     c[0] = 'X';
     CHECK(read_bytes(c, n, msg, sizeof msg) == FRAME_EMAGIC);
+    /* ETRUNC, EMAGIC, ECRC and ESCHEMA are all AVF_EFORMAT now: the message tells them apart */
+    CHECK(strstr(msg, "not an avface frame") != NULL && strstr(msg, "CRC") == NULL);
     memcpy(c, b, n);
     c[4] = 9; /* version */
     CHECK(read_bytes(c, n, msg, sizeof msg) == FRAME_EMAGIC);
@@ -321,7 +324,7 @@ static void test_pass_through_of_built_frame(void)
     frame_t g;
     frame_init(&g);
     CHECK(frame_read(r, &g) == FRAME_OK); /* CRC checked on the way in */
-    CHECK(g.crc_valid && g.crc == frame_crc32(payload, 5));
+    CHECK(g.crc_valid && g.crc == avf_crc32(payload, 5));
     frame_free(&f);
     frame_free(&g);
     frame_reader_close(r);
@@ -498,6 +501,16 @@ static int stream_of(const uint16_t *types, int n)
 
 /* How a stream ends: END last = clean EOF (several ENDs fine); anything else, or nothing,
  * FRAME_ENOEND once with the documented message, then EOF; allow_no_end turns it into EOF. */
+/* Issue 13: the frame errors are err.h's codes; the stream's statuses are none of them. */
+static void test_codes_are_the_one_set(void)
+{
+    CHECK(FRAME_EIO == AVF_EIO && FRAME_ENOMEM == AVF_ENOMEM && FRAME_ETOOBIG == AVF_ETOOBIG);
+    CHECK(FRAME_ECRC == AVF_EFORMAT && FRAME_ESCHEMA == AVF_EFORMAT);
+    CHECK(!strcmp(avf_strerror(FRAME_EPIPE), "unknown error"));
+    CHECK(!strcmp(avf_strerror(FRAME_ENOEND), "unknown error"));
+    CHECK(FRAME_EPIPE != FRAME_ENOEND && FRAME_EOF > 0);
+}
+
 static void test_end_of_stream(void)
 {
     CHECK(FRAME_TYPE_END == FRAME_END); /* frame.h's copy of schemas/end.frame */
@@ -555,7 +568,7 @@ static void test_end_of_stream(void)
 static void test_crc32_known_value(void)
 {
     /* The standard CRC-32 check value. */
-    CHECK(frame_crc32("123456789", 9) == 0xCBF43926u);
+    CHECK(avf_crc32("123456789", 9) == 0xCBF43926u);
 }
 
 int main(void)
@@ -574,5 +587,6 @@ int main(void)
     RUN(test_epipe_is_reported_not_fatal);
     RUN(test_finite_rule);
     RUN(test_end_of_stream);
+    RUN(test_codes_are_the_one_set);
     CHECK_EXIT();
 }

@@ -183,7 +183,9 @@ static void test_video_pixels_and_times(void)
     CHECK(rc == 0);
     CHECK(n == NFRAMES);
     CHECK(bad == 0);
-    CHECK(media_dropped_frames(m) == 0);
+    media_stats_t st;
+    media_get_stats(m, &st);
+    CHECK(st.dropped_frames == 0);
     media_close(m);
 }
 
