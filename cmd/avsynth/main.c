@@ -254,6 +254,79 @@ static FILE *open_out(const char *dir, const char *name, char *path, size_t path
     return f;
 }
 
+/* DIR/truth.frames: FACE every 10 ms, LABEL per phone at its start, END. */
+static void write_truth(const char *dir, const performance_t *perf, const truth_t *truth)
+{
+    char err[512], path[4096];
+    snprintf(path, sizeof path, "%s/truth.frames", dir);
+    FILE *tf = fopen(path, "w");
+    if (!tf)
+        cli_die(EXIT_RUNTIME, "cannot write '%s': %s", path, strerror(errno));
+    frame_writer_t *w = cli_writer_open(fileno(tf));
+    size_t next_phone = 0;
+    for (size_t k = 0; k < truth->n_frames; k++) {
+        int64_t t_us = (int64_t)k * 10000;
+        while (next_phone < perf->n_phones &&
+               (int64_t)llround(perf->phones[next_phone].start_s * 1e6) <= t_us) {
+            const tts_phone_t *p = &perf->phones[next_phone++];
+            const char *pn = phoneset_name(p->phone);
+            frame_label_t l = {(uint32_t)llround((p->end_s - p->start_s) * 1e6), 0,
+                               (uint32_t)strlen(pn), (char *)pn};
+            cli_check_write(w, frame_label_write(w, llround(p->start_s * 1e6), &l, err, sizeof err), path);
+        }
+        frame_face_t f = {{0}, {0}, truth->n_exp, truth->w + (size_t)truth->n_exp * k};
+        memcpy(f.rotation, truth->rot + 4 * k, sizeof f.rotation);
+        memcpy(f.translation, truth->trans + 3 * k, sizeof f.translation);
+        cli_check_write(w, frame_face_write(w, t_us, &f, err, sizeof err), path);
+    }
+    frame_end_t end = {frame_writer_count(w)};
+    cli_check_write(w, frame_end_write(w, (int64_t)truth->n_frames * 10000, &end, err, sizeof err), path);
+    if (frame_writer_close(w) || fclose(tf))
+        cli_die(EXIT_RUNTIME, "cannot write '%s'", path);
+}
+
+/* DIR/recording.txt (schemas/recording.md): the performance's settings; only what differs
+ * from the defaults for the newer keys, so a default recording.txt is as it always was. */
+static void write_recording_txt(const options *o, const performance_t *perf, size_t n_frames)
+{
+    char path[4096];
+    FILE *f = open_out(o->out, "recording.txt", path, sizeof path);
+    fprintf(f, "# avsynth recording (schemas/recording.md)\nseed %llu\nidentity_seed %llu\n"
+               "voice %s\nprompts %s\nfirst %ld\ncount %ld\nduration_s %.3f\nframes_100hz %zu\n"
+               "model %s\nyaw_deg %g\npitch_deg %g\nroll_deg %g\ndistance_cm %g\nmarkers %d\n"
+               "rendered %d\n",
+            (unsigned long long)o->seed, (unsigned long long)o->identity_seed,
+            o->speech.audio_path ? "recorded" : o->speech.voice,
+            o->speech.audio_path ? o->speech.audio_path : o->speech.prompts_path, o->speech.first,
+            o->speech.count, perf->duration_s, n_frames, o->model, o->yaw, o->pitch, o->roll,
+            o->distance, o->markers, o->render);
+    for (int i = 0; i < o->n_occ; i++)
+        fprintf(f, "occlude %.3f %.3f %s\n", o->occ[i][0], o->occ[i][1], o->occluder_box ? "box" : "hand");
+    if (o->light_set)
+        fprintf(f, "light_change %.3f %.3f\n", o->light[0], o->light[1]);
+    /* only what differs from the defaults, so a default recording.txt is as it always was */
+    if (o->coart != ACTOR_COART_COHEN_MASSARO)
+        fprintf(f, "coart gestural\n");
+    if (o->cm_seal)
+        fprintf(f, "cm_seal 1\n");
+    if (o->look.set) {
+        const look_t *k = &o->look;
+        static const char *const shading[] = {"lambert", "specular", "flat"};
+        fprintf(f, "look_shading %s\nlook_light_level %g\nlook_light_color %g %g %g\n"
+                   "look_exposure_ev %g\nlook_camera_noise %g\nlook_blur_px %g\n"
+                   "look_skin_texture %g\n",
+                shading[k->shading], k->light_level, k->light_color[0], k->light_color[1],
+                k->light_color[2], k->exposure_ev, k->noise_sigma, k->blur_px, k->skin_texture);
+        if (k->skin_set)
+            fprintf(f, "look_skin %g %g %g\n", k->skin[0], k->skin[1], k->skin[2]);
+        if (k->light_dir_set)
+            fprintf(f, "look_light_dir %g %g %g\n", k->light_dir[0], k->light_dir[1], k->light_dir[2]);
+        if (k->wall_set)
+            fprintf(f, "look_wall %g %g %g\n", k->wall[0], k->wall[1], k->wall[2]);
+    }
+    fclose(f);
+}
+
 int main(int argc, char **argv)
 {
     cli_init("avsynth");
@@ -313,32 +386,7 @@ int main(int argc, char **argv)
         actor_step(actor, perf.phones, perf.n_phones, (double)k / 100.0, truth.rot + 4 * k,
                    truth.trans + 3 * k, truth.w + (size_t)n_exp * k);
 
-    /* truth.frames: FACE every 10 ms, LABEL per phone at its start, END. */
-    snprintf(path, sizeof path, "%s/truth.frames", o.out);
-    FILE *tf = fopen(path, "w");
-    if (!tf)
-        cli_die(EXIT_RUNTIME, "cannot write '%s': %s", path, strerror(errno));
-    frame_writer_t *w = cli_writer_open(fileno(tf));
-    size_t next_phone = 0;
-    for (size_t k = 0; k < n_frames; k++) {
-        int64_t t_us = (int64_t)k * 10000;
-        while (next_phone < perf.n_phones &&
-               (int64_t)llround(perf.phones[next_phone].start_s * 1e6) <= t_us) {
-            const tts_phone_t *p = &perf.phones[next_phone++];
-            const char *pn = phoneset_name(p->phone);
-            frame_label_t l = {(uint32_t)llround((p->end_s - p->start_s) * 1e6), 0,
-                               (uint32_t)strlen(pn), (char *)pn};
-            cli_check_write(w, frame_label_write(w, llround(p->start_s * 1e6), &l, err, sizeof err), path);
-        }
-        frame_face_t f = {{0}, {0}, n_exp, truth.w + (size_t)n_exp * k};
-        memcpy(f.rotation, truth.rot + 4 * k, sizeof f.rotation);
-        memcpy(f.translation, truth.trans + 3 * k, sizeof f.translation);
-        cli_check_write(w, frame_face_write(w, t_us, &f, err, sizeof err), path);
-    }
-    frame_end_t end = {frame_writer_count(w)};
-    cli_check_write(w, frame_end_write(w, (int64_t)n_frames * 10000, &end, err, sizeof err), path);
-    if (frame_writer_close(w) || fclose(tf))
-        cli_die(EXIT_RUNTIME, "cannot write '%s'", path);
+    write_truth(o.out, &perf, &truth);
 
     /* Identity and neutral scan. */
     FILE *f = open_out(o.out, "identity.txt", path, sizeof path);
@@ -364,41 +412,7 @@ int main(int argc, char **argv)
     if (write_video(m, w_id, neutral, &truth, &vo, o.out, err, sizeof err))
         cli_die(EXIT_RUNTIME, "%s", err);
 
-    f = open_out(o.out, "recording.txt", path, sizeof path);
-    fprintf(f, "# avsynth recording (schemas/recording.md)\nseed %llu\nidentity_seed %llu\n"
-               "voice %s\nprompts %s\nfirst %ld\ncount %ld\nduration_s %.3f\nframes_100hz %zu\n"
-               "model %s\nyaw_deg %g\npitch_deg %g\nroll_deg %g\ndistance_cm %g\nmarkers %d\n"
-               "rendered %d\n",
-            (unsigned long long)o.seed, (unsigned long long)o.identity_seed,
-            o.speech.audio_path ? "recorded" : o.speech.voice,
-            o.speech.audio_path ? o.speech.audio_path : o.speech.prompts_path, o.speech.first,
-            o.speech.count, perf.duration_s, n_frames, o.model, o.yaw, o.pitch, o.roll,
-            o.distance, o.markers, o.render);
-    for (int i = 0; i < o.n_occ; i++)
-        fprintf(f, "occlude %.3f %.3f %s\n", o.occ[i][0], o.occ[i][1], o.occluder_box ? "box" : "hand");
-    if (o.light_set)
-        fprintf(f, "light_change %.3f %.3f\n", o.light[0], o.light[1]);
-    /* only what differs from the defaults, so a default recording.txt is as it always was */
-    if (o.coart != ACTOR_COART_COHEN_MASSARO)
-        fprintf(f, "coart gestural\n");
-    if (o.cm_seal)
-        fprintf(f, "cm_seal 1\n");
-    if (o.look.set) {
-        const look_t *k = &o.look;
-        static const char *const shading[] = {"lambert", "specular", "flat"};
-        fprintf(f, "look_shading %s\nlook_light_level %g\nlook_light_color %g %g %g\n"
-                   "look_exposure_ev %g\nlook_camera_noise %g\nlook_blur_px %g\n"
-                   "look_skin_texture %g\n",
-                shading[k->shading], k->light_level, k->light_color[0], k->light_color[1],
-                k->light_color[2], k->exposure_ev, k->noise_sigma, k->blur_px, k->skin_texture);
-        if (k->skin_set)
-            fprintf(f, "look_skin %g %g %g\n", k->skin[0], k->skin[1], k->skin[2]);
-        if (k->light_dir_set)
-            fprintf(f, "look_light_dir %g %g %g\n", k->light_dir[0], k->light_dir[1], k->light_dir[2]);
-        if (k->wall_set)
-            fprintf(f, "look_wall %g %g %g\n", k->wall[0], k->wall[1], k->wall[2]);
-    }
-    fclose(f);
+    write_recording_txt(&o, &perf, n_frames);
 
     free(truth.rot), free(truth.trans), free(truth.w);
     actor_free(actor);

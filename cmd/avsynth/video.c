@@ -225,6 +225,56 @@ static void camera_effects(const look_t *k, uint8_t *img, int w, int h, rng_t *r
     free(lin), free(tmp);
 }
 
+/* The occluder over the mouth at time (if one is due then): a box or a hand placed on the
+ * posed mouth centre (the mean of the inner lip landmarks 60-67) plus its offset. */
+static void draw_occluder(render_t *r, const video_opts_t *o, double time, const float *verts,
+                          const uint32_t *lm, const render_pose_t *pose)
+{
+    float off[3];
+    if (!occluder_offset(o, time, off))
+        return;
+    float mc[3] = {0}, cm[3];
+    for (int i = 60; i < 68; i++)
+        for (int d = 0; d < 3; d++)
+            mc[d] += verts[3 * lm[i] + d] / 8;
+    quat_rotate(pose->rotation, mc, cm);
+    render_pose_t hp = {{1, 0, 0, 0}, {0}};
+    for (int d = 0; d < 3; d++)
+        hp.translation[d] = cm[d] + pose->translation[d] + off[d];
+    if (o->occluder_box) {
+        const float half[3] = {5, 3.5f, 1.5f};
+        render_draw_box(r, &hp, half, RENDER_MAT_OBJECT);
+    } else {
+        /* fingers pointing across the face (towards -x), as a hand over the mouth */
+        float ang = 1.45f;
+        hp.rotation[0] = cosf(ang / 2), hp.rotation[3] = sinf(ang / 2);
+        render_draw_hand(r, &hp, 1.0f, RENDER_MAT_HAND);
+    }
+}
+
+/* The look's wall, skin, shading and skin texture (*vrgb: per-vertex colours, the caller's
+ * to free) set on the renderer. -1 when out of memory. */
+static int apply_look(render_t *r, const video_opts_t *o, const uint8_t *mat,
+                      const float *neutral, uint32_t nv, render_background_t *bg, float **vrgb)
+{
+    const look_t *look = &o->look;
+    if (look->wall_set)
+        memcpy(bg->color, look->wall, sizeof bg->color);
+    if (look->skin_set) {
+        render_set_material(r, RENDER_MAT_SKIN, look->skin);
+        render_set_material(r, RENDER_MAT_HAND, look->skin);
+    }
+    if (look->shading == LOOK_SPECULAR)
+        render_set_specular(r, 0.35f, 24.0f);
+    if (look->skin_texture > 0) {
+        *vrgb = malloc(sizeof(float) * 3 * nv);
+        if (!*vrgb)
+            return -1;
+        skin_colours(look, mat, neutral, nv, o->seed, *vrgb);
+    }
+    return 0;
+}
+
 int write_video(const ml_model_t *m, const float *w_id, const float *neutral, const truth_t *t,
                 const video_opts_t *o, const char *dir, char *err, size_t errsz)
 {
@@ -269,23 +319,9 @@ int write_video(const ml_model_t *m, const float *w_id, const float *neutral, co
     rng_seed(&rng, o->seed * 131 + 7);
     rng_seed(&cam_rng, o->seed * 977 + 3); /* the look's sensor noise: its own stream */
     const look_t *look = &o->look;
-    if (look->set) {
-        if (look->wall_set)
-            memcpy(bg.color, look->wall, sizeof bg.color);
-        if (look->skin_set) {
-            render_set_material(r, RENDER_MAT_SKIN, look->skin);
-            render_set_material(r, RENDER_MAT_HAND, look->skin);
-        }
-        if (look->shading == LOOK_SPECULAR)
-            render_set_specular(r, 0.35f, 24.0f);
-        if (look->skin_texture > 0) {
-            vrgb = malloc(sizeof(float) * 3 * nv);
-            if (!vrgb) {
-                snprintf(err, errsz, "out of memory");
-                goto done;
-            }
-            skin_colours(look, mat, neutral, nv, o->seed, vrgb);
-        }
+    if (look->set && apply_look(r, o, mat, neutral, nv, &bg, &vrgb)) {
+        snprintf(err, errsz, "out of memory");
+        goto done;
     }
     uint32_t nl;
     const uint32_t *lm = ml_landmarks(m, &nl);
@@ -304,27 +340,7 @@ int write_video(const ml_model_t *m, const float *w_id, const float *neutral, co
                               vrgb, RENDER_MAT_SKIN, 0};
         if (render_draw_mesh(r, &mesh, &pose, err, errsz))
             goto done;
-        float off[3];
-        if (occluder_offset(o, time, off)) {
-            /* mouth centre: mean of the inner lip landmarks 60-67, posed */
-            float mc[3] = {0}, cm[3];
-            for (int i = 60; i < 68; i++)
-                for (int d = 0; d < 3; d++)
-                    mc[d] += verts[3 * lm[i] + d] / 8;
-            quat_rotate(pose.rotation, mc, cm);
-            render_pose_t hp = {{1, 0, 0, 0}, {0}};
-            for (int d = 0; d < 3; d++)
-                hp.translation[d] = cm[d] + pose.translation[d] + off[d];
-            if (o->occluder_box) {
-                const float half[3] = {5, 3.5f, 1.5f};
-                render_draw_box(r, &hp, half, RENDER_MAT_OBJECT);
-            } else {
-                /* fingers pointing across the face (towards -x), as a hand over the mouth */
-                float ang = 1.45f;
-                hp.rotation[0] = cosf(ang / 2), hp.rotation[3] = sinf(ang / 2);
-                render_draw_hand(r, &hp, 1.0f, RENDER_MAT_HAND);
-            }
-        }
+        draw_occluder(r, o, time, verts, lm, &pose);
         render_depth_mm(r, depth);
         degrade_depth(depth, cam.width, cam.height, o, &rng);
         const uint8_t *rgb = render_rgb(r);
