@@ -22,13 +22,14 @@
 #include <stddef.h>
 #include <stdint.h>
 
-enum {
-    AVDB_OK = 0,
-    AVDB_EIO = -1,     /* cannot open / read / write */
-    AVDB_EFORMAT = -2, /* not a database, truncated, CRC mismatch, inconsistent sizes */
-    AVDB_ENOMEM = -3,
-    AVDB_EARG = -4,    /* bad argument (dimension mismatch between shards, index range) */
-};
+#include "util/err.h"
+
+/* lib/util/err.h's codes under this module's names */
+#define AVDB_OK AVF_OK
+#define AVDB_EIO AVF_EIO         /* cannot open / read / write */
+#define AVDB_EFORMAT AVF_EFORMAT /* not a database, truncated, CRC mismatch, inconsistent sizes */
+#define AVDB_ENOMEM AVF_ENOMEM
+#define AVDB_EARG AVF_EARG       /* bad argument (dimension mismatch between shards, index range) */
 
 #define AVDB_MAGIC "AVFAVDB1"
 #define AVDB_VERSION 1
