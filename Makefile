@@ -99,6 +99,13 @@ $(BUILD)/tests/%: $(BUILD)/obj/tests/unit/%.o $(LIBA)
 	$(call say,LD,$@)
 	$(Q)$(CXX) $(LDFLAGS) -o $@ $^ $(LDLIBS)
 
+# The unit tests of cmd/common (test_opts, test_cli*) link its objects too.
+CMD_UNIT_BINS := $(filter $(BUILD)/tests/test_opts $(BUILD)/tests/test_cli%,$(UNIT_BINS))
+$(CMD_UNIT_BINS): $(BUILD)/tests/%: $(BUILD)/obj/tests/unit/%.o $(CMD_COMMON_OBJ) $(LIBA)
+	@mkdir -p $(dir $@)
+	$(call say,LD,$@)
+	$(Q)$(CXX) $(LDFLAGS) -o $@ $^ $(LDLIBS)
+
 test: all $(UNIT_BINS)
 	@BIN=$(abspath $(BIN)) UNIT_DIR=$(abspath $(BUILD)/tests) tests/run
 

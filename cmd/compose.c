@@ -8,33 +8,51 @@
 
 #include "common/cli.h"
 #include "common/face_model.h"
+#include "common/opts.h"
 #include "compose/compose.h"
 #include "frame/sync.h"
 #include "frame_schema.h"
 #include "model/model.h"
 
-static const char usage[] =
+typedef struct {
+    const char *model, *region, *domain;
+    double prior;
+    double max_wait_ms;
+    int drop, stats;
+} options;
+
+#define OPT(...) CLI_OPT(options, __VA_ARGS__)
+static const cli_opt_t opt_table[] = {
+    OPT("-m, --model", "FILE", CLI_STR, model, 0, 0,
+        "face model (default $AVFACE_ROOT/data/face.model)"),
+    OPT("--mouth-region", "NAME", CLI_STR, region, 0, 0,
+        "the vertices (the mask M) whose shape comes from the mouth\n"
+        "vector: a model region, or auto (default): the model's mouth\n"
+        "region plus the skin the mouth and jaw shapes move most (lips,\n"
+        "chin). ICT's own mouth region (--mouth-region mouth) holds the\n"
+        "teeth, gums, socket and the lips' inner rim only: the chin then\n"
+        "lies outside M and jawOpen 0.8 in w^M gives mouthFrown 1.0\n"
+        "and mouthShrugLower 1.0"),
+    OPT("--prior", "L", CLI_DOUBLE, prior, 0, 1e3,
+        "weight (relative to B^T B's mean eigenvalue) pulling w towards\n"
+        "the mouth/jaw shapes of w^M and the other shapes of w^exp, for\n"
+        "the directions the geometry barely fixes (default 0.01; 0 = the\n"
+        "paper's B+ exactly; lib/compose/compose.h)"),
+    OPT("--domain", "NAME", CLI_STR, domain, 0, 0,
+        "fit the weights on this region's vertices only (default: all\n"
+        "vertices, the paper's B+), e.g. face (the skin)"),
+    OPT("--max-wait-ms", "MS", CLI_DOUBLE, max_wait_ms, 0, 1e6,
+        "how long (stream time) a FIT waits for its MOUTH (default 100:\n"
+        "lipregress's own --max-wait-ms; raise both together)"),
+    OPT("--drop-input", NULL, CLI_FLAG, drop, 0, 0, "do not pass the FIT and MOUTH frames on"),
+    OPT("--stats", NULL, CLI_FLAG, stats, 0, 0,
+        "at the end, one line on stderr: FIT, FACE, with and without MOUTH"),
+    CLI_OPT_NO_ARGS("compose reads frames on stdin"),
+};
+static const cli_cmd_t cmdline = {
     "compose: combine the visual fit and the regressed mouth into the final face (Sec. 5.4).\n"
-    "Usage: compose [options] < FRAMES > FRAMES\n"
-    "  -m, --model FILE      face model (default $AVFACE_ROOT/data/face.model)\n"
-    "  --mouth-region NAME   the vertices (the mask M) whose shape comes from the mouth\n"
-    "                        vector: a model region, or auto (default): the model's mouth\n"
-    "                        region plus the skin the mouth and jaw shapes move most (lips,\n"
-    "                        chin). ICT's own mouth region (--mouth-region mouth) holds the\n"
-    "                        teeth, gums, socket and the lips' inner rim only: the chin then\n"
-    "                        lies outside M and jawOpen 0.8 in w^M gives mouthFrown 1.0\n"
-    "                        and mouthShrugLower 1.0\n"
-    "  --prior L             weight (relative to B^T B's mean eigenvalue) pulling w towards\n"
-    "                        the mouth/jaw shapes of w^M and the other shapes of w^exp, for\n"
-    "                        the directions the geometry barely fixes (default 0.01; 0 = the\n"
-    "                        paper's B+ exactly; lib/compose/compose.h)\n"
-    "  --domain NAME         fit the weights on this region's vertices only (default: all\n"
-    "                        vertices, the paper's B+), e.g. face (the skin)\n"
-    "  --max-wait-ms MS      how long (stream time) a FIT waits for its MOUTH (default 100:\n"
-    "                        lipregress's own --max-wait-ms; raise both together)\n"
-    "  --drop-input          do not pass the FIT and MOUTH frames on\n"
-    "  --stats               at the end, one line on stderr: FIT, FACE, with and without MOUTH\n"
-    "  -h, --help            this text\n"
+    "Usage: compose [options] < FRAMES > FRAMES\n",
+    opt_table, CLI_NOPTS(opt_table), 24,
     "Each FIT frame gives one FACE frame at its time with its pose and w = clamp(B+ M B w^M +\n"
     "B+ (I - M) B w^exp, 0, 1): B the model's expression basis (neutral identity), M the\n"
     "region's 0/1 vertex mask, B+ its pseudo-inverse; both 53 x 53 products are formed once at\n"
@@ -47,14 +65,7 @@ static const char usage[] =
     "after passing on such a FIT, so this is the least wait that never misses one); its FACE\n"
     "then follows. A session whose first FIT found no MOUTH that way has no lipregress\n"
     "upstream: its FITs wait no more (FACE at once) until a MOUTH arrives. Every other frame\n"
-    "passes through at once, in order; END after the last FACE frames.\n";
-
-typedef struct {
-    const char *model, *region, *domain;
-    double prior;
-    double max_wait_ms;
-    int drop, stats;
-} options;
+    "passes through at once, in order; END after the last FACE frames.\n"};
 
 static options parse_cmdline(int argc, char **argv)
 {
@@ -62,31 +73,7 @@ static options parse_cmdline(int argc, char **argv)
     o.region = COMPOSE_REGION_AUTO;
     o.prior = 0.01;
     o.max_wait_ms = 100;
-    for (int i = 1; i < argc; i++) {
-        const char *a = argv[i];
-        if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
-            fputs(usage, stdout);
-            exit(EXIT_OK);
-        } else if (!strcmp(a, "-m") || !strcmp(a, "--model")) {
-            o.model = cli_need_arg(argc, argv, &i);
-        } else if (!strcmp(a, "--mouth-region")) {
-            o.region = cli_need_arg(argc, argv, &i);
-        } else if (!strcmp(a, "--prior")) {
-            o.prior = cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1e3);
-        } else if (!strcmp(a, "--domain")) {
-            o.domain = cli_need_arg(argc, argv, &i);
-        } else if (!strcmp(a, "--max-wait-ms")) {
-            o.max_wait_ms = cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1e6);
-        } else if (!strcmp(a, "--drop-input")) {
-            o.drop = 1;
-        } else if (!strcmp(a, "--stats")) {
-            o.stats = 1;
-        } else if (a[0] == '-') {
-            cli_bad_option(a, "-m --model --mouth-region --prior --domain --max-wait-ms");
-        } else {
-            cli_usage_error("unexpected argument '%s' (compose reads frames on stdin)", a);
-        }
-    }
+    cli_opts_parse(&cmdline, argc, argv, &o, NULL, 0);
     return o;
 }
 
@@ -152,11 +139,10 @@ static void drain(state_t *s, int force)
         if (mf && s->have_prev && mf->t_us <= s->prev_fit_t)
             mf = NULL; /* the previous FIT's MOUTH, not this one's */
         frame_fit_t fit;
-        if (frame_fit_decode(ff, &fit, err, sizeof err))
-            cli_die(EXIT_RUNTIME, "FIT at %lld us: %s", (long long)ff->t_us, err);
+        CLI_DECODE(fit, ff, &fit, "stdin");
         frame_mouth_t mouth = {0};
-        if (mf && frame_mouth_decode(mf, &mouth, err, sizeof err))
-            cli_die(EXIT_RUNTIME, "MOUTH at %lld us: %s", (long long)mf->t_us, err);
+        if (mf)
+            CLI_DECODE(mouth, mf, &mouth, "stdin");
         compose_apply(s->comp, mf ? mouth.w_mouth : NULL, fit.w_exp, s->w);
         frame_face_t face = {{0}, {0}, (uint32_t)compose_n_exp(s->comp), s->w};
         memcpy(face.rotation, fit.rotation, sizeof face.rotation);
@@ -181,18 +167,15 @@ static void drain(state_t *s, int force)
  * place in the stream. */
 static void validate(const frame_t *f, long index, uint32_t n_exp, const char *mpath)
 {
-    char err[256];
     uint32_t n;
     if (f->type == FRAME_FIT) {
         frame_fit_t x;
-        if (frame_fit_decode(f, &x, err, sizeof err))
-            cli_die(EXIT_RUNTIME, "input frame %ld: bad FIT frame: %s", index, err);
+        CLI_DECODE(fit, f, &x, "stdin");
         n = x.n_exp;
         frame_fit_release(&x);
     } else {
         frame_mouth_t x;
-        if (frame_mouth_decode(f, &x, err, sizeof err))
-            cli_die(EXIT_RUNTIME, "input frame %ld: bad MOUTH frame: %s", index, err);
+        CLI_DECODE(mouth, f, &x, "stdin");
         n = x.n_exp;
         frame_mouth_release(&x);
     }

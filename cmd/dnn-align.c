@@ -10,45 +10,87 @@
 
 #include "align/align.h"
 #include "common/cli.h"
+#include "common/opts.h"
 #include "frame_schema.h"
 #include "tts/tts.h"
 #include "phone/phone.h"
 
-static const char usage[] =
+typedef struct {
+    const char *text, *text_file, *transcripts, *utt, *classes, *priors, *merge;
+    int phones, keep_pspp, verbose, show_phones, skip_failures, drop_labels;
+    int sil_between, sil_ends; /* indices into sil_modes */
+    align_config_t cfg;
+} options;
+
+/* --sil-between / --sil-ends, in the order of their choices. */
+static const align_sil_t sil_modes[] = {ALIGN_SIL_OPTIONAL, ALIGN_SIL_NONE, ALIGN_SIL_REQUIRED};
+#define SIL_CHOICES "optional|none|required"
+
+static void default_classes(void *o, const char *opt, const char *val)
+{
+    (void)o, (void)opt, (void)val;
+    for (int c = 0; c < PHONE_COUNT * ALIGN_STATES; c++)
+        printf("%s_%d\n", phoneset_name(c / ALIGN_STATES), c % ALIGN_STATES + 1);
+    exit(EXIT_OK);
+}
+
+#define OPT(...) CLI_OPT(options, __VA_ARGS__)
+static const cli_opt_t opt_table[] = {
+    OPT("--text", "TEXT", CLI_STR, text, 0, 0, "the transcript of the (one) utterance"),
+    OPT("--text-file", "FILE", CLI_STR, text_file, 0, 0,
+        "one transcript per line; the k-th non-empty line for the k-th\n"
+        "utterance of the stream"),
+    OPT("--transcripts", "DIR", CLI_STR, transcripts, 0, 0,
+        "DIR/ID.txt files (../shared/speech/cathy): with --utt ID that one,\n"
+        "else the k-th .txt file in name order for the k-th utterance"),
+    OPT("--utt", "ID", CLI_STR, utt, 0, 0, "the utterance's id for --transcripts"),
+    OPT("--phones", NULL, CLI_FLAG, phones, 0, 0,
+        "whole-phone labels (state 0) instead of state labels (1..3)"),
+    OPT("--classes", "FILE", CLI_STR, classes, 0, 0,
+        "class names in PSPP order, one per line as PHONE_STATE or PHONE\n"
+        "(bin/dnn-pspp --classes > FILE); default: 120 classes are the 40\n"
+        "phones of schemas/phones.md x 3 states in order, 40 are the phones"),
+    OPT("--priors", "P", CLI_STR, priors, 0, 0,
+        "uniform (default), mean (the utterance's mean posterior per\n"
+        "class), or a FILE of one prior per class, one per line; frame\n"
+        "scores are log posterior - log prior"),
+    OPT("--self-loop", "P", CLI_DOUBLE, cfg.self_loop, 0.01, 0.99,
+        "probability of staying in an HMM state (default 0.6; 0.01..0.99)"),
+    OPT("--sil-prob", "P", CLI_DOUBLE, cfg.sil_prob, 0.001, 0.999,
+        "probability of an optional silence being taken (default 0.3)"),
+    CLI_OPT_CHOICE(options, "--sil-between", "M", sil_between, SIL_CHOICES,
+                   "silence between words: optional (default), none, required"),
+    CLI_OPT_CHOICE(options, "--sil-ends", "M", sil_ends, SIL_CHOICES,
+                   "silence at both ends: optional (default), none, required"),
+    OPT("--acoustic-scale", "X", CLI_DOUBLE, cfg.acoustic_scale, 0.001, 100,
+        "weight of the frame scores against the transitions (default 1)"),
+    OPT("--beam", "B", CLI_DOUBLE, cfg.beam, 0, 1e6,
+        "prune paths more than B below the frame's best (default 0: none)"),
+    OPT("--keep-pspp", NULL, CLI_FLAG, keep_pspp, 0, 0,
+        "pass the PSPP frames through too (default: consumed)"),
+    OPT("--merge", "FILE", CLI_STR, merge, 0, 0,
+        "a second frame stream (e.g. the utterances' PLP frames) merged\n"
+        "into the output by t_us, utterance by utterance (its END frames\n"
+        "are dropped): with it the output trains bin/dnn-train"),
+    CLI_OPT_CALL("--default-classes", NULL, default_classes,
+                 "print the default 120 class names in order (as --classes reads\n"
+                 "them) and exit"),
+    OPT("--show-phones", NULL, CLI_FLAG, show_phones, 0, 0,
+        "print the transcript's phones (one word per line) and exit"),
+    OPT("--drop-labels", NULL, CLI_FLAG, drop_labels, 0, 0,
+        "drop the LABEL frames of the input and of --merge (re-aligning a\n"
+        "labelled stream)"),
+    OPT("--skip-failures", NULL, CLI_FLAG, skip_failures, 0, 0,
+        "an utterance that cannot be aligned is written without labels\n"
+        "(a warning on stderr) instead of ending the run (exit 1)"),
+    OPT("-v, --verbose", NULL, CLI_FLAG, verbose, 0, 0,
+        "one line per utterance on stderr: frames, phones, score/frame"),
+    CLI_OPT_NO_ARGS("dnn-align reads frames on stdin"),
+};
+static const cli_cmd_t cmdline = {
     "dnn-align: forced-align transcripts on PSPP posteriors into phone-state LABEL frames.\n"
-    "Usage: dnn-align [options] (--text TEXT | --text-file FILE | --transcripts DIR)\n"
-    "  --text TEXT          the transcript of the (one) utterance\n"
-    "  --text-file FILE     one transcript per line; the k-th non-empty line for the k-th\n"
-    "                       utterance of the stream\n"
-    "  --transcripts DIR    DIR/ID.txt files (../shared/speech/cathy): with --utt ID that one,\n"
-    "                       else the k-th .txt file in name order for the k-th utterance\n"
-    "  --utt ID             the utterance's id for --transcripts\n"
-    "  --phones             whole-phone labels (state 0) instead of state labels (1..3)\n"
-    "  --classes FILE       class names in PSPP order, one per line as PHONE_STATE or PHONE\n"
-    "                       (bin/dnn-pspp --classes > FILE); default: 120 classes are the 40\n"
-    "                       phones of schemas/phones.md x 3 states in order, 40 are the phones\n"
-    "  --priors P           uniform (default), mean (the utterance's mean posterior per\n"
-    "                       class), or a FILE of one prior per class, one per line; frame\n"
-    "                       scores are log posterior - log prior\n"
-    "  --self-loop P        probability of staying in an HMM state (default 0.6; 0.01..0.99)\n"
-    "  --sil-prob P         probability of an optional silence being taken (default 0.3)\n"
-    "  --sil-between M      silence between words: optional (default), none, required\n"
-    "  --sil-ends M         silence at both ends: optional (default), none, required\n"
-    "  --acoustic-scale X   weight of the frame scores against the transitions (default 1)\n"
-    "  --beam B             prune paths more than B below the frame's best (default 0: none)\n"
-    "  --keep-pspp          pass the PSPP frames through too (default: consumed)\n"
-    "  --merge FILE         a second frame stream (e.g. the utterances' PLP frames) merged\n"
-    "                       into the output by t_us, utterance by utterance (its END frames\n"
-    "                       are dropped): with it the output trains bin/dnn-train\n"
-    "  --default-classes    print the default 120 class names in order (as --classes reads\n"
-    "                       them) and exit\n"
-    "  --show-phones        print the transcript's phones (one word per line) and exit\n"
-    "  --drop-labels        drop the LABEL frames of the input and of --merge (re-aligning a\n"
-    "                       labelled stream)\n"
-    "  --skip-failures      an utterance that cannot be aligned is written without labels\n"
-    "                       (a warning on stderr) instead of ending the run (exit 1)\n"
-    "  -v, --verbose        one line per utterance on stderr: frames, phones, score/frame\n"
-    "  -h, --help           this text\n"
+    "Usage: dnn-align [options] (--text TEXT | --text-file FILE | --transcripts DIR)\n",
+    opt_table, CLI_NOPTS(opt_table), 23,
     "Reads frames on stdin, writes frames on stdout. An utterance is the frames up to an END\n"
     "frame (or the end of input). Offline: nothing of an utterance is written before its END\n"
     "has arrived, as the best path is only known then (lookahead: one whole utterance), and\n"
@@ -62,91 +104,14 @@ static const char usage[] =
     "each before the first passed-through frame at or after its t_us, and END last.\n"
     "Every frame other than PSPP passes through unchanged, in order.\n"
     "Errors (exit 1): a transcript too long for the audio (fewer frames than 3 per phone),\n"
-    "a phone the classes lack, PSPP frames not in time order, class counts that change.\n";
-
-typedef struct {
-    const char *text, *text_file, *transcripts, *utt, *classes, *priors, *merge;
-    int phones, keep_pspp, verbose, show_phones, skip_failures, drop_labels;
-    align_sil_t sil_between, sil_ends;
-    align_config_t cfg;
-} options;
-
-static align_sil_t parse_sil(const char *opt, const char *v)
-{
-    if (!strcmp(v, "optional"))
-        return ALIGN_SIL_OPTIONAL;
-    if (!strcmp(v, "none"))
-        return ALIGN_SIL_NONE;
-    if (!strcmp(v, "required"))
-        return ALIGN_SIL_REQUIRED;
-    cli_usage_error("%s wants optional, none or required, got '%s'", opt, v);
-}
+    "a phone the classes lack, PSPP frames not in time order, class counts that change.\n"};
 
 static options parse_cmdline(int argc, char **argv)
 {
     options o = {0};
     o.priors = "uniform";
-    o.sil_between = o.sil_ends = ALIGN_SIL_OPTIONAL;
     align_config_default(&o.cfg);
-    const char *value_opts = "--text --text-file --transcripts --utt --classes --priors "
-                             "--self-loop --sil-prob --sil-between --sil-ends "
-                             "--acoustic-scale --beam --merge";
-    for (int i = 1; i < argc; i++) {
-        const char *a = argv[i];
-        const char *v = i + 1 < argc ? argv[i + 1] : NULL;
-        if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
-            fputs(usage, stdout);
-            exit(EXIT_OK);
-        } else if (!strcmp(a, "--phones")) {
-            o.phones = 1;
-        } else if (!strcmp(a, "--default-classes")) {
-            for (int c = 0; c < PHONE_COUNT * ALIGN_STATES; c++)
-                printf("%s_%d\n", phoneset_name(c / ALIGN_STATES), c % ALIGN_STATES + 1);
-            exit(EXIT_OK);
-        } else if (!strcmp(a, "--show-phones")) {
-            o.show_phones = 1;
-        } else if (!strcmp(a, "--drop-labels")) {
-            o.drop_labels = 1;
-        } else if (!strcmp(a, "--skip-failures")) {
-            o.skip_failures = 1;
-        } else if (!strcmp(a, "--keep-pspp")) {
-            o.keep_pspp = 1;
-        } else if (!strcmp(a, "-v") || !strcmp(a, "--verbose")) {
-            o.verbose = 1;
-        } else if (a[0] == '-' && !v) {
-            cli_bad_option(a, value_opts);
-        } else if (!strcmp(a, "--text")) {
-            o.text = argv[++i];
-        } else if (!strcmp(a, "--text-file")) {
-            o.text_file = argv[++i];
-        } else if (!strcmp(a, "--transcripts")) {
-            o.transcripts = argv[++i];
-        } else if (!strcmp(a, "--utt")) {
-            o.utt = argv[++i];
-        } else if (!strcmp(a, "--classes")) {
-            o.classes = argv[++i];
-        } else if (!strcmp(a, "--priors")) {
-            o.priors = argv[++i];
-        } else if (!strcmp(a, "--merge")) {
-            o.merge = argv[++i];
-        } else if (!strcmp(a, "--self-loop")) {
-            o.cfg.self_loop = cli_parse_double(a, argv[++i], 0.01, 0.99);
-        } else if (!strcmp(a, "--sil-prob")) {
-            o.cfg.sil_prob = cli_parse_double(a, argv[++i], 0.001, 0.999);
-        } else if (!strcmp(a, "--acoustic-scale")) {
-            o.cfg.acoustic_scale = cli_parse_double(a, argv[++i], 0.001, 100);
-        } else if (!strcmp(a, "--beam")) {
-            o.cfg.beam = cli_parse_double(a, argv[++i], 0, 1e6);
-        } else if (!strcmp(a, "--sil-between")) {
-            o.sil_between = parse_sil(a, argv[++i]);
-        } else if (!strcmp(a, "--sil-ends")) {
-            o.sil_ends = parse_sil(a, argv[++i]);
-        } else if (a[0] == '-') {
-            cli_bad_option(a, value_opts);
-        } else {
-            cli_usage_error("unexpected argument '%s' (dnn-align reads frames on stdin)", a);
-        }
-    }
+    cli_opts_parse(&cmdline, argc, argv, &o, NULL, 0);
     int n_src = !!o.text + !!o.text_file + !!o.transcripts;
     if (n_src == 0)
         cli_usage_error("no transcript: give --text, --text-file or --transcripts");
@@ -430,40 +395,53 @@ typedef struct {
     int have_first;
 } utt_t;
 
-static frame_pspp_t g_pspp;
-
-static void add_pspp(utt_t *u, const frame_t *f)
+/* Room in u for one more frame of nc posteriors. */
+static void grow_pspp(utt_t *u, uint32_t nc)
 {
-    char err[256];
-    if (frame_pspp_decode(f, &g_pspp, err, sizeof err))
-        cli_die(EXIT_RUNTIME, "PSPP frame at t_us=%lld: %s", (long long)f->t_us, err);
-    if (g_pspp.n_classes == 0)
-        cli_die(EXIT_RUNTIME, "PSPP frame at t_us=%lld has no classes", (long long)f->t_us);
-    if (u->n_classes && g_pspp.n_classes != u->n_classes)
+    if (u->n_pspp < u->cap_pspp)
+        return;
+    size_t c = u->cap_pspp ? 2 * u->cap_pspp : 1024;
+    float *p = realloc(u->post, c * nc * sizeof *p);
+    if (p)
+        u->post = p;
+    int64_t *t = realloc(u->t_us, c * sizeof *t);
+    if (t)
+        u->t_us = t;
+    if (!p || !t)
+        cli_die(EXIT_RUNTIME, "out of memory buffering the utterance (%zu frames)", c);
+    u->cap_pspp = c;
+}
+
+/* Exit 1 saying why a PSPP frame at t of nc classes cannot join u (add_pspp found it). */
+static void pspp_refuse(const utt_t *u, uint32_t nc, int64_t t)
+{
+    if (nc == 0)
+        cli_die(EXIT_RUNTIME, "PSPP frame at t_us=%lld has no classes", (long long)t);
+    if (u->n_classes && nc != u->n_classes)
         cli_die(EXIT_RUNTIME, "PSPP frame at t_us=%lld has %u classes, earlier ones %u",
-                (long long)f->t_us, g_pspp.n_classes, u->n_classes);
-    if (u->n_pspp && f->t_us <= u->t_us[u->n_pspp - 1])
+                (long long)t, nc, u->n_classes);
+    if (u->n_pspp && t <= u->t_us[u->n_pspp - 1])
         cli_die(EXIT_RUNTIME,
                 "PSPP frame at t_us=%lld does not follow the previous one (t_us=%lld): "
                 "frames must be in time order",
-                (long long)f->t_us, (long long)u->t_us[u->n_pspp - 1]);
-    u->n_classes = g_pspp.n_classes;
-    if (u->n_pspp == u->cap_pspp) {
-        size_t c = u->cap_pspp ? 2 * u->cap_pspp : 1024;
-        float *p = realloc(u->post, c * u->n_classes * sizeof *p);
-        if (p)
-            u->post = p;
-        int64_t *t = realloc(u->t_us, c * sizeof *t);
-        if (t)
-            u->t_us = t;
-        if (!p || !t)
-            cli_die(EXIT_RUNTIME, "out of memory buffering the utterance (%zu frames)", c);
-        u->cap_pspp = c;
+                (long long)t, (long long)u->t_us[u->n_pspp - 1]);
+}
+
+static void add_pspp(utt_t *u, const frame_t *f)
+{
+    frame_pspp_t p;
+    CLI_DECODE(pspp, f, &p, "stdin");
+    uint32_t nc = p.n_classes;
+    if (nc == 0 || (u->n_classes && nc != u->n_classes) ||
+        (u->n_pspp && f->t_us <= u->t_us[u->n_pspp - 1])) {
+        frame_pspp_release(&p); /* exit with nothing of it held */
+        pspp_refuse(u, nc, f->t_us);
     }
-    memcpy(u->post + u->n_pspp * u->n_classes, g_pspp.posteriors,
-           u->n_classes * sizeof(float));
+    u->n_classes = nc;
+    grow_pspp(u, nc);
+    memcpy(u->post + u->n_pspp * nc, p.posteriors, nc * sizeof(float));
     u->t_us[u->n_pspp++] = f->t_us;
-    frame_pspp_release(&g_pspp);
+    frame_pspp_release(&p);
 }
 
 /* Boundary i (0..n) between PSPP frames i-1 and i: the midpoint of their times, half a step
@@ -520,8 +498,9 @@ static size_t align_utterance(const options *o, const transcripts_t *tr, utt_t *
         *labels = NULL;
         return 0;
     }
-    if (align_units_build(phones, word_len, n_w, o->sil_ends, o->sil_between, units,
-                          sizeof units / sizeof *units, &n_units, err, sizeof err))
+    if (align_units_build(phones, word_len, n_w, sil_modes[o->sil_ends],
+                          sil_modes[o->sil_between], units, sizeof units / sizeof *units,
+                          &n_units, err, sizeof err))
         cli_die(EXIT_RUNTIME, "utterance %zu: %s", u->index + 1, err);
     size_t T = u->n_pspp, C = u->n_classes;
     float *scores = malloc(T * C * sizeof *scores);
@@ -639,8 +618,6 @@ int main(int argc, char **argv)
     }
     frame_reader_t *r = cli_reader_open(0, "stdin");
     frame_writer_t *w = cli_writer_open(1);
-    if (!r || !w || (o.merge && !m))
-        cli_die(EXIT_RUNTIME, "out of memory");
     frame_t f, mf;
     frame_init(&f);
     frame_init(&mf);

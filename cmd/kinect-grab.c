@@ -10,56 +10,9 @@
 #include "audio/audio_file.h"
 #include "capture/capture.h"
 #include "common/cli.h"
+#include "common/opts.h"
 #include "frame_schema.h"
 #include "recording/recording.h"
-
-static const char usage[] =
-    "kinect-grab: the capture source: COLOR, DEPTH and AUDIO frames in timestamp order.\n"
-    "Usage: kinect-grab [--device SPEC]... | --replay DIR|FILE | --list   [options]\n"
-    "  (no source)     live: the first Kinect, else the first V4L2 camera, plus the default\n"
-    "                  microphone when there is a capture card\n"
-    "  --device SPEC   a live device (repeatable; frames of all are merged by time):\n"
-    "                    kinect[:N]        Kinect for Xbox 360 (1414/1473, libfreenect):\n"
-    "                                      640x480 COLOR and DEPTH registered to it, the\n"
-    "                                      device's focal length; tilt and LED left alone\n"
-    "                    v4l2:/dev/videoN  a V4L2 camera: YUYV or MJPEG -> COLOR, a Z16\n"
-    "                                      depth node -> DEPTH\n"
-    "                    alsa:NAME         an ALSA microphone -> AUDIO (alsa:default,\n"
-    "                                      alsa:hw:1, the Kinect's array as its hw:N)\n"
-    "  --list          the devices found, one per line as SPEC  description (or how to get\n"
-    "                  one working when none is), then exit\n"
-    "  --record DIR    also save the session as a recording directory (a new DIR; the layout\n"
-    "                  --replay reads, with audio.txt keeping the chunk times) so that it\n"
-    "                  replays frame for frame; COLOR without DEPTH gets depth '-', a\n"
-    "                  depth camera's own frames (a Z16 node) colour '-'; images are\n"
-    "                  encoded on a thread of their own (the capture waits, and says so at\n"
-    "                  the end, only when the disk falls 64 MiB behind)\n"
-    "  --duration S    live: stop after S seconds of capture time (default: until Ctrl-C or\n"
-    "                  SIGTERM, which end the stream with END and exit 0)\n"
-    "  --size WxH      live V4L2 size wanted (default 640x480); --fps F (default 30)\n"
-    "  --replay DIR    replay a recording directory (schemas/recording.md: camera.json,\n"
-    "                  video.txt, color/*.png, depth/*.exr, audio.wav), e.g. from avsynth\n"
-    "  --replay FILE   replay a video file with sound (anything FFmpeg reads, e.g. the GRID\n"
-    "                  .mpg clips): COLOR and AUDIO frames only, no DEPTH; the clock starts\n"
-    "                  at the earlier stream's first frame/sample, the file's offset between\n"
-    "                  the streams is kept; FILE '-' reads stdin (streamable formats such\n"
-    "                  as MPEG-PS/TS; not MP4, whose index may sit at the end)\n"
-    "  --fov DEG       FILE and webcams: horizontal field of view of the camera, giving the\n"
-    "                  COLOR intrinsics fx = fy = (w/2)/tan(DEG/2), cx = w/2, cy = h/2\n"
-    "                  (default 60, a typical webcam); --fov 0 writes fx = fy = 0 (unknown)\n"
-    "  --realtime      replay: pace frames at capture speed, each when a device would have\n"
-    "                  delivered it: a video frame at its time, a sound chunk once its last\n"
-    "                  sample is captured (default: as fast as the pipe takes them)\n"
-    "  --audio-chunk N samples per AUDIO frame (default 160 = 10 ms)\n"
-    "  --no-audio / --no-video   leave a stream out\n"
-    "  -h, --help      this text\n"
-    "Frames are merged by timestamp (audio first on ties); ends with END. Video frames carry\n"
-    "their exposure time, audio frames their first sample's time, on one monotonic clock; a\n"
-    "live microphone's times come from a fit of its sample clock against that clock, which\n"
-    "corrects the sound card's rate error. A device lost mid-stream ends the stream with END\n"
-    "and exit 1, after everything captured (and recorded) so far. Memory is flat: one image\n"
-    "at a time. AVFACE_FAKE_DEVICES=SCENARIO replaces the device layer with scripted fakes\n"
-    "for tests (lib/capture/capture.h: e.g. kinect,alsa or v4l2:mjpeg!disconnect@5).\n";
 
 #define MAX_SOURCES 8
 #define READ_AHEAD 4 /* items decoded ahead per replayed source */
@@ -77,63 +30,95 @@ static void catch_stop(void)
 }
 
 typedef struct {
-    const char *replay, *record, *devices[MAX_SOURCES];
-    int n_devices, list, realtime, no_audio, no_video, width, height;
+    const char *replay, *record;
+    cli_list_t devices;
+    int list, realtime, no_audio, no_video, width, height;
     long chunk;
     double fov_deg, fps, duration;
 } options;
 
-static void parse_size(const char *v, int *w, int *h)
+static void size_opt(void *opts, const char *opt, const char *v)
 {
+    options *o = opts;
     char extra;
-    if (sscanf(v, "%dx%d%c", w, h, &extra) != 2 || *w < 16 || *h < 16 || *w > 8192 ||
-        *h > 8192)
+    (void)opt;
+    if (sscanf(v, "%dx%d%c", &o->width, &o->height, &extra) != 2 || o->width < 16 ||
+        o->height < 16 || o->width > 8192 || o->height > 8192)
         cli_usage_error("--size '%s': want WxH, e.g. 640x480 (16 to 8192 each)", v);
 }
+
+#define OPT(...) CLI_OPT(options, __VA_ARGS__)
+#define OPT_SHOWN(...) CLI_OPT_SHOWN(options, __VA_ARGS__)
+static const cli_opt_t opt_table[] = {
+    CLI_OPT_TEXT("(no source)", "live: the first Kinect, else the first V4L2 camera, plus the default\n"
+                                "microphone when there is a capture card"),
+    CLI_OPT_LIST(options, "--device", "SPEC", devices, MAX_SOURCES,
+                 "a live device (repeatable; frames of all are merged by time):\n"
+                 "  kinect[:N]        Kinect for Xbox 360 (1414/1473, libfreenect):\n"
+                 "                    640x480 COLOR and DEPTH registered to it, the\n"
+                 "                    device's focal length; tilt and LED left alone\n"
+                 "  v4l2:/dev/videoN  a V4L2 camera: YUYV or MJPEG -> COLOR, a Z16\n"
+                 "                    depth node -> DEPTH\n"
+                 "  alsa:NAME         an ALSA microphone -> AUDIO (alsa:default,\n"
+                 "                    alsa:hw:1, the Kinect's array as its hw:N)"),
+    OPT("--list", NULL, CLI_FLAG, list, 0, 0,
+        "the devices found, one per line as SPEC  description (or how to get\n"
+        "one working when none is), then exit"),
+    OPT("--record", "DIR", CLI_STR, record, 0, 0,
+        "also save the session as a recording directory (a new DIR; the layout\n"
+        "--replay reads, with audio.txt keeping the chunk times) so that it\n"
+        "replays frame for frame; COLOR without DEPTH gets depth '-', a\n"
+        "depth camera's own frames (a Z16 node) colour '-'; images are\n"
+        "encoded on a thread of their own (the capture waits, and says so at\n"
+        "the end, only when the disk falls 64 MiB behind)"),
+    OPT("--duration", "S", CLI_DOUBLE, duration, 0.001, 1e7,
+        "live: stop after S seconds of capture time (default: until Ctrl-C or\n"
+        "SIGTERM, which end the stream with END and exit 0)"),
+    CLI_OPT_CALL("--size", "WxH", size_opt,
+                 "live V4L2 size wanted (default 640x480); --fps F (default 30)"),
+    OPT("--fps", "F", CLI_DOUBLE, fps, 1.0, 240.0, NULL),
+    OPT_SHOWN("--replay", "DIR|FILE", CLI_STR, replay, 0, 0, "--replay DIR",
+              "replay a recording directory (schemas/recording.md: camera.json,\n"
+              "video.txt, color/*.png, depth/*.exr, audio.wav), e.g. from avsynth"),
+    CLI_OPT_TEXT("--replay FILE",
+                 "replay a video file with sound (anything FFmpeg reads, e.g. the GRID\n"
+                 ".mpg clips): COLOR and AUDIO frames only, no DEPTH; the clock starts\n"
+                 "at the earlier stream's first frame/sample, the file's offset between\n"
+                 "the streams is kept; FILE '-' reads stdin (streamable formats such\n"
+                 "as MPEG-PS/TS; not MP4, whose index may sit at the end)"),
+    OPT("--fov", "DEG", CLI_DOUBLE, fov_deg, 0.0, 170.0,
+        "FILE and webcams: horizontal field of view of the camera, giving the\n"
+        "COLOR intrinsics fx = fy = (w/2)/tan(DEG/2), cx = w/2, cy = h/2\n"
+        "(default 60, a typical webcam); --fov 0 writes fx = fy = 0 (unknown)"),
+    OPT("--realtime", NULL, CLI_FLAG, realtime, 0, 0,
+        "replay: pace frames at capture speed, each when a device would have\n"
+        "delivered it: a video frame at its time, a sound chunk once its last\n"
+        "sample is captured (default: as fast as the pipe takes them)"),
+    OPT_SHOWN("--audio-chunk", "N", CLI_LONG, chunk, 1, 16000, "--audio-chunk N ",
+              "samples per AUDIO frame (default 160 = 10 ms)"),
+    OPT_SHOWN("--no-audio", NULL, CLI_FLAG, no_audio, 0, 0, "--no-audio / --no-video   ",
+              "leave a stream out"),
+    OPT("--no-video", NULL, CLI_FLAG, no_video, 0, 0, NULL),
+    CLI_OPT_NO_ARGS("a recording goes after --replay"),
+};
+static const cli_cmd_t cmdline = {
+    "kinect-grab: the capture source: COLOR, DEPTH and AUDIO frames in timestamp order.\n"
+    "Usage: kinect-grab [--device SPEC]... | --replay DIR|FILE | --list   [options]\n",
+    opt_table, CLI_NOPTS(opt_table), 18,
+    "Frames are merged by timestamp (audio first on ties); ends with END. Video frames carry\n"
+    "their exposure time, audio frames their first sample's time, on one monotonic clock; a\n"
+    "live microphone's times come from a fit of its sample clock against that clock, which\n"
+    "corrects the sound card's rate error. A device lost mid-stream ends the stream with END\n"
+    "and exit 1, after everything captured (and recorded) so far. Memory is flat: one image\n"
+    "at a time. AVFACE_FAKE_DEVICES=SCENARIO replaces the device layer with scripted fakes\n"
+    "for tests (lib/capture/capture.h: e.g. kinect,alsa or v4l2:mjpeg!disconnect@5).\n"};
 
 static options parse_cmdline(int argc, char **argv)
 {
     options o = {0};
     o.chunk = 160, o.fov_deg = 60.0, o.fps = 30, o.width = 640, o.height = 480;
-    for (int i = 1; i < argc; i++) {
-        const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
-        if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
-            fputs(usage, stdout);
-            exit(EXIT_OK);
-        } else if (!strcmp(a, "--replay") && v) {
-            o.replay = argv[++i];
-        } else if (!strcmp(a, "--device") && v) {
-            if (o.n_devices == MAX_SOURCES)
-                cli_usage_error("at most %d --device options", MAX_SOURCES);
-            o.devices[o.n_devices++] = argv[++i];
-        } else if (!strcmp(a, "--record") && v) {
-            o.record = argv[++i];
-        } else if (!strcmp(a, "--list")) {
-            o.list = 1;
-        } else if (!strcmp(a, "--realtime")) {
-            o.realtime = 1;
-        } else if (!strcmp(a, "--no-audio")) {
-            o.no_audio = 1;
-        } else if (!strcmp(a, "--no-video")) {
-            o.no_video = 1;
-        } else if (!strcmp(a, "--audio-chunk") && v) {
-            o.chunk = cli_parse_long(a, argv[++i], 1, 16000);
-        } else if (!strcmp(a, "--fov") && v) {
-            o.fov_deg = cli_parse_double(a, argv[++i], 0.0, 170.0);
-        } else if (!strcmp(a, "--fps") && v) {
-            o.fps = cli_parse_double(a, argv[++i], 1.0, 240.0);
-        } else if (!strcmp(a, "--duration") && v) {
-            o.duration = cli_parse_double(a, argv[++i], 0.001, 1e7);
-        } else if (!strcmp(a, "--size") && v) {
-            parse_size(argv[++i], &o.width, &o.height);
-        } else if (a[0] == '-') {
-            cli_bad_option(a, "--replay --device --record --audio-chunk --fov --fps --duration "
-                              "--size");
-        } else {
-            cli_usage_error("unexpected argument '%s' (a recording goes after --replay)", a);
-        }
-    }
-    if (o.replay && o.n_devices)
+    cli_opts_parse(&cmdline, argc, argv, &o, NULL, 0);
+    if (o.replay && o.devices.n)
         cli_usage_error("--replay and --device together: replay a recording or capture live, "
                         "not both");
     if (o.no_audio && o.no_video)
@@ -176,8 +161,8 @@ static int open_live(const options *o, const capture_env_t *env, capture_source_
 {
     char err[1400], specs[MAX_SOURCES][128];
     int n_specs = 0;
-    for (int i = 0; i < o->n_devices; i++)
-        snprintf(specs[n_specs++], sizeof specs[0], "%s", o->devices[i]);
+    for (int i = 0; i < o->devices.n; i++)
+        snprintf(specs[n_specs++], sizeof specs[0], "%s", o->devices.v[i]);
     if (!n_specs) {
         n_specs = capture_default_devices(env, specs, MAX_SOURCES);
         if (!n_specs)

@@ -4,20 +4,8 @@
 #include <string.h>
 
 #include "common/cli.h"
+#include "common/opts.h"
 #include "tflite/tflite.h"
-
-static const char usage[] =
-    "tflite-info: list a TFLite model's inputs, outputs, operators and tensors, and say\n"
-    "whether avface's TFLite runner supports every operator.\n"
-    "Usage: tflite-info [options] MODEL.tflite\n"
-    "  --ops        only the operators (and the summary lines)\n"
-    "  --check      exit 1 when the model is not runnable (default: exit 0 once parsed)\n"
-    "  -h, --help   this text\n"
-    "Output, one line each: 'model', 'input', 'output', 'op' (index, name, input and output\n"
-    "tensors, options), 'tensor' (index, name, type, shape, constant bytes), 'opcount' per\n"
-    "operator kind, and last 'runnable: yes' or 'runnable: no: REASON'. Shapes are as\n"
-    "stored (NHWC); strides, dilations and pool filters are printed height x width.\n"
-    "Face models: scripts/fetch-face-models puts MediaPipe's in build/models/.\n";
 
 typedef struct {
     int ops_only;
@@ -25,26 +13,37 @@ typedef struct {
     const char *path;
 } options;
 
+static void model_arg(void *opts, const char *opt, const char *arg)
+{
+    options *o = opts;
+    (void)opt;
+    if (o->path)
+        cli_usage_error("one model at most, got '%s' after '%s'", arg, o->path);
+    o->path = arg;
+}
+
+#define OPT(...) CLI_OPT(options, __VA_ARGS__)
+static const cli_opt_t opt_table[] = {
+    OPT("--ops", NULL, CLI_FLAG, ops_only, 0, 0, "only the operators (and the summary lines)"),
+    OPT("--check", NULL, CLI_FLAG, check, 0, 0,
+        "exit 1 when the model is not runnable (default: exit 0 once parsed)"),
+    CLI_OPT_ARGS(model_arg),
+};
+static const cli_cmd_t cmdline = {
+    "tflite-info: list a TFLite model's inputs, outputs, operators and tensors, and say\n"
+    "whether avface's TFLite runner supports every operator.\n"
+    "Usage: tflite-info [options] MODEL.tflite\n",
+    opt_table, CLI_NOPTS(opt_table), 15,
+    "Output, one line each: 'model', 'input', 'output', 'op' (index, name, input and output\n"
+    "tensors, options), 'tensor' (index, name, type, shape, constant bytes), 'opcount' per\n"
+    "operator kind, and last 'runnable: yes' or 'runnable: no: REASON'. Shapes are as\n"
+    "stored (NHWC); strides, dilations and pool filters are printed height x width.\n"
+    "Face models: scripts/fetch-face-models puts MediaPipe's in build/models/.\n"};
+
 static options parse_cmdline(int argc, char **argv)
 {
     options o = {0, 0, NULL};
-    for (int i = 1; i < argc; i++) {
-        const char *a = argv[i];
-        if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
-            fputs(usage, stdout);
-            exit(EXIT_OK);
-        } else if (!strcmp(a, "--ops")) {
-            o.ops_only = 1;
-        } else if (!strcmp(a, "--check")) {
-            o.check = 1;
-        } else if (a[0] == '-' && a[1]) {
-            cli_bad_option(a, "");
-        } else {
-            if (o.path)
-                cli_usage_error("one model at most, got '%s' after '%s'", a, o.path);
-            o.path = a;
-        }
-    }
+    cli_opts_parse(&cmdline, argc, argv, &o, NULL, 0);
     if (!o.path)
         cli_usage_error("no model given");
     return o;

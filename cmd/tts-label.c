@@ -1,42 +1,24 @@
 /* tts-label: prompts -> synthetic speech as AUDIO frames with exact phone LABEL frames, the
  * labelled training data of the acoustic model (paper Sec. 4.1), optionally augmented. */
 #include <ctype.h>
-#include <soxr.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "audio/audio_file.h"
+#include "audio/resample.h"
 #include "augment/augment.h"
 #include "common/augment_opts.h"
 #include "common/cli.h"
+#include "common/opts.h"
 #include "frame_schema.h"
 #include "phone/phone.h"
 #include "tts/tts.h"
 #include "util/rng.h"
 
-static const char usage[] =
-    "tts-label: synthesise prompts into AUDIO frames (16 kHz mono) with a LABEL frame per phone.\n"
-    "Usage: tts-label [options] [PROMPTS|-]\n"
-    "  --engine E        flite (default) or espeak\n"
-    "  --voice V         flite: kal kal16 awb rms slt (default slt); espeak: en-us (default),\n"
-    "                    en-gb, en-us-nyc, en-gb-scotland, en-029, ... with variants (en-us+f3)\n"
-    "  --text-lines      PROMPTS holds one utterance per line, not festival ( id \"text\" ) lines\n"
-    "  --count N         stop after N prompts (default all)\n"
-    "  --chunk N         samples per AUDIO frame (default 160 = 10 ms; 1..160000)\n"
-    "  --gap S           seconds of silence (labelled sil) between utterances (default 0.3)\n"
-    "Augmentation (applied per utterance in this order; see lib/augment/augment.h):\n"
-    AUGMENT_OPTS_USAGE
-    "  -v, --verbose     one line per utterance on stderr (id, length, settings)\n"
-    "  -h, --help        this text\n"
-    "Utterances follow each other on one clock from t = 0: LABEL frames (state 0, at the phone's\n"
-    "start) tile the audio exactly, each before the AUDIO frames it starts in; the stream ends\n"
-    "with END. Each utterance is written as soon as it is synthesised (lookahead: one\n"
-    "utterance). Phone set and engine mappings: schemas/phones.md.\n";
-
 typedef struct {
     int espeak;
-    const char *voice;
+    const char *engine, *voice;
     int text_lines;
     long count;
     long chunk;
@@ -46,49 +28,57 @@ typedef struct {
     const char *path;
 } options;
 
+static void prompts_arg(void *opts, const char *opt, const char *arg)
+{
+    options *o = opts;
+    (void)opt;
+    if (o->path)
+        cli_usage_error("one prompts file, got '%s' after '%s'", arg, o->path);
+    o->path = arg;
+}
+
+#define OPT(...) CLI_OPT(options, __VA_ARGS__)
+static const cli_opt_t opt_table[] = {
+    OPT("--engine", "E", CLI_STR, engine, 0, 0, "flite (default) or espeak"),
+    OPT("--voice", "V", CLI_STR, voice, 0, 0,
+        "flite: kal kal16 awb rms slt (default slt); espeak: en-us (default),\n"
+        "en-gb, en-us-nyc, en-gb-scotland, en-029, ... with variants (en-us+f3)"),
+    OPT("--text-lines", NULL, CLI_FLAG, text_lines, 0, 0,
+        "PROMPTS holds one utterance per line, not festival ( id \"text\" ) lines"),
+    OPT("--count", "N", CLI_LONG, count, 1, 1L << 40, "stop after N prompts (default all)"),
+    OPT("--chunk", "N", CLI_LONG, chunk, 1, 160000,
+        "samples per AUDIO frame (default 160 = 10 ms; 1..160000)"),
+    OPT("--gap", "S", CLI_DOUBLE, gap, 0, 60,
+        "seconds of silence (labelled sil) between utterances (default 0.3)"),
+    CLI_OPT_TEXT(NULL, "Augmentation (applied per utterance in this order; see "
+                       "lib/augment/augment.h):"),
+    AUGMENT_OPTS_TABLE(options, aug),
+    OPT("-v, --verbose", NULL, CLI_FLAG, verbose, 0, 0,
+        "one line per utterance on stderr (id, length, settings)"),
+    CLI_OPT_ARGS(prompts_arg),
+};
+static const cli_cmd_t cmdline = {
+    "tts-label: synthesise prompts into AUDIO frames (16 kHz mono) with a LABEL frame per phone.\n"
+    "Usage: tts-label [options] [PROMPTS|-]\n",
+    opt_table, CLI_NOPTS(opt_table), 20,
+    "Utterances follow each other on one clock from t = 0: LABEL frames (state 0, at the phone's\n"
+    "start) tile the audio exactly, each before the AUDIO frames it starts in; the stream ends\n"
+    "with END. Each utterance is written as soon as it is synthesised (lookahead: one\n"
+    "utterance). Phone set and engine mappings: schemas/phones.md.\n"};
+
 static options parse_cmdline(int argc, char **argv)
 {
     options o = {0};
+    o.engine = "flite";
     o.count = -1;
     o.chunk = 160;
     o.gap = 0.3;
     augment_opts_init(&o.aug);
-    const char *engine = "flite";
-    for (int i = 1; i < argc; i++) {
-        const char *a = argv[i];
-        const char *next = i + 1 < argc ? argv[i + 1] : NULL;
-        if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
-            fputs(usage, stdout);
-            exit(EXIT_OK);
-        } else if (!strcmp(a, "--engine") && next) {
-            engine = argv[++i];
-        } else if (!strcmp(a, "--voice") && next) {
-            o.voice = argv[++i];
-        } else if (!strcmp(a, "--text-lines")) {
-            o.text_lines = 1;
-        } else if (!strcmp(a, "--count") && next) {
-            o.count = cli_parse_long(a, argv[++i], 1, 1L << 40);
-        } else if (!strcmp(a, "--chunk") && next) {
-            o.chunk = cli_parse_long(a, argv[++i], 1, 160000);
-        } else if (!strcmp(a, "--gap") && next) {
-            o.gap = cli_parse_double(a, argv[++i], 0, 60);
-        } else if (augment_opts_parse(&o.aug, argc, argv, &i)) {
-            continue;
-        } else if (!strcmp(a, "-v") || !strcmp(a, "--verbose")) {
-            o.verbose = 1;
-        } else if (a[0] == '-' && a[1]) {
-            cli_bad_option(a, "--engine --voice --text-lines --count --chunk --gap "
-                              AUGMENT_OPTS_NAMES " --verbose");
-        } else if (o.path) {
-            cli_usage_error("one prompts file, got '%s' after '%s'", a, o.path);
-        } else {
-            o.path = a;
-        }
-    }
-    if (!strcmp(engine, "espeak"))
+    cli_opts_parse(&cmdline, argc, argv, &o, NULL, 0);
+    if (!strcmp(o.engine, "espeak"))
         o.espeak = 1;
-    else if (strcmp(engine, "flite"))
-        cli_usage_error("--engine wants flite or espeak, got '%s'", engine);
+    else if (strcmp(o.engine, "flite"))
+        cli_usage_error("--engine wants flite or espeak, got '%s'", o.engine);
     if (!o.voice)
         o.voice = o.espeak ? "en-us" : "slt";
     if (!o.path)
@@ -172,28 +162,6 @@ typedef struct {
     size_t n_seg;
 } utt16_t;
 
-static float *to_16k(const float *x, size_t n, int rate, size_t *out_n)
-{
-    size_t cap = (size_t)((double)n * AUDIO_PIPE_RATE / rate) + 64;
-    float *y = malloc(cap * sizeof *y);
-    if (!y)
-        return NULL;
-    if (rate == AUDIO_PIPE_RATE) {
-        memcpy(y, x, n * sizeof *y);
-        *out_n = n;
-        return y;
-    }
-    size_t odone = 0;
-    soxr_io_spec_t io = soxr_io_spec(SOXR_FLOAT32_I, SOXR_FLOAT32_I);
-    soxr_quality_spec_t q = soxr_quality_spec(SOXR_HQ, 0);
-    if (soxr_oneshot(rate, AUDIO_PIPE_RATE, 1, x, n, NULL, y, cap, &odone, &io, &q, NULL)) {
-        free(y);
-        return NULL;
-    }
-    *out_n = odone;
-    return y;
-}
-
 static void push_seg(utt16_t *u, int phone, size_t end)
 {
     size_t start = u->n_seg ? u->seg[u->n_seg - 1].end : 0;
@@ -224,9 +192,10 @@ static void make_utterance(const options *o, const augment_settings_t *s, rng_t 
                        : tts_flite_synth(o->voice, text, &t, err, sizeof err);
     if (rc)
         cli_die(EXIT_RUNTIME, "%s", err);
-    size_t n16;
-    float *x = to_16k(t.samples, t.n_samples, t.rate, &n16);
-    if (!x || n16 == 0)
+    size_t n16 = 0;
+    float *x = NULL;
+    if (audio_resample(t.samples, t.n_samples, t.rate, AUDIO_PIPE_RATE, &x, &n16, err,
+                       sizeof err) || n16 == 0)
         cli_die(EXIT_RUNTIME, "prompt %s: resampling to 16 kHz failed", id);
     double dur_native = (double)t.n_samples / t.rate;
     const char *what = "";
@@ -313,8 +282,6 @@ int main(int argc, char **argv)
     if (!p.f)
         cli_die(EXIT_RUNTIME, "cannot open prompts '%s'", o.path);
     frame_writer_t *w = cli_writer_open(1);
-    if (!w)
-        cli_die(EXIT_RUNTIME, "out of memory");
     rng_t rng;
     rng_seed(&rng, o.aug.seed);
     char id[2][256], text[2][8192];

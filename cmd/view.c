@@ -13,28 +13,64 @@
 #include "actor/appearance.h"
 #include "common/cli.h"
 #include "common/face_model.h"
+#include "common/opts.h"
 #include "frame_schema.h"
 #include "model/model.h"
 #include "render/render.h"
 #include "ui/ui.h"
 
-static const char usage[] =
+typedef struct {
+    const char *out, *model, *title, *sound;
+    int no_window, panel_w, panel_h;
+    double fps;
+} options;
+
+static void size_opt(void *opts, const char *opt, const char *v)
+{
+    options *o = opts;
+    int w, h, n;
+    (void)opt;
+    if (sscanf(v, "%dx%d%n", &w, &h, &n) != 2 || v[n] || w < 16 || h < 16 || w > 4096 ||
+        h > 4096 || w % 2 || h % 2)
+        cli_usage_error("--size wants WxH, even, 16..4096 each (e.g. 640x480), got '%s'", v);
+    o->panel_w = w;
+    o->panel_h = h;
+}
+
+/* view has no file arguments: one is refused as an option would be. */
+static void no_file(void *o, const char *opt, const char *arg)
+{
+    (void)o, (void)opt;
+    cli_usage_error("unknown option '%s'", arg);
+}
+
+#define OPT(...) CLI_OPT(options, __VA_ARGS__)
+static const cli_opt_t opt_table[] = {
+    OPT("--out", "FILE.mp4", CLI_STR, out, 0, 0,
+        "also write the pictures with the stream's sound as an H.264 MP4\n"
+        "(through the ffmpeg program); every video frame is drawn"),
+    OPT("--sound", "FRAMES", CLI_STR, sound, 0, 0,
+        "the MP4's sound from this frame file's AUDIO frames instead of the\n"
+        "stream's, read at the end (plp-extract consumes AUDIO: scripts/live\n"
+        "tees the source's into a file for this)"),
+    OPT("--no-window", NULL, CLI_FLAG, no_window, 0, 0,
+        "no window (the default when DISPLAY is unset and --out is given)"),
+    OPT("--fps", "F", CLI_DOUBLE, fps, 1, 240,
+        "MP4 frame rate (default 30): picture k shows the stream at\n"
+        "t0 + k/F, t0 the first frame's time"),
+    CLI_OPT_CALL("--size", "WxH", size_opt,
+                 "size of each of the two panels when the stream has no COLOR\n"
+                 "(default 640x480; COLOR frames set it, the first one fixes it)"),
+    OPT("-m, --model", "FILE", CLI_STR, model, 0, 0,
+        "face model of the FIT and FACE weights (default\n"
+        "$AVFACE_ROOT/data/face.model)"),
+    OPT("--title", "T", CLI_STR, title, 0, 0, "window title (default 'avface view')"),
+    CLI_OPT_ARGS(no_file),
+};
+static const cli_cmd_t cmdline = {
     "view: show the pipe: input, landmarks, tracked mesh, c^v / c^a, and the animated face.\n"
-    "Usage: view [options] < FRAMES > FRAMES\n"
-    "  --out FILE.mp4     also write the pictures with the stream's sound as an H.264 MP4\n"
-    "                     (through the ffmpeg program); every video frame is drawn\n"
-    "  --sound FRAMES     the MP4's sound from this frame file's AUDIO frames instead of the\n"
-    "                     stream's, read at the end (plp-extract consumes AUDIO: scripts/live\n"
-    "                     tees the source's into a file for this)\n"
-    "  --no-window        no window (the default when DISPLAY is unset and --out is given)\n"
-    "  --fps F            MP4 frame rate (default 30): picture k shows the stream at\n"
-    "                     t0 + k/F, t0 the first frame's time\n"
-    "  --size WxH         size of each of the two panels when the stream has no COLOR\n"
-    "                     (default 640x480; COLOR frames set it, the first one fixes it)\n"
-    "  -m, --model FILE   face model of the FIT and FACE weights (default\n"
-    "                     $AVFACE_ROOT/data/face.model)\n"
-    "  --title T          window title (default 'avface view')\n"
-    "  -h, --help         this text\n"
+    "Usage: view [options] < FRAMES > FRAMES\n",
+    opt_table, CLI_NOPTS(opt_table), 21,
     "Left: the COLOR image, the FIT mesh (model with its w_id, w_exp and pose through the\n"
     "COLOR frame's intrinsics) blended over it, the LANDMARKS points (red where their\n"
     "confidence is below 0.5). Right: the FACE weights and pose on the tracked identity, drawn\n"
@@ -45,13 +81,7 @@ static const char usage[] =
     "input is already waiting the window gets at most one picture per 100 ms (so a slow\n"
     "display never holds the pipe); the MP4 gets every one. Closing the window (q, Esc)\n"
     "stops the display, not the stream. Lookahead: none; each frame is passed on and flushed\n"
-    "before it is drawn.\n";
-
-typedef struct {
-    const char *out, *model, *title, *sound;
-    int no_window, panel_w, panel_h;
-    double fps;
-} options;
+    "before it is drawn.\n"};
 
 static options parse_cmdline(int argc, char **argv)
 {
@@ -60,36 +90,7 @@ static options parse_cmdline(int argc, char **argv)
     o.panel_w = 640;
     o.panel_h = 480;
     o.title = "avface view";
-    for (int i = 1; i < argc; i++) {
-        const char *a = argv[i];
-        if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
-            fputs(usage, stdout);
-            exit(EXIT_OK);
-        } else if (!strcmp(a, "--out")) {
-            o.out = cli_need_arg(argc, argv, &i);
-        } else if (!strcmp(a, "--sound")) {
-            o.sound = cli_need_arg(argc, argv, &i);
-        } else if (!strcmp(a, "--no-window")) {
-            o.no_window = 1;
-        } else if (!strcmp(a, "--fps")) {
-            o.fps = cli_parse_double(a, cli_need_arg(argc, argv, &i), 1, 240);
-        } else if (!strcmp(a, "--size")) {
-            const char *v = cli_need_arg(argc, argv, &i);
-            int w, h, n;
-            if (sscanf(v, "%dx%d%n", &w, &h, &n) != 2 || v[n] || w < 16 || h < 16 || w > 4096 ||
-                h > 4096 || w % 2 || h % 2)
-                cli_usage_error("--size wants WxH, even, 16..4096 each (e.g. 640x480), got '%s'",
-                                v);
-            o.panel_w = w;
-            o.panel_h = h;
-        } else if (!strcmp(a, "-m") || !strcmp(a, "--model")) {
-            o.model = cli_need_arg(argc, argv, &i);
-        } else if (!strcmp(a, "--title")) {
-            o.title = cli_need_arg(argc, argv, &i);
-        } else {
-            cli_bad_option(a, "--out --sound --fps --size -m --model --title");
-        }
-    }
+    cli_opts_parse(&cmdline, argc, argv, &o, NULL, 0);
     if (o.sound && !o.out)
         cli_usage_error("--sound %s is for the MP4: give --out FILE.mp4 too", o.sound);
     if (o.no_window && !o.out)
@@ -291,152 +292,159 @@ static int is_video_type(uint16_t t)
 }
 
 /* Take in one frame's content (decoded; bad frames are errors naming the frame). With apply 0
- * only check it: frames are checked before they pass through, drawn after. */
+ * only check it: frames are checked before they pass through, drawn after. One function per
+ * frame type, each (view_t, the frame, its index n in the input, apply). */
+static void absorb_color(view_t *v, const frame_t *f, long n, int apply)
+{
+    frame_color_t col;
+    CLI_DECODE(color, f, &col, "stdin");
+    if (col.width < 2 || col.height < 2 || col.width > 4096 || col.height > 4096)
+        cli_die(EXIT_RUNTIME, "input frame %ld: COLOR %ux%u: view shows 2x2 to 4096x4096",
+                n, col.width, col.height);
+    if (!apply) {
+        frame_color_release(&col);
+        return;
+    }
+    if (!v->fixed)
+        fit_panel(v, (int)(col.width + col.width % 2), (int)(col.height + col.height % 2));
+    ui_blit(v->color, v->pw, v->ph, 0, 0, v->pw, v->ph, col.rgb, (int)col.width,
+            (int)col.height);
+    float s = (float)v->pw / (float)col.width, sy = (float)v->ph / (float)col.height;
+    v->sx = s, v->sy = sy;
+    if (col.fx > 0 && col.fy > 0 && isfinite(col.fx) && isfinite(col.fy) &&
+        isfinite(col.cx) && isfinite(col.cy)) {
+        v->fx = col.fx * s, v->fy = col.fy * sy, v->cx = col.cx * s, v->cy = col.cy * sy;
+    } else { /* unknown intrinsics: a 60 degree webcam */
+        v->fx = v->fy = 0.5f * (float)v->pw / tanf((float)M_PI / 6);
+        v->cx = 0.5f * (float)v->pw, v->cy = 0.5f * (float)v->ph;
+    }
+    v->have_color = 1;
+    v->n_lm = 0; /* landmarks of an older picture are not drawn on this one */
+    frame_color_release(&col);
+}
+
+static void absorb_landmarks(view_t *v, const frame_t *f, long n, int apply)
+{
+    frame_landmarks_t lm;
+    CLI_DECODE(landmarks, f, &lm, "stdin");
+    if (!finite_all(lm.points, 2 * (size_t)lm.n_points))
+        cli_die(EXIT_RUNTIME, "input frame %ld: LANDMARKS points are not finite "
+                "(upstream facemark?)", n);
+    if (!apply) {
+        frame_landmarks_release(&lm);
+        return;
+    }
+    if (lm.n_points > v->lm_cap) {
+        v->lm = realloc(v->lm, 2 * sizeof *v->lm * lm.n_points);
+        v->lm_conf = realloc(v->lm_conf, sizeof *v->lm_conf * lm.n_points);
+        if (!v->lm || !v->lm_conf)
+            cli_die(EXIT_RUNTIME, "out of memory (%u landmarks)", lm.n_points);
+        v->lm_cap = lm.n_points;
+    }
+    /* Points are in COLOR pixels, the panel may be scaled. */
+    for (uint32_t i = 0; i < lm.n_points; i++) {
+        v->lm[2 * i] = lm.points[2 * i] * v->sx;
+        v->lm[2 * i + 1] = lm.points[2 * i + 1] * v->sy;
+        v->lm_conf[i] = lm.confidence[i];
+    }
+    v->n_lm = lm.n_points;
+    v->t_lm = f->t_us;
+    frame_landmarks_release(&lm);
+}
+
+static void absorb_fit(view_t *v, const frame_t *f, long n, int apply)
+{
+    frame_fit_t fit;
+    CLI_DECODE(fit, f, &fit, "stdin");
+    if (fit.n_exp != v->ne || fit.n_id != v->ni)
+        cli_die(EXIT_RUNTIME, "FIT frame %ld has %u identity and %u expression weights, the "
+                "model %u and %u: a different model? (pass it with -m)", n, fit.n_id,
+                fit.n_exp, v->ni, v->ne);
+    if (!finite_all(fit.rotation, 4) || !finite_all(fit.translation, 3) ||
+        !finite_all(fit.w_id, fit.n_id) || !finite_all(fit.w_exp, fit.n_exp) ||
+        !isfinite(fit.c_visual))
+        cli_die(EXIT_RUNTIME, "input frame %ld: FIT pose or weights are not finite "
+                "(upstream mlfit?)", n);
+    if (!apply) {
+        frame_fit_release(&fit);
+        return;
+    }
+    if (v->have_fit)
+        frame_fit_release(&v->fit);
+    v->fit = fit;
+    v->have_fit = 1;
+    v->c_v = fit.c_visual;
+    v->have_cv = 1;
+}
+
+static void absorb_face(view_t *v, const frame_t *f, long n, int apply)
+{
+    frame_face_t face;
+    CLI_DECODE(face, f, &face, "stdin");
+    if (face.n_exp != v->ne)
+        cli_die(EXIT_RUNTIME, "FACE frame %ld has %u expression weights, the model %u: a "
+                "different model? (pass it with -m)", n, face.n_exp, v->ne);
+    if (!finite_all(face.rotation, 4) || !finite_all(face.translation, 3) ||
+        !finite_all(face.w_exp, face.n_exp))
+        cli_die(EXIT_RUNTIME, "input frame %ld: FACE pose or weights are not finite "
+                "(upstream compose?)", n);
+    if (!apply) {
+        frame_face_release(&face);
+        return;
+    }
+    if (v->have_face)
+        frame_face_release(&v->face);
+    v->face = face;
+    v->have_face = 1;
+}
+
+static void absorb_mouth(view_t *v, const frame_t *f, long n, int apply)
+{
+    (void)n;
+    frame_mouth_t mo;
+    CLI_DECODE(mouth, f, &mo, "stdin");
+    if (!apply) {
+        frame_mouth_release(&mo);
+        return;
+    }
+    if (isfinite(mo.c_audio)) {
+        v->c_a = mo.c_audio;
+        v->have_ca = 1;
+    }
+    if (!v->have_fit && isfinite(mo.c_visual)) {
+        v->c_v = mo.c_visual;
+        v->have_cv = 1;
+    }
+    v->mouth_source = mo.source;
+    frame_mouth_release(&mo);
+}
+
+static void absorb_pspp(view_t *v, const frame_t *f, long n, int apply)
+{
+    (void)n;
+    frame_pspp_t p;
+    CLI_DECODE(pspp, f, &p, "stdin");
+    if (!apply) {
+        frame_pspp_release(&p);
+        return;
+    }
+    if (isfinite(p.silence)) {
+        v->speech = 1 - p.silence;
+        v->have_speech = 1;
+    }
+    frame_pspp_release(&p);
+}
+
 static void absorb(view_t *v, const frame_t *f, long n, int apply)
 {
-    char err[256];
     switch (f->type) {
-    case FRAME_COLOR: {
-        frame_color_t col;
-        if (frame_color_decode(f, &col, err, sizeof err))
-            cli_die(EXIT_RUNTIME, "input frame %ld: bad COLOR frame: %s", n, err);
-        if (col.width < 2 || col.height < 2 || col.width > 4096 || col.height > 4096)
-            cli_die(EXIT_RUNTIME, "input frame %ld: COLOR %ux%u: view shows 2x2 to 4096x4096",
-                    n, col.width, col.height);
-        if (!apply) {
-            frame_color_release(&col);
-            break;
-        }
-        if (!v->fixed)
-            fit_panel(v, (int)(col.width + col.width % 2), (int)(col.height + col.height % 2));
-        ui_blit(v->color, v->pw, v->ph, 0, 0, v->pw, v->ph, col.rgb, (int)col.width,
-                (int)col.height);
-        float s = (float)v->pw / (float)col.width, sy = (float)v->ph / (float)col.height;
-        v->sx = s, v->sy = sy;
-        if (col.fx > 0 && col.fy > 0 && isfinite(col.fx) && isfinite(col.fy) &&
-            isfinite(col.cx) && isfinite(col.cy)) {
-            v->fx = col.fx * s, v->fy = col.fy * sy, v->cx = col.cx * s, v->cy = col.cy * sy;
-        } else { /* unknown intrinsics: a 60 degree webcam */
-            v->fx = v->fy = 0.5f * (float)v->pw / tanf((float)M_PI / 6);
-            v->cx = 0.5f * (float)v->pw, v->cy = 0.5f * (float)v->ph;
-        }
-        v->have_color = 1;
-        v->n_lm = 0; /* landmarks of an older picture are not drawn on this one */
-        frame_color_release(&col);
-        break;
-    }
-    case FRAME_LANDMARKS: {
-        frame_landmarks_t lm;
-        if (frame_landmarks_decode(f, &lm, err, sizeof err))
-            cli_die(EXIT_RUNTIME, "input frame %ld: bad LANDMARKS frame: %s", n, err);
-        if (!finite_all(lm.points, 2 * (size_t)lm.n_points))
-            cli_die(EXIT_RUNTIME, "input frame %ld: LANDMARKS points are not finite "
-                    "(upstream facemark?)", n);
-        if (!apply) {
-            frame_landmarks_release(&lm);
-            break;
-        }
-        if (lm.n_points > v->lm_cap) {
-            v->lm = realloc(v->lm, 2 * sizeof *v->lm * lm.n_points);
-            v->lm_conf = realloc(v->lm_conf, sizeof *v->lm_conf * lm.n_points);
-            if (!v->lm || !v->lm_conf)
-                cli_die(EXIT_RUNTIME, "out of memory (%u landmarks)", lm.n_points);
-            v->lm_cap = lm.n_points;
-        }
-        /* Points are in COLOR pixels, the panel may be scaled. */
-        for (uint32_t i = 0; i < lm.n_points; i++) {
-            v->lm[2 * i] = lm.points[2 * i] * v->sx;
-            v->lm[2 * i + 1] = lm.points[2 * i + 1] * v->sy;
-            v->lm_conf[i] = lm.confidence[i];
-        }
-        v->n_lm = lm.n_points;
-        v->t_lm = f->t_us;
-        frame_landmarks_release(&lm);
-        break;
-    }
-    case FRAME_FIT: {
-        frame_fit_t fit;
-        if (frame_fit_decode(f, &fit, err, sizeof err))
-            cli_die(EXIT_RUNTIME, "input frame %ld: bad FIT frame: %s", n, err);
-        if (fit.n_exp != v->ne || fit.n_id != v->ni)
-            cli_die(EXIT_RUNTIME, "FIT frame %ld has %u identity and %u expression weights, the "
-                    "model %u and %u: a different model? (pass it with -m)", n, fit.n_id,
-                    fit.n_exp, v->ni, v->ne);
-        if (!finite_all(fit.rotation, 4) || !finite_all(fit.translation, 3) ||
-            !finite_all(fit.w_id, fit.n_id) || !finite_all(fit.w_exp, fit.n_exp) ||
-            !isfinite(fit.c_visual))
-            cli_die(EXIT_RUNTIME, "input frame %ld: FIT pose or weights are not finite "
-                    "(upstream mlfit?)", n);
-        if (!apply) {
-            frame_fit_release(&fit);
-            break;
-        }
-        if (v->have_fit)
-            frame_fit_release(&v->fit);
-        v->fit = fit;
-        v->have_fit = 1;
-        v->c_v = fit.c_visual;
-        v->have_cv = 1;
-        break;
-    }
-    case FRAME_FACE: {
-        frame_face_t face;
-        if (frame_face_decode(f, &face, err, sizeof err))
-            cli_die(EXIT_RUNTIME, "input frame %ld: bad FACE frame: %s", n, err);
-        if (face.n_exp != v->ne)
-            cli_die(EXIT_RUNTIME, "FACE frame %ld has %u expression weights, the model %u: a "
-                    "different model? (pass it with -m)", n, face.n_exp, v->ne);
-        if (!finite_all(face.rotation, 4) || !finite_all(face.translation, 3) ||
-            !finite_all(face.w_exp, face.n_exp))
-            cli_die(EXIT_RUNTIME, "input frame %ld: FACE pose or weights are not finite "
-                    "(upstream compose?)", n);
-        if (!apply) {
-            frame_face_release(&face);
-            break;
-        }
-        if (v->have_face)
-            frame_face_release(&v->face);
-        v->face = face;
-        v->have_face = 1;
-        break;
-    }
-    case FRAME_MOUTH: {
-        frame_mouth_t mo;
-        if (frame_mouth_decode(f, &mo, err, sizeof err))
-            cli_die(EXIT_RUNTIME, "input frame %ld: bad MOUTH frame: %s", n, err);
-        if (!apply) {
-            frame_mouth_release(&mo);
-            break;
-        }
-        if (isfinite(mo.c_audio)) {
-            v->c_a = mo.c_audio;
-            v->have_ca = 1;
-        }
-        if (!v->have_fit && isfinite(mo.c_visual)) {
-            v->c_v = mo.c_visual;
-            v->have_cv = 1;
-        }
-        v->mouth_source = mo.source;
-        frame_mouth_release(&mo);
-        break;
-    }
-    case FRAME_PSPP: {
-        frame_pspp_t p;
-        if (frame_pspp_decode(f, &p, err, sizeof err))
-            cli_die(EXIT_RUNTIME, "input frame %ld: bad PSPP frame: %s", n, err);
-        if (!apply) {
-            frame_pspp_release(&p);
-            break;
-        }
-        if (isfinite(p.silence)) {
-            v->speech = 1 - p.silence;
-            v->have_speech = 1;
-        }
-        frame_pspp_release(&p);
-        break;
-    }
-    default:
-        break;
+    case FRAME_COLOR: absorb_color(v, f, n, apply); break;
+    case FRAME_LANDMARKS: absorb_landmarks(v, f, n, apply); break;
+    case FRAME_FIT: absorb_fit(v, f, n, apply); break;
+    case FRAME_FACE: absorb_face(v, f, n, apply); break;
+    case FRAME_MOUTH: absorb_mouth(v, f, n, apply); break;
+    case FRAME_PSPP: absorb_pspp(v, f, n, apply); break;
+    default: break;
     }
 }
 
@@ -536,22 +544,20 @@ static void emit(out_t *out, int64_t t)
 
 static void check_audio(const frame_t *f, long n)
 {
-    char err[600];
     frame_audio_t a;
-    if (frame_audio_decode(f, &a, err, sizeof err))
-        cli_die(EXIT_RUNTIME, "input frame %ld: bad AUDIO frame: %s", n, err);
+    CLI_DECODE(audio, f, &a, "stdin");
     int ok = finite_all(a.samples, a.n_samples);
     frame_audio_release(&a);
     if (!ok)
         cli_die(EXIT_RUNTIME, "input frame %ld: AUDIO samples are not finite", n);
 }
 
-static void take_audio(out_t *out, const frame_t *f, long n, int to_mp4)
+/* where: the input's name in a message. */
+static void take_audio(out_t *out, const frame_t *f, long n, int to_mp4, const char *where)
 {
     char err[600];
     frame_audio_t a;
-    if (frame_audio_decode(f, &a, err, sizeof err))
-        cli_die(EXIT_RUNTIME, "input frame %ld: bad AUDIO frame: %s", n, err);
+    CLI_DECODE(audio, f, &a, where);
     if (!finite_all(a.samples, a.n_samples))
         cli_die(EXIT_RUNTIME, "input frame %ld: AUDIO samples are not finite", n);
     audio_level(out->v, &a);
@@ -656,7 +662,7 @@ int main(int argc, char **argv)
         if (!got)
             break;
         if (f.type == FRAME_AUDIO)
-            take_audio(&out, &f, n, o.out && !o.sound);
+            take_audio(&out, &f, n, o.out && !o.sound, "stdin");
         else
             absorb(&v, &f, n, 1);
         n++;
@@ -678,7 +684,7 @@ int main(int argc, char **argv)
         long k = 0;
         while (cli_read(sr, &f))
             if (f.type == FRAME_AUDIO)
-                take_audio(&out, &f, k++, 1);
+                take_audio(&out, &f, k++, 1, o.sound);
         frame_reader_close(sr);
         fclose(fp);
     }

@@ -8,33 +8,54 @@
 #include "avatar/avatar.h"
 #include "common/cli.h"
 #include "common/face_model.h"
+#include "common/opts.h"
 #include "frame_schema.h"
 #include "model/model.h"
 
-static const char usage[] =
+typedef struct {
+    const char *host, *model, *map;
+    long port;
+    double max_rate;
+    int model_names, no_bundle, no_position, stats, realtime;
+} options;
+
+#define OPT(...) CLI_OPT(options, __VA_ARGS__)
+static const cli_opt_t opt_table[] = {
+    OPT("--host", "H", CLI_STR, host, 0, 0, "receiver host name or address (default 127.0.0.1)"),
+    OPT("--port", "P", CLI_LONG, port, 1, 65535,
+        "receiver UDP port (default 39539, where VSeeFace, Warudo, VNyan\n"
+        "and the EVMC4U / VMC4UE receivers listen)"),
+    OPT("-m, --model", "FILE", CLI_STR, model, 0, 0,
+        "face model whose expressions the FACE weights are (default\n"
+        "$AVFACE_ROOT/data/face.model)"),
+    OPT("--map", "FILE", CLI_STR, map, 0, 0,
+        "rename or leave out shapes for other rigs: lines 'model_name\n"
+        "target_name' or 'model_name -' ('#' comments); unlisted shapes keep\n"
+        "their default name; shapes sharing a target are averaged"),
+    OPT("--model-names", NULL, CLI_FLAG, model_names, 0, 0,
+        "the model's own names (eyeBlink_L) instead of ARKit's (eyeBlinkLeft)"),
+    OPT("--max-rate", "HZ", CLI_DOUBLE, max_rate, 0.001, 1e6,
+        "send at most HZ frames a second of stream time (FACE timestamps);\n"
+        "the others are not sent but still pass through (default: every frame)"),
+    OPT("--realtime", NULL, CLI_FLAG, realtime, 0, 0,
+        "replay at the stream's pace: hold each FACE frame until its time\n"
+        "(after the first FACE frame's) has passed on a monotonic clock, for\n"
+        "sending a recorded session (a file read at full speed would flood\n"
+        "the receiver); live input needs no pacing"),
+    OPT("--no-bundle", NULL, CLI_FLAG, no_bundle, 0, 0,
+        "one UDP datagram per OSC message instead of one bundle per frame"),
+    OPT("--no-position", NULL, CLI_FLAG, no_position, 0, 0,
+        "send the head bone's position as 0 0 0 (rotation only), for\n"
+        "receivers that apply bone positions"),
+    OPT("--stats", NULL, CLI_FLAG, stats, 0, 0,
+        "at the end, one line on stderr: FACE frames, sent, skipped by\n"
+        "--max-rate, failed sends"),
+    CLI_OPT_NO_ARGS("vmc-send reads frames on stdin"),
+};
+static const cli_cmd_t cmdline = {
     "vmc-send: send each FACE frame to an avatar app over the VMC protocol (OSC over UDP).\n"
-    "Usage: vmc-send [options] < FRAMES > FRAMES\n"
-    "  --host H           receiver host name or address (default 127.0.0.1)\n"
-    "  --port P           receiver UDP port (default 39539, where VSeeFace, Warudo, VNyan\n"
-    "                     and the EVMC4U / VMC4UE receivers listen)\n"
-    "  -m, --model FILE   face model whose expressions the FACE weights are (default\n"
-    "                     $AVFACE_ROOT/data/face.model)\n"
-    "  --map FILE         rename or leave out shapes for other rigs: lines 'model_name\n"
-    "                     target_name' or 'model_name -' ('#' comments); unlisted shapes keep\n"
-    "                     their default name; shapes sharing a target are averaged\n"
-    "  --model-names      the model's own names (eyeBlink_L) instead of ARKit's (eyeBlinkLeft)\n"
-    "  --max-rate HZ      send at most HZ frames a second of stream time (FACE timestamps);\n"
-    "                     the others are not sent but still pass through (default: every frame)\n"
-    "  --realtime         replay at the stream's pace: hold each FACE frame until its time\n"
-    "                     (after the first FACE frame's) has passed on a monotonic clock, for\n"
-    "                     sending a recorded session (a file read at full speed would flood\n"
-    "                     the receiver); live input needs no pacing\n"
-    "  --no-bundle        one UDP datagram per OSC message instead of one bundle per frame\n"
-    "  --no-position      send the head bone's position as 0 0 0 (rotation only), for\n"
-    "                     receivers that apply bone positions\n"
-    "  --stats            at the end, one line on stderr: FACE frames, sent, skipped by\n"
-    "                     --max-rate, failed sends\n"
-    "  -h, --help         this text\n"
+    "Usage: vmc-send [options] < FRAMES > FRAMES\n",
+    opt_table, CLI_NOPTS(opt_table), 21,
     "Per FACE frame, one OSC bundle (immediate time tag) of /VMC/Ext/Blend/Val (s name, f\n"
     "weight) for each shape, /VMC/Ext/Blend/Apply, and /VMC/Ext/Bone/Pos (s \"Head\", f px py pz\n"
     "qx qy qz qw): the head pose in Unity's convention (left-handed, +x right, +y up, +z\n"
@@ -49,51 +70,14 @@ static const char usage[] =
     "not running loses the messages but never stops the pipeline (a failed send is reported\n"
     "once on stderr and counted). Lookahead: none; each frame is passed on and flushed at once\n"
     "(after its send).\n"
-    "At the end of a pipe send stdout to /dev/null.\n";
-
-typedef struct {
-    const char *host, *model, *map;
-    long port;
-    double max_rate;
-    int model_names, no_bundle, no_position, stats, realtime;
-} options;
+    "At the end of a pipe send stdout to /dev/null.\n"};
 
 static options parse_cmdline(int argc, char **argv)
 {
     options o = {0};
     o.host = "127.0.0.1";
     o.port = AVATAR_VMC_DEFAULT_PORT;
-    for (int i = 1; i < argc; i++) {
-        const char *a = argv[i];
-        if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
-            fputs(usage, stdout);
-            exit(EXIT_OK);
-        } else if (!strcmp(a, "--host")) {
-            o.host = cli_need_arg(argc, argv, &i);
-        } else if (!strcmp(a, "--port")) {
-            o.port = cli_parse_long(a, cli_need_arg(argc, argv, &i), 1, 65535);
-        } else if (!strcmp(a, "-m") || !strcmp(a, "--model")) {
-            o.model = cli_need_arg(argc, argv, &i);
-        } else if (!strcmp(a, "--map")) {
-            o.map = cli_need_arg(argc, argv, &i);
-        } else if (!strcmp(a, "--model-names")) {
-            o.model_names = 1;
-        } else if (!strcmp(a, "--max-rate")) {
-            o.max_rate = cli_parse_double(a, cli_need_arg(argc, argv, &i), 0.001, 1e6);
-        } else if (!strcmp(a, "--realtime")) {
-            o.realtime = 1;
-        } else if (!strcmp(a, "--no-bundle")) {
-            o.no_bundle = 1;
-        } else if (!strcmp(a, "--no-position")) {
-            o.no_position = 1;
-        } else if (!strcmp(a, "--stats")) {
-            o.stats = 1;
-        } else if (a[0] == '-') {
-            cli_bad_option(a, "--host --port -m --model --map --max-rate");
-        } else {
-            cli_usage_error("unexpected argument '%s' (vmc-send reads frames on stdin)", a);
-        }
-    }
+    cli_opts_parse(&cmdline, argc, argv, &o, NULL, 0);
     return o;
 }
 
@@ -160,8 +144,7 @@ int main(int argc, char **argv)
         n_in++;
         if (f.type == FRAME_FACE) {
             frame_face_t face;
-            if (frame_face_decode(&f, &face, err, sizeof err))
-                cli_die(EXIT_RUNTIME, "input frame %ld: bad FACE frame: %s", n_in - 1, err);
+            CLI_DECODE(face, &f, &face, "stdin");
             if (face.n_exp != n_exp) {
                 uint32_t got = face.n_exp;
                 frame_face_release(&face);

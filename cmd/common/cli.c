@@ -114,7 +114,7 @@ void cli_usage_error(const char *fmt, ...)
 void cli_bad_option(const char *arg, const char *value_opts)
 {
     size_t n = strlen(arg);
-    for (const char *p = value_opts; p && (p = strstr(p, arg)); p += n)
+    for (const char *p = n ? value_opts : NULL; p && (p = strstr(p, arg)); p += n)
         if ((p == value_opts || p[-1] == ' ') && (p[n] == ' ' || p[n] == 0))
             cli_usage_error("option '%s' needs a value", arg);
     cli_usage_error("unknown option '%s'", arg);

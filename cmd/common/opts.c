@@ -1,5 +1,6 @@
 #include "opts.h"
 
+#include <limits.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -32,9 +33,45 @@ static const cli_opt_t *lookup(const cli_cmd_t *cmd, const char *arg)
     return NULL;
 }
 
+/* The index of val among the '|'-separated choices, or a usage error listing them as
+ * "a, b or c". */
+static int choice(const char *choices, const char *opt, const char *val)
+{
+    int k = 0, n = 1;
+    for (const char *p = choices; (p = strchr(p, '|')); p++)
+        n++;
+    size_t len = strlen(val);
+    for (const char *p = choices; p; k++) {
+        const char *end = strchr(p, '|');
+        size_t l = end ? (size_t)(end - p) : strlen(p);
+        if (l == len && !strncmp(p, val, len))
+            return k;
+        p = end ? end + 1 : NULL;
+    }
+    char list[512];
+    size_t at = 0;
+    k = 0;
+    for (const char *p = choices; p && at < sizeof list; k++) {
+        const char *end = strchr(p, '|');
+        int l = end ? (int)(end - p) : (int)strlen(p);
+        at += (size_t)snprintf(list + at, sizeof list - at, "%s%.*s",
+                               k == 0 ? "" : k == n - 1 ? " or " : ", ", l, p);
+        p = end ? end + 1 : NULL;
+    }
+    cli_usage_error("%s wants %s, got '%s'", opt, list, val);
+}
+
+/* A double bound as a long: beyond long's range, long's end (2^63 as a double is past it). */
+static long long_bound(double b)
+{
+    return b >= (double)LONG_MAX ? LONG_MAX : b <= (double)LONG_MIN ? LONG_MIN : (long)b;
+}
+
 static void store(const cli_opt_t *o, void *opts, const char *opt, const char *val)
 {
     char *field = (char *)opts + o->offset;
+    if (o->given)
+        *(int *)((char *)opts + o->given - 1) = 1;
     switch (o->type) {
     case CLI_FLAG: *(int *)field = 1; break;
     case CLI_SET: *(int *)field = (int)o->min; break;
@@ -47,7 +84,30 @@ static void store(const cli_opt_t *o, void *opts, const char *opt, const char *v
     case CLI_DOUBLE: *(double *)field = cli_parse_double(opt, val, o->min, o->max); break;
     case CLI_STR: *(const char **)field = val; break;
     case CLI_CALL: o->call(opts, opt, val); break;
+    case CLI_ULLONG:
+        *(unsigned long long *)field =
+            (unsigned long long)cli_parse_long(opt, val, long_bound(o->min), long_bound(o->max));
+        break;
+    case CLI_CHOICE: *(int *)field = choice(o->choices, opt, val); break;
+    case CLI_LIST: {
+        cli_list_t *l = (cli_list_t *)field;
+        int max = o->max > 0 && o->max < CLI_LIST_MAX ? (int)o->max : CLI_LIST_MAX;
+        if (l->n >= max)
+            cli_usage_error("at most %d %s options", max, opt);
+        l->v[l->n++] = val;
+        break;
     }
+    case CLI_TEXT:
+    case CLI_ARGS: break;
+    }
+}
+
+static const cli_opt_t *args_entry(const cli_cmd_t *cmd)
+{
+    for (size_t k = 0; k < cmd->n; k++)
+        if (cmd->opts[k].type == CLI_ARGS)
+            return &cmd->opts[k];
+    return NULL;
 }
 
 int cli_opts_parse(const cli_cmd_t *cmd, int argc, char **argv, void *opts, int *pos,
@@ -56,6 +116,7 @@ int cli_opts_parse(const cli_cmd_t *cmd, int argc, char **argv, void *opts, int 
     g_seen_cmd = cmd;
     memset(g_seen, 0, sizeof g_seen);
     int n_pos = 0;
+    const cli_opt_t *args = args_entry(cmd);
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
@@ -66,6 +127,12 @@ int cli_opts_parse(const cli_cmd_t *cmd, int argc, char **argv, void *opts, int 
             if (n_pos < max_pos)
                 pos[n_pos] = i;
             n_pos++;
+            if (args && args->call)
+                args->call(opts, NULL, a);
+            else if (args && !strcmp(a, "-"))
+                cli_usage_error("unknown option '%s'", a);
+            else if (args)
+                cli_usage_error("unexpected argument '%s' (%s)", a, args->arg);
             continue;
         }
         const cli_opt_t *o = lookup(cmd, a);
@@ -96,7 +163,10 @@ static void help_line(FILE *out, int column, const char *shown, const char *name
 {
     int len = shown ? fprintf(out, "  %s", shown)
                     : fprintf(out, "  %s%s%s", name, arg ? " " : "", arg ? arg : "");
-    if (len >= column - 1) {
+    size_t sl = shown ? strlen(shown) : 0;
+    if (sl && shown[sl - 1] == ' ') /* laid out by hand */
+        len = column;
+    else if (len >= column - 1) {
         fputc('\n', out);
         len = 0;
     }
@@ -114,7 +184,9 @@ void cli_opts_help(const cli_cmd_t *cmd, FILE *out)
     fputs(cmd->head, out);
     for (size_t k = 0; k < cmd->n; k++) {
         const cli_opt_t *o = &cmd->opts[k];
-        if (o->help)
+        if (o->type == CLI_TEXT && !o->shown)
+            fprintf(out, "%s\n", o->help);
+        else if (o->help)
             help_line(out, cmd->column, o->shown, o->name, o->arg, o->help);
     }
     help_line(out, cmd->column, NULL, "-h, --help", NULL, "this text");

@@ -10,6 +10,8 @@
  *   "--x wants an integer, got 'v'"        (cli_parse_long)
  *   "--x wants a number, got 'v'"          (cli_parse_double)
  *   "--x v is out of range [lo, hi]"
+ *   "--x wants a, b or c, got 'v'"         (CLI_CHOICE)
+ *   "at most N --x options"                (CLI_LIST)
  * The option is named as the user typed it (-m or --model). */
 #ifndef AVFACE_OPTS_H
 #define AVFACE_OPTS_H
@@ -26,8 +28,24 @@ typedef enum {
     CLI_FLOAT,  /* float in [min, max] */
     CLI_DOUBLE, /* double in [min, max] */
     CLI_STR,    /* const char * pointing into argv */
-    CLI_CALL,   /* call(opts, name as typed, value or NULL): lists, sizes, anything else */
+    CLI_CALL,   /* call(opts, name as typed, value or NULL): sizes, actions, anything else */
+    CLI_ULLONG, /* unsigned long long in [min, max] (min >= 0; max >= 2^63 means LONG_MAX) */
+    CLI_CHOICE, /* int field = the index of the value among choices ("a|b|c") */
+    CLI_LIST,   /* cli_list_t field: each use of a repeatable option appends its value, at most
+                 * (int)max of them (0: CLI_LIST_MAX) */
+    CLI_TEXT,   /* not an option: a --help line (see CLI_OPT_TEXT) */
+    CLI_ARGS,   /* not an option: call(opts, NULL, arg) for each positional argument, in
+                 * order, as it is met (see cli_opts_parse); without a call, the program takes
+                 * none: "-" is an "unknown option '-'", any other X "unexpected argument 'X'
+                 * (ARG)", the entry's arg the hint (CLI_OPT_NO_ARGS) */
 } cli_opt_type_t;
+
+/* The values of a CLI_LIST option, in command-line order (pointers into argv). */
+#define CLI_LIST_MAX 16
+typedef struct {
+    int n;
+    const char *v[CLI_LIST_MAX];
+} cli_list_t;
 
 typedef struct {
     const char *name;  /* "--chunk", or "-m, --model": every spelling, ", " between */
@@ -37,7 +55,11 @@ typedef struct {
     double min, max;   /* range of a number; CLI_SET: the value stored */
     const char *help;  /* --help text; '\n' starts a continuation line; NULL = not listed */
     void (*call)(void *opts, const char *opt, const char *val); /* CLI_CALL */
-    const char *shown; /* --help: this instead of "name arg" (e.g. "--fx F, --fy F") */
+    const char *shown; /* --help: this instead of "name arg" (e.g. "--fx F, --fy F"); one
+                        * ending in ' ' is printed as is, its own gap before the help text */
+    const char *choices; /* CLI_CHOICE: the values, '|' between ("white|pink") */
+    size_t given;        /* 1 + offsetof an int field set to 1 when the option is used (the
+                          * "was it given" flag a struct keeps); 0 = none */
 } cli_opt_t;
 
 /* A program's command line: --help is head, the option lines of opts (n of them) with each
@@ -57,17 +79,42 @@ typedef struct {
  * `#define OPT(...) CLI_OPT(options, __VA_ARGS__)` once), a CLI_CALL, and the same with the
  * --help left-hand side written out (SHOWN). */
 #define CLI_OPT(T, NAME, ARG, TYPE, FIELD, LO, HI, HELP)                                      \
-    {(NAME), (ARG), (TYPE), offsetof(T, FIELD), (LO), (HI), (HELP), NULL, NULL}
-#define CLI_OPT_CALL(NAME, ARG, FN, HELP) {(NAME), (ARG), CLI_CALL, 0, 0, 0, (HELP), (FN), NULL}
+    {(NAME), (ARG), (TYPE), offsetof(T, FIELD), (LO), (HI), (HELP), NULL, NULL, NULL, 0}
+#define CLI_OPT_CALL(NAME, ARG, FN, HELP)                                                     \
+    {(NAME), (ARG), CLI_CALL, 0, 0, 0, (HELP), (FN), NULL, NULL, 0}
 #define CLI_OPT_SHOWN(T, NAME, ARG, TYPE, FIELD, LO, HI, SHOWN, HELP)                         \
-    {(NAME), (ARG), (TYPE), offsetof(T, FIELD), (LO), (HI), (HELP), NULL, (SHOWN)}
+    {(NAME), (ARG), (TYPE), offsetof(T, FIELD), (LO), (HI), (HELP), NULL, (SHOWN), NULL, 0}
+/* CLI_CALL with the --help left-hand side written out. */
+#define CLI_OPT_CALL_SHOWN(NAME, ARG, FN, SHOWN, HELP)                                        \
+    {(NAME), (ARG), CLI_CALL, 0, 0, 0, (HELP), (FN), (SHOWN), NULL, 0}
+/* A field, and int field GIVEN of T set to 1 when the option is used. */
+#define CLI_OPT_GIVEN(T, NAME, ARG, TYPE, FIELD, LO, HI, GIVEN, HELP)                         \
+    {(NAME), (ARG), (TYPE), offsetof(T, FIELD), (LO), (HI), (HELP), NULL, NULL, NULL,         \
+     1 + offsetof(T, GIVEN)}
+/* One of CHOICES ("a|b|c") into int FIELD as its index (0, 1, 2). */
+#define CLI_OPT_CHOICE(T, NAME, ARG, FIELD, CHOICES, HELP)                                    \
+    {(NAME), (ARG), CLI_CHOICE, offsetof(T, FIELD), 0, 0, (HELP), NULL, NULL, (CHOICES), 0}
+/* A repeatable option into cli_list_t FIELD, at most MAX uses. */
+#define CLI_OPT_LIST(T, NAME, ARG, FIELD, MAX, HELP)                                          \
+    {(NAME), (ARG), CLI_LIST, offsetof(T, FIELD), 0, (MAX), (HELP), NULL, NULL, NULL, 0}
+/* A --help line that is no option of its own (a second form of an option, a heading...):
+ * SHOWN on the left and HELP at the column like an option's line, or, with SHOWN NULL, HELP
+ * alone as the line. */
+#define CLI_OPT_TEXT(SHOWN, HELP) {NULL, NULL, CLI_TEXT, 0, 0, 0, (HELP), NULL, (SHOWN), NULL, 0}
+/* The positional arguments' handler: FN(opts, NULL, arg) for each, in order. */
+#define CLI_OPT_ARGS(FN) {NULL, NULL, CLI_ARGS, 0, 0, 0, NULL, (FN), NULL, NULL, 0}
+/* No positional arguments, HINT the refusal's fix ("PROG reads frames on stdin"). */
+#define CLI_OPT_NO_ARGS(HINT) {NULL, (HINT), CLI_ARGS, 0, 0, 0, NULL, NULL, NULL, NULL, 0}
 
 /* Parse argv[1..argc) into the struct at opts (already holding the defaults): each option of
  * the table by any of its spellings, a value option as "--x V"; -h / --help
  * prints the help to stdout and exits 0. The other arguments (those not starting with '-',
  * and "-" itself) are positional: the argv indices of the first max_pos of them are stored in
  * pos[0..max_pos) in order, and the count of all of them is returned (the caller words the
- * error for too many, or too few). Every other failure is one of the usage errors above. */
+ * error for too many, or too few). A table with a CLI_ARGS entry also hands each positional
+ * argument to its call as it is met, so that a program refuses one, or a second one, in
+ * command-line order with its own words (pos may then be NULL with max_pos 0). Every other
+ * failure is one of the usage errors above. */
 int cli_opts_parse(const cli_cmd_t *cmd, int argc, char **argv, void *opts, int *pos,
                    int max_pos);
 

@@ -12,9 +12,9 @@
 #include <unistd.h>
 
 #include "check.h"
-/* Unit tests link lib/ only (the Makefile's rule): the two cmd/common files come in whole. */
-#include "common/cli.c"
-#include "common/opts.c"
+#include "common/augment_opts.h"
+#include "common/cli.h"
+#include "common/opts.h"
 
 typedef struct {
     int flag, mode, count;
@@ -93,8 +93,9 @@ static void parses_every_type(void)
     CHECK(o.count == 2);
 }
 
-/* Run cli_opts_parse (or --help) in a child: its exit status, stdout and stderr. */
-static int child(char **argv, int argc, char *out, size_t outsz, char *err, size_t errsz)
+/* Run cli_opts_parse of c (or --help) in a child: its exit status, stdout and stderr. */
+static int child_of(const cli_cmd_t *c, char **argv, int argc, char *out, size_t outsz,
+                    char *err, size_t errsz)
 {
     int po[2], pe[2];
     if (pipe(po) || pipe(pe))
@@ -105,9 +106,9 @@ static int child(char **argv, int argc, char *out, size_t outsz, char *err, size
         dup2(pe[1], 2);
         close(po[0]), close(pe[0]);
         cli_init("t");
-        opts_t o = {0};
+        char o[4096] = {0}; /* room for any test's options struct */
         int pos[4];
-        cli_opts_parse(&cmd, argc, argv, &o, pos, 4);
+        cli_opts_parse(c, argc, argv, o, pos, 4);
         fflush(stdout);
         _exit(99);
     }
@@ -122,6 +123,11 @@ static int child(char **argv, int argc, char *out, size_t outsz, char *err, size
     int st;
     waitpid(pid, &st, 0);
     return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+}
+
+static int child(char **argv, int argc, char *out, size_t outsz, char *err, size_t errsz)
+{
+    return child_of(&cmd, argv, argc, out, outsz, err, errsz);
 }
 
 static void usage_errors(void)
@@ -181,10 +187,161 @@ static void help_layout(void)
     CHECK(!strcmp(out, want));
 }
 
+/* ---- the second table: choices, lists, 64-bit values, "given" marks, text lines and the
+ * positional handler ---- */
+typedef struct {
+    int mode, set_n, n_flag;
+    double n;
+    unsigned long long seed;
+    cli_list_t dev;
+    const char *file;
+    int n_files;
+} opts2_t;
+
+static void file_arg(void *o, const char *opt, const char *arg)
+{
+    opts2_t *p = o;
+    CHECK(opt == NULL);
+    if (p->file)
+        cli_usage_error("one file, got '%s' after '%s'", arg, p->file);
+    p->file = arg;
+    p->n_files++;
+}
+
+#define OPT2(...) CLI_OPT(opts2_t, __VA_ARGS__)
+static const cli_opt_t table2[] = {
+    CLI_OPT_TEXT("(nothing)", "reads stdin"),
+    CLI_OPT_CHOICE(opts2_t, "--mode", "M", mode, "optional|none|required", "a mode"),
+    CLI_OPT_GIVEN(opts2_t, "--n", "X", CLI_DOUBLE, n, 0, 1, set_n, "a number"),
+    CLI_OPT_LIST(opts2_t, "--dev", "D", dev, 3, "repeatable"),
+    OPT2("--seed", "S", CLI_ULLONG, seed, 0, 9223372036854775807.0, "a seed"),
+    CLI_OPT_TEXT(NULL, "Heading:"),
+    CLI_OPT_SHOWN(opts2_t, "--flag", NULL, CLI_FLAG, n_flag, 0, 0, "--flag / --no-flag   ",
+                  "laid out by hand\ncontinued"),
+    CLI_OPT_ARGS(file_arg),
+};
+static const cli_cmd_t cmd2 = {"t2.\n", table2, CLI_NOPTS(table2), 14, ""};
+
+static const cli_opt_t table3[] = {
+    OPT2("--n", "X", CLI_DOUBLE, n, 0, 1, "a number"),
+    CLI_OPT_NO_ARGS("t reads frames on stdin"),
+};
+static const cli_cmd_t cmd3 = {"t3.\n", table3, CLI_NOPTS(table3), 12, ""};
+
+static void new_types(void)
+{
+    opts2_t o;
+    memset(&o, 0, sizeof o);
+    char *argv[] = {"t", "--mode", "required", "--dev", "a", "-", "--dev", "b", "--seed",
+                    "9223372036854775807", "--n", "0.5", "--flag"};
+    int n = cli_opts_parse(&cmd2, 13, argv, &o, NULL, 0);
+    CHECK(n == 1 && o.file && !strcmp(o.file, "-") && o.n_files == 1);
+    CHECK(o.mode == 2);
+    CHECK(o.dev.n == 2 && !strcmp(o.dev.v[0], "a") && !strcmp(o.dev.v[1], "b"));
+    CHECK(o.seed == 9223372036854775807ULL);
+    CHECK(o.n == 0.5 && o.set_n == 1 && o.n_flag == 1);
+    memset(&o, 0, sizeof o);
+    char *argv2[] = {"t", "--mode", "optional"};
+    cli_opts_parse(&cmd2, 3, argv2, &o, NULL, 0);
+    CHECK(o.mode == 0 && o.set_n == 0 && o.dev.n == 0); /* unused: its mark stays 0 */
+
+    struct {
+        const cli_cmd_t *c;
+        char *a, *b, *c2;
+        const char *msg;
+    } bad[] = {
+        {&cmd2, "--mode", "sometimes", NULL,
+         "t: --mode wants optional, none or required, got 'sometimes' (try 't --help')\n"},
+        {&cmd2, "--mode", "", NULL,
+         "t: --mode wants optional, none or required, got '' (try 't --help')\n"},
+        {&cmd2, "--mode", "option", NULL, /* a prefix is no match */
+         "t: --mode wants optional, none or required, got 'option' (try 't --help')\n"},
+        {&cmd2, "--seed", "-1", NULL,
+         "t: --seed -1 is out of range [0, 9223372036854775807] (try 't --help')\n"},
+        {&cmd2, "--seed", "9223372036854775808", NULL,
+         "t: --seed wants an integer, got '9223372036854775808' (try 't --help')\n"},
+        {&cmd2, "x", "y", NULL, "t: one file, got 'y' after 'x' (try 't --help')\n"},
+        {&cmd2, "x", "--bogus", NULL, "t: unknown option '--bogus' (try 't --help')\n"},
+        {&cmd2, "--dev", "1", NULL, NULL}, /* (the list case below) */
+        {&cmd3, "-", NULL, NULL, "t: unknown option '-' (try 't --help')\n"},
+        {&cmd3, "in", "--bogus", NULL,
+         "t: unexpected argument 'in' (t reads frames on stdin) (try 't --help')\n"},
+    };
+    for (size_t k = 0; k < sizeof bad / sizeof bad[0]; k++) {
+        if (!bad[k].msg)
+            continue;
+        char *av[] = {"t", bad[k].a, bad[k].b, bad[k].c2, NULL};
+        char out[256], err[512];
+        int rc = child_of(bad[k].c, av, bad[k].c2 ? 4 : bad[k].b ? 3 : 2, out, sizeof out, err,
+                          sizeof err);
+        CHECK(rc == 2);
+        CHECK(out[0] == 0);
+        if (strcmp(err, bad[k].msg))
+            fprintf(stderr, "  got '%s' want '%s'\n", err, bad[k].msg);
+        CHECK(!strcmp(err, bad[k].msg));
+    }
+    /* A fourth use of a list of at most 3. */
+    char *av[] = {"t", "--dev", "1", "--dev", "2", "--dev", "3", "--dev", "4", NULL};
+    char out[256], err[512];
+    CHECK(child_of(&cmd2, av, 9, out, sizeof out, err, sizeof err) == 2 && out[0] == 0);
+    CHECK(!strcmp(err, "t: at most 3 --dev options (try 't --help')\n"));
+
+    char *ah[] = {"t", "--help", NULL};
+    char help[2048];
+    CHECK(child_of(&cmd2, ah, 2, help, sizeof help, err, sizeof err) == 0);
+    const char *want = "t2.\n"
+                       "  (nothing)   reads stdin\n"
+                       "  --mode M    a mode\n"
+                       "  --n X       a number\n"
+                       "  --dev D     repeatable\n"
+                       "  --seed S    a seed\n"
+                       "Heading:\n"
+                       "  --flag / --no-flag   laid out by hand\n"
+                       "              continued\n"
+                       "  -h, --help  this text\n";
+    if (strcmp(help, want))
+        fprintf(stderr, "  got:\n%s", help);
+    CHECK(!strcmp(help, want));
+}
+
+/* AUGMENT_OPTS_TABLE prints the AUGMENT_OPTS_USAGE lines that speech-augment's hand-written
+ * help uses, and parses into augment_opts_t with its "given" marks. */
+typedef struct {
+    int before;
+    augment_opts_t aug;
+} aug_opts_t;
+static const cli_opt_t aug_table[] = {AUGMENT_OPTS_TABLE(aug_opts_t, aug)};
+static const cli_cmd_t aug_cmd = {"", aug_table, CLI_NOPTS(aug_table), 20, ""};
+
+static void augment_table(void)
+{
+    char *argv[] = {"t", "--help", NULL};
+    char out[4096], err[256];
+    CHECK(child_of(&aug_cmd, argv, 2, out, sizeof out, err, sizeof err) == 0);
+    const char *want = AUGMENT_OPTS_USAGE "  -h, --help        this text\n";
+    if (strcmp(out, want))
+        fprintf(stderr, "  got:\n%s", out);
+    CHECK(!strcmp(out, want));
+    aug_opts_t o;
+    memset(&o, 0, sizeof o);
+    augment_opts_init(&o.aug);
+    char *av[] = {"t", "--rt60", "0.5", "--noise-color", "pink", "--seed", "7", "--speed", "2"};
+    cli_opts_parse(&aug_cmd, 9, av, &o, NULL, 0);
+    CHECK(o.aug.rt60 == 0.5 && o.aug.set_reverb == 1);
+    CHECK(o.aug.pink == 1 && o.aug.set_color == 1);
+    CHECK(o.aug.seed == 7 && o.aug.speed == 2 && o.aug.set_speed == 1);
+    CHECK(o.aug.set_pitch == 0 && o.aug.vtlp == 1 && o.aug.set_snr == 0 && !o.aug.random);
+    char *bad[] = {"t", "--noise-color", "red", NULL};
+    CHECK(child_of(&aug_cmd, bad, 3, out, sizeof out, err, sizeof err) == 2 && out[0] == 0);
+    CHECK(!strcmp(err, "t: --noise-color wants white or pink, got 'red' (try 't --help')\n"));
+}
+
 int main(void)
 {
     RUN(parses_every_type);
     RUN(usage_errors);
     RUN(help_layout);
+    RUN(new_types);
+    RUN(augment_table);
     CHECK_EXIT();
 }
