@@ -14,6 +14,7 @@
 #include "avdb/avdb.h"
 #include "c3d/c3d.h"
 #include "common/cli.h"
+#include "common/opts.h"
 #include "frame/sync.h"
 #include "frame_schema.h"
 #include "mesh/mesh.h"
@@ -22,55 +23,13 @@
 #include "model/model.h"
 #include "util/crc32.h"
 
-static const char usage[] =
-    "avdb-build: build the audio-visual database of paper Sec. 4.2 from recorded sessions.\n"
-    "Usage: wav2frames DIR/audio.wav | plp-extract | dnn-pspp | avdb-build --session DIR -o OUT\n"
-    "       avdb-build --merge A.avdb B.avdb ... -o ALL.avdb\n"
-    "       avdb-build --info FILE\n"
-    "Build (one session per process; run sessions in parallel, e.g. with xargs -P):\n"
-    "  --session DIR      the recording (schemas/recording.md): markers.c3d, marker_map.txt,\n"
-    "                     neutral.obj; PSPP frames (100 Hz, dnn-pspp) come on stdin\n"
-    "  -o FILE            the database shard to write (atomically: nothing on failure)\n"
-    "  -m, --model FILE   face model (default data/face.model)\n"
-    "  --acoustic-model FILE  the model dnn-pspp used, recorded in the notes by size and CRC\n"
-    "                     (default data/acoustic.model when it exists; not checked against\n"
-    "                     the stream)\n"
-    "  --neutral-frame K  marker frame whose markers are the neutral face, aligned to\n"
-    "                     neutral.obj; 'auto' (default): the frame whose marker layout is\n"
-    "                     most like the scan's (mean |pairwise distance difference|, which\n"
-    "                     needs no alignment), among frames with every marker valid\n"
-    "  --sentences FILE   sentence ranges, lines \"start_s end_s name\" (sorted, disjoint);\n"
-    "                     frames outside every range are dropped. Default: split at pauses\n"
-    "  --pause-silence P  a pause is a run of frames with PSPP silence > P (default 0.4) ...\n"
-    "  --pause-min S      ... lasting at least S seconds (default 0.5); sentences are named\n"
-    "                     SESSION/NNN (SESSION = the directory's last component)\n"
-    "  --max-gap N        fill marker gaps up to N frames (default 10); longer stay invalid\n"
-    "  --max-speed V      a marker faster than V cm/s is a jump, invalidated (default 300)\n"
-    "  --no-index         skip the KD-tree indices (a shard to be merged)\n"
-    "  --note TEXT        a line for the database's notes (repeatable)\n"
-    "  -q, --quiet        no progress on stderr (marker repairs are still reported)\n"
-    "Merge:\n"
-    "  --merge FILE...    join shards (same dims and expression names) in the order given,\n"
-    "                     keeping every sentence, and build the KD-tree indices\n"
-    "                     (--no-index skips them); with -o FILE\n"
-    "Inspect:\n"
-    "  --info FILE        print N, dimensions, sentences, notes and whether indices are stored\n"
-    "  -h, --help         this text\n"
-    "Per PSPP frame at time t the marker frame at or before t is used (lib/frame/sync's rule);\n"
-    "frames before the first or more than 1.5 marker periods after the last marker frame,\n"
-    "and marker frames with fewer than 6 valid markers after the track repairs, are skipped\n"
-    "and counted. The marker tracks are checked first (lib/mocap/tracks: NaN, unseen, jumps,\n"
-    "swapped labels, gaps): every repair is one line on stderr. Reconstruction: lib/mocap\n"
-    "(neutral alignment, Laplacian deformation, model fit) gives w (expression weights) and\n"
-    "v (mouth vertices). Writes no frames; stdout is unused.\n";
-
 #define MAX_MERGE 4096
 #define MAX_NOTES 64
 
 typedef struct {
     const char *session, *out, *model, *acoustic, *sentences, *info;
     const char *merge[MAX_MERGE];
-    int n_merge;
+    int n_merge, merging;
     const char *notes[MAX_NOTES];
     int n_notes;
     long neutral_frame;
@@ -80,6 +39,78 @@ typedef struct {
     int no_index, quiet;
 } options;
 
+static void set_neutral_frame(void *opts, const char *opt, const char *v)
+{
+    ((options *)opts)->neutral_frame = strcmp(v, "auto") ? cli_parse_long(opt, v, 0, LONG_MAX) : -1;
+}
+
+static void add_note(void *opts, const char *opt, const char *v)
+{
+    (void)opt;
+    options *o = opts;
+    if (o->n_notes == MAX_NOTES)
+        cli_usage_error("more than %d --note options", MAX_NOTES);
+    o->notes[o->n_notes++] = v;
+}
+
+#define OPT(...) CLI_OPT(options, __VA_ARGS__)
+static const cli_opt_t opt_table[] = {
+    OPT("--session", "DIR", CLI_STR, session, 0, 0,
+        "the recording (schemas/recording.md): markers.c3d, marker_map.txt,\n"
+        "neutral.obj; PSPP frames (100 Hz, dnn-pspp) come on stdin"),
+    OPT("-o", "FILE", CLI_STR, out, 0, 0,
+        "the database shard to write (atomically: nothing on failure)"),
+    OPT("-m, --model", "FILE", CLI_STR, model, 0, 0, "face model (default data/face.model)"),
+    OPT("--acoustic-model", "FILE", CLI_STR, acoustic, 0, 0,
+        "the model dnn-pspp used, recorded in the notes by size and CRC\n"
+        "(default data/acoustic.model when it exists; not checked against\n"
+        "the stream)"),
+    CLI_OPT_CALL("--neutral-frame", "K", set_neutral_frame,
+                 "marker frame whose markers are the neutral face, aligned to\n"
+                 "neutral.obj; 'auto' (default): the frame whose marker layout is\n"
+                 "most like the scan's (mean |pairwise distance difference|, which\n"
+                 "needs no alignment), among frames with every marker valid"),
+    OPT("--sentences", "FILE", CLI_STR, sentences, 0, 0,
+        "sentence ranges, lines \"start_s end_s name\" (sorted, disjoint);\n"
+        "frames outside every range are dropped. Default: split at pauses"),
+    OPT("--pause-silence", "P", CLI_DOUBLE, pause_silence, 0, 1,
+        "a pause is a run of frames with PSPP silence > P (default 0.4) ..."),
+    OPT("--pause-min", "S", CLI_DOUBLE, pause_min_s, 0.01, 3600,
+        "... lasting at least S seconds (default 0.5); sentences are named\n"
+        "SESSION/NNN (SESSION = the directory's last component)"),
+    OPT("--max-gap", "N", CLI_LONG, max_gap, 0, 1000,
+        "fill marker gaps up to N frames (default 10); longer stay invalid"),
+    OPT("--max-speed", "V", CLI_DOUBLE, max_speed, 1, 1e6,
+        "a marker faster than V cm/s is a jump, invalidated (default 300)"),
+    OPT("--no-index", NULL, CLI_FLAG, no_index, 0, 0,
+        "skip the KD-tree indices (a shard to be merged)"),
+    CLI_OPT_CALL("--note", "TEXT", add_note, "a line for the database's notes (repeatable)"),
+    OPT("-q, --quiet", NULL, CLI_FLAG, quiet, 0, 0,
+        "no progress on stderr (marker repairs are still reported)"),
+    OPT("--merge", NULL, CLI_FLAG, merging, 0, 0, NULL), /* (its help is in the tail) */
+    OPT("--info", "FILE", CLI_STR, info, 0, 0, NULL),
+};
+static const cli_cmd_t cmdline = {
+    "avdb-build: build the audio-visual database of paper Sec. 4.2 from recorded sessions.\n"
+    "Usage: wav2frames DIR/audio.wav | plp-extract | dnn-pspp | avdb-build --session DIR -o OUT\n"
+    "       avdb-build --merge A.avdb B.avdb ... -o ALL.avdb\n"
+    "       avdb-build --info FILE\n"
+    "Build (one session per process; run sessions in parallel, e.g. with xargs -P):\n",
+    opt_table, CLI_NOPTS(opt_table), 21,
+    "Merge:\n"
+    "  --merge FILE...    join shards (same dims and expression names) in the order given,\n"
+    "                     keeping every sentence, and build the KD-tree indices\n"
+    "                     (--no-index skips them); with -o FILE\n"
+    "Inspect:\n"
+    "  --info FILE        print N, dimensions, sentences, notes and whether indices are stored\n"
+    "Per PSPP frame at time t the marker frame at or before t is used (lib/frame/sync's rule);\n"
+    "frames before the first or more than 1.5 marker periods after the last marker frame,\n"
+    "and marker frames with fewer than 6 valid markers after the track repairs, are skipped\n"
+    "and counted. The marker tracks are checked first (lib/mocap/tracks: NaN, unseen, jumps,\n"
+    "swapped labels, gaps): every repair is one line on stderr. Reconstruction: lib/mocap\n"
+    "(neutral alignment, Laplacian deformation, model fit) gives w (expression weights) and\n"
+    "v (mouth vertices). Writes no frames; stdout is unused.\n"};
+
 static options parse_cmdline(int argc, char **argv)
 {
     options o = {0};
@@ -88,63 +119,29 @@ static options parse_cmdline(int argc, char **argv)
     o.pause_min_s = 0.5;
     o.max_gap = 10;
     o.max_speed = 300;
-    int merging = 0;
-    for (int i = 1; i < argc; i++) {
-        const char *a = argv[i];
-        if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
-            fputs(usage, stdout);
-            exit(EXIT_OK);
-        } else if (!strcmp(a, "--session")) {
-            o.session = cli_need_arg(argc, argv, &i);
-        } else if (!strcmp(a, "-o")) {
-            o.out = cli_need_arg(argc, argv, &i);
-        } else if (!strcmp(a, "-m") || !strcmp(a, "--model")) {
-            o.model = cli_need_arg(argc, argv, &i);
-        } else if (!strcmp(a, "--acoustic-model")) {
-            o.acoustic = cli_need_arg(argc, argv, &i);
-        } else if (!strcmp(a, "--neutral-frame")) {
-            const char *v = cli_need_arg(argc, argv, &i);
-            o.neutral_frame = strcmp(v, "auto") ? cli_parse_long(a, v, 0, LONG_MAX) : -1;
-        } else if (!strcmp(a, "--sentences")) {
-            o.sentences = cli_need_arg(argc, argv, &i);
-        } else if (!strcmp(a, "--pause-silence")) {
-            o.pause_silence = cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1);
-        } else if (!strcmp(a, "--pause-min")) {
-            o.pause_min_s = cli_parse_double(a, cli_need_arg(argc, argv, &i), 0.01, 3600);
-        } else if (!strcmp(a, "--max-gap")) {
-            o.max_gap = cli_parse_long(a, cli_need_arg(argc, argv, &i), 0, 1000);
-        } else if (!strcmp(a, "--max-speed")) {
-            o.max_speed = cli_parse_double(a, cli_need_arg(argc, argv, &i), 1, 1e6);
-        } else if (!strcmp(a, "--no-index")) {
-            o.no_index = 1;
-        } else if (!strcmp(a, "--note")) {
-            if (o.n_notes == MAX_NOTES)
-                cli_usage_error("more than %d --note options", MAX_NOTES);
-            o.notes[o.n_notes++] = cli_need_arg(argc, argv, &i);
-        } else if (!strcmp(a, "-q") || !strcmp(a, "--quiet")) {
-            o.quiet = 1;
-        } else if (!strcmp(a, "--info")) {
-            o.info = cli_need_arg(argc, argv, &i);
-        } else if (!strcmp(a, "--merge")) {
-            merging = 1;
-        } else if (a[0] == '-' && a[1]) {
-            cli_bad_option(a, "--session -o -m --model --acoustic-model --neutral-frame "
-                              "--sentences --pause-silence --pause-min --max-gap --max-speed "
-                              "--note --info");
-        } else if (merging) {
-            if (o.n_merge == MAX_MERGE)
-                cli_usage_error("more than %d databases to merge", MAX_MERGE);
-            o.merge[o.n_merge++] = a;
-        } else {
-            cli_usage_error("unexpected argument '%s' (shards to join follow --merge)", a);
+    static int pos[MAX_MERGE + 1];
+    int n_pos = cli_opts_parse(&cmdline, argc, argv, &o, pos, MAX_MERGE + 1);
+    /* the shards to join follow --merge */
+    int merge_at = argc;
+    for (int i = 1; i < argc && o.merging; i++)
+        if (!strcmp(argv[i], "--merge")) {
+            merge_at = i;
+            break;
         }
+    for (int k = 0; k < n_pos && k <= MAX_MERGE; k++) {
+        if (pos[k] < merge_at)
+            cli_usage_error("unexpected argument '%s' (shards to join follow --merge)",
+                            argv[pos[k]]);
+        if (o.n_merge == MAX_MERGE)
+            cli_usage_error("more than %d databases to merge", MAX_MERGE);
+        o.merge[o.n_merge++] = argv[pos[k]];
     }
-    int modes = !!o.session + merging + !!o.info;
+    int modes = !!o.session + o.merging + !!o.info;
     if (modes == 0)
         cli_usage_error("nothing to do: give --session DIR, --merge FILE... or --info FILE");
     if (modes > 1)
         cli_usage_error("give only one of --session, --merge and --info");
-    if (merging && o.n_merge == 0)
+    if (o.merging && o.n_merge == 0)
         cli_usage_error("--merge needs the database files to join");
     if (!o.info && !o.out)
         cli_usage_error("no output file: add -o FILE (e.g. -o shard.avdb)");
