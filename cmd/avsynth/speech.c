@@ -189,7 +189,11 @@ int speech_build(const speech_opts_t *o, performance_t *p, char *err, size_t err
         if (index++ < o->first)
             continue;
         tts_utt_t u;
-        if (tts_flite_synth(o->voice, text, &u, err, errsz)) {
+        /* espeak:NAME is an espeak-ng voice (another synthesiser, other voices) */
+        int rc = strncmp(o->voice, "espeak:", 7)
+                     ? tts_flite_synth(o->voice, text, &u, err, errsz)
+                     : tts_espeak_synth(o->voice + 7, text, &u, err, errsz);
+        if (rc) {
             fclose(f);
             return -1;
         }
