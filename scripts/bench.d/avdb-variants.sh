@@ -21,14 +21,15 @@
 #                                              (a variant's own sessions only; shards linked
 #                                              from build/avdb cost nothing)
 # Environment:
-#   AVDB_VARIANTS  "NAME:VAR=VAL,VAR=VAL ..." (default: the ones below); NAME default is
-#                  build/avdb/default.avdb itself
+#   AVDB_VARIANTS  "NAME:VAR=VAL,VAR=VAL ..." (scripts/build-avdb's variables; default: the
+#                  ones below); NAME default is build/avdb/default.avdb itself
 #   AVDB_VAR_WORK  variants and scores (default build/bench/avdb-variants)
 #   AVDB_VAR_FRONTS  where the saved streams are (TAKE-CAMERA.front; made there when missing:
 #                  ~2 min per take and camera)
 #   AVDB_VAR_TAKES (default "tune awb-hand cathy-box awb-far alt-hand alt-box")
-# Building every default variant from nothing: about 15 minutes on 2 idle cores; scoring:
-# about 1 minute per variant.
+# Building the default variants from nothing: about 12 CPU minutes (seal is a whole database,
+# mix and voices 20 sessions each); under this session's load (15-20) 43, 19 and ~20 minutes
+# of wall time. Scoring: about 2 CPU minutes per variant (11 minutes of wall time at load 18).
 set -euo pipefail
 root=$(cd "$(dirname "$0")/../.." && pwd)
 cd "$root"
@@ -36,7 +37,11 @@ export OPENBLAS_NUM_THREADS=1
 B=${BIN:-bin}
 W=${AVDB_VAR_WORK:-build/bench/avdb-variants}
 F=${AVDB_VAR_FRONTS:-$W/fronts}
-read -r -a variants <<<"${AVDB_VARIANTS:-default seal:CM_SEAL=1 mix:GESTURAL=10,CATHY_GESTURAL=2 seal-mix:CM_SEAL=1,GESTURAL=10,CATHY_GESTURAL=2}"
+# the default variants: seal = every actor of the default list sealed (a full build); mix =
+# the default database + 20 gestural sessions; seal-mix = seal + the same 20 (linked from mix:
+# a merge only); voices = the default + 20 sessions in four espeak-ng voices. @W is AVDB_VAR_WORK.
+add="SYN_SESSIONS=0,CATHY_EVERY=0,BASE_DB"
+read -r -a variants <<<"${AVDB_VARIANTS:-default seal:CM_SEAL=1 mix:$add=build/avdb/default.avdb,GESTURAL=5,GST_FIRST=400 seal-mix:$add=@W/seal/default.avdb,GESTURAL=5,GST_FIRST=400,REUSE=@W/mix voices:$add=build/avdb/default.avdb,GST_FIRST=600,EXTRA_SESSIONS=5,EXTRA_VOICES=espeak:en-us@espeak:en-gb@espeak:en-us+f3@espeak:en-us-nyc}"
 read -r -a takes <<<"${AVDB_VAR_TAKES:-tune awb-hand cathy-box awb-far alt-hand alt-box}"
 [ -s build/models/face_landmark.tflite ] || ls build/models/*.tflite >/dev/null 2>&1 ||
     { echo '{"name":"avdb-variant","skipped":"no MediaPipe models (scripts/fetch-face-models)"}'; exit 0; }
@@ -72,8 +77,9 @@ for v in "${variants[@]}"; do
         mkdir -p "$dir/phones"
         # cathy's alignments are the default build's (same two-sided model)
         cp -pn build/avdb/phones/*.txt "$dir/phones/" 2>/dev/null || true
-        IFS=, read -r -a env_opts <<<"$opts"
-        env "${env_opts[@]}" OUT="$dir" REUSE=build/avdb scripts/build-avdb >&2
+        # VAR=VAL pairs split at ',', @W -> the work directory, '@' between list items -> ' '
+        IFS=, read -r -a env_opts <<<"${opts//@W/$W}"
+        env REUSE=build/avdb "${env_opts[@]//@/ }" OUT="$dir" scripts/build-avdb >&2
     fi
     for t in "${takes[@]}"; do
         d=build/bench/takes/$t
