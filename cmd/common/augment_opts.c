@@ -5,6 +5,7 @@
 
 #include "augment/augment.h"
 #include "common/cli.h"
+#include "common/opts.h"
 #include "audio/audio_file.h"
 
 void augment_opts_init(augment_opts_t *o)
@@ -15,49 +16,16 @@ void augment_opts_init(augment_opts_t *o)
     o->seed = 1;
 }
 
+/* The table, over a struct holding the options at offset 0, so that o itself is the struct. */
+typedef struct {
+    augment_opts_t aug;
+} aug_only_t;
+static const cli_opt_t aug_table[] = {AUGMENT_OPTS_TABLE(aug_only_t, aug)};
+static const cli_cmd_t aug_cmd = {"", aug_table, CLI_NOPTS(aug_table), 20, ""};
+
 int augment_opts_parse(augment_opts_t *o, int argc, char **argv, int *i)
 {
-    const char *a = argv[*i];
-    if (!strcmp(a, "--reverb")) {
-        o->set_reverb = 1;
-        return 1;
-    }
-    if (!strcmp(a, "--augment-random")) {
-        o->random = 1;
-        return 1;
-    }
-    if (strcmp(a, "--speed") && strcmp(a, "--pitch") && strcmp(a, "--vtlp") &&
-        strcmp(a, "--rt60") && strcmp(a, "--noise-snr") && strcmp(a, "--noise-color") &&
-        strcmp(a, "--gain") && strcmp(a, "--seed"))
-        return 0;
-    const char *v = cli_need_arg(argc, argv, i);
-    if (!strcmp(a, "--speed")) {
-        o->speed = cli_parse_double(a, v, 0.5, 2);
-        o->set_speed = 1;
-    } else if (!strcmp(a, "--pitch")) {
-        o->pitch = cli_parse_double(a, v, -12, 12);
-        o->set_pitch = 1;
-    } else if (!strcmp(a, "--vtlp")) {
-        o->vtlp = cli_parse_double(a, v, 0.7, 1.4);
-        o->set_vtlp = 1;
-    } else if (!strcmp(a, "--rt60")) {
-        o->rt60 = cli_parse_double(a, v, 0.05, 2);
-        o->set_reverb = 1;
-    } else if (!strcmp(a, "--noise-snr")) {
-        o->snr = cli_parse_double(a, v, -10, 60);
-        o->set_snr = 1;
-    } else if (!strcmp(a, "--noise-color")) {
-        if (strcmp(v, "white") && strcmp(v, "pink"))
-            cli_usage_error("--noise-color wants white or pink, got '%s'", v);
-        o->pink = !strcmp(v, "pink");
-        o->set_color = 1;
-    } else if (!strcmp(a, "--gain")) {
-        o->gain = cli_parse_double(a, v, -40, 20);
-        o->set_gain = 1;
-    } else {
-        o->seed = (unsigned long long)cli_parse_long(a, v, 0, 0x7fffffffffffffffL);
-    }
-    return 1;
+    return cli_opts_parse_one(&aug_cmd, argc, argv, i, o);
 }
 
 augment_settings_t augment_opts_draw(const augment_opts_t *o, rng_t *rng)

@@ -74,7 +74,7 @@ typedef struct {
 /* Defaults: no augmentation, seed 1. */
 void augment_opts_init(augment_opts_t *o);
 
-/* For programs parsing by hand (AUGMENT_OPTS_TABLE is the table form):
+/* For programs parsing by hand (the same table through cli_opts_parse_one):
  * if argv[*i] is one of the options above, consume it (and its value: *i advances) and
  * return 1; else return 0. A bad value is a usage error (exit 2). */
 int augment_opts_parse(augment_opts_t *o, int argc, char **argv, int *i);

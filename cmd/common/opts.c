@@ -147,6 +147,16 @@ int cli_opts_parse(const cli_cmd_t *cmd, int argc, char **argv, void *opts, int 
     return n_pos;
 }
 
+int cli_opts_parse_one(const cli_cmd_t *cmd, int argc, char **argv, int *i, void *opts)
+{
+    const char *a = argv[*i];
+    const cli_opt_t *o = a[0] == '-' ? lookup(cmd, a) : NULL;
+    if (!o)
+        return 0;
+    store(o, opts, a, o->arg ? cli_need_arg(argc, argv, i) : NULL);
+    return 1;
+}
+
 int cli_opts_given(const cli_cmd_t *cmd, const char *name)
 {
     if (cmd != g_seen_cmd)

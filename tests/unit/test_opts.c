@@ -331,6 +331,17 @@ static void augment_table(void)
     CHECK(o.aug.pink == 1 && o.aug.set_color == 1);
     CHECK(o.aug.seed == 7 && o.aug.speed == 2 && o.aug.set_speed == 1);
     CHECK(o.aug.set_pitch == 0 && o.aug.vtlp == 1 && o.aug.set_snr == 0 && !o.aug.random);
+    /* The hand parsers' form, one option at a time. */
+    augment_opts_t a;
+    augment_opts_init(&a);
+    char *hv[] = {"t", "--pitch", "-3", "--reverb", "--verbose"};
+    int i = 1;
+    CHECK(augment_opts_parse(&a, 5, hv, &i) == 1 && i == 2);
+    CHECK(a.pitch == -3 && a.set_pitch == 1);
+    i = 3;
+    CHECK(augment_opts_parse(&a, 5, hv, &i) == 1 && i == 3 && a.set_reverb == 1);
+    i = 4;
+    CHECK(augment_opts_parse(&a, 5, hv, &i) == 0 && i == 4);
     char *bad[] = {"t", "--noise-color", "red", NULL};
     CHECK(child_of(&aug_cmd, bad, 3, out, sizeof out, err, sizeof err) == 2 && out[0] == 0);
     CHECK(!strcmp(err, "t: --noise-color wants white or pink, got 'red' (try 't --help')\n"));
