@@ -27,7 +27,8 @@ static const char usage[] =
     "  --iterations N     pose/expression alternations per frame (default 4)\n"
     "  --id-reg L         Tikhonov weight on the identity weights (default 0.1; half of it\n"
     "                     without depth)\n"
-    "  --exp-reg L        Tikhonov weight on the expression weights (default 5)\n"
+    "  --exp-reg L        Tikhonov weight on the expression weights (default 5; colour-only\n"
+    "                     --exp-reg-2d)\n"
     "  --smooth L         temporal weight on the change of expression weights (default 1)\n"
     "  --sym-reg L        prior on left/right differences of paired shapes (default 10)\n"
     "  --pair-reg L       prior against opposing shapes both active, e.g. mouthLeft and\n"
@@ -43,11 +44,20 @@ static const char usage[] =
     "  --id-joint N       identity frames: N passes fitting the expression and the identity\n"
     "                     with it, for a speaker who does not start neutral (default 4; 0 =\n"
     "                     the paper's neutral-start identity fit)\n"
-    "  --id-joint-pairs B 1: in those passes opposing pairs (mouthLeft/Right, jawLeft/Right,\n"
-    "                     mouthSmile/Frown) count by their difference only, what both share\n"
-    "                     is left to the identity (default 0)\n"
+    "  --id-joint-pairs N in those passes opposing pairs (mouthLeft/Right, jawLeft/Right,\n"
+    "                     mouthSmile/Frown; 2: also jawOpen/mouthClose) count by their\n"
+    "                     difference only, what both share is left to the identity (a wider\n"
+    "                     mouth, a longer chin: no bias at rest); 0 = the whole expression\n"
+    "                     (default 2)\n"
+    "  --mouth-prior FILE the learned prior on the mouth and jaw weights (default\n"
+    "                     $AVFACE_ROOT/data/fit-mouth-prior.txt, made by\n"
+    "                     scripts/train-mouth-prior from the true weights of renders of both\n"
+    "                     coarticulation models); 'none': no prior\n"
+    "  --prior-reg L      its weight with depth (default 0: off; 10 with its mean prior\n"
+    "                     lowers the mouth error on other looks but biases the rest face)\n"
+    "  --prior-reg-2d L   its weight colour-only (default 0: off)\n"
+    "  --exp-reg-2d L     colour-only: the --exp-reg weight (default: --exp-reg)\n"
     "  --lip-wt-2d W      colour-only: weight of the mouth landmarks (default 1)\n"
-    "  --exp-reg-2d L     colour-only: --exp-reg instead (default: --exp-reg)\n"
     "  --cv-recover N     c^v ramps up over N frames after a held mouth or a re-initialised\n"
     "                     pose, while the expression converges (default 20; 0 = off)\n"
     "  --depth-sigma-mm S depth noise at 1 m for c^v, growing as distance^2 (default 1.5)\n"
@@ -74,7 +84,7 @@ static const char usage[] =
     "LANDMARKS frame at once.\n";
 
 typedef struct {
-    const char *model, *w_id, *map, *cv_model, *cue_trace;
+    const char *model, *w_id, *map, *cv_model, *cue_trace, *mouth_prior;
     int no_depth, drop, iterations, stats, id_frames;
     double id_reg, exp_reg, smooth;
     fit_opts_t fit; /* the options below that go straight into the tracker's */
@@ -134,7 +144,13 @@ static options parse_cmdline(int argc, char **argv)
         } else if (!strcmp(a, "--id-joint")) {
             o.fit.id_joint = (int)cli_parse_long(a, cli_need_arg(argc, argv, &i), 0, 20);
         } else if (!strcmp(a, "--id-joint-pairs")) {
-            o.fit.id_joint_pairs = (int)cli_parse_long(a, cli_need_arg(argc, argv, &i), 0, 1);
+            o.fit.id_joint_pairs = (int)cli_parse_long(a, cli_need_arg(argc, argv, &i), 0, 2);
+        } else if (!strcmp(a, "--mouth-prior")) {
+            o.mouth_prior = cli_need_arg(argc, argv, &i);
+        } else if (!strcmp(a, "--prior-reg")) {
+            o.fit.prior_reg = (float)cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1e6);
+        } else if (!strcmp(a, "--prior-reg-2d")) {
+            o.fit.prior_reg_2d = (float)cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1e6);
         } else if (!strcmp(a, "--lip-wt-2d")) {
             o.fit.lip_wt_2d = (float)cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 100);
         } else if (!strcmp(a, "--exp-reg-2d")) {
@@ -147,7 +163,7 @@ static options parse_cmdline(int argc, char **argv)
         } else if (!strcmp(a, "--smooth")) {
             o.smooth = cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1e6);
         } else {
-            cli_bad_option(a, "-m --model --map --cv-model --cue-trace --w-id --id-frames --iterations --id-reg --exp-reg --smooth --sym-reg --pair-reg --free-close --occ-trust --hold-decay --max-step --id-joint --cv-recover --depth-sigma-mm");
+            cli_bad_option(a, "-m --model --map --cv-model --cue-trace --w-id --id-frames --iterations --id-reg --exp-reg --smooth --sym-reg --pair-reg --free-close --occ-trust --hold-decay --max-step --id-joint --cv-recover --depth-sigma-mm --id-joint-pairs --mouth-prior --prior-reg --prior-reg-2d --exp-reg-2d --lip-wt-2d");
         }
     }
     return o;
@@ -362,6 +378,14 @@ int main(int argc, char **argv)
             cli_die(EXIT_RUNTIME, "%s (--cv-model FILE, or none for Eq. 2 alone; scripts/train-cv "
                     "rebuilds data/fit-cv.txt)", err);
         fo.cv_model = &cvm;
+    }
+    static fit_prior_t prior;
+    if (strcmp(o.mouth_prior ? o.mouth_prior : "", "none")) {
+        const char *pp = o.mouth_prior ? o.mouth_prior : cli_root_path("data/fit-mouth-prior.txt");
+        if (fit_prior_load(pp, m, &prior, err, sizeof err))
+            cli_die(EXIT_RUNTIME, "%s (--mouth-prior FILE, or none; scripts/train-mouth-prior "
+                    "makes one)", err);
+        fo.mouth_prior = &prior;
     }
     loop_t L;
     memset(&L, 0, sizeof L);

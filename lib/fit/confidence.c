@@ -152,11 +152,12 @@ void ft_frame_cues(fit_tracker_t *t, const vset_t *s, const fit_camera_t *c,
     q[FIT_CUE_RECOVER] = t->o.cv_recover <= 0 || t->since_hold >= t->o.cv_recover
                              ? 1.0f
                              : (float)t->since_hold / (float)t->o.cv_recover;
-    double step = 0;
+    double step = 0, act = 0;
     for (uint32_t j = 0; j < t->NE; j++)
         if (t->exp_mouth[j])
-            step += fabs(t->w_exp[j] - t->w_prev[j]);
+            step += fabs(t->w_exp[j] - t->w_prev[j]), act += t->w_exp[j];
     q[FIT_CUE_STEP] = (float)step;
+    q[FIT_CUE_ACTIVITY] = (float)act;
     q[FIT_CUE_FIT_ERR] = res->fit_error;
     uint32_t fg = 0, nd = 0;
     for (uint32_t j = s->ds0; depth && j < s->n; j++) {

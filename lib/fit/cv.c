@@ -12,7 +12,7 @@
 
 static const char *const cue_names[FIT_N_CUES] = {
     "eq2", "excess", "seen", "lm_conf", "lm_min", "yaw", "recover", "step", "fit_err", "front",
-    "prev_conf", "held"};
+    "prev_conf", "held", "activity"};
 
 const char *fit_cue_name(int k)
 {

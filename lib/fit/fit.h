@@ -91,6 +91,8 @@ enum {
     FIT_CUE_PREV_CONF,/* the previous frame's mean mouth-landmark confidence (an occluder
                          arriving lowers it over several frames) */
     FIT_CUE_HELD,     /* 1 when the mouth is held */
+    FIT_CUE_ACTIVITY, /* sum of the fitted mouth expression weights: the farther the mouth is
+                         from rest, the likelier a misfit (measured on the tuning renders) */
     FIT_N_CUES
 };
 
@@ -110,6 +112,22 @@ const char *fit_cue_name(int k);
  * "bias B", "CUE W" (cue names of fit_cue_name), '#' comments; cues not named weigh 0. Both
  * modes must be given. Returns 0, or FIT_EARG with err naming the file and line. */
 int fit_cv_load(const char *path, fit_cv_model_t *m, char *err, size_t errsz);
+
+/* A Gaussian prior on the expression weights (lib/fit/prior.c, data/fit-mouth-prior.txt made
+ * by scripts/train-mouth-prior): mean (n_exp) and precision (n_exp x n_exp, row-major,
+ * symmetric; zero rows for expressions it does not cover), in the model's expression order. */
+typedef struct {
+    uint32_t n_exp;
+    float *mean, *prec;
+} fit_prior_t;
+
+/* Read a mouth prior for model m: lines "mean NAME V" and "prec NAME1 NAME2 V" (expression
+ * names of m; a pair given once sets both entries), '#' comments. Returns 0; FIT_EARG with err
+ * naming the file and line (unknown name, bad line, no precision), FIT_ENOMEM. p owns its
+ * arrays: fit_prior_free. */
+int fit_prior_load(const char *path, const ml_model_t *m, fit_prior_t *p, char *err,
+                   size_t errsz);
+void fit_prior_free(fit_prior_t *p);
 
 typedef struct {
     int use_depth;        /* 1: lift landmarks and fit depth when a depth image is given */
@@ -158,11 +176,15 @@ typedef struct {
                              start neutral) */
     int id_joint_keep;    /* 1: an identity frame's output expression is the joint passes'
                              (0: neutral-start fit from 0, as without passes) */
-    int id_joint_pairs;   /* joint passes: opposing pairs (pair_reg's) enter the offset by
-                             their difference only; what both share (mouthLeft + mouthRight:
-                             a wider mouth) is left to the identity */
+    int id_joint_pairs;   /* joint passes: 1 opposing pairs (pair_reg's) enter the offset by
+                             their difference only, what both share (mouthLeft + mouthRight:
+                             a wider mouth) is left to the identity; 2 also jawOpen and
+                             mouthClose (a longer chin); 0 the whole expression */
     float lip_wt_2d;      /* colour-only: weight of the mouth landmarks against the others */
     float exp_reg_2d;     /* colour-only: exp_reg instead (< 0: exp_reg) */
+    const fit_prior_t *mouth_prior; /* borrowed; NULL: none. Its n_exp must be the model's */
+    float prior_reg;      /* weight of the mouth prior's (w - mean)' P (w - mean) (RGB-D) */
+    float prior_reg_2d;   /* the same colour-only */
     const fit_cv_model_t *cv_model; /* borrowed; NULL: c^v = Eq. 2 times the mouth seen with
                              the cv_recover ramp (the form before the learned model) */
     int cv_recover;       /* c^v ramps from 0 to its value over this many frames after the

@@ -128,17 +128,24 @@ int ft_identity_frame(fit_tracker_t *t, vset_t *s, const fit_camera_t *c,
         ml_subset_eval(t->S, t->w_exp, t->PS);
         if (ft_fit_pose_expression(t, s, c, lm, depth, 1))
             return FIT_ENOMEM;
-        /* What both of an opposing pair share (mouthLeft plus mouthRight: a wider mouth) is as
-         * likely the identity's shape; kept in the offset, the identity compensates for it and
-         * every later neutral frame needs it again (the rest bias of fit-rest.sh: RGB-D
-         * mouthRight 0.065 at rest with it, 0.042 without). Only the pair's difference is the
-         * expression's. */
+        /* What both of an opposing pair share (mouthLeft plus mouthRight: a wider mouth;
+         * jawOpen plus mouthClose: a longer chin with the lips together) is as likely the
+         * identity's shape; kept in the offset, the identity compensates for it and every
+         * later neutral frame needs it again (the rest bias of fit-rest.sh, RGB-D: mouthRight
+         * 0.065 at rest with it, 0.042 without; on the tuning rest take, seed 7401, jawOpen
+         * 0.057 and mouthClose 0.050 -> 0.033 and below). Only the pair's difference is the
+         * expression's (id_joint_pairs 1: the opposing pairs; 2: also jawOpen/mouthClose). */
         if (t->o.id_joint_pairs)
             for (uint32_t k = 0; k < t->n_pair; k++) {
                 float *a = &t->w_exp[t->pair[2 * k]], *b = &t->w_exp[t->pair[2 * k + 1]];
                 float common = *a < *b ? *a : *b;
                 *a -= common, *b -= common;
             }
+        if (t->o.id_joint_pairs > 1 && t->jaw >= 0 && t->close >= 0) {
+            float *a = &t->w_exp[t->jaw], *b = &t->w_exp[t->close];
+            float common = *a < *b ? *a : *b;
+            *a -= common, *b -= common;
+        }
     }
     if (!t->o.id_joint_keep)
         memset(t->w_exp, 0, t->NE * sizeof *t->w_exp);

@@ -211,6 +211,19 @@ static int expression_step(fit_tracker_t *t, int first)
         t->H[(size_t)i * K + i] += reg + mu;
         t->b[i] += mu * t->w_prev[i];
     }
+    /* The learned mouth prior (prior.c): prior_reg (w - mean)' P (w - mean). */
+    const fit_prior_t *pr = t->o.mouth_prior;
+    float lp = t->depth_now ? t->o.prior_reg : t->o.prior_reg_2d;
+    if (pr && lp > 0 && pr->n_exp == K)
+        for (uint32_t i = 0; i < K; i++) {
+            const float *Pi = pr->prec + (size_t)i * K;
+            double pm = 0;
+            for (uint32_t j = 0; j < K; j++) {
+                t->H[(size_t)i * K + j] += lp * Pi[j];
+                pm += Pi[j] * pr->mean[j];
+            }
+            t->b[i] += lp * pm;
+        }
     for (uint32_t k = 0; k < t->n_sym; k++) {
         size_t a = t->sym[2 * k], c = t->sym[2 * k + 1];
         t->H[a * K + a] += t->o.sym_reg, t->H[c * K + c] += t->o.sym_reg;

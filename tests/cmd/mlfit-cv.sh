@@ -41,7 +41,7 @@ fits = [json.loads(l) for l in open(sys.argv[1])]
 tr = [l.split() for l in open(sys.argv[2])]
 assert len(fits) == len(tr) > 10, (len(fits), len(tr))
 names = ["eq2", "excess", "seen", "lm_conf", "lm_min", "yaw", "recover", "step", "fit_err",
-         "front", "prev_conf", "held"]
+         "front", "prev_conf", "held", "activity"]
 held = 0
 for f, r in zip(fits, tr):
     assert int(r[0]) == f['t_us'] and len(r) == 3 + len(names), r

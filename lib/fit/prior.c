@@ -1,0 +1,84 @@
+/* The learned mouth prior of the expression solve (issue 10 item 1: "a learned prior on
+ * mouth weights"): a Gaussian on the mouth and jaw expression weights, mean and precision
+ * estimated from the true weights of the fit's own training renders (scripts/train-mouth-prior:
+ * both of avsynth's coarticulation models), so that among the expression combinations that
+ * explain the landmarks about equally (mouthPucker against mouthRollLower and the dimples, a
+ * narrowing mouth) the solve prefers the ones speech produces. This file reads it;
+ * solve.c adds prior_reg (w - mean)' P (w - mean) to the expression step. */
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "fit.h"
+
+static int bad(char *err, size_t errsz, const char *path, int line, const char *what)
+{
+    if (err && errsz)
+        snprintf(err, errsz, "'%s' line %d: %s", path, line, what);
+    return FIT_EARG;
+}
+
+int fit_prior_load(const char *path, const ml_model_t *m, fit_prior_t *p, char *err,
+                   size_t errsz)
+{
+    memset(p, 0, sizeof *p);
+    FILE *fp = fopen(path, "r");
+    if (!fp) {
+        if (err && errsz)
+            snprintf(err, errsz, "cannot open the mouth prior '%s'", path);
+        return FIT_EARG;
+    }
+    uint32_t NE = ml_n_exp(m);
+    p->n_exp = NE;
+    p->mean = calloc(NE + 1, sizeof *p->mean);
+    p->prec = calloc((size_t)NE * NE + 1, sizeof *p->prec);
+    if (!p->mean || !p->prec) {
+        fclose(fp);
+        fit_prior_free(p);
+        if (err && errsz)
+            snprintf(err, errsz, "out of memory for the mouth prior");
+        return FIT_ENOMEM;
+    }
+    char buf[256];
+    int line = 0, rc = FIT_OK, n_prec = 0;
+    while (rc == FIT_OK && fgets(buf, sizeof buf, fp)) {
+        line++;
+        char *hash = strchr(buf, '#');
+        if (hash)
+            *hash = 0;
+        char key[16], a[64], b[64], extra[8];
+        double v;
+        int n = sscanf(buf, "%15s %63s", key, a);
+        if (n <= 0)
+            continue;
+        if (!strcmp(key, "mean") && sscanf(buf, "%15s %63s %lf %7s", key, a, &v, extra) == 3) {
+            int i = ml_expr_index(m, a);
+            if (i < 0)
+                rc = bad(err, errsz, path, line, "no such expression in the face model");
+            else
+                p->mean[i] = (float)v;
+        } else if (!strcmp(key, "prec") &&
+                   sscanf(buf, "%15s %63s %63s %lf %7s", key, a, b, &v, extra) == 4) {
+            int i = ml_expr_index(m, a), j = ml_expr_index(m, b);
+            if (i < 0 || j < 0)
+                rc = bad(err, errsz, path, line, "no such expression in the face model");
+            else
+                p->prec[(size_t)i * NE + j] = p->prec[(size_t)j * NE + i] = (float)v, n_prec++;
+        } else {
+            rc = bad(err, errsz, path, line, "want 'mean NAME V' or 'prec NAME NAME V'");
+        }
+    }
+    fclose(fp);
+    if (rc == FIT_OK && !n_prec)
+        rc = bad(err, errsz, path, line, "no 'prec' line");
+    if (rc)
+        fit_prior_free(p);
+    return rc;
+}
+
+void fit_prior_free(fit_prior_t *p)
+{
+    free(p->mean), free(p->prec);
+    p->mean = p->prec = NULL;
+    p->n_exp = 0;
+}
