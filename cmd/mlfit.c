@@ -53,9 +53,12 @@ static const char usage[] =
     "                     $AVFACE_ROOT/data/fit-mouth-prior.txt, made by\n"
     "                     scripts/train-mouth-prior from the true weights of renders of both\n"
     "                     coarticulation models); 'none': no prior\n"
-    "  --prior-reg L      its weight with depth (default 0: off; 10 with its mean prior\n"
+    "  --prior-reg L      its weight with depth (default 10; 0 = off)\n"
+    "  --prior-adapt K    the prior's mean pulls by K times the last frame's mouth activity\n"
+    "                     over the mean's, at most fully: a resting mouth is not pulled open\n"
+    "                     (default 2; 0 = always fully)\n"
+    "  --prior-reg-2d L   its weight colour-only (default 0: off; 30 with --exp-reg-2d 2\n"
     "                     lowers the mouth error on other looks but biases the rest face)\n"
-    "  --prior-reg-2d L   its weight colour-only (default 0: off)\n"
     "  --exp-reg-2d L     colour-only: the --exp-reg weight (default: --exp-reg)\n"
     "  --lip-wt-2d W      colour-only: weight of the mouth landmarks (default 1)\n"
     "  --cv-recover N     c^v ramps up over N frames after a held mouth or a re-initialised\n"
@@ -149,6 +152,8 @@ static options parse_cmdline(int argc, char **argv)
             o.mouth_prior = cli_need_arg(argc, argv, &i);
         } else if (!strcmp(a, "--prior-reg")) {
             o.fit.prior_reg = (float)cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1e6);
+        } else if (!strcmp(a, "--prior-adapt")) {
+            o.fit.prior_adapt = (float)cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 100);
         } else if (!strcmp(a, "--prior-reg-2d")) {
             o.fit.prior_reg_2d = (float)cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1e6);
         } else if (!strcmp(a, "--lip-wt-2d")) {
@@ -163,7 +168,7 @@ static options parse_cmdline(int argc, char **argv)
         } else if (!strcmp(a, "--smooth")) {
             o.smooth = cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1e6);
         } else {
-            cli_bad_option(a, "-m --model --map --cv-model --cue-trace --w-id --id-frames --iterations --id-reg --exp-reg --smooth --sym-reg --pair-reg --free-close --occ-trust --hold-decay --max-step --id-joint --cv-recover --depth-sigma-mm --id-joint-pairs --mouth-prior --prior-reg --prior-reg-2d --exp-reg-2d --lip-wt-2d");
+            cli_bad_option(a, "-m --model --map --cv-model --cue-trace --w-id --id-frames --iterations --id-reg --exp-reg --smooth --sym-reg --pair-reg --free-close --occ-trust --hold-decay --max-step --id-joint --cv-recover --depth-sigma-mm --id-joint-pairs --mouth-prior --prior-reg --prior-reg-2d --prior-adapt --exp-reg-2d --lip-wt-2d");
         }
     }
     return o;

@@ -185,6 +185,9 @@ typedef struct {
     const fit_prior_t *mouth_prior; /* borrowed; NULL: none. Its n_exp must be the model's */
     float prior_reg;      /* weight of the mouth prior's (w - mean)' P (w - mean) (RGB-D) */
     float prior_reg_2d;   /* the same colour-only */
+    float prior_adapt;    /* > 0: the prior's mean scaled by this times the last frame's mouth
+                             activity relative to the mean's (at most 1): no pull open at
+                             rest; 0: the whole mean always */
     const fit_cv_model_t *cv_model; /* borrowed; NULL: c^v = Eq. 2 times the mouth seen with
                              the cv_recover ramp (the form before the learned model) */
     int cv_recover;       /* c^v ramps from 0 to its value over this many frames after the

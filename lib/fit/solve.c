@@ -214,6 +214,15 @@ static int expression_step(fit_tracker_t *t, int first)
     /* The learned mouth prior (prior.c): prior_reg (w - mean)' P (w - mean). */
     const fit_prior_t *pr = t->o.mouth_prior;
     float lp = t->depth_now ? t->o.prior_reg : t->o.prior_reg_2d;
+    double ms = 1;
+    if (pr && lp > 0 && pr->n_exp == K && t->o.prior_adapt) {
+        /* The mean's pull scaled by how far the last frame's mouth was from rest, relative to
+         * the prior's mean: a resting mouth is not pulled open. */
+        double a = 0, am = 0;
+        for (uint32_t j = 0; j < K; j++)
+            a += first ? 0 : t->w_prev[j] * (pr->mean[j] != 0), am += pr->mean[j];
+        ms = am > 0 ? fmin(1, t->o.prior_adapt * a / am) : 0;
+    }
     if (pr && lp > 0 && pr->n_exp == K)
         for (uint32_t i = 0; i < K; i++) {
             const float *Pi = pr->prec + (size_t)i * K;
@@ -222,7 +231,7 @@ static int expression_step(fit_tracker_t *t, int first)
                 t->H[(size_t)i * K + j] += lp * Pi[j];
                 pm += Pi[j] * pr->mean[j];
             }
-            t->b[i] += lp * pm;
+            t->b[i] += lp * ms * pm;
         }
     for (uint32_t k = 0; k < t->n_sym; k++) {
         size_t a = t->sym[2 * k], c = t->sym[2 * k + 1];

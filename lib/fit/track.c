@@ -82,8 +82,9 @@ void fit_opts_default(fit_opts_t *o)
     o->id_joint_keep = 0;
     o->id_joint_pairs = 2;
     o->mouth_prior = NULL;
-    o->prior_reg = 0;
+    o->prior_reg = 10.0f;
     o->prior_reg_2d = 0;
+    o->prior_adapt = 2.0f;
     o->lip_wt_2d = 1.0f;
     o->exp_reg_2d = -1.0f;
     o->cv_model = NULL;
