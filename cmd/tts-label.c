@@ -227,6 +227,19 @@ static void make_utterance(const options *o, const augment_settings_t *s, rng_t 
 /* Sample index -> µs on the pipe clock, exactly (62.5 µs per sample). */
 static long long sample_time_us(unsigned long long idx) { return (long long)(idx * 125ULL / 2ULL); }
 
+/* The LABEL frame of segment s (from sample start to its end, utterance start base); returns
+ * its end, where the next segment starts. */
+static size_t write_label(frame_writer_t *w, const seg_t *s, unsigned long long base,
+                          size_t start)
+{
+    char err[512];
+    long long t0 = sample_time_us(base + start), t1 = sample_time_us(base + s->end);
+    const char *name = phoneset_name(s->phone);
+    frame_label_t fl = {(uint32_t)(t1 - t0), 0, (uint32_t)strlen(name), (char *)name};
+    cli_check_write(w, frame_label_write(w, t0, &fl, err, sizeof err), "LABEL frame");
+    return s->end;
+}
+
 static void write_utterance(frame_writer_t *w, const options *o, const utt16_t *u,
                             unsigned long long base)
 {
@@ -237,29 +250,13 @@ static void write_utterance(frame_writer_t *w, const options *o, const utt16_t *
         long long t = sample_time_us(base + off);
         /* labels that start at or before this chunk's first sample go first; a label starting
          * inside the chunk follows it (timestamp order) */
-        while (next_seg < u->n_seg && sample_time_us(base + seg_start) <= t) {
-            const seg_t *s = &u->seg[next_seg];
-            long long t0 = sample_time_us(base + seg_start);
-            long long t1 = sample_time_us(base + s->end);
-            const char *name = phoneset_name(s->phone);
-            frame_label_t fl = {(uint32_t)(t1 - t0), 0, (uint32_t)strlen(name), (char *)name};
-            cli_check_write(w, frame_label_write(w, t0, &fl, err, sizeof err), "LABEL frame");
-            seg_start = s->end;
-            next_seg++;
-        }
+        while (next_seg < u->n_seg && sample_time_us(base + seg_start) <= t)
+            seg_start = write_label(w, &u->seg[next_seg++], base, seg_start);
         frame_audio_t fa = {AUDIO_PIPE_RATE, (uint32_t)n, u->x + off};
         cli_check_write(w, frame_audio_write(w, t, &fa, err, sizeof err), "AUDIO frame");
         /* labels starting inside this chunk */
-        while (next_seg < u->n_seg && seg_start < off + n) {
-            const seg_t *s = &u->seg[next_seg];
-            long long t0 = sample_time_us(base + seg_start);
-            long long t1 = sample_time_us(base + s->end);
-            const char *name = phoneset_name(s->phone);
-            frame_label_t fl = {(uint32_t)(t1 - t0), 0, (uint32_t)strlen(name), (char *)name};
-            cli_check_write(w, frame_label_write(w, t0, &fl, err, sizeof err), "LABEL frame");
-            seg_start = s->end;
-            next_seg++;
-        }
+        while (next_seg < u->n_seg && seg_start < off + n)
+            seg_start = write_label(w, &u->seg[next_seg++], base, seg_start);
     }
     cli_flush(w);
 }
