@@ -409,8 +409,11 @@ LARGE_OPTIONS = {
     'render': [('size_16384x16384', ['--width', '16384', '--height', '16384'], {2})],
     'dnn-pspp': [('random_net_over_cap', ['--random-net', '16384,16384'], {2}),
                  ('random_net_near_cap', ['--random-net', '9000,9000'], {0, 1})],
+    # 9000,9000 (83 M weights, under the parameter cap) is over the 900 MiB training-memory
+    # cap (dnn_train_bytes) since b98fdd3; 6500,6500 (44 M) is under both and trains
     'dnn-train': [('hidden_over_cap', ['--hidden', '16384,16384'], {2}),
-                  ('hidden_near_cap', ['--hidden', '9000,9000'], {0, 1})],
+                  ('hidden_over_memory_cap', ['--hidden', '9000,9000'], {2}),
+                  ('hidden_near_cap', ['--hidden', '6500,6500'], {0, 1})],
 }
 # --budget's large inputs, made once: 10 MB (just below) of random bytes and of zeros.
 BIG = {}
