@@ -44,4 +44,10 @@ est_kib=$(python3 -c "
 d = [143, 2000, 2000, 120]
 p = sum(d[l] * d[l + 1] + d[l + 1] for l in range(3))
 print(int((4 * p + 1 * (sum(d) + 4 * max(d))) * 4 / 1024))")
-check rss_matches_estimate bash -c "kb=\$(tail -1 '$T/rss'); [ \"\$kb\" -gt \$(($est_kib * 9 / 10)) ] && [ \"\$kb\" -lt \$(($est_kib + 16384)) ]"
+# (Not under AddressSanitizer: its shadow memory and quarantine add to the resident size on
+# purpose, so the peak says nothing about what training allocates.)
+if ldd "$P" 2>/dev/null | grep -q libasan; then
+    skip rss_matches_estimate "built with AddressSanitizer: resident memory includes its shadow and quarantine"
+else
+    check rss_matches_estimate bash -c "kb=\$(tail -1 '$T/rss'); [ \"\$kb\" -gt \$(($est_kib * 9 / 10)) ] && [ \"\$kb\" -lt \$(($est_kib + 16384)) ]"
+fi
