@@ -593,10 +593,16 @@ static split_t split_validation(const options *o, const corpus_t *c)
                 sp.tr_idx[sp.n_tr++] = i;
         }
     }
-    if (sp.n_tr == 0)
+    if (sp.n_tr == 0) {
+        /* freed first: the arrays live only in this frame, so LeakSanitizer would report
+         * them at the exit (or not, depending on what the stack still holds) */
+        free(sp.seg_of);
+        free(sp.tr_idx);
+        free(sp.va_idx);
         cli_die(EXIT_RUNTIME,
                 "no labelled PLP frames to train on (%zu frames, none inside a LABEL span)",
                 c->n);
+    }
     return sp;
 }
 
