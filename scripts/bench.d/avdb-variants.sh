@@ -97,27 +97,10 @@ for v in "${variants[@]}"; do
 import json, os, sys
 W, name, d, n = sys.argv[1:5]
 takes = sys.argv[5:]
-def load(p):
-    out = {}
-    try:
-        for line in open(p):
-            j = json.loads(line)
-            out[j.get("segment", "all")] = j
-    except (OSError, ValueError):
-        pass
-    return out
-def pool(rows):
-    acc = {}
-    for r in rows:
-        for seg, j in r.items():
-            if seg not in ("all", "clear", "occluded") or not j.get("frames"):
-                continue
-            a = acc.setdefault(seg, [0, 0.0, 0.0, 0])
-            a[0] += j["frames"]; a[1] += j["frames"] * j["avd_cm"]
-            if j.get("cor") is not None:
-                a[2] += j["frames"] * j["cor"]; a[3] += j["frames"]
-    return {s: {"frames": a[0], "avd_cm": round(a[1] / a[0], 4),
-                "cor": round(a[2] / a[3], 3) if a[3] else None} for s, a in acc.items()}
+sys.path.insert(0, "scripts/bench.d")
+from aveval_pool import load, pool  # noqa: E402
+def pool(rows, _pool=pool):
+    return _pool(rows, ("all", "clear", "occluded"))
 modes = (("rgbd", "fused"), ("colour", "fused"), ("rgbd", "audio-only"))
 for t in takes:
     for cam, m in modes:

@@ -270,29 +270,8 @@ import json, re, sys
 W, parts, takes = sys.argv[1], sys.argv[2].split(), sys.argv[3:]
 modes = ["tuned", "paper", "dp", "audio-only", "audio-only-paper", "visual-only", "visual-knn", "blend", "full-search",
          "tuned-adapt", "audio-only-adapt", "blend-adapt"]
-def load(path):
-    out = {}
-    try:
-        for line in open(path):
-            j = json.loads(line)
-            out[j.get("segment", "all")] = j
-    except (OSError, ValueError):
-        pass
-    return out
-def pool(rows):
-    """Frame-weighted Avd and Cor over takes, per segment."""
-    acc = {}
-    for r in rows:
-        for seg, j in r.items():
-            n = j.get("frames", 0)
-            if not n:
-                continue
-            a = acc.setdefault(seg, [0, 0.0, 0.0, 0])
-            a[0] += n; a[1] += n * j["avd_cm"]
-            if j.get("cor") is not None:
-                a[2] += n * j["cor"]; a[3] += n
-    return {seg: {"frames": a[0], "avd_cm": round(a[1] / a[0], 4),
-                  "cor": round(a[2] / a[3], 3) if a[3] else None} for seg, a in acc.items()}
+sys.path.insert(0, "scripts/bench.d")
+from aveval_pool import load, pool  # noqa: E402
 def stats(path):
     s = open(path).read() if path else ""
     ms = re.search(r"([0-9.]+) ms", s)
