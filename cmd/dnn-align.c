@@ -29,8 +29,11 @@ static const align_sil_t sil_modes[] = {ALIGN_SIL_OPTIONAL, ALIGN_SIL_NONE, ALIG
 static void default_classes(void *o, const char *opt, const char *val)
 {
     (void)o, (void)opt, (void)val;
-    for (int c = 0; c < PHONE_COUNT * ALIGN_STATES; c++)
-        printf("%s_%d\n", phoneset_name(c / ALIGN_STATES), c % ALIGN_STATES + 1);
+    char nm[16];
+    for (int c = 0; c < PHONE_COUNT * ALIGN_STATES; c++) {
+        phoneset_class_name(c / ALIGN_STATES, c % ALIGN_STATES + 1, nm, sizeof nm);
+        printf("%s\n", nm);
+    }
     exit(EXIT_OK);
 }
 
@@ -293,16 +296,8 @@ static void class_map(const options *o, uint32_t n, int *class_of)
         line[strcspn(line, " \t\r")] = 0;
         if (!*line)
             continue;
-        char name[64];
-        snprintf(name, sizeof name, "%s", line);
-        int state = 0;
-        char *us = strrchr(name, '_');
-        if (us && us[1] >= '1' && us[1] <= '0' + ALIGN_STATES && !us[2]) {
-            state = us[1] - '0';
-            *us = 0;
-        }
-        int ph = phoneset_id(name);
-        if (ph < 0)
+        int ph, state;
+        if (phoneset_parse_class(line, &ph, &state))
             cli_die(EXIT_RUNTIME, "class file '%s' line %u: '%s' is not PHONE or PHONE_STATE "
                     "of schemas/phones.md", o->classes, c + 1, line);
         for (int k = 0; k < ALIGN_STATES; k++)

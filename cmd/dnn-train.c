@@ -17,8 +17,6 @@
 #include "phone/phone.h"
 #include "util/rng.h"
 
-void openblas_set_num_threads(int n);
-
 typedef struct {
     const char *output;
     int hidden[DNN_MAX_LAYERS];
@@ -703,7 +701,6 @@ int main(int argc, char **argv)
     cli_init("dnn-train");
     options o = parse_cmdline(argc, argv);
     check_output_writable(o.output);
-    openblas_set_num_threads(1);
     double t_start = now_s();
 
     corpus_t c = {0};

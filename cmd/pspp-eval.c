@@ -242,16 +242,7 @@ static void class_table(eval_t *e, const options *o)
             e->state_of[i] = i % 3 + 1;
             continue;
         }
-        char nm[DNN_MAX_NAME + 1];
-        snprintf(nm, sizeof nm, "%s", net->names[i]);
-        char *us = strrchr(nm, '_');
-        e->state_of[i] = 0;
-        if (us && us[1] >= '1' && us[1] <= '3' && !us[2]) {
-            e->state_of[i] = us[1] - '0';
-            *us = 0;
-        }
-        e->phone_of[i] = phoneset_id(nm);
-        if (e->phone_of[i] < 0)
+        if (phoneset_parse_class(net->names[i], &e->phone_of[i], &e->state_of[i]))
             cli_die(EXIT_RUNTIME, "%s: class '%s' is not PHONE or PHONE_STATE of "
                     "schemas/phones.md", path, net->names[i]);
     }

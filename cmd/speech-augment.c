@@ -14,33 +14,6 @@
 #include "frame_schema.h"
 #include "util/rng.h"
 
-static const char usage[] =
-    "speech-augment: perturb recorded speech for acoustic-model training: each utterance's\n"
-    "AUDIO is sped up or slowed, pitch-shifted, VTLP-warped, reverberated, noised and scaled\n"
-    "as tts-label does to synthetic speech, and its LABEL frames are retimed to match.\n"
-    "Usage: speech-augment [options] < AUDIO+LABEL frames > AUDIO+LABEL frames\n"
-    "Augmentation (applied per utterance in this order; see lib/augment/augment.h):\n"
-    AUGMENT_OPTS_USAGE
-    "  --lead-in S       put S seconds of silence (0..30) before each utterance's speech,\n"
-    "                    labelled sil, before the room stage (so reverb, noise and gain reach\n"
-    "                    it; the SNR is still that of the speech): a stream's start before\n"
-    "                    anyone speaks\n"
-    "  --noise-file FILE the noise of --noise-snr (or --augment-random) is this recording\n"
-    "                    (any file wav2frames reads, at most 600 s), looped, from a random\n"
-    "                    point per utterance, instead of white or pink noise\n"
-    "  --max-seconds S   longest utterance held (default 600; 1..3600)\n"
-    "  -v, --verbose     one line per utterance on stderr (length, settings)\n"
-    "  -h, --help        this text\n"
-    "An utterance is the frames up to an END frame (or the end of input); its AUDIO must be\n"
-    "16 kHz mono as wav2frames writes it. Offline per utterance: an utterance is held in\n"
-    "memory and written when its END arrives (lookahead: one utterance), as 10 ms AUDIO\n"
-    "frames on a clock starting at its first AUDIO frame's t_us, then END. With --speed F\n"
-    "every timestamp after that start is divided by F (labels keep tiling the audio); other\n"
-    "frame types pass through retimed, in timestamp order.\n"
-    "Example (labels from a forced alignment, then augmented PLP for dnn-train):\n"
-    "  dnn-pspp <u.plp | dnn-align --utt ID --transcripts DIR --merge u.audio |\n"
-    "    speech-augment --augment-random --seed 3 | plp-extract > u-aug.frames\n";
-
 typedef struct {
     augment_opts_t aug;
     double max_seconds;
@@ -49,31 +22,54 @@ typedef struct {
     int verbose;
 } options;
 
+static void no_files(void *o, const char *opt, const char *arg)
+{
+    (void)o, (void)opt;
+    cli_usage_error("no file arguments: frames come on stdin, got '%s'", arg);
+}
+
+#define OPT(...) CLI_OPT(options, __VA_ARGS__)
+static const cli_opt_t opt_table[] = {
+    CLI_OPT_TEXT(NULL, "Augmentation (applied per utterance in this order; see "
+                       "lib/augment/augment.h):"),
+    AUGMENT_OPTS_TABLE(options, aug),
+    OPT("--lead-in", "S", CLI_DOUBLE, lead_in, 0, 30,
+        "put S seconds of silence (0..30) before each utterance's speech,\n"
+        "labelled sil, before the room stage (so reverb, noise and gain reach\n"
+        "it; the SNR is still that of the speech): a stream's start before\n"
+        "anyone speaks"),
+    CLI_OPT_SHOWN(options, "--noise-file", "FILE", CLI_STR, noise_file, 0, 0,
+                  "--noise-file FILE ",
+                  "the noise of --noise-snr (or --augment-random) is this recording\n"
+                  "(any file wav2frames reads, at most 600 s), looped, from a random\n"
+                  "point per utterance, instead of white or pink noise"),
+    OPT("--max-seconds", "S", CLI_DOUBLE, max_seconds, 1, 3600,
+        "longest utterance held (default 600; 1..3600)"),
+    OPT("-v, --verbose", NULL, CLI_FLAG, verbose, 0, 0,
+        "one line per utterance on stderr (length, settings)"),
+    CLI_OPT_ARGS(no_files),
+};
+static const cli_cmd_t cmdline = {
+    "speech-augment: perturb recorded speech for acoustic-model training: each utterance's\n"
+    "AUDIO is sped up or slowed, pitch-shifted, VTLP-warped, reverberated, noised and scaled\n"
+    "as tts-label does to synthetic speech, and its LABEL frames are retimed to match.\n"
+    "Usage: speech-augment [options] < AUDIO+LABEL frames > AUDIO+LABEL frames\n",
+    opt_table, CLI_NOPTS(opt_table), 20,
+    "An utterance is the frames up to an END frame (or the end of input); its AUDIO must be\n"
+    "16 kHz mono as wav2frames writes it. Offline per utterance: an utterance is held in\n"
+    "memory and written when its END arrives (lookahead: one utterance), as 10 ms AUDIO\n"
+    "frames on a clock starting at its first AUDIO frame's t_us, then END. With --speed F\n"
+    "every timestamp after that start is divided by F (labels keep tiling the audio); other\n"
+    "frame types pass through retimed, in timestamp order.\n"
+    "Example (labels from a forced alignment, then augmented PLP for dnn-train):\n"
+    "  dnn-pspp <u.plp | dnn-align --utt ID --transcripts DIR --merge u.audio |\n"
+    "    speech-augment --augment-random --seed 3 | plp-extract > u-aug.frames\n"};
+
 static options parse_cmdline(int argc, char **argv)
 {
     options o = {.max_seconds = 600};
     augment_opts_init(&o.aug);
-    for (int i = 1; i < argc; i++) {
-        const char *a = argv[i];
-        if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
-            fputs(usage, stdout);
-            exit(EXIT_OK);
-        } else if (augment_opts_parse(&o.aug, argc, argv, &i)) {
-            continue;
-        } else if (!strcmp(a, "--max-seconds")) {
-            o.max_seconds = cli_parse_double(a, cli_need_arg(argc, argv, &i), 1, 3600);
-        } else if (!strcmp(a, "--lead-in")) {
-            o.lead_in = cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 30);
-        } else if (!strcmp(a, "--noise-file")) {
-            o.noise_file = cli_need_arg(argc, argv, &i);
-        } else if (!strcmp(a, "-v") || !strcmp(a, "--verbose")) {
-            o.verbose = 1;
-        } else if (a[0] == '-' && a[1]) {
-            cli_bad_option(a, AUGMENT_OPTS_NAMES " --lead-in --noise-file --max-seconds --verbose");
-        } else {
-            cli_usage_error("no file arguments: frames come on stdin, got '%s'", a);
-        }
-    }
+    cli_opts_parse(&cmdline, argc, argv, &o, NULL, 0);
     return o;
 }
 

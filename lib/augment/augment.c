@@ -1,9 +1,10 @@
 #include "augment.h"
 
 #include <math.h>
-#include <soxr.h>
 #include <stdlib.h>
 #include <string.h>
+
+#include "audio/resample.h"
 
 #ifndef M_PI
 #define M_PI 3.14159265358979323846
@@ -59,24 +60,14 @@ static size_t pow2_at_least(size_t n)
     return p;
 }
 
-/* Resample by in_rate -> out_rate (only their ratio matters). */
+/* Resample by in_rate -> out_rate (only their ratio matters): audio_resample's one soxr
+ * one-shot, its errors mapped onto this module's two codes. */
 static int resample(const float *x, size_t n, double in_rate, double out_rate, float **y,
                     size_t *ny)
 {
-    size_t cap = (size_t)((double)n * out_rate / in_rate) + 64;
-    float *out = malloc(cap * sizeof *out);
-    if (!out)
-        return AUGMENT_ENOMEM;
-    size_t done = 0;
-    soxr_io_spec_t io = soxr_io_spec(SOXR_FLOAT32_I, SOXR_FLOAT32_I);
-    soxr_quality_spec_t q = soxr_quality_spec(SOXR_HQ, 0);
-    if (soxr_oneshot(in_rate, out_rate, 1, x, n, NULL, out, cap, &done, &io, &q, NULL)) {
-        free(out);
-        return AUGMENT_ENOMEM;
-    }
-    *y = out;
-    *ny = done;
-    return 0;
+    char err[256];
+    int rc = audio_resample(x, n, in_rate, out_rate, y, ny, err, sizeof err);
+    return rc == AVF_EARG ? AUGMENT_EINVAL : rc ? AUGMENT_ENOMEM : 0;
 }
 
 int augment_speed(const float *x, size_t n, double factor, float **y, size_t *ny)
