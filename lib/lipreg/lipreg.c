@@ -48,6 +48,8 @@ struct lipreg {
     int have_sm;  /* wsm holds the segment's previous output */
     float *wrl;   /* the previous output before smoothing (o.silence_relax_ms > 0) */
     int have_rl;
+    float *wsp;   /* silence_relax_damped: the last speech output and the time since it */
+    double rl_frames;
     double *Dbuf; /* Eq. 3 per candidate of the current frame */
     uint64_t *idx;
     float *dist2;
@@ -80,6 +82,7 @@ void lipreg_opts_default(lipreg_opts_t *o)
         .average = 1,
         .smooth_ms = 0.0f,
         .silence_relax_ms = 0.0f,
+        .silence_relax_damped = 0,
         .beta_power = 1.0f,
     };
 }
@@ -161,8 +164,9 @@ lipreg_t *lipreg_new(const avdb_t *db, const float *v_neutral, const lipreg_opts
     r->Dbuf = malloc(sizeof(double) * (size_t)(2 * o->K + 1));
     r->wsm = calloc(r->ne ? r->ne : 1, sizeof(float));
     r->wrl = calloc(r->ne ? r->ne : 1, sizeof(float));
+    r->wsp = calloc(r->ne ? r->ne : 1, sizeof(float));
     if (!r->v0 || !r->w0 || !r->idx || !r->dist2 || !r->cand || !r->wavg || !r->Dbuf ||
-        !r->wsm || !r->wrl) {
+        !r->wsm || !r->wrl || !r->wsp) {
         lipreg_free(r);
         err_set(err, errsz, "out of memory");
         return NULL;
@@ -193,6 +197,7 @@ void lipreg_free(lipreg_t *r)
     free(r->wavg);
     free(r->wsm);
     free(r->wrl);
+    free(r->wsp);
     free(r->Dbuf);
     free(r);
 }
@@ -492,12 +497,21 @@ int lipreg_push(lipreg_t *r, const lipreg_frame_t *in, lipreg_out_t *out, char *
     if (r->o.silence_relax_ms > 0) {
         /* the mouth after speech stops closes over a few hundred ms (measured on the tune
          * take), not at once: decay the previous output instead of the neutral jump */
-        if (out->source == 1 && r->have_rl) {
+        if (out->source == 1 && r->have_rl && r->o.silence_relax_damped) {
+            /* second order: the shape of the database's pauses (held, then closed) */
+            r->rl_frames += fi.delta;
+            double L = 10.0 * r->rl_frames / r->o.silence_relax_ms;
+            float g = (float)((1.0 + L) * exp(-L));
+            for (uint32_t j = 0; j < r->ne; j++)
+                r->wrl[j] = g * r->wsp[j];
+        } else if (out->source == 1 && r->have_rl) {
             float keep = expf(-10.0f * (float)fi.delta / r->o.silence_relax_ms);
             for (uint32_t j = 0; j < r->ne; j++)
                 r->wrl[j] *= keep;
         } else {
             memcpy(r->wrl, out->w, sizeof(float) * r->ne);
+            memcpy(r->wsp, out->w, sizeof(float) * r->ne);
+            r->rl_frames = 0;
         }
         r->have_rl = 1;
         out->w = r->wrl;

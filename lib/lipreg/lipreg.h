@@ -77,10 +77,17 @@ typedef struct {
                                 and no usable lips), relax from the previous output towards
                                 w = 0 with this time constant (ms) instead of jumping to it;
                                 0 = jump (the paper) */
+    int silence_relax_damped; /* with silence_relax_ms: the critically damped (second-order)
+                                relaxation w_s (1 + L/tau) exp(-L/tau) from the last speech
+                                output w_s, L the time since it, instead of the first-order
+                                exp(-L/tau): the mouth holds, then closes, as the database's
+                                own pauses do (tau 90 ms fits them: bench.d/fusion-pause.sh);
+                                0 = first order (an avface addition, issue 9) */
 } lipreg_opts_t;
 
 /* The paper's values: K 20, f 2, alpha 5, beta_scale 2.7, silence 0.4, c^v 0.5; checks 128;
- * average 1, smooth_ms 0, silence_relax_ms 0, beta_power 1 (the additions off). */
+ * average 1, smooth_ms 0, silence_relax_ms 0, silence_relax_damped 0, beta_power 1 (the
+ * additions off). */
 void lipreg_opts_default(lipreg_opts_t *o);
 
 /* One input frame. Rows are borrowed for the duration of the call. */

@@ -651,6 +651,55 @@ static void silence_relax_decays(void)
     CHECK(strstr(err, "relaxation"));
 }
 
+/* silence_relax_damped: after speech, a neutral choice gives w_s (1 + L/tau) exp(-L/tau), L
+ * the time since the last speech output w_s (not the previous output: the shape is not
+ * first order), so the output first holds near w_s and then falls below the first-order
+ * exp(-L/tau); speech again takes the chosen w at once. Values written from the formula. */
+static void silence_relax_damped_shape(void)
+{
+    lipreg_opts_t o;
+    lipreg_opts_default(&o);
+    CHECK(o.silence_relax_damped == 0);
+    o.checks = 0, o.silence_relax_ms = 100.0f, o.silence_relax_damped = 1;
+    char err[256];
+    lipreg_t *r = lipreg_new(g_db.db, base, &o, err, sizeof err);
+    CHECK(r);
+    int s0 = g_db.first[100];
+    lipreg_out_t out;
+    float ws[NE];
+    for (int t = 0; t < 9; t += 3) {
+        lipreg_frame_t in = frame_at(&g_db.A[s0], t, g_db.V[s0 + t], 0.0f, 0.9f, 3);
+        CHECK(lipreg_push(r, &in, &out, err, sizeof err) == 0);
+        CHECK(out.source == 0);
+        memcpy(ws, out.w, sizeof ws);
+    }
+    double mx = 0;
+    for (int e = 0; e < NE; e++)
+        mx = fmax(mx, fabs(ws[e]));
+    CHECK(mx > 1e-2); /* a speech mouth to relax from */
+    for (int n = 1; n <= 12; n++) {
+        lipreg_frame_t in = frame_at(&g_db.A[s0], 9 + 3 * n, g_db.V[s0], 0.9f, 0.2f, 3);
+        CHECK(lipreg_push(r, &in, &out, err, sizeof err) == 0);
+        CHECK(out.source == 1);
+        double L = 30.0 * n / 100.0, g = (1 + L) * exp(-L);
+        for (int e = 0; e < NE; e++)
+            CHECK_NEAR(out.w[e], g * ws[e], 1e-6);
+        if (n == 1) /* held: above the first-order decay at 30 ms */
+            CHECK(g > exp(-L) + 0.03);
+    }
+    /* speech again: the chosen w, and the next pause relaxes from that one */
+    lipreg_frame_t in = frame_at(&g_db.A[s0], 3, g_db.V[s0 + 3], 0.0f, 0.9f, 3);
+    CHECK(lipreg_push(r, &in, &out, err, sizeof err) == 0);
+    CHECK(out.source == 0);
+    memcpy(ws, out.w, sizeof ws);
+    in = frame_at(&g_db.A[s0], 6, g_db.V[s0], 0.9f, 0.2f, 3);
+    CHECK(lipreg_push(r, &in, &out, err, sizeof err) == 0);
+    double g = (1 + 0.3) * exp(-0.3);
+    for (int e = 0; e < NE; e++)
+        CHECK_NEAR(out.w[e], g * ws[e], 1e-6);
+    lipreg_free(r);
+}
+
 static void blend_baseline(void)
 {
     float wa[3] = {1, 0, 0.5f}, wv[3] = {0, 1, 0.5f}, out[3];
@@ -706,6 +755,7 @@ int main(void)
     RUN(blend_baseline);
     RUN(smoothing_is_causal_exponential);
     RUN(silence_relax_decays);
+    RUN(silence_relax_damped_shape);
     RUN(bad_options);
     avdb_free(g_db.db);
     avdb_free(g_tiny.db);
