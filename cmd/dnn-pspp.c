@@ -16,8 +16,6 @@
 #include "phone/phone.h"
 #include "frame_schema.h"
 
-void openblas_set_num_threads(int n);
-
 typedef struct {
     const char *model;
     int classes;
@@ -44,15 +42,17 @@ static const cli_opt_t opt_table[] = {
     OPT("--silence-score", NULL, CLI_FLAG, silence_score, 0, 0,
         "PSPP silence = a calibrated score instead of the summed sil\n"
         "posterior: the posterior with the window's energy above a causal\n"
-        "noise floor and its periodicity, smoothed causally (lib/dnn/\n"
+        "noise floor, its level within the stream's range, its periodicity\n"
+        "and an onset gate (silence until the first onset), causal (lib/dnn/\n"
         "silence.h); reads the AUDIO frames (plp-extract --keep-audio) and\n"
         "consumes them"),
     OPT("--silence-weights", "LIST", CLI_STR, silence_weights, 0, 0,
-        "tuning aid: bias,w_post,w_snr,w_per,rise_db,hold of the score\n"
-        "(default the fitted ones of lib/dnn/silence.c)"),
+        "tuning aid: bias,w_post,w_snr,w_per,rise_db,hold of the score, and\n"
+        "optionally w_level,w_gate,gate_db,gate_frames (six numbers: no\n"
+        "level, no onset gate; default the fitted ones of lib/dnn/silence.c)"),
     OPT("--silence-trace", "FILE", CLI_STR, silence_trace, 0, 0,
         "tuning aid: per PSPP frame a line 't_us posterior snr_db\n"
-        "periodicity energy_db floor_db score' into FILE"),
+        "periodicity energy_db floor_db score level pre_onset' into FILE"),
 };
 static const cli_cmd_t cmdline = {
     "dnn-pspp: turn PLP frames into phone-state posteriors (PSPP, paper Sec. 4.1 and 5.2).\n"
@@ -83,18 +83,16 @@ static dnn_sil_config_t silence_config(const char *list)
     dnn_sil_config_t c = dnn_sil_default_config();
     if (!list)
         return c;
-    double v[6];
+    double v[10];
     char tail;
-    if (sscanf(list, "%lf,%lf,%lf,%lf,%lf,%lf%c", &v[0], &v[1], &v[2], &v[3], &v[4], &v[5],
-               &tail) != 6)
+    int n = sscanf(list, "%lf,%lf,%lf,%lf,%lf,%lf,%lf,%lf,%lf,%lf%c", &v[0], &v[1], &v[2], &v[3],
+                   &v[4], &v[5], &v[6], &v[7], &v[8], &v[9], &tail);
+    if (n != 6 && n != 10)
         cli_usage_error("--silence-weights wants six numbers bias,w_post,w_snr,w_per,rise_db,"
-                        "hold, got '%s'", list);
-    c.bias = v[0];
-    c.w_post = v[1];
-    c.w_snr = v[2];
-    c.w_per = v[3];
-    c.rise_db = v[4];
-    c.hold = v[5];
+                        "hold or ten (then w_level,w_gate,gate_db,gate_frames), got '%s'", list);
+    if (n == 6) /* session 6's score: no level, no onset gate */
+        v[6] = v[7] = 0, v[8] = 6, v[9] = 3;
+    c = (dnn_sil_config_t){v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7], v[8], v[9]};
     return c;
 }
 
@@ -176,8 +174,9 @@ static void emit(frame_writer_t *w, pspp_t *s)
             cli_die(EXIT_RUNTIME, "PLP frame at t_us=%lld: %s: --silence-score reads the AUDIO "
                     "frames too (plp-extract --keep-audio)", (long long)t_us, e);
         if (s->trace)
-            fprintf(s->trace, "%lld %.5f %.3f %.4f %.3f %.3f %.5f\n", (long long)t_us, c.post,
-                    c.snr_db, c.periodicity, c.energy_db, c.floor_db, c.score);
+            fprintf(s->trace, "%lld %.5f %.3f %.4f %.3f %.3f %.5f %.4f %d\n", (long long)t_us,
+                    c.post, c.snr_db, c.periodicity, c.energy_db, c.floor_db, c.score, c.level,
+                    c.pre_onset);
         sil = (float)score;
     }
     frame_pspp_t out = {sil, (uint32_t)dnn_classes(s->net), s->post};
@@ -262,7 +261,6 @@ int main(int argc, char **argv)
 {
     cli_init("dnn-pspp");
     options o = parse_cmdline(argc, argv);
-    openblas_set_num_threads(1);
     if (o.random_net) {
         g_s.net = random_net(o.random_net);
     } else {

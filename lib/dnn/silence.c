@@ -12,6 +12,11 @@
 #define LAG_MAX 200  /* 12.5 ms: 80 Hz */
 #define FLOOR_DB -90.0
 #define SNR_CAP 40.0
+#define LEVEL_STEP 1.0   /* dB per frame of the quantile trackers */
+#define LEVEL_QLO 0.1    /* the low tracker's quantile (the background) */
+#define LEVEL_QHI 0.9    /* the high one's (the speech) */
+#define LEVEL_RANGE 10.0 /* dB: the smallest range the level is scaled by */
+#define GATE_MEAN 50     /* windows: the onset gate's running mean */
 
 typedef struct {
     float energy_db, periodicity;
@@ -29,16 +34,20 @@ struct dnn_sil {
     size_t q_head, q_len, q_cap;
     long scored;
     double floor_db, zs;
+    double lo_db, hi_db;        /* the level's quantile trackers */
+    double mean_db;             /* the onset gate's running mean */
+    int pre_onset, onset_run;   /* no onset yet; windows in a row above the mean + gate_db */
 };
 
 dnn_sil_config_t dnn_sil_default_config(void)
 {
-    /* scripts/acoustic-silence-fit on the dev set (cathy's training split, training noises):
-     * the largest gain in reference silences found and lead-in called silence over clean, 10 dB
-     * babble, fan, street and two lead-ins, with clear speech called silence no higher than the
-     * posterior alone gives in any of them (+0.2 points) and in-word silence at most 3 points
-     * up; the hold did not pay (0). */
-    dnn_sil_config_t c = {2.0, 1.0, -0.5, -1.5, 0.02, 0.0};
+    /* scripts/acoustic-silence-fit on the dev set (cathy's training split, training noises:
+     * clean, babble, fan, street, hum at 10 dB, three lead-ins): of the settings under which
+     * no condition loses reference silences found or lead-in called silence and none calls
+     * clear speech silence more often than the posterior alone, the largest summed gain (the
+     * lead-ins counted twice) less the in-word silence above the posterior's + 6 points. The
+     * snr and periodicity cues and the hold did not pay beside the level and the gate (0). */
+    dnn_sil_config_t c = {2.2, 1.0, 0, 0, 0.02, 0.0, -5, 8, 6, 3};
     return c;
 }
 
@@ -58,6 +67,15 @@ int dnn_sil_new(dnn_sil_t **out, const dnn_sil_config_t *cfg, char *err, size_t 
                         cfg->rise_db);
     if (bad(cfg->hold, 0, 0.999))
         return err_fail(err, errsz, AVF_EARG, "silence hold %g is outside 0..0.999", cfg->hold);
+    if (bad(cfg->w_level, -100, 100) || bad(cfg->w_gate, 0, 100))
+        return err_fail(err, errsz, AVF_EARG,
+                        "silence level weight %g or gate weight %g is outside -100..100 / 0..100",
+                        cfg->w_level, cfg->w_gate);
+    if (cfg->w_gate != 0 && (bad(cfg->gate_db, 0, 60) || bad(cfg->gate_frames, 1, 100) ||
+                             cfg->gate_frames != floor(cfg->gate_frames)))
+        return err_fail(err, errsz, AVF_EARG,
+                        "silence onset gate %g dB over %g windows is outside 0..60 dB, 1..100 "
+                        "whole windows", cfg->gate_db, cfg->gate_frames);
     dnn_sil_t *s = calloc(1, sizeof *s);
     if (!s)
         return err_fail(err, errsz, AVF_ENOMEM, "out of memory");
@@ -82,6 +100,41 @@ void dnn_sil_reset(dnn_sil_t *s)
     s->q_head = s->q_len = 0;
     s->floor_db = NAN;
     s->zs = NAN;
+    s->lo_db = s->hi_db = s->mean_db = NAN;
+    s->pre_onset = 1;
+    s->onset_run = 0;
+}
+
+/* The relative level of energy e (see silence.h), the trackers moved past it. */
+static double level_of(dnn_sil_t *s, double e)
+{
+    if (isnan(s->lo_db)) {
+        s->lo_db = e;
+        s->hi_db = e + LEVEL_RANGE;
+    } else {
+        s->lo_db += e < s->lo_db ? -LEVEL_STEP * (1 - LEVEL_QLO) : LEVEL_STEP * LEVEL_QLO;
+        s->hi_db += e < s->hi_db ? -LEVEL_STEP * (1 - LEVEL_QHI) : LEVEL_STEP * LEVEL_QHI;
+    }
+    double v = (e - s->lo_db) / fmax(s->hi_db - s->lo_db, LEVEL_RANGE);
+    return fmin(fmax(v, -0.5), 1.5);
+}
+
+/* The onset gate (see silence.h) at the window just taken (s->scored counts it), energy e:
+ * 1 before the onset. */
+static int gate_of(dnn_sil_t *s, double e)
+{
+    if (!s->pre_onset)
+        return 0;
+    if (isnan(s->mean_db))
+        s->mean_db = e;
+    s->onset_run = e > s->mean_db + s->cfg.gate_db ? s->onset_run + 1 : 0;
+    if (s->onset_run >= (int)s->cfg.gate_frames) {
+        s->pre_onset = 0;
+        return 0;
+    }
+    long n = s->scored + 1 < GATE_MEAN ? s->scored + 1 : GATE_MEAN;
+    s->mean_db += (e - s->mean_db) / (double)n;
+    return 1;
 }
 
 /* Energy (dB, mean removed) and periodicity of the window x[0..WIN). */
@@ -181,8 +234,10 @@ int dnn_sil_next(dnn_sil_t *s, double post, double *score, dnn_sil_cues_t *cues,
         s->floor_db += s->cfg.rise_db;
     double snr = fmin(e - s->floor_db, SNR_CAP);
     double p = fmin(fmax(post, 1e-4), 1 - 1e-4);
+    double level = level_of(s, e);
+    int gate = gate_of(s, e);
     double z = s->cfg.bias + s->cfg.w_post * log(p / (1 - p)) + s->cfg.w_snr * snr / 10 +
-               s->cfg.w_per * c.periodicity;
+               s->cfg.w_per * c.periodicity + s->cfg.w_level * level + s->cfg.w_gate * gate;
     if (!isnan(s->zs) && z > s->zs)
         z += s->cfg.hold * (s->zs - z);
     s->zs = z;
@@ -194,6 +249,8 @@ int dnn_sil_next(dnn_sil_t *s, double post, double *score, dnn_sil_cues_t *cues,
         cues->energy_db = e;
         cues->floor_db = s->floor_db;
         cues->score = *score;
+        cues->level = level;
+        cues->pre_onset = gate;
     }
     return 0;
 }

@@ -1,7 +1,7 @@
 /* A calibrated, causal speech/silence score for the PSPP silence element (issue 16; the paper's
  * Sec. 5.3 trusts audio only where silence < 0.4, c^a of Eq. 3). The acoustic model's summed
  * sil posterior alone misses pauses in noise and calls quiet speech silence; this combines it
- * with two cues of the audio itself, per 25 ms PLP window (samples [160 k, 160 k + 400)):
+ * with cues of the audio itself, per 25 ms PLP window (samples [160 k, 160 k + 400)):
  *
  *   p     the model's summed sil posterior of window k (clamped to [1e-4, 1 - 1e-4])
  *   snr   the window's log energy (dB, mean removed) above a causal running noise floor:
@@ -9,16 +9,30 @@
  *         and rises by rise_db per frame otherwise (minimum tracking), never below -90 dBFS
  *   per   periodicity: the largest normalised autocorrelation of the window over lags of
  *         2.5 .. 12.5 ms (80 .. 400 Hz voicing)
+ *   level the window's place between two causal quantile trackers of the log energy, a low one
+ *         lo (10th percentile: the background, babble included) and a high one hi (90th: the
+ *         speech): (e - lo) / max(hi - lo, 10 dB), clamped to [-0.5, 1.5]. Each tracker starts
+ *         at the first window (hi 10 dB above) and moves by 1 dB per frame: lo down by 0.9 dB
+ *         when e is below it, up by 0.1 dB otherwise (hi: 0.1 down, 0.9 up). Unlike snr, whose
+ *         floor sits in babble's dips, level puts babble at the bottom of the stream's range
+ *         and scales with it, so one weight serves clean (a 50 dB range) and 10 dB babble.
+ *   gate  1 until the stream's first onset, then 0 for good: an onset is gate_frames windows
+ *         in a row more than gate_db above the running mean of the energy so far (the mean of
+ *         the first 50 windows, then an exponential one over 50): a live microphone hears the
+ *         room, babble included, before anyone speaks; the model calls babble speech.
  *
- *   z_k = bias + w_post logit(p) + w_snr min(snr, 40) / 10 + w_per per
+ *   z_k = bias + w_post logit(p) + w_snr min(snr, 40) / 10 + w_per per + w_level level
+ *         + w_gate gate
  *   smoothed causally: zs_k = z_k + hold (zs_{k-1} - z_k) when z_k > zs_{k-1} (a pause
  *   starts after the score has stayed high; speech onsets pass at once), then the score is
  *   sigmoid(zs_k), in [0, 1] like a posterior; silence when >= PHONE_SILENCE_THRESHOLD.
  *
- * No lookahead: window k's score uses samples up to 160 k + 400 and the past. The weights in
- * dnn_sil_default_config (bias 2, w_post 1, w_snr -0.5, w_per -1.5, rise 0.02 dB, hold 0) were
- * chosen on cathy's training split through the training noises (scripts/acoustic-silence-fit),
- * never on the cathy test split or GRID.
+ * No lookahead: window k's score uses samples up to 160 k + 400 and the past. The weights of
+ * dnn_sil_default_config (bias 2.2, w_post 1, w_level -5, w_gate 8, onset 6 dB over 3 windows;
+ * w_snr, w_per and hold 0) were chosen on cathy's training split through the training noises
+ * (scripts/acoustic-silence-fit), never on the cathy test split or GRID. What they cost: more
+ * frames inside words called silence (quiet frames: closures, weak fricatives), and a babble
+ * of few talkers (peaks 6 dB over its mean) opens the gate before anyone speaks.
  * lib/ convention: 0 or a negative AVF_E* code; nothing is printed. */
 #ifndef AVFACE_DNN_SILENCE_H
 #define AVFACE_DNN_SILENCE_H
@@ -29,11 +43,19 @@ typedef struct {
     double bias, w_post, w_snr, w_per;
     double rise_db; /* noise floor rise per 10 ms frame, dB (0 .. 10) */
     double hold;    /* smoothing of rising scores (0 = none .. < 1) */
+    /* The babble and lead-in cues (0 = off, the score of the six above alone): */
+    double w_level; /* weight of the relative level (-100 .. 100) */
+    double w_gate;  /* added to z until the stream's first onset (0 .. 100) */
+    double gate_db; /* onset: this far above the running mean (0 .. 60 dB) ... */
+    double gate_frames; /* ... for this many windows in a row (1 .. 100, whole); both are
+                         * checked only when w_gate != 0 */
 } dnn_sil_config_t;
 
 /* The cues of one window (for tuning and --silence-trace). */
 typedef struct {
     double post, snr_db, periodicity, energy_db, floor_db, score;
+    double level; /* relative level, clamped to [-0.5, 1.5] */
+    int pre_onset; /* 1 while the stream has had no onset yet */
 } dnn_sil_cues_t;
 
 typedef struct dnn_sil dnn_sil_t;

@@ -39,7 +39,7 @@ check scored_exit_clean test ! -s "$T/err2"
 "$BIN/framecat" --count "$T/scored" >"$T/cnts"
 check scored_audio_consumed bash -c "! grep -q '^AUDIO' '$T/cnts'"
 check scored_one_pspp_per_plp bash -c "[ \"\$(grep '^PSPP' '$T/cnts' | cut -d' ' -f2)\" = \"\$(grep '^PLP' '$T/cnta' | cut -d' ' -f2)\" ]"
-check trace_line_per_pspp bash -c "[ \$(wc -l <'$T/trace') -eq \$(grep '^PSPP' '$T/cnts' | cut -d' ' -f2) ] && awk 'NF != 7 { exit 1 }' '$T/trace'"
+check trace_line_per_pspp bash -c "[ \$(wc -l <'$T/trace') -eq \$(grep '^PSPP' '$T/cnts' | cut -d' ' -f2) ] && awk 'NF != 9 || (\$9 != 0 && \$9 != 1) { exit 1 }' '$T/trace'"
 "$BIN/framecat" --json "$T/plain" | grep '"PSPP"' >"$T/plain.json"
 "$BIN/framecat" --json "$T/scored" | grep '"PSPP"' >"$T/scored.json"
 # With w_snr = -1 alone the score is sigmoid(-snr/10): 0.5 in the noise before the tone (the
@@ -62,6 +62,38 @@ b = [json.loads(l) for l in open(sys.argv[1])]
 noise = [y['silence'] >= 0.4 for y in b if 200000 < y['t_us'] < 900000 or 2200000 < y['t_us'] < 2900000]
 tone = [y['silence'] < 0.4 for y in b if 1100000 < y['t_us'] < 1900000]
 assert sum(noise) / len(noise) > 0.95 and sum(tone) / len(tone) > 0.95, (sum(noise), len(noise), sum(tone), len(tone))
+PY
+# The onset gate alone (ten weights: w_gate 5, onset 6 dB over 3 windows): sigmoid(5) before
+# the tone's onset, sigmoid(0) = 0.5 from it on for good, the noise after it included.
+"$P" --model "$M" --silence-score --silence-weights 0,0,0,0,0.02,0,0,5,6,3 <"$T/plpa" |
+    "$BIN/framecat" --json | grep '"PSPP"' >"$T/gate.json"
+check gate_until_onset python3 - "$T/gate.json" <<'PY'
+import json, math, sys
+b = [json.loads(l) for l in open(sys.argv[1])]
+pre = 1 / (1 + math.exp(-5))
+before = [y['silence'] for y in b if y['t_us'] < 980000]
+after = [y['silence'] for y in b if y['t_us'] > 1030000]
+assert len(before) > 90 and all(abs(v - pre) < 1e-6 for v in before), before[:3]
+assert len(after) > 190 and all(abs(v - 0.5) < 1e-6 for v in after), after[:3]
+PY
+# A loud lead-in: 1 s of pink noise at -25 dBFS (a room with babble or a fan), then the tone
+# 15 dB above it, then the noise: the default score calls the lead-in and the noise after the
+# tone silence and the tone speech.
+sox -R -n -r 16000 -c 1 "$T/pn.wav" synth 1 pinknoise vol 0.08
+sox -R -n -r 16000 -c 1 "$T/pt.wav" synth 1 sawtooth 140 vol 0.45 lowpass 3000
+sox -m "$T/pt.wav" "$T/pn.wav" "$T/pv.wav"
+sox "$T/pn.wav" "$T/pv.wav" "$T/pn.wav" "$T/loud.wav"
+"$BIN/wav2frames" "$T/loud.wav" | "$BIN/plp-extract" --keep-audio >"$T/loud.plpa"
+"$P" --model "$M" --silence-score <"$T/loud.plpa" | "$BIN/framecat" --json | grep '"PSPP"' >"$T/loud.json"
+check loud_lead_in_is_silence python3 - "$T/loud.json" <<'PY'
+import json, sys
+b = [json.loads(l) for l in open(sys.argv[1])]
+lead = [y['silence'] >= 0.4 for y in b if 100000 < y['t_us'] < 950000]
+tone = [y['silence'] < 0.4 for y in b if 1100000 < y['t_us'] < 1900000]
+tail = [y['silence'] >= 0.4 for y in b if 2200000 < y['t_us'] < 2900000]
+assert min(len(lead), len(tone), len(tail)) > 60
+assert sum(lead) / len(lead) > 0.95 and sum(tone) / len(tone) > 0.95 and sum(tail) / len(tail) > 0.9, \
+    (sum(lead), len(lead), sum(tone), len(tone), sum(tail), len(tail))
 PY
 # Causal: cutting the stream after 1.5 s changes none of the scores before the cut.
 PYTHONPATH="$AVFACE_ROOT/tests" python3 - "$T/plpa" "$T/cut" <<'PY'
@@ -86,8 +118,12 @@ fi
 # Errors.
 expect_error no_audio 1 "PLP frame at t_us=12500: no audio for PLP window 0 .*plp-extract --keep-audio" -- \
     "$P" --model "$M" --silence-score --silence-trace "$T/t2" <"$T/plp"
-expect_error weights_count 2 "--silence-weights wants six numbers .*got '1,2'" -- \
+expect_error weights_count 2 "--silence-weights wants six numbers .* or ten .*got '1,2'" -- \
     "$P" --model "$M" --silence-score --silence-weights 1,2
+expect_error weights_count_8 2 "--silence-weights wants six numbers .*got '0,1,0,0,0.02,0,1,1'" -- \
+    "$P" --model "$M" --silence-score --silence-weights 0,1,0,0,0.02,0,1,1
+expect_error weights_gate_frames 2 "--silence-weights: silence onset gate 6 dB over 2.5 windows" -- \
+    "$P" --model "$M" --silence-score --silence-weights 0,1,0,0,0.02,0,0,1,6,2.5
 expect_error weights_hold 2 "--silence-weights: silence hold 1 is outside 0..0.999" -- \
     "$P" --model "$M" --silence-score --silence-weights 0,1,0,0,0.02,1
 expect_error weights_nan 2 "silence score weights must be finite" -- \

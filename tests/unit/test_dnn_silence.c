@@ -12,7 +12,7 @@
 static dnn_sil_t *scorer(double bias, double w_post, double w_snr, double w_per, double rise,
                          double hold)
 {
-    dnn_sil_config_t c = {bias, w_post, w_snr, w_per, rise, hold};
+    dnn_sil_config_t c = {bias, w_post, w_snr, w_per, rise, hold, 0, 0, 6, 3};
     dnn_sil_t *s = NULL;
     char err[256];
     if (dnn_sil_new(&s, &c, err, sizeof err))
@@ -187,6 +187,59 @@ static void test_chunking_and_reset(void)
     dnn_sil_free(c);
 }
 
+/* The level and the onset gate: 1 s of noise at -34 dB, then a tone 40 dB louder for 0.5 s,
+ * then the noise again. In the noise the level stays near the low tracker (within the 10 dB
+ * range it is scaled by: the noise's own spread); the tone's first window, 40 dB above the
+ * noise, is far above the range: clamped to 1.5. The gate is 1 through the noise, closes for
+ * good on the gate_frames-th tone window and stays 0 after the tone; z has w_level * level +
+ * w_gate * gate exactly. */
+static void test_level_and_gate(void)
+{
+    dnn_sil_config_t cfg = {0, 0, 0, 0, 0.02, 0, -2, 5, 6, 3};
+    dnn_sil_t *s;
+    char err[256];
+    CHECK(dnn_sil_new(&s, &cfg, err, sizeof err) == 0);
+    size_t n = 16000 * 2;
+    float *x = malloc(sizeof(float) * n);
+    rng_t r;
+    rng_seed(&r, 13);
+    for (size_t i = 0; i < n; i++)
+        x[i] = (float)(0.02 * sqrt(3.0) * (2 * rng_uniform(&r) - 1));
+    float tone[8000];
+    sine(tone, 8000, sqrt(2.0) * 0.02 * pow(10, 40 / 20.0), 200);
+    for (int i = 0; i < 8000; i++)
+        x[16000 + i] += tone[i];
+    CHECK(dnn_sil_push_audio(s, x, n) == 0);
+    double score;
+    dnn_sil_cues_t c;
+    int k, first_tone = -1, onset = -1, noise_ok = 1, exact = 1, after_ok = 1;
+    for (k = 0; dnn_sil_next(s, 0.5, &score, &c, err, sizeof err) == 0; k++) {
+        double z = -2 * c.level + 5 * c.pre_onset;
+        exact &= fabs(score - 1 / (1 + exp(-z))) < 1e-12;
+        if (k >= 20 && k < 97)
+            noise_ok &= c.pre_onset == 1 && c.level > -0.5 && c.level < 0.5;
+        if (first_tone < 0 && k >= 98 && c.energy_db > -34 + 20)
+            first_tone = k;
+        if (onset < 0 && !c.pre_onset)
+            onset = k;
+        if (k == 100)
+            CHECK_NEAR(c.level, 1.5, 1e-12);
+        if (k > 160)
+            after_ok &= c.pre_onset == 0;
+    }
+    CHECK(exact && noise_ok && after_ok);
+    CHECK(first_tone >= 98 && first_tone <= 100);
+    CHECK(onset == first_tone + 2); /* the third window in a row above the mean + 6 dB */
+    CHECK(k == (int)((n - 400) / 160 + 1));
+    /* reset: a new stream is before its onset again */
+    dnn_sil_reset(s);
+    CHECK(dnn_sil_push_audio(s, x, 400) == 0);
+    CHECK(dnn_sil_next(s, 0.5, &score, &c, err, sizeof err) == 0 && c.pre_onset == 1);
+    CHECK_NEAR(c.level, 0, 1e-12); /* the first window starts the trackers */
+    free(x);
+    dnn_sil_free(s);
+}
+
 static void test_config_errors(void)
 {
     dnn_sil_config_t c = dnn_sil_default_config();
@@ -201,6 +254,18 @@ static void test_config_errors(void)
     c = dnn_sil_default_config();
     c.rise_db = -1;
     CHECK(dnn_sil_new(&s, &c, err, sizeof err) == AVF_EARG);
+    c = dnn_sil_default_config();
+    c.w_gate = 1;
+    c.gate_db = 6;
+    c.gate_frames = 2.5;
+    CHECK(dnn_sil_new(&s, &c, err, sizeof err) == AVF_EARG && strstr(err, "gate 6 dB over 2.5"));
+    c.gate_frames = 0; /* without the gate its parameters are not looked at */
+    c.w_gate = 0;
+    CHECK(dnn_sil_new(&s, &c, err, sizeof err) == 0);
+    dnn_sil_free(s);
+    c = dnn_sil_default_config();
+    c.w_level = 101;
+    CHECK(dnn_sil_new(&s, &c, err, sizeof err) == AVF_EARG && strstr(err, "level weight 101"));
     c = dnn_sil_default_config();
     CHECK(dnn_sil_new(&s, &c, err, sizeof err) == 0 && s);
     dnn_sil_free(s);
@@ -237,6 +302,7 @@ int main(void)
     RUN(test_noise_floor);
     RUN(test_weights_and_hold);
     RUN(test_chunking_and_reset);
+    RUN(test_level_and_gate);
     RUN(test_config_errors);
     RUN(test_class_names);
     CHECK_EXIT();
