@@ -14,22 +14,23 @@
  * the target of listed shapes or drops them; several shapes mapped to one target always give
  * their mean.
  *
- * lib/ convention: functions return 0 or a negative AVATAR_E* code with a message in err;
- * nothing is printed. */
+ * lib/ convention: functions return 0 or a negative AVF_E* code (util/err.h; the AVATAR_E*
+ * names below) with a message in err; nothing is printed. */
 #ifndef AVFACE_AVATAR_H
 #define AVFACE_AVATAR_H
 
 #include <stddef.h>
 #include <stdint.h>
 
-enum {
-    AVATAR_OK = 0,
-    AVATAR_EIO = -1,     /* cannot open / read a file, or a send failed */
-    AVATAR_EFORMAT = -2, /* a bad map file line */
-    AVATAR_ENOMEM = -3,
-    AVATAR_EARG = -4,    /* bad argument (host, port, name) */
-    AVATAR_ERESOLVE = -5 /* host name does not resolve */
-};
+#include "util/err.h"
+
+/* The module's names for the lib/ error set (util/err.h). */
+#define AVATAR_OK AVF_OK
+#define AVATAR_EIO AVF_EIO           /* cannot open / read a file, or a send failed */
+#define AVATAR_EFORMAT AVF_EFORMAT   /* a bad map file line */
+#define AVATAR_ENOMEM AVF_ENOMEM
+#define AVATAR_EARG AVF_EARG         /* bad argument (host, port, name) */
+#define AVATAR_ERESOLVE AVF_ENOTFOUND /* host name does not resolve */
 
 #define AVATAR_NAME_MAX 63 /* longest target name */
 #define AVATAR_VMC_DEFAULT_PORT 39539

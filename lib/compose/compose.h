@@ -8,7 +8,7 @@
  * once at compose_new (B^T B and B^T M B with OpenBLAS, the pseudo-inverse solve with LAPACKE),
  * so that each frame costs two small matrix-vector products. The result is clamped to [0, 1].
  *
- * lib/ convention: 0 or a negative COMPOSE_E* code with a message in the caller's err buffer;
+ * lib/ convention: compose_new returns NULL with a message in the caller's err buffer;
  * nothing is printed. A compose_t is immutable after compose_new (apply may run on threads). */
 #ifndef AVFACE_COMPOSE_H
 #define AVFACE_COMPOSE_H
@@ -16,13 +16,6 @@
 #include <stddef.h>
 
 #include "model/model.h"
-
-enum {
-    COMPOSE_OK = 0,
-    COMPOSE_EARG = -1,   /* unknown region, empty region, bad size */
-    COMPOSE_ENOMEM = -2,
-    COMPOSE_ESOLVE = -3, /* the LAPACKE solve failed */
-};
 
 typedef struct compose compose_t;
 

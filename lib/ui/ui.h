@@ -3,7 +3,7 @@
  * besides lib/image; the MP4 writer runs the ffmpeg program (Debian's ffmpeg) in ui_mp4.c.
  *
  * Images are width*height RGB triples, rows top to bottom, 8-bit sRGB, caller-owned.
- * lib/ convention: nothing is printed; failures return a negative UI_E* code (or NULL) with a
+ * lib/ convention: nothing is printed; failures return a negative AVF_E* code (util/err.h; or NULL) with a
  * one-line message in the caller's err buffer. */
 #ifndef AVFACE_UI_H
 #define AVFACE_UI_H
@@ -11,16 +11,16 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "util/err.h"
+
 #ifdef __cplusplus
 extern "C" {
 #endif
 
-enum { UI_OK = 0, UI_EARG = -1, UI_EDISPLAY = -2, UI_EIO = -3, UI_ENOMEM = -4 };
-
 typedef struct ui_window ui_window_t;
 
 /* Open a resizable window titled title on the X display ($DISPLAY). Returns NULL with
- * UI_EDISPLAY's message in err when DISPLAY is unset or the display cannot be opened. */
+ * a message in err when DISPLAY is unset or the display cannot be opened. */
 ui_window_t *ui_window_open(const char *title, char *err, size_t errsz);
 /* Show image rgb (width x height) and handle window events for up to wait_ms (>= 1).
  * Returns 1 while the window is open, 0 once the person closed it (window close button, q or
@@ -48,7 +48,7 @@ void ui_blit(uint8_t *dst, int dw, int dh, int dx, int dy, int dw2, int dh2, con
 typedef struct ui_mp4 ui_mp4_t;
 
 /* Before any frame is taken: can an MP4 be written at path (its directory exists and is
- * writable, the ffmpeg program runs)? UI_OK, or UI_EIO with the reason in err. */
+ * writable, the ffmpeg program runs)? 0, or AVF_EIO with the reason in err. */
 int ui_mp4_check(const char *path, char *err, size_t errsz);
 
 /* An H.264 MP4 at path of width x height (even) images at fps, with 16 kHz mono sound: the
@@ -57,14 +57,14 @@ int ui_mp4_check(const char *path, char *err, size_t errsz);
  * directory not writable, odd size). */
 ui_mp4_t *ui_mp4_open(const char *path, int width, int height, double fps, char *err,
                       size_t errsz);
-/* Append one picture. UI_OK or UI_EIO (ffmpeg stopped: its first message in err). */
+/* Append one picture. 0 or AVF_EIO (ffmpeg stopped: its first message in err). */
 int ui_mp4_picture(ui_mp4_t *m, const uint8_t *rgb, char *err, size_t errsz);
 /* Sound samples (full scale, [-1, 1]) placed at sample index at (16 kHz from the video's
- * start): a gap before them is filled with silence, an overlap is cut off. UI_OK or UI_EIO. */
+ * start): a gap before them is filled with silence, an overlap is cut off. 0 or AVF_EIO. */
 int ui_mp4_audio(ui_mp4_t *m, int64_t at, const float *samples, size_t n, char *err,
                  size_t errsz);
 /* Finish: wait for the encoder, mux picture and sound into path (sound left out when none
- * came), remove the temporaries. Frees m whatever happens. UI_OK or UI_EIO. */
+ * came), remove the temporaries. Frees m whatever happens. 0 or AVF_EIO. */
 int ui_mp4_close(ui_mp4_t *m, char *err, size_t errsz);
 /* Remove the temporaries and the unfinished file, stop ffmpeg, free m (error exits). */
 void ui_mp4_abort(ui_mp4_t *m);

@@ -38,7 +38,7 @@ static int fail_log(const ui_mp4_t *m, char *err, size_t errsz, const char *pref
         fclose(fp);
     }
     line[strcspn(line, "\r\n")] = 0;
-    return err_fail(err, errsz, UI_EIO, "%s%s%s", prefix, line[0] ? ": " : "", line);
+    return err_fail(err, errsz, AVF_EIO, "%s%s%s", prefix, line[0] ? ": " : "", line);
 }
 
 /* Run ffmpeg with argv, stdin from in_fd (-1: /dev/null), stderr to m->log; returns the
@@ -77,7 +77,7 @@ int ui_mp4_check(const char *path, char *err, size_t errsz)
 {
     char dir[PATH_MAX];
     if (!*path || strlen(path) >= sizeof dir)
-        return err_fail(err, errsz, UI_EARG, "not a usable file name");
+        return err_fail(err, errsz, AVF_EARG, "not a usable file name");
     snprintf(dir, sizeof dir, "%s", path);
     char *slash = strrchr(dir, '/');
     if (!slash)
@@ -87,7 +87,7 @@ int ui_mp4_check(const char *path, char *err, size_t errsz)
     else
         *slash = 0;
     if (access(dir, W_OK) != 0)
-        return err_fail(err, errsz, UI_EIO, "cannot write in '%s': %s", dir, strerror(errno));
+        return err_fail(err, errsz, AVF_EIO, "cannot write in '%s': %s", dir, strerror(errno));
     ui_mp4_t probe = {0};
     snprintf(probe.log, sizeof probe.log, "%s.ffmpeg.log", path);
     char *argv[] = {"ffmpeg", "-hide_banner", "-loglevel", "error", "-version", NULL};
@@ -95,9 +95,9 @@ int ui_mp4_check(const char *path, char *err, size_t errsz)
     int ok = pid > 0 && wait_ok(pid);
     unlink(probe.log);
     if (!ok)
-        return err_fail(err, errsz, UI_EIO, "the ffmpeg program does not run (apt-get install "
+        return err_fail(err, errsz, AVF_EIO, "the ffmpeg program does not run (apt-get install "
                         "ffmpeg)");
-    return UI_OK;
+    return 0;
 }
 
 ui_mp4_t *ui_mp4_open(const char *path, int width, int height, double fps, char *err,
@@ -167,7 +167,7 @@ int ui_mp4_picture(ui_mp4_t *m, const uint8_t *rgb, char *err, size_t errsz)
             return fail_log(m, err, errsz, "ffmpeg stopped taking pictures");
         done += (size_t)k;
     }
-    return UI_OK;
+    return 0;
 }
 
 int ui_mp4_audio(ui_mp4_t *m, int64_t at, const float *samples, size_t n, char *err,
@@ -177,30 +177,30 @@ int ui_mp4_audio(ui_mp4_t *m, int64_t at, const float *samples, size_t n, char *
     if (at < m->audio_at) { /* overlap: keep what was written */
         int64_t skip = m->audio_at - at;
         if ((uint64_t)skip >= n)
-            return UI_OK;
+            return 0;
         samples += skip;
         n -= (size_t)skip;
         at = m->audio_at;
     }
     /* A gap of more than an hour is a broken clock, not silence to write. */
     if (at - m->audio_at > (int64_t)UI_MP4_RATE * 3600)
-        return err_fail(err, errsz, UI_EARG, "sound at %.1f s after a gap of %.1f s",
+        return err_fail(err, errsz, AVF_EARG, "sound at %.1f s after a gap of %.1f s",
                         (double)at / UI_MP4_RATE, (double)(at - m->audio_at) / UI_MP4_RATE);
     while (m->audio_at < at) {
         size_t k = (size_t)(at - m->audio_at < 1024 ? at - m->audio_at : 1024);
         if (fwrite(zeros, sizeof *zeros, k, m->audio_fp) != k)
-            return err_fail(err, errsz, UI_EIO, "cannot write '%s': %s", m->audio, strerror(errno));
+            return err_fail(err, errsz, AVF_EIO, "cannot write '%s': %s", m->audio, strerror(errno));
         m->audio_at += (int64_t)k;
     }
     if (n && fwrite(samples, sizeof *samples, n, m->audio_fp) != n)
-        return err_fail(err, errsz, UI_EIO, "cannot write '%s': %s", m->audio, strerror(errno));
+        return err_fail(err, errsz, AVF_EIO, "cannot write '%s': %s", m->audio, strerror(errno));
     m->audio_at += (int64_t)n;
-    return UI_OK;
+    return 0;
 }
 
 int ui_mp4_close(ui_mp4_t *m, char *err, size_t errsz)
 {
-    int rc = UI_OK;
+    int rc = 0;
     close(m->pipe_fd);
     m->pipe_fd = -1;
     int ok = wait_ok(m->pid);
@@ -210,8 +210,8 @@ int ui_mp4_close(ui_mp4_t *m, char *err, size_t errsz)
     if (!ok)
         rc = fail_log(m, err, errsz, "ffmpeg could not encode the pictures");
     else if (!audio_ok)
-        rc = err_fail(err, errsz, UI_EIO, "cannot write '%s'", m->audio);
-    if (rc == UI_OK) {
+        rc = err_fail(err, errsz, AVF_EIO, "cannot write '%s'", m->audio);
+    if (rc == 0) {
         char *with_sound[] = {"ffmpeg", "-nostdin", "-hide_banner", "-loglevel", "error", "-y",
                               "-i", m->video, "-f", "f32le", "-ar", "16000", "-ac", "1", "-i",
                               m->audio, "-map", "0:v", "-map", "1:a", "-c:v", "copy", "-c:a",

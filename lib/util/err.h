@@ -29,7 +29,7 @@ typedef enum {
     AVF_ENONFINITE = -9,   /* a NaN or infinite value where numbers are needed */
     AVF_EORDER = -10,      /* timestamps going backwards */
     AVF_EPATH = -11,       /* a path leaving its directory (.., absolute, symlink) */
-    AVF_ENOTFOUND = -12,   /* no such device */
+    AVF_ENOTFOUND = -12,   /* no such device, or a host name that does not resolve */
     AVF_EPERM = -13,       /* no permission */
     AVF_EBUSY = -14,       /* another program has it */
     AVF_EDISCONNECT = -15, /* a device stopped mid-stream */
