@@ -66,28 +66,19 @@ static void make_anchors(float (*a)[2])
     }
 }
 
-static int map_rc(int rc)
-{
-    return rc == CNN_EUNSUPPORTED ? FACEDET_EUNSUPPORTED
-           : rc == CNN_ENOMEM     ? FACEDET_ENOMEM
-           : rc == CNN_EARG       ? FACEDET_EARG
-                                  : FACEDET_ERUN;
-}
-
 static int load_net(const char *path, cnn_net_t **net, char *err, size_t errsz)
 {
     tfl_model_t m;
     tfl_init(&m);
     char why[400];
     int rc = tfl_load(path, &m, why, sizeof why);
+    /* The loader's and the runner's codes are lib/util/err.h's: passed up as they are. */
     if (rc)
-        return err_fail(err, errsz, rc == TFL_EIO ? FACEDET_EIO
-                                    : rc == TFL_ENOMEM ? FACEDET_ENOMEM : FACEDET_EFORMAT,
-                        "%s: %s", path, why);
+        return err_fail(err, errsz, rc, "%s: %s", path, why);
     rc = cnn_create(&m, net, why, sizeof why);
     tfl_free(&m);
     if (rc)
-        return err_fail(err, errsz, map_rc(rc), "%s: %s", path, why);
+        return err_fail(err, errsz, rc, "%s: %s", path, why);
     return FACEDET_OK;
 }
 

@@ -22,23 +22,26 @@
  * outer/inner corner, 1 nose tip, 13/14 inner upper/lower lip, 61/291 mouth corners,
  * 10 forehead top, 152 chin.
  *
- * lib/ convention: functions return FACEDET_OK (0) / counts, or a negative FACEDET_E* code
- * with a one-line reason in err (errsz bytes, may be NULL/0); nothing is printed. */
+ * lib/ convention: functions return FACEDET_OK (0) / counts, or a negative AVF_E* code
+ * (lib/util/err.h; FACEDET_E* are its names here) with a one-line reason in err (errsz bytes,
+ * may be NULL/0); nothing is printed. */
 #ifndef AVFACE_FACEDET_H
 #define AVFACE_FACEDET_H
 
 #include <stddef.h>
 #include <stdint.h>
 
-enum {
-    FACEDET_OK = 0,
-    FACEDET_EIO = -1,          /* a model file cannot be read */
-    FACEDET_EFORMAT = -2,      /* a model is not the expected network (shapes) or not TFLite */
-    FACEDET_EUNSUPPORTED = -3, /* an operator the CNN runner lacks */
-    FACEDET_ENOMEM = -4,
-    FACEDET_EARG = -5,
-    FACEDET_ERUN = -6,         /* XNNPACK failed while running */
-};
+#include "util/err.h"
+
+/* lib/util/err.h's codes under this module's names. */
+#define FACEDET_OK AVF_OK
+#define FACEDET_EIO AVF_EIO                   /* a model file cannot be read */
+#define FACEDET_EFORMAT AVF_EFORMAT           /* a model is not the expected network (shapes) or
+                                                 not TFLite */
+#define FACEDET_EUNSUPPORTED AVF_EUNSUPPORTED /* an operator the CNN runner lacks */
+#define FACEDET_ENOMEM AVF_ENOMEM
+#define FACEDET_EARG AVF_EARG
+#define FACEDET_ERUN AVF_EEXTERNAL            /* XNNPACK failed while running */
 
 #define FACEDET_N_MESH 468
 #define FACEDET_N_KEYPOINTS 6 /* right eye, left eye, nose tip, mouth, right ear, left ear */
@@ -76,7 +79,8 @@ typedef struct facedet facedet_t;
 /* Load both models and build their XNNPACK runtimes (single-threaded). The shapes are checked:
  * detector 1x128x128x3 -> 1x896x16 regressors + 1x896x1 scores; mesh 1x192x192x3 -> 1404
  * landmark values + 1 score. *out is a new handle (facedet_close) or NULL on failure.
- * Returns FACEDET_OK or FACEDET_EIO / EFORMAT / EUNSUPPORTED / ENOMEM. */
+ * Returns FACEDET_OK or FACEDET_EIO / EFORMAT / EUNSUPPORTED / ENOMEM, or the CNN runner's
+ * own refusal (lib/cnn: AVF_ETOOBIG over its memory budget, AVF_EEXTERNAL from XNNPACK). */
 int facedet_open(const char *detector_path, const char *mesh_path, facedet_t **out, char *err,
                  size_t errsz);
 void facedet_close(facedet_t *fd);

@@ -32,7 +32,8 @@
  *    in a row it learns again.
  * Cost: ~40 box means of ~25 pixels and 468 nearest-sample look-ups per frame (tens of us).
  *
- * lib/ convention: nothing printed; functions return 0 or a negative OCCL_E* code. */
+ * lib/ convention: nothing printed; functions return 0 or a negative OCCL_E* code (AVF_E*,
+ * lib/util/err.h). */
 #ifndef AVFACE_FACEDET_OCCLUSION_H
 #define AVFACE_FACEDET_OCCLUSION_H
 
@@ -40,8 +41,11 @@
 #include <stdint.h>
 
 #include "facedet/facedet.h"
+#include "util/err.h"
 
-enum { OCCL_OK = 0, OCCL_EARG = -1 };
+/* lib/util/err.h's codes under this module's names. */
+#define OCCL_OK AVF_OK
+#define OCCL_EARG AVF_EARG
 
 #define OCCL_N_SAMPLES 20 /* round the outer lip contour */
 #define OCCL_N_FEAT 3     /* per sample: lip-to-skin contrast, chroma 2 + brightness 1 */
