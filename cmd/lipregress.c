@@ -59,13 +59,13 @@ static void opt_random_db(void *op, const char *opt, const char *v)
 }
 
 /* --tuned: avface's measured settings, chosen on the tune take and the fusion job's own
- * gestural render (scripts/bench.d/fusion.sh); --beta-power 2 --beta-scale 3.3 keeps beta
- * where the paper's rule puts it at an RGB-D take's clear c^v (0.85) and lowers the lips'
- * weight faster below it (colour-only fits, c^v about 0.65) */
+ * gestural render (scripts/bench.d/fusion.sh). The paper's beta: session 6's beta rule
+ * (--beta-power 2 --beta-scale 3.3) won colour on the old held-out takes but lost RGB-D on the
+ * alt- ones; the session-7 hypothesis "it helps colour-only FIT and hurts RGB-D FIT" failed on
+ * four new held-out takes (n7-, fusion.sh FUSION_PARTS=beta): colour 0.2317 cm without the
+ * rule, 0.2336 with it (it won the two cohen-massaro takes, lost the two gestural ones). */
 #define TUNED_AVERAGE 10
 #define TUNED_SMOOTH_MS 20.0f
-#define TUNED_BETA_POWER 2.0f
-#define TUNED_BETA_SCALE 3.3f
 
 #define OPT(...) CLI_OPT(options, __VA_ARGS__)
 static const cli_opt_t opt_table[] = {
@@ -101,10 +101,15 @@ static const cli_opt_t opt_table[] = {
         "from the previous output to w = 0 with time\nconstant MS instead of jumping (default "
         "0 = jump, the paper;\n100 helps on actors with the database's coarticulation model "
         "and\nhurts on others: not in --tuned, may be added to it)"),
+    OPT("--silence-relax-damped", NULL, CLI_FLAG, lr.silence_relax_damped, 0, 0,
+        "with --silence-relax MS: the pause model (not the paper; off by\ndefault): a critically "
+        "damped relaxation w_s (1 + L/tau) exp(-L/tau)\nfrom the last speech output w_s, L the "
+        "time since it, tau = MS: the\nmouth holds, then closes, as in the database's own "
+        "pauses (MS 90\nfits them: bench.d/fusion-pause.sh)"),
     OPT("--tuned", NULL, CLI_FLAG, preset, 0, 0,
-        "--average 10 --smooth 20 --beta-power 2 --beta-scale 3.3 (the last\ntwo unless "
-        "given): avface's measured settings, chosen on the tune\ntake (what scripts/demo and "
-        "scripts/live run; bench.d/fusion.sh)"),
+        "--average 10 --smooth 20: avface's measured settings, chosen on the\ntune take (what "
+        "scripts/demo and scripts/live run; bench.d/fusion.sh;\nthe paper's beta: the beta rule "
+        "lost on held-out takes)"),
     OPT("--paper", NULL, CLI_FLAG, paper, 0, 0,
         "Sec. 5.3 exactly: --average 1 --smooth 0 --silence-relax 0 (the\ndefaults; every "
         "constant above defaults to the paper's value)"),
@@ -195,6 +200,9 @@ static void check_options(options *o)
 {
     int tuned = cli_opts_given(&cmdline, "--average") || cli_opts_given(&cmdline, "--smooth");
     int relax = cli_opts_given(&cmdline, "--silence-relax");
+    if (o->lr.silence_relax_damped && !(o->lr.silence_relax_ms > 0))
+        cli_usage_error("--silence-relax-damped shapes --silence-relax MS: give --silence-relax "
+                        "with MS > 0 too");
     if (o->paper && (tuned || relax))
         cli_usage_error("--paper sets --average 1 --smooth 0 --silence-relax 0: give either "
                         "--paper or those");
@@ -204,10 +212,6 @@ static void check_options(options *o)
     if (o->preset) {
         o->lr.average = TUNED_AVERAGE;
         o->lr.smooth_ms = TUNED_SMOOTH_MS;
-        if (!cli_opts_given(&cmdline, "--beta-power"))
-            o->lr.beta_power = TUNED_BETA_POWER;
-        if (!cli_opts_given(&cmdline, "--beta-scale"))
-            o->lr.beta_scale = TUNED_BETA_SCALE;
     }
     if (o->n_modes > 1)
         cli_usage_error("--audio-only, --visual-only, --visual-knn and --blend exclude each "
@@ -224,8 +228,8 @@ static void check_options(options *o)
 static options parse_cmdline(int argc, char **argv)
 {
     options o = {0};
-    /* Every constant defaults to the paper's value (issue 9); --tuned adds the KNN mean,
-     * smoothing and the beta rule measured in scripts/bench.d/fusion.sh. */
+    /* Every constant defaults to the paper's value (issue 9); --tuned adds the KNN mean and
+     * smoothing measured in scripts/bench.d/fusion.sh. */
     lipreg_opts_default(&o.lr);
     lipreg_adapt_opts_default(&o.ad);
     o.adapt_apply_cv = 0.5f;

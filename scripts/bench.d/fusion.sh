@@ -5,7 +5,8 @@
 # the takes' ground truth per segment (all, clear, occluded, silent, extreme pose).
 # Lines (one JSON object each):
 #   fusion-mode      per camera x mode (lipregress --tuned = greedy + KNN mean of 10 +
-#                    20 ms smoothing + the beta rule --beta-power 2 --beta-scale 3.3; the paper's greedy (lipregress's defaults), DP and full search; audio-only with
+#                    20 ms smoothing, the paper's beta (session 7: the beta rule is out); the
+#                    paper's greedy (lipregress's defaults), DP and full search; audio-only with
 #                    both; visual-only, visual KNN, naive blending), frame-weighted over the
 #                    takes, per segment: Avd (cm), Cor
 #   fusion-take      the same per take (fused greedy and visual-only)
@@ -23,6 +24,18 @@
 #   fusion-adapt     per camera: --tuned with and without --adapt (all, clear, occluded, silent
 #                    Avd/Cor; occluded ratio to visual-only, target <= 0.5), audio-only with and
 #                    without, blending, and per take (adaptation must win on every take)
+#   fusion-beta      (part beta) per camera: --tuned with the paper's beta (norule) and with
+#                    the beta rule --beta-power 2 --beta-scale 3.3 (rule), and visual-only:
+#                    all/clear/occluded/silent Avd, Cor, pooled and per take
+#   fusion-beta-decision  which beta variant may be in --tuned: norule, rule (always), depth
+#                    (the rule only without depth, RGB-D norule + colour rule); eligible =
+#                    no worse than the paper's beta on all frames with each camera and clear
+#                    frames no worse than visual-only with each camera (pooled over TAKES)
+#   fusion-pause     (part pause) per camera: --tuned and --audio-only
+#                    --tuned without a pause model (off), with --silence-relax 30 (relax30) and
+#                    with the database's damped shape --silence-relax 90 --silence-relax-damped
+#                    (damped90): pooled segments and per take (a pause model goes in --tuned
+#                    only if it wins on every held-out take)
 #   fusion-grid      the real GRID clips: audio-only vs visual-only lip opening, Pearson r
 #                    (open_r; open_r_adapt with --adapt)
 #   fusion-audio     why audio-only is weak (RGB-D takes, MOUTH frames scored directly):
@@ -33,8 +46,11 @@
 # Needs build/avdb/default.avdb (made here by `make avdb` when missing, a few minutes) and the
 # MediaPipe models. About 15 minutes here on 2 cores after the takes exist (first run: +4 min).
 # Environment:
-#   TAKES="awb-hand cathy-box awb-far"   held-out takes (scripts/make-take names; never `tune`)
-#   FUSION_PARTS="modes acoustic lag speed grid audio"   which parts to run (lines printed
+#   TAKES="awb-hand cathy-box awb-far"   held-out takes (scripts/make-take names; never `tune`);
+#                    also held out: alt-hand alt-box (make-take) and the session-7 takes
+#                    n7-hand n7-gbox n7-gfar n7-cbox (bench.d/fusion_takes, build/fusion7/takes)
+#   FUSION_PARTS="modes acoustic lag speed grid audio"   which parts to run (also: beta,
+#                    pause; lines printed
 #                    only for the parts run: FUSION_PARTS=speed is the speed line alone)
 #   FUSION_WORK=build/bench/fusion   work directory; KEEP_FRONTS=1 reuses its saved streams
 #                    up to lipregress (TAKE-CAMERA.front) when they exist (default: remade)
@@ -53,14 +69,22 @@ mkdir -p "$W"
 read -r -a takes <<<"${TAKES:-awb-hand cathy-box awb-far}"
 read -r -a parts <<<"${FUSION_PARTS:-modes acoustic lag speed grid audio}"
 part() { local p; for p in "${parts[@]}"; do [ "$p" = "$1" ] && return 0; done; return 1; }
+# take_dir TAKE: where a take lives: the n7- takes of session 7 (bench.d/fusion_takes,
+# rendered after the beta-rule hypothesis was fixed) in build/fusion7/takes, the others
+# (scripts/make-take) in build/bench/takes
+take_dir() { case $1 in n7-*) echo "build/fusion7/takes/$1" ;; *) echo "build/bench/takes/$1" ;; esac; }
 for t in "${takes[@]}"; do
     [ "$t" = tune ] && { echo '{"name":"fusion","error":"tune is the tuning take, not a held-out one"}'; exit 0; }
-    scripts/make-take "$t" "build/bench/takes/$t" >&2
+    case $t in
+    n7-*) TAKE_BIN=$B scripts/bench.d/fusion_takes "$t" "$(take_dir "$t")" >&2 ;;
+    *) scripts/make-take "$t" "$(take_dir "$t")" >&2 ;;
+    esac
 done
 
 # front TAKE CAMERA [DNN-MODEL]: the stream up to lipregress (PSPP + FIT), saved once per run.
 front() {
-    local t=$1 cam=$2 model=${3:-data/acoustic.model} dir=build/bench/takes/$1
+    local t=$1 cam=$2 model=${3:-data/acoustic.model} dir
+    dir=$(take_dir "$1")
     local src=("$B/kinect-grab" --replay "$dir") fit=()
     if [ "$cam" = colour ]; then
         src=("$B/kinect-grab" --replay "$dir/take.mp4" --fov "$(cat "$dir/fov.txt")")
@@ -69,9 +93,13 @@ front() {
     "${src[@]}" | "$B/facemark" | "$B/mlfit" "${fit[@]}" --drop-input | "$B/plp-extract" |
         "$B/dnn-pspp" --model "$model"
 }
-# front_to FILE TAKE CAMERA [MODEL]: front into FILE unless KEEP_FRONTS=1 and it exists
+# front_to FILE TAKE CAMERA [MODEL]: front into FILE unless KEEP_FRONTS=1 and it exists, or
+# this run made it already (several parts share one front)
+declare -A made_front=()
 front_to() {
     local out=$1; shift
+    [ -n "${made_front[$out]:-}" ] && return 0
+    made_front[$out]=1
     [ "${KEEP_FRONTS:-0}" = 1 ] && [ -s "$out" ] && return 0
     front "$@" >"$out"
 }
@@ -93,7 +121,8 @@ mode_opts() {
 }
 # aveval_json TAKE OUT: a FACE stream on stdin scored against the take's truth
 aveval_json() {
-    "$B/aveval" --truth "build/bench/takes/$1/truth.frames" --recording "build/bench/takes/$1" --json >"$2"
+    local dir; dir=$(take_dir "$1")
+    "$B/aveval" --truth "$dir/truth.frames" --recording "$dir" --json >"$2"
 }
 for t in "${takes[@]}"; do
     if part modes || part lag || part speed; then
@@ -138,11 +167,56 @@ if part lag; then
     done
 fi
 
+# The beta rule (session 7's question): --tuned with the paper's beta (--beta-power 1
+# --beta-scale 2.7) and with the rule (--beta-power 2 --beta-scale 3.3), both cameras, and
+# visual-only for the clear-frame condition; whatever --tuned itself does at the time.
+if part beta; then
+    for t in "${takes[@]}"; do
+        for cam in rgbd colour; do
+            front_to "$W/$t-$cam.front" "$t" "$cam"
+            for v in norule rule; do
+                o=(--tuned --beta-power 1 --beta-scale 2.7)
+                [ $v = rule ] && o=(--tuned --beta-power 2 --beta-scale 3.3)
+                "$B/lipregress" "${o[@]}" <"$W/$t-$cam.front" | "$B/compose" |
+                    aveval_json "$t" "$W/$t-$cam-beta-$v.json"
+            done
+            "$B/lipregress" --visual-only --tuned <"$W/$t-$cam.front" | "$B/compose" |
+                aveval_json "$t" "$W/$t-$cam-beta-visual.json"
+        done
+    done
+fi
+# The pause model of the audio half (session 7): --tuned and --audio-only --tuned, off and
+# with each pause variant: relax30 = --silence-relax 30 (first order, 30 ms: chosen on tune and
+# gtune's audio-only at 100 Hz, where 20-40 ms won on both and 100 ms or the damped shape lost
+# on gtune's gestural speech), damped90 = --silence-relax 90
+# --silence-relax-damped (the second-order shape and time constant measured on the
+# database's own pauses, bench.d/fusion-pause.sh).
+pause_variants=(off relax30 damped90)
+pause_opts() {
+    case $1 in off) ;; relax30) echo --silence-relax 30 ;;
+    damped90) echo --silence-relax 90 --silence-relax-damped ;; esac
+}
+if part pause; then
+    for t in "${takes[@]}"; do
+        for cam in rgbd colour; do
+            front_to "$W/$t-$cam.front" "$t" "$cam"
+            for m in tuned audio-only; do
+                mo=(--tuned); [ $m = audio-only ] && mo=(--audio-only --tuned)
+                for pv in "${pause_variants[@]}"; do
+                    # shellcheck disable=SC2046
+                    "$B/lipregress" "${mo[@]}" $(pause_opts "$pv") <"$W/$t-$cam.front" | "$B/compose" |
+                        aveval_json "$t" "$W/$t-$cam-pause-$m-$pv.json"
+                done
+            done
+        done
+    done
+fi
+
 # The whole pipeline's speed on one colour take (facemark included), start-up included: the
 # README's order (video stages first, mlfit dropping the images) and the paper's Fig. 2 order;
 # lipregress's regression CPU ms per frame (--stats) on that take's stream at the database's N.
 if part speed; then
-t=${takes[0]} dir=build/bench/takes/${takes[0]}
+t=${takes[0]} dir=$(take_dir "${takes[0]}")
 fov=$(cat "$dir/fov.txt")
 cut -d' ' -f1-3 /proc/loadavg >"$W/load.before"
 for m in tuned paper dp full-search; do
@@ -249,7 +323,7 @@ PYEOF
 "$B/dnn-pspp" --classes >"$W/classes.txt"
 part audio && for t in "${takes[@]}"; do
     [ -s "$W/$t-rgbd.front" ] || front_to "$W/$t-rgbd.front" "$t" rgbd
-    truth=build/bench/takes/$t/truth.frames
+    truth=$(take_dir "$t")/truth.frames
     "$B/framecat" --only PSPP,END <"$W/$t-rgbd.front" >"$W/$t.pspp"
     python3 "$W/audio-diag.py" oracle "$B" "$truth" "$W/$t.pspp" "$W/classes.txt" >"$W/$t.oracle"
     for src in pspp oracle; do
@@ -323,6 +397,43 @@ for cam in ("rgbd", "colour") if "modes" in parts else ():
     line["per_take_all"] = {t: {m: (load(f"{W}/{t}-{cam}-{m}.json").get("all") or {}).get("avd_cm")
                                 for m in ("tuned", "tuned-adapt", "blend", "visual-only")} for t in takes}
     print(json.dumps(line))
+# The beta rule's decision (session 7, fixed before the n7- takes existed): a variant goes
+# in --tuned only if, pooled over TAKES, it is no worse than the paper's beta on all frames
+# with each camera and its clear frames are no worse than visual-only's with each camera.
+# Variants: norule (the paper's beta), rule (always), depth (the rule only without depth:
+# RGB-D = norule, colour = rule).
+if "beta" in parts:
+    P = {(cam, v): pool([load(f"{W}/{t}-{cam}-beta-{v}.json") for t in takes])
+         for cam in ("rgbd", "colour") for v in ("norule", "rule", "visual")}
+    pick = {"norule": {"rgbd": "norule", "colour": "norule"}, "rule": {"rgbd": "rule", "colour": "rule"},
+            "depth": {"rgbd": "norule", "colour": "rule"}}
+    for cam in ("rgbd", "colour"):
+        print(json.dumps({"name": "fusion-beta", "camera": cam, "takes": takes,
+                          **{v: {s: [seg(P[cam, v], s), seg(P[cam, v], s, "cor")]
+                                 for s in ("all", "clear", "occluded", "silent")}
+                             for v in ("norule", "rule", "visual")},
+                          "per_take": {t: {v: {s: (load(f"{W}/{t}-{cam}-beta-{v}.json").get(s) or {}).get("avd_cm")
+                                               for s in ("all", "clear")}
+                                           for v in ("norule", "rule", "visual")} for t in takes}}))
+    dec = {}
+    for var, by in pick.items():
+        ok_all = all(seg(P[cam, by[cam]], "all") <= seg(P[cam, "norule"], "all") for cam in by)
+        ok_clear = all(seg(P[cam, by[cam]], "clear") <= seg(P[cam, "visual"], "clear") for cam in by)
+        dec[var] = {"no_worse_than_paper_beta": ok_all, "clear_no_worse_than_visual": ok_clear,
+                    "eligible": ok_all and ok_clear}
+    print(json.dumps({"name": "fusion-beta-decision", "takes": takes, "variants": dec}))
+if "pause" in parts:
+    for cam in ("rgbd", "colour"):
+        line = {"name": "fusion-pause", "camera": cam, "takes": takes}
+        for m in ("tuned", "audio-only"):
+            for st in ("off", "relax30", "damped90"):
+                p = pool([load(f"{W}/{t}-{cam}-pause-{m}-{st}.json") for t in takes])
+                line[f"{m}_{st}"] = {s: [seg(p, s), seg(p, s, "cor")] for s in ("all", "clear", "occluded", "silent")}
+        line["per_take_all"] = {t: {f"{m}_{st}": [(load(f"{W}/{t}-{cam}-pause-{m}-{st}.json").get("all") or {}).get(k)
+                                                  for k in ("avd_cm", "cor")]
+                                    for m in ("tuned", "audio-only") for st in ("off", "relax30", "damped90")}
+                                for t in takes}
+        print(json.dumps(line))
 if "acoustic" in parts:
     print(json.dumps({"name": "fusion-acoustic", "camera": "rgbd", "takes": takes,
                       "causal": pool([load(f"{W}/{t}-rgbd-paper.json") for t in takes]),

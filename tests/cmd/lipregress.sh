@@ -23,6 +23,8 @@ expect_error paper_and_average 2 "--paper sets --average 1 --smooth 0" -- "$P" -
 expect_error tuned_and_smooth 2 "--tuned sets --average 10 --smooth 20" -- "$P" --tuned --smooth 3
 expect_error paper_and_relax 2 "--paper sets" -- "$P" --paper --silence-relax 50
 expect_error bad_relax 2 "--silence-relax" -- "$P" --silence-relax -1
+expect_error damped_needs_relax 2 "--silence-relax-damped shapes --silence-relax MS" -- \
+    "$P" --silence-relax-damped
 expect_error adapt_dp 2 "--adapt adapts the audio half of the greedy search" -- "$P" --adapt --dp
 expect_error adapt_visual_only 2 "not with --dp, --visual-only" -- "$P" --adapt --visual-only
 expect_error bad_adapt_prior 2 "--adapt-prior 0 is out of range" -- "$P" --adapt --adapt-prior 0
@@ -192,8 +194,9 @@ assert moved > 50, moved
 PYEOF
 
 # --paper is --average 1 --smooth 0 (Sec. 5.3 alone) and the defaults are the paper's;
-# --tuned is --average 10 --smooth 20 --beta-power 2 --beta-scale 3.3 (also with --audio-only,
-# where beta is 0 anyway) and differs from them
+# --tuned is --average 10 --smooth 20 with the paper's beta (also with --audio-only) and
+# differs from them; the beta rule (--beta-power 2 --beta-scale 3.3, not in --tuned since
+# session 7) still changes the fused result when given
 "$P" "${DB[@]}" --paper <"$T/av" >"$T/o"; nomseq "$T/o" >"$T/m1"
 "$P" "${DB[@]}" --average 1 --smooth 0 <"$T/av" >"$T/o"; nomseq "$T/o" >"$T/m2"
 "$P" "${DB[@]}" <"$T/av" >"$T/o"; nomseq "$T/o" >"$T/m3"
@@ -201,15 +204,17 @@ PYEOF
 "$P" "${DB[@]}" --average 10 --smooth 20 --beta-power 2 --beta-scale 3.3 <"$T/av" >"$T/o"
 nomseq "$T/o" >"$T/m5"
 "$P" "${DB[@]}" --average 10 --smooth 20 <"$T/av" >"$T/o"; nomseq "$T/o" >"$T/m8"
+"$P" "${DB[@]}" --tuned --beta-power 2 --beta-scale 3.3 <"$T/av" >"$T/o"; nomseq "$T/o" >"$T/m9"
 "$P" "${DB[@]}" --tuned --audio-only <"$T/ao_pause" >"$T/o"; nomseq "$T/o" >"$T/m6"
 "$P" "${DB[@]}" --audio-only --average 10 --smooth 20 <"$T/ao_pause" >"$T/o"
 nomseq "$T/o" >"$T/m7"
 check tuned_audio_only_is_average10_smooth20 cmp -s "$T/m6" "$T/m7"
 check paper_is_plain_greedy cmp -s "$T/m1" "$T/m2"
 check defaults_are_paper cmp -s "$T/m1" "$T/m3"
-check tuned_is_average10_smooth20_beta_power2 cmp -s "$T/m4" "$T/m5"
-# the beta rule changes the fused result on this stream (else the check above proves little)
-check tuned_beta_rule_matters sh -c '! cmp -s "$1" "$2"' _ "$T/m4" "$T/m8"
+check tuned_is_average10_smooth20 cmp -s "$T/m4" "$T/m8"
+check tuned_takes_the_beta_rule_when_given cmp -s "$T/m9" "$T/m5"
+# the beta rule changes the fused result on this stream (else the checks above prove little)
+check beta_rule_matters sh -c '! cmp -s "$1" "$2"' _ "$T/m5" "$T/m8"
 
 # --silence-relax MS: speech, then silence from 0.6 s (audio only: the neutral sequence);
 # without it the silent frames are w = 0 at once, with it each one is the previous output
@@ -234,6 +239,28 @@ for a, b in zip(jump, relax):
 assert n_sil == 40 and max(prev) > 0 and max(prev) < max(relax[59]['w_mouth']) * 0.01
 PYEOF
 check tuned_is_not_paper bash -c "! cmp -s '$T/m1' '$T/m4'"
+# --silence-relax-damped: the same stream's silent frames follow w_s (1 + L/tau) exp(-L/tau)
+# from the last speech output w_s (L = 10 ms, 20 ms, ...): held above the first-order decay
+"$P" "${DB[@]}" --audio-only --silence-relax 50 --silence-relax-damped <"$T/ao_pause" | J >"$T/damped.json"
+check silence_relax_damped_shape python3 - "$T/jump.json" "$T/damped.json" <<'PYEOF'
+import json, math, sys
+jump, damp = ([json.loads(l) for l in open(p) if '"MOUTH"' in l] for p in sys.argv[1:3])
+assert len(jump) == len(damp) == 100
+ws, L, n_sil = None, 0, 0
+for a, b in zip(jump, damp):
+    if a['t_us'] < 600000:
+        assert a['w_mouth'] == b['w_mouth'] and a['source'] == 0
+        ws = a['w_mouth']
+    else:
+        n_sil += 1
+        L += 10 / 50
+        g = (1 + L) * math.exp(-L)
+        assert b['source'] == 1
+        assert max(abs(g * x - y) for x, y in zip(ws, b['w_mouth'])) < 1e-6, b['t_us']
+        if n_sil == 1:
+            assert g > math.exp(-L) + 0.01 and max(ws) > 0.05
+assert n_sil == 40
+PYEOF
 
 # --dp: the same MOUTH times, written at END; its AvE <= greedy's; --stats
 "$P" "${DB[@]}" --stats <"$T/av" >"$T/o" 2>"$T/err_g"
