@@ -42,12 +42,12 @@ struct dnn_sil {
 dnn_sil_config_t dnn_sil_default_config(void)
 {
     /* scripts/acoustic-silence-fit on the dev set (cathy's training split, training noises:
-     * clean, babble, fan, street, hum at 10 dB, three lead-ins): of the settings under which
-     * no condition loses reference silences found or lead-in called silence and none calls
-     * clear speech silence more often than the posterior alone, the largest summed gain (the
-     * lead-ins counted twice) less the in-word silence above the posterior's + 6 points. The
-     * snr and periodicity cues and the hold did not pay beside the level and the gate (0). */
-    dnn_sil_config_t c = {2.2, 1.0, 0, 0, 0.02, 0.0, -5, 8, 6, 3};
+     * clean, babble, fan, street, hum at 10 dB, three lead-ins): under clear speech called
+     * silence no more often than with the posterior alone in any condition, the largest summed
+     * gain in silences found and (twice) lead-in called silence, less 3 x the in-word silence
+     * above the posterior's + 3 points and 10 x any loss. The snr and periodicity cues and the
+     * hold did not pay beside the level and the gate (0). */
+    dnn_sil_config_t c = {1.8, 1.0, 0, 0, 0.02, 0.0, -5, 8, 6, 3};
     return c;
 }
 

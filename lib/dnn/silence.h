@@ -28,7 +28,7 @@
  *   sigmoid(zs_k), in [0, 1] like a posterior; silence when >= PHONE_SILENCE_THRESHOLD.
  *
  * No lookahead: window k's score uses samples up to 160 k + 400 and the past. The weights of
- * dnn_sil_default_config (bias 2.2, w_post 1, w_level -5, w_gate 8, onset 6 dB over 3 windows;
+ * dnn_sil_default_config (bias 1.8, w_post 1, w_level -5, w_gate 8, onset 6 dB over 3 windows;
  * w_snr, w_per and hold 0) were chosen on cathy's training split through the training noises
  * (scripts/acoustic-silence-fit), never on the cathy test split or GRID. What they cost: more
  * frames inside words called silence (quiet frames: closures, weak fricatives), and a babble
