@@ -14,70 +14,18 @@
 #include "actor/actor.h"
 #include "avsynth.h"
 #include "common/cli.h"
+#include "common/opts.h"
 #include "frame_schema.h"
 #include "model/model.h"
 #include "phone/phone.h"
 #include "util/rng.h"
-
-static const char usage[] =
-    "avsynth: a synthetic speaking actor with ground truth: speech, markers, RGB-D video.\n"
-    "Usage: avsynth --out DIR [options]\n"
-    "Speech:\n"
-    "  --prompts FILE     festival-format prompts ( id \"text\" ) (default data/prompts.data)\n"
-    "  --first N          skip the first N prompts (default 0)\n"
-    "  --count N          prompts to speak (default 3)\n"
-    "  --voice V          flite voice: kal kal16 awb rms slt (default slt), or espeak:NAME,\n"
-    "                     an espeak-ng voice (espeak:en-us, espeak:en-gb+f3)\n"
-    "  --pause MIN:MAX    pause between utterances in s (default 0.3:1.5); pauses over 0.8 s\n"
-    "                     carry non-speech mouth motion (--no-silent-motion turns it off)\n"
-    "  --audio F --phones A   a recorded utterance and its alignment (\"start end phone\")\n"
-    "Actor:\n"
-    "  --model FILE       face model (default data/face.model)\n"
-    "  --seed S           motion, noise and identity seed (default 1)\n"
-    "  --identity-seed S  identity only (default: --seed); weights ~ N(0, 0.7^2)\n"
-    "  --yaw D --pitch D --roll D   head rotation amplitude in degrees (default 15 8 4)\n"
-    "  --distance CM      head distance from the camera (default 70)\n"
-    "  --coart M          how phones become mouth motion: cohen-massaro (dominance blending,\n"
-    "                     the default) or gestural (Ohman vowel carrier + Lofqvist consonant\n"
-    "                     gestures, look-ahead rounding, hard bilabial closure, a speaking\n"
-    "                     style and pause motion of the seed's own; lib/actor/gesture.h)\n"
-    "  --cm-seal          with cohen-massaro: lips sealed and pressed through p b m, lower lip\n"
-    "                     at the upper teeth through f v (lib/actor/viseme.h viseme_seal)\n"
-    "Markers:\n"
-    "  --markers N        markers around the mouth and cheeks (95..110, default 100)\n"
-    "  --marker-noise MM  Gaussian noise per coordinate (default 0.3)\n"
-    "Video (only with --render):\n"
-    "  --render           write color/*.png and depth/*.exr at --fps (default 30)\n"
-    "  --size WxH         image size (default 640x480; Kinect-like intrinsics)\n"
-    "  --occlude T0:T1[,T0:T1...]  a hand passes over the mouth in these time ranges (s)\n"
-    "  --occluder hand|box          shape of the occluder (default hand)\n"
-    "  --light-change T0:T1         the light swings and dims over this range\n"
-    "  --depth-noise MM   depth noise sigma at 1 m, growing with distance^2 (default 1.5)\n"
-    "  --depth-holes P    fraction of depth pixels dropped at random (default 0.01)\n"
-    "Look (only with --render; the defaults are the standard look, byte for byte):\n"
-    "  --skin R,G,B       skin albedo, sRGB 0..1, the hand too (default 0.87,0.67,0.57)\n"
-    "  --skin-texture A   blotches and freckles on the skin, 0..1 (default 0)\n"
-    "  --light-dir X,Y,Z  direction towards the light, camera coordinates (default 0.3,0.4,1)\n"
-    "  --light-color R,G,B  light colour multiplier (default 1,1,1)\n"
-    "  --light-level F    ambient and diffuse scaled by F, 0.05..3 (default 1)\n"
-    "  --shading S        lambert (default), specular (Blinn-Phong highlight) or flat\n"
-    "  --exposure EV      sensor gain in stops, -4..4 (default 0)\n"
-    "  --camera-noise S   Gaussian colour noise in 8-bit levels, 0..40 (default 0)\n"
-    "  --blur PX          Gaussian blur sigma in pixels, 0..10 (default 0)\n"
-    "  --wall R,G,B       background wall colour, sRGB 0..1 (default 0.69,0.67,0.635)\n"
-    "  -q, --quiet        no progress on stderr\n"
-    "  -h, --help         this text\n"
-    "Writes DIR/: audio.wav (16 kHz), truth.frames (FACE at 100 Hz + LABEL phones + END),\n"
-    "markers.c3d, marker_map.txt, neutral.obj, identity.txt, camera.txt, video.txt,\n"
-    "recording.txt (schemas/recording.md). Deterministic for a given seed. Offline: it\n"
-    "plans the whole performance before writing.\n";
 
 #define MAX_RANGES 32
 
 typedef struct {
     speech_opts_t speech;
     const char *out, *model;
-    uint64_t seed, identity_seed;
+    unsigned long long seed, identity_seed;
     int identity_seed_set;
     double yaw, pitch, roll, distance;
     int silent_motion;
@@ -107,6 +55,8 @@ static void parse_triple(const char *opt, const char *v, float out[3], double lo
 static void parse_ranges(const char *opt, const char *v, double r[][2], int *n, int max)
 {
     char *copy = strdup(v), *save = NULL;
+    if (!copy)
+        cli_die(EXIT_RUNTIME, "out of memory");
     for (char *tok = strtok_r(copy, ",", &save); tok; tok = strtok_r(NULL, ",", &save)) {
         double a, b;
         char extra;
@@ -119,6 +69,190 @@ static void parse_ranges(const char *opt, const char *v, double r[][2], int *n, 
     }
     free(copy);
 }
+
+/* One T0:T1 range into r. */
+static void parse_range(const char *opt, const char *v, double r[2])
+{
+    double one[1][2];
+    int n = 0;
+    parse_ranges(opt, v, one, &n, 1);
+    r[0] = one[0][0], r[1] = one[0][1];
+}
+
+/* The CLI_CALL options: values with a syntax or side effects of their own. */
+static void opt_pause(void *p, const char *opt, const char *v)
+{
+    options *o = p;
+    double r[2];
+    parse_range(opt, v, r);
+    o->speech.pause_min_s = r[0], o->speech.pause_max_s = r[1];
+}
+
+static void opt_size(void *p, const char *opt, const char *v)
+{
+    options *o = p;
+    (void)opt;
+    if (sscanf(v, "%dx%d", &o->width, &o->height) != 2 || o->width < 16 || o->height < 16 ||
+        o->width > 4096 || o->height > 4096)
+        cli_usage_error("--size wants WxH between 16x16 and 4096x4096, got '%s'", v);
+}
+
+static void opt_occlude(void *p, const char *opt, const char *v)
+{
+    options *o = p;
+    parse_ranges(opt, v, o->occ, &o->n_occ, MAX_RANGES);
+}
+
+static void opt_light_change(void *p, const char *opt, const char *v)
+{
+    options *o = p;
+    parse_range(opt, v, o->light);
+    o->light_set = 1;
+}
+
+static void opt_coart(void *p, const char *opt, const char *v)
+{
+    options *o = p;
+    (void)opt;
+    o->coart = actor_coart_from_name(v);
+    if (o->coart < 0)
+        cli_usage_error("--coart wants cohen-massaro or gestural, got '%s'", v);
+}
+
+static void opt_skin(void *p, const char *opt, const char *v)
+{
+    options *o = p;
+    parse_triple(opt, v, o->look.skin, 0, 1);
+    o->look.skin_set = o->look.set = 1;
+}
+
+static void opt_light_dir(void *p, const char *opt, const char *v)
+{
+    options *o = p;
+    parse_triple(opt, v, o->look.light_dir, -100, 100);
+    if (o->look.light_dir[0] == 0 && o->look.light_dir[1] == 0 && o->look.light_dir[2] == 0)
+        cli_usage_error("--light-dir wants a non-zero direction, got '%s'", v);
+    o->look.light_dir_set = o->look.set = 1;
+}
+
+static void opt_light_color(void *p, const char *opt, const char *v)
+{
+    options *o = p;
+    parse_triple(opt, v, o->look.light_color, 0, 3);
+    o->look.set = 1;
+}
+
+static void opt_wall(void *p, const char *opt, const char *v)
+{
+    options *o = p;
+    parse_triple(opt, v, o->look.wall, 0, 1);
+    o->look.wall_set = o->look.set = 1;
+}
+
+/* Any positional argument is refused where it stands, as the options before it are parsed. */
+static void opt_arg(void *p, const char *opt, const char *v)
+{
+    (void)p, (void)opt;
+    if (!strcmp(v, "-"))
+        cli_usage_error("unknown option '%s'", v);
+    cli_usage_error("unexpected argument '%s'", v);
+}
+
+#define OPT(...) CLI_OPT(options, __VA_ARGS__)
+#define OPT_SHOWN(...) CLI_OPT_SHOWN(options, __VA_ARGS__)
+/* A look option: it also sets look.set (the look differs from the default). */
+#define OPT_LOOK(...) CLI_OPT_GIVEN(options, __VA_ARGS__)
+static const cli_opt_t opt_table[] = {
+    OPT("--out", "DIR", CLI_STR, out, 0, 0, NULL),
+    CLI_OPT_TEXT(NULL, "Speech:"),
+    OPT("--prompts", "FILE", CLI_STR, speech.prompts_path, 0, 0,
+        "festival-format prompts ( id \"text\" ) (default data/prompts.data)"),
+    OPT("--first", "N", CLI_LONG, speech.first, 0, 1000000, "skip the first N prompts (default 0)"),
+    OPT("--count", "N", CLI_LONG, speech.count, 1, 100000, "prompts to speak (default 3)"),
+    OPT("--voice", "V", CLI_STR, speech.voice, 0, 0,
+        "flite voice: kal kal16 awb rms slt (default slt), or espeak:NAME,\n"
+        "an espeak-ng voice (espeak:en-us, espeak:en-gb+f3)"),
+    CLI_OPT_CALL("--pause", "MIN:MAX", opt_pause,
+                 "pause between utterances in s (default 0.3:1.5); pauses over 0.8 s\n"
+                 "carry non-speech mouth motion (--no-silent-motion turns it off)"),
+    OPT("--no-silent-motion", NULL, CLI_SET, silent_motion, 0, 0, NULL),
+    OPT_SHOWN("--audio", "F", CLI_STR, speech.audio_path, 0, 0, "--audio F --phones A   ",
+              "a recorded utterance and its alignment (\"start end phone\")"),
+    OPT("--phones", "A", CLI_STR, speech.phones_path, 0, 0, NULL),
+    CLI_OPT_TEXT(NULL, "Actor:"),
+    OPT("--model", "FILE", CLI_STR, model, 0, 0, "face model (default data/face.model)"),
+    OPT("--seed", "S", CLI_ULLONG, seed, 0, 0x1p62, "motion, noise and identity seed (default 1)"),
+    CLI_OPT_GIVEN(options, "--identity-seed", "S", CLI_ULLONG, identity_seed, 0, 0x1p62,
+                  identity_seed_set, "identity only (default: --seed); weights ~ N(0, 0.7^2)"),
+    OPT_SHOWN("--yaw", "D", CLI_DOUBLE, yaw, 0, 90, "--yaw D --pitch D --roll D   ",
+              "head rotation amplitude in degrees (default 15 8 4)"),
+    OPT("--pitch", "D", CLI_DOUBLE, pitch, 0, 60, NULL),
+    OPT("--roll", "D", CLI_DOUBLE, roll, 0, 45, NULL),
+    OPT("--distance", "CM", CLI_DOUBLE, distance, 40, 300,
+        "head distance from the camera (default 70)"),
+    CLI_OPT_CALL("--coart", "M", opt_coart,
+                 "how phones become mouth motion: cohen-massaro (dominance blending,\n"
+                 "the default) or gestural (Ohman vowel carrier + Lofqvist consonant\n"
+                 "gestures, look-ahead rounding, hard bilabial closure, a speaking\n"
+                 "style and pause motion of the seed's own; lib/actor/gesture.h)"),
+    OPT("--cm-seal", NULL, CLI_FLAG, cm_seal, 0, 0,
+        "with cohen-massaro: lips sealed and pressed through p b m, lower lip\n"
+        "at the upper teeth through f v (lib/actor/viseme.h viseme_seal)"),
+    CLI_OPT_TEXT(NULL, "Markers:"),
+    OPT("--markers", "N", CLI_INT, markers, 95, 110,
+        "markers around the mouth and cheeks (95..110, default 100)"),
+    OPT("--marker-noise", "MM", CLI_DOUBLE, marker_noise_mm, 0, 10,
+        "Gaussian noise per coordinate (default 0.3)"),
+    CLI_OPT_TEXT(NULL, "Video (only with --render):"),
+    OPT("--render", NULL, CLI_FLAG, render, 0, 0,
+        "write color/*.png and depth/*.exr at --fps (default 30)"),
+    OPT("--fps", "F", CLI_DOUBLE, fps, 1, 120, NULL),
+    CLI_OPT_CALL("--size", "WxH", opt_size, "image size (default 640x480; Kinect-like intrinsics)"),
+    CLI_OPT_CALL_SHOWN("--occlude", "T0:T1[,T0:T1...]", opt_occlude,
+                       "--occlude T0:T1[,T0:T1...]  ",
+                       "a hand passes over the mouth in these time ranges (s)"),
+    {.name = "--occluder", .arg = "hand|box", .type = CLI_CHOICE,
+     .offset = offsetof(options, occluder_box), .choices = "hand|box",
+     .shown = "--occluder hand|box          ", .help = "shape of the occluder (default hand)"},
+    CLI_OPT_CALL_SHOWN("--light-change", "T0:T1", opt_light_change,
+                       "--light-change T0:T1         ", "the light swings and dims over this range"),
+    OPT("--depth-noise", "MM", CLI_DOUBLE, depth_noise_mm, 0, 50,
+        "depth noise sigma at 1 m, growing with distance^2 (default 1.5)"),
+    OPT("--depth-holes", "P", CLI_DOUBLE, depth_holes, 0, 0.9,
+        "fraction of depth pixels dropped at random (default 0.01)"),
+    CLI_OPT_TEXT(NULL, "Look (only with --render; the defaults are the standard look, byte for byte):"),
+    CLI_OPT_CALL("--skin", "R,G,B", opt_skin,
+                 "skin albedo, sRGB 0..1, the hand too (default 0.87,0.67,0.57)"),
+    OPT_LOOK("--skin-texture", "A", CLI_DOUBLE, look.skin_texture, 0, 1, look.set,
+             "blotches and freckles on the skin, 0..1 (default 0)"),
+    CLI_OPT_CALL("--light-dir", "X,Y,Z", opt_light_dir,
+                 "direction towards the light, camera coordinates (default 0.3,0.4,1)"),
+    CLI_OPT_CALL_SHOWN("--light-color", "R,G,B", opt_light_color, "--light-color R,G,B  ",
+                       "light colour multiplier (default 1,1,1)"),
+    OPT_LOOK("--light-level", "F", CLI_DOUBLE, look.light_level, 0.05, 3, look.set,
+             "ambient and diffuse scaled by F, 0.05..3 (default 1)"),
+    {.name = "--shading", .arg = "S", .type = CLI_CHOICE, .offset = offsetof(options, look.shading),
+     .choices = "lambert|specular|flat", .given = 1 + offsetof(options, look.set),
+     .help = "lambert (default), specular (Blinn-Phong highlight) or flat"},
+    OPT_LOOK("--exposure", "EV", CLI_DOUBLE, look.exposure_ev, -4, 4, look.set,
+             "sensor gain in stops, -4..4 (default 0)"),
+    OPT_LOOK("--camera-noise", "S", CLI_DOUBLE, look.noise_sigma, 0, 40, look.set,
+             "Gaussian colour noise in 8-bit levels, 0..40 (default 0)"),
+    OPT_LOOK("--blur", "PX", CLI_DOUBLE, look.blur_px, 0, 10, look.set,
+             "Gaussian blur sigma in pixels, 0..10 (default 0)"),
+    CLI_OPT_CALL("--wall", "R,G,B", opt_wall,
+                 "background wall colour, sRGB 0..1 (default 0.69,0.67,0.635)"),
+    OPT("-q, --quiet", NULL, CLI_SET, speech.verbose, 0, 0, "no progress on stderr"),
+    CLI_OPT_ARGS(opt_arg),
+};
+static const cli_cmd_t cmdline = {
+    "avsynth: a synthetic speaking actor with ground truth: speech, markers, RGB-D video.\n"
+    "Usage: avsynth --out DIR [options]\n",
+    opt_table, CLI_NOPTS(opt_table), 21,
+    "Writes DIR/: audio.wav (16 kHz), truth.frames (FACE at 100 Hz + LABEL phones + END),\n"
+    "markers.c3d, marker_map.txt, neutral.obj, identity.txt, camera.txt, video.txt,\n"
+    "recording.txt (schemas/recording.md). Deterministic for a given seed. Offline: it\n"
+    "plans the whole performance before writing.\n"};
 
 static options parse_cmdline(int argc, char **argv)
 {
@@ -136,93 +270,7 @@ static options parse_cmdline(int argc, char **argv)
     o.coart = ACTOR_COART_COHEN_MASSARO;
     o.look.light_color[0] = o.look.light_color[1] = o.look.light_color[2] = 1;
     o.look.light_level = 1;
-    for (int i = 1; i < argc; i++) {
-        const char *a = argv[i];
-        const char *v = i + 1 < argc ? argv[i + 1] : NULL;
-#define OPT(name) (!strcmp(a, name) && v && ++i)
-        if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
-            fputs(usage, stdout);
-            exit(EXIT_OK);
-        } else if (OPT("--out")) o.out = v;
-        else if (OPT("--prompts")) o.speech.prompts_path = v;
-        else if (OPT("--first")) o.speech.first = cli_parse_long(a, v, 0, 1000000);
-        else if (OPT("--count")) o.speech.count = cli_parse_long(a, v, 1, 100000);
-        else if (OPT("--voice")) o.speech.voice = v;
-        else if (OPT("--pause")) {
-            double r[1][2]; int n = 0;
-            parse_ranges(a, v, r, &n, 1);
-            o.speech.pause_min_s = r[0][0], o.speech.pause_max_s = r[0][1];
-        }
-        else if (OPT("--audio")) o.speech.audio_path = v;
-        else if (OPT("--phones")) o.speech.phones_path = v;
-        else if (OPT("--model")) o.model = v;
-        else if (OPT("--seed")) o.seed = (uint64_t)cli_parse_long(a, v, 0, 1L << 62);
-        else if (OPT("--identity-seed")) o.identity_seed = (uint64_t)cli_parse_long(a, v, 0, 1L << 62), o.identity_seed_set = 1;
-        else if (OPT("--yaw")) o.yaw = cli_parse_double(a, v, 0, 90);
-        else if (OPT("--pitch")) o.pitch = cli_parse_double(a, v, 0, 60);
-        else if (OPT("--roll")) o.roll = cli_parse_double(a, v, 0, 45);
-        else if (OPT("--distance")) o.distance = cli_parse_double(a, v, 40, 300);
-        else if (!strcmp(a, "--no-silent-motion")) o.silent_motion = 0;
-        else if (!strcmp(a, "--cm-seal")) o.cm_seal = 1;
-        else if (OPT("--markers")) o.markers = (int)cli_parse_long(a, v, 95, 110);
-        else if (OPT("--marker-noise")) o.marker_noise_mm = cli_parse_double(a, v, 0, 10);
-        else if (!strcmp(a, "--render")) o.render = 1;
-        else if (OPT("--size")) {
-            if (sscanf(v, "%dx%d", &o.width, &o.height) != 2 || o.width < 16 || o.height < 16 ||
-                o.width > 4096 || o.height > 4096)
-                cli_usage_error("--size wants WxH between 16x16 and 4096x4096, got '%s'", v);
-        }
-        else if (OPT("--fps")) o.fps = cli_parse_double(a, v, 1, 120);
-        else if (OPT("--occlude")) parse_ranges(a, v, o.occ, &o.n_occ, MAX_RANGES);
-        else if (OPT("--occluder")) {
-            if (!strcmp(v, "box")) o.occluder_box = 1;
-            else if (strcmp(v, "hand")) cli_usage_error("--occluder wants hand or box, got '%s'", v);
-        }
-        else if (OPT("--light-change")) {
-            double r[1][2]; int n = 0;
-            parse_ranges(a, v, r, &n, 1);
-            o.light[0] = r[0][0], o.light[1] = r[0][1], o.light_set = 1;
-        }
-        else if (OPT("--coart")) {
-            o.coart = actor_coart_from_name(v);
-            if (o.coart < 0)
-                cli_usage_error("--coart wants cohen-massaro or gestural, got '%s'", v);
-        }
-        else if (OPT("--skin")) parse_triple(a, v, o.look.skin, 0, 1), o.look.skin_set = o.look.set = 1;
-        else if (OPT("--skin-texture")) o.look.skin_texture = cli_parse_double(a, v, 0, 1), o.look.set = 1;
-        else if (OPT("--light-dir")) {
-            parse_triple(a, v, o.look.light_dir, -100, 100);
-            if (o.look.light_dir[0] == 0 && o.look.light_dir[1] == 0 && o.look.light_dir[2] == 0)
-                cli_usage_error("--light-dir wants a non-zero direction, got '%s'", v);
-            o.look.light_dir_set = o.look.set = 1;
-        }
-        else if (OPT("--light-color")) parse_triple(a, v, o.look.light_color, 0, 3), o.look.set = 1;
-        else if (OPT("--light-level")) o.look.light_level = cli_parse_double(a, v, 0.05, 3), o.look.set = 1;
-        else if (OPT("--shading")) {
-            if (!strcmp(v, "lambert")) o.look.shading = LOOK_LAMBERT;
-            else if (!strcmp(v, "specular")) o.look.shading = LOOK_SPECULAR;
-            else if (!strcmp(v, "flat")) o.look.shading = LOOK_FLAT;
-            else cli_usage_error("--shading wants lambert, specular or flat, got '%s'", v);
-            o.look.set = 1;
-        }
-        else if (OPT("--exposure")) o.look.exposure_ev = cli_parse_double(a, v, -4, 4), o.look.set = 1;
-        else if (OPT("--camera-noise")) o.look.noise_sigma = cli_parse_double(a, v, 0, 40), o.look.set = 1;
-        else if (OPT("--blur")) o.look.blur_px = cli_parse_double(a, v, 0, 10), o.look.set = 1;
-        else if (OPT("--wall")) parse_triple(a, v, o.look.wall, 0, 1), o.look.wall_set = o.look.set = 1;
-        else if (OPT("--depth-noise")) o.depth_noise_mm = cli_parse_double(a, v, 0, 50);
-        else if (OPT("--depth-holes")) o.depth_holes = cli_parse_double(a, v, 0, 0.9);
-        else if (!strcmp(a, "-q") || !strcmp(a, "--quiet")) o.speech.verbose = 0;
-        else if (a[0] == '-')
-            cli_bad_option(a, "--out --prompts --first --count --voice --pause --audio --phones "
-                              "--model --seed --identity-seed --yaw --pitch --roll --distance "
-                              "--markers --marker-noise --size --fps --occlude --occluder "
-                              "--light-change --depth-noise --depth-holes --coart --cm-seal --skin --skin-texture "
-                              "--light-dir --light-color --light-level --shading --exposure "
-                              "--camera-noise --blur --wall");
-        else
-            cli_usage_error("unexpected argument '%s'", a);
-#undef OPT
-    }
+    cli_opts_parse(&cmdline, argc, argv, &o, NULL, 0);
     if (!o.out)
         cli_usage_error("--out DIR is required");
     if (!!o.speech.audio_path != !!o.speech.phones_path)

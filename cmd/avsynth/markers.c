@@ -102,23 +102,8 @@ static int choose_sites(const ml_model_t *m, const float *nv, int n, uint32_t *s
         if (d < bd)
             bd = d, best = i;
     }
-    int k = 0;
-    for (int i = 0; i < nc; i++)
-        dist[i] = 1e30f;
-    while (k < n && k < nc) {
-        sites[k++] = cand[best];
-        const float *q = nv + 3 * cand[best];
-        float far = -1;
-        for (int i = 0; i < nc; i++) {
-            const float *p = nv + 3 * cand[i];
-            float d = (p[0] - q[0]) * (p[0] - q[0]) + (p[1] - q[1]) * (p[1] - q[1]) +
-                      (p[2] - q[2]) * (p[2] - q[2]);
-            if (d < dist[i])
-                dist[i] = d;
-            if (dist[i] > far)
-                far = dist[i], best = i;
-        }
-    }
+    int k = (int)geom_farthest_points(nv, cand, (uint32_t)nc, (uint32_t)best, (uint32_t)n, sites,
+                                      dist);
     free(cand), free(dist);
     return k;
 }

@@ -2,24 +2,16 @@
  * its alignment; utterances joined by pauses of random length (silent stretches in which the
  * actor makes non-speech mouth motion). */
 #include <ctype.h>
-#include <soxr.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "audio/audio_file.h"
+#include "audio/resample.h"
 #include "avsynth.h"
 #include "phone/phone.h"
+#include "util/err.h"
 #include "util/rng.h"
-
-static void seterr(char *err, size_t errsz, const char *fmt, ...)
-{
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(err, errsz, fmt, ap);
-    va_end(ap);
-}
 
 /* Growable arrays for the performance. */
 static int push_audio(performance_t *p, size_t *cap, const float *x, size_t n)
@@ -81,31 +73,6 @@ static int next_prompt(FILE *f, char *id, size_t idsz, char *text, size_t textsz
     return 0;
 }
 
-/* Resample a whole utterance to 16 kHz (soxr one-shot). */
-static float *to_16k(const float *x, size_t n, int rate, size_t *out_n)
-{
-    if (rate == AUDIO_PIPE_RATE) {
-        float *y = malloc(n * sizeof *y);
-        if (y)
-            memcpy(y, x, n * sizeof *y);
-        *out_n = n;
-        return y;
-    }
-    size_t cap = (size_t)((double)n * AUDIO_PIPE_RATE / rate) + 64;
-    float *y = malloc(cap * sizeof *y);
-    if (!y)
-        return NULL;
-    size_t odone = 0;
-    soxr_io_spec_t io = soxr_io_spec(SOXR_FLOAT32_I, SOXR_FLOAT32_I);
-    soxr_quality_spec_t q = soxr_quality_spec(SOXR_HQ, 0);
-    if (soxr_oneshot(rate, AUDIO_PIPE_RATE, 1, x, n, NULL, y, cap, &odone, &io, &q, NULL)) {
-        free(y);
-        return NULL;
-    }
-    *out_n = odone;
-    return y;
-}
-
 static int speech_recorded(const speech_opts_t *o, performance_t *p, char *err, size_t errsz)
 {
     audio_file_opts_t ao = {-1};
@@ -118,7 +85,7 @@ static int speech_recorded(const speech_opts_t *o, performance_t *p, char *err, 
     while ((n = audio_file_read(a, buf, 4096, err, errsz)) > 0)
         if (push_audio(p, &cap, buf, (size_t)n)) {
             audio_file_close(a);
-            seterr(err, errsz, "out of memory");
+            err_set(err, errsz, "out of memory");
             return -1;
         }
     audio_file_close(a);
@@ -127,7 +94,7 @@ static int speech_recorded(const speech_opts_t *o, performance_t *p, char *err, 
     p->duration_s = (double)p->n_audio / AUDIO_PIPE_RATE;
     FILE *f = fopen(o->phones_path, "r");
     if (!f) {
-        seterr(err, errsz, "cannot open alignment '%s' (want lines \"start_s end_s phone\")",
+        err_set(err, errsz, "cannot open alignment '%s' (want lines \"start_s end_s phone\")",
                o->phones_path);
         return -1;
     }
@@ -140,7 +107,7 @@ static int speech_recorded(const speech_opts_t *o, performance_t *p, char *err, 
             continue;
         if (sscanf(line, "%lf %lf %63s", &s, &e, ph) != 3 || e < s || s < last - 1e-6) {
             fclose(f);
-            seterr(err, errsz, "%s:%d: want \"start_s end_s phone\" in time order", o->phones_path, ln);
+            err_set(err, errsz, "%s:%d: want \"start_s end_s phone\" in time order", o->phones_path, ln);
             return -1;
         }
         int id = phoneset_id(ph);
@@ -148,7 +115,7 @@ static int speech_recorded(const speech_opts_t *o, performance_t *p, char *err, 
             id = phoneset_from_flite(ph);
         if (id < 0) {
             fclose(f);
-            seterr(err, errsz, "%s:%d: phone '%s' is not in the phone set (schemas/phones.md)",
+            err_set(err, errsz, "%s:%d: phone '%s' is not in the phone set (schemas/phones.md)",
                    o->phones_path, ln, ph);
             return -1;
         }
@@ -170,7 +137,7 @@ int speech_build(const speech_opts_t *o, performance_t *p, char *err, size_t err
         return speech_recorded(o, p, err, errsz);
     FILE *f = fopen(o->prompts_path, "r");
     if (!f) {
-        seterr(err, errsz, "cannot open prompts '%s'", o->prompts_path);
+        err_set(err, errsz, "cannot open prompts '%s'", o->prompts_path);
         return -1;
     }
     rng_t rng;
@@ -198,8 +165,14 @@ int speech_build(const speech_opts_t *o, performance_t *p, char *err, size_t err
             return -1;
         }
         size_t n16;
-        float *y = to_16k(u.samples, u.n_samples, u.rate, &n16);
-        if (!y || push_audio(p, &cap, y, n16)) {
+        float *y;
+        if (audio_resample(u.samples, u.n_samples, u.rate, AUDIO_PIPE_RATE, &y, &n16, err,
+                           errsz)) {
+            tts_utt_free(&u);
+            fclose(f);
+            return -1;
+        }
+        if (push_audio(p, &cap, y, n16)) {
             free(y);
             tts_utt_free(&u);
             goto oom;
@@ -233,7 +206,7 @@ int speech_build(const speech_opts_t *o, performance_t *p, char *err, size_t err
     if (o->verbose)
         fputc('\n', stderr);
     if (used == 0) {
-        seterr(err, errsz, "no prompts read from '%s' (first %ld); want ( id \"text\" ) lines",
+        err_set(err, errsz, "no prompts read from '%s' (first %ld); want ( id \"text\" ) lines",
                o->prompts_path, o->first);
         return -1;
     }
@@ -241,7 +214,7 @@ int speech_build(const speech_opts_t *o, performance_t *p, char *err, size_t err
     return 0;
 oom:
     fclose(f);
-    seterr(err, errsz, "out of memory");
+    err_set(err, errsz, "out of memory");
     return -1;
 }
 

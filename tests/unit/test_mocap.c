@@ -20,6 +20,7 @@
 #include "c3d/c3d.h"
 #include "check.h"
 #include "frame/frame.h"
+#include "util/geom.h"
 #include "frame_schema.h"
 #include "mesh/mesh.h"
 #include "mocap/mocap.h"
@@ -67,29 +68,15 @@ static uint32_t choose_sites(uint32_t want)
             continue; /* behind the lips */
         cand[nc++] = v;
     }
-    uint32_t k = 0, best = 0;
+    uint32_t best = 0;
     float bd = 1e30f;
     for (uint32_t i = 0; i < nc; i++) {
         const float *p = scan + 3 * cand[i];
         float d = (p[0] - c[0]) * (p[0] - c[0]) + (p[1] - c[1]) * (p[1] - c[1]);
         if (d < bd)
             bd = d, best = i;
-        dist[i] = 1e30f;
     }
-    while (k < want && k < nc) {
-        sites[k++] = cand[best];
-        const float *q = scan + 3 * cand[best];
-        float far = -1;
-        for (uint32_t i = 0; i < nc; i++) {
-            const float *p = scan + 3 * cand[i];
-            float d = (p[0] - q[0]) * (p[0] - q[0]) + (p[1] - q[1]) * (p[1] - q[1]) +
-                      (p[2] - q[2]) * (p[2] - q[2]);
-            if (d < dist[i])
-                dist[i] = d;
-            if (dist[i] > far)
-                far = dist[i], best = i;
-        }
-    }
+    uint32_t k = geom_farthest_points(scan, cand, nc, best, want, sites, dist);
     free(cand), free(dist);
     return k;
 }

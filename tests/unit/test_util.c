@@ -88,6 +88,32 @@ static void inside_polygon(void)
     CHECK(geom_inside_polygon(u, 8, 3, 1) == 1);
 }
 
+/* Points 0..10 on the x axis (vertex k at x = k, stored as vertex 10 - k so that the indices
+ * are not the positions): from x = 0 the next sites are the far end 10, the middle 5, then 2
+ * (the first of 2, 3, 7, 8, each 2 from its nearest site, in the candidates' order). */
+static void farthest_points(void)
+{
+    float pts[33] = {0};
+    uint32_t cand[11], sites[11];
+    float dist[11];
+    for (int k = 0; k <= 10; k++) {
+        pts[3 * (10 - k)] = (float)k;
+        cand[k] = (uint32_t)(10 - k); /* candidate k is the point at x = k */
+    }
+    CHECK(geom_farthest_points(pts, cand, 11, 0, 4, sites, dist) == 4);
+    CHECK(sites[0] == 10 && sites[1] == 0 && sites[2] == 5 && sites[3] == 8);
+    /* asking for more than there are gives every candidate once */
+    CHECK(geom_farthest_points(pts, cand, 11, 3, 20, sites, dist) == 11);
+    int seen[11] = {0};
+    for (int k = 0; k < 11; k++)
+        seen[sites[k]]++;
+    for (int k = 0; k < 11; k++)
+        CHECK(seen[k] == 1);
+    CHECK(sites[0] == 7); /* candidate 3: x = 3, vertex 7 */
+    CHECK(geom_farthest_points(pts, cand, 11, 11, 4, sites, dist) == 0); /* first out of range */
+    CHECK(geom_farthest_points(pts, cand, 0, 0, 4, sites, dist) == 0);
+}
+
 /* Moments over 200000 draws: uniform mean 1/2, variance 1/12; normal mean 0, variance 1 (the
  * standard errors are ~0.0006 and ~0.003); a seed repeats its sequence. */
 static void rng_moments(void)
@@ -122,6 +148,7 @@ int main(void)
     RUN(quat_rotations);
     RUN(segment_distance);
     RUN(inside_polygon);
+    RUN(farthest_points);
     RUN(rng_moments);
     CHECK_EXIT();
 }
