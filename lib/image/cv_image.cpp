@@ -91,6 +91,37 @@ int write_mat(const char *path, const cv::Mat &m, char *err, size_t errsz)
     return IMAGE_OK;
 }
 
+/* cv::imread(path, flags) into m: IMAGE_OK, or the one message of a file that cannot be
+ * opened (IMAGE_EIO) or that OpenCV cannot read (IMAGE_EFORMAT, with what it said). */
+int read_mat(const char *path, int flags, cv::Mat &m, char *err, size_t errsz)
+{
+    if (!readable(path, err, errsz))
+        return IMAGE_EIO;
+    cerr_capture said;
+    m = cv::imread(path, flags);
+    if (m.empty())
+        return fail(err, errsz, IMAGE_EFORMAT, "'%s' is not an image OpenCV can read%s", path,
+                    said.reason().c_str());
+    return IMAGE_OK;
+}
+
+/* m's pixels (px_bytes each) row by row into a new malloc'd *out, its size in *width,
+ * *height: IMAGE_OK or IMAGE_ENOMEM. */
+int copy_pixels(const cv::Mat &m, size_t px_bytes, void **out, int *width, int *height,
+                const char *path, char *err, size_t errsz)
+{
+    size_t row = (size_t)m.cols * px_bytes;
+    uint8_t *buf = static_cast<uint8_t *>(std::malloc(row * (size_t)m.rows));
+    if (!buf)
+        return fail(err, errsz, IMAGE_ENOMEM, "out of memory reading '%s'%s", path, "");
+    for (int y = 0; y < m.rows; y++)
+        std::memcpy(buf + (size_t)y * row, m.ptr(y), row);
+    *out = buf;
+    *width = m.cols;
+    *height = m.rows;
+    return IMAGE_OK;
+}
+
 } // namespace
 
 extern "C" int image_png_write_rgb(const char *path, int width, int height, const uint8_t *rgb,
@@ -116,28 +147,20 @@ extern "C" int image_cv_read_rgb(const char *path, int *width, int *height, uint
 {
     quiet();
     *rgb = nullptr;
-    if (!readable(path, err, errsz))
-        return IMAGE_EIO;
-    cerr_capture said;
     try {
-        cv::Mat m = cv::imread(path, cv::IMREAD_COLOR);
-        if (m.empty())
-            return fail(err, errsz, IMAGE_EFORMAT, "'%s' is not an image OpenCV can read%s",
-                        path, said.reason().c_str());
+        cv::Mat m;
+        int rc = read_mat(path, cv::IMREAD_COLOR, m, err, errsz);
+        if (rc)
+            return rc;
         if (image_check_size(path, m.cols, m.rows, err, errsz))
             return IMAGE_EFORMAT;
         cv::Mat out;
         cv::cvtColor(m, out, cv::COLOR_BGR2RGB);
-        size_t n = (size_t)out.rows * out.cols * 3;
-        uint8_t *buf = static_cast<uint8_t *>(std::malloc(n));
-        if (!buf)
-            return fail(err, errsz, IMAGE_ENOMEM, "out of memory reading '%s'%s", path, "");
-        for (int y = 0; y < out.rows; y++)
-            std::memcpy(buf + (size_t)y * out.cols * 3, out.ptr(y), (size_t)out.cols * 3);
-        *width = out.cols;
-        *height = out.rows;
-        *rgb = buf;
-        return IMAGE_OK;
+        void *buf;
+        rc = copy_pixels(out, 3, &buf, width, height, path, err, errsz);
+        if (rc == IMAGE_OK)
+            *rgb = static_cast<uint8_t *>(buf);
+        return rc;
     } catch (const cv::Exception &e) {
         return fail(err, errsz, IMAGE_EFORMAT, "cannot read '%s': %s", path, e.what());
     } catch (const std::bad_alloc &) {
@@ -164,27 +187,19 @@ extern "C" int image_cv_read_u16(const char *path, int *width, int *height, uint
 {
     quiet();
     *v = nullptr;
-    if (!readable(path, err, errsz))
-        return IMAGE_EIO;
-    cerr_capture said;
     try {
-        cv::Mat m = cv::imread(path, cv::IMREAD_UNCHANGED);
-        if (m.empty())
-            return fail(err, errsz, IMAGE_EFORMAT, "'%s' is not an image OpenCV can read%s",
-                        path, said.reason().c_str());
+        cv::Mat m;
+        int rc = read_mat(path, cv::IMREAD_UNCHANGED, m, err, errsz);
+        if (rc)
+            return rc;
         if (m.type() != CV_16UC1)
             return fail(err, errsz, IMAGE_EFORMAT, "'%s' is not a 16-bit single-channel "
                         "image%s", path, "");
-        size_t n = (size_t)m.rows * m.cols;
-        uint16_t *buf = static_cast<uint16_t *>(std::malloc(n * 2));
-        if (!buf)
-            return fail(err, errsz, IMAGE_ENOMEM, "out of memory reading '%s'%s", path, "");
-        for (int y = 0; y < m.rows; y++)
-            std::memcpy(buf + (size_t)y * m.cols, m.ptr(y), (size_t)m.cols * 2);
-        *width = m.cols;
-        *height = m.rows;
-        *v = buf;
-        return IMAGE_OK;
+        void *buf;
+        rc = copy_pixels(m, 2, &buf, width, height, path, err, errsz);
+        if (rc == IMAGE_OK)
+            *v = static_cast<uint16_t *>(buf);
+        return rc;
     } catch (const cv::Exception &e) {
         return fail(err, errsz, IMAGE_EFORMAT, "cannot read '%s': %s", path, e.what());
     }

@@ -534,6 +534,18 @@ static int tri_material(const render_mesh_t *m, int t, const int32_t *tv)
     return m->material;
 }
 
+/* Each of ids[0..n) (NULL: none given) a material id, or RENDER_EARG naming the first bad one
+ * ("WHAT K has material id I (0..N)"). */
+static int check_material_ids(const uint8_t *ids, int n, const char *what, char *err,
+                              size_t errsz)
+{
+    for (int k = 0; ids && k < n; k++)
+        if (ids[k] >= RENDER_N_MATERIALS)
+            return err_fail(err, errsz, RENDER_EARG, "%s %d has material id %d (0..%d)", what, k,
+                            ids[k], RENDER_N_MATERIALS - 1);
+    return 0;
+}
+
 int render_draw_mesh(render_t *r, const render_mesh_t *m, const render_pose_t *pose, char *err,
                      size_t errsz)
 {
@@ -553,20 +565,9 @@ int render_draw_mesh(render_t *r, const render_mesh_t *m, const render_pose_t *p
         err_set(err, errsz, "material id %d (0..%d)", m->material, RENDER_N_MATERIALS - 1);
         return RENDER_EARG;
     }
-    if (m->tri_material)
-        for (int t = 0; t < nt; t++)
-            if (m->tri_material[t] >= RENDER_N_MATERIALS) {
-                err_set(err, errsz, "triangle %d has material id %d (0..%d)", t,
-                        m->tri_material[t], RENDER_N_MATERIALS - 1);
-                return RENDER_EARG;
-            }
-    if (m->vertex_material)
-        for (int v = 0; v < nv; v++)
-            if (m->vertex_material[v] >= RENDER_N_MATERIALS) {
-                err_set(err, errsz, "vertex %d has material id %d (0..%d)", v,
-                        m->vertex_material[v], RENDER_N_MATERIALS - 1);
-                return RENDER_EARG;
-            }
+    if (check_material_ids(m->tri_material, nt, "triangle", err, errsz) ||
+        check_material_ids(m->vertex_material, nv, "vertex", err, errsz))
+        return RENDER_EARG;
     if (grow(r, nv)) {
         err_set(err, errsz, "out of memory for %d vertices", nv);
         return RENDER_ENOMEM;

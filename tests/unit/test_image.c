@@ -190,6 +190,35 @@ static void test_png_bad_files(void)
     CHECK(read_rgb(path_of("absent.png")) == IMAGE_EIO && strstr(last_err, "cannot open"));
 }
 
+/* Files that are no PNG but OpenCV reads (netpbm): both readers' fallback gives the pixels
+ * exactly, rows in order; a 16-bit grey PGM (big-endian samples) through the u16 reader. */
+static void test_opencv_fallback(void)
+{
+    char err[256];
+    const uint8_t ppm[] = "P6\n3 2\n255\n"
+                          "\x01\x02\x03\x04\x05\x06\x07\x08\x09"
+                          "\x0a\x0b\x0c\x0d\x0e\x0f\x10\x11\x12";
+    write_file(path_of("rgb.png"), ppm, sizeof ppm - 1);
+    int w = 0, h = 0;
+    uint8_t *rgb = NULL;
+    CHECK(image_png_read_rgb(path_of("rgb.png"), &w, &h, &rgb, err, sizeof err) == IMAGE_OK);
+    CHECK(w == 3 && h == 2 && rgb);
+    for (int k = 0; k < 18; k++)
+        CHECK(rgb[k] == k + 1);
+    free(rgb);
+    const uint8_t pgm[] = "P5\n2 2\n65535\n\x01\x02\x03\x04\xff\xfe\x00\x07";
+    write_file(path_of("u16.png"), pgm, sizeof pgm - 1);
+    uint16_t *v = NULL;
+    CHECK(image_png_read_u16(path_of("u16.png"), &w, &h, &v, err, sizeof err) == IMAGE_OK);
+    CHECK(w == 2 && h == 2 && v);
+    CHECK(v[0] == 0x0102 && v[1] == 0x0304 && v[2] == 0xfffe && v[3] == 0x0007);
+    free(v);
+    /* the 8-bit PPM is refused by the u16 reader */
+    v = NULL;
+    CHECK(image_png_read_u16(path_of("rgb.png"), &w, &h, &v, err, sizeof err) == IMAGE_EFORMAT);
+    CHECK(strstr(err, "not a 16-bit single-channel image") && v == NULL);
+}
+
 static void test_exr_window_checked(void)
 {
     char err[256];
@@ -280,6 +309,7 @@ int main(void)
     RUN(test_budget_is_one_frame);
     RUN(test_png_conversions);
     RUN(test_png_bad_files);
+    RUN(test_opencv_fallback);
     RUN(test_exr_window_checked);
     RUN(test_depth_round_trip_every_offset);
     RUN(test_camera_json);

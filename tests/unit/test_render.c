@@ -378,6 +378,21 @@ static void near_clipping(void)
     m.triangles = bad;
     CHECK(render_draw_mesh(r, &m, NULL, err, sizeof err) == RENDER_EARG);
     CHECK(strstr(err, "vertex 3"));
+    /* material ids past the table, per triangle or per vertex, are named with their index */
+    m.triangles = t;
+    uint8_t tri_bad[1] = {RENDER_N_MATERIALS}, vtx_bad[3] = {0, RENDER_N_MATERIALS + 5, 0};
+    m.tri_material = tri_bad;
+    CHECK(render_draw_mesh(r, &m, NULL, err, sizeof err) == RENDER_EARG);
+    char want[64];
+    snprintf(want, sizeof want, "triangle 0 has material id %d (0..%d)", RENDER_N_MATERIALS,
+             RENDER_N_MATERIALS - 1);
+    CHECK(!strcmp(err, want));
+    m.tri_material = NULL;
+    m.vertex_material = vtx_bad;
+    CHECK(render_draw_mesh(r, &m, NULL, err, sizeof err) == RENDER_EARG);
+    snprintf(want, sizeof want, "vertex 1 has material id %d (0..%d)", RENDER_N_MATERIALS + 5,
+             RENDER_N_MATERIALS - 1);
+    CHECK(!strcmp(err, want));
     render_destroy(r);
 }
 
