@@ -20,3 +20,17 @@ def audio(samples, rate=16000):
 
 def end(frames):
     return struct.pack('<Q', frames)
+
+
+def face_payload(rotation, translation, weights):
+    """A FACE payload (schemas/face.frame): rotation quaternion (w, x, y, z), translation in cm,
+    the expression weights."""
+    return (struct.pack('<4f3fI', *rotation, *translation, len(weights)) +
+            struct.pack('<%df' % len(weights), *weights))
+
+
+def model_expr_names(path, n=53):
+    """The first n expression names of a face model file (schemas/facemodel.md: NUL-terminated,
+    in the ICT order that starts at browDown_L)."""
+    data = open(path, 'rb').read()
+    return [s.decode() for s in data[data.index(b'browDown_L\0'):].split(b'\0')[:n]]

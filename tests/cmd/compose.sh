@@ -31,9 +31,7 @@ import sys, struct
 sys.path.insert(0, sys.argv[2])
 from frames import *
 mode = sys.argv[1]
-data = open(sys.argv[3], 'rb').read()
-# the model's expression names (schemas/facemodel.md: NUL-terminated, ICT order)
-names = [n.decode() for n in data[data.index(b'browDown_L\0'):].split(b'\0')[:53]]
+names = model_expr_names(sys.argv[3])
 NE = len(names)
 jaw, brow = names.index('jawOpen'), names.index('browInnerUp_L')
 out, seq = [], 0
@@ -107,8 +105,9 @@ for f, g in zip(fits, faces):
 "$BIN/compose" <"$T/brow.in" | "$BIN/framecat" --json >"$T/brow.json"
 cat >"$T/jb.py" <<'PY'
 import json, sys
-data = open(sys.argv[1], 'rb').read()
-names = [n.decode() for n in data[data.index(b'browDown_L\0'):].split(b'\0')[:53]]
+sys.path.insert(0, sys.argv[4])
+from frames import model_expr_names
+names = model_expr_names(sys.argv[1])
 jaw, brow = names.index('jawOpen'), names.index('browInnerUp_L')
 for mode, path in (('jaw', sys.argv[2]), ('brow', sys.argv[3])):
     faces = [json.loads(l) for l in open(path) if '"FACE"' in l]
@@ -121,7 +120,8 @@ for mode, path in (('jaw', sys.argv[2]), ('brow', sys.argv[3])):
         else:
             assert abs(w[brow] - 0.7) < 0.02 and w[jaw] < 0.02, (w[jaw], w[brow])
 PY
-check jaw_from_mouth_brow_from_fit python3 "$T/jb.py" "$model" "$T/jaw.json" "$T/brow.json"
+check jaw_from_mouth_brow_from_fit python3 "$T/jb.py" "$model" "$T/jaw.json" "$T/brow.json" \
+    "$AVFACE_ROOT/tests"
 
 # no MOUTH at all: w = w^exp, counted
 "$BIN/compose" --stats <"$T/none.in" >"$T/none.out" 2>"$T/none.err"

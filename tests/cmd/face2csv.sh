@@ -4,12 +4,7 @@
 # --model-names; --map; a FACE frame with the wrong number of weights; a corrupt stream.
 . "$(dirname "$0")/lib.sh"
 
-expect_ok help -- "$BIN/face2csv" --help
-check help_usage grep -q '^Usage: face2csv' "$T/out"
-expect_error bad_option 2 "unknown option '--bogus'" -- "$BIN/face2csv" --bogus
-expect_error needs_value 2 "needs a value" -- "$BIN/face2csv" --map
-expect_error extra_arg 2 "unexpected argument 'x'" -- "$BIN/face2csv" x
-expect_error missing_model 1 "/nonexistent.model" -- "$BIN/face2csv" -m /nonexistent.model </dev/null
+expect_model_filter_basics face2csv --map
 
 model="$AVFACE_ROOT/data/face.model"
 if [ ! -f "$model" ]; then skip model "no $model"; exit 0; fi
@@ -22,14 +17,11 @@ cat >"$T/gen.py" <<'PY'
 import sys, struct
 sys.path.insert(0, sys.argv[2])
 from frames import *
-data = open(sys.argv[3], 'rb').read()
-i = data.index(b'browDown_L\0')
-names = [n.decode() for n in data[i:i + 53 * 64].split(b'\0')[:53]]
+names = model_expr_names(sys.argv[3])
 def face(seq, t, k, ne=53, crc=None):
     w = [(j + 1) / 100.0 + k / 2.0 for j in range(ne)]
     q = [(0.6, 0.8, 0, 0), (0, 0, 0, 1)][k]
-    p = struct.pack('<4f3fI', *q, 1.5 + k, -2 + k, -55 + k, ne) + struct.pack('<%df' % ne, *w)
-    return frame('FACE', seq, t, p, crc=crc)
+    return frame('FACE', seq, t, face_payload(q, (1.5 + k, -2 + k, -55 + k), w), crc=crc)
 out = [frame('LABEL', 0, 0, struct.pack('<III', 10000, 0, 3) + b'sil'), face(1, 0, 0),
        frame('AUDIO', 2, 100000, audio([0.0] * 160)), face(3, 500000, 1), frame('END', 4, 500000, end(4))]
 open(sys.argv[1] + '/std.in', 'wb').write(b''.join(out))

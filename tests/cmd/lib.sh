@@ -44,6 +44,19 @@ expect_ok() {
     if "$@" >"$T/out" 2>"$T/err"; then pass "$name"; else fail "$name" "exit $?: $(head -c 300 "$T/err")"; fi
 }
 
+# expect_model_filter_basics PROG VALUE_OPT: the usage checks a frame filter reading a face
+# model (-m) shares: help (its "Usage: PROG" line), bad_option, needs_value (VALUE_OPT last),
+# extra_arg (a positional 'x'), missing_model (-m /nonexistent.model, stdin empty).
+expect_model_filter_basics() {
+    local prog=$1 opt=$2
+    expect_ok help -- "$BIN/$prog" --help
+    check help_usage grep -q "^Usage: $prog" "$T/out"
+    expect_error bad_option 2 "unknown option '--bogus'" -- "$BIN/$prog" --bogus
+    expect_error needs_value 2 "needs a value" -- "$BIN/$prog" "$opt"
+    expect_error extra_arg 2 "unexpected argument 'x'" -- "$BIN/$prog" x
+    expect_error missing_model 1 "/nonexistent.model" -- "$BIN/$prog" -m /nonexistent.model </dev/null
+}
+
 # check NAME CONDITION-COMMAND...
 check() {
     local name=$1; shift

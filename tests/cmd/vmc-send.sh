@@ -7,10 +7,7 @@
 # kept), --no-bundle, --no-position, --realtime, and a receiver that is not running.
 . "$(dirname "$0")/lib.sh"
 
-expect_ok help -- "$BIN/vmc-send" --help
-check help_usage grep -q '^Usage: vmc-send' "$T/out"
-expect_error bad_option 2 "unknown option '--bogus'" -- "$BIN/vmc-send" --bogus
-expect_error needs_value 2 "needs a value" -- "$BIN/vmc-send" --port
+expect_model_filter_basics vmc-send --port
 expect_error port_zero 2 "port.*0.*1, 65535" -- "$BIN/vmc-send" --port 0
 expect_error port_high 2 "port.*70000" -- "$BIN/vmc-send" --port 70000
 expect_error port_text 2 "port.*abc" -- "$BIN/vmc-send" --port abc
@@ -19,8 +16,6 @@ expect_error ipv6_host 2 "IPv6 address '::1'" -- "$BIN/vmc-send" --host ::1
 expect_error unresolvable 1 "cannot resolve host 'nonexistent.invalid'" -- \
     "$BIN/vmc-send" --host nonexistent.invalid </dev/null
 expect_error bad_rate 2 "max-rate" -- "$BIN/vmc-send" --max-rate 0
-expect_error extra_arg 2 "unexpected argument 'x'" -- "$BIN/vmc-send" x
-expect_error missing_model 1 "/nonexistent.model" -- "$BIN/vmc-send" -m /nonexistent.model </dev/null
 
 model="$AVFACE_ROOT/data/face.model"
 if [ ! -f "$model" ]; then skip model "no $model"; exit 0; fi
@@ -34,9 +29,7 @@ cat >"$T/gen.py" <<'PY'
 import sys, struct, math
 sys.path.insert(0, sys.argv[2])
 from frames import *
-data = open(sys.argv[3], 'rb').read()
-i = data.index(b'browDown_L\0')
-names = [n.decode() for n in data[i:i + 53 * 64].split(b'\0')[:53]]
+names = model_expr_names(sys.argv[3])
 for mode in 'std', 'long', 'bad52':
     ne = 52 if mode == 'bad52' else len(names)
     n = {'std': 3, 'long': 12, 'bad52': 1}[mode]
@@ -44,8 +37,8 @@ for mode in 'std', 'long', 'bad52':
     out = [] if mode == 'bad52' else [frame('LABEL', 0, 0, struct.pack('<III', 10000, 0, 3) + b'sil')]
     for k in range(n):
         w = [(j + 1) / 100.0 for j in range(ne)]
-        p = struct.pack('<4f3fI', math.cos(a / 2), 0, math.sin(a / 2), 0, 10, -5, -60, ne)
-        out.append(frame('FACE', len(out), k * 33333, p + struct.pack('<%df' % ne, *w)))
+        p = face_payload((math.cos(a / 2), 0, math.sin(a / 2), 0), (10, -5, -60), w)
+        out.append(frame('FACE', len(out), k * 33333, p))
     out.append(frame('END', len(out), n * 33333, end(len(out))))
     open(sys.argv[1] + '/' + mode + '.in', 'wb').write(b''.join(out))
 PY
