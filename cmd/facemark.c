@@ -18,6 +18,7 @@
 
 #include "common/camera_check.h"
 #include "common/cli.h"
+#include "common/opts.h"
 #include "correspond/correspond.h"
 #include "facedet/facedet.h"
 #include "facedet/occlusion.h"
@@ -28,69 +29,6 @@
 #include "recording/recording.h"
 #include "util/rng.h"
 
-static const char usage[] =
-    "facemark: 2D facial landmarks of each COLOR frame.\n"
-    "Usage: facemark [options] < FRAMES > FRAMES\n"
-    "       facemark --simulate DIR [options] < FRAMES > FRAMES\n"
-    "Default: the real detector, MediaPipe's face detector and 468-point face mesh (XNNPACK,\n"
-    "one thread), tracked from the previous frame's points, re-detected when lost.\n"
-    "  --points N         468 (default): point set 1, the whole mesh (mlfit places each point\n"
-    "                     on the model through the map: the more accurate fit); 68: point\n"
-    "                     set 0, the iBUG 68 landmarks, each the mesh point the map names\n"
-    "                     for it (the only set --simulate gives)\n"
-    "  --models DIR       face_detection_short_range.tflite and face_landmark.tflite (default\n"
-    "                     $AVFACE_MODELS, else $AVFACE_ROOT/build/models, else build/models;\n"
-    "                     scripts/fetch-face-models)\n"
-    "  --map FILE         MediaPipe -> face model map (default\n"
-    "                     $AVFACE_ROOT/data/face-mediapipe.map)\n"
-    "  --outline-conf F   confidence factor of the outline points (map err_px > 10: the\n"
-    "                     detector slides them along the silhouette) and of iBUG landmarks\n"
-    "                     whose stand-in point is over 1 cm from them (default 0.3)\n"
-    "  --occluder-cm D    with a DEPTH frame of the same time: a point whose depth is nearer\n"
-    "                     than the median over the face's points by more than D gets\n"
-    "                     confidence 0 (an occluder; default 4)\n"
-    "  --no-occlusion     without a DEPTH frame, keep the mouth points' confidence (no colour\n"
-    "                     occlusion cue). The cue (default on, colour-only frames only): the\n"
-    "                     colour contrast between the lips and the skin just outside them at\n"
-    "                     20 places round the mouth (a log ratio per channel, so a change of\n"
-    "                     light cancels), against a model learned on the first\n"
-    "                     --occlusion-learn tracked frames of the session (keep the mouth\n"
-    "                     clear then) and adapted slowly on clear frames; mouth points where\n"
-    "                     the contrast departs from it get a lower confidence, 0 when far off\n"
-    "                     (an occluder of any colour, skin included)\n"
-    "  --occlusion-learn N  frames learned before the cue scores (default 20)\n"
-    "  --occlusion-z A:B  ring z-score where the mouth confidence starts to fall / reaches 0\n"
-    "                     (default 3:4.5)\n"
-    "  --occlusion-trace FILE  one line per LANDMARKS frame without depth: t_us, scored (0 =\n"
-    "                     learning, off or no face), mean ring z, occluded fraction of the ring,\n"
-    "                     mean confidence factor of the 20 outer-lip points, the cue's\n"
-    "                     CPU time (us)\n"
-    "  Confidence of the other points = the face presence score (the networks give none per\n"
-    "  point). score = presence; box = the bounding box of the 468 mesh points.\n"
-    "Benchmark mode:\n"
-    "  --simulate DIR     BENCHMARK / ISOLATION MODE, never for real input: DIR is an\n"
-    "                     avsynth recording (truth.frames, identity.txt); the 68 iBUG\n"
-    "                     landmark vertices of its ground truth, interpolated to each COLOR\n"
-    "                     frame's time, are projected with the frame's intrinsics, with\n"
-    "                     Gaussian pixel noise; jaw points 0-16 slide to the model's contour\n"
-    "                     substitutes as the head turns; points hidden in the DEPTH frame of\n"
-    "                     the same time (surface nearer than the vertex by more than\n"
-    "                     --occlusion-cm: occluders, the face itself) get confidence 0;\n"
-    "                     without a DEPTH frame every point inside the image counts as seen\n"
-    "  -m, --model FILE   face model (default $AVFACE_ROOT/data/face.model); must be the one\n"
-    "                     the recording was made with\n"
-    "  --noise-px S       Gaussian noise sigma per coordinate, px (default 1.0)\n"
-    "  --occlusion-cm D   depth margin for hidden points (default 1.0)\n"
-    "  --min-visible N    fewer visible points than this = no face (default 10)\n"
-    "  --seed N           noise seed (default 1)\n"
-    "  -h, --help         this text\n"
-    "Every input frame passes through. Each COLOR frame is followed by one LANDMARKS frame\n"
-    "with its timestamp (schemas/landmarks.frame; point_set 0 = iBUG 68, 1 = MediaPipe 468;\n"
-    "--simulate: always 0 with score 1): score > 0 with the points, or score 0 and no points\n"
-    "when no face was found. Lookahead: when a DEPTH frame of the same time follows the COLOR\n"
-    "frame it is read (and passed on) first; one of the same time just before it is used too\n"
-    "(lib/frame/sync's exact-time match). Exit 1 when the models are missing.\n";
-
 typedef struct {
     const char *simulate, *model, *models, *map, *occ_trace;
     double noise_px, occlusion_cm, outline_conf, occluder_cm, occ_z_on, occ_z_off;
@@ -98,6 +36,118 @@ typedef struct {
     int no_occlusion;
 } options;
 
+static void opt_points(void *op, const char *opt, const char *val)
+{
+    options *o = op;
+    o->points = cli_parse_long(opt, val, 68, 468);
+    if (o->points != 68 && o->points != 468)
+        cli_usage_error("--points must be 68 or 468, not %ld", o->points);
+}
+
+/* --occlusion-z A:B, 0 < A < B <= 1000. */
+static void opt_occlusion_z(void *op, const char *opt, const char *v)
+{
+    options *o = op;
+    char *e1, *e2 = NULL;
+    (void)opt;
+    o->occ_z_on = strtod(v, &e1);
+    if (*e1 == ':')
+        o->occ_z_off = strtod(e1 + 1, &e2);
+    if (*e1 != ':' || !e2 || e2 == e1 + 1 || *e2 || !(o->occ_z_on > 0) ||
+        !(o->occ_z_off > o->occ_z_on) || o->occ_z_off > 1000)
+        cli_usage_error("--occlusion-z wants A:B with 0 < A < B <= 1000 (e.g. 3:4.5), "
+                        "not '%s'", v);
+}
+
+/* facemark takes no positional argument: as any other stray argument, "unknown option". */
+static void opt_positional(void *op, const char *opt, const char *val)
+{
+    (void)op, (void)opt;
+    cli_usage_error("unknown option '%s'", val);
+}
+
+#define OPT(...) CLI_OPT(options, __VA_ARGS__)
+static const cli_opt_t opt_table[] = {
+    CLI_OPT_CALL("--points", "N", opt_points,
+                 "468 (default): point set 1, the whole mesh (mlfit places each point\n"
+                 "on the model through the map: the more accurate fit); 68: point\n"
+                 "set 0, the iBUG 68 landmarks, each the mesh point the map names\n"
+                 "for it (the only set --simulate gives)"),
+    OPT("--models", "DIR", CLI_STR, models, 0, 0,
+        "face_detection_short_range.tflite and face_landmark.tflite (default\n"
+        "$AVFACE_MODELS, else $AVFACE_ROOT/build/models, else build/models;\n"
+        "scripts/fetch-face-models)"),
+    OPT("--map", "FILE", CLI_STR, map, 0, 0,
+        "MediaPipe -> face model map (default\n$AVFACE_ROOT/data/face-mediapipe.map)"),
+    OPT("--outline-conf", "F", CLI_DOUBLE, outline_conf, 0, 1,
+        "confidence factor of the outline points (map err_px > 10: the\n"
+        "detector slides them along the silhouette) and of iBUG landmarks\n"
+        "whose stand-in point is over 1 cm from them (default 0.3)"),
+    OPT("--occluder-cm", "D", CLI_DOUBLE, occluder_cm, 0, 1000,
+        "with a DEPTH frame of the same time: a point whose depth is nearer\n"
+        "than the median over the face's points by more than D gets\n"
+        "confidence 0 (an occluder; default 4)"),
+    OPT("--no-occlusion", NULL, CLI_FLAG, no_occlusion, 0, 0,
+        "without a DEPTH frame, keep the mouth points' confidence (no colour\n"
+        "occlusion cue). The cue (default on, colour-only frames only): the\n"
+        "colour contrast between the lips and the skin just outside them at\n"
+        "20 places round the mouth (a log ratio per channel, so a change of\n"
+        "light cancels), against a model learned on the first\n"
+        "--occlusion-learn tracked frames of the session (keep the mouth\n"
+        "clear then) and adapted slowly on clear frames; mouth points where\n"
+        "the contrast departs from it get a lower confidence, 0 when far off\n"
+        "(an occluder of any colour, skin included)"),
+    CLI_OPT_SHOWN(options, "--occlusion-learn", "N", CLI_LONG, occ_learn, 1, 100000,
+                  "--occlusion-learn N  ", "frames learned before the cue scores (default 20)"),
+    CLI_OPT_CALL("--occlusion-z", "A:B", opt_occlusion_z,
+                 "ring z-score where the mouth confidence starts to fall / reaches 0\n"
+                 "(default 3:4.5)"),
+    CLI_OPT_SHOWN(options, "--occlusion-trace", "FILE", CLI_STR, occ_trace, 0, 0,
+                  "--occlusion-trace FILE  ",
+                  "one line per LANDMARKS frame without depth: t_us, scored (0 =\n"
+                  "learning, off or no face), mean ring z, occluded fraction of the ring,\n"
+                  "mean confidence factor of the 20 outer-lip points, the cue's\n"
+                  "CPU time (us)"),
+    CLI_OPT_TEXT(NULL, "  Confidence of the other points = the face presence score (the networks "
+                       "give none per\n"
+                       "  point). score = presence; box = the bounding box of the 468 mesh "
+                       "points.\n"
+                       "Benchmark mode:"),
+    OPT("--simulate", "DIR", CLI_STR, simulate, 0, 0,
+        "BENCHMARK / ISOLATION MODE, never for real input: DIR is an\n"
+        "avsynth recording (truth.frames, identity.txt); the 68 iBUG\n"
+        "landmark vertices of its ground truth, interpolated to each COLOR\n"
+        "frame's time, are projected with the frame's intrinsics, with\n"
+        "Gaussian pixel noise; jaw points 0-16 slide to the model's contour\n"
+        "substitutes as the head turns; points hidden in the DEPTH frame of\n"
+        "the same time (surface nearer than the vertex by more than\n"
+        "--occlusion-cm: occluders, the face itself) get confidence 0;\n"
+        "without a DEPTH frame every point inside the image counts as seen"),
+    OPT("-m, --model", "FILE", CLI_STR, model, 0, 0,
+        "face model (default $AVFACE_ROOT/data/face.model); must be the one\n"
+        "the recording was made with"),
+    OPT("--noise-px", "S", CLI_DOUBLE, noise_px, 0, 100,
+        "Gaussian noise sigma per coordinate, px (default 1.0)"),
+    OPT("--occlusion-cm", "D", CLI_DOUBLE, occlusion_cm, 0, 1000,
+        "depth margin for hidden points (default 1.0)"),
+    OPT("--min-visible", "N", CLI_LONG, min_visible, 1, 68,
+        "fewer visible points than this = no face (default 10)"),
+    OPT("--seed", "N", CLI_LONG, seed, 0, (double)(1L << 62), "noise seed (default 1)"),
+    CLI_OPT_ARGS(opt_positional),
+};
+static const cli_cmd_t cmdline = {
+    "facemark: 2D facial landmarks of each COLOR frame.\n"
+    "Usage: facemark [options] < FRAMES > FRAMES\n"
+    "       facemark --simulate DIR [options] < FRAMES > FRAMES\n"
+    "Default: the real detector, MediaPipe's face detector and 468-point face mesh (XNNPACK,\n"
+    "one thread), tracked from the previous frame's points, re-detected when lost.\n",
+    opt_table, CLI_NOPTS(opt_table), 21,
+    "Every input frame passes through. Each COLOR frame is followed by one LANDMARKS frame\n"
+    "with its timestamp (schemas/landmarks.frame; point_set 0 = iBUG 68, 1 = MediaPipe 468;\n"
+    "--simulate: always 0 with score 1): score > 0 with the points, or score 0 and no points\n"
+    "when no face was found. Lookahead: when a DEPTH frame of the same time follows the COLOR\n"
+    "frame it is read (and passed on) first; one of the same time just before it is used too\n"
+    "(lib/frame/sync's exact-time match). Exit 1 when the models are missing.\n"};
 
 static options parse_cmdline(int argc, char **argv)
 {
@@ -112,57 +162,7 @@ static options parse_cmdline(int argc, char **argv)
     o.occ_learn = 20;
     o.occ_z_on = 3;
     o.occ_z_off = 4.5;
-    for (int i = 1; i < argc; i++) {
-        const char *a = argv[i];
-        if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
-            fputs(usage, stdout);
-            exit(EXIT_OK);
-        } else if (!strcmp(a, "--simulate")) {
-            o.simulate = cli_need_arg(argc, argv, &i);
-        } else if (!strcmp(a, "-m") || !strcmp(a, "--model")) {
-            o.model = cli_need_arg(argc, argv, &i);
-        } else if (!strcmp(a, "--noise-px")) {
-            o.noise_px = cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 100);
-        } else if (!strcmp(a, "--occlusion-cm")) {
-            o.occlusion_cm = cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1000);
-        } else if (!strcmp(a, "--min-visible")) {
-            o.min_visible = cli_parse_long(a, cli_need_arg(argc, argv, &i), 1, 68);
-        } else if (!strcmp(a, "--points")) {
-            o.points = cli_parse_long(a, cli_need_arg(argc, argv, &i), 68, 468);
-            if (o.points != 68 && o.points != 468)
-                cli_usage_error("--points must be 68 or 468, not %ld", o.points);
-        } else if (!strcmp(a, "--models")) {
-            o.models = cli_need_arg(argc, argv, &i);
-        } else if (!strcmp(a, "--map")) {
-            o.map = cli_need_arg(argc, argv, &i);
-        } else if (!strcmp(a, "--outline-conf")) {
-            o.outline_conf = cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1);
-        } else if (!strcmp(a, "--occluder-cm")) {
-            o.occluder_cm = cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1000);
-        } else if (!strcmp(a, "--no-occlusion")) {
-            o.no_occlusion = 1;
-        } else if (!strcmp(a, "--occlusion-learn")) {
-            o.occ_learn = cli_parse_long(a, cli_need_arg(argc, argv, &i), 1, 100000);
-        } else if (!strcmp(a, "--occlusion-trace")) {
-            o.occ_trace = cli_need_arg(argc, argv, &i);
-        } else if (!strcmp(a, "--occlusion-z")) {
-            const char *v = cli_need_arg(argc, argv, &i);
-            char *e1, *e2 = NULL;
-            o.occ_z_on = strtod(v, &e1);
-            if (*e1 == ':')
-                o.occ_z_off = strtod(e1 + 1, &e2);
-            if (*e1 != ':' || !e2 || e2 == e1 + 1 || *e2 || !(o.occ_z_on > 0) ||
-                !(o.occ_z_off > o.occ_z_on) || o.occ_z_off > 1000)
-                cli_usage_error("--occlusion-z wants A:B with 0 < A < B <= 1000 (e.g. 3:4.5), "
-                                "not '%s'", v);
-        } else if (!strcmp(a, "--seed")) {
-            o.seed = cli_parse_long(a, cli_need_arg(argc, argv, &i), 0, 1L << 62);
-        } else {
-            cli_bad_option(a, "--points --models --map --outline-conf --occluder-cm --no-occlusion "
-                              "--occlusion-learn --occlusion-z --occlusion-trace --simulate "
-                              "-m --model --noise-px --occlusion-cm --min-visible --seed");
-        }
-    }
+    cli_opts_parse(&cmdline, argc, argv, &o, NULL, 0);
     /* The 468-point default: mouth-vertex Avd 0.165 cm against 0.25 cm with the 68
      * (scripts/bench.d/facemark.sh). --simulate projects the 68 landmark vertices. */
     if (!o.points)
@@ -197,7 +197,7 @@ static void simulate_path(const char *dir, const char *name, char *path, size_t 
 
 static void read_truth(const char *dir, uint32_t n_exp, truth_t *t)
 {
-    char path[4096], err[256];
+    char path[4096];
     simulate_path(dir, "truth.frames", path, sizeof path);
     FILE *fp = fopen(path, "rb");
     if (!fp)
@@ -214,8 +214,7 @@ static void read_truth(const char *dir, uint32_t n_exp, truth_t *t)
         if (f.type != FRAME_FACE)
             continue;
         frame_face_t fc;
-        if (frame_face_decode(&f, &fc, err, sizeof err))
-            cli_die(EXIT_RUNTIME, "'%s': bad FACE frame: %s", path, err);
+        CLI_DECODE(face, &f, &fc, path);
         if (fc.n_exp != n_exp)
             cli_die(EXIT_RUNTIME, "'%s' has %u expression weights, the model %u (pass the "
                     "recording's model with -m)", path, fc.n_exp, n_exp);
@@ -567,13 +566,10 @@ static void emit(frame_writer_t *wr, detector_t *det, int64_t t_us, const frame_
 static void emit_matched(frame_writer_t *wr, detector_t *det, const frame_sync_t *sync,
                          int64_t t_us, frame_color_t *colour)
 {
-    char err[256];
     const frame_t *df = frame_sync_at(sync, FRAME_DEPTH, t_us, 0);
     if (df && df->t_us == t_us) {
         frame_depth_t d;
-        if (frame_depth_decode(df, &d, err, sizeof err))
-            cli_die(EXIT_RUNTIME, "DEPTH frame at %lld us: bad DEPTH frame: %s",
-                    (long long)t_us, err);
+        CLI_DECODE(depth, df, &d, "stdin");
         emit(wr, det, t_us, colour, &d);
         frame_depth_release(&d);
     } else {
@@ -625,7 +621,6 @@ int main(int argc, char **argv)
 {
     cli_init("facemark");
     options o = parse_cmdline(argc, argv);
-    char err[512];
     sim_t s = {0};
     ml_model_t *m = NULL;
     uint32_t *idx = NULL;
@@ -674,8 +669,9 @@ int main(int argc, char **argv)
         /* A COLOR frame is checked before it is passed on (issue 12: never forward a bad
          * one). */
         if (f.type == FRAME_COLOR) {
-            if (frame_color_decode(&f, &colour, err, sizeof err))
-                cli_die(EXIT_RUNTIME, "input frame %ld: bad COLOR frame: %s", n_in - 1, err);
+            char where[48];
+            snprintf(where, sizeof where, "input frame %ld", n_in - 1);
+            CLI_DECODE(color, &f, &colour, where);
             cli_check_intrinsics(n_in - 1, "COLOR", colour.fx, colour.fy, colour.cx, colour.cy, 1);
             pending = 1;
             pending_t = f.t_us;
