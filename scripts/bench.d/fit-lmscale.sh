@@ -4,8 +4,8 @@
 # on the clear frames (0.3 s or more from an occlusion window), the iBUG 68 landmarks that
 # facemark gives on the take's H.264 colour (`kinect-grab --replay DIR/take.mp4 --fov |
 # facemark --points 68`, each the mesh point the map names for it) against the true landmark
-# vertices projected with the frame's intrinsics (`facemark --simulate DIR --points 68
-# --noise-px 0` on the recording): for the outer and inner mouth width (iBUG 48-54, 60-64),
+# vertices projected with the frame's intrinsics (`facemark-sim DIR --noise-px 0`
+# on the recording): for the outer and inner mouth width (iBUG 48-54, 60-64),
 # the outer and inner opening (51-57, 62-66) and, as controls that do not move with the mouth,
 # the eye corners (36-45) and nose tip to chin (30-8), in pixels: the mean true and detected
 # lengths, their ratio, the slope of the detected length on the true one over time (1 = the
@@ -43,7 +43,7 @@ else
 fi
 for d in "${dirs[@]}"; do
     k=$(basename "$d")
-    "$B/kinect-grab" --replay "$d" | "$B/facemark" --simulate "$d" --points 68 --noise-px 0 |
+    "$B/kinect-grab" --replay "$d" | "$B/facemark-sim" "$d" --noise-px 0 |
         "$B/framecat" --json --only LANDMARKS >"$tmp/true.json"
     "$B/kinect-grab" --replay "$d/take.mp4" --fov "$(cat "$d/fov.txt")" 2>/dev/null |
         "$B/facemark" --points 68 | "$B/framecat" --json --only LANDMARKS >"$tmp/det.json"

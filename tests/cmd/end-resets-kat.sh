@@ -2,7 +2,7 @@
 # (`cat a b`, as schemas/README.md allows: one END per utterance or take, the clock and the
 # sequence numbers restarting) must give, for the second session, the frames the second
 # session alone gives. Two tiny avsynth recordings (different identities and prompts)
-# through facemark --simulate; then mlfit (tracker: identity, smoothing, occlusion hold,
+# through facemark-sim; then mlfit (tracker: identity, smoothing, occlusion hold,
 # frame matching) and compose (frame matching).
 # Found by this test (the second session was fitted with none of its frames or the first
 # one's identity; compose exited 1 "FIT at 0 us is older than the previous FIT"); fixed in
@@ -14,7 +14,7 @@ printf '( end_a "Yes, we saw the boats." )\n( end_b "Open it now." )\n' >"$T/pro
 for s in 1 2; do
     "$BIN/avsynth" -q --out "$T/rec$s" --prompts "$T/prompts.data" --count 1 --first $((s - 1)) \
         --render --size 160x120 --pause 0.3:0.4 --identity-seed $((s + 40)) >/dev/null 2>&1
-    "$BIN/kinect-grab" --replay "$T/rec$s" | "$BIN/facemark" --simulate "$T/rec$s" >"$T/lm$s"
+    "$BIN/kinect-grab" --replay "$T/rec$s" | "$BIN/facemark-sim" "$T/rec$s" >"$T/lm$s"
     "$BIN/mlfit" <"$T/lm$s" >"$T/fit$s" 2>/dev/null
     "$BIN/compose" <"$T/fit$s" >"$T/face$s" 2>/dev/null
 done

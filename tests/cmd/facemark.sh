@@ -1,26 +1,26 @@
 # Program tests for facemark: --help, usage errors, missing inputs and models; the real
-# detector on a GRID clip (found and tracked, 68 or 468 points) and on an avsynth render;
-# --simulate on a tiny avsynth recording (the accuracy is tests/unit/test_fit.c's).
+# detector on a GRID clip (found and tracked, 68 or 468 points) and on an avsynth render; the
+# old --simulate spelling refused with a line naming facemark-sim (tests/cmd/facemark-sim.sh).
 . "$(dirname "$0")/lib.sh"
 
 expect_ok help -- "$BIN/facemark" --help
 check help_usage grep -q '^Usage: facemark' "$T/out"
-check help_benchmark_mode grep -q 'BENCHMARK / ISOLATION MODE' "$T/out"
+check help_names_facemark_sim grep -q 'facemark-sim DIR' "$T/out"
+check help_no_benchmark_mode bash -c "! grep -q 'BENCHMARK / ISOLATION MODE' '$T/out'"
 AVFACE_MODELS=/nonexistent expect_error models_missing 1 "run scripts/fetch-face-models" -- \
     "$BIN/facemark"
 expect_error bad_points 2 "points must be 68 or 468" -- "$BIN/facemark" --points 100
 expect_error missing_map 1 "/nonexistent.map" -- "$BIN/facemark" --map /nonexistent.map
 expect_error bad_option 2 "unknown option '--bogus'" -- "$BIN/facemark" --bogus
-expect_error needs_value 2 "needs a value" -- "$BIN/facemark" --simulate
-expect_error bad_noise 2 "noise-px" -- "$BIN/facemark" --simulate "$T" --noise-px -1
-expect_error missing_truth 1 "(truth.frames|identity.txt)" -- "$BIN/facemark" --simulate /nonexistent/rec
-# The recording's truth files are read through lib/recording: a symlink out of it is refused.
-mkdir -p "$T/outside" "$T/linked"
-: >"$T/outside/identity.txt"
-ln -s "$T/outside/identity.txt" "$T/linked/identity.txt"
-expect_error truth_symlink_out 1 "identity.txt" -- "$BIN/facemark" --simulate "$T/linked"
-check truth_symlink_out_says_why grep -qiE "outside|leaves|inside" "$T/err"
-expect_error missing_model 1 "/nonexistent.model" -- "$BIN/facemark" --simulate "$T" -m /nonexistent.model
+expect_error stray_argument 2 "unknown option 'foo'" -- "$BIN/facemark" foo
+expect_error needs_value 2 "option '--map' needs a value" -- "$BIN/facemark" --map
+expect_error bad_outline_conf 2 "outline-conf 2 is out of range" -- "$BIN/facemark" --outline-conf 2
+# The simulated detector is its own program (issue 13): its old spellings name it, exit 2.
+expect_error simulate_moved 2 "--simulate is facemark-sim's option.*facemark-sim DIR" -- \
+    "$BIN/facemark" --simulate "$T"
+expect_error simulate_moved_no_value 2 "--simulate is facemark-sim's option" -- "$BIN/facemark" --simulate
+expect_error seed_moved 2 "--seed is facemark-sim's option" -- "$BIN/facemark" --points 68 --seed 2
+expect_error model_moved 2 "-m is facemark-sim's option" -- "$BIN/facemark" -m x.model
 
 # The real detector on a real face: one LANDMARKS per COLOR, >= 98 % found, 68 (or 468) points.
 MODELS=${AVFACE_MODELS:-$AVFACE_ROOT/build/models}
@@ -68,46 +68,6 @@ tracked = sum(f['tracked'] for f in fits)
 assert tracked >= 0.98 * len(fits), tracked
 " < <("$BIN/framecat" --json "$T/gfit")
 fi
-
-model="$AVFACE_ROOT/data/face.model"
-if [ ! -f "$model" ]; then echo "PASS skipped_no_model"; exit 0; fi
-"$BIN/avsynth" -q --out "$T/rec" --count 1 --first 2 --render --size 160x120 --pause 0.3:0.4 \
-    --identity-seed 3 >/dev/null 2>&1
-"$BIN/kinect-grab" --replay "$T/rec" >"$T/in"
-"$BIN/facemark" --simulate "$T/rec" <"$T/in" >"$T/o1" 2>"$T/err"
-check exit_ok test $? -eq 0
-"$BIN/framecat" --count "$T/o1" >"$T/cnt"
-nc=$(awk '$1 == "COLOR" {print $2}' "$T/cnt"); nl=$(awk '$1 == "LANDMARKS" {print $2}' "$T/cnt")
-check one_landmarks_per_colour test -n "$nc" -a "$nc" = "$nl"
-check passes_audio_depth bash -c "grep -q '^AUDIO' '$T/cnt' && grep -q '^DEPTH $nc' '$T/cnt'"
-# each LANDMARKS frame right after the DEPTH frame that follows its COLOR frame, same time
-check order python3 -c "
-import json, sys
-prev = []
-for l in open(sys.argv[1]):
-    o = json.loads(l)
-    if o['type'] == 'LANDMARKS':
-        assert prev[-2:] == [('COLOR', o['t_us']), ('DEPTH', o['t_us'])], prev[-2:]
-        assert o['point_set'] == 0 and o['score'] == 1 and o['n_points'] == 68
-    prev.append((o['type'], o['t_us']))
-" <("$BIN/framecat" --json "$T/o1") 
-"$BIN/facemark" --simulate "$T/rec" <"$T/in" >"$T/o2"
-check deterministic cmp -s "$T/o1" "$T/o2"
-"$BIN/facemark" --simulate "$T/rec" --seed 2 <"$T/in" >"$T/o3"
-check seed_changes_noise bash -c "! cmp -s '$T/o1' '$T/o3'"
-# a camera that does not see the face (principal point far off), no DEPTH: score 0, no points
-PYTHONPATH="$AVFACE_ROOT/tests" python3 -c "
-import sys, struct
-from frames import *
-def color(cx):
-    return struct.pack('<II4f', 16, 12, 13.1, 13.1, cx, 6) + bytes(16 * 12 * 3)
-sys.stdout.buffer.write(frame('COLOR', 0, 0, color(-5000)) + frame('COLOR', 1, 33333, color(8)) + frame('END', 2, 33333, end(2)))" >"$T/off"
-"$BIN/facemark" --simulate "$T/rec" --min-visible 1 <"$T/off" >"$T/o4"
-check off_view_exit test $? -eq 0
-"$BIN/framecat" --json "$T/o4" >"$T/o4.json"
-check off_view_order bash -c "[ \"\$(grep -o '\"type\":\"[A-Z]*\"' '$T/o4.json' | tr '\n' ' ')\" = '\"type\":\"COLOR\" \"type\":\"LANDMARKS\" \"type\":\"COLOR\" \"type\":\"LANDMARKS\" \"type\":\"END\" ' ]"
-check off_view_no_face grep -q '"type":"LANDMARKS","seq":1,"t_us":0,"point_set":0,"score":0,.*"n_points":0' "$T/o4.json"
-check in_view_face grep -q '"type":"LANDMARKS","seq":3,"t_us":33333,"point_set":0,"score":1,.*"n_points":68' "$T/o4.json"
 
 # The real detector finds the face avsynth renders (320x240, with depth: occluder check runs).
 if [ $have_models = 1 ]; then

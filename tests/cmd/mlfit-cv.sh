@@ -4,7 +4,7 @@
 # frame; one weight on eq2: c^v = 1/(1+e^-eq2) with eq2 from the trace); --cv-model none is
 # Eq. 2 times the mouth seen and the recovery ramp, the trace's own columns; the trace has
 # one line per FIT with every cue; the default model (data/fit-cv.txt) reads and gives c^v in
-# [0, 1]. A tiny avsynth recording through facemark --simulate, a hand over the mouth.
+# [0, 1]. A tiny avsynth recording through facemark-sim, a hand over the mouth.
 . "$(dirname "$0")/lib.sh"
 
 model="$AVFACE_ROOT/data/face.model"
@@ -31,7 +31,7 @@ expect_error cue_trace_unwritable 1 "cannot write the cue trace '/nonexistent/di
 
 "$BIN/avsynth" -q --out "$T/rec" --count 1 --first 2 --render --size 160x120 --pause 0.3:0.4 \
     --identity-seed 3 --occlude 0.8:1.4 >/dev/null 2>&1
-"$BIN/kinect-grab" --replay "$T/rec" | "$BIN/facemark" --simulate "$T/rec" >"$T/lm"
+"$BIN/kinect-grab" --replay "$T/rec" | "$BIN/facemark-sim" "$T/rec" >"$T/lm"
 
 # compare FIT_FRAMES TRACE PYTHON_EXPR(cv, cues): every tracked FIT's c^v against the trace
 compare() {

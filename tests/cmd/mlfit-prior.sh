@@ -5,7 +5,7 @@
 # weight 1000, holds the fitted jawOpen near 0.8 on every tracked frame (> 0.6; without a
 # prior the same take's mean jawOpen is below 0.3: the actor mostly rests), in both modes, and
 # --prior-reg 0 / --prior-reg-2d 0 switch it off for that mode only. A tiny avsynth recording
-# through facemark --simulate.
+# through facemark-sim.
 . "$(dirname "$0")/lib.sh"
 
 model="$AVFACE_ROOT/data/face.model"
@@ -26,7 +26,7 @@ expect_error prior_reg_range 2 "--prior-reg -1 is out of range" -- "$BIN/mlfit" 
 
 "$BIN/avsynth" -q --out "$T/rec" --count 1 --first 2 --render --size 160x120 --pause 0.3:0.4 \
     --identity-seed 3 >/dev/null 2>&1
-"$BIN/kinect-grab" --replay "$T/rec" | "$BIN/facemark" --simulate "$T/rec" >"$T/lm"
+"$BIN/kinect-grab" --replay "$T/rec" | "$BIN/facemark-sim" "$T/rec" >"$T/lm"
 # jaw FIT_FRAMES: the mean fitted jawOpen over the tracked frames after the identity frames
 jaw() {
     "$BIN/framecat" --json --only FIT "$1" | python3 -c '

@@ -1,6 +1,6 @@
 # Program tests for mlfit: --help, usage errors, missing inputs, frame plumbing (one FIT after
 # each COLOR/LANDMARKS pair, pass-through, --drop-input, lost face) on a tiny avsynth
-# recording through facemark --simulate. Accuracy is tests/unit/test_fit.c's.
+# recording through facemark-sim. Accuracy is tests/unit/test_fit.c's.
 . "$(dirname "$0")/lib.sh"
 
 expect_ok help -- "$BIN/mlfit" --help
@@ -15,7 +15,7 @@ if [ ! -f "$model" ]; then echo "PASS skipped_no_model"; exit 0; fi
 expect_error too_many_w_id 2 "more than the model" -- "$BIN/mlfit" --w-id "$(seq -s, 1 60)"
 "$BIN/avsynth" -q --out "$T/rec" --count 1 --first 2 --render --size 160x120 --pause 0.3:0.4 \
     --identity-seed 3 >/dev/null 2>&1
-"$BIN/kinect-grab" --replay "$T/rec" | "$BIN/facemark" --simulate "$T/rec" >"$T/lm"
+"$BIN/kinect-grab" --replay "$T/rec" | "$BIN/facemark-sim" "$T/rec" >"$T/lm"
 "$BIN/mlfit" <"$T/lm" >"$T/o1" 2>"$T/err"
 check exit_ok test $? -eq 0
 check quiet test ! -s "$T/err"
@@ -54,7 +54,7 @@ while i < len(data):
     if t != 5:
         out += data[i:i + 32 + n]
     i += 32 + n
-sys.stdout.buffer.write(out)" | "$BIN/facemark" --simulate "$T/rec" 2>/dev/null | "$BIN/mlfit" >"$T/o4" 2>"$T/err4"
+sys.stdout.buffer.write(out)" | "$BIN/facemark-sim" "$T/rec" 2>/dev/null | "$BIN/mlfit" >"$T/o4" 2>"$T/err4"
 check colour_only_runs test -s "$T/o4"
 check colour_only_tracks python3 -c "
 import json, sys

@@ -1,4 +1,4 @@
-/* mlfit + facemark --simulate end to end on an avsynth recording (320x240, one prompt, a hand
+/* mlfit + facemark-sim end to end on an avsynth recording (320x240, one prompt, a hand
  * over the mouth for 1.0-1.8 s, identity seed 5, not the default actor): pose, mouth-vertex
  * (Avd) and landmark reprojection errors against the ground truth; c^v falls under the
  * occlusion and as the head turns far (a second recording, yaw amplitude 45 deg); the fit
@@ -421,7 +421,7 @@ static void test_extreme_pose(void)
     char cmd[2048], path[256];
     snprintf(cmd, sizeof cmd,
              "%s/avsynth -q --out %s/yaw --count 1 --render --size 320x240 --identity-seed 7 "
-             "--yaw 45 && %s/kinect-grab --replay %s/yaw | %s/facemark --simulate %s/yaw | "
+             "--yaw 45 && %s/kinect-grab --replay %s/yaw | %s/facemark-sim %s/yaw | "
              "%s/mlfit --drop-input > %s/fit_yaw.frames", bin, tmp, bin, tmp, bin, tmp, bin, tmp);
     CHECK(system(cmd) == 0);
     uint32_t NI = ml_n_id(model), NE = ml_n_exp(model);
@@ -802,7 +802,7 @@ int main(int argc, char **argv)
     char cmd[2048];
     snprintf(cmd, sizeof cmd,
              "%s/avsynth -q --out %s --count 1 --render --size 320x240 --identity-seed 5 "
-             "--occlude 1.0:1.8 && %s/kinect-grab --replay %s | %s/facemark --simulate %s "
+             "--occlude 1.0:1.8 && %s/kinect-grab --replay %s | %s/facemark-sim %s "
              "> %s/lm.frames", bin, dir, bin, dir, bin, dir, tmp);
     if (system(cmd)) {
         printf("FAIL setup: %s\n", cmd);
