@@ -131,7 +131,6 @@ void avatar_map_free(avatar_map_t *m)
     free(m);
 }
 
-uint32_t avatar_map_n_src(const avatar_map_t *m) { return m->n_src; }
 uint32_t avatar_map_n_targets(const avatar_map_t *m) { return m->n_tgt; }
 
 const char *avatar_map_target(const avatar_map_t *m, uint32_t i)

@@ -62,7 +62,6 @@ void avatar_map_free(avatar_map_t *m);
  * long) or why the file cannot be read: AVATAR_EFORMAT / AVATAR_EIO / AVATAR_ENOMEM. */
 int avatar_map_load(avatar_map_t *m, const char *path, char *err, size_t errsz);
 
-uint32_t avatar_map_n_src(const avatar_map_t *m);
 uint32_t avatar_map_n_targets(const avatar_map_t *m);
 /* Name of target i (NULL when out of range); lives as long as m (until avatar_map_load). */
 const char *avatar_map_target(const avatar_map_t *m, uint32_t i);

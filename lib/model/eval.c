@@ -330,9 +330,7 @@ void ml_subset_eval(const ml_subset_t *s, const float *w_exp, float *out)
                     1.0f, out, 1);
 }
 
-const float *ml_subset_base(const ml_subset_t *s) { return s->base; }
 const float *ml_subset_basis(const ml_subset_t *s) { return s->B; }
-size_t ml_subset_size(const ml_subset_t *s) { return s->n; }
 
 void ml_subset_free(ml_subset_t *s)
 {

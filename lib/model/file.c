@@ -623,7 +623,6 @@ void ml_free(ml_model_t *m)
     free(m);
 }
 
-void ml_spec_of(const ml_model_t *m, ml_spec_t *spec) { *spec = m->s; }
 
 int ml_save(const ml_model_t *m, const char *path, char *err, size_t errsz)
 {

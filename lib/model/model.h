@@ -135,17 +135,14 @@ ml_subset_t *ml_subset_new(const ml_model_t *m, const uint32_t *idx, size_t n,
 int ml_subset_set_identity(ml_subset_t *s, const float *w_id);
 /* out (3 * n floats) = base + B w_exp for the subset. */
 void ml_subset_eval(const ml_subset_t *s, const float *w_exp, float *out);
-/* The baked base (3n) and basis (3n x n_exp, row-major), e.g. as a fitting Jacobian. */
-const float *ml_subset_base(const ml_subset_t *s);
+/* The baked basis (3n x n_exp, row-major), e.g. as a fitting Jacobian. */
 const float *ml_subset_basis(const ml_subset_t *s);
-size_t ml_subset_size(const ml_subset_t *s);
 void ml_subset_free(ml_subset_t *s);
 
 /* ---- building and writing (mlbuild, tests) ----------------------------------------------- */
 
 /* Everything a model file holds, as plain arrays. For ml_write the caller owns the arrays;
- * ml_spec_of fills one that points into a loaded model; the builders allocate theirs, freed by
- * ml_spec_free. Arrays not used by the kind are NULL with count 0. */
+ * the builders allocate theirs, freed by ml_spec_free. Arrays not used by the kind are NULL with count 0. */
 typedef struct {
     uint32_t kind;
     uint32_t n_vertices, n_triangles, n_uvs, n_id, n_exp;
@@ -175,8 +172,6 @@ typedef struct {
 
 /* Validate spec (same rules as ml_load) and write it to path. 0 or ML_EFORMAT / ML_EIO. */
 int ml_write(const ml_spec_t *spec, const char *path, char *err, size_t errsz);
-/* A view of a loaded model as a spec (pointers into m; do not free; const in spirit). */
-void ml_spec_of(const ml_model_t *m, ml_spec_t *spec);
 /* Free a spec made by a builder (every non-NULL array and name). */
 void ml_spec_free(ml_spec_t *spec);
 /* Bytes the file for spec takes (header, table, aligned sections). */

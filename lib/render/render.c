@@ -670,8 +670,10 @@ int render_draw_box(render_t *r, const render_pose_t *pose, const float half[3],
 #define CAP_SEG 20   /* around the axis */
 #define CAP_RING 6   /* per hemisphere, pole excluded */
 
-int render_draw_capsule(render_t *r, const float a[3], const float b[3], float radius,
-                        int material)
+/* A capsule: all points within radius of the segment a-b (camera coordinates, cm); the
+ * hand's palm and fingers. */
+static int render_draw_capsule(render_t *r, const float a[3], const float b[3], float radius,
+                               int material)
 {
     if (!(radius > 0))
         return RENDER_EARG;

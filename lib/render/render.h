@@ -138,9 +138,6 @@ int render_draw_mesh(render_t *r, const render_mesh_t *m, const render_pose_t *p
 /* Occluders, in camera coordinates unless a pose is given. A box of half-extents half[3] (cm)
  * centred at the pose's translation, axes rotated by its rotation. */
 int render_draw_box(render_t *r, const render_pose_t *pose, const float half[3], int material);
-/* A capsule: all points within radius of the segment a-b (camera coordinates, cm). */
-int render_draw_capsule(render_t *r, const float a[3], const float b[3], float radius,
-                        int material);
 /* A hand-like shape of about adult size times scale (1 = palm 8.5 cm wide, middle finger 8 cm):
  * a rounded palm with four fingers along +y and a thumb towards -x, palm facing +z, in the
  * pose's frame (origin at the palm centre). */

@@ -36,8 +36,6 @@ void ui_fill_rect(uint8_t *rgb, int width, int height, int x, int y, int w, int 
                   const uint8_t color[3]);
 void ui_circle(uint8_t *rgb, int width, int height, float x, float y, int radius,
                const uint8_t color[3]);
-void ui_line(uint8_t *rgb, int width, int height, float x0, float y0, float x1, float y1,
-             const uint8_t color[3]);
 /* Text of height about scale * 22 px with its baseline's left end at (x, y). */
 void ui_text(uint8_t *rgb, int width, int height, int x, int y, double scale, const char *text,
              const uint8_t color[3]);

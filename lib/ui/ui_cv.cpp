@@ -136,14 +136,6 @@ void ui_circle(uint8_t *rgb, int width, int height, float x, float y, int radius
                cv::FILLED, cv::LINE_AA, 4);
 }
 
-void ui_line(uint8_t *rgb, int width, int height, float x0, float y0, float x1, float y1,
-             const uint8_t color[3])
-{
-    cv::Mat m(height, width, CV_8UC3, rgb);
-    cv::line(m, cv::Point(cvRound(x0 * 16), cvRound(y0 * 16)),
-             cv::Point(cvRound(x1 * 16), cvRound(y1 * 16)), colour(color), 1, cv::LINE_AA, 4);
-}
-
 void ui_text(uint8_t *rgb, int width, int height, int x, int y, double scale, const char *text,
              const uint8_t color[3])
 {
