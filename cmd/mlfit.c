@@ -9,72 +9,126 @@
 #include "common/camera_check.h"
 #include "common/cli.h"
 #include "common/face_model.h"
+#include "common/opts.h"
 #include "fit/fit.h"
 #include "frame/sync.h"
 #include "frame_schema.h"
 #include "model/model.h"
 
-static const char usage[] =
+typedef struct {
+    const char *model, *w_id, *map, *cv_model, *cue_trace, *mouth_prior;
+    int drop, stats, depth_sigma_given;
+    double depth_sigma_mm;
+    fit_opts_t fit; /* the tracker's options, parsed in place */
+} options;
+
+/* mlfit reads frames on stdin: any other argument is an unknown option, as a mistyped one. */
+static void no_positional(void *opts, const char *opt, const char *arg)
+{
+    (void)opts, (void)opt;
+    cli_usage_error("unknown option '%s'", arg);
+}
+
+#define OPT(...) CLI_OPT(options, __VA_ARGS__)
+static const cli_opt_t opt_table[] = {
+    OPT("-m, --model", "FILE", CLI_STR, model, 0, 0,
+        "face model (default $AVFACE_ROOT/data/face.model)"),
+    OPT("--map", "FILE", CLI_STR, map, 0, 0,
+        "MediaPipe -> face model map for point set 1 (default\n"
+        "$AVFACE_ROOT/data/face-mediapipe.map; read at the first such frame)"),
+    OPT("--no-depth", NULL, CLI_SET, fit.use_depth, 0, 0,
+        "colour-only: ignore DEPTH frames, fit the 2D landmarks under\n"
+        "perspective (lower c^v); also the mode when no DEPTH arrives"),
+    OPT("--w-id", "a,b,...", CLI_STR, w_id, 0, 0,
+        "known identity weights (the first ones, the rest 0): no identity fit"),
+    OPT("--id-frames", "N", CLI_INT, fit.id_frames, 1, 1000,
+        "neutral frames at the start for the identity fit (default 3)"),
+    OPT("--iterations", "N", CLI_INT, fit.iterations, 1, 100,
+        "pose/expression alternations per frame (default 4)"),
+    OPT("--id-reg", "L", CLI_FLOAT, fit.id_reg, 0, 1e6,
+        "Tikhonov weight on the identity weights (default 0.1; half of it\n"
+        "without depth)"),
+    OPT("--exp-reg", "L", CLI_FLOAT, fit.exp_reg, 0, 1e6,
+        "Tikhonov weight on the expression weights (default 5; colour-only\n"
+        "--exp-reg-2d)"),
+    OPT("--smooth", "L", CLI_FLOAT, fit.smooth, 0, 1e6,
+        "temporal weight on the change of expression weights (default 1)"),
+    OPT("--sym-reg", "L", CLI_FLOAT, fit.sym_reg, 0, 1e6,
+        "prior on left/right differences of paired shapes (default 10)"),
+    OPT("--pair-reg", "L", CLI_FLOAT, fit.pair_reg, 0, 1e6,
+        "prior against opposing shapes both active, e.g. mouthLeft and\n"
+        "mouthRight (default 2)"),
+    OPT("--free-close", NULL, CLI_SET, fit.close_le_jaw, 0, 0,
+        "let mouthClose exceed jawOpen (default: mouthClose <= jawOpen, as\n"
+        "on real faces: alone it pushes the lips into each other)"),
+    OPT("--occ-trust", "F", CLI_FLOAT, fit.occ_trust, 0, 1,
+        "fraction of the mouth seen below which the mouth expression is\n"
+        "held (default 0.75; 0 = never hold)"),
+    OPT("--hold-decay", "F", CLI_FLOAT, fit.hold_decay, 0, 1,
+        "per frame, a held mouth relaxes by this factor towards the rest\n"
+        "expression (default 0.95, about 0.7 s at 30 fps)"),
+    OPT("--max-step", "W", CLI_FLOAT, fit.max_step, 0, 1,
+        "largest change of an expression weight per frame (default 0.3;\n"
+        "0 = none)"),
+    OPT("--id-joint", "N", CLI_INT, fit.id_joint, 0, 20,
+        "identity frames: N passes fitting the expression and the identity\n"
+        "with it, for a speaker who does not start neutral (default 4; 0 =\n"
+        "the paper's neutral-start identity fit)"),
+    CLI_OPT_SHOWN(options, "--id-joint-pairs", "N", CLI_INT, fit.id_joint_pairs, 0, 2,
+                  "--id-joint-pairs N ",
+                  "in those passes opposing pairs (mouthLeft/Right, jawLeft/Right,\n"
+                  "mouthSmile/Frown; 2: also jawOpen/mouthClose) count by their\n"
+                  "difference only, what both share is left to the identity (a wider\n"
+                  "mouth, a longer chin: no bias at rest); 0 = the whole expression\n"
+                  "(default 2)"),
+    CLI_OPT_SHOWN(options, "--mouth-prior", "FILE", CLI_STR, mouth_prior, 0, 0,
+                  "--mouth-prior FILE ",
+                  "the learned prior on the mouth and jaw weights (default\n"
+                  "$AVFACE_ROOT/data/fit-mouth-prior.txt, made by\n"
+                  "scripts/train-mouth-prior from the true weights of renders of both\n"
+                  "coarticulation models); 'none': no prior"),
+    OPT("--prior-reg", "L", CLI_FLOAT, fit.prior_reg, 0, 1e6,
+        "its weight with depth (default 10; 0 = off)"),
+    OPT("--prior-adapt", "K", CLI_FLOAT, fit.prior_adapt, 0, 100,
+        "the prior's mean pulls by K times the last frame's mouth activity\n"
+        "over the mean's, at most fully: a resting mouth is not pulled open\n"
+        "(default 2; 0 = always fully)"),
+    OPT("--prior-reg-2d", "L", CLI_FLOAT, fit.prior_reg_2d, 0, 1e6,
+        "its weight colour-only (default 0: off; 30 with --exp-reg-2d 2\n"
+        "lowers the mouth error on other looks but biases the rest face)"),
+    OPT("--exp-reg-2d", "L", CLI_FLOAT, fit.exp_reg_2d, 0, 1e6,
+        "colour-only: the --exp-reg weight (default: --exp-reg)"),
+    OPT("--lip-wt-2d", "W", CLI_FLOAT, fit.lip_wt_2d, 0, 100,
+        "colour-only: weight of the mouth landmarks (default 1)"),
+    OPT("--cv-recover", "N", CLI_INT, fit.cv_recover, 0, 1000,
+        "c^v ramps up over N frames after a held mouth or a re-initialised\n"
+        "pose, while the expression converges (default 20; 0 = off)"),
+    /* in mm, the tracker's field in cm: converted after the parse when given */
+    {"--depth-sigma-mm", "S", CLI_DOUBLE, offsetof(options, depth_sigma_mm), 0.01, 100,
+     "depth noise at 1 m for c^v, growing as distance^2 (default 1.5)", NULL,
+     "--depth-sigma-mm S ", NULL, 1 + offsetof(options, depth_sigma_given)},
+    OPT("--cv-model", "FILE", CLI_STR, cv_model, 0, 0,
+        "the learned c^v (default $AVFACE_ROOT/data/fit-cv.txt, made by\n"
+        "scripts/train-cv): a logistic model on the mouth misfit (Eq. 2),\n"
+        "the mouth seen, the detector's mouth confidences, pose and\n"
+        "recovery, so that c^v is the probability that the fitted mouth is\n"
+        "right; 'none': Eq. 2 times the mouth seen, ramped by --cv-recover"),
+    OPT("--cue-trace", "FILE", CLI_STR, cue_trace, 0, 0,
+        "one line per FIT: t_us tracked c^v and the model's cues"),
+    OPT("--drop-input", NULL, CLI_FLAG, drop, 0, 0,
+        "do not pass the COLOR, DEPTH and LANDMARKS frames on"),
+    OPT("--stats", NULL, CLI_FLAG, stats, 0, 0,
+        "at the end, one line on stderr: frames, tracked, and the fit's\n"
+        "CPU ms per frame (after the first; frame I/O excluded), and the\n"
+        "same over the tracked frames after the identity frames"),
+    CLI_OPT_ARGS(no_positional),
+};
+#undef OPT
+
+static const cli_cmd_t cmdline = {
     "mlfit: fit the multilinear face model to each video frame's landmarks and depth.\n"
-    "Usage: mlfit [options] < FRAMES > FRAMES\n"
-    "  -m, --model FILE   face model (default $AVFACE_ROOT/data/face.model)\n"
-    "  --map FILE         MediaPipe -> face model map for point set 1 (default\n"
-    "                     $AVFACE_ROOT/data/face-mediapipe.map; read at the first such frame)\n"
-    "  --no-depth         colour-only: ignore DEPTH frames, fit the 2D landmarks under\n"
-    "                     perspective (lower c^v); also the mode when no DEPTH arrives\n"
-    "  --w-id a,b,...     known identity weights (the first ones, the rest 0): no identity fit\n"
-    "  --id-frames N      neutral frames at the start for the identity fit (default 3)\n"
-    "  --iterations N     pose/expression alternations per frame (default 4)\n"
-    "  --id-reg L         Tikhonov weight on the identity weights (default 0.1; half of it\n"
-    "                     without depth)\n"
-    "  --exp-reg L        Tikhonov weight on the expression weights (default 5; colour-only\n"
-    "                     --exp-reg-2d)\n"
-    "  --smooth L         temporal weight on the change of expression weights (default 1)\n"
-    "  --sym-reg L        prior on left/right differences of paired shapes (default 10)\n"
-    "  --pair-reg L       prior against opposing shapes both active, e.g. mouthLeft and\n"
-    "                     mouthRight (default 2)\n"
-    "  --free-close       let mouthClose exceed jawOpen (default: mouthClose <= jawOpen, as\n"
-    "                     on real faces: alone it pushes the lips into each other)\n"
-    "  --occ-trust F      fraction of the mouth seen below which the mouth expression is\n"
-    "                     held (default 0.75; 0 = never hold)\n"
-    "  --hold-decay F     per frame, a held mouth relaxes by this factor towards the rest\n"
-    "                     expression (default 0.95, about 0.7 s at 30 fps)\n"
-    "  --max-step W       largest change of an expression weight per frame (default 0.3;\n"
-    "                     0 = none)\n"
-    "  --id-joint N       identity frames: N passes fitting the expression and the identity\n"
-    "                     with it, for a speaker who does not start neutral (default 4; 0 =\n"
-    "                     the paper's neutral-start identity fit)\n"
-    "  --id-joint-pairs N in those passes opposing pairs (mouthLeft/Right, jawLeft/Right,\n"
-    "                     mouthSmile/Frown; 2: also jawOpen/mouthClose) count by their\n"
-    "                     difference only, what both share is left to the identity (a wider\n"
-    "                     mouth, a longer chin: no bias at rest); 0 = the whole expression\n"
-    "                     (default 2)\n"
-    "  --mouth-prior FILE the learned prior on the mouth and jaw weights (default\n"
-    "                     $AVFACE_ROOT/data/fit-mouth-prior.txt, made by\n"
-    "                     scripts/train-mouth-prior from the true weights of renders of both\n"
-    "                     coarticulation models); 'none': no prior\n"
-    "  --prior-reg L      its weight with depth (default 10; 0 = off)\n"
-    "  --prior-adapt K    the prior's mean pulls by K times the last frame's mouth activity\n"
-    "                     over the mean's, at most fully: a resting mouth is not pulled open\n"
-    "                     (default 2; 0 = always fully)\n"
-    "  --prior-reg-2d L   its weight colour-only (default 0: off; 30 with --exp-reg-2d 2\n"
-    "                     lowers the mouth error on other looks but biases the rest face)\n"
-    "  --exp-reg-2d L     colour-only: the --exp-reg weight (default: --exp-reg)\n"
-    "  --lip-wt-2d W      colour-only: weight of the mouth landmarks (default 1)\n"
-    "  --cv-recover N     c^v ramps up over N frames after a held mouth or a re-initialised\n"
-    "                     pose, while the expression converges (default 20; 0 = off)\n"
-    "  --depth-sigma-mm S depth noise at 1 m for c^v, growing as distance^2 (default 1.5)\n"
-    "  --cv-model FILE    the learned c^v (default $AVFACE_ROOT/data/fit-cv.txt, made by\n"
-    "                     scripts/train-cv): a logistic model on the mouth misfit (Eq. 2),\n"
-    "                     the mouth seen, the detector's mouth confidences, pose and\n"
-    "                     recovery, so that c^v is the probability that the fitted mouth is\n"
-    "                     right; 'none': Eq. 2 times the mouth seen, ramped by --cv-recover\n"
-    "  --cue-trace FILE   one line per FIT: t_us tracked c^v and the model's cues\n"
-    "  --drop-input       do not pass the COLOR, DEPTH and LANDMARKS frames on\n"
-    "  --stats            at the end, one line on stderr: frames, tracked, and the fit's\n"
-    "                     CPU ms per frame (after the first; frame I/O excluded), and the\n"
-    "                     same over the tracked frames after the identity frames\n"
-    "  -h, --help         this text\n"
+    "Usage: mlfit [options] < FRAMES > FRAMES\n",
+    opt_table, CLI_NOPTS(opt_table), 21,
     "The first --id-frames frames with a face must be neutral: they fix the identity by ICP\n"
     "against their depth (Sec. 5.1), averaged. Each LANDMARKS frame (point set 0, iBUG 68, or\n"
     "1, MediaPipe 468: points on the model's triangles, the 11 outline points left out)\n"
@@ -84,93 +138,15 @@ static const char usage[] =
     "vertices (Eq. 2, cm; v_fit on the fitted mesh, v_depth the nearest depth point). A lost\n"
     "face (score 0) gives tracked 0, c^v 0 and the last pose; the next face re-initialises.\n"
     "Every input frame passes through (see --drop-input). No lookahead: a FIT follows its\n"
-    "LANDMARKS frame at once.\n";
-
-typedef struct {
-    const char *model, *w_id, *map, *cv_model, *cue_trace, *mouth_prior;
-    int no_depth, drop, iterations, stats, id_frames;
-    double id_reg, exp_reg, smooth;
-    fit_opts_t fit; /* the options below that go straight into the tracker's */
-} options;
-
+    "LANDMARKS frame at once.\n"};
 
 static options parse_cmdline(int argc, char **argv)
 {
     options o = {0};
-    fit_opts_t d;
-    fit_opts_default(&d);
-    o.iterations = d.iterations;
-    o.id_frames = d.id_frames;
-    o.id_reg = d.id_reg, o.exp_reg = d.exp_reg, o.smooth = d.smooth;
-    o.fit = d;
-    for (int i = 1; i < argc; i++) {
-        const char *a = argv[i];
-        if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
-            fputs(usage, stdout);
-            exit(EXIT_OK);
-        } else if (!strcmp(a, "-m") || !strcmp(a, "--model")) {
-            o.model = cli_need_arg(argc, argv, &i);
-        } else if (!strcmp(a, "--cv-model")) {
-            o.cv_model = cli_need_arg(argc, argv, &i);
-        } else if (!strcmp(a, "--cue-trace")) {
-            o.cue_trace = cli_need_arg(argc, argv, &i);
-        } else if (!strcmp(a, "--map")) {
-            o.map = cli_need_arg(argc, argv, &i);
-        } else if (!strcmp(a, "--no-depth")) {
-            o.no_depth = 1;
-        } else if (!strcmp(a, "--stats")) {
-            o.stats = 1;
-        } else if (!strcmp(a, "--drop-input")) {
-            o.drop = 1;
-        } else if (!strcmp(a, "--w-id")) {
-            o.w_id = cli_need_arg(argc, argv, &i);
-        } else if (!strcmp(a, "--id-frames")) {
-            o.id_frames = (int)cli_parse_long(a, cli_need_arg(argc, argv, &i), 1, 1000);
-        } else if (!strcmp(a, "--iterations")) {
-            o.iterations = (int)cli_parse_long(a, cli_need_arg(argc, argv, &i), 1, 100);
-        } else if (!strcmp(a, "--id-reg")) {
-            o.id_reg = cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1e6);
-        } else if (!strcmp(a, "--exp-reg")) {
-            o.exp_reg = cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1e6);
-        } else if (!strcmp(a, "--sym-reg")) {
-            o.fit.sym_reg = (float)cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1e6);
-        } else if (!strcmp(a, "--pair-reg")) {
-            o.fit.pair_reg = (float)cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1e6);
-        } else if (!strcmp(a, "--free-close")) {
-            o.fit.close_le_jaw = 0;
-        } else if (!strcmp(a, "--occ-trust")) {
-            o.fit.occ_trust = (float)cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1);
-        } else if (!strcmp(a, "--hold-decay")) {
-            o.fit.hold_decay = (float)cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1);
-        } else if (!strcmp(a, "--max-step")) {
-            o.fit.max_step = (float)cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1);
-        } else if (!strcmp(a, "--id-joint")) {
-            o.fit.id_joint = (int)cli_parse_long(a, cli_need_arg(argc, argv, &i), 0, 20);
-        } else if (!strcmp(a, "--id-joint-pairs")) {
-            o.fit.id_joint_pairs = (int)cli_parse_long(a, cli_need_arg(argc, argv, &i), 0, 2);
-        } else if (!strcmp(a, "--mouth-prior")) {
-            o.mouth_prior = cli_need_arg(argc, argv, &i);
-        } else if (!strcmp(a, "--prior-reg")) {
-            o.fit.prior_reg = (float)cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1e6);
-        } else if (!strcmp(a, "--prior-adapt")) {
-            o.fit.prior_adapt = (float)cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 100);
-        } else if (!strcmp(a, "--prior-reg-2d")) {
-            o.fit.prior_reg_2d = (float)cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1e6);
-        } else if (!strcmp(a, "--lip-wt-2d")) {
-            o.fit.lip_wt_2d = (float)cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 100);
-        } else if (!strcmp(a, "--exp-reg-2d")) {
-            o.fit.exp_reg_2d = (float)cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1e6);
-        } else if (!strcmp(a, "--cv-recover")) {
-            o.fit.cv_recover = (int)cli_parse_long(a, cli_need_arg(argc, argv, &i), 0, 1000);
-        } else if (!strcmp(a, "--depth-sigma-mm")) {
-            o.fit.depth_sigma_cm =
-                (float)(cli_parse_double(a, cli_need_arg(argc, argv, &i), 0.01, 100) / 10.0);
-        } else if (!strcmp(a, "--smooth")) {
-            o.smooth = cli_parse_double(a, cli_need_arg(argc, argv, &i), 0, 1e6);
-        } else {
-            cli_bad_option(a, "-m --model --map --cv-model --cue-trace --w-id --id-frames --iterations --id-reg --exp-reg --smooth --sym-reg --pair-reg --free-close --occ-trust --hold-decay --max-step --id-joint --cv-recover --depth-sigma-mm --id-joint-pairs --mouth-prior --prior-reg --prior-reg-2d --prior-adapt --exp-reg-2d --lip-wt-2d");
-        }
-    }
+    fit_opts_default(&o.fit);
+    cli_opts_parse(&cmdline, argc, argv, &o, NULL, 0);
+    if (o.depth_sigma_given)
+        o.fit.depth_sigma_cm = (float)(o.depth_sigma_mm / 10.0);
     return o;
 }
 
@@ -212,10 +188,10 @@ static int fit_finite(const frame_fit_t *o)
 }
 
 /* A tracker with the options' identity (--w-id) fixed when given: one per session. */
-static fit_tracker_t *new_tracker(const ml_model_t *m, const fit_opts_t *fo, const options *o)
+static fit_tracker_t *new_tracker(const ml_model_t *m, const options *o)
 {
     char err[512];
-    fit_tracker_t *tr = fit_tracker_new(m, fo, err, sizeof err);
+    fit_tracker_t *tr = fit_tracker_new(m, &o->fit, err, sizeof err);
     if (!tr)
         cli_die(EXIT_RUNTIME, "%s", err);
     if (o->w_id) {
@@ -244,7 +220,6 @@ static frame_sync_t *new_sync(void)
 typedef struct {
     const options *o;
     const ml_model_t *m;
-    const fit_opts_t *fo;
     fit_tracker_t *tr;
     frame_sync_t *sync;
     frame_writer_t *wr;
@@ -263,7 +238,7 @@ static void new_session(loop_t *L)
     frame_sync_free(L->sync);
     L->sync = new_sync();
     fit_tracker_free(L->tr);
-    L->tr = new_tracker(L->m, L->fo, L->o);
+    L->tr = new_tracker(L->m, L->o);
     L->used_colour_seq = UINT64_MAX, L->map_set = 0;
     memset(&L->cam, 0, sizeof L->cam);
 }
@@ -324,7 +299,7 @@ static void fit_frame(loop_t *L, const frame_t *f, const frame_landmarks_t *lm, 
     if (lm->point_set == 1 && lm->n_points && !L->map_set)
         set_map(L);
     fit_landmarks_t in = {lm->point_set, lm->score, lm->n_points, lm->points, lm->confidence};
-    const frame_t *df = L->o->no_depth ? NULL : frame_sync_at(L->sync, FRAME_DEPTH, f->t_us, 0);
+    const frame_t *df = !L->o->fit.use_depth ? NULL : frame_sync_at(L->sync, FRAME_DEPTH, f->t_us, 0);
     frame_depth_t depth = {0};
     int have_depth = df && df->t_us == f->t_us;
     if (have_depth && frame_depth_decode(df, &depth, err, sizeof err))
@@ -371,18 +346,13 @@ int main(int argc, char **argv)
     char err[512];
     const char *mpath;
     ml_model_t *m = cli_face_model(o.model, &mpath);
-    fit_opts_t fo = o.fit;
-    fo.use_depth = !o.no_depth;
-    fo.iterations = o.iterations;
-    fo.id_frames = o.id_frames;
-    fo.id_reg = (float)o.id_reg, fo.exp_reg = (float)o.exp_reg, fo.smooth = (float)o.smooth;
     static fit_cv_model_t cvm;
     if (strcmp(o.cv_model ? o.cv_model : "", "none")) {
         const char *cp = o.cv_model ? o.cv_model : cli_root_path("data/fit-cv.txt");
         if (fit_cv_load(cp, &cvm, err, sizeof err))
             cli_die(EXIT_RUNTIME, "%s (--cv-model FILE, or none for Eq. 2 alone; scripts/train-cv "
                     "rebuilds data/fit-cv.txt)", err);
-        fo.cv_model = &cvm;
+        o.fit.cv_model = &cvm;
     }
     static fit_prior_t prior;
     if (strcmp(o.mouth_prior ? o.mouth_prior : "", "none")) {
@@ -390,11 +360,11 @@ int main(int argc, char **argv)
         if (fit_prior_load(pp, m, &prior, err, sizeof err))
             cli_die(EXIT_RUNTIME, "%s (--mouth-prior FILE, or none; scripts/train-mouth-prior "
                     "makes one)", err);
-        fo.mouth_prior = &prior;
+        o.fit.mouth_prior = &prior;
     }
     loop_t L;
     memset(&L, 0, sizeof L);
-    L.o = &o, L.m = m, L.fo = &fo, L.tr = new_tracker(m, &fo, &o), L.sync = new_sync();
+    L.o = &o, L.m = m, L.tr = new_tracker(m, &o), L.sync = new_sync();
     L.wr = cli_writer_open(1);
     L.used_colour_seq = UINT64_MAX;
     if (o.cue_trace && !(L.cues = fopen(o.cue_trace, "w")))
@@ -412,7 +382,7 @@ int main(int argc, char **argv)
          * reported where it is, and never forwarded). */
         frame_landmarks_t lm;
         fit_camera_t c_cam = L.cam;
-        int image = f.type == FRAME_COLOR || (f.type == FRAME_DEPTH && !o.no_depth);
+        int image = f.type == FRAME_COLOR || (f.type == FRAME_DEPTH && o.fit.use_depth);
         if (image)
             check_image(&f, n_in - 1, &c_cam);
         if (f.type == FRAME_LANDMARKS) {

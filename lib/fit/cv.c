@@ -21,18 +21,14 @@ const char *fit_cue_name(int k)
 
 static int bad(char *err, size_t errsz, const char *path, int line, const char *what)
 {
-    if (err && errsz)
-        snprintf(err, errsz, "'%s' line %d: %s", path, line, what);
-    return FIT_EARG;
+    return err_fail(err, errsz, FIT_EFORMAT, "'%s' line %d: %s", path, line, what);
 }
 
 int fit_cv_load(const char *path, fit_cv_model_t *m, char *err, size_t errsz)
 {
     FILE *fp = fopen(path, "r");
     if (!fp) {
-        if (err && errsz)
-            snprintf(err, errsz, "cannot open the c^v model '%s'", path);
-        return FIT_EARG;
+        return err_fail(err, errsz, FIT_EIO, "cannot open the c^v model '%s'", path);
     }
     memset(m, 0, sizeof *m);
     char buf[256];

@@ -9,24 +9,27 @@
  * top-left pixel, so pixel (i, j) covers [i, i+1) x [j, j+1)). Poses map model to camera
  * coordinates: p = R(q) m + T, q = (w, x, y, z).
  *
- * lib/ convention: nothing is printed; functions return 0 or a negative FIT_E* code with a
- * message in the caller's err buffer. */
+ * lib/ convention: nothing is printed; functions return 0 or a negative AVF_E* code of
+ * util/err.h (FIT_E* below are its names here) with a message in the caller's err buffer. */
 #ifndef AVFACE_FIT_H
 #define AVFACE_FIT_H
 
 #include <stddef.h>
 #include <stdint.h>
 
+#include "util/err.h"
 #include "util/quat.h" /* quat_rotate, quat_mul: the pose algebra fit uses */
 
 #include "correspond/correspond.h"
 #include "model/model.h"
 
 enum {
-    FIT_OK = 0,
-    FIT_EARG = -1,   /* bad argument (sizes, intrinsics, point set) */
-    FIT_ENOMEM = -2,
-    FIT_EMODEL = -3, /* the face model lacks a vertex set the fit needs */
+    FIT_OK = AVF_OK,
+    FIT_EARG = AVF_EARG,       /* bad argument (sizes, intrinsics, point set) */
+    FIT_ENOMEM = AVF_ENOMEM,
+    FIT_EMODEL = AVF_EMODEL,   /* the face model lacks a vertex set the fit needs */
+    FIT_EIO = AVF_EIO,         /* a model file cannot be opened */
+    FIT_EFORMAT = AVF_EFORMAT, /* a model file's line is not what it should be */
 };
 
 /* ---- geometry ---------------------------------------------------------------------------- */
@@ -110,7 +113,8 @@ const char *fit_cue_name(int k);
 
 /* Read a c^v model (data/fit-cv.txt, its header comment): lines "mode rgbd|colour",
  * "bias B", "CUE W" (cue names of fit_cue_name), '#' comments; cues not named weigh 0. Both
- * modes must be given. Returns 0, or FIT_EARG with err naming the file and line. */
+ * modes must be given. Returns 0, FIT_EIO (cannot open) or FIT_EFORMAT with err naming the
+ * file and line. */
 int fit_cv_load(const char *path, fit_cv_model_t *m, char *err, size_t errsz);
 
 /* A Gaussian prior on the expression weights (lib/fit/prior.c, data/fit-mouth-prior.txt made
@@ -122,8 +126,9 @@ typedef struct {
 } fit_prior_t;
 
 /* Read a mouth prior for model m: lines "mean NAME V" and "prec NAME1 NAME2 V" (expression
- * names of m; a pair given once sets both entries), '#' comments. Returns 0; FIT_EARG with err
- * naming the file and line (unknown name, bad line, no precision), FIT_ENOMEM. p owns its
+ * names of m; a pair given once sets both entries), '#' comments. Returns 0; FIT_EIO (cannot
+ * open), FIT_EFORMAT with err naming the file and line (unknown name, bad line, no
+ * precision), FIT_ENOMEM. p owns its
  * arrays: fit_prior_free. */
 int fit_prior_load(const char *path, const ml_model_t *m, fit_prior_t *p, char *err,
                    size_t errsz);

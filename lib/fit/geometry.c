@@ -3,6 +3,7 @@
 #include <string.h>
 
 #include "fit.h"
+#include "model/contour.h"
 
 double fit_quat_angle_deg(const float a[4], const float b[4])
 {
@@ -77,14 +78,10 @@ void fit_jaw_choose(const fit_camera_t *c, const float *lm_cam, const float *con
     if (!fit_project(c, lm_cam + 3 * 27, nose))
         return;
     for (int i = 0; i < 17; i++) {
-        int k = i < 8 ? i : i - 9; /* substitute index within its side */
-        const float *sub = NULL;
-        if (i < 8 && (uint32_t)k < n_right)
-            sub = contour_cam + 3 * k;
-        else if (i > 8 && (uint32_t)k < n_left)
-            sub = contour_cam + 3 * (n_right + (uint32_t)k);
-        if (!sub)
+        int k = ml_contour_substitute(i, n_right, n_left);
+        if (k < 0)
             continue;
+        const float *sub = contour_cam + 3 * k;
         float a[2], b[2];
         if (!fit_project(c, lm_cam + 3 * i, a) || !fit_project(c, sub, b))
             continue;

@@ -13,9 +13,7 @@
 
 static int bad(char *err, size_t errsz, const char *path, int line, const char *what)
 {
-    if (err && errsz)
-        snprintf(err, errsz, "'%s' line %d: %s", path, line, what);
-    return FIT_EARG;
+    return err_fail(err, errsz, FIT_EFORMAT, "'%s' line %d: %s", path, line, what);
 }
 
 int fit_prior_load(const char *path, const ml_model_t *m, fit_prior_t *p, char *err,
@@ -24,9 +22,7 @@ int fit_prior_load(const char *path, const ml_model_t *m, fit_prior_t *p, char *
     memset(p, 0, sizeof *p);
     FILE *fp = fopen(path, "r");
     if (!fp) {
-        if (err && errsz)
-            snprintf(err, errsz, "cannot open the mouth prior '%s'", path);
-        return FIT_EARG;
+        return err_fail(err, errsz, FIT_EIO, "cannot open the mouth prior '%s'", path);
     }
     uint32_t NE = ml_n_exp(m);
     p->n_exp = NE;
@@ -35,9 +31,7 @@ int fit_prior_load(const char *path, const ml_model_t *m, fit_prior_t *p, char *
     if (!p->mean || !p->prec) {
         fclose(fp);
         fit_prior_free(p);
-        if (err && errsz)
-            snprintf(err, errsz, "out of memory for the mouth prior");
-        return FIT_ENOMEM;
+        return err_fail(err, errsz, FIT_ENOMEM, "out of memory for the mouth prior");
     }
     char buf[256];
     int line = 0, rc = FIT_OK, n_prec = 0;

@@ -5,6 +5,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "model/contour.h"
 #include "track_int.h"
 
 /* depth_plane: the normal from the depth this many colour pixels either way (~0.5 cm at
@@ -180,7 +181,7 @@ int ft_build(fit_tracker_t *t, const vset_t *s, const fit_camera_t *c,
             continue;
         uint32_t v = i;
         if (i < N_JAW && use[i])
-            v = N_LM + (i < 8 ? i : t->n_right + i - 9);
+            v = N_LM + (uint32_t)ml_contour_substitute((int)i, t->n_right, t->n_left);
         const float *X = s->X + 3 * v;
         float w = -X[2];
         if (!(w > 1))

@@ -31,7 +31,6 @@
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
-#include <stdio.h>
 
 #include "track_int.h"
 
@@ -90,13 +89,6 @@ void fit_opts_default(fit_opts_t *o)
     o->cv_model = NULL;
 }
 
-static int fail(char *err, size_t errsz, int code, const char *msg)
-{
-    if (err && errsz)
-        snprintf(err, errsz, "%s", msg);
-    return code;
-}
-
 /* Up to max vertices of mask-selected vertices (every k-th), optionally within radius of c. */
 static uint32_t pick_vertices(const float *neutral, uint32_t NV, const uint32_t *masks,
                               uint32_t bit, const float *c, float radius, uint32_t max,
@@ -152,7 +144,7 @@ static int make_sets(fit_tracker_t *t, char *err, size_t errsz)
     t->idxI = malloc((N_LM + t->n_ctr + nc + MAX_ID) * sizeof *t->idxI);
     if (!neutral || !t->idxS || !t->idxI || ml_eval(m, NULL, NULL, neutral)) {
         free(neutral);
-        return fail(err, errsz, FIT_ENOMEM, "out of memory for the tracker");
+        return err_fail(err, errsz, FIT_ENOMEM, "out of memory for the tracker");
     }
     int r_face = ml_region_index(m, "face_narrow");
     if (r_face < 0)
@@ -190,7 +182,7 @@ static int make_sets(fit_tracker_t *t, char *err, size_t errsz)
     t->PI = malloc(3 * (size_t)t->nI * sizeof *t->PI);
     t->XI = malloc(3 * (size_t)t->nI * sizeof *t->XI);
     if (!t->PS || !t->XS || !t->PI || !t->XI)
-        return fail(err, errsz, FIT_ENOMEM, "out of memory for the tracker");
+        return err_fail(err, errsz, FIT_ENOMEM, "out of memory for the tracker");
     t->S = ml_subset_new(m, t->idxS, t->nS, t->w_id, err, errsz);
     t->lip_neutral = t->S ? ml_subset_new(m, mouth, n_mouth, NULL, err, errsz) : NULL;
     if (!t->S || !t->lip_neutral)
@@ -205,11 +197,11 @@ fit_tracker_t *fit_tracker_new(const ml_model_t *m, const fit_opts_t *o, char *e
     ml_landmarks(m, &n_lm), ml_mouth_vertices(m, &n_mouth);
     ml_contour(m, &nr, &nl);
     if (n_lm != N_LM || !n_mouth) {
-        fail(err, errsz, FIT_EMODEL, "the face model needs the 68 iBUG landmarks and mouth vertices");
+        err_fail(err, errsz, FIT_EMODEL, "the face model needs the 68 iBUG landmarks and mouth vertices");
         return NULL;
     }
     if (nr > 8 || nl > 8) {
-        fail(err, errsz, FIT_EMODEL, "the face model has more than 8 contour substitutes a side");
+        err_fail(err, errsz, FIT_EMODEL, "the face model has more than 8 contour substitutes a side");
         return NULL;
     }
     fit_tracker_t *t = calloc(1, sizeof *t);
@@ -283,7 +275,7 @@ fit_tracker_t *fit_tracker_new(const ml_model_t *m, const fit_opts_t *o, char *e
     return t;
 nomem:
     fit_tracker_free(t);
-    fail(err, errsz, FIT_ENOMEM, "out of memory for the tracker");
+    err_fail(err, errsz, FIT_ENOMEM, "out of memory for the tracker");
     return NULL;
 }
 
@@ -319,10 +311,10 @@ int fit_tracker_set_mesh_map(fit_tracker_t *t, const corr_map_t *map, char *err,
     if (corr_check_model(map, ml_n_vertices(t->m), tri, n_tri, err, errsz))
         return FIT_EMODEL;
     if (t->frames)
-        return fail(err, errsz, FIT_EARG, "the mesh map must be set before the first frame");
+        return err_fail(err, errsz, FIT_EARG, "the mesh map must be set before the first frame");
     uint32_t *cv = malloc(3 * N_MESH * sizeof *cv);
     if (!cv)
-        return fail(err, errsz, FIT_ENOMEM, "out of memory for the mesh map");
+        return err_fail(err, errsz, FIT_ENOMEM, "out of memory for the mesh map");
     uint32_t nc = 0;
     for (int i = 0; i < N_MESH; i++) {
         const corr_point_t *p = &map->point[i];
@@ -345,7 +337,7 @@ int fit_tracker_set_mesh_map(fit_tracker_t *t, const corr_map_t *map, char *err,
         float *nv = malloc(3 * (size_t)NV * sizeof *nv);
         if (!nv || ml_eval(t->m, NULL, NULL, nv)) {
             free(nv), free(cv);
-            return fail(err, errsz, FIT_ENOMEM, "out of memory for the mesh map");
+            return err_fail(err, errsz, FIT_ENOMEM, "out of memory for the mesh map");
         }
         for (int i = 0; i < N_MESH; i++) {
             float X[3] = {0, 0, 0};
@@ -385,16 +377,16 @@ static int check_frame_args(const fit_tracker_t *t, const fit_camera_t *c,
                             const fit_landmarks_t *lm, char *err, size_t errsz)
 {
     if (!(c->fx > 0 && c->fy > 0))
-        return fail(err, errsz, FIT_EARG, "the colour frame has no intrinsics (fx, fy = 0)");
+        return err_fail(err, errsz, FIT_EARG, "the colour frame has no intrinsics (fx, fy = 0)");
     int has = lm->score > 0 && lm->n_points;
     if (has && lm->point_set > 1)
-        return fail(err, errsz, FIT_EARG, "landmark point set not 0 (iBUG 68) or 1 (MediaPipe 468)");
+        return err_fail(err, errsz, FIT_EARG, "landmark point set not 0 (iBUG 68) or 1 (MediaPipe 468)");
     if (has && lm->point_set == 0 && lm->n_points != N_LM)
-        return fail(err, errsz, FIT_EARG, "point set 0 needs 68 landmarks");
+        return err_fail(err, errsz, FIT_EARG, "point set 0 needs 68 landmarks");
     if (has && lm->point_set == 1 && lm->n_points != N_MESH)
-        return fail(err, errsz, FIT_EARG, "point set 1 needs 468 landmarks");
+        return err_fail(err, errsz, FIT_EARG, "point set 1 needs 468 landmarks");
     if (has && lm->point_set == 1 && !t->have_map)
-        return fail(err, errsz, FIT_EARG, "point set 1 needs the mesh map (fit_tracker_set_mesh_map)");
+        return err_fail(err, errsz, FIT_EARG, "point set 1 needs the mesh map (fit_tracker_set_mesh_map)");
     return FIT_OK;
 }
 
@@ -523,7 +515,7 @@ int fit_tracker_frame(fit_tracker_t *t, const fit_camera_t *c, const fit_landmar
     int identity_now = 0;
     if (t->id_done < (t->o.id_frames > 0 ? t->o.id_frames : 1)) {
         if (ft_identity_frame(t, &s, c, lm, depth))
-            return fail(err, errsz, FIT_ENOMEM, "out of memory in the identity fit");
+            return err_fail(err, errsz, FIT_ENOMEM, "out of memory in the identity fit");
         identity_now = 1;
         t->need_init = 0;
     }
@@ -540,6 +532,6 @@ int fit_tracker_frame(fit_tracker_t *t, const fit_camera_t *c, const fit_landmar
     mouth_hold_update(t, &s, c, lm, depth, first, identity_now);
     if (ft_fit_pose_expression(t, &s, c, lm, depth, first) ||
         finish_frame(t, &s, c, lm, depth, identity_now, res))
-        return fail(err, errsz, FIT_ENOMEM, "out of memory");
+        return err_fail(err, errsz, FIT_ENOMEM, "out of memory");
     return FIT_OK;
 }
