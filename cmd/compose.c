@@ -179,10 +179,7 @@ static void validate(const frame_t *f, long index, uint32_t n_exp, const char *m
         n = x.n_exp;
         frame_mouth_release(&x);
     }
-    if (n != n_exp)
-        cli_die(EXIT_RUNTIME, "input frame %ld: %s frame has %u expression weights, the face "
-                "model '%s' %u (give the model it was made with: -m)", index,
-                f->type == FRAME_FIT ? "FIT" : "MOUTH", n, mpath, n_exp);
+    cli_check_n_exp(f->type == FRAME_FIT ? "FIT" : "MOUTH", index, n, n_exp, mpath);
 }
 
 /* The MOUTH matcher of one session. */

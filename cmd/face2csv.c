@@ -105,9 +105,7 @@ int main(int argc, char **argv)
         if (face.n_exp != n_exp) {
             uint32_t got = face.n_exp;
             frame_face_release(&face);
-            cli_die(EXIT_RUNTIME, "input frame %ld: FACE frame has %u expression weights, the "
-                    "face model '%s' %u (give the model it was made with: -m)", n_in - 1, got,
-                    mpath, n_exp);
+            cli_check_n_exp("FACE", n_in - 1, got, n_exp, mpath);
         }
         if (!o.json && !header_done) {
             /* The header only once a FACE frame checks out, so a bad stream writes nothing. */

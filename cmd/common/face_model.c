@@ -19,3 +19,12 @@ ml_model_t *cli_face_model(const char *path, const char **used)
         *used = chosen;
     return m;
 }
+
+void cli_check_n_exp(const char *type, long index, uint32_t n, uint32_t n_exp,
+                     const char *mpath)
+{
+    if (n != n_exp)
+        cli_die(EXIT_RUNTIME, "input frame %ld: %s frame has %u expression weights, the face "
+                "model '%s' %u (give the model it was made with: -m)", index, type, n, mpath,
+                n_exp);
+}

@@ -10,4 +10,10 @@
  * string that lives as long as the program). The caller frees the model with ml_free. */
 ml_model_t *cli_face_model(const char *path, const char **used);
 
+/* A frame's expression weights against the model's: when n != n_exp, exits 1 with
+ * "PROG: input frame INDEX: TYPE frame has N expression weights, the face model 'MPATH' N_EXP
+ * (give the model it was made with: -m)"; else returns. */
+void cli_check_n_exp(const char *type, long index, uint32_t n, uint32_t n_exp,
+                     const char *mpath);
+
 #endif

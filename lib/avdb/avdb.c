@@ -961,6 +961,17 @@ static int worse(float da, uint64_t ia, float db, uint64_t ib)
     return da > db || (da == db && ia > ib);
 }
 
+/* Exchange heap entries a and b. */
+static void swap_entries(uint64_t *idx, float *d, int a, int b)
+{
+    float td = d[a];
+    d[a] = d[b];
+    d[b] = td;
+    uint64_t ti = idx[a];
+    idx[a] = idx[b];
+    idx[b] = ti;
+}
+
 static void sift_down(uint64_t *idx, float *d, int n, int i)
 {
     for (;;) {
@@ -971,12 +982,7 @@ static void sift_down(uint64_t *idx, float *d, int n, int i)
             m = r;
         if (m == i)
             return;
-        float td = d[i];
-        d[i] = d[m];
-        d[m] = td;
-        uint64_t ti = idx[i];
-        idx[i] = idx[m];
-        idx[m] = ti;
+        swap_entries(idx, d, i, m);
         i = m;
     }
 }
@@ -996,12 +1002,7 @@ static int knn_exact(const float *x, uint64_t n, uint32_t dim, const float *q, i
                 int p = (c - 1) / 2;
                 if (!worse(d[c], idx[c], d[p], idx[p]))
                     break;
-                float td = d[c];
-                d[c] = d[p];
-                d[p] = td;
-                uint64_t ti = idx[c];
-                idx[c] = idx[p];
-                idx[p] = ti;
+                swap_entries(idx, d, c, p);
                 c = p;
             }
         } else if (worse(d[0], idx[0], di, i)) {

@@ -284,6 +284,23 @@ static int array_next(cur_t *c, const char *key)
     return jfail(c, "expected ',' or ']' in \"%s\"", key);
 }
 
+/* Array a of *cap elements (elem bytes each) with room for element cnt: a itself while
+ * cnt < *cap, else a realloc'd copy, the capacity doubled (first when 0); NULL with "out of
+ * memory" in c's err, a then left as it was (the caller frees it). */
+static void *room_for(cur_t *c, void *a, size_t *cap, size_t cnt, size_t elem, size_t first)
+{
+    if (cnt < *cap)
+        return a;
+    size_t n = *cap ? 2 * *cap : first;
+    void *p = realloc(a, n * elem);
+    if (!p) {
+        jfail(c, "out of memory");
+        return NULL;
+    }
+    *cap = n;
+    return p;
+}
+
 int mljson_int_array(const char *text, size_t len, const char *key, int *found, int64_t **vals,
                      size_t *n, char *err, size_t errsz)
 {
@@ -308,15 +325,10 @@ int mljson_int_array(const char *text, size_t len, const char *key, int *found, 
             jfail(&c, "\"%s\" holds a non-integer", key);
             goto bad;
         }
-        if (cnt == cap) {
-            cap = cap ? 2 * cap : 256;
-            int64_t *p = realloc(a, cap * sizeof *a);
-            if (!p) {
-                jfail(&c, "out of memory");
-                goto bad;
-            }
-            a = p;
-        }
+        int64_t *p = room_for(&c, a, &cap, cnt, sizeof *a, 256);
+        if (!p)
+            goto bad;
+        a = p;
         a[cnt++] = (int64_t)d;
     } while ((r = array_next(&c, key)) == 1);
     if (r < 0)
@@ -354,15 +366,10 @@ int mljson_string_array(const char *text, size_t len, const char *key, int *foun
     size_t cap = 0, cnt = 0;
     char **a = NULL;
     do {
-        if (cnt == cap) {
-            cap = cap ? 2 * cap : 64;
-            char **p = realloc(a, cap * sizeof *a);
-            if (!p) {
-                jfail(&c, "out of memory");
-                goto bad;
-            }
-            a = p;
-        }
+        char **p = room_for(&c, a, &cap, cnt, sizeof *a, 64);
+        if (!p)
+            goto bad;
+        a = p;
         if (parse_string(&c, &a[cnt]))
             goto bad;
         cnt++;
