@@ -38,16 +38,8 @@ head -n 1 "$T/std.csv" | tr , '\n' >"$T/cols"
 check csv_columns test "$(wc -l <"$T/cols")" -eq 59
 check csv_first test "$(head -n 1 "$T/cols")" = t
 check csv_pose_cols test "$(tail -n 7 "$T/cols" | tr '\n' ' ')" = "qw qx qy qz tx ty tz "
-# The 51 names: ARKit's 52 (Apple's list written out here) but tongueOut.
-arkit="eyeBlinkLeft eyeLookDownLeft eyeLookInLeft eyeLookOutLeft eyeLookUpLeft eyeSquintLeft
-eyeWideLeft eyeBlinkRight eyeLookDownRight eyeLookInRight eyeLookOutRight eyeLookUpRight
-eyeSquintRight eyeWideRight jawForward jawLeft jawRight jawOpen mouthClose mouthFunnel
-mouthPucker mouthLeft mouthRight mouthSmileLeft mouthSmileRight mouthFrownLeft mouthFrownRight
-mouthDimpleLeft mouthDimpleRight mouthStretchLeft mouthStretchRight mouthRollLower
-mouthRollUpper mouthShrugLower mouthShrugUpper mouthPressLeft mouthPressRight
-mouthLowerDownLeft mouthLowerDownRight mouthUpperUpLeft mouthUpperUpRight browDownLeft
-browDownRight browInnerUp browOuterUpLeft browOuterUpRight cheekPuff cheekSquintLeft
-cheekSquintRight noseSneerLeft noseSneerRight"
+# The 51 names: ARKit's 52 (lib.sh's ARKIT_NAMES, from Apple's list) but tongueOut.
+arkit=${ARKIT_NAMES% tongueOut}
 check csv_names_arkit test "$(sed -n '2,52p' "$T/cols" | sort | tr '\n' ' ')" = \
     "$(echo $arkit | tr ' ' '\n' | sort | tr '\n' ' ')"
 # column of a name in the header, and the value of that column in row R (1 = first data row)

@@ -57,6 +57,18 @@ expect_model_filter_basics() {
     expect_error missing_model 1 "/nonexistent.model" -- "$BIN/$prog" -m /nonexistent.model </dev/null
 }
 
+# ARKit's 52 blendshape names, written out from Apple's list (ARFaceAnchor.BlendShapeLocation),
+# not from our code, for tests of what avatar outputs name; tongueOut last.
+ARKIT_NAMES="eyeBlinkLeft eyeLookDownLeft eyeLookInLeft eyeLookOutLeft eyeLookUpLeft eyeSquintLeft
+eyeWideLeft eyeBlinkRight eyeLookDownRight eyeLookInRight eyeLookOutRight eyeLookUpRight
+eyeSquintRight eyeWideRight jawForward jawLeft jawRight jawOpen mouthClose mouthFunnel
+mouthPucker mouthLeft mouthRight mouthSmileLeft mouthSmileRight mouthFrownLeft mouthFrownRight
+mouthDimpleLeft mouthDimpleRight mouthStretchLeft mouthStretchRight mouthRollLower
+mouthRollUpper mouthShrugLower mouthShrugUpper mouthPressLeft mouthPressRight
+mouthLowerDownLeft mouthLowerDownRight mouthUpperUpLeft mouthUpperUpRight browDownLeft
+browDownRight browInnerUp browOuterUpLeft browOuterUpRight cheekPuff cheekSquintLeft
+cheekSquintRight noseSneerLeft noseSneerRight tongueOut"
+
 # check NAME CONDITION-COMMAND...
 check() {
     local name=$1; shift

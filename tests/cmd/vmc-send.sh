@@ -157,16 +157,8 @@ check brow_inner_up_mean grep -qx 'D0 /VMC/Ext/Blend/Val,sf browInnerUp 0.035' "
 check cheek_puff_mean grep -qx 'D0 /VMC/Ext/Blend/Val,sf cheekPuff 0.075' "$T/std.osc"
 check no_underscore_names test "$(grep -c '_[LR] ' "$T/std.osc")" -eq 0
 check no_tongue test "$(grep -c tongueOut "$T/std.osc")" -eq 0
-# Every name is one of ARKit's 52 (written out here from Apple's list, not from the code).
-arkit="eyeBlinkLeft eyeLookDownLeft eyeLookInLeft eyeLookOutLeft eyeLookUpLeft eyeSquintLeft
-eyeWideLeft eyeBlinkRight eyeLookDownRight eyeLookInRight eyeLookOutRight eyeLookUpRight
-eyeSquintRight eyeWideRight jawForward jawLeft jawRight jawOpen mouthClose mouthFunnel
-mouthPucker mouthLeft mouthRight mouthSmileLeft mouthSmileRight mouthFrownLeft mouthFrownRight
-mouthDimpleLeft mouthDimpleRight mouthStretchLeft mouthStretchRight mouthRollLower
-mouthRollUpper mouthShrugLower mouthShrugUpper mouthPressLeft mouthPressRight
-mouthLowerDownLeft mouthLowerDownRight mouthUpperUpLeft mouthUpperUpRight browDownLeft
-browDownRight browInnerUp browOuterUpLeft browOuterUpRight cheekPuff cheekSquintLeft
-cheekSquintRight noseSneerLeft noseSneerRight tongueOut"
+# Every name is one of ARKit's 52 (lib.sh's ARKIT_NAMES, from Apple's list, not from the code).
+arkit=$ARKIT_NAMES
 echo $arkit | tr ' ' '\n' | sort >"$T/arkit.txt"
 grep '^D0 /VMC/Ext/Blend/Val' "$T/std.osc" | cut -d' ' -f3 | sort >"$T/sent.txt"
 check names_are_arkit test "$(comm -23 "$T/sent.txt" "$T/arkit.txt" | wc -l)" -eq 0

@@ -7,6 +7,7 @@
 #define AVFACE_CHECK_H
 
 #include <math.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 
@@ -49,6 +50,22 @@ static inline const char *check_root_path(const char *rel, char *buf, size_t n)
     const char *root = getenv("AVFACE_ROOT");
     snprintf(buf, n, "%s/%s", root && *root ? root : ".", rel);
     return buf;
+}
+
+/* The whole file at path into a new malloc'd *buf (one byte more than its *len, so that an empty
+ * file still gets a buffer); 0, or -1 when it cannot be opened or read whole. */
+static inline int check_read_file(const char *path, uint8_t **buf, size_t *len)
+{
+    FILE *f = fopen(path, "rb");
+    if (!f)
+        return -1;
+    fseek(f, 0, SEEK_END);
+    long n = ftell(f);
+    fseek(f, 0, SEEK_SET);
+    *buf = n >= 0 ? malloc((size_t)n + 1) : NULL;
+    *len = *buf ? fread(*buf, 1, (size_t)n, f) : 0;
+    fclose(f);
+    return *buf && *len == (size_t)n ? 0 : -1;
 }
 
 #define CHECK(cond)                                                                          \

@@ -28,20 +28,6 @@ static const char *tpath(const char *name)
     return buf[k];
 }
 
-static int read_all(const char *path, uint8_t **buf, size_t *len)
-{
-    FILE *f = fopen(path, "rb");
-    if (!f)
-        return -1;
-    fseek(f, 0, SEEK_END);
-    long n = ftell(f);
-    fseek(f, 0, SEEK_SET);
-    *buf = malloc(n > 0 ? (size_t)n : 1);
-    *len = fread(*buf, 1, (size_t)n, f);
-    fclose(f);
-    return *len == (size_t)n ? 0 : -1;
-}
-
 static int write_bytes(const char *path, const uint8_t *b, size_t n)
 {
     FILE *f = fopen(path, "wb");
@@ -286,7 +272,7 @@ static void test_corrupt(void)
     avdb_builder_free(b);
     uint8_t *g, *m;
     size_t n;
-    CHECK(read_all(tpath("good.avdb"), &g, &n) == 0);
+    CHECK(check_read_file(tpath("good.avdb"), &g, &n) == 0);
     m = malloc(n + 64);
     CHECK(m);
 #define RESET() memcpy(m, g, n)

@@ -37,20 +37,6 @@ static void write_file(const char *path, const char *text)
     }
 }
 
-static int read_all(const char *path, uint8_t **buf, size_t *len)
-{
-    FILE *f = fopen(path, "rb");
-    if (!f)
-        return -1;
-    fseek(f, 0, SEEK_END);
-    long n = ftell(f);
-    fseek(f, 0, SEEK_SET);
-    *buf = malloc((size_t)n + 1);
-    *len = fread(*buf, 1, (size_t)n, f);
-    fclose(f);
-    return *len == (size_t)n ? 0 : -1;
-}
-
 /* ---- mesh -------------------------------------------------------------------------------- */
 
 static void test_mesh_read(void)
@@ -461,8 +447,8 @@ static void test_roundtrip_and_corrupt(void)
     ml_free(m);
     uint8_t *a, *b;
     size_t la, lb;
-    CHECK(read_all(tpath("tiny.model"), &a, &la) == 0);
-    CHECK(read_all(tpath("tiny2.model"), &b, &lb) == 0);
+    CHECK(check_read_file(tpath("tiny.model"), &a, &la) == 0);
+    CHECK(check_read_file(tpath("tiny2.model"), &b, &lb) == 0);
     CHECK(la == lb && !memcmp(a, b, la));
     free(b);
     /* Every truncation is rejected with an error, never a crash. */
