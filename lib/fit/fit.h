@@ -23,14 +23,12 @@
 #include "correspond/correspond.h"
 #include "model/model.h"
 
-enum {
-    FIT_OK = AVF_OK,
-    FIT_EARG = AVF_EARG,       /* bad argument (sizes, intrinsics, point set) */
-    FIT_ENOMEM = AVF_ENOMEM,
-    FIT_EMODEL = AVF_EMODEL,   /* the face model lacks a vertex set the fit needs */
-    FIT_EIO = AVF_EIO,         /* a model file cannot be opened */
-    FIT_EFORMAT = AVF_EFORMAT, /* a model file's line is not what it should be */
-};
+#define FIT_OK AVF_OK
+#define FIT_EARG AVF_EARG       /* bad argument (sizes, intrinsics, point set) */
+#define FIT_ENOMEM AVF_ENOMEM
+#define FIT_EMODEL AVF_EMODEL   /* the face model lacks a vertex set the fit needs */
+#define FIT_EIO AVF_EIO         /* a model file cannot be opened */
+#define FIT_EFORMAT AVF_EFORMAT /* a model file's line is not what it should be */
 
 /* ---- geometry ---------------------------------------------------------------------------- */
 
