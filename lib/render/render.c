@@ -631,6 +631,20 @@ int render_draw_mesh(render_t *r, const render_mesh_t *m, const render_pose_t *p
 
 /* ---------- occluders ---------- */
 
+/* An occluder's vertex, normal and triangle arrays drawn as one mesh of one material. */
+static int draw_arrays(render_t *r, const float *v, const float *n, int nv, const int32_t *tri,
+                       int nt, int material, const render_pose_t *pose)
+{
+    render_mesh_t m = {0};
+    m.n_vertices = nv;
+    m.vertices = v;
+    m.n_triangles = nt;
+    m.triangles = tri;
+    m.normals = n;
+    m.material = material;
+    return render_draw_mesh(r, &m, pose, NULL, 0);
+}
+
 int render_draw_box(render_t *r, const render_pose_t *pose, const float half[3], int material)
 {
     /* 6 faces x 4 vertices so that each face is lit flat. */
@@ -657,14 +671,7 @@ int render_draw_box(render_t *r, const render_pose_t *pose, const float half[3],
             memcpy(tri + 3 * ntri, q, sizeof q);
             ntri += 2;
         }
-    render_mesh_t m = {0};
-    m.n_vertices = nv;
-    m.vertices = v;
-    m.n_triangles = ntri;
-    m.triangles = tri;
-    m.normals = n;
-    m.material = material;
-    return render_draw_mesh(r, &m, pose, NULL, 0);
+    return draw_arrays(r, v, n, nv, tri, ntri, material, pose);
 }
 
 #define CAP_SEG 20   /* around the axis */
@@ -743,14 +750,7 @@ static int render_draw_capsule(render_t *r, const float a[3], const float b[3], 
         int32_t qb[3] = {pb, base + i0, base + i1};
         memcpy(tri + 3 * nt++, qb, sizeof qb);
     }
-    render_mesh_t m = {0};
-    m.n_vertices = nv;
-    m.vertices = v;
-    m.n_triangles = nt;
-    m.triangles = tri;
-    m.normals = n;
-    m.material = material;
-    return render_draw_mesh(r, &m, NULL, NULL, 0);
+    return draw_arrays(r, v, n, nv, tri, nt, material, NULL);
 }
 
 int render_draw_hand(render_t *r, const render_pose_t *pose, float scale, int material)
