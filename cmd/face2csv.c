@@ -101,12 +101,7 @@ int main(int argc, char **argv)
         if (f.type != FRAME_FACE)
             continue;
         frame_face_t face;
-        CLI_DECODE(face, &f, &face, "stdin");
-        if (face.n_exp != n_exp) {
-            uint32_t got = face.n_exp;
-            frame_face_release(&face);
-            cli_check_n_exp("FACE", n_in - 1, got, n_exp, mpath);
-        }
+        cli_decode_face(&f, n_in - 1, n_exp, mpath, &face);
         if (!o.json && !header_done) {
             /* The header only once a FACE frame checks out, so a bad stream writes nothing. */
             fputs("t", out);

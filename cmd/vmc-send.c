@@ -144,12 +144,7 @@ int main(int argc, char **argv)
         n_in++;
         if (f.type == FRAME_FACE) {
             frame_face_t face;
-            CLI_DECODE(face, &f, &face, "stdin");
-            if (face.n_exp != n_exp) {
-                uint32_t got = face.n_exp;
-                frame_face_release(&face);
-                cli_check_n_exp("FACE", n_in - 1, got, n_exp, mpath);
-            }
+            cli_decode_face(&f, n_in - 1, n_exp, mpath, &face);
             if (o.realtime) {
                 if (!n_face)
                     t_first = f.t_us;

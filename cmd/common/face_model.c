@@ -20,6 +20,17 @@ ml_model_t *cli_face_model(const char *path, const char **used)
     return m;
 }
 
+void cli_decode_face(const frame_t *f, long index, uint32_t n_exp, const char *mpath,
+                     frame_face_t *face)
+{
+    CLI_DECODE(face, f, face, "stdin");
+    if (face->n_exp != n_exp) {
+        uint32_t got = face->n_exp;
+        frame_face_release(face);
+        cli_check_n_exp("FACE", index, got, n_exp, mpath);
+    }
+}
+
 void cli_check_n_exp(const char *type, long index, uint32_t n, uint32_t n_exp,
                      const char *mpath)
 {
