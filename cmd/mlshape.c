@@ -12,6 +12,7 @@
 #include "frame_schema.h"
 #include "mesh/mesh.h"
 #include "model/model.h"
+#include "util/quat.h"
 
 typedef struct {
     const char *model, *out, *out_dir, *w_id, *exp, *w_exp, *regions;
@@ -186,20 +187,11 @@ static void write_mesh(const ml_model_t *m, const tris_t *t, const float *verts,
         cli_die(EXIT_RUNTIME, "%s", err);
 }
 
-/* p_cam = R(q) p + T for every vertex; q = (w, x, y, z), normalised here. */
+/* p_cam = R(q) p + T for every vertex; q = (w, x, y, z), normalised by quat_to_matrix. */
 static void apply_pose(float *v, uint32_t n, const float q_in[4], const float tr[3])
 {
-    double w = q_in[0], x = q_in[1], y = q_in[2], z = q_in[3];
-    double norm = sqrt(w * w + x * x + y * y + z * z);
-    if (!(norm > 0)) {
-        w = 1;
-        x = y = z = 0;
-        norm = 1;
-    }
-    w /= norm, x /= norm, y /= norm, z /= norm;
-    double R[9] = {1 - 2 * (y * y + z * z), 2 * (x * y - w * z),     2 * (x * z + w * y),
-                   2 * (x * y + w * z),     1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
-                   2 * (x * z - w * y),     2 * (y * z + w * x),     1 - 2 * (x * x + y * y)};
+    double R[9];
+    quat_to_matrix(q_in, R);
     for (uint32_t i = 0; i < n; i++) {
         double p[3] = {v[3 * i], v[3 * i + 1], v[3 * i + 2]};
         for (int r = 0; r < 3; r++)

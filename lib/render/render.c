@@ -7,6 +7,7 @@
 #include <string.h>
 
 #include "util/err.h"
+#include "util/quat.h"
 
 #define SUB_BITS 8
 #define SUB (1 << SUB_BITS)
@@ -498,28 +499,13 @@ static int grow(render_t *r, int n)
     return 0;
 }
 
-static void quat_to_matrix(const float q_in[4], float R[9])
+/* The pose's rotation as a float matrix (util/quat's, normalised, identity for a zero q). */
+static void rotation_matrix(const float q[4], float R[9])
 {
-    double w = q_in[0], x = q_in[1], y = q_in[2], z = q_in[3];
-    double n = sqrt(w * w + x * x + y * y + z * z);
-    if (!(n > 0)) {
-        w = 1;
-        x = y = z = 0;
-        n = 1;
-    }
-    w /= n;
-    x /= n;
-    y /= n;
-    z /= n;
-    R[0] = (float)(1 - 2 * (y * y + z * z));
-    R[1] = (float)(2 * (x * y - w * z));
-    R[2] = (float)(2 * (x * z + w * y));
-    R[3] = (float)(2 * (x * y + w * z));
-    R[4] = (float)(1 - 2 * (x * x + z * z));
-    R[5] = (float)(2 * (y * z - w * x));
-    R[6] = (float)(2 * (x * z - w * y));
-    R[7] = (float)(2 * (y * z + w * x));
-    R[8] = (float)(1 - 2 * (x * x + y * y));
+    double Rd[9];
+    quat_to_matrix(q, Rd);
+    for (int i = 0; i < 9; i++)
+        R[i] = (float)Rd[i];
 }
 
 static int tri_material(const render_mesh_t *m, int t, const int32_t *tv)
@@ -593,7 +579,7 @@ int render_draw_mesh(render_t *r, const render_mesh_t *m, const render_pose_t *p
     }
     float R[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1}, T[3] = {0, 0, 0};
     if (pose) {
-        quat_to_matrix(pose->rotation, R);
+        rotation_matrix(pose->rotation, R);
         memcpy(T, pose->translation, sizeof T);
     }
     float nearw = r->cam.near_cm;
@@ -759,7 +745,7 @@ int render_draw_hand(render_t *r, const render_pose_t *pose, float scale, int ma
         return RENDER_EARG;
     float R[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1}, T[3] = {0, 0, 0};
     if (pose) {
-        quat_to_matrix(pose->rotation, R);
+        rotation_matrix(pose->rotation, R);
         memcpy(T, pose->translation, sizeof T);
     }
     /* In the hand frame (cm): the palm is a slab (a box) rounded by capsules along its four

@@ -23,6 +23,21 @@ void quat_rotate(const float q[4], const float v[3], float o[3])
     o[0] = o0, o[1] = o1, o[2] = o2;
 }
 
+void quat_to_matrix(const float q[4], double R[9])
+{
+    double w = q[0], x = q[1], y = q[2], z = q[3];
+    double n = sqrt(w * w + x * x + y * y + z * z);
+    if (!(n > 0)) {
+        w = 1;
+        x = y = z = 0;
+        n = 1;
+    }
+    w /= n, x /= n, y /= n, z /= n;
+    R[0] = 1 - 2 * (y * y + z * z), R[1] = 2 * (x * y - w * z), R[2] = 2 * (x * z + w * y);
+    R[3] = 2 * (x * y + w * z), R[4] = 1 - 2 * (x * x + z * z), R[5] = 2 * (y * z - w * x);
+    R[6] = 2 * (x * z - w * y), R[7] = 2 * (y * z + w * x), R[8] = 1 - 2 * (x * x + y * y);
+}
+
 void quat_nlerp(const float a[4], const float b[4], float u, float out[4])
 {
     float d = a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3];

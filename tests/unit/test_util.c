@@ -1,5 +1,5 @@
 /* lib/util by known answers: quaternion products and rotations of the basis (i j = k, j k = i,
- * k i = j; 90 degrees about z takes x to y), point-segment distances on both sides of a
+ * k i = j; 90 degrees about z takes x to y), the rotation matrix, point-segment distances on both sides of a
  * segment and past either end, point-in-polygon, and the moments of the random generators. */
 #include <math.h>
 #include <stdint.h>
@@ -63,6 +63,34 @@ static void quat_rotations(void)
     quat_rotate(h, x, o);
     CHECK_NEAR(o[0], sqrt(0.5), 1e-5);
     CHECK_NEAR(o[1], sqrt(0.5), 1e-5);
+}
+
+/* quat_to_matrix: the quarter turn about z by hand, R p = quat_rotate for a general unit q,
+ * a non-unit q normalised, and a zero or NaN q the identity. */
+static void quat_matrices(void)
+{
+    const float z[3] = {0, 0, 1};
+    float q[4];
+    double R[9];
+    quat_from_axis_angle(z, (float)(M_PI / 2), q);
+    quat_to_matrix(q, R);
+    const double quarter[9] = {0, -1, 0, 1, 0, 0, 0, 0, 1};
+    for (int i = 0; i < 9; i++)
+        CHECK_NEAR(R[i], quarter[i], 1e-6);
+    const float g[4] = {0.5f, -0.3f, 0.7f, 0.2f}, v[3] = {1, -2, 3};
+    float n = sqrtf(g[0] * g[0] + g[1] * g[1] + g[2] * g[2] + g[3] * g[3]);
+    const float u[4] = {g[0] / n, g[1] / n, g[2] / n, g[3] / n};
+    float o[3];
+    quat_rotate(u, v, o);
+    quat_to_matrix(g, R); /* not unit: normalised first */
+    for (int r = 0; r < 3; r++)
+        CHECK_NEAR(R[3 * r] * v[0] + R[3 * r + 1] * v[1] + R[3 * r + 2] * v[2], o[r], 1e-5);
+    const float zero[4] = {0, 0, 0, 0}, bad[4] = {NAN, 0, 0, 0};
+    for (int k = 0; k < 2; k++) {
+        quat_to_matrix(k ? bad : zero, R);
+        for (int i = 0; i < 9; i++)
+            CHECK(R[i] == (i % 4 == 0));
+    }
 }
 
 static void segment_distance(void)
@@ -146,6 +174,7 @@ int main(void)
 {
     RUN(quat_basis_products);
     RUN(quat_rotations);
+    RUN(quat_matrices);
     RUN(segment_distance);
     RUN(inside_polygon);
     RUN(farthest_points);
