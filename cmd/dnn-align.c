@@ -372,11 +372,7 @@ static void frames_clear(frames_t *b)
     b->n = 0;
 }
 
-typedef struct {
-    int64_t t_us;
-    uint32_t dur, state;
-    int phone;
-} label_t;
+typedef phone_label_t label_t;
 
 typedef struct {
     frames_t pass;  /* frames of the utterance to pass through, input order */

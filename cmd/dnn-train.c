@@ -144,14 +144,7 @@ static options parse_cmdline(int argc, char **argv)
     o.batch = 256;
     o.patience = 3;
     o.seed = 1;
-    int *pos = calloc((size_t)argc, sizeof *pos);
-    o.files = calloc((size_t)argc, sizeof *o.files);
-    if (!pos || !o.files)
-        cli_die(EXIT_RUNTIME, "out of memory");
-    o.n_files = cli_opts_parse(&cmdline, argc, argv, &o, pos, argc);
-    for (int k = 0; k < o.n_files; k++)
-        o.files[k] = argv[pos[k]];
-    free(pos);
+    o.files = cli_opts_parse_files(&cmdline, argc, argv, &o, &o.n_files);
     if (!o.output)
         cli_usage_error("no output file: give -o MODEL");
     /* Both contexts stack 11 frames of 13 coefficients; checked before anything allocates. */
@@ -198,11 +191,7 @@ static void check_output_writable(const char *path)
 
 /* ---- the labelled corpus ---- */
 
-typedef struct {
-    int64_t t_us;
-    uint32_t dur, state;
-    int phone;
-} label_t;
+typedef phone_label_t label_t;
 
 typedef struct {
     float *feats; /* n x 13 */

@@ -50,14 +50,7 @@ static const cli_cmd_t cmdline = {
 static options parse_cmdline(int argc, char **argv)
 {
     options o = {NULL, 0, "stdin", NULL, 0};
-    int *pos = calloc((size_t)argc, sizeof *pos);
-    o.files = calloc((size_t)argc, sizeof(char *));
-    if (!pos || !o.files)
-        cli_die(EXIT_RUNTIME, "out of memory");
-    o.n_files = cli_opts_parse(&cmdline, argc, argv, &o, pos, argc);
-    for (int k = 0; k < o.n_files; k++)
-        o.files[k] = argv[pos[k]];
-    free(pos);
+    o.files = cli_opts_parse_files(&cmdline, argc, argv, &o, &o.n_files);
     return o;
 }
 

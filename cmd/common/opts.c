@@ -147,6 +147,19 @@ int cli_opts_parse(const cli_cmd_t *cmd, int argc, char **argv, void *opts, int 
     return n_pos;
 }
 
+char **cli_opts_parse_files(const cli_cmd_t *cmd, int argc, char **argv, void *opts, int *n)
+{
+    int *pos = calloc((size_t)argc, sizeof *pos);
+    char **files = calloc((size_t)argc + 1, sizeof *files);
+    if (!pos || !files)
+        cli_die(EXIT_RUNTIME, "out of memory");
+    *n = cli_opts_parse(cmd, argc, argv, opts, pos, argc);
+    for (int k = 0; k < *n; k++)
+        files[k] = argv[pos[k]];
+    free(pos);
+    return files;
+}
+
 int cli_opts_parse_one(const cli_cmd_t *cmd, int argc, char **argv, int *i, void *opts)
 {
     const char *a = argv[*i];

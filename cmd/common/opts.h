@@ -118,6 +118,11 @@ typedef struct {
 int cli_opts_parse(const cli_cmd_t *cmd, int argc, char **argv, void *opts, int *pos,
                    int max_pos);
 
+/* cli_opts_parse for a program that takes any number of FILE arguments: the positional
+ * arguments, in order, as a NULL-terminated array of argv's own pointers (*n of them; the
+ * caller frees the array, not the strings). Out of memory is a runtime error (exit 1). */
+char **cli_opts_parse_files(const cli_cmd_t *cmd, int argc, char **argv, void *opts, int *n);
+
 /* For a program still parsing by hand, one table's options among its own: when argv[*i] is
  * one of cmd's options, parse it (and its value, advancing *i) into opts as cli_opts_parse
  * would and return 1; else return 0 (argv[*i] untouched). */

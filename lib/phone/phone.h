@@ -5,6 +5,7 @@
 #define AVFACE_PHONE_H
 
 #include <stddef.h>
+#include <stdint.h>
 
 #define PHONE_COUNT 40
 #define PHONE_SIL 0
@@ -12,6 +13,14 @@
  * the paper's Sec. 5.3 rule (c^a = 0), used by lipregress (its --silence-threshold default),
  * dnn-pspp's and pspp-eval's speech/silence decisions. */
 #define PHONE_SILENCE_THRESHOLD 0.4f
+
+/* A LABEL frame resolved to the phone set: its start, duration, state (0 = the whole phone,
+ * 1..3 an HMM state) and phone id. What dnn-align writes and dnn-train learns from. */
+typedef struct {
+    int64_t t_us;
+    uint32_t dur, state;
+    int phone;
+} phone_label_t;
 
 /* Name of phone id (0 .. PHONE_COUNT-1), or NULL. */
 const char *phoneset_name(int id);

@@ -91,6 +91,18 @@ static void parses_every_type(void)
     char *argv[] = {"t", "--count", "1", "--count", "2"};
     cli_opts_parse(&cmd, 5, argv, &o, pos, 0);
     CHECK(o.count == 2);
+    /* cli_opts_parse_files: every positional, in order, argv's own strings, NULL after them. */
+    char *fargv[] = {"t", "a.frames", "-f", "-", "--count", "3", "b.frames"};
+    int nf = -1;
+    memset(&o, 0, sizeof o);
+    char **files = cli_opts_parse_files(&cmd, 7, fargv, &o, &nf);
+    CHECK(nf == 3 && files[0] == fargv[1] && files[1] == fargv[3] && files[2] == fargv[6]);
+    CHECK(files[3] == NULL && o.flag == 1 && o.count == 3);
+    free(files);
+    char *none[] = {"t"};
+    files = cli_opts_parse_files(&cmd, 1, none, &o, &nf);
+    CHECK(nf == 0 && files && files[0] == NULL);
+    free(files);
 }
 
 /* Run cli_opts_parse of c (or --help) in a child: its exit status, stdout and stderr. */
