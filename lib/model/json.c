@@ -149,6 +149,20 @@ static int parse_number(cur_t *c, double *val, int *is_int)
 
 static int skip_value(cur_t *c);
 
+/* After a value in an object or array: 1 when a ',' follows (consumed), 0 at close (left for
+ * the caller), -1 on anything else (message set). */
+static int member_end(cur_t *c, char close)
+{
+    ws(c);
+    if (peek(c) == ',') {
+        c->pos++;
+        return 1;
+    }
+    if (peek(c) == close)
+        return 0;
+    return jfail(c, "expected ',' or '%c'", close);
+}
+
 static int skip_container(cur_t *c, char open, char close)
 {
     if (++c->depth > 64)
@@ -173,17 +187,14 @@ static int skip_container(cur_t *c, char open, char close)
         }
         if (skip_value(c))
             return -1;
-        ws(c);
-        if (peek(c) == ',') {
-            c->pos++;
-            continue;
-        }
-        if (peek(c) == close) {
+        int r = member_end(c, close);
+        if (r < 0)
+            return -1;
+        if (r == 0) {
             c->pos++;
             c->depth--;
             return 0;
         }
-        return jfail(c, "expected ',' or '%c'", close);
     }
 }
 
@@ -241,14 +252,9 @@ static int find_key(cur_t *c, const char *key)
             return 1;
         if (skip_value(c))
             return -1;
-        ws(c);
-        if (peek(c) == ',') {
-            c->pos++;
-            continue;
-        }
-        if (peek(c) == '}')
-            return 0;
-        return jfail(c, "expected ',' or '}'");
+        int r = member_end(c, '}');
+        if (r <= 0)
+            return r;
     }
 }
 
@@ -268,6 +274,20 @@ static int array_open(cur_t *c, const char *key, int *found)
         return 2;
     ws(c);
     return 1;
+}
+
+/* array_open for a reader of key's values into *out: *out NULL while the array is absent;
+ * for an empty one, *out an allocation of one element (the reader's non-NULL "found, none")
+ * and 0 returned as for an absent key (found tells them apart); 1 at the first element; -1
+ * on error (message set). */
+static int array_start(cur_t *c, const char *key, int *found, void **out, size_t elem)
+{
+    *out = NULL;
+    int r = array_open(c, key, found);
+    if (r != 2)
+        return r;
+    *out = malloc(elem);
+    return *out ? 0 : jfail(c, "out of memory");
 }
 
 /* After an element: 1 when another follows (the ',' consumed), 0 at the ']', -1 on error. */
@@ -305,15 +325,12 @@ int mljson_int_array(const char *text, size_t len, const char *key, int *found, 
                      size_t *n, char *err, size_t errsz)
 {
     cur_t c = {text, len, 0, 0, err, errsz};
-    *vals = NULL;
     *n = 0;
-    int r = array_open(&c, key, found);
+    void *empty;
+    int r = array_start(&c, key, found, &empty, 1);
+    *vals = empty;
     if (r <= 0)
         return r;
-    if (r == 2) {
-        *vals = malloc(1);
-        return *vals ? 0 : jfail(&c, "out of memory");
-    }
     size_t cap = 0, cnt = 0;
     int64_t *a = NULL;
     do {
@@ -354,15 +371,12 @@ int mljson_string_array(const char *text, size_t len, const char *key, int *foun
                         size_t *n, char *err, size_t errsz)
 {
     cur_t c = {text, len, 0, 0, err, errsz};
-    *strs = NULL;
     *n = 0;
-    int r = array_open(&c, key, found);
+    void *empty;
+    int r = array_start(&c, key, found, &empty, sizeof **strs);
+    *strs = empty;
     if (r <= 0)
         return r;
-    if (r == 2) {
-        *strs = malloc(sizeof **strs);
-        return *strs ? 0 : jfail(&c, "out of memory");
-    }
     size_t cap = 0, cnt = 0;
     char **a = NULL;
     do {
