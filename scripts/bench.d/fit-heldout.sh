@@ -31,14 +31,8 @@
 # Pearson r of the fitted lip opening with the detector's inner-lip gap: does the fitted mouth
 # follow the real one). Skips (one JSON line) without the face models or ffmpeg.
 set -euo pipefail
-cd "${AVFACE_ROOT:-$(cd "$(dirname "$0")/../.." && pwd)}"
-export AVFACE_ROOT=$PWD
-B=${BIN:-bin}
-models=${AVFACE_MODELS:-build/models}
-if [ ! -f "$models/face_landmark.tflite" ] || ! command -v ffmpeg >/dev/null; then
-    echo '{"name":"fit-heldout","skipped":"no face models (scripts/fetch-face-models) or no ffmpeg"}'
-    exit 0
-fi
+. "$(dirname "$0")/face-video.bash"
+bench_face_video fit-heldout
 prompts=${AVFACE_SHARED:-../shared}/speech/cmuarctic.data
 [ -f "$prompts" ] || prompts=/work/shared/speech/cmuarctic.data
 if [ ! -f "$prompts" ]; then

@@ -18,14 +18,8 @@
 # any avsynth recordings with a take.mp4 and fov.txt (e.g. scripts/fit-takes' look-N).
 # Skips (one JSON line) without the face models or ffmpeg.
 set -euo pipefail
-cd "${AVFACE_ROOT:-$(cd "$(dirname "$0")/../.." && pwd)}"
-export AVFACE_ROOT=$PWD
-B=${BIN:-bin}
-models=${AVFACE_MODELS:-build/models}
-if [ ! -f "$models/face_landmark.tflite" ] || ! command -v ffmpeg >/dev/null; then
-    echo '{"name":"fit-lmscale","skipped":"no face models (scripts/fetch-face-models) or no ffmpeg"}'
-    exit 0
-fi
+. "$(dirname "$0")/face-video.bash"
+bench_face_video fit-lmscale
 tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
 takes=${TAKE_ROOT:-${AVFACE_TAKES:-build/bench/takes}}
 dirs=()

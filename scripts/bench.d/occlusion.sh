@@ -24,14 +24,8 @@
 # (--stats). TAKES="name ..." or TAKE_DIRS="dir ..." choose other takes;
 # OCC_OPTS passes facemark options. Skips (one JSON line) without the face models or ffmpeg.
 set -euo pipefail
-cd "${AVFACE_ROOT:-$(cd "$(dirname "$0")/../.." && pwd)}"
-export AVFACE_ROOT=$PWD
-B=${BIN:-bin}
-models=${AVFACE_MODELS:-build/models}
-if [ ! -f "$models/face_landmark.tflite" ] || ! command -v ffmpeg >/dev/null; then
-    echo '{"name":"occlusion","skipped":"no face models (scripts/fetch-face-models) or no ffmpeg"}'
-    exit 0
-fi
+. "$(dirname "$0")/face-video.bash"
+bench_face_video occlusion
 export OPENBLAS_NUM_THREADS=1
 tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
 dirs=()
