@@ -87,8 +87,15 @@ static const cli_opt_t opt_table[] = {
     CLI_OPT_CALL("--note", "TEXT", add_note, "a line for the database's notes (repeatable)"),
     OPT("-q, --quiet", NULL, CLI_FLAG, quiet, 0, 0,
         "no progress on stderr (marker repairs are still reported)"),
-    OPT("--merge", NULL, CLI_FLAG, merging, 0, 0, NULL), /* (its help is in the tail) */
-    OPT("--info", "FILE", CLI_STR, info, 0, 0, NULL),
+    CLI_OPT_HELP_LINE,
+    CLI_OPT_TEXT(NULL, "Merge:"),
+    CLI_OPT_SHOWN(options, "--merge", NULL, CLI_FLAG, merging, 0, 0, "--merge FILE...",
+                  "join shards (same dims and expression names) in the order given,\n"
+                  "keeping every sentence, and build the KD-tree indices\n"
+                  "(--no-index skips them); with -o FILE"),
+    CLI_OPT_TEXT(NULL, "Inspect:"),
+    OPT("--info", "FILE", CLI_STR, info, 0, 0,
+        "print N, dimensions, sentences, notes and whether indices are stored"),
 };
 static const cli_cmd_t cmdline = {
     "avdb-build: build the audio-visual database of paper Sec. 4.2 from recorded sessions.\n"
@@ -97,12 +104,6 @@ static const cli_cmd_t cmdline = {
     "       avdb-build --info FILE\n"
     "Build (one session per process; run sessions in parallel, e.g. with xargs -P):\n",
     opt_table, CLI_NOPTS(opt_table), 21,
-    "Merge:\n"
-    "  --merge FILE...    join shards (same dims and expression names) in the order given,\n"
-    "                     keeping every sentence, and build the KD-tree indices\n"
-    "                     (--no-index skips them); with -o FILE\n"
-    "Inspect:\n"
-    "  --info FILE        print N, dimensions, sentences, notes and whether indices are stored\n"
     "Per PSPP frame at time t the marker frame at or before t is used (lib/frame/sync's rule);\n"
     "frames before the first or more than 1.5 marker periods after the last marker frame,\n"
     "and marker frames with fewer than 6 valid markers after the track repairs, are skipped\n"

@@ -205,13 +205,16 @@ static void help_line(FILE *out, int column, const char *shown, const char *name
 void cli_opts_help(const cli_cmd_t *cmd, FILE *out)
 {
     fputs(cmd->head, out);
+    int help_placed = 0; /* a CLI_OPT_HELP_LINE entry */
     for (size_t k = 0; k < cmd->n; k++) {
         const cli_opt_t *o = &cmd->opts[k];
         if (o->type == CLI_TEXT && !o->shown)
             fprintf(out, "%s\n", o->help);
         else if (o->help)
             help_line(out, cmd->column, o->shown, o->name, o->arg, o->help);
+        help_placed |= o->type == CLI_TEXT && o->shown && !strcmp(o->shown, "-h, --help");
     }
-    help_line(out, cmd->column, NULL, "-h, --help", NULL, "this text");
+    if (!help_placed)
+        help_line(out, cmd->column, NULL, "-h, --help", NULL, "this text");
     fputs(cmd->tail ? cmd->tail : "", out);
 }

@@ -101,6 +101,9 @@ typedef struct {
  * SHOWN on the left and HELP at the column like an option's line, or, with SHOWN NULL, HELP
  * alone as the line. */
 #define CLI_OPT_TEXT(SHOWN, HELP) {NULL, NULL, CLI_TEXT, 0, 0, 0, (HELP), NULL, (SHOWN), NULL, 0}
+/* Where the "-h, --help  this text" line goes, for a table whose later entries are headed
+ * sections of their own (without it the line follows the last option). */
+#define CLI_OPT_HELP_LINE CLI_OPT_TEXT("-h, --help", "this text")
 /* The positional arguments' handler: FN(opts, NULL, arg) for each, in order. */
 #define CLI_OPT_ARGS(FN) {NULL, NULL, CLI_ARGS, 0, 0, 0, NULL, (FN), NULL, NULL, 0}
 /* No positional arguments, HINT the refusal's fix ("PROG reads frames on stdin"). */

@@ -199,6 +199,30 @@ static void help_layout(void)
     CHECK(!strcmp(out, want));
 }
 
+/* CLI_OPT_HELP_LINE puts the -h line where it stands (before a section of its own), once. */
+static void help_line_placed(void)
+{
+    static const cli_opt_t t[] = {
+        OPT("-f, --flag", NULL, CLI_FLAG, flag, 0, 0, "a flag"),
+        CLI_OPT_HELP_LINE,
+        CLI_OPT_TEXT(NULL, "Other mode:"),
+        OPT("--json", NULL, CLI_SET, mode, 7, 0, "mode seven"),
+    };
+    const cli_cmd_t c = {"t: test.\n", t, CLI_NOPTS(t), 14, "Tail.\n"};
+    char *buf = NULL;
+    size_t len = 0;
+    FILE *out = open_memstream(&buf, &len);
+    cli_opts_help(&c, out);
+    fclose(out);
+    CHECK(buf && !strcmp(buf, "t: test.\n"
+                              "  -f, --flag  a flag\n"
+                              "  -h, --help  this text\n"
+                              "Other mode:\n"
+                              "  --json      mode seven\n"
+                              "Tail.\n"));
+    free(buf);
+}
+
 /* ---- the second table: choices, lists, 64-bit values, "given" marks, text lines and the
  * positional handler ---- */
 typedef struct {
@@ -364,6 +388,7 @@ int main(void)
     RUN(parses_every_type);
     RUN(usage_errors);
     RUN(help_layout);
+    RUN(help_line_placed);
     RUN(new_types);
     RUN(augment_table);
     CHECK_EXIT();
