@@ -106,6 +106,11 @@ static const cli_opt_t opt_table[] = {
         "damped relaxation w_s (1 + L/tau) exp(-L/tau)\nfrom the last speech output w_s, L the "
         "time since it, tau = MS: the\nmouth holds, then closes, as in the database's own "
         "pauses (MS 90\nfits them: bench.d/fusion-pause.sh)"),
+    OPT("--pause-mean", NULL, CLI_FLAG, lr.pause_mean, 0, 0,
+        "greedy output: the neutral choice (silence, no usable lips) gives\nthe database's "
+        "mean mouth m(L) at the same time L into its pauses\n(its pause gestures' expected "
+        "shape) instead of w = 0; with\n--silence-relax the last output's offset from m "
+        "decays onto it (not\nthe paper; off by default)"),
     OPT("--tuned", NULL, CLI_FLAG, preset, 0, 0,
         "--average 10 --smooth 20: avface's measured settings, chosen on the\ntune take (what "
         "scripts/demo and scripts/live run; bench.d/fusion.sh;\nthe paper's beta: the beta rule "
@@ -199,13 +204,13 @@ static const cli_cmd_t cmdline = {
 static void check_options(options *o)
 {
     int tuned = cli_opts_given(&cmdline, "--average") || cli_opts_given(&cmdline, "--smooth");
-    int relax = cli_opts_given(&cmdline, "--silence-relax");
+    int relax = cli_opts_given(&cmdline, "--silence-relax") || o->lr.pause_mean;
     if (o->lr.silence_relax_damped && !(o->lr.silence_relax_ms > 0))
         cli_usage_error("--silence-relax-damped shapes --silence-relax MS: give --silence-relax "
                         "with MS > 0 too");
     if (o->paper && (tuned || relax))
-        cli_usage_error("--paper sets --average 1 --smooth 0 --silence-relax 0: give either "
-                        "--paper or those");
+        cli_usage_error("--paper sets --average 1 --smooth 0 --silence-relax 0, no --pause-mean: "
+                        "give either --paper or those");
     if (o->preset && (tuned || o->paper))
         cli_usage_error("--tuned sets --average 10 --smooth 20: give either --tuned or those "
                         "(or --paper)");

@@ -50,6 +50,11 @@ struct lipreg {
     int have_rl;
     float *wsp;   /* silence_relax_damped: the last speech output and the time since it */
     double rl_frames;
+    float *pm;    /* pause_mean: the database's pause curve m(L), pm_len rows of ne floats */
+    int pm_len;
+    int in_sil;   /* c^a = 0 since sil_frames database frames (pause_mean's L) */
+    double sil_frames;
+    double sp_sil; /* sil_frames at the last non-neutral output (its offset is from m there) */
     double *Dbuf; /* Eq. 3 per candidate of the current frame */
     uint64_t *idx;
     float *dist2;
@@ -83,6 +88,7 @@ void lipreg_opts_default(lipreg_opts_t *o)
         .smooth_ms = 0.0f,
         .silence_relax_ms = 0.0f,
         .silence_relax_damped = 0,
+        .pause_mean = 0,
         .beta_power = 1.0f,
     };
 }
@@ -92,6 +98,77 @@ float lipreg_beta(float scale, float c_audio, float c_visual)
     if (!(c_visual > 0))
         return 0.0f;
     return scale * expf(-c_audio / c_visual);
+}
+
+/* pause_mean's m(L): the mean w of the database's pause frames by their age L (10 ms frames
+ * since the pause began: after a speech frame, or at a break of the 10 ms clock such as a
+ * session's start), L < PAUSE_MAX; the curve stops at the first age fewer than
+ * PAUSE_MIN_RUNS pauses reach (fewer than that in the whole database: where fewer than the
+ * youngest age's count do), older pauses holding its last row. Sec. 5.3 has no such term: the
+ * paper's neutral sequence is w = 0; this is the expected mouth of what a pause holds
+ * (avsynth's pause gestures, a real speaker's rest), which audio cannot see. */
+#define PAUSE_MAX 400
+#define PAUSE_MIN_RUNS 20
+static int pause_curve(lipreg_t *r, char *err, size_t errsz)
+{
+    uint32_t ne = r->ne;
+    double *sum = calloc((size_t)PAUSE_MAX * (ne ? ne : 1), sizeof(double));
+    uint64_t *cnt = calloc(PAUSE_MAX, sizeof(uint64_t));
+    if (!sum || !cnt) {
+        free(sum), free(cnt);
+        return err_fail(err, errsz, LIPREG_ENOMEM, "out of memory (pause curve)");
+    }
+    int64_t L = -1; /* age of the current pause, -1 outside one */
+    for (uint64_t i = 0; i < r->N; i++) {
+        if (!(avdb_silence(r->db, i) > r->o.silence_threshold)) {
+            L = -1;
+            continue;
+        }
+        int cont = i > 0 && avdb_t_us(r->db, i) - avdb_t_us(r->db, i - 1) == 10000;
+        L = (!cont || L < 0) ? 0 : L + 1;
+        if (L >= PAUSE_MAX)
+            continue;
+        const float *w = avdb_w(r->db, i);
+        for (uint32_t j = 0; j < ne; j++)
+            sum[(size_t)L * ne + j] += w[j];
+        cnt[L]++;
+    }
+    uint64_t need = cnt[0] < PAUSE_MIN_RUNS ? 1 : PAUSE_MIN_RUNS;
+    int len = 0;
+    while (len < PAUSE_MAX && cnt[len] >= need)
+        len++;
+    if (len == 0) {
+        free(sum), free(cnt);
+        return err_fail(err, errsz, LIPREG_EARG,
+                        "the database has no silent frame (silence element > %g): the pause "
+                        "mean needs its pauses", (double)r->o.silence_threshold);
+    }
+    r->pm = malloc(sizeof(float) * (size_t)len * (ne ? ne : 1));
+    if (!r->pm) {
+        free(sum), free(cnt);
+        return err_fail(err, errsz, LIPREG_ENOMEM, "out of memory (pause curve)");
+    }
+    for (int l = 0; l < len; l++)
+        for (uint32_t j = 0; j < ne; j++)
+            r->pm[(size_t)l * ne + j] = (float)(sum[(size_t)l * ne + j] / (double)cnt[l]);
+    r->pm_len = len;
+    free(sum), free(cnt);
+    return LIPREG_OK;
+}
+
+static const float *pause_row(const lipreg_t *r, double L)
+{
+    int l = L < 0 ? 0 : L >= r->pm_len - 1 ? r->pm_len - 1 : (int)L;
+    return r->pm + (size_t)l * r->ne;
+}
+
+int lipreg_pause_curve(const lipreg_t *r, const float **m, int *len)
+{
+    if (!r->pm)
+        return LIPREG_EARG;
+    *m = r->pm;
+    *len = r->pm_len;
+    return LIPREG_OK;
 }
 
 lipreg_t *lipreg_new(const avdb_t *db, const float *v_neutral, const lipreg_opts_t *o,
@@ -172,6 +249,10 @@ lipreg_t *lipreg_new(const avdb_t *db, const float *v_neutral, const lipreg_opts
         return NULL;
     }
     memcpy(r->v0, v_neutral, sizeof(float) * r->dv);
+    if (o->pause_mean && pause_curve(r, err, errsz)) {
+        lipreg_free(r);
+        return NULL;
+    }
     return r;
 }
 
@@ -198,6 +279,7 @@ void lipreg_free(lipreg_t *r)
     free(r->wsm);
     free(r->wrl);
     free(r->wsp);
+    free(r->pm);
     free(r->Dbuf);
     free(r);
 }
@@ -217,6 +299,7 @@ void lipreg_reset(lipreg_t *r)
     r->have_prev = 0;
     r->have_sm = 0;
     r->have_rl = 0;
+    r->in_sil = 0;
     dp_clear(r);
 }
 
@@ -489,12 +572,40 @@ int lipreg_push(lipreg_t *r, const lipreg_frame_t *in, lipreg_out_t *out, char *
         r->seg_edges += bestD;
     }
     r->seg_frames++;
+    if (fi.c_audio > 0)
+        r->in_sil = 0;
+    else if (!r->in_sil)
+        r->in_sil = 1, r->sil_frames = 0;
+    else
+        r->sil_frames += fi.delta;
     r->prev = r->cand[best];
     r->have_prev = 1;
     fill_out(r, &fi, &r->cand[best], bestD, r->n_cand, out);
     if (r->o.average > 1 && r->n_cand > 1)
         out->w = average_best(r);
-    if (r->o.silence_relax_ms > 0) {
+    if (r->pm) {
+        /* pause_mean: the database's mouth at this pause age, the last non-neutral output's
+         * offset from it decaying with --silence-relax's shape (none: m(L) at once) */
+        if (out->source == 1) {
+            const float *m = pause_row(r, r->in_sil ? r->sil_frames : 0);
+            float g = 0;
+            if (r->have_rl && r->o.silence_relax_ms > 0) {
+                r->rl_frames += fi.delta;
+                double L = 10.0 * r->rl_frames / r->o.silence_relax_ms;
+                g = (float)(r->o.silence_relax_damped ? (1.0 + L) * exp(-L) : exp(-L));
+            }
+            const float *m0 = pause_row(r, r->sp_sil);
+            for (uint32_t j = 0; j < r->ne; j++)
+                r->wrl[j] = m[j] + g * (r->wsp[j] - m0[j]);
+        } else {
+            memcpy(r->wrl, out->w, sizeof(float) * r->ne);
+            memcpy(r->wsp, out->w, sizeof(float) * r->ne);
+            r->rl_frames = 0;
+            r->sp_sil = r->in_sil ? r->sil_frames : 0;
+        }
+        r->have_rl = 1;
+        out->w = r->wrl;
+    } else if (r->o.silence_relax_ms > 0) {
         /* the mouth after speech stops closes over a few hundred ms (measured on the tune
          * take), not at once: decay the previous output instead of the neutral jump */
         if (out->source == 1 && r->have_rl && r->o.silence_relax_damped) {

@@ -83,11 +83,19 @@ typedef struct {
                                 exp(-L/tau): the mouth holds, then closes, as the database's
                                 own pauses do (tau 90 ms fits them: bench.d/fusion-pause.sh);
                                 0 = first order (an avface addition, issue 9) */
+    int pause_mean;           /* greedy output: when the neutral sequence is the choice, the
+                                database's mean mouth m(L) at the same time L into its pauses
+                                (L = time since c^a fell to 0; the mean over every database
+                                pause of that age, computed at start-up: the expected mouth of
+                                the pause gestures audio cannot see) instead of w = 0; with
+                                silence_relax_ms the last non-neutral output's offset from m
+                                decays onto it. The path and its energy are unchanged
+                                (an avface addition, issue 9); 0 = off */
 } lipreg_opts_t;
 
 /* The paper's values: K 20, f 2, alpha 5, beta_scale 2.7, silence 0.4, c^v 0.5; checks 128;
- * average 1, smooth_ms 0, silence_relax_ms 0, silence_relax_damped 0, beta_power 1 (the
- * additions off). */
+ * average 1, smooth_ms 0, silence_relax_ms 0, silence_relax_damped 0, pause_mean 0,
+ * beta_power 1 (the additions off). */
 void lipreg_opts_default(lipreg_opts_t *o);
 
 /* One input frame. Rows are borrowed for the duration of the call. */
@@ -122,6 +130,13 @@ typedef struct lipreg lipreg_t;
 lipreg_t *lipreg_new(const avdb_t *db, const float *v_neutral, const lipreg_opts_t *o,
                      char *err, size_t errsz);
 void lipreg_free(lipreg_t *r);
+
+/* With o.pause_mean: the database's pause curve m(L), len rows of n_exp floats, row L the
+ * mean w of the database frames L frames (10 ms each) into a pause (a run of frames with
+ * silence > the threshold, begun after speech or at a break of the 10 ms clock); pauses older
+ * than len - 1 frames use the last row (rows stop where fewer than 20 pauses reach that age).
+ * Borrowed from r. 0, or LIPREG_EARG when pause_mean is off. */
+int lipreg_pause_curve(const lipreg_t *r, const float **m, int *len);
 
 /* Start a new segment (an END in the stream): the next frame is a first frame again, and the
  * DP frames are discarded. Energy and frame counters are kept. */

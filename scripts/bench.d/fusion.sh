@@ -34,7 +34,9 @@
 #   fusion-pause     (part pause) per camera: --tuned and --audio-only
 #                    --tuned without a pause model (off), with --silence-relax 30 (relax30) and
 #                    with the database's damped shape --silence-relax 90 --silence-relax-damped
-#                    (damped90): pooled segments and per take (a pause model goes in --tuned
+#                    (damped90), --pause-mean (pmean: the database's mean mouth m(L) at the same
+#                    time L into its pauses instead of w = 0) and --pause-mean with damped90
+#                    (pmean-d90): pooled segments and per take (a pause model goes in --tuned
 #                    only if it wins on every held-out take)
 #   fusion-grid      the real GRID clips: audio-only vs visual-only lip opening, Pearson r
 #                    (open_r; open_r_adapt with --adapt)
@@ -49,6 +51,7 @@
 #   TAKES="awb-hand cathy-box awb-far"   held-out takes (scripts/make-take names; never `tune`);
 #                    also held out: alt-hand alt-box (make-take) and the session-7 takes
 #                    n7-hand n7-gbox n7-gfar n7-cbox (bench.d/fusion_takes, build/fusion7/takes)
+#                    and session 8's n8-scot n8-gcathy n8-far (make-take, build/fusion8/takes)
 #   FUSION_PARTS="modes acoustic lag speed grid audio"   which parts to run (also: beta,
 #                    pause; lines printed
 #                    only for the parts run: FUSION_PARTS=speed is the speed line alone)
@@ -70,9 +73,13 @@ read -r -a takes <<<"${TAKES:-awb-hand cathy-box awb-far}"
 read -r -a parts <<<"${FUSION_PARTS:-modes acoustic lag speed grid audio}"
 part() { local p; for p in "${parts[@]}"; do [ "$p" = "$1" ] && return 0; done; return 1; }
 # take_dir TAKE: where a take lives: the n7- takes of session 7 (bench.d/fusion_takes,
-# rendered after the beta-rule hypothesis was fixed) in build/fusion7/takes, the others
-# (scripts/make-take) in build/bench/takes
-take_dir() { case $1 in n7-*) echo "build/fusion7/takes/$1" ;; *) echo "build/bench/takes/$1" ;; esac; }
+# rendered after the beta-rule hypothesis was fixed) in build/fusion7/takes, session 8's n8-
+# takes (scripts/make-take, the deciding set of the pause mean) in build/fusion8/takes, the
+# others (scripts/make-take) in build/bench/takes
+take_dir() {
+    case $1 in n7-*) echo "build/fusion7/takes/$1" ;; n8-*) echo "build/fusion8/takes/$1" ;;
+    *) echo "build/bench/takes/$1" ;; esac
+}
 for t in "${takes[@]}"; do
     [ "$t" = tune ] && { echo '{"name":"fusion","error":"tune is the tuning take, not a held-out one"}'; exit 0; }
     case $t in
@@ -190,11 +197,15 @@ fi
 # gtune's audio-only at 100 Hz, where 20-40 ms won on both and 100 ms or the damped shape lost
 # on gtune's gestural speech), damped90 = --silence-relax 90
 # --silence-relax-damped (the second-order shape and time constant measured on the
-# database's own pauses, bench.d/fusion-pause.sh).
-pause_variants=(off relax30 damped90)
+# database's own pauses, bench.d/fusion-pause.sh); session 8: pmean = --pause-mean (the
+# database's mean mouth at the same time into its pauses instead of w = 0) and pmean-d90 =
+# --pause-mean with damped90's relaxation onto it.
+pause_variants=(off relax30 damped90 pmean pmean-d90)
 pause_opts() {
     case $1 in off) ;; relax30) echo --silence-relax 30 ;;
-    damped90) echo --silence-relax 90 --silence-relax-damped ;; esac
+    damped90) echo --silence-relax 90 --silence-relax-damped ;;
+    pmean) echo --pause-mean ;;
+    pmean-d90) echo --pause-mean --silence-relax 90 --silence-relax-damped ;; esac
 }
 if part pause; then
     for t in "${takes[@]}"; do
@@ -422,16 +433,17 @@ if "beta" in parts:
         dec[var] = {"no_worse_than_paper_beta": ok_all, "clear_no_worse_than_visual": ok_clear,
                     "eligible": ok_all and ok_clear}
     print(json.dumps({"name": "fusion-beta-decision", "takes": takes, "variants": dec}))
+PAUSE = ("off", "relax30", "damped90", "pmean", "pmean-d90")
 if "pause" in parts:
     for cam in ("rgbd", "colour"):
         line = {"name": "fusion-pause", "camera": cam, "takes": takes}
         for m in ("tuned", "audio-only"):
-            for st in ("off", "relax30", "damped90"):
+            for st in PAUSE:
                 p = pool([load(f"{W}/{t}-{cam}-pause-{m}-{st}.json") for t in takes])
                 line[f"{m}_{st}"] = {s: [seg(p, s), seg(p, s, "cor")] for s in ("all", "clear", "occluded", "silent")}
         line["per_take_all"] = {t: {f"{m}_{st}": [(load(f"{W}/{t}-{cam}-pause-{m}-{st}.json").get("all") or {}).get(k)
                                                   for k in ("avd_cm", "cor")]
-                                    for m in ("tuned", "audio-only") for st in ("off", "relax30", "damped90")}
+                                    for m in ("tuned", "audio-only") for st in PAUSE}
                                 for t in takes}
         print(json.dumps(line))
 if "acoustic" in parts:

@@ -13,6 +13,7 @@ check help_purpose bash -c "head -1 '$T/out' | grep -q '^lipregress: '"
 check help_offline_dp grep -q -- '--dp .*offline' "$T/out"
 check help_lookahead grep -q 'Lookahead' "$T/out"
 check help_baseline grep -q 'comparison baseline' "$T/out"
+check help_pause_mean grep -q -- '--pause-mean .*the neutral choice' "$T/out"
 expect_error bad_option 2 "unknown option '--bogus'" -- "$P" --bogus
 expect_error needs_value 2 "option '--alpha' needs a value" -- "$P" --alpha
 expect_error bad_K 2 "-K" -- "$P" -K 0
@@ -22,6 +23,7 @@ expect_error bad_smooth 2 "--smooth" -- "$P" --smooth -5
 expect_error paper_and_average 2 "--paper sets --average 1 --smooth 0" -- "$P" --paper --average 3
 expect_error tuned_and_smooth 2 "--tuned sets --average 10 --smooth 20" -- "$P" --tuned --smooth 3
 expect_error paper_and_relax 2 "--paper sets" -- "$P" --paper --silence-relax 50
+expect_error paper_and_pause_mean 2 "--paper sets .* no --pause-mean" -- "$P" --paper --pause-mean
 expect_error bad_relax 2 "--silence-relax" -- "$P" --silence-relax -1
 expect_error damped_needs_relax 2 "--silence-relax-damped shapes --silence-relax MS" -- \
     "$P" --silence-relax-damped

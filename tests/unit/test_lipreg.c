@@ -651,6 +651,20 @@ static void silence_relax_decays(void)
     CHECK(strstr(err, "relaxation"));
 }
 
+/* Three speech frames of sentence s0 at 30 Hz (clear lips): the regression's choice each
+ * time; ws = the last output (the mouth a pause relaxes from). */
+static void speak(lipreg_t *r, int s0, float ws[NE])
+{
+    char err[256];
+    lipreg_out_t out;
+    for (int t = 0; t < 9; t += 3) {
+        lipreg_frame_t in = frame_at(&g_db.A[s0], t, g_db.V[s0 + t], 0.0f, 0.9f, 3);
+        CHECK(lipreg_push(r, &in, &out, err, sizeof err) == 0);
+        CHECK(out.source == 0);
+        memcpy(ws, out.w, sizeof(float) * NE);
+    }
+}
+
 /* silence_relax_damped: after speech, a neutral choice gives w_s (1 + L/tau) exp(-L/tau), L
  * the time since the last speech output w_s (not the previous output: the shape is not
  * first order), so the output first holds near w_s and then falls below the first-order
@@ -667,12 +681,7 @@ static void silence_relax_damped_shape(void)
     int s0 = g_db.first[100];
     lipreg_out_t out;
     float ws[NE];
-    for (int t = 0; t < 9; t += 3) {
-        lipreg_frame_t in = frame_at(&g_db.A[s0], t, g_db.V[s0 + t], 0.0f, 0.9f, 3);
-        CHECK(lipreg_push(r, &in, &out, err, sizeof err) == 0);
-        CHECK(out.source == 0);
-        memcpy(ws, out.w, sizeof ws);
-    }
+    speak(r, s0, ws);
     double mx = 0;
     for (int e = 0; e < NE; e++)
         mx = fmax(mx, fabs(ws[e]));
@@ -698,6 +707,100 @@ static void silence_relax_damped_shape(void)
     for (int e = 0; e < NE; e++)
         CHECK_NEAR(out.w[e], g * ws[e], 1e-6);
     lipreg_free(r);
+}
+
+/* pause_mean's curve, recomputed here from the test database's rows: m(L) = the mean w of
+ * the silent frames (silence > 0.4) L frames into their run, a run starting after a speech
+ * frame or where the 10 ms clock breaks (each sentence restarts at t = 0); rows stop where
+ * fewer pauses than the youngest age's count reach (fewer than 20 pauses here). */
+static void pause_curve_is_the_mean_by_age(void)
+{
+    static double sum[512][NE];
+    static int cnt[512];
+    memset(sum, 0, sizeof sum), memset(cnt, 0, sizeof cnt);
+    int L = -1, runs_longer_than_2 = 0;
+    for (int i = 0; i < g_db.N; i++) {
+        if (!(g_db.sil[i] > 0.4f)) {
+            L = -1;
+            continue;
+        }
+        L = (i == g_db.first[i] || L < 0) ? 0 : L + 1;
+        runs_longer_than_2 += L == 2;
+        for (int e = 0; e < NE; e++)
+            sum[L][e] += g_db.W[i][e];
+        cnt[L]++;
+    }
+    CHECK(cnt[0] > 3 && cnt[0] < 20 && runs_longer_than_2 > 0); /* the rule for few pauses */
+    int len = 0;
+    while (cnt[len] >= 1)
+        len++;
+    lipreg_opts_t o;
+    lipreg_opts_default(&o);
+    o.checks = 0, o.pause_mean = 1;
+    char err[256];
+    lipreg_t *r = lipreg_new(g_db.db, base, &o, err, sizeof err);
+    CHECK(r);
+    const float *m = NULL;
+    int n = 0;
+    CHECK(lipreg_pause_curve(r, &m, &n) == 0);
+    CHECK(n == len);
+    for (int l = 0; l < n && l < len; l++)
+        for (int e = 0; e < NE; e++)
+            CHECK_NEAR(m[l * NE + e], sum[l][e] / cnt[l], 1e-5);
+    lipreg_free(r);
+    /* off: no curve; a threshold no frame passes: refused */
+    lipreg_opts_default(&o);
+    o.checks = 0;
+    r = lipreg_new(g_db.db, base, &o, err, sizeof err);
+    CHECK(r && lipreg_pause_curve(r, &m, &n) == LIPREG_EARG);
+    lipreg_free(r);
+    o.pause_mean = 1, o.silence_threshold = 1.0f;
+    CHECK(!lipreg_new(g_db.db, base, &o, err, sizeof err));
+    CHECK(strstr(err, "no silent frame"));
+}
+
+/* pause_mean output: a neutral choice L frames into a pause gives m(L), and with the damped
+ * relaxation m(L) + g (w_s - m(0)), g = (1 + T/tau) exp(-T/tau), T the time since the last
+ * speech output w_s; pauses older than the curve hold its last row; speech takes the chosen
+ * w at once. Values from the formula and the curve the regressor reports. */
+static void pause_mean_output(void)
+{
+    for (int damped = 0; damped <= 1; damped++) {
+        lipreg_opts_t o;
+        lipreg_opts_default(&o);
+        o.checks = 0, o.pause_mean = 1;
+        if (damped)
+            o.silence_relax_ms = 100.0f, o.silence_relax_damped = 1;
+        char err[256];
+        lipreg_t *r = lipreg_new(g_db.db, base, &o, err, sizeof err);
+        CHECK(r);
+        const float *m;
+        int n;
+        CHECK(lipreg_pause_curve(r, &m, &n) == 0 && n >= 2);
+        int s0 = g_db.first[100];
+        lipreg_out_t out;
+        float ws[NE];
+        speak(r, s0, ws);
+        double far = 0;
+        for (int k = 0; k < 40; k++) {
+            lipreg_frame_t in = frame_at(&g_db.A[s0], 9 + 3 * k, g_db.V[s0], 0.9f, 0.2f, 3);
+            CHECK(lipreg_push(r, &in, &out, err, sizeof err) == 0);
+            CHECK(out.source == 1);
+            int L = 3 * k < n - 1 ? 3 * k : n - 1;
+            double T = 30.0 * (k + 1) / 100.0, g = damped ? (1 + T) * exp(-T) : 0;
+            for (int e = 0; e < NE; e++) {
+                double want = m[L * NE + e] + g * (ws[e] - m[e]);
+                CHECK_NEAR(out.w[e], want, 1e-5);
+                far = fmax(far, fabs(want));
+            }
+        }
+        CHECK(far > 1e-2); /* not the neutral w = 0 */
+        lipreg_frame_t in = frame_at(&g_db.A[s0], 3, g_db.V[s0 + 3], 0.0f, 0.9f, 3);
+        CHECK(lipreg_push(r, &in, &out, err, sizeof err) == 0);
+        CHECK(out.source == 0);
+        CHECK(memcmp(out.w, avdb_w(g_db.db, out.k), sizeof(float) * NE) == 0);
+        lipreg_free(r);
+    }
 }
 
 static void blend_baseline(void)
@@ -756,6 +859,8 @@ int main(void)
     RUN(smoothing_is_causal_exponential);
     RUN(silence_relax_decays);
     RUN(silence_relax_damped_shape);
+    RUN(pause_curve_is_the_mean_by_age);
+    RUN(pause_mean_output);
     RUN(bad_options);
     avdb_free(g_db.db);
     avdb_free(g_tiny.db);
