@@ -1,6 +1,7 @@
 /* framecat: show, validate or count a frame stream. */
 #include <errno.h>
 #include <fcntl.h>
+#include <limits.h>
 #include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -19,6 +20,8 @@ typedef struct {
     int partial;         /* --partial */
     int filter;          /* --only / --drop given */
     uint8_t keep[65536]; /* per frame type: 1 = shown / written */
+    long head;           /* --head N[:TYPE]: N, -1 = not given */
+    int head_type;       /* its TYPE, -1 = frames of any type */
 } options;
 
 /* --only / --drop LIST: set keep[] for the named types (a usage error names an unknown one). */
@@ -45,6 +48,28 @@ static void parse_type_list(options *o, const char *opt, const char *list, int o
         cli_usage_error("%s needs a comma-separated list of frame types", opt);
 }
 
+/* --head N[:TYPE]: stop before the (N+1)-th kept frame, or before the (N+1)-th of TYPE. */
+static void head_opt(void *opts, const char *opt, const char *val)
+{
+    options *o = opts;
+    char num[32];
+    const char *colon = strchr(val, ':');
+    size_t n = colon ? (size_t)(colon - val) : strlen(val);
+    if (n >= sizeof num)
+        cli_usage_error("%s wants N or N:TYPE, got '%s'", opt, val);
+    memcpy(num, val, n);
+    num[n] = 0;
+    o->head = cli_parse_long(opt, num, 0, LONG_MAX);
+    o->head_type = -1;
+    if (colon) {
+        const schema_type_t *s = schema_by_name(colon + 1);
+        if (!s)
+            cli_usage_error("%s: unknown frame type '%s' (names as framecat --count prints "
+                            "them, e.g. COLOR)", opt, colon + 1);
+        o->head_type = s->type;
+    }
+}
+
 static void only_opt(void *o, const char *opt, const char *val) { parse_type_list(o, opt, val, 1); }
 static void drop_opt(void *o, const char *opt, const char *val) { parse_type_list(o, opt, val, 0); }
 
@@ -69,10 +94,16 @@ static const cli_opt_t opt_table[] = {
                  "alone it writes the kept frames as a stream (renumbered), with --json\n"
                  "or --count it shows only them"),
     CLI_OPT_CALL("--drop", "T,..", drop_opt, "the same, keeping every type but these"),
+    CLI_OPT_CALL("--head", "N[:T]", head_opt,
+                 "stop before the (N+1)-th frame (of type T: the first N T frames and\n"
+                 "what follows each up to the next), of those kept by --only / --drop;\n"
+                 "the rest is not read. Alone it writes them as a stream ending in END\n"
+                 "(one is added at the last frame's time when the cut left none)"),
 };
 static const cli_cmd_t cmdline = {
     "framecat: show, validate or count the frames of an avface stream.\n"
-    "Usage: framecat [--json | --validate | --count] [--only T,.. | --drop T,..] [FILE|-]\n",
+    "Usage: framecat [--json | --validate | --count] [--only T,.. | --drop T,..] [--head N[:T]]\n"
+    "                [FILE|-]\n",
     opt_table, CLI_NOPTS(opt_table), 15,
     "Reads stdin when FILE is absent or '-'. Streams: output follows input frame by frame.\n"
     "Input that ends without END (upstream stopped?) is shown or counted up to where it\n"
@@ -82,6 +113,7 @@ static options parse_cmdline(int argc, char **argv)
 {
     static options o;
     o.mode = MODE_JSON, o.path = "-";
+    o.head = -1;
     int pos[2];
     int n = cli_opts_parse(&cmdline, argc, argv, &o, pos, 2);
     if (n > 1)
@@ -90,11 +122,12 @@ static options parse_cmdline(int argc, char **argv)
         o.path = argv[pos[0]];
     int mode_set = cli_opts_given(&cmdline, "--json") || cli_opts_given(&cmdline, "--validate") ||
                    cli_opts_given(&cmdline, "--count");
-    if (o.filter && o.mode == MODE_VALIDATE)
-        cli_usage_error("--validate checks the whole stream: it does not take --only / --drop");
+    if ((o.filter || o.head >= 0) && o.mode == MODE_VALIDATE)
+        cli_usage_error("--validate checks the whole stream: it does not take --only / --drop "
+                        "/ --head");
     if (o.partial && o.mode != MODE_VALIDATE)
         cli_usage_error("--partial goes with --validate");
-    if (o.filter && !mode_set)
+    if ((o.filter || o.head >= 0) && !mode_set)
         o.mode = MODE_FRAMES;
     return o;
 }
@@ -131,6 +164,9 @@ int main(int argc, char **argv)
     uint64_t total = 0, unknown = 0;
     uint64_t seq_base = 0; /* total at the start of the current segment (after an END) */
     int after_end = 0;
+    long head_seen = 0;     /* kept frames counted by --head so far */
+    int cut = 0, wrote_end = 0;
+    int64_t last_t = 0;
     char err[512];
     char *line_buf = NULL;
     size_t line_len = 0;
@@ -139,6 +175,10 @@ int main(int argc, char **argv)
         cli_die(EXIT_RUNTIME, "out of memory");
     for (;;) {
         uint64_t at = frame_reader_offset(r);
+        if (o.head >= 0 && o.head_type < 0 && head_seen == o.head) {
+            cut = 1; /* the next frame is not read */
+            break;
+        }
         if (!cli_read(r, &f))
             break;
         const schema_type_t *s = schema_by_type(f.type);
@@ -146,10 +186,18 @@ int main(int argc, char **argv)
             total++;
             continue;
         }
+        if (o.head >= 0 && f.type == o.head_type && head_seen++ == o.head) {
+            cut = 1;
+            break;
+        }
+        if (o.head_type < 0)
+            head_seen++;
         counts[f.type]++;
         if (o.mode == MODE_FRAMES) {
             cli_check_write(w, frame_write_frame(w, &f), "frame");
             cli_flush(w);
+            wrote_end = f.type == FRAME_END;
+            last_t = f.t_us;
         } else if (o.mode == MODE_JSON) {
             if (s) {
                 /* Build the line in memory so a bad payload prints nothing at all. */
@@ -196,7 +244,11 @@ int main(int argc, char **argv)
         }
         total++;
     }
-    int no_end = frame_reader_ended_without_end(r);
+    int no_end = !cut && frame_reader_ended_without_end(r);
+    if (cut && w && !wrote_end) { /* what --head kept is a whole stream */
+        frame_end_t end = {frame_writer_count(w)};
+        cli_check_write(w, frame_end_write(w, last_t, &end, err, sizeof err), "END frame");
+    }
     if (o.mode == MODE_VALIDATE && (!no_end || o.partial)) {
         printf("valid: %llu frames, %llu bytes%s%s\n", (unsigned long long)total,
                (unsigned long long)frame_reader_offset(r),

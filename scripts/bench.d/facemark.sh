@@ -26,22 +26,8 @@ fi
 make -s build/tests/test_fit >&2 || [ -x build/tests/test_fit ]
 tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
 ms() { local s e; s=$(date +%s%N); taskset -c 0 "$@" >/dev/null; e=$(date +%s%N); echo $(((e - s) / 1000)); }
-# first_video IN OUT: the stream up to (not including) its second COLOR frame
-first_video() {
-    python3 - "$1" "$2" <<'PY'
-import struct, sys
-data = open(sys.argv[1], 'rb').read()
-i, seen = 0, 0
-while i < len(data):
-    n = struct.unpack_from('<I', data, i + 8)[0]
-    if struct.unpack_from('<H', data, i + 6)[0] == 4:
-        seen += 1
-        if seen == 2:
-            break
-    i += 32 + n
-open(sys.argv[2], 'wb').write(data[:i])
-PY
-}
+# first_video IN OUT: the stream up to (not including) its second COLOR frame, and an END
+first_video() { "$B/framecat" --head 1:COLOR "$1" >"$2"; }
 # found FRAMES: "colour_frames found_frames" (LANDMARKS with score > 0)
 found() {
     "$B/framecat" --json "$1" | python3 -c "

@@ -54,6 +54,23 @@ check only_count bash -c "[ \"\$('$BIN/framecat' --only AUDIO --count '$T/mix')\
 expect_error only_unknown_type 2 "unknown frame type 'FOO'" -- "$BIN/framecat" --only FOO "$T/mix"
 expect_error only_with_validate 2 "does not take --only" -- "$BIN/framecat" --only END --validate "$T/mix"
 expect_error only_twice 2 "one of --only / --drop" -- "$BIN/framecat" --only END --drop END "$T/mix"
+# --head N[:TYPE]: the first N frames (or N frames of TYPE and what follows each), a whole
+# stream: an END added at the last kept frame's time when the cut left none; the rest unread.
+"$BIN/framecat" --head 2 "$T/mix" >"$T/head2"
+check head_valid_stream bash -c "'$BIN/framecat' --validate '$T/head2' | grep -q '^valid: 3 frames'"
+check head_first_frames bash -c "[ \"\$('$BIN/framecat' --json '$T/head2' | python3 -c 'import json, sys; print(\" \".join(\"%s/%d/%d\" % (o[\"type\"], o[\"seq\"], o[\"t_us\"]) for o in map(json.loads, sys.stdin)))')\" = 'AUDIO/0/0 unknown-777/1/5 END/2/5' ]"
+"$BIN/framecat" --head 1:AUDIO "$T/mix" >"$T/head1a"
+check head_type_keeps_following bash -c "[ \"\$('$BIN/framecat' --count '$T/head1a' | tr '\n' ' ')\" = 'AUDIO 1 END 1 unknown-777 1 ' ]"
+check head_json_count bash -c "[ \"\$('$BIN/framecat' --head 1 --count '$T/mix')\" = 'AUDIO 1' ]"
+check head_with_only bash -c "[ \"\$('$BIN/framecat' --only AUDIO,END --head 3 --count '$T/mix' | tr '\n' ' ')\" = 'AUDIO 2 END 1 ' ]"
+"$BIN/framecat" --head 4 "$T/mix" >"$T/head4"
+check head_past_end_same bash -c "[ \"\$('$BIN/framecat' --count '$T/head4' | tr '\n' ' ')\" = 'AUDIO 2 END 1 unknown-777 1 ' ]"
+# the rest is not read: a stream cut after its first frames is fine to take the head of
+{ head -c 44 "$T/mix"; printf 'garbage'; } >"$T/headcut"
+expect_ok head_rest_unread -- "$BIN/framecat" --head 1 --count "$T/headcut"
+expect_error head_bad_n 2 "--head wants an integer, got 'x'" -- "$BIN/framecat" --head x "$T/mix"
+expect_error head_bad_type 2 "--head: unknown frame type 'FOO'" -- "$BIN/framecat" --head 1:FOO "$T/mix"
+expect_error head_with_validate 2 "does not take --only / --drop / --head" -- "$BIN/framecat" --head 1 --validate "$T/mix"
 
 # Streams that end without END (a producer that stopped between frames): shown, counted or
 # filtered up to where they stop, then one error line and exit 1.

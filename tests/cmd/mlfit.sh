@@ -43,18 +43,7 @@ check drop_input bash -c "! grep -q '^COLOR\|^DEPTH\|^LANDMARKS' '$T/cnt2' && gr
 "$BIN/mlfit" <"$T/lm" >"$T/o3"
 check deterministic cmp -s "$T/o1" "$T/o3"
 # colour-only: no DEPTH frames at all
-"$BIN/kinect-grab" --replay "$T/rec" | python3 -c "
-import sys, struct
-sys.path.insert(0, '$AVFACE_ROOT/tests')
-data = sys.stdin.buffer.read()
-out, i = b'', 0
-while i < len(data):
-    n = struct.unpack_from('<I', data, i + 8)[0]
-    t = struct.unpack_from('<H', data, i + 6)[0]
-    if t != 5:
-        out += data[i:i + 32 + n]
-    i += 32 + n
-sys.stdout.buffer.write(out)" | "$BIN/facemark-sim" "$T/rec" 2>/dev/null | "$BIN/mlfit" >"$T/o4" 2>"$T/err4"
+"$BIN/kinect-grab" --replay "$T/rec" | "$BIN/framecat" --drop DEPTH | "$BIN/facemark-sim" "$T/rec" 2>/dev/null | "$BIN/mlfit" >"$T/o4" 2>"$T/err4"
 check colour_only_runs test -s "$T/o4"
 check colour_only_tracks python3 -c "
 import json, sys
