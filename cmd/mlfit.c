@@ -100,6 +100,14 @@ static const cli_opt_t opt_table[] = {
         "colour-only: the --exp-reg weight (default: --exp-reg)"),
     OPT("--lip-wt-2d", "W", CLI_FLOAT, fit.lip_wt_2d, 0, 100,
         "colour-only: weight of the mouth landmarks (default 1)"),
+    OPT("--lip-wt", "W", CLI_FLOAT, fit.lip_wt, 0, 100,
+        "with depth: weight of the mouth landmarks (default 1)"),
+    OPT("--depth-wt", "W", CLI_FLOAT, fit.depth_wt, 0, 100,
+        "with depth: weight of the depth samples against the landmarks per\n"
+        "frame (default 0.5)"),
+    OPT("--mouth-depth-wt", "W", CLI_FLOAT, fit.mouth_depth_wt, 0, 1000,
+        "with depth: depth samples on the lips count this many times more\n"
+        "(default 4)"),
     OPT("--cv-recover", "N", CLI_INT, fit.cv_recover, 0, 1000,
         "c^v ramps up over N frames after a held mouth or a re-initialised\n"
         "pose, while the expression converges (default 20; 0 = off)"),

@@ -184,6 +184,13 @@ typedef struct {
                              a wider mouth) is left to the identity; 2 also jawOpen and
                              mouthClose (a longer chin); 0 the whole expression */
     float lip_wt_2d;      /* colour-only: weight of the mouth landmarks against the others */
+    float lip_wt;         /* with depth: the same (the detector's lip contour against the depth
+                             samples on the lips, which do not share its look-dependent
+                             compression of the mouth's motion) */
+    float depth_wt;       /* with depth: weight of the depth samples against the landmarks in
+                             the per-frame pose/expression alternations (Sec. 5.1) */
+    float mouth_depth_wt; /* with depth: depth samples on the lip vertices count this much
+                             more than elsewhere on the face */
     float exp_reg_2d;     /* colour-only: exp_reg instead (< 0: exp_reg) */
     const fit_prior_t *mouth_prior; /* borrowed; NULL: none. Its n_exp must be the model's */
     float prior_reg;      /* weight of the mouth prior's (w - mean)' P (w - mean) (RGB-D) */

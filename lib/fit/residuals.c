@@ -18,9 +18,6 @@ static const float JAW_LM_WT = 0.3f;
 /* iBUG 48-67 are the mouth's. */
 enum { FIRST_MOUTH_LM = 48 };
 
-/* Depth samples on the lip vertices count this much more than elsewhere on the face: the lip
- * vector is the output that matters downstream (Sec. 5.3). */
-static const float MOUTH_WT = 4.0f;
 
 void ft_cross(const float a[3], const float b[3], float o[3])
 {
@@ -160,7 +157,8 @@ int ft_build(fit_tracker_t *t, const vset_t *s, const fit_camera_t *c,
                 continue;
             float uv[2];
             fit_project(c, X, uv);
-            float wt = scale * lm->confidence[i] * (!depth && t->pt_mouth[i] ? t->o.lip_wt_2d : 1.0f);
+            float wt = scale * lm->confidence[i] *
+                       (t->pt_mouth[i] ? (depth ? t->o.lip_wt : t->o.lip_wt_2d) : 1.0f);
             float gu[3] = {1, 0, X[0] / w}, gv[3] = {0, -1, -X[1] / w};
             if (push_point(t, i, gu, (uv[0] - lm->points[2 * i]) * w / c->fx, wt, 0) ||
                 push_point(t, i, gv, (uv[1] - lm->points[2 * i + 1]) * w / c->fy, wt, 0))
@@ -188,7 +186,8 @@ int ft_build(fit_tracker_t *t, const vset_t *s, const fit_camera_t *c,
             continue;
         float uv[2];
         fit_project(c, X, uv);
-        float wt = (i < N_JAW ? JAW_LM_WT : !depth && i >= FIRST_MOUTH_LM ? t->o.lip_wt_2d : 1.0f) * lm->confidence[i];
+        float wt = (i < N_JAW ? JAW_LM_WT : i < FIRST_MOUTH_LM ? 1.0f : depth ? t->o.lip_wt : t->o.lip_wt_2d) *
+                   lm->confidence[i];
         float gu[3] = {1, 0, X[0] / w}, gv[3] = {0, -1, -X[1] / w};
         if (push(t, v, gu, (uv[0] - lm->points[2 * i]) * w / c->fx, wt, 0) ||
             push(t, v, gv, (uv[1] - lm->points[2 * i + 1]) * w / c->fy, wt, 0))
@@ -213,7 +212,8 @@ samples:
             if (fabsf(p[2] - X[2]) > t->o.reject_cm || p[2] - X[2] > t->o.front_cm)
                 continue;
             float r = nrm[0] * (X[0] - p[0]) + nrm[1] * (X[1] - p[1]) + nrm[2] * (X[2] - p[2]);
-            float wj = depth_wt * (j < s->ds0 + t->n_mouth && s->ds0 == t->off_mouth ? MOUTH_WT : 1.0f);
+            /* the lip vector is the output that matters downstream (Sec. 5.3) */
+            float wj = depth_wt * (j < s->ds0 + t->n_mouth && s->ds0 == t->off_mouth ? t->o.mouth_depth_wt : 1.0f);
             if (push(t, j, nrm, r, wj, 2))
                 return -1;
         }

@@ -16,8 +16,6 @@ static const double POSE_DAMPING = 1e-3;
  * weights change by less than EXP_TOL (sum of |change|) in one. */
 enum { EXP_SWEEPS = 30 };
 static const double EXP_TOL = 1e-5;
-/* Weight of the depth samples against the landmarks in the per-frame alternations. */
-static const float FRAME_DEPTH_WT = 0.5f;
 
 /* Solve the symmetric positive definite n x n system H x = b in place (Cholesky); returns 0,
  * or -1 when H is not positive definite (x untouched). H is destroyed. */
@@ -288,11 +286,11 @@ int ft_fit_pose_expression(fit_tracker_t *t, vset_t *s, const fit_camera_t *c,
 {
     for (int it = 0; it < t->o.iterations; it++) {
         ft_to_camera(t, s);
-        if (ft_build(t, s, c, lm, depth, FRAME_DEPTH_WT))
+        if (ft_build(t, s, c, lm, depth, t->o.depth_wt))
             return FIT_ENOMEM;
         ft_pose_step(t, s);
         ft_to_camera(t, s);
-        if (ft_build(t, s, c, lm, depth, FRAME_DEPTH_WT))
+        if (ft_build(t, s, c, lm, depth, t->o.depth_wt))
             return FIT_ENOMEM;
         if (expression_step(t, first))
             return FIT_ENOMEM;

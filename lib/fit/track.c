@@ -85,6 +85,9 @@ void fit_opts_default(fit_opts_t *o)
     o->prior_reg_2d = 0;
     o->prior_adapt = 2.0f;
     o->lip_wt_2d = 1.0f;
+    o->lip_wt = 1.0f;
+    o->depth_wt = 0.5f;
+    o->mouth_depth_wt = 4.0f;
     o->exp_reg_2d = -1.0f;
     o->cv_model = NULL;
 }
