@@ -143,6 +143,43 @@ static void text_out_check(void)
     }
 }
 
+/* --json: frame f's line (s its schema, NULL for an unknown type), built in the memory stream
+ * line (over *buf) first so that a bad payload prints nothing at all. */
+static void show_json(FILE *line, char **buf, const schema_type_t *s, const frame_t *f,
+                      uint64_t index, uint64_t at)
+{
+    char err[512];
+    if (s) {
+        rewind(line);
+        fprintf(line, "{\"type\":\"%s\",\"seq\":%llu,\"t_us\":%lld,", s->name,
+                (unsigned long long)f->seq, (long long)f->t_us);
+        if (schema_print_json(s, f->payload, f->len, line, err, sizeof err))
+            cli_die(EXIT_RUNTIME, "frame %llu at byte %llu: %s", (unsigned long long)index,
+                    (unsigned long long)at, err);
+        fputs("}\n", line);
+        fflush(line);
+        fwrite(*buf, 1, (size_t)ftell(line), stdout);
+    } else {
+        printf("{\"type\":\"unknown-%u\",\"seq\":%llu,\"t_us\":%lld,\"len\":%u}\n", f->type,
+               (unsigned long long)f->seq, (long long)f->t_us, f->len);
+    }
+    text_out_check();
+}
+
+/* --count: 'TYPE count' per type seen, in type order. */
+static void print_counts(const uint64_t *counts, size_t n)
+{
+    for (size_t t = 0; t < n; t++) {
+        if (!counts[t])
+            continue;
+        const schema_type_t *s = schema_by_type((uint16_t)t);
+        if (s)
+            printf("%s %llu\n", s->name, (unsigned long long)counts[t]);
+        else
+            printf("unknown-%zu %llu\n", t, (unsigned long long)counts[t]);
+    }
+}
+
 int main(int argc, char **argv)
 {
     cli_init("framecat");
@@ -199,22 +236,7 @@ int main(int argc, char **argv)
             wrote_end = f.type == FRAME_END;
             last_t = f.t_us;
         } else if (o.mode == MODE_JSON) {
-            if (s) {
-                /* Build the line in memory so a bad payload prints nothing at all. */
-                rewind(line);
-                fprintf(line, "{\"type\":\"%s\",\"seq\":%llu,\"t_us\":%lld,", s->name,
-                        (unsigned long long)f.seq, (long long)f.t_us);
-                if (schema_print_json(s, f.payload, f.len, line, err, sizeof err))
-                    cli_die(EXIT_RUNTIME, "frame %llu at byte %llu: %s",
-                            (unsigned long long)total, (unsigned long long)at, err);
-                fputs("}\n", line);
-                fflush(line);
-                fwrite(line_buf, 1, (size_t)ftell(line), stdout);
-            } else {
-                printf("{\"type\":\"unknown-%u\",\"seq\":%llu,\"t_us\":%lld,\"len\":%u}\n", f.type,
-                       (unsigned long long)f.seq, (long long)f.t_us, f.len);
-            }
-            text_out_check();
+            show_json(line, &line_buf, s, &f, total, at);
         } else if (o.mode == MODE_VALIDATE) {
             /* After an END a concatenated stream's next part may number from 0 again. */
             if (after_end && f.seq == 0)
@@ -255,15 +277,7 @@ int main(int argc, char **argv)
                unknown ? " (some of unknown types, passed through unchecked)" : "",
                no_end ? " (no END: cut between frames)" : "");
     } else if (o.mode == MODE_COUNT) {
-        for (size_t t = 0; t < sizeof counts / sizeof counts[0]; t++) {
-            if (!counts[t])
-                continue;
-            const schema_type_t *s = schema_by_type((uint16_t)t);
-            if (s)
-                printf("%s %llu\n", s->name, (unsigned long long)counts[t]);
-            else
-                printf("unknown-%zu %llu\n", t, (unsigned long long)counts[t]);
-        }
+        print_counts(counts, sizeof counts / sizeof counts[0]);
     }
     text_out_check();
     if (w)
