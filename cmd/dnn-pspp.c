@@ -48,11 +48,13 @@ static const cli_opt_t opt_table[] = {
         "consumes them"),
     OPT("--silence-weights", "LIST", CLI_STR, silence_weights, 0, 0,
         "tuning aid: bias,w_post,w_snr,w_per,rise_db,hold of the score, and\n"
-        "optionally w_level,w_gate,gate_db,gate_frames (six numbers: no\n"
-        "level, no onset gate; default the fitted ones of lib/dnn/silence.c)"),
+        "optionally w_level,w_gate,gate_db,gate_frames and then\n"
+        "w_recent,recent_frames (six numbers: no level, no onset gate; ten:\n"
+        "no recent level; default the fitted ones of lib/dnn/silence.c)"),
     OPT("--silence-trace", "FILE", CLI_STR, silence_trace, 0, 0,
         "tuning aid: per PSPP frame a line 't_us posterior snr_db\n"
-        "periodicity energy_db floor_db score level pre_onset' into FILE"),
+        "periodicity energy_db floor_db score level pre_onset recent' into\n"
+        "FILE"),
 };
 static const cli_cmd_t cmdline = {
     "dnn-pspp: turn PLP frames into phone-state posteriors (PSPP, paper Sec. 4.1 and 5.2).\n"
@@ -83,16 +85,20 @@ static dnn_sil_config_t silence_config(const char *list)
     dnn_sil_config_t c = dnn_sil_default_config();
     if (!list)
         return c;
-    double v[10];
+    double v[12];
     char tail;
-    int n = sscanf(list, "%lf,%lf,%lf,%lf,%lf,%lf,%lf,%lf,%lf,%lf%c", &v[0], &v[1], &v[2], &v[3],
-                   &v[4], &v[5], &v[6], &v[7], &v[8], &v[9], &tail);
-    if (n != 6 && n != 10)
+    int n = sscanf(list, "%lf,%lf,%lf,%lf,%lf,%lf,%lf,%lf,%lf,%lf,%lf,%lf%c", &v[0], &v[1], &v[2],
+                   &v[3], &v[4], &v[5], &v[6], &v[7], &v[8], &v[9], &v[10], &v[11], &tail);
+    if (n != 6 && n != 10 && n != 12)
         cli_usage_error("--silence-weights wants six numbers bias,w_post,w_snr,w_per,rise_db,"
-                        "hold or ten (then w_level,w_gate,gate_db,gate_frames), got '%s'", list);
+                        "hold, ten (then w_level,w_gate,gate_db,gate_frames) or twelve (then "
+                        "w_recent,recent_frames), got '%s'", list);
     if (n == 6) /* session 6's score: no level, no onset gate */
         v[6] = v[7] = 0, v[8] = 6, v[9] = 3;
-    c = (dnn_sil_config_t){v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7], v[8], v[9]};
+    if (n <= 10) /* session 7's: no recent level */
+        v[10] = 0, v[11] = 20;
+    c = (dnn_sil_config_t){v[0], v[1], v[2],  v[3], v[4],  v[5],
+                           v[6], v[7], v[8], v[9], v[10], v[11]};
     return c;
 }
 
@@ -174,9 +180,9 @@ static void emit(frame_writer_t *w, pspp_t *s)
             cli_die(EXIT_RUNTIME, "PLP frame at t_us=%lld: %s: --silence-score reads the AUDIO "
                     "frames too (plp-extract --keep-audio)", (long long)t_us, e);
         if (s->trace)
-            fprintf(s->trace, "%lld %.5f %.3f %.4f %.3f %.3f %.5f %.4f %d\n", (long long)t_us,
-                    c.post, c.snr_db, c.periodicity, c.energy_db, c.floor_db, c.score, c.level,
-                    c.pre_onset);
+            fprintf(s->trace, "%lld %.5f %.3f %.4f %.3f %.3f %.5f %.4f %d %.4f\n",
+                    (long long)t_us, c.post, c.snr_db, c.periodicity, c.energy_db, c.floor_db,
+                    c.score, c.level, c.pre_onset, c.recent);
         sil = (float)score;
     }
     frame_pspp_t out = {sil, (uint32_t)dnn_classes(s->net), s->post};

@@ -17,6 +17,7 @@
 #define LEVEL_QHI 0.9    /* the high one's (the speech) */
 #define LEVEL_RANGE 10.0 /* dB: the smallest range the level is scaled by */
 #define GATE_MEAN 50     /* windows: the onset gate's running mean */
+#define RECENT_MAX 100   /* windows: the longest recent-level span (recent_frames) */
 
 typedef struct {
     float energy_db, periodicity;
@@ -37,6 +38,7 @@ struct dnn_sil {
     double lo_db, hi_db;        /* the level's quantile trackers */
     double mean_db;             /* the onset gate's running mean */
     int pre_onset, onset_run;   /* no onset yet; windows in a row above the mean + gate_db */
+    double recent[RECENT_MAX];  /* the last levels, recent[scored % RECENT_MAX] the newest */
 };
 
 dnn_sil_config_t dnn_sil_default_config(void)
@@ -47,7 +49,7 @@ dnn_sil_config_t dnn_sil_default_config(void)
      * gain in silences found and (twice) lead-in called silence, less 3 x the in-word silence
      * above the posterior's + 3 points and 10 x any loss. The snr and periodicity cues and the
      * hold did not pay beside the level and the gate (0). */
-    dnn_sil_config_t c = {1.8, 1.0, 0, 0, 0.02, 0.0, -5, 8, 6, 3};
+    dnn_sil_config_t c = {1.8, 1.0, 0, 0, 0.02, 0.0, -5, 8, 6, 3, 0, 20};
     return c;
 }
 
@@ -71,6 +73,12 @@ int dnn_sil_new(dnn_sil_t **out, const dnn_sil_config_t *cfg, char *err, size_t 
         return err_fail(err, errsz, AVF_EARG,
                         "silence level weight %g or gate weight %g is outside -100..100 / 0..100",
                         cfg->w_level, cfg->w_gate);
+    if (bad(cfg->w_recent, -100, 100) ||
+        (cfg->w_recent != 0 && (bad(cfg->recent_frames, 1, RECENT_MAX) ||
+                                cfg->recent_frames != floor(cfg->recent_frames))))
+        return err_fail(err, errsz, AVF_EARG,
+                        "silence recent-level weight %g over %g windows is outside -100..100, "
+                        "1..%d whole windows", cfg->w_recent, cfg->recent_frames, RECENT_MAX);
     if (cfg->w_gate != 0 && (bad(cfg->gate_db, 0, 60) || bad(cfg->gate_frames, 1, 100) ||
                              cfg->gate_frames != floor(cfg->gate_frames)))
         return err_fail(err, errsz, AVF_EARG,
@@ -135,6 +143,20 @@ static int gate_of(dnn_sil_t *s, double e)
     long n = s->scored + 1 < GATE_MEAN ? s->scored + 1 : GATE_MEAN;
     s->mean_db += (e - s->mean_db) / (double)n;
     return 1;
+}
+
+/* The recent level (see silence.h) with level v of the window just taken (s->scored counts
+ * it): the largest of the last min(recent_frames, scored) levels. */
+static double recent_of(dnn_sil_t *s, double v)
+{
+    s->recent[(s->scored - 1) % RECENT_MAX] = v;
+    long n = s->cfg.w_recent != 0 ? (long)s->cfg.recent_frames : 1;
+    if (n > s->scored)
+        n = s->scored;
+    double m = v;
+    for (long i = 1; i < n; i++)
+        m = fmax(m, s->recent[(s->scored - 1 - i) % RECENT_MAX]);
+    return m;
 }
 
 /* Energy (dB, mean removed) and periodicity of the window x[0..WIN). */
@@ -236,8 +258,10 @@ int dnn_sil_next(dnn_sil_t *s, double post, double *score, dnn_sil_cues_t *cues,
     double p = fmin(fmax(post, 1e-4), 1 - 1e-4);
     double level = level_of(s, e);
     int gate = gate_of(s, e);
+    double recent = recent_of(s, level);
     double z = s->cfg.bias + s->cfg.w_post * log(p / (1 - p)) + s->cfg.w_snr * snr / 10 +
-               s->cfg.w_per * c.periodicity + s->cfg.w_level * level + s->cfg.w_gate * gate;
+               s->cfg.w_per * c.periodicity + s->cfg.w_level * level + s->cfg.w_gate * gate +
+               s->cfg.w_recent * recent;
     if (!isnan(s->zs) && z > s->zs)
         z += s->cfg.hold * (s->zs - z);
     s->zs = z;
@@ -250,6 +274,7 @@ int dnn_sil_next(dnn_sil_t *s, double post, double *score, dnn_sil_cues_t *cues,
         cues->floor_db = s->floor_db;
         cues->score = *score;
         cues->level = level;
+        cues->recent = recent;
         cues->pre_onset = gate;
     }
     return 0;

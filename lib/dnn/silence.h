@@ -20,9 +20,13 @@
  *         in a row more than gate_db above the running mean of the energy so far (the mean of
  *         the first 50 windows, then an exponential one over 50): a live microphone hears the
  *         room, babble included, before anyone speaks; the model calls babble speech.
+ *   recent the largest level over the last recent_frames windows (this one included; before
+ *         the stream has that many, over those it has): a quiet frame inside a word (a stop
+ *         closure, a weak fricative) has loud speech within 0.1-0.2 s before it, a pause in
+ *         babble does not after its first 0.2 s, though the model hears speech in both.
  *
  *   z_k = bias + w_post logit(p) + w_snr min(snr, 40) / 10 + w_per per + w_level level
- *         + w_gate gate
+ *         + w_gate gate + w_recent recent
  *   smoothed causally: zs_k = z_k + hold (zs_{k-1} - z_k) when z_k > zs_{k-1} (a pause
  *   starts after the score has stayed high; speech onsets pass at once), then the score is
  *   sigmoid(zs_k), in [0, 1] like a posterior; silence when >= PHONE_SILENCE_THRESHOLD.
@@ -49,12 +53,16 @@ typedef struct {
     double gate_db; /* onset: this far above the running mean (0 .. 60 dB) ... */
     double gate_frames; /* ... for this many windows in a row (1 .. 100, whole); both are
                          * checked only when w_gate != 0 */
+    double w_recent;      /* weight of the recent level (-100 .. 100; 0 = off) ... */
+    double recent_frames; /* ... the largest level over this many windows, this one and the
+                           * ones before (1 .. 100, whole; checked only when w_recent != 0) */
 } dnn_sil_config_t;
 
 /* The cues of one window (for tuning and --silence-trace). */
 typedef struct {
     double post, snr_db, periodicity, energy_db, floor_db, score;
     double level; /* relative level, clamped to [-0.5, 1.5] */
+    double recent; /* the largest level over the last recent_frames windows */
     int pre_onset; /* 1 while the stream has had no onset yet */
 } dnn_sil_cues_t;
 

@@ -39,7 +39,7 @@ check scored_exit_clean test ! -s "$T/err2"
 "$BIN/framecat" --count "$T/scored" >"$T/cnts"
 check scored_audio_consumed bash -c "! grep -q '^AUDIO' '$T/cnts'"
 check scored_one_pspp_per_plp bash -c "[ \"\$(grep '^PSPP' '$T/cnts' | cut -d' ' -f2)\" = \"\$(grep '^PLP' '$T/cnta' | cut -d' ' -f2)\" ]"
-check trace_line_per_pspp bash -c "[ \$(wc -l <'$T/trace') -eq \$(grep '^PSPP' '$T/cnts' | cut -d' ' -f2) ] && awk 'NF != 9 || (\$9 != 0 && \$9 != 1) { exit 1 }' '$T/trace'"
+check trace_line_per_pspp bash -c "[ \$(wc -l <'$T/trace') -eq \$(grep '^PSPP' '$T/cnts' | cut -d' ' -f2) ] && awk 'NF != 10 || (\$9 != 0 && \$9 != 1) || \$10 != \$8 { exit 1 }' '$T/trace'"
 "$BIN/framecat" --json "$T/plain" | grep '"PSPP"' >"$T/plain.json"
 "$BIN/framecat" --json "$T/scored" | grep '"PSPP"' >"$T/scored.json"
 # With w_snr = -1 alone the score is sigmoid(-snr/10): 0.5 in the noise before the tone (the
@@ -75,6 +75,26 @@ before = [y['silence'] for y in b if y['t_us'] < 980000]
 after = [y['silence'] for y in b if y['t_us'] > 1030000]
 assert len(before) > 90 and all(abs(v - pre) < 1e-6 for v in before), before[:3]
 assert len(after) > 190 and all(abs(v - 0.5) < 1e-6 for v in after), after[:3]
+PY
+# The recent level alone (twelve weights: w_recent -3 over 20 windows): the trace's recent is
+# the largest level of the last 20 windows, the score sigmoid(-3 recent); just after the tone
+# (50-150 ms) the faint noise's own level is low but its recent level is the tone's.
+"$P" --model "$M" --silence-score --silence-weights 0,0,0,0,0.02,0,0,0,6,3,-3,20 \
+    --silence-trace "$T/trace-r" <"$T/plpa" >/dev/null
+check recent_level python3 - "$T/trace-r" <<'PY'
+import math, sys
+rows = [l.split() for l in open(sys.argv[1])]
+t = [int(r[0]) for r in rows]
+level = [float(r[7]) for r in rows]
+recent = [float(r[9]) for r in rows]
+score = [float(r[6]) for r in rows]
+assert len(rows) == 298
+assert all(recent[k] == max(level[max(0, k - 19):k + 1]) for k in range(len(rows)))
+assert all(abs(score[k] - 1 / (1 + math.exp(3 * recent[k]))) < 2e-4 for k in range(len(rows)))
+after = [k for k in range(len(rows)) if 2050000 < t[k] < 2150000]
+assert after and all(recent[k] > 0.5 and level[k] < 0.3 for k in after), [(level[k], recent[k]) for k in after]
+late = [k for k in range(len(rows)) if 2400000 < t[k] < 2900000]
+assert all(recent[k] < 0.3 for k in late)
 PY
 # A loud lead-in: 1 s of pink noise at -25 dBFS (a room with babble or a fan), then the tone
 # 15 dB above it, then the noise: the default score calls the lead-in and the noise after the
@@ -118,12 +138,16 @@ fi
 # Errors.
 expect_error no_audio 1 "PLP frame at t_us=12500: no audio for PLP window 0 .*plp-extract --keep-audio" -- \
     "$P" --model "$M" --silence-score --silence-trace "$T/t2" <"$T/plp"
-expect_error weights_count 2 "--silence-weights wants six numbers .* or ten .*got '1,2'" -- \
+expect_error weights_count 2 "--silence-weights wants six numbers .*, ten .* or twelve .*got '1,2'" -- \
     "$P" --model "$M" --silence-score --silence-weights 1,2
 expect_error weights_count_8 2 "--silence-weights wants six numbers .*got '0,1,0,0,0.02,0,1,1'" -- \
     "$P" --model "$M" --silence-score --silence-weights 0,1,0,0,0.02,0,1,1
 expect_error weights_gate_frames 2 "--silence-weights: silence onset gate 6 dB over 2.5 windows" -- \
     "$P" --model "$M" --silence-score --silence-weights 0,1,0,0,0.02,0,0,1,6,2.5
+expect_error weights_recent_frames 2 "--silence-weights: silence recent-level weight -3 over 2.5 windows is outside" -- \
+    "$P" --model "$M" --silence-score --silence-weights 0,1,0,0,0.02,0,0,1,6,3,-3,2.5
+expect_error weights_count_11 2 "--silence-weights wants six numbers .*got '0,1,0,0,0.02,0,0,1,6,3,-3'" -- \
+    "$P" --model "$M" --silence-score --silence-weights 0,1,0,0,0.02,0,0,1,6,3,-3
 expect_error weights_hold 2 "--silence-weights: silence hold 1 is outside 0..0.999" -- \
     "$P" --model "$M" --silence-score --silence-weights 0,1,0,0,0.02,1
 expect_error weights_nan 2 "silence score weights must be finite" -- \

@@ -12,7 +12,7 @@
 static dnn_sil_t *scorer(double bias, double w_post, double w_snr, double w_per, double rise,
                          double hold)
 {
-    dnn_sil_config_t c = {bias, w_post, w_snr, w_per, rise, hold, 0, 0, 6, 3};
+    dnn_sil_config_t c = {bias, w_post, w_snr, w_per, rise, hold, 0, 0, 6, 3, 0, 20};
     dnn_sil_t *s = NULL;
     char err[256];
     if (dnn_sil_new(&s, &c, err, sizeof err))
@@ -187,6 +187,23 @@ static void test_chunking_and_reset(void)
     dnn_sil_free(c);
 }
 
+/* 2 s of uniform noise at -34 dB (seed seed) with a 200 Hz tone 40 dB louder over samples
+ * 16000 .. 24000 (windows 100..147 lie inside it, 150.. after it); n = 32000 samples. */
+static float *noise_with_tone(unsigned seed, size_t *n)
+{
+    *n = 16000 * 2;
+    float *x = malloc(sizeof(float) * *n);
+    rng_t r;
+    rng_seed(&r, seed);
+    for (size_t i = 0; i < *n; i++)
+        x[i] = (float)(0.02 * sqrt(3.0) * (2 * rng_uniform(&r) - 1));
+    float tone[8000];
+    sine(tone, 8000, sqrt(2.0) * 0.02 * pow(10, 40 / 20.0), 200);
+    for (int i = 0; i < 8000; i++)
+        x[16000 + i] += tone[i];
+    return x;
+}
+
 /* The level and the onset gate: 1 s of noise at -34 dB, then a tone 40 dB louder for 0.5 s,
  * then the noise again. In the noise the level stays near the low tracker (within the 10 dB
  * range it is scaled by: the noise's own spread); the tone's first window, 40 dB above the
@@ -195,20 +212,12 @@ static void test_chunking_and_reset(void)
  * w_gate * gate exactly. */
 static void test_level_and_gate(void)
 {
-    dnn_sil_config_t cfg = {0, 0, 0, 0, 0.02, 0, -2, 5, 6, 3};
+    dnn_sil_config_t cfg = {0, 0, 0, 0, 0.02, 0, -2, 5, 6, 3, 0, 20};
     dnn_sil_t *s;
     char err[256];
     CHECK(dnn_sil_new(&s, &cfg, err, sizeof err) == 0);
-    size_t n = 16000 * 2;
-    float *x = malloc(sizeof(float) * n);
-    rng_t r;
-    rng_seed(&r, 13);
-    for (size_t i = 0; i < n; i++)
-        x[i] = (float)(0.02 * sqrt(3.0) * (2 * rng_uniform(&r) - 1));
-    float tone[8000];
-    sine(tone, 8000, sqrt(2.0) * 0.02 * pow(10, 40 / 20.0), 200);
-    for (int i = 0; i < 8000; i++)
-        x[16000 + i] += tone[i];
+    size_t n;
+    float *x = noise_with_tone(13, &n);
     CHECK(dnn_sil_push_audio(s, x, n) == 0);
     double score;
     dnn_sil_cues_t c;
@@ -240,6 +249,50 @@ static void test_level_and_gate(void)
     dnn_sil_free(s);
 }
 
+/* The recent level: the same noise, tone, noise as above. recent is the largest level over the
+ * last recent_frames windows (this one included), z has w_recent * recent exactly; a noise
+ * window 10 windows after the tone still carries the tone's level (a quiet frame just after
+ * speech), 25 windows after it only the noise's; with w_recent 0 recent is the window's own
+ * level. */
+static void test_recent_level(void)
+{
+    dnn_sil_config_t cfg = {0, 0, 0, 0, 0.02, 0, 0, 0, 6, 3, -3, 20};
+    dnn_sil_t *s, *off;
+    char err[256];
+    CHECK(dnn_sil_new(&s, &cfg, err, sizeof err) == 0);
+    cfg.w_recent = 0;
+    CHECK(dnn_sil_new(&off, &cfg, err, sizeof err) == 0);
+    size_t n;
+    float *x = noise_with_tone(17, &n);
+    CHECK(dnn_sil_push_audio(s, x, n) == 0 && dnn_sil_push_audio(off, x, n) == 0);
+    double score, score_off, level[200];
+    dnn_sil_cues_t c, co;
+    int k, exact = 1, is_max = 1, own = 1;
+    for (k = 0; dnn_sil_next(s, 0.5, &score, &c, err, sizeof err) == 0; k++) {
+        CHECK(dnn_sil_next(off, 0.5, &score_off, &co, err, sizeof err) == 0);
+        own &= co.recent == co.level && score_off == 0.5;
+        exact &= fabs(score - 1 / (1 + exp(3 * c.recent))) < 1e-12;
+        if (k < 200) {
+            level[k] = c.level;
+            double m = -1e9;
+            for (int i = k - 19 < 0 ? 0 : k - 19; i <= k; i++)
+                m = fmax(m, level[i]);
+            is_max &= c.recent == m;
+        }
+        if (k == 147 + 10) {
+            CHECK(c.level < 0.3);
+            CHECK(c.recent >= level[147] && level[147] > 0.5);
+        }
+        if (k == 147 + 25)
+            CHECK(c.recent < 0.3);
+    }
+    CHECK(k > 180);
+    CHECK(exact && is_max && own);
+    free(x);
+    dnn_sil_free(s);
+    dnn_sil_free(off);
+}
+
 static void test_config_errors(void)
 {
     dnn_sil_config_t c = dnn_sil_default_config();
@@ -266,6 +319,20 @@ static void test_config_errors(void)
     c = dnn_sil_default_config();
     c.w_level = 101;
     CHECK(dnn_sil_new(&s, &c, err, sizeof err) == AVF_EARG && strstr(err, "level weight 101"));
+    c = dnn_sil_default_config();
+    c.w_recent = -1;
+    c.recent_frames = 101;
+    CHECK(dnn_sil_new(&s, &c, err, sizeof err) == AVF_EARG && strstr(err, "over 101 windows"));
+    c.recent_frames = 2.5;
+    CHECK(dnn_sil_new(&s, &c, err, sizeof err) == AVF_EARG && strstr(err, "over 2.5 windows"));
+    c.recent_frames = 0;
+    CHECK(dnn_sil_new(&s, &c, err, sizeof err) == AVF_EARG);
+    c.w_recent = 0; /* off: its span is not looked at */
+    CHECK(dnn_sil_new(&s, &c, err, sizeof err) == 0);
+    dnn_sil_free(s);
+    c = dnn_sil_default_config();
+    c.w_recent = NAN;
+    CHECK(dnn_sil_new(&s, &c, err, sizeof err) == AVF_EARG);
     c = dnn_sil_default_config();
     CHECK(dnn_sil_new(&s, &c, err, sizeof err) == 0 && s);
     dnn_sil_free(s);
@@ -303,6 +370,7 @@ int main(void)
     RUN(test_weights_and_hold);
     RUN(test_chunking_and_reset);
     RUN(test_level_and_gate);
+    RUN(test_recent_level);
     RUN(test_config_errors);
     RUN(test_class_names);
     CHECK_EXIT();
