@@ -42,10 +42,10 @@ static const cli_opt_t opt_table[] = {
     OPT("--silence-score", NULL, CLI_FLAG, silence_score, 0, 0,
         "PSPP silence = a calibrated score instead of the summed sil\n"
         "posterior: the posterior with the window's energy above a causal\n"
-        "noise floor, its level within the stream's range, its periodicity\n"
-        "and an onset gate (silence until the first onset), causal (lib/dnn/\n"
-        "silence.h); reads the AUDIO frames (plp-extract --keep-audio) and\n"
-        "consumes them"),
+        "noise floor, its level within the stream's range (now and the\n"
+        "highest over the last 0.2 s), its periodicity and an onset gate\n"
+        "(silence until the first onset), causal (lib/dnn/silence.h); reads\n"
+        "the AUDIO frames (plp-extract --keep-audio) and consumes them"),
     OPT("--silence-weights", "LIST", CLI_STR, silence_weights, 0, 0,
         "tuning aid: bias,w_post,w_snr,w_per,rise_db,hold of the score, and\n"
         "optionally w_level,w_gate,gate_db,gate_frames and then\n"

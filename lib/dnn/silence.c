@@ -45,11 +45,13 @@ dnn_sil_config_t dnn_sil_default_config(void)
 {
     /* scripts/acoustic-silence-fit on the dev set (cathy's training split, training noises:
      * clean, babble, fan, street, hum at 10 dB, three lead-ins): under clear speech called
-     * silence no more often than with the posterior alone in any condition, the largest summed
-     * gain in silences found and (twice) lead-in called silence, less 3 x the in-word silence
-     * above the posterior's + 3 points and 10 x any loss. The snr and periodicity cues and the
-     * hold did not pay beside the level and the gate (0). */
-    dnn_sil_config_t c = {1.8, 1.0, 0, 0, 0.02, 0.0, -5, 8, 6, 3, 0, 20};
+     * silence no more often than with the posterior alone and than 1 % (issue 16's target) in
+     * any condition, the largest summed gain in silences found and (twice) lead-in called
+     * silence, less 3 x the in-word silence above the posterior's + 3 points and 10 x any loss.
+     * The snr cue and the hold did not pay (0); the recent level's span, 20 windows, was chosen
+     * there too (10 and 40 did worse). Session 7's weights (without the recent level and the
+     * 1 % cap): 1.8, 1, 0, 0, 0.02, 0, -5, 8, 6, 3. */
+    dnn_sil_config_t c = {6.2, 1.0, 0, -1, 0.02, 0.0, -5, 5, 6, 3, -4, 20};
     return c;
 }
 

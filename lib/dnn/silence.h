@@ -32,11 +32,13 @@
  *   sigmoid(zs_k), in [0, 1] like a posterior; silence when >= PHONE_SILENCE_THRESHOLD.
  *
  * No lookahead: window k's score uses samples up to 160 k + 400 and the past. The weights of
- * dnn_sil_default_config (bias 1.8, w_post 1, w_level -5, w_gate 8, onset 6 dB over 3 windows;
- * w_snr, w_per and hold 0) were chosen on cathy's training split through the training noises
- * (scripts/acoustic-silence-fit), never on the cathy test split or GRID. What they cost: more
- * frames inside words called silence (quiet frames: closures, weak fricatives), and a babble
- * of few talkers (peaks 6 dB over its mean) opens the gate before anyone speaks.
+ * dnn_sil_default_config (bias 6.2, w_post 1, w_per -1, w_level -5, w_gate 5, onset 6 dB over
+ * 3 windows, w_recent -4 over 20 windows; w_snr and hold 0) were chosen on cathy's training
+ * split through the training noises (scripts/acoustic-silence-fit), never on the cathy test
+ * split or GRID. What they cost: more frames inside words called silence (quiet frames:
+ * closures, weak fricatives), and a babble of few talkers (peaks 6 dB over its mean) opens the
+ * gate before anyone speaks (session 7's w_gate 8 kept more of a babble lead-in silent, but
+ * called more clear speech at a stream's start silence).
  * lib/ convention: 0 or a negative AVF_E* code; nothing is printed. */
 #ifndef AVFACE_DNN_SILENCE_H
 #define AVFACE_DNN_SILENCE_H
