@@ -6,6 +6,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <unistd.h>
 #include <zlib.h>
 
@@ -241,6 +242,18 @@ static int obj_read_lines(obj_t *o, gzFile gz, unsigned flags, char *line, char 
     return rc;
 }
 
+/* zlib's buffer for reading path: 256 KiB (the meshes are megabytes), but no larger than a
+ * small file needs (zlib's 8 KiB at least), so that reading many small files (tests, the fuzz
+ * target) does not allocate and free the 768 KiB of buffers each time. */
+static unsigned read_buffer_bytes(const char *path)
+{
+    struct stat st;
+    const off_t big = 256 * 1024, least = 8 * 1024;
+    if (stat(path, &st) || !S_ISREG(st.st_mode) || st.st_size >= big)
+        return (unsigned)big;
+    return (unsigned)(st.st_size < least ? least : st.st_size + 1);
+}
+
 int mesh_read_obj(const char *path, unsigned flags, mesh_t *out, char *err, size_t errsz)
 {
     memset(out, 0, sizeof *out);
@@ -248,7 +261,7 @@ int mesh_read_obj(const char *path, unsigned flags, mesh_t *out, char *err, size
     if (!gz)
         return err_fail(err, errsz, AVF_EIO, "cannot open '%s': %s", path,
                         errno ? strerror(errno) : "out of memory");
-    gzbuffer(gz, 256 * 1024);
+    gzbuffer(gz, read_buffer_bytes(path));
     obj_t o = {0};
     o.path = path;
     char *line = malloc(LINE_MAX_BYTES);

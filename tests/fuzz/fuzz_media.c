@@ -15,8 +15,9 @@
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
-    char path[] = "/tmp/fuzz-media-XXXXXX";
-    if (fuzz_temp_file(path, data, size))
+    char path[64];
+    int fd = fuzz_memfd(data, size, path, sizeof path); /* no disk file per input */
+    if (fd < 0)
         return 0;
     char err[256];
     int which = size ? data[size - 1] % 3 : 0; /* video, audio or both */
@@ -46,6 +47,6 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         }
         media_close(m);
     }
-    unlink(path);
+    close(fd);
     return 0;
 }

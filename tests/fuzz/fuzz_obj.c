@@ -9,32 +9,30 @@
 #include <unistd.h>
 #include <zlib.h>
 
+#include "fuzz_support.h"
 #include "mesh/mesh.h"
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
-    char path[] = "/tmp/fuzz-obj-XXXXXX";
-    int fd = mkstemp(path);
+    char path[64];
+    int gz = size && (data[0] & 1);
+    int fd = fuzz_memfd(data, gz ? 0 : size, path, sizeof path); /* no disk file per input */
     if (fd < 0)
         return 0;
-    int gz = size && (data[0] & 1);
     if (gz) {
-        gzFile g = gzdopen(fd, "wb1");
-        if (g) {
-            if (size)
-                gzwrite(g, data, (unsigned)size);
-            gzclose(g);
-        }
-    } else {
-        if (size && write(fd, data, size) != (ssize_t)size)
+        int gfd = dup(fd);
+        gzFile g = gfd >= 0 ? gzdopen(gfd, "wb1") : NULL;
+        if (!g)
             abort();
-        close(fd);
+        if (size)
+            gzwrite(g, data, (unsigned)size);
+        gzclose(g);
     }
     char err[256];
     mesh_t m;
     int rc = mesh_read_obj(path, size > 1 && (data[1] & 1) ? MESH_POSITIONS_ONLY : 0, &m, err,
                            sizeof err);
-    unlink(path);
+    close(fd);
     if (rc)
         return 0;
     for (uint32_t c = 0; c < m.n_corners; c++)

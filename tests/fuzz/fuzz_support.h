@@ -1,10 +1,13 @@
-/* Shared by the fuzz targets of file readers: the input written to a temporary file, an input
+/* Shared by the fuzz targets of file readers: the input written to a temporary or an in-memory
+ * file, an input
  * cut into several files' parts, and, for
  * targets that link lib/image's C readers alone, a stub for the OpenCV fallback for files that
  * are not PNG (cv_image.cpp, C++), which refuses them. */
 #include <stdint.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/mman.h>
 #include <unistd.h>
 
 #include "image/image.h"
@@ -21,6 +24,21 @@ static inline int fuzz_temp_file(char *tmpl, const uint8_t *data, size_t size)
         abort();
     close(fd);
     return 0;
+}
+
+/* The input as a file in memory (a memfd: no disk, nothing to unlink) for a reader that takes
+ * a path: path (pathsz bytes) gets "/proc/self/fd/N", which opens that file afresh at offset
+ * 0. Its fd, to be closed once read, or -1 when none could be made (the input is then
+ * skipped). */
+static inline int fuzz_memfd(const uint8_t *data, size_t size, char *path, size_t pathsz)
+{
+    int fd = memfd_create("fuzz-input", MFD_CLOEXEC);
+    if (fd < 0)
+        return -1;
+    if (size && write(fd, data, size) != (ssize_t)size)
+        abort();
+    snprintf(path, pathsz, "/proc/self/fd/%d", fd);
+    return fd;
 }
 
 /* Inputs that stand for several files (a recording directory, a checkpoint's three files) are
