@@ -13,7 +13,12 @@
 
 uint32_t corr_topology_crc(const uint32_t *tri, uint32_t n_tri)
 {
-    /* Bytes in a fixed (little-endian) order so the fingerprint is the same on every host. */
+    /* Bytes in a fixed (little-endian) order so the fingerprint is the same on every host: on
+     * a little-endian one the array's own bytes (one CRC call, not a byte loop: the fuzz
+     * target checks a 48k-triangle list per input). */
+#if defined(__BYTE_ORDER__) && __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__
+    return avf_crc32_update(0, tri, 12 * (size_t)n_tri);
+#endif
     uint8_t buf[4096];
     size_t fill = 0, n = 3 * (size_t)n_tri;
     uint32_t crc = 0;
