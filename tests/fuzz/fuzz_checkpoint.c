@@ -18,6 +18,7 @@
 
 #include <setjmp.h>
 #include <stdarg.h>
+#include <cblas.h>
 #include <zlib.h>
 
 #include "fuzz_support.h"
@@ -67,6 +68,15 @@ int cli_read(frame_reader_t *r, frame_t *f) { (void)r, (void)f; abort(); }
 frame_reader_t *cli_reader_open(int fd, const char *name) { (void)fd, (void)name; abort(); }
 
 static char path[64];
+
+/* dnn-train's cli_init runs OpenBLAS on one thread; without it every tiny product of
+ * dnn_forward/dnn_train_step woke OpenBLAS's thread pool (per input, on a shared machine). */
+int LLVMFuzzerInitialize(int *argc, char ***argv)
+{
+    (void)argc, (void)argv;
+    openblas_set_num_threads(1);
+    return 0;
+}
 
 static void put(const char *suffix, const uint8_t *p, size_t n, int is_model)
 {

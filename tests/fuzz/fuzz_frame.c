@@ -7,6 +7,18 @@
 
 #include "frame_schema.h"
 
+/* Where the JSON printer writes: opened once, not per input. */
+static FILE *null;
+
+int LLVMFuzzerInitialize(int *argc, char ***argv)
+{
+    (void)argc, (void)argv;
+    null = fopen("/dev/null", "w");
+    if (!null)
+        abort();
+    return 0;
+}
+
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
     int pfd[2];
@@ -24,7 +36,6 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     frame_reader_t *r = frame_reader_open(pfd[0], "fuzz");
     frame_t f;
     frame_init(&f);
-    FILE *null = fopen("/dev/null", "w");
     char err[256];
     while (frame_read(r, &f) == FRAME_OK) {
         const schema_type_t *s = schema_by_type(f.type);
@@ -42,7 +53,6 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         }
         schema_print_json(s, f.payload, f.len, null, err, sizeof err);
     }
-    fclose(null);
     frame_free(&f);
     frame_reader_close(r);
     close(pfd[0]);

@@ -2,6 +2,10 @@
  * arbitrary chunks. Any input must give finite frames or PLP_ENONFINITE, never a crash, a NaN
  * out or a frame count other than the sample count implies. */
 // fuzz-link: lib/plp/plp.c
+// fuzz-max-len: 32770
+/* 32770 bytes: 8192 samples, 49 frames, past the longest normalisation window drawn (37 frames)
+ * and its re-sum; longer inputs only cost more FFTs per execution (the default cap of 64 KiB
+ * doubled them in long runs, where inputs grow to the cap). */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
