@@ -48,74 +48,10 @@ rec=$tmp/rec
 fov=$(python3 -c "import json, math; c = json.load(open('$rec/camera.json')); print(2 * math.degrees(math.atan(c['width'] / 2 / c['fx'])))")
 ffmpeg -loglevel error -y -framerate 30 -i "$rec/color/%06d.png" -i "$rec/audio.wav" \
     -c:v libx264 -crf 28 -pix_fmt yuv420p "$tmp/take.mp4"
-# summary PF NAME CPU_MS COVERED(T0:T1 or -): one JSON line from test_fit --frames output.
+# summary PF NAME CPU_MS COVERED(T0:T1 or -) HIDDEN: one JSON line from test_fit --frames output
+# (scripts/bench.d/fit_summary.py).
 summary() {
-    python3 - "$@" <<'PY'
-import json, sys
-lines = open(sys.argv[1]).read().splitlines()
-names = lines[0].split()[9:]
-NE = len(names)
-rows = [list(map(float, l.split())) for l in lines[1:] if l.strip()]
-def mean(a): return sum(a) / len(a) if a else float('nan')
-T, TR, OCC, CV, AVD, YAW, AVD0 = 0, 1, 2, 3, 4, 5, 7
-clear = [r for r in rows if r[TR] > 0 and r[OCC] == 0]
-occ = [r for r in rows if r[TR] > 0 and r[OCC] == 1]
-cv0, cv1 = (map(float, sys.argv[4].split(':')) if sys.argv[4] != '-' else (1e9, -1e9))
-cov = [r for r in occ if cv0 <= r[T] <= cv1]
-# hidden: frames where the RGB-D detector's depth test zeroes at least half of the 40 lip
-# points (a direct measurement of the occluder over the mouth; the window also holds its
-# approach and exit with the mouth in view)
-hid_t = set()
-if len(sys.argv) > 5 and sys.argv[5] != '-':
-    hid_t = {round(float(x), 3) for x in open(sys.argv[5]).read().split()}
-hid = [r for r in rows if r[TR] > 0 and round(r[T], 3) in hid_t]
-def auc(pos, neg):
-    if not pos or not neg: return None
-    s = sum(1 if p > n else 0.5 if p == n else 0 for p in pos for n in neg)
-    return round(s / len(pos) / len(neg), 3)
-def cor(rs):
-    m = (len(rs[0]) - 8 - NE) // 2
-    cs = []
-    for k in range(m):
-        a = [r[8 + NE + k] for r in rs]; b = [r[8 + NE + m + k] for r in rs]
-        ma, mb = mean(a), mean(b)
-        sab = sum((x - ma) * (y - mb) for x, y in zip(a, b))
-        saa = sum((x - ma) ** 2 for x in a); sbb = sum((y - mb) ** 2 for y in b)
-        if saa > 0 and sbb > 0: cs.append(sab / (saa * sbb) ** .5)
-    return mean(cs)
-tracked = [r for r in rows if r[TR] > 0]
-rel = []
-for k in range(10):
-    b = [r for r in tracked if k / 10 <= r[CV] < (k + 1) / 10 or (k == 9 and r[CV] >= 1)]
-    if b: rel.append([k / 10, len(b), round(mean([r[AVD] < .25 for r in b]), 3),
-                      round(mean([r[AVD] < .25 and r[OCC] == 0 for r in b]), 3)])
-lean = 0
-for i, n in enumerate(names):
-    if n.startswith('mouth') and n.endswith('_L') and n[:-2] + '_R' in names:
-        j = names.index(n[:-2] + '_R')
-        lean = max(lean, abs(mean([r[8 + i] - r[8 + j] for r in clear])))
-r3 = lambda x: None if x != x else round(x, 3)
-print(json.dumps({
-    'name': sys.argv[2], 'detector': 'facemark (468 points)',
-    'frames': len(rows), 'tracked': len(tracked),
-    'avd_clear_cm': r3(mean([r[AVD] for r in clear])), 'cor_clear': r3(cor(clear)),
-    'right_fraction_clear': r3(mean([r[AVD] < .25 for r in clear])),
-    'c_visual_clear': r3(mean([r[CV] for r in clear])),
-    'c_visual_frontal': r3(mean([r[CV] for r in clear if abs(r[YAW]) < 15])),
-    'c_visual_turned': r3(mean([r[CV] for r in clear if abs(r[YAW]) >= 15])),
-    'c_visual_occluded': r3(mean([r[CV] for r in occ])), 'c_visual_covered': r3(mean([r[CV] for r in cov])),
-    'auc_occluded': auc([r[CV] for r in clear], [r[CV] for r in occ]),
-    'auc_covered': auc([r[CV] for r in clear], [r[CV] for r in cov]),
-    'frames_hidden': len(hid), 'c_visual_hidden': r3(mean([r[CV] for r in hid])),
-    'auc_hidden': auc([r[CV] for r in clear], [r[CV] for r in hid]),
-    'avd_hidden_cm': r3(mean([r[AVD] for r in hid])),
-    'avd_neutral_face_hidden_cm': r3(mean([r[AVD0] for r in hid])),
-    'avd_occluded_cm': r3(mean([r[AVD] for r in occ])), 'avd_covered_cm': r3(mean([r[AVD] for r in cov])),
-    'avd_neutral_face_covered_cm': r3(mean([r[AVD0] for r in cov])),
-    'max_left_right_lean': r3(lean),
-    'reliability_avd_below_0.25cm_and_clear': rel,
-    'mlfit_fit_cpu_ms_per_frame': float(sys.argv[3])}))
-PY
+    python3 scripts/bench.d/fit_summary.py "$@"
 }
 # hidden_times LANDMARKS OUT: the times (s) of the frames whose RGB-D landmarks have at least
 # 20 of the 40 lip points zeroed by facemark's depth test.

@@ -19,22 +19,10 @@
 # Skips (one JSON line) without the face models or ffmpeg.
 set -euo pipefail
 . "$(dirname "$0")/face-video.bash"
+. "$(dirname "$0")/fit-takes.bash"
 bench_face_video fit-lmscale
 tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
-takes=${TAKE_ROOT:-${AVFACE_TAKES:-build/bench/takes}}
-dirs=()
-if [ -n "${TAKE_DIRS:-}" ]; then
-    read -r -a dirs <<<"$TAKE_DIRS"
-else
-    for k in ${TAKES:-awb-hand cathy-box awb-far}; do
-        d=$takes/$k
-        if ! { [ -s "$d/take.mp4" ] && [ -s "$d/truth.frames" ]; }; then
-            scripts/make-take "$k" "$d" >&2 ||
-                { echo "{\"name\":\"fit-lmscale-$k\",\"skipped\":\"make-take failed\"}"; continue; }
-        fi
-        dirs+=("$d")
-    done
-fi
+fit_take_dirs fit-lmscale "awb-hand cathy-box awb-far"
 for d in "${dirs[@]}"; do
     k=$(basename "$d")
     "$B/kinect-grab" --replay "$d" | "$B/facemark-sim" "$d" --noise-px 0 |

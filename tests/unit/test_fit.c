@@ -15,6 +15,7 @@
 #include <unistd.h>
 
 #include "check.h"
+#include "correspond/correspond.h"
 #include "fit/fit.h"
 #include "frame_schema.h"
 #include "model/model.h"
@@ -768,6 +769,62 @@ static int frames_mode(const char *d, const char *fit_path, const char *occ)
     return 0;
 }
 
+/* --true-points DIR: per truth frame of the recording, "t_us u0 v0 ... u467 v467", the
+ * MediaPipe points of the face-mesh map (data/face-mediapipe.map) on the true mesh, projected
+ * with DIR/camera.json's intrinsics: what a perfect detector would give mlfit (the target of
+ * a learned landmark correction, and of facemark's figures). */
+static int true_points_mode(const char *d)
+{
+    char path[512], err[256], js[512];
+    const char *root = getenv("AVFACE_ROOT");
+    snprintf(path, sizeof path, "%s/data/face-mediapipe.map", root ? root : ".");
+    static corr_map_t map;
+    uint32_t n_tri, NV = ml_n_vertices(model), NI = ml_n_id(model), NE = ml_n_exp(model);
+    const uint32_t *tri = ml_triangles(model, &n_tri);
+    if (corr_load(path, &map, err, sizeof err) || corr_check_model(&map, NV, tri, n_tri, err, sizeof err)) {
+        fprintf(stderr, "%s\n", err);
+        return -1;
+    }
+    snprintf(path, sizeof path, "%s/camera.json", d);
+    FILE *fp = fopen(path, "r");
+    size_t n = fp ? fread(js, 1, sizeof js - 1, fp) : 0;
+    if (fp)
+        fclose(fp);
+    js[n] = 0;
+    fit_camera_t c = {0};
+    const char *k;
+    if (!(k = strstr(js, "\"width\":")) || sscanf(k, "\"width\":%d", &c.width) != 1 ||
+        !(k = strstr(js, "\"height\":")) || sscanf(k, "\"height\":%d", &c.height) != 1 ||
+        !(k = strstr(js, "\"fx\":")) || sscanf(k, "\"fx\":%f", &c.fx) != 1 ||
+        !(k = strstr(js, "\"fy\":")) || sscanf(k, "\"fy\":%f", &c.fy) != 1 ||
+        !(k = strstr(js, "\"cx\":")) || sscanf(k, "\"cx\":%f", &c.cx) != 1 ||
+        !(k = strstr(js, "\"cy\":")) || sscanf(k, "\"cy\":%f", &c.cy) != 1)
+        return -1;
+    float *w_id = calloc(NI, sizeof *w_id), *w = calloc(NE, sizeof *w);
+    float *V = malloc(3 * (size_t)NV * sizeof *V), P[3 * CORR_N_POINTS];
+    truth_t tr;
+    if (!w_id || !w || !V || read_truth(d, &tr, w_id, NI, NE))
+        return -1;
+    for (size_t f = 0; f < tr.n; f++) {
+        float q[4], T[3];
+        truth_at(&tr, tr.t[f], NE, q, T, w);
+        ml_eval(model, w_id, w, V);
+        corr_eval(&map, V, tri, P);
+        printf("%lld", (long long)tr.t[f]);
+        for (int i = 0; i < CORR_N_POINTS; i++) {
+            float X[3], uv[2] = {0, 0};
+            quat_rotate(q, P + 3 * i, X);
+            for (int j = 0; j < 3; j++)
+                X[j] += T[j];
+            fit_project(&c, X, uv);
+            printf(" %.3f %.3f", uv[0], uv[1]);
+        }
+        printf("\n");
+    }
+    free(w_id), free(w), free(V), free(tr.t), free(tr.rot), free(tr.trans), free(tr.w);
+    return 0;
+}
+
 int main(int argc, char **argv)
 {
     bin = getenv("BIN");
@@ -785,6 +842,13 @@ int main(int argc, char **argv)
         int rc = frames_mode(argv[2], argv[3], argc > 4 ? argv[4] : NULL);
         if (rc)
             fprintf(stderr, "cannot evaluate %s against %s\n", argv[3], argv[2]);
+        ml_free(model);
+        return rc ? 1 : 0;
+    }
+    if (argc >= 3 && !strcmp(argv[1], "--true-points")) {
+        int rc = true_points_mode(argv[2]);
+        if (rc)
+            fprintf(stderr, "cannot compute the true points of %s\n", argv[2]);
         ml_free(model);
         return rc ? 1 : 0;
     }
