@@ -317,6 +317,24 @@ static int open_stream(media_t *m, stream_t *s, enum AVMediaType type, const cha
     return 0;
 }
 
+/* avformat_find_stream_info with its probing decoders on one thread, as the decoders we open
+ * (the pipe runs one process per core; FFmpeg's default starts a thread pool per stream for a
+ * few probe packets: per clip, and per input of the fuzz target). */
+static int find_stream_info(AVFormatContext *fmt)
+{
+    unsigned n = fmt->nb_streams;
+    AVDictionary **opts = n ? av_calloc(n, sizeof *opts) : NULL;
+    if (n && !opts)
+        return AVERROR(ENOMEM);
+    for (unsigned i = 0; i < n; i++)
+        av_dict_set(&opts[i], "threads", "1", 0);
+    int rc = avformat_find_stream_info(fmt, opts);
+    for (unsigned i = 0; i < n; i++)
+        av_dict_free(&opts[i]);
+    av_free(opts);
+    return rc;
+}
+
 media_t *media_open(const char *path, const media_opts_t *opts, char *err, size_t errsz)
 {
     media_opts_t o = opts ? *opts : (media_opts_t){1, 1};
@@ -350,7 +368,7 @@ media_t *media_open(const char *path, const media_opts_t *opts, char *err, size_
         err_set(err, errsz, "%s is a text file, not a media file", path);
         goto fail;
     }
-    rc = avformat_find_stream_info(m->fmt, NULL);
+    rc = find_stream_info(m->fmt);
     if (rc < 0) {
         err_set(err, errsz, "%s: cannot read stream information: %s", path,
                 av_reason(rc, why, sizeof why));
