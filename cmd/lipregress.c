@@ -66,6 +66,15 @@ static void opt_random_db(void *op, const char *opt, const char *v)
  * rule, 0.2336 with it (it won the two cohen-massaro takes, lost the two gestural ones). */
 #define TUNED_AVERAGE 10
 #define TUNED_SMOOTH_MS 20.0f
+/* Session 8: the fused mode's KNN mean over K = 40 per tree, the 40 best of Eq. 3 (chosen on
+ * tune and gtune: lower fused Avd on both with each camera), then held on the three new held-out
+ * takes n8-scot, n8-gcathy, n8-far (fusion.sh FUSION_PARTS=knn): fused Avd lower on every one
+ * with each camera (RGB-D pooled 0.1366 -> 0.1358 cm, colour 0.2126 -> 0.2102). Not for the
+ * audio-only regression (--audio-only, --blend's audio half), where it lost on those takes
+ * (Cor 0.480 -> 0.479 RGB-D, 0.474 colour), nor the untested --visual-knn: those keep K 20 and
+ * the mean of 10. */
+#define TUNED_FUSED_K 40
+#define TUNED_FUSED_AVERAGE 40
 
 #define OPT(...) CLI_OPT(options, __VA_ARGS__)
 static const cli_opt_t opt_table[] = {
@@ -112,9 +121,10 @@ static const cli_opt_t opt_table[] = {
         "shape) instead of w = 0; with\n--silence-relax the last output's offset from m "
         "decays onto it (not\nthe paper; off by default)"),
     OPT("--tuned", NULL, CLI_FLAG, preset, 0, 0,
-        "--average 10 --smooth 20: avface's measured settings, chosen on the\ntune take (what "
-        "scripts/demo and scripts/live run; bench.d/fusion.sh;\nthe paper's beta: the beta rule "
-        "lost on held-out takes)"),
+        "--average 10 --smooth 20 (fused: -K 40 --average 40 --smooth 20):\n"
+        "avface's measured settings, chosen on the tune takes (what\nscripts/demo and "
+        "scripts/live run; bench.d/fusion.sh; the paper's\nbeta: the beta rule lost on held-out "
+        "takes)"),
     OPT("--paper", NULL, CLI_FLAG, paper, 0, 0,
         "Sec. 5.3 exactly: --average 1 --smooth 0 --silence-relax 0 (the\ndefaults; every "
         "constant above defaults to the paper's value)"),
@@ -212,11 +222,16 @@ static void check_options(options *o)
         cli_usage_error("--paper sets --average 1 --smooth 0 --silence-relax 0, no --pause-mean: "
                         "give either --paper or those");
     if (o->preset && (tuned || o->paper))
-        cli_usage_error("--tuned sets --average 10 --smooth 20: give either --tuned or those "
-                        "(or --paper)");
+        cli_usage_error("--tuned sets --average 10 --smooth 20 (fused: -K 40 --average 40): give "
+                        "either --tuned or those (or --paper)");
     if (o->preset) {
         o->lr.average = TUNED_AVERAGE;
         o->lr.smooth_ms = TUNED_SMOOTH_MS;
+        if (o->mode == M_FUSED) {
+            o->lr.average = TUNED_FUSED_AVERAGE;
+            if (!cli_opts_given(&cmdline, "-K"))
+                o->lr.K = TUNED_FUSED_K;
+        }
     }
     if (o->n_modes > 1)
         cli_usage_error("--audio-only, --visual-only, --visual-knn and --blend exclude each "

@@ -38,6 +38,10 @@
 #                    time L into its pauses instead of w = 0) and --pause-mean with damped90
 #                    (pmean-d90): pooled segments and per take (a pause model goes in --tuned
 #                    only if it wins on every held-out take)
+#   fusion-knn       (part knn; session 8) per camera: --tuned's K 20 / mean of the 10 best
+#                    (k20av10) against K 40 / mean of the 40 best (k40av40, chosen on tune and
+#                    gtune), fused and audio-only, pooled segments and per take, and visual-only
+#                    for the clear-frame condition
 #   fusion-grid      the real GRID clips: audio-only vs visual-only lip opening, Pearson r
 #                    (open_r; open_r_adapt with --adapt)
 #   fusion-audio     why audio-only is weak (RGB-D takes, MOUTH frames scored directly):
@@ -53,7 +57,7 @@
 #                    n7-hand n7-gbox n7-gfar n7-cbox (bench.d/fusion_takes, build/fusion7/takes)
 #                    and session 8's n8-scot n8-gcathy n8-far (make-take, build/fusion8/takes)
 #   FUSION_PARTS="modes acoustic lag speed grid audio"   which parts to run (also: beta,
-#                    pause; lines printed
+#                    pause, knn; lines printed
 #                    only for the parts run: FUSION_PARTS=speed is the speed line alone)
 #   FUSION_WORK=build/bench/fusion   work directory; KEEP_FRONTS=1 reuses its saved streams
 #                    up to lipregress (TAKE-CAMERA.front) when they exist (default: remade)
@@ -219,6 +223,29 @@ if part pause; then
                         aveval_json "$t" "$W/$t-$cam-pause-$m-$pv.json"
                 done
             done
+        done
+    done
+fi
+
+# Session 8's KNN mean: --tuned's K 20 and mean of the 10 best against K 40 and the mean of
+# the 40 best (both with --tuned's 20 ms smoothing; chosen on tune and gtune), with --stats for
+# the cost of 2K = 80 candidates.
+knn_variants=(k20av10 k40av40)
+knn_opts() { case $1 in k20av10) echo --average 10 --smooth 20 ;; k40av40) echo -K 40 --average 40 --smooth 20 ;; esac; }
+if part knn; then
+    for t in "${takes[@]}"; do
+        for cam in rgbd colour; do
+            front_to "$W/$t-$cam.front" "$t" "$cam"
+            for m in fused audio-only; do
+                mo=(); [ $m = audio-only ] && mo=(--audio-only)
+                for kv in "${knn_variants[@]}"; do
+                    # shellcheck disable=SC2046
+                    "$B/lipregress" "${mo[@]}" $(knn_opts "$kv") --stats <"$W/$t-$cam.front" \
+                        2>"$W/$t-$cam-knn-$m-$kv.stats" | "$B/compose" | aveval_json "$t" "$W/$t-$cam-knn-$m-$kv.json"
+                done
+            done
+            "$B/lipregress" --visual-only --tuned <"$W/$t-$cam.front" | "$B/compose" |
+                aveval_json "$t" "$W/$t-$cam-knn-visual.json"
         done
     done
 fi
@@ -444,6 +471,22 @@ if "pause" in parts:
         line["per_take_all"] = {t: {f"{m}_{st}": [(load(f"{W}/{t}-{cam}-pause-{m}-{st}.json").get("all") or {}).get(k)
                                                   for k in ("avd_cm", "cor")]
                                     for m in ("tuned", "audio-only") for st in PAUSE}
+                                for t in takes}
+        print(json.dumps(line))
+if "knn" in parts:
+    for cam in ("rgbd", "colour"):
+        line = {"name": "fusion-knn", "camera": cam, "takes": takes}
+        for m in ("fused", "audio-only"):
+            for kv in ("k20av10", "k40av40"):
+                p = pool([load(f"{W}/{t}-{cam}-knn-{m}-{kv}.json") for t in takes])
+                ms = [stats(f"{W}/{t}-{cam}-knn-{m}-{kv}.stats")[0] for t in takes]
+                line[f"{m}_{kv}"] = {s: [seg(p, s), seg(p, s, "cor")] for s in ("all", "clear", "occluded", "silent")}
+                line[f"{m}_{kv}"]["ms_per_frame_max"] = max((x for x in ms if x is not None), default=None)
+        vis = pool([load(f"{W}/{t}-{cam}-knn-visual.json") for t in takes])
+        line["visual_only"] = {s: [seg(vis, s), seg(vis, s, "cor")] for s in ("all", "clear", "occluded")}
+        line["per_take_all"] = {t: {f"{m}_{kv}": [(load(f"{W}/{t}-{cam}-knn-{m}-{kv}.json").get("all") or {}).get(k)
+                                                 for k in ("avd_cm", "cor")]
+                                    for m in ("fused", "audio-only") for kv in ("k20av10", "k40av40")}
                                 for t in takes}
         print(json.dumps(line))
 if "acoustic" in parts:
