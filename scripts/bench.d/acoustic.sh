@@ -127,7 +127,7 @@ BIN="$bin" scripts/acoustic-conditions --work "$tmp/conditions" --models "$causa
 # The same with dnn-pspp --silence-score (lib/dnn/silence.h; the lines carry
 # "dnn_pspp_options":"--silence-score"), causal model, for the silence targets' conditions.
 BIN="$bin" PSPP_OPTS=--silence-score scripts/acoustic-conditions --work "$tmp/conditions" \
-    --models "$causal" --conditions clean,babble-10db,fan-10db,street-10db,hum-10db,white-10db,lead-in-room,lead-in-silent,lead-in-babble-10db,lead-in-fan-10db
+    --models "$causal" --conditions clean,babble-10db,babble-5db,babble-20db,fan-10db,street-10db,hum-10db,white-10db,lead-in-room,lead-in-silent,lead-in-babble-10db,lead-in-fan-10db
 
 # Speed: forward pass per frame inside dnn-pspp (--stats), and wall time per frame of the
 # whole program on a held-out set (frame decoding and encoding included).
