@@ -478,9 +478,14 @@ static void full_search(lipreg_t *r, const frame_info_t *fi)
     }
 }
 
-/* Fill r->cand for frame fi: the neutral sequence alone, the full search, or the two trees. */
-static int candidates(lipreg_t *r, const frame_info_t *fi, char *err, size_t errsz)
+/* Resolve frame in into *fi (resolve) and fill r->cand for it: the neutral sequence alone, the
+ * full search, or the two trees. The first step of both searches, greedy and DP. */
+static int candidates(lipreg_t *r, const lipreg_frame_t *in, frame_info_t *fi, char *err,
+                      size_t errsz)
 {
+    int rc = resolve(r, in, fi, err, errsz);
+    if (rc)
+        return rc;
     r->n_cand = 0;
     if (fi->neutral) {
         r->cand[0] = (cand_t){LIPREG_NEUTRAL, 0, 0, 0.0f};
@@ -491,7 +496,6 @@ static int candidates(lipreg_t *r, const frame_info_t *fi, char *err, size_t err
         full_search(r, fi);
         return LIPREG_OK;
     }
-    int rc;
     if (fi->a[0] && (rc = knn(r, AVDB_KEY_A, fi->a[0], err, errsz)))
         return rc;
     if (fi->v && (rc = knn(r, AVDB_KEY_V, fi->v, err, errsz)))
@@ -543,9 +547,7 @@ int lipreg_push(lipreg_t *r, const lipreg_frame_t *in, lipreg_out_t *out, char *
                 size_t errsz)
 {
     frame_info_t fi;
-    int rc = resolve(r, in, &fi, err, errsz);
-    if (!rc)
-        rc = candidates(r, &fi, err, errsz);
+    int rc = candidates(r, in, &fi, err, errsz);
     if (rc)
         return rc;
     int best = 0;
@@ -645,9 +647,7 @@ int lipreg_dp_push(lipreg_t *r, const lipreg_frame_t *in, char *err, size_t errs
     if (r->dp_solved)
         return err_fail(err, errsz, LIPREG_EARG, "lipreg_dp_push after solve without reset");
     frame_info_t fi;
-    int rc = resolve(r, in, &fi, err, errsz);
-    if (!rc)
-        rc = candidates(r, &fi, err, errsz);
+    int rc = candidates(r, in, &fi, err, errsz);
     if (rc)
         return rc;
     if (r->dp_n == r->dp_cap) {
