@@ -108,6 +108,9 @@ static const cli_opt_t opt_table[] = {
     OPT("--mouth-depth-wt", "W", CLI_FLOAT, fit.mouth_depth_wt, 0, 1000,
         "with depth: depth samples on the lips count this many times more\n"
         "(default 4)"),
+    OPT("--pose-depth-wt", "W", CLI_FLOAT, fit.pose_depth_wt, 0, 100,
+        "with depth: --depth-wt in the pose half of each alternation only\n"
+        "(default: --depth-wt)"),
     OPT("--cv-recover", "N", CLI_INT, fit.cv_recover, 0, 1000,
         "c^v ramps up over N frames after a held mouth or a re-initialised\n"
         "pose, while the expression converges (default 20; 0 = off)"),

@@ -191,6 +191,9 @@ typedef struct {
                              the per-frame pose/expression alternations (Sec. 5.1) */
     float mouth_depth_wt; /* with depth: depth samples on the lip vertices count this much
                              more than elsewhere on the face */
+    float pose_depth_wt;  /* with depth: depth_wt in the pose half of each alternation only
+                             (< 0: depth_wt), so the rigid fit can lean on the depth more than
+                             on the detector's points */
     float exp_reg_2d;     /* colour-only: exp_reg instead (< 0: exp_reg) */
     const fit_prior_t *mouth_prior; /* borrowed; NULL: none. Its n_exp must be the model's */
     float prior_reg;      /* weight of the mouth prior's (w - mean)' P (w - mean) (RGB-D) */

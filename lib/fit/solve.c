@@ -286,7 +286,7 @@ int ft_fit_pose_expression(fit_tracker_t *t, vset_t *s, const fit_camera_t *c,
 {
     for (int it = 0; it < t->o.iterations; it++) {
         ft_to_camera(t, s);
-        if (ft_build(t, s, c, lm, depth, t->o.depth_wt))
+        if (ft_build(t, s, c, lm, depth, t->o.pose_depth_wt < 0 ? t->o.depth_wt : t->o.pose_depth_wt))
             return FIT_ENOMEM;
         ft_pose_step(t, s);
         ft_to_camera(t, s);

@@ -88,6 +88,7 @@ void fit_opts_default(fit_opts_t *o)
     o->lip_wt = 1.0f;
     o->depth_wt = 0.5f;
     o->mouth_depth_wt = 4.0f;
+    o->pose_depth_wt = -1.0f;
     o->exp_reg_2d = -1.0f;
     o->cv_model = NULL;
 }

@@ -1,4 +1,5 @@
-# Program tests for mlfit's residual weights with depth (--lip-wt, --depth-wt, --mouth-depth-wt;
+# Program tests for mlfit's residual weights with depth (--lip-wt, --depth-wt, --mouth-depth-wt,
+# --pose-depth-wt;
 # lib/fit/residuals.c, solve.c): out-of-range values are usage errors (exit 2, no output);
 # their defaults given explicitly change nothing, in both modes; each changes the RGB-D fit
 # and none the colour-only fit (they weigh depth-mode residuals only), while --lip-wt-2d
@@ -11,6 +12,7 @@ model="$AVFACE_ROOT/data/face.model"
 if [ ! -f "$model" ]; then echo "PASS skipped_no_model"; exit 0; fi
 expect_error lip_wt_range 2 "--lip-wt -1 is out of range" -- "$BIN/mlfit" --lip-wt -1
 expect_error depth_wt_range 2 "--depth-wt 101 is out of range" -- "$BIN/mlfit" --depth-wt 101
+expect_error pose_depth_wt_range 2 "--pose-depth-wt -0.5 is out of range" -- "$BIN/mlfit" --pose-depth-wt -0.5
 expect_error mouth_depth_wt_number 2 "--mouth-depth-wt wants a number, got .x." -- "$BIN/mlfit" --mouth-depth-wt x
 
 "$BIN/avsynth" -q --out "$T/rec" --count 1 --first 2 --render --size 160x120 --pause 0.3:0.4 \
@@ -23,14 +25,15 @@ fit() { # OUT MODE-OPTION OPTIONS...
 for mode in rgbd colour; do
     m=""; [ $mode = colour ] && m=--no-depth
     fit $mode.0 "$m"
-    fit $mode.def "$m" --lip-wt 1 --depth-wt 0.5 --mouth-depth-wt 4
+    fit $mode.def "$m" --lip-wt 1 --depth-wt 0.5 --mouth-depth-wt 4 --pose-depth-wt 0.5
     check "${mode}_defaults_unchanged" cmp -s "$T/$mode.0" "$T/$mode.def"
     fit $mode.lip "$m" --lip-wt 0.25
     fit $mode.dep "$m" --depth-wt 2
     fit $mode.mdep "$m" --mouth-depth-wt 12
+    fit $mode.pose "$m" --pose-depth-wt 0.1
     fit $mode.lip2d "$m" --lip-wt-2d 3
 done
-for o in lip dep mdep; do
+for o in lip dep mdep pose; do
     check "rgbd_${o}_changes_fit" bash -c "! cmp -s '$T/rgbd.0' '$T/rgbd.$o'"
     check "colour_${o}_unchanged" cmp -s "$T/colour.0" "$T/colour.$o"
 done
