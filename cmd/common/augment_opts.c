@@ -4,8 +4,6 @@
 #include <string.h>
 
 #include "augment/augment.h"
-#include "common/cli.h"
-#include "common/opts.h"
 #include "audio/audio_file.h"
 
 void augment_opts_init(augment_opts_t *o)
@@ -14,18 +12,6 @@ void augment_opts_init(augment_opts_t *o)
     o->speed = o->vtlp = 1;
     o->rt60 = 0.4;
     o->seed = 1;
-}
-
-/* The table, over a struct holding the options at offset 0, so that o itself is the struct. */
-typedef struct {
-    augment_opts_t aug;
-} aug_only_t;
-static const cli_opt_t aug_table[] = {AUGMENT_OPTS_TABLE(aug_only_t, aug)};
-static const cli_cmd_t aug_cmd = {"", aug_table, CLI_NOPTS(aug_table), 20, ""};
-
-int augment_opts_parse(augment_opts_t *o, int argc, char **argv, int *i)
-{
-    return cli_opts_parse_one(&aug_cmd, argc, argv, i, o);
 }
 
 augment_settings_t augment_opts_draw(const augment_opts_t *o, rng_t *rng)

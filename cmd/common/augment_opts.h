@@ -9,28 +9,10 @@
 #include "common/opts.h"
 #include "util/rng.h"
 
-#define AUGMENT_OPTS_USAGE                                                                    \
-    "  --speed F         play F times faster (resampling: duration / F, pitch * F; 0.5..2)\n" \
-    "  --pitch ST        shift pitch and formants by ST semitones, duration kept (-12..12)\n" \
-    "  --vtlp A          vocal tract length perturbation: warp the spectral envelope by A,\n" \
-    "                    F0 and duration kept (0.7..1.4; > 1 = shorter tract)\n"              \
-    "  --reverb          convolve with a synthetic exponentially decaying room response\n"    \
-    "  --rt60 S          its reverberation time (default 0.4 s; 0.05..2; implies --reverb)\n" \
-    "  --noise-snr DB    add noise at DB dB SNR over the utterance (-10..60)\n"               \
-    "  --noise-color C   white (default) or pink\n"                                           \
-    "  --gain DB         scale by DB dB (-40..20)\n"                                          \
-    "  --augment-random  draw every setting not given above per utterance: speed 0.9..1.1,\n" \
-    "                    pitch -2..2, vtlp 0.9..1.1, reverb (rt60 0.15..0.6) on 40 %,\n"      \
-    "                    noise (5..30 dB, white or pink) on 70 %, gain -10..3 dB\n"           \
-    "  --seed N          seed for noise, reverb and --augment-random (default 1)\n"
-
-#define AUGMENT_OPTS_NAMES "--speed --pitch --vtlp --reverb --rt60 --noise-snr --noise-color --gain " \
-                           "--augment-random --seed"
-
-/* The options above as cli_opt_t entries (common/opts.h) of a program whose options struct T
- * holds an augment_opts_t M (initialised by augment_opts_init): list them in its table as
- * `AUGMENT_OPTS_TABLE(options, aug),` at a help column of 20, where they print
- * AUGMENT_OPTS_USAGE (test_opts checks that they do). */
+/* The augmentation options as cli_opt_t entries (common/opts.h) of a program whose options
+ * struct T holds an augment_opts_t M (initialised by augment_opts_init): list them in its
+ * table as `AUGMENT_OPTS_TABLE(options, aug),`, at a help column of 20 (test_opts checks the
+ * lines they print there). */
 #define AUGMENT_OPTS_TABLE(T, M)                                                              \
     CLI_OPT_GIVEN(T, "--speed", "F", CLI_DOUBLE, M.speed, 0.5, 2, M.set_speed,                \
                   "play F times faster (resampling: duration / F, pitch * F; 0.5..2)"),       \
@@ -73,11 +55,6 @@ typedef struct {
 
 /* Defaults: no augmentation, seed 1. */
 void augment_opts_init(augment_opts_t *o);
-
-/* For programs parsing by hand (the same table through cli_opts_parse_one):
- * if argv[*i] is one of the options above, consume it (and its value: *i advances) and
- * return 1; else return 0. A bad value is a usage error (exit 2). */
-int augment_opts_parse(augment_opts_t *o, int argc, char **argv, int *i);
 
 /* The settings of the next utterance: the fixed ones, the rest drawn from rng under
  * --augment-random (every value is always drawn, so fixing one does not shift the others). */

@@ -111,15 +111,6 @@ void cli_usage_error(const char *fmt, ...)
     exit(EXIT_USAGE);
 }
 
-void cli_bad_option(const char *arg, const char *value_opts)
-{
-    size_t n = strlen(arg);
-    for (const char *p = n ? value_opts : NULL; p && (p = strstr(p, arg)); p += n)
-        if ((p == value_opts || p[-1] == ' ') && (p[n] == ' ' || p[n] == 0))
-            cli_usage_error("option '%s' needs a value", arg);
-    cli_usage_error("unknown option '%s'", arg);
-}
-
 double cli_parse_double(const char *opt, const char *val, double lo, double hi)
 {
     char *end;

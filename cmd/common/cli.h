@@ -32,10 +32,6 @@ void cli_warn(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
 /* Usage error: message, then "Try 'PROG --help'." and exit 2. */
 _Noreturn void cli_usage_error(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
 
-/* An argument starting with '-' that no option matched: "option 'X' needs a value" when X is
- * one of value_opts (space-separated option names that take a value), else "unknown option". */
-_Noreturn void cli_bad_option(const char *arg, const char *value_opts);
-
 /* The value of option argv[*i] (advancing *i), or a usage error when it is the last argument. */
 const char *cli_need_arg(int argc, char **argv, int *i);
 

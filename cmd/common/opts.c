@@ -160,16 +160,6 @@ char **cli_opts_parse_files(const cli_cmd_t *cmd, int argc, char **argv, void *o
     return files;
 }
 
-int cli_opts_parse_one(const cli_cmd_t *cmd, int argc, char **argv, int *i, void *opts)
-{
-    const char *a = argv[*i];
-    const cli_opt_t *o = a[0] == '-' ? lookup(cmd, a) : NULL;
-    if (!o)
-        return 0;
-    store(o, opts, a, o->arg ? cli_need_arg(argc, argv, i) : NULL);
-    return 1;
-}
-
 int cli_opts_given(const cli_cmd_t *cmd, const char *name)
 {
     if (cmd != g_seen_cmd)

@@ -126,11 +126,6 @@ int cli_opts_parse(const cli_cmd_t *cmd, int argc, char **argv, void *opts, int 
  * caller frees the array, not the strings). Out of memory is a runtime error (exit 1). */
 char **cli_opts_parse_files(const cli_cmd_t *cmd, int argc, char **argv, void *opts, int *n);
 
-/* For a program still parsing by hand, one table's options among its own: when argv[*i] is
- * one of cmd's options, parse it (and its value, advancing *i) into opts as cli_opts_parse
- * would and return 1; else return 0 (argv[*i] untouched). */
-int cli_opts_parse_one(const cli_cmd_t *cmd, int argc, char **argv, int *i, void *opts);
-
 /* The --help text of cmd (as cli_opts_parse prints it) to out. */
 void cli_opts_help(const cli_cmd_t *cmd, FILE *out);
 

@@ -43,11 +43,6 @@ _Noreturn void cli_die(int code, const char *fmt, ...)
 
 /* The rest of the command-line layer is not reached from load_checkpoint. */
 _Noreturn void cli_usage_error(const char *fmt, ...) { (void)fmt; abort(); }
-_Noreturn void cli_bad_option(const char *arg, const char *value_opts)
-{
-    (void)arg, (void)value_opts;
-    abort();
-}
 void cli_init(const char *prog) { (void)prog; abort(); }
 void *cli_grow(void *p, size_t *cap, size_t need, size_t elem, const char *what)
 {

@@ -340,8 +340,8 @@ static void new_types(void)
     CHECK(!strcmp(help, want));
 }
 
-/* AUGMENT_OPTS_TABLE prints the AUGMENT_OPTS_USAGE lines that speech-augment's hand-written
- * help uses, and parses into augment_opts_t with its "given" marks. */
+/* AUGMENT_OPTS_TABLE prints the augmentation options' lines of tts-label's and speech-augment's
+ * --help, and parses into augment_opts_t with its "given" marks. */
 typedef struct {
     int before;
     augment_opts_t aug;
@@ -354,7 +354,21 @@ static void augment_table(void)
     char *argv[] = {"t", "--help", NULL};
     char out[4096], err[256];
     CHECK(child_of(&aug_cmd, argv, 2, out, sizeof out, err, sizeof err) == 0);
-    const char *want = AUGMENT_OPTS_USAGE "  -h, --help        this text\n";
+    const char *want =
+        "  --speed F         play F times faster (resampling: duration / F, pitch * F; 0.5..2)\n"
+        "  --pitch ST        shift pitch and formants by ST semitones, duration kept (-12..12)\n"
+        "  --vtlp A          vocal tract length perturbation: warp the spectral envelope by A,\n"
+        "                    F0 and duration kept (0.7..1.4; > 1 = shorter tract)\n"
+        "  --reverb          convolve with a synthetic exponentially decaying room response\n"
+        "  --rt60 S          its reverberation time (default 0.4 s; 0.05..2; implies --reverb)\n"
+        "  --noise-snr DB    add noise at DB dB SNR over the utterance (-10..60)\n"
+        "  --noise-color C   white (default) or pink\n"
+        "  --gain DB         scale by DB dB (-40..20)\n"
+        "  --augment-random  draw every setting not given above per utterance: speed 0.9..1.1,\n"
+        "                    pitch -2..2, vtlp 0.9..1.1, reverb (rt60 0.15..0.6) on 40 %,\n"
+        "                    noise (5..30 dB, white or pink) on 70 %, gain -10..3 dB\n"
+        "  --seed N          seed for noise, reverb and --augment-random (default 1)\n"
+        "  -h, --help        this text\n";
     if (strcmp(out, want))
         fprintf(stderr, "  got:\n%s", out);
     CHECK(!strcmp(out, want));
@@ -367,17 +381,6 @@ static void augment_table(void)
     CHECK(o.aug.pink == 1 && o.aug.set_color == 1);
     CHECK(o.aug.seed == 7 && o.aug.speed == 2 && o.aug.set_speed == 1);
     CHECK(o.aug.set_pitch == 0 && o.aug.vtlp == 1 && o.aug.set_snr == 0 && !o.aug.random);
-    /* The hand parsers' form, one option at a time. */
-    augment_opts_t a;
-    augment_opts_init(&a);
-    char *hv[] = {"t", "--pitch", "-3", "--reverb", "--verbose"};
-    int i = 1;
-    CHECK(augment_opts_parse(&a, 5, hv, &i) == 1 && i == 2);
-    CHECK(a.pitch == -3 && a.set_pitch == 1);
-    i = 3;
-    CHECK(augment_opts_parse(&a, 5, hv, &i) == 1 && i == 3 && a.set_reverb == 1);
-    i = 4;
-    CHECK(augment_opts_parse(&a, 5, hv, &i) == 0 && i == 4);
     char *bad[] = {"t", "--noise-color", "red", NULL};
     CHECK(child_of(&aug_cmd, bad, 3, out, sizeof out, err, sizeof err) == 2 && out[0] == 0);
     CHECK(!strcmp(err, "t: --noise-color wants white or pink, got 'red' (try 't --help')\n"));
