@@ -1,6 +1,10 @@
 /* libFuzzer target: wav2frames' input path (libsndfile parse, downmix, libsoxr resampling)
  * on arbitrary file bytes. */
 // fuzz-link: lib/audio/audio_file.c -lsndfile -lsoxr
+// fuzz-max-len: 16384
+/* 16 KiB: every container's header and chunks, and two of the reader's 4096-frame blocks of
+ * 16-bit mono; larger inputs only add samples to convert and resample (a 64 KiB 8 kHz stereo
+ * WAV took 6.2 ms an execution against 2.6 ms at 16 KiB, and long runs grow inputs to the cap). */
 #include <math.h>
 #include <stdlib.h>
 
