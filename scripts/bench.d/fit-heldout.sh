@@ -22,6 +22,7 @@
 # points (the occluder measured over the mouth; the window also holds its approach with the
 # mouth still in view): c^v, AUC against clear frames, Avd (and a neutral face's) there, the
 # same set for both modes. Also mlfit's CPU ms per frame (--stats).
+# FIT_OPTS="..." adds mlfit options to every fit (to measure an option against the defaults).
 # Targets: issue 14 (RGB-D): clear Avd <= 0.18 cm, Cor >= 0.65, c^v >= 0.7 clear and <= 0.3
 # occluded, AUC >= 0.97, covered Avd no worse than a neutral face's (<= 0.40 cm), <= 2.5 ms;
 # issue 10 (colour-only): clear Avd <= 0.20 cm, Cor >= 0.6, c^v >= 0.7 clear, <= 0.3
@@ -75,7 +76,7 @@ for mode in rgbd colour; do
         "$B/kinect-grab" --replay "$tmp/take.mp4" --fov "$fov" 2>/dev/null | "$B/facemark" >"$tmp/lm"
         opt="--no-depth"
     fi
-    "$B/mlfit" $opt --drop-input --stats <"$tmp/lm" >"$tmp/fit" 2>"$tmp/stats"
+    "$B/mlfit" $opt ${FIT_OPTS:-} --drop-input --stats <"$tmp/lm" >"$tmp/fit" 2>"$tmp/stats"
     cpu=$(sed -n 's/.*fit \([0-9.]*\) ms per frame.*/\1/p' "$tmp/stats")
     "$BD/tests/test_fit" --frames "$rec" "$tmp/fit" 4:6 >"$tmp/pf"
     summary "$tmp/pf" "fit-heldout-640x480-$mode" "${cpu:-0}" 4.6:5.4 "$tmp/hidden"
@@ -98,10 +99,10 @@ for k in ${TAKES:-awb-hand cathy-box awb-far}; do
         if [ $mode = rgbd ]; then
             "$B/kinect-grab" --replay "$d" | "$B/facemark" >"$tmp/lm"
             hidden_times "$tmp/lm" "$tmp/hidden"
-            "$B/mlfit" --drop-input <"$tmp/lm" >"$tmp/fit"
+            "$B/mlfit" ${FIT_OPTS:-} --drop-input <"$tmp/lm" >"$tmp/fit"
         else
             "$B/kinect-grab" --replay "$d/take.mp4" --fov "$(cat "$d/fov.txt")" 2>/dev/null |
-                "$B/facemark" | "$B/mlfit" --no-depth --drop-input >"$tmp/fit"
+                "$B/facemark" | "$B/mlfit" --no-depth ${FIT_OPTS:-} --drop-input >"$tmp/fit"
         fi
         "$BD/tests/test_fit" --frames "$d" "$tmp/fit" "$occ" >"$tmp/pf"
         summary "$tmp/pf" "fit-take-$k-$mode" 0 - "$tmp/hidden"
@@ -117,7 +118,7 @@ for clip in "$shared"/av-real/*.mpg; do
     [ -f "$clip" ] || continue
     c=$(basename "$clip" .mpg)
     "$B/kinect-grab" --replay "$clip" 2>/dev/null | "$B/facemark" >"$tmp/glm"
-    "$B/mlfit" --no-depth --drop-input <"$tmp/glm" >"$tmp/gfit"
+    "$B/mlfit" --no-depth ${FIT_OPTS:-} --drop-input <"$tmp/glm" >"$tmp/gfit"
     "$B/aveval" --type fit --reference "$tmp/gfit" --csv "$tmp/g.csv" <"$tmp/gfit" >/dev/null
     cat "$tmp/glm" "$tmp/gfit" | "$B/framecat" --json --only LANDMARKS,FIT >"$tmp/g.json"
     python3 - "$c" "$tmp/g.json" "$tmp/g.csv" <<'PY'

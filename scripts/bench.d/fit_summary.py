@@ -1,7 +1,8 @@
 """Shared by the visual-fit benchmarks (fit-heldout.sh, fit-lmoracle.sh): one JSON line of
 figures from `test_fit --frames` output. Not a benchmark itself (scripts/bench runs bench.d/*.sh
-only). Usage: fit_summary.py PF NAME CPU_MS COVERED(T0:T1 or -) [HIDDEN_TIMES or -]"""
-import json, sys
+only). Usage: fit_summary.py PF NAME CPU_MS COVERED(T0:T1 or -) [HIDDEN_TIMES or -]; a non-empty
+$FIT_OPTS (the mlfit options the benchmark added) is recorded as mlfit_options."""
+import json, os, sys
 lines = open(sys.argv[1]).read().splitlines()
 names = lines[0].split()[9:]
 NE = len(names)
@@ -45,8 +46,9 @@ for i, n in enumerate(names):
         j = names.index(n[:-2] + '_R')
         lean = max(lean, abs(mean([r[8 + i] - r[8 + j] for r in clear])))
 r3 = lambda x: None if x != x else round(x, 3)
+opts = {'mlfit_options': os.environ['FIT_OPTS']} if os.environ.get('FIT_OPTS') else {}
 print(json.dumps({
-    'name': sys.argv[2], 'detector': 'facemark (468 points)',
+    'name': sys.argv[2], 'detector': 'facemark (468 points)', **opts,
     'frames': len(rows), 'tracked': len(tracked),
     'avd_clear_cm': r3(mean([r[AVD] for r in clear])), 'cor_clear': r3(cor(clear)),
     'right_fraction_clear': r3(mean([r[AVD] < .25 for r in clear])),
