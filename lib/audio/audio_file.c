@@ -158,9 +158,6 @@ void audio_file_close(audio_file_t *a)
     free(a);
 }
 
-int audio_file_rate(const audio_file_t *a) { return a->info.samplerate; }
-int audio_file_channels(const audio_file_t *a) { return a->info.channels; }
-
 /* Refill a->mono from the file. Returns frames read (0 at end) or -1. */
 static long refill(audio_file_t *a, char *err, size_t errsz)
 {

@@ -25,10 +25,6 @@ audio_file_t *audio_file_open_memory(const void *data, size_t len, const audio_f
                                      char *err, size_t errsz);
 void audio_file_close(audio_file_t *a);
 
-/* Source properties. */
-int audio_file_rate(const audio_file_t *a);
-int audio_file_channels(const audio_file_t *a);
-
 /* Read up to max 16 kHz mono samples into out. Returns the number read (0 at the end, after
  * the resampler has been drained), or -1 with the reason in err: a read error, or a NaN, infinite
  * or absurdly large (> AUDIO_MAX_ABS_SAMPLE) sample in the source (reported with its source sample index). */
