@@ -347,6 +347,21 @@ static void show_repair(const tracks_repair_t *r, void *user)
                  r->first + r->count - 1, t0, t1, tracks_kind_name(r->kind));
 }
 
+/* The next line of f that is neither blank nor a '#' comment, its leading blanks skipped, or
+ * NULL at the end; *ln counts every line read (for the messages). */
+static char *next_content_line(FILE *f, char *line, int size, long *ln)
+{
+    while (fgets(line, size, f)) {
+        ++*ln;
+        char *p = line;
+        while (*p == ' ' || *p == '\t')
+            p++;
+        if (*p != '#' && *p != '\n' && *p)
+            return p;
+    }
+    return NULL;
+}
+
 /* marker_map.txt: "LABEL vertex" lines, '#' comments. Fills vertex_of[i] for every C3D point
  * i (UINT32_MAX when the map does not name it). Returns the number of points mapped. */
 static uint32_t read_marker_map(const char *path, const c3d_t *c, uint32_t n_vertices,
@@ -361,13 +376,7 @@ static uint32_t read_marker_map(const char *path, const c3d_t *c, uint32_t n_ver
     char line[512];
     long ln = 0;
     uint32_t mapped = 0;
-    while (fgets(line, sizeof line, f)) {
-        ln++;
-        char *p = line;
-        while (*p == ' ' || *p == '\t')
-            p++;
-        if (*p == '#' || *p == '\n' || !*p)
-            continue;
+    for (char *p; (p = next_content_line(f, line, sizeof line, &ln));) {
         char label[C3D_LABEL_STRIDE + 8];
         long long v;
         char extra;
@@ -408,13 +417,7 @@ static range_t *read_sentences(const char *path, size_t *n_out)
     size_t n = 0, cap = 0;
     char line[1024];
     long ln = 0;
-    while (fgets(line, sizeof line, f)) {
-        ln++;
-        char *p = line;
-        while (*p == ' ' || *p == '\t')
-            p++;
-        if (*p == '#' || *p == '\n' || !*p)
-            continue;
+    for (char *p; (p = next_content_line(f, line, sizeof line, &ln));) {
         range_t x;
         char name[256];
         if (sscanf(p, "%lf %lf %255s", &x.start, &x.end, name) != 3 || !isfinite(x.start) ||
