@@ -112,6 +112,16 @@ static uint64_t field_count(const schema_field_t *f, const uint64_t *vals, int *
 
 #define MAX_FIELDS 32
 
+/* Where field f's elements are in the struct at base: in place, or (shape 2, a variable-length
+ * array) behind the pointer stored there. */
+static const uint8_t *field_elems(const schema_field_t *f, const uint8_t *base)
+{
+    const uint8_t *p = base + f->offset;
+    if (f->shape == 2)
+        memcpy(&p, base + f->offset, sizeof p);
+    return p;
+}
+
 /* The finiteness rule (issue 12), applied to n packed-or-native elements at p of float field f:
  * 0 when every element is finite or the schema marks the field `nonfinite`, else FRAME_ESCHEMA
  * with "TYPE field NAME[i] is NaN/infinite" in err. The elements are native floats in memory on
@@ -184,10 +194,7 @@ int schema_decode(const schema_type_t *s, const uint8_t *payload, size_t len, vo
                 for (uint64_t e = 0; e < n; e++)
                     unpack_elem(f->kind, payload + pos + e * es, dst + e * es);
         }
-        const uint8_t *got = base + f->offset;
-        if (f->shape == 2)
-            memcpy(&got, base + f->offset, sizeof got);
-        if (check_finite(s, f, got, n, DECODE_WHAT, err, errsz)) {
+        if (check_finite(s, f, field_elems(f, base), n, DECODE_WHAT, err, errsz)) {
             schema_release(s, out);
             return FRAME_ESCHEMA;
         }
@@ -226,14 +233,11 @@ size_t schema_encoded_size(const schema_type_t *s, const void *obj, char *err, s
         uint64_t n = field_count(f, vals, &overflow);
         if (f->shape == 0)
             vals[i] = native_uint(f->kind, base + f->offset);
-        const uint8_t *p = base + f->offset;
-        if (f->shape == 2 && n > 0) {
-            memcpy(&p, base + f->offset, sizeof p);
-            if (!p) {
-                err_fail(err, errsz, FRAME_ESCHEMA, "%s field %s: %llu elements but no array",
-                         s->name, f->name, (unsigned long long)n);
-                return 0;
-            }
+        const uint8_t *p = field_elems(f, base);
+        if (f->shape == 2 && n > 0 && !p) {
+            err_fail(err, errsz, FRAME_ESCHEMA, "%s field %s: %llu elements but no array",
+                     s->name, f->name, (unsigned long long)n);
+            return 0;
         }
         total += n * schema_kind_size(f->kind);
         if (overflow || total > FRAME_MAX_PAYLOAD) {
@@ -271,11 +275,9 @@ size_t schema_encode(const schema_type_t *s, const void *obj, uint8_t *buf, size
         size_t es = schema_kind_size(f->kind);
         int overflow = 0;
         uint64_t n = field_count(f, vals, &overflow);
-        const uint8_t *src = base + f->offset;
+        const uint8_t *src = field_elems(f, base);
         if (f->shape == 0)
             vals[i] = native_uint(f->kind, src);
-        if (f->shape == 2)
-            memcpy(&src, base + f->offset, sizeof src);
         if (HOST_LITTLE_ENDIAN && n > 0)
             memcpy(buf + pos, src, (size_t)(n * es));
         else
