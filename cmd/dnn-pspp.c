@@ -132,8 +132,8 @@ static dnn_t *random_net(const char *spec)
     if (dnn_param_count(L, dims) > DNN_MAX_PARAMS)
         cli_usage_error("--random-net '%s' has %ld weights, at most %ld: give smaller widths",
                         spec, dnn_param_count(L, dims), DNN_MAX_PARAMS);
-    dnn_t *net;
-    if (dnn_create(&net, L, dims, DNN_RELU, 13, 10, 0))
+    dnn_t *net = dnn_create(L, dims, DNN_RELU, 13, 10, 0, NULL, 0);
+    if (!net)
         cli_die(EXIT_RUNTIME, "cannot allocate the --random-net network '%s'", spec);
     dnn_init_random(net, 1);
     return net;
@@ -256,7 +256,7 @@ static void open_score(pspp_t *s, const options *o)
     }
     dnn_sil_config_t cfg = silence_config(o->silence_weights);
     char err[256];
-    if (dnn_sil_new(&s->score, &cfg, err, sizeof err))
+    if (!(s->score = dnn_sil_new(&cfg, err, sizeof err)))
         cli_usage_error("--silence-weights: %s", err);
     if (o->silence_trace && !(s->trace = fopen(o->silence_trace, "w")))
         cli_die(EXIT_RUNTIME, "cannot write --silence-trace '%s': %s", o->silence_trace,

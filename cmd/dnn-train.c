@@ -535,8 +535,8 @@ static void new_networks(const options *o, dnn_t **net, dnn_t **best)
         dims[i + 1] = o->hidden[i];
     dims[o->n_hidden + 1] = PHONE_COUNT * PHONE_STATES;
     int L = o->n_hidden + 1;
-    if (dnn_create(net, L, dims, o->activation, 13, back, fwd) ||
-        dnn_create(best, L, dims, o->activation, 13, back, fwd))
+    if (!(*net = dnn_create(L, dims, o->activation, 13, back, fwd, NULL, 0)) ||
+        !(*best = dnn_create(L, dims, o->activation, 13, back, fwd, NULL, 0)))
         cli_die(EXIT_RUNTIME, "cannot create the network (out of memory?)");
     for (int ph = 0; ph < PHONE_COUNT; ph++)
         for (int s = 1; s <= PHONE_STATES; s++) {

@@ -141,9 +141,10 @@ int main(int argc, char **argv)
     options o = parse_cmdline(argc, argv);
     plp_config_t cfg = {o.norm_window, o.warmup_frames};
     stream_t s = {NULL, 0, 0};
-    int rc = plp_open(&s.plp, &cfg);
-    if (!rc)
-        rc = plp_set_c0_floor(s.plp, o.c0_floor);
+    char err[256];
+    if (!(s.plp = plp_open(&cfg, err, sizeof err)))
+        cli_die(EXIT_RUNTIME, "cannot start the PLP extractor: %s", err);
+    int rc = plp_set_c0_floor(s.plp, o.c0_floor);
     if (rc)
         cli_die(EXIT_RUNTIME, "cannot start the PLP extractor: %s", plp_strerror(rc));
     frame_reader_t *r = cli_reader_open(0, "stdin");

@@ -72,15 +72,19 @@ static long first_nonfinite(const float *x, size_t n)
     return -1;
 }
 
-int dnn_create(dnn_t **out, int n_layers, const int *dims, int activation, int n_feat,
-               int ctx_back, int ctx_fwd)
+dnn_t *dnn_create(int n_layers, const int *dims, int activation, int n_feat, int ctx_back,
+                  int ctx_fwd, char *err, size_t errsz)
 {
-    *out = NULL;
-    if (!check_shape(n_layers, dims, activation, n_feat, ctx_back, ctx_fwd))
-        return DNN_EINVAL;
+    if (!check_shape(n_layers, dims, activation, n_feat, ctx_back, ctx_fwd)) {
+        err_set(err, errsz, "invalid network shape (layers, widths, activation, features or "
+                "context outside the DNN_MAX_* limits, or inputs != features x frames)");
+        return NULL;
+    }
     dnn_t *net = calloc(1, sizeof *net);
-    if (!net)
-        return DNN_ENOMEM;
+    if (!net) {
+        err_set(err, errsz, "out of memory");
+        return NULL;
+    }
     net->n_layers = n_layers;
     memcpy(net->dims, dims, sizeof(int) * (size_t)(n_layers + 1));
     net->activation = activation;
@@ -99,14 +103,14 @@ int dnn_create(dnn_t **out, int n_layers, const int *dims, int activation, int n
     }
     if (!ok) {
         dnn_free(net);
-        return DNN_ENOMEM;
+        err_set(err, errsz, "out of memory");
+        return NULL;
     }
     for (int i = 0; i < dims[0]; i++)
         net->in_istd[i] = 1.0f;
     for (int i = 0; i < dims[n_layers]; i++)
         snprintf(net->names[i], sizeof net->names[i], "c%d", i);
-    *out = net;
-    return DNN_OK;
+    return net;
 }
 
 void dnn_free(dnn_t *net)
@@ -360,11 +364,12 @@ int dnn_load_mem(const void *buf, size_t len, dnn_t **out, char *err, size_t err
         err_set(err, errsz, "acoustic model CRC mismatch (corrupt file)");
         return DNN_EFORMAT;
     }
-    dnn_t *net;
-    int rc = dnn_create(&net, (int)n_layers, dims, (int)act, (int)n_feat, (int)back, (int)fwd);
-    if (rc) {
+    /* The shape was checked above: dnn_create can only run out of memory. */
+    dnn_t *net = dnn_create((int)n_layers, dims, (int)act, (int)n_feat, (int)back, (int)fwd,
+                            NULL, 0);
+    if (!net) {
         err_set(err, errsz, "out of memory loading the acoustic model");
-        return rc;
+        return DNN_ENOMEM;
     }
     for (size_t i = 0; i < classes; i++) {
         const uint8_t *nm = p + off + i * (DNN_MAX_NAME + 1);

@@ -70,11 +70,11 @@ double dnn_train_bytes(int n_layers, const int *dims, int batch, int resume);
 #define DNN_TRAIN_MAX_BYTES (900.0 * 1024 * 1024)
 
 /* A network with the given widths (dims[0] must be n_feat * (ctx_back + 1 + ctx_fwd)), zero
- * weights, identity normalisation and class names "c0", "c1", ... *out is the caller's (dnn_free).
- * DNN_EINVAL when a size is out of the DNN_MAX_* limits (DNN_MAX_PARAMS included, checked
- * before allocating), DNN_ENOMEM. */
-int dnn_create(dnn_t **out, int n_layers, const int *dims, int activation, int n_feat,
-               int ctx_back, int ctx_fwd);
+ * weights, identity normalisation and class names "c0", "c1", ...; the caller's (dnn_free).
+ * NULL when a size is out of the DNN_MAX_* limits (DNN_MAX_PARAMS included, checked before
+ * allocating) or out of memory, the reason in err (may be NULL). */
+dnn_t *dnn_create(int n_layers, const int *dims, int activation, int n_feat, int ctx_back,
+                  int ctx_fwd, char *err, size_t errsz);
 void dnn_free(dnn_t *net);
 /* Set class name i (truncated to DNN_MAX_NAME bytes). */
 void dnn_set_name(dnn_t *net, int i, const char *name);

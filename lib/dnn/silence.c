@@ -2,6 +2,8 @@
 #include "dnn/silence.h"
 
 #include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
 #include <stdlib.h>
 
 #include "util/err.h"
@@ -60,39 +62,51 @@ static int bad(double v, double lo, double hi)
     return !isfinite(v) || v < lo || v > hi;
 }
 
-int dnn_sil_new(dnn_sil_t **out, const dnn_sil_config_t *cfg, char *err, size_t errsz)
+/* err_set, then NULL (dnn_sil_new's failures). */
+static dnn_sil_t *fail(char *err, size_t errsz, const char *fmt, ...)
+    __attribute__((format(printf, 3, 4)));
+static dnn_sil_t *fail(char *err, size_t errsz, const char *fmt, ...)
 {
-    *out = NULL;
+    if (err && errsz) {
+        va_list ap;
+        va_start(ap, fmt);
+        vsnprintf(err, errsz, fmt, ap);
+        va_end(ap);
+    }
+    return NULL;
+}
+
+dnn_sil_t *dnn_sil_new(const dnn_sil_config_t *cfg, char *err, size_t errsz)
+{
     if (bad(cfg->bias, -100, 100) || bad(cfg->w_post, -100, 100) || bad(cfg->w_snr, -100, 100) ||
         bad(cfg->w_per, -100, 100))
-        return err_fail(err, errsz, AVF_EARG, "silence score weights must be finite, within +-100");
+        return fail(err, errsz, "silence score weights must be finite, within +-100");
     if (bad(cfg->rise_db, 0, 10))
-        return err_fail(err, errsz, AVF_EARG, "noise floor rise %g dB per frame is outside 0..10",
-                        cfg->rise_db);
+        return fail(err, errsz, "noise floor rise %g dB per frame is outside 0..10",
+                    cfg->rise_db);
     if (bad(cfg->hold, 0, 0.999))
-        return err_fail(err, errsz, AVF_EARG, "silence hold %g is outside 0..0.999", cfg->hold);
+        return fail(err, errsz, "silence hold %g is outside 0..0.999", cfg->hold);
     if (bad(cfg->w_level, -100, 100) || bad(cfg->w_gate, 0, 100))
-        return err_fail(err, errsz, AVF_EARG,
-                        "silence level weight %g or gate weight %g is outside -100..100 / 0..100",
-                        cfg->w_level, cfg->w_gate);
+        return fail(err, errsz,
+                    "silence level weight %g or gate weight %g is outside -100..100 / 0..100",
+                    cfg->w_level, cfg->w_gate);
     if (bad(cfg->w_recent, -100, 100) ||
         (cfg->w_recent != 0 && (bad(cfg->recent_frames, 1, RECENT_MAX) ||
-                                cfg->recent_frames != floor(cfg->recent_frames))))
-        return err_fail(err, errsz, AVF_EARG,
-                        "silence recent-level weight %g over %g windows is outside -100..100, "
-                        "1..%d whole windows", cfg->w_recent, cfg->recent_frames, RECENT_MAX);
+                            cfg->recent_frames != floor(cfg->recent_frames))))
+        return fail(err, errsz,
+                    "silence recent-level weight %g over %g windows is outside -100..100, "
+                    "1..%d whole windows", cfg->w_recent, cfg->recent_frames, RECENT_MAX);
     if (cfg->w_gate != 0 && (bad(cfg->gate_db, 0, 60) || bad(cfg->gate_frames, 1, 100) ||
-                             cfg->gate_frames != floor(cfg->gate_frames)))
-        return err_fail(err, errsz, AVF_EARG,
-                        "silence onset gate %g dB over %g windows is outside 0..60 dB, 1..100 "
-                        "whole windows", cfg->gate_db, cfg->gate_frames);
+                         cfg->gate_frames != floor(cfg->gate_frames)))
+        return fail(err, errsz,
+                    "silence onset gate %g dB over %g windows is outside 0..60 dB, 1..100 "
+                    "whole windows", cfg->gate_db, cfg->gate_frames);
     dnn_sil_t *s = calloc(1, sizeof *s);
     if (!s)
-        return err_fail(err, errsz, AVF_ENOMEM, "out of memory");
+        return fail(err, errsz, "out of memory");
     s->cfg = *cfg;
     dnn_sil_reset(s);
-    *out = s;
-    return 0;
+    return s;
 }
 
 void dnn_sil_free(dnn_sil_t *s)

@@ -39,7 +39,8 @@
  * closures, weak fricatives), and a babble of few talkers (peaks 6 dB over its mean) opens the
  * gate before anyone speaks (session 7's w_gate 8 kept more of a babble lead-in silent, but
  * called more clear speech at a stream's start silence).
- * lib/ convention: 0 or a negative AVF_E* code; nothing is printed. */
+ * lib/ convention: NULL from dnn_sil_new with the reason in err, else 0 or a negative AVF_E*
+ * code; nothing is printed. */
 #ifndef AVFACE_DNN_SILENCE_H
 #define AVFACE_DNN_SILENCE_H
 
@@ -73,9 +74,9 @@ typedef struct dnn_sil dnn_sil_t;
 /* The fitted default weights (see above). */
 dnn_sil_config_t dnn_sil_default_config(void);
 
-/* A scorer for 16 kHz audio. *out is the caller's (dnn_sil_free). AVF_EARG when a config value
- * is out of range or not finite (message in err), AVF_ENOMEM. */
-int dnn_sil_new(dnn_sil_t **out, const dnn_sil_config_t *cfg, char *err, size_t errsz);
+/* A scorer for 16 kHz audio, the caller's (dnn_sil_free). NULL when a config value is out of
+ * range or not finite, or out of memory, the reason in err. */
+dnn_sil_t *dnn_sil_new(const dnn_sil_config_t *cfg, char *err, size_t errsz);
 void dnn_sil_free(dnn_sil_t *s);
 /* Forget the stream (a new one starts: window 0 is again samples [0, 400)). */
 void dnn_sil_reset(dnn_sil_t *s);

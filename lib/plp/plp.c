@@ -175,35 +175,38 @@ static int build_tables(plp_t *p)
     return PLP_OK;
 }
 
-int plp_open(plp_t **out, const plp_config_t *cfg)
+/* plp_open's failures: the code's plp_strerror text in err, then NULL. */
+static plp_t *open_fail(int rc, char *err, size_t errsz)
 {
-    if (!out)
-        return PLP_EINVAL;
-    *out = NULL;
+    err_set(err, errsz, "%s", plp_strerror(rc));
+    return NULL;
+}
+
+plp_t *plp_open(const plp_config_t *cfg, char *err, size_t errsz)
+{
     plp_config_t c = cfg ? *cfg : plp_default_config();
     if (c.norm_window < 0 || c.norm_window > PLP_MAX_NORM_WINDOW || c.warmup_frames < 0 ||
         c.warmup_frames > PLP_MAX_NORM_WINDOW)
-        return PLP_EINVAL;
+        return open_fail(PLP_EINVAL, err, errsz);
     plp_t *p = calloc(1, sizeof *p);
     if (!p)
-        return PLP_ENOMEM;
+        return open_fail(PLP_ENOMEM, err, errsz);
     p->norm_window = c.norm_window;
     p->warmup = c.warmup_frames;
     p->c0_offset = PLP_DEFAULT_C0_FLOOR;
     if (build_tables(p)) {
         plp_close(p);
-        return PLP_ENOMEM;
+        return open_fail(PLP_ENOMEM, err, errsz);
     }
     if (c.norm_window) {
         p->ring = malloc(sizeof(double) * PLP_NCEPS * (size_t)c.norm_window);
         if (!p->ring) {
             plp_close(p);
-            return PLP_ENOMEM;
+            return open_fail(PLP_ENOMEM, err, errsz);
         }
     }
     plp_reset(p);
-    *out = p;
-    return PLP_OK;
+    return p;
 }
 
 void plp_close(plp_t *p)

@@ -97,9 +97,10 @@ typedef struct plp plp_t;
  * PLP_DEFAULT_WARMUP frames. */
 plp_config_t plp_default_config(void);
 
-/* Create an extractor. Stores it in *out and returns PLP_OK, or returns PLP_EINVAL (norm_window
- * or warmup_frames out of range; *out set to NULL) or PLP_ENOMEM. The caller owns the handle: plp_close it. */
-int plp_open(plp_t **out, const plp_config_t *cfg);
+/* Create an extractor (cfg NULL: plp_default_config), the caller's: plp_close it. NULL when
+ * norm_window or warmup_frames is out of range or out of memory, with plp_strerror's text of
+ * PLP_EINVAL or PLP_ENOMEM in err (may be NULL). */
+plp_t *plp_open(const plp_config_t *cfg, char *err, size_t errsz);
 
 /* Free the extractor (NULL is fine). */
 void plp_close(plp_t *p);

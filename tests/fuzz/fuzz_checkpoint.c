@@ -113,9 +113,9 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             put(suffix[k], data, 0, 0);
 
     static const int dims[3] = {13, 8, 6};
-    dnn_t *net = NULL, *best = NULL;
-    if (dnn_create(&net, 2, dims, DNN_RELU, 13, 0, 0) ||
-        dnn_create(&best, 2, dims, DNN_RELU, 13, 0, 0))
+    dnn_t *net = dnn_create(2, dims, DNN_RELU, 13, 0, 0, NULL, 0);
+    dnn_t *best = dnn_create(2, dims, DNN_RELU, 13, 0, 0, NULL, 0);
+    if (!net || !best)
         abort();
     dnn_trainer_t *tr = dnn_trainer_new(net, 4);
     if (!tr)

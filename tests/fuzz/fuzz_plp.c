@@ -25,8 +25,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     size_t n = size / sizeof(float);
     float *x = malloc(sizeof(float) * (n ? n : 1));
     memcpy(x, data, n * sizeof(float));
-    plp_t *p;
-    if (plp_open(&p, &cfg))
+    plp_t *p = plp_open(&cfg, NULL, 0);
+    if (!p)
         abort();
     size_t off = 0;
     int64_t frames = 0;

@@ -30,7 +30,7 @@ static dnn_t *tiny(void)
 {
     int dims[3] = {1, 2, 2};
     dnn_t *n;
-    if (dnn_create(&n, 2, dims, DNN_RELU, 1, 0, 0))
+    if (!(n = dnn_create(2, dims, DNN_RELU, 1, 0, 0, NULL, 0)))
         return NULL;
     n->W[0][0] = 2.0f;  /* h0 = relu(2x + 1) */
     n->W[0][1] = -1.0f; /* h1 = relu(-x + 0.5) */
@@ -76,7 +76,7 @@ static void test_softmax_large_logits(void)
 {
     int dims[2] = {1, 3};
     dnn_t *n;
-    CHECK(dnn_create(&n, 1, dims, DNN_RELU, 1, 0, 0) == 0);
+    CHECK((n = dnn_create(1, dims, DNN_RELU, 1, 0, 0, NULL, 0)) != NULL);
     n->b[0][0] = 1000, n->b[0][1] = 999, n->b[0][2] = -1000;
     dnn_work_t *w = dnn_work_new(n, 2);
     float x[2] = {0.5f, -2.0f}, post[6];
@@ -99,7 +99,7 @@ static void test_train_step_by_hand(void)
 {
     int dims[2] = {1, 2};
     dnn_t *n;
-    CHECK(dnn_create(&n, 1, dims, DNN_RELU, 1, 0, 0) == 0);
+    CHECK((n = dnn_create(1, dims, DNN_RELU, 1, 0, 0, NULL, 0)) != NULL);
     n->W[0][0] = 0.5f, n->W[0][1] = -0.5f;
     dnn_trainer_t *t = dnn_trainer_new(n, 1);
     CHECK(t);
@@ -140,7 +140,7 @@ static void gradcheck(int activation)
 {
     int dims[4] = {6, 5, 4, 3}; /* 2 features x (1 back + current + 1 ahead) */
     dnn_t *n;
-    CHECK(dnn_create(&n, 3, dims, activation, 2, 1, 1) == 0);
+    CHECK((n = dnn_create(3, dims, activation, 2, 1, 1, NULL, 0)) != NULL);
     dnn_init_random(n, 7);
     rng_t r;
     rng_seed(&r, 3);
@@ -208,7 +208,7 @@ static void test_train_separable(void)
 {
     int dims[3] = {2, 16, 4};
     dnn_t *n;
-    CHECK(dnn_create(&n, 2, dims, DNN_RELU, 2, 0, 0) == 0);
+    CHECK((n = dnn_create(2, dims, DNN_RELU, 2, 0, 0, NULL, 0)) != NULL);
     dnn_init_random(n, 1);
     dnn_trainer_t *t = dnn_trainer_new(n, 32);
     dnn_work_t *w = dnn_work_new(n, 400);
@@ -251,7 +251,7 @@ static void test_deterministic(void)
     for (int k = 0; k < 2; k++) {
         int dims[3] = {4, 8, 3};
         dnn_t *n;
-        CHECK(dnn_create(&n, 2, dims, DNN_RELU, 2, 1, 0) == 0);
+        CHECK((n = dnn_create(2, dims, DNN_RELU, 2, 1, 0, NULL, 0)) != NULL);
         dnn_init_random(n, 5);
         dnn_trainer_t *t = dnn_trainer_new(n, 8);
         float x[32];
@@ -275,7 +275,7 @@ static dnn_t *causal_net(void)
 {
     int dims[4] = {13 * 11, 16, 16, 6};
     dnn_t *n;
-    if (dnn_create(&n, 3, dims, DNN_RELU, 13, 10, 0))
+    if (!(n = dnn_create(3, dims, DNN_RELU, 13, 10, 0, NULL, 0)))
         return NULL;
     dnn_init_random(n, 9);
     const char *names[6] = {"sil_1", "sil_2", "sil_3", "aa_1", "aa_2", "aa_3"};
@@ -371,7 +371,7 @@ static void test_streaming_equals_offline(void)
         int back = two ? 5 : 10, fwd = two ? 5 : 0;
         int dims[3] = {13 * (back + 1 + fwd), 4, 3};
         dnn_t *n;
-        CHECK(dnn_create(&n, 2, dims, DNN_RELU, 13, back, fwd) == 0);
+        CHECK((n = dnn_create(2, dims, DNN_RELU, 13, back, fwd, NULL, 0)) != NULL);
         enum { T = 23 };
         float feats[T * 13];
         for (int i = 0; i < T * 13; i++)

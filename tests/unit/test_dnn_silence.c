@@ -13,11 +13,8 @@ static dnn_sil_t *scorer(double bias, double w_post, double w_snr, double w_per,
                          double hold)
 {
     dnn_sil_config_t c = {bias, w_post, w_snr, w_per, rise, hold, 0, 0, 6, 3, 0, 20};
-    dnn_sil_t *s = NULL;
     char err[256];
-    if (dnn_sil_new(&s, &c, err, sizeof err))
-        return NULL;
-    return s;
+    return dnn_sil_new(&c, err, sizeof err);
 }
 
 static void sine(float *x, size_t n, double amp, double hz)
@@ -215,7 +212,7 @@ static void test_level_and_gate(void)
     dnn_sil_config_t cfg = {0, 0, 0, 0, 0.02, 0, -2, 5, 6, 3, 0, 20};
     dnn_sil_t *s;
     char err[256];
-    CHECK(dnn_sil_new(&s, &cfg, err, sizeof err) == 0);
+    CHECK((s = dnn_sil_new(&cfg, err, sizeof err)) != NULL);
     size_t n;
     float *x = noise_with_tone(13, &n);
     CHECK(dnn_sil_push_audio(s, x, n) == 0);
@@ -259,9 +256,9 @@ static void test_recent_level(void)
     dnn_sil_config_t cfg = {0, 0, 0, 0, 0.02, 0, 0, 0, 6, 3, -3, 20};
     dnn_sil_t *s, *off;
     char err[256];
-    CHECK(dnn_sil_new(&s, &cfg, err, sizeof err) == 0);
+    CHECK((s = dnn_sil_new(&cfg, err, sizeof err)) != NULL);
     cfg.w_recent = 0;
-    CHECK(dnn_sil_new(&off, &cfg, err, sizeof err) == 0);
+    CHECK((off = dnn_sil_new(&cfg, err, sizeof err)) != NULL);
     size_t n;
     float *x = noise_with_tone(17, &n);
     CHECK(dnn_sil_push_audio(s, x, n) == 0 && dnn_sil_push_audio(off, x, n) == 0);
@@ -299,42 +296,42 @@ static void test_config_errors(void)
     dnn_sil_t *s;
     char err[256];
     c.hold = 1;
-    CHECK(dnn_sil_new(&s, &c, err, sizeof err) == AVF_EARG && !s);
+    CHECK(!(s = dnn_sil_new(&c, err, sizeof err)));
     CHECK(strstr(err, "hold 1"));
     c = dnn_sil_default_config();
     c.w_snr = NAN;
-    CHECK(dnn_sil_new(&s, &c, err, sizeof err) == AVF_EARG);
+    CHECK(!(s = dnn_sil_new(&c, err, sizeof err)));
     c = dnn_sil_default_config();
     c.rise_db = -1;
-    CHECK(dnn_sil_new(&s, &c, err, sizeof err) == AVF_EARG);
+    CHECK(!(s = dnn_sil_new(&c, err, sizeof err)));
     c = dnn_sil_default_config();
     c.w_gate = 1;
     c.gate_db = 6;
     c.gate_frames = 2.5;
-    CHECK(dnn_sil_new(&s, &c, err, sizeof err) == AVF_EARG && strstr(err, "gate 6 dB over 2.5"));
+    CHECK(!(s = dnn_sil_new(&c, err, sizeof err)) && strstr(err, "gate 6 dB over 2.5"));
     c.gate_frames = 0; /* without the gate its parameters are not looked at */
     c.w_gate = 0;
-    CHECK(dnn_sil_new(&s, &c, err, sizeof err) == 0);
+    CHECK((s = dnn_sil_new(&c, err, sizeof err)) != NULL);
     dnn_sil_free(s);
     c = dnn_sil_default_config();
     c.w_level = 101;
-    CHECK(dnn_sil_new(&s, &c, err, sizeof err) == AVF_EARG && strstr(err, "level weight 101"));
+    CHECK(!(s = dnn_sil_new(&c, err, sizeof err)) && strstr(err, "level weight 101"));
     c = dnn_sil_default_config();
     c.w_recent = -1;
     c.recent_frames = 101;
-    CHECK(dnn_sil_new(&s, &c, err, sizeof err) == AVF_EARG && strstr(err, "over 101 windows"));
+    CHECK(!(s = dnn_sil_new(&c, err, sizeof err)) && strstr(err, "over 101 windows"));
     c.recent_frames = 2.5;
-    CHECK(dnn_sil_new(&s, &c, err, sizeof err) == AVF_EARG && strstr(err, "over 2.5 windows"));
+    CHECK(!(s = dnn_sil_new(&c, err, sizeof err)) && strstr(err, "over 2.5 windows"));
     c.recent_frames = 0;
-    CHECK(dnn_sil_new(&s, &c, err, sizeof err) == AVF_EARG);
+    CHECK(!(s = dnn_sil_new(&c, err, sizeof err)));
     c.w_recent = 0; /* off: its span is not looked at */
-    CHECK(dnn_sil_new(&s, &c, err, sizeof err) == 0);
+    CHECK((s = dnn_sil_new(&c, err, sizeof err)) != NULL);
     dnn_sil_free(s);
     c = dnn_sil_default_config();
     c.w_recent = NAN;
-    CHECK(dnn_sil_new(&s, &c, err, sizeof err) == AVF_EARG);
+    CHECK(!(s = dnn_sil_new(&c, err, sizeof err)));
     c = dnn_sil_default_config();
-    CHECK(dnn_sil_new(&s, &c, err, sizeof err) == 0 && s);
+    CHECK((s = dnn_sil_new(&c, err, sizeof err)) != NULL);
     dnn_sil_free(s);
 }
 

@@ -72,8 +72,8 @@ static double g_c0_floor = -1;
 static long run(const plp_config_t *cfg, const float *x, size_t n, size_t chunk, plp_frame_t *out,
                 size_t cap)
 {
-    plp_t *p;
-    if (plp_open(&p, cfg))
+    plp_t *p = plp_open(cfg, NULL, 0);
+    if (!p)
         return -1;
     if (g_c0_floor >= 0 && plp_set_c0_floor(p, g_c0_floor)) {
         plp_close(p);
@@ -249,7 +249,7 @@ static void check_chunking(const plp_config_t *cfg)
     }
     /* Irregular chunk sizes, as a real capture device gives. */
     plp_t *p;
-    CHECK(plp_open(&p, cfg) == 0);
+    CHECK((p = plp_open(cfg, NULL, 0)) != NULL);
     uint32_t s = 99;
     long nf = 0;
     for (size_t off = 0; off < n;) {
@@ -470,7 +470,7 @@ static void test_c0_floor_lead_in(void)
     CHECK(m_on < -0.5);
     CHECK(sp_on > m_on + 1.0);
     plp_t *p;
-    CHECK(plp_open(&p, &c) == PLP_OK);
+    CHECK((p = plp_open(&c, NULL, 0)) != NULL);
     CHECK(plp_set_c0_floor(p, -0.1) == PLP_EINVAL);
     CHECK(plp_set_c0_floor(p, PLP_MAX_C0_FLOOR + 1) == PLP_EINVAL);
     CHECK(plp_set_c0_floor(p, NAN) == PLP_EINVAL);
@@ -582,7 +582,7 @@ static void test_warm_start_prior_vs_real_speech(void)
 static void test_nonfinite_rejected(void)
 {
     plp_t *p;
-    CHECK(plp_open(&p, NULL) == 0);
+    CHECK((p = plp_open(NULL, NULL, 0)) != NULL);
     float x[500];
     for (int i = 0; i < 500; i++)
         x[i] = 0.1f * (float)sin(i);
@@ -600,15 +600,15 @@ static void test_nonfinite_rejected(void)
 
 static void test_open_errors(void)
 {
-    plp_t *p = (plp_t *)&p;
+    plp_t *p;
+    char err[64];
     plp_config_t bad = {-1, 0};
-    CHECK(plp_open(&p, &bad) == PLP_EINVAL && p == NULL);
+    CHECK(plp_open(&bad, err, sizeof err) == NULL && !strcmp(err, plp_strerror(PLP_EINVAL)));
     bad.norm_window = PLP_MAX_NORM_WINDOW + 1;
-    CHECK(plp_open(&p, &bad) == PLP_EINVAL);
+    CHECK(plp_open(&bad, err, sizeof err) == NULL);
     plp_config_t bad_warm = {300, -1};
-    CHECK(plp_open(&p, &bad_warm) == PLP_EINVAL);
-    CHECK(plp_open(NULL, NULL) == PLP_EINVAL);
-    CHECK(plp_open(&p, NULL) == 0);
+    CHECK(plp_open(&bad_warm, NULL, 0) == NULL);
+    CHECK((p = plp_open(NULL, NULL, 0)) != NULL);
     size_t used;
     CHECK(plp_push(p, NULL, 5, &used) == PLP_EINVAL);
     CHECK(plp_push(p, NULL, 0, &used) == PLP_OK && used == 0);
@@ -626,7 +626,7 @@ static void test_reset_restarts(void)
     plp_config_t c = {50, 20};
     CHECK(run(&c, x, n, 0, a, cap) == (long)cap);
     plp_t *p;
-    CHECK(plp_open(&p, &c) == 0);
+    CHECK((p = plp_open(&c, NULL, 0)) != NULL);
     size_t used, off = 0;
     while (off < n) { /* a first stream, then reset, then the same audio again */
         CHECK(plp_push(p, x + off, n - off, &used) == 0);
