@@ -242,6 +242,39 @@ static int axis_pad(int padding, int in, int k, int stride, int dil, int out_mod
 
 static int is_4d(const cnn_shape_t *s) { return s->n_dims == 4; }
 
+/* The output shape checks below exist because XNNPACK (2022) takes the extent of a node's work
+ * from its inputs' shapes alone and writes that many elements into the output, whatever shape
+ * the output value was defined with: an output smaller than its inputs imply is a heap overflow
+ * in code ASan does not see (a CONV_2D of a batch-48 input into a batch-1 output wrote 576
+ * floats into a 12-float buffer). Every node's output must be exactly what its inputs make. */
+static int same_shape(const cnn_shape_t *a, const cnn_shape_t *b)
+{
+    if (a->n_dims != b->n_dims)
+        return 0;
+    for (int d = 0; d < a->n_dims; d++)
+        if (a->dims[d] != b->dims[d])
+            return 0;
+    return 1;
+}
+
+/* Whether out is the NumPy broadcast of a and b (dimensions aligned at the right; each pair
+ * equal or one of them 1), as ADD computes it. */
+static int is_broadcast(const cnn_shape_t *a, const cnn_shape_t *b, const cnn_shape_t *out)
+{
+    int n = a->n_dims > b->n_dims ? a->n_dims : b->n_dims;
+    if (out->n_dims != n)
+        return 0;
+    for (int k = 1; k <= n; k++) {
+        int da = k <= a->n_dims ? a->dims[a->n_dims - k] : 1;
+        int db = k <= b->n_dims ? b->dims[b->n_dims - k] : 1;
+        if (da != db && da != 1 && db != 1)
+            return 0;
+        if (out->dims[n - k] != (da == 1 ? db : da))
+            return 0;
+    }
+    return 1;
+}
+
 /* One operator being defined as XNNPACK nodes: what every define_* below reads, and the
  * XNNPACK call it made with that call's status (checked once, in define_op). */
 typedef struct {
@@ -277,6 +310,10 @@ static int define_conv(op_def_t *d)
         return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
                         "operator %d %s: filter %dx%dx%dx%d does not fit %d -> %d channels", oi,
                         name, sf->dims[0], kh, kw, sf->dims[3], cin, cout);
+    if (so->dims[0] != si->dims[0])
+        return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
+                        "operator %d %s: output batch %d is not the input's %d", oi, name,
+                        so->dims[0], si->dims[0]);
     uint32_t pt, pb, pl, pr;
     if (axis_pad(op->opt.padding, si->dims[1], kh, op->opt.stride_h, op->opt.dilation_h,
                  so->dims[1], &pt, &pb) ||
@@ -317,7 +354,7 @@ static int define_max_pool(op_def_t *d)
     const cnn_shape_t *si = d->si, *so = d->so;
     int rc;
     uint32_t pt, pb, pl, pr;
-    if (!is_4d(si) || !is_4d(so) ||
+    if (!is_4d(si) || !is_4d(so) || so->dims[0] != si->dims[0] || so->dims[3] != si->dims[3] ||
         axis_pad(op->opt.padding, si->dims[1], op->opt.filter_h, op->opt.stride_h, 1,
                  so->dims[1], &pt, &pb) ||
         axis_pad(op->opt.padding, si->dims[2], op->opt.filter_w, op->opt.stride_w, 1,
@@ -340,10 +377,12 @@ static int define_prelu(op_def_t *d)
     build_t *b = d->b;
     const cnn_shape_t *si = d->si;
     int sl = d->op->inputs[1], rc;
-    if (!is_4d(si) || !constant_of(b, sl) || b->net->shapes[sl].count != (size_t)si->dims[3])
+    if (!is_4d(si) || !constant_of(b, sl) || b->net->shapes[sl].count != (size_t)si->dims[3] ||
+        !same_shape(si, d->so))
         return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
-                        "operator %d %s: needs a 4-D input and %d constant per-channel slopes",
-                        d->oi, d->name, si->n_dims == 4 ? si->dims[3] : 0);
+                        "operator %d %s: needs a 4-D input, %d constant per-channel slopes and "
+                        "an output of the input's shape", d->oi, d->name,
+                        si->n_dims == 4 ? si->dims[3] : 0);
     if ((rc = value(b, d->in0, 0)) || (rc = value(b, sl, (size_t)si->dims[3])) ||
         (rc = value(b, d->o, 0)))
         return rc;
@@ -364,6 +403,10 @@ static int define_pad(op_def_t *d)
         return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
                         "operator %d %s: paddings must be a constant INT32 [%d,2] tensor", d->oi,
                         d->name, si->n_dims);
+    if (so->n_dims != si->n_dims)
+        return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
+                        "operator %d %s: output of rank %d from an input of rank %d", d->oi,
+                        d->name, so->n_dims, si->n_dims);
     for (int k = 0; k < si->n_dims; k++) {
         int32_t a = rd_i32(pt->data + 8 * k), z = rd_i32(pt->data + 8 * k + 4);
         if (a < 0 || z < 0 || si->dims[k] + a + z != so->dims[k])
@@ -408,6 +451,10 @@ static int define_elementwise(op_def_t *d)
     int rc;
     if (d->op->opcode == TFL_OP_ADD) {
         int in1 = d->op->inputs[1];
+        if (in1 < 0 || !is_broadcast(d->si, &b->net->shapes[in1], d->so))
+            return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
+                            "operator %d %s: output is not the broadcast of the inputs' shapes",
+                            d->oi, d->name);
         if ((rc = value(b, d->in0, 0)) || (rc = value(b, in1, 0)) || (rc = value(b, d->o, 0)))
             return rc;
         d->call = "xnn_define_add2";
@@ -415,6 +462,9 @@ static int define_elementwise(op_def_t *d)
                                 (uint32_t)d->o, 0);
         return CNN_OK;
     }
+    if (!same_shape(d->si, d->so))
+        return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
+                        "operator %d %s: output shape is not the input's", d->oi, d->name);
     if ((rc = value(b, d->in0, 0)) || (rc = value(b, d->o, 0)))
         return rc;
     d->call = "xnn_define_clamp";
@@ -443,6 +493,9 @@ static int define_op(build_t *b, int oi)
                             "operator %d %s: its input %d comes from an operator run outside "
                             "XNNPACK (CONCATENATION inside the network)", oi, d.name,
                             op->inputs[k]);
+    if (net->constf[d.o])
+        return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
+                        "operator %d %s: its output %d is a constant tensor", oi, d.name, d.o);
     int rc;
     switch (op->opcode) {
     case TFL_OP_CONV_2D:
@@ -635,6 +688,46 @@ static int plan_host_ops(build_t *b, const uint8_t *host)
     return rc;
 }
 
+/* How many of operator op's inputs its XNNPACK node reads (PAD's paddings and RESHAPE's shape
+ * are read here, not by XNNPACK). */
+static int xnn_inputs_of(const tfl_operator_t *op)
+{
+    return op->opcode == TFL_OP_PAD || op->opcode == TFL_OP_RESHAPE ? 1 : op->n_inputs;
+}
+
+/* XNNPACK (2022) drops a value that no node reads and that is not an external output, but
+ * keeps the node that writes it, which then asserts on its NULL output (abort) when the
+ * runtime is set up: a model with no outputs, or an operator whose result nothing uses. Such a
+ * result is made an external output with a buffer of its own (counted in the budget like every
+ * tensor), so the node writes somewhere and the net builds. */
+static int keep_dead_ends(build_t *b, const uint8_t *host)
+{
+    const tfl_model_t *m = b->m;
+    uint8_t *read = calloc((size_t)m->n_tensors, 1);
+    if (!read)
+        return err_fail(b->err, b->errsz, CNN_ENOMEM, "out of memory");
+    for (int oi = 0; oi < m->n_operators; oi++) {
+        const tfl_operator_t *op = &m->operators[oi];
+        if (host[oi] || op->opcode == TFL_OP_DEQUANTIZE)
+            continue;
+        for (int k = 0; k < xnn_inputs_of(op); k++)
+            if (op->inputs[k] >= 0)
+                read[op->inputs[k]] = 1;
+    }
+    int rc = CNN_OK;
+    for (int oi = 0; oi < m->n_operators && !rc; oi++) {
+        const tfl_operator_t *op = &m->operators[oi];
+        int o = op->outputs[0];
+        if (host[oi] || op->opcode == TFL_OP_DEQUANTIZE || read[o] || b->ext_out[o] ||
+            b->is_input[o])
+            continue;
+        b->ext_out[o] = 1;
+        rc = alloc_buf(b, o);
+    }
+    free(read);
+    return rc;
+}
+
 /* The model's inputs' and outputs' buffers, DEQUANTIZE outputs as fp32 constants, and every
  * other non-host operator as XNNPACK nodes. */
 static int define_nodes(build_t *b, const uint8_t *host)
@@ -647,6 +740,8 @@ static int define_nodes(build_t *b, const uint8_t *host)
             b->ext_out[t] = 1;
         rc = alloc_buf(b, t);
     }
+    if (!rc)
+        rc = keep_dead_ends(b, host);
     for (int oi = 0; oi < m->n_operators && !rc; oi++) {
         const tfl_operator_t *op = &m->operators[oi];
         if (host[oi])

@@ -6,7 +6,10 @@
  * NHWC in both; SAME padding is turned into explicit top/left/bottom/right amounts (TFLite's
  * rule: total max((out-1)*stride + (k-1)*dilation + 1 - in, 0), the odd one at the
  * bottom/right); fused activations become the node's clamp range; PAD takes its constant
- * paddings tensor; PRELU slopes become 1-D [C].
+ * paddings tensor; PRELU slopes become 1-D [C]. Every operator's output must have exactly the
+ * shape TFLite's rules give from its inputs (batch and channels included; ADD's the broadcast of
+ * its inputs'), since XNNPACK writes that much whatever the output says; an operator may not
+ * write a constant; a result no operator reads is still computed, into a buffer of its own.
  *
  * Debian's XNNPACK (2022) has no concatenation node, so CONCATENATION operators — and the
  * RESHAPEs whose results only feed them or leave the model — run here in C after XNNPACK: the

@@ -285,9 +285,10 @@ static void test_unsupported_operator(void)
     tfl_free(&m);
 }
 
-/* A depthwise convolution whose input has 0 channels (a bad shape from a RELU, which checks
- * none) is refused; it used to divide by zero (cout % cin) and kill the process (SIGFPE,
- * found by mutating the detector). */
+/* A RELU whose output is given 0 channels before a depthwise convolution: this used to reach
+ * the depthwise node and divide by zero (cout % cin, SIGFPE, found by mutating the detector);
+ * since RELU outputs must have their input's shape (test_cnn_shapes, where the depthwise
+ * guard itself is tested) it is refused at the RELU. Either way: refused, not killed. */
 static void test_zero_channel_depthwise_refused(void)
 {
     char p[512];
@@ -314,7 +315,7 @@ static void test_zero_channel_depthwise_refused(void)
     if (rc != CNN_EUNSUPPORTED)
         printf("  cnn_create: %d %s\n", rc, err);
     CHECK(rc == CNN_EUNSUPPORTED && net == NULL);
-    CHECK(strstr(err, "DEPTHWISE_CONV_2D") != NULL && strstr(err, "channels") != NULL);
+    CHECK(strstr(err, "RELU") != NULL && strstr(err, "shape") != NULL);
     tfl_free(&m);
 }
 
