@@ -357,21 +357,21 @@ int main(int argc, char **argv)
     char err[512];
     const char *mpath;
     ml_model_t *m = cli_face_model(o.model, &mpath);
-    static fit_cv_model_t cvm;
+    fit_cv_model_t *cvm = NULL;
     if (strcmp(o.cv_model ? o.cv_model : "", "none")) {
         const char *cp = o.cv_model ? o.cv_model : cli_root_path("data/fit-cv.txt");
-        if (fit_cv_load(cp, &cvm, err, sizeof err))
+        if (!(cvm = fit_cv_load(cp, err, sizeof err)))
             cli_die(EXIT_RUNTIME, "%s (--cv-model FILE, or none for Eq. 2 alone; scripts/train-cv "
                     "rebuilds data/fit-cv.txt)", err);
-        o.fit.cv_model = &cvm;
+        o.fit.cv_model = cvm;
     }
-    static fit_prior_t prior;
+    fit_prior_t *prior = NULL;
     if (strcmp(o.mouth_prior ? o.mouth_prior : "", "none")) {
         const char *pp = o.mouth_prior ? o.mouth_prior : cli_root_path("data/fit-mouth-prior.txt");
-        if (fit_prior_load(pp, m, &prior, err, sizeof err))
+        if (!(prior = fit_prior_load(pp, m, err, sizeof err)))
             cli_die(EXIT_RUNTIME, "%s (--mouth-prior FILE, or none; scripts/train-mouth-prior "
                     "makes one)", err);
-        o.fit.mouth_prior = &prior;
+        o.fit.mouth_prior = prior;
     }
     loop_t L;
     memset(&L, 0, sizeof L);
@@ -426,6 +426,8 @@ int main(int argc, char **argv)
     frame_free(&f);
     frame_sync_free(L.sync);
     fit_tracker_free(L.tr);
+    fit_prior_free(prior);
+    fit_cv_free(cvm);
     ml_free(m);
     return EXIT_OK;
 }

@@ -8,7 +8,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "fit.h"
+#include "models_int.h"
 
 static const char *const cue_names[FIT_N_CUES] = {
     "eq2", "excess", "seen", "lm_conf", "lm_min", "yaw", "recover", "step", "fit_err", "front",
@@ -24,13 +24,19 @@ static int bad(char *err, size_t errsz, const char *path, int line, const char *
     return err_fail(err, errsz, FIT_EFORMAT, "'%s' line %d: %s", path, line, what);
 }
 
-int fit_cv_load(const char *path, fit_cv_model_t *m, char *err, size_t errsz)
+fit_cv_model_t *fit_cv_load(const char *path, char *err, size_t errsz)
 {
     FILE *fp = fopen(path, "r");
     if (!fp) {
-        return err_fail(err, errsz, FIT_EIO, "cannot open the c^v model '%s'", path);
+        err_set(err, errsz, "cannot open the c^v model '%s'", path);
+        return NULL;
     }
-    memset(m, 0, sizeof *m);
+    fit_cv_model_t *m = calloc(1, sizeof *m);
+    if (!m) {
+        fclose(fp);
+        err_set(err, errsz, "out of memory for the c^v model");
+        return NULL;
+    }
     char buf[256];
     int line = 0, mode = -1, seen_mode[2] = {0, 0}, rc = FIT_OK;
     while (rc == FIT_OK && fgets(buf, sizeof buf, fp)) {
@@ -79,5 +85,14 @@ int fit_cv_load(const char *path, fit_cv_model_t *m, char *err, size_t errsz)
     fclose(fp);
     if (rc == FIT_OK && !(seen_mode[0] && seen_mode[1]))
         rc = bad(err, errsz, path, line, "both 'mode rgbd' and 'mode colour' are needed");
-    return rc;
+    if (rc) {
+        fit_cv_free(m);
+        return NULL;
+    }
+    return m;
+}
+
+void fit_cv_free(fit_cv_model_t *m)
+{
+    free(m);
 }

@@ -100,36 +100,32 @@ enum {
 /* A logistic c^v: c^v = 1 / (1 + exp(-(bias + sum_k w[k] cue_k))), one set of weights for
  * RGB-D frames (mode 0) and one for colour-only frames (mode 1); trained by scripts/train-cv
  * on avsynth renders with known truth (label: mouth Avd < 0.25 cm on a frame outside the
- * occlusion windows), so c^v reads as the probability that the mouth fit is right. */
-typedef struct {
-    float bias[2];
-    float w[2][FIT_N_CUES];
-} fit_cv_model_t;
+ * occlusion windows), so c^v reads as the probability that the mouth fit is right. Opaque
+ * (lib/fit/models_int.h). */
+typedef struct fit_cv_model fit_cv_model_t;
 
 /* The cue names as the model file spells them ("eq2", "excess", ...); NULL out of range. */
 const char *fit_cue_name(int k);
 
 /* Read a c^v model (data/fit-cv.txt, its header comment): lines "mode rgbd|colour",
  * "bias B", "CUE W" (cue names of fit_cue_name), '#' comments; cues not named weigh 0. Both
- * modes must be given. Returns 0, FIT_EIO (cannot open) or FIT_EFORMAT with err naming the
- * file and line. */
-int fit_cv_load(const char *path, fit_cv_model_t *m, char *err, size_t errsz);
+ * modes must be given. The model, the caller's (fit_cv_free), or NULL with err saying why:
+ * "cannot open the c^v model 'PATH'", a format error naming the file and line, out of
+ * memory. */
+fit_cv_model_t *fit_cv_load(const char *path, char *err, size_t errsz);
+void fit_cv_free(fit_cv_model_t *m);
 
 /* A Gaussian prior on the expression weights (lib/fit/prior.c, data/fit-mouth-prior.txt made
- * by scripts/train-mouth-prior): mean (n_exp) and precision (n_exp x n_exp, row-major,
- * symmetric; zero rows for expressions it does not cover), in the model's expression order. */
-typedef struct {
-    uint32_t n_exp;
-    float *mean, *prec;
-} fit_prior_t;
+ * by scripts/train-mouth-prior): mean (n_exp) and precision (n_exp x n_exp), in the model's
+ * expression order. Opaque (lib/fit/models_int.h). */
+typedef struct fit_prior fit_prior_t;
 
 /* Read a mouth prior for model m: lines "mean NAME V" and "prec NAME1 NAME2 V" (expression
- * names of m; a pair given once sets both entries), '#' comments. Returns 0; FIT_EIO (cannot
- * open), FIT_EFORMAT with err naming the file and line (unknown name, bad line, no
- * precision), FIT_ENOMEM. p owns its
- * arrays: fit_prior_free. */
-int fit_prior_load(const char *path, const ml_model_t *m, fit_prior_t *p, char *err,
-                   size_t errsz);
+ * names of m; a pair given once sets both entries), '#' comments. The prior, the caller's
+ * (fit_prior_free), or NULL with err saying why: "cannot open the mouth prior 'PATH'", a
+ * format error naming the file and line (unknown name, bad line, no precision), out of
+ * memory. */
+fit_prior_t *fit_prior_load(const char *path, const ml_model_t *m, char *err, size_t errsz);
 void fit_prior_free(fit_prior_t *p);
 
 typedef struct {

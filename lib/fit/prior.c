@@ -9,29 +9,32 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "fit.h"
+#include "models_int.h"
 
 static int bad(char *err, size_t errsz, const char *path, int line, const char *what)
 {
     return err_fail(err, errsz, FIT_EFORMAT, "'%s' line %d: %s", path, line, what);
 }
 
-int fit_prior_load(const char *path, const ml_model_t *m, fit_prior_t *p, char *err,
-                   size_t errsz)
+fit_prior_t *fit_prior_load(const char *path, const ml_model_t *m, char *err, size_t errsz)
 {
-    memset(p, 0, sizeof *p);
     FILE *fp = fopen(path, "r");
     if (!fp) {
-        return err_fail(err, errsz, FIT_EIO, "cannot open the mouth prior '%s'", path);
+        err_set(err, errsz, "cannot open the mouth prior '%s'", path);
+        return NULL;
     }
     uint32_t NE = ml_n_exp(m);
-    p->n_exp = NE;
-    p->mean = calloc(NE + 1, sizeof *p->mean);
-    p->prec = calloc((size_t)NE * NE + 1, sizeof *p->prec);
-    if (!p->mean || !p->prec) {
+    fit_prior_t *p = calloc(1, sizeof *p);
+    if (p) {
+        p->n_exp = NE;
+        p->mean = calloc(NE + 1, sizeof *p->mean);
+        p->prec = calloc((size_t)NE * NE + 1, sizeof *p->prec);
+    }
+    if (!p || !p->mean || !p->prec) {
         fclose(fp);
         fit_prior_free(p);
-        return err_fail(err, errsz, FIT_ENOMEM, "out of memory for the mouth prior");
+        err_set(err, errsz, "out of memory for the mouth prior");
+        return NULL;
     }
     char buf[256];
     int line = 0, rc = FIT_OK, n_prec = 0;
@@ -65,14 +68,17 @@ int fit_prior_load(const char *path, const ml_model_t *m, fit_prior_t *p, char *
     fclose(fp);
     if (rc == FIT_OK && !n_prec)
         rc = bad(err, errsz, path, line, "no 'prec' line");
-    if (rc)
+    if (rc) {
         fit_prior_free(p);
-    return rc;
+        return NULL;
+    }
+    return p;
 }
 
 void fit_prior_free(fit_prior_t *p)
 {
+    if (!p)
+        return;
     free(p->mean), free(p->prec);
-    p->mean = p->prec = NULL;
-    p->n_exp = 0;
+    free(p);
 }

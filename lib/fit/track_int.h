@@ -14,6 +14,7 @@
 
 #include "correspond/correspond.h"
 #include "fit.h"
+#include "models_int.h"
 
 enum { N_LM = 68, N_JAW = 17, N_MESH = CORR_N_POINTS };
 

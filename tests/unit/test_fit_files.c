@@ -1,9 +1,11 @@
 /* lib/fit's model-file readers (fit_cv_load: data/fit-cv.txt; fit_prior_load:
- * data/fit-mouth-prior.txt): the codes of util/err.h a caller can tell apart (a file that cannot
- * be opened FIT_EIO, a bad line FIT_EFORMAT naming the file and line) and the values read. */
+ * data/fit-mouth-prior.txt): NULL with a message a caller can tell apart (a file that cannot be
+ * opened "cannot open ...", a bad line naming the file and line) and the values read (through
+ * lib/fit/models_int.h: the models are opaque in fit.h). */
 #include "check.h"
 
 #include "fit/fit.h"
+#include "fit/models_int.h"
 #include "model/model.h"
 
 static char tmpdir[] = "/tmp/test_fit_files.XXXXXX";
@@ -27,9 +29,8 @@ static const char *put(const char *name, const char *text)
 static void test_cv_missing_is_eio(void)
 {
     char err[512] = "", path[600];
-    fit_cv_model_t m;
     snprintf(path, sizeof path, "%s/no-such-file.txt", tmpdir);
-    CHECK(fit_cv_load(path, &m, err, sizeof err) == FIT_EIO);
+    CHECK(fit_cv_load(path, err, sizeof err) == NULL);
     CHECK(FIT_EIO == AVF_EIO);
     CHECK(strstr(err, "cannot open") && strstr(err, path));
 }
@@ -37,33 +38,35 @@ static void test_cv_missing_is_eio(void)
 static void test_cv_bad_lines_are_eformat(void)
 {
     char err[512] = "";
-    fit_cv_model_t m;
     const char *p = put("cv1.txt", "mode rgbd\nbias 1\nnot_a_cue 2\nmode colour\n");
-    CHECK(fit_cv_load(p, &m, err, sizeof err) == FIT_EFORMAT);
+    CHECK(fit_cv_load(p, err, sizeof err) == NULL);
     CHECK(FIT_EFORMAT == AVF_EFORMAT);
     CHECK(strstr(err, p) && strstr(err, "line 3") && strstr(err, "unknown cue name"));
     p = put("cv2.txt", "mode rgbd\nbias 1\n");
-    CHECK(fit_cv_load(p, &m, err, sizeof err) == FIT_EFORMAT);
+    CHECK(fit_cv_load(p, err, sizeof err) == NULL);
     CHECK(strstr(err, "both 'mode rgbd' and 'mode colour'"));
     p = put("cv3.txt", "bias 1\n");
-    CHECK(fit_cv_load(p, &m, err, sizeof err) == FIT_EFORMAT);
+    CHECK(fit_cv_load(p, err, sizeof err) == NULL);
     CHECK(strstr(err, "line 1") && strstr(err, "before any 'mode'"));
     p = put("cv4.txt", "mode rgbd\nbias 1e9\nmode colour\n");
-    CHECK(fit_cv_load(p, &m, err, sizeof err) == FIT_EFORMAT && strstr(err, "line 2"));
+    CHECK(fit_cv_load(p, err, sizeof err) == NULL && strstr(err, "line 2"));
 }
 
 static void test_cv_values(void)
 {
     char err[512] = "";
-    fit_cv_model_t m;
     const char *p = put("cv5.txt", "# a comment\nmode colour\nbias -0.5\neq2 2.25 # why\n"
                                    "mode rgbd\nbias 1.5\nseen 3\n");
-    CHECK(fit_cv_load(p, &m, err, sizeof err) == FIT_OK);
-    CHECK_NEAR(m.bias[0], 1.5, 0);
-    CHECK_NEAR(m.bias[1], -0.5, 0);
-    CHECK_NEAR(m.w[1][FIT_CUE_EQ2], 2.25, 0);
-    CHECK_NEAR(m.w[0][FIT_CUE_SEEN], 3, 0);
-    CHECK_NEAR(m.w[0][FIT_CUE_EQ2], 0, 0); /* not named: 0 */
+    fit_cv_model_t *m = fit_cv_load(p, err, sizeof err);
+    CHECK(m != NULL);
+    if (!m)
+        return;
+    CHECK_NEAR(m->bias[0], 1.5, 0);
+    CHECK_NEAR(m->bias[1], -0.5, 0);
+    CHECK_NEAR(m->w[1][FIT_CUE_EQ2], 2.25, 0);
+    CHECK_NEAR(m->w[0][FIT_CUE_SEEN], 3, 0);
+    CHECK_NEAR(m->w[0][FIT_CUE_EQ2], 0, 0); /* not named: 0 */
+    fit_cv_free(m);
     CHECK(!strcmp(fit_cue_name(FIT_CUE_SEEN), "seen") && !fit_cue_name(FIT_N_CUES));
 }
 
@@ -72,24 +75,26 @@ static void test_prior_codes_and_values(void)
     if (!model)
         SKIP("no data/face.model");
     char err[512] = "", path[600];
-    fit_prior_t pr;
+    fit_prior_t *pr;
     snprintf(path, sizeof path, "%s/no-such-prior.txt", tmpdir);
-    CHECK(fit_prior_load(path, model, &pr, err, sizeof err) == FIT_EIO);
-    CHECK(strstr(err, "cannot open the mouth prior") && !pr.mean && !pr.prec);
+    CHECK((pr = fit_prior_load(path, model, err, sizeof err)) == NULL);
+    CHECK(strstr(err, "cannot open the mouth prior"));
     const char *p = put("pr1.txt", "mean jawOpen 0.2\nmean noSuchShape 0.1\n");
-    CHECK(fit_prior_load(p, model, &pr, err, sizeof err) == FIT_EFORMAT);
-    CHECK(strstr(err, "line 2") && strstr(err, "no such expression") && !pr.mean);
+    CHECK((pr = fit_prior_load(p, model, err, sizeof err)) == NULL);
+    CHECK(strstr(err, "line 2") && strstr(err, "no such expression"));
     p = put("pr2.txt", "mean jawOpen 0.2\n");
-    CHECK(fit_prior_load(p, model, &pr, err, sizeof err) == FIT_EFORMAT);
+    CHECK((pr = fit_prior_load(p, model, err, sizeof err)) == NULL);
     CHECK(strstr(err, "no 'prec' line"));
     p = put("pr3.txt", "mean jawOpen 0.2\nprec jawOpen mouthClose 0.5\nprec jawOpen jawOpen 2\n");
-    CHECK(fit_prior_load(p, model, &pr, err, sizeof err) == FIT_OK);
+    CHECK((pr = fit_prior_load(p, model, err, sizeof err)) != NULL);
+    if (!pr)
+        return;
     int j = ml_expr_index(model, "jawOpen"), c = ml_expr_index(model, "mouthClose");
     uint32_t NE = ml_n_exp(model);
-    int ok = pr.n_exp == NE && j >= 0 && c >= 0 && pr.mean[j] == 0.2f &&
-             pr.prec[(size_t)j * NE + c] == 0.5f && pr.prec[(size_t)c * NE + j] == 0.5f &&
-             pr.prec[(size_t)j * NE + j] == 2.0f && pr.prec[(size_t)c * NE + c] == 0;
-    fit_prior_free(&pr);
+    int ok = pr->n_exp == NE && j >= 0 && c >= 0 && pr->mean[j] == 0.2f &&
+             pr->prec[(size_t)j * NE + c] == 0.5f && pr->prec[(size_t)c * NE + j] == 0.5f &&
+             pr->prec[(size_t)j * NE + j] == 2.0f && pr->prec[(size_t)c * NE + c] == 0;
+    fit_prior_free(pr);
     CHECK(ok);
 }
 
