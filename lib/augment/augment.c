@@ -280,7 +280,8 @@ done:
 }
 
 /* ---- reverberation ---- */
-void augment_reverb_ir(float *h, size_t nh, int rate, double rt60, double wet, rng_t *rng)
+/* Build the impulse response augment_reverb uses: h gets nh samples (nh >= 1). */
+static void augment_reverb_ir(float *h, size_t nh, int rate, double rt60, double wet, rng_t *rng)
 {
     size_t pre = (size_t)(0.005 * rate);
     double tail = 0;

@@ -45,9 +45,6 @@ int augment_vtlp(float *x, size_t n, int rate, double alpha);
  * samples (the tail past the end is cut). In place. rt60 in [0.05, 2] s, wet in [0, 10]. */
 int augment_reverb(float *x, size_t n, int rate, double rt60, double wet, rng_t *rng);
 
-/* Build the impulse response augment_reverb uses: h gets nh samples (nh >= 1). */
-void augment_reverb_ir(float *h, size_t nh, int rate, double rt60, double wet, rng_t *rng);
-
 /* Add white (pink = 0) or pink (1/f power, pink = 1) Gaussian noise to x[0..n) at snr_db
  * relative to the mean power of x[0..n_ref) (the speech part; n_ref <= n), scaled exactly:
  * the added noise realisation has power P_ref / 10^(snr/10). Returns AUGMENT_EINVAL when that

@@ -268,7 +268,9 @@ void facedet_roi_from_box(const facedet_box_t *box, facedet_roi_t *roi)
     roi->angle = atan2f(box->kp[1][1] - box->kp[0][1], box->kp[1][0] - box->kp[0][0]);
 }
 
-void facedet_roi_from_mesh(const facedet_mesh_t *mesh, facedet_roi_t *roi)
+/* The next frame's ROI from landmarks: axes from the eye corners 33 -> 263, centre and side
+ * (1.5x) from the points' extent along those axes. */
+static void facedet_roi_from_mesh(const facedet_mesh_t *mesh, facedet_roi_t *roi)
 {
     const float *r = mesh->pts[FACEDET_MESH_RIGHT_EYE_OUTER], *l = mesh->pts[FACEDET_MESH_LEFT_EYE_OUTER];
     float a = atan2f(l[1] - r[1], l[0] - r[0]), ca = cosf(a), sa = sinf(a);

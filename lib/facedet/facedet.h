@@ -92,9 +92,6 @@ int facedet_detect(facedet_t *fd, const uint8_t *rgb, int width, int height,
 
 /* The mesh ROI for a detection (box centre, 1.5x the longer side, eyes level). */
 void facedet_roi_from_box(const facedet_box_t *box, facedet_roi_t *roi);
-/* The next frame's ROI from landmarks: axes from the eye corners 33 -> 263, centre and side
- * (1.5x) from the points' extent along those axes. */
-void facedet_roi_from_mesh(const facedet_mesh_t *mesh, facedet_roi_t *roi);
 /* Axis-aligned bounding box of the mesh points (score = presence, keypoints from the mesh). */
 void facedet_box_from_mesh(const facedet_mesh_t *mesh, facedet_box_t *box);
 

@@ -611,7 +611,8 @@ const char *tfl_type_name(int type)
     return type_names[type];
 }
 
-size_t tfl_type_size(int type)
+/* Bytes per element of a TensorType; 0 for STRING, INT4, RESOURCE, VARIANT and unknowns. */
+static size_t tfl_type_size(int type)
 {
     switch (type) {
     case TFL_UINT8: case TFL_BOOL: case TFL_INT8: return 1;

@@ -152,8 +152,6 @@ int tfl_check_supported(const tfl_model_t *m, char *err, size_t errsz);
 const char *tfl_op_name(int opcode);
 /* Name of a TensorType ("FLOAT16"), "?" when unknown. */
 const char *tfl_type_name(int type);
-/* Bytes per element of a TensorType; 0 for STRING, INT4, RESOURCE, VARIANT and unknowns. */
-size_t tfl_type_size(int type);
 /* "SAME"/"VALID" and "NONE"/"RELU"/... ("?" for values outside the schema). */
 const char *tfl_padding_name(int padding);
 const char *tfl_activation_name(int activation);
