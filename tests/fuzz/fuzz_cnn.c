@@ -34,12 +34,18 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             abort(); /* a refusal leaves no net and says why in one line */
     } else {
         size_t total = 0;
+        /* each tensor counted once: one that is both an input and an output (or listed twice)
+         * is one buffer of the budget (cnn_n_inputs/outputs are the model's lists, in order) */
+        uint8_t *counted = calloc((size_t)m.n_tensors, 1);
+        if (!counted)
+            abort();
         for (int i = 0; i < cnn_n_inputs(net); i++) {
             cnn_shape_t s = cnn_input_shape(net, i);
             float *in = cnn_input(net, i);
             if (!in || !s.count)
                 abort();
-            total += s.count;
+            total += counted[m.inputs[i]] ? 0 : s.count;
+            counted[m.inputs[i]] = 1;
             for (size_t k = 0; k < s.count; k++) /* the model's bytes again, as inputs */
                 in[k] = (float)b[(k * 7 + (size_t)i) % size] / 64.0f - 2.0f;
         }
@@ -50,8 +56,10 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
                 count *= (size_t)s.dims[d];
             if (!cnn_output(net, i) || count != s.count)
                 abort(); /* the buffer the caller reads is the size the shape states */
-            total += s.count;
+            total += counted[m.outputs[i]] ? 0 : s.count;
+            counted[m.outputs[i]] = 1;
         }
+        free(counted);
         if (total > (size_t)CNN_MAX_ELEMENTS)
             abort();
         if (cnn_run(net, err, sizeof err) == CNN_OK) {
