@@ -561,7 +561,6 @@ static size_t pick_neutral(const float *pos, const uint8_t *valid, uint32_t F, u
 }
 
 static frame_pspp_t g_pspp;
-frame_reader_t *g_reader; /* file scope: reachable on an error exit (LeakSanitizer) */
 
 /* One session's state, stage by stage: inputs (session_open), marker tracks (session_tracks),
  * the reconstruction set up on the neutral frame (session_align), the frames paired with the
@@ -780,7 +779,7 @@ static void session_read(const options *o, session_t *S)
     size_t expect = (size_t)(F * 100.0 / S->c.rate);
     long cached_k = -1;
     double t_start = now_s(), cpu_start = cpu_s();
-    frame_reader_t *r = g_reader = cli_reader_open(0, "stdin");
+    frame_reader_t *r = cli_reader_open(0, "stdin");
     frame_t fr;
     frame_init(&fr);
     while (cli_read(r, &fr)) {
@@ -821,8 +820,7 @@ static void session_read(const options *o, session_t *S)
     }
     S->elapsed = now_s() - t_start, S->cpu_elapsed = cpu_s() - cpu_start;
     frame_free(&fr);
-    frame_reader_close(r);
-    g_reader = NULL;
+    cli_reader_close(r);
     frame_sync_free(sync);
     if (!S->n_pspp)
         cli_die(EXIT_RUNTIME, "no PSPP frames on stdin (pipe wav2frames | plp-extract | dnn-pspp "

@@ -217,7 +217,7 @@ static void read_stream_file(const char *path, const char *what, int type, uint3
         }
     }
     frame_free(&f);
-    frame_reader_close(r);
+    cli_reader_close(r);
     close(fd);
     if (!tr->n)
         cli_die(EXIT_RUNTIME, "%s has no %s frames (--%s wants %s)", where, type_name(type),
@@ -472,7 +472,7 @@ int main(int argc, char **argv)
         if (f.type == type_code(o.type))
             take(&f, o.type, mo.NE, "stdin", &est);
     frame_free(&f);
-    frame_reader_close(rd);
+    cli_reader_close(rd);
     if (!est.n)
         cli_die(EXIT_RUNTIME, "no %s frames on stdin (--type face|mouth|fit chooses which)",
                 type_name(o.type));

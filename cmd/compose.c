@@ -274,7 +274,7 @@ int main(int argc, char **argv)
     if (o.stats)
         fprintf(stderr, "compose: %ld FIT frames, %ld FACE frames, %ld with MOUTH, %ld without "
                 "(w = w^exp)\n", s.n_fit, s.n_face, s.n_mouth, s.n_no_mouth);
-    frame_reader_close(rd);
+    cli_reader_close(rd);
     frame_free(&f);
     for (size_t k = 0; k < s.fits.cap; k++)
         frame_free(&s.fits.q[k]);

@@ -637,9 +637,9 @@ int main(int argc, char **argv)
     cli_close_writer(w);
     frame_free(&f);
     frame_free(&mf);
-    frame_reader_close(r);
+    cli_reader_close(r);
     if (m)
-        frame_reader_close(m);
+        cli_reader_close(m);
     if (mfd >= 0)
         close(mfd);
     for (size_t i = 0; i < tr.n; i++)

@@ -196,10 +196,6 @@ static void emit(frame_writer_t *w, pspp_t *s)
 
 static frame_plp_t g_plp;
 static frame_audio_t g_audio;
-/* File scope, so that what they hold stays reachable when an error exits from inside the
- * loop (no false leak under LeakSanitizer). */
-frame_reader_t *g_reader; /* not static: an unread static may be optimised away */
-frame_writer_t *g_writer;
 static pspp_t g_s;
 
 static void consume_plp(frame_writer_t *w, pspp_t *s, const frame_t *f)
@@ -298,8 +294,8 @@ int main(int argc, char **argv)
     }
     open_score(&g_s, &o);
 
-    frame_reader_t *r = g_reader = cli_reader_open(0, "stdin");
-    frame_writer_t *w = g_writer = cli_writer_open(1);
+    frame_reader_t *r = cli_reader_open(0, "stdin");
+    frame_writer_t *w = cli_writer_open(1);
     if (!r || !w)
         cli_die(EXIT_RUNTIME, "out of memory");
     frame_t f;
@@ -335,7 +331,7 @@ int main(int argc, char **argv)
         fprintf(stderr, ")\n");
     }
     frame_free(&f);
-    frame_reader_close(r);
+    cli_reader_close(r);
     free(g_s.x);
     free(g_s.post);
     free(g_s.sil);

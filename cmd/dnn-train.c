@@ -331,7 +331,7 @@ static void read_stream(corpus_t *c, int fd, const char *name)
     }
     end_utterance(c);
     frame_free(&f);
-    frame_reader_close(r);
+    cli_reader_close(r);
 }
 
 static void read_all(corpus_t *c, const options *o)

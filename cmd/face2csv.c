@@ -135,7 +135,7 @@ int main(int argc, char **argv)
         write_or_die(out);
         frame_face_release(&face);
     }
-    frame_reader_close(rd);
+    cli_reader_close(rd);
     frame_free(&f);
     free(values);
     avatar_map_free(map);

@@ -140,7 +140,7 @@ static void read_truth(const char *dir, uint32_t n_exp, truth_t *t)
         frame_face_release(&fc);
     }
     frame_free(&f);
-    frame_reader_close(r);
+    cli_reader_close(r);
     fclose(fp);
     if (!t->n)
         cli_die(EXIT_RUNTIME, "'%s' has no FACE frames", path);

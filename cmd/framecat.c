@@ -288,6 +288,6 @@ int main(int argc, char **argv)
     fclose(line);
     free(line_buf);
     frame_free(&f);
-    frame_reader_close(r);
+    cli_reader_close(r);
     return EXIT_OK;
 }

@@ -440,7 +440,6 @@ static frame_fit_t g_fit;
 static frame_pspp_t g_pspp, g_hist[LIPREG_MAX_F + 1];
 
 static state_t g; /* file scope: reachable on an error exit (no false leak report) */
-frame_reader_t *g_reader;
 
 static double cpu_now(void)
 {
@@ -792,7 +791,7 @@ int main(int argc, char **argv)
     s->lag_us = llround(o->audio_lag_ms * 1000);
     new_sync(s);
 
-    frame_reader_t *r = g_reader = cli_reader_open(0, "stdin");
+    frame_reader_t *r = cli_reader_open(0, "stdin");
     s->w = cli_writer_open(1);
     frame_t f;
     frame_init(&f);
@@ -823,7 +822,7 @@ int main(int argc, char **argv)
                     (unsigned long long)s->n_learned, (unsigned long long)s->n_adapted);
     }
     frame_free(&f);
-    frame_reader_close(r);
+    cli_reader_close(r);
     lipreg_free(s->lr);
     lipreg_free(s->lr_audio);
     lipreg_adapt_free(s->ad);

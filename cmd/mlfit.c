@@ -422,7 +422,7 @@ int main(int argc, char **argv)
                 "tracked frames after the identity frames)\n", L.n_fit, L.n_tracked,
                 L.n_fit > 1 ? L.cpu_ms / (double)(L.n_fit - 1) : 0.0,
                 L.n_steady ? L.cpu_steady_ms / (double)L.n_steady : 0.0);
-    frame_reader_close(rd);
+    cli_reader_close(rd);
     frame_free(&f);
     frame_sync_free(L.sync);
     fit_tracker_free(L.tr);

@@ -327,7 +327,7 @@ int main(int argc, char **argv)
             n++;
         }
         frame_free(&f);
-        frame_reader_close(r);
+        cli_reader_close(r);
         free(fwid);
         fprintf(stderr, "mlshape: wrote %llu meshes to '%s'\n", n, o.out_dir);
     }

@@ -169,7 +169,7 @@ int main(int argc, char **argv)
     }
     cli_close_writer(w);
     frame_free(&f);
-    frame_reader_close(r);
+    cli_reader_close(r);
     plp_close(s.plp);
     return EXIT_OK;
 }

@@ -172,7 +172,7 @@ static void eval_stream(eval_t *e, int fd, const char *name, score_t *s)
     }
     flush_utt(e, s);
     frame_free(&f);
-    frame_reader_close(r);
+    cli_reader_close(r);
 }
 
 static void json_string(const char *s)

@@ -242,7 +242,7 @@ int main(int argc, char **argv)
         cli_flush(wr);
     }
     cli_close_writer(wr);
-    frame_reader_close(rd);
+    cli_reader_close(rd);
     frame_free(&f);
     scene_close(&s);
     return EXIT_OK;

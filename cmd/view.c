@@ -685,7 +685,7 @@ int main(int argc, char **argv)
         while (cli_read(sr, &f))
             if (f.type == FRAME_AUDIO)
                 take_audio(&out, &f, k++, 1, o.sound);
-        frame_reader_close(sr);
+        cli_reader_close(sr);
         fclose(fp);
     }
     g_open_mp4 = NULL; /* ui_mp4_close frees it whatever happens */
@@ -694,7 +694,7 @@ int main(int argc, char **argv)
     if (o.out && !out.mp4)
         cli_die(EXIT_RUNTIME, "--out %s: the stream had no frames to draw", o.out);
     ui_window_close(out.win);
-    frame_reader_close(rd);
+    cli_reader_close(rd);
     frame_free(&f);
     if (v.have_fit)
         frame_fit_release(&v.fit);

@@ -188,7 +188,7 @@ int main(int argc, char **argv)
         fprintf(stderr, "vmc-send: %ld FACE frames, %ld sent to %s:%ld, %ld skipped by "
                 "--max-rate, %ld failed sends\n", n_face, n_sent, avatar_vmc_address(vmc), o.port,
                 n_skipped, n_failed);
-    frame_reader_close(rd);
+    cli_reader_close(rd);
     frame_free(&f);
     free(tnames);
     free(values);

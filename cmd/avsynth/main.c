@@ -330,7 +330,7 @@ static void write_truth(const char *dir, const performance_t *perf, const truth_
     }
     frame_end_t end = {frame_writer_count(w)};
     cli_check_write(w, frame_end_write(w, (int64_t)truth->n_frames * 10000, &end, err, sizeof err), path);
-    if (frame_writer_close(w) || fclose(tf))
+    if (cli_writer_close_rc(w) || fclose(tf))
         cli_die(EXIT_RUNTIME, "cannot write '%s'", path);
 }
 

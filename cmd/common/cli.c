@@ -184,7 +184,7 @@ void cli_flush(frame_writer_t *w)
 void cli_close_writer(frame_writer_t *w)
 {
     cli_flush(w);
-    frame_writer_close(w);
+    cli_writer_close_rc(w);
 }
 
 int cli_read(frame_reader_t *r, frame_t *f)
@@ -247,15 +247,39 @@ void cli_pace_until(long long offset_us)
         ;
 }
 
-/* Handles stay reachable until exit (see cli.h). */
+/* The open handles (see cli.h): the one root that keeps a stream reachable when the process
+ * exits from inside its loop. Volatile, so that stores to a table nothing else reads are not
+ * optimised away. A slot is taken at open and given back at close; a handle past
+ * CLI_MAX_HANDLES open at once is simply not kept. */
 #define CLI_MAX_HANDLES 16
-static void *g_handles[CLI_MAX_HANDLES];
-static int g_n_handles;
+static void *volatile g_handles[CLI_MAX_HANDLES];
 
 static void keep(void *p)
 {
-    if (g_n_handles < CLI_MAX_HANDLES)
-        g_handles[g_n_handles++] = p;
+    for (int i = 0; i < CLI_MAX_HANDLES; i++)
+        if (!g_handles[i]) {
+            g_handles[i] = p;
+            return;
+        }
+}
+
+static void forget(const void *p)
+{
+    for (int i = 0; i < CLI_MAX_HANDLES; i++)
+        if (p && g_handles[i] == p)
+            g_handles[i] = NULL;
+}
+
+void cli_reader_close(frame_reader_t *r)
+{
+    forget(r);
+    frame_reader_close(r);
+}
+
+int cli_writer_close_rc(frame_writer_t *w)
+{
+    forget(w);
+    return frame_writer_close(w);
 }
 
 frame_reader_t *cli_reader_open(int fd, const char *name)

@@ -58,10 +58,17 @@ void cli_flush(frame_writer_t *w);
 void cli_close_writer(frame_writer_t *w);
 
 /* frame_reader_open / frame_writer_open for programs: exit 1 on allocation failure, and keep
- * the handle reachable from a static table, so that an error exit (cli_die) mid-stream is not
- * reported by LeakSanitizer as a leak of a handle the process was still using. */
+ * the handle reachable from cmd/common's own table until it is closed, so that an error exit
+ * (cli_die, a closed pipe) from inside a frame loop is not reported by LeakSanitizer as a leak
+ * of a handle the process was still using; no program needs a global of its own for that.
+ * Close them with cli_reader_close and cli_close_writer (or cli_writer_close_rc), which give
+ * the table's slot back; frame_reader_close / frame_writer_close would leave it taken. */
 frame_reader_t *cli_reader_open(int fd, const char *name);
 frame_writer_t *cli_writer_open(int fd);
+void cli_reader_close(frame_reader_t *r);
+/* frame_writer_close for a cli_writer_open writer: flush, free; returns the flush result
+ * (FRAME_OK, ...) for a caller that reports it itself (cli_close_writer exits on failure). */
+int cli_writer_close_rc(frame_writer_t *w);
 
 /* Read the next frame; returns 1 for a frame, 0 at a clean end, and exits 1 with the reader's
  * message (byte offset included) on a truncated or corrupt stream. */

@@ -92,6 +92,6 @@ void landmark_stage_run(landmark_detect_fn detect, void *ctx)
         emit_matched(wr, detect, ctx, sync, pending_t, &colour);
     frame_sync_free(sync);
     cli_close_writer(wr);
-    frame_reader_close(rd);
+    cli_reader_close(rd);
     frame_free(&f);
 }
