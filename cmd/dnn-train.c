@@ -276,8 +276,6 @@ static frame_label_t g_label;
 static void read_stream(corpus_t *c, int fd, const char *name)
 {
     frame_reader_t *r = cli_reader_open(fd, name);
-    if (!r)
-        cli_die(EXIT_RUNTIME, "out of memory");
     frame_t f;
     frame_init(&f);
     char err[256];

@@ -381,8 +381,6 @@ int main(int argc, char **argv)
     if (o.cue_trace && !(L.cues = fopen(o.cue_trace, "w")))
         cli_die(EXIT_RUNTIME, "cannot write the cue trace '%s'", o.cue_trace);
     frame_reader_t *rd = cli_reader_open(0, "stdin");
-    if (!rd || !L.wr)
-        cli_die(EXIT_RUNTIME, "out of memory");
     frame_t f;
     frame_init(&f);
     long n_in = 0;

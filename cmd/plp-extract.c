@@ -149,8 +149,6 @@ int main(int argc, char **argv)
         cli_die(EXIT_RUNTIME, "cannot start the PLP extractor: %s", plp_strerror(rc));
     frame_reader_t *r = cli_reader_open(0, "stdin");
     frame_writer_t *w = cli_writer_open(1);
-    if (!r || !w)
-        cli_die(EXIT_RUNTIME, "out of memory");
     frame_t f;
     frame_init(&f);
     while (cli_read(r, &f)) {
