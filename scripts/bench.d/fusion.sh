@@ -56,6 +56,7 @@
 #                    also held out: alt-hand alt-box (make-take) and the session-7 takes
 #                    n7-hand n7-gbox n7-gfar n7-cbox (bench.d/fusion_takes, build/fusion7/takes)
 #                    and session 8's n8-scot n8-gcathy n8-far (make-take, build/fusion8/takes)
+#                    and session 9's n9-mid n9-gcathy n9-dim (make-take, build/fusion9/takes)
 #   FUSION_PARTS="modes acoustic lag speed grid audio"   which parts to run (also: beta,
 #                    pause, knn; lines printed
 #                    only for the parts run: FUSION_PARTS=speed is the speed line alone)
@@ -67,8 +68,14 @@ cd "$root"
 export OPENBLAS_NUM_THREADS=1
 B=${BIN:-bin}
 db=build/avdb/default.avdb
-# (re)builds it when missing or made with another acoustic/face model; quick when up to date
-scripts/build-avdb >&2
+# (re)builds it when missing or made with another acoustic/face model; quick when up to date.
+# FUSION_NO_AVDB=1: never build: the database must exist (a shared machine where a rebuild
+# would race other work; the run stops with an error line instead)
+if [ "${FUSION_NO_AVDB:-0}" = 1 ]; then
+    [ -s "$db" ] || { echo '{"name":"fusion","error":"no database and FUSION_NO_AVDB=1"}'; exit 0; }
+else
+    scripts/build-avdb >&2
+fi
 [ -s build/models/face_landmark.tflite ] || ls build/models/*.tflite >/dev/null 2>&1 ||
     { echo '{"name":"fusion","error":"no MediaPipe models (scripts/fetch-face-models)"}'; exit 0; }
 W=${FUSION_WORK:-build/bench/fusion}
@@ -78,11 +85,12 @@ read -r -a parts <<<"${FUSION_PARTS:-modes acoustic lag speed grid audio}"
 part() { local p; for p in "${parts[@]}"; do [ "$p" = "$1" ] && return 0; done; return 1; }
 # take_dir TAKE: where a take lives: the n7- takes of session 7 (bench.d/fusion_takes,
 # rendered after the beta-rule hypothesis was fixed) in build/fusion7/takes, session 8's n8-
-# takes (scripts/make-take, the deciding set of the pause mean) in build/fusion8/takes, the
-# others (scripts/make-take) in build/bench/takes
+# takes (scripts/make-take, the deciding set of the pause mean) in build/fusion8/takes, session
+# 9's n9- takes (scripts/make-take, its deciding set) in build/fusion9/takes, the others
+# (scripts/make-take) in build/bench/takes
 take_dir() {
     case $1 in n7-*) echo "build/fusion7/takes/$1" ;; n8-*) echo "build/fusion8/takes/$1" ;;
-    *) echo "build/bench/takes/$1" ;; esac
+    n9-*) echo "build/fusion9/takes/$1" ;; *) echo "build/bench/takes/$1" ;; esac
 }
 for t in "${takes[@]}"; do
     [ "$t" = tune ] && { echo '{"name":"fusion","error":"tune is the tuning take, not a held-out one"}'; exit 0; }
