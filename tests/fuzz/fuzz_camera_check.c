@@ -6,6 +6,11 @@
  * must be what the consumers rely on: finite values within +-1e6 px, focal lengths > 0 (or
  * both 0: "no intrinsics"), score and confidences in [0, 1]. */
 // fuzz-link: cmd/common/camera_check.c
+// fuzz-max-len: 16384
+/* 16 KiB: the checks read fixed fields (intrinsics, score, box) and loop over points; the
+ * largest real frame checked, a 468-point MediaPipe LANDMARKS frame (32 + 5644 bytes), fits
+ * with several COLOR/DEPTH frames of small images (their checks do not depend on the image
+ * size). Inputs over 60000 bytes were returned unread by the size check below anyway. */
 #include <math.h>
 #include <setjmp.h>
 #include <stdarg.h>

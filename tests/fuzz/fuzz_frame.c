@@ -1,5 +1,13 @@
 /* libFuzzer target: the frame reader, the schema decoder and the JSON printer on arbitrary
  * bytes. Any input must give frames or an error, never a crash, leak or overread. */
+// fuzz-max-len: 16384
+/* 16 KiB: frame_read's paths are the 32-byte header checks (magic, version, length limit,
+ * CRC, END size) and read_exact's buffered and direct branches; the direct one (a payload of
+ * >= READ_BUF = 64 KiB) is taken by a header claiming it and cut short, which a small input
+ * reaches. The decoder and printer only loop over arrays sized by the payload's own fields
+ * (the same code for 4 elements as for 4 million), so a stream of several frames of every
+ * type fits, a 468-point MediaPipe LANDMARKS frame (5644 payload bytes) among them. Above
+ * that, inputs only add bytes to checksum and JSON to print (long runs grow inputs to the cap). */
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
