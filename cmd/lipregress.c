@@ -120,6 +120,16 @@ static const cli_opt_t opt_table[] = {
         "mean mouth m(L) at the same time L into its pauses\n(its pause gestures' expected "
         "shape) instead of w = 0; with\n--silence-relax the last output's offset from m "
         "decays onto it (not\nthe paper; off by default)"),
+    OPT("--v-trust", "MS", CLI_FLOAT, lr.v_trust_ms, 0, 1e9,
+        "Eq. 1's beta x min(1, S / O) (not the paper; off by default): over\nspeech frames "
+        "with c^v >= --v-trust-cv, causal running means\n(time constant MS) of S, the spread "
+        "in v of a_t's K nearest\ndatabase frames around their mean v^a, and O = ||v_t - "
+        "v^a||^2:\nlips far from every sound's database frames weigh less (issue 9,\n"
+        "session 9)"),
+    OPT("--v-trust-cv", "X", CLI_FLOAT, lr.v_trust_cv, 0, 1,
+        "--v-trust learns from speech frames with c^v >= X (default 0.3)"),
+    OPT("--v-trust-scale", "C", CLI_FLOAT, lr.v_trust_scale, 1e-6, 1e6,
+        "--v-trust's factor is min(1, C S / O) (default 1)"),
     OPT("--tuned", NULL, CLI_FLAG, preset, 0, 0,
         "--average 10 --smooth 20 (fused: -K 40 --average 40 --smooth 20):\n"
         "avface's measured settings, chosen on the tune takes (what\nscripts/demo and "
@@ -236,6 +246,9 @@ static void check_options(options *o)
     if (o->n_modes > 1)
         cli_usage_error("--audio-only, --visual-only, --visual-knn and --blend exclude each "
                         "other: give one");
+    if (o->lr.v_trust_ms > 0 && (o->mode != M_FUSED || o->lr.full_search))
+        cli_usage_error("--v-trust weighs the lips of the fused KD-tree search: not with "
+                        "--audio-only, --visual-only, --visual-knn, --blend or --full-search");
     if (o->dp && (o->mode == M_VISUAL_ONLY || o->mode == M_BLEND))
         cli_usage_error("--dp searches the database: not with --visual-only or --blend");
     if (o->adapt && (o->dp || o->mode == M_VISUAL_ONLY || o->mode == M_VISUAL_KNN))
@@ -817,6 +830,12 @@ int main(int argc, char **argv)
                 s->n_out ? 1e3 * s->cpu_s / (double)s->n_out : 0.0,
                 ne ? lipreg_energy(s->lr) / (double)ne : 0.0, o->dp ? "dp" : "greedy",
                 (unsigned long long)(s->db ? avdb_n_frames(s->db) : 0));
+        double S, O;
+        uint64_t nv;
+        float fv;
+        if (s->lr && lipreg_v_trust(s->lr, &S, &O, &nv, &fv) == 0)
+            fprintf(stderr, "lipregress: --v-trust S %.4g O %.4g over %llu frames, beta x %.3f\n",
+                    S, O, (unsigned long long)nv, (double)fv);
         if (s->ad)
             fprintf(stderr, "lipregress: --adapt learned on %llu frames, applied on %llu\n",
                     (unsigned long long)s->n_learned, (unsigned long long)s->n_adapted);

@@ -55,6 +55,9 @@ struct lipreg {
     int in_sil;   /* c^a = 0 since sil_frames database frames (pause_mean's L) */
     double sil_frames;
     double sp_sil; /* sil_frames at the last non-neutral output (its offset is from m there) */
+    float *va;    /* v_trust_ms: v^a_t, the running means S, O and the frames in them */
+    double vt_S, vt_O;
+    uint64_t vt_n;
     double *Dbuf; /* Eq. 3 per candidate of the current frame */
     uint64_t *idx;
     float *dist2;
@@ -89,6 +92,9 @@ void lipreg_opts_default(lipreg_opts_t *o)
         .silence_relax_ms = 0.0f,
         .silence_relax_damped = 0,
         .pause_mean = 0,
+        .v_trust_ms = 0.0f,
+        .v_trust_cv = 0.3f,
+        .v_trust_scale = 1.0f,
         .beta_power = 1.0f,
     };
 }
@@ -216,6 +222,12 @@ lipreg_t *lipreg_new(const avdb_t *db, const float *v_neutral, const lipreg_opts
         err_set(err, errsz, "smoothing and relaxation time constants must be finite and >= 0");
         return NULL;
     }
+    if (!(o->v_trust_ms >= 0) || !isfinite(o->v_trust_ms) || !(o->v_trust_cv >= 0) ||
+        !(o->v_trust_cv <= 1) || !(o->v_trust_scale > 0) || !isfinite(o->v_trust_scale)) {
+        err_set(err, errsz, "v trust time constant must be finite and >= 0, its c^v in [0, 1], "
+                "its scale finite and > 0");
+        return NULL;
+    }
     if (o->average < 1 || o->average > 2 * LIPREG_MAX_K) {
         err_set(err, errsz, "average = %d out of range 1..%d", o->average, 2 * LIPREG_MAX_K);
         return NULL;
@@ -242,8 +254,9 @@ lipreg_t *lipreg_new(const avdb_t *db, const float *v_neutral, const lipreg_opts
     r->wsm = calloc(r->ne ? r->ne : 1, sizeof(float));
     r->wrl = calloc(r->ne ? r->ne : 1, sizeof(float));
     r->wsp = calloc(r->ne ? r->ne : 1, sizeof(float));
+    r->va = calloc(r->dv ? r->dv : 1, sizeof(float));
     if (!r->v0 || !r->w0 || !r->idx || !r->dist2 || !r->cand || !r->wavg || !r->Dbuf ||
-        !r->wsm || !r->wrl || !r->wsp) {
+        !r->wsm || !r->wrl || !r->wsp || !r->va) {
         lipreg_free(r);
         err_set(err, errsz, "out of memory");
         return NULL;
@@ -254,6 +267,24 @@ lipreg_t *lipreg_new(const avdb_t *db, const float *v_neutral, const lipreg_opts
         return NULL;
     }
     return r;
+}
+
+#define V_TRUST_MIN_FRAMES 10
+/* v_trust_ms's factor on beta: min(1, scale S / O) once V_TRUST_MIN_FRAMES are in, else 1. */
+static float v_trust_factor(const lipreg_t *r)
+{
+    if (!(r->o.v_trust_ms > 0) || r->vt_n < V_TRUST_MIN_FRAMES || !(r->vt_O > 0))
+        return 1.0f;
+    double f = r->o.v_trust_scale * r->vt_S / r->vt_O;
+    return f < 1.0 ? (float)f : 1.0f;
+}
+
+int lipreg_v_trust(const lipreg_t *r, double *S, double *O, uint64_t *frames, float *factor)
+{
+    if (!(r->o.v_trust_ms > 0))
+        return LIPREG_EARG;
+    *S = r->vt_S, *O = r->vt_O, *frames = r->vt_n, *factor = v_trust_factor(r);
+    return LIPREG_OK;
 }
 
 static void dp_clear(lipreg_t *r)
@@ -279,6 +310,7 @@ void lipreg_free(lipreg_t *r)
     free(r->wsm);
     free(r->wrl);
     free(r->wsp);
+    free(r->va);
     free(r->pm);
     free(r->Dbuf);
     free(r);
@@ -420,6 +452,7 @@ static int resolve(const lipreg_t *r, const lipreg_frame_t *in, frame_info_t *fi
     fi->beta = lipreg_beta(r->o.beta_scale, fi->c_audio,
                            r->o.beta_power == 1.0f ? fi->c_visual
                                                    : powf(fi->c_visual, r->o.beta_power));
+    fi->beta *= v_trust_factor(r); /* 1 unless v_trust_ms (earlier frames only: causal) */
     /* no audio and no lips to search with (e.g. a FIT before the first PSPP, audio-only):
      * the neutral sequence whatever the threshold */
     fi->neutral = (fi->c_audio == 0 && fi->c_visual < r->o.cv_threshold) ||
@@ -478,6 +511,38 @@ static void full_search(lipreg_t *r, const frame_info_t *fi)
     }
 }
 
+/* v_trust_ms (not in Sec. 5.3, whose beta depends on c^v alone): after the a-tree search,
+ * r->cand holds the K nearest database frames of a_t. On a speech frame with lips
+ * (c^v >= v_trust_cv) their mean v^a, their spread S_t = mean ||v_k - v^a||^2 and the tracked
+ * lips' distance O_t = ||v_t - v^a||^2 enter running means S and O: the plain mean of the n
+ * frames in while its weight 1/n is above an exponential mean's 1 - exp(-delta / tau) (tau =
+ * v_trust_ms in 10 ms database frames), then that exponential mean. Were the lips a draw from
+ * the database frames of the same sound, O would be about S (+ the spread of v^a's own
+ * estimate); lips that stray further say the fit (or the speaker's style) is far from what
+ * the database can match, and later frames' beta falls by scale S / O. KD-tree search only. */
+static void v_trust_learn(lipreg_t *r, const frame_info_t *fi)
+{
+    if (!(fi->c_audio > 0) || !(fi->c_visual >= r->o.v_trust_cv) || r->n_cand < 1)
+        return;
+    memset(r->va, 0, sizeof(float) * r->dv);
+    for (int i = 0; i < r->n_cand; i++) {
+        const float *v = avdb_v(r->db, r->cand[i].k);
+        for (uint32_t j = 0; j < r->dv; j++)
+            r->va[j] += v[j] / (float)r->n_cand;
+    }
+    double S = 0;
+    for (int i = 0; i < r->n_cand; i++)
+        S += sqdist(avdb_v(r->db, r->cand[i].k), r->va, r->dv);
+    S /= r->n_cand;
+    double O = sqdist(fi->v, r->va, r->dv);
+    double tau = r->o.v_trust_ms / 10.0;
+    int d = fi->delta > 0 ? fi->delta : 1;
+    r->vt_n++;
+    double g = fmax(1.0 / (double)r->vt_n, 1.0 - exp(-(double)d / tau));
+    r->vt_S += g * (S - r->vt_S);
+    r->vt_O += g * (O - r->vt_O);
+}
+
 /* Resolve frame in into *fi (resolve) and fill r->cand for it: the neutral sequence alone, the
  * full search, or the two trees. The first step of both searches, greedy and DP. */
 static int candidates(lipreg_t *r, const lipreg_frame_t *in, frame_info_t *fi, char *err,
@@ -498,6 +563,8 @@ static int candidates(lipreg_t *r, const lipreg_frame_t *in, frame_info_t *fi, c
     }
     if (fi->a[0] && (rc = knn(r, AVDB_KEY_A, fi->a[0], err, errsz)))
         return rc;
+    if (fi->a[0] && fi->v && r->o.v_trust_ms > 0)
+        v_trust_learn(r, fi);
     if (fi->v && (rc = knn(r, AVDB_KEY_V, fi->v, err, errsz)))
         return rc;
     for (int i = 0; i < r->n_cand; i++)

@@ -91,11 +91,25 @@ typedef struct {
                                 silence_relax_ms the last non-neutral output's offset from m
                                 decays onto it. The path and its energy are unchanged
                                 (an avface addition, issue 9); 0 = off */
+    float v_trust_ms;         /* Eq. 1's beta scaled by how well the lips agree with the audio
+                                on this stream (an avface addition, issue 9, session 9): over
+                                speech frames with c^v >= v_trust_cv, causal running means
+                                (time constant v_trust_ms, the plain mean at first) of
+                                S = the spread of the K nearest database frames of a_t in v,
+                                mean ||v_k - v^a||^2 around their mean v^a (how much the lips
+                                vary for this sound), and O = ||v_t - v^a||^2 (how far the
+                                tracked lips are from it); beta x min(1, v_trust_scale S / O)
+                                from the frame after 10 are in: a fit whose lips stray from
+                                every sound's range (a colour fit on a hard look) weighs less
+                                than c^v alone says; 0 = off */
+    float v_trust_cv;         /* c^v a frame needs to enter S and O (0.3) */
+    float v_trust_scale;      /* the factor's scale (1: O = S, lips as close to the audio's
+                                frames as those are to each other, keeps the paper's beta) */
 } lipreg_opts_t;
 
 /* The paper's values: K 20, f 2, alpha 5, beta_scale 2.7, silence 0.4, c^v 0.5; checks 128;
  * average 1, smooth_ms 0, silence_relax_ms 0, silence_relax_damped 0, pause_mean 0,
- * beta_power 1 (the additions off). */
+ * v_trust_ms 0 (v_trust_cv 0.3, v_trust_scale 1), beta_power 1 (the additions off). */
 void lipreg_opts_default(lipreg_opts_t *o);
 
 /* One input frame. Rows are borrowed for the duration of the call. */
@@ -131,6 +145,10 @@ lipreg_t *lipreg_new(const avdb_t *db, const float *v_neutral, const lipreg_opts
                      char *err, size_t errsz);
 void lipreg_free(lipreg_t *r);
 
+/* v_trust_ms's running means S and O and the frames they hold; the factor beta is multiplied
+ * by now. LIPREG_EARG when v_trust_ms is off. */
+int lipreg_v_trust(const lipreg_t *r, double *S, double *O, uint64_t *frames, float *factor);
+
 /* With o.pause_mean: the database's pause curve m(L), len rows of n_exp floats, row L the
  * mean w of the database frames L frames (10 ms each) into a pause (a run of frames with
  * silence > the threshold, begun after speech or at a break of the 10 ms clock); pauses older
@@ -139,7 +157,8 @@ void lipreg_free(lipreg_t *r);
 int lipreg_pause_curve(const lipreg_t *r, const float **m, int *len);
 
 /* Start a new segment (an END in the stream): the next frame is a first frame again, and the
- * DP frames are discarded. Energy and frame counters are kept. */
+ * DP frames are discarded. Energy and frame counters are kept, and v_trust_ms's means (one
+ * speaker, one camera). */
 void lipreg_reset(lipreg_t *r);
 
 /* beta of Eq. 1: scale exp(-c_a / c_v), 0 when c_v <= 0. */

@@ -42,6 +42,15 @@
 #                    (k20av10) against K 40 / mean of the 40 best (k40av40, chosen on tune and
 #                    gtune), fused and audio-only, pooled segments and per take, and visual-only
 #                    for the clear-frame condition
+#   fusion-trust     (part trust; session 9) per camera: --tuned against --tuned --v-trust 5000
+#                    (beta x min(1, S / O): the lips' running agreement with the audio's
+#                    database frames; chosen on tune, gtune, look-1, look-4), and visual-only,
+#                    naive blending and audio-only for comparison: pooled all / clear /
+#                    occluded / silent Avd, Cor, per take, and the --v-trust factor per take
+#   fusion-trust-decision  the rule fixed before the n9- takes were scored: --v-trust goes in
+#                    --tuned only if, pooled over TAKES, colour all-frames Avd is lower than
+#                    --tuned's, RGB-D all-frames Avd is at most 0.002 cm above --tuned's, and
+#                    clear-frame Avd is no worse than visual-only's with each camera
 #   fusion-grid      the real GRID clips: audio-only vs visual-only lip opening, Pearson r
 #                    (open_r; open_r_adapt with --adapt)
 #   fusion-audio     why audio-only is weak (RGB-D takes, MOUTH frames scored directly):
@@ -58,7 +67,7 @@
 #                    and session 8's n8-scot n8-gcathy n8-far (make-take, build/fusion8/takes)
 #                    and session 9's n9-mid n9-gcathy n9-dim (make-take, build/fusion9/takes)
 #   FUSION_PARTS="modes acoustic lag speed grid audio"   which parts to run (also: beta,
-#                    pause, knn; lines printed
+#                    pause, knn, trust; lines printed
 #                    only for the parts run: FUSION_PARTS=speed is the speed line alone)
 #   FUSION_WORK=build/bench/fusion   work directory; KEEP_FRONTS=1 reuses its saved streams
 #                    up to lipregress (TAKE-CAMERA.front) when they exist (default: remade)
@@ -254,6 +263,27 @@ if part knn; then
             done
             "$B/lipregress" --visual-only --tuned <"$W/$t-$cam.front" | "$B/compose" |
                 aveval_json "$t" "$W/$t-$cam-knn-visual.json"
+        done
+    done
+fi
+
+# Session 9's lip trust (part trust): --tuned with and without --v-trust 5000, and the single-
+# mode baselines, each camera; --stats gives the factor on beta at the end of each take.
+trust_variants=(tuned vtrust visual blend audio)
+trust_opts() {
+    case $1 in tuned) echo --tuned ;; vtrust) echo --tuned --v-trust 5000 ;;
+    visual) echo --visual-only ;; blend) echo --blend --tuned ;; audio) echo --audio-only --tuned ;; esac
+}
+if part trust; then
+    for t in "${takes[@]}"; do
+        for cam in rgbd colour; do
+            front_to "$W/$t-$cam.front" "$t" "$cam"
+            for v in "${trust_variants[@]}"; do
+                st=(); [ "$v" = visual ] || st=(--stats)
+                # shellcheck disable=SC2046
+                "$B/lipregress" $(trust_opts "$v") "${st[@]}" <"$W/$t-$cam.front" 2>"$W/$t-$cam-trust-$v.stats" |
+                    "$B/compose" | aveval_json "$t" "$W/$t-$cam-trust-$v.json"
+            done
         done
     done
 fi
@@ -497,6 +527,32 @@ if "knn" in parts:
                                     for m in ("fused", "audio-only") for kv in ("k20av10", "k40av40")}
                                 for t in takes}
         print(json.dumps(line))
+TRUST = ("tuned", "vtrust", "visual", "blend", "audio")
+if "trust" in parts:
+    P = {}
+    for cam in ("rgbd", "colour"):
+        line = {"name": "fusion-trust", "camera": cam, "takes": takes}
+        for v in TRUST:
+            P[cam, v] = pool([load(f"{W}/{t}-{cam}-trust-{v}.json") for t in takes])
+            line[v] = {s: [seg(P[cam, v], s), seg(P[cam, v], s, "cor")] for s in ("all", "clear", "occluded", "silent")}
+        ms = [stats(f"{W}/{t}-{cam}-trust-vtrust.stats")[0] for t in takes]
+        line["vtrust_ms_per_frame_max"] = max((x for x in ms if x is not None), default=None)
+        line["per_take_all"] = {t: {v: [(load(f"{W}/{t}-{cam}-trust-{v}.json").get("all") or {}).get(k)
+                                        for k in ("avd_cm", "cor")] for v in TRUST} for t in takes}
+        fac = {}
+        for t in takes:
+            m = re.search(r"beta x ([0-9.]+)", open(f"{W}/{t}-{cam}-trust-vtrust.stats").read())
+            fac[t] = float(m.group(1)) if m else None
+        line["vtrust_factor_at_end"] = fac
+        print(json.dumps(line))
+    d = {"colour_all_lower": seg(P["colour", "vtrust"], "all") < seg(P["colour", "tuned"], "all"),
+         "rgbd_all_within_0.002": seg(P["rgbd", "vtrust"], "all") <= seg(P["rgbd", "tuned"], "all") + 0.002,
+         "clear_no_worse_than_visual": all(seg(P[c, "vtrust"], "clear") <= seg(P[c, "visual"], "clear")
+                                           for c in ("rgbd", "colour"))}
+    d["passes"] = all(d.values())
+    print(json.dumps({"name": "fusion-trust-decision", "takes": takes, "candidate": "--tuned --v-trust 5000",
+                      "rule": "colour all-frames Avd lower than --tuned; RGB-D all-frames Avd <= --tuned + 0.002 cm; "
+                              "clear-frame Avd <= visual-only with each camera (pooled over takes)", **d}))
 if "acoustic" in parts:
     print(json.dumps({"name": "fusion-acoustic", "camera": "rgbd", "takes": takes,
                       "causal": pool([load(f"{W}/{t}-rgbd-paper.json") for t in takes]),

@@ -14,6 +14,7 @@ check help_offline_dp grep -q -- '--dp .*offline' "$T/out"
 check help_lookahead grep -q 'Lookahead' "$T/out"
 check help_baseline grep -q 'comparison baseline' "$T/out"
 check help_pause_mean grep -q -- '--pause-mean .*the neutral choice' "$T/out"
+check help_v_trust grep -q -- "--v-trust MS .*Eq. 1's beta x min(1, S / O)" "$T/out"
 expect_error bad_option 2 "unknown option '--bogus'" -- "$P" --bogus
 expect_error needs_value 2 "option '--alpha' needs a value" -- "$P" --alpha
 expect_error bad_K 2 "-K" -- "$P" -K 0
@@ -28,6 +29,9 @@ expect_error bad_relax 2 "--silence-relax" -- "$P" --silence-relax -1
 expect_error damped_needs_relax 2 "--silence-relax-damped shapes --silence-relax MS" -- \
     "$P" --silence-relax-damped
 expect_error adapt_dp 2 "--adapt adapts the audio half of the greedy search" -- "$P" --adapt --dp
+expect_error v_trust_audio_only 2 "--v-trust weighs the lips of the fused KD-tree search" -- \
+    "$P" --v-trust 5000 --audio-only
+expect_error bad_v_trust_cv 2 "--v-trust-cv" -- "$P" --v-trust 5000 --v-trust-cv 2
 expect_error adapt_visual_only 2 "not with --dp, --visual-only" -- "$P" --adapt --visual-only
 expect_error bad_adapt_prior 2 "--adapt-prior 0 is out of range" -- "$P" --adapt --adapt-prior 0
 expect_error bad_adapt_cv 2 "--adapt-learn-cv 2 is out of range" -- "$P" --adapt-learn-cv 2
@@ -276,6 +280,12 @@ times "$T/o_dp" MOUTH >"$T/t_mouth"
 check dp_mouth_at_fit_times cmp -s "$T/t_fit" "$T/t_mouth"
 check stats_line grep -Eq '^lipregress: [0-9]+ frames, [0-9.]+ ms per frame \(regression CPU\), AvE [0-9.]+ \(greedy' "$T/err_g"
 check stats_frames grep -q "^lipregress: $nfit frames" "$T/err_g"
+check stats_no_v_trust_line bash -c "! grep -q -- --v-trust '$T/err_g'"
+# --v-trust: its --stats line (the running means and the factor on beta), the MOUTH frames
+# still one per FIT
+"$P" "${DB[@]}" --v-trust 5000 --stats <"$T/av" >"$T/o_vt" 2>"$T/err_vt"
+check v_trust_stats grep -Eq '^lipregress: --v-trust S [0-9.e+-]+ O [0-9.e+-]+ over [0-9]+ frames, beta x [01]\.[0-9]{3}$' "$T/err_vt"
+check v_trust_mouths test "$(count "$T/o_vt" MOUTH)" = "$nfit"
 "$P" "${DB[@]}" --full-search -K 5 <"$T/ao" >"$T/o"
 check full_search_runs test "$(count "$T/o" MOUTH)" = 150
 

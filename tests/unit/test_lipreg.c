@@ -759,6 +759,73 @@ static void pause_curve_is_the_mean_by_age(void)
     CHECK(strstr(err, "no silent frame"));
 }
 
+
+/* v_trust_ms (issue 9, session 9): with every database frame among a_t's neighbours (exact
+ * scan, K >= N) v^a is the database's mean v and S its mean spread, so the running means are
+ * known here: S = that spread, O = the plain mean (tau huge) of ||v_t - mean||^2 over the
+ * speech frames with c^v >= v_trust_cv (a silent frame and a low-c^v frame do not count).
+ * beta = the paper's x min(1, S / O) from the frame after 10 are in, 1 before; lips offset
+ * from the database lower it; off, lipreg_v_trust says so and beta is the paper's. */
+static void v_trust_weighs_beta(void)
+{
+    lipreg_opts_t o;
+    lipreg_opts_default(&o);
+    CHECK(o.v_trust_ms == 0 && o.v_trust_cv == 0.3f && o.v_trust_scale == 1.0f);
+    o.checks = 0, o.K = LIPREG_MAX_K, o.v_trust_ms = 1e9f;
+    char err[256];
+    lipreg_t *r = lipreg_new(g_db.db, base, &o, err, sizeof err);
+    CHECK(r);
+    double mean[DV] = {0}, S = 0, Osum = 0;
+    for (int k = 0; k < g_db.N; k++)
+        for (int i = 0; i < DV; i++)
+            mean[i] += g_db.V[k][i] / g_db.N;
+    for (int k = 0; k < g_db.N; k++)
+        for (int i = 0; i < DV; i++)
+            S += (g_db.V[k][i] - mean[i]) * (g_db.V[k][i] - mean[i]) / g_db.N;
+    int s0 = g_db.first[100], n = 0;
+    double S1, O1;
+    uint64_t nf = 99;
+    float fac = 0;
+    for (int t = 0; t < 30; t++) {
+        float v[DV];
+        for (int i = 0; i < DV; i++)
+            v[i] = g_db.V[s0 + t][i] + 1.5f;
+        float sil = t == 4 ? 1.0f : 0.0f, cv = t == 7 ? 0.2f : 0.9f;
+        lipreg_frame_t in = frame_at(&g_db.A[s0], t, v, sil, cv, 1);
+        lipreg_out_t out;
+        double f = n >= 10 ? fmin(1.0, S / (Osum / n)) : 1.0;
+        CHECK(lipreg_push(r, &in, &out, err, sizeof err) == 0);
+        CHECK_NEAR(out.beta, lipreg_beta(2.7f, sil > 0.4f ? 0 : 1, cv) * f, 1e-4);
+        if (sil == 0 && cv >= 0.3f) {
+            double O = 0;
+            for (int i = 0; i < DV; i++)
+                O += (v[i] - mean[i]) * (v[i] - mean[i]);
+            Osum += O, n++;
+        }
+    }
+    CHECK(lipreg_v_trust(r, &S1, &O1, &nf, &fac) == 0);
+    CHECK(nf == 28);
+    CHECK_NEAR(S1 / S, 1, 1e-3);
+    CHECK_NEAR(O1 / (Osum / n), 1, 1e-3);
+    CHECK_NEAR(fac, fmin(1.0, S / (Osum / n)), 1e-4);
+    CHECK(fac < 0.8f); /* the offset lips weigh less: the checks above saw the factor work */
+    /* a reset keeps the means (one speaker, one camera) */
+    lipreg_reset(r);
+    CHECK(lipreg_v_trust(r, &S1, &O1, &nf, &fac) == 0 && nf == 28);
+    lipreg_free(r);
+    lipreg_opts_default(&o);
+    o.checks = 0;
+    r = lipreg_new(g_db.db, base, &o, err, sizeof err);
+    CHECK(r && lipreg_v_trust(r, &S1, &O1, &nf, &fac) == LIPREG_EARG);
+    lipreg_free(r);
+    o.v_trust_ms = -1;
+    CHECK(!lipreg_new(g_db.db, base, &o, err, sizeof err) && strstr(err, "v trust"));
+    o.v_trust_ms = 100, o.v_trust_cv = 1.5f;
+    CHECK(!lipreg_new(g_db.db, base, &o, err, sizeof err));
+    o.v_trust_cv = 0.3f, o.v_trust_scale = 0;
+    CHECK(!lipreg_new(g_db.db, base, &o, err, sizeof err));
+}
+
 /* pause_mean output: a neutral choice L frames into a pause gives m(L), and with the damped
  * relaxation m(L) + g (w_s - m(0)), g = (1 + T/tau) exp(-T/tau), T the time since the last
  * speech output w_s; pauses older than the curve hold its last row; speech takes the chosen
@@ -861,6 +928,7 @@ int main(void)
     RUN(silence_relax_damped_shape);
     RUN(pause_curve_is_the_mean_by_age);
     RUN(pause_mean_output);
+    RUN(v_trust_weighs_beta);
     RUN(bad_options);
     avdb_free(g_db.db);
     avdb_free(g_tiny.db);
