@@ -73,6 +73,12 @@ static void opt_random_db(void *op, const char *opt, const char *v)
  * audio-only regression (--audio-only, --blend's audio half), where it lost on those takes
  * (Cor 0.480 -> 0.479 RGB-D, 0.474 colour), nor the untested --visual-knn: those keep K 20 and
  * the mean of 10. */
+/* Session 9: --v-trust 5000 (beta x min(1, S / O), the lips' running agreement with the
+ * audio's database frames), chosen on tune, gtune, look-1 and look-4, failed its rule fixed
+ * before the held-out n9- takes were scored (fusion.sh FUSION_PARTS=trust): colour fused Avd
+ * 0.2550 -> 0.2400 cm, but RGB-D 0.1468 -> 0.1500 (more than the 0.002 allowed; n9-gcathy,
+ * gestural, 0.1486 -> 0.1567: a speaker whose style the database lacks looks like a bad fit
+ * with depth too). An option, not in --tuned. */
 #define TUNED_FUSED_K 40
 #define TUNED_FUSED_AVERAGE 40
 
@@ -125,7 +131,7 @@ static const cli_opt_t opt_table[] = {
         "with c^v >= --v-trust-cv, causal running means\n(time constant MS) of S, the spread "
         "in v of a_t's K nearest\ndatabase frames around their mean v^a, and O = ||v_t - "
         "v^a||^2:\nlips far from every sound's database frames weigh less (issue 9,\n"
-        "session 9)"),
+        "session 9; not in --tuned: it lost RGB-D on the held-out n9- takes)"),
     OPT("--v-trust-cv", "X", CLI_FLOAT, lr.v_trust_cv, 0, 1,
         "--v-trust learns from speech frames with c^v >= X (default 0.3)"),
     OPT("--v-trust-scale", "C", CLI_FLOAT, lr.v_trust_scale, 1e-6, 1e6,

@@ -101,7 +101,8 @@ typedef struct {
                                 tracked lips are from it); beta x min(1, v_trust_scale S / O)
                                 from the frame after 10 are in: a fit whose lips stray from
                                 every sound's range (a colour fit on a hard look) weighs less
-                                than c^v alone says; 0 = off */
+                                than c^v alone says (lost RGB-D on the held-out n9- takes:
+                                not in lipregress --tuned); 0 = off */
     float v_trust_cv;         /* c^v a frame needs to enter S and O (0.3) */
     float v_trust_scale;      /* the factor's scale (1: O = S, lips as close to the audio's
                                 frames as those are to each other, keeps the paper's beta) */
