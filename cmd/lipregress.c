@@ -134,6 +134,9 @@ static const cli_opt_t opt_table[] = {
         "session 9; not in --tuned: it lost RGB-D on the held-out n9- takes)"),
     OPT("--v-trust-cv", "X", CLI_FLOAT, lr.v_trust_cv, 0, 1,
         "--v-trust learns from speech frames with c^v >= X (default 0.3)"),
+    OPT("--v-trust-mix", NULL, CLI_FLAG, lr.v_trust_mix, 0, 0,
+        "--v-trust's factor f as c^v + (1 - c^v) f: lips right (probability\nc^v) keep "
+        "the paper's beta, their distance the speaker's style"),
     OPT("--v-trust-scale", "C", CLI_FLOAT, lr.v_trust_scale, 1e-6, 1e6,
         "--v-trust's factor is min(1, C S / O) (default 1)"),
     OPT("--tuned", NULL, CLI_FLAG, preset, 0, 0,

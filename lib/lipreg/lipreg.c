@@ -452,7 +452,9 @@ static int resolve(const lipreg_t *r, const lipreg_frame_t *in, frame_info_t *fi
     fi->beta = lipreg_beta(r->o.beta_scale, fi->c_audio,
                            r->o.beta_power == 1.0f ? fi->c_visual
                                                    : powf(fi->c_visual, r->o.beta_power));
-    fi->beta *= v_trust_factor(r); /* 1 unless v_trust_ms (earlier frames only: causal) */
+    /* 1 unless v_trust_ms (earlier frames only: causal); v_trust_mix: c^v + (1 - c^v) f */
+    float vf = v_trust_factor(r);
+    fi->beta *= r->o.v_trust_mix ? fi->c_visual + (1.0f - fi->c_visual) * vf : vf;
     /* no audio and no lips to search with (e.g. a FIT before the first PSPP, audio-only):
      * the neutral sequence whatever the threshold */
     fi->neutral = (fi->c_audio == 0 && fi->c_visual < r->o.cv_threshold) ||

@@ -104,6 +104,10 @@ typedef struct {
                                 than c^v alone says (lost RGB-D on the held-out n9- takes:
                                 not in lipregress --tuned); 0 = off */
     float v_trust_cv;         /* c^v a frame needs to enter S and O (0.3) */
+    int v_trust_mix;          /* v_trust_ms's factor f taken as c^v + (1 - c^v) f on each frame:
+                                with probability c^v the lips are right and their distance
+                                from the audio's frames is the speaker's style (the paper's
+                                beta), else it is the fit's error (beta x f); 0 = f alone */
     float v_trust_scale;      /* the factor's scale (1: O = S, lips as close to the audio's
                                 frames as those are to each other, keeps the paper's beta) */
 } lipreg_opts_t;

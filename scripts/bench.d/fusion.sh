@@ -44,11 +44,14 @@
 #                    for the clear-frame condition
 #   fusion-trust     (part trust; session 9) per camera: --tuned against --tuned --v-trust 5000
 #                    (beta x min(1, S / O): the lips' running agreement with the audio's
-#                    database frames; chosen on tune, gtune, look-1, look-4), and visual-only,
+#                    database frames; chosen on tune, gtune, look-1, look-4), against
+#                    --tuned --v-trust 5000 --v-trust-mix (vtmix: beta x (c^v + (1 - c^v) f),
+#                    the second round after vtrust failed on n9), and visual-only,
 #                    naive blending and audio-only for comparison: pooled all / clear /
 #                    occluded / silent Avd, Cor, per take, and the --v-trust factor per take
-#   fusion-trust-decision  the rule fixed before the n9- takes were scored: --v-trust goes in
-#                    --tuned only if, pooled over TAKES, colour all-frames Avd is lower than
+#   fusion-trust-decision  the rule fixed before the n9- (vtrust) and n9b- (vtmix) takes were
+#                    scored: a candidate goes in --tuned only if, pooled over TAKES, colour
+#                    all-frames Avd is lower than
 #                    --tuned's, RGB-D all-frames Avd is at most 0.002 cm above --tuned's, and
 #                    clear-frame Avd is no worse than visual-only's with each camera
 #   fusion-grid      the real GRID clips: audio-only vs visual-only lip opening, Pearson r
@@ -65,7 +68,8 @@
 #                    also held out: alt-hand alt-box (make-take) and the session-7 takes
 #                    n7-hand n7-gbox n7-gfar n7-cbox (bench.d/fusion_takes, build/fusion7/takes)
 #                    and session 8's n8-scot n8-gcathy n8-far (make-take, build/fusion8/takes)
-#                    and session 9's n9-mid n9-gcathy n9-dim (make-take, build/fusion9/takes)
+#                    and session 9's n9-mid n9-gcathy n9-dim and its second round's n9b-lanc
+#                    n9b-gcathy n9b-gdim (make-take, build/fusion9/takes)
 #   FUSION_PARTS="modes acoustic lag speed grid audio"   which parts to run (also: beta,
 #                    pause, knn, trust; lines printed
 #                    only for the parts run: FUSION_PARTS=speed is the speed line alone)
@@ -99,7 +103,7 @@ part() { local p; for p in "${parts[@]}"; do [ "$p" = "$1" ] && return 0; done; 
 # (scripts/make-take) in build/bench/takes
 take_dir() {
     case $1 in n7-*) echo "build/fusion7/takes/$1" ;; n8-*) echo "build/fusion8/takes/$1" ;;
-    n9-*) echo "build/fusion9/takes/$1" ;; *) echo "build/bench/takes/$1" ;; esac
+    n9-* | n9b-*) echo "build/fusion9/takes/$1" ;; *) echo "build/bench/takes/$1" ;; esac
 }
 for t in "${takes[@]}"; do
     [ "$t" = tune ] && { echo '{"name":"fusion","error":"tune is the tuning take, not a held-out one"}'; exit 0; }
@@ -269,9 +273,10 @@ fi
 
 # Session 9's lip trust (part trust): --tuned with and without --v-trust 5000, and the single-
 # mode baselines, each camera; --stats gives the factor on beta at the end of each take.
-trust_variants=(tuned vtrust visual blend audio)
+trust_variants=(tuned vtrust vtmix visual blend audio)
 trust_opts() {
     case $1 in tuned) echo --tuned ;; vtrust) echo --tuned --v-trust 5000 ;;
+    vtmix) echo --tuned --v-trust 5000 --v-trust-mix ;;
     visual) echo --visual-only ;; blend) echo --blend --tuned ;; audio) echo --audio-only --tuned ;; esac
 }
 if part trust; then
@@ -527,7 +532,7 @@ if "knn" in parts:
                                     for m in ("fused", "audio-only") for kv in ("k20av10", "k40av40")}
                                 for t in takes}
         print(json.dumps(line))
-TRUST = ("tuned", "vtrust", "visual", "blend", "audio")
+TRUST = ("tuned", "vtrust", "vtmix", "visual", "blend", "audio")
 if "trust" in parts:
     P = {}
     for cam in ("rgbd", "colour"):
@@ -535,8 +540,9 @@ if "trust" in parts:
         for v in TRUST:
             P[cam, v] = pool([load(f"{W}/{t}-{cam}-trust-{v}.json") for t in takes])
             line[v] = {s: [seg(P[cam, v], s), seg(P[cam, v], s, "cor")] for s in ("all", "clear", "occluded", "silent")}
-        ms = [stats(f"{W}/{t}-{cam}-trust-vtrust.stats")[0] for t in takes]
-        line["vtrust_ms_per_frame_max"] = max((x for x in ms if x is not None), default=None)
+        for v in ("tuned", "vtrust", "vtmix"):
+            ms = [stats(f"{W}/{t}-{cam}-trust-{v}.stats")[0] for t in takes]
+            line[f"{v}_ms_per_frame_max"] = max((x for x in ms if x is not None), default=None)
         line["per_take_all"] = {t: {v: [(load(f"{W}/{t}-{cam}-trust-{v}.json").get("all") or {}).get(k)
                                         for k in ("avd_cm", "cor")] for v in TRUST} for t in takes}
         fac = {}
@@ -545,14 +551,20 @@ if "trust" in parts:
             fac[t] = float(m.group(1)) if m else None
         line["vtrust_factor_at_end"] = fac
         print(json.dumps(line))
-    d = {"colour_all_lower": seg(P["colour", "vtrust"], "all") < seg(P["colour", "tuned"], "all"),
-         "rgbd_all_within_0.002": seg(P["rgbd", "vtrust"], "all") <= seg(P["rgbd", "tuned"], "all") + 0.002,
-         "clear_no_worse_than_visual": all(seg(P[c, "vtrust"], "clear") <= seg(P[c, "visual"], "clear")
-                                           for c in ("rgbd", "colour"))}
-    d["passes"] = all(d.values())
-    print(json.dumps({"name": "fusion-trust-decision", "takes": takes, "candidate": "--tuned --v-trust 5000",
+    cands = {}
+    for v, o in (("vtrust", "--tuned --v-trust 5000"), ("vtmix", "--tuned --v-trust 5000 --v-trust-mix")):
+        d = {"options": o,
+             "colour_all_lower": seg(P["colour", v], "all") < seg(P["colour", "tuned"], "all"),
+             "rgbd_all_within_0.002": seg(P["rgbd", v], "all") <= seg(P["rgbd", "tuned"], "all") + 0.002,
+             "clear_no_worse_than_visual": all(seg(P[c, v], "clear") <= seg(P[c, "visual"], "clear")
+                                               for c in ("rgbd", "colour"))}
+        d["passes"] = all(x for k, x in d.items() if k != "options")
+        cands[v] = d
+    print(json.dumps({"name": "fusion-trust-decision", "takes": takes,
                       "rule": "colour all-frames Avd lower than --tuned; RGB-D all-frames Avd <= --tuned + 0.002 cm; "
-                              "clear-frame Avd <= visual-only with each camera (pooled over takes)", **d}))
+                              "clear-frame Avd <= visual-only with each camera (pooled over takes)",
+                      "note": "vtrust decided on n9-mid n9-gcathy n9-dim (failed), vtmix on n9b-lanc n9b-gcathy n9b-gdim",
+                      "candidates": cands}))
 if "acoustic" in parts:
     print(json.dumps({"name": "fusion-acoustic", "camera": "rgbd", "takes": takes,
                       "causal": pool([load(f"{W}/{t}-rgbd-paper.json") for t in takes]),

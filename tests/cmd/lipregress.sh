@@ -15,6 +15,7 @@ check help_lookahead grep -q 'Lookahead' "$T/out"
 check help_baseline grep -q 'comparison baseline' "$T/out"
 check help_pause_mean grep -q -- '--pause-mean .*the neutral choice' "$T/out"
 check help_v_trust grep -q -- "--v-trust MS .*Eq. 1's beta x min(1, S / O)" "$T/out"
+check help_v_trust_mix grep -q -- "--v-trust-mix .*c^v + (1 - c^v) f" "$T/out"
 expect_error bad_option 2 "unknown option '--bogus'" -- "$P" --bogus
 expect_error needs_value 2 "option '--alpha' needs a value" -- "$P" --alpha
 expect_error bad_K 2 "-K" -- "$P" -K 0
@@ -286,6 +287,8 @@ check stats_no_v_trust_line bash -c "! grep -q -- --v-trust '$T/err_g'"
 "$P" "${DB[@]}" --v-trust 5000 --stats <"$T/av" >"$T/o_vt" 2>"$T/err_vt"
 check v_trust_stats grep -Eq '^lipregress: --v-trust S [0-9.e+-]+ O [0-9.e+-]+ over [0-9]+ frames, beta x [01]\.[0-9]{3}$' "$T/err_vt"
 check v_trust_mouths test "$(count "$T/o_vt" MOUTH)" = "$nfit"
+"$P" "${DB[@]}" --v-trust 5000 --v-trust-mix <"$T/av" >"$T/o_vm"
+check v_trust_mix_mouths test "$(count "$T/o_vm" MOUTH)" = "$nfit"
 "$P" "${DB[@]}" --full-search -K 5 <"$T/ao" >"$T/o"
 check full_search_runs test "$(count "$T/o" MOUTH)" = 150
 

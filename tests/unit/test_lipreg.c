@@ -764,14 +764,24 @@ static void pause_curve_is_the_mean_by_age(void)
  * scan, K >= N) v^a is the database's mean v and S its mean spread, so the running means are
  * known here: S = that spread, O = the plain mean (tau huge) of ||v_t - mean||^2 over the
  * speech frames with c^v >= v_trust_cv (a silent frame and a low-c^v frame do not count).
- * beta = the paper's x min(1, S / O) from the frame after 10 are in, 1 before; lips offset
- * from the database lower it; off, lipreg_v_trust says so and beta is the paper's. */
+ * beta = the paper's x f, f = min(1, S / O) from the frame after 10 are in, 1 before (with
+ * v_trust_mix c^v + (1 - c^v) f); lips offset from the database lower it; off,
+ * lipreg_v_trust says so and beta is the paper's. */
+static void v_trust_run(int mix);
 static void v_trust_weighs_beta(void)
+{
+    v_trust_run(0);
+    v_trust_run(1);
+}
+
+/* mix: v_trust_mix, beta = the paper's x (c^v + (1 - c^v) f) */
+static void v_trust_run(int mix)
 {
     lipreg_opts_t o;
     lipreg_opts_default(&o);
     CHECK(o.v_trust_ms == 0 && o.v_trust_cv == 0.3f && o.v_trust_scale == 1.0f);
-    o.checks = 0, o.K = LIPREG_MAX_K, o.v_trust_ms = 1e9f;
+    CHECK(o.v_trust_mix == 0);
+    o.checks = 0, o.K = LIPREG_MAX_K, o.v_trust_ms = 1e9f, o.v_trust_mix = mix;
     char err[256];
     lipreg_t *r = lipreg_new(g_db.db, base, &o, err, sizeof err);
     CHECK(r);
@@ -794,6 +804,8 @@ static void v_trust_weighs_beta(void)
         lipreg_frame_t in = frame_at(&g_db.A[s0], t, v, sil, cv, 1);
         lipreg_out_t out;
         double f = n >= 10 ? fmin(1.0, S / (Osum / n)) : 1.0;
+        if (mix)
+            f = cv + (1 - cv) * f;
         CHECK(lipreg_push(r, &in, &out, err, sizeof err) == 0);
         CHECK_NEAR(out.beta, lipreg_beta(2.7f, sil > 0.4f ? 0 : 1, cv) * f, 1e-4);
         if (sil == 0 && cv >= 0.3f) {
