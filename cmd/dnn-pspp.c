@@ -21,8 +21,8 @@ typedef struct {
     int classes;
     int stats;
     const char *random_net;
-    int silence_score;
-    const char *silence_weights, *silence_trace;
+    int silence_score, silence_head;
+    const char *silence_weights, *silence_trace, *silence_head_weights;
 } options;
 
 #define OPT(...) CLI_OPT(options, __VA_ARGS__)
@@ -54,7 +54,18 @@ static const cli_opt_t opt_table[] = {
     OPT("--silence-trace", "FILE", CLI_STR, silence_trace, 0, 0,
         "tuning aid: per PSPP frame a line 't_us posterior snr_db\n"
         "periodicity energy_db floor_db score level pre_onset recent' into\n"
-        "FILE"),
+        "FILE (with --silence-head, then the head's 18 features)"),
+    OPT("--silence-head", NULL, CLI_FLAG, silence_head, 0, 0,
+        "--silence-score with the silence head instead of the hand-shaped\n"
+        "score: a small network (one tanh layer) over 18 causal cues of this\n"
+        "and the previous windows (the posterior, its recent max and mean,\n"
+        "the level and its recent max/mean/min, periodicity, onset gate,\n"
+        "...), trained on speech/non-speech of cathy's training split in noise\n"
+        "(lib/dnn/silence.h, scripts/acoustic-silence-head; issue 16)"),
+    OPT("--silence-head-weights", "LIST", CLI_STR, silence_head_weights, 0, 0,
+        "tuning aid: the head's weights (lib/dnn/silence.h): 19 numbers, a\n"
+        "logistic regression (bias and 18 weights), or H x 20 + 1 for H\n"
+        "hidden units (default the fitted ones of lib/dnn/silence.c)"),
 };
 static const cli_cmd_t cmdline = {
     "dnn-pspp: turn PLP frames into phone-state posteriors (PSPP, paper Sec. 4.1 and 5.2).\n"
@@ -159,6 +170,7 @@ typedef struct {
     long n_fwd;
     dnn_sil_t *score; /* --silence-score, else NULL */
     FILE *trace;      /* --silence-trace, else NULL */
+    int head;         /* --silence-head: the trace has the head's features too */
 } pspp_t;
 
 static void emit(frame_writer_t *w, pspp_t *s)
@@ -179,10 +191,14 @@ static void emit(frame_writer_t *w, pspp_t *s)
         if (dnn_sil_next(s->score, sil, &score, &c, e, sizeof e))
             cli_die(EXIT_RUNTIME, "PLP frame at t_us=%lld: %s: --silence-score reads the AUDIO "
                     "frames too (plp-extract --keep-audio)", (long long)t_us, e);
-        if (s->trace)
-            fprintf(s->trace, "%lld %.5f %.3f %.4f %.3f %.3f %.5f %.4f %d %.4f\n",
+        if (s->trace) {
+            fprintf(s->trace, "%lld %.5f %.3f %.4f %.3f %.3f %.5f %.4f %d %.4f",
                     (long long)t_us, c.post, c.snr_db, c.periodicity, c.energy_db, c.floor_db,
                     c.score, c.level, c.pre_onset, c.recent);
+            for (int i = 1; s->head && i <= DNN_SIL_HEAD_FEATS; i++)
+                fprintf(s->trace, " %.6g", c.head[i]);
+            fputc('\n', s->trace);
+        }
         sil = (float)score;
     }
     frame_pspp_t out = {sil, (uint32_t)dnn_classes(s->net), s->post};
@@ -243,9 +259,45 @@ static void consume_audio(pspp_t *s, const frame_t *f)
     frame_audio_release(&g_audio);
 }
 
+/* --silence-head-weights: DNN_SIL_HEAD_WEIGHTS(H) numbers into w (at most max), H into
+ * *hidden. */
+static void head_weights(const char *list, double *w, int max, int *hidden)
+{
+    int n = 0;
+    const char *p = list;
+    for (;;) {
+        char *end;
+        errno = 0;
+        double v = strtod(p, &end);
+        if (end == p || n == max || errno)
+            break;
+        w[n++] = v;
+        if (*end == 0) {
+            if (n == DNN_SIL_HEAD_WEIGHTS(0)) {
+                *hidden = 0;
+                return;
+            }
+            if (n > 1 && (n - 1) % (DNN_SIL_HEAD_FEATS + 2) == 0) {
+                *hidden = (n - 1) / (DNN_SIL_HEAD_FEATS + 2);
+                return;
+            }
+            break;
+        }
+        if (*end != ',')
+            break;
+        p = end + 1;
+    }
+    cli_usage_error("--silence-head-weights wants %d numbers (bias and %d weights) or H x %d + 1 "
+                    "(H = 1..%d hidden units), got '%.60s%s'", DNN_SIL_HEAD_FEATS + 1,
+                    DNN_SIL_HEAD_FEATS, DNN_SIL_HEAD_FEATS + 2, DNN_SIL_HEAD_MAX_HIDDEN, list,
+                    strlen(list) > 60 ? "...'" : "'");
+}
+
 static void open_score(pspp_t *s, const options *o)
 {
-    if (!o->silence_score) {
+    if (o->silence_head_weights && !o->silence_head)
+        cli_usage_error("--silence-head-weights goes with --silence-head");
+    if (!o->silence_score && !o->silence_head) {
         if (o->silence_weights || o->silence_trace)
             cli_usage_error("--silence-weights and --silence-trace go with --silence-score");
         return;
@@ -254,6 +306,16 @@ static void open_score(pspp_t *s, const options *o)
     char err[256];
     if (!(s->score = dnn_sil_new(&cfg, err, sizeof err)))
         cli_usage_error("--silence-weights: %s", err);
+    if (o->silence_head) {
+        static double w[DNN_SIL_HEAD_WEIGHTS(DNN_SIL_HEAD_MAX_HIDDEN)];
+        int hidden = 0;
+        if (o->silence_head_weights)
+            head_weights(o->silence_head_weights, w, (int)(sizeof w / sizeof *w), &hidden);
+        if (dnn_sil_set_head(s->score, o->silence_head_weights ? w : NULL, hidden, err,
+                             sizeof err))
+            cli_usage_error("--silence-head-weights: %s", err);
+        s->head = 1;
+    }
     if (o->silence_trace && !(s->trace = fopen(o->silence_trace, "w")))
         cli_die(EXIT_RUNTIME, "cannot write --silence-trace '%s': %s", o->silence_trace,
                 strerror(errno));

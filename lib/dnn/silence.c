@@ -20,6 +20,7 @@
 #define LEVEL_RANGE 10.0 /* dB: the smallest range the level is scaled by */
 #define GATE_MEAN 50     /* windows: the onset gate's running mean */
 #define RECENT_MAX 100   /* windows: the longest recent-level span (recent_frames) */
+#define HIST 64          /* windows of history kept for the head's features (>= 50) */
 
 typedef struct {
     float energy_db, periodicity;
@@ -41,6 +42,66 @@ struct dnn_sil {
     double mean_db;             /* the onset gate's running mean */
     int pre_onset, onset_run;   /* no onset yet; windows in a row above the mean + gate_db */
     double recent[RECENT_MAX];  /* the last levels, recent[scored % RECENT_MAX] the newest */
+    int use_head;               /* dnn_sil_set_head: score with the head */
+    int head_hidden;
+    double head_w[DNN_SIL_HEAD_WEIGHTS(DNN_SIL_HEAD_MAX_HIDDEN)];
+    /* The head's history, [(scored - 1) % HIST] the newest: logit p, level, periodicity,
+     * energy (dB). */
+    double h_lp[HIST], h_lv[HIST], h_per[HIST], h_e[HIST];
+};
+
+/* scripts/acoustic-silence-head (--hidden 16 --word-weight 1 --clear-weight 3, seed 1; its
+ * --c-table output): 16 tanh units on cathy's training split (104
+ * utterances a0001, a0011, ..., b0431; the dev set a0005, a0015, ... excluded) through the
+ * training noises (babble of other voices at 5/10/20 dB, fan, street, hum, white at 10 dB,
+ * reverb 0.5 s) and lead-ins (room, silent, 10 dB babble and fan) with the shipped
+ * data/acoustic.model; its bias then moved on the dev set until clear speech called silence is
+ * <= 1 % in every condition of scripts/acoustic-silence-fit (clean; babble, fan, street, hum
+ * at 10 dB; the room, babble and fan lead-ins). On the dev set: silences found clean 93.5 %,
+ * 10 dB babble 86.9 % (the default --silence-score: 84.7, 78.2), clear speech called silence
+ * 0.11 / 0.88 %, frames inside words called silence 7.2 / 17.2 % (4.5 / 17.2), 10 dB babble
+ * lead-in 95.5 % (84.1). */
+#define DEFAULT_HEAD_HIDDEN 16
+static const double default_head[DNN_SIL_HEAD_WEIGHTS(DEFAULT_HEAD_HIDDEN)] = {
+    1.47724, -0.0960574, -0.0355439, -0.00865857, 0.523184, -1.34264, 0.964511, -1.55759,
+    -0.519161, -1.52437, 0.514729, 0.205002, -0.310898, 0.19528, -0.0215339, 0.0442599, 1.96781,
+    -0.245419, -0.341165, 0.826061, 0.0992593, 0.0158567, 0.0681154, 0.774026, 0.462684,
+    -0.0574519, 1.61715, -1.74599, 0.348587, -0.357816, -0.328762, -0.260457, -0.0390607,
+    -0.0528365, -0.063874, -3.44285, 0.669074, 0.240418, 2.40087, -0.0486605, -0.0449934,
+    0.0202505, 0.0191318, 0.0327502, -0.416081, -0.84139, -0.142284, -0.11251, -0.0933581,
+    -0.234446, -0.341345, -0.0774237, 0.0287884, 0.265775, 0.449431, -0.267132, -0.12044,
+    0.472986, 0.0568088, -0.0485216, -0.0677186, -0.571801, -0.476445, -1.12045, -0.864661,
+    1.67025, 1.13603, 0.677851, -0.0624516, 0.289775, -0.109984, -0.0212331, 0.0300025,
+    -1.85475, -0.451051, -0.105231, 4.81038, -0.151899, -0.0516125, 0.135044, 0.589614,
+    -0.530293, 0.235766, -2.0269, -0.123941, -1.22093, -3.77332, -0.611739, 0.0881642,
+    -0.377165, 0.0789446, 0.0774751, 1.24241, -0.518807, 0.00674755, -1.07159, 0.159295,
+    0.063444, -0.0722742, -0.410937, 0.984193, 0.499177, 0.702916, 0.553032, -1.28158, -1.22238,
+    0.263937, 0.122589, -0.0874279, -0.00356097, 0.0477286, -0.415896, 1.69921, -0.0454211,
+    3.61061, 0.0175307, -0.035698, -0.11194, 0.125322, -0.049031, 0.981185, -2.10458, 0.938816,
+    -1.93396, -1.51254, 0.148509, -0.507067, -0.142763, 0.0160526, -0.235568, 1.39564, 0.714234,
+    -0.0635881, 2.83915, 0.0203982, -0.0590681, -0.0219693, -0.195869, -2.4201, -1.74675,
+    -1.14189, 0.517575, 0.335254, 3.56805, -0.0974521, -0.986152, -0.287733, -0.112426,
+    0.0224187, 0.832395, 0.213602, -0.0632479, -0.44581, -0.0170725, -0.0396764, -0.140675,
+    -0.563512, 0.327442, -0.25982, 1.61658, 0.971544, 0.171485, 0.369785, 0.138255, -0.523998,
+    0.0563667, 0.0140916, 0.0235635, -2.22551, 0.57357, 0.16468, 5.78775, -0.0126768, -0.025816,
+    -0.0871918, -0.33034, -0.0112117, -0.689861, -1.52959, -1.02961, -1.77749, -3.63621,
+    -0.143799, 0.18474, -0.171618, 0.163778, -0.209327, 0.101735, 0.00221495, -0.315484,
+    1.43581, 0.0627706, 0.0224249, 0.0825854, -0.189722, -0.0486363, 0.43356, -0.565695,
+    -1.91123, 0.176822, 0.0762299, 0.0735625, -0.0174382, -0.12598, 0.0522099, 0.341272,
+    -2.01236, 0.911962, 0.0262292, 0.852432, -0.138326, -0.0239692, 0.0853199, -0.293786,
+    1.36997, -0.835277, 0.734795, -0.277313, -0.416147, 0.486603, -0.198885, -0.454767,
+    0.116951, 0.0271622, 0.699273, -0.370729, -0.442527, 0.136153, -2.21386, -0.0212154,
+    -0.00402875, -0.13719, -0.411132, 2.38889, 0.234598, 2.00902, 1.10294, 0.398587, -1.54413,
+    -0.31478, -0.179439, 0.0206502, 0.0337137, 0.216434, 0.57196, 0.265636, -0.0721156, 3.8957,
+    -0.0846728, -0.024653, 0.0773221, 0.525279, -0.99091, 0.439604, -3.56757, -4.67595,
+    -0.704598, -1.08884, -0.0220008, -0.223833, 0.368838, -0.0270665, -0.291201, 2.40567,
+    0.113923, -0.0212158, -3.22663, -0.0886228, 0.00337795, 0.119318, -0.213991, 0.978407,
+    -0.224568, 0.720325, -2.98613, 0.764541, 0.91797, 0.226575, -0.384037, -0.00672216,
+    -0.0706697, -0.581234, 6.77426, 0.120857, -0.000253016, 3.80458, 0.0610761, -0.00845952,
+    -0.0941762, -0.324495, -0.777939, -0.136632, -1.65849, 0.0951542, 0.264349, -1.54849,
+    -0.0266842, 0.18168, 0.299887, -0.0471977, 0.0670178, -7.04687, -0.207884, -0.0704631,
+    1.21981, -0.79618, 0.78554, -0.431416, 0.930853, 1.23709, 1.04279, -0.808234, 0.848687,
+    -0.899289, 1.14517, 0.97226, -0.96566, -0.916774, -1.23214, -1.12807, -2.15667,
 };
 
 dnn_sil_config_t dnn_sil_default_config(void)
@@ -175,6 +236,99 @@ static double recent_of(dnn_sil_t *s, double v)
     return m;
 }
 
+const double *dnn_sil_default_head(int *hidden)
+{
+    *hidden = DEFAULT_HEAD_HIDDEN;
+    return default_head;
+}
+
+int dnn_sil_set_head(dnn_sil_t *s, const double *w, int hidden, char *err, size_t errsz)
+{
+    if (!w)
+        w = dnn_sil_default_head(&hidden);
+    if (hidden < 0 || hidden > DNN_SIL_HEAD_MAX_HIDDEN)
+        return err_fail(err, errsz, AVF_EARG, "silence head of %d hidden units: want 0..%d",
+                        hidden, DNN_SIL_HEAD_MAX_HIDDEN);
+    int n = DNN_SIL_HEAD_WEIGHTS(hidden);
+    for (int i = 0; i < n; i++)
+        if (bad(w[i], -1000, 1000))
+            return err_fail(err, errsz, AVF_EARG,
+                            "silence head weight %d (%g) must be finite, within +-1000", i, w[i]);
+    for (int i = 0; i < n; i++)
+        s->head_w[i] = w[i];
+    s->head_hidden = hidden;
+    s->use_head = 1;
+    return 0;
+}
+
+/* The head's z of features f (f[0] = 1; see dnn_sil_set_head). */
+static double head_z(const dnn_sil_t *s, const double *f)
+{
+    const int F = DNN_SIL_HEAD_FEATS + 1;
+    const double *w = s->head_w;
+    double z = 0;
+    if (!s->head_hidden) {
+        for (int i = 0; i < F; i++)
+            z += w[i] * f[i];
+        return z;
+    }
+    int H = s->head_hidden;
+    z = w[F * H];
+    for (int j = 0; j < H; j++) {
+        double a = 0;
+        for (int i = 0; i < F; i++)
+            a += w[F * j + i] * f[i];
+        z += w[F * H + 1 + j] * tanh(a);
+    }
+    return z;
+}
+
+/* Of the last min(n, scored) entries of ring h: max (op 1), mean (0) or min (-1). */
+static double hist_stat(const dnn_sil_t *s, const double *h, long n, int op)
+{
+    if (n > s->scored)
+        n = s->scored;
+    double m = h[(s->scored - 1) % HIST], sum = 0;
+    for (long i = 0; i < n; i++) {
+        double v = h[(s->scored - 1 - i) % HIST];
+        sum += v;
+        m = op > 0 ? fmax(m, v) : fmin(m, v);
+    }
+    return op ? m : sum / (double)n;
+}
+
+/* The head's features f[1..] of the window just taken (see silence.h), f[0] = 1. */
+static void head_features(dnn_sil_t *s, double lp, double level, int gate, double per,
+                          double snr, double e, double *f)
+{
+    long k = (s->scored - 1) % HIST;
+    s->h_lp[k] = lp;
+    s->h_lv[k] = level;
+    s->h_per[k] = per;
+    s->h_e[k] = e;
+    double range = fmin(fmax((s->hi_db - s->lo_db) / 10, 1), 6);
+    double e5 = s->h_e[(s->scored - 1 - (s->scored > 5 ? 5 : s->scored - 1)) % HIST];
+    f[0] = 1;
+    f[1] = lp;
+    f[2] = hist_stat(s, s->h_lp, 5, 1);
+    f[3] = hist_stat(s, s->h_lp, 20, 0);
+    f[4] = level;
+    f[5] = hist_stat(s, s->h_lv, 20, 1);
+    f[6] = hist_stat(s, s->h_lv, 5, 1);
+    f[7] = hist_stat(s, s->h_lv, 50, 0);
+    f[8] = gate;
+    f[9] = per;
+    f[10] = hist_stat(s, s->h_per, 10, 0);
+    f[11] = snr / 10;
+    f[12] = range;
+    f[13] = level * range;
+    f[14] = lp * level;
+    f[15] = fmin(fmax((e - e5) / 10, -3), 3);
+    f[16] = exp(-(double)(s->scored - 1) / 100);
+    f[17] = hist_stat(s, s->h_lv, 10, -1);
+    f[18] = gate * lp;
+}
+
 /* Energy (dB, mean removed) and periodicity of the window x[0..WIN). */
 static cue_t window_cues(const float *x)
 {
@@ -275,11 +429,18 @@ int dnn_sil_next(dnn_sil_t *s, double post, double *score, dnn_sil_cues_t *cues,
     double level = level_of(s, e);
     int gate = gate_of(s, e);
     double recent = recent_of(s, level);
-    double z = s->cfg.bias + s->cfg.w_post * log(p / (1 - p)) + s->cfg.w_snr * snr / 10 +
-               s->cfg.w_per * c.periodicity + s->cfg.w_level * level + s->cfg.w_gate * gate +
-               s->cfg.w_recent * recent;
-    if (!isnan(s->zs) && z > s->zs)
-        z += s->cfg.hold * (s->zs - z);
+    double lp = log(p / (1 - p)), z;
+    double f[DNN_SIL_HEAD_FEATS + 1];
+    if (s->use_head) {
+        head_features(s, lp, level, gate, c.periodicity, snr, e, f);
+        z = head_z(s, f);
+    } else {
+        z = s->cfg.bias + s->cfg.w_post * lp + s->cfg.w_snr * snr / 10 +
+            s->cfg.w_per * c.periodicity + s->cfg.w_level * level + s->cfg.w_gate * gate +
+            s->cfg.w_recent * recent;
+        if (!isnan(s->zs) && z > s->zs)
+            z += s->cfg.hold * (s->zs - z);
+    }
     s->zs = z;
     *score = 1 / (1 + exp(-z));
     if (cues) {
@@ -292,6 +453,8 @@ int dnn_sil_next(dnn_sil_t *s, double post, double *score, dnn_sil_cues_t *cues,
         cues->level = level;
         cues->recent = recent;
         cues->pre_onset = gate;
+        for (int i = 0; i <= DNN_SIL_HEAD_FEATS; i++)
+            cues->head[i] = s->use_head ? f[i] : 0;
     }
     return 0;
 }

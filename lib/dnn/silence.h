@@ -61,12 +61,32 @@ typedef struct {
                            * ones before (1 .. 100, whole; checked only when w_recent != 0) */
 } dnn_sil_config_t;
 
+/* The silence head (issue 16, dnn-pspp --silence-head; paper Sec. 4.1's causal constraint,
+ * Sec. 5.3's c^a): instead of the hand-shaped z above, z is a function (dnn_sil_set_head) of
+ * DNN_SIL_HEAD_FEATS causal features of window k and the windows before it (never after):
+ *   f1 logit p          f2 max logit p, last 5   f3 mean logit p, last 20
+ *   f4 level            f5 max level, last 20    f6 max level, last 5
+ *   f7 mean level, last 50                       f8 gate (pre-onset)
+ *   f9 periodicity      f10 mean periodicity, last 10
+ *   f11 min(snr, 40) / 10                        f12 range: (hi - lo) / 10 dB, in [1, 6]
+ *   f13 level x range   f14 logit p x level      f15 (e_k - e_{k-5}) / 10 dB, in [-3, 3]
+ *   f16 exp(-k / 100) (the stream's first second: the trackers still settling)
+ *   f17 min level, last 10                       f18 gate x logit p
+ * ("last N": this window and the N - 1 before it, or as many as the stream has). A small
+ * network (one tanh layer; or a logistic regression) on speech/non-speech of cathy's training split (forced alignment, the dev
+ * utterances excluded) through the training noises and lead-ins, its bias then set on the dev
+ * set (scripts/acoustic-silence-head). The level trackers, the gate (gate_db, gate_frames)
+ * and the snr floor (rise_db) are the config's; its weights and hold are not used. */
+#define DNN_SIL_HEAD_FEATS 18
+
 /* The cues of one window (for tuning and --silence-trace). */
 typedef struct {
     double post, snr_db, periodicity, energy_db, floor_db, score;
     double level; /* relative level, clamped to [-0.5, 1.5] */
     double recent; /* the largest level over the last recent_frames windows */
     int pre_onset; /* 1 while the stream has had no onset yet */
+    double head[DNN_SIL_HEAD_FEATS + 1]; /* the head's features f1..f18 (head[0] = 1); only
+                                          * with a head (dnn_sil_set_head) */
 } dnn_sil_cues_t;
 
 typedef struct dnn_sil dnn_sil_t;
@@ -78,6 +98,21 @@ dnn_sil_config_t dnn_sil_default_config(void);
  * range or not finite, or out of memory, the reason in err. */
 dnn_sil_t *dnn_sil_new(const dnn_sil_config_t *cfg, char *err, size_t errsz);
 void dnn_sil_free(dnn_sil_t *s);
+#define DNN_SIL_HEAD_MAX_HIDDEN 64
+/* Weights of a head with `hidden` units: hidden 0 (a logistic regression) DNN_SIL_HEAD_FEATS
+ * + 1, else hidden (DNN_SIL_HEAD_FEATS + 2) + 1. */
+#define DNN_SIL_HEAD_WEIGHTS(hidden) \
+    ((hidden) ? (hidden) * (DNN_SIL_HEAD_FEATS + 2) + 1 : DNN_SIL_HEAD_FEATS + 1)
+/* Score with the silence head, weights w copied; NULL = the fitted default
+ * (dnn_sil_default_head). hidden 0: z = w[0] + sum_i w[i] f_i (w = bias, then f1..f18's
+ * weights). hidden H in 1..DNN_SIL_HEAD_MAX_HIDDEN, one tanh layer: unit j's bias and 18
+ * weights are w[19 j .. 19 j + 18] (u_j = tanh(w[19 j] + sum_i w[19 j + i] f_i)), then the
+ * output's bias w[19 H] and weights w[19 H + 1 + j]: z = w[19 H] + sum_j w[19 H + 1 + j] u_j.
+ * AVF_EARG when hidden is out of range or a weight is not finite or beyond +-1000, with the
+ * reason in err; the head set before (if any) is kept. */
+int dnn_sil_set_head(dnn_sil_t *s, const double *w, int hidden, char *err, size_t errsz);
+/* The fitted default head: its weights, *hidden its hidden units. */
+const double *dnn_sil_default_head(int *hidden);
 /* Forget the stream (a new one starts: window 0 is again samples [0, 400)). */
 void dnn_sil_reset(dnn_sil_t *s);
 /* Append n samples (full scale +-1, finite: the caller checks) of the stream; the cues of

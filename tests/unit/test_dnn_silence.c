@@ -290,6 +290,107 @@ static void test_recent_level(void)
     dnn_sil_free(off);
 }
 
+/* The silence head (dnn_sil_set_head): its features are what silence.h says, from this window
+ * and the ones before it only (the posteriors are a known sequence, so the windowed max and
+ * mean of logit p are checked against their definitions), the score is sigmoid(w . f)
+ * exactly, a reset forgets the history, and bad weights are refused. */
+static void test_silence_head(void)
+{
+    dnn_sil_config_t cfg = dnn_sil_default_config();
+    char err[256];
+    dnn_sil_t *s = dnn_sil_new(&cfg, err, sizeof err);
+    CHECK(s != NULL);
+    double w[DNN_SIL_HEAD_FEATS + 1] = {0};
+    w[0] = 0.25;
+    w[2] = 1; /* max logit p over the last 5 */
+    w[16] = -0.5;
+    CHECK(dnn_sil_set_head(s, w, 0, err, sizeof err) == 0);
+    size_t n;
+    float *x = noise_with_tone(23, &n);
+    CHECK(dnn_sil_push_audio(s, x, n) == 0);
+    double lp[400], lv[400], score;
+    dnn_sil_cues_t c;
+    int k, defs = 1, exact = 1;
+    for (k = 0; k < 400; k++) {
+        double post = 0.5 + 0.45 * sin(0.37 * k); /* in (0.05, 0.95): no clamping */
+        if (dnn_sil_next(s, post, &score, &c, err, sizeof err))
+            break;
+        lp[k] = log(post / (1 - post));
+        lv[k] = c.level;
+        double mx5 = -1e9, mean20 = 0, mxl20 = -1e9, mxl5 = -1e9, mnl10 = 1e9, meanl50 = 0;
+        int n20 = 0, n50 = 0;
+        for (int i = k; i >= 0 && i > k - 50; i--) {
+            if (i > k - 5)
+                mx5 = fmax(mx5, lp[i]), mxl5 = fmax(mxl5, lv[i]);
+            if (i > k - 10)
+                mnl10 = fmin(mnl10, lv[i]);
+            if (i > k - 20)
+                mean20 += lp[i], n20++, mxl20 = fmax(mxl20, lv[i]);
+            meanl50 += lv[i], n50++;
+        }
+        defs &= c.head[0] == 1 && fabs(c.head[1] - lp[k]) < 1e-12 && fabs(c.head[2] - mx5) < 1e-12;
+        defs &= fabs(c.head[3] - mean20 / n20) < 1e-9 && c.head[4] == c.level;
+        defs &= c.head[5] == mxl20 && c.head[6] == mxl5 && fabs(c.head[7] - meanl50 / n50) < 1e-9;
+        defs &= c.head[8] == c.pre_onset && c.head[9] == c.periodicity && c.head[17] == mnl10;
+        defs &= fabs(c.head[11] - fmin(c.snr_db, 40) / 10) < 1e-12;
+        defs &= c.head[12] >= 1 && c.head[12] <= 6 && fabs(c.head[13] - c.level * c.head[12]) < 1e-12;
+        defs &= fabs(c.head[14] - lp[k] * c.level) < 1e-12 && fabs(c.head[18] - c.pre_onset * lp[k]) < 1e-12;
+        defs &= fabs(c.head[16] - exp(-k / 100.0)) < 1e-12 && fabs(c.head[15]) <= 3;
+        exact &= fabs(score - 1 / (1 + exp(-(0.25 + mx5 - 0.5 * exp(-k / 100.0))))) < 1e-12;
+    }
+    CHECK(k > 180);
+    CHECK(defs);
+    CHECK(exact);
+    /* A reset: the next window's max over the last 5 is its own logit p. */
+    dnn_sil_reset(s);
+    CHECK(dnn_sil_push_audio(s, x, 400) == 0);
+    CHECK(dnn_sil_next(s, 0.2, &score, &c, err, sizeof err) == 0);
+    CHECK(fabs(c.head[2] - log(0.25)) < 1e-12 && c.head[16] == 1);
+    /* Bad weights: refused, the head set before kept. */
+    w[5] = NAN;
+    CHECK(dnn_sil_set_head(s, w, 0, err, sizeof err) == AVF_EARG && strstr(err, "weight 5"));
+    w[5] = 1001;
+    CHECK(dnn_sil_set_head(s, w, 0, err, sizeof err) == AVF_EARG && strstr(err, "(1001)"));
+    CHECK(dnn_sil_set_head(s, w, -1, err, sizeof err) == AVF_EARG && strstr(err, "-1 hidden"));
+    CHECK(dnn_sil_set_head(s, w, DNN_SIL_HEAD_MAX_HIDDEN + 1, err, sizeof err) == AVF_EARG);
+    CHECK(dnn_sil_set_head(s, NULL, 7, err, sizeof err) == 0); /* the fitted default */
+    int hidden;
+    const double *dw = dnn_sil_default_head(&hidden);
+    CHECK(hidden >= 0 && hidden <= DNN_SIL_HEAD_MAX_HIDDEN && dw[DNN_SIL_HEAD_WEIGHTS(hidden) - 1] != 0);
+    free(x);
+    dnn_sil_free(s);
+}
+
+/* A head with 2 tanh units: z = b + v1 tanh(u1 . f) + v2 tanh(u2 . f), from the weights' layout
+ * of silence.h, checked against the features the trace reports. */
+static void test_silence_head_hidden(void)
+{
+    dnn_sil_config_t cfg = dnn_sil_default_config();
+    char err[256];
+    dnn_sil_t *s = dnn_sil_new(&cfg, err, sizeof err);
+    const int F = DNN_SIL_HEAD_FEATS + 1;
+    double w[DNN_SIL_HEAD_WEIGHTS(2)] = {0};
+    CHECK(DNN_SIL_HEAD_WEIGHTS(2) == 2 * F + 3);
+    w[0] = 0.1, w[1] = 0.5, w[4] = -1;         /* unit 1: 0.1 + 0.5 logit p - level */
+    w[F + 0] = -0.2, w[F + 8] = 2, w[F + 16] = 1; /* unit 2: -0.2 + 2 gate + exp(-k/100) */
+    w[2 * F] = 0.3, w[2 * F + 1] = 1.5, w[2 * F + 2] = -0.7;
+    CHECK(dnn_sil_set_head(s, w, 2, err, sizeof err) == 0);
+    size_t n;
+    float *x = noise_with_tone(29, &n);
+    CHECK(dnn_sil_push_audio(s, x, n) == 0);
+    double score;
+    dnn_sil_cues_t c;
+    int k, exact = 1;
+    for (k = 0; dnn_sil_next(s, 0.3 + 0.002 * k, &score, &c, err, sizeof err) == 0; k++) {
+        double u1 = tanh(0.1 + 0.5 * c.head[1] - c.head[4]);
+        double u2 = tanh(-0.2 + 2 * c.head[8] + c.head[16]);
+        exact &= fabs(score - 1 / (1 + exp(-(0.3 + 1.5 * u1 - 0.7 * u2)))) < 1e-12;
+    }
+    CHECK(k > 180 && exact);
+    free(x);
+    dnn_sil_free(s);
+}
+
 static void test_config_errors(void)
 {
     dnn_sil_config_t c = dnn_sil_default_config();
@@ -368,6 +469,8 @@ int main(void)
     RUN(test_chunking_and_reset);
     RUN(test_level_and_gate);
     RUN(test_recent_level);
+    RUN(test_silence_head);
+    RUN(test_silence_head_hidden);
     RUN(test_config_errors);
     RUN(test_class_names);
     CHECK_EXIT();
