@@ -86,8 +86,9 @@ grid=../shared/av-real
 [ -d "$grid" ] || grid=/work/shared/av-real
 if [ -f "$grid/id2_vcd_swwp2s.mpg" ] && [ -f "$grid/swwp2s.align" ]; then
     "$bin/kinect-grab" --replay "$grid/id2_vcd_swwp2s.mpg" 2>/dev/null >"$tmp/grid.frames"
-    # The plain posterior, and dnn-pspp --silence-score (issue 16: the calibrated silence).
-    for score in "" --silence-score; do
+    # The plain posterior, dnn-pspp --silence-score (issue 16: the calibrated silence) and
+    # --silence-head (issue 16: the trained silence head).
+    for score in "" --silence-score --silence-head; do
         keep=()
         [ -n "$score" ] && keep=(--keep-audio)
         "$bin/plp-extract" "${keep[@]}" <"$tmp/grid.frames" |
@@ -128,6 +129,10 @@ BIN="$bin" scripts/acoustic-conditions --work "$tmp/conditions" --models "$causa
 # "dnn_pspp_options":"--silence-score"), causal model, for the silence targets' conditions.
 BIN="$bin" PSPP_OPTS=--silence-score scripts/acoustic-conditions --work "$tmp/conditions" \
     --models "$causal" --conditions clean,babble-10db,babble-5db,babble-20db,fan-10db,street-10db,hum-10db,white-10db,lead-in-room,lead-in-silent,lead-in-babble-10db,lead-in-fan-10db
+# And with dnn-pspp --silence-head (the silence head of scripts/acoustic-silence-head; lines
+# carry "dnn_pspp_options":"--silence-head"), the same conditions and reverb.
+BIN="$bin" PSPP_OPTS=--silence-head scripts/acoustic-conditions --work "$tmp/conditions" \
+    --models "$causal" --conditions clean,babble-10db,babble-5db,babble-20db,fan-10db,street-10db,hum-10db,white-10db,lead-in-room,lead-in-silent,lead-in-babble-10db,lead-in-fan-10db,reverb-0.5s
 
 # Speed: forward pass per frame inside dnn-pspp (--stats), and wall time per frame of the
 # whole program on a held-out set (frame decoding and encoding included).
@@ -143,13 +148,15 @@ if [ -f "$tmp/cathy.audio" ]; then
     "$bin/plp-extract" --keep-audio <"$tmp/cathy.audio" >"$tmp/cathy.plpa"
     s0=$(date +%s.%N); "${pin[@]}" "$bin/dnn-pspp" --model "$causal" <"$tmp/cathy.plp" >/dev/null; s1=$(date +%s.%N)
     "${pin[@]}" "$bin/dnn-pspp" --model "$causal" --silence-score <"$tmp/cathy.plpa" >/dev/null; s2=$(date +%s.%N)
+    "${pin[@]}" "$bin/dnn-pspp" --model "$causal" --silence-head <"$tmp/cathy.plpa" >/dev/null; s3=$(date +%s.%N)
     nf=$("$bin/framecat" --count "$tmp/cathy.plp" | awk '$1 == "PLP" { print $2 }')
     python3 -c "
 import json
-a, b, c, n = float('$s0'), float('$s1'), float('$s2'), int('$nf')
+a, b, c, d, n = float('$s0'), float('$s1'), float('$s2'), float('$s3'), int('$nf')
 print(json.dumps({'name': 'dnn-pspp-silence-score-speed', 'frames': n,
     'program_ms_per_frame': round(1e3 * (b - a) / n, 4),
-    'program_ms_per_frame_silence_score': round(1e3 * (c - b) / n, 4)}, separators=(',', ':')))"
+    'program_ms_per_frame_silence_score': round(1e3 * (c - b) / n, 4),
+    'program_ms_per_frame_silence_head': round(1e3 * (d - c) / n, 4)}, separators=(',', ':')))"
 fi
 # The paper-size network on the first 300 PLP frames (about 4 s at 15 ms per frame).
 python3 - "$f" "$tmp/head.frames" <<'EOF'
