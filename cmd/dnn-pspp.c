@@ -23,6 +23,7 @@ typedef struct {
     const char *random_net;
     int silence_score, silence_head;
     const char *silence_weights, *silence_trace, *silence_head_weights;
+    double smooth;
 } options;
 
 #define OPT(...) CLI_OPT(options, __VA_ARGS__)
@@ -39,6 +40,11 @@ static const cli_opt_t opt_table[] = {
         "benchmark aid: instead of a model, a causal network of random\n"
         "weights with these widths after the 143 inputs, the last being the\n"
         "classes (e.g. 2048x7,9304: the paper's size); 'x' repeats a width"),
+    OPT("--posterior-smooth", "X", CLI_DOUBLE, smooth, 0, 0.9,
+        "the posteriors written are a causal exponential average, a_t = X\n"
+        "a_{t-1} + (1 - X) p_t, restarted at END (0 = off, the default; the\n"
+        "silence element stays the plain or scored one; issue 16, chosen on\n"
+        "the dev set: 0.25)"),
     OPT("--silence-score", NULL, CLI_FLAG, silence_score, 0, 0,
         "PSPP silence = a calibrated score instead of the summed sil\n"
         "posterior: the posterior with the window's energy above a causal\n"
@@ -171,6 +177,8 @@ typedef struct {
     dnn_sil_t *score; /* --silence-score, else NULL */
     FILE *trace;      /* --silence-trace, else NULL */
     int head;         /* --silence-head: the trace has the head's features too */
+    double smooth;    /* --posterior-smooth */
+    float *avg;       /* its running average of the posteriors */
 } pspp_t;
 
 static void emit(frame_writer_t *w, pspp_t *s)
@@ -201,7 +209,17 @@ static void emit(frame_writer_t *w, pspp_t *s)
         }
         sil = (float)score;
     }
-    frame_pspp_t out = {sil, (uint32_t)dnn_classes(s->net), s->post};
+    /* --posterior-smooth (paper Sec. 4.1's causal constraint: only this and earlier frames): a
+     * one-pole average of the posteriors, from the stream's first frame. */
+    const float *post = s->post;
+    if (s->smooth > 0) {
+        int K = dnn_classes(s->net);
+        float a = (float)s->smooth;
+        for (int i = 0; i < K; i++)
+            s->avg[i] = s->emitted ? a * s->avg[i] + (1 - a) * s->post[i] : s->post[i];
+        post = s->avg;
+    }
+    frame_pspp_t out = {sil, (uint32_t)dnn_classes(s->net), (float *)post};
     char err[256] = "";
     int rc = frame_pspp_write(w, t_us, &out, err, sizeof err);
     s->emitted++;
@@ -347,7 +365,9 @@ int main(int argc, char **argv)
     g_s.post = malloc(sizeof(float) * (size_t)K);
     g_s.sil = malloc(sizeof(int) * (size_t)K);
     g_s.t_ring = malloc(sizeof(int64_t) * (size_t)(g_s.net->ctx_fwd + 1));
-    if (!g_s.work || !g_s.ctx || !g_s.x || !g_s.post || !g_s.sil || !g_s.t_ring)
+    g_s.smooth = o.smooth;
+    g_s.avg = malloc(sizeof(float) * (size_t)K);
+    if (!g_s.work || !g_s.ctx || !g_s.x || !g_s.post || !g_s.sil || !g_s.t_ring || !g_s.avg)
         cli_die(EXIT_RUNTIME, "out of memory");
     for (int i = 0; i < K; i++) {
         int ph, st;
@@ -394,6 +414,7 @@ int main(int argc, char **argv)
     cli_reader_close(r);
     free(g_s.x);
     free(g_s.post);
+    free(g_s.avg);
     free(g_s.sil);
     free(g_s.t_ring);
     dnn_ctx_free(g_s.ctx);

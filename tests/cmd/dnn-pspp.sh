@@ -168,3 +168,30 @@ for m in m m2; do
     "$P" --model "$T/$m.model" <"$T/plp_b" | J | grep '"PSPP"' | sed 's/"seq":[0-9]*,//' >"$T/alone.json"
     check "end_resets_context_$m" bash -c "[ \$(wc -l <'$T/alone.json') -gt 20 ] && cmp -s '$T/after_end.json' '$T/alone.json'"
 done
+
+# --posterior-smooth X (issue 16): the posteriors written are the causal one-pole average of the
+# plain run's, a_0 = p_0, a_t = X a_{t-1} + (1 - X) p_t, restarted at END; the silence element and
+# t_us are the plain run's; out of range refused.
+cat "$T/plp" "$T/plp" >"$T/plp2"
+"$P" --model "$T/m.model" <"$T/plp2" | J | grep '"PSPP"\|"END"' >"$T/sm0.json"
+"$P" --model "$T/m.model" --posterior-smooth 0.25 <"$T/plp2" | J | grep '"PSPP"\|"END"' >"$T/sm1.json"
+check posterior_smooth python3 - "$T/sm0.json" "$T/sm1.json" <<'PY'
+import json, sys
+a = [json.loads(l) for l in open(sys.argv[1])]
+b = [json.loads(l) for l in open(sys.argv[2])]
+assert len(a) == len(b) and sum(d['type'] == 'PSPP' for d in a) > 250, len(a)
+avg, changed, streams = None, 0, 0
+for x, y in zip(a, b):
+    assert x['type'] == y['type']
+    if x['type'] == 'END':
+        avg, streams = None, streams + 1
+        continue
+    assert x['t_us'] == y['t_us'] and x['silence'] == y['silence']
+    p = x['posteriors']
+    avg = list(p) if avg is None else [0.25 * u + 0.75 * v for u, v in zip(avg, p)]
+    assert max(abs(u - v) for u, v in zip(avg, y['posteriors'])) < 1e-5
+    changed += max(abs(u - v) for u, v in zip(p, y['posteriors'])) > 1e-4
+assert streams == 2 and changed > 5, (streams, changed)
+PY
+expect_error posterior_smooth_range 2 "--posterior-smooth 0.95 is out of range \[0, 0.9\]" -- \
+    "$P" --model "$T/m.model" --posterior-smooth 0.95
