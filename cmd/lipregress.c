@@ -81,6 +81,13 @@ static void opt_random_db(void *op, const char *opt, const char *v)
  * with depth too). An option, not in --tuned. */
 #define TUNED_FUSED_K 40
 #define TUNED_FUSED_AVERAGE 40
+/* Session 9, second round: --v-trust 5000 --v-trust-mix (beta x (c^v + (1 - c^v) f), f the
+ * lips' running agreement with the audio's database frames), chosen on tune, gtune, look-1 and
+ * look-4, passed its rule fixed before the held-out n9b- takes were scored (fusion.sh
+ * FUSION_PARTS=trust, TAKES="n9b-lanc n9b-gcathy n9b-gdim"): colour fused Avd 0.2614 ->
+ * 0.2574 cm, RGB-D 0.1951 -> 0.1937, clear frames below visual-only with each camera. Fused
+ * KD-tree search only (not --full-search); a given --v-trust MS is kept. */
+#define TUNED_V_TRUST_MS 5000.0f
 
 #define OPT(...) CLI_OPT(options, __VA_ARGS__)
 static const cli_opt_t opt_table[] = {
@@ -131,7 +138,8 @@ static const cli_opt_t opt_table[] = {
         "with c^v >= --v-trust-cv, causal running means\n(time constant MS) of S, the spread "
         "in v of a_t's K nearest\ndatabase frames around their mean v^a, and O = ||v_t - "
         "v^a||^2:\nlips far from every sound's database frames weigh less (issue 9,\n"
-        "session 9; not in --tuned: it lost RGB-D on the held-out n9- takes)"),
+        "session 9; alone it lost RGB-D on the held-out n9- takes; --tuned has\nit with "
+        "--v-trust-mix)"),
     OPT("--v-trust-cv", "X", CLI_FLOAT, lr.v_trust_cv, 0, 1,
         "--v-trust learns from speech frames with c^v >= X (default 0.3)"),
     OPT("--v-trust-mix", NULL, CLI_FLAG, lr.v_trust_mix, 0, 0,
@@ -140,8 +148,9 @@ static const cli_opt_t opt_table[] = {
     OPT("--v-trust-scale", "C", CLI_FLOAT, lr.v_trust_scale, 1e-6, 1e6,
         "--v-trust's factor is min(1, C S / O) (default 1)"),
     OPT("--tuned", NULL, CLI_FLAG, preset, 0, 0,
-        "--average 10 --smooth 20 (fused: -K 40 --average 40 --smooth 20):\n"
-        "avface's measured settings, chosen on the tune takes (what\nscripts/demo and "
+        "--average 10 --smooth 20 (fused: -K 40 --average 40 --smooth 20\n--v-trust 5000 "
+        "--v-trust-mix): avface's measured settings, chosen\non the tune takes (what "
+        "scripts/demo and\n"
         "scripts/live run; bench.d/fusion.sh; the paper's\nbeta: the beta rule lost on held-out "
         "takes)"),
     OPT("--paper", NULL, CLI_FLAG, paper, 0, 0,
@@ -241,8 +250,8 @@ static void check_options(options *o)
         cli_usage_error("--paper sets --average 1 --smooth 0 --silence-relax 0, no --pause-mean: "
                         "give either --paper or those");
     if (o->preset && (tuned || o->paper))
-        cli_usage_error("--tuned sets --average 10 --smooth 20 (fused: -K 40 --average 40): give "
-                        "either --tuned or those (or --paper)");
+        cli_usage_error("--tuned sets --average 10 --smooth 20 (fused: -K 40 --average 40 "
+                        "--v-trust 5000 --v-trust-mix): give either --tuned or those (or --paper)");
     if (o->preset) {
         o->lr.average = TUNED_AVERAGE;
         o->lr.smooth_ms = TUNED_SMOOTH_MS;
@@ -250,6 +259,11 @@ static void check_options(options *o)
             o->lr.average = TUNED_FUSED_AVERAGE;
             if (!cli_opts_given(&cmdline, "-K"))
                 o->lr.K = TUNED_FUSED_K;
+            if (!o->lr.full_search) {
+                if (!cli_opts_given(&cmdline, "--v-trust"))
+                    o->lr.v_trust_ms = TUNED_V_TRUST_MS;
+                o->lr.v_trust_mix = 1;
+            }
         }
     }
     if (o->n_modes > 1)

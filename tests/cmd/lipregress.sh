@@ -201,17 +201,18 @@ assert moved > 50, moved
 PYEOF
 
 # --paper is --average 1 --smooth 0 (Sec. 5.3 alone) and the defaults are the paper's;
-# --tuned is -K 40 --average 40 --smooth 20 (fused; --average 10 --smooth 20 with --audio-only),
-# the paper's beta, and
+# --tuned is -K 40 --average 40 --smooth 20 --v-trust 5000 --v-trust-mix (fused; --average 10
+# --smooth 20 with --audio-only), the paper's beta, and
 # differs from them; the beta rule (--beta-power 2 --beta-scale 3.3, not in --tuned since
 # session 7) still changes the fused result when given
 "$P" "${DB[@]}" --paper <"$T/av" >"$T/o"; nomseq "$T/o" >"$T/m1"
 "$P" "${DB[@]}" --average 1 --smooth 0 <"$T/av" >"$T/o"; nomseq "$T/o" >"$T/m2"
 "$P" "${DB[@]}" <"$T/av" >"$T/o"; nomseq "$T/o" >"$T/m3"
 "$P" "${DB[@]}" --tuned <"$T/av" >"$T/o"; nomseq "$T/o" >"$T/m4"
-"$P" "${DB[@]}" -K 40 --average 40 --smooth 20 --beta-power 2 --beta-scale 3.3 <"$T/av" >"$T/o"
+VT=(--v-trust 5000 --v-trust-mix)
+"$P" "${DB[@]}" -K 40 --average 40 --smooth 20 "${VT[@]}" --beta-power 2 --beta-scale 3.3 <"$T/av" >"$T/o"
 nomseq "$T/o" >"$T/m5"
-"$P" "${DB[@]}" -K 40 --average 40 --smooth 20 <"$T/av" >"$T/o"; nomseq "$T/o" >"$T/m8"
+"$P" "${DB[@]}" -K 40 --average 40 --smooth 20 "${VT[@]}" <"$T/av" >"$T/o"; nomseq "$T/o" >"$T/m8"
 "$P" "${DB[@]}" --tuned --beta-power 2 --beta-scale 3.3 <"$T/av" >"$T/o"; nomseq "$T/o" >"$T/m9"
 "$P" "${DB[@]}" --tuned --audio-only <"$T/ao_pause" >"$T/o"; nomseq "$T/o" >"$T/m6"
 "$P" "${DB[@]}" --audio-only --average 10 --smooth 20 <"$T/ao_pause" >"$T/o"
@@ -219,9 +220,15 @@ nomseq "$T/o" >"$T/m7"
 check tuned_audio_only_is_average10_smooth20 cmp -s "$T/m6" "$T/m7"
 check paper_is_plain_greedy cmp -s "$T/m1" "$T/m2"
 check defaults_are_paper cmp -s "$T/m1" "$T/m3"
-check tuned_is_K40_average40_smooth20 cmp -s "$T/m4" "$T/m8"
+check tuned_is_K40_average40_smooth20_vtrust cmp -s "$T/m4" "$T/m8"
+"$P" "${DB[@]}" --tuned --v-trust 300 <"$T/av" >"$T/o"; nomseq "$T/o" >"$T/m12"
+"$P" "${DB[@]}" -K 40 --average 40 --smooth 20 --v-trust 300 --v-trust-mix <"$T/av" >"$T/o"
+nomseq "$T/o" >"$T/m13"
+check tuned_keeps_a_given_v_trust cmp -s "$T/m12" "$T/m13"
+"$P" "${DB[@]}" --tuned --full-search -K 3 <"$T/ao" >"$T/o"
+check tuned_full_search_without_v_trust test "$(count "$T/o" MOUTH)" = 150
 "$P" "${DB[@]}" --tuned -K 20 <"$T/av" >"$T/o"; nomseq "$T/o" >"$T/m10"
-"$P" "${DB[@]}" -K 20 --average 40 --smooth 20 <"$T/av" >"$T/o"; nomseq "$T/o" >"$T/m11"
+"$P" "${DB[@]}" -K 20 --average 40 --smooth 20 "${VT[@]}" <"$T/av" >"$T/o"; nomseq "$T/o" >"$T/m11"
 check tuned_keeps_a_given_K cmp -s "$T/m10" "$T/m11"
 check tuned_K_matters sh -c '! cmp -s "$1" "$2"' _ "$T/m4" "$T/m10"
 check tuned_takes_the_beta_rule_when_given cmp -s "$T/m9" "$T/m5"
