@@ -101,8 +101,9 @@ typedef struct {
                                 tracked lips are from it); beta x min(1, v_trust_scale S / O)
                                 from the frame after 10 are in: a fit whose lips stray from
                                 every sound's range (a colour fit on a hard look) weighs less
-                                than c^v alone says (lost RGB-D on the held-out n9- takes:
-                                not in lipregress --tuned); 0 = off */
+                                than c^v alone says (alone it lost RGB-D on the held-out
+                                n9- takes; with v_trust_mix it is in lipregress --tuned,
+                                session 9); 0 = off */
     float v_trust_cv;         /* c^v a frame needs to enter S and O (0.3) */
     int v_trust_mix;          /* v_trust_ms's factor f taken as c^v + (1 - c^v) f on each frame:
                                 with probability c^v the lips are right and their distance
