@@ -4,8 +4,10 @@
 # as rendered and colour-only as a webcam delivers it (H.264), scored by bin/aveval against
 # the takes' ground truth per segment (all, clear, occluded, silent, extreme pose).
 # Lines (one JSON object each):
-#   fusion-mode      per camera x mode (lipregress --tuned = greedy + KNN mean of 10 +
-#                    20 ms smoothing, the paper's beta (session 7: the beta rule is out); the
+#   fusion-mode      per camera x mode (lipregress --tuned = greedy, K 40, the KNN mean of
+#                    40, 20 ms smoothing, the paper's beta (session 7: the beta rule is out)
+#                    weighed by the lips' agreement with the audio, --v-trust 5000
+#                    --v-trust-mix (session 9); the
 #                    paper's greedy (lipregress's defaults), DP and full search; audio-only with
 #                    both; visual-only, visual KNN, naive blending), frame-weighted over the
 #                    takes, per segment: Avd (cm), Cor
@@ -42,11 +44,13 @@
 #                    (k20av10) against K 40 / mean of the 40 best (k40av40, chosen on tune and
 #                    gtune), fused and audio-only, pooled segments and per take, and visual-only
 #                    for the clear-frame condition
-#   fusion-trust     (part trust; session 9) per camera: --tuned against --tuned --v-trust 5000
+#   fusion-trust     (part trust; session 9) per camera: session 8's --tuned (-K 40 --average
+#                    40 --smooth 20: tuned) against it with --v-trust 5000 (vtrust)
 #                    (beta x min(1, S / O): the lips' running agreement with the audio's
 #                    database frames; chosen on tune, gtune, look-1, look-4), against
-#                    --tuned --v-trust 5000 --v-trust-mix (vtmix: beta x (c^v + (1 - c^v) f),
-#                    the second round after vtrust failed on n9), and visual-only,
+#                    --v-trust 5000 --v-trust-mix (vtmix: beta x (c^v + (1 - c^v) f), the
+#                    second round after vtrust failed on n9; --tuned since it passed on
+#                    n9b), and visual-only,
 #                    naive blending and audio-only for comparison: pooled all / clear /
 #                    occluded / silent Avd, Cor, per take, and the --v-trust factor per take
 #   fusion-trust-decision  the rule fixed before the n9- (vtrust) and n9b- (vtmix) takes were
@@ -274,9 +278,11 @@ fi
 # Session 9's lip trust (part trust): --tuned with and without --v-trust 5000, and the single-
 # mode baselines, each camera; --stats gives the factor on beta at the end of each take.
 trust_variants=(tuned vtrust vtmix visual blend audio)
+# (spelt out: since a0d7636 --tuned itself is vtmix; tuned = session 8's --tuned)
 trust_opts() {
-    case $1 in tuned) echo --tuned ;; vtrust) echo --tuned --v-trust 5000 ;;
-    vtmix) echo --tuned --v-trust 5000 --v-trust-mix ;;
+    case $1 in tuned) echo -K 40 --average 40 --smooth 20 ;;
+    vtrust) echo -K 40 --average 40 --smooth 20 --v-trust 5000 ;;
+    vtmix) echo -K 40 --average 40 --smooth 20 --v-trust 5000 --v-trust-mix ;;
     visual) echo --visual-only ;; blend) echo --blend --tuned ;; audio) echo --audio-only --tuned ;; esac
 }
 if part trust; then
@@ -552,7 +558,8 @@ if "trust" in parts:
         line["vtrust_factor_at_end"] = fac
         print(json.dumps(line))
     cands = {}
-    for v, o in (("vtrust", "--tuned --v-trust 5000"), ("vtmix", "--tuned --v-trust 5000 --v-trust-mix")):
+    for v, o in (("vtrust", "session 8's --tuned + --v-trust 5000"),
+                 ("vtmix", "session 8's --tuned + --v-trust 5000 --v-trust-mix (= --tuned since a0d7636)")):
         d = {"options": o,
              "colour_all_lower": seg(P["colour", v], "all") < seg(P["colour", "tuned"], "all"),
              "rgbd_all_within_0.002": seg(P["rgbd", v], "all") <= seg(P["rgbd", "tuned"], "all") + 0.002,
