@@ -134,6 +134,11 @@ BIN="$bin" PSPP_OPTS=--silence-score scripts/acoustic-conditions --work "$tmp/co
 BIN="$bin" PSPP_OPTS=--silence-head scripts/acoustic-conditions --work "$tmp/conditions" \
     --models "$causal" --conditions clean,babble-10db,babble-5db,babble-20db,fan-10db,street-10db,hum-10db,white-10db,lead-in-room,lead-in-silent,lead-in-babble-10db,lead-in-fan-10db,reverb-0.5s
 
+# dnn-pspp --posterior-smooth 0.25 (issue 16: the causal one-pole average of the posteriors,
+# chosen on the dev set), causal model, phone accuracy per condition ("dnn_pspp_options").
+BIN="$bin" PSPP_OPTS="--posterior-smooth 0.25" scripts/acoustic-conditions --work "$tmp/conditions" \
+    --models "$causal" --conditions clean,babble-10db,fan-10db,street-10db,hum-10db,white-10db,reverb-0.5s,rate-8000,telephone
+
 # Speed: forward pass per frame inside dnn-pspp (--stats), and wall time per frame of the
 # whole program on a held-out set (frame decoding and encoding included).
 f="$tmp/test-awb-clean.frames"
