@@ -74,6 +74,14 @@ static const cli_opt_t opt_table[] = {
         "identity frames: N passes fitting the expression and the identity\n"
         "with it, for a speaker who does not start neutral (default 4; 0 =\n"
         "the paper's neutral-start identity fit)"),
+    OPT("--id-closed", "G", CLI_FLOAT, fit.id_closed, 0, 1,
+        "if the identity frames' lips were apart (the detector's inner-lip\n"
+        "gap over the mouth width >= G), fit the identity again, once, on\n"
+        "the first later frames whose gap is below G (a speaker who starts\n"
+        "mid-word; default 0 = off)"),
+    OPT("--id-closed-run", "N", CLI_INT, fit.id_closed_run, 1, 1000,
+        "with --id-closed: a later frame counts as closed after N closed\n"
+        "frames in a row (a pause rather than a bilabial; default 1)"),
     CLI_OPT_SHOWN(options, "--id-joint-pairs", "N", CLI_INT, fit.id_joint_pairs, 0, 2,
                   "--id-joint-pairs N ",
                   "in those passes opposing pairs (mouthLeft/Right, jawLeft/Right,\n"

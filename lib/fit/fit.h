@@ -173,6 +173,15 @@ typedef struct {
                              estimate and estimate the identity again with it (0 = the
                              paper's neutral-expression identity fit; for speakers who do not
                              start neutral) */
+    float id_closed;      /* > 0: when the identity frames' lips were apart (the detector's
+                             inner-lip gap over the mouth width >= this on one of them, or the
+                             lip points unseen: a speaker who
+                             starts mid-word, where the joint passes leave part of the open
+                             mouth in w_id), the identity is fitted again, once, on the first
+                             id_frames later frames whose gap is below it with the lip points
+                             seen (0 = off, the default) */
+    int id_closed_run;    /* id_closed: the lips closed this many frames in a row before a
+                             later frame counts as closed (a pause, not a bilabial; default 1) */
     int id_joint_keep;    /* 1: an identity frame's output expression is the joint passes'
                              (0: neutral-start fit from 0, as without passes) */
     int id_joint_pairs;   /* joint passes: 1 opposing pairs (pair_reg's) enter the offset by

@@ -79,6 +79,8 @@ void fit_opts_default(fit_opts_t *o)
     o->cv_recover = 20;
     o->id_joint = 4;
     o->id_joint_keep = 0;
+    o->id_closed = 0;
+    o->id_closed_run = 1;
     o->id_joint_pairs = 2;
     o->mouth_prior = NULL;
     o->prior_reg = 10.0f;
@@ -305,6 +307,7 @@ int fit_tracker_set_identity(fit_tracker_t *t, const float *w)
     if (ml_subset_set_identity(t->S, t->w_id))
         return FIT_ENOMEM;
     t->id_done = t->o.id_frames > 0 ? t->o.id_frames : 1;
+    t->id_closed_state = 3;
     return FIT_OK;
 }
 
@@ -492,6 +495,57 @@ static int finish_frame(fit_tracker_t *t, vset_t *s, const fit_camera_t *c,
     return FIT_OK;
 }
 
+/* id_closed: the detector's inner-lip gap over the mouth width (point set 0: iBUG 62/66 over
+ * the corners 48/54; 1: MediaPipe 13/14 over 61/291), -1 when one of them is not seen. */
+static float lip_gap(const fit_landmarks_t *lm)
+{
+    static const int ibug[4] = {62, 66, 48, 54}, mesh[4] = {13, 14, 61, 291};
+    const int *k = lm->point_set == 1 ? mesh : ibug;
+    if (lm->n_points != (lm->point_set == 1 ? N_MESH : N_LM))
+        return -1;
+    for (int i = 0; i < 4; i++)
+        if (!(lm->confidence[k[i]] > 0))
+            return -1;
+    const float *P = lm->points;
+    double gap = hypot(P[2 * k[0]] - P[2 * k[1]], P[2 * k[0] + 1] - P[2 * k[1] + 1]),
+           wid = hypot(P[2 * k[2]] - P[2 * k[3]], P[2 * k[2] + 1] - P[2 * k[3] + 1]);
+    return wid > 0 ? (float)(gap / wid) : -1;
+}
+
+/* id_closed's states (t->id_closed_state): 0 the identity frames so far had their lips closed;
+ * 1 one had them apart (or unseen): the next frame with closed lips starts the identity over;
+ * 2 refitting: the identity frames are the closed-lip frames only, until id_frames of them;
+ * 3 done (or off). Returns 1 if this frame may be an identity frame. */
+static int id_closed_update(fit_tracker_t *t, const fit_landmarks_t *lm, int id_n)
+{
+    if (!(t->o.id_closed > 0) || t->id_closed_state == 3)
+        return 1;
+    float g = lip_gap(lm);
+    int closed = g >= 0 && g < t->o.id_closed;
+    t->id_closed_run = closed ? t->id_closed_run + 1 : 0;
+    /* after the identity frames a frame counts as closed when the lips have been closed for
+     * id_closed_run frames in a row (a pause rather than a bilabial inside a word) */
+    if (t->id_closed_state > 0)
+        closed = t->id_closed_run >= (t->o.id_closed_run > 1 ? t->o.id_closed_run : 1);
+    if (t->id_closed_state == 0) {
+        if (t->id_done >= id_n) {
+            t->id_closed_state = 3;
+            return 1;
+        }
+        if (!closed)
+            t->id_closed_state = 1;
+        return 1;
+    }
+    if (t->id_closed_state == 1 && closed) {
+        t->id_done = 0;
+        memset(t->id_sum, 0, t->NI * sizeof *t->id_sum);
+        t->id_closed_state = 2;
+    }
+    if (t->id_closed_state == 2 && t->id_done >= id_n)
+        t->id_closed_state = 3;
+    return t->id_closed_state == 1 || closed;
+}
+
 int fit_tracker_frame(fit_tracker_t *t, const fit_camera_t *c, const fit_landmarks_t *lm,
                       const fit_depth_t *depth, fit_result_t *res, char *err, size_t errsz)
 {
@@ -516,8 +570,8 @@ int fit_tracker_frame(fit_tracker_t *t, const fit_camera_t *c, const fit_landmar
     }
     t->depth_now = depth != NULL;
     vset_t s = {t->nS, t->off_mouth, t->PS, t->XS};
-    int identity_now = 0;
-    if (t->id_done < (t->o.id_frames > 0 ? t->o.id_frames : 1)) {
+    int identity_now = 0, id_n = t->o.id_frames > 0 ? t->o.id_frames : 1;
+    if (id_closed_update(t, lm, id_n) && t->id_done < id_n) {
         if (ft_identity_frame(t, &s, c, lm, depth))
             return err_fail(err, errsz, FIT_ENOMEM, "out of memory in the identity fit");
         identity_now = 1;

@@ -60,6 +60,9 @@ struct fit_tracker {
     uint32_t *idxI;
     float *id_base, *id_U, *id_off, *PI, *XI; /* id_off: the expression's displacement */
     /* State. */
+    int id_closed_run;   /* id_closed: consecutive frames with the lips closed */
+    int id_closed_state; /* id_closed: 0 watching the identity frames, 1 their lips were apart:
+                            waiting for closed ones, 2 refitting on closed frames, 3 done */
     int id_done, need_init, frames; /* id_done: frames that went into w_id */
     double *id_sum;                  /* sum of the per-frame identity estimates */
     float *w_id, *w_exp, *w_prev, *lip;

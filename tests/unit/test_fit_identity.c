@@ -21,16 +21,19 @@
 
 static ml_model_t *model;
 
-enum { NLM = 68, NFR = 30 };
+enum { NLM = 68, NFR = 30, NCLOSED = 6 };
 
 /* Mean lip-vector distance (cm) to the truth after NFR frames of expression w (w0 on the first
- * three, the identity frames) with id_joint passes; -1 on a tracker error. */
-static double run(int id_joint, const float *w_id, const float *w0, const float *w)
+ * three, the identity frames, then wc on the next NCLOSED) with id_joint passes and id_closed;
+ * -1 on a tracker error. */
+static double run_closed(int id_joint, float id_closed, const float *w_id, const float *w0,
+                         const float *wc, const float *w)
 {
     char err[256];
     fit_opts_t o;
     fit_opts_default(&o);
     o.id_joint = id_joint;
+    o.id_closed = id_closed;
     fit_tracker_t *t = fit_tracker_new(model, &o, err, sizeof err);
     if (!t)
         return -1;
@@ -45,7 +48,7 @@ static double run(int id_joint, const float *w_id, const float *w0, const float 
     fit_result_t res;
     int rc = 0;
     for (int f = 0; f < NFR && !rc; f++) {
-        ml_eval_subset(model, w_id, f < 3 ? w0 : w, lm, NLM, X);
+        ml_eval_subset(model, w_id, f < 3 ? w0 : f < 3 + NCLOSED ? wc : w, lm, NLM, X);
         for (int i = 0; i < NLM; i++) {
             float p[3] = {X[3 * i] + T[0], X[3 * i + 1] + T[1], X[3 * i + 2] + T[2]};
             fit_project(&cam, p, pts + 2 * i);
@@ -73,6 +76,11 @@ static double run(int id_joint, const float *w_id, const float *w0, const float 
     return d;
 }
 
+static double run(int id_joint, const float *w_id, const float *w0, const float *w)
+{
+    return run_closed(id_joint, 0, w_id, w0, w, w);
+}
+
 static void test_open_mouth_start(void)
 {
     uint32_t ni = ml_n_id(model), ne = ml_n_exp(model);
@@ -98,6 +106,39 @@ static void test_open_mouth_start(void)
     free(w_id), free(w), free(w0);
 }
 
+/* id_closed: the speaker starts mid-word with the mouth wide open (jawOpen 0.6, mouthLowerDown
+ * 0.3 a side, as n9b-gcathy's first frames), closes it (neutral) for NCLOSED frames, then
+ * speaks (the open-mouth test's expression). The joint passes leave part of the wide-open
+ * mouth in w_id; with id_closed the identity is fitted again on the closed frames. Known
+ * answers: the final lip error at least a fifth lower with it; on a neutral start (lips
+ * closed in the identity frames) no refit: the same lips as without to 1e-6 cm. */
+static void test_closed_refit(void)
+{
+    uint32_t ni = ml_n_id(model), ne = ml_n_exp(model);
+    float *w_id = calloc(ni, sizeof *w_id), *w = calloc(ne, sizeof *w),
+          *w0 = calloc(ne, sizeof *w0), *wo = calloc(ne, sizeof *wo);
+    CHECK(w_id && w && w0 && wo);
+    rng_t g;
+    rng_seed(&g, 4243);
+    for (uint32_t j = 0; j < ni; j++)
+        w_id[j] = (float)(0.7 * rng_normal(&g));
+    int jaw = ml_expr_index(model, "jawOpen"), sl = ml_expr_index(model, "mouthStretch_L"),
+        sr = ml_expr_index(model, "mouthStretch_R"), dl = ml_expr_index(model, "mouthLowerDown_L"),
+        dr = ml_expr_index(model, "mouthLowerDown_R");
+    CHECK(jaw >= 0 && sl >= 0 && sr >= 0 && dl >= 0 && dr >= 0);
+    w[jaw] = 0.35f, w[sl] = w[sr] = 0.2f;
+    wo[jaw] = 0.6f, wo[dl] = wo[dr] = 0.3f;
+    double off = run_closed(4, 0, w_id, wo, w0, w), on = run_closed(4, 0.1f, w_id, wo, w0, w);
+    printf("  wide open from frame 0, closed at frames 3-%d: lip error %.3f cm without "
+           "id_closed, %.3f cm with 0.1\n", 2 + NCLOSED, off, on);
+    CHECK(off > 0 && on >= 0);
+    CHECK(on < off * 0.8);
+    double off_n = run_closed(4, 0, w_id, w0, w0, w), on_n = run_closed(4, 0.1f, w_id, w0, w0, w);
+    printf("  neutral start: %.4f cm and %.4f cm\n", off_n, on_n);
+    CHECK(off_n >= 0 && fabs(off_n - on_n) < 1e-6);
+    free(w_id), free(w), free(w0), free(wo);
+}
+
 int main(void)
 {
     char path[1024], err[256];
@@ -106,6 +147,7 @@ int main(void)
         return 0;
     }
     RUN(test_open_mouth_start);
+    RUN(test_closed_refit);
     ml_free(model);
     CHECK_EXIT();
 }
