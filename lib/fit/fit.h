@@ -182,6 +182,9 @@ typedef struct {
                              seen (0 = off, the default) */
     int id_closed_run;    /* id_closed: the lips closed this many frames in a row before a
                              later frame counts as closed (a pause, not a bilabial; default 1) */
+    float id_open;        /* id_closed: the identity frames' lips count as apart at or over this
+                             gap (0 = id_closed itself: a wider margin refits only after a
+                             wide-open start) */
     int id_joint_keep;    /* 1: an identity frame's output expression is the joint passes'
                              (0: neutral-start fit from 0, as without passes) */
     int id_joint_pairs;   /* joint passes: 1 opposing pairs (pair_reg's) enter the offset by

@@ -81,6 +81,7 @@ void fit_opts_default(fit_opts_t *o)
     o->id_joint_keep = 0;
     o->id_closed = 0;
     o->id_closed_run = 1;
+    o->id_open = 0;
     o->id_joint_pairs = 2;
     o->mouth_prior = NULL;
     o->prior_reg = 10.0f;
@@ -532,7 +533,9 @@ static int id_closed_update(fit_tracker_t *t, const fit_landmarks_t *lm, int id_
             t->id_closed_state = 3;
             return 1;
         }
-        if (!closed)
+        /* apart: at or over id_open (default id_closed itself) */
+        float open = t->o.id_open > 0 ? t->o.id_open : t->o.id_closed;
+        if (!(g >= 0 && g < open))
             t->id_closed_state = 1;
         return 1;
     }

@@ -26,6 +26,8 @@ enum { NLM = 68, NFR = 30, NCLOSED = 6 };
 /* Mean lip-vector distance (cm) to the truth after NFR frames of expression w (w0 on the first
  * three, the identity frames, then wc on the next NCLOSED) with id_joint passes and id_closed;
  * -1 on a tracker error. */
+static float id_open; /* fit_opts_t.id_open of run_closed's tracker */
+
 static double run_closed(int id_joint, float id_closed, const float *w_id, const float *w0,
                          const float *wc, const float *w)
 {
@@ -34,6 +36,7 @@ static double run_closed(int id_joint, float id_closed, const float *w_id, const
     fit_opts_default(&o);
     o.id_joint = id_joint;
     o.id_closed = id_closed;
+    o.id_open = id_open;
     fit_tracker_t *t = fit_tracker_new(model, &o, err, sizeof err);
     if (!t)
         return -1;
@@ -111,7 +114,8 @@ static void test_open_mouth_start(void)
  * speaks (the open-mouth test's expression). The joint passes leave part of the wide-open
  * mouth in w_id; with id_closed the identity is fitted again on the closed frames. Known
  * answers: the final lip error at least a fifth lower with it; on a neutral start (lips
- * closed in the identity frames) no refit: the same lips as without to 1e-6 cm. */
+ * closed in the identity frames) no refit: the same lips as without to 1e-6 cm; nor with
+ * id_open above the open start's gap. */
 static void test_closed_refit(void)
 {
     uint32_t ni = ml_n_id(model), ne = ml_n_exp(model);
@@ -133,6 +137,12 @@ static void test_closed_refit(void)
            "id_closed, %.3f cm with 0.1\n", 2 + NCLOSED, off, on);
     CHECK(off > 0 && on >= 0);
     CHECK(on < off * 0.8);
+    /* id_open over the start's gap: the identity frames do not count as apart, no refit */
+    id_open = 0.95f;
+    double on_o = run_closed(4, 0.1f, w_id, wo, w0, w);
+    id_open = 0;
+    printf("  the same with id_open 0.95 (no refit): %.4f cm\n", on_o);
+    CHECK(fabs(on_o - off) < 1e-6);
     double off_n = run_closed(4, 0, w_id, w0, w0, w), on_n = run_closed(4, 0.1f, w_id, w0, w0, w);
     printf("  neutral start: %.4f cm and %.4f cm\n", off_n, on_n);
     CHECK(off_n >= 0 && fabs(off_n - on_n) < 1e-6);
