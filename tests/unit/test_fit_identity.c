@@ -26,7 +26,8 @@ enum { NLM = 68, NFR = 30, NCLOSED = 6 };
 /* Mean lip-vector distance (cm) to the truth after NFR frames of expression w (w0 on the first
  * three, the identity frames, then wc on the next NCLOSED) with id_joint passes and id_closed;
  * -1 on a tracker error. */
-static float id_open; /* fit_opts_t.id_open of run_closed's tracker */
+static float id_open;     /* fit_opts_t.id_open of run_closed's tracker */
+static int id_closed_run; /* and its id_closed_run (0: the default) */
 
 static double run_closed(int id_joint, float id_closed, const float *w_id, const float *w0,
                          const float *wc, const float *w)
@@ -37,6 +38,8 @@ static double run_closed(int id_joint, float id_closed, const float *w_id, const
     o.id_joint = id_joint;
     o.id_closed = id_closed;
     o.id_open = id_open;
+    if (id_closed_run)
+        o.id_closed_run = id_closed_run;
     fit_tracker_t *t = fit_tracker_new(model, &o, err, sizeof err);
     if (!t)
         return -1;
@@ -115,7 +118,8 @@ static void test_open_mouth_start(void)
  * mouth in w_id; with id_closed the identity is fitted again on the closed frames. Known
  * answers: the final lip error at least a fifth lower with it; on a neutral start (lips
  * closed in the identity frames) no refit: the same lips as without to 1e-6 cm; nor with
- * id_open above the open start's gap. */
+ * id_open above the open start's gap; id_closed_run 3 refits as well, NCLOSED + 1 (the
+ * lips never closed that long) does not. */
 static void test_closed_refit(void)
 {
     uint32_t ni = ml_n_id(model), ne = ml_n_exp(model);
@@ -143,6 +147,15 @@ static void test_closed_refit(void)
     id_open = 0;
     printf("  the same with id_open 0.95 (no refit): %.4f cm\n", on_o);
     CHECK(fabs(on_o - off) < 1e-6);
+    /* id_closed_run: 3 closed frames in a row (of NCLOSED) still refit; NCLOSED + 1 never */
+    id_closed_run = 3;
+    double on_r3 = run_closed(4, 0.1f, w_id, wo, w0, w);
+    id_closed_run = NCLOSED + 1;
+    double on_rn = run_closed(4, 0.1f, w_id, wo, w0, w);
+    id_closed_run = 0;
+    printf("  id_closed_run 3: %.3f cm; %d: %.4f cm (no refit)\n", on_r3, NCLOSED + 1, on_rn);
+    CHECK(on_r3 >= 0 && on_r3 < off * 0.8);
+    CHECK(fabs(on_rn - off) < 1e-6);
     double off_n = run_closed(4, 0, w_id, w0, w0, w), on_n = run_closed(4, 0.1f, w_id, w0, w0, w);
     printf("  neutral start: %.4f cm and %.4f cm\n", off_n, on_n);
     CHECK(off_n >= 0 && fabs(off_n - on_n) < 1e-6);
