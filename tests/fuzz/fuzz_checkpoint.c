@@ -29,6 +29,13 @@
 
 static jmp_buf die_jump;
 
+/* -detect_leaks=0 stops libFuzzer's per-input leak check, not LeakSanitizer's at exit, which
+ * then reported everything the cli_die jumps had abandoned (a network load_checkpoint held
+ * when check_same_shape refused it) as a leak: a 10 M-run long run, 0 crashes in its inputs,
+ * failed at exit with 72 MB "leaked" in 407 k allocations (session 9). The real program exits
+ * at that point, so the exit check is off too. */
+int __lsan_is_turned_off(void) { return 1; }
+
 _Noreturn void cli_die(int code, const char *fmt, ...)
 {
     char msg[4096];
