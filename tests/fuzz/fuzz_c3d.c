@@ -1,6 +1,17 @@
 /* libFuzzer target: the C3D reader on arbitrary bytes; whatever it accepts must be internally
  * consistent and must survive a write/read round trip through the writer. */
 // fuzz-link: lib/c3d/c3d.c
+// fuzz-max-len: 16384
+/* 16 KiB = 32 blocks: the 512-byte header, a parameter section starting at any block up to
+ * 32 and up to 31 blocks long (or overstated: the clamp to the file's end), every record kind
+ * parse_params knows (groups, types -1/1/2/4, 0..7 dimensions, LABELS continued in LABELS2),
+ * and a data section of several frames of points and analog samples in each processor format.
+ * Past the header and parameters the reader's work is one loop per frame, the same code for
+ * frame 5 as for frame 5000; larger inputs only add frames to convert and write back (the long
+ * run at the default 64 KiB fell to 286 exec/s as inputs grew to the cap). Neither cap reaches
+ * more than 65535 frames (LONG_FRAMES: >= 128 KiB of data) or a parameter pointer past block
+ * 128. The header's counts alone (65535 points, no frames) still drive the writer's
+ * oversized-parameter-section refusal. */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
