@@ -19,22 +19,9 @@ tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
 rec=$tmp/rec
 taskset -c 0 "$B/avsynth" -q --out "$rec" --count 3 --render --identity-seed 11 --occlude 2.0:3.0
 "$B/kinect-grab" --replay "$rec" >"$tmp/in"
-# the first video frame alone (with the audio before it), for the start-up time
-python3 - "$tmp/in" "$tmp/in1" <<'PY'
-import struct, sys
-data = open(sys.argv[1], 'rb').read()
-out, i, seen = b'', 0, 0
-while i < len(data):
-    n = struct.unpack_from('<I', data, i + 8)[0]
-    t = struct.unpack_from('<H', data, i + 6)[0]
-    if t == 4:
-        seen += 1
-        if seen == 2:
-            break
-    out += data[i:i + 32 + n]
-    i += 32 + n
-open(sys.argv[2], 'wb').write(out)
-PY
+# the first video frame alone (with the audio before it), ending in END as every program
+# requires of a finished stream (framecat adds one)
+"$B/framecat" --head 1:COLOR "$tmp/in" >"$tmp/in1"
 ms() { local s e; s=$(date +%s%N); taskset -c 0 "$@" >/dev/null; e=$(date +%s%N); echo $(((e - s) / 1000)); }
 nf=$(grep -vc '^#' "$rec/video.txt")
 fm_all=$(ms "$B/facemark-sim" "$rec" <"$tmp/in")
