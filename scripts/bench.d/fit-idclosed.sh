@@ -23,10 +23,14 @@
 #      with colour at most 0.002 cm higher;
 #   2. no take, with either camera, has clear-frame visual Avd more than 0.005 cm higher with C;
 #   3. pooled all-frames fused Avd is at most 0.002 cm higher with C, with each camera.
+# Amended before any n10- figure was read: the n10- cathy takes open with 0.13-0.17 s of
+# silence, so their identity frames may see a closed mouth and not test the premise. The
+# three n10b- takes (cathy cut to begin inside the first vowel) join them, and the rule is
+# applied to the seven n10-/n10b- takes together (pooled and per take as above).
 # Lines: fit-idclosed-take (take, camera, variant: visual clear/all Avd, Cor; fused all Avd,
 # Cor), fit-idclosed-pooled (camera, variant), fit-idclosed-decision (each condition, pass).
-# Environment: TAKES (default the n10- takes; other make-take names are reported too but the
-# decision line is printed only for the n10- set), IDC_CAND, IDC_WORK (build/bench/idclosed),
+# Environment: TAKES (default the n10- and n10b- takes; other make-take names are reported too but the
+# decision line is printed only for that set of seven), IDC_CAND, IDC_WORK (build/bench/idclosed),
 # BIN. Needs build/avdb/default.avdb (`make avdb`) and the MediaPipe models. About 2 minutes a
 # take here after the takes exist (each take's render: 1-2 min).
 set -euo pipefail
@@ -39,11 +43,11 @@ ls build/models/*.tflite >/dev/null 2>&1 ||
     { echo '{"name":"fit-idclosed","skipped":"no MediaPipe models (scripts/fetch-face-models)"}'; exit 0; }
 W=${IDC_WORK:-build/bench/idclosed}
 mkdir -p "$W"
-read -r -a takes <<<"${TAKES:-n10-acathy n10-gcathy n10-nyc n10-awb}"
+read -r -a takes <<<"${TAKES:-n10-acathy n10-gcathy n10-nyc n10-awb n10b-acathy n10b-gcathy n10b-g2cathy}"
 read -r -a cand <<<"${IDC_CAND:---id-closed 0.06 --id-closed-run 3 --id-open 0.15}"
 take_dir() {
     case $1 in n8-*) echo "build/fusion8/takes/$1" ;; n9-* | n9b-*) echo "build/fusion9/takes/$1" ;;
-    n10-*) echo "build/fusion10/takes/$1" ;; *) echo "build/bench/takes/$1" ;; esac
+    n10-* | n10b-*) echo "build/fusion10/takes/$1" ;; *) echo "build/bench/takes/$1" ;; esac
 }
 for t in "${takes[@]}"; do
     [ "$t" = tune ] && { echo '{"name":"fit-idclosed","error":"tune is a tuning take"}'; exit 0; }
@@ -100,7 +104,8 @@ for cam in ("rgbd", "colour"):
                           "visual_clear_cor": pv["clear"]["cor"],
                           "visual_all_avd_cm": pv["all"]["avd_cm"],
                           "fused_all_avd_cm": pf["all"]["avd_cm"], "fused_all_cor": pf["all"]["cor"]}))
-if sorted(takes) == sorted(["n10-acathy", "n10-gcathy", "n10-nyc", "n10-awb"]):
+if sorted(takes) == sorted(["n10-acathy", "n10-gcathy", "n10-nyc", "n10-awb", "n10b-acathy",
+                                   "n10b-gcathy", "n10b-g2cathy"]):
     c1 = P["rgbd", "cand"][0] < P["rgbd", "base"][0] and P["colour", "cand"][0] <= P["colour", "base"][0] + 0.002
     worst = max(r[t, cam, "cand"][0]["clear"]["avd_cm"] - r[t, cam, "base"][0]["clear"]["avd_cm"]
                 for t in takes for cam in ("rgbd", "colour"))
