@@ -73,7 +73,10 @@
 #                    n7-hand n7-gbox n7-gfar n7-cbox (bench.d/fusion_takes, build/fusion7/takes)
 #                    and session 8's n8-scot n8-gcathy n8-far (make-take, build/fusion8/takes)
 #                    and session 9's n9-mid n9-gcathy n9-dim and its second round's n9b-lanc
-#                    n9b-gcathy n9b-gdim (make-take, build/fusion9/takes)
+#                    n9b-gcathy n9b-gdim (make-take, build/fusion9/takes) and session 10's
+#                    n10-acathy n10-gcathy n10-nyc n10-awb n10b-acathy n10b-gcathy
+#                    n10b-g2cathy (make-take, build/fusion10/takes; they decided mlfit's
+#                    identity refit, bench.d/fit-idclosed.sh, and no fusion parameter)
 #   FUSION_PARTS="modes acoustic lag speed grid audio"   which parts to run (also: beta,
 #                    pause, knn, trust; lines printed
 #                    only for the parts run: FUSION_PARTS=speed is the speed line alone)
@@ -107,7 +110,8 @@ part() { local p; for p in "${parts[@]}"; do [ "$p" = "$1" ] && return 0; done; 
 # (scripts/make-take) in build/bench/takes
 take_dir() {
     case $1 in n7-*) echo "build/fusion7/takes/$1" ;; n8-*) echo "build/fusion8/takes/$1" ;;
-    n9-* | n9b-*) echo "build/fusion9/takes/$1" ;; *) echo "build/bench/takes/$1" ;; esac
+    n9-* | n9b-*) echo "build/fusion9/takes/$1" ;; n10-* | n10b-*) echo "build/fusion10/takes/$1" ;;
+    *) echo "build/bench/takes/$1" ;; esac
 }
 for t in "${takes[@]}"; do
     [ "$t" = tune ] && { echo '{"name":"fusion","error":"tune is the tuning take, not a held-out one"}'; exit 0; }
