@@ -28,7 +28,7 @@
 #include "model/model.h"
 
 typedef struct {
-    const char *models, *map, *occ_trace;
+    const char *models, *map, *occ_trace, *mesh_trace;
     double outline_conf, occluder_cm, occ_z_on, occ_z_off;
     long points, occ_learn;
     int no_occlusion;
@@ -114,6 +114,11 @@ static const cli_opt_t opt_table[] = {
                   "learning, off or no face), mean ring z, occluded fraction of the ring,\n"
                   "mean confidence factor of the 20 outer-lip points, the cue's\n"
                   "CPU time (us)"),
+    CLI_OPT_SHOWN(options, "--mesh-trace", "FILE", CLI_STR, mesh_trace, 0, 0,
+                  "--mesh-trace FILE  ",
+                  "one line per COLOR frame: t_us, the face presence (0 = no face) and,\n"
+                  "with a face, x y z of the 468 mesh points (px; z the mesh's relative\n"
+                  "depth, smaller = nearer; scripts/bench.d/fit-meshz.sh)"),
     CLI_OPT_TEXT(NULL, "  Confidence of the other points = the face presence score (the networks "
                        "give none per\n"
                        "  point). score = presence; box = the bounding box of the 468 mesh "
@@ -176,6 +181,7 @@ typedef struct {
     occl_t occ;                      /* the colour occlusion cue's model */
     float occ_factor[CORR_N_POINTS];
     FILE *trace;                     /* --occlusion-trace */
+    FILE *mtrace;                    /* --mesh-trace */
 } real_t;
 
 /* The 20 outer-lip mesh points (the cue's ring), for the trace's mean factor. */
@@ -222,6 +228,13 @@ static void real_detect(void *ctx, int64_t t_us, const frame_color_t *c, const f
                               sizeof err);
     if (found < 0)
         cli_die(EXIT_RUNTIME, "frame at %lld us: %s", (long long)t_us, err);
+    if (r->mtrace) {
+        fprintf(r->mtrace, "%lld %.4f", (long long)t_us, found ? res.mesh.presence : 0.0);
+        for (int i = 0; found && i < CORR_N_POINTS; i++)
+            fprintf(r->mtrace, " %.3f %.3f %.3f", res.mesh.pts[i][0], res.mesh.pts[i][1],
+                    res.mesh.pts[i][2]);
+        fputc('\n', r->mtrace);
+    }
     if (!found) {
         if (r->trace && !(d && d->fx > 0))
             fprintf(r->trace, "%lld 0 0 0 1 0\n", (long long)t_us);
@@ -313,6 +326,9 @@ static void real_open(const options *o, real_t *r)
     if (o->occ_trace && !(r->trace = fopen(o->occ_trace, "w")))
         cli_die(EXIT_RUNTIME, "cannot write the --occlusion-trace file '%s' (check the path)",
                 o->occ_trace);
+    if (o->mesh_trace && !(r->mtrace = fopen(o->mesh_trace, "w")))
+        cli_die(EXIT_RUNTIME, "cannot write the --mesh-trace file '%s' (check the path)",
+                o->mesh_trace);
 }
 
 int main(int argc, char **argv)
@@ -325,5 +341,7 @@ int main(int argc, char **argv)
     facedet_close(real.fd);
     if (real.trace)
         fclose(real.trace);
+    if (real.mtrace && fclose(real.mtrace))
+        cli_die(EXIT_RUNTIME, "cannot write the --mesh-trace file '%s' (disk full?)", o.mesh_trace);
     return EXIT_OK;
 }

@@ -90,6 +90,8 @@ expect_error occlusion_z_order 2 "occlusion-z wants A:B.*not '5:2'" -- "$BIN/fac
 expect_error occlusion_learn_bad 2 "occlusion-learn" -- "$BIN/facemark" --occlusion-learn 0
 expect_error occlusion_trace_unwritable 1 "/nonexistent/dir/trace" -- \
     "$BIN/facemark" --occlusion-trace /nonexistent/dir/trace
+expect_error mesh_trace_unwritable 1 "cannot write the --mesh-trace file '/nonexistent/dir/m'" -- \
+    "$BIN/facemark" --mesh-trace /nonexistent/dir/m
 # lip_conf FILE [T0:T1]: mean confidence of the 40 lip points over the LANDMARKS frames with
 # a face (inside T0..T1 s when given; all when not)
 lip_conf() {
@@ -116,6 +118,30 @@ if [ $have_models = 1 ]; then
     check occlusion_exit_ok test $? -eq 0 -a ! -s "$T/err"
     check occlusion_trace_lines test "$(wc -l <"$T/occ.tr")" = \
         "$("$BIN/framecat" --count "$T/occ.lm" | awk '$1 == "LANDMARKS" {print $2}')"
+    # --mesh-trace (issue 10, bench.d/fit-meshz.sh): one line per COLOR frame, its x y the
+    # LANDMARKS frame's points, a z that varies over the face, and the stream unchanged
+    "$BIN/facemark" --mesh-trace "$T/occ.mesh" <"$T/occ.in" >"$T/occ.lm2"
+    check mesh_trace_stream_same cmp -s "$T/occ.lm" "$T/occ.lm2"
+    check mesh_trace_agrees python3 -c "
+import json, subprocess, sys
+lm = [json.loads(l) for l in subprocess.run(['$BIN/framecat', '--json', '$T/occ.lm'],
+      capture_output=True, text=True).stdout.splitlines()]
+lm = [o for o in lm if o['type'] == 'LANDMARKS']
+tr = [l.split() for l in open('$T/occ.mesh')]
+assert len(tr) == len(lm), (len(tr), len(lm))
+faces = 0
+for o, a in zip(lm, tr):
+    assert int(a[0]) == o['t_us'], (a[0], o['t_us'])
+    if not o['score'] > 0:
+        assert len(a) == 2 and float(a[1]) == 0, a[:3]
+        continue
+    faces += 1
+    assert len(a) == 2 + 3 * 468, len(a)
+    p = list(map(float, a[2:]))
+    assert max(abs(p[3 * i + j] - o['points'][2 * i + j]) for i in range(468) for j in (0, 1)) < 2e-3
+    z = p[2::3]
+    assert max(z) - min(z) > 5, (min(z), max(z))
+assert faces > 0"
     c_clear=$(lip_conf "$T/occ.lm" 0.8:1.3)
     c_cov=$(lip_conf "$T/occ.lm" 1.9:2.3)
     check occlusion_clear_kept python3 -c "assert $c_clear > 0.85, $c_clear"

@@ -825,6 +825,47 @@ static int true_points_mode(const char *d)
     return 0;
 }
 
+/* --true-points3d DIR: as --true-points but 3D, for measuring the face mesh's relative depth
+ * z against the truth (issue 10, scripts/bench.d/fit-meshz.sh): per truth frame "t_us", the
+ * pose's rotation quaternion (w x y z) and translation (cm), then,
+ * per map point, its camera-space X Y Z (cm; the camera looks down -Z, so depth = -Z) and
+ * its head-frame (model-space, before the pose) x y z (cm). */
+static int true_points3d_mode(const char *d)
+{
+    char path[512], err[256];
+    const char *root = getenv("AVFACE_ROOT");
+    snprintf(path, sizeof path, "%s/data/face-mediapipe.map", root ? root : ".");
+    static corr_map_t map;
+    uint32_t n_tri, NV = ml_n_vertices(model), NI = ml_n_id(model), NE = ml_n_exp(model);
+    const uint32_t *tri = ml_triangles(model, &n_tri);
+    if (corr_load(path, &map, err, sizeof err) || corr_check_model(&map, NV, tri, n_tri, err, sizeof err)) {
+        fprintf(stderr, "%s\n", err);
+        return -1;
+    }
+    float *w_id = calloc(NI, sizeof *w_id), *w = calloc(NE, sizeof *w);
+    float *V = malloc(3 * (size_t)NV * sizeof *V), P[3 * CORR_N_POINTS];
+    truth_t tr;
+    if (!w_id || !w || !V || read_truth(d, &tr, w_id, NI, NE))
+        return -1;
+    for (size_t f = 0; f < tr.n; f++) {
+        float q[4], T[3];
+        truth_at(&tr, tr.t[f], NE, q, T, w);
+        ml_eval(model, w_id, w, V);
+        corr_eval(&map, V, tri, P);
+        printf("%lld %.6f %.6f %.6f %.6f %.4f %.4f %.4f", (long long)tr.t[f], q[0], q[1], q[2], q[3],
+               T[0], T[1], T[2]);
+        for (int i = 0; i < CORR_N_POINTS; i++) {
+            float X[3];
+            quat_rotate(q, P + 3 * i, X);
+            printf(" %.4f %.4f %.4f %.4f %.4f %.4f", X[0] + T[0], X[1] + T[1], X[2] + T[2],
+                   P[3 * i], P[3 * i + 1], P[3 * i + 2]);
+        }
+        printf("\n");
+    }
+    free(w_id), free(w), free(V), free(tr.t), free(tr.rot), free(tr.trans), free(tr.w);
+    return 0;
+}
+
 int main(int argc, char **argv)
 {
     bin = getenv("BIN");
@@ -842,6 +883,13 @@ int main(int argc, char **argv)
         int rc = frames_mode(argv[2], argv[3], argc > 4 ? argv[4] : NULL);
         if (rc)
             fprintf(stderr, "cannot evaluate %s against %s\n", argv[3], argv[2]);
+        ml_free(model);
+        return rc ? 1 : 0;
+    }
+    if (argc >= 3 && !strcmp(argv[1], "--true-points3d")) {
+        int rc = true_points3d_mode(argv[2]);
+        if (rc)
+            fprintf(stderr, "cannot compute the true 3D points of %s\n", argv[2]);
         ml_free(model);
         return rc ? 1 : 0;
     }
