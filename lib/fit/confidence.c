@@ -66,7 +66,7 @@ float ft_visual_confidence(fit_tracker_t *t, const vset_t *s, const fit_camera_t
             double z = -X[2], sg = t->o.depth_sigma_cm * (z / 100.0) * (z / 100.0);
             double a = z / c->fx, ct = MIN_COS;
             float p[3], nrm[3];
-            if (ft_depth_plane(depth, c, uv[0], uv[1], p, nrm)) {
+            if (ft_depth_plane(t, depth, c, uv[0], uv[1], p, nrm)) {
                 double rl = sqrt(X[0] * X[0] + X[1] * X[1] + X[2] * X[2]);
                 ct = fabs(nrm[0] * X[0] + nrm[1] * X[1] + nrm[2] * X[2]) / rl;
                 ct = ct < MIN_COS ? MIN_COS : ct;
@@ -163,7 +163,7 @@ void ft_frame_cues(fit_tracker_t *t, const vset_t *s, const fit_camera_t *c,
     for (uint32_t j = s->ds0; depth && j < s->n; j++) {
         const float *X = s->X + 3 * j;
         float uv[2], d;
-        if (fit_project(c, X, uv) && fit_depth_at(depth, c, uv[0], uv[1], 1, &d))
+        if (fit_project(c, X, uv) && ft_depth_at1(t, depth, c, uv[0], uv[1], &d))
             nd++, fg += d < -X[2] - t->o.front_cm;
     }
     q[FIT_CUE_FRONT] = nd ? (float)fg / (float)nd : 0;

@@ -1,9 +1,12 @@
-/* Camera and depth geometry shared by the tracker and the simulated landmark detector. */
+/* Camera and depth geometry shared by the tracker and the simulated landmark detector, and
+ * the tracker's per-frame cache of depth medians. */
 #include <math.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "fit.h"
 #include "model/contour.h"
+#include "track_int.h"
 
 double fit_quat_angle_deg(const float a[4], const float b[4])
 {
@@ -31,17 +34,52 @@ void fit_backproject(const fit_camera_t *c, float u, float v, float dist_cm, flo
     p[2] = -dist_cm;
 }
 
-int fit_depth_at(const fit_depth_t *d, const fit_camera_t *colour, float u, float v, int radius,
-                 float *dist_cm)
+/* The depth pixel (i0, j0) under colour pixel position (u, v); 0 when it lies outside the
+ * depth image. Registered: the same ray through both cameras' pinholes. */
+static int depth_pixel(const fit_depth_t *d, const fit_camera_t *colour, float u, float v,
+                       int *i0, int *j0)
 {
-    if (!d || !d->mm)
-        return 0;
-    /* Registered: the same ray through both cameras' pinholes. */
     float du = d->cam.cx + (u - colour->cx) * d->cam.fx / colour->fx;
     float dv = d->cam.cy + (v - colour->cy) * d->cam.fy / colour->fy;
     if (!(du >= 0 && dv >= 0 && du < d->cam.width && dv < d->cam.height))
         return 0;
-    int i0 = (int)du, j0 = (int)dv, n = 0;
+    *i0 = (int)du, *j0 = (int)dv;
+    return 1;
+}
+
+/* The k-th smallest of a[0..n) (0-based, k < n), a reordered so that a[0..k) <= a[k]
+ * (Wirth's selection: O(n) on average where the insertion sort it replaces was O(n^2) on the
+ * 25 readings of a radius-2 window; the median it gives is the same number). */
+static uint16_t select_kth(uint16_t *a, int n, int k)
+{
+    int l = 0, m = n - 1;
+    while (l < m) {
+        uint16_t x = a[k];
+        int i = l, j = m;
+        do {
+            while (a[i] < x)
+                i++;
+            while (x < a[j])
+                j--;
+            if (i <= j) {
+                uint16_t s = a[i];
+                a[i] = a[j], a[j] = s;
+                i++, j--;
+            }
+        } while (i <= j);
+        if (j < k)
+            l = i;
+        if (k < i)
+            m = j;
+    }
+    return a[k];
+}
+
+/* The median (cm) of the non-zero readings in the (2 radius + 1)^2 window around depth pixel
+ * (i0, j0); 0 when there are none. */
+static int window_median(const fit_depth_t *d, int i0, int j0, int radius, float *dist_cm)
+{
+    int n = 0;
     uint16_t vals[81];
     if (radius > 4)
         radius = 4;
@@ -55,19 +93,50 @@ int fit_depth_at(const fit_depth_t *d, const fit_camera_t *colour, float u, floa
     }
     if (!n)
         return 0;
-    /* Insertion sort: at most 81 values. */
-    for (int a = 1; a < n; a++) {
-        uint16_t x = vals[a];
-        int b = a - 1;
-        while (b >= 0 && vals[b] > x) {
-            vals[b + 1] = vals[b];
-            b--;
-        }
-        vals[b + 1] = x;
+    uint16_t hi = select_kth(vals, n, n / 2);
+    float med = hi;
+    if (!(n & 1)) {
+        /* the lower middle value: the largest of those select_kth left below */
+        uint16_t lo = vals[0];
+        for (int i = 1; i < n / 2; i++)
+            lo = vals[i] > lo ? vals[i] : lo;
+        med = 0.5f * ((float)lo + hi);
     }
-    float med = n & 1 ? vals[n / 2] : 0.5f * ((float)vals[n / 2 - 1] + vals[n / 2]);
     *dist_cm = med / 10.0f;
     return 1;
+}
+
+int fit_depth_at(const fit_depth_t *d, const fit_camera_t *colour, float u, float v, int radius,
+                 float *dist_cm)
+{
+    int i0, j0;
+    if (!d || !d->mm || !depth_pixel(d, colour, u, v, &i0, &j0))
+        return 0;
+    return window_median(d, i0, j0, radius, dist_cm);
+}
+
+int ft_depth_at1(fit_tracker_t *t, const fit_depth_t *d, const fit_camera_t *colour, float u,
+                 float v, float *dist_cm)
+{
+    int i0, j0;
+    if (!d || !d->mm || !depth_pixel(d, colour, u, v, &i0, &j0))
+        return 0;
+    size_t np = (size_t)d->cam.width * (size_t)d->cam.height;
+    if (np > t->n_dmed) {
+        free(t->dmed);
+        t->dmed = calloc(np, sizeof *t->dmed);
+        t->n_dmed = t->dmed ? np : 0;
+        if (!t->dmed) /* no cache: the same median, computed each time */
+            return window_median(d, i0, j0, 1, dist_cm);
+    }
+    ft_depth_cell_t *e = &t->dmed[(size_t)j0 * (size_t)d->cam.width + (size_t)i0];
+    if (e->stamp != t->dgen) {
+        e->stamp = t->dgen;
+        if (!window_median(d, i0, j0, 1, &e->cm))
+            e->cm = 0; /* no reading (a reading's median is at least 0.1 cm) */
+    }
+    *dist_cm = e->cm;
+    return e->cm > 0;
 }
 
 void fit_jaw_choose(const fit_camera_t *c, const float *lm_cam, const float *contour_cam,

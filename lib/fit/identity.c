@@ -10,6 +10,32 @@
  * actors: stronger priors bias the lip vector more than they steady it). */
 static const float COLOUR_ID_REG = 0.5f;
 
+/* The identity set's model coordinates at the current w_id: PI = id_base + id_off + id_U w_id,
+ * each row's sum in column order, four rows at a time (independent sums that keep the adder
+ * busy; the same doubles as one row after another). */
+static void identity_positions(fit_tracker_t *t, uint32_t n)
+{
+    uint32_t NI = t->NI;
+    const float *w = t->w_id;
+    size_t rows = 3 * (size_t)n, r = 0;
+    for (; r + 4 <= rows; r += 4) {
+        double v0 = t->id_base[r] + t->id_off[r], v1 = t->id_base[r + 1] + t->id_off[r + 1],
+               v2 = t->id_base[r + 2] + t->id_off[r + 2], v3 = t->id_base[r + 3] + t->id_off[r + 3];
+        const float *U0 = t->id_U + r * NI, *U1 = U0 + NI, *U2 = U1 + NI, *U3 = U2 + NI;
+        for (uint32_t j = 0; j < NI; j++)
+            v0 += U0[j] * w[j], v1 += U1[j] * w[j], v2 += U2[j] * w[j], v3 += U3[j] * w[j];
+        t->PI[r] = (float)v0, t->PI[r + 1] = (float)v1, t->PI[r + 2] = (float)v2;
+        t->PI[r + 3] = (float)v3;
+    }
+    for (; r < rows; r++) {
+        double v = t->id_base[r] + t->id_off[r];
+        const float *U = t->id_U + r * NI;
+        for (uint32_t j = 0; j < NI; j++)
+            v += U[j] * w[j];
+        t->PI[r] = (float)v;
+    }
+}
+
 /* One identity frame's estimate of w_id (pose and w_id alternating, warm-started from the
  * current w_id), with the current expression t->w_exp held as an offset of the identity set's
  * vertices: 0 on a neutral frame (Sec. 5.1), the frame's fitted expression in the joint passes
@@ -63,13 +89,7 @@ static int fit_identity(fit_tracker_t *t, const fit_camera_t *c, const fit_landm
     vset_t s = {n, N_LM + t->n_ctr + t->n_corner, t->PI, t->XI};
     float reg = depth ? t->o.id_reg : COLOUR_ID_REG * t->o.id_reg;
     for (int it = 0; it < t->o.id_iterations; it++) {
-        for (size_t r = 0; r < 3 * (size_t)n; r++) {
-            double v = t->id_base[r] + t->id_off[r];
-            const float *U = t->id_U + r * NI;
-            for (uint32_t j = 0; j < NI; j++)
-                v += U[j] * t->w_id[j];
-            t->PI[r] = (float)v;
-        }
+        identity_positions(t, n);
         if (it == 0 && init)
             ft_init_pose(t, &s, c, lm, depth);
         for (int k = 0; k < 2; k++) {

@@ -104,15 +104,15 @@ void ft_to_camera(const fit_tracker_t *t, vset_t *s)
 }
 
 /* Depth point and surface normal (towards the camera) at colour pixel (u, v). */
-int ft_depth_plane(const fit_depth_t *d, const fit_camera_t *c, float u, float v, float p[3],
-                   float nrm[3])
+int ft_depth_plane(fit_tracker_t *t, const fit_depth_t *d, const fit_camera_t *c, float u,
+                   float v, float p[3], float nrm[3])
 {
     float dist, a, b, e, f;
-    if (!fit_depth_at(d, c, u, v, 1, &dist))
+    if (!ft_depth_at1(t, d, c, u, v, &dist))
         return 0;
     const float h = NORMAL_SPAN_PX;
-    if (!fit_depth_at(d, c, u - h, v, 1, &a) || !fit_depth_at(d, c, u + h, v, 1, &b) ||
-        !fit_depth_at(d, c, u, v - h, 1, &e) || !fit_depth_at(d, c, u, v + h, 1, &f))
+    if (!ft_depth_at1(t, d, c, u - h, v, &a) || !ft_depth_at1(t, d, c, u + h, v, &b) ||
+        !ft_depth_at1(t, d, c, u, v - h, &e) || !ft_depth_at1(t, d, c, u, v + h, &f))
         return 0;
     if (fabsf(a - dist) > DEPTH_STEP_CM || fabsf(b - dist) > DEPTH_STEP_CM || fabsf(e - dist) > DEPTH_STEP_CM ||
         fabsf(f - dist) > DEPTH_STEP_CM)
@@ -205,7 +205,7 @@ samples:
         for (uint32_t j = s->ds0; j < s->n; j++) {
             const float *X = s->X + 3 * j;
             float uv[2], p[3], nrm[3];
-            if (!fit_project(c, X, uv) || !ft_depth_plane(depth, c, uv[0], uv[1], p, nrm))
+            if (!fit_project(c, X, uv) || !ft_depth_plane(t, depth, c, uv[0], uv[1], p, nrm))
                 continue;
             /* Farther off than reject_cm, or nearer than the model by front_cm (an occluder in
              * front of the face): no correspondence. */

@@ -125,6 +125,9 @@ int ft_normal_equations(fit_tracker_t *t, const float *basis, const float *pt_ba
             return -1;
         t->y = y, t->cap_y = 2 * n;
     }
+    /* The rows first (each a vectorisable loop over the basis columns), then a . x0 four rows
+     * at a time: each row's sum runs over j in order as before (the same doubles), but four
+     * independent sums keep the adder busy where one sum waited on each addition. */
     float qi[4] = {t->q[0], -t->q[1], -t->q[2], -t->q[3]};
     for (size_t k = 0; k < n; k++) {
         const resid_t *e = &t->res[k];
@@ -134,13 +137,10 @@ int ft_normal_equations(fit_tracker_t *t, const float *basis, const float *pt_ba
         double sw = sqrt(e->wt > 0 ? e->wt : 0);
         for (int i = 0; i < 3; i++)
             h[i] *= (float)sw;
-        double ax = 0;
         if (e->nv == 3 && pt_basis) {
             const float *B0 = pt_basis + (size_t)3 * e->v * K;
-            for (uint32_t j = 0; j < K; j++) {
+            for (uint32_t j = 0; j < K; j++)
                 a[j] = h[0] * B0[j] + h[1] * B0[K + j] + h[2] * B0[2 * K + j];
-                ax += a[j] * x0[j];
-            }
         } else if (e->nv == 3) {
             const float *B0 = basis + (size_t)3 * e->v3[0] * K,
                         *B1 = basis + (size_t)3 * e->v3[1] * K,
@@ -148,20 +148,35 @@ int ft_normal_equations(fit_tracker_t *t, const float *basis, const float *pt_ba
             float h0[3], h1[3], h2[3];
             for (int i = 0; i < 3; i++)
                 h0[i] = e->bw[0] * h[i], h1[i] = e->bw[1] * h[i], h2[i] = e->bw[2] * h[i];
-            for (uint32_t j = 0; j < K; j++) {
+            for (uint32_t j = 0; j < K; j++)
                 a[j] = h0[0] * B0[j] + h0[1] * B0[K + j] + h0[2] * B0[2 * K + j] +
                        h1[0] * B1[j] + h1[1] * B1[K + j] + h1[2] * B1[2 * K + j] +
                        h2[0] * B2[j] + h2[1] * B2[K + j] + h2[2] * B2[2 * K + j];
-                ax += a[j] * x0[j];
-            }
         } else {
             const float *B0 = basis + (size_t)3 * e->v * K;
-            for (uint32_t j = 0; j < K; j++) {
+            for (uint32_t j = 0; j < K; j++)
                 a[j] = h[0] * B0[j] + h[1] * B0[K + j] + h[2] * B0[2 * K + j];
-                ax += a[j] * x0[j];
-            }
         }
-        t->y[k] = ax - sw * e->r;
+        t->y[k] = sw * e->r;
+    }
+    double *xd = t->b; /* x0 as doubles (t->b is written only below) */
+    for (uint32_t j = 0; j < K; j++)
+        xd[j] = x0[j];
+    size_t k = 0;
+    for (; k + 4 <= n; k += 4) {
+        const double *a0 = t->A + k * K, *a1 = a0 + K, *a2 = a1 + K, *a3 = a2 + K;
+        double s0 = 0, s1 = 0, s2 = 0, s3 = 0;
+        for (uint32_t j = 0; j < K; j++)
+            s0 += a0[j] * xd[j], s1 += a1[j] * xd[j], s2 += a2[j] * xd[j], s3 += a3[j] * xd[j];
+        t->y[k] = s0 - t->y[k], t->y[k + 1] = s1 - t->y[k + 1];
+        t->y[k + 2] = s2 - t->y[k + 2], t->y[k + 3] = s3 - t->y[k + 3];
+    }
+    for (; k < n; k++) {
+        const double *a = t->A + k * K;
+        double ax = 0;
+        for (uint32_t j = 0; j < K; j++)
+            ax += a[j] * xd[j];
+        t->y[k] = ax - t->y[k];
     }
     double *H = t->H;
     if (n) {

@@ -297,7 +297,7 @@ void fit_tracker_free(fit_tracker_t *t)
     free(t->w_id), free(t->id_sum), free(t->w_exp), free(t->w_prev), free(t->lip);
     free(t->w_conf), free(t->w_mean), free(t->bnd), free(t->exp_mouth), free(t->sym), free(t->pair);
     free(t->res), free(t->H), free(t->b), free(t->a), free(t->wd), free(t->corner_v);
-    free(t->A), free(t->y), free(t->pt_basis);
+    free(t->A), free(t->y), free(t->pt_basis), free(t->dmed);
     free(t);
 }
 
@@ -558,6 +558,12 @@ int fit_tracker_frame(fit_tracker_t *t, const fit_camera_t *c, const fit_landmar
         return rc;
     if (!t->o.use_depth || (depth && !(depth->cam.fx > 0 && depth->mm)))
         depth = NULL;
+    /* A new depth image: the cached medians of the last are stale. */
+    if (++t->dgen == 0) {
+        if (t->dmed)
+            memset(t->dmed, 0, t->n_dmed * sizeof *t->dmed);
+        t->dgen = 1;
+    }
     if (!face_present(t, lm)) {
         /* Lost: the last pose and weights, no confidence; re-initialise on return. */
         t->need_init = 1;

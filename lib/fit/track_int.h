@@ -31,6 +31,12 @@ typedef struct {
 
 /* A vertex set laid out as [68 landmarks][contour substitutes][mesh-map triangle corners]
  * [depth samples]. */
+/* One depth pixel of the per-frame median cache (ft_depth_at1). */
+typedef struct {
+    uint32_t stamp; /* the frame (dgen) cm was computed in */
+    float cm;       /* the radius-1 median, cm; 0: no reading */
+} ft_depth_cell_t;
+
 typedef struct {
     uint32_t n, ds0; /* total, first depth sample */
     const float *P;  /* model coordinates, 3n */
@@ -93,6 +99,12 @@ struct fit_tracker {
                         the barycentric mix of its corners' rows; valid while pt_basis_ok */
     int pt_basis_ok;
     size_t cap_A, cap_y;
+    /* The radius-1 depth medians of this frame by depth pixel (ft_depth_at1): the depth
+     * samples' planes ask for the same pixels in every build of the frame (8 a frame, and the
+     * identity frames' many), each a 3 x 3 median. dgen counts frames (never 0). */
+    ft_depth_cell_t *dmed;
+    size_t n_dmed;
+    uint32_t dgen;
 };
 
 /* ---- residuals (residuals.c) ---- */
@@ -113,8 +125,13 @@ int ft_landmark_mouth(const fit_tracker_t *t, const fit_landmarks_t *lm, uint32_
 
 void ft_to_camera(const fit_tracker_t *t, vset_t *s);
 
+/* fit_depth_at(d, colour, u, v, 1, dist_cm) through t's cache of this frame's medians (the
+ * same value; computed once per depth pixel and frame). */
+int ft_depth_at1(fit_tracker_t *t, const fit_depth_t *d, const fit_camera_t *colour, float u,
+                 float v, float *dist_cm);
+
 /* Depth point and surface normal (towards the camera) at colour pixel (u, v). */
-int ft_depth_plane(const fit_depth_t *d, const fit_camera_t *c, float u, float v, float p[3],
+int ft_depth_plane(fit_tracker_t *t, const fit_depth_t *d, const fit_camera_t *c, float u, float v, float p[3],
                    float nrm[3]);
 
 /* Build the residuals of the current pose for vertex set s (camera coordinates in s->X). */
