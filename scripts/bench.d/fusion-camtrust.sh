@@ -41,10 +41,11 @@
 #   fusion-camtrust-take  per take x camera: all-frames [Avd, Cor] of every variant
 #   fusion-camtrust-decision  the rule's conditions and the verdict (only for the seven takes)
 # Environment: TAKES (default the seven), FRONTS_FROM, CAMTRUST_WORK (build/bench/camtrust),
-# KEEP_FRONTS=1 (reuse the work directory's fronts), BIN. Needs build/avdb/default.avdb and,
-# to make fronts, the MediaPipe models. About 1 minute a take here once the fronts exist.
+# KEEP_FRONTS=1 (reuse the work directory's fronts), BIN, AVFACE_ROOT (the repository, for a
+# copy run from elsewhere). Needs build/avdb/default.avdb and, to make fronts, the MediaPipe
+# models. About 1 minute a take here once the fronts exist.
 set -euo pipefail
-cd "$(cd "$(dirname "$0")/../.." && pwd)"
+cd "${AVFACE_ROOT:-$(cd "$(dirname "$0")/../.." && pwd)}"
 export OPENBLAS_NUM_THREADS=1
 B=${BIN:-bin}
 [ -s build/avdb/default.avdb ] ||
