@@ -7,6 +7,9 @@
 #include "fit.h"
 #include "model/contour.h"
 #include "track_int.h"
+#ifdef __SSE2__
+#include <emmintrin.h>
+#endif
 
 double fit_quat_angle_deg(const float a[4], const float b[4])
 {
@@ -47,61 +50,85 @@ static int depth_pixel(const fit_depth_t *d, const fit_camera_t *colour, float u
     return 1;
 }
 
-/* The k-th smallest of a[0..n) (0-based, k < n), a reordered so that a[0..k) <= a[k]
- * (Wirth's selection: O(n) on average where the insertion sort it replaces was O(n^2) on the
- * 25 readings of a radius-2 window; the median it gives is the same number). */
-static uint16_t select_kth(uint16_t *a, int n, int k)
+/* The two middle values of a[0..n) (n <= 88, a padded with 0xffff to a multiple of 8):
+ * *lo the (n - 1) / 2-th smallest, *hi the n / 2-th (0-based; equal for odd n). By rank
+ * counting: a[i] is the k-th smallest when at most k values are below it and more than k are
+ * at or below it. Without branches on the data (with SSE2, eight comparisons at a time),
+ * where a selection or a sort mispredicts about every other comparison on noisy depth; the
+ * same numbers. */
+static void middle_pair(const uint16_t *a, int n, uint16_t *lo, uint16_t *hi)
 {
-    int l = 0, m = n - 1;
-    while (l < m) {
-        uint16_t x = a[k];
-        int i = l, j = m;
-        do {
-            while (a[i] < x)
-                i++;
-            while (x < a[j])
-                j--;
-            if (i <= j) {
-                uint16_t s = a[i];
-                a[i] = a[j], a[j] = s;
-                i++, j--;
-            }
-        } while (i <= j);
-        if (j < k)
-            l = i;
-        if (k < i)
-            m = j;
+    int klo = (n - 1) / 2, khi = n / 2, found = 0;
+#ifdef __SSE2__
+    /* unsigned 16-bit order as signed order: flip the sign bit */
+    const __m128i flip = _mm_set1_epi16((short)0x8000);
+    __m128i v[11];
+    int nv = (n + 7) / 8, pad = 8 * nv - n;
+    for (int q = 0; q < nv; q++)
+        v[q] = _mm_xor_si128(_mm_loadu_si128((const __m128i *)(a + 8 * q)), flip);
+#endif
+    for (int i = 0; i < n && found != 3; i++) {
+        int nlt = 0, nle = 0;
+#ifdef __SSE2__
+        __m128i x = _mm_set1_epi16((short)(a[i] ^ 0x8000)), lt = _mm_setzero_si128(),
+                gt = _mm_setzero_si128();
+        for (int q = 0; q < nv; q++) {
+            lt = _mm_sub_epi16(lt, _mm_cmplt_epi16(v[q], x));
+            gt = _mm_sub_epi16(gt, _mm_cmpgt_epi16(v[q], x));
+        }
+        /* horizontal sums of the eight lane counts */
+        lt = _mm_add_epi16(lt, _mm_srli_si128(lt, 8));
+        gt = _mm_add_epi16(gt, _mm_srli_si128(gt, 8));
+        lt = _mm_add_epi16(lt, _mm_srli_si128(lt, 4));
+        gt = _mm_add_epi16(gt, _mm_srli_si128(gt, 4));
+        lt = _mm_add_epi16(lt, _mm_srli_si128(lt, 2));
+        gt = _mm_add_epi16(gt, _mm_srli_si128(gt, 2));
+        int ngt = _mm_cvtsi128_si32(gt) & 0xffff;
+        if (a[i] != 0xffff)
+            ngt -= pad; /* the padding is above everything but 0xffff */
+        nlt = _mm_cvtsi128_si32(lt) & 0xffff, nle = n - ngt;
+#else
+        for (int j = 0; j < n; j++)
+            nlt += a[j] < a[i], nle += a[j] <= a[i];
+#endif
+        if (nlt <= klo && klo < nle)
+            *lo = a[i], found |= 1;
+        if (nlt <= khi && khi < nle)
+            *hi = a[i], found |= 2;
     }
-    return a[k];
 }
 
 /* The median (cm) of the non-zero readings in the (2 radius + 1)^2 window around depth pixel
  * (i0, j0); 0 when there are none. */
 static int window_median(const fit_depth_t *d, int i0, int j0, int radius, float *dist_cm)
 {
+    if (radius <= 0) { /* the one reading (Eq. 2's nearest-point search asks ~4000 a frame) */
+        uint16_t v = d->mm[(size_t)j0 * d->cam.width + i0];
+        if (!v)
+            return 0;
+        *dist_cm = (float)v / 10.0f;
+        return 1;
+    }
     int n = 0;
-    uint16_t vals[81];
+    uint16_t vals[88];
     if (radius > 4)
         radius = 4;
     for (int j = j0 - radius; j <= j0 + radius; j++) {
         if (j < 0 || j >= d->cam.height)
             continue;
         const uint16_t *row = d->mm + (size_t)j * d->cam.width;
-        for (int i = i0 - radius; i <= i0 + radius; i++)
-            if (i >= 0 && i < d->cam.width && row[i])
-                vals[n++] = row[i];
+        int i1 = i0 - radius < 0 ? 0 : i0 - radius,
+            i2 = i0 + radius >= d->cam.width ? d->cam.width - 1 : i0 + radius;
+        for (int i = i1; i <= i2; i++) /* no branch on the holes */
+            vals[n] = row[i], n += row[i] != 0;
     }
     if (!n)
         return 0;
-    uint16_t hi = select_kth(vals, n, n / 2);
-    float med = hi;
-    if (!(n & 1)) {
-        /* the lower middle value: the largest of those select_kth left below */
-        uint16_t lo = vals[0];
-        for (int i = 1; i < n / 2; i++)
-            lo = vals[i] > lo ? vals[i] : lo;
-        med = 0.5f * ((float)lo + hi);
-    }
+    for (int i = n; i < ((n + 7) & ~7); i++)
+        vals[i] = 0xffff;
+    uint16_t lo = 0, hi = 0;
+    middle_pair(vals, n, &lo, &hi);
+    float med = n & 1 ? hi : 0.5f * ((float)lo + hi);
     *dist_cm = med / 10.0f;
     return 1;
 }

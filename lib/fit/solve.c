@@ -3,6 +3,9 @@
  * with its priors, and their alternation per frame. */
 #include <cblas.h>
 #include <math.h>
+#ifdef __SSE2__
+#include <emmintrin.h>
+#endif
 #include <stdlib.h>
 #include <string.h>
 
@@ -105,6 +108,41 @@ void ft_pose_step(fit_tracker_t *t, const vset_t *s)
         t->T[i] += (float)b[i];
 }
 
+/* One row of the normal equations' matrix: a[j] = c[0] R[0][j] + c[1] R[1][j] + ... (m terms,
+ * summed left to right in float, as the scalar expression it replaces, then widened), four
+ * columns at a time with SSE2 where there is SSE2: the same IEEE single operations on each
+ * element, so the same numbers; the scalar loop it replaces ran one column per ~4 cycles and
+ * was a quarter of the fit (468 points: ~1400 rows x 53 columns, 4 times a frame). */
+static void basis_row(double *a, const float *const *R, const float *c, int m, uint32_t K)
+{
+    uint32_t j = 0;
+#ifdef __SSE2__
+    if (m == 3) { /* the per-frame rows: one vertex or mesh point */
+        __m128 c0 = _mm_set1_ps(c[0]), c1 = _mm_set1_ps(c[1]), c2 = _mm_set1_ps(c[2]);
+        for (; j + 4 <= K; j += 4) {
+            __m128 acc = _mm_add_ps(_mm_add_ps(_mm_mul_ps(c0, _mm_loadu_ps(R[0] + j)),
+                                               _mm_mul_ps(c1, _mm_loadu_ps(R[1] + j))),
+                                    _mm_mul_ps(c2, _mm_loadu_ps(R[2] + j)));
+            _mm_storeu_pd(a + j, _mm_cvtps_pd(acc));
+            _mm_storeu_pd(a + j + 2, _mm_cvtps_pd(_mm_movehl_ps(acc, acc)));
+        }
+    }
+    for (; j + 4 <= K; j += 4) {
+        __m128 acc = _mm_mul_ps(_mm_set1_ps(c[0]), _mm_loadu_ps(R[0] + j));
+        for (int k = 1; k < m; k++)
+            acc = _mm_add_ps(acc, _mm_mul_ps(_mm_set1_ps(c[k]), _mm_loadu_ps(R[k] + j)));
+        _mm_storeu_pd(a + j, _mm_cvtps_pd(acc));
+        _mm_storeu_pd(a + j + 2, _mm_cvtps_pd(_mm_movehl_ps(acc, acc)));
+    }
+#endif
+    for (; j < K; j++) {
+        float v = c[0] * R[0][j];
+        for (int k = 1; k < m; k++)
+            v += c[k] * R[k][j];
+        a[j] = v;
+    }
+}
+
 /* Normal equations of the residuals in weights x of a linear basis (3n rows x K, row-major):
  * H = sum wt a a^T, b = sum wt a (a . x0 - r), formed as A^T A and A^T y from the rows
  * sqrt(wt) a (BLAS: with the 468 mesh points there are ~1400 residuals a frame). Returns 0 or
@@ -125,58 +163,61 @@ int ft_normal_equations(fit_tracker_t *t, const float *basis, const float *pt_ba
             return -1;
         t->y = y, t->cap_y = 2 * n;
     }
-    /* The rows first (each a vectorisable loop over the basis columns), then a . x0 four rows
-     * at a time: each row's sum runs over j in order as before (the same doubles), but four
-     * independent sums keep the adder busy where one sum waited on each addition. */
-    float qi[4] = {t->q[0], -t->q[1], -t->q[2], -t->q[3]};
-    for (size_t k = 0; k < n; k++) {
-        const resid_t *e = &t->res[k];
-        double *a = t->A + k * K;
-        float h[3];
-        quat_rotate(qi, e->g, h); /* R^T g */
-        double sw = sqrt(e->wt > 0 ? e->wt : 0);
-        for (int i = 0; i < 3; i++)
-            h[i] *= (float)sw;
-        if (e->nv == 3 && pt_basis) {
-            const float *B0 = pt_basis + (size_t)3 * e->v * K;
-            for (uint32_t j = 0; j < K; j++)
-                a[j] = h[0] * B0[j] + h[1] * B0[K + j] + h[2] * B0[2 * K + j];
-        } else if (e->nv == 3) {
-            const float *B0 = basis + (size_t)3 * e->v3[0] * K,
-                        *B1 = basis + (size_t)3 * e->v3[1] * K,
-                        *B2 = basis + (size_t)3 * e->v3[2] * K;
-            float h0[3], h1[3], h2[3];
-            for (int i = 0; i < 3; i++)
-                h0[i] = e->bw[0] * h[i], h1[i] = e->bw[1] * h[i], h2[i] = e->bw[2] * h[i];
-            for (uint32_t j = 0; j < K; j++)
-                a[j] = h0[0] * B0[j] + h0[1] * B0[K + j] + h0[2] * B0[2 * K + j] +
-                       h1[0] * B1[j] + h1[1] * B1[K + j] + h1[2] * B1[2 * K + j] +
-                       h2[0] * B2[j] + h2[1] * B2[K + j] + h2[2] * B2[2 * K + j];
-        } else {
-            const float *B0 = basis + (size_t)3 * e->v * K;
-            for (uint32_t j = 0; j < K; j++)
-                a[j] = h[0] * B0[j] + h[1] * B0[K + j] + h[2] * B0[2 * K + j];
-        }
-        t->y[k] = sw * e->r;
-    }
+    /* Each row (basis_row), then a . x0 of four rows while they are in the cache (A, ~600 KB
+     * with the 468 points, does not stay there): each row's sum runs over j in order as
+     * before (the same doubles), and four independent sums keep the adder busy where one sum
+     * waited on each addition. */
     double *xd = t->b; /* x0 as doubles (t->b is written only below) */
     for (uint32_t j = 0; j < K; j++)
         xd[j] = x0[j];
-    size_t k = 0;
-    for (; k + 4 <= n; k += 4) {
-        const double *a0 = t->A + k * K, *a1 = a0 + K, *a2 = a1 + K, *a3 = a2 + K;
-        double s0 = 0, s1 = 0, s2 = 0, s3 = 0;
-        for (uint32_t j = 0; j < K; j++)
-            s0 += a0[j] * xd[j], s1 += a1[j] * xd[j], s2 += a2[j] * xd[j], s3 += a3[j] * xd[j];
-        t->y[k] = s0 - t->y[k], t->y[k + 1] = s1 - t->y[k + 1];
-        t->y[k + 2] = s2 - t->y[k + 2], t->y[k + 3] = s3 - t->y[k + 3];
-    }
-    for (; k < n; k++) {
-        const double *a = t->A + k * K;
-        double ax = 0;
-        for (uint32_t j = 0; j < K; j++)
-            ax += a[j] * xd[j];
-        t->y[k] = ax - t->y[k];
+    float qi[4] = {t->q[0], -t->q[1], -t->q[2], -t->q[3]};
+    for (size_t k0 = 0; k0 < n; k0 += 4) {
+        size_t k1 = k0 + 4 < n ? k0 + 4 : n;
+        for (size_t k = k0; k < k1; k++) {
+            const resid_t *e = &t->res[k];
+            double *a = t->A + k * K;
+            float h[3];
+            quat_rotate(qi, e->g, h); /* R^T g */
+            double sw = sqrt(e->wt > 0 ? e->wt : 0);
+            for (int i = 0; i < 3; i++)
+                h[i] *= (float)sw;
+            if (e->nv == 3 && pt_basis) {
+                const float *B0 = pt_basis + (size_t)3 * e->v * K;
+                const float *R[3] = {B0, B0 + K, B0 + 2 * (size_t)K};
+                basis_row(a, R, h, 3, K);
+            } else if (e->nv == 3) {
+                const float *R[9], *B;
+                float c9[9];
+                for (int q = 0; q < 3; q++) {
+                    B = basis + (size_t)3 * e->v3[q] * K;
+                    for (int i = 0; i < 3; i++)
+                        R[3 * q + i] = B + i * (size_t)K, c9[3 * q + i] = e->bw[q] * h[i];
+                }
+                basis_row(a, R, c9, 9, K);
+            } else {
+                const float *B0 = basis + (size_t)3 * e->v * K;
+                const float *R[3] = {B0, B0 + K, B0 + 2 * (size_t)K};
+                basis_row(a, R, h, 3, K);
+            }
+            t->y[k] = sw * e->r;
+        }
+        if (k1 - k0 == 4) {
+            const double *a0 = t->A + k0 * K, *a1 = a0 + K, *a2 = a1 + K, *a3 = a2 + K;
+            double s0 = 0, s1 = 0, s2 = 0, s3 = 0;
+            for (uint32_t j = 0; j < K; j++)
+                s0 += a0[j] * xd[j], s1 += a1[j] * xd[j], s2 += a2[j] * xd[j],
+                    s3 += a3[j] * xd[j];
+            t->y[k0] = s0 - t->y[k0], t->y[k0 + 1] = s1 - t->y[k0 + 1];
+            t->y[k0 + 2] = s2 - t->y[k0 + 2], t->y[k0 + 3] = s3 - t->y[k0 + 3];
+        } else {
+            for (size_t k = k0; k < k1; k++) {
+                const double *a = t->A + k * K;
+                double ax = 0;
+                for (uint32_t j = 0; j < K; j++)
+                    ax += a[j] * xd[j];
+                t->y[k] = ax - t->y[k];
+            }
+        }
     }
     double *H = t->H;
     if (n) {
