@@ -60,18 +60,19 @@ static const cli_opt_t opt_table[] = {
     OPT("--silence-trace", "FILE", CLI_STR, silence_trace, 0, 0,
         "tuning aid: per PSPP frame a line 't_us posterior snr_db\n"
         "periodicity energy_db floor_db score level pre_onset recent' into\n"
-        "FILE (with --silence-head, then the head's 18 features)"),
+        "FILE (with --silence-head, then the head's 24 features)"),
     OPT("--silence-head", NULL, CLI_FLAG, silence_head, 0, 0,
         "--silence-score with the silence head instead of the hand-shaped\n"
-        "score: a small network (one tanh layer) over 18 causal cues of this\n"
+        "score: a small network (one tanh layer) over causal cues of this\n"
         "and the previous windows (the posterior, its recent max and mean,\n"
         "the level and its recent max/mean/min, periodicity, onset gate,\n"
-        "...), trained on speech/non-speech of cathy's training split in noise\n"
+        "...; 24 cues, the default head reads the first 18), trained on speech/non-speech of cathy's training split in noise\n"
         "(lib/dnn/silence.h, scripts/acoustic-silence-head; issue 16)"),
     OPT("--silence-head-weights", "LIST", CLI_STR, silence_head_weights, 0, 0,
-        "tuning aid: the head's weights (lib/dnn/silence.h): 19 numbers, a\n"
-        "logistic regression (bias and 18 weights), or H x 20 + 1 for H\n"
-        "hidden units (default the fitted ones of lib/dnn/silence.c)"),
+        "tuning aid: the head's weights (lib/dnn/silence.h): 25 numbers, a\n"
+        "logistic regression (bias and 24 weights), or H x 26 + 1 for H\n"
+        "hidden units; 'v1:' then 19 or H x 20 + 1 numbers: session 9's\n"
+        "layout of 18 features (default the fitted ones of lib/dnn/silence.c)"),
 };
 static const cli_cmd_t cmdline = {
     "dnn-pspp: turn PLP frames into phone-state posteriors (PSPP, paper Sec. 4.1 and 5.2).\n"
@@ -196,6 +197,20 @@ static void emit(frame_writer_t *w, pspp_t *s)
         double score;
         dnn_sil_cues_t c;
         char e[256];
+        /* The posterior's shape for the head's f19, f20: the largest non-silence class and
+         * the normalised entropy. */
+        int K = dnn_classes(s->net);
+        double top = 0, ent = 0;
+        for (int i = 0, j = 0; i < K; i++) {
+            double v = s->post[i];
+            if (v > 0)
+                ent -= v * log(v);
+            while (j < s->n_sil && s->sil[j] < i)
+                j++;
+            if ((j == s->n_sil || s->sil[j] != i) && v > top)
+                top = v;
+        }
+        dnn_sil_set_post_stats(s->score, top, K > 1 ? ent / log(K) : 0);
         if (dnn_sil_next(s->score, sil, &score, &c, e, sizeof e))
             cli_die(EXIT_RUNTIME, "PLP frame at t_us=%lld: %s: --silence-score reads the AUDIO "
                     "frames too (plp-extract --keep-audio)", (long long)t_us, e);
@@ -279,10 +294,14 @@ static void consume_audio(pspp_t *s, const frame_t *f)
 
 /* --silence-head-weights: DNN_SIL_HEAD_WEIGHTS(H) numbers into w (at most max), H into
  * *hidden. */
-static void head_weights(const char *list, double *w, int max, int *hidden)
+static void head_weights(const char *list, double *w, int max, int *hidden, int *v1)
 {
     int n = 0;
     const char *p = list;
+    *v1 = strncmp(list, "v1:", 3) == 0;
+    if (*v1)
+        p += 3;
+    const int nf = *v1 ? DNN_SIL_HEAD_FEATS_V1 : DNN_SIL_HEAD_FEATS;
     for (;;) {
         char *end;
         errno = 0;
@@ -291,12 +310,12 @@ static void head_weights(const char *list, double *w, int max, int *hidden)
             break;
         w[n++] = v;
         if (*end == 0) {
-            if (n == DNN_SIL_HEAD_WEIGHTS(0)) {
+            if (n == nf + 1) {
                 *hidden = 0;
                 return;
             }
-            if (n > 1 && (n - 1) % (DNN_SIL_HEAD_FEATS + 2) == 0) {
-                *hidden = (n - 1) / (DNN_SIL_HEAD_FEATS + 2);
+            if (n > 1 && (n - 1) % (nf + 2) == 0) {
+                *hidden = (n - 1) / (nf + 2);
                 return;
             }
             break;
@@ -305,9 +324,9 @@ static void head_weights(const char *list, double *w, int max, int *hidden)
             break;
         p = end + 1;
     }
-    cli_usage_error("--silence-head-weights wants %d numbers (bias and %d weights) or H x %d + 1 "
-                    "(H = 1..%d hidden units), got '%.60s%s'", DNN_SIL_HEAD_FEATS + 1,
-                    DNN_SIL_HEAD_FEATS, DNN_SIL_HEAD_FEATS + 2, DNN_SIL_HEAD_MAX_HIDDEN, list,
+    cli_usage_error("--silence-head-weights wants %s%d numbers (bias and %d weights) or H x %d + 1 "
+                    "(H = 1..%d hidden units), got '%.60s%s'", *v1 ? "after 'v1:' " : "", nf + 1,
+                    nf, nf + 2, DNN_SIL_HEAD_MAX_HIDDEN, list,
                     strlen(list) > 60 ? "...'" : "'");
 }
 
@@ -326,11 +345,11 @@ static void open_score(pspp_t *s, const options *o)
         cli_usage_error("--silence-weights: %s", err);
     if (o->silence_head) {
         static double w[DNN_SIL_HEAD_WEIGHTS(DNN_SIL_HEAD_MAX_HIDDEN)];
-        int hidden = 0;
+        int hidden = 0, v1 = 0;
         if (o->silence_head_weights)
-            head_weights(o->silence_head_weights, w, (int)(sizeof w / sizeof *w), &hidden);
-        if (dnn_sil_set_head(s->score, o->silence_head_weights ? w : NULL, hidden, err,
-                             sizeof err))
+            head_weights(o->silence_head_weights, w, (int)(sizeof w / sizeof *w), &hidden, &v1);
+        if ((v1 ? dnn_sil_set_head_v1 : dnn_sil_set_head)(
+                s->score, o->silence_head_weights ? w : NULL, hidden, err, sizeof err))
             cli_usage_error("--silence-head-weights: %s", err);
         s->head = 1;
     }

@@ -21,6 +21,8 @@
 #define GATE_MEAN 50     /* windows: the onset gate's running mean */
 #define RECENT_MAX 100   /* windows: the longest recent-level span (recent_frames) */
 #define HIST 64          /* windows of history kept for the head's features (>= 50) */
+#define CONF_LP -3.0     /* logit p below this: a confident speech window (f21, f22) */
+#define SPEECH_MEAN 20   /* windows: the speech level's running mean (f22) */
 
 typedef struct {
     float energy_db, periodicity;
@@ -48,6 +50,14 @@ struct dnn_sil {
     /* The head's history, [(scored - 1) % HIST] the newest: logit p, level, periodicity,
      * energy (dB). */
     double h_lp[HIST], h_lv[HIST], h_per[HIST], h_e[HIST];
+    /* Session 10's features: the posterior's statistics for the next window (set_post_stats;
+     * have_stats 0: none given), their history (top), the windows since the last confident
+     * speech window and the speech level's running mean (NAN before the first). */
+    double next_top, next_ent;
+    int have_stats;
+    double h_top[HIST];
+    long since_conf, n_conf;
+    double speech_db;
 };
 
 /* scripts/acoustic-silence-head (--hidden 16 --word-weight 1 --clear-weight 3, seed 1; its
@@ -62,7 +72,8 @@ struct dnn_sil {
  * 0.11 / 0.88 %, frames inside words called silence 7.2 / 17.2 % (4.5 / 17.2), 10 dB babble
  * lead-in 95.5 % (84.1). */
 #define DEFAULT_HEAD_HIDDEN 16
-static const double default_head[DNN_SIL_HEAD_WEIGHTS(DEFAULT_HEAD_HIDDEN)] = {
+#define DEFAULT_HEAD_FEATS DNN_SIL_HEAD_FEATS_V1 /* its layout: session 9's 18 features */
+static const double default_head[DEFAULT_HEAD_HIDDEN * (DEFAULT_HEAD_FEATS + 2) + 1] = {
     1.47724, -0.0960574, -0.0355439, -0.00865857, 0.523184, -1.34264, 0.964511, -1.55759,
     -0.519161, -1.52437, 0.514729, 0.205002, -0.310898, 0.19528, -0.0215339, 0.0442599, 1.96781,
     -0.245419, -0.341165, 0.826061, 0.0992593, 0.0158567, 0.0681154, 0.774026, 0.462684,
@@ -188,6 +199,16 @@ void dnn_sil_reset(dnn_sil_t *s)
     s->lo_db = s->hi_db = s->mean_db = NAN;
     s->pre_onset = 1;
     s->onset_run = 0;
+    s->have_stats = 0;
+    s->since_conf = s->n_conf = 0;
+    s->speech_db = NAN;
+}
+
+void dnn_sil_set_post_stats(dnn_sil_t *s, double top, double entropy)
+{
+    s->next_top = isfinite(top) ? fmin(fmax(top, 0), 1) : 0;
+    s->next_ent = isfinite(entropy) ? fmin(fmax(entropy, 0), 1) : 0;
+    s->have_stats = 1;
 }
 
 /* The relative level of energy e (see silence.h), the trackers moved past it. */
@@ -236,29 +257,63 @@ static double recent_of(dnn_sil_t *s, double v)
     return m;
 }
 
+/* Set the head from weights w laid out for nf features (nf <= DNN_SIL_HEAD_FEATS; the rest
+ * weigh 0, so a session 9 head gives the same z). */
+static int set_head(dnn_sil_t *s, const double *w, int hidden, int nf, char *err, size_t errsz)
+{
+    if (hidden < 0 || hidden > DNN_SIL_HEAD_MAX_HIDDEN)
+        return err_fail(err, errsz, AVF_EARG, "silence head of %d hidden units: want 0..%d",
+                        hidden, DNN_SIL_HEAD_MAX_HIDDEN);
+    int n = hidden ? hidden * (nf + 2) + 1 : nf + 1;
+    for (int i = 0; i < n; i++)
+        if (bad(w[i], -1000, 1000))
+            return err_fail(err, errsz, AVF_EARG,
+                            "silence head weight %d (%g) must be finite, within +-1000", i, w[i]);
+    const int F = DNN_SIL_HEAD_FEATS + 1;
+    for (int i = 0; i < DNN_SIL_HEAD_WEIGHTS(hidden); i++)
+        s->head_w[i] = 0;
+    if (!hidden)
+        for (int i = 0; i <= nf; i++)
+            s->head_w[i] = w[i];
+    for (int j = 0; j < hidden; j++)
+        for (int i = 0; i <= nf; i++)
+            s->head_w[F * j + i] = w[(nf + 1) * j + i];
+    for (int j = 0; hidden && j <= hidden; j++)
+        s->head_w[F * hidden + j] = w[(nf + 1) * hidden + j];
+    s->head_hidden = hidden;
+    s->use_head = 1;
+    return 0;
+}
+
 const double *dnn_sil_default_head(int *hidden)
 {
+    /* The table in the current layout, padded as set_head pads it (built once). */
+    static double full[DNN_SIL_HEAD_WEIGHTS(DEFAULT_HEAD_HIDDEN)];
+    static int done;
+    if (!done) {
+        static dnn_sil_t tmp;
+        char err[8];
+        set_head(&tmp, default_head, DEFAULT_HEAD_HIDDEN, DEFAULT_HEAD_FEATS, err, sizeof err);
+        for (int i = 0; i < DNN_SIL_HEAD_WEIGHTS(DEFAULT_HEAD_HIDDEN); i++)
+            full[i] = tmp.head_w[i];
+        done = 1;
+    }
     *hidden = DEFAULT_HEAD_HIDDEN;
-    return default_head;
+    return full;
 }
 
 int dnn_sil_set_head(dnn_sil_t *s, const double *w, int hidden, char *err, size_t errsz)
 {
     if (!w)
-        w = dnn_sil_default_head(&hidden);
-    if (hidden < 0 || hidden > DNN_SIL_HEAD_MAX_HIDDEN)
-        return err_fail(err, errsz, AVF_EARG, "silence head of %d hidden units: want 0..%d",
-                        hidden, DNN_SIL_HEAD_MAX_HIDDEN);
-    int n = DNN_SIL_HEAD_WEIGHTS(hidden);
-    for (int i = 0; i < n; i++)
-        if (bad(w[i], -1000, 1000))
-            return err_fail(err, errsz, AVF_EARG,
-                            "silence head weight %d (%g) must be finite, within +-1000", i, w[i]);
-    for (int i = 0; i < n; i++)
-        s->head_w[i] = w[i];
-    s->head_hidden = hidden;
-    s->use_head = 1;
-    return 0;
+        return set_head(s, default_head, DEFAULT_HEAD_HIDDEN, DEFAULT_HEAD_FEATS, err, errsz);
+    return set_head(s, w, hidden, DNN_SIL_HEAD_FEATS, err, errsz);
+}
+
+int dnn_sil_set_head_v1(dnn_sil_t *s, const double *w, int hidden, char *err, size_t errsz)
+{
+    if (!w)
+        return dnn_sil_set_head(s, NULL, 0, err, errsz);
+    return set_head(s, w, hidden, DNN_SIL_HEAD_FEATS_V1, err, errsz);
 }
 
 /* The head's z of features f (f[0] = 1; see dnn_sil_set_head). */
@@ -299,9 +354,10 @@ static double hist_stat(const dnn_sil_t *s, const double *h, long n, int op)
 
 /* The head's features f[1..] of the window just taken (see silence.h), f[0] = 1. */
 static void head_features(dnn_sil_t *s, double lp, double level, int gate, double per,
-                          double snr, double e, double *f)
+                          double snr, double e, double top, double ent, double *f)
 {
     long k = (s->scored - 1) % HIST;
+    s->h_top[k] = top;
     s->h_lp[k] = lp;
     s->h_lv[k] = level;
     s->h_per[k] = per;
@@ -327,6 +383,25 @@ static void head_features(dnn_sil_t *s, double lp, double level, int gate, doubl
     f[16] = exp(-(double)(s->scored - 1) / 100);
     f[17] = hist_stat(s, s->h_lv, 10, -1);
     f[18] = gate * lp;
+    /* Session 10 (silence.h): the posterior's shape, the time since confident speech and the
+     * level against the speech's own. */
+    f[19] = top;
+    f[20] = ent;
+    if (lp < CONF_LP) {
+        s->since_conf = 0;
+        s->n_conf++;
+        if (isnan(s->speech_db))
+            s->speech_db = e;
+        else
+            s->speech_db += (e - s->speech_db) /
+                            (double)(s->n_conf < SPEECH_MEAN ? s->n_conf : SPEECH_MEAN);
+    } else
+        s->since_conf++;
+    f[21] = (double)(s->since_conf < 200 ? s->since_conf : 200) / 100;
+    double sp = isnan(s->speech_db) ? s->hi_db : s->speech_db;
+    f[22] = fmin(fmax((e - sp) / 10, -5), 2);
+    f[23] = hist_stat(s, s->h_per, 5, 1);
+    f[24] = hist_stat(s, s->h_top, 20, 0);
 }
 
 /* Energy (dB, mean removed) and periodicity of the window x[0..WIN). */
@@ -431,8 +506,10 @@ int dnn_sil_next(dnn_sil_t *s, double post, double *score, dnn_sil_cues_t *cues,
     double recent = recent_of(s, level);
     double lp = log(p / (1 - p)), z;
     double f[DNN_SIL_HEAD_FEATS + 1];
+    double top = s->have_stats ? s->next_top : 1 - p, ent = s->have_stats ? s->next_ent : 0;
+    s->have_stats = 0;
     if (s->use_head) {
-        head_features(s, lp, level, gate, c.periodicity, snr, e, f);
+        head_features(s, lp, level, gate, c.periodicity, snr, e, top, ent, f);
         z = head_z(s, f);
     } else {
         z = s->cfg.bias + s->cfg.w_post * lp + s->cfg.w_snr * snr / 10 +

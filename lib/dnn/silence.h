@@ -72,12 +72,27 @@ typedef struct {
  *   f13 level x range   f14 logit p x level      f15 (e_k - e_{k-5}) / 10 dB, in [-3, 3]
  *   f16 exp(-k / 100) (the stream's first second: the trackers still settling)
  *   f17 min level, last 10                       f18 gate x logit p
+ * and (session 10: cues that might tell a target speaker's pause from babble and from a quiet
+ * frame inside a word, which the first 18 did not):
+ *   f19 top: the largest posterior of one non-silence class (dnn_sil_set_post_stats; babble,
+ *       many voices at once, spreads the model's mass where one voice concentrates it)
+ *   f20 the posterior's entropy / log K (the same question asked of the whole distribution)
+ *   f21 windows since the last confident speech window (logit p < -3), min(n, 200) / 100:
+ *       0 on one; counted from the stream's start before the first
+ *   f22 level against the speech's: (e_k - S) / 10 dB in [-5, 2], S the mean energy of the
+ *       confident speech windows so far (of the first 20, then exponential over 20; the high
+ *       tracker hi until there is one): a pause in babble is the babble's level, well under
+ *       the talker's, a vowel is near it, whatever the recording's floor
+ *   f23 max periodicity, last 5                  f24 mean top, last 20
  * ("last N": this window and the N - 1 before it, or as many as the stream has). A small
  * network (one tanh layer; or a logistic regression) on speech/non-speech of cathy's training split (forced alignment, the dev
  * utterances excluded) through the training noises and lead-ins, its bias then set on the dev
  * set (scripts/acoustic-silence-head). The level trackers, the gate (gate_db, gate_frames)
  * and the snr floor (rise_db) are the config's; its weights and hold are not used. */
-#define DNN_SIL_HEAD_FEATS 18
+#define DNN_SIL_HEAD_FEATS 24
+/* Session 9's heads read f1..f18 only: their weights are laid out as a head of 18 features
+ * (dnn_sil_set_head_v1 pads them with zeros for f19..f24, the same z). */
+#define DNN_SIL_HEAD_FEATS_V1 18
 
 /* The cues of one window (for tuning and --silence-trace). */
 typedef struct {
@@ -85,7 +100,7 @@ typedef struct {
     double level; /* relative level, clamped to [-0.5, 1.5] */
     double recent; /* the largest level over the last recent_frames windows */
     int pre_onset; /* 1 while the stream has had no onset yet */
-    double head[DNN_SIL_HEAD_FEATS + 1]; /* the head's features f1..f18 (head[0] = 1); only
+    double head[DNN_SIL_HEAD_FEATS + 1]; /* the head's features f1..f24 (head[0] = 1); only
                                           * with a head (dnn_sil_set_head) */
 } dnn_sil_cues_t;
 
@@ -104,15 +119,24 @@ void dnn_sil_free(dnn_sil_t *s);
 #define DNN_SIL_HEAD_WEIGHTS(hidden) \
     ((hidden) ? (hidden) * (DNN_SIL_HEAD_FEATS + 2) + 1 : DNN_SIL_HEAD_FEATS + 1)
 /* Score with the silence head, weights w copied; NULL = the fitted default
- * (dnn_sil_default_head). hidden 0: z = w[0] + sum_i w[i] f_i (w = bias, then f1..f18's
- * weights). hidden H in 1..DNN_SIL_HEAD_MAX_HIDDEN, one tanh layer: unit j's bias and 18
- * weights are w[19 j .. 19 j + 18] (u_j = tanh(w[19 j] + sum_i w[19 j + i] f_i)), then the
- * output's bias w[19 H] and weights w[19 H + 1 + j]: z = w[19 H] + sum_j w[19 H + 1 + j] u_j.
+ * (dnn_sil_default_head). With F = DNN_SIL_HEAD_FEATS + 1 (25): hidden 0: z = w[0] +
+ * sum_i w[i] f_i (w = bias, then f1..f24's weights). hidden H in 1..DNN_SIL_HEAD_MAX_HIDDEN,
+ * one tanh layer: unit j's bias and 24 weights are w[F j .. F j + 24] (u_j = tanh(w[F j] +
+ * sum_i w[F j + i] f_i)), then the output's bias w[F H] and weights w[F H + 1 + j]:
+ * z = w[F H] + sum_j w[F H + 1 + j] u_j.
  * AVF_EARG when hidden is out of range or a weight is not finite or beyond +-1000, with the
  * reason in err; the head set before (if any) is kept. */
 int dnn_sil_set_head(dnn_sil_t *s, const double *w, int hidden, char *err, size_t errsz);
-/* The fitted default head: its weights, *hidden its hidden units. */
+/* The same for weights in session 9's 18-feature layout (DNN_SIL_HEAD_FEATS_V1 in place of
+ * DNN_SIL_HEAD_FEATS above): f19..f24 weigh 0. */
+int dnn_sil_set_head_v1(dnn_sil_t *s, const double *w, int hidden, char *err, size_t errsz);
+/* The fitted default head: its weights, *hidden its hidden units, in the layout of
+ * DNN_SIL_HEAD_FEATS. */
 const double *dnn_sil_default_head(int *hidden);
+/* The posterior's statistics for the next window dnn_sil_next scores (f19, f20): top, the
+ * largest posterior of one non-silence class, and entropy / log K, both in [0, 1] (clamped).
+ * Used by that one call only; without it f19 = 1 - p, f20 = 0. */
+void dnn_sil_set_post_stats(dnn_sil_t *s, double top, double entropy);
 /* Forget the stream (a new one starts: window 0 is again samples [0, 400)). */
 void dnn_sil_reset(dnn_sil_t *s);
 /* Append n samples (full scale +-1, finite: the caller checks) of the stream; the cues of

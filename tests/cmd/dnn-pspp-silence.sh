@@ -136,8 +136,9 @@ if [ -f "$M2" ]; then
 fi
 
 # --silence-head (issue 16): the fitted head decides the faint-noise / tone stream and the loud
-# lead-in as the default score does; its trace has the 18 features after the 10 columns; a
-# logistic head of f16 = exp(-k/100) alone gives sigmoid(exp(-k/100)) at window k; causal.
+# lead-in as the default score does; its trace has the 24 features after the 10 columns; a
+# logistic head of f16 = exp(-k/100) alone gives sigmoid(exp(-k/100)) at window k (in the
+# 24-feature layout and in session 9's 18-feature one, 'v1:'); causal.
 "$P" --model "$M" --silence-head --silence-trace "$T/trace-h" <"$T/plpa" | "$BIN/framecat" --json |
     grep '"PSPP"' >"$T/head.json"
 check head_decides python3 - "$T/head.json" <<'PY'
@@ -147,7 +148,29 @@ noise = [y['silence'] >= 0.4 for y in b if 200000 < y['t_us'] < 900000 or 220000
 tone = [y['silence'] < 0.4 for y in b if 1100000 < y['t_us'] < 1900000]
 assert sum(noise) / len(noise) > 0.95 and sum(tone) / len(tone) > 0.95, (sum(noise), len(noise), sum(tone), len(tone))
 PY
-check head_trace_columns awk 'NF != 28 { exit 1 } END { exit NR == 298 ? 0 : 1 }' "$T/trace-h"
+check head_trace_columns awk 'NF != 34 { exit 1 } END { exit NR == 298 ? 0 : 1 }' "$T/trace-h"
+# f19 and f20 (trace columns 29, 30) are the frame's own posteriors' largest non-silence class
+# and entropy / log K, computed here from the PSPP frames and the model's class names.
+"$P" --model "$M" --classes >"$T/classes"
+"$P" --model "$M" --silence-head <"$T/plpa" | "$BIN/framecat" --json | grep '"PSPP"' >"$T/head-post.json"
+check head_post_stats python3 - "$T/head-post.json" "$T/trace-h" "$T/classes" <<'PY'
+import json, math, sys
+b = [json.loads(l) for l in open(sys.argv[1])]
+tr = [[float(v) for v in l.split()] for l in open(sys.argv[2])]
+names = open(sys.argv[3]).read().split()
+sil = [n.rsplit('_', 1)[0] == 'sil' for n in names]
+assert len(b) == len(tr) == 298 and any(sil) and len(sil) == len(b[0]['posteriors'])
+tops, ents = [], []
+for y, r in zip(b, tr):
+    p = y['posteriors']
+    top = max(v for v, s in zip(p, sil) if not s)
+    ent = -sum(v * math.log(v) for v in p if v > 0) / math.log(len(p))
+    assert abs(r[28] - top) < 1e-4 + 1e-4 * top and abs(r[29] - ent) < 1e-4, (r[28], top, r[29], ent)
+    tops.append(top)
+    ents.append(ent)
+# Not constants: the tone's frames and the noise's differ.
+assert max(tops) - min(tops) > 0.2 and max(ents) - min(ents) > 0.2, (min(tops), max(tops), min(ents), max(ents))
+PY
 "$P" --model "$M" --silence-head <"$T/loud.plpa" | "$BIN/framecat" --json | grep '"PSPP"' >"$T/loud-h.json"
 check head_loud_lead_in python3 - "$T/loud-h.json" <<'PY'
 import json, sys
@@ -156,24 +179,29 @@ lead = [y['silence'] >= 0.4 for y in b if 100000 < y['t_us'] < 950000]
 tone = [y['silence'] < 0.4 for y in b if 1100000 < y['t_us'] < 1900000]
 assert sum(lead) / len(lead) > 0.95 and sum(tone) / len(tone) > 0.95, (sum(lead), len(lead), sum(tone), len(tone))
 PY
-"$P" --model "$M" --silence-head --silence-head-weights 0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,1,0,0 \
+"$P" --model "$M" --silence-head --silence-head-weights 0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,1,0,0,0,0,0,0,0,0 \
     <"$T/plpa" | "$BIN/framecat" --json | grep '"PSPP"' >"$T/head-w.json"
-check head_weights_given python3 - "$T/head-w.json" <<'PY'
+"$P" --model "$M" --silence-head --silence-head-weights v1:0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,1,0,0 \
+    <"$T/plpa" | "$BIN/framecat" --json | grep '"PSPP"' >"$T/head-w1.json"
+check head_weights_given python3 - "$T/head-w.json" "$T/head-w1.json" <<'PY'
 import json, math, sys
-b = [json.loads(l) for l in open(sys.argv[1])]
-assert len(b) == 298
-assert all(abs(y['silence'] - 1 / (1 + math.exp(-math.exp(-k / 100)))) < 1e-6 for k, y in enumerate(b))
+for f in sys.argv[1:]:
+    b = [json.loads(l) for l in open(f)]
+    assert len(b) == 298
+    assert all(abs(y['silence'] - 1 / (1 + math.exp(-math.exp(-k / 100)))) < 1e-6 for k, y in enumerate(b))
 PY
 "$P" --model "$M" --silence-head <"$T/cut" 2>/dev/null | "$BIN/framecat" --json 2>/dev/null | grep '"PSPP"' >"$T/cut-h.json"
 check head_causal bash -c "n=\$(wc -l <'$T/cut-h.json'); [ \$n -gt 100 ] && head -n \$n '$T/head.json' | cmp -s - '$T/cut-h.json'"
 
 # Errors.
-expect_error head_weights_count 2 "--silence-head-weights wants 19 numbers .* or H x 20 \\+ 1 .*got '1,2,3'" -- \
+expect_error head_weights_count 2 "--silence-head-weights wants 25 numbers .* or H x 26 \\+ 1 .*got '1,2,3'" -- \
     "$P" --model "$M" --silence-head --silence-head-weights 1,2,3
+expect_error head_weights_count_v1 2 "--silence-head-weights wants after 'v1:' 19 numbers .* or H x 20 \\+ 1 .*got 'v1:1,2,3'" -- \
+    "$P" --model "$M" --silence-head --silence-head-weights v1:1,2,3
 expect_error head_weights_alone 2 "--silence-head-weights goes with --silence-head" -- \
     "$P" --model "$M" --silence-score --silence-head-weights 1,2,3
 expect_error head_weights_nan 2 "--silence-head-weights: silence head weight 3 \\(nan\\) must be finite" -- \
-    "$P" --model "$M" --silence-head --silence-head-weights 0,0,0,nan,0,0,0,0,0,0,0,0,0,0,0,0,1,0,0
+    "$P" --model "$M" --silence-head --silence-head-weights 0,0,0,nan,0,0,0,0,0,0,0,0,0,0,0,0,1,0,0,0,0,0,0,0,0
 expect_error head_no_audio 1 "no audio for PLP window 0" -- "$P" --model "$M" --silence-head <"$T/plp"
 expect_error no_audio 1 "PLP frame at t_us=12500: no audio for PLP window 0 .*plp-extract --keep-audio" -- \
     "$P" --model "$M" --silence-score --silence-trace "$T/t2" <"$T/plp"

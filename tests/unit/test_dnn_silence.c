@@ -2,6 +2,7 @@
  * from the signals' own definitions (a sine's power, its period), not from the code. */
 #include <math.h>
 #include <stdlib.h>
+#include <string.h>
 
 #include "check.h"
 #include "dnn/silence.h"
@@ -391,6 +392,121 @@ static void test_silence_head_hidden(void)
     dnn_sil_free(s);
 }
 
+/* Session 10's features f19..f24 (silence.h) against their definitions, with the posterior's
+ * statistics a known sequence (and one window in 11 without them: f19 = 1 - p, f20 = 0) and a
+ * posterior confident of speech (logit p < -3) every 7th window: the windows since the last
+ * one, the speech level as the running mean of those windows' energies, the max periodicity
+ * over the last 5 and the mean top over the last 20; a logistic head weighing only them gives
+ * sigmoid(w . f) exactly (a feature computed but fed to the wrong weight fails). And a head in
+ * session 9's 18-feature layout (dnn_sil_set_head_v1) scores as the same weights padded with
+ * zeros for f19..f24. */
+static void test_silence_head_v2(void)
+{
+    dnn_sil_config_t cfg = dnn_sil_default_config();
+    char err[256];
+    dnn_sil_t *s = dnn_sil_new(&cfg, err, sizeof err);
+    CHECK(s != NULL);
+    double w[DNN_SIL_HEAD_FEATS + 1] = {0};
+    CHECK(DNN_SIL_HEAD_FEATS == 24);
+    w[0] = -0.3, w[19] = 1.1, w[20] = -0.7, w[21] = 0.45, w[22] = 0.8, w[23] = -1.3, w[24] = 0.6;
+    CHECK(dnn_sil_set_head(s, w, 0, err, sizeof err) == 0);
+    size_t n;
+    float *x = noise_with_tone(31, &n);
+    CHECK(dnn_sil_push_audio(s, x, n) == 0);
+    double tops[400], pers[400], score, speech = NAN;
+    long since = 0, nconf = 0;
+    dnn_sil_cues_t c;
+    int k, defs = 1, exact = 1, given = 1, seen_conf = 0;
+    for (k = 0; k < 400; k++) {
+        double post = k % 7 == 3 ? 0.01 : 0.5 + 0.4 * sin(0.37 * k);
+        double top = 0.1 + 0.2 * (k % 5), ent = 0.3 + 0.1 * (k % 3);
+        int stats = k % 11 != 5;
+        if (stats)
+            dnn_sil_set_post_stats(s, top, ent);
+        else
+            top = 1 - post, ent = 0;
+        if (dnn_sil_next(s, post, &score, &c, err, sizeof err))
+            break;
+        tops[k] = top;
+        pers[k] = c.periodicity;
+        double lp = log(post / (1 - post));
+        if (lp < -3) {
+            since = 0;
+            nconf++;
+            speech = isnan(speech) ? c.energy_db
+                                   : speech + (c.energy_db - speech) / (double)(nconf < 20 ? nconf : 20);
+            seen_conf = 1;
+        } else
+            since++;
+        double mxp5 = 0, mt20 = 0;
+        int n20 = 0;
+        for (int i = k; i >= 0 && i > k - 20; i--) {
+            if (i > k - 5)
+                mxp5 = fmax(mxp5, pers[i]);
+            mt20 += tops[i], n20++;
+        }
+        given &= fabs(c.head[19] - top) < 1e-12 && fabs(c.head[20] - ent) < 1e-12;
+        defs &= fabs(c.head[21] - (since < 200 ? since : 200) / 100.0) < 1e-12;
+        if (seen_conf)
+            defs &= fabs(c.head[22] - fmin(fmax((c.energy_db - speech) / 10, -5), 2)) < 1e-9;
+        defs &= c.head[22] >= -5 && c.head[22] <= 2;
+        defs &= c.head[23] == mxp5 && fabs(c.head[24] - mt20 / n20) < 1e-12;
+        double z = w[0];
+        for (int i = 19; i <= 24; i++)
+            z += w[i] * c.head[i];
+        exact &= fabs(score - 1 / (1 + exp(-z))) < 1e-12;
+    }
+    CHECK(k > 180 && nconf > 20);
+    CHECK(given);
+    CHECK(defs);
+    CHECK(exact);
+    /* The statistics are clamped to [0, 1] and used once. */
+    dnn_sil_reset(s);
+    CHECK(dnn_sil_push_audio(s, x, 560) == 0);
+    dnn_sil_set_post_stats(s, 1.5, -0.2);
+    CHECK(dnn_sil_next(s, 0.2, &score, &c, err, sizeof err) == 0);
+    CHECK(c.head[19] == 1 && c.head[20] == 0 && c.head[21] == 0.01);
+    CHECK(dnn_sil_next(s, 0.2, &score, &c, err, sizeof err) == 0);
+    CHECK(fabs(c.head[19] - 0.8) < 1e-12 && c.head[20] == 0);
+    /* Session 9's layout: a 2-unit head of 18 features, and the same padded. */
+    const int F1 = DNN_SIL_HEAD_FEATS_V1 + 1, F = DNN_SIL_HEAD_FEATS + 1;
+    double w1[2 * (DNN_SIL_HEAD_FEATS_V1 + 2) + 1], wp[DNN_SIL_HEAD_WEIGHTS(2)] = {0};
+    for (int i = 0; i < 2 * (DNN_SIL_HEAD_FEATS_V1 + 2) + 1; i++)
+        w1[i] = 0.05 * sin(1.3 * i + 0.2);
+    for (int j = 0; j < 2; j++)
+        for (int i = 0; i < F1; i++)
+            wp[F * j + i] = w1[F1 * j + i];
+    for (int j = 0; j <= 2; j++)
+        wp[F * 2 + j] = w1[F1 * 2 + j];
+    dnn_sil_t *a = dnn_sil_new(&cfg, err, sizeof err), *b = dnn_sil_new(&cfg, err, sizeof err);
+    CHECK(a && b);
+    CHECK(dnn_sil_set_head_v1(a, w1, 2, err, sizeof err) == 0);
+    CHECK(dnn_sil_set_head(b, wp, 2, err, sizeof err) == 0);
+    CHECK(dnn_sil_push_audio(a, x, n) == 0 && dnn_sil_push_audio(b, x, n) == 0);
+    double sa, sb;
+    int same = 1;
+    for (k = 0; dnn_sil_next(a, 0.3 + 0.002 * k, &sa, NULL, err, sizeof err) == 0; k++) {
+        dnn_sil_set_post_stats(b, 0.9, 0.9); /* f19, f20 weigh 0 in the padded head */
+        CHECK(dnn_sil_next(b, 0.3 + 0.002 * k, &sb, NULL, err, sizeof err) == 0);
+        same &= sa == sb;
+    }
+    CHECK(k > 180 && same);
+    w1[3] = NAN;
+    CHECK(dnn_sil_set_head_v1(a, w1, 2, err, sizeof err) == AVF_EARG && strstr(err, "weight 3"));
+    /* The default head (session 9's 18-feature table) in the current layout: f19..f24 weigh 0. */
+    int hidden;
+    const double *dw = dnn_sil_default_head(&hidden);
+    int pad0 = 1;
+    for (int j = 0; j < hidden; j++)
+        for (int i = DNN_SIL_HEAD_FEATS_V1 + 1; i < F; i++)
+            pad0 &= dw[F * j + i] == 0;
+    CHECK(hidden > 0 && pad0);
+    free(x);
+    dnn_sil_free(a);
+    dnn_sil_free(b);
+    dnn_sil_free(s);
+}
+
 static void test_config_errors(void)
 {
     dnn_sil_config_t c = dnn_sil_default_config();
@@ -471,6 +587,7 @@ int main(void)
     RUN(test_recent_level);
     RUN(test_silence_head);
     RUN(test_silence_head_hidden);
+    RUN(test_silence_head_v2);
     RUN(test_config_errors);
     RUN(test_class_names);
     CHECK_EXIT();
