@@ -25,7 +25,7 @@ typedef struct {
     int adapt;
     float adapt_apply_cv;
     mode_e mode;
-    int n_modes, dp, stats, paper, preset;
+    int n_modes, dp, stats, paper, preset, no_depth;
     long max_wait_ms, no_video_ms;
     double pspp_period_ms, audio_lag_ms;
     long random_n, random_da;
@@ -88,6 +88,13 @@ static void opt_random_db(void *op, const char *opt, const char *v)
  * 0.2574 cm, RGB-D 0.1951 -> 0.1937, clear frames below visual-only with each camera. Fused
  * KD-tree search only (not --full-search); a given --v-trust MS is kept. */
 #define TUNED_V_TRUST_MS 5000.0f
+/* Session 10: --tuned --no-depth (the FIT from a colour-only fit, mlfit --no-depth) takes the
+ * plain factor beta x min(1, S / O) instead of the mix. Hypothesis from n9 (colour 0.2550 ->
+ * 0.2400 cm plain, 0.2505 mixed) and n9b; its rule (bench.d/fusion-camtrust.sh), committed
+ * before the seven held-out n10-/n10b- takes were scored with it: pooled colour fused Avd
+ * 0.2596 -> 0.2478 cm (lower on every take), clear frames 0.2489 against visual-only's 0.2830.
+ * RGB-D keeps the mix (there the plain factor lost on n9: 0.1468 -> 0.1500; on n10 0.1837
+ * both). The FIT stream does not say whether depth was used, hence the option. */
 
 #define OPT(...) CLI_OPT(options, __VA_ARGS__)
 static const cli_opt_t opt_table[] = {
@@ -147,12 +154,17 @@ static const cli_opt_t opt_table[] = {
         "the paper's beta, their distance the speaker's style"),
     OPT("--v-trust-scale", "C", CLI_FLOAT, lr.v_trust_scale, 1e-6, 1e6,
         "--v-trust's factor is min(1, C S / O) (default 1)"),
+    OPT("--no-depth", NULL, CLI_FLAG, no_depth, 0, 0,
+        "with --tuned: the FIT comes from a colour-only fit (mlfit\n--no-depth, a webcam): "
+        "the fused mode's --v-trust takes the plain\nfactor, without --v-trust-mix (Sec. 5.3 "
+        "Eq. 1's beta x min(1, S / O);\nsession 10: colour fused Avd 0.2596 -> 0.2478 cm on "
+        "the seven\nheld-out n10-/n10b- takes, bench.d/fusion-camtrust.sh; other modes\n"
+        "unchanged)"),
     OPT("--tuned", NULL, CLI_FLAG, preset, 0, 0,
         "--average 10 --smooth 20 (fused: -K 40 --average 40 --smooth 20\n--v-trust 5000 "
-        "--v-trust-mix): avface's measured settings, chosen\non the tune takes (what "
-        "scripts/demo and\n"
-        "scripts/live run; bench.d/fusion.sh; the paper's\nbeta: the beta rule lost on held-out "
-        "takes)"),
+        "--v-trust-mix; --no-depth: no --v-trust-mix): avface's\nmeasured settings, chosen "
+        "on the tune takes (what scripts/demo and\nscripts/live run; bench.d/fusion.sh; the "
+        "paper's beta: the beta rule\nlost on held-out takes)"),
     OPT("--paper", NULL, CLI_FLAG, paper, 0, 0,
         "Sec. 5.3 exactly: --average 1 --smooth 0 --silence-relax 0 (the\ndefaults; every "
         "constant above defaults to the paper's value)"),
@@ -252,6 +264,11 @@ static void check_options(options *o)
     if (o->preset && (tuned || o->paper))
         cli_usage_error("--tuned sets --average 10 --smooth 20 (fused: -K 40 --average 40 "
                         "--v-trust 5000 --v-trust-mix): give either --tuned or those (or --paper)");
+    if (o->no_depth && !o->preset)
+        cli_usage_error("--no-depth selects --tuned's colour-only settings: give --tuned too "
+                        "(or spell them: -K 40 --average 40 --smooth 20 --v-trust 5000)");
+    if (o->no_depth && o->lr.v_trust_mix)
+        cli_usage_error("--no-depth takes --v-trust's plain factor: not with --v-trust-mix");
     if (o->preset) {
         o->lr.average = TUNED_AVERAGE;
         o->lr.smooth_ms = TUNED_SMOOTH_MS;
@@ -262,7 +279,7 @@ static void check_options(options *o)
             if (!o->lr.full_search) {
                 if (!cli_opts_given(&cmdline, "--v-trust"))
                     o->lr.v_trust_ms = TUNED_V_TRUST_MS;
-                o->lr.v_trust_mix = 1;
+                o->lr.v_trust_mix = !o->no_depth;
             }
         }
     }

@@ -16,6 +16,7 @@ check help_baseline grep -q 'comparison baseline' "$T/out"
 check help_pause_mean grep -q -- '--pause-mean .*the neutral choice' "$T/out"
 check help_v_trust grep -q -- "--v-trust MS .*Eq. 1's beta x min(1, S / O)" "$T/out"
 check help_v_trust_mix grep -q -- "--v-trust-mix .*c^v + (1 - c^v) f" "$T/out"
+check help_no_depth grep -q -- "--no-depth .*with --tuned: the FIT comes from a colour-only fit" "$T/out"
 expect_error bad_option 2 "unknown option '--bogus'" -- "$P" --bogus
 expect_error needs_value 2 "option '--alpha' needs a value" -- "$P" --alpha
 expect_error bad_K 2 "-K" -- "$P" -K 0
@@ -33,6 +34,10 @@ expect_error adapt_dp 2 "--adapt adapts the audio half of the greedy search" -- 
 expect_error v_trust_audio_only 2 "--v-trust weighs the lips of the fused KD-tree search" -- \
     "$P" --v-trust 5000 --audio-only
 expect_error bad_v_trust_cv 2 "--v-trust-cv" -- "$P" --v-trust 5000 --v-trust-cv 2
+expect_error no_depth_needs_tuned 2 "--no-depth selects --tuned's colour-only settings" -- \
+    "$P" --no-depth
+expect_error no_depth_not_mix 2 "--no-depth takes --v-trust's plain factor" -- \
+    "$P" --tuned --no-depth --v-trust-mix
 expect_error adapt_visual_only 2 "not with --dp, --visual-only" -- "$P" --adapt --visual-only
 expect_error bad_adapt_prior 2 "--adapt-prior 0 is out of range" -- "$P" --adapt --adapt-prior 0
 expect_error bad_adapt_cv 2 "--adapt-learn-cv 2 is out of range" -- "$P" --adapt-learn-cv 2
@@ -225,6 +230,15 @@ check tuned_is_K40_average40_smooth20_vtrust cmp -s "$T/m4" "$T/m8"
 "$P" "${DB[@]}" -K 40 --average 40 --smooth 20 --v-trust 300 --v-trust-mix <"$T/av" >"$T/o"
 nomseq "$T/o" >"$T/m13"
 check tuned_keeps_a_given_v_trust cmp -s "$T/m12" "$T/m13"
+# --tuned --no-depth (a colour-only FIT, session 10): the fused mode drops --v-trust-mix and
+# keeps the rest of --tuned; the mix changes the result on this stream (else the check proves
+# little); the other modes are --tuned's
+"$P" "${DB[@]}" --tuned --no-depth <"$T/av" >"$T/o"; nomseq "$T/o" >"$T/m14"
+"$P" "${DB[@]}" -K 40 --average 40 --smooth 20 --v-trust 5000 <"$T/av" >"$T/o"; nomseq "$T/o" >"$T/m15"
+check tuned_no_depth_is_plain_v_trust cmp -s "$T/m14" "$T/m15"
+check tuned_no_depth_differs_from_tuned sh -c '! cmp -s "$1" "$2"' _ "$T/m14" "$T/m4"
+"$P" "${DB[@]}" --tuned --no-depth --audio-only <"$T/ao_pause" >"$T/o"; nomseq "$T/o" >"$T/m16"
+check tuned_no_depth_audio_only_unchanged cmp -s "$T/m16" "$T/m6"
 "$P" "${DB[@]}" --tuned --full-search -K 3 <"$T/ao" >"$T/o"
 check tuned_full_search_without_v_trust test "$(count "$T/o" MOUTH)" = 150
 "$P" "${DB[@]}" --tuned -K 20 <"$T/av" >"$T/o"; nomseq "$T/o" >"$T/m10"
