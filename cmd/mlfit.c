@@ -78,13 +78,13 @@ static const cli_opt_t opt_table[] = {
         "if the identity frames' lips were apart (the detector's inner-lip\n"
         "gap over the mouth width >= G), fit the identity again, once, on\n"
         "the first later frames whose gap is below G (a speaker who starts\n"
-        "mid-word; default 0 = off)"),
+        "mid-word; default 0.06; 0 = off)"),
     OPT("--id-closed-run", "N", CLI_INT, fit.id_closed_run, 1, 1000,
         "with --id-closed: a later frame counts as closed after N closed\n"
-        "frames in a row (a pause rather than a bilabial; default 1)"),
+        "frames in a row (a pause rather than a bilabial; default 3)"),
     OPT("--id-open", "G", CLI_FLOAT, fit.id_open, 0, 1,
         "with --id-closed: the identity frames' lips count as apart at a gap\n"
-        ">= G (default: the --id-closed G)"),
+        ">= G (default 0.15; 0: the --id-closed G)"),
     CLI_OPT_SHOWN(options, "--id-joint-pairs", "N", CLI_INT, fit.id_joint_pairs, 0, 2,
                   "--id-joint-pairs N ",
                   "in those passes opposing pairs (mouthLeft/Right, jawLeft/Right,\n"

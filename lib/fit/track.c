@@ -79,9 +79,13 @@ void fit_opts_default(fit_opts_t *o)
     o->cv_recover = 20;
     o->id_joint = 4;
     o->id_joint_keep = 0;
-    o->id_closed = 0;
-    o->id_closed_run = 1;
-    o->id_open = 0;
+    /* The identity refit after an open-mouth start (session 10): chosen after n9b-gcathy
+     * (0.411 -> 0.176 cm), adopted by bench.d/fit-idclosed.sh's rule, fixed before the seven
+     * n10-/n10b- takes were rendered: clear-frame mouth Avd pooled RGB-D 0.189 -> 0.166,
+     * colour 0.283 -> 0.269, no take worse (it acted on three). */
+    o->id_closed = 0.06f;
+    o->id_closed_run = 3;
+    o->id_open = 0.15f;
     o->id_joint_pairs = 2;
     o->mouth_prior = NULL;
     o->prior_reg = 10.0f;
