@@ -33,13 +33,16 @@
 #                                        --v-trust-mix)
 #   plain   -K 40 --average 40 --smooth 20 --v-trust 5000   (--tuned forces the mix on: spelled)
 #   visual  --visual-only --tuned       blend  --blend --tuned       audio  --audio-only --tuned
+#   nodepth --tuned --no-depth          (colour only; the option the rule's adoption made,
+#                                        a7ca464: must score as plain)
 # Lines (one JSON object each):
 #   fusion-camtrust       per camera x variant, pooled over TAKES: all / clear / occluded /
 #                         silent [Avd cm, Cor], the occluded ratio to visual-only (issue 9
 #                         target <= 0.5), the --v-trust factor at the end of each take (tuned,
 #                         plain)
 #   fusion-camtrust-take  per take x camera: all-frames [Avd, Cor] of every variant
-#   fusion-camtrust-decision  the rule's conditions and the verdict (only for the seven takes)
+#   fusion-camtrust-decision  the rule's conditions and the verdict (only for the seven takes),
+#                         and whether --tuned --no-depth scored as plain on every take
 # Environment: TAKES (default the seven), FRONTS_FROM, CAMTRUST_WORK (build/bench/camtrust),
 # KEEP_FRONTS=1 (reuse the work directory's fronts), BIN, AVFACE_ROOT (the repository, for a
 # copy run from elsewhere). Needs build/avdb/default.avdb and, to make fronts, the MediaPipe
@@ -59,11 +62,13 @@ take_dir() {
     *) echo "build/bench/takes/$1" ;; esac
 }
 variants=(tuned plain visual blend audio)
+# lipregress --no-depth exists since the rule passed (a7ca464): check it is the plain factor
+case $("$B/lipregress" --help) in *--no-depth*) nodepth=1 ;; *) nodepth=0 ;; esac
 variant_opts() {
     case $1 in
     tuned) echo --tuned ;; plain) echo -K 40 --average 40 --smooth 20 --v-trust 5000 ;;
     visual) echo --visual-only --tuned ;; blend) echo --blend --tuned ;;
-    audio) echo --audio-only --tuned ;;
+    audio) echo --audio-only --tuned ;; nodepth) echo --tuned --no-depth ;;
     esac
 }
 for t in "${takes[@]}"; do
@@ -87,7 +92,8 @@ for t in "${takes[@]}"; do
             "${src[@]}" | "$B/facemark" | "$B/mlfit" "${nd[@]}" --drop-input | "$B/plp-extract" |
                 "$B/dnn-pspp" >"$f"
         fi
-        for v in "${variants[@]}"; do
+        vs=("${variants[@]}"); [ $cam = colour ] && [ $nodepth = 1 ] && vs+=(nodepth)
+        for v in "${vs[@]}"; do
             # shellcheck disable=SC2046
             "$B/lipregress" $(variant_opts $v) --stats <"$f" 2>"$W/$t-$cam-$v.stats" | "$B/compose" |
                 "$B/aveval" --truth "$dir/truth.frames" --recording "$dir" --json >"$W/$t-$cam-$v.json"
@@ -99,6 +105,7 @@ import json, os, re, sys
 sys.path.insert(0, os.path.join("scripts", "bench.d"))
 from aveval_pool import load, pool
 W, takes = sys.argv[1], sys.argv[2:]
+ND = [load(f"{W}/{t}-colour-nodepth.json") for t in takes]
 V = ("tuned", "plain", "visual", "blend", "audio")
 SEG = ("all", "clear", "occluded", "silent")
 R = {(t, c, v): load(f"{W}/{t}-{c}-{v}.json") for t in takes for c in ("rgbd", "colour") for v in V}
@@ -143,5 +150,7 @@ if sorted(takes) == sorted(SEVEN):
                       "rgbd_all": {"plain": seg(P["rgbd", "plain"], "all"), "tuned": seg(P["rgbd", "tuned"], "all")},
                       "colour_all_lower": c1, "clear_no_worse_than_visual": c2,
                       "worst_take_increase_cm": round(worst, 4), "no_take_worse_than_0.01": c3,
-                      "adopt_for_colour_only": c1 and c2 and c3}))
+                      "adopt_for_colour_only": c1 and c2 and c3,
+                      "tuned_no_depth_scores_as_plain": all(nd and nd == R[t, "colour", "plain"]
+                                                            for t, nd in zip(takes, ND)) if any(ND) else None}))
 PY
