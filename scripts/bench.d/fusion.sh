@@ -7,7 +7,8 @@
 #   fusion-mode      per camera x mode (lipregress --tuned = greedy, K 40, the KNN mean of
 #                    40, 20 ms smoothing, the paper's beta (session 7: the beta rule is out)
 #                    weighed by the lips' agreement with the audio, --v-trust 5000
-#                    --v-trust-mix (session 9); the
+#                    --v-trust-mix (session 9; colour: --tuned --no-depth, the plain
+#                    factor without the mix, session 10, bench.d/fusion-camtrust.sh); the
 #                    paper's greedy (lipregress's defaults), DP and full search; audio-only with
 #                    both; visual-only, visual KNN, naive blending), frame-weighted over the
 #                    takes, per segment: Avd (cm), Cor
@@ -149,13 +150,16 @@ front_to() {
 # and the single-mode comparisons with --tuned, audio-only-paper as the paper.
 # tuned-adapt, audio-only-adapt, blend-adapt: the same with --adapt (the per-user map of the
 # audio half; off by default and not in --tuned).
+# The colour camera's FIT comes from mlfit --no-depth, and lipregress is told so with
+# --no-depth: --tuned's fused mode then takes the plain --v-trust factor (session 10).
+nd() { if [ "${1:-}" = colour ]; then echo --no-depth; fi; }
 modes=(tuned paper dp audio-only audio-only-paper visual-only visual-knn blend full-search
        tuned-adapt audio-only-adapt blend-adapt)
-mode_opts() {
+mode_opts() {  # MODE [CAMERA]
     case $1 in
-    tuned) echo --tuned ;; paper) echo --paper ;; audio-only-paper) echo --audio-only --paper ;;
+    tuned) echo --tuned $(nd "${2:-}") ;; paper) echo --paper ;; audio-only-paper) echo --audio-only --paper ;;
     dp) echo --dp ;; full-search) echo --full-search --paper ;;
-    tuned-adapt) echo --tuned --adapt ;; *-adapt) echo "--${1%-adapt} --tuned --adapt" ;;
+    tuned-adapt) echo --tuned --adapt $(nd "${2:-}") ;; *-adapt) echo "--${1%-adapt} --tuned --adapt" ;;
     *) echo "--$1 --tuned" ;;
     esac
 }
@@ -174,7 +178,7 @@ for t in "${takes[@]}"; do
             # shellcheck disable=SC2046
             # --dp writes its MOUTH frames at END: compose then waits for them (offline)
             cw=(); [ "$m" = dp ] && cw=(--max-wait-ms 1000000)
-            "$B/lipregress" $(mode_opts "$m") --stats <"$W/$t-$cam.front" 2>"$W/$t-$cam-$m.stats" |
+            "$B/lipregress" $(mode_opts "$m" "$cam") --stats <"$W/$t-$cam.front" 2>"$W/$t-$cam-$m.stats" |
                 "$B/compose" "${cw[@]}" | aveval_json "$t" "$W/$t-$cam-$m.json"
         done
     done
@@ -215,8 +219,8 @@ if part beta; then
         for cam in rgbd colour; do
             front_to "$W/$t-$cam.front" "$t" "$cam"
             for v in norule rule; do
-                o=(--tuned --beta-power 1 --beta-scale 2.7)
-                [ $v = rule ] && o=(--tuned --beta-power 2 --beta-scale 3.3)
+                o=(--tuned $(nd "$cam") --beta-power 1 --beta-scale 2.7)
+                [ $v = rule ] && o=(--tuned $(nd "$cam") --beta-power 2 --beta-scale 3.3)
                 "$B/lipregress" "${o[@]}" <"$W/$t-$cam.front" | "$B/compose" |
                     aveval_json "$t" "$W/$t-$cam-beta-$v.json"
             done
@@ -245,7 +249,7 @@ if part pause; then
         for cam in rgbd colour; do
             front_to "$W/$t-$cam.front" "$t" "$cam"
             for m in tuned audio-only; do
-                mo=(--tuned); [ $m = audio-only ] && mo=(--audio-only --tuned)
+                mo=(--tuned $(nd "$cam")); [ $m = audio-only ] && mo=(--audio-only --tuned)
                 for pv in "${pause_variants[@]}"; do
                     # shellcheck disable=SC2046
                     "$B/lipregress" "${mo[@]}" $(pause_opts "$pv") <"$W/$t-$cam.front" | "$B/compose" |
@@ -312,19 +316,19 @@ fov=$(cat "$dir/fov.txt")
 cut -d' ' -f1-3 /proc/loadavg >"$W/load.before"
 for m in tuned paper dp full-search; do
     # shellcheck disable=SC2046
-    "$B/lipregress" $(mode_opts "$m") --stats <"$W/$t-colour.front" 2>"$W/speed-$m.stats" >/dev/null
+    "$B/lipregress" $(mode_opts "$m" colour) --stats <"$W/$t-colour.front" 2>"$W/speed-$m.stats" >/dev/null
 done
 s0=$(date +%s.%N)
 "$B/kinect-grab" --replay "$dir/take.mp4" --fov "$fov" | "$B/facemark" | "$B/mlfit" --no-depth --drop-input |
-    "$B/plp-extract" | "$B/dnn-pspp" | "$B/lipregress" --tuned | "$B/compose" | "$B/framecat" --count >"$W/pipeline.count"
+    "$B/plp-extract" | "$B/dnn-pspp" | "$B/lipregress" --tuned --no-depth | "$B/compose" | "$B/framecat" --count >"$W/pipeline.count"
 s1=$(date +%s.%N)
 "$B/kinect-grab" --replay "$dir/take.mp4" --fov "$fov" | "$B/plp-extract" | "$B/dnn-pspp" | "$B/facemark" |
-    "$B/mlfit" --no-depth | "$B/lipregress" --tuned | "$B/compose" | "$B/framecat" --count >/dev/null
+    "$B/mlfit" --no-depth | "$B/lipregress" --tuned --no-depth | "$B/compose" | "$B/framecat" --count >/dev/null
 s2=$(date +%s.%N)
 # start-up alone: the same programs on a stream with no frames but END
 "$B/kinect-grab" --replay "$dir/take.mp4" --fov "$fov" | "$B/framecat" --only END >"$W/end.frames"
 s3=$(date +%s.%N)
-"$B/facemark" <"$W/end.frames" | "$B/mlfit" --no-depth | "$B/plp-extract" | "$B/dnn-pspp" | "$B/lipregress" --tuned |
+"$B/facemark" <"$W/end.frames" | "$B/mlfit" --no-depth | "$B/plp-extract" | "$B/dnn-pspp" | "$B/lipregress" --tuned --no-depth |
     "$B/compose" >/dev/null
 s4=$(date +%s.%N)
 echo "$s0 $s1 $s2 $s3 $s4" >"$W/pipeline.time"
