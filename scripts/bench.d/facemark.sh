@@ -7,8 +7,9 @@
 #    landmark reprojection error (px, the 68 landmark vertices of the fitted vs the true mesh,
 #    clear frames), mouth-vertex Avd (cm, clear frames), pose errors, c^v clear vs occluded
 #    (build/tests/test_fit --eval, the same figures as fit.sh's simulated-detector lines);
-#    facemark ms per frame on one core (taskset -c 0): wall time (all frames - the first
-#    frame) / (frames - 1), so model loading is excluded, decoding/passing frames is not;
+#    facemark and mlfit ms per frame on one core (taskset -c 0): wall time (all frames - the
+#    first frame) / (frames - 1), so model loading is excluded, decoding/passing frames is not;
+#    and mlfit --stats's fit CPU ms per frame (the tracker alone, every FIT frame);
 #  - on each real GRID clip (../shared/av-real, no depth) through
 #    `kinect-grab --replay clip.mpg | facemark | mlfit --no-depth`: found-and-tracked rate
 #    (LANDMARKS with score > 0 per COLOR frame), fraction of FIT frames tracked, facemark ms.
@@ -59,16 +60,21 @@ for pts in 68 468; do
     all=$(ms "$B/facemark" --points $pts <"$tmp/in")
     one=$(ms "$B/facemark" --points $pts <"$tmp/in1")
     "$B/facemark" --points $pts <"$tmp/in" >"$tmp/lm"
+    first_video "$tmp/lm" "$tmp/lm1"
     read -r nc nfound < <(found "$tmp/lm")
     for mode in rgbd colour; do
         opt=""; [ $mode = colour ] && opt="--no-depth"
         "$B/mlfit" $opt --stats <"$tmp/lm" >"$tmp/fit" 2>"$tmp/stats"
         cpu=$(sed -n 's/.*fit \([0-9.]*\) ms per frame.*/\1/p' "$tmp/stats")
+        # whole program on one core, as fit.sh's mlfit_ms_per_frame: (all - the first frame)
+        # / (frames - 1), so loading the model is excluded, reading and writing frames is not
+        fit_all=$(ms "$B/mlfit" $opt <"$tmp/lm")
+        fit_one=$(ms "$B/mlfit" $opt <"$tmp/lm1")
         fig=$(build/tests/test_fit --eval "$rec" "$tmp/fit" 2.0:3.0)
-        awk -v p=$pts -v m=$mode -v f="$fig" -v a="$all" -v o="$one" -v n="$nc" -v k="$nfound" -v cpu="$cpu" 'BEGIN {
+        awk -v p=$pts -v m=$mode -v f="$fig" -v a="$all" -v o="$one" -v n="$nc" -v k="$nfound" -v cpu="$cpu" -v fa="$fit_all" -v fo="$fit_one" 'BEGIN {
             sub(/^\{/, "", f);
-            printf "{\"name\":\"fit-real-detector-640x480-%s-%s\",\"detector\":\"facemark --points %s\",\"found_rate\":%.4f,\"facemark_ms_per_frame\":%.3f,\"mlfit_fit_cpu_ms_per_frame\":%.3f,%s\n",
-                   p, m, p, k / n, (a - o) / (n - 1) / 1000, cpu, f }'
+            printf "{\"name\":\"fit-real-detector-640x480-%s-%s\",\"detector\":\"facemark --points %s\",\"found_rate\":%.4f,\"facemark_ms_per_frame\":%.3f,\"mlfit_ms_per_frame\":%.3f,\"mlfit_fit_cpu_ms_per_frame\":%.3f,%s\n",
+                   p, m, p, k / n, (a - o) / (n - 1) / 1000, (fa - fo) / (n - 1) / 1000, cpu, f }'
     done
 done
 
