@@ -27,7 +27,11 @@
 # Fronts: `kinect-grab --replay | facemark | mlfit [--no-depth] --drop-input | plp-extract |
 # dnn-pspp` (RGB-D as rendered; colour-only from the H.264 take.mp4 with the take's fov),
 # mlfit's defaults; copied from FRONTS_FROM (a bench.d/fit-idclosed.sh work directory,
-# TAKE-CAMERA-base.front) when given and present there, else made here.
+# TAKE-CAMERA-base.front) when given and present there, else made here. The decision was
+# scored on fit-idclosed.sh's base fronts (mlfit's defaults before its identity refit,
+# 9794ea3); on its cand fronts (the refit, mlfit's default since) the rule passes too: colour
+# 0.2492 -> 0.2416 cm, every take lower, clear 0.2424 vs visual-only 0.2694, RGB-D plain
+# 0.1681 against --tuned's 0.1652 (the mix kept there).
 # Variants per camera (lipregress options; each | compose | aveval against the take's truth):
 #   tuned   --tuned                     (fused: -K 40 --average 40 --smooth 20 --v-trust 5000
 #                                        --v-trust-mix)
