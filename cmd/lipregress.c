@@ -94,7 +94,9 @@ static void opt_random_db(void *op, const char *opt, const char *v)
  * before the seven held-out n10-/n10b- takes were scored with it: pooled colour fused Avd
  * 0.2596 -> 0.2478 cm (lower on every take), clear frames 0.2489 against visual-only's 0.2830.
  * RGB-D keeps the mix (there the plain factor lost on n9: 0.1468 -> 0.1500; on n10 0.1837
- * both). The FIT stream does not say whether depth was used, hence the option. */
+ * both). With mlfit's identity refit (its default since 9794ea3) on the same takes: colour
+ * 0.2492 -> 0.2416, every take lower; RGB-D 0.1652 mixed, 0.1681 plain. The FIT stream does
+ * not say whether depth was used, hence the option. */
 
 #define OPT(...) CLI_OPT(options, __VA_ARGS__)
 static const cli_opt_t opt_table[] = {
