@@ -1,0 +1,72 @@
+#!/usr/bin/env bash
+# dnn-pspp's silence heads side by side (issue 16; paper Sec. 5.3's c^a: lipregress trusts the
+# audio only where the silence element is < 0.4): session 9's shipped head (--silence-head)
+# and the heads of HEADS, each a file of --silence-head-weights text (default: every
+# data/silence-head-*.weights), on the cathy test split (b0440-b0539, never trained or tuned
+# on; scripts/acoustic-conditions: silences found, clear speech called silence, frames inside
+# words called silence, lead-in called silence) for the silence targets' conditions, and on
+# the GRID clip id2_vcd_swwp2s against its word alignment (word frames kept as speech, silence
+# frames and the lead-in called silence; scored as bench.d/acoustic.sh scores it).
+# {"name":"acoustic-condition",...,"silence_head":NAME} per condition and head and
+# {"name":"silence-head-grid",...} per head. CONDITIONS overrides the list; WORK, a work
+# directory of scripts/acoustic-conditions to reuse (its reference labels and noises). About
+# 3 min a head on an idle core, and a few to build the reference labels.
+set -euo pipefail
+root=${AVFACE_ROOT:-$(cd "$(dirname "$0")/../.." && pwd)}
+bin=${BIN:-$root/bin}
+cd "$root"
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+export OPENBLAS_NUM_THREADS=1
+causal=data/acoustic.model
+conds=${CONDITIONS:-clean,babble-10db,babble-5db,babble-20db,fan-10db,street-10db,hum-10db,white-10db,reverb-0.5s,lead-in-room,lead-in-silent,lead-in-babble-10db,lead-in-fan-10db}
+heads=${HEADS:-$(ls data/silence-head-*.weights 2>/dev/null || true)}
+grid=../shared/av-real
+[ -d "$grid" ] || grid=/work/shared/av-real
+have_grid=0
+if [ -f "$grid/id2_vcd_swwp2s.mpg" ] && [ -f "$grid/swwp2s.align" ]; then
+    "$bin/kinect-grab" --replay "$grid/id2_vcd_swwp2s.mpg" 2>/dev/null | "$bin/plp-extract" --keep-audio >"$tmp/grid.plpa"
+    have_grid=1
+fi
+for h in session9 $heads; do
+    opts=(--silence-head)
+    name=$h
+    if [ "$h" != session9 ]; then
+        opts+=(--silence-head-weights "$(cat "$h")")
+        name=$(basename "$h" .weights)
+    fi
+    BIN="$bin" PSPP_OPTS="${opts[*]}" scripts/acoustic-conditions --work "${WORK:-$tmp/conditions}" \
+        --models "$causal" --conditions "$conds" |
+        NAME=$name python3 -c '
+import json, os, sys
+for l in sys.stdin:
+    d = json.loads(l)
+    d.pop("dnn_pspp_options", None)
+    d["silence_head"] = os.environ["NAME"]
+    print(json.dumps(d, separators=(",", ":")))'
+    [ $have_grid = 1 ] || continue
+    "$bin/dnn-pspp" --model "$causal" "${opts[@]}" <"$tmp/grid.plpa" | "$bin/framecat" --json |
+        NAME=$name python3 -c '
+import json, os, sys
+spans = [(int(a) * 40, int(b) * 40, w) for a, b, w in (l.split() for l in open(sys.argv[1]) if l.strip())]
+first_word = min(a for a, b, w in spans if w != "sil")
+n = {"sil": 0, "word": 0, "lead": 0}; ok = {"sil": 0, "word": 0, "lead": 0}
+for line in sys.stdin:
+    d = json.loads(line)
+    if d["type"] != "PSPP":
+        continue
+    lab = [w for a, b, w in spans if a <= d["t_us"] < b]
+    if not lab:
+        continue
+    k = "sil" if lab[0] == "sil" else "word"
+    n[k] += 1
+    ok[k] += (d["silence"] >= 0.4) == (k == "sil")
+    if d["t_us"] < first_word:
+        n["lead"] += 1
+        ok["lead"] += d["silence"] >= 0.4
+print(json.dumps({"name": "silence-head-grid", "set": "GRID id2_vcd_swwp2s (unseen speaker), reference = its word alignment",
+    "silence_head": os.environ["NAME"], "speech_frames": n["word"], "speech_as_speech": round(ok["word"] / n["word"], 4),
+    "silence_frames": n["sil"], "silence_as_silence": round(ok["sil"] / n["sil"], 4),
+    "lead_in_frames": n["lead"], "lead_in_as_silence": round(ok["lead"] / n["lead"], 4)}, separators=(",", ":")))
+' "$grid/swwp2s.align"
+done
