@@ -9,7 +9,8 @@
 #    (build/tests/test_fit --eval, the same figures as fit.sh's simulated-detector lines);
 #    facemark and mlfit ms per frame on one core (taskset -c 0): wall time (all frames - the
 #    first frame) / (frames - 1), so model loading is excluded, decoding/passing frames is not;
-#    and mlfit --stats's fit CPU ms per frame (the tracker alone, every FIT frame);
+#    and mlfit --stats's fit CPU ms per frame (the tracker alone, every FIT frame); both
+#    mlfit figures the least of 3 runs;
 #  - on each real GRID clip (../shared/av-real, no depth) through
 #    `kinect-grab --replay clip.mpg | facemark | mlfit --no-depth`: found-and-tracked rate
 #    (LANDMARKS with score > 0 per COLOR frame), fraction of FIT frames tracked, facemark ms.
@@ -64,12 +65,22 @@ for pts in 68 468; do
     read -r nc nfound < <(found "$tmp/lm")
     for mode in rgbd colour; do
         opt=""; [ $mode = colour ] && opt="--no-depth"
-        "$B/mlfit" $opt --stats <"$tmp/lm" >"$tmp/fit" 2>"$tmp/stats"
-        cpu=$(sed -n 's/.*fit \([0-9.]*\) ms per frame.*/\1/p' "$tmp/stats")
-        # whole program on one core, as fit.sh's mlfit_ms_per_frame: (all - the first frame)
-        # / (frames - 1), so loading the model is excluded, reading and writing frames is not
-        fit_all=$(ms "$B/mlfit" $opt <"$tmp/lm")
-        fit_one=$(ms "$B/mlfit" $opt <"$tmp/lm1")
+        # mlfit's times, the least of 3 runs: on the shared 2-core machine one run's figure
+        # moved by up to 40 % with the others' load (fit CPU 1.9 to 2.7 ms within minutes,
+        # 468 points RGB-D, 1d56cc0)
+        cpu="" fit_all="" fit_one=""
+        for rep in 1 2 3; do
+            "$B/mlfit" $opt --stats <"$tmp/lm" >"$tmp/fit" 2>"$tmp/stats"
+            c=$(sed -n 's/.*fit \([0-9.]*\) ms per frame.*/\1/p' "$tmp/stats")
+            # whole program on one core, as fit.sh's mlfit_ms_per_frame: (all - the first
+            # frame) / (frames - 1), so loading the model is excluded, reading and writing
+            # frames is not
+            a=$(ms "$B/mlfit" $opt <"$tmp/lm")
+            o=$(ms "$B/mlfit" $opt <"$tmp/lm1")
+            cpu=$(awk -v x="$c" -v m="$cpu" 'BEGIN { print (m == "" || x + 0 < m + 0) ? x : m }')
+            if [ -z "$fit_all" ] || [ "$a" -lt "$fit_all" ]; then fit_all=$a; fi
+            if [ -z "$fit_one" ] || [ "$o" -lt "$fit_one" ]; then fit_one=$o; fi
+        done
         fig=$(build/tests/test_fit --eval "$rec" "$tmp/fit" 2.0:3.0)
         awk -v p=$pts -v m=$mode -v f="$fig" -v a="$all" -v o="$one" -v n="$nc" -v k="$nfound" -v cpu="$cpu" -v fa="$fit_all" -v fo="$fit_one" 'BEGIN {
             sub(/^\{/, "", f);
