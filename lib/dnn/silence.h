@@ -84,6 +84,11 @@ typedef struct {
  *       tracker hi until there is one): a pause in babble is the babble's level, well under
  *       the talker's, a vowel is near it, whatever the recording's floor
  *   f23 max periodicity, last 5                  f24 mean top, last 20
+ * What they bought (heads of data/silence-head-s10-*.weights, bench.d/silence-head.sh; the
+ * shipped head still reads f1..f18): on the cathy test split 1-2.6 points more of the 10 dB
+ * babble pauses found and the babble lead-in 93.5 -> 95.2 %, at the same clear speech called
+ * silence (1.3 % there) and in-word silence; not the targets. On the dev set 95 % of the
+ * babble pauses cost 3.5 % of the clear speech: the frames are alike to every cue here.
  * ("last N": this window and the N - 1 before it, or as many as the stream has). A small
  * network (one tanh layer; or a logistic regression) on speech/non-speech of cathy's training split (forced alignment, the dev
  * utterances excluded) through the training noises and lead-ins, its bias then set on the dev

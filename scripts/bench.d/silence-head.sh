@@ -11,6 +11,10 @@
 # {"name":"silence-head-grid",...} per head. CONDITIONS overrides the list; WORK, a work
 # directory of scripts/acoustic-conditions to reuse (its reference labels and noises). About
 # 3 min a head on an idle core, and a few to build the reference labels.
+# Session 10's finding: the 24-feature heads find 1-2.6 points more of the 10 dB babble pauses
+# (92.9 / 93.6 %, session 9's 91.0) and 95.2 % of the babble lead-in (93.5), with clear speech
+# called silence still 1.3 % in babble and the GRID clip's word frames at 80.8 / 83.7 % (81.4):
+# short of the targets, not shipped.
 set -euo pipefail
 root=${AVFACE_ROOT:-$(cd "$(dirname "$0")/../.." && pwd)}
 bin=${BIN:-$root/bin}
