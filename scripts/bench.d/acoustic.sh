@@ -93,30 +93,7 @@ if [ -f "$grid/id2_vcd_swwp2s.mpg" ] && [ -f "$grid/swwp2s.align" ]; then
         [ -n "$score" ] && keep=(--keep-audio)
         "$bin/plp-extract" "${keep[@]}" <"$tmp/grid.frames" |
             "$bin/dnn-pspp" --model "$causal" $score | "$bin/framecat" --json |
-            SCORE="${score:-posterior}" python3 -c '
-import json, os, sys
-spans = [(int(a) * 40, int(b) * 40, w) for a, b, w in (l.split() for l in open(sys.argv[1]) if l.strip())]
-n = {"sil": 0, "word": 0, "lead": 0}; ok = {"sil": 0, "word": 0, "lead": 0}
-first_word = min(a for a, b, w in spans if w != "sil")
-for line in sys.stdin:
-    d = json.loads(line)
-    if d["type"] != "PSPP":
-        continue
-    lab = [w for a, b, w in spans if a <= d["t_us"] < b]
-    if not lab:
-        continue
-    k = "sil" if lab[0] == "sil" else "word"
-    n[k] += 1
-    ok[k] += (d["silence"] >= 0.4) == (k == "sil")
-    if d["t_us"] < first_word:
-        n["lead"] += 1
-        ok["lead"] += d["silence"] >= 0.4
-print(json.dumps({"name": "acoustic-real-voice", "set": "GRID id2_vcd_swwp2s (unseen speaker), reference = its word alignment",
-    "silence": os.environ["SCORE"],
-    "speech_frames": n["word"], "speech_as_speech": round(ok["word"] / n["word"], 4),
-    "silence_frames": n["sil"], "silence_as_silence": round(ok["sil"] / n["sil"], 4),
-    "lead_in_frames": n["lead"], "lead_in_as_silence": round(ok["lead"] / n["lead"], 4)}, separators=(",", ":")))
-' "$grid/swwp2s.align"
+            python3 scripts/bench.d/grid_silence.py "$grid/swwp2s.align" acoustic-real-voice silence "${score:-posterior}"
     done
 fi
 

@@ -50,27 +50,5 @@ for l in sys.stdin:
     print(json.dumps(d, separators=(",", ":")))'
     [ $have_grid = 1 ] || continue
     "$bin/dnn-pspp" --model "$causal" "${opts[@]}" <"$tmp/grid.plpa" | "$bin/framecat" --json |
-        NAME=$name python3 -c '
-import json, os, sys
-spans = [(int(a) * 40, int(b) * 40, w) for a, b, w in (l.split() for l in open(sys.argv[1]) if l.strip())]
-first_word = min(a for a, b, w in spans if w != "sil")
-n = {"sil": 0, "word": 0, "lead": 0}; ok = {"sil": 0, "word": 0, "lead": 0}
-for line in sys.stdin:
-    d = json.loads(line)
-    if d["type"] != "PSPP":
-        continue
-    lab = [w for a, b, w in spans if a <= d["t_us"] < b]
-    if not lab:
-        continue
-    k = "sil" if lab[0] == "sil" else "word"
-    n[k] += 1
-    ok[k] += (d["silence"] >= 0.4) == (k == "sil")
-    if d["t_us"] < first_word:
-        n["lead"] += 1
-        ok["lead"] += d["silence"] >= 0.4
-print(json.dumps({"name": "silence-head-grid", "set": "GRID id2_vcd_swwp2s (unseen speaker), reference = its word alignment",
-    "silence_head": os.environ["NAME"], "speech_frames": n["word"], "speech_as_speech": round(ok["word"] / n["word"], 4),
-    "silence_frames": n["sil"], "silence_as_silence": round(ok["sil"] / n["sil"], 4),
-    "lead_in_frames": n["lead"], "lead_in_as_silence": round(ok["lead"] / n["lead"], 4)}, separators=(",", ":")))
-' "$grid/swwp2s.align"
+        python3 scripts/bench.d/grid_silence.py "$grid/swwp2s.align" silence-head-grid silence_head "$name"
 done
