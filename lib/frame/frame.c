@@ -7,6 +7,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/uio.h>
 #include <unistd.h>
 
 #include "util/crc32.h"
@@ -237,13 +238,12 @@ void frame_writer_set_error(frame_writer_t *w, const char *fmt, ...)
 }
 uint64_t frame_writer_count(const frame_writer_t *w) { return w->seq; }
 
-int frame_writer_flush(frame_writer_t *w)
+/* Write the n buffers whole (writev, again after a short write); the sticky failure code and
+ * its message on a closed pipe or a write error. */
+static int write_all(frame_writer_t *w, struct iovec *iov, int n)
 {
-    if (w->failed)
-        return w->failed;
-    size_t done = 0;
-    while (done < w->len) {
-        ssize_t k = write(w->fd, w->buf + done, w->len - done);
+    while (n > 0) {
+        ssize_t k = writev(w->fd, iov, n);
         if (k < 0) {
             if (errno == EINTR)
                 continue;
@@ -254,8 +254,28 @@ int frame_writer_flush(frame_writer_t *w)
             snprintf(w->err, sizeof w->err, "write failed: %s", strerror(errno));
             return w->failed = FRAME_EIO;
         }
-        done += (size_t)k;
+        size_t left = (size_t)k;
+        while (n > 0 && left >= iov->iov_len) {
+            left -= iov->iov_len;
+            iov++;
+            n--;
+        }
+        if (n > 0) {
+            iov->iov_base = (uint8_t *)iov->iov_base + left;
+            iov->iov_len -= left;
+        }
     }
+    return FRAME_OK;
+}
+
+int frame_writer_flush(frame_writer_t *w)
+{
+    if (w->failed)
+        return w->failed;
+    struct iovec iov = {w->buf, w->len};
+    int rc = write_all(w, &iov, w->len ? 1 : 0);
+    if (rc != FRAME_OK)
+        return rc;
     w->len = 0;
     return FRAME_OK;
 }
@@ -274,8 +294,43 @@ int frame_writer_close(frame_writer_t *w)
  * or when it passes this size, so memory stays bounded even if a program never flushes. */
 #define WRITE_SOFT_LIMIT (1u << 20)
 
+/* Payloads this large bypass the buffer: the buffered frames are flushed, then the header and
+ * the payload go out in one writev -- one copy fewer for the images every stage passes on
+ * (an RGB-D frame is 1.5 MB). Order and sequence numbers are as through the buffer. */
+#define WRITE_DIRECT_MIN (1u << 16)
+
+static void stamp_header(uint8_t *h, uint16_t type, uint32_t len, uint32_t crc, uint64_t seq,
+                         int64_t t_us)
+{
+    memcpy(h, FRAME_MAGIC, 4);
+    put_u16(h + 4, FRAME_VERSION);
+    put_u16(h + 6, type);
+    put_u32(h + 8, len);
+    put_u32(h + 12, crc);
+    put_u64(h + 16, seq);
+    put_u64(h + 24, (uint64_t)t_us);
+}
+
+static int write_direct(frame_writer_t *w, uint16_t type, int64_t t_us, const void *payload,
+                        uint32_t len, uint32_t crc)
+{
+    int rc = frame_writer_flush(w);
+    if (rc != FRAME_OK)
+        return rc;
+    uint8_t h[FRAME_HEADER_SIZE];
+    stamp_header(h, type, len, crc, w->seq, t_us);
+    struct iovec iov[2] = {{h, sizeof h}, {(void *)payload, len}};
+    rc = write_all(w, iov, 2);
+    if (rc != FRAME_OK)
+        return rc;
+    w->seq++;
+    return FRAME_OK;
+}
+
 int frame_write(frame_writer_t *w, uint16_t type, int64_t t_us, const void *payload, uint32_t len)
 {
+    if (len >= WRITE_DIRECT_MIN && len <= FRAME_MAX_PAYLOAD && !w->failed)
+        return write_direct(w, type, t_us, payload, len, avf_crc32(payload, len));
     uint8_t *dst = frame_write_begin(w, len);
     if (!dst)
         return w->failed ? w->failed : (len > FRAME_MAX_PAYLOAD ? FRAME_ETOOBIG : FRAME_ENOMEM);
@@ -313,14 +368,7 @@ uint8_t *frame_write_begin(frame_writer_t *w, uint32_t len)
 static int commit_with_crc(frame_writer_t *w, uint16_t type, int64_t t_us, uint32_t len,
                            uint32_t crc)
 {
-    uint8_t *h = w->buf + w->len;
-    memcpy(h, FRAME_MAGIC, 4);
-    put_u16(h + 4, FRAME_VERSION);
-    put_u16(h + 6, type);
-    put_u32(h + 8, len);
-    put_u32(h + 12, crc);
-    put_u64(h + 16, w->seq);
-    put_u64(h + 24, (uint64_t)t_us);
+    stamp_header(w->buf + w->len, type, len, crc, w->seq, t_us);
     w->len += FRAME_HEADER_SIZE + len;
     w->seq++;
     if (w->len >= WRITE_SOFT_LIMIT)
@@ -336,6 +384,9 @@ int frame_write_commit(frame_writer_t *w, uint16_t type, int64_t t_us, uint32_t 
 
 int frame_write_frame(frame_writer_t *w, const frame_t *f)
 {
+    if (f->len >= WRITE_DIRECT_MIN && f->len <= FRAME_MAX_PAYLOAD && !w->failed)
+        return write_direct(w, f->type, f->t_us, f->payload, f->len,
+                            f->crc_valid ? f->crc : avf_crc32(f->payload, f->len));
     uint8_t *dst = frame_write_begin(w, f->len);
     if (!dst)
         return w->failed ? w->failed : FRAME_ENOMEM;

@@ -109,8 +109,10 @@ int frame_write(frame_writer_t *w, uint16_t type, int64_t t_us, const void *payl
 uint8_t *frame_write_begin(frame_writer_t *w, uint32_t len);
 int frame_write_commit(frame_writer_t *w, uint16_t type, int64_t t_us, uint32_t len);
 /* Pass a frame through unchanged but for its sequence number. When f came from frame_read
- * (crc_valid) its verified CRC is reused, so passing images on costs a copy, not a checksum:
- * the payload must not have been changed since (write a changed payload with frame_write). */
+ * (crc_valid) its verified CRC is reused, so passing images on costs no checksum: the payload
+ * must not have been changed since (write a changed payload with frame_write). Payloads of
+ * 64 KiB and more (here and in frame_write) skip the buffer: what is buffered is flushed and the
+ * frame goes out at once in one writev, without a copy. */
 int frame_write_frame(frame_writer_t *w, const frame_t *f);
 int frame_writer_flush(frame_writer_t *w);
 const char *frame_writer_error(const frame_writer_t *w);

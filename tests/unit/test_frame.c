@@ -273,6 +273,88 @@ static void test_offset_after_large_payloads(void)
     close(fd);
 }
 
+/* Large payloads skip the writer's buffer (writev straight from the caller's memory): between
+ * buffered small frames they must still come out in order, with consecutive sequence numbers,
+ * the right CRC (frame_write computes it, frame_write_frame reuses the one frame_read checked
+ * or computes it for a built frame) and their bytes. */
+static void test_large_frames_between_small_ones(void)
+{
+    static uint8_t big[70001];
+    for (size_t i = 0; i < sizeof big; i++)
+        big[i] = (uint8_t)(i * 13 + 5);
+    int fd = tmpfd();
+    frame_writer_t *w = frame_writer_open(fd);
+    frame_t built;
+    frame_init(&built);
+    CHECK(frame_reserve(&built, sizeof big) == FRAME_OK);
+    memcpy(built.payload, big, sizeof big);
+    built.payload[0] ^= 0xFF;
+    built.type = 6;
+    built.len = sizeof big;
+    built.t_us = 40;
+    CHECK(frame_write(w, 5, 10, "small-1", 7) == 0);
+    CHECK(frame_write(w, 6, 20, big, sizeof big) == 0);
+    CHECK(frame_write(w, 5, 30, "small-2", 7) == 0);
+    CHECK(frame_write_frame(w, &built) == 0);
+    CHECK(frame_write(w, 6, 50, big, 65536) == 0);
+    CHECK(frame_write(w, FRAME_TYPE_END, 60, "\0\0\0\0\0\0\0\0", FRAME_END_PAYLOAD) == 0);
+    CHECK(frame_writer_count(w) == 6);
+    CHECK(frame_writer_close(w) == 0);
+    CHECK(fd_size(fd) == 6 * 32 + 7 + sizeof big + 7 + sizeof big + 65536 + FRAME_END_PAYLOAD);
+    lseek(fd, 0, SEEK_SET);
+    frame_reader_t *r = frame_reader_open(fd, "mixed");
+    frame_t fr, again;
+    frame_init(&fr);
+    frame_init(&again);
+    static const int64_t t[] = {10, 20, 30, 40, 50, 60};
+    static const uint32_t len[] = {7, sizeof big, 7, sizeof big, 65536, FRAME_END_PAYLOAD};
+    int fd2 = tmpfd();
+    frame_writer_t *w2 = frame_writer_open(fd2);
+    for (int k = 0; k < 6; k++) {
+        CHECK(frame_read(r, &fr) == FRAME_OK);
+        CHECK(fr.seq == (uint64_t)k && fr.t_us == t[k] && fr.len == len[k]);
+        CHECK(fr.crc == avf_crc32(fr.payload, fr.len));
+        CHECK(frame_write_frame(w2, &fr) == 0); /* pass on: the verified CRC reused */
+    }
+    CHECK(frame_read(r, &fr) == FRAME_EOF);
+    CHECK(frame_writer_close(w2) == 0);
+    lseek(fd2, 0, SEEK_SET);
+    frame_reader_t *r2 = frame_reader_open(fd2, "passed");
+    for (int k = 0; k < 6; k++) {
+        CHECK(frame_read(r2, &again) == FRAME_OK && again.len == len[k] && again.t_us == t[k]);
+        if (k == 1 || k == 4)
+            CHECK(!memcmp(again.payload, big, again.len));
+        if (k == 3) {
+            uint8_t first = big[0];
+            first ^= 0xFF;
+            CHECK(again.payload[0] == first && !memcmp(again.payload + 1, big + 1, sizeof big - 1));
+        }
+    }
+    frame_reader_close(r2);
+    frame_reader_close(r);
+    frame_free(&fr);
+    frame_free(&again);
+    frame_free(&built);
+    close(fd);
+    close(fd2);
+}
+
+/* A large frame into a closed pipe: EPIPE, sticky, no crash (SIGPIPE ignored). */
+static void test_large_frame_epipe(void)
+{
+    static uint8_t big[100000];
+    int pfd[2];
+    CHECK(pipe(pfd) == 0);
+    close(pfd[0]);
+    frame_writer_t *w = frame_writer_open(pfd[1]);
+    CHECK(frame_write(w, 6, 0, big, sizeof big) == FRAME_EPIPE);
+    CHECK(strstr(frame_writer_error(w), "pipe closed") != NULL);
+    CHECK(frame_write(w, 1, 0, "abc", 3) == FRAME_EPIPE);
+    CHECK(frame_writer_count(w) == 0);
+    frame_writer_close(w);
+    close(pfd[1]);
+}
+
 static void test_unknown_type_passes_through(void)
 {
     int fd = tmpfd();
@@ -580,6 +662,8 @@ int main(void)
     RUN(test_bad_crc_magic_version_length);
     RUN(test_payload_limit_boundary);
     RUN(test_offset_after_large_payloads);
+    RUN(test_large_frames_between_small_ones);
+    RUN(test_large_frame_epipe);
     RUN(test_unknown_type_passes_through);
     RUN(test_pass_through_of_built_frame);
     RUN(test_schema_rejects_bad_lengths);
