@@ -156,6 +156,12 @@ static const cli_opt_t opt_table[] = {
         "the paper's beta, their distance the speaker's style"),
     OPT("--v-trust-scale", "C", CLI_FLOAT, lr.v_trust_scale, 1e-6, 1e6,
         "--v-trust's factor is min(1, C S / O) (default 1)"),
+    OPT("--v-z-weight", "W", CLI_FLOAT, lr.v_z_weight, 0, 1e6,
+        "lambda_z, the weight of the lips' depth (z) where the tracked lips\nmeet the "
+        "database's: Eq. 1's beta ||v_t - v_k||^2 with each vertex's\ndz^2 x W, the v-tree's "
+        "K nearest under that distance (an index\nbuilt at start-up, ~1.5 s) and --v-trust's "
+        "S and O (not the\npaper; default 1; 0 = z ignored: a colour-only fit sees x and "
+        "y,\nnot depth; issue 9, session 11, bench.d/fusion-vz.sh)"),
     OPT("--no-depth", NULL, CLI_FLAG, no_depth, 0, 0,
         "with --tuned: the FIT comes from a colour-only fit (mlfit\n--no-depth, a webcam): "
         "the fused mode's --v-trust takes the plain\nfactor, without --v-trust-mix (Sec. 5.3 "
@@ -291,6 +297,10 @@ static void check_options(options *o)
     if (o->lr.v_trust_ms > 0 && (o->mode != M_FUSED || o->lr.full_search))
         cli_usage_error("--v-trust weighs the lips of the fused KD-tree search: not with "
                         "--audio-only, --visual-only, --visual-knn, --blend or --full-search");
+    if (o->lr.v_z_weight != 1.0f &&
+        (o->mode == M_AUDIO_ONLY || o->mode == M_VISUAL_ONLY || o->mode == M_BLEND))
+        cli_usage_error("--v-z-weight %g weighs the lips the database search compares: not "
+                        "with --audio-only, --visual-only or --blend", (double)o->lr.v_z_weight);
     if (o->dp && (o->mode == M_VISUAL_ONLY || o->mode == M_BLEND))
         cli_usage_error("--dp searches the database: not with --visual-only or --blend");
     if (o->adapt && (o->dp || o->mode == M_VISUAL_ONLY || o->mode == M_VISUAL_KNN))

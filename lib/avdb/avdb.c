@@ -1065,3 +1065,132 @@ int avdb_knn(const avdb_t *db, int key, const float *q, int k, int checks, uint6
         return err_fail(err, errsz, AVDB_EARG, "FLANN search failed");
     return found;
 }
+
+/* ---- the weighted lip-vector index --------------------------------------------------------- */
+
+struct avdb_vindex {
+    const avdb_t *db;
+    uint32_t dk;       /* components kept (weight > 0) */
+    uint32_t *comp;    /* their indices in v */
+    float *scale;      /* sqrt of their weights */
+    float *x;          /* N x dk: the weighted copy */
+    float *q;          /* the query, weighted (dk floats) */
+    flann_index_t tree;
+};
+
+static struct FLANNParameters single_params(void)
+{
+    struct FLANNParameters p = kd_params(-1);
+    p.algorithm = FLANN_INDEX_KDTREE_SINGLE;
+    p.leaf_max_size = 10;
+    p.eps = AVDB_VINDEX_EPS;
+    return p;
+}
+
+void avdb_vindex_free(avdb_vindex_t *x)
+{
+    if (!x)
+        return;
+    if (x->tree) {
+        struct FLANNParameters p = single_params();
+        flann_free_index(x->tree, &p);
+    }
+    free(x->comp), free(x->scale), free(x->x), free(x->q);
+    free(x);
+}
+
+avdb_vindex_t *avdb_vindex_new(const avdb_t *db, const float *wt, int with_tree, char *err,
+                               size_t errsz)
+{
+    if (!db || !wt) {
+        err_set(err, errsz, "avdb_vindex_new: NULL database or weights");
+        return NULL;
+    }
+    uint32_t dv = db->dim_v, dk = 0;
+    for (uint32_t c = 0; c < dv; c++) {
+        if (!isfinite(wt[c]) || wt[c] < 0) {
+            err_set(err, errsz, "lip vector weight %u = %g: weights must be finite and >= 0", c,
+                    (double)wt[c]);
+            return NULL;
+        }
+        dk += wt[c] > 0;
+    }
+    if (dk == 0 || db->n == 0) {
+        err_set(err, errsz, dk ? "the database has no frames"
+                               : "every lip vector weight is 0: nothing to search by");
+        return NULL;
+    }
+    avdb_vindex_t *x = calloc(1, sizeof *x);
+    if (!x) {
+        err_set(err, errsz, "out of memory (lip vector index)");
+        return NULL;
+    }
+    x->db = db, x->dk = dk;
+    x->comp = malloc(sizeof(uint32_t) * dk);
+    x->scale = malloc(sizeof(float) * dk);
+    x->q = malloc(sizeof(float) * dk);
+    x->x = db->n <= SIZE_MAX / sizeof(float) / dk ? malloc(sizeof(float) * dk * db->n) : NULL;
+    if (!x->comp || !x->scale || !x->q || !x->x) {
+        avdb_vindex_free(x);
+        err_set(err, errsz, "out of memory (lip vector index: %llu x %u floats)",
+                (unsigned long long)db->n, dk);
+        return NULL;
+    }
+    for (uint32_t c = 0, j = 0; c < dv; c++)
+        if (wt[c] > 0)
+            x->comp[j] = c, x->scale[j] = sqrtf(wt[c]), j++;
+    for (uint64_t i = 0; i < db->n; i++) {
+        const float *v = db->v + i * dv;
+        float *o = x->x + i * dk;
+        for (uint32_t j = 0; j < dk; j++)
+            o[j] = x->scale[j] * v[x->comp[j]];
+    }
+    if (with_tree) {
+        struct FLANNParameters p = single_params();
+        float speedup;
+        flann_log_verbosity(FLANN_LOG_NONE);
+        x->tree = flann_build_index(x->x, (int)db->n, (int)dk, &speedup, &p);
+        if (!x->tree) {
+            avdb_vindex_free(x);
+            err_set(err, errsz, "FLANN could not build the weighted lip vector index");
+            return NULL;
+        }
+    }
+    return x;
+}
+
+int avdb_vindex_knn(avdb_vindex_t *x, const float *q, int k, int exact, uint64_t *idx,
+                    float *dist2, char *err, size_t errsz)
+{
+    if (!x || k < 0 || !q || (k && (!idx || !dist2)))
+        return err_fail(err, errsz, AVDB_EARG, "bad k-NN arguments (k = %d)", k);
+    if ((uint64_t)k > x->db->n)
+        k = (int)x->db->n;
+    if (k == 0)
+        return 0;
+    for (uint32_t j = 0; j < x->dk; j++)
+        x->q[j] = x->scale[j] * q[x->comp[j]];
+    if (exact || !x->tree)
+        return knn_exact(x->x, x->db->n, x->dk, x->q, k, idx, dist2);
+    int stack_idx[256];
+    int *ii = k <= 256 ? stack_idx : malloc((size_t)k * sizeof *ii);
+    if (!ii)
+        return err_fail(err, errsz, AVDB_ENOMEM, "out of memory (k = %d)", k);
+    for (int j = 0; j < k; j++)
+        ii[j] = -1;
+    struct FLANNParameters p = single_params();
+    int rc = flann_find_nearest_neighbors_index(x->tree, x->q, 1, ii, dist2, k, &p);
+    int found = 0;
+    if (rc == 0)
+        for (int j = 0; j < k; j++)
+            if (ii[j] >= 0 && (uint64_t)ii[j] < x->db->n) {
+                idx[found] = (uint64_t)ii[j];
+                dist2[found] = dist2[j];
+                found++;
+            }
+    if (ii != stack_idx)
+        free(ii);
+    if (rc != 0)
+        return err_fail(err, errsz, AVDB_EARG, "FLANN search failed (weighted lip vectors)");
+    return found;
+}

@@ -114,4 +114,27 @@ enum { AVDB_KEY_A = 0, AVDB_KEY_V = 1 };
 int avdb_knn(const avdb_t *db, int key, const float *q, int k, int checks, uint64_t *idx,
              float *dist2, char *err, size_t errsz);
 
+/* ---- a weighted lip-vector index (lipregress --v-z-weight, issue 9 session 11) ---------- */
+
+/* A nearest-neighbour index over the database's lip vectors under a per-component weighted
+ * squared distance sum_c wt[c] (v_c - q_c)^2 (wt: dim_v floats, each finite and >= 0, not all
+ * 0; components of weight 0 are left out of the copy): for a colour-only fit, whose lips' depth
+ * the camera did not see. Built at start-up over a weighted copy of v (N x the kept components
+ * floats) as one FLANN KD-tree (FLANN_INDEX_KDTREE_SINGLE: deterministic, unlike the stored
+ * randomized trees; about 1.5 s and 80 MB at N = 204 433 with z left out), searched with
+ * eps = AVDB_VINDEX_EPS (results within (1 + eps) of the true k-th distance; measured recall
+ * of the exact 40 nearest 0.99, 0.15-0.25 ms a query there). with_tree = 0 builds no tree:
+ * every search is the exact scan. NULL with err set on failure. Borrows db. */
+#define AVDB_VINDEX_EPS 16.0f
+typedef struct avdb_vindex avdb_vindex_t;
+avdb_vindex_t *avdb_vindex_new(const avdb_t *db, const float *wt, int with_tree, char *err,
+                               size_t errsz);
+void avdb_vindex_free(avdb_vindex_t *x);
+/* The k nearest frames of q (dim_v floats, unweighted: the index weighs it) under the weighted
+ * distance, nearest first, dist2 the weighted squared distances; exact = 1 (or no tree) scans
+ * all N exactly. Returns the number found (<= k) or a negative AVDB_E*. Not thread-safe for
+ * one x (a per-call scratch query). */
+int avdb_vindex_knn(avdb_vindex_t *x, const float *q, int k, int exact, uint64_t *idx,
+                    float *dist2, char *err, size_t errsz);
+
 #endif

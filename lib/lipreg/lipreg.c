@@ -55,6 +55,7 @@ struct lipreg {
     int in_sil;   /* c^a = 0 since sil_frames database frames (pause_mean's L) */
     double sil_frames;
     double sp_sil; /* sil_frames at the last non-neutral output (its offset is from m there) */
+    avdb_vindex_t *vz; /* v_z_weight != 1: the v-tree under the weighted distance */
     float *va;    /* v_trust_ms: v^a_t, the running means S, O and the frames in them */
     double vt_S, vt_O;
     uint64_t vt_n;
@@ -96,6 +97,7 @@ void lipreg_opts_default(lipreg_opts_t *o)
         .v_trust_cv = 0.3f,
         .v_trust_scale = 1.0f,
         .beta_power = 1.0f,
+        .v_z_weight = 1.0f,
     };
 }
 
@@ -228,6 +230,10 @@ lipreg_t *lipreg_new(const avdb_t *db, const float *v_neutral, const lipreg_opts
                 "its scale finite and > 0");
         return NULL;
     }
+    if (!(o->v_z_weight >= 0) || !(o->v_z_weight <= 1e6)) {
+        err_set(err, errsz, "v z weight = %g out of range [0, 1e6]", (double)o->v_z_weight);
+        return NULL;
+    }
     if (o->average < 1 || o->average > 2 * LIPREG_MAX_K) {
         err_set(err, errsz, "average = %d out of range 1..%d", o->average, 2 * LIPREG_MAX_K);
         return NULL;
@@ -262,6 +268,23 @@ lipreg_t *lipreg_new(const avdb_t *db, const float *v_neutral, const lipreg_opts
         return NULL;
     }
     memcpy(r->v0, v_neutral, sizeof(float) * r->dv);
+    if (o->v_z_weight != 1.0f && o->mode != LIPREG_AUDIO_ONLY && !o->full_search) {
+        /* the v-tree under the weighted distance (components x, y, z per lip vertex) */
+        float *wt = malloc(sizeof(float) * (r->dv ? r->dv : 1));
+        if (!wt) {
+            lipreg_free(r);
+            err_set(err, errsz, "out of memory");
+            return NULL;
+        }
+        for (uint32_t c = 0; c < r->dv; c++)
+            wt[c] = c % 3 == 2 ? o->v_z_weight : 1.0f;
+        r->vz = avdb_vindex_new(db, wt, o->checks > 0, err, errsz);
+        free(wt);
+        if (!r->vz) {
+            lipreg_free(r);
+            return NULL;
+        }
+    }
     if (o->pause_mean && pause_curve(r, err, errsz)) {
         lipreg_free(r);
         return NULL;
@@ -311,6 +334,7 @@ void lipreg_free(lipreg_t *r)
     free(r->wrl);
     free(r->wsp);
     free(r->va);
+    avdb_vindex_free(r->vz);
     free(r->pm);
     free(r->Dbuf);
     free(r);
@@ -373,6 +397,21 @@ static inline float sqdist(const float *x, const float *y, uint32_t n)
     return s;
 }
 
+/* The squared lip-vector distance where tracked lips meet database lips: the z (depth)
+ * component of each vertex (x, y, z in turn) weighted by v_z_weight (1 = the paper's). */
+static inline float vdist(const lipreg_t *r, const float *x, const float *y)
+{
+    if (r->o.v_z_weight == 1.0f)
+        return sqdist(x, y, r->dv);
+    float sxy = 0, sz = 0;
+    for (uint32_t i = 0; i + 2 < r->dv; i += 3) {
+        float ex = x[i] - y[i], ey = x[i + 1] - y[i + 1], ez = x[i + 2] - y[i + 2];
+        sxy += ex * ex + ey * ey;
+        sz += ez * ez;
+    }
+    return sxy + r->o.v_z_weight * sz;
+}
+
 /* Row j (j in -f..f, or a continuation beyond) of candidate c's subsequence: frame k + j
  * clamped into its sentence. */
 static inline uint64_t seq_frame(const cand_t *c, int64_t j)
@@ -391,7 +430,7 @@ static inline const float *seq_v(const lipreg_t *r, const cand_t *c, int64_t j)
 }
 
 /* Eq. 1: d(t,k) = sum_{j=-f..0} ||a_{t+j} - a_{k+j}||^2 + beta ||v_t - v_k||^2, the database's
- * a_{k+j} clamped into k's sentence. */
+ * a_{k+j} clamped into k's sentence; ||.||^2 with z weighted by v_z_weight (vdist). */
 static float eq1(const lipreg_t *r, const frame_info_t *in, const cand_t *c)
 {
     float d = 0;
@@ -399,7 +438,7 @@ static float eq1(const lipreg_t *r, const frame_info_t *in, const cand_t *c)
         for (int j = 0; j <= r->o.f; j++)
             d += sqdist(in->a[j], avdb_a(r->db, seq_frame(c, -j)), r->da);
     if (in->v && in->beta > 0)
-        d += in->beta * sqdist(in->v, avdb_v(r->db, c->k), r->dv);
+        d += in->beta * vdist(r, in->v, avdb_v(r->db, c->k));
     return d;
 }
 
@@ -475,7 +514,10 @@ static void add_cand(lipreg_t *r, uint64_t k)
 
 static int knn(lipreg_t *r, int key, const float *q, char *err, size_t errsz)
 {
-    int n = avdb_knn(r->db, key, q, r->o.K, r->o.checks, r->idx, r->dist2, err, errsz);
+    int n = key == AVDB_KEY_V && r->vz
+                ? avdb_vindex_knn(r->vz, q, r->o.K, r->o.checks <= 0, r->idx, r->dist2, err,
+                                  errsz)
+                : avdb_knn(r->db, key, q, r->o.K, r->o.checks, r->idx, r->dist2, err, errsz);
     if (n < 0)
         return LIPREG_EDB;
     for (int i = 0; i < n; i++)
@@ -532,11 +574,11 @@ static void v_trust_learn(lipreg_t *r, const frame_info_t *fi)
         for (uint32_t j = 0; j < r->dv; j++)
             r->va[j] += v[j] / (float)r->n_cand;
     }
-    double S = 0;
+    double S = 0; /* both with v_z_weight's distance: O is the tracked lips' */
     for (int i = 0; i < r->n_cand; i++)
-        S += sqdist(avdb_v(r->db, r->cand[i].k), r->va, r->dv);
+        S += vdist(r, avdb_v(r->db, r->cand[i].k), r->va);
     S /= r->n_cand;
-    double O = sqdist(fi->v, r->va, r->dv);
+    double O = vdist(r, fi->v, r->va);
     double tau = r->o.v_trust_ms / 10.0;
     int d = fi->delta > 0 ? fi->delta : 1;
     r->vt_n++;

@@ -111,11 +111,26 @@ typedef struct {
                                 beta), else it is the fit's error (beta x f); 0 = f alone */
     float v_trust_scale;      /* the factor's scale (1: O = S, lips as close to the audio's
                                 frames as those are to each other, keeps the paper's beta) */
+    float v_z_weight;         /* lambda_z: the weight of the lip vector's z (depth, the model's
+                                forward axis) components wherever the tracked lips v_t meet the
+                                database's: Eq. 1's beta ||v_t - v_k||^2 becomes beta sum_i
+                                (dx_i^2 + dy_i^2 + lambda_z dz_i^2), the v-tree's K nearest are
+                                the nearest under that distance (a weighted index built at
+                                start-up: avdb_vindex, lib/avdb), and v_trust_ms's S and O use it
+                                (an avface addition, issue 9, session 11). Hypothesis: a
+                                colour-only fit sees the lips' x and y in the image but infers
+                                their depth from the model, so its z is the error the camera
+                                cannot correct; with z weighed down the database's real
+                                audio-visual frames supply the mouth's depth motion given what
+                                was seen and said (Sec. 5.3: the database resolves what each
+                                modality lacks). Eq. 3's dis compares database frames with each
+                                other and keeps the full v. 1 = the paper; 0 = z ignored */
 } lipreg_opts_t;
 
 /* The paper's values: K 20, f 2, alpha 5, beta_scale 2.7, silence 0.4, c^v 0.5; checks 128;
  * average 1, smooth_ms 0, silence_relax_ms 0, silence_relax_damped 0, pause_mean 0,
- * v_trust_ms 0 (v_trust_cv 0.3, v_trust_scale 1), beta_power 1 (the additions off). */
+ * v_trust_ms 0 (v_trust_cv 0.3, v_trust_scale 1), beta_power 1, v_z_weight 1 (the additions
+ * off). */
 void lipreg_opts_default(lipreg_opts_t *o);
 
 /* One input frame. Rows are borrowed for the duration of the call. */
@@ -145,8 +160,10 @@ typedef struct lipreg lipreg_t;
 
 /* A regressor on db (borrowed). v_neutral (dim_v floats, copied) is v(0), the lip vector of
  * w = 0 on the neutral identity (the neutral candidate's v). Checks the options' ranges and,
- * unless full_search or checks <= 0, that db has its KD-tree indices. NULL on failure with
- * err set. */
+ * unless full_search or checks <= 0, that db has its KD-tree indices. With v_z_weight != 1
+ * (and the v-tree in use) builds the weighted lip-vector index (avdb_vindex: about 1.5 s and
+ * 80 MB at N = 204 433; with checks <= 0 only its weighted copy, searched exactly). NULL on
+ * failure with err set. */
 lipreg_t *lipreg_new(const avdb_t *db, const float *v_neutral, const lipreg_opts_t *o,
                      char *err, size_t errsz);
 void lipreg_free(lipreg_t *r);

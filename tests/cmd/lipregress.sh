@@ -17,6 +17,7 @@ check help_pause_mean grep -q -- '--pause-mean .*the neutral choice' "$T/out"
 check help_v_trust grep -q -- "--v-trust MS .*Eq. 1's beta x min(1, S / O)" "$T/out"
 check help_v_trust_mix grep -q -- "--v-trust-mix .*c^v + (1 - c^v) f" "$T/out"
 check help_no_depth grep -q -- "--no-depth .*with --tuned: the FIT comes from a colour-only fit" "$T/out"
+check help_v_z_weight grep -q -- "--v-z-weight W .*lambda_z, the weight of the lips' depth" "$T/out"
 expect_error bad_option 2 "unknown option '--bogus'" -- "$P" --bogus
 expect_error needs_value 2 "option '--alpha' needs a value" -- "$P" --alpha
 expect_error bad_K 2 "-K" -- "$P" -K 0
@@ -38,6 +39,11 @@ expect_error no_depth_needs_tuned 2 "--no-depth selects --tuned's colour-only se
     "$P" --no-depth
 expect_error no_depth_not_mix 2 "--no-depth takes --v-trust's plain factor" -- \
     "$P" --tuned --no-depth --v-trust-mix
+expect_error bad_v_z_weight 2 "--v-z-weight -1 is out of range" -- "$P" --v-z-weight -1
+expect_error v_z_weight_audio_only 2 "--v-z-weight 0 weighs the lips the database search" -- \
+    "$P" --v-z-weight 0 --audio-only
+expect_error v_z_weight_blend 2 "not with --audio-only, --visual-only or --blend" -- \
+    "$P" --v-z-weight 0.5 --blend
 expect_error adapt_visual_only 2 "not with --dp, --visual-only" -- "$P" --adapt --visual-only
 expect_error bad_adapt_prior 2 "--adapt-prior 0 is out of range" -- "$P" --adapt --adapt-prior 0
 expect_error bad_adapt_cv 2 "--adapt-learn-cv 2 is out of range" -- "$P" --adapt-learn-cv 2
@@ -239,6 +245,22 @@ check tuned_no_depth_is_plain_v_trust cmp -s "$T/m14" "$T/m15"
 check tuned_no_depth_differs_from_tuned sh -c '! cmp -s "$1" "$2"' _ "$T/m14" "$T/m4"
 "$P" "${DB[@]}" --tuned --no-depth --audio-only <"$T/ao_pause" >"$T/o"; nomseq "$T/o" >"$T/m16"
 check tuned_no_depth_audio_only_unchanged cmp -s "$T/m16" "$T/m6"
+# --v-z-weight (lambda_z, session 11): 1 is the paper's (the defaults' output byte for byte);
+# 0 and 0.25 weigh the lips' depth down and change the fused result on this stream, in Eq. 1
+# and the v-tree alike (also with the full search, which has no tree); --visual-knn too
+"$P" "${DB[@]}" --v-z-weight 1 <"$T/av" >"$T/o"; nomseq "$T/o" >"$T/m17"
+check v_z_weight_1_is_the_paper cmp -s "$T/m17" "$T/m3"
+"$P" "${DB[@]}" --v-z-weight 0 <"$T/av" >"$T/o"; nomseq "$T/o" >"$T/m18"
+check v_z_weight_0_changes_fused sh -c '! cmp -s "$1" "$2"' _ "$T/m18" "$T/m3"
+"$P" "${DB[@]}" --v-z-weight 0.25 <"$T/av" >"$T/o"; nomseq "$T/o" >"$T/m19"
+check v_z_weight_is_graded sh -c '! cmp -s "$1" "$2" && ! cmp -s "$1" "$3"' _ "$T/m19" "$T/m18" "$T/m3"
+check v_z_weight_mouth_per_fit test "$(count "$T/o" MOUTH)" = "$(count "$T/av" FIT)"
+"$P" "${DB[@]}" --full-search -K 3 <"$T/av" >"$T/o"; nomseq "$T/o" >"$T/m20"
+"$P" "${DB[@]}" --full-search -K 3 --v-z-weight 0 <"$T/av" >"$T/o"; nomseq "$T/o" >"$T/m21"
+check v_z_weight_full_search sh -c '! cmp -s "$1" "$2"' _ "$T/m20" "$T/m21"
+"$P" "${DB[@]}" --visual-knn <"$T/av" >"$T/o"; nomseq "$T/o" >"$T/m22"
+"$P" "${DB[@]}" --visual-knn --v-z-weight 0 <"$T/av" >"$T/o"; nomseq "$T/o" >"$T/m23"
+check v_z_weight_visual_knn sh -c '! cmp -s "$1" "$2"' _ "$T/m22" "$T/m23"
 "$P" "${DB[@]}" --tuned --full-search -K 3 <"$T/ao" >"$T/o"
 check tuned_full_search_without_v_trust test "$(count "$T/o" MOUTH)" = 150
 "$P" "${DB[@]}" --tuned -K 20 <"$T/av" >"$T/o"; nomseq "$T/o" >"$T/m10"

@@ -767,21 +767,31 @@ static void pause_curve_is_the_mean_by_age(void)
  * beta = the paper's x f, f = min(1, S / O) from the frame after 10 are in, 1 before (with
  * v_trust_mix c^v + (1 - c^v) f); lips offset from the database lower it; off,
  * lipreg_v_trust says so and beta is the paper's. */
-static void v_trust_run(int mix);
+static void v_trust_run(int mix, float lz);
 static void v_trust_weighs_beta(void)
 {
-    v_trust_run(0);
-    v_trust_run(1);
+    v_trust_run(0, 1.0f);
+    v_trust_run(1, 1.0f);
+    /* v_z_weight: S and O with each vertex's dz^2 weighted (0: x and y alone) */
+    v_trust_run(0, 0.0f);
+    v_trust_run(0, 0.25f);
 }
 
-/* mix: v_trust_mix, beta = the paper's x (c^v + (1 - c^v) f) */
-static void v_trust_run(int mix)
+/* weight of component i of a lip vector under v_z_weight lz (x, y, z per vertex) */
+static double vz_wt(int i, float lz)
+{
+    return i % 3 == 2 ? lz : 1.0;
+}
+
+/* mix: v_trust_mix, beta = the paper's x (c^v + (1 - c^v) f); lz: v_z_weight */
+static void v_trust_run(int mix, float lz)
 {
     lipreg_opts_t o;
     lipreg_opts_default(&o);
     CHECK(o.v_trust_ms == 0 && o.v_trust_cv == 0.3f && o.v_trust_scale == 1.0f);
     CHECK(o.v_trust_mix == 0);
     o.checks = 0, o.K = LIPREG_MAX_K, o.v_trust_ms = 1e9f, o.v_trust_mix = mix;
+    o.v_z_weight = lz;
     char err[256];
     lipreg_t *r = lipreg_new(g_db.db, base, &o, err, sizeof err);
     CHECK(r);
@@ -791,15 +801,15 @@ static void v_trust_run(int mix)
             mean[i] += g_db.V[k][i] / g_db.N;
     for (int k = 0; k < g_db.N; k++)
         for (int i = 0; i < DV; i++)
-            S += (g_db.V[k][i] - mean[i]) * (g_db.V[k][i] - mean[i]) / g_db.N;
+            S += vz_wt(i, lz) * (g_db.V[k][i] - mean[i]) * (g_db.V[k][i] - mean[i]) / g_db.N;
     int s0 = g_db.first[100], n = 0;
     double S1, O1;
     uint64_t nf = 99;
     float fac = 0;
     for (int t = 0; t < 30; t++) {
         float v[DV];
-        for (int i = 0; i < DV; i++)
-            v[i] = g_db.V[s0 + t][i] + 1.5f;
+        for (int i = 0; i < DV; i++) /* depth offset more than x and y: lz must change O */
+            v[i] = g_db.V[s0 + t][i] + (i % 3 == 2 ? 3.0f : 1.5f);
         float sil = t == 4 ? 1.0f : 0.0f, cv = t == 7 ? 0.2f : 0.9f;
         lipreg_frame_t in = frame_at(&g_db.A[s0], t, v, sil, cv, 1);
         lipreg_out_t out;
@@ -811,7 +821,7 @@ static void v_trust_run(int mix)
         if (sil == 0 && cv >= 0.3f) {
             double O = 0;
             for (int i = 0; i < DV; i++)
-                O += (v[i] - mean[i]) * (v[i] - mean[i]);
+                O += vz_wt(i, lz) * (v[i] - mean[i]) * (v[i] - mean[i]);
             Osum += O, n++;
         }
     }
@@ -825,6 +835,8 @@ static void v_trust_run(int mix)
     lipreg_reset(r);
     CHECK(lipreg_v_trust(r, &S1, &O1, &nf, &fac) == 0 && nf == 28);
     lipreg_free(r);
+    if (mix || lz != 1.0f)
+        return;
     lipreg_opts_default(&o);
     o.checks = 0;
     r = lipreg_new(g_db.db, base, &o, err, sizeof err);
@@ -882,6 +894,91 @@ static void pause_mean_output(void)
     }
 }
 
+/* v_z_weight (lambda_z, session 11): where tracked lips meet the database's, each vertex's dz^2
+ * counts lambda_z times. One-frame sentences with the same a: X = the query's lips with every
+ * z + 1 (4 vertices: 4 dz^2), Y = x + 0.6 (1.44), U = y + 0.7 (1.96), far = everything + 5.
+ * lambda 1 (the paper): Y nearest; lambda 0 and 0.25: X (4 x 0.25 = 1 < 1.44); a weight put
+ * on x or y instead of z would pick Y or U. Checked for the v-tree's K = 1 nearest (visual
+ * KNN: its candidate alone; with the weighted tree and with the exact scan), Eq. 1's d of the
+ * choice (beta lambda-weighted distance) and the full search's exact Eq. 1 minimum. */
+static void v_z_weight_ignores_depth(void)
+{
+    char err[256];
+    const char *names[NE] = {"a", "b", "c", "d", "e"};
+    avdb_builder_t *b = avdb_builder_new(DA, DV, NE, names, err, sizeof err);
+    CHECK(b);
+    float q_a[DA] = {1, 0, 0, 0, 0, 0}, q_v[DV], w[NE] = {0}, rows_v[4][DV];
+    for (int i = 0; i < DV; i++)
+        q_v[i] = base[i];
+    for (int r = 0; r < 4; r++)
+        for (int i = 0; i < DV; i++)
+            rows_v[r][i] = q_v[i] + (r == 0 ? (i % 3 == 2 ? 1.0f : 0.0f)
+                                     : r == 1 ? (i % 3 == 0 ? 0.6f : 0.0f)
+                                     : r == 2 ? (i % 3 == 1 ? 0.7f : 0.0f)
+                                              : 5.0f);
+    for (int r = 0; r < 4; r++) {
+        CHECK(avdb_builder_sentence(b, names[r], err, sizeof err) == 0);
+        CHECK(avdb_builder_add(b, 0, q_a, 0, rows_v[r], w, err, sizeof err) == 0);
+    }
+    char path[128];
+    snprintf(path, sizeof path, "/tmp/test_lipreg_%d_vz.avdb", (int)getpid());
+    CHECK(avdb_builder_write(b, path, 1, err, sizeof err) == 0);
+    avdb_builder_free(b);
+    avdb_t *db;
+    CHECK(avdb_load(path, &db, err, sizeof err) == 0);
+    unlink(path);
+    const float lz[3] = {1.0f, 0.0f, 0.25f};
+    const uint64_t want[3] = {1, 0, 0};
+    const double dist[3] = {4 * 0.36, 0.0, 0.25 * 4};
+    for (int l = 0; l < 3; l++)
+        for (int pass = 0; pass < 3; pass++) { /* tree, exact scan, full search (fused) */
+            lipreg_opts_t o;
+            lipreg_opts_default(&o);
+            CHECK(o.v_z_weight == 1.0f);
+            o.K = 1, o.v_z_weight = lz[l];
+            o.checks = pass == 1 ? 0 : 128;
+            o.full_search = pass == 2;
+            o.mode = pass == 2 ? LIPREG_FUSED : LIPREG_VISUAL_KNN;
+            lipreg_t *r = lipreg_new(db, base, &o, err, sizeof err);
+            CHECK(r);
+            if (!r)
+                continue;
+            lipreg_frame_t in = {{q_a, q_a, q_a}, 0.0f, q_v, 1.0f, 1};
+            lipreg_out_t out;
+            CHECK(lipreg_push(r, &in, &out, err, sizeof err) == 0);
+            if (out.k != want[l])
+                printf("  lambda_z %g pass %d: chose %llu, want %llu\n", (double)lz[l], pass,
+                       (unsigned long long)out.k, (unsigned long long)want[l]);
+            CHECK(out.k == want[l]);
+            /* visual KNN: c^a counts as 0, beta = 2.7; fused: c^a = c^v = 1 and the a term 0 */
+            double beta = pass == 2 ? 2.7 * exp(-1.0) : 2.7;
+            CHECK_NEAR(out.d, beta * dist[l], 1e-4);
+            lipreg_free(r);
+        }
+    /* the weighted index itself: weights checked, the exact scan's distances weighted */
+    float wt[DV];
+    for (int i = 0; i < DV; i++)
+        wt[i] = i % 3 == 2 ? 0.25f : 1.0f;
+    avdb_vindex_t *x = avdb_vindex_new(db, wt, 1, err, sizeof err);
+    CHECK(x);
+    uint64_t idx[4];
+    float d2[4];
+    CHECK(avdb_vindex_knn(x, q_v, 4, 1, idx, d2, err, sizeof err) == 4);
+    CHECK(idx[0] == 0 && idx[1] == 1 && idx[2] == 2 && idx[3] == 3);
+    CHECK_NEAR(d2[0], 1.0, 1e-5);
+    CHECK_NEAR(d2[1], 1.44, 1e-5);
+    CHECK_NEAR(d2[3], 4 * (25 + 25 + 0.25 * 25), 1e-3);
+    CHECK(avdb_vindex_knn(x, q_v, 2, 0, idx, d2, err, sizeof err) == 2);
+    CHECK(idx[0] == 0 && idx[1] == 1);
+    avdb_vindex_free(x);
+    wt[2] = -1;
+    CHECK(!avdb_vindex_new(db, wt, 0, err, sizeof err) && strstr(err, "weight 2"));
+    for (int i = 0; i < DV; i++)
+        wt[i] = 0;
+    CHECK(!avdb_vindex_new(db, wt, 0, err, sizeof err) && strstr(err, "every"));
+    avdb_free(db);
+}
+
 static void blend_baseline(void)
 {
     float wa[3] = {1, 0, 0.5f}, wv[3] = {0, 1, 0.5f}, out[3];
@@ -907,6 +1004,12 @@ static void bad_options(void)
     o.f = LIPREG_MAX_F + 1;
     CHECK(!lipreg_new(g_db.db, base, &o, err, sizeof err));
     CHECK(strstr(err, "f = 17"));
+    lipreg_opts_default(&o);
+    o.v_z_weight = -0.5f;
+    CHECK(!lipreg_new(g_db.db, base, &o, err, sizeof err));
+    CHECK(strstr(err, "v z weight = -0.5"));
+    o.v_z_weight = NAN;
+    CHECK(!lipreg_new(g_db.db, base, &o, err, sizeof err));
 }
 
 int main(void)
@@ -941,6 +1044,7 @@ int main(void)
     RUN(pause_curve_is_the_mean_by_age);
     RUN(pause_mean_output);
     RUN(v_trust_weighs_beta);
+    RUN(v_z_weight_ignores_depth);
     RUN(bad_options);
     avdb_free(g_db.db);
     avdb_free(g_tiny.db);
