@@ -16,7 +16,8 @@
 #include "model/model.h"
 
 typedef struct {
-    const char *model, *w_id, *map, *cv_model, *cue_trace, *mouth_prior;
+    const char *model, *w_id, *map, *cv_model, *cue_trace, *mouth_prior, *pose_oracle,
+        *exp_map;
     int drop, stats, depth_sigma_given;
     double depth_sigma_mm;
     fit_opts_t fit; /* the tracker's options, parsed in place */
@@ -109,6 +110,17 @@ static const cli_opt_t opt_table[] = {
         "lowers the mouth error on other looks but biases the rest face)"),
     OPT("--exp-reg-2d", "L", CLI_FLOAT, fit.exp_reg_2d, 0, 1e6,
         "colour-only: the --exp-reg weight (default: --exp-reg)"),
+    CLI_OPT_SHOWN(options, "--exp-map-2d", "FILE", CLI_STR, exp_map, 0, 0,
+                  "--exp-map-2d FILE ",
+                  "colour-only: the FIT's weights (and lip vector) are C w, C the\n"
+                  "linear map of FILE ('map OUT IN C' lines, made by\n"
+                  "scripts/train-fit-map from tuning renders: the pucker and the\n"
+                  "scale the 2D fit misses, read off the weights it fits; c^v and\n"
+                  "the tracking keep the fitted ones); 'none' (default): off"),
+    OPT("--exp-gain-2d", "K", CLI_FLOAT, fit.exp_gain_2d, 0, 10,
+        "colour-only: the FIT's mouth weights (and lip vector) are the\n"
+        "fitted ones times K, at most 1 (the 2D fit's mouth is too small;\n"
+        "c^v and the tracking keep the fitted ones; default 1: off)"),
     OPT("--lip-wt-2d", "W", CLI_FLOAT, fit.lip_wt_2d, 0, 100,
         "colour-only: weight of the mouth landmarks (default 1)"),
     OPT("--lip-wt", "W", CLI_FLOAT, fit.lip_wt, 0, 100,
@@ -135,6 +147,10 @@ static const cli_opt_t opt_table[] = {
         "the mouth seen, the detector's mouth confidences, pose and\n"
         "recovery, so that c^v is the probability that the fitted mouth is\n"
         "right; 'none': Eq. 2 times the mouth seen, ramped by --cv-recover"),
+    OPT("--pose-oracle", "FILE", CLI_STR, pose_oracle, 0, 0,
+        "diagnosis: the pose is not fitted but read from FILE, lines 't_us\n"
+        "qw qx qy qz tx ty tz' (model to camera, cm; e.g. avsynth's truth,\n"
+        "test_fit --true-pose), interpolated to each frame's time"),
     OPT("--cue-trace", "FILE", CLI_STR, cue_trace, 0, 0,
         "one line per FIT: t_us tracked c^v and the model's cues"),
     OPT("--drop-input", NULL, CLI_FLAG, drop, 0, 0,
@@ -238,6 +254,61 @@ static frame_sync_t *new_sync(void)
     return sync;
 }
 
+/* --pose-oracle: the poses of a file, by time (issue 10's error split: pose against
+ * expression). */
+typedef struct {
+    size_t n;
+    int64_t *t;
+    float *p; /* 7 a line: qw qx qy qz tx ty tz */
+} pose_table_t;
+
+static void pose_table_load(const char *path, pose_table_t *pt)
+{
+    FILE *fp = fopen(path, "r");
+    if (!fp)
+        cli_die(EXIT_RUNTIME, "cannot open the pose oracle '%s'", path);
+    size_t cap = 0;
+    char line[512];
+    long ln = 0;
+    while (fgets(line, sizeof line, fp)) {
+        ln++;
+        if (line[0] == '#' || line[0] == '\n')
+            continue;
+        long long t;
+        float v[7];
+        if (sscanf(line, "%lld %f %f %f %f %f %f %f", &t, v, v + 1, v + 2, v + 3, v + 4, v + 5,
+                   v + 6) != 8 || !all_finite(v, 7) || (pt->n && t <= pt->t[pt->n - 1]))
+            cli_die(EXIT_RUNTIME, "'%s' line %ld: want 't_us qw qx qy qz tx ty tz', times "
+                    "increasing", path, ln);
+        if (pt->n == cap) {
+            cap = cap ? 2 * cap : 1024;
+            pt->t = realloc(pt->t, cap * sizeof *pt->t);
+            pt->p = realloc(pt->p, 7 * cap * sizeof *pt->p);
+            if (!pt->t || !pt->p)
+                cli_die(EXIT_RUNTIME, "out of memory");
+        }
+        pt->t[pt->n] = t;
+        memcpy(pt->p + 7 * pt->n, v, sizeof v);
+        pt->n++;
+    }
+    fclose(fp);
+    if (!pt->n)
+        cli_die(EXIT_RUNTIME, "'%s': no pose", path);
+}
+
+/* The pose at t_us: linear between the lines around it (quaternions nlerp), held beyond. */
+static void pose_table_at(const pose_table_t *pt, int64_t t_us, float q[4], float T[3])
+{
+    size_t k = 0;
+    while (k + 1 < pt->n && pt->t[k + 1] <= t_us)
+        k++;
+    size_t k1 = k + 1 < pt->n ? k + 1 : k;
+    float u = k1 == k || t_us <= pt->t[k] ? 0 : (float)(t_us - pt->t[k]) / (float)(pt->t[k1] - pt->t[k]);
+    quat_nlerp(pt->p + 7 * k, pt->p + 7 * k1, u, q);
+    for (int i = 0; i < 3; i++)
+        T[i] = (1 - u) * pt->p[7 * k + 4 + i] + u * pt->p[7 * k1 + 4 + i];
+}
+
 /* The state of the loop: the session's tracker and matcher, and the run's counters. */
 typedef struct {
     const options *o;
@@ -246,6 +317,7 @@ typedef struct {
     frame_sync_t *sync;
     frame_writer_t *wr;
     FILE *cues; /* --cue-trace */
+    pose_table_t poses; /* --pose-oracle (n 0: none) */
     fit_camera_t cam;
     uint64_t used_colour_seq; /* one FIT per COLOR/LANDMARKS pair */
     int warned, warned_order, map_set;
@@ -329,6 +401,11 @@ static void fit_frame(loop_t *L, const frame_t *f, const frame_landmarks_t *lm, 
     fit_depth_t dep = {{(int)depth.width, (int)depth.height, depth.fx, depth.fy, depth.cx,
                         depth.cy}, depth.depth_mm};
     fit_result_t r;
+    if (L->poses.n) {
+        float q[4], T[3];
+        pose_table_at(&L->poses, f->t_us, q, T);
+        fit_tracker_fix_pose(L->tr, q, T);
+    }
     struct timespec t0, t1;
     clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t0);
     if (fit_tracker_frame(L->tr, &L->cam, &in, have_depth ? &dep : NULL, &r, err, sizeof err))
@@ -384,11 +461,20 @@ int main(int argc, char **argv)
                     "makes one)", err);
         o.fit.mouth_prior = prior;
     }
+    float *exp_map = NULL;
+    if (o.exp_map && strcmp(o.exp_map, "none")) {
+        if (!(exp_map = fit_exp_map_load(o.exp_map, m, err, sizeof err)))
+            cli_die(EXIT_RUNTIME, "%s (--exp-map-2d FILE, or none; scripts/train-fit-map "
+                    "makes one)", err);
+        o.fit.exp_map_2d = exp_map;
+    }
     loop_t L;
     memset(&L, 0, sizeof L);
     L.o = &o, L.m = m, L.tr = new_tracker(m, &o), L.sync = new_sync();
     L.wr = cli_writer_open(1);
     L.used_colour_seq = UINT64_MAX;
+    if (o.pose_oracle)
+        pose_table_load(o.pose_oracle, &L.poses);
     if (o.cue_trace && !(L.cues = fopen(o.cue_trace, "w")))
         cli_die(EXIT_RUNTIME, "cannot write the cue trace '%s'", o.cue_trace);
     frame_reader_t *rd = cli_reader_open(0, "stdin");
@@ -435,7 +521,9 @@ int main(int argc, char **argv)
     frame_free(&f);
     frame_sync_free(L.sync);
     fit_tracker_free(L.tr);
+    free(L.poses.t), free(L.poses.p);
     fit_prior_free(prior);
+    free(exp_map);
     fit_cv_free(cvm);
     ml_free(m);
     return EXIT_OK;

@@ -209,6 +209,20 @@ typedef struct {
     float prior_adapt;    /* > 0: the prior's mean scaled by this times the last frame's mouth
                              activity relative to the mean's (at most 1): no pull open at
                              rest; 0: the whole mean always */
+    float exp_gain_2d;    /* colour-only (issue 10, session 11): the FIT's mouth expression
+                             weights (and so its lip vector) are the fitted ones times this,
+                             at most 1 — the 2D solve's weights are too small (slope of fitted
+                             on true 0.4-0.9 for jawOpen, ~0 for pucker with the detector's
+                             compressed lip motion); through 0, so a mouth at rest stays at
+                             rest. The tracker's own state (smoothing, hold, c^v's cues) keeps
+                             the fitted weights. 1 = off */
+    const float *exp_map_2d; /* colour-only (issue 10, session 11), borrowed, NULL = none: an
+                             ml_n_exp x ml_n_exp matrix C (row-major, fit_exp_map_load) and the
+                             FIT's weights are C w clipped to [0, 1] (mouthClose <= jawOpen
+                             kept) instead of the fitted w: a linear correction through 0
+                             learned on tuning renders (scripts/train-fit-map), e.g. the
+                             pucker the detector's lips do not show, read off the weights that
+                             do move; before exp_gain_2d */
     const fit_cv_model_t *cv_model; /* borrowed; NULL: c^v = Eq. 2 times the mouth seen with
                              the cv_recover ramp (the form before the learned model) */
     int cv_recover;       /* c^v ramps from 0 to its value over this many frames after the
@@ -277,5 +291,19 @@ int fit_tracker_set_mesh_map(fit_tracker_t *t, const corr_map_t *map, char *err,
 /* Identity weights to use instead of fitting them (e.g. a known user): the next frames skip
  * the identity fit. w has ml_n_id floats. Returns 0 or FIT_ENOMEM. */
 int fit_tracker_set_identity(fit_tracker_t *t, const float *w);
+
+/* Read a colour-only output map for model m (fit_opts_t.exp_map_2d; data/fit-map-2d.txt, made
+ * by scripts/train-fit-map): lines "map OUT IN C" (expression names of m) set entry (OUT, IN)
+ * of a matrix that is the identity in every row no line names; '#' comments. The
+ * ml_n_exp^2 floats (the caller frees them), or NULL with err saying why: "cannot open the
+ * output map 'PATH'", a format error naming the file and line, out of memory. */
+float *fit_exp_map_load(const char *path, const ml_model_t *m, char *err, size_t errsz);
+
+/* A diagnostic oracle (issue 10: split the fit's error into pose and expression): the next
+ * fit_tracker_frame uses pose (q, T) (model to camera, fit.h's conventions, e.g. avsynth's
+ * true pose) as it is — no pose initialisation or pose step in that frame, identity frames
+ * included; the expression (and identity) are fitted at it. Once per frame; a frame without
+ * it fits its pose as usual. */
+void fit_tracker_fix_pose(fit_tracker_t *t, const float q[4], const float T[3]);
 
 #endif

@@ -63,6 +63,8 @@ static int align_rigid(const float *P, const float *Q, const float *wt, int n, f
 void ft_init_pose(fit_tracker_t *t, vset_t *s, const fit_camera_t *c,
                   const fit_landmarks_t *lm, const fit_depth_t *depth)
 {
+    if (t->pose_fixed) /* fit_tracker_fix_pose: the oracle's pose */
+        return;
     float *P = t->init_P, *Q = t->init_Q, *wt = t->init_wt;
     int n = 0;
     uint32_t n_lm = lm->n_points;

@@ -72,6 +72,8 @@ void ft_quat_normalise(float q[4])
 /* Gauss-Newton step on the 6 pose parameters. */
 void ft_pose_step(fit_tracker_t *t, const vset_t *s)
 {
+    if (t->pose_fixed) /* fit_tracker_fix_pose: the oracle's pose */
+        return;
     double H[36] = {0}, b[6] = {0};
     for (size_t k = 0; k < t->n_res; k++) {
         const resid_t *e = &t->res[k];

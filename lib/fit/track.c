@@ -97,6 +97,8 @@ void fit_opts_default(fit_opts_t *o)
     o->mouth_depth_wt = 4.0f;
     o->pose_depth_wt = -1.0f;
     o->exp_reg_2d = -1.0f;
+    o->exp_gain_2d = 1.0f;
+    o->exp_map_2d = NULL;
     o->cv_model = NULL;
 }
 
@@ -229,6 +231,7 @@ fit_tracker_t *fit_tracker_new(const ml_model_t *m, const fit_opts_t *o, char *e
     t->id_sum = calloc(t->NI + 1, sizeof *t->id_sum);
     t->w_exp = calloc(t->NE + 1, sizeof *t->w_exp);
     t->w_prev = calloc(t->NE + 1, sizeof *t->w_prev);
+    t->w_out = calloc(t->NE + 1, sizeof *t->w_out);
     t->w_conf = calloc(t->NE + 1, sizeof *t->w_conf);
     t->w_mean = calloc(t->NE + 1, sizeof *t->w_mean);
     t->bnd = malloc(2 * (t->NE + 1) * sizeof *t->bnd);
@@ -241,7 +244,7 @@ fit_tracker_t *fit_tracker_new(const ml_model_t *m, const fit_opts_t *o, char *e
     t->b = malloc(K * sizeof *t->b);
     t->a = malloc(K * sizeof *t->a);
     t->wd = malloc(K * sizeof *t->wd);
-    if (!t->w_id || !t->id_sum || !t->w_exp || !t->w_prev || !t->lip || !t->H || !t->b || !t->a ||
+    if (!t->w_id || !t->id_sum || !t->w_exp || !t->w_prev || !t->w_out || !t->lip || !t->H || !t->b || !t->a ||
         !t->wd || !t->w_conf || !t->w_mean || !t->bnd || !t->exp_mouth || !t->sym || !t->pair)
         goto nomem;
     if (make_sets(t, err, errsz)) {
@@ -298,7 +301,7 @@ void fit_tracker_free(fit_tracker_t *t)
     ml_subset_free(t->lip_neutral);
     free(t->idxS), free(t->idxI), free(t->id_base), free(t->id_U), free(t->id_off);
     free(t->PS), free(t->XS), free(t->PI), free(t->XI);
-    free(t->w_id), free(t->id_sum), free(t->w_exp), free(t->w_prev), free(t->lip);
+    free(t->w_id), free(t->id_sum), free(t->w_exp), free(t->w_prev), free(t->w_out), free(t->lip);
     free(t->w_conf), free(t->w_mean), free(t->bnd), free(t->exp_mouth), free(t->sym), free(t->pair);
     free(t->res), free(t->H), free(t->b), free(t->a), free(t->wd), free(t->corner_v);
     free(t->A), free(t->y), free(t->pt_basis), free(t->dmed);
@@ -314,6 +317,14 @@ int fit_tracker_set_identity(fit_tracker_t *t, const float *w)
     t->id_done = t->o.id_frames > 0 ? t->o.id_frames : 1;
     t->id_closed_state = 3;
     return FIT_OK;
+}
+
+void fit_tracker_fix_pose(fit_tracker_t *t, const float q[4], const float T[3])
+{
+    memcpy(t->q, q, sizeof t->q);
+    ft_quat_normalise(t->q);
+    memcpy(t->T, T, sizeof t->T);
+    t->pose_fixed = 1;
 }
 
 int fit_tracker_set_mesh_map(fit_tracker_t *t, const corr_map_t *map, char *err, size_t errsz)
@@ -381,7 +392,7 @@ static void fill_result(fit_tracker_t *t, fit_result_t *res)
     memset(res, 0, sizeof *res);
     memcpy(res->rotation, t->q, sizeof t->q);
     memcpy(res->translation, t->T, sizeof t->T);
-    res->w_id = t->w_id, res->w_exp = t->w_exp, res->lip = t->lip, res->n_lip = t->n_mouth;
+    res->w_id = t->w_id, res->w_exp = t->w_out, res->lip = t->lip, res->n_lip = t->n_mouth;
 }
 
 /* The argument checks of fit_tracker_frame: 0 or FIT_EARG with err set. */
@@ -442,6 +453,33 @@ static void mouth_hold_update(fit_tracker_t *t, vset_t *s, const fit_camera_t *c
     }
 }
 
+/* The FIT's weights t->w_out (and so the lip vector v_t): the fitted t->w_exp; colour-only
+ * through the output map exp_map_2d (C w) and the gain exp_gain_2d on the mouth expressions,
+ * clipped to [0, 1], mouthClose <= jawOpen kept (issue 10, session 11: the 2D solve under the
+ * Tikhonov prior and the detector's compressed lip motion fits too small a mouth, pucker and
+ * stretch not at all; both through 0, so a mouth at rest stays at rest). */
+static void output_weights(fit_tracker_t *t)
+{
+    uint32_t K = t->NE;
+    memcpy(t->w_out, t->w_exp, K * sizeof *t->w_out);
+    if (t->depth_now || (t->o.exp_gain_2d == 1 && !t->o.exp_map_2d))
+        return;
+    const float *C = t->o.exp_map_2d;
+    for (uint32_t j = 0; j < K; j++) {
+        double v = t->w_exp[j];
+        if (C) {
+            v = 0;
+            for (uint32_t k = 0; k < K; k++)
+                v += (double)C[(size_t)j * K + k] * t->w_exp[k];
+        }
+        if (t->exp_mouth[j])
+            v *= t->o.exp_gain_2d;
+        t->w_out[j] = v < 0 ? 0 : v > 1 ? 1 : (float)v;
+    }
+    if (t->o.close_le_jaw && t->jaw >= 0 && t->close >= 0 && t->w_out[t->close] > t->w_out[t->jaw])
+        t->w_out[t->close] = t->w_out[t->jaw];
+}
+
 /* The result of a fitted frame: RMS landmark residual, v_t, c^v (Eq. 2 with the recovery
  * ramp), the hold state; the confident expression and its running mean follow. 0 or
  * FIT_ENOMEM. */
@@ -461,7 +499,8 @@ static int finish_frame(fit_tracker_t *t, vset_t *s, const fit_camera_t *c,
             nl += t->res[k].kind == 0; /* two per landmark */
         }
     nl /= 2;
-    ml_subset_eval(t->lip_neutral, t->w_exp, t->lip);
+    output_weights(t);
+    ml_subset_eval(t->lip_neutral, t->w_out, t->lip);
     t->frames++;
     fill_result(t, res);
     res->tracked = 1;
@@ -553,8 +592,19 @@ static int id_closed_update(fit_tracker_t *t, const fit_landmarks_t *lm, int id_
     return t->id_closed_state == 1 || closed;
 }
 
+static int tracker_frame(fit_tracker_t *t, const fit_camera_t *c, const fit_landmarks_t *lm,
+                         const fit_depth_t *depth, fit_result_t *res, char *err, size_t errsz);
+
 int fit_tracker_frame(fit_tracker_t *t, const fit_camera_t *c, const fit_landmarks_t *lm,
                       const fit_depth_t *depth, fit_result_t *res, char *err, size_t errsz)
+{
+    int rc = tracker_frame(t, c, lm, depth, res, err, errsz);
+    t->pose_fixed = 0; /* fit_tracker_fix_pose holds for one frame */
+    return rc;
+}
+
+static int tracker_frame(fit_tracker_t *t, const fit_camera_t *c, const fit_landmarks_t *lm,
+                         const fit_depth_t *depth, fit_result_t *res, char *err, size_t errsz)
 {
     fill_result(t, res);
     int rc = check_frame_args(t, c, lm, err, errsz);

@@ -72,6 +72,7 @@ struct fit_tracker {
     int id_done, need_init, frames; /* id_done: frames that went into w_id */
     double *id_sum;                  /* sum of the per-frame identity estimates */
     float *w_id, *w_exp, *w_prev, *lip;
+    float *w_out; /* the FIT's weights: w_exp, colour-only times exp_gain_2d (the lip's) */
     float q[4], T[3];
     float lift[N_MESH]; /* depth at each landmark, cm (0 = none) */
     float init_P[3 * N_MESH], init_Q[3 * N_MESH], init_wt[N_MESH]; /* init_pose scratch */
@@ -94,6 +95,7 @@ struct fit_tracker {
                                re-initialised after a loss (cv_recover) */
     float seen;             /* this frame's fraction of the mouth seen */
     int depth_now;          /* this frame has depth */
+    int pose_fixed;         /* fit_tracker_fix_pose: this frame's pose is given, not fitted */
     float prev_conf;        /* the last frame's mean mouth-landmark confidence (FIT_CUE_PREV_CONF) */
     float *pt_basis; /* point set 1: each point's rows of the per-frame expression basis (3 x NE),
                         the barycentric mix of its corners' rows; valid while pt_basis_ok */

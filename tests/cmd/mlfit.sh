@@ -160,3 +160,86 @@ print(len(fs), sum(f['w_exp'][c] > f['w_exp'][j] + 0.02 for f in fs))" "$1" "$2"
 else
     skip close_le_jaw "no GRID clip ($clip) or no face models"
 fi
+
+# --pose-oracle FILE (issue 10's error split): the pose is read, not fitted — every FIT has the
+# file's pose (one line: held at every time; two lines: interpolated between), the expression
+# is still fitted; a file that is not 't_us qw qx qy qz tx ty tz' is refused in one line.
+"$BIN/framecat" --json --only FACE "$T/rec/truth.frames" | python3 -c "
+import json, sys
+fs = [json.loads(l) for l in sys.stdin]
+f = fs[len(fs) // 2]
+print(f['t_us'], *f['rotation'], *f['translation'])" >"$T/pose1"
+"$BIN/mlfit" --pose-oracle "$T/pose1" --drop-input <"$T/lm" | "$BIN/framecat" --json --only FIT >"$T/po.json"
+check pose_oracle_held python3 -c "
+import json, sys
+p = list(map(float, open(sys.argv[1]).read().split()))[1:]
+fs = [json.loads(l) for l in open(sys.argv[2])]
+assert len(fs) > 5
+for f in fs:
+    got = f['rotation'] + f['translation']
+    assert max(abs(a - b) for a, b in zip(got, p)) < 1e-4, (got, p)
+assert any(w > 0.01 for f in fs for w in f['w_exp'])
+" "$T/pose1" "$T/po.json"
+printf '0 1 0 0 0 0 0 -60\n2000000 0 0 1 0 10 0 -80\n' >"$T/pose2"
+"$BIN/mlfit" --pose-oracle "$T/pose2" --drop-input <"$T/lm" | "$BIN/framecat" --json --only FIT >"$T/po2.json"
+check pose_oracle_interpolated python3 -c "
+import json, math, sys
+for l in open(sys.argv[1]):
+    f = json.loads(l)
+    u = min(1, f['t_us'] / 2e6)
+    q = [(1 - u), 0, u, 0]; n = math.sqrt(sum(x * x for x in q)); q = [x / n for x in q]
+    T = [10 * u, 0, -60 - 20 * u]
+    assert max(abs(a - b) for a, b in zip(f['rotation'] + f['translation'], q + T)) < 1e-3, (f['t_us'], f['rotation'], f['translation'])
+" "$T/po2.json"
+printf '0 1 0 0\n' >"$T/pose_bad"
+expect_error pose_oracle_bad 1 "line 1: want 't_us qw qx qy qz tx ty tz'" -- "$BIN/mlfit" --pose-oracle "$T/pose_bad" </dev/null
+expect_error pose_oracle_missing 1 "cannot open the pose oracle" -- "$BIN/mlfit" --pose-oracle "$T/nonexistent" </dev/null
+
+# --exp-map-2d FILE (issue 10, session 11): colour-only the FIT's weights are C w ('map OUT IN
+# C' rows, the identity elsewhere), clipped to [0, 1]; the lip vector follows them; RGB-D is
+# untouched; c^v and the pose are the fit's. --exp-gain-2d K: the mouth weights times K.
+"$BIN/kinect-grab" --replay "$T/rec" | "$BIN/framecat" --drop DEPTH |
+    "$BIN/facemark-sim" "$T/rec" 2>/dev/null >"$T/lm_c"
+printf '# a test map\nmap jawOpen jawOpen 2\nmap mouthPucker jawOpen 0.5\n' >"$T/map"
+"$BIN/mlfit" --drop-input <"$T/lm_c" | "$BIN/framecat" --json --only FIT >"$T/m0.json"
+"$BIN/mlfit" --drop-input --exp-map-2d "$T/map" <"$T/lm_c" | "$BIN/framecat" --json --only FIT >"$T/m1.json"
+"$BIN/mlfit" --drop-input --exp-gain-2d 1.5 <"$T/lm_c" | "$BIN/framecat" --json --only FIT >"$T/m2.json"
+names=$("$BIN/mlshape" --list | awk '$1 == "exp" && NF == 3 {print $3}' | tr '\n' ' ')
+check exp_map_colour python3 -c "
+import json, sys
+names = sys.argv[3].split()
+j, p, c = names.index('jawOpen'), names.index('mouthPucker'), names.index('mouthClose')
+a = [json.loads(l) for l in open(sys.argv[1])]
+b = [json.loads(l) for l in open(sys.argv[2])]
+assert len(a) == len(b) > 5
+moved = 0
+for x, y in zip(a, b):
+    assert x['c_visual'] == y['c_visual'] and x['rotation'] == y['rotation']
+    wj = min(1, 2 * x['w_exp'][j])
+    assert abs(y['w_exp'][j] - wj) < 1e-5, (y['w_exp'][j], wj)
+    assert abs(y['w_exp'][p] - min(1, 0.5 * x['w_exp'][j])) < 1e-5
+    for k in range(len(names)):
+        if k not in (j, p, c):
+            assert y['w_exp'][k] == x['w_exp'][k]
+    assert y['w_exp'][c] <= y['w_exp'][j] + 1e-6
+    moved += x['w_exp'][j] > 0.02 and y['lip'] != x['lip']
+assert moved >= 3, moved
+" "$T/m0.json" "$T/m1.json" "$names"
+check exp_gain_colour python3 -c "
+import json, sys
+names = sys.argv[3].split()
+j = names.index('jawOpen')
+a = [json.loads(l) for l in open(sys.argv[1])]
+b = [json.loads(l) for l in open(sys.argv[2])]
+assert all(abs(y['w_exp'][j] - min(1, 1.5 * x['w_exp'][j])) < 1e-5 for x, y in zip(a, b))
+assert any(x['w_exp'][j] > 0.02 for x in a)
+assert all(x['c_visual'] == y['c_visual'] for x, y in zip(a, b))
+" "$T/m0.json" "$T/m2.json" "$names"
+"$BIN/mlfit" --drop-input <"$T/lm" >"$T/r0"
+"$BIN/mlfit" --drop-input --exp-map-2d "$T/map" --exp-gain-2d 1.5 <"$T/lm" >"$T/r1"
+check exp_map_rgbd_untouched cmp -s "$T/r0" "$T/r1"
+printf 'map jawOpen\n' >"$T/map_bad"
+expect_error exp_map_bad 1 "line 1: want 'map OUT IN C'" -- "$BIN/mlfit" --exp-map-2d "$T/map_bad" </dev/null
+printf 'map jawOpen nosuch 1\n' >"$T/map_bad2"
+expect_error exp_map_name 1 "line 1: no such expression" -- "$BIN/mlfit" --exp-map-2d "$T/map_bad2" </dev/null
+expect_error exp_map_missing 1 "cannot open the output map" -- "$BIN/mlfit" --exp-map-2d "$T/nonexistent" </dev/null

@@ -866,6 +866,49 @@ static int true_points3d_mode(const char *d)
     return 0;
 }
 
+/* --true-pose DIR: per truth frame "t_us qw qx qy qz tx ty tz", the recording's true pose
+ * (model to camera, cm): mlfit --pose-oracle's file, to split the fit's error into pose and
+ * expression (issue 10). */
+static int true_pose_mode(const char *d)
+{
+    uint32_t NI = ml_n_id(model), NE = ml_n_exp(model);
+    float *w_id = calloc(NI, sizeof *w_id);
+    truth_t tr;
+    if (!w_id || read_truth(d, &tr, w_id, NI, NE))
+        return -1;
+    for (size_t f = 0; f < tr.n; f++) {
+        const float *q = tr.rot + 4 * f, *T = tr.trans + 3 * f;
+        printf("%lld %.7f %.7f %.7f %.7f %.5f %.5f %.5f\n", (long long)tr.t[f], q[0], q[1], q[2],
+               q[3], T[0], T[1], T[2]);
+    }
+    free(w_id), free(tr.t), free(tr.rot), free(tr.trans), free(tr.w);
+    return 0;
+}
+
+/* --lip-basis: the lip vector's rows at the neutral identity, "L0 b_1 ... b_NE" per lip
+ * coordinate (x, y, z of each mouth vertex): v = L0 + B w_exp (for analyses in weight space of
+ * the lip-vector error, issue 10). */
+static int lip_basis_mode(void)
+{
+    uint32_t NE = ml_n_exp(model), n_mouth;
+    const uint32_t *mouth = ml_mouth_vertices(model, &n_mouth);
+    ml_subset_t *lips = ml_subset_new(model, mouth, n_mouth, NULL, NULL, 0);
+    float *w0 = calloc(NE + 1, sizeof *w0), *L0 = malloc(3 * n_mouth * sizeof *L0);
+    if (!lips || !w0 || !L0)
+        return -1;
+    ml_subset_eval(lips, w0, L0);
+    const float *B = ml_subset_basis(lips);
+    for (uint32_t r = 0; r < 3 * n_mouth; r++) {
+        printf("%.6f", L0[r]);
+        for (uint32_t j = 0; j < NE; j++)
+            printf(" %.6f", B[(size_t)r * NE + j]);
+        printf("\n");
+    }
+    ml_subset_free(lips);
+    free(w0), free(L0);
+    return 0;
+}
+
 int main(int argc, char **argv)
 {
     bin = getenv("BIN");
@@ -890,6 +933,18 @@ int main(int argc, char **argv)
         int rc = true_points3d_mode(argv[2]);
         if (rc)
             fprintf(stderr, "cannot compute the true 3D points of %s\n", argv[2]);
+        ml_free(model);
+        return rc ? 1 : 0;
+    }
+    if (argc >= 2 && !strcmp(argv[1], "--lip-basis")) {
+        int rc = lip_basis_mode();
+        ml_free(model);
+        return rc ? 1 : 0;
+    }
+    if (argc >= 3 && !strcmp(argv[1], "--true-pose")) {
+        int rc = true_pose_mode(argv[2]);
+        if (rc)
+            fprintf(stderr, "cannot read the true pose of %s\n", argv[2]);
         ml_free(model);
         return rc ? 1 : 0;
     }

@@ -194,6 +194,72 @@ static void test_cv_absolute_colour_only(void)
     free(w_id), free(w);
 }
 
+/* exp_gain_2d (issue 10, session 11): colour-only, the FIT's mouth weights are the fitted ones
+ * times the gain, at most 1, and the lip vector is that of the output weights; the pose, c^v
+ * and the other weights are the fit's own (the tracker's state keeps the fitted weights). */
+static void test_exp_gain_colour_only(void)
+{
+    char err[256];
+    uint32_t ni = ml_n_id(model), ne = ml_n_exp(model), n_mouth;
+    const uint32_t *mouth = ml_mouth_vertices(model, &n_mouth);
+    float *w_id = calloc(ni, sizeof *w_id), *w = calloc(ne, sizeof *w);
+    float *out[2] = {malloc(ne * sizeof(float)), malloc(ne * sizeof(float))};
+    float *lipw = malloc(3 * n_mouth * sizeof *lipw), *lip1 = malloc(3 * n_mouth * sizeof *lip1);
+    CHECK(w_id && w && out[0] && out[1] && lipw && lip1);
+    int jaw = ml_expr_index(model, "jawOpen"), sm = ml_expr_index(model, "mouthSmile_L");
+    w[jaw] = 0.3f, w[sm] = 0.4f, w[ml_expr_index(model, "mouthSmile_R")] = 0.4f;
+    fit_camera_t cam = {640, 480, 525, 525, 320, 240};
+    const float T[3] = {1, 2, -65};
+    float pts[2 * NLM], conf[NLM];
+    make_landmarks(w_id, w, &cam, T, pts);
+    for (int i = 0; i < NLM; i++)
+        conf[i] = 1;
+    fit_result_t res[2];
+    fit_tracker_t *t[2];
+    for (int k = 0; k < 2; k++) {
+        fit_opts_t o;
+        fit_opts_default(&o);
+        o.exp_gain_2d = k ? 1.5f : 1.0f;
+        t[k] = fit_tracker_new(model, &o, err, sizeof err);
+        CHECK(t[k]);
+        fit_tracker_set_identity(t[k], w_id);
+        for (int f = 0; f < 10; f++) {
+            fit_landmarks_t lm = {0, 1.0f, NLM, pts, conf};
+            CHECK(fit_tracker_frame(t[k], &cam, &lm, NULL, &res[k], err, sizeof err) == 0);
+        }
+        for (uint32_t j = 0; j < ne; j++)
+            out[k][j] = res[k].w_exp[j];
+    }
+    int scaled = 0, same = 0;
+    for (uint32_t j = 0; j < ne; j++) {
+        float g = fminf(1, 1.5f * out[0][j]);
+        if (fabsf(out[1][j] - out[0][j]) < 1e-6f)
+            same++; /* not a mouth weight, or 0 */
+        else if (fabsf(out[1][j] - g) < 1e-5f)
+            scaled++;
+    }
+    printf("  gain 1.5: jawOpen %.4f -> %.4f, mouthSmile_L %.4f -> %.4f; %d weights scaled, %d "
+           "unchanged of %u; c^v %.4f / %.4f\n", out[0][jaw], out[1][jaw], out[0][sm], out[1][sm],
+           scaled, same, ne, res[0].c_visual, res[1].c_visual);
+    CHECK(out[0][jaw] > 0.15f);
+    CHECK_NEAR(out[1][jaw], fminf(1, 1.5f * out[0][jaw]), 1e-5);
+    CHECK_NEAR(out[1][sm], fminf(1, 1.5f * out[0][sm]), 1e-5);
+    CHECK(scaled >= 3 && scaled + same == (int)ne);
+    CHECK_NEAR(res[1].c_visual, res[0].c_visual, 1e-6);
+    for (int k = 0; k < 4; k++)
+        CHECK_NEAR(res[1].rotation[k], res[0].rotation[k], 1e-6);
+    /* the lip vector is the output weights' (mouth vertices on the neutral identity) */
+    CHECK(ml_eval_subset(model, NULL, out[1], mouth, n_mouth, lipw) == 0);
+    CHECK(ml_eval_subset(model, NULL, out[0], mouth, n_mouth, lip1) == 0);
+    double dl = 0, d01 = 0;
+    for (uint32_t i = 0; i < 3 * n_mouth; i++)
+        dl = fmax(dl, fabs(lipw[i] - res[1].lip[i])), d01 = fmax(d01, fabs(lip1[i] - lipw[i]));
+    CHECK(dl < 1e-4 && d01 > 0.05);
+    for (int k = 0; k < 2; k++)
+        fit_tracker_free(t[k]);
+    free(w_id), free(w), free(out[0]), free(out[1]), free(lipw), free(lip1);
+}
+
 int main(void)
 {
     char path[1024], err[256];
@@ -204,6 +270,7 @@ int main(void)
     RUN(test_smoothing_target_is_previous_frame);
     RUN(test_smoothing_reduces_jitter);
     RUN(test_cv_absolute_colour_only);
+    RUN(test_exp_gain_colour_only);
     ml_free(model);
     CHECK_EXIT();
 }

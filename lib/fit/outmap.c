@@ -1,0 +1,72 @@
+/* The colour-only output map of the visual tracker (issue 10, session 11; fit.h
+ * fit_opts_t.exp_map_2d): the FIT's weights are C w, C learned by scripts/train-fit-map on the
+ * fit's own tuning renders (both coarticulation models, varied looks) from the fitted and the
+ * true weights, so that the mouth the 2D solve fits too small (jawOpen) or not at all
+ * (mouthPucker, mouthStretch: the detector's lip contour does not follow them) is read off
+ * the weights that do move. This file reads it. */
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "fit.h"
+
+float *fit_exp_map_load(const char *path, const ml_model_t *m, char *err, size_t errsz)
+{
+    FILE *fp = fopen(path, "r");
+    if (!fp) {
+        err_set(err, errsz, "cannot open the output map '%s'", path);
+        return NULL;
+    }
+    uint32_t NE = ml_n_exp(m);
+    float *C = calloc((size_t)NE * NE + 1, sizeof *C);
+    uint8_t *named = calloc(NE + 1, 1);
+    if (!C || !named) {
+        fclose(fp);
+        free(C), free(named);
+        err_set(err, errsz, "out of memory for the output map");
+        return NULL;
+    }
+    for (uint32_t j = 0; j < NE; j++)
+        C[(size_t)j * NE + j] = 1;
+    char buf[256];
+    int line = 0, ok = 1, n_map = 0;
+    while (ok && fgets(buf, sizeof buf, fp)) {
+        line++;
+        char *hash = strchr(buf, '#');
+        if (hash)
+            *hash = 0;
+        char key[16], a[64], b[64], extra[8];
+        double v;
+        if (sscanf(buf, "%15s", key) != 1)
+            continue;
+        if (strcmp(key, "map") || sscanf(buf, "%15s %63s %63s %lf %7s", key, a, b, &v, extra) != 4) {
+            err_set(err, errsz, "'%s' line %d: want 'map OUT IN C'", path, line);
+            ok = 0;
+            break;
+        }
+        int i = ml_expr_index(m, a), k = ml_expr_index(m, b);
+        if (i < 0 || k < 0 || !(v > -100 && v < 100)) {
+            err_set(err, errsz, "'%s' line %d: %s", path, line,
+                    i < 0 || k < 0 ? "no such expression in the face model" : "coefficient not in (-100, 100)");
+            ok = 0;
+            break;
+        }
+        if (!named[i]) { /* a named row is the file's alone */
+            memset(C + (size_t)i * NE, 0, NE * sizeof *C);
+            named[i] = 1;
+        }
+        C[(size_t)i * NE + k] = (float)v;
+        n_map++;
+    }
+    fclose(fp);
+    free(named);
+    if (ok && !n_map) {
+        err_set(err, errsz, "'%s': no 'map' line", path);
+        ok = 0;
+    }
+    if (!ok) {
+        free(C);
+        return NULL;
+    }
+    return C;
+}
