@@ -112,8 +112,8 @@ static const cli_opt_t opt_table[] = {
         "colour-only: the --exp-reg weight (default: --exp-reg)"),
     CLI_OPT_SHOWN(options, "--exp-map-2d", "FILE", CLI_STR, exp_map, 0, 0,
                   "--exp-map-2d FILE ",
-                  "colour-only: the FIT's weights (and lip vector) are C w, C the\n"
-                  "linear map of FILE ('map OUT IN C' lines, made by\n"
+                  "colour-only: the FIT's weights (and lip vector) are C w + c, the\n"
+                  "map of FILE ('map OUT IN C', 'offset OUT V' lines, made by\n"
                   "scripts/train-fit-map from tuning renders: the pucker and the\n"
                   "scale the 2D fit misses, read off the weights it fits; c^v and\n"
                   "the tracking keep the fitted ones); 'none' (default): off"),

@@ -217,12 +217,14 @@ typedef struct {
                              rest. The tracker's own state (smoothing, hold, c^v's cues) keeps
                              the fitted weights. 1 = off */
     const float *exp_map_2d; /* colour-only (issue 10, session 11), borrowed, NULL = none: an
-                             ml_n_exp x ml_n_exp matrix C (row-major, fit_exp_map_load) and the
-                             FIT's weights are C w clipped to [0, 1] (mouthClose <= jawOpen
-                             kept) instead of the fitted w: a linear correction through 0
-                             learned on tuning renders (scripts/train-fit-map), e.g. the
-                             pucker the detector's lips do not show, read off the weights that
-                             do move; before exp_gain_2d */
+                             ml_n_exp x ml_n_exp matrix C (row-major) then ml_n_exp offsets c
+                             (fit_exp_map_load), and the FIT's weights are C w + c clipped to
+                             [0, 1] (mouthClose <= jawOpen kept) instead of the fitted w: a
+                             linear correction learned on tuning renders
+                             (scripts/train-fit-map: w + M (w - r), anchored at the fit's
+                             weights at rest r, so a resting mouth keeps the fit's weights),
+                             e.g. the pucker the detector's lips do not show, read off the
+                             weights that do move; before exp_gain_2d */
     const fit_cv_model_t *cv_model; /* borrowed; NULL: c^v = Eq. 2 times the mouth seen with
                              the cv_recover ramp (the form before the learned model) */
     int cv_recover;       /* c^v ramps from 0 to its value over this many frames after the
@@ -294,9 +296,10 @@ int fit_tracker_set_identity(fit_tracker_t *t, const float *w);
 
 /* Read a colour-only output map for model m (fit_opts_t.exp_map_2d; data/fit-map-2d.txt, made
  * by scripts/train-fit-map): lines "map OUT IN C" (expression names of m) set entry (OUT, IN)
- * of a matrix that is the identity in every row no line names; '#' comments. The
- * ml_n_exp^2 floats (the caller frees them), or NULL with err saying why: "cannot open the
- * output map 'PATH'", a format error naming the file and line, out of memory. */
+ * of a matrix that is the identity in every row no line names, "offset OUT V" the offset of
+ * OUT (default 0); '#' comments. The ml_n_exp^2 + ml_n_exp floats (matrix, offsets; the
+ * caller frees them), or NULL with err saying why: "cannot open the output map 'PATH'", a
+ * format error naming the file and line, out of memory. */
 float *fit_exp_map_load(const char *path, const ml_model_t *m, char *err, size_t errsz);
 
 /* A diagnostic oracle (issue 10: split the fit's error into pose and expression): the next

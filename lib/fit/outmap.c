@@ -1,5 +1,5 @@
 /* The colour-only output map of the visual tracker (issue 10, session 11; fit.h
- * fit_opts_t.exp_map_2d): the FIT's weights are C w, C learned by scripts/train-fit-map on the
+ * fit_opts_t.exp_map_2d): the FIT's weights are C w + c, C and c learned by scripts/train-fit-map on the
  * fit's own tuning renders (both coarticulation models, varied looks) from the fitted and the
  * true weights, so that the mouth the 2D solve fits too small (jawOpen) or not at all
  * (mouthPucker, mouthStretch: the detector's lip contour does not follow them) is read off
@@ -18,7 +18,7 @@ float *fit_exp_map_load(const char *path, const ml_model_t *m, char *err, size_t
         return NULL;
     }
     uint32_t NE = ml_n_exp(m);
-    float *C = calloc((size_t)NE * NE + 1, sizeof *C);
+    float *C = calloc((size_t)NE * NE + NE + 1, sizeof *C); /* C, then the offsets c */
     uint8_t *named = calloc(NE + 1, 1);
     if (!C || !named) {
         fclose(fp);
@@ -39,8 +39,19 @@ float *fit_exp_map_load(const char *path, const ml_model_t *m, char *err, size_t
         double v;
         if (sscanf(buf, "%15s", key) != 1)
             continue;
+        if (!strcmp(key, "offset") && sscanf(buf, "%15s %63s %lf %7s", key, a, &v, extra) == 3) {
+            int i = ml_expr_index(m, a);
+            if (i < 0 || !(v > -1 && v < 1)) {
+                err_set(err, errsz, "'%s' line %d: %s", path, line,
+                        i < 0 ? "no such expression in the face model" : "offset not in (-1, 1)");
+                ok = 0;
+                break;
+            }
+            C[(size_t)NE * NE + i] = (float)v;
+            continue;
+        }
         if (strcmp(key, "map") || sscanf(buf, "%15s %63s %63s %lf %7s", key, a, b, &v, extra) != 4) {
-            err_set(err, errsz, "'%s' line %d: want 'map OUT IN C'", path, line);
+            err_set(err, errsz, "'%s' line %d: want 'map OUT IN C' or 'offset OUT V'", path, line);
             ok = 0;
             break;
         }

@@ -454,7 +454,7 @@ static void mouth_hold_update(fit_tracker_t *t, vset_t *s, const fit_camera_t *c
 }
 
 /* The FIT's weights t->w_out (and so the lip vector v_t): the fitted t->w_exp; colour-only
- * through the output map exp_map_2d (C w) and the gain exp_gain_2d on the mouth expressions,
+ * through the output map exp_map_2d (C w + c) and the gain exp_gain_2d on the mouth expressions,
  * clipped to [0, 1], mouthClose <= jawOpen kept (issue 10, session 11: the 2D solve under the
  * Tikhonov prior and the detector's compressed lip motion fits too small a mouth, pucker and
  * stretch not at all; both through 0, so a mouth at rest stays at rest). */
@@ -468,7 +468,7 @@ static void output_weights(fit_tracker_t *t)
     for (uint32_t j = 0; j < K; j++) {
         double v = t->w_exp[j];
         if (C) {
-            v = 0;
+            v = C[(size_t)K * K + j]; /* the offset */
             for (uint32_t k = 0; k < K; k++)
                 v += (double)C[(size_t)j * K + k] * t->w_exp[k];
         }

@@ -195,12 +195,12 @@ printf '0 1 0 0\n' >"$T/pose_bad"
 expect_error pose_oracle_bad 1 "line 1: want 't_us qw qx qy qz tx ty tz'" -- "$BIN/mlfit" --pose-oracle "$T/pose_bad" </dev/null
 expect_error pose_oracle_missing 1 "cannot open the pose oracle" -- "$BIN/mlfit" --pose-oracle "$T/nonexistent" </dev/null
 
-# --exp-map-2d FILE (issue 10, session 11): colour-only the FIT's weights are C w ('map OUT IN
-# C' rows, the identity elsewhere), clipped to [0, 1]; the lip vector follows them; RGB-D is
+# --exp-map-2d FILE (issue 10, session 11): colour-only the FIT's weights are C w + c ('map OUT
+# IN C' rows, the identity elsewhere; 'offset OUT V'), clipped to [0, 1]; the lip vector follows them; RGB-D is
 # untouched; c^v and the pose are the fit's. --exp-gain-2d K: the mouth weights times K.
 "$BIN/kinect-grab" --replay "$T/rec" | "$BIN/framecat" --drop DEPTH |
     "$BIN/facemark-sim" "$T/rec" 2>/dev/null >"$T/lm_c"
-printf '# a test map\nmap jawOpen jawOpen 2\nmap mouthPucker jawOpen 0.5\n' >"$T/map"
+printf '# a test map\nmap jawOpen jawOpen 2\nmap mouthPucker jawOpen 0.5\noffset mouthPucker 0.01\n' >"$T/map"
 "$BIN/mlfit" --drop-input <"$T/lm_c" | "$BIN/framecat" --json --only FIT >"$T/m0.json"
 "$BIN/mlfit" --drop-input --exp-map-2d "$T/map" <"$T/lm_c" | "$BIN/framecat" --json --only FIT >"$T/m1.json"
 "$BIN/mlfit" --drop-input --exp-gain-2d 1.5 <"$T/lm_c" | "$BIN/framecat" --json --only FIT >"$T/m2.json"
@@ -217,7 +217,7 @@ for x, y in zip(a, b):
     assert x['c_visual'] == y['c_visual'] and x['rotation'] == y['rotation']
     wj = min(1, 2 * x['w_exp'][j])
     assert abs(y['w_exp'][j] - wj) < 1e-5, (y['w_exp'][j], wj)
-    assert abs(y['w_exp'][p] - min(1, 0.5 * x['w_exp'][j])) < 1e-5
+    assert abs(y['w_exp'][p] - min(1, 0.5 * x['w_exp'][j] + 0.01)) < 1e-5
     for k in range(len(names)):
         if k not in (j, p, c):
             assert y['w_exp'][k] == x['w_exp'][k]
@@ -239,7 +239,7 @@ assert all(x['c_visual'] == y['c_visual'] for x, y in zip(a, b))
 "$BIN/mlfit" --drop-input --exp-map-2d "$T/map" --exp-gain-2d 1.5 <"$T/lm" >"$T/r1"
 check exp_map_rgbd_untouched cmp -s "$T/r0" "$T/r1"
 printf 'map jawOpen\n' >"$T/map_bad"
-expect_error exp_map_bad 1 "line 1: want 'map OUT IN C'" -- "$BIN/mlfit" --exp-map-2d "$T/map_bad" </dev/null
+expect_error exp_map_bad 1 "line 1: want 'map OUT IN C' or 'offset OUT V'" -- "$BIN/mlfit" --exp-map-2d "$T/map_bad" </dev/null
 printf 'map jawOpen nosuch 1\n' >"$T/map_bad2"
 expect_error exp_map_name 1 "line 1: no such expression" -- "$BIN/mlfit" --exp-map-2d "$T/map_bad2" </dev/null
 expect_error exp_map_missing 1 "cannot open the output map" -- "$BIN/mlfit" --exp-map-2d "$T/nonexistent" </dev/null
