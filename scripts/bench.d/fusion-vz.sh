@@ -28,7 +28,12 @@
 # VZ_LAMBDAS (0 0.1 0.25 0.5) or 1 (today) of lowest pooled all-frames fused Avd; that value
 # becomes VZ_COLOUR / VZ_RGBD below (1 for RGB-D = no RGB-D change is tested), recorded in a
 # later commit before any session-11 take is scored.
-# CHOSEN: (filled in by the commit that records the tuning run's figures)
+# CHOSEN (VZ_TUNE=1 on the ten tuning takes at 39a4433, fronts from HEAD's programs; pooled
+# all-frames fused Avd cm, lambda_z 1 / 0.5 / 0.25 / 0.1 / 0): colour 0.2333 / 0.2294 /
+# 0.2268 / 0.2253 / 0.2244 (lower on 9 of 10 takes at 0, look-6 +0.001; clear 0.2295 ->
+# 0.2202, visual-only 0.2708; blending 0.2344) -> VZ_COLOUR = 0; RGB-D 0.1684 / 0.1697 /
+# 0.1714 / 0.1743 / 0.1791 (worse at every lambda_z < 1: with depth the fit's z is seen) ->
+# VZ_RGBD = 1, no RGB-D change tested. Recorded before any session-11 take was scored.
 # THE RULE (committed before any of the seven session-11 takes below was rendered):
 # --v-z-weight VZ_COLOUR enters lipregress --tuned --no-depth only if, on the seven takes
 # n11-acathy n11-gcathy n11b-gcathy n11b-acathy n11-awb n11-gb n11-g3cathy,
@@ -55,7 +60,7 @@
 #                      frame (the largest over TAKES, --stats: regression CPU)
 #   fusion-vz-take     per take x camera: all / clear [Avd, Cor] of every variant
 #   fusion-vz-decision the rule's conditions and verdict per camera (the seven takes only)
-# Environment: TAKES (default the seven), VZ_COLOUR (0.25), VZ_RGBD (1), VZ_TUNE, VZ_LAMBDAS,
+# Environment: TAKES (default the seven), VZ_COLOUR (0), VZ_RGBD (1), VZ_TUNE, VZ_LAMBDAS,
 # VZ_WORK (build/bench/vz), KEEP_FRONTS, FRONTS_FROM, BIN, AVFACE_ROOT (the repository, for a
 # copy run from elsewhere). Needs build/avdb/default.avdb and, to make fronts, the MediaPipe
 # models. About 30 s a take and variant pair here once the fronts exist.
@@ -69,7 +74,7 @@ W=${VZ_WORK:-build/bench/vz}
 mkdir -p "$W"
 SEVEN="n11-acathy n11-gcathy n11b-gcathy n11b-acathy n11-awb n11-gb n11-g3cathy"
 read -r -a takes <<<"${TAKES:-$SEVEN}"
-VZC=${VZ_COLOUR:-0.25} VZR=${VZ_RGBD:-1}
+VZC=${VZ_COLOUR:-0} VZR=${VZ_RGBD:-1}
 take_dir() {
     case $1 in n10-* | n10b-*) echo "build/fusion10/takes/$1" ;;
     n11-* | n11b-*) echo "build/fusion11/takes/$1" ;;
