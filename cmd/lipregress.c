@@ -97,6 +97,12 @@ static void opt_random_db(void *op, const char *opt, const char *v)
  * both). With mlfit's identity refit (its default since 9794ea3) on the same takes: colour
  * 0.2492 -> 0.2416, every take lower; RGB-D 0.1652 mixed, 0.1681 plain. The FIT stream does
  * not say whether depth was used, hence the option. */
+/* Session 11: --v-z-weight 0 (the lips' depth left out of Eq. 1, the v-tree and --v-trust's S
+ * and O: a colour-only fit infers it, the camera did not see it), chosen on the ten tuning
+ * takes for colour-only FITs (fused Avd 0.2333 -> 0.2244 cm; RGB-D worse at every weight
+ * below 1), failed its rule (bench.d/fusion-vz.sh) on the seven held-out n11- takes: pooled
+ * colour 0.2363 -> 0.2316 cm and clear frames below visual-only, but n11-gcathy +0.0102 cm
+ * (more than the 0.01 allowed). An option, not in --tuned --no-depth. */
 
 #define OPT(...) CLI_OPT(options, __VA_ARGS__)
 static const cli_opt_t opt_table[] = {
@@ -161,7 +167,8 @@ static const cli_opt_t opt_table[] = {
         "database's: Eq. 1's beta ||v_t - v_k||^2 with each vertex's\ndz^2 x W, the v-tree's "
         "K nearest under that distance (an index\nbuilt at start-up, ~1.5 s) and --v-trust's "
         "S and O (not the\npaper; default 1; 0 = z ignored: a colour-only fit sees x and "
-        "y,\nnot depth; issue 9, session 11, bench.d/fusion-vz.sh)"),
+        "y,\nnot depth; issue 9, session 11: not in --tuned --no-depth, it failed\nits rule "
+        "on the held-out n11- takes, bench.d/fusion-vz.sh)"),
     OPT("--no-depth", NULL, CLI_FLAG, no_depth, 0, 0,
         "with --tuned: the FIT comes from a colour-only fit (mlfit\n--no-depth, a webcam): "
         "the fused mode's --v-trust takes the plain\nfactor, without --v-trust-mix (Sec. 5.3 "

@@ -34,6 +34,19 @@
 # 0.2202, visual-only 0.2708; blending 0.2344) -> VZ_COLOUR = 0; RGB-D 0.1684 / 0.1697 /
 # 0.1714 / 0.1743 / 0.1791 (worse at every lambda_z < 1: with depth the fit's z is seen) ->
 # VZ_RGBD = 1, no RGB-D change tested. Recorded before any session-11 take was scored.
+# RESULT (2026-12-17 08:05, c7e823f, fronts from the programs at a739dfd; 3098 frames, 2678
+# clear, 420 occluded): FAILED, not adopted. Colour pooled all-frames fused Avd 0.2363 ->
+# 0.2316 cm (lower: 1 holds), clear 0.2346 against visual-only 0.2609 (2 holds), but
+# n11-gcathy 0.3128 -> 0.3230, +0.0102 cm (3 fails by 0.0002). Per take (today -> lambda_z 0):
+# n11-acathy 0.2387 -> 0.2211, n11-gcathy 0.3128 -> 0.3230, n11b-gcathy 0.2857 -> 0.2780,
+# n11b-acathy 0.1755 -> 0.1710, n11-awb 0.2190 -> 0.2131, n11-gb 0.2034 -> 0.1919, n11-g3cathy
+# 0.2142 -> 0.2146; Cor 0.641 -> 0.647; occluded 0.2143 -> 0.2125 (visual-only 0.3085);
+# silent 0.1671 -> 0.1724; naive blending 0.2321. On n11-gcathy (gestural, yaw to +-25 deg)
+# visual-only 0.2969 beats both fused variants: there the database's frames, which lambda_z 0
+# leans on more, fit the speaker worse than the colour fit itself. lipregress --v-z-weight
+# stays an option (default 1), out of --tuned --no-depth. RGB-D (unchanged): fused 0.1561,
+# visual-only 0.1740. lipregress CPU 0.30-0.54 ms a frame at lambda_z 0 (0.28-0.41 without;
+# loaded machine), start-up +1.2-1.6 s CPU and +140 MB for the weighted index.
 # THE RULE (committed before any of the seven session-11 takes below was rendered):
 # --v-z-weight VZ_COLOUR enters lipregress --tuned --no-depth only if, on the seven takes
 # n11-acathy n11-gcathy n11b-gcathy n11b-acathy n11-awb n11-gb n11-g3cathy,
