@@ -113,10 +113,11 @@ static const cli_opt_t opt_table[] = {
     CLI_OPT_SHOWN(options, "--exp-map-2d", "FILE", CLI_STR, exp_map, 0, 0,
                   "--exp-map-2d FILE ",
                   "colour-only: the FIT's weights (and lip vector) are C w + c, the\n"
-                  "map of FILE ('map OUT IN C', 'offset OUT V' lines, made by\n"
-                  "scripts/train-fit-map from tuning renders: the pucker and the\n"
-                  "scale the 2D fit misses, read off the weights it fits; c^v and\n"
-                  "the tracking keep the fitted ones); 'none' (default): off"),
+                  "map of FILE ('map OUT IN C', 'offset OUT V' lines; default\n"
+                  "$AVFACE_ROOT/data/fit-map-2d.txt, made by scripts/train-fit-map\n"
+                  "from tuning renders: the pucker and the scale the 2D fit misses,\n"
+                  "read off the weights it fits; c^v and the tracking keep the\n"
+                  "fitted ones; adopted by bench.d/fit-colour11.sh); 'none': off"),
     OPT("--exp-gain-2d", "K", CLI_FLOAT, fit.exp_gain_2d, 0, 10,
         "colour-only: the FIT's mouth weights (and lip vector) are the\n"
         "fitted ones times K, at most 1 (the 2D fit's mouth is too small;\n"
@@ -462,8 +463,9 @@ int main(int argc, char **argv)
         o.fit.mouth_prior = prior;
     }
     float *exp_map = NULL;
-    if (o.exp_map && strcmp(o.exp_map, "none")) {
-        if (!(exp_map = fit_exp_map_load(o.exp_map, m, err, sizeof err)))
+    if (strcmp(o.exp_map ? o.exp_map : "", "none")) {
+        const char *xp = o.exp_map ? o.exp_map : cli_root_path("data/fit-map-2d.txt");
+        if (!(exp_map = fit_exp_map_load(xp, m, err, sizeof err)))
             cli_die(EXIT_RUNTIME, "%s (--exp-map-2d FILE, or none; scripts/train-fit-map "
                     "makes one)", err);
         o.fit.exp_map_2d = exp_map;

@@ -98,6 +98,10 @@ void fit_opts_default(fit_opts_t *o)
     o->pose_depth_wt = -1.0f;
     o->exp_reg_2d = -1.0f;
     o->exp_gain_2d = 1.0f;
+    /* The colour-only output map (session 11): mlfit loads data/fit-map-2d.txt by default,
+     * adopted by bench.d/fit-colour11.sh's rule fixed before the five n11v- takes were
+     * rendered: clear-frame mouth Avd pooled 0.2393 -> 0.2148 cm, every take lower, Cor
+     * 0.51 -> 0.59, rest bias 0.035 at most; RGB-D untouched. The library has no file. */
     o->exp_map_2d = NULL;
     o->cv_model = NULL;
 }

@@ -201,9 +201,9 @@ expect_error pose_oracle_missing 1 "cannot open the pose oracle" -- "$BIN/mlfit"
 "$BIN/kinect-grab" --replay "$T/rec" | "$BIN/framecat" --drop DEPTH |
     "$BIN/facemark-sim" "$T/rec" 2>/dev/null >"$T/lm_c"
 printf '# a test map\nmap jawOpen jawOpen 2\nmap mouthPucker jawOpen 0.5\noffset mouthPucker 0.01\n' >"$T/map"
-"$BIN/mlfit" --drop-input <"$T/lm_c" | "$BIN/framecat" --json --only FIT >"$T/m0.json"
+"$BIN/mlfit" --drop-input --exp-map-2d none <"$T/lm_c" | "$BIN/framecat" --json --only FIT >"$T/m0.json"
 "$BIN/mlfit" --drop-input --exp-map-2d "$T/map" <"$T/lm_c" | "$BIN/framecat" --json --only FIT >"$T/m1.json"
-"$BIN/mlfit" --drop-input --exp-gain-2d 1.5 <"$T/lm_c" | "$BIN/framecat" --json --only FIT >"$T/m2.json"
+"$BIN/mlfit" --drop-input --exp-map-2d none --exp-gain-2d 1.5 <"$T/lm_c" | "$BIN/framecat" --json --only FIT >"$T/m2.json"
 names=$("$BIN/mlshape" --list | awk '$1 == "exp" && NF == 3 {print $3}' | tr '\n' ' ')
 check exp_map_colour python3 -c "
 import json, sys
@@ -238,6 +238,12 @@ assert all(x['c_visual'] == y['c_visual'] for x, y in zip(a, b))
 "$BIN/mlfit" --drop-input <"$T/lm" >"$T/r0"
 "$BIN/mlfit" --drop-input --exp-map-2d "$T/map" --exp-gain-2d 1.5 <"$T/lm" >"$T/r1"
 check exp_map_rgbd_untouched cmp -s "$T/r0" "$T/r1"
+# the default is data/fit-map-2d.txt (bench.d/fit-colour11.sh), colour-only
+"$BIN/mlfit" --drop-input <"$T/lm_c" >"$T/d0"
+"$BIN/mlfit" --drop-input --exp-map-2d "$AVFACE_ROOT/data/fit-map-2d.txt" <"$T/lm_c" >"$T/d1"
+"$BIN/mlfit" --drop-input --exp-map-2d none <"$T/lm_c" >"$T/d2"
+check exp_map_default cmp -s "$T/d0" "$T/d1"
+check exp_map_default_acts bash -c "! cmp -s '$T/d0' '$T/d2'"
 printf 'map jawOpen\n' >"$T/map_bad"
 expect_error exp_map_bad 1 "line 1: want 'map OUT IN C' or 'offset OUT V'" -- "$BIN/mlfit" --exp-map-2d "$T/map_bad" </dev/null
 printf 'map jawOpen nosuch 1\n' >"$T/map_bad2"
