@@ -80,7 +80,8 @@
 #                    identity refit, bench.d/fit-idclosed.sh, and lipregress --no-depth) and
 #                    session 11's n11-acathy n11-gcathy n11b-gcathy n11b-acathy n11-awb n11-gb
 #                    n11-g3cathy (the fusion's deciding set) and n11v-acathy n11v-gcathy
-#                    n11vb-gcathy n11vb-acathy n11v-g2cathy (the visual fit's) (make-take,
+#                    n11vb-gcathy n11vb-acathy n11v-g2cathy (the visual fit's) and n11w-acathy
+#                    n11w-gcathy n11wb-gcathy (the second visual round's) (make-take,
 #                    build/fusion11/takes)
 #   FUSION_PARTS="modes acoustic lag speed grid audio"   which parts to run (also: beta,
 #                    pause, knn, trust; lines printed
@@ -116,7 +117,7 @@ part() { local p; for p in "${parts[@]}"; do [ "$p" = "$1" ] && return 0; done; 
 take_dir() {
     case $1 in n7-*) echo "build/fusion7/takes/$1" ;; n8-*) echo "build/fusion8/takes/$1" ;;
     n9-* | n9b-*) echo "build/fusion9/takes/$1" ;; n10-* | n10b-*) echo "build/fusion10/takes/$1" ;;
-    n11-* | n11b-* | n11v-* | n11vb-*) echo "build/fusion11/takes/$1" ;;
+    n11-* | n11b-* | n11v-* | n11vb-* | n11w-* | n11wb-*) echo "build/fusion11/takes/$1" ;;
     *) echo "build/bench/takes/$1" ;; esac
 }
 for t in "${takes[@]}"; do
