@@ -47,6 +47,12 @@
 # stays an option (default 1), out of --tuned --no-depth. RGB-D (unchanged): fused 0.1561,
 # visual-only 0.1740. lipregress CPU 0.30-0.54 ms a frame at lambda_z 0 (0.28-0.41 without;
 # loaded machine), start-up +1.2-1.6 s CPU and +140 MB for the weighted index.
+# Afterwards (information, not a second decision on the same takes): with mlfit's colour-only
+# output map on (0b31d9d, the visual fit's session-11 default, decided on the n11v- takes),
+# the same seven takes' colour fronts remade: --tuned --no-depth 0.2241 cm, lambda_z 0
+# 0.2221 (clear 0.2267 -> 0.2242, visual-only 0.2384), n11-gcathy +0.0153, n11b-gcathy
+# +0.0040, n11-g3cathy +0.0052, the other four lower: the better colour fit leaves less for
+# the depth-blind term to gain.
 # THE RULE (committed before any of the seven session-11 takes below was rendered):
 # --v-z-weight VZ_COLOUR enters lipregress --tuned --no-depth only if, on the seven takes
 # n11-acathy n11-gcathy n11b-gcathy n11b-acathy n11-awb n11-gb n11-g3cathy,
