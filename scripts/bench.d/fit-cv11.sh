@@ -40,6 +40,28 @@
 #      NEW <= OLD's + 0.005 cm.
 # Also (reported, not deciding): the GRID clips' mean c^v with both models (../shared/av-real,
 # as fit-heldout.sh's fit-grid).
+# RESULT (session 11, 08:35-08:38, at 20a23c1 with 0b31d9d's fit): NOT ADOPTED, data/fit-cv.txt
+# stays as shipped (84f4c4a). Candidate: `WORK=build/train-cv11 scripts/train-cv`, recipe
+# unchanged, 4298 frames a mode (train-7, train-8 rendered for it; the rest reused): RGB-D 0.688
+# right, log-loss 0.388, AUC 0.817 (the shipped model on the same cues: 0.389, 0.816); colour
+# 0.547 right, log-loss 0.563, AUC 0.717 (shipped: 0.575, 0.714; its mean c^v 0.491, clear
+# 0.574 vs 0.689 right; the candidate's clear 0.635). On the n11w- takes (1001 clear, 183
+# window frames pooled; mouth Avd identical with both models: colour 0.245 cm, RGB-D 0.1697):
+#   1. colour clear: 0.582 right; c^v old 0.587 (gap 0.005), new 0.650 (gap 0.067): FAILS;
+#      per take right / old / new: n11w-acathy 0.571 / 0.617 / 0.670, n11w-gcathy 0.605 /
+#      0.553 / 0.623, n11wb-gcathy 0.572 / 0.594 / 0.656; reliability (share right and clear)
+#      new: bin 0.6 (604 frames) 0.546, bin 0.7 (267) 0.678; old: bin 0.5 (270) 0.478, 0.6 (637) 0.644;
+#   2. colour window c^v new 0.183 (old 0.156): holds;
+#   3. AUC window old -> new: colour 0.955 -> 0.957, 0.876 -> 0.894, 0.832 -> 0.824; RGB-D
+#      0.863 -> 0.858, 0.864 -> 0.844, 0.897 -> 0.886: FAILS (n11w-gcathy and n11wb-gcathy
+#      RGB-D); hidden lips 1.000 everywhere with both;
+#   4. RGB-D clear c^v 0.843 -> 0.842: holds;  5. clear Avd unchanged: holds.
+# GRID (not deciding) old -> new: bbaf2n 0.652 -> 0.696, brbk7n 0.666 -> 0.709, id2_vcd_swwp2s
+# 0.643 -> 0.693. Why the training calibration does not carry over: the tuning renders' colour
+# clear frames are right more often (0.689) than the held-out ones (0.582); the candidate, fit
+# to the former, is over-confident on the latter, where the shipped one happens to sit on the
+# share right. A c^v that is calibrated cannot average >= 0.7 on clear frames while only
+# 0.58 of them are within 0.25 cm: issue 10's c^v target needs the colour fit first.
 # Lines: fit-cv11-take (take, camera, model: fit_summary.py's figures), fit-cv11-pooled
 # (camera, model: clear Avd, right share, c^v clear / occluded, calibration gap, reliability
 # pooled), fit-cv11-grid (clip, model: mean c^v), fit-cv11-decision.
