@@ -62,6 +62,13 @@
 # to the former, is over-confident on the latter, where the shipped one happens to sit on the
 # share right. A c^v that is calibrated cannot average >= 0.7 on clear frames while only
 # 0.58 of them are within 0.25 cm: issue 10's c^v target needs the colour fit first.
+# On the tuning renders the colour cues carry no take-level difficulty: per take, share of clear
+# frames right 0.29 (look-1) to 0.82 (train-7) while the candidate's clear c^v is 0.57-0.67
+# (r = 0.09 over the 12 takes): retraining moves c^v's level, not what it knows, so whether it
+# is calibrated on a new take depends on that take's difficulty against the training mix.
+# The candidate also fails test_fit's test_extreme_pose (RGB-D, yaw 45 take: c^v beyond 25 deg
+# 0.500 against 0.797 frontal, the test wants < 0.6 x; the shipped model 0.407 / 0.804): the
+# RGB-D block, which the map does not touch, should not be retrained with it.
 # Lines: fit-cv11-take (take, camera, model: fit_summary.py's figures), fit-cv11-pooled
 # (camera, model: clear Avd, right share, c^v clear / occluded, calibration gap, reliability
 # pooled), fit-cv11-grid (clip, model: mean c^v), fit-cv11-decision.
