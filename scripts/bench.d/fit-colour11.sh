@@ -79,15 +79,7 @@ for t in "${takes[@]}"; do
     "$B/kinect-grab" --replay "$dir" | "$B/facemark" >"$W/$t-rgbd.lm"
     # the frames whose RGB-D landmarks have at least 20 of the 40 lip points zeroed by facemark's
     # depth test (fit-heldout.sh's "hidden")
-    "$B/framecat" --json --only LANDMARKS "$W/$t-rgbd.lm" | python3 -c '
-import json, sys
-LIPS = [61, 185, 40, 39, 37, 0, 267, 269, 270, 409, 291, 375, 321, 405, 314, 17, 84, 181, 91, 146,
-        78, 191, 80, 81, 82, 13, 312, 311, 310, 415, 308, 324, 318, 402, 317, 14, 87, 178, 88, 95]
-for l in sys.stdin:
-    j = json.loads(l)
-    c = j["confidence"]
-    if len(c) == 468 and sum(c[i] == 0 for i in LIPS) >= 20:
-        print("%.4f" % (j["t_us"] / 1e6))' >"$W/$t.hidden"
+    "$B/framecat" --json --only LANDMARKS "$W/$t-rgbd.lm" | python3 scripts/bench.d/hidden_lips.py >"$W/$t.hidden"
     "$B/kinect-grab" --replay "$dir/take.mp4" --fov "$(cat "$dir/fov.txt")" 2>/dev/null |
         "$B/facemark" >"$W/$t-colour.lm"
     for cam in rgbd colour; do

@@ -57,15 +57,7 @@ summary() {
 # hidden_times LANDMARKS OUT: the times (s) of the frames whose RGB-D landmarks have at least
 # 20 of the 40 lip points zeroed by facemark's depth test.
 hidden_times() {
-    "$B/framecat" --json --only LANDMARKS "$1" | python3 -c '
-import json, sys
-LIPS = [61, 185, 40, 39, 37, 0, 267, 269, 270, 409, 291, 375, 321, 405, 314, 17, 84, 181, 91, 146,
-        78, 191, 80, 81, 82, 13, 312, 311, 310, 415, 308, 324, 318, 402, 317, 14, 87, 178, 88, 95]
-for l in sys.stdin:
-    j = json.loads(l)
-    c = j["confidence"]
-    if len(c) == 468 and sum(c[i] == 0 for i in LIPS) >= 20:
-        print("%.4f" % (j["t_us"] / 1e6))' >"$2"
+    "$B/framecat" --json --only LANDMARKS "$1" | python3 scripts/bench.d/hidden_lips.py >"$2"
 }
 for mode in rgbd colour; do
     if [ $mode = rgbd ]; then
