@@ -1024,6 +1024,35 @@ static int knn_exact(const float *x, uint64_t n, uint32_t dim, const float *q, i
     return h;
 }
 
+/* The k (1..n) nearest of q in a FLANN index over n rows: their row numbers and squared
+ * distances, nearest first, FLANN's empty slots (-1, or a row out of range) dropped; the number
+ * found, or a negative AVDB_E* with "FLANN search failed<what>" in err. */
+static int flann_knn(flann_index_t index, struct FLANNParameters *p, const float *q, int k,
+                     uint64_t n, uint64_t *idx, float *dist2, const char *what, char *err,
+                     size_t errsz)
+{
+    int stack_idx[256];
+    int *ii = k <= 256 ? stack_idx : malloc((size_t)k * sizeof *ii);
+    if (!ii)
+        return err_fail(err, errsz, AVDB_ENOMEM, "out of memory (k = %d)", k);
+    for (int j = 0; j < k; j++)
+        ii[j] = -1;
+    int rc = flann_find_nearest_neighbors_index(index, (float *)q, 1, ii, dist2, k, p);
+    int found = 0;
+    if (rc == 0)
+        for (int j = 0; j < k; j++)
+            if (ii[j] >= 0 && (uint64_t)ii[j] < n) {
+                idx[found] = (uint64_t)ii[j];
+                dist2[found] = dist2[j];
+                found++;
+            }
+    if (ii != stack_idx)
+        free(ii);
+    if (rc != 0)
+        return err_fail(err, errsz, AVDB_EARG, "FLANN search failed%s", what);
+    return found;
+}
+
 int avdb_knn(const avdb_t *db, int key, const float *q, int k, int checks, uint64_t *idx,
              float *dist2, char *err, size_t errsz)
 {
@@ -1043,27 +1072,8 @@ int avdb_knn(const avdb_t *db, int key, const float *q, int k, int checks, uint6
     if (!index)
         return err_fail(err, errsz, AVDB_EARG, "the database has no KD-tree index (rebuild it "
                         "with avdb-build --merge, or search with checks <= 0)");
-    int stack_idx[256];
-    int *ii = k <= 256 ? stack_idx : malloc((size_t)k * sizeof *ii);
-    if (!ii)
-        return err_fail(err, errsz, AVDB_ENOMEM, "out of memory (k = %d)", k);
-    for (int j = 0; j < k; j++)
-        ii[j] = -1;
     struct FLANNParameters p = kd_params(checks);
-    int rc = flann_find_nearest_neighbors_index(index, (float *)q, 1, ii, dist2, k, &p);
-    int found = 0;
-    if (rc == 0)
-        for (int j = 0; j < k; j++)
-            if (ii[j] >= 0 && (uint64_t)ii[j] < db->n) {
-                idx[found] = (uint64_t)ii[j];
-                dist2[found] = dist2[j];
-                found++;
-            }
-    if (ii != stack_idx)
-        free(ii);
-    if (rc != 0)
-        return err_fail(err, errsz, AVDB_EARG, "FLANN search failed");
-    return found;
+    return flann_knn(index, &p, q, k, db->n, idx, dist2, "", err, errsz);
 }
 
 /* ---- the weighted lip-vector index --------------------------------------------------------- */
@@ -1172,25 +1182,7 @@ int avdb_vindex_knn(avdb_vindex_t *x, const float *q, int k, int exact, uint64_t
         x->q[j] = x->scale[j] * q[x->comp[j]];
     if (exact || !x->tree)
         return knn_exact(x->x, x->db->n, x->dk, x->q, k, idx, dist2);
-    int stack_idx[256];
-    int *ii = k <= 256 ? stack_idx : malloc((size_t)k * sizeof *ii);
-    if (!ii)
-        return err_fail(err, errsz, AVDB_ENOMEM, "out of memory (k = %d)", k);
-    for (int j = 0; j < k; j++)
-        ii[j] = -1;
     struct FLANNParameters p = single_params();
-    int rc = flann_find_nearest_neighbors_index(x->tree, x->q, 1, ii, dist2, k, &p);
-    int found = 0;
-    if (rc == 0)
-        for (int j = 0; j < k; j++)
-            if (ii[j] >= 0 && (uint64_t)ii[j] < x->db->n) {
-                idx[found] = (uint64_t)ii[j];
-                dist2[found] = dist2[j];
-                found++;
-            }
-    if (ii != stack_idx)
-        free(ii);
-    if (rc != 0)
-        return err_fail(err, errsz, AVDB_EARG, "FLANN search failed (weighted lip vectors)");
-    return found;
+    return flann_knn(x->tree, &p, x->q, k, x->db->n, idx, dist2, " (weighted lip vectors)", err,
+                     errsz);
 }
