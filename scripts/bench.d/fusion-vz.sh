@@ -83,6 +83,22 @@
 # VZ_WORK (build/bench/vz), KEEP_FRONTS, FRONTS_FROM, BIN, AVFACE_ROOT (the repository, for a
 # copy run from elsewhere). Needs build/avdb/default.avdb and, to make fronts, the MediaPipe
 # models. About 30 s a take and variant pair here once the fronts exist.
+#
+# SECOND ROUND (VZ_ROUND=2; lead, session 11, committed before any fusion figure on these takes
+# was computed). Round 1 failed by 0.0002 cm over its per-take limit, on fronts from session
+# 10's colour fit; since then mlfit's colour-only output map became the default (0b31d9d,
+# bench.d/fit-colour11.sh), which changes the colour FIT's lip vector the rule is about.
+# HYPOTHESIS unchanged, lambda_z unchanged (0, chosen on the tuning takes above; not re-tuned).
+# TAKES: the eight session-11 takes no fusion figure has been computed on: n11v-acathy
+# n11v-gcathy n11vb-gcathy n11vb-acathy n11v-g2cathy (they decided the colour output map, a
+# visual-fit change, and are spent for visual decisions only) and n11w-acathy n11w-gcathy
+# n11wb-gcathy (they decided nothing: the c^v retrain they scored failed and changed nothing),
+# all on the current defaults (the colour output map on).
+# THE RULE: the same three conditions as round 1, on these eight takes: --v-z-weight 0 enters
+# lipregress --tuned --no-depth only if pooled colour all-frames fused Avd is lower than
+# --tuned --no-depth's, pooled colour clear fused Avd is no higher than colour visual-only's,
+# and no take's colour all-frames Avd is more than 0.01 cm higher. Printed as
+# fusion-vz-decision with "round": 2.
 set -euo pipefail
 cd "${AVFACE_ROOT:-$(cd "$(dirname "$0")/../.." && pwd)}"
 export OPENBLAS_NUM_THREADS=1
@@ -92,12 +108,17 @@ B=${BIN:-bin}
 W=${VZ_WORK:-build/bench/vz}
 mkdir -p "$W"
 SEVEN="n11-acathy n11-gcathy n11b-gcathy n11b-acathy n11-awb n11-gb n11-g3cathy"
+EIGHT="n11v-acathy n11v-gcathy n11vb-gcathy n11vb-acathy n11v-g2cathy n11w-acathy n11w-gcathy n11wb-gcathy"
+ROUND=${VZ_ROUND:-1}
+[ "$ROUND" = 2 ] && SEVEN=$EIGHT  # the deciding set of this round
 read -r -a takes <<<"${TAKES:-$SEVEN}"
 VZC=${VZ_COLOUR:-0} VZR=${VZ_RGBD:-1}
 take_dir() {
     case $1 in n10-* | n10b-*) echo "build/fusion10/takes/$1" ;;
     n11-* | n11b-*) echo "build/fusion11/takes/$1" ;;
-    n11v-* | n11vb-*) echo "error: $1 is the visual fit's deciding take" >&2; exit 2 ;;
+    n11v-* | n11vb-* | n11w-* | n11wb-*)
+        [ "$ROUND" = 2 ] || { echo "error: $1 is a visual fit's deciding take (VZ_ROUND=2 only)" >&2; exit 2; }
+        echo "build/fusion11/takes/$1" ;;
     gtune) echo build/fusion/takes/gtune ;; look-1 | look-4) echo "build/fit8/takes/$1" ;;
     look-* | train-* | cathy-tune) echo "build/bench/vz-takes/$1" ;;
     *) echo "build/bench/takes/$1" ;; esac
@@ -159,11 +180,11 @@ for t in "${takes[@]}"; do
         done
     done
 done
-python3 - "$W" "$VZC" "$VZR" "$SEVEN" "${variants[*]}" "${takes[@]}" <<'PY'
+python3 - "$W" "$VZC" "$VZR" "$SEVEN" "${variants[*]}" "$ROUND" "${takes[@]}" <<'PY'
 import json, os, re, sys
 sys.path.insert(0, os.path.join("scripts", "bench.d"))
 from aveval_pool import load, pool
-W, vzc, vzr, seven, V, takes = sys.argv[1], sys.argv[2], sys.argv[3], sys.argv[4].split(), sys.argv[5].split(), sys.argv[6:]
+W, vzc, vzr, seven, V, rnd, takes = sys.argv[1], sys.argv[2], sys.argv[3], sys.argv[4].split(), sys.argv[5].split(), int(sys.argv[6]), sys.argv[7:]
 SEG = ("all", "clear", "occluded", "silent")
 R = {(t, c, v): load(f"{W}/{t}-{c}-{v}.json") for t in takes for c in ("rgbd", "colour") for v in V}
 def seg(d, s, k="avd_cm"):
@@ -201,9 +222,9 @@ if sorted(takes) == sorted(seven) and "vz" in V:
         c2 = seg(z, "clear") <= seg(vi, "clear")
         inc = {t: round(seg(R[t, c, "vz"], "all") - seg(R[t, c, "tuned"], "all"), 4) for t in takes}
         c3 = max(inc.values()) <= 0.01
-        print(json.dumps({"name": "fusion-vz-decision", "camera": c, "v_z_weight": lam, "takes": takes,
+        print(json.dumps({"name": "fusion-vz-decision", "round": rnd, "camera": c, "v_z_weight": lam, "takes": takes,
                           "rule": f"--v-z-weight {lam} enters --tuned{' --no-depth' if c == 'colour' else ''} only if, pooled "
-                                  "over the seven takes, all-frames Avd < today's, clear-frame Avd <= visual-only's, and no "
+                                  f"over the {len(takes)} takes, all-frames Avd < today's, clear-frame Avd <= visual-only's, and no "
                                   "take's all-frames Avd is more than 0.01 cm above today's",
                           "all": {"vz": seg(z, "all"), "tuned": seg(tu, "all")},
                           "clear": {"vz": seg(z, "clear"), "visual": seg(vi, "clear")},
