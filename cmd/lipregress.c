@@ -100,9 +100,13 @@ static void opt_random_db(void *op, const char *opt, const char *v)
 /* Session 11: --v-z-weight 0 (the lips' depth left out of Eq. 1, the v-tree and --v-trust's S
  * and O: a colour-only fit infers it, the camera did not see it), chosen on the ten tuning
  * takes for colour-only FITs (fused Avd 0.2333 -> 0.2244 cm; RGB-D worse at every weight
- * below 1), failed its rule (bench.d/fusion-vz.sh) on the seven held-out n11- takes: pooled
+ * below 1). Round 1 (bench.d/fusion-vz.sh) failed on the seven held-out n11- takes: pooled
  * colour 0.2363 -> 0.2316 cm and clear frames below visual-only, but n11-gcathy +0.0102 cm
- * (more than the 0.01 allowed). An option, not in --tuned --no-depth. */
+ * (more than the 0.01 allowed). Round 2, the same rule committed before its takes were scored,
+ * on the eight n11v-/n11w- takes with mlfit's colour-only output map (0b31d9d): passed, colour
+ * 0.2044 -> 0.2014 cm, clear 0.2014 vs visual-only 0.2247, no take above +0.007. So --tuned
+ * --no-depth's fused greedy search has it (unless --v-z-weight is given). */
+#define TUNED_NO_DEPTH_V_Z_WEIGHT 0.0f
 
 #define OPT(...) CLI_OPT(options, __VA_ARGS__)
 static const cli_opt_t opt_table[] = {
@@ -167,17 +171,18 @@ static const cli_opt_t opt_table[] = {
         "database's: Eq. 1's beta ||v_t - v_k||^2 with each vertex's\ndz^2 x W, the v-tree's "
         "K nearest under that distance (an index\nbuilt at start-up, ~1.5 s) and --v-trust's "
         "S and O (not the\npaper; default 1; 0 = z ignored: a colour-only fit sees x and "
-        "y,\nnot depth; issue 9, session 11: not in --tuned --no-depth, it failed\nits rule "
-        "on the held-out n11- takes, bench.d/fusion-vz.sh)"),
+        "y,\nnot depth; issue 9, session 11: 0 is in --tuned --no-depth, passed\non the "
+        "held-out n11v-/n11w- takes, bench.d/fusion-vz.sh round 2)"),
     OPT("--no-depth", NULL, CLI_FLAG, no_depth, 0, 0,
         "with --tuned: the FIT comes from a colour-only fit (mlfit\n--no-depth, a webcam): "
         "the fused mode's --v-trust takes the plain\nfactor, without --v-trust-mix (Sec. 5.3 "
         "Eq. 1's beta x min(1, S / O);\nsession 10: colour fused Avd 0.2596 -> 0.2478 cm on "
-        "the seven\nheld-out n10-/n10b- takes, bench.d/fusion-camtrust.sh; other modes\n"
-        "unchanged)"),
+        "the seven\nheld-out n10-/n10b- takes, bench.d/fusion-camtrust.sh), and\n"
+        "--v-z-weight 0 (session 11: 0.2044 -> 0.2014 cm on eight held-out\ntakes, "
+        "bench.d/fusion-vz.sh); other modes unchanged"),
     OPT("--tuned", NULL, CLI_FLAG, preset, 0, 0,
         "--average 10 --smooth 20 (fused: -K 40 --average 40 --smooth 20\n--v-trust 5000 "
-        "--v-trust-mix; --no-depth: no --v-trust-mix): avface's\nmeasured settings, chosen "
+        "--v-trust-mix; --no-depth: no --v-trust-mix, --v-z-weight 0): avface's\nmeasured settings, chosen "
         "on the tune takes (what scripts/demo and\nscripts/live run; bench.d/fusion.sh; the "
         "paper's beta: the beta rule\nlost on held-out takes)"),
     OPT("--paper", NULL, CLI_FLAG, paper, 0, 0,
@@ -295,6 +300,8 @@ static void check_options(options *o)
                 if (!cli_opts_given(&cmdline, "--v-trust"))
                     o->lr.v_trust_ms = TUNED_V_TRUST_MS;
                 o->lr.v_trust_mix = !o->no_depth;
+                if (o->no_depth && !cli_opts_given(&cmdline, "--v-z-weight"))
+                    o->lr.v_z_weight = TUNED_NO_DEPTH_V_Z_WEIGHT;
             }
         }
     }

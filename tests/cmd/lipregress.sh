@@ -236,12 +236,18 @@ check tuned_is_K40_average40_smooth20_vtrust cmp -s "$T/m4" "$T/m8"
 "$P" "${DB[@]}" -K 40 --average 40 --smooth 20 --v-trust 300 --v-trust-mix <"$T/av" >"$T/o"
 nomseq "$T/o" >"$T/m13"
 check tuned_keeps_a_given_v_trust cmp -s "$T/m12" "$T/m13"
-# --tuned --no-depth (a colour-only FIT, session 10): the fused mode drops --v-trust-mix and
-# keeps the rest of --tuned; the mix changes the result on this stream (else the check proves
-# little); the other modes are --tuned's
+# --tuned --no-depth (a colour-only FIT, sessions 10 and 11): the fused mode drops
+# --v-trust-mix, weighs the lips' depth 0 and keeps the rest of --tuned; the mix changes the
+# result on this stream (else the check proves little); a given --v-z-weight wins; the other
+# modes are --tuned's
 "$P" "${DB[@]}" --tuned --no-depth <"$T/av" >"$T/o"; nomseq "$T/o" >"$T/m14"
-"$P" "${DB[@]}" -K 40 --average 40 --smooth 20 --v-trust 5000 <"$T/av" >"$T/o"; nomseq "$T/o" >"$T/m15"
-check tuned_no_depth_is_plain_v_trust cmp -s "$T/m14" "$T/m15"
+"$P" "${DB[@]}" -K 40 --average 40 --smooth 20 --v-trust 5000 --v-z-weight 0 <"$T/av" >"$T/o"
+nomseq "$T/o" >"$T/m15"
+check tuned_no_depth_is_plain_v_trust_depthless_lips cmp -s "$T/m14" "$T/m15"
+"$P" "${DB[@]}" --tuned --no-depth --v-z-weight 1 <"$T/av" >"$T/o"; nomseq "$T/o" >"$T/m24"
+"$P" "${DB[@]}" -K 40 --average 40 --smooth 20 --v-trust 5000 <"$T/av" >"$T/o"; nomseq "$T/o" >"$T/m25"
+check tuned_no_depth_keeps_a_given_v_z_weight cmp -s "$T/m24" "$T/m25"
+check tuned_no_depth_v_z_weight_matters sh -c '! cmp -s "$1" "$2"' _ "$T/m14" "$T/m24"
 check tuned_no_depth_differs_from_tuned sh -c '! cmp -s "$1" "$2"' _ "$T/m14" "$T/m4"
 "$P" "${DB[@]}" --tuned --no-depth --audio-only <"$T/ao_pause" >"$T/o"; nomseq "$T/o" >"$T/m16"
 check tuned_no_depth_audio_only_unchanged cmp -s "$T/m16" "$T/m6"
