@@ -99,6 +99,13 @@
 # --tuned --no-depth's, pooled colour clear fused Avd is no higher than colour visual-only's,
 # and no take's colour all-frames Avd is more than 0.01 cm higher. Printed as
 # fusion-vz-decision with "round": 2.
+# RESULT, round 2 (lead, 2026-12-17 09:00, `VZ_ROUND=2`, at 74aa0d5): PASSED. Colour pooled
+# all-frames fused Avd 0.2044 -> 0.2014 cm (Cor 0.675 -> 0.660), clear 0.2014 vs visual-only
+# 0.2247; per take -0.0194 n11v-acathy, +0.0057 n11v-gcathy, -0.0035 n11vb-gcathy, -0.0084
+# n11vb-acathy, +0.0070 n11v-g2cathy, -0.0108 n11w-acathy, +0.0069 n11w-gcathy, -0.0011
+# n11wb-gcathy. Occluded 0.2015 -> 0.2013 (ratio to visual-only 0.70). RGB-D unchanged: fused
+# 0.1586 / 0.812, visual-only 0.1742, audio-only 0.2282 / 0.552. --v-z-weight 0 is in
+# lipregress --tuned --no-depth since 90c3352.
 set -euo pipefail
 cd "${AVFACE_ROOT:-$(cd "$(dirname "$0")/../.." && pwd)}"
 export OPENBLAS_NUM_THREADS=1
