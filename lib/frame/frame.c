@@ -2,6 +2,7 @@
 #include "frame.h"
 
 #include <errno.h>
+#include <stddef.h>
 #include <signal.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -60,7 +61,6 @@ static uint64_t get_u64(const uint8_t *p) { return (uint64_t)get_u32(p) | ((uint
 struct frame_reader {
     int fd;
     char name[64];
-    uint8_t buf[READ_BUF];
     size_t pos, end;     /* unread bytes are buf[pos..end) */
     uint64_t offset;     /* stream offset of buf[pos] */
     uint64_t count;
@@ -68,13 +68,17 @@ struct frame_reader {
     int allow_no_end;  /* frame_reader_allow_no_end */
     int no_end;        /* end of input met without a preceding END */
     char err[256];
+    uint8_t buf[READ_BUF];  /* last: frame_reader_open zeroes only the fields before it */
 };
 
 frame_reader_t *frame_reader_open(int fd, const char *name)
 {
-    frame_reader_t *r = calloc(1, sizeof *r);
+    /* The 64 KiB buffer is left unzeroed (only bytes read() filled are ever looked at):
+     * zeroing it cost a fuzz target 300 us an input in page faults, more than the parse. */
+    frame_reader_t *r = malloc(sizeof *r);
     if (!r)
         return NULL;
+    memset(r, 0, offsetof(frame_reader_t, buf));
     r->fd = fd;
     snprintf(r->name, sizeof r->name, "%s", name ? name : "input");
     return r;
