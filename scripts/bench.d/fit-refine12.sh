@@ -1,0 +1,175 @@
+#!/usr/bin/env bash
+# facemark's refined lips (MediaPipe's attention mesh, `facemark --refine-lips`; issues 10, 14
+# and 9; session 12), decided on takes rendered after this rule was committed.
+#
+# Why (session 11's error split, spent and tuning takes only): the colour-only clear-frame
+# mouth error is mostly the detector's: mean of ten spent held-out takes 0.280 cm with the
+# detector's 468 points against 0.200 with all points true (the solve, identity and pose take
+# it to 0.148). facemark runs MediaPipe's plain face mesh. The same pinned npm package holds
+# MediaPipe's attention mesh, which crops the lips (and eyes) out of its own feature map and
+# refines their 80 points with a sub-network; MediaPipe overwrites the mesh's lip points' x,y
+# with them. Hypothesis: a more accurate lip contour lowers the mouth error of the fit, colour
+# and RGB-D, without harming c^v's separation of occluded frames.
+#
+# Candidate: facemark $REFINE12_FACEMARK (default --refine-lips) and mlfit $REFINE12_MLFIT
+# (default: mlfit's defaults; may be set, from the tuning renders only and before any n12-
+# take is scored, e.g. to an output map retrained on the refined points), against base =
+# facemark and mlfit at their defaults. Per take and camera: colour-only from the H.264
+# take.mp4 (`kinect-grab --replay take.mp4 --fov | facemark | mlfit --no-depth`) and RGB-D
+# as rendered (`kinect-grab --replay DIR | facemark | mlfit`); scored by `test_fit --frames`
+# and fit_summary.py as fit-heldout.sh (clear-frame mouth Avd, Cor, c^v, AUC over the
+# occluder's window, Avd in the window), plus facemark's user CPU seconds a frame.
+# THE RULE (fixed before the n12- takes existed), for each camera separately: the candidate
+# becomes that camera's default (facemark's default, or the option in the pipelines of that
+# camera) only if, on the six n12- takes (n12-rp n12-029 n12-acathy n12-gcathy n12b-gcathy
+# n12-awb),
+#   1. pooled (frame-weighted) clear-frame mouth Avd is lower with the candidate;
+#   2. no take's clear-frame mouth Avd is more than 0.005 cm higher;
+#   3. no take's c^v AUC over the occluder's window (clear vs covered) is more than 0.01
+#      lower;
+#   4. the mouth in the occluder's window is not worse: pooled covered-window Avd at most
+#      0.01 cm higher;
+#   5. colour only: the neutral-at-rest bias target still holds (fit-rest.sh's take, seed
+#      5203: every mouth and jaw weight's mean over rest frames <= 0.05).
+# The fused figures with the decided defaults are measured on the same takes afterwards
+# (bench.d/fusion.sh); they do not take part in this decision.
+# Lines: fit-refine12-take (take, camera, variant), fit-refine12-pooled (camera, variant),
+# fit-refine12-rest (variant), fit-refine12-decision (camera).
+# Environment: TAKES (default the six n12- takes; the decision lines only for that set),
+# REFINE12_FACEMARK, REFINE12_MLFIT, REFINE12_WORK (build/bench/refine12), BIN, TAKE_BIN,
+# BUILD. Needs the MediaPipe models (scripts/fetch-face-models). About 4 minutes a take after
+# the takes exist (each take's render: 1-2 min).
+set -euo pipefail
+cd "${AVFACE_ROOT:-$(cd "$(dirname "$0")/../.." && pwd)}"
+export AVFACE_ROOT=$PWD OPENBLAS_NUM_THREADS=1
+B=${BIN:-bin}
+BD=${BUILD:-build}
+ls build/models/*.tflite >/dev/null 2>&1 ||
+    { echo '{"name":"fit-refine12","skipped":"no MediaPipe models (scripts/fetch-face-models)"}'; exit 0; }
+make -s BUILD="$BD" "$BD/tests/test_fit" >&2 || [ -x "$BD/tests/test_fit" ]
+W=${REFINE12_WORK:-build/bench/refine12}
+mkdir -p "$W"
+deciding="n12-rp n12-029 n12-acathy n12-gcathy n12b-gcathy n12-awb"
+read -r -a takes <<<"${TAKES:-$deciding}"
+read -r -a fm_cand <<<"${REFINE12_FACEMARK:---refine-lips}"
+read -r -a ml_cand <<<"${REFINE12_MLFIT:-}"
+take_dir() {
+    case $1 in n12-* | n12b-*) echo "build/fusion12/takes/$1" ;; n11*) echo "build/fusion11/takes/$1" ;;
+    n10-* | n10b-*) echo "build/fusion10/takes/$1" ;; *) echo "build/bench/takes/$1" ;; esac
+}
+for t in "${takes[@]}"; do
+    case $t in tune | gtune | cathy-tune | train-* | look-*) echo '{"name":"fit-refine12","error":"'"$t"' is a tuning take"}'; exit 0 ;; esac
+    [ -s "$(take_dir "$t")/take.mp4" ] || TAKE_BIN=${TAKE_BIN:-$B} scripts/make-take "$t" "$(take_dir "$t")" >&2
+done
+# facemark VARIANT SOURCE... > LANDMARKS, its user CPU seconds a frame in $W/cpu.tmp
+landmarks() {
+    local v=$1; shift
+    local fo=(); [ "$v" = cand ] && fo=("${fm_cand[@]}")
+    "$@" 2>/dev/null | /usr/bin/time -f %U -o "$W/cpu.tmp" "$B/facemark" ${fo[@]+"${fo[@]}"}
+}
+for t in "${takes[@]}"; do
+    dir=$(take_dir "$t")
+    occ=$(awk '$1 == "occlude" {printf "%s%s:%s", s, $2, $3; s = ","}' "$dir/recording.txt")
+    n=$(find "$dir/color" -name '*.png' | wc -l)
+    for v in base cand; do
+        for cam in rgbd colour; do
+            if [ $cam = rgbd ]; then
+                landmarks $v "$B/kinect-grab" --replay "$dir" >"$W/$t-$cam-$v.lm"
+            else
+                landmarks $v "$B/kinect-grab" --replay "$dir/take.mp4" --fov "$(cat "$dir/fov.txt")" >"$W/$t-$cam-$v.lm"
+            fi
+            fm_cpu=$(python3 -c "import sys; print(round(float(sys.argv[1]) / int(sys.argv[2]) * 1000, 3))" "$(cat "$W/cpu.tmp")" "$n")
+            opts=(); [ $cam = colour ] && opts+=(--no-depth)
+            [ $v = cand ] && opts+=(${ml_cand[@]+"${ml_cand[@]}"})
+            f=$W/$t-$cam-$v
+            "$B/mlfit" ${opts[@]+"${opts[@]}"} --drop-input --stats <"$f.lm" >"$f.fit" 2>"$f.stats"
+            cpu=$(sed -n 's/.*fit \([0-9.]*\) ms per frame.*/\1/p' "$f.stats")
+            "$BD/tests/test_fit" --frames "$dir" "$f.fit" "$occ" >"$f.pf"
+            python3 scripts/bench.d/fit_summary.py "$f.pf" "fit-refine12-take" "${cpu:-0}" "$occ" |
+                python3 -c 'import json, sys; j = json.load(sys.stdin); j.update(take=sys.argv[1], camera=sys.argv[2], variant=sys.argv[3], facemark_cpu_ms_per_frame=float(sys.argv[4])); print(json.dumps(j))' "$t" $cam $v "$fm_cpu" |
+                tee "$f.json"
+            rm -f "$f.lm" "$f.fit"
+        done
+    done
+done
+# The neutral-at-rest take of fit-rest.sh (seed 5203), colour-only, both variants.
+prompts=${AVFACE_SHARED:-../shared}/speech/cmuarctic.data
+[ -f "$prompts" ] || prompts=/work/shared/speech/cmuarctic.data
+rec=$W/rest
+if [ ! -s "$rec/take.mp4" ]; then
+    rm -rf "$rec"
+    "$B/avsynth" -q --out "$rec" --count 2 --seed 5203 --identity-seed 5203 --render --pause 2.5:2.6 \
+        --no-silent-motion --voice awb --prompts "$prompts" --first 1090
+    ffmpeg -loglevel error -y -framerate 30 -i "$rec/color/%06d.png" -i "$rec/audio.wav" \
+        -c:v libx264 -crf 28 -pix_fmt yuv420p "$rec/take.mp4"
+fi
+fov=$(python3 -c "import json, math; c = json.load(open('$rec/camera.json')); print(2 * math.degrees(math.atan(c['width'] / 2 / c['fx'])))")
+for v in base cand; do
+    landmarks $v "$B/kinect-grab" --replay "$rec/take.mp4" --fov "$fov" >"$W/rest-$v.lm"
+    opts=(--no-depth); [ $v = cand ] && opts+=(${ml_cand[@]+"${ml_cand[@]}"})
+    "$B/mlfit" "${opts[@]}" --drop-input <"$W/rest-$v.lm" >"$W/rest-$v.fit"
+    "$BD/tests/test_fit" --frames "$rec" "$W/rest-$v.fit" >"$W/rest-$v.pf"
+    "$B/framecat" --json --only FIT "$W/rest-$v.fit" >"$W/rest-$v.fitjson"
+    python3 - "$W/rest-$v.pf" "$W/rest-$v.fitjson" "$v" <<'PY' | tee "$W/rest-$v.json"
+import json, sys
+lines = open(sys.argv[1]).read().splitlines()
+names = lines[0].split()[9:]
+rows = [l.split() for l in lines[1:] if l.strip()]
+rest = {round(float(r[0]), 4): r for r in rows if int(r[1]) and float(r[7]) < 0.045}
+fits = [f for f in map(json.loads, open(sys.argv[2])) if round(f['t_us'] / 1e6, 4) in rest]
+mean = lambda a: sum(a) / len(a) if a else None
+top = sorted(((mean([f['w_exp'][i] for f in fits]), nm) for i, nm in enumerate(names)
+              if nm.startswith(('mouth', 'jaw'))), reverse=True)[:4] if fits else []
+print(json.dumps({'name': 'fit-refine12-rest', 'variant': sys.argv[3], 'rest_frames': len(fits),
+                  'largest_mean_mouth_weights': [[nm, round(v, 3)] for v, nm in top]}))
+PY
+    rm -f "$W/rest-$v.lm" "$W/rest-$v.fit" "$W/rest-$v.fitjson"
+done
+python3 - "$W" "$deciding" "${takes[@]}" <<'PY'
+import json, sys
+W, deciding, takes = sys.argv[1], sys.argv[2].split(), sys.argv[3:]
+def rows_of(t, cam, v):
+    lines = open('%s/%s-%s-%s.pf' % (W, t, cam, v)).read().splitlines()
+    return [list(map(float, l.split())) for l in lines[1:] if l.strip()]
+def js(t, cam, v): return json.load(open('%s/%s-%s-%s.json' % (W, t, cam, v)))
+def pooled(cam, v):
+    n = s = nc = sc = 0; cors = 0.0
+    for t in takes:
+        rows = rows_of(t, cam, v)
+        clear = [r for r in rows if r[1] > 0 and r[2] == 0]
+        n += len(clear); s += sum(r[4] for r in clear)
+        cors += len(clear) * js(t, cam, v)['cor_clear']
+        j = js(t, cam, v)
+        if j['avd_covered_cm'] is not None:
+            k = sum(1 for r in rows if r[1] > 0 and r[2] == 1)
+            nc += k; sc += k * j['avd_covered_cm']
+    return s / n, cors / n, (sc / nc if nc else float('nan'))
+P = {}
+for cam in ('colour', 'rgbd'):
+    for v in ('base', 'cand'):
+        P[cam, v] = pooled(cam, v)
+        fm = sum(js(t, cam, v)['facemark_cpu_ms_per_frame'] for t in takes) / len(takes)
+        print(json.dumps({'name': 'fit-refine12-pooled', 'camera': cam, 'variant': v, 'takes': takes,
+                          'clear_avd_cm': round(P[cam, v][0], 4),
+                          'clear_cor_frame_weighted': round(P[cam, v][1], 3),
+                          'occluded_window_avd_cm': round(P[cam, v][2], 4),
+                          'facemark_cpu_ms_per_frame_mean': round(fm, 3)}))
+if sorted(takes) == sorted(deciding):
+    rest = json.load(open('%s/rest-cand.json' % W))
+    for cam in ('colour', 'rgbd'):
+        per = {t: js(t, cam, 'cand')['avd_clear_cm'] - js(t, cam, 'base')['avd_clear_cm'] for t in takes}
+        auc = {t: (js(t, cam, 'cand')['auc_covered'] or 0) - (js(t, cam, 'base')['auc_covered'] or 0) for t in takes}
+        c1 = P[cam, 'cand'][0] < P[cam, 'base'][0]
+        c2 = max(per.values()) <= 0.005
+        c3 = min(auc.values()) >= -0.01
+        c4 = P[cam, 'cand'][2] <= P[cam, 'base'][2] + 0.01
+        c5 = cam != 'colour' or (rest['rest_frames'] > 0 and
+                                 all(v <= 0.05 for _, v in rest['largest_mean_mouth_weights']))
+        print(json.dumps({'name': 'fit-refine12-decision', 'camera': cam,
+                          'pooled_clear_lower': c1,
+                          'clear_change_per_take_cm': {t: round(d, 4) for t, d in per.items()},
+                          'no_take_worse': c2,
+                          'auc_window_change_per_take': {t: round(d, 3) for t, d in auc.items()},
+                          'auc_kept': c3, 'occluded_window_not_worse': c4, 'rest_target': c5,
+                          'adopt': c1 and c2 and c3 and c4 and c5}))
+PY
