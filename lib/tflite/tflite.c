@@ -24,7 +24,7 @@ enum { TENSOR_SHAPE = 0, TENSOR_TYPE = 1, TENSOR_BUFFER = 2, TENSOR_NAME = 3,
 enum { BUF_DATA = 0, BUF_OFFSET = 1, BUF_SIZE = 2 };
 enum { OPC_DEPRECATED_CODE = 0, OPC_CUSTOM = 1, OPC_VERSION = 2, OPC_CODE = 3 };
 enum { OP_OPCODE_INDEX = 0, OP_INPUTS = 1, OP_OUTPUTS = 2, OP_OPTIONS_TYPE = 3,
-       OP_OPTIONS = 4 };
+       OP_OPTIONS = 4, OP_CUSTOM_OPTIONS = 5 };
 
 typedef struct {
     const uint8_t *b;
@@ -284,7 +284,16 @@ static int read_options(rd_t *r, const table_t *t, int type, tfl_options_t *o)
         o->axis = v[0];
         return rc;
     case TFL_OPT_ADD: /* activation */
+    case TFL_OPT_MUL:
         return get_i8(r, t, 0, TFL_ACT_NONE, &o->activation);
+    case TFL_OPT_STRIDED_SLICE: /* begin_mask, end_mask, ellipsis_mask, new_axis_mask,
+                                   shrink_axis_mask, offset (bool) */
+        for (int k = 0; k < 5 && !rc; k++)
+            rc = get_i32(r, t, k, 0, &v[k]);
+        rc = rc ? rc : get_u8(r, t, 5, 0, &o->offset);
+        o->begin_mask = v[0], o->end_mask = v[1], o->ellipsis_mask = v[2];
+        o->new_axis_mask = v[3], o->shrink_axis_mask = v[4];
+        return rc;
     case TFL_OPT_RESHAPE: { /* new_shape */
         int n;
         const int32_t *s;
@@ -491,6 +500,12 @@ static int parse_operator(rd_t *r, tfl_model_t *m, const layout_t *l, uint32_t i
             (rc = read_options(r, &ot, op->options_type, &op->opt)))
             return rc;
     }
+    uint32_t n_co;
+    size_t co;
+    if ((rc = get_vector(r, &t, OP_CUSTOM_OPTIONS, 1, &n_co, &co, "custom options")))
+        return rc;
+    op->custom_options = co && n_co ? r->b + co : NULL;
+    op->custom_options_len = op->custom_options ? n_co : 0;
     return 0;
 }
 
@@ -667,14 +682,23 @@ static const op_rule_t rules[] = {
     {TFL_OP_DEPTHWISE_CONV_2D, 2, 3, 2, TFL_OPT_DEPTHWISE_CONV_2D},
     {TFL_OP_DEQUANTIZE, 1, 1, 1, TFL_OPT_NONE},
     {TFL_OP_MAX_POOL_2D, 1, 1, 1, TFL_OPT_POOL_2D},
+    {TFL_OP_MUL, 2, 2, 2, TFL_OPT_NONE},
     {TFL_OP_PAD, 2, 2, 2, TFL_OPT_NONE},
     {TFL_OP_PRELU, 2, 2, 2, TFL_OPT_NONE},
     {TFL_OP_RELU, 1, 1, 1, TFL_OPT_NONE},
     {TFL_OP_RESHAPE, 1, 2, 1, TFL_OPT_NONE},
+    {TFL_OP_STRIDED_SLICE, 4, 4, 4, TFL_OPT_NONE},
+    {TFL_OP_CUSTOM, 1, 2, 1, TFL_OPT_NONE}, /* only the names of custom_names */
 };
 
+/* MediaPipe's custom operators lib/cnn runs (its cnn_custom.c checks their options). */
+static const char *const custom_names[] = {"Landmarks2TransformMatrix", "TransformTensorBilinear",
+                                           "TransformLandmarks"};
+
 static const char supported_list[] = "ADD, CONCATENATION, CONV_2D, DEPTHWISE_CONV_2D, "
-                                     "DEQUANTIZE, MAX_POOL_2D, PAD, PRELU, RELU, RESHAPE";
+                                     "DEQUANTIZE, MAX_POOL_2D, MUL, PAD, PRELU, RELU, RESHAPE, "
+                                     "STRIDED_SLICE; custom Landmarks2TransformMatrix, "
+                                     "TransformTensorBilinear, TransformLandmarks";
 
 int tfl_check_supported(const tfl_model_t *m, char *err, size_t errsz)
 {
@@ -684,6 +708,13 @@ int tfl_check_supported(const tfl_model_t *m, char *err, size_t errsz)
         for (size_t k = 0; k < sizeof rules / sizeof rules[0]; k++)
             if (rules[k].opcode == op->opcode)
                 rule = &rules[k];
+        if (rule && op->opcode == TFL_OP_CUSTOM) {
+            int known = 0;
+            for (size_t k = 0; k < sizeof custom_names / sizeof custom_names[0]; k++)
+                known |= !strcmp(op->custom_code, custom_names[k]);
+            if (!known)
+                rule = NULL;
+        }
         const char *name = tfl_op_name(op->opcode);
         if (!rule) {
             if (op->opcode == TFL_OP_CUSTOM)

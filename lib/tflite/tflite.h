@@ -49,18 +49,20 @@ enum {
     TFL_OP_DEPTHWISE_CONV_2D = 4,
     TFL_OP_DEQUANTIZE = 6,
     TFL_OP_MAX_POOL_2D = 17,
+    TFL_OP_MUL = 18,
     TFL_OP_RELU = 19,
     TFL_OP_RESHAPE = 22,
     TFL_OP_CUSTOM = 32,
     TFL_OP_PAD = 34,
+    TFL_OP_STRIDED_SLICE = 45,
     TFL_OP_PRELU = 54,
 };
 
 /* BuiltinOptions union member numbers (the operator's options_type). */
 enum {
     TFL_OPT_NONE = 0, TFL_OPT_CONV_2D = 1, TFL_OPT_DEPTHWISE_CONV_2D = 2, TFL_OPT_POOL_2D = 5,
-    TFL_OPT_CONCATENATION = 10, TFL_OPT_ADD = 11, TFL_OPT_RESHAPE = 17, TFL_OPT_PAD = 22,
-    TFL_OPT_DEQUANTIZE = 38,
+    TFL_OPT_CONCATENATION = 10, TFL_OPT_ADD = 11, TFL_OPT_RESHAPE = 17, TFL_OPT_MUL = 21,
+    TFL_OPT_PAD = 22, TFL_OPT_STRIDED_SLICE = 32, TFL_OPT_DEQUANTIZE = 38,
 };
 
 enum { TFL_PAD_SAME = 0, TFL_PAD_VALID = 1 };
@@ -92,6 +94,7 @@ typedef struct {
     int axis;               /* CONCATENATION */
     int n_new_shape;        /* RESHAPE options' new_shape; -1 when the options give none */
     int32_t new_shape[TFL_MAX_DIMS];
+    int begin_mask, end_mask, ellipsis_mask, new_axis_mask, shrink_axis_mask, offset; /* STRIDED_SLICE */
 } tfl_options_t;
 
 typedef struct {
@@ -103,6 +106,9 @@ typedef struct {
     const int32_t *outputs;  /* tensor indices, each in [0, n_tensors) */
     int options_type;        /* TFL_OPT_* union member stored in the file (0: none) */
     tfl_options_t opt;       /* decoded for the option types listed in TFL_OPT_* */
+    const uint8_t *custom_options; /* a CUSTOM operator's options bytes (flexbuffers as MediaPipe
+                                    * writes them; not decoded here), NULL when none */
+    size_t custom_options_len;
 } tfl_operator_t;
 
 typedef struct {
@@ -140,7 +146,9 @@ int tfl_load(const char *path, tfl_model_t *m, char *err, size_t errsz);
 void tfl_free(tfl_model_t *m);
 
 /* Check that avface can run the model: every operator is one of ADD, CONCATENATION, CONV_2D,
- * DEPTHWISE_CONV_2D, DEQUANTIZE, MAX_POOL_2D, PAD, PRELU, RELU, RESHAPE with the inputs and
+ * DEPTHWISE_CONV_2D, DEQUANTIZE, MAX_POOL_2D, MUL, PAD, PRELU, RELU, RESHAPE, STRIDED_SLICE or
+ * one of MediaPipe's custom operators Landmarks2TransformMatrix, TransformTensorBilinear and
+ * TransformLandmarks (their options are checked by lib/cnn, which runs them) with the inputs and
  * outputs it needs, sane options (strides, dilations and pool sizes >= 1, a fused activation
  * that is a clamp) and the options table its opcode calls for; every constant tensor's data
  * size matches its type and shape. Returns TFL_OK, or TFL_EUNSUPPORTED naming the first

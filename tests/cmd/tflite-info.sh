@@ -18,10 +18,17 @@ check tiny_conv grep -qx 'op 0: CONV_2D in 0:FLOAT32:1x4x4x2 1:FLOAT32:3x1x1x2 2
 check tiny_const grep -qx "tensor 4: 'alpha' FLOAT16 3 const 6 bytes" "$T/out"
 check tiny_runnable bash -c "tail -1 '$T/out' | grep -qx 'runnable: yes'"
 
+# MUL is in the supported set (lib/cnn runs it in C); the same model with its second operator
+# code patched to SOFTMAX (25: the byte field at 0x64 and the int field at 0x68) is not.
 expect_ok mul_lists -- "$BIN/tflite-info" --ops "$TESTDATA/tiny_mul.tflite"
-check mul_not_runnable grep -q '^runnable: no: operator 1 is MUL (builtin 18), not in the supported set' "$T/out"
+check mul_runnable bash -c "tail -1 '$T/out' | grep -qx 'runnable: yes'"
 check ops_only_no_tensors bash -c "! grep -q '^tensor' '$T/out'"
-"$BIN/tflite-info" --check "$TESTDATA/tiny_mul.tflite" >/dev/null 2>&1
+cp "$TESTDATA/tiny_mul.tflite" "$T/softmax.tflite"
+printf '\031' | dd of="$T/softmax.tflite" bs=1 seek=100 conv=notrunc 2>/dev/null
+printf '\031' | dd of="$T/softmax.tflite" bs=1 seek=104 conv=notrunc 2>/dev/null
+expect_ok softmax_lists -- "$BIN/tflite-info" --ops "$T/softmax.tflite"
+check softmax_not_runnable grep -q '^runnable: no: operator 1 is SOFTMAX (builtin 25), not in the supported set' "$T/out"
+"$BIN/tflite-info" --check "$T/softmax.tflite" >/dev/null 2>&1
 check check_exit_1 test $? -eq 1
 
 models=${AVFACE_MODELS:-$AVFACE_ROOT/build/models}

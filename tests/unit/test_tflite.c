@@ -112,7 +112,7 @@ static void ref_elem(fb_t *f, size_t vec, int i, size_t target)
 }
 
 /* Variants of the hand model, to see the checks fire. */
-enum { V_GOOD, V_MUL, V_NO_CONV_OPTIONS, V_BAD_OUTPUT_INDEX, V_BAD_BUFFER_INDEX,
+enum { V_GOOD, V_SOFTMAX, V_NO_CONV_OPTIONS, V_BAD_OUTPUT_INDEX, V_BAD_BUFFER_INDEX,
        V_SHORT_WEIGHTS, V_CUSTOM, V_HIGH };
 
 static const float w_vals[6] = {1, 2, 3, 4, 5, 6};
@@ -139,9 +139,9 @@ static void build(fb_t *f, int variant)
     set8(f, oc0.slot[0], TFL_OP_CONV_2D);
     set32(f, oc0.slot[2], 1);
     ref_elem(f, opcodes, 0, oc0.pos);
-    /* (V_MUL: both fields, as current converters write codes below 127; V_HIGH: the byte
+    /* (V_SOFTMAX: both fields, as current converters write codes below 127; V_HIGH: the byte
      * saturated at 127 and the real code in the int field) */
-    int code = variant == V_MUL ? 18 : variant == V_HIGH ? 150
+    int code = variant == V_SOFTMAX ? 25 : variant == V_HIGH ? 150
              : variant == V_CUSTOM ? TFL_OP_CUSTOM : TFL_OP_PRELU;
     tbl_t oc1 = table(f, 4, variant == V_CUSTOM ? 0xb : variant == V_GOOD ? 0x8 : 0x9);
     if (variant != V_GOOD)
@@ -295,10 +295,10 @@ static void test_unsupported_named(void)
 {
     static fb_t f;
     tfl_model_t m;
-    build(&f, V_MUL);
+    build(&f, V_SOFTMAX); /* (MUL, the old example, is in the set since lib/cnn runs it) */
     CHECK(tfl_parse(f.b, f.n, &m, err, sizeof err) == TFL_OK);
     CHECK(tfl_check_supported(&m, err, sizeof err) == TFL_EUNSUPPORTED);
-    CHECK(strstr(err, "operator 1 is MUL (builtin 18)"));
+    CHECK(strstr(err, "operator 1 is SOFTMAX (builtin 25)"));
     tfl_free(&m);
 
     build(&f, V_HIGH);
