@@ -1,5 +1,5 @@
-/* TFLite -> XNNPACK subgraph (cnn.h). Value ids are the TFLite tensor indices (the subgraph
- * reserves one external id per tensor), so no id map is needed. */
+/* TFLite -> XNNPACK subgraphs and host operators (cnn.h). Value ids are the TFLite tensor
+ * indices (each subgraph reserves one external id per tensor), so no id map is needed. */
 #include "cnn/cnn.h"
 
 #include <math.h>
@@ -10,7 +10,11 @@
 
 #include <xnnpack.h>
 
+#include "cnn/cnn_ops.h"
 #include "util/err.h"
+
+/* What a host operator computes. */
+enum { H_CONCAT, H_RESHAPE, H_MUL, H_SLICE, H_L2T, H_TTB, H_TL };
 
 struct cnn_net {
     int n_tensors;
@@ -20,15 +24,22 @@ struct cnn_net {
     float **buf;             /* owned activation buffers for inputs, external/host tensors */
     int n_in, n_out;
     int *in_t, *out_t;       /* tensor indices */
-    int n_host;              /* operators run in C, in order */
+    int n_host;              /* operators run in C, in model order */
     struct host_op {
-        int opcode, axis, activation;
+        int kind, opcode, axis, activation;
+        int after;           /* runs after XNNPACK segment `after` (-1: before the first) */
         int n_inputs;
         int *inputs;
         int output;
+        cnn_l2t_t *l2t;      /* H_L2T's options (owned) */
+        /* H_SLICE: first element and step of each output axis in the input; H_MUL: each
+         * operand's element step along each output axis (0 where it is broadcast) */
+        int n_dims;
+        int64_t start[TFL_MAX_DIMS], step[TFL_MAX_DIMS], step_b[TFL_MAX_DIMS];
     } *host;
-    xnn_subgraph_t subgraph;
-    xnn_runtime_t runtime;
+    int n_seg;               /* XNNPACK segments, run in order with host operators between */
+    xnn_subgraph_t *subgraph;
+    xnn_runtime_t *runtime;
 };
 
 float cnn_half_to_float(unsigned short h)
@@ -122,10 +133,14 @@ void cnn_destroy(cnn_net_t *net)
 {
     if (!net)
         return;
-    if (net->runtime)
-        xnn_delete_runtime(net->runtime);
-    if (net->subgraph)
-        xnn_delete_subgraph(net->subgraph);
+    for (int k = 0; k < net->n_seg; k++) {
+        if (net->runtime && net->runtime[k])
+            xnn_delete_runtime(net->runtime[k]);
+        if (net->subgraph && net->subgraph[k])
+            xnn_delete_subgraph(net->subgraph[k]);
+    }
+    free(net->runtime);
+    free(net->subgraph);
     for (int t = 0; t < net->n_tensors; t++) {
         if (net->constf)
             free(net->constf[t]);
@@ -134,8 +149,10 @@ void cnn_destroy(cnn_net_t *net)
         if (net->names)
             free(net->names[t]);
     }
-    for (int k = 0; k < net->n_host; k++)
+    for (int k = 0; k < net->n_host && net->host; k++) {
         free(net->host[k].inputs);
+        free(net->host[k].l2t);
+    }
     free(net->host);
     free(net->constf);
     free(net->buf);
@@ -151,11 +168,17 @@ void cnn_destroy(cnn_net_t *net)
 typedef struct {
     const tfl_model_t *m;
     cnn_net_t *net;
-    uint8_t *defined;   /* per tensor: XNNPACK value defined */
-    uint8_t *ext_out;   /* per tensor: external output of the XNNPACK runtime */
+    uint8_t *defined;   /* per tensor: XNNPACK value defined in the current segment */
+    uint8_t *ext_out;   /* per tensor: external output of the runtime of the segment making it */
     uint8_t *is_input;
     char *err;
     size_t errsz;
+    uint8_t *host;      /* per operator: run in C */
+    int *seg;           /* per operator: the XNNPACK segment of a non-host operator */
+    int *made_seg;      /* per tensor: the segment whose XNNPACK node makes it, or -1 */
+    uint8_t *host_made; /* per tensor: made by a host operator */
+    int cur;            /* the segment being defined, and its subgraph */
+    xnn_subgraph_t sg;
 } build_t;
 
 /* The fp32 constant behind tensor t (a FLOAT32 constant or a DEQUANTIZE output), converted
@@ -206,12 +229,13 @@ static int value(build_t *b, int t, size_t flat_c)
         dims[0] = flat_c;
     }
     uint32_t flags = 0;
-    if (b->is_input[t])
+    /* a model input, or a tensor made before this segment: host-made or by an earlier one */
+    if (b->is_input[t] || b->host_made[t] || (b->made_seg[t] >= 0 && b->made_seg[t] < b->cur))
         flags |= XNN_VALUE_FLAG_EXTERNAL_INPUT;
-    if (b->ext_out[t])
+    if (b->ext_out[t] && b->made_seg[t] == b->cur)
         flags |= XNN_VALUE_FLAG_EXTERNAL_OUTPUT;
     uint32_t id;
-    enum xnn_status st = xnn_define_tensor_value(b->net->subgraph, xnn_datatype_fp32, nd, dims,
+    enum xnn_status st = xnn_define_tensor_value(b->sg, xnn_datatype_fp32, nd, dims,
                                                  constant_of(b, t), (uint32_t)t, flags, &id);
     if (st != xnn_status_success)
         return err_fail(b->err, b->errsz, CNN_EXNN, "xnn_define_tensor_value(tensor %d '%s'): %s",
@@ -328,7 +352,7 @@ static int define_conv(op_def_t *d)
     if ((rc = value(b, in0, 0)) || (rc = value(b, f, 0)) || (rc = value(b, bias, 0)) ||
         (rc = value(b, o, 0)))
         return rc;
-    xnn_subgraph_t sg = b->net->subgraph;
+    xnn_subgraph_t sg = b->sg;
     if (dw) {
         d->call = "xnn_define_depthwise_convolution_2d";
         d->st = xnn_define_depthwise_convolution_2d(
@@ -365,7 +389,7 @@ static int define_max_pool(op_def_t *d)
     if ((rc = value(b, d->in0, 0)) || (rc = value(b, d->o, 0)))
         return rc;
     d->call = "xnn_define_max_pooling_2d";
-    d->st = xnn_define_max_pooling_2d(b->net->subgraph, pt, pr, pb, pl,
+    d->st = xnn_define_max_pooling_2d(b->sg, pt, pr, pb, pl,
                                       (uint32_t)op->opt.filter_h, (uint32_t)op->opt.filter_w,
                                       (uint32_t)op->opt.stride_h, (uint32_t)op->opt.stride_w, 1,
                                       1, d->lo, d->hi, (uint32_t)d->in0, (uint32_t)d->o, 0);
@@ -387,7 +411,7 @@ static int define_prelu(op_def_t *d)
         (rc = value(b, d->o, 0)))
         return rc;
     d->call = "xnn_define_prelu";
-    d->st = xnn_define_prelu(b->net->subgraph, (uint32_t)d->in0, (uint32_t)sl, (uint32_t)d->o, 0);
+    d->st = xnn_define_prelu(b->sg, (uint32_t)d->in0, (uint32_t)sl, (uint32_t)d->o, 0);
     return CNN_OK;
 }
 
@@ -419,7 +443,7 @@ static int define_pad(op_def_t *d)
     if ((rc = value(b, d->in0, 0)) || (rc = value(b, d->o, 0)))
         return rc;
     d->call = "xnn_define_static_constant_pad";
-    d->st = xnn_define_static_constant_pad(b->net->subgraph, pre, post, 0.0f, (uint32_t)d->in0,
+    d->st = xnn_define_static_constant_pad(b->sg, pre, post, 0.0f, (uint32_t)d->in0,
                                            (uint32_t)d->o, 0);
     return CNN_OK;
 }
@@ -439,7 +463,7 @@ static int define_reshape(op_def_t *d)
     if ((rc = value(b, d->in0, 0)) || (rc = value(b, d->o, 0)))
         return rc;
     d->call = "xnn_define_static_reshape";
-    d->st = xnn_define_static_reshape(b->net->subgraph, (size_t)so->n_dims, dims,
+    d->st = xnn_define_static_reshape(b->sg, (size_t)so->n_dims, dims,
                                       (uint32_t)d->in0, (uint32_t)d->o, 0);
     return CNN_OK;
 }
@@ -458,7 +482,7 @@ static int define_elementwise(op_def_t *d)
         if ((rc = value(b, d->in0, 0)) || (rc = value(b, in1, 0)) || (rc = value(b, d->o, 0)))
             return rc;
         d->call = "xnn_define_add2";
-        d->st = xnn_define_add2(b->net->subgraph, d->lo, d->hi, (uint32_t)d->in0, (uint32_t)in1,
+        d->st = xnn_define_add2(b->sg, d->lo, d->hi, (uint32_t)d->in0, (uint32_t)in1,
                                 (uint32_t)d->o, 0);
         return CNN_OK;
     }
@@ -468,7 +492,7 @@ static int define_elementwise(op_def_t *d)
     if ((rc = value(b, d->in0, 0)) || (rc = value(b, d->o, 0)))
         return rc;
     d->call = "xnn_define_clamp";
-    d->st = xnn_define_clamp(b->net->subgraph, 0.0f, INFINITY, (uint32_t)d->in0, (uint32_t)d->o, 0);
+    d->st = xnn_define_clamp(b->sg, 0.0f, INFINITY, (uint32_t)d->in0, (uint32_t)d->o, 0);
     return CNN_OK;
 }
 
@@ -486,13 +510,6 @@ static int define_op(build_t *b, int oi)
     if (act_range(op->opt.activation, &d.lo, &d.hi))
         return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED, "operator %d %s: fused activation %s",
                         oi, d.name, tfl_activation_name(op->opt.activation));
-    for (int k = 0; k < op->n_inputs; k++)
-        if (op->inputs[k] >= 0 && net->buf[op->inputs[k]] && !b->is_input[op->inputs[k]] &&
-            !b->ext_out[op->inputs[k]])
-            return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
-                            "operator %d %s: its input %d comes from an operator run outside "
-                            "XNNPACK (CONCATENATION inside the network)", oi, d.name,
-                            op->inputs[k]);
     if (net->constf[d.o])
         return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
                         "operator %d %s: its output %d is a constant tensor", oi, d.name, d.o);
@@ -579,38 +596,134 @@ static int load_constants_and_io(build_t *b)
     return CNN_OK;
 }
 
-/* Which operators run in C: CONCATENATION, and RESHAPEs feeding only those or nothing
- * (walking backwards, every consumer of an operator's output is already classified).
- * host[oi] set for those; host has n_operators + 1 bytes. */
-static void mark_host_ops(const tfl_model_t *m, uint8_t *host)
+static int is_host_opcode(int opcode)
 {
+    return opcode == TFL_OP_CONCATENATION || opcode == TFL_OP_MUL ||
+           opcode == TFL_OP_STRIDED_SLICE || opcode == TFL_OP_CUSTOM;
+}
+
+/* Every operator writes a tensor of its own: not a constant, not a model input, not one another
+ * operator writes; and a host operator reads only constants, model inputs and what an earlier
+ * operator wrote (the model's order is an execution order). An XNNPACK operator may read a
+ * tensor nothing makes, as before segments: XNNPACK holds it as an internal value. */
+static int check_dataflow(build_t *b)
+{
+    const tfl_model_t *m = b->m;
+    uint8_t *made = calloc((size_t)m->n_tensors, 1);
+    if (!made)
+        return err_fail(b->err, b->errsz, CNN_ENOMEM, "out of memory");
+    int rc = CNN_OK;
+    for (int oi = 0; oi < m->n_operators && !rc; oi++) {
+        const tfl_operator_t *op = &m->operators[oi];
+        const char *name = tfl_op_name(op->opcode);
+        for (int k = 0; k < op->n_inputs && !rc; k++) {
+            int t = op->inputs[k];
+            if (t >= 0 && !made[t] && !m->tensors[t].data && !b->is_input[t] &&
+                is_host_opcode(op->opcode))
+                rc = err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
+                              "operator %d %s: it reads tensor %d before any operator makes it",
+                              oi, name, t);
+        }
+        int o = op->outputs[0];
+        if (!rc && m->tensors[o].data)
+            rc = err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
+                          "operator %d %s: its output %d is a constant tensor", oi, name, o);
+        else if (!rc && (made[o] || b->is_input[o]))
+            rc = err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
+                          "operator %d %s: its output %d is a model input or another operator's "
+                          "output", oi, name, o);
+        made[o] = 1;
+    }
+    free(made);
+    return rc;
+}
+
+/* DEQUANTIZE outputs as fp32 constants, before anything is planned. */
+static int load_dequantized(build_t *b)
+{
+    const tfl_model_t *m = b->m;
+    int rc = CNN_OK;
+    for (int oi = 0; oi < m->n_operators && !rc; oi++) {
+        const tfl_operator_t *op = &m->operators[oi];
+        if (op->opcode != TFL_OP_DEQUANTIZE)
+            continue;
+        const tfl_tensor_t *src = &m->tensors[op->inputs[0]];
+        if (!src->data)
+            rc = err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
+                          "operator %d DEQUANTIZE: only of constant weights", oi);
+        else
+            rc = load_constant(b, op->outputs[0], src);
+    }
+    return rc;
+}
+
+/* Which operators run in C: CONCATENATION, MUL, STRIDED_SLICE, the custom operators, and
+ * RESHAPEs feeding only host operators or nothing (walking backwards, every consumer of an
+ * operator's output is already classified). */
+static void mark_host_ops(build_t *b)
+{
+    const tfl_model_t *m = b->m;
     int no = m->n_operators;
     for (int oi = no - 1; oi >= 0; oi--) {
         const tfl_operator_t *op = &m->operators[oi];
-        if (op->opcode == TFL_OP_CONCATENATION) {
-            host[oi] = 1;
+        if (is_host_opcode(op->opcode)) {
+            b->host[oi] = 1;
         } else if (op->opcode == TFL_OP_RESHAPE) {
             int all_host = 1;
             for (int c = oi + 1; c < no && all_host; c++)
                 for (int k = 0; k < m->operators[c].n_inputs; k++)
-                    if (m->operators[c].inputs[k] == op->outputs[0] && !host[c])
+                    if (m->operators[c].inputs[k] == op->outputs[0] && !b->host[c])
                         all_host = 0;
-            host[oi] = (uint8_t)all_host;
+            b->host[oi] = (uint8_t)all_host;
         }
     }
 }
 
-/* A host CONCATENATION's inputs against its output along its axis (h->axis made >= 0), or a
- * host RESHAPE's element counts. */
-static int check_host_op(build_t *b, int oi, struct host_op *h)
+/* Segments: an XNNPACK operator runs in the first segment after everything it reads exists (a
+ * host operator's result is there for the segment after the one the host operator follows); a
+ * host operator runs after the last segment that makes one of its inputs. after[oi] for host
+ * operators, b->seg for the others, b->made_seg/host_made per tensor, net->n_seg. */
+static void assign_segments(build_t *b, int *after)
+{
+    const tfl_model_t *m = b->m;
+    int *ready = after + m->n_operators; /* per tensor: made by the end of segment ready[t] */
+    for (int t = 0; t < m->n_tensors; t++)
+        ready[t] = -1, b->made_seg[t] = -1;
+    int n_seg = 0;
+    for (int oi = 0; oi < m->n_operators; oi++) {
+        const tfl_operator_t *op = &m->operators[oi];
+        int o = op->outputs[0];
+        if (op->opcode == TFL_OP_DEQUANTIZE)
+            continue;
+        if (b->host[oi]) {
+            int a = -1;
+            for (int k = 0; k < op->n_inputs; k++)
+                if (op->inputs[k] >= 0 && ready[op->inputs[k]] > a)
+                    a = ready[op->inputs[k]];
+            after[oi] = a;
+            ready[o] = a;
+            b->host_made[o] = 1;
+        } else {
+            int s = 0;
+            for (int k = 0; k < op->n_inputs; k++) {
+                int t = op->inputs[k];
+                int first = t < 0 ? 0 : b->made_seg[t] >= 0 ? b->made_seg[t]
+                                      : b->host_made[t] ? ready[t] + 1 : 0;
+                s = first > s ? first : s;
+            }
+            b->seg[oi] = s;
+            b->made_seg[o] = s;
+            ready[o] = s;
+            n_seg = s + 1 > n_seg ? s + 1 : n_seg;
+        }
+    }
+    b->net->n_seg = n_seg;
+}
+
+/* A host CONCATENATION's inputs against its output along its axis (h->axis made >= 0). */
+static int check_concat(build_t *b, int oi, struct host_op *h)
 {
     const cnn_net_t *net = b->net;
-    if (h->opcode != TFL_OP_CONCATENATION) {
-        if (net->shapes[h->inputs[0]].count != net->shapes[h->output].count)
-            return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
-                            "operator %d RESHAPE: sizes differ", oi);
-        return CNN_OK;
-    }
     const cnn_shape_t *so = &net->shapes[h->output];
     int ax = h->axis < 0 ? h->axis + so->n_dims : h->axis, rc = CNN_OK;
     size_t sum = 0;
@@ -634,19 +747,195 @@ static int check_host_op(build_t *b, int oi, struct host_op *h)
     return rc;
 }
 
-/* Host operator oi into the net's list: its inputs (buffers; those it does not make itself
- * come out of XNNPACK, per host_made), checked, and its output's buffer. */
-static int plan_host_op(build_t *b, int oi, uint8_t *host_made)
+/* Element steps of a tensor of shape s along each axis of the n-D broadcast output (0 where s
+ * has extent 1 or lacks the axis). */
+static void broadcast_steps(const cnn_shape_t *s, int n, int64_t *step)
+{
+    int64_t st = 1;
+    for (int d = n - 1; d >= 0; d--) {
+        int k = d - (n - s->n_dims);
+        int ext = k >= 0 ? s->dims[k] : 1;
+        step[d] = ext == 1 ? 0 : st;
+        st *= ext;
+    }
+}
+
+static int check_mul(build_t *b, int oi, struct host_op *h)
+{
+    const cnn_shape_t *sa = &b->net->shapes[h->inputs[0]], *sb = &b->net->shapes[h->inputs[1]];
+    const cnn_shape_t *so = &b->net->shapes[h->output];
+    if (!is_broadcast(sa, sb, so))
+        return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
+                        "operator %d MUL: output is not the broadcast of the inputs' shapes", oi);
+    h->n_dims = so->n_dims;
+    broadcast_steps(sa, so->n_dims, h->step);
+    broadcast_steps(sb, so->n_dims, h->step_b);
+    return CNN_OK;
+}
+
+/* The INT32 constant vector of n values that operator oi's input k must be. */
+static int int_vector(build_t *b, int oi, int k, int n, int32_t *v)
+{
+    int t = b->m->operators[oi].inputs[k];
+    const tfl_tensor_t *tt = &b->m->tensors[t];
+    if (tt->type != TFL_INT32 || !tt->data || tt->n_dims != 1 || tt->dims[0] != n ||
+        tt->data_len != (size_t)n * 4)
+        return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
+                        "operator %d STRIDED_SLICE: input %d must be %d constant INT32 values", oi,
+                        k, n);
+    for (int i = 0; i < n; i++)
+        v[i] = rd_i32(tt->data + 4 * i);
+    return CNN_OK;
+}
+
+/* STRIDED_SLICE with constant begin/end/strides and begin/end masks (TFLite's rules: a negative
+ * index counts from the end, a masked one is the whole axis, indices clamp to the axis); each
+ * output axis's extent must be what they give. h->start[0] becomes the flat offset of the first
+ * element, h->step the flat step along each axis. */
+static int check_slice(build_t *b, int oi, struct host_op *h)
+{
+    const tfl_operator_t *op = &b->m->operators[oi];
+    const cnn_shape_t *si = &b->net->shapes[h->inputs[0]], *so = &b->net->shapes[h->output];
+    const tfl_options_t *o = &op->opt;
+    int n = si->n_dims, rc;
+    int32_t bg[TFL_MAX_DIMS], en[TFL_MAX_DIMS], st[TFL_MAX_DIMS];
+    if (o->ellipsis_mask || o->new_axis_mask || o->shrink_axis_mask || o->offset)
+        return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
+                        "operator %d STRIDED_SLICE: ellipsis, new-axis, shrink-axis masks and "
+                        "offset are not supported", oi);
+    if (n < 1 || so->n_dims != n)
+        return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
+                        "operator %d STRIDED_SLICE: output rank %d is not the input's %d", oi,
+                        so->n_dims, n);
+    if ((rc = int_vector(b, oi, 1, n, bg)) || (rc = int_vector(b, oi, 2, n, en)) ||
+        (rc = int_vector(b, oi, 3, n, st)))
+        return rc;
+    int64_t base = 0, in_step = 1;
+    h->n_dims = n;
+    for (int d = n - 1; d >= 0; d--) {
+        int64_t dim = si->dims[d], s = st[d], lo, hi, cnt;
+        if (s == 0)
+            return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
+                            "operator %d STRIDED_SLICE: stride 0 on axis %d", oi, d);
+        lo = (o->begin_mask >> d) & 1 ? (s > 0 ? 0 : dim - 1) : bg[d] < 0 ? bg[d] + dim : bg[d];
+        hi = (o->end_mask >> d) & 1 ? (s > 0 ? dim : -1) : en[d] < 0 ? en[d] + dim : en[d];
+        if (s > 0) {
+            lo = lo < 0 ? 0 : lo > dim ? dim : lo;
+            hi = hi < 0 ? 0 : hi > dim ? dim : hi;
+            cnt = hi > lo ? (hi - lo + s - 1) / s : 0;
+        } else {
+            lo = lo < -1 ? -1 : lo > dim - 1 ? dim - 1 : lo;
+            hi = hi < -1 ? -1 : hi > dim - 1 ? dim - 1 : hi;
+            cnt = lo > hi ? (lo - hi - s - 1) / -s : 0;
+        }
+        if (cnt != so->dims[d])
+            return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
+                            "operator %d STRIDED_SLICE: axis %d gives %lld elements, the output "
+                            "has %d", oi, d, (long long)cnt, so->dims[d]);
+        if (cnt)
+            base += lo * in_step;
+        h->step[d] = s * in_step;
+        in_step *= dim;
+    }
+    h->start[0] = base;
+    return CNN_OK;
+}
+
+static int dims_are(const cnn_shape_t *s, int n, const int *want)
+{
+    if (s->n_dims != n)
+        return 0;
+    for (int d = 0; d < n; d++)
+        if (want[d] >= 0 && s->dims[d] != want[d])
+            return 0;
+    return 1;
+}
+
+/* MediaPipe's custom operators: version 2, their inputs' and output's shapes, their options. */
+static int check_custom(build_t *b, int oi, struct host_op *h)
+{
+    const tfl_operator_t *op = &b->m->operators[oi];
+    const char *name = op->custom_code;
+    const cnn_net_t *net = b->net;
+    const cnn_shape_t *s0 = &net->shapes[h->inputs[0]], *so = &net->shapes[h->output];
+    const cnn_shape_t *s1 = h->n_inputs > 1 ? &net->shapes[h->inputs[1]] : NULL;
+    char why[200];
+    int rc;
+    h->kind = !strcmp(name, "Landmarks2TransformMatrix") ? H_L2T
+            : !strcmp(name, "TransformTensorBilinear")   ? H_TTB
+            : !strcmp(name, "TransformLandmarks")        ? H_TL : -1;
+    if (h->kind < 0)
+        return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
+                        "operator %d: custom operator '%.60s' is not one this runner knows", oi,
+                        name);
+    if (op->opcode_version != 2)
+        return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
+                        "operator %d %s: version %d (only version 2 runs here)", oi, name,
+                        op->opcode_version);
+    if (op->n_inputs != (h->kind == H_L2T ? 1 : 2))
+        return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
+                        "operator %d %s: %d inputs", oi, name, op->n_inputs);
+    static const int mat[] = {1, 4, 4};
+    if (h->kind == H_L2T) {
+        h->l2t = malloc(sizeof *h->l2t);
+        if (!h->l2t)
+            return err_fail(b->err, b->errsz, CNN_ENOMEM, "out of memory");
+        if ((rc = cnn_l2t_options(op->custom_options, op->custom_options_len, h->l2t, why,
+                                  sizeof why)))
+            return err_fail(b->err, b->errsz, rc, "operator %d %s", oi, why);
+        int want[] = {1, -1, 3};
+        if (!dims_are(s0, 3, want) || !dims_are(so, 3, mat) ||
+            cnn_l2t_max_index(h->l2t) >= s0->dims[1])
+            return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
+                            "operator %d %s: needs landmarks [1,N,3] with N above every index "
+                            "its options name, and a [1,4,4] output", oi, name);
+        return CNN_OK;
+    }
+    if (s1->count != 16 || !dims_are(s1, 3, mat))
+        return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
+                        "operator %d %s: its matrix input must be [1,4,4]", oi, name);
+    if (h->kind == H_TTB) {
+        int oh = 0, ow = 0;
+        if ((rc = cnn_ttb_options(op->custom_options, op->custom_options_len, &oh, &ow, why,
+                                  sizeof why)))
+            return err_fail(b->err, b->errsz, rc, "operator %d %s", oi, why);
+        int want[] = {1, oh, ow, s0->n_dims == 4 ? s0->dims[3] : -1};
+        if (s0->n_dims != 4 || s0->dims[0] != 1 || !dims_are(so, 4, want))
+            return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
+                            "operator %d %s: needs a [1,H,W,C] input and a [1,%d,%d,C] output",
+                            oi, name, oh, ow);
+        return CNN_OK;
+    }
+    if ((rc = cnn_tl_options(op->custom_options, op->custom_options_len, why, sizeof why)))
+        return err_fail(b->err, b->errsz, rc, "operator %d %s", oi, why);
+    if (s0->n_dims != 3 || s0->dims[0] != 1 || (s0->dims[2] != 2 && s0->dims[2] != 3) ||
+        !same_shape(s0, so))
+        return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
+                        "operator %d %s: needs landmarks [1,N,2 or 3] and an output of their "
+                        "shape", oi, name);
+    return CNN_OK;
+}
+
+/* Host operator oi into the net's list: its data inputs (constants, or buffers: those an
+ * XNNPACK segment makes become its external outputs), checked, and its output's buffer. */
+static int plan_host_op(build_t *b, int oi, int after)
 {
     const tfl_operator_t *op = &b->m->operators[oi];
     cnn_net_t *net = b->net;
     int rc = CNN_OK;
     struct host_op *h = &net->host[net->n_host++];
+    h->kind = op->opcode == TFL_OP_CONCATENATION ? H_CONCAT
+            : op->opcode == TFL_OP_RESHAPE       ? H_RESHAPE
+            : op->opcode == TFL_OP_MUL           ? H_MUL
+            : op->opcode == TFL_OP_STRIDED_SLICE ? H_SLICE : H_L2T;
     h->opcode = op->opcode;
+    h->after = after;
     h->axis = op->opt.axis;
-    h->activation = op->opcode == TFL_OP_CONCATENATION ? op->opt.activation : TFL_ACT_NONE;
+    h->activation = op->opcode == TFL_OP_CONCATENATION || op->opcode == TFL_OP_MUL
+                        ? op->opt.activation : TFL_ACT_NONE;
     h->output = op->outputs[0];
-    h->n_inputs = op->opcode == TFL_OP_RESHAPE ? 1 : op->n_inputs;
+    h->n_inputs = op->opcode == TFL_OP_RESHAPE || op->opcode == TFL_OP_STRIDED_SLICE ? 1
+                                                                                      : op->n_inputs;
     h->inputs = calloc((size_t)h->n_inputs + 1, sizeof *h->inputs);
     if (!h->inputs)
         return err_fail(b->err, b->errsz, CNN_ENOMEM, "out of memory");
@@ -659,32 +948,50 @@ static int plan_host_op(build_t *b, int oi, uint8_t *host_made)
         h->inputs[k] = t;
         if (t < 0)
             return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED, "operator %d: missing input", oi);
-        if (!host_made[t] && !net->constf[t] && !b->is_input[t])
+        if (b->m->tensors[t].type != TFL_FLOAT32 || (b->m->tensors[t].data && !net->constf[t]))
+            return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
+                            "operator %d %s: input %d is not FLOAT32 data", oi,
+                            tfl_op_name(op->opcode), t);
+        if (b->made_seg[t] >= 0)
             b->ext_out[t] = 1;
         if (!net->constf[t] && (rc = alloc_buf(b, t)))
             return rc;
     }
-    if ((rc = check_host_op(b, oi, h)))
-        return rc;
-    host_made[h->output] = 1;
-    return alloc_buf(b, h->output);
+    if (b->m->tensors[h->output].type != TFL_FLOAT32)
+        return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED, "operator %d %s: output is not FLOAT32",
+                        oi, tfl_op_name(op->opcode));
+    switch (h->kind) {
+    case H_CONCAT: rc = check_concat(b, oi, h); break;
+    case H_RESHAPE:
+        if (net->shapes[h->inputs[0]].count != net->shapes[h->output].count)
+            rc = err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
+                          "operator %d RESHAPE: sizes differ", oi);
+        break;
+    case H_MUL: rc = check_mul(b, oi, h); break;
+    case H_SLICE: rc = check_slice(b, oi, h); break;
+    default: rc = check_custom(b, oi, h); break;
+    }
+    return rc ? rc : alloc_buf(b, h->output);
 }
 
-/* The host operators' list (net->host), in order. */
-static int plan_host_ops(build_t *b, const uint8_t *host)
+/* The host operators' list (net->host), in model order, and their segments. */
+static int plan_host_ops(build_t *b)
 {
-    int no = b->m->n_operators, nh = 0, rc;
+    const tfl_model_t *m = b->m;
+    int no = m->n_operators, nh = 0, rc = CNN_OK;
     for (int oi = 0; oi < no; oi++)
-        nh += host[oi];
+        nh += b->host[oi];
     b->net->host = calloc((size_t)nh + 1, sizeof *b->net->host);
-    if (!b->net->host)
+    int *after = malloc(((size_t)no + (size_t)m->n_tensors + 1) * sizeof *after);
+    if (!b->net->host || !after) {
+        free(after);
         return err_fail(b->err, b->errsz, CNN_ENOMEM, "out of memory");
-    uint8_t *host_made = calloc((size_t)b->m->n_tensors, 1);
-    rc = host_made ? CNN_OK : err_fail(b->err, b->errsz, CNN_ENOMEM, "out of memory");
+    }
+    assign_segments(b, after);
     for (int oi = 0; oi < no && !rc; oi++)
-        if (host[oi])
-            rc = plan_host_op(b, oi, host_made);
-    free(host_made);
+        if (b->host[oi])
+            rc = plan_host_op(b, oi, after[oi]);
+    free(after);
     return rc;
 }
 
@@ -695,31 +1002,48 @@ static int xnn_inputs_of(const tfl_operator_t *op)
     return op->opcode == TFL_OP_PAD || op->opcode == TFL_OP_RESHAPE ? 1 : op->n_inputs;
 }
 
-/* XNNPACK (2022) drops a value that no node reads and that is not an external output, but
- * keeps the node that writes it, which then asserts on its NULL output (abort) when the
- * runtime is set up: a model with no outputs, or an operator whose result nothing uses. Such a
- * result is made an external output with a buffer of its own (counted in the budget like every
- * tensor), so the node writes somewhere and the net builds. */
-static int keep_dead_ends(build_t *b, const uint8_t *host)
+/* Buffers and external outputs: the model's inputs and outputs; what a later segment reads of
+ * an earlier one's. XNNPACK (2022) drops a value that no node reads and that is not an external
+ * output, but keeps the node that writes it, which then asserts on its NULL output (abort) when
+ * the runtime is set up: a model with no outputs, or an operator whose result nothing uses. Such
+ * a result is made an external output with a buffer of its own (counted in the budget like
+ * every tensor), so the node writes somewhere and the net builds. */
+static int plan_externals(build_t *b)
 {
     const tfl_model_t *m = b->m;
+    int rc = CNN_OK;
+    for (int i = 0; i < m->n_inputs + m->n_outputs && !rc; i++) {
+        int t = i < m->n_inputs ? m->inputs[i] : m->outputs[i - m->n_inputs];
+        if (i >= m->n_inputs && !b->is_input[t] && b->made_seg[t] < 0 && !b->host_made[t])
+            return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
+                            "tensor %d '%s' is needed but no operator makes it", t,
+                            m->tensors[t].name);
+        if (b->made_seg[t] >= 0)
+            b->ext_out[t] = 1;
+        rc = alloc_buf(b, t);
+    }
     uint8_t *read = calloc((size_t)m->n_tensors, 1);
     if (!read)
         return err_fail(b->err, b->errsz, CNN_ENOMEM, "out of memory");
-    for (int oi = 0; oi < m->n_operators; oi++) {
+    for (int oi = 0; oi < m->n_operators && !rc; oi++) {
         const tfl_operator_t *op = &m->operators[oi];
-        if (host[oi] || op->opcode == TFL_OP_DEQUANTIZE)
+        if (op->opcode == TFL_OP_DEQUANTIZE)
             continue;
-        for (int k = 0; k < xnn_inputs_of(op); k++)
-            if (op->inputs[k] >= 0)
-                read[op->inputs[k]] = 1;
+        for (int k = 0; k < (b->host[oi] ? op->n_inputs : xnn_inputs_of(op)) && !rc; k++) {
+            int t = op->inputs[k];
+            if (t < 0)
+                continue;
+            read[t] = 1;
+            if (!b->host[oi] && b->made_seg[t] >= 0 && b->made_seg[t] < b->seg[oi]) {
+                b->ext_out[t] = 1;
+                rc = alloc_buf(b, t);
+            }
+        }
     }
-    int rc = CNN_OK;
     for (int oi = 0; oi < m->n_operators && !rc; oi++) {
         const tfl_operator_t *op = &m->operators[oi];
         int o = op->outputs[0];
-        if (host[oi] || op->opcode == TFL_OP_DEQUANTIZE || read[o] || b->ext_out[o] ||
-            b->is_input[o])
+        if (b->host[oi] || op->opcode == TFL_OP_DEQUANTIZE || read[o] || b->ext_out[o])
             continue;
         b->ext_out[o] = 1;
         rc = alloc_buf(b, o);
@@ -728,45 +1052,26 @@ static int keep_dead_ends(build_t *b, const uint8_t *host)
     return rc;
 }
 
-/* The model's inputs' and outputs' buffers, DEQUANTIZE outputs as fp32 constants, and every
- * other non-host operator as XNNPACK nodes. */
-static int define_nodes(build_t *b, const uint8_t *host)
-{
-    const tfl_model_t *m = b->m;
-    int rc = CNN_OK;
-    for (int i = 0; i < m->n_inputs + m->n_outputs && !rc; i++) {
-        int t = i < m->n_inputs ? m->inputs[i] : m->outputs[i - m->n_inputs];
-        if (i >= m->n_inputs && !b->net->buf[t])
-            b->ext_out[t] = 1;
-        rc = alloc_buf(b, t);
-    }
-    if (!rc)
-        rc = keep_dead_ends(b, host);
-    for (int oi = 0; oi < m->n_operators && !rc; oi++) {
-        const tfl_operator_t *op = &m->operators[oi];
-        if (host[oi])
-            continue;
-        if (op->opcode == TFL_OP_DEQUANTIZE) {
-            const tfl_tensor_t *src = &m->tensors[op->inputs[0]];
-            if (!src->data)
-                rc = err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
-                              "operator %d DEQUANTIZE: only of constant weights", oi);
-            else
-                rc = load_constant(b, op->outputs[0], src);
-            continue;
-        }
-        rc = define_op(b, oi);
-    }
-    return rc;
-}
-
-/* The XNNPACK runtime of the defined subgraph, with the external tensors bound to the net's
- * buffers. */
-static int start_runtime(build_t *b)
+/* Segment s: its XNNPACK subgraph (its operators as nodes) and runtime, with its external
+ * values bound to the net's buffers. */
+static int build_segment(build_t *b, int s)
 {
     cnn_net_t *net = b->net;
-    int nt = b->m->n_tensors;
-    enum xnn_status st = xnn_create_runtime_v2(net->subgraph, NULL, 0, &net->runtime);
+    const tfl_model_t *m = b->m;
+    int nt = m->n_tensors, rc = CNN_OK;
+    enum xnn_status st = xnn_create_subgraph((uint32_t)nt, 0, &net->subgraph[s]);
+    if (st != xnn_status_success)
+        return err_fail(b->err, b->errsz, CNN_EXNN, "xnn_create_subgraph: %s",
+                        xnn_status_name(st));
+    b->cur = s;
+    b->sg = net->subgraph[s];
+    memset(b->defined, 0, (size_t)nt);
+    for (int oi = 0; oi < m->n_operators && !rc; oi++)
+        if (!b->host[oi] && m->operators[oi].opcode != TFL_OP_DEQUANTIZE && b->seg[oi] == s)
+            rc = define_op(b, oi);
+    if (rc)
+        return rc;
+    st = xnn_create_runtime_v2(net->subgraph[s], NULL, 0, &net->runtime[s]);
     if (st != xnn_status_success)
         return err_fail(b->err, b->errsz, CNN_EXNN, "xnn_create_runtime_v2: %s",
                         xnn_status_name(st));
@@ -774,41 +1079,57 @@ static int start_runtime(build_t *b)
     if (!ev)
         return err_fail(b->err, b->errsz, CNN_ENOMEM, "out of memory");
     size_t nev = 0;
-    for (int t = 0; t < nt; t++)
-        if ((b->is_input[t] && b->defined[t]) || b->ext_out[t]) {
-            if (!b->defined[t]) {
-                free(ev);
-                return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
-                                "tensor %d '%s' is needed but no operator makes it", t,
-                                b->m->tensors[t].name);
-            }
-            ev[nev].id = (uint32_t)t;
-            ev[nev].data = net->buf[t];
-            nev++;
+    for (int t = 0; t < nt; t++) {
+        if (!b->defined[t] || net->constf[t])
+            continue;
+        int ext_in = b->is_input[t] || b->host_made[t] ||
+                     (b->made_seg[t] >= 0 && b->made_seg[t] < s);
+        int ext_out = b->ext_out[t] && b->made_seg[t] == s;
+        if (!ext_in && !ext_out)
+            continue;
+        if (!net->buf[t]) {
+            free(ev);
+            return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED, "tensor %d '%s' has no buffer",
+                            t, m->tensors[t].name);
         }
-    st = xnn_setup_runtime(net->runtime, nev, ev);
+        ev[nev].id = (uint32_t)t;
+        ev[nev].data = net->buf[t];
+        nev++;
+    }
+    st = xnn_setup_runtime(net->runtime[s], nev, ev);
     free(ev);
     if (st != xnn_status_success)
         return err_fail(b->err, b->errsz, CNN_EXNN, "xnn_setup_runtime: %s", xnn_status_name(st));
     return CNN_OK;
 }
 
-/* The net from the model, stage by stage: sizes, constants and I/O, the operators run in C,
- * the XNNPACK nodes, the runtime. */
+/* The net from the model, stage by stage: sizes, constants and I/O, the order of the data flow,
+ * the operators run in C and the segments, buffers, then each segment's XNNPACK runtime. */
 static int build(build_t *b)
 {
-    int rc;
-    if ((rc = size_tensors(b)) || (rc = load_constants_and_io(b)))
+    int rc, nt = b->m->n_tensors, no = b->m->n_operators;
+    if ((rc = size_tensors(b)) || (rc = load_constants_and_io(b)) || (rc = check_dataflow(b)) ||
+        (rc = load_dequantized(b)))
         return rc;
-    uint8_t *host = calloc((size_t)b->m->n_operators + 1, 1);
-    if (!host)
+    b->host = calloc((size_t)no + 1, 1);
+    b->seg = calloc((size_t)no + 1, sizeof *b->seg);
+    b->made_seg = calloc((size_t)nt + 1, sizeof *b->made_seg);
+    b->host_made = calloc((size_t)nt + 1, 1);
+    if (!b->host || !b->seg || !b->made_seg || !b->host_made)
         return err_fail(b->err, b->errsz, CNN_ENOMEM, "out of memory");
-    mark_host_ops(b->m, host);
-    rc = plan_host_ops(b, host);
-    if (!rc)
-        rc = define_nodes(b, host);
-    free(host);
-    return rc ? rc : start_runtime(b);
+    mark_host_ops(b);
+    if ((rc = plan_host_ops(b)) || (rc = plan_externals(b)))
+        return rc;
+    cnn_net_t *net = b->net;
+    net->subgraph = calloc((size_t)net->n_seg + 1, sizeof *net->subgraph);
+    net->runtime = calloc((size_t)net->n_seg + 1, sizeof *net->runtime);
+    if (!net->subgraph || !net->runtime) {
+        net->n_seg = 0;
+        return err_fail(b->err, b->errsz, CNN_ENOMEM, "out of memory");
+    }
+    for (int s = 0; s < net->n_seg && !rc; s++)
+        rc = build_segment(b, s);
+    return rc;
 }
 
 int cnn_create(const tfl_model_t *m, cnn_net_t **out, char *err, size_t errsz)
@@ -826,7 +1147,7 @@ int cnn_create(const tfl_model_t *m, cnn_net_t **out, char *err, size_t errsz)
         return err_fail(err, errsz, CNN_EXNN, "xnn_initialize: %s", xnn_status_name(st));
 
     cnn_net_t *net = calloc(1, sizeof *net);
-    build_t b = {m, net, NULL, NULL, NULL, err, errsz};
+    build_t b = {m, net, NULL, NULL, NULL, err, errsz, NULL, NULL, NULL, NULL, 0, NULL};
     int nt = m->n_tensors, rc = CNN_ENOMEM;
     if (!net)
         return err_fail(err, errsz, CNN_ENOMEM, "out of memory");
@@ -843,11 +1164,6 @@ int cnn_create(const tfl_model_t *m, cnn_net_t **out, char *err, size_t errsz)
     if (!net->shapes || !net->constf || !net->buf || !net->names || !net->in_t || !net->out_t ||
         !b.defined || !b.ext_out || !b.is_input) {
         err_fail(err, errsz, CNN_ENOMEM, "out of memory");
-        goto done;
-    }
-    st = xnn_create_subgraph((uint32_t)nt, 0, &net->subgraph);
-    if (st != xnn_status_success) {
-        rc = err_fail(err, errsz, CNN_EXNN, "xnn_create_subgraph: %s", xnn_status_name(st));
         goto done;
     }
     rc = build(&b);
@@ -872,6 +1188,10 @@ done:
     free(b.defined);
     free(b.ext_out);
     free(b.is_input);
+    free(b.host);
+    free(b.seg);
+    free(b.made_seg);
+    free(b.host_made);
     if (rc) {
         cnn_destroy(net);
         return rc;
@@ -887,38 +1207,86 @@ static const float *tensor_data(const cnn_net_t *net, int t)
     return net->buf[t] ? net->buf[t] : net->constf[t];
 }
 
+static void run_concat(const cnn_net_t *net, const struct host_op *h, float *dst)
+{
+    const cnn_shape_t *so = &net->shapes[h->output];
+    size_t outer = 1, inner = 1;
+    for (int d = 0; d < h->axis; d++)
+        outer *= (size_t)so->dims[d];
+    for (int d = h->axis + 1; d < so->n_dims; d++)
+        inner *= (size_t)so->dims[d];
+    float *p = dst;
+    for (size_t i = 0; i < outer; i++)
+        for (int j = 0; j < h->n_inputs; j++) {
+            size_t len = (size_t)net->shapes[h->inputs[j]].dims[h->axis] * inner;
+            memcpy(p, tensor_data(net, h->inputs[j]) + i * len, len * sizeof *p);
+            p += len;
+        }
+}
+
+/* MUL (broadcast) and STRIDED_SLICE: one walk over the output's index space, each source's
+ * offset moved by its step per axis. */
+static void run_strided(const cnn_net_t *net, const struct host_op *h, float *dst)
+{
+    const cnn_shape_t *so = &net->shapes[h->output];
+    const float *a = tensor_data(net, h->inputs[0]);
+    const float *bb = h->kind == H_MUL ? tensor_data(net, h->inputs[1]) : NULL;
+    int64_t idx[TFL_MAX_DIMS] = {0}, pa = h->kind == H_SLICE ? h->start[0] : 0, pb = 0;
+    for (size_t i = 0; i < so->count; i++) {
+        dst[i] = bb ? a[pa] * bb[pb] : a[pa];
+        for (int d = h->n_dims - 1; d >= 0; d--) {
+            pa += h->step[d];
+            pb += h->kind == H_MUL ? h->step_b[d] : 0;
+            if (++idx[d] < so->dims[d])
+                break;
+            pa -= h->step[d] * so->dims[d];
+            pb -= (h->kind == H_MUL ? h->step_b[d] : 0) * so->dims[d];
+            idx[d] = 0;
+        }
+    }
+}
+
+static void run_host_op(cnn_net_t *net, const struct host_op *h)
+{
+    float *dst = net->buf[h->output];
+    const cnn_shape_t *so = &net->shapes[h->output];
+    const cnn_shape_t *s0 = &net->shapes[h->inputs[0]];
+    switch (h->kind) {
+    case H_RESHAPE: memcpy(dst, tensor_data(net, h->inputs[0]), so->count * sizeof *dst); break;
+    case H_CONCAT: run_concat(net, h, dst); break;
+    case H_MUL:
+    case H_SLICE: run_strided(net, h, dst); break;
+    case H_L2T: cnn_l2t(h->l2t, tensor_data(net, h->inputs[0]), dst); break;
+    case H_TTB:
+        cnn_ttb(tensor_data(net, h->inputs[0]), s0->dims[1], s0->dims[2], s0->dims[3],
+                tensor_data(net, h->inputs[1]), dst, so->dims[1], so->dims[2]);
+        break;
+    case H_TL:
+        cnn_tl(tensor_data(net, h->inputs[0]), s0->dims[1], s0->dims[2],
+               tensor_data(net, h->inputs[1]), dst);
+        break;
+    }
+    float lo = -INFINITY, hi = INFINITY;
+    act_range(h->activation, &lo, &hi);
+    if (h->activation != TFL_ACT_NONE)
+        for (size_t i = 0; i < so->count; i++)
+            dst[i] = dst[i] < lo ? lo : dst[i] > hi ? hi : dst[i];
+}
+
 int cnn_run(cnn_net_t *net, char *err, size_t errsz)
 {
     if (!net)
         return err_fail(err, errsz, CNN_EARG, "cnn_run: no net");
-    enum xnn_status st = xnn_invoke_runtime(net->runtime);
-    if (st != xnn_status_success)
-        return err_fail(err, errsz, CNN_EXNN, "xnn_invoke_runtime: %s", xnn_status_name(st));
-    for (int k = 0; k < net->n_host; k++) {
-        const struct host_op *h = &net->host[k];
-        float *dst = net->buf[h->output];
-        const cnn_shape_t *so = &net->shapes[h->output];
-        if (h->opcode == TFL_OP_RESHAPE) {
-            memcpy(dst, tensor_data(net, h->inputs[0]), so->count * sizeof *dst);
-            continue;
+    for (int s = -1; s < net->n_seg; s++) {
+        if (s >= 0) {
+            enum xnn_status st = xnn_invoke_runtime(net->runtime[s]);
+            if (st != xnn_status_success)
+                return err_fail(err, errsz, CNN_EXNN, "xnn_invoke_runtime: %s",
+                                xnn_status_name(st));
         }
-        size_t outer = 1, inner = 1;
-        for (int d = 0; d < h->axis; d++)
-            outer *= (size_t)so->dims[d];
-        for (int d = h->axis + 1; d < so->n_dims; d++)
-            inner *= (size_t)so->dims[d];
-        float *p = dst;
-        for (size_t i = 0; i < outer; i++)
-            for (int j = 0; j < h->n_inputs; j++) {
-                size_t len = (size_t)net->shapes[h->inputs[j]].dims[h->axis] * inner;
-                memcpy(p, tensor_data(net, h->inputs[j]) + i * len, len * sizeof *p);
-                p += len;
-            }
-        float lo = -INFINITY, hi = INFINITY;
-        act_range(h->activation, &lo, &hi);
-        if (h->activation != TFL_ACT_NONE)
-            for (size_t i = 0; i < so->count; i++)
-                dst[i] = dst[i] < lo ? lo : dst[i] > hi ? hi : dst[i];
+        for (int k = 0; k < net->n_host; k++)
+            if (net->host[k].after == s)
+                run_host_op(net, &net->host[k]);
     }
     return CNN_OK;
 }

@@ -11,10 +11,21 @@
  * its inputs'), since XNNPACK writes that much whatever the output says; an operator may not
  * write a constant; a result no operator reads is still computed, into a buffer of its own.
  *
- * Debian's XNNPACK (2022) has no concatenation node, so CONCATENATION operators — and the
- * RESHAPEs whose results only feed them or leave the model — run here in C after XNNPACK: the
- * tensors feeding them are made external outputs of the XNNPACK runtime. A model whose
- * XNNPACK part would consume such a result is rejected.
+ * Host operators: Debian's XNNPACK (2022) has no concatenation node, so CONCATENATION runs here
+ * in C, and so do MUL (NumPy broadcast), STRIDED_SLICE (constant begin/end/strides, begin and end
+ * masks; no ellipsis, new-axis or shrink masks) and MediaPipe's custom operators of the attention
+ * face mesh (cnn_ops.h: Landmarks2TransformMatrix, TransformTensorBilinear, TransformLandmarks,
+ * version 2, their FlexBuffers options checked; any other custom name is refused), and the
+ * RESHAPEs whose results only feed host operators or leave the model. The net is an ordered
+ * sequence of segments: XNNPACK runtimes with host operators between them. An XNNPACK operator
+ * runs in the first segment after all it reads exists (a host result is there for the segment
+ * after the one its host operator follows); a host operator runs right after the last segment
+ * that makes one of its inputs (or before the first). A tensor one segment makes and a later
+ * segment or a host operator reads is an external output of the first and an external input of
+ * the later; host results are external inputs. A model with host operators only at its end is
+ * one segment, as before (MediaPipe's plain mesh and detector: byte-identical results).
+ * Every host operator's output shape is checked against what its inputs and options make, as
+ * for the XNNPACK nodes; a host operator reads only FLOAT32 data made before it.
  *
  * XNNPACK is initialised by the first cnn_create() and stays so for the life of the process.
  * A net runs on the calling thread only (no thread pool); one net must not run on two threads
@@ -54,7 +65,7 @@ typedef struct {
     size_t count;              /* elements */
 } cnn_shape_t;
 
-/* Build the XNNPACK runtime for model m (tfl_check_supported is called first; its message is
+/* Build the net (its XNNPACK runtimes and host operators) for model m (tfl_check_supported is called first; its message is
  * passed on). Every model input and output must be FLOAT32 with a fully known shape.
  * On success *out is a new net (cnn_destroy); returns CNN_OK, CNN_EUNSUPPORTED naming the
  * operator index and what is wrong (or the tensors over CNN_MAX_ELEMENTS), CNN_EXNN with the failing XNNPACK call, or CNN_ENOMEM;
@@ -77,7 +88,8 @@ float *cnn_input(cnn_net_t *net, int i);
  * a bad index. Overwritten by the next cnn_run. */
 const float *cnn_output(const cnn_net_t *net, int i);
 
-/* Run the model on the current input buffers. CNN_OK or CNN_EXNN. */
+/* Run the model on the current input buffers: each segment, then the host operators after it.
+ * CNN_OK or CNN_EXNN. */
 int cnn_run(cnn_net_t *net, char *err, size_t errsz);
 
 /* IEEE 754 binary16 bit pattern to float (all values, subnormals, inf, NaN). */

@@ -5,7 +5,7 @@
  * memory outside its buffers (ASan); a rejected model leaves no net and says why in one line.
  * Seeds: the hand-made one-CONV models of tests/fuzz/corpus/tflite (a real 1.2 MB face model
  * runs for tens of ms and would starve the mutator). */
-// fuzz-link: lib/cnn/cnn.c lib/tflite/tflite.c -lXNNPACK -lpthread
+// fuzz-link: lib/cnn/cnn.c lib/cnn/cnn_ops.c lib/cnn/flexbuf.c lib/tflite/tflite.c -lXNNPACK -lpthread
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
