@@ -31,7 +31,7 @@ typedef struct {
     const char *models, *map, *occ_trace, *mesh_trace;
     double outline_conf, occluder_cm, occ_z_on, occ_z_off;
     long points, occ_learn;
-    int no_occlusion;
+    int no_occlusion, refine_lips, attention_mesh;
 } options;
 
 static void opt_points(void *op, const char *opt, const char *val)
@@ -80,9 +80,18 @@ static const cli_opt_t opt_table[] = {
                  "set 0, the iBUG 68 landmarks, each the mesh point the map names\n"
                  "for it (the set facemark-sim gives)"),
     OPT("--models", "DIR", CLI_STR, models, 0, 0,
-        "face_detection_short_range.tflite and face_landmark.tflite (default\n"
+        "face_detection_short_range.tflite and face_landmark.tflite (and\n"
+        "face_landmark_with_attention.tflite for --refine-lips; default\n"
         "$AVFACE_MODELS, else $AVFACE_ROOT/build/models, else build/models;\n"
         "scripts/fetch-face-models)"),
+    OPT("--refine-lips", NULL, CLI_FLAG, refine_lips, 0, 0,
+        "run MediaPipe's attention mesh (face_landmark_with_attention.tflite\n"
+        "in the models directory) instead of the plain one, and replace the\n"
+        "x, y of the mesh's 80 lip points with its refined lips (z stays the\n"
+        "mesh's); still point set 1 (default off)"),
+    OPT("--attention-mesh", NULL, CLI_FLAG, attention_mesh, 0, 0,
+        "run the attention mesh but keep its own 468 points (no lip refinement;\n"
+        "for comparisons)"),
     OPT("--map", "FILE", CLI_STR, map, 0, 0,
         "MediaPipe -> face model map (default\n$AVFACE_ROOT/data/face-mediapipe.map)"),
     OPT("--outline-conf", "F", CLI_DOUBLE, outline_conf, 0, 1,
@@ -311,11 +320,17 @@ static void real_open(const options *o, real_t *r)
             dir = cli_root_path("build/models");
     }
     snprintf(det, sizeof det, "%s/face_detection_short_range.tflite", dir);
-    snprintf(mesh, sizeof mesh, "%s/face_landmark.tflite", dir);
+    int attention = o->refine_lips || o->attention_mesh;
+    snprintf(mesh, sizeof mesh, "%s/%s", dir,
+             attention ? "face_landmark_with_attention.tflite" : "face_landmark.tflite");
     int rc = facedet_open(det, mesh, &r->fd, err, sizeof err);
     if (rc)
         cli_die(EXIT_RUNTIME, "%s%s", err,
                 rc == FACEDET_EIO ? " (run scripts/fetch-face-models, or give --models DIR)" : "");
+    if (attention && !facedet_has_lips(r->fd))
+        cli_die(EXIT_RUNTIME, "%s: not the attention mesh (no 1x1x1x160 lips output)", mesh);
+    if (o->refine_lips && facedet_set_refine_lips(r->fd, 1, err, sizeof err))
+        cli_die(EXIT_RUNTIME, "%s", err);
     facedet_track_reset(&r->track);
     r->o = o;
     occl_params_t op;

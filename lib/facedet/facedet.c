@@ -23,6 +23,8 @@ struct facedet {
     cnn_net_t *det, *mesh;
     int det_boxes_out, det_scores_out; /* output indices of the detector */
     int mesh_pts_out, mesh_score_out;
+    int mesh_lips_out;                 /* the attention mesh's refined lips, -1 when none */
+    int refine_lips;
     float anchors[DET_ANCHORS][2];     /* centres in [0,1] of the 128x128 input */
     float *cand;                       /* DET_ANCHORS x (1 + DET_COORDS) scratch */
 };
@@ -109,6 +111,7 @@ int facedet_open(const char *detector_path, const char *mesh_path, facedet_t **o
         fd->det_scores_out = find_output(fd->det, DET_ANCHORS);
         fd->mesh_pts_out = find_output(fd->mesh, FACEDET_N_MESH * 3);
         fd->mesh_score_out = find_output(fd->mesh, 1);
+        fd->mesh_lips_out = find_output(fd->mesh, FACEDET_N_LIPS * 2);
         if (cnn_n_inputs(fd->det) != 1 ||
             cnn_input_shape(fd->det, 0).count != DET_SIZE * DET_SIZE * 3 ||
             fd->det_boxes_out < 0 || fd->det_scores_out < 0)
@@ -337,8 +340,50 @@ int facedet_mesh(facedet_t *fd, const uint8_t *rgb, int width, int height,
         mesh->pts[i][1] = o[1] + u * ex[1] + v * ey[1];
         mesh->pts[i][2] = p[3 * i + 2] * step;
     }
+    mesh->n_lips = 0;
+    if (fd->mesh_lips_out >= 0) {
+        const float *q = cnn_output(fd->mesh, fd->mesh_lips_out);
+        mesh->n_lips = FACEDET_N_LIPS;
+        for (int i = 0; i < FACEDET_N_LIPS; i++) {
+            float u = q[2 * i], v = q[2 * i + 1];
+            mesh->lips[i][0] = o[0] + u * ex[0] + v * ey[0];
+            mesh->lips[i][1] = o[1] + u * ex[1] + v * ey[1];
+            if (fd->refine_lips) {
+                mesh->pts[facedet_lip_index[i]][0] = mesh->lips[i][0];
+                mesh->pts[facedet_lip_index[i]][1] = mesh->lips[i][1];
+            }
+        }
+    }
     mesh->presence = sigmoid(cnn_output(fd->mesh, fd->mesh_score_out)[0]);
     mesh->roi = *roi;
+    return FACEDET_OK;
+}
+
+/* Mesh point of each refined lip point: MediaPipe's refinement table (the lips entry of
+ * tensors_to_face_landmarks_with_attention.pbtxt; also the model's own lips-crop subset, read
+ * in test_cnn_ops), in its groups: the outer, inner, semi-outer and semi-inner rings, each lower
+ * then upper (the upper without the corners). test_facedet_attention checks on a real face that
+ * every refined point lies nearer its own mesh point than its table neighbours'. */
+const int facedet_lip_index[FACEDET_N_LIPS] = {
+    61, 146, 91, 181, 84, 17, 314, 405, 321, 375, 291, /* lower outer */
+    185, 40, 39, 37, 0, 267, 269, 270, 409,            /* upper outer, no corners */
+    78, 95, 88, 178, 87, 14, 317, 402, 318, 324, 308,  /* lower inner */
+    191, 80, 81, 82, 13, 312, 311, 310, 415,           /* upper inner, no corners */
+    76, 77, 90, 180, 85, 16, 315, 404, 320, 307, 306,  /* lower semi-outer */
+    184, 74, 73, 72, 11, 302, 303, 304, 408,           /* upper semi-outer */
+    62, 96, 89, 179, 86, 15, 316, 403, 319, 325, 292,  /* lower semi-inner */
+    183, 42, 41, 38, 12, 268, 271, 272, 407,           /* upper semi-inner */
+};
+
+int facedet_has_lips(const facedet_t *fd) { return fd && fd->mesh_lips_out >= 0; }
+
+int facedet_set_refine_lips(facedet_t *fd, int on, char *err, size_t errsz)
+{
+    if (!fd || (on && fd->mesh_lips_out < 0))
+        return err_fail(err, errsz, FACEDET_EARG,
+                        "the face mesh model has no refined lips output (1x1x1x160): use "
+                        "face_landmark_with_attention.tflite");
+    fd->refine_lips = on != 0;
     return FACEDET_OK;
 }
 

@@ -44,6 +44,7 @@
 #define FACEDET_ERUN AVF_EEXTERNAL            /* XNNPACK failed while running */
 
 #define FACEDET_N_MESH 468
+#define FACEDET_N_LIPS 80 /* the attention mesh's refined lip points */
 #define FACEDET_N_KEYPOINTS 6 /* right eye, left eye, nose tip, mouth, right ear, left ear */
 #define FACEDET_MIN_PRESENCE 0.5f
 
@@ -71,6 +72,9 @@ typedef struct {
     float pts[FACEDET_N_MESH][3]; /* x, y image pixels; z relative depth in pixels (smaller =
                                      nearer the camera), 0 near the face's centre plane */
     float presence;               /* sigmoid of the face-presence output, [0,1] */
+    int n_lips;                   /* FACEDET_N_LIPS when the model gave refined lips, else 0 */
+    float lips[FACEDET_N_LIPS][2];/* the refined lip points, image pixels (facedet_lip_index
+                                     order), whether or not they replaced the mesh's */
     facedet_roi_t roi;            /* the crop these came from */
 } facedet_mesh_t;
 
@@ -94,6 +98,20 @@ int facedet_detect(facedet_t *fd, const uint8_t *rgb, int width, int height,
 void facedet_roi_from_box(const facedet_box_t *box, facedet_roi_t *roi);
 /* Axis-aligned bounding box of the mesh points (score = presence, keypoints from the mesh). */
 void facedet_box_from_mesh(const facedet_mesh_t *mesh, facedet_box_t *box);
+
+/* The attention mesh (face_landmark_with_attention.tflite, MediaPipe's "refine landmarks" model:
+ * the 468 mesh plus 80 refined lip points, eyes and irises from crops of its own features) loads
+ * as the mesh model like the plain one. facedet_has_lips: 1 when the mesh model has the 80-point
+ * lips output (1x1x1x160). facedet_set_refine_lips(fd, 1) makes facedet_mesh overwrite the x, y
+ * of the 80 lip points of the 468 with the refined ones (z stays the mesh's), as MediaPipe's
+ * LandmarksRefinementCalculator does; FACEDET_EARG when the model has no lips output. Off by
+ * default. facedet_lip_index[i] is the mesh point refined lip i replaces (MediaPipe's
+ * tensors_to_face_landmarks_with_attention.pbtxt, which is also the order of the model's own
+ * lips crop subset; checked on rendered faces: each refined point lies within a few pixels of
+ * its mesh point, tests/unit/test_facedet_attention.c). */
+extern const int facedet_lip_index[FACEDET_N_LIPS];
+int facedet_has_lips(const facedet_t *fd);
+int facedet_set_refine_lips(facedet_t *fd, int on, char *err, size_t errsz);
 
 /* Run the face mesh on the crop roi of the image (pixels outside the image repeat the border).
  * Fills *mesh (points mapped back to image pixels, presence). FACEDET_OK, EARG or ERUN. */

@@ -80,6 +80,55 @@ else
     pass "real_avsynth skipped: no models"
 fi
 
+# --refine-lips: the attention mesh, its 80 refined lip points in place of the mesh's (x, y);
+# still valid point-set-1 LANDMARKS on the same frames, the lips moved, the other 388 points
+# within a few px of the plain mesh's; --attention-mesh keeps the attention mesh's own lips.
+# Without the attention model: exit 1 naming it.
+if [ $have_models = 1 ] && [ -f "$MODELS/face_landmark_with_attention.tflite" ]; then
+    mkdir -p "$T/plainonly"
+    cp "$MODELS/face_landmark.tflite" "$MODELS/face_detection_short_range.tflite" "$T/plainonly/"
+    expect_error refine_no_model 1 "face_landmark_with_attention.tflite" -- \
+        "$BIN/facemark" --refine-lips --models "$T/plainonly"
+    "$BIN/kinect-grab" --replay "$T/rr" >"$T/rr.in"
+    "$BIN/facemark" --refine-lips --models "$MODELS" <"$T/rr.in" >"$T/r468r" 2>"$T/err"
+    check refine_exit_ok test $? -eq 0 -a ! -s "$T/err"
+    "$BIN/facemark" --attention-mesh <"$T/rr.in" >"$T/r468a"
+    "$BIN/framecat" --validate "$T/r468r" >/dev/null
+    check refine_valid test $? -eq 0
+    r=$(found_rate "$T/r468r" 468)
+    check refine_found python3 -c "assert $r >= 0.98, $r"
+    check refine_lips_changed python3 - "$BIN" "$T/r468" "$T/r468r" "$T/r468a" <<'PY'
+import json, math, subprocess, sys
+def lms(p):
+    out = subprocess.run([sys.argv[1] + '/framecat', '--json', '--only', 'LANDMARKS', p],
+                         capture_output=True, text=True, check=True).stdout
+    return [json.loads(l) for l in out.splitlines()]
+P, R, A = lms(sys.argv[2]), lms(sys.argv[3]), lms(sys.argv[4])
+assert len(P) == len(R) == len(A) > 0
+LIPS = {61,146,91,181,84,17,314,405,321,375,291,185,40,39,37,0,267,269,270,409,78,95,88,178,87,
+        14,317,402,318,324,308,191,80,81,82,13,312,311,310,415,76,77,90,180,85,16,315,404,320,
+        307,306,184,74,73,72,11,302,303,304,408,62,96,89,179,86,15,316,403,319,325,292,183,42,
+        41,38,12,268,271,272,407}
+assert len(LIPS) == 80
+rest = lip_ra = lip_pr = 0.0
+n = 0
+for p, r, a in zip(P, R, A):
+    if not (p['score'] > 0 and r['score'] > 0 and a['score'] > 0):
+        continue
+    n += 1
+    d = lambda u, v, i: math.hypot(u['points'][2*i] - v['points'][2*i], u['points'][2*i+1] - v['points'][2*i+1])
+    rest += sum(d(p, r, i) for i in range(468) if i not in LIPS) / 388
+    lip_ra += sum(d(r, a, i) for i in LIPS) / 80
+    lip_pr += sum(d(p, r, i) for i in LIPS) / 80
+    assert all(d(r, a, i) == 0 for i in range(468) if i not in LIPS)
+rest, lip_ra, lip_pr = rest / n, lip_ra / n, lip_pr / n
+print('frames %d: non-lip points refined vs plain %.2f px; lips refined vs attention mesh %.2f, vs plain %.2f' % (n, rest, lip_ra, lip_pr), file=sys.stderr)
+assert n > 0.9 * len(P) and rest < 3 and 0.05 < lip_ra < 4 and lip_pr > 0.05, (rest, lip_ra, lip_pr)
+PY
+else
+    pass "refine_lips skipped: no attention mesh in $MODELS (scripts/fetch-face-models)"
+fi
+
 # The colour-only occlusion cue (lib/facedet/occlusion; issue 10): options, and the real
 # detector on an avsynth render whose mouth a hand covers at 1.6-2.6 s, its DEPTH frames
 # dropped (a webcam): the lip points keep the presence score on the clear frames after the

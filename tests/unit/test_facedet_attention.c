@@ -1,0 +1,123 @@
+/* lib/facedet with MediaPipe's attention mesh (face_landmark_with_attention.tflite) on frames of a
+ * real face (the GRID clip of ../shared/av-real): on the same crop its 468 points agree with the
+ * plain mesh's within a few pixels; its 80 refined lip points lie within a few pixels of the
+ * mesh points facedet_lip_index maps them to, each nearer its own than the table neighbours'
+ * points (so no entry is off by one or swapped); facedet_set_refine_lips replaces exactly those points' x, y and
+ * keeps their z; the plain model has no lips and refuses refinement. Skips without the models or
+ * the clip. */
+#include <math.h>
+#include <string.h>
+#include <unistd.h>
+
+#include "check.h"
+#include "facedet/facedet.h"
+#include "image/video.h"
+
+static char err[1024];
+
+static facedet_t *open_mesh(const char *file)
+{
+    char det[1024], mesh[1024];
+    check_root_path("build/models/face_detection_short_range.tflite", det, sizeof det);
+    snprintf(mesh, sizeof mesh, "%s/build/models/%s",
+             getenv("AVFACE_ROOT") && *getenv("AVFACE_ROOT") ? getenv("AVFACE_ROOT") : ".", file);
+    if (access(det, R_OK) || access(mesh, R_OK))
+        return NULL;
+    facedet_t *fd = NULL;
+    if (facedet_open(det, mesh, &fd, err, sizeof err))
+        printf("  facedet_open %s: %s\n", file, err);
+    return fd;
+}
+
+#define N_FRAMES 12
+
+static void test_attention_vs_plain(void)
+{
+    char clip[1024];
+    if (!check_shared_path("av-real/bbaf2n.mpg", clip, sizeof clip))
+        SKIP("no GRID clip (%s)", clip);
+    facedet_t *plain = open_mesh("face_landmark.tflite");
+    facedet_t *attn = open_mesh("face_landmark_with_attention.tflite");
+    if (!plain || !attn) {
+        facedet_close(plain);
+        facedet_close(attn);
+        SKIP("no face models in build/models (run scripts/fetch-face-models)");
+    }
+    CHECK(!facedet_has_lips(plain) && facedet_has_lips(attn));
+    CHECK(facedet_set_refine_lips(plain, 1, err, sizeof err) == FACEDET_EARG);
+    CHECK(strstr(err, "no refined lips output"));
+    image_video_t *v;
+    int w, h;
+    CHECK(image_video_open(clip, &v, &w, &h, NULL, err, sizeof err) == 0);
+    uint8_t *rgb = malloc((size_t)w * h * 3);
+    static facedet_mesh_t mp, ma, mr;
+    double all = 0, worst = 0, lips = 0, shifted = 0, width = 0;
+    static double self[FACEDET_N_LIPS], prev[FACEDET_N_LIPS], next[FACEDET_N_LIPS];
+    int frames = 0;
+    for (int f = 0; f < N_FRAMES; f++) {
+        CHECK(image_video_next_rgb(v, rgb, err, sizeof err) == 1);
+        facedet_box_t box;
+        CHECK(facedet_detect(plain, rgb, w, h, &box, err, sizeof err) == 1);
+        facedet_roi_t roi;
+        facedet_roi_from_box(&box, &roi);
+        CHECK(facedet_mesh(plain, rgb, w, h, &roi, &mp, err, sizeof err) == FACEDET_OK);
+        CHECK(facedet_set_refine_lips(attn, 0, err, sizeof err) == FACEDET_OK);
+        CHECK(facedet_mesh(attn, rgb, w, h, &roi, &ma, err, sizeof err) == FACEDET_OK);
+        CHECK(facedet_set_refine_lips(attn, 1, err, sizeof err) == FACEDET_OK);
+        CHECK(facedet_mesh(attn, rgb, w, h, &roi, &mr, err, sizeof err) == FACEDET_OK);
+        CHECK(mp.n_lips == 0 && ma.n_lips == FACEDET_N_LIPS && mr.n_lips == FACEDET_N_LIPS);
+        CHECK(mp.presence > 0.5f && ma.presence > 0.5f);
+        for (int i = 0; i < FACEDET_N_MESH; i++) {
+            double d = hypot(mp.pts[i][0] - ma.pts[i][0], mp.pts[i][1] - ma.pts[i][1]);
+            all += d;
+            worst = d > worst ? d : worst;
+        }
+        uint8_t is_lip[FACEDET_N_MESH] = {0};
+        for (int k = 0; k < FACEDET_N_LIPS; k++) {
+            int i = facedet_lip_index[k], j = facedet_lip_index[(k + 1) % FACEDET_N_LIPS];
+            CHECK(!is_lip[i]); /* 80 different points */
+            is_lip[i] = 1;
+            int q = facedet_lip_index[(k + FACEDET_N_LIPS - 1) % FACEDET_N_LIPS];
+            self[k] += hypot(ma.lips[k][0] - ma.pts[i][0], ma.lips[k][1] - ma.pts[i][1]);
+            next[k] += hypot(ma.lips[k][0] - ma.pts[j][0], ma.lips[k][1] - ma.pts[j][1]);
+            prev[k] += hypot(ma.lips[k][0] - ma.pts[q][0], ma.lips[k][1] - ma.pts[q][1]);
+            lips += hypot(ma.lips[k][0] - ma.pts[i][0], ma.lips[k][1] - ma.pts[i][1]);
+            shifted += hypot(ma.lips[k][0] - ma.pts[j][0], ma.lips[k][1] - ma.pts[j][1]);
+            CHECK(mr.pts[i][0] == mr.lips[k][0] && mr.pts[i][1] == mr.lips[k][1]);
+            CHECK(mr.pts[i][2] == ma.pts[i][2]); /* z stays the mesh's */
+        }
+        for (int i = 0; i < FACEDET_N_MESH; i++)
+            if (!is_lip[i])
+                CHECK(!memcmp(mr.pts[i], ma.pts[i], sizeof mr.pts[i]));
+        width += hypot(ma.pts[61][0] - ma.pts[291][0], ma.pts[61][1] - ma.pts[291][1]);
+        frames++;
+    }
+    all /= frames * FACEDET_N_MESH;
+    lips /= frames * FACEDET_N_LIPS;
+    shifted /= frames * FACEDET_N_LIPS;
+    width /= frames;
+    printf("  %d GRID frames (mouth %.1f px wide): attention vs plain mesh mean %.2f px, max %.2f; "
+           "refined lips from their mesh points %.2f px (the next table entry's: %.2f)\n",
+           frames, width, all, worst, lips, shifted);
+    CHECK(all < 2.5 && worst < 8);
+    CHECK(lips < 2.5 && shifted > 3 * lips);
+    /* each refined point nearer its own mesh point than its table neighbours' */
+    int bad = 0;
+    for (int k = 0; k < FACEDET_N_LIPS; k++)
+        if (!(self[k] < prev[k] && self[k] < next[k])) {
+            printf("  refined lip %d (mesh %d): %.2f px from it, %.2f / %.2f from its neighbours'\n",
+                   k, facedet_lip_index[k], self[k] / frames, prev[k] / frames, next[k] / frames);
+            bad++;
+        }
+    CHECK(bad == 0);
+    image_video_close(v);
+    free(rgb);
+    facedet_close(plain);
+    facedet_close(attn);
+}
+
+int main(void)
+{
+    RUN(test_attention_vs_plain);
+    CHECK_EXIT();
+}
