@@ -179,6 +179,8 @@ typedef struct {
     uint8_t *host_made; /* per tensor: made by a host operator */
     int cur;            /* the segment being defined, and its subgraph */
     xnn_subgraph_t sg;
+    const uint8_t *want; /* per model output: computed (NULL: all) */
+    uint8_t *dead;      /* per operator: no wanted output needs it (not run) */
 } build_t;
 
 /* The fp32 constant behind tensor t (a FLOAT32 constant or a DEQUANTIZE output), converted
@@ -638,6 +640,36 @@ static int check_dataflow(build_t *b)
     return rc;
 }
 
+/* The operators no wanted output needs (b->dead): walking backwards from the wanted outputs,
+ * an operator is needed when its output is, and then so are its inputs. All wanted: none dead. */
+static int mark_dead(build_t *b)
+{
+    const tfl_model_t *m = b->m;
+    b->dead = calloc((size_t)m->n_operators + 1, 1);
+    uint8_t *need = calloc((size_t)m->n_tensors + 1, 1);
+    if (!b->dead || !need) {
+        free(need);
+        return err_fail(b->err, b->errsz, CNN_ENOMEM, "out of memory");
+    }
+    if (b->want) {
+        for (int i = 0; i < m->n_outputs; i++)
+            if (b->want[i])
+                need[m->outputs[i]] = 1;
+        for (int oi = m->n_operators - 1; oi >= 0; oi--) {
+            const tfl_operator_t *op = &m->operators[oi];
+            if (!need[op->outputs[0]]) {
+                b->dead[oi] = 1;
+                continue;
+            }
+            for (int k = 0; k < op->n_inputs; k++)
+                if (op->inputs[k] >= 0)
+                    need[op->inputs[k]] = 1;
+        }
+    }
+    free(need);
+    return CNN_OK;
+}
+
 /* DEQUANTIZE outputs as fp32 constants, before anything is planned. */
 static int load_dequantized(build_t *b)
 {
@@ -645,7 +677,7 @@ static int load_dequantized(build_t *b)
     int rc = CNN_OK;
     for (int oi = 0; oi < m->n_operators && !rc; oi++) {
         const tfl_operator_t *op = &m->operators[oi];
-        if (op->opcode != TFL_OP_DEQUANTIZE)
+        if (op->opcode != TFL_OP_DEQUANTIZE || b->dead[oi])
             continue;
         const tfl_tensor_t *src = &m->tensors[op->inputs[0]];
         if (!src->data)
@@ -666,12 +698,14 @@ static void mark_host_ops(build_t *b)
     int no = m->n_operators;
     for (int oi = no - 1; oi >= 0; oi--) {
         const tfl_operator_t *op = &m->operators[oi];
+        if (b->dead[oi])
+            continue;
         if (is_host_opcode(op->opcode)) {
             b->host[oi] = 1;
         } else if (op->opcode == TFL_OP_RESHAPE) {
             int all_host = 1;
             for (int c = oi + 1; c < no && all_host; c++)
-                for (int k = 0; k < m->operators[c].n_inputs; k++)
+                for (int k = 0; k < m->operators[c].n_inputs && !b->dead[c]; k++)
                     if (m->operators[c].inputs[k] == op->outputs[0] && !b->host[c])
                         all_host = 0;
             b->host[oi] = (uint8_t)all_host;
@@ -693,7 +727,7 @@ static void assign_segments(build_t *b, int *after)
     for (int oi = 0; oi < m->n_operators; oi++) {
         const tfl_operator_t *op = &m->operators[oi];
         int o = op->outputs[0];
-        if (op->opcode == TFL_OP_DEQUANTIZE)
+        if (op->opcode == TFL_OP_DEQUANTIZE || b->dead[oi])
             continue;
         if (b->host[oi]) {
             int a = -1;
@@ -1014,7 +1048,8 @@ static int plan_externals(build_t *b)
     int rc = CNN_OK;
     for (int i = 0; i < m->n_inputs + m->n_outputs && !rc; i++) {
         int t = i < m->n_inputs ? m->inputs[i] : m->outputs[i - m->n_inputs];
-        if (i >= m->n_inputs && !b->is_input[t] && b->made_seg[t] < 0 && !b->host_made[t])
+        if (i >= m->n_inputs && !b->is_input[t] && b->made_seg[t] < 0 && !b->host_made[t] &&
+            (!b->want || b->want[i - m->n_inputs]))
             return err_fail(b->err, b->errsz, CNN_EUNSUPPORTED,
                             "tensor %d '%s' is needed but no operator makes it", t,
                             m->tensors[t].name);
@@ -1027,7 +1062,7 @@ static int plan_externals(build_t *b)
         return err_fail(b->err, b->errsz, CNN_ENOMEM, "out of memory");
     for (int oi = 0; oi < m->n_operators && !rc; oi++) {
         const tfl_operator_t *op = &m->operators[oi];
-        if (op->opcode == TFL_OP_DEQUANTIZE)
+        if (op->opcode == TFL_OP_DEQUANTIZE || b->dead[oi])
             continue;
         for (int k = 0; k < (b->host[oi] ? op->n_inputs : xnn_inputs_of(op)) && !rc; k++) {
             int t = op->inputs[k];
@@ -1043,7 +1078,8 @@ static int plan_externals(build_t *b)
     for (int oi = 0; oi < m->n_operators && !rc; oi++) {
         const tfl_operator_t *op = &m->operators[oi];
         int o = op->outputs[0];
-        if (b->host[oi] || op->opcode == TFL_OP_DEQUANTIZE || read[o] || b->ext_out[o])
+        if (b->host[oi] || op->opcode == TFL_OP_DEQUANTIZE || b->dead[oi] || read[o] ||
+            b->ext_out[o])
             continue;
         b->ext_out[o] = 1;
         rc = alloc_buf(b, o);
@@ -1067,7 +1103,8 @@ static int build_segment(build_t *b, int s)
     b->sg = net->subgraph[s];
     memset(b->defined, 0, (size_t)nt);
     for (int oi = 0; oi < m->n_operators && !rc; oi++)
-        if (!b->host[oi] && m->operators[oi].opcode != TFL_OP_DEQUANTIZE && b->seg[oi] == s)
+        if (!b->host[oi] && !b->dead[oi] && m->operators[oi].opcode != TFL_OP_DEQUANTIZE &&
+            b->seg[oi] == s)
             rc = define_op(b, oi);
     if (rc)
         return rc;
@@ -1109,7 +1146,7 @@ static int build(build_t *b)
 {
     int rc, nt = b->m->n_tensors, no = b->m->n_operators;
     if ((rc = size_tensors(b)) || (rc = load_constants_and_io(b)) || (rc = check_dataflow(b)) ||
-        (rc = load_dequantized(b)))
+        (rc = mark_dead(b)) || (rc = load_dequantized(b)))
         return rc;
     b->host = calloc((size_t)no + 1, 1);
     b->seg = calloc((size_t)no + 1, sizeof *b->seg);
@@ -1134,6 +1171,12 @@ static int build(build_t *b)
 
 int cnn_create(const tfl_model_t *m, cnn_net_t **out, char *err, size_t errsz)
 {
+    return cnn_create_some(m, NULL, out, err, errsz);
+}
+
+int cnn_create_some(const tfl_model_t *m, const uint8_t *want, cnn_net_t **out, char *err,
+                    size_t errsz)
+{
     if (!out)
         return err_fail(err, errsz, CNN_EARG, "cnn_create: no output handle");
     *out = NULL;
@@ -1147,7 +1190,8 @@ int cnn_create(const tfl_model_t *m, cnn_net_t **out, char *err, size_t errsz)
         return err_fail(err, errsz, CNN_EXNN, "xnn_initialize: %s", xnn_status_name(st));
 
     cnn_net_t *net = calloc(1, sizeof *net);
-    build_t b = {m, net, NULL, NULL, NULL, err, errsz, NULL, NULL, NULL, NULL, 0, NULL};
+    build_t b = {m, net, NULL, NULL, NULL, err, errsz, NULL, NULL, NULL, NULL, 0, NULL, want,
+                 NULL};
     int nt = m->n_tensors, rc = CNN_ENOMEM;
     if (!net)
         return err_fail(err, errsz, CNN_ENOMEM, "out of memory");
@@ -1192,6 +1236,7 @@ done:
     free(b.seg);
     free(b.made_seg);
     free(b.host_made);
+    free(b.dead);
     if (rc) {
         cnn_destroy(net);
         return rc;

@@ -72,6 +72,14 @@ typedef struct {
  * on failure *out is NULL. */
 int cnn_create(const tfl_model_t *m, cnn_net_t **out, char *err, size_t errsz);
 
+/* As cnn_create, but only the model outputs i with want[i] set (want has cnn_n_outputs entries;
+ * NULL: all) are computed, with the operators they need; the operators only other outputs need
+ * are not run, and those outputs' buffers stay zero (the attention mesh without its eye and iris
+ * sub-networks). The whole file is still checked (tfl_check_supported, the data-flow rules);
+ * the operators not run are not planned, so their options and shapes are not checked. */
+int cnn_create_some(const tfl_model_t *m, const uint8_t *want, cnn_net_t **out, char *err,
+                    size_t errsz);
+
 /* Release everything the net owns; NULL is a no-op. */
 void cnn_destroy(cnn_net_t *net);
 

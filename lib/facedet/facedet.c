@@ -68,7 +68,9 @@ static void make_anchors(float (*a)[2])
     }
 }
 
-static int load_net(const char *path, cnn_net_t **net, char *err, size_t errsz)
+/* mesh: only the outputs facedet reads are computed (the mesh, the presence score, the
+ * attention mesh's lips; not its eyes and irises). */
+static int load_net(const char *path, int mesh, cnn_net_t **net, char *err, size_t errsz)
 {
     tfl_model_t m;
     tfl_init(&m);
@@ -77,7 +79,13 @@ static int load_net(const char *path, cnn_net_t **net, char *err, size_t errsz)
     /* The loader's and the runner's codes are lib/util/err.h's: passed up as they are. */
     if (rc)
         return err_fail(err, errsz, rc, "%s: %s", path, why);
-    rc = cnn_create(&m, net, why, sizeof why);
+    uint8_t want[16];
+    int some = mesh && m.n_outputs <= 16;
+    for (int i = 0; some && i < m.n_outputs; i++) {
+        int64_t n = tfl_tensor_elements(&m.tensors[m.outputs[i]]);
+        want[i] = n == FACEDET_N_MESH * 3 || n == 1 || n == FACEDET_N_LIPS * 2;
+    }
+    rc = cnn_create_some(&m, some ? want : NULL, net, why, sizeof why);
     tfl_free(&m);
     if (rc)
         return err_fail(err, errsz, rc, "%s: %s", path, why);
@@ -103,9 +111,9 @@ int facedet_open(const char *detector_path, const char *mesh_path, facedet_t **o
         free(fd);
         return err_fail(err, errsz, FACEDET_ENOMEM, "out of memory");
     }
-    int rc = load_net(detector_path, &fd->det, err, errsz);
+    int rc = load_net(detector_path, 0, &fd->det, err, errsz);
     if (!rc)
-        rc = load_net(mesh_path, &fd->mesh, err, errsz);
+        rc = load_net(mesh_path, 1, &fd->mesh, err, errsz);
     if (!rc) {
         fd->det_boxes_out = find_output(fd->det, DET_ANCHORS * DET_COORDS);
         fd->det_scores_out = find_output(fd->det, DET_ANCHORS);

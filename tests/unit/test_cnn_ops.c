@@ -373,6 +373,40 @@ static void test_attention_model(void)
     tfl_free(&m);
 }
 
+/* cnn_create_some without the eye and iris outputs: the mesh, lips and face flag bit-identical
+ * to the whole net's, the others left zero. */
+static void test_attention_pruned(void)
+{
+    tfl_model_t m;
+    int got = load_attention(&m);
+    if (!got)
+        SKIP("no build/models/face_landmark_with_attention.tflite (run scripts/fetch-face-models)");
+    CHECK(got == 1 && m.n_outputs == 7);
+    static const uint8_t want[7] = {1, 1, 0, 0, 0, 0, 1};
+    cnn_net_t *all = NULL, *some = NULL;
+    CHECK(cnn_create(&m, &all, err, sizeof err) == CNN_OK);
+    CHECK(cnn_create_some(&m, want, &some, err, sizeof err) == CNN_OK);
+    float *xa = cnn_input(all, 0), *xs = cnn_input(some, 0);
+    for (size_t i = 0; i < 192 * 192 * 3; i++)
+        xa[i] = xs[i] = 0.3f + 0.4f * (float)((i / 3 * 7919u) % 192) / 192.0f;
+    CHECK(cnn_run(all, err, sizeof err) == CNN_OK && cnn_run(some, err, sizeof err) == CNN_OK);
+    for (int i = 0; i < 7; i++) {
+        cnn_shape_t sh = cnn_output_shape(some, i);
+        const float *a = cnn_output(all, i), *b = cnn_output(some, i);
+        if (want[i]) {
+            CHECK(!memcmp(a, b, sh.count * sizeof *a));
+        } else {
+            int nz = 0;
+            for (size_t k = 0; k < sh.count; k++)
+                nz += b[k] != 0 || a[k] == 0;
+            CHECK(nz < (int)sh.count / 4); /* zeros here, values in the whole net */
+        }
+    }
+    cnn_destroy(all);
+    cnn_destroy(some);
+    tfl_free(&m);
+}
+
 /* Refusals through cnn_create, one line each, no net: a custom name not known (the supported-set
  * check names it), a version 1 operator, bad options, an output shape the options do not give. */
 static void test_attention_refusals(void)
@@ -441,6 +475,7 @@ int main(void)
     RUN(test_tl_hand);
     RUN(test_options);
     RUN(test_attention_model);
+    RUN(test_attention_pruned);
     RUN(test_attention_refusals);
     CHECK_EXIT();
 }
