@@ -31,6 +31,16 @@
 #      0.01 cm higher;
 #   5. colour only: the neutral-at-rest bias target still holds (fit-rest.sh's take, seed
 #      5203: every mouth and jaw weight's mean over rest frames <= 0.05).
+# CHOSEN (tuning renders only, before any n12- take was scored; bench.d/fit_map_loto.py's
+# leave-one-take-out over the 14 renders of data/fit-map-2d.txt, the lip-vector distance
+# train-fit-map's lambda was chosen with): the refined points alone fit worse (pooled clear
+# 0.2573 -> 0.2776 cm without a map) and the shipped map, trained on the plain mesh's fits,
+# does not suit them (0.2398); a map retrained on the refined fits (data/fit-map-2d-lips.txt,
+# `FACEMARK_OPTS=--refine-lips scripts/train-fit-map --lambda 10`, the shipped map's lambda)
+# gives 0.2205 left-one-out against the plain mesh's 0.2390 (11 of 14 renders lower; look-3
+# +0.022, look-5 +0.021, train-5 +0.005). Lambda 3 would give 0.2137 but moves the rest
+# weights more; the shipped lambda is kept. So REFINE12_MLFIT defaults to --exp-map-2d
+# data/fit-map-2d-lips.txt (colour-only; with depth the map is not applied).
 # The fused figures with the decided defaults are measured on the same takes afterwards
 # (bench.d/fusion.sh); they do not take part in this decision.
 # Lines: fit-refine12-take (take, camera, variant), fit-refine12-pooled (camera, variant),
@@ -52,7 +62,7 @@ mkdir -p "$W"
 deciding="n12-rp n12-029 n12-acathy n12-gcathy n12b-gcathy n12-awb"
 read -r -a takes <<<"${TAKES:-$deciding}"
 read -r -a fm_cand <<<"${REFINE12_FACEMARK:---refine-lips}"
-read -r -a ml_cand <<<"${REFINE12_MLFIT:-}"
+read -r -a ml_cand <<<"${REFINE12_MLFIT:---exp-map-2d data/fit-map-2d-lips.txt}"
 take_dir() {
     case $1 in n12-* | n12b-*) echo "build/fusion12/takes/$1" ;; n11*) echo "build/fusion11/takes/$1" ;;
     n10-* | n10b-*) echo "build/fusion10/takes/$1" ;; *) echo "build/bench/takes/$1" ;; esac
