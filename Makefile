@@ -133,6 +133,7 @@ face-model: $(BIN)/mlbuild
 	$(BIN)/mlbuild --ict $(ICT_DIR) -o data/face.model
 face-mediapipe-map: $(BIN)/mlcorrespond
 	$(BIN)/mlcorrespond --model data/face.model -o data/face-mediapipe.map
+	$(BIN)/mlcorrespond --refine-lips --model data/face.model -o data/face-mediapipe-lips.map
 .PHONY: face-mediapipe-map
 # The default audio-visual database (paper Sec. 4.2; not committed: ~250 MB): built from
 # avsynth marker sessions and cathy's aligned speech by scripts/build-avdb (a few minutes).

@@ -22,7 +22,7 @@
 
 typedef struct {
     const char *out, *model, *models, *png_dir;
-    int identities, quiet, width, height;
+    int identities, quiet, width, height, refine_lips;
     long seed;
     double distance;
 } options;
@@ -59,6 +59,11 @@ static const cli_opt_t opt_table[] = {
     OPT("--png-dir", "DIR", CLI_STR, png_dir, 0, 0,
         "also write each render with the detected points (green) and the\n"
         "mapped points reprojected (red) as DIR/NNN.png"),
+    OPT("--refine-lips", NULL, CLI_FLAG, refine_lips, 0, 0,
+        "map the detector facemark --refine-lips runs: MediaPipe's attention\n"
+        "mesh with its 80 refined lip points (face_landmark_with_attention.tflite;\n"
+        "data/face-mediapipe-lips.map): they sit elsewhere on the lips than the\n"
+        "plain mesh's, so they need a map of their own"),
     OPT("-q, --quiet", NULL, CLI_FLAG, quiet, 0, 0, "no summary on stderr"),
 };
 static const cli_cmd_t cmdline = {
@@ -175,9 +180,12 @@ static void job_open(job_t *j, const options *o)
     j->m = cli_face_model(o->model, &j->mpath);
     char det[2048], mesh_path[2048];
     snprintf(det, sizeof det, "%s/face_detection_short_range.tflite", o->models);
-    snprintf(mesh_path, sizeof mesh_path, "%s/face_landmark.tflite", o->models);
+    snprintf(mesh_path, sizeof mesh_path, "%s/%s", o->models,
+             o->refine_lips ? "face_landmark_with_attention.tflite" : "face_landmark.tflite");
     if (facedet_open(det, mesh_path, &j->fd, err, sizeof err))
         cli_die(EXIT_RUNTIME, "%s (--models DIR; scripts/fetch-face-models fetches them)", err);
+    if (o->refine_lips && facedet_set_refine_lips(j->fd, 1, err, sizeof err))
+        cli_die(EXIT_RUNTIME, "%s", err);
     ml_model_t *m = j->m;
     j->NV = ml_n_vertices(m), j->NI = ml_n_id(m), j->NE = ml_n_exp(m);
     j->tri = ml_triangles(m, &j->NT);

@@ -32,3 +32,21 @@ check map_points sh -c "[ \$(grep -c '^p ' '$T/one.map') -eq 468 ]"
 check map_ibug sh -c "[ \$(grep -c '^l ' '$T/one.map') -eq 68 ]"
 check map_crc sh -c "tail -1 '$T/one.map' | grep -Eqx 'crc32 [0-9a-f]{8}'"
 check map_topology_matches_committed sh -c "[ \"\$(grep '^topology_crc' '$T/one.map')\" = \"\$(grep '^topology_crc' '$R/data/face-mediapipe.map')\" ]"
+# --refine-lips: the attention mesh's detector, its lip points elsewhere than the plain mesh's
+# (the lips' entries move, most other points stay within a few mm)
+if [ -r "$MODELS/face_landmark_with_attention.tflite" ]; then
+    expect_ok build_refine_lips -- "$MLC" --model "$MODEL" --models "$MODELS" --identities 1 --refine-lips -q -o "$T/lips.map"
+    check refine_lips_points sh -c "[ \$(grep -c '^p ' '$T/lips.map') -eq 468 ]"
+    check refine_lips_differs sh -c "! cmp -s '$T/one.map' '$T/lips.map'"
+    # the inner lip centres (MediaPipe points 13 and 14, in the refinement table) are mapped
+    # onto other places of the model
+    check refine_lips_moves_lips python3 - "$T/one.map" "$T/lips.map" <<'PY'
+import sys
+def pts(f):
+    return {int(l.split()[1]): l.split()[2:6] for l in open(f) if l.startswith('p ')}
+a, b = pts(sys.argv[1]), pts(sys.argv[2])
+sys.exit(0 if a[13] != b[13] and a[14] != b[14] else 1)
+PY
+else
+    pass "refine-lips build skipped: no attention mesh in $MODELS (scripts/fetch-face-models)"
+fi
