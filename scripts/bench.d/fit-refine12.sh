@@ -11,9 +11,10 @@
 # with them. Hypothesis: a more accurate lip contour lowers the mouth error of the fit, colour
 # and RGB-D, without harming c^v's separation of occluded frames.
 #
-# Candidate: facemark $REFINE12_FACEMARK (default --refine-lips) and mlfit $REFINE12_MLFIT
-# (default: mlfit's defaults; may be set, from the tuning renders only and before any n12-
-# take is scored, e.g. to an output map retrained on the refined points), against base =
+# Candidate: facemark $REFINE12_FACEMARK (default --refine-lips --map
+# data/face-mediapipe-lips.map) and mlfit $REFINE12_MLFIT (default --map
+# data/face-mediapipe-lips.map --exp-map-2d data/fit-map-2d-lips.txt; chosen on the tuning
+# renders only, before any n12- take was scored: see CHOSEN below), against base =
 # facemark and mlfit at their defaults. Per take and camera: colour-only from the H.264
 # take.mp4 (`kinect-grab --replay take.mp4 --fov | facemark | mlfit --no-depth`) and RGB-D
 # as rendered (`kinect-grab --replay DIR | facemark | mlfit`); scored by `test_fit --frames`
@@ -33,14 +34,19 @@
 #      5203: every mouth and jaw weight's mean over rest frames <= 0.05).
 # CHOSEN (tuning renders only, before any n12- take was scored; bench.d/fit_map_loto.py's
 # leave-one-take-out over the 14 renders of data/fit-map-2d.txt, the lip-vector distance
-# train-fit-map's lambda was chosen with): the refined points alone fit worse (pooled clear
-# 0.2573 -> 0.2776 cm without a map) and the shipped map, trained on the plain mesh's fits,
-# does not suit them (0.2398); a map retrained on the refined fits (data/fit-map-2d-lips.txt,
-# `FACEMARK_OPTS=--refine-lips scripts/train-fit-map --lambda 10`, the shipped map's lambda)
-# gives 0.2205 left-one-out against the plain mesh's 0.2390 (11 of 14 renders lower; look-3
-# +0.022, look-5 +0.021, train-5 +0.005). Lambda 3 would give 0.2137 but moves the rest
-# weights more; the shipped lambda is kept. So REFINE12_MLFIT defaults to --exp-map-2d
-# data/fit-map-2d-lips.txt (colour-only; with depth the map is not applied).
+# train-fit-map's lambda was chosen with; the helper's fit-heldout-style figures on 15 tuning
+# renders): the refined points sit elsewhere on the lips than the plain mesh's, so they get
+# their own correspondence map (data/face-mediapipe-lips.map, `mlcorrespond --refine-lips`;
+# passed to facemark and mlfit as --map) and their own colour output map
+# (data/fit-map-2d-lips.txt, `FACEMARK_OPTS='--refine-lips --map data/face-mediapipe-lips.map'
+# MLFIT_OPTS='--map data/face-mediapipe-lips.map' scripts/train-fit-map --lambda 10`, the
+# shipped map's lambda). Left-one-out pooled clear colour: plain mesh 0.2390 cm; refined
+# points on the plain correspondence 0.2205; on their own 0.2101 (12 of 14 renders lower than
+# plain; look-3 +0.024, look-5 +0.023). RGB-D (helper, 15 renders, mean clear Avd): plain
+# 0.1671, refined on the plain correspondence 0.1694, on their own 0.1553 (11 of 15 lower).
+# An earlier candidate (the refined points on the plain correspondence) was started on the
+# n12- takes and stopped before any of its output was read, when the correspondence finding
+# came in; its files were deleted unread.
 # The fused figures with the decided defaults are measured on the same takes afterwards
 # (bench.d/fusion.sh); they do not take part in this decision.
 # Lines: fit-refine12-take (take, camera, variant), fit-refine12-pooled (camera, variant),
@@ -61,8 +67,8 @@ W=${REFINE12_WORK:-build/bench/refine12}
 mkdir -p "$W"
 deciding="n12-rp n12-029 n12-acathy n12-gcathy n12b-gcathy n12-awb"
 read -r -a takes <<<"${TAKES:-$deciding}"
-read -r -a fm_cand <<<"${REFINE12_FACEMARK:---refine-lips}"
-read -r -a ml_cand <<<"${REFINE12_MLFIT:---exp-map-2d data/fit-map-2d-lips.txt}"
+read -r -a fm_cand <<<"${REFINE12_FACEMARK:---refine-lips --map data/face-mediapipe-lips.map}"
+read -r -a ml_cand <<<"${REFINE12_MLFIT:---map data/face-mediapipe-lips.map --exp-map-2d data/fit-map-2d-lips.txt}"
 take_dir() {
     case $1 in n12-* | n12b-*) echo "build/fusion12/takes/$1" ;; n11*) echo "build/fusion11/takes/$1" ;;
     n10-* | n10b-*) echo "build/fusion10/takes/$1" ;; *) echo "build/bench/takes/$1" ;; esac

@@ -5,7 +5,7 @@ retrained on the other takes (loto, lambda $LAM, default 10), as the mean lip-ve
 distance (cm; the distance train-fit-map's lambda was chosen with); then, for the takes with
 rest frames, how much the largest mean mouth/jaw weight at rest rises through the left-out
 map, and each take's largest rest weight. The fits are scripts/train-fit-map's (cached in
-build/fit-map; FACEMARK_OPTS as there, e.g. --refine-lips). Not a benchmark (scripts/bench
+build/fit-map; FACEMARK_OPTS and MLFIT_OPTS as there). Not a benchmark (scripts/bench
 runs bench.d/*.sh only).
     BIN=bin /usr/bin/python3 scripts/bench.d/fit_map_loto.py TAKE_DIR...   (never a held-out take)"""
 import os, sys, importlib.util, importlib.machinery, numpy as np
