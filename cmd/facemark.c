@@ -88,12 +88,14 @@ static const cli_opt_t opt_table[] = {
         "run MediaPipe's attention mesh (face_landmark_with_attention.tflite\n"
         "in the models directory) instead of the plain one, and replace the\n"
         "x, y of the mesh's 80 lip points with its refined lips (z stays the\n"
-        "mesh's); still point set 1 (default off)"),
+        "mesh's): point set 2, which mlfit maps through its own map (they sit\n"
+        "elsewhere on the lips than the plain mesh's points; default off)"),
     OPT("--attention-mesh", NULL, CLI_FLAG, attention_mesh, 0, 0,
         "run the attention mesh but keep its own 468 points (no lip refinement;\n"
         "for comparisons)"),
     OPT("--map", "FILE", CLI_STR, map, 0, 0,
-        "MediaPipe -> face model map (default\n$AVFACE_ROOT/data/face-mediapipe.map)"),
+        "MediaPipe -> face model map (default\n$AVFACE_ROOT/data/face-mediapipe.map; "
+        "with --refine-lips\n$AVFACE_ROOT/data/face-mediapipe-lips.map)"),
     OPT("--outline-conf", "F", CLI_DOUBLE, outline_conf, 0, 1,
         "confidence factor of the outline points (map err_px > 10: the\n"
         "detector slides them along the silhouette) and of iBUG landmarks\n"
@@ -148,7 +150,8 @@ static const cli_cmd_t cmdline = {
     "one thread), tracked from the previous frame's points, re-detected when lost.\n",
     opt_table, CLI_NOPTS(opt_table), 21,
     "Every input frame passes through. Each COLOR frame is followed by one LANDMARKS frame\n"
-    "with its timestamp (schemas/landmarks.frame; point_set 0 = iBUG 68, 1 = MediaPipe 468):\n"
+    "with its timestamp (schemas/landmarks.frame; point_set 0 = iBUG 68, 1 = MediaPipe 468,\n"
+    "2 = MediaPipe 468 with the refined lips of --refine-lips):\n"
     "score > 0 with the points, or score 0 and no points when no face was found. Lookahead:\n"
     "when a DEPTH frame of the same time follows the COLOR frame it is read (and passed on)\n"
     "first; one of the same time just before it is used too (lib/frame/sync's exact-time\n"
@@ -232,7 +235,7 @@ static void real_detect(void *ctx, int64_t t_us, const frame_color_t *c, const f
     char err[512];
     facedet_result_t res;
     memset(lm, 0, sizeof *lm);
-    lm->point_set = r->o->points == 468 ? 1 : 0;
+    lm->point_set = r->o->points == 468 ? (r->o->refine_lips ? 2 : 1) : 0;
     int found = facedet_track(r->fd, &r->track, c->rgb, (int)c->width, (int)c->height, &res, err,
                               sizeof err);
     if (found < 0)
@@ -282,7 +285,7 @@ static void real_detect(void *ctx, int64_t t_us, const frame_color_t *c, const f
     } else if (r->trace) {
         fprintf(r->trace, "%lld 0 0 0 1 0\n", (long long)t_us);
     }
-    if (lm->point_set == 1) {
+    if (lm->point_set >= 1) {
         memcpy(r->pts, r->all, sizeof r->all);
         memcpy(r->conf, r->all_conf, sizeof r->all_conf);
         lm->n_points = CORR_N_POINTS;
@@ -309,7 +312,9 @@ static void real_detect(void *ctx, int64_t t_us, const frame_color_t *c, const f
 static void real_open(const options *o, real_t *r)
 {
     char det[4096], mesh[4096], err[1024];
-    const char *map = o->map ? o->map : cli_root_path("data/face-mediapipe.map");
+    const char *map = o->map ? o->map
+                             : cli_root_path(o->refine_lips ? "data/face-mediapipe-lips.map"
+                                                            : "data/face-mediapipe.map");
     if (corr_load(map, &r->map, err, sizeof err))
         cli_die(EXIT_RUNTIME, "%s (give the map with --map; make face-mediapipe-map rebuilds it)",
                 err);

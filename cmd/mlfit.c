@@ -1,5 +1,6 @@
 /* mlfit: COLOR, DEPTH, LANDMARKS -> FIT (paper Sec. 5.1 visual tracking; c^v of Eq. 2).
- * Landmarks of point set 0 (iBUG 68) or 1 (MediaPipe 468, through data/face-mediapipe.map). */
+ * Landmarks of point set 0 (iBUG 68), 1 (MediaPipe 468, through data/face-mediapipe.map) or 2
+ * (MediaPipe 468 with facemark --refine-lips's lips, through data/face-mediapipe-lips.map). */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -16,8 +17,8 @@
 #include "model/model.h"
 
 typedef struct {
-    const char *model, *w_id, *map, *cv_model, *cue_trace, *mouth_prior, *pose_oracle,
-        *exp_map;
+    const char *model, *w_id, *map, *map_lips, *cv_model, *cue_trace, *mouth_prior,
+        *pose_oracle, *exp_map, *exp_map_lips;
     int drop, stats, depth_sigma_given;
     double depth_sigma_mm;
     fit_opts_t fit; /* the tracker's options, parsed in place */
@@ -37,6 +38,10 @@ static const cli_opt_t opt_table[] = {
     OPT("--map", "FILE", CLI_STR, map, 0, 0,
         "MediaPipe -> face model map for point set 1 (default\n"
         "$AVFACE_ROOT/data/face-mediapipe.map; read at the first such frame)"),
+    OPT("--map-lips", "FILE", CLI_STR, map_lips, 0, 0,
+        "the map for point set 2, the mesh with facemark --refine-lips's\n"
+        "refined lips (default $AVFACE_ROOT/data/face-mediapipe-lips.map, made\n"
+        "by mlcorrespond --refine-lips; read at the first such frame)"),
     OPT("--no-depth", NULL, CLI_SET, fit.use_depth, 0, 0,
         "colour-only: ignore DEPTH frames, fit the 2D landmarks under\n"
         "perspective (lower c^v); also the mode when no DEPTH arrives"),
@@ -118,6 +123,10 @@ static const cli_opt_t opt_table[] = {
                   "from tuning renders: the pucker and the scale the 2D fit misses,\n"
                   "read off the weights it fits; c^v and the tracking keep the\n"
                   "fitted ones; adopted by bench.d/fit-colour11.sh); 'none': off"),
+    OPT("--exp-map-2d-lips", "FILE", CLI_STR, exp_map_lips, 0, 0,
+        "colour-only, point set 2: its own output map (default\n"
+        "$AVFACE_ROOT/data/fit-map-2d-lips.txt, made by scripts/train-fit-map\n"
+        "on facemark --refine-lips fits); 'none': off"),
     OPT("--exp-gain-2d", "K", CLI_FLOAT, fit.exp_gain_2d, 0, 10,
         "colour-only: the FIT's mouth weights (and lip vector) are the\n"
         "fitted ones times K, at most 1 (the 2D fit's mouth is too small;\n"
@@ -321,7 +330,7 @@ typedef struct {
     pose_table_t poses; /* --pose-oracle (n 0: none) */
     fit_camera_t cam;
     uint64_t used_colour_seq; /* one FIT per COLOR/LANDMARKS pair */
-    int warned, warned_order, map_set;
+    int warned, warned_order, map_set; /* map_set: the point set (1, 2) whose map is in use */
     long n_fit, n_tracked, n_steady; /* n_steady: fitted frames after the identity frames */
     double cpu_ms, cpu_steady_ms;
 } loop_t;
@@ -338,18 +347,32 @@ static void new_session(loop_t *L)
     memset(&L->cam, 0, sizeof L->cam);
 }
 
-/* Point set 1 needs the mesh map: loaded at the session's first such frame. */
-static void set_map(loop_t *L)
+/* Point sets 1 and 2 need their mesh map (and set 2 its own colour-only output map): loaded
+ * at the session's first such frame. */
+static void set_map(loop_t *L, uint32_t point_set)
 {
     static corr_map_t map;
+    static float *exp_map_lips;
     char err[512];
-    const char *mp = L->o->map ? L->o->map : cli_root_path("data/face-mediapipe.map");
+    const char *mp = point_set == 2 ? (L->o->map_lips ? L->o->map_lips
+                                                      : cli_root_path("data/face-mediapipe-lips.map"))
+                                    : (L->o->map ? L->o->map : cli_root_path("data/face-mediapipe.map"));
     if (corr_load(mp, &map, err, sizeof err))
-        cli_die(EXIT_RUNTIME, "%s (point set 1 needs the map: --map FILE; make "
-                "face-mediapipe-map rebuilds it)", err);
+        cli_die(EXIT_RUNTIME, "%s (point set %u needs the map: %s FILE; make "
+                "face-mediapipe-map rebuilds it)", err, point_set,
+                point_set == 2 ? "--map-lips" : "--map");
     if (fit_tracker_set_mesh_map(L->tr, &map, err, sizeof err))
         cli_die(EXIT_RUNTIME, "'%s': %s", mp, err);
-    L->map_set = 1;
+    if (point_set == 2) {
+        const char *xp = L->o->exp_map_lips ? L->o->exp_map_lips
+                                            : cli_root_path("data/fit-map-2d-lips.txt");
+        if (!exp_map_lips && strcmp(xp, "none") &&
+            !(exp_map_lips = fit_exp_map_load(xp, L->m, err, sizeof err)))
+            cli_die(EXIT_RUNTIME, "%s (--exp-map-2d-lips FILE, or none; scripts/train-fit-map "
+                    "makes one)", err);
+        fit_tracker_set_exp_map_2d(L->tr, exp_map_lips);  /* stays for the process's life */
+    }
+    L->map_set = (int)point_set;
 }
 
 /* Write the FIT of result r at time t_us (and its cues to --cue-trace). */
@@ -391,9 +414,23 @@ static void fit_frame(loop_t *L, const frame_t *f, const frame_landmarks_t *lm, 
         return;
     }
     L->used_colour_seq = cf->seq;
-    if (lm->point_set == 1 && lm->n_points && !L->map_set)
-        set_map(L);
-    fit_landmarks_t in = {lm->point_set, lm->score, lm->n_points, lm->points, lm->confidence};
+    uint32_t ps = lm->point_set;
+    if (ps > 2 && lm->n_points)
+        cli_die(EXIT_RUNTIME, "LANDMARKS at %lld us: landmark point set %u not 0 (iBUG 68), 1 "
+                "(MediaPipe 468) or 2 (MediaPipe 468 with refined lips)", (long long)f->t_us, ps);
+    if (ps == 2 && lm->n_points && lm->n_points != 468)
+        cli_die(EXIT_RUNTIME, "LANDMARKS at %lld us: point set 2 needs 468 landmarks, not %u",
+                (long long)f->t_us, lm->n_points);
+    if ((ps == 1 || ps == 2) && lm->n_points) {
+        if (!L->map_set)
+            set_map(L, ps);
+        else if ((uint32_t)L->map_set != ps)
+            cli_die(EXIT_RUNTIME, "LANDMARKS at %lld us: point set %u after point set %d in one "
+                    "session (one detector per stream; an END between them starts a new session)",
+                    (long long)f->t_us, ps, L->map_set);
+    }
+    /* point set 2 is the mesh (set 1's geometry) through its own map */
+    fit_landmarks_t in = {ps == 2 ? 1 : ps, lm->score, lm->n_points, lm->points, lm->confidence};
     const frame_t *df = !L->o->fit.use_depth ? NULL : frame_sync_at(L->sync, FRAME_DEPTH, f->t_us, 0);
     frame_depth_t depth = {0};
     int have_depth = df && df->t_us == f->t_us;

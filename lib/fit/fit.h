@@ -290,6 +290,10 @@ int fit_tracker_frame(fit_tracker_t *t, const fit_camera_t *colour, const fit_la
  * differs), FIT_EARG (frames already fitted) or FIT_ENOMEM. */
 int fit_tracker_set_mesh_map(fit_tracker_t *t, const corr_map_t *map, char *err, size_t errsz);
 
+/* Replace fit_opts_t.exp_map_2d (borrowed, NULL = none) for the frames that follow: the
+ * colour-only output map belongs to the detector (mlfit: point set 2's own map). */
+void fit_tracker_set_exp_map_2d(fit_tracker_t *t, const float *map);
+
 /* Identity weights to use instead of fitting them (e.g. a known user): the next frames skip
  * the identity fit. w has ml_n_id floats. Returns 0 or FIT_ENOMEM. */
 int fit_tracker_set_identity(fit_tracker_t *t, const float *w);

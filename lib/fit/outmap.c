@@ -32,6 +32,20 @@ float *fit_exp_map_load(const char *path, const ml_model_t *m, char *err, size_t
     int line = 0, ok = 1, n_map = 0;
     while (ok && fgets(buf, sizeof buf, fp)) {
         line++;
+        if (!strchr(buf, '\n') && !feof(fp)) {
+            /* longer than buf: a comment (its rebuild line names the options) is skipped to
+             * its end; a data line that long is not one of ours */
+            if (buf[strspn(buf, " \t")] != '#') {
+                err_set(err, errsz, "'%s' line %d: longer than %d bytes", path, line,
+                        (int)sizeof buf - 2);
+                ok = 0;
+                break;
+            }
+            int ch;
+            while ((ch = getc(fp)) != EOF && ch != '\n')
+                ;
+            continue;
+        }
         char *hash = strchr(buf, '#');
         if (hash)
             *hash = 0;

@@ -331,6 +331,8 @@ void fit_tracker_fix_pose(fit_tracker_t *t, const float q[4], const float T[3])
     t->pose_fixed = 1;
 }
 
+void fit_tracker_set_exp_map_2d(fit_tracker_t *t, const float *map) { t->o.exp_map_2d = map; }
+
 int fit_tracker_set_mesh_map(fit_tracker_t *t, const corr_map_t *map, char *err, size_t errsz)
 {
     uint32_t n_tri;

@@ -30,7 +30,8 @@ have_models=0
     have_models=1
 # found_rate FILE POINTS: one LANDMARKS per COLOR, each with score > 0 having POINTS points and
 # confidences in [0, 1]; prints the found fraction
-found_rate() {
+found_rate() {  # STREAM N_POINTS [POINT_SET, default 1 for 468 points, else 0]
+    local ps=${3:-$([ "$2" = 468 ] && echo 1 || echo 0)}
     "$BIN/framecat" --json "$1" | python3 -c "
 import json, sys
 n_colour = n = found = 0
@@ -41,7 +42,7 @@ for l in sys.stdin:
     n += 1
     if o['score'] > 0:
         found += 1
-        assert o['n_points'] == $2 and o['point_set'] == (1 if $2 == 468 else 0), o['n_points']
+        assert o['n_points'] == $2 and o['point_set'] == $ps, (o['n_points'], o['point_set'])
         assert all(0 <= c <= 1 for c in o['confidence'])
         assert o['box'][2] > 10 and o['box'][3] > 10
     else:
@@ -81,7 +82,7 @@ else
 fi
 
 # --refine-lips: the attention mesh, its 80 refined lip points in place of the mesh's (x, y);
-# still valid point-set-1 LANDMARKS on the same frames, the lips moved, the other 388 points
+# valid LANDMARKS of point set 2 on the same frames (--attention-mesh: set 1), the lips moved, the other 388 points
 # within a few px of the plain mesh's; --attention-mesh keeps the attention mesh's own lips.
 # Without the attention model: exit 1 naming it.
 if [ $have_models = 1 ] && [ -f "$MODELS/face_landmark_with_attention.tflite" ]; then
@@ -95,7 +96,7 @@ if [ $have_models = 1 ] && [ -f "$MODELS/face_landmark_with_attention.tflite" ];
     "$BIN/facemark" --attention-mesh <"$T/rr.in" >"$T/r468a"
     "$BIN/framecat" --validate "$T/r468r" >/dev/null
     check refine_valid test $? -eq 0
-    r=$(found_rate "$T/r468r" 468)
+    r=$(found_rate "$T/r468r" 468 2)
     check refine_found python3 -c "assert $r >= 0.98, $r"
     check refine_lips_changed python3 - "$BIN" "$T/r468" "$T/r468r" "$T/r468a" <<'PY'
 import json, math, subprocess, sys
@@ -105,6 +106,7 @@ def lms(p):
     return [json.loads(l) for l in out.splitlines()]
 P, R, A = lms(sys.argv[2]), lms(sys.argv[3]), lms(sys.argv[4])
 assert len(P) == len(R) == len(A) > 0
+assert all(r['point_set'] == 2 for r in R) and all(a['point_set'] == 1 for a in A) and all(p['point_set'] == 1 for p in P)
 LIPS = {61,146,91,181,84,17,314,405,321,375,291,185,40,39,37,0,267,269,270,409,78,95,88,178,87,
         14,317,402,318,324,308,191,80,81,82,13,312,311,310,415,76,77,90,180,85,16,315,404,320,
         307,306,184,74,73,72,11,302,303,304,408,62,96,89,179,86,15,316,403,319,325,292,183,42,
@@ -125,6 +127,49 @@ rest, lip_ra, lip_pr = rest / n, lip_ra / n, lip_pr / n
 print('frames %d: non-lip points refined vs plain %.2f px; lips refined vs attention mesh %.2f, vs plain %.2f' % (n, rest, lip_ra, lip_pr), file=sys.stderr)
 assert n > 0.9 * len(P) and rest < 3 and 0.05 < lip_ra < 4 and lip_pr > 0.05, (rest, lip_ra, lip_pr)
 PY
+    # mlfit maps point set 2 through its own map: with the lips map given as the set-1 map too,
+    # the set-2 fit equals the set-1 fit of the same points relabelled; with the plain map it
+    # differs (so the set-2 map is the one read)
+    python3 - "$BIN" "$T/r468r" "$T/r468r1" <<'PY'
+import struct, subprocess, sys, zlib
+data = open(sys.argv[2], 'rb').read()
+out = bytearray(); i = 0
+while i < len(data):
+    magic, ver, typ, n, crc, seq, t = struct.unpack_from('<4sHHIIQq', data, i)  # tests/frames.py
+    hdr = bytearray(data[i:i + 32]); pl = bytearray(data[i + 32:i + 32 + n])
+    if typ == 6 and struct.unpack_from('<I', pl, 0)[0] == 2:
+        struct.pack_into('<I', pl, 0, 1)
+        struct.pack_into('<I', hdr, 12, zlib.crc32(bytes(pl)) & 0xffffffff)
+    out += hdr + pl; i += 32 + n
+open(sys.argv[3], 'wb').write(out)
+PY
+    "$BIN/framecat" --validate "$T/r468r1" >/dev/null
+    check relabelled_valid test $? -eq 0
+    "$BIN/mlfit" --drop-input --no-depth --exp-map-2d-lips none --exp-map-2d none <"$T/r468r" | "$BIN/framecat" --json --only FIT >"$T/fit2.json"
+    "$BIN/mlfit" --drop-input --no-depth --exp-map-2d-lips none --exp-map-2d none --map "$AVFACE_ROOT/data/face-mediapipe-lips.map" <"$T/r468r1" | "$BIN/framecat" --json --only FIT >"$T/fit2as1.json"
+    "$BIN/mlfit" --drop-input --no-depth --exp-map-2d-lips none --exp-map-2d none <"$T/r468r1" | "$BIN/framecat" --json --only FIT >"$T/fit1.json"
+    check set2_own_map cmp -s "$T/fit2.json" "$T/fit2as1.json"
+    check set2_not_plain_map bash -c "! cmp -s '$T/fit2.json' '$T/fit1.json'"
+    # point set 2's colour output map is its own: data/fit-map-2d-lips.txt by default
+    "$BIN/mlfit" --drop-input --no-depth <"$T/r468r" | "$BIN/framecat" --json --only FIT >"$T/fit2m.json"
+    "$BIN/mlfit" --drop-input --no-depth --exp-map-2d "$AVFACE_ROOT/data/fit-map-2d-lips.txt" --map "$AVFACE_ROOT/data/face-mediapipe-lips.map" <"$T/r468r1" | "$BIN/framecat" --json --only FIT >"$T/fit2m1.json"
+    check set2_own_output_map cmp -s "$T/fit2m.json" "$T/fit2m1.json"
+    # one detector per session: the refined stream's first half, then the plain one's
+    python3 - "$T/r468r" "$T/r468" "$T/mix.in" <<'PY'
+import struct, sys
+def frames(p):
+    d = open(p, 'rb').read(); i = 0
+    while i < len(d):
+        typ, n = struct.unpack_from('<HI', d, i + 6)
+        t = struct.unpack_from('<q', d, i + 24)[0]
+        yield typ, t, d[i:i + 32 + n]; i += 32 + n
+a, b = list(frames(sys.argv[1])), list(frames(sys.argv[2]))
+half = a[-1][1] // 2
+out = [f for typ, t, f in a if t < half and typ != 12] + [f for typ, t, f in b if t >= half]
+open(sys.argv[3], 'wb').write(b''.join(out))
+PY
+    expect_error mixed_point_sets 1 "point set 1 after point set 2 in one session" -- \
+        sh -c "'$BIN/mlfit' --drop-input <'$T/mix.in' >/dev/null"
 else
     pass "refine_lips skipped: no attention mesh in $MODELS (scripts/fetch-face-models)"
 fi

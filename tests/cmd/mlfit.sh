@@ -68,8 +68,8 @@ check lost_warns_unpaired grep -q 'no COLOR frame of its time' "$T/err5"
 "$BIN/framecat" --json "$T/o5" >"$T/o5.json"
 check lost_fit grep -q '"type":"FIT","seq":2,"t_us":0,"tracked":0,"rotation":\[1,0,0,0\],.*"c_visual":0,' "$T/o5.json"
 check lost_one_fit bash -c "[ \$(grep -c '\"type\":\"FIT\"' '$T/o5.json') -eq 1 ]"
-# unsupported point set (2), and point set 1 with the wrong number of points
-for ps in 2 1; do
+# unsupported point set (3), and point sets 1 and 2 with the wrong number of points
+for ps in 3 2 1; do
     PYTHONPATH="$AVFACE_ROOT/tests" python3 -c "
 import sys, struct
 from frames import *
@@ -77,10 +77,14 @@ color = struct.pack('<II4f', 16, 12, 13.1, 13.1, 8, 6) + bytes(16 * 12 * 3)
 lm = struct.pack('<If4fI', $ps, 1, 0, 0, 1, 1, 1) + struct.pack('<3f', 1, 1, 1)
 sys.stdout.buffer.write(frame('COLOR', 0, 0, color) + frame('LANDMARKS', 1, 0, lm))" >"$T/ps$ps"
 done
-"$BIN/mlfit" <"$T/ps2" >"$T/o6" 2>"$T/err6"
+"$BIN/mlfit" <"$T/ps3" >"$T/o6" 2>"$T/err6"
 rc=$?
 check point_set_exit test $rc -eq 1
-check point_set_error grep -q '^mlfit: .*point set not 0 (iBUG 68) or 1 (MediaPipe 468)' "$T/err6"
+check point_set_error grep -q '^mlfit: .*point set 3 not 0 (iBUG 68), 1 (MediaPipe 468) or 2' "$T/err6"
+"$BIN/mlfit" <"$T/ps2" >"$T/o6b" 2>"$T/err6b"
+rc=$?
+check point_set_2_count_exit test $rc -eq 1
+check point_set_2_count_error grep -q '^mlfit: .*point set 2 needs 468 landmarks, not 1' "$T/err6b"
 "$BIN/mlfit" <"$T/ps1" >"$T/o7" 2>"$T/err7"
 rc=$?
 check point_set_1_count_exit test $rc -eq 1
@@ -249,3 +253,12 @@ expect_error exp_map_bad 1 "line 1: want 'map OUT IN C' or 'offset OUT V'" -- "$
 printf 'map jawOpen nosuch 1\n' >"$T/map_bad2"
 expect_error exp_map_name 1 "line 1: no such expression" -- "$BIN/mlfit" --exp-map-2d "$T/map_bad2" </dev/null
 expect_error exp_map_missing 1 "cannot open the output map" -- "$BIN/mlfit" --exp-map-2d "$T/nonexistent" </dev/null
+# a comment longer than the loader's line buffer (train-fit-map's rebuild line with the
+# options it was trained with) is skipped whole; a data line that long is refused
+{ printf '# %0300d\n' 0; cat "$T/map"; } >"$T/map_longc"
+"$BIN/mlfit" --drop-input --exp-map-2d "$T/map_longc" <"$T/lm_c" | "$BIN/framecat" --json --only FIT >"$T/m1l.json"
+check exp_map_long_comment cmp -s "$T/m1.json" "$T/m1l.json"
+{ printf 'map jawOpen jawOpen 1 %0300d\n' 0; } >"$T/map_longd"
+expect_error exp_map_long_line 1 "line 1: longer than" -- "$BIN/mlfit" --exp-map-2d "$T/map_longd" </dev/null
+# the shipped maps load (the lips one has a rebuild line over 256 bytes)
+expect_ok exp_map_lips_loads -- sh -c "'$BIN/mlfit' --exp-map-2d '$AVFACE_ROOT/data/fit-map-2d-lips.txt' --drop-input <'$T/lm_c' >/dev/null"
