@@ -47,6 +47,17 @@
 # An earlier candidate (the refined points on the plain correspondence) was started on the
 # n12- takes and stopped before any of its output was read, when the correspondence finding
 # came in; its files were deleted unread.
+# RESULT (2026-12-17 11:03, the programs at daa3e02 from an exported tree; six takes, clear
+# frames pooled): RGB-D ADOPTED (every criterion): clear mouth Avd 0.1432 -> 0.1336 cm, Cor
+# 0.795 -> 0.809, every take lower (-0.002 ... -0.020), c^v AUC over the window up on every
+# take (+0.003 ... +0.063), the window's Avd 0.238 -> 0.228; facemark 2.36 -> 2.76 ms CPU a
+# frame. Colour-only NOT ADOPTED: the fit is better (clear 0.2181 -> 0.1960 cm, Cor 0.60 ->
+# 0.67, no take worse than +0.001, the window 0.293 -> 0.300, rest target held: largest rest
+# weight 0.034) but criterion 3 fails: c^v's window AUC fell on n12-acathy -0.050, n12-awb
+# -0.019, n12-029 -0.016, n12-gcathy -0.013 (n12b-gcathy +0.123, n12-rp +0.020), and clear
+# c^v fell 0.58 -> 0.51 (data/fit-cv.txt was trained on the plain mesh's fits). Fused on the
+# same takes (lipregress --tuned, all frames; not part of the rule): RGB-D 0.1383 -> 0.1299 cm,
+# colour 0.1877 -> 0.1889 (the colour fusion leans on c^v).
 # The fused figures with the decided defaults are measured on the same takes afterwards
 # (bench.d/fusion.sh); they do not take part in this decision.
 # Lines: fit-refine12-take (take, camera, variant), fit-refine12-pooled (camera, variant),

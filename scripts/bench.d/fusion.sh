@@ -134,12 +134,13 @@ done
 front() {
     local t=$1 cam=$2 model=${3:-data/acoustic.model} dir
     dir=$(take_dir "$1")
-    local src=("$B/kinect-grab" --replay "$dir") fit=()
+    local src=("$B/kinect-grab" --replay "$dir") fit=() mark=(--refine-lips)
     if [ "$cam" = colour ]; then
         src=("$B/kinect-grab" --replay "$dir/take.mp4" --fov "$(cat "$dir/fov.txt")")
-        fit=(--no-depth)
+        fit=(--no-depth) mark=()
     fi
-    "${src[@]}" | "$B/facemark" | "$B/mlfit" "${fit[@]}" --drop-input | "$B/plp-extract" |
+    # RGB-D: the attention mesh's refined lips (session 12, bench.d/fit-refine12.sh)
+    "${src[@]}" | "$B/facemark" "${mark[@]}" | "$B/mlfit" "${fit[@]}" --drop-input | "$B/plp-extract" |
         "$B/dnn-pspp" --model "$model"
 }
 # front_to FILE TAKE CAMERA [MODEL]: front into FILE unless KEEP_FRONTS=1 and it exists, or
