@@ -117,19 +117,7 @@ for v in base cand; do
     "$B/mlfit" "${opts[@]}" --drop-input <"$W/rest.lm" >"$W/rest-$v.fit"
     "$BD/tests/test_fit" --frames "$rec" "$W/rest-$v.fit" >"$W/rest-$v.pf"
     "$B/framecat" --json --only FIT "$W/rest-$v.fit" >"$W/rest-$v.fitjson"
-    python3 - "$W/rest-$v.pf" "$W/rest-$v.fitjson" "$v" <<'PY' | tee "$W/rest-$v.json"
-import json, sys
-lines = open(sys.argv[1]).read().splitlines()
-names = lines[0].split()[9:]
-rows = [l.split() for l in lines[1:] if l.strip()]
-rest = {round(float(r[0]), 4): r for r in rows if int(r[1]) and float(r[7]) < 0.045}
-fits = [f for f in map(json.loads, open(sys.argv[2])) if round(f['t_us'] / 1e6, 4) in rest]
-mean = lambda a: sum(a) / len(a) if a else None
-top = sorted(((mean([f['w_exp'][i] for f in fits]), nm) for i, nm in enumerate(names)
-              if nm.startswith(('mouth', 'jaw'))), reverse=True)[:4] if fits else []
-print(json.dumps({'name': 'fit-colour11-rest', 'variant': sys.argv[3], 'rest_frames': len(fits),
-                  'largest_mean_mouth_weights': [[nm, round(v, 3)] for v, nm in top]}))
-PY
+    python3 scripts/bench.d/rest_weights.py "$W/rest-$v.pf" "$W/rest-$v.fitjson" fit-colour11-rest "$v" | tee "$W/rest-$v.json"
 done
 rm -f "$W/rest.lm" "$W"/rest-*.fit "$W"/rest-*.fitjson
 python3 - "$W" "${takes[@]}" <<'PY'
