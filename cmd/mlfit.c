@@ -6,6 +6,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
+#include <unistd.h>
 
 #include "common/camera_check.h"
 #include "common/cli.h"
@@ -18,7 +19,7 @@
 
 typedef struct {
     const char *model, *w_id, *map, *map_lips, *cv_model, *cue_trace, *mouth_prior,
-        *pose_oracle, *exp_map, *exp_map_lips;
+        *pose_oracle, *exp_map, *exp_map_lips, *cv_model_lips;
     int drop, stats, depth_sigma_given;
     double depth_sigma_mm;
     fit_opts_t fit; /* the tracker's options, parsed in place */
@@ -157,6 +158,11 @@ static const cli_opt_t opt_table[] = {
         "the mouth seen, the detector's mouth confidences, pose and\n"
         "recovery, so that c^v is the probability that the fitted mouth is\n"
         "right; 'none': Eq. 2 times the mouth seen, ramped by --cv-recover"),
+    OPT("--cv-model-lips", "FILE", CLI_STR, cv_model_lips, 0, 0,
+        "point set 2 (facemark --refine-lips): its own learned c^v (default\n"
+        "$AVFACE_ROOT/data/fit-cv-lips.txt when that file exists, else\n"
+        "--cv-model's; made by FACEMARK_OPTS=--refine-lips scripts/train-cv);\n"
+        "'none': Eq. 2 alone"),
     OPT("--pose-oracle", "FILE", CLI_STR, pose_oracle, 0, 0,
         "diagnosis: the pose is not fitted but read from FILE, lines 't_us\n"
         "qw qx qy qz tx ty tz' (model to camera, cm; e.g. avsynth's truth,\n"
@@ -347,8 +353,8 @@ static void new_session(loop_t *L)
     memset(&L->cam, 0, sizeof L->cam);
 }
 
-/* Point sets 1 and 2 need their mesh map (and set 2 its own colour-only output map): loaded
- * at the session's first such frame. */
+/* Point sets 1 and 2 need their mesh map (and set 2 its own colour-only output map and c^v
+ * model): loaded at the session's first such frame. */
 static void set_map(loop_t *L, uint32_t point_set)
 {
     static corr_map_t map;
@@ -371,6 +377,18 @@ static void set_map(loop_t *L, uint32_t point_set)
             cli_die(EXIT_RUNTIME, "%s (--exp-map-2d-lips FILE, or none; scripts/train-fit-map "
                     "makes one)", err);
         fit_tracker_set_exp_map_2d(L->tr, exp_map_lips);  /* stays for the process's life */
+        /* its own c^v model: --cv-model-lips, else data/fit-cv-lips.txt if there, else set 1's */
+        static fit_cv_model_t *cv_lips;
+        static int cv_lips_read;
+        const char *cp = L->o->cv_model_lips;
+        if (!cp && access(cli_root_path("data/fit-cv-lips.txt"), F_OK) == 0)
+            cp = cli_root_path("data/fit-cv-lips.txt");
+        if (cp && !cv_lips_read && strcmp(cp, "none") && !(cv_lips = fit_cv_load(cp, err, sizeof err)))
+            cli_die(EXIT_RUNTIME, "%s (--cv-model-lips FILE, or none for Eq. 2 alone; "
+                    "FACEMARK_OPTS=--refine-lips scripts/train-cv makes one)", err);
+        cv_lips_read = 1;
+        if (cp)
+            fit_tracker_set_cv_model(L->tr, cv_lips); /* NULL for none; stays for the process's life */
     }
     L->map_set = (int)point_set;
 }

@@ -294,6 +294,10 @@ int fit_tracker_set_mesh_map(fit_tracker_t *t, const corr_map_t *map, char *err,
  * colour-only output map belongs to the detector (mlfit: point set 2's own map). */
 void fit_tracker_set_exp_map_2d(fit_tracker_t *t, const float *map);
 
+/* Replace fit_opts_t.cv_model (borrowed, NULL = Eq. 2 alone) for the frames that follow: the
+ * learned c^v belongs to the detector's cues (mlfit: point set 2's own model). */
+void fit_tracker_set_cv_model(fit_tracker_t *t, const fit_cv_model_t *m);
+
 /* Identity weights to use instead of fitting them (e.g. a known user): the next frames skip
  * the identity fit. w has ml_n_id floats. Returns 0 or FIT_ENOMEM. */
 int fit_tracker_set_identity(fit_tracker_t *t, const float *w);

@@ -333,6 +333,8 @@ void fit_tracker_fix_pose(fit_tracker_t *t, const float q[4], const float T[3])
 
 void fit_tracker_set_exp_map_2d(fit_tracker_t *t, const float *map) { t->o.exp_map_2d = map; }
 
+void fit_tracker_set_cv_model(fit_tracker_t *t, const fit_cv_model_t *m) { t->o.cv_model = m; }
+
 int fit_tracker_set_mesh_map(fit_tracker_t *t, const corr_map_t *map, char *err, size_t errsz)
 {
     uint32_t n_tri;

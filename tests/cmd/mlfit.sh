@@ -262,3 +262,74 @@ check exp_map_long_comment cmp -s "$T/m1.json" "$T/m1l.json"
 expect_error exp_map_long_line 1 "line 1: longer than" -- "$BIN/mlfit" --exp-map-2d "$T/map_longd" </dev/null
 # the shipped maps load (the lips one has a rebuild line over 256 bytes)
 expect_ok exp_map_lips_loads -- sh -c "'$BIN/mlfit' --exp-map-2d '$AVFACE_ROOT/data/fit-map-2d-lips.txt' --drop-input <'$T/lm_c' >/dev/null"
+
+# Point set 2 (facemark --refine-lips) has its own c^v model (--cv-model-lips; default
+# data/fit-cv-lips.txt when it exists, else --cv-model's); set 1 keeps --cv-model. Two models of
+# a bias alone give a constant c^v on tracked frames: sigmoid(3) or sigmoid(-3).
+MODELS=${AVFACE_MODELS:-$AVFACE_ROOT/build/models}
+if [ -f "$MODELS/face_landmark_with_attention.tflite" ] && [ -f "$MODELS/face_detection_short_range.tflite" ]; then
+    printf 'mode rgbd\nbias 3\nmode colour\nbias 3\n' >"$T/cv_hi"
+    printf 'mode rgbd\nbias -3\nmode colour\nbias -3\n' >"$T/cv_lo"
+    "$BIN/avsynth" -q --out "$T/rr" --count 1 --first 1 --render --size 320x240 \
+        --identity-seed 3 >/dev/null 2>&1
+    "$BIN/kinect-grab" --replay "$T/rr" | "$BIN/facemark" --refine-lips --models "$MODELS" >"$T/s2"
+    # the same points relabelled point set 1 (fitted through the lips map: the same geometry)
+    python3 - "$T/s2" "$T/s1" <<'PY'
+import struct, sys, zlib
+data = open(sys.argv[1], 'rb').read()
+out = bytearray(); i = 0
+while i < len(data):
+    magic, ver, typ, n, crc, seq, t = struct.unpack_from('<4sHHIIQq', data, i)  # tests/frames.py
+    hdr = bytearray(data[i:i + 32]); pl = bytearray(data[i + 32:i + 32 + n])
+    if typ == 6 and struct.unpack_from('<I', pl, 0)[0] == 2:
+        struct.pack_into('<I', pl, 0, 1)
+        struct.pack_into('<I', hdr, 12, zlib.crc32(bytes(pl)) & 0xffffffff)
+    out += hdr + pl; i += 32 + n
+open(sys.argv[2], 'wb').write(out)
+PY
+    lipsmap=(--map "$AVFACE_ROOT/data/face-mediapipe-lips.map")
+    # cvs NAME STREAM MLFIT-OPTIONS...: the tracked frames' c^v, one a line
+    cvs() {
+        local name=$1 in=$2; shift 2
+        "$BIN/mlfit" --drop-input "$@" <"$in" | "$BIN/framecat" --json --only FIT |
+            python3 -c "
+import json, sys
+for l in sys.stdin:
+    o = json.loads(l)
+    if o['tracked']: print('%.4f' % o['c_visual'])" >"$T/cv_$name"
+    }
+    # all_cv NAME VALUE: at least 5 tracked frames, every c^v VALUE
+    all_cv() { [ "$(wc -l <"$T/cv_$1")" -ge 5 ] && [ -z "$(grep -v "^$2\$" "$T/cv_$1")" ]; }
+    for mode in rgbd colour; do
+        nd=(); [ $mode = colour ] && nd=(--no-depth)
+        cvs "s2_$mode" "$T/s2" "${nd[@]}" --cv-model "$T/cv_lo" --cv-model-lips "$T/cv_hi"
+        check "cv_lips_set2_own_$mode" all_cv "s2_$mode" 0.9526
+        cvs "s1_$mode" "$T/s1" "${nd[@]}" "${lipsmap[@]}" --cv-model "$T/cv_lo" --cv-model-lips "$T/cv_hi"
+        check "cv_lips_set1_not_$mode" all_cv "s1_$mode" 0.0474
+    done
+    # the default: data/fit-cv-lips.txt if the root has one, else --cv-model's
+    mkdir -p "$T/root/data" "$T/root2/data"
+    for f in "$AVFACE_ROOT"/data/*; do
+        [ "${f##*/}" = fit-cv-lips.txt ] && continue
+        ln -s "$f" "$T/root/data/"; ln -s "$f" "$T/root2/data/"
+    done
+    cp "$T/cv_hi" "$T/root2/data/fit-cv-lips.txt"
+    AVFACE_ROOT=$T/root cvs s2_nolips "$T/s2" --cv-model "$T/cv_lo"
+    check cv_lips_default_set1_model all_cv s2_nolips 0.0474
+    AVFACE_ROOT=$T/root2 cvs s2_lipsfile "$T/s2" --cv-model "$T/cv_lo"
+    check cv_lips_default_file all_cv s2_lipsfile 0.9526
+    AVFACE_ROOT=$T/root2 cvs s1_lipsfile "$T/s1" "${lipsmap[@]}" --cv-model "$T/cv_lo"
+    check cv_lips_default_file_not_set1 all_cv s1_lipsfile 0.0474
+    # 'none': Eq. 2 alone for set 2, whatever --cv-model says
+    cvs s2_none "$T/s2" --cv-model "$T/cv_hi" --cv-model-lips none
+    cvs s2_eq2 "$T/s2" --cv-model none --cv-model-lips none
+    check cv_lips_none cmp -s "$T/cv_s2_none" "$T/cv_s2_eq2"
+    check cv_lips_none_not_model bash -c "grep -qv '^0.9526\$' '$T/cv_s2_none'"
+    expect_error cv_lips_missing 1 "cannot open the c.v model.*--cv-model-lips FILE" -- \
+        sh -c "'$BIN/mlfit' --drop-input --cv-model-lips '$T/nonexistent' <'$T/s2' >/dev/null"
+    printf 'mode rgbd\nbias 1\n' >"$T/cv_half"
+    expect_error cv_lips_bad 1 "both 'mode rgbd' and 'mode colour' are needed" -- \
+        sh -c "'$BIN/mlfit' --drop-input --cv-model-lips '$T/cv_half' <'$T/s2' >/dev/null"
+else
+    pass "cv_lips skipped: no attention mesh in $MODELS (scripts/fetch-face-models)"
+fi
