@@ -23,9 +23,11 @@ Usage: badinput.py [--sample N] [--list] [--only PROG,...] [--class CLS,...] [--
               JSON object per program and a total (scripts/bench.d/budget.sh; issue 12's budget:
               no input below 10 MB may cost more than 1 GB or 10 s before it is refused)
 Environment: BIN (programs), AVFACE_ROOT (checkout: schemas/, data/, tests/frames.py)."""
+import atexit
 import os
 import random
 import re
+import shutil
 import struct
 import subprocess
 import sys
@@ -509,6 +511,10 @@ def main():
         else:
             sys.exit('badinput.py: unknown argument %s' % a)
     tmp = tempfile.mkdtemp(prefix='badinput-')
+    # ~200 MB of base streams and files: removed however the run ends (BADINPUT_KEEP=1 keeps them
+    # to reproduce a case by hand)
+    if not os.environ.get('BADINPUT_KEEP'):
+        atexit.register(shutil.rmtree, tmp, True)
     bases = build_bases(tmp)
     with open(os.path.join(tmp, 'ref.frames'), 'wb') as fh:  # aveval --reference
         fh.write(join(bases['FACE']))
