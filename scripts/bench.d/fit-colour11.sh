@@ -100,17 +100,9 @@ for t in "${takes[@]}"; do
     rm -f "$W/$t"-*.fit
 done
 # The neutral-at-rest take of fit-rest.sh (seed 5203), colour-only, both variants.
-prompts=${AVFACE_SHARED:-../shared}/speech/cmuarctic.data
-[ -f "$prompts" ] || prompts=/work/shared/speech/cmuarctic.data
+. scripts/bench.d/rest-take.bash
 rec=$W/rest
-if [ ! -s "$rec/take.mp4" ]; then
-    rm -rf "$rec"
-    "$B/avsynth" -q --out "$rec" --count 2 --seed 5203 --identity-seed 5203 --render --pause 2.5:2.6 \
-        --no-silent-motion --voice awb --prompts "$prompts" --first 1090
-    ffmpeg -loglevel error -y -framerate 30 -i "$rec/color/%06d.png" -i "$rec/audio.wav" \
-        -c:v libx264 -crf 28 -pix_fmt yuv420p "$rec/take.mp4"
-fi
-fov=$(python3 -c "import json, math; c = json.load(open('$rec/camera.json')); print(2 * math.degrees(math.atan(c['width'] / 2 / c['fx'])))")
+fov=$(rest_take "$rec")
 "$B/kinect-grab" --replay "$rec/take.mp4" --fov "$fov" 2>/dev/null | "$B/facemark" >"$W/rest.lm"
 for v in base cand; do
     opts=(--no-depth --exp-map-2d none); [ $v = cand ] && opts+=("${cand[@]}")
