@@ -1,0 +1,172 @@
+#!/usr/bin/env bash
+# The colour-only front with facemark's refined lips and their own c^v (issues 10 and 9;
+# session 13), decided on takes rendered after this rule was committed.
+#
+# Why: session 12 (bench.d/fit-refine12.sh) measured facemark --refine-lips colour-only on the
+# held-out n12- takes: the fit was better (clear mouth Avd 0.2181 -> 0.1960 cm, Cor 0.60 ->
+# 0.67, no take worse) but it was not adopted because c^v, trained on the plain mesh's fits
+# (data/fit-cv.txt), lost its calibration on the refined points (clear c^v 0.58 -> 0.51) and
+# its separation of the occluder's window fell on four takes; fused colour stayed where it was
+# (0.1877 -> 0.1889 cm) because the colour fusion leans on c^v. A c^v trained on the refined
+# points' own fits (scripts/train-cv with FACEMARK_OPTS=--refine-lips, the same tuning renders
+# as data/fit-cv.txt; leave-one-take-out on them: clear c^v 0.48 -> 0.74, window AUC 0.906 ->
+# 0.908) restores the calibration. Hypothesis: with it, the refined lips lower the colour-only
+# visual error and the fused colour mouth error (the issue-9 target, pooled 0.204 cm over the
+# last three held-out sets against <= 0.20) without losing c^v's separation of occlusion.
+#
+# Candidate: facemark --refine-lips (its default map data/face-mediapipe-lips.map) | mlfit
+# --no-depth --cv-model-lips data/fit-cv-lips-colour13.txt (point set 2's correspondence and
+# colour output maps are mlfit's defaults for that set; the file's colour section is the
+# refined points' c^v, its RGB-D section data/fit-cv.txt's, so nothing changes with depth).
+# Base: facemark | mlfit --no-depth (today's colour-only front, scripts/demo --colour-only).
+# Per take: colour-only from the H.264 take.mp4 (`kinect-grab --replay take.mp4 --fov`); the
+# FIT scored by `test_fit --frames` and fit_summary.py as fit-heldout.sh (clear-frame mouth
+# Avd, Cor, c^v, AUC over the occluder's window: clear vs covered); the same stream through
+# plp-extract | dnn-pspp | lipregress --tuned --no-depth | compose, scored by aveval (all,
+# clear, occluded segments), and lipregress --visual-only --tuned for the clear-frame check.
+# THE RULE (fixed before the n13- takes existed): the candidate becomes the colour-only front
+# (scripts/demo --colour-only, scripts/live without depth, the README's colour commands) only
+# if, on the six n13- takes (n13-lanf n13-wmdf n13-acathy n13-gcathy n13b-acathy n13-nycf):
+#   1. pooled (frame-weighted) clear-frame visual mouth Avd is lower with the candidate;
+#   2. no take's clear-frame visual mouth Avd is more than 0.005 cm higher;
+#   3. pooled all-frames fused mouth Avd (lipregress --tuned --no-depth) is lower, and no
+#      take's is more than 0.01 cm higher;
+#   4. c^v still separates the occluder: the frame-weighted mean of the takes' window AUCs
+#      (clear vs covered) at most 0.01 lower, and no take's more than 0.03 lower;
+#   5. fused clear frames no worse than the candidate's own visual-only (the issue-9 target);
+#   6. the neutral-at-rest bias target still holds (fit-rest.sh's take, seed 5203: every
+#      mouth and jaw weight's mean over rest frames <= 0.05).
+# Criterion 4 is looser per take than session 12's (no take more than 0.01 lower) and adds the
+# pooled mean: c^v is there for the fusion, which criterion 3 now measures directly, and one
+# take's AUC moves by 0.01-0.05 between variants that fuse alike (session 12: -0.050 ... +0.123
+# with fused colour within 0.001 cm). This is said here, before the takes were rendered.
+# Lines: colour-front13-take (take, variant), colour-front13-pooled (variant),
+# colour-front13-rest (variant), colour-front13-decision.
+# Environment: TAKES (default the six n13- takes; the decision line only for that set),
+# COLOUR13_FACEMARK, COLOUR13_MLFIT (the candidate's options), COLOUR13_WORK
+# (build/bench/colour13), BIN, TAKE_BIN, BUILD. Needs the MediaPipe models and
+# build/avdb/default.avdb (`make avdb`). About 4 minutes a take after the takes exist.
+set -euo pipefail
+cd "${AVFACE_ROOT:-$(cd "$(dirname "$0")/../.." && pwd)}"
+export AVFACE_ROOT=$PWD OPENBLAS_NUM_THREADS=1
+B=${BIN:-bin}
+BD=${BUILD:-build}
+ls build/models/*.tflite >/dev/null 2>&1 ||
+    { echo '{"name":"colour-front13","skipped":"no MediaPipe models (scripts/fetch-face-models)"}'; exit 0; }
+[ -s build/avdb/default.avdb ] ||
+    { echo '{"name":"colour-front13","skipped":"no build/avdb/default.avdb (make avdb)"}'; exit 0; }
+make -s BUILD="$BD" "$BD/tests/test_fit" >&2 || [ -x "$BD/tests/test_fit" ]
+W=${COLOUR13_WORK:-build/bench/colour13}
+mkdir -p "$W"
+deciding="n13-lanf n13-wmdf n13-acathy n13-gcathy n13b-acathy n13-nycf"
+read -r -a takes <<<"${TAKES:-$deciding}"
+read -r -a fm_cand <<<"${COLOUR13_FACEMARK:---refine-lips}"
+read -r -a ml_cand <<<"${COLOUR13_MLFIT:---cv-model-lips data/fit-cv-lips-colour13.txt}"
+take_dir() {
+    case $1 in n13-* | n13b-*) echo "build/fusion13/takes/$1" ;; n12-* | n12b-*) echo "build/fusion12/takes/$1" ;;
+    n11*) echo "build/fusion11/takes/$1" ;; *) echo "build/bench/takes/$1" ;; esac
+}
+for t in "${takes[@]}"; do
+    case $t in tune | gtune | cathy-tune | train-* | look-*) echo '{"name":"colour-front13","error":"'"$t"' is a tuning take"}'; exit 0 ;; esac
+    [ -s "$(take_dir "$t")/take.mp4" ] || TAKE_BIN=${TAKE_BIN:-$B} scripts/make-take "$t" "$(take_dir "$t")" >&2
+done
+# fit VARIANT SOURCE... > FIT stream (AUDIO kept): the variant's facemark | mlfit --no-depth
+fit() {
+    local v=$1; shift
+    local fo=() mo=(--no-depth)
+    [ "$v" = cand ] && { fo=("${fm_cand[@]}"); mo+=("${ml_cand[@]}"); }
+    "$@" 2>/dev/null | "$B/facemark" ${fo[@]+"${fo[@]}"} | "$B/mlfit" "${mo[@]}" --drop-input
+}
+for t in "${takes[@]}"; do
+    dir=$(take_dir "$t")
+    occ=$(awk '$1 == "occlude" {printf "%s%s:%s", s, $2, $3; s = ","}' "$dir/recording.txt")
+    for v in base cand; do
+        f=$W/$t-$v
+        fit $v "$B/kinect-grab" --replay "$dir/take.mp4" --fov "$(cat "$dir/fov.txt")" >"$f.fit"
+        "$BD/tests/test_fit" --frames "$dir" "$f.fit" "$occ" >"$f.pf"
+        "$B/plp-extract" <"$f.fit" | "$B/dnn-pspp" --model data/acoustic.model >"$f.front"
+        for m in fused visual; do
+            mo=(--tuned --no-depth); [ $m = visual ] && mo=(--visual-only --tuned)
+            "$B/lipregress" "${mo[@]}" <"$f.front" | "$B/compose" |
+                "$B/aveval" --truth "$dir/truth.frames" --recording "$dir" --json >"$f-$m.aveval"
+        done
+        python3 scripts/bench.d/fit_summary.py "$f.pf" colour-front13-take 0 "$occ" |
+            python3 -c '
+import json, sys
+sys.path.insert(0, "scripts/bench.d")
+import aveval_pool
+j = json.load(sys.stdin)
+j.update(take=sys.argv[1], variant=sys.argv[2])
+for m in ("fused", "visual"):
+    a = aveval_pool.load(sys.argv[3] + "-" + m + ".aveval")
+    for seg in ("all", "clear", "occluded"):
+        s = a.get(seg, {})
+        j["%s_%s_avd_cm" % (m, seg)] = s.get("avd_cm")
+        j["%s_%s_frames" % (m, seg)] = s.get("frames", 0)
+    j[m + "_all_cor"] = a.get("all", {}).get("cor")
+print(json.dumps(j))' "$t" $v "$f" | tee "$f.json"
+        rm -f "$f.fit" "$f.front"
+    done
+done
+# The neutral-at-rest take of fit-rest.sh (seed 5203), colour-only, both variants.
+. scripts/bench.d/rest-take.bash
+rec=$W/rest
+fov=$(rest_take "$rec")
+for v in base cand; do
+    fit $v "$B/kinect-grab" --replay "$rec/take.mp4" --fov "$fov" >"$W/rest-$v.fit"
+    "$BD/tests/test_fit" --frames "$rec" "$W/rest-$v.fit" >"$W/rest-$v.pf"
+    "$B/framecat" --json --only FIT "$W/rest-$v.fit" >"$W/rest-$v.fitjson"
+    python3 scripts/bench.d/rest_weights.py "$W/rest-$v.pf" "$W/rest-$v.fitjson" colour-front13-rest "$v" | tee "$W/rest-$v.json"
+    rm -f "$W/rest-$v.fit" "$W/rest-$v.fitjson"
+done
+python3 - "$W" "$deciding" "${takes[@]}" <<'PY'
+import json, sys
+W, deciding, takes = sys.argv[1], sys.argv[2].split(), sys.argv[3:]
+def js(t, v): return json.load(open('%s/%s-%s.json' % (W, t, v)))
+def rows_of(t, v):
+    lines = open('%s/%s-%s.pf' % (W, t, v)).read().splitlines()
+    return [list(map(float, l.split())) for l in lines[1:] if l.strip()]
+def pooled(v):
+    out = {}
+    n = s = 0; cor = 0.0; na = sa = 0
+    for t in takes:
+        j = js(t, v)
+        clear = [r for r in rows_of(t, v) if r[1] > 0 and r[2] == 0]
+        n += len(clear); s += sum(r[4] for r in clear); cor += len(clear) * j['cor_clear']
+        if j['auc_covered'] is not None:
+            na += len(clear); sa += len(clear) * j['auc_covered']
+    out['fit_clear_avd_cm'] = s / n  # test_fit's clear frames (fit-heldout.sh's figures)
+    out['fit_clear_cor'] = cor / n
+    out['auc_window_mean'] = sa / na if na else float('nan')
+    for m in ('fused', 'visual'):
+        for seg in ('all', 'clear', 'occluded'):
+            k = sum(js(t, v)['%s_%s_frames' % (m, seg)] for t in takes)
+            a = sum(js(t, v)['%s_%s_frames' % (m, seg)] * (js(t, v)['%s_%s_avd_cm' % (m, seg)] or 0) for t in takes)
+            out['%s_%s_avd_cm' % (m, seg)] = a / k if k else float('nan')
+    return out
+P = {v: pooled(v) for v in ('base', 'cand')}
+for v in ('base', 'cand'):
+    print(json.dumps({'name': 'colour-front13-pooled', 'variant': v, 'takes': takes,
+                      **{k: round(x, 4) for k, x in P[v].items()}}))
+if sorted(takes) == sorted(deciding):
+    rest = json.load(open('%s/rest-cand.json' % W))
+    b, c = P['base'], P['cand']
+    clear = {t: js(t, 'cand')['avd_clear_cm'] - js(t, 'base')['avd_clear_cm'] for t in takes}
+    fused = {t: js(t, 'cand')['fused_all_avd_cm'] - js(t, 'base')['fused_all_avd_cm'] for t in takes}
+    auc = {t: (js(t, 'cand')['auc_covered'] or 0) - (js(t, 'base')['auc_covered'] or 0) for t in takes}
+    c1 = c['fit_clear_avd_cm'] < b['fit_clear_avd_cm']
+    c2 = max(clear.values()) <= 0.005
+    c3 = c['fused_all_avd_cm'] < b['fused_all_avd_cm'] and max(fused.values()) <= 0.01
+    c4 = c['auc_window_mean'] >= b['auc_window_mean'] - 0.01 and min(auc.values()) >= -0.03
+    c5 = c['fused_clear_avd_cm'] <= c['visual_clear_avd_cm']
+    c6 = rest['rest_frames'] > 0 and all(x <= 0.05 for _, x in rest['largest_mean_mouth_weights'])
+    print(json.dumps({'name': 'colour-front13-decision',
+                      'pooled_clear_lower': c1,
+                      'clear_change_per_take_cm': {t: round(d, 4) for t, d in clear.items()},
+                      'no_take_worse': c2,
+                      'fused_change_per_take_cm': {t: round(d, 4) for t, d in fused.items()},
+                      'fused_lower': c3,
+                      'auc_window_change_per_take': {t: round(d, 3) for t, d in auc.items()},
+                      'auc_kept': c4, 'fused_clear_not_worse_than_visual': c5, 'rest_target': c6,
+                      'adopt': c1 and c2 and c3 and c4 and c5 and c6}))
+PY
