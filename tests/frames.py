@@ -34,3 +34,29 @@ def model_expr_names(path, n=53):
     in the ICT order that starts at browDown_L)."""
     data = open(path, 'rb').read()
     return [s.decode() for s in data[data.index(b'browDown_L\0'):].split(b'\0')[:n]]
+
+
+def relabel_point_set(data, old, new):
+    """A stream (bytes) with every LANDMARKS frame of point set OLD relabelled NEW and its CRC
+    redone (schemas/landmarks.frame: the payload starts with the u32 point set); other frames
+    unchanged. Tests feed the same points to a program as another point set with it."""
+    out = bytearray()
+    i = 0
+    while i < len(data):
+        n = struct.unpack_from('<I', data, i + 8)[0]
+        hdr, pl = bytearray(data[i:i + 32]), bytearray(data[i + 32:i + 32 + n])
+        if struct.unpack_from('<H', hdr, 6)[0] == TYPES['LANDMARKS'] and \
+                struct.unpack_from('<I', pl, 0)[0] == old:
+            struct.pack_into('<I', pl, 0, new)
+            struct.pack_into('<I', hdr, 12, zlib.crc32(bytes(pl)) & 0xffffffff)
+        out += hdr + pl
+        i += 32 + n
+    return bytes(out)
+
+
+if __name__ == '__main__':
+    # python3 tests/frames.py relabel OLD NEW < IN > OUT  (relabel_point_set on a file)
+    import sys
+    if len(sys.argv) != 4 or sys.argv[1] != 'relabel':
+        sys.exit('usage: python3 tests/frames.py relabel OLD NEW <IN >OUT')
+    sys.stdout.buffer.write(relabel_point_set(sys.stdin.buffer.read(), int(sys.argv[2]), int(sys.argv[3])))

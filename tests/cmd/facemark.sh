@@ -130,19 +130,7 @@ PY
     # mlfit maps point set 2 through its own map: with the lips map given as the set-1 map too,
     # the set-2 fit equals the set-1 fit of the same points relabelled; with the plain map it
     # differs (so the set-2 map is the one read)
-    python3 - "$BIN" "$T/r468r" "$T/r468r1" <<'PY'
-import struct, subprocess, sys, zlib
-data = open(sys.argv[2], 'rb').read()
-out = bytearray(); i = 0
-while i < len(data):
-    magic, ver, typ, n, crc, seq, t = struct.unpack_from('<4sHHIIQq', data, i)  # tests/frames.py
-    hdr = bytearray(data[i:i + 32]); pl = bytearray(data[i + 32:i + 32 + n])
-    if typ == 6 and struct.unpack_from('<I', pl, 0)[0] == 2:
-        struct.pack_into('<I', pl, 0, 1)
-        struct.pack_into('<I', hdr, 12, zlib.crc32(bytes(pl)) & 0xffffffff)
-    out += hdr + pl; i += 32 + n
-open(sys.argv[3], 'wb').write(out)
-PY
+    python3 "$AVFACE_ROOT/tests/frames.py" relabel 2 1 <"$T/r468r" >"$T/r468r1"
     "$BIN/framecat" --validate "$T/r468r1" >/dev/null
     check relabelled_valid test $? -eq 0
     "$BIN/mlfit" --drop-input --no-depth --exp-map-2d-lips none --exp-map-2d none <"$T/r468r" | "$BIN/framecat" --json --only FIT >"$T/fit2.json"

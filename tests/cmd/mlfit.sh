@@ -274,19 +274,7 @@ if [ -f "$MODELS/face_landmark_with_attention.tflite" ] && [ -f "$MODELS/face_de
         --identity-seed 3 >/dev/null 2>&1
     "$BIN/kinect-grab" --replay "$T/rr" | "$BIN/facemark" --refine-lips --models "$MODELS" >"$T/s2"
     # the same points relabelled point set 1 (fitted through the lips map: the same geometry)
-    python3 - "$T/s2" "$T/s1" <<'PY'
-import struct, sys, zlib
-data = open(sys.argv[1], 'rb').read()
-out = bytearray(); i = 0
-while i < len(data):
-    magic, ver, typ, n, crc, seq, t = struct.unpack_from('<4sHHIIQq', data, i)  # tests/frames.py
-    hdr = bytearray(data[i:i + 32]); pl = bytearray(data[i + 32:i + 32 + n])
-    if typ == 6 and struct.unpack_from('<I', pl, 0)[0] == 2:
-        struct.pack_into('<I', pl, 0, 1)
-        struct.pack_into('<I', hdr, 12, zlib.crc32(bytes(pl)) & 0xffffffff)
-    out += hdr + pl; i += 32 + n
-open(sys.argv[2], 'wb').write(out)
-PY
+    python3 "$AVFACE_ROOT/tests/frames.py" relabel 2 1 <"$T/s2" >"$T/s1"
     lipsmap=(--map "$AVFACE_ROOT/data/face-mediapipe-lips.map")
     # cvs NAME STREAM MLFIT-OPTIONS...: the tracked frames' c^v, one a line
     cvs() {
