@@ -60,19 +60,21 @@ static const cli_opt_t opt_table[] = {
     OPT("--silence-trace", "FILE", CLI_STR, silence_trace, 0, 0,
         "tuning aid: per PSPP frame a line 't_us posterior snr_db\n"
         "periodicity energy_db floor_db score level pre_onset recent' into\n"
-        "FILE (with --silence-head, then the head's 24 features)"),
+        "FILE (with --silence-head, then the head's 30 features)"),
     OPT("--silence-head", NULL, CLI_FLAG, silence_head, 0, 0,
         "--silence-score with the silence head instead of the hand-shaped\n"
         "score: a small network (one tanh layer) over causal cues of this\n"
         "and the previous windows (the posterior, its recent max and mean,\n"
         "the level and its recent max/mean/min, periodicity, onset gate,\n"
-        "...; 24 cues, the default head reads the first 18), trained on speech/non-speech of cathy's training split in noise\n"
+        "...; 30 cues, the default head reads the first 18), trained on\n"
+        "speech/non-speech of cathy's training split in noise\n"
         "(lib/dnn/silence.h, scripts/acoustic-silence-head; issue 16)"),
     OPT("--silence-head-weights", "LIST", CLI_STR, silence_head_weights, 0, 0,
-        "tuning aid: the head's weights (lib/dnn/silence.h): 25 numbers, a\n"
-        "logistic regression (bias and 24 weights), or H x 26 + 1 for H\n"
+        "tuning aid: the head's weights (lib/dnn/silence.h): 31 numbers, a\n"
+        "logistic regression (bias and 30 weights), or H x 32 + 1 for H\n"
         "hidden units; 'v1:' then 19 or H x 20 + 1 numbers: session 9's\n"
-        "layout of 18 features (default the fitted ones of lib/dnn/silence.c)"),
+        "layout of 18 features; 'v2:' then 25 or H x 26 + 1: session 10's\n"
+        "of 24 (default the fitted ones of lib/dnn/silence.c)"),
 };
 static const cli_cmd_t cmdline = {
     "dnn-pspp: turn PLP frames into phone-state posteriors (PSPP, paper Sec. 4.1 and 5.2).\n"
@@ -298,10 +300,12 @@ static void head_weights(const char *list, double *w, int max, int *hidden, int 
 {
     int n = 0;
     const char *p = list;
-    *v1 = strncmp(list, "v1:", 3) == 0;
+    /* *v1: 1 for 'v1:' (session 9's 18 features), 2 for 'v2:' (session 10's 24), else 0. */
+    *v1 = strncmp(list, "v1:", 3) == 0 ? 1 : strncmp(list, "v2:", 3) == 0 ? 2 : 0;
     if (*v1)
         p += 3;
-    const int nf = *v1 ? DNN_SIL_HEAD_FEATS_V1 : DNN_SIL_HEAD_FEATS;
+    const int nf = *v1 == 1 ? DNN_SIL_HEAD_FEATS_V1 : *v1 == 2 ? DNN_SIL_HEAD_FEATS_V2
+                                                                : DNN_SIL_HEAD_FEATS;
     for (;;) {
         char *end;
         errno = 0;
@@ -325,7 +329,8 @@ static void head_weights(const char *list, double *w, int max, int *hidden, int 
         p = end + 1;
     }
     cli_usage_error("--silence-head-weights wants %s%d numbers (bias and %d weights) or H x %d + 1 "
-                    "(H = 1..%d hidden units), got '%.60s%s'", *v1 ? "after 'v1:' " : "", nf + 1,
+                    "(H = 1..%d hidden units), got '%.60s%s'",
+                    *v1 == 1 ? "after 'v1:' " : *v1 == 2 ? "after 'v2:' " : "", nf + 1,
                     nf, nf + 2, DNN_SIL_HEAD_MAX_HIDDEN, list,
                     strlen(list) > 60 ? "...'" : "'");
 }
@@ -348,7 +353,7 @@ static void open_score(pspp_t *s, const options *o)
         int hidden = 0, v1 = 0;
         if (o->silence_head_weights)
             head_weights(o->silence_head_weights, w, (int)(sizeof w / sizeof *w), &hidden, &v1);
-        if ((v1 ? dnn_sil_set_head_v1 : dnn_sil_set_head)(
+        if ((v1 == 1 ? dnn_sil_set_head_v1 : v1 == 2 ? dnn_sil_set_head_v2 : dnn_sil_set_head)(
                 s->score, o->silence_head_weights ? w : NULL, hidden, err, sizeof err))
             cli_usage_error("--silence-head-weights: %s", err);
         s->head = 1;

@@ -23,6 +23,8 @@
 #define HIST 64          /* windows of history kept for the head's features (>= 50) */
 #define CONF_LP -3.0     /* logit p below this: a confident speech window (f21, f22) */
 #define SPEECH_MEAN 20   /* windows: the speech level's running mean (f22) */
+#define MINSTAT_SPAN 150 /* windows: minimum statistics' search span (f25..f30), 1.5 s */
+#define MINSTAT_ALPHA 0.7 /* the smoothing of the power whose minimum is the floor */
 
 typedef struct {
     float energy_db, periodicity;
@@ -58,6 +60,11 @@ struct dnn_sil {
     double h_top[HIST];
     long since_conf, n_conf;
     double speech_db;
+    /* Session 11's features: the smoothed power (linear; NAN before the first window), its
+     * last MINSTAT_SPAN values in dB ([(scored - 1) % MINSTAT_SPAN] the newest) and the
+     * history of f25. */
+    double ps;
+    double h_ps[MINSTAT_SPAN], h_af[HIST];
 };
 
 /* scripts/acoustic-silence-head (--hidden 16 --word-weight 1 --clear-weight 3, seed 1; its
@@ -202,6 +209,7 @@ void dnn_sil_reset(dnn_sil_t *s)
     s->have_stats = 0;
     s->since_conf = s->n_conf = 0;
     s->speech_db = NAN;
+    s->ps = NAN;
 }
 
 void dnn_sil_set_post_stats(dnn_sil_t *s, double top, double entropy)
@@ -316,6 +324,13 @@ int dnn_sil_set_head_v1(dnn_sil_t *s, const double *w, int hidden, char *err, si
     return set_head(s, w, hidden, DNN_SIL_HEAD_FEATS_V1, err, errsz);
 }
 
+int dnn_sil_set_head_v2(dnn_sil_t *s, const double *w, int hidden, char *err, size_t errsz)
+{
+    if (!w)
+        return dnn_sil_set_head(s, NULL, 0, err, errsz);
+    return set_head(s, w, hidden, DNN_SIL_HEAD_FEATS_V2, err, errsz);
+}
+
 /* The head's z of features f (f[0] = 1; see dnn_sil_set_head). */
 static double head_z(const dnn_sil_t *s, const double *f)
 {
@@ -402,6 +417,24 @@ static void head_features(dnn_sil_t *s, double lp, double level, int gate, doubl
     f[22] = fmin(fmax((e - sp) / 10, -5), 2);
     f[23] = hist_stat(s, s->h_per, 5, 1);
     f[24] = hist_stat(s, s->h_top, 20, 0);
+    /* Session 11 (silence.h): the level in dB against a noise floor by minimum statistics
+     * (Martin 2001, without its bias compensation: the head learns the offset) and the speech
+     * level's distance from that floor, neither scaled by the stream's range. */
+    double pw = pow(10, e / 10);
+    s->ps = isnan(s->ps) ? pw : MINSTAT_ALPHA * s->ps + (1 - MINSTAT_ALPHA) * pw;
+    double psdb = 10 * log10(s->ps);
+    s->h_ps[(s->scored - 1) % MINSTAT_SPAN] = psdb;
+    long nm = s->scored < MINSTAT_SPAN ? s->scored : MINSTAT_SPAN;
+    double floor_ms = psdb;
+    for (long i = 1; i < nm; i++)
+        floor_ms = fmin(floor_ms, s->h_ps[(s->scored - 1 - i) % MINSTAT_SPAN]);
+    f[25] = fmin(fmax((e - floor_ms) / 10, -1), 6);
+    s->h_af[k] = f[25];
+    f[26] = fmin(fmax((sp - floor_ms) / 10, 0), 8);
+    f[27] = hist_stat(s, s->h_af, 20, 1);
+    f[28] = hist_stat(s, s->h_af, 5, 0);
+    f[29] = fmin(fmax((psdb - floor_ms) / 10, -1), 6);
+    f[30] = hist_stat(s, s->h_af, 5, 1);
 }
 
 /* Energy (dB, mean removed) and periodicity of the window x[0..WIN). */

@@ -89,15 +89,32 @@ typedef struct {
  * babble pauses found and the babble lead-in 93.5 -> 95.2 %, at the same clear speech called
  * silence (1.3 % there) and in-word silence; not the targets. On the dev set 95 % of the
  * babble pauses cost 3.5 % of the clear speech: the frames are alike to every cue here.
+ * and (session 11: a level that is not scaled by the stream's range, which squashed the range
+ * scaled cues on GRID's wider-ranged speech: 57 % of its word frames 10-20 dB above the
+ * background were called silence, 3.9 % of cathy's):
+ *   f25 above the floor: (e_k - N_k) / 10 dB in [-1, 6], N_k the noise floor by minimum
+ *       statistics (Martin 2001, without the bias compensation): the smallest, over the last
+ *       150 windows (1.5 s), of the smoothed power P_k = 0.7 P_{k-1} + 0.3 10^(e_k / 10)
+ *       (P_0 = 10^(e_0 / 10)), in dB. Babble is never quiet for 1.5 s, so its floor is the
+ *       babble's level and a pause in it sits near 0; a quiet frame inside a clean word
+ *       sits 15-20 dB up, whatever the loudest speech does
+ *   f26 speech over the floor: (S - N_k) / 10 dB in [0, 8], S f22's speech level (the high
+ *       tracker hi before the first confident speech window): the stream's SNR, ~1 in 10 dB
+ *       babble, 3-4 clean
+ *   f27 max f25, last 20                         f28 mean f25, last 5
+ *   f29 (10 log10 P_k - N_k) / 10 dB in [-1, 6] (the smoothed power above the floor)
+ *   f30 max f25, last 5
  * ("last N": this window and the N - 1 before it, or as many as the stream has). A small
  * network (one tanh layer; or a logistic regression) on speech/non-speech of cathy's training split (forced alignment, the dev
  * utterances excluded) through the training noises and lead-ins, its bias then set on the dev
  * set (scripts/acoustic-silence-head). The level trackers, the gate (gate_db, gate_frames)
  * and the snr floor (rise_db) are the config's; its weights and hold are not used. */
-#define DNN_SIL_HEAD_FEATS 24
+#define DNN_SIL_HEAD_FEATS 30
 /* Session 9's heads read f1..f18 only: their weights are laid out as a head of 18 features
- * (dnn_sil_set_head_v1 pads them with zeros for f19..f24, the same z). */
+ * (dnn_sil_set_head_v1 pads them with zeros for f19..f30, the same z); session 10's read
+ * f1..f24 (dnn_sil_set_head_v2; data/silence-head-s10-*.weights, 'v2:' there). */
 #define DNN_SIL_HEAD_FEATS_V1 18
+#define DNN_SIL_HEAD_FEATS_V2 24
 
 /* The cues of one window (for tuning and --silence-trace). */
 typedef struct {
@@ -105,7 +122,7 @@ typedef struct {
     double level; /* relative level, clamped to [-0.5, 1.5] */
     double recent; /* the largest level over the last recent_frames windows */
     int pre_onset; /* 1 while the stream has had no onset yet */
-    double head[DNN_SIL_HEAD_FEATS + 1]; /* the head's features f1..f24 (head[0] = 1); only
+    double head[DNN_SIL_HEAD_FEATS + 1]; /* the head's features f1..f30 (head[0] = 1); only
                                           * with a head (dnn_sil_set_head) */
 } dnn_sil_cues_t;
 
@@ -124,17 +141,19 @@ void dnn_sil_free(dnn_sil_t *s);
 #define DNN_SIL_HEAD_WEIGHTS(hidden) \
     ((hidden) ? (hidden) * (DNN_SIL_HEAD_FEATS + 2) + 1 : DNN_SIL_HEAD_FEATS + 1)
 /* Score with the silence head, weights w copied; NULL = the fitted default
- * (dnn_sil_default_head). With F = DNN_SIL_HEAD_FEATS + 1 (25): hidden 0: z = w[0] +
- * sum_i w[i] f_i (w = bias, then f1..f24's weights). hidden H in 1..DNN_SIL_HEAD_MAX_HIDDEN,
- * one tanh layer: unit j's bias and 24 weights are w[F j .. F j + 24] (u_j = tanh(w[F j] +
+ * (dnn_sil_default_head). With F = DNN_SIL_HEAD_FEATS + 1 (31): hidden 0: z = w[0] +
+ * sum_i w[i] f_i (w = bias, then f1..f30's weights). hidden H in 1..DNN_SIL_HEAD_MAX_HIDDEN,
+ * one tanh layer: unit j's bias and 30 weights are w[F j .. F j + 30] (u_j = tanh(w[F j] +
  * sum_i w[F j + i] f_i)), then the output's bias w[F H] and weights w[F H + 1 + j]:
  * z = w[F H] + sum_j w[F H + 1 + j] u_j.
  * AVF_EARG when hidden is out of range or a weight is not finite or beyond +-1000, with the
  * reason in err; the head set before (if any) is kept. */
 int dnn_sil_set_head(dnn_sil_t *s, const double *w, int hidden, char *err, size_t errsz);
 /* The same for weights in session 9's 18-feature layout (DNN_SIL_HEAD_FEATS_V1 in place of
- * DNN_SIL_HEAD_FEATS above): f19..f24 weigh 0. */
+ * DNN_SIL_HEAD_FEATS above): f19..f30 weigh 0; and in session 10's 24-feature layout
+ * (DNN_SIL_HEAD_FEATS_V2): f25..f30 weigh 0. */
 int dnn_sil_set_head_v1(dnn_sil_t *s, const double *w, int hidden, char *err, size_t errsz);
+int dnn_sil_set_head_v2(dnn_sil_t *s, const double *w, int hidden, char *err, size_t errsz);
 /* The fitted default head: its weights, *hidden its hidden units, in the layout of
  * DNN_SIL_HEAD_FEATS. */
 const double *dnn_sil_default_head(int *hidden);

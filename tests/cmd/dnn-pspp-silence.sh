@@ -136,9 +136,10 @@ if [ -f "$M2" ]; then
 fi
 
 # --silence-head (issue 16): the fitted head decides the faint-noise / tone stream and the loud
-# lead-in as the default score does; its trace has the 24 features after the 10 columns; a
+# lead-in as the default score does; its trace has the 30 features after the 10 columns; a
 # logistic head of f16 = exp(-k/100) alone gives sigmoid(exp(-k/100)) at window k (in the
-# 24-feature layout and in session 9's 18-feature one, 'v1:'); causal.
+# 30-feature layout, in session 10's 24-feature one, 'v2:', and in session 9's 18-feature one,
+# 'v1:'); causal.
 "$P" --model "$M" --silence-head --silence-trace "$T/trace-h" <"$T/plpa" | "$BIN/framecat" --json |
     grep '"PSPP"' >"$T/head.json"
 check head_decides python3 - "$T/head.json" <<'PY'
@@ -148,7 +149,7 @@ noise = [y['silence'] >= 0.4 for y in b if 200000 < y['t_us'] < 900000 or 220000
 tone = [y['silence'] < 0.4 for y in b if 1100000 < y['t_us'] < 1900000]
 assert sum(noise) / len(noise) > 0.95 and sum(tone) / len(tone) > 0.95, (sum(noise), len(noise), sum(tone), len(tone))
 PY
-check head_trace_columns awk 'NF != 34 { exit 1 } END { exit NR == 298 ? 0 : 1 }' "$T/trace-h"
+check head_trace_columns awk 'NF != 40 { exit 1 } END { exit NR == 298 ? 0 : 1 }' "$T/trace-h"
 # f19 and f20 (trace columns 29, 30) are the frame's own posteriors' largest non-silence class
 # and entropy / log K, computed here from the PSPP frames and the model's class names.
 "$P" --model "$M" --classes >"$T/classes"
@@ -179,11 +180,13 @@ lead = [y['silence'] >= 0.4 for y in b if 100000 < y['t_us'] < 950000]
 tone = [y['silence'] < 0.4 for y in b if 1100000 < y['t_us'] < 1900000]
 assert sum(lead) / len(lead) > 0.95 and sum(tone) / len(tone) > 0.95, (sum(lead), len(lead), sum(tone), len(tone))
 PY
-"$P" --model "$M" --silence-head --silence-head-weights 0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,1,0,0,0,0,0,0,0,0 \
+"$P" --model "$M" --silence-head --silence-head-weights 0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,1,0,0,0,0,0,0,0,0,0,0,0,0,0,0 \
     <"$T/plpa" | "$BIN/framecat" --json | grep '"PSPP"' >"$T/head-w.json"
+"$P" --model "$M" --silence-head --silence-head-weights v2:0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,1,0,0,0,0,0,0,0,0 \
+    <"$T/plpa" | "$BIN/framecat" --json | grep '"PSPP"' >"$T/head-w2.json"
 "$P" --model "$M" --silence-head --silence-head-weights v1:0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,1,0,0 \
     <"$T/plpa" | "$BIN/framecat" --json | grep '"PSPP"' >"$T/head-w1.json"
-check head_weights_given python3 - "$T/head-w.json" "$T/head-w1.json" <<'PY'
+check head_weights_given python3 - "$T/head-w.json" "$T/head-w2.json" "$T/head-w1.json" <<'PY'
 import json, math, sys
 for f in sys.argv[1:]:
     b = [json.loads(l) for l in open(f)]
@@ -194,14 +197,16 @@ PY
 check head_causal bash -c "n=\$(wc -l <'$T/cut-h.json'); [ \$n -gt 100 ] && head -n \$n '$T/head.json' | cmp -s - '$T/cut-h.json'"
 
 # Errors.
-expect_error head_weights_count 2 "--silence-head-weights wants 25 numbers .* or H x 26 \\+ 1 .*got '1,2,3'" -- \
+expect_error head_weights_count 2 "--silence-head-weights wants 31 numbers .* or H x 32 \\+ 1 .*got '1,2,3'" -- \
     "$P" --model "$M" --silence-head --silence-head-weights 1,2,3
 expect_error head_weights_count_v1 2 "--silence-head-weights wants after 'v1:' 19 numbers .* or H x 20 \\+ 1 .*got 'v1:1,2,3'" -- \
     "$P" --model "$M" --silence-head --silence-head-weights v1:1,2,3
+expect_error head_weights_count_v2 2 "--silence-head-weights wants after 'v2:' 25 numbers .* or H x 26 \\+ 1 .*got 'v2:1,2,3'" -- \
+    "$P" --model "$M" --silence-head --silence-head-weights v2:1,2,3
 expect_error head_weights_alone 2 "--silence-head-weights goes with --silence-head" -- \
     "$P" --model "$M" --silence-score --silence-head-weights 1,2,3
 expect_error head_weights_nan 2 "--silence-head-weights: silence head weight 3 \\(nan\\) must be finite" -- \
-    "$P" --model "$M" --silence-head --silence-head-weights 0,0,0,nan,0,0,0,0,0,0,0,0,0,0,0,0,1,0,0,0,0,0,0,0,0
+    "$P" --model "$M" --silence-head --silence-head-weights 0,0,0,nan,0,0,0,0,0,0,0,0,0,0,0,0,1,0,0,0,0,0,0,0,0,0,0,0,0,0,0
 expect_error head_no_audio 1 "no audio for PLP window 0" -- "$P" --model "$M" --silence-head <"$T/plp"
 expect_error no_audio 1 "PLP frame at t_us=12500: no audio for PLP window 0 .*plp-extract --keep-audio" -- \
     "$P" --model "$M" --silence-score --silence-trace "$T/t2" <"$T/plp"

@@ -407,7 +407,6 @@ static void test_silence_head_v2(void)
     dnn_sil_t *s = dnn_sil_new(&cfg, err, sizeof err);
     CHECK(s != NULL);
     double w[DNN_SIL_HEAD_FEATS + 1] = {0};
-    CHECK(DNN_SIL_HEAD_FEATS == 24);
     w[0] = -0.3, w[19] = 1.1, w[20] = -0.7, w[21] = 0.45, w[22] = 0.8, w[23] = -1.3, w[24] = 0.6;
     CHECK(dnn_sil_set_head(s, w, 0, err, sizeof err) == 0);
     size_t n;
@@ -493,7 +492,7 @@ static void test_silence_head_v2(void)
     CHECK(k > 180 && same);
     w1[3] = NAN;
     CHECK(dnn_sil_set_head_v1(a, w1, 2, err, sizeof err) == AVF_EARG && strstr(err, "weight 3"));
-    /* The default head (session 9's 18-feature table) in the current layout: f19..f24 weigh 0. */
+    /* The default head (session 9's 18-feature table) in the current layout: f19..f30 weigh 0. */
     int hidden;
     const double *dw = dnn_sil_default_head(&hidden);
     int pad0 = 1;
@@ -502,6 +501,131 @@ static void test_silence_head_v2(void)
             pad0 &= dw[F * j + i] == 0;
     CHECK(hidden > 0 && pad0);
     free(x);
+    dnn_sil_free(a);
+    dnn_sil_free(b);
+    dnn_sil_free(s);
+}
+
+/* Session 11's cues f25..f30 (silence.h) against their definitions, recomputed here from the
+ * windows' energies: the smoothed power P_k = 0.7 P_{k-1} + 0.3 10^(e_k / 10), the floor N_k
+ * the smallest 10 log10 P over the last 150 windows, f25 = (e - N) / 10, f26 = (S - N) / 10 with
+ * S the speech level of f22, f27/f28/f30 the max/mean/max of f25 over 20/5/5 windows, f29 =
+ * (10 log10 P - N) / 10, each clamped; a logistic head on f25..f30 scores sigmoid(w . f)
+ * exactly. And what they are for, from the signal itself: noise at -34 dB, a tone 40 dB above it
+ * for 0.5 s, the noise again: in the noise f25 is near 0, in the tone near 4 (40 dB above the
+ * floor, not squashed by any range), just after the tone f25 is back near 0 while the smoothed
+ * f29 is still high. A noise that steps up 20 dB lifts the floor only once the quieter
+ * windows have left the 150-window span (f25 still ~2 after 140 windows, ~0 after 160). The
+ * session 10 layout (dnn_sil_set_head_v2) scores as its weights padded with zeros. */
+static void test_silence_head_v3(void)
+{
+    dnn_sil_config_t cfg = dnn_sil_default_config();
+    char err[256];
+    dnn_sil_t *s = dnn_sil_new(&cfg, err, sizeof err);
+    CHECK(s != NULL);
+    double w[DNN_SIL_HEAD_FEATS + 1] = {0};
+    CHECK(DNN_SIL_HEAD_FEATS == 30);
+    w[0] = 0.2, w[25] = -0.9, w[26] = 0.35, w[27] = -0.4, w[28] = 0.7, w[29] = -1.1, w[30] = 0.25;
+    CHECK(dnn_sil_set_head(s, w, 0, err, sizeof err) == 0);
+    size_t n;
+    float *x = noise_with_tone(41, &n);
+    CHECK(dnn_sil_push_audio(s, x, n) == 0);
+    static double hps[400], af[400];
+    double score, P = NAN, speech = NAN;
+    long nconf = 0;
+    dnn_sil_cues_t c;
+    int k, defs = 1, exact = 1, noise0 = 1, tone4 = 1, after = 1, seen_conf = 0;
+    for (k = 0; k < 400; k++) {
+        double post = k % 9 == 4 ? 0.01 : 0.6;
+        if (dnn_sil_next(s, post, &score, &c, err, sizeof err))
+            break;
+        double e = c.energy_db, pw = pow(10, e / 10);
+        P = isnan(P) ? pw : 0.7 * P + 0.3 * pw;
+        hps[k] = 10 * log10(P);
+        double N = hps[k];
+        for (int i = k; i >= 0 && i > k - 150; i--)
+            N = fmin(N, hps[i]);
+        if (log(post / (1 - post)) < -3) {
+            nconf++;
+            speech = isnan(speech) ? e : speech + (e - speech) / (double)(nconf < 20 ? nconf : 20);
+            seen_conf = 1;
+        }
+        af[k] = fmin(fmax((e - N) / 10, -1), 6);
+        double mx20 = af[k], mx5 = af[k], mn5 = 0;
+        int n5 = 0;
+        for (int i = k; i >= 0 && i > k - 20; i--) {
+            mx20 = fmax(mx20, af[i]);
+            if (i > k - 5)
+                mx5 = fmax(mx5, af[i]), mn5 += af[i], n5++;
+        }
+        defs &= fabs(c.head[25] - af[k]) < 1e-9 && fabs(c.head[27] - mx20) < 1e-9;
+        defs &= fabs(c.head[28] - mn5 / n5) < 1e-9 && fabs(c.head[30] - mx5) < 1e-9;
+        defs &= fabs(c.head[29] - fmin(fmax((hps[k] - N) / 10, -1), 6)) < 1e-9;
+        if (seen_conf)
+            defs &= fabs(c.head[26] - fmin(fmax((speech - N) / 10, 0), 8)) < 1e-9;
+        defs &= c.head[26] >= 0 && c.head[26] <= 8;
+        double z = w[0];
+        for (int i = 25; i <= 30; i++)
+            z += w[i] * c.head[i];
+        exact &= fabs(score - 1 / (1 + exp(-z))) < 1e-12;
+        /* Window k covers samples [160 k, 160 k + 400); the tone is [16000, 24000). */
+        if (k >= 5 && 160 * k + 400 <= 16000)
+            noise0 &= fabs(c.head[25]) < 0.3;
+        if (160 * k >= 16000 && 160 * k + 400 <= 24000)
+            tone4 &= fabs(c.head[25] - 4) < 0.3;
+        if (160 * k >= 24000 + 160 && 160 * k <= 24000 + 480)
+            after &= fabs(c.head[25]) < 0.3 && c.head[29] > 2;
+    }
+    CHECK(k > 180 && nconf > 20);
+    CHECK(defs);
+    CHECK(exact);
+    CHECK(noise0 && tone4 && after);
+    /* The floor by minimum statistics: noise at -34 dB for 1 s, then 20 dB louder for 3 s. */
+    size_t m = 16000 * 4;
+    float *y = malloc(sizeof(float) * m);
+    CHECK(y != NULL);
+    rng_t r;
+    rng_seed(&r, 43);
+    for (size_t i = 0; i < m; i++)
+        y[i] = (float)((i < 16000 ? 0.02 : 0.2) * sqrt(3.0) * (2 * rng_uniform(&r) - 1));
+    dnn_sil_reset(s);
+    CHECK(dnn_sil_push_audio(s, y, m) == 0);
+    int step = 100; /* the first window wholly in the louder noise: 160 k >= 16000 */
+    double at140 = NAN, at160 = NAN;
+    for (k = 0; dnn_sil_next(s, 0.6, &score, &c, err, sizeof err) == 0; k++) {
+        if (k == step + 140)
+            at140 = c.head[25];
+        if (k == step + 160)
+            at160 = c.head[25];
+    }
+    CHECK(fabs(at140 - 2) < 0.3 && fabs(at160) < 0.3);
+    /* Session 10's layout: a 2-unit head of 24 features and the same padded with zeros. */
+    const int F2 = DNN_SIL_HEAD_FEATS_V2 + 1, F = DNN_SIL_HEAD_FEATS + 1;
+    double w2[2 * (DNN_SIL_HEAD_FEATS_V2 + 2) + 1], wp[DNN_SIL_HEAD_WEIGHTS(2)] = {0};
+    for (int i = 0; i < 2 * (DNN_SIL_HEAD_FEATS_V2 + 2) + 1; i++)
+        w2[i] = 0.05 * sin(0.7 * i + 0.4);
+    for (int j = 0; j < 2; j++)
+        for (int i = 0; i < F2; i++)
+            wp[F * j + i] = w2[F2 * j + i];
+    for (int j = 0; j <= 2; j++)
+        wp[F * 2 + j] = w2[F2 * 2 + j];
+    dnn_sil_t *a = dnn_sil_new(&cfg, err, sizeof err), *b = dnn_sil_new(&cfg, err, sizeof err);
+    CHECK(a && b);
+    CHECK(dnn_sil_set_head_v2(a, w2, 2, err, sizeof err) == 0);
+    CHECK(dnn_sil_set_head(b, wp, 2, err, sizeof err) == 0);
+    CHECK(dnn_sil_push_audio(a, x, n) == 0 && dnn_sil_push_audio(b, x, n) == 0);
+    double sa, sb;
+    int same = 1, differs = 0;
+    for (k = 0; dnn_sil_next(a, 0.3 + 0.002 * k, &sa, &c, err, sizeof err) == 0; k++) {
+        CHECK(dnn_sil_next(b, 0.3 + 0.002 * k, &sb, NULL, err, sizeof err) == 0);
+        same &= sa == sb;
+        differs |= c.head[25] != 0; /* f25.. are computed, they weigh 0 */
+    }
+    CHECK(k > 180 && same && differs);
+    w2[5] = INFINITY;
+    CHECK(dnn_sil_set_head_v2(a, w2, 2, err, sizeof err) == AVF_EARG && strstr(err, "weight 5"));
+    free(x);
+    free(y);
     dnn_sil_free(a);
     dnn_sil_free(b);
     dnn_sil_free(s);
@@ -588,6 +712,7 @@ int main(void)
     RUN(test_silence_head);
     RUN(test_silence_head_hidden);
     RUN(test_silence_head_v2);
+    RUN(test_silence_head_v3);
     RUN(test_config_errors);
     RUN(test_class_names);
     CHECK_EXIT();
