@@ -1,11 +1,13 @@
 #include "audio_file.h"
 
+#include <fcntl.h>
 #include <math.h>
 #include <sndfile.h>
 #include <soxr.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include "util/err.h"
@@ -26,6 +28,42 @@ struct audio_file {
     const unsigned char *mem;
     sf_count_t mem_len, mem_pos;
 };
+
+/* libsndfile decodes MPEG audio through libmpg123, which prints its own notes and errors
+ * ("Illegal Audio-MPEG-Header ...", "Trying to resync...") straight to stderr, hundreds of lines
+ * on a damaged or non-audio file, with no hook in libsndfile to route them; our programs'
+ * stderr is one line per error (issue 12). So fd 2 points at /dev/null while libsndfile probes
+ * a file (sf_open tries MPEG last, on what no other format claims) and, for MPEG files only,
+ * while it decodes. A WAV or FLAC file is read with stderr untouched. The window is process-
+ * wide: opening happens before a program starts its threads (lib/capture, lib/recording). */
+static int stderr_mute(void)
+{
+    fflush(stderr);
+    int saved = dup(STDERR_FILENO);
+    int nul = open("/dev/null", O_WRONLY | O_CLOEXEC);
+    if (saved < 0 || nul < 0 || dup2(nul, STDERR_FILENO) < 0) {
+        if (saved >= 0)
+            close(saved);
+        if (nul >= 0)
+            close(nul);
+        return -1; /* cannot mute: the library's lines get through, nothing else changes */
+    }
+    close(nul);
+    return saved;
+}
+
+static void stderr_unmute(int saved)
+{
+    if (saved < 0)
+        return;
+    dup2(saved, STDERR_FILENO);
+    close(saved);
+}
+
+static int is_mpeg(const audio_file_t *a)
+{
+    return (a->info.format & SF_FORMAT_TYPEMASK) == SF_FORMAT_MPEG;
+}
 
 static sf_count_t vio_len(void *u) { return ((audio_file_t *)u)->mem_len; }
 static sf_count_t vio_seek(sf_count_t off, int whence, void *u)
@@ -54,8 +92,15 @@ static audio_file_t *finish_open(audio_file_t *a, const char *name, const audio_
                                  char *err, size_t errsz)
 {
     if (!a->sf) {
+        /* libsndfile's last probe (MPEG) leaves "File does not exist or is not a regular file"
+         * for any bytes no format claims, even a regular file: say what it means there */
+        struct stat st;
+        const char *why = sf_strerror(NULL);
+        if (strstr(why, "does not exist") && (a->mem || (strcmp(name, "stdin") &&
+                                                         !stat(name, &st) && S_ISREG(st.st_mode))))
+            why = "not in any audio format libsndfile knows";
         err_set(err, errsz, "cannot read '%s': %s (want a WAV, FLAC or other libsndfile format)",
-                name, sf_strerror(NULL));
+                name, why);
         free(a);
         return NULL;
     }
@@ -123,10 +168,12 @@ audio_file_t *audio_file_open(const char *path, const audio_file_opts_t *o, char
         err_set(err, errsz, "out of memory");
         return NULL;
     }
+    int muted = stderr_mute();
     if (!strcmp(path, "-"))
         a->sf = sf_open_fd(STDIN_FILENO, SFM_READ, &a->info, 0);
     else
         a->sf = sf_open(path, SFM_READ, &a->info);
+    stderr_unmute(muted);
     return finish_open(a, strcmp(path, "-") ? path : "stdin", o, err, errsz);
 }
 
@@ -141,7 +188,9 @@ audio_file_t *audio_file_open_memory(const void *data, size_t len, const audio_f
     static SF_VIRTUAL_IO vio = {vio_len, vio_seek, vio_read, vio_write, vio_tell};
     a->mem = data;
     a->mem_len = (sf_count_t)len;
+    int muted = stderr_mute();
     a->sf = sf_open_virtual(&vio, SFM_READ, &a->info, a);
+    stderr_unmute(muted);
     return finish_open(a, "memory", o, err, errsz);
 }
 
@@ -162,7 +211,9 @@ void audio_file_close(audio_file_t *a)
 static long refill(audio_file_t *a, char *err, size_t errsz)
 {
     int ch = a->info.channels;
+    int muted = is_mpeg(a) ? stderr_mute() : -1;
     sf_count_t n = sf_readf_float(a->sf, a->interleaved, SRC_BLOCK);
+    stderr_unmute(muted);
     if (n < 0 || (n == 0 && sf_error(a->sf) != SF_ERR_NO_ERROR)) {
         err_set(err, errsz, "read error at sample %llu: %s", (unsigned long long)a->src_index,
                 sf_strerror(a->sf));

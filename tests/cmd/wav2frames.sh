@@ -77,3 +77,13 @@ check nan_no_end bash -c "! '$BIN/framecat' --validate '$T/nan.frames' 2>/dev/nu
 sox -n -r 16000 -c 1 "$T/long.wav" synth 30 sine 200
 ( "$W" "$T/long.wav"; echo $? >"$T/rc" ) | head -c 100 >/dev/null
 check epipe_quiet_exit_0 grep -qx 0 "$T/rc"
+
+# Bytes that libsndfile's MPEG probe takes for audio (two inputs found by fuzz_wav): libmpg123
+# prints its resync notes on stderr itself, hundreds of lines; wav2frames keeps stderr to its
+# own one line. The first decodes (as MPEG: exit 0, a valid stream, stderr empty), the second
+# is refused with one line.
+"$W" "$TESTDATA/mpeg-noise-decodes.bin" >"$T/mp1.frames" 2>"$T/mp1.err"; rc=$?
+check mpeg_noise_exit_0 test "$rc" -eq 0
+check mpeg_noise_stderr_quiet test ! -s "$T/mp1.err"
+check mpeg_noise_valid "$BIN/framecat" --validate "$T/mp1.frames"
+expect_error mpeg_noise_refused 1 "cannot read .*mpeg-noise-refused.bin.: not in any audio format" -- "$W" "$TESTDATA/mpeg-noise-refused.bin"
