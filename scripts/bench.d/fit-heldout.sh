@@ -21,13 +21,19 @@
 # frames: those where the RGB-D detector's depth test zeroes at least half of the 40 lip
 # points (the occluder measured over the mouth; the window also holds its approach with the
 # mouth still in view): c^v, AUC against clear frames, Avd (and a neutral face's) there, the
-# same set for both modes. Also mlfit's CPU ms per frame (--stats).
+# same set for both modes. "mouth hidden" frames (issue 14, session 13): those where at least
+# half the true lip vertices lie behind something nearer than them by 2 cm (test_fit
+# --mouth-hidden: the occluder measured against the truth, not from the detector); the AUC of
+# c^v separating clear frames from them, c^v on the windows' frames with the mouth wholly in
+# view and their share right, and the Brier score of c^v against "right and in view"
+# (fit_summary.py). Also mlfit's CPU ms per frame (--stats).
 # FIT_OPTS="..." adds mlfit options to every fit (to measure an option against the defaults).
 # Targets: issue 14 (RGB-D): clear Avd <= 0.18 cm, Cor >= 0.65, c^v >= 0.7 clear and <= 0.3
 # occluded, AUC >= 0.97, covered Avd no worse than a neutral face's (<= 0.40 cm), <= 2.5 ms;
 # issue 10 (colour-only): clear Avd <= 0.20 cm, Cor >= 0.6, c^v >= 0.7 clear, <= 0.3
-# occluded, AUC >= 0.95. Then the same figures (fit-take-NAME-MODE; no "covered" part) on the
-# fusion benchmarks' three held-out takes (scripts/make-take awb-hand, cathy-box, awb-far),
+# occluded, AUC >= 0.95. Then the same figures (fit-take-NAME-MODE; "covered" the middle of
+# each window) on the fusion benchmarks' three held-out takes (scripts/make-take awb-hand,
+# cathy-box, awb-far),
 # and on the real GRID clips (fit-grid: tracked frames, mean c^v, target >= 0.7, and the
 # Pearson r of the fitted lip opening with the detector's inner-lip gap: does the fitted mouth
 # follow the real one). Skips (one JSON line) without the face models or ffmpeg.
@@ -59,6 +65,7 @@ summary() {
 hidden_times() {
     "$B/framecat" --json --only LANDMARKS "$1" | python3 scripts/bench.d/hidden_lips.py >"$2"
 }
+"$BD/tests/test_fit" --mouth-hidden "$rec" >"$tmp/mh"
 for mode in rgbd colour; do
     if [ $mode = rgbd ]; then
         "$B/kinect-grab" --replay "$rec" | "$B/facemark" >"$tmp/lm"
@@ -71,7 +78,7 @@ for mode in rgbd colour; do
     "$B/mlfit" $opt ${FIT_OPTS:-} --drop-input --stats <"$tmp/lm" >"$tmp/fit" 2>"$tmp/stats"
     cpu=$(sed -n 's/.*fit \([0-9.]*\) ms per frame.*/\1/p' "$tmp/stats")
     "$BD/tests/test_fit" --frames "$rec" "$tmp/fit" 4:6 >"$tmp/pf"
-    summary "$tmp/pf" "fit-heldout-640x480-$mode" "${cpu:-0}" 4.6:5.4 "$tmp/hidden"
+    summary "$tmp/pf" "fit-heldout-640x480-$mode" "${cpu:-0}" 4.6:5.4 "$tmp/hidden" "$tmp/mh"
 done
 
 # The held-out fusion takes (scripts/make-take: awb-hand, cathy-box, awb-far; identities,
@@ -87,6 +94,10 @@ for k in ${TAKES:-awb-hand cathy-box awb-far}; do
         scripts/make-take "$k" "$d" >&2 || { echo "{\"name\":\"fit-take-$k\",\"skipped\":\"make-take failed\"}"; continue; }
     fi
     occ=$(awk '$1 == "occlude" {printf "%s%s:%s", s, $2, $3; s = ","}' "$d/recording.txt")
+    # covered: the middle of each window (u 0.3-0.7 of its pass, cmd/avsynth/video.c's
+    # occluder_offset holds it over the mouth there), as 4.6:5.4 of 4:6 above
+    mid=$(awk '$1 == "occlude" {printf "%s%.4f:%.4f", s, $2 + 0.3 * ($3 - $2), $2 + 0.7 * ($3 - $2); s = ","}' "$d/recording.txt")
+    "$BD/tests/test_fit" --mouth-hidden "$d" >"$tmp/mh"
     for mode in rgbd colour; do
         if [ $mode = rgbd ]; then
             "$B/kinect-grab" --replay "$d" | "$B/facemark" >"$tmp/lm"
@@ -97,7 +108,7 @@ for k in ${TAKES:-awb-hand cathy-box awb-far}; do
                 "$B/facemark" | "$B/mlfit" --no-depth ${FIT_OPTS:-} --drop-input >"$tmp/fit"
         fi
         "$BD/tests/test_fit" --frames "$d" "$tmp/fit" "$occ" >"$tmp/pf"
-        summary "$tmp/pf" "fit-take-$k-$mode" 0 - "$tmp/hidden"
+        summary "$tmp/pf" "fit-take-$k-$mode" 0 "${mid:--}" "$tmp/hidden" "$tmp/mh"
     done
 done
 

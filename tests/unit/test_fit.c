@@ -19,6 +19,7 @@
 #include "fit/fit.h"
 #include "frame_schema.h"
 #include "model/model.h"
+#include "recording/recording.h"
 
 static const char *bin;
 static char dir[128], tmp[128];
@@ -620,6 +621,51 @@ static void test_cv_recover(void)
     CHECK(same_after);
 }
 
+static int mouth_hidden_mode(const char *d, double margin_cm, FILE *out);
+
+/* --mouth-hidden's measurement (the benchmarks' measured occlusion label, issue 14) on the
+ * test recording (the hand over the mouth 1.0-1.8 s, held in front of it 1.24-1.56 s): no lip
+ * vertex hidden on any frame away from the window (the face's own relief is not an occluder),
+ * nearly all hidden while the hand is held over the mouth, and the window's first frames, the
+ * hand still on its way in, not counted as hidden. */
+static void test_mouth_hidden(void)
+{
+    char path[256];
+    snprintf(path, sizeof path, "%s/mouth_hidden.txt", tmp);
+    FILE *fp = fopen(path, "w+");
+    CHECK(fp && mouth_hidden_mode(dir, 2.0, fp) == 0);
+    if (!fp)
+        return;
+    rewind(fp);
+    char line[256];
+    long n = 0, n_clear = 0, clear_hidden = 0, n_held = 0, held_hidden = 0, n_in = 0, in_hidden = 0,
+         sparse = 0;
+    while (fgets(line, sizeof line, fp)) {
+        double t, f;
+        unsigned nm, nr, nh;
+        if (line[0] == '#' || sscanf(line, "%lf %u %u %u %lf", &t, &nm, &nr, &nh, &f) != 5)
+            continue;
+        n++;
+        if (t < 0.9 || t > 1.9) {
+            n_clear++, clear_hidden += nh > 0;
+            sparse += nr < nm * 8 / 10;
+        } else if (t >= 1.24 && t <= 1.56) {
+            n_held++, held_hidden += f >= 0.9;
+        } else if (t >= 1.0 && t <= 1.06) {
+            n_in++, in_hidden += f >= 0.5;
+        }
+    }
+    fclose(fp);
+    printf("  mouth hidden: %ld frames; clear %ld (any vertex hidden on %ld, sparse depth on %ld), "
+           "held %ld (>= 90 %% hidden on %ld), entering %ld (>= half hidden on %ld)\n",
+           n, n_clear, clear_hidden, sparse, n_held, held_hidden, n_in, in_hidden);
+    CHECK(n >= 150 && n_clear >= 100 && n_held >= 8 && n_in >= 1);
+    CHECK(clear_hidden == 0);
+    CHECK(sparse == 0);
+    CHECK(held_hidden == n_held);
+    CHECK(in_hidden == 0);
+}
+
 /* The real detector (MediaPipe through facemark) on the same recording: point set 0 (iBUG 68
  * through the map) and 1 (all 468 points on the model's triangles), with depth. */
 static void test_real_detector(void)
@@ -885,6 +931,69 @@ static int true_pose_mode(const char *d)
     return 0;
 }
 
+/* --mouth-hidden DIR [MARGIN_CM]: how much of the true mouth an occluder hides, measured (issue
+ * 14: the benchmarks' "covered" label, the middle of each occlusion window, is a guess about
+ * where avsynth's occluder is; this is what the recording shows). Per video frame of recording
+ * DIR, "t_s n_mouth n_read n_hidden hidden_fraction": of the model's n_mouth lip vertices (the
+ * ones mouth Avd is taken over) on the true mesh (identity, pose and expression of the truth
+ * at the frame's time), projected with camera.json's intrinsics, the n_read with a depth
+ * reading there (the median of the 3 x 3 pixels around the projection; holes do not count)
+ * and the n_hidden whose reading is nearer than the vertex by more than MARGIN_CM (default 2
+ * cm: the face's own relief in front of a lip vertex at +-35 deg yaw stays within it, measured
+ * on clear frames; avsynth's occluder sits ~5 cm in front of the mouth); hidden_fraction =
+ * n_hidden / n_read (0 without readings). Read by scripts/bench.d/fit_summary.py. */
+static int mouth_hidden_mode(const char *d, double margin_cm, FILE *out)
+{
+    char err[256];
+    uint32_t NI = ml_n_id(model), NE = ml_n_exp(model), NV = ml_n_vertices(model), n_mouth;
+    const uint32_t *mouth = ml_mouth_vertices(model, &n_mouth);
+    recording_t *rec = recording_open(d, RECORDING_VIDEO, 0, err, sizeof err);
+    if (!rec) {
+        fprintf(stderr, "test_fit: %s\n", err);
+        return -1;
+    }
+    const image_intrinsics_t *in = recording_intrinsics(rec);
+    fit_camera_t c = {in->width, in->height, in->fx, in->fy, in->cx, in->cy};
+    float *w_id = calloc(NI, sizeof *w_id), *w = calloc(NE, sizeof *w);
+    float *V = malloc(3 * (size_t)NV * sizeof *V);
+    truth_t tr;
+    int rc = -1;
+    if (!w_id || !w || !V || read_truth(d, &tr, w_id, NI, NE))
+        goto done;
+    fprintf(out, "# t_s n_mouth n_read n_hidden hidden_fraction\n");
+    recording_video_t v;
+    int k;
+    while ((k = recording_next_video(rec, &v, err, sizeof err)) == 1) {
+        if (!v.depth_mm || v.width != c.width || v.height != c.height)
+            continue;
+        fit_depth_t dep = {c, v.depth_mm};
+        float q[4], T[3];
+        truth_at(&tr, v.t_us, NE, q, T, w);
+        ml_eval(model, w_id, w, V);
+        uint32_t nr = 0, nh = 0;
+        for (uint32_t i = 0; i < n_mouth; i++) {
+            float X[3], uv[2], dist;
+            quat_rotate(q, V + 3 * (size_t)mouth[i], X);
+            for (int j = 0; j < 3; j++)
+                X[j] += T[j];
+            if (!fit_project(&c, X, uv) || !fit_depth_at(&dep, &c, uv[0], uv[1], 1, &dist))
+                continue;
+            nr++;
+            nh += dist < -X[2] - margin_cm;
+        }
+        fprintf(out, "%.4f %u %u %u %.4f\n", v.t_us / 1e6, n_mouth, nr, nh, nr ? (double)nh / nr : 0.0);
+    }
+    if (k < 0)
+        fprintf(stderr, "test_fit: %s\n", err);
+    else
+        rc = 0;
+    free(tr.t), free(tr.rot), free(tr.trans), free(tr.w);
+done:
+    recording_close(rec);
+    free(w_id), free(w), free(V);
+    return rc;
+}
+
 /* --lip-basis: the lip vector's rows at the neutral identity, "L0 b_1 ... b_NE" per lip
  * coordinate (x, y, z of each mouth vertex): v = L0 + B w_exp (for analyses in weight space of
  * the lip-vector error, issue 10). */
@@ -936,6 +1045,15 @@ int main(int argc, char **argv)
         ml_free(model);
         return rc ? 1 : 0;
     }
+    if (argc >= 3 && !strcmp(argv[1], "--mouth-hidden")) {
+        double margin = argc > 3 ? strtod(argv[3], NULL) : 2.0;
+        int rc = margin > 0 ? mouth_hidden_mode(argv[2], margin, stdout) : -1;
+        if (rc)
+            fprintf(stderr, "test_fit: cannot measure the hidden mouth of %s (margin '%s' cm: want > 0)\n",
+                    argv[2], argc > 3 ? argv[3] : "2");
+        ml_free(model);
+        return rc ? 1 : 0;
+    }
     if (argc >= 2 && !strcmp(argv[1], "--lip-basis")) {
         int rc = lip_basis_mode();
         ml_free(model);
@@ -980,6 +1098,7 @@ int main(int argc, char **argv)
     RUN(test_colour_only);
     RUN(test_occluder_hold);
     RUN(test_cv_recover);
+    RUN(test_mouth_hidden);
     RUN(test_lost_face_recovery);
     RUN(test_misregistered_depth);
     RUN(test_extreme_pose);
