@@ -40,6 +40,18 @@
 # pooled mean: c^v is there for the fusion, which criterion 3 now measures directly, and one
 # take's AUC moves by 0.01-0.05 between variants that fuse alike (session 12: -0.050 ... +0.123
 # with fused colour within 0.001 cm). This is said here, before the takes were rendered.
+# RESULT (2026-12-17 13:30, the programs at 443de69 from an exported tree; six takes, 2903
+# frames): NOT ADOPTED. Pooled, the candidate is much better: clear visual mouth Avd 0.2298 ->
+# 0.2126 cm, Cor 0.617 -> 0.717, fused all frames 0.2220 -> 0.2074 (Cor higher on every take),
+# fused clear 0.2162 -> 0.2000, c^v clear 0.57-0.62 -> 0.69-0.79, the mean window AUC 0.911 ->
+# 0.913, rest target held (largest rest weight 0.034). It fails criteria 2-4 on single takes:
+# n13-acathy clear +0.036 cm and fused +0.0145; window AUC n13-lanf -0.069, n13-gcathy -0.045
+# (n13b-acathy +0.068, n13-nycf +0.042, n13-wmdf +0.021, n13-acathy -0.016). Diagnosis on
+# n13-acathy (spent by then): the colour identity fit, not the refined points. With the true
+# identity (mlfit --w-id) the candidate wins there too (0.208 -> 0.168 cm); with its own fitted
+# identity it carries a constant lip offset (y -0.07, z +0.10 cm: mouthFunnel/mouthPucker
+# +0.06 at rest); --id-frames 10/30, --id-reg 1, --id-joint 8 and --id-closed leave it at
+# 0.21-0.23. n13- is spent for this decision.
 # Lines: colour-front13-take (take, variant), colour-front13-pooled (variant),
 # colour-front13-rest (variant), colour-front13-decision.
 # Environment: TAKES (default the six n13- takes; the decision line only for that set),
