@@ -84,6 +84,8 @@
 #                    n11w-gcathy n11wb-gcathy (the second visual round's) (make-take,
 #                    build/fusion11/takes); session 12's n12-rp n12-029 n12-acathy n12-gcathy
 #                    n12b-gcathy n12-awb (facemark --refine-lips's deciding set, build/fusion12/takes)
+#                    and session 13's n13-lanf n13-wmdf n13-acathy n13-gcathy n13b-acathy n13-nycf
+#                    (the colour-front13 deciding set) and n13c- (the RGB-D c^v one), build/fusion13/takes
 #   FUSION_PARTS="modes acoustic lag speed grid audio"   which parts to run (also: beta,
 #                    pause, knn, trust; lines printed
 #                    only for the parts run: FUSION_PARTS=speed is the speed line alone)
@@ -119,7 +121,7 @@ take_dir() {
     case $1 in n7-*) echo "build/fusion7/takes/$1" ;; n8-*) echo "build/fusion8/takes/$1" ;;
     n9-* | n9b-*) echo "build/fusion9/takes/$1" ;; n10-* | n10b-*) echo "build/fusion10/takes/$1" ;;
     n11-* | n11b-* | n11v-* | n11vb-* | n11w-* | n11wb-*) echo "build/fusion11/takes/$1" ;;
-    n12-* | n12b-*) echo "build/fusion12/takes/$1" ;;
+    n12-* | n12b-*) echo "build/fusion12/takes/$1" ;; n13-* | n13b-* | n13c-*) echo "build/fusion13/takes/$1" ;;
     *) echo "build/bench/takes/$1" ;; esac
 }
 for t in "${takes[@]}"; do
