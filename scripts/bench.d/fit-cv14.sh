@@ -27,16 +27,24 @@
 # fit_summary.py with the measured label (test_fit --mouth-hidden). Colour-only: the H.264
 # take.mp4 through facemark --refine-lips and mlfit --no-depth with and without the candidate,
 # compared byte for byte (plain facemark, point set 1, never reads the lips model).
+# The measurement also found an occluder the depth test cannot see: tuning render train-2's
+# box at 55 cm sits nearer than the sensor's range, so its windows read as holes, not as
+# something in front (facemark's depth test zeroes no lip point there and mlfit's mouth-seen
+# and front cues stay clear); Eq. 2 still counts a lip vertex without a reading as a miss, so
+# c^v is 0.00 under it. test_fit --mouth-hidden counts a lip vertex with no reading in the
+# 5 x 5 pixels around it as hidden (this rule's first version, 2d7fa0e, did not: it was
+# revised and the candidate retrained before any n13c- take was rendered; the run was stopped
+# while building).
 # CHOSEN (tuning renders and spent takes only, before any n13c- take was rendered): the
 # model trained on the 12 tuning renders (4298 RGB-D frames, 0.807 right and in view); on the
 # six spent n12- takes, base -> candidate: Brier 0.122/0.050/0.098/0.074/0.061/0.057 ->
-# 0.102/0.019/0.067/0.044/0.043/0.025 (n12-rp 029 acathy gcathy b-gcathy awb), clear c^v
-# 0.82-0.88 -> 0.91-0.94 (clear frames right 0.90-0.98), measured-hidden and covered AUC
-# 1.000 -> 1.000, hidden c^v 0.000 -> 0.003-0.011, in-view window frames' c^v 0.46-0.54 ->
-# 0.91-0.94 (right 0.59-1.00), whole-window AUC 0.85-0.96 -> 0.71-0.84, clear Avd within
-# 0.0004 cm, colour-only FIT identical on all six. The same cues trained on the window label
-# (the shipped label, refined-lips fits) keep the recovery weight (6.1) that pulls the exit
-# frames down.
+# 0.102/0.019/0.066/0.045/0.043/0.026 (n12-rp 029 acathy gcathy b-gcathy awb; pooled 0.074 ->
+# 0.047), clear c^v 0.82-0.88 -> 0.91-0.94 (clear frames right 0.90-0.98), measured-hidden
+# and covered AUC 1.000 -> 1.000, hidden c^v 0.000 -> 0.002-0.012, in-view window frames' c^v
+# 0.46-0.54 -> 0.91-0.94 (right 0.59-1.00), whole-window AUC 0.85-0.96 -> 0.71-0.83, clear
+# Avd within 0.0004 cm, hidden-frame Avd 0.290 -> 0.288, colour-only FIT identical on all six.
+# The same cues trained on the window label (refined-lips fits) keep the recovery weight (6.1)
+# that pulls the exit frames down; the measured label takes it to 0.07.
 # THE RULE (fixed before the n13c- takes existed): the candidate becomes point set 2's default
 # c^v (data/fit-cv-lips.txt, which mlfit --cv-model-lips reads by default) only if, on the four
 # n13c- takes (n13c-scof n13c-wmdm n13c-029f n13c-rpf), RGB-D:

@@ -22,8 +22,9 @@
 # points (the occluder measured over the mouth; the window also holds its approach with the
 # mouth still in view): c^v, AUC against clear frames, Avd (and a neutral face's) there, the
 # same set for both modes. "mouth hidden" frames (issue 14, session 13): those where at least
-# half the true lip vertices lie behind something nearer than them by 2 cm (test_fit
-# --mouth-hidden: the occluder measured against the truth, not from the detector); the AUC of
+# half the true lip vertices lie behind something nearer than them by 2 cm or have no depth
+# reading at all (test_fit --mouth-hidden: the occluder measured against the truth, not from
+# the detector); the AUC of
 # c^v separating clear frames from them, c^v on the windows' frames with the mouth wholly in
 # view and their share right, and the Brier score of c^v against "right and in view"
 # (fit_summary.py). Also mlfit's CPU ms per frame (--stats).

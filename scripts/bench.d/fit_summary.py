@@ -5,7 +5,8 @@ only). Usage: fit_summary.py PF NAME CPU_MS COVERED(T0:T1[,T0:T1...] or -) [HIDD
 as mlfit_options.
 MOUTH_HIDDEN (`test_fit --mouth-hidden DIR`, issue 14, session 13): the measured occlusion
 label, per frame the fraction of the true lip vertices behind something nearer than them by
-2 cm. "covered" (a time range) and "occluded" (the recording's windows) are guesses about
+2 cm (or without any depth reading around them: an occluder nearer than the sensor's range).
+"covered" (a time range) and "occluded" (the recording's windows) are guesses about
 where avsynth's occluder is; the windows also hold its approach and exit with the mouth fully
 in view (on the n12- takes ~23 of each window's 61 frames), which the window AUC counts as
 occluded whatever the fit. With the file: frames_mouth_hidden (>= half the lip vertices

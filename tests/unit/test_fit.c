@@ -628,12 +628,12 @@ static int mouth_hidden_mode(const char *d, double margin_cm, FILE *out);
  * vertex hidden on any frame away from the window (the face's own relief is not an occluder),
  * nearly all hidden while the hand is held over the mouth, and the window's first frames, the
  * hand still on its way in, not counted as hidden. */
-static void test_mouth_hidden(void)
+static void mouth_hidden_case(const char *rec, const char *what)
 {
     char path[256];
     snprintf(path, sizeof path, "%s/mouth_hidden.txt", tmp);
     FILE *fp = fopen(path, "w+");
-    CHECK(fp && mouth_hidden_mode(dir, 2.0, fp) == 0);
+    CHECK(fp && mouth_hidden_mode(rec, 2.0, fp) == 0);
     if (!fp)
         return;
     rewind(fp);
@@ -656,14 +656,28 @@ static void test_mouth_hidden(void)
         }
     }
     fclose(fp);
-    printf("  mouth hidden: %ld frames; clear %ld (any vertex hidden on %ld, sparse depth on %ld), "
-           "held %ld (>= 90 %% hidden on %ld), entering %ld (>= half hidden on %ld)\n",
-           n, n_clear, clear_hidden, sparse, n_held, held_hidden, n_in, in_hidden);
+    printf("  mouth hidden, %s: %ld frames; clear %ld (any vertex hidden on %ld, outside the image "
+           "on %ld), held %ld (>= 90 %% hidden on %ld), entering %ld (>= half hidden on %ld)\n",
+           what, n, n_clear, clear_hidden, sparse, n_held, held_hidden, n_in, in_hidden);
     CHECK(n >= 150 && n_clear >= 100 && n_held >= 8 && n_in >= 1);
     CHECK(clear_hidden == 0);
     CHECK(sparse == 0);
     CHECK(held_hidden == n_held);
     CHECK(in_hidden == 0);
+}
+
+/* The same on the test recording, and with a box held over the mouth of a face 55 cm away: the
+ * box is nearer than the depth sensor's range (render_camera_kinect), so no reading at all where
+ * the lips are; hidden all the same. */
+static void test_mouth_hidden(void)
+{
+    mouth_hidden_case(dir, "hand at 70 cm");
+    char near[256], cmd[1024];
+    snprintf(near, sizeof near, "%s/near", tmp);
+    snprintf(cmd, sizeof cmd, "%s/avsynth -q --out %s --count 1 --render --size 320x240 "
+             "--identity-seed 5 --distance 55 --occluder box --occlude 1.0:1.8", bin, near);
+    CHECK(system(cmd) == 0);
+    mouth_hidden_case(near, "box at 55 cm");
 }
 
 /* The real detector (MediaPipe through facemark) on the same recording: point set 0 (iBUG 68
@@ -934,14 +948,17 @@ static int true_pose_mode(const char *d)
 /* --mouth-hidden DIR [MARGIN_CM]: how much of the true mouth an occluder hides, measured (issue
  * 14: the benchmarks' "covered" label, the middle of each occlusion window, is a guess about
  * where avsynth's occluder is; this is what the recording shows). Per video frame of recording
- * DIR, "t_s n_mouth n_read n_hidden hidden_fraction": of the model's n_mouth lip vertices (the
- * ones mouth Avd is taken over) on the true mesh (identity, pose and expression of the truth
- * at the frame's time), projected with camera.json's intrinsics, the n_read with a depth
- * reading there (the median of the 3 x 3 pixels around the projection; holes do not count)
- * and the n_hidden whose reading is nearer than the vertex by more than MARGIN_CM (default 2
- * cm: the face's own relief in front of a lip vertex at +-35 deg yaw stays within it, measured
- * on clear frames; avsynth's occluder sits ~5 cm in front of the mouth); hidden_fraction =
- * n_hidden / n_read (0 without readings). Read by scripts/bench.d/fit_summary.py. */
+ * DIR, "t_s n_mouth n_image n_hidden hidden_fraction": of the model's n_mouth lip vertices
+ * (the ones mouth Avd is taken over) on the true mesh (identity, pose and expression of the
+ * truth at the frame's time), projected with camera.json's intrinsics, the n_image inside the
+ * image and of those the n_hidden whose depth reading (the median of the 3 x 3 pixels around
+ * the projection) is nearer than the vertex by more than MARGIN_CM (default 2 cm: the face's
+ * own relief in front of a lip vertex at +-35 deg yaw stays within it, measured on clear
+ * frames; avsynth's occluder sits ~5 cm in front of the mouth), or that have no reading at
+ * all in the 5 x 5 pixels around it (an occluder nearer than the sensor's range, as a box at
+ * 55 cm: the scattered holes of the depth noise never empty such a window on a clear frame);
+ * hidden_fraction = n_hidden / n_image (0 when none is in the image). Read by
+ * scripts/bench.d/fit_summary.py and scripts/train-cv (CV_LABEL=measured). */
 static int mouth_hidden_mode(const char *d, double margin_cm, FILE *out)
 {
     char err[256];
@@ -960,7 +977,7 @@ static int mouth_hidden_mode(const char *d, double margin_cm, FILE *out)
     int rc = -1;
     if (!w_id || !w || !V || read_truth(d, &tr, w_id, NI, NE))
         goto done;
-    fprintf(out, "# t_s n_mouth n_read n_hidden hidden_fraction\n");
+    fprintf(out, "# t_s n_mouth n_image n_hidden hidden_fraction\n");
     recording_video_t v;
     int k;
     while ((k = recording_next_video(rec, &v, err, sizeof err)) == 1) {
@@ -976,10 +993,14 @@ static int mouth_hidden_mode(const char *d, double margin_cm, FILE *out)
             quat_rotate(q, V + 3 * (size_t)mouth[i], X);
             for (int j = 0; j < 3; j++)
                 X[j] += T[j];
-            if (!fit_project(&c, X, uv) || !fit_depth_at(&dep, &c, uv[0], uv[1], 1, &dist))
+            if (!fit_project(&c, X, uv) || uv[0] < 0 || uv[1] < 0 || uv[0] > c.width - 1 ||
+                uv[1] > c.height - 1)
                 continue;
             nr++;
-            nh += dist < -X[2] - margin_cm;
+            if (fit_depth_at(&dep, &c, uv[0], uv[1], 1, &dist))
+                nh += dist < -X[2] - margin_cm;
+            else /* no reading in 5 x 5 pixels where a lip is: something too near to range */
+                nh += !fit_depth_at(&dep, &c, uv[0], uv[1], 2, &dist);
         }
         fprintf(out, "%.4f %u %u %u %.4f\n", v.t_us / 1e6, n_mouth, nr, nh, nr ? (double)nh / nr : 0.0);
     }
