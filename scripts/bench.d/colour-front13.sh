@@ -74,14 +74,8 @@ deciding="n13-lanf n13-wmdf n13-acathy n13-gcathy n13b-acathy n13-nycf"
 read -r -a takes <<<"${TAKES:-$deciding}"
 read -r -a fm_cand <<<"${COLOUR13_FACEMARK:---refine-lips}"
 read -r -a ml_cand <<<"${COLOUR13_MLFIT:---cv-model-lips data/fit-cv-lips-colour13.txt}"
-take_dir() {
-    case $1 in n13-* | n13b-*) echo "build/fusion13/takes/$1" ;; n12-* | n12b-*) echo "build/fusion12/takes/$1" ;;
-    n11*) echo "build/fusion11/takes/$1" ;; *) echo "build/bench/takes/$1" ;; esac
-}
-for t in "${takes[@]}"; do
-    case $t in tune | gtune | cathy-tune | train-* | look-*) echo '{"name":"colour-front13","error":"'"$t"' is a tuning take"}'; exit 0 ;; esac
-    [ -s "$(take_dir "$t")/take.mp4" ] || TAKE_BIN=${TAKE_BIN:-$B} scripts/make-take "$t" "$(take_dir "$t")" >&2
-done
+. scripts/bench.d/takes.bash
+heldout_takes_ready colour-front13 "${takes[@]}" || exit 0
 # fit VARIANT SOURCE... > FIT stream (AUDIO kept): the variant's facemark | mlfit --no-depth
 fit() {
     local v=$1; shift

@@ -65,14 +65,8 @@ W=${FIT11_WORK:-build/bench/colour11}
 mkdir -p "$W"
 read -r -a takes <<<"${TAKES:-n11v-acathy n11v-gcathy n11vb-gcathy n11vb-acathy n11v-g2cathy}"
 read -r -a cand <<<"${FIT11_CAND:---exp-map-2d data/fit-map-2d.txt}"
-take_dir() {
-    case $1 in n10-* | n10b-*) echo "build/fusion10/takes/$1" ;; n11v-* | n11vb-*) echo "build/fusion11/takes/$1" ;;
-    *) echo "build/bench/takes/$1" ;; esac
-}
-for t in "${takes[@]}"; do
-    case $t in tune | cathy-tune | train-* | look-*) echo '{"name":"fit-colour11","error":"'"$t"' is a tuning take"}'; exit 0 ;; esac
-    [ -s "$(take_dir "$t")/take.mp4" ] || TAKE_BIN=${TAKE_BIN:-$B} scripts/make-take "$t" "$(take_dir "$t")" >&2
-done
+. scripts/bench.d/takes.bash
+heldout_takes_ready fit-colour11 "${takes[@]}" || exit 0
 for t in "${takes[@]}"; do
     dir=$(take_dir "$t")
     occ=$(awk '$1 == "occlude" {printf "%s%s:%s", s, $2, $3; s = ","}' "$dir/recording.txt")

@@ -94,14 +94,8 @@ if [ -z "$OLD" ]; then
 fi
 [ -s "$NEW" ] || { echo '{"name":"fit-cv11","error":"no candidate model '"$NEW"'"}'; exit 0; }
 read -r -a takes <<<"${TAKES:-n11w-acathy n11w-gcathy n11wb-gcathy}"
-take_dir() {
-    case $1 in n10-* | n10b-*) echo "build/fusion10/takes/$1" ;; n11*) echo "build/fusion11/takes/$1" ;;
-    *) echo "build/bench/takes/$1" ;; esac
-}
-for t in "${takes[@]}"; do
-    case $t in tune | cathy-tune | train-* | look-*) echo '{"name":"fit-cv11","error":"'"$t"' is a tuning take"}'; exit 0 ;; esac
-    [ -s "$(take_dir "$t")/take.mp4" ] || TAKE_BIN=${TAKE_BIN:-$B} scripts/make-take "$t" "$(take_dir "$t")" >&2
-done
+. scripts/bench.d/takes.bash
+heldout_takes_ready fit-cv11 "${takes[@]}" || exit 0
 for t in "${takes[@]}"; do
     dir=$(take_dir "$t")
     occ=$(awk '$1 == "occlude" {printf "%s%s:%s", s, $2, $3; s = ","}' "$dir/recording.txt")

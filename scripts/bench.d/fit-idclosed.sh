@@ -45,14 +45,8 @@ W=${IDC_WORK:-build/bench/idclosed}
 mkdir -p "$W"
 read -r -a takes <<<"${TAKES:-n10-acathy n10-gcathy n10-nyc n10-awb n10b-acathy n10b-gcathy n10b-g2cathy}"
 read -r -a cand <<<"${IDC_CAND:---id-closed 0.06 --id-closed-run 3 --id-open 0.15}"
-take_dir() {
-    case $1 in n8-*) echo "build/fusion8/takes/$1" ;; n9-* | n9b-*) echo "build/fusion9/takes/$1" ;;
-    n10-* | n10b-*) echo "build/fusion10/takes/$1" ;; *) echo "build/bench/takes/$1" ;; esac
-}
-for t in "${takes[@]}"; do
-    [ "$t" = tune ] && { echo '{"name":"fit-idclosed","error":"tune is a tuning take"}'; exit 0; }
-    TAKE_BIN=$B scripts/make-take "$t" "$(take_dir "$t")" >&2
-done
+. scripts/bench.d/takes.bash
+TAKE_BIN=$B heldout_takes_ready fit-idclosed "${takes[@]}" || exit 0
 for t in "${takes[@]}"; do
     dir=$(take_dir "$t")
     for cam in rgbd colour; do

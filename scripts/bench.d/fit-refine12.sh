@@ -80,14 +80,8 @@ deciding="n12-rp n12-029 n12-acathy n12-gcathy n12b-gcathy n12-awb"
 read -r -a takes <<<"${TAKES:-$deciding}"
 read -r -a fm_cand <<<"${REFINE12_FACEMARK:---refine-lips --map data/face-mediapipe-lips.map}"
 read -r -a ml_cand <<<"${REFINE12_MLFIT:---map data/face-mediapipe-lips.map --exp-map-2d data/fit-map-2d-lips.txt}"
-take_dir() {
-    case $1 in n12-* | n12b-*) echo "build/fusion12/takes/$1" ;; n11*) echo "build/fusion11/takes/$1" ;;
-    n10-* | n10b-*) echo "build/fusion10/takes/$1" ;; *) echo "build/bench/takes/$1" ;; esac
-}
-for t in "${takes[@]}"; do
-    case $t in tune | gtune | cathy-tune | train-* | look-*) echo '{"name":"fit-refine12","error":"'"$t"' is a tuning take"}'; exit 0 ;; esac
-    [ -s "$(take_dir "$t")/take.mp4" ] || TAKE_BIN=${TAKE_BIN:-$B} scripts/make-take "$t" "$(take_dir "$t")" >&2
-done
+. scripts/bench.d/takes.bash
+heldout_takes_ready fit-refine12 "${takes[@]}" || exit 0
 # facemark VARIANT SOURCE... > LANDMARKS, its user CPU seconds a frame in $W/cpu.tmp
 landmarks() {
     local v=$1; shift

@@ -60,11 +60,7 @@ B=${BIN:-bin}
 W=${CAMTRUST_WORK:-build/bench/camtrust}
 mkdir -p "$W"
 read -r -a takes <<<"${TAKES:-n10-acathy n10-gcathy n10-nyc n10-awb n10b-acathy n10b-gcathy n10b-g2cathy}"
-take_dir() {
-    case $1 in n7-*) echo "build/fusion7/takes/$1" ;; n8-*) echo "build/fusion8/takes/$1" ;;
-    n9-* | n9b-*) echo "build/fusion9/takes/$1" ;; n10-* | n10b-*) echo "build/fusion10/takes/$1" ;;
-    *) echo "build/bench/takes/$1" ;; esac
-}
+. scripts/bench.d/takes.bash
 variants=(tuned plain visual blend audio)
 # lipregress --no-depth exists since the rule passed (a7ca464): check it is the plain factor
 case $("$B/lipregress" --help) in *--no-depth*) nodepth=1 ;; *) nodepth=0 ;; esac

@@ -112,25 +112,9 @@ mkdir -p "$W"
 read -r -a takes <<<"${TAKES:-awb-hand cathy-box awb-far}"
 read -r -a parts <<<"${FUSION_PARTS:-modes acoustic lag speed grid audio}"
 part() { local p; for p in "${parts[@]}"; do [ "$p" = "$1" ] && return 0; done; return 1; }
-# take_dir TAKE: where a take lives: the n7- takes of session 7 (bench.d/fusion_takes,
-# rendered after the beta-rule hypothesis was fixed) in build/fusion7/takes, session 8's n8-
-# takes (scripts/make-take, the deciding set of the pause mean) in build/fusion8/takes, session
-# 9's n9- takes (scripts/make-take, its deciding set) in build/fusion9/takes, the others
-# (scripts/make-take) in build/bench/takes
-take_dir() {
-    case $1 in n7-*) echo "build/fusion7/takes/$1" ;; n8-*) echo "build/fusion8/takes/$1" ;;
-    n9-* | n9b-*) echo "build/fusion9/takes/$1" ;; n10-* | n10b-*) echo "build/fusion10/takes/$1" ;;
-    n11-* | n11b-* | n11v-* | n11vb-* | n11w-* | n11wb-*) echo "build/fusion11/takes/$1" ;;
-    n12-* | n12b-*) echo "build/fusion12/takes/$1" ;; n13-* | n13b-* | n13c-*) echo "build/fusion13/takes/$1" ;;
-    *) echo "build/bench/takes/$1" ;; esac
-}
-for t in "${takes[@]}"; do
-    [ "$t" = tune ] && { echo '{"name":"fusion","error":"tune is the tuning take, not a held-out one"}'; exit 0; }
-    case $t in
-    n7-*) TAKE_BIN=$B scripts/bench.d/fusion_takes "$t" "$(take_dir "$t")" >&2 ;;
-    *) scripts/make-take "$t" "$(take_dir "$t")" >&2 ;;
-    esac
-done
+# take_dir TAKE (bench.d/takes.bash): where a take lives, one directory per session's held-out set
+. scripts/bench.d/takes.bash
+heldout_takes_ready fusion "${takes[@]}" || exit 0
 
 # front TAKE CAMERA [DNN-MODEL]: the stream up to lipregress (PSPP + FIT), saved once per run.
 front() {
