@@ -21,8 +21,9 @@
 # Candidate: mlfit --cv-model-lips data/fit-cv-lips-rgbd14.txt (point set 2's c^v: its RGB-D
 # section trained by `FACEMARK_OPTS=--refine-lips CV_LABEL=measured CV_MODES=rgbd
 # scripts/train-cv` on the 12 tuning renders only; its colour section data/fit-cv.txt's
-# verbatim, so colour-only c^v cannot change). Base: mlfit's defaults (set 2 falls back to
-# data/fit-cv.txt). Per take, RGB-D as rendered: `kinect-grab --replay DIR | facemark
+# verbatim, so colour-only c^v cannot change). Base: mlfit's defaults then (set 2 fell back to
+# data/fit-cv.txt; the script now passes --cv-model-lips data/fit-cv.txt for the base, the
+# same fit, since the adopted candidate is the default). Per take, RGB-D as rendered: `kinect-grab --replay DIR | facemark
 # --refine-lips | mlfit [--cv-model-lips FILE] --stats`, scored by test_fit --frames and
 # fit_summary.py with the measured label (test_fit --mouth-hidden). Colour-only: the H.264
 # take.mp4 through facemark --refine-lips and mlfit --no-depth with and without the candidate,
@@ -60,6 +61,21 @@
 #      clear mouth Avd within 0.002 cm of the base's, the pooled Avd over the measured hidden
 #      frames at most 0.01 cm higher;
 #   5. colour-only FIT byte-identical on every take.
+# RESULT (2026-12-17 13:47, the programs at 1257e7b from an exported tree, load ~5.2 on 2
+# cores; four n13c- takes, RGB-D): ADOPTED (every criterion): data/fit-cv-lips.txt (the
+# candidate's weights) is point set 2's default c^v. Base -> candidate, n13c-scof / wmdm /
+# 029f / rpf: Brier (measured label) 0.068/0.058/0.057/0.069 -> 0.051/0.037/0.025/0.038
+# (pooled 0.063 -> 0.038); AUC clear vs measured hidden and vs the windows' middles 1.000 ->
+# 1.000 on all four; clear c^v 0.837/0.873/0.866/0.889 -> 0.931/0.925/0.927/0.939 (clear
+# frames right 0.958/0.963/0.975/0.954); c^v on measured-hidden frames 0.000 -> 0.006/0.008/
+# 0.007/0.006; clear Avd unchanged (0.133/0.120/0.117/0.141 cm, within 0.0001); hidden-frame
+# Avd pooled 0.303 -> 0.299; colour-only FIT identical on all four. Reported: whole-window AUC
+# 0.951/0.916/0.856/0.942 -> 0.832/0.772/0.742/0.837 and the mean c^v over the whole window
+# 0.17-0.21 -> 0.36-0.41 (above the 0.3 that figure was held to: the window's 21-24 in-view
+# frames, 77-100 % right, now get c^v 0.92-0.94 instead of 0.46-0.53); mlfit 1.87-2.01 ->
+# 1.91-1.99 ms a frame. Fused RGB-D (lipregress --tuned, aveval; not part of the rule), all
+# frames 0.1219/0.1361/0.1422/0.1370 -> 0.1171/0.1326/0.1349/0.1359 cm, the occluded segment
+# 0.214/0.285/0.281/0.224 -> 0.180/0.263/0.243/0.214, clear within +0.0003.
 # Reported, not deciding: the whole-window AUC (the old figure; the candidate is expected to
 # lower it, since the exit frames, mouth in view and fit right, get their c^v back), c^v and
 # the share right on the windows' in-view frames, mlfit's CPU ms a frame (issue 14: <= 2.5).
@@ -97,7 +113,9 @@ for t in "${takes[@]}"; do
     "$BD/tests/test_fit" --mouth-hidden "$dir" >"$W/$t.mh"
     "$B/kinect-grab" --replay "$dir" | "$B/facemark" --refine-lips >"$W/$t.lm"
     for v in base cand; do
-        opts=(); [ $v = cand ] && opts=(--cv-model-lips "$cand")
+        # base: data/fit-cv.txt for set 2, mlfit's default when the rule was decided (since
+        # then its default is data/fit-cv-lips.txt, the candidate)
+        opts=(--cv-model-lips data/fit-cv.txt); [ $v = cand ] && opts=(--cv-model-lips "$cand")
         f=$W/$t-rgbd-$v
         "$B/mlfit" ${opts[@]+"${opts[@]}"} --drop-input --stats <"$W/$t.lm" >"$f.fit" 2>"$f.stats"
         cpu=$(sed -n 's/.*fit \([0-9.]*\) ms per frame.*/\1/p' "$f.stats")
@@ -110,7 +128,7 @@ for t in "${takes[@]}"; do
     rm -f "$W/$t.lm"
     "$B/kinect-grab" --replay "$dir/take.mp4" --fov "$(cat "$dir/fov.txt")" 2>/dev/null |
         "$B/facemark" --refine-lips >"$W/$t.clm"
-    "$B/mlfit" --no-depth --drop-input <"$W/$t.clm" >"$W/$t-colour-base.fit"
+    "$B/mlfit" --no-depth --drop-input --cv-model-lips data/fit-cv.txt <"$W/$t.clm" >"$W/$t-colour-base.fit"
     "$B/mlfit" --no-depth --drop-input --cv-model-lips "$cand" <"$W/$t.clm" >"$W/$t-colour-cand.fit"
     same=false; cmp -s "$W/$t-colour-base.fit" "$W/$t-colour-cand.fit" && same=true
     echo "{\"name\":\"fit-cv14-colour\",\"take\":\"$t\",\"identical\":$same}" | tee "$W/$t-colour.json"
