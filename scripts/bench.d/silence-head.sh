@@ -1,12 +1,16 @@
 #!/usr/bin/env bash
 # dnn-pspp's silence heads side by side (issue 16; paper Sec. 5.3's c^a: lipregress trusts the
 # audio only where the silence element is < 0.4): session 9's shipped head (--silence-head)
-# and the heads of HEADS, each a file of --silence-head-weights text (default: every
-# data/silence-head-*.weights), on the cathy test split (b0440-b0539, never trained or tuned
+# and the heads of HEADS, each a file of --silence-head-weights text (lines starting with '#'
+# are comments: the command that rebuilt it; default: every data/silence-head-*.weights), on
+# the cathy test split (b0440-b0539, never trained or tuned
 # on; scripts/acoustic-conditions: silences found, clear speech called silence, frames inside
 # words called silence, lead-in called silence) for the silence targets' conditions, and on
 # the GRID clip id2_vcd_swwp2s against its word alignment (word frames kept as speech, silence
 # frames and the lead-in called silence; scored as bench.d/acoustic.sh scores it).
+# voice-low and voice-high (the test split as another voice, scripts/acoustic-conditions: a
+# stranger's stand-in) tell on the cathy data what GRID tells: how many word frames a head
+# takes from a voice the model is less sure of.
 # {"name":"acoustic-condition",...,"silence_head":NAME} per condition and head and
 # {"name":"silence-head-grid",...} per head. CONDITIONS overrides the list; WORK, a work
 # directory of scripts/acoustic-conditions to reuse (its reference labels and noises). About
@@ -23,7 +27,7 @@ tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 export OPENBLAS_NUM_THREADS=1
 causal=data/acoustic.model
-conds=${CONDITIONS:-clean,babble-10db,babble-5db,babble-20db,fan-10db,street-10db,hum-10db,white-10db,reverb-0.5s,lead-in-room,lead-in-silent,lead-in-babble-10db,lead-in-fan-10db}
+conds=${CONDITIONS:-clean,babble-10db,babble-5db,babble-20db,fan-10db,street-10db,hum-10db,white-10db,reverb-0.5s,lead-in-room,lead-in-silent,lead-in-babble-10db,lead-in-fan-10db,voice-low,voice-high}
 heads=${HEADS:-$(ls data/silence-head-*.weights 2>/dev/null || true)}
 grid=../shared/av-real
 [ -d "$grid" ] || grid=/work/shared/av-real
@@ -36,7 +40,7 @@ for h in session9 $heads; do
     opts=(--silence-head)
     name=$h
     if [ "$h" != session9 ]; then
-        opts+=(--silence-head-weights "$(cat "$h")")
+        opts+=(--silence-head-weights "$(grep -v '^#' "$h" | tr -d '\n')")
         name=$(basename "$h" .weights)
     fi
     BIN="$bin" PSPP_OPTS="${opts[*]}" scripts/acoustic-conditions --work "${WORK:-$tmp/conditions}" \
