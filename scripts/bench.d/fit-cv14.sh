@@ -98,14 +98,8 @@ cand=${CV14_CAND:-data/fit-cv-lips-rgbd14.txt}
 mkdir -p "$W"
 deciding="n13c-scof n13c-wmdm n13c-029f n13c-rpf"
 read -r -a takes <<<"${TAKES:-$deciding}"
-take_dir() {
-    case $1 in n13c-*) echo "build/h14/takes/$1" ;; n12-* | n12b-*) echo "build/fusion12/takes/$1" ;;
-    n11*) echo "build/fusion11/takes/$1" ;; *) echo "build/bench/takes/$1" ;; esac
-}
-for t in "${takes[@]}"; do
-    case $t in tune | gtune | cathy-tune | train-* | look-*) echo '{"name":"fit-cv14","error":"'"$t"' is a tuning take"}'; exit 0 ;; esac
-    [ -s "$(take_dir "$t")/take.mp4" ] || TAKE_BIN=${TAKE_BIN:-$B} scripts/make-take "$t" "$(take_dir "$t")" >&2
-done
+. scripts/bench.d/takes.bash
+heldout_takes_ready fit-cv14 "${takes[@]}" || exit 0
 for t in "${takes[@]}"; do
     dir=$(take_dir "$t")
     occ=$(awk '$1 == "occlude" {printf "%s%s:%s", s, $2, $3; s = ","}' "$dir/recording.txt")
