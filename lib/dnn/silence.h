@@ -104,6 +104,18 @@ typedef struct {
  *   f27 max f25, last 20                         f28 mean f25, last 5
  *   f29 (10 log10 P_k - N_k) / 10 dB in [-1, 6] (the smoothed power above the floor)
  *   f30 max f25, last 5
+ * What they bought (dev set, session 11's numpy fits of one recipe, a head on f1-f3, f8-f11,
+ * f15, f16, f18-f30 with clear speech weighing 10, with and without f25..f30): silences found
+ * clean 93.8 -> 95.5 %, 10 dB babble 92.2 -> 95.0 %, babble lead-in 91.2 -> 95.8 % at the same
+ * <= 1 % of clear speech called silence. data/silence-head-s11-cathy.weights (that recipe by
+ * scripts/acoustic-silence-head, not shipped; dev 94.8 / 94.2 / 95.7 %, clear speech called
+ * silence 0.05 / 0.90 %), cathy test split: silences found clean
+ * 96.8 %, 10 dB babble 96.1 % (session 9's 95.6, 91.0), babble lead-in 95.4 % (93.5), clear
+ * speech called silence 0.24 / 1.33 % (0.29 / 1.24); GRID's word frames kept as speech 82.6 %
+ * (81.4; no head 94.2). What none of the heads solves: a causal head that finds a clean pause's
+ * first frames also takes a stranger's quiet in-word frames (closures), where the model is less
+ * sure than on cathy's own: on the dev set's voice-low (scripts/acoustic-conditions) the heads
+ * call 14-20 % of the word frames silence, the posterior alone 6.5 %, as on GRID.
  * ("last N": this window and the N - 1 before it, or as many as the stream has). A small
  * network (one tanh layer; or a logistic regression) on speech/non-speech of cathy's training split (forced alignment, the dev
  * utterances excluded) through the training noises and lead-ins, its bias then set on the dev
