@@ -112,8 +112,9 @@ typedef struct {
  * silence 0.05 / 0.90 %), cathy test split: silences found clean
  * 96.8 %, 10 dB babble 96.1 % (session 9's 95.6, 91.0), babble lead-in 95.4 % (93.5), clear
  * speech called silence 0.24 / 1.33 % (0.29 / 1.24); GRID's word frames kept as speech 82.6 %
- * (81.4; no head 94.2). What none of the heads solves: a causal head that finds a clean pause's
- * first frames also takes a stranger's quiet in-word frames (closures), where the model is less
+ * (81.4; no head 95.9 on the same stream, 94.2 in session 10's note). What none solves: a
+ * causal head that finds a clean pause's first frames also takes a stranger's quiet in-word
+ * frames (closures), where the model is less
  * sure than on cathy's own: on the dev set's voice-low (scripts/acoustic-conditions) the heads
  * call 14-20 % of the word frames silence, the posterior alone 6.5 %, as on GRID.
  * ("last N": this window and the N - 1 before it, or as many as the stream has). A small
