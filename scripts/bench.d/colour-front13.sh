@@ -47,11 +47,14 @@
 # 0.913, rest target held (largest rest weight 0.034). It fails criteria 2-4 on single takes:
 # n13-acathy clear +0.036 cm and fused +0.0145; window AUC n13-lanf -0.069, n13-gcathy -0.045
 # (n13b-acathy +0.068, n13-nycf +0.042, n13-wmdf +0.021, n13-acathy -0.016). Diagnosis on
-# n13-acathy (spent by then): the colour identity fit, not the refined points. With the true
-# identity (mlfit --w-id) the candidate wins there too (0.208 -> 0.168 cm); with its own fitted
-# identity it carries a constant lip offset (y -0.07, z +0.10 cm: mouthFunnel/mouthPucker
-# +0.06 at rest); --id-frames 10/30, --id-reg 1, --id-joint 8 and --id-closed leave it at
-# 0.21-0.23. n13- is spent for this decision.
+# n13-acathy (spent by then): with the true identity (mlfit --w-id) the candidate wins there
+# too (0.208 -> 0.168 cm); with its own fitted identity it carries a constant lip offset (y
+# -0.07, z +0.10 cm: mouthFunnel/mouthPucker +0.06 at rest); --id-frames 10/30, --id-reg 1,
+# --id-joint 8, --id-closed and a lower weight of the lips in the identity frames leave it at
+# 0.21-0.25. But the true identity is no general cure: over the six takes (clear Avd, fitted
+# -> true identity) it is worse for the candidate on three (n13-lanf 0.202 -> 0.218, n13-wmdf
+# 0.149 -> 0.216, n13-nycf 0.188 -> 0.213) and for the base on four: the fitted identity
+# absorbs part of the detector's bias. n13- is spent for this decision.
 # Lines: colour-front13-take (take, variant), colour-front13-pooled (variant),
 # colour-front13-rest (variant), colour-front13-decision.
 # Environment: TAKES (default the six n13- takes; the decision line only for that set),
