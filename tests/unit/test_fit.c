@@ -1068,10 +1068,12 @@ int main(int argc, char **argv)
     }
     if (argc >= 3 && !strcmp(argv[1], "--mouth-hidden")) {
         double margin = argc > 3 ? strtod(argv[3], NULL) : 2.0;
-        int rc = margin > 0 ? mouth_hidden_mode(argv[2], margin, stdout) : -1;
-        if (rc)
-            fprintf(stderr, "test_fit: cannot measure the hidden mouth of %s (margin '%s' cm: want > 0)\n",
-                    argv[2], argc > 3 ? argv[3] : "2");
+        int rc = -1;
+        if (!(margin > 0))
+            fprintf(stderr, "test_fit: --mouth-hidden margin '%s' cm: want a number > 0\n", argv[3]);
+        else if ((rc = mouth_hidden_mode(argv[2], margin, stdout)))
+            fprintf(stderr, "test_fit: cannot measure the hidden mouth of %s (see the line above)\n",
+                    argv[2]);
         ml_free(model);
         return rc ? 1 : 0;
     }
