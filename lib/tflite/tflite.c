@@ -218,6 +218,20 @@ static int get_string(rd_t *r, const table_t *t, int id, const char **out, const
     return 0;
 }
 
+/* A name the messages quote (tensor names, custom operator codes): control bytes (a newline,
+ * an escape) would break the one-line error that echoes it, and no real model has them. */
+static int get_name(rd_t *r, const table_t *t, int id, const char **out, const char *what)
+{
+    int rc = get_string(r, t, id, out, what);
+    if (rc)
+        return rc;
+    for (const unsigned char *p = (const unsigned char *)*out; *p; p++)
+        if (*p < 0x20 || *p == 0x7f)
+            return fail(r, "%s holds control byte 0x%02x at character %td (a damaged model?)",
+                        what, *p, (const char *)p - *out);
+    return 0;
+}
+
 /* Element i of the offset vector whose elements start at data: the table it points to. */
 static int vector_table(rd_t *r, size_t data, uint32_t i, table_t *t, const char *what)
 {
@@ -416,7 +430,7 @@ static int parse_tensor(rd_t *r, tfl_model_t *m, const layout_t *l, uint32_t i)
         (rc = get_i32_vector(r, &t, TENSOR_SHAPE, &n_dims, &dims, "tensor shape")) ||
         (rc = get_i8(r, &t, TENSOR_TYPE, TFL_FLOAT32, &tt->type)) ||
         (rc = get_i32(r, &t, TENSOR_BUFFER, 0, &buffer)) ||
-        (rc = get_string(r, &t, TENSOR_NAME, &tt->name, "tensor name")) ||
+        (rc = get_name(r, &t, TENSOR_NAME, &tt->name, "tensor name")) ||
         (rc = get_u8(r, &t, TENSOR_IS_VARIABLE, 0, &tt->is_variable)))
         return rc;
     if (n_dims > TFL_MAX_DIMS)
@@ -482,7 +496,7 @@ static int parse_operator(rd_t *r, tfl_model_t *m, const layout_t *l, uint32_t i
     int32_t code, ver;
     if ((rc = vector_table(r, l->opc_v, (uint32_t)opc_index, &oc, "operator code")) ||
         (rc = get_i8(r, &oc, OPC_DEPRECATED_CODE, 0, &deprecated)) ||
-        (rc = get_string(r, &oc, OPC_CUSTOM, &op->custom_code, "custom code")) ||
+        (rc = get_name(r, &oc, OPC_CUSTOM, &op->custom_code, "custom code")) ||
         (rc = get_i32(r, &oc, OPC_VERSION, 1, &ver)) ||
         (rc = get_i32(r, &oc, OPC_CODE, 0, &code)))
         return rc;

@@ -113,7 +113,7 @@ static void ref_elem(fb_t *f, size_t vec, int i, size_t target)
 
 /* Variants of the hand model, to see the checks fire. */
 enum { V_GOOD, V_SOFTMAX, V_NO_CONV_OPTIONS, V_BAD_OUTPUT_INDEX, V_BAD_BUFFER_INDEX,
-       V_SHORT_WEIGHTS, V_CUSTOM, V_HIGH };
+       V_SHORT_WEIGHTS, V_CUSTOM, V_HIGH, V_CUSTOM_CTRL, V_NAME_CTRL };
 
 static const float w_vals[6] = {1, 2, 3, 4, 5, 6};
 static const float b_vals[3] = {0.5f, -0.5f, 0.25f};
@@ -142,13 +142,14 @@ static void build(fb_t *f, int variant)
     /* (V_SOFTMAX: both fields, as current converters write codes below 127; V_HIGH: the byte
      * saturated at 127 and the real code in the int field) */
     int code = variant == V_SOFTMAX ? 25 : variant == V_HIGH ? 150
-             : variant == V_CUSTOM ? TFL_OP_CUSTOM : TFL_OP_PRELU;
-    tbl_t oc1 = table(f, 4, variant == V_CUSTOM ? 0xb : variant == V_GOOD ? 0x8 : 0x9);
-    if (variant != V_GOOD)
+             : variant == V_CUSTOM || variant == V_CUSTOM_CTRL ? TFL_OP_CUSTOM : TFL_OP_PRELU;
+    int custom = variant == V_CUSTOM || variant == V_CUSTOM_CTRL;
+    tbl_t oc1 = table(f, 4, custom ? 0xb : variant == V_GOOD || variant == V_NAME_CTRL ? 0x8 : 0x9);
+    if (variant != V_GOOD && variant != V_NAME_CTRL)
         set8(f, oc1.slot[0], (uint8_t)(code > 127 ? 127 : code));
     set32(f, oc1.slot[3], (uint32_t)code);
-    if (variant == V_CUSTOM)
-        ref_field(f, &oc1, 1, str(f, "FancyOp"));
+    if (custom) /* V_CUSTOM_CTRL: a newline inside, as a damaged file may hold */
+        ref_field(f, &oc1, 1, str(f, variant == V_CUSTOM ? "FancyOp" : "Fancy\nOp"));
     ref_elem(f, opcodes, 1, oc1.pos);
 
     size_t subgraphs = vec_refs(f, 1);
@@ -182,7 +183,7 @@ static void build(fb_t *f, int variant)
             set32(f, t.slot[2], variant == V_BAD_BUFFER_INDEX && i == 4 ? 9u
                                                                         : (uint32_t)ts[i].buffer);
         ref_field(f, &t, 0, vec_i32(f, ts[i].n_dims, ts[i].dims));
-        ref_field(f, &t, 3, str(f, ts[i].name));
+        ref_field(f, &t, 3, str(f, variant == V_NAME_CTRL && i == 3 ? "c\033[2J" : ts[i].name));
     }
 
     /* Operator 0: opcode_index, inputs, outputs, options type, options */
@@ -314,6 +315,15 @@ static void test_unsupported_named(void)
     CHECK(tfl_check_supported(&m, err, sizeof err) == TFL_EUNSUPPORTED);
     CHECK(strstr(err, "custom operator 'FancyOp'"));
     tfl_free(&m);
+
+    /* Names the messages quote: a control byte (newline, escape) is refused at parse time, so
+     * no error line can carry one (found by fuzz_cnn: a custom code with a newline) */
+    build(&f, V_CUSTOM_CTRL);
+    CHECK(tfl_parse(f.b, f.n, &m, err, sizeof err) == TFL_EFORMAT);
+    CHECK(strstr(err, "custom code holds control byte 0x0a at character 5") && !strchr(err, '\n'));
+    build(&f, V_NAME_CTRL);
+    CHECK(tfl_parse(f.b, f.n, &m, err, sizeof err) == TFL_EFORMAT);
+    CHECK(strstr(err, "tensor name holds control byte 0x1b at character 1"));
 
     build(&f, V_NO_CONV_OPTIONS);
     CHECK(tfl_parse(f.b, f.n, &m, err, sizeof err) == TFL_OK);
