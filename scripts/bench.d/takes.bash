@@ -12,6 +12,7 @@ take_dir() {
     n12-* | n12b-*) echo "build/fusion12/takes/$1" ;;
     n13-* | n13b-*) echo "build/fusion13/takes/$1" ;;
     n13c-*) echo "build/h14/takes/$1" ;;
+    n14-* | n14b-*) echo "build/fusion14/takes/$1" ;;
     *) echo "build/bench/takes/$1" ;;
     esac
 }
