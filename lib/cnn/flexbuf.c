@@ -138,9 +138,14 @@ int fxb_key(const fxb_ref_t *r, int64_t i, const char **key)
     size_t s;
     if (target(&k, &s))
         return -1;
-    const void *nul = memchr(r->b + s, 0, r->len - s);
+    const uint8_t *nul = memchr(r->b + s, 0, r->len - s);
     if (!nul)
         return -1;
+    /* A key is a name the messages quote ("unknown custom option '...'"): a control byte (a
+     * newline, an escape) would break that one-line error, and no real model has one. */
+    for (const uint8_t *q = r->b + s; q < nul; q++)
+        if (*q < 0x20 || *q == 0x7f)
+            return -1;
     *key = (const char *)(r->b + s);
     return 0;
 }

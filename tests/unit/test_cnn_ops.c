@@ -260,6 +260,15 @@ static void test_options(void)
     b[26] = 'x'; /* no NUL after key 1: it would run off the end */
     CHECK(cnn_ttb_options(b, sizeof b, &oh, &ow, err, sizeof err) == CNN_EUNSUPPORTED);
     CHECK(strstr(err, "custom option 1 is malformed"));
+    /* a key with a control byte is malformed, not echoed: the message stays one line
+     * (fuzz_cnn: "unknown custom option 'outpu\x01\nwidth'") */
+    static const uint8_t ctl[] = {'\n', '\r', 0x01, 0x1b, 0x7f};
+    for (size_t c = 0; c < sizeof ctl; c++) {
+        memcpy(b, ttb_real, sizeof b);
+        b[19] = ctl[c];
+        CHECK(cnn_ttb_options(b, sizeof b, &oh, &ow, err, sizeof err) == CNN_EUNSUPPORTED);
+        CHECK(strstr(err, "custom option 1 is malformed") && !strchr(err, '\n'));
+    }
     /* every truncation refused (a buffer's end is where its root is read from) */
     for (size_t n = 0; n < sizeof ttb_real; n++) {
         uint8_t *cut = malloc(n + 1);
