@@ -16,8 +16,8 @@ root=$(cd "$(dirname "$0")/../.." && pwd)
 cd "$root"
 export OPENBLAS_NUM_THREADS=1
 B=${BIN:-bin}
-[ -s build/models/face_landmark.tflite ] || ls build/models/*.tflite >/dev/null 2>&1 ||
-    { echo '{"name":"alt-take","skipped":"no MediaPipe models (scripts/fetch-face-models)"}'; exit 0; }
+[ -s build/models/face_landmark.tflite ] || . scripts/bench.d/needs.bash
+needs_models alt-take || exit 0
 scripts/build-avdb >&2
 W=${ALT_WORK:-build/bench/alt}
 mkdir -p "$W"

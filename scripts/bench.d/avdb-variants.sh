@@ -43,8 +43,8 @@ F=${AVDB_VAR_FRONTS:-$W/fronts}
 add="SYN_SESSIONS=0,CATHY_EVERY=0,BASE_DB"
 read -r -a variants <<<"${AVDB_VARIANTS:-default seal:CM_SEAL=1 mix:$add=build/avdb/default.avdb,GESTURAL=5,GST_FIRST=400 seal-mix:$add=@W/seal/default.avdb,GESTURAL=5,GST_FIRST=400,REUSE=@W/mix voices:$add=build/avdb/default.avdb,GST_FIRST=600,EXTRA_SESSIONS=5,EXTRA_VOICES=espeak:en-us@espeak:en-gb@espeak:en-us+f3@espeak:en-us-nyc}"
 read -r -a takes <<<"${AVDB_VAR_TAKES:-tune awb-hand cathy-box awb-far alt-hand alt-box}"
-[ -s build/models/face_landmark.tflite ] || ls build/models/*.tflite >/dev/null 2>&1 ||
-    { echo '{"name":"avdb-variant","skipped":"no MediaPipe models (scripts/fetch-face-models)"}'; exit 0; }
+[ -s build/models/face_landmark.tflite ] || . scripts/bench.d/needs.bash
+needs_models avdb-variant || exit 0
 mkdir -p "$W" "$F"
 scripts/build-avdb >&2
 

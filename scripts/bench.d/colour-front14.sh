@@ -63,11 +63,10 @@ cd "${AVFACE_ROOT:-$(cd "$(dirname "$0")/../.." && pwd)}"
 export AVFACE_ROOT=$PWD OPENBLAS_NUM_THREADS=1
 B=${BIN:-bin}
 BD=${BUILD:-build}
-ls build/models/*.tflite >/dev/null 2>&1 ||
-    { echo '{"name":"colour-front14","skipped":"no MediaPipe models (scripts/fetch-face-models)"}'; exit 0; }
-[ -s build/avdb/default.avdb ] ||
-    { echo '{"name":"colour-front14","skipped":"no build/avdb/default.avdb (make avdb)"}'; exit 0; }
-make -s BUILD="$BD" "$BD/tests/test_fit" >&2 || [ -x "$BD/tests/test_fit" ]
+. scripts/bench.d/needs.bash
+needs_models colour-front14 || exit 0
+needs_avdb colour-front14 || exit 0
+needs_test_fit
 W=${COLOUR14_WORK:-build/bench/colour14}
 mkdir -p "$W"
 deciding="n14-lanm n14-nycm n14-gbf n14-acathy n14-gcathy n14b-acathy"
@@ -76,86 +75,16 @@ read -r -a fm_cand <<<"${COLOUR14_FACEMARK:---refine-lips}"
 read -r -a ml_cand <<<"${COLOUR14_MLFIT:---cv-model-lips data/fit-cv-lips-colour14.txt}"
 . scripts/bench.d/takes.bash
 heldout_takes_ready colour-front14 "${takes[@]}" || exit 0
-# fit VARIANT SOURCE... > FIT stream (AUDIO kept): the variant's facemark | mlfit --no-depth
-fit() {
-    local v=$1; shift
-    local fo=() mo=(--no-depth)
-    [ "$v" = cand ] && { fo=("${fm_cand[@]}"); mo+=("${ml_cand[@]}"); }
-    "$@" 2>/dev/null | "$B/facemark" ${fo[@]+"${fo[@]}"} | "$B/mlfit" "${mo[@]}" --drop-input
-}
-for t in "${takes[@]}"; do
-    dir=$(take_dir "$t")
-    occ=$(awk '$1 == "occlude" {printf "%s%s:%s", s, $2, $3; s = ","}' "$dir/recording.txt")
-    [ -s "$W/$t.mh" ] || { "$BD/tests/test_fit" --mouth-hidden "$dir" >"$W/$t.mh.tmp" && mv "$W/$t.mh.tmp" "$W/$t.mh"; }
-    for v in base cand; do
-        f=$W/$t-$v
-        fit $v "$B/kinect-grab" --replay "$dir/take.mp4" --fov "$(cat "$dir/fov.txt")" >"$f.fit"
-        "$BD/tests/test_fit" --frames "$dir" "$f.fit" "$occ" >"$f.pf"
-        "$B/plp-extract" <"$f.fit" | "$B/dnn-pspp" --model data/acoustic.model >"$f.front"
-        for m in fused visual; do
-            mo=(--tuned --no-depth); [ $m = visual ] && mo=(--visual-only --tuned)
-            "$B/lipregress" "${mo[@]}" <"$f.front" | "$B/compose" |
-                "$B/aveval" --truth "$dir/truth.frames" --recording "$dir" --json >"$f-$m.aveval"
-        done
-        python3 scripts/bench.d/fit_summary.py "$f.pf" colour-front14-take 0 "$occ" - "$W/$t.mh" |
-            python3 -c '
-import json, sys
-sys.path.insert(0, "scripts/bench.d")
-import aveval_pool
-j = json.load(sys.stdin)
-j.update(take=sys.argv[1], variant=sys.argv[2])
-for m in ("fused", "visual"):
-    a = aveval_pool.load(sys.argv[3] + "-" + m + ".aveval")
-    for seg in ("all", "clear", "occluded"):
-        s = a.get(seg, {})
-        j["%s_%s_avd_cm" % (m, seg)] = s.get("avd_cm")
-        j["%s_%s_frames" % (m, seg)] = s.get("frames", 0)
-    j[m + "_all_cor"] = a.get("all", {}).get("cor")
-print(json.dumps(j))' "$t" $v "$f" | tee "$f.json"
-        rm -f "$f.fit" "$f.front"
-    done
-done
-# The neutral-at-rest take of fit-rest.sh (seed 5203), colour-only, both variants.
-. scripts/bench.d/rest-take.bash
-rec=$W/rest
-fov=$(rest_take "$rec")
-for v in base cand; do
-    fit $v "$B/kinect-grab" --replay "$rec/take.mp4" --fov "$fov" >"$W/rest-$v.fit"
-    "$BD/tests/test_fit" --frames "$rec" "$W/rest-$v.fit" >"$W/rest-$v.pf"
-    "$B/framecat" --json --only FIT "$W/rest-$v.fit" >"$W/rest-$v.fitjson"
-    python3 scripts/bench.d/rest_weights.py "$W/rest-$v.pf" "$W/rest-$v.fitjson" colour-front14-rest "$v" | tee "$W/rest-$v.json"
-    rm -f "$W/rest-$v.fit" "$W/rest-$v.fitjson"
-done
+. scripts/bench.d/colour_front.bash
+colour_front_takes colour-front14 "$W" 1 "${takes[@]}"
+colour_front_rest colour-front14 "$W"
 python3 - "$W" "$deciding" "${takes[@]}" <<'PY'
 import json, sys
 W, deciding, takes = sys.argv[1], sys.argv[2].split(), sys.argv[3:]
-def js(t, v): return json.load(open('%s/%s-%s.json' % (W, t, v)))
-def rows_of(t, v):
-    lines = open('%s/%s-%s.pf' % (W, t, v)).read().splitlines()
-    return [list(map(float, l.split())) for l in lines[1:] if l.strip()]
-def pooled(v):
-    out = {}
-    n = s = 0; cor = 0.0; na = sa = 0
-    for t in takes:
-        j = js(t, v)
-        clear = [r for r in rows_of(t, v) if r[1] > 0 and r[2] == 0]
-        n += len(clear); s += sum(r[4] for r in clear); cor += len(clear) * j['cor_clear']
-        if j['auc_covered'] is not None:
-            na += len(clear); sa += len(clear) * j['auc_covered']
-    out['fit_clear_avd_cm'] = s / n  # test_fit's clear frames (fit-heldout.sh's figures)
-    out['fit_clear_cor'] = cor / n
-    out['auc_window_mean'] = sa / na if na else float('nan')
-    tr = sum(js(t, v)['tracked'] for t in takes)
-    out['brier_measured'] = sum(js(t, v)['tracked'] * js(t, v)['brier_measured'] for t in takes) / tr
-    out['c_visual_clear'] = sum(len([r for r in rows_of(t, v) if r[1] > 0 and r[2] == 0]) * js(t, v)['c_visual_clear'] for t in takes) / n
-    out['auc_mouth_hidden_min'] = min(js(t, v)['auc_mouth_hidden'] if js(t, v)['auc_mouth_hidden'] is not None else float('nan') for t in takes)
-    for m in ('fused', 'visual'):
-        for seg in ('all', 'clear', 'occluded'):
-            k = sum(js(t, v)['%s_%s_frames' % (m, seg)] for t in takes)
-            a = sum(js(t, v)['%s_%s_frames' % (m, seg)] * (js(t, v)['%s_%s_avd_cm' % (m, seg)] or 0) for t in takes)
-            out['%s_%s_avd_cm' % (m, seg)] = a / k if k else float('nan')
-    return out
-P = {v: pooled(v) for v in ('base', 'cand')}
+sys.path.insert(0, 'scripts/bench.d')
+from colour_front_pool import take, pooled
+js = lambda t, v: take(W, t, v)
+P = {v: pooled(W, takes, v, measured=True) for v in ('base', 'cand')}
 for v in ('base', 'cand'):
     print(json.dumps({'name': 'colour-front14-pooled', 'variant': v, 'takes': takes,
                       **{k: round(x, 4) for k, x in P[v].items()}}))

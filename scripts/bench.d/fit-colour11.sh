@@ -58,9 +58,9 @@ cd "${AVFACE_ROOT:-$(cd "$(dirname "$0")/../.." && pwd)}"
 export AVFACE_ROOT=$PWD OPENBLAS_NUM_THREADS=1
 B=${BIN:-bin}
 BD=${BUILD:-build}
-ls build/models/*.tflite >/dev/null 2>&1 ||
-    { echo '{"name":"fit-colour11","skipped":"no MediaPipe models (scripts/fetch-face-models)"}'; exit 0; }
-make -s BUILD="$BD" "$BD/tests/test_fit" >&2 || [ -x "$BD/tests/test_fit" ]
+. scripts/bench.d/needs.bash
+needs_models fit-colour11 || exit 0
+needs_test_fit
 W=${FIT11_WORK:-build/bench/colour11}
 mkdir -p "$W"
 read -r -a takes <<<"${TAKES:-n11v-acathy n11v-gcathy n11vb-gcathy n11vb-acathy n11v-g2cathy}"

@@ -81,9 +81,9 @@ cd "${AVFACE_ROOT:-$(cd "$(dirname "$0")/../.." && pwd)}"
 export AVFACE_ROOT=$PWD OPENBLAS_NUM_THREADS=1
 B=${BIN:-bin}
 BD=${BUILD:-build}
-ls build/models/*.tflite >/dev/null 2>&1 ||
-    { echo '{"name":"fit-cv11","skipped":"no MediaPipe models (scripts/fetch-face-models)"}'; exit 0; }
-make -s BUILD="$BD" "$BD/tests/test_fit" >&2 || [ -x "$BD/tests/test_fit" ]
+. scripts/bench.d/needs.bash
+needs_models fit-cv11 || exit 0
+needs_test_fit
 W=${CV11_WORK:-build/bench/cv11}
 mkdir -p "$W"
 NEW=${CV11_NEW:-build/train-cv11/fit-cv.txt}

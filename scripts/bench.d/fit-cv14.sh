@@ -89,9 +89,9 @@ cd "${AVFACE_ROOT:-$(cd "$(dirname "$0")/../.." && pwd)}"
 export AVFACE_ROOT=$PWD OPENBLAS_NUM_THREADS=1
 B=${BIN:-bin}
 BD=${BUILD:-build}
-ls build/models/*.tflite >/dev/null 2>&1 ||
-    { echo '{"name":"fit-cv14","skipped":"no MediaPipe models (scripts/fetch-face-models)"}'; exit 0; }
-make -s BUILD="$BD" "$BD/tests/test_fit" >&2 || [ -x "$BD/tests/test_fit" ]
+. scripts/bench.d/needs.bash
+needs_models fit-cv14 || exit 0
+needs_test_fit
 W=${CV14_WORK:-build/bench/cv14}
 cand=${CV14_CAND:-data/fit-cv-lips-rgbd14.txt}
 [ -s "$cand" ] || { echo "{\"name\":\"fit-cv14\",\"skipped\":\"no candidate model $cand\"}"; exit 0; }

@@ -39,8 +39,8 @@ export OPENBLAS_NUM_THREADS=1
 B=${BIN:-bin}
 [ -s build/avdb/default.avdb ] ||
     { echo '{"name":"fit-idclosed","skipped":"no database build/avdb/default.avdb (make avdb)"}'; exit 0; }
-ls build/models/*.tflite >/dev/null 2>&1 ||
-    { echo '{"name":"fit-idclosed","skipped":"no MediaPipe models (scripts/fetch-face-models)"}'; exit 0; }
+. scripts/bench.d/needs.bash
+needs_models fit-idclosed || exit 0
 W=${IDC_WORK:-build/bench/idclosed}
 mkdir -p "$W"
 read -r -a takes <<<"${TAKES:-n10-acathy n10-gcathy n10-nyc n10-awb n10b-acathy n10b-gcathy n10b-g2cathy}"

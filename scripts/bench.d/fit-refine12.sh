@@ -71,9 +71,9 @@ cd "${AVFACE_ROOT:-$(cd "$(dirname "$0")/../.." && pwd)}"
 export AVFACE_ROOT=$PWD OPENBLAS_NUM_THREADS=1
 B=${BIN:-bin}
 BD=${BUILD:-build}
-ls build/models/*.tflite >/dev/null 2>&1 ||
-    { echo '{"name":"fit-refine12","skipped":"no MediaPipe models (scripts/fetch-face-models)"}'; exit 0; }
-make -s BUILD="$BD" "$BD/tests/test_fit" >&2 || [ -x "$BD/tests/test_fit" ]
+. scripts/bench.d/needs.bash
+needs_models fit-refine12 || exit 0
+needs_test_fit
 W=${REFINE12_WORK:-build/bench/refine12}
 mkdir -p "$W"
 deciding="n12-rp n12-029 n12-acathy n12-gcathy n12b-gcathy n12-awb"
