@@ -684,14 +684,14 @@ static size_t put_param(params_t *ps, int gid, const char *name, int type, int n
         n *= (size_t)dims[d];
     }
     size_t data_at = ps->o->len;
-    for (size_t k = 0; k < n; k++) {
-        if (type == 2)
+    if (type == 2)
+        for (size_t k = 0; k < n; k++)
             put_i16(ps->o, ((const int16_t *)data)[k]);
-        else if (type == 4)
+    else if (type == 4)
+        for (size_t k = 0; k < n; k++)
             put_f32(ps->o, ((const float *)data)[k]);
-        else
-            put_u8(ps->o, ((const uint8_t *)data)[k]);
-    }
+    else if (n)
+        put(ps->o, data, n); /* bytes (strings, label arrays): one copy, not n calls */
     rec_end(ps, at, desc);
     return data_at;
 }
@@ -963,6 +963,16 @@ int c3d_write_mem(const c3d_t *c, uint8_t **bufp, size_t *lenp, char *err, size_
     if (!is_float && maxc / scale > 32767.0)
         return err_fail(err, errsz, AVF_EARG, "a coordinate of %g does not fit int16 storage at "
                         "scale %g (use a negative scale for float storage)", maxc, scale);
+
+    /* The point labels and descriptions alone (C3D_LABEL_MAX bytes each) need this many
+     * bytes of the at most 255-block parameter section: a count past it is refused before the
+     * section is built (65535 points would build 4 MiB of it only to refuse it). */
+    uint64_t label_bytes = (uint64_t)c->n_points * 2 * C3D_LABEL_MAX;
+    if (label_bytes > 255 * BLOCK)
+        return err_fail(err, errsz, AVF_EARG, "parameter section needs at least %llu blocks (max "
+                        "255): %u points' labels and descriptions take %llu bytes",
+                        (unsigned long long)((label_bytes + BLOCK - 1) / BLOCK), c->n_points,
+                        (unsigned long long)label_bytes);
 
     /* Analog storage: floats as given in float files; int16 with a per-channel scale chosen
      * from the channel's range in integer files. */

@@ -292,6 +292,42 @@ static void write_rejects_bad_input(void)
     c3d_free(&c);
 }
 
+/* The parameter section holds at most 255 blocks; the point labels and descriptions (32 bytes
+ * each) fill it near 2000 points. Every count up to the limit writes and reads back; past it
+ * the writer refuses, and a count whose labels alone overflow it (65535: 4 MiB) is refused
+ * before the section is built. */
+static void write_parameter_section_limit(void)
+{
+    c3d_t c, r;
+    c3d_init(&c);
+    c3d_init(&r);
+    uint8_t *buf;
+    size_t len;
+    uint32_t fits = 0;
+    for (uint32_t n = 1990; n <= 2041; n++) {
+        CHECK(c3d_alloc(&c, n, 0, 0, 0) == C3D_OK);
+        c.rate = 100;
+        c.scale = -1;
+        int rc = c3d_write_mem(&c, &buf, &len, err, sizeof err);
+        if (rc == C3D_OK) {
+            CHECK(n == fits + 1 || fits == 0); /* the counts that fit are one run from 1990 */
+            fits = n;
+            CHECK(c3d_read_mem(buf, len, &r, err, sizeof err) == C3D_OK && r.n_points == n);
+            free(buf);
+        } else {
+            CHECK(rc == C3D_EARG && strstr(err, "(max 255)") && !strchr(err, '\n'));
+        }
+    }
+    CHECK(fits >= 1990 && fits < 2041); /* both sides of the limit were seen */
+    CHECK(c3d_alloc(&c, 65535, 0, 0, 0) == C3D_OK);
+    c.rate = 100;
+    c.scale = -1;
+    CHECK(c3d_write_mem(&c, &buf, &len, err, sizeof err) == C3D_EARG);
+    CHECK(strstr(err, "parameter section needs at least 8192 blocks (max 255)"));
+    c3d_free(&c);
+    c3d_free(&r);
+}
+
 /* scale 0: float storage with the guide's max/32000 scale; default labels and units */
 static void write_defaults(void)
 {
@@ -404,6 +440,7 @@ int main(void)
     RUN(roundtrip_int_analog);
     RUN(roundtrip_many_labels);
     RUN(write_rejects_bad_input);
+    RUN(write_parameter_section_limit);
     RUN(write_defaults);
     RUN(truncated_rejected);
     RUN(corrupt_rejected);
