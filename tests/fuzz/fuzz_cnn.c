@@ -46,8 +46,22 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
                 abort();
             total += counted[m.inputs[i]] ? 0 : s.count;
             counted[m.inputs[i]] = 1;
-            for (size_t k = 0; k < s.count; k++) /* the model's bytes again, as inputs */
-                in[k] = (float)b[(k * 7 + (size_t)i) % size] / 64.0f - 2.0f;
+            /* the model's bytes again, as inputs: in[k] = b[(7k + i) % size] / 64 - 2, which
+             * repeats every size elements, so the first period is computed (a step, not a
+             * division, per element) and copied on (ASan checks every byte a memcpy writes; a
+             * 128 M-element input took seconds an execution element by element) */
+            size_t j = (size_t)i % size, period = s.count < size ? s.count : size;
+            for (size_t k = 0; k < period; k++) {
+                in[k] = (float)b[j] / 64.0f - 2.0f;
+                j += 7;
+                while (j >= size)
+                    j -= size;
+            }
+            for (size_t done = period; done < s.count;) {
+                size_t n = done < s.count - done ? done : s.count - done;
+                memcpy(in + done, in, n * sizeof *in);
+                done += n;
+            }
         }
         for (int i = 0; i < cnn_n_outputs(net); i++) {
             cnn_shape_t s = cnn_output_shape(net, i);
@@ -67,8 +81,10 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             for (int i = 0; i < cnn_n_outputs(net); i++) {
                 const float *o = cnn_output(net, i);
                 cnn_shape_t s = cnn_output_shape(net, i);
+                float part = 0; /* summed here, stored once: not a volatile access an element */
                 for (size_t k = 0; k < s.count; k++)
-                    sum += isnan(o[k]) ? 0.0f : o[k]; /* every output element is readable */
+                    part += isnan(o[k]) ? 0.0f : o[k]; /* every output element is readable */
+                sum += part;
             }
             (void)sum;
         }
