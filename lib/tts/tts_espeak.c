@@ -7,6 +7,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 
 #include "phone/phone.h"
 #include "util/err.h"
@@ -86,11 +87,42 @@ static int espeak_setup(const char *voice, char *err, size_t errsz)
         return -1;
     }
     if (strcmp(espeak_voice, voice)) {
+        /* espeak-ng falls back to the plain voice on a variant it does not have: a misspelt
+         * "+f9" would give another voice than asked for, silently */
+        const char *variant = strchr(voice, '+');
+        const char *data_dir = NULL;
+        espeak_Info(&data_dir);
+        if (variant && data_dir) {
+            char vpath[512];
+            struct stat st;
+            int n = snprintf(vpath, sizeof vpath, "%s/voices/!v/%s", data_dir, variant + 1);
+            if (!variant[1] || strchr(variant + 1, '/') || n >= (int)sizeof vpath ||
+                stat(vpath, &st) || !S_ISREG(st.st_mode)) {
+                espeak_voice[0] = 0;
+                err_set(err, errsz, "unknown espeak-ng voice variant '%.40s' in '%.80s' (the "
+                        "variants: ls '%.200s/voices/!v')", variant + 1, voice, data_dir);
+                return -1;
+            }
+        }
         if (espeak_SetVoiceByName(voice) != EE_OK) {
-            /* "en-gb" is a language, not a voice name: look it up by language */
+            /* "en-gb" is a language, not a voice name: look it up by language; with a variant
+             * ("en-gb+f5", which the espeak-ng command accepts) the language's voice file
+             * ("gmw/en") takes the variant */
+            char lang[64];
+            const char *plus = strchr(voice, '+');
+            size_t n = plus ? (size_t)(plus - voice) : strlen(voice);
+            snprintf(lang, sizeof lang, "%.*s", (int)(n < sizeof lang ? n : sizeof lang - 1), voice);
             espeak_VOICE spec = {0};
-            spec.languages = voice;
-            if (strchr(voice, '+') || espeak_SetVoiceByProperties(&spec) != EE_OK) {
+            spec.languages = lang;
+            int ok = n < sizeof lang && espeak_SetVoiceByProperties(&spec) == EE_OK;
+            if (ok && plus) {
+                const espeak_VOICE *v = espeak_GetCurrentVoice();
+                char full[192];
+                ok = v && v->identifier && !strchr(v->identifier, '+') &&
+                     snprintf(full, sizeof full, "%s%s", v->identifier, plus) < (int)sizeof full &&
+                     espeak_SetVoiceByName(full) == EE_OK;
+            }
+            if (!ok) {
                 espeak_voice[0] = 0;
                 err_set(err, errsz,
                         "unknown espeak-ng voice '%s' (try en-us, en-gb, en-us-nyc, "

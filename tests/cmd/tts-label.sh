@@ -79,6 +79,17 @@ check espeak_labels_align_with_energy speechy espeak
 check espeak_variant_text_lines_stdin test $? -eq 0
 covers espeak_variant "$T/es2.frames"
 check espeak_variant_non_sil nonsil espeak_variant
+# A language name with a variant (en-gb+f5: what the espeak-ng command accepts; the library
+# needs the language's voice file, gmw/en, to take the variant): speech, and unlike en-gb's own
+"$P" --engine espeak --voice en-gb+f5 --text-lines - <"$T/p.txt" >"$T/es3.frames" 2>"$T/err"
+check espeak_language_variant_exit_0 test $? -eq 0
+covers espeak_language_variant "$T/es3.frames"
+check espeak_language_variant_non_sil nonsil espeak_language_variant
+"$P" --engine espeak --voice en-gb --text-lines - <"$T/p.txt" >"$T/es4.frames" 2>"$T/err"
+check espeak_language_variant_is_another_voice bash -c "test -s '$T/es4.frames' && ! cmp -s '$T/es3.frames' '$T/es4.frames'"
+"$P" --engine espeak --voice en-gb+nosuchvariant --text-lines - <"$T/p.txt" >"$T/es5.frames" 2>"$T/err"
+check espeak_unknown_variant_refused test $? -ne 0
+check espeak_unknown_variant_one_line bash -c "test \$(wc -l <'$T/err') -eq 1 && grep -q \"unknown espeak-ng voice variant 'nosuchvariant' in 'en-gb+nosuchvariant'\" '$T/err'"
 grep -o '"name":"[a-z]*"' "$T/espeak_variant.json" | sort -u | tr '\n' ' ' >"$T/names"
 check espeak_jh_zh_mapped bash -c "grep -q '\"jh\"' '$T/names' && grep -q '\"zh\"' '$T/names' && grep -q '\"oy\"' '$T/names'"
 
