@@ -123,9 +123,10 @@ front() {
     local src=("$B/kinect-grab" --replay "$dir") fit=() mark=(--refine-lips)
     if [ "$cam" = colour ]; then
         src=("$B/kinect-grab" --replay "$dir/take.mp4" --fov "$(cat "$dir/fov.txt")")
-        fit=(--no-depth) mark=()
+        fit=(--no-depth)
     fi
-    # RGB-D: the attention mesh's refined lips (session 12, bench.d/fit-refine12.sh)
+    # the attention mesh's refined lips: RGB-D since session 12 (bench.d/fit-refine12.sh),
+    # colour-only since session 14 (bench.d/colour-front14.sh)
     "${src[@]}" | "$B/facemark" "${mark[@]}" | "$B/mlfit" "${fit[@]}" --drop-input | "$B/plp-extract" |
         "$B/dnn-pspp" --model "$model"
 }
@@ -314,16 +315,16 @@ for m in tuned paper dp full-search; do
     "$B/lipregress" $(mode_opts "$m" colour) --stats <"$W/$t-colour.front" 2>"$W/speed-$m.stats" >/dev/null
 done
 s0=$(date +%s.%N)
-"$B/kinect-grab" --replay "$dir/take.mp4" --fov "$fov" | "$B/facemark" | "$B/mlfit" --no-depth --drop-input |
+"$B/kinect-grab" --replay "$dir/take.mp4" --fov "$fov" | "$B/facemark" --refine-lips | "$B/mlfit" --no-depth --drop-input |
     "$B/plp-extract" | "$B/dnn-pspp" | "$B/lipregress" --tuned --no-depth | "$B/compose" | "$B/framecat" --count >"$W/pipeline.count"
 s1=$(date +%s.%N)
-"$B/kinect-grab" --replay "$dir/take.mp4" --fov "$fov" | "$B/plp-extract" | "$B/dnn-pspp" | "$B/facemark" |
+"$B/kinect-grab" --replay "$dir/take.mp4" --fov "$fov" | "$B/plp-extract" | "$B/dnn-pspp" | "$B/facemark" --refine-lips |
     "$B/mlfit" --no-depth | "$B/lipregress" --tuned --no-depth | "$B/compose" | "$B/framecat" --count >/dev/null
 s2=$(date +%s.%N)
 # start-up alone: the same programs on a stream with no frames but END
 "$B/kinect-grab" --replay "$dir/take.mp4" --fov "$fov" | "$B/framecat" --only END >"$W/end.frames"
 s3=$(date +%s.%N)
-"$B/facemark" <"$W/end.frames" | "$B/mlfit" --no-depth | "$B/plp-extract" | "$B/dnn-pspp" | "$B/lipregress" --tuned --no-depth |
+"$B/facemark" --refine-lips <"$W/end.frames" | "$B/mlfit" --no-depth | "$B/plp-extract" | "$B/dnn-pspp" | "$B/lipregress" --tuned --no-depth |
     "$B/compose" >/dev/null
 s4=$(date +%s.%N)
 echo "$s0 $s1 $s2 $s3 $s4" >"$W/pipeline.time"
@@ -340,7 +341,7 @@ done
 if [ -n "$shared" ] && part grid; then
     for clip in "$shared"/av-real/*.mpg; do
         c=$(basename "$clip" .mpg)
-        "$B/kinect-grab" --replay "$clip" | "$B/plp-extract" | "$B/dnn-pspp" | "$B/facemark" |
+        "$B/kinect-grab" --replay "$clip" | "$B/plp-extract" | "$B/dnn-pspp" | "$B/facemark" --refine-lips |
             "$B/mlfit" --no-depth --drop-input >"$W/grid-$c.front"
         "$B/lipregress" --visual-only --tuned <"$W/grid-$c.front" >"$W/grid-$c.visual"
         "$B/lipregress" --audio-only --tuned <"$W/grid-$c.front" |
