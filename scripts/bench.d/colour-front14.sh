@@ -52,6 +52,16 @@
 # more than one take or by more). The window AUC is replaced by the measured-hidden AUC and
 # the Brier score (issue 14's finding). Clear-frame figures, Cor and c^v per take are
 # reported for the README either way.
+# RESULT (2026-12-17 16:05, the programs of b751c9c from an exported tree, this script as
+# refactored in 61737b7 — its first two takes' lines identical to b751c9c's —, n14-gbf's
+# voice as a1f256d; six takes, 2647 frames): ADOPTED (d7140ce), every criterion met. Pooled,
+# base -> candidate: clear visual mouth Avd 0.2429 -> 0.2121 cm (lower on every take: -0.004
+# ... -0.057), Cor 0.619 -> 0.761, fused all frames 0.2245 -> 0.2071 (per take -0.0326 ...
+# +0.0033, n14b-acathy the one higher), fused clear 0.2193 -> 0.2001, fused occluded 0.2574 ->
+# 0.2515 (visual-only 0.3198 -> 0.3235), c^v clear 0.588 -> 0.770, measured-hidden AUC 0.999-1.000
+# -> 1.000 on all six, hidden c^v <= 0.019, Brier 0.2282 -> 0.2035 (higher on n14-nycm,
+# n14-acathy, n14b-acathy), rest target held. On the real GRID clips (not in any training or
+# tuning) colour c^v 0.64-0.67 -> 0.79-0.84.
 # Lines: colour-front14-take (take, variant), colour-front14-pooled (variant),
 # colour-front14-rest (variant), colour-front14-decision.
 # Environment: TAKES (default the six n14- takes; the decision line only for that set),
