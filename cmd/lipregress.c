@@ -96,7 +96,14 @@ static void opt_random_db(void *op, const char *opt, const char *v)
  * RGB-D keeps the mix (there the plain factor lost on n9: 0.1468 -> 0.1500; on n10 0.1837
  * both). With mlfit's identity refit (its default since 9794ea3) on the same takes: colour
  * 0.2492 -> 0.2416, every take lower; RGB-D 0.1652 mixed, 0.1681 plain. The FIT stream does
- * not say whether depth was used, hence the option. */
+ * not say whether depth was used, hence the option.
+ * Session 14: the mix again for colour-only FITs, now that their front is facemark
+ * --refine-lips with a c^v trained on the measured occlusion label (clear c^v 0.59 -> 0.77,
+ * better calibrated): its rule (bench.d/colour-mix15.sh, committed before the six held-out
+ * n15- takes were rendered; the hypothesis from the spent n13- takes, 0.2059 -> 0.2036 cm):
+ * pooled colour fused Avd 0.1800 -> 0.1781 cm, clear 0.1726 against visual-only's 0.1927, no
+ * take above +0.008. So the mix is in --tuned with either camera; --no-depth keeps
+ * --v-z-weight 0. */
 /* Session 11: --v-z-weight 0 (the lips' depth left out of Eq. 1, the v-tree and --v-trust's S
  * and O: a colour-only fit infers it, the camera did not see it), chosen on the ten tuning
  * takes for colour-only FITs (fused Avd 0.2333 -> 0.2244 cm; RGB-D worse at every weight
@@ -175,14 +182,13 @@ static const cli_opt_t opt_table[] = {
         "held-out n11v-/n11w- takes, bench.d/fusion-vz.sh round 2)"),
     OPT("--no-depth", NULL, CLI_FLAG, no_depth, 0, 0,
         "with --tuned: the FIT comes from a colour-only fit (mlfit\n--no-depth, a webcam): "
-        "the fused mode's --v-trust takes the plain\nfactor, without --v-trust-mix (Sec. 5.3 "
-        "Eq. 1's beta x min(1, S / O);\nsession 10: colour fused Avd 0.2596 -> 0.2478 cm on "
-        "the seven\nheld-out n10-/n10b- takes, bench.d/fusion-camtrust.sh), and\n"
-        "--v-z-weight 0 (session 11: 0.2044 -> 0.2014 cm on eight held-out\ntakes, "
-        "bench.d/fusion-vz.sh); other modes unchanged"),
+        "the fused mode's --v-z-weight is 0 (session 11:\n0.2044 -> 0.2014 cm on eight "
+        "held-out takes, bench.d/fusion-vz.sh);\n--v-trust-mix as with depth (session 14: "
+        "0.1800 -> 0.1781 cm on the\nsix held-out n15- takes, bench.d/colour-mix15.sh; "
+        "sessions 10-13\ntook the plain factor here); other modes unchanged"),
     OPT("--tuned", NULL, CLI_FLAG, preset, 0, 0,
         "--average 10 --smooth 20 (fused: -K 40 --average 40 --smooth 20\n--v-trust 5000 "
-        "--v-trust-mix; --no-depth: no --v-trust-mix, --v-z-weight 0): avface's\nmeasured settings, chosen "
+        "--v-trust-mix; --no-depth: --v-z-weight 0): avface's\nmeasured settings, chosen "
         "on the tune takes (what scripts/demo and\nscripts/live run; bench.d/fusion.sh; the "
         "paper's beta: the beta rule\nlost on held-out takes)"),
     OPT("--paper", NULL, CLI_FLAG, paper, 0, 0,
@@ -287,8 +293,6 @@ static void check_options(options *o)
     if (o->no_depth && !o->preset)
         cli_usage_error("--no-depth selects --tuned's colour-only settings: give --tuned too "
                         "(or spell them: -K 40 --average 40 --smooth 20 --v-trust 5000)");
-    if (o->no_depth && o->lr.v_trust_mix)
-        cli_usage_error("--no-depth takes --v-trust's plain factor: not with --v-trust-mix");
     if (o->preset) {
         o->lr.average = TUNED_AVERAGE;
         o->lr.smooth_ms = TUNED_SMOOTH_MS;
@@ -299,7 +303,7 @@ static void check_options(options *o)
             if (!o->lr.full_search) {
                 if (!cli_opts_given(&cmdline, "--v-trust"))
                     o->lr.v_trust_ms = TUNED_V_TRUST_MS;
-                o->lr.v_trust_mix = !o->no_depth;
+                o->lr.v_trust_mix = 1; /* both cameras (session 14, above) */
                 if (o->no_depth && !cli_opts_given(&cmdline, "--v-z-weight"))
                     o->lr.v_z_weight = TUNED_NO_DEPTH_V_Z_WEIGHT;
             }

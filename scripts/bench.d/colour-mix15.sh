@@ -29,6 +29,14 @@
 # held-out measure of the colour front adopted on the n14- takes: per segment (all, clear,
 # occluded, silent) visual-only, audio-only, naive blending and both fused variants, colour;
 # and the RGB-D pipeline (facemark --refine-lips | mlfit, lipregress --tuned) on the same takes.
+# RESULT (2026-12-17 16:50, the programs of 745ec5b from an exported tree; 2750 frames): ADOPTED
+# (--tuned --no-depth keeps --v-trust-mix since the next commit). Colour fused all frames
+# 0.1800 -> 0.1781 cm (per take -0.0072 ... +0.0079), clear 0.1748 -> 0.1726 vs visual-only
+# 0.1927, occluded 0.2144 -> 0.2147 (visual-only 0.2809: ratio 0.76), Cor 0.719 -> 0.736. The
+# colour front (chosen on n14-) measured here for the first time: visual-only 0.2042 / 0.690
+# (clear 0.1927 / 0.745), audio-only 0.2232 / 0.513, blending 0.1911. RGB-D (not decided):
+# fused 0.1413 / 0.850 (clear 0.1332 vs visual-only 0.1434; occluded 0.1952 vs 0.2431: 0.80),
+# visual-only 0.1564, audio-only 0.2233 / 0.511, blending 0.1653.
 # Lines: colour-mix15-take (take, camera, variant: all-frames Avd / Cor), colour-mix15
 # (camera, variant: pooled per segment, the occluded ratio to visual-only), colour-mix15-decision.
 # Environment: TAKES (default the six n15- takes; the decision line only for that set),

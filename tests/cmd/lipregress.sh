@@ -37,8 +37,6 @@ expect_error v_trust_audio_only 2 "--v-trust weighs the lips of the fused KD-tre
 expect_error bad_v_trust_cv 2 "--v-trust-cv" -- "$P" --v-trust 5000 --v-trust-cv 2
 expect_error no_depth_needs_tuned 2 "--no-depth selects --tuned's colour-only settings" -- \
     "$P" --no-depth
-expect_error no_depth_not_mix 2 "--no-depth takes --v-trust's plain factor" -- \
-    "$P" --tuned --no-depth --v-trust-mix
 expect_error bad_v_z_weight 2 "--v-z-weight -1 is out of range" -- "$P" --v-z-weight -1
 expect_error v_z_weight_audio_only 2 "--v-z-weight 0 weighs the lips the database search" -- \
     "$P" --v-z-weight 0 --audio-only
@@ -236,17 +234,19 @@ check tuned_is_K40_average40_smooth20_vtrust cmp -s "$T/m4" "$T/m8"
 "$P" "${DB[@]}" -K 40 --average 40 --smooth 20 --v-trust 300 --v-trust-mix <"$T/av" >"$T/o"
 nomseq "$T/o" >"$T/m13"
 check tuned_keeps_a_given_v_trust cmp -s "$T/m12" "$T/m13"
-# --tuned --no-depth (a colour-only FIT, sessions 10 and 11): the fused mode drops
-# --v-trust-mix, weighs the lips' depth 0 and keeps the rest of --tuned; the mix changes the
-# result on this stream (else the check proves little); a given --v-z-weight wins; the other
-# modes are --tuned's
+# --tuned --no-depth (a colour-only FIT, sessions 11 and 14): the fused mode weighs the lips'
+# depth 0 and keeps the rest of --tuned, the mix included (session 14; sessions 10-13 took the
+# plain factor: it changes the result on this stream, else the check proves little); a given
+# --v-z-weight wins; the other modes are --tuned's
 "$P" "${DB[@]}" --tuned --no-depth <"$T/av" >"$T/o"; nomseq "$T/o" >"$T/m14"
-"$P" "${DB[@]}" -K 40 --average 40 --smooth 20 --v-trust 5000 --v-z-weight 0 <"$T/av" >"$T/o"
+"$P" "${DB[@]}" -K 40 --average 40 --smooth 20 --v-trust 5000 --v-trust-mix --v-z-weight 0 <"$T/av" >"$T/o"
 nomseq "$T/o" >"$T/m15"
-check tuned_no_depth_is_plain_v_trust_depthless_lips cmp -s "$T/m14" "$T/m15"
+check tuned_no_depth_is_mixed_v_trust_depthless_lips cmp -s "$T/m14" "$T/m15"
+"$P" "${DB[@]}" -K 40 --average 40 --smooth 20 --v-trust 5000 --v-z-weight 0 <"$T/av" >"$T/o"
+nomseq "$T/o" >"$T/m15p"
+check tuned_no_depth_not_the_plain_factor sh -c '! cmp -s "$1" "$2"' _ "$T/m14" "$T/m15p"
 "$P" "${DB[@]}" --tuned --no-depth --v-z-weight 1 <"$T/av" >"$T/o"; nomseq "$T/o" >"$T/m24"
-"$P" "${DB[@]}" -K 40 --average 40 --smooth 20 --v-trust 5000 <"$T/av" >"$T/o"; nomseq "$T/o" >"$T/m25"
-check tuned_no_depth_keeps_a_given_v_z_weight cmp -s "$T/m24" "$T/m25"
+check tuned_no_depth_keeps_a_given_v_z_weight cmp -s "$T/m24" "$T/m4"
 check tuned_no_depth_v_z_weight_matters sh -c '! cmp -s "$1" "$2"' _ "$T/m14" "$T/m24"
 check tuned_no_depth_differs_from_tuned sh -c '! cmp -s "$1" "$2"' _ "$T/m14" "$T/m4"
 "$P" "${DB[@]}" --tuned --no-depth --audio-only <"$T/ao_pause" >"$T/o"; nomseq "$T/o" >"$T/m16"
