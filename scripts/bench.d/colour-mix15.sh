@@ -29,7 +29,7 @@
 # held-out measure of the colour front adopted on the n14- takes: per segment (all, clear,
 # occluded, silent) visual-only, audio-only, naive blending and both fused variants, colour;
 # and the RGB-D pipeline (facemark --refine-lips | mlfit, lipregress --tuned) on the same takes.
-# RESULT (2026-12-17 16:50, the programs of 745ec5b from an exported tree; 2750 frames): ADOPTED
+# RESULT (2026-12-17 16:35, the programs of 745ec5b from an exported tree; 2750 frames): ADOPTED
 # (--tuned --no-depth keeps --v-trust-mix since the next commit). Colour fused all frames
 # 0.1800 -> 0.1781 cm (per take -0.0072 ... +0.0079), clear 0.1748 -> 0.1726 vs visual-only
 # 0.1927, occluded 0.2144 -> 0.2147 (visual-only 0.2809: ratio 0.76), Cor 0.719 -> 0.736. The
