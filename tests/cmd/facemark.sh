@@ -127,20 +127,21 @@ rest, lip_ra, lip_pr = rest / n, lip_ra / n, lip_pr / n
 print('frames %d: non-lip points refined vs plain %.2f px; lips refined vs attention mesh %.2f, vs plain %.2f' % (n, rest, lip_ra, lip_pr), file=sys.stderr)
 assert n > 0.9 * len(P) and rest < 3 and 0.05 < lip_ra < 4 and lip_pr > 0.05, (rest, lip_ra, lip_pr)
 PY
-    # mlfit maps point set 2 through its own map: with the lips map given as the set-1 map too,
-    # the set-2 fit equals the set-1 fit of the same points relabelled; with the plain map it
-    # differs (so the set-2 map is the one read)
+    # mlfit maps point set 2 through its own map: with the lips map given as the set-1 map too
+    # (and set 2's c^v model data/fit-cv-lips.txt as set 1's, whose colour sections differ since
+    # session 14), the set-2 fit equals the set-1 fit of the same points relabelled; with the
+    # plain map it differs (so the set-2 map is the one read)
     python3 "$AVFACE_ROOT/tests/frames.py" relabel 2 1 <"$T/r468r" >"$T/r468r1"
     "$BIN/framecat" --validate "$T/r468r1" >/dev/null
     check relabelled_valid test $? -eq 0
     "$BIN/mlfit" --drop-input --no-depth --exp-map-2d-lips none --exp-map-2d none <"$T/r468r" | "$BIN/framecat" --json --only FIT >"$T/fit2.json"
-    "$BIN/mlfit" --drop-input --no-depth --exp-map-2d-lips none --exp-map-2d none --map "$AVFACE_ROOT/data/face-mediapipe-lips.map" <"$T/r468r1" | "$BIN/framecat" --json --only FIT >"$T/fit2as1.json"
+    "$BIN/mlfit" --drop-input --no-depth --exp-map-2d-lips none --exp-map-2d none --map "$AVFACE_ROOT/data/face-mediapipe-lips.map" --cv-model "$AVFACE_ROOT/data/fit-cv-lips.txt" <"$T/r468r1" | "$BIN/framecat" --json --only FIT >"$T/fit2as1.json"
     "$BIN/mlfit" --drop-input --no-depth --exp-map-2d-lips none --exp-map-2d none <"$T/r468r1" | "$BIN/framecat" --json --only FIT >"$T/fit1.json"
     check set2_own_map cmp -s "$T/fit2.json" "$T/fit2as1.json"
     check set2_not_plain_map bash -c "! cmp -s '$T/fit2.json' '$T/fit1.json'"
     # point set 2's colour output map is its own: data/fit-map-2d-lips.txt by default
     "$BIN/mlfit" --drop-input --no-depth <"$T/r468r" | "$BIN/framecat" --json --only FIT >"$T/fit2m.json"
-    "$BIN/mlfit" --drop-input --no-depth --exp-map-2d "$AVFACE_ROOT/data/fit-map-2d-lips.txt" --map "$AVFACE_ROOT/data/face-mediapipe-lips.map" <"$T/r468r1" | "$BIN/framecat" --json --only FIT >"$T/fit2m1.json"
+    "$BIN/mlfit" --drop-input --no-depth --exp-map-2d "$AVFACE_ROOT/data/fit-map-2d-lips.txt" --map "$AVFACE_ROOT/data/face-mediapipe-lips.map" --cv-model "$AVFACE_ROOT/data/fit-cv-lips.txt" <"$T/r468r1" | "$BIN/framecat" --json --only FIT >"$T/fit2m1.json"
     check set2_own_output_map cmp -s "$T/fit2m.json" "$T/fit2m1.json"
     # one detector per session: the refined stream's first half, then the plain one's
     python3 - "$T/r468r" "$T/r468" "$T/mix.in" <<'PY'
