@@ -505,9 +505,14 @@ long recording_next_audio(recording_t *r, float *out, size_t max, int64_t *t_us,
     r->a_eof = ahead == 0;
     *t_us = r->a_t;
     r->a_pos += (uint64_t)n;
-    if (r->atxt && r->a_pos != r->a_next_start) /* a chunk split by max: its rest follows */
+    if (r->atxt && r->a_pos != r->a_next_start) { /* a chunk split by max: its rest follows */
         r->a_t = recording_add_sat(r->a_t, (int64_t)n * 1000000 / AUDIO_PIPE_RATE);
-    else if (!r->atxt)
+        /* timed on from the chunk's start, but never past the next chunk's stated time:
+         * audio.txt's times (the device's clock) need not agree with its sample counts, and
+         * the times returned never go back */
+        if (r->a_next_start != UINT64_MAX && r->a_t > r->a_next_t)
+            r->a_t = r->a_next_t;
+    } else if (!r->atxt)
         r->a_t = (int64_t)(r->a_pos * 125 / 2);
     return n;
 }

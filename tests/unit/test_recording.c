@@ -71,6 +71,27 @@ static void test_roundtrip_exact(void)
     CHECK(b[99] == a[299]);
     CHECK(recording_next_audio(r, b, 200, &t, err, sizeof err) == 0);
     recording_close(r);
+    /* a chunk whose samples outlast the next chunk's time (a device clock that disagrees
+     * with the sample count; fuzz_recording): its split rest is timed no later than the next
+     * chunk, so the times never go back */
+    char dir2[300];
+    snprintf(dir2, sizeof dir2, "%s/rt-overlap", tmp);
+    w = recording_writer_open(dir2, &in, RECORDING_AUDIO, err, sizeof err);
+    CHECK(w);
+    CHECK(recording_writer_audio(w, 5000, a, 300, err, sizeof err) == 0); /* 18.75 ms of sound */
+    CHECK(recording_writer_audio(w, 10000, a, 100, err, sizeof err) == 0); /* 5 ms later */
+    CHECK(recording_writer_close(w, err, sizeof err) == 0);
+    r = recording_open(dir2, RECORDING_AUDIO, 160, err, sizeof err);
+    CHECK(r);
+    int64_t last = -1;
+    long got = 0, nr;
+    while ((nr = recording_next_audio(r, b, 120, &t, err, sizeof err)) > 0) {
+        CHECK(t >= last);
+        last = t;
+        got += nr;
+    }
+    CHECK(nr == 0 && got == 400 && last == 10000);
+    recording_close(r);
     /* a second writer into the same directory is refused: nothing is overwritten */
     CHECK(!recording_writer_open(dir, &in, 0, err, sizeof err));
     CHECK(strstr(err, "never overwritten"));
