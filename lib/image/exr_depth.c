@@ -18,6 +18,7 @@ static void keep_error(exr_const_context_t ctxt, exr_result_t code, const char *
 {
     (void)ctxt;
     snprintf(exr_msg, sizeof exr_msg, "%s (%s)", msg ? msg : "", exr_get_error_code_as_string(code));
+    err_one_line(exr_msg); /* it may quote the file's bytes (an attribute's type string) */
 }
 
 static const char *why(exr_result_t rc)

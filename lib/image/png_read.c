@@ -29,6 +29,7 @@ static void on_error(png_structp p, png_const_charp m)
 {
     png_ctx_t *c = png_get_error_ptr(p);
     snprintf(c->msg, sizeof c->msg, "%s", m ? m : "libpng error");
+    err_one_line(c->msg); /* a library's message, kept for a one-line error */
     longjmp(c->jb, 1);
 }
 

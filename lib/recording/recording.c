@@ -50,6 +50,7 @@ static void exr_quiet(exr_const_context_t ctx, exr_result_t code, const char *ms
     (void)ctx;
     snprintf(exr_msg, sizeof exr_msg, "%s (%s)", msg ? msg : "",
              exr_get_error_code_as_string(code));
+    err_one_line(exr_msg); /* it may quote the file's bytes (an attribute's type string) */
 }
 
 int recording_image_size(const char *path, int *width, int *height, int *format, char *err,

@@ -24,6 +24,13 @@ int err_fail(char *err, size_t errsz, int code, const char *fmt, ...)
     return code;
 }
 
+void err_one_line(char *s)
+{
+    for (; s && *s; s++)
+        if ((unsigned char)*s < 0x20 || *s == 0x7f)
+            *s = '?';
+}
+
 const char *avf_strerror(int code)
 {
     switch ((avf_err_t)code) {

@@ -43,6 +43,10 @@ const char *avf_strerror(int code);
 /* Format fmt into err[0..errsz). */
 void err_set(char *err, size_t errsz, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
 
+/* Control bytes (below 0x20, 0x7f) in s become '?', in place: for a library's message that
+ * quotes a file's bytes (OpenEXR's "Invalid type string '...'"), kept for a one-line error. */
+void err_one_line(char *s);
+
 /* err_set, then return code: `return err_fail(err, errsz, X_EARG, "bad %d", v);`. */
 int err_fail(char *err, size_t errsz, int code, const char *fmt, ...)
     __attribute__((format(printf, 4, 5)));
