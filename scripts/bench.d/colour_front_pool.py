@@ -1,13 +1,17 @@
 """Shared by the colour-only front decisions (colour-front13.sh, colour-front14.sh; not a
 benchmark itself): the per-take JSON lines and test_fit rows colour_front.bash left in a work
 directory, pooled over takes (frame-weighted)."""
+import functools
 import json
 
 
+# (read once each: pooled() asks for the same take's figures once per key; callers only read)
+@functools.lru_cache(maxsize=None)
 def take(W, t, v):
     return json.load(open('%s/%s-%s.json' % (W, t, v)))
 
 
+@functools.lru_cache(maxsize=None)
 def clear_rows(W, t, v):
     """test_fit --frames rows of the tracked frames outside the occluder's windows."""
     lines = open('%s/%s-%s.pf' % (W, t, v)).read().splitlines()
