@@ -1,14 +1,20 @@
 # Sourced by the colour-only front decisions (colour-front13.sh, colour-front14.sh; not a
 # benchmark itself: scripts/bench runs bench.d/*.sh only). The caller sets B, BD (programs,
-# build dir), the arrays fm_cand and ml_cand (the candidate's facemark and mlfit options) and
-# has sourced takes.bash (take_dir).
+# build dir), the arrays fm_cand and ml_cand (the candidate's facemark and mlfit options), and
+# optionally fm_base and ml_base (the base's; unset = none: the plain mesh), and has sourced
+# takes.bash (take_dir).
 
 # colour_front_fit VARIANT SOURCE... > FIT stream (AUDIO kept): facemark | mlfit --no-depth,
-# with the candidate's options for VARIANT cand, none for base.
+# with the candidate's options for VARIANT cand, the base's (fm_base, ml_base; none if unset)
+# for base.
 colour_front_fit() {
     local v=$1; shift
     local fo=() mo=(--no-depth)
-    [ "$v" = cand ] && { fo=("${fm_cand[@]}"); mo+=("${ml_cand[@]}"); }
+    if [ "$v" = cand ]; then
+        fo=("${fm_cand[@]}"); mo+=("${ml_cand[@]}")
+    else
+        fo=(${fm_base[@]+"${fm_base[@]}"}); mo+=(${ml_base[@]+"${ml_base[@]}"})
+    fi
     "$@" 2>/dev/null | "$B/facemark" ${fo[@]+"${fo[@]}"} | "$B/mlfit" "${mo[@]}" --drop-input
 }
 
