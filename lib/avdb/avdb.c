@@ -7,7 +7,14 @@
  * index bytes go through an anonymous memory file (memfd, opened by FLANN as /proc/self/fd/N).
  * FLANN's loader trusts its input (a corrupt tree can make it read or search out of bounds),
  * so a stored index reaches FLANN only after its section CRC matched and its FLANN header
- * (element type, algorithm, rows, cols) agrees with the database. */
+ * (element type, algorithm, rows, cols) agrees with the database.
+ *
+ * Version 2 files add section 11, index_vw: a weighted lip-vector index (avdb_vindex, for
+ * lipregress --v-z-weight) built when the file was written, so that a colour-only pipeline
+ * loads it instead of building it at start-up (issue 9: ~1.3 s of CPU at N = 204 433).
+ * Version 1 files (10 sections) load as before; a file gets section 11 only when a weighted
+ * index was asked for (avdb_builder_vindex), so shards and other files without it are written
+ * exactly as before (version 1). */
 #include "avdb/avdb.h"
 
 #include <errno.h>
@@ -18,6 +25,7 @@
 #include <string.h>
 #include <sys/mman.h>
 #include <sys/stat.h>
+#include <time.h>
 #include <unistd.h>
 
 #include <flann/flann.h>
@@ -29,10 +37,13 @@
 
 enum {
     HDR_BYTES = 256,
-    N_SECTIONS = 10,
+    N_SECTIONS_V1 = 10, /* version 1: sections 1..10 */
+    N_SECTIONS = 11,    /* version 2: and index_vw */
     SEC_ENTRY = 32,
-    TABLE_END = HDR_BYTES + N_SECTIONS * SEC_ENTRY,
-    DATA_START = (TABLE_END + 63) / 64 * 64,
+    /* the first 64-byte boundary after the section table: 576 (version 1), 640 (version 2) */
+    DATA_START_V1 = (HDR_BYTES + N_SECTIONS_V1 * SEC_ENTRY + 63) / 64 * 64,
+    DATA_START_V2 = (HDR_BYTES + N_SECTIONS * SEC_ENTRY + 63) / 64 * 64,
+    VW_HDR = 8,                        /* index_vw: u32 dim_v, u32 kept, then the weights */
     SENT_REC = 16 + AVDB_NAME_MAX + 1, /* u64 first, u64 count, char name[64] */
     FLANN_HDR = 80,                    /* FLANN 1.9 IndexHeaderStruct as written on x86-64 */
     KD_TREES = 4,
@@ -49,13 +60,22 @@ enum {
     SEC_W,
     SEC_INDEX_A,
     SEC_INDEX_V,
+    SEC_INDEX_VW,
 };
+
+/* A file's section count and data start by its version (1 or 2). */
+static int n_sections_of(uint32_t version) { return version == 2 ? N_SECTIONS : N_SECTIONS_V1; }
+static uint64_t data_start_of(uint32_t version)
+{
+    return version == 2 ? DATA_START_V2 : DATA_START_V1;
+}
 
 #define AVDB_MAX_FRAMES 4000000u
 #define AVDB_MAX_DIM 4096u
 
 static const char *const sec_names[N_SECTIONS + 1] = {
     "", "exp_names", "sentences", "notes", "t_us", "silence", "a", "v", "w", "index_a", "index_v",
+    "index_vw",
 };
 
 static void put_u32(uint8_t *p, uint32_t v) { memcpy(p, &v, 4); }
@@ -123,6 +143,56 @@ static struct FLANNParameters kd_params(int checks)
     return p;
 }
 
+/* The weighted lip-vector index's tree (avdb_vindex, Sec. 5.3's v-tree under lipregress
+ * --v-z-weight): one FLANN_INDEX_KDTREE_SINGLE tree. Its build has no random choice (FLANN's
+ * middle split: the node's widest dimension, cut at the middle of its box), so a tree built
+ * over the same weighted copy with these parameters is the same tree whether it was built when
+ * the file was written (section index_vw) or at start-up; eps is a search parameter only. */
+static struct FLANNParameters single_params(void)
+{
+    struct FLANNParameters p = kd_params(-1);
+    p.algorithm = FLANN_INDEX_KDTREE_SINGLE;
+    p.leaf_max_size = 10;
+    p.eps = AVDB_VINDEX_EPS;
+    return p;
+}
+
+/* The components of a dv-float lip vector kept under weights wt (weight > 0): their indices
+ * (comp) and scales sqrt(wt) (scale), either may be NULL. The number kept, or -1 when a weight
+ * is not finite or negative (*bad = its component). */
+static int vw_components(const float *wt, uint32_t dv, uint32_t *comp, float *scale,
+                         uint32_t *bad)
+{
+    int dk = 0;
+    for (uint32_t c = 0; c < dv; c++) {
+        if (!isfinite(wt[c]) || wt[c] < 0) {
+            *bad = c;
+            return -1;
+        }
+        if (wt[c] > 0) {
+            if (comp)
+                comp[dk] = c;
+            if (scale)
+                scale[dk] = sqrtf(wt[c]);
+            dk++;
+        }
+    }
+    return dk;
+}
+
+/* out (n x dk floats) = v's rows' kept components, each times its scale: the weighted copy
+ * both the stored and the start-up tree are built over (the same code: the same floats). */
+static void vw_copy(const float *v, uint64_t n, uint32_t dv, const uint32_t *comp,
+                    const float *scale, uint32_t dk, float *out)
+{
+    for (uint64_t i = 0; i < n; i++) {
+        const float *r = v + i * dv;
+        float *o = out + i * dk;
+        for (uint32_t j = 0; j < dk; j++)
+            o[j] = scale[j] * r[comp[j]];
+    }
+}
+
 /* ---- builder ----------------------------------------------------------------------------- */
 
 typedef struct {
@@ -141,6 +211,7 @@ struct avdb_builder {
     int sent_open; /* the last sentence takes further frames */
     char *notes;
     size_t notes_len;
+    float *vw; /* avdb_builder_vindex's weights (dim_v floats), or NULL: no index_vw */
 };
 
 static int check_name(const char *s, size_t max, int allow_empty)
@@ -213,6 +284,7 @@ void avdb_builder_free(avdb_builder_t *b)
     free(b->w);
     free(b->sent);
     free(b->notes);
+    free(b->vw);
     free(b);
 }
 
@@ -375,13 +447,34 @@ int avdb_builder_note(avdb_builder_t *b, const char *text, char *err, size_t err
 
 uint64_t avdb_builder_frames(const avdb_builder_t *b) { return b->n; }
 
-/* Build a KD-tree index over rows x n x dim and return FLANN's serialised bytes (malloc'd). */
-static int index_blob(const float *x, uint64_t n, uint32_t dim, uint8_t **out, size_t *len,
-                      char *err, size_t errsz)
+int avdb_builder_vindex(avdb_builder_t *b, const float *wt, char *err, size_t errsz)
+{
+    if (!wt) {
+        free(b->vw);
+        b->vw = NULL;
+        return AVDB_OK;
+    }
+    uint32_t bad = 0;
+    int dk = vw_components(wt, b->dim_v, NULL, NULL, &bad);
+    if (dk < 0)
+        return err_fail(err, errsz, AVDB_EARG, "lip vector weight %u = %g: weights must be "
+                        "finite and >= 0", bad, (double)wt[bad]);
+    if (dk == 0)
+        return err_fail(err, errsz, AVDB_EARG, "every lip vector weight is 0: nothing to "
+                        "index");
+    if (!b->vw && !(b->vw = malloc(sizeof(float) * b->dim_v)))
+        return err_fail(err, errsz, AVDB_ENOMEM, "out of memory");
+    memcpy(b->vw, wt, sizeof(float) * b->dim_v);
+    return AVDB_OK;
+}
+
+/* Build a FLANN index (parameters p) over rows x n x dim and return FLANN's serialised bytes
+ * (malloc'd) after prefix bytes left for the caller (*len counts both). */
+static int index_blob(const float *x, uint64_t n, uint32_t dim, struct FLANNParameters p,
+                      size_t prefix, uint8_t **out, size_t *len, char *err, size_t errsz)
 {
     *out = NULL;
     *len = 0;
-    struct FLANNParameters p = kd_params(-1);
     float speedup;
     flann_log_verbosity(FLANN_LOG_NONE);
     flann_index_t idx = flann_build_index((float *)x, (int)n, (int)dim, &speedup, &p);
@@ -403,7 +496,7 @@ static int index_blob(const float *x, uint64_t n, uint32_t dim, uint8_t **out, s
         close(fd);
         return err_fail(err, errsz, AVDB_EIO, "FLANN could not save the KD-tree index");
     }
-    uint8_t *buf = malloc((size_t)st.st_size);
+    uint8_t *buf = malloc(prefix + (size_t)st.st_size);
     if (!buf) {
         close(fd);
         return err_fail(err, errsz, AVDB_ENOMEM, "out of memory (index of %lld bytes)",
@@ -411,7 +504,7 @@ static int index_blob(const float *x, uint64_t n, uint32_t dim, uint8_t **out, s
     }
     size_t got = 0;
     while (got < (size_t)st.st_size) {
-        ssize_t r = pread(fd, buf + got, (size_t)st.st_size - got, (off_t)got);
+        ssize_t r = pread(fd, buf + prefix + got, (size_t)st.st_size - got, (off_t)got);
         if (r <= 0) {
             if (r < 0 && errno == EINTR)
                 continue;
@@ -423,8 +516,75 @@ static int index_blob(const float *x, uint64_t n, uint32_t dim, uint8_t **out, s
     }
     close(fd);
     *out = buf;
-    *len = got;
+    *len = prefix + got;
     return AVDB_OK;
+}
+
+/* Section index_vw (schemas/avdb.md) for weights wt: u32 dim_v, u32 kept, dim_v f32 weights,
+ * then FLANN's saved KD-tree-single index over the weighted copy of v (malloc'd). */
+static int vw_section(const float *v, uint64_t n, uint32_t dv, const float *wt, uint8_t **out,
+                      size_t *len, char *err, size_t errsz)
+{
+    uint32_t *comp = malloc(sizeof(uint32_t) * dv), bad = 0;
+    float *scale = malloc(sizeof(float) * dv);
+    if (!comp || !scale) {
+        free(comp), free(scale);
+        return err_fail(err, errsz, AVDB_ENOMEM, "out of memory");
+    }
+    uint32_t dk = (uint32_t)vw_components(wt, dv, comp, scale, &bad); /* checked when set */
+    float *x = n <= SIZE_MAX / sizeof(float) / dk ? malloc(sizeof(float) * dk * n) : NULL;
+    if (!x) {
+        free(comp), free(scale);
+        return err_fail(err, errsz, AVDB_ENOMEM, "out of memory (weighted lip vectors: %llu x "
+                        "%u floats)", (unsigned long long)n, dk);
+    }
+    vw_copy(v, n, dv, comp, scale, dk, x);
+    free(comp), free(scale);
+    size_t prefix = VW_HDR + sizeof(float) * dv;
+    int rc = index_blob(x, n, dk, single_params(), prefix, out, len, err, errsz);
+    free(x);
+    if (rc)
+        return rc;
+    put_u32(*out, dv);
+    put_u32(*out + 4, dk);
+    memcpy(*out + VW_HDR, wt, sizeof(float) * dv);
+    return AVDB_OK;
+}
+
+/* The file: hdr's data_start bytes, then sections 1..n_sec at their offsets (zero padding
+ * between), written to a temporary file beside path and renamed into place once complete. */
+static int write_file(const char *path, const uint8_t *hdr, uint64_t data_start, int n_sec,
+                      const uint64_t *offset, const uint64_t *size, const void *const *data,
+                      char *err, size_t errsz)
+{
+    size_t pl = strlen(path);
+    char *tmp = malloc(pl + 16);
+    if (!tmp)
+        return err_fail(err, errsz, AVDB_ENOMEM, "out of memory");
+    snprintf(tmp, pl + 16, "%s.tmp.XXXXXX", path);
+    int fd = mkstemp(tmp);
+    if (fd < 0) {
+        int rc = err_fail(err, errsz, AVDB_EIO, "cannot create %s: %s", tmp, strerror(errno));
+        free(tmp);
+        return rc;
+    }
+    static const uint8_t zeros[64];
+    int bad = write_all(fd, hdr, data_start), rc = AVDB_OK;
+    uint64_t pos = data_start;
+    for (int s = 1; s <= n_sec && !bad; s++) {
+        bad = write_all(fd, zeros, offset[s] - pos) || (size[s] && write_all(fd, data[s], size[s]));
+        pos = offset[s] + size[s];
+    }
+    if (!bad)
+        bad = fchmod(fd, 0644);
+    if (close(fd))
+        bad = 1;
+    if (bad || rename(tmp, path)) {
+        rc = err_fail(err, errsz, AVDB_EIO, "cannot write %s: %s", path, strerror(errno));
+        unlink(tmp);
+    }
+    free(tmp);
+    return rc;
 }
 
 int avdb_builder_write(const avdb_builder_t *b, const char *path, int with_index, char *err,
@@ -439,9 +599,13 @@ int avdb_builder_write(const avdb_builder_t *b, const char *path, int with_index
     for (uint32_t j = 0; j < b->n_exp; j++)
         names_len += strlen(b->exp_names[j]) + 1;
     uint8_t *names = malloc(names_len), *sents = calloc(n_sent ? n_sent : 1, SENT_REC);
-    uint8_t *blob[2] = {NULL, NULL};
-    size_t blob_len[2] = {0, 0};
+    uint8_t *blob[3] = {NULL, NULL, NULL};
+    size_t blob_len[3] = {0, 0, 0};
     int rc = AVDB_OK;
+    /* version 2 (11 sections) only for a file with a weighted index: others as before */
+    uint32_t version = with_index && b->n && b->vw ? 2 : 1;
+    int n_sec = n_sections_of(version);
+    uint64_t data_start = data_start_of(version);
     if (!names || !sents) {
         rc = err_fail(err, errsz, AVDB_ENOMEM, "out of memory");
         goto out;
@@ -457,13 +621,19 @@ int avdb_builder_write(const avdb_builder_t *b, const char *path, int with_index
         memcpy(sents + (size_t)s * SENT_REC + 16, b->sent[s].name, AVDB_NAME_MAX + 1);
     }
     if (with_index && b->n) {
-        if ((rc = index_blob(b->a, b->n, b->dim_a, &blob[0], &blob_len[0], err, errsz)) ||
-            (rc = index_blob(b->v, b->n, b->dim_v, &blob[1], &blob_len[1], err, errsz)))
+        if ((rc = index_blob(b->a, b->n, b->dim_a, kd_params(-1), 0, &blob[0], &blob_len[0],
+                             err, errsz)) ||
+            (rc = index_blob(b->v, b->n, b->dim_v, kd_params(-1), 0, &blob[1], &blob_len[1],
+                             err, errsz)))
+            goto out;
+        if (b->vw && (rc = vw_section(b->v, b->n, b->dim_v, b->vw, &blob[2], &blob_len[2], err,
+                                      errsz)))
             goto out;
     }
 
     const void *data[N_SECTIONS + 1] = {
-        NULL, names, sents, b->notes, b->t_us, b->silence, b->a, b->v, b->w, blob[0], blob[1],
+        NULL,   names,  sents,   b->notes, b->t_us, b->silence,
+        b->a,   b->v,   b->w,    blob[0],  blob[1], blob[2],
     };
     uint64_t size[N_SECTIONS + 1] = {
         0,
@@ -477,12 +647,13 @@ int avdb_builder_write(const avdb_builder_t *b, const char *path, int with_index
         b->n * b->n_exp * 4,
         blob_len[0],
         blob_len[1],
+        blob_len[2],
     };
-    uint8_t hdr[DATA_START];
+    uint8_t hdr[DATA_START_V2];
     memset(hdr, 0, sizeof hdr);
-    uint64_t off = DATA_START;
+    uint64_t off = data_start;
     uint64_t offset[N_SECTIONS + 1];
-    for (int s = 1; s <= N_SECTIONS; s++) {
+    for (int s = 1; s <= n_sec; s++) {
         offset[s] = off;
         uint8_t *e = hdr + HDR_BYTES + (s - 1) * SEC_ENTRY;
         put_u32(e, (uint32_t)s);
@@ -491,54 +662,26 @@ int avdb_builder_write(const avdb_builder_t *b, const char *path, int with_index
         put_u32(e + 24, data[s] ? avf_crc32_update(0, data[s], size[s]) : avf_crc32(NULL, 0));
         off = (off + size[s] + 63) / 64 * 64;
     }
-    uint64_t file_bytes = offset[N_SECTIONS] + size[N_SECTIONS];
+    uint64_t file_bytes = offset[n_sec] + size[n_sec];
     memcpy(hdr, AVDB_MAGIC, 8);
-    put_u32(hdr + 8, AVDB_VERSION);
+    put_u32(hdr + 8, version);
     put_u32(hdr + 12, HDR_BYTES);
-    put_u32(hdr + 16, N_SECTIONS);
+    put_u32(hdr + 16, (uint32_t)n_sec);
     put_u64(hdr + 24, file_bytes);
     put_u64(hdr + 32, b->n);
     put_u32(hdr + 40, b->dim_a);
     put_u32(hdr + 44, b->dim_v);
     put_u32(hdr + 48, b->n_exp);
     put_u32(hdr + 52, n_sent);
-    put_u32(hdr + 20, avf_crc32_update(0, hdr, DATA_START));
+    put_u32(hdr + 20, avf_crc32_update(0, hdr, data_start));
 
-    /* A temporary file beside the target, renamed into place once complete. */
-    size_t pl = strlen(path);
-    char *tmp = malloc(pl + 16);
-    if (!tmp) {
-        rc = err_fail(err, errsz, AVDB_ENOMEM, "out of memory");
-        goto out;
-    }
-    snprintf(tmp, pl + 16, "%s.tmp.XXXXXX", path);
-    int fd = mkstemp(tmp);
-    if (fd < 0) {
-        rc = err_fail(err, errsz, AVDB_EIO, "cannot create %s: %s", tmp, strerror(errno));
-        free(tmp);
-        goto out;
-    }
-    static const uint8_t zeros[64];
-    int bad = write_all(fd, hdr, sizeof hdr);
-    uint64_t pos = DATA_START;
-    for (int s = 1; s <= N_SECTIONS && !bad; s++) {
-        bad = write_all(fd, zeros, offset[s] - pos) || (size[s] && write_all(fd, data[s], size[s]));
-        pos = offset[s] + size[s];
-    }
-    if (!bad)
-        bad = fchmod(fd, 0644);
-    if (close(fd))
-        bad = 1;
-    if (bad || rename(tmp, path)) {
-        rc = err_fail(err, errsz, AVDB_EIO, "cannot write %s: %s", path, strerror(errno));
-        unlink(tmp);
-    }
-    free(tmp);
+    rc = write_file(path, hdr, data_start, n_sec, offset, size, data, err, errsz);
 out:
     free(names);
     free(sents);
     free(blob[0]);
     free(blob[1]);
+    free(blob[2]);
     return rc;
 }
 
@@ -556,6 +699,13 @@ struct avdb {
     const int64_t *t_us;
     const float *silence, *a, *v, *w;
     flann_index_t index[2];
+    uint32_t version, n_sec; /* 1 and 10, or 2 and 11 */
+    /* section index_vw, validated but not handed to FLANN: avdb_vindex_new loads its tree
+     * over the weighted copy it makes (FLANN needs the data set beside the tree) */
+    const float *vw_wt;      /* its weights (dim_v floats, in the mapping), or NULL */
+    uint32_t vw_dk;          /* components kept (weight > 0) */
+    const uint8_t *vw_blob;  /* FLANN's saved index */
+    uint64_t vw_len;
 };
 
 void avdb_free(avdb_t *db)
@@ -571,6 +721,31 @@ void avdb_free(avdb_t *db)
     if (db->map)
         munmap((void *)db->map, db->map_len);
     free(db);
+}
+
+/* Hand FLANN a stored index blob (CRC and header already checked) over data x (n x dim)
+ * through a memfd: *out, or NULL when FLANN refused it. 0 or AVDB_EIO (what: the index's
+ * name for the message). */
+static int flann_from_blob(const uint8_t *blob, uint64_t len, const float *x, uint64_t n,
+                           uint32_t dim, flann_index_t *out, const char *what, char *err,
+                           size_t errsz)
+{
+    *out = NULL;
+    int fd = scratch_fd();
+    if (fd < 0)
+        return err_fail(err, errsz, AVDB_EIO, "cannot create a scratch file for the index: %s",
+                        strerror(errno));
+    if (write_all(fd, blob, len)) {
+        close(fd);
+        return err_fail(err, errsz, AVDB_EIO, "cannot copy the %s index: %s", what,
+                        strerror(errno));
+    }
+    char fdpath[64];
+    snprintf(fdpath, sizeof fdpath, "/proc/self/fd/%d", fd);
+    flann_log_verbosity(FLANN_LOG_NONE);
+    *out = flann_load_index(fdpath, (float *)x, (int)n, (int)dim);
+    close(fd);
+    return AVDB_OK;
 }
 
 /* Hand FLANN a stored index (already CRC-checked) through a memfd; check its header first. */
@@ -589,20 +764,9 @@ static int load_index(avdb_t *db, int k, const uint8_t *blob, uint64_t len, cons
                         "the database has %llu x %u", path, what,
                         (unsigned long long)get_u64(blob + 48),
                         (unsigned long long)get_u64(blob + 56), (unsigned long long)db->n, dim);
-    int fd = scratch_fd();
-    if (fd < 0)
-        return err_fail(err, errsz, AVDB_EIO, "cannot create a scratch file for the index: %s",
-                        strerror(errno));
-    if (write_all(fd, blob, len)) {
-        close(fd);
-        return err_fail(err, errsz, AVDB_EIO, "cannot copy the %s index: %s", what,
-                        strerror(errno));
-    }
-    char fdpath[64];
-    snprintf(fdpath, sizeof fdpath, "/proc/self/fd/%d", fd);
-    flann_log_verbosity(FLANN_LOG_NONE);
-    db->index[k] = flann_load_index(fdpath, (float *)x, (int)db->n, (int)dim);
-    close(fd);
+    int rc = flann_from_blob(blob, len, x, db->n, dim, &db->index[k], what, err, errsz);
+    if (rc)
+        return rc;
     if (!db->index[k])
         return err_fail(err, errsz, AVDB_EFORMAT, "%s: FLANN rejected the stored %s index",
                         path, what);
@@ -634,25 +798,34 @@ static int validate_header(avdb_t *db, const char *path, char *err, size_t errsz
 {
     const uint8_t *m = db->map;
     size_t len = db->map_len;
-    if (len < DATA_START || memcmp(m, AVDB_MAGIC, 8))
+    if (len < DATA_START_V1 || memcmp(m, AVDB_MAGIC, 8))
         return err_fail(err, errsz, AVDB_EFORMAT, "%s: not an AV database (no %s magic)", path,
                         AVDB_MAGIC);
     uint32_t version = get_u32(m + 8);
-    if (version != AVDB_VERSION)
+    if (version != AVDB_VERSION && version != AVDB_VERSION_VW)
         return err_fail(err, errsz, AVDB_EFORMAT, "%s: database version %u, this program reads "
-                        "version %d (rebuild it with avdb-build)", path, version, AVDB_VERSION);
-    if (get_u32(m + 12) != HDR_BYTES || get_u32(m + 16) != N_SECTIONS)
-        return err_fail(err, errsz, AVDB_EFORMAT, "%s: header size %u / %u sections, want %d / %d",
-                        path, get_u32(m + 12), get_u32(m + 16), HDR_BYTES, N_SECTIONS);
+                        "versions %d and %d (rebuild it with avdb-build)", path, version,
+                        AVDB_VERSION, AVDB_VERSION_VW);
+    int n_sec = n_sections_of(version);
+    if (get_u32(m + 12) != HDR_BYTES || get_u32(m + 16) != (uint32_t)n_sec)
+        return err_fail(err, errsz, AVDB_EFORMAT, "%s: header size %u / %u sections, want %d / %d "
+                        "(version %u)", path, get_u32(m + 12), get_u32(m + 16), HDR_BYTES,
+                        n_sec, version);
     uint64_t file_bytes = get_u64(m + 24);
     if (file_bytes != len)
         return err_fail(err, errsz, AVDB_EFORMAT, "%s: truncated or padded: the header says %llu "
                         "bytes, the file has %zu", path, (unsigned long long)file_bytes, len);
-    uint8_t hdr[DATA_START];
-    memcpy(hdr, m, DATA_START);
+    uint64_t data_start = data_start_of(version);
+    if (len < data_start)
+        return err_fail(err, errsz, AVDB_EFORMAT, "%s: %zu bytes is too short for a version %u "
+                        "AV database (truncated?)", path, len, version);
+    uint8_t hdr[DATA_START_V2];
+    memcpy(hdr, m, data_start);
     put_u32(hdr + 20, 0);
-    if (avf_crc32_update(0, hdr, DATA_START) != get_u32(m + 20))
+    if (avf_crc32_update(0, hdr, data_start) != get_u32(m + 20))
         return err_fail(err, errsz, AVDB_EFORMAT, "%s: header CRC mismatch (corrupt file)", path);
+    db->version = version;
+    db->n_sec = (uint32_t)n_sec;
     db->n = get_u64(m + 32);
     db->dim_a = get_u32(m + 40);
     db->dim_v = get_u32(m + 44);
@@ -673,7 +846,8 @@ static int validate_header(avdb_t *db, const char *path, char *err, size_t errsz
 }
 
 /* The section table: each section in order, 64-aligned, inside the file, of the size the
- * header implies where it is fixed, its CRC right. sec[s] and size[s] for s = 1..N_SECTIONS. */
+ * header implies where it is fixed, its CRC right. sec[s] and size[s] for s = 1..n_sec (the
+ * caller zeroes those of sections a version 1 file does not have). */
 static int validate_sections(avdb_t *db, const char *path, const uint8_t **sec, uint64_t *size,
                              char *err, size_t errsz)
 {
@@ -686,8 +860,8 @@ static int validate_sections(avdb_t *db, const char *path, const uint8_t **sec, 
     if (!mul_ok(db->n * 4, db->dim_a, &want[SEC_A]) || !mul_ok(db->n * 4, db->dim_v, &want[SEC_V]) ||
         !mul_ok(db->n * 4, db->n_exp, &want[SEC_W]))
         return err_fail(err, errsz, AVDB_EFORMAT, "%s: sizes overflow", path);
-    uint64_t prev_end = DATA_START;
-    for (int s = 1; s <= N_SECTIONS; s++) {
+    uint64_t prev_end = data_start_of(db->version);
+    for (int s = 1; s <= (int)db->n_sec; s++) {
         const uint8_t *e = m + HDR_BYTES + (s - 1) * SEC_ENTRY;
         uint64_t off = get_u64(e + 8), sz = get_u64(e + 16);
         if (get_u32(e) != (uint32_t)s || get_u32(e + 4) || get_u32(e + 28))
@@ -772,10 +946,51 @@ static int validate_sentences(avdb_t *db, const char *path, const uint8_t *sec, 
     return AVDB_OK;
 }
 
+/* Section index_vw (version 2; empty = none): u32 dim_v (= the header's), u32 kept, dim_v
+ * f32 weights (finite, >= 0, exactly kept of them > 0, kept >= 1), then a FLANN float
+ * KD-tree-single index of N rows and kept columns. Its tree reaches FLANN only in
+ * avdb_vindex_new, over the weighted copy it makes from v with these weights. */
+static int validate_vw(avdb_t *db, const uint8_t *sec, uint64_t size, const char *path,
+                       char *err, size_t errsz)
+{
+    if (!size)
+        return AVDB_OK;
+    uint64_t head = VW_HDR + 4 * (uint64_t)db->dim_v;
+    if (db->n == 0 || size < head + FLANN_HDR || get_u32(sec) != db->dim_v)
+        return err_fail(err, errsz, AVDB_EFORMAT, "%s: the weighted lip vector index (section "
+                        "index_vw, %llu bytes) is too short, over no frames or not for %u lip "
+                        "vector components", path, (unsigned long long)size, db->dim_v);
+    const float *wt = (const float *)(sec + VW_HDR); /* 4-byte aligned: sections are 64 */
+    uint32_t bad = 0;
+    int dk = vw_components(wt, db->dim_v, NULL, NULL, &bad);
+    if (dk < 0)
+        return err_fail(err, errsz, AVDB_EFORMAT, "%s: the weighted lip vector index's weight %u "
+                        "is %g (weights must be finite and >= 0)", path, bad, (double)wt[bad]);
+    if (dk == 0 || (uint32_t)dk != get_u32(sec + 4))
+        return err_fail(err, errsz, AVDB_EFORMAT, "%s: the weighted lip vector index keeps %u "
+                        "components, its weights %d (none = nothing indexed)", path,
+                        get_u32(sec + 4), dk);
+    const uint8_t *blob = sec + head;
+    if (memcmp(blob, "FLANN_INDEX_v1.", 15) || get_u32(blob + 40) != FLANN_FLOAT32 ||
+        get_u32(blob + 44) != FLANN_INDEX_KDTREE_SINGLE)
+        return err_fail(err, errsz, AVDB_EFORMAT, "%s: the weighted lip vector index is not a "
+                        "FLANN float KD-tree-single index", path);
+    if (get_u64(blob + 48) != db->n || get_u64(blob + 56) != (uint64_t)dk)
+        return err_fail(err, errsz, AVDB_EFORMAT, "%s: the weighted lip vector index covers "
+                        "%llu x %llu values, the database and its weights need %llu x %d", path,
+                        (unsigned long long)get_u64(blob + 48),
+                        (unsigned long long)get_u64(blob + 56), (unsigned long long)db->n, dk);
+    db->vw_wt = wt;
+    db->vw_dk = (uint32_t)dk;
+    db->vw_blob = blob;
+    db->vw_len = size - head;
+    return AVDB_OK;
+}
+
 static int validate(avdb_t *db, const char *path, char *err, size_t errsz)
 {
-    const uint8_t *sec[N_SECTIONS + 1];
-    uint64_t size[N_SECTIONS + 1];
+    const uint8_t *sec[N_SECTIONS + 1] = {NULL};
+    uint64_t size[N_SECTIONS + 1] = {0};
     int rc;
     if ((rc = validate_header(db, path, err, errsz)) ||
         (rc = validate_sections(db, path, sec, size, err, errsz)) ||
@@ -808,7 +1023,7 @@ static int validate(avdb_t *db, const char *path, char *err, size_t errsz)
         ((rc = load_index(db, 0, sec[SEC_INDEX_A], size[SEC_INDEX_A], path, err, errsz)) ||
          (rc = load_index(db, 1, sec[SEC_INDEX_V], size[SEC_INDEX_V], path, err, errsz))))
         return rc;
-    return AVDB_OK;
+    return validate_vw(db, sec[SEC_INDEX_VW], size[SEC_INDEX_VW], path, err, errsz);
 }
 
 int avdb_load(const char *path, avdb_t **out, char *err, size_t errsz)
@@ -822,7 +1037,7 @@ int avdb_load(const char *path, avdb_t **out, char *err, size_t errsz)
         close(fd);
         return err_fail(err, errsz, AVDB_EIO, "%s is not a regular file", path);
     }
-    if ((uint64_t)st.st_size < DATA_START) {
+    if ((uint64_t)st.st_size < DATA_START_V1) {
         close(fd);
         return err_fail(err, errsz, AVDB_EFORMAT, "%s: %lld bytes is too short for an AV "
                         "database (truncated?)", path, (long long)st.st_size);
@@ -903,6 +1118,7 @@ uint32_t avdb_sentence_of(const avdb_t *db, uint64_t i, uint64_t *first, uint64_
 
 const char *avdb_notes(const avdb_t *db) { return db->notes; }
 int avdb_has_index(const avdb_t *db) { return db->index[0] != NULL && db->index[1] != NULL; }
+const float *avdb_vindex_weights(const avdb_t *db) { return db->vw_wt; }
 
 int avdb_build_index(avdb_t *db, char *err, size_t errsz)
 {
@@ -1086,16 +1302,9 @@ struct avdb_vindex {
     float *x;          /* N x dk: the weighted copy */
     float *q;          /* the query, weighted (dk floats) */
     flann_index_t tree;
+    int stored;        /* the tree came from the database's section index_vw */
+    double setup_s;    /* CPU seconds avdb_vindex_new took */
 };
-
-static struct FLANNParameters single_params(void)
-{
-    struct FLANNParameters p = kd_params(-1);
-    p.algorithm = FLANN_INDEX_KDTREE_SINGLE;
-    p.leaf_max_size = 10;
-    p.eps = AVDB_VINDEX_EPS;
-    return p;
-}
 
 void avdb_vindex_free(avdb_vindex_t *x)
 {
@@ -1109,22 +1318,59 @@ void avdb_vindex_free(avdb_vindex_t *x)
     free(x);
 }
 
+/* A buffer of n bytes (free() frees it) in transparent huge pages where the kernel offers them
+ * (THP "madvise" mode): the weighted copy is 80 MB at N = 204 433, and touching it 4 KiB page by
+ * page cost more than the copy itself (~20 000 page faults, 0.2 s of CPU on this VM). */
+static void *big_alloc(size_t n)
+{
+    enum { HUGE = 2u << 20 };
+    if (n < 4 * (size_t)HUGE)
+        return malloc(n);
+    void *p = NULL;
+    size_t len = (n + HUGE - 1) / HUGE * HUGE;
+    if (posix_memalign(&p, HUGE, len))
+        return NULL;
+    madvise(p, len, MADV_HUGEPAGE); /* a hint: without THP, plain pages */
+    return p;
+}
+
+/* CPU time of the calling thread (FLANN builds and loads on it). */
+static double thread_cpu_s(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+    return ts.tv_sec + ts.tv_nsec * 1e-9;
+}
+
+/* The database's stored weighted index (section index_vw) serves weights wt when they are the
+ * ones it was built for, float for float (== also takes -0 for 0: both leave the component
+ * out, as the build did). Any other weights get a tree built here. */
+static int vw_matches(const avdb_t *db, const float *wt)
+{
+    if (!db->vw_wt)
+        return 0;
+    for (uint32_t c = 0; c < db->dim_v; c++)
+        if (db->vw_wt[c] != wt[c])
+            return 0;
+    return 1;
+}
+
 avdb_vindex_t *avdb_vindex_new(const avdb_t *db, const float *wt, int with_tree, char *err,
                                size_t errsz)
 {
+    double t0 = thread_cpu_s();
     if (!db || !wt) {
         err_set(err, errsz, "avdb_vindex_new: NULL database or weights");
         return NULL;
     }
-    uint32_t dv = db->dim_v, dk = 0;
-    for (uint32_t c = 0; c < dv; c++) {
-        if (!isfinite(wt[c]) || wt[c] < 0) {
-            err_set(err, errsz, "lip vector weight %u = %g: weights must be finite and >= 0", c,
-                    (double)wt[c]);
-            return NULL;
-        }
-        dk += wt[c] > 0;
+    uint32_t dv = db->dim_v, bad = 0;
+    int kept = vw_components(wt, dv, NULL, NULL, &bad);
+    if (kept < 0) {
+        err_set(err, errsz, "lip vector weight %u = %g: weights must be finite and >= 0", bad,
+                (double)wt[bad]);
+        return NULL;
     }
+    uint32_t dk = (uint32_t)kept;
     if (dk == 0 || db->n == 0) {
         err_set(err, errsz, dk ? "the database has no frames"
                                : "every lip vector weight is 0: nothing to search by");
@@ -1139,23 +1385,33 @@ avdb_vindex_t *avdb_vindex_new(const avdb_t *db, const float *wt, int with_tree,
     x->comp = malloc(sizeof(uint32_t) * dk);
     x->scale = malloc(sizeof(float) * dk);
     x->q = malloc(sizeof(float) * dk);
-    x->x = db->n <= SIZE_MAX / sizeof(float) / dk ? malloc(sizeof(float) * dk * db->n) : NULL;
+    x->x = db->n <= SIZE_MAX / sizeof(float) / dk ? big_alloc(sizeof(float) * dk * db->n) : NULL;
     if (!x->comp || !x->scale || !x->q || !x->x) {
         avdb_vindex_free(x);
         err_set(err, errsz, "out of memory (lip vector index: %llu x %u floats)",
                 (unsigned long long)db->n, dk);
         return NULL;
     }
-    for (uint32_t c = 0, j = 0; c < dv; c++)
-        if (wt[c] > 0)
-            x->comp[j] = c, x->scale[j] = sqrtf(wt[c]), j++;
-    for (uint64_t i = 0; i < db->n; i++) {
-        const float *v = db->v + i * dv;
-        float *o = x->x + i * dk;
-        for (uint32_t j = 0; j < dk; j++)
-            o[j] = x->scale[j] * v[x->comp[j]];
-    }
-    if (with_tree) {
+    vw_components(wt, dv, x->comp, x->scale, &bad);
+    /* the weighted copy exists either way: FLANN's tree indexes it, the exact scan reads it */
+    vw_copy(db->v, db->n, dv, x->comp, x->scale, dk, x->x);
+    if (with_tree && vw_matches(db, wt)) {
+        /* issue 9: the tree the file was written with (the same deterministic build over the
+         * same copy, section index_vw) loads in a fraction of the build's time; validated in
+         * avdb_load: CRC, weights, FLANN header rows N and cols dk */
+        if (flann_from_blob(db->vw_blob, db->vw_len, x->x, db->n, dk, &x->tree,
+                            "weighted lip vector", err, errsz)) {
+            avdb_vindex_free(x);
+            return NULL;
+        }
+        if (!x->tree) {
+            avdb_vindex_free(x);
+            err_set(err, errsz, "FLANN rejected the database's stored weighted lip vector index "
+                    "(section index_vw; rebuild the database with avdb-build --merge)");
+            return NULL;
+        }
+        x->stored = 1;
+    } else if (with_tree) {
         struct FLANNParameters p = single_params();
         float speedup;
         flann_log_verbosity(FLANN_LOG_NONE);
@@ -1166,8 +1422,13 @@ avdb_vindex_t *avdb_vindex_new(const avdb_t *db, const float *wt, int with_tree,
             return NULL;
         }
     }
+    x->setup_s = thread_cpu_s() - t0;
     return x;
 }
+
+int avdb_vindex_stored(const avdb_vindex_t *x) { return x && x->stored; }
+int avdb_vindex_has_tree(const avdb_vindex_t *x) { return x && x->tree; }
+double avdb_vindex_setup_s(const avdb_vindex_t *x) { return x ? x->setup_s : 0; }
 
 int avdb_vindex_knn(avdb_vindex_t *x, const float *q, int k, int exact, uint64_t *idx,
                     float *dist2, char *err, size_t errsz)

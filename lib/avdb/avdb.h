@@ -32,7 +32,8 @@
 #define AVDB_EARG AVF_EARG       /* bad argument (dimension mismatch between shards, index range) */
 
 #define AVDB_MAGIC "AVFAVDB1"
-#define AVDB_VERSION 1
+#define AVDB_VERSION 1    /* 10 sections */
+#define AVDB_VERSION_VW 2 /* 11: and a stored weighted lip-vector index (index_vw) */
 #define AVDB_NAME_MAX 63
 
 typedef struct avdb avdb_t;
@@ -62,16 +63,25 @@ int avdb_builder_add_db(avdb_builder_t *b, const avdb_t *db, char *err, size_t e
  * stored in the file verbatim; appended to what is there. */
 int avdb_builder_note(avdb_builder_t *b, const char *text, char *err, size_t errsz);
 uint64_t avdb_builder_frames(const avdb_builder_t *b);
+/* Also store a weighted lip-vector index (avdb_vindex below) for weights wt (dim_v floats,
+ * copied; each finite and >= 0, not all 0, else AVDB_EARG) when avdb_builder_write writes the
+ * indices: avdb_vindex_new(db, wt) with these weights then loads it instead of building it
+ * (issue 9: lipregress --tuned --no-depth's start-up). NULL = none (the default). */
+int avdb_builder_vindex(avdb_builder_t *b, const float *wt, char *err, size_t errsz);
 /* Write the database to path (atomically: a temporary file renamed into place). When
  * with_index is set, the two FLANN KD-tree indices are built and stored (a shard written
- * only to be merged can skip them). 0 or AVDB_EIO / AVDB_ENOMEM. */
+ * only to be merged can skip them), and the weighted lip-vector index if one was asked for
+ * (the file is then version 2, section 11; else version 1, as before). 0 or AVDB_EIO /
+ * AVDB_ENOMEM. */
 int avdb_builder_write(const avdb_builder_t *b, const char *path, int with_index, char *err,
                        size_t errsz);
 
 /* ---- reading (lipregress, avdb-build --merge, tests) -------------------------------------- */
 
 /* Map path read-only, validate header, sizes (before anything is allocated), section CRCs and
- * finiteness; load the stored KD-tree indices when present. 0 or AVDB_E*; *out NULL on failure. */
+ * finiteness; load the stored KD-tree indices when present. A stored weighted lip-vector index
+ * (version 2) is validated here (weights, FLANN header) and handed to FLANN by avdb_vindex_new.
+ * 0 or AVDB_E*; *out NULL on failure. */
 int avdb_load(const char *path, avdb_t **out, char *err, size_t errsz);
 void avdb_free(avdb_t *db);
 
@@ -88,6 +98,9 @@ const char *avdb_sentence_name(const avdb_t *db, uint32_t s);
 uint32_t avdb_sentence_of(const avdb_t *db, uint64_t i, uint64_t *first, uint64_t *end);
 const char *avdb_notes(const avdb_t *db);
 int avdb_has_index(const avdb_t *db);
+/* The weights (dim_v floats) the file's stored weighted lip-vector index was built for, or
+ * NULL when it stores none. */
+const float *avdb_vindex_weights(const avdb_t *db);
 /* Build both KD-tree indices in memory when the file stored none (the same parameters as
  * avdb_builder_write: 4 randomized trees; FLANN draws from the process's rand() while
  * building, as avdb_builder_write with_index does). Call it before db is shared between threads.
@@ -124,12 +137,20 @@ int avdb_knn(const avdb_t *db, int key, const float *q, int k, int checks, uint6
  * randomized trees; about 1.5 s and 80 MB at N = 204 433 with z left out), searched with
  * eps = AVDB_VINDEX_EPS (results within (1 + eps) of the true k-th distance; measured recall
  * of the exact 40 nearest 0.99, 0.15-0.25 ms a query there). with_tree = 0 builds no tree:
- * every search is the exact scan. NULL with err set on failure. Borrows db. */
+ * every search is the exact scan. When the file stores a weighted index for exactly these
+ * weights (avdb_vindex_weights(db)[c] == wt[c] for every c) its tree is loaded over the
+ * weighted copy instead of built: the same tree (the build is deterministic), in a fraction of
+ * the time (issue 9). NULL with err set on failure. Borrows db. */
 #define AVDB_VINDEX_EPS 16.0f
 typedef struct avdb_vindex avdb_vindex_t;
 avdb_vindex_t *avdb_vindex_new(const avdb_t *db, const float *wt, int with_tree, char *err,
                                size_t errsz);
 void avdb_vindex_free(avdb_vindex_t *x);
+/* Whether x's tree was loaded from the database (1) or built here (0; also 0 without a tree),
+ * whether it has a tree at all, and the CPU seconds avdb_vindex_new took (copy + tree). */
+int avdb_vindex_stored(const avdb_vindex_t *x);
+int avdb_vindex_has_tree(const avdb_vindex_t *x);
+double avdb_vindex_setup_s(const avdb_vindex_t *x);
 /* The k nearest frames of q (dim_v floats, unweighted: the index weighs it) under the weighted
  * distance, nearest first, dist2 the weighted squared distances; exact = 1 (or no tree) scans
  * all N exactly. Returns the number found (<= k) or a negative AVDB_E*. Not thread-safe for

@@ -1,7 +1,12 @@
 /* Unit tests for lib/avdb (the Sec. 4.2 database file): write -> load round trip of every
  * value, corrupt / truncated / wrong magic, version, CRC, NaN, sizes -> AVDB_EFORMAT with a
  * message, merging shards (sentence boundaries kept; mismatched dims or names refused), and
- * the KD-tree search against a brute-force reference computed here in double precision.
+ * the KD-tree search against a brute-force reference computed here in double precision; the
+ * stored weighted lip-vector index of version 2 files (section 11, issue 9): the same
+ * neighbours as a tree built at start-up, corruptions refused, weights that differ built,
+ * version 1 files loading as before.
+ * `test_avdb --vindex-compare OLD NEW` (two databases with the same v, NEW storing a weighted
+ * index): its stored tree against one built over OLD, on 2000 queries; one JSON line.
  * `test_avdb --bench N` instead prints one JSON line (scripts/bench.d/avdb.sh): load / build /
  * query CPU times and recall@20 against the exact scan for N frames of dim_a 120, dim_v 147. */
 #include <math.h>
@@ -38,12 +43,19 @@ static int write_bytes(const char *path, const uint8_t *b, size_t n)
     return w == n ? 0 : -1;
 }
 
-/* Layout facts from schemas/avdb.md (written independently of lib/avdb). */
-enum { HDR = 256, TABLE = 256, ENTRY = 32, DATA_START = 576 };
+/* Layout facts from schemas/avdb.md (written independently of lib/avdb): version 1 has 10
+ * sections and its data start at 576, version 2 has 11 and 640. */
+enum { HDR = 256, TABLE = 256, ENTRY = 32, DATA_START = 576, DATA_START_2 = 640 };
 static uint64_t rd64(const uint8_t *p)
 {
     uint64_t v;
     memcpy(&v, p, 8);
+    return v;
+}
+static uint32_t rd32(const uint8_t *p)
+{
+    uint32_t v;
+    memcpy(&v, p, 4);
     return v;
 }
 static void wr32(uint8_t *p, uint32_t v) { memcpy(p, &v, 4); }
@@ -57,7 +69,7 @@ static void fix_sec_crc(uint8_t *b, int id)
 static void fix_hdr_crc(uint8_t *b)
 {
     wr32(b + 20, 0);
-    wr32(b + 20, (uint32_t)crc32(0, b, DATA_START));
+    wr32(b + 20, (uint32_t)crc32(0, b, rd32(b + 8) == 2 ? DATA_START_2 : DATA_START));
 }
 /* A section's CRC sits in the table, itself under the header CRC: fix both. */
 static void fix_crcs(uint8_t *b, int id)
@@ -529,6 +541,424 @@ static void test_knn(void)
     avdb_free(db);
 }
 
+/* ---- the stored weighted lip-vector index (version 2, section 11 index_vw; issue 9) ---- */
+
+enum { VW_N = 4000, VW_DA = 4, VW_DV = 12, VW_K = 40 };
+/* lipregress --v-z-weight W's weights: x, y of each lip vertex 1, z W */
+static void vw_weights(float *wt, float z)
+{
+    for (int c = 0; c < VW_DV; c++)
+        wt[c] = c % 3 == 2 ? z : 1.0f;
+}
+
+/* A database shaped like lip motion: 4 vertices on a few smooth coefficients, runs of similar
+ * frames, some exact duplicates (ties), in sentences of 50. wt: a weighted index to store,
+ * or NULL. */
+static int write_lips(const char *path, const float *wt, char *err, size_t errsz)
+{
+    const char *nm[] = {"jawOpen"};
+    avdb_builder_t *b = avdb_builder_new(VW_DA, VW_DV, 1, nm, err, errsz);
+    if (!b)
+        return -1;
+    rng = 4242;
+    float basis[VW_DV][3], coef[3] = {0}, a[VW_DA] = {0}, v[VW_DV], w[1] = {0};
+    for (int j = 0; j < VW_DV; j++)
+        for (int c = 0; c < 3; c++)
+            basis[j][c] = grand();
+    int rc = 0;
+    for (int i = 0; i < VW_N && !rc; i++) {
+        if (i % 50 == 0) {
+            char s[32];
+            snprintf(s, sizeof s, "lips/%03d", i / 50);
+            rc = avdb_builder_sentence(b, s, err, errsz);
+        }
+        for (int c = 0; c < 3; c++)
+            coef[c] = 0.95f * coef[c] + 0.3f * grand();
+        if (i % 97 != 5) /* else a duplicate of the previous frame */
+            for (int j = 0; j < VW_DV; j++)
+                v[j] = basis[j][0] * coef[0] + basis[j][1] * coef[1] + basis[j][2] * coef[2] +
+                       0.05f * grand() + (j % 3 == 2 ? 2 * grand() : 0); /* z: noisy */
+        a[i % VW_DA] = 1;
+        if (!rc)
+            rc = avdb_builder_add(b, (int64_t)i * 10000, a, 0, v, w, err, errsz);
+        a[i % VW_DA] = 0;
+    }
+    if (!rc && wt)
+        rc = avdb_builder_vindex(b, wt, err, errsz);
+    if (!rc)
+        rc = avdb_builder_write(b, path, 1, err, errsz);
+    avdb_builder_free(b);
+    return rc;
+}
+
+/* The k nearest of nq queries by x and by y: the same rows in the same order at the same
+ * distances (bit for bit); the number of queries that differ. */
+static int vw_differ(avdb_vindex_t *x, avdb_vindex_t *y, const avdb_t *db, int nq)
+{
+    char err[256];
+    uint64_t ix[VW_K], iy[VW_K];
+    float dx[VW_K], dy[VW_K], q[VW_DV];
+    int differ = 0;
+    rng = 99;
+    for (int t = 0; t < nq; t++) {
+        /* near a database frame, on it exactly (every 10th), or far from everything */
+        const float *r = avdb_v(db, (uint64_t)(frand() * VW_N) % VW_N);
+        for (int j = 0; j < VW_DV; j++)
+            q[j] = t % 10 == 0 ? r[j] : t % 10 == 1 ? 30 * grand() : r[j] + 0.3f * grand();
+        int nx = avdb_vindex_knn(x, q, VW_K, 0, ix, dx, err, sizeof err);
+        int ny = avdb_vindex_knn(y, q, VW_K, 0, iy, dy, err, sizeof err);
+        int same = nx == VW_K && nx == ny;
+        for (int j = 0; same && j < nx; j++)
+            same = ix[j] == iy[j] && memcmp(&dx[j], &dy[j], sizeof dx[j]) == 0;
+        differ += !same;
+    }
+    return differ;
+}
+
+static void test_vindex_stored(void)
+{
+    char err[256];
+    float wt0[VW_DV], wt_half[VW_DV];
+    vw_weights(wt0, 0);
+    vw_weights(wt_half, 0.5f);
+    CHECK(write_lips(tpath("vw.avdb"), wt0, err, sizeof err) == 0);
+    CHECK(write_lips(tpath("vw-none.avdb"), NULL, err, sizeof err) == 0);
+    /* the layout: version 2 with 11 sections; without a weighted index version 1, 10 */
+    uint8_t *f;
+    size_t n;
+    CHECK(check_read_file(tpath("vw.avdb"), &f, &n) == 0);
+    int v2 = rd32(f + 8) == 2 && rd32(f + 16) == 11 && sec_off(f, 11) >= DATA_START_2 &&
+             sec_off(f, 1) == DATA_START_2 && sec_size(f, 11) > 8 + 4 * VW_DV + 80 &&
+             rd32(f + sec_off(f, 11)) == VW_DV && rd32(f + sec_off(f, 11) + 4) == 8 &&
+             !memcmp(f + sec_off(f, 11) + 8, wt0, sizeof wt0) &&
+             sec_off(f, 11) + sec_size(f, 11) == n;
+    free(f);
+    CHECK(v2);
+    CHECK(check_read_file(tpath("vw-none.avdb"), &f, &n) == 0);
+    int v1 = rd32(f + 8) == 1 && rd32(f + 16) == 10 && sec_off(f, 1) == DATA_START;
+    free(f);
+    CHECK(v1);
+    avdb_t *db, *dbn;
+    CHECK(avdb_load(tpath("vw.avdb"), &db, err, sizeof err) == 0);
+    CHECK(avdb_load(tpath("vw-none.avdb"), &dbn, err, sizeof err) == 0);
+    CHECK(avdb_has_index(db) && avdb_has_index(dbn));
+    CHECK(avdb_vindex_weights(db) && !memcmp(avdb_vindex_weights(db), wt0, sizeof wt0));
+    CHECK(!avdb_vindex_weights(dbn));
+    CHECK(!memcmp(avdb_v(db, 0), avdb_v(dbn, 0), sizeof(float) * VW_N * VW_DV));
+    /* the same weights: the stored tree; the other file: one built here; the same answers */
+    avdb_vindex_t *xs = avdb_vindex_new(db, wt0, 1, err, sizeof err);
+    avdb_vindex_t *xb = avdb_vindex_new(dbn, wt0, 1, err, sizeof err);
+    CHECK(xs && xb);
+    CHECK(avdb_vindex_stored(xs) && avdb_vindex_has_tree(xs));
+    CHECK(!avdb_vindex_stored(xb) && avdb_vindex_has_tree(xb));
+    CHECK(avdb_vindex_setup_s(xs) >= 0 && avdb_vindex_setup_s(xb) > 0);
+    int differ = vw_differ(xs, xb, db, 1000);
+    if (differ)
+        printf("  %d of 1000 queries differ between the stored and the built tree\n", differ);
+    CHECK(differ == 0);
+    /* and the tree is a real one: most of the exact 40 nearest */
+    uint64_t ie[VW_K], it[VW_K];
+    float de[VW_K], dt[VW_K];
+    int hits = 0;
+    for (int t = 0; t < 50; t++) {
+        const float *q = avdb_v(db, (uint64_t)t * 77);
+        CHECK(avdb_vindex_knn(xs, q, VW_K, 1, ie, de, err, sizeof err) == VW_K);
+        CHECK(avdb_vindex_knn(xs, q, VW_K, 0, it, dt, err, sizeof err) == VW_K);
+        CHECK(dt[0] == 0); /* the query frame itself */
+        for (int j = 0; j < VW_K; j++)
+            for (int r = 0; r < VW_K; r++)
+                hits += it[j] == ie[r];
+    }
+    printf("  stored tree's recall of the exact 40 nearest: %.3f\n", hits / (50.0 * VW_K));
+    CHECK(hits >= 0.5 * 50 * VW_K); /* eps 16: approximate by design (0.72 here) */
+    avdb_vindex_free(xb);
+    /* other weights: built at start-up, and the same as built over the other file */
+    avdb_vindex_t *xh = avdb_vindex_new(db, wt_half, 1, err, sizeof err);
+    avdb_vindex_t *xhn = avdb_vindex_new(dbn, wt_half, 1, err, sizeof err);
+    CHECK(xh && xhn && !avdb_vindex_stored(xh) && avdb_vindex_has_tree(xh));
+    CHECK(vw_differ(xh, xhn, db, 200) == 0);
+    avdb_vindex_free(xh);
+    avdb_vindex_free(xhn);
+    /* weights equal only nearly (one x at 1 + 2^-23, or z a tiny 1e-30 > 0): built */
+    float wt_near[VW_DV];
+    vw_weights(wt_near, 0);
+    wt_near[3] = nextafterf(1.0f, 2.0f);
+    avdb_vindex_t *xn = avdb_vindex_new(db, wt_near, 1, err, sizeof err);
+    CHECK(xn && !avdb_vindex_stored(xn) && avdb_vindex_has_tree(xn));
+    avdb_vindex_free(xn);
+    vw_weights(wt_near, 1e-30f);
+    xn = avdb_vindex_new(db, wt_near, 1, err, sizeof err);
+    CHECK(xn && !avdb_vindex_stored(xn));
+    avdb_vindex_free(xn);
+    /* -0 weighs as 0 (left out either way): the stored tree */
+    vw_weights(wt_near, -0.0f);
+    xn = avdb_vindex_new(db, wt_near, 1, err, sizeof err);
+    CHECK(xn && avdb_vindex_stored(xn));
+    CHECK(vw_differ(xn, xs, db, 100) == 0);
+    avdb_vindex_free(xn);
+    /* no tree asked for: none loaded, the exact scan */
+    xn = avdb_vindex_new(db, wt0, 0, err, sizeof err);
+    CHECK(xn && !avdb_vindex_stored(xn) && !avdb_vindex_has_tree(xn));
+    avdb_vindex_free(xn);
+    avdb_vindex_free(xs);
+    avdb_free(db);
+    avdb_free(dbn);
+}
+
+static void test_vindex_builder(void)
+{
+    char err[256];
+    avdb_builder_t *b = make_builder(4, 6, 20, "b");
+    CHECK(b);
+    float wt[6] = {1, 1, 0, 1, 1, 0};
+    wt[4] = NAN;
+    CHECK(avdb_builder_vindex(b, wt, err, sizeof err) == AVDB_EARG && strstr(err, "weight 4"));
+    wt[4] = -1;
+    CHECK(avdb_builder_vindex(b, wt, err, sizeof err) == AVDB_EARG && strstr(err, "weight 4"));
+    float zero[6] = {0};
+    CHECK(avdb_builder_vindex(b, zero, err, sizeof err) == AVDB_EARG && strstr(err, "every"));
+    wt[4] = 1;
+    CHECK(avdb_builder_vindex(b, wt, err, sizeof err) == 0);
+    /* a shard (no indices) stays version 1 without the section */
+    CHECK(avdb_builder_write(b, tpath("vw-shard.avdb"), 0, err, sizeof err) == 0);
+    uint8_t *f;
+    size_t n;
+    CHECK(check_read_file(tpath("vw-shard.avdb"), &f, &n) == 0);
+    int v1 = rd32(f + 8) == 1 && rd32(f + 16) == 10;
+    free(f);
+    CHECK(v1);
+    /* NULL takes it back */
+    CHECK(avdb_builder_vindex(b, NULL, err, sizeof err) == 0);
+    CHECK(avdb_builder_write(b, tpath("vw-off.avdb"), 1, err, sizeof err) == 0);
+    avdb_t *db;
+    CHECK(avdb_load(tpath("vw-off.avdb"), &db, err, sizeof err) == 0);
+    CHECK(avdb_has_index(db) && !avdb_vindex_weights(db));
+    avdb_free(db);
+    /* a weighted index over a dim_v that is no multiple of 3 */
+    CHECK(avdb_builder_vindex(b, wt, err, sizeof err) == 0);
+    CHECK(avdb_builder_write(b, tpath("vw-on.avdb"), 1, err, sizeof err) == 0);
+    avdb_builder_free(b);
+    CHECK(avdb_load(tpath("vw-on.avdb"), &db, err, sizeof err) == 0);
+    CHECK(avdb_vindex_weights(db) && avdb_vindex_weights(db)[2] == 0);
+    avdb_vindex_t *x = avdb_vindex_new(db, wt, 1, err, sizeof err);
+    CHECK(x && avdb_vindex_stored(x));
+    uint64_t idx[3];
+    float d2[3];
+    CHECK(avdb_vindex_knn(x, avdb_v(db, 13), 3, 0, idx, d2, err, sizeof err) == 3);
+    CHECK(idx[0] == 13 && d2[0] == 0);
+    avdb_vindex_free(x);
+    avdb_free(db);
+}
+
+/* A corrupt or inconsistent section 11: refused by avdb_load with one line naming it. */
+static int load_fails_1(const uint8_t *b, size_t n, const char *want)
+{
+    char err[256] = "";
+    if (write_bytes(tpath("bad.avdb"), b, n))
+        return 0;
+    avdb_t *db = NULL;
+    int rc = avdb_load(tpath("bad.avdb"), &db, err, sizeof err);
+    if (rc != AVDB_EFORMAT || db || !strstr(err, want) || strchr(err, '\n')) {
+        printf("  rc %d, err '%s', want '%s' on one line\n", rc, err, want);
+        avdb_free(db);
+        return 0;
+    }
+    return 1;
+}
+
+static void test_vindex_corrupt(void)
+{
+    char err[256];
+    float wt0[VW_DV];
+    vw_weights(wt0, 0);
+    CHECK(write_lips(tpath("vw.avdb"), wt0, err, sizeof err) == 0);
+    uint8_t *g, *m;
+    size_t n;
+    CHECK(check_read_file(tpath("vw.avdb"), &g, &n) == 0);
+    m = malloc(n);
+    CHECK(m);
+    uint64_t o = sec_off(g, 11), sz = sec_size(g, 11), blob = o + 8 + 4 * VW_DV;
+    CHECK(sz > 8 + 4 * VW_DV + 80);
+    float nan = NAN, neg = -1;
+    uint64_t rows = VW_N - 1;
+#define RESET1() memcpy(m, g, n)
+    /* a byte of the tree, of the weights: the CRC */
+    RESET1();
+    m[o + sz / 2] ^= 0x20;
+    CHECK(load_fails_1(m, n, "section index_vw CRC mismatch"));
+    RESET1();
+    m[o + 8 + 4 * 2 + 3] ^= 0x01;
+    CHECK(load_fails_1(m, n, "section index_vw CRC"));
+    /* with the CRC fixed, each check behind it */
+    RESET1();
+    memcpy(m + o + 8 + 4 * 2, &nan, 4);
+    fix_crcs(m, 11);
+    CHECK(load_fails_1(m, n, "weight 2 is nan"));
+    RESET1();
+    memcpy(m + o + 8, &neg, 4);
+    fix_crcs(m, 11);
+    CHECK(load_fails_1(m, n, "weight 0 is -1"));
+    RESET1();
+    wr32(m + o + 4, 7);
+    fix_crcs(m, 11);
+    CHECK(load_fails_1(m, n, "keeps 7 components, its weights 8"));
+    RESET1();
+    memset(m + o + 8, 0, 4 * VW_DV);
+    wr32(m + o + 4, 0);
+    fix_crcs(m, 11);
+    CHECK(load_fails_1(m, n, "keeps 0 components"));
+    RESET1();
+    wr32(m + o, VW_DV + 3);
+    fix_crcs(m, 11);
+    CHECK(load_fails_1(m, n, "not for 12 lip vector components"));
+    RESET1();
+    memcpy(m + blob + 48, &rows, 8);
+    fix_crcs(m, 11);
+    CHECK(load_fails_1(m, n, "covers 3999 x 8 values"));
+    RESET1();
+    wr32(m + blob + 56, 12); /* z kept in the tree but not in the weights */
+    fix_crcs(m, 11);
+    CHECK(load_fails_1(m, n, "covers 4000 x 12 values, the database and its weights need "
+                             "4000 x 8"));
+    RESET1();
+    wr32(m + blob + 44, 1); /* FLANN_INDEX_KDTREE: the randomized trees */
+    fix_crcs(m, 11);
+    CHECK(load_fails_1(m, n, "not a FLANN float KD-tree-single"));
+    RESET1();
+    memset(m + blob, 'x', 16);
+    fix_crcs(m, 11);
+    CHECK(load_fails_1(m, n, "not a FLANN"));
+    RESET1();
+    uint64_t small = 8 + 4 * VW_DV + 10;
+    memcpy(m + TABLE + 10 * ENTRY + 16, &small, 8);
+    fix_crcs(m, 11);
+    CHECK(load_fails_1(m, n, "too short"));
+    /* the header's version and section count agree */
+    RESET1();
+    wr32(m + 16, 10);
+    fix_hdr_crc(m);
+    CHECK(load_fails_1(m, n, "sections"));
+    RESET1();
+    wr32(m + 8, 1); /* a version 1 header over an 11-entry table */
+    fix_hdr_crc(m);
+    CHECK(load_fails_1(m, n, "sections"));
+    RESET1();
+    wr32(m + 8, 3);
+    CHECK(load_fails_1(m, n, "version 3"));
+    RESET1();
+    m[DATA_START_2 - 1] ^= 1; /* the 11th table entry's last byte: under the header CRC */
+    CHECK(load_fails_1(m, n, "header CRC"));
+    /* an empty section 11 in a version 2 file: no stored index, the rest as usual */
+    RESET1();
+    uint64_t zero = 0;
+    memcpy(m + TABLE + 10 * ENTRY + 16, &zero, 8);
+    fix_crcs(m, 11);
+    avdb_t *db;
+    CHECK(write_bytes(tpath("bad.avdb"), m, n) == 0);
+    CHECK(avdb_load(tpath("bad.avdb"), &db, err, sizeof err) == 0);
+    CHECK(!avdb_vindex_weights(db) && avdb_has_index(db));
+    avdb_vindex_t *x = avdb_vindex_new(db, wt0, 1, err, sizeof err);
+    CHECK(x && !avdb_vindex_stored(x) && avdb_vindex_has_tree(x));
+    avdb_vindex_free(x);
+    avdb_free(db);
+    /* truncations and single-byte flips anywhere in a version 2 file */
+    for (size_t k = 0; k < n; k += n / 41 + 1)
+        CHECK(load_fails_1(g, k, k < DATA_START ? "too short" : k < DATA_START_2 ? "too short"
+                                                                                : "truncated"));
+    for (size_t k = 0; k < n; k += n / 59 + 1) {
+        RESET1();
+        m[k] ^= 0x5a;
+        char e2[256] = "";
+        CHECK(write_bytes(tpath("bad.avdb"), m, n) == 0);
+        int rc = avdb_load(tpath("bad.avdb"), &db, e2, sizeof e2);
+        if (rc == 0) { /* only padding between sections is not covered */
+            avdb_free(db);
+            continue;
+        }
+        CHECK(rc == AVDB_EFORMAT && e2[0] && !strchr(e2, '\n'));
+    }
+    free(g);
+    free(m);
+}
+
+/* A version 1 file written before section 11 existed (the fuzz corpus's, committed in
+ * c96adf4) loads as it did: its indices, no stored weighted index, a weighted one built. */
+static void test_vindex_old_file(void)
+{
+    char path[4096], err[256];
+    check_root_path("tests/fuzz/corpus/avdb/tiny-index.avdb", path, sizeof path);
+    if (access(path, R_OK))
+        SKIP("no %s", path);
+    uint8_t *f;
+    size_t n;
+    CHECK(check_read_file(path, &f, &n) == 0);
+    int v1 = rd32(f + 8) == 1 && rd32(f + 16) == 10;
+    free(f);
+    CHECK(v1);
+    avdb_t *db;
+    int rc = avdb_load(path, &db, err, sizeof err);
+    if (rc)
+        printf("  %s\n", err);
+    CHECK(rc == 0);
+    CHECK(avdb_n_frames(db) == 12 && avdb_has_index(db) && !avdb_vindex_weights(db));
+    float wt[4] = {1, 1, 0, 1};
+    CHECK(avdb_dim_v(db) == 4);
+    avdb_vindex_t *x = avdb_vindex_new(db, wt, 1, err, sizeof err);
+    CHECK(x && !avdb_vindex_stored(x) && avdb_vindex_has_tree(x));
+    uint64_t idx[2];
+    float d2[2];
+    CHECK(avdb_vindex_knn(x, avdb_v(db, 7), 2, 0, idx, d2, err, sizeof err) == 2 && d2[0] == 0);
+    avdb_vindex_free(x);
+    avdb_free(db);
+}
+
+/* --vindex-compare OLD NEW: NEW's stored weighted tree against one built over OLD's v (the
+ * same rows: checked), nq queries near NEW's frames; one JSON line; 0 when they agree. */
+static int vindex_compare(const char *old_path, const char *new_path)
+{
+    char err[512];
+    avdb_t *o, *w;
+    if (avdb_load(old_path, &o, err, sizeof err) || avdb_load(new_path, &w, err, sizeof err))
+        return fprintf(stderr, "test_avdb: %s\n", err), 1;
+    const float *wt = avdb_vindex_weights(w);
+    uint64_t n = avdb_n_frames(w);
+    uint32_t dv = avdb_dim_v(w);
+    if (!wt || avdb_n_frames(o) != n || avdb_dim_v(o) != dv ||
+        memcmp(avdb_v(o, 0), avdb_v(w, 0), sizeof(float) * n * dv) ||
+        memcmp(avdb_a(o, 0), avdb_a(w, 0), sizeof(float) * n * avdb_dim_a(w)))
+        return fprintf(stderr, "test_avdb: %s stores no weighted index or its a, v differ from "
+                       "%s's\n", new_path, old_path), 1;
+    avdb_vindex_t *xb = avdb_vindex_new(o, wt, 1, err, sizeof err);
+    avdb_vindex_t *xs = xb ? avdb_vindex_new(w, wt, 1, err, sizeof err) : NULL;
+    if (!xs || !avdb_vindex_stored(xs) || avdb_vindex_stored(xb))
+        return fprintf(stderr, "test_avdb: %s\n", xs ? "the stored tree was not used" : err), 1;
+    enum { NQ = 2000, K = 40 };
+    uint64_t ib[K], is[K];
+    float db2[K], ds2[K];
+    static float q[4096];
+    int differ = 0;
+    rng = 2015;
+    for (int t = 0; t < NQ; t++) {
+        const float *r = avdb_v(w, (uint64_t)(frand() * (double)n) % n);
+        for (uint32_t j = 0; j < dv; j++)
+            q[j] = r[j] + (t % 4 ? 0.05f * grand() : 0);
+        int nb = avdb_vindex_knn(xb, q, K, 0, ib, db2, err, sizeof err);
+        int ns = avdb_vindex_knn(xs, q, K, 0, is, ds2, err, sizeof err);
+        int same = nb == ns && nb > 0;
+        for (int j = 0; same && j < nb; j++)
+            same = ib[j] == is[j] && memcmp(&db2[j], &ds2[j], sizeof db2[j]) == 0;
+        differ += !same;
+    }
+    printf("{\"name\":\"avdb-vindex-compare\",\"n\":%llu,\"dim_v\":%u,\"queries\":%d,\"k\":%d,"
+           "\"differ\":%d,\"built_cpu_s\":%.3f,\"stored_cpu_s\":%.3f}\n", (unsigned long long)n,
+           dv, NQ, K, differ, avdb_vindex_setup_s(xb), avdb_vindex_setup_s(xs));
+    avdb_vindex_free(xb);
+    avdb_vindex_free(xs);
+    avdb_free(o);
+    avdb_free(w);
+    return differ != 0;
+}
+
 /* CPU time of this process: the machine is shared, so wall-clock figures would mostly
  * measure the neighbours. */
 static double now_s(void)
@@ -660,6 +1090,10 @@ int main(int argc, char **argv)
     snprintf(tmpdir, sizeof tmpdir, "/tmp/test_avdb.XXXXXX");
     if (!mkdtemp(tmpdir))
         return 1;
+    if (argc == 4 && !strcmp(argv[1], "--vindex-compare")) {
+        rmdir(tmpdir);
+        return vindex_compare(argv[2], argv[3]);
+    }
     if (argc == 3 && !strcmp(argv[1], "--bench")) {
         int rc = bench((uint64_t)atoll(argv[2]));
         unlink(tpath("bench.avdb"));
@@ -673,8 +1107,14 @@ int main(int argc, char **argv)
     RUN(test_corrupt);
     RUN(test_merge);
     RUN(test_knn);
-    const char *files[] = {"rt.avdb", "noidx.avdb", "good.avdb", "bad.avdb", "A.avdb",
-                           "B.avdb", "AB.avdb", "knn.avdb"};
+    RUN(test_vindex_stored);
+    RUN(test_vindex_builder);
+    RUN(test_vindex_corrupt);
+    RUN(test_vindex_old_file);
+    const char *files[] = {"rt.avdb",      "noidx.avdb",    "good.avdb",    "bad.avdb",
+                           "A.avdb",       "B.avdb",        "AB.avdb",      "knn.avdb",
+                           "vw.avdb",      "vw-none.avdb",  "vw-shard.avdb", "vw-off.avdb",
+                           "vw-on.avdb",   "rep0.avdb",     "rep1.avdb"};
     for (size_t i = 0; i < sizeof files / sizeof *files; i++)
         unlink(tpath(files[i]));
     rmdir(tmpdir);
