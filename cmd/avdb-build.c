@@ -37,6 +37,8 @@ typedef struct {
     long max_gap;
     double max_speed;
     int no_index, quiet;
+    int no_vindex;     /* --no-vindex */
+    float vindex_z;    /* --vindex-z-weight */
 } options;
 
 static void set_neutral_frame(void *opts, const char *opt, const char *v)
@@ -84,6 +86,13 @@ static const cli_opt_t opt_table[] = {
         "a marker faster than V cm/s is a jump, invalidated (default 300)"),
     OPT("--no-index", NULL, CLI_FLAG, no_index, 0, 0,
         "skip the KD-tree indices (a shard to be merged)"),
+    OPT("--vindex-z-weight", "W", CLI_FLOAT, vindex_z, 0, 1e6,
+        "with the indices, also store the weighted lip vector KD-tree\n"
+        "lipregress --v-z-weight W searches (x, y weight 1, z W; default 0,\n"
+        "what --tuned --no-depth runs): it then loads it instead of building\n"
+        "it at start-up (~1.3 s; issue 9). 1 is the plain v-tree: not stored"),
+    OPT("--no-vindex", NULL, CLI_FLAG, no_vindex, 0, 0,
+        "store no weighted lip vector index (a version 1 file, as before)"),
     CLI_OPT_CALL("--note", "TEXT", add_note, "a line for the database's notes (repeatable)"),
     OPT("-q, --quiet", NULL, CLI_FLAG, quiet, 0, 0,
         "no progress on stderr (marker repairs are still reported)"),
@@ -91,8 +100,9 @@ static const cli_opt_t opt_table[] = {
     CLI_OPT_TEXT(NULL, "Merge:"),
     CLI_OPT_SHOWN(options, "--merge", NULL, CLI_FLAG, merging, 0, 0, "--merge FILE...",
                   "join shards (same dims and expression names) in the order given,\n"
-                  "keeping every sentence, and build the KD-tree indices\n"
-                  "(--no-index skips them); with -o FILE"),
+                  "keeping every sentence, and build the KD-tree indices and the\n"
+                  "weighted lip vector index (--no-index skips them; --no-vindex the\n"
+                  "last); with -o FILE"),
     CLI_OPT_TEXT(NULL, "Inspect:"),
     OPT("--info", "FILE", CLI_STR, info, 0, 0,
         "print N, dimensions, sentences, notes and whether indices are stored"),
@@ -120,6 +130,7 @@ static options parse_cmdline(int argc, char **argv)
     o.pause_min_s = 0.5;
     o.max_gap = 10;
     o.max_speed = 300;
+    o.vindex_z = 0; /* lipregress --tuned --no-depth's --v-z-weight (session 11) */
     static int pos[MAX_MERGE + 1];
     int n_pos = cli_opts_parse(&cmdline, argc, argv, &o, pos, MAX_MERGE + 1);
     /* the shards to join follow --merge */
@@ -148,6 +159,9 @@ static options parse_cmdline(int argc, char **argv)
         cli_usage_error("no output file: add -o FILE (e.g. -o shard.avdb)");
     if (o.out && !o.out[0])
         cli_usage_error("-o needs a file name");
+    if (o.vindex_z == 1.0f)
+        cli_usage_error("--vindex-z-weight 1 is the plain v-tree (index_v, always stored): give "
+                        "another weight, or --no-vindex");
     return o;
 }
 
@@ -230,6 +244,28 @@ static void note_file(avdb_builder_t *b, const char *key, const char *path, cons
         note(b, "%s %s (unreadable)%s\n", key, path, extra);
 }
 
+/* The weighted lip vector index to store beside the other two (issue 9): lipregress
+ * --v-z-weight W's weights, x and y of each lip vertex 1 and z W (lib/lipreg's layout, Sec.
+ * 5.3), noted; nothing without the indices or with --no-vindex. */
+static void set_vindex(const options *o, avdb_builder_t *b, uint32_t dim_v)
+{
+    if (o->no_index || o->no_vindex) {
+        note(b, "index_vw none\n");
+        return;
+    }
+    float *wt = malloc(sizeof(float) * dim_v);
+    char err[256];
+    if (!wt)
+        cli_die(EXIT_RUNTIME, "out of memory");
+    for (uint32_t c = 0; c < dim_v; c++)
+        wt[c] = c % 3 == 2 ? o->vindex_z : 1.0f;
+    if (avdb_builder_vindex(b, wt, err, sizeof err))
+        cli_die(EXIT_USAGE, "--vindex-z-weight %g: %s", (double)o->vindex_z, err);
+    free(wt);
+    note(b, "index_vw flann kdtree_single leaf_max_size 10 weights x 1 y 1 z %g\n",
+         (double)o->vindex_z);
+}
+
 /* ---- --info ------------------------------------------------------------------------------- */
 
 static int do_info(const options *o)
@@ -243,6 +279,22 @@ static int do_info(const options *o)
     printf("frames %llu (%.1f s at 100 Hz)\n", (unsigned long long)n, n / 100.0);
     printf("dim_a %u\ndim_v %u\nn_exp %u\n", avdb_dim_a(db), avdb_dim_v(db), avdb_n_exp(db));
     printf("index %s\n", avdb_has_index(db) ? "yes (KD-trees over a and v)" : "no");
+    const float *vw = avdb_vindex_weights(db);
+    if (vw) {
+        /* lipregress's pattern (x, y weight 1, z W per lip vertex) by its W, else "custom" */
+        uint32_t dv = avdb_dim_v(db), c = 0;
+        float z = dv >= 3 ? vw[2] : 0;
+        for (; c < dv; c++)
+            if (vw[c] != (c % 3 == 2 ? z : 1.0f))
+                break;
+        if (c == dv && dv % 3 == 0)
+            printf("index_vw yes (KD-tree over the weighted lip vectors: x, y 1, z %g)\n",
+                   (double)vw[2]);
+        else
+            printf("index_vw yes (KD-tree over the weighted lip vectors: custom weights)\n");
+    } else {
+        printf("index_vw no\n");
+    }
     printf("expressions");
     for (uint32_t j = 0; j < avdb_n_exp(db); j++)
         printf(" %s", avdb_exp_name(db, j));
@@ -270,6 +322,7 @@ static int do_merge(const options *o)
 {
     char err[PATH_MAX + 256];
     avdb_builder_t *b = NULL;
+    uint32_t dim_v = 0;
     double t0 = now_s();
     for (int k = 0; k < o->n_merge; k++) {
         avdb_t *db;
@@ -281,6 +334,7 @@ static int do_merge(const options *o)
                 cli_die(EXIT_RUNTIME, "out of memory");
             for (uint32_t j = 0; j < avdb_n_exp(db); j++)
                 names[j] = avdb_exp_name(db, j);
+            dim_v = avdb_dim_v(db);
             b = avdb_builder_new(avdb_dim_a(db), avdb_dim_v(db), avdb_n_exp(db), names, err,
                                  sizeof err);
             free(names);
@@ -305,10 +359,14 @@ static int do_merge(const options *o)
     for (int k = 0; k < o->n_notes; k++)
         note(b, "note %s\n", o->notes[k]);
     note(b, "index %s\n", o->no_index ? "none" : "flann kdtree trees 4");
+    set_vindex(o, b, dim_v);
     if (!o->quiet)
         fprintf(stderr, "avdb-build: %llu frames from %d shards; writing %s%s\n",
                 (unsigned long long)avdb_builder_frames(b), o->n_merge, o->out,
-                o->no_index ? "" : " (building the KD-tree indices)");
+                o->no_index    ? ""
+                : o->no_vindex ? " (building the KD-tree indices)"
+                               : " (building the KD-tree indices and the weighted lip vector "
+                                 "index)");
     int rc = avdb_builder_write(b, o->out, !o->no_index, err, sizeof err);
     avdb_builder_free(b);
     if (rc)
@@ -956,6 +1014,7 @@ static void session_notes(const options *o, const session_t *S, avdb_builder_t *
          (unsigned long long)avdb_builder_frames(b), S->skipped,
          S->FR.n ? S->rms_sum / S->FR.n : 0.0);
     note(b, "index %s\n", o->no_index ? "none" : "flann kdtree trees 4");
+    set_vindex(o, b, S->dim_v);
     for (int k = 0; k < o->n_notes; k++)
         note(b, "note %s\n", o->notes[k]);
 }

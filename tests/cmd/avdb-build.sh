@@ -195,3 +195,60 @@ check merge_garbage_no_output test ! -e "$T/bad.avdb"
 head -c 5000 "$T/s.avdb" >"$T/trunc.avdb"
 expect_error merge_truncated 1 "trunc.avdb: truncated" -- \
     "$P" --merge "$T/s.avdb" "$T/trunc.avdb" -o "$T/bad.avdb"
+
+# The weighted lip-vector index (issue 9, schemas/avdb.md section 11): --merge stores the one
+# lipregress --tuned --no-depth searches (x, y weight 1, z 0) by default, so its start-up loads
+# it instead of building it; read back here by an independent reader of the layout: version 2,
+# 11 sections, u32 dim_v, u32 kept, the weights, then FLANN's KD-tree-single header (rows N,
+# cols = the components kept). A shard (--no-index) stays version 1 with 10 sections.
+check merge_vindex_info grep -q "^index_vw yes (KD-tree over the weighted lip vectors: x, y 1, z 0)" "$T/info"
+check merge_vindex_note grep -q "^index_vw flann kdtree_single leaf_max_size 10 weights x 1 y 1 z 0" "$T/info"
+cat >"$T/vw.py" <<'PY'
+import struct, sys
+db = open(sys.argv[1], 'rb').read()
+z, want_version = float(sys.argv[2]), int(sys.argv[3])
+version, nsec = struct.unpack_from('<I', db, 8)[0], struct.unpack_from('<I', db, 16)[0]
+assert (version, nsec) == ((2, 11) if want_version == 2 else (1, 10)), (version, nsec)
+if want_version == 1:
+    sys.exit(0)
+N, = struct.unpack_from('<Q', db, 32)
+dv, = struct.unpack_from('<I', db, 44)
+o, s = struct.unpack_from('<QQ', db, 256 + 10 * 32 + 8)
+assert o % 64 == 0 and o + s == len(db), (o, s, len(db))
+d, kept = struct.unpack_from('<II', db, o)
+wt = struct.unpack_from('<%df' % dv, db, o + 8)
+assert d == dv and wt == tuple(z if c % 3 == 2 else 1.0 for c in range(dv)), wt[:6]
+assert kept == sum(w > 0 for w in wt), kept
+f = o + 8 + 4 * dv
+assert db[f:f + 15] == b'FLANN_INDEX_v1.', db[f:f + 24]
+dtype, algo, rows, cols = struct.unpack_from('<IIQQ', db, f + 40)
+assert (dtype, algo, rows, cols) == (8, 4, N, kept), (dtype, algo, rows, cols)   # float32, KD-tree single
+PY
+check merge_vindex_layout python3 "$T/vw.py" "$T/all.avdb" 0 2
+check shard_stays_version_1 python3 "$T/vw.py" "$T/s.avdb" 0 1
+expect_ok merge_vindex_quarter -- "$P" --merge "$T/s.avdb" --vindex-z-weight 0.25 -o "$T/vq.avdb" -q
+check merge_vindex_quarter_layout python3 "$T/vw.py" "$T/vq.avdb" 0.25 2
+"$P" --info "$T/vq.avdb" >"$T/info"
+check merge_vindex_quarter_info grep -q "^index_vw yes (KD-tree over the weighted lip vectors: x, y 1, z 0.25)" "$T/info"
+expect_ok merge_no_vindex -- "$P" --merge "$T/s.avdb" --no-vindex -o "$T/nv.avdb" -q
+check merge_no_vindex_version_1 python3 "$T/vw.py" "$T/nv.avdb" 0 1
+"$P" --info "$T/nv.avdb" >"$T/info"
+check merge_no_vindex_info grep -q "^index_vw no" "$T/info"
+check merge_no_vindex_note grep -q "^index_vw none" "$T/info"
+check merge_no_vindex_index grep -q "^index yes" "$T/info"
+expect_error vindex_weight_1 2 "--vindex-z-weight 1 is the plain v-tree" -- \
+    "$P" --merge "$T/s.avdb" --vindex-z-weight 1 -o "$T/bad.avdb"
+expect_error vindex_weight_negative 2 "--vindex-z-weight -1 is out of range" -- \
+    "$P" --merge "$T/s.avdb" --vindex-z-weight -1 -o "$T/bad.avdb"
+expect_error vindex_weight_word 2 "--vindex-z-weight" -- \
+    "$P" --merge "$T/s.avdb" --vindex-z-weight zero -o "$T/bad.avdb"
+check vindex_bad_no_output test ! -e "$T/bad.avdb"
+# a corrupt section 11: one line naming it, exit 1
+python3 - "$T/all.avdb" "$T/vbad.avdb" <<'PY'
+import struct, sys
+b = bytearray(open(sys.argv[1], 'rb').read())
+o, s = struct.unpack_from('<QQ', b, 256 + 10 * 32 + 8)
+b[o + s // 2] ^= 0x40
+open(sys.argv[2], 'wb').write(b)
+PY
+expect_error info_vindex_corrupt 1 "vbad.avdb: section index_vw CRC mismatch" -- "$P" --info "$T/vbad.avdb"
