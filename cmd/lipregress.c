@@ -176,10 +176,11 @@ static const cli_opt_t opt_table[] = {
     OPT("--v-z-weight", "W", CLI_FLOAT, lr.v_z_weight, 0, 1e6,
         "lambda_z, the weight of the lips' depth (z) where the tracked lips\nmeet the "
         "database's: Eq. 1's beta ||v_t - v_k||^2 with each vertex's\ndz^2 x W, the v-tree's "
-        "K nearest under that distance (an index\nbuilt at start-up, ~1.5 s) and --v-trust's "
-        "S and O (not the\npaper; default 1; 0 = z ignored: a colour-only fit sees x and "
-        "y,\nnot depth; issue 9, session 11: 0 is in --tuned --no-depth, passed\non the "
-        "held-out n11v-/n11w- takes, bench.d/fusion-vz.sh round 2)"),
+        "K nearest under that distance (an index\nloaded from the database when it stores "
+        "one for W, as avdb-build\n--merge does for 0, else built at start-up, ~1.3 s) and "
+        "--v-trust's\nS and O (not the paper; default 1; 0 = z ignored: a colour-only fit\n"
+        "sees x and y, not depth; issue 9, session 11: 0 is in --tuned\n--no-depth, passed "
+        "on the held-out n11v-/n11w- takes,\nbench.d/fusion-vz.sh round 2)"),
     OPT("--no-depth", NULL, CLI_FLAG, no_depth, 0, 0,
         "with --tuned: the FIT comes from a colour-only fit (mlfit\n--no-depth, a webcam): "
         "the fused mode's --v-z-weight is 0 (session 11:\n0.2044 -> 0.2014 cm on eight "
@@ -246,8 +247,9 @@ static const cli_opt_t opt_table[] = {
         "session\ngives the live output"),
     OPT("--stats", NULL, CLI_FLAG, stats, 0, 0,
         "at the end, one line on stderr: frames, CPU ms per frame of the\nregression, AvE "
-        "(average per-frame energy of the chosen path,\nTable 1); with --adapt a second line: "
-        "frames learned and mapped"),
+        "(average per-frame energy of the chosen path,\nTable 1); then the start-up time "
+        "and, with --v-z-weight, whether its\nv-tree was loaded from the database or built; "
+        "with --adapt a line:\nframes learned and mapped"),
     CLI_OPT_CALL("--random-db", "N[:DIM_A]", opt_random_db,
                  "benchmark aid: instead of --db, a synthetic random database of\nN frames "
                  "(sentences of 250; w random, v from the face model;\nDIM_A posteriors, "
@@ -515,6 +517,7 @@ typedef struct {
     /* stats */
     uint64_t n_out;
     double cpu_s;
+    double startup_s, startup_cpu_s; /* main() to the first frame read: database, trees */
     float *wbuf;
 } state_t;
 
@@ -528,6 +531,13 @@ static double cpu_now(void)
 {
     struct timespec ts;
     clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+    return ts.tv_sec + ts.tv_nsec * 1e-9;
+}
+
+static double wall_now(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
     return ts.tv_sec + ts.tv_nsec * 1e-9;
 }
 
@@ -838,6 +848,7 @@ static void open_adapt(state_t *s, const float *v0)
 
 int main(int argc, char **argv)
 {
+    double t_start = wall_now(), cpu_start = cpu_now();
     cli_init("lipregress");
     state_t *s = &g;
     s->o = parse_cmdline(argc, argv);
@@ -873,6 +884,7 @@ int main(int argc, char **argv)
     s->period_us = llround(o->pspp_period_ms * 1000);
     s->lag_us = llround(o->audio_lag_ms * 1000);
     new_sync(s);
+    s->startup_s = wall_now() - t_start, s->startup_cpu_s = cpu_now() - cpu_start;
 
     frame_reader_t *r = cli_reader_open(0, "stdin");
     s->w = cli_writer_open(1);
@@ -900,6 +912,19 @@ int main(int argc, char **argv)
                 s->n_out ? 1e3 * s->cpu_s / (double)s->n_out : 0.0,
                 ne ? lipreg_energy(s->lr) / (double)ne : 0.0, o->dp ? "dp" : "greedy",
                 (unsigned long long)(s->db ? avdb_n_frames(s->db) : 0));
+        /* issue 9: what start-up cost, and whether --v-z-weight's tree came with the database
+         * (avdb-build --merge stores the one for --v-z-weight 0) or was built here */
+        const avdb_vindex_t *vx = s->lr ? lipreg_vindex(s->lr) : NULL;
+        char vt[160] = "";
+        if (vx)
+            snprintf(vt, sizeof vt, "; v-tree (z weight %g): %s, %.0f ms CPU",
+                     (double)o->lr.v_z_weight,
+                     avdb_vindex_stored(vx)     ? "loaded from the database"
+                     : avdb_vindex_has_tree(vx) ? "built at start-up"
+                                                : "none (exact scan)",
+                     1e3 * avdb_vindex_setup_s(vx));
+        fprintf(stderr, "lipregress: start-up %.2f s (%.2f s CPU)%s\n", s->startup_s,
+                s->startup_cpu_s, vt);
         double S, O;
         uint64_t nv;
         float fv;

@@ -302,6 +302,8 @@ static float v_trust_factor(const lipreg_t *r)
     return f < 1.0 ? (float)f : 1.0f;
 }
 
+const avdb_vindex_t *lipreg_vindex(const lipreg_t *r) { return r->vz; }
+
 int lipreg_v_trust(const lipreg_t *r, double *S, double *O, uint64_t *frames, float *factor)
 {
     if (!(r->o.v_trust_ms > 0))

@@ -161,12 +161,16 @@ typedef struct lipreg lipreg_t;
 /* A regressor on db (borrowed). v_neutral (dim_v floats, copied) is v(0), the lip vector of
  * w = 0 on the neutral identity (the neutral candidate's v). Checks the options' ranges and,
  * unless full_search or checks <= 0, that db has its KD-tree indices. With v_z_weight != 1
- * (and the v-tree in use) builds the weighted lip-vector index (avdb_vindex: about 1.5 s and
- * 80 MB at N = 204 433; with checks <= 0 only its weighted copy, searched exactly). NULL on
- * failure with err set. */
+ * (and the v-tree in use) makes the weighted lip-vector index (avdb_vindex: 80 MB at N =
+ * 204 433; its tree loaded from the database when the file stores one for these weights,
+ * else built, about 1.3 s; with checks <= 0 only its weighted copy, searched exactly). NULL
+ * on failure with err set. */
 lipreg_t *lipreg_new(const avdb_t *db, const float *v_neutral, const lipreg_opts_t *o,
                      char *err, size_t errsz);
 void lipreg_free(lipreg_t *r);
+/* The weighted lip-vector index the v-tree search uses (v_z_weight != 1), or NULL: for
+ * lipregress --stats (avdb_vindex_stored: loaded from the database or built at start-up). */
+const avdb_vindex_t *lipreg_vindex(const lipreg_t *r);
 
 /* v_trust_ms's running means S and O and the frames they hold; the factor beta is multiplied
  * by now. LIPREG_EARG when v_trust_ms is off. */

@@ -536,3 +536,34 @@ mae = sum(errs) / len(errs)
 print("real_db MAE %.4f over %d speech frames" % (mae, len(errs)), file=sys.stderr)
 assert mae < 0.03, mae
 PYEOF
+
+# issue 9: the session's database stores the weighted lip-vector index of --v-z-weight 0
+# (avdb-build's default, schemas/avdb.md section 11), which --tuned --no-depth loads instead
+# of building it at start-up. The same file without it — section 11 dropped by an independent
+# writer of the layout: version 1, 10 sections, every other byte as it was, so the same
+# randomized a- and v-trees — builds the tree at start-up; the MOUTH frames are the same byte
+# for byte (the tree is deterministic), and --stats says which it was.
+python3 - "$T/s.avdb" "$T/s1.avdb" <<'PYEOF'
+import struct, sys, zlib
+b = bytearray(open(sys.argv[1], 'rb').read())
+assert struct.unpack_from('<II', b, 8)[0] == 2 and struct.unpack_from('<I', b, 16)[0] == 11
+o10, s10 = struct.unpack_from('<QQ', b, 256 + 9 * 32 + 8)
+b = b[:o10 + s10]                      # up to the end of section 10 (index_v)
+b[576:640] = bytes(64)                 # the 11th table entry: padding before section 1 now
+struct.pack_into('<I', b, 8, 1)
+struct.pack_into('<I', b, 16, 10)
+struct.pack_into('<Q', b, 24, len(b))
+struct.pack_into('<I', b, 20, 0)
+struct.pack_into('<I', b, 20, zlib.crc32(bytes(b[:576])) & 0xffffffff)
+open(sys.argv[2], 'wb').write(b)
+PYEOF
+"$P" --db "$T/s.avdb" --tuned --no-depth --stats <"$T/av" >"$T/vw_loaded" 2>"$T/vw_loaded.err"
+"$P" --db "$T/s1.avdb" --tuned --no-depth --stats <"$T/av" >"$T/vw_built" 2>"$T/vw_built.err"
+check vindex_loaded_stats grep -Eq '^lipregress: start-up [0-9.]+ s \([0-9.]+ s CPU\); v-tree \(z weight 0\): loaded from the database, [0-9]+ ms CPU$' "$T/vw_loaded.err"
+check vindex_old_file_built_stats grep -Eq '^lipregress: start-up .*; v-tree \(z weight 0\): built at start-up, [0-9]+ ms CPU$' "$T/vw_built.err"
+check vindex_loaded_has_mouth grep -q MOUTH <(J "$T/vw_loaded")
+check vindex_loaded_same_as_built cmp -s "$T/vw_loaded" "$T/vw_built"
+"$P" --db "$T/s.avdb" --tuned --no-depth --v-z-weight 0.5 --stats <"$T/av" >/dev/null 2>"$T/vw_half.err"
+check vindex_other_weight_built grep -q 'v-tree (z weight 0.5): built at start-up' "$T/vw_half.err"
+"$P" --db "$T/s.avdb" --tuned --stats <"$T/av" >/dev/null 2>"$T/vw_rgbd.err"
+check vindex_rgbd_no_v_tree_line grep -Eq '^lipregress: start-up [0-9.]+ s \([0-9.]+ s CPU\)$' "$T/vw_rgbd.err"
