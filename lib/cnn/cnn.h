@@ -53,8 +53,13 @@
 
 /* The memory budget of one net (issue 12): the elements of all its tensors (activations and
  * constants, fp32) together, checked from the model's shapes before anything is allocated:
- * 2^27 floats = 512 MiB. MediaPipe's face landmark model holds 4.6 M, its detector 2.7 M. */
+ * 2^27 floats = 512 MiB. MediaPipe's face landmark model holds 4.6 M, its detector 2.7 M, the
+ * attention mesh 6.3 M (24 MiB). A build may lower it (-DCNN_MAX_ELEMENTS=N, a multiple of
+ * 2^20: the refusal names N >> 20 M values); only the fuzz target tests/fuzz/fuzz_cnn.c does,
+ * so that its executions stay cheap. The product and the unit tests use this value. */
+#ifndef CNN_MAX_ELEMENTS
 #define CNN_MAX_ELEMENTS (1u << 27)
+#endif
 
 typedef struct cnn_net cnn_net_t;
 

@@ -1,10 +1,28 @@
 /* libFuzzer target: TFLite execution through lib/cnn (issue 12): a mutated model, parsed by
  * lib/tflite and, when the supported-set check and cnn_create accept it, run by XNNPACK on an
  * input filled from the fuzzer's bytes. Whatever is built must stay inside the activation
- * budget (CNN_MAX_ELEMENTS), have the shapes its model states, and run without touching
- * memory outside its buffers (ASan); a rejected model leaves no net and says why in one line.
+ * budget (CNN_MAX_ELEMENTS, lowered for this target: below), have the shapes its model states,
+ * and run without touching memory outside its buffers (ASan); a rejected model leaves no net
+ * and says why in one line.
  * Seeds: the hand-made one-CONV models of tests/fuzz/corpus/tflite (a real 1.2 MB face model
- * runs for tens of ms and would starve the mutator). */
+ * runs for tens of ms and would starve the mutator).
+ *
+ * The budget here is the fuzz budget, not the product's: lib/cnn is built for this target with
+ * CNN_MAX_ELEMENTS = 2^21 values (8 MiB; the fuzz-cflags line below, which scripts/fuzz passes
+ * to the whole build), so a net over it is refused by the same code (cnn.c size_tensors) before
+ * anything is allocated, and this target checks that refusal and everything under it. Why: with
+ * the product's 2^27 (512 MiB), mutants soon reach nets of a few hundred MiB that take
+ * 2.6-3.8 s an execution under ASan (most of it first touching their buffers), and the rate fell
+ * from 17 000/s to under 400/s within 2 minutes (session 14): 10 M runs would take days. The
+ * product budget stays: the shipped face models hold 2.7 M (detector), 4.6 M (mesh) and 6.3 M
+ * (attention mesh) values (10-24 MiB), their largest tensor 0.4 M, and tests/unit/
+ * test_cnn_budget.c checks the product value's boundary. Measured from seed 1 (240-300 s, nice
+ * 19, load 3-5, beside another fuzz run): 2^20 (4 MiB) 7.4 M runs, ~30 000/s, cov 912 / ft 2066
+ * at 2.7 M runs; 2^21 (8 MiB) 2.4 M runs, 6 500-8 000/s steady, cov 931 / ft 2252 at 2.4 M;
+ * 2^22 (16 MiB) 2.7 M runs, falling to 3 000-4 000/s, cov 920 / ft 2245 at 2.7 M. 2^21 reached
+ * the coverage of 2^22 at about twice its rate, with a rate that would finish 10 M in a session;
+ * 2^20 was faster still but a little lower (one run each: the gap may be chance). */
+// fuzz-cflags: -DCNN_MAX_ELEMENTS=2097152u
 // fuzz-link: lib/cnn/cnn.c lib/cnn/cnn_ops.c lib/cnn/flexbuf.c lib/tflite/tflite.c -lXNNPACK -lpthread
 #include <math.h>
 #include <stdlib.h>
@@ -12,6 +30,10 @@
 
 #include "cnn/cnn.h"
 #include "tflite/tflite.h"
+
+#if CNN_MAX_ELEMENTS != (1u << 21)
+#error "fuzz_cnn is built with the fuzz budget (its fuzz-cflags line, read by scripts/fuzz)"
+#endif
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
