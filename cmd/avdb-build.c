@@ -27,7 +27,7 @@
 #define MAX_NOTES 64
 
 typedef struct {
-    const char *session, *out, *model, *acoustic, *sentences, *info;
+    const char *session, *out, *model, *acoustic, *sentences, *info, *add_vindex;
     const char *merge[MAX_MERGE];
     int n_merge, merging;
     const char *notes[MAX_NOTES];
@@ -103,6 +103,10 @@ static const cli_opt_t opt_table[] = {
                   "keeping every sentence, and build the KD-tree indices and the\n"
                   "weighted lip vector index (--no-index skips them; --no-vindex the\n"
                   "last); with -o FILE"),
+    OPT("--add-vindex", "FILE", CLI_STR, add_vindex, 0, 0,
+        "FILE with the weighted lip vector index added (--vindex-z-weight's;\n"
+        "one it has is replaced), every other section byte for byte (its\n"
+        "KD-trees, so its searches, kept); with -o OUT (may be FILE)"),
     CLI_OPT_TEXT(NULL, "Inspect:"),
     OPT("--info", "FILE", CLI_STR, info, 0, 0,
         "print N, dimensions, sentences, notes and whether indices are stored"),
@@ -111,6 +115,7 @@ static const cli_cmd_t cmdline = {
     "avdb-build: build the audio-visual database of paper Sec. 4.2 from recorded sessions.\n"
     "Usage: wav2frames DIR/audio.wav | plp-extract | dnn-pspp | avdb-build --session DIR -o OUT\n"
     "       avdb-build --merge A.avdb B.avdb ... -o ALL.avdb\n"
+    "       avdb-build --add-vindex ALL.avdb -o ALL.avdb\n"
     "       avdb-build --info FILE\n"
     "Build (one session per process; run sessions in parallel, e.g. with xargs -P):\n",
     opt_table, CLI_NOPTS(opt_table), 21,
@@ -148,11 +153,15 @@ static options parse_cmdline(int argc, char **argv)
             cli_usage_error("more than %d databases to merge", MAX_MERGE);
         o.merge[o.n_merge++] = argv[pos[k]];
     }
-    int modes = !!o.session + o.merging + !!o.info;
+    int modes = !!o.session + o.merging + !!o.info + !!o.add_vindex;
     if (modes == 0)
-        cli_usage_error("nothing to do: give --session DIR, --merge FILE... or --info FILE");
+        cli_usage_error("nothing to do: give --session DIR, --merge FILE..., --add-vindex FILE "
+                        "or --info FILE");
     if (modes > 1)
-        cli_usage_error("give only one of --session, --merge and --info");
+        cli_usage_error("give only one of --session, --merge, --add-vindex and --info");
+    if (o.add_vindex && (o.no_vindex || o.no_index))
+        cli_usage_error("--add-vindex adds the weighted lip vector index: drop --%s",
+                        o.no_vindex ? "no-vindex" : "no-index");
     if (o.merging && o.n_merge == 0)
         cli_usage_error("--merge needs the database files to join");
     if (!o.info && !o.out)
@@ -369,6 +378,38 @@ static int do_merge(const options *o)
                                  "index)");
     int rc = avdb_builder_write(b, o->out, !o->no_index, err, sizeof err);
     avdb_builder_free(b);
+    if (rc)
+        cli_die(EXIT_RUNTIME, "%s", err);
+    if (!o->quiet)
+        fprintf(stderr, "avdb-build: wrote %s in %.1f s\n", o->out, now_s() - t0);
+    return EXIT_OK;
+}
+
+/* ---- --add-vindex ------------------------------------------------------------------------- */
+
+/* A database merged before section 11 existed gets it without a new merge (issue 9): its
+ * randomized a- and v-trees stay, so lipregress's other searches give what they gave. */
+static int do_add_vindex(const options *o)
+{
+    char err[PATH_MAX + 256], line[256];
+    double t0 = now_s();
+    avdb_t *db;
+    if (avdb_load(o->add_vindex, &db, err, sizeof err))
+        cli_die(EXIT_RUNTIME, "%s", err);
+    uint32_t dv = avdb_dim_v(db);
+    float *wt = malloc(sizeof(float) * dv);
+    if (!wt)
+        cli_die(EXIT_RUNTIME, "out of memory");
+    for (uint32_t c = 0; c < dv; c++)
+        wt[c] = c % 3 == 2 ? o->vindex_z : 1.0f; /* lipregress --v-z-weight's, Sec. 5.3 */
+    snprintf(line, sizeof line, "program avdb-build --add-vindex\nindex_vw flann kdtree_single "
+             "leaf_max_size 10 weights x 1 y 1 z %g\n", (double)o->vindex_z);
+    if (!o->quiet)
+        fprintf(stderr, "avdb-build: adding the weighted lip vector index (z weight %g) to %s; "
+                "writing %s\n", (double)o->vindex_z, o->add_vindex, o->out);
+    int rc = avdb_write_vindex(db, wt, line, o->out, err, sizeof err);
+    free(wt);
+    avdb_free(db);
     if (rc)
         cli_die(EXIT_RUNTIME, "%s", err);
     if (!o->quiet)
@@ -1087,5 +1128,7 @@ int main(int argc, char **argv)
         return do_info(&o);
     if (o.n_merge)
         return do_merge(&o);
+    if (o.add_vindex)
+        return do_add_vindex(&o);
     return do_session(&o);
 }

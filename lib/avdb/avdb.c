@@ -587,6 +587,46 @@ static int write_file(const char *path, const uint8_t *hdr, uint64_t data_start,
     return rc;
 }
 
+typedef struct {
+    uint64_t n;
+    uint32_t dim_a, dim_v, n_exp, n_sent;
+} dims_t;
+
+/* A database file of the given version: the header and section table for sections 1..n
+ * (data[s], size[s] bytes each; 64-byte aligned, zero padding between), then write_file. */
+static int write_db(const char *path, uint32_t version, const dims_t *d,
+                    const void *const *data, const uint64_t *size, char *err, size_t errsz)
+{
+    int n_sec = n_sections_of(version);
+    uint64_t data_start = data_start_of(version);
+    uint8_t hdr[DATA_START_V2];
+    memset(hdr, 0, sizeof hdr);
+    uint64_t off = data_start;
+    uint64_t offset[N_SECTIONS + 1];
+    for (int s = 1; s <= n_sec; s++) {
+        offset[s] = off;
+        uint8_t *e = hdr + HDR_BYTES + (s - 1) * SEC_ENTRY;
+        put_u32(e, (uint32_t)s);
+        put_u64(e + 8, off);
+        put_u64(e + 16, size[s]);
+        put_u32(e + 24, data[s] ? avf_crc32_update(0, data[s], size[s]) : avf_crc32(NULL, 0));
+        off = (off + size[s] + 63) / 64 * 64;
+    }
+    uint64_t file_bytes = offset[n_sec] + size[n_sec];
+    memcpy(hdr, AVDB_MAGIC, 8);
+    put_u32(hdr + 8, version);
+    put_u32(hdr + 12, HDR_BYTES);
+    put_u32(hdr + 16, (uint32_t)n_sec);
+    put_u64(hdr + 24, file_bytes);
+    put_u64(hdr + 32, d->n);
+    put_u32(hdr + 40, d->dim_a);
+    put_u32(hdr + 44, d->dim_v);
+    put_u32(hdr + 48, d->n_exp);
+    put_u32(hdr + 52, d->n_sent);
+    put_u32(hdr + 20, avf_crc32_update(0, hdr, data_start));
+    return write_file(path, hdr, data_start, n_sec, offset, size, data, err, errsz);
+}
+
 int avdb_builder_write(const avdb_builder_t *b, const char *path, int with_index, char *err,
                        size_t errsz)
 {
@@ -604,8 +644,6 @@ int avdb_builder_write(const avdb_builder_t *b, const char *path, int with_index
     int rc = AVDB_OK;
     /* version 2 (11 sections) only for a file with a weighted index: others as before */
     uint32_t version = with_index && b->n && b->vw ? 2 : 1;
-    int n_sec = n_sections_of(version);
-    uint64_t data_start = data_start_of(version);
     if (!names || !sents) {
         rc = err_fail(err, errsz, AVDB_ENOMEM, "out of memory");
         goto out;
@@ -649,33 +687,8 @@ int avdb_builder_write(const avdb_builder_t *b, const char *path, int with_index
         blob_len[1],
         blob_len[2],
     };
-    uint8_t hdr[DATA_START_V2];
-    memset(hdr, 0, sizeof hdr);
-    uint64_t off = data_start;
-    uint64_t offset[N_SECTIONS + 1];
-    for (int s = 1; s <= n_sec; s++) {
-        offset[s] = off;
-        uint8_t *e = hdr + HDR_BYTES + (s - 1) * SEC_ENTRY;
-        put_u32(e, (uint32_t)s);
-        put_u64(e + 8, off);
-        put_u64(e + 16, size[s]);
-        put_u32(e + 24, data[s] ? avf_crc32_update(0, data[s], size[s]) : avf_crc32(NULL, 0));
-        off = (off + size[s] + 63) / 64 * 64;
-    }
-    uint64_t file_bytes = offset[n_sec] + size[n_sec];
-    memcpy(hdr, AVDB_MAGIC, 8);
-    put_u32(hdr + 8, version);
-    put_u32(hdr + 12, HDR_BYTES);
-    put_u32(hdr + 16, (uint32_t)n_sec);
-    put_u64(hdr + 24, file_bytes);
-    put_u64(hdr + 32, b->n);
-    put_u32(hdr + 40, b->dim_a);
-    put_u32(hdr + 44, b->dim_v);
-    put_u32(hdr + 48, b->n_exp);
-    put_u32(hdr + 52, n_sent);
-    put_u32(hdr + 20, avf_crc32_update(0, hdr, data_start));
-
-    rc = write_file(path, hdr, data_start, n_sec, offset, size, data, err, errsz);
+    const dims_t d = {b->n, b->dim_a, b->dim_v, b->n_exp, n_sent};
+    rc = write_db(path, version, &d, data, size, err, errsz);
 out:
     free(names);
     free(sents);
@@ -1429,6 +1442,46 @@ avdb_vindex_t *avdb_vindex_new(const avdb_t *db, const float *wt, int with_tree,
 int avdb_vindex_stored(const avdb_vindex_t *x) { return x && x->stored; }
 int avdb_vindex_has_tree(const avdb_vindex_t *x) { return x && x->tree; }
 double avdb_vindex_setup_s(const avdb_vindex_t *x) { return x ? x->setup_s : 0; }
+
+int avdb_write_vindex(const avdb_t *db, const float *wt, const char *note, const char *path,
+                      char *err, size_t errsz)
+{
+    uint32_t bad = 0;
+    int dk = wt ? vw_components(wt, db->dim_v, NULL, NULL, &bad) : -1;
+    if (dk <= 0 || db->n == 0)
+        return err_fail(err, errsz, AVDB_EARG, !wt ? "no weights given"
+                        : dk < 0 ? "a lip vector weight is not finite or is negative"
+                        : dk == 0 ? "every lip vector weight is 0: nothing to index"
+                                  : "the database has no frames");
+    /* sections 1..10 as the file has them (validated at load), the notes extended */
+    const void *data[N_SECTIONS + 1] = {NULL};
+    uint64_t size[N_SECTIONS + 1] = {0};
+    for (int s = 1; s <= N_SECTIONS_V1; s++) {
+        const uint8_t *e = db->map + HDR_BYTES + (s - 1) * SEC_ENTRY;
+        data[s] = db->map + get_u64(e + 8);
+        size[s] = get_u64(e + 16);
+    }
+    size_t nl = strlen(db->notes), al = note ? strlen(note) : 0;
+    char *notes = malloc(nl + al + 1);
+    uint8_t *vw = NULL;
+    size_t vw_len = 0;
+    if (!notes)
+        return err_fail(err, errsz, AVDB_ENOMEM, "out of memory");
+    memcpy(notes, db->notes, nl);
+    memcpy(notes + nl, note ? note : "", al + 1);
+    data[SEC_NOTES] = notes;
+    size[SEC_NOTES] = nl + al + 1;
+    int rc = vw_section(db->v, db->n, db->dim_v, wt, &vw, &vw_len, err, errsz);
+    if (!rc) {
+        data[SEC_INDEX_VW] = vw;
+        size[SEC_INDEX_VW] = vw_len;
+        const dims_t d = {db->n, db->dim_a, db->dim_v, db->n_exp, db->n_sent};
+        rc = write_db(path, AVDB_VERSION_VW, &d, data, size, err, errsz);
+    }
+    free(notes);
+    free(vw);
+    return rc;
+}
 
 int avdb_vindex_knn(avdb_vindex_t *x, const float *q, int k, int exact, uint64_t *idx,
                     float *dist2, char *err, size_t errsz)

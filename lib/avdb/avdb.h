@@ -151,6 +151,14 @@ void avdb_vindex_free(avdb_vindex_t *x);
 int avdb_vindex_stored(const avdb_vindex_t *x);
 int avdb_vindex_has_tree(const avdb_vindex_t *x);
 double avdb_vindex_setup_s(const avdb_vindex_t *x);
+/* Write db to path (atomically) as a version 2 file storing the weighted lip-vector index for
+ * wt (section 11; one the file had is replaced): every other section byte for byte as db's
+ * file has it — so its randomized KD-trees, and the searches over them, stay as they were —
+ * but the notes, with note (NULL: nothing) appended. For a database merged before section 11
+ * existed (avdb-build --add-vindex). path may be db's own file (db stays valid). 0 or
+ * AVDB_EARG / AVDB_EIO / AVDB_ENOMEM. */
+int avdb_write_vindex(const avdb_t *db, const float *wt, const char *note, const char *path,
+                      char *err, size_t errsz);
 /* The k nearest frames of q (dim_v floats, unweighted: the index weighs it) under the weighted
  * distance, nearest first, dist2 the weighted squared distances; exact = 1 (or no tree) scans
  * all N exactly. Returns the number found (<= k) or a negative AVDB_E*. Not thread-safe for

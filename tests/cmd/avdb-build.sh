@@ -252,3 +252,33 @@ b[o + s // 2] ^= 0x40
 open(sys.argv[2], 'wb').write(b)
 PY
 expect_error info_vindex_corrupt 1 "vbad.avdb: section index_vw CRC mismatch" -- "$P" --info "$T/vbad.avdb"
+# --add-vindex: a database without section 11 (merged before it existed, or --no-vindex) gets
+# it, every other section byte for byte but the notes (so its randomized KD-trees stay);
+# written over itself too; usage errors
+expect_ok add_vindex -- "$P" --add-vindex "$T/nv.avdb" -o "$T/av.avdb" -q
+check add_vindex_layout python3 "$T/vw.py" "$T/av.avdb" 0 2
+check add_vindex_sections_kept python3 - "$T/nv.avdb" "$T/av.avdb" <<'PY'
+import struct, sys
+a, b = (open(p, 'rb').read() for p in sys.argv[1:3])
+def sec(d, i):
+    o, s = struct.unpack_from('<QQ', d, 256 + (i - 1) * 32 + 8)
+    return d[o:o + s]
+for i in range(1, 11):
+    if i == 3:   # the notes: the old ones, then the new lines
+        assert sec(b, 3).startswith(sec(a, 3)[:-1]) and b'program avdb-build --add-vindex' in sec(b, 3)
+    else:
+        assert sec(a, i) == sec(b, i), i
+PY
+"$P" --info "$T/av.avdb" >"$T/info"
+check add_vindex_info grep -q "^index_vw yes (KD-tree over the weighted lip vectors: x, y 1, z 0)" "$T/info"
+check add_vindex_note grep -q "^index_vw flann kdtree_single leaf_max_size 10 weights x 1 y 1 z 0" "$T/info"
+expect_ok add_vindex_in_place -- "$P" --add-vindex "$T/av.avdb" --vindex-z-weight 0.5 -o "$T/av.avdb" -q
+check add_vindex_in_place_layout python3 "$T/vw.py" "$T/av.avdb" 0.5 2
+expect_error add_vindex_no_vindex 2 "--add-vindex adds .*drop --no-vindex" -- \
+    "$P" --add-vindex "$T/nv.avdb" --no-vindex -o "$T/bad.avdb"
+expect_error add_vindex_two_modes 2 "only one of" -- \
+    "$P" --add-vindex "$T/nv.avdb" --info "$T/nv.avdb" -o "$T/bad.avdb"
+expect_error add_vindex_no_output 2 "no output file" -- "$P" --add-vindex "$T/nv.avdb"
+expect_error add_vindex_garbage 1 "zero.avdb: not an AV database" -- \
+    "$P" --add-vindex "$T/zero.avdb" -o "$T/bad.avdb"
+check add_vindex_bad_no_output test ! -e "$T/bad.avdb"

@@ -750,6 +750,73 @@ static void test_vindex_builder(void)
     avdb_free(db);
 }
 
+/* avdb_write_vindex: a version 1 file (its randomized trees and all) rewritten as version 2
+ * with section 11 added: sections 1-10 byte for byte (but the notes, extended), so the same
+ * approximate a- and v-tree answers; the stored tree the same as one built; onto itself too. */
+static void test_vindex_add(void)
+{
+    char err[256];
+    float wt0[VW_DV];
+    vw_weights(wt0, 0);
+    CHECK(write_lips(tpath("vw-none.avdb"), NULL, err, sizeof err) == 0);
+    avdb_t *o, *w;
+    CHECK(avdb_load(tpath("vw-none.avdb"), &o, err, sizeof err) == 0);
+    CHECK(avdb_write_vindex(o, wt0, "index_vw added\n", tpath("vw-add.avdb"), err, sizeof err) ==
+          0);
+    CHECK(avdb_load(tpath("vw-add.avdb"), &w, err, sizeof err) == 0);
+    uint8_t *fo, *fw;
+    size_t no, nw;
+    CHECK(check_read_file(tpath("vw-none.avdb"), &fo, &no) == 0);
+    CHECK(check_read_file(tpath("vw-add.avdb"), &fw, &nw) == 0);
+    int same = rd32(fw + 8) == 2 && rd32(fw + 16) == 11;
+    for (int s = 1; s <= 10 && same; s++)
+        if (s != 3)
+            same = sec_size(fo, s) == sec_size(fw, s) &&
+                   !memcmp(fo + sec_off(fo, s), fw + sec_off(fw, s), sec_size(fo, s));
+    free(fo);
+    free(fw);
+    CHECK(same);
+    size_t nl = strlen(avdb_notes(o));
+    CHECK(!strncmp(avdb_notes(w), avdb_notes(o), nl) &&
+          !strcmp(avdb_notes(w) + nl, "index_vw added\n"));
+    CHECK(avdb_vindex_weights(w) && !memcmp(avdb_vindex_weights(w), wt0, sizeof wt0));
+    /* the randomized trees came along: the same approximate answers */
+    uint64_t io[8], iw[8];
+    float d_o[8], d_w[8];
+    int differ = 0;
+    for (int t = 0; t < 100; t++) {
+        const float *q = avdb_a(o, (uint64_t)t * 37);
+        int a = avdb_knn(o, AVDB_KEY_A, q, 8, 4, io, d_o, err, sizeof err);
+        int b = avdb_knn(w, AVDB_KEY_A, q, 8, 4, iw, d_w, err, sizeof err);
+        differ += a != b || memcmp(io, iw, sizeof(uint64_t) * (size_t)(a > 0 ? a : 0));
+        q = avdb_v(o, (uint64_t)t * 37);
+        a = avdb_knn(o, AVDB_KEY_V, q, 8, 4, io, d_o, err, sizeof err);
+        b = avdb_knn(w, AVDB_KEY_V, q, 8, 4, iw, d_w, err, sizeof err);
+        differ += a != b || memcmp(io, iw, sizeof(uint64_t) * (size_t)(a > 0 ? a : 0));
+    }
+    CHECK(differ == 0);
+    avdb_vindex_t *xs = avdb_vindex_new(w, wt0, 1, err, sizeof err);
+    avdb_vindex_t *xb = avdb_vindex_new(o, wt0, 1, err, sizeof err);
+    CHECK(xs && xb && avdb_vindex_stored(xs) && !avdb_vindex_stored(xb));
+    CHECK(vw_differ(xs, xb, w, 300) == 0);
+    avdb_vindex_free(xs);
+    avdb_vindex_free(xb);
+    /* other weights replace it, written over the file it was loaded from */
+    float wt1[VW_DV];
+    vw_weights(wt1, 0.25f);
+    CHECK(avdb_write_vindex(w, wt1, NULL, tpath("vw-add.avdb"), err, sizeof err) == 0);
+    avdb_free(w);
+    CHECK(avdb_load(tpath("vw-add.avdb"), &w, err, sizeof err) == 0);
+    CHECK(avdb_vindex_weights(w) && avdb_vindex_weights(w)[2] == 0.25f);
+    CHECK(!strncmp(avdb_notes(w), avdb_notes(o), nl));
+    avdb_free(w);
+    float zero[VW_DV] = {0};
+    CHECK(avdb_write_vindex(o, zero, NULL, tpath("x.avdb"), err, sizeof err) == AVDB_EARG);
+    CHECK(avdb_write_vindex(o, NULL, NULL, tpath("x.avdb"), err, sizeof err) == AVDB_EARG);
+    CHECK(access(tpath("x.avdb"), F_OK) != 0);
+    avdb_free(o);
+}
+
 /* A corrupt or inconsistent section 11: refused by avdb_load with one line naming it. */
 static int load_fails_1(const uint8_t *b, size_t n, const char *want)
 {
@@ -1109,12 +1176,13 @@ int main(int argc, char **argv)
     RUN(test_knn);
     RUN(test_vindex_stored);
     RUN(test_vindex_builder);
+    RUN(test_vindex_add);
     RUN(test_vindex_corrupt);
     RUN(test_vindex_old_file);
     const char *files[] = {"rt.avdb",      "noidx.avdb",    "good.avdb",    "bad.avdb",
                            "A.avdb",       "B.avdb",        "AB.avdb",      "knn.avdb",
                            "vw.avdb",      "vw-none.avdb",  "vw-shard.avdb", "vw-off.avdb",
-                           "vw-on.avdb",   "rep0.avdb",     "rep1.avdb"};
+                           "vw-on.avdb",   "rep0.avdb",     "rep1.avdb",     "vw-add.avdb"};
     for (size_t i = 0; i < sizeof files / sizeof *files; i++)
         unlink(tpath(files[i]));
     rmdir(tmpdir);
