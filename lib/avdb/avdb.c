@@ -181,16 +181,23 @@ static int vw_components(const float *wt, uint32_t dv, uint32_t *comp, float *sc
 }
 
 /* out (n x dk floats) = v's rows' kept components, each times its scale: the weighted copy
- * both the stored and the start-up tree are built over (the same code: the same floats). */
-static void vw_copy(const float *v, uint64_t n, uint32_t dv, const uint32_t *comp,
-                    const float *scale, uint32_t dk, float *out)
+ * both the stored and the start-up tree are built over (the same code: the same floats).
+ * Returns the first row with a product that overflowed (a huge weight times a large but
+ * finite v: the KD-tree must not see an infinity), or n when every value is finite. */
+static uint64_t vw_copy(const float *v, uint64_t n, uint32_t dv, const uint32_t *comp,
+                        const float *scale, uint32_t dk, float *out)
 {
     for (uint64_t i = 0; i < n; i++) {
         const float *r = v + i * dv;
-        float *o = out + i * dk;
-        for (uint32_t j = 0; j < dk; j++)
+        float *o = out + i * dk, z = 0;
+        for (uint32_t j = 0; j < dk; j++) {
             o[j] = scale[j] * r[comp[j]];
+            z += o[j] - o[j]; /* 0, or NaN once a product is infinite */
+        }
+        if (z != 0)
+            return i;
     }
+    return n;
 }
 
 /* ---- builder ----------------------------------------------------------------------------- */
@@ -538,8 +545,13 @@ static int vw_section(const float *v, uint64_t n, uint32_t dv, const float *wt, 
         return err_fail(err, errsz, AVDB_ENOMEM, "out of memory (weighted lip vectors: %llu x "
                         "%u floats)", (unsigned long long)n, dk);
     }
-    vw_copy(v, n, dv, comp, scale, dk, x);
+    uint64_t bad_row = vw_copy(v, n, dv, comp, scale, dk, x);
     free(comp), free(scale);
+    if (bad_row < n) {
+        free(x);
+        return err_fail(err, errsz, AVDB_EARG, "lip vector weights overflow frame %llu's "
+                        "weighted lip vector", (unsigned long long)bad_row);
+    }
     size_t prefix = VW_HDR + sizeof(float) * dv;
     int rc = index_blob(x, n, dk, single_params(), prefix, out, len, err, errsz);
     free(x);
@@ -1347,6 +1359,14 @@ static void *big_alloc(size_t n)
     return p;
 }
 
+static float max_weight(const float *wt, uint32_t dv)
+{
+    float m = 0;
+    for (uint32_t c = 0; c < dv; c++)
+        m = fmaxf(m, wt[c]);
+    return m;
+}
+
 /* CPU time of the calling thread (FLANN builds and loads on it). */
 static double thread_cpu_s(void)
 {
@@ -1407,7 +1427,13 @@ avdb_vindex_t *avdb_vindex_new(const avdb_t *db, const float *wt, int with_tree,
     }
     vw_components(wt, dv, x->comp, x->scale, &bad);
     /* the weighted copy exists either way: FLANN's tree indexes it, the exact scan reads it */
-    vw_copy(db->v, db->n, dv, x->comp, x->scale, dk, x->x);
+    uint64_t bad_row = vw_copy(db->v, db->n, dv, x->comp, x->scale, dk, x->x);
+    if (bad_row < db->n) {
+        avdb_vindex_free(x);
+        err_set(err, errsz, "lip vector weights overflow frame %llu's weighted lip vector (a "
+                "weight up to %g)", (unsigned long long)bad_row, (double)max_weight(wt, dv));
+        return NULL;
+    }
     if (with_tree && vw_matches(db, wt)) {
         /* issue 9: the tree the file was written with (the same deterministic build over the
          * same copy, section index_vw) loads in a fraction of the build's time; validated in

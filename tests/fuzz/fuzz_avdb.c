@@ -4,6 +4,10 @@
  * structural and finiteness checks behind them. The CRCs of the FLANN index sections (9, 10)
  * are never fixed: FLANN's own loader does not validate a tree, and the CRC is the documented
  * guard in front of it (schemas/avdb.md), so a blob reaches FLANN only byte-exact as written.
+ * Section 11 (version 2: the weighted lip-vector index's weights and FLANN header, checked by
+ * avdb_load; its tree handed to FLANN only by avdb_vindex_new) has its CRC fixed too, so that
+ * its checks are fuzzed, but a tree whose CRC had to be fixed is never loaded: then only the
+ * weighted copy and its exact scan run (avdb_vindex_new without a tree).
  * Whatever the loader accepts must be safe to read and search. */
 // fuzz-link: lib/avdb/avdb.c -lflann
 #include <stdint.h>
@@ -16,25 +20,40 @@
 
 #include "avdb/avdb.h"
 
-enum { TABLE = 256, ENTRY = 32, DATA_START = 576 };
+enum { TABLE = 256, ENTRY = 32, DATA_START = 576, DATA_START_2 = 640 };
 
-static void fix_crcs(uint8_t *b, size_t len)
+/* Fix the CRCs of sections 1-8 (and 11 in a version 2 file) and the header's. 0 when section
+ * 11's CRC had to be changed (its tree must not reach FLANN), else 1. */
+static int fix_crcs(uint8_t *b, size_t len)
 {
     if (len < DATA_START)
-        return;
-    for (int s = 1; s <= 8; s++) {
+        return 1;
+    uint32_t version;
+    memcpy(&version, b + 8, 4);
+    size_t ds = version == 2 ? DATA_START_2 : DATA_START;
+    if (len < ds)
+        return 1;
+    int intact = 1;
+    for (int s = 1; s <= (ds == DATA_START_2 ? 11 : 8); s++) {
+        if (s == 9 || s == 10)
+            continue;
         uint8_t *e = b + TABLE + (s - 1) * ENTRY;
         uint64_t off, sz;
+        uint32_t old;
         memcpy(&off, e + 8, 8);
         memcpy(&sz, e + 16, 8);
+        memcpy(&old, e + 24, 4);
         if (off > len || sz > len - off)
             continue;
         uint32_t c = (uint32_t)crc32(0, b + off, (uInt)sz);
+        if (s == 11 && c != old)
+            intact = 0;
         memcpy(e + 24, &c, 4);
     }
     memset(b + 20, 0, 4);
-    uint32_t h = (uint32_t)crc32(0, b, DATA_START);
+    uint32_t h = (uint32_t)crc32(0, b, (uInt)ds);
     memcpy(b + 20, &h, 4);
+    return intact;
 }
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
@@ -43,8 +62,9 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     if (!b)
         return 0;
     memcpy(b, data, size);
+    int vw_intact = 1; /* section 11 as written: its tree may reach FLANN */
     if (size && (data[size - 1] & 1))
-        fix_crcs(b, size);
+        vw_intact = fix_crcs(b, size);
     int fd = memfd_create("fuzz-avdb", MFD_CLOEXEC);
     if (fd < 0 || (size && write(fd, b, size) != (ssize_t)size)) {
         if (fd >= 0)
@@ -97,6 +117,30 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
                     if (idx[j] >= n)
                         abort();
             }
+        }
+        /* the stored weighted lip-vector index: with its tree only when byte-exact */
+        const float *wt = avdb_vindex_weights(db);
+        if (wt) {
+            avdb_vindex_t *x = avdb_vindex_new(db, wt, vw_intact, err, sizeof err);
+            if (!x) {
+                /* validated weights and header: only a product overflowing float may stop it */
+                if (!strstr(err, "overflow"))
+                    abort();
+                avdb_free(db);
+                return 0;
+            }
+            if (avdb_vindex_stored(x) != vw_intact)
+                abort(); /* a validated, byte-exact stored tree loads (else: the scan) */
+            const float *q = avdb_v(db, n / 2);
+            for (int exact = 0; exact < 2; exact++) {
+                int got = avdb_vindex_knn(x, q, 4, exact, idx, d2, err, sizeof err);
+                if (got < 1 || got > 4 || (exact && d2[0] != 0))
+                    abort();
+                for (int j = 0; j < got; j++)
+                    if (idx[j] >= n)
+                        abort();
+            }
+            avdb_vindex_free(x);
         }
     }
     avdb_free(db);

@@ -734,6 +734,25 @@ static void test_vindex_builder(void)
     CHECK(avdb_load(tpath("vw-off.avdb"), &db, err, sizeof err) == 0);
     CHECK(avdb_has_index(db) && !avdb_vindex_weights(db));
     avdb_free(db);
+    /* weights whose products with a large (finite) v overflow float: refused, not indexed */
+    avdb_builder_t *h = avdb_builder_new(2, 3, 3, names3, err, sizeof err);
+    CHECK(h);
+    float ha[2] = {0, 1}, hv[3] = {1, 2e30f, 3}, hw[3] = {0, 0, 0}, hwt[3] = {1, 1e20f, 0};
+    CHECK(avdb_builder_add(h, 0, ha, 0, hv, hw, err, sizeof err) == 0);
+    hv[1] = 1;
+    CHECK(avdb_builder_add(h, 1, ha, 0, hv, hw, err, sizeof err) == 0);
+    CHECK(avdb_builder_write(h, tpath("vw-off.avdb"), 1, err, sizeof err) == 0);
+    CHECK(avdb_builder_vindex(h, hwt, err, sizeof err) == 0);
+    CHECK(avdb_builder_write(h, tpath("vw-on.avdb"), 1, err, sizeof err) == AVDB_EARG &&
+          strstr(err, "overflow frame 0"));
+    avdb_builder_free(h);
+    CHECK(avdb_load(tpath("vw-off.avdb"), &db, err, sizeof err) == 0);
+    CHECK(!avdb_vindex_new(db, hwt, 1, err, sizeof err) && strstr(err, "overflow frame 0"));
+    hwt[1] = 1;
+    avdb_vindex_t *hx = avdb_vindex_new(db, hwt, 1, err, sizeof err);
+    CHECK(hx);
+    avdb_vindex_free(hx);
+    avdb_free(db);
     /* a weighted index over a dim_v that is no multiple of 3 */
     CHECK(avdb_builder_vindex(b, wt, err, sizeof err) == 0);
     CHECK(avdb_builder_write(b, tpath("vw-on.avdb"), 1, err, sizeof err) == 0);
