@@ -1,7 +1,9 @@
 /* The audio-visual database of paper Sec. 4.2: D = {d_i = (a_i, v_i, w_i), i = 1..N} at 100 Hz,
  * with sentence boundaries, the build parameters, and two prebuilt FLANN KD-tree indices
  * (one over the PSPP vectors a_i, one over the lip vectors v_i) used by the lip motion
- * regressor of Sec. 5.3 to pick its 2K candidates. File format: schemas/avdb.md.
+ * regressor of Sec. 5.3 to pick its 2K candidates; version 2 files also store a KD-tree over
+ * the weighted lip vectors (lipregress --v-z-weight, issue 9: avdb_vindex below). File format:
+ * schemas/avdb.md.
  *
  * Per frame i:
  *   a_i  PSPP posteriors (dim_a floats, = dnn-pspp's n_classes) and silence_i (the summed
