@@ -40,52 +40,21 @@
 # MAP16_WORK (build/bench/map16), MAP16_MLFIT (the candidate's mlfit options), BIN, BUILD,
 # TAKE_BIN. Needs the MediaPipe models, build/avdb/default.avdb (`make avdb`) and
 # build/tests/test_fit. About 3 minutes a take after the takes exist.
+# RESULT (2026-12-17 19:45, the programs of 2162053 from an exported tree; 2693 frames): NOT
+# ADOPTED — every criterion but the rest one met: clear visual Avd 0.2042 -> 0.1864 cm pooled
+# (per take -0.053 ... 0.000), Cor 0.658 -> 0.734, fused all frames 0.1857 -> 0.1796, c^v and
+# the hidden-mouth AUC identical (0.765, 1.000), Brier 0.193 -> 0.172; but on the
+# neutral-at-rest take jawOpen's mean went 0.034 -> 0.068 (> 0.05; mouthSmile_L/R 0.042). The
+# lambda of train-fit-map had been chosen under a rest limit; this candidate's was not.
+# Followed by fit-map17.sh (rest frames of other faces in the fit).
 set -euo pipefail
 cd "${AVFACE_ROOT:-$(cd "$(dirname "$0")/../.." && pwd)}"
 export AVFACE_ROOT=$PWD OPENBLAS_NUM_THREADS=1
 B=${BIN:-bin}
 BD=${BUILD:-build}
-. scripts/bench.d/needs.bash
-needs_models fit-map16 || exit 0
-needs_avdb fit-map16 || exit 0
-needs_test_fit
+NAME=fit-map16
 W=${MAP16_WORK:-build/bench/map16}
-mkdir -p "$W"
-deciding="n16-lanm n16-scom n16-nycm n16-acathy n16-gcathy n16b-acathy"
-read -r -a takes <<<"${TAKES:-$deciding}"
-fm_base=(--refine-lips)
-fm_cand=(--refine-lips)
+DECIDING="n16-lanm n16-scom n16-nycm n16-acathy n16-gcathy n16b-acathy"
 read -r -a ml_cand <<<"${MAP16_MLFIT:---exp-map-2d-lips data/fit-map-2d-lips16.txt}"
-. scripts/bench.d/takes.bash
-heldout_takes_ready fit-map16 "${takes[@]}" || exit 0
-. scripts/bench.d/colour_front.bash
-colour_front_takes fit-map16 "$W" 1 "${takes[@]}"
-colour_front_rest fit-map16 "$W"
-python3 - "$W" "$deciding" "${takes[@]}" <<'PY'
-import json, sys
-W, deciding, takes = sys.argv[1], sys.argv[2].split(), sys.argv[3:]
-sys.path.insert(0, 'scripts/bench.d')
-from colour_front_pool import take, pooled
-js = lambda t, v: take(W, t, v)
-P = {v: pooled(W, takes, v, measured=True) for v in ('base', 'cand')}
-for v in ('base', 'cand'):
-    print(json.dumps({'name': 'fit-map16-pooled', 'variant': v, 'takes': takes,
-                      **{k: round(x, 4) for k, x in P[v].items()}}))
-if sorted(takes) == sorted(deciding):
-    rest = json.load(open('%s/rest-cand.json' % W))
-    b, c = P['base'], P['cand']
-    clear = {t: js(t, 'cand')['avd_clear_cm'] - js(t, 'base')['avd_clear_cm'] for t in takes}
-    c1 = c['fit_clear_avd_cm'] < b['fit_clear_avd_cm']
-    c2 = c['fused_all_avd_cm'] <= b['fused_all_avd_cm']
-    c3 = max(clear.values()) <= 0.01
-    c4 = c['fit_clear_cor'] >= b['fit_clear_cor'] - 0.02
-    c5 = rest['rest_frames'] > 0 and all(x <= 0.05 for _, x in rest['largest_mean_mouth_weights'])
-    c6 = (abs(c['c_visual_clear'] - b['c_visual_clear']) <= 0.005 and
-          abs(c['auc_mouth_hidden_min'] - b['auc_mouth_hidden_min']) <= 0.005)
-    print(json.dumps({'name': 'fit-map16-decision',
-                      'pooled_clear_lower': c1,
-                      'clear_change_per_take_cm': {t: round(d, 4) for t, d in clear.items()},
-                      'pooled_fused_not_higher': c2, 'no_take_clear_worse': c3,
-                      'cor_kept': c4, 'rest_target': c5, 'c_visual_untouched': c6,
-                      'adopt': c1 and c2 and c3 and c4 and c5 and c6}))
-PY
+. scripts/bench.d/fit_map_rule.bash
+fit_map_rule

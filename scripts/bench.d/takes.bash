@@ -15,6 +15,7 @@ take_dir() {
     n14-* | n14b-*) echo "build/fusion14/takes/$1" ;;
     n15-* | n15b-*) echo "build/fusion15/takes/$1" ;;
     n16-* | n16b-*) echo "build/fusion16/takes/$1" ;;
+    n17-* | n17b-*) echo "build/fusion17/takes/$1" ;;
     *) echo "build/bench/takes/$1" ;;
     esac
 }
