@@ -34,6 +34,12 @@
 #      <= 0.05;
 #   6. c^v is untouched: pooled clear c^v and the measured-hidden AUC within 0.005.
 # Reported either way, also on TAKES=n15-... and TAKES=n16-... (not part of the decision).
+# RESULT (2026-12-17 20:00, the programs of cde1348 from an exported tree; 2987 frames):
+# ADOPTED (data/fit-map-2d-lips.txt = this candidate since the next commit). Clear visual
+# mouth Avd 0.2005 -> 0.1882 cm pooled (per take -0.025 ... +0.007), Cor 0.715 -> 0.753,
+# fused all frames 0.1857 -> 0.1825 (clear 0.1819 -> 0.1786, occluded 0.2135 -> 0.2110),
+# visual-only all frames 0.2108 -> 0.1990; c^v identical (clear 0.777, hidden AUC 1.000),
+# Brier 0.190 -> 0.169; the neutral-at-rest take's largest mean mouth weight 0.034 -> 0.031.
 # Lines: fit-map17-take, fit-map17-rest, fit-map17-pooled (variant), fit-map17-decision.
 # Environment: TAKES (default the six n17- takes; the decision line only for that set),
 # MAP17_WORK (build/bench/map17), MAP17_MLFIT (the candidate's mlfit options), BIN, BUILD,
