@@ -262,6 +262,18 @@ check exp_map_long_comment cmp -s "$T/m1.json" "$T/m1l.json"
 expect_error exp_map_long_line 1 "line 1: longer than" -- "$BIN/mlfit" --exp-map-2d "$T/map_longd" </dev/null
 # the shipped maps load (the lips one has a rebuild line over 256 bytes)
 expect_ok exp_map_lips_loads -- sh -c "'$BIN/mlfit' --exp-map-2d '$AVFACE_ROOT/data/fit-map-2d-lips.txt' --drop-input <'$T/lm_c' >/dev/null"
+# scripts/train-fit-map's rest takes (session 15): a bad weight is a usage error, a rest take
+# without its files is named before any fit is made
+tfm=("/usr/bin/python3" "$AVFACE_ROOT/scripts/train-fit-map")
+mkdir -p "$T/tfm_take" "$T/tfm_rest"
+for f in take.mp4 fov.txt truth.frames recording.txt; do : >"$T/tfm_take/$f"; done
+expect_error tfm_rest_weight_negative 2 "rest-weight wants a finite number >= 0, not '-1'" -- \
+    "${tfm[@]}" --rest-weight -1 "$T/tfm.txt" "$T/tfm_take"
+expect_error tfm_rest_weight_nan 2 "rest-weight wants a finite number >= 0, not 'nan'" -- \
+    "${tfm[@]}" --rest-weight nan "$T/tfm.txt" "$T/tfm_take"
+expect_error tfm_rest_take_missing 1 "no $T/tfm_rest/take.mp4" -- \
+    "${tfm[@]}" --rest-take "$T/tfm_rest" "$T/tfm.txt" "$T/tfm_take"
+check tfm_nothing_written test ! -e "$T/tfm.txt"
 
 # Point set 2 (facemark --refine-lips) has its own c^v model (--cv-model-lips; default
 # data/fit-cv-lips.txt when it exists, else --cv-model's); set 1 keeps --cv-model. Two models of
