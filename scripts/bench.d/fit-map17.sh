@@ -40,6 +40,14 @@
 # fused all frames 0.1857 -> 0.1825 (clear 0.1819 -> 0.1786, occluded 0.2135 -> 0.2110),
 # visual-only all frames 0.2108 -> 0.1990; c^v identical (clear 0.777, hidden AUC 1.000),
 # Brier 0.190 -> 0.169; the neutral-at-rest take's largest mean mouth weight 0.034 -> 0.031.
+# Not deciding, same programs: n15- (never used for any map; 2026-12-17 session 15) clear
+# 0.1924 -> 0.1798, Cor 0.745 -> 0.772, fused 0.1781 -> 0.1727 (n15-nycm +0.013, the others
+# lower); n16- (it decided fit-map16.sh, never in a map's fit; session 16, 20:25-20:37 on a new
+# machine, base figures reproducing session 15's exactly) clear 0.2042 -> 0.1926 (per take
+# -0.021 ... 0.000), Cor 0.658 -> 0.713, fused 0.1860 -> 0.1844, occluded fused 0.2317 ->
+# 0.2324, c^v identical (0.765), rest 0.034 -> 0.031.
+# Since the adoption the base (mlfit's default map) IS the candidate: to compare the two again,
+# run this from a tree of cde1348 (git archive cde1348, build/ and bin/ linked to these).
 # Lines: fit-map17-take, fit-map17-rest, fit-map17-pooled (variant), fit-map17-decision.
 # Environment: TAKES (default the six n17- takes; the decision line only for that set),
 # MAP17_WORK (build/bench/map17), MAP17_MLFIT (the candidate's mlfit options), BIN, BUILD,
