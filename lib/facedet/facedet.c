@@ -25,6 +25,8 @@ struct facedet {
     int mesh_pts_out, mesh_score_out;
     int mesh_lips_out;                 /* the attention mesh's refined lips, -1 when none */
     int refine_lips;
+    int mesh_eye_out[2];               /* output_left_eye, output_right_eye; -1 when not built */
+    char *mesh_path;                   /* to rebuild the net with the eye outputs */
     float anchors[DET_ANCHORS][2];     /* centres in [0,1] of the 128x128 input */
     float *cand;                       /* DET_ANCHORS x (1 + DET_COORDS) scratch */
 };
@@ -69,8 +71,9 @@ static void make_anchors(float (*a)[2])
 }
 
 /* mesh: only the outputs facedet reads are computed (the mesh, the presence score, the
- * attention mesh's lips; not its eyes and irises). */
-static int load_net(const char *path, int mesh, cnn_net_t **net, char *err, size_t errsz)
+ * attention mesh's lips, and its two eyes when eyes is set; never the irises). */
+static int load_net(const char *path, int mesh, int eyes, cnn_net_t **net, char *err,
+                    size_t errsz)
 {
     tfl_model_t m;
     tfl_init(&m);
@@ -83,7 +86,8 @@ static int load_net(const char *path, int mesh, cnn_net_t **net, char *err, size
     int some = mesh && m.n_outputs <= 16;
     for (int i = 0; some && i < m.n_outputs; i++) {
         int64_t n = tfl_tensor_elements(&m.tensors[m.outputs[i]]);
-        want[i] = n == FACEDET_N_MESH * 3 || n == 1 || n == FACEDET_N_LIPS * 2;
+        want[i] = n == FACEDET_N_MESH * 3 || n == 1 || n == FACEDET_N_LIPS * 2 ||
+                  (eyes && n == FACEDET_N_EYE * 2);
     }
     rc = cnn_create_some(&m, some ? want : NULL, net, why, sizeof why);
     tfl_free(&m);
@@ -100,6 +104,17 @@ static int find_output(const cnn_net_t *net, size_t count)
     return -1;
 }
 
+/* The two eye outputs have the same shape: told apart by their tensor names. */
+static int find_named_output(const cnn_net_t *net, const char *name, size_t count)
+{
+    for (int i = 0; i < cnn_n_outputs(net); i++) {
+        cnn_shape_t s = cnn_output_shape(net, i);
+        if (s.count == count && s.name && !strcmp(s.name, name))
+            return i;
+    }
+    return -1;
+}
+
 int facedet_open(const char *detector_path, const char *mesh_path, facedet_t **out, char *err,
                  size_t errsz)
 {
@@ -111,9 +126,14 @@ int facedet_open(const char *detector_path, const char *mesh_path, facedet_t **o
         free(fd);
         return err_fail(err, errsz, FACEDET_ENOMEM, "out of memory");
     }
-    int rc = load_net(detector_path, 0, &fd->det, err, errsz);
+    fd->mesh_eye_out[0] = fd->mesh_eye_out[1] = -1;
+    if (!(fd->mesh_path = strdup(mesh_path))) {
+        facedet_close(fd);
+        return err_fail(err, errsz, FACEDET_ENOMEM, "out of memory");
+    }
+    int rc = load_net(detector_path, 0, 0, &fd->det, err, errsz);
     if (!rc)
-        rc = load_net(mesh_path, 1, &fd->mesh, err, errsz);
+        rc = load_net(mesh_path, 1, 0, &fd->mesh, err, errsz);
     if (!rc) {
         fd->det_boxes_out = find_output(fd->det, DET_ANCHORS * DET_COORDS);
         fd->det_scores_out = find_output(fd->det, DET_ANCHORS);
@@ -149,6 +169,7 @@ void facedet_close(facedet_t *fd)
     cnn_destroy(fd->det);
     cnn_destroy(fd->mesh);
     free(fd->cand);
+    free(fd->mesh_path);
     free(fd);
 }
 
@@ -362,6 +383,19 @@ int facedet_mesh(facedet_t *fd, const uint8_t *rgb, int width, int height,
             }
         }
     }
+    /* The refined eyes are in the same 192 x 192 crop coordinates as the mesh and the lips. */
+    mesh->n_eye = 0;
+    if (fd->mesh_eye_out[0] >= 0) {
+        mesh->n_eye = FACEDET_N_EYE;
+        for (int e = 0; e < 2; e++) {
+            const float *q = cnn_output(fd->mesh, fd->mesh_eye_out[e]);
+            for (int i = 0; i < FACEDET_N_EYE; i++) {
+                float u = q[2 * i], v = q[2 * i + 1];
+                mesh->eye[e][i][0] = o[0] + u * ex[0] + v * ey[0];
+                mesh->eye[e][i][1] = o[1] + u * ex[1] + v * ey[1];
+            }
+        }
+    }
     mesh->presence = sigmoid(cnn_output(fd->mesh, fd->mesh_score_out)[0]);
     mesh->roi = *roi;
     return FACEDET_OK;
@@ -394,6 +428,56 @@ int facedet_set_refine_lips(facedet_t *fd, int on, char *err, size_t errsz)
     fd->refine_lips = on != 0;
     return FACEDET_OK;
 }
+
+int facedet_set_refine_eyes(facedet_t *fd, int on, char *err, size_t errsz)
+{
+    if (!fd)
+        return err_fail(err, errsz, FACEDET_EARG, "facedet_set_refine_eyes: no handle");
+    if (!on || fd->mesh_eye_out[0] >= 0)
+        return FACEDET_OK; /* once built, the eye outputs stay (they change no other output) */
+    /* The net was built without the eye sub-networks (lib/cnn's pruning): rebuilt with them.
+     * The mesh, presence and lips outputs stay bit-identical (cnn_create_some computes each
+     * output by the same operators whatever else is wanted). */
+    cnn_net_t *net;
+    int rc = load_net(fd->mesh_path, 1, 1, &net, err, errsz);
+    if (rc)
+        return rc;
+    int l = find_named_output(net, "output_left_eye", FACEDET_N_EYE * 2);
+    int r = find_named_output(net, "output_right_eye", FACEDET_N_EYE * 2);
+    if (l < 0 || r < 0) {
+        cnn_destroy(net);
+        return err_fail(err, errsz, FACEDET_EARG,
+                        "%s has no refined eye outputs (output_left_eye and output_right_eye, "
+                        "1x1x1x142 each): use face_landmark_with_attention.tflite",
+                        fd->mesh_path);
+    }
+    cnn_destroy(fd->mesh);
+    fd->mesh = net;
+    fd->mesh_pts_out = find_output(net, FACEDET_N_MESH * 3);
+    fd->mesh_score_out = find_output(net, 1);
+    fd->mesh_lips_out = find_output(net, FACEDET_N_LIPS * 2);
+    fd->mesh_eye_out[0] = l, fd->mesh_eye_out[1] = r;
+    return FACEDET_OK;
+}
+
+/* The refined eye points at the corners and lid middles: no table of MediaPipe's was used;
+ * measured (session 17) as the refined point nearest each mesh point on open-eye frames,
+ * facemark --refine-lips --refine-eyes: the demo take's 389 frames with true eyeBlink < 0.1
+ * and GRID bbaf2n's 75 frames. output_left_eye lies on mesh 33/133/159/145 (the subject's
+ * right eye, image left in a camera view): 33 -> 0 on 54 % of the frames (its neighbour 9 on
+ * the rest, 1.0-1.4 px on average), 133 -> 8 (48 %; 7 and 23 the rest, 0.8 px), 159 -> 12
+ * (94-100 %, 1.3-1.5 px), 145 -> 4 (85-90 %; 20, 1.1 px); output_right_eye on
+ * 263/362/386/374 (the subject's left eye) likewise 0 (66 %; 16), 8 (50 %; 7), 12 (94-100 %),
+ * 4 (85-94 %). The other eye's mesh points are 23-47 px from every point of an output. Laid
+ * out along the corner line, 0..15 form a closed contour (1..7 below it, 9..15 above), so the
+ * corners are 0 and 8 whichever neighbour the mesh's corner is nearest on a frame;
+ * test_facedet_attention checks the table on GRID frames. */
+const int facedet_eye_key[2][4] = {
+    {FACEDET_EYE_OUTER_PT, FACEDET_EYE_INNER_PT, FACEDET_EYE_UPPER_PT, FACEDET_EYE_LOWER_PT},
+    {FACEDET_EYE_OUTER_PT, FACEDET_EYE_INNER_PT, FACEDET_EYE_UPPER_PT, FACEDET_EYE_LOWER_PT},
+};
+
+int facedet_has_eyes(const facedet_t *fd) { return fd && fd->mesh_eye_out[0] >= 0; }
 
 void facedet_track_reset(facedet_track_t *t)
 {

@@ -45,6 +45,7 @@
 
 #define FACEDET_N_MESH 468
 #define FACEDET_N_LIPS 80 /* the attention mesh's refined lip points */
+#define FACEDET_N_EYE 71  /* the attention mesh's refined points per eye (eyelids, brow) */
 #define FACEDET_N_KEYPOINTS 6 /* right eye, left eye, nose tip, mouth, right ear, left ear */
 #define FACEDET_MIN_PRESENCE 0.5f
 
@@ -75,6 +76,9 @@ typedef struct {
     int n_lips;                   /* FACEDET_N_LIPS when the model gave refined lips, else 0 */
     float lips[FACEDET_N_LIPS][2];/* the refined lip points, image pixels (facedet_lip_index
                                      order), whether or not they replaced the mesh's */
+    int n_eye;                    /* FACEDET_N_EYE when facedet_set_refine_eyes is on, else 0 */
+    float eye[2][FACEDET_N_EYE][2]; /* the refined eyes, image pixels: [0] the model's
+                                     output_left_eye, [1] output_right_eye (FACEDET_EYE_*) */
     facedet_roi_t roi;            /* the crop these came from */
 } facedet_mesh_t;
 
@@ -112,6 +116,27 @@ void facedet_box_from_mesh(const facedet_mesh_t *mesh, facedet_box_t *box);
 extern const int facedet_lip_index[FACEDET_N_LIPS];
 int facedet_has_lips(const facedet_t *fd);
 int facedet_set_refine_lips(facedet_t *fd, int on, char *err, size_t errsz);
+
+/* The attention mesh's two refined eyes (outputs output_left_eye and output_right_eye, 71 x 2
+ * each: MediaPipe refines the eyelid contours and the brow from its eye crops, where the plain
+ * mesh's lids barely move at a blink). facedet_set_refine_eyes(fd, 1) rebuilds the mesh net
+ * with the eye sub-networks (lib/cnn computes only the outputs asked for; the mesh, presence
+ * and lips outputs stay bit-identical) so that facedet_mesh fills mesh->eye; the 468 points are
+ * never changed by it. FACEDET_EARG naming the model when it has no such outputs; the loader's
+ * codes when the rebuild fails (the old net is kept then). Turning it off is a no-op.
+ * facedet_has_eyes: 1 once the eye outputs are computed. facedet_eye_key[e][k]: the refined
+ * point of eye e (the model's output order) at the outer corner, inner corner, upper-lid middle
+ * and lower-lid middle (FACEDET_EYE_OUTER..LOWER), measured (facedet.c says how). */
+enum { FACEDET_EYE_OUTER, FACEDET_EYE_INNER, FACEDET_EYE_UPPER, FACEDET_EYE_LOWER };
+extern const int facedet_eye_key[2][4];
+/* Both eyes' outputs share one layout (mirrored), measured as facedet.c says: points 0..15 are
+ * the lid contour, 0 the outer corner, 1..7 the lower lid outer to inner, 8 the inner corner,
+ * 9..15 the upper lid outer to inner; 16..70 rings further out (a second lid ring, the
+ * socket, the brow). */
+enum { FACEDET_EYE_OUTER_PT = 0, FACEDET_EYE_INNER_PT = 8, FACEDET_EYE_UPPER_PT = 12,
+       FACEDET_EYE_LOWER_PT = 4 };
+int facedet_set_refine_eyes(facedet_t *fd, int on, char *err, size_t errsz);
+int facedet_has_eyes(const facedet_t *fd);
 
 /* Run the face mesh on the crop roi of the image (pixels outside the image repeat the border).
  * Fills *mesh (points mapped back to image pixels, presence). FACEDET_OK, EARG or ERUN. */

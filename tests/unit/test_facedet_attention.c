@@ -3,8 +3,8 @@
  * plain mesh's within a few pixels; its 80 refined lip points lie within a few pixels of the
  * mesh points facedet_lip_index maps them to, each nearer its own than the table neighbours'
  * points (so no entry is off by one or swapped); facedet_set_refine_lips replaces exactly those points' x, y and
- * keeps their z; the plain model has no lips and refuses refinement. Skips without the models or
- * the clip. */
+ * keeps their z; the plain model has no lips and refuses refinement; the refined eyes
+ * (test_eyes). Skips without the models or the clip. */
 #include <math.h>
 #include <string.h>
 #include <unistd.h>
@@ -116,8 +116,100 @@ static void test_attention_vs_plain(void)
     facedet_close(attn);
 }
 
+/* The refined eyes (facedet_set_refine_eyes): the plain model refuses them naming itself; on
+ * the attention mesh the 468 points, presence and lips stay bit-identical with the eye
+ * sub-networks built; each eye's table points (facedet_eye_key) lie within a few pixels of the
+ * mesh's corners and lid middles of the same eye (output_left_eye on mesh 33/133/159/145, the
+ * subject's right eye; output_right_eye on 263/362/386/374), the lid middles nearer their mesh
+ * point than any other refined point of the lid contour but their neighbours, and the other
+ * eye's points far away. */
+static void test_eyes(void)
+{
+    char clip[1024];
+    if (!check_shared_path("av-real/bbaf2n.mpg", clip, sizeof clip))
+        SKIP("no GRID clip (%s)", clip);
+    facedet_t *plain = open_mesh("face_landmark.tflite");
+    facedet_t *attn = open_mesh("face_landmark_with_attention.tflite");
+    if (!plain || !attn) {
+        facedet_close(plain);
+        facedet_close(attn);
+        SKIP("no face models in build/models (run scripts/fetch-face-models)");
+    }
+    CHECK(!facedet_has_eyes(plain) && !facedet_has_eyes(attn));
+    CHECK(facedet_set_refine_eyes(plain, 1, err, sizeof err) == FACEDET_EARG);
+    CHECK(strstr(err, "no refined eye outputs") && strstr(err, "face_landmark.tflite"));
+    CHECK(!facedet_has_eyes(plain));
+    image_video_t *v;
+    int w, h;
+    CHECK(image_video_open(clip, &v, &w, &h, NULL, err, sizeof err) == 0);
+    uint8_t *rgb = malloc((size_t)w * h * 3);
+    static facedet_mesh_t before[N_FRAMES], after;
+    static facedet_roi_t rois[N_FRAMES];
+    CHECK(facedet_set_refine_lips(attn, 1, err, sizeof err) == FACEDET_OK);
+    for (int f = 0; f < N_FRAMES; f++) {
+        CHECK(image_video_next_rgb(v, rgb, err, sizeof err) == 1);
+        facedet_box_t box;
+        CHECK(facedet_detect(attn, rgb, w, h, &box, err, sizeof err) == 1);
+        facedet_roi_from_box(&box, &rois[f]);
+        CHECK(facedet_mesh(attn, rgb, w, h, &rois[f], &before[f], err, sizeof err) == FACEDET_OK);
+        CHECK(before[f].n_eye == 0);
+    }
+    image_video_close(v);
+    CHECK(facedet_set_refine_eyes(attn, 1, err, sizeof err) == FACEDET_OK);
+    CHECK(facedet_has_eyes(attn));
+    CHECK(image_video_open(clip, &v, &w, &h, NULL, err, sizeof err) == 0);
+    static const int mesh_key[2][4] = {{33, 133, 159, 145}, {263, 362, 386, 374}};
+    double key_px[2][4] = {{0}}, far_px = 1e9;
+    int lid_nearest = 0, lid_total = 0;
+    for (int f = 0; f < N_FRAMES; f++) {
+        CHECK(image_video_next_rgb(v, rgb, err, sizeof err) == 1);
+        CHECK(facedet_mesh(attn, rgb, w, h, &rois[f], &after, err, sizeof err) == FACEDET_OK);
+        CHECK(after.n_eye == FACEDET_N_EYE);
+        CHECK(!memcmp(after.pts, before[f].pts, sizeof after.pts));
+        CHECK(!memcmp(after.lips, before[f].lips, sizeof after.lips));
+        CHECK(after.presence == before[f].presence);
+        for (int e = 0; e < 2; e++) {
+            for (int k = 0; k < 4; k++) {
+                const float *q = after.eye[e][facedet_eye_key[e][k]];
+                const float *m = after.pts[mesh_key[e][k]];
+                key_px[e][k] += hypot(q[0] - m[0], q[1] - m[1]) / N_FRAMES;
+                const float *o = after.pts[mesh_key[1 - e][k]];
+                double d = hypot(q[0] - o[0], q[1] - o[1]);
+                far_px = d < far_px ? d : far_px;
+            }
+            for (int k = 2; k < 4; k++) { /* the lid middles: nearest of the contour 0..15 */
+                const float *m = after.pts[mesh_key[e][k]];
+                int best = 0;
+                double bd = 1e9;
+                for (int i = 0; i < 16; i++) {
+                    double d = hypot(after.eye[e][i][0] - m[0], after.eye[e][i][1] - m[1]);
+                    if (d < bd)
+                        bd = d, best = i;
+                }
+                lid_nearest += abs(best - facedet_eye_key[e][k]) <= 1;
+                lid_total++;
+            }
+        }
+    }
+    printf("  refined eye table points from their mesh points (px, outer/inner/upper/lower): "
+           "output_left_eye %.2f %.2f %.2f %.2f, output_right_eye %.2f %.2f %.2f %.2f; the other "
+           "eye's >= %.1f px; lid middles nearest (+-1) on %d of %d\n",
+           key_px[0][0], key_px[0][1], key_px[0][2], key_px[0][3], key_px[1][0], key_px[1][1],
+           key_px[1][2], key_px[1][3], far_px, lid_nearest, lid_total);
+    for (int e = 0; e < 2; e++)
+        for (int k = 0; k < 4; k++)
+            CHECK(key_px[e][k] < 3);
+    CHECK(far_px > 15);
+    CHECK(lid_nearest == lid_total);
+    image_video_close(v);
+    free(rgb);
+    facedet_close(plain);
+    facedet_close(attn);
+}
+
 int main(void)
 {
     RUN(test_attention_vs_plain);
+    RUN(test_eyes);
     CHECK_EXIT();
 }
