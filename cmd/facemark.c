@@ -31,7 +31,7 @@ typedef struct {
     const char *models, *map, *occ_trace, *mesh_trace;
     double outline_conf, occluder_cm, occ_z_on, occ_z_off;
     long points, occ_learn;
-    int no_occlusion, refine_lips, attention_mesh;
+    int no_occlusion, refine_lips, attention_mesh, refine_eyes;
 } options;
 
 static void opt_points(void *op, const char *opt, const char *val)
@@ -90,6 +90,13 @@ static const cli_opt_t opt_table[] = {
         "x, y of the mesh's 80 lip points with its refined lips (z stays the\n"
         "mesh's): point set 2, which mlfit maps through its own map (they sit\n"
         "elsewhere on the lips than the plain mesh's points; default off)"),
+    OPT("--refine-eyes", NULL, CLI_FLAG, refine_eyes, 0, 0,
+        "with --refine-lips: also run the attention mesh's two eye\n"
+        "sub-networks and append their refined points after the 468, which\n"
+        "stay exactly --refine-lips's: point set 3 = 468 + 71 of the model's\n"
+        "output_left_eye + 71 of output_right_eye (eyelids and brow; the\n"
+        "plain mesh's lids barely move at a blink), from which mlfit reads\n"
+        "eyeBlink_L/_R (default off)"),
     OPT("--attention-mesh", NULL, CLI_FLAG, attention_mesh, 0, 0,
         "run the attention mesh but keep its own 468 points (no lip refinement;\n"
         "for comparisons)"),
@@ -151,7 +158,8 @@ static const cli_cmd_t cmdline = {
     opt_table, CLI_NOPTS(opt_table), 21,
     "Every input frame passes through. Each COLOR frame is followed by one LANDMARKS frame\n"
     "with its timestamp (schemas/landmarks.frame; point_set 0 = iBUG 68, 1 = MediaPipe 468,\n"
-    "2 = MediaPipe 468 with the refined lips of --refine-lips):\n"
+    "2 = MediaPipe 468 with the refined lips of --refine-lips, 3 = set 2's 468 followed by the\n"
+    "142 refined eye points of --refine-eyes):\n"
     "score > 0 with the points, or score 0 and no points when no face was found. Lookahead:\n"
     "when a DEPTH frame of the same time follows the COLOR frame it is read (and passed on)\n"
     "first; one of the same time just before it is used too (lib/frame/sync's exact-time\n"
@@ -171,6 +179,12 @@ static options parse_cmdline(int argc, char **argv)
     o.occ_z_on = 3;
     o.occ_z_off = 4.5;
     cli_opts_parse(&cmdline, argc, argv, &o, NULL, 0);
+    /* Point set 3 extends set 2 so that mlfit fits its first 468 exactly as set 2's. */
+    if (o.refine_eyes && !o.refine_lips)
+        cli_usage_error("--refine-eyes needs --refine-lips (point set 3 is point set 2's 468 "
+                        "points followed by the refined eyes)");
+    if (o.refine_eyes && o.points != 468)
+        cli_usage_error("--refine-eyes needs the 468-point mesh, not --points %ld", o.points);
     return o;
 }
 
@@ -183,12 +197,15 @@ static options parse_cmdline(int argc, char **argv)
  * (the high jaw points 1 and 2, 3.3 and 1.1 cm) is trusted as little as an outline point. */
 #define IBUG_FAR_CM 1.0f
 
+/* The most points of a LANDMARKS frame: point set 3's 468 + 2 x 71. */
+#define N_OUT (CORR_N_POINTS + 2 * FACEDET_N_EYE)
+
 typedef struct {
     const options *o;
     facedet_t *fd;
     facedet_track_t track;
     corr_map_t map;
-    float pts[2 * CORR_N_POINTS], conf[2 * CORR_N_POINTS], all_conf[CORR_N_POINTS];
+    float pts[2 * N_OUT], conf[N_OUT], all_conf[CORR_N_POINTS];
     float all[2 * CORR_N_POINTS], depth[CORR_N_POINTS], sorted[CORR_N_POINTS];
     occl_t occ;                      /* the colour occlusion cue's model */
     float occ_factor[CORR_N_POINTS];
@@ -235,7 +252,7 @@ static void real_detect(void *ctx, int64_t t_us, const frame_color_t *c, const f
     char err[512];
     facedet_result_t res;
     memset(lm, 0, sizeof *lm);
-    lm->point_set = r->o->points == 468 ? (r->o->refine_lips ? 2 : 1) : 0;
+    lm->point_set = r->o->points == 468 ? (r->o->refine_eyes ? 3 : r->o->refine_lips ? 2 : 1) : 0;
     int found = facedet_track(r->fd, &r->track, c->rgb, (int)c->width, (int)c->height, &res, err,
                               sizeof err);
     if (found < 0)
@@ -289,6 +306,18 @@ static void real_detect(void *ctx, int64_t t_us, const frame_color_t *c, const f
         memcpy(r->pts, r->all, sizeof r->all);
         memcpy(r->conf, r->all_conf, sizeof r->all_conf);
         lm->n_points = CORR_N_POINTS;
+        if (lm->point_set == 3) {
+            /* The eyes after the 468, in the model's output order; their confidence is the
+             * face presence (no occlusion cue looks at the eyes). */
+            for (int e = 0; e < 2; e++)
+                for (int i = 0; i < FACEDET_N_EYE; i++) {
+                    int k = CORR_N_POINTS + e * FACEDET_N_EYE + i;
+                    r->pts[2 * k] = res.mesh.eye[e][i][0];
+                    r->pts[2 * k + 1] = res.mesh.eye[e][i][1];
+                    r->conf[k] = presence;
+                }
+            lm->n_points = N_OUT;
+        }
     } else {
         for (int k = 0; k < CORR_N_IBUG; k++) {
             uint32_t i = r->map.ibug[k];
@@ -335,6 +364,8 @@ static void real_open(const options *o, real_t *r)
     if (attention && !facedet_has_lips(r->fd))
         cli_die(EXIT_RUNTIME, "%s: not the attention mesh (no 1x1x1x160 lips output)", mesh);
     if (o->refine_lips && facedet_set_refine_lips(r->fd, 1, err, sizeof err))
+        cli_die(EXIT_RUNTIME, "%s", err);
+    if (o->refine_eyes && facedet_set_refine_eyes(r->fd, 1, err, sizeof err))
         cli_die(EXIT_RUNTIME, "%s", err);
     facedet_track_reset(&r->track);
     r->o = o;

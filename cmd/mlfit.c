@@ -1,6 +1,8 @@
 /* mlfit: COLOR, DEPTH, LANDMARKS -> FIT (paper Sec. 5.1 visual tracking; c^v of Eq. 2).
- * Landmarks of point set 0 (iBUG 68), 1 (MediaPipe 468, through data/face-mediapipe.map) or 2
- * (MediaPipe 468 with facemark --refine-lips's lips, through data/face-mediapipe-lips.map). */
+ * Landmarks of point set 0 (iBUG 68), 1 (MediaPipe 468, through data/face-mediapipe.map), 2
+ * (MediaPipe 468 with facemark --refine-lips's lips, through data/face-mediapipe-lips.map) or 3
+ * (set 2 and facemark --refine-eyes's refined eyes: fitted as set 2, the eyes give eyeBlink,
+ * lib/fit/blink.h). */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -12,6 +14,7 @@
 #include "common/cli.h"
 #include "common/face_model.h"
 #include "common/opts.h"
+#include "fit/blink.h"
 #include "fit/fit.h"
 #include "frame/sync.h"
 #include "frame_schema.h"
@@ -23,6 +26,7 @@ typedef struct {
     int drop, stats, depth_sigma_given;
     double depth_sigma_mm;
     fit_opts_t fit; /* the tracker's options, parsed in place */
+    fit_blink_params_t blink; /* point set 3's eyeBlink (lib/fit/blink.h) */
 } options;
 
 /* mlfit reads frames on stdin: any other argument is an unknown option, as a mistyped one. */
@@ -167,6 +171,23 @@ static const cli_opt_t opt_table[] = {
         "diagnosis: the pose is not fitted but read from FILE, lines 't_us\n"
         "qw qx qy qz tx ty tz' (model to camera, cm; e.g. avsynth's truth,\n"
         "test_fit --true-pose), interpolated to each frame's time"),
+    OPT("--blink-open", "R", CLI_FLOAT, blink.open, 0.02, 1,
+        "point set 3 (facemark --refine-eyes): an open eye's aperture ratio\n"
+        "(lid gap over eye width, pose-corrected), the per-user reference's\n"
+        "start (default 0.27)"),
+    OPT("--blink-start", "F", CLI_FLOAT, blink.start, 0, 2,
+        "eyeBlink rises from 0 when the ratio falls below F x the reference\n"
+        "(default 0.8)"),
+    OPT("--blink-full", "F", CLI_FLOAT, blink.full, 0, 2,
+        "... and is 1 at F x the reference, linear between (default 0.5;\n"
+        "below --blink-start)"),
+    OPT("--blink-adapt", "A", CLI_FLOAT, blink.adapt, 0, 0.5,
+        "per-frame relative step of the reference's causal quantile tracker\n"
+        "(eyes differ in size; default 0.03, fed only with eyes not closing;\n"
+        "0 = the fixed --blink-open)"),
+    OPT("--blink-percentile", "P", CLI_FLOAT, blink.pct, 0.01, 0.99,
+        "the quantile of the open eye's ratio the reference tracks (default\n"
+        "0.5)"),
     OPT("--cue-trace", "FILE", CLI_STR, cue_trace, 0, 0,
         "one line per FIT: t_us tracked c^v and the model's cues"),
     OPT("--drop-input", NULL, CLI_FLAG, drop, 0, 0,
@@ -191,6 +212,11 @@ static const cli_cmd_t cmdline = {
     "vertices on the neutral identity) and c^v = exp(-sum ||v_fit - v_depth||^2) over the lip\n"
     "vertices (Eq. 2, cm; v_fit on the fitted mesh, v_depth the nearest depth point). A lost\n"
     "face (score 0) gives tracked 0, c^v 0 and the last pose; the next face re-initialises.\n"
+    "Point set 3 (facemark --refine-eyes: set 2's 468 points, then 2 x 71 refined eye points)\n"
+    "is fitted exactly as set 2 from its first 468 points; after the solve, w_exp's\n"
+    "eyeBlink_L and eyeBlink_R (the subject's left and right eye) are replaced by each eye's\n"
+    "aperture ratio mapped to [0, 1] (--blink-*; no face or eye confidence < 0.5: the last\n"
+    "value, decaying to open); no other weight changes.\n"
     "Every input frame passes through (see --drop-input). No lookahead: a FIT follows its\n"
     "LANDMARKS frame at once.\n"};
 
@@ -198,7 +224,11 @@ static options parse_cmdline(int argc, char **argv)
 {
     options o = {0};
     fit_opts_default(&o.fit);
+    fit_blink_default_params(&o.blink);
     cli_opts_parse(&cmdline, argc, argv, &o, NULL, 0);
+    if (!(o.blink.full < o.blink.start))
+        cli_usage_error("--blink-full %g must be below --blink-start %g", o.blink.full,
+                        o.blink.start);
     if (o.depth_sigma_given)
         o.fit.depth_sigma_cm = (float)(o.depth_sigma_mm / 10.0);
     return o;
@@ -336,7 +366,9 @@ typedef struct {
     pose_table_t poses; /* --pose-oracle (n 0: none) */
     fit_camera_t cam;
     uint64_t used_colour_seq; /* one FIT per COLOR/LANDMARKS pair */
-    int warned, warned_order, map_set; /* map_set: the point set (1, 2) whose map is in use */
+    int warned, warned_order, map_set; /* map_set: the point set (1, 2, 3) whose map is in use */
+    fit_blink_t blink;   /* point set 3's eyes */
+    int blink_l, blink_r; /* the model's eyeBlink_L, eyeBlink_R (-1: none) */
     long n_fit, n_tracked, n_steady; /* n_steady: fitted frames after the identity frames */
     double cpu_ms, cpu_steady_ms;
 } loop_t;
@@ -351,12 +383,14 @@ static void new_session(loop_t *L)
     L->tr = new_tracker(L->m, L->o);
     L->used_colour_seq = UINT64_MAX, L->map_set = 0;
     memset(&L->cam, 0, sizeof L->cam);
+    fit_blink_init(&L->blink, &L->o->blink);
 }
 
 /* Point sets 1 and 2 need their mesh map (and set 2 its own colour-only output map and c^v
  * model): loaded at the session's first such frame. */
-static void set_map(loop_t *L, uint32_t point_set)
+static void set_map(loop_t *L, uint32_t point_set_in)
 {
+    uint32_t point_set = point_set_in == 3 ? 2 : point_set_in; /* set 3 is set 2 plus the eyes */
     static corr_map_t map;
     static float *exp_map_lips;
     char err[512];
@@ -390,14 +424,25 @@ static void set_map(loop_t *L, uint32_t point_set)
         if (cp)
             fit_tracker_set_cv_model(L->tr, cv_lips); /* NULL for none; stays for the process's life */
     }
-    L->map_set = (int)point_set;
+    L->map_set = (int)point_set_in;
 }
 
-/* Write the FIT of result r at time t_us (and its cues to --cue-trace). */
-static void write_fit(loop_t *L, int64_t t_us, const fit_result_t *r, long n)
+/* The model's expression called name, or -1. */
+static int find_exp(const ml_model_t *m, const char *name)
+{
+    for (uint32_t i = 0; i < ml_n_exp(m); i++)
+        if (!strcmp(ml_expr_name(m, i), name))
+            return (int)i;
+    return -1;
+}
+
+/* Write the FIT of result r at time t_us (and its cues to --cue-trace); blink: point set 3's
+ * eyeBlink_L, eyeBlink_R in place of the fit's, or NULL. */
+static void write_fit(loop_t *L, int64_t t_us, const fit_result_t *r, const float *blink, long n)
 {
     char err[512];
     frame_fit_t out = {0};
+    float w[256];
     out.tracked = (uint32_t)r->tracked;
     memcpy(out.rotation, r->rotation, sizeof out.rotation);
     memcpy(out.translation, r->translation, sizeof out.translation);
@@ -405,6 +450,15 @@ static void write_fit(loop_t *L, int64_t t_us, const fit_result_t *r, long n)
     out.fit_error = r->fit_error;
     out.n_id = ml_n_id(L->m), out.w_id = (float *)r->w_id;
     out.n_exp = ml_n_exp(L->m), out.w_exp = (float *)r->w_exp;
+    if (blink && out.n_exp <= 256) {
+        /* a copy: the tracker keeps its own weights (the next frame's start), untouched */
+        memcpy(w, r->w_exp, out.n_exp * sizeof *w);
+        if (L->blink_l >= 0)
+            w[L->blink_l] = blink[0];
+        if (L->blink_r >= 0)
+            w[L->blink_r] = blink[1];
+        out.w_exp = w;
+    }
     out.n_lip = r->n_lip, out.lip = (float *)r->lip;
     if (!fit_finite(&out))
         cli_die(EXIT_RUNTIME, "input frame %ld: the fit gave a non-finite value (not "
@@ -433,13 +487,18 @@ static void fit_frame(loop_t *L, const frame_t *f, const frame_landmarks_t *lm, 
     }
     L->used_colour_seq = cf->seq;
     uint32_t ps = lm->point_set;
-    if (ps > 2 && lm->n_points)
+    if (ps > 3 && lm->n_points)
         cli_die(EXIT_RUNTIME, "LANDMARKS at %lld us: landmark point set %u not 0 (iBUG 68), 1 "
-                "(MediaPipe 468) or 2 (MediaPipe 468 with refined lips)", (long long)f->t_us, ps);
+                "(MediaPipe 468), 2 (MediaPipe 468 with refined lips) or 3 (set 2 with the "
+                "refined eyes)", (long long)f->t_us, ps);
     if (ps == 2 && lm->n_points && lm->n_points != 468)
         cli_die(EXIT_RUNTIME, "LANDMARKS at %lld us: point set 2 needs 468 landmarks, not %u",
                 (long long)f->t_us, lm->n_points);
-    if ((ps == 1 || ps == 2) && lm->n_points) {
+    if (ps == 3 && lm->n_points && lm->n_points != 468 + 2 * FACEDET_N_EYE)
+        cli_die(EXIT_RUNTIME, "LANDMARKS at %lld us: point set 3 needs %d landmarks (468 + 2 x "
+                "%d eye points), not %u", (long long)f->t_us, 468 + 2 * FACEDET_N_EYE,
+                FACEDET_N_EYE, lm->n_points);
+    if (ps >= 1 && ps <= 3 && lm->n_points) {
         if (!L->map_set)
             set_map(L, ps);
         else if ((uint32_t)L->map_set != ps)
@@ -447,8 +506,10 @@ static void fit_frame(loop_t *L, const frame_t *f, const frame_landmarks_t *lm, 
                     "session (one detector per stream; an END between them starts a new session)",
                     (long long)f->t_us, ps, L->map_set);
     }
-    /* point set 2 is the mesh (set 1's geometry) through its own map */
-    fit_landmarks_t in = {ps == 2 ? 1 : ps, lm->score, lm->n_points, lm->points, lm->confidence};
+    /* point set 2 is the mesh (set 1's geometry) through its own map; set 3 is set 2 and its
+     * eyes: the fit sees exactly set 2's 468 points */
+    fit_landmarks_t in = {ps >= 2 ? 1 : ps, lm->score, ps == 3 && lm->n_points ? 468 : lm->n_points,
+                          lm->points, lm->confidence};
     const frame_t *df = !L->o->fit.use_depth ? NULL : frame_sync_at(L->sync, FRAME_DEPTH, f->t_us, 0);
     frame_depth_t depth = {0};
     int have_depth = df && df->t_us == f->t_us;
@@ -473,7 +534,18 @@ static void fit_frame(loop_t *L, const frame_t *f, const frame_landmarks_t *lm, 
     if (r.tracked && !r.identity_fitted)
         L->n_steady++, L->cpu_steady_ms += ms;
     L->n_tracked += r.tracked;
-    write_fit(L, f->t_us, &r, n);
+    float blink[2], *bp = NULL;
+    if (ps == 3) {
+        /* after the solve, from the refined eyes (lib/fit/blink.h): output_left_eye is the
+         * subject's right eye, so it gives eyeBlink_R */
+        float b[2];
+        int seen = lm->n_points && r.tracked;
+        fit_blink_frame(&L->blink, seen ? (const float(*)[2])(lm->points + 2 * 468) : NULL,
+                        seen ? lm->confidence + 468 : NULL, seen ? r.rotation : NULL, b);
+        blink[0] = b[1], blink[1] = b[0];
+        bp = blink;
+    }
+    write_fit(L, f->t_us, &r, bp, n);
     if (have_depth)
         frame_depth_release(&depth);
 }
@@ -528,6 +600,8 @@ int main(int argc, char **argv)
     loop_t L;
     memset(&L, 0, sizeof L);
     L.o = &o, L.m = m, L.tr = new_tracker(m, &o), L.sync = new_sync();
+    fit_blink_init(&L.blink, &o.blink);
+    L.blink_l = find_exp(m, "eyeBlink_L"), L.blink_r = find_exp(m, "eyeBlink_R");
     L.wr = cli_writer_open(1);
     L.used_colour_seq = UINT64_MAX;
     if (o.pose_oracle)

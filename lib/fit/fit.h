@@ -237,7 +237,9 @@ void fit_opts_default(fit_opts_t *o);
 /* One frame's detector output (borrowed). point_set 0: the iBUG 68 landmarks (the model's
  * landmark vertices, jaw 0-16 sliding to the contour substitutes); point_set 1: MediaPipe's
  * 468 face-mesh points, each a barycentric point on a model triangle through the mesh map
- * (fit_tracker_set_mesh_map), the outline points (map err_px > 10) left out. */
+ * (fit_tracker_set_mesh_map), the outline points (map err_px > 10) left out. (The stream's
+ * point sets 2 and 3 come here as 1 through their own map; set 3's eye points are not passed:
+ * cmd/mlfit reads them with lib/fit/blink.h after the solve.) */
 typedef struct {
     uint32_t point_set;
     float score; /* 0 = no face */

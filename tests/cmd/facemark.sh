@@ -159,6 +159,85 @@ open(sys.argv[3], 'wb').write(b''.join(out))
 PY
     expect_error mixed_point_sets 1 "point set 1 after point set 2 in one session" -- \
         sh -c "'$BIN/mlfit' --drop-input <'$T/mix.in' >/dev/null"
+    # --refine-eyes (point set 3): set 2's 468 points unchanged, then the 2 x 71 refined eye
+    # points; mlfit's FIT of it equals --refine-lips's in every field but w_exp's eyeBlink_L
+    # and eyeBlink_R (the mouth pipeline byte-identical), RGB-D and colour-only, on the render
+    # and on the real GRID clip; eyeBlink in [0, 1]. Usage: it needs --refine-lips and the
+    # 468 points; without the attention model exit 1 naming it.
+    expect_error refine_eyes_needs_lips 2 "--refine-eyes needs --refine-lips" -- \
+        "$BIN/facemark" --refine-eyes
+    expect_error refine_eyes_needs_468 2 "--refine-eyes needs the 468-point mesh" -- \
+        "$BIN/facemark" --refine-lips --refine-eyes --points 68
+    expect_error refine_eyes_no_model 1 "face_landmark_with_attention.tflite" -- \
+        "$BIN/facemark" --refine-lips --refine-eyes --models "$T/plainonly"
+    expect_ok help_refine_eyes -- "$BIN/facemark" --help
+    check help_refine_eyes_named grep -q -- '--refine-eyes' "$T/out"
+    "$BIN/facemark" --refine-lips --refine-eyes <"$T/rr.in" >"$T/r468e" 2>"$T/err"
+    check refine_eyes_exit_ok test $? -eq 0 -a ! -s "$T/err"
+    "$BIN/framecat" --validate "$T/r468e" >/dev/null
+    check refine_eyes_valid test $? -eq 0
+    check refine_eyes_first_468_same python3 - "$BIN" "$T/r468r" "$T/r468e" <<'PY'
+import json, subprocess, sys
+def lms(p):
+    out = subprocess.run([sys.argv[1] + '/framecat', '--json', '--only', 'LANDMARKS', p],
+                         capture_output=True, text=True, check=True).stdout
+    return [json.loads(l) for l in out.splitlines()]
+R, E = lms(sys.argv[2]), lms(sys.argv[3])
+assert len(R) == len(E) > 0
+n = 0
+for r, e in zip(R, E):
+    assert e['point_set'] == 3 and r['point_set'] == 2
+    assert e['score'] == r['score'] and e['box'] == r['box'] and e['t_us'] == r['t_us']
+    if r['n_points'] == 0:
+        assert e['n_points'] == 0
+        continue
+    n += 1
+    assert e['n_points'] == 610, e['n_points']
+    assert e['points'][:936] == r['points'] and e['confidence'][:468] == r['confidence']
+    # the eyes lie on the mesh's eyes: output_left_eye's point 12 near mesh 159, right's near 386
+    p = e['points']
+    for k, m in ((468 + 12, 159), (468 + 71 + 12, 386)):
+        assert abs(p[2*k] - p[2*m]) < 5 and abs(p[2*k+1] - p[2*m+1]) < 5, (k, m)
+assert n > 0.9 * len(R)
+PY
+    # fit_same A B: the FIT streams equal but for eyeBlink_L/_R, and B's eyeBlink in [0, 1]
+    fit_same() {
+        python3 - "$BIN" "$1" "$2" <<'PY'
+import json, subprocess, sys
+def fits(p):
+    out = subprocess.run([sys.argv[1] + '/framecat', '--json', '--only', 'FIT', p],
+                         capture_output=True, text=True, check=True).stdout
+    return [json.loads(l) for l in out.splitlines()]
+names = subprocess.run([sys.argv[1] + '/mlshape', '--list'], capture_output=True, text=True).stdout
+idx = {l.split()[2]: int(l.split()[1]) for l in names.splitlines()
+       if l.startswith('exp ') and len(l.split()) == 3}
+eyes = (idx['eyeBlink_L'], idx['eyeBlink_R'])
+A, B = fits(sys.argv[2]), fits(sys.argv[3])
+assert len(A) == len(B) > 0, (len(A), len(B))
+for a, b in zip(A, B):
+    assert all(a[k] == b[k] for k in a if k not in ('w_exp', 'seq')), a['t_us']
+    wa, wb = list(a['w_exp']), list(b['w_exp'])
+    assert all(0 <= wb[i] <= 1 for i in eyes)
+    for i in eyes:
+        wa[i] = wb[i] = 0
+    assert wa == wb, a['t_us']
+PY
+    }
+    "$BIN/mlfit" --drop-input <"$T/r468r" >"$T/fit2d.frames"
+    "$BIN/mlfit" --drop-input <"$T/r468e" >"$T/fit3d.frames"
+    check refine_eyes_fit_same_rgbd fit_same "$T/fit2d.frames" "$T/fit3d.frames"
+    "$BIN/mlfit" --drop-input --no-depth <"$T/r468r" >"$T/fit2c.frames"
+    "$BIN/mlfit" --drop-input --no-depth <"$T/r468e" >"$T/fit3c.frames"
+    check refine_eyes_fit_same_colour fit_same "$T/fit2c.frames" "$T/fit3c.frames"
+    if [ -f "$clip" ]; then
+        "$BIN/kinect-grab" --replay "$clip" 2>/dev/null | "$BIN/framecat" --drop AUDIO >"$T/grid.in"
+        "$BIN/facemark" --refine-lips <"$T/grid.in" | "$BIN/mlfit" --drop-input --no-depth >"$T/gfit2"
+        "$BIN/facemark" --refine-lips --refine-eyes <"$T/grid.in" | "$BIN/mlfit" --drop-input \
+            --no-depth >"$T/gfit3"
+        check refine_eyes_fit_same_real fit_same "$T/gfit2" "$T/gfit3"
+    else
+        skip refine_eyes_fit_same_real "no GRID clip ($clip)"
+    fi
 else
     pass "refine_lips skipped: no attention mesh in $MODELS (scripts/fetch-face-models)"
 fi

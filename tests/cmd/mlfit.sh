@@ -8,6 +8,12 @@ check help_usage grep -q '^Usage: mlfit' "$T/out"
 expect_error bad_option 2 "unknown option '--bogus'" -- "$BIN/mlfit" --bogus
 expect_error needs_value 2 "needs a value" -- "$BIN/mlfit" --smooth
 expect_error bad_iterations 2 "iterations" -- "$BIN/mlfit" --iterations 0
+# point set 3's eyeBlink mapping: full below start, values in range
+expect_error blink_order 2 "--blink-full 0.9 must be below --blink-start 0.8" -- "$BIN/mlfit" --blink-full 0.9
+expect_error blink_open_range 2 "blink-open" -- "$BIN/mlfit" --blink-open 0
+expect_error blink_pct_range 2 "blink-percentile" -- "$BIN/mlfit" --blink-percentile 1
+expect_ok help_blink -- "$BIN/mlfit" --help
+check help_blink_named grep -q -- '--blink-start F' "$T/out"
 expect_error missing_model 1 "/nonexistent.model" -- "$BIN/mlfit" -m /nonexistent.model
 
 model="$AVFACE_ROOT/data/face.model"
@@ -68,8 +74,8 @@ check lost_warns_unpaired grep -q 'no COLOR frame of its time' "$T/err5"
 "$BIN/framecat" --json "$T/o5" >"$T/o5.json"
 check lost_fit grep -q '"type":"FIT","seq":2,"t_us":0,"tracked":0,"rotation":\[1,0,0,0\],.*"c_visual":0,' "$T/o5.json"
 check lost_one_fit bash -c "[ \$(grep -c '\"type\":\"FIT\"' '$T/o5.json') -eq 1 ]"
-# unsupported point set (3), and point sets 1 and 2 with the wrong number of points
-for ps in 3 2 1; do
+# unsupported point set (4), and point sets 1, 2 and 3 with the wrong number of points
+for ps in 4 3 2 1; do
     PYTHONPATH="$AVFACE_ROOT/tests" python3 -c "
 import sys, struct
 from frames import *
@@ -77,10 +83,14 @@ color = struct.pack('<II4f', 16, 12, 13.1, 13.1, 8, 6) + bytes(16 * 12 * 3)
 lm = struct.pack('<If4fI', $ps, 1, 0, 0, 1, 1, 1) + struct.pack('<3f', 1, 1, 1)
 sys.stdout.buffer.write(frame('COLOR', 0, 0, color) + frame('LANDMARKS', 1, 0, lm))" >"$T/ps$ps"
 done
-"$BIN/mlfit" <"$T/ps3" >"$T/o6" 2>"$T/err6"
+"$BIN/mlfit" <"$T/ps4" >"$T/o6" 2>"$T/err6"
 rc=$?
 check point_set_exit test $rc -eq 1
-check point_set_error grep -q '^mlfit: .*point set 3 not 0 (iBUG 68), 1 (MediaPipe 468) or 2' "$T/err6"
+check point_set_error grep -q '^mlfit: .*point set 4 not 0 (iBUG 68), 1 (MediaPipe 468), 2 .* or 3' "$T/err6"
+"$BIN/mlfit" <"$T/ps3" >"$T/o6c" 2>"$T/err6c"
+rc=$?
+check point_set_3_count_exit test $rc -eq 1
+check point_set_3_count_error grep -q '^mlfit: .*point set 3 needs 610 landmarks (468 + 2 x 71 eye points), not 1' "$T/err6c"
 "$BIN/mlfit" <"$T/ps2" >"$T/o6b" 2>"$T/err6b"
 rc=$?
 check point_set_2_count_exit test $rc -eq 1
@@ -330,6 +340,23 @@ for l in sys.stdin:
     printf 'mode rgbd\nbias 1\n' >"$T/cv_half"
     expect_error cv_lips_bad 1 "both 'mode rgbd' and 'mode colour' are needed" -- \
         sh -c "'$BIN/mlfit' --drop-input --cv-model-lips '$T/cv_half' <'$T/s2' >/dev/null"
+    # point set 3 (facemark --refine-eyes) is set 2's 468 points and 2 x 71 eye points: set 2's
+    # points labelled 3 are refused naming the count; with the eyes (the same stream through
+    # facemark --refine-eyes) set 2's c^v model is read, eyeBlink in [0, 1]
+    python3 "$AVFACE_ROOT/tests/frames.py" relabel 2 3 <"$T/s2" >"$T/s3short"
+    expect_error set3_count 1 "point set 3 needs 610 landmarks .468 . 2 x 71 eye points., not 468" -- \
+        sh -c "'$BIN/mlfit' --drop-input <'$T/s3short' >/dev/null"
+    "$BIN/kinect-grab" --replay "$T/rr" | "$BIN/facemark" --refine-lips --refine-eyes --models "$MODELS" >"$T/s3"
+    cvs s3_rgbd "$T/s3" --cv-model "$T/cv_lo" --cv-model-lips "$T/cv_hi"
+    check cv_lips_set3_own all_cv s3_rgbd 0.9526
+    "$BIN/mlfit" --drop-input --no-depth <"$T/s3" | "$BIN/framecat" --json --only FIT >"$T/s3.json"
+    check set3_blink_in_range python3 -c "
+import json, sys
+n = 0
+for l in open('$T/s3.json'):
+    w = json.loads(l)['w_exp']; n += 1
+    assert 0 <= w[10] <= 1 and 0 <= w[11] <= 1
+assert n >= 5"
 else
     pass "cv_lips skipped: no attention mesh in $MODELS (scripts/fetch-face-models)"
 fi
