@@ -2,7 +2,9 @@
  * The default detector is the real one: MediaPipe's face detector and 468-point face mesh
  * (lib/facedet), tracked from the previous frame's landmarks and re-detected when lost; all
  * 468 points are passed on (point set 1; mlfit maps them onto the model through
- * data/face-mediapipe.map), or the iBUG 68 picked from them through that map (--points 68). The networks give no per-point
+ * data/face-mediapipe.map), or the iBUG 68 picked from them through that map (--points 68);
+ * --refine-lips (point set 2) and --refine-eyes (set 3: set 2's 468 and the attention mesh's
+ * 2 x 71 refined eye points, for mlfit's eyeBlink) run MediaPipe's attention mesh. The networks give no per-point
  * confidence, so it is the face presence score, lowered for the outline points the detector
  * slides along the silhouette, and 0 where a DEPTH frame of the same time shows something much
  * nearer than the face (an occluder), so mlfit's c^v falls under occlusion. Without a DEPTH
@@ -308,13 +310,17 @@ static void real_detect(void *ctx, int64_t t_us, const frame_color_t *c, const f
         lm->n_points = CORR_N_POINTS;
         if (lm->point_set == 3) {
             /* The eyes after the 468, in the model's output order; their confidence is the
-             * face presence (no occlusion cue looks at the eyes). */
+             * face presence (no occlusion cue looks at the eyes). A non-finite eye point (the
+             * stage would drop the whole frame, mouth included) becomes the mesh's nose tip
+             * at confidence 0, so the 468 stay --refine-lips's whatever the eyes give. */
             for (int e = 0; e < 2; e++)
                 for (int i = 0; i < FACEDET_N_EYE; i++) {
                     int k = CORR_N_POINTS + e * FACEDET_N_EYE + i;
-                    r->pts[2 * k] = res.mesh.eye[e][i][0];
-                    r->pts[2 * k + 1] = res.mesh.eye[e][i][1];
-                    r->conf[k] = presence;
+                    float x = res.mesh.eye[e][i][0], y = res.mesh.eye[e][i][1];
+                    int ok = isfinite(x) && isfinite(y);
+                    r->pts[2 * k] = ok ? x : r->all[2 * FACEDET_MESH_NOSE_TIP];
+                    r->pts[2 * k + 1] = ok ? y : r->all[2 * FACEDET_MESH_NOSE_TIP + 1];
+                    r->conf[k] = ok ? presence : 0;
                 }
             lm->n_points = N_OUT;
         }
