@@ -461,7 +461,7 @@ int facedet_set_refine_eyes(facedet_t *fd, int on, char *err, size_t errsz)
 }
 
 /* The refined eye points at the corners and lid middles: no table of MediaPipe's was used;
- * measured (session 17) as the refined point nearest each mesh point on open-eye frames,
+ * measured (session 16) as the refined point nearest each mesh point on open-eye frames,
  * facemark --refine-lips --refine-eyes: the demo take's 389 frames with true eyeBlink < 0.1
  * and GRID bbaf2n's 75 frames. output_left_eye lies on mesh 33/133/159/145 (the subject's
  * right eye, image left in a camera view): 33 -> 0 on 54 % of the frames (its neighbour 9 on

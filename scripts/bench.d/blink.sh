@@ -1,5 +1,5 @@
 # Eye blinks from facemark --refine-eyes (point set 3) and mlfit's aperture mapping
-# (lib/fit/blink.h, session 17): per take and mode (RGB-D; colour = the take's H.264 clip,
+# (lib/fit/blink.h, session 16): per take and mode (RGB-D; colour = the take's H.264 clip,
 # mlfit --no-depth), the Pearson r and mean absolute error of the FIT's eyeBlink_L/_R against
 # avsynth's truth (the FIT's times, the truth at or after each), the true blinks (truth > 0.5)
 # and how many the estimate finds (> 0.5 within 100 ms), the false ones (estimate > 0.5 with no
