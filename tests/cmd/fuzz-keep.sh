@@ -1,0 +1,32 @@
+# Program tests for a chunked long fuzz run's plumbing (issue 12): scripts/fuzz's FUZZ_KEEP /
+# FUZZ_CHUNK checks (made before anything is built) and scripts/fuzz-keep's pack/unpack round
+# trip, which must give back the same inputs on the next machine.
+. "$(dirname "$0")/lib.sh"
+S="$AVFACE_ROOT/scripts"
+
+expect_ok help -- "$S/fuzz-keep" --help
+check help_usage grep -q '^usage: scripts/fuzz-keep pack|unpack' "$T/out"
+expect_error bad_verb 2 "expected pack\|unpack" -- "$S/fuzz-keep" send plp /tmp
+expect_error no_target 2 "no fuzz target 'nope'" -- "$S/fuzz-keep" pack nope /tmp
+expect_error chunk_without_keep 2 "FUZZ_KEEP=DIR and FUZZ_CHUNK=K" -- env FUZZ_LONG=1 FUZZ_CHUNK=2 "$S/fuzz"
+expect_error keep_without_long 2 "with FUZZ_LONG=1" -- env FUZZ_KEEP="$T/k" FUZZ_CHUNK=1 "$S/fuzz"
+expect_error chunk_zero 2 "FUZZ_CHUNK='0'" -- env FUZZ_LONG=1 FUZZ_KEEP="$T/k" FUZZ_CHUNK=0 "$S/fuzz"
+
+export FUZZ_KEEP_PACKS="$T/packs"
+expect_error pack_missing 1 "no corpus directory $T/k/plp" -- "$S/fuzz-keep" pack plp "$T/k"
+expect_error unpack_missing 1 "no packed corpus" -- "$S/fuzz-keep" unpack plp "$T/k"
+mkdir -p "$T/k/plp"
+head -c 3000 /dev/urandom >"$T/k/plp/a1"
+printf '\0\1\2' >"$T/k/plp/b2"
+: >"$T/k/plp/empty"
+"$S/fuzz-keep" pack plp "$T/k" 2>"$T/err"
+check pack_ok test $? -eq 0 -a -s "$T/packs/plp.tar.xz"
+check pack_says_count grep -q '3 inputs' "$T/err"
+expect_error unpack_onto_existing 1 "exists; remove it first" -- "$S/fuzz-keep" unpack plp "$T/k"
+"$S/fuzz-keep" unpack plp "$T/back" 2>/dev/null
+check round_trip diff -r "$T/k/plp" "$T/back/plp"
+# the pack is reproducible: the same corpus packs to the same bytes
+cp "$T/packs/plp.tar.xz" "$T/first.tar.xz"
+touch "$T/k/plp/a1"
+"$S/fuzz-keep" pack plp "$T/k" 2>/dev/null
+check pack_reproducible cmp -s "$T/first.tar.xz" "$T/packs/plp.tar.xz"
