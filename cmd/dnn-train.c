@@ -23,6 +23,7 @@ typedef struct {
     int n_hidden;
     int activation;
     int two_sided;
+    int causal_back; /* frames before the current one of a causal model (default 10) */
     int epochs;
     long epoch_frames;
     double lr, lr_decay, momentum, l2, val_frac;
@@ -70,12 +71,20 @@ static void parse_activation(void *opts, const char *opt, const char *v)
 static void parse_context(void *opts, const char *opt, const char *v)
 {
     (void)opt;
+    options *o = opts;
+    char *end = NULL;
+    long n = 0;
     if (!strcmp(v, "causal"))
-        ((options *)opts)->two_sided = 0;
+        o->two_sided = 0, o->causal_back = 10;
     else if (!strcmp(v, "two-sided"))
-        ((options *)opts)->two_sided = 1;
+        o->two_sided = 1;
+    else if (!strncmp(v, "causal-", 7) && v[7] >= '0' && v[7] <= '9' &&
+             (n = strtol(v + 7, &end, 10), *end == 0) && n >= 1 && n <= DNN_MAX_CONTEXT)
+        o->two_sided = 0, o->causal_back = (int)n; /* still no lookahead: a longer past */
     else
-        cli_usage_error("--context wants causal or two-sided, got '%s'", v);
+        cli_usage_error("--context wants causal, causal-N (N previous frames, 1..%d) or "
+                        "two-sided, got '%s'",
+                        DNN_MAX_CONTEXT, v);
 }
 
 #define OPT(...) CLI_OPT(options, __VA_ARGS__)
@@ -87,6 +96,7 @@ static const cli_opt_t opt_table[] = {
     CLI_OPT_CALL("--activation", "A", parse_activation, "relu (default) or sigmoid"),
     CLI_OPT_CALL("--context", "C", parse_context,
                  "causal: current + 10 previous frames, no lookahead (default; 143\n"
+                 "inputs); causal-N: current + N previous frames (1..50; 13 (N + 1)\n"
                  "inputs); two-sided: +-5 frames (the comparison model, 5 frames\n"
                  "= 50 ms lookahead)"),
     OPT("--epochs", "N", CLI_INT, epochs, 1, 1000, "most data sweeps (default 12; 1..1000)"),
@@ -144,11 +154,12 @@ static options parse_cmdline(int argc, char **argv)
     o.batch = 256;
     o.patience = 3;
     o.seed = 1;
+    o.causal_back = 10;
     o.files = cli_opts_parse_files(&cmdline, argc, argv, &o, &o.n_files);
     if (!o.output)
         cli_usage_error("no output file: give -o MODEL");
-    /* Both contexts stack 11 frames of 13 coefficients; checked before anything allocates. */
-    int dims[DNN_MAX_LAYERS + 1] = {13 * 11};
+    /* The stacked input's size (13 coefficients a frame); checked before anything allocates. */
+    int dims[DNN_MAX_LAYERS + 1] = {13 * (o.two_sided ? 11 : o.causal_back + 1)};
     for (int l = 0; l < o.n_hidden; l++)
         dims[l + 1] = o.hidden[l];
     dims[o.n_hidden + 1] = PHONE_COUNT * 3;
@@ -526,7 +537,7 @@ static void evaluate(const dnn_t *net, dnn_work_t *w, const corpus_t *c, const s
  * weights for the seed. */
 static void new_networks(const options *o, dnn_t **net, dnn_t **best)
 {
-    int back = o->two_sided ? 5 : 10, fwd = o->two_sided ? 5 : 0;
+    int back = o->two_sided ? 5 : o->causal_back, fwd = o->two_sided ? 5 : 0;
     int dims[DNN_MAX_LAYERS + 1];
     dims[0] = 13 * (back + 1 + fwd);
     for (int i = 0; i < o->n_hidden; i++)
@@ -679,7 +690,8 @@ static void report_start(const options *o, const dnn_t *net, const corpus_t *c,
             c->n_seg, c->n, sp->n_tr, sp->n_va, sp->seg_va, net->dims[0]);
     for (int l = 1; l <= net->n_layers; l++)
         fprintf(stderr, "-%d", net->dims[l]);
-    fprintf(stderr, ", %s context%s%s%s\n", o->two_sided ? "two-sided" : "causal",
+    fprintf(stderr, ", %s context (%d previous frames)%s%s%s\n",
+            o->two_sided ? "two-sided" : "causal", net->ctx_back,
             o->resume ? ", resumed" : "", o->init ? ", from " : "", o->init ? o->init : "");
 }
 

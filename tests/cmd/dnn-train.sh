@@ -117,3 +117,31 @@ c40, _, _ = R.train(T + '/init.model', T + '/alike.frames', dict(o, batch=40))
 ok('batch_matches_reference', R.max_diff(model('b7.ck'), c7) < TOL, 'differs')
 ok('batch_has_effect', R.max_diff(c7, c40) > 1e-2, 'no effect')
 PY
+
+# --context causal-N (issue 16: a longer past, still no lookahead): the model stacks N + 1
+# frames (header ctx_back = N, ctx_fwd = 0, dims[0] = 13 (N + 1)), dnn-pspp runs it with one
+# PSPP per PLP frame at the PLP frame's time; out-of-range N and an --init of another context
+# are refused.
+expect_error context_n_range 2 "causal-N \\(N previous frames, 1..50\\).*'causal-51'" -- \
+    "$P" --context causal-51 -o "$T/x.model" "$T/sep.frames"
+expect_error context_n_junk 2 "got 'causal-3x'" -- "$P" --context causal-3x -o "$T/x.model" "$T/sep.frames"
+"$P" --context causal-3 --hidden 4 --epochs 2 --val-frac 0 -o "$T/c3.model" "$T/sep.frames" 2>"$T/c3.err"
+check context_n_trains test $? -eq 0
+check context_n_says grep -q 'causal context (3 previous frames)' "$T/c3.err"
+check context_n_header python3 -c "
+import struct, sys
+b = open(sys.argv[1], 'rb').read()
+back, fwd = struct.unpack_from('<II', b, 16)
+dim0 = struct.unpack_from('<I', b, 32)[0]
+assert (back, fwd, dim0) == (3, 0, 52), (back, fwd, dim0)" "$T/c3.model"
+"$BIN/dnn-pspp" --model "$T/c3.model" <"$T/sep.frames" >"$T/c3.pspp" 2>"$T/c3p.err"
+check context_n_runs test $? -eq 0
+"$BIN/framecat" --json "$T/sep.frames" >"$T/sep.json"
+"$BIN/framecat" --json "$T/c3.pspp" >"$T/c3.json"
+check context_n_no_lookahead python3 -c "
+import json, sys
+times = lambda f, k: [o['t_us'] for o in map(json.loads, open(f)) if o['type'] == k]
+plp, pspp = times(sys.argv[1], 'PLP'), times(sys.argv[2], 'PSPP')
+assert len(pspp) == len(plp) == 40 and pspp == plp, (len(plp), len(pspp))" "$T/sep.json" "$T/c3.json"
+expect_error context_n_init_mismatch 1 "context" -- "$P" --init "$T/c3.model" --hidden 4 --epochs 1 \
+    -o "$T/x.model" "$T/sep.frames"
