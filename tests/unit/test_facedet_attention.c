@@ -31,18 +31,30 @@ static facedet_t *open_mesh(const char *file)
 
 #define N_FRAMES 12
 
+/* Both tests' inputs: the GRID clip's path and the plain and attention meshes. NULL when all
+ * are there, else why the test must skip (nothing left open). */
+static const char *open_inputs(char clip[1024], facedet_t **plain, facedet_t **attn)
+{
+    *plain = *attn = NULL;
+    if (!check_shared_path("av-real/bbaf2n.mpg", clip, 1024))
+        return "no GRID clip (av-real/bbaf2n.mpg)";
+    *plain = open_mesh("face_landmark.tflite");
+    *attn = open_mesh("face_landmark_with_attention.tflite");
+    if (!*plain || !*attn) {
+        facedet_close(*plain);
+        facedet_close(*attn);
+        return "no face models in build/models (run scripts/fetch-face-models)";
+    }
+    return NULL;
+}
+
 static void test_attention_vs_plain(void)
 {
     char clip[1024];
-    if (!check_shared_path("av-real/bbaf2n.mpg", clip, sizeof clip))
-        SKIP("no GRID clip (%s)", clip);
-    facedet_t *plain = open_mesh("face_landmark.tflite");
-    facedet_t *attn = open_mesh("face_landmark_with_attention.tflite");
-    if (!plain || !attn) {
-        facedet_close(plain);
-        facedet_close(attn);
-        SKIP("no face models in build/models (run scripts/fetch-face-models)");
-    }
+    facedet_t *plain, *attn;
+    const char *why = open_inputs(clip, &plain, &attn);
+    if (why)
+        SKIP("%s", why);
     CHECK(!facedet_has_lips(plain) && facedet_has_lips(attn));
     CHECK(facedet_set_refine_lips(plain, 1, err, sizeof err) == FACEDET_EARG);
     CHECK(strstr(err, "no refined lips output"));
@@ -126,15 +138,10 @@ static void test_attention_vs_plain(void)
 static void test_eyes(void)
 {
     char clip[1024];
-    if (!check_shared_path("av-real/bbaf2n.mpg", clip, sizeof clip))
-        SKIP("no GRID clip (%s)", clip);
-    facedet_t *plain = open_mesh("face_landmark.tflite");
-    facedet_t *attn = open_mesh("face_landmark_with_attention.tflite");
-    if (!plain || !attn) {
-        facedet_close(plain);
-        facedet_close(attn);
-        SKIP("no face models in build/models (run scripts/fetch-face-models)");
-    }
+    facedet_t *plain, *attn;
+    const char *why = open_inputs(clip, &plain, &attn);
+    if (why)
+        SKIP("%s", why);
     CHECK(!facedet_has_eyes(plain) && !facedet_has_eyes(attn));
     CHECK(facedet_set_refine_eyes(plain, 1, err, sizeof err) == FACEDET_EARG);
     CHECK(strstr(err, "no refined eye outputs") && strstr(err, "face_landmark.tflite"));
