@@ -308,43 +308,33 @@ static void run_seq(lipreg_t *r, float (*a)[DA], float (*v)[DV], float sil, int 
     }
 }
 
-static void audio_only_ignores_v(void)
+/* Whether a regression of `mode` (K 20) picks the same database frames for two inputs (a1, v1,
+ * silence element sil1) and (a2, v2, sil2), each run from a reset state. */
+static int same_choices(int mode, float (*a1)[DA], float (*v1)[DV], float sil1, float (*a2)[DA],
+                        float (*v2)[DV], float sil2)
 {
     uint64_t k1[200], k2[200];
-    lipreg_t *r = make(&g_db, 20, 0, 0, LIPREG_AUDIO_ONLY);
-    CHECK(r);
-    run_seq(r, noisy_a, noisy_v, 0.1f, noisy_len, k1);
+    lipreg_t *r = make(&g_db, 20, 0, 0, mode);
+    if (!r)
+        return -1; /* the callers' CHECKs fail: neither 0 nor 1 */
+    run_seq(r, a1, v1, sil1, noisy_len, k1);
     lipreg_reset(r);
-    run_seq(r, noisy_a, other_v, 0.1f, noisy_len, k2);
+    run_seq(r, a2, v2, sil2, noisy_len, k2);
     lipreg_free(r);
-    CHECK(memcmp(k1, k2, sizeof(uint64_t) * noisy_len) == 0);
+    return memcmp(k1, k2, sizeof(uint64_t) * noisy_len) == 0;
+}
+
+static void audio_only_ignores_v(void)
+{
+    CHECK(same_choices(LIPREG_AUDIO_ONLY, noisy_a, noisy_v, 0.1f, noisy_a, other_v, 0.1f) == 1);
     /* the fused regression does see the change (the test can tell v matters) */
-    r = make(&g_db, 20, 0, 0, LIPREG_FUSED);
-    CHECK(r);
-    run_seq(r, noisy_a, noisy_v, 0.1f, noisy_len, k1);
-    lipreg_reset(r);
-    run_seq(r, noisy_a, other_v, 0.1f, noisy_len, k2);
-    lipreg_free(r);
-    CHECK(memcmp(k1, k2, sizeof(uint64_t) * noisy_len) != 0);
+    CHECK(same_choices(LIPREG_FUSED, noisy_a, noisy_v, 0.1f, noisy_a, other_v, 0.1f) == 0);
 }
 
 static void visual_knn_ignores_a(void)
 {
-    uint64_t k1[200], k2[200];
-    lipreg_t *r = make(&g_db, 20, 0, 0, LIPREG_VISUAL_KNN);
-    CHECK(r);
-    run_seq(r, noisy_a, noisy_v, 0.1f, noisy_len, k1);
-    lipreg_reset(r);
-    run_seq(r, other_a, noisy_v, 0.9f, noisy_len, k2);
-    lipreg_free(r);
-    CHECK(memcmp(k1, k2, sizeof(uint64_t) * noisy_len) == 0);
-    r = make(&g_db, 20, 0, 0, LIPREG_FUSED);
-    CHECK(r);
-    run_seq(r, noisy_a, noisy_v, 0.1f, noisy_len, k1);
-    lipreg_reset(r);
-    run_seq(r, other_a, noisy_v, 0.1f, noisy_len, k2);
-    lipreg_free(r);
-    CHECK(memcmp(k1, k2, sizeof(uint64_t) * noisy_len) != 0);
+    CHECK(same_choices(LIPREG_VISUAL_KNN, noisy_a, noisy_v, 0.1f, other_a, noisy_v, 0.9f) == 1);
+    CHECK(same_choices(LIPREG_FUSED, noisy_a, noisy_v, 0.1f, other_a, noisy_v, 0.1f) == 0);
 }
 
 /* Greedy with every database frame a candidate (K = N, exact search) against Eq. 3 minimised
