@@ -25,8 +25,10 @@ check pack_says_count grep -q '3 inputs' "$T/err"
 expect_error unpack_onto_existing 1 "exists; remove it first" -- "$S/fuzz-keep" unpack plp "$T/k"
 "$S/fuzz-keep" unpack plp "$T/back" 2>/dev/null
 check round_trip diff -r "$T/k/plp" "$T/back/plp"
-# the pack is reproducible: the same corpus packs to the same bytes
+# the pack is reproducible: the same corpus packs to the same bytes, whenever and whatever the
+# files' times
 cp "$T/packs/plp.tar.xz" "$T/first.tar.xz"
+sleep 1.1 # a pack stamped with the time it was made would now differ
 touch "$T/k/plp/a1"
 "$S/fuzz-keep" pack plp "$T/k" 2>/dev/null
 check pack_reproducible cmp -s "$T/first.tar.xz" "$T/packs/plp.tar.xz"
