@@ -82,7 +82,8 @@ static const cli_cmd_t cmdline = {
     opt_table, CLI_NOPTS(opt_table), 21,
     "Reads frames on stdin, writes frames on stdout: one PSPP frame per PLP frame, with the\n"
     "PLP frame's t_us, written and flushed as soon as its context is complete. The causal\n"
-    "model (current + 10 previous frames) has no lookahead: each PSPP follows its PLP frame\n"
+    "model (current + 10 previous frames, or N with dnn-train --context causal-N) has no\n"
+    "lookahead: each PSPP follows its PLP frame "
     "at once. A two-sided model (+-5 frames) needs 5 frames (50 ms) of lookahead: its PSPP\n"
     "frames come 5 PLP frames late, and at END the last 5 are completed by repeating the\n"
     "last frame. At a stream's start the first frame stands in for the missing history.\n"
