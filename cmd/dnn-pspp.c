@@ -81,10 +81,9 @@ static const cli_cmd_t cmdline = {
     "Usage: dnn-pspp [options]\n",
     opt_table, CLI_NOPTS(opt_table), 21,
     "Reads frames on stdin, writes frames on stdout: one PSPP frame per PLP frame, with the\n"
-    "PLP frame's t_us, written and flushed as soon as its context is complete. The causal\n"
-    "model (current + 10 previous frames, or N with dnn-train --context causal-N) has no\n"
-    "lookahead: each PSPP follows its PLP frame "
-    "at once. A two-sided model (+-5 frames) needs 5 frames (50 ms) of lookahead: its PSPP\n"
+    "PLP frame's t_us, written and flushed as soon as its context is complete. A causal\n"
+    "model has no lookahead (current + 10 previous frames; N with dnn-train --context\n"
+    "causal-N): each PSPP follows its PLP frame at once. A two-sided model (+-5 frames) needs 5 frames (50 ms) of lookahead: its PSPP\n"
     "frames come 5 PLP frames late, and at END the last 5 are completed by repeating the\n"
     "last frame. At a stream's start the first frame stands in for the missing history.\n"
     "PSPP silence = summed posterior of the sil states (audio confidence c^a: speech when\n"
