@@ -18,6 +18,7 @@
 
 typedef struct {
     const char *model;
+    const char *ensemble;
     int classes;
     int stats;
     const char *random_net;
@@ -31,6 +32,11 @@ static const cli_opt_t opt_table[] = {
     OPT("--model", "FILE", CLI_STR, model, 0, 0,
         "acoustic model (default data/acoustic.model in the current\n"
         "directory, else ../data/acoustic.model beside this program)"),
+    OPT("--ensemble", "LIST", CLI_STR, ensemble, 0, 0,
+        "more acoustic models, comma separated: the posteriors written are\n"
+        "the mean of --model's and theirs (the same classes, coefficients\n"
+        "and lookahead; a causal model may have any past; issue 16, session\n"
+        "17; at most 7 more)"),
     OPT("--classes", NULL, CLI_FLAG, classes, 0, 0,
         "print the model's class names in output order, one per line\n"
         "(PHONE_STATE, e.g. aa_1, sil_2), and exit"),
@@ -166,11 +172,20 @@ static double now_s(void)
     return ts.tv_sec + ts.tv_nsec * 1e-9;
 }
 
+#define MAX_MEMBERS 8 /* --model and at most 7 --ensemble models */
+
 typedef struct {
-    dnn_t *net;
+    dnn_t *net; /* --model's: the classes, the PLP layout and the lookahead of every member */
     dnn_work_t *work;
     dnn_ctx_t *ctx;
     float *x, *post;
+    /* --ensemble: members 1.. (member 0 is net, work, ctx, x above); their posteriors are
+     * averaged into post */
+    int n_members;
+    dnn_t *m_net[MAX_MEMBERS];
+    dnn_work_t *m_work[MAX_MEMBERS];
+    dnn_ctx_t *m_ctx[MAX_MEMBERS];
+    float *m_x[MAX_MEMBERS], *m_post;
     int *sil;      /* class indices of the silence states */
     int n_sil;
     int64_t *t_ring; /* t_us of the frames waiting for their lookahead */
@@ -188,6 +203,18 @@ static void emit(frame_writer_t *w, pspp_t *s)
 {
     double t0 = now_s();
     dnn_forward(s->net, s->work, s->x, 1, s->post);
+    if (s->n_members > 1) {
+        /* an ensemble (issue 16): the arithmetic mean of the members' posteriors, which still
+         * sums to 1 */
+        int K = dnn_classes(s->net);
+        for (int m = 1; m < s->n_members; m++) {
+            dnn_forward(s->m_net[m], s->m_work[m], s->m_x[m], 1, s->m_post);
+            for (int i = 0; i < K; i++)
+                s->post[i] += s->m_post[i];
+        }
+        for (int i = 0; i < K; i++)
+            s->post[i] /= (float)s->n_members;
+    }
     s->fwd_s += now_s() - t0;
     s->n_fwd++;
     float sil = 0;
@@ -270,6 +297,9 @@ static void consume_plp(frame_writer_t *w, pspp_t *s, const frame_t *f)
                     (long long)f->t_us, j, isnan(g_plp.coeffs[j]) ? "NaN" : "infinite");
     s->t_ring[s->pushed % (s->net->ctx_fwd + 1)] = f->t_us;
     s->pushed++;
+    /* every member has the same lookahead, so all are ready on the same frame */
+    for (int m = 1; m < s->n_members; m++)
+        dnn_ctx_push(s->m_ctx[m], g_plp.coeffs, s->m_x[m]);
     if (dnn_ctx_push(s->ctx, g_plp.coeffs, s->x))
         emit(w, s);
     frame_plp_release(&g_plp);
@@ -335,6 +365,59 @@ static void head_weights(const char *list, double *w, int max, int *hidden, int 
                     strlen(list) > 60 ? "...'" : "'");
 }
 
+/* The next input waiting for its lookahead at a stream's end, for every member at once. */
+static int flush_members(pspp_t *s)
+{
+    for (int m = 1; m < s->n_members; m++)
+        dnn_ctx_flush(s->m_ctx[m], s->m_x[m]);
+    return dnn_ctx_flush(s->ctx, s->x);
+}
+
+/* --ensemble LIST: load each model and check that it can be averaged with --model's: the same
+ * classes in the same order, the same coefficients per frame and the same lookahead. */
+static void open_members(pspp_t *s, const char *list)
+{
+    s->n_members = 1;
+    if (!list)
+        return;
+    char *copy = strdup(list);
+    if (!copy)
+        cli_die(EXIT_RUNTIME, "out of memory");
+    for (char *save = NULL, *path = strtok_r(copy, ",", &save); path;
+         path = strtok_r(NULL, ",", &save)) {
+        if (s->n_members == MAX_MEMBERS)
+            cli_usage_error("--ensemble: at most %d models besides --model, got more in '%.80s'",
+                            MAX_MEMBERS - 1, list);
+        char err[PATH_MAX + 256];
+        dnn_t *net;
+        if (dnn_load(path, &net, err, sizeof err))
+            cli_die(EXIT_RUNTIME, "--ensemble: %s", err);
+        int K = dnn_classes(s->net), same = dnn_classes(net) == K;
+        for (int i = 0; same && i < K; i++)
+            same = !strcmp(net->names[i], s->net->names[i]);
+        if (!same)
+            cli_die(EXIT_RUNTIME, "--ensemble: '%s' has other classes than the --model (%d, "
+                    "want the same %d in the same order)", path, dnn_classes(net), K);
+        if (net->n_feat != s->net->n_feat || net->ctx_fwd != s->net->ctx_fwd)
+            cli_die(EXIT_RUNTIME, "--ensemble: '%s' reads %d coefficients with %d frames of "
+                    "lookahead, the --model %d with %d: give models of one kind (causal with "
+                    "causal)", path, net->n_feat, net->ctx_fwd, s->net->n_feat,
+                    s->net->ctx_fwd);
+        int m = s->n_members++;
+        s->m_net[m] = net;
+        s->m_work[m] = dnn_work_new(net, 1);
+        s->m_ctx[m] = dnn_ctx_new(net);
+        s->m_x[m] = malloc(sizeof(float) * (size_t)dnn_inputs(net));
+        if (!s->m_work[m] || !s->m_ctx[m] || !s->m_x[m])
+            cli_die(EXIT_RUNTIME, "out of memory");
+    }
+    free(copy);
+    if (s->n_members == 1)
+        cli_usage_error("--ensemble wants model files, comma separated, got '%s'", list);
+    if (!(s->m_post = malloc(sizeof(float) * (size_t)dnn_classes(s->net))))
+        cli_die(EXIT_RUNTIME, "out of memory");
+}
+
 static void open_score(pspp_t *s, const options *o)
 {
     if (o->silence_head_weights && !o->silence_head)
@@ -398,6 +481,9 @@ int main(int argc, char **argv)
         if (!phoneset_parse_class(g_s.net->names[i], &ph, &st) && ph == PHONE_SIL)
             g_s.sil[g_s.n_sil++] = i;
     }
+    if (o.ensemble && o.random_net)
+        cli_usage_error("--ensemble goes with a model file, not --random-net");
+    open_members(&g_s, o.ensemble);
     open_score(&g_s, &o);
 
     frame_reader_t *r = cli_reader_open(0, "stdin");
@@ -412,8 +498,10 @@ int main(int argc, char **argv)
         } else {
             if (f.type == FRAME_END) {
                 /* The lookahead of the stream's last frames: repeat the last frame. */
-                while (dnn_ctx_flush(g_s.ctx, g_s.x))
+                while (flush_members(&g_s))
                     emit(w, &g_s);
+                for (int m = 1; m < g_s.n_members; m++)
+                    dnn_ctx_reset(g_s.m_ctx[m]);
                 dnn_ctx_reset(g_s.ctx);
                 if (g_s.score)
                     dnn_sil_reset(g_s.score);
@@ -423,7 +511,7 @@ int main(int argc, char **argv)
         }
         cli_flush(w);
     }
-    while (dnn_ctx_flush(g_s.ctx, g_s.x))
+    while (flush_members(&g_s))
         emit(w, &g_s);
     cli_close_writer(w);
     if (o.stats)
@@ -432,7 +520,7 @@ int main(int argc, char **argv)
     if (o.stats) {
         for (int l = 1; l <= g_s.net->n_layers; l++)
             fprintf(stderr, "-%d", g_s.net->dims[l]);
-        fprintf(stderr, ")\n");
+        fprintf(stderr, ")%s\n", g_s.n_members > 1 ? ", all members of the ensemble" : "");
     }
     frame_free(&f);
     cli_reader_close(r);
@@ -446,6 +534,13 @@ int main(int argc, char **argv)
     if (g_s.trace && fclose(g_s.trace))
         cli_die(EXIT_RUNTIME, "cannot write --silence-trace '%s': %s", o.silence_trace,
                 strerror(errno));
+    for (int m = 1; m < g_s.n_members; m++) {
+        dnn_work_free(g_s.m_work[m]);
+        dnn_ctx_free(g_s.m_ctx[m]);
+        free(g_s.m_x[m]);
+        dnn_free(g_s.m_net[m]);
+    }
+    free(g_s.m_post);
     dnn_work_free(g_s.work);
     dnn_free(g_s.net);
     return EXIT_OK;

@@ -76,6 +76,46 @@ check two_sided_sums sums "$T/two.json"
 
 # Raw PLP is refused; bad streams are reported with the reader's message.
 "$BIN/wav2frames" "$T/a.wav" | "$BIN/plp-extract" --no-norm >"$T/raw"
+# --ensemble (issue 16): the posteriors are the members' mean. A model with itself gives its
+# own output byte for byte; m.model with another causal model (r3.model, below: a third
+# seed) gives the mean of the two outputs; a two-sided member, a model of other classes, a
+# missing file and an empty list are refused.
+"$BIN/dnn-train" --hidden 8 --epochs 2 --val-frac 0 --seed 3 -o "$T/e3.model" "$T/in" 2>/dev/null
+"$P" --model "$T/m.model" --ensemble "$T/m.model" <"$T/in" >"$T/self.frames"
+check ensemble_self_identical cmp -s "$T/out.frames" "$T/self.frames"
+"$P" --model "$T/e3.model" <"$T/in" | J >"$T/e3.json"
+"$P" --model "$T/m.model" --ensemble "$T/e3.model" <"$T/in" | J >"$T/ens.json"
+J "$T/out.frames" >"$T/m.json"
+check ensemble_mean python3 -c "
+import json, sys
+rd = lambda f: [o for o in map(json.loads, open(f)) if o['type'] == 'PSPP']
+a, b, e = rd(sys.argv[1]), rd(sys.argv[2]), rd(sys.argv[3])
+assert len(a) == len(b) == len(e) > 100
+diff = 0
+for x, y, z in zip(a, b, e):
+    assert x['t_us'] == y['t_us'] == z['t_us']
+    for p, q, r in zip(x['posteriors'], y['posteriors'], z['posteriors']):
+        assert abs((p + q) / 2 - r) < 1e-6, (p, q, r)
+        diff = max(diff, abs(p - q))
+    assert abs((x['silence'] + y['silence']) / 2 - z['silence']) < 1e-6
+assert diff > 1e-3, 'the two members agree: the test cannot tell a mean from either'
+" "$T/m.json" "$T/e3.json" "$T/ens.json"
+expect_error ensemble_two_sided 1 "--ensemble: '$T/m2.model' reads 13 coefficients with 5 frames of lookahead" -- \
+    "$P" --model "$T/m.model" --ensemble "$T/m2.model"
+python3 - "$T/m.model" "$T/other.model" <<'PY'
+import struct, sys, zlib
+b = bytearray(open(sys.argv[1], 'rb').read())
+L = struct.unpack_from('<I', b, 28)[0]
+names = 32 + 4 * (L + 1)
+b[names:names + 5] = b'aa_1\0'  # class 0 renamed: sil_1 -> aa_1
+b[-4:] = struct.pack('<I', zlib.crc32(bytes(b[:-4])) & 0xffffffff)
+open(sys.argv[2], 'wb').write(b)
+PY
+expect_error ensemble_other_classes 1 "has other classes than the --model" -- \
+    "$P" --model "$T/m.model" --ensemble "$T/other.model"
+expect_error ensemble_missing 1 "--ensemble: cannot open acoustic model '/nonexistent.model'" -- \
+    "$P" --model "$T/m.model" --ensemble /nonexistent.model
+expect_error ensemble_empty 2 "--ensemble wants model files" -- "$P" --model "$T/m.model" --ensemble ,
 expect_error raw_plp 1 "not normalised" -- "$P" --model "$T/m.model" <"$T/raw"
 head -c 50 "$T/plp" >"$T/trunc"
 expect_error truncated_stream 1 "truncated" -- "$P" --model "$T/m.model" <"$T/trunc"
