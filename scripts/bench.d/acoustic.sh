@@ -116,6 +116,20 @@ BIN="$bin" PSPP_OPTS=--silence-head scripts/acoustic-conditions --work "$tmp/con
 BIN="$bin" PSPP_OPTS="--posterior-smooth 0.25" scripts/acoustic-conditions --work "$tmp/conditions" \
     --models "$causal" --conditions clean,babble-10db,fan-10db,street-10db,hum-10db,white-10db,reverb-0.5s,rate-8000,telephone
 
+# ACOUSTIC_ENSEMBLE=A,B (issue 16, session 17; the members are not shipped: train them with
+# scripts/train-acoustic STAGE=wide): the shipped causal model averaged with them (dnn-pspp
+# --ensemble; lines carry "dnn_pspp_options":"--ensemble ..."), the phone-accuracy conditions
+# and the lead-in, and its forward pass per frame ({"name":"dnn-pspp-ensemble-speed",...}).
+if [ -n "${ACOUSTIC_ENSEMBLE:-}" ]; then
+    BIN="$bin" PSPP_OPTS="--ensemble $ACOUSTIC_ENSEMBLE" scripts/acoustic-conditions --work "$tmp/conditions" \
+        --models "$causal" --conditions clean,babble-10db,fan-10db,street-10db,lead-in-room
+    "${pin[@]}" "$bin/dnn-pspp" --model "$causal" --ensemble "$ACOUSTIC_ENSEMBLE" --stats \
+        <"$tmp/test-awb-clean.frames" 2>"$tmp/ens-stats" >/dev/null
+    printf '{"name":"dnn-pspp-ensemble-speed","members":%d,"ms_per_frame":%s}\n' \
+        $(($(tr -cd , <<<"$ACOUSTIC_ENSEMBLE" | wc -c) + 2)) \
+        "$(sed -n 's/.* \([0-9.]*\) ms per frame.*/\1/p' "$tmp/ens-stats")"
+fi
+
 # Speed: forward pass per frame inside dnn-pspp (--stats), and wall time per frame of the
 # whole program on a held-out set (frame decoding and encoding included).
 f="$tmp/test-awb-clean.frames"
