@@ -140,6 +140,13 @@ static const cli_cmd_t cmdline = {
     "for a seed (OpenBLAS runs on one thread). Progress on stderr: a bar with frames/s and\n"
     "ETA on a terminal, one line per sweep otherwise.\n"};
 
+/* Inputs of the network --context asks for: 13 PLP coefficients for each stacked frame
+ * (causal: current + causal_back previous; two-sided: +-5). */
+static int stacked_inputs(const options *o)
+{
+    return 13 * (o->two_sided ? 11 : o->causal_back + 1);
+}
+
 static options parse_cmdline(int argc, char **argv)
 {
     options o = {0};
@@ -158,8 +165,8 @@ static options parse_cmdline(int argc, char **argv)
     o.files = cli_opts_parse_files(&cmdline, argc, argv, &o, &o.n_files);
     if (!o.output)
         cli_usage_error("no output file: give -o MODEL");
-    /* The stacked input's size (13 coefficients a frame); checked before anything allocates. */
-    int dims[DNN_MAX_LAYERS + 1] = {13 * (o.two_sided ? 11 : o.causal_back + 1)};
+    /* The stacked input's size; checked before anything allocates. */
+    int dims[DNN_MAX_LAYERS + 1] = {stacked_inputs(&o)};
     for (int l = 0; l < o.n_hidden; l++)
         dims[l + 1] = o.hidden[l];
     dims[o.n_hidden + 1] = PHONE_COUNT * 3;
@@ -539,7 +546,7 @@ static void new_networks(const options *o, dnn_t **net, dnn_t **best)
 {
     int back = o->two_sided ? 5 : o->causal_back, fwd = o->two_sided ? 5 : 0;
     int dims[DNN_MAX_LAYERS + 1];
-    dims[0] = 13 * (back + 1 + fwd);
+    dims[0] = stacked_inputs(o);
     for (int i = 0; i < o->n_hidden; i++)
         dims[i + 1] = o->hidden[i];
     dims[o->n_hidden + 1] = PHONE_COUNT * PHONE_STATES;
