@@ -19,6 +19,7 @@
 typedef struct {
     const char *model;
     const char *ensemble;
+    const char *ensemble_silence;
     int classes;
     int stats;
     const char *random_net;
@@ -37,6 +38,11 @@ static const cli_opt_t opt_table[] = {
         "the mean of --model's and theirs (the same classes, coefficients\n"
         "and lookahead; a causal model may have any past; issue 16, session\n"
         "17; at most 7 more)"),
+    OPT("--ensemble-silence", "WHICH", CLI_STR, ensemble_silence, 0, 0,
+        "with --ensemble, where the silence element comes from: 'mean' (the\n"
+        "default: the summed sil posterior of the mean) or 'first' (--model's\n"
+        "own, and --silence-score/--silence-head read its posterior alone):\n"
+        "the phones are the ensemble's, speech/silence exactly --model's"),
     OPT("--classes", NULL, CLI_FLAG, classes, 0, 0,
         "print the model's class names in output order, one per line\n"
         "(PHONE_STATE, e.g. aa_1, sil_2), and exit"),
@@ -187,6 +193,9 @@ typedef struct {
     dnn_work_t *m_work[MAX_MEMBERS];
     dnn_ctx_t *m_ctx[MAX_MEMBERS];
     float *m_x[MAX_MEMBERS], *m_post;
+    /* --ensemble-silence first: member 0's own posterior, which the silence element and the
+     * silence score's posterior cues read instead of the mean */
+    float *post0;
     int *sil;      /* class indices of the silence states */
     int n_sil;
     int64_t *t_ring; /* t_us of the frames waiting for their lookahead */
@@ -204,10 +213,12 @@ static void emit(frame_writer_t *w, pspp_t *s)
 {
     double t0 = now_s();
     dnn_forward(s->net, s->work, s->x, 1, s->post);
+    int K = dnn_classes(s->net);
+    if (s->post0)
+        memcpy(s->post0, s->post, sizeof(float) * (size_t)K);
     if (s->n_members > 1) {
         /* an ensemble (issue 16): the arithmetic mean of the members' posteriors, which still
          * sums to 1 */
-        int K = dnn_classes(s->net);
         for (int m = 1; m < s->n_members; m++) {
             dnn_forward(s->m_net[m], s->m_work[m], s->m_x[m], 1, s->m_post);
             for (int i = 0; i < K; i++)
@@ -218,9 +229,11 @@ static void emit(frame_writer_t *w, pspp_t *s)
     }
     s->fwd_s += now_s() - t0;
     s->n_fwd++;
+    /* The posterior speech/silence is read from: the mean, or --model's own. */
+    const float *sp = s->post0 ? s->post0 : s->post;
     float sil = 0;
     for (int i = 0; i < s->n_sil; i++)
-        sil += s->post[s->sil[i]];
+        sil += sp[s->sil[i]];
     int span = s->net->ctx_fwd + 1;
     int64_t t_us = s->t_ring[s->emitted % span];
     if (s->score) {
@@ -229,10 +242,9 @@ static void emit(frame_writer_t *w, pspp_t *s)
         char e[256];
         /* The posterior's shape for the head's f19, f20: the largest non-silence class and
          * the normalised entropy. */
-        int K = dnn_classes(s->net);
         double top = 0, ent = 0;
         for (int i = 0, j = 0; i < K; i++) {
-            double v = s->post[i];
+            double v = sp[i];
             if (v > 0)
                 ent -= v * log(v);
             while (j < s->n_sil && s->sil[j] < i)
@@ -258,7 +270,6 @@ static void emit(frame_writer_t *w, pspp_t *s)
      * one-pole average of the posteriors, from the stream's first frame. */
     const float *post = s->post;
     if (s->smooth > 0) {
-        int K = dnn_classes(s->net);
         float a = (float)s->smooth;
         for (int i = 0; i < K; i++)
             s->avg[i] = s->emitted ? a * s->avg[i] + (1 - a) * s->post[i] : s->post[i];
@@ -451,6 +462,12 @@ int main(int argc, char **argv)
 {
     cli_init("dnn-pspp");
     options o = parse_cmdline(argc, argv);
+    if (o.ensemble_silence && strcmp(o.ensemble_silence, "mean") &&
+        strcmp(o.ensemble_silence, "first"))
+        cli_usage_error("--ensemble-silence wants 'mean' or 'first', got '%.40s'",
+                        o.ensemble_silence);
+    if (o.ensemble_silence && !o.ensemble)
+        cli_usage_error("--ensemble-silence goes with --ensemble (one model has one silence)");
     if (o.random_net) {
         g_s.net = random_net(o.random_net);
     } else {
@@ -485,6 +502,9 @@ int main(int argc, char **argv)
     if (o.ensemble && o.random_net)
         cli_usage_error("--ensemble goes with a model file, not --random-net");
     open_members(&g_s, o.ensemble);
+    if (o.ensemble_silence && !strcmp(o.ensemble_silence, "first") &&
+        !(g_s.post0 = malloc(sizeof(float) * (size_t)K)))
+        cli_die(EXIT_RUNTIME, "out of memory");
     open_score(&g_s, &o);
 
     frame_reader_t *r = cli_reader_open(0, "stdin");
@@ -527,6 +547,7 @@ int main(int argc, char **argv)
     cli_reader_close(r);
     free(g_s.x);
     free(g_s.post);
+    free(g_s.post0);
     free(g_s.avg);
     free(g_s.sil);
     free(g_s.t_ring);

@@ -100,6 +100,40 @@ for x, y, z in zip(a, b, e):
     assert abs((x['silence'] + y['silence']) / 2 - z['silence']) < 1e-6
 assert diff > 1e-3, 'the two members agree: the test cannot tell a mean from either'
 " "$T/m.json" "$T/e3.json" "$T/ens.json"
+# --ensemble-silence first: the posteriors are still the mean, the silence element is
+# m.model's own (equal to its output's, not the mean's); --silence-score reads m.model's
+# posterior too, so its silence equals m.model's own scored stream.
+"$P" --model "$T/m.model" --ensemble "$T/e3.model" --ensemble-silence first <"$T/in" |
+    J >"$T/ens1.json"
+check ensemble_silence_first python3 -c "
+import json, sys
+rd = lambda f: [o for o in map(json.loads, open(f)) if o['type'] == 'PSPP']
+a, e, f = rd(sys.argv[1]), rd(sys.argv[2]), rd(sys.argv[3])
+assert len(a) == len(e) == len(f) > 100
+far = 0
+for x, y, z in zip(a, e, f):
+    assert x['t_us'] == z['t_us'] and y['posteriors'] == z['posteriors']
+    assert abs(x['silence'] - z['silence']) < 1e-6, (x['silence'], z['silence'])
+    far = max(far, abs(y['silence'] - z['silence']))
+assert far > 1e-3, 'the mean and the first member agree on silence: the test cannot tell'
+" "$T/m.json" "$T/ens.json" "$T/ens1.json"
+"$BIN/wav2frames" "$T/a.wav" | "$BIN/plp-extract" --keep-audio >"$T/plpa"
+"$P" --model "$T/m.model" --silence-score <"$T/plpa" | J >"$T/m-score.json"
+"$P" --model "$T/m.model" --ensemble "$T/e3.model" --silence-score <"$T/plpa" | J >"$T/e-score.json"
+"$P" --model "$T/m.model" --ensemble "$T/e3.model" --ensemble-silence first --silence-score \
+    <"$T/plpa" | J >"$T/e1-score.json"
+check ensemble_silence_first_score python3 -c "
+import json, sys
+rd = lambda f: [o['silence'] for o in map(json.loads, open(f)) if o['type'] == 'PSPP']
+a, e, f = rd(sys.argv[1]), rd(sys.argv[2]), rd(sys.argv[3])
+assert len(a) == len(e) == len(f) > 100
+assert max(abs(x - z) for x, z in zip(a, f)) < 1e-6
+assert max(abs(y - z) for y, z in zip(e, f)) > 1e-4, 'the score of the mean equals the first'
+" "$T/m-score.json" "$T/e-score.json" "$T/e1-score.json"
+expect_error ensemble_silence_bad 2 "--ensemble-silence wants 'mean' or 'first', got 'max'" -- \
+    "$P" --model "$T/m.model" --ensemble "$T/e3.model" --ensemble-silence max
+expect_error ensemble_silence_alone 2 "--ensemble-silence goes with --ensemble" -- \
+    "$P" --model "$T/m.model" --ensemble-silence first
 expect_error ensemble_two_sided 1 "--ensemble: '$T/m2.model' reads 13 coefficients with 5 frames of lookahead" -- \
     "$P" --model "$T/m.model" --ensemble "$T/m2.model"
 python3 - "$T/m.model" "$T/other.model" <<'PY'
