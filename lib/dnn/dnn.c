@@ -659,7 +659,7 @@ int dnn_ctx_flush(dnn_ctx_t *c, float *out)
     return 1;
 }
 
-/* ---- training: minibatch SGD with momentum, softmax cross-entropy ---- */
+/* ---- training: minibatch SGD with momentum, softmax cross-entropy (hard or soft targets) ---- */
 
 struct dnn_trainer {
     int max_batch;
@@ -729,15 +729,14 @@ const float *dnn_trainer_grad_b(const dnn_trainer_t *t, int l) { return t->gb[l]
 size_t dnn_trainer_state_size(const dnn_trainer_t *t) { return t->state_n; }
 float *dnn_trainer_state(dnn_trainer_t *t) { return t->state; }
 
-int dnn_loss_grad(const dnn_t *net, dnn_trainer_t *t, const float *x, const int *y, int n,
-                  double *loss, int *correct)
+/* Targets of the output layer: hard labels (q NULL: row r is one-hot at y[r]) or soft ones (q:
+ * n x K distributions; y then only counts hits and may be NULL: hits against arg max q). The
+ * callers have checked y and q. One code path, so that q = one-hot gives the hard loss and
+ * gradient bit for bit (issue 16: dnn-train --teacher-weight 0 is plain training). */
+static int loss_grad(const dnn_t *net, dnn_trainer_t *t, const float *x, const int *y,
+                     const float *q, int n, double *loss, int *correct)
 {
     int L = net->n_layers, K = dnn_classes(net);
-    if (n < 1 || n > t->max_batch || t->n_layers != L)
-        return DNN_EINVAL;
-    for (int r = 0; r < n; r++)
-        if (y[r] < 0 || y[r] >= K)
-            return DNN_EINVAL;
     normalise(net, x, n, t->act[0]);
     for (int l = 0; l < L; l++)
         layer_forward(net, l, t->act[l], n > 1 ? n : 1, t->act[l + 1]);
@@ -745,7 +744,7 @@ int dnn_loss_grad(const dnn_t *net, dnn_trainer_t *t, const float *x, const int 
     softmax_rows(p, n, K);
     double ce = 0;
     int hit = 0;
-    /* Output delta of mean softmax cross-entropy: (p - onehot) / n. */
+    /* Output delta of mean softmax cross-entropy against targets q: (p - q) / n. */
     float *delta = t->delta, *next = t->delta2;
     float inv_n = 1.0f / (float)n;
     for (int r = 0; r < n; r++) {
@@ -754,10 +753,19 @@ int dnn_loss_grad(const dnn_t *net, dnn_trainer_t *t, const float *x, const int 
         for (int i = 1; i < K; i++)
             if (pr[i] > pr[best])
                 best = i;
-        hit += best == y[r];
-        ce -= log(pr[y[r]] > 1e-30f ? pr[y[r]] : 1e-30f);
-        for (int i = 0; i < K; i++)
-            delta[(size_t)r * K + i] = (pr[i] - (i == y[r] ? 1.0f : 0.0f)) * inv_n;
+        const float *qr = q ? q + (size_t)r * K : NULL;
+        int want = y ? y[r] : 0;
+        if (!y)
+            for (int i = 1; i < K; i++)
+                want = qr[i] > qr[want] ? i : want;
+        hit += best == want;
+        for (int i = 0; i < K; i++) {
+            float qi = qr ? qr[i] : i == y[r] ? 1.0f : 0.0f;
+            /* 0 log p is 0: a class without target mass costs no log (one-hot rows: one) */
+            if (qi != 0)
+                ce -= qi * log(pr[i] > 1e-30f ? pr[i] : 1e-30f);
+            delta[(size_t)r * K + i] = (pr[i] - qi) * inv_n;
+        }
     }
     for (int l = L - 1; l >= 0; l--) {
         int din = net->dims[l], dout = net->dims[l + 1];
@@ -794,12 +802,45 @@ int dnn_loss_grad(const dnn_t *net, dnn_trainer_t *t, const float *x, const int 
     return DNN_OK;
 }
 
-int dnn_train_step(dnn_t *net, dnn_trainer_t *t, const float *x, const int *y, int n, float lr,
-                   float momentum, float l2, double *loss, int *correct)
+int dnn_loss_grad(const dnn_t *net, dnn_trainer_t *t, const float *x, const int *y, int n,
+                  double *loss, int *correct)
 {
-    int rc = dnn_loss_grad(net, t, x, y, n, loss, correct);
-    if (rc)
-        return rc;
+    int K = dnn_classes(net);
+    if (n < 1 || n > t->max_batch || t->n_layers != net->n_layers)
+        return DNN_EINVAL;
+    for (int r = 0; r < n; r++)
+        if (y[r] < 0 || y[r] >= K)
+            return DNN_EINVAL;
+    return loss_grad(net, t, x, y, NULL, n, loss, correct);
+}
+
+int dnn_loss_grad_soft(const dnn_t *net, dnn_trainer_t *t, const float *x, const float *q,
+                       const int *y, int n, double *loss, int *correct)
+{
+    int K = dnn_classes(net);
+    if (n < 1 || n > t->max_batch || t->n_layers != net->n_layers)
+        return DNN_EINVAL;
+    for (int r = 0; r < n; r++) {
+        if (y && (y[r] < 0 || y[r] >= K))
+            return DNN_EINVAL;
+        const float *qr = q + (size_t)r * K;
+        double s = 0;
+        for (int i = 0; i < K; i++) {
+            /* !(q >= 0) is also NaN; +inf fails the sum */
+            if (!(qr[i] >= 0) || !isfinite(qr[i]))
+                return DNN_EINVAL;
+            s += qr[i];
+        }
+        if (fabs(s - 1) > DNN_SOFT_TOL)
+            return DNN_EINVAL;
+    }
+    return loss_grad(net, t, x, y, q, n, loss, correct);
+}
+
+/* v = momentum v - lr (g + l2 W); W += v (biases: no decay), with the trainer's last
+ * gradient. */
+static void sgd_update(dnn_t *net, dnn_trainer_t *t, float lr, float momentum, float l2)
+{
     for (int l = 0; l < net->n_layers; l++) {
         size_t nw = (size_t)net->dims[l] * net->dims[l + 1];
         float *W = net->W[l], *v = t->vW[l];
@@ -814,5 +855,25 @@ int dnn_train_step(dnn_t *net, dnn_trainer_t *t, const float *x, const int *y, i
             b[i] += vb[i];
         }
     }
+}
+
+int dnn_train_step(dnn_t *net, dnn_trainer_t *t, const float *x, const int *y, int n, float lr,
+                   float momentum, float l2, double *loss, int *correct)
+{
+    int rc = dnn_loss_grad(net, t, x, y, n, loss, correct);
+    if (rc)
+        return rc;
+    sgd_update(net, t, lr, momentum, l2);
+    return DNN_OK;
+}
+
+int dnn_train_step_soft(dnn_t *net, dnn_trainer_t *t, const float *x, const float *q,
+                        const int *y, int n, float lr, float momentum, float l2,
+                        double *loss, int *correct)
+{
+    int rc = dnn_loss_grad_soft(net, t, x, q, y, n, loss, correct);
+    if (rc)
+        return rc;
+    sgd_update(net, t, lr, momentum, l2);
     return DNN_OK;
 }

@@ -5,7 +5,8 @@
  *
  * File format: schemas/acoustic-model.md; dnn_load validates every size before allocating.
  * Forward passes use OpenBLAS (cblas_sgemv for one frame, cblas_sgemm for a batch); training is
- * minibatch SGD with momentum on softmax cross-entropy, deterministic for a seed.
+ * minibatch SGD with momentum on softmax cross-entropy, against hard labels or soft targets
+ * (distillation), deterministic for a seed.
  * Errors: 0 or a negative DNN_E* code (= AVF_E*, lib/util/err.h); functions taking err/errsz leave a message there.
  * Nothing here prints or exits. */
 #ifndef AVFACE_DNN_H
@@ -136,12 +137,29 @@ void dnn_trainer_free(dnn_trainer_t *t);
  * DNN_EINVAL (n out of range, a label outside the classes). */
 int dnn_loss_grad(const dnn_t *net, dnn_trainer_t *t, const float *x, const int *y, int n,
                   double *loss, int *correct);
-/* The gradients from the last dnn_loss_grad: of W[l] (like W[l]) and of b[l]. */
+/* dnn_loss_grad against soft targets (knowledge distillation, issue 16: a teacher's
+ * posteriors): q is n x classes target distributions, row-major, each row >= 0 and summing to
+ * 1 within DNN_SOFT_TOL. The loss is the mean over rows of -sum_c q_c log p_c (the class
+ * posterior p clamped at 1e-30 as in dnn_loss_grad), its gradient at the logits (p - q) / n;
+ * q = one-hot(y) gives dnn_loss_grad's loss and gradients bit for bit. y (may be NULL) only
+ * counts: *correct gets how many rows have y[r] as the arg max, or without y the arg max of
+ * q[r]. Returns 0 or DNN_EINVAL (n out of range, a label outside the classes, a q value that
+ * is negative or not finite, a row whose sum is off 1 by more than DNN_SOFT_TOL), the trainer's
+ * gradients then unchanged. */
+#define DNN_SOFT_TOL 1e-4
+int dnn_loss_grad_soft(const dnn_t *net, dnn_trainer_t *t, const float *x, const float *q,
+                       const int *y, int n, double *loss, int *correct);
+/* The gradients from the last dnn_loss_grad(_soft): of W[l] (like W[l]) and of b[l]. */
 const float *dnn_trainer_grad_w(const dnn_trainer_t *t, int l);
 const float *dnn_trainer_grad_b(const dnn_trainer_t *t, int l);
 /* One step: dnn_loss_grad, then v = momentum v - lr (g + l2 W); W += v. */
 int dnn_train_step(dnn_t *net, dnn_trainer_t *t, const float *x, const int *y, int n, float lr,
                    float momentum, float l2, double *loss, int *correct);
+/* The same step on soft targets q (dnn_loss_grad_soft; y may be NULL); nothing changes when
+ * it fails. */
+int dnn_train_step_soft(dnn_t *net, dnn_trainer_t *t, const float *x, const float *q,
+                        const int *y, int n, float lr, float momentum, float l2, double *loss,
+                        int *correct);
 /* The trainer's momentum buffers (for checkpoints): total floats, and a view of them. */
 size_t dnn_trainer_state_size(const dnn_trainer_t *t);
 float *dnn_trainer_state(dnn_trainer_t *t);

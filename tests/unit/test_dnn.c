@@ -1,6 +1,7 @@
 /* Unit tests for lib/dnn: forward pass against a hand-computed network, gradients against
- * finite differences, training a separable toy problem, model file round trip, corrupt and
- * truncated files, context stacking (offline = streaming, causal never looks ahead). */
+ * finite differences (hard labels and soft targets), the soft-target loss by hand and as the
+ * hard one at one-hot targets, training a separable toy problem, model file round trip,
+ * corrupt and truncated files, context stacking (offline = streaming, causal never looks ahead). */
 #include <math.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -129,21 +130,29 @@ static void test_train_step_by_hand(void)
     dnn_free(n);
 }
 
-static double loss_of(dnn_t *n, dnn_trainer_t *t, const float *x, const int *y, int m)
+/* The loss against labels y, or with q against those soft targets. */
+static double loss_of(dnn_t *n, dnn_trainer_t *t, const float *x, const int *y, const float *q,
+                      int m)
 {
     double l;
-    dnn_loss_grad(n, t, x, y, m, &l, NULL);
+    if (q)
+        dnn_loss_grad_soft(n, t, x, q, NULL, m, &l, NULL);
+    else
+        dnn_loss_grad(n, t, x, y, m, &l, NULL);
     return l;
 }
 
-static void gradcheck(int activation)
+/* Analytic gradients against central differences of the loss, on hard labels or (soft) on
+ * random target distributions. */
+static void gradcheck(int activation, int soft)
 {
     int dims[4] = {6, 5, 4, 3}; /* 2 features x (1 back + current + 1 ahead) */
     dnn_t *n;
     CHECK((n = dnn_create(3, dims, activation, 2, 1, 1, NULL, 0)) != NULL);
     dnn_init_random(n, 7);
-    rng_t r;
+    rng_t r, r0;
     rng_seed(&r, 3);
+    rng_seed(&r0, 4);
     for (int l = 0; l < 3; l++)
         for (int i = 0; i < dims[l + 1]; i++)
             n->b[l][i] = (float)(0.1 * rng_normal(&r));
@@ -157,10 +166,20 @@ static void gradcheck(int activation)
         x[i] = (float)rng_normal(&r);
     for (int i = 0; i < 5; i++)
         y[i] = i % 3;
+    /* soft targets: every class some mass, rows normalised */
+    float qbuf[5 * 3], *q = soft ? qbuf : NULL;
+    for (int r = 0; r < 5; r++) {
+        double s = 0;
+        for (int i = 0; i < 3; i++)
+            s += qbuf[3 * r + i] = 0.05f + (float)rng_uniform(&r0);
+        for (int i = 0; i < 3; i++)
+            qbuf[3 * r + i] = (float)(qbuf[3 * r + i] / s);
+    }
     dnn_trainer_t *t = dnn_trainer_new(n, 5);
     CHECK(t);
     double l0;
-    CHECK(dnn_loss_grad(n, t, x, y, 5, &l0, NULL) == 0);
+    CHECK((soft ? dnn_loss_grad_soft(n, t, x, q, NULL, 5, &l0, NULL)
+                : dnn_loss_grad(n, t, x, y, 5, &l0, NULL)) == 0);
     /* Copy the analytic gradients before the probes overwrite them. */
     float *gw[3], *gb[3];
     for (int l = 0; l < 3; l++) {
@@ -179,9 +198,9 @@ static void gradcheck(int activation)
             float g = i < nw ? gw[l][i] : gb[l][i - nw];
             float keep = *p;
             *p = keep + h;
-            double lp = loss_of(n, t, x, y, 5);
+            double lp = loss_of(n, t, x, y, q, 5);
             *p = keep - h;
-            double lm = loss_of(n, t, x, y, 5);
+            double lm = loss_of(n, t, x, y, q, 5);
             *p = keep;
             double num = (lp - lm) / (2 * h);
             double err = fabs(num - g) / fmax(1e-3, fabs(num) + fabs(g));
@@ -200,8 +219,146 @@ static void gradcheck(int activation)
     CHECK(worst < 2e-2);
 }
 
-static void test_gradient_relu(void) { gradcheck(DNN_RELU); }
-static void test_gradient_sigmoid(void) { gradcheck(DNN_SIGMOID); }
+static void test_gradient_relu(void) { gradcheck(DNN_RELU, 0); }
+static void test_gradient_sigmoid(void) { gradcheck(DNN_SIGMOID, 0); }
+static void test_soft_gradient_relu(void) { gradcheck(DNN_RELU, 1); }
+static void test_soft_gradient_sigmoid(void) { gradcheck(DNN_SIGMOID, 1); }
+
+/* Soft targets by hand (lib/dnn/dnn.h: loss -sum q log p, gradient at the logits p - q): the
+ * softmax regression of test_train_step_by_hand, W = (0.5, -0.5), x = 2, on q = (0.3, 0.7):
+ * z = (1, -1), p0 = 1 / (1 + e^-2) = 0.8807971, loss = -(0.3 log p0 + 0.7 log (1 - p0)) =
+ * 1.5269280, g_z = (p0 - 0.3, 0.3 - p0), g_W = 2 g_z, g_b = g_z; the arg max of p (class 0)
+ * is not that of q (class 1), and a step moves W as v = -lr (g + l2 W). */
+static void test_soft_by_hand(void)
+{
+    int dims[2] = {1, 2};
+    dnn_t *n;
+    CHECK((n = dnn_create(1, dims, DNN_RELU, 1, 0, 0, NULL, 0)) != NULL);
+    n->W[0][0] = 0.5f, n->W[0][1] = -0.5f;
+    dnn_trainer_t *t = dnn_trainer_new(n, 1);
+    CHECK(t);
+    float x = 2.0f, q[2] = {0.3f, 0.7f};
+    double loss, p0 = 1 / (1 + exp(-2.0));
+    int correct = -1, y = 0;
+    CHECK(dnn_loss_grad_soft(n, t, &x, q, NULL, 1, &loss, &correct) == 0);
+    CHECK_NEAR(p0, 0.8807971, 1e-7);
+    CHECK_NEAR(loss, 1.5269280, 1e-6);
+    CHECK_NEAR(loss, -(0.3 * log(p0) + 0.7 * log(1 - p0)), 1e-6);
+    CHECK(correct == 0); /* against arg max q */
+    CHECK_NEAR(dnn_trainer_grad_w(t, 0)[0], 2 * (p0 - 0.3), 1e-6);
+    CHECK_NEAR(dnn_trainer_grad_w(t, 0)[1], 2 * (0.3 - p0), 1e-6);
+    CHECK_NEAR(dnn_trainer_grad_b(t, 0)[0], p0 - 0.3, 1e-6);
+    CHECK_NEAR(dnn_trainer_grad_b(t, 0)[1], 0.3 - p0, 1e-6);
+    CHECK(dnn_loss_grad_soft(n, t, &x, q, &y, 1, &loss, &correct) == 0);
+    CHECK(correct == 1); /* against the label */
+    CHECK(dnn_train_step_soft(n, t, &x, q, NULL, 1, 0.1f, 0.9f, 0.01f, &loss, NULL) == 0);
+    CHECK_NEAR(n->W[0][0], 0.5 - 0.1 * (2 * (p0 - 0.3) + 0.01 * 0.5), 1e-6);
+    CHECK_NEAR(n->W[0][1], -0.5 - 0.1 * (2 * (0.3 - p0) - 0.01 * 0.5), 1e-6);
+    CHECK_NEAR(n->b[0][0], -0.1 * (p0 - 0.3), 1e-6);
+    dnn_trainer_free(t);
+    dnn_free(n);
+}
+
+/* A random 3-layer network, its inputs and labels, for the one-hot comparisons. */
+static dnn_t *soft_net(float *x, int *y, int m, int K)
+{
+    int dims[4] = {6, 7, 5, K};
+    dnn_t *n = dnn_create(3, dims, DNN_RELU, 2, 1, 1, NULL, 0);
+    if (!n)
+        return NULL;
+    dnn_init_random(n, 9);
+    rng_t r;
+    rng_seed(&r, 21);
+    for (int i = 0; i < 6 * m; i++)
+        x[i] = (float)rng_normal(&r);
+    for (int i = 0; i < m; i++)
+        y[i] = (int)(rng_u64(&r) % (uint64_t)K);
+    return n;
+}
+
+/* q = one-hot(y) is the hard loss: the same loss, hit count and every gradient bit for bit,
+ * and the same weights after steps (dnn-train --teacher-weight 0 must equal plain training). */
+static void test_soft_onehot_is_hard(void)
+{
+    enum { M = 9, K = 4 };
+    float x[6 * M], q[M * K];
+    int y[M];
+    dnn_t *a = soft_net(x, y, M, K), *b = soft_net(x, y, M, K);
+    CHECK(a && b);
+    for (int r = 0; r < M; r++)
+        for (int i = 0; i < K; i++)
+            q[r * K + i] = i == y[r] ? 1.0f : 0.0f;
+    dnn_trainer_t *ta = dnn_trainer_new(a, M), *tb = dnn_trainer_new(b, M);
+    CHECK(ta && tb);
+    double la, lb;
+    int ca, cb;
+    CHECK(dnn_loss_grad(a, ta, x, y, M, &la, &ca) == 0);
+    CHECK(dnn_loss_grad_soft(b, tb, x, q, y, M, &lb, &cb) == 0);
+    CHECK(memcmp(&la, &lb, sizeof la) == 0 && ca == cb);
+    for (int l = 0; l < 3; l++) {
+        CHECK(!memcmp(dnn_trainer_grad_w(ta, l), dnn_trainer_grad_w(tb, l),
+                      sizeof(float) * (size_t)a->dims[l] * a->dims[l + 1]));
+        CHECK(!memcmp(dnn_trainer_grad_b(ta, l), dnn_trainer_grad_b(tb, l),
+                      sizeof(float) * (size_t)a->dims[l + 1]));
+    }
+    /* without y the hits are against arg max q: the labels again */
+    CHECK(dnn_loss_grad_soft(b, tb, x, q, NULL, M, &lb, &cb) == 0 && cb == ca);
+    for (int s = 0; s < 5; s++) {
+        CHECK(dnn_train_step(a, ta, x, y, M, 0.05f, 0.9f, 1e-3f, &la, NULL) == 0);
+        CHECK(dnn_train_step_soft(b, tb, x, q, y, M, 0.05f, 0.9f, 1e-3f, &lb, NULL) == 0);
+        CHECK(memcmp(&la, &lb, sizeof la) == 0);
+    }
+    for (int l = 0; l < 3; l++)
+        CHECK(!memcmp(a->W[l], b->W[l], sizeof(float) * (size_t)a->dims[l] * a->dims[l + 1]) &&
+              !memcmp(a->b[l], b->b[l], sizeof(float) * (size_t)a->dims[l + 1]));
+    dnn_trainer_free(ta);
+    dnn_trainer_free(tb);
+    dnn_free(a);
+    dnn_free(b);
+}
+
+/* Targets that are no distribution are refused, nothing changed: a negative, NaN or infinite
+ * value, a row summing to 1 +- 1e-3 (DNN_SOFT_TOL is 1e-4), a label outside the classes; a
+ * row off by 1e-5 (float rounding of a mean of posteriors) is taken. */
+static void test_soft_rejects(void)
+{
+    enum { M = 3, K = 4 };
+    float x[6 * M], q[M * K];
+    int y[M];
+    dnn_t *n = soft_net(x, y, M, K);
+    CHECK(n);
+    dnn_trainer_t *t = dnn_trainer_new(n, M);
+    CHECK(t);
+    for (int i = 0; i < M * K; i++)
+        q[i] = 0.25f;
+    double loss = 0;
+    CHECK(dnn_loss_grad_soft(n, t, x, q, NULL, M, &loss, NULL) == 0);
+    float g0 = dnn_trainer_grad_w(t, 0)[0], w0 = n->W[0][0];
+    const float bad[] = {-0.01f, NAN, INFINITY, -INFINITY};
+    for (size_t k = 0; k < sizeof bad / sizeof *bad; k++) {
+        q[K + 1] = bad[k]; /* row 1 */
+        q[K + 2] = 0.5f - (isfinite(bad[k]) ? bad[k] : 0); /* still sums to 1 when finite */
+        CHECK(dnn_loss_grad_soft(n, t, x, q, NULL, M, &loss, NULL) == DNN_EINVAL);
+        CHECK(dnn_train_step_soft(n, t, x, q, NULL, M, 0.1f, 0, 0, &loss, NULL) == DNN_EINVAL);
+        q[K + 1] = q[K + 2] = 0.25f;
+    }
+    q[2 * K] = 0.25f + 1e-3f;
+    CHECK(dnn_loss_grad_soft(n, t, x, q, NULL, M, &loss, NULL) == DNN_EINVAL);
+    q[2 * K] = 0.25f - 1e-3f;
+    CHECK(dnn_loss_grad_soft(n, t, x, q, NULL, M, &loss, NULL) == DNN_EINVAL);
+    CHECK(dnn_trainer_grad_w(t, 0)[0] == g0 && n->W[0][0] == w0);
+    q[2 * K] = 0.25f + 1e-5f;
+    CHECK(dnn_loss_grad_soft(n, t, x, q, NULL, M, &loss, NULL) == 0);
+    q[2 * K] = 0.25f;
+    y[1] = K;
+    CHECK(dnn_loss_grad_soft(n, t, x, q, y, M, &loss, NULL) == DNN_EINVAL);
+    y[1] = -1;
+    CHECK(dnn_loss_grad_soft(n, t, x, q, y, M, &loss, NULL) == DNN_EINVAL);
+    CHECK(dnn_loss_grad_soft(n, t, x, q, NULL, M + 1, &loss, NULL) == DNN_EINVAL);
+    CHECK(dnn_loss_grad_soft(n, t, x, q, NULL, 0, &loss, NULL) == DNN_EINVAL);
+    dnn_trainer_free(t);
+    dnn_free(n);
+}
 
 /* Four Gaussian blobs in 2-D, one class each: SGD must separate them completely. */
 static void test_train_separable(void)
@@ -442,6 +599,11 @@ int main(void)
     RUN(test_train_step_by_hand);
     RUN(test_gradient_relu);
     RUN(test_gradient_sigmoid);
+    RUN(test_soft_gradient_relu);
+    RUN(test_soft_gradient_sigmoid);
+    RUN(test_soft_by_hand);
+    RUN(test_soft_onehot_is_hard);
+    RUN(test_soft_rejects);
     RUN(test_train_separable);
     RUN(test_deterministic);
     RUN(test_file_round_trip);
