@@ -102,7 +102,7 @@ assert diff > 1e-3, 'the two members agree: the test cannot tell a mean from eit
 " "$T/m.json" "$T/e3.json" "$T/ens.json"
 # --ensemble-silence first: the posteriors are still the mean, the silence element is
 # m.model's own (equal to its output's, not the mean's); --silence-score reads m.model's
-# posterior too, so its silence equals m.model's own scored stream.
+# posterior too, so a silence head's equals m.model's own.
 "$P" --model "$T/m.model" --ensemble "$T/e3.model" --ensemble-silence first <"$T/in" |
     J >"$T/ens1.json"
 check ensemble_silence_first python3 -c "
@@ -118,10 +118,15 @@ for x, y, z in zip(a, e, f):
 assert far > 1e-3, 'the mean and the first member agree on silence: the test cannot tell'
 " "$T/m.json" "$T/ens.json" "$T/ens1.json"
 "$BIN/wav2frames" "$T/a.wav" | "$BIN/plp-extract" --keep-audio >"$T/plpa"
-"$P" --model "$T/m.model" --silence-score <"$T/plpa" | J >"$T/m-score.json"
-"$P" --model "$T/m.model" --ensemble "$T/e3.model" --silence-score <"$T/plpa" | J >"$T/e-score.json"
-"$P" --model "$T/m.model" --ensemble "$T/e3.model" --ensemble-silence first --silence-score \
-    <"$T/plpa" | J >"$T/e1-score.json"
+# a head reading only the posterior's shape (f19: its largest non-silence class, f20: its
+# entropy), the cues --ensemble-silence first must take from --model's own posterior
+hw=0$(printf ',0%.0s' $(seq 18)),4,4$(printf ',0%.0s' $(seq 10))
+"$P" --model "$T/m.model" --silence-head --silence-head-weights "$hw" <"$T/plpa" |
+    J >"$T/m-score.json"
+"$P" --model "$T/m.model" --ensemble "$T/e3.model" --silence-head --silence-head-weights "$hw" \
+    <"$T/plpa" | J >"$T/e-score.json"
+"$P" --model "$T/m.model" --ensemble "$T/e3.model" --ensemble-silence first --silence-head \
+    --silence-head-weights "$hw" <"$T/plpa" | J >"$T/e1-score.json"
 check ensemble_silence_first_score python3 -c "
 import json, sys
 rd = lambda f: [o['silence'] for o in map(json.loads, open(f)) if o['type'] == 'PSPP']
