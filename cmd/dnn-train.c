@@ -1,4 +1,7 @@
-/* dnn-train: PLP + LABEL frame streams -> acoustic model file (paper Sec. 4.1). Offline. */
+/* dnn-train: PLP + LABEL frame streams -> acoustic model file (paper Sec. 4.1). Offline.
+ * --teacher distils other models into the one trained (issue 16: a causal student learning
+ * from an ensemble, and from two-sided models that a real-time model cannot be; Hinton, Vinyals
+ * and Dean, "Distilling the Knowledge in a Neural Network", 2015, at temperature 1). */
 #include <cblas.h>
 #include <math.h>
 #include <stdio.h>
@@ -17,6 +20,8 @@
 #include "phone/phone.h"
 #include "util/rng.h"
 
+#define DNN_TRAIN_MAX_TEACHERS 8 /* --teacher models (an ensemble's members) */
+
 typedef struct {
     const char *output;
     int hidden[DNN_MAX_LAYERS];
@@ -32,6 +37,11 @@ typedef struct {
     const char *checkpoint;
     const char *init;
     int resume;
+    const char *teacher[DNN_TRAIN_MAX_TEACHERS]; /* --teacher's files, in teacher_list */
+    int n_teachers;
+    char *teacher_list;
+    double teacher_weight;
+    int teacher_weight_given;
     char **files;
     int n_files;
 } options;
@@ -87,6 +97,31 @@ static void parse_context(void *opts, const char *opt, const char *v)
                         DNN_MAX_CONTEXT, v);
 }
 
+/* --teacher A,B,...: the file names (last use wins, like --hidden). */
+static void parse_teacher(void *opts, const char *opt, const char *v)
+{
+    (void)opt;
+    options *o = opts;
+    free(o->teacher_list);
+    if (!(o->teacher_list = strdup(v)))
+        cli_die(EXIT_RUNTIME, "out of memory");
+    o->n_teachers = 0;
+    for (char *p = o->teacher_list;; p++) {
+        char *end = strchr(p, ',');
+        if (end)
+            *end = 0;
+        if (!*p)
+            cli_usage_error("--teacher wants model files, comma separated, got '%s'", v);
+        if (o->n_teachers == DNN_TRAIN_MAX_TEACHERS)
+            cli_usage_error("--teacher: at most %d models, got more in '%.80s'",
+                            DNN_TRAIN_MAX_TEACHERS, v);
+        o->teacher[o->n_teachers++] = p;
+        if (!end)
+            break;
+        p = end;
+    }
+}
+
 #define OPT(...) CLI_OPT(options, __VA_ARGS__)
 static const cli_opt_t opt_table[] = {
     OPT("-o, --output", "FILE", CLI_STR, output, 0, 0,
@@ -124,6 +159,19 @@ static const cli_opt_t opt_table[] = {
         "start from MODEL's weights and input normalisation instead of\n"
         "random ones (fine-tuning, a further align -> retrain round); it\n"
         "must have the options' --hidden, --context and --activation"),
+    CLI_OPT_CALL("--teacher", "A[,B...]", parse_teacher,
+                 "distil: train on these models' mean posteriors of each frame (at\n"
+                 "most 8; the student's 120 classes and 13 coefficients a frame).\n"
+                 "Each teacher stacks its own context of the frame from the same\n"
+                 "utterance, lookahead included: training is offline, so a\n"
+                 "two-sided teacher may teach a causal student. Validation and the\n"
+                 "best sweep stay on the labels; the sweep's loss is against the\n"
+                 "targets. Costs a forward pass of each teacher per training frame"),
+    CLI_OPT_GIVEN(options, "--teacher-weight", "W", CLI_DOUBLE, teacher_weight, 0, 1,
+                  teacher_weight_given,
+                  "with --teacher, the targets are W x the teachers' mean + (1 - W) x\n"
+                  "the one-hot label (default 1: the teachers alone; 0: the labels,\n"
+                  "plain training)"),
 };
 static const cli_cmd_t cmdline = {
     "dnn-train: train the DNN acoustic model (PLP context -> phone-state posteriors, paper\n"
@@ -162,6 +210,7 @@ static options parse_cmdline(int argc, char **argv)
     o.patience = 3;
     o.seed = 1;
     o.causal_back = 10;
+    o.teacher_weight = 1;
     o.files = cli_opts_parse_files(&cmdline, argc, argv, &o, &o.n_files);
     if (!o.output)
         cli_usage_error("no output file: give -o MODEL");
@@ -182,6 +231,8 @@ static options parse_cmdline(int argc, char **argv)
                         DNN_TRAIN_MAX_BYTES / (1024 * 1024));
     if (o.resume && !o.checkpoint)
         cli_usage_error("--resume needs --checkpoint FILE");
+    if (o.teacher_weight_given && !o.n_teachers)
+        cli_usage_error("--teacher-weight goes with --teacher (the weight of its posteriors)");
     return o;
 }
 
@@ -494,8 +545,10 @@ static void load_checkpoint(const options *o, dnn_t *net, dnn_t *best, dnn_train
 
 /* ---- training ---- */
 
-static void fill_batch(const dnn_t *net, const corpus_t *c, const size_t *seg_of,
-                       const size_t *idx, int n, float *x, int *y)
+/* The inputs of frames idx[0..n) for net: each frame's context as net stacks it (its own
+ * ctx_back and ctx_fwd), from the frame's utterance. */
+static void stack_rows(const dnn_t *net, const corpus_t *c, const size_t *seg_of,
+                       const size_t *idx, int n, float *x)
 {
     int d = dnn_inputs(net);
     for (int r = 0; r < n; r++) {
@@ -504,8 +557,129 @@ static void fill_batch(const dnn_t *net, const corpus_t *c, const size_t *seg_of
         size_t s0 = c->seg_start[u];
         int len = (int)(c->seg_start[u + 1] - s0);
         dnn_stack(net, c->feats + s0 * 13, len, (int)(i - s0), x + (size_t)r * d);
-        y[r] = c->cls[i];
     }
+}
+
+static void fill_batch(const dnn_t *net, const corpus_t *c, const size_t *seg_of,
+                       const size_t *idx, int n, float *x, int *y)
+{
+    stack_rows(net, c, seg_of, idx, n, x);
+    for (int r = 0; r < n; r++)
+        y[r] = c->cls[idx[r]];
+}
+
+/* ---- distillation (--teacher) ---- */
+
+/* The teachers and their minibatch buffers: nothing per corpus frame, their posteriors are
+ * computed batch by batch as the student trains. */
+typedef struct {
+    int n;
+    float weight;
+    dnn_t *net[DNN_TRAIN_MAX_TEACHERS];
+    dnn_work_t *work[DNN_TRAIN_MAX_TEACHERS];
+    float *x[DNN_TRAIN_MAX_TEACHERS]; /* batch x the teacher's inputs */
+    float *post;                      /* batch x classes: one teacher's posteriors */
+    float *q;                         /* batch x classes: the targets */
+} teachers_t;
+
+/* What a teacher adds to training's memory (dnn_train_bytes' terms): its weights, and per
+ * batch frame its forward scratch, its stacked inputs and the targets' two buffers (shared by
+ * the teachers: counted with each, a bound). */
+static double teacher_bytes(const dnn_t *t, int batch)
+{
+    int wide = 0;
+    for (int l = 0; l <= t->n_layers; l++)
+        wide = t->dims[l] > wide ? t->dims[l] : wide;
+    double floats = (double)dnn_param_count(t->n_layers, t->dims) +
+                    (double)batch * (2.0 * wide + dnn_inputs(t) + 2.0 * dnn_classes(t));
+    return floats * sizeof(float);
+}
+
+/* Load the --teacher models before any data is read, and refuse one whose posteriors cannot be
+ * the student's targets: other classes (count or names, in order) or other coefficients per
+ * frame. Their contexts may differ from the student's and from each other's. */
+static void load_teachers(const options *o, teachers_t *tc)
+{
+    tc->n = o->n_teachers;
+    tc->weight = (float)o->teacher_weight;
+    if (!tc->n)
+        return;
+    int K = PHONE_COUNT * PHONE_STATES;
+    int dims[DNN_MAX_LAYERS + 1] = {stacked_inputs(o)};
+    for (int l = 0; l < o->n_hidden; l++)
+        dims[l + 1] = o->hidden[l];
+    dims[o->n_hidden + 1] = K;
+    double need = dnn_train_bytes(o->n_hidden + 1, dims, o->batch, o->resume);
+    for (int k = 0; k < tc->n; k++) {
+        const char *path = o->teacher[k];
+        char err[4096 + 256];
+        dnn_t *t;
+        if (dnn_load(path, &t, err, sizeof err))
+            cli_die(EXIT_RUNTIME, "--teacher: %s", err);
+        tc->net[k] = t;
+        if (dnn_classes(t) != K)
+            cli_die(EXIT_USAGE, "--teacher %s: other classes (%d, the student has %d); give a "
+                    "model of the %d PHONE_STATE classes (one dnn-train wrote)", path,
+                    dnn_classes(t), K, K);
+        for (int i = 0; i < K; i++) {
+            char nm[DNN_MAX_NAME + 1];
+            phoneset_class_name(i / PHONE_STATES, i % PHONE_STATES + 1, nm, sizeof nm);
+            if (strcmp(t->names[i], nm))
+                cli_die(EXIT_USAGE, "--teacher %s: other class names (class %d is '%s', the "
+                        "student's '%s'); give a model of the PHONE_STATE classes in the order "
+                        "of schemas/phones.md (one dnn-train wrote)", path, i, t->names[i], nm);
+        }
+        if (t->n_feat != 13)
+            cli_die(EXIT_USAGE, "--teacher %s: other coefficients per frame (%d, the student "
+                    "reads 13); give a model of 13 PLP coefficients", path, t->n_feat);
+        need += teacher_bytes(t, o->batch);
+        if (need > DNN_TRAIN_MAX_BYTES)
+            cli_die(EXIT_USAGE, "--teacher %s: training with the teachers up to it would "
+                    "allocate %.0f MB, at most %.0f MB; give fewer or smaller teachers or a "
+                    "smaller --batch than %d", path, need / (1024 * 1024),
+                    DNN_TRAIN_MAX_BYTES / (1024 * 1024), o->batch);
+        tc->work[k] = dnn_work_new(t, o->batch);
+        tc->x[k] = malloc(sizeof(float) * (size_t)o->batch * (size_t)dnn_inputs(t));
+        if (!tc->work[k] || !tc->x[k])
+            cli_die(EXIT_RUNTIME, "out of memory for the teachers");
+    }
+    tc->post = malloc(sizeof(float) * (size_t)o->batch * (size_t)K);
+    tc->q = malloc(sizeof(float) * (size_t)o->batch * (size_t)K);
+    if (!tc->post || !tc->q)
+        cli_die(EXIT_RUNTIME, "out of memory for the teachers");
+}
+
+static void free_teachers(teachers_t *tc)
+{
+    for (int k = 0; k < tc->n; k++) {
+        dnn_free(tc->net[k]);
+        dnn_work_free(tc->work[k]);
+        free(tc->x[k]);
+    }
+    free(tc->post);
+    free(tc->q);
+}
+
+/* The targets of frames idx[0..n) with labels y: weight x the mean of the teachers' posteriors
+ * + (1 - weight) x one-hot(y). Each teacher sees the frame with its own context (its
+ * lookahead too), not the student's. */
+static void fill_targets(teachers_t *tc, const corpus_t *c, const size_t *seg_of,
+                         const size_t *idx, int n, const int *y)
+{
+    int K = dnn_classes(tc->net[0]);
+    size_t nq = (size_t)n * K;
+    for (size_t i = 0; i < nq; i++)
+        tc->q[i] = 0;
+    for (int k = 0; k < tc->n; k++) {
+        stack_rows(tc->net[k], c, seg_of, idx, n, tc->x[k]);
+        dnn_forward(tc->net[k], tc->work[k], tc->x[k], n, tc->post);
+        for (size_t i = 0; i < nq; i++)
+            tc->q[i] += tc->post[i];
+    }
+    float w = tc->weight / (float)tc->n, hard = 1.0f - tc->weight;
+    for (int r = 0; r < n; r++)
+        for (int i = 0; i < K; i++)
+            tc->q[(size_t)r * K + i] = w * tc->q[(size_t)r * K + i] + (i == y[r] ? hard : 0.0f);
 }
 
 /* Frame accuracy over idx: states, and phones (states merged). */
@@ -647,6 +821,7 @@ typedef struct {
     dnn_work_t *work;
     float *x, *post;
     int *y;
+    teachers_t tc;
 } batch_t;
 
 /* One sweep over per_epoch training frames in a fresh shuffle from (seed, sweep) alone, so
@@ -669,9 +844,18 @@ static size_t sweep(const options *o, dnn_t *net, batch_t *bt, const corpus_t *c
         int m = (int)(per_epoch - b < (size_t)o->batch ? per_epoch - b : (size_t)o->batch);
         fill_batch(net, c, sp->seg_of, sp->tr_idx + b, m, bt->x, bt->y);
         double loss;
-        int correct;
-        dnn_train_step(net, bt->tr, bt->x, bt->y, m, (float)lr, (float)o->momentum,
-                       (float)o->l2, &loss, &correct);
+        int correct, rc;
+        if (bt->tc.n) {
+            fill_targets(&bt->tc, c, sp->seg_of, sp->tr_idx + b, m, bt->y);
+            rc = dnn_train_step_soft(net, bt->tr, bt->x, bt->tc.q, bt->y, m, (float)lr,
+                                     (float)o->momentum, (float)o->l2, &loss, &correct);
+        } else {
+            rc = dnn_train_step(net, bt->tr, bt->x, bt->y, m, (float)lr, (float)o->momentum,
+                                (float)o->l2, &loss, &correct);
+        }
+        /* labels were checked on reading and teachers' posteriors are distributions */
+        if (rc)
+            cli_die(EXIT_RUNTIME, "training step failed (error %d): a bug", rc);
         if (!isfinite(loss))
             cli_die(EXIT_RUNTIME, "training diverged (loss %g): try a smaller --lr than %g", loss,
                     lr);
@@ -697,9 +881,13 @@ static void report_start(const options *o, const dnn_t *net, const corpus_t *c,
             c->n_seg, c->n, sp->n_tr, sp->n_va, sp->seg_va, net->dims[0]);
     for (int l = 1; l <= net->n_layers; l++)
         fprintf(stderr, "-%d", net->dims[l]);
-    fprintf(stderr, ", %s context (%d previous frames)%s%s%s\n",
+    fprintf(stderr, ", %s context (%d previous frames)%s%s%s",
             o->two_sided ? "two-sided" : "causal", net->ctx_back,
             o->resume ? ", resumed" : "", o->init ? ", from " : "", o->init ? o->init : "");
+    if (o->n_teachers)
+        fprintf(stderr, ", distilled from %d teacher%s (weight %g)", o->n_teachers,
+                o->n_teachers > 1 ? "s" : "", o->teacher_weight);
+    fputc('\n', stderr);
 }
 
 int main(int argc, char **argv)
@@ -708,6 +896,8 @@ int main(int argc, char **argv)
     options o = parse_cmdline(argc, argv);
     check_output_writable(o.output);
     double t_start = now_s();
+    teachers_t tc = {0};
+    load_teachers(&o, &tc);
 
     corpus_t c = {0};
     read_all(&c, &o);
@@ -723,7 +913,7 @@ int main(int argc, char **argv)
     batch_t bt = {dnn_trainer_new(net, o.batch), dnn_work_new(net, o.batch),
                   malloc(sizeof(float) * (size_t)o.batch * net->dims[0]),
                   malloc(sizeof(float) * (size_t)o.batch * net->dims[L]),
-                  malloc(sizeof(int) * (size_t)o.batch)};
+                  malloc(sizeof(int) * (size_t)o.batch), tc};
     if (!bt.tr || !bt.work || !bt.x || !bt.y || !bt.post)
         cli_die(EXIT_RUNTIME, "out of memory for the trainer");
 
@@ -786,6 +976,8 @@ int main(int argc, char **argv)
     free(sp.va_idx);
     dnn_work_free(bt.work);
     dnn_trainer_free(bt.tr);
+    free_teachers(&bt.tc);
+    free(o.teacher_list);
     dnn_free(net);
     dnn_free(best);
     free(c.feats);

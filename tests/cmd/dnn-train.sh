@@ -145,3 +145,107 @@ plp, pspp = times(sys.argv[1], 'PLP'), times(sys.argv[2], 'PSPP')
 assert len(pspp) == len(plp) == 40 and pspp == plp, (len(plp), len(pspp))" "$T/sep.json" "$T/c3.json"
 expect_error context_n_init_mismatch 1 "context" -- "$P" --init "$T/c3.model" --hidden 4 --epochs 1 \
     -o "$T/x.model" "$T/sep.frames"
+
+# --teacher (issue 16: distillation). Teachers of other contexts than the student's: t2
+# two-sided (+-5, lookahead) and c3 (causal-3, above); the student init.model is causal-10
+# with t2's input size, so a teacher fed the student's stacked input would go unnoticed by
+# sizes alone.
+D="$AVFACE_ROOT/tests/ref/dnn_distil.py"
+dref() { PYTHONPATH="$AVFACE_ROOT/tests/ref" python3 "$D" "$@"; }
+"$P" --context two-sided --hidden 5 --epochs 8 --patience 8 --lr 0.3 --val-frac 0 --seed 3 \
+    -o "$T/t2.model" "$T/sep.frames" 2>"$T/t2.err"
+check teacher_made test $? -eq 0
+# Known answer: two teachers at weight 0.7, one full batch a sweep, against the reference
+# (each teacher's own context, their mean, the mix with the label; accuracy on the labels).
+dopts='--lr 0.5 --momentum 0.9 --l2 0.01 --epochs 4 --patience 4 --batch 64'
+run distil $dopts --teacher "$T/t2.model,$T/c3.model" --teacher-weight 0.7 "$T/sep.frames"
+check distil_runs test "$(cat "$T/distil.rc")" = 0
+check distil_says grep -q 'distilled from 2 teachers (weight 0.7)' "$T/distil.err"
+dref train "$T/init.model" "$T/sep.frames" "$T/t2.model,$T/c3.model" 0.7 \
+    '{"lr": 0.5, "momentum": 0.9, "l2": 0.01, "lr_decay": 1, "epochs": 4, "patience": 4}' \
+    "$T/distil.ref" "$T/distil.refbest" >"$T/distil.json"
+d=$(ref diff "$T/distil.ck" "$T/distil.ref")
+echo "  max |C - reference| after 4 distilled sweeps: $d"
+check distil_matches_reference python3 -c "import sys; sys.exit(not float(sys.argv[1]) < 2e-4)" "$d"
+d=$(ref diff "$T/distil.model" "$T/distil.refbest")
+check distil_best_sweep_written python3 -c "import sys; sys.exit(not float(sys.argv[1]) < 2e-4)" "$d"
+# The teachers change the result (the reference's plain training would not match).
+d=$(ref diff "$T/distil.ck" "$T/base.ck")
+check distil_has_effect python3 -c "import sys; sys.exit(not float(sys.argv[1]) > 1e-2)" "$d"
+
+# Transfer: with the two-sided teacher alone (--teacher-weight 1, the default) the causal
+# student's posteriors move to the teacher's: the mean KL(teacher || student) falls to under a
+# tenth of the untrained student's, and well below that of the same training on the labels.
+kopts='--lr 0.2 --epochs 30 --patience 30 --batch 8'
+run kd $kopts --teacher "$T/t2.model" "$T/sep.frames"
+run kd_hard $kopts "$T/sep.frames"
+k0=$(dref kl "$T/t2.model" "$T/init.model" "$T/sep.frames")
+k1=$(dref kl "$T/t2.model" "$T/kd.ck" "$T/sep.frames")
+kh=$(dref kl "$T/t2.model" "$T/kd_hard.ck" "$T/sep.frames")
+echo "  KL(teacher || student): untrained $k0, distilled $k1, trained on the labels $kh"
+check distil_transfers python3 -c "
+import sys
+k0, k1, kh = map(float, sys.argv[1:])
+assert k1 < 0.1 * k0 and k1 < 0.7 * kh, (k0, k1, kh)" "$k0" "$k1" "$kh"
+
+# --teacher-weight 0 is plain training bit for bit (random start, shuffled batches of 7);
+# 0.01 is not.
+w0() { "$P" --hidden 6 --val-frac 0 --seed 5 --epochs 3 --batch 7 --checkpoint "$T/$1.ck" \
+    -o "$T/$1.model" "${@:2}" "$T/sep.frames" 2>/dev/null; }
+w0 plain
+w0 weight0 --teacher "$T/t2.model,$T/c3.model" --teacher-weight 0
+w0 weight001 --teacher "$T/t2.model" --teacher-weight 0.01
+check weight0_is_plain cmp -s "$T/plain.model" "$T/weight0.model"
+check weight0_is_plain_state cmp -s "$T/plain.ck.state" "$T/weight0.ck.state"
+check weight001_differs test -s "$T/weight001.model" -a -n "$(cmp "$T/plain.model" "$T/weight001.model")"
+
+# Refusals, before any data is read (the data file given does not exist, so reading it first
+# would be another error), with no model written. teachers.py writes models dnn-train could
+# not use: 119 classes, two class names swapped, 12 coefficients a frame.
+PYTHONPATH="$AVFACE_ROOT/tests/ref" python3 - "$T" <<'PY'
+import sys
+import dnn_sgd as R
+T = sys.argv[1]
+m = R.read_model(T + '/init.model')
+def write(name, **kw):
+    net = dict(m, **kw)
+    R.write_model('%s/%s.model' % (T, name), net)
+# 119 classes: the last output row dropped
+write('k119', dims=m['dims'][:-1] + [119], names=m['names'][:119],
+      W=[m['W'][0], m['W'][1][:119]], b=[m['b'][0], m['b'][1][:119]])
+write('swapped', names=[m['names'][1], m['names'][0]] + m['names'][2:])
+R.NFEAT = 12 # header n_feat 12, 12 x 11 inputs
+write('feat12', dims=[132] + m['dims'][1:], mean=m['mean'][:132], istd=m['istd'][:132],
+      W=[[r[:132] for r in m['W'][0]], m['W'][1]])
+PY
+printf 'not a model' >"$T/junk.model"
+refuse() { # NAME CODE REGEX ARGS...: expect_error, and no -o file
+    local name=$1 code=$2 re=$3; shift 3
+    rm -f "$T/x.model"
+    expect_error "$name" "$code" "$re" -- "$P" --hidden 3 -o "$T/x.model" "$@" "$T/none.frames"
+    check "${name}_no_model" test ! -e "$T/x.model"
+}
+refuse teacher_classes 2 "--teacher $T/k119.model: other classes \\(119, the student has 120\\); give" \
+    --teacher "$T/t2.model,$T/k119.model"
+refuse teacher_names 2 "--teacher $T/swapped.model: other class names \\(class 0 is 'sil_2', the student's 'sil_1'\\); give" \
+    --teacher "$T/swapped.model"
+refuse teacher_feat 2 "--teacher $T/feat12.model: other coefficients per frame \\(12, the student reads 13\\); give" \
+    --teacher "$T/feat12.model"
+refuse teacher_weight_high 2 "--teacher-weight 1.5 is out of range \\[0, 1\\]" \
+    --teacher "$T/t2.model" --teacher-weight 1.5
+refuse teacher_weight_neg 2 "--teacher-weight -0.1 is out of range" --teacher "$T/t2.model" --teacher-weight -0.1
+refuse teacher_weight_nan 2 "--teacher-weight wants a number, got 'nan'" --teacher "$T/t2.model" --teacher-weight nan
+refuse teacher_weight_alone 2 "--teacher-weight goes with --teacher" --teacher-weight 0.5
+t=$T/t2.model
+refuse teacher_too_many 2 "--teacher: at most 8 models" --teacher "$t,$t,$t,$t,$t,$t,$t,$t,$t"
+refuse teacher_empty 2 "--teacher wants model files, comma separated, got '$t,'" --teacher "$t,"
+refuse teacher_missing 1 "--teacher: cannot open acoustic model '$T/none.model'" --teacher "$t,$T/none.model"
+refuse teacher_not_model 1 "--teacher: $T/junk.model: not an avface acoustic model" --teacher "$T/junk.model"
+# Memory (issue 12's cap, with the teachers' weights and per-batch buffers): three
+# 13 MB teachers of 663 inputs and 4096 units at --batch 8192 need about 960 MB.
+"$P" --context causal-50 --hidden 4096 --epochs 1 --val-frac 0 -o "$T/big.model" "$T/sep.frames" 2>/dev/null
+refuse teacher_memory 2 "--teacher $T/big.model: training with the teachers up to it would allocate 9[0-9][0-9] MB, at most 900 MB" \
+    --batch 8192 --teacher "$T/big.model,$T/big.model,$T/big.model"
+"$P" --hidden 3 --epochs 1 --val-frac 0 --batch 8192 --teacher "$T/big.model,$T/big.model" \
+    -o "$T/big2.model" "$T/sep.frames" 2>"$T/big2.err"
+check teacher_memory_two_fit test $? -eq 0
