@@ -181,18 +181,22 @@ static double now_s(void)
 
 #define MAX_MEMBERS 8 /* --model and at most 7 --ensemble models */
 
+/* One network of the ensemble: its weights, forward buffers, context stacker and the stacked
+ * input of the frame being emitted. */
 typedef struct {
-    dnn_t *net; /* --model's: the classes, the PLP layout and the lookahead of every member */
+    dnn_t *net;
     dnn_work_t *work;
     dnn_ctx_t *ctx;
-    float *x, *post;
-    /* --ensemble: members 1.. (member 0 is net, work, ctx, x above); their posteriors are
-     * averaged into post */
+    float *x;
+} member_t;
+
+typedef struct {
+    /* member 0 is --model, 1.. the --ensemble models; their posteriors are averaged into
+     * post */
+    member_t mem[MAX_MEMBERS];
     int n_members;
-    dnn_t *m_net[MAX_MEMBERS];
-    dnn_work_t *m_work[MAX_MEMBERS];
-    dnn_ctx_t *m_ctx[MAX_MEMBERS];
-    float *m_x[MAX_MEMBERS], *m_post;
+    dnn_t *net;  /* mem[0].net: the classes, the PLP layout and the lookahead of every member */
+    float *post, *m_post;
     /* --ensemble-silence first: member 0's own posterior, which the silence element and the
      * silence score's posterior cues read instead of the mean */
     float *post0;
@@ -212,7 +216,7 @@ typedef struct {
 static void emit(frame_writer_t *w, pspp_t *s)
 {
     double t0 = now_s();
-    dnn_forward(s->net, s->work, s->x, 1, s->post);
+    dnn_forward(s->net, s->mem[0].work, s->mem[0].x, 1, s->post);
     int K = dnn_classes(s->net);
     if (s->post0)
         memcpy(s->post0, s->post, sizeof(float) * (size_t)K);
@@ -220,7 +224,7 @@ static void emit(frame_writer_t *w, pspp_t *s)
         /* an ensemble (issue 16): the arithmetic mean of the members' posteriors, which still
          * sums to 1 */
         for (int m = 1; m < s->n_members; m++) {
-            dnn_forward(s->m_net[m], s->m_work[m], s->m_x[m], 1, s->m_post);
+            dnn_forward(s->mem[m].net, s->mem[m].work, s->mem[m].x, 1, s->m_post);
             for (int i = 0; i < K; i++)
                 s->post[i] += s->m_post[i];
         }
@@ -310,9 +314,10 @@ static void consume_plp(frame_writer_t *w, pspp_t *s, const frame_t *f)
     s->t_ring[s->pushed % (s->net->ctx_fwd + 1)] = f->t_us;
     s->pushed++;
     /* every member has the same lookahead, so all are ready on the same frame */
-    for (int m = 1; m < s->n_members; m++)
-        dnn_ctx_push(s->m_ctx[m], g_plp.coeffs, s->m_x[m]);
-    if (dnn_ctx_push(s->ctx, g_plp.coeffs, s->x))
+    int ready = 0;
+    for (int m = 0; m < s->n_members; m++)
+        ready = dnn_ctx_push(s->mem[m].ctx, g_plp.coeffs, s->mem[m].x);
+    if (ready)
         emit(w, s);
     frame_plp_release(&g_plp);
 }
@@ -380,15 +385,36 @@ static void head_weights(const char *list, double *w, int max, int *hidden, int 
 /* The next input waiting for its lookahead at a stream's end, for every member at once. */
 static int flush_members(pspp_t *s)
 {
-    for (int m = 1; m < s->n_members; m++)
-        dnn_ctx_flush(s->m_ctx[m], s->m_x[m]);
-    return dnn_ctx_flush(s->ctx, s->x);
+    int more = 0;
+    for (int m = 0; m < s->n_members; m++)
+        more = dnn_ctx_flush(s->mem[m].ctx, s->mem[m].x);
+    return more;
+}
+
+/* A member's buffers for one frame at a time. */
+static void open_member(member_t *m, dnn_t *net)
+{
+    m->net = net;
+    m->work = dnn_work_new(net, 1);
+    m->ctx = dnn_ctx_new(net);
+    m->x = malloc(sizeof(float) * (size_t)dnn_inputs(net));
+    if (!m->work || !m->ctx || !m->x)
+        cli_die(EXIT_RUNTIME, "out of memory");
+}
+
+static void close_member(member_t *m)
+{
+    dnn_work_free(m->work);
+    dnn_ctx_free(m->ctx);
+    free(m->x);
+    dnn_free(m->net);
 }
 
 /* --ensemble LIST: load each model and check that it can be averaged with --model's: the same
  * classes in the same order, the same coefficients per frame and the same lookahead. */
 static void open_members(pspp_t *s, const char *list)
 {
+    open_member(&s->mem[0], s->net);
     s->n_members = 1;
     if (!list)
         return;
@@ -415,13 +441,7 @@ static void open_members(pspp_t *s, const char *list)
                     "lookahead, the --model %d with %d: give models of one kind (causal with "
                     "causal)", path, net->n_feat, net->ctx_fwd, s->net->n_feat,
                     s->net->ctx_fwd);
-        int m = s->n_members++;
-        s->m_net[m] = net;
-        s->m_work[m] = dnn_work_new(net, 1);
-        s->m_ctx[m] = dnn_ctx_new(net);
-        s->m_x[m] = malloc(sizeof(float) * (size_t)dnn_inputs(net));
-        if (!s->m_work[m] || !s->m_ctx[m] || !s->m_x[m])
-            cli_die(EXIT_RUNTIME, "out of memory");
+        open_member(&s->mem[s->n_members++], net);
     }
     free(copy);
     if (s->n_members == 1)
@@ -484,15 +504,12 @@ int main(int argc, char **argv)
         dnn_free(g_s.net);
         return EXIT_OK;
     }
-    g_s.work = dnn_work_new(g_s.net, 1);
-    g_s.ctx = dnn_ctx_new(g_s.net);
-    g_s.x = malloc(sizeof(float) * (size_t)dnn_inputs(g_s.net));
     g_s.post = malloc(sizeof(float) * (size_t)K);
     g_s.sil = malloc(sizeof(int) * (size_t)K);
     g_s.t_ring = malloc(sizeof(int64_t) * (size_t)(g_s.net->ctx_fwd + 1));
     g_s.smooth = o.smooth;
     g_s.avg = malloc(sizeof(float) * (size_t)K);
-    if (!g_s.work || !g_s.ctx || !g_s.x || !g_s.post || !g_s.sil || !g_s.t_ring || !g_s.avg)
+    if (!g_s.post || !g_s.sil || !g_s.t_ring || !g_s.avg)
         cli_die(EXIT_RUNTIME, "out of memory");
     for (int i = 0; i < K; i++) {
         int ph, st;
@@ -521,9 +538,8 @@ int main(int argc, char **argv)
                 /* The lookahead of the stream's last frames: repeat the last frame. */
                 while (flush_members(&g_s))
                     emit(w, &g_s);
-                for (int m = 1; m < g_s.n_members; m++)
-                    dnn_ctx_reset(g_s.m_ctx[m]);
-                dnn_ctx_reset(g_s.ctx);
+                for (int m = 0; m < g_s.n_members; m++)
+                    dnn_ctx_reset(g_s.mem[m].ctx);
                 if (g_s.score)
                     dnn_sil_reset(g_s.score);
                 g_s.pushed = g_s.emitted = 0;
@@ -545,25 +561,17 @@ int main(int argc, char **argv)
     }
     frame_free(&f);
     cli_reader_close(r);
-    free(g_s.x);
     free(g_s.post);
     free(g_s.post0);
     free(g_s.avg);
     free(g_s.sil);
     free(g_s.t_ring);
-    dnn_ctx_free(g_s.ctx);
     dnn_sil_free(g_s.score);
     if (g_s.trace && fclose(g_s.trace))
         cli_die(EXIT_RUNTIME, "cannot write --silence-trace '%s': %s", o.silence_trace,
                 strerror(errno));
-    for (int m = 1; m < g_s.n_members; m++) {
-        dnn_work_free(g_s.m_work[m]);
-        dnn_ctx_free(g_s.m_ctx[m]);
-        free(g_s.m_x[m]);
-        dnn_free(g_s.m_net[m]);
-    }
+    for (int m = 0; m < g_s.n_members; m++)
+        close_member(&g_s.mem[m]);
     free(g_s.m_post);
-    dnn_work_free(g_s.work);
-    dnn_free(g_s.net);
     return EXIT_OK;
 }
