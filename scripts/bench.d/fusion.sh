@@ -91,19 +91,30 @@
 #                    only for the parts run: FUSION_PARTS=speed is the speed line alone)
 #   FUSION_WORK=build/bench/fusion   work directory; KEEP_FRONTS=1 reuses its saved streams
 #                    up to lipregress (TAKE-CAMERA.front) when they exist (default: remade)
+#   FUSION_ENSEMBLE=FILE[,FILE...]   (issue 16, session 18) the pipeline's PSPP from
+#                    dnn-pspp --ensemble FILE... --ensemble-silence first (data/acoustic.model
+#                    and these), the database built the same way (scripts/build-avdb
+#                    ENSEMBLE=..., OUT=build/avdb-ensemble); give its own FUSION_WORK. Table 2's
+#                    two-sided front stays a single model
 set -euo pipefail
 root=$(cd "$(dirname "$0")/../.." && pwd)
 cd "$root"
 export OPENBLAS_NUM_THREADS=1
 B=${BIN:-bin}
-db=build/avdb/default.avdb
+ens=${FUSION_ENSEMBLE:-}
+avdb_out=build/avdb
+[ -z "$ens" ] || avdb_out=build/avdb-ensemble
+db=$avdb_out/default.avdb
+# the causal model's PSPP options (a single model, or the ensemble with its silence)
+pspp_ens=()
+[ -z "$ens" ] || pspp_ens=(--ensemble "$ens" --ensemble-silence first)
 # (re)builds it when missing or made with another acoustic/face model; quick when up to date.
 # FUSION_NO_AVDB=1: never build: the database must exist (a shared machine where a rebuild
 # would race other work; the run stops with an error line instead)
 if [ "${FUSION_NO_AVDB:-0}" = 1 ]; then
     [ -s "$db" ] || { echo '{"name":"fusion","error":"no database and FUSION_NO_AVDB=1"}'; exit 0; }
 else
-    scripts/build-avdb >&2
+    OUT=$avdb_out ENSEMBLE=$ens scripts/build-avdb >&2
 fi
 [ -s build/models/face_landmark.tflite ] || ls build/models/*.tflite >/dev/null 2>&1 ||
     { echo '{"name":"fusion","error":"no MediaPipe models (scripts/fetch-face-models)"}'; exit 0; }
@@ -120,7 +131,8 @@ heldout_takes_ready fusion "${takes[@]}" || exit 0
 front() {
     local t=$1 cam=$2 model=${3:-data/acoustic.model} dir
     dir=$(take_dir "$1")
-    local src=("$B/kinect-grab" --replay "$dir") fit=() mark=(--refine-lips)
+    local src=("$B/kinect-grab" --replay "$dir") fit=() mark=(--refine-lips) po=()
+    if [ "$model" = data/acoustic.model ]; then po=("${pspp_ens[@]}"); fi
     if [ "$cam" = colour ]; then
         src=("$B/kinect-grab" --replay "$dir/take.mp4" --fov "$(cat "$dir/fov.txt")")
         fit=(--no-depth)
@@ -128,7 +140,7 @@ front() {
     # the attention mesh's refined lips: RGB-D since session 12 (bench.d/fit-refine12.sh),
     # colour-only since session 14 (bench.d/colour-front14.sh)
     "${src[@]}" | "$B/facemark" "${mark[@]}" | "$B/mlfit" "${fit[@]}" --drop-input | "$B/plp-extract" |
-        "$B/dnn-pspp" --model "$model"
+        "$B/dnn-pspp" --model "$model" "${po[@]}"
 }
 # front_to FILE TAKE CAMERA [MODEL]: front into FILE unless KEEP_FRONTS=1 and it exists, or
 # this run made it already (several parts share one front)
@@ -174,7 +186,7 @@ for t in "${takes[@]}"; do
             # shellcheck disable=SC2046
             # --dp writes its MOUTH frames at END: compose then waits for them (offline)
             cw=(); [ "$m" = dp ] && cw=(--max-wait-ms 1000000)
-            "$B/lipregress" $(mode_opts "$m" "$cam") --stats <"$W/$t-$cam.front" 2>"$W/$t-$cam-$m.stats" |
+            "$B/lipregress" --db "$db" $(mode_opts "$m" "$cam") --stats <"$W/$t-$cam.front" 2>"$W/$t-$cam-$m.stats" |
                 "$B/compose" "${cw[@]}" | aveval_json "$t" "$W/$t-$cam-$m.json"
         done
     done
@@ -184,10 +196,10 @@ done
 if part acoustic; then
     for t in "${takes[@]}"; do
         front_to "$W/$t-rgbd-2s.front" "$t" rgbd data/acoustic-two-sided.model
-        "$B/lipregress" --paper <"$W/$t-rgbd-2s.front" | "$B/compose" | aveval_json "$t" "$W/$t-rgbd-twosided.json"
+        "$B/lipregress" --db "$db" --paper <"$W/$t-rgbd-2s.front" | "$B/compose" | aveval_json "$t" "$W/$t-rgbd-twosided.json"
         if ! part modes; then
             front_to "$W/$t-rgbd.front" "$t" rgbd
-            "$B/lipregress" --paper <"$W/$t-rgbd.front" | "$B/compose" | aveval_json "$t" "$W/$t-rgbd-paper.json"
+            "$B/lipregress" --db "$db" --paper <"$W/$t-rgbd.front" | "$B/compose" | aveval_json "$t" "$W/$t-rgbd-paper.json"
         fi
     done
 fi
@@ -195,13 +207,13 @@ fi
 if part lag; then
     for t in "${takes[@]}"; do
         for lag in 0 20; do
-            "$B/lipregress" --tuned --audio-lag "$lag" <"$W/$t-rgbd.front" | "$B/compose" |
+            "$B/lipregress" --db "$db" --tuned --audio-lag "$lag" <"$W/$t-rgbd.front" | "$B/compose" |
                 aveval_json "$t" "$W/$t-rgbd-lag$lag.json"
         done
         for m in "" --audio-only; do
-            "$B/lipregress" --tuned $m --silence-relax 100 <"$W/$t-rgbd.front" | "$B/compose" |
+            "$B/lipregress" --db "$db" --tuned $m --silence-relax 100 <"$W/$t-rgbd.front" | "$B/compose" |
                 aveval_json "$t" "$W/$t-rgbd-relax$m.json"
-            "$B/lipregress" --tuned $m <"$W/$t-rgbd.front" | "$B/compose" |
+            "$B/lipregress" --db "$db" --tuned $m <"$W/$t-rgbd.front" | "$B/compose" |
                 aveval_json "$t" "$W/$t-rgbd-norelax$m.json"
         done
     done
@@ -217,10 +229,10 @@ if part beta; then
             for v in norule rule; do
                 o=(--tuned $(nd "$cam") --beta-power 1 --beta-scale 2.7)
                 [ $v = rule ] && o=(--tuned $(nd "$cam") --beta-power 2 --beta-scale 3.3)
-                "$B/lipregress" "${o[@]}" <"$W/$t-$cam.front" | "$B/compose" |
+                "$B/lipregress" --db "$db" "${o[@]}" <"$W/$t-$cam.front" | "$B/compose" |
                     aveval_json "$t" "$W/$t-$cam-beta-$v.json"
             done
-            "$B/lipregress" --visual-only --tuned <"$W/$t-$cam.front" | "$B/compose" |
+            "$B/lipregress" --db "$db" --visual-only --tuned <"$W/$t-$cam.front" | "$B/compose" |
                 aveval_json "$t" "$W/$t-$cam-beta-visual.json"
         done
     done
@@ -248,7 +260,7 @@ if part pause; then
                 mo=(--tuned $(nd "$cam")); [ $m = audio-only ] && mo=(--audio-only --tuned)
                 for pv in "${pause_variants[@]}"; do
                     # shellcheck disable=SC2046
-                    "$B/lipregress" "${mo[@]}" $(pause_opts "$pv") <"$W/$t-$cam.front" | "$B/compose" |
+                    "$B/lipregress" --db "$db" "${mo[@]}" $(pause_opts "$pv") <"$W/$t-$cam.front" | "$B/compose" |
                         aveval_json "$t" "$W/$t-$cam-pause-$m-$pv.json"
                 done
             done
@@ -269,11 +281,11 @@ if part knn; then
                 mo=(); [ $m = audio-only ] && mo=(--audio-only)
                 for kv in "${knn_variants[@]}"; do
                     # shellcheck disable=SC2046
-                    "$B/lipregress" "${mo[@]}" $(knn_opts "$kv") --stats <"$W/$t-$cam.front" \
+                    "$B/lipregress" --db "$db" "${mo[@]}" $(knn_opts "$kv") --stats <"$W/$t-$cam.front" \
                         2>"$W/$t-$cam-knn-$m-$kv.stats" | "$B/compose" | aveval_json "$t" "$W/$t-$cam-knn-$m-$kv.json"
                 done
             done
-            "$B/lipregress" --visual-only --tuned <"$W/$t-$cam.front" | "$B/compose" |
+            "$B/lipregress" --db "$db" --visual-only --tuned <"$W/$t-$cam.front" | "$B/compose" |
                 aveval_json "$t" "$W/$t-$cam-knn-visual.json"
         done
     done
@@ -296,7 +308,7 @@ if part trust; then
             for v in "${trust_variants[@]}"; do
                 st=(); [ "$v" = visual ] || st=(--stats)
                 # shellcheck disable=SC2046
-                "$B/lipregress" $(trust_opts "$v") "${st[@]}" <"$W/$t-$cam.front" 2>"$W/$t-$cam-trust-$v.stats" |
+                "$B/lipregress" --db "$db" $(trust_opts "$v") "${st[@]}" <"$W/$t-$cam.front" 2>"$W/$t-$cam-trust-$v.stats" |
                     "$B/compose" | aveval_json "$t" "$W/$t-$cam-trust-$v.json"
             done
         done
@@ -312,19 +324,19 @@ fov=$(cat "$dir/fov.txt")
 cut -d' ' -f1-3 /proc/loadavg >"$W/load.before"
 for m in tuned paper dp full-search; do
     # shellcheck disable=SC2046
-    "$B/lipregress" $(mode_opts "$m" colour) --stats <"$W/$t-colour.front" 2>"$W/speed-$m.stats" >/dev/null
+    "$B/lipregress" --db "$db" $(mode_opts "$m" colour) --stats <"$W/$t-colour.front" 2>"$W/speed-$m.stats" >/dev/null
 done
 s0=$(date +%s.%N)
 "$B/kinect-grab" --replay "$dir/take.mp4" --fov "$fov" | "$B/facemark" --refine-lips | "$B/mlfit" --no-depth --drop-input |
-    "$B/plp-extract" | "$B/dnn-pspp" | "$B/lipregress" --tuned --no-depth | "$B/compose" | "$B/framecat" --count >"$W/pipeline.count"
+    "$B/plp-extract" | "$B/dnn-pspp" "${pspp_ens[@]}" | "$B/lipregress" --db "$db" --tuned --no-depth | "$B/compose" | "$B/framecat" --count >"$W/pipeline.count"
 s1=$(date +%s.%N)
-"$B/kinect-grab" --replay "$dir/take.mp4" --fov "$fov" | "$B/plp-extract" | "$B/dnn-pspp" | "$B/facemark" --refine-lips |
-    "$B/mlfit" --no-depth | "$B/lipregress" --tuned --no-depth | "$B/compose" | "$B/framecat" --count >/dev/null
+"$B/kinect-grab" --replay "$dir/take.mp4" --fov "$fov" | "$B/plp-extract" | "$B/dnn-pspp" "${pspp_ens[@]}" | "$B/facemark" --refine-lips |
+    "$B/mlfit" --no-depth | "$B/lipregress" --db "$db" --tuned --no-depth | "$B/compose" | "$B/framecat" --count >/dev/null
 s2=$(date +%s.%N)
 # start-up alone: the same programs on a stream with no frames but END
 "$B/kinect-grab" --replay "$dir/take.mp4" --fov "$fov" | "$B/framecat" --only END >"$W/end.frames"
 s3=$(date +%s.%N)
-"$B/facemark" --refine-lips <"$W/end.frames" | "$B/mlfit" --no-depth | "$B/plp-extract" | "$B/dnn-pspp" | "$B/lipregress" --tuned --no-depth |
+"$B/facemark" --refine-lips <"$W/end.frames" | "$B/mlfit" --no-depth | "$B/plp-extract" | "$B/dnn-pspp" "${pspp_ens[@]}" | "$B/lipregress" --db "$db" --tuned --no-depth |
     "$B/compose" >/dev/null
 s4=$(date +%s.%N)
 echo "$s0 $s1 $s2 $s3 $s4" >"$W/pipeline.time"
@@ -341,12 +353,12 @@ done
 if [ -n "$shared" ] && part grid; then
     for clip in "$shared"/av-real/*.mpg; do
         c=$(basename "$clip" .mpg)
-        "$B/kinect-grab" --replay "$clip" | "$B/plp-extract" | "$B/dnn-pspp" | "$B/facemark" --refine-lips |
+        "$B/kinect-grab" --replay "$clip" | "$B/plp-extract" | "$B/dnn-pspp" "${pspp_ens[@]}" | "$B/facemark" --refine-lips |
             "$B/mlfit" --no-depth --drop-input >"$W/grid-$c.front"
-        "$B/lipregress" --visual-only --tuned <"$W/grid-$c.front" >"$W/grid-$c.visual"
-        "$B/lipregress" --audio-only --tuned <"$W/grid-$c.front" |
+        "$B/lipregress" --db "$db" --visual-only --tuned <"$W/grid-$c.front" >"$W/grid-$c.visual"
+        "$B/lipregress" --db "$db" --audio-only --tuned <"$W/grid-$c.front" |
             "$B/aveval" --type mouth --reference "$W/grid-$c.visual" --json >"$W/grid-$c.json"
-        "$B/lipregress" --audio-only --tuned --adapt <"$W/grid-$c.front" |
+        "$B/lipregress" --db "$db" --audio-only --tuned --adapt <"$W/grid-$c.front" |
             "$B/aveval" --type mouth --reference "$W/grid-$c.visual" --json >"$W/grid-$c-adapt.json"
         echo "$c" >>"$W/grid.list"
     done
@@ -420,7 +432,7 @@ part audio && for t in "${takes[@]}"; do
     for src in pspp oracle; do
         for cfg in paper tuned; do
             o=(--paper); [ $cfg = tuned ] && o=(--tuned)
-            "$B/lipregress" --audio-only "${o[@]}" <"$W/$t.$src" >"$W/$t-$src-$cfg.mouth"
+            "$B/lipregress" --db "$db" --audio-only "${o[@]}" <"$W/$t.$src" >"$W/$t-$src-$cfg.mouth"
             "$B/aveval" --type mouth --truth "$truth" --json --csv "$W/$t-$src-$cfg.csv" \
                 <"$W/$t-$src-$cfg.mouth" >"$W/$t-diag-$src-$cfg.json"
         done
