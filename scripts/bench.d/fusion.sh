@@ -91,6 +91,7 @@
 #                    only for the parts run: FUSION_PARTS=speed is the speed line alone)
 #   FUSION_WORK=build/bench/fusion   work directory; KEEP_FRONTS=1 reuses its saved streams
 #                    up to lipregress (TAKE-CAMERA.front) when they exist (default: remade)
+#   FUSION_MODES="tuned audio-only ..."   the modes part's lipregress modes (default all 12)
 #   FUSION_ENSEMBLE=FILE[,FILE...]   (issue 16, session 18) the pipeline's PSPP from
 #                    dnn-pspp --ensemble FILE... --ensemble-silence first (data/acoustic.model
 #                    and these), the database built the same way (scripts/build-avdb
@@ -161,8 +162,11 @@ front_to() {
 # The colour camera's FIT comes from mlfit --no-depth, and lipregress is told so with
 # --no-depth: --tuned's fused mode then takes the plain --v-trust factor (session 10).
 nd() { if [ "${1:-}" = colour ]; then echo --no-depth; fi; }
-modes=(tuned paper dp audio-only audio-only-paper visual-only visual-knn blend full-search
-       tuned-adapt audio-only-adapt blend-adapt)
+# FUSION_MODES="tuned audio-only visual-only": only those (the lines of the others then score
+# no frames); default all
+all_modes="tuned paper dp audio-only audio-only-paper visual-only visual-knn blend full-search"
+all_modes+=" tuned-adapt audio-only-adapt blend-adapt"
+read -r -a modes <<<"${FUSION_MODES:-$all_modes}"
 mode_opts() {  # MODE [CAMERA]
     case $1 in
     tuned) echo --tuned $(nd "${2:-}") ;; paper) echo --paper ;; audio-only-paper) echo --audio-only --paper ;;
