@@ -454,7 +454,10 @@ modes = ["tuned", "paper", "dp", "audio-only", "audio-only-paper", "visual-only"
 sys.path.insert(0, "scripts/bench.d")
 from aveval_pool import load, pool  # noqa: E402
 def stats(path):
-    s = open(path).read() if path else ""
+    try:  # a mode not run (FUSION_MODES) has no stats
+        s = open(path).read()
+    except OSError:
+        s = ""
     ms = re.search(r"([0-9.]+) ms", s)
     ave = re.search(r"AvE[ =:]+([0-9.eE+-]+)", s)
     return (float(ms.group(1)) if ms else None, float(ave.group(1)) if ave else None)
