@@ -43,42 +43,6 @@ def targets(teachers, weight, feats, t, y):
     return [weight * qc + (1 - weight) * (c == y) for c, qc in enumerate(q)]
 
 
-def step(net, vel, X, Q, Y, lr, mom, l2):
-    """One minibatch step on soft targets Q; returns (hits against the labels Y, loss)."""
-    L = len(net['W'])
-    gW = [[[0.0] * len(r) for r in net['W'][l]] for l in range(L)]
-    gB = [[0.0] * len(net['b'][l]) for l in range(L)]
-    correct, loss = 0, 0.0
-    n = len(X)
-    for x, q, y in zip(X, Q, Y):
-        hs = S.forward(net, x)
-        p = hs[-1]
-        correct += max(range(len(p)), key=lambda i: (p[i], -i)) == y
-        loss -= sum(qc * math.log(max(pc, 1e-30)) for pc, qc in zip(p, q) if qc)
-        delta = [(pc - qc) / n for pc, qc in zip(p, q)]
-        for l in range(L - 1, -1, -1):
-            hin = hs[l]
-            for r, dr in enumerate(delta):
-                row = gW[l][r]
-                for c, v in enumerate(hin):
-                    row[c] += dr * v
-                gB[l][r] += dr
-            if l:
-                back = [sum(net['W'][l][r][c] * delta[r] for r in range(len(delta)))
-                        for c in range(len(hin))]
-                delta = [b if hin[c] > 0 else 0.0 for c, b in enumerate(back)]
-    for l in range(L):
-        for r in range(len(net['W'][l])):
-            for c in range(len(net['W'][l][r])):
-                v = mom * vel['W'][l][r][c] - lr * (gW[l][r][c] + l2 * net['W'][l][r][c])
-                vel['W'][l][r][c] = v
-                net['W'][l][r][c] += v
-            v = mom * vel['b'][l][r] - lr * gB[l][r]
-            vel['b'][l][r] = v
-            net['b'][l][r] += v
-    return correct, loss / n
-
-
 def train(init, frames, teacher_paths, weight, opts):
     net = S.read_model(init)
     teachers = [S.read_model(p) for p in teacher_paths]
@@ -92,7 +56,7 @@ def train(init, frames, teacher_paths, weight, opts):
     lr, best, bad, sweeps, accs, losses = opts['lr'], -1.0, 0, 0, [], []
     best_net = json.loads(json.dumps(net))
     while sweeps < opts['epochs'] and bad < opts['patience']:
-        hits, loss = step(net, vel, X, Q, Y, lr, opts['momentum'], opts['l2'])
+        hits, loss = S.step(net, vel, X, Y, lr, opts['momentum'], opts['l2'], Q=Q)
         acc = hits / len(X)
         accs.append(acc)
         losses.append(loss)

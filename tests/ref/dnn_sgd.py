@@ -133,19 +133,25 @@ def forward(net, x):
     return hs
 
 
-def step(net, vel, X, Y, lr, mom, l2):
-    """One minibatch step; returns (correct, loss)."""
+def step(net, vel, X, Y, lr, mom, l2, Q=None):
+    """One minibatch step on the labels Y, or with Q on soft targets (one distribution a row:
+    loss -sum q log p, gradient (p - q) / n at the logits; dnn_distil.py), the hits still
+    counted against Y; returns (correct, loss)."""
     L = len(net['W'])
     gW = [[[0.0] * len(r) for r in net['W'][l]] for l in range(L)]
     gB = [[0.0] * len(net['b'][l]) for l in range(L)]
     correct, loss = 0, 0.0
     n = len(X)
-    for x, y in zip(X, Y):
+    for k, (x, y) in enumerate(zip(X, Y)):
         hs = forward(net, x)
         p = hs[-1]
         correct += max(range(len(p)), key=lambda i: (p[i], -i)) == y
-        loss -= math.log(max(p[y], 1e-30))
-        delta = [(pi - (i == y)) / n for i, pi in enumerate(p)]
+        if Q is None:
+            loss -= math.log(max(p[y], 1e-30))
+            delta = [(pi - (i == y)) / n for i, pi in enumerate(p)]
+        else:
+            loss -= sum(qc * math.log(max(pc, 1e-30)) for pc, qc in zip(p, Q[k]) if qc)
+            delta = [(pc - qc) / n for pc, qc in zip(p, Q[k])]
         for l in range(L - 1, -1, -1):
             hin = hs[l]
             for r, dr in enumerate(delta):

@@ -93,17 +93,31 @@ static void test_softmax_large_logits(void)
     dnn_free(n);
 }
 
+/* The worked-by-hand tests' network: one layer, 1 input -> 2 classes, W = (0.5, -0.5), b = 0,
+ * and a trainer for one row in *t; NULL (and *t NULL) when either cannot be made. */
+static dnn_t *by_hand_net(dnn_trainer_t **t)
+{
+    int dims[2] = {1, 2};
+    dnn_t *n = dnn_create(1, dims, DNN_RELU, 1, 0, 0, NULL, 0);
+    *t = NULL;
+    if (!n)
+        return NULL;
+    n->W[0][0] = 0.5f, n->W[0][1] = -0.5f;
+    if (!(*t = dnn_trainer_new(n, 1))) {
+        dnn_free(n);
+        return NULL;
+    }
+    return n;
+}
+
 /* Two SGD steps of a one-layer softmax regression worked out by hand (lib/dnn/dnn.h: v =
  * momentum v - lr (g + l2 W), W += v; biases without decay). W = (0.5, -0.5), b = 0, x = 2,
  * y = 0: z = (1, -1), p0 = 1 / (1 + e^-2), g_z = (p0 - 1, 1 - p0), g_W = 2 g_z, g_b = g_z. */
 static void test_train_step_by_hand(void)
 {
-    int dims[2] = {1, 2};
-    dnn_t *n;
-    CHECK((n = dnn_create(1, dims, DNN_RELU, 1, 0, 0, NULL, 0)) != NULL);
-    n->W[0][0] = 0.5f, n->W[0][1] = -0.5f;
-    dnn_trainer_t *t = dnn_trainer_new(n, 1);
-    CHECK(t);
+    dnn_trainer_t *t;
+    dnn_t *n = by_hand_net(&t);
+    CHECK(n);
     const double lr = 0.1, mom = 0.9, l2 = 0.01;
     double W[2] = {0.5, -0.5}, b[2] = {0, 0}, vW[2] = {0, 0}, vb[2] = {0, 0};
     float x = 2.0f;
@@ -231,12 +245,9 @@ static void test_soft_gradient_sigmoid(void) { gradcheck(DNN_SIGMOID, 1); }
  * is not that of q (class 1), and a step moves W as v = -lr (g + l2 W). */
 static void test_soft_by_hand(void)
 {
-    int dims[2] = {1, 2};
-    dnn_t *n;
-    CHECK((n = dnn_create(1, dims, DNN_RELU, 1, 0, 0, NULL, 0)) != NULL);
-    n->W[0][0] = 0.5f, n->W[0][1] = -0.5f;
-    dnn_trainer_t *t = dnn_trainer_new(n, 1);
-    CHECK(t);
+    dnn_trainer_t *t;
+    dnn_t *n = by_hand_net(&t);
+    CHECK(n);
     float x = 2.0f, q[2] = {0.3f, 0.7f};
     double loss, p0 = 1 / (1 + exp(-2.0));
     int correct = -1, y = 0;
