@@ -51,25 +51,7 @@ def train(init, frames, teacher_paths, weight, opts):
     X = [stack(net, feats, i) for i in idx]
     Y = [cls[i] for i in idx]
     Q = [targets(teachers, weight, feats, i, cls[i]) for i in idx]
-    vel = {'W': [[[0.0] * len(r) for r in W] for W in net['W']],
-           'b': [[0.0] * len(b) for b in net['b']]}
-    lr, best, bad, sweeps, accs, losses = opts['lr'], -1.0, 0, 0, [], []
-    best_net = json.loads(json.dumps(net))
-    while sweeps < opts['epochs'] and bad < opts['patience']:
-        hits, loss = S.step(net, vel, X, Y, lr, opts['momentum'], opts['l2'], Q=Q)
-        acc = hits / len(X)
-        accs.append(acc)
-        losses.append(loss)
-        if acc > best:
-            best, bad = acc, 0
-            best_net = json.loads(json.dumps(net))
-        else:
-            bad += 1
-            lr *= 0.5
-        lr *= opts['lr_decay']
-        sweeps += 1
-    return net, best_net, {'sweeps': sweeps, 'lr': lr, 'best_acc': best, 'accs': accs,
-                           'losses': losses}
+    return S.sweeps(net, X, Y, opts, Q=Q)
 
 
 def kl(teacher_paths, model, frames):

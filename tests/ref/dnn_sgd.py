@@ -182,20 +182,30 @@ def train(init, frames, opts):
     idx = [i for i, c in enumerate(cls) if c >= 0]
     X = [stack(feats, i) for i in idx]
     Y = [cls[i] for i in idx]
+    return sweeps(net, X, Y, opts)
+
+
+def sweeps(net, X, Y, opts, Q=None):
+    """dnn-train's sweeps over stacked inputs X (minibatches of opts['batch'], default all):
+    the best sweep by its accuracy on the labels Y, the rate halved when a sweep does not
+    improve, --lr-decay after each, stopping after --patience sweeps without a gain; on soft
+    targets Q when given (dnn_distil.py). Returns (last net, best net, summary)."""
     vel = {'W': [[[0.0] * len(r) for r in W] for W in net['W']],
            'b': [[0.0] * len(b) for b in net['b']]}
-    lr, best, bad, sweeps = opts['lr'], -1.0, 0, 0
+    lr, best, bad, done = opts['lr'], -1.0, 0, 0
     best_net = json.loads(json.dumps(net))
     batch = opts.get('batch', len(X))
-    accs = []
-    while sweeps < opts['epochs'] and bad < opts['patience']:
-        hits = 0
+    accs, losses = [], []
+    while done < opts['epochs'] and bad < opts['patience']:
+        hits, loss = 0, 0.0
         for b0 in range(0, len(X), batch):
-            c, _ = step(net, vel, X[b0:b0 + batch], Y[b0:b0 + batch], lr, opts['momentum'],
-                        opts['l2'])
+            c, l = step(net, vel, X[b0:b0 + batch], Y[b0:b0 + batch], lr, opts['momentum'],
+                        opts['l2'], Q=None if Q is None else Q[b0:b0 + batch])
             hits += c
+            loss += l
         acc = hits / len(X)
         accs.append(acc)
+        losses.append(loss)
         if acc > best:
             best, bad = acc, 0
             best_net = json.loads(json.dumps(net))
@@ -203,9 +213,9 @@ def train(init, frames, opts):
             bad += 1
             lr *= 0.5
         lr *= opts['lr_decay']
-        sweeps += 1
-    return net, best_net, {'sweeps': sweeps, 'lr': lr, 'bad': bad, 'best_acc': best,
-                           'accs': accs}
+        done += 1
+    return net, best_net, {'sweeps': done, 'lr': lr, 'bad': bad, 'best_acc': best,
+                           'accs': accs, 'losses': losses}
 
 
 def max_diff(a, b):
