@@ -32,3 +32,21 @@ sleep 1.1 # a pack stamped with the time it was made would now differ
 touch "$T/k/plp/a1"
 "$S/fuzz-keep" pack plp "$T/k" 2>/dev/null
 check pack_reproducible cmp -s "$T/first.tar.xz" "$T/packs/plp.tar.xz"
+
+# FUZZ_WORKERS=N: a chunk on N processes sharing the working corpus; refused outside a chunk
+# and beyond 1..8. A real two-worker chunk of the frame target: the results line counts both
+# workers' runs (1001 + 1000), one log each, and says workers=2.
+expect_error workers_zero 2 "FUZZ_WORKERS wants 1..8 processes, got '0'" -- env FUZZ_WORKERS=0 "$S/fuzz"
+expect_error workers_without_chunk 2 "FUZZ_WORKERS=2 goes with a chunked long run" -- \
+    env FUZZ_WORKERS=2 FUZZ_RUNS=10 "$S/fuzz"
+if command -v clang >/dev/null; then
+    (cd "$AVFACE_ROOT" && FUZZ_LONG=1 FUZZ_RUNS=2001 FUZZ_KEEP="$T/kw" FUZZ_CHUNK=1 FUZZ_WORKERS=2 \
+        FUZZ_TARGETS=frame FUZZ_RESULTS="$T/res" FUZZ_OUT="$T/fo" FUZZ_COMMIT=test scripts/fuzz) \
+        >/dev/null 2>"$T/werr"
+    check workers_run_ok test $? -eq 0
+    check workers_runs_summed grep -Eq ' test frame runs=2001 crashes=0 seconds=[0-9]+ chunk=1 corpus=0 workers=2$' "$T/res"
+    check workers_logs bash -c "grep -q 'Done 1001 runs' '$T/fo/fuzz_frame.log' && grep -q 'Done 1000 runs' '$T/fo/fuzz_frame.w1.log'"
+    check workers_seeds bash -c "grep -q 'Seed: 1\$' '$T/fo/fuzz_frame.log' && grep -q 'Seed: 1001\$' '$T/fo/fuzz_frame.w1.log'"
+else
+    skip workers_run "no clang"
+fi
