@@ -220,14 +220,14 @@ int capture_open_media(const char *path, int want_video, int want_audio,
                        capture_source_t **out, char *err, size_t errsz)
 {
     char e[1200];
-    media_opts_t mo = {want_video, want_audio};
+    media_opts_t mo = {want_video, want_audio, 0};
     /* FFmpeg's name for standard input; only streamable formats (MPEG-PS/TS, ...) read there. */
     int is_stdin = !strcmp(path, "-");
     const char *p = is_stdin ? "pipe:0" : path;
     media_t *m = media_open(p, &mo, e, sizeof e);
     if (!m) {
         /* Would one stream alone do? Then say which option gets it (a seekable file only). */
-        media_opts_t one[2] = {{1, 0}, {0, 1}};
+        media_opts_t one[2] = {{1, 0, 0}, {0, 1, 0}};
         for (int i = 0; i < 2 && want_audio && want_video && !is_stdin; i++) {
             char e2[1200];
             media_t *m1 = media_open(p, &one[i], e2, sizeof e2);

@@ -59,6 +59,7 @@ struct media {
     int64_t last_v_us, v_period_us;
     int have_last_v;
     long dropped;
+    uint32_t max_pixels; /* media_opts_t's budget of one picture */
     /* audio: resampled samples not yet delivered */
     AVFrame *aframe;    /* a decoded audio frame waiting to be resampled (a_pending) */
     int a_pending, a_skip;
@@ -263,6 +264,20 @@ static int decode_next(media_t *m, stream_t *s, AVFrame *frame, const char *kind
     }
 }
 
+/* A picture's size against lib/image's budget (IMAGE_MAX_PIXELS, IMAGE_MAX_SIDE) and the
+ * caller's (media_opts_t max_pixels). */
+static int check_pixels(const media_t *m, long long width, long long height, char *err,
+                        size_t errsz)
+{
+    if (image_check_size(m->path, width, height, err, errsz))
+        return MEDIA_EFORMAT;
+    if (width * height > (long long)m->max_pixels)
+        return err_fail(err, errsz, MEDIA_EFORMAT,
+                        "'%s' is %lldx%lld pixels: over this reader's limit of %u pixels", m->path,
+                        width, height, m->max_pixels);
+    return 0;
+}
+
 static int open_stream(media_t *m, stream_t *s, enum AVMediaType type, const char *kind,
                        char *err, size_t errsz)
 {
@@ -293,9 +308,10 @@ static int open_stream(media_t *m, stream_t *s, enum AVMediaType type, const cha
     s->index = idx;
     s->st = m->fmt->streams[idx];
     /* The container's frame size, before a decoder allocates pictures of it (the budget of
-     * one COLOR frame, lib/image); each decoded frame is checked again in media_video_next. */
+     * one COLOR frame, lib/image, or the caller's); each decoded frame is checked again in
+     * media_video_next. */
     if (type == AVMEDIA_TYPE_VIDEO && (s->st->codecpar->width || s->st->codecpar->height) &&
-        image_check_size(m->path, s->st->codecpar->width, s->st->codecpar->height, err, errsz))
+        check_pixels(m, s->st->codecpar->width, s->st->codecpar->height, err, errsz))
         return MEDIA_EFORMAT;
     s->dec = avcodec_alloc_context3(codec);
     if (!s->dec) {
@@ -307,6 +323,11 @@ static int open_stream(media_t *m, stream_t *s, enum AVMediaType type, const cha
     if (rc >= 0) {
         s->dec->pkt_timebase = s->st->time_base;
         s->dec->thread_count = 1; /* the pipe runs one process per core */
+        /* a picture over the budget later in the stream (a damaged header of a raw
+         * elementary stream claiming 4000x4000: 16-22 MB buffers and 0.4 s a frame before this)
+         * is refused in FFmpeg's ff_set_dimensions, before its buffers exist: that packet is
+         * counted undecodable (media_get_stats), as any damaged one */
+        s->dec->max_pixels = m->max_pixels;
         rc = avcodec_open2(s->dec, codec, NULL);
     }
     if (rc < 0) {
@@ -319,15 +340,18 @@ static int open_stream(media_t *m, stream_t *s, enum AVMediaType type, const cha
 
 /* avformat_find_stream_info with its probing decoders on one thread, as the decoders we open
  * (the pipe runs one process per core; FFmpeg's default starts a thread pool per stream for a
- * few probe packets: per clip, and per input of the fuzz target). */
+ * few probe packets: per clip, and per input of the fuzz target). Not with our picture budget:
+ * a probe decoder that refuses a picture leaves the stream's size unknown (0 x 0), and the
+ * budget is then checked on that size in open_stream, with a clear message. */
 static int find_stream_info(AVFormatContext *fmt)
 {
     unsigned n = fmt->nb_streams;
     AVDictionary **opts = n ? av_calloc(n, sizeof *opts) : NULL;
     if (n && !opts)
         return AVERROR(ENOMEM);
-    for (unsigned i = 0; i < n; i++)
+    for (unsigned i = 0; i < n; i++) {
         av_dict_set(&opts[i], "threads", "1", 0);
+    }
     int rc = avformat_find_stream_info(fmt, opts);
     for (unsigned i = 0; i < n; i++)
         av_dict_free(&opts[i]);
@@ -337,7 +361,7 @@ static int find_stream_info(AVFormatContext *fmt)
 
 media_t *media_open(const char *path, const media_opts_t *opts, char *err, size_t errsz)
 {
-    media_opts_t o = opts ? *opts : (media_opts_t){1, 1};
+    media_opts_t o = opts ? *opts : (media_opts_t){1, 1, 0};
     media_log_capture();
     media_t *m = calloc(1, sizeof *m);
     if (!m) {
@@ -345,6 +369,8 @@ media_t *media_open(const char *path, const media_opts_t *opts, char *err, size_
         return NULL;
     }
     snprintf(m->path, sizeof m->path, "%s", path);
+    m->max_pixels = o.max_pixels && o.max_pixels < IMAGE_MAX_PIXELS ? o.max_pixels
+                                                                    : IMAGE_MAX_PIXELS;
     m->v.index = m->a.index = -1;
     m->v.next_dts_us = m->a.next_dts_us = INT64_MIN;
     char why[128];
@@ -501,7 +527,7 @@ int media_video_next(media_t *m, media_video_t *out, char *err, size_t errsz)
             av_frame_unref(f);
             continue;
         }
-        if (image_check_size(m->path, f->width, f->height, err, errsz)) {
+        if (check_pixels(m, f->width, f->height, err, errsz)) {
             av_frame_unref(f);
             return MEDIA_EFORMAT;
         }

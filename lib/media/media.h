@@ -41,6 +41,12 @@ typedef struct media media_t;
 typedef struct {
     int want_video; /* nonzero: the file must have a video stream (else MEDIA_EFORMAT) */
     int want_audio; /* nonzero: the file must have an audio stream (else MEDIA_EFORMAT) */
+    /* the largest picture, in pixels, that media_video_next may return and our decoder may
+     * allocate (0: IMAGE_MAX_PIXELS, one COLOR frame; at most that): a stream whose size is
+     * over it is refused by media_open; FFmpeg's decoder is told it (max_pixels), so a
+     * damaged header later in the stream claiming a larger picture is refused before its
+     * buffers exist (an undecodable packet, media_get_stats) */
+    uint32_t max_pixels;
 } media_opts_t;
 
 typedef struct {

@@ -13,6 +13,8 @@
 #include "fuzz_support.h"
 #include "media/media.h"
 
+#define FUZZ_MAX_PIXELS (1920u * 1080u)
+
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
     char path[64];
@@ -21,13 +23,17 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         return 0;
     char err[256];
     int which = size ? data[size - 1] % 3 : 0; /* video, audio or both */
-    media_opts_t o = {which != 1, which != 0};
+    /* A full-HD picture budget (the largest a camera gives us) instead of a whole COLOR frame:
+     * the same code, but a damaged header claiming 4000x4000 is refused before FFmpeg's 16-22
+     * MB buffers exist (0.4 s an input otherwise, a long run's slowest; issue 12, session
+     * 18). Larger pictures: lib/media's budget tests (test_media). */
+    media_opts_t o = {which != 1, which != 0, FUZZ_MAX_PIXELS};
     media_t *m = media_open(path, &o, err, sizeof err);
     if (m) {
         media_video_t v;
         int64_t last = INT64_MIN;
         for (int k = 0; o.want_video && k < 8 && media_video_next(m, &v, err, sizeof err) == 1; k++) {
-            if ((long long)v.width * v.height > IMAGE_MAX_PIXELS || v.t_us <= last)
+            if ((long long)v.width * v.height > FUZZ_MAX_PIXELS || v.t_us <= last)
                 abort();
             last = v.t_us;
             unsigned s = 0;

@@ -195,7 +195,7 @@ static void test_video_pixels_and_times(void)
 static void test_audio_start_click_and_count(void)
 {
     char err[512];
-    media_opts_t o = {0, 1};
+    media_opts_t o = {0, 1, 0};
     media_t *m = media_open(synth_path, &o, err, sizeof err);
     CHECK(m);
     media_video_t v;
@@ -237,7 +237,7 @@ static void test_downmix_average(void)
     char err[512], path[160];
     snprintf(path, sizeof path, "%s/cancel.nut", dir);
     CHECK(write_synthetic(path, 0, -1.0f) == 0);
-    media_opts_t o = {0, 1};
+    media_opts_t o = {0, 1, 0};
     media_t *m = media_open(path, &o, err, sizeof err);
     CHECK(m);
     float buf[160];
@@ -269,7 +269,7 @@ static void test_downmix_absolute_level(void)
     char err[512], path[160];
     snprintf(path, sizeof path, "%s/half.nut", dir);
     CHECK(write_synthetic(path, 0, 0.5f) == 0);
-    media_opts_t o = {0, 1};
+    media_opts_t o = {0, 1, 0};
     media_t *m = media_open(path, &o, err, sizeof err);
     CHECK(m);
     float buf[160];
@@ -297,7 +297,7 @@ static void test_audio_first(void)
     snprintf(path, sizeof path, "%s/late_video.nut", dir);
     CHECK(write_synthetic_at(path, 1, 1.0f, 0.8, 0.2) == 0);
     for (int only = 0; only < 3; only++) {
-        media_opts_t o = {only != 2, only != 1};
+        media_opts_t o = {only != 2, only != 1, 0};
         media_t *m = media_open(path, &o, err, sizeof err);
         CHECK(m);
         media_video_t v;
@@ -327,7 +327,7 @@ static void test_audio_gap_filled(void)
     int wrc = write_synthetic_at(path, 0, -1.0f, V_START_S, A_START_S);
     audio_jump_s = 0;
     CHECK(wrc == 0);
-    media_opts_t o = {0, 1};
+    media_opts_t o = {0, 1, 0};
     media_t *m = media_open(path, &o, err, sizeof err);
     CHECK(m);
     float buf[160], peak = 0;
@@ -357,7 +357,7 @@ static void test_audio_gap_filled(void)
 static void test_errors(void)
 {
     char err[512], path[160];
-    media_opts_t both = {1, 1};
+    media_opts_t both = {1, 1, 0};
     CHECK(!media_open("/nonexistent/x.mpg", &both, err, sizeof err));
     CHECK(strstr(err, "cannot open '/nonexistent/x.mpg'"));
     snprintf(path, sizeof path, "%s/audio.nut", dir);
@@ -382,6 +382,45 @@ static void test_errors(void)
     fclose(f);
     CHECK(!media_open(path, &both, err, sizeof err));
     CHECK(strstr(err, "not a media file"));
+}
+
+/* count_frames PATH MAX_PIXELS: video frames media_video_next returns (-1 when media_open
+ * refuses, -2 - n when the n-th call fails), the error in err. */
+static int count_frames(const char *path, uint32_t max_pixels, char *err, size_t errsz)
+{
+    media_opts_t o = {1, 0, max_pixels};
+    err[0] = 0;
+    media_t *m = media_open(path, &o, err, errsz);
+    if (!m)
+        return -1;
+    media_video_t v;
+    int n = 0, rc;
+    while ((rc = media_video_next(m, &v, err, errsz)) == 1)
+        n++;
+    media_close(m);
+    return rc < 0 ? -2 - n : n;
+}
+
+/* media_opts_t max_pixels: a W x H clip opens with a budget of W x H and is refused with one
+ * under it, before any frame; so is a raw MPEG-4 elementary stream, whose size only the
+ * probing decoder reads from the stream itself (never a frame over the budget). */
+static void test_max_pixels(void)
+{
+    char err[512], path[160], cmd[400];
+    CHECK(count_frames(synth_path, W * H, err, sizeof err) == NFRAMES);
+    CHECK(count_frames(synth_path, W * H - 1, err, sizeof err) == -1);
+    CHECK(strstr(err, "is 64x48 pixels: over this reader's limit of 3071 pixels"));
+    snprintf(path, sizeof path, "%s/es.m4v", dir);
+    snprintf(cmd, sizeof cmd, "ffmpeg -loglevel error -y -f lavfi -i testsrc=size=64x48:rate=10 "
+             "-frames:v 3 -c:v mpeg4 %s", path);
+    if (system(cmd) != 0) {
+        printf("  SKIP elementary stream: no ffmpeg program to write %s\n", path);
+        return;
+    }
+    CHECK(count_frames(path, 0, err, sizeof err) == 3);
+    int n = count_frames(path, 64 * 48 - 1, err, sizeof err);
+    CHECK(n == -1 || n == -2);
+    CHECK(strstr(err, "es.m4v"));
 }
 
 /* Cut the synthetic file mid-stream: whole frames up to the cut, then the end or an error;
@@ -475,6 +514,7 @@ int main(void)
     RUN(test_audio_first);
     RUN(test_audio_gap_filled);
     RUN(test_errors);
+    RUN(test_max_pixels);
     RUN(test_truncated);
     RUN(test_grid_clips);
     char cmd[128];
