@@ -37,6 +37,11 @@ typedef struct {
 #define MEDIA_AUDIO_SLACK_US 20000LL       /* audio timestamp error tolerated before filling
                                               a gap with silence or dropping an overlap */
 #define MEDIA_MAX_CHANNELS 64
+/* Audio sample rates a microphone or a recording gives (8 kHz telephone .. 384 kHz studio, with
+ * room below): a damaged header claiming 1 GHz (found by the fuzz target's long run, session 18)
+ * made the resampler to 16 kHz take 13 s on a 13 KB file. */
+#define MEDIA_MIN_RATE 1000
+#define MEDIA_MAX_RATE 384000
 #define MEDIA_SILENCE_CHUNK 4096
 
 struct media {
@@ -313,6 +318,14 @@ static int open_stream(media_t *m, stream_t *s, enum AVMediaType type, const cha
     if (type == AVMEDIA_TYPE_VIDEO && (s->st->codecpar->width || s->st->codecpar->height) &&
         check_pixels(m, s->st->codecpar->width, s->st->codecpar->height, err, errsz))
         return MEDIA_EFORMAT;
+    /* ... and the container's sample rate, before a decoder or a resampler is set up for it
+     * (each decoded frame's is checked again in setup_resampler) */
+    int rate = s->st->codecpar->sample_rate;
+    if (type == AVMEDIA_TYPE_AUDIO && rate && (rate < MEDIA_MIN_RATE || rate > MEDIA_MAX_RATE)) {
+        err_set(err, errsz, "%s: audio at %d Hz is not supported (%d..%d Hz; a damaged file?)",
+                m->path, rate, MEDIA_MIN_RATE, MEDIA_MAX_RATE);
+        return MEDIA_EFORMAT;
+    }
     s->dec = avcodec_alloc_context3(codec);
     if (!s->dec) {
         err_set(err, errsz, "%s: out of memory", m->path);
@@ -588,9 +601,11 @@ static int setup_resampler(media_t *m, const AVFrame *f, char *err, size_t errsz
 {
     AVChannelLayout in = {0}, mono = AV_CHANNEL_LAYOUT_MONO;
     int nch = f->ch_layout.nb_channels;
-    if (nch <= 0 || nch > MEDIA_MAX_CHANNELS || f->sample_rate <= 0) {
+    if (nch <= 0 || nch > MEDIA_MAX_CHANNELS || f->sample_rate < MEDIA_MIN_RATE ||
+        f->sample_rate > MEDIA_MAX_RATE) {
         err_set(err, errsz, "%s: audio with %d channels at %d Hz is not supported (1..%d "
-                "channels)", m->path, nch, f->sample_rate, MEDIA_MAX_CHANNELS);
+                "channels at %d..%d Hz; a damaged file?)", m->path, nch, f->sample_rate,
+                MEDIA_MAX_CHANNELS, MEDIA_MIN_RATE, MEDIA_MAX_RATE);
         return MEDIA_ECODEC;
     }
     if (f->ch_layout.order == AV_CHANNEL_ORDER_UNSPEC)

@@ -423,6 +423,59 @@ static void test_max_pixels(void)
     CHECK(strstr(err, "es.m4v"));
 }
 
+/* write_wav PATH RATE: a 16-bit mono WAV header claiming RATE Hz, then 4000 samples of a tone. */
+static int write_wav(const char *path, uint32_t rate)
+{
+    FILE *f = fopen(path, "wb");
+    if (!f)
+        return -1;
+    uint32_t n = 4000, data = n * 2, byte_rate = rate * 2;
+    unsigned char h[44] = "RIFF\0\0\0\0WAVEfmt \x10\0\0\0\x01\0\x01\0";
+    uint32_t riff = 36 + data;
+    memcpy(h + 4, &riff, 4);
+    memcpy(h + 24, &rate, 4);
+    memcpy(h + 28, &byte_rate, 4);
+    h[32] = 2, h[34] = 16;
+    memcpy(h + 36, "data", 4);
+    memcpy(h + 40, &data, 4);
+    fwrite(h, 1, sizeof h, f);
+    for (uint32_t i = 0; i < n; i++) {
+        int16_t v = (int16_t)(8000 * sin(0.05 * i));
+        fwrite(&v, 2, 1, f);
+    }
+    return fclose(f);
+}
+
+/* Sample rates outside 1000..384000 Hz are refused at media_open, before any resampler: a
+ * damaged AVI header claiming 1 040 197 504 Hz took 13 s through the 16 kHz resampler (the
+ * fuzz target's long run, session 18); 8 kHz (telephone) and 384 kHz open. */
+static void test_sample_rate_range(void)
+{
+    char err[512], path[160];
+    media_opts_t o = {0, 1, 0};
+    const uint32_t ok[] = {8000, 384000}, bad[] = {1040197504u, 999, 384001};
+    for (int k = 0; k < 2; k++) {
+        snprintf(path, sizeof path, "%s/rate-ok-%d.wav", dir, k);
+        CHECK(write_wav(path, ok[k]) == 0);
+        media_t *m = media_open(path, &o, err, sizeof err);
+        if (!m)
+            printf("  %u Hz refused: %s\n", ok[k], err);
+        CHECK(m);
+        float buf[160];
+        int64_t t;
+        CHECK(m && media_audio_next(m, buf, 160, &t, err, sizeof err) > 0);
+        media_close(m);
+    }
+    for (int k = 0; k < 3; k++) {
+        snprintf(path, sizeof path, "%s/rate-bad-%d.wav", dir, k);
+        CHECK(write_wav(path, bad[k]) == 0);
+        CHECK(!media_open(path, &o, err, sizeof err));
+        char want[64];
+        snprintf(want, sizeof want, "audio at %u Hz is not supported (1000..384000 Hz", bad[k]);
+        CHECK(strstr(err, want));
+    }
+}
+
 /* Cut the synthetic file mid-stream: whole frames up to the cut, then the end or an error;
  * never a frame with garbage. */
 static void test_truncated(void)
@@ -515,6 +568,7 @@ int main(void)
     RUN(test_audio_gap_filled);
     RUN(test_errors);
     RUN(test_max_pixels);
+    RUN(test_sample_rate_range);
     RUN(test_truncated);
     RUN(test_grid_clips);
     char cmd[128];
