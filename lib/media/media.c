@@ -449,7 +449,9 @@ media_t *media_open(const char *path, const media_opts_t *opts, char *err, size_
     if (m->v.index >= 0) {
         AVRational fr = m->v.st->avg_frame_rate.num ? m->v.st->avg_frame_rate
                                                    : m->v.st->r_frame_rate;
-        if (fr.num > 0 && fr.den > 0)
+        /* over 1000 frames/s is a damaged header (a period of 0 us once gave two frames one
+         * time stamp: the fuzz target's long run, session 18): the default, as when unknown */
+        if (fr.num > 0 && fr.den > 0 && av_rescale(1000000, fr.den, fr.num) >= 1000)
             m->v_period_us = av_rescale(1000000, fr.den, fr.num);
     }
     return m;
