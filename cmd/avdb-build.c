@@ -21,6 +21,7 @@
 #include "mocap/mocap.h"
 #include "mocap/tracks.h"
 #include "model/model.h"
+#include "util/clock.h"
 #include "util/crc32.h"
 
 #define MAX_MERGE 4096
@@ -174,20 +175,6 @@ static options parse_cmdline(int argc, char **argv)
     return o;
 }
 
-static double now_s(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return ts.tv_sec + ts.tv_nsec * 1e-9;
-}
-
-static double cpu_s(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
-    return ts.tv_sec + ts.tv_nsec * 1e-9;
-}
-
 /* Size and CRC-32 of a file for the notes, and the CRC-32 of all but its last 4 bytes (head):
  * a file that ends in the CRC-32 of what precedes it (the acoustic and face models do) has the
  * CRC-32 residue 2144df1c as its whole-file CRC whatever its content, so only head tells two
@@ -332,7 +319,7 @@ static int do_merge(const options *o)
     char err[PATH_MAX + 256];
     avdb_builder_t *b = NULL;
     uint32_t dim_v = 0;
-    double t0 = now_s();
+    double t0 = avf_wall_s();
     for (int k = 0; k < o->n_merge; k++) {
         avdb_t *db;
         if (avdb_load(o->merge[k], &db, err, sizeof err))
@@ -381,7 +368,7 @@ static int do_merge(const options *o)
     if (rc)
         cli_die(EXIT_RUNTIME, "%s", err);
     if (!o->quiet)
-        fprintf(stderr, "avdb-build: wrote %s in %.1f s\n", o->out, now_s() - t0);
+        fprintf(stderr, "avdb-build: wrote %s in %.1f s\n", o->out, avf_wall_s() - t0);
     return EXIT_OK;
 }
 
@@ -392,7 +379,7 @@ static int do_merge(const options *o)
 static int do_add_vindex(const options *o)
 {
     char err[PATH_MAX + 256], line[256];
-    double t0 = now_s();
+    double t0 = avf_wall_s();
     avdb_t *db;
     if (avdb_load(o->add_vindex, &db, err, sizeof err))
         cli_die(EXIT_RUNTIME, "%s", err);
@@ -413,7 +400,7 @@ static int do_add_vindex(const options *o)
     if (rc)
         cli_die(EXIT_RUNTIME, "%s", err);
     if (!o->quiet)
-        fprintf(stderr, "avdb-build: wrote %s in %.1f s\n", o->out, now_s() - t0);
+        fprintf(stderr, "avdb-build: wrote %s in %.1f s\n", o->out, avf_wall_s() - t0);
     return EXIT_OK;
 }
 
@@ -603,7 +590,7 @@ static const char *base_name(const char *dir)
 static void progress(const options *o, size_t done, size_t total, double t0, int last)
 {
     static double next;
-    double t = now_s();
+    double t = avf_wall_s();
     if (o->quiet || (!last && t < next))
         return;
     next = t + (isatty(2) ? 0.5 : 5.0);
@@ -834,11 +821,11 @@ static void pair_frame(session_t *S, long k, long *cached_k, int64_t t)
     char err[PATH_MAX + 512];
     int ok = 1;
     if (k != *cached_k) {
-        double t0 = cpu_s();
+        double t0 = avf_cpu_s();
         float rms;
         int mrc = mocap_frame(S->mc, S->pos + (size_t)k * S->M * 3, S->valid + (size_t)k * S->M,
                               S->w, S->v, NULL, &rms, err, sizeof err);
-        S->fit_s += cpu_s() - t0;
+        S->fit_s += avf_cpu_s() - t0;
         if (mrc == MOCAP_ESOLVE)
             cli_die(EXIT_RUNTIME, "marker frame %ld: %s", k, err);
         ok = mrc == 0;
@@ -877,7 +864,7 @@ static void session_read(const options *o, session_t *S)
     uint32_t next_marker = 0;
     size_t expect = (size_t)(F * 100.0 / S->c.rate);
     long cached_k = -1;
-    double t_start = now_s(), cpu_start = cpu_s();
+    double t_start = avf_wall_s(), cpu_start = avf_cpu_s();
     frame_reader_t *r = cli_reader_open(0, "stdin");
     frame_t fr;
     frame_init(&fr);
@@ -917,7 +904,7 @@ static void session_read(const options *o, session_t *S)
         frame_pspp_release(&g_pspp);
         progress(o, S->n_pspp, expect > S->n_pspp ? expect : S->n_pspp, t_start, 0);
     }
-    S->elapsed = now_s() - t_start, S->cpu_elapsed = cpu_s() - cpu_start;
+    S->elapsed = avf_wall_s() - t_start, S->cpu_elapsed = avf_cpu_s() - cpu_start;
     frame_free(&fr);
     cli_reader_close(r);
     frame_sync_free(sync);

@@ -15,6 +15,7 @@
 #include "dnn/silence.h"
 #include "phone/phone.h"
 #include "frame_schema.h"
+#include "util/clock.h"
 
 typedef struct {
     const char *model;
@@ -172,13 +173,6 @@ static dnn_t *random_net(const char *spec)
     return net;
 }
 
-static double now_s(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return ts.tv_sec + ts.tv_nsec * 1e-9;
-}
-
 #define MAX_MEMBERS 8 /* --model and at most 7 --ensemble models */
 
 /* One network of the ensemble: its weights, forward buffers, context stacker and the stacked
@@ -215,7 +209,7 @@ typedef struct {
 
 static void emit(frame_writer_t *w, pspp_t *s)
 {
-    double t0 = now_s();
+    double t0 = avf_wall_s();
     dnn_forward(s->net, s->mem[0].work, s->mem[0].x, 1, s->post);
     int K = dnn_classes(s->net);
     if (s->post0)
@@ -231,7 +225,7 @@ static void emit(frame_writer_t *w, pspp_t *s)
         for (int i = 0; i < K; i++)
             s->post[i] /= (float)s->n_members;
     }
-    s->fwd_s += now_s() - t0;
+    s->fwd_s += avf_wall_s() - t0;
     s->n_fwd++;
     /* The posterior speech/silence is read from: the mean, or --model's own. */
     const float *sp = s->post0 ? s->post0 : s->post;

@@ -18,6 +18,7 @@
 #include "dnn/dnn.h"
 #include "frame_schema.h"
 #include "phone/phone.h"
+#include "util/clock.h"
 #include "util/rng.h"
 
 #define DNN_TRAIN_MAX_TEACHERS 8 /* --teacher models (an ensemble's members) */
@@ -421,13 +422,6 @@ static void read_all(corpus_t *c, const options *o)
 }
 
 /* ---- progress ---- */
-
-static double now_s(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return ts.tv_sec + ts.tv_nsec * 1e-9;
-}
 
 static void fmt_time(char *b, size_t n, double s)
 {
@@ -838,7 +832,7 @@ static size_t sweep(const options *o, dnn_t *net, batch_t *bt, const corpus_t *c
         sp->tr_idx[j] = t;
     }
     int tty = isatty(2);
-    double t0 = now_s(), last = 0;
+    double t0 = avf_wall_s(), last = 0;
     size_t done = 0;
     for (size_t b = 0; b < per_epoch; b += (size_t)o->batch) {
         int m = (int)(per_epoch - b < (size_t)o->batch ? per_epoch - b : (size_t)o->batch);
@@ -862,7 +856,7 @@ static size_t sweep(const options *o, dnn_t *net, batch_t *bt, const corpus_t *c
         *loss_sum += loss * m;
         *hits += (size_t)correct;
         done += (size_t)m;
-        double t = now_s() - t0;
+        double t = avf_wall_s() - t0;
         if (tty && t - last > 0.5) {
             last = t;
             double rate = done / t;
@@ -895,7 +889,7 @@ int main(int argc, char **argv)
     cli_init("dnn-train");
     options o = parse_cmdline(argc, argv);
     check_output_writable(o.output);
-    double t_start = now_s();
+    double t_start = avf_wall_s();
     teachers_t tc = {0};
     load_teachers(&o, &tc);
 
@@ -927,10 +921,10 @@ int main(int argc, char **argv)
     double train_time = 0;
     size_t train_frames = 0;
     for (int e = (int)h.epochs_done; e < o.epochs && (int)h.bad < o.patience; e++) {
-        double t0 = now_s(), loss_sum = 0;
+        double t0 = avf_wall_s(), loss_sum = 0;
         size_t hits = 0;
         size_t done = sweep(&o, net, &bt, &c, &sp, e, per_epoch, h.lr, &loss_sum, &hits);
-        double dt = now_s() - t0;
+        double dt = avf_wall_s() - t0;
         train_time += dt;
         train_frames += done;
         double sacc = 0, pacc = 0;
@@ -967,7 +961,7 @@ int main(int argc, char **argv)
             "dnn-train: wrote %s (validation state accuracy %.1f%%); training %.0f frames/s, "
             "%.0f s in all\n",
             o.output, 100 * h.best_acc, train_time > 0 ? train_frames / train_time : 0,
-            now_s() - t_start);
+            avf_wall_s() - t_start);
     free(bt.x);
     free(bt.y);
     free(bt.post);

@@ -28,6 +28,7 @@
 #include "fit/fit.h"
 #include "frame_schema.h"
 #include "model/model.h"
+#include "util/clock.h"
 
 typedef struct {
     const char *models, *map, *occ_trace, *mesh_trace;
@@ -286,20 +287,19 @@ static void real_detect(void *ctx, int64_t t_us, const frame_color_t *c, const f
     } else if (!r->o->no_occlusion) {
         /* Colour only: the lip-ring appearance cue (lib/facedet/occlusion.h). */
         occl_result_t occ;
-        struct timespec c0, c1;
-        clock_gettime(CLOCK_THREAD_CPUTIME_ID, &c0);
+        double c0 = avf_thread_cpu_s();
         if (occl_frame(&r->occ, c->rgb, (int)c->width, (int)c->height,
                        (const float(*)[3])res.mesh.pts, r->occ_factor, &occ) == OCCL_OK)
             for (int i = 0; i < CORR_N_POINTS; i++)
                 r->all_conf[i] *= r->occ_factor[i];
-        clock_gettime(CLOCK_THREAD_CPUTIME_ID, &c1);
+        double us = 1e6 * (avf_thread_cpu_s() - c0);
         if (r->trace) {
             double sum = 0;
             for (int k = 0; k < 20; k++)
                 sum += r->occ_factor[outer_lip[k]];
             fprintf(r->trace, "%lld %d %.3f %.3f %.3f %.1f\n", (long long)t_us, occ.scored,
                     occ.score, occ.occluded_fraction, sum / 20,
-                    1e6 * (double)(c1.tv_sec - c0.tv_sec) + 1e-3 * (double)(c1.tv_nsec - c0.tv_nsec));
+                    us);
         }
     } else if (r->trace) {
         fprintf(r->trace, "%lld 0 0 0 1 0\n", (long long)t_us);

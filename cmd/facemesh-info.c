@@ -11,6 +11,7 @@
 #include "facedet/facedet.h"
 #include "image/image.h"
 #include "image/video.h"
+#include "util/clock.h"
 
 typedef struct {
     const char *image, *video, *out, *models;
@@ -66,13 +67,6 @@ static options parse_cmdline(int argc, char **argv)
     return o;
 }
 
-static double now_ms(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
-}
-
 static void dot(uint8_t *rgb, int w, int h, float x, float y, int r, uint8_t cr, uint8_t cg,
                 uint8_t cb)
 {
@@ -126,19 +120,19 @@ static int run_image(const options *o, facedet_t *fd)
     double det_ms = 0, mesh_ms = 0;
     int found = 0;
     for (int r = 0; r < o->repeat; r++) {
-        double t0 = now_ms();
+        double t0 = avf_wall_ms();
         found = facedet_detect(fd, rgb, w, h, &res.box, err, sizeof err);
-        det_ms += now_ms() - t0;
+        det_ms += avf_wall_ms() - t0;
         if (found < 0)
             cli_die(EXIT_RUNTIME, "%s", err);
         if (!found)
             break;
         facedet_roi_t roi;
         facedet_roi_from_box(&res.box, &roi);
-        t0 = now_ms();
+        t0 = avf_wall_ms();
         if (facedet_mesh(fd, rgb, w, h, &roi, &res.mesh, err, sizeof err))
             cli_die(EXIT_RUNTIME, "%s", err);
-        mesh_ms += now_ms() - t0;
+        mesh_ms += avf_wall_ms() - t0;
     }
     if (!found) {
         printf("face: none\n");
@@ -195,9 +189,9 @@ static int run_video(const options *o, facedet_t *fd)
         facedet_result_t res;
         if (o->no_track)
             facedet_track_reset(&tr);
-        double t0 = now_ms();
+        double t0 = avf_wall_ms();
         int f = facedet_track(fd, &tr, rgb, w, h, &res, err, sizeof err);
-        total_ms += now_ms() - t0;
+        total_ms += avf_wall_ms() - t0;
         if (f < 0)
             cli_die(EXIT_RUNTIME, "frame %ld: %s", frames, err);
         frames++;

@@ -15,6 +15,7 @@
 #include "lipreg/adapt.h"
 #include "lipreg/lipreg.h"
 #include "model/model.h"
+#include "util/clock.h"
 
 typedef enum { M_FUSED, M_AUDIO_ONLY, M_VISUAL_ONLY, M_VISUAL_KNN, M_BLEND } mode_e;
 
@@ -527,20 +528,6 @@ static frame_pspp_t g_pspp, g_hist[LIPREG_MAX_F + 1];
 
 static state_t g; /* file scope: reachable on an error exit (no false leak report) */
 
-static double cpu_now(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
-    return ts.tv_sec + ts.tv_nsec * 1e-9;
-}
-
-static double wall_now(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return ts.tv_sec + ts.tv_nsec * 1e-9;
-}
-
 static void new_sync(state_t *s)
 {
     frame_sync_free(s->sync);
@@ -607,7 +594,7 @@ static void greedy(state_t *s, const event_t *e, const lipreg_frame_t *in)
     char err[512];
     lipreg_out_t out, aout;
     int fit = e->kind == EV_FIT;
-    double t0 = cpu_now();
+    double t0 = avf_cpu_s();
     if (lipreg_push(s->lr, in, &out, err, sizeof err))
         cli_die(EXIT_RUNTIME, "frame at t_us=%lld: %s", (long long)e->t, err);
     const float *w = out.w;
@@ -624,10 +611,10 @@ static void greedy(state_t *s, const event_t *e, const lipreg_frame_t *in)
         /* Naive blending baseline: the audio-only result with the visual w_exp. */
         float cv = fit && e->tracked ? e->c_visual : 0.0f;
         int neutral = lipreg_blend(out.c_audio, w, cv, fit ? e->w_exp : w, s->ne, s->wbuf);
-        s->cpu_s += cpu_now() - t0;
+        s->cpu_s += avf_cpu_s() - t0;
         write_mouth(s, e->t, out.c_audio, cv, 0.0f, neutral ? 1 : 0, s->wbuf);
     } else {
-        s->cpu_s += cpu_now() - t0;
+        s->cpu_s += avf_cpu_s() - t0;
         write_mouth(s, e->t, out.c_audio, out.c_visual, out.beta, out.source, w);
     }
 }
@@ -664,10 +651,10 @@ static void process(state_t *s, const event_t *e)
         else
             write_mouth(s, e->t, ca, 0.0f, 0.0f, 1, s->wbuf); /* no video: neutral */
     } else if (s->o.dp) {
-        double t0 = cpu_now();
+        double t0 = avf_cpu_s();
         if (lipreg_dp_push(s->lr, &in, err, sizeof err))
             cli_die(EXIT_RUNTIME, "frame at t_us=%lld: %s", (long long)e->t, err);
-        s->cpu_s += cpu_now() - t0;
+        s->cpu_s += avf_cpu_s() - t0;
         size_t n = lipreg_dp_frames(s->lr);
         s->dp_t = cli_grow(s->dp_t, &s->dp_cap, n, sizeof *s->dp_t, "DP frames");
         s->dp_t[n - 1] = e->t;
@@ -746,10 +733,10 @@ static void end_segment(state_t *s)
     drain(s);
     if (s->o.dp && s->lr) {
         char err[256];
-        double t0 = cpu_now();
+        double t0 = avf_cpu_s();
         if (lipreg_dp_solve(s->lr, err, sizeof err))
             cli_die(EXIT_RUNTIME, "%s", err);
-        s->cpu_s += cpu_now() - t0;
+        s->cpu_s += avf_cpu_s() - t0;
         size_t n = lipreg_dp_frames(s->lr);
         for (size_t t = 0; t < n; t++) {
             lipreg_out_t out;
@@ -848,7 +835,7 @@ static void open_adapt(state_t *s, const float *v0)
 
 int main(int argc, char **argv)
 {
-    double t_start = wall_now(), cpu_start = cpu_now();
+    double t_start = avf_wall_s(), cpu_start = avf_cpu_s();
     cli_init("lipregress");
     state_t *s = &g;
     s->o = parse_cmdline(argc, argv);
@@ -884,7 +871,7 @@ int main(int argc, char **argv)
     s->period_us = llround(o->pspp_period_ms * 1000);
     s->lag_us = llround(o->audio_lag_ms * 1000);
     new_sync(s);
-    s->startup_s = wall_now() - t_start, s->startup_cpu_s = cpu_now() - cpu_start;
+    s->startup_s = avf_wall_s() - t_start, s->startup_cpu_s = avf_cpu_s() - cpu_start;
 
     frame_reader_t *r = cli_reader_open(0, "stdin");
     s->w = cli_writer_open(1);

@@ -19,6 +19,7 @@
 #include "frame/sync.h"
 #include "frame_schema.h"
 #include "model/model.h"
+#include "util/clock.h"
 
 typedef struct {
     const char *model, *w_id, *map, *map_lips, *cv_model, *cue_trace, *mouth_prior,
@@ -523,12 +524,10 @@ static void fit_frame(loop_t *L, const frame_t *f, const frame_landmarks_t *lm, 
         pose_table_at(&L->poses, f->t_us, q, T);
         fit_tracker_fix_pose(L->tr, q, T);
     }
-    struct timespec t0, t1;
-    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t0);
+    double t0 = avf_thread_cpu_s();
     if (fit_tracker_frame(L->tr, &L->cam, &in, have_depth ? &dep : NULL, &r, err, sizeof err))
         cli_die(EXIT_RUNTIME, "input frame %ld: %s", n, err);
-    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t1);
-    double ms = (t1.tv_sec - t0.tv_sec) * 1e3 + (t1.tv_nsec - t0.tv_nsec) / 1e6;
+    double ms = (avf_thread_cpu_s() - t0) * 1e3;
     if (L->n_fit++)
         L->cpu_ms += ms;
     if (r.tracked && !r.identity_fitted)

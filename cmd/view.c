@@ -18,6 +18,7 @@
 #include "model/model.h"
 #include "render/render.h"
 #include "ui/ui.h"
+#include "util/clock.h"
 
 typedef struct {
     const char *out, *model, *title, *sound;
@@ -278,13 +279,6 @@ static void compose_picture(view_t *v, int64_t t_us)
     ui_text(c, cw, ch, 10, ph + 50, 0.5, s, white);
 }
 
-static long long mono_us(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (long long)ts.tv_sec * 1000000LL + ts.tv_nsec / 1000;
-}
-
 static int is_video_type(uint16_t t)
 {
     return t == FRAME_COLOR || t == FRAME_DEPTH || t == FRAME_LANDMARKS || t == FRAME_FIT ||
@@ -511,7 +505,7 @@ static void emit(out_t *out, int64_t t)
      * never holds the pipe; otherwise draw every picture. */
     int show = 0;
     if (out->win) {
-        long long now = mono_us();
+        long long now = avf_wall_us();
         struct pollfd pfd = {0, POLLIN, 0};
         int waiting = poll(&pfd, 1, 0) > 0;
         show = !waiting || now - out->last_show_us >= LATE_US;
@@ -538,7 +532,7 @@ static void emit(out_t *out, int64_t t)
             ui_window_close(out->win);
             out->win = NULL;
         }
-        out->last_pump_us = mono_us();
+        out->last_pump_us = avf_wall_us();
     }
 }
 
@@ -635,12 +629,12 @@ int main(int argc, char **argv)
     for (;;) {
         /* Between pictures the window still wants its events (it is laid out and painted
          * then): at most every 30 ms, when a frame comes. */
-        if (out.win && mono_us() - out.last_pump_us >= 30000) {
+        if (out.win && avf_wall_us() - out.last_pump_us >= 30000) {
             if (!ui_window_pump(out.win, 1)) {
                 ui_window_close(out.win);
                 out.win = NULL;
             }
-            out.last_pump_us = mono_us();
+            out.last_pump_us = avf_wall_us();
         }
         int got = cli_read(rd, &f);
         if (got) {

@@ -13,6 +13,7 @@
 #include <unistd.h>
 
 #include "frame/schema.h"
+#include "util/clock.h"
 
 static const char *g_prog = "avface";
 
@@ -23,13 +24,6 @@ static int64_t g_log_key_t = INT64_MIN; /* t_us of the frame whose results the n
 static const char *g_log_key_type = "-";
 static char g_log_key_num[16];
 static uint64_t g_log_written;
-
-static long long now_us(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (long long)ts.tv_sec * 1000000LL + ts.tv_nsec / 1000;
-}
 
 static void log_close(void)
 {
@@ -170,7 +164,7 @@ void cli_check_write(frame_writer_t *w, int rc, const char *what)
 void cli_flush(frame_writer_t *w)
 {
     /* Stamped before the write: when the results were ready (a full pipe may block it). */
-    long long t = g_log ? now_us() : 0;
+    long long t = g_log ? (long long)avf_wall_us() : 0;
     cli_check_write(w, frame_writer_flush(w), "output");
     if (g_log) {
         uint64_t n = frame_writer_count(w);
@@ -191,7 +185,7 @@ int cli_read(frame_reader_t *r, frame_t *f)
 {
     static int reading;
     if (g_log && !reading) { /* set up (models loaded): scripts/live starts the source */
-        fprintf(g_log, "ready %lld\n", now_us());
+        fprintf(g_log, "ready %lld\n", (long long)avf_wall_us());
         fflush(g_log);
     }
     reading = 1;
@@ -200,7 +194,7 @@ int cli_read(frame_reader_t *r, frame_t *f)
         if (g_log) {
             g_log_key_type = type_name(f->type);
             g_log_key_t = f->t_us;
-            fprintf(g_log, "r %s %lld %lld\n", g_log_key_type, (long long)f->t_us, now_us());
+            fprintf(g_log, "r %s %lld %lld\n", g_log_key_type, (long long)f->t_us, (long long)avf_wall_us());
         }
         return 1;
     }

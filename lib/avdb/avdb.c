@@ -30,6 +30,7 @@
 
 #include <flann/flann.h>
 
+#include "util/clock.h"
 #include "util/crc32.h"
 #include "util/err.h"
 
@@ -1368,13 +1369,6 @@ static float max_weight(const float *wt, uint32_t dv)
 }
 
 /* CPU time of the calling thread (FLANN builds and loads on it). */
-static double thread_cpu_s(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-    return ts.tv_sec + ts.tv_nsec * 1e-9;
-}
-
 /* The database's stored weighted index (section index_vw) serves weights wt when they are the
  * ones it was built for, float for float (== also takes -0 for 0: both leave the component
  * out, as the build did). Any other weights get a tree built here. */
@@ -1391,7 +1385,7 @@ static int vw_matches(const avdb_t *db, const float *wt)
 avdb_vindex_t *avdb_vindex_new(const avdb_t *db, const float *wt, int with_tree, char *err,
                                size_t errsz)
 {
-    double t0 = thread_cpu_s();
+    double t0 = avf_thread_cpu_s();
     if (!db || !wt) {
         err_set(err, errsz, "avdb_vindex_new: NULL database or weights");
         return NULL;
@@ -1461,7 +1455,7 @@ avdb_vindex_t *avdb_vindex_new(const avdb_t *db, const float *wt, int with_tree,
             return NULL;
         }
     }
-    x->setup_s = thread_cpu_s() - t0;
+    x->setup_s = avf_thread_cpu_s() - t0;
     return x;
 }
 

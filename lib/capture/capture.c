@@ -9,6 +9,7 @@
 #include <string.h>
 #include <time.h>
 
+#include "util/clock.h"
 #include "util/err.h"
 
 struct capture_source {
@@ -165,9 +166,7 @@ void capture_merge_close(capture_merge_t *m)
 static int64_t mono_now_ns(void *user)
 {
     (void)user;
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (int64_t)ts.tv_sec * 1000000000LL + ts.tv_nsec;
+    return avf_wall_ns();
 }
 
 static void mono_sleep_until(void *user, int64_t t_ns)

@@ -9,6 +9,7 @@
 
 #include "cnn/cnn.h"
 #include "tflite/tflite.h"
+#include "util/clock.h"
 #include "util/err.h"
 
 #define DET_SIZE 128
@@ -30,13 +31,6 @@ struct facedet {
     float anchors[DET_ANCHORS][2];     /* centres in [0,1] of the 128x128 input */
     float *cand;                       /* DET_ANCHORS x (1 + DET_COORDS) scratch */
 };
-
-static double now_ms(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
-}
 
 static float sigmoid(float x)
 {
@@ -493,9 +487,9 @@ int facedet_track(facedet_t *fd, facedet_track_t *t, const uint8_t *rgb, int wid
     int rc;
     double t0;
     if (t->tracking) {
-        t0 = now_ms();
+        t0 = avf_wall_ms();
         rc = facedet_mesh(fd, rgb, width, height, &t->roi, &res->mesh, err, errsz);
-        res->mesh_ms += now_ms() - t0;
+        res->mesh_ms += avf_wall_ms() - t0;
         if (rc)
             return rc;
         if (res->mesh.presence >= FACEDET_MIN_PRESENCE) {
@@ -506,16 +500,16 @@ int facedet_track(facedet_t *fd, facedet_track_t *t, const uint8_t *rgb, int wid
     if (!res->found) {
         t->tracking = 0;
         res->detected = 1;
-        t0 = now_ms();
+        t0 = avf_wall_ms();
         rc = facedet_detect(fd, rgb, width, height, &res->box, err, errsz);
-        res->detect_ms = now_ms() - t0;
+        res->detect_ms = avf_wall_ms() - t0;
         if (rc <= 0)
             return rc;
         facedet_roi_t roi;
         facedet_roi_from_box(&res->box, &roi);
-        t0 = now_ms();
+        t0 = avf_wall_ms();
         rc = facedet_mesh(fd, rgb, width, height, &roi, &res->mesh, err, errsz);
-        res->mesh_ms += now_ms() - t0;
+        res->mesh_ms += avf_wall_ms() - t0;
         if (rc)
             return rc;
         res->found = res->mesh.presence >= FACEDET_MIN_PRESENCE;

@@ -11,6 +11,7 @@
 
 #include "frame/frame.h"
 #include "recording/recording.h"
+#include "util/clock.h"
 #include "util/err.h"
 
 enum { OP_CAMERA, OP_VIDEO, OP_AUDIO, OP_DEPTH };
@@ -40,13 +41,6 @@ struct recording_queue {
     char err[1400];
     recording_queue_stats_t st;
 };
-
-static double now_ms(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec * 1e3 + (double)ts.tv_nsec * 1e-6;
-}
 
 static void *writer(void *arg)
 {
@@ -127,11 +121,11 @@ static int push(recording_queue_t *q, op_t *o, char *err, size_t errsz)
     pthread_mutex_lock(&q->mu);
     /* an item bigger than the bound still goes in alone */
     if (!q->failed && q->head && q->bytes + o->bytes > q->max_bytes) {
-        double t0 = now_ms();
+        double t0 = avf_wall_ms();
         q->st.waits++;
         while (!q->failed && q->head && q->bytes + o->bytes > q->max_bytes)
             pthread_cond_wait(&q->cv, &q->mu);
-        double dt = now_ms() - t0;
+        double dt = avf_wall_ms() - t0;
         q->st.wait_ms += dt;
         if (dt > q->st.max_wait_ms)
             q->st.max_wait_ms = dt;
