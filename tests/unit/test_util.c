@@ -1,10 +1,13 @@
 /* lib/util by known answers: quaternion products and rotations of the basis (i j = k, j k = i,
  * k i = j; 90 degrees about z takes x to y), the rotation matrix, point-segment distances on both sides of a
- * segment and past either end, point-in-polygon, and the moments of the random generators. */
+ * segment and past either end, point-in-polygon, the moments of the random generators, and the
+ * clocks: their units agree, wall time never goes back, and a sleep is wall time but not CPU. */
 #include <math.h>
 #include <stdint.h>
+#include <time.h>
 
 #include "check.h"
+#include "util/clock.h"
 #include "util/geom.h"
 #include "util/quat.h"
 #include "util/rng.h"
@@ -170,6 +173,40 @@ static void rng_moments(void)
         CHECK(rng_u64(&r) == rng_u64(&r2));
 }
 
+static void clock_units(void)
+{
+    /* Each unit read between two readings in seconds lies between them (1 us of slack for
+     * the integer units' truncation). */
+    for (int i = 0; i < 1000; i++) {
+        double s0 = avf_wall_s();
+        double ms = avf_wall_ms();
+        int64_t us = avf_wall_us(), ns = avf_wall_ns();
+        double s1 = avf_wall_s();
+        CHECK(s1 >= s0);
+        CHECK(ms / 1e3 >= s0 - 1e-6 && ms / 1e3 <= s1 + 1e-6);
+        CHECK((double)us / 1e6 >= s0 - 1e-6 && (double)us / 1e6 <= s1 + 1e-6);
+        CHECK((double)ns / 1e9 >= s0 - 1e-6 && (double)ns / 1e9 <= s1 + 1e-6);
+    }
+    /* 30 ms asleep: the wall clock moves by at least that, the CPU clocks barely (a CPU clock
+     * that read wall time would move by 30 ms too). */
+    double w0 = avf_wall_s(), c0 = avf_cpu_s(), t0 = avf_thread_cpu_s();
+    struct timespec nap = {0, 30000000};
+    nanosleep(&nap, NULL);
+    CHECK(avf_wall_s() - w0 >= 0.029);
+    CHECK(avf_cpu_s() - c0 < 0.015);
+    CHECK(avf_thread_cpu_s() - t0 < 0.015);
+    /* Spinning: this thread's CPU time grows, and the process's by at least as much. */
+    c0 = avf_cpu_s(), t0 = avf_thread_cpu_s(), w0 = avf_wall_s();
+    volatile double sink = 0;
+    while (avf_thread_cpu_s() - t0 < 0.02 && avf_wall_s() - w0 < 10)
+        for (int i = 0; i < 10000; i++)
+            sink += i;
+    double dt = avf_thread_cpu_s() - t0;
+    CHECK(dt >= 0.02);
+    CHECK(avf_cpu_s() - c0 >= dt - 1e-3);
+    CHECK(avf_wall_s() - w0 >= dt - 1e-3); /* one thread cannot use more CPU than wall time */
+}
+
 int main(void)
 {
     RUN(quat_basis_products);
@@ -179,5 +216,6 @@ int main(void)
     RUN(inside_polygon);
     RUN(farthest_points);
     RUN(rng_moments);
+    RUN(clock_units);
     CHECK_EXIT();
 }
