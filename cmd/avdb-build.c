@@ -19,6 +19,7 @@
 #include "frame_schema.h"
 #include "mesh/mesh.h"
 #include "mocap/mocap.h"
+#include "mocap/session_files.h"
 #include "mocap/tracks.h"
 #include "model/model.h"
 #include "util/clock.h"
@@ -433,108 +434,26 @@ static void show_repair(const tracks_repair_t *r, void *user)
                  r->first + r->count - 1, t0, t1, tracks_kind_name(r->kind));
 }
 
-/* The next line of f that is neither blank nor a '#' comment, its leading blanks skipped, or
- * NULL at the end; *ln counts every line read (for the messages). */
-static char *next_content_line(FILE *f, char *line, int size, long *ln)
+/* marker_map.txt's labels that markers.c3d does not have: skipped, and said so. */
+static void map_label_ignored(const char *path, long line, const char *label, void *user)
 {
-    while (fgets(line, size, f)) {
-        ++*ln;
-        char *p = line;
-        while (*p == ' ' || *p == '\t')
-            p++;
-        if (*p != '#' && *p != '\n' && *p)
-            return p;
-    }
-    return NULL;
+    (void)user;
+    cli_warn("%s:%ld: marker %s is not in markers.c3d; ignored", path, line, label);
 }
 
-/* marker_map.txt: "LABEL vertex" lines, '#' comments. Fills vertex_of[i] for every C3D point
- * i (UINT32_MAX when the map does not name it). Returns the number of points mapped. */
-static uint32_t read_marker_map(const char *path, const c3d_t *c, uint32_t n_vertices,
-                                uint32_t *vertex_of)
-{
-    FILE *f = fopen(path, "r");
-    if (!f)
-        cli_die(EXIT_RUNTIME, "cannot open %s: %s (the session needs its marker_map.txt)", path,
-                strerror(errno));
-    for (uint32_t i = 0; i < c->n_points; i++)
-        vertex_of[i] = UINT32_MAX;
-    char line[512];
-    long ln = 0;
-    uint32_t mapped = 0;
-    for (char *p; (p = next_content_line(f, line, sizeof line, &ln));) {
-        char label[C3D_LABEL_STRIDE + 8];
-        long long v;
-        char extra;
-        if (sscanf(p, "%40s %lld %c", label, &v, &extra) != 2 || v < 0 ||
-            v >= (long long)n_vertices) {
-            fclose(f);
-            cli_die(EXIT_RUNTIME, "%s:%ld: want \"LABEL vertex\" with a vertex below %u, got "
-                    "'%.60s'", path, ln, n_vertices, strtok(p, "\n"));
-        }
-        int i = c3d_find_label(c, label);
-        if (i < 0) {
-            cli_warn("%s:%ld: marker %s is not in markers.c3d; ignored", path, ln, label);
-            continue;
-        }
-        if (vertex_of[i] != UINT32_MAX) {
-            fclose(f);
-            cli_die(EXIT_RUNTIME, "%s:%ld: marker %s mapped twice", path, ln, label);
-        }
-        vertex_of[i] = (uint32_t)v;
-        mapped++;
-    }
-    fclose(f);
-    return mapped;
-}
-
-/* --sentences FILE: "start_s end_s name" lines. */
-typedef struct {
-    double start, end;
-    char name[AVDB_NAME_MAX + 1];
-} range_t;
-
-static range_t *read_sentences(const char *path, size_t *n_out)
+/* --sentences FILE (lib/mocap/session_files.h); opened here, for the message naming the
+ * option. */
+static mocap_sentence_t *read_sentences(const char *path, size_t *n_out)
 {
     FILE *f = fopen(path, "r");
     if (!f)
         cli_die(EXIT_RUNTIME, "cannot open --sentences file %s: %s", path, strerror(errno));
-    range_t *r = NULL;
-    size_t n = 0, cap = 0;
-    char line[1024];
-    long ln = 0;
-    for (char *p; (p = next_content_line(f, line, sizeof line, &ln));) {
-        range_t x;
-        char name[256];
-        if (sscanf(p, "%lf %lf %255s", &x.start, &x.end, name) != 3 || !isfinite(x.start) ||
-            !isfinite(x.end) || x.end <= x.start || x.start < 0) {
-            fclose(f);
-            free(r);
-            cli_die(EXIT_RUNTIME, "%s:%ld: want \"start_s end_s name\" with start < end, got "
-                    "'%.60s'", path, ln, strtok(p, "\n"));
-        }
-        if (strlen(name) > AVDB_NAME_MAX) {
-            fclose(f);
-            free(r);
-            cli_die(EXIT_RUNTIME, "%s:%ld: sentence name '%s' is longer than %d characters",
-                    path, ln, name, AVDB_NAME_MAX);
-        }
-        if (n && x.start < r[n - 1].end) {
-            double prev_end = r[n - 1].end;
-            fclose(f);
-            free(r);
-            cli_die(EXIT_RUNTIME, "%s:%ld: sentence '%s' starts at %g s, before the previous "
-                    "one ends (%g s): sort the lines and remove overlaps", path, ln, name,
-                    x.start, prev_end);
-        }
-        memcpy(x.name, name, strlen(name) + 1); /* <= AVDB_NAME_MAX, checked above */
-        r = cli_grow(r, &cap, n + 1, sizeof *r, "sentences");
-        r[n++] = x;
-    }
+    char err[PATH_MAX + 512];
+    mocap_sentence_t *r;
+    int rc = mocap_sentences_load_fp(f, path, &r, n_out, err, sizeof err);
     fclose(f);
-    if (!n)
-        cli_die(EXIT_RUNTIME, "%s lists no sentences", path);
-    *n_out = n;
+    if (rc)
+        cli_die(EXIT_RUNTIME, "%s", err);
     return r;
 }
 
@@ -658,7 +577,7 @@ typedef struct {
     double to_cm;
     uint32_t *vertex_of, M, F;
     mesh_t scan;
-    range_t *ranges;
+    mocap_sentence_t *ranges;
     size_t n_ranges;
     /* the mapped markers' tracks (cm) and their checks */
     float *pos;
@@ -710,7 +629,11 @@ static void session_open(const options *o, session_t *S)
     if (!S->vertex_of)
         cli_die(EXIT_RUNTIME, "out of memory");
     snprintf(path, sizeof path, "%s/marker_map.txt", o->session);
-    S->M = read_marker_map(path, c, nv, S->vertex_of);
+    int rc = mocap_marker_map_load(path, c, nv, S->vertex_of, &S->M, map_label_ignored, NULL,
+                                   err, sizeof err);
+    if (rc)
+        cli_die(EXIT_RUNTIME, "%s%s", err,
+                rc == AVF_EIO ? " (the session needs its marker_map.txt)" : "");
     if (S->M < 6)
         cli_die(EXIT_RUNTIME, "%s maps %u markers of markers.c3d, want at least 6", path, S->M);
     snprintf(path, sizeof path, "%s/neutral.obj", o->session);
