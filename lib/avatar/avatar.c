@@ -177,19 +177,13 @@ static int split_fields(char *line, char **f, int max)
     return n;
 }
 
-int avatar_map_load(avatar_map_t *m, const char *path, char *err, size_t errsz)
+int avatar_map_load_fp(avatar_map_t *m, FILE *fp, const char *path, char *err, size_t errsz)
 {
-    FILE *fp = fopen(path, "r");
-    if (!fp) {
-        err_set(err, errsz, "cannot open map file '%s': %s", path, strerror(errno));
-        return AVATAR_EIO;
-    }
     char (*want)[AVATAR_NAME_MAX + 1] = malloc(m->n_src * sizeof *want + 1);
     long *seen = calloc(m->n_src + 1, sizeof *seen);
     if (!want || !seen) {
         free(want);
         free(seen);
-        fclose(fp);
         err_set(err, errsz, "out of memory reading '%s'", path);
         return AVATAR_ENOMEM;
     }
@@ -256,13 +250,24 @@ int avatar_map_load(avatar_map_t *m, const char *path, char *err, size_t errsz)
         err_set(err, errsz, "cannot read map file '%s': %s", path, strerror(errno));
         rc = AVATAR_EIO;
     }
-    fclose(fp);
     if (rc == AVATAR_OK) {
         memcpy(m->want, want, m->n_src * sizeof *want);
         renumber(m);
     }
     free(want);
     free(seen);
+    return rc;
+}
+
+int avatar_map_load(avatar_map_t *m, const char *path, char *err, size_t errsz)
+{
+    FILE *fp = fopen(path, "r");
+    if (!fp) {
+        err_set(err, errsz, "cannot open map file '%s': %s", path, strerror(errno));
+        return AVATAR_EIO;
+    }
+    int rc = avatar_map_load_fp(m, fp, path, err, errsz);
+    fclose(fp);
     return rc;
 }
 

@@ -21,6 +21,7 @@
 
 #include <stddef.h>
 #include <stdint.h>
+#include <stdio.h>
 
 #include "util/err.h"
 
@@ -61,6 +62,9 @@ void avatar_map_free(avatar_map_t *m);
  * "PATH:LINE: what" (unknown source name, missing or extra field, duplicate source, name too
  * long) or why the file cannot be read: AVATAR_EFORMAT / AVATAR_EIO / AVATAR_ENOMEM. */
 int avatar_map_load(avatar_map_t *m, const char *path, char *err, size_t errsz);
+/* The same from fp (read to its end, not closed; the fuzz target's way in); path names it in
+ * the messages. */
+int avatar_map_load_fp(avatar_map_t *m, FILE *fp, const char *path, char *err, size_t errsz);
 
 uint32_t avatar_map_n_targets(const avatar_map_t *m);
 /* Name of target i (NULL when out of range); lives as long as m (until avatar_map_load). */

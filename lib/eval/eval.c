@@ -7,6 +7,7 @@
 #include <string.h>
 
 #include "util/err.h"
+#include "util/textline.h"
 
 int eval_lip_pair(const ml_model_t *m, uint32_t *upper, uint32_t *lower, char *err,
                   size_t errsz)
@@ -66,25 +67,24 @@ double eval_yaw_deg(const float q[4])
     return atan2(fx, fz) * 180.0 / M_PI;
 }
 
-int eval_read_occlusions(const char *path, int64_t **t0, int64_t **t1, size_t *n, char *err,
-                         size_t errsz)
+int eval_read_occlusions_fp(FILE *fp, const char *path, int64_t **t0, int64_t **t1, size_t *n,
+                            char *err, size_t errsz)
 {
     *t0 = *t1 = NULL;
     *n = 0;
-    FILE *fp = fopen(path, "r");
-    if (!fp)
-        return err_fail(err, errsz, AVF_EIO, "cannot open '%s'", path);
     char line[512];
     size_t cap = 0;
     int rc = AVF_OK, lineno = 0;
-    while (fgets(line, sizeof line, fp)) {
+    long len;
+    /* lines of any length (a long prompts path): only a line's start says what it is */
+    while ((len = text_line_read(fp, line, sizeof line)) >= 0) {
         lineno++;
         if (strncmp(line, "occlude", 7) || (line[7] != ' ' && line[7] != '\t'))
             continue;
         double a, b;
-        if (sscanf(line + 7, "%lf %lf", &a, &b) != 2 || !isfinite(a) || !isfinite(b) || b < a ||
-            fabs(a) > 1e9 || fabs(b) > 1e9) {
-            line[strcspn(line, "\n")] = 0;
+        if ((size_t)len != strlen(line) || sscanf(line + 7, "%lf %lf", &a, &b) != 2 ||
+            !isfinite(a) || !isfinite(b) || b < a || fabs(a) > 1e9 || fabs(b) > 1e9) {
+            err_one_line(line);
             rc = err_fail(err, errsz, AVF_EFORMAT,
                           "'%s' line %d: '%s' is not 'occlude T0 T1' with T0 <= T1 in seconds",
                           path, lineno, line);
@@ -105,12 +105,26 @@ int eval_read_occlusions(const char *path, int64_t **t0, int64_t **t1, size_t *n
         (*t1)[*n] = llround(b * 1e6);
         (*n)++;
     }
-    fclose(fp);
+    if (!rc && ferror(fp))
+        rc = err_fail(err, errsz, AVF_EIO, "cannot read '%s'", path);
     if (rc) {
         free(*t0), free(*t1);
         *t0 = *t1 = NULL;
         *n = 0;
     }
+    return rc;
+}
+
+int eval_read_occlusions(const char *path, int64_t **t0, int64_t **t1, size_t *n, char *err,
+                         size_t errsz)
+{
+    *t0 = *t1 = NULL;
+    *n = 0;
+    FILE *fp = fopen(path, "r");
+    if (!fp)
+        return err_fail(err, errsz, AVF_EIO, "cannot open '%s'", path);
+    int rc = eval_read_occlusions_fp(fp, path, t0, t1, n, err, errsz);
+    fclose(fp);
     return rc;
 }
 

@@ -17,6 +17,7 @@
 
 #include <stddef.h>
 #include <stdint.h>
+#include <stdio.h>
 
 #include "model/model.h"
 #include "util/err.h"
@@ -49,6 +50,11 @@ double eval_yaw_deg(const float q[4]);
  * file cannot be read, EVAL_EFORMAT for a malformed occlude line (err names the line). */
 int eval_read_occlusions(const char *path, int64_t **t0, int64_t **t1, size_t *n, char *err,
                          size_t errsz);
+/* The same from fp (read to its end, not closed; the fuzz target's way in); path names it in
+ * the messages. Lines of any length; an occlude line with a NUL byte or longer than 511 bytes
+ * is malformed. */
+int eval_read_occlusions_fp(FILE *fp, const char *path, int64_t **t0, int64_t **t1, size_t *n,
+                            char *err, size_t errsz);
 
 /* Running sums of one segment's metrics over frames of n_vert vertices. */
 typedef struct eval_acc eval_acc_t;

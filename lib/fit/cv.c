@@ -9,6 +9,7 @@
 #include <string.h>
 
 #include "models_int.h"
+#include "util/textline.h"
 
 static const char *const cue_names[FIT_N_CUES] = {
     "eq2", "excess", "seen", "lm_conf", "lm_min", "yaw", "recover", "step", "fit_err", "front",
@@ -24,25 +25,22 @@ static int bad(char *err, size_t errsz, const char *path, int line, const char *
     return err_fail(err, errsz, FIT_EFORMAT, "'%s' line %d: %s", path, line, what);
 }
 
-fit_cv_model_t *fit_cv_load(const char *path, char *err, size_t errsz)
+fit_cv_model_t *fit_cv_load_fp(FILE *fp, const char *path, char *err, size_t errsz)
 {
-    FILE *fp = fopen(path, "r");
-    if (!fp) {
-        err_set(err, errsz, "cannot open the c^v model '%s'", path);
-        return NULL;
-    }
     fit_cv_model_t *m = calloc(1, sizeof *m);
     if (!m) {
-        fclose(fp);
         err_set(err, errsz, "out of memory for the c^v model");
         return NULL;
     }
     char buf[256];
     int line = 0, mode = -1, seen_mode[2] = {0, 0}, rc = FIT_OK;
-    while (rc == FIT_OK && fgets(buf, sizeof buf, fp)) {
+    long len;
+    while (rc == FIT_OK && (len = text_line_read(fp, buf, sizeof buf)) >= 0) {
         line++;
         char key[64], val[64], extra[8];
         char *hash = strchr(buf, '#');
+        if ((rc = fit_text_line_check(buf, sizeof buf, len, hash, path, line, err, errsz)))
+            break;
         if (hash)
             *hash = 0;
         int n = sscanf(buf, "%63s %63s %7s", key, val, extra);
@@ -82,13 +80,26 @@ fit_cv_model_t *fit_cv_load(const char *path, char *err, size_t errsz)
         else
             m->w[mode][k] = (float)v;
     }
-    fclose(fp);
+    if (rc == FIT_OK && ferror(fp))
+        rc = err_fail(err, errsz, FIT_EIO, "cannot read the c^v model '%s'", path);
     if (rc == FIT_OK && !(seen_mode[0] && seen_mode[1]))
         rc = bad(err, errsz, path, line, "both 'mode rgbd' and 'mode colour' are needed");
     if (rc) {
         fit_cv_free(m);
         return NULL;
     }
+    return m;
+}
+
+fit_cv_model_t *fit_cv_load(const char *path, char *err, size_t errsz)
+{
+    FILE *fp = fopen(path, "r");
+    if (!fp) {
+        err_set(err, errsz, "cannot open the c^v model '%s'", path);
+        return NULL;
+    }
+    fit_cv_model_t *m = fit_cv_load_fp(fp, path, err, errsz);
+    fclose(fp);
     return m;
 }
 

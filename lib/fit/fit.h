@@ -16,6 +16,7 @@
 
 #include <stddef.h>
 #include <stdint.h>
+#include <stdio.h>
 
 #include "util/err.h"
 #include "util/quat.h" /* quat_rotate, quat_mul: the pose algebra fit uses */
@@ -110,9 +111,12 @@ const char *fit_cue_name(int k);
 /* Read a c^v model (data/fit-cv.txt, its header comment): lines "mode rgbd|colour",
  * "bias B", "CUE W" (cue names of fit_cue_name), '#' comments; cues not named weigh 0. Both
  * modes must be given. The model, the caller's (fit_cv_free), or NULL with err saying why:
- * "cannot open the c^v model 'PATH'", a format error naming the file and line, out of
- * memory. */
+ * "cannot open the c^v model 'PATH'", a format error naming the file and line (a data line
+ * over 255 bytes among them; comments may be of any length), out of memory. */
 fit_cv_model_t *fit_cv_load(const char *path, char *err, size_t errsz);
+/* The same from fp (read to its end, not closed; the fuzz target's way in); path names it in
+ * the messages. Also for fit_prior_load_fp and fit_exp_map_load_fp. */
+fit_cv_model_t *fit_cv_load_fp(FILE *fp, const char *path, char *err, size_t errsz);
 void fit_cv_free(fit_cv_model_t *m);
 
 /* A Gaussian prior on the expression weights (lib/fit/prior.c, data/fit-mouth-prior.txt made
@@ -121,11 +125,13 @@ void fit_cv_free(fit_cv_model_t *m);
 typedef struct fit_prior fit_prior_t;
 
 /* Read a mouth prior for model m: lines "mean NAME V" and "prec NAME1 NAME2 V" (expression
- * names of m; a pair given once sets both entries), '#' comments. The prior, the caller's
- * (fit_prior_free), or NULL with err saying why: "cannot open the mouth prior 'PATH'", a
- * format error naming the file and line (unknown name, bad line, no precision), out of
- * memory. */
+ * names of m; a pair given once sets both entries; every V finite within +-1e4), '#'
+ * comments. The prior, the caller's (fit_prior_free), or NULL with err saying why: "cannot
+ * open the mouth prior 'PATH'", a format error naming the file and line (unknown name, bad
+ * line or value, no precision), out of memory. */
 fit_prior_t *fit_prior_load(const char *path, const ml_model_t *m, char *err, size_t errsz);
+fit_prior_t *fit_prior_load_fp(FILE *fp, const char *path, const ml_model_t *m, char *err,
+                               size_t errsz);
 void fit_prior_free(fit_prior_t *p);
 
 typedef struct {
@@ -311,6 +317,8 @@ int fit_tracker_set_identity(fit_tracker_t *t, const float *w);
  * caller frees them), or NULL with err saying why: "cannot open the output map 'PATH'", a
  * format error naming the file and line, out of memory. */
 float *fit_exp_map_load(const char *path, const ml_model_t *m, char *err, size_t errsz);
+float *fit_exp_map_load_fp(FILE *fp, const char *path, const ml_model_t *m, char *err,
+                           size_t errsz);
 
 /* A diagnostic oracle (issue 10: split the fit's error into pose and expression): the next
  * fit_tracker_frame uses pose (q, T) (model to camera, fit.h's conventions, e.g. avsynth's

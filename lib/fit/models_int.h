@@ -5,8 +5,10 @@
 #define AVFACE_FIT_MODELS_INT_H
 
 #include <stdint.h>
+#include <string.h>
 
 #include "fit.h"
+#include "util/err.h"
 
 /* One set of weights for RGB-D frames (mode 0) and one for colour-only frames (mode 1). */
 struct fit_cv_model {
@@ -20,5 +22,22 @@ struct fit_prior {
     uint32_t n_exp;
     float *mean, *prec;
 };
+
+/* A line of one of lib/fit's text files as util/textline.h read it into buf[size] (len bytes;
+ * hash: its first '#', or NULL): FIT_EFORMAT with the message when the line is longer than buf
+ * or has a NUL byte, either in its data (a comment is skipped whatever it holds and however long
+ * it is); else 0. Shared by the readers of cv.c, prior.c and outmap.c. */
+static inline int fit_text_line_check(const char *buf, size_t size, long len, const char *hash,
+                                      const char *path, int line, char *err, size_t errsz)
+{
+    if (hash)
+        return FIT_OK;
+    if ((size_t)len > size - 1)
+        return err_fail(err, errsz, FIT_EFORMAT, "'%s' line %d: longer than %zu bytes", path,
+                        line, size - 1);
+    if (strlen(buf) < (size_t)len)
+        return err_fail(err, errsz, FIT_EFORMAT, "'%s' line %d: a NUL byte", path, line);
+    return FIT_OK;
+}
 
 #endif

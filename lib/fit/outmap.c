@@ -8,20 +8,16 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "fit.h"
+#include "models_int.h"
+#include "util/textline.h"
 
-float *fit_exp_map_load(const char *path, const ml_model_t *m, char *err, size_t errsz)
+float *fit_exp_map_load_fp(FILE *fp, const char *path, const ml_model_t *m, char *err,
+                           size_t errsz)
 {
-    FILE *fp = fopen(path, "r");
-    if (!fp) {
-        err_set(err, errsz, "cannot open the output map '%s'", path);
-        return NULL;
-    }
     uint32_t NE = ml_n_exp(m);
     float *C = calloc((size_t)NE * NE + NE + 1, sizeof *C); /* C, then the offsets c */
     uint8_t *named = calloc(NE + 1, 1);
     if (!C || !named) {
-        fclose(fp);
         free(C), free(named);
         err_set(err, errsz, "out of memory for the output map");
         return NULL;
@@ -30,23 +26,16 @@ float *fit_exp_map_load(const char *path, const ml_model_t *m, char *err, size_t
         C[(size_t)j * NE + j] = 1;
     char buf[256];
     int line = 0, ok = 1, n_map = 0;
-    while (ok && fgets(buf, sizeof buf, fp)) {
+    long len;
+    while (ok && (len = text_line_read(fp, buf, sizeof buf)) >= 0) {
         line++;
-        if (!strchr(buf, '\n') && !feof(fp)) {
-            /* longer than buf: a comment (its rebuild line names the options) is skipped to
-             * its end; a data line that long is not one of ours */
-            if (buf[strspn(buf, " \t")] != '#') {
-                err_set(err, errsz, "'%s' line %d: longer than %d bytes", path, line,
-                        (int)sizeof buf - 2);
-                ok = 0;
-                break;
-            }
-            int ch;
-            while ((ch = getc(fp)) != EOF && ch != '\n')
-                ;
-            continue;
-        }
+        /* a comment (its rebuild line names the options) may be of any length; a data line
+         * longer than buf is not one of ours */
         char *hash = strchr(buf, '#');
+        if (fit_text_line_check(buf, sizeof buf, len, hash, path, line, err, errsz)) {
+            ok = 0;
+            break;
+        }
         if (hash)
             *hash = 0;
         char key[16], a[64], b[64], extra[8];
@@ -83,8 +72,11 @@ float *fit_exp_map_load(const char *path, const ml_model_t *m, char *err, size_t
         C[(size_t)i * NE + k] = (float)v;
         n_map++;
     }
-    fclose(fp);
     free(named);
+    if (ok && ferror(fp)) {
+        err_set(err, errsz, "cannot read the output map '%s'", path);
+        ok = 0;
+    }
     if (ok && !n_map) {
         err_set(err, errsz, "'%s': no 'map' line", path);
         ok = 0;
@@ -93,5 +85,17 @@ float *fit_exp_map_load(const char *path, const ml_model_t *m, char *err, size_t
         free(C);
         return NULL;
     }
+    return C;
+}
+
+float *fit_exp_map_load(const char *path, const ml_model_t *m, char *err, size_t errsz)
+{
+    FILE *fp = fopen(path, "r");
+    if (!fp) {
+        err_set(err, errsz, "cannot open the output map '%s'", path);
+        return NULL;
+    }
+    float *C = fit_exp_map_load_fp(fp, path, m, err, errsz);
+    fclose(fp);
     return C;
 }

@@ -177,6 +177,13 @@ static void test_map_file(void)
     CHECK_NEAR(out[0], 0.3, 1e-7); /* mean of jawOpen 0.5 and browInnerUp_R 0.1 */
     CHECK_NEAR(out[1], 0.2, 1e-7);
     CHECK_NEAR(out[2], 0.9, 1e-7);
+    /* from a stream: the same reader (the fuzz target's way in) */
+    static const char more[] = "eyeBlink_L -\n";
+    FILE *fp = fmemopen((void *)more, sizeof more - 1, "r");
+    CHECK(fp);
+    int rc = avatar_map_load_fp(m, fp, "MEM", err, sizeof err);
+    fclose(fp);
+    CHECK(rc == 0 && avatar_map_n_targets(m) == 2 && avatar_map_target_of(m, 3) == -1);
     avatar_map_free(m);
 }
 

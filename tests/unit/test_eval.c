@@ -59,6 +59,42 @@ static void test_occlusions(void)
     CHECK(eval_read_occlusions(path, &t0, &t1, &n, err, sizeof err) == EVAL_EIO);
 }
 
+/* recording.txt lines longer than the reader's buffer (a long prompts path) are one line each:
+ * the tail of one is never read as an occlude line; an occlude line that long, or with a NUL
+ * byte, is malformed (a one-line message). From a stream (eval_read_occlusions_fp). */
+static void test_occlusions_long_lines(void)
+{
+    static char txt[2048];
+    int k = snprintf(txt, sizeof txt, "prompts /");
+    while (k < 511) /* where fgets into line[512] cut it */
+        txt[k++] = 'p';
+    k += snprintf(txt + k, sizeof txt - (size_t)k, "occlude 9 10 hand\nocclude 1 2 box\n");
+    int64_t *t0, *t1;
+    size_t n;
+    char err[1024];
+    FILE *fp = fmemopen(txt, (size_t)k, "r");
+    CHECK(fp);
+    int rc = eval_read_occlusions_fp(fp, "REC", &t0, &t1, &n, err, sizeof err);
+    fclose(fp);
+    CHECK(rc == EVAL_OK && n == 1 && t0[0] == 1000000 && t1[0] == 2000000);
+    free(t0), free(t1);
+    k = snprintf(txt, sizeof txt, "occlude 1 2 ");
+    while (k < 600)
+        txt[k++] = ' ';
+    txt[k++] = '\n';
+    fp = fmemopen(txt, (size_t)k, "r");
+    CHECK(fp);
+    rc = eval_read_occlusions_fp(fp, "REC", &t0, &t1, &n, err, sizeof err);
+    fclose(fp);
+    CHECK(rc == EVAL_EFORMAT && strstr(err, "'REC' line 1") && n == 0 && !t0);
+    static const char nul[] = "seed 1\nocclude 1 2\0 x\r\n";
+    fp = fmemopen((void *)nul, sizeof nul - 1, "r");
+    CHECK(fp);
+    rc = eval_read_occlusions_fp(fp, "REC", &t0, &t1, &n, err, sizeof err);
+    fclose(fp);
+    CHECK(rc == EVAL_EFORMAT && strstr(err, "'REC' line 2") && !strchr(err, '\n'));
+}
+
 static void test_accumulate(void)
 {
     /* Two vertices; the estimate is the truth shifted by (0.3, 0.4, 0) (distance 0.5); of the 6
@@ -107,6 +143,7 @@ int main(void)
     RUN(test_pearson);
     RUN(test_yaw);
     RUN(test_occlusions);
+    RUN(test_occlusions_long_lines);
     RUN(test_accumulate);
     RUN(test_plot);
     CHECK_EXIT();

@@ -98,6 +98,96 @@ static void test_prior_codes_and_values(void)
     CHECK(ok);
 }
 
+/* A prior value that is not a finite number within +-1e4 is refused (a NaN precision made every
+ * weight of the expression solve NaN). */
+static void test_prior_values_finite(void)
+{
+    if (!model)
+        SKIP("no data/face.model");
+    const char *bad[] = {"mean jawOpen nan\n", "mean jawOpen inf\n", "prec jawOpen jawOpen nan\n",
+                         "prec jawOpen mouthClose -inf\n", "prec jawOpen jawOpen 1e5\n",
+                         "mean jawOpen -2e4\n"};
+    for (size_t k = 0; k < sizeof bad / sizeof bad[0]; k++) {
+        char text[128], err[512] = "";
+        snprintf(text, sizeof text, "prec jawOpen jawOpen 1\n%s", bad[k]);
+        const char *p = put("pr4.txt", text);
+        fit_prior_t *pr = fit_prior_load(p, model, err, sizeof err);
+        fit_prior_free(pr);
+        CHECK(!pr && strstr(err, "line 2") && strstr(err, "not a finite number within +-1e4"));
+    }
+    char err[512] = "";
+    const char *p = put("pr5.txt", "prec jawOpen jawOpen 1e4\nmean jawOpen -1e4\n");
+    fit_prior_t *pr = fit_prior_load(p, model, err, sizeof err);
+    CHECK(pr);
+    fit_prior_free(pr);
+}
+
+/* The three readers' lines: a comment of any length is skipped whole (fgets used to hand its
+ * tail over as the next line, read as data), a data line longer than the 256-byte buffer or
+ * with a NUL byte is refused naming the line; each from a stream too. */
+static void test_long_lines_and_streams(void)
+{
+    char err[512] = "";
+    static char text[2048];
+    int k = snprintf(text, sizeof text, "# ");
+    while (k < 300)
+        text[k++] = 'c';
+    /* what the tail of the comment would have been read as: a weight of the colour mode */
+    k += snprintf(text + k, sizeof text - (size_t)k,
+                  " eq2 7\nmode rgbd\nbias 1\nmode colour\nbias 2\n");
+    FILE *fp = fmemopen(text, (size_t)k, "r");
+    CHECK(fp);
+    fit_cv_model_t *m = fit_cv_load_fp(fp, "CV", err, sizeof err);
+    fclose(fp);
+    CHECK(m && m->bias[1] == 2 && m->w[0][FIT_CUE_EQ2] == 0 && m->w[1][FIT_CUE_EQ2] == 0);
+    fit_cv_free(m);
+    k = snprintf(text, sizeof text, "mode rgbd\nbias 1");
+    while (k < 300)
+        text[k++] = ' ';
+    k += snprintf(text + k, sizeof text - (size_t)k, "\nmode colour\n");
+    fp = fmemopen(text, (size_t)k, "r");
+    CHECK(fp);
+    m = fit_cv_load_fp(fp, "CV", err, sizeof err);
+    fclose(fp);
+    CHECK(!m && strstr(err, "'CV' line 2: longer than 255 bytes"));
+    static const char nul[] = "mode rgbd\nbias 1\0 junk\nmode colour\n";
+    fp = fmemopen((void *)nul, sizeof nul - 1, "r");
+    CHECK(fp);
+    m = fit_cv_load_fp(fp, "CV", err, sizeof err);
+    fclose(fp);
+    CHECK(!m && strstr(err, "'CV' line 2: a NUL byte"));
+    static const char nulc[] = "mode rgbd # a \0 in a comment\nbias 1\nmode colour\n";
+    fp = fmemopen((void *)nulc, sizeof nulc - 1, "r");
+    CHECK(fp);
+    m = fit_cv_load_fp(fp, "CV", err, sizeof err);
+    fclose(fp);
+    CHECK(m && m->bias[0] == 1);
+    fit_cv_free(m);
+    if (!model)
+        SKIP("no data/face.model");
+    /* a comment with a NUL byte used to make the output map skip the line after it */
+    static const char map[] = "# \0\nmap jawOpen jawOpen 0.5\n";
+    fp = fmemopen((void *)map, sizeof map - 1, "r");
+    CHECK(fp);
+    float *C = fit_exp_map_load_fp(fp, "MAP", model, err, sizeof err);
+    fclose(fp);
+    int j = ml_expr_index(model, "jawOpen");
+    uint32_t NE = ml_n_exp(model);
+    CHECK(C && j >= 0 && C[(size_t)j * NE + j] == 0.5f);
+    free(C);
+    k = snprintf(text, sizeof text, "# ");
+    while (k < 300)
+        text[k++] = 'c';
+    k += snprintf(text + k, sizeof text - (size_t)k, " prec jawOpen jawOpen 5\n"
+                  "prec jawOpen jawOpen 2\n");
+    fp = fmemopen(text, (size_t)k, "r");
+    CHECK(fp);
+    fit_prior_t *pr = fit_prior_load_fp(fp, "PR", model, err, sizeof err);
+    fclose(fp);
+    CHECK(pr && pr->prec[(size_t)j * NE + j] == 2);
+    fit_prior_free(pr);
+}
+
 int main(void)
 {
     if (!mkdtemp(tmpdir)) {
@@ -112,6 +202,8 @@ int main(void)
     RUN(test_cv_bad_lines_are_eformat);
     RUN(test_cv_values);
     RUN(test_prior_codes_and_values);
+    RUN(test_prior_values_finite);
+    RUN(test_long_lines_and_streams);
     ml_free(model);
     char cmd[600];
     snprintf(cmd, sizeof cmd, "rm -rf '%s'", tmpdir);
