@@ -53,48 +53,51 @@ static void take(const avatar_map_t *m, snapshot_t *s)
         s->of[i] = avatar_map_target_of(m, i);
 }
 
-/* Every promise of an accepted (or untouched) map. */
+static int by_name(const void *a, const void *b)
+{
+    return strcmp(*(const char *const *)a, *(const char *const *)b);
+}
+
+/* Every promise of an accepted (or untouched) map. Linear but for one sort of the names (the
+ * checks are most of an execution's work). */
 static void check_map(const avatar_map_t *m)
 {
     uint32_t n = avatar_map_n_targets(m), count[N_EXP] = {0};
     if (n > N_EXP || avatar_map_target(m, n) || avatar_map_target_of(m, N_EXP) != -1)
         abort();
+    const char *names[N_EXP];
     for (uint32_t k = 0; k < n; k++) {
-        const char *t = avatar_map_target(m, k);
+        const char *t = names[k] = avatar_map_target(m, k);
         size_t len = t ? strnlen(t, AVATAR_NAME_MAX + 1) : 0;
         if (!len || len > AVATAR_NAME_MAX)
             abort();
-        for (uint32_t j = 0; j < k; j++)
-            if (!strcmp(t, avatar_map_target(m, j)))
-                abort();
     }
+    qsort(names, n, sizeof *names, by_name);
+    for (uint32_t k = 1; k < n; k++)
+        if (!strcmp(names[k - 1], names[k]))
+            abort(); /* distinct */
+    float w[N_EXP], out[N_EXP + 1];
+    double sum[N_EXP] = {0};
     int next = 0; /* targets numbered in order of their first source */
     for (uint32_t i = 0; i < N_EXP; i++) {
         int k = avatar_map_target_of(m, i);
+        w[i] = (float)((i * 37u) % 101u) / 100.0f;
         if (k < -1 || k >= (int)n || k > next)
             abort();
         if (k == next)
             next++;
         if (k >= 0)
-            count[k]++;
+            count[k]++, sum[k] += w[i];
     }
     if (next != (int)n)
         abort();
-    float w[N_EXP], out[N_EXP + 1];
-    for (uint32_t i = 0; i < N_EXP; i++)
-        w[i] = (float)((i * 37u) % 101u) / 100.0f;
     out[n] = -7; /* apply writes n values, no more */
     avatar_map_apply(m, w, out);
     if (out[n] != -7)
         abort();
-    for (uint32_t k = 0; k < n; k++) {
-        double sum = 0;
-        for (uint32_t i = 0; i < N_EXP; i++)
-            if (avatar_map_target_of(m, i) == (int)k)
-                sum += w[i];
-        if (!count[k] || !(out[k] >= 0 && out[k] <= 1) || fabs(out[k] - sum / count[k]) > 1e-5)
+    for (uint32_t k = 0; k < n; k++)
+        if (!count[k] || !(out[k] >= 0 && out[k] <= 1) || fabs(out[k] - sum[k] / count[k]) > 1e-5)
             abort();
-    }
 }
 
 /* The fresh maps' snapshots, ARKit names [1] and the model's [0]: taken once. */
