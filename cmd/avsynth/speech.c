@@ -105,9 +105,14 @@ static int speech_recorded(const speech_opts_t *o, performance_t *p, char *err, 
         ln++;
         if (line[0] == '#' || strspn(line, " \t\r\n") == strlen(line))
             continue;
-        if (sscanf(line, "%lf %lf %63s", &s, &e, ph) != 3 || e < s || s < last - 1e-6) {
+        /* Written as "not in order" so that a NaN time is refused too (every comparison with
+         * NaN is false); times past the audio's end (+1 s) would also overflow the microsecond
+         * clock (llround) for huge values. */
+        if (sscanf(line, "%lf %lf %63s", &s, &e, ph) != 3 || !(e >= s) || !(s >= last - 1e-6) ||
+            !(e <= p->duration_s + 1.0)) {
             fclose(f);
-            err_set(err, errsz, "%s:%d: want \"start_s end_s phone\" in time order", o->phones_path, ln);
+            err_set(err, errsz, "%s:%d: want \"start_s end_s phone\" in time order, within the "
+                    "audio's %.2f s", o->phones_path, ln, p->duration_s);
             return -1;
         }
         int id = phoneset_id(ph);

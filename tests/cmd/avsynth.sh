@@ -22,6 +22,13 @@ expect_ok avsynth_recorded -- "$A" -q --out "$T/rec" --audio "$T/u.wav" --phones
 check recorded_labels grep -q '"name":"sil" "name":"m" "name":"aa" "name":"sil"' "$T/labels"
 printf '0.5 0.2 aa\n' >"$T/bad.phones"
 expect_error avsynth_bad_alignment 1 "bad.phones:1: want" -- "$A" -q --out "$T/rec2" --audio "$T/u.wav" --phones "$T/bad.phones"
+# NaN and far-off times (all comparisons with NaN are false; 1e300 s would overflow the clock)
+printf '0.10 nan aa\n' >"$T/nan.phones"
+expect_error avsynth_nan_alignment 1 "nan.phones:1: want.*within the audio's 1.20 s" -- "$A" -q --out "$T/rec3" --audio "$T/u.wav" --phones "$T/nan.phones"
+printf 'nan 0.3 aa\n' >"$T/nan2.phones"
+expect_error avsynth_nan_start_alignment 1 "nan2.phones:1: want" -- "$A" -q --out "$T/rec4" --audio "$T/u.wav" --phones "$T/nan2.phones"
+printf '0.10 0.30 m\n0.30 1e300 aa\n' >"$T/far.phones"
+expect_error avsynth_far_alignment 1 "far.phones:2: want" -- "$A" -q --out "$T/rec5" --audio "$T/u.wav" --phones "$T/far.phones"
 
 expect_ok kinect_help -- "$K" --help
 expect_error kinect_bad_option 2 "unknown option '--bogus'" -- "$K" --bogus
