@@ -301,61 +301,6 @@ static frame_sync_t *new_sync(void)
     return sync;
 }
 
-/* --pose-oracle: the poses of a file, by time (issue 10's error split: pose against
- * expression). */
-typedef struct {
-    size_t n;
-    int64_t *t;
-    float *p; /* 7 a line: qw qx qy qz tx ty tz */
-} pose_table_t;
-
-static void pose_table_load(const char *path, pose_table_t *pt)
-{
-    FILE *fp = fopen(path, "r");
-    if (!fp)
-        cli_die(EXIT_RUNTIME, "cannot open the pose oracle '%s'", path);
-    size_t cap = 0;
-    char line[512];
-    long ln = 0;
-    while (fgets(line, sizeof line, fp)) {
-        ln++;
-        if (line[0] == '#' || line[0] == '\n')
-            continue;
-        long long t;
-        float v[7];
-        if (sscanf(line, "%lld %f %f %f %f %f %f %f", &t, v, v + 1, v + 2, v + 3, v + 4, v + 5,
-                   v + 6) != 8 || !all_finite(v, 7) || (pt->n && t <= pt->t[pt->n - 1]))
-            cli_die(EXIT_RUNTIME, "'%s' line %ld: want 't_us qw qx qy qz tx ty tz', times "
-                    "increasing", path, ln);
-        if (pt->n == cap) {
-            cap = cap ? 2 * cap : 1024;
-            pt->t = realloc(pt->t, cap * sizeof *pt->t);
-            pt->p = realloc(pt->p, 7 * cap * sizeof *pt->p);
-            if (!pt->t || !pt->p)
-                cli_die(EXIT_RUNTIME, "out of memory");
-        }
-        pt->t[pt->n] = t;
-        memcpy(pt->p + 7 * pt->n, v, sizeof v);
-        pt->n++;
-    }
-    fclose(fp);
-    if (!pt->n)
-        cli_die(EXIT_RUNTIME, "'%s': no pose", path);
-}
-
-/* The pose at t_us: linear between the lines around it (quaternions nlerp), held beyond. */
-static void pose_table_at(const pose_table_t *pt, int64_t t_us, float q[4], float T[3])
-{
-    size_t k = 0;
-    while (k + 1 < pt->n && pt->t[k + 1] <= t_us)
-        k++;
-    size_t k1 = k + 1 < pt->n ? k + 1 : k;
-    float u = k1 == k || t_us <= pt->t[k] ? 0 : (float)(t_us - pt->t[k]) / (float)(pt->t[k1] - pt->t[k]);
-    quat_nlerp(pt->p + 7 * k, pt->p + 7 * k1, u, q);
-    for (int i = 0; i < 3; i++)
-        T[i] = (1 - u) * pt->p[7 * k + 4 + i] + u * pt->p[7 * k1 + 4 + i];
-}
-
 /* The state of the loop: the session's tracker and matcher, and the run's counters. */
 typedef struct {
     const options *o;
@@ -364,7 +309,7 @@ typedef struct {
     frame_sync_t *sync;
     frame_writer_t *wr;
     FILE *cues; /* --cue-trace */
-    pose_table_t poses; /* --pose-oracle (n 0: none) */
+    fit_pose_table_t poses; /* --pose-oracle (n 0: none) */
     fit_camera_t cam;
     uint64_t used_colour_seq; /* one FIT per COLOR/LANDMARKS pair */
     int warned, warned_order, map_set; /* map_set: the point set (1, 2, 3) whose map is in use */
@@ -521,7 +466,7 @@ static void fit_frame(loop_t *L, const frame_t *f, const frame_landmarks_t *lm, 
     fit_result_t r;
     if (L->poses.n) {
         float q[4], T[3];
-        pose_table_at(&L->poses, f->t_us, q, T);
+        fit_pose_table_at(&L->poses, f->t_us, q, T);
         fit_tracker_fix_pose(L->tr, q, T);
     }
     double t0 = avf_thread_cpu_s();
@@ -603,8 +548,9 @@ int main(int argc, char **argv)
     L.blink_l = find_exp(m, "eyeBlink_L"), L.blink_r = find_exp(m, "eyeBlink_R");
     L.wr = cli_writer_open(1);
     L.used_colour_seq = UINT64_MAX;
-    if (o.pose_oracle)
-        pose_table_load(o.pose_oracle, &L.poses);
+    char perr[512];
+    if (o.pose_oracle && fit_pose_table_load(o.pose_oracle, &L.poses, perr, sizeof perr))
+        cli_die(EXIT_RUNTIME, "%s", perr);
     if (o.cue_trace && !(L.cues = fopen(o.cue_trace, "w")))
         cli_die(EXIT_RUNTIME, "cannot write the cue trace '%s'", o.cue_trace);
     frame_reader_t *rd = cli_reader_open(0, "stdin");
@@ -651,7 +597,7 @@ int main(int argc, char **argv)
     frame_free(&f);
     frame_sync_free(L.sync);
     fit_tracker_free(L.tr);
-    free(L.poses.t), free(L.poses.p);
+    fit_pose_table_free(&L.poses);
     fit_prior_free(prior);
     free(exp_map);
     fit_cv_free(cvm);

@@ -327,4 +327,35 @@ float *fit_exp_map_load_fp(FILE *fp, const char *path, const ml_model_t *m, char
  * it fits its pose as usual. */
 void fit_tracker_fix_pose(fit_tracker_t *t, const float q[4], const float T[3]);
 
+/* mlfit --pose-oracle's table of poses by time (issue 10's error split; lib/fit/posetab.c):
+ * n lines, times t (us, increasing) and p (7 a line: qw qx qy qz tx ty tz, q unit). */
+typedef struct {
+    size_t n;
+    int64_t *t;
+    float *p;
+} fit_pose_table_t;
+
+/* The bounds of a pose line: |t_us| (so that any two times' difference fits an int64), |T|
+ * (cm), and how far the quaternion's norm may be from 1 (it is normalised). */
+#define FIT_POSE_MAX_T_US 1000000000000000000LL
+#define FIT_POSE_MAX_T 1e5
+#define FIT_POSE_NORM_TOL 0.01
+
+/* Read a pose table (what `test_fit --true-pose` and the FACE frames' truth give): lines
+ * "t_us qw qx qy qz tx ty tz", times increasing, '#' comments (anywhere on a line), blank
+ * lines. 0 with *pt filled (the caller's: fit_pose_table_free), or with *pt empty and err
+ * saying why: FIT_EIO "cannot open the pose oracle 'PATH'" or a read error; FIT_EFORMAT
+ * "'PATH' line N: want 't_us qw qx qy qz tx ty tz', times increasing" (with what is wrong:
+ * the count of fields, a field that is not a number, quoted with its bytes escaped, a time out
+ * of order or beyond FIT_POSE_MAX_T_US), a non-finite or out-of-range value, a quaternion whose
+ * norm is not 1 within FIT_POSE_NORM_TOL, a line over 511 bytes or with a NUL byte, "'PATH':
+ * no pose"; FIT_ENOMEM. */
+int fit_pose_table_load(const char *path, fit_pose_table_t *pt, char *err, size_t errsz);
+/* The same from fp (read to its end, not closed); path names it in the messages. */
+int fit_pose_table_load_fp(FILE *fp, const char *path, fit_pose_table_t *pt, char *err,
+                           size_t errsz);
+/* The pose at t_us: linear between the lines around it (quaternions nlerp), held beyond. */
+void fit_pose_table_at(const fit_pose_table_t *pt, int64_t t_us, float q[4], float T[3]);
+void fit_pose_table_free(fit_pose_table_t *pt);
+
 #endif

@@ -2,6 +2,7 @@
 
 #include <stdarg.h>
 #include <stdio.h>
+#include <string.h>
 
 void err_set(char *err, size_t errsz, const char *fmt, ...)
 {
@@ -29,6 +30,25 @@ void err_one_line(char *s)
     for (; s && *s; s++)
         if ((unsigned char)*s < 0x20 || *s == 0x7f)
             *s = '?';
+}
+
+const char *err_quote(const char *s, size_t len, char *out, size_t outsz)
+{
+    size_t k = 0, i = 0;
+    if (!out || !outsz)
+        return out;
+    out[0] = 0;
+    for (; s && i < len && i < 40 && k + 5 <= outsz; i++) {
+        unsigned char c = (unsigned char)s[i];
+        if (c >= 0x20 && c < 0x7f)
+            out[k++] = (char)c;
+        else if (k + 5 <= outsz)
+            k += (size_t)snprintf(out + k, outsz - k, "\\x%02x", c);
+    }
+    out[k] = 0;
+    if (s && i < len && k + 4 <= outsz)
+        memcpy(out + k, "...", 4);
+    return out;
 }
 
 const char *avf_strerror(int code)

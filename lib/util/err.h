@@ -47,6 +47,12 @@ void err_set(char *err, size_t errsz, const char *fmt, ...) __attribute__((forma
  * quotes a file's bytes (OpenEXR's "Invalid type string '...'"), kept for a one-line error. */
 void err_one_line(char *s);
 
+/* A file's bytes s[0..len) made fit to quote in a one-line message: printable ASCII as it is,
+ * every other byte (NUL, control, 0x7f and above) as \xNN, cut with "..." after 40 bytes.
+ * Writes out[0..outsz) (64 bytes hold any result; always terminated when outsz > 0) and
+ * returns out. */
+const char *err_quote(const char *s, size_t len, char *out, size_t outsz);
+
 /* err_set, then return code: `return err_fail(err, errsz, X_EARG, "bad %d", v);`. */
 int err_fail(char *err, size_t errsz, int code, const char *fmt, ...)
     __attribute__((format(printf, 4, 5)));

@@ -208,6 +208,27 @@ for l in open(sys.argv[1]):
 printf '0 1 0 0\n' >"$T/pose_bad"
 expect_error pose_oracle_bad 1 "line 1: want 't_us qw qx qy qz tx ty tz'" -- "$BIN/mlfit" --pose-oracle "$T/pose_bad" </dev/null
 expect_error pose_oracle_missing 1 "cannot open the pose oracle" -- "$BIN/mlfit" --pose-oracle "$T/nonexistent" </dev/null
+# issue 12: comments anywhere and whole lines; a NaN, a zero quaternion, a time out of order, a
+# huge t_us, a line over 511 bytes are refused naming the line and the value (bytes escaped).
+printf '  # indented\n0 1 0 0 0 0 0 -60 # inline\n' >"$T/pose_c"
+"$BIN/mlfit" --pose-oracle "$T/pose_c" --drop-input <"$T/lm" | "$BIN/framecat" --json --only FIT >"$T/po_c.json"
+check pose_oracle_comments python3 -c "
+import json, sys
+fs = [json.loads(l) for l in open(sys.argv[1])]
+assert len(fs) > 5 and all(abs(f['translation'][2] + 60) < 1e-4 for f in fs)
+" "$T/po_c.json"
+printf '0 nan 0 0 0 0 0 -60\n' >"$T/pose_nan"
+expect_error pose_oracle_nan 1 "line 1: a quaternion element not finite within \\+-1: 'nan'" -- "$BIN/mlfit" --pose-oracle "$T/pose_nan" </dev/null
+printf '0 0 0 0 0 0 0 -60\n' >"$T/pose_q0"
+expect_error pose_oracle_zero_quat 1 "line 1: the quaternion \\(qw qx qy qz\\) has norm 0, not 1" -- "$BIN/mlfit" --pose-oracle "$T/pose_q0" </dev/null
+printf '9 1 0 0 0 0 0 -60\n3 1 0 0 0 0 0 -60\n' >"$T/pose_order"
+expect_error pose_oracle_order 1 "line 2: want 't_us qw qx qy qz tx ty tz', times increasing \\(t_us 3 after 9\\)" -- "$BIN/mlfit" --pose-oracle "$T/pose_order" </dev/null
+printf '99999999999999999999 1 0 0 0 0 0 -60\n' >"$T/pose_huge"
+expect_error pose_oracle_huge_t 1 "line 1: t_us beyond \\+-1e18: '99999999999999999999'" -- "$BIN/mlfit" --pose-oracle "$T/pose_huge" </dev/null
+printf '0 1 0 0 0 0 0 \001x\n' >"$T/pose_bin"
+expect_error pose_oracle_binary 1 'not a number: .\\x01x.' -- "$BIN/mlfit" --pose-oracle "$T/pose_bin" </dev/null
+python3 -c "print('0 1 0 0 0 0 0 -60' + ' ' * 600)" >"$T/pose_long"
+expect_error pose_oracle_long 1 "line 1: longer than 511 bytes" -- "$BIN/mlfit" --pose-oracle "$T/pose_long" </dev/null
 
 # --exp-map-2d FILE (issue 10, session 11): colour-only the FIT's weights are C w + c ('map OUT
 # IN C' rows, the identity elsewhere; 'offset OUT V'), clipped to [0, 1]; the lip vector follows them; RGB-D is

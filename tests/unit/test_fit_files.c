@@ -188,6 +188,85 @@ static void test_long_lines_and_streams(void)
     fit_prior_free(pr);
 }
 
+/* mlfit --pose-oracle's table (fit_pose_table_load): comments anywhere, whole lines, every
+ * value finite, a unit quaternion (normalised within 1%), times increasing, a bounded t_us;
+ * a refusal names the file, the line and the value (its bytes escaped). */
+static void test_pose_table(void)
+{
+    char err[512] = "";
+    fit_pose_table_t pt;
+    const char *p = put("pose.txt", "# t q T\n  # indented comment\n\n"
+                                    "0 1 0 0 0 0 0 -60 # inline\n"
+                                    "2000000 0 0 1.005 0 10 0 -80\n");
+    CHECK(fit_pose_table_load(p, &pt, err, sizeof err) == 0);
+    CHECK(pt.n == 2 && pt.t[1] == 2000000);
+    CHECK(fabsf(pt.p[7 + 2] - 1) < 1e-6f && pt.p[7 + 4] == 10);
+    float q[4], T[3];
+    fit_pose_table_at(&pt, 1000000, q, T);
+    CHECK(fabsf(T[0] - 5) < 1e-4f && fabsf(T[2] + 70) < 1e-4f);
+    CHECK(fabsf(q[0] - q[2]) < 1e-5f && fabsf(q[0] * q[0] + q[2] * q[2] - 1) < 1e-5f);
+    fit_pose_table_at(&pt, -5, q, T);
+    CHECK(q[0] == 1 && T[2] == -60);
+    fit_pose_table_free(&pt);
+    CHECK(pt.n == 0 && !pt.t);
+
+    /* a comment line over the buffer is one line, whatever it holds */
+    char big[2000];
+    memset(big, 'x', sizeof big);
+    big[0] = '#';
+    memcpy(big + 1500, "\n5 1 0 0 0 0 0 0\n", 18);
+    CHECK(fit_pose_table_load(put("pose.txt", big), &pt, err, sizeof err) == 0 && pt.n == 1 &&
+          pt.t[0] == 5);
+    fit_pose_table_free(&pt);
+
+    static const struct {
+        const char *text, *want;
+    } refused[] = {
+        {"0 1 0 0\n", "line 1: want 't_us qw qx qy qz tx ty tz', times increasing (4 fields"},
+        {"0 1 0 0 0 0 0 0 7\n", "line 1: want 't_us qw qx qy qz tx ty tz', times increasing (over 8"},
+        {"5 1 0 0 0 0 0 0\n5 1 0 0 0 0 0 0\n", "line 2: want 't_us qw qx qy qz tx ty tz', times increasing (t_us 5 after 5)"},
+        {"9 1 0 0 0 0 0 0\n3 1 0 0 0 0 0 0\n", "line 2: want 't_us qw qx qy qz tx ty tz', times increasing (t_us 3 after 9)"},
+        {"0 nan 0 0 0 0 0 0\n", "line 1: a quaternion element not finite within +-1: 'nan'"},
+        {"0 1 0 0 0 inf 0 0\n", "line 1: a translation not finite within +-1e5 cm: 'inf'"},
+        {"0 1 0 0 0 1e300 0 0\n", "line 1: a translation not finite within +-1e5 cm: '1e300'"},
+        {"0 0 0 0 0 0 0 0\n", "line 1: the quaternion (qw qx qy qz) has norm 0, not 1"},
+        {"0 0.5 0 0 0 0 0 0\n", "line 1: the quaternion (qw qx qy qz) has norm 0.5, not 1"},
+        {"99999999999999999999 1 0 0 0 0 0 0\n", "line 1: t_us beyond +-1e18: '99999999999999999999'"},
+        {"2000000000000000000 1 0 0 0 0 0 0\n", "line 1: t_us beyond +-1e18"},
+        {"1.5 1 0 0 0 0 0 0\n", "t_us is not an integer: '1.5'"},
+        {"0 1 0 0 0 0 0 0x\n", "line 1: want 't_us qw qx qy qz tx ty tz', times increasing: not a number: '0x'"},
+        {"0 1 0 0 0 0 0 \x01\xff\n", "not a number: '\\x01\\xff'"},
+        {"# only a comment\n\n", "': no pose"},
+        {"", "': no pose"},
+    };
+    for (size_t i = 0; i < sizeof refused / sizeof *refused; i++) {
+        err[0] = 0;
+        p = put("pose.txt", refused[i].text);
+        CHECK(fit_pose_table_load(p, &pt, err, sizeof err) == FIT_EFORMAT && pt.n == 0);
+        CHECK(strstr(err, refused[i].want) && strstr(err, p) && !strchr(err, '\n'));
+        for (const char *c = err; *c; c++)
+            CHECK((unsigned char)*c >= 0x20 && (unsigned char)*c < 0x7f);
+        if (!strstr(err, refused[i].want))
+            printf("  case %zu: %s\n", i, err);
+    }
+    /* a data line over 511 bytes, a NUL byte: refused, not split */
+    char longl[700];
+    memset(longl, ' ', sizeof longl);
+    memcpy(longl, "0 1 0 0 0 0 0 0", 15);
+    longl[sizeof longl - 1] = 0;
+    CHECK(fit_pose_table_load(put("pose.txt", longl), &pt, err, sizeof err) == FIT_EFORMAT &&
+          strstr(err, "line 1: longer than 511 bytes"));
+    FILE *f = fmemopen((char[]){"0 1 0 0\0 0 0 0 0\n"}, 17, "r");
+    CHECK(f && fit_pose_table_load_fp(f, "mem", &pt, err, sizeof err) == FIT_EFORMAT &&
+          strstr(err, "'mem' line 1: a NUL byte"));
+    if (f)
+        fclose(f);
+    char path[600];
+    snprintf(path, sizeof path, "%s/no-such-pose.txt", tmpdir);
+    CHECK(fit_pose_table_load(path, &pt, err, sizeof err) == FIT_EIO &&
+          strstr(err, "cannot open the pose oracle"));
+}
+
 int main(void)
 {
     if (!mkdtemp(tmpdir)) {
@@ -204,6 +283,7 @@ int main(void)
     RUN(test_prior_codes_and_values);
     RUN(test_prior_values_finite);
     RUN(test_long_lines_and_streams);
+    RUN(test_pose_table);
     ml_free(model);
     char cmd[600];
     snprintf(cmd, sizeof cmd, "rm -rf '%s'", tmpdir);
