@@ -117,22 +117,9 @@ static options parse_cmdline(int argc, char **argv)
 static dnn_sil_config_t silence_config(const char *list)
 {
     dnn_sil_config_t c = dnn_sil_default_config();
-    if (!list)
-        return c;
-    double v[12];
-    char tail;
-    int n = sscanf(list, "%lf,%lf,%lf,%lf,%lf,%lf,%lf,%lf,%lf,%lf,%lf,%lf%c", &v[0], &v[1], &v[2],
-                   &v[3], &v[4], &v[5], &v[6], &v[7], &v[8], &v[9], &v[10], &v[11], &tail);
-    if (n != 6 && n != 10 && n != 12)
-        cli_usage_error("--silence-weights wants six numbers bias,w_post,w_snr,w_per,rise_db,"
-                        "hold, ten (then w_level,w_gate,gate_db,gate_frames) or twelve (then "
-                        "w_recent,recent_frames), got '%s'", list);
-    if (n == 6) /* session 6's score: no level, no onset gate */
-        v[6] = v[7] = 0, v[8] = 6, v[9] = 3;
-    if (n <= 10) /* session 7's: no recent level */
-        v[10] = 0, v[11] = 20;
-    c = (dnn_sil_config_t){v[0], v[1], v[2],  v[3], v[4],  v[5],
-                           v[6], v[7], v[8], v[9], v[10], v[11]};
+    char err[512];
+    if (list && dnn_sil_config_parse(list, strlen(list), &c, err, sizeof err))
+        cli_usage_error("--silence-weights %s", err);
     return c;
 }
 
@@ -336,44 +323,12 @@ static void consume_audio(pspp_t *s, const frame_t *f)
 }
 
 /* --silence-head-weights: DNN_SIL_HEAD_WEIGHTS(H) numbers into w (at most max), H into
- * *hidden. */
+ * *hidden, the layout (0, 'v1:' 1, 'v2:' 2) into *v1. */
 static void head_weights(const char *list, double *w, int max, int *hidden, int *v1)
 {
-    int n = 0;
-    const char *p = list;
-    /* *v1: 1 for 'v1:' (session 9's 18 features), 2 for 'v2:' (session 10's 24), else 0. */
-    *v1 = strncmp(list, "v1:", 3) == 0 ? 1 : strncmp(list, "v2:", 3) == 0 ? 2 : 0;
-    if (*v1)
-        p += 3;
-    const int nf = *v1 == 1 ? DNN_SIL_HEAD_FEATS_V1 : *v1 == 2 ? DNN_SIL_HEAD_FEATS_V2
-                                                                : DNN_SIL_HEAD_FEATS;
-    for (;;) {
-        char *end;
-        errno = 0;
-        double v = strtod(p, &end);
-        if (end == p || n == max || errno)
-            break;
-        w[n++] = v;
-        if (*end == 0) {
-            if (n == nf + 1) {
-                *hidden = 0;
-                return;
-            }
-            if (n > 1 && (n - 1) % (nf + 2) == 0) {
-                *hidden = (n - 1) / (nf + 2);
-                return;
-            }
-            break;
-        }
-        if (*end != ',')
-            break;
-        p = end + 1;
-    }
-    cli_usage_error("--silence-head-weights wants %s%d numbers (bias and %d weights) or H x %d + 1 "
-                    "(H = 1..%d hidden units), got '%.60s%s'",
-                    *v1 == 1 ? "after 'v1:' " : *v1 == 2 ? "after 'v2:' " : "", nf + 1,
-                    nf, nf + 2, DNN_SIL_HEAD_MAX_HIDDEN, list,
-                    strlen(list) > 60 ? "...'" : "'");
+    char err[512];
+    if (dnn_sil_head_parse(list, strlen(list), w, max, hidden, v1, err, sizeof err))
+        cli_usage_error("--silence-head-weights %s", err);
 }
 
 /* The next input waiting for its lookahead at a stream's end, for every member at once. */

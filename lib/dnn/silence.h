@@ -185,4 +185,24 @@ int dnn_sil_push_audio(dnn_sil_t *s, const float *x, size_t n);
 int dnn_sil_next(dnn_sil_t *s, double post, double *score, dnn_sil_cues_t *cues, char *err,
                  size_t errsz);
 
+/* The option strings of dnn-pspp (lib/dnn/silence_parse.c; here so that the fuzz target
+ * tests/fuzz/fuzz_option_files.c reaches them, issue 12), s[0..len) (a NUL byte in it is
+ * refused). Messages read after the option's name ("--silence-weights wants ...") and quote
+ * the list's first 40 bytes, others escaped (\xNN); nothing is range-checked here beyond
+ * each number's own (dnn_sil_new and dnn_sil_set_head check the values, NaN included).
+ *
+ * --silence-weights: 6, 10 or 12 comma-separated numbers (the config's fields in order;
+ * 6: w_level = w_gate = 0, gate 6 dB over 3; <= 10: w_recent = 0 over 20) into *cfg. 0, or
+ * AVF_EARG "wants six numbers bias,...,hold, ten (...) or twelve (...), got 'LIST'" (with
+ * ": number K 'X' is not a number" or "... is out of range" for a bad element). */
+int dnn_sil_config_parse(const char *s, size_t len, dnn_sil_config_t *cfg, char *err,
+                         size_t errsz);
+/* --silence-head-weights: an optional 'v1:' or 'v2:' (*layout 1, 2: session 9's or 10's
+ * features; else 0), then DNN_SIL_HEAD_WEIGHTS(H) numbers for the layout's feature count
+ * (H = 0..DNN_SIL_HEAD_MAX_HIDDEN, into *hidden) into w[0..max). 0, or AVF_EARG "wants
+ * [after 'vN:'] F+1 numbers (bias and F weights) or H x F+2 + 1 (H = 1..64 hidden units),
+ * got 'LIST'" (and the bad element, as above). */
+int dnn_sil_head_parse(const char *s, size_t len, double *w, int max, int *hidden, int *layout,
+                       char *err, size_t errsz);
+
 #endif

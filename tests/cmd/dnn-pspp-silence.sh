@@ -224,6 +224,20 @@ expect_error weights_hold 2 "--silence-weights: silence hold 1 is outside 0..0.9
     "$P" --model "$M" --silence-score --silence-weights 0,1,0,0,0.02,1
 expect_error weights_nan 2 "silence score weights must be finite" -- \
     "$P" --model "$M" --silence-score --silence-weights nan,1,0,0,0.02,0
+# issue 12 (lib/dnn/silence_parse.c): garbage after a number, an overflow, too many numbers,
+# raw bytes (quoted escaped) are refused naming the element.
+expect_error weights_garbage 2 "--silence-weights wants six numbers .*got '0,1,0,0,0.02,0x': number 6 '0x' is not a number" -- \
+    "$P" --model "$M" --silence-score --silence-weights 0,1,0,0,0.02,0x
+expect_error weights_overflow 2 "--silence-weights wants six numbers .*: number 1 '1e999' is out of range" -- \
+    "$P" --model "$M" --silence-score --silence-weights 1e999,1,0,0,0.02,0
+expect_error weights_too_many 2 "--silence-weights wants six numbers .*: over 12 numbers" -- \
+    "$P" --model "$M" --silence-score --silence-weights 1,2,3,4,5,6,7,8,9,10,11,12,13
+expect_error head_weights_garbage 2 "--silence-head-weights wants 31 numbers .*got '1,2,3x': number 3 '3x' is not a number" -- \
+    "$P" --model "$M" --silence-head --silence-head-weights 1,2,3x
+expect_error head_weights_binary 2 "--silence-head-weights wants 31 numbers .*got '1,\\\\x01\\\\x1b': number 2 '\\\\x01\\\\x1b' is not a number" -- \
+    "$P" --model "$M" --silence-head --silence-head-weights "$(printf '1,\001\033')"
+expect_error head_weights_too_many 2 "--silence-head-weights wants 31 numbers .*: over 2049 numbers" -- \
+    "$P" --model "$M" --silence-head --silence-head-weights "$(python3 -c "print(','.join(['0'] * 3000))")"
 expect_error trace_alone 2 "--silence-weights and --silence-trace go with --silence-score" -- \
     "$P" --model "$M" --silence-trace "$T/t3"
 expect_error trace_unwritable 1 "cannot write --silence-trace '/nonexistent/t'" -- \

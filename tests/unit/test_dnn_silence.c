@@ -676,6 +676,93 @@ static void test_config_errors(void)
     dnn_sil_free(s);
 }
 
+/* dnn-pspp's option lists (dnn_sil_config_parse, dnn_sil_head_parse, issue 12): the counts the
+ * options take, each element a whole number (garbage after one, an empty one, an overflow, a
+ * NUL byte refused), the list quoted escaped; NaN passes the parse and dnn_sil_new or
+ * dnn_sil_set_head refuses it. */
+static void test_option_parse(void)
+{
+    dnn_sil_config_t c;
+    char err[512];
+    const char *l6 = "0,1,-1,0,0.02,0";
+    CHECK(dnn_sil_config_parse(l6, strlen(l6), &c, err, sizeof err) == 0);
+    CHECK(c.w_snr == -1 && c.rise_db == 0.02 && c.w_gate == 0 && c.gate_db == 6 &&
+          c.gate_frames == 3 && c.w_recent == 0 && c.recent_frames == 20);
+    const char *l12 = "0,0,0,0,0.02,0,0,0,6,3,-3,20";
+    CHECK(dnn_sil_config_parse(l12, strlen(l12), &c, err, sizeof err) == 0 && c.w_recent == -3);
+    const char *lnan = "nan,1,0,0,0.02,0";
+    CHECK(dnn_sil_config_parse(lnan, strlen(lnan), &c, err, sizeof err) == 0 && isnan(c.bias));
+    CHECK(!dnn_sil_new(&c, err, sizeof err) && strstr(err, "must be finite"));
+    static const struct {
+        const char *s;
+        size_t len;
+        const char *want;
+    } bad[] = {
+        {"1,2", 3, "got '1,2'"},
+        {"0,1,0,0,0.02,0x", 15, "got '0,1,0,0,0.02,0x': number 6 '0x' is not a number"},
+        {"0,1,0,0,0.02,", 13, "number 6 '' is not a number"},
+        {"1,2,3,4,5,6,7,8,9,10,11,12,13", 29, "over 12 numbers"},
+        {"1e999,1,0,0,0.02,0", 18, "number 1 '1e999' is out of range"},
+        {"0,1\x01,0,0,0.02,0", 15, "got '0,1\\x01,0,0,0.02,0': number 2 '1\\x01' is not"},
+        {"0,1\0,0,0,0.02,0", 15, "a NUL byte"},
+        {"", 0, "got ''"},
+    };
+    for (size_t i = 0; i < sizeof bad / sizeof *bad; i++) {
+        err[0] = 0;
+        CHECK(dnn_sil_config_parse(bad[i].s, bad[i].len, &c, err, sizeof err) == AVF_EARG);
+        if (!strstr(err, bad[i].want))
+            printf("  config case %zu: %s\n", i, err);
+        CHECK(strstr(err, "wants six numbers") && strstr(err, bad[i].want));
+    }
+    /* a huge list: refused after 13 elements, its quote cut */
+    static char huge[1 << 20];
+    for (size_t i = 0; i < sizeof huge; i += 2)
+        huge[i] = '1', huge[i + 1] = ',';
+    CHECK(dnn_sil_config_parse(huge, sizeof huge - 1, &c, err, sizeof err) == AVF_EARG &&
+          strstr(err, "1,1,1,...'") && strlen(err) < 300);
+
+    static double w[DNN_SIL_HEAD_WEIGHTS(DNN_SIL_HEAD_MAX_HIDDEN)];
+    const int max = (int)(sizeof w / sizeof *w);
+    int hidden, layout;
+    char list[20000];
+    size_t k = 0;
+    for (int i = 0; i < DNN_SIL_HEAD_FEATS + 1; i++)
+        k += (size_t)snprintf(list + k, sizeof list - k, "%s%d", i ? "," : "", i);
+    CHECK(dnn_sil_head_parse(list, k, w, max, &hidden, &layout, err, sizeof err) == 0 &&
+          hidden == 0 && layout == 0 && w[30] == 30);
+    k = (size_t)snprintf(list, sizeof list, "v1:");
+    for (int i = 0; i < 2 * (DNN_SIL_HEAD_FEATS_V1 + 2) + 1; i++)
+        k += (size_t)snprintf(list + k, sizeof list - k, "%s%d", i ? "," : "", i);
+    CHECK(dnn_sil_head_parse(list, k, w, max, &hidden, &layout, err, sizeof err) == 0 &&
+          hidden == 2 && layout == 1 && w[40] == 40);
+    k = (size_t)snprintf(list, sizeof list, "0");
+    for (int i = 0; i < 65 * (DNN_SIL_HEAD_FEATS_V1 + 2); i++)
+        k += (size_t)snprintf(list + k, sizeof list - k, ",0");
+    CHECK(dnn_sil_head_parse(list, k, w, max, &hidden, &layout, err, sizeof err) == AVF_EARG);
+    memcpy(list, "v1:", 3); /* 65 hidden units of the v1 layout: too many */
+    CHECK(dnn_sil_head_parse(list, k, w, max, &hidden, &layout, err, sizeof err) == AVF_EARG &&
+          strstr(err, "wants after 'v1:' 19 numbers") && hidden == 0);
+    static const struct {
+        const char *s, *want;
+    } hbad[] = {
+        {"1,2,3", "wants 31 numbers (bias and 30 weights) or H x 32 + 1 (H = 1..64 hidden units), got '1,2,3'"},
+        {"v2:1,2,3", "wants after 'v2:' 25 numbers"},
+        {"v3:1,2,3", "number 1 'v3:1' is not a number"},
+        {"1,2,3x", "number 3 '3x' is not a number"},
+        {"1,,3", "number 2 '' is not a number"},
+        {"1,1e400", "number 2 '1e400' is out of range"},
+        {"1,\xff\x1b[2J", "got '1,\\xff\\x1b[2J': number 2 '\\xff\\x1b[2J' is not"},
+    };
+    for (size_t i = 0; i < sizeof hbad / sizeof *hbad; i++) {
+        err[0] = 0;
+        int rc = dnn_sil_head_parse(hbad[i].s, strlen(hbad[i].s), w, max, &hidden, &layout, err,
+                                    sizeof err);
+        if (!strstr(err, hbad[i].want))
+            printf("  head case %zu: %s\n", i, err);
+        CHECK(rc == AVF_EARG && strstr(err, hbad[i].want));
+    }
+}
+
 /* Class names: every phone x state round-trips; bare phones; what is not a class. */
 static void test_class_names(void)
 {
@@ -714,6 +801,7 @@ int main(void)
     RUN(test_silence_head_v2);
     RUN(test_silence_head_v3);
     RUN(test_config_errors);
+    RUN(test_option_parse);
     RUN(test_class_names);
     CHECK_EXIT();
 }
