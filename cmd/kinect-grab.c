@@ -11,6 +11,8 @@
 #include "capture/capture.h"
 #include "common/cli.h"
 #include "common/opts.h"
+#include "image/image.h"
+#include "util/err.h"
 #include "frame_schema.h"
 #include "recording/recording.h"
 
@@ -40,11 +42,11 @@ typedef struct {
 static void size_opt(void *opts, const char *opt, const char *v)
 {
     options *o = opts;
-    char extra;
+    char why[256], q[64];
     (void)opt;
-    if (sscanf(v, "%dx%d%c", &o->width, &o->height, &extra) != 2 || o->width < 16 ||
-        o->height < 16 || o->width > 8192 || o->height > 8192)
-        cli_usage_error("--size '%s': want WxH, e.g. 640x480 (16 to 8192 each)", v);
+    if (cli_size_parse(v, 16, 8192, IMAGE_MAX_PIXELS, &o->width, &o->height, why, sizeof why))
+        cli_usage_error("--size '%s': want WxH, e.g. 640x480 (16 to 8192 each): %s",
+                        err_quote(v, strlen(v), q, sizeof q), why);
 }
 
 #define OPT(...) CLI_OPT(options, __VA_ARGS__)

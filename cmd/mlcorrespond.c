@@ -10,6 +10,7 @@
 #include "actor/appearance.h"
 #include "common/cli.h"
 #include "common/opts.h"
+#include "util/err.h"
 #include "common/face_model.h"
 #include "correspond/build.h"
 #include "correspond/correspond.h"
@@ -32,9 +33,10 @@ static void size_opt(void *opts, const char *opt, const char *v)
     (void)opt;
     options *o = opts;
     int w, h;
-    char tail;
-    if (sscanf(v, "%dx%d%c", &w, &h, &tail) != 2 || w < 64 || h < 64 || w > 4096 || h > 4096)
-        cli_usage_error("--size '%s': want WxH, each 64..4096 (e.g. 640x480)", v);
+    char why[256], q[64];
+    if (cli_size_parse(v, 64, 4096, IMAGE_MAX_PIXELS, &w, &h, why, sizeof why))
+        cli_usage_error("--size '%s': want WxH, each 64..4096 (e.g. 640x480): %s",
+                        err_quote(v, strlen(v), q, sizeof q), why);
     o->width = w, o->height = h;
 }
 

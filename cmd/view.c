@@ -14,6 +14,8 @@
 #include "common/cli.h"
 #include "common/face_model.h"
 #include "common/opts.h"
+#include "image/image.h"
+#include "util/err.h"
 #include "frame_schema.h"
 #include "model/model.h"
 #include "render/render.h"
@@ -29,11 +31,15 @@ typedef struct {
 static void size_opt(void *opts, const char *opt, const char *v)
 {
     options *o = opts;
-    int w, h, n;
+    int w = 0, h = 0;
+    char why[256], q[64];
     (void)opt;
-    if (sscanf(v, "%dx%d%n", &w, &h, &n) != 2 || v[n] || w < 16 || h < 16 || w > 4096 ||
-        h > 4096 || w % 2 || h % 2)
-        cli_usage_error("--size wants WxH, even, 16..4096 each (e.g. 640x480), got '%s'", v);
+    int rc = cli_size_parse(v, 16, 4096, IMAGE_MAX_PIXELS, &w, &h, why, sizeof why);
+    if (!rc && (w % 2 || h % 2))
+        snprintf(why, sizeof why, "%s %d is odd", w % 2 ? "width" : "height", w % 2 ? w : h), rc = -1;
+    if (rc)
+        cli_usage_error("--size wants WxH, even, 16..4096 each (e.g. 640x480), got '%s': %s",
+                        err_quote(v, strlen(v), q, sizeof q), why);
     o->panel_w = w;
     o->panel_h = h;
 }

@@ -1,10 +1,12 @@
 #include "opts.h"
 
 #include <limits.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "cli.h"
+#include "util/err.h"
 
 /* Which entries the last parse saw (cli_opts_given). */
 #define MAX_SEEN 256
@@ -207,4 +209,54 @@ void cli_opts_help(const cli_cmd_t *cmd, FILE *out)
     if (!help_placed)
         help_line(out, cmd->column, NULL, "-h, --help", NULL, "this text");
     fputs(cmd->tail ? cmd->tail : "", out);
+}
+
+/* One side of a WxH: its digits from *p (advanced past them) into *v, saturated at 10^10 (so
+ * "99999999999" is over any max, not wrapped); 0 when there is no digit. */
+static int size_side(const char **p, unsigned long long *v)
+{
+    const char *s = *p;
+    *v = 0;
+    while (*s >= '0' && *s <= '9') {
+        if (*v < 10000000000ull)
+            *v = *v * 10 + (unsigned)(*s - '0');
+        s++;
+    }
+    int got = s != *p;
+    *p = s;
+    return got;
+}
+
+int cli_size_parse(const char *v, int min, int max, unsigned long long max_pixels, int *w,
+                   int *h, char *why, size_t whysz)
+{
+    char q[64];
+    const char *p = v;
+    unsigned long long side[2];
+    if (!size_side(&p, &side[0]) || *p++ != 'x' || !size_side(&p, &side[1]) || *p) {
+        snprintf(why, whysz, "'%s' is not WxH (digits x digits)",
+                 err_quote(v, strlen(v), q, sizeof q));
+        return -1;
+    }
+    for (int i = 0; i < 2; i++) {
+        const char *name = i ? "height" : "width";
+        const char *digits = i ? strchr(v, 'x') + 1 : v;
+        size_t nd = i ? strlen(digits) : (size_t)(strchr(v, 'x') - v);
+        if (side[i] > (unsigned long long)max) {
+            snprintf(why, whysz, "%s %s is over %d", name, err_quote(digits, nd, q, sizeof q),
+                     max);
+            return -1;
+        }
+        if (side[i] < (unsigned long long)min) {
+            snprintf(why, whysz, "%s %llu is below %d", name, side[i], min);
+            return -1;
+        }
+    }
+    if (max_pixels && side[0] * side[1] > max_pixels) {
+        snprintf(why, whysz, "%llux%llu is %llu pixels, over the frame limit of %llu", side[0],
+                 side[1], side[0] * side[1], max_pixels);
+        return -1;
+    }
+    *w = (int)side[0], *h = (int)side[1];
+    return 0;
 }

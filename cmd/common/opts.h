@@ -133,4 +133,14 @@ void cli_opts_help(const cli_cmd_t *cmd, FILE *out);
  * defaults that depend on other options. 0 for a name not in the table. */
 int cli_opts_given(const cli_cmd_t *cmd, const char *name);
 
+/* A --size WxH value (kinect-grab, mlcorrespond, view): decimal digits, 'x', decimal digits
+ * (no sign, blank or anything after), each side in min..max and W x H at most max_pixels (0:
+ * no limit; the programs pass lib/image's IMAGE_MAX_PIXELS, what one COLOR frame holds).
+ * 0 with *w, *h set; or -1 (*w, *h untouched) with what is wrong in why[whysz], naming the
+ * value (its bytes escaped): "'V' is not WxH (digits x digits)", "width 99999999999 is over
+ * 8192", "height 0 is below 16", "8192x8192 is 67108864 pixels, over the frame limit of N".
+ * The caller words the usage error (its own text, then this). Pure: no exit, no print. */
+int cli_size_parse(const char *v, int min, int max, unsigned long long max_pixels, int *w,
+                   int *h, char *why, size_t whysz);
+
 #endif

@@ -27,6 +27,12 @@ AVFACE_FAKE_DEVICES='v4l2' expect_error kg_bad_kinect_spec 2 "bad Kinect spec" -
 AVFACE_FAKE_DEVICES='v4l2:rgb24' expect_error kg_bad_fake 2 "AVFACE_FAKE_DEVICES: bad fake device" -- "$K"
 expect_error kg_replay_and_device 2 "not both" -- "$K" --replay /tmp --device kinect
 expect_error kg_bad_size 2 "--size" -- "$K" --size 12x9
+# issue 12 (cmd/common cli_size_parse): overflow, zero, sign, trailing garbage, over the frame
+expect_error kg_size_overflow 2 "--size '99999999999x1': want WxH.*: width 99999999999 is over 8192" -- "$K" --size 99999999999x1
+expect_error kg_size_zero 2 "--size '640x0': .*height 0 is below 16" -- "$K" --size 640x0
+expect_error kg_size_negative 2 "'-640x480' is not WxH" -- "$K" --size -640x480
+expect_error kg_size_garbage 2 "'640x480junk' is not WxH" -- "$K" --size 640x480junk
+expect_error kg_size_pixels 2 "8192x8192 is 67108864 pixels, over the frame limit" -- "$K" --size 8192x8192
 
 # Every device error, each backend: one line with the fix, exit 1, nothing on stdout.
 for b in "v4l2 --device /dev/video0" "alsa --device alsa:default" "kinect --device kinect"; do

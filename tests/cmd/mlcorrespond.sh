@@ -14,6 +14,10 @@ expect_error bad_option 2 "unknown option '--bogus'" -- "$MLC" --bogus -o "$T/x.
 expect_error needs_value 2 "option '--model' needs a value" -- "$MLC" -o "$T/x.map" --model
 expect_error bad_identities 2 "--identities" -- "$MLC" -o "$T/x.map" --identities 0
 expect_error bad_size 2 "--size '12'" -- "$MLC" -o "$T/x.map" --size 12
+expect_error size_overflow 2 "--size '99999999999x1': .*width 99999999999 is over 4096" -- "$MLC" -o "$T/x.map" --size 99999999999x1
+expect_error size_zero 2 "height 0 is below 64" -- "$MLC" -o "$T/x.map" --size 640x0
+expect_error size_garbage 2 "'640x480x' is not WxH" -- "$MLC" -o "$T/x.map" --size 640x480x
+expect_error size_binary 2 "--size '640x\\\\x01': " -- "$MLC" -o "$T/x.map" --size "$(printf '640x\001')"
 expect_error stray_arg 2 "unexpected argument 'extra'" -- "$MLC" -o "$T/x.map" extra
 expect_error missing_model 1 "cannot open" -- "$MLC" -o "$T/x.map" --model "$T/none.model"
 check missing_model_no_map test ! -e "$T/x.map"

@@ -8,6 +8,10 @@ check help_usage grep -q '^Usage: view' "$T/out"
 expect_error bad_option 2 "unknown option '--bogus'" -- "$BIN/view" --bogus
 expect_error no_window_no_out 2 "give --out" -- "$BIN/view" --no-window
 expect_error bad_size 2 "--size wants WxH" -- "$BIN/view" --size 641x480 --out "$T/x.mp4"
+expect_error size_odd 2 "--size wants WxH, even.*got '641x480': width 641 is odd" -- "$BIN/view" --size 641x480 --out "$T/x.mp4"
+expect_error size_overflow 2 "got '99999999999x2': width 99999999999 is over 4096" -- "$BIN/view" --size 99999999999x2 --out "$T/x.mp4"
+expect_error size_zero 2 "width 0 is below 16" -- "$BIN/view" --size 0x480 --out "$T/x.mp4"
+expect_error size_garbage 2 "'640x480 ' is not WxH" -- "$BIN/view" --size "640x480 " --out "$T/x.mp4"
 expect_error sound_without_out 2 "give --out" -- "$BIN/view" --sound "$T/none"
 expect_error no_display 1 "no display.*--out FILE.mp4" -- env -u DISPLAY "$BIN/view"
 

@@ -386,6 +386,47 @@ static void augment_table(void)
     CHECK(!strcmp(err, "t: --noise-color wants white or pink, got 'red' (try 't --help')\n"));
 }
 
+/* cli_size_parse (--size WxH of kinect-grab, mlcorrespond, view; issue 12): digits x digits,
+ * each side in range, the pixel count within the frame limit; a refusal names the value. */
+static void size_parse(void)
+{
+    int w = -1, h = -1;
+    char why[256];
+    CHECK(cli_size_parse("640x480", 16, 8192, 22369613, &w, &h, why, sizeof why) == 0 &&
+          w == 640 && h == 480);
+    CHECK(cli_size_parse("16x8192", 16, 8192, 0, &w, &h, why, sizeof why) == 0 && h == 8192);
+    CHECK(cli_size_parse("4729x4729", 16, 8192, 22369613, &w, &h, why, sizeof why) == 0);
+    static const struct {
+        const char *v, *want;
+    } bad[] = {
+        {"99999999999x1", "width 99999999999 is over 8192"},
+        {"16x99999999999999999999999", "height 99999999999999999999999 is over 8192"},
+        {"0x480", "width 0 is below 16"},
+        {"640x0", "height 0 is below 16"},
+        {"-640x480", "'-640x480' is not WxH (digits x digits)"},
+        {"640x-480", "is not WxH"},
+        {"+640x480", "is not WxH"},
+        {" 640x480", "is not WxH"},
+        {"640x480 ", "is not WxH"},
+        {"640x480junk", "'640x480junk' is not WxH"},
+        {"640X480", "is not WxH"},
+        {"640", "'640' is not WxH"},
+        {"x480", "is not WxH"},
+        {"", "'' is not WxH"},
+        {"640x\x01\xff", "'640x\\x01\\xff' is not WxH"},
+        {"8192x8192", "8192x8192 is 67108864 pixels, over the frame limit of 22369613"},
+        {"4730x4730", "4730x4730 is 22372900 pixels, over the frame limit"},
+    };
+    for (size_t i = 0; i < sizeof bad / sizeof *bad; i++) {
+        w = h = -1;
+        why[0] = 0;
+        int rc = cli_size_parse(bad[i].v, 16, 8192, 22369613, &w, &h, why, sizeof why);
+        if (!strstr(why, bad[i].want))
+            printf("  case %zu: %s\n", i, why);
+        CHECK(rc == -1 && w == -1 && h == -1 && strstr(why, bad[i].want));
+    }
+}
+
 int main(void)
 {
     RUN(parses_every_type);
@@ -394,5 +435,6 @@ int main(void)
     RUN(help_line_placed);
     RUN(new_types);
     RUN(augment_table);
+    RUN(size_parse);
     CHECK_EXIT();
 }
