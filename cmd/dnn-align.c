@@ -154,6 +154,23 @@ static char *read_file(const char *path, const char *what)
     return s;
 }
 
+/* The transcripts of a file (align_transcripts_read_fp: whole lines, none too long, no NUL
+ * or control byte), what names it in messages. */
+static char **read_transcripts(const char *path, const char *what, int first_only, size_t *n)
+{
+    FILE *f = fopen(path, "rb");
+    if (!f)
+        cli_die(EXIT_RUNTIME, "cannot open %s '%s': %s", what, path, strerror(errno));
+    char **items, err[512];
+    int rc = align_transcripts_read_fp(f, path, first_only, &items, n, err, sizeof err);
+    fclose(f);
+    if (rc == AVF_EIO)
+        cli_die(EXIT_RUNTIME, "cannot read %s '%s'", what, path);
+    if (rc)
+        cli_die(EXIT_RUNTIME, "%s %s", what, err);
+    return items;
+}
+
 typedef struct {
     char **items; /* transcripts (--text, --text-file) or file paths (--transcripts) */
     size_t n;
@@ -180,13 +197,7 @@ static transcripts_t load_transcripts(const options *o)
     if (o->text) {
         add_item(&t, strdup(o->text));
     } else if (o->text_file) {
-        char *s = read_file(o->text_file, "transcript file");
-        for (char *line = strtok(s, "\n"); line; line = strtok(NULL, "\n")) {
-            size_t k = strspn(line, " \t\r");
-            if (line[k])
-                add_item(&t, strdup(line));
-        }
-        free(s);
+        t.items = read_transcripts(o->text_file, "transcript file", 0, &t.n);
         if (!t.n)
             cli_die(EXIT_RUNTIME, "transcript file '%s' has no lines", o->text_file);
     } else {
@@ -240,7 +251,13 @@ static char *transcript_of(const transcripts_t *t, const options *o, size_t k)
             cli_die(EXIT_RUNTIME, "out of memory");
         return s;
     }
-    return read_file(t->items[k], "transcript");
+    size_t n;
+    char **items = read_transcripts(t->items[k], "transcript", 1, &n);
+    char *s = n ? items[0] : strdup("");
+    free(items);
+    if (!s)
+        cli_die(EXIT_RUNTIME, "out of memory");
+    return s;
 }
 
 /* --show-phones: each transcript's words as phones, one word per line, a blank line after

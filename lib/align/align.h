@@ -121,5 +121,24 @@ int align_viterbi(const float *scores, size_t n_frames, size_t n_classes, const 
                   align_seg_t *segs, size_t cap, size_t *n_segs, double *logprob, char *err,
                   size_t errsz);
 
+/* dnn-align's transcripts (lib/align/transcripts.c; issue 12: its fuzz target reaches it):
+ * lines of at most ALIGN_TRANSCRIPT_MAX bytes (what align_text_words can take for 4096
+ * phones), read whole (util/textline). A line is refused, naming the file, the line and the
+ * bytes (escaped: a message never holds raw bytes), when it is longer, has a NUL byte or a
+ * control byte (tab and CR excepted: a CR ends the transcript, as before). */
+#define ALIGN_TRANSCRIPT_MAX (ALIGN_TEXT_BYTES_PER_PHONE * 4096)
+#include <stdio.h>
+/* Read fp (to its end, not closed; path names it in messages) into *items[0 .. *n) (each
+ * malloc'd, cut at its first CR; the array and strings the caller's): every line with a
+ * non-blank byte (--text-file: the k-th such line for the k-th utterance), or with
+ * first_only the first line alone, blank or not (--transcripts DIR: a file's transcript is
+ * its first line). 0 (with *n 0 for a file without such a line: the caller words it), or
+ * ALIGN_ETEXT "'PATH' line N: longer than 32768 bytes" / "...: a NUL byte" / "...: control
+ * byte \xNN at byte K of 'TEXT'", AVF_EIO (read error), ALIGN_ENOMEM; *items NULL and *n
+ * 0 on failure. */
+int align_transcripts_read_fp(FILE *fp, const char *path, int first_only, char ***items,
+                              size_t *n, char *err, size_t errsz);
+/* Free what align_transcripts_read_fp returned. */
+void align_transcripts_free(char **items, size_t n);
 
 #endif

@@ -18,6 +18,17 @@ expect_error bad_sil_mode 2 "--sil-between wants optional, none or required, got
 expect_error self_loop_range 2 "--self-loop 1 is out of range" -- "$P" --text a --self-loop 1
 expect_error stray_argument 2 "unexpected argument 'x.frames'" -- "$P" --text a x.frames
 expect_error no_text_file 1 "cannot open transcript file 'nope.txt'" -- "$P" --text-file nope.txt
+# issue 12 (lib/align/transcripts.c): a NUL byte (it cut the file short), a control byte (shown
+# escaped, never raw), a line over 32768 bytes are refused naming the file and line.
+printf 'hello world\nbye\000 now\nlast\n' >"$T/nul.txt"
+expect_error text_file_nul 1 "transcript file '.*/nul.txt' line 2: a NUL byte" -- "$P" --text-file "$T/nul.txt"
+printf 'hi \033[31m there\n' >"$T/esc.txt"
+expect_error text_file_control 1 "line 1: control byte .x1b at byte 4 of 'hi .x1b\\[31m there'" -- "$P" --text-file "$T/esc.txt"
+python3 -c "print('a ' * 20000)" >"$T/long.txt"
+expect_error text_file_long 1 "transcript file '.*/long.txt' line 1: longer than 32768 bytes" -- "$P" --text-file "$T/long.txt"
+mkdir -p "$T/trbad"
+printf 'x\001y\n' >"$T/trbad/u1.txt"
+expect_error transcripts_control 1 "transcript '.*/u1.txt' line 1: control byte .x01 at byte 2 of 'x.x01y'" -- "$P" --transcripts "$T/trbad" --utt u1 --show-phones
 
 "$P" --default-classes >"$T/classes"
 check default_classes bash -c "[ \$(wc -l <'$T/classes') -eq 120 ] && head -1 '$T/classes' | grep -qx sil_1"

@@ -496,9 +496,73 @@ static void flite_words(void)
           ALIGN_ETOOBIG);
 }
 
+/* dnn-align's transcript reader (align_transcripts_read_fp, issue 12): the non-blank lines,
+ * cut at a CR, or the first line alone; a long line, a NUL byte, a control byte refused naming
+ * the file, the line and the bytes (escaped). */
+static void transcripts_reader(void)
+{
+    char **it, err[512];
+    size_t n;
+    static const char text[] = "hello world\r\n\n  \t\nsecond one\tline\nlast";
+    FILE *f = fmemopen((void *)text, sizeof text - 1, "r");
+    CHECK(f && align_transcripts_read_fp(f, "t.txt", 0, &it, &n, err, sizeof err) == 0);
+    fclose(f);
+    CHECK(n == 3 && !strcmp(it[0], "hello world") && !strcmp(it[1], "second one\tline") &&
+          !strcmp(it[2], "last"));
+    align_transcripts_free(it, n);
+    f = fmemopen((void *)"\nsecond", 7, "r");
+    CHECK(f && align_transcripts_read_fp(f, "t.txt", 1, &it, &n, err, sizeof err) == 0);
+    fclose(f);
+    CHECK(n == 1 && !strcmp(it[0], ""));
+    align_transcripts_free(it, n);
+    f = fmemopen((void *)"one\n\001\n", 6, "r"); /* the first line alone is looked at */
+    CHECK(f && align_transcripts_read_fp(f, "t.txt", 1, &it, &n, err, sizeof err) == 0 &&
+          n == 1 && !strcmp(it[0], "one"));
+    fclose(f);
+    align_transcripts_free(it, n);
+    f = fmemopen((void *)" \n\t\n", 4, "r");
+    CHECK(f && align_transcripts_read_fp(f, "t.txt", 0, &it, &n, err, sizeof err) == 0 &&
+          n == 0 && !it);
+    fclose(f);
+    static const struct {
+        const char *s;
+        size_t len;
+        const char *want;
+    } bad[] = {
+        {"ok\nbye\0 now\nlast\n", 17, "'t.txt' line 2: a NUL byte"},
+        {"hi \033[31m there\n", 15, "'t.txt' line 1: control byte \\x1b at byte 4 of 'hi \\x1b[31m there'"},
+        {"a\x7f" "b\n", 4, "control byte \\x7f at byte 2 of 'a\\x7fb'"},
+        {"x\x01\xff\n", 4, "of 'x\\x01\\xff'"},
+    };
+    for (size_t i = 0; i < sizeof bad / sizeof *bad; i++) {
+        err[0] = 0;
+        f = fmemopen((void *)bad[i].s, bad[i].len, "r");
+        int rc = f ? align_transcripts_read_fp(f, "t.txt", 0, &it, &n, err, sizeof err) : -99;
+        if (f)
+            fclose(f);
+        if (!strstr(err, bad[i].want))
+            printf("  case %zu: %s\n", i, err);
+        CHECK(rc == ALIGN_ETEXT && !it && !n && strstr(err, bad[i].want));
+    }
+    static char big[ALIGN_TRANSCRIPT_MAX + 10];
+    memset(big, 'a', sizeof big);
+    big[ALIGN_TRANSCRIPT_MAX] = '\n'; /* a line of exactly the limit is taken */
+    f = fmemopen(big, ALIGN_TRANSCRIPT_MAX + 1, "r");
+    CHECK(f && align_transcripts_read_fp(f, "t.txt", 0, &it, &n, err, sizeof err) == 0 &&
+          n == 1 && strlen(it[0]) == ALIGN_TRANSCRIPT_MAX);
+    fclose(f);
+    align_transcripts_free(it, n);
+    big[ALIGN_TRANSCRIPT_MAX] = 'a';
+    f = fmemopen(big, sizeof big, "r");
+    CHECK(f && align_transcripts_read_fp(f, "t.txt", 0, &it, &n, err, sizeof err) ==
+                   ALIGN_ETEXT && strstr(err, "'t.txt' line 1: longer than 32768 bytes"));
+    fclose(f);
+}
+
 int main(void)
 {
     RUN(viterbi_recovers_boundaries);
+    RUN(transcripts_reader);
     RUN(optional_silence_only_where_posteriors_say);
     RUN(viterbi_equals_exhaustive_search);
     RUN(flat_posteriors_transitions_decide);
