@@ -91,11 +91,31 @@ static void formatter(void)
     CHECK(buf[0] == 0);
 }
 
+/* err_quote: printable ASCII kept, every other byte \xNN (NUL included, by length), cut with
+ * "..." after 40 bytes, never past the buffer. */
+static void quote(void)
+{
+    char q[64];
+    CHECK(!strcmp(err_quote("640x480", 7, q, sizeof q), "640x480"));
+    CHECK(!strcmp(err_quote("a\0b\x1b\x7f\xff", 6, q, sizeof q), "a\\x00b\\x1b\\x7f\\xff"));
+    CHECK(!strcmp(err_quote("", 0, q, sizeof q), ""));
+    char many[100];
+    memset(many, 'z', sizeof many);
+    err_quote(many, sizeof many, q, sizeof q);
+    CHECK(strlen(q) == 43 && !strcmp(q + 40, "..."));
+    memset(many, 1, sizeof many); /* 40 escapes do not fit 64 bytes: cut, terminated */
+    err_quote(many, sizeof many, q, sizeof q);
+    CHECK(strlen(q) < sizeof q && !strncmp(q, "\\x01\\x01", 8));
+    char small[6];
+    CHECK(!strcmp(err_quote("\x01\x02", 2, small, sizeof small), "\\x01"));
+}
+
 int main(void)
 {
     RUN(modules_share_codes);
     RUN(capture_path_shares_codes);
     RUN(names_distinct);
     RUN(formatter);
+    RUN(quote);
     CHECK_EXIT();
 }
