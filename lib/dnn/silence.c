@@ -169,14 +169,17 @@ dnn_sil_t *dnn_sil_new(const dnn_sil_config_t *cfg, char *err, size_t errsz)
         return fail(err, errsz,
                     "silence level weight %g or gate weight %g is outside -100..100 / 0..100",
                     cfg->w_level, cfg->w_gate);
-    if (bad(cfg->w_recent, -100, 100) ||
+    /* The window counts and the gate level are range-checked only when their weight is on,
+     * but never accepted non-finite (issue 12: no NaN passes a reader, used or not). */
+    if (bad(cfg->w_recent, -100, 100) || !isfinite(cfg->recent_frames) ||
         (cfg->w_recent != 0 && (bad(cfg->recent_frames, 1, RECENT_MAX) ||
                             cfg->recent_frames != floor(cfg->recent_frames))))
         return fail(err, errsz,
                     "silence recent-level weight %g over %g windows is outside -100..100, "
                     "1..%d whole windows", cfg->w_recent, cfg->recent_frames, RECENT_MAX);
-    if (cfg->w_gate != 0 && (bad(cfg->gate_db, 0, 60) || bad(cfg->gate_frames, 1, 100) ||
-                         cfg->gate_frames != floor(cfg->gate_frames)))
+    if (!isfinite(cfg->gate_db) || !isfinite(cfg->gate_frames) ||
+        (cfg->w_gate != 0 && (bad(cfg->gate_db, 0, 60) || bad(cfg->gate_frames, 1, 100) ||
+                              cfg->gate_frames != floor(cfg->gate_frames))))
         return fail(err, errsz,
                     "silence onset gate %g dB over %g windows is outside 0..60 dB, 1..100 "
                     "whole windows", cfg->gate_db, cfg->gate_frames);

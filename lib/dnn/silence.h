@@ -55,10 +55,11 @@ typedef struct {
     double w_gate;  /* added to z until the stream's first onset (0 .. 100) */
     double gate_db; /* onset: this far above the running mean (0 .. 60 dB) ... */
     double gate_frames; /* ... for this many windows in a row (1 .. 100, whole); both are
-                         * checked only when w_gate != 0 */
+                         * range-checked only when w_gate != 0, never accepted NaN/Inf */
     double w_recent;      /* weight of the recent level (-100 .. 100; 0 = off) ... */
     double recent_frames; /* ... the largest level over this many windows, this one and the
-                           * ones before (1 .. 100, whole; checked only when w_recent != 0) */
+                           * ones before (1 .. 100, whole; range-checked only when w_recent != 0,
+                           * never accepted NaN/Inf) */
 } dnn_sil_config_t;
 
 /* The silence head (issue 16, dnn-pspp --silence-head; paper Sec. 4.1's causal constraint,

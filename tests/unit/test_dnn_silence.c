@@ -671,6 +671,19 @@ static void test_config_errors(void)
     c = dnn_sil_default_config();
     c.w_recent = NAN;
     CHECK(!(s = dnn_sil_new(&c, err, sizeof err)));
+    /* Off, a span or gate level is not range-checked, but NaN/Inf is still refused (the fuzz
+     * target option_files found "...,0,nan,2" accepted with the gate off). */
+    c = dnn_sil_default_config();
+    c.w_gate = 0;
+    c.gate_db = NAN;
+    CHECK(!(s = dnn_sil_new(&c, err, sizeof err)) && strstr(err, "gate nan dB"));
+    c.gate_db = 6;
+    c.gate_frames = INFINITY;
+    CHECK(!(s = dnn_sil_new(&c, err, sizeof err)));
+    c = dnn_sil_default_config();
+    c.w_recent = 0;
+    c.recent_frames = NAN;
+    CHECK(!(s = dnn_sil_new(&c, err, sizeof err)) && strstr(err, "over nan windows"));
     c = dnn_sil_default_config();
     CHECK((s = dnn_sil_new(&c, err, sizeof err)) != NULL);
     dnn_sil_free(s);
