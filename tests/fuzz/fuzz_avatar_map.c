@@ -16,23 +16,8 @@
 #include <string.h>
 
 #include "avatar/avatar.h"
+#include "fuzz_exp_names.h"
 
-static const char *const exp_names[] = {
-    "browDown_L",       "browDown_R",       "browInnerUp_L",    "browInnerUp_R",
-    "browOuterUp_L",    "browOuterUp_R",    "cheekPuff_L",      "cheekPuff_R",
-    "cheekSquint_L",    "cheekSquint_R",    "eyeBlink_L",       "eyeBlink_R",
-    "eyeLookDown_L",    "eyeLookDown_R",    "eyeLookIn_L",      "eyeLookIn_R",
-    "eyeLookOut_L",     "eyeLookOut_R",     "eyeLookUp_L",      "eyeLookUp_R",
-    "eyeSquint_L",      "eyeSquint_R",      "eyeWide_L",        "eyeWide_R",
-    "jawForward",       "jawLeft",          "jawOpen",          "jawRight",
-    "mouthClose",       "mouthDimple_L",    "mouthDimple_R",    "mouthFrown_L",
-    "mouthFrown_R",     "mouthFunnel",      "mouthLeft",        "mouthLowerDown_L",
-    "mouthLowerDown_R", "mouthPress_L",     "mouthPress_R",     "mouthPucker",
-    "mouthRight",       "mouthRollLower",   "mouthRollUpper",   "mouthShrugLower",
-    "mouthShrugUpper",  "mouthSmile_L",     "mouthSmile_R",     "mouthStretch_L",
-    "mouthStretch_R",   "mouthUpperUp_L",   "mouthUpperUp_R",   "noseSneer_L",
-    "noseSneer_R"};
-#define N_EXP ((uint32_t)(sizeof exp_names / sizeof exp_names[0]))
 
 /* The map's targets and each source's target, to compare before and after a refusal. */
 typedef struct {
@@ -108,7 +93,7 @@ int LLVMFuzzerInitialize(int *argc, char ***argv)
     (void)argc, (void)argv;
     for (int arkit = 0; arkit < 2; arkit++) {
         char err[512];
-        avatar_map_t *m = avatar_map_new(exp_names, N_EXP, arkit, err, sizeof err);
+        avatar_map_t *m = avatar_map_new(fuzz_exp_names, N_EXP, arkit, err, sizeof err);
         if (!m)
             abort();
         check_map(m);
@@ -122,7 +107,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
     char err[512] = "";
     int arkit = !(size & 1);
-    avatar_map_t *m = avatar_map_new(exp_names, N_EXP, arkit, err, sizeof err);
+    avatar_map_t *m = avatar_map_new(fuzz_exp_names, N_EXP, arkit, err, sizeof err);
     if (!m)
         abort();
     FILE *fp = fmemopen((void *)data, size, "r");

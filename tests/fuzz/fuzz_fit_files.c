@@ -21,23 +21,8 @@
 
 #include "fit/fit.h"
 #include "fit/models_int.h"
+#include "fuzz_exp_names.h"
 
-static const char *const exp_names[] = {
-    "browDown_L",       "browDown_R",       "browInnerUp_L",    "browInnerUp_R",
-    "browOuterUp_L",    "browOuterUp_R",    "cheekPuff_L",      "cheekPuff_R",
-    "cheekSquint_L",    "cheekSquint_R",    "eyeBlink_L",       "eyeBlink_R",
-    "eyeLookDown_L",    "eyeLookDown_R",    "eyeLookIn_L",      "eyeLookIn_R",
-    "eyeLookOut_L",     "eyeLookOut_R",     "eyeLookUp_L",      "eyeLookUp_R",
-    "eyeSquint_L",      "eyeSquint_R",      "eyeWide_L",        "eyeWide_R",
-    "jawForward",       "jawLeft",          "jawOpen",          "jawRight",
-    "mouthClose",       "mouthDimple_L",    "mouthDimple_R",    "mouthFrown_L",
-    "mouthFrown_R",     "mouthFunnel",      "mouthLeft",        "mouthLowerDown_L",
-    "mouthLowerDown_R", "mouthPress_L",     "mouthPress_R",     "mouthPucker",
-    "mouthRight",       "mouthRollLower",   "mouthRollUpper",   "mouthShrugLower",
-    "mouthShrugUpper",  "mouthSmile_L",     "mouthSmile_R",     "mouthStretch_L",
-    "mouthStretch_R",   "mouthUpperUp_L",   "mouthUpperUp_R",   "noseSneer_L",
-    "noseSneer_R"};
-#define N_EXP ((uint32_t)(sizeof exp_names / sizeof exp_names[0]))
 
 /* lib/model's two, as lib/model/eval.c has them, on the names above (the model handle is not
  * looked at). */
@@ -51,7 +36,7 @@ int ml_expr_index(const ml_model_t *m, const char *name)
 {
     (void)m;
     for (uint32_t i = 0; i < N_EXP; i++)
-        if (!strcmp(exp_names[i], name))
+        if (!strcmp(fuzz_exp_names[i], name))
             return (int)i;
     return -1;
 }

@@ -68,6 +68,24 @@ static inline int check_read_file(const char *path, uint8_t **buf, size_t *len)
     return *buf && *len == (size_t)n ? 0 : -1;
 }
 
+/* Write len bytes of text (len < 0: strlen) to dir/name and return its path, in one of four
+ * rotating buffers (a case may hold four at once). A file that cannot be written still gives
+ * its path: the reader under test then fails to open it, which the case sees. */
+static inline const char *check_put_file(const char *dir, const char *name, const char *text,
+                                         long len)
+{
+    static char path[4][512];
+    static int k;
+    char *p = path[k = (k + 1) % 4];
+    snprintf(p, sizeof path[0], "%s/%s", dir, name);
+    FILE *f = fopen(p, "w");
+    if (f) {
+        fwrite(text, 1, len < 0 ? strlen(text) : (size_t)len, f);
+        fclose(f);
+    }
+    return p;
+}
+
 #define CHECK(cond)                                                                          \
     do {                                                                                     \
         if (!(cond)) {                                                                       \

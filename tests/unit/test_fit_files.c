@@ -14,16 +14,7 @@ static ml_model_t *model;
 /* Write text to the temporary file name (under tmpdir) and return its path. */
 static const char *put(const char *name, const char *text)
 {
-    static char path[4][512];
-    static int k;
-    char *p = path[k = (k + 1) % 4];
-    snprintf(p, sizeof path[0], "%s/%s", tmpdir, name);
-    FILE *f = fopen(p, "w");
-    if (f) {
-        fputs(text, f);
-        fclose(f);
-    }
-    return p;
+    return check_put_file(tmpdir, name, text, -1);
 }
 
 static void test_cv_missing_is_eio(void)

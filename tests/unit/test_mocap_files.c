@@ -14,16 +14,7 @@ static c3d_t c3d; /* points M001, M002, M003, LIP_UP */
 /* Write text (len bytes; -1: strlen) to tmpdir/name; its path (one of four buffers). */
 static const char *put_n(const char *name, const char *text, long len)
 {
-    static char path[4][512];
-    static int k;
-    char *p = path[k = (k + 1) % 4];
-    snprintf(p, sizeof path[0], "%s/%s", tmpdir, name);
-    FILE *f = fopen(p, "w");
-    if (f) {
-        fwrite(text, 1, len < 0 ? strlen(text) : (size_t)len, f);
-        fclose(f);
-    }
-    return p;
+    return check_put_file(tmpdir, name, text, len);
 }
 static const char *put(const char *name, const char *text) { return put_n(name, text, -1); }
 

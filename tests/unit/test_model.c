@@ -16,6 +16,7 @@
 #include "mesh/mesh.h"
 #include "model/json.h"
 #include "model/model.h"
+#include "../fuzz/fuzz_exp_names.h"
 
 static char tmpdir[256];
 
@@ -524,6 +525,10 @@ static void test_default_model_reproduces_ict(void)
     struct stat st;
     CHECK(stat(default_model(), &st) == 0 && st.st_size <= 25000000);
     CHECK(ml_n_exp(m) == 53 && ml_expr_index(m, "jawOpen") == 26);
+    /* the fuzz targets' copy of the names (tests/fuzz/fuzz_exp_names.h) is the model's */
+    CHECK(ml_n_exp(m) == N_EXP);
+    for (uint32_t j = 0; j < N_EXP; j++)
+        CHECK(!strcmp(ml_expr_name(m, j), fuzz_exp_names[j]));
     CHECK(ml_n_id(m) >= 40);
     uint32_t V = ml_n_vertices(m), NS, nm, nl;
     const uint32_t *src = ml_source_index(m, &NS);
