@@ -9,7 +9,7 @@
  * its checks are fuzzed, but a tree whose CRC had to be fixed is never loaded: then only the
  * weighted copy and its exact scan run (avdb_vindex_new without a tree).
  * Whatever the loader accepts must be safe to read and search. */
-// fuzz-link: lib/avdb/avdb.c -lflann
+// fuzz-link: lib/avdb/avdb.c lib/util/clock.c -lflann
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
