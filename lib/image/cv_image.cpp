@@ -52,19 +52,82 @@ struct cerr_capture {
     }
 };
 
-// OpenCV logs warnings to stderr by default; lib/ must stay silent. Its decoders check an
-// image's header against OPENCV_IO_MAX_IMAGE_PIXELS (read once, at the first decode) before
-// allocating: give them our budget unless the user set one.
+// The image budget while OpenCV decodes. cv::imread reads a file's header, then allocates the
+// image at the header's size, then decodes into it, and no public call of OpenCV 4.6 gives the
+// size without decoding. Its own check, OPENCV_IO_MAX_IMAGE_PIXELS, is read once, when
+// libopencv_imgcodecs is loaded (a static initialiser), before any code of ours runs, and its
+// default is 2^30 pixels: a 118-byte BMP claiming 30000x30000 had OpenCV allocate 2.7 GB
+// (fuzz_cv_image). So every Mat OpenCV allocates in this thread while one of our reads runs
+// goes through budget_allocator, which refuses one over IMAGE_MAX_PIXELS pixels or
+// MAT_MAX_BYTES bytes before a byte of it is allocated: the image itself is refused from the
+// header's size, before decoding. Other threads and other Mats are not affected (the allocator
+// hands every other request to OpenCV's own).
+constexpr size_t MAT_MAX_BYTES = (size_t)IMAGE_MAX_PIXELS * 12; // 3 floats a pixel (Radiance HDR)
+
+struct refusal {
+    bool any = false;
+    long long cols = 0, rows = 0;
+};
+thread_local bool budget_on = false;
+thread_local refusal refused;
+
+struct over_budget {}; // thrown out of Mat::create through OpenCV, caught in read_mat
+
+class budget_allocator : public cv::MatAllocator {
+    cv::MatAllocator *std_;
+
+public:
+    explicit budget_allocator(cv::MatAllocator *std) : std_(std) {}
+    cv::UMatData *allocate(int dims, const int *sizes, int type, void *data, size_t *step,
+                           cv::AccessFlag flags, cv::UMatUsageFlags usage) const override
+    {
+        if (budget_on && !data && dims >= 1) {
+            // a 1-d Mat is one row; the last size is the columns, the others multiply rows
+            unsigned long long rows = 1, cols = (unsigned long long)sizes[dims - 1];
+            bool over = false;
+            for (int k = 0; k < dims - 1; k++) {
+                rows *= (unsigned long long)sizes[k];
+                over = over || rows > IMAGE_MAX_PIXELS;
+            }
+            over = over || cols > IMAGE_MAX_PIXELS || rows * cols > IMAGE_MAX_PIXELS ||
+                   rows * cols * CV_ELEM_SIZE(type) > MAT_MAX_BYTES;
+            if (over) {
+                refused.any = true;
+                refused.cols = (long long)cols;
+                refused.rows = (long long)rows;
+                throw over_budget();
+            }
+        }
+        return std_->allocate(dims, sizes, type, data, step, flags, usage);
+    }
+    bool allocate(cv::UMatData *u, cv::AccessFlag flags, cv::UMatUsageFlags usage) const override
+    {
+        return std_->allocate(u, flags, usage);
+    }
+    void deallocate(cv::UMatData *u) const override { std_->deallocate(u); }
+};
+
+// The budget on for one imread in this thread.
+struct budget_scope {
+    budget_scope()
+    {
+        budget_on = true;
+        refused = refusal();
+    }
+    ~budget_scope() { budget_on = false; }
+};
+
+// OpenCV logs warnings to stderr by default; lib/ must stay silent. And the budget allocator,
+// installed once (a function-local static: thread-safe).
 void quiet()
 {
-    static bool done = false;
-    if (!done) {
+    static const bool done = [] {
         cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_SILENT);
-        char limit[32];
-        std::snprintf(limit, sizeof limit, "%u", (unsigned)IMAGE_MAX_PIXELS);
-        setenv("OPENCV_IO_MAX_IMAGE_PIXELS", limit, 0);
-        done = true;
-    }
+        static budget_allocator budget(cv::Mat::getStdAllocator());
+        cv::Mat::setDefaultAllocator(&budget);
+        return true;
+    }();
+    (void)done;
 }
 
 bool readable(const char *path, char *err, size_t errsz)
@@ -98,7 +161,23 @@ int read_mat(const char *path, int flags, cv::Mat &m, char *err, size_t errsz)
     if (!readable(path, err, errsz))
         return IMAGE_EIO;
     cerr_capture said;
-    m = cv::imread(path, flags);
+    {
+        budget_scope budget;
+        try {
+            m = cv::imread(path, flags);
+        } catch (const over_budget &) {
+            m.release();
+        }
+    }
+    // refused by the budget (also when a decoder caught the refusal and gave up)
+    if (refused.any) {
+        m.release();
+        image_check_size(path, refused.cols, refused.rows, err, errsz);
+        if (refused.cols * refused.rows <= (long long)IMAGE_MAX_PIXELS)
+            fail(err, errsz, IMAGE_EFORMAT, "'%s' needs a buffer of more than 12 bytes a pixel "
+                 "to decode%s", path, "");
+        return IMAGE_EFORMAT;
+    }
     if (m.empty())
         return fail(err, errsz, IMAGE_EFORMAT, "'%s' is not an image OpenCV can read%s", path,
                     said.reason().c_str());
@@ -195,6 +274,9 @@ extern "C" int image_cv_read_u16(const char *path, int *width, int *height, uint
         if (m.type() != CV_16UC1)
             return fail(err, errsz, IMAGE_EFORMAT, "'%s' is not a 16-bit single-channel "
                         "image%s", path, "");
+        // the sides too (the budget allocator bounds the pixels alone)
+        if (image_check_size(path, m.cols, m.rows, err, errsz) != IMAGE_OK)
+            return IMAGE_EFORMAT;
         void *buf;
         rc = copy_pixels(m, 2, &buf, width, height, path, err, errsz);
         if (rc == IMAGE_OK)
@@ -202,5 +284,7 @@ extern "C" int image_cv_read_u16(const char *path, int *width, int *height, uint
         return rc;
     } catch (const cv::Exception &e) {
         return fail(err, errsz, IMAGE_EFORMAT, "cannot read '%s': %s", path, e.what());
+    } catch (const std::bad_alloc &) {
+        return fail(err, errsz, IMAGE_ENOMEM, "out of memory reading '%s'%s", path, "");
     }
 }

@@ -2,7 +2,7 @@
  * file, an input
  * cut into several files' parts, and, for
  * targets that link lib/image's C readers alone, a stub for the OpenCV fallback for files that
- * are not PNG (cv_image.cpp, C++), which refuses them. */
+ * are not PNG (cv_image.cpp, C++), which refuses them (unless FUZZ_REAL_CV_IMAGE). */
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -62,6 +62,9 @@ static inline int fuzz_next_part(const uint8_t **at, const uint8_t *end, const u
     return 1;
 }
 
+/* A target that links the real fallback (fuzz_cv_image: lib/image/cv_image.cpp in its
+ * fuzz-link line) defines FUZZ_REAL_CV_IMAGE before including this file. */
+#ifndef FUZZ_REAL_CV_IMAGE
 int image_cv_read_rgb(const char *path, int *width, int *height, uint8_t **rgb, char *err,
                       size_t errsz)
 {
@@ -77,3 +80,4 @@ int image_cv_read_u16(const char *path, int *width, int *height, uint16_t **v, c
     *v = NULL;
     return IMAGE_EFORMAT;
 }
+#endif

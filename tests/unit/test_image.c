@@ -219,6 +219,70 @@ static void test_opencv_fallback(void)
     CHECK(strstr(err, "not a 16-bit single-channel image") && v == NULL);
 }
 
+/* The OpenCV fallback's size budget, from the header before decoding (fuzz_cv_image): OpenCV
+ * 4.6 reads its own OPENCV_IO_MAX_IMAGE_PIXELS when it is loaded, default 2^30 pixels, so a
+ * 118-byte BMP claiming 30000x30000 had it allocate 2.7 GB and then fail on the missing rows
+ * ("not an image OpenCV can read"). Now both readers refuse it with the size, nothing printed.
+ * And the 16-bit reader checks the sides too: a 16385x1 16-bit PGM (16385 pixels, within
+ * OpenCV's limit) was returned, wider than IMAGE_MAX_SIDE. */
+static int read_u16(const char *path)
+{
+    int w, h;
+    uint16_t *v = NULL;
+    int rc = image_png_read_u16(path, &w, &h, &v, last_err, sizeof last_err);
+    free(v);
+    return rc;
+}
+
+static void put_le32(uint8_t *p, uint32_t v)
+{
+    p[0] = (uint8_t)v, p[1] = (uint8_t)(v >> 8), p[2] = (uint8_t)(v >> 16), p[3] = (uint8_t)(v >> 24);
+}
+
+static void test_opencv_budget(void)
+{
+    /* BITMAPFILEHEADER + BITMAPINFOHEADER (24-bit, uncompressed) and 64 bytes of pixels */
+    uint8_t bmp[118] = {'B', 'M'};
+    put_le32(bmp + 2, sizeof bmp);
+    put_le32(bmp + 10, 54);
+    put_le32(bmp + 14, 40);
+    put_le32(bmp + 18, 30000);
+    put_le32(bmp + 22, 30000);
+    bmp[26] = 1, bmp[28] = 24;
+    write_file(path_of("huge.bmp"), bmp, sizeof bmp);
+    int rc;
+    CHECK(stderr_bytes_during(read_rgb, path_of("huge.bmp"), &rc) == 0);
+    CHECK(rc == IMAGE_EFORMAT);
+    CHECK(strstr(last_err, "is 30000x30000 pixels: over the limit of one 64 MiB frame") != NULL);
+    CHECK(stderr_bytes_during(read_u16, path_of("huge.bmp"), &rc) == 0);
+    CHECK(rc == IMAGE_EFORMAT);
+    CHECK(strstr(last_err, "is 30000x30000 pixels: over the limit of one 64 MiB frame") != NULL);
+    /* over the pixel budget in a buffer of one byte a pixel (grey, 30 MB): refused as well */
+    const char big_pgm[] = "P5\n6000 5000\n255\n0123456789abcdef";
+    write_file(path_of("big.pgm"), big_pgm, sizeof big_pgm - 1);
+    CHECK(stderr_bytes_during(read_u16, path_of("big.pgm"), &rc) == 0);
+    CHECK(rc == IMAGE_EFORMAT && strstr(last_err, "is 6000x5000 pixels: over the limit") != NULL);
+    CHECK(read_rgb(path_of("big.pgm")) == IMAGE_EFORMAT);
+    CHECK(strstr(last_err, "is 6000x5000 pixels: over the limit") != NULL);
+    /* the same header at 4000x2000 (within the budget): past the size check, refused by the
+     * decoder for its missing rows */
+    put_le32(bmp + 18, 4000);
+    put_le32(bmp + 22, 2000);
+    write_file(path_of("short.bmp"), bmp, sizeof bmp);
+    CHECK(read_rgb(path_of("short.bmp")) == IMAGE_EFORMAT);
+    CHECK(strstr(last_err, "is not an image OpenCV can read") != NULL);
+    /* a 16-bit grey PGM one pixel over IMAGE_MAX_SIDE wide */
+    static uint8_t pgm[64 + 2 * (IMAGE_MAX_SIDE + 1)];
+    int n = snprintf((char *)pgm, 64, "P5\n%d 1\n65535\n", IMAGE_MAX_SIDE + 1);
+    write_file(path_of("wide.pgm"), pgm, (size_t)n + 2 * (IMAGE_MAX_SIDE + 1));
+    CHECK(read_u16(path_of("wide.pgm")) == IMAGE_EFORMAT);
+    CHECK(strstr(last_err, "is 16385x1 pixels: over the limit") != NULL);
+    /* at IMAGE_MAX_SIDE it is read */
+    n = snprintf((char *)pgm, 64, "P5\n%d 1\n65535\n", IMAGE_MAX_SIDE);
+    write_file(path_of("side.pgm"), pgm, (size_t)n + 2 * IMAGE_MAX_SIDE);
+    CHECK(read_u16(path_of("side.pgm")) == IMAGE_OK);
+}
+
 /* OpenEXR quotes a bad attribute type string, newlines and all: the error stays one line.
  * The depth EXR of a fuzz_recording input ("scanline" and 25 newlines as the type). */
 static const uint8_t exr_type_newlines[404] = {
@@ -352,6 +416,7 @@ int main(void)
     RUN(test_png_conversions);
     RUN(test_png_bad_files);
     RUN(test_opencv_fallback);
+    RUN(test_opencv_budget);
     RUN(test_exr_window_checked);
     RUN(test_exr_error_one_line);
     RUN(test_depth_round_trip_every_offset);

@@ -1,0 +1,83 @@
+/* libFuzzer target: image files that are not PNG (JPEG, BMP, TIFF, WebP, netpbm...) through
+ * lib/image's public readers, image_png_read_rgb and image_png_read_u16, which hand them to
+ * the OpenCV fallback (cv_image.cpp, C++): what kinect-grab --replay (lib/recording) and
+ * facemesh-info read as colour frames. The input is an in-memory file (memfd), read by path.
+ * Whatever is accepted must keep image.h's promises: a size within the budget (sides at most
+ * IMAGE_MAX_SIDE, at most IMAGE_MAX_PIXELS pixels), a buffer of exactly that many pixels (every
+ * byte read, so that ASan sees a short one); every refusal a single printable line. */
+// fuzz-link: lib/image/png_read.c lib/image/cv_image.cpp -lpng -lopencv_imgcodecs -lopencv_imgproc -lopencv_core
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#define FUZZ_REAL_CV_IMAGE
+#include "fuzz_support.h"
+
+/* A refusal's message: not empty, one line of printable ASCII (the path is ours, printable). */
+static void check_message(const char *err)
+{
+    if (!err[0])
+        abort();
+    for (const char *p = err; *p; p++)
+        if ((unsigned char)*p < 0x20 || (unsigned char)*p > 0x7e)
+            abort();
+}
+
+static void check_size(int w, int h)
+{
+    if (w < 1 || h < 1 || w > IMAGE_MAX_SIDE || h > IMAGE_MAX_SIDE ||
+        (long long)w * h > (long long)IMAGE_MAX_PIXELS)
+        abort();
+}
+
+int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
+{
+    char path[64];
+    int fd = fuzz_memfd(data, size, path, sizeof path);
+    if (fd < 0)
+        return 0;
+    char err[512];
+    int w = 0, h = 0;
+    uint8_t *rgb = NULL;
+    err[0] = 0;
+    int rc = image_png_read_rgb(path, &w, &h, &rgb, err, sizeof err);
+    if (rc > 0)
+        abort(); /* only IMAGE_OK or a negative IMAGE_E* code */
+    if (rc == IMAGE_OK) {
+        check_size(w, h);
+        if (!rgb)
+            abort();
+        unsigned s = 0;
+        for (size_t i = 0; i < (size_t)w * h * 3; i++)
+            s += rgb[i];
+        (void)s;
+        free(rgb);
+    } else {
+        if (rgb)
+            abort();
+        check_message(err);
+    }
+    uint16_t *v = NULL;
+    err[0] = 0;
+    rc = image_png_read_u16(path, &w, &h, &v, err, sizeof err);
+    if (rc > 0)
+        abort();
+    if (rc == IMAGE_OK) {
+        check_size(w, h);
+        if (!v)
+            abort();
+        unsigned s = 0;
+        for (size_t i = 0; i < (size_t)w * h; i++)
+            s += v[i];
+        (void)s;
+        free(v);
+    } else {
+        if (v)
+            abort();
+        check_message(err);
+    }
+    close(fd);
+    return 0;
+}
