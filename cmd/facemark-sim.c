@@ -174,25 +174,15 @@ static void truth_at(const truth_t *t, int64_t t_us, float rot[4], float trans[3
 
 static void read_identity(const char *dir, float *w, uint32_t n)
 {
-    char path[4096], line[256];
+    char path[4096], err[512];
     simulate_path(dir, "identity.txt", path, sizeof path);
     FILE *fp = fopen(path, "r");
     if (!fp)
         cli_die(EXIT_RUNTIME, "cannot open '%s' (is DIR an avsynth recording?)", path);
-    uint32_t k = 0;
-    while (fgets(line, sizeof line, fp)) {
-        if (line[0] == '#' || line[0] == '\n')
-            continue;
-        if (k >= n)
-            cli_die(EXIT_RUNTIME, "'%s' has more than the model's %u identity weights", path, n);
-        char *end;
-        w[k++] = strtof(line, &end);
-        if (end == line)
-            cli_die(EXIT_RUNTIME, "'%s': not a number: %.40s", path, line);
-    }
+    int rc = ml_identity_read_fp(fp, path, w, n, err, sizeof err);
     fclose(fp);
-    if (k != n)
-        cli_die(EXIT_RUNTIME, "'%s' has %u identity weights, the model %u", path, k, n);
+    if (rc)
+        cli_die(EXIT_RUNTIME, "%s", err);
 }
 
 typedef struct {

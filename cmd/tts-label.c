@@ -1,6 +1,5 @@
 /* tts-label: prompts -> synthetic speech as AUDIO frames with exact phone LABEL frames, the
  * labelled training data of the acoustic model (paper Sec. 4.1), optionally augmented. */
-#include <ctype.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -13,6 +12,7 @@
 #include "common/opts.h"
 #include "frame_schema.h"
 #include "phone/phone.h"
+#include "tts/prompts.h"
 #include "tts/tts.h"
 #include "util/rng.h"
 
@@ -88,64 +88,14 @@ static options parse_cmdline(int argc, char **argv)
 
 /* ---- prompts ---- */
 
-typedef struct {
-    FILE *f;
-    const char *path;
-    int text_lines;
-    long line;
-} prompts_t;
-
-static char *trim(char *s)
+/* Next prompt into *out (lib/tts/prompts). 1 = got one, 0 = end; a malformed line is fatal. */
+static int next_prompt(tts_prompts_t *p, tts_prompt_t *out)
 {
-    while (isspace((unsigned char)*s))
-        s++;
-    size_t n = strlen(s);
-    while (n && isspace((unsigned char)s[n - 1]))
-        s[--n] = 0;
-    return s;
-}
-
-/* Next prompt into id/text. 1 = got one, 0 = end; a malformed festival line is fatal. */
-static int next_prompt(prompts_t *p, char *id, size_t idsz, char *text, size_t textsz)
-{
-    char buf[8192];
-    while (fgets(buf, sizeof buf, p->f)) {
-        p->line++;
-        size_t len = strlen(buf);
-        if (len == sizeof buf - 1 && buf[len - 1] != '\n' && !feof(p->f))
-            cli_die(EXIT_RUNTIME, "%s:%ld: line longer than %zu bytes (one prompt a line; split "
-                    "it)", p->path, p->line, sizeof buf - 2);
-        char *s = trim(buf);
-        if (!*s)
-            continue;
-        if (p->text_lines) {
-            snprintf(id, idsz, "line%ld", p->line);
-            snprintf(text, textsz, "%s", s);
-            return 1;
-        }
-        char *q1 = strchr(s, '"'), *q2 = q1 ? strrchr(q1 + 1, '"') : NULL;
-        if (s[0] != '(' || !q1 || !q2) {
-            /* Echo the line printably: a binary file must not put raw bytes on the terminal. */
-            char shown[200];
-            size_t k = 0;
-            for (const unsigned char *c = (const unsigned char *)s; *c && k + 5 < sizeof shown &&
-                                                                    c - (const unsigned char *)s < 40;
-                 c++)
-                k += (size_t)snprintf(shown + k, sizeof shown - k,
-                                      *c >= 0x20 && *c < 0x7f ? "%c" : "\\x%02x", *c);
-            cli_die(EXIT_RUNTIME, "%s:%ld: want a festival prompt ( id \"text\" ), got '%s' "
-                                  "(plain text? use --text-lines)",
-                    p->path, p->line, shown);
-        }
-        char *i0 = trim(s + 1);
-        size_t n = strcspn(i0, " \t\"");
-        snprintf(id, idsz, "%.*s", (int)n, i0);
-        snprintf(text, textsz, "%.*s", (int)(q2 - q1 - 1), q1 + 1);
-        return 1;
-    }
-    if (ferror(p->f))
-        cli_die(EXIT_RUNTIME, "%s: read error", p->path);
-    return 0;
+    char err[512];
+    int rc = tts_prompts_next(p, out, err, sizeof err);
+    if (rc < 0)
+        cli_die(EXIT_RUNTIME, "%s", err);
+    return rc;
 }
 
 /* ---- one utterance on the 16 kHz clock ---- */
@@ -274,16 +224,18 @@ int main(int argc, char **argv)
                                   "or --engine espeak)",
                     o.voice);
     }
-    prompts_t p = {NULL, o.path, o.text_lines, 0};
-    p.f = strcmp(o.path, "-") ? fopen(o.path, "r") : stdin;
-    if (!p.f)
+    static tts_prompts_t p; /* its line buffer: 4 KB, off the stack */
+    p = (tts_prompts_t){.path = o.path, .text_lines = o.text_lines,
+                        .not_festival_hint = " (plain text? use --text-lines)"};
+    p.fp = strcmp(o.path, "-") ? fopen(o.path, "r") : stdin;
+    if (!p.fp)
         cli_die(EXIT_RUNTIME, "cannot open prompts '%s'", o.path);
     frame_writer_t *w = cli_writer_open(1);
     rng_t rng;
     rng_seed(&rng, o.aug.seed);
-    char id[2][256], text[2][8192];
+    static tts_prompt_t pr[2]; /* this utterance and the next: 8 KB, off the stack */
     int cur = 0;
-    int have = next_prompt(&p, id[cur], sizeof id[cur], text[cur], sizeof text[cur]);
+    int have = next_prompt(&p, &pr[cur]);
     if (!have)
         cli_die(EXIT_RUNTIME, "no prompts in '%s' (want %s)", o.path,
                 o.text_lines ? "non-empty lines" : "( id \"text\" ) lines");
@@ -291,18 +243,18 @@ int main(int argc, char **argv)
     long done = 0;
     while (have) {
         int more = (o.count < 0 || done + 1 < o.count) &&
-                   next_prompt(&p, id[!cur], sizeof id[!cur], text[!cur], sizeof text[!cur]);
+                   next_prompt(&p, &pr[!cur]);
         augment_settings_t s = augment_opts_draw(&o.aug, &rng);
         rng_t urng; /* each utterance's own noise and room, from one draw of the master */
         rng_seed(&urng, rng_u64(&rng));
         utt16_t u;
-        make_utterance(&o, &s, &urng, id[cur], text[cur], more ? o.gap : 0, &u);
+        make_utterance(&o, &s, &urng, pr[cur].id, pr[cur].text, more ? o.gap : 0, &u);
         write_utterance(w, &o, &u, clock);
         if (o.verbose)
             fprintf(stderr,
                     "tts-label: %s %.2f s at %.2f s: speed %.3f pitch %+.2f vtlp %.3f "
                     "reverb %s noise %s %.1f dB gain %+.1f dB\n",
-                    id[cur], (double)u.n / AUDIO_PIPE_RATE, (double)clock / AUDIO_PIPE_RATE,
+                    pr[cur].id, (double)u.n / AUDIO_PIPE_RATE, (double)clock / AUDIO_PIPE_RATE,
                     s.speed, s.pitch, s.vtlp, s.reverb ? "on" : "off",
                     s.noise ? (s.pink ? "pink" : "white") : "off", s.snr, s.gain);
         clock += u.n;
@@ -317,7 +269,7 @@ int main(int argc, char **argv)
     cli_check_write(w, frame_end_write(w, sample_time_us(clock), &end, err, sizeof err),
                     "END frame");
     cli_close_writer(w);
-    if (p.f != stdin)
-        fclose(p.f);
+    if (p.fp != stdin)
+        fclose(p.fp);
     return EXIT_OK;
 }

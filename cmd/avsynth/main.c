@@ -16,8 +16,10 @@
 #include "common/cli.h"
 #include "common/opts.h"
 #include "frame_schema.h"
+#include "image/image.h"
 #include "model/model.h"
 #include "phone/phone.h"
+#include "util/err.h"
 #include "util/rng.h"
 
 #define MAX_RANGES 32
@@ -52,22 +54,18 @@ static void parse_triple(const char *opt, const char *v, float out[3], double lo
     memcpy(out, t, sizeof t);
 }
 
+/* The longest time of a range option, in s (about 11 days: longer than any performance
+ * --count allows, and printed with %.3f into recording.txt, read back to the microsecond). */
+#define RANGE_MAX_S 1e6
+
+/* T0:T1[,T0:T1...] ranges appended to r[*n..max) (cmd/common cli_ranges_parse). */
 static void parse_ranges(const char *opt, const char *v, double r[][2], int *n, int max)
 {
-    char *copy = strdup(v), *save = NULL;
-    if (!copy)
-        cli_die(EXIT_RUNTIME, "out of memory");
-    for (char *tok = strtok_r(copy, ",", &save); tok; tok = strtok_r(NULL, ",", &save)) {
-        double a, b;
-        char extra;
-        if (sscanf(tok, "%lf:%lf%c", &a, &b, &extra) != 2 || !(b > a) || a < 0)
-            cli_usage_error("%s wants T0:T1 ranges in seconds with T1 > T0 >= 0, got '%s'", opt, tok);
-        if (*n == max)
-            cli_usage_error("%s: at most %d ranges", opt, max);
-        r[*n][0] = a, r[*n][1] = b;
-        (*n)++;
-    }
-    free(copy);
+    char why[256], q[64];
+    if (cli_ranges_parse(v, RANGE_MAX_S, max, r, n, why, sizeof why))
+        cli_usage_error("%s wants %s in seconds, 0 <= T0 < T1 <= %.10g, got '%s': %s", opt,
+                        max > 1 ? "T0:T1[,T0:T1...] ranges" : "T0:T1", RANGE_MAX_S,
+                        err_quote(v, strlen(v), q, sizeof q), why);
 }
 
 /* One T0:T1 range into r. */
@@ -91,10 +89,11 @@ static void opt_pause(void *p, const char *opt, const char *v)
 static void opt_size(void *p, const char *opt, const char *v)
 {
     options *o = p;
+    char why[256], q[64];
     (void)opt;
-    if (sscanf(v, "%dx%d", &o->width, &o->height) != 2 || o->width < 16 || o->height < 16 ||
-        o->width > 4096 || o->height > 4096)
-        cli_usage_error("--size wants WxH between 16x16 and 4096x4096, got '%s'", v);
+    if (cli_size_parse(v, 16, 4096, IMAGE_MAX_PIXELS, &o->width, &o->height, why, sizeof why))
+        cli_usage_error("--size wants WxH between 16x16 and 4096x4096, got '%s': %s",
+                        err_quote(v, strlen(v), q, sizeof q), why);
 }
 
 static void opt_occlude(void *p, const char *opt, const char *v)

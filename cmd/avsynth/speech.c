@@ -1,7 +1,6 @@
 /* avsynth speech: prompts -> flite speech with its phone timings, or a recorded utterance with
  * its alignment; utterances joined by pauses of random length (silent stretches in which the
  * actor makes non-speech mouth motion). */
-#include <ctype.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -10,6 +9,7 @@
 #include "audio/resample.h"
 #include "avsynth.h"
 #include "phone/phone.h"
+#include "tts/prompts.h"
 #include "util/err.h"
 #include "util/rng.h"
 
@@ -50,26 +50,6 @@ static int push_phone(performance_t *p, size_t *cap, int phone, double s, double
         *cap = c;
     }
     p->phones[p->n_phones++] = (tts_phone_t){phone, s, e};
-    return 0;
-}
-
-/* Next prompt of a festival-format file: ( id "text" ). Returns 1, 0 at end. */
-static int next_prompt(FILE *f, char *id, size_t idsz, char *text, size_t textsz)
-{
-    char line[4096];
-    while (fgets(line, sizeof line, f)) {
-        char *q1 = strchr(line, '"'), *q2 = q1 ? strrchr(q1 + 1, '"') : NULL;
-        char *paren = strchr(line, '(');
-        if (!q1 || !q2 || !paren || paren > q1)
-            continue;
-        char *s = paren + 1;
-        while (isspace((unsigned char)*s))
-            s++;
-        size_t n = strcspn(s, " \t\"");
-        snprintf(id, idsz, "%.*s", (int)n, s);
-        snprintf(text, textsz, "%.*s", (int)(q2 - q1 - 1), q1 + 1);
-        return 1;
-    }
     return 0;
 }
 
@@ -140,7 +120,9 @@ int speech_build(const speech_opts_t *o, performance_t *p, char *err, size_t err
     memset(p, 0, sizeof *p);
     if (o->audio_path)
         return speech_recorded(o, p, err, errsz);
-    FILE *f = fopen(o->prompts_path, "r");
+    static tts_prompts_t pf; /* its line buffer: 4 KB, off the stack */
+    pf = (tts_prompts_t){.fp = fopen(o->prompts_path, "r"), .path = o->prompts_path};
+    FILE *f = pf.fp;
     if (!f) {
         err_set(err, errsz, "cannot open prompts '%s'", o->prompts_path);
         return -1;
@@ -148,8 +130,10 @@ int speech_build(const speech_opts_t *o, performance_t *p, char *err, size_t err
     rng_t rng;
     rng_seed(&rng, o->seed ^ 0x5eec4ULL);
     size_t cap = 0, pcap = 0;
-    char id[128], text[4096];
+    static tts_prompt_t pr;
+    const char *id = pr.id, *text = pr.text;
     long index = 0, used = 0;
+    int got = 0;
     double t = 0;
     /* lead-in silence: the neutral frames mlfit uses for identity fitting (Sec. 5.1) */
     double lead = 1.0;
@@ -157,7 +141,7 @@ int speech_build(const speech_opts_t *o, performance_t *p, char *err, size_t err
         push_phone(p, &pcap, PHONE_SIL, 0, lead))
         goto oom;
     t = lead;
-    while (used < o->count && next_prompt(f, id, sizeof id, text, sizeof text)) {
+    while (used < o->count && (got = tts_prompts_next(&pf, &pr, err, errsz)) > 0) {
         if (index++ < o->first)
             continue;
         tts_utt_t u;
@@ -208,8 +192,17 @@ int speech_build(const speech_opts_t *o, performance_t *p, char *err, size_t err
             fprintf(stderr, "avsynth: speech %ld/%ld %s (%.1f s)\r", used, o->count, id, t);
     }
     fclose(f);
-    if (o->verbose)
+    if (o->verbose && used)
         fputc('\n', stderr);
+    if (got < 0) {
+        /* before any prompt is used, say so first (what a file of no prompts at all gets) */
+        if (used == 0) {
+            char why[512];
+            snprintf(why, sizeof why, "%s", err);
+            err_set(err, errsz, "no prompts read from '%s': %s", o->prompts_path, why);
+        }
+        return -1;
+    }
     if (used == 0) {
         err_set(err, errsz, "no prompts read from '%s' (first %ld); want ( id \"text\" ) lines",
                o->prompts_path, o->first);

@@ -1,6 +1,7 @@
 #include "opts.h"
 
 #include <limits.h>
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -258,5 +259,62 @@ int cli_size_parse(const char *v, int min, int max, unsigned long long max_pixel
         return -1;
     }
     *w = (int)side[0], *h = (int)side[1];
+    return 0;
+}
+
+/* One number of a T0:T1 from *p (advanced past it) into *v: decimal digits, '.' and an
+ * exponent, as strtod reads them, starting with a digit or '.' (no sign, blank, "nan", "inf"
+ * or hex, which strtod would also take); 0 when there is none, or it is not finite. */
+static int range_number(const char **p, double *v)
+{
+    const char *s = *p;
+    size_t n = strspn(s, "0123456789.eE+-");
+    if (!n || !(*s == '.' || (*s >= '0' && *s <= '9')))
+        return 0;
+    char *end;
+    *v = strtod(s, &end);
+    *p = end;
+    return end == s + n && isfinite(*v);
+}
+
+int cli_ranges_parse(const char *v, double hi, int max, double (*r)[2], int *n, char *why,
+                     size_t whysz)
+{
+    char q[64];
+    int k = *n;
+    for (const char *tok = v;; tok++) {
+        size_t len = strcspn(tok, ",");
+        const char *s = tok;
+        double a, b;
+        err_quote(tok, len, q, sizeof q);
+        if (!range_number(&s, &a) || *s++ != ':' || !range_number(&s, &b) || s != tok + len) {
+            snprintf(why, whysz, "'%s' is not T0:T1 (two numbers of seconds)", q);
+            return -1;
+        }
+        if (!(b > a)) {
+            snprintf(why, whysz, "'%s' does not end after it starts", q);
+            return -1;
+        }
+        if (b > hi) {
+            snprintf(why, whysz, "'%s' ends after %.10g s", q, hi);
+            return -1;
+        }
+        /* the video code and recording.txt's readers take the windows in time order */
+        if (k && a < r[k - 1][1]) {
+            snprintf(why, whysz, "'%s' starts before the range before it ends (ranges in time "
+                     "order, without overlaps)", q);
+            return -1;
+        }
+        if (k == max) {
+            snprintf(why, whysz, "more than %d range%s", max, max == 1 ? "" : "s");
+            return -1;
+        }
+        r[k][0] = a, r[k][1] = b;
+        k++;
+        tok += len;
+        if (!*tok)
+            break;
+    }
+    *n = k;
     return 0;
 }

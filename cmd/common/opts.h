@@ -143,4 +143,16 @@ int cli_opts_given(const cli_cmd_t *cmd, const char *name);
 int cli_size_parse(const char *v, int min, int max, unsigned long long max_pixels, int *w,
                    int *h, char *why, size_t whysz);
 
+/* A list of time ranges T0:T1[,T0:T1...] in seconds (avsynth --occlude; --pause and
+ * --light-change, max 1): each number decimal (digits, '.', an exponent; no sign, blank, NaN
+ * or infinity), 0 <= T0 < T1 <= hi, the ranges in time order without overlaps (one may start
+ * where the one before ends), no empty one. Appended to r[*n..max) (a repeated option adds to
+ * what the ones before gave, and must follow their ranges in time). 0 with *n the new count;
+ * or -1 (*n untouched, r[*n..] perhaps written) with what is wrong in why[whysz], naming the
+ * range (its bytes escaped): "'1:x' is not T0:T1 (two numbers of seconds)", "'3:1' does not
+ * end after it starts", "'0:2e6' ends after 1000000 s", "'1:3' starts before the range before
+ * it ends (...)", "more than 32 ranges". Pure: no exit, no print. */
+int cli_ranges_parse(const char *v, double hi, int max, double (*r)[2], int *n, char *why,
+                     size_t whysz);
+
 #endif

@@ -25,6 +25,7 @@
 
 #include <stddef.h>
 #include <stdint.h>
+#include <stdio.h>
 
 #include "util/err.h"
 
@@ -218,5 +219,22 @@ int ml_build_ict(const char *dir, const ml_build_opts_t *o, ml_spec_t *spec, cha
  * (LAPACKE SVD of the mode Gram matrices), core reduced to the ranks in o. */
 int ml_build_facewarehouse(const char *dir, const ml_build_opts_t *o, ml_spec_t *spec,
                            char *err, size_t errsz);
+
+/* ---- identity.txt ---------------------------------------------------------------------- */
+
+/* The largest |w_id| an identity file may hold: w_id ~ N(0, 1) are plausible people (avsynth
+ * draws N(0, 0.7^2)); 100 standard deviations is past any face, and keeps the mesh finite. */
+#define ML_ID_WEIGHT_MAX 100.0f
+
+/* An avsynth recording's identity.txt (what facemark-sim reads): the n identity weights, one
+ * decimal number a line (blanks around it allowed), '#' comment lines and blank lines skipped,
+ * into w[0..n). 0, or ML_EFORMAT with a one-line message naming path and the line (its bytes
+ * escaped) when a value is not a number, has anything after it, is NaN, infinite or over
+ * ML_ID_WEIGHT_MAX, when there are more or fewer than n, a line is over ML_ID_LINE_MAX bytes
+ * or holds a NUL or control byte; ML_EIO on a read error. w may be partly written on failure.
+ * The caller owns fp (opened, and closed after). */
+#define ML_ID_LINE_MAX 255
+int ml_identity_read_fp(FILE *fp, const char *path, float *w, uint32_t n, char *err,
+                        size_t errsz);
 
 #endif

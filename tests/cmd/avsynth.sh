@@ -9,10 +9,17 @@ expect_error avsynth_no_out 2 "--out DIR is required" -- "$A"
 expect_error avsynth_bad_option 2 "unknown option '--bogus'" -- "$A" --out "$T/x" --bogus
 expect_error avsynth_bad_markers 2 "--markers 20 is out of range" -- "$A" --out "$T/x" --markers 20
 expect_error avsynth_bad_range 2 "--occlude wants T0:T1" -- "$A" --out "$T/x" --occlude 3:1
+# issue 12 (cmd/common cli_ranges_parse, cli_size_parse): overlapping windows, NaN, garbage
+expect_error avsynth_overlapping_ranges 2 "'1.5:3' starts before the range before it ends" -- "$A" --out "$T/x" --occlude 1:2,1.5:3
+expect_error avsynth_nan_range 2 "--light-change wants T0:T1 .*'nan:2' is not T0:T1" -- "$A" --out "$T/x" --light-change nan:2
+expect_error avsynth_size_garbage 2 "--size wants WxH between 16x16 and 4096x4096, got '640x480junk'" -- "$A" --out "$T/x" --size 640x480junk
 expect_error avsynth_bad_voice 1 "unknown flite voice 'nobody'" -- "$A" -q --out "$T/x" --voice nobody
 expect_error avsynth_missing_model 1 "cannot open.*/nonexistent.model" -- "$A" -q --out "$T/x" --model /nonexistent.model
 printf 'not prompts\n' >"$T/p.data"
 expect_error avsynth_no_prompts 1 "no prompts read from" -- "$A" -q --out "$T/x" --prompts "$T/p.data"
+# a bad line after a good one (lib/tts/prompts): refused, not skipped
+printf '( a "Hello." )\n( b "cut short\n' >"$T/cut.data"
+expect_error avsynth_cut_prompt 1 "cut.data:2: want a festival prompt" -- "$A" -q --out "$T/x" --count 2 --prompts "$T/cut.data"
 
 # A recorded utterance with its alignment instead of TTS.
 sox -n -r 16000 -c 1 "$T/u.wav" synth 1.2 sine 220

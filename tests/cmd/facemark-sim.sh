@@ -48,6 +48,11 @@ for l in open(sys.argv[1]):
         assert o['point_set'] == 0 and o['score'] == 1 and o['n_points'] == 68
     prev.append((o['type'], o['t_us']))
 " <("$BIN/framecat" --json "$T/o1")
+# identity.txt (lib/model ml_identity_read_fp): a NaN weight is refused, with its line
+cp -r "$T/rec" "$T/nanrec"
+sed -i '3s/.*/nan/' "$T/nanrec/identity.txt"
+expect_error identity_nan 1 "identity.txt' line 3: want one identity weight .*, got 'nan'" -- bash -c '"$1" "$2" <"$3"' _ \
+    "$BIN/facemark-sim" "$T/nanrec" "$T/in"
 "$BIN/facemark-sim" "$T/rec" <"$T/in" >"$T/o2"
 check deterministic cmp -s "$T/o1" "$T/o2"
 "$BIN/facemark-sim" "$T/rec" --seed 2 <"$T/in" >"$T/o3"

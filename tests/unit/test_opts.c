@@ -427,6 +427,66 @@ static void size_parse(void)
     }
 }
 
+/* cli_ranges_parse (avsynth --occlude, --pause, --light-change; issue 12): decimal T0:T1
+ * ranges, 0 <= T0 < T1 <= hi, in time order without overlaps, at most max; appended to what
+ * is there; a refusal names the range and leaves the count. */
+static void ranges_parse(void)
+{
+    double r[4][2];
+    int n = 0;
+    char why[256];
+    CHECK(cli_ranges_parse("1.0:1.8", 1e6, 4, r, &n, why, sizeof why) == 0 && n == 1 &&
+          r[0][0] == 1.0 && r[0][1] == 1.8);
+    n = 0;
+    CHECK(cli_ranges_parse("3:4.5,8:9.5", 1e6, 4, r, &n, why, sizeof why) == 0 && n == 2 &&
+          r[1][0] == 8 && r[1][1] == 9.5);
+    /* a second use appends, after the first one's ranges (refused whole when one of it is
+     * out of order); touching ranges are not overlapping */
+    CHECK(cli_ranges_parse("10:11,3:4", 1e6, 4, r, &n, why, sizeof why) == -1 && n == 2 &&
+          strstr(why, "'3:4' starts before"));
+    CHECK(cli_ranges_parse("9.5:10", 1e6, 4, r, &n, why, sizeof why) == 0 && n == 3 &&
+          r[2][0] == 9.5 && r[2][1] == 10);
+    CHECK(cli_ranges_parse("0:1e6", 1e6, 1, r, &(int){0}, why, sizeof why) == 0);
+    static const struct {
+        const char *v, *want;
+    } bad[] = {
+        {"3:1", "'3:1' does not end after it starts"},
+        {"2:2", "'2:2' does not end after it starts"},
+        {"1:2,1.5:3", "'1.5:3' starts before the range before it ends"},
+        {"5:6,1:2", "'1:2' starts before the range before it ends"},
+        {"nan:1", "'nan:1' is not T0:T1"},
+        {"0:nan", "is not T0:T1"},
+        {"0:inf", "'0:inf' is not T0:T1"},
+        {"0:1e999", "is not T0:T1"},
+        {"-1:2", "'-1:2' is not T0:T1"},
+        {"+1:2", "is not T0:T1"},
+        {" 1:2", "is not T0:T1"},
+        {"1 :2", "is not T0:T1"},
+        {"1:2x", "'1:2x' is not T0:T1"},
+        {"1:2-3", "is not T0:T1"},
+        {"0x1:2", "is not T0:T1"},
+        {"1:2,", "'' is not T0:T1"},
+        {"1:2,,3:4", "'' is not T0:T1"},
+        {"", "'' is not T0:T1"},
+        {"1", "'1' is not T0:T1"},
+        {"1:2:3", "'1:2:3' is not T0:T1"},
+        {"0:1000001", "'0:1000001' ends after 1000000 s"},
+        {"1:2,3:4,5:6,7:8,9:10", "more than 4 ranges"},
+        {"1:\x01\xff", "'1:\\x01\\xff' is not T0:T1"},
+    };
+    for (size_t i = 0; i < sizeof bad / sizeof *bad; i++) {
+        n = 0;
+        why[0] = 0;
+        int rc = cli_ranges_parse(bad[i].v, 1e6, 4, r, &n, why, sizeof why);
+        if (!strstr(why, bad[i].want))
+            printf("  case %zu: %s\n", i, why);
+        CHECK(rc == -1 && n == 0 && strstr(why, bad[i].want) && !strchr(why, '\n'));
+    }
+    n = 0;
+    CHECK(cli_ranges_parse("1:2,3:4", 1e6, 1, r, &n, why, sizeof why) == -1 && n == 0 &&
+          !strcmp(why, "more than 1 range"));
+}
+
 int main(void)
 {
     RUN(parses_every_type);
@@ -436,5 +496,6 @@ int main(void)
     RUN(new_types);
     RUN(augment_table);
     RUN(size_parse);
+    RUN(ranges_parse);
     CHECK_EXIT();
 }
