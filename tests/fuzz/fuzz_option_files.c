@@ -20,7 +20,8 @@
  * pass over the bytes (the head list: at most DNN_SIL_HEAD_WEIGHTS(64) numbers read).
  *
  * cmd/common/opts.c's option-table parser is not called here: the cli.c functions it refers
- * to are stubs that abort, so that the target needs neither cli.c nor what it links. */
+ * to are stubs that abort (fuzz_cli.h), so that the target needs neither cli.c nor what it
+ * links. */
 // fuzz-link: lib/fit/posetab.c lib/util/quat.c lib/util/textline.c lib/dnn/silence.c lib/dnn/silence_parse.c lib/align/transcripts.c cmd/common/opts.c
 #include <math.h>
 #include <stdint.h>
@@ -29,48 +30,10 @@
 #include <string.h>
 
 #include "align/align.h"
-#include "common/cli.h"
-#include "common/opts.h"
 #include "dnn/silence.h"
 #include "fit/fit.h"
+#include "fuzz_cli.h"
 #include "image/image.h"
-
-/* Not called by cli_size_parse (see above). */
-void cli_die(int code, const char *fmt, ...)
-{
-    (void)code, (void)fmt;
-    abort();
-}
-void cli_usage_error(const char *fmt, ...)
-{
-    (void)fmt;
-    abort();
-}
-const char *cli_need_arg(int argc, char **argv, int *i)
-{
-    (void)argc, (void)argv, (void)i;
-    abort();
-}
-double cli_parse_double(const char *opt, const char *val, double lo, double hi)
-{
-    (void)opt, (void)val, (void)lo, (void)hi;
-    abort();
-}
-long cli_parse_long(const char *opt, const char *val, long lo, long hi)
-{
-    (void)opt, (void)val, (void)lo, (void)hi;
-    abort();
-}
-
-/* A refusal: one line of printable ASCII, naming what (or out of memory). */
-static void check_refusal(int rc, const char *err, const char *what)
-{
-    if (rc >= 0 || !err[0] || (!strstr(err, what) && !strstr(err, "out of memory")))
-        abort();
-    for (const char *c = err; *c; c++)
-        if ((unsigned char)*c < 0x20 || (unsigned char)*c > 0x7e)
-            abort();
-}
 
 static int unit(const float q[4])
 {
@@ -85,7 +48,7 @@ static void pose_table(FILE *fp)
     char err[512] = "";
     int rc = fit_pose_table_load_fp(fp, "FUZZ", &pt, err, sizeof err);
     if (rc) {
-        check_refusal(rc, err, "FUZZ");
+        fuzz_check_refusal(rc, err, "FUZZ");
         if (pt.n || pt.t || pt.p)
             abort();
         return;
@@ -117,12 +80,13 @@ static void silence_weights(const char *s, size_t len)
     char err[512] = "";
     int rc = dnn_sil_config_parse(s, len, &c, err, sizeof err);
     if (rc) {
-        check_refusal(rc, err, "wants six numbers");
+        fuzz_check_refusal(rc, err, "wants six numbers");
         return;
     }
     dnn_sil_t *sc = dnn_sil_new(&c, err, sizeof err);
     if (!sc) {
-        check_refusal(-1, err, ""); /* its own words: "noise floor rise ...", "silence hold ..." */
+        /* its own words: "noise floor rise ...", "silence hold ..." */
+        fuzz_check_refusal(-1, err, "");
         return;
     }
     const double *v = &c.bias;
@@ -140,7 +104,7 @@ static void silence_head(const char *s, size_t len)
     int rc = dnn_sil_head_parse(s, len, w, (int)(sizeof w / sizeof *w), &hidden, &layout, err,
                                 sizeof err);
     if (rc) {
-        check_refusal(rc, err, "wants ");
+        fuzz_check_refusal(rc, err, "wants ");
         return;
     }
     if (hidden < 0 || hidden > DNN_SIL_HEAD_MAX_HIDDEN || layout < 0 || layout > 2)
@@ -153,7 +117,7 @@ static void silence_head(const char *s, size_t len)
                                                           : dnn_sil_set_head)(sc, w, hidden, err,
                                                                               sizeof err);
     if (rc) {
-        check_refusal(rc, err, "silence head weight");
+        fuzz_check_refusal(rc, err, "silence head weight");
     } else {
         const int nf = layout == 1   ? DNN_SIL_HEAD_FEATS_V1
                        : layout == 2 ? DNN_SIL_HEAD_FEATS_V2
@@ -166,32 +130,13 @@ static void silence_head(const char *s, size_t len)
     dnn_sil_free(sc);
 }
 
-static void size_opt(const char *v)
-{
-    int w = -1, h = -1;
-    char why[256] = "";
-    if (cli_size_parse(v, 16, 8192, IMAGE_MAX_PIXELS, &w, &h, why, sizeof why)) {
-        check_refusal(-1, why, "");
-        if (w != -1 || h != -1)
-            abort();
-        return;
-    }
-    size_t nx = strspn(v, "0123456789");
-    if (!nx || v[nx] != 'x' || !v[nx + 1] || v[nx + 1 + strspn(v + nx + 1, "0123456789")] ||
-        w < 16 || h < 16 || w > 8192 || h > 8192 ||
-        (unsigned long long)w * (unsigned long long)h > IMAGE_MAX_PIXELS ||
-        strtoull(v, NULL, 10) != (unsigned long long)w ||
-        strtoull(v + nx + 1, NULL, 10) != (unsigned long long)h)
-        abort();
-}
-
 static void transcripts(FILE *fp, int first_only)
 {
     char **it = (char **)&it, err[512] = "";
     size_t n = 12345;
     int rc = align_transcripts_read_fp(fp, "FUZZ", first_only, &it, &n, err, sizeof err);
     if (rc) {
-        check_refusal(rc, err, "FUZZ");
+        fuzz_check_refusal(rc, err, "FUZZ");
         if (it || n)
             abort();
         return;
@@ -229,12 +174,9 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         fclose(fp);
         return 0;
     }
-    /* an option value: up to its first NUL byte, as argv holds it */
-    char *arg = malloc(len + 1);
+    char *arg = fuzz_option_value(rest, len);
     if (!arg)
         return 0;
-    memcpy(arg, rest, len);
-    arg[len] = 0;
     switch (which) {
     case 1:
         silence_weights(arg, strlen(arg));
@@ -244,7 +186,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         silence_head(arg, strlen(arg));
         silence_head(rest, len);
         break;
-    default: size_opt(arg); break;
+    default: fuzz_check_size(arg, 16, 8192, IMAGE_MAX_PIXELS); break;
     }
     free(arg);
     return 0;
