@@ -10,7 +10,7 @@
 #include "common/opts.h"
 #include "facedet/facedet.h"
 #include "image/image.h"
-#include "image/video.h"
+#include "media/media.h"
 #include "util/clock.h"
 
 typedef struct {
@@ -168,46 +168,63 @@ static int run_image(const options *o, facedet_t *fd)
     return EXIT_OK;
 }
 
+/* The clip through lib/media (video only). Its frame size is the first frame's (the
+ * container's when it has none); a frame of another size is refused. Frames are the handle's,
+ * so the one kept for --out is copied before drawing on it. */
 static int run_video(const options *o, facedet_t *fd)
 {
     char err[512];
-    image_video_t *v;
-    int w, h;
-    double fps;
-    if (image_video_open(o->video, &v, &w, &h, &fps, err, sizeof err))
+    media_opts_t mo = {.want_video = 1};
+    media_t *m = media_open(o->video, &mo, err, sizeof err);
+    if (!m)
         cli_die(EXIT_RUNTIME, "--video: %s", err);
-    uint8_t *rgb = malloc((size_t)w * h * 3), *keep = o->out ? malloc((size_t)w * h * 3) : NULL;
-    if (!rgb || (o->out && !keep))
+    media_info_t info;
+    media_get_info(m, &info);
+    media_video_t f = {0};
+    long frames = 0;
+    int rc = media_video_next(m, &f, err, sizeof err);
+    if (rc < 0)
+        cli_die(EXIT_RUNTIME, "--video %s: frame %ld: %s", o->video, frames, err);
+    int w = rc ? f.width : info.width, h = rc ? f.height : info.height;
+    if (w <= 0 || h <= 0)
+        cli_die(EXIT_RUNTIME, "--video: '%s': no frame size", o->video);
+    uint8_t *keep = o->out ? malloc((size_t)w * h * 3) : NULL;
+    if (o->out && !keep)
         cli_die(EXIT_RUNTIME, "out of memory for %dx%d frames", w, h);
-    printf("video: %s %dx%d %.2f fps\n", o->video, w, h, fps);
+    printf("video: %s %dx%d %.2f fps\n", o->video, w, h, info.fps);
     facedet_track_t tr;
     facedet_track_reset(&tr);
-    long frames = 0, found = 0, detections = 0, kept = 0;
+    long found = 0, detections = 0, kept = 0;
     double total_ms = 0, det_ms = 0, mesh_ms = 0;
-    int rc;
-    while ((rc = image_video_next_rgb(v, rgb, err, sizeof err)) == 1) {
+    for (; rc == 1; rc = media_video_next(m, &f, err, sizeof err)) {
+        if (f.width != w || f.height != h) {
+            snprintf(err, sizeof err, "video frame size changed from %dx%d to %dx%d", w, h,
+                     f.width, f.height);
+            rc = MEDIA_EFORMAT;
+            break;
+        }
         facedet_result_t res;
         if (o->no_track)
             facedet_track_reset(&tr);
         double t0 = avf_wall_ms();
-        int f = facedet_track(fd, &tr, rgb, w, h, &res, err, sizeof err);
+        int found_here = facedet_track(fd, &tr, f.rgb, w, h, &res, err, sizeof err);
         total_ms += avf_wall_ms() - t0;
-        if (f < 0)
+        if (found_here < 0)
             cli_die(EXIT_RUNTIME, "frame %ld: %s", frames, err);
         frames++;
-        found += f;
+        found += found_here;
         detections += res.detected;
         det_ms += res.detect_ms;
         mesh_ms += res.mesh_ms;
-        if (f && keep) {
-            draw(rgb, w, h, &res);
-            memcpy(keep, rgb, (size_t)w * h * 3);
+        if (found_here && keep) {
+            memcpy(keep, f.rgb, (size_t)w * h * 3);
+            draw(keep, w, h, &res);
             kept = 1;
         }
     }
     if (rc < 0)
         cli_die(EXIT_RUNTIME, "--video %s: frame %ld: %s", o->video, frames, err);
-    image_video_close(v);
+    media_close(m);
     printf("frames %ld found %ld rate %.4f detections %ld\n", frames, found,
            frames ? (double)found / frames : 0.0, detections);
     printf("timing: %.2f ms a frame, detector %.2f ms a run, mesh %.2f ms a frame\n",
@@ -218,7 +235,6 @@ static int run_video(const options *o, facedet_t *fd)
             cli_die(EXIT_RUNTIME, "--out %s: no frame had a face", o->out);
         write_png(o->out, w, h, keep);
     }
-    free(rgb);
     free(keep);
     return EXIT_OK;
 }

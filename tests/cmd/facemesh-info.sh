@@ -32,9 +32,19 @@ check image_face awk '/^face: box/ {w = $8; s = $10; ok = w >= 60 && w <= 250 &&
 check image_mesh grep -q '^mesh: presence [01]\.[0-9]* roi' "$T/out"
 check image_out test -s "$T/again.png"
 grey() { python3 -c 'import sys,zlib,struct
-w,h=64,48; raw=b"".join(b"\0"+b"\x80"*w*3 for _ in range(h))
+w,h=int(sys.argv[1]),int(sys.argv[2]); raw=b"".join(b"\0"+b"\x80"*w*3 for _ in range(h))
 c=lambda t,d: struct.pack(">I",len(d))+t+d+struct.pack(">I",zlib.crc32(t+d))
-sys.stdout.buffer.write(b"\x89PNG\r\n\x1a\n"+c(b"IHDR",struct.pack(">IIBBBBB",w,h,8,2,0,0,0))+c(b"IDAT",zlib.compress(raw))+c(b"IEND",b""))' >"$1"; }
+sys.stdout.buffer.write(b"\x89PNG\r\n\x1a\n"+c(b"IHDR",struct.pack(">IIBBBBB",w,h,8,2,0,0,0))+c(b"IDAT",zlib.compress(raw))+c(b"IEND",b""))' "${2:-64}" "${3:-48}" >"$1"; }
 grey "$T/grey.png"
 expect_ok no_face -- "$FMI" --models "$MODELS" "$T/grey.png"
 check no_face_line grep -q '^face: none' "$T/out"
+# --video also takes an image sequence as a printf pattern (FFmpeg's image2); a frame whose size
+# differs from the first frame's is refused, naming it.
+mkdir -p "$T/seq"
+grey "$T/seq/000000.png"; grey "$T/seq/000001.png"
+expect_ok video_sequence -- "$FMI" --models "$MODELS" --video "$T/seq/%06d.png"
+check video_sequence_frames grep -q '^frames 2 found 0' "$T/out"
+grey "$T/seq/000002.png" 32 24
+"$FMI" --models "$MODELS" --video "$T/seq/%06d.png" >"$T/out" 2>"$T/err"
+check video_size_change_exit test $? -eq 1
+check video_size_change_msg grep -q "frame 2: video frame size changed from 64x48 to 32x24" "$T/err"

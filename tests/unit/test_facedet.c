@@ -9,7 +9,7 @@
 
 #include "check.h"
 #include "facedet/facedet.h"
-#include "image/video.h"
+#include "media/media.h"
 
 static char err[1024];
 
@@ -45,21 +45,33 @@ static int grid_frames(const char *test, int first, int n, uint8_t **rgb, int *w
     snprintf(p, sizeof p, "%s/../shared/av-real/bbaf2n.mpg", root());
     if (access(p, R_OK))
         snprintf(p, sizeof p, "/work/shared/av-real/bbaf2n.mpg");
-    image_video_t *v;
-    if (access(p, R_OK) || image_video_open(p, &v, w, h, NULL, err, sizeof err)) {
+    if (access(p, R_OK)) {
         printf("PASS %s skipped: no GRID clip (../shared/av-real/bbaf2n.mpg)\n", test);
         return 0;
     }
+    media_opts_t mo = {.want_video = 1};
+    media_t *m = media_open(p, &mo, err, sizeof err);
+    if (!m) {
+        printf("  %s\n", err);
+        check_case_failed = 1;
+        return 0;
+    }
+    media_info_t info;
+    media_get_info(m, &info);
+    *w = info.width;
+    *h = info.height;
     size_t fsz = (size_t)*w * *h * 3;
     *rgb = malloc(fsz * (size_t)n);
     int got = 0;
+    media_video_t f;
     for (int i = 0; i < first + n; i++) {
-        if (image_video_next_rgb(v, *rgb + fsz * (size_t)(i < first ? 0 : i - first), err,
-                                 sizeof err) != 1)
+        /* the picture is the handle's: the wanted ones are copied out, all of the stated size */
+        if (media_video_next(m, &f, err, sizeof err) != 1 || f.width != *w || f.height != *h)
             break;
-        got += i >= first;
+        if (i >= first)
+            memcpy(*rgb + fsz * (size_t)got++, f.rgb, fsz);
     }
-    image_video_close(v);
+    media_close(m);
     if (got != n) {
         printf("  clip has fewer than %d frames\n", first + n);
         free(*rgb);

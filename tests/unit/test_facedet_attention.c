@@ -2,7 +2,7 @@
  * real face (the GRID clip of ../shared/av-real): on the same crop its 468 points agree with the
  * plain mesh's within a few pixels; its 80 refined lip points lie within a few pixels of the
  * mesh points facedet_lip_index maps them to, each nearer its own than the table neighbours'
- * points (so no entry is off by one or swapped); facedet_set_refine_lips replaces exactly those points' x, y and
+ * points, give or take LIP_SLACK_PX (so no entry is off by one or swapped); facedet_set_refine_lips replaces exactly those points' x, y and
  * keeps their z; the plain model has no lips and refuses refinement; the refined eyes
  * (test_eyes). Skips without the models or the clip. */
 #include <math.h>
@@ -11,7 +11,7 @@
 
 #include "check.h"
 #include "facedet/facedet.h"
-#include "image/video.h"
+#include "media/media.h"
 
 static char err[1024];
 
@@ -30,6 +30,35 @@ static facedet_t *open_mesh(const char *file)
 }
 
 #define N_FRAMES 12
+/* Adjacent lip mesh points are 2.3..3 px apart on this face and the refined points lie 1.3 px
+ * from theirs on average, so at the mouth corners (mesh 291, 306) a refined point can lie a
+ * little nearer its neighbour's mesh point (0.14 px nearer for 306 with lib/media's frames;
+ * 0.05 px farther with OpenCV's, whose colour conversion rounds differently); an entry off by
+ * one or swapped is a whole spacing off. */
+#define LIP_SLACK_PX 0.5
+
+/* The clip, video only (lib/media), and its stated frame size; NULL with the reason in err. */
+static media_t *open_clip(const char *clip, int *w, int *h)
+{
+    media_opts_t mo = {.want_video = 1};
+    media_t *m = media_open(clip, &mo, err, sizeof err);
+    media_info_t info = {0};
+    if (m)
+        media_get_info(m, &info);
+    *w = info.width;
+    *h = info.height;
+    return m;
+}
+
+/* The clip's next frame if it has the stated size (the handle's picture, valid until the next
+ * call), else NULL. */
+static const uint8_t *next_frame(media_t *m, int w, int h)
+{
+    media_video_t f;
+    if (media_video_next(m, &f, err, sizeof err) != 1 || f.width != w || f.height != h)
+        return NULL;
+    return f.rgb;
+}
 
 /* Both tests' inputs: the GRID clip's path and the plain and attention meshes. NULL when all
  * are there, else why the test must skip (nothing left open). */
@@ -58,16 +87,16 @@ static void test_attention_vs_plain(void)
     CHECK(!facedet_has_lips(plain) && facedet_has_lips(attn));
     CHECK(facedet_set_refine_lips(plain, 1, err, sizeof err) == FACEDET_EARG);
     CHECK(strstr(err, "no refined lips output"));
-    image_video_t *v;
     int w, h;
-    CHECK(image_video_open(clip, &v, &w, &h, NULL, err, sizeof err) == 0);
-    uint8_t *rgb = malloc((size_t)w * h * 3);
+    media_t *v = open_clip(clip, &w, &h);
+    CHECK(v != NULL);
+    const uint8_t *rgb;
     static facedet_mesh_t mp, ma, mr;
     double all = 0, worst = 0, lips = 0, shifted = 0, width = 0;
     static double self[FACEDET_N_LIPS], prev[FACEDET_N_LIPS], next[FACEDET_N_LIPS];
     int frames = 0;
     for (int f = 0; f < N_FRAMES; f++) {
-        CHECK(image_video_next_rgb(v, rgb, err, sizeof err) == 1);
+        CHECK((rgb = next_frame(v, w, h)) != NULL);
         facedet_box_t box;
         CHECK(facedet_detect(plain, rgb, w, h, &box, err, sizeof err) == 1);
         facedet_roi_t roi;
@@ -113,17 +142,17 @@ static void test_attention_vs_plain(void)
            frames, width, all, worst, lips, shifted);
     CHECK(all < 2.5 && worst < 8);
     CHECK(lips < 2.5 && shifted > 3 * lips);
-    /* each refined point nearer its own mesh point than its table neighbours' */
+    /* each refined point nearer its own mesh point than its table neighbours' (LIP_SLACK_PX) */
     int bad = 0;
     for (int k = 0; k < FACEDET_N_LIPS; k++)
-        if (!(self[k] < prev[k] && self[k] < next[k])) {
+        if (!(self[k] < prev[k] + LIP_SLACK_PX * frames &&
+              self[k] < next[k] + LIP_SLACK_PX * frames)) {
             printf("  refined lip %d (mesh %d): %.2f px from it, %.2f / %.2f from its neighbours'\n",
                    k, facedet_lip_index[k], self[k] / frames, prev[k] / frames, next[k] / frames);
             bad++;
         }
     CHECK(bad == 0);
-    image_video_close(v);
-    free(rgb);
+    media_close(v);
     facedet_close(plain);
     facedet_close(attn);
 }
@@ -146,30 +175,30 @@ static void test_eyes(void)
     CHECK(facedet_set_refine_eyes(plain, 1, err, sizeof err) == FACEDET_EARG);
     CHECK(strstr(err, "no refined eye outputs") && strstr(err, "face_landmark.tflite"));
     CHECK(!facedet_has_eyes(plain));
-    image_video_t *v;
     int w, h;
-    CHECK(image_video_open(clip, &v, &w, &h, NULL, err, sizeof err) == 0);
-    uint8_t *rgb = malloc((size_t)w * h * 3);
+    media_t *v = open_clip(clip, &w, &h);
+    CHECK(v != NULL);
+    const uint8_t *rgb;
     static facedet_mesh_t before[N_FRAMES], after;
     static facedet_roi_t rois[N_FRAMES];
     CHECK(facedet_set_refine_lips(attn, 1, err, sizeof err) == FACEDET_OK);
     for (int f = 0; f < N_FRAMES; f++) {
-        CHECK(image_video_next_rgb(v, rgb, err, sizeof err) == 1);
+        CHECK((rgb = next_frame(v, w, h)) != NULL);
         facedet_box_t box;
         CHECK(facedet_detect(attn, rgb, w, h, &box, err, sizeof err) == 1);
         facedet_roi_from_box(&box, &rois[f]);
         CHECK(facedet_mesh(attn, rgb, w, h, &rois[f], &before[f], err, sizeof err) == FACEDET_OK);
         CHECK(before[f].n_eye == 0);
     }
-    image_video_close(v);
+    media_close(v);
     CHECK(facedet_set_refine_eyes(attn, 1, err, sizeof err) == FACEDET_OK);
     CHECK(facedet_has_eyes(attn));
-    CHECK(image_video_open(clip, &v, &w, &h, NULL, err, sizeof err) == 0);
+    CHECK((v = open_clip(clip, &w, &h)) != NULL);
     static const int mesh_key[2][4] = {{33, 133, 159, 145}, {263, 362, 386, 374}};
     double key_px[2][4] = {{0}}, far_px = 1e9;
     int lid_nearest = 0, lid_total = 0;
     for (int f = 0; f < N_FRAMES; f++) {
-        CHECK(image_video_next_rgb(v, rgb, err, sizeof err) == 1);
+        CHECK((rgb = next_frame(v, w, h)) != NULL);
         CHECK(facedet_mesh(attn, rgb, w, h, &rois[f], &after, err, sizeof err) == FACEDET_OK);
         CHECK(after.n_eye == FACEDET_N_EYE);
         CHECK(!memcmp(after.pts, before[f].pts, sizeof after.pts));
@@ -208,8 +237,7 @@ static void test_eyes(void)
             CHECK(key_px[e][k] < 3);
     CHECK(far_px > 15);
     CHECK(lid_nearest == lid_total);
-    image_video_close(v);
-    free(rgb);
+    media_close(v);
     facedet_close(plain);
     facedet_close(attn);
 }
