@@ -6,15 +6,13 @@
 #include <linux/videodev2.h>
 #include <math.h>
 #include <poll.h>
-#include <setjmp.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-/* jpeglib.h needs stdio.h (FILE, size_t) first */
-#include <jpeglib.h>
 #include <sys/mman.h>
 
 #include "capture/capture.h"
+#include "image/image.h"
 #include "util/err.h"
 
 #define N_BUFFERS 4
@@ -116,57 +114,6 @@ static void yuyv_to_rgb(const uint8_t *p, int w, int h, size_t stride, uint8_t *
     }
 }
 
-typedef struct {
-    struct jpeg_error_mgr mgr;
-    jmp_buf jump;
-    char msg[JMSG_LENGTH_MAX];
-} jpeg_err_t;
-
-static void jpeg_fail(j_common_ptr c)
-{
-    jpeg_err_t *e = (jpeg_err_t *)c->err;
-    (*c->err->format_message)(c, e->msg);
-    longjmp(e->jump, 1);
-}
-
-/* libjpeg's warnings (corrupt data) would go to stderr: dropped, the frame decodes anyway. */
-static void jpeg_quiet(j_common_ptr c, int level) { (void)c, (void)level; }
-
-/* Decode one MJPEG frame (a JPEG, possibly without Huffman tables: libjpeg-turbo supplies the
- * standard ones) of exactly w x h into rgb. */
-static int mjpeg_to_rgb(const uint8_t *p, size_t len, int w, int h, uint8_t *rgb, char *err,
-                        size_t errsz)
-{
-    struct jpeg_decompress_struct d;
-    jpeg_err_t je;
-    d.err = jpeg_std_error(&je.mgr);
-    je.mgr.error_exit = jpeg_fail;
-    je.mgr.emit_message = jpeg_quiet;
-    je.msg[0] = 0;
-    if (setjmp(je.jump)) {
-        jpeg_destroy_decompress(&d);
-        return err_fail(err, errsz, CAPTURE_EFORMAT, "bad MJPEG frame: %s", je.msg);
-    }
-    jpeg_create_decompress(&d);
-    jpeg_mem_src(&d, p, (unsigned long)len);
-    jpeg_read_header(&d, TRUE);
-    d.out_color_space = JCS_RGB;
-    jpeg_start_decompress(&d);
-    if ((int)d.output_width != w || (int)d.output_height != h || d.output_components != 3) {
-        int ow = (int)d.output_width, oh = (int)d.output_height;
-        jpeg_destroy_decompress(&d);
-        return err_fail(err, errsz, CAPTURE_EFORMAT, "MJPEG frame is %dx%d, the format %dx%d",
-                        ow, oh, w, h);
-    }
-    while (d.output_scanline < d.output_height) {
-        JSAMPROW row = rgb + (size_t)d.output_scanline * (size_t)w * 3;
-        jpeg_read_scanlines(&d, &row, 1);
-    }
-    jpeg_finish_decompress(&d);
-    jpeg_destroy_decompress(&d);
-    return CAPTURE_OK;
-}
-
 /* ---- the source ---- */
 
 static int v4l2_next(void *self, capture_item_t *it, char *err, size_t errsz)
@@ -216,7 +163,12 @@ static int v4l2_next(void *self, capture_item_t *it, char *err, size_t errsz)
             yuyv_to_rgb(p, s->width, s->height, w * 2, s->rgb);
         it->kind = CAPTURE_COLOR, it->rgb = s->rgb;
     } else if (s->fourcc == V4L2_PIX_FMT_MJPEG) {
-        rc = mjpeg_to_rgb(p, b.bytesused, s->width, s->height, s->rgb, err, errsz);
+        /* lib/image's one JPEG decoder: a frame of the negotiated size or refused; one with
+         * corrupt data decodes (its warnings ignored: the next frame is whole again). */
+        char what[96];
+        snprintf(what, sizeof what, "%.64s's MJPEG frame %u", s->path, b.sequence);
+        rc = image_jpeg_decode_frame(p, b.bytesused, what, s->width, s->height, s->rgb, NULL,
+                                     err, errsz);
         it->kind = CAPTURE_COLOR, it->rgb = s->rgb;
     } else {
         if (b.bytesused < w * h * 2)

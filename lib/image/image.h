@@ -1,5 +1,7 @@
-/* Image files: 8-bit RGB and 16-bit grey PNG through OpenCV (lib/image/cv_image.cpp, the only
- * C++ here), depth EXR through OpenEXR's C API, and the camera intrinsics that go with them.
+/* Image files: 8-bit RGB and 16-bit grey PNG through libpng, JPEG through libjpeg (files and
+ * webcams' MJPEG frames, jpeg_read.c), other images through OpenCV (lib/image/cv_image.cpp, the
+ * only C++ here), depth EXR through OpenEXR's C API, and the camera intrinsics that go with
+ * them.
  *
  * Depth EXR layout (what image_exr_write_depth writes and image_exr_read_depth expects): one
  * scanline part, a single channel "Z" of 32-bit FLOAT holding the distance along the optical
@@ -50,19 +52,33 @@ typedef struct {
  * (sizes) or IMAGE_EIO. */
 int image_png_write_rgb(const char *path, int width, int height, const uint8_t *rgb,
                         char *err, size_t errsz);
-/* Read a PNG (libpng; any other image OpenCV reads) as 8-bit RGB: *rgb (caller frees) of
- * (*width)*(*height)*3 bytes. Grey, palette and 16-bit images are converted, alpha dropped.
- * The header's size is checked (image_check_size) before decoding. IMAGE_OK, IMAGE_EIO
- * (missing/unreadable), IMAGE_EFORMAT (not an image, damaged, too large; libpng's reason in
- * the message), IMAGE_ENOMEM. Nothing is printed, libpng's warnings included. */
+/* Read a PNG (libpng), a JPEG (libjpeg, told by its FF D8 FF signature) or any other image
+ * OpenCV reads as 8-bit RGB: *rgb (caller frees) of (*width)*(*height)*3 bytes. Grey, palette
+ * and 16-bit images are converted, alpha dropped; CMYK JPEGs are refused. The header's size is
+ * checked (image_check_size) before decoding. A JPEG with corrupt or missing data is refused
+ * (libjpeg's first warning is the reason), not returned with grey rows. IMAGE_OK, IMAGE_EIO
+ * (missing/unreadable), IMAGE_EFORMAT (not an image, damaged, too large; libpng's or libjpeg's
+ * reason in the message), IMAGE_ENOMEM. Nothing is printed, the libraries' warnings included. */
 int image_png_read_rgb(const char *path, int *width, int *height, uint8_t **rgb, char *err,
                        size_t errsz);
 /* 16-bit single-channel PNG (e.g. depth in mm), written and read exactly. The reader rejects
- * images that are not 16-bit single-channel with IMAGE_EFORMAT. */
+ * images that are not 16-bit single-channel with IMAGE_EFORMAT (every JPEG among them). */
 int image_png_write_u16(const char *path, int width, int height, const uint16_t *v, char *err,
                         size_t errsz);
 int image_png_read_u16(const char *path, int *width, int *height, uint16_t **v, char *err,
                        size_t errsz);
+
+/* Decode one JPEG held in memory, jpeg[0..len) (a webcam's MJPEG frame; one without Huffman
+ * tables decodes, libjpeg-turbo supplies the standard ones), of exactly width x height pixels,
+ * as 8-bit RGB into rgb (the caller's, width*height*3 bytes; grey repeated into RGB). The header
+ * is read first: a JPEG of another size is refused before a pixel is decoded. Corrupt data
+ * libjpeg can decode past (a lost packet, extraneous bytes) is not an error: the frame decodes
+ * (unreadable parts grey) and *warnings, when not NULL, counts libjpeg's warnings. what names
+ * the data in messages ("/dev/video0's MJPEG frame"). IMAGE_OK, IMAGE_EARG (no data or buffer,
+ * a size outside the image budget), IMAGE_EFORMAT (not a JPEG, damaged past decoding, another
+ * size, CMYK; libjpeg's reason in the message), IMAGE_ENOMEM. Nothing is printed. */
+int image_jpeg_decode_frame(const uint8_t *jpeg, size_t len, const char *what, int width,
+                            int height, uint8_t *rgb, int *warnings, char *err, size_t errsz);
 
 /* Write a depth EXR (layout above) from metres (0 = no reading). intr may be NULL; its width
  * and height are ignored. IMAGE_OK, IMAGE_EARG, IMAGE_EIO. */

@@ -2,8 +2,9 @@
  * image before anyone can look at its size (a 1.2 MB file can claim 20000x20000 pixels, 1.2 GB
  * of RGB), and its libpng handlers print "libpng warning/error" lines on stderr. Here the header
  * is read first and the size checked against IMAGE_MAX_PIXELS before a pixel is allocated, and
- * libpng's messages become the one-line error. Files that are not PNG go to OpenCV
- * (cv_image.cpp), which gets the same pixel limit. */
+ * libpng's messages become the one-line error. JPEG files go to jpeg_read.c for the same
+ * reasons (OpenCV leaves libjpeg's warnings on stderr); other files to OpenCV (cv_image.cpp),
+ * which gets the same pixel limit. */
 #include "image/image.h"
 
 #include <errno.h>
@@ -55,15 +56,37 @@ int image_check_size(const char *path, long long width, long long height, char *
     return IMAGE_OK;
 }
 
-/* 1 when fp starts with the PNG signature (fp is left after the 8 bytes). */
-static int is_png(FILE *fp)
+enum { KIND_PNG, KIND_JPEG, KIND_OTHER };
+
+/* What fp starts with (fp is left after the 8 bytes it reads). JPEG: SOI then a marker. */
+static int file_kind(FILE *fp)
 {
     unsigned char sig[8];
-    return fread(sig, 1, 8, fp) == 8 && !png_sig_cmp(sig, 0, 8);
+    size_t n = fread(sig, 1, 8, fp);
+    if (n == 8 && !png_sig_cmp(sig, 0, 8))
+        return KIND_PNG;
+    if (n >= 3 && sig[0] == 0xff && sig[1] == 0xd8 && sig[2] == 0xff)
+        return KIND_JPEG;
+    return KIND_OTHER;
+}
+
+/* The JPEG at fp for a reader of 8-bit RGB (want16 = 0); refused by the 16-bit one. */
+static int read_jpeg(FILE *fp, const char *path, int want16, int *width, int *height,
+                     void **out, char *err, size_t errsz)
+{
+    if (want16)
+        return err_fail(err, errsz, IMAGE_EFORMAT, "'%s' is a JPEG (8-bit colour or grey), not "
+                        "a 16-bit single-channel image", path);
+    if (fseek(fp, 0, SEEK_SET))
+        return err_fail(err, errsz, IMAGE_EIO, "cannot read '%s': %s", path, strerror(errno));
+    uint8_t *rgb;
+    int rc = image_jpeg_read_rgb(fp, path, width, height, &rgb, err, errsz);
+    *out = rgb;
+    return rc;
 }
 
 /* Decode path into *out as RGB (want16 = 0) or 16-bit grey (want16 = 1). Returns IMAGE_OK,
- * IMAGE_EIO, IMAGE_EFORMAT, IMAGE_ENOMEM, or 1 when the file is not a PNG at all. */
+ * IMAGE_EIO, IMAGE_EFORMAT, IMAGE_ENOMEM, or 1 when the file is neither PNG nor JPEG. */
 static int read_png(const char *path, int want16, int *width, int *height, void **out,
                     char *err, size_t errsz)
 {
@@ -71,9 +94,12 @@ static int read_png(const char *path, int want16, int *width, int *height, void 
     FILE *fp = fopen(path, "rb");
     if (!fp)
         return err_fail(err, errsz, IMAGE_EIO, "cannot open '%s': %s", path, strerror(errno));
-    if (!is_png(fp)) {
+    int kind = file_kind(fp);
+    if (kind != KIND_PNG) {
+        int rc = kind == KIND_JPEG ? read_jpeg(fp, path, want16, width, height, out, err, errsz)
+                                   : 1;
         fclose(fp);
-        return 1;
+        return rc;
     }
     png_ctx_t ctx;
     ctx.msg[0] = 0;

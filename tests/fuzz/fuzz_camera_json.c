@@ -1,6 +1,6 @@
 /* libFuzzer target: a recording's camera.json through lib/image (image_intrinsics_read) on
  * arbitrary bytes. What it accepts must be finite with positive sizes. */
-// fuzz-link: lib/image/intrinsics.c lib/image/png_read.c -lpng
+// fuzz-link: lib/image/intrinsics.c lib/image/png_read.c lib/image/jpeg_read.c -lpng -ljpeg
 #include <math.h>
 #include <stdint.h>
 #include <stdio.h>

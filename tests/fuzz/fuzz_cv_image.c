@@ -1,11 +1,12 @@
 /* libFuzzer target: image files that are not PNG (JPEG, BMP, TIFF, WebP, netpbm...) through
- * lib/image's public readers, image_png_read_rgb and image_png_read_u16, which hand them to
- * the OpenCV fallback (cv_image.cpp, C++): what kinect-grab --replay (lib/recording) and
- * facemesh-info read as colour frames. The input is an in-memory file (memfd), read by path.
+ * lib/image's public readers, image_png_read_rgb and image_png_read_u16, which hand JPEGs to
+ * jpeg_read.c (libjpeg, strict: the first warning refuses the file) and the rest to the OpenCV
+ * fallback (cv_image.cpp, C++): what kinect-grab --replay (lib/recording) and facemesh-info
+ * read as colour frames. The 16-bit reader refuses every JPEG. The input is an in-memory file (memfd), read by path.
  * Whatever is accepted must keep image.h's promises: a size within the budget (sides at most
  * IMAGE_MAX_SIDE, at most IMAGE_MAX_PIXELS pixels), a buffer of exactly that many pixels (every
  * byte read, so that ASan sees a short one); every refusal a single printable line. */
-// fuzz-link: lib/image/png_read.c lib/image/cv_image.cpp -lpng -lopencv_imgcodecs -lopencv_imgproc -lopencv_core
+// fuzz-link: lib/image/png_read.c lib/image/jpeg_read.c lib/image/cv_image.cpp -lpng -ljpeg -lopencv_imgcodecs -lopencv_imgproc -lopencv_core
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -14,16 +15,6 @@
 
 #define FUZZ_REAL_CV_IMAGE
 #include "fuzz_support.h"
-
-/* A refusal's message: not empty, one line of printable ASCII (the path is ours, printable). */
-static void check_message(const char *err)
-{
-    if (!err[0])
-        abort();
-    for (const char *p = err; *p; p++)
-        if ((unsigned char)*p < 0x20 || (unsigned char)*p > 0x7e)
-            abort();
-}
 
 static void check_size(int w, int h)
 {
@@ -57,7 +48,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     } else {
         if (rgb)
             abort();
-        check_message(err);
+        fuzz_check_one_line(err); /* the path is ours, printable */
     }
     uint16_t *v = NULL;
     err[0] = 0;
@@ -76,7 +67,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     } else {
         if (v)
             abort();
-        check_message(err);
+        fuzz_check_one_line(err); /* the path is ours, printable */
     }
     close(fd);
     return 0;

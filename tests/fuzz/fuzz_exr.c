@@ -1,7 +1,7 @@
 /* libFuzzer target: depth EXR reading through lib/image (OpenEXR's C API; data window checked
  * against the image budget before allocating) on arbitrary file bytes. Intrinsics it returns
  * must be finite (a NaN attribute reads as 0, unknown). */
-// fuzz-link: lib/image/exr_depth.c lib/image/png_read.c -lpng -lOpenEXRCore-3_1 -lImath-3_1
+// fuzz-link: lib/image/exr_depth.c lib/image/png_read.c lib/image/jpeg_read.c -lpng -ljpeg -lOpenEXRCore-3_1 -lImath-3_1
 #include <math.h>
 #include <stdint.h>
 #include <stdio.h>

@@ -2,7 +2,7 @@
  * budget, timestamp repair, resampling) on arbitrary file bytes. Bounded work per input: a few
  * frames and a second of audio. Frames it returns must fit the image budget and their times
  * must increase; nothing FFmpeg says may reach stderr (its log is captured). */
-// fuzz-link: lib/media/media.c lib/image/png_read.c -lpng -lavformat -lavcodec -lswscale -lswresample -lavutil
+// fuzz-link: lib/media/media.c lib/image/png_read.c lib/image/jpeg_read.c -lpng -ljpeg -lavformat -lavcodec -lswscale -lswresample -lavutil
 // fuzz-max-len: 262144
 #include <math.h>
 #include <stdint.h>

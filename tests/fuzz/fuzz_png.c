@@ -1,7 +1,7 @@
 /* libFuzzer target: PNG reading through lib/image (libpng, header size checked before any
  * pixel is allocated) on arbitrary file bytes, as RGB and as 16-bit grey. Whatever is accepted
  * must fit the image budget and be fully readable. */
-// fuzz-link: lib/image/png_read.c -lpng
+// fuzz-link: lib/image/png_read.c lib/image/jpeg_read.c -lpng -ljpeg
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>

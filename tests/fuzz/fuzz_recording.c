@@ -7,7 +7,7 @@
  * Whatever is accepted must keep its promises: video entries in non-decreasing time, the
  * camera.json size within the frame limit, readable pixels; audio finite, chunk times
  * non-decreasing; every refusal one line. Bounded work: 8 video entries, 1 s of audio. */
-// fuzz-link: lib/recording/recording.c lib/image/intrinsics.c lib/image/png_read.c lib/image/exr_depth.c lib/audio/audio_file.c -lpng -lOpenEXRCore-3_1 -lImath-3_1 -lsndfile -lsoxr
+// fuzz-link: lib/recording/recording.c lib/image/intrinsics.c lib/image/png_read.c lib/image/jpeg_read.c lib/image/exr_depth.c lib/audio/audio_file.c -lpng -ljpeg -lOpenEXRCore-3_1 -lImath-3_1 -lsndfile -lsoxr
 // fuzz-max-len: 65536
 /* 64 KiB (was 128 KiB, with no reason given): the harness's audio bound, 1 s at 16 kHz, is
  * 32 044 bytes of 16-bit mono WAV (and several of the audio reader's 4096-frame blocks); the

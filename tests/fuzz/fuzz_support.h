@@ -41,6 +41,16 @@ static inline int fuzz_memfd(const uint8_t *data, size_t size, char *path, size_
     return fd;
 }
 
+/* A refusal's message: not empty, one line of printable ASCII (abort otherwise). */
+static inline void fuzz_check_one_line(const char *err)
+{
+    if (!err[0])
+        abort();
+    for (const char *p = err; *p; p++)
+        if ((unsigned char)*p < 0x20 || (unsigned char)*p > 0x7e)
+            abort();
+}
+
 /* Inputs that stand for several files (a recording directory, a checkpoint's three files) are
  * cut at each FUZZ_PART_SEP. The next part from *at (NULL once the input is used up, and then
  * every further part is absent): 1 with its bytes in *part, *n, and *at moved past it; 0 when

@@ -1,10 +1,16 @@
 /* lib/image readers on good and bad files: PNG through libpng (conversions as documented,
  * header size checked before decoding, libpng's messages in the one-line error and never on
- * stderr), the image budget against the frame limit, EXR data windows, camera.json. PNGs are
- * built here byte by byte from the PNG spec (zlib + CRC), independently of libpng. */
+ * stderr), JPEG through jpeg_read.c (files strict, MJPEG frames lenient, nothing on stderr), the
+ * image budget against the frame limit, EXR data windows, camera.json. PNGs are built here byte
+ * by byte from the PNG spec (zlib + CRC), independently of libpng; JPEGs by libjpeg's encoder
+ * from images whose pixels are known. */
 #include <fcntl.h>
 #include <stdint.h>
+#include <stdio.h>
+#include <time.h>
 #include <zlib.h>
+/* jpeglib.h needs stdio.h (FILE, size_t) first */
+#include <jpeglib.h>
 
 #include "check.h"
 #include "frame/frame.h"
@@ -84,12 +90,17 @@ static long stderr_bytes_during(int (*fn)(const char *), const char *arg, int *r
     return n;
 }
 
+/* What the last read_rgb (or decode_frame) gave: its message, size and, when they fit, pixels. */
 static char last_err[512];
+static int last_w, last_h;
+static uint8_t last_rgb[24 * 16 * 3];
 static int read_rgb(const char *path)
 {
-    int w, h;
     uint8_t *rgb = NULL;
-    int rc = image_png_read_rgb(path, &w, &h, &rgb, last_err, sizeof last_err);
+    last_w = last_h = 0;
+    int rc = image_png_read_rgb(path, &last_w, &last_h, &rgb, last_err, sizeof last_err);
+    if (rc == IMAGE_OK && (size_t)last_w * (size_t)last_h * 3 <= sizeof last_rgb)
+        memcpy(last_rgb, rgb, (size_t)last_w * (size_t)last_h * 3);
     free(rgb);
     return rc;
 }
@@ -408,6 +419,256 @@ static void test_camera_json(void)
     CHECK(strstr(err, "bad \"fx\"") != NULL);
 }
 
+/* ---- JPEG (jpeg_read.c) ---- */
+
+/* The known image: 3x2 tiles of 8x8 pixels, each one flat colour. */
+enum { TW = 24, TH = 16 }; /* last_rgb holds it */
+static const uint8_t tile_rgb[6][3] = {{255, 0, 0},     {0, 255, 0},   {0, 0, 255},
+                                       {255, 255, 255}, {0, 0, 0},     {128, 64, 32}};
+static const uint8_t tile_grey[6] = {0, 51, 102, 153, 204, 255};
+
+static int tile_of(int x, int y) { return (y / 8) * 3 + x / 8; }
+
+/* A JPEG of the tiles (components 1: grey, 3: RGB, 4: CMYK) in a malloc'd buffer; its size. */
+static size_t make_jpeg(int components, int progressive, uint8_t **out)
+{
+    struct jpeg_compress_struct c;
+    struct jpeg_error_mgr e;
+    c.err = jpeg_std_error(&e);
+    jpeg_create_compress(&c);
+    unsigned char *mem = NULL;
+    unsigned long len = 0;
+    jpeg_mem_dest(&c, &mem, &len);
+    c.image_width = TW, c.image_height = TH, c.input_components = components;
+    c.in_color_space = components == 1 ? JCS_GRAYSCALE : components == 3 ? JCS_RGB : JCS_CMYK;
+    jpeg_set_defaults(&c);
+    jpeg_set_quality(&c, 100, TRUE);
+    for (int k = 0; k < c.num_components; k++)
+        c.comp_info[k].h_samp_factor = c.comp_info[k].v_samp_factor = 1;
+    if (progressive)
+        jpeg_simple_progression(&c);
+    jpeg_start_compress(&c, TRUE);
+    uint8_t row[TW * 4];
+    while (c.next_scanline < TH) {
+        int y = (int)c.next_scanline;
+        for (int x = 0; x < TW; x++)
+            for (int k = 0; k < components; k++)
+                row[x * components + k] = components == 1 ? tile_grey[tile_of(x, y)]
+                                          : k < 3        ? tile_rgb[tile_of(x, y)][k]
+                                                         : 0;
+        JSAMPROW r = row;
+        jpeg_write_scanlines(&c, &r, 1);
+    }
+    jpeg_finish_compress(&c);
+    jpeg_destroy_compress(&c);
+    *out = mem;
+    return len;
+}
+
+/* The offset of the first marker m (0xc0: SOF0...) in a JPEG, or 0. */
+static size_t find_marker(const uint8_t *j, size_t n, uint8_t m)
+{
+    for (size_t i = 2; i + 4 <= n && j[i] == 0xff;) {
+        if (j[i + 1] == m)
+            return i;
+        if (j[i + 1] == 0xda)
+            break;
+        i += 2 + ((size_t)j[i + 2] << 8 | j[i + 3]);
+    }
+    return 0;
+}
+
+static const uint8_t *frame_data;
+static size_t frame_len;
+static int last_warnings;
+static int decode_frame(const char *what)
+{
+    last_warnings = -1;
+    return image_jpeg_decode_frame(frame_data, frame_len, what, TW, TH, last_rgb,
+                                   &last_warnings, last_err, sizeof last_err);
+}
+
+static int one_printable_line(const char *s)
+{
+    if (!*s)
+        return 0;
+    for (; *s; s++)
+        if ((unsigned char)*s < 0x20 || (unsigned char)*s > 0x7e)
+            return 0;
+    return 1;
+}
+
+/* Pixels of last_rgb against the tiles, within tol. */
+static int tiles_match(int grey, int tol)
+{
+    for (int y = 0; y < TH; y++)
+        for (int x = 0; x < TW; x++)
+            for (int k = 0; k < 3; k++) {
+                int want = grey ? tile_grey[tile_of(x, y)] : tile_rgb[tile_of(x, y)][k];
+                int got = last_rgb[(y * TW + x) * 3 + k];
+                if (abs(got - want) > tol) {
+                    printf("  pixel %d,%d channel %d: %d, want %d\n", x, y, k, got, want);
+                    return 0;
+                }
+            }
+    return 1;
+}
+
+/* j[0..n) as the file dir/name read by image_png_read_rgb, or as a TW x TH frame (name NULL)
+ * decoded by image_jpeg_decode_frame into last_rgb, with fd 2 captured: the return code, and in
+ * *printed the bytes it put on stderr. */
+static int read_jpeg(const uint8_t *j, size_t n, const char *name, long *printed)
+{
+    int rc;
+    if (!name) {
+        frame_data = j, frame_len = n;
+        memset(last_rgb, 0x55, sizeof last_rgb); /* every byte must be written */
+        *printed = stderr_bytes_during(decode_frame, "the frame", &rc);
+        return rc;
+    }
+    write_file(path_of(name), j, n);
+    *printed = stderr_bytes_during(read_rgb, path_of(name), &rc);
+    return rc;
+}
+
+/* Quality 100 quantises by 1 and flat tiles have only DC terms: what is left is YCbCr <-> RGB
+ * rounding (a unit or two). Baseline and progressive, file and frame, all the same pixels. */
+static void test_jpeg_pixels_right(void)
+{
+    uint8_t *j;
+    long printed;
+    for (int prog = 0; prog < 2; prog++) {
+        size_t n = make_jpeg(3, prog, &j);
+        CHECK(read_jpeg(j, n, "tiles.jpg", &printed) == IMAGE_OK && printed == 0);
+        CHECK(last_w == TW && last_h == TH && tiles_match(0, 2));
+        CHECK(read_jpeg(j, n, NULL, &printed) == IMAGE_OK && printed == 0);
+        CHECK(last_warnings == 0 && tiles_match(0, 2));
+        free(j);
+    }
+}
+
+/* Grey JPEGs come back as RGB with the grey repeated (as OpenCV's IMREAD_COLOR gave). */
+static void test_jpeg_grey(void)
+{
+    uint8_t *j;
+    long printed;
+    size_t n = make_jpeg(1, 0, &j);
+    CHECK(read_jpeg(j, n, "grey.jpg", &printed) == IMAGE_OK && printed == 0);
+    CHECK(last_w == TW && last_h == TH && tiles_match(1, 1));
+    CHECK(read_jpeg(j, n, NULL, &printed) == IMAGE_OK && tiles_match(1, 1));
+    free(j);
+}
+
+/* libjpeg's error_exit: a header it refuses ends the decode with its own text as the reason. */
+static void test_jpeg_corrupt_refused_silently(void)
+{
+    uint8_t *j;
+    long printed;
+    size_t n = make_jpeg(3, 0, &j);
+    size_t sof = find_marker(j, n, 0xc0);
+    CHECK(sof > 0);
+    j[sof + 4] = 9; /* the sample precision */
+    CHECK(read_jpeg(j, n, "prec.jpg", &printed) == IMAGE_EFORMAT && printed == 0);
+    CHECK(one_printable_line(last_err));
+    CHECK(strstr(last_err, "prec.jpg' is not a readable JPEG: Unsupported JPEG data precision 9"));
+    CHECK(read_jpeg(j, n, NULL, &printed) == IMAGE_EFORMAT && printed == 0);
+    CHECK(!strcmp(last_err, "the frame is not a readable JPEG: Unsupported JPEG data precision 9"));
+    /* not a JPEG past its signature: refused by us, not handed to OpenCV */
+    const uint8_t junk[] = {0xff, 0xd8, 0xff, 'n', 'o', 't', ' ', 'a', ' ', 'j', 'p', 'e', 'g'};
+    CHECK(read_jpeg(junk, sizeof junk, "junk.jpg", &printed) == IMAGE_EFORMAT && printed == 0);
+    CHECK(one_printable_line(last_err) && strstr(last_err, "is not a readable JPEG: "));
+    free(j);
+}
+
+/* Corrupt data libjpeg decodes past (its warnings, which OpenCV left on stderr): a file is
+ * refused at the first one, a frame decodes and counts them. Here a cut half-way through the
+ * scan, and an RST marker planted in it. */
+static void test_jpeg_damaged_data(void)
+{
+    uint8_t *j;
+    long printed;
+    size_t n = make_jpeg(3, 0, &j);
+    size_t sos = find_marker(j, n, 0xda);
+    CHECK(sos > 0 && n > sos + 40);
+    size_t cut = sos + (n - sos) / 2;
+    CHECK(read_jpeg(j, cut, "cut.jpg", &printed) == IMAGE_EFORMAT && printed == 0);
+    CHECK(one_printable_line(last_err) && strstr(last_err, "cut.jpg' is not a readable JPEG: ") &&
+          strstr(last_err, "remature end of"));
+    CHECK(read_jpeg(j, cut, NULL, &printed) == IMAGE_OK && printed == 0 && last_warnings > 0);
+    j[sos + 20] = 0xff, j[sos + 21] = 0xd3;
+    CHECK(read_jpeg(j, n, "rst.jpg", &printed) == IMAGE_EFORMAT && printed == 0);
+    CHECK(one_printable_line(last_err) && strstr(last_err, "Corrupt JPEG data"));
+    CHECK(read_jpeg(j, n, NULL, &printed) == IMAGE_OK && printed == 0 && last_warnings > 0);
+    free(j);
+}
+
+static void put_be16(uint8_t *p, unsigned v) { p[0] = (uint8_t)(v >> 8), p[1] = (uint8_t)v; }
+
+/* A few hundred bytes claiming a large size: over the budget, refused from the header; within
+ * it (4700x4700, 66 MB of RGB), refused at the end of its data in the first rows, at once; as a
+ * frame, refused for its size before any decoding. */
+static void test_jpeg_huge_claim(void)
+{
+    uint8_t *j;
+    long printed;
+    size_t n = make_jpeg(3, 0, &j);
+    size_t sof = find_marker(j, n, 0xc0);
+    CHECK(sof > 0);
+    put_be16(j + sof + 5, 30000), put_be16(j + sof + 7, 30000);
+    CHECK(read_jpeg(j, n, "huge.jpg", &printed) == IMAGE_EFORMAT && printed == 0);
+    CHECK(strstr(last_err, "is 30000x30000 pixels: over the limit"));
+    put_be16(j + sof + 5, 4700), put_be16(j + sof + 7, 4700);
+    struct timespec t0, t1;
+    clock_gettime(CLOCK_MONOTONIC, &t0);
+    CHECK(read_jpeg(j, n, "big.jpg", &printed) == IMAGE_EFORMAT && printed == 0);
+    clock_gettime(CLOCK_MONOTONIC, &t1);
+    CHECK(strstr(last_err, "big.jpg' is not a readable JPEG: "));
+    double s = (double)(t1.tv_sec - t0.tv_sec) + (t1.tv_nsec - t0.tv_nsec) * 1e-9;
+    CHECK(s < 0.2); /* a whole decode of 4700x4700 takes about a second under ASan */
+    CHECK(read_jpeg(j, n, NULL, &printed) == IMAGE_EFORMAT && printed == 0);
+    CHECK(!strcmp(last_err, "the frame is 4700x4700 pixels, not the expected 24x16"));
+    free(j);
+}
+
+/* Webcams' MJPEG frames carry no Huffman tables (DHT): libjpeg-turbo supplies the standard
+ * ones, which libjpeg's encoder uses by default, so the frame without its DHT decodes to the
+ * same pixels. */
+static void test_jpeg_mjpeg_without_huffman_tables(void)
+{
+    uint8_t *j;
+    long printed;
+    size_t n = make_jpeg(3, 0, &j);
+    CHECK(read_jpeg(j, n, NULL, &printed) == IMAGE_OK);
+    uint8_t with[sizeof last_rgb];
+    memcpy(with, last_rgb, sizeof with);
+    size_t d;
+    while ((d = find_marker(j, n, 0xc4))) {
+        size_t len = 2 + ((size_t)j[d + 2] << 8 | j[d + 3]);
+        memmove(j + d, j + d + len, n - d - len);
+        n -= len;
+    }
+    CHECK(read_jpeg(j, n, NULL, &printed) == IMAGE_OK && printed == 0);
+    CHECK(last_warnings == 0 && !memcmp(with, last_rgb, sizeof with));
+    free(j);
+}
+
+/* CMYK is refused rather than converted wrongly; the 16-bit reader refuses every JPEG. */
+static void test_jpeg_refused_kinds(void)
+{
+    uint8_t *j;
+    long printed;
+    size_t n = make_jpeg(4, 0, &j);
+    CHECK(read_jpeg(j, n, "cmyk.jpg", &printed) == IMAGE_EFORMAT && printed == 0);
+    CHECK(strstr(last_err, "cmyk.jpg' is a CMYK JPEG"));
+    free(j);
+    n = make_jpeg(1, 0, &j);
+    write_file(path_of("grey.jpg"), j, n);
+    free(j);
+    int rc;
+    CHECK(stderr_bytes_during(read_u16, path_of("grey.jpg"), &rc) == 0 && rc == IMAGE_EFORMAT);
+    CHECK(strstr(last_err, "is a JPEG (8-bit colour or grey), not a 16-bit single-channel image"));
+}
+
 int main(void)
 {
     if (!mkdtemp(dir))
@@ -421,6 +682,13 @@ int main(void)
     RUN(test_exr_error_one_line);
     RUN(test_depth_round_trip_every_offset);
     RUN(test_camera_json);
+    RUN(test_jpeg_pixels_right);
+    RUN(test_jpeg_grey);
+    RUN(test_jpeg_corrupt_refused_silently);
+    RUN(test_jpeg_damaged_data);
+    RUN(test_jpeg_huge_claim);
+    RUN(test_jpeg_mjpeg_without_huffman_tables);
+    RUN(test_jpeg_refused_kinds);
     char cmd[300];
     snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
     if (system(cmd) != 0)
