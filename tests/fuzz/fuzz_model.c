@@ -2,7 +2,7 @@
  * that mutated inputs reach the structural checks behind them (a CRC mismatch alone is caught
  * trivially). Whatever the loader accepts must evaluate safely: full mesh, subsets, the
  * expression basis, and every index set it hands out. */
-// fuzz-link: lib/model/*.c lib/mesh/*.c lib/util/crc32.c -lopenblas -llapacke
+// fuzz-link: lib/model/*.c lib/mesh/*.c lib/util/crc32.c lib/util/textline.c -lopenblas -llapacke
 #include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
