@@ -8,9 +8,10 @@
 #include <stddef.h>
 #include <stdio.h>
 
-/* The longest line (bytes before its '\n'; the longest of cmuarctic.data is 110) and the
- * longest id (bytes; ARCTIC's are 12). */
-#define TTS_PROMPT_LINE_MAX 4096
+/* The longest line (bytes before its '\n'; the longest of cmuarctic.data is 110: 8190 is
+ * tts-label's old limit, long enough that a pathological word still reaches the synthesiser's
+ * own size checks, tests/cmd/badtext.sh) and the longest id (bytes; ARCTIC's are 12). */
+#define TTS_PROMPT_LINE_MAX 8190
 #define TTS_PROMPT_ID_MAX 127
 
 /* A prompts file being read. The caller fills the first four fields (e.g. with a designated

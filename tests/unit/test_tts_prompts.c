@@ -117,7 +117,7 @@ static void refusals(void)
           strlen(pr.text) == TTS_PROMPT_LINE_MAX);
     memset(t, 'w', TTS_PROMPT_LINE_MAX + 1);
     strcpy(t + TTS_PROMPT_LINE_MAX + 1, "\nnext\n");
-    CHECK(refused(t, -1, 1, AVF_ETOOBIG, "p.data:1: line longer than 4096 bytes"));
+    CHECK(refused(t, -1, 1, AVF_ETOOBIG, "p.data:1: line longer than 8190 bytes"));
 }
 
 int main(void)
