@@ -33,7 +33,7 @@ PKGS   += libavformat libavcodec libswscale libswresample libavutil
 LDLIBS += $(shell pkg-config --libs $(PKGS) 2>/dev/null) \
           -lflite_cmu_us_kal16 -lflite_cmu_us_kal -lflite_cmu_us_awb -lflite_cmu_us_rms \
           -lflite_cmu_us_slt -lflite_usenglish -lflite_cmulex -lflite \
-          -lflann -lcholmod -lXNNPACK -lpthread -lm
+          -lflann -llz4 -lcholmod -lXNNPACK -lpthread -lm
 
 SCHEMAS   := $(sort $(wildcard schemas/*.frame))
 GEN_H     := $(BUILD)/gen/frame_schema.h

@@ -30,6 +30,7 @@
 
 #include <flann/flann.h>
 
+#include "avdb/flann_check.h"
 #include "util/clock.h"
 #include "util/crc32.h"
 #include "util/err.h"
@@ -781,15 +782,10 @@ static int load_index(avdb_t *db, int k, const uint8_t *blob, uint64_t len, cons
     const float *x = k ? db->v : db->a;
     uint32_t dim = k ? db->dim_v : db->dim_a;
     const char *what = k ? "v" : "a";
-    if (len < FLANN_HDR || memcmp(blob, "FLANN_INDEX_v1.", 15) ||
-        get_u32(blob + 40) != FLANN_FLOAT32 || get_u32(blob + 44) != FLANN_INDEX_KDTREE)
-        return err_fail(err, errsz, AVDB_EFORMAT, "%s: the %s index is not a FLANN float "
-                        "KD-tree index", path, what);
-    if (get_u64(blob + 48) != db->n || get_u64(blob + 56) != dim)
-        return err_fail(err, errsz, AVDB_EFORMAT, "%s: the %s index covers %llu x %llu values, "
-                        "the database has %llu x %u", path, what,
-                        (unsigned long long)get_u64(blob + 48),
-                        (unsigned long long)get_u64(blob + 56), (unsigned long long)db->n, dim);
+    /* issue 12: the whole blob as FLANN's loader reads it (header, blocks, fields, trees) */
+    char why[200];
+    if (avdb_flann_check(blob, len, FLANN_INDEX_KDTREE, db->n, dim, NULL, NULL, why, sizeof why))
+        return err_fail(err, errsz, AVDB_EFORMAT, "%s: the %s index %s", path, what, why);
     int rc = flann_from_blob(blob, len, x, db->n, dim, &db->index[k], what, err, errsz);
     if (rc)
         return rc;
@@ -996,11 +992,13 @@ static int validate_vw(avdb_t *db, const uint8_t *sec, uint64_t size, const char
         return err_fail(err, errsz, AVDB_EFORMAT, "%s: the weighted lip vector index keeps %u "
                         "components, its weights %d (none = nothing indexed)", path,
                         get_u32(sec + 4), dk);
+    /* the FLANN header here; the whole blob (issue 12) in avdb_vindex_new, the only place it
+     * reaches FLANN, against the weighted copy its reordered data must equal */
     const uint8_t *blob = sec + head;
-    if (memcmp(blob, "FLANN_INDEX_v1.", 15) || get_u32(blob + 40) != FLANN_FLOAT32 ||
+    if (memcmp(blob, "FLANN_INDEX_v1.1", 17) || get_u32(blob + 40) != FLANN_FLOAT32 ||
         get_u32(blob + 44) != FLANN_INDEX_KDTREE_SINGLE)
         return err_fail(err, errsz, AVDB_EFORMAT, "%s: the weighted lip vector index is not a "
-                        "FLANN float KD-tree-single index", path);
+                        "FLANN float KD-tree-single index (FLANN_INDEX_v1.1)", path);
     if (get_u64(blob + 48) != db->n || get_u64(blob + 56) != (uint64_t)dk)
         return err_fail(err, errsz, AVDB_EFORMAT, "%s: the weighted lip vector index covers "
                         "%llu x %llu values, the database and its weights need %llu x %d", path,
@@ -1431,7 +1429,16 @@ avdb_vindex_t *avdb_vindex_new(const avdb_t *db, const float *wt, int with_tree,
     if (with_tree && vw_matches(db, wt)) {
         /* issue 9: the tree the file was written with (the same deterministic build over the
          * same copy, section index_vw) loads in a fraction of the build's time; validated in
-         * avdb_load: CRC, weights, FLANN header rows N and cols dk */
+         * avdb_load: CRC, weights, FLANN header rows N and cols dk; here the whole blob as
+         * FLANN's loader reads it (issue 12), its reordered data = this copy bit for bit */
+        char why[200];
+        if (avdb_flann_check(db->vw_blob, db->vw_len, FLANN_INDEX_KDTREE_SINGLE, db->n, dk, x->x,
+                             NULL, why, sizeof why)) {
+            avdb_vindex_free(x);
+            err_set(err, errsz, "the database's stored weighted lip vector index %s (section "
+                    "index_vw; rebuild the database with avdb-build --merge)", why);
+            return NULL;
+        }
         if (flann_from_blob(db->vw_blob, db->vw_len, x->x, db->n, dk, &x->tree,
                             "weighted lip vector", err, errsz)) {
             avdb_vindex_free(x);

@@ -7,9 +7,12 @@
  * Section 11 (version 2: the weighted lip-vector index's weights and FLANN header, checked by
  * avdb_load; its tree handed to FLANN only by avdb_vindex_new) has its CRC fixed too, so that
  * its checks are fuzzed, but a tree whose CRC had to be fixed is never loaded: then only the
- * weighted copy and its exact scan run (avdb_vindex_new without a tree).
+ * weighted copy and its exact scan run (avdb_vindex_new without a tree). Every index blob is
+ * checked whole (lib/avdb/flann_check.c, issue 12) before FLANN, whose loader aborts the
+ * process on a blob it does not consume exactly: inputs crafted with valid CRCs must not
+ * crash either.
  * Whatever the loader accepts must be safe to read and search. */
-// fuzz-link: lib/avdb/avdb.c lib/util/clock.c -lflann
+// fuzz-link: lib/avdb/avdb.c lib/avdb/flann_check.c lib/util/clock.c -lflann -llz4
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -123,8 +126,10 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         if (wt) {
             avdb_vindex_t *x = avdb_vindex_new(db, wt, vw_intact, err, sizeof err);
             if (!x) {
-                /* validated weights and header: only a product overflowing float may stop it */
-                if (!strstr(err, "overflow"))
+                /* validated weights and header: only a product overflowing float, or a stored
+                 * tree refused by the full check before FLANN (issue 12), may stop it */
+                if (!strstr(err, "overflow") &&
+                    !(vw_intact && strstr(err, "stored weighted lip vector index")))
                     abort();
                 avdb_free(db);
                 return 0;

@@ -17,9 +17,11 @@
 #include <sys/stat.h>
 #include <time.h>
 #include <unistd.h>
+#include <lz4.h>
 #include <zlib.h>
 
 #include "avdb/avdb.h"
+#include "avdb/flann_check.h"
 #include "check.h"
 
 static char tmpdir[256];
@@ -1171,6 +1173,334 @@ static int bench(uint64_t n)
     return 0;
 }
 
+/* ---- issue 12: every FLANN index blob checked whole before FLANN's loader --------------- */
+
+/* A mini FLANN SaveArchive (util/serialization.h's block rule, written here from its
+ * behaviour): values into 64 KiB blocks, a block flushed when the next value does not fit, the
+ * first block holding the 80-byte header (written raw, first_block_size set); each block
+ * LZ4-compressed on its own (a stream decoder reads such blocks as FLANN's do). */
+enum { FL_BLOCK = 65536, FL_HEAD = 80 };
+typedef struct {
+    uint8_t blk[FL_BLOCK];
+    size_t off;
+    int first;
+    uint8_t *out;
+    size_t n, cap;
+} flw_t;
+
+static void flw_raw(flw_t *w, const void *p, size_t size)
+{
+    if (w->n + size > w->cap) {
+        w->cap = (w->n + size) * 2 + 4096;
+        w->out = realloc(w->out, w->cap);
+    }
+    memcpy(w->out + w->n, p, size);
+    w->n += size;
+}
+
+static void flw_flush(flw_t *w)
+{
+    static char comp[LZ4_COMPRESSBOUND(FL_BLOCK)];
+    size_t skip = w->first ? FL_HEAD : 0;
+    uint64_t cs = (uint64_t)LZ4_compress_default((const char *)w->blk + skip, comp,
+                                                 (int)(w->off - skip), (int)sizeof comp);
+    if (w->first) {
+        uint64_t one = 1;
+        memcpy(w->blk + 64, &one, 8);
+        memcpy(w->blk + 72, &cs, 8);
+        flw_raw(w, w->blk, FL_HEAD);
+        w->first = 0;
+    } else
+        flw_raw(w, &cs, 8);
+    flw_raw(w, comp, cs);
+    w->off = 0;
+}
+
+static void flw_put(flw_t *w, const void *p, size_t size)
+{
+    if (w->off + size > FL_BLOCK)
+        flw_flush(w);
+    memcpy(w->blk + w->off, p, size);
+    w->off += size;
+}
+static void flw_u64(flw_t *w, uint64_t v) { flw_put(w, &v, 8); }
+static void flw_i32(flw_t *w, int32_t v) { flw_put(w, &v, 4); }
+static void flw_f32(flw_t *w, float v) { flw_put(w, &v, 4); }
+static void flw_bool(flw_t *w, int v)
+{
+    uint8_t b = (uint8_t)v;
+    flw_put(w, &b, 1);
+}
+
+enum { SYN_OK, SYN_DEEP, SYN_OUT_OF_RANGE, SYN_DIVFEAT, SYN_EXTRA_BLOCK, SYN_NO_ZERO,
+       SYN_TRUNCATED, SYN_TRAILING, SYN_SHORT, SYN_V10 };
+
+static void syn_kd(flw_t *w, uint64_t lo, uint64_t hi, uint64_t n, int bad)
+{
+    if (hi - lo == 1) {
+        flw_i32(w, (int32_t)(bad == SYN_OUT_OF_RANGE && lo == n - 1 ? n : lo));
+        flw_f32(w, 0);
+        flw_bool(w, 1);
+        return;
+    }
+    uint64_t mid = bad == SYN_DEEP ? lo + 1 : (lo + hi) / 2; /* deep: a chain of n levels */
+    flw_i32(w, bad == SYN_DIVFEAT ? 1 << 20 : 0);
+    flw_f32(w, 0.5f);
+    flw_bool(w, 0);
+    syn_kd(w, lo, mid, n, bad);
+    syn_kd(w, mid, hi, n, bad);
+}
+
+static void syn_single(flw_t *w, int32_t lo, int32_t hi, int bad)
+{
+    int leaf = hi - lo <= 10;
+    flw_i32(w, leaf ? lo : 0);
+    flw_i32(w, leaf ? hi : 0);
+    flw_i32(w, leaf ? 0 : bad == SYN_DIVFEAT ? 1 << 20 : 0);
+    flw_f32(w, 0);
+    flw_f32(w, 0);
+    flw_bool(w, leaf);
+    if (!leaf) {
+        int32_t mid = bad == SYN_DEEP ? lo + 1 : lo + (hi - lo) / 2;
+        syn_single(w, lo, mid, bad);
+        syn_single(w, mid, hi, bad);
+    }
+}
+
+/* A FLANN 1.9.2 index blob of type algo over n x dim values, built here field by field as the
+ * serialize() methods write them (a valid but arbitrary tree: balanced, split on component 0),
+ * with defect bad. *len bytes, malloc'd. */
+static uint8_t *syn_blob(int algo, uint64_t n, uint32_t dim, int bad, size_t *len)
+{
+    static flw_t w;
+    memset(&w, 0, sizeof w);
+    w.first = 1;
+    uint8_t h[FL_HEAD] = {0};
+    memcpy(h, bad == SYN_V10 ? "FLANN_INDEX_v1.0" : "FLANN_INDEX_v1.1", 16);
+    memcpy(h + 24, "1.9.2", 5);
+    wr32(h + 40, 8 /* FLANN_FLOAT32 */);
+    wr32(h + 44, (uint32_t)algo);
+    memcpy(h + 48, &n, 8);
+    uint64_t d = dim;
+    memcpy(h + 56, &d, 8);
+    flw_put(&w, h, FL_HEAD); /* NNIndex::serialize's header, the block's first 80 bytes */
+    flw_u64(&w, n);
+    flw_u64(&w, dim);
+    flw_u64(&w, n);
+    flw_bool(&w, 0); /* save_dataset */
+    flw_u64(&w, 0);  /* last_id_ */
+    flw_u64(&w, 0);  /* ids_ */
+    flw_bool(&w, 0); /* removed_ */
+    flw_u64(&w, 0);  /* removed_count_ */
+    if (algo == 1 /* FLANN_INDEX_KDTREE */) {
+        flw_i32(&w, 2);
+        for (int t = 0; t < 2; t++)
+            syn_kd(&w, 0, n, n, bad);
+    } else {
+        flw_bool(&w, 0); /* reorder_ */
+        flw_i32(&w, 10); /* leaf_max_size_ */
+        flw_u64(&w, dim);
+        for (uint32_t j = 0; j < dim; j++) {
+            flw_f32(&w, -100);
+            flw_f32(&w, 100);
+        }
+        flw_u64(&w, n);
+        for (uint64_t i = 0; i < n; i++)
+            flw_i32(&w, (int32_t)(bad == SYN_OUT_OF_RANGE && i == n - 1 ? n : i));
+        syn_single(&w, 0, (int32_t)n, bad);
+    }
+    if (bad == SYN_TRAILING)
+        flw_u64(&w, 0);
+    flw_flush(&w);
+    if (bad == SYN_EXTRA_BLOCK) {
+        w.off = 8;
+        memset(w.blk, 0, 8);
+        flw_flush(&w);
+    }
+    if (bad == SYN_TRUNCATED)
+        w.n -= 5; /* the last block's last bytes, and no zero after it */
+    else if (bad == SYN_SHORT) {
+        uint8_t pad[7] = {0};
+        flw_raw(&w, pad, sizeof pad); /* 7 of the zero size's 8 bytes */
+    } else if (bad != SYN_NO_ZERO) {
+        uint64_t zero = 0;
+        flw_raw(&w, &zero, 8);
+    }
+    *len = w.n;
+    return w.out;
+}
+
+static int check_refuses(const uint8_t *b, size_t len, int algo, uint64_t n, uint32_t dim,
+                         const char *want)
+{
+    char msg[256];
+    int rc = avdb_flann_check(b, len, algo, n, dim, NULL, NULL, msg, sizeof msg);
+    if (rc != -1 || !strstr(msg, want)) {
+        printf("  rc %d, msg '%s', want '%s'\n", rc, msg, want);
+        return 0;
+    }
+    return 1;
+}
+
+static const struct {
+    int bad;
+    const char *want;
+} syn_cases[] = {
+    {SYN_DEEP, "deeper than 1000 levels"},
+    {SYN_OUT_OF_RANGE, " of 4000"},
+    {SYN_DIVFEAT, "splits on component 1048576"},
+    {SYN_EXTRA_BLOCK, "has a block after its last value"},
+    {SYN_NO_ZERO, "lacks the zero block size"},
+    {SYN_TRUNCATED, "is truncated"},
+    {SYN_TRAILING, "has 8 bytes after its last value"},
+    {SYN_SHORT, "lacks the zero block size"},
+    {SYN_V10, "is not a FLANN_INDEX_v1.1 index"},
+};
+
+/* The checker alone on synthetic blobs of both index types: the valid one passes, each defect
+ * is refused with its message. */
+static void test_flann_check_synthetic(void)
+{
+    for (int algo = 1; algo <= 4; algo += 3) {
+        size_t len;
+        uint8_t *b = syn_blob(algo, VW_N, 8, SYN_OK, &len);
+        char msg[256];
+        int depth = -1;
+        int rc = avdb_flann_check(b, len, algo, VW_N, 8, NULL, &depth, msg, sizeof msg);
+        if (rc)
+            printf("  algo %d: %s\n", algo, msg);
+        CHECK(rc == 0);
+        CHECK(depth > 0 && depth < 20);
+        CHECK(check_refuses(b, len, algo, VW_N + 1, 8, "covers 4000 x 8 values"));
+        CHECK(check_refuses(b, len, algo, VW_N, 9, "covers 4000 x 8 values"));
+        CHECK(check_refuses(b, len, algo == 1 ? 4 : 1, VW_N, 8, "is not a FLANN float32"));
+        CHECK(check_refuses(b, len - 1, algo, VW_N, 8, "lacks the zero block size"));
+        CHECK(check_refuses(b, 79, algo, VW_N, 8, "shorter than FLANN's header"));
+        free(b);
+        for (size_t k = 0; k < sizeof syn_cases / sizeof *syn_cases; k++) {
+            b = syn_blob(algo, VW_N, 8, syn_cases[k].bad, &len);
+            if (!check_refuses(b, len, algo, VW_N, 8, syn_cases[k].want)) {
+                printf("  algo %d, case %d\n", algo, syn_cases[k].bad);
+                CHECK(0);
+            }
+            free(b);
+        }
+    }
+}
+
+/* A copy of version-2 file g (n bytes) with section 11's FLANN blob replaced by blob; CRCs
+ * and sizes fixed (section 11 is the file's last). */
+static uint8_t *with_vw_blob(const uint8_t *g, size_t n, const uint8_t *blob, size_t blen,
+                             size_t *out_n)
+{
+    uint64_t o = sec_off(g, 11), head = 8 + 4 * VW_DV;
+    size_t m = (size_t)(o + head) + blen;
+    uint8_t *b = o + sec_size(g, 11) == n ? malloc(m) : NULL;
+    *out_n = 0;
+    if (!b)
+        return NULL;
+    memcpy(b, g, (size_t)(o + head));
+    memcpy(b + o + head, blob, blen);
+    uint64_t sz = head + blen, fb = m;
+    memcpy(b + TABLE + 10 * ENTRY + 16, &sz, 8);
+    memcpy(b + 24, &fb, 8);
+    fix_crcs(b, 11);
+    *out_n = m;
+    return b;
+}
+
+/* The stored weighted index (section 11, the file's last) replaced by synthetic blobs with the
+ * CRCs fixed: the valid one loads through FLANN itself (the checker's reading is FLANN's) and
+ * searches; each defect is refused by avdb_vindex_new before FLANN, the process alive. Then
+ * the a index's own bytes corrupted in place (CRC fixed): refused by avdb_load. And the fuzz
+ * run's crash input (issue 12). */
+static void test_flann_check_files(void)
+{
+    char err[256];
+    float wt0[VW_DV];
+    vw_weights(wt0, 0);
+    CHECK(write_lips(tpath("vw.avdb"), wt0, err, sizeof err) == 0);
+    uint8_t *g;
+    size_t n;
+    CHECK(check_read_file(tpath("vw.avdb"), &g, &n) == 0);
+    for (int k = -1; k < (int)(sizeof syn_cases / sizeof *syn_cases); k++) {
+        size_t blen, m;
+        uint8_t *blob = syn_blob(4, VW_N, 8, k < 0 ? SYN_OK : syn_cases[k].bad, &blen);
+        uint8_t *b = with_vw_blob(g, n, blob, blen, &m);
+        free(blob);
+        CHECK(b && write_bytes(tpath("bad.avdb"), b, m) == 0);
+        free(b);
+        avdb_t *db = NULL;
+        int rc = avdb_load(tpath("bad.avdb"), &db, err, sizeof err);
+        if (k >= 0 && syn_cases[k].bad == SYN_V10) {
+            CHECK(rc == AVDB_EFORMAT && strstr(err, "not a FLANN float KD-tree-single"));
+            continue;
+        }
+        CHECK(rc == 0);
+        if (rc)
+            continue;
+        avdb_vindex_t *x = avdb_vindex_new(db, avdb_vindex_weights(db), 1, err, sizeof err);
+        if (k < 0) {
+            CHECK(x && avdb_vindex_stored(x));
+            uint64_t idx[4];
+            float d2[4];
+            CHECK(x && avdb_vindex_knn(x, avdb_v(db, 7), 4, 0, idx, d2, err, sizeof err) >= 1);
+            CHECK(x && idx[0] < VW_N);
+        } else {
+            CHECK(!x && strstr(err, "stored weighted lip vector index") &&
+                  strstr(err, syn_cases[k].want) && !strchr(err, '\n'));
+            if (x || !strstr(err, syn_cases[k].want))
+                printf("  case %d: '%s'\n", syn_cases[k].bad, x ? "(loaded)" : err);
+        }
+        avdb_vindex_free(x);
+        avdb_free(db);
+    }
+    /* the a index in place: its zero end made a block size, a block made longer than the
+     * blob, the first block a byte shorter */
+    uint64_t o = sec_off(g, 9), sz = sec_size(g, 9);
+    uint8_t *m = malloc(n);
+    uint64_t last = o + 80 + rd64(g + o + 72), p = last; /* the last block's size field */
+    CHECK(p <= o + sz - 8);
+    if (rd64(g + p) != 0)
+        for (uint64_t s; (s = rd64(g + p)) != 0; p += 8 + s)
+            last = p;
+    CHECK(p == o + sz - 8); /* the zero ends the blob */
+    memcpy(m, g, n);
+    m[p] = 1;
+    fix_crcs(m, 9);
+    CHECK(load_fails_1(m, n, "the a index has a block after its last value"));
+    if (last != p && last > o + 80) {
+        memcpy(m, g, n);
+        uint64_t s = rd64(m + last) + 9;
+        memcpy(m + last, &s, 8);
+        fix_crcs(m, 9);
+        CHECK(load_fails_1(m, n, "the a index is truncated"));
+    }
+    memcpy(m, g, n);
+    uint64_t f = rd64(m + o + 72) - 1;
+    memcpy(m + o + 72, &f, 8);
+    fix_crcs(m, 9);
+    CHECK(load_fails_1(m, n, "the a index"));
+    /* the real blobs pass, the a trees shallower than the bound */
+    char msg[256];
+    int depth = -1;
+    CHECK(avdb_flann_check(g + o, sz, 1, VW_N, VW_DA, NULL, &depth, msg, sizeof msg) == 0);
+    CHECK(depth > 0 && depth < AVDB_FLANN_MAX_DEPTH);
+    free(m);
+    free(g);
+    /* the fuzz run's crash input: refused or searched, never an abort */
+    char cp[4096];
+    check_root_path("tests/fuzz/corpus/avdb/crash-vindex-flann-abort.avdb", cp, sizeof cp);
+    avdb_t *db = NULL;
+    if (avdb_load(cp, &db, err, sizeof err) == 0) {
+        avdb_vindex_t *x = avdb_vindex_new(db, avdb_vindex_weights(db), 1, err, sizeof err);
+        CHECK(!x && strstr(err, "stored weighted lip vector index"));
+        avdb_vindex_free(x);
+        avdb_free(db);
+    } else
+        CHECK(strstr(err, "index") != NULL);
+}
+
 int main(int argc, char **argv)
 {
     snprintf(tmpdir, sizeof tmpdir, "/tmp/test_avdb.XXXXXX");
@@ -1198,6 +1528,8 @@ int main(int argc, char **argv)
     RUN(test_vindex_add);
     RUN(test_vindex_corrupt);
     RUN(test_vindex_old_file);
+    RUN(test_flann_check_synthetic);
+    RUN(test_flann_check_files);
     const char *files[] = {"rt.avdb",      "noidx.avdb",    "good.avdb",    "bad.avdb",
                            "A.avdb",       "B.avdb",        "AB.avdb",      "knn.avdb",
                            "vw.avdb",      "vw-none.avdb",  "vw-shard.avdb", "vw-off.avdb",
