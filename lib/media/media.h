@@ -65,10 +65,9 @@ typedef struct {
                             valid until the next media_video_next or media_close */
 } media_video_t;
 
-/* FFmpeg's log, captured: after media_log_capture() (media_open calls it; so does lib/image's
- * OpenCV video reader, whose FFmpeg backend logs errors to stderr), no FFmpeg message reaches
- * stderr; the last one at error level or worse (one line, this thread) is kept for the caller's
- * error message: media_log_last() ("" when none since media_log_clear()). */
+/* FFmpeg's log, captured: after media_log_capture() (media_open calls it), no FFmpeg message
+ * reaches stderr; the last one at error level or worse (one line, this thread) is kept for the
+ * caller's error message: media_log_last() ("" when none since media_log_clear()). */
 void media_log_capture(void);
 void media_log_clear(void);
 const char *media_log_last(void);
