@@ -30,6 +30,7 @@
 
 #include <flann/flann.h>
 
+#include "avdb/bytes.h"
 #include "avdb/flann_check.h"
 #include "util/clock.h"
 #include "util/crc32.h"
@@ -82,18 +83,6 @@ static const char *const sec_names[N_SECTIONS + 1] = {
 
 static void put_u32(uint8_t *p, uint32_t v) { memcpy(p, &v, 4); }
 static void put_u64(uint8_t *p, uint64_t v) { memcpy(p, &v, 8); }
-static uint32_t get_u32(const uint8_t *p)
-{
-    uint32_t v;
-    memcpy(&v, p, 4);
-    return v;
-}
-static uint64_t get_u64(const uint8_t *p)
-{
-    uint64_t v;
-    memcpy(&v, p, 8);
-    return v;
-}
 
 /* A file descriptor for scratch bytes that never reach a directory: a memfd, or an unlinked
  * temporary file when memfd_create is unavailable. -1 on failure. */
@@ -823,17 +812,17 @@ static int validate_header(avdb_t *db, const char *path, char *err, size_t errsz
     if (len < DATA_START_V1 || memcmp(m, AVDB_MAGIC, 8))
         return err_fail(err, errsz, AVDB_EFORMAT, "%s: not an AV database (no %s magic)", path,
                         AVDB_MAGIC);
-    uint32_t version = get_u32(m + 8);
+    uint32_t version = le32(m + 8);
     if (version != AVDB_VERSION && version != AVDB_VERSION_VW)
         return err_fail(err, errsz, AVDB_EFORMAT, "%s: database version %u, this program reads "
                         "versions %d and %d (rebuild it with avdb-build)", path, version,
                         AVDB_VERSION, AVDB_VERSION_VW);
     int n_sec = n_sections_of(version);
-    if (get_u32(m + 12) != HDR_BYTES || get_u32(m + 16) != (uint32_t)n_sec)
+    if (le32(m + 12) != HDR_BYTES || le32(m + 16) != (uint32_t)n_sec)
         return err_fail(err, errsz, AVDB_EFORMAT, "%s: header size %u / %u sections, want %d / %d "
-                        "(version %u)", path, get_u32(m + 12), get_u32(m + 16), HDR_BYTES,
+                        "(version %u)", path, le32(m + 12), le32(m + 16), HDR_BYTES,
                         n_sec, version);
-    uint64_t file_bytes = get_u64(m + 24);
+    uint64_t file_bytes = le64(m + 24);
     if (file_bytes != len)
         return err_fail(err, errsz, AVDB_EFORMAT, "%s: truncated or padded: the header says %llu "
                         "bytes, the file has %zu", path, (unsigned long long)file_bytes, len);
@@ -844,15 +833,15 @@ static int validate_header(avdb_t *db, const char *path, char *err, size_t errsz
     uint8_t hdr[DATA_START_V2];
     memcpy(hdr, m, data_start);
     put_u32(hdr + 20, 0);
-    if (avf_crc32_update(0, hdr, data_start) != get_u32(m + 20))
+    if (avf_crc32_update(0, hdr, data_start) != le32(m + 20))
         return err_fail(err, errsz, AVDB_EFORMAT, "%s: header CRC mismatch (corrupt file)", path);
     db->version = version;
     db->n_sec = (uint32_t)n_sec;
-    db->n = get_u64(m + 32);
-    db->dim_a = get_u32(m + 40);
-    db->dim_v = get_u32(m + 44);
-    db->n_exp = get_u32(m + 48);
-    db->n_sent = get_u32(m + 52);
+    db->n = le64(m + 32);
+    db->dim_a = le32(m + 40);
+    db->dim_v = le32(m + 44);
+    db->n_exp = le32(m + 48);
+    db->n_sent = le32(m + 52);
     if (db->n > AVDB_MAX_FRAMES || !db->dim_a || db->dim_a > AVDB_MAX_DIM || !db->dim_v ||
         db->dim_v > AVDB_MAX_DIM || !db->n_exp || db->n_exp > AVDB_MAX_DIM ||
         db->n_sent > db->n)
@@ -885,8 +874,8 @@ static int validate_sections(avdb_t *db, const char *path, const uint8_t **sec, 
     uint64_t prev_end = data_start_of(db->version);
     for (int s = 1; s <= (int)db->n_sec; s++) {
         const uint8_t *e = m + HDR_BYTES + (s - 1) * SEC_ENTRY;
-        uint64_t off = get_u64(e + 8), sz = get_u64(e + 16);
-        if (get_u32(e) != (uint32_t)s || get_u32(e + 4) || get_u32(e + 28))
+        uint64_t off = le64(e + 8), sz = le64(e + 16);
+        if (le32(e) != (uint32_t)s || le32(e + 4) || le32(e + 28))
             return err_fail(err, errsz, AVDB_EFORMAT, "%s: section table entry %d is not "
                             "section %d", path, s, s);
         if (off % 64 || off < prev_end || off > len || sz > len - off)
@@ -902,7 +891,7 @@ static int validate_sections(avdb_t *db, const char *path, const uint8_t **sec, 
         sec[s] = m + off;
         size[s] = sz;
         prev_end = off + sz;
-        if (avf_crc32_update(0, sec[s], sz) != get_u32(e + 24))
+        if (avf_crc32_update(0, sec[s], sz) != le32(e + 24))
             return err_fail(err, errsz, AVDB_EFORMAT, "%s: section %s CRC mismatch (corrupt file)",
                             path, sec_names[s]);
     }
@@ -949,7 +938,7 @@ static int validate_sentences(avdb_t *db, const char *path, const uint8_t *sec, 
     uint64_t next = 0;
     for (uint32_t s = 0; s < db->n_sent; s++) {
         const uint8_t *r = db->sent + (size_t)s * SENT_REC;
-        uint64_t first = get_u64(r), count = get_u64(r + 8);
+        uint64_t first = le64(r), count = le64(r + 8);
         const char *nm = (const char *)r + 16;
         if (first != next || count == 0 || count > db->n - first)
             return err_fail(err, errsz, AVDB_EFORMAT, "%s: sentence %u (frames %llu + %llu) does "
@@ -978,7 +967,7 @@ static int validate_vw(avdb_t *db, const uint8_t *sec, uint64_t size, const char
     if (!size)
         return AVDB_OK;
     uint64_t head = VW_HDR + 4 * (uint64_t)db->dim_v;
-    if (db->n == 0 || size < head + FLANN_HDR || get_u32(sec) != db->dim_v)
+    if (db->n == 0 || size < head + FLANN_HDR || le32(sec) != db->dim_v)
         return err_fail(err, errsz, AVDB_EFORMAT, "%s: the weighted lip vector index (section "
                         "index_vw, %llu bytes) is too short, over no frames or not for %u lip "
                         "vector components", path, (unsigned long long)size, db->dim_v);
@@ -988,22 +977,22 @@ static int validate_vw(avdb_t *db, const uint8_t *sec, uint64_t size, const char
     if (dk < 0)
         return err_fail(err, errsz, AVDB_EFORMAT, "%s: the weighted lip vector index's weight %u "
                         "is %g (weights must be finite and >= 0)", path, bad, (double)wt[bad]);
-    if (dk == 0 || (uint32_t)dk != get_u32(sec + 4))
+    if (dk == 0 || (uint32_t)dk != le32(sec + 4))
         return err_fail(err, errsz, AVDB_EFORMAT, "%s: the weighted lip vector index keeps %u "
                         "components, its weights %d (none = nothing indexed)", path,
-                        get_u32(sec + 4), dk);
+                        le32(sec + 4), dk);
     /* the FLANN header here; the whole blob (issue 12) in avdb_vindex_new, the only place it
      * reaches FLANN, against the weighted copy its reordered data must equal */
     const uint8_t *blob = sec + head;
-    if (memcmp(blob, "FLANN_INDEX_v1.1", 17) || get_u32(blob + 40) != FLANN_FLOAT32 ||
-        get_u32(blob + 44) != FLANN_INDEX_KDTREE_SINGLE)
+    if (memcmp(blob, "FLANN_INDEX_v1.1", 17) || le32(blob + 40) != FLANN_FLOAT32 ||
+        le32(blob + 44) != FLANN_INDEX_KDTREE_SINGLE)
         return err_fail(err, errsz, AVDB_EFORMAT, "%s: the weighted lip vector index is not a "
                         "FLANN float KD-tree-single index (FLANN_INDEX_v1.1)", path);
-    if (get_u64(blob + 48) != db->n || get_u64(blob + 56) != (uint64_t)dk)
+    if (le64(blob + 48) != db->n || le64(blob + 56) != (uint64_t)dk)
         return err_fail(err, errsz, AVDB_EFORMAT, "%s: the weighted lip vector index covers "
                         "%llu x %llu values, the database and its weights need %llu x %d", path,
-                        (unsigned long long)get_u64(blob + 48),
-                        (unsigned long long)get_u64(blob + 56), (unsigned long long)db->n, dk);
+                        (unsigned long long)le64(blob + 48),
+                        (unsigned long long)le64(blob + 56), (unsigned long long)db->n, dk);
     db->vw_wt = wt;
     db->vw_dk = (uint32_t)dk;
     db->vw_blob = blob;
@@ -1485,8 +1474,8 @@ int avdb_write_vindex(const avdb_t *db, const float *wt, const char *note, const
     uint64_t size[N_SECTIONS + 1] = {0};
     for (int s = 1; s <= N_SECTIONS_V1; s++) {
         const uint8_t *e = db->map + HDR_BYTES + (s - 1) * SEC_ENTRY;
-        data[s] = db->map + get_u64(e + 8);
-        size[s] = get_u64(e + 16);
+        data[s] = db->map + le64(e + 8);
+        size[s] = le64(e + 16);
     }
     size_t nl = strlen(db->notes), al = note ? strlen(note) : 0;
     char *notes = malloc(nl + al + 1);

@@ -20,6 +20,8 @@
 #include <flann/defines.h>
 #include <lz4.h>
 
+#include "avdb/bytes.h"
+
 _Static_assert(sizeof(size_t) == 8, "FLANN's size_t fields are read as 8 bytes");
 
 enum {
@@ -50,20 +52,6 @@ static int fail(rd_t *r, const char *fmt, ...)
         r->failed = 1;
     }
     return -1;
-}
-
-static uint64_t le64(const uint8_t *p)
-{
-    uint64_t v;
-    memcpy(&v, p, 8);
-    return v;
-}
-
-static uint32_t le32(const uint8_t *p)
-{
-    uint32_t v;
-    memcpy(&v, p, 4);
-    return v;
 }
 
 /* loadBlock: sz compressed bytes at pos, decoded to ring + off (at most cap bytes used). */

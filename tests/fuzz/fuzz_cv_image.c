@@ -16,11 +16,28 @@
 #define FUZZ_REAL_CV_IMAGE
 #include "fuzz_support.h"
 
-static void check_size(int w, int h)
+/* One reader's result: only IMAGE_OK or a negative IMAGE_E* code; on success a picture within
+ * the limits image.h states and a buffer of its bytes (each read, so that ASan sees them all),
+ * freed; on failure no buffer and a one-line printable message (the path is ours). */
+static void check_read(int rc, int w, int h, void *buf, size_t bytes_per_pixel, const char *err)
 {
-    if (w < 1 || h < 1 || w > IMAGE_MAX_SIDE || h > IMAGE_MAX_SIDE ||
-        (long long)w * h > (long long)IMAGE_MAX_PIXELS)
+    if (rc > 0)
         abort();
+    if (rc != IMAGE_OK) {
+        if (buf)
+            abort();
+        fuzz_check_one_line(err);
+        return;
+    }
+    if (w < 1 || h < 1 || w > IMAGE_MAX_SIDE || h > IMAGE_MAX_SIDE ||
+        (long long)w * h > (long long)IMAGE_MAX_PIXELS || !buf)
+        abort();
+    unsigned s = 0;
+    const uint8_t *p = buf;
+    for (size_t i = 0; i < (size_t)w * h * bytes_per_pixel; i++)
+        s += p[i];
+    (void)s;
+    free(buf);
 }
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
@@ -34,41 +51,11 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     uint8_t *rgb = NULL;
     err[0] = 0;
     int rc = image_png_read_rgb(path, &w, &h, &rgb, err, sizeof err);
-    if (rc > 0)
-        abort(); /* only IMAGE_OK or a negative IMAGE_E* code */
-    if (rc == IMAGE_OK) {
-        check_size(w, h);
-        if (!rgb)
-            abort();
-        unsigned s = 0;
-        for (size_t i = 0; i < (size_t)w * h * 3; i++)
-            s += rgb[i];
-        (void)s;
-        free(rgb);
-    } else {
-        if (rgb)
-            abort();
-        fuzz_check_one_line(err); /* the path is ours, printable */
-    }
+    check_read(rc, w, h, rgb, 3, err);
     uint16_t *v = NULL;
     err[0] = 0;
     rc = image_png_read_u16(path, &w, &h, &v, err, sizeof err);
-    if (rc > 0)
-        abort();
-    if (rc == IMAGE_OK) {
-        check_size(w, h);
-        if (!v)
-            abort();
-        unsigned s = 0;
-        for (size_t i = 0; i < (size_t)w * h; i++)
-            s += v[i];
-        (void)s;
-        free(v);
-    } else {
-        if (v)
-            abort();
-        fuzz_check_one_line(err); /* the path is ours, printable */
-    }
+    check_read(rc, w, h, v, 2, err);
     close(fd);
     return 0;
 }
