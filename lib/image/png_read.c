@@ -3,8 +3,9 @@
  * of RGB), and its libpng handlers print "libpng warning/error" lines on stderr. Here the header
  * is read first and the size checked against IMAGE_MAX_PIXELS before a pixel is allocated, and
  * libpng's messages become the one-line error. JPEG files go to jpeg_read.c for the same
- * reasons (OpenCV leaves libjpeg's warnings on stderr); other files to OpenCV (cv_image.cpp),
- * which gets the same pixel limit. */
+ * reasons (OpenCV leaves libjpeg's warnings on stderr); the other formats named in
+ * opencv_format to OpenCV (cv_image.cpp), which gets the same pixel limit; anything else is
+ * refused here. */
 #include "image/image.h"
 
 #include <errno.h>
@@ -56,18 +57,53 @@ int image_check_size(const char *path, long long width, long long height, char *
     return IMAGE_OK;
 }
 
-enum { KIND_PNG, KIND_JPEG, KIND_OTHER };
+enum { KIND_PNG, KIND_JPEG, KIND_OPENCV, KIND_UNKNOWN };
 
-/* What fp starts with (fp is left after the 8 bytes it reads). JPEG: SOI then a marker. */
+/* The formats handed to OpenCV, by the signatures its own decoders check (OpenCV 4.6
+ * imgcodecs, loadsave.cpp: the first decoder whose signature matches decodes the file). Only
+ * these: Debian's OpenCV also decodes DICOM through GDCM, which asserts (abort) on damaged
+ * files (two 200-byte inputs, fuzz_cv_image, session 21) and is no format of a camera or a
+ * recording; OpenEXR colour is not read here either (depth EXRs have their own reader, exr.c).
+ * A file with "DICM" at byte 128 is refused whatever it starts with, because OpenCV tries
+ * GDCM before JPEG 2000 and before anything its earlier decoders refuse. */
+static int opencv_format(const unsigned char *s, size_t n)
+{
+    static const unsigned char jp2[12] = {0, 0, 0, 12, 'j', 'P', ' ', ' ', 13, 10, 0x87, 10};
+    static const unsigned char sun[4] = {0x59, 0xa6, 0x6a, 0x95};
+    if (n >= 132 && !memcmp(s + 128, "DICM", 4))
+        return 0;
+    if (n >= 2 && !memcmp(s, "BM", 2)) /* BMP */
+        return 1;
+    if ((n >= 6 && !memcmp(s, "#?RGBE", 6)) || (n >= 10 && !memcmp(s, "#?RADIANCE", 10)))
+        return 1; /* Radiance HDR */
+    if (n >= 12 && !memcmp(s, "RIFF", 4) && !memcmp(s + 8, "WEBP", 4))
+        return 1;
+    if (n >= 4 && !memcmp(s, sun, 4)) /* Sun raster */
+        return 1;
+    /* netpbm: P1-P6 (PBM, PGM, PPM), P7 (PAM), PF/Pf (PFM), then whitespace */
+    if (n >= 3 && s[0] == 'P' && ((s[1] >= '1' && s[1] <= '7') || s[1] == 'F' || s[1] == 'f') &&
+        (s[2] == ' ' || s[2] == '\t' || s[2] == '\n' || s[2] == '\r'))
+        return 1;
+    if (n >= 4 && (!memcmp(s, "II*\0", 4) || !memcmp(s, "MM\0*", 4))) /* TIFF */
+        return 1;
+    if ((n >= 12 && !memcmp(s, jp2, 12)) || (n >= 4 && !memcmp(s, "\xff\x4f\xff\x51", 4)))
+        return 1; /* JPEG 2000: the JP2 signature box, or a bare codestream (SOC, SIZ) */
+    return 0;
+}
+
+/* What fp starts with. A PNG leaves fp after its 8-byte signature (libpng goes on from
+ * there); anything else may have been read further. JPEG: SOI then a marker. */
 static int file_kind(FILE *fp)
 {
-    unsigned char sig[8];
+    unsigned char sig[132];
     size_t n = fread(sig, 1, 8, fp);
     if (n == 8 && !png_sig_cmp(sig, 0, 8))
         return KIND_PNG;
+    if (n == 8)
+        n += fread(sig + 8, 1, sizeof sig - 8, fp);
     if (n >= 3 && sig[0] == 0xff && sig[1] == 0xd8 && sig[2] == 0xff)
         return KIND_JPEG;
-    return KIND_OTHER;
+    return opencv_format(sig, n) ? KIND_OPENCV : KIND_UNKNOWN;
 }
 
 /* The JPEG at fp for a reader of 8-bit RGB (want16 = 0); refused by the 16-bit one. */
@@ -86,7 +122,7 @@ static int read_jpeg(FILE *fp, const char *path, int want16, int *width, int *he
 }
 
 /* Decode path into *out as RGB (want16 = 0) or 16-bit grey (want16 = 1). Returns IMAGE_OK,
- * IMAGE_EIO, IMAGE_EFORMAT, IMAGE_ENOMEM, or 1 when the file is neither PNG nor JPEG. */
+ * IMAGE_EIO, IMAGE_EFORMAT, IMAGE_ENOMEM, or 1 when the file is one of OpenCV's formats. */
 static int read_png(const char *path, int want16, int *width, int *height, void **out,
                     char *err, size_t errsz)
 {
@@ -97,7 +133,11 @@ static int read_png(const char *path, int want16, int *width, int *height, void 
     int kind = file_kind(fp);
     if (kind != KIND_PNG) {
         int rc = kind == KIND_JPEG ? read_jpeg(fp, path, want16, width, height, out, err, errsz)
-                                   : 1;
+                 : kind == KIND_OPENCV
+                     ? 1
+                     : err_fail(err, errsz, IMAGE_EFORMAT,
+                                "'%s' is not an image avface reads (PNG, JPEG, BMP, TIFF, WebP, "
+                                "netpbm, Sun raster, Radiance HDR or JPEG 2000)", path);
         fclose(fp);
         return rc;
     }

@@ -192,10 +192,10 @@ static void test_png_bad_files(void)
     write_file(path_of("cut.png"), buf, 8 + 25 + 10);
     CHECK(stderr_bytes_during(read_rgb, path_of("cut.png"), &rc) == 0);
     CHECK(rc == IMAGE_EFORMAT && strstr(last_err, "is not a readable PNG") != NULL);
-    /* not an image at all (OpenCV's fallback): one line, nothing printed */
+    /* not an image at all: refused before OpenCV, one line naming the formats, nothing printed */
     write_file(path_of("text.png"), "hello, not an image\n", 20);
     CHECK(stderr_bytes_during(read_rgb, path_of("text.png"), &rc) == 0);
-    CHECK(rc == IMAGE_EFORMAT && strstr(last_err, "is not an image OpenCV can read") != NULL);
+    CHECK(rc == IMAGE_EFORMAT && strstr(last_err, "is not an image avface reads (PNG, JPEG, BMP") != NULL);
     CHECK(!strchr(last_err, '\n'));
     /* missing file */
     CHECK(read_rgb(path_of("absent.png")) == IMAGE_EIO && strstr(last_err, "cannot open"));
@@ -292,6 +292,45 @@ static void test_opencv_budget(void)
     n = snprintf((char *)pgm, 64, "P5\n%d 1\n65535\n", IMAGE_MAX_SIDE);
     write_file(path_of("side.pgm"), pgm, (size_t)n + 2 * IMAGE_MAX_SIDE);
     CHECK(read_u16(path_of("side.pgm")) == IMAGE_OK);
+}
+
+/* Only the formats of lib/image/png_read.c's opencv_format reach OpenCV. Debian's OpenCV also
+ * hands files with "DICM" at byte 128 to GDCM, which asserted (SIGABRT) on fuzz_cv_image's
+ * 200-byte inputs (session 21): such a file is refused before OpenCV, by both readers, even
+ * when it starts like a format OpenCV reads (JPEG 2000 is tried after GDCM), and so is an
+ * OpenEXR colour file. A BMP or PPM with bytes at 128 that are not "DICM" still decodes. */
+static void test_opencv_formats_only(void)
+{
+    int rc;
+    uint8_t f[200];
+    memset(f, 0, sizeof f);
+    memcpy(f + 128, "DICM", 4);
+    memcpy(f + 132, "\x02\x00\x00\x00UL\x04\x00", 8); /* a group-2 element, as DICOM has */
+    write_file(path_of("dicom.img"), f, sizeof f);
+    CHECK(stderr_bytes_during(read_rgb, path_of("dicom.img"), &rc) == 0);
+    CHECK(rc == IMAGE_EFORMAT && strstr(last_err, "is not an image avface reads") != NULL);
+    CHECK(stderr_bytes_during(read_u16, path_of("dicom.img"), &rc) == 0);
+    CHECK(rc == IMAGE_EFORMAT && strstr(last_err, "is not an image avface reads") != NULL);
+    static const uint8_t jp2[12] = {0, 0, 0, 12, 'j', 'P', ' ', ' ', 13, 10, 0x87, 10};
+    memcpy(f, jp2, sizeof jp2);
+    write_file(path_of("jp2-dicom.img"), f, sizeof f);
+    CHECK(read_rgb(path_of("jp2-dicom.img")) == IMAGE_EFORMAT);
+    CHECK(strstr(last_err, "is not an image avface reads") != NULL);
+    memset(f, 0, sizeof f);
+    memcpy(f, "\x76\x2f\x31\x01\x02\x00\x00\x00", 8); /* OpenEXR's magic and version */
+    write_file(path_of("colour.exr"), f, sizeof f);
+    CHECK(read_rgb(path_of("colour.exr")) == IMAGE_EFORMAT);
+    CHECK(strstr(last_err, "is not an image avface reads") != NULL);
+    /* a 3x2 PPM padded with comments past byte 132 (not DICM there): decoded */
+    char ppm[256];
+    int n = snprintf(ppm, sizeof ppm, "P6\n%s\n%s\n3 2\n255\n",
+                     "# padding comment padding comment padding comment padding comment pad",
+                     "# padding comment padding comment padding comment padding comment pad");
+    for (int k = 0; k < 18; k++)
+        ppm[n + k] = (char)(k + 1);
+    write_file(path_of("padded.ppm"), ppm, (size_t)n + 18);
+    CHECK(read_rgb(path_of("padded.ppm")) == IMAGE_OK && last_w == 3 && last_h == 2);
+    CHECK(last_rgb[0] == 1 && last_rgb[17] == 18);
 }
 
 /* OpenEXR quotes a bad attribute type string, newlines and all: the error stays one line.
@@ -678,6 +717,7 @@ int main(void)
     RUN(test_png_bad_files);
     RUN(test_opencv_fallback);
     RUN(test_opencv_budget);
+    RUN(test_opencv_formats_only);
     RUN(test_exr_window_checked);
     RUN(test_exr_error_one_line);
     RUN(test_depth_round_trip_every_offset);
