@@ -8,6 +8,11 @@
 #                               # usage error: "NAME: unknown option '-x' (see --help)" on
 #                               # stderr, exit 2 (for scripts whose arguments are only names,
 #                               # files and directories)
+#   help_check_no_args "$@"     # the same, and any argument at all is a usage error:
+#                               # "NAME: takes no arguments (got 'X'; see --help)", exit 2
+#                               # (for scripts with no arguments, some set by environment
+#                               # variables, where a stray `--force` or `train` would
+#                               # otherwise be ignored silently)
 # tests/cmd/scripts-help.sh runs every script with --help.
 
 help_print() {
@@ -27,4 +32,11 @@ help_check_no_options() {
     for a in "$@"; do
         case $a in -?*) echo "${0##*/}: unknown option '$a' (see --help)" >&2; exit 2 ;; esac
     done
+}
+
+help_check_no_args() {
+    help_check "$@"
+    [ $# -eq 0 ] && return 0
+    echo "${0##*/}: takes no arguments (got '$1'; see --help)" >&2
+    exit 2
 }

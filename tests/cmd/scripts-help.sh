@@ -1,6 +1,7 @@
 # Tests for the scripts' usage (every executable in scripts/ is a user entry point): --help and
 # -h print the usage on stdout and exit 0 before doing any work, and the scripts whose
-# arguments are only names and files reject an unknown option with a one-line usage error.
+# arguments are only names and files reject an unknown option with a one-line usage error, and
+# those that take no arguments reject any argument the same way (not ignore it).
 # "No work" is checked from outside: each runs from a scratch copy of scripts/ (its root, where
 # the scripts cd, holds nothing else: no bin/, no data/, no git) with a scratch HOME, TMPDIR and
 # working directory, and with make, git, apt-get, npm, mktemp, the compilers and dpkg-query on
@@ -13,6 +14,8 @@
 S="$AVFACE_ROOT/scripts"
 # The scripts whose arguments are only names, files and directories (help_check_no_options).
 NO_OPTIONS="bench fit-takes make-take train-cv train-mouth-prior"
+# The scripts that take no arguments at all (help_check_no_args).
+NO_ARGS="align-cathy build-avdb fetch-face-models fuzz install-deps plp-prior test train-acoustic"
 
 R="$T/root"
 mkdir -p "$R" "$T/stub"
@@ -78,4 +81,28 @@ for name in $NO_OPTIONS; do
             fail "$name.unknown_option$opt" "stderr '$(head -c 300 "$T/err")', want '$want'"
         else pass "$name.unknown_option$opt"; fi
     done
+done
+
+for name in $NO_ARGS; do
+    grep -q '^help_check_no_args "\$@"' "$S/$name" || fail "$name.no_args_declared" "does not call help_check_no_args"
+    for arg in --force train; do
+        run_script "$name" "$arg"
+        want="$name: takes no arguments (got '$arg'; see --help)"
+        if [ "$rc" -ne 2 ]; then fail "$name.stray_argument.$arg" "exit $rc, want 2 ($(head -c 200 "$T/err"))"
+        elif [ -n "$touched" ]; then fail "$name.stray_argument.$arg" "did work: $touched"
+        elif [ -s "$T/out" ]; then fail "$name.stray_argument.$arg" "wrote to stdout: $(head -c 200 "$T/out")"
+        elif [ "$(cat "$T/err")" != "$want" ]; then
+            fail "$name.stray_argument.$arg" "stderr '$(head -c 300 "$T/err")', want '$want'"
+        else pass "$name.stray_argument.$arg"; fi
+    done
+done
+# Every script using help.sh is in one of the lists or takes arguments of its own (mutants: a
+# selection of mutant numbers): a new script must say which.
+for f in "$S"/*; do
+    [ -f "$f" ] && grep -q 'lib/help\.sh' "$f" || continue
+    name=$(basename "$f")
+    case " $NO_OPTIONS $NO_ARGS mutants " in
+        *" $name "*) pass "$name.argument_kind_listed" ;;
+        *) fail "$name.argument_kind_listed" "uses scripts/lib/help.sh but is in neither NO_OPTIONS nor NO_ARGS of this test" ;;
+    esac
 done
