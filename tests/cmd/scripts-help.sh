@@ -1,7 +1,8 @@
 # Tests for the scripts' usage (every executable in scripts/ is a user entry point): --help and
 # -h print the usage on stdout and exit 0 before doing any work, and the scripts whose
 # arguments are only names and files reject an unknown option with a one-line usage error, and
-# those that take no arguments reject any argument the same way (not ignore it).
+# those that take no arguments reject any argument the same way (not ignore it); the Python
+# scripts' usage errors are one line too (scripts/lib/one_line_args.py, not argparse's block).
 # "No work" is checked from outside: each runs from a scratch copy of scripts/ (its root, where
 # the scripts cd, holds nothing else: no bin/, no data/, no git) with a scratch HOME, TMPDIR and
 # working directory, and with make, git, apt-get, npm, mktemp, the compilers and dpkg-query on
@@ -106,3 +107,20 @@ for f in "$S"/*; do
         *) fail "$name.argument_kind_listed" "uses scripts/lib/help.sh but is in neither NO_OPTIONS nor NO_ARGS of this test" ;;
     esac
 done
+
+# The Python scripts with argparse options: an unknown option or a missing value is one line
+# "NAME: what (see --help)", exit 2, before any work.
+for f in "$S"/*; do
+    [ -f "$f" ] && grep -q 'one_line_args.Parser(' "$f" || continue
+    name=$(basename "$f")
+    for args in "--bogus" "--work"; do
+        run_script "$name" $args
+        if [ "$rc" -ne 2 ]; then fail "$name.usage_one_line.$args" "exit $rc, want 2 ($(head -c 200 "$T/err"))"
+        elif [ -n "$touched" ]; then fail "$name.usage_one_line.$args" "did work: $touched"
+        elif [ "$(wc -l <"$T/err")" -ne 1 ] || ! grep -qE "^$name: .*$args.* \(see --help\)$" "$T/err"; then
+            fail "$name.usage_one_line.$args" "stderr not one line '$name: ... $args ... (see --help)': $(head -c 300 "$T/err")"
+        else pass "$name.usage_one_line.$args"; fi
+    done
+done
+# No script builds a bare argparse parser (its usage errors are several lines).
+check no_bare_argparse bash -c "! grep -l 'argparse.ArgumentParser(' '$S'/* 2>/dev/null | grep -q ."
