@@ -6,6 +6,7 @@
 #include <linux/videodev2.h>
 #include <math.h>
 #include <poll.h>
+#include <setjmp.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -141,14 +142,38 @@ static void fill_depth(uint16_t *d, int w, int h, long frame)
                 (uint16_t)((x + y) % 17 == 0 ? 0 : 600 + (x + y + frame) % 400);
 }
 
+/* libjpeg's default error_exit prints to stderr and exit()s the process; here a failure
+ * (out of memory, a size over libjpeg's 65500) gives an empty frame instead, which the V4L2
+ * layer above reports in one line like any bad frame. */
+typedef struct {
+    struct jpeg_error_mgr mgr;
+    jmp_buf jb;
+} jpeg_fail_t;
+
+static void jpeg_fail_exit(j_common_ptr c)
+{
+    longjmp(((jpeg_fail_t *)c->err)->jb, 1);
+}
+
+static void jpeg_quiet(j_common_ptr c) { (void)c; }
+
 static uint32_t encode_jpeg(const uint8_t *rgb, int w, int h, uint8_t *out, size_t cap)
 {
     struct jpeg_compress_struct c;
-    struct jpeg_error_mgr e;
-    c.err = jpeg_std_error(&e);
-    jpeg_create_compress(&c);
+    jpeg_fail_t e;
+    c.err = jpeg_std_error(&e.mgr);
+    e.mgr.error_exit = jpeg_fail_exit;
+    e.mgr.output_message = jpeg_quiet;
+    /* mem is written through its address by libjpeg's memory destination, so it is in memory
+     * (not a register) when a libjpeg call longjmps back here */
     unsigned char *mem = NULL;
     unsigned long len = 0;
+    if (setjmp(e.jb)) {
+        jpeg_destroy_compress(&c);
+        free(mem);
+        return 0;
+    }
+    jpeg_create_compress(&c);
     jpeg_mem_dest(&c, &mem, &len);
     c.image_width = (JDIMENSION)w, c.image_height = (JDIMENSION)h;
     c.input_components = 3, c.in_color_space = JCS_RGB;
