@@ -390,11 +390,34 @@ def file_cases(prog, argv, stdin, good, tmp, rnd):
     if prog == 'facemesh-info' and '--video' not in argv:
         huge = os.path.join(ROOT, 'tests', 'fuzz', 'corpus', 'png', 'huge_header.png')
         yield ('file', 'png_20000x20000_header', sub(huge), stdin, {1}, 'over the limit')
+        # every image file of fuzz_cv_image's seeds (BMP, TIFF, WebP, netpbm, JPEG 2000, Sun
+        # raster, JPEG, huge headers, the DICOM files whose GDCM decoder aborted): a small image
+        # decodes (exit 0: no face in it), a huge header or a DICOM file is refused in one line
+        seeds = os.path.join(ROOT, 'tests', 'fuzz', 'corpus', 'cv_image')
+        for name in sorted(os.listdir(seeds)):
+            codes, want = {0}, None
+            if name.startswith('dicom_'):
+                codes, want = {1}, 'is not an image avface reads'
+            elif name.startswith(('huge_', 'wide_')):  # over the size limit, or cut short
+                codes = {1}
+            yield ('file', 'image_' + name.replace('.', '_'), sub(os.path.join(seeds, name)),
+                   stdin, codes, want)
     if prog == 'framecat':
         for name, content in (('cut', join(bases_cache['AUDIO'], end=False)),
                               ('badend', join(bases_cache['AUDIO'], end=False) + frame('END', 8, 0, b'x'))):
             yield ('file', 'stream_' + name, sub(put(name, content)), stdin, {1}, None)
     if prog == 'kinect-grab':
+        # a recording whose colour frame is a DICOM file (OpenCV's GDCM decoder aborted on it;
+        # lib/recording reads PNG and OpenEXR frames only)
+        rec = os.path.join(d, 'dicomrec')
+        os.makedirs(os.path.join(rec, 'color'), exist_ok=True)
+        open(os.path.join(rec, 'camera.json'), 'w').write(
+            '{"width":16,"height":12,"fx":20,"fy":20,"cx":8,"cy":6}\n')
+        open(os.path.join(rec, 'video.txt'), 'w').write('0 0 color/000000.png -\n')
+        seed = os.path.join(ROOT, 'tests', 'fuzz', 'corpus', 'cv_image', 'dicom_gdcm_assert_1.bin')
+        with open(os.path.join(rec, 'color', '000000.png'), 'wb') as fh:
+            fh.write(open(seed, 'rb').read())
+        yield ('file', 'recording_dicom_frame', sub(rec), stdin, {1}, 'neither a PNG nor an OpenEXR')
         empty = os.path.join(d, 'emptyrec')
         os.makedirs(empty, exist_ok=True)
         yield ('file', 'empty_recording', sub(empty), stdin, {1}, None)
