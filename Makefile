@@ -28,7 +28,7 @@ LDFLAGS  += $(SAN) -Wl,--as-needed
 # Every dependency is listed once here; --as-needed keeps each program linked only to what it
 # uses, so a program gains a library just by calling it.
 PKGS   := sndfile soxr zlib opencv4 OpenEXR libusb-1.0 libfreenect alsa openblas lapacke \
-          espeak-ng liblo libpng libjpeg
+          espeak-ng liblo libpng libjpeg libtiff-4
 PKGS   += libavformat libavcodec libswscale libswresample libavutil
 LDLIBS += $(shell pkg-config --libs $(PKGS) 2>/dev/null) \
           -lflite_cmu_us_kal16 -lflite_cmu_us_kal -lflite_cmu_us_awb -lflite_cmu_us_rms \

@@ -3,9 +3,9 @@
  * of RGB), and its libpng handlers print "libpng warning/error" lines on stderr. Here the header
  * is read first and the size checked against IMAGE_MAX_PIXELS before a pixel is allocated, and
  * libpng's messages become the one-line error. JPEG files go to jpeg_read.c for the same
- * reasons (OpenCV leaves libjpeg's warnings on stderr); the other formats named in
- * opencv_format to OpenCV (cv_image.cpp), which gets the same pixel limit; anything else is
- * refused here. */
+ * reasons (OpenCV leaves libjpeg's warnings on stderr), TIFF files to tiff_read.c (libtiff); the
+ * other formats named in opencv_format to OpenCV (cv_image.cpp), which gets the same pixel
+ * limit; anything else is refused here. */
 #include "image/image.h"
 
 #include <errno.h>
@@ -57,13 +57,14 @@ int image_check_size(const char *path, long long width, long long height, char *
     return IMAGE_OK;
 }
 
-enum { KIND_PNG, KIND_JPEG, KIND_OPENCV, KIND_UNKNOWN };
+enum { KIND_PNG, KIND_JPEG, KIND_TIFF, KIND_OPENCV, KIND_UNKNOWN };
 
 /* The formats handed to OpenCV, by the signatures its own decoders check (OpenCV 4.6
  * imgcodecs, loadsave.cpp: the first decoder whose signature matches decodes the file). Only
  * these: Debian's OpenCV also decodes DICOM through GDCM, which asserts (abort) on damaged
  * files (two 200-byte inputs, fuzz_cv_image, session 21) and is no format of a camera or a
- * recording; OpenEXR colour is not read here either (depth EXRs have their own reader, exr.c).
+ * recording; OpenEXR colour is not read here either (depth EXRs have their own reader, exr.c);
+ * TIFF has its own reader (tiff_read.c says why).
  * A file with "DICM" at byte 128 is refused whatever it starts with, because OpenCV tries
  * GDCM before JPEG 2000 and before anything its earlier decoders refuse. */
 static int opencv_format(const unsigned char *s, size_t n)
@@ -84,8 +85,6 @@ static int opencv_format(const unsigned char *s, size_t n)
     if (n >= 3 && s[0] == 'P' && ((s[1] >= '1' && s[1] <= '7') || s[1] == 'F' || s[1] == 'f') &&
         (s[2] == ' ' || s[2] == '\t' || s[2] == '\n' || s[2] == '\r'))
         return 1;
-    if (n >= 4 && (!memcmp(s, "II*\0", 4) || !memcmp(s, "MM\0*", 4))) /* TIFF */
-        return 1;
     if ((n >= 12 && !memcmp(s, jp2, 12)) || (n >= 4 && !memcmp(s, "\xff\x4f\xff\x51", 4)))
         return 1; /* JPEG 2000: the JP2 signature box, or a bare codestream (SOC, SIZ) */
     return 0;
@@ -103,6 +102,10 @@ static int file_kind(FILE *fp)
         n += fread(sig + 8, 1, sizeof sig - 8, fp);
     if (n >= 3 && sig[0] == 0xff && sig[1] == 0xd8 && sig[2] == 0xff)
         return KIND_JPEG;
+    /* TIFF, little- or big-endian, classic or BigTIFF */
+    if (n >= 4 && (!memcmp(sig, "II*\0", 4) || !memcmp(sig, "MM\0*", 4) ||
+                   !memcmp(sig, "II+\0", 4) || !memcmp(sig, "MM\0+", 4)))
+        return KIND_TIFF;
     return opencv_format(sig, n) ? KIND_OPENCV : KIND_UNKNOWN;
 }
 
@@ -133,6 +136,7 @@ static int read_png(const char *path, int want16, int *width, int *height, void 
     int kind = file_kind(fp);
     if (kind != KIND_PNG) {
         int rc = kind == KIND_JPEG ? read_jpeg(fp, path, want16, width, height, out, err, errsz)
+                 : kind == KIND_TIFF ? image_tiff_read(path, want16, width, height, out, err, errsz)
                  : kind == KIND_OPENCV
                      ? 1
                      : err_fail(err, errsz, IMAGE_EFORMAT,

@@ -1,12 +1,13 @@
 /* libFuzzer target: image files that are not PNG (JPEG, BMP, TIFF, WebP, netpbm...) through
  * lib/image's public readers, image_png_read_rgb and image_png_read_u16, which hand JPEGs to
- * jpeg_read.c (libjpeg, strict: the first warning refuses the file) and the rest to the OpenCV
- * fallback (cv_image.cpp, C++): what kinect-grab --replay (lib/recording) and facemesh-info
+ * jpeg_read.c (libjpeg, strict: the first warning refuses the file), TIFFs to tiff_read.c
+ * (libtiff), the formats of png_read.c's opencv_format to the OpenCV fallback (cv_image.cpp,
+ * C++) and refuse the rest: what kinect-grab --replay (lib/recording) and facemesh-info
  * read as colour frames. The 16-bit reader refuses every JPEG. The input is an in-memory file (memfd), read by path.
  * Whatever is accepted must keep image.h's promises: a size within the budget (sides at most
  * IMAGE_MAX_SIDE, at most IMAGE_MAX_PIXELS pixels), a buffer of exactly that many pixels (every
  * byte read, so that ASan sees a short one); every refusal a single printable line. */
-// fuzz-link: lib/image/png_read.c lib/image/jpeg_read.c lib/image/cv_image.cpp -lpng -ljpeg -lopencv_imgcodecs -lopencv_imgproc -lopencv_core
+// fuzz-link: lib/image/png_read.c lib/image/jpeg_read.c lib/image/tiff_read.c lib/image/cv_image.cpp -lpng -ljpeg -ltiff -lopencv_imgcodecs -lopencv_imgproc -lopencv_core
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>

@@ -72,8 +72,10 @@ static inline int fuzz_next_part(const uint8_t **at, const uint8_t *end, const u
     return 1;
 }
 
-/* A target that links the real fallback (fuzz_cv_image: lib/image/cv_image.cpp in its
- * fuzz-link line) defines FUZZ_REAL_CV_IMAGE before including this file. */
+/* The readers of image files that are neither PNG nor JPEG (TIFF: tiff_read.c, the rest:
+ * cv_image.cpp) refuse everything in the other targets; the target that links the real ones
+ * (fuzz_cv_image: both in its fuzz-link line) defines FUZZ_REAL_CV_IMAGE before including this
+ * file. */
 #ifndef FUZZ_REAL_CV_IMAGE
 int image_cv_read_rgb(const char *path, int *width, int *height, uint8_t **rgb, char *err,
                       size_t errsz)
@@ -88,6 +90,14 @@ int image_cv_read_u16(const char *path, int *width, int *height, uint16_t **v, c
 {
     (void)path, (void)width, (void)height, (void)err, (void)errsz;
     *v = NULL;
+    return IMAGE_EFORMAT;
+}
+
+int image_tiff_read(const char *path, int want16, int *width, int *height, void **out,
+                    char *err, size_t errsz)
+{
+    (void)path, (void)want16, (void)width, (void)height, (void)err, (void)errsz;
+    *out = NULL;
     return IMAGE_EFORMAT;
 }
 #endif

@@ -11,6 +11,7 @@
 #include <zlib.h>
 /* jpeglib.h needs stdio.h (FILE, size_t) first */
 #include <jpeglib.h>
+#include <tiffio.h>
 
 #include "check.h"
 #include "frame/frame.h"
@@ -708,6 +709,124 @@ static void test_jpeg_refused_kinds(void)
     CHECK(strstr(last_err, "is a JPEG (8-bit colour or grey), not a 16-bit single-channel image"));
 }
 
+/* TIFF files go to lib/image/tiff_read.c (libtiff), not OpenCV: OpenCV's TIFF decoder sized a
+ * strip buffer from the file's fields with new[], out of any budget (a 309-byte 20000x2 TIFF
+ * asked for 2.6 GB; fuzz_cv_image, session 21). The test writes its TIFFs with libtiff. */
+static void write_tiff(const char *path, uint32_t w, uint32_t h, uint16_t spp, uint16_t bps,
+                       uint16_t compression, uint32_t tile, const void *pixels)
+{
+    TIFF *t = TIFFOpen(path, "w");
+    TIFFSetField(t, TIFFTAG_IMAGEWIDTH, w);
+    TIFFSetField(t, TIFFTAG_IMAGELENGTH, h);
+    TIFFSetField(t, TIFFTAG_SAMPLESPERPIXEL, spp);
+    TIFFSetField(t, TIFFTAG_BITSPERSAMPLE, bps);
+    TIFFSetField(t, TIFFTAG_PHOTOMETRIC, spp == 3 ? PHOTOMETRIC_RGB : PHOTOMETRIC_MINISBLACK);
+    TIFFSetField(t, TIFFTAG_PLANARCONFIG, PLANARCONFIG_CONTIG);
+    TIFFSetField(t, TIFFTAG_COMPRESSION, compression);
+    size_t row = (size_t)w * spp * (bps / 8);
+    if (tile) {
+        TIFFSetField(t, TIFFTAG_TILEWIDTH, tile);
+        TIFFSetField(t, TIFFTAG_TILELENGTH, tile);
+        size_t px = (size_t)spp * (bps / 8);
+        uint8_t *buf = calloc((size_t)tile * tile, px);
+        for (uint32_t y0 = 0; y0 < h; y0 += tile)
+            for (uint32_t x0 = 0; x0 < w; x0 += tile) {
+                memset(buf, 0, (size_t)tile * tile * px);
+                for (uint32_t y = y0; y < y0 + tile && y < h; y++)
+                    for (uint32_t x = x0; x < x0 + tile && x < w; x++)
+                        memcpy(buf + ((size_t)(y - y0) * tile + (x - x0)) * px,
+                               (const uint8_t *)pixels + (size_t)y * row + (size_t)x * px, px);
+                TIFFWriteTile(t, buf, x0, y0, 0, 0);
+            }
+        free(buf);
+    } else {
+        TIFFSetField(t, TIFFTAG_ROWSPERSTRIP, 2);
+        for (uint32_t y = 0; y < h; y++)
+            TIFFWriteScanline(t, (uint8_t *)pixels + (size_t)y * row, y, 0);
+    }
+    TIFFClose(t);
+}
+
+static void test_tiff_pixels(void)
+{
+    /* 8-bit RGB, uncompressed and deflate: exact pixels, rows in order, nothing printed */
+    uint8_t rgb[5 * 3 * 3];
+    for (int k = 0; k < (int)sizeof rgb; k++)
+        rgb[k] = (uint8_t)(7 * k + 3);
+    write_tiff(path_of("rgb.tif"), 5, 3, 3, 8, COMPRESSION_NONE, 0, rgb);
+    write_tiff(path_of("rgb-deflate.tif"), 5, 3, 3, 8, COMPRESSION_ADOBE_DEFLATE, 0, rgb);
+    int rc;
+    CHECK(stderr_bytes_during(read_rgb, path_of("rgb.tif"), &rc) == 0 && rc == IMAGE_OK);
+    CHECK(last_w == 5 && last_h == 3 && !memcmp(last_rgb, rgb, sizeof rgb));
+    CHECK(read_rgb(path_of("rgb-deflate.tif")) == IMAGE_OK && !memcmp(last_rgb, rgb, sizeof rgb));
+    /* 16-bit grey in strips and in 16x16 tiles (a 20x18 image: partial tiles at the edges):
+     * every sample exact through the u16 reader; the 8-bit RGB one refused by it */
+    enum { W = 20, H = 18 };
+    uint16_t v[W * H];
+    for (int k = 0; k < W * H; k++)
+        v[k] = (uint16_t)(k * 181 + 40000);
+    write_tiff(path_of("u16.tif"), W, H, 1, 16, COMPRESSION_ADOBE_DEFLATE, 0, v);
+    write_tiff(path_of("u16-tiled.tif"), W, H, 1, 16, COMPRESSION_NONE, 16, v);
+    char err[512];
+    for (int tiled = 0; tiled < 2; tiled++) {
+        int w = 0, h = 0;
+        uint16_t *got = NULL;
+        rc = image_png_read_u16(path_of(tiled ? "u16-tiled.tif" : "u16.tif"), &w, &h, &got, err,
+                                sizeof err);
+        CHECK(rc == IMAGE_OK && w == W && h == H && got && !memcmp(got, v, sizeof v));
+        free(got);
+    }
+    CHECK(read_u16(path_of("rgb.tif")) == IMAGE_EFORMAT);
+    CHECK(strstr(last_err, "is not a 16-bit single-channel image (a TIFF of 3 samples of 8 bits"));
+    /* the 16-bit grey one through the RGB reader: grey repeated, the high byte (libtiff's
+     * RGBA scaling) */
+    CHECK(read_rgb(path_of("u16.tif")) == IMAGE_OK && last_w == W && last_h == H);
+    int grey_ok = 1;
+    for (int k = 0; k < W * H; k++)
+        grey_ok &= last_rgb[3 * k] == v[k] >> 8 && last_rgb[3 * k + 1] == v[k] >> 8 &&
+                   last_rgb[3 * k + 2] == v[k] >> 8;
+    CHECK(grey_ok);
+}
+
+static void test_tiff_bad_files(void)
+{
+    int rc;
+    /* cut short: libtiff's reason in one line, nothing printed (libtiff's own handlers print) */
+    uint8_t rgb[64 * 64 * 3];
+    for (int k = 0; k < (int)sizeof rgb; k++)
+        rgb[k] = (uint8_t)k;
+    write_tiff(path_of("big.tif"), 64, 64, 3, 8, COMPRESSION_NONE, 0, rgb);
+    FILE *f = fopen(path_of("big.tif"), "rb");
+    uint8_t buf[8192];
+    size_t n = fread(buf, 1, sizeof buf, f);
+    fclose(f);
+    CHECK(n == sizeof buf); /* the strips first: the directory, at the end, is cut off */
+    write_file(path_of("cut.tif"), buf, 4096);
+    CHECK(stderr_bytes_during(read_rgb, path_of("cut.tif"), &rc) == 0 && rc == IMAGE_EFORMAT);
+    CHECK(strstr(last_err, "is not a readable TIFF: ") && !strchr(last_err, '\n'));
+    CHECK(stderr_bytes_during(read_u16, path_of("cut.tif"), &rc) == 0 && rc == IMAGE_EFORMAT);
+    /* a header claiming 20000x20000: the size refused before any pixel */
+    uint16_t tiny[4] = {1, 2, 3, 4};
+    write_tiff(path_of("huge.tif"), 2, 2, 1, 16, COMPRESSION_NONE, 0, tiny);
+    f = fopen(path_of("huge.tif"), "rb");
+    n = fread(buf, 1, sizeof buf, f);
+    fclose(f);
+    int patched = 0;
+    /* little-endian IFD entries: tag 256/257 (width/length), type SHORT or LONG, count 1 */
+    for (size_t k = 8; k + 12 <= n; k += 2)
+        if ((buf[k] == 0 || buf[k] == 1) && buf[k + 1] == 1 && buf[k + 4] == 1 && !buf[k + 5] &&
+            (buf[k + 2] == 3 || buf[k + 2] == 4) && !buf[k + 3]) {
+            buf[k + 8] = 0x20, buf[k + 9] = 0x4e, buf[k + 10] = 0, buf[k + 11] = 0; /* 20000 */
+            patched++;
+            k += 10;
+        }
+    CHECK(patched == 2);
+    write_file(path_of("huge.tif"), buf, n);
+    CHECK(stderr_bytes_during(read_rgb, path_of("huge.tif"), &rc) == 0 && rc == IMAGE_EFORMAT);
+    CHECK(strstr(last_err, "is 20000x20000 pixels: over the limit"));
+    CHECK(read_u16(path_of("huge.tif")) == IMAGE_EFORMAT && strstr(last_err, "over the limit"));
+}
+
 int main(void)
 {
     if (!mkdtemp(dir))
@@ -729,6 +848,8 @@ int main(void)
     RUN(test_jpeg_huge_claim);
     RUN(test_jpeg_mjpeg_without_huffman_tables);
     RUN(test_jpeg_refused_kinds);
+    RUN(test_tiff_pixels);
+    RUN(test_tiff_bad_files);
     char cmd[300];
     snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
     if (system(cmd) != 0)
