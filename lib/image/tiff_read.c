@@ -113,7 +113,10 @@ static int read_u16(TIFF *tif, const tiff_ctx_t *ctx, const char *path, uint32_t
         TIFFGetField(tif, TIFFTAG_TILELENGTH, &th);
         tmsize_t tsize = TIFFTileSize(tif);
         uint16_t *tile = NULL;
-        if (tw < 1 || th < 1 || tw > IMAGE_MAX_SIDE || th > IMAGE_MAX_SIDE ||
+        /* a tile no larger than the image or 1 M pixels (encoders' default 256x256 tiles on a
+         * small image are fine; a 16384x16384 tile on a 1x1 image would be 512 MB) */
+        uint64_t tile_max = (uint64_t)w * h > (1u << 20) ? (uint64_t)w * h : (1u << 20);
+        if (tw < 1 || th < 1 || (uint64_t)tw * th > tile_max ||
             tsize != (tmsize_t)tw * th * 2 || !(tile = malloc((size_t)tsize)))
             ok = 0;
         for (uint32_t y0 = 0; ok && y0 < h; y0 += th)
