@@ -82,6 +82,10 @@ struct media {
 
 /* ---- FFmpeg's log (media.h) ---- */
 
+/* FFmpeg's log: nothing reaches stderr; the last line at error level or worse since the
+ * last reason was composed is kept (one line, this thread), because FFmpeg's error codes are
+ * coarse ("Invalid data found when processing input") and its log says what was wrong
+ * ("moov atom not found"). */
 static _Thread_local char log_last[200];
 
 static void log_keep(void *avcl, int level, const char *fmt, va_list vl)
@@ -91,28 +95,38 @@ static void log_keep(void *avcl, int level, const char *fmt, va_list vl)
         return;
     char line[sizeof log_last];
     vsnprintf(line, sizeof line, fmt, vl);
-    for (char *c = line; *c; c++)
-        if (*c == '\n' || *c == '\r' || *c == '\t')
-            *c = ' ';
+    err_one_line(line); /* a library's text: control bytes shown as '?' */
     size_t n = strlen(line);
-    while (n && line[n - 1] == ' ')
-        line[--n] = 0;
+    while (n && (line[n - 1] == ' ' || line[n - 1] == '?'))
+        line[--n] = 0; /* its trailing newline, now '?' */
     if (n)
         memcpy(log_last, line, n + 1);
 }
 
-void media_log_capture(void)
+static void media_log_capture(void)
 {
     av_log_set_callback(log_keep);
 }
 
-void media_log_clear(void) { log_last[0] = 0; }
-const char *media_log_last(void) { return log_last; }
+/* ": <FFmpeg's last logged error>" into buf ("" when it logged none), and forget it. */
+static const char *ffmpeg_said(char *buf, size_t n)
+{
+    if (log_last[0])
+        snprintf(buf, n, ": %s", log_last);
+    else if (n)
+        buf[0] = 0;
+    log_last[0] = 0;
+    return buf;
+}
 
+/* The reason for FFmpeg error rc: its text, and what FFmpeg logged about it, if anything. */
 static const char *av_reason(int rc, char *buf, size_t n)
 {
-    if (av_strerror(rc, buf, n) < 0)
-        snprintf(buf, n, "FFmpeg error %d", rc);
+    char text[AV_ERROR_MAX_STRING_SIZE], said[sizeof log_last + 4];
+    if (av_strerror(rc, text, sizeof text) < 0)
+        snprintf(text, sizeof text, "FFmpeg error %d", rc);
+    ffmpeg_said(said, sizeof said);
+    snprintf(buf, n, "%s%s", text, said);
     return buf;
 }
 
@@ -202,7 +216,7 @@ static int demux_one(media_t *m, char *err, size_t errsz)
         return 0;
     }
     if (rc < 0) {
-        char why[128];
+        char why[256];
         err_set(err, errsz, "%s: read error: %s", m->path, av_reason(rc, why, sizeof why));
         return MEDIA_EIO;
     }
@@ -230,7 +244,7 @@ static int demux_one(media_t *m, char *err, size_t errsz)
 static int decode_next(media_t *m, stream_t *s, AVFrame *frame, const char *kind, char *err,
                        size_t errsz)
 {
-    char why[128];
+    char why[256];
     for (;;) {
         int rc = avcodec_receive_frame(s->dec, frame);
         if (rc == 0)
@@ -331,7 +345,7 @@ static int open_stream(media_t *m, stream_t *s, enum AVMediaType type, const cha
         err_set(err, errsz, "%s: out of memory", m->path);
         return MEDIA_ENOMEM;
     }
-    char why[128];
+    char why[256];
     int rc = avcodec_parameters_to_context(s->dec, s->st->codecpar);
     if (rc >= 0) {
         s->dec->pkt_timebase = s->st->time_base;
@@ -376,6 +390,7 @@ media_t *media_open(const char *path, const media_opts_t *opts, char *err, size_
 {
     media_opts_t o = opts ? *opts : (media_opts_t){1, 1, 0};
     media_log_capture();
+    log_last[0] = 0; /* nothing logged before this file is about it */
     media_t *m = calloc(1, sizeof *m);
     if (!m) {
         err_set(err, errsz, "%s: out of memory", path);
@@ -386,7 +401,7 @@ media_t *media_open(const char *path, const media_opts_t *opts, char *err, size_
                                                                     : IMAGE_MAX_PIXELS;
     m->v.index = m->a.index = -1;
     m->v.next_dts_us = m->a.next_dts_us = INT64_MIN;
-    char why[128];
+    char why[256];
     int rc = avformat_open_input(&m->fmt, path, NULL, NULL);
     if (rc < 0) {
         /* File-system errors say what to fix; anything else means the bytes are no media
@@ -396,7 +411,8 @@ media_t *media_open(const char *path, const media_opts_t *opts, char *err, size_
             rc == AVERROR(ENOMEM))
             err_set(err, errsz, "cannot open '%s': %s", path, av_reason(rc, why, sizeof why));
         else if (rc == AVERROR_INVALIDDATA)
-            err_set(err, errsz, "%s is not a media file FFmpeg can read", path);
+            err_set(err, errsz, "%s is not a media file FFmpeg can read%s", path,
+                    ffmpeg_said(why, sizeof why));
         else
             err_set(err, errsz, "%s is not a media file FFmpeg can read (%s)", path,
                     av_reason(rc, why, sizeof why));
@@ -635,7 +651,7 @@ static int setup_resampler(media_t *m, const AVFrame *f, char *err, size_t errsz
         av_samples_set_silence(m->silence, 0, MEDIA_SILENCE_CHUNK, nch, f->format);
     av_channel_layout_uninit(&in);
     if (rc < 0) {
-        char why[128];
+        char why[256];
         err_set(err, errsz, "%s: cannot resample %d Hz %d-channel audio to 16 kHz mono: %s",
                 m->path, f->sample_rate, nch, av_reason(rc, why, sizeof why));
         return MEDIA_ECODEC;
@@ -660,7 +676,7 @@ static int resample_into_fifo(media_t *m, const uint8_t **in, int n, char *err, 
     uint8_t *dst = (uint8_t *)(m->fifo + m->fifo_n);
     int got = swr_convert(m->swr, &dst, room, in, in ? n : 0);
     if (got < 0) {
-        char why[128];
+        char why[256];
         err_set(err, errsz, "%s: resampling failed: %s", m->path, av_reason(got, why, sizeof why));
         return MEDIA_EDECODE;
     }

@@ -65,12 +65,8 @@ typedef struct {
                             valid until the next media_video_next or media_close */
 } media_video_t;
 
-/* FFmpeg's log, captured: after media_log_capture() (media_open calls it), no FFmpeg message
- * reaches stderr; the last one at error level or worse (one line, this thread) is kept for the
- * caller's error message: media_log_last() ("" when none since media_log_clear()). */
-void media_log_capture(void);
-void media_log_clear(void);
-const char *media_log_last(void);
+/* FFmpeg's log is captured from the first media_open on: no FFmpeg message reaches stderr, and
+ * the last one at error level or worse becomes part of the error message it explains. */
 
 /* Open path and set up decoders for the streams opts asks for (NULL opts = both). Streams not
  * wanted are neither decoded nor queued. Returns NULL on failure with the reason in err:

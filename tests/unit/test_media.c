@@ -382,6 +382,22 @@ static void test_errors(void)
     fclose(f);
     CHECK(!media_open(path, &both, err, sizeof err));
     CHECK(strstr(err, "not a media file"));
+    /* an MP4 without its index (moov box; a recording cut before the muxer wrote it): FFmpeg's
+     * error code says only "invalid data", its log says why, and that becomes the reason, one
+     * line; the next file's error does not repeat it */
+    static const unsigned char mp4[] = {0, 0, 0, 24, 'f', 't', 'y', 'p', 'i', 's', 'o', 'm', 0, 0,
+                                        2, 0, 'i', 's', 'o', 'm', 'm', 'p', '4', '1', 0, 0, 0, 16,
+                                        'm', 'd', 'a', 't', 1, 2, 3, 4, 5, 6, 7, 8};
+    snprintf(path, sizeof path, "%s/cut.mp4", dir);
+    f = fopen(path, "wb");
+    CHECK(f && fwrite(mp4, 1, sizeof mp4, f) == sizeof mp4);
+    fclose(f);
+    CHECK(!media_open(path, &both, err, sizeof err));
+    const char *said = strstr(err, "is not a media file FFmpeg can read: ");
+    CHECK(said && strstr(said, "moov") && !strchr(err, '\n'));
+    snprintf(path, sizeof path, "%s/noise.bin", dir);
+    CHECK(!media_open(path, &both, err, sizeof err));
+    CHECK(strstr(err, "not a media file") && !strstr(err, "moov"));
 }
 
 /* count_frames PATH MAX_PIXELS: video frames media_video_next returns (-1 when media_open
