@@ -6,6 +6,7 @@
 #include <libavcodec/avcodec.h>
 #include <libavformat/avformat.h>
 #include <libavutil/channel_layout.h>
+#include <libavutil/log.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -398,6 +399,11 @@ static void test_errors(void)
     snprintf(path, sizeof path, "%s/noise.bin", dir);
     CHECK(!media_open(path, &both, err, sizeof err));
     CHECK(strstr(err, "not a media file") && !strstr(err, "moov"));
+    /* an error FFmpeg logged before a file is opened (a concealed decode error of an earlier
+     * clip, never part of an error) is not that file's reason */
+    av_log(NULL, AV_LOG_ERROR, "stale message of another file\n");
+    CHECK(!media_open(path, &both, err, sizeof err));
+    CHECK(strstr(err, "not a media file") && !strstr(err, "stale"));
 }
 
 /* count_frames PATH MAX_PIXELS: video frames media_video_next returns (-1 when media_open
@@ -427,7 +433,7 @@ static void test_max_pixels(void)
     CHECK(count_frames(synth_path, W * H - 1, err, sizeof err) == -1);
     CHECK(strstr(err, "is 64x48 pixels: over this reader's limit of 3071 pixels"));
     snprintf(path, sizeof path, "%s/es.m4v", dir);
-    snprintf(cmd, sizeof cmd, "ffmpeg -loglevel error -y -f lavfi -i testsrc=size=64x48:rate=10 "
+    snprintf(cmd, sizeof cmd, "ffmpeg -nostdin -loglevel error -y -f lavfi -i testsrc=size=64x48:rate=10 "
              "-frames:v 3 -c:v mpeg4 %s", path);
     if (system(cmd) != 0) {
         printf("  SKIP elementary stream: no ffmpeg program to write %s\n", path);
