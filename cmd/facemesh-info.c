@@ -40,7 +40,9 @@ static const cli_cmd_t cmdline = {
     "facemesh-info: find a face in an image with MediaPipe's face detector and 468-point face\n"
     "mesh (XNNPACK, one thread) and print the box, the scores and the time each network took.\n"
     "Usage: facemesh-info [options] IMAGE.png\n"
-    "       facemesh-info [options] --video CLIP.mpg\n",
+    "       facemesh-info [options] --video CLIP.mpg\n"
+    "IMAGE: PNG, JPEG, TIFF, BMP, WebP, netpbm, Sun raster, Radiance HDR or JPEG 2000; CLIP: any\n"
+    "video FFmpeg reads.\n",
     opt_table, CLI_NOPTS(opt_table), 20,
     "Image output lines: 'image', 'face' (box x0 y0 x1 y1, width, detector score, keypoints) or\n"
     "'face: none', 'mesh' (presence, ROI centre/size/angle, eye/nose/mouth points), 'timing'.\n"
