@@ -71,16 +71,22 @@ for f in "$S"/*; do
 done
 check found_scripts test "$n" -ge 20
 
+# check_usage_error CASE WANT: the last run_script refused its arguments: exit 2, nothing done,
+# nothing on stdout, exactly the one line WANT on stderr.
+check_usage_error() {
+    local case=$1 want=$2
+    if [ "$rc" -ne 2 ]; then fail "$case" "exit $rc, want 2 ($(head -c 200 "$T/err"))"
+    elif [ -n "$touched" ]; then fail "$case" "did work: $touched"
+    elif [ -s "$T/out" ]; then fail "$case" "wrote to stdout: $(head -c 200 "$T/out")"
+    elif [ "$(cat "$T/err")" != "$want" ]; then
+        fail "$case" "stderr '$(head -c 300 "$T/err")', want '$want'"
+    else pass "$case"; fi
+}
+
 for name in $NO_OPTIONS; do
     for opt in --bogus -x; do
         run_script "$name" "$opt" some-arg
-        want="$name: unknown option '$opt' (see --help)"
-        if [ "$rc" -ne 2 ]; then fail "$name.unknown_option$opt" "exit $rc, want 2 ($(head -c 200 "$T/err"))"
-        elif [ -n "$touched" ]; then fail "$name.unknown_option$opt" "did work: $touched"
-        elif [ -s "$T/out" ]; then fail "$name.unknown_option$opt" "wrote to stdout: $(head -c 200 "$T/out")"
-        elif [ "$(cat "$T/err")" != "$want" ]; then
-            fail "$name.unknown_option$opt" "stderr '$(head -c 300 "$T/err")', want '$want'"
-        else pass "$name.unknown_option$opt"; fi
+        check_usage_error "$name.unknown_option$opt" "$name: unknown option '$opt' (see --help)"
     done
 done
 
@@ -88,13 +94,7 @@ for name in $NO_ARGS; do
     grep -q '^help_check_no_args "\$@"' "$S/$name" || fail "$name.no_args_declared" "does not call help_check_no_args"
     for arg in --force train; do
         run_script "$name" "$arg"
-        want="$name: takes no arguments (got '$arg'; see --help)"
-        if [ "$rc" -ne 2 ]; then fail "$name.stray_argument.$arg" "exit $rc, want 2 ($(head -c 200 "$T/err"))"
-        elif [ -n "$touched" ]; then fail "$name.stray_argument.$arg" "did work: $touched"
-        elif [ -s "$T/out" ]; then fail "$name.stray_argument.$arg" "wrote to stdout: $(head -c 200 "$T/out")"
-        elif [ "$(cat "$T/err")" != "$want" ]; then
-            fail "$name.stray_argument.$arg" "stderr '$(head -c 300 "$T/err")', want '$want'"
-        else pass "$name.stray_argument.$arg"; fi
+        check_usage_error "$name.stray_argument.$arg" "$name: takes no arguments (got '$arg'; see --help)"
     done
 done
 # Every script using help.sh is in one of the lists or takes arguments of its own (mutants: a
